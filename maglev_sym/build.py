@@ -1,0 +1,92 @@
+"""Compile the generated C (and the simulator) into a shared library.
+
+The library goes to a cache folder outside the source tree
+(``$MAGLEV_SYM_BUILD_DIR`` or ``~/.cache/maglev_sym``) and its file name
+contains a hash of the sources and flags, so a rebuilt library is never
+confused with a stale one that is already loaded.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+__all__ = ["STRICT_FLAGS", "CompilerNotFoundError", "find_compiler", "library_sources",
+           "build_library", "default_generated_dir", "compile_check"]
+
+STRICT_FLAGS = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2"]
+PACKAGE_DIR = Path(__file__).resolve().parent
+CSRC = PACKAGE_DIR / "csrc"
+
+
+class CompilerNotFoundError(RuntimeError):
+    """No C compiler was found."""
+
+
+def default_generated_dir() -> Path:
+    """``generated/`` of the source checkout (or ``$MAGLEV_SYM_GENERATED``)."""
+    env = os.environ.get("MAGLEV_SYM_GENERATED")
+    return Path(env) if env else PACKAGE_DIR.parent / "generated"
+
+
+def find_compiler() -> str:
+    """The C compiler to use: ``$CC``, else cc / gcc / clang on PATH."""
+    for cand in [os.environ.get("CC"), "cc", "gcc", "clang"]:
+        if cand and shutil.which(cand):
+            return cand
+    raise CompilerNotFoundError(
+        "no C compiler found: install gcc or clang (Debian: apt-get install gcc) or set $CC")
+
+
+def library_sources(generated_dir: Path | None = None) -> list[Path]:
+    g = Path(generated_dir or default_generated_dir())
+    srcs = [g / "maglev.c", CSRC / "maglev_sim.c"]
+    missing = [s for s in srcs if not s.exists()]
+    if missing:
+        raise FileNotFoundError(f"missing C sources {missing}; run `make codegen` first")
+    return srcs
+
+
+def _cache_dir() -> Path:
+    d = Path(os.environ.get("MAGLEV_SYM_BUILD_DIR", Path.home() / ".cache" / "maglev_sym"))
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+def build_library(generated_dir: Path | None = None, extra_flags: list[str] | None = None) -> Path:
+    """Compile (if not cached) and return the path of the shared library."""
+    g = Path(generated_dir or default_generated_dir())
+    srcs = library_sources(g)
+    cc = find_compiler()
+    flags = STRICT_FLAGS + ["-fPIC", "-shared"] + list(extra_flags or [])
+    h = hashlib.sha256()
+    for p in srcs + [g / "maglev.h", CSRC / "maglev_sim.h"]:
+        h.update(p.read_bytes())
+    h.update(" ".join([cc] + flags).encode())
+    out = _cache_dir() / f"libmaglev-{h.hexdigest()[:16]}.so"
+    if out.exists():
+        return out
+    tmp = out.with_suffix(f".tmp{os.getpid()}")
+    cmd = [cc, *flags, f"-I{g}", f"-I{CSRC}", *map(str, srcs), "-o", str(tmp), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"compilation failed:\n{' '.join(cmd)}\n{proc.stderr}")
+    os.replace(tmp, out)  # atomic: a concurrent loader never sees a half-written file
+    return out
+
+
+def compile_check(sources: list[Path], include_dirs: list[Path], flags: list[str] | None = None
+                  ) -> subprocess.CompletedProcess:
+    """Compile ``sources`` to objects (discarded) with the strict flags; return the process."""
+    cc = find_compiler()
+    cmd = [cc, *(flags or STRICT_FLAGS), "-c", *[f"-I{d}" for d in include_dirs]]
+    out = _cache_dir() / "compile_check.o"
+    results = None
+    for s in sources:
+        results = subprocess.run(cmd + [str(s), "-o", str(out)], capture_output=True, text=True)
+        if results.returncode != 0:
+            return results
+    return results

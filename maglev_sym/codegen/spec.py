@@ -1,0 +1,125 @@
+"""What to generate: the C functions, their arguments, outputs and input checks.
+
+This is the *specify* stage: it turns the symbolic derivation into a list of
+:class:`FunctionSpec`.  Each argument has a *kind* that fixes its length and its
+validity check in C; each function lists the domain checks its wrapper makes
+before any output is written.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from .. import controllers, flatness, references
+from ..model import PLANT_SYMBOLS, STATE, t, u
+
+__all__ = ["ArgKind", "ARG_KINDS", "FunctionSpec", "function_specs"]
+
+
+@dataclass(frozen=True)
+class ArgKind:
+    """A runtime input vector: its symbols, C doc and validity check."""
+
+    name: str
+    symbols: tuple
+    doc: str
+    check: str | None = None  # name of the C validity function, or None
+
+
+ARG_KINDS = {
+    "x": ArgKind("x", tuple(STATE), "state (x1 [rad], x2 [rad/s], x3 [A])"),
+    "u": ArgKind("u", (u,), "coil voltage u [V]"),
+    "F": ArgKind("F", tuple(flatness.FLAT), "flat coordinates (F1 [rad], F2 [rad/s], F3 [rad/s^2])"),
+    "t": ArgKind("t", (t,), "time t [s]"),
+    "ref": ArgKind("ref", tuple(controllers.REF),
+                   "reference derivatives (x1*, x1*', x1*'', x1*''')"),
+    "plant": ArgKind("plant", PLANT_SYMBOLS, "plant parameters (Ce, J, l, m, g, r, L, R), SI",
+                     "maglev_valid_plant"),
+    "nested": ArgKind("gains", controllers.NESTED_GAIN_SYMBOLS,
+                      "nested-saturation gains (K, alpha, beta, omega)", "maglev_valid_nested"),
+    "sliding": ArgKind("gains", controllers.SLIDING_GAIN_SYMBOLS,
+                       "sliding-mode gains (W, lambda1, lambda2)", "maglev_valid_sliding"),
+    "bezier": ArgKind("refp", references.BEZIER_SYMBOLS,
+                      "Bezier reference parameters (x_i, x_f, t_i, t_f)", "maglev_valid_bezier"),
+    "sine": ArgKind("refp", references.SINE_SYMBOLS,
+                    "sine reference parameters (c, a, w)", None),
+}
+
+
+@dataclass
+class FunctionSpec:
+    """One public C function ``int maglev_<name>(inputs..., double *out)``.
+
+    ``outputs`` are written to ``out`` on success; ``aux`` are computed by the same
+    kernel and used only by the wrapper's checks (``low_gain`` needs ``p``,
+    ``domain`` needs ``Wm``).  ``checks`` lists wrapper checks in order:
+    ``gap:<arg>`` (|sin(arg[0])| >= MAGLEV_SIN_MIN), ``low_gain`` (|p| >= MAGLEV_P_MIN),
+    ``domain`` (Wm >= 0: a real current exists).
+    """
+
+    name: str
+    doc: str
+    args: list[str]
+    outputs: list[tuple[str, sp.Expr]]
+    aux: list[tuple[str, sp.Expr]] = field(default_factory=list)
+    checks: list[str] = field(default_factory=list)
+
+    @property
+    def n_out(self) -> int:
+        return len(self.outputs)
+
+    def arg_kinds(self) -> list[ArgKind]:
+        return [ARG_KINDS[a] for a in self.args]
+
+    def all_exprs(self) -> list[sp.Expr]:
+        return [e for _, e in self.outputs] + [e for _, e in self.aux]
+
+
+def function_specs() -> list[FunctionSpec]:
+    """The derivation, as the list of functions to generate (the *specify* stage)."""
+    from ..model import vector_field
+
+    f = vector_field()
+    F = flatness.flat_map()
+    inv = flatness.flat_inverse(1)
+    h, p = flatness.h_state(), flatness.p_state()
+    nested = controllers.nested_saturation()
+    sliding = controllers.sliding_mode()
+    lyap = controllers.lyapunov_nested()
+    surf = controllers.sliding_surface()
+    bez = references.bezier()
+    sin_ = references.sine()
+    lyap_names = ["q1", "q2", "q3", "V1", "V2", "V3", "V", "V1dot", "V2dot", "V3dot", "Vdot"]
+    Wm_flat = flatness.magnetic_term()
+    return [
+        FunctionSpec("plant_rhs", "Plant vector field (1): xdot = f(x, u).",
+                     ["x", "u", "plant"], [(f"xdot{i + 1}", f[i]) for i in range(3)],
+                     checks=["gap:x"]),
+        FunctionSpec("flat_map", "Flat coordinates (2): F = (x1, x2, x2').",
+                     ["x", "plant"], [(f"F{i + 1}", F[i]) for i in range(3)], checks=["gap:x"]),
+        FunctionSpec("flat_inverse", "Inverse (3) of the flat map, branch x3 >= 0.",
+                     ["F", "plant"], [(f"x{i + 1}", inv[i]) for i in range(3)],
+                     aux=[("Wm", Wm_flat)], checks=["gap:F", "domain"]),
+        FunctionSpec("h_p", "Drift h(x) and input gain p(x) of F3' = h + p u (state form).",
+                     ["x", "plant"], [("h", h), ("p", p)], checks=["gap:x"]),
+        FunctionSpec("ref_bezier", "Rest-to-rest reference and derivatives up to the third.",
+                     ["t", "bezier"], [(f"d{k}", bez[k]) for k in range(4)]),
+        FunctionSpec("ref_sine", "Sinusoidal reference and derivatives up to the third.",
+                     ["t", "sine"], [(f"d{k}", sin_[k]) for k in range(4)]),
+        FunctionSpec("nested", "Nested-saturation controller (8), (10), (13), (16): voltage u.",
+                     ["x", "ref", "plant", "nested"], [("u", nested["u"])],
+                     aux=[("p", nested["p"])], checks=["gap:x", "low_gain"]),
+        FunctionSpec("sliding", "Sliding-mode controller (33): voltage u.",
+                     ["x", "ref", "plant", "sliding"], [("u", sliding["u"])],
+                     aux=[("p", sliding["p"])], checks=["gap:x", "low_gain"]),
+        FunctionSpec("nested_lyapunov",
+                     "q, V1, V2, V3, V and their derivatives along the closed loop.",
+                     ["x", "ref", "plant", "nested"], [(n, lyap[n]) for n in lyap_names],
+                     aux=[("p", nested["p"])], checks=["gap:x", "low_gain"]),
+        FunctionSpec("sliding_surface", "Sliding variable sigma and sigma' along the closed loop.",
+                     ["x", "ref", "plant", "sliding"],
+                     [("sigma", surf["sigma"]), ("sigma_dot", surf["sigma_dot"])],
+                     aux=[("p", sliding["p"])], checks=["gap:x", "low_gain"]),
+    ]

@@ -1,0 +1,132 @@
+"""Translate SymPy expressions into CasADi SX, refusing undeclared symbols.
+
+Identical SymPy subtrees map to the same SX node (memoized), so CasADi sees
+the sharing and common subexpressions are computed once in the generated C.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import casadi as ca
+import sympy as sp
+
+__all__ = ["to_casadi", "UndeclaredSymbolError"]
+
+
+class UndeclaredSymbolError(ValueError):
+    """An expression uses a symbol that is not a declared input of the function."""
+
+
+def _int_power(base, n: int):
+    if n == 0:
+        return ca.SX(1.0)
+    if n < 0:
+        return 1.0 / _int_power(base, -n)
+    if n == 1:
+        return base
+    half = _int_power(base, n // 2)
+    sq = half * half
+    return sq * base if n % 2 else sq
+
+
+def to_casadi(expr: sp.Expr, symbols: Mapping[sp.Symbol, ca.SX], _memo=None) -> ca.SX:
+    """Return the CasADi SX of ``expr`` with ``symbols`` mapping SymPy symbols to SX.
+
+    Raises
+    ------
+    UndeclaredSymbolError
+        If ``expr`` has a free symbol that is not a key of ``symbols``.
+    NotImplementedError
+        For a SymPy construct without a CasADi counterpart here.
+    """
+    expr = sp.sympify(expr)
+    missing = expr.free_symbols - set(symbols)
+    if missing:
+        raise UndeclaredSymbolError(
+            f"expression uses undeclared symbol(s) {sorted(map(str, missing))}; "
+            f"declared: {sorted(map(str, symbols))}")
+    memo = {} if _memo is None else _memo
+    return _tr(expr, symbols, memo)
+
+
+def _tr(e, syms, memo):
+    if e in memo:
+        return memo[e]
+    out = _translate(e, syms, memo)
+    memo[e] = out
+    return out
+
+
+def _translate(e, syms, memo):
+    tr = lambda a: _tr(a, syms, memo)  # noqa: E731
+    if e.is_Symbol:
+        return syms[e]
+    if e.is_Number or e in (sp.pi, sp.E):
+        return ca.SX(float(e))
+    if e is sp.true:
+        return ca.SX(1.0)
+    if e is sp.false:
+        return ca.SX(0.0)
+    if isinstance(e, sp.Add):
+        acc = tr(e.args[0])
+        for a in e.args[1:]:
+            acc = acc + tr(a)
+        return acc
+    if isinstance(e, sp.Mul):
+        num, den = [], []
+        for a in e.args:
+            if isinstance(a, sp.Pow) and a.exp.is_Integer and a.exp < 0:
+                den.append(sp.Pow(a.base, -a.exp))
+            else:
+                num.append(a)
+        acc = tr(num[0]) if num else ca.SX(1.0)
+        for a in num[1:]:
+            acc = acc * tr(a)
+        if den:
+            d = tr(den[0])
+            for a in den[1:]:
+                d = d * tr(a)
+            acc = acc / d
+        return acc
+    if isinstance(e, sp.Pow):
+        b, x = e.args
+        if x.is_Integer:
+            return _int_power(tr(b), int(x))
+        if x == sp.Rational(1, 2):
+            return ca.sqrt(tr(b))
+        if x == -sp.Rational(1, 2):
+            return 1.0 / ca.sqrt(tr(b))
+        if x.is_Rational and x.q == 2:
+            return _int_power(ca.sqrt(tr(b)), int(x.p))
+        return ca.power(tr(b), tr(x))
+    unary = {sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.exp: ca.exp, sp.log: ca.log,
+             sp.Abs: ca.fabs, sp.sign: ca.sign}
+    for f, g in unary.items():
+        if isinstance(e, f):
+            return g(tr(e.args[0]))
+    if isinstance(e, sp.cot):
+        a = tr(e.args[0])
+        return ca.cos(a) / ca.sin(a)
+    if isinstance(e, (sp.Min, sp.Max)):
+        g = ca.fmin if isinstance(e, sp.Min) else ca.fmax
+        args = list(e.args)
+        acc = tr(args[0])
+        for a in args[1:]:
+            acc = g(acc, tr(a))
+        return acc
+    if isinstance(e, sp.Piecewise):
+        pieces = list(e.args)
+        expr_last, cond_last = pieces[-1]
+        if cond_last is not sp.true:
+            raise NotImplementedError("Piecewise without an otherwise branch")
+        acc = tr(expr_last)
+        for ex, cond in reversed(pieces[:-1]):
+            acc = ca.if_else(tr(cond), tr(ex), acc)
+        return acc
+    rel = {sp.StrictLessThan: lambda a, b: a < b, sp.LessThan: lambda a, b: a <= b,
+           sp.StrictGreaterThan: lambda a, b: a > b, sp.GreaterThan: lambda a, b: a >= b}
+    for f, g in rel.items():
+        if isinstance(e, f):
+            return g(tr(e.args[0]), tr(e.args[1]))
+    raise NotImplementedError(f"no CasADi translation for {type(e).__name__}: {e}")

@@ -1,0 +1,198 @@
+/* Closed-loop RK4 simulator on the generated C API; see maglev_sim.h. */
+#include <math.h>
+
+#include "maglev_sim.h"
+
+static int ref_eval(int reference, const double *refp, double t, double *r)
+{
+  if (reference == MAGLEV_REF_BEZIER) {
+    return maglev_ref_bezier(&t, refp, r);
+  }
+  return maglev_ref_sine(&t, refp, r);
+}
+
+static int ctrl_eval(int controller, const double *x, const double *r,
+                     const double *plant, const double *gains, double u_max,
+                     double *u)
+{
+  int s = (controller == MAGLEV_CTRL_NESTED) ? maglev_nested(x, r, plant, gains, u)
+                                             : maglev_sliding(x, r, plant, gains, u);
+  if (s == MAGLEV_OK && u_max > 0.0 && isfinite(u_max)) {
+    if (*u > u_max) {
+      *u = u_max;
+    } else if (*u < -u_max) {
+      *u = -u_max;
+    }
+  }
+  if (s == MAGLEV_OK && !(fabs(*u) <= MAGLEV_BLOWUP)) {
+    s = MAGLEV_SIM_BLOWUP;
+  }
+  return s;
+}
+
+/* control at (x, t): continuous mode evaluates the controller, ZOH returns held */
+static int stage_input(int controller, int reference, const double *x, double t,
+                       const double *plant_ctrl, const double *gains,
+                       const double *refp, double u_max, double *u)
+{
+  double r[MAGLEV_NREF];
+  int s = ref_eval(reference, refp, t, r);
+  if (s != MAGLEV_OK) {
+    return s;
+  }
+  return ctrl_eval(controller, x, r, plant_ctrl, gains, u_max, u);
+}
+
+static int state_ok(const double *x)
+{
+  return isfinite(x[0]) && fabs(x[1]) <= MAGLEV_BLOWUP && fabs(x[2]) <= MAGLEV_BLOWUP;
+}
+
+int maglev_simulate(int controller, int reference, const double *x0,
+                    const double *plant_sim, const double *plant_ctrl,
+                    const double *gains, const double *refp, double dt,
+                    long n_steps, long hold, double u_max, double *t_log,
+                    double *x_log, double *u_log, double *xref_log,
+                    double *energy_log, long *n_rows, double *metrics)
+{
+  static const double c_stage[4] = {0.0, 0.5, 0.5, 1.0};
+  static const double w_stage[4] = {1.0, 2.0, 2.0, 1.0};
+  double x[MAGLEV_NX], xs[MAGLEV_NX], k[4][MAGLEV_NX], xdot[MAGLEV_NX];
+  double energy = 0.0, sum_e2 = 0.0, max_u = 0.0, e_last = 0.0, u_held = 0.0;
+  double t_stop;
+  long step, rows = 0;
+  int status = MAGLEV_OK, i, j;
+
+  if (!x0 || !plant_sim || !plant_ctrl || !gains || !refp || !n_rows || !metrics) {
+    return MAGLEV_ERR_NULL;
+  }
+  *n_rows = 0;
+  if (!(dt > 0.0) || !isfinite(dt) || n_steps < 0 || hold < 0 ||
+      (controller != MAGLEV_CTRL_NESTED && controller != MAGLEV_CTRL_SLIDING) ||
+      (reference != MAGLEV_REF_BEZIER && reference != MAGLEV_REF_SINE)) {
+    return MAGLEV_SIM_BADARG;
+  }
+  for (i = 0; i < MAGLEV_NX; ++i) {
+    x[i] = x0[i];
+  }
+  t_stop = 0.0;
+  for (step = 0; step <= n_steps; ++step) {
+    const double t = (double)step * dt;
+    double r[MAGLEV_NREF], u0;
+    t_stop = t;
+    status = ref_eval(reference, refp, t, r);
+    if (status == MAGLEV_OK && !state_ok(x)) {
+      status = isfinite(x[1]) && isfinite(x[2]) ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    }
+    if (status == MAGLEV_OK) {
+      if (hold == 0 || step % hold == 0) {
+        status = ctrl_eval(controller, x, r, plant_ctrl, gains, u_max, &u0);
+        u_held = u0;
+      } else {
+        u0 = u_held;
+      }
+    }
+    if (status == MAGLEV_OK) {
+      /* the plant must also be defined at the logged state */
+      status = maglev_plant_rhs(x, &u0, plant_sim, xdot);
+    }
+    if (status != MAGLEV_OK) {
+      break;
+    }
+    /* log row `step`: the state at t and the input applied from t on */
+    if (t_log) {
+      t_log[rows] = t;
+    }
+    if (x_log) {
+      for (i = 0; i < MAGLEV_NX; ++i) {
+        x_log[MAGLEV_NX * rows + i] = x[i];
+      }
+    }
+    if (u_log) {
+      u_log[rows] = u0;
+    }
+    if (xref_log) {
+      xref_log[rows] = r[0];
+    }
+    if (energy_log) {
+      energy_log[rows] = energy;
+    }
+    ++rows;
+    e_last = x[0] - r[0];
+    sum_e2 += e_last * e_last;
+    if (fabs(u0) > max_u) {
+      max_u = fabs(u0);
+    }
+    if (step == n_steps) {
+      break;
+    }
+    /* one RK4 step */
+    for (j = 0; j < 4; ++j) {
+      double us;
+      const double ts = t + c_stage[j] * dt;
+      for (i = 0; i < MAGLEV_NX; ++i) {
+        xs[i] = (j == 0) ? x[i] : x[i] + c_stage[j] * dt * k[j - 1][i];
+      }
+      if (j == 0) {
+        us = u0;
+      } else if (hold == 0) {
+        status = stage_input(controller, reference, xs, ts, plant_ctrl, gains, refp, u_max, &us);
+      } else {
+        us = u_held;
+      }
+      if (status == MAGLEV_OK) {
+        if (j == 0) {
+          for (i = 0; i < MAGLEV_NX; ++i) {
+            k[0][i] = xdot[i]; /* already evaluated at the logged state */
+          }
+        } else {
+          status = maglev_plant_rhs(xs, &us, plant_sim, k[j]);
+        }
+      }
+      if (status != MAGLEV_OK) {
+        t_stop = ts;
+        break;
+      }
+      energy += dt * w_stage[j] * us * us / 6.0;
+    }
+    if (status != MAGLEV_OK) {
+      break;
+    }
+    for (i = 0; i < MAGLEV_NX; ++i) {
+      x[i] += dt / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
+    }
+  }
+  *n_rows = rows;
+  metrics[0] = fabs(e_last);
+  metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : 0.0;
+  metrics[2] = max_u;
+  metrics[3] = energy;
+  metrics[4] = t_stop;
+  return status;
+}
+
+long maglev_simulate_batch(long n, int controller, int reference,
+                           const double *x0, const double *plant_sim,
+                           const double *plant_ctrl, const double *gains,
+                           const double *refp, double dt, long n_steps,
+                           long hold, double u_max, double *metrics,
+                           int *status)
+{
+  const long ng = (controller == MAGLEV_CTRL_NESTED) ? MAGLEV_NNESTED : MAGLEV_NSLIDING;
+  const long nr = (reference == MAGLEV_REF_BEZIER) ? MAGLEV_NBEZIER : MAGLEV_NSINE;
+  long i, nbad = 0;
+  if (!x0 || !plant_sim || !plant_ctrl || !gains || !refp || !metrics || !status) {
+    return -1;
+  }
+  for (i = 0; i < n; ++i) {
+    long rows;
+    status[i] = maglev_simulate(controller, reference, x0 + 3 * i, plant_sim + MAGLEV_NPLANT * i,
+                                plant_ctrl + MAGLEV_NPLANT * i, gains + ng * i, refp + nr * i,
+                                dt, n_steps, hold, u_max, 0, 0, 0, 0, 0, &rows,
+                                metrics + MAGLEV_NMETRICS * i);
+    if (status[i] != MAGLEV_OK) {
+      ++nbad;
+    }
+  }
+  return nbad;
+}
