@@ -43,6 +43,17 @@ static int stage_input(int controller, int reference, const double *x, double t,
   return ctrl_eval(controller, x, r, plant_ctrl, gains, u_max, u);
 }
 
+/* Continuous-time control only: p = 2 alpha1 x3 / (L sin^2 x1) has the sign of x3.
+ * If x3 changes sign while sin x1 does not, the exact trajectory passed through
+ * p = 0, where the linearizing input is unbounded; RK4 just stepped over it.
+ * (x3 and sin x1 changing sign together is the removable crossing of x1 = 0.) */
+static int crossed_zero_current(const double *x_from, const double *x_to)
+{
+  const int x3_flip = (x_from[2] > 0.0) != (x_to[2] > 0.0);
+  const int gap_flip = (sin(x_from[0]) > 0.0) != (sin(x_to[0]) > 0.0);
+  return x3_flip && !gap_flip;
+}
+
 static int state_ok(const double *x)
 {
   return isfinite(x[0]) && fabs(x[1]) <= MAGLEV_BLOWUP && fabs(x[2]) <= MAGLEV_BLOWUP;
@@ -135,6 +146,8 @@ int maglev_simulate(int controller, int reference, const double *x0,
       }
       if (j == 0) {
         us = u0;
+      } else if (hold == 0 && crossed_zero_current(x, xs)) {
+        status = MAGLEV_ERR_LOW_GAIN;
       } else if (hold == 0) {
         status = stage_input(controller, reference, xs, ts, plant_ctrl, gains, refp, u_max, &us);
       } else {
@@ -159,7 +172,15 @@ int maglev_simulate(int controller, int reference, const double *x0,
       break;
     }
     for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] += dt / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
+      xs[i] = x[i] + dt / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
+    }
+    if (hold == 0 && crossed_zero_current(x, xs)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+      t_stop = t + dt;
+      break;
+    }
+    for (i = 0; i < MAGLEV_NX; ++i) {
+      x[i] = xs[i];
     }
   }
   *n_rows = rows;
