@@ -1,0 +1,331 @@
+"""The paper's experiments (Section 4), their figures and the reproduction report.
+
+Scenarios use the paper's parameters, gains and initial conditions.  Variants
+that are *not in the paper* (an initial current consistent with the initial
+angle, the time-scaled controller) are labelled as such.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import plots
+from .parameters import PAPER_PLANT, NestedGains
+from .simulation import SimulationResult, simulate
+from .tuning import smallest_omega
+
+__all__ = ["PAPER_X0", "equilibrium_current", "run_demo", "settling_time", "overshoot",
+           "chattering"]
+
+PAPER_X0 = (-0.1, 0.0, 0.5)
+T_BEZIER, T_SINE = 10.0, 16.0
+TOL = 1e-3  # rad, "tracks": final |e| below this
+BLUE, ORANGE, GREEN, RED = ({"color": c} for c in ("C0", "C1", "C2", "C3"))
+
+
+def equilibrium_current(angle: float, params=PAPER_PLANT) -> float:
+    """x3 that holds the beam at rest at ``angle``: |sin| sqrt(alpha2 cos / alpha1)."""
+    c = math.cos(angle)
+    if c < 0:
+        raise ValueError(f"no equilibrium at {angle} rad: cos < 0")
+    return abs(math.sin(angle)) * math.sqrt(params.alpha2 * c / params.alpha1)
+
+
+def settling_time(res: SimulationResult, band: float = 0.01) -> float:
+    """First time after which |x1 - x1*| stays below ``band`` (inf if never)."""
+    e = np.abs(res.x[:, 0] - res.x1_ref)
+    if not res.completed or e[-1] >= band:
+        return math.inf
+    outside = np.flatnonzero(e >= band)
+    return 0.0 if outside.size == 0 else float(res.t[min(outside[-1] + 1, len(e) - 1)])
+
+
+def overshoot(res: SimulationResult, final: float, initial: float) -> float:
+    """Overshoot of x1 past ``final`` in the direction of travel, rad (>= 0)."""
+    s = 1.0 if final >= initial else -1.0
+    return float(max(0.0, np.max(s * (res.x[:, 0] - final))))
+
+
+def chattering(res: SimulationResult, t_from: float = 2.0) -> float:
+    """Total variation of u per second after ``t_from`` (V/s): high for chattering."""
+    m = res.t >= t_from
+    if m.sum() < 2:
+        return math.nan
+    return float(np.sum(np.abs(np.diff(res.u[m]))) / (res.t[m][-1] - res.t[m][0]))
+
+
+@dataclass
+class Run:
+    key: str
+    label: str
+    res: SimulationResult
+
+
+def _sim(controller, reference, x0, t_final, **kw):
+    return simulate(controller, reference, x0, t_final=t_final, **kw)
+
+
+def _fmt(res):
+    m = res.metrics
+    stop = "completed" if res.completed else f"**stopped at {res.t_stop:.3f} s ({res.status})**"
+    return (f"{stop}; final abs(e) = {m['final_error']:.2e} rad, RMS e = {m['rms_error']:.3g} rad, "
+            f"max abs(u) = {m['max_abs_u']:.3g} V, int u^2 = {m['energy']:.4g} V^2 s")
+
+
+def _magnetic_term_at_stop(res, params=PAPER_PLANT):
+    x1, _, x3 = res.x[-1]
+    return params.alpha1 * x3**2 / math.sin(x1) ** 2, x1, x3
+
+
+def run_demo(figures: Path, docs: Path) -> dict:
+    """Run every scenario, write all figures and ``docs/REPRODUCTION.md``."""
+    from .paper_check import report_markdown, report_table, run_checks
+
+    figures.mkdir(parents=True, exist_ok=True)
+    docs.mkdir(parents=True, exist_ok=True)
+    print("== paper check ==")
+    checks = run_checks()
+    print(report_table(checks))
+    (docs / "paper-check.md").write_text(report_markdown(checks))
+
+    print("== experiments ==")
+    i_eq = equilibrium_current(-0.1)
+    i_eq_sine = equilibrium_current(0.4)
+    x0_wp = (-0.1, 0.0, i_eq)
+    R = {}
+    R["rr_paper"] = _sim("nested", "bezier", PAPER_X0, T_BEZIER)
+    R["rr_wp"] = _sim("nested", "bezier", x0_wp, T_BEZIER)
+    R["sn_paper"] = _sim("nested", "sine", PAPER_X0, T_SINE)
+    R["sn_wp"] = _sim("nested", "sine", x0_wp, T_SINE)
+    R["sn_wp04"] = _sim("nested", "sine", (0.4, 0.0, i_eq_sine), T_SINE)
+    R["sm_paper"] = _sim("sliding", "sine", PAPER_X0, T_SINE)
+    R["sm_wp"] = _sim("sliding", "sine", x0_wp, T_SINE)
+    R["sm_rr_paper"] = _sim("sliding", "bezier", PAPER_X0, T_BEZIER)
+
+    paper_lbl = "paper: $x_0$ = (-0.1, 0, 0.5 A)"
+    wp_lbl = f"not in paper: $x_3(0)$ = {i_eq:.4f} A (equilibrium)"
+    rr = [(paper_lbl, R["rr_paper"], BLUE), (wp_lbl, R["rr_wp"], ORANGE)]
+    plots.plot_tracking(rr, figures / "fig02_rest_to_rest_tracking.png",
+                        "Fig. 2: rest-to-rest (Bezier), nested saturation, paper gains")
+    plots.plot_states(rr, figures / "fig03_rest_to_rest_states.png",
+                      "Fig. 3: states, rest-to-rest")
+    plots.plot_input(rr, figures / "fig04_rest_to_rest_input.png",
+                     "Fig. 4: control input, rest-to-rest")
+    sn = [(paper_lbl, R["sn_paper"], BLUE), (wp_lbl, R["sn_wp"], ORANGE),
+          (f"not in paper: $x_0$ = (0.4, 0, {i_eq_sine:.3f} A)", R["sn_wp04"], GREEN)]
+    plots.plot_tracking(sn, figures / "fig05_sine_tracking.png",
+                        "Fig. 5: sinusoidal reference, nested saturation, paper gains")
+    plots.plot_states(sn, figures / "fig06_sine_states.png", "Fig. 6: states, sinusoid")
+    plots.plot_input(sn, figures / "fig07_sine_input.png", "Fig. 7: control input, sinusoid")
+
+    # Fig. 8: initial angles in [-0.5, 0.5]
+    angles = [round(a, 2) for a in np.linspace(-0.5, 0.5, 11)]
+    fig8_paper, fig8_wp = [], []
+    for a in angles:
+        fig8_paper.append((a, _sim("nested", "sine", (a, 0.0, 0.5), T_SINE)))
+        x3 = equilibrium_current(a) if a != 0 else 0.0
+        fig8_wp.append((a, _sim("nested", "sine", (a, 0.0, x3), T_SINE)))
+    plots.plot_many_tracking([(f"x1(0)={a:+.1f}", r, {}) for a, r in fig8_paper],
+                             figures / "fig08_initial_angles.png",
+                             "Fig. 8: sinusoid from x1(0) in [-0.5, 0.5], x2(0)=0, x3(0)=0.5 A "
+                             "(x = stopped)")
+    plots.plot_many_tracking([(f"x1(0)={a:+.1f}", r, {}) for a, r in fig8_wp],
+                             figures / "fig08b_initial_angles_equilibrium_current.png",
+                             "Not in paper: same, x3(0) = equilibrium current of x1(0) (x = stopped)")
+
+    # Figs. 9-12: nested vs sliding mode (sinusoid)
+    cmp_paper = [("nested, paper $x_0$", R["sn_paper"], BLUE),
+                 ("sliding mode, paper $x_0$", R["sm_paper"], RED)]
+    cmp_wp = [("nested, $x_3(0)$ equilibrium", R["sn_wp"], ORANGE),
+              ("sliding mode, $x_3(0)$ equilibrium", R["sm_wp"], GREEN)]
+    plots.plot_tracking(cmp_paper + cmp_wp, figures / "fig09_comparison_tracking.png",
+                        "Fig. 9: nested saturation vs sliding mode (sinusoid)")
+    plots.plot_states(cmp_paper + cmp_wp, figures / "fig10_comparison_states.png",
+                      "Fig. 10: states, comparison test")
+    plots.plot_input(cmp_paper + cmp_wp, figures / "fig11_comparison_input.png",
+                     "Fig. 11: control input, comparison test")
+    plots.plot_energy(cmp_paper + cmp_wp, figures / "fig12_energy_index.png",
+                      r"Fig. 12: input energy index $\int u^2$")
+
+    # Beyond the paper: smallest omega of the time-scaled controller
+    print("== smallest working omega (time-scaled nested saturation) ==")
+    omega_rr = smallest_omega("bezier", PAPER_X0, t_final=T_BEZIER, tol=TOL)
+    omega_sn = smallest_omega("sine", PAPER_X0, t_final=T_SINE, tol=TOL)
+    R["rr_omega"], R["sn_omega"] = omega_rr.result, omega_sn.result
+    scaled = [("nested, $\\omega$ = 1 (paper)", R["sn_paper"], BLUE),
+              (f"nested, $\\omega$ = {omega_sn.omega:.2f} (smallest working)", R["sn_omega"],
+               ORANGE),
+              ("sliding mode", R["sm_paper"], RED)]
+    plots.plot_tracking(scaled, figures / "fig13_scaled_sine_tracking.png",
+                        "Not in paper: time-scaled nested saturation, paper $x_0$, sinusoid")
+    plots.plot_input(scaled, figures / "fig14_scaled_sine_input.png",
+                     "Not in paper: voltage of the time-scaled controller, paper $x_0$")
+    plots.plot_energy(scaled, figures / "fig15_scaled_sine_energy.png",
+                      r"Not in paper: $\int u^2$, paper $x_0$, sinusoid")
+    scaled_rr = [("nested, $\\omega$ = 1 (paper)", R["rr_paper"], BLUE),
+                 (f"nested, $\\omega$ = {omega_rr.omega:.2f} (smallest working)", R["rr_omega"],
+                  ORANGE),
+                 ("sliding mode", R["sm_rr_paper"], RED)]
+    plots.plot_tracking(scaled_rr, figures / "fig16_scaled_rest_to_rest_tracking.png",
+                        "Not in paper: time-scaled nested saturation, paper $x_0$, rest-to-rest")
+
+    # sample-period sensitivity (ZOH), well-posed and paper starts
+    periods = [1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2]
+    zoh = {}
+    for name, ctrl, x0, om in [("nested w=1, x3(0) equilibrium", "nested", x0_wp, 1.0),
+                               (f"nested w={omega_sn.omega:.2f}, paper x0", "nested", PAPER_X0,
+                                omega_sn.omega),
+                               ("sliding, paper x0", "sliding", PAPER_X0, None)]:
+        zoh[name] = [_sim(ctrl, "sine", x0, T_SINE, sample_period=Ts, omega=om) for Ts in periods]
+
+    dts = (1e-3, 5e-4, 2.5e-4, 1e-4)
+    R["dt_sweep"] = [(h, _sim("nested", "bezier", PAPER_X0, T_BEZIER, dt=h)) for h in dts]
+    text = _report(R, i_eq, i_eq_sine, angles, fig8_paper, fig8_wp, omega_rr, omega_sn,
+                   periods, zoh, checks)
+    (docs / "REPRODUCTION.md").write_text(text)
+    print(f"wrote {docs / 'REPRODUCTION.md'} and figures in {figures}/")
+    return R
+
+
+def _verdict_table(rows):
+    out = ["| # | claim of Section 4 | what the simulation shows | verdict |", "|---|---|---|---|"]
+    for i, (claim, shows, verdict) in enumerate(rows, 1):
+        out.append(f"| {i} | {claim} | {shows} | **{verdict}** |")
+    return "\n".join(out)
+
+
+def _report(R, i_eq, i_eq_sine, angles, fig8_paper, fig8_wp, omega_rr, omega_sn, periods, zoh,
+            checks):
+    Wstop, x1stop, x3stop = _magnetic_term_at_stop(R["rr_paper"])
+    F3_0 = PAPER_PLANT.alpha1 * (0.5 / math.sin(-0.1)) ** 2 - PAPER_PLANT.alpha2 * math.cos(-0.1)
+    n8p = sum(r.completed and r.metrics["final_error"] < TOL for _, r in fig8_paper)
+    n8w = sum(r.completed and r.metrics["final_error"] < TOL for _, r in fig8_wp)
+    stopped8 = ", ".join(f"{a:+.1f}: {r.status} at {r.t_stop:.2f} s" for a, r in fig8_paper
+                         if not r.completed)
+    ts_n, ts_s = settling_time(R["sn_wp"]), settling_time(R["sm_wp"])
+    os_n = overshoot(R["rr_wp"], 0.4, -0.1)
+    ch_n, ch_s = chattering(R["sn_wp"]), chattering(R["sm_wp"])
+    e_n, e_s = R["sn_wp"].metrics["energy"], R["sm_wp"].metrics["energy"]
+    e_sp = R["sm_paper"].metrics["energy"]
+    rows = [
+        ("Fig. 2: from x0 = (-0.1, 0, 0.5) the nested controller brings x1 from -0.1 to 0.4 "
+         "after 7 s", f"{_fmt(R['rr_paper'])}. With the equilibrium current x3(0) = {i_eq:.4f} A "
+         f"(not in paper): {_fmt(R['rr_wp'])}", "not reproduced (paper x0); reproduced (well-posed)"),
+        ("Figs. 3-4: states and input of that run", "the paper run ends at the stop; see figs. 3-4 "
+         "for the well-posed variant", "not reproduced (paper x0)"),
+        ("Fig. 5: same setup, the controller tracks 0.4 + 0.1 sin(pi t/4)",
+         f"{_fmt(R['sn_paper'])}. Well-posed x3(0) = {i_eq:.4f} A: {_fmt(R['sn_wp'])}",
+         "not reproduced (paper x0); reproduced (well-posed)"),
+        ("Fig. 8: from x1(0) in [-0.5, 0.5] the sinusoid is tracked adequately, response not "
+         "affected by the initial conditions",
+         f"with x3(0) = 0.5 A: {n8p} of {len(angles)} runs track (final abs(e) < {TOL:g} rad); "
+         f"stopped: {stopped8}. With the equilibrium current of each x1(0) (not in paper): "
+         f"{n8w} of {len(angles)} track (x1(0) = 0 starts on the singular set)",
+         "not reproduced"),
+        ("Fig. 9: sliding mode converges faster, without overshoot",
+         f"paper x0: sliding mode {_fmt(R['sm_paper'])}; nested stops. Well-posed: 1 % band "
+         f"(0.01 rad) settling time nested {ts_n:.2f} s vs sliding {ts_s:.2f} s",
+         "reproduced (sliding faster)"),
+        ("Fig. 10: both schemes have similar x2, x3", "only comparable in the well-posed variant, "
+         "see fig. 10", "partly"),
+        ("Fig. 11: sliding-mode voltage shows high-frequency behaviour, the proposal is smoother",
+         f"total variation of u after 2 s (well-posed): nested {ch_n:.3g} V/s, sliding {ch_s:.3g} "
+         "V/s", "reproduced" if ch_s > 3 * ch_n else "partly"),
+        ("Fig. 12: the proposal has better energy management (smaller int u^2)",
+         f"well-posed, 16 s: nested {e_n:.5g} V^2 s vs sliding {e_s:.5g} V^2 s; paper x0: nested "
+         f"stops, sliding {e_sp:.5g} V^2 s",
+         "reproduced" if e_n < e_s else "not reproduced"),
+    ]
+    zoh_lines = ["| controller / start | " + " | ".join(f"Ts = {1e3 * p:g} ms" for p in periods)
+                 + " |", "|---|" + "---|" * len(periods)]
+    for name, runs in zoh.items():
+        cells = []
+        for r in runs:
+            if r.completed:
+                cells.append(f"ok, e_f = {r.metrics['final_error']:.1e}, max abs(u) = "
+                             f"{r.metrics['max_abs_u']:.0f} V")
+            else:
+                cells.append(f"stopped {r.t_stop:.2f} s ({r.status})")
+        zoh_lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    n_bad = sum(not c.ok for c in checks)
+    dt_line = "; ".join(f"dt = {h:g} s: {r.status} at t = {r.t_stop:.4f} s" for h, r in R["dt_sweep"])
+
+    def om_row(name, ch, base, sm):
+        r = ch.result
+        return (f"| {name} | {ch.omega:.2f} | {_fmt(r)} | {_fmt(base)} | {_fmt(sm)} |")
+
+    return f"""# Reproduction report: Section 4 of the paper
+
+Generated by `make demo` (`python -m maglev_sym demo`); every number below is
+computed by that run on the generated C (RK4, dt = 1 ms, controller evaluated at
+every RK4 stage, paper's parameters and gains K = 1, alpha = 3, beta = 1.5;
+sliding mode W = 20, lambda1 = 36, lambda2 = 24). Figures are in `figures/`.
+The paper's printed equations were checked against the derivation first
+(`docs/paper-check.md`, {n_bad} discrepancies, explained in `docs/ERRATA.md`); the
+simulations use the *derived* h(x), p(x). Horizons: {T_BEZIER:g} s (rest-to-rest,
+Bezier with t_i = 0, t_f = 7 s) and {T_SINE:g} s (sinusoid, two periods).
+
+## Verdicts
+
+{_verdict_table(rows)}
+
+## Why the paper's initial state fails: the magnet can only pull
+
+At x0 = (-0.1, 0, 0.5 A) the current is far below the equilibrium current
+{i_eq:.4f} A that holds the beam at -0.1 rad, so the beam starts with
+F3(0) = x2'(0) = {F3_0:.3f} rad/s^2 while the reference asks for 0: the beam falls.
+The paper's controller (16) places the error poles at -1 and bounds the correction
+of q3 by alpha K = 3, so it reacts on a 1 s time scale; by then the beam has
+fallen far (x1 = {x1stop:.3f} rad at the stop). To bring it back, the linear error
+chain then demands an angular acceleration F3 below -alpha2 cos x1, i.e. a
+magnetic term W = F3 + alpha2 cos x1 = alpha1 x3^2 / sin^2 x1 < 0, which no real
+current produces (the magnet attracts, it cannot push). The current is driven to
+zero (x3 = {x3stop:.3g} A, W = {Wstop:.3g} at the last logged step), where the input
+gain p = 2 alpha1 x3 / (L sin^2 x1) vanishes and the linearizing input (8) is
+unbounded: the trajectory leaves the set where the controller is defined and
+the simulator stops (`zero_current`: x3 changed sign while sin x1 did not, i.e. p
+passed through 0 between RK4 evaluations). This is a property of the closed loop,
+not of the integrator: the Python reference simulator and the C simulator stop at
+the same time (tests/test_simulation.py), and refining the step does not remove it:
+{dt_line}. The sliding-mode controller
+(33) has the same feedback linearization but poles at about -1.6 and -22.4 and a
+switching term W = 20, so it catches the beam before it falls far and completes.
+
+The paper's Figs. 2-7 therefore cannot come from this model with this initial
+state and these gains (or the paper's simulation used a different p: its printed
+p (7), with alpha1 in place of alpha2, is not even real at this state, since
+F3 + alpha1 cos x1 = {F3_0 + PAPER_PLANT.alpha1 * math.cos(-0.1):.3f} < 0).
+
+## Crossing x1 = 0
+
+The rest-to-rest reference goes from -0.1 to 0.4 rad and crosses x1 = 0, where
+sin x1 = 0 (zero air gap) and plant (1) is singular. Along the closed loop the
+flat coordinates stay smooth (the error chain is linear), so W = F3 + alpha2 cos x1
+stays bounded and x3^2 = W sin^2 x1 / alpha1 must vanish at the crossing: current
+and gap reach zero together, the state-form controller u(x) has a bounded limit
+(0/0 removable), and the trajectory passes through. The simulator stops only if an
+evaluation lands within |sin x1| < 1e-6; in the well-posed run above the
+crossing happens without stop and tracking continues (fig. 2, orange). Physically
+a negative angle means the magnet is on the other side of the coil; model (1) is
+even in sin x1 and does not distinguish.
+
+## Beyond the paper: the time-scaled controller (issue "bandwidth-scaled")
+
+Same structure and proof, with the errors scaled by omega (docs/SCALED_CONTROLLER.md).
+Smallest omega (bisection to 0.01) for which the run from the paper's own x0
+completes with final abs(e) < {TOL:g} rad:
+
+| scenario | smallest omega | time-scaled nested | paper's nested (omega = 1) | sliding mode |
+|---|---|---|---|---|
+{om_row("rest-to-rest", omega_rr, R["rr_paper"], R["sm_rr_paper"])}
+{om_row("sinusoid", omega_sn, R["sn_paper"], R["sm_paper"])}
+
+Figures 13-16. What it costs: the peak voltage and int u^2 above; sensitivity
+to the sample period (zero-order hold, sinusoid, no voltage limit):
+
+{chr(10).join(zoh_lines)}
+"""
