@@ -1,4 +1,4 @@
-"""Command line: ``python -m maglev_sym {codegen,check-paper,simulate,demo}``.
+"""Command line: ``python -m maglev_sym {codegen,check-paper,simulate,tune-omega,demo}``.
 
 Exit status of ``simulate``: 0 the run completed; 3 it stopped early because the
 trajectory left the admissible set (reason and time on stderr); 2 bad arguments.
@@ -67,6 +67,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--csv", required=True, help="CSV output: t,x1,x2,x3,u,x1_ref")
     s.add_argument("--plot", default=None, help="optional PNG plot")
 
+    w = sub.add_parser("tune-omega", help="smallest bandwidth omega of the scaled nested "
+                       "controller that tracks a scenario")
+    w.add_argument("--reference", choices=["bezier", "sine"], default="bezier")
+    w.add_argument("--x0", nargs=3, type=_finite_float, metavar=("X1", "X2", "X3"),
+                   default=[-0.1, 0.0, 0.5])
+    w.add_argument("--t-final", type=_positive_float, default=10.0)
+    w.add_argument("--u-max", type=_positive_float, default=None, help="voltage limit, V")
+    w.add_argument("--tol", type=_positive_float, default=1e-3, help="final |e| required, rad")
+    w.add_argument("--omega-max", type=_positive_float, default=20.0)
+
     d = sub.add_parser("demo", help="paper check, all experiments, figures and reports")
     d.add_argument("--figures", default="figures")
     d.add_argument("--docs", default="docs")
@@ -123,6 +133,26 @@ def _cmd_simulate(args):
     return EXIT_OK
 
 
+def _cmd_tune_omega(args):
+    from .tuning import smallest_omega
+
+    try:
+        ch = smallest_omega(args.reference, tuple(args.x0), t_final=args.t_final,
+                            u_max=args.u_max, tol=args.tol, omega_max=args.omega_max)
+    except ValueError as exc:
+        print(f"python -m maglev_sym tune-omega: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_ARGS
+    for w, status, err in ch.tried:
+        print(f"  omega = {w:7.4f}: {status:14s} final |e| = {err:.3g} rad")
+    if ch.omega is None:
+        print(f"no omega <= {args.omega_max} tracks this scenario", file=sys.stderr)
+        return EXIT_STOPPED
+    m = ch.result.metrics
+    print(f"smallest omega = {ch.omega:.4f}: max |u| = {m['max_abs_u']:.4g} V, "
+          f"int u^2 = {m['energy']:.5g} V^2 s, final |e| = {m['final_error']:.3g} rad")
+    return EXIT_OK
+
+
 def _cmd_demo(args):
     from .experiments import run_demo
 
@@ -134,5 +164,5 @@ def main(argv=None) -> int:
     """Entry point; returns the exit status."""
     args = build_parser().parse_args(argv)
     handler = {"codegen": _cmd_codegen, "check-paper": _cmd_check_paper,
-               "simulate": _cmd_simulate, "demo": _cmd_demo}[args.command]
+               "simulate": _cmd_simulate, "tune-omega": _cmd_tune_omega, "demo": _cmd_demo}[args.command]
     return handler(args)
