@@ -1,0 +1,35 @@
+"""Shared fixtures: the compiled library, the code-generation specs, seeded RNGs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from maglev_sym.bindings import load_library
+from maglev_sym.codegen.spec import function_specs
+
+SEED = 20261213
+
+
+@pytest.fixture(scope="session")
+def lib():
+    """The generated C library, compiled (cached by content hash) and loaded once."""
+    return load_library()
+
+
+@pytest.fixture(scope="session")
+def specs():
+    """``{name: FunctionSpec}`` of every generated function (derivation run once)."""
+    return {s.name: s for s in function_specs()}
+
+
+@pytest.fixture
+def rng():
+    """A fresh NumPy generator with a fixed seed (every test sees the same stream)."""
+    return np.random.default_rng(SEED)
+
+
+@pytest.fixture
+def rng_factory():
+    """``rng_factory(k)``: independent fixed-seed generators for sub-streams of a test."""
+    return lambda k=0: np.random.default_rng([SEED, k])

@@ -1,0 +1,169 @@
+"""Numerical tolerances of the test suite, stated once, with their justification.
+
+Relative error
+--------------
+A value ``c`` computed by the generated C is compared with a reference ``s``
+(the SymPy expression lambdified with NumPy, or an exact mathematical identity) by
+
+    |c - s| <= PARITY_RTOL * max(|s|, m)
+
+where ``m`` is the *rounding scale* of the expression at that point
+(:func:`rounding_scale`): the first-order running error bound of evaluating the
+expression tree in floating point, in units of the unit roundoff.  It is computed
+node by node:
+
+* an input (symbol) or an exactly representable constant: 0 (inputs are exact);
+* ``a1 + ... + an``: ``sum(|ai| + m(ai))`` -- every term contributes its own size,
+  which is what a sum with cancellation (``h + p (v_bar - h)/p``) can lose;
+* ``a1 * ... * an``: ``n |v| + sum(|v / ai| m(ai))``;
+* ``b**k``: ``|k| |v| + |k| |b|**(k-1) m(b)`` (also for k = 1/2, -1, ...);
+* ``sin a``, ``cos a``: ``|v| + |derivative| m(a)``; ``|a|``: ``m(a)``;
+* ``min``/``max``: ``m`` of the selected argument; ``sign``: 0 (tests keep the
+  argument of ``sign`` far from zero, so both sides take the same branch).
+
+So ``m >= |s|`` except at leaves, and ``max(|s|, m)`` is the size of the largest
+intermediate quantities that cancel.  Where nothing cancels (products, quotients,
+sums of like-signed terms) ``m`` is within a small factor of ``|s|`` and the test is
+an ordinary relative-error test.  Where terms cancel -- the Lyapunov derivatives,
+in which F3' = h(x) + p(x) u(x) with p u = v_bar - h of size |h| + |v_bar|, and
+the tracking errors e = F(x) - r -- both the C and NumPy results carry an absolute
+rounding error of order eps * m, however small the result is; dividing by |s|
+alone would be dividing rounding noise by a value that can be 0.
+
+Measured (seeded parity samples, ``test_codegen.py``): the largest
+``|c - s| / max(|s|, m)`` over all functions is below ~1e-15 (a few units of
+eps = 2.2e-16), so PARITY_RTOL = 1e-12 leaves three orders of magnitude of
+headroom while any real discrepancy -- a wrong coefficient, sign, branch or
+parameter order -- changes the result by a fraction of ``m`` itself and is caught
+(``test_parity_criterion_detects_small_error`` shows a relative 1e-9 error in one
+term of h is flagged).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import sympy as sp
+
+#: relative tolerance of C-versus-SymPy parity and of the Lyapunov identities
+PARITY_RTOL = 1e-12
+
+#: symbolic identities are exact: simplify(lhs - rhs) must be 0.  Numeric spot
+#: checks of identities that are evaluated twice in double precision (NumPy only)
+#: use the same definition of relative error with this tolerance.
+NUMERIC_RTOL = 1e-10
+
+#: thresholds of the singular set documented in generated/maglev.h (MAGLEV_SIN_MIN,
+#: MAGLEV_P_MIN); repeated here on purpose, so that a silent change is a failure
+SIN_MIN = 1e-6
+P_MIN = 1e-6
+
+
+def relative_error(c, s, scale=0.0):
+    """``|c - s| / max(|s|, scale)`` elementwise (0/0 is 0: both exactly zero)."""
+    c, s = np.asarray(c, dtype=float), np.asarray(s, dtype=float)
+    den = np.maximum(np.abs(s), np.asarray(scale, dtype=float))
+    num = np.abs(c - s)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(num == 0, 0.0, num / den)
+
+
+def _exact_constant(e) -> bool:
+    if e.is_Integer:
+        return True
+    if e.is_Rational:
+        q = int(e.q)
+        return q & (q - 1) == 0  # power-of-two denominator: exact in binary
+    return False
+
+
+def rounding_scale(expr: sp.Expr, env: dict, memo: dict | None = None):
+    """Value and rounding scale ``m`` of ``expr`` at the points ``env`` (symbol -> array).
+
+    Returns
+    -------
+    (value, m) : tuple of ndarrays
+        ``value`` is an independent evaluation of ``expr`` (tests compare it with
+        lambdify as a sanity check of this evaluator); ``m`` is defined in the
+        module docstring.
+    """
+    memo = {} if memo is None else memo
+    return _rs(sp.sympify(expr), env, memo)
+
+
+def _rs(e, env, memo):
+    key = e
+    if key in memo:
+        return memo[key]
+    out = _rs_node(e, env, memo)
+    memo[key] = out
+    return out
+
+
+def _rs_node(e, env, memo):  # noqa: C901 - one branch per SymPy node type
+    n = len(next(iter(env.values())))
+    zeros = np.zeros(n)
+    if e.is_Symbol:
+        return np.asarray(env[e], dtype=float) + zeros, zeros
+    if e.is_Number or e in (sp.pi, sp.E):
+        v = float(e)
+        return zeros + v, zeros + (0.0 if _exact_constant(e) else abs(v))
+    if isinstance(e, sp.Add):
+        parts = [_rs(a, env, memo) for a in e.args]
+        v = sum(p[0] for p in parts)
+        m = sum(np.abs(p[0]) + p[1] for p in parts)
+        return v, m
+    if isinstance(e, sp.Mul):
+        parts = [_rs(a, env, memo) for a in e.args]
+        v = np.prod([p[0] for p in parts], axis=0)
+        m = len(parts) * np.abs(v)
+        for i, (_, mi) in enumerate(parts):
+            others = np.prod([p[0] for j, p in enumerate(parts) if j != i], axis=0)
+            m = m + np.abs(others) * mi
+        return v, m
+    if isinstance(e, sp.Pow):
+        b, k = e.args
+        vb, mb = _rs(b, env, memo)
+        kf = float(k)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v = np.power(vb, kf)
+            m = abs(kf) * np.abs(v) + abs(kf) * np.abs(np.power(np.abs(vb), kf - 1)) * mb
+        m = np.where(mb == 0, abs(kf) * np.abs(v), m)
+        return v, m
+    if isinstance(e, (sp.sin, sp.cos)):
+        va, ma = _rs(e.args[0], env, memo)
+        if isinstance(e, sp.sin):
+            v, d = np.sin(va), np.cos(va)
+        else:
+            v, d = np.cos(va), np.sin(va)
+        return v, np.abs(v) + np.abs(d) * ma
+    if isinstance(e, sp.Abs):
+        va, ma = _rs(e.args[0], env, memo)
+        return np.abs(va), ma
+    if isinstance(e, sp.sign):
+        va, _ = _rs(e.args[0], env, memo)
+        return np.sign(va), zeros
+    if isinstance(e, (sp.Min, sp.Max)):
+        parts = [_rs(a, env, memo) for a in e.args]
+        vals = np.array([p[0] for p in parts])
+        ms = np.array([p[1] for p in parts])
+        v = vals.min(axis=0) if isinstance(e, sp.Min) else vals.max(axis=0)
+        # m of the selected argument; at (near) ties, the largest m of the tied ones
+        tied = np.abs(vals - v) <= 1e-9 * np.maximum(ms, np.abs(vals))
+        m = np.where(tied, ms, 0.0).max(axis=0)
+        return v, m
+    raise NotImplementedError(f"rounding_scale: unsupported node {type(e).__name__}")
+
+
+def assert_close(c, s, scale, rtol=PARITY_RTOL, what=""):
+    """Assert ``|c - s| <= rtol * max(|s|, scale)`` everywhere, naming the worst point."""
+    err = relative_error(c, s, scale)
+    bad = ~(err <= rtol)
+    if bad.any():
+        i = int(np.argmax(np.where(np.isfinite(err), err, math.inf)))
+        raise AssertionError(
+            f"{what}: {int(bad.sum())} of {err.size} values exceed rtol {rtol:g}; worst at "
+            f"{np.unravel_index(i, err.shape)}: c = {np.ravel(c)[i]!r}, s = {np.ravel(s)[i]!r}, "
+            f"scale = {np.ravel(np.broadcast_to(scale, np.shape(err)))[i]!r}, "
+            f"error = {np.ravel(err)[i]:.3g}")
