@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import json
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -75,7 +75,7 @@ class MaglevLibrary:
             self.status_meaning[code] = f"{name}: {doc}"
         self.status_name = {v["value"]: k for k, v in manifest["status_codes"].items()}
         self.status_name.update({c: n for c, (n, _) in SIM_STATUS.items()})
-        for name, f in self.functions.items():
+        for f in self.functions.values():
             nin = len(f["inputs"])
             fn = getattr(self._lib, f["name"])
             fn.argtypes = [_dptr] * (nin + 1)
@@ -152,7 +152,7 @@ class MaglevLibrary:
         return out, status
 
 
-@lru_cache(maxsize=None)
+@cache
 def _load(path: str, manifest_path: str) -> MaglevLibrary:
     return MaglevLibrary(Path(path), json.loads(Path(manifest_path).read_text()))
 

@@ -135,7 +135,6 @@ def lyapunov_nested(form: str = "derived") -> dict[str, sp.Expr]:
 def sliding_surface(form: str = "derived") -> dict[str, sp.Expr]:
     """sigma of (33) and its time derivative along the closed loop."""
     ctrl = sliding_mode(form)
-    e = tracking_errors()
     Fdot = closed_loop_flat_derivative(ctrl["u"])
     edot = Fdot - REF[1:4, 0]
     return {"sigma": ctrl["sigma"], "sigma_dot": edot[2] + lam2 * edot[1] + lam1 * edot[0]}

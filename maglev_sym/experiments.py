@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from . import plots
-from .parameters import PAPER_PLANT, NestedGains
+from .parameters import PAPER_PLANT
 from .simulation import SimulationResult, simulate
 from .tuning import smallest_omega
 
@@ -207,7 +207,6 @@ def _report(R, i_eq, i_eq_sine, angles, fig8_paper, fig8_wp, omega_rr, omega_sn,
     stopped8 = ", ".join(f"{a:+.1f}: {r.status} at {r.t_stop:.2f} s" for a, r in fig8_paper
                          if not r.completed)
     ts_n, ts_s = settling_time(R["sn_wp"]), settling_time(R["sm_wp"])
-    os_n = overshoot(R["rr_wp"], 0.4, -0.1)
     ch_n, ch_s = chattering(R["sn_wp"]), chattering(R["sm_wp"])
     e_n, e_s = R["sn_wp"].metrics["energy"], R["sm_wp"].metrics["energy"]
     e_sp = R["sm_paper"].metrics["energy"]

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .model import L, R, STATE, alpha1, alpha2, drift, input_field, vector_field, x1, x2, x3
+from .model import STATE, L, R, alpha1, alpha2, drift, input_field, vector_field, x1, x2, x3
 
 __all__ = [
     "F1s", "F2s", "F3s", "FLAT",

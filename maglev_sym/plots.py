@@ -47,15 +47,15 @@ def plot_tracking(runs, path, title, show_error=True):
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="best")
-    for _label_, res, style in runs:
+    for _, res, style in runs:
         _mark_stop(ax, res, style.get("color", "C3"))
     if show_error:
         ax2 = axes[1, 0]
-        for label, res, style in runs:
+        for _, res, style in runs:
             ax2.plot(res.t, res.x[:, 0] - res.x1_ref, **style)
         ax2.set_ylabel("error $x_1 - x_1^*$ [rad]")
         ax2.grid(True, alpha=0.3)
-        for _label_, res, style in runs:
+        for _, res, style in runs:
             _mark_stop(ax2, res, style.get("color", "C3"))
     axes[-1, 0].set_xlabel("time t [s]")
     save(fig, path)

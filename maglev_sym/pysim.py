@@ -9,7 +9,7 @@ and meant for verification, not for production runs.
 from __future__ import annotations
 
 import math
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import sympy as sp
@@ -32,7 +32,7 @@ class _Stop(Exception):
         self.code = code
 
 
-@lru_cache(maxsize=None)
+@cache
 def lambdified(form: str = "derived") -> dict:
     """Scalar callables of the plant, references and controllers (built once)."""
     X, Pp, REF = list(STATE), list(PLANT_SYMBOLS), list(controllers.REF)

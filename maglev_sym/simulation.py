@@ -10,8 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .parameters import (BezierReference, NestedGains, PlantParams, SineReference,
-                         SlidingGains)
+from .parameters import BezierReference, NestedGains, PlantParams, SineReference, SlidingGains
 
 __all__ = ["simulate", "SimulationResult", "STOP_REASONS"]
 
