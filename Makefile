@@ -24,7 +24,7 @@ check-generated: $(STAMP)
 	else echo "generated/ is STALE: run 'make codegen' and commit" >&2; rm -rf $$tmp; exit 1; fi
 
 lint: $(STAMP)
-	$(PY) -m ruff check maglev_sym tests benchmarks
+	$(PY) -m ruff check $(wildcard maglev_sym tests benchmarks)
 
 test: $(STAMP) lint check-generated
 	$(PY) -m pytest -q
