@@ -27,13 +27,19 @@ __all__ = [
 ]
 
 
-def _check_finite_positive(obj, names):
+def _check_finite(obj, names):
     for name in names:
         value = getattr(obj, name)
         if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
             raise ValueError(f"{type(obj).__name__}.{name} must be a real number, got {value!r}")
         if not math.isfinite(value):
             raise ValueError(f"{type(obj).__name__}.{name} must be finite, got {value!r}")
+
+
+def _check_finite_positive(obj, names):
+    _check_finite(obj, names)
+    for name in names:
+        value = getattr(obj, name)
         if value <= 0:
             raise ValueError(
                 f"{type(obj).__name__}.{name} must be > 0 (a physical magnitude or a gain "
@@ -193,9 +199,7 @@ class BezierReference(_Vector):
     t_f: float = 7.0
 
     def __post_init__(self):
-        for name in self.field_names():
-            if not math.isfinite(getattr(self, name)):
-                raise ValueError(f"BezierReference.{name} must be finite")
+        _check_finite(self, self.field_names())
         if not self.t_f > self.t_i:
             raise ValueError(f"BezierReference: t_f = {self.t_f} must be > t_i = {self.t_i}")
 
@@ -219,9 +223,7 @@ class SineReference(_Vector):
     w: float = math.pi / 4
 
     def __post_init__(self):
-        for name in self.field_names():
-            if not math.isfinite(getattr(self, name)):
-                raise ValueError(f"SineReference.{name} must be finite")
+        _check_finite(self, self.field_names())
 
 
 PAPER_PLANT = PlantParams()

@@ -37,11 +37,9 @@ def plot_tracking(runs, path, title, show_error=True):
     fig, axes = plt.subplots(2 if show_error else 1, 1, figsize=(8, 6 if show_error else 4),
                              sharex=True, squeeze=False)
     ax = axes[0, 0]
-    ref_drawn = False
+    longest = max((r for _, r, _ in runs), key=lambda r: len(r.t))  # draw the whole reference
+    ax.plot(longest.t, longest.x1_ref, color="k", lw=1.0, ls="--", label="reference $x_1^*$")
     for label, res, style in runs:
-        if not ref_drawn:
-            ax.plot(res.t, res.x1_ref, color="k", lw=1.0, ls="--", label="reference $x_1^*$")
-            ref_drawn = True
         ax.plot(res.t, res.x[:, 0], label=_label(label, res), **style)
     ax.set_ylabel("beam angle $x_1$ [rad]")
     ax.set_title(title)
@@ -114,14 +112,12 @@ def plot_energy(runs, path, title):
 def plot_many_tracking(runs, path, title):
     """Many runs (e.g. initial angles) with the reference; stopped runs end in an x."""
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    ref = None
+    ref = max((r for _, r, _ in runs), key=lambda r: len(r.t))
     for label, res, style in runs:
-        if ref is None and len(res.t):
-            ref = res
         line, = ax.plot(res.t, res.x[:, 0], lw=1.0, label=label, **style)
         if not res.completed and len(res.t):
             ax.plot(res.t[-1], res.x[-1, 0], "x", color=line.get_color(), ms=7)
-    if ref is not None:
+    if len(ref.t):
         ax.plot(ref.t, ref.x1_ref, "k--", lw=1.5, label="reference $x_1^*$")
     ax.set_ylabel("beam angle $x_1$ [rad]")
     ax.set_xlabel("time t [s]")
