@@ -36,8 +36,8 @@ class MaglevStatusError(ValueError):
         super().__init__(f"{function}{where} returned status {status}: {meaning}")
 
 
-def _as_c(a, n_cols: int, n_rows: int | None = None) -> np.ndarray:
-    arr = np.ascontiguousarray(np.asarray(a, dtype=np.float64))
+def _as_c(a, n_cols: int, n_rows: int | None = None, dtype=np.float64) -> np.ndarray:
+    arr = np.ascontiguousarray(np.asarray(a, dtype=dtype))
     if n_rows is None:
         arr = arr.reshape(-1)
         if arr.size != n_cols:
@@ -64,11 +64,19 @@ class MaglevLibrary:
         Parsed ``generated/manifest.json``.
     """
 
-    def __init__(self, path: Path, manifest: dict):
+    def __init__(self, path: Path, manifest: dict, precision: str = "double"):
         self.path = Path(path)
         self.manifest = manifest
+        self.precision = precision
+        self.dtype = np.float64 if precision == "double" else np.float32
+        ctype = ctypes.c_double if precision == "double" else ctypes.c_float
+        self._ptr = ctypes.POINTER(ctype)
+        prefix = "maglev_" if precision == "double" else "maglevf_"
         self._lib = ctypes.CDLL(str(path))
-        self.functions = {f["name"][len("maglev_"):]: f for f in manifest["functions"]}
+        self.functions = {}
+        for f in manifest["functions"]:
+            short = f["name"][len("maglev_"):]
+            self.functions[short] = dict(f, name=prefix + short)
         self.status_meaning = {v["value"]: f"{k}: {v['meaning']}"
                                for k, v in manifest["status_codes"].items()}
         for code, (name, doc) in SIM_STATUS.items():
@@ -78,11 +86,14 @@ class MaglevLibrary:
         for f in self.functions.values():
             nin = len(f["inputs"])
             fn = getattr(self._lib, f["name"])
-            fn.argtypes = [_dptr] * (nin + 1)
+            fn.argtypes = [self._ptr] * (nin + 1)
             fn.restype = ctypes.c_int
             bfn = getattr(self._lib, f["name"] + "_batch")
-            bfn.argtypes = [ctypes.c_long] + [_dptr] * (nin + 1) + [_iptr]
+            bfn.argtypes = [ctypes.c_long] + [self._ptr] * (nin + 1) + [_iptr]
             bfn.restype = ctypes.c_long
+        if precision == "float":
+            self.raw = self._lib
+            return
         sim = self._lib.maglev_simulate
         sim.argtypes = [ctypes.c_int, ctypes.c_int] + [_dptr] * 5 + [
             ctypes.c_double, ctypes.c_long, ctypes.c_long, ctypes.c_double] + [_dptr] * 5 + [
@@ -93,6 +104,9 @@ class MaglevLibrary:
             ctypes.c_double, ctypes.c_long, ctypes.c_long, ctypes.c_double, _dptr, _iptr]
         simb.restype = ctypes.c_long
         self.raw = self._lib
+
+    def _p(self, arr: np.ndarray):
+        return arr.ctypes.data_as(self._ptr)
 
     def _meaning(self, status: int) -> str:
         return self.status_meaning.get(status, "unknown status")
@@ -106,9 +120,9 @@ class MaglevLibrary:
         if len(inputs) != len(f["inputs"]):
             raise ValueError(f"maglev_{name} takes {len(f['inputs'])} inputs "
                              f"({', '.join(i['name'] for i in f['inputs'])}), got {len(inputs)}")
-        args = [_as_c(a, spec["length"]) for a, spec in zip(inputs, f["inputs"])]
-        out = np.zeros(self.n_out(name))
-        s = getattr(self._lib, f["name"])(*map(_p, args), _p(out))
+        args = [_as_c(a, spec["length"], dtype=self.dtype) for a, spec in zip(inputs, f["inputs"])]
+        out = np.zeros(self.n_out(name), dtype=self.dtype)
+        s = getattr(self._lib, f["name"])(*map(self._p, args), self._p(out))
         if s != 0:
             raise MaglevStatusError(f["name"], s, self._meaning(s))
         return out
@@ -116,9 +130,9 @@ class MaglevLibrary:
     def call_status(self, name: str, *inputs, fill: float = np.nan) -> tuple[int, np.ndarray]:
         """Like :meth:`call` but return ``(status, out)``; ``out`` starts as ``fill``."""
         f = self.functions[name]
-        args = [_as_c(a, spec["length"]) for a, spec in zip(inputs, f["inputs"])]
-        out = np.full(self.n_out(name), fill)
-        s = getattr(self._lib, f["name"])(*map(_p, args), _p(out))
+        args = [_as_c(a, spec["length"], dtype=self.dtype) for a, spec in zip(inputs, f["inputs"])]
+        out = np.full(self.n_out(name), fill, dtype=self.dtype)
+        s = getattr(self._lib, f["name"])(*map(self._p, args), self._p(out))
         return s, out
 
     def batch(self, name: str, *inputs, check: bool = True, fill: float = np.nan):
@@ -137,13 +151,13 @@ class MaglevLibrary:
                 for a, spec in zip(inputs, f["inputs"]))
         args = []
         for a, spec in zip(inputs, f["inputs"]):
-            arr = np.asarray(a, dtype=np.float64).reshape(-1, spec["length"])
+            arr = np.asarray(a, dtype=self.dtype).reshape(-1, spec["length"])
             if arr.shape[0] == 1 and n > 1:
                 arr = np.broadcast_to(arr, (n, spec["length"]))
-            args.append(_as_c(arr, spec["length"], n))
-        out = np.full((n, self.n_out(name)), fill)
+            args.append(_as_c(arr, spec["length"], n, dtype=self.dtype))
+        out = np.full((n, self.n_out(name)), fill, dtype=self.dtype)
         status = np.zeros(n, dtype=np.intc)
-        getattr(self._lib, f["name"] + "_batch")(n, *map(_p, args), _p(out),
+        getattr(self._lib, f["name"] + "_batch")(n, *map(self._p, args), self._p(out),
                                                  status.ctypes.data_as(_iptr))
         if check and status.any():
             i = int(np.flatnonzero(status)[0])
@@ -153,12 +167,16 @@ class MaglevLibrary:
 
 
 @cache
-def _load(path: str, manifest_path: str) -> MaglevLibrary:
-    return MaglevLibrary(Path(path), json.loads(Path(manifest_path).read_text()))
+def _load(path: str, manifest_path: str, precision: str) -> MaglevLibrary:
+    return MaglevLibrary(Path(path), json.loads(Path(manifest_path).read_text()), precision)
 
 
-def load_library(generated_dir: Path | None = None) -> MaglevLibrary:
-    """Build (if needed, cached by content hash) and load the library of ``generated_dir``."""
+def load_library(generated_dir: Path | None = None, precision: str = "double") -> MaglevLibrary:
+    """Build (if needed, cached by content hash) and load the library of ``generated_dir``.
+
+    ``precision="float"`` loads the single-precision API (``maglevf_*``, float32 arrays);
+    only the double library contains the simulator.
+    """
     g = Path(generated_dir or default_generated_dir())
-    path = build_library(g)
-    return _load(str(path), str(g / "manifest.json"))
+    path = build_library(g, precision=precision)
+    return _load(str(path), str(g / "manifest.json"), precision)

@@ -41,9 +41,13 @@ def find_compiler() -> str:
         "no C compiler found: install gcc or clang (Debian: apt-get install gcc) or set $CC")
 
 
-def library_sources(generated_dir: Path | None = None) -> list[Path]:
+def library_sources(generated_dir: Path | None = None, precision: str = "double") -> list[Path]:
+    """C sources of the library: double = generated API + simulator; float = float API."""
     g = Path(generated_dir or default_generated_dir())
-    srcs = [g / "maglev.c", CSRC / "maglev_sim.c"]
+    if precision not in ("double", "float"):
+        raise ValueError(f"precision must be 'double' or 'float', got {precision!r}")
+    srcs = [g / "maglev.c", CSRC / "maglev_sim.c"] if precision == "double" else [
+        g / "maglev_f32.c"]
     missing = [s for s in srcs if not s.exists()]
     if missing:
         raise FileNotFoundError(f"missing C sources {missing}; run `make codegen` first")
@@ -56,17 +60,19 @@ def _cache_dir() -> Path:
     return d
 
 
-def build_library(generated_dir: Path | None = None, extra_flags: list[str] | None = None) -> Path:
+def build_library(generated_dir: Path | None = None, extra_flags: list[str] | None = None,
+                  precision: str = "double") -> Path:
     """Compile (if not cached) and return the path of the shared library."""
     g = Path(generated_dir or default_generated_dir())
-    srcs = library_sources(g)
+    srcs = library_sources(g, precision)
     cc = find_compiler()
     flags = STRICT_FLAGS + ["-fPIC", "-shared"] + list(extra_flags or [])
     h = hashlib.sha256()
-    for p in srcs + [g / "maglev.h", CSRC / "maglev_sim.h"]:
+    for p in srcs + [g / "maglev.h", g / "maglev_f32.h", CSRC / "maglev_sim.h"]:
         h.update(p.read_bytes())
     h.update(" ".join([cc] + flags).encode())
-    out = _cache_dir() / f"libmaglev-{h.hexdigest()[:16]}.so"
+    tag = "maglev" if precision == "double" else "maglev_f32"
+    out = _cache_dir() / f"lib{tag}-{h.hexdigest()[:16]}.so"
     if out.exists():
         return out
     tmp = out.with_suffix(f".tmp{os.getpid()}")

@@ -12,7 +12,7 @@ import json
 import casadi as ca
 import sympy as sp
 
-from .c_printer import DOUBLE, Precision, print_kernel
+from .c_printer import DOUBLE, FLOAT, Precision, print_kernel
 from .spec import FunctionSpec
 from .sympy_to_casadi import to_casadi
 
@@ -145,7 +145,7 @@ def render_header(specs, dhash, prec: Precision = DOUBLE, prefix="maglev_") -> s
     L.append("")
     L.append("/* Thresholds of the singular set */")
     for name, (val, doc) in THRESHOLDS.items():
-        L.append(f"#define {name} {prec.lit(val)} /* {doc} */")
+        L.append(f"#define {name.replace('MAGLEV_', prefix.upper())} {prec.lit(val)} /* {doc} */")
     L.append("")
     L.append("#ifdef __cplusplus\nextern \"C\" {\n#endif\n")
     for s in specs:
@@ -175,8 +175,9 @@ def _check_errors(spec):
     return errs
 
 
-def _validators(prec: Precision) -> str:
+def _validators(prec: Precision, prefix: str = "maglev_") -> str:
     T, lit, fn = prec.ctype, prec.lit, prec.fn
+    pfx = prefix.upper()
     return f"""
 static int maglev_all_finite(const {T} *v, int n)
 {{
@@ -227,7 +228,7 @@ static int maglev_valid_bezier(const {T} *b)
 
 static int maglev_gap_ok({T} angle)
 {{
-  return {fn('fabs')}({fn('sin')}(angle)) >= MAGLEV_SIN_MIN;
+  return {fn('fabs')}({fn('sin')}(angle)) >= {pfx}SIN_MIN;
 }}
 """
 
@@ -254,7 +255,7 @@ def render_wrapper(spec: FunctionSpec, prec: Precision = DOUBLE, prefix="maglev_
     L.append(f"  maglev_k_{spec.name}({', '.join(names)}, buf);")
     for c in spec.checks:
         if c == "low_gain":
-            L += [f"  if (!({prec.fn('fabs')}(buf[{aux_index['p']}]) >= MAGLEV_P_MIN)) {{",
+            L += [f"  if (!({prec.fn('fabs')}(buf[{aux_index['p']}]) >= {prefix.upper()}P_MIN)) {{",
                   "    return MAGLEV_ERR_LOW_GAIN;", "  }"]
         elif c == "domain":
             L += [f"  if (!(buf[{aux_index['Wm']}] >= {prec.lit(0.0)})) {{",
@@ -278,7 +279,7 @@ def render_source(specs, dhash, prec: Precision = DOUBLE, header="maglev.h",
                   prefix="maglev_") -> str:
     L = [BANNER.format(gen=GENERATOR, h=dhash), "#include <math.h>", f'#include "{header}"', ""]
     L.append("/* ---- input validation ---- */")
-    L.append(_validators(prec))
+    L.append(_validators(prec, prefix))
     L.append("/* ---- kernels printed from the CasADi SX algorithm of each derived function ---- */")
     for s in specs:
         f = build_casadi_function(s)
@@ -296,13 +297,17 @@ def render_cmake() -> str:
         "# Add to a firmware project with add_subdirectory(generated) and link maglev.\n"
         "cmake_minimum_required(VERSION 3.13)\n"
         "project(maglev C)\n"
+        "# maglev: double precision; maglev_f32: single precision (float, sinf, f literals)\n"
         "add_library(maglev STATIC maglev.c)\n"
-        "target_include_directories(maglev PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})\n"
-        "set_target_properties(maglev PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON)\n"
+        "add_library(maglev_f32 STATIC maglev_f32.c)\n"
         "find_library(MATH_LIBRARY m)\n"
-        "if(MATH_LIBRARY)\n"
-        "  target_link_libraries(maglev PUBLIC ${MATH_LIBRARY})\n"
-        "endif()\n"
+        "foreach(lib maglev maglev_f32)\n"
+        "  target_include_directories(${lib} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})\n"
+        "  set_target_properties(${lib} PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON)\n"
+        "  if(MATH_LIBRARY)\n"
+        "    target_link_libraries(${lib} PUBLIC ${MATH_LIBRARY})\n"
+        "  endif()\n"
+        "endforeach()\n"
     )
 
 
@@ -334,6 +339,9 @@ def render_all(specs: list[FunctionSpec]) -> dict[str, str]:
     return {
         "maglev.h": render_header(specs, dhash),
         "maglev.c": render_source(specs, dhash),
+        "maglev_f32.h": render_header(specs, dhash, FLOAT, prefix="maglevf_"),
+        "maglev_f32.c": render_source(specs, dhash, FLOAT, header="maglev_f32.h",
+                                      prefix="maglevf_"),
         "CMakeLists.txt": render_cmake(),
         "manifest.json": render_manifest(specs, dhash),
     }
