@@ -4,7 +4,8 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup test lint codegen check-generated demo clean
+.PHONY: setup test lint codegen check-generated demo clean bench sweeps sweeps-full \
+        embedded-tools embedded pil static-analysis sanitize
 
 setup: $(STAMP)
 
@@ -31,6 +32,36 @@ test: $(STAMP) lint check-generated
 
 demo: $(STAMP) codegen
 	$(PY) -m maglev_sym demo
+
+# ---- benchmarks (not part of make test): writes docs/BENCHMARKS.md
+bench: $(STAMP)
+	$(PY) benchmarks/run.py
+
+# ---- sweeps: region of attraction, robustness, sampled-data limits (figures/, docs/SWEEPS.md)
+sweeps: $(STAMP)
+	$(PY) -m maglev_sym.sweep_analyses
+
+sweeps-full: $(STAMP)
+	$(PY) -m maglev_sym.sweep_analyses --full
+
+# ---- embedded-grade C (tools from Debian: see .ci/run)
+embedded-tools:
+	@command -v arm-none-eabi-gcc >/dev/null && command -v qemu-system-arm >/dev/null && \
+	command -v cppcheck >/dev/null && command -v clang-tidy >/dev/null || \
+	(apt-get update -qq && apt-get install -y -qq gcc-arm-none-eabi libnewlib-arm-none-eabi \
+	  qemu-system-arm cppcheck clang clang-tidy libclang-rt-14-dev)
+
+embedded: $(STAMP) embedded-tools
+	$(PY) -m maglev_sym.embedded report
+
+pil: $(STAMP) embedded-tools
+	$(PY) -m maglev_sym.embedded pil
+
+static-analysis: $(STAMP) embedded-tools
+	$(PY) -m maglev_sym.embedded static-analysis
+
+sanitize: $(STAMP) embedded-tools
+	$(PY) -m maglev_sym.embedded sanitize
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache .hypothesis
