@@ -239,6 +239,7 @@ def _report(R, i_eq, i_eq_sine, angles, fig8_paper, fig8_wp, omega_rr, omega_sn,
          f"stops, sliding {e_sp:.5g} V^2 s",
          "reproduced" if e_n < e_s else "not reproduced"),
     ]
+    zoh_summary = []
     zoh_lines = ["| controller / start | " + " | ".join(f"Ts = {1e3 * p:g} ms" for p in periods)
                  + " |", "|---|" + "---|" * len(periods)]
     for name, runs in zoh.items():
@@ -248,8 +249,16 @@ def _report(R, i_eq, i_eq_sine, angles, fig8_paper, fig8_wp, omega_rr, omega_sn,
                 cells.append(f"ok, e_f = {r.metrics['final_error']:.1e}, max abs(u) = "
                              f"{r.metrics['max_abs_u']:.0f} V")
             else:
-                cells.append(f"stopped {r.t_stop:.2f} s ({r.status})")
+                flips = int(np.sum(np.diff(np.sign(r.x[:, 2])) != 0))
+                cells.append(f"stopped {r.t_stop:.2f} s ({r.status}; x3 crossed 0 {flips} times)")
         zoh_lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        ok_ts = [p for p, r in zip(periods, runs) if r.completed]
+        largest = max([p for i, p in enumerate(periods) if all(r.completed for r in runs[:i + 1])],
+                      default=None)
+        zoh_summary.append(
+            f"* {name}: completes for Ts in {{{', '.join(f'{1e3 * p:g}' for p in ok_ts)}}} ms"
+            + (f"; every Ts up to {1e3 * largest:g} ms works" if largest else
+               "; fails already at the smallest Ts tried"))
     n_bad = sum(not c.ok for c in checks)
     dt_line = "; ".join(f"dt = {h:g} s: {r.status} at t = {r.t_stop:.4f} s" for h, r in R["dt_sweep"])
 
@@ -327,4 +336,17 @@ Figures 13-16. What it costs: the peak voltage and int u^2 above; sensitivity
 to the sample period (zero-order hold, sinusoid, no voltage limit):
 
 {chr(10).join(zoh_lines)}
+
+{chr(10).join(zoh_summary)}
+
+Reading: the time-scaled controller buys tracking from the paper's start in
+continuous time at the price of a higher peak voltage than the sliding mode, and
+its trajectory passes close to zero current (the beam first falls, see fig. 13).
+Under a zero-order hold the linearization is no longer exact; in the failing runs
+the current passes through zero (count in the table) — allowed physically with a
+held, finite voltage, but near x3 = 0 the next sampled input (v_bar - h)/p is
+huge and the run blows up (|u| or a state beyond 1e6). The sliding-mode controller
+keeps the beam away from that region and tolerates all the sample periods tried.
+The smallest working omega is a knife edge in sampled data: it is found for
+continuous-time control; a margin above it is needed for a real sample period.
 """
