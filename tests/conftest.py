@@ -29,7 +29,8 @@ def rng():
     return np.random.default_rng(SEED)
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def rng_factory():
-    """``rng_factory(k)``: independent fixed-seed generators for sub-streams of a test."""
+    """``rng_factory(k)``: a new fixed-seed generator for sub-stream ``k`` (stateless, so it
+    can be shared by fixtures of any scope)."""
     return lambda k=0: np.random.default_rng([SEED, k])

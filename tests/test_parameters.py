@@ -95,11 +95,9 @@ def test_reference_non_finite_field_raises_naming_it(cls, name, bad):
         cls(**kwargs)
 
 
-# BUG (maglev_sym/parameters.py, BezierReference/SineReference.__post_init__): a
-# non-numeric field (a string, None) reaches math.isfinite() unchecked, which raises
-# TypeError("must be real number, not str") -- not ValueError, and without naming the
-# field -- unlike PlantParams/NestedGains/SlidingGains.  E.g. BezierReference(x_i="a"),
-# SineReference(w="a"), SineReference(a=None).  These tests fail until that is fixed.
+# Regression: a non-numeric reference field (a string, None) used to reach
+# math.isfinite() unchecked and raise TypeError without naming the field (found by
+# this test; fixed in parameters.py by commit 5d43a1e, _check_finite).
 @pytest.mark.parametrize(("cls", "name"), [
     (BezierReference, "x_i"), (BezierReference, "x_f"), (BezierReference, "t_i"),
     (BezierReference, "t_f"), (SineReference, "c"), (SineReference, "a"),

@@ -15,8 +15,12 @@ node by node:
 * an input (symbol) or an exactly representable constant: 0 (inputs are exact);
 * ``a1 + ... + an``: ``sum(|ai| + m(ai))`` -- every term contributes its own size,
   which is what a sum with cancellation (``h + p (v_bar - h)/p``) can lose;
-* ``a1 * ... * an``: ``n |v| + sum(|v / ai| m(ai))``;
-* ``b**k``: ``|k| |v| + |k| |b|**(k-1) m(b)`` (also for k = 1/2, -1, ...);
+* ``a1 * ... * an``: ``n |v| + sum_i m(ai) prod_{j != i} (|aj| + u m(aj))``, i.e.
+  ``n |v| + sum(|v / ai| m(ai))`` plus the second-order terms (u = 2^-53), which
+  matter only where factors vanish (e.g. q = 0, where V1' = q1 q1' is the product
+  of two rounding errors);
+* ``b**k``: ``|k| |v| + |k| (|b| + u m(b))**(k-1) m(b)`` (for k < 1 -- 1/2, -1,
+  ... -- with ``|b|``);
 * ``sin a``, ``cos a``: ``|v| + |derivative| m(a)``; ``|a|``: ``m(a)``;
 * ``min``/``max``: ``m`` of the selected argument; ``sign``: 0 (tests keep the
   argument of ``sign`` far from zero, so both sides take the same branch).
@@ -30,13 +34,19 @@ the tracking errors e = F(x) - r -- both the C and NumPy results carry an absolu
 rounding error of order eps * m, however small the result is; dividing by |s|
 alone would be dividing rounding noise by a value that can be 0.
 
-Measured (seeded parity samples, ``test_codegen.py``): the largest
-``|c - s| / max(|s|, m)`` over all functions is below ~1e-15 (a few units of
-eps = 2.2e-16), so PARITY_RTOL = 1e-12 leaves three orders of magnitude of
-headroom while any real discrepancy -- a wrong coefficient, sign, branch or
-parameter order -- changes the result by a fraction of ``m`` itself and is caught
-(``test_parity_criterion_detects_small_error`` shows a relative 1e-9 error in one
-term of h is flagged).
+Measured (gcc 12 -O2, x86-64; the seeded parity samples of ``test_codegen.py``, 10^4
+accepted points per function): the largest ``|c - s| / max(|s|, m)`` over all
+functions and outputs is 6.6e-17 (0.3 u, u = 2^-53); for the Lyapunov identities of
+``test_lyapunov_c.py`` it is 1.1e-17.  Divided by ``|s|`` alone the same errors
+reach 8e-5 (V2' near V2' = 0) and are unbounded where ``s`` = 0 (Bezier
+derivatives at the knots), so a scale is needed, and ``m`` is the one that follows
+from the arithmetic.  PARITY_RTOL = 1e-12 leaves a factor ~10^4 of headroom for
+other compilers, FMA contraction and libm; any real discrepancy -- a wrong
+coefficient, sign, branch, saturation or parameter order -- changes the result by
+a fraction of ``m`` itself and is caught: a coefficient of the generated C changed
+by a relative 1e-10 fails the parity test, and
+``test_parity_criterion_detects_small_error`` shows a controller off by a relative
+1e-9 is flagged at > 90 % of the points.
 """
 
 from __future__ import annotations
@@ -53,6 +63,9 @@ PARITY_RTOL = 1e-12
 #: checks of identities that are evaluated twice in double precision (NumPy only)
 #: use the same definition of relative error with this tolerance.
 NUMERIC_RTOL = 1e-10
+
+#: unit roundoff of IEEE double, u = 2^-53
+UNIT_ROUNDOFF = 2.0**-53
 
 #: thresholds of the singular set documented in generated/maglev.h (MAGLEV_SIN_MIN,
 #: MAGLEV_P_MIN); repeated here on purpose, so that a silent change is a failure
@@ -119,8 +132,11 @@ def _rs_node(e, env, memo):  # noqa: C901 - one branch per SymPy node type
         v = np.prod([p[0] for p in parts], axis=0)
         m = len(parts) * np.abs(v)
         for i, (_, mi) in enumerate(parts):
-            others = np.prod([p[0] for j, p in enumerate(parts) if j != i], axis=0)
-            m = m + np.abs(others) * mi
+            # |aj| + u m(aj) bounds the computed factor: keeps the second-order term
+            # u m(a) m(b), which is all that is left when both factors vanish
+            others = np.prod([np.abs(p[0]) + UNIT_ROUNDOFF * p[1]
+                              for j, p in enumerate(parts) if j != i], axis=0)
+            m = m + others * mi
         return v, m
     if isinstance(e, sp.Pow):
         b, k = e.args
@@ -128,7 +144,8 @@ def _rs_node(e, env, memo):  # noqa: C901 - one branch per SymPy node type
         kf = float(k)
         with np.errstate(divide="ignore", invalid="ignore"):
             v = np.power(vb, kf)
-            m = abs(kf) * np.abs(v) + abs(kf) * np.abs(np.power(np.abs(vb), kf - 1)) * mb
+            base = np.abs(vb) + (UNIT_ROUNDOFF * mb if kf >= 1 else 0.0)
+            m = abs(kf) * np.abs(v) + abs(kf) * np.power(base, kf - 1) * mb
         m = np.where(mb == 0, abs(kf) * np.abs(v), m)
         return v, m
     if isinstance(e, (sp.sin, sp.cos)):

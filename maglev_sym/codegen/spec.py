@@ -92,7 +92,12 @@ def function_specs() -> list[FunctionSpec]:
     bez = references.bezier()
     sin_ = references.sine()
     lyap_names = ["q1", "q2", "q3", "V1", "V2", "V3", "V", "V1dot", "V2dot", "V3dot", "Vdot"]
-    Wm_flat = flatness.magnetic_term()
+    # domain check of the inverse on the very radicand the output takes the root of
+    # (J (F3 + alpha2 cos F1)), so that rounding cannot pass the check and then give NaN
+    radicands = [a.base for a in inv[2].atoms(sp.Pow)
+                 if a.exp == sp.Rational(1, 2) and a.base.has(flatness.F3s)]
+    assert len(radicands) == 1, inv[2]
+    Wm_flat = radicands[0]
     return [
         FunctionSpec("plant_rhs", "Plant vector field (1): xdot = f(x, u).",
                      ["x", "u", "plant"], [(f"xdot{i + 1}", f[i]) for i in range(3)],

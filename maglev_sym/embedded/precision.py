@@ -1,0 +1,413 @@
+"""Float-versus-double error of the generated C, measured against a justified scale.
+
+The scale
+---------
+Both variants evaluate *the same algorithm*: the CasADi SX instruction list that
+``maglev_sym.codegen`` prints once with ``double`` and once with ``float``.  For
+that algorithm and a given input we compute, in double precision, the first-order
+**running error scale** ``m`` of every instruction (Higham, *Accuracy and Stability
+of Numerical Algorithms*, 2nd ed., sec. 3.3): a computed value ``v^`` satisfies
+``|v^ - v| <= u m + O(u^2)`` with ``u`` the unit roundoff, where
+
+* input: ``m = 0`` (both variants get the *same* float-representable inputs);
+  constant: ``0`` if exactly representable in float, else ``|c|``;
+* ``a +- b``: ``m_a + m_b + |v|``;  ``a * b``: ``|b| m_a + |a| m_b + |v|``;
+* ``a / b``: ``(m_a + |v| m_b) / |b| + |v|``;  ``a * a``: ``2 |a| m_a + |v|``;
+* ``-a``, ``|a|``: ``m_a``;  ``a + a``: ``2 m_a`` (exact);
+* ``sqrt a``: ``m_a / (2 |v|) + |v|`` (correctly rounded);
+* ``sin a``, ``cos a``: ``|a'| m_a + 2 |v|`` (libm within 1 ulp <= 2 u |v|);
+* ``fmin``, ``fmax``: ``max(m_a, m_b)`` (continuous, 1-Lipschitz);
+* ``sign a``: 0, *unless* ``|a| <= 4 u m_a``: then the two variants may take
+  different branches of the discontinuity and the point is reported as
+  *branch-ambiguous* (not an error: the function itself jumps there).
+
+So ``m`` is the size of everything the algorithm rounds, weighted by how much each
+rounding moves the result.  Where nothing cancels ``m`` is a small multiple of
+``|f|``; where terms cancel (``u = (v_bar - h) / p``, the Lyapunov derivatives, the
+tracking errors) ``m`` stays the size of the cancelling terms while ``|f|`` can be
+0, and dividing by ``p`` multiplies both by ``1 / |p|``.  The float error is
+therefore stated as
+
+    ratio = |f_float - f_double| / (u_float * m),     u_float = 2^-24,
+
+and the documented bound is ``ratio <= 1`` (the first-order bound itself; the
+double result's own error, ``2^-53 m``, is negligible).  The condition number
+``kappa = m / |f|`` converts it to an ordinary relative error
+``|f_float - f_double| / |f_double| <= kappa 2^-24``; the report gives ``kappa``
+along the paper's closed-loop trajectories, where it is small.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+
+__all__ = ["U_FLOAT", "RATIO_BOUND", "Kernel", "kernels", "running_error", "compare",
+           "admissible_sets", "trajectory_sets", "FUNCTIONS", "closed_loop_runs"]
+
+#: unit roundoff of IEEE single precision
+U_FLOAT = 2.0**-24
+#: documented bound of |f_float - f_double| / (U_FLOAT m)
+RATIO_BOUND = 1.0
+#: a sign() argument within this many u m of zero is branch-ambiguous
+SIGN_GUARD = 4.0
+#: libm error in units of u |v| (1 ulp <= 2 u |v|)
+LIBM = {"SIN": 2.0, "COS": 2.0}
+
+FUNCTIONS = ["plant_rhs", "flat_map", "flat_inverse", "h_p", "ref_bezier", "ref_sine",
+             "nested", "sliding", "nested_lyapunov", "sliding_surface"]
+
+
+@dataclass
+class Kernel:
+    """The CasADi algorithm printed into ``maglev_k_<name>`` (both precisions)."""
+
+    name: str
+    fn: object  # casadi.Function
+    n_out: int
+    arg_lengths: list[int]
+    outputs: list[str]
+
+
+@cache
+def kernels() -> dict[str, Kernel]:
+    """``{name: Kernel}`` of every generated function (runs the derivation, ~4 s)."""
+    from ..codegen.render import build_casadi_function
+    from ..codegen.spec import function_specs
+
+    out = {}
+    for s in function_specs():
+        f = build_casadi_function(s)
+        out[s.name] = Kernel(s.name, f, s.n_out, [len(k.symbols) for k in s.arg_kinds()],
+                             [n for n, _ in s.outputs])
+    return out
+
+
+@cache
+def _ops():
+    import casadi as ca
+
+    return {getattr(ca, n): n[3:] for n in dir(ca) if n.startswith("OP_")}
+
+
+def running_error(kernel: Kernel, inputs: list[np.ndarray]):
+    """Evaluate the kernel's algorithm in double at n points with its running error scale.
+
+    Parameters
+    ----------
+    inputs : list of (n, len) arrays, one per argument (float-representable values).
+
+    Returns
+    -------
+    value, m : (n, n_out) arrays (the public outputs only)
+    ambiguous : (n,) bool, a ``sign`` argument is within rounding of 0
+    """
+    f = kernel.fn
+    ops = _ops()
+    u = U_FLOAT
+    n = inputs[0].shape[0]
+    nw = f.sz_w()
+    w = [None] * nw
+    mw = [None] * nw
+    n_all = f.size1_out(0)
+    val = np.zeros((n, n_all))
+    mm = np.zeros((n, n_all))
+    amb = np.zeros(n, dtype=bool)
+    with np.errstate(all="ignore"):
+        for k in range(f.n_instructions()):
+            op = ops[f.instruction_id(k)]
+            i_in = f.instruction_input(k)
+            i_out = f.instruction_output(k)
+            if op == "INPUT":
+                w[i_out[0]] = np.asarray(inputs[i_in[0]][:, i_in[1]], dtype=float)
+                mw[i_out[0]] = np.zeros(n)
+                continue
+            if op == "OUTPUT":
+                val[:, i_out[1]] = w[i_in[0]]
+                mm[:, i_out[1]] = mw[i_in[0]]
+                continue
+            if op == "CONST":
+                c = f.instruction_constant(k)
+                v = np.full(n, c)
+                m = np.full(n, 0.0 if float(np.float32(c)) == c else abs(c))
+            else:
+                a, ma = w[i_in[0]], mw[i_in[0]]
+                if len(i_in) > 1:
+                    b, mb = w[i_in[1]], mw[i_in[1]]
+                if op == "ASSIGN":
+                    v, m = a, ma
+                elif op == "ADD":
+                    v = a + b
+                    m = ma + mb + np.abs(v)
+                elif op == "SUB":
+                    v = a - b
+                    m = ma + mb + np.abs(v)
+                elif op == "MUL":
+                    v = a * b
+                    m = np.abs(b) * ma + np.abs(a) * mb + u * ma * mb + np.abs(v)
+                elif op == "DIV":
+                    v = a / b
+                    m = (ma + np.abs(v) * mb) / np.maximum(np.abs(b) - u * mb, 0.0) + np.abs(v)
+                elif op == "SQ":
+                    v = a * a
+                    m = 2.0 * np.abs(a) * ma + u * ma * ma + np.abs(v)
+                elif op == "TWICE":
+                    v, m = a + a, 2.0 * ma
+                elif op == "NEG":
+                    v, m = -a, ma
+                elif op == "FABS":
+                    v, m = np.abs(a), ma
+                elif op == "INV":
+                    v = 1.0 / a
+                    m = np.abs(v) * ma / np.maximum(np.abs(a) - u * ma, 0.0) + np.abs(v)
+                elif op == "SQRT":
+                    v = np.sqrt(a)
+                    lo = np.sqrt(np.maximum(a - u * ma, 0.0))
+                    m = np.where(ma == 0, 0.0, ma / (np.abs(v) + lo)) + np.abs(v)
+                elif op == "SIN":
+                    v = np.sin(a)
+                    m = np.abs(np.cos(a)) * ma + 0.5 * u * ma * ma + LIBM["SIN"] * np.abs(v)
+                elif op == "COS":
+                    v = np.cos(a)
+                    m = np.abs(np.sin(a)) * ma + 0.5 * u * ma * ma + LIBM["COS"] * np.abs(v)
+                elif op in ("FMIN", "FMAX"):
+                    v = np.minimum(a, b) if op == "FMIN" else np.maximum(a, b)
+                    m = np.maximum(ma, mb)
+                elif op == "SIGN":
+                    v = np.sign(a)
+                    amb |= np.abs(a) <= SIGN_GUARD * U_FLOAT * ma
+                    m = np.zeros(n)
+                else:
+                    raise NotImplementedError(f"running error of OP_{op}")
+            w[i_out[0]], mw[i_out[0]] = v, m
+    return val[:, :kernel.n_out], mm[:, :kernel.n_out], amb
+
+
+@cache
+def _libraries():
+    from ..bindings import load_library
+
+    return load_library(precision="double"), load_library(precision="float")
+
+
+@dataclass
+class Comparison:
+    """Float-versus-double comparison of one function on one point set."""
+
+    name: str
+    set_name: str
+    n: int
+    n_ok: int  # both variants returned MAGLEV_OK and no branch ambiguity
+    n_status_differs: int  # float and double statuses differ (threshold cases)
+    n_ambiguous: int
+    max_ratio: float  # max |f32 - f64| / (u m)
+    p99_ratio: float
+    max_rel: float  # max |f32 - f64| / |f64| over outputs with |f64| > 0
+    max_kappa: float  # max m / |f64| (condition number) over the same outputs
+    max_abs: float
+    evaluator_dev: float  # max |value - f64| / (2^-50 m + tiny): sanity of the evaluator
+    ratios: np.ndarray | None = None
+
+
+def to_float_inputs(inputs):
+    """Round every input to float32 (the values both variants then see exactly)."""
+    return [np.asarray(a, dtype=np.float32) for a in inputs]
+
+
+def compare(name: str, inputs, set_name: str = "", keep: bool = False) -> Comparison:
+    """Evaluate ``maglev_<name>`` and ``maglevf_<name>`` on the same float inputs."""
+    ld, lf = _libraries()
+    xf = to_float_inputs(inputs)
+    xd = [a.astype(np.float64) for a in xf]
+    out_f, st_f = lf.batch(name, *xf, check=False)
+    out_d, st_d = ld.batch(name, *xd, check=False)
+    k = kernels()[name]
+    n = max(a.shape[0] for a in xd)
+    xd = [np.broadcast_to(a, (n, a.shape[1])) if a.shape[0] == 1 else a for a in xd]
+    val, m, amb = running_error(k, xd)
+    ok = (st_f == 0) & (st_d == 0) & ~amb
+    of, od = out_f[ok].astype(np.float64), out_d[ok]
+    mo, vo = m[ok], val[ok]
+    err = np.abs(of - od)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(err == 0, 0.0, err / (U_FLOAT * mo))
+        nz = np.abs(od) > 0
+        rel = np.where(nz, err / np.where(nz, np.abs(od), 1.0), 0.0)
+        kappa = np.where(nz, mo / np.where(nz, np.abs(od), 1.0), 0.0)
+        dev = np.abs(vo - od) / (2.0**-50 * mo + 1e-300)
+    flat = ratio.reshape(-1)
+    return Comparison(
+        name=name, set_name=set_name, n=n, n_ok=int(ok.sum()),
+        n_status_differs=int((st_f != st_d).sum()), n_ambiguous=int(amb.sum()),
+        max_ratio=float(flat.max()) if flat.size else 0.0,
+        p99_ratio=float(np.quantile(flat, 0.99)) if flat.size else 0.0,
+        max_rel=float(rel.max()) if rel.size else 0.0,
+        max_kappa=float(kappa.max()) if kappa.size else 0.0,
+        max_abs=float(err.max()) if err.size else 0.0,
+        evaluator_dev=float(dev.max()) if dev.size else 0.0,
+        ratios=ratio if keep else None,
+    )
+
+
+# ---------------------------------------------------------------- admissible point sets
+
+PAPER_PLANT = np.array([9.9081e-6, 0.01, 0.2, 0.6, 9.81, 0.009, 0.2703, 4.5])
+PAPER_NESTED = np.array([1.0, 3.0, 1.5, 1.0])
+PAPER_SLIDING = np.array([20.0, 36.0, 24.0])
+PAPER_SINE = np.array([0.4, 0.1, math.pi / 4])
+PAPER_BEZIER = np.array([-0.1, 0.4, 0.0, 7.0])
+
+
+def _signed(rng, n, lo, hi):
+    return rng.choice([-1.0, 1.0], n) * rng.uniform(lo, hi, n)
+
+
+def _states(rng, n, near_singular=False):
+    if near_singular:
+        s = 10.0 ** rng.uniform(-5, -3, n)
+        base = rng.choice([0.0, np.pi, -np.pi], n)
+        x1 = np.where(base == 0.0, rng.choice([-1.0, 1.0], n) * np.arcsin(s),
+                      base - np.sign(base) * np.arcsin(s))
+        x3 = rng.choice([-1.0, 1.0], n) * 10.0 ** rng.uniform(-6, -2, n)
+        return np.stack([x1, rng.uniform(-3, 3, n), x3], axis=1)
+    return np.stack([_signed(rng, n, 0.05, 1.4), rng.uniform(-3, 3, n),
+                     _signed(rng, n, 0.05, 10.0)], axis=1)
+
+
+def _refs(rng, n):
+    return np.stack([_signed(rng, n, 0.05, 1.4), rng.uniform(-1, 1, n), rng.uniform(-3, 3, n),
+                     rng.uniform(-10, 10, n)], axis=1)
+
+
+def _plants(rng, n, general):
+    return PAPER_PLANT * (rng.uniform(0.5, 2.0, (n, 8)) if general else np.ones((n, 8)))
+
+
+def _nested_gains(rng, n, general):
+    if not general:
+        return np.tile(PAPER_NESTED, (n, 1))
+    K = rng.uniform(0.2, 5.0, n)
+    beta = rng.uniform(0.1, 3.0, n)
+    f = rng.uniform(1.0, 3.0, n)
+    f[: n // 10] = 1.0  # the boundary alpha K = 2 beta (the paper's gains)
+    return np.stack([K, 2.0 * beta / K * f, beta, rng.uniform(0.5, 5.0, n)], axis=1)
+
+
+def _sliding_gains(rng, n, general):
+    return rng.uniform(0.5, 60.0, (n, 3)) if general else np.tile(PAPER_SLIDING, (n, 1))
+
+
+def _flat_of(x, plant):
+    a1 = plant[:, 0] / (plant[:, 1] * plant[:, 2] ** 2)
+    a2 = plant[:, 3] * plant[:, 4] * plant[:, 5] / plant[:, 1]
+    F3 = a1 * x[:, 2] ** 2 / np.sin(x[:, 0]) ** 2 - a2 * np.cos(x[:, 0])
+    return np.stack([x[:, 0], x[:, 1], F3], axis=1)
+
+
+def _inputs_for(name, rng, n, general, near_singular):
+    x = _states(rng, n, near_singular)
+    plant = _plants(rng, n, general)
+    if name == "plant_rhs":
+        return [x, rng.uniform(-50, 50, (n, 1)), plant]
+    if name in ("flat_map", "h_p"):
+        return [x, plant]
+    if name == "flat_inverse":
+        return [_flat_of(x, plant), plant]
+    if name == "ref_bezier":
+        ti = rng.uniform(0, 1, n)
+        tf = ti + rng.uniform(1, 10, n)
+        refp = np.stack([_signed(rng, n, 0, 1.4), _signed(rng, n, 0, 1.4), ti, tf], axis=1)
+        t = rng.uniform(-1, 1, n) + rng.uniform(0, 1.1, n) * tf
+        return [t[:, None], refp]
+    if name == "ref_sine":
+        refp = np.stack([rng.uniform(-1, 1, n), rng.uniform(0, 0.5, n), rng.uniform(0.1, 10, n)],
+                        axis=1)
+        return [rng.uniform(0, 100, (n, 1)), refp]
+    r = _refs(rng, n)
+    if name in ("nested", "nested_lyapunov"):
+        return [x, r, plant, _nested_gains(rng, n, general)]
+    return [x, r, plant, _sliding_gains(rng, n, general)]
+
+
+#: name -> (general plants/gains, near-singular states, description)
+SETS = {
+    "paper": (False, False, "paper's plant and gains; |x1| in [0.05, 1.4] rad, x2 in [-3, 3] "
+              "rad/s, |x3| in [0.05, 10] A, |x1*| in [0.05, 1.4], x1*' in [-1, 1], "
+              "x1*'' in [-3, 3], x1*''' in [-10, 10]"),
+    "general": (True, False, "as 'paper', with every plant parameter scaled by [0.5, 2] and "
+                "random admissible gains (nested: K in [0.2, 5], beta in [0.1, 3], "
+                "alpha K / (2 beta) in [1, 3], omega in [0.5, 5]; sliding: [0.5, 60])"),
+    "near_singular": (True, True, "as 'general' but |sin x1| in [1e-5, 1e-3] (near 0 and +-pi) "
+                      "and |x3| in [1e-6, 1e-2] A"),
+}
+
+
+def admissible_sets(n: int = 20000, seed: int = 20261213):
+    """``{(function, set): inputs}`` of random admissible points (seeded)."""
+    out = {}
+    for j, (set_name, (general, near, _)) in enumerate(SETS.items()):
+        for i, name in enumerate(FUNCTIONS):
+            if near and name in ("ref_bezier", "ref_sine"):
+                continue
+            rng = np.random.default_rng([seed, j, i])
+            out[(name, set_name)] = _inputs_for(name, rng, n, general, near)
+    return out
+
+
+# ---------------------------------------------------------------- closed-loop trajectories
+
+def closed_loop_runs():
+    """The paper's closed-loop scenarios (Section 4, as in ``experiments.run_demo``)."""
+    from ..experiments import PAPER_X0, T_BEZIER, T_SINE, equilibrium_current
+    from ..simulation import simulate
+
+    x0_wp = (-0.1, 0.0, equilibrium_current(-0.1))
+    x0_04 = (0.4, 0.0, equilibrium_current(0.4))
+    runs = {
+        "nested sine, x0 = (0.4, 0, i_eq)": ("nested", "sine", x0_04, T_SINE),
+        "nested sine, paper x0": ("nested", "sine", PAPER_X0, T_SINE),
+        "nested sine, x0 = (-0.1, 0, i_eq)": ("nested", "sine", x0_wp, T_SINE),
+        "nested bezier, paper x0": ("nested", "bezier", PAPER_X0, T_BEZIER),
+        "nested bezier, x0 = (-0.1, 0, i_eq)": ("nested", "bezier", x0_wp, T_BEZIER),
+        "sliding sine, paper x0": ("sliding", "sine", PAPER_X0, T_SINE),
+        "sliding sine, x0 = (-0.1, 0, i_eq)": ("sliding", "sine", x0_wp, T_SINE),
+        "sliding bezier, paper x0": ("sliding", "bezier", PAPER_X0, T_BEZIER),
+    }
+    return {k: (v, simulate(v[0], v[1], v[2], t_final=v[3])) for k, v in runs.items()}
+
+
+def trajectory_inputs(controller: str, reference: str, res):
+    """``{function: inputs}`` evaluating every function on the logged trajectory ``res``."""
+    ld, _ = _libraries()
+    n = len(res.t)
+    plant = np.tile(PAPER_PLANT, (n, 1))
+    refp = PAPER_SINE if reference == "sine" else PAPER_BEZIER
+    rname = "ref_" + reference
+    R, _ = ld.batch(rname, res.t[:, None], refp)
+    gains = np.tile(PAPER_NESTED if controller == "nested" else PAPER_SLIDING, (n, 1))
+    nested_g, sliding_g = np.tile(PAPER_NESTED, (n, 1)), np.tile(PAPER_SLIDING, (n, 1))
+    F, _ = ld.batch("flat_map", res.x, plant)
+    out = {
+        rname: [res.t[:, None], np.tile(refp, (n, 1))],
+        "plant_rhs": [res.x, res.u[:, None], plant],
+        "flat_map": [res.x, plant],
+        "flat_inverse": [F, plant],
+        "h_p": [res.x, plant],
+        controller: [res.x, R, plant, gains],
+        "nested_lyapunov": [res.x, R, plant, nested_g],
+        "sliding_surface": [res.x, R, plant, sliding_g],
+    }
+    return out
+
+
+def trajectory_sets():
+    """``{(function, run label): inputs}`` over the closed-loop runs, and the runs."""
+    runs = closed_loop_runs()
+    out = {}
+    for label, ((ctrl, ref, _, _), res) in runs.items():
+        for name, inputs in trajectory_inputs(ctrl, ref, res).items():
+            out[(name, label)] = inputs
+    return out, runs
