@@ -281,7 +281,7 @@ Bezier with t_i = 0, t_f = 7 s) and {T_SINE:g} s (sinusoid, two periods).
 
 {_verdict_table(rows)}
 
-## Why the paper's initial state fails: the magnet can only pull
+## Why the paper's initial state fails: the magnetic torque has one sign
 
 At x0 = (-0.1, 0, 0.5 A) the current is far below the equilibrium current
 {i_eq:.4f} A that holds the beam at -0.1 rad, so the beam starts with
@@ -291,7 +291,8 @@ of q3 by alpha K = 3, so it reacts on a 1 s time scale; by then the beam has
 fallen far (x1 = {x1stop:.3f} rad at the stop). To bring it back, the linear error
 chain then demands an angular acceleration F3 below -alpha2 cos x1, i.e. a
 magnetic term W = F3 + alpha2 cos x1 = alpha1 x3^2 / sin^2 x1 < 0, which no real
-current produces (the magnet attracts, it cannot push). The current is driven to
+current produces: in model (1) the magnetic torque has a fixed sign (it can only
+accelerate the beam towards larger x1), whatever the sign of the current. The current is driven to
 zero (x3 = {x3stop:.3g} A, W = {Wstop:.3g} at the last logged step), where the input
 gain p = 2 alpha1 x3 / (L sin^2 x1) vanishes and the linearizing input (8) is
 unbounded: the trajectory leaves the set where the controller is defined and

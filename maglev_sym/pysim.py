@@ -80,7 +80,10 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
             raise _Stop(STATUS["MAGLEV_ERR_NONFINITE"])
         if abs(math.sin(x[0])) < SIN_MIN:
             raise _Stop(STATUS["MAGLEV_ERR_SINGULAR"])
-        uu, p = ctrl(x, r, plant_ctrl, gains)
+        try:
+            uu, p = ctrl(x, r, plant_ctrl, gains)
+        except (ValueError, ZeroDivisionError):  # math domain error: only the printed p of (7)
+            raise _Stop(STATUS["MAGLEV_ERR_NONFINITE"]) from None
         if not abs(p) >= P_MIN:
             raise _Stop(STATUS["MAGLEV_ERR_LOW_GAIN"])
         if not (math.isfinite(uu) and math.isfinite(p)):

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-X0_OK = ["0.4", "0", "5.46136"]  # near the equilibrium current at 0.4 rad
+X0_OK = ["0.4", "0", "5.4655"]  # the equilibrium current at 0.4 rad, 4 digits
 
 
 def run(*args):
@@ -26,7 +26,7 @@ def test_simulate_writes_csv_with_contract_header_and_exit_0(tmp_path):
     data = np.loadtxt(csv, delimiter=",", skiprows=1)
     assert data.shape == (2001, 6)
     assert data[0, 0] == 0.0 and data[-1, 0] == pytest.approx(2.0)
-    np.testing.assert_allclose(data[0, 1:4], [0.4, 0.0, 5.46136])
+    np.testing.assert_allclose(data[0, 1:4], [0.4, 0.0, 5.4655])
     assert png.stat().st_size > 10_000
 
 
