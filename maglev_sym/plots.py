@@ -77,12 +77,11 @@ def plot_states(runs, path, title):
     save(fig, path)
 
 
-def plot_input(runs, path, title, ylim=None):
-    """Coil voltage u."""
+def _plot_signal(runs, path, title, signal, ylabel, ylim=None):
     fig, ax = plt.subplots(figsize=(8, 4))
     for label, res, style in runs:
-        ax.plot(res.t, res.u, label=_label(label, res), **style)
-    ax.set_ylabel("coil voltage u [V]")
+        ax.plot(res.t, signal(res), label=_label(label, res), **style)
+    ax.set_ylabel(ylabel)
     ax.set_xlabel("time t [s]")
     ax.set_title(title)
     if ylim:
@@ -94,19 +93,14 @@ def plot_input(runs, path, title, ylim=None):
     save(fig, path)
 
 
+def plot_input(runs, path, title, ylim=None):
+    """Coil voltage u."""
+    _plot_signal(runs, path, title, lambda r: r.u, "coil voltage u [V]", ylim)
+
+
 def plot_energy(runs, path, title):
     """Cumulative input energy index int_0^t u^2 dt."""
-    fig, ax = plt.subplots(figsize=(8, 4))
-    for label, res, style in runs:
-        ax.plot(res.t, res.energy, label=_label(label, res), **style)
-    ax.set_ylabel(r"$\int_0^t u^2\,d\tau$ [V$^2$ s]")
-    ax.set_xlabel("time t [s]")
-    ax.set_title(title)
-    ax.grid(True, alpha=0.3)
-    for _l, res, style in runs:
-        _mark_stop(ax, res, style.get("color", "C3"))
-    ax.legend(fontsize=8)
-    save(fig, path)
+    _plot_signal(runs, path, title, lambda r: r.energy, r"$\int_0^t u^2\,d\tau$ [V$^2$ s]")
 
 
 def plot_many_tracking(runs, path, title):
