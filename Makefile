@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
 .PHONY: setup test lint codegen check-generated demo clean bench sweeps sweeps-full \
-        embedded-tools embedded pil static-analysis sanitize
+        embedded-tools embedded pil static-analysis sanitize fuzz ci
 
 setup: $(STAMP)
 
@@ -62,6 +62,12 @@ static-analysis: $(STAMP) embedded-tools
 
 sanitize: $(STAMP) embedded-tools
 	$(PY) -m maglev_sym.embedded sanitize
+
+fuzz: $(STAMP) embedded-tools
+	$(PY) -m maglev_sym.embedded fuzz --seconds 20
+
+# what CI runs after the README's test command (see .ci/run)
+ci: static-analysis sanitize pil fuzz
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache .hypothesis

@@ -8,7 +8,12 @@ add_library(maglev_f32 STATIC maglev_f32.c)
 find_library(MATH_LIBRARY m)
 foreach(lib maglev maglev_f32)
   target_include_directories(${lib} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-  set_target_properties(${lib} PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON)
+  # ISO C99, not gnu99: GNU mode lets GCC fuse a*b+c (FMA) on FPU targets
+  set_target_properties(${lib} PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON
+                        C_EXTENSIONS OFF)
+  if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(${lib} PRIVATE -ffp-contract=off)
+  endif()
   if(MATH_LIBRARY)
     target_link_libraries(${lib} PUBLIC ${MATH_LIBRARY})
   endif()

@@ -4,6 +4,7 @@
  */
 
 #include <math.h>
+#include <stddef.h>
 #include "maglev.h"
 
 /* ---- input validation ---- */
@@ -11,23 +12,25 @@
 static int maglev_all_finite(const double *v, int n)
 {
   int i;
+  int ok = 1;
   for (i = 0; i < n; ++i) {
-    if (!isfinite(v[i])) {
-      return 0;
+    if (isfinite(v[i]) == 0) {
+      ok = 0;
     }
   }
-  return 1;
+  return ok;
 }
 
 static int maglev_all_positive(const double *v, int n)
 {
   int i;
+  int ok = 1;
   for (i = 0; i < n; ++i) {
     if (!(v[i] > 0.0)) {
-      return 0;
+      ok = 0;
     }
   }
-  return 1;
+  return ok;
 }
 
 /* physical parameters: all strictly positive */
@@ -39,8 +42,8 @@ static int maglev_valid_plant(const double *p)
 /* nested gains: K, alpha, beta, omega > 0 and alpha*K >= 2*beta (corrected (26)) */
 static int maglev_valid_nested(const double *g)
 {
-  return maglev_all_positive(g, MAGLEV_NNESTED) &&
-         (g[1] * g[0] >= 2.0 * g[2] * (1.0 - 1e-12));
+  return (maglev_all_positive(g, MAGLEV_NNESTED) != 0) &&
+         ((g[1] * g[0]) >= ((2.0 * g[2]) * (1.0 - 1e-12)));
 }
 
 /* sliding-mode gains: W, lambda1, lambda2 > 0 */
@@ -64,7 +67,12 @@ static int maglev_gap_ok(double angle)
 /* plant_rhs: Plant vector field (1): xdot = f(x, u). */
 static void maglev_k_plant_rhs(const double *x, const double *u, const double *plant, double *out)
 {
-  double w0, w1, w2, w3, w4, w5;
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
   w0 = x[1];
   out[0] = w0;
   w0 = plant[0];
@@ -103,7 +111,11 @@ static void maglev_k_plant_rhs(const double *x, const double *u, const double *p
 /* flat_map: Flat coordinates (2): F = (x1, x2, x2'). */
 static void maglev_k_flat_map(const double *x, const double *plant, double *out)
 {
-  double w0, w1, w2, w3, w4;
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
   w0 = x[0];
   out[0] = w0;
   w1 = x[1];
@@ -135,7 +147,11 @@ static void maglev_k_flat_map(const double *x, const double *plant, double *out)
 /* flat_inverse: Inverse (3) of the flat map, branch x3 >= 0. */
 static void maglev_k_flat_inverse(const double *F, const double *plant, double *out)
 {
-  double w0, w1, w2, w3, w4;
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
   w0 = F[0];
   out[0] = w0;
   w1 = F[1];
@@ -167,7 +183,17 @@ static void maglev_k_flat_inverse(const double *F, const double *plant, double *
 /* h_p: Drift h(x) and input gain p(x) of F3' = h + p u (state form). */
 static void maglev_k_h_p(const double *x, const double *plant, double *out)
 {
-  double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10;
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  double w10;
   w0 = (-2.0);
   w1 = plant[0];
   w0 = w0 * w1;
@@ -217,7 +243,19 @@ static void maglev_k_h_p(const double *x, const double *plant, double *out)
 /* ref_bezier: Rest-to-rest reference and derivatives up to the third. */
 static void maglev_k_ref_bezier(const double *t, const double *refp, double *out)
 {
-  double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12;
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
+  double w12;
   w0 = refp[0];
   w1 = 1.0;
   w2 = 0.0;
@@ -339,7 +377,12 @@ static void maglev_k_ref_bezier(const double *t, const double *refp, double *out
 /* ref_sine: Sinusoidal reference and derivatives up to the third. */
 static void maglev_k_ref_sine(const double *t, const double *refp, double *out)
 {
-  double w0, w1, w2, w3, w4, w5;
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
   w0 = refp[0];
   w1 = refp[1];
   w2 = t[0];
@@ -368,7 +411,31 @@ static void maglev_k_ref_sine(const double *t, const double *refp, double *out)
 /* nested: Nested-saturation controller (8), (10), (13), (16): voltage u. */
 static void maglev_k_nested(const double *x, const double *ref, const double *plant, const double *gains, double *out)
 {
-  double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24;
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
+  double w12;
+  double w13;
+  double w14;
+  double w15;
+  double w16;
+  double w17;
+  double w18;
+  double w19;
+  double w20;
+  double w21;
+  double w22;
+  double w23;
+  double w24;
   w0 = 0.5;
   w1 = plant[1];
   w0 = w0 * w1;
@@ -466,7 +533,27 @@ static void maglev_k_nested(const double *x, const double *ref, const double *pl
 /* sliding: Sliding-mode controller (33): voltage u. */
 static void maglev_k_sliding(const double *x, const double *ref, const double *plant, const double *gains, double *out)
 {
-  double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20;
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
+  double w12;
+  double w13;
+  double w14;
+  double w15;
+  double w16;
+  double w17;
+  double w18;
+  double w19;
+  double w20;
   w0 = 0.5;
   w1 = plant[1];
   w0 = w0 * w1;
@@ -555,7 +642,37 @@ static void maglev_k_sliding(const double *x, const double *ref, const double *p
 /* nested_lyapunov: q, V1, V2, V3, V and their derivatives along the closed loop. */
 static void maglev_k_nested_lyapunov(const double *x, const double *ref, const double *plant, const double *gains, double *out)
 {
-  double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30;
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
+  double w12;
+  double w13;
+  double w14;
+  double w15;
+  double w16;
+  double w17;
+  double w18;
+  double w19;
+  double w20;
+  double w21;
+  double w22;
+  double w23;
+  double w24;
+  double w25;
+  double w26;
+  double w27;
+  double w28;
+  double w29;
+  double w30;
   w0 = x[0];
   w1 = ref[0];
   w1 = w0 - w1;
@@ -700,7 +817,29 @@ static void maglev_k_nested_lyapunov(const double *x, const double *ref, const d
 /* sliding_surface: Sliding variable sigma and sigma' along the closed loop. */
 static void maglev_k_sliding_surface(const double *x, const double *ref, const double *plant, const double *gains, double *out)
 {
-  double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22;
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
+  double w12;
+  double w13;
+  double w14;
+  double w15;
+  double w16;
+  double w17;
+  double w18;
+  double w19;
+  double w20;
+  double w21;
+  double w22;
   w0 = gains[1];
   w1 = x[0];
   w2 = ref[0];
@@ -807,43 +946,46 @@ static void maglev_k_sliding_surface(const double *x, const double *ref, const d
 int maglev_plant_rhs(const double *x, const double *u, const double *plant, double *out)
 {
   double buf[3];
-  int i;
-  if (!x || !u || !plant || !out) {
-    return MAGLEV_ERR_NULL;
+  int status;
+  if ((x == NULL) || (u == NULL) || (plant == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglev_all_finite(x, MAGLEV_NX) == 0) ||
+             (maglev_all_finite(u, MAGLEV_NU) == 0) ||
+             (maglev_all_finite(plant, MAGLEV_NPLANT) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if ((maglev_valid_plant(plant) == 0)) {
+    status = MAGLEV_ERR_PARAM;
+  } else if (maglev_gap_ok(x[0]) == 0) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    maglev_k_plant_rhs(x, u, plant, buf);
+    if (maglev_all_finite(buf, 3) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      int i;
+      for (i = 0; i < 3; ++i) {
+        out[i] = buf[i];
+      }
+      status = MAGLEV_OK;
+    }
   }
-  if (!maglev_all_finite(x, MAGLEV_NX) ||
-      !maglev_all_finite(u, MAGLEV_NU) ||
-      !maglev_all_finite(plant, MAGLEV_NPLANT)) {
-    return MAGLEV_ERR_NONFINITE;
-  }
-  if (!maglev_valid_plant(plant)) {
-    return MAGLEV_ERR_PARAM;
-  }
-  if (!maglev_gap_ok(x[0])) {
-    return MAGLEV_ERR_SINGULAR;
-  }
-  maglev_k_plant_rhs(x, u, plant, buf);
-  if (!maglev_all_finite(buf, 3)) {
-    return MAGLEV_ERR_OVERFLOW;
-  }
-  for (i = 0; i < 3; ++i) {
-    out[i] = buf[i];
-  }
-  return MAGLEV_OK;
+  return status;
 }
 
 long maglev_plant_rhs_batch(long n, const double *x, const double *u, const double *plant, double *out, int *status)
 {
-  long i, nbad = 0;
-  if (!status) {
-    return -1;
-  }
-  for (i = 0; i < n; ++i) {
-    int s = maglev_plant_rhs(x ? x + i * MAGLEV_NX : x, u ? u + i * MAGLEV_NU : u, plant ? plant + i * MAGLEV_NPLANT : plant,
-                       out ? out + i * 3 : out);
-    status[i] = s;
-    if (s != MAGLEV_OK) {
-      ++nbad;
+  long nbad = 0;
+  if (status == NULL) {
+    nbad = -1;
+  } else {
+    long i;
+    for (i = 0; i < n; ++i) {
+      const int s = maglev_plant_rhs((x != NULL) ? &x[i * MAGLEV_NX] : NULL, (u != NULL) ? &u[i] : NULL, (plant != NULL) ? &plant[i * MAGLEV_NPLANT] : NULL,
+                          (out != NULL) ? &out[i * 3] : NULL);
+      status[i] = s;
+      if (s != MAGLEV_OK) {
+        ++nbad;
+      }
     }
   }
   return nbad;
@@ -852,42 +994,45 @@ long maglev_plant_rhs_batch(long n, const double *x, const double *u, const doub
 int maglev_flat_map(const double *x, const double *plant, double *out)
 {
   double buf[3];
-  int i;
-  if (!x || !plant || !out) {
-    return MAGLEV_ERR_NULL;
+  int status;
+  if ((x == NULL) || (plant == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglev_all_finite(x, MAGLEV_NX) == 0) ||
+             (maglev_all_finite(plant, MAGLEV_NPLANT) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if ((maglev_valid_plant(plant) == 0)) {
+    status = MAGLEV_ERR_PARAM;
+  } else if (maglev_gap_ok(x[0]) == 0) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    maglev_k_flat_map(x, plant, buf);
+    if (maglev_all_finite(buf, 3) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      int i;
+      for (i = 0; i < 3; ++i) {
+        out[i] = buf[i];
+      }
+      status = MAGLEV_OK;
+    }
   }
-  if (!maglev_all_finite(x, MAGLEV_NX) ||
-      !maglev_all_finite(plant, MAGLEV_NPLANT)) {
-    return MAGLEV_ERR_NONFINITE;
-  }
-  if (!maglev_valid_plant(plant)) {
-    return MAGLEV_ERR_PARAM;
-  }
-  if (!maglev_gap_ok(x[0])) {
-    return MAGLEV_ERR_SINGULAR;
-  }
-  maglev_k_flat_map(x, plant, buf);
-  if (!maglev_all_finite(buf, 3)) {
-    return MAGLEV_ERR_OVERFLOW;
-  }
-  for (i = 0; i < 3; ++i) {
-    out[i] = buf[i];
-  }
-  return MAGLEV_OK;
+  return status;
 }
 
 long maglev_flat_map_batch(long n, const double *x, const double *plant, double *out, int *status)
 {
-  long i, nbad = 0;
-  if (!status) {
-    return -1;
-  }
-  for (i = 0; i < n; ++i) {
-    int s = maglev_flat_map(x ? x + i * MAGLEV_NX : x, plant ? plant + i * MAGLEV_NPLANT : plant,
-                       out ? out + i * 3 : out);
-    status[i] = s;
-    if (s != MAGLEV_OK) {
-      ++nbad;
+  long nbad = 0;
+  if (status == NULL) {
+    nbad = -1;
+  } else {
+    long i;
+    for (i = 0; i < n; ++i) {
+      const int s = maglev_flat_map((x != NULL) ? &x[i * MAGLEV_NX] : NULL, (plant != NULL) ? &plant[i * MAGLEV_NPLANT] : NULL,
+                          (out != NULL) ? &out[i * 3] : NULL);
+      status[i] = s;
+      if (s != MAGLEV_OK) {
+        ++nbad;
+      }
     }
   }
   return nbad;
@@ -896,45 +1041,47 @@ long maglev_flat_map_batch(long n, const double *x, const double *plant, double 
 int maglev_flat_inverse(const double *F, const double *plant, double *out)
 {
   double buf[4];
-  int i;
-  if (!F || !plant || !out) {
-    return MAGLEV_ERR_NULL;
+  int status;
+  if ((F == NULL) || (plant == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglev_all_finite(F, MAGLEV_NX) == 0) ||
+             (maglev_all_finite(plant, MAGLEV_NPLANT) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if ((maglev_valid_plant(plant) == 0)) {
+    status = MAGLEV_ERR_PARAM;
+  } else if (maglev_gap_ok(F[0]) == 0) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    maglev_k_flat_inverse(F, plant, buf);
+    if (!(buf[3] >= 0.0)) {
+      status = MAGLEV_ERR_DOMAIN;
+    } else if (maglev_all_finite(buf, 4) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      int i;
+      for (i = 0; i < 3; ++i) {
+        out[i] = buf[i];
+      }
+      status = MAGLEV_OK;
+    }
   }
-  if (!maglev_all_finite(F, MAGLEV_NX) ||
-      !maglev_all_finite(plant, MAGLEV_NPLANT)) {
-    return MAGLEV_ERR_NONFINITE;
-  }
-  if (!maglev_valid_plant(plant)) {
-    return MAGLEV_ERR_PARAM;
-  }
-  if (!maglev_gap_ok(F[0])) {
-    return MAGLEV_ERR_SINGULAR;
-  }
-  maglev_k_flat_inverse(F, plant, buf);
-  if (!(buf[3] >= 0.0)) {
-    return MAGLEV_ERR_DOMAIN;
-  }
-  if (!maglev_all_finite(buf, 4)) {
-    return MAGLEV_ERR_OVERFLOW;
-  }
-  for (i = 0; i < 3; ++i) {
-    out[i] = buf[i];
-  }
-  return MAGLEV_OK;
+  return status;
 }
 
 long maglev_flat_inverse_batch(long n, const double *F, const double *plant, double *out, int *status)
 {
-  long i, nbad = 0;
-  if (!status) {
-    return -1;
-  }
-  for (i = 0; i < n; ++i) {
-    int s = maglev_flat_inverse(F ? F + i * MAGLEV_NX : F, plant ? plant + i * MAGLEV_NPLANT : plant,
-                       out ? out + i * 3 : out);
-    status[i] = s;
-    if (s != MAGLEV_OK) {
-      ++nbad;
+  long nbad = 0;
+  if (status == NULL) {
+    nbad = -1;
+  } else {
+    long i;
+    for (i = 0; i < n; ++i) {
+      const int s = maglev_flat_inverse((F != NULL) ? &F[i * MAGLEV_NX] : NULL, (plant != NULL) ? &plant[i * MAGLEV_NPLANT] : NULL,
+                          (out != NULL) ? &out[i * 3] : NULL);
+      status[i] = s;
+      if (s != MAGLEV_OK) {
+        ++nbad;
+      }
     }
   }
   return nbad;
@@ -943,42 +1090,45 @@ long maglev_flat_inverse_batch(long n, const double *F, const double *plant, dou
 int maglev_h_p(const double *x, const double *plant, double *out)
 {
   double buf[2];
-  int i;
-  if (!x || !plant || !out) {
-    return MAGLEV_ERR_NULL;
+  int status;
+  if ((x == NULL) || (plant == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglev_all_finite(x, MAGLEV_NX) == 0) ||
+             (maglev_all_finite(plant, MAGLEV_NPLANT) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if ((maglev_valid_plant(plant) == 0)) {
+    status = MAGLEV_ERR_PARAM;
+  } else if (maglev_gap_ok(x[0]) == 0) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    maglev_k_h_p(x, plant, buf);
+    if (maglev_all_finite(buf, 2) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      int i;
+      for (i = 0; i < 2; ++i) {
+        out[i] = buf[i];
+      }
+      status = MAGLEV_OK;
+    }
   }
-  if (!maglev_all_finite(x, MAGLEV_NX) ||
-      !maglev_all_finite(plant, MAGLEV_NPLANT)) {
-    return MAGLEV_ERR_NONFINITE;
-  }
-  if (!maglev_valid_plant(plant)) {
-    return MAGLEV_ERR_PARAM;
-  }
-  if (!maglev_gap_ok(x[0])) {
-    return MAGLEV_ERR_SINGULAR;
-  }
-  maglev_k_h_p(x, plant, buf);
-  if (!maglev_all_finite(buf, 2)) {
-    return MAGLEV_ERR_OVERFLOW;
-  }
-  for (i = 0; i < 2; ++i) {
-    out[i] = buf[i];
-  }
-  return MAGLEV_OK;
+  return status;
 }
 
 long maglev_h_p_batch(long n, const double *x, const double *plant, double *out, int *status)
 {
-  long i, nbad = 0;
-  if (!status) {
-    return -1;
-  }
-  for (i = 0; i < n; ++i) {
-    int s = maglev_h_p(x ? x + i * MAGLEV_NX : x, plant ? plant + i * MAGLEV_NPLANT : plant,
-                       out ? out + i * 2 : out);
-    status[i] = s;
-    if (s != MAGLEV_OK) {
-      ++nbad;
+  long nbad = 0;
+  if (status == NULL) {
+    nbad = -1;
+  } else {
+    long i;
+    for (i = 0; i < n; ++i) {
+      const int s = maglev_h_p((x != NULL) ? &x[i * MAGLEV_NX] : NULL, (plant != NULL) ? &plant[i * MAGLEV_NPLANT] : NULL,
+                          (out != NULL) ? &out[i * 2] : NULL);
+      status[i] = s;
+      if (s != MAGLEV_OK) {
+        ++nbad;
+      }
     }
   }
   return nbad;
@@ -987,39 +1137,43 @@ long maglev_h_p_batch(long n, const double *x, const double *plant, double *out,
 int maglev_ref_bezier(const double *t, const double *refp, double *out)
 {
   double buf[4];
-  int i;
-  if (!t || !refp || !out) {
-    return MAGLEV_ERR_NULL;
+  int status;
+  if ((t == NULL) || (refp == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglev_all_finite(t, MAGLEV_NT) == 0) ||
+             (maglev_all_finite(refp, MAGLEV_NBEZIER) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if ((maglev_valid_bezier(refp) == 0)) {
+    status = MAGLEV_ERR_PARAM;
+  } else {
+    maglev_k_ref_bezier(t, refp, buf);
+    if (maglev_all_finite(buf, 4) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      int i;
+      for (i = 0; i < 4; ++i) {
+        out[i] = buf[i];
+      }
+      status = MAGLEV_OK;
+    }
   }
-  if (!maglev_all_finite(t, MAGLEV_NT) ||
-      !maglev_all_finite(refp, MAGLEV_NBEZIER)) {
-    return MAGLEV_ERR_NONFINITE;
-  }
-  if (!maglev_valid_bezier(refp)) {
-    return MAGLEV_ERR_PARAM;
-  }
-  maglev_k_ref_bezier(t, refp, buf);
-  if (!maglev_all_finite(buf, 4)) {
-    return MAGLEV_ERR_OVERFLOW;
-  }
-  for (i = 0; i < 4; ++i) {
-    out[i] = buf[i];
-  }
-  return MAGLEV_OK;
+  return status;
 }
 
 long maglev_ref_bezier_batch(long n, const double *t, const double *refp, double *out, int *status)
 {
-  long i, nbad = 0;
-  if (!status) {
-    return -1;
-  }
-  for (i = 0; i < n; ++i) {
-    int s = maglev_ref_bezier(t ? t + i * MAGLEV_NT : t, refp ? refp + i * MAGLEV_NBEZIER : refp,
-                       out ? out + i * 4 : out);
-    status[i] = s;
-    if (s != MAGLEV_OK) {
-      ++nbad;
+  long nbad = 0;
+  if (status == NULL) {
+    nbad = -1;
+  } else {
+    long i;
+    for (i = 0; i < n; ++i) {
+      const int s = maglev_ref_bezier((t != NULL) ? &t[i] : NULL, (refp != NULL) ? &refp[i * MAGLEV_NBEZIER] : NULL,
+                          (out != NULL) ? &out[i * 4] : NULL);
+      status[i] = s;
+      if (s != MAGLEV_OK) {
+        ++nbad;
+      }
     }
   }
   return nbad;
@@ -1028,36 +1182,41 @@ long maglev_ref_bezier_batch(long n, const double *t, const double *refp, double
 int maglev_ref_sine(const double *t, const double *refp, double *out)
 {
   double buf[4];
-  int i;
-  if (!t || !refp || !out) {
-    return MAGLEV_ERR_NULL;
+  int status;
+  if ((t == NULL) || (refp == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglev_all_finite(t, MAGLEV_NT) == 0) ||
+             (maglev_all_finite(refp, MAGLEV_NSINE) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else {
+    maglev_k_ref_sine(t, refp, buf);
+    if (maglev_all_finite(buf, 4) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      int i;
+      for (i = 0; i < 4; ++i) {
+        out[i] = buf[i];
+      }
+      status = MAGLEV_OK;
+    }
   }
-  if (!maglev_all_finite(t, MAGLEV_NT) ||
-      !maglev_all_finite(refp, MAGLEV_NSINE)) {
-    return MAGLEV_ERR_NONFINITE;
-  }
-  maglev_k_ref_sine(t, refp, buf);
-  if (!maglev_all_finite(buf, 4)) {
-    return MAGLEV_ERR_OVERFLOW;
-  }
-  for (i = 0; i < 4; ++i) {
-    out[i] = buf[i];
-  }
-  return MAGLEV_OK;
+  return status;
 }
 
 long maglev_ref_sine_batch(long n, const double *t, const double *refp, double *out, int *status)
 {
-  long i, nbad = 0;
-  if (!status) {
-    return -1;
-  }
-  for (i = 0; i < n; ++i) {
-    int s = maglev_ref_sine(t ? t + i * MAGLEV_NT : t, refp ? refp + i * MAGLEV_NSINE : refp,
-                       out ? out + i * 4 : out);
-    status[i] = s;
-    if (s != MAGLEV_OK) {
-      ++nbad;
+  long nbad = 0;
+  if (status == NULL) {
+    nbad = -1;
+  } else {
+    long i;
+    for (i = 0; i < n; ++i) {
+      const int s = maglev_ref_sine((t != NULL) ? &t[i] : NULL, (refp != NULL) ? &refp[i * MAGLEV_NSINE] : NULL,
+                          (out != NULL) ? &out[i * 4] : NULL);
+      status[i] = s;
+      if (s != MAGLEV_OK) {
+        ++nbad;
+      }
     }
   }
   return nbad;
@@ -1066,47 +1225,49 @@ long maglev_ref_sine_batch(long n, const double *t, const double *refp, double *
 int maglev_nested(const double *x, const double *ref, const double *plant, const double *gains, double *out)
 {
   double buf[2];
-  int i;
-  if (!x || !ref || !plant || !gains || !out) {
-    return MAGLEV_ERR_NULL;
+  int status;
+  if ((x == NULL) || (ref == NULL) || (plant == NULL) || (gains == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglev_all_finite(x, MAGLEV_NX) == 0) ||
+             (maglev_all_finite(ref, MAGLEV_NREF) == 0) ||
+             (maglev_all_finite(plant, MAGLEV_NPLANT) == 0) ||
+             (maglev_all_finite(gains, MAGLEV_NNESTED) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if ((maglev_valid_plant(plant) == 0) || (maglev_valid_nested(gains) == 0)) {
+    status = MAGLEV_ERR_PARAM;
+  } else if (maglev_gap_ok(x[0]) == 0) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    maglev_k_nested(x, ref, plant, gains, buf);
+    if (!(fabs(buf[1]) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else if (maglev_all_finite(buf, 2) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      int i;
+      for (i = 0; i < 1; ++i) {
+        out[i] = buf[i];
+      }
+      status = MAGLEV_OK;
+    }
   }
-  if (!maglev_all_finite(x, MAGLEV_NX) ||
-      !maglev_all_finite(ref, MAGLEV_NREF) ||
-      !maglev_all_finite(plant, MAGLEV_NPLANT) ||
-      !maglev_all_finite(gains, MAGLEV_NNESTED)) {
-    return MAGLEV_ERR_NONFINITE;
-  }
-  if (!maglev_valid_plant(plant) || !maglev_valid_nested(gains)) {
-    return MAGLEV_ERR_PARAM;
-  }
-  if (!maglev_gap_ok(x[0])) {
-    return MAGLEV_ERR_SINGULAR;
-  }
-  maglev_k_nested(x, ref, plant, gains, buf);
-  if (!(fabs(buf[1]) >= MAGLEV_P_MIN)) {
-    return MAGLEV_ERR_LOW_GAIN;
-  }
-  if (!maglev_all_finite(buf, 2)) {
-    return MAGLEV_ERR_OVERFLOW;
-  }
-  for (i = 0; i < 1; ++i) {
-    out[i] = buf[i];
-  }
-  return MAGLEV_OK;
+  return status;
 }
 
 long maglev_nested_batch(long n, const double *x, const double *ref, const double *plant, const double *gains, double *out, int *status)
 {
-  long i, nbad = 0;
-  if (!status) {
-    return -1;
-  }
-  for (i = 0; i < n; ++i) {
-    int s = maglev_nested(x ? x + i * MAGLEV_NX : x, ref ? ref + i * MAGLEV_NREF : ref, plant ? plant + i * MAGLEV_NPLANT : plant, gains ? gains + i * MAGLEV_NNESTED : gains,
-                       out ? out + i * 1 : out);
-    status[i] = s;
-    if (s != MAGLEV_OK) {
-      ++nbad;
+  long nbad = 0;
+  if (status == NULL) {
+    nbad = -1;
+  } else {
+    long i;
+    for (i = 0; i < n; ++i) {
+      const int s = maglev_nested((x != NULL) ? &x[i * MAGLEV_NX] : NULL, (ref != NULL) ? &ref[i * MAGLEV_NREF] : NULL, (plant != NULL) ? &plant[i * MAGLEV_NPLANT] : NULL, (gains != NULL) ? &gains[i * MAGLEV_NNESTED] : NULL,
+                          (out != NULL) ? &out[i] : NULL);
+      status[i] = s;
+      if (s != MAGLEV_OK) {
+        ++nbad;
+      }
     }
   }
   return nbad;
@@ -1115,47 +1276,49 @@ long maglev_nested_batch(long n, const double *x, const double *ref, const doubl
 int maglev_sliding(const double *x, const double *ref, const double *plant, const double *gains, double *out)
 {
   double buf[2];
-  int i;
-  if (!x || !ref || !plant || !gains || !out) {
-    return MAGLEV_ERR_NULL;
+  int status;
+  if ((x == NULL) || (ref == NULL) || (plant == NULL) || (gains == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglev_all_finite(x, MAGLEV_NX) == 0) ||
+             (maglev_all_finite(ref, MAGLEV_NREF) == 0) ||
+             (maglev_all_finite(plant, MAGLEV_NPLANT) == 0) ||
+             (maglev_all_finite(gains, MAGLEV_NSLIDING) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if ((maglev_valid_plant(plant) == 0) || (maglev_valid_sliding(gains) == 0)) {
+    status = MAGLEV_ERR_PARAM;
+  } else if (maglev_gap_ok(x[0]) == 0) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    maglev_k_sliding(x, ref, plant, gains, buf);
+    if (!(fabs(buf[1]) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else if (maglev_all_finite(buf, 2) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      int i;
+      for (i = 0; i < 1; ++i) {
+        out[i] = buf[i];
+      }
+      status = MAGLEV_OK;
+    }
   }
-  if (!maglev_all_finite(x, MAGLEV_NX) ||
-      !maglev_all_finite(ref, MAGLEV_NREF) ||
-      !maglev_all_finite(plant, MAGLEV_NPLANT) ||
-      !maglev_all_finite(gains, MAGLEV_NSLIDING)) {
-    return MAGLEV_ERR_NONFINITE;
-  }
-  if (!maglev_valid_plant(plant) || !maglev_valid_sliding(gains)) {
-    return MAGLEV_ERR_PARAM;
-  }
-  if (!maglev_gap_ok(x[0])) {
-    return MAGLEV_ERR_SINGULAR;
-  }
-  maglev_k_sliding(x, ref, plant, gains, buf);
-  if (!(fabs(buf[1]) >= MAGLEV_P_MIN)) {
-    return MAGLEV_ERR_LOW_GAIN;
-  }
-  if (!maglev_all_finite(buf, 2)) {
-    return MAGLEV_ERR_OVERFLOW;
-  }
-  for (i = 0; i < 1; ++i) {
-    out[i] = buf[i];
-  }
-  return MAGLEV_OK;
+  return status;
 }
 
 long maglev_sliding_batch(long n, const double *x, const double *ref, const double *plant, const double *gains, double *out, int *status)
 {
-  long i, nbad = 0;
-  if (!status) {
-    return -1;
-  }
-  for (i = 0; i < n; ++i) {
-    int s = maglev_sliding(x ? x + i * MAGLEV_NX : x, ref ? ref + i * MAGLEV_NREF : ref, plant ? plant + i * MAGLEV_NPLANT : plant, gains ? gains + i * MAGLEV_NSLIDING : gains,
-                       out ? out + i * 1 : out);
-    status[i] = s;
-    if (s != MAGLEV_OK) {
-      ++nbad;
+  long nbad = 0;
+  if (status == NULL) {
+    nbad = -1;
+  } else {
+    long i;
+    for (i = 0; i < n; ++i) {
+      const int s = maglev_sliding((x != NULL) ? &x[i * MAGLEV_NX] : NULL, (ref != NULL) ? &ref[i * MAGLEV_NREF] : NULL, (plant != NULL) ? &plant[i * MAGLEV_NPLANT] : NULL, (gains != NULL) ? &gains[i * MAGLEV_NSLIDING] : NULL,
+                          (out != NULL) ? &out[i] : NULL);
+      status[i] = s;
+      if (s != MAGLEV_OK) {
+        ++nbad;
+      }
     }
   }
   return nbad;
@@ -1164,47 +1327,49 @@ long maglev_sliding_batch(long n, const double *x, const double *ref, const doub
 int maglev_nested_lyapunov(const double *x, const double *ref, const double *plant, const double *gains, double *out)
 {
   double buf[12];
-  int i;
-  if (!x || !ref || !plant || !gains || !out) {
-    return MAGLEV_ERR_NULL;
+  int status;
+  if ((x == NULL) || (ref == NULL) || (plant == NULL) || (gains == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglev_all_finite(x, MAGLEV_NX) == 0) ||
+             (maglev_all_finite(ref, MAGLEV_NREF) == 0) ||
+             (maglev_all_finite(plant, MAGLEV_NPLANT) == 0) ||
+             (maglev_all_finite(gains, MAGLEV_NNESTED) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if ((maglev_valid_plant(plant) == 0) || (maglev_valid_nested(gains) == 0)) {
+    status = MAGLEV_ERR_PARAM;
+  } else if (maglev_gap_ok(x[0]) == 0) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    maglev_k_nested_lyapunov(x, ref, plant, gains, buf);
+    if (!(fabs(buf[11]) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else if (maglev_all_finite(buf, 12) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      int i;
+      for (i = 0; i < 11; ++i) {
+        out[i] = buf[i];
+      }
+      status = MAGLEV_OK;
+    }
   }
-  if (!maglev_all_finite(x, MAGLEV_NX) ||
-      !maglev_all_finite(ref, MAGLEV_NREF) ||
-      !maglev_all_finite(plant, MAGLEV_NPLANT) ||
-      !maglev_all_finite(gains, MAGLEV_NNESTED)) {
-    return MAGLEV_ERR_NONFINITE;
-  }
-  if (!maglev_valid_plant(plant) || !maglev_valid_nested(gains)) {
-    return MAGLEV_ERR_PARAM;
-  }
-  if (!maglev_gap_ok(x[0])) {
-    return MAGLEV_ERR_SINGULAR;
-  }
-  maglev_k_nested_lyapunov(x, ref, plant, gains, buf);
-  if (!(fabs(buf[11]) >= MAGLEV_P_MIN)) {
-    return MAGLEV_ERR_LOW_GAIN;
-  }
-  if (!maglev_all_finite(buf, 12)) {
-    return MAGLEV_ERR_OVERFLOW;
-  }
-  for (i = 0; i < 11; ++i) {
-    out[i] = buf[i];
-  }
-  return MAGLEV_OK;
+  return status;
 }
 
 long maglev_nested_lyapunov_batch(long n, const double *x, const double *ref, const double *plant, const double *gains, double *out, int *status)
 {
-  long i, nbad = 0;
-  if (!status) {
-    return -1;
-  }
-  for (i = 0; i < n; ++i) {
-    int s = maglev_nested_lyapunov(x ? x + i * MAGLEV_NX : x, ref ? ref + i * MAGLEV_NREF : ref, plant ? plant + i * MAGLEV_NPLANT : plant, gains ? gains + i * MAGLEV_NNESTED : gains,
-                       out ? out + i * 11 : out);
-    status[i] = s;
-    if (s != MAGLEV_OK) {
-      ++nbad;
+  long nbad = 0;
+  if (status == NULL) {
+    nbad = -1;
+  } else {
+    long i;
+    for (i = 0; i < n; ++i) {
+      const int s = maglev_nested_lyapunov((x != NULL) ? &x[i * MAGLEV_NX] : NULL, (ref != NULL) ? &ref[i * MAGLEV_NREF] : NULL, (plant != NULL) ? &plant[i * MAGLEV_NPLANT] : NULL, (gains != NULL) ? &gains[i * MAGLEV_NNESTED] : NULL,
+                          (out != NULL) ? &out[i * 11] : NULL);
+      status[i] = s;
+      if (s != MAGLEV_OK) {
+        ++nbad;
+      }
     }
   }
   return nbad;
@@ -1213,47 +1378,49 @@ long maglev_nested_lyapunov_batch(long n, const double *x, const double *ref, co
 int maglev_sliding_surface(const double *x, const double *ref, const double *plant, const double *gains, double *out)
 {
   double buf[3];
-  int i;
-  if (!x || !ref || !plant || !gains || !out) {
-    return MAGLEV_ERR_NULL;
+  int status;
+  if ((x == NULL) || (ref == NULL) || (plant == NULL) || (gains == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglev_all_finite(x, MAGLEV_NX) == 0) ||
+             (maglev_all_finite(ref, MAGLEV_NREF) == 0) ||
+             (maglev_all_finite(plant, MAGLEV_NPLANT) == 0) ||
+             (maglev_all_finite(gains, MAGLEV_NSLIDING) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if ((maglev_valid_plant(plant) == 0) || (maglev_valid_sliding(gains) == 0)) {
+    status = MAGLEV_ERR_PARAM;
+  } else if (maglev_gap_ok(x[0]) == 0) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    maglev_k_sliding_surface(x, ref, plant, gains, buf);
+    if (!(fabs(buf[2]) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else if (maglev_all_finite(buf, 3) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      int i;
+      for (i = 0; i < 2; ++i) {
+        out[i] = buf[i];
+      }
+      status = MAGLEV_OK;
+    }
   }
-  if (!maglev_all_finite(x, MAGLEV_NX) ||
-      !maglev_all_finite(ref, MAGLEV_NREF) ||
-      !maglev_all_finite(plant, MAGLEV_NPLANT) ||
-      !maglev_all_finite(gains, MAGLEV_NSLIDING)) {
-    return MAGLEV_ERR_NONFINITE;
-  }
-  if (!maglev_valid_plant(plant) || !maglev_valid_sliding(gains)) {
-    return MAGLEV_ERR_PARAM;
-  }
-  if (!maglev_gap_ok(x[0])) {
-    return MAGLEV_ERR_SINGULAR;
-  }
-  maglev_k_sliding_surface(x, ref, plant, gains, buf);
-  if (!(fabs(buf[2]) >= MAGLEV_P_MIN)) {
-    return MAGLEV_ERR_LOW_GAIN;
-  }
-  if (!maglev_all_finite(buf, 3)) {
-    return MAGLEV_ERR_OVERFLOW;
-  }
-  for (i = 0; i < 2; ++i) {
-    out[i] = buf[i];
-  }
-  return MAGLEV_OK;
+  return status;
 }
 
 long maglev_sliding_surface_batch(long n, const double *x, const double *ref, const double *plant, const double *gains, double *out, int *status)
 {
-  long i, nbad = 0;
-  if (!status) {
-    return -1;
-  }
-  for (i = 0; i < n; ++i) {
-    int s = maglev_sliding_surface(x ? x + i * MAGLEV_NX : x, ref ? ref + i * MAGLEV_NREF : ref, plant ? plant + i * MAGLEV_NPLANT : plant, gains ? gains + i * MAGLEV_NSLIDING : gains,
-                       out ? out + i * 2 : out);
-    status[i] = s;
-    if (s != MAGLEV_OK) {
-      ++nbad;
+  long nbad = 0;
+  if (status == NULL) {
+    nbad = -1;
+  } else {
+    long i;
+    for (i = 0; i < n; ++i) {
+      const int s = maglev_sliding_surface((x != NULL) ? &x[i * MAGLEV_NX] : NULL, (ref != NULL) ? &ref[i * MAGLEV_NREF] : NULL, (plant != NULL) ? &plant[i * MAGLEV_NPLANT] : NULL, (gains != NULL) ? &gains[i * MAGLEV_NSLIDING] : NULL,
+                          (out != NULL) ? &out[i * 2] : NULL);
+      status[i] = s;
+      if (s != MAGLEV_OK) {
+        ++nbad;
+      }
     }
   }
   return nbad;

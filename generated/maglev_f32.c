@@ -4,67 +4,75 @@
  */
 
 #include <math.h>
+#include <stddef.h>
 #include "maglev_f32.h"
 
 /* ---- input validation ---- */
 
-static int maglev_all_finite(const float *v, int n)
+static int maglevf_all_finite(const float *v, int n)
 {
   int i;
+  int ok = 1;
   for (i = 0; i < n; ++i) {
-    if (!isfinite(v[i])) {
-      return 0;
+    if (isfinite(v[i]) == 0) {
+      ok = 0;
     }
   }
-  return 1;
+  return ok;
 }
 
-static int maglev_all_positive(const float *v, int n)
+static int maglevf_all_positive(const float *v, int n)
 {
   int i;
+  int ok = 1;
   for (i = 0; i < n; ++i) {
     if (!(v[i] > 0.0f)) {
-      return 0;
+      ok = 0;
     }
   }
-  return 1;
+  return ok;
 }
 
 /* physical parameters: all strictly positive */
-static int maglev_valid_plant(const float *p)
+static int maglevf_valid_plant(const float *p)
 {
-  return maglev_all_positive(p, MAGLEV_NPLANT);
+  return maglevf_all_positive(p, MAGLEV_NPLANT);
 }
 
 /* nested gains: K, alpha, beta, omega > 0 and alpha*K >= 2*beta (corrected (26)) */
-static int maglev_valid_nested(const float *g)
+static int maglevf_valid_nested(const float *g)
 {
-  return maglev_all_positive(g, MAGLEV_NNESTED) &&
-         (g[1] * g[0] >= 2.0f * g[2] * (1.0f - 1e-06f));
+  return (maglevf_all_positive(g, MAGLEV_NNESTED) != 0) &&
+         ((g[1] * g[0]) >= ((2.0f * g[2]) * (1.0f - 1e-06f)));
 }
 
 /* sliding-mode gains: W, lambda1, lambda2 > 0 */
-static int maglev_valid_sliding(const float *g)
+static int maglevf_valid_sliding(const float *g)
 {
-  return maglev_all_positive(g, MAGLEV_NSLIDING);
+  return maglevf_all_positive(g, MAGLEV_NSLIDING);
 }
 
 /* Bezier reference: t_f > t_i */
-static int maglev_valid_bezier(const float *b)
+static int maglevf_valid_bezier(const float *b)
 {
   return b[3] > b[2];
 }
 
-static int maglev_gap_ok(float angle)
+static int maglevf_gap_ok(float angle)
 {
   return fabsf(sinf(angle)) >= MAGLEVF_SIN_MIN;
 }
 
 /* ---- kernels printed from the CasADi SX algorithm of each derived function ---- */
 /* plant_rhs: Plant vector field (1): xdot = f(x, u). */
-static void maglev_k_plant_rhs(const float *x, const float *u, const float *plant, float *out)
+static void maglevf_k_plant_rhs(const float *x, const float *u, const float *plant, float *out)
 {
-  float w0, w1, w2, w3, w4, w5;
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
+  float w5;
   w0 = x[1];
   out[0] = w0;
   w0 = plant[0];
@@ -101,9 +109,13 @@ static void maglev_k_plant_rhs(const float *x, const float *u, const float *plan
 }
 
 /* flat_map: Flat coordinates (2): F = (x1, x2, x2'). */
-static void maglev_k_flat_map(const float *x, const float *plant, float *out)
+static void maglevf_k_flat_map(const float *x, const float *plant, float *out)
 {
-  float w0, w1, w2, w3, w4;
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
   w0 = x[0];
   out[0] = w0;
   w1 = x[1];
@@ -133,9 +145,13 @@ static void maglev_k_flat_map(const float *x, const float *plant, float *out)
 }
 
 /* flat_inverse: Inverse (3) of the flat map, branch x3 >= 0. */
-static void maglev_k_flat_inverse(const float *F, const float *plant, float *out)
+static void maglevf_k_flat_inverse(const float *F, const float *plant, float *out)
 {
-  float w0, w1, w2, w3, w4;
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
   w0 = F[0];
   out[0] = w0;
   w1 = F[1];
@@ -165,9 +181,19 @@ static void maglev_k_flat_inverse(const float *F, const float *plant, float *out
 }
 
 /* h_p: Drift h(x) and input gain p(x) of F3' = h + p u (state form). */
-static void maglev_k_h_p(const float *x, const float *plant, float *out)
+static void maglevf_k_h_p(const float *x, const float *plant, float *out)
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10;
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
+  float w5;
+  float w6;
+  float w7;
+  float w8;
+  float w9;
+  float w10;
   w0 = (-2.0f);
   w1 = plant[0];
   w0 = w0 * w1;
@@ -215,9 +241,21 @@ static void maglev_k_h_p(const float *x, const float *plant, float *out)
 }
 
 /* ref_bezier: Rest-to-rest reference and derivatives up to the third. */
-static void maglev_k_ref_bezier(const float *t, const float *refp, float *out)
+static void maglevf_k_ref_bezier(const float *t, const float *refp, float *out)
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12;
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
+  float w5;
+  float w6;
+  float w7;
+  float w8;
+  float w9;
+  float w10;
+  float w11;
+  float w12;
   w0 = refp[0];
   w1 = 1.0f;
   w2 = 0.0f;
@@ -337,9 +375,14 @@ static void maglev_k_ref_bezier(const float *t, const float *refp, float *out)
 }
 
 /* ref_sine: Sinusoidal reference and derivatives up to the third. */
-static void maglev_k_ref_sine(const float *t, const float *refp, float *out)
+static void maglevf_k_ref_sine(const float *t, const float *refp, float *out)
 {
-  float w0, w1, w2, w3, w4, w5;
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
+  float w5;
   w0 = refp[0];
   w1 = refp[1];
   w2 = t[0];
@@ -366,9 +409,33 @@ static void maglev_k_ref_sine(const float *t, const float *refp, float *out)
 }
 
 /* nested: Nested-saturation controller (8), (10), (13), (16): voltage u. */
-static void maglev_k_nested(const float *x, const float *ref, const float *plant, const float *gains, float *out)
+static void maglevf_k_nested(const float *x, const float *ref, const float *plant, const float *gains, float *out)
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24;
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
+  float w5;
+  float w6;
+  float w7;
+  float w8;
+  float w9;
+  float w10;
+  float w11;
+  float w12;
+  float w13;
+  float w14;
+  float w15;
+  float w16;
+  float w17;
+  float w18;
+  float w19;
+  float w20;
+  float w21;
+  float w22;
+  float w23;
+  float w24;
   w0 = 0.5f;
   w1 = plant[1];
   w0 = w0 * w1;
@@ -464,9 +531,29 @@ static void maglev_k_nested(const float *x, const float *ref, const float *plant
 }
 
 /* sliding: Sliding-mode controller (33): voltage u. */
-static void maglev_k_sliding(const float *x, const float *ref, const float *plant, const float *gains, float *out)
+static void maglevf_k_sliding(const float *x, const float *ref, const float *plant, const float *gains, float *out)
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20;
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
+  float w5;
+  float w6;
+  float w7;
+  float w8;
+  float w9;
+  float w10;
+  float w11;
+  float w12;
+  float w13;
+  float w14;
+  float w15;
+  float w16;
+  float w17;
+  float w18;
+  float w19;
+  float w20;
   w0 = 0.5f;
   w1 = plant[1];
   w0 = w0 * w1;
@@ -553,9 +640,39 @@ static void maglev_k_sliding(const float *x, const float *ref, const float *plan
 }
 
 /* nested_lyapunov: q, V1, V2, V3, V and their derivatives along the closed loop. */
-static void maglev_k_nested_lyapunov(const float *x, const float *ref, const float *plant, const float *gains, float *out)
+static void maglevf_k_nested_lyapunov(const float *x, const float *ref, const float *plant, const float *gains, float *out)
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30;
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
+  float w5;
+  float w6;
+  float w7;
+  float w8;
+  float w9;
+  float w10;
+  float w11;
+  float w12;
+  float w13;
+  float w14;
+  float w15;
+  float w16;
+  float w17;
+  float w18;
+  float w19;
+  float w20;
+  float w21;
+  float w22;
+  float w23;
+  float w24;
+  float w25;
+  float w26;
+  float w27;
+  float w28;
+  float w29;
+  float w30;
   w0 = x[0];
   w1 = ref[0];
   w1 = w0 - w1;
@@ -698,9 +815,31 @@ static void maglev_k_nested_lyapunov(const float *x, const float *ref, const flo
 }
 
 /* sliding_surface: Sliding variable sigma and sigma' along the closed loop. */
-static void maglev_k_sliding_surface(const float *x, const float *ref, const float *plant, const float *gains, float *out)
+static void maglevf_k_sliding_surface(const float *x, const float *ref, const float *plant, const float *gains, float *out)
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22;
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
+  float w5;
+  float w6;
+  float w7;
+  float w8;
+  float w9;
+  float w10;
+  float w11;
+  float w12;
+  float w13;
+  float w14;
+  float w15;
+  float w16;
+  float w17;
+  float w18;
+  float w19;
+  float w20;
+  float w21;
+  float w22;
   w0 = gains[1];
   w1 = x[0];
   w2 = ref[0];
@@ -807,43 +946,46 @@ static void maglev_k_sliding_surface(const float *x, const float *ref, const flo
 int maglevf_plant_rhs(const float *x, const float *u, const float *plant, float *out)
 {
   float buf[3];
-  int i;
-  if (!x || !u || !plant || !out) {
-    return MAGLEV_ERR_NULL;
+  int status;
+  if ((x == NULL) || (u == NULL) || (plant == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglevf_all_finite(x, MAGLEV_NX) == 0) ||
+             (maglevf_all_finite(u, MAGLEV_NU) == 0) ||
+             (maglevf_all_finite(plant, MAGLEV_NPLANT) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if ((maglevf_valid_plant(plant) == 0)) {
+    status = MAGLEV_ERR_PARAM;
+  } else if (maglevf_gap_ok(x[0]) == 0) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    maglevf_k_plant_rhs(x, u, plant, buf);
+    if (maglevf_all_finite(buf, 3) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      int i;
+      for (i = 0; i < 3; ++i) {
+        out[i] = buf[i];
+      }
+      status = MAGLEV_OK;
+    }
   }
-  if (!maglev_all_finite(x, MAGLEV_NX) ||
-      !maglev_all_finite(u, MAGLEV_NU) ||
-      !maglev_all_finite(plant, MAGLEV_NPLANT)) {
-    return MAGLEV_ERR_NONFINITE;
-  }
-  if (!maglev_valid_plant(plant)) {
-    return MAGLEV_ERR_PARAM;
-  }
-  if (!maglev_gap_ok(x[0])) {
-    return MAGLEV_ERR_SINGULAR;
-  }
-  maglev_k_plant_rhs(x, u, plant, buf);
-  if (!maglev_all_finite(buf, 3)) {
-    return MAGLEV_ERR_OVERFLOW;
-  }
-  for (i = 0; i < 3; ++i) {
-    out[i] = buf[i];
-  }
-  return MAGLEV_OK;
+  return status;
 }
 
 long maglevf_plant_rhs_batch(long n, const float *x, const float *u, const float *plant, float *out, int *status)
 {
-  long i, nbad = 0;
-  if (!status) {
-    return -1;
-  }
-  for (i = 0; i < n; ++i) {
-    int s = maglevf_plant_rhs(x ? x + i * MAGLEV_NX : x, u ? u + i * MAGLEV_NU : u, plant ? plant + i * MAGLEV_NPLANT : plant,
-                       out ? out + i * 3 : out);
-    status[i] = s;
-    if (s != MAGLEV_OK) {
-      ++nbad;
+  long nbad = 0;
+  if (status == NULL) {
+    nbad = -1;
+  } else {
+    long i;
+    for (i = 0; i < n; ++i) {
+      const int s = maglevf_plant_rhs((x != NULL) ? &x[i * MAGLEV_NX] : NULL, (u != NULL) ? &u[i] : NULL, (plant != NULL) ? &plant[i * MAGLEV_NPLANT] : NULL,
+                          (out != NULL) ? &out[i * 3] : NULL);
+      status[i] = s;
+      if (s != MAGLEV_OK) {
+        ++nbad;
+      }
     }
   }
   return nbad;
@@ -852,42 +994,45 @@ long maglevf_plant_rhs_batch(long n, const float *x, const float *u, const float
 int maglevf_flat_map(const float *x, const float *plant, float *out)
 {
   float buf[3];
-  int i;
-  if (!x || !plant || !out) {
-    return MAGLEV_ERR_NULL;
+  int status;
+  if ((x == NULL) || (plant == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglevf_all_finite(x, MAGLEV_NX) == 0) ||
+             (maglevf_all_finite(plant, MAGLEV_NPLANT) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if ((maglevf_valid_plant(plant) == 0)) {
+    status = MAGLEV_ERR_PARAM;
+  } else if (maglevf_gap_ok(x[0]) == 0) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    maglevf_k_flat_map(x, plant, buf);
+    if (maglevf_all_finite(buf, 3) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      int i;
+      for (i = 0; i < 3; ++i) {
+        out[i] = buf[i];
+      }
+      status = MAGLEV_OK;
+    }
   }
-  if (!maglev_all_finite(x, MAGLEV_NX) ||
-      !maglev_all_finite(plant, MAGLEV_NPLANT)) {
-    return MAGLEV_ERR_NONFINITE;
-  }
-  if (!maglev_valid_plant(plant)) {
-    return MAGLEV_ERR_PARAM;
-  }
-  if (!maglev_gap_ok(x[0])) {
-    return MAGLEV_ERR_SINGULAR;
-  }
-  maglev_k_flat_map(x, plant, buf);
-  if (!maglev_all_finite(buf, 3)) {
-    return MAGLEV_ERR_OVERFLOW;
-  }
-  for (i = 0; i < 3; ++i) {
-    out[i] = buf[i];
-  }
-  return MAGLEV_OK;
+  return status;
 }
 
 long maglevf_flat_map_batch(long n, const float *x, const float *plant, float *out, int *status)
 {
-  long i, nbad = 0;
-  if (!status) {
-    return -1;
-  }
-  for (i = 0; i < n; ++i) {
-    int s = maglevf_flat_map(x ? x + i * MAGLEV_NX : x, plant ? plant + i * MAGLEV_NPLANT : plant,
-                       out ? out + i * 3 : out);
-    status[i] = s;
-    if (s != MAGLEV_OK) {
-      ++nbad;
+  long nbad = 0;
+  if (status == NULL) {
+    nbad = -1;
+  } else {
+    long i;
+    for (i = 0; i < n; ++i) {
+      const int s = maglevf_flat_map((x != NULL) ? &x[i * MAGLEV_NX] : NULL, (plant != NULL) ? &plant[i * MAGLEV_NPLANT] : NULL,
+                          (out != NULL) ? &out[i * 3] : NULL);
+      status[i] = s;
+      if (s != MAGLEV_OK) {
+        ++nbad;
+      }
     }
   }
   return nbad;
@@ -896,45 +1041,47 @@ long maglevf_flat_map_batch(long n, const float *x, const float *plant, float *o
 int maglevf_flat_inverse(const float *F, const float *plant, float *out)
 {
   float buf[4];
-  int i;
-  if (!F || !plant || !out) {
-    return MAGLEV_ERR_NULL;
+  int status;
+  if ((F == NULL) || (plant == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglevf_all_finite(F, MAGLEV_NX) == 0) ||
+             (maglevf_all_finite(plant, MAGLEV_NPLANT) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if ((maglevf_valid_plant(plant) == 0)) {
+    status = MAGLEV_ERR_PARAM;
+  } else if (maglevf_gap_ok(F[0]) == 0) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    maglevf_k_flat_inverse(F, plant, buf);
+    if (!(buf[3] >= 0.0f)) {
+      status = MAGLEV_ERR_DOMAIN;
+    } else if (maglevf_all_finite(buf, 4) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      int i;
+      for (i = 0; i < 3; ++i) {
+        out[i] = buf[i];
+      }
+      status = MAGLEV_OK;
+    }
   }
-  if (!maglev_all_finite(F, MAGLEV_NX) ||
-      !maglev_all_finite(plant, MAGLEV_NPLANT)) {
-    return MAGLEV_ERR_NONFINITE;
-  }
-  if (!maglev_valid_plant(plant)) {
-    return MAGLEV_ERR_PARAM;
-  }
-  if (!maglev_gap_ok(F[0])) {
-    return MAGLEV_ERR_SINGULAR;
-  }
-  maglev_k_flat_inverse(F, plant, buf);
-  if (!(buf[3] >= 0.0f)) {
-    return MAGLEV_ERR_DOMAIN;
-  }
-  if (!maglev_all_finite(buf, 4)) {
-    return MAGLEV_ERR_OVERFLOW;
-  }
-  for (i = 0; i < 3; ++i) {
-    out[i] = buf[i];
-  }
-  return MAGLEV_OK;
+  return status;
 }
 
 long maglevf_flat_inverse_batch(long n, const float *F, const float *plant, float *out, int *status)
 {
-  long i, nbad = 0;
-  if (!status) {
-    return -1;
-  }
-  for (i = 0; i < n; ++i) {
-    int s = maglevf_flat_inverse(F ? F + i * MAGLEV_NX : F, plant ? plant + i * MAGLEV_NPLANT : plant,
-                       out ? out + i * 3 : out);
-    status[i] = s;
-    if (s != MAGLEV_OK) {
-      ++nbad;
+  long nbad = 0;
+  if (status == NULL) {
+    nbad = -1;
+  } else {
+    long i;
+    for (i = 0; i < n; ++i) {
+      const int s = maglevf_flat_inverse((F != NULL) ? &F[i * MAGLEV_NX] : NULL, (plant != NULL) ? &plant[i * MAGLEV_NPLANT] : NULL,
+                          (out != NULL) ? &out[i * 3] : NULL);
+      status[i] = s;
+      if (s != MAGLEV_OK) {
+        ++nbad;
+      }
     }
   }
   return nbad;
@@ -943,42 +1090,45 @@ long maglevf_flat_inverse_batch(long n, const float *F, const float *plant, floa
 int maglevf_h_p(const float *x, const float *plant, float *out)
 {
   float buf[2];
-  int i;
-  if (!x || !plant || !out) {
-    return MAGLEV_ERR_NULL;
+  int status;
+  if ((x == NULL) || (plant == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglevf_all_finite(x, MAGLEV_NX) == 0) ||
+             (maglevf_all_finite(plant, MAGLEV_NPLANT) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if ((maglevf_valid_plant(plant) == 0)) {
+    status = MAGLEV_ERR_PARAM;
+  } else if (maglevf_gap_ok(x[0]) == 0) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    maglevf_k_h_p(x, plant, buf);
+    if (maglevf_all_finite(buf, 2) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      int i;
+      for (i = 0; i < 2; ++i) {
+        out[i] = buf[i];
+      }
+      status = MAGLEV_OK;
+    }
   }
-  if (!maglev_all_finite(x, MAGLEV_NX) ||
-      !maglev_all_finite(plant, MAGLEV_NPLANT)) {
-    return MAGLEV_ERR_NONFINITE;
-  }
-  if (!maglev_valid_plant(plant)) {
-    return MAGLEV_ERR_PARAM;
-  }
-  if (!maglev_gap_ok(x[0])) {
-    return MAGLEV_ERR_SINGULAR;
-  }
-  maglev_k_h_p(x, plant, buf);
-  if (!maglev_all_finite(buf, 2)) {
-    return MAGLEV_ERR_OVERFLOW;
-  }
-  for (i = 0; i < 2; ++i) {
-    out[i] = buf[i];
-  }
-  return MAGLEV_OK;
+  return status;
 }
 
 long maglevf_h_p_batch(long n, const float *x, const float *plant, float *out, int *status)
 {
-  long i, nbad = 0;
-  if (!status) {
-    return -1;
-  }
-  for (i = 0; i < n; ++i) {
-    int s = maglevf_h_p(x ? x + i * MAGLEV_NX : x, plant ? plant + i * MAGLEV_NPLANT : plant,
-                       out ? out + i * 2 : out);
-    status[i] = s;
-    if (s != MAGLEV_OK) {
-      ++nbad;
+  long nbad = 0;
+  if (status == NULL) {
+    nbad = -1;
+  } else {
+    long i;
+    for (i = 0; i < n; ++i) {
+      const int s = maglevf_h_p((x != NULL) ? &x[i * MAGLEV_NX] : NULL, (plant != NULL) ? &plant[i * MAGLEV_NPLANT] : NULL,
+                          (out != NULL) ? &out[i * 2] : NULL);
+      status[i] = s;
+      if (s != MAGLEV_OK) {
+        ++nbad;
+      }
     }
   }
   return nbad;
@@ -987,39 +1137,43 @@ long maglevf_h_p_batch(long n, const float *x, const float *plant, float *out, i
 int maglevf_ref_bezier(const float *t, const float *refp, float *out)
 {
   float buf[4];
-  int i;
-  if (!t || !refp || !out) {
-    return MAGLEV_ERR_NULL;
+  int status;
+  if ((t == NULL) || (refp == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglevf_all_finite(t, MAGLEV_NT) == 0) ||
+             (maglevf_all_finite(refp, MAGLEV_NBEZIER) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if ((maglevf_valid_bezier(refp) == 0)) {
+    status = MAGLEV_ERR_PARAM;
+  } else {
+    maglevf_k_ref_bezier(t, refp, buf);
+    if (maglevf_all_finite(buf, 4) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      int i;
+      for (i = 0; i < 4; ++i) {
+        out[i] = buf[i];
+      }
+      status = MAGLEV_OK;
+    }
   }
-  if (!maglev_all_finite(t, MAGLEV_NT) ||
-      !maglev_all_finite(refp, MAGLEV_NBEZIER)) {
-    return MAGLEV_ERR_NONFINITE;
-  }
-  if (!maglev_valid_bezier(refp)) {
-    return MAGLEV_ERR_PARAM;
-  }
-  maglev_k_ref_bezier(t, refp, buf);
-  if (!maglev_all_finite(buf, 4)) {
-    return MAGLEV_ERR_OVERFLOW;
-  }
-  for (i = 0; i < 4; ++i) {
-    out[i] = buf[i];
-  }
-  return MAGLEV_OK;
+  return status;
 }
 
 long maglevf_ref_bezier_batch(long n, const float *t, const float *refp, float *out, int *status)
 {
-  long i, nbad = 0;
-  if (!status) {
-    return -1;
-  }
-  for (i = 0; i < n; ++i) {
-    int s = maglevf_ref_bezier(t ? t + i * MAGLEV_NT : t, refp ? refp + i * MAGLEV_NBEZIER : refp,
-                       out ? out + i * 4 : out);
-    status[i] = s;
-    if (s != MAGLEV_OK) {
-      ++nbad;
+  long nbad = 0;
+  if (status == NULL) {
+    nbad = -1;
+  } else {
+    long i;
+    for (i = 0; i < n; ++i) {
+      const int s = maglevf_ref_bezier((t != NULL) ? &t[i] : NULL, (refp != NULL) ? &refp[i * MAGLEV_NBEZIER] : NULL,
+                          (out != NULL) ? &out[i * 4] : NULL);
+      status[i] = s;
+      if (s != MAGLEV_OK) {
+        ++nbad;
+      }
     }
   }
   return nbad;
@@ -1028,36 +1182,41 @@ long maglevf_ref_bezier_batch(long n, const float *t, const float *refp, float *
 int maglevf_ref_sine(const float *t, const float *refp, float *out)
 {
   float buf[4];
-  int i;
-  if (!t || !refp || !out) {
-    return MAGLEV_ERR_NULL;
+  int status;
+  if ((t == NULL) || (refp == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglevf_all_finite(t, MAGLEV_NT) == 0) ||
+             (maglevf_all_finite(refp, MAGLEV_NSINE) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else {
+    maglevf_k_ref_sine(t, refp, buf);
+    if (maglevf_all_finite(buf, 4) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      int i;
+      for (i = 0; i < 4; ++i) {
+        out[i] = buf[i];
+      }
+      status = MAGLEV_OK;
+    }
   }
-  if (!maglev_all_finite(t, MAGLEV_NT) ||
-      !maglev_all_finite(refp, MAGLEV_NSINE)) {
-    return MAGLEV_ERR_NONFINITE;
-  }
-  maglev_k_ref_sine(t, refp, buf);
-  if (!maglev_all_finite(buf, 4)) {
-    return MAGLEV_ERR_OVERFLOW;
-  }
-  for (i = 0; i < 4; ++i) {
-    out[i] = buf[i];
-  }
-  return MAGLEV_OK;
+  return status;
 }
 
 long maglevf_ref_sine_batch(long n, const float *t, const float *refp, float *out, int *status)
 {
-  long i, nbad = 0;
-  if (!status) {
-    return -1;
-  }
-  for (i = 0; i < n; ++i) {
-    int s = maglevf_ref_sine(t ? t + i * MAGLEV_NT : t, refp ? refp + i * MAGLEV_NSINE : refp,
-                       out ? out + i * 4 : out);
-    status[i] = s;
-    if (s != MAGLEV_OK) {
-      ++nbad;
+  long nbad = 0;
+  if (status == NULL) {
+    nbad = -1;
+  } else {
+    long i;
+    for (i = 0; i < n; ++i) {
+      const int s = maglevf_ref_sine((t != NULL) ? &t[i] : NULL, (refp != NULL) ? &refp[i * MAGLEV_NSINE] : NULL,
+                          (out != NULL) ? &out[i * 4] : NULL);
+      status[i] = s;
+      if (s != MAGLEV_OK) {
+        ++nbad;
+      }
     }
   }
   return nbad;
@@ -1066,47 +1225,49 @@ long maglevf_ref_sine_batch(long n, const float *t, const float *refp, float *ou
 int maglevf_nested(const float *x, const float *ref, const float *plant, const float *gains, float *out)
 {
   float buf[2];
-  int i;
-  if (!x || !ref || !plant || !gains || !out) {
-    return MAGLEV_ERR_NULL;
+  int status;
+  if ((x == NULL) || (ref == NULL) || (plant == NULL) || (gains == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglevf_all_finite(x, MAGLEV_NX) == 0) ||
+             (maglevf_all_finite(ref, MAGLEV_NREF) == 0) ||
+             (maglevf_all_finite(plant, MAGLEV_NPLANT) == 0) ||
+             (maglevf_all_finite(gains, MAGLEV_NNESTED) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if ((maglevf_valid_plant(plant) == 0) || (maglevf_valid_nested(gains) == 0)) {
+    status = MAGLEV_ERR_PARAM;
+  } else if (maglevf_gap_ok(x[0]) == 0) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    maglevf_k_nested(x, ref, plant, gains, buf);
+    if (!(fabsf(buf[1]) >= MAGLEVF_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else if (maglevf_all_finite(buf, 2) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      int i;
+      for (i = 0; i < 1; ++i) {
+        out[i] = buf[i];
+      }
+      status = MAGLEV_OK;
+    }
   }
-  if (!maglev_all_finite(x, MAGLEV_NX) ||
-      !maglev_all_finite(ref, MAGLEV_NREF) ||
-      !maglev_all_finite(plant, MAGLEV_NPLANT) ||
-      !maglev_all_finite(gains, MAGLEV_NNESTED)) {
-    return MAGLEV_ERR_NONFINITE;
-  }
-  if (!maglev_valid_plant(plant) || !maglev_valid_nested(gains)) {
-    return MAGLEV_ERR_PARAM;
-  }
-  if (!maglev_gap_ok(x[0])) {
-    return MAGLEV_ERR_SINGULAR;
-  }
-  maglev_k_nested(x, ref, plant, gains, buf);
-  if (!(fabsf(buf[1]) >= MAGLEVF_P_MIN)) {
-    return MAGLEV_ERR_LOW_GAIN;
-  }
-  if (!maglev_all_finite(buf, 2)) {
-    return MAGLEV_ERR_OVERFLOW;
-  }
-  for (i = 0; i < 1; ++i) {
-    out[i] = buf[i];
-  }
-  return MAGLEV_OK;
+  return status;
 }
 
 long maglevf_nested_batch(long n, const float *x, const float *ref, const float *plant, const float *gains, float *out, int *status)
 {
-  long i, nbad = 0;
-  if (!status) {
-    return -1;
-  }
-  for (i = 0; i < n; ++i) {
-    int s = maglevf_nested(x ? x + i * MAGLEV_NX : x, ref ? ref + i * MAGLEV_NREF : ref, plant ? plant + i * MAGLEV_NPLANT : plant, gains ? gains + i * MAGLEV_NNESTED : gains,
-                       out ? out + i * 1 : out);
-    status[i] = s;
-    if (s != MAGLEV_OK) {
-      ++nbad;
+  long nbad = 0;
+  if (status == NULL) {
+    nbad = -1;
+  } else {
+    long i;
+    for (i = 0; i < n; ++i) {
+      const int s = maglevf_nested((x != NULL) ? &x[i * MAGLEV_NX] : NULL, (ref != NULL) ? &ref[i * MAGLEV_NREF] : NULL, (plant != NULL) ? &plant[i * MAGLEV_NPLANT] : NULL, (gains != NULL) ? &gains[i * MAGLEV_NNESTED] : NULL,
+                          (out != NULL) ? &out[i] : NULL);
+      status[i] = s;
+      if (s != MAGLEV_OK) {
+        ++nbad;
+      }
     }
   }
   return nbad;
@@ -1115,47 +1276,49 @@ long maglevf_nested_batch(long n, const float *x, const float *ref, const float 
 int maglevf_sliding(const float *x, const float *ref, const float *plant, const float *gains, float *out)
 {
   float buf[2];
-  int i;
-  if (!x || !ref || !plant || !gains || !out) {
-    return MAGLEV_ERR_NULL;
+  int status;
+  if ((x == NULL) || (ref == NULL) || (plant == NULL) || (gains == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglevf_all_finite(x, MAGLEV_NX) == 0) ||
+             (maglevf_all_finite(ref, MAGLEV_NREF) == 0) ||
+             (maglevf_all_finite(plant, MAGLEV_NPLANT) == 0) ||
+             (maglevf_all_finite(gains, MAGLEV_NSLIDING) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if ((maglevf_valid_plant(plant) == 0) || (maglevf_valid_sliding(gains) == 0)) {
+    status = MAGLEV_ERR_PARAM;
+  } else if (maglevf_gap_ok(x[0]) == 0) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    maglevf_k_sliding(x, ref, plant, gains, buf);
+    if (!(fabsf(buf[1]) >= MAGLEVF_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else if (maglevf_all_finite(buf, 2) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      int i;
+      for (i = 0; i < 1; ++i) {
+        out[i] = buf[i];
+      }
+      status = MAGLEV_OK;
+    }
   }
-  if (!maglev_all_finite(x, MAGLEV_NX) ||
-      !maglev_all_finite(ref, MAGLEV_NREF) ||
-      !maglev_all_finite(plant, MAGLEV_NPLANT) ||
-      !maglev_all_finite(gains, MAGLEV_NSLIDING)) {
-    return MAGLEV_ERR_NONFINITE;
-  }
-  if (!maglev_valid_plant(plant) || !maglev_valid_sliding(gains)) {
-    return MAGLEV_ERR_PARAM;
-  }
-  if (!maglev_gap_ok(x[0])) {
-    return MAGLEV_ERR_SINGULAR;
-  }
-  maglev_k_sliding(x, ref, plant, gains, buf);
-  if (!(fabsf(buf[1]) >= MAGLEVF_P_MIN)) {
-    return MAGLEV_ERR_LOW_GAIN;
-  }
-  if (!maglev_all_finite(buf, 2)) {
-    return MAGLEV_ERR_OVERFLOW;
-  }
-  for (i = 0; i < 1; ++i) {
-    out[i] = buf[i];
-  }
-  return MAGLEV_OK;
+  return status;
 }
 
 long maglevf_sliding_batch(long n, const float *x, const float *ref, const float *plant, const float *gains, float *out, int *status)
 {
-  long i, nbad = 0;
-  if (!status) {
-    return -1;
-  }
-  for (i = 0; i < n; ++i) {
-    int s = maglevf_sliding(x ? x + i * MAGLEV_NX : x, ref ? ref + i * MAGLEV_NREF : ref, plant ? plant + i * MAGLEV_NPLANT : plant, gains ? gains + i * MAGLEV_NSLIDING : gains,
-                       out ? out + i * 1 : out);
-    status[i] = s;
-    if (s != MAGLEV_OK) {
-      ++nbad;
+  long nbad = 0;
+  if (status == NULL) {
+    nbad = -1;
+  } else {
+    long i;
+    for (i = 0; i < n; ++i) {
+      const int s = maglevf_sliding((x != NULL) ? &x[i * MAGLEV_NX] : NULL, (ref != NULL) ? &ref[i * MAGLEV_NREF] : NULL, (plant != NULL) ? &plant[i * MAGLEV_NPLANT] : NULL, (gains != NULL) ? &gains[i * MAGLEV_NSLIDING] : NULL,
+                          (out != NULL) ? &out[i] : NULL);
+      status[i] = s;
+      if (s != MAGLEV_OK) {
+        ++nbad;
+      }
     }
   }
   return nbad;
@@ -1164,47 +1327,49 @@ long maglevf_sliding_batch(long n, const float *x, const float *ref, const float
 int maglevf_nested_lyapunov(const float *x, const float *ref, const float *plant, const float *gains, float *out)
 {
   float buf[12];
-  int i;
-  if (!x || !ref || !plant || !gains || !out) {
-    return MAGLEV_ERR_NULL;
+  int status;
+  if ((x == NULL) || (ref == NULL) || (plant == NULL) || (gains == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglevf_all_finite(x, MAGLEV_NX) == 0) ||
+             (maglevf_all_finite(ref, MAGLEV_NREF) == 0) ||
+             (maglevf_all_finite(plant, MAGLEV_NPLANT) == 0) ||
+             (maglevf_all_finite(gains, MAGLEV_NNESTED) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if ((maglevf_valid_plant(plant) == 0) || (maglevf_valid_nested(gains) == 0)) {
+    status = MAGLEV_ERR_PARAM;
+  } else if (maglevf_gap_ok(x[0]) == 0) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    maglevf_k_nested_lyapunov(x, ref, plant, gains, buf);
+    if (!(fabsf(buf[11]) >= MAGLEVF_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else if (maglevf_all_finite(buf, 12) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      int i;
+      for (i = 0; i < 11; ++i) {
+        out[i] = buf[i];
+      }
+      status = MAGLEV_OK;
+    }
   }
-  if (!maglev_all_finite(x, MAGLEV_NX) ||
-      !maglev_all_finite(ref, MAGLEV_NREF) ||
-      !maglev_all_finite(plant, MAGLEV_NPLANT) ||
-      !maglev_all_finite(gains, MAGLEV_NNESTED)) {
-    return MAGLEV_ERR_NONFINITE;
-  }
-  if (!maglev_valid_plant(plant) || !maglev_valid_nested(gains)) {
-    return MAGLEV_ERR_PARAM;
-  }
-  if (!maglev_gap_ok(x[0])) {
-    return MAGLEV_ERR_SINGULAR;
-  }
-  maglev_k_nested_lyapunov(x, ref, plant, gains, buf);
-  if (!(fabsf(buf[11]) >= MAGLEVF_P_MIN)) {
-    return MAGLEV_ERR_LOW_GAIN;
-  }
-  if (!maglev_all_finite(buf, 12)) {
-    return MAGLEV_ERR_OVERFLOW;
-  }
-  for (i = 0; i < 11; ++i) {
-    out[i] = buf[i];
-  }
-  return MAGLEV_OK;
+  return status;
 }
 
 long maglevf_nested_lyapunov_batch(long n, const float *x, const float *ref, const float *plant, const float *gains, float *out, int *status)
 {
-  long i, nbad = 0;
-  if (!status) {
-    return -1;
-  }
-  for (i = 0; i < n; ++i) {
-    int s = maglevf_nested_lyapunov(x ? x + i * MAGLEV_NX : x, ref ? ref + i * MAGLEV_NREF : ref, plant ? plant + i * MAGLEV_NPLANT : plant, gains ? gains + i * MAGLEV_NNESTED : gains,
-                       out ? out + i * 11 : out);
-    status[i] = s;
-    if (s != MAGLEV_OK) {
-      ++nbad;
+  long nbad = 0;
+  if (status == NULL) {
+    nbad = -1;
+  } else {
+    long i;
+    for (i = 0; i < n; ++i) {
+      const int s = maglevf_nested_lyapunov((x != NULL) ? &x[i * MAGLEV_NX] : NULL, (ref != NULL) ? &ref[i * MAGLEV_NREF] : NULL, (plant != NULL) ? &plant[i * MAGLEV_NPLANT] : NULL, (gains != NULL) ? &gains[i * MAGLEV_NNESTED] : NULL,
+                          (out != NULL) ? &out[i * 11] : NULL);
+      status[i] = s;
+      if (s != MAGLEV_OK) {
+        ++nbad;
+      }
     }
   }
   return nbad;
@@ -1213,47 +1378,49 @@ long maglevf_nested_lyapunov_batch(long n, const float *x, const float *ref, con
 int maglevf_sliding_surface(const float *x, const float *ref, const float *plant, const float *gains, float *out)
 {
   float buf[3];
-  int i;
-  if (!x || !ref || !plant || !gains || !out) {
-    return MAGLEV_ERR_NULL;
+  int status;
+  if ((x == NULL) || (ref == NULL) || (plant == NULL) || (gains == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglevf_all_finite(x, MAGLEV_NX) == 0) ||
+             (maglevf_all_finite(ref, MAGLEV_NREF) == 0) ||
+             (maglevf_all_finite(plant, MAGLEV_NPLANT) == 0) ||
+             (maglevf_all_finite(gains, MAGLEV_NSLIDING) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if ((maglevf_valid_plant(plant) == 0) || (maglevf_valid_sliding(gains) == 0)) {
+    status = MAGLEV_ERR_PARAM;
+  } else if (maglevf_gap_ok(x[0]) == 0) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    maglevf_k_sliding_surface(x, ref, plant, gains, buf);
+    if (!(fabsf(buf[2]) >= MAGLEVF_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else if (maglevf_all_finite(buf, 3) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      int i;
+      for (i = 0; i < 2; ++i) {
+        out[i] = buf[i];
+      }
+      status = MAGLEV_OK;
+    }
   }
-  if (!maglev_all_finite(x, MAGLEV_NX) ||
-      !maglev_all_finite(ref, MAGLEV_NREF) ||
-      !maglev_all_finite(plant, MAGLEV_NPLANT) ||
-      !maglev_all_finite(gains, MAGLEV_NSLIDING)) {
-    return MAGLEV_ERR_NONFINITE;
-  }
-  if (!maglev_valid_plant(plant) || !maglev_valid_sliding(gains)) {
-    return MAGLEV_ERR_PARAM;
-  }
-  if (!maglev_gap_ok(x[0])) {
-    return MAGLEV_ERR_SINGULAR;
-  }
-  maglev_k_sliding_surface(x, ref, plant, gains, buf);
-  if (!(fabsf(buf[2]) >= MAGLEVF_P_MIN)) {
-    return MAGLEV_ERR_LOW_GAIN;
-  }
-  if (!maglev_all_finite(buf, 3)) {
-    return MAGLEV_ERR_OVERFLOW;
-  }
-  for (i = 0; i < 2; ++i) {
-    out[i] = buf[i];
-  }
-  return MAGLEV_OK;
+  return status;
 }
 
 long maglevf_sliding_surface_batch(long n, const float *x, const float *ref, const float *plant, const float *gains, float *out, int *status)
 {
-  long i, nbad = 0;
-  if (!status) {
-    return -1;
-  }
-  for (i = 0; i < n; ++i) {
-    int s = maglevf_sliding_surface(x ? x + i * MAGLEV_NX : x, ref ? ref + i * MAGLEV_NREF : ref, plant ? plant + i * MAGLEV_NPLANT : plant, gains ? gains + i * MAGLEV_NSLIDING : gains,
-                       out ? out + i * 2 : out);
-    status[i] = s;
-    if (s != MAGLEV_OK) {
-      ++nbad;
+  long nbad = 0;
+  if (status == NULL) {
+    nbad = -1;
+  } else {
+    long i;
+    for (i = 0; i < n; ++i) {
+      const int s = maglevf_sliding_surface((x != NULL) ? &x[i * MAGLEV_NX] : NULL, (ref != NULL) ? &ref[i * MAGLEV_NREF] : NULL, (plant != NULL) ? &plant[i * MAGLEV_NPLANT] : NULL, (gains != NULL) ? &gains[i * MAGLEV_NSLIDING] : NULL,
+                          (out != NULL) ? &out[i * 2] : NULL);
+      status[i] = s;
+      if (s != MAGLEV_OK) {
+        ++nbad;
+      }
     }
   }
   return nbad;

@@ -761,7 +761,9 @@ def test_generated_c_has_no_heap_stdio_or_global_mutable_state():
         code = _strip_c_comments(src.read_text())
         assert FORBIDDEN.search(code) is None, (src.name, FORBIDDEN.search(code))
         includes = re.findall(r"#include\s*[<\"]([^>\"]+)", code)
-        assert includes[0] == "math.h" and set(includes[1:]) <= own_headers, includes
+        # only the C standard's math.h and stddef.h (NULL), and the generated headers
+        std = {"math.h", "stddef.h"}
+        assert set(includes) <= std | own_headers and "math.h" in includes, includes
     for path in C_SOURCES + C_HEADERS:
         assert _file_scope_mutable(path.read_text()) == [], path.name
     for h in C_HEADERS:

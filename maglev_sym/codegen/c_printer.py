@@ -60,9 +60,8 @@ def print_kernel(f: ca.Function, name: str, arg_names: list[str], prec: Precisio
     params = ", ".join(f"const {T} *{a}" for a in arg_names) + f", {T} *out"
     lines.append(f"static void {name}({params})")
     lines.append("{")
-    if nw:
-        decl = ", ".join(f"w{i}" for i in range(nw))
-        lines.append(f"  {T} {decl};")
+    for i in range(nw):  # one declaration per line (MISRA C:2012 rule 12.3 as cppcheck reads it)
+        lines.append(f"  {T} w{i};")
     used = {f.instruction_input(k)[0] for k in range(f.n_instructions())
             if ops[f.instruction_id(k)] == "INPUT"}
     for i, arg in enumerate(arg_names):

@@ -178,113 +178,130 @@ def _check_errors(spec):
 def _validators(prec: Precision, prefix: str = "maglev_") -> str:
     T, lit, fn = prec.ctype, prec.lit, prec.fn
     pfx = prefix.upper()
+    h = prefix  # static helpers are named per variant (MISRA C:2012 rule 5.9)
     return f"""
-static int maglev_all_finite(const {T} *v, int n)
+static int {h}all_finite(const {T} *v, int n)
 {{
   int i;
+  int ok = 1;
   for (i = 0; i < n; ++i) {{
-    if (!isfinite(v[i])) {{
-      return 0;
+    if (isfinite(v[i]) == 0) {{
+      ok = 0;
     }}
   }}
-  return 1;
+  return ok;
 }}
 
-static int maglev_all_positive(const {T} *v, int n)
+static int {h}all_positive(const {T} *v, int n)
 {{
   int i;
+  int ok = 1;
   for (i = 0; i < n; ++i) {{
     if (!(v[i] > {lit(0.0)})) {{
-      return 0;
+      ok = 0;
     }}
   }}
-  return 1;
+  return ok;
 }}
 
 /* physical parameters: all strictly positive */
-static int maglev_valid_plant(const {T} *p)
+static int {h}valid_plant(const {T} *p)
 {{
-  return maglev_all_positive(p, MAGLEV_NPLANT);
+  return {h}all_positive(p, MAGLEV_NPLANT);
 }}
 
 /* nested gains: K, alpha, beta, omega > 0 and alpha*K >= 2*beta (corrected (26)) */
-static int maglev_valid_nested(const {T} *g)
+static int {h}valid_nested(const {T} *g)
 {{
-  return maglev_all_positive(g, MAGLEV_NNESTED) &&
-         (g[1] * g[0] >= {lit(2.0)} * g[2] * ({lit(1.0)} - {lit(1e-12 if T == 'double' else 1e-6)}));
+  return ({h}all_positive(g, MAGLEV_NNESTED) != 0) &&
+         ((g[1] * g[0]) >= (({lit(2.0)} * g[2]) * ({lit(1.0)} - {lit(1e-12 if T == 'double' else 1e-6)})));
 }}
 
 /* sliding-mode gains: W, lambda1, lambda2 > 0 */
-static int maglev_valid_sliding(const {T} *g)
+static int {h}valid_sliding(const {T} *g)
 {{
-  return maglev_all_positive(g, MAGLEV_NSLIDING);
+  return {h}all_positive(g, MAGLEV_NSLIDING);
 }}
 
 /* Bezier reference: t_f > t_i */
-static int maglev_valid_bezier(const {T} *b)
+static int {h}valid_bezier(const {T} *b)
 {{
   return b[3] > b[2];
 }}
 
-static int maglev_gap_ok({T} angle)
+static int {h}gap_ok({T} angle)
 {{
   return {fn('fabs')}({fn('sin')}(angle)) >= {pfx}SIN_MIN;
 }}
 """
 
 
+def _row(name: str, size: str, n: int) -> str:
+    """Argument of the batch call: row i of ``name`` (NULL stays NULL); no ``* 1`` (rule 2.2)."""
+    idx = "i" if n == 1 else f"i * {size}"
+    return f"({name} != NULL) ? &{name}[{idx}] : NULL"
+
+
 def render_wrapper(spec: FunctionSpec, prec: Precision = DOUBLE, prefix="maglev_") -> str:
     T = prec.ctype
+    h = prefix
     names = _arg_names(spec)
     kinds = spec.arg_kinds()
     n_all = spec.n_out + len(spec.aux)
     aux_index = {n: spec.n_out + i for i, (n, _) in enumerate(spec.aux)}
-    L = [_prototype(spec, T, prefix), "{", f"  {T} buf[{n_all}];", "  int i;"]
-    null = " || ".join(f"!{n}" for n in names) + " || !out"
-    L += [f"  if ({null}) {{", "    return MAGLEV_ERR_NULL;", "  }"]
-    fin = " ||\n      ".join(
-        f"!maglev_all_finite({n}, {SIZE_MACROS[a]})" for n, a in zip(names, spec.args))
-    L += [f"  if ({fin}) {{", "    return MAGLEV_ERR_NONFINITE;", "  }"]
-    par = [f"!{k.check}({n})" for n, k in zip(names, kinds) if k.check]
+    L = [_prototype(spec, T, prefix), "{", f"  {T} buf[{n_all}];", "  int status;"]
+    null = " || ".join(f"({n} == NULL)" for n in names) + " || (out == NULL)"
+    L += [f"  if ({null}) {{", "    status = MAGLEV_ERR_NULL;"]
+    fin = " ||\n             ".join(
+        f"({h}all_finite({n}, {SIZE_MACROS[a]}) == 0)" for n, a in zip(names, spec.args))
+    L += [f"  }} else if ({fin}) {{", "    status = MAGLEV_ERR_NONFINITE;"]
+    par = [f"({h}{k.check[len('maglev_'):]}({n}) == 0)" for n, k in zip(names, kinds) if k.check]
     if par:
-        L += [f"  if ({' || '.join(par)}) {{", "    return MAGLEV_ERR_PARAM;", "  }"]
+        L += [f"  }} else if ({' || '.join(par)}) {{", "    status = MAGLEV_ERR_PARAM;"]
     for c in spec.checks:
         if c.startswith("gap:"):
             arg = c.split(":")[1]
-            L += [f"  if (!maglev_gap_ok({arg}[0])) {{", "    return MAGLEV_ERR_SINGULAR;", "  }"]
-    L.append(f"  maglev_k_{spec.name}({', '.join(names)}, buf);")
+            L += [f"  }} else if ({h}gap_ok({arg}[0]) == 0) {{", "    status = MAGLEV_ERR_SINGULAR;"]
+    L += ["  } else {", f"    {h}k_{spec.name}({', '.join(names)}, buf);"]
+    post = []
     for c in spec.checks:
         if c == "low_gain":
-            L += [f"  if (!({prec.fn('fabs')}(buf[{aux_index['p']}]) >= {prefix.upper()}P_MIN)) {{",
-                  "    return MAGLEV_ERR_LOW_GAIN;", "  }"]
+            post.append((f"!({prec.fn('fabs')}(buf[{aux_index['p']}]) >= {prefix.upper()}P_MIN)",
+                         "MAGLEV_ERR_LOW_GAIN"))
         elif c == "domain":
-            L += [f"  if (!(buf[{aux_index['Wm']}] >= {prec.lit(0.0)})) {{",
-                  "    return MAGLEV_ERR_DOMAIN;", "  }"]
-    L += [f"  if (!maglev_all_finite(buf, {n_all})) {{", "    return MAGLEV_ERR_OVERFLOW;", "  }"]
-    L += [f"  for (i = 0; i < {spec.n_out}; ++i) {{", "    out[i] = buf[i];", "  }",
-          "  return MAGLEV_OK;", "}", ""]
+            post.append((f"!(buf[{aux_index['Wm']}] >= {prec.lit(0.0)})", "MAGLEV_ERR_DOMAIN"))
+    post.append((f"{h}all_finite(buf, {n_all}) == 0", "MAGLEV_ERR_OVERFLOW"))
+    kw = "if"
+    for cond, st in post:
+        L += [f"    {kw} ({cond}) {{", f"      status = {st};"]
+        kw = "} else if"
+    L += ["    } else {", "      int i;", f"      for (i = 0; i < {spec.n_out}; ++i) {{",
+          "        out[i] = buf[i];",
+          "      }", "      status = MAGLEV_OK;", "    }", "  }", "  return status;", "}", ""]
     # batch entry point
     L.append(_batch_prototype(spec, T, prefix))
-    L += ["{", "  long i, nbad = 0;", "  if (!status) {", "    return -1;", "  }",
-          "  for (i = 0; i < n; ++i) {"]
-    call = ", ".join(f"{n} ? {n} + i * {SIZE_MACROS[a]} : {n}" for n, a in zip(names, spec.args))
-    L += [f"    int s = {prefix}{spec.name}({call},",
-          f"                       out ? out + i * {spec.n_out} : out);",
-          "    status[i] = s;", "    if (s != MAGLEV_OK) {", "      ++nbad;", "    }", "  }",
-          "  return nbad;", "}", ""]
+    L += ["{", "  long nbad = 0;", "  if (status == NULL) {", "    nbad = -1;",
+          "  } else {", "    long i;", "    for (i = 0; i < n; ++i) {"]
+    sizes = {k.name: len(k.symbols) for k in kinds}
+    call = ", ".join(_row(n, SIZE_MACROS[a], sizes[n]) for n, a in zip(names, spec.args))
+    L += [f"      const int s = {prefix}{spec.name}({call},",
+          f"                          {_row('out', str(spec.n_out), spec.n_out)});",
+          "      status[i] = s;", "      if (s != MAGLEV_OK) {", "        ++nbad;", "      }",
+          "    }", "  }", "  return nbad;", "}", ""]
     return "\n".join(L)
 
 
 def render_source(specs, dhash, prec: Precision = DOUBLE, header="maglev.h",
                   prefix="maglev_") -> str:
-    L = [BANNER.format(gen=GENERATOR, h=dhash), "#include <math.h>", f'#include "{header}"', ""]
+    L = [BANNER.format(gen=GENERATOR, h=dhash), "#include <math.h>", "#include <stddef.h>",
+         f'#include "{header}"', ""]
     L.append("/* ---- input validation ---- */")
     L.append(_validators(prec, prefix))
     L.append("/* ---- kernels printed from the CasADi SX algorithm of each derived function ---- */")
     for s in specs:
         f = build_casadi_function(s)
         L.append(f"/* {s.name}: {s.doc} */")
-        L.append(print_kernel(f, f"maglev_k_{s.name}", _arg_names(s), prec))
+        L.append(print_kernel(f, f"{prefix}k_{s.name}", _arg_names(s), prec))
     L.append("/* ---- checked public API ---- */")
     for s in specs:
         L.append(render_wrapper(s, prec, prefix))
@@ -303,7 +320,12 @@ def render_cmake() -> str:
         "find_library(MATH_LIBRARY m)\n"
         "foreach(lib maglev maglev_f32)\n"
         "  target_include_directories(${lib} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})\n"
-        "  set_target_properties(${lib} PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON)\n"
+        "  # ISO C99, not gnu99: GNU mode lets GCC fuse a*b+c (FMA) on FPU targets\n"
+        "  set_target_properties(${lib} PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON\n"
+        "                        C_EXTENSIONS OFF)\n"
+        "  if(CMAKE_C_COMPILER_ID MATCHES \"GNU|Clang\")\n"
+        "    target_compile_options(${lib} PRIVATE -ffp-contract=off)\n"
+        "  endif()\n"
         "  if(MATH_LIBRARY)\n"
         "    target_link_libraries(${lib} PUBLIC ${MATH_LIBRARY})\n"
         "  endif()\n"

@@ -1,0 +1,17 @@
+"""Embedded-grade checks of the generated C (docs/EMBEDDED.md).
+
+``python -m maglev_sym.embedded {report,pil,static-analysis,sanitize,fuzz,cross}``:
+
+* :mod:`.precision` -- float-versus-double error against the running error scale of
+  the generated algorithm (the documented bound);
+* :mod:`.single`, :mod:`.cross` -- single precision proof, Cortex-M cross-compilation,
+  sizes and stack;
+* :mod:`.pil` -- processor-in-the-loop firmware on QEMU (mps2-an386 / an385);
+* :mod:`.static_analysis` -- cppcheck + MISRA, gcc -fanalyzer, clang-tidy, with the
+  allow-list;
+* :mod:`.sanitize`, :mod:`.fuzz` -- ASan/UBSan test driver and libFuzzer harness;
+* :mod:`.report` -- runs everything and writes docs/EMBEDDED.md.
+
+The C sources (firmware startup, semihosting, linker script, drivers, harnesses)
+live next to these modules and are test code, not part of the generated library.
+"""

@@ -70,6 +70,8 @@ class Kernel:
     n_out: int
     arg_lengths: list[int]
     outputs: list[str]
+    aux: list[str]
+    checks: list[str]
 
 
 @cache
@@ -82,7 +84,7 @@ def kernels() -> dict[str, Kernel]:
     for s in function_specs():
         f = build_casadi_function(s)
         out[s.name] = Kernel(s.name, f, s.n_out, [len(k.symbols) for k in s.arg_kinds()],
-                             [n for n, _ in s.outputs])
+                             [n for n, _ in s.outputs], [n for n, _ in s.aux], list(s.checks))
     return out
 
 
@@ -93,7 +95,7 @@ def _ops():
     return {getattr(ca, n): n[3:] for n in dir(ca) if n.startswith("OP_")}
 
 
-def running_error(kernel: Kernel, inputs: list[np.ndarray]):
+def running_error(kernel: Kernel, inputs: list[np.ndarray], with_aux: bool = False):
     """Evaluate the kernel's algorithm in double at n points with its running error scale.
 
     Parameters
@@ -102,7 +104,8 @@ def running_error(kernel: Kernel, inputs: list[np.ndarray]):
 
     Returns
     -------
-    value, m : (n, n_out) arrays (the public outputs only)
+    value, m : (n, n_out) arrays (the public outputs; with ``with_aux`` also the
+        wrapper-only outputs p / Wm after them)
     ambiguous : (n,) bool, a ``sign`` argument is within rounding of 0
     """
     f = kernel.fn
@@ -183,7 +186,8 @@ def running_error(kernel: Kernel, inputs: list[np.ndarray]):
                 else:
                     raise NotImplementedError(f"running error of OP_{op}")
             w[i_out[0]], mw[i_out[0]] = v, m
-    return val[:, :kernel.n_out], mm[:, :kernel.n_out], amb
+    k = n_all if with_aux else kernel.n_out
+    return val[:, :k], mm[:, :k], amb
 
 
 @cache
@@ -201,7 +205,8 @@ class Comparison:
     set_name: str
     n: int
     n_ok: int  # both variants returned MAGLEV_OK and no branch ambiguity
-    n_status_differs: int  # float and double statuses differ (threshold cases)
+    n_status_differs: int  # float and double statuses differ
+    n_status_unexplained: int  # ... and not at a threshold within rounding (see explain_status)
     n_ambiguous: int
     max_ratio: float  # max |f32 - f64| / (u m)
     p99_ratio: float
@@ -210,6 +215,36 @@ class Comparison:
     max_abs: float
     evaluator_dev: float  # max |value - f64| / (2^-50 m + tiny): sanity of the evaluator
     ratios: np.ndarray | None = None
+
+
+THRESHOLD_GUARD = 4.0
+
+
+def explain_status(k: Kernel, xd, st_f, st_d, val_all, m_all) -> np.ndarray:
+    """Status differences that are decisions on a quantity within rounding of its threshold.
+
+    * SINGULAR: ``| |sin x1| - SIN_MIN |`` within 4 u |sin x1| (sinf is within 1 ulp);
+    * LOW_GAIN: ``| |p| - P_MIN |`` within 4 u m_p;
+    * DOMAIN: the radicand ``Wm`` within 4 u m_Wm of 0;
+    * OVERFLOW: a public output or aux within 4 u m of the float overflow threshold.
+    """
+    n = len(st_f)
+    out = np.zeros(n, dtype=bool)
+    pair = np.stack([st_f, st_d], axis=1)
+    g = THRESHOLD_GUARD * U_FLOAT
+    with np.errstate(all="ignore"):
+        if any(c.startswith("gap") for c in k.checks):
+            s = np.abs(np.sin(xd[0][:, 0]))
+            out |= (pair == 3).any(axis=1) & (np.abs(s - 1e-6) <= g * s)
+        for i, name in enumerate(k.aux):
+            v, m = val_all[:, k.n_out + i], m_all[:, k.n_out + i]
+            if name == "p":
+                out |= (pair == 4).any(axis=1) & (np.abs(np.abs(v) - 1e-6) <= g * m)
+            if name == "Wm":
+                out |= (pair == 5).any(axis=1) & (np.abs(v) <= g * m)
+        big = np.max(np.abs(val_all) + g * m_all, axis=1) >= float(np.finfo(np.float32).max)
+        out |= (pair == 6).any(axis=1) & big
+    return out
 
 
 def to_float_inputs(inputs):
@@ -227,7 +262,10 @@ def compare(name: str, inputs, set_name: str = "", keep: bool = False) -> Compar
     k = kernels()[name]
     n = max(a.shape[0] for a in xd)
     xd = [np.broadcast_to(a, (n, a.shape[1])) if a.shape[0] == 1 else a for a in xd]
-    val, m, amb = running_error(k, xd)
+    val_all, m_all, amb = running_error(k, xd, with_aux=True)
+    val, m = val_all[:, :k.n_out], m_all[:, :k.n_out]
+    differs = st_f != st_d
+    explained = explain_status(k, xd, st_f, st_d, val_all, m_all)
     ok = (st_f == 0) & (st_d == 0) & ~amb
     of, od = out_f[ok].astype(np.float64), out_d[ok]
     mo, vo = m[ok], val[ok]
@@ -241,7 +279,8 @@ def compare(name: str, inputs, set_name: str = "", keep: bool = False) -> Compar
     flat = ratio.reshape(-1)
     return Comparison(
         name=name, set_name=set_name, n=n, n_ok=int(ok.sum()),
-        n_status_differs=int((st_f != st_d).sum()), n_ambiguous=int(amb.sum()),
+        n_status_differs=int(differs.sum()),
+        n_status_unexplained=int((differs & ~explained).sum()), n_ambiguous=int(amb.sum()),
         max_ratio=float(flat.max()) if flat.size else 0.0,
         p99_ratio=float(np.quantile(flat, 0.99)) if flat.size else 0.0,
         max_rel=float(rel.max()) if rel.size else 0.0,
@@ -293,7 +332,15 @@ def _nested_gains(rng, n, general):
     beta = rng.uniform(0.1, 3.0, n)
     f = rng.uniform(1.0, 3.0, n)
     f[: n // 10] = 1.0  # the boundary alpha K = 2 beta (the paper's gains)
-    return np.stack([K, 2.0 * beta / K * f, beta, rng.uniform(0.5, 5.0, n)], axis=1)
+    g = np.stack([K, 2.0 * beta / K * f, beta, rng.uniform(0.5, 5.0, n)], axis=1)
+    # both variants see the float-rounded gains: keep the boundary points admissible for the
+    # double check too (alpha K >= 2 beta (1 - 1e-12)) by rounding alpha up to the next float
+    g32 = g.astype(np.float32)
+    low = g32[:, 1].astype(float) * g32[:, 0] < 2.0 * g32[:, 2].astype(float) * (1 - 1e-12)
+    while low.any():
+        g32[low, 1] = np.nextafter(g32[low, 1], np.float32(np.inf))
+        low = g32[:, 1].astype(float) * g32[:, 0] < 2.0 * g32[:, 2].astype(float) * (1 - 1e-12)
+    return g32.astype(float)
 
 
 def _sliding_gains(rng, n, general):

@@ -13,8 +13,8 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-__all__ = ["EMBEDDED_DIR", "GENERATED", "CSRC", "REPO", "STRICT", "FLOAT_STRICT", "TARGETS",
-           "ToolMissingError", "tool", "have", "run", "build_dir", "PACKAGES"]
+__all__ = ["EMBEDDED_DIR", "generated_dir", "CSRC", "REPO", "STRICT", "FLOAT_STRICT", "TARGETS",
+           "ToolMissingError", "tool", "have", "run", "build_dir", "PACKAGES", "newlib_installed"]
 
 EMBEDDED_DIR = Path(__file__).resolve().parent
 PACKAGE_DIR = EMBEDDED_DIR.parent
@@ -23,12 +23,10 @@ CSRC = PACKAGE_DIR / "csrc"
 
 
 def generated_dir() -> Path:
+    """``generated/`` of the checkout, or ``$MAGLEV_SYM_GENERATED`` (read at each call)."""
     from ..build import default_generated_dir
 
     return default_generated_dir()
-
-
-GENERATED = generated_dir()
 
 #: the project's strict C flags (maglev_sym.build.STRICT_FLAGS without -O2)
 STRICT = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror"]

@@ -1,0 +1,196 @@
+"""Static analysis of the generated C: cppcheck (+ MISRA C:2012 addon), gcc -fanalyzer,
+clang-tidy (including the clang static analyzer) and clang -Weverything.
+
+Every finding is either in :data:`ALLOWED` (tool, rule) with a reason, or it fails
+the run (``python -m maglev_sym.embedded static-analysis`` exits 1).  Findings
+that *should* be fixed are never allowed: :data:`GENERATOR_CHANGES` names the
+change to ``maglev_sym.codegen`` that removes each of them.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .toolchain import FLOAT_STRICT, build_dir, generated_dir, run, tool
+
+__all__ = ["ALLOWED", "GENERATOR_CHANGES", "CLANG_TIDY_CHECKS", "Finding", "AnalysisResult",
+           "run_static_analysis", "MISRA_RULES"]
+
+SOURCES = ["maglev.c", "maglev_f32.c"]
+
+CLANG_TIDY_CHECKS = ",".join([
+    "-*", "clang-analyzer-*", "bugprone-*", "cert-*", "misc-*", "performance-*",
+    "portability-*", "readability-*", "concurrency-*"])
+
+#: (tool, rule) -> reason: findings that are explained, not defects
+ALLOWED = {
+    ("cppcheck", "misra-c2012-8.7"): (
+        "advisory rule 8.7 (no external linkage for an object or function referenced in only "
+        "one translation unit): the maglev_* / maglevf_* functions are the public API of a "
+        "library; their callers are the application's translation units, which are not part "
+        "of the analysed set"),
+    ("cppcheck", "unusedFunction"): (
+        "same reason as 8.7: public API functions of a library are called by the application, "
+        "not by the library"),
+    ("clang-tidy", "readability-identifier-length"): (
+        "names follow the paper and the documented C API (x, u, t, F, p, g, n, i) and the "
+        "generator's single-assignment temporaries w0..wN; longer names would not make the "
+        "printed expression graph more readable"),
+    ("clang-tidy", "readability-magic-numbers"): (
+        "the numeric constants are coefficients of the derived expressions (e.g. 0.5, -2, the "
+        "Bezier polynomial's 126, 420, ...), printed where the derivation has them; naming "
+        "each would only add indirection. Thresholds are named macros (MAGLEV_SIN_MIN, "
+        "MAGLEV_P_MIN)"),
+    ("clang-tidy", "bugprone-easily-swappable-parameters"): (
+        "the API is plain arrays in a documented order by design (README, maglev.h: "
+        "`int maglev_NAME(const T *in..., T *out)`); each argument has its own documented "
+        "length macro; changing it to structs would change the ABI the bindings, the "
+        "simulator and users rely on"),
+    ("clang-tidy", "readability-uppercase-literal-suffix"): (
+        "style only: C99 accepts 'f' and 'F'; MISRA C:2012 rule 7.3 and CERT DCL16-C concern "
+        "the lowercase 'l' suffix, which the generator never emits"),
+}
+
+#: (tool, rule) -> the generator change that removes the finding (see docs/EMBEDDED.md)
+GENERATOR_CHANGES = {
+    ("cppcheck", "misra-c2012-12.3"): "G1",
+    ("clang-tidy", "readability-isolate-declaration"): "G1",
+    ("cppcheck", "misra-c2012-5.9"): "G2",
+    ("cppcheck", "misra-c2012-12.1"): "G3",
+    ("cppcheck", "misra-c2012-2.2"): "G4",
+    ("cppcheck", "misra-c2012-15.5"): "G5",
+}
+
+#: our one-line summaries of the MISRA C:2012 rules that appear (not the rule texts)
+MISRA_RULES = {
+    "2.2": "no dead code (an operation whose removal would not change behaviour)",
+    "5.9": "identifiers with internal linkage should be unique across translation units",
+    "8.7": "functions referenced in one translation unit only should not have external linkage",
+    "12.1": "operator precedence should be made explicit with parentheses",
+    "12.3": "the comma operator should not be used (cppcheck also flags declarations "
+            "`T a, b;`)",
+    "15.5": "a function should have a single point of exit at the end",
+}
+
+
+@dataclass
+class Finding:
+    tool: str
+    rule: str
+    file: str
+    line: int
+    message: str
+
+    @property
+    def key(self):
+        return (self.tool, self.rule)
+
+
+@dataclass
+class AnalysisResult:
+    findings: list[Finding] = field(default_factory=list)
+    versions: dict = field(default_factory=dict)
+    skipped: dict = field(default_factory=dict)  # tool -> reason
+
+    def by_rule(self) -> dict:
+        out: dict = {}
+        for f in self.findings:
+            out.setdefault(f.key, []).append(f)
+        return out
+
+    @property
+    def unexplained(self) -> list[Finding]:
+        return [f for f in self.findings if f.key not in ALLOWED]
+
+    @property
+    def passed(self) -> bool:
+        return not self.unexplained and not self.skipped
+
+
+def _cppcheck(srcs: list[Path], g: Path, out: Path, res: AnalysisResult) -> None:
+    exe = tool("cppcheck")
+    res.versions["cppcheck"] = run([exe, "--version"]).stdout.strip()
+    p = run([exe, "--enable=all", "--inconclusive", "--std=c99", "--language=c", "--addon=misra",
+             "--suppress=missingIncludeSystem", f"--cppcheck-build-dir={out}", f"-I{g}",
+             "--template={file}:{line}:{severity}:{id}:{message}", *srcs],
+            timeout=600, check=False)
+    if p.returncode != 0:
+        raise RuntimeError(f"cppcheck failed ({p.returncode}): {p.stderr[-2000:]}")
+    for ln in p.stderr.splitlines():
+        m = re.match(r"^(.+?):(\d+):(\w+):([\w.\-]+):(.*)$", ln)
+        if m and m.group(3) != "information":
+            rule, msg = m.group(4), m.group(5).strip()
+            if rule.startswith("misra-c2012-") and "rule-texts" in msg:
+                msg = f"MISRA C:2012 {rule[12:]}: {MISRA_RULES.get(rule[12:], 'see the rule')}"
+            res.findings.append(Finding("cppcheck", rule, Path(m.group(1)).name,
+                                        int(m.group(2)), msg))
+        elif m is None and ("error" in ln.lower() or "bailing out" in ln.lower()):
+            res.findings.append(Finding("cppcheck", "tool-error", "", 0, ln))
+
+
+_WARN = re.compile(r"^(.+?):(\d+):\d+: (warning|error): (.*?)(?: \[([^\]]+)\])?$")
+
+
+def _gcc_analyzer(srcs: list[Path], g: Path, res: AnalysisResult) -> None:
+    gcc = tool("gcc")
+    res.versions["gcc -fanalyzer"] = run([gcc, "--version"]).stdout.splitlines()[0]
+    for s in srcs:
+        p = run([gcc, *FLOAT_STRICT, "-Wno-error", "-O2", "-fanalyzer", f"-I{g}", "-c", s, "-o",
+                 "/dev/null"], timeout=600, check=False)
+        for ln in p.stderr.splitlines():
+            m = _WARN.match(ln)
+            if m:
+                res.findings.append(Finding("gcc -fanalyzer", m.group(5) or m.group(3),
+                                            Path(m.group(1)).name, int(m.group(2)), m.group(4)))
+        if p.returncode != 0 and not any(f.tool == "gcc -fanalyzer" for f in res.findings):
+            res.findings.append(Finding("gcc -fanalyzer", "tool-error", s.name, 0, p.stderr[-500:]))
+
+
+def _clang_tidy(srcs: list[Path], g: Path, res: AnalysisResult) -> None:
+    exe = tool("clang-tidy", "clang-tidy-14")
+    res.versions["clang-tidy"] = " ".join(run([exe, "--version"]).stdout.split()[:4])
+    p = run([exe, f"-checks={CLANG_TIDY_CHECKS}", "--quiet", *srcs, "--", "-std=c99",
+             f"-I{g}"], timeout=600, check=False)
+    seen = set()
+    for ln in p.stdout.splitlines():
+        m = _WARN.match(ln)
+        if m:
+            f = Finding("clang-tidy", m.group(5) or "clang-diagnostic", Path(m.group(1)).name,
+                        int(m.group(2)), m.group(4))
+            k = (f.rule, f.file, f.line, f.message)
+            if k not in seen:
+                seen.add(k)
+                res.findings.append(f)
+
+
+def _clang_weverything(srcs: list[Path], g: Path, res: AnalysisResult) -> None:
+    cc = shutil.which("clang") or shutil.which("clang-14")
+    if cc is None:
+        res.skipped["clang -Weverything"] = "clang not installed"
+        return
+    res.versions["clang -Weverything"] = run([cc, "--version"]).stdout.splitlines()[0]
+    for s in srcs:
+        p = run([cc, "-std=c99", "-pedantic", "-Weverything", "-Wno-declaration-after-statement",
+                 f"-I{g}", "-c", s, "-o", "/dev/null"], timeout=300, check=False)
+        for ln in p.stderr.splitlines():
+            m = _WARN.match(ln)
+            if m:
+                res.findings.append(Finding("clang -Weverything", m.group(5) or m.group(3),
+                                            Path(m.group(1)).name, int(m.group(2)), m.group(4)))
+
+
+def run_static_analysis(source_dir: Path | None = None, base: Path | None = None
+                        ) -> AnalysisResult:
+    """Run every analyser on ``generated/maglev.c`` and ``maglev_f32.c``."""
+    g = Path(source_dir or generated_dir())
+    srcs = [g / s for s in SOURCES]
+    out = build_dir("static_analysis", base)
+    res = AnalysisResult()
+    _cppcheck(srcs, g, out, res)
+    _gcc_analyzer(srcs, g, res)
+    _clang_tidy(srcs, g, res)
+    _clang_weverything(srcs, g, res)
+    return res

@@ -1,0 +1,259 @@
+"""Embedded-grade checks of the generated C (``maglev_sym.embedded``, docs/EMBEDDED.md).
+
+* the float variant is single precision (lexically, with the host compilers' strict
+  float warnings, and in the Cortex-M object code);
+* the float-versus-double error stays inside the documented bound
+  ``|f_float - f_double| <= 2^-24 m`` (``m``: running error scale of the generated
+  algorithm, ``maglev_sym.embedded.precision``) on admissible sets and along the
+  paper's closed-loop trajectories, and the criterion is sharp;
+* the sanitizer driver passes under ASan + UBSan and catches injected bugs;
+* cross-compilation, processor-in-the-loop on QEMU, static analysis and fuzzing
+  (skipped, with the reason, when their tools are not installed; CI installs them).
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+
+import numpy as np
+import pytest
+
+from maglev_sym.embedded import precision as P
+from maglev_sym.embedded import single, toolchain
+from maglev_sym.embedded.toolchain import generated_dir, have, newlib_installed
+
+ARM_REASON = ("arm-none-eabi-gcc with newlib not installed "
+              "(apt-get install -y gcc-arm-none-eabi libnewlib-arm-none-eabi)")
+need_arm = pytest.mark.skipif(not newlib_installed(), reason=ARM_REASON)
+need_qemu = pytest.mark.skipif(not (newlib_installed() and have("qemu-system-arm")),
+                               reason=ARM_REASON + " or qemu-system-arm not installed "
+                               "(apt-get install -y qemu-system-arm)")
+need_static = pytest.mark.skipif(
+    not (have("cppcheck") and (have("clang-tidy") or have("clang-tidy-14")) and have("gcc")),
+    reason="cppcheck / clang-tidy / gcc not installed (apt-get install -y cppcheck clang-tidy)")
+
+N_POINTS = 5000
+
+
+@pytest.fixture(scope="module")
+def admissible():
+    return P.admissible_sets(N_POINTS)
+
+
+@pytest.fixture(scope="module")
+def trajectories():
+    return P.trajectory_sets()
+
+
+# ------------------------------------------------------------------ float vs double
+
+#: (function, set) pairs of P.admissible_sets (the references have no near-singular set)
+PAIRS = [(n, s) for s in P.SETS for n in P.FUNCTIONS
+         if not (s == "near_singular" and n.startswith("ref_"))]
+
+
+@pytest.mark.parametrize("name, set_name", PAIRS)
+def test_float_error_within_documented_bound(admissible, name, set_name):
+    c = P.compare(name, admissible[(name, set_name)], set_name)
+    assert c.evaluator_dev == 0, "running-error evaluator differs from the double C"
+    assert c.max_ratio <= P.RATIO_BOUND, (
+        f"{name} on {set_name}: |f_float - f_double| = {c.max_ratio:.3g} x 2^-24 m > bound")
+    assert c.n_status_unexplained == 0, (
+        f"{name}: {c.n_status_unexplained} status codes differ away from any threshold")
+    assert c.n_ok >= 0.95 * c.n, f"{name}: only {c.n_ok} of {c.n} points compared"
+
+
+def test_float_error_along_closed_loop_trajectories(trajectories):
+    sets, runs = trajectories
+    assert len(runs) == 8
+    for (name, label), inputs in sets.items():
+        c = P.compare(name, inputs, label)
+        assert c.evaluator_dev == 0
+        assert c.max_ratio <= P.RATIO_BOUND, f"{name} along {label}: ratio {c.max_ratio:.3g}"
+        assert c.n_status_unexplained == 0
+
+
+def test_float_controller_on_the_issues_run(trajectories):
+    """The paper's sine tracking from equilibrium (x0 = (0.4, 0, i_eq)): the float
+    voltage, input rounding included, is within 1e-6 of the double one (measured
+    3.4e-7, kappa <= 37; docs/EMBEDDED.md section 2)."""
+    sets, runs = trajectories
+    label = "nested sine, x0 = (0.4, 0, i_eq)"
+    (_, _, _, _), res = runs[label]
+    assert res.completed
+    inputs = sets[("nested", label)]
+    ld, lf = P._libraries()
+    uf, sf = lf.batch("nested", *P.to_float_inputs(inputs))
+    ud, sd = ld.batch("nested", *inputs)
+    rel = np.abs(uf[:, 0].astype(float) - ud[:, 0]) / np.abs(ud[:, 0])
+    assert rel.max() <= 1e-6
+    c = P.compare("nested", inputs, label)
+    assert c.max_kappa <= 100
+
+
+def test_bound_criterion_is_sharp():
+    """A real discrepancy (the beam mass off by a relative 1e-4, about 1700 float ulp, in the
+    float call) violates the bound at most points: the criterion is not vacuous.  (Not at
+    all: where a saturation is active the mass does not enter u.)"""
+    rng = np.random.default_rng(7)
+    inputs = P._inputs_for("nested", rng, 2000, False, False)
+    ld, lf = P._libraries()
+    xf = P.to_float_inputs(inputs)
+    bad = [a.copy() for a in xf]
+    bad[2][:, 3] *= np.float32(1 + 1e-4)  # beam mass m
+    uf, sf = lf.batch("nested", *bad, check=False)
+    ud, sd = ld.batch("nested", *[a.astype(float) for a in xf], check=False)
+    _, m, _ = P.running_error(P.kernels()["nested"], [a.astype(float) for a in xf])
+    ok = (sf == 0) & (sd == 0)
+    ratio = np.abs(uf[ok, 0] - ud[ok, 0]) / (P.U_FLOAT * m[ok, 0])
+    assert np.mean(ratio > P.RATIO_BOUND) > 0.5
+
+
+# ------------------------------------------------------------------ single precision
+
+def test_float_source_is_single_precision_lexically():
+    res = single.lexical_float_check()
+    assert res.passed, (res.unsuffixed[:5], res.double_tokens, res.double_libm)
+    assert res.literals > 0 and res.float_libm.get("sinf", 0) > 0
+    # the scanner sees double code for what it is
+    dbl = single.lexical_float_check(generated_dir() / "maglev.c")
+    assert not dbl.passed and dbl.double_tokens > 0
+
+
+def test_float_variant_compiles_clean_with_float_warnings_on_host():
+    res = single.host_compile_checks()
+    assert res, "no host C compiler (gcc or clang)"
+    bad = {k: v[1] for k, v in res.items() if not v[0]}
+    assert not bad, bad
+
+
+@need_arm
+@pytest.mark.parametrize("target", list(toolchain.TARGETS))
+def test_cross_compile_float_has_no_double_precision_calls(target, tmp_path):
+    from maglev_sym.embedded.cross import build_object
+
+    f = build_object(target, "float", tmp_path)
+    assert f.double_calls == [], f"{target}: the float object calls {f.double_calls}"
+    assert {"sinf", "cosf"} <= set(f.undefined)
+    d = build_object(target, "double", tmp_path)
+    assert any(s.startswith("__aeabi_d") for s in d.double_calls)  # the check can fail
+    assert f.stack["nested"][0] > 0 and f.function_sizes["nested"] > 0
+
+
+@need_arm
+def test_iso_c99_build_has_no_fused_multiply_add(tmp_path):
+    assert single.fma_count("c99", out=tmp_path) == 0
+    assert single.fma_count("gnu99", out=tmp_path) > 0  # why G6 matters
+
+
+# ------------------------------------------------------------------ sanitizers
+
+def _sanitizer_cc(tmp_path):
+    from maglev_sym.embedded.sanitize import sanitizer_compiler
+
+    cc = sanitizer_compiler(tmp_path)
+    if cc is None:
+        pytest.skip("the host compiler cannot build -fsanitize=address,undefined programs "
+                    "(apt-get install -y clang libclang-rt-14-dev)")
+    return cc
+
+
+def test_sanitizer_driver_passes(tmp_path):
+    from maglev_sym.embedded.sanitize import run_sanitize
+
+    _sanitizer_cc(tmp_path)
+    res = run_sanitize(tmp_path, divzero=False)
+    assert res.passed, res.stdout + res.stderr[-3000:]
+    assert res.calls > 50000
+
+
+_KERNEL_CALL = re.compile(r"^(\s*)maglev_k_nested\(x, ref, plant, gains, buf\);$", re.M)
+
+
+@pytest.mark.parametrize("bug, expect", [
+    ("out[1] = buf[0];", "AddressSanitizer"),  # write past the 1-element output
+    ("out[0] = buf[0];", "output written on error"),  # write before the low-gain check
+])
+def test_sanitizer_driver_catches_injected_bugs(tmp_path, bug, expect):
+    from maglev_sym.embedded.sanitize import run_sanitize
+
+    _sanitizer_cc(tmp_path)
+    g = tmp_path / "generated"
+    shutil.copytree(generated_dir(), g)
+    src = (g / "maglev.c").read_text()
+    assert _KERNEL_CALL.search(src), "kernel call of maglev_nested not found"
+    (g / "maglev.c").write_text(_KERNEL_CALL.sub(lambda m: m.group(0) + "\n" + m.group(1) + bug,
+                                                 src, count=1))
+    res = run_sanitize(tmp_path / "build", source_dir=g, divzero=False)
+    assert not res.passed
+    assert expect in res.stderr + res.stdout
+
+
+# ------------------------------------------------------------------ PIL, static analysis, fuzz
+
+def test_pil_data_is_exact(tmp_path):
+    from maglev_sym.embedded.pil import record, write_data
+
+    data = record(t_final=0.05)
+    path = tmp_path / "pil_data.c"
+    write_data(data, path)
+    text = path.read_text()
+    m = re.search(r"const double pil_xd\[\d+\] = \{(.*?)\};", text, re.S)
+    vals = np.array([float.fromhex(v.strip()) for v in m.group(1).split(",")])
+    assert np.array_equal(vals, data.x.reshape(-1))
+    m = re.search(r"const float pil_xf\[\d+\] = \{(.*?)\};", text, re.S)
+    vals = np.array([float.fromhex(v.strip().rstrip("f")) for v in m.group(1).split(",")])
+    assert np.array_equal(vals, data.x.astype(np.float32).astype(float).reshape(-1))
+
+
+def test_ulp_distance():
+    from maglev_sym.embedded.pil import ulp_distance
+
+    a = np.float32(1.0)
+    assert ulp_distance(a, np.nextafter(a, np.float32(2))) == 1
+    assert ulp_distance(np.float32(-0.0), np.float32(0.0)) == 0
+    assert ulp_distance(np.float32(-1e-45), np.float32(1e-45)) == 2
+
+
+@need_qemu
+def test_pil_on_qemu_cortex_m4f(tmp_path):
+    from maglev_sym.embedded.pil import run_pil
+
+    res = run_pil("cortex-m4f", tmp_path)
+    assert res.passed, res.failures
+    assert res.seconds < 60
+    assert res.libm["f"]["u_differs_where_libm_agrees"] == 0
+    assert res.nested_trajectory.max_ratio_vs_double <= P.RATIO_BOUND
+    assert res.stack[("nested", "f")][1] > 0
+
+
+@need_static
+def test_static_analysis_findings_are_all_known(tmp_path):
+    """Every finding is allow-listed with a reason or maps to a requested generator change
+    (`make static-analysis` itself fails until those are made)."""
+    from maglev_sym.embedded.report import GENERATOR_CHANGE_TEXT
+    from maglev_sym.embedded.static_analysis import (
+        ALLOWED,
+        GENERATOR_CHANGES,
+        run_static_analysis,
+    )
+
+    assert all(len(v) > 40 for v in ALLOWED.values())
+    assert set(GENERATOR_CHANGES.values()) <= set(GENERATOR_CHANGE_TEXT)
+    res = run_static_analysis(base=tmp_path)
+    unknown = [f for f in res.findings if f.key not in ALLOWED and f.key not in GENERATOR_CHANGES]
+    assert not unknown, unknown[:10]
+    assert not any(f.tool == "gcc -fanalyzer" for f in res.findings)
+    assert not any(f.rule.startswith("clang-analyzer") for f in res.findings)
+
+
+def test_fuzz_smoke(tmp_path):
+    from maglev_sym.embedded.fuzz import fuzz_compiler, run_fuzz
+
+    if fuzz_compiler(tmp_path) is None:
+        pytest.skip("clang with libFuzzer not installed (apt-get install -y clang "
+                    "libclang-rt-14-dev)")
+    res = run_fuzz(3, tmp_path / "fz")
+    assert res.passed, res.log_tail
+    assert res.status_counts["maglev_nested"][0] > 0  # the success path is reached
