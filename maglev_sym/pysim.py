@@ -57,7 +57,7 @@ def crossed_zero_current(x_from, x_to) -> bool:
     Continuous-time control only; see ``crossed_zero_current`` in maglev_sim.c.
     """
     x3_flip = (x_from[2] > 0.0) != (x_to[2] > 0.0)
-    gap_flip = (math.sin(x_from[0]) > 0.0) != (math.sin(x_to[0]) > 0.0)
+    gap_flip = math.floor(x_from[0] / math.pi) != math.floor(x_to[0] / math.pi)
     return x3_flip and not gap_flip
 
 

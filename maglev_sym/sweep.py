@@ -35,6 +35,9 @@ Axis specifications: a number (fixed), a list of values, or one of
 point, from a NumPy generator seeded by ``(seed, axis name)``).  Helpers:
 :func:`grid`, :func:`geom`, :func:`values`, :func:`uniform`, :func:`normal`.
 
+Each run's metrics: final |e|, RMS e, max |u|, int u^2, t_stop (the C batch metrics),
+and with ``Sweep(tail=T)`` the RMS e over the last T seconds, a steady-state measure.
+
 Example::
 
     from maglev_sym.sweep import Sweep, grid, run_sweep
@@ -54,6 +57,7 @@ import os
 import platform
 import signal
 import sys
+import threading
 import time
 import zlib
 from collections import Counter
@@ -95,8 +99,9 @@ GRID_KINDS = ("values", "linspace", "geomspace")
 RANDOM_KINDS = ("uniform", "normal")
 NOT_RUN = -1  # status of a run that did not run (sweep interrupted)
 MAX_RUNS = 100_000_000
+CHUNK_STEPS = 2e6  # default chunk: at most this many RK4 steps (about 1 s of one core)
 OUTPUT_COLUMNS = ("status", "stop_reason", "outcome", "final_error", "rms_error", "max_abs_u",
-                  "energy", "t_stop")
+                  "energy", "t_stop", "tail_rms_error")
 _METRICS = ("final_error", "rms_error", "max_abs_u", "energy", "t_stop")
 _STRING_COLUMNS = ("controller", "reference", "stop_reason", "outcome")
 _INT_COLUMNS = ("run", "sample", "status")
@@ -120,14 +125,16 @@ COLUMN_DOC = {
     "u_max": "voltage limit |u| <= u_max, V (inf = none)",
     "status": "stop reason code (0 completed; maglev_sym.simulation.STOP_REASONS; -1 not run)",
     "stop_reason": "name of the stop reason (completed, zero_current, ..., not_run)",
-    "outcome": "tracked (completed, final |e| < tol), large_error (completed, final |e| >= tol), "
-               "the stop reason, or not_run",
-    "final_error": "|x1 - x1*| at the last evaluated step, rad",
+    "outcome": "tracked (completed, final |e| -- or tail RMS e with a tail -- < tol), "
+               "large_error (completed, above tol), the stop reason, or not_run",
+    "final_error": "|x1 - x1*| at the last evaluated step, rad (nan: stopped at t = 0)",
     "rms_error": "RMS of x1 - x1* over the evaluated steps, rad",
     "max_abs_u": "max |u| over the evaluated steps, V",
     "energy": "int u^2 dt up to the stop, V^2 s (for a stopped run it includes the RK4 stages "
               "of the failed step, unlike simulate().metrics['energy'])",
     "t_stop": "time of the failing evaluation, s (t_final if completed)",
+    "tail_rms_error": "RMS of x1 - x1* over the last `tail` seconds (only with a tail; nan if "
+                      "the run stopped), rad",
 }
 
 
@@ -266,7 +273,14 @@ class Sweep:
     seed : int
         Seed of the random axes.
     tol : float
-        A completed run with final |e| < tol (rad) is ``"tracked"``.
+        A completed run with final |e| < tol (rad) -- or, with ``tail``, RMS e over the
+        tail window < tol -- is ``"tracked"``.
+    tail : float, optional
+        Length (s) of a final window [t_final - tail, t_final] over which the RMS
+        tracking error is also computed (column ``tail_rms_error``): a steady-state
+        measure that a single final sample is not.  Costs a second, shorter C run per
+        row (the closed loop is deterministic and causal, so the run to
+        t_final - tail is exactly the prefix of the full run).
 
     Raises
     ------
@@ -282,6 +296,7 @@ class Sweep:
     samples: int = 1
     seed: int = 0
     tol: float = 1e-3
+    tail: float | None = None
 
     def __post_init__(self):
         self.controller = _as_names(self.controller, _CTRL, "controller")
@@ -309,6 +324,16 @@ class Sweep:
                 raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
         self.t_final, self.dt, self.tol = float(self.t_final), float(self.dt), float(self.tol)
         self.n_steps = _steps(self.t_final, self.dt)
+        self.n_head = None
+        if self.tail is not None:
+            if not (_is_number(self.tail) and 0 < self.tail < self.t_final):
+                raise ValueError(f"tail must be a number in (0, t_final = {self.t_final}), got "
+                                 f"{self.tail!r}")
+            self.tail = float(self.tail)
+            k = round(self.tail / self.dt)
+            if abs(k * self.dt - self.tail) > 1e-9 * self.tail:
+                raise ValueError(f"tail = {self.tail} s is not a multiple of dt = {self.dt} s")
+            self.n_head = self.n_steps - k
         for name, v, lo in (("samples", self.samples, 1), ("seed", self.seed, 0)):
             if not (_is_number(v) and float(v) == int(v) and int(v) >= lo):
                 raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
@@ -340,17 +365,17 @@ class Sweep:
         """JSON-serializable definition; ``Sweep.from_dict(s.to_dict())`` rebuilds it."""
         return {"controller": list(self.controller), "reference": list(self.reference),
                 "t_final": self.t_final, "dt": self.dt, "samples": self.samples,
-                "seed": self.seed, "tol": self.tol, "axes": dict(self.axes)}
+                "seed": self.seed, "tol": self.tol, "tail": self.tail, "axes": dict(self.axes)}
 
     @classmethod
     def from_dict(cls, d: dict) -> Sweep:
         if not isinstance(d, dict):
             raise ValueError(f"a sweep definition must be a JSON object, got {type(d).__name__}")
         unknown = set(d) - {"controller", "reference", "t_final", "dt", "samples", "seed", "tol",
-                            "axes"}
+                            "tail", "axes"}
         if unknown:
             raise ValueError(f"unknown sweep field(s) {sorted(unknown)}; known: controller, "
-                             "reference, t_final, dt, samples, seed, tol, axes")
+                             "reference, t_final, dt, samples, seed, tol, tail, axes")
         return cls(**d)
 
 
@@ -399,7 +424,7 @@ def expand(sweep: Sweep) -> dict:
         bad = np.flatnonzero(np.cos(x1) < 0)
         if bad.size:
             raise ValueError(f"x3_0 = 'equilibrium': no equilibrium current at x1_0 = "
-                             f"{x1[bad[0]]!r} (cos x1 < 0; {bad.size} of {n} runs)")
+                             f"{float(x1[bad[0]]):g} (cos x1 < 0; {bad.size} of {n} runs)")
         cols["x3_0"] = np.abs(np.sin(x1)) * np.sqrt(
             PAPER_PLANT.alpha2 * np.cos(x1) / PAPER_PLANT.alpha1)
     else:
@@ -415,8 +440,8 @@ def expand(sweep: Sweep) -> dict:
         if bad.size:
             i = bad[0]
             raise ValueError(
-                f"axis 'plant.{p}': relative perturbation {d[i]!r} makes {p} = {value[i]!r} "
-                f"(nominal {nominal[j]!r}) non-positive in {bad.size} of {n} runs; a physical "
+                f"axis 'plant.{p}': relative perturbation {float(d[i]):g} makes {p} = {float(value[i]):g} "
+                f"(nominal {float(nominal[j]):g}) non-positive in {bad.size} of {n} runs; a physical "
                 "parameter must stay > 0, i.e. perturbations must be > -1"
                 + (" (reduce the standard deviation of the normal draw)"
                    if sweep._axes[f"plant.{p}"][0] == "normal" else ""))
@@ -433,15 +458,16 @@ def expand(sweep: Sweep) -> dict:
             bad = np.flatnonzero(~(gvals[g_name] > 0) | ~np.isfinite(gvals[g_name]))
             if bad.size:
                 raise ValueError(f"axis 'gain.{g_name}': gains must be finite and > 0, got "
-                                 f"{gvals[g_name][bad[0]]!r} ({bad.size} runs)")
+                                 f"{float(gvals[g_name][bad[0]]):g} ({bad.size} runs)")
         if c == "nested":
             K, al, be = gvals["K"], gvals["alpha"], gvals["beta"]
             bad = np.flatnonzero(al * K < 2.0 * be * (1.0 - 1e-12))
             if bad.size:
                 i = bad[0]
                 raise ValueError(
-                    f"nested gains K = {K[i]!r}, alpha = {al[i]!r}, beta = {be[i]!r} violate "
-                    f"alpha*K >= 2*beta (corrected condition (26); {bad.size} runs)")
+                    f"nested gains K = {float(K[i]):g}, alpha = {float(al[i]):g}, "
+                    f"beta = {float(be[i]):g} violate alpha*K >= 2*beta (corrected condition "
+                    f"(26); {bad.size} runs)")
     # reference parameters
     for r in sweep.reference:
         rows = ref == r
@@ -453,23 +479,24 @@ def expand(sweep: Sweep) -> dict:
             ti, tf = cols["ref.t_i"][rows], cols["ref.t_f"][rows]
             bad = np.flatnonzero(~(tf > ti))
             if bad.size:
-                raise ValueError(f"bezier reference: t_f = {tf[bad[0]]!r} must be > t_i = "
-                                 f"{ti[bad[0]]!r} ({bad.size} runs)")
+                raise ValueError(f"bezier reference: t_f = {float(tf[bad[0]]):g} must be > t_i = "
+                                 f"{float(ti[bad[0]]):g} ({bad.size} runs)")
     # sampled data and voltage limit
     Ts = np.asarray(given.get("Ts", np.zeros(n)), dtype=float)
     for v in np.unique(Ts):
         if v < 0:
-            raise ValueError(f"axis 'Ts': the sample period must be >= 0 (0 = continuous), got {v!r}")
+            raise ValueError(f"axis 'Ts': the sample period must be >= 0 (0 = continuous), "
+                             f"got {float(v):g}")
         k = round(v / sweep.dt)
         if v > 0 and (k < 1 or abs(k * sweep.dt - v) > 1e-9 * v):
-            raise ValueError(f"axis 'Ts': sample period {v!r} s is not a multiple of dt = "
-                             f"{sweep.dt!r} s (the zero-order hold holds for k*dt)")
+            raise ValueError(f"axis 'Ts': sample period {float(v):g} s is not a multiple of dt = "
+                             f"{float(sweep.dt):g} s (the zero-order hold holds for k*dt)")
     cols["Ts"] = Ts
     u_max = np.asarray(given.get("u_max", np.full(n, np.inf)), dtype=float)
     bad = np.flatnonzero(~(u_max > 0))
     if bad.size:
         raise ValueError(f"axis 'u_max': the voltage limit must be > 0 (or none), got "
-                         f"{u_max[bad[0]]!r} ({bad.size} runs)")
+                         f"{float(u_max[bad[0]]):g} ({bad.size} runs)")
     cols["u_max"] = u_max
     order = ("run", "sample", "controller", "reference") + tuple(
         c for c in AXIS_NAMES if c in cols)
@@ -500,7 +527,7 @@ def _c_block(table: dict, lo: int, hi: int, sweep: Sweep) -> dict:
     return {"controller": ctrl, "reference": refc, "x0": x0, "plant_sim": plant,
             "plant_ctrl": PAPER_PLANT.as_array(), "gains": gains, "refp": refp, "hold": hold,
             "u_max": np.where(np.isinf(u_max), 0.0, u_max), "dt": sweep.dt,
-            "n_steps": sweep.n_steps}
+            "n_steps": sweep.n_steps, "n_head": sweep.n_head}
 
 
 _LIB = None
@@ -515,17 +542,26 @@ def _raw_lib():
     return _LIB
 
 
-def simulate_block(block: dict) -> tuple[np.ndarray, np.ndarray]:
-    """Simulate one block of runs (runs on a worker); return ``(metrics (m, 5), status (m,))``.
+def _batch(lib, k, c, r, arrays, dt, n_steps, hold, u_max):
+    dp, ip = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
+    out, st = np.zeros((k, 5)), np.zeros(k, dtype=np.intc)
+    lib.maglev_simulate_batch(k, c, r, *(a.ctypes.data_as(dp) for a in arrays), float(dt),
+                              int(n_steps), int(hold), float(u_max), out.ctypes.data_as(dp),
+                              st.ctypes.data_as(ip))
+    return out, st
 
-    Rows are grouped by the per-call arguments (controller, reference, hold, u_max)
-    and each group is one ``maglev_simulate_batch`` call; every row is simulated
-    independently, so the result of a row depends on that row only.
+
+def simulate_block(block: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Simulate one block of runs (runs on a worker); return ``(metrics (m, 6), status (m,))``.
+
+    Metrics: final |e|, RMS e, max |u|, int u^2, t_stop, tail RMS e (nan without a
+    tail).  Rows are grouped by the per-call arguments (controller, reference, hold,
+    u_max) and each group is one ``maglev_simulate_batch`` call (two with a tail);
+    every row is simulated independently, so a row's result depends on that row only.
     """
     lib = _raw_lib()
-    dp, ip = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
     m = len(block["controller"])
-    metrics, status = np.full((m, 5), np.nan), np.full(m, NOT_RUN, dtype=np.intc)
+    metrics, status = np.full((m, 6), np.nan), np.full(m, NOT_RUN, dtype=np.intc)
     keys = np.column_stack([block["controller"], block["reference"], block["hold"],
                             block["u_max"]]).astype(float)
     uniq, inv = np.unique(keys, axis=0, return_inverse=True)
@@ -541,21 +577,30 @@ def simulate_block(block: dict) -> tuple[np.ndarray, np.ndarray]:
         pc = np.ascontiguousarray(np.broadcast_to(block["plant_ctrl"], (k, len(PLANT_NAMES))))
         g = np.ascontiguousarray(block["gains"][rows, :ng])
         rp = np.ascontiguousarray(block["refp"][rows, :nr])
-        out, st = np.zeros((k, 5)), np.zeros(k, dtype=np.intc)
-        lib.maglev_simulate_batch(k, c, r, x0.ctypes.data_as(dp), ps.ctypes.data_as(dp),
-                                  pc.ctypes.data_as(dp), g.ctypes.data_as(dp),
-                                  rp.ctypes.data_as(dp), float(block["dt"]),
-                                  int(block["n_steps"]), int(hold), float(u_max),
-                                  out.ctypes.data_as(dp), st.ctypes.data_as(ip))
-        metrics[rows], status[rows] = out, st
+        arrays = (x0, ps, pc, g, rp)
+        n_full = int(block["n_steps"])
+        out, st = _batch(lib, k, c, r, arrays, block["dt"], n_full, hold, u_max)
+        metrics[rows, :5], status[rows] = out, st
+        n_head = block.get("n_head")
+        if n_head is not None:  # RMS over the tail from the run and its exact prefix
+            head, _ = _batch(lib, k, c, r, arrays, block["dt"], n_head, hold, u_max)
+            s_full = out[:, 1] ** 2 * (n_full + 1)
+            s_head = head[:, 1] ** 2 * (n_head + 1)
+            tail = np.sqrt(np.maximum(0.0, (s_full - s_head) / (n_full - n_head)))
+            metrics[rows, 5] = np.where(st == 0, tail, np.nan)
     return metrics, status
 
 
 # --------------------------------------------------------------------------- results
+def _reason(code: int) -> str:
+    if code == NOT_RUN:
+        return "not_run"
+    return STOP_REASONS.get(int(code), (f"status_{int(code)}",))[0]
+
+
 def outcome_of(status: np.ndarray, final_error: np.ndarray, tol: float) -> np.ndarray:
     """``tracked`` / ``large_error`` / stop-reason name / ``not_run`` for each run."""
-    names = np.array([STOP_REASONS[int(s)][0] if s >= 0 else "not_run" for s in status],
-                     dtype=object)
+    names = np.array([_reason(s) for s in status.tolist()], dtype=object)
     ok = status == 0
     names[ok & (final_error < tol)] = "tracked"
     names[ok & ~(final_error < tol)] = "large_error"
@@ -570,7 +615,9 @@ class SweepResult:
     ----------
     sweep : Sweep
     table : dict
-        ``{column: array}``, :data:`INPUT_COLUMNS` then :data:`OUTPUT_COLUMNS`.
+        ``{column: array}``: the inputs (those of :data:`INPUT_COLUMNS` that apply to this
+        sweep's controllers and references), then :data:`OUTPUT_COLUMNS` (the tail column
+        only with a tail); described in :data:`COLUMN_DOC`.
     interrupted : bool
         Ctrl-C stopped the sweep; unfinished runs have ``status = -1`` (``not_run``).
     elapsed : float
@@ -696,6 +743,26 @@ def _ignore_sigint():  # worker processes: Ctrl-C is handled by the parent only
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def _noop():
+    return None
+
+
+class _SigintIgnored:
+    """Ignore SIGINT while worker processes start: they inherit SIG_IGN through exec,
+    so a Ctrl-C (sent to the whole process group) reaches the parent only."""
+
+    def __enter__(self):
+        self.old = None
+        if threading.current_thread() is threading.main_thread():
+            self.old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        return self
+
+    def __exit__(self, *exc):
+        if self.old is not None:
+            signal.signal(signal.SIGINT, self.old)
+        return False
+
+
 class _LocalBackend:
     def __init__(self, workers, mode):
         if mode not in ("threads", "processes"):
@@ -706,8 +773,11 @@ class _LocalBackend:
         else:
             import multiprocessing as mp
 
-            self.pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
-                                               initializer=_ignore_sigint)
+            with _SigintIgnored():
+                self.pool = cf.ProcessPoolExecutor(max_workers=workers,
+                                                   mp_context=mp.get_context("spawn"),
+                                                   initializer=_ignore_sigint)
+                cf.wait([self.pool.submit(_noop) for _ in range(workers)])  # start them all
 
     def submit(self, i, block):
         return self.pool.submit(simulate_block, block)
@@ -720,9 +790,14 @@ class _LocalBackend:
     def result(fut):
         return fut.result()
 
-    def cancel(self, pending):
-        for f in pending:
-            f.cancel()
+    def drain(self, pending, grace):
+        """Cancel the chunks not started; wait up to ``grace`` s for the running ones."""
+        running = [f for f in pending if not f.cancel()]
+        try:
+            cf.wait(running, timeout=grace)
+        except KeyboardInterrupt:  # a second Ctrl-C: do not wait
+            pass
+        return [f for f in running if f.done() and not f.cancelled()]
 
     def close(self, interrupted=False):
         self.pool.shutdown(wait=not interrupted, cancel_futures=True)
@@ -747,7 +822,8 @@ class _DaskBackend:
             kw = dict(n_workers=workers, threads_per_worker=1, processes=True,
                       dashboard_address=None, silence_logs=logging.ERROR)
             kw.update(cluster_kwargs or {})
-            self.cluster = distributed.LocalCluster(**kw)
+            with _SigintIgnored():
+                self.cluster = distributed.LocalCluster(**kw)
             self.client = distributed.Client(self.cluster)
         self.workers = max(1, sum(self.client.nthreads().values()))
         self.ac = distributed.as_completed()
@@ -765,9 +841,13 @@ class _DaskBackend:
     def result(fut):
         return fut.result()
 
-    def cancel(self, pending):
-        if pending:
-            self.client.cancel(list(pending))
+    def drain(self, pending, grace):
+        """Keep the chunks already finished, cancel the others (queued or running)."""
+        done = [f for f in pending if f.status == "finished"]
+        rest = [f for f in pending if f.status != "finished"]
+        if rest:
+            self.client.cancel(rest)
+        return done
 
     def close(self, interrupted=False):
         if self.own_client:
@@ -779,7 +859,7 @@ class _DaskBackend:
 def run_sweep(sweep: Sweep, backend: str = "local", workers: int | None = None,
               mode: str = "threads", scheduler: str | None = None, client=None,
               chunk_size: int | None = None, progress: bool = True, on_chunk=None,
-              cluster_kwargs: dict | None = None) -> SweepResult:
+              cluster_kwargs: dict | None = None, grace: float = 5.0) -> SweepResult:
     """Expand ``sweep``, simulate every run on a backend, return the :class:`SweepResult`.
 
     Parameters
@@ -793,14 +873,18 @@ def run_sweep(sweep: Sweep, backend: str = "local", workers: int | None = None,
         LocalCluster of ``workers`` single-threaded processes (``cluster_kwargs``
         overrides its arguments, e.g. ``{"processes": False}``).
     chunk_size : int, optional
-        Runs per task (default: about 16 tasks per worker, at most 1000 runs each).
-        Does not change the results.
+        Runs per task (default: about 16 tasks per worker, each at most ~2e6 RK4
+        steps, i.e. about a second).  Does not change the results.
     progress : bool
         tqdm progress bar on stderr.
     on_chunk : callable, optional
         ``on_chunk(n_done, n_runs)`` after each finished chunk (main thread).
 
-    Ctrl-C (KeyboardInterrupt) stops the sweep cleanly: pending chunks are cancelled,
+    grace : float
+        After Ctrl-C, seconds to wait for the chunks already running (local backend).
+
+    Ctrl-C (KeyboardInterrupt) stops the sweep cleanly: queued chunks are cancelled,
+    running ones get ``grace`` seconds to finish (a second Ctrl-C skips the wait),
     finished results are kept, the rest get ``status = -1`` (``not_run``) and
     ``result.interrupted`` is True.
 
@@ -826,10 +910,11 @@ def run_sweep(sweep: Sweep, backend: str = "local", workers: int | None = None,
     ex = (_LocalBackend(workers, mode) if backend == "local"
           else _DaskBackend(workers, scheduler, client, cluster_kwargs, token))
     workers = ex.workers
-    if chunk_size is None:
-        chunk_size = max(1, min(1000, math.ceil(n / (16 * workers))))
+    if chunk_size is None:  # ~16 tasks per worker, each at most ~1 s (2e6 RK4 steps)
+        chunk_size = max(1, min(math.ceil(n / (16 * workers)),
+                                int(CHUNK_STEPS // max(1, sweep.n_steps))))
     bounds = [(lo, min(n, lo + chunk_size)) for lo in range(0, n, chunk_size)]
-    metrics = np.full((n, 5), np.nan)
+    metrics = np.full((n, 6), np.nan)
     status = np.full(n, NOT_RUN, dtype=np.int64)
     info = {"name": backend, "workers": workers, "chunk_size": chunk_size, "chunks": len(bounds)}
     if backend == "local":
@@ -862,13 +947,11 @@ def run_sweep(sweep: Sweep, backend: str = "local", workers: int | None = None,
                     on_chunk(n_done, n)
     except KeyboardInterrupt:
         interrupted = True
-        ex.cancel(set(pending))
-        for f in list(pending):  # keep whatever finished meanwhile
+        for f in ex.drain(list(pending), grace):  # keep whatever finishes meanwhile
             try:
-                if f.done() and not f.cancelled():
-                    lo, hi = where[f]
-                    metrics[lo:hi], status[lo:hi] = ex.result(f)
-                    bar.update(hi - lo)
+                lo, hi = where[f]
+                metrics[lo:hi], status[lo:hi] = ex.result(f)
+                bar.update(hi - lo)
             except Exception:  # noqa: BLE001 - a cancelled/failed chunk stays not_run
                 pass
         bar.write(f"interrupted: {int(np.count_nonzero(status != NOT_RUN))} of {n} runs "
@@ -879,9 +962,15 @@ def run_sweep(sweep: Sweep, backend: str = "local", workers: int | None = None,
         ex.close(interrupted)
     table = dict(table)
     table["status"] = status
-    table["stop_reason"] = np.array([STOP_REASONS[int(s)][0] if s >= 0 else "not_run"
-                                     for s in status.tolist()], dtype=str).reshape(n)
-    table["outcome"] = outcome_of(status, metrics[:, 0], sweep.tol).reshape(n)
+    table["stop_reason"] = np.array([_reason(s) for s in status.tolist()], dtype=str).reshape(n)
+    table["outcome"] = outcome_of(status, metrics[:, 0 if sweep.tail is None else 5],
+                                  sweep.tol).reshape(n)
+    # a run stopped at its very first evaluation has no evaluated step: its errors and
+    # peak voltage are undefined (nan, as in simulate().metrics), not 0
+    empty = (status > 0) & (metrics[:, 4] == 0.0)
+    metrics[empty, 0:3] = np.nan
     for j, name in enumerate(_METRICS):
         table[name] = metrics[:, j]
+    if sweep.tail is not None:
+        table["tail_rms_error"] = metrics[:, 5]
     return SweepResult(sweep, table, interrupted, elapsed, info)

@@ -66,6 +66,7 @@ RULES = {
     "h_p": ("gap",), "ref_bezier": (), "ref_sine": (),
     "nested": ("gap", "low_gain"), "sliding": ("gap", "low_gain"),
     "nested_lyapunov": ("gap", "low_gain"), "sliding_surface": ("gap", "low_gain"),
+    "stage_nested": ("gap", "low_gain"), "stage_sliding": ("gap", "low_gain"),
 }
 #: which validity rule applies to each input of each function (None: none)
 VALIDITY = {
@@ -75,6 +76,8 @@ VALIDITY = {
     "nested": (None, None, "plant", "nested"), "sliding": (None, None, "plant", "sliding"),
     "nested_lyapunov": (None, None, "plant", "nested"),
     "sliding_surface": (None, None, "plant", "sliding"),
+    "stage_nested": (None, None, "plant", "plant", "nested", None),
+    "stage_sliding": (None, None, "plant", "plant", "sliding", None),
 }
 
 
@@ -198,6 +201,17 @@ def _inputs_sliding(rng):
     return [x, _reference(x, plant, e, rng), plant, gains]
 
 
+def _inputs_stage(controller_inputs):
+    """Fused stage: the controller's model (plant_ctrl) and the simulated plant differ;
+    half of the points have a voltage limit (umax > 0), half none (umax = 0)."""
+    def inputs(rng):
+        x, ref, plant_ctrl, gains = controller_inputs(rng)
+        n = len(x)
+        umax = np.where(rng.uniform(size=n) < 0.5, 0.0, rng.uniform(1.0, 100.0, n))
+        return [x, ref, plants(rng, n), plant_ctrl, gains, umax.reshape(-1, 1)]
+    return inputs
+
+
 INPUTS = {
     "plant_rhs": _inputs_state_only("plant_rhs"),
     "flat_map": _inputs_state_only("flat_map"),
@@ -209,6 +223,8 @@ INPUTS = {
     "nested_lyapunov": _inputs_nested,
     "sliding": _inputs_sliding,
     "sliding_surface": _inputs_sliding,
+    "stage_nested": _inputs_stage(_inputs_nested),
+    "stage_sliding": _inputs_stage(_inputs_sliding),
 }
 
 
@@ -238,7 +254,8 @@ def expected_status(name, args, outputs):
     for a, kind in zip(args, VALIDITY[name]):
         reject(~_valid(kind, a), PARAM)
     first = args[0]
-    plant = args[2] if len(args) == 4 else args[-1]
+    # the plant vector of the input gain p: the controller's (plant_ctrl for the stages)
+    plant = args[3] if name.startswith("stage_") else (args[2] if len(args) == 4 else args[-1])
     for rule in RULES[name]:
         if rule == "gap":
             reject(~(np.abs(np.sin(first[:, 0])) >= SIN_MIN), SINGULAR)
@@ -281,6 +298,7 @@ REJECTED_IN_SAMPLES = {
     "flat_inverse": {SINGULAR, DOMAIN}, "ref_bezier": {PARAM}, "ref_sine": set(),
     "nested": {SINGULAR, LOW_GAIN}, "sliding": {SINGULAR, LOW_GAIN},
     "nested_lyapunov": {SINGULAR, LOW_GAIN}, "sliding_surface": {SINGULAR, LOW_GAIN},
+    "stage_nested": {SINGULAR, LOW_GAIN}, "stage_sliding": {SINGULAR, LOW_GAIN},
 }
 
 
@@ -418,6 +436,10 @@ def _base():
         "sliding": [x, ref, PAPER_PLANT, np.array([20.0, 36.0, 24.0])],
         "nested_lyapunov": [x, ref, PAPER_PLANT, np.array([1.0, 3.0, 1.5, 1.0])],
         "sliding_surface": [x, ref, PAPER_PLANT, np.array([20.0, 36.0, 24.0])],
+        "stage_nested": [x, ref, PAPER_PLANT, PAPER_PLANT, np.array([1.0, 3.0, 1.5, 1.0]),
+                         np.array([0.0])],
+        "stage_sliding": [x, ref, PAPER_PLANT, PAPER_PLANT, np.array([20.0, 36.0, 24.0]),
+                          np.array([30.0])],
     }
 
 

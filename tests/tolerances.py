@@ -170,6 +170,21 @@ def _rs_node(e, env, memo):  # noqa: C901 - one branch per SymPy node type
         tied = np.abs(vals - v) <= 1e-9 * np.maximum(ms, np.abs(vals))
         m = np.where(tied, ms, 0.0).max(axis=0)
         return v, m
+    if isinstance(e, sp.Piecewise):  # the branch that is selected, point by point
+        v, m, done = zeros.copy(), zeros.copy(), np.zeros(n, dtype=bool)
+        for expr_i, cond in e.args:
+            if cond is sp.true:
+                c = np.ones(n, dtype=bool)
+            elif isinstance(cond, sp.core.relational.Relational):
+                lhs, rhs = _rs(cond.lhs, env, memo)[0], _rs(cond.rhs, env, memo)[0]
+                c = {">": lhs > rhs, ">=": lhs >= rhs, "<": lhs < rhs, "<=": lhs <= rhs}[
+                    cond.rel_op]
+            else:
+                raise NotImplementedError(f"rounding_scale: condition {cond}")
+            vi, mi = _rs(expr_i, env, memo)
+            sel = c & ~done
+            v, m, done = np.where(sel, vi, v), np.where(sel, mi, m), done | sel
+        return v, m
     raise NotImplementedError(f"rounding_scale: unsupported node {type(e).__name__}")
 
 

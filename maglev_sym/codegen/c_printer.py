@@ -67,6 +67,17 @@ def print_kernel(f: ca.Function, name: str, arg_names: list[str], prec: Precisio
     for i, arg in enumerate(arg_names):
         if i not in used:
             lines.append(f"  (void){arg};")
+    # work variables that hold a flag (exactly 0 or 1, the result of a comparison or
+    # of a logical operation): conditions are tested as flag > 0.5, never with ==/!=
+    flags: set[int] = set()
+    half = prec.lit(0.5)
+
+    def flag(j: int) -> str:
+        if j not in flags:
+            raise NotImplementedError("condition is not a comparison result; cannot print it "
+                                      "without a floating-point equality test")
+        return f"(w{j} > {half})"
+
     for k in range(f.n_instructions()):
         op = ops[f.instruction_id(k)]
         i_in = f.instruction_input(k)
@@ -99,22 +110,29 @@ def print_kernel(f: ca.Function, name: str, arg_names: list[str], prec: Precisio
         elif op in ("POW", "CONSTPOW"):
             rhs = f"{prec.fn('pow')}({a[0]}, {a[1]})"
         elif op in ("FMIN", "FMAX"):
-            rhs = f"{prec.fn(op.lower())}({a[0]}, {a[1]})"
+            # a compare-select instead of a libm call (inputs are checked finite; NaN
+            # results are caught by the output check); a*_min / a*_max in one instruction
+            cmp = "<" if op == "FMIN" else ">"
+            rhs = f"({a[0]} {cmp} {a[1]}) ? {a[0]} : {a[1]}"
         elif op == "SIGN":
             rhs = f"({a[0]} < {z}) ? -{one} : (({a[0]} > {z}) ? {one} : {z})"
-        elif op in ("LT", "LE", "EQ", "NE"):
-            sym = {"LT": "<", "LE": "<=", "EQ": "==", "NE": "!="}[op]
+        elif op in ("LT", "LE"):
+            sym = {"LT": "<", "LE": "<="}[op]
             rhs = f"({a[0]} {sym} {a[1]}) ? {one} : {z}"
         elif op == "NOT":
-            rhs = f"({a[0]} == {z}) ? {one} : {z}"
+            rhs = f"{flag(i_in[0])} ? {z} : {one}"
         elif op == "AND":
-            rhs = f"(({a[0]} != {z}) && ({a[1]} != {z})) ? {one} : {z}"
+            rhs = f"({flag(i_in[0])} && {flag(i_in[1])}) ? {one} : {z}"
         elif op == "OR":
-            rhs = f"(({a[0]} != {z}) || ({a[1]} != {z})) ? {one} : {z}"
+            rhs = f"({flag(i_in[0])} || {flag(i_in[1])}) ? {one} : {z}"
         elif op == "IF_ELSE_ZERO":
-            rhs = f"({a[0]} != {z}) ? {a[1]} : {z}"
+            rhs = f"{flag(i_in[0])} ? {a[1]} : {z}"
         else:
             raise NotImplementedError(f"CasADi operation OP_{op} is not supported by the printer")
+        if op in ("LT", "LE", "NOT", "AND", "OR"):
+            flags.add(i_out[0])
+        else:
+            flags.discard(i_out[0])
         lines.append(f"  {o} = {rhs};")
     lines.append("}")
     return "\n".join(lines) + "\n"

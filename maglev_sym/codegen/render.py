@@ -87,7 +87,8 @@ def _sizes(specs):
 
 SIZE_MACROS = {"x": "MAGLEV_NX", "u": "MAGLEV_NU", "F": "MAGLEV_NX", "t": "MAGLEV_NT",
                "ref": "MAGLEV_NREF", "plant": "MAGLEV_NPLANT", "nested": "MAGLEV_NNESTED",
-               "sliding": "MAGLEV_NSLIDING", "bezier": "MAGLEV_NBEZIER", "sine": "MAGLEV_NSINE"}
+               "sliding": "MAGLEV_NSLIDING", "bezier": "MAGLEV_NBEZIER", "sine": "MAGLEV_NSINE",
+               "plant_ctrl": "MAGLEV_NPLANT", "umax": "MAGLEV_NU"}
 
 
 def _arg_names(spec):
@@ -176,8 +177,7 @@ def _check_errors(spec):
 
 
 def _validators(prec: Precision, prefix: str = "maglev_") -> str:
-    T, lit, fn = prec.ctype, prec.lit, prec.fn
-    pfx = prefix.upper()
+    T, lit = prec.ctype, prec.lit
     h = prefix  # static helpers are named per variant (MISRA C:2012 rule 5.9)
     return f"""
 static int {h}all_finite(const {T} *v, int n)
@@ -229,17 +229,13 @@ static int {h}valid_bezier(const {T} *b)
   return b[3] > b[2];
 }}
 
-static int {h}gap_ok({T} angle)
-{{
-  return {fn('fabs')}({fn('sin')}(angle)) >= {pfx}SIN_MIN;
-}}
 """
 
 
 def _row(name: str, size: str, n: int) -> str:
-    """Argument of the batch call: row i of ``name`` (NULL stays NULL); no ``* 1`` (rule 2.2)."""
+    """Argument of the batch call: row i of ``name``; no ``* 1`` (MISRA C:2012 rule 2.2)."""
     idx = "i" if n == 1 else f"i * {size}"
-    return f"({name} != NULL) ? &{name}[{idx}] : NULL"
+    return f"&{name}[{idx}]"
 
 
 def render_wrapper(spec: FunctionSpec, prec: Precision = DOUBLE, prefix="maglev_") -> str:
@@ -258,12 +254,12 @@ def render_wrapper(spec: FunctionSpec, prec: Precision = DOUBLE, prefix="maglev_
     par = [f"({h}{k.check[len('maglev_'):]}({n}) == 0)" for n, k in zip(names, kinds) if k.check]
     if par:
         L += [f"  }} else if ({' || '.join(par)}) {{", "    status = MAGLEV_ERR_PARAM;"]
-    for c in spec.checks:
-        if c.startswith("gap:"):
-            arg = c.split(":")[1]
-            L += [f"  }} else if ({h}gap_ok({arg}[0]) == 0) {{", "    status = MAGLEV_ERR_SINGULAR;"]
     L += ["  } else {", f"    {h}k_{spec.name}({', '.join(names)}, buf);"]
     post = []
+    for c in spec.checks:
+        if c.startswith("gap:"):
+            post.append((f"!({prec.fn('fabs')}(buf[{aux_index['sin_gap']}]) >= "
+                         f"{prefix.upper()}SIN_MIN)", "MAGLEV_ERR_SINGULAR"))
     for c in spec.checks:
         if c == "low_gain":
             post.append((f"!({prec.fn('fabs')}(buf[{aux_index['p']}]) >= {prefix.upper()}P_MIN)",
@@ -278,13 +274,16 @@ def render_wrapper(spec: FunctionSpec, prec: Precision = DOUBLE, prefix="maglev_
     L += ["    } else {", "      int i;", f"      for (i = 0; i < {spec.n_out}; ++i) {{",
           "        out[i] = buf[i];",
           "      }", "      status = MAGLEV_OK;", "    }", "  }", "  return status;", "}", ""]
-    # batch entry point
+    # batch entry point: NULL arguments are checked once, not per row
     L.append(_batch_prototype(spec, T, prefix))
-    L += ["{", "  long nbad = 0;", "  if (status == NULL) {", "    nbad = -1;",
-          "  } else {", "    long i;", "    for (i = 0; i < n; ++i) {"]
     sizes = {k.name: len(k.symbols) for k in kinds}
+    nulls = " || ".join(f"({n} == NULL)" for n in names) + " || (out == NULL)"
     call = ", ".join(_row(n, SIZE_MACROS[a], sizes[n]) for n, a in zip(names, spec.args))
-    L += [f"      const int s = {prefix}{spec.name}({call},",
+    L += ["{", "  long nbad = 0;", "  long i;", "  if (status == NULL) {", "    nbad = -1;",
+          f"  }} else if ({nulls}) {{", "    for (i = 0; i < n; ++i) {",
+          "      status[i] = MAGLEV_ERR_NULL;", "    }", "    nbad = n;",
+          "  } else {", "    for (i = 0; i < n; ++i) {",
+          f"      const int s = {prefix}{spec.name}({call},",
           f"                          {_row('out', str(spec.n_out), spec.n_out)});",
           "      status[i] = s;", "      if (s != MAGLEV_OK) {", "        ++nbad;", "      }",
           "    }", "  }", "  return nbad;", "}", ""]

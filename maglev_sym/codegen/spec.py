@@ -15,7 +15,19 @@ import sympy as sp
 from .. import controllers, flatness, references
 from ..model import PLANT_SYMBOLS, STATE, t, u
 
-__all__ = ["ArgKind", "ARG_KINDS", "FunctionSpec", "function_specs"]
+__all__ = ["ArgKind", "ARG_KINDS", "FunctionSpec", "function_specs", "CTRL_PLANT_SYMBOLS"]
+
+#: the controller's own copy of the plant parameters (a model that may differ from the plant)
+CTRL_PLANT_SYMBOLS = tuple(sp.Symbol(f"{s.name}_c", positive=True) for s in PLANT_SYMBOLS)
+U_MAX = sp.Symbol("u_max", real=True)
+
+
+def _stage(u_ctrl: sp.Expr, f: sp.Matrix) -> list[tuple[str, sp.Expr]]:
+    """Fused RK4 stage: controller on its model parameters, limit, plant on the true ones."""
+    u_model = u_ctrl.subs(dict(zip(PLANT_SYMBOLS, CTRL_PLANT_SYMBOLS)))
+    u_applied = sp.Piecewise((sp.Min(sp.Max(u_model, -U_MAX), U_MAX), U_MAX > 0), (u_model, True))
+    xdot = f.subs(u, u_applied)
+    return [(f"xdot{i + 1}", xdot[i]) for i in range(3)] + [("u", u_applied)]
 
 
 @dataclass(frozen=True)
@@ -45,6 +57,10 @@ ARG_KINDS = {
                       "Bezier reference parameters (x_i, x_f, t_i, t_f)", "maglev_valid_bezier"),
     "sine": ArgKind("refp", references.SINE_SYMBOLS,
                     "sine reference parameters (c, a, w)", None),
+    "plant_ctrl": ArgKind("plant_ctrl", CTRL_PLANT_SYMBOLS,
+                          "plant parameters the controller uses (Ce, J, l, m, g, r, L, R), SI",
+                          "maglev_valid_plant"),
+    "umax": ArgKind("umax", (U_MAX,), "voltage limit |u| <= umax [V]; umax <= 0: no limit"),
 }
 
 
@@ -65,6 +81,15 @@ class FunctionSpec:
     outputs: list[tuple[str, sp.Expr]]
     aux: list[tuple[str, sp.Expr]] = field(default_factory=list)
     checks: list[str] = field(default_factory=list)
+
+    def __post_init__(self):
+        # the gap check uses the kernel's own sin(x1) (an aux output), so sin is evaluated
+        # once per call; the kernel may then divide by ~0 under IEC 60559 arithmetic
+        # (C99 Annex F) before the wrapper discards the result with MAGLEV_ERR_SINGULAR
+        for c in self.checks:
+            if c.startswith("gap:") and not any(n == "sin_gap" for n, _ in self.aux):
+                angle = ARG_KINDS[c.split(":")[1]].symbols[0]
+                self.aux.insert(0, ("sin_gap", sp.sin(angle)))
 
     @property
     def n_out(self) -> int:
@@ -127,4 +152,16 @@ def function_specs() -> list[FunctionSpec]:
                      ["x", "ref", "plant", "sliding"],
                      [("sigma", surf["sigma"]), ("sigma_dot", surf["sigma_dot"])],
                      aux=[("p", sliding["p"])], checks=["gap:x", "low_gain"]),
+        # fused closed-loop stages for simulators: sin/cos and common terms computed once
+        FunctionSpec("stage_nested", "One closed-loop RK4 stage, nested saturation: "
+                     "xdot = f(x, clip(u)) with u from the controller's model parameters.",
+                     ["x", "ref", "plant", "plant_ctrl", "nested", "umax"],
+                     _stage(nested["u"], f),
+                     aux=[("p", nested["p"].subs(dict(zip(PLANT_SYMBOLS, CTRL_PLANT_SYMBOLS))))],
+                     checks=["gap:x", "low_gain"]),
+        FunctionSpec("stage_sliding", "One closed-loop RK4 stage, sliding mode (see stage_nested).",
+                     ["x", "ref", "plant", "plant_ctrl", "sliding", "umax"],
+                     _stage(sliding["u"], f),
+                     aux=[("p", sliding["p"].subs(dict(zip(PLANT_SYMBOLS, CTRL_PLANT_SYMBOLS))))],
+                     checks=["gap:x", "low_gain"]),
     ]

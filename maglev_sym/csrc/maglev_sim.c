@@ -30,17 +30,27 @@ static int ctrl_eval(int controller, const double *x, const double *r,
   return s;
 }
 
-/* control at (x, t): continuous mode evaluates the controller, ZOH returns held */
-static int stage_input(int controller, int reference, const double *x, double t,
-                       const double *plant_ctrl, const double *gains,
-                       const double *refp, double u_max, double *u)
+/* continuous-time control: one fused generated call gives xdot = f(x, u(x, r)) and u
+ * (controller on plant_ctrl, limit umax, plant on plant_sim), sharing sin/cos and CSE */
+static int stage_eval(int controller, const double *x, const double *r, const double *plant_sim,
+                      const double *plant_ctrl, const double *gains, double umax,
+                      double *xdot, double *u)
 {
-  double r[MAGLEV_NREF];
-  int s = ref_eval(reference, refp, t, r);
-  if (s != MAGLEV_OK) {
-    return s;
+  double out[MAGLEV_NX + 1];
+  int i;
+  int s = (controller == MAGLEV_CTRL_NESTED)
+              ? maglev_stage_nested(x, r, plant_sim, plant_ctrl, gains, &umax, out)
+              : maglev_stage_sliding(x, r, plant_sim, plant_ctrl, gains, &umax, out);
+  if (s == MAGLEV_OK && !(fabs(out[MAGLEV_NX]) <= MAGLEV_BLOWUP)) {
+    s = MAGLEV_SIM_BLOWUP;
   }
-  return ctrl_eval(controller, x, r, plant_ctrl, gains, u_max, u);
+  if (s == MAGLEV_OK) {
+    for (i = 0; i < MAGLEV_NX; ++i) {
+      xdot[i] = out[i];
+    }
+    *u = out[MAGLEV_NX];
+  }
+  return s;
 }
 
 /* Continuous-time control only: p = 2 alpha1 x3 / (L sin^2 x1) has the sign of x3.
@@ -50,7 +60,9 @@ static int stage_input(int controller, int reference, const double *x, double t,
 static int crossed_zero_current(const double *x_from, const double *x_to)
 {
   const int x3_flip = (x_from[2] > 0.0) != (x_to[2] > 0.0);
-  const int gap_flip = (sin(x_from[0]) > 0.0) != (sin(x_to[0]) > 0.0);
+  /* sin x1 changes sign iff x1 crossed a multiple of pi (no sin call needed) */
+  const double pi = 3.14159265358979323846;
+  const int gap_flip = floor(x_from[0] / pi) != floor(x_to[0] / pi);
   return x3_flip && !gap_flip;
 }
 
@@ -71,6 +83,7 @@ int maglev_simulate(int controller, int reference, const double *x0,
   double x[MAGLEV_NX], xs[MAGLEV_NX], k[4][MAGLEV_NX], xdot[MAGLEV_NX];
   double energy = 0.0, sum_e2 = 0.0, max_u = 0.0, e_last = 0.0, u_held = 0.0;
   double t_stop;
+  const double umax = (u_max > 0.0 && isfinite(u_max)) ? u_max : 0.0; /* 0: no limit */
   long step, rows = 0;
   int status = MAGLEV_OK, i, j;
 
@@ -95,17 +108,19 @@ int maglev_simulate(int controller, int reference, const double *x0,
     if (status == MAGLEV_OK && !state_ok(x)) {
       status = isfinite(x[1]) && isfinite(x[2]) ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
-    if (status == MAGLEV_OK) {
-      if (hold == 0 || step % hold == 0) {
+    if (status == MAGLEV_OK && hold == 0) {
+      status = stage_eval(controller, x, r, plant_sim, plant_ctrl, gains, umax, xdot, &u0);
+    } else if (status == MAGLEV_OK) {
+      if (step % hold == 0) {
         status = ctrl_eval(controller, x, r, plant_ctrl, gains, u_max, &u0);
         u_held = u0;
       } else {
         u0 = u_held;
       }
-    }
-    if (status == MAGLEV_OK) {
-      /* the plant must also be defined at the logged state */
-      status = maglev_plant_rhs(x, &u0, plant_sim, xdot);
+      if (status == MAGLEV_OK) {
+        /* the plant must also be defined at the logged state */
+        status = maglev_plant_rhs(x, &u0, plant_sim, xdot);
+      }
     }
     if (status != MAGLEV_OK) {
       break;
@@ -149,17 +164,18 @@ int maglev_simulate(int controller, int reference, const double *x0,
       } else if (hold == 0 && crossed_zero_current(x, xs)) {
         status = MAGLEV_ERR_LOW_GAIN;
       } else if (hold == 0) {
-        status = stage_input(controller, reference, xs, ts, plant_ctrl, gains, refp, u_max, &us);
+        double rs[MAGLEV_NREF];
+        status = ref_eval(reference, refp, ts, rs);
+        if (status == MAGLEV_OK) {
+          status = stage_eval(controller, xs, rs, plant_sim, plant_ctrl, gains, umax, k[j], &us);
+        }
       } else {
         us = u_held;
+        status = maglev_plant_rhs(xs, &us, plant_sim, k[j]);
       }
-      if (status == MAGLEV_OK) {
-        if (j == 0) {
-          for (i = 0; i < MAGLEV_NX; ++i) {
-            k[0][i] = xdot[i]; /* already evaluated at the logged state */
-          }
-        } else {
-          status = maglev_plant_rhs(xs, &us, plant_sim, k[j]);
+      if (status == MAGLEV_OK && j == 0) {
+        for (i = 0; i < MAGLEV_NX; ++i) {
+          k[0][i] = xdot[i]; /* already evaluated at the logged state */
         }
       }
       if (status != MAGLEV_OK) {

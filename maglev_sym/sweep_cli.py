@@ -1,0 +1,200 @@
+"""``python -m maglev_sym sweep``: many closed-loop runs, as a table (CSV + JSON sidecar).
+
+Hooked into :mod:`maglev_sym.cli` by ``sweep_cli.add_parser(sub)`` and the handler
+``sweep_cli.run``.  Exit status: 0 the sweep finished (stopped runs are data, not
+errors); 2 a bad sweep definition or bad arguments (message, no traceback; nothing
+is simulated); 130 interrupted by Ctrl-C (the finished runs are written, the rest
+are marked ``not_run``).
+
+Axis specifications on the command line (``--vary NAME=SPEC``, repeatable):
+
+  NUMBER            fixed value                 e.g. x2_0=0
+  V1,V2,...         these values (grid)         e.g. Ts=0,0.002,0.005
+  lin:LO,HI,N       N evenly spaced values      e.g. x1_0=lin:-0.6,1.0,41
+  geom:LO,HI,N      N geometrically spaced      e.g. u_max=geom:5,80,9
+  uniform:LO,HI     random, uniform             e.g. plant.m=uniform:-0.1,0.1
+  normal:MEAN,STD   random, normal              e.g. plant.Ce=normal:0,0.05
+  equilibrium       x3_0 only: current holding the beam at x1_0
+  none              u_max only: no voltage limit
+
+Names: x1_0 x2_0 x3_0, plant.{Ce,J,l,m,g,r,L,R} (relative perturbation of the
+simulated plant; the controller keeps the nominal values), gain.{K,alpha,beta,omega}
+(nested) or gain.{W,lambda1,lambda2} (sliding), ref.{x_i,x_f,t_i,t_f} (bezier) or
+ref.{c,a,w} (sine), Ts (zero-order-hold period, 0 = continuous), u_max (V).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+__all__ = ["add_parser", "run", "parse_axis"]
+
+EXIT_OK, EXIT_BAD, EXIT_INTERRUPTED = 0, 2, 130
+PROG = "python -m maglev_sym sweep"
+
+
+def _floats(name, text, n=None):
+    parts = [p.strip() for p in text.split(",") if p.strip()]
+    if n is not None and len(parts) != n:
+        raise ValueError(f"axis {name!r}: expected {n} comma-separated numbers, got {text!r}")
+    out = []
+    for p in parts:
+        if name == "u_max" and p.lower() in ("none", "inf"):
+            out.append(None)
+            continue
+        try:
+            out.append(float(p))
+        except ValueError:
+            raise ValueError(f"axis {name!r}: not a number: {p!r}") from None
+    return out
+
+
+def parse_axis(text: str) -> tuple[str, object]:
+    """``"NAME=SPEC"`` -> ``(name, specification)`` (see the module docstring)."""
+    name, eq, spec = text.partition("=")
+    name, spec = name.strip(), spec.strip()
+    if not eq or not name or not spec:
+        raise ValueError(f"--vary expects NAME=SPEC, got {text!r}")
+    kind, colon, args = spec.partition(":")
+    kind = kind.lower()
+    if not colon:
+        if spec in ("equilibrium", "none", "inf"):
+            return name, spec
+        vals = _floats(name, spec)
+        if not vals:
+            raise ValueError(f"axis {name!r}: empty list of values")
+        return name, vals[0] if len(vals) == 1 and "," not in spec else {"values": vals}
+    if kind in ("lin", "linspace", "geom", "geomspace"):
+        lo, hi, n = _floats(name, args, 3)
+        if n is None or n != int(n):
+            raise ValueError(f"axis {name!r}: the number of points must be an integer, got {n!r}")
+        return name, {("linspace" if kind.startswith("lin") else "geomspace"): [lo, hi, int(n)]}
+    if kind in ("list", "values"):
+        return name, {"values": _floats(name, args)}
+    if kind in ("uniform", "normal"):
+        return name, {kind: _floats(name, args, 2)}
+    raise ValueError(f"axis {name!r}: unknown kind {kind!r} in {spec!r}; use lin, geom, list, "
+                     "uniform or normal")
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``sweep`` subcommand to ``subparsers`` (of :func:`maglev_sym.cli.build_parser`)."""
+    s = subparsers.add_parser(
+        "sweep", help="many closed-loop runs (grids, random samples) -> CSV + JSON",
+        description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    s.add_argument("--spec", default=None,
+                   help="JSON sweep definition (or a sweep's JSON sidecar, to re-run it); "
+                        "the options below override it")
+    s.add_argument("--controller", nargs="+", default=None, metavar="NAME",
+                   help="nested and/or sliding (default: nested)")
+    s.add_argument("--reference", nargs="+", default=None, metavar="NAME",
+                   help="sine and/or bezier (default: sine)")
+    s.add_argument("--t-final", type=float, default=None, help="horizon, s (default 16)")
+    s.add_argument("--dt", type=float, default=None, help="RK4 step, s (default 0.001)")
+    s.add_argument("--vary", action="append", default=[], metavar="NAME=SPEC",
+                   help="an axis (repeatable), see below")
+    s.add_argument("--samples", type=int, default=None,
+                   help="random draws per grid point (default 1)")
+    s.add_argument("--seed", type=int, default=None, help="seed of the random axes (default 0)")
+    s.add_argument("--tol", type=float, default=None,
+                   help="final |e| below which a completed run is 'tracked', rad (default 1e-3)")
+    s.add_argument("--tail", type=float, default=None,
+                   help="also the RMS error over the last TAIL seconds (column tail_rms_error; "
+                        "'tracked' then uses it)")
+    s.add_argument("--backend", choices=["local", "dask"], default=None,
+                   help="local (default) or dask (default with --scheduler)")
+    s.add_argument("--workers", type=int, default=None,
+                   help="local workers or LocalCluster processes (default: all cores)")
+    s.add_argument("--mode", choices=["threads", "processes"], default="threads",
+                   help="local backend: thread pool (default) or process pool")
+    s.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="dask: address of an existing scheduler (default: start a LocalCluster)")
+    s.add_argument("--chunk-size", type=int, default=None,
+                   help="runs per task (default: about 16 tasks per worker; no effect on results)")
+    s.add_argument("--out", required=True, help="CSV output, one row per run")
+    s.add_argument("--json", default=None, help="JSON sidecar (default: --out with .json)")
+    s.add_argument("--no-progress", action="store_true", help="no progress bar")
+    s.add_argument("--dry-run", action="store_true",
+                   help="check and expand the definition, print the number of runs, simulate nothing")
+    return s
+
+
+def _definition(args) -> dict:
+    d = {}
+    if args.spec:
+        try:
+            d = json.loads(Path(args.spec).read_text())
+        except OSError as exc:
+            raise ValueError(f"cannot read --spec {args.spec}: {exc.strerror}") from None
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"--spec {args.spec} is not valid JSON: {exc}") from None
+        if isinstance(d, dict) and "sweep" in d and isinstance(d["sweep"], dict):
+            d = d["sweep"]  # a sidecar written by a previous sweep
+        if not isinstance(d, dict):
+            raise ValueError(f"--spec {args.spec} must hold a JSON object")
+        d = dict(d)
+    for key, val in (("controller", args.controller), ("reference", args.reference),
+                     ("t_final", args.t_final), ("dt", args.dt), ("samples", args.samples),
+                     ("seed", args.seed), ("tol", args.tol), ("tail", args.tail)):
+        if val is not None:
+            d[key] = val
+    axes = dict(d.get("axes") or {})
+    for text in args.vary:
+        name, spec = parse_axis(text)
+        axes[name] = spec
+    d["axes"] = axes
+    return d
+
+
+def run(args) -> int:
+    """Run the ``sweep`` subcommand; return the exit status."""
+    from .sweep import Sweep, expand, run_sweep
+
+    backend = args.backend or ("dask" if args.scheduler else "local")
+    try:
+        if args.scheduler and backend != "dask":
+            raise ValueError("--scheduler needs --backend dask")
+        if args.workers is not None and args.workers < 1:
+            raise ValueError(f"--workers must be >= 1, got {args.workers}")
+        if args.chunk_size is not None and args.chunk_size < 1:
+            raise ValueError(f"--chunk-size must be >= 1, got {args.chunk_size}")
+        sweep = Sweep.from_dict(_definition(args))
+        expand(sweep)  # every check, before any work (and before a cluster starts)
+    except ValueError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD
+    desc = (f"{sweep.n_runs} runs ({', '.join(sweep.controller)} / {', '.join(sweep.reference)}, "
+            f"t_final = {sweep.t_final:g} s, dt = {sweep.dt:g} s)")
+    if args.dry_run:
+        print(f"dry run: {desc}; grid {' x '.join(map(str, sweep.grid_shape))}"
+              f"{f' x {sweep.samples} samples' if sweep.samples > 1 else ''}")
+        return EXIT_OK
+    try:
+        res = run_sweep(sweep, backend=backend, workers=args.workers, mode=args.mode,
+                        scheduler=args.scheduler, chunk_size=args.chunk_size,
+                        progress=not args.no_progress)
+    except ValueError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD
+    except KeyboardInterrupt:  # before the first chunk (e.g. while a cluster starts)
+        print(f"{PROG}: interrupted before any run finished; nothing written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except OSError as exc:  # e.g. cannot reach --scheduler
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD
+    csv_path, json_path = res.write(args.out, args.json)
+    b = res.backend
+    where = f"{b['name']} ({b.get('mode') or b.get('scheduler')}, {b['workers']} workers)"
+    print(f"{desc} on {where}: {res.n_done} done in {res.elapsed:.2f} s "
+          f"({res.runs_per_second:.0f} runs/s)")
+    print("outcomes: " + ", ".join(f"{k} {v}" for k, v in res.outcomes().items()))
+    print(f"wrote {csv_path} and {json_path}")
+    if res.interrupted:
+        print(f"{PROG}: interrupted: {len(res) - res.n_done} of {len(res)} runs not run "
+              "(status -1, outcome not_run)", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return EXIT_OK
