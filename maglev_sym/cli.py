@@ -1,4 +1,4 @@
-"""Command line: ``python -m maglev_sym {codegen,check-paper,simulate,tune-omega,demo}``.
+"""Command line: ``python -m maglev_sym {codegen,check-paper,simulate,tune-omega,sweep,demo}``.
 
 Exit status of ``simulate``: 0 the run completed; 3 it stopped early because the
 trajectory left the admissible set (reason and time on stderr); 2 bad arguments.
@@ -77,6 +77,10 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--tol", type=_positive_float, default=1e-3, help="final |e| required, rad")
     w.add_argument("--omega-max", type=_positive_float, default=20.0)
 
+    from . import sweep_cli
+
+    sweep_cli.add_parser(sub)
+
     d = sub.add_parser("demo", help="paper check, all experiments, figures and reports")
     d.add_argument("--figures", default="figures")
     d.add_argument("--docs", default="docs")
@@ -153,6 +157,12 @@ def _cmd_tune_omega(args):
     return EXIT_OK
 
 
+def _cmd_sweep(args):
+    from . import sweep_cli
+
+    return sweep_cli.run(args)
+
+
 def _cmd_demo(args):
     from .experiments import run_demo
 
@@ -164,5 +174,6 @@ def main(argv=None) -> int:
     """Entry point; returns the exit status."""
     args = build_parser().parse_args(argv)
     handler = {"codegen": _cmd_codegen, "check-paper": _cmd_check_paper,
-               "simulate": _cmd_simulate, "tune-omega": _cmd_tune_omega, "demo": _cmd_demo}[args.command]
+               "simulate": _cmd_simulate, "tune-omega": _cmd_tune_omega, "demo": _cmd_demo,
+               "sweep": _cmd_sweep}[args.command]
     return handler(args)
