@@ -48,6 +48,29 @@ def trajectories():
 
 # ------------------------------------------------------------------ float vs double
 
+def test_every_generated_function_is_enumerated():
+    """The precision measurement, the sanitizer driver, PIL and the fuzz harness cover every
+    function of generated/manifest.json (the fused stages included)."""
+    import json
+
+    from maglev_sym.embedded import fuzz, pil
+    from maglev_sym.embedded.toolchain import EMBEDDED_DIR
+
+    man = json.loads((generated_dir() / "manifest.json").read_text())
+    names = [f["name"].removeprefix("maglev_") for f in man["functions"]]
+    assert set(P.FUNCTIONS) == set(names) == set(P.kernels())
+    assert set(pil.N_OUT) == set(names)
+    assert all(pil.N_OUT[f["name"].removeprefix("maglev_")] == len(f["outputs"])
+               for f in man["functions"])
+    driver = (EMBEDDED_DIR / "sanitize_impl.h").read_text()
+    pil_main = (EMBEDDED_DIR / "pil_main.c").read_text()
+    for n in names:
+        assert re.search(rf"^\s*E\d\({n},", driver, re.M), f"sanitizer driver misses {n}"
+        assert f"maglev_{n}(" in pil_main and f"maglevf_{n}(" in pil_main, f"PIL misses {n}"
+    for n in ("stage_nested", "stage_sliding"):
+        assert {f"maglev_{n}", f"maglevf_{n}"} <= set(fuzz.FUNCTION_NAMES)
+
+
 #: (function, set) pairs of P.admissible_sets (the references have no near-singular set)
 PAIRS = [(n, s) for s in P.SETS for n in P.FUNCTIONS
          if not (s == "near_singular" and n.startswith("ref_"))]
@@ -110,6 +133,30 @@ def test_bound_criterion_is_sharp():
     assert np.mean(ratio > P.RATIO_BOUND) > 0.5
 
 
+@pytest.mark.parametrize("arg, hit", [(3, [2, 3]), (2, [1])])
+def test_bound_criterion_is_sharp_for_the_fused_stage(arg, hit):
+    """The beam mass off by 1e-4 in the float call: in the controller's model (plant_ctrl)
+    it moves u and xdot3 (not at points where a saturation or the limit is active), in the
+    simulated plant it moves xdot2 (at every point); the other outputs stay in the bound."""
+    rng = np.random.default_rng(7)
+    inputs = P._inputs_for("stage_nested", rng, 2000, False, False)
+    ld, lf = P._libraries()
+    xf = P.to_float_inputs(inputs)
+    bad = [a.copy() for a in xf]
+    bad[arg][:, 3] *= np.float32(1 + 1e-4)
+    of, sf = lf.batch("stage_nested", *bad, check=False)
+    od, sd = ld.batch("stage_nested", *[a.astype(float) for a in xf], check=False)
+    _, m, _ = P.running_error(P.kernels()["stage_nested"], [a.astype(float) for a in xf])
+    ok = (sf == 0) & (sd == 0) & (xf[5][:, 0] <= 0)  # no voltage limit
+    assert ok.sum() > 500
+    err = np.abs(of[ok].astype(float) - od[ok])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(err == 0, 0.0, err / (P.U_FLOAT * m[ok]))
+    frac = np.mean(ratio > P.RATIO_BOUND, axis=0)
+    assert all(frac[j] > 0.5 for j in hit), frac
+    assert all(frac[j] == 0 for j in range(4) if j not in hit), frac
+
+
 # ------------------------------------------------------------------ single precision
 
 def test_float_source_is_single_precision_lexically():
@@ -168,23 +215,33 @@ def test_sanitizer_driver_passes(tmp_path):
     assert res.calls > 50000
 
 
-_KERNEL_CALL = re.compile(r"^(\s*)maglev_k_nested\(x, ref, plant, gains, buf\);$", re.M)
+def _kernel_call(name):
+    return re.compile(rf"^(\s*)maglev_k_{name}\((x, ref, plant, [a-z_, ]*buf)\);$", re.M)
 
 
-@pytest.mark.parametrize("bug, expect", [
-    ("out[1] = buf[0];", "AddressSanitizer"),  # write past the 1-element output
-    ("out[0] = buf[0];", "output written on error"),  # write before the low-gain check
+@pytest.mark.parametrize("name, bug, expect", [
+    ("nested", "out[1] = buf[0];", "AddressSanitizer"),  # write past the 1-element output
+    ("nested", "out[0] = buf[0];", "output written on error"),  # write before the low-gain check
+    ("stage_nested", "out[4] = buf[0];", "AddressSanitizer"),  # past the 4-element output
+    ("stage_sliding", "out[3] = buf[3];", "output written on error"),
+    ("stage_nested", "SWAP", "plant_ctrl"),  # controller on the simulated plant, not its model
 ])
-def test_sanitizer_driver_catches_injected_bugs(tmp_path, bug, expect):
+def test_sanitizer_driver_catches_injected_bugs(tmp_path, name, bug, expect):
     from maglev_sym.embedded.sanitize import run_sanitize
 
     _sanitizer_cc(tmp_path)
     g = tmp_path / "generated"
     shutil.copytree(generated_dir(), g)
     src = (g / "maglev.c").read_text()
-    assert _KERNEL_CALL.search(src), "kernel call of maglev_nested not found"
-    (g / "maglev.c").write_text(_KERNEL_CALL.sub(lambda m: m.group(0) + "\n" + m.group(1) + bug,
-                                                 src, count=1))
+    call = _kernel_call(name)
+    assert call.search(src), f"kernel call of maglev_{name} not found"
+    if bug == "SWAP":
+        def edit(m):
+            return m.group(0).replace("plant, plant_ctrl,", "plant_ctrl, plant,")
+    else:
+        def edit(m):
+            return m.group(0) + "\n" + m.group(1) + bug
+    (g / "maglev.c").write_text(call.sub(edit, src, count=1))
     res = run_sanitize(tmp_path / "build", source_dir=g, divzero=False)
     assert not res.passed
     assert expect in res.stderr + res.stdout

@@ -1,7 +1,9 @@
-"""libFuzzer over the byte-decoded inputs of maglev_nested / maglev_flat_inverse (both
-variants): ``fuzz_harness.c`` built with ``clang -fsanitize=fuzzer,address,undefined``,
-run for a bounded time from a seed corpus of valid points; the harness aborts on a
-status out of range, an output written on error, or a non-finite output on success.
+"""libFuzzer over the byte-decoded inputs of maglev_nested / maglev_flat_inverse and the
+fused RK4 stages maglev_stage_nested / maglev_stage_sliding (both variants):
+``fuzz_harness.c`` built with ``clang -fsanitize=fuzzer,address,undefined``, run for a
+bounded time from a seed corpus of valid points; the harness aborts on a
+status out of range, an output written on error, a non-finite output on success, or
+(stages) ``|u| > umax`` on success with ``umax > 0``.
 The final corpus is replayed by a non-fuzzer build that counts the statuses reached.
 """
 
@@ -17,11 +19,17 @@ from .toolchain import EMBEDDED_DIR, build_dir, generated_dir, run
 
 __all__ = ["FuzzResult", "fuzz_compiler", "run_fuzz", "FUNCTION_NAMES"]
 
-FUNCTION_NAMES = ["maglev_nested", "maglev_flat_inverse", "maglevf_nested", "maglevf_flat_inverse"]
+FUNCTION_NAMES = ["maglev_nested", "maglev_flat_inverse", "maglevf_nested", "maglevf_flat_inverse",
+                  "maglev_stage_nested", "maglev_stage_sliding", "maglevf_stage_nested",
+                  "maglevf_stage_sliding"]
 _PLANT = [9.9081e-6, 0.01, 0.2, 0.6, 9.81, 0.009, 0.2703, 4.5]
+_X_REF = [0.4, 0.1, 5.46, 0.4, 0.05, -0.02, 0.01]
+#: function selector byte -> a valid point of that function (limit 20 V: active)
 SEEDS = {
-    0: [0.4, 0.1, 5.46, 0.4, 0.05, -0.02, 0.01, *_PLANT, 1.0, 3.0, 1.5, 1.0],
+    0: [*_X_REF, *_PLANT, 1.0, 3.0, 1.5, 1.0],
     1: [0.4, 0.1, 1.0, *_PLANT],
+    4: [*_X_REF, *_PLANT, *_PLANT, 1.0, 3.0, 1.5, 1.0, 20.0],
+    5: [*_X_REF, *_PLANT, *_PLANT, 20.0, 36.0, 24.0, 20.0],
 }
 
 
@@ -77,8 +85,8 @@ def run_fuzz(seconds: float = 20.0, base: Path | None = None, seed: int = 1) -> 
          "-fno-sanitize-recover=all", *srcs, "-lm", "-o", replay], timeout=300)
     corpus = out / "corpus"
     corpus.mkdir()
-    for w in range(4):
-        vals = SEEDS[w % 2]
+    for w in range(len(FUNCTION_NAMES)):
+        vals = SEEDS[w - 2 if w in (2, 3, 6, 7) else w]  # the float twins: the same values
         (corpus / f"seed{w}").write_bytes(bytes([w]) + struct.pack(f"<{len(vals)}d", *vals))
     p = run([exe, f"-max_total_time={int(seconds)}", f"-seed={seed}", "-print_final_stats=1",
              f"-artifact_prefix={out}/", "-close_fd_mask=1", corpus],
@@ -94,7 +102,7 @@ def run_fuzz(seconds: float = 20.0, base: Path | None = None, seed: int = 1) -> 
     counts = {}
     rp = run([replay, *files], timeout=300, check=False)
     for ln in rp.stdout.splitlines():
-        mm = re.match(r"function (\d): (.*)", ln)
+        mm = re.match(r"function (\d+): (.*)", ln)
         if mm:
             counts[FUNCTION_NAMES[int(mm.group(1))]] = [int(c) for c in mm.group(2).split()]
     return FuzzResult(Path(cc).name, secs, runs, crashed, p.returncode, len(files), counts,

@@ -53,7 +53,12 @@ QEMU_TIMEOUT = 120.0
 FW_FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-ffunction-sections",
             "-fdata-sections"]
 N_OUT = {"plant_rhs": 3, "flat_map": 3, "flat_inverse": 3, "h_p": 2, "ref_bezier": 4,
-         "ref_sine": 4, "nested": 1, "sliding": 1, "nested_lyapunov": 11, "sliding_surface": 2}
+         "ref_sine": 4, "nested": 1, "sliding": 1, "nested_lyapunov": 11, "sliding_surface": 2,
+         "stage_nested": 4, "stage_sliding": 4}
+#: the fused stages on the subset: the controller's model (beam mass +10 %, resistance
+#: -10 %) differs from the plant, and the limit is active at part of the recorded loop
+PLANT_CTRL_SCALE = np.array([1.0, 1.0, 1.0, 1.1, 1.0, 1.0, 1.0, 0.9])
+PIL_UMAX = 25.0
 
 #: pass criteria of `make pil` (documented in docs/EMBEDDED.md)
 PIL_CRITERIA = {
@@ -119,7 +124,9 @@ def record(t_final: float = 16.0) -> PilData:
     ld = load_library()
     params = {"plant": PlantParams().as_array(), "nested": NestedGains().as_array(),
               "sliding": SlidingGains().as_array(), "sine": SineReference().as_array(),
-              "bezier": BezierReference().as_array()}
+              "bezier": BezierReference().as_array(),
+              "plant_ctrl": PlantParams().as_array() * PLANT_CTRL_SCALE,
+              "umax": np.array([PIL_UMAX])}
     R, _ = ld.batch("ref_sine", res.t[:, None], params["sine"])
     sub = np.arange(0, len(res.t), SUBSET_STRIDE)
     F, _ = ld.batch("flat_map", res.x[sub], params["plant"])
@@ -302,6 +309,9 @@ def _inputs(name: str, data: PilData, sub: bool):
         "sliding": [data.sx, data.sr, p["plant"], p["sliding"]],
         "nested_lyapunov": [data.sx, data.sr, p["plant"], p["nested"]],
         "sliding_surface": [data.sx, data.sr, p["plant"], p["sliding"]],
+        "stage_nested": [data.sx, data.sr, p["plant"], p["plant_ctrl"], p["nested"], p["umax"]],
+        "stage_sliding": [data.sx, data.sr, p["plant"], p["plant_ctrl"], p["sliding"],
+                          p["umax"]],
     }[name]
 
 

@@ -14,6 +14,9 @@ extern const float pil_sxf[], pil_suf[], pil_sFf[], pil_srf[], pil_stf[];
 /* parameter vectors */
 extern const double pil_plant[], pil_nested[], pil_sliding[], pil_sine[], pil_bezier[];
 extern const float pil_plantf[], pil_nestedf[], pil_slidingf[], pil_sinef[], pil_bezierf[];
+/* the fused stages: the controller's model plant_ctrl (mismatched) and the limit umax */
+extern const double pil_plant_ctrl[], pil_umax[];
+extern const float pil_plant_ctrlf[], pil_umaxf[];
 /* closed loops run on the target: initial state, step, number of steps */
 extern const double pil_x0[], pil_dt;
 extern const long pil_loop_steps;

@@ -21,12 +21,12 @@
 #include "pil_loop.h"
 #include "semihost.h"
 
-#define NFN 10
+#define NFN 12
 #define PAINT 0xA5A5A5A5u
 static const char *const fn_names[NFN] = {
   "plant_rhs", "flat_map", "flat_inverse", "h_p", "ref_bezier", "ref_sine",
-  "nested", "sliding", "nested_lyapunov", "sliding_surface"};
-static const int fn_nout[NFN] = {3, 3, 3, 2, 4, 4, 1, 1, 11, 2};
+  "nested", "sliding", "nested_lyapunov", "sliding_surface", "stage_nested", "stage_sliding"};
+static const int fn_nout[NFN] = {3, 3, 3, 2, 4, 4, 1, 1, 11, 2, 4, 4};
 
 extern uint32_t _stack_bottom;
 
@@ -86,6 +86,9 @@ static int call_d(int fn, long j, int adv, double *out)
   case 7: return maglev_sliding(x, r, pil_plant, pil_sliding, out);
   case 8: return maglev_nested_lyapunov(x, r, pil_plant, pil_nested, out);
   case 9: return maglev_sliding_surface(x, r, pil_plant, pil_sliding, out);
+  case 10: return maglev_stage_nested(x, r, pil_plant, pil_plant_ctrl, pil_nested, pil_umax, out);
+  case 11:
+    return maglev_stage_sliding(x, r, pil_plant, pil_plant_ctrl, pil_sliding, pil_umax, out);
   default: return -1;
   }
 }
@@ -120,6 +123,11 @@ static int call_f(int fn, long j, int adv, float *out)
   case 7: return maglevf_sliding(x, r, pil_plantf, pil_slidingf, out);
   case 8: return maglevf_nested_lyapunov(x, r, pil_plantf, pil_nestedf, out);
   case 9: return maglevf_sliding_surface(x, r, pil_plantf, pil_slidingf, out);
+  case 10:
+    return maglevf_stage_nested(x, r, pil_plantf, pil_plant_ctrlf, pil_nestedf, pil_umaxf, out);
+  case 11:
+    return maglevf_stage_sliding(x, r, pil_plantf, pil_plant_ctrlf, pil_slidingf, pil_umaxf,
+                                 out);
   default: return -1;
   }
 }

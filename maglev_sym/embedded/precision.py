@@ -19,7 +19,12 @@ of Numerical Algorithms*, 2nd ed., sec. 3.3): a computed value ``v^`` satisfies
 * ``fmin``, ``fmax``: ``max(m_a, m_b)`` (continuous, 1-Lipschitz);
 * ``sign a``: 0, *unless* ``|a| <= 4 u m_a``: then the two variants may take
   different branches of the discontinuity and the point is reported as
-  *branch-ambiguous* (not an error: the function itself jumps there).
+  *branch-ambiguous* (not an error: the function itself jumps there);
+* ``a < b``, ``a <= b``, ``a == b``, ``a != b``, ``!a``: a 0/1 flag with ``m = 0``,
+  branch-ambiguous when ``|a - b| <= 4 u (m_a + m_b)`` (and ``m_a + m_b > 0``: on
+  inputs both variants see the same values, so the same branch);
+* ``c ? a : 0`` (CasADi ``if_else_zero``, the voltage limit of the fused stage
+  functions ``stage_*``, ``umax > 0``): ``m_a`` where ``c`` holds, else 0.
 
 So ``m`` is the size of everything the algorithm rounds, weighted by how much each
 rounding moves the result.  Where nothing cancels ``m`` is a small multiple of
@@ -58,7 +63,8 @@ SIGN_GUARD = 4.0
 LIBM = {"SIN": 2.0, "COS": 2.0}
 
 FUNCTIONS = ["plant_rhs", "flat_map", "flat_inverse", "h_p", "ref_bezier", "ref_sine",
-             "nested", "sliding", "nested_lyapunov", "sliding_surface"]
+             "nested", "sliding", "nested_lyapunov", "sliding_surface", "stage_nested",
+             "stage_sliding"]
 
 
 @dataclass
@@ -183,6 +189,17 @@ def running_error(kernel: Kernel, inputs: list[np.ndarray], with_aux: bool = Fal
                     v = np.sign(a)
                     amb |= np.abs(a) <= SIGN_GUARD * U_FLOAT * ma
                     m = np.zeros(n)
+                elif op in ("LT", "LE", "EQ", "NE"):
+                    v = {"LT": np.less, "LE": np.less_equal, "EQ": np.equal,
+                         "NE": np.not_equal}[op](a, b).astype(float)
+                    mab = ma + mb
+                    amb |= (mab > 0) & (np.abs(a - b) <= SIGN_GUARD * U_FLOAT * mab)
+                    m = np.zeros(n)
+                elif op == "NOT":
+                    v, m = (a == 0).astype(float), np.zeros(n)
+                elif op == "IF_ELSE_ZERO":
+                    v = np.where(a != 0, b, 0.0)
+                    m = np.where(a != 0, mb, 0.0)
                 else:
                     raise NotImplementedError(f"running error of OP_{op}")
             w[i_out[0]], mw[i_out[0]] = v, m
@@ -376,6 +393,15 @@ def _inputs_for(name, rng, n, general, near_singular):
     r = _refs(rng, n)
     if name in ("nested", "nested_lyapunov"):
         return [x, r, plant, _nested_gains(rng, n, general)]
+    if name.startswith("stage_"):
+        # the controller's model: the plant itself ('paper') or an independently scaled
+        # copy ('general': model mismatch); half the points without a limit (umax <= 0),
+        # half with |u| <= umax in [1, 100] V (the limit active at many of them)
+        plant_ctrl = _plants(rng, n, general)
+        gains = (_nested_gains if name == "stage_nested" else _sliding_gains)(rng, n, general)
+        umax = np.where(rng.uniform(0, 1, n) < 0.5, rng.choice([0.0, -1.0], n),
+                        10.0 ** rng.uniform(0, 2, n))
+        return [x, r, plant, plant_ctrl, gains, umax[:, None]]
     return [x, r, plant, _sliding_gains(rng, n, general)]
 
 
@@ -446,6 +472,11 @@ def trajectory_inputs(controller: str, reference: str, res):
         controller: [res.x, R, plant, gains],
         "nested_lyapunov": [res.x, R, plant, nested_g],
         "sliding_surface": [res.x, R, plant, sliding_g],
+        # the fused RK4 stage of the run's controller, without and with a 30 V limit
+        "stage_" + controller: [np.vstack([res.x, res.x]), np.vstack([R, R]),
+                                np.vstack([plant, plant]), np.vstack([plant, plant]),
+                                np.vstack([gains, gains]),
+                                np.repeat([[0.0], [30.0]], n, axis=0)],
     }
     return out
 

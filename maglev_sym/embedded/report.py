@@ -205,7 +205,9 @@ def _sec_precision(r, L, verdict):
         "`m = 0` for inputs; `m_a + m_b + |v|` for `a +- b`; `|b| m_a + |a| m_b + u m_a m_b "
         "+ |v|` for `a*b`; `(m_a + |v| m_b) / (|b| - u m_b) + |v|` for `a/b`; "
         "`|cos a| m_a + u m_a^2/2 + 2|v|` for `sin a` (libm within 1 ulp); `m_a / (|v| + "
-        "sqrt(a - u m_a)) + |v|` for `sqrt a`; `max(m_a, m_b)` for `fmin`/`fmax`. So "
+        "sqrt(a - u m_a)) + |v|` for `sqrt a`; `max(m_a, m_b)` for `fmin`/`fmax`; `m_a` or 0 for "
+        "`c ? a : 0` (the voltage limit of the fused stages `stage_*`), and 0 for the flags "
+        "`a < b`, `!c`. So "
         "`|f_float - f_exact| <= u m` with `u = 2^-24`: `m` is the size of everything the "
         "algorithm rounds, weighted by its effect on the result. It matters because the "
         "controllers divide by `p` and subtract nearly equal terms (`u = (v - h)/p`, the "
@@ -216,8 +218,9 @@ def _sec_precision(r, L, verdict):
         "**Documented bound** (tested in `tests/test_embedded.py`): for every function and "
         "every output, `ratio = |f_float - f_double| / (2^-24 m) <= 1`, both variants fed the "
         "same float-representable inputs (the double result is within `2^-53 m` of exact). "
-        "`sign()` arguments within `4 u m_a` of 0 are *branch-ambiguous* (the function itself "
-        "jumps there) and are counted, not compared. Status codes that differ are counted and "
+        "`sign()` arguments and comparisons `a < b` within `4 u m_a` (`4 u (m_a + m_b)`) of 0 "
+        "are *branch-ambiguous* (the function itself jumps there) and are counted, not "
+        "compared. Status codes that differ are counted and "
         "must be decisions on a quantity within `4 u m` of its threshold (`|sin x1|` vs "
         "`MAGLEV_SIN_MIN`, `|p|` vs `MAGLEV_P_MIN`, the radicand vs 0).\n")
     pr = r["precision"]
@@ -248,12 +251,18 @@ def _sec_precision(r, L, verdict):
     L.append(_table(["function", "set", "compared", "status differs (unexplained)",
                      "branch-ambiguous", "max ratio", "99% ratio", "max rel. error",
                      "max kappa"], rows))
+    L.append("The fused RK4 stages `stage_nested` / `stage_sliding` (outputs xdot1..3 and the "
+             "applied u) get a second plant vector `plant_ctrl` (the controller's model: the "
+             "plant itself in `paper`, an independently scaled copy in `general` and "
+             "`near_singular`) and a limit `umax`: at half the points none (`umax` 0 or -1), "
+             "at the others `umax` in [1, 100] V, active at many of them.\n")
     L.append("Large `max rel. error` only where `kappa` is large: outputs that are nearly 0 "
              "relative to the terms they are computed from (Bezier derivatives outside the "
              "transition, `V'` at the tracking equilibrium, `xdot2` at rest).\n")
     L.append("Along the paper's closed-loop runs (Section 4; every function evaluated on the "
-             "logged states, references and inputs; all runs simulated in double by "
-             "`maglev_sym.simulate`):\n")
+             "logged states, references and inputs, the run's fused stage `stage_<controller>` "
+             "with `plant_ctrl = plant` once without a limit and once with `umax = 30` V; all "
+             "runs simulated in double by `maglev_sym.simulate`):\n")
     rows = []
     for label, ((c, _, _, _), res) in runs.items():
         cs = [t for t in traj if t.set_name == label]
@@ -474,14 +483,23 @@ def _sec_sanitize(r, L, verdict):
     L.append(f"`maglev_sym/embedded/sanitize_driver.c` (C, not ctypes) built with {res.compiler} "
              f"`{' '.join(SANITIZE_FLAGS)}` calls every function of both variants: valid "
              "inputs; NULL in each argument and in `out`; NaN, +inf, -inf in every element; "
-             "every parameter 0 and -1, `alpha K < 2 beta`, `t_f <= t_i`; singular angles "
+             "every parameter 0 and -1 (for the fused stages in `plant` and in `plant_ctrl`), "
+             "`alpha K < 2 beta`, `t_f <= t_i`; singular angles "
              "(0, -0, pi, 1e-7); zero and 1e-30 current; no real current; extreme finite "
              "values (+-max, +-1e-300, subnormals, +-0, 1e15, 7e4) in every element; 4000 "
              "pseudo-random inputs of magnitudes 1e-40..1e40 per function; the batch entry "
              "points (mixed rows, n = 0, status = NULL, out = NULL). Every argument is an "
              "exact-size heap copy, so any read or write past a documented length is an "
              "AddressSanitizer report. Checked on every call: status in range, the expected "
-             "status, outputs untouched on error, finite outputs on success.\n")
+             "status, outputs untouched on error, finite outputs on success, and for the "
+             "fused stages `|u| <= umax` when `umax > 0`. The stages are also checked against "
+             "their parts, with a controller model that differs from the plant (m_c = 1.1 m, "
+             "R_c = 0.9 R) and `umax` in {0, -0, -1, -1e30, 1e30, 1e-3, 1, 5, 30, 1e4}: u equals "
+             "the controller evaluated on `plant_ctrl` (within 1e-12 relative in double, 1e-4 "
+             "in float) or exactly `+-umax` where that exceeds the limit; xdot equals "
+             "`plant_rhs(x, u, plant)` to the same tolerance; `Ce_c = 1e-30` in `plant_ctrl` "
+             "is `MAGLEV_ERR_LOW_GAIN` (p comes from the controller's model) while `Ce = "
+             "1e-30` in `plant` is not.\n")
     L.append(f"Result: {res.calls} calls, {res.contract_failures} contract failures, sanitizer "
              f"reports: {'none' if res.passed else 'YES (see the sanitize command output)'}.\n")
     if res.divzero_sites:
@@ -492,9 +510,12 @@ def _sec_sanitize(r, L, verdict):
         L.append("Informational, not a failure: `-fsanitize=float-divide-by-zero` (not part of "
                  "`undefined`, because IEEE 754 / C99 Annex F define x/0) reports a division by "
                  "zero at these sites, reached with finite inputs whose products underflow to 0 "
-                 "(e.g. parameters ~1e-40) or with zero current before the low-gain check; every "
-                 "such call returns `MAGLEV_ERR_OVERFLOW` or `MAGLEV_ERR_LOW_GAIN` and writes "
-                 "nothing. On the Cortex-M4F this only sets the FPU's sticky DZC flag "
+                 "(e.g. parameters ~1e-40), with zero current before the low-gain check, or with "
+                 "a singular angle (`sin x1 = 0`): every kernel computes its outputs and its own "
+                 "`sin x1` first, and the wrapper tests the air gap and the gain on those aux "
+                 "outputs afterwards. Every such call returns `MAGLEV_ERR_SINGULAR`, "
+                 "`MAGLEV_ERR_LOW_GAIN` or `MAGLEV_ERR_OVERFLOW` and writes nothing (checked by "
+                 "the driver). On the Cortex-M4F this only sets the FPU's sticky DZC flag "
                  "(divide-by-zero traps are not available on that FPU).\n")
         L.append(_table(["file", "kernel", "sites"], rows))
 
@@ -509,10 +530,12 @@ def _sec_fuzz(r, L, verdict):
         return
     verdict["fuzzing: no crash"] = res.passed
     L.append(f"`fuzz_harness.c` with {res.compiler} `-fsanitize=fuzzer,address,undefined`: byte 0 "
-             "selects `maglev_nested`, `maglev_flat_inverse` or their float twins, the rest is "
-             "read as doubles (saturated to float for the float variant); checked: status in "
-             "range, outputs untouched on error, finite outputs on success. Seed corpus: the "
-             "paper's valid points.\n")
+             "selects `maglev_nested`, `maglev_flat_inverse`, `maglev_stage_nested`, "
+             "`maglev_stage_sliding` or their float twins, the rest is read as doubles "
+             "(saturated to float for the float variant); checked: status in range, outputs "
+             "untouched on error, finite outputs on success, `|u| <= umax` (stages, `umax > "
+             "0`). Seed corpus: the paper's valid points (stages: `plant_ctrl = plant`, "
+             "`umax = 20` V, the limit active).\n")
     L.append(f"Result: {res.runs} executions in {res.seconds:g} s, "
              f"{'no crash, no sanitizer report' if res.passed else 'FAILED'}; final corpus "
              f"{res.corpus_size} inputs, which reach these statuses (count per status code "

@@ -1,7 +1,9 @@
 /* Sanitizer test driver: calls every generated function of both variants (double
  * maglev_*, float maglevf_*) directly from C, on valid inputs and on every error
  * path (NULL, NaN, inf, invalid parameters, singular states, zero current, no
- * real current, extreme finite values, pseudo-random inputs, batch entry points),
+ * real current, extreme finite values, pseudo-random inputs, batch entry points;
+ * for the fused RK4 stages also an invalid controller model plant_ctrl, p from
+ * plant_ctrl, the voltage limit |u| <= umax and u = the controller's clipped u),
  * with exact-size heap copies of every argument. Built with
  *   -fsanitize=address,undefined -fno-sanitize-recover=all
  * by `python -m maglev_sym.embedded sanitize`; any sanitizer report aborts.
@@ -14,18 +16,21 @@
 #include "maglev.h"
 #include "maglev_f32.h"
 
-#define NFN 10
+#define NFN 12
+#define MAXARG 6
 #define MAXLEN 8
 #define N_RANDOM 4000
 #define SENTINEL (-12345.0)
 #define CHK_GAP 1
 #define CHK_LOW_GAIN 2
 #define CHK_DOMAIN 4
+#define CHK_LIMIT 8 /* fused stage: last argument umax, last output u */
 
-enum { K_X, K_U, K_F, K_T, K_REF, K_PLANT, K_NESTED, K_SLIDING, K_BEZIER, K_SINE, NKIND };
+enum { K_X, K_U, K_F, K_T, K_REF, K_PLANT, K_NESTED, K_SLIDING, K_BEZIER, K_SINE, K_UMAX,
+       NKIND };
 static const int kind_len[NKIND] = {MAGLEV_NX, MAGLEV_NU, MAGLEV_NX, MAGLEV_NT, MAGLEV_NREF,
                                     MAGLEV_NPLANT, MAGLEV_NNESTED, MAGLEV_NSLIDING,
-                                    MAGLEV_NBEZIER, MAGLEV_NSINE};
+                                    MAGLEV_NBEZIER, MAGLEV_NSINE, MAGLEV_NU};
 static const double kind_valid[NKIND][MAXLEN] = {
   {0.4, 0.1, 5.46},                                          /* x */
   {24.0},                                                    /* u */
@@ -37,6 +42,7 @@ static const double kind_valid[NKIND][MAXLEN] = {
   {20.0, 36.0, 24.0},                                        /* sliding */
   {-0.1, 0.4, 0.0, 7.0},                                     /* bezier */
   {0.4, 0.1, 0.7853981633974483},                            /* sine */
+  {30.0},                                                    /* umax (limit inactive here) */
 };
 
 static long n_calls, n_fail;

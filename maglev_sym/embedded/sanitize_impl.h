@@ -10,6 +10,10 @@ typedef long (*SFX(bn2))(long, const REAL *, const REAL *, REAL *, int *);
 typedef long (*SFX(bn3))(long, const REAL *, const REAL *, const REAL *, REAL *, int *);
 typedef long (*SFX(bn4))(long, const REAL *, const REAL *, const REAL *, const REAL *, REAL *,
                          int *);
+typedef int (*SFX(fn6))(const REAL *, const REAL *, const REAL *, const REAL *, const REAL *,
+                        const REAL *, REAL *);
+typedef long (*SFX(bn6))(long, const REAL *, const REAL *, const REAL *, const REAL *,
+                         const REAL *, const REAL *, REAL *, int *);
 
 /* double -> REAL without undefined behaviour (saturate beyond the largest finite) */
 static REAL SFX(to_real)(double v)
@@ -26,44 +30,58 @@ static REAL SFX(to_real)(double v)
 struct SFX(desc) {
   const char *name;
   int nin;
-  int kinds[4];
+  int kinds[MAXARG];
   int nout;
   int checks; /* CHK_* bits */
   SFX(fn2) f2;
   SFX(fn3) f3;
   SFX(fn4) f4;
+  SFX(fn6) f6;
   SFX(bn2) b2;
   SFX(bn3) b3;
   SFX(bn4) b4;
+  SFX(bn6) b6;
 };
 
+/* table entries by arity (the unused function pointers are null) */
+#define E2(n, k0, k1, no, ch) \
+  {#n, 2, {k0, k1, -1, -1, -1, -1}, no, ch, API(n), 0, 0, 0, API(n##_batch), 0, 0, 0}
+#define E3(n, k0, k1, k2, no, ch) \
+  {#n, 3, {k0, k1, k2, -1, -1, -1}, no, ch, 0, API(n), 0, 0, 0, API(n##_batch), 0, 0}
+#define E4(n, k0, k1, k2, k3, no, ch) \
+  {#n, 4, {k0, k1, k2, k3, -1, -1}, no, ch, 0, 0, API(n), 0, 0, 0, API(n##_batch), 0}
+#define E6(n, k0, k1, k2, k3, k4, k5, no, ch) \
+  {#n, 6, {k0, k1, k2, k3, k4, k5}, no, ch, 0, 0, 0, API(n), 0, 0, 0, API(n##_batch)}
+
 static const struct SFX(desc) SFX(fns)[NFN] = {
-  {"plant_rhs", 3, {K_X, K_U, K_PLANT, -1}, 3, CHK_GAP, 0, API(plant_rhs), 0, 0,
-   API(plant_rhs_batch), 0},
-  {"flat_map", 2, {K_X, K_PLANT, -1, -1}, 3, CHK_GAP, API(flat_map), 0, 0, API(flat_map_batch),
-   0, 0},
-  {"flat_inverse", 2, {K_F, K_PLANT, -1, -1}, 3, CHK_GAP | CHK_DOMAIN, API(flat_inverse), 0, 0,
-   API(flat_inverse_batch), 0, 0},
-  {"h_p", 2, {K_X, K_PLANT, -1, -1}, 2, CHK_GAP, API(h_p), 0, 0, API(h_p_batch), 0, 0},
-  {"ref_bezier", 2, {K_T, K_BEZIER, -1, -1}, 4, 0, API(ref_bezier), 0, 0, API(ref_bezier_batch),
-   0, 0},
-  {"ref_sine", 2, {K_T, K_SINE, -1, -1}, 4, 0, API(ref_sine), 0, 0, API(ref_sine_batch), 0, 0},
-  {"nested", 4, {K_X, K_REF, K_PLANT, K_NESTED}, 1, CHK_GAP | CHK_LOW_GAIN, 0, 0, API(nested),
-   0, 0, API(nested_batch)},
-  {"sliding", 4, {K_X, K_REF, K_PLANT, K_SLIDING}, 1, CHK_GAP | CHK_LOW_GAIN, 0, 0,
-   API(sliding), 0, 0, API(sliding_batch)},
-  {"nested_lyapunov", 4, {K_X, K_REF, K_PLANT, K_NESTED}, 11, CHK_GAP | CHK_LOW_GAIN, 0, 0,
-   API(nested_lyapunov), 0, 0, API(nested_lyapunov_batch)},
-  {"sliding_surface", 4, {K_X, K_REF, K_PLANT, K_SLIDING}, 2, CHK_GAP | CHK_LOW_GAIN, 0, 0,
-   API(sliding_surface), 0, 0, API(sliding_surface_batch)},
+  E3(plant_rhs, K_X, K_U, K_PLANT, 3, CHK_GAP),
+  E2(flat_map, K_X, K_PLANT, 3, CHK_GAP),
+  E2(flat_inverse, K_F, K_PLANT, 3, CHK_GAP | CHK_DOMAIN),
+  E2(h_p, K_X, K_PLANT, 2, CHK_GAP),
+  E2(ref_bezier, K_T, K_BEZIER, 4, 0),
+  E2(ref_sine, K_T, K_SINE, 4, 0),
+  E4(nested, K_X, K_REF, K_PLANT, K_NESTED, 1, CHK_GAP | CHK_LOW_GAIN),
+  E4(sliding, K_X, K_REF, K_PLANT, K_SLIDING, 1, CHK_GAP | CHK_LOW_GAIN),
+  E4(nested_lyapunov, K_X, K_REF, K_PLANT, K_NESTED, 11, CHK_GAP | CHK_LOW_GAIN),
+  E4(sliding_surface, K_X, K_REF, K_PLANT, K_SLIDING, 2, CHK_GAP | CHK_LOW_GAIN),
+  /* fused RK4 stages: x, ref, plant, plant_ctrl (a second K_PLANT), gains, umax */
+  E6(stage_nested, K_X, K_REF, K_PLANT, K_PLANT, K_NESTED, K_UMAX, 4,
+     CHK_GAP | CHK_LOW_GAIN | CHK_LIMIT),
+  E6(stage_sliding, K_X, K_REF, K_PLANT, K_PLANT, K_SLIDING, K_UMAX, 4,
+     CHK_GAP | CHK_LOW_GAIN | CHK_LIMIT),
 };
+#undef E2
+#undef E3
+#undef E4
+#undef E6
 
 /* one call on exact-size heap copies of the inputs (so that any read past a
  * documented length is an AddressSanitizer report); in[i] == NULL passes NULL.
  * out_null passes NULL for out. The output buffer is filled with SENTINEL. */
-static int SFX(call)(const struct SFX(desc) *d, REAL *const in[4], int out_null, REAL *out)
+static int SFX(call)(const struct SFX(desc) *d, REAL *const in[MAXARG], int out_null,
+                     REAL *out)
 {
-  REAL *buf[4] = {0, 0, 0, 0};
+  REAL *buf[MAXARG] = {0, 0, 0, 0, 0, 0};
   REAL *o = NULL;
   int i, j, s = -1;
   for (i = 0; i < d->nin; ++i) {
@@ -85,23 +103,25 @@ static int SFX(call)(const struct SFX(desc) *d, REAL *const in[4], int out_null,
     s = d->f2(buf[0], buf[1], o);
   } else if (d->nin == 3) {
     s = d->f3(buf[0], buf[1], buf[2], o);
-  } else {
+  } else if (d->nin == 4) {
     s = d->f4(buf[0], buf[1], buf[2], buf[3], o);
+  } else {
+    s = d->f6(buf[0], buf[1], buf[2], buf[3], buf[4], buf[5], o);
   }
   for (j = 0; o != NULL && j < d->nout; ++j) {
     out[j] = o[j];
   }
   free(o);
-  for (i = 0; i < 4; ++i) {
+  for (i = 0; i < MAXARG; ++i) {
     free(buf[i]);
   }
   return s;
 }
 
-static void SFX(base)(const struct SFX(desc) *d, REAL store[4][MAXLEN], REAL *in[4])
+static void SFX(base)(const struct SFX(desc) *d, REAL store[MAXARG][MAXLEN], REAL *in[MAXARG])
 {
   int i, j;
-  for (i = 0; i < 4; ++i) {
+  for (i = 0; i < MAXARG; ++i) {
     in[i] = NULL;
     if (i < d->nin) {
       for (j = 0; j < kind_len[d->kinds[i]]; ++j) {
@@ -114,8 +134,8 @@ static void SFX(base)(const struct SFX(desc) *d, REAL store[4][MAXLEN], REAL *in
 
 /* check one call: status in range, expected status (if >= 0), outputs untouched on
  * error and finite on success */
-static void SFX(expect)(const struct SFX(desc) *d, REAL *const in[4], int out_null, int want,
-                        const char *what)
+static void SFX(expect)(const struct SFX(desc) *d, REAL *const in[MAXARG], int out_null,
+                        int want, const char *what)
 {
   REAL out[11];
   int j, s;
@@ -146,12 +166,19 @@ static void SFX(expect)(const struct SFX(desc) *d, REAL *const in[4], int out_nu
       return;
     }
   }
+  /* the voltage limit of the fused stages: |u| <= umax whenever umax > 0 */
+  if ((d->checks & CHK_LIMIT) && s == MAGLEV_OK && in[d->nin - 1] != NULL) {
+    const REAL lim = in[d->nin - 1][0];
+    if (lim > (REAL)0.0 && !(fabs((double)out[d->nout - 1]) <= (double)lim)) {
+      fail(PREC, d->name, what, "|u| > umax on success", s);
+    }
+  }
 }
 
 static void SFX(batch)(const struct SFX(desc) *d)
 {
   enum { NB = 5 };
-  REAL *b[4] = {0, 0, 0, 0};
+  REAL *b[MAXARG] = {0, 0, 0, 0, 0, 0};
   REAL *o;
   int st[NB], i, j, k, nbad = 0;
   long r;
@@ -170,11 +197,12 @@ static void SFX(batch)(const struct SFX(desc) *d)
 #define BATCH_CALL(N, OUT, STATUS)                                                         \
   ((d->nin == 2)   ? d->b2((N), b[0], b[1], (OUT), (STATUS))                              \
    : (d->nin == 3) ? d->b3((N), b[0], b[1], b[2], (OUT), (STATUS))                        \
-                   : d->b4((N), b[0], b[1], b[2], b[3], (OUT), (STATUS)))
+   : (d->nin == 4) ? d->b4((N), b[0], b[1], b[2], b[3], (OUT), (STATUS))                  \
+                   : d->b6((N), b[0], b[1], b[2], b[3], b[4], b[5], (OUT), (STATUS)))
   r = BATCH_CALL(NB, o, st);
   ++n_calls;
   for (k = 0; k < NB; ++k) {
-    REAL *in[4] = {0, 0, 0, 0};
+    REAL *in[MAXARG] = {0, 0, 0, 0, 0, 0};
     REAL out[11];
     int s1;
     for (i = 0; i < d->nin; ++i) {
@@ -215,6 +243,90 @@ static void SFX(batch)(const struct SFX(desc) *d)
   }
 }
 
+/* |a - b| <= tol (|a| + |b|) + tiny */
+static int SFX(close)(REAL a, REAL b, double tol)
+{
+  const double da = (double)a, db = (double)b;
+  return fabs(da - db) <= tol * (fabs(da) + fabs(db)) + 1e-300;
+}
+
+/* the fused RK4 stages against their parts: u = clip(controller(x, ref, plant_ctrl, gains))
+ * with |u| <= umax exactly when umax > 0 (none for umax <= 0), xdot = plant_rhs(x, u, plant);
+ * p (low gain) comes from plant_ctrl, not from the simulated plant. */
+static void SFX(stage_checks)(const struct SFX(desc) *d)
+{
+  static const double limits[] = {0.0, -0.0, -1.0, -1e30, 1e30, 1e-3, 1.0, 5.0, 30.0, 1e4};
+  const struct SFX(desc) *ctrl = NULL, *rhs = NULL;
+  const double tol = (sizeof(REAL) == sizeof(float)) ? 1e-4 : 1e-12;
+  REAL store[MAXARG][MAXLEN], cst[MAXARG][MAXLEN], rst[MAXARG][MAXLEN];
+  REAL *in[MAXARG], *cin[MAXARG], *rin[MAXARG];
+  REAL out[11], uc[11], xd[11];
+  char what[96];
+  int f, e, j, s, sc, sr;
+  for (f = 0; f < NFN; ++f) {
+    if (strcmp(SFX(fns)[f].name, d->name + 6) == 0) { /* "stage_nested" -> "nested" */
+      ctrl = &SFX(fns)[f];
+    }
+    if (strcmp(SFX(fns)[f].name, "plant_rhs") == 0) {
+      rhs = &SFX(fns)[f];
+    }
+  }
+  if (ctrl == NULL || rhs == NULL) {
+    fail(PREC, d->name, "stage", "controller or plant_rhs not in the table", 0);
+    return;
+  }
+  for (e = 0; e < (int)(sizeof limits / sizeof limits[0]); ++e) {
+    SFX(base)(d, store, in);
+    store[3][3] = (REAL)(1.1 * kind_valid[K_PLANT][3]); /* model mismatch: m_c = 1.1 m */
+    store[3][7] = (REAL)(0.9 * kind_valid[K_PLANT][7]); /* R_c = 0.9 R */
+    store[5][0] = SFX(to_real)(limits[e]);
+    snprintf(what, sizeof what, "umax = %g", limits[e]);
+    SFX(expect)(d, in, 0, MAGLEV_OK, what);
+    s = SFX(call)(d, in, 0, out);
+    SFX(base)(ctrl, cst, cin); /* x, ref, plant := plant_ctrl, gains */
+    for (j = 0; j < MAGLEV_NPLANT; ++j) {
+      cst[2][j] = store[3][j];
+    }
+    sc = SFX(call)(ctrl, cin, 0, uc);
+    n_calls += 2;
+    if (s != MAGLEV_OK || sc != MAGLEV_OK) {
+      fail(PREC, d->name, what, "stage or controller failed", s);
+      continue;
+    }
+    if (limits[e] > 0.0 && fabs((double)uc[0]) > (double)store[5][0]) {
+      if (!(out[3] == (uc[0] > (REAL)0.0 ? store[5][0] : -store[5][0]))) {
+        fail(PREC, d->name, what, "u is not clipped to exactly +-umax", s);
+      }
+    } else if (!SFX(close)(out[3], uc[0], tol)) {
+      fprintf(stderr, "  %s: stage u %.17g, controller u %.17g\n", what, (double)out[3],
+              (double)uc[0]);
+      fail(PREC, d->name, what, "u differs from the controller on plant_ctrl", s);
+    }
+    SFX(base)(rhs, rst, rin); /* x, u := the applied u, plant */
+    rst[1][0] = out[3];
+    sr = SFX(call)(rhs, rin, 0, xd);
+    ++n_calls;
+    for (j = 0; j < 3; ++j) {
+      if (sr != MAGLEV_OK || !SFX(close)(out[j], xd[j], tol)) {
+        fprintf(stderr, "  %s: stage xdot%d %.17g, plant_rhs %.17g\n", what, j + 1,
+                (double)out[j], (double)xd[j]);
+        fail(PREC, d->name, what, "xdot differs from plant_rhs(x, u, plant)", sr);
+      }
+    }
+  }
+  /* the input gain is the controller's: Ce_c ~ 0 is a low gain, Ce ~ 0 is not */
+  SFX(base)(d, store, in);
+  store[3][0] = (REAL)1e-30;
+  SFX(expect)(d, in, 0, MAGLEV_ERR_LOW_GAIN, "plant_ctrl Ce = 1e-30");
+  SFX(base)(d, store, in);
+  store[2][0] = (REAL)1e-30;
+  SFX(expect)(d, in, 0, MAGLEV_OK, "plant Ce = 1e-30");
+  /* the same parameter vector as plant and plant_ctrl, each invalid alone */
+  SFX(base)(d, store, in);
+  store[3][1] = (REAL)(-0.0);
+  SFX(expect)(d, in, 0, MAGLEV_ERR_PARAM, "plant_ctrl J = -0");
+}
+
 static void SFX(run_all)(void)
 {
   static const double nonfinite[3] = {0.0, 0.0, 0.0};
@@ -224,8 +336,8 @@ static void SFX(run_all)(void)
   (void)nonfinite;
   for (f = 0; f < NFN; ++f) {
     const struct SFX(desc) *d = &SFX(fns)[f];
-    REAL store[4][MAXLEN];
-    REAL *in[4];
+    REAL store[MAXARG][MAXLEN];
+    REAL *in[MAXARG];
     char what[96];
     /* valid point */
     SFX(base)(d, store, in);
@@ -297,6 +409,9 @@ static void SFX(run_all)(void)
       SFX(base)(d, store, in);
       store[0][2] = (REAL)(-100.0);
       SFX(expect)(d, in, 0, MAGLEV_ERR_DOMAIN, "no real current");
+    }
+    if (d->checks & CHK_LIMIT) {
+      SFX(stage_checks)(d);
     }
     /* extreme finite values in every element: any status, but the contract holds */
     for (i = 0; i < d->nin; ++i) {
