@@ -143,14 +143,15 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
         except _Stop as s:
             status = s.code
             break
-        w = (1.0, 2.0, 2.0, 1.0)
-        for wi, ui in zip(w, us_all):
-            energy += dt * wi * ui * ui / 6.0
+        e_step = 0.0  # the step's energy counts only if the whole step succeeds
+        for wi, ui in zip((1.0, 2.0, 2.0, 1.0), us_all):
+            e_step += dt * wi * ui * ui / 6.0
         xn = [x[i] + dt / 6.0 * (ks[0][i] + 2.0 * ks[1][i] + 2.0 * ks[2][i] + ks[3][i])
               for i in range(3)]
         if hold == 0 and crossed_zero_current(x, xn):
             status, t_stop = STATUS["MAGLEV_ERR_LOW_GAIN"], tk + dt
             break
         x = xn
+        energy += e_step
     return (status, np.array(T), np.array(Xs).reshape(-1, 3), np.array(U), np.array(XR),
             np.array(E), t_stop)

@@ -234,21 +234,10 @@ def test_csv_round_trip_is_exact(small_reference, tmp_path):
 
 
 # --------------------------------------------------------------------------- CLI
-_CLI = """
-import argparse, sys
-from maglev_sym import cli, sweep_cli
-if __name__ == "__main__":
-    p = cli.build_parser()
-    sub = next(a for a in p._actions if isinstance(a, argparse._SubParsersAction))
-    if "sweep" not in sub.choices:  # until maglev_sym.cli registers the subcommand itself
-        sweep_cli.add_parser(sub)
-    sys.exit(sweep_cli.run(p.parse_args(sys.argv[1:])))
-"""
-
-
 def _cli(*args):
-    return subprocess.run([sys.executable, "-c", _CLI, "sweep", *args], capture_output=True,
-                          text=True, timeout=120)
+    """``python -m maglev_sym sweep ...`` as a user runs it."""
+    return subprocess.run([sys.executable, "-m", "maglev_sym", "sweep", *args],
+                          capture_output=True, text=True, timeout=120)
 
 
 CLI_ARGS = ["--controller", "nested", "sliding", "--t-final", "1", "--vary", "x1_0=lin:0.2,0.6,3",

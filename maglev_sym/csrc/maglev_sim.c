@@ -81,7 +81,7 @@ int maglev_simulate(int controller, int reference, const double *x0,
   static const double c_stage[4] = {0.0, 0.5, 0.5, 1.0};
   static const double w_stage[4] = {1.0, 2.0, 2.0, 1.0};
   double x[MAGLEV_NX], xs[MAGLEV_NX], k[4][MAGLEV_NX], xdot[MAGLEV_NX];
-  double energy = 0.0, sum_e2 = 0.0, max_u = 0.0, e_last = 0.0, u_held = 0.0;
+  double energy = 0.0, e_step = 0.0, sum_e2 = 0.0, max_u = 0.0, e_last = 0.0, u_held = 0.0;
   double t_stop;
   const double umax = (u_max > 0.0 && isfinite(u_max)) ? u_max : 0.0; /* 0: no limit */
   long step, rows = 0;
@@ -152,7 +152,8 @@ int maglev_simulate(int controller, int reference, const double *x0,
     if (step == n_steps) {
       break;
     }
-    /* one RK4 step */
+    /* one RK4 step; its energy counts only if the whole step succeeds */
+    e_step = 0.0;
     for (j = 0; j < 4; ++j) {
       double us;
       const double ts = t + c_stage[j] * dt;
@@ -182,7 +183,7 @@ int maglev_simulate(int controller, int reference, const double *x0,
         t_stop = ts;
         break;
       }
-      energy += dt * w_stage[j] * us * us / 6.0;
+      e_step += dt * w_stage[j] * us * us / 6.0;
     }
     if (status != MAGLEV_OK) {
       break;
@@ -198,11 +199,13 @@ int maglev_simulate(int controller, int reference, const double *x0,
     for (i = 0; i < MAGLEV_NX; ++i) {
       x[i] = xs[i];
     }
+    energy += e_step;
   }
   *n_rows = rows;
-  metrics[0] = fabs(e_last);
-  metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : 0.0;
-  metrics[2] = max_u;
+  /* no logged row (stopped at the first evaluation): the error metrics are undefined */
+  metrics[0] = rows > 0 ? fabs(e_last) : NAN;
+  metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : NAN;
+  metrics[2] = rows > 0 ? max_u : NAN;
   metrics[3] = energy;
   metrics[4] = t_stop;
   return status;
