@@ -306,11 +306,34 @@ def test_static_analysis_findings_are_all_known(tmp_path):
 
 
 def test_fuzz_smoke(tmp_path):
-    from maglev_sym.embedded.fuzz import fuzz_compiler, run_fuzz
+    from maglev_sym.embedded.fuzz import FUNCTION_NAMES, fuzz_compiler, run_fuzz
 
     if fuzz_compiler(tmp_path) is None:
         pytest.skip("clang with libFuzzer not installed (apt-get install -y clang "
                     "libclang-rt-14-dev)")
     res = run_fuzz(3, tmp_path / "fz")
     assert res.passed, res.log_tail
-    assert res.status_counts["maglev_nested"][0] > 0  # the success path is reached
+    assert res.runs > 0
+    assert set(res.status_counts) == set(FUNCTION_NAMES)
+    for name, c in res.status_counts.items():
+        assert len(c) == 8
+        assert c[0] > 0, f"{name}: the success path is not reached"  # seeds are valid points
+        assert c[1] > 0, f"{name}: no non-finite input rejected"  # the NaN seeds
+        assert c[7] > 0, f"{name}: the NULL check is not reached"  # the NULL seeds
+
+
+def test_fuzz_covers_the_public_api():
+    """Every manifest function, both variants and the batch forms, in the harness's order."""
+    import json
+
+    from maglev_sym.embedded.fuzz import BASE_NAMES, FUNCTION_NAMES
+    from maglev_sym.embedded.toolchain import EMBEDDED_DIR
+
+    man = json.loads((generated_dir() / "manifest.json").read_text())
+    assert BASE_NAMES == [f["name"].removeprefix("maglev_") for f in man["functions"]]
+    assert len(FUNCTION_NAMES) == 4 * len(BASE_NAMES)
+    src = (EMBEDDED_DIR / "fuzz_harness.c").read_text()
+    for i, n in enumerate(BASE_NAMES):
+        assert FUNCTION_NAMES[4 * i:4 * i + 4] == [f"maglev_{n}", f"maglev_{n}_batch",
+                                                  f"maglevf_{n}", f"maglevf_{n}_batch"]
+        assert re.search(rf"X\({i}, {n}, \d\)", src), f"harness misses {n}"

@@ -1,9 +1,13 @@
-"""libFuzzer over the byte-decoded inputs of maglev_nested / maglev_flat_inverse and the
-fused RK4 stages maglev_stage_nested / maglev_stage_sliding (both variants):
-``fuzz_harness.c`` built with ``clang -fsanitize=fuzzer,address,undefined``, run for a
-bounded time from a seed corpus of valid points; the harness aborts on a
-status out of range, an output written on error, a non-finite output on success, or
-(stages) ``|u| > umax`` on success with ``umax > 0``.
+"""libFuzzer over the whole public C API: every function of ``generated/manifest.json`` in
+both variants (``maglev_*`` double, ``maglevf_*`` float) and their ``_batch`` forms (1..4
+rows). ``fuzz_harness.c`` is built with ``clang -fsanitize=fuzzer,address,undefined`` and run
+for a bounded time from a seed corpus of valid points. Byte 0 selects the function, byte 1
+the variant / batch / row count / a NULL pointer argument; the rest is decoded slot by slot
+into nominal (valid) values, scaled nominal values, special values (NaN, +-Inf, +-0,
+subnormals, huge, +-pi, the thresholds, float limits) or raw doubles. The harness aborts on
+a status out of 0..7, an output written on error, a non-finite output on success, a write
+past the outputs, (stages) ``|u| > umax`` on success with ``umax > 0``, or a batch that
+disagrees with the single-point call or miscounts its failures.
 The final corpus is replayed by a non-fuzzer build that counts the statuses reached.
 """
 
@@ -11,7 +15,6 @@ from __future__ import annotations
 
 import re
 import shutil
-import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,18 +22,17 @@ from .toolchain import EMBEDDED_DIR, build_dir, generated_dir, run
 
 __all__ = ["FuzzResult", "fuzz_compiler", "run_fuzz", "FUNCTION_NAMES"]
 
-FUNCTION_NAMES = ["maglev_nested", "maglev_flat_inverse", "maglevf_nested", "maglevf_flat_inverse",
-                  "maglev_stage_nested", "maglev_stage_sliding", "maglevf_stage_nested",
-                  "maglevf_stage_sliding"]
-_PLANT = [9.9081e-6, 0.01, 0.2, 0.6, 9.81, 0.009, 0.2703, 4.5]
-_X_REF = [0.4, 0.1, 5.46, 0.4, 0.05, -0.02, 0.01]
-#: function selector byte -> a valid point of that function (limit 20 V: active)
-SEEDS = {
-    0: [*_X_REF, *_PLANT, 1.0, 3.0, 1.5, 1.0],
-    1: [0.4, 0.1, 1.0, *_PLANT],
-    4: [*_X_REF, *_PLANT, *_PLANT, 1.0, 3.0, 1.5, 1.0, 20.0],
-    5: [*_X_REF, *_PLANT, *_PLANT, 20.0, 36.0, 24.0, 20.0],
-}
+#: the public functions in manifest order (the harness's byte-0 selector)
+BASE_NAMES = ["plant_rhs", "flat_map", "flat_inverse", "h_p", "ref_bezier", "ref_sine", "nested",
+              "sliding", "nested_lyapunov", "sliding_surface", "stage_nested", "stage_sliding"]
+#: counted entries, index 4 * function + 2 * float + batch (the replay's "function N" lines)
+FUNCTION_NAMES = [name for n in BASE_NAMES
+                  for name in (f"maglev_{n}", f"maglev_{n}_batch", f"maglevf_{n}",
+                               f"maglevf_{n}_batch")]
+#: mode bytes of the seeds: double, float, double batch of 4 rows, float batch of 4 rows
+SEED_MODES = [0, 1, 2 | (3 << 2), 3 | (3 << 2)]
+#: (special-value tag, index into the harness's SPECIAL table: NaN) -- one non-finite slot
+_NAN_SLOT = bytes([4, 0])
 
 
 def fuzz_compiler(out: Path) -> str | None:
@@ -85,9 +87,13 @@ def run_fuzz(seconds: float = 20.0, base: Path | None = None, seed: int = 1) -> 
          "-fno-sanitize-recover=all", *srcs, "-lm", "-o", replay], timeout=300)
     corpus = out / "corpus"
     corpus.mkdir()
-    for w in range(len(FUNCTION_NAMES)):
-        vals = SEEDS[w - 2 if w in (2, 3, 6, 7) else w]  # the float twins: the same values
-        (corpus / f"seed{w}").write_bytes(bytes([w]) + struct.pack(f"<{len(vals)}d", *vals))
+    # an input that ends early takes the nominal (valid) value for every remaining slot, so
+    # [function, mode] alone is a valid point of that function (limit 20 V on the stages)
+    for f in range(len(BASE_NAMES)):
+        for mode in SEED_MODES:
+            (corpus / f"seed{f}_{mode}").write_bytes(bytes([f, mode]))
+            (corpus / f"seed{f}_{mode}_nan").write_bytes(bytes([f, mode]) + _NAN_SLOT)
+        (corpus / f"seed{f}_null").write_bytes(bytes([f, 0x70, 0]))
     p = run([exe, f"-max_total_time={int(seconds)}", f"-seed={seed}", "-print_final_stats=1",
              f"-artifact_prefix={out}/", "-close_fd_mask=1", corpus],
             timeout=seconds + 120, check=False, cwd=out)

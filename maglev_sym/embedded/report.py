@@ -529,17 +529,27 @@ def _sec_fuzz(r, L, verdict):
         verdict["fuzzing"] = False
         return
     verdict["fuzzing: no crash"] = res.passed
-    L.append(f"`fuzz_harness.c` with {res.compiler} `-fsanitize=fuzzer,address,undefined`: byte 0 "
-             "selects `maglev_nested`, `maglev_flat_inverse`, `maglev_stage_nested`, "
-             "`maglev_stage_sliding` or their float twins, the rest is read as doubles "
-             "(saturated to float for the float variant); checked: status in range, outputs "
-             "untouched on error, finite outputs on success, `|u| <= umax` (stages, `umax > "
-             "0`). Seed corpus: the paper's valid points (stages: `plant_ctrl = plant`, "
-             "`umax = 20` V, the limit active).\n")
+    verdict["fuzzing: every function's success path reached"] = all(
+        res.status_counts.get(f, [0])[0] > 0 for f in FUNCTION_NAMES)
+    L.append(f"`fuzz_harness.c` with {res.compiler} `-fsanitize=fuzzer,address,undefined` "
+             "covers the whole public C API: every function of `generated/manifest.json` in "
+             "both variants (`maglev_*` double, `maglevf_*` float) and their `_batch` forms "
+             "(1..4 rows). Byte 0 selects the function, byte 1 the variant, batch, row count "
+             "and optionally a NULL pointer argument; the rest is decoded slot by slot into "
+             "the nominal (valid) parameter/gain/state value, a scaled nominal value, a "
+             "special value (NaN, +-Inf, +-0, subnormals, huge, +-pi, the thresholds, float "
+             "limits) or a raw double (saturated to float for the float variant), so that "
+             "both the error and the success paths are reached. Checked on every call: "
+             "status in 0..7, outputs untouched (sentinel) on a nonzero status, every output "
+             "finite on status 0, nothing written past the outputs, `|u| <= umax` (stages, "
+             "`umax > 0`), and for the batch forms a return value equal to the number of "
+             "failed rows and rows identical to the single-point call. Seed corpus: the "
+             "paper's valid points (stages: `plant_ctrl = plant`, `umax = 20` V, the limit "
+             "active), one NaN variant of each, and a NULL-pointer case.\n")
     L.append(f"Result: {res.runs} executions in {res.seconds:g} s, "
              f"{'no crash, no sanitizer report' if res.passed else 'FAILED'}; final corpus "
              f"{res.corpus_size} inputs, which reach these statuses (count per status code "
-             "0..7):\n")
+             "0..7; the batch forms count one per row):\n")
     L.append(_table(["function"] + [str(i) for i in range(8)],
                     [[f"`{f}`"] + res.status_counts.get(f, [0] * 8) for f in FUNCTION_NAMES]))
 
