@@ -13,30 +13,14 @@ Each stage is callable on its own::
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
+from ..atomic_io import atomic_write_text
 from .render import render_all, render_plant
 from .spec import function_specs
 
 __all__ = ["function_specs", "render_all", "render_plant", "write_files", "generate",
            "atomic_write_text"]
-
-
-def atomic_write_text(path: str | Path, text: str) -> Path:
-    """Write ``text`` to a temporary file beside ``path`` and rename it over ``path``."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def write_files(files: dict[str, str], outdir: str | Path) -> list[Path]:
