@@ -258,15 +258,23 @@ def manifest_path(generated_dir: Path | None = None, plant=None) -> Path:
 
 def load_library(generated_dir: Path | None = None, precision: str = "double",
                  plant=None) -> MaglevLibrary:
-    """Build (if needed, cached by content hash) and load a plant's library.
+    """Find (prebuilt or cached by content hash) or build, and load, a plant's library.
 
     ``precision="float"`` loads the single-precision API (``<prefix>f_*``, float32 arrays);
     only the double library contains the simulator.  Memoised per process: the second
-    call costs a dictionary look-up and a few ``stat`` calls.
+    call costs a dictionary look-up and a few ``stat`` calls.  A library the loader refuses
+    (``OSError``) is compiled again once (``build_library(..., force=True)``).
     """
     g = Path(generated_dir or default_generated_dir())
     path = build_library(g, precision=precision, plant=plant)
-    return _load(str(path), str(manifest_path(g, plant)), precision)
+    manifest = str(manifest_path(g, plant))
+    try:
+        return _load(str(path), manifest, precision)
+    except OSError as err:  # a damaged library (e.g. truncated) that dlopen refuses: rebuild once
+        if isinstance(err, FileNotFoundError):
+            raise
+        path = build_library(g, precision=precision, plant=plant, force=True)
+        return _load(str(path), manifest, precision)
 
 
 @cache

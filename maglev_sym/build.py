@@ -1,24 +1,52 @@
-"""Compile the generated C (API and simulator) into a shared library.
+"""Compile the generated C (API and simulator) into a shared library, or find a prebuilt one.
 
-The library goes to a cache folder outside the source tree
-(``$MAGLEV_SYM_BUILD_DIR`` or ``~/.cache/maglev_sym``) and its file name
-contains a hash of the sources and flags, so a rebuilt library is never
-confused with a stale one that is already loaded.
+:func:`build_library` returns, in this order of preference:
+
+1. the library a wheel carries (``maglev_sym/_data/lib``), if it was compiled from sources
+   byte-identical to the ones in use (checked by their SHA-256, see
+   :func:`maglev_sym.resources.find_prebuilt`) and no extra flags are asked for;
+2. a library in the build cache (``$MAGLEV_SYM_BUILD_DIR``, else the user cache folder,
+   ``~/.cache/maglev_sym`` on Linux), compiled on first use.  Its name holds a hash of
+   the sources, compiler and flags, so a rebuilt library is never confused with a stale
+   one that is already loaded.
+
+The cache is safe across threads and processes (one lock file per cache folder, taken
+with ``fcntl.flock`` where available, plus a lock per process; each compilation goes to
+its own temporary folder and is renamed into place), it repairs itself (an empty or
+overwritten library is rebuilt; ``force=True`` rebuilds one that failed to load), and a
+cache folder that cannot be written is replaced, with one warning, by a temporary folder.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import shutil
 import subprocess
+import tempfile
+import threading
+import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["STRICT_FLAGS", "CompilerNotFoundError", "find_compiler", "library_sources",
-           "build_library", "default_generated_dir", "compile_check"]
+from . import resources
+from .atomic_io import atomic_write_text, atomic_writer
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: the per-process lock and unique temporaries remain
+    fcntl = None
+
+__all__ = ["STRICT_FLAGS", "LIBRARY_FLAGS", "CompilerNotFoundError", "find_compiler",
+           "library_sources", "build_library", "default_generated_dir", "compile_check",
+           "cache_dir", "prebuild_libraries"]
 
 STRICT_FLAGS = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2"]
-PACKAGE_DIR = Path(__file__).resolve().parent
+#: flags of every shared library (cached or prebuilt), before any extra flags
+LIBRARY_FLAGS = STRICT_FLAGS + ["-fPIC", "-shared"]
+PACKAGE_DIR = resources.PACKAGE_DIR
+PRECISIONS = ("double", "float")
 
 
 class CompilerNotFoundError(RuntimeError):
@@ -26,9 +54,8 @@ class CompilerNotFoundError(RuntimeError):
 
 
 def default_generated_dir() -> Path:
-    """``generated/`` of the source checkout (or ``$MAGLEV_SYM_GENERATED``)."""
-    env = os.environ.get("MAGLEV_SYM_GENERATED")
-    return Path(env) if env else PACKAGE_DIR.parent / "generated"
+    """The ``generated/`` folder in use (see :func:`maglev_sym.resources.generated_dir`)."""
+    return resources.generated_dir()
 
 
 def find_compiler() -> str:
@@ -46,34 +73,122 @@ def _stem(plant) -> str:
     return get_plant(plant).file_stem
 
 
-def library_sources(generated_dir: Path | None = None, precision: str = "double",
-                    plant=None) -> list[Path]:
-    """C sources of a plant's library: double = API + simulator; float = float API."""
-    g = Path(generated_dir or default_generated_dir())
-    if precision not in ("double", "float"):
+def _check_precision(precision: str) -> None:
+    if precision not in PRECISIONS:
         raise ValueError(f"precision must be 'double' or 'float', got {precision!r}")
-    stem = _stem(plant)
+
+
+def _sources(g: Path, stem: str, precision: str) -> list[Path]:
+    _check_precision(precision)
     srcs = ([g / f"{stem}.c", g / f"{stem}_sim.c", g / f"{stem}_casadi.c"]
             if precision == "double" else [g / f"{stem}_f32.c"])
     missing = [s for s in srcs if not s.exists()]
     if missing:
-        raise FileNotFoundError(f"missing C sources {missing}; run `make codegen` first")
+        raise FileNotFoundError(
+            f"missing C sources {[str(m) for m in missing]}: in a source checkout run "
+            "`make codegen`; otherwise install the maglev_sym wheel (it carries generated/) "
+            "or point $MAGLEV_SYM_GENERATED at a generated/ folder")
     return srcs
 
 
-def _headers(generated_dir: Path, plant) -> list[Path]:
-    stem = _stem(plant)
-    return [generated_dir / f"{stem}.h", generated_dir / f"{stem}_f32.h",
-            generated_dir / f"{stem}_sim.h"]
+def library_sources(generated_dir: Path | None = None, precision: str = "double",
+                    plant=None) -> list[Path]:
+    """C sources of a plant's library: double = API + simulator; float = float API."""
+    _check_precision(precision)
+    return _sources(Path(generated_dir or default_generated_dir()), _stem(plant), precision)
 
 
-def _cache_dir() -> Path:
-    d = Path(os.environ.get("MAGLEV_SYM_BUILD_DIR", Path.home() / ".cache" / "maglev_sym"))
-    d.mkdir(parents=True, exist_ok=True)
-    return d
+def _headers(g: Path, stem: str) -> list[Path]:
+    return [h for h in (g / f"{stem}.h", g / f"{stem}_f32.h", g / f"{stem}_sim.h") if h.exists()]
 
 
-#: build_library results of this process: (sources' stat signature) -> library path
+def _tag(stem: str, precision: str) -> str:
+    return stem + ("" if precision == "double" else "_f32")
+
+
+def cache_dir() -> Path:
+    """The build cache folder in use: the preferred one, or this process's temporary fallback.
+
+    The preferred folder is :func:`maglev_sym.resources.default_cache_dir`; when it cannot
+    be created or written, a temporary folder replaces it (with one warning per process).
+    """
+    return _writable(resources.default_cache_dir())
+
+
+#: per process: unwritable cache folder -> its temporary replacement
+_FALLBACK: dict[str, Path] = {}
+_PROCESS_LOCK = threading.RLock()
+
+
+def _new_lock_in_child() -> None:  # a fork may happen while another thread holds the lock
+    global _PROCESS_LOCK
+    _PROCESS_LOCK = threading.RLock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_new_lock_in_child)
+
+
+def _writable(d: Path) -> Path:
+    d = Path(d)
+    with _PROCESS_LOCK:
+        if str(d) in _FALLBACK:
+            return _FALLBACK[str(d)]
+        try:
+            d.mkdir(parents=True, exist_ok=True)
+            fd, probe = tempfile.mkstemp(dir=d, prefix=".probe.")
+            os.close(fd)
+            os.unlink(probe)
+            return d
+        except OSError as err:
+            tmp = Path(tempfile.mkdtemp(prefix="maglev_sym-cache-"))
+            _FALLBACK[str(d)] = tmp
+            warnings.warn(f"maglev_sym: the build cache {d} cannot be written ({err}); "
+                          f"compiling into the temporary folder {tmp} instead (set "
+                          "$MAGLEV_SYM_BUILD_DIR to a writable folder to keep the libraries)",
+                          RuntimeWarning, stacklevel=3)
+            return tmp
+
+
+@contextmanager
+def _locked(d: Path):
+    """Exclusive lock on folder ``d``: among this process's threads and among processes."""
+    with _PROCESS_LOCK:
+        fd = os.open(d / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            if fcntl is not None:
+                fcntl.flock(fd, fcntl.LOCK_EX)  # released when fd is closed
+            yield
+        finally:
+            os.close(fd)
+
+
+def _compile(cc: str, flags: list[str], include: Path, srcs: list[Path], out: Path) -> None:
+    """Compile into a private temporary folder of ``out``'s folder, then write ``out`` atomically."""
+    with tempfile.TemporaryDirectory(dir=out.parent, prefix=".build.") as work:
+        tmp = Path(work) / out.name
+        cmd = [cc, *flags, f"-I{include}", *map(str, srcs), "-o", str(tmp), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0 or not resources.looks_like_library(tmp):
+            raise RuntimeError(f"compilation failed:\n{' '.join(cmd)}\n{proc.stderr}")
+        with atomic_writer(out, "wb", file_mode=0o755) as fh:
+            fh.write(tmp.read_bytes())
+
+
+def _cached(name: str, force: bool, build) -> Path:
+    """The cached library ``name``: found valid, or built by ``build(path)`` under the lock."""
+    preferred = resources.default_cache_dir() / name
+    if not force and resources.looks_like_library(preferred):
+        return preferred  # also from a read-only cache
+    d = _writable(preferred.parent)
+    out = d / name
+    with _locked(d):
+        if force or not resources.looks_like_library(out):  # another builder may have been first
+            build(out)
+    return out
+
+
+#: build_library results of this process: (sources' stat signature, flags, precision) -> path
 _BUILT: dict = {}
 
 
@@ -82,36 +197,112 @@ def _signature(paths: list[Path]) -> tuple:
 
 
 def build_library(generated_dir: Path | None = None, extra_flags: list[str] | None = None,
-                  precision: str = "double", plant=None) -> Path:
-    """Compile (if not cached) and return the path of a plant's shared library.
+                  precision: str = "double", plant=None, force: bool = False) -> Path:
+    """Return the path of a plant's shared library: prebuilt, cached, or compiled now.
 
-    The library's name holds a hash of its sources and flags; within a process the
-    hash is computed once per set of sources (keyed by their size and mtime).
+    Parameters
+    ----------
+    generated_dir : Path, optional
+        Folder of the generated C (default :func:`default_generated_dir`).
+    extra_flags : list of str, optional
+        Compiler flags after :data:`LIBRARY_FLAGS` (a prebuilt library is then not used).
+    precision : {"double", "float"}
+        ``"double"``: API + simulator + CasADi ABI; ``"float"``: the float API.
+    plant : str or Plant, optional
+        Default: the paper's beam balance.
+    force : bool
+        Skip the prebuilt and the cached library and compile again (used when loading the
+        library failed).
+
+    Returns
+    -------
+    Path
+        Within a process the sources are hashed once per set (keyed by their size and
+        mtime); a later call checks that the library still looks like one.
+
+    Raises
+    ------
+    FileNotFoundError
+        The C sources are missing.
+    CompilerNotFoundError
+        Compilation is needed and no C compiler is found.
+    RuntimeError
+        The compiler failed.
     """
+    _check_precision(precision)
     g = Path(generated_dir or default_generated_dir())
-    srcs = library_sources(g, precision, plant)
-    deps = srcs + [h for h in _headers(g, plant) if h.exists()]
-    key = (_signature(deps), tuple(extra_flags or ()), precision)
+    stem = _stem(plant)
+    srcs = _sources(g, stem, precision)
+    deps = srcs + _headers(g, stem)
+    extra = list(extra_flags or [])
+    key = (_signature(deps), tuple(extra), precision)
     hit = _BUILT.get(key)
-    if hit is not None and hit.exists():
+    if not force and hit is not None and resources.looks_like_library(hit):
         return hit
-    cc = find_compiler()
-    flags = STRICT_FLAGS + ["-fPIC", "-shared"] + list(extra_flags or [])
-    h = hashlib.sha256()
-    for p in deps:
-        h.update(p.read_bytes())
+    digest = resources.sources_digest(deps)
+    tag = _tag(stem, precision)
+    prebuilt = None if force or extra else resources.find_prebuilt(tag, digest)
+    if prebuilt is not None:
+        _BUILT[key] = prebuilt
+        return prebuilt
+    try:
+        cc = find_compiler()
+    except CompilerNotFoundError as err:
+        raise CompilerNotFoundError(
+            f"{err}; the library {tag} for the sources in {g} must be compiled (no prebuilt "
+            "library matches them: install the maglev_sym wheel for this platform)") from None
+    flags = LIBRARY_FLAGS + extra
+    h = hashlib.sha256(digest.encode())
     h.update(" ".join([cc] + flags).encode())
-    tag = _stem(plant) + ("" if precision == "double" else "_f32")
-    out = _cache_dir() / f"lib{tag}-{h.hexdigest()[:16]}.so"
-    if not out.exists():
-        tmp = out.with_suffix(f".tmp{os.getpid()}")
-        cmd = [cc, *flags, f"-I{g}", *map(str, srcs), "-o", str(tmp), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise RuntimeError(f"compilation failed:\n{' '.join(cmd)}\n{proc.stderr}")
-        os.replace(tmp, out)  # atomic: a concurrent loader never sees a half-written file
+    out = _cached(f"lib{tag}-{h.hexdigest()[:16]}.so", force,
+                  lambda path: _compile(cc, flags, g, srcs, path))
     _BUILT[key] = out
     return out
+
+
+def prebuild_libraries(generated_dir: Path, out_dir: Path, cc: str | None = None) -> dict:
+    """Compile every plant's double and float library from ``generated_dir`` into ``out_dir``.
+
+    Used at wheel build time.  Writes ``out_dir/index.json`` (read by
+    :func:`maglev_sym.resources.find_prebuilt`): per library its file, the SHA-256 of the
+    sources and headers, the compiler and its flags.
+
+    Parameters
+    ----------
+    generated_dir : Path
+        The copy of ``generated/`` that goes into the wheel.
+    out_dir : Path
+        Created if needed.
+    cc : str, optional
+        Compiler (default :func:`find_compiler`).
+
+    Returns
+    -------
+    dict
+        The index.
+    """
+    g, out_dir = Path(generated_dir), Path(out_dir)
+    stems = resources.manifest_stems(g)
+    if not stems:
+        raise FileNotFoundError(f"generated_dir {g}: no manifest*.json (run `make codegen`)")
+    cc = cc or find_compiler()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    version = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout
+    libs = {}
+    for stem in stems:
+        for precision in PRECISIONS:
+            srcs = _sources(g, stem, precision)
+            digest = resources.sources_digest(srcs + _headers(g, stem))
+            tag = _tag(stem, precision)
+            name = f"lib{tag}-{digest[:16]}.so"
+            _compile(cc, LIBRARY_FLAGS, g, srcs, out_dir / name)
+            libs[tag] = {"file": name, "sources_sha256": digest, "precision": precision,
+                         "sources": [s.name for s in srcs], "compiler": cc,
+                         "compiler_version": version.splitlines()[0] if version else "",
+                         "flags": LIBRARY_FLAGS}
+    index = {"libraries": libs}
+    atomic_write_text(out_dir / resources.PREBUILT_INDEX, json.dumps(index, indent=2) + "\n")
+    return index
 
 
 def compile_check(sources: list[Path], include_dirs: list[Path], flags: list[str] | None = None
@@ -119,10 +310,12 @@ def compile_check(sources: list[Path], include_dirs: list[Path], flags: list[str
     """Compile ``sources`` to objects (discarded) with the strict flags; return the process."""
     cc = find_compiler()
     cmd = [cc, *(flags or STRICT_FLAGS), "-c", *[f"-I{d}" for d in include_dirs]]
-    out = _cache_dir() / "compile_check.o"
     results = None
-    for s in sources:
-        results = subprocess.run(cmd + [str(s), "-o", str(out)], capture_output=True, text=True)
-        if results.returncode != 0:
-            return results
+    with tempfile.TemporaryDirectory(prefix="maglev_sym-check-") as work:
+        out = Path(work) / "compile_check.o"
+        for s in sources:
+            results = subprocess.run(cmd + [str(s), "-o", str(out)], capture_output=True,
+                                     text=True)
+            if results.returncode != 0:
+                return results
     return results
