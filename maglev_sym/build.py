@@ -188,7 +188,8 @@ def _cached(name: str, force: bool, build) -> Path:
     return out
 
 
-#: build_library results of this process: (sources' stat signature, flags, precision) -> path
+#: build_library results of this process: (sources' stat signature, flags, precision, $CC,
+#: cache folder) -> path
 _BUILT: dict = {}
 
 
@@ -235,7 +236,8 @@ def build_library(generated_dir: Path | None = None, extra_flags: list[str] | No
     srcs = _sources(g, stem, precision)
     deps = srcs + _headers(g, stem)
     extra = list(extra_flags or [])
-    key = (_signature(deps), tuple(extra), precision)
+    key = (_signature(deps), tuple(extra), precision, os.environ.get("CC"),
+           str(resources.default_cache_dir()))
     hit = _BUILT.get(key)
     if not force and hit is not None and resources.looks_like_library(hit):
         return hit
@@ -260,7 +262,8 @@ def build_library(generated_dir: Path | None = None, extra_flags: list[str] | No
     return out
 
 
-def prebuild_libraries(generated_dir: Path, out_dir: Path, cc: str | None = None) -> dict:
+def prebuild_libraries(generated_dir: Path, out_dir: Path, cc: str | None = None,
+                       precisions: tuple[str, ...] = PRECISIONS) -> dict:
     """Compile every plant's double and float library from ``generated_dir`` into ``out_dir``.
 
     Used at wheel build time.  Writes ``out_dir/index.json`` (read by
@@ -275,6 +278,8 @@ def prebuild_libraries(generated_dir: Path, out_dir: Path, cc: str | None = None
         Created if needed.
     cc : str, optional
         Compiler (default :func:`find_compiler`).
+    precisions : tuple of str
+        Which libraries of each plant (default both).
 
     Returns
     -------
@@ -282,6 +287,8 @@ def prebuild_libraries(generated_dir: Path, out_dir: Path, cc: str | None = None
         The index.
     """
     g, out_dir = Path(generated_dir), Path(out_dir)
+    for precision in precisions:
+        _check_precision(precision)
     stems = resources.manifest_stems(g)
     if not stems:
         raise FileNotFoundError(f"generated_dir {g}: no manifest*.json (run `make codegen`)")
@@ -290,7 +297,7 @@ def prebuild_libraries(generated_dir: Path, out_dir: Path, cc: str | None = None
     version = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout
     libs = {}
     for stem in stems:
-        for precision in PRECISIONS:
+        for precision in precisions:
             srcs = _sources(g, stem, precision)
             digest = resources.sources_digest(srcs + _headers(g, stem))
             tag = _tag(stem, precision)
