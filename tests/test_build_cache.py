@@ -24,8 +24,13 @@ import pytest
 
 from maglev_sym import resources
 from maglev_sym.bindings import load_library
-from maglev_sym.build import (CompilerNotFoundError, build_library, cache_dir,
-                              default_generated_dir, prebuild_libraries)
+from maglev_sym.build import (
+    CompilerNotFoundError,
+    build_library,
+    cache_dir,
+    default_generated_dir,
+    prebuild_libraries,
+)
 
 REPO = Path(__file__).resolve().parent.parent
 ELF = b"\x7fELF"
