@@ -77,3 +77,8 @@ ci: static-analysis sanitize pil fuzz docs
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache .hypothesis
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +
+
+# ---- a platform wheel carrying generated/ and the prebuilt libraries -> build/dist (docs/INSTALL.md)
+.PHONY: wheel
+wheel: $(STAMP)
+	$(PY) -m pip wheel . --no-deps -w build/dist

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import shutil
 import sys
 import types
 from pathlib import Path
@@ -51,6 +52,7 @@ class BuildPyWithLibraries(build_py):
         if not (src / "manifest.json").is_file():
             raise SystemExit(f"{src}/manifest.json is missing: run `make codegen` first")
         data = Path(self.build_lib) / "maglev_sym" / "_data"
+        shutil.rmtree(data, ignore_errors=True)  # no library of an earlier build is left
         gen = data / "generated"
         gen.mkdir(parents=True, exist_ok=True)
         for f in sorted(src.iterdir()):
