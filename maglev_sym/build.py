@@ -139,6 +139,7 @@ def _writable(d: Path) -> Path:
             fd, probe = tempfile.mkstemp(dir=d, prefix=".probe.")
             os.close(fd)
             os.unlink(probe)
+            os.close(os.open(d / ".lock", os.O_RDWR | os.O_CREAT, 0o644))  # e.g. another user's
             return d
         except OSError as err:
             tmp = Path(tempfile.mkdtemp(prefix="maglev_sym-cache-"))
@@ -250,9 +251,13 @@ def build_library(generated_dir: Path | None = None, extra_flags: list[str] | No
     try:
         cc = find_compiler()
     except CompilerNotFoundError as err:
+        why = ("the prebuilt or cached library could not be loaded" if force else
+               "no prebuilt library matches them: install the maglev_sym wheel for this "
+               "platform" + (", or unset $MAGLEV_SYM_GENERATED"
+                             if os.environ.get("MAGLEV_SYM_GENERATED") else ""))
         raise CompilerNotFoundError(
-            f"{err}; the library {tag} for the sources in {g} must be compiled (no prebuilt "
-            "library matches them: install the maglev_sym wheel for this platform)") from None
+            f"{err}; the library {tag} for the sources in {g} must be compiled ({why})"
+        ) from None
     flags = LIBRARY_FLAGS + extra
     h = hashlib.sha256(digest.encode())
     h.update(" ".join([cc] + flags).encode())
