@@ -6,6 +6,14 @@
 #ifndef BALL_H
 #define BALL_H
 
+/* Version of maglev_sym that generated this file, and the sha256 of the
+ * derivation it was printed from (also in the banner and the manifest) */
+#define BALL_VERSION_MAJOR 0
+#define BALL_VERSION_MINOR 1
+#define BALL_VERSION_PATCH 0
+#define BALL_VERSION_STRING "0.1.0"
+#define BALL_DERIVATION_HASH "a8312234d31d045faaba6a251aa008945aef2ce22b2b6d9f4ff11153c05c0b6b"
+
 /* C API of the single-electromagnet levitated ball:
  * derived flatness maps, controllers and their certificates (C99, no heap, no
  * global mutable state, no stdio; every function is reentrant).

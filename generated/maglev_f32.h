@@ -6,6 +6,14 @@
 #ifndef MAGLEVF_H
 #define MAGLEVF_H
 
+/* Version of maglev_sym that generated this file, and the sha256 of the
+ * derivation it was printed from (also in the banner and the manifest) */
+#define MAGLEV_VERSION_MAJOR 0
+#define MAGLEV_VERSION_MINOR 1
+#define MAGLEV_VERSION_PATCH 0
+#define MAGLEV_VERSION_STRING "0.1.0"
+#define MAGLEV_DERIVATION_HASH "2a91c59a54f64fedba5207425e29e3c0eaf86e76f25f322d0d2dd143cfb4b55d"
+
 /* C API of the beam-balance magnetic levitation system (paper, eq. (1)):
  * derived flatness maps, controllers and their certificates (C99, no heap, no
  * global mutable state, no stdio; every function is reentrant).

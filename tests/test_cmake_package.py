@@ -1,0 +1,536 @@
+"""The CMake package of generated/: `cmake --install`, find_package(maglev), pkg-config, Cortex-M4F.
+
+Host: generated/ is configured, built and installed to a temporary prefix; a consumer
+project that knows nothing but ``find_package(maglev <version> EXACT CONFIG REQUIRED)``
+links ``maglev::maglev``, ``maglev::maglev_f32`` and ``maglev::ball`` (no libm, no
+include path of its own), calls the controllers with the ``MAGLEV_DEFAULT_*`` /
+``BALL_DEFAULT_*`` initializers and prints the results, the initializers and the
+version macros; the same program built with ``pkg-config --cflags --libs`` prints the
+same.  The results are compared with the Python API (the ctypes build of
+:mod:`maglev_sym.bindings`, inputs from :mod:`maglev_sym.parameters`, and the SymPy
+twin), the initializers with the paper's printed values (:data:`maglev_sym.paper.SECTION4`),
+the versions with ``maglev_sym.__version__``.
+
+Cortex-M4F: generated/ is cross-built with ``generated/toolchain-cortex-m4f.cmake`` and
+installed; a firmware project configured with the same toolchain file finds it with
+``find_package(maglev)``, links ``maglev::maglev_f32`` (``sinf``/``cosf`` from libm
+through the exported ``m``) with the existing QEMU startup, linker script and semihosting
+of ``maglev_sym/embedded/``; the ELF must use the hard-float ABI and, run on
+``qemu-system-arm -M mps2-an386``, print the results of the Python API within the
+documented float bound.
+
+Mutants killed (each checked by hand on this branch, see the report): ``find_library(m)``
+instead of ``m`` (the Cortex-M4F link fails: soft-float libm, "uses VFP register
+arguments"; also :func:`test_find_library_libm_breaks_the_hard_float_firmware`); no
+``install(EXPORT)`` / no config file (find_package fails); a wrong ``project(VERSION)``
+(``EXACT`` fails) or version macro (compared); a wrong include interface (compile fails);
+no libm in the export (host link fails: ``sin``); wrong or permuted initializers.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from tolerances import PARITY_RTOL, rounding_scale
+
+import maglev_sym
+from maglev_sym.build import default_generated_dir, find_compiler
+from maglev_sym.codegen.cmake import version_parts
+from maglev_sym.embedded.toolchain import EMBEDDED_DIR, have, newlib_installed
+
+GEN = default_generated_dir()
+TOOLCHAIN = GEN / "toolchain-cortex-m4f.cmake"
+VERSION = maglev_sym.__version__
+
+need_cmake = pytest.mark.skipif(not have("cmake"), reason="cmake not installed")
+need_pkg_config = pytest.mark.skipif(not have("pkg-config"),
+                                     reason="pkg-config not installed (apt-get install -y "
+                                            "pkg-config)")
+need_m4f = pytest.mark.skipif(
+    not (have("cmake") and newlib_installed() and have("qemu-system-arm")
+         and have("arm-none-eabi-readelf")),
+    reason="cmake, arm-none-eabi-gcc with newlib or qemu-system-arm not installed "
+           "(make embedded-tools)")
+
+#: (x, ref) points of the beam balance (admissible: current > 0, beam off the magnet)
+BEAM_POINTS = [((0.35, 0.05, 5.2), (0.4, 0.1, -0.01, 0.0)),
+               ((-0.1, 0.0, 1.4563), (-0.1, 0.0, 0.0, 0.0)),
+               ((0.4, -0.2, 6.0), (0.38, 0.05, 0.02, -0.01))]
+#: (x, ref) points of the levitated ball
+BALL_POINTS = [((0.006, 0.0, 0.8576), (0.006, 0.0, 0.0, 0.0)),
+               ((0.007, 0.001, 0.9), (0.0065, 0.0, 0.1, 0.0))]
+
+
+def _run(cmd, cwd=None, timeout=600, check=True, env=None):
+    p = subprocess.run([str(c) for c in cmd], cwd=cwd, capture_output=True, text=True,
+                       timeout=timeout, env=env)
+    if check and p.returncode != 0:
+        raise AssertionError(f"{' '.join(map(str, cmd))} failed ({p.returncode}):\n"
+                             f"{p.stdout[-3000:]}\n{p.stderr[-3000:]}")
+    return p
+
+
+def install_package(work: Path, source: Path = GEN, toolchain: Path | None = None) -> Path:
+    """Configure, build and ``cmake --install`` ``source`` into ``work/prefix``."""
+    tc = [f"-DCMAKE_TOOLCHAIN_FILE={toolchain}"] if toolchain else []
+    _run(["cmake", "-S", source, "-B", work / "build", "-DCMAKE_BUILD_TYPE=Release", *tc])
+    _run(["cmake", "--build", work / "build", "-j", "2"])
+    _run(["cmake", "--install", work / "build", "--prefix", work / "prefix"])
+    return work / "prefix"
+
+
+def _configure_consumer(src: Path, build: Path, prefix: Path, toolchain: Path | None = None,
+                        check=True):
+    tc = [f"-DCMAKE_TOOLCHAIN_FILE={toolchain}"] if toolchain else []
+    return _run(["cmake", "-S", src, "-B", build, f"-DCMAKE_PREFIX_PATH={prefix}",
+                 "-DCMAKE_BUILD_TYPE=Release", *tc], check=check)
+
+
+# ---------------------------------------------------------------- host consumer
+
+HOST_MAIN = r"""
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "maglev.h"
+#include "maglev_f32.h"
+#include "ball.h"
+
+static void vec(const char *name, const double *v, int n)
+{
+  int i;
+  printf("%s", name);
+  for (i = 0; i < n; ++i) {
+    printf(" %.17g", v[i]);
+  }
+  printf("\n");
+}
+
+int main(int argc, char **argv)
+{
+  const double plant[MAGLEV_NPLANT] = MAGLEV_DEFAULT_plant;
+  const double nested[MAGLEV_NNESTED] = MAGLEV_DEFAULT_nested;
+  const double sliding[MAGLEV_NSLIDING] = MAGLEV_DEFAULT_sliding;
+  const float plantf[MAGLEV_NPLANT] = MAGLEVF_DEFAULT_plant;
+  const float nestedf[MAGLEV_NNESTED] = MAGLEVF_DEFAULT_nested;
+  const double bplant[BALL_NPLANT] = BALL_DEFAULT_plant;
+  const double bnested[BALL_NNESTED] = BALL_DEFAULT_nested;
+  int k, i;
+  printf("version %d %d %d %s %s\n", MAGLEV_VERSION_MAJOR, MAGLEV_VERSION_MINOR,
+         MAGLEV_VERSION_PATCH, MAGLEV_VERSION_STRING, MAGLEV_DERIVATION_HASH);
+  printf("ball_version %d %d %d %s %s\n", BALL_VERSION_MAJOR, BALL_VERSION_MINOR,
+         BALL_VERSION_PATCH, BALL_VERSION_STRING, BALL_DERIVATION_HASH);
+  vec("plant", plant, MAGLEV_NPLANT);
+  vec("nested", nested, MAGLEV_NNESTED);
+  vec("sliding", sliding, MAGLEV_NSLIDING);
+  vec("ball_plant", bplant, BALL_NPLANT);
+  vec("ball_nested", bnested, BALL_NNESTED);
+  /* points: argv = (maglev|ball x1 x2 x3 r0 r1 r2 r3)... */
+  for (k = 1; k + 7 < argc; k += 8) {
+    double x[3], ref[4], u = 0.0;
+    float xf[3], reff[4], uf = 0.0f;
+    int st, stf = 0;
+    for (i = 0; i < 3; ++i) {
+      x[i] = strtod(argv[k + 1 + i], NULL);
+      xf[i] = (float)x[i];
+    }
+    for (i = 0; i < 4; ++i) {
+      ref[i] = strtod(argv[k + 4 + i], NULL);
+      reff[i] = (float)ref[i];
+    }
+    if (strcmp(argv[k], "maglev") == 0) {
+      st = maglev_nested(x, ref, plant, nested, &u);
+      stf = maglevf_nested(xf, reff, plantf, nestedf, &uf);
+    } else {
+      st = ball_nested(x, ref, bplant, bnested, &u);
+    }
+    printf("u %s %d %.17g %d %.9g\n", argv[k], st, u, stf, (double)uf);
+  }
+  return 0;
+}
+"""
+
+HOST_CMAKE = """cmake_minimum_required(VERSION 3.13)
+project(consumer C)
+find_package(maglev {version} EXACT CONFIG REQUIRED COMPONENTS maglev maglev_f32 ball)
+add_executable(consumer main.c)
+set_target_properties(consumer PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON)
+target_compile_options(consumer PRIVATE -Wall -Wextra -Werror)
+target_link_libraries(consumer PRIVATE maglev::maglev maglev::maglev_f32 maglev::ball)
+"""
+
+
+def _point_args():
+    args = []
+    for name, pts in (("maglev", BEAM_POINTS), ("ball", BALL_POINTS)):
+        for x, ref in pts:
+            args += [name, *(repr(float(v)) for v in (*x, *ref))]
+    return args
+
+
+def _parse(text: str) -> dict:
+    """``{first word: [the other words]}``; the ``u`` lines as a list of word lists."""
+    out: dict = {"u": []}
+    for line in text.splitlines():
+        w = line.split()
+        if not w:
+            continue
+        if w[0] == "u":
+            out["u"].append(w[1:])
+        else:
+            out[w[0]] = w[1:]
+    return out
+
+
+@pytest.fixture(scope="module")
+def host_prefix(tmp_path_factory):
+    if not have("cmake"):
+        pytest.skip("cmake not installed")
+    t0 = time.monotonic()
+    prefix = install_package(tmp_path_factory.mktemp("host"))
+    print(f"host configure+build+install: {time.monotonic() - t0:.1f} s")
+    return prefix
+
+
+@pytest.fixture(scope="module")
+def python_api(specs):
+    """What the Python API says at the points: the ctypes build and the SymPy twin."""
+    from maglev_sym.bindings import load_library
+    from maglev_sym.parameters import PAPER_NESTED, PAPER_PLANT
+    from maglev_sym.plants import get_plant
+
+    lib = load_library()
+    beam = []
+    plant, gains = PAPER_PLANT.as_array(), PAPER_NESTED.as_array()
+    spec = specs["nested"]
+    for x, ref in BEAM_POINTS:
+        st, out = lib.call_status("nested", np.array(x), np.array(ref), plant, gains)
+        env = {}
+        for k, vals in zip(spec.arg_kinds(), (x, ref, plant, gains)):
+            env.update({s: np.array([float(v)]) for s, v in zip(k.symbols, vals)})
+        s, m = rounding_scale(spec.all_exprs()[0], env)
+        beam.append((st, float(out[0]), float(s[0]), float(m[0])))
+    ball = get_plant("levitated_ball")
+    blib = load_library(plant=ball)
+    bplant = np.array([f.default for f in ball.params.fields])
+    bgains = ball.default_gains("nested").as_array()
+    balls = [blib.call_status("nested", np.array(x), np.array(r), bplant, bgains)
+             for x, r in BALL_POINTS]
+    return {"beam": beam, "beam_f32": list(_float_expected()[0]),
+            "ball": [(st, float(o[0])) for st, o in balls],
+            "ball_plant": bplant, "ball_nested": bgains}
+
+
+def _check_host_output(out: dict, api: dict):
+    """Everything the consumer printed against the Python side (see the module docstring)."""
+    from maglev_sym.paper import SECTION4
+
+    major, minor, patch = (int(v) for v in VERSION.split(".")[:3])
+    man = {p: _manifest_hash(n) for p, n in (("maglev", "manifest.json"),
+                                              ("ball", "manifest_levitated_ball.json"))}
+    assert out["version"] == [str(major), str(minor), str(patch), VERSION, man["maglev"]]
+    assert out["ball_version"] == [str(major), str(minor), str(patch), VERSION, man["ball"]]
+    printed = [float(v) for v in out["plant"]]
+    assert printed == [SECTION4[n] for n in ("Ce", "J", "l", "m", "g", "r", "L", "R")]
+    assert [float(v) for v in out["nested"]] == [SECTION4["K"], SECTION4["alpha"],
+                                                  SECTION4["beta"], 1.0]
+    assert [float(v) for v in out["sliding"]] == [SECTION4["W"], SECTION4["lambda1"],
+                                                   SECTION4["lambda2"]]
+    assert [float(v) for v in out["ball_plant"]] == list(api["ball_plant"])
+    assert [float(v) for v in out["ball_nested"]] == list(api["ball_nested"])
+    rows = out["u"]
+    assert [r[0] for r in rows] == ["maglev"] * len(BEAM_POINTS) + ["ball"] * len(BALL_POINTS)
+    for r, (st, u, s, m), uf in zip(rows, api["beam"], api["beam_f32"]):
+        assert int(r[1]) == st == 0
+        assert float(r[2]) == u  # the same C, built by CMake and by maglev_sym.build
+        assert abs(float(r[2]) - s) <= PARITY_RTOL * max(abs(s), m)  # the derivation
+        assert int(r[3]) == 0 and float(r[4]) == uf  # the float library, same compiler
+    for r, (st, u) in zip(rows[len(BEAM_POINTS):], api["ball"]):
+        assert int(r[1]) == st == 0 and float(r[2]) == u
+
+
+def _manifest_hash(name: str) -> str:
+    import json
+
+    return json.loads((GEN / name).read_text())["derivation_sha256"]
+
+
+@need_cmake
+@pytest.mark.slow
+def test_find_package_consumer_on_the_host(host_prefix, python_api, tmp_path):
+    """An installed maglev found by find_package(maglev <version> EXACT) builds and links a
+    consumer that prints the Python API's values.  Kills: no install(EXPORT) or config file,
+    a wrong project(VERSION), a wrong version or hash macro, a wrong include interface,
+    no libm in the export, wrong or permuted initializers, a missing library target."""
+    t0 = time.monotonic()
+    lib_cmake = host_prefix / "lib" / "cmake" / "maglev"
+    assert (lib_cmake / "maglevConfig.cmake").is_file()
+    assert (lib_cmake / "maglevConfigVersion.cmake").is_file()
+    src = tmp_path / "consumer"
+    src.mkdir()
+    (src / "main.c").write_text(HOST_MAIN)
+    (src / "CMakeLists.txt").write_text(HOST_CMAKE.format(version=VERSION))
+    _configure_consumer(src, tmp_path / "b", host_prefix)
+    _run(["cmake", "--build", tmp_path / "b"])
+    cache = (tmp_path / "b" / "CMakeCache.txt").read_text()
+    assert f"maglev_DIR:PATH={lib_cmake}" in cache  # found the installed package, not another
+    p = _run([tmp_path / "b" / "consumer", *_point_args()])
+    _check_host_output(_parse(p.stdout), python_api)
+    print(f"consumer: {time.monotonic() - t0:.1f} s")
+
+
+@need_cmake
+@pytest.mark.slow
+def test_find_package_rejects_another_version(host_prefix, tmp_path):
+    """find_package(maglev <other minor> EXACT) does not accept the installed package.
+    Kills: a version file that accepts any version (no write_basic_package_version_file)."""
+    major, minor, patch = version_parts()
+    src = tmp_path / "consumer"
+    src.mkdir()
+    (src / "main.c").write_text("int main(void) { return 0; }\n")
+    (src / "CMakeLists.txt").write_text(
+        HOST_CMAKE.format(version=f"{major}.{minor + 1}.{patch}").replace(
+            "maglev::maglev maglev::maglev_f32 maglev::ball", "maglev::maglev"))
+    p = _configure_consumer(src, tmp_path / "b", host_prefix, check=False)
+    assert p.returncode != 0
+    assert "maglevConfigVersion.cmake" in p.stderr and VERSION in p.stderr
+
+
+@need_cmake
+@need_pkg_config
+@pytest.mark.slow
+def test_pkg_config_consumer_on_the_host(host_prefix, python_api, tmp_path):
+    """``cc main.c $(pkg-config --cflags --libs maglev maglev_f32 ball)`` builds and runs the same
+    consumer.  Kills: a .pc file with a wrong prefix or include dir (compile fails), without
+    -lm (link fails), a wrong Version (compared), no .pc file installed."""
+    env = dict(os.environ, PKG_CONFIG_PATH=str(host_prefix / "lib" / "pkgconfig"))
+    mods = ["maglev", "maglev_f32", "ball"]
+    ver = _run(["pkg-config", "--modversion", *mods], env=env).stdout.split()
+    assert ver == [VERSION] * 3
+    flags = _run(["pkg-config", "--cflags", "--libs", *mods], env=env).stdout.split()
+    (tmp_path / "main.c").write_text(HOST_MAIN)
+    exe = tmp_path / "consumer"
+    _run([find_compiler(), "-std=c99", "-Wall", "-Wextra", "-Werror", tmp_path / "main.c",
+          *flags, "-o", exe])
+    _check_host_output(_parse(_run([exe, *_point_args()]).stdout), python_api)
+
+
+# ---------------------------------------------------------------- Cortex-M4F firmware
+
+FW_CMAKE = """cmake_minimum_required(VERSION 3.13)
+project(firmware C)
+find_package(maglev {version} EXACT CONFIG REQUIRED)
+set(EMB "{emb}")
+add_executable(fw.elf main.c ${{EMB}}/startup.c ${{EMB}}/semihost.c)
+set_target_properties(fw.elf PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON)
+target_compile_options(fw.elf PRIVATE -Wall -Wextra -Werror)
+target_include_directories(fw.elf PRIVATE ${{EMB}})
+target_link_libraries(fw.elf PRIVATE maglev::maglev_f32)
+target_link_options(fw.elf PRIVATE -nostartfiles -T${{EMB}}/mps2.ld -Wl,--gc-sections)
+"""
+
+
+def _flit(v: float) -> str:
+    return float(np.float32(v)).hex() + "f"
+
+
+def _fw_main() -> str:
+    xs = ",\n  ".join("{" + ", ".join(_flit(v) for v in x) + "}" for x, _ in BEAM_POINTS)
+    rs = ",\n  ".join("{" + ", ".join(_flit(v) for v in r) + "}" for _, r in BEAM_POINTS)
+    return f"""#include <stdint.h>
+#include <string.h>
+#include "maglev_f32.h"
+#include "semihost.h"
+
+static const float xs[][MAGLEV_NX] = {{
+  {xs}}};
+static const float refs[][MAGLEV_NREF] = {{
+  {rs}}};
+
+static uint32_t bits(float f)
+{{
+  uint32_t b;
+  memcpy(&b, &f, sizeof b);
+  return b;
+}}
+
+int main(void)
+{{
+  const float plant[MAGLEV_NPLANT] = MAGLEVF_DEFAULT_plant;
+  const float gains[MAGLEV_NNESTED] = MAGLEVF_DEFAULT_nested;
+  unsigned int i;
+  sh_text("version");
+  sh_dec(MAGLEV_VERSION_MAJOR);
+  sh_dec(MAGLEV_VERSION_MINOR);
+  sh_dec(MAGLEV_VERSION_PATCH);
+  sh_text(" " MAGLEV_VERSION_STRING " " MAGLEV_DERIVATION_HASH);
+  sh_flush();
+  sh_text("plant");
+  for (i = 0; i < MAGLEV_NPLANT; ++i) {{
+    sh_hex32(bits(plant[i]));
+  }}
+  sh_flush();
+  for (i = 0; i < sizeof xs / sizeof xs[0]; ++i) {{
+    float u = 0.0f;
+    const int st = maglevf_nested(xs[i], refs[i], plant, gains, &u);
+    sh_text("u");
+    sh_dec(st);
+    sh_hex32(bits(u));
+    sh_flush();
+  }}
+  return 0;
+}}
+"""
+
+
+def _f32_bits(word: str) -> float:
+    return float(np.array([int(word, 16)], dtype=np.uint32).view(np.float32)[0])
+
+
+@pytest.fixture(scope="module")
+def m4f_prefix(tmp_path_factory):
+    if not (have("cmake") and newlib_installed()):
+        pytest.skip("cmake or arm-none-eabi-gcc with newlib not installed")
+    t0 = time.monotonic()
+    prefix = install_package(tmp_path_factory.mktemp("m4f"), toolchain=TOOLCHAIN)
+    print(f"Cortex-M4F configure+build+install: {time.monotonic() - t0:.1f} s")
+    return prefix
+
+
+def _build_firmware(tmp_path: Path, prefix: Path, check=True):
+    src = tmp_path / "fw"
+    src.mkdir(exist_ok=True)
+    (src / "main.c").write_text(_fw_main())
+    (src / "CMakeLists.txt").write_text(FW_CMAKE.format(version=VERSION, emb=EMBEDDED_DIR))
+    _configure_consumer(src, tmp_path / "fwb", prefix, toolchain=TOOLCHAIN)
+    return _run(["cmake", "--build", tmp_path / "fwb"], check=check), tmp_path / "fwb" / "fw.elf"
+
+
+def _float_expected():
+    """u of the float API on the host (ctypes) and the double model with its running error
+    scale m, at the float-rounded points (maglev_sym.embedded.precision)."""
+    from maglev_sym.bindings import load_library
+    from maglev_sym.embedded.precision import kernels, running_error
+    from maglev_sym.parameters import PAPER_NESTED, PAPER_PLANT
+
+    inputs = [np.array([x for x, _ in BEAM_POINTS]), np.array([r for _, r in BEAM_POINTS]),
+              np.tile(PAPER_PLANT.as_array(), (len(BEAM_POINTS), 1)),
+              np.tile(PAPER_NESTED.as_array(), (len(BEAM_POINTS), 1))]
+    xf = [a.astype(np.float32) for a in inputs]
+    uf, stf = load_library(precision="float").batch("nested", *xf, check=False)
+    ud, std = load_library().batch("nested", *[a.astype(np.float64) for a in xf], check=False)
+    _, m, amb = running_error(kernels()["nested"], [a.astype(np.float64) for a in xf])
+    assert not amb.any() and (stf == 0).all() and (std == 0).all()
+    return uf[:, 0].astype(np.float64), ud[:, 0], m[:, 0]
+
+
+@need_m4f
+@pytest.mark.slow
+def test_hard_float_cortex_m4f_firmware_through_find_package(m4f_prefix, tmp_path):
+    """A Cortex-M4F firmware configured with generated/toolchain-cortex-m4f.cmake finds the
+    cross-built package with find_package(maglev), links maglev::maglev_f32 and libm with the
+    hard-float ABI, and on QEMU mps2-an386 prints the paper's plant vector and the float API's
+    results.  Kills: find_library(m) (soft-float libm: 'uses VFP register arguments'), no
+    libm in the export (undefined sinf), no export, a wrong version macro, wrong float
+    initializers, a toolchain file with the wrong float ABI (Tag_ABI_VFP_args)."""
+    from maglev_sym.embedded.pil import run_qemu
+    from maglev_sym.paper import SECTION4
+
+    t0 = time.monotonic()
+    _, elf = _build_firmware(tmp_path, m4f_prefix)
+    t_build = time.monotonic() - t0
+    attrs = _run(["arm-none-eabi-readelf", "-A", elf]).stdout
+    assert re.search(r"Tag_ABI_VFP_args: VFP registers", attrs), attrs
+    syms = _run(["arm-none-eabi-nm", elf]).stdout
+    assert re.search(r"\bT sinf\b", syms) and re.search(r"\bT maglevf_nested\b", syms)
+    code, text, secs, _ = run_qemu(elf, "mps2-an386", timeout=120)
+    assert code == 0, text
+    out = _parse(text)
+    major, minor, patch = version_parts()
+    assert out["version"] == [str(major), str(minor), str(patch), VERSION,
+                              _manifest_hash("manifest.json")]
+    plant = [_f32_bits(w) for w in out["plant"]]
+    assert plant == [float(np.float32(SECTION4[n])) for n in ("Ce", "J", "l", "m", "g", "r",
+                                                              "L", "R")]
+    uf_host, ud, m = _float_expected()
+    assert len(out["u"]) == len(BEAM_POINTS)
+    for row, fh, d, mi in zip(out["u"], uf_host, ud, m):
+        assert row[0] == "0"
+        ft = _f32_bits(row[1])
+        # the documented float bound (docs/EMBEDDED.md): |f - f_double| <= 2^-24 m, and
+        # target vs host of the same variant within 2 u m (their libm may differ)
+        assert abs(ft - d) <= 2.0**-24 * mi, (ft, d, mi)
+        assert abs(ft - fh) <= 2 * 2.0**-24 * mi, (ft, fh, mi)
+    print(f"firmware build {t_build:.1f} s, QEMU {secs:.1f} s")
+
+
+@need_m4f
+@pytest.mark.slow
+def test_cross_consumer_rejects_a_host_build(host_prefix, tmp_path):
+    """With the Cortex-M4F toolchain, find_package(maglev) does not take a host (64-bit)
+    install (the toolchain file searches packages on CMAKE_PREFIX_PATH too).  Kills: a version
+    file written ARCH_INDEPENDENT, or a package search that silently links x86 objects."""
+    src = tmp_path / "fw"
+    src.mkdir()
+    (src / "main.c").write_text("int main(void) { return 0; }\n")
+    (src / "CMakeLists.txt").write_text(FW_CMAKE.format(version=VERSION, emb=EMBEDDED_DIR))
+    p = _configure_consumer(src, tmp_path / "b", host_prefix, toolchain=TOOLCHAIN, check=False)
+    assert p.returncode != 0
+    assert "64bit" in p.stderr and "maglevConfigVersion.cmake" in p.stderr
+
+
+@need_m4f
+@pytest.mark.slow
+def test_find_library_libm_breaks_the_hard_float_firmware(tmp_path):
+    """The mutant the issue describes: generated/CMakeLists.txt linking the path of
+    find_library(MATH_LIBRARY m) instead of m.  The same firmware build then fails to link
+    (newlib's default multilib is soft-float) -- so the firmware test above can fail."""
+    gen = tmp_path / "generated"
+    shutil.copytree(GEN, gen)
+    cm = gen / "CMakeLists.txt"
+    good = "    target_link_libraries(${lib} PUBLIC m)\n"
+    text = cm.read_text()
+    assert text.count(good) == 1
+    cm.write_text(text.replace(good, "    find_library(MATH_LIBRARY m)\n"
+                                     "    target_link_libraries(${lib} PUBLIC ${MATH_LIBRARY})\n"))
+    prefix = install_package(tmp_path / "pkg", source=gen, toolchain=gen / TOOLCHAIN.name)
+    p, elf = _build_firmware(tmp_path, prefix, check=False)
+    assert p.returncode != 0 and not elf.exists()
+    assert "uses VFP register arguments" in p.stdout + p.stderr
+
+
+# ---------------------------------------------------------------- fast checks
+
+def test_version_parts_reads_three_numbers():
+    """Kills: a parser that drops digits, accepts two parts or four, or ignores a suffix."""
+    assert version_parts("1.22.333") == (1, 22, 333)
+    assert version_parts("0.2.0rc1") == (0, 2, 0)
+    assert version_parts("4.5.6+local.7") == (4, 5, 6)
+    for bad in ("0.1", "1.2.3.4", "v1.2.3", "1.2.x"):
+        with pytest.raises(ValueError):
+            version_parts(bad)
+
+
+def test_headers_carry_the_package_version_and_the_manifest_hash():
+    """Every API header defines <P>VERSION_* = maglev_sym.__version__ and <P>DERIVATION_HASH =
+    its manifest's hash (no build).  Kills: a retyped or stale version, swapped MINOR/PATCH,
+    the hash of another plant."""
+    major, minor, patch = (int(v) for v in re.match(r"(\d+)\.(\d+)\.(\d+)", VERSION).groups())
+    for stem, man in (("maglev", "manifest.json"), ("ball", "manifest_levitated_ball.json")):
+        for name in (f"{stem}.h", f"{stem}_f32.h"):
+            text = (GEN / name).read_text()
+            macros = dict(re.findall(r"^#define (\w+) (.+)$", text, flags=re.M))
+            P = stem.upper() + "_"
+            assert (macros[f"{P}VERSION_MAJOR"], macros[f"{P}VERSION_MINOR"],
+                    macros[f"{P}VERSION_PATCH"]) == (str(major), str(minor), str(patch)), name
+            assert macros[f"{P}VERSION_STRING"] == f'"{VERSION}"', name
+            assert macros[f"{P}DERIVATION_HASH"] == f'"{_manifest_hash(man)}"', name
+    assert f"project(maglev VERSION {major}.{minor}.{patch} " in (
+        GEN / "CMakeLists.txt").read_text()
