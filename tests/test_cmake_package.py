@@ -251,7 +251,7 @@ def _check_host_output(out: dict, api: dict):
         assert int(r[1]) == st == 0
         assert float(r[2]) == u  # the same C, built by CMake and by maglev_sym.build
         assert abs(float(r[2]) - s) <= PARITY_RTOL * max(abs(s), m)  # the derivation
-        assert int(r[3]) == 0 and float(r[4]) == uf  # the float library, same compiler
+        assert int(r[3]) == 0 and float(np.float32(r[4])) == uf  # the float library
     for r, (st, u) in zip(rows[len(BEAM_POINTS):], api["ball"]):
         assert int(r[1]) == st == 0 and float(r[2]) == u
 
@@ -300,7 +300,7 @@ def test_find_package_rejects_another_version(host_prefix, tmp_path):
             "maglev::maglev maglev::maglev_f32 maglev::ball", "maglev::maglev"))
     p = _configure_consumer(src, tmp_path / "b", host_prefix, check=False)
     assert p.returncode != 0
-    assert "maglevConfigVersion.cmake" in p.stderr and VERSION in p.stderr
+    assert f"maglevConfig.cmake, version: {VERSION}\n" in p.stderr  # seen, and refused
 
 
 @need_cmake
@@ -483,7 +483,7 @@ def test_cross_consumer_rejects_a_host_build(host_prefix, tmp_path):
     (src / "CMakeLists.txt").write_text(FW_CMAKE.format(version=VERSION, emb=EMBEDDED_DIR))
     p = _configure_consumer(src, tmp_path / "b", host_prefix, toolchain=TOOLCHAIN, check=False)
     assert p.returncode != 0
-    assert "64bit" in p.stderr and "maglevConfigVersion.cmake" in p.stderr
+    assert f"maglevConfig.cmake, version: {VERSION} (64bit)" in p.stderr  # seen, and refused
 
 
 @need_m4f
