@@ -99,9 +99,22 @@ HOST_MAIN = r"""
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+/* each header's version macros, captured before the next header (the double and the
+ * float header both define them; a later definition would hide a wrong earlier one) */
 #include "maglev.h"
+static const int v_maglev[3] = {MAGLEV_VERSION_MAJOR, MAGLEV_VERSION_MINOR,
+                                MAGLEV_VERSION_PATCH};
+static const char *const s_maglev[2] = {MAGLEV_VERSION_STRING, MAGLEV_DERIVATION_HASH};
 #include "maglev_f32.h"
+static const int v_maglev_f32[3] = {MAGLEV_VERSION_MAJOR, MAGLEV_VERSION_MINOR,
+                                    MAGLEV_VERSION_PATCH};
+static const char *const s_maglev_f32[2] = {MAGLEV_VERSION_STRING, MAGLEV_DERIVATION_HASH};
 #include "ball.h"
+
+static void version(const char *name, const int *v, const char *const *s)
+{
+  printf("%s %d %d %d %s %s\n", name, v[0], v[1], v[2], s[0], s[1]);
+}
 
 static void vec(const char *name, const double *v, int n)
 {
@@ -123,10 +136,11 @@ int main(int argc, char **argv)
   const double bplant[BALL_NPLANT] = BALL_DEFAULT_plant;
   const double bnested[BALL_NNESTED] = BALL_DEFAULT_nested;
   int k, i;
-  printf("version %d %d %d %s %s\n", MAGLEV_VERSION_MAJOR, MAGLEV_VERSION_MINOR,
-         MAGLEV_VERSION_PATCH, MAGLEV_VERSION_STRING, MAGLEV_DERIVATION_HASH);
-  printf("ball_version %d %d %d %s %s\n", BALL_VERSION_MAJOR, BALL_VERSION_MINOR,
-         BALL_VERSION_PATCH, BALL_VERSION_STRING, BALL_DERIVATION_HASH);
+  static const int v_ball[3] = {BALL_VERSION_MAJOR, BALL_VERSION_MINOR, BALL_VERSION_PATCH};
+  static const char *const s_ball[2] = {BALL_VERSION_STRING, BALL_DERIVATION_HASH};
+  version("version", v_maglev, s_maglev);
+  version("version_f32", v_maglev_f32, s_maglev_f32);
+  version("ball_version", v_ball, s_ball);
   vec("plant", plant, MAGLEV_NPLANT);
   vec("nested", nested, MAGLEV_NNESTED);
   vec("sliding", sliding, MAGLEV_NSLIDING);
@@ -236,6 +250,7 @@ def _check_host_output(out: dict, api: dict):
     man = {p: _manifest_hash(n) for p, n in (("maglev", "manifest.json"),
                                               ("ball", "manifest_levitated_ball.json"))}
     assert out["version"] == [str(major), str(minor), str(patch), VERSION, man["maglev"]]
+    assert out["version_f32"] == out["version"]
     assert out["ball_version"] == [str(major), str(minor), str(patch), VERSION, man["ball"]]
     printed = [float(v) for v in out["plant"]]
     assert printed == [SECTION4[n] for n in ("Ce", "J", "l", "m", "g", "r", "L", "R")]
