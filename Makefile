@@ -52,9 +52,10 @@ docs: $(STAMP)
 embedded-tools:
 	@command -v arm-none-eabi-gcc >/dev/null && command -v qemu-system-arm >/dev/null && \
 	command -v cppcheck >/dev/null && command -v clang-tidy >/dev/null && \
-	command -v cmake >/dev/null && command -v g++ >/dev/null && command -v valgrind >/dev/null || \
+	command -v cmake >/dev/null && command -v g++ >/dev/null && command -v valgrind >/dev/null && \
+	command -v pkg-config >/dev/null || \
 	(apt-get update -qq && apt-get install -y -qq gcc-arm-none-eabi libnewlib-arm-none-eabi \
-	  qemu-system-arm cppcheck clang clang-tidy libclang-rt-14-dev cmake g++ valgrind)
+	  qemu-system-arm cppcheck clang clang-tidy libclang-rt-14-dev cmake g++ valgrind pkg-config)
 
 embedded: $(STAMP) embedded-tools
 	$(PY) -m maglev_sym embedded report

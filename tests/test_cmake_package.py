@@ -549,3 +549,31 @@ def test_headers_carry_the_package_version_and_the_manifest_hash():
             assert macros[f"{P}DERIVATION_HASH"] == f'"{_manifest_hash(man)}"', name
     assert f"project(maglev VERSION {major}.{minor}.{patch} " in (
         GEN / "CMakeLists.txt").read_text()
+
+
+DOC = GEN.parent / "docs" / "FIRMWARE.md"
+
+
+def test_firmware_doc_c_example_compiles(tmp_path):
+    """The C example of docs/FIRMWARE.md compiles with the strict flags against generated/.
+    Kills: a documented macro or function name that does not exist (or was renamed)."""
+    blocks = re.findall(r"```c\n(.*?)```", DOC.read_text(), flags=re.S)
+    examples = [b for b in blocks if "#include" in b]
+    assert examples, "no C example with #include in docs/FIRMWARE.md"
+    for i, code in enumerate(examples):
+        src = tmp_path / f"example{i}.c"
+        src.write_text(code)
+        _run([find_compiler(), "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror",
+              f"-I{GEN}", "-c", src, "-o", tmp_path / f"example{i}.o"])
+
+
+def test_firmware_doc_initializer_table_matches_the_header():
+    """Each `MAGLEV_DEFAULT_*` value printed in docs/FIRMWARE.md's table is the header's.
+    Kills: a stale table after a default changes (users copy it)."""
+    macros = dict(re.findall(r"^#define (MAGLEV_DEFAULT_\w+) (.+)$",
+                             (GEN / "maglev.h").read_text(), flags=re.M))
+    rows = re.findall(r"^\| `(MAGLEV_DEFAULT_\w+)` \| `(\{[^`]*\})` \|", DOC.read_text(),
+                      flags=re.M)
+    assert len(rows) >= 3
+    for name, value in rows:
+        assert macros[name] == value, name

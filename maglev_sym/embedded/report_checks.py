@@ -38,7 +38,7 @@ GENERATOR_CHANGE_TEXT = {
            "loop counters declared in the innermost block that uses them",
            "cppcheck misra-c2012-15.5 (and cppcheck variableScope, which appears once the "
            "early returns are gone)"),
-    "G6": ("`render.render_cmake`: `set_target_properties(${lib} PROPERTIES C_STANDARD 99 "
+    "G6": ("`cmake.render_cmake`: `set_target_properties(${lib} PROPERTIES C_STANDARD 99 "
            "C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)` and, for GNU/Clang, "
            "`target_compile_options(${lib} PRIVATE -ffp-contract=off)`",
            "CMake compiles `C_STANDARD 99` as `-std=gnu99`, under which GCC fuses a*b+c into "
