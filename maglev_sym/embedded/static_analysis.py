@@ -74,12 +74,13 @@ ALLOWED = {
         "advisory rule 2.5 (unused macro): only the header's interface macros for the "
         "application and the test harnesses -- the function X-macro and its counts "
         "(FOR_EACH_FUNCTION, NFUNCTIONS, MAX_ARGS, MAX_OUT), the argument lengths LEN_<kind> "
-        "and nominal values DEFAULT_<kind>, and the simulator's status codes SIM_* (used by "
-        "maglev_sim.c, which is not in the analysed set); the library's own translation "
-        "units have no use for them",
+        "and nominal values DEFAULT_<kind>, the version and derivation hash VERSION_* and "
+        "DERIVATION_HASH (for the application's #if checks), and the simulator's status codes "
+        "SIM_* (used by maglev_sim.c, which is not in the analysed set); the library's own "
+        "translation units have no use for them",
         files=_HEADERS,
         line=r"^#define {P}(FOR_EACH_FUNCTION|NFUNCTIONS|MAX_ARGS|MAX_OUT|LEN_\w+|"
-             r"DEFAULT_\w+|SIM_\w+)\b"),
+             r"DEFAULT_\w+|VERSION_(MAJOR|MINOR|PATCH|STRING)|DERIVATION_HASH|SIM_\w+)\b"),
     ("cppcheck", "misra-c2012-20.7"): Allowance(
         "required rule 20.7 (parenthesised macro parameters) on the X-macro "
         "FOR_EACH_FUNCTION(X): its parameter X is the name of a function-like macro applied "
