@@ -47,6 +47,7 @@ from maglev_sym.embedded.toolchain import EMBEDDED_DIR, have, newlib_installed
 
 GEN = default_generated_dir()
 TOOLCHAIN = GEN / "toolchain-cortex-m4f.cmake"
+TOOLCHAIN_M3 = GEN / "toolchain-cortex-m3.cmake"
 VERSION = maglev_sym.__version__
 
 need_cmake = pytest.mark.skipif(not have("cmake"), reason="cmake not installed")
@@ -419,12 +420,22 @@ def m4f_prefix(tmp_path_factory):
     return prefix
 
 
-def _build_firmware(tmp_path: Path, prefix: Path, check=True):
+@pytest.fixture(scope="module")
+def m3_prefix(tmp_path_factory):
+    if not (have("cmake") and newlib_installed()):
+        pytest.skip("cmake or arm-none-eabi-gcc with newlib not installed")
+    t0 = time.monotonic()
+    prefix = install_package(tmp_path_factory.mktemp("m3"), toolchain=TOOLCHAIN_M3)
+    print(f"Cortex-M3 configure+build+install: {time.monotonic() - t0:.1f} s")
+    return prefix
+
+
+def _build_firmware(tmp_path: Path, prefix: Path, check=True, toolchain: Path = TOOLCHAIN):
     src = tmp_path / "fw"
     src.mkdir(exist_ok=True)
     (src / "main.c").write_text(_fw_main())
     (src / "CMakeLists.txt").write_text(FW_CMAKE.format(version=VERSION, emb=EMBEDDED_DIR))
-    _configure_consumer(src, tmp_path / "fwb", prefix, toolchain=TOOLCHAIN)
+    _configure_consumer(src, tmp_path / "fwb", prefix, toolchain=toolchain)
     return _run(["cmake", "--build", tmp_path / "fwb"], check=check), tmp_path / "fwb" / "fw.elf"
 
 
@@ -455,17 +466,39 @@ def test_hard_float_cortex_m4f_firmware_through_find_package(m4f_prefix, tmp_pat
     results.  Kills: find_library(m) (soft-float libm: 'uses VFP register arguments'), no
     libm in the export (undefined sinf), no export, a wrong version macro, wrong float
     initializers, a toolchain file with the wrong float ABI (Tag_ABI_VFP_args)."""
-    from maglev_sym.embedded.pil import run_qemu
-    from maglev_sym.paper import SECTION4
-
     t0 = time.monotonic()
     _, elf = _build_firmware(tmp_path, m4f_prefix)
     t_build = time.monotonic() - t0
     attrs = _run(["arm-none-eabi-readelf", "-A", elf]).stdout
     assert re.search(r"Tag_ABI_VFP_args: VFP registers", attrs), attrs
+    secs = _check_firmware(elf, "mps2-an386")
+    print(f"firmware build {t_build:.1f} s, QEMU {secs:.1f} s")
+
+
+@need_m4f
+@pytest.mark.slow
+def test_soft_float_cortex_m3_firmware_through_find_package(m3_prefix, tmp_path):
+    """The same firmware with generated/toolchain-cortex-m3.cmake (no FPU, soft-float ABI) on
+    QEMU mps2-an385.  Kills: a Cortex-M3 toolchain file with FPU flags (the ELF would carry
+    VFP attributes and fault on the M3), no libm in the cross-built export."""
+    t0 = time.monotonic()
+    _, elf = _build_firmware(tmp_path, m3_prefix, toolchain=TOOLCHAIN_M3)
+    t_build = time.monotonic() - t0
+    attrs = _run(["arm-none-eabi-readelf", "-A", elf]).stdout
+    assert "Tag_CPU_arch: v7" in attrs and "Tag_ABI_VFP_args" not in attrs, attrs
+    assert "Tag_FP_arch" not in attrs, attrs
+    secs = _check_firmware(elf, "mps2-an385")
+    print(f"firmware build {t_build:.1f} s, QEMU {secs:.1f} s")
+
+
+def _check_firmware(elf: Path, machine: str) -> float:
+    """Run the firmware on QEMU; check what it prints (module docstring); return seconds."""
+    from maglev_sym.embedded.pil import run_qemu
+    from maglev_sym.paper import SECTION4
+
     syms = _run(["arm-none-eabi-nm", elf]).stdout
     assert re.search(r"\bT sinf\b", syms) and re.search(r"\bT maglevf_nested\b", syms)
-    code, text, secs, _ = run_qemu(elf, "mps2-an386", timeout=120)
+    code, text, secs, _ = run_qemu(elf, machine, timeout=120)
     assert code == 0, text
     out = _parse(text)
     major, minor, patch = version_parts()
@@ -483,7 +516,7 @@ def test_hard_float_cortex_m4f_firmware_through_find_package(m4f_prefix, tmp_pat
         # target vs host of the same variant within 2 u m (their libm may differ)
         assert abs(ft - d) <= 2.0**-24 * mi, (ft, d, mi)
         assert abs(ft - fh) <= 2 * 2.0**-24 * mi, (ft, fh, mi)
-    print(f"firmware build {t_build:.1f} s, QEMU {secs:.1f} s")
+    return secs
 
 
 @need_m4f
