@@ -338,6 +338,35 @@ def test_pkg_config_consumer_on_the_host(host_prefix, python_api, tmp_path):
     _check_host_output(_parse(_run([exe, *_point_args()]).stdout), python_api)
 
 
+SUBDIR_CMAKE = """cmake_minimum_required(VERSION 3.13)
+project(app C)
+add_subdirectory("{gen}" maglev_build)
+add_executable(consumer main.c)
+target_link_libraries(consumer PRIVATE maglev maglev::maglev_f32 maglev::ball)
+install(TARGETS consumer DESTINATION bin)
+"""
+
+
+@need_cmake
+@pytest.mark.slow
+def test_add_subdirectory_use_is_kept(python_api, tmp_path):
+    """add_subdirectory(generated) still works, with the plain names and the maglev:: aliases,
+    and installs nothing of maglev into the parent project.  Kills: a missing alias, install
+    rules that leak into the firmware's own install (MAGLEV_INSTALL defaulting ON)."""
+    src = tmp_path / "app"
+    src.mkdir()
+    (src / "main.c").write_text(HOST_MAIN)
+    (src / "CMakeLists.txt").write_text(SUBDIR_CMAKE.format(gen=GEN.as_posix()))
+    _run(["cmake", "-S", src, "-B", tmp_path / "b", "-DCMAKE_BUILD_TYPE=Release"])
+    _run(["cmake", "--build", tmp_path / "b", "-j", "2"])
+    _run(["cmake", "--install", tmp_path / "b", "--prefix", tmp_path / "p"])
+    installed = sorted(p.relative_to(tmp_path / "p").as_posix()
+                       for p in (tmp_path / "p").rglob("*") if p.is_file())
+    assert installed == ["bin/consumer"]
+    _check_host_output(_parse(_run([tmp_path / "b" / "consumer", *_point_args()]).stdout),
+                       python_api)
+
+
 # ---------------------------------------------------------------- Cortex-M4F firmware
 
 FW_CMAKE = """cmake_minimum_required(VERSION 3.13)
