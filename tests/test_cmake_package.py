@@ -17,7 +17,8 @@ installed; a firmware project configured with the same toolchain file finds it w
 through the exported ``m``) with the existing QEMU startup, linker script and semihosting
 of ``maglev_sym/embedded/``; the ELF must use the hard-float ABI and, run on
 ``qemu-system-arm -M mps2-an386``, print the results of the Python API within the
-documented float bound.
+documented float bound.  The same for the Cortex-M3 (``toolchain-cortex-m3.cmake``,
+soft-float, ``mps2-an385``), and ``add_subdirectory(generated)`` keeps working.
 
 Mutants killed (each checked by hand on this branch, see the report): ``find_library(m)``
 instead of ``m`` (the Cortex-M4F link fails: soft-float libm, "uses VFP register
