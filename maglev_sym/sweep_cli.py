@@ -2,9 +2,13 @@
 
 Hooked into :mod:`maglev_sym.cli` by ``sweep_cli.add_parser(sub)`` and the handler
 ``sweep_cli.run``.  Exit status: 0 the sweep finished (stopped runs are data, not
-errors); 2 a bad sweep definition or bad arguments (message, no traceback; nothing
-is simulated); 130 interrupted by Ctrl-C (the finished runs are written, the rest
-are marked ``not_run``).
+errors); 1 some chunks failed (the finished runs are written, the failed ones are
+``not_run``, the JSON lists each failed chunk with its worker and error; ``--resume``
+runs them); 2 a bad sweep definition, bad arguments or an output that cannot be
+written (one line on stderr, checked before anything is simulated); 3 the results
+could not be written to --out/--json after the run: they are in the temporary folder,
+at the path printed; 130 interrupted by Ctrl-C (the finished runs are written, the
+rest are marked ``not_run``; ``--resume`` continues).
 
 Axis specifications on the command line (``--vary NAME=SPEC``, repeatable):
 
@@ -32,7 +36,7 @@ from pathlib import Path
 
 __all__ = ["add_parser", "run", "parse_axis"]
 
-EXIT_OK, EXIT_BAD, EXIT_INTERRUPTED = 0, 2, 130
+EXIT_OK, EXIT_FAILED, EXIT_BAD, EXIT_FALLBACK, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
 
 def _floats(name, text, n=None):
@@ -138,8 +142,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="dask: address of an existing scheduler (default: start a LocalCluster)")
     s.add_argument("--chunk-size", type=int, default=None,
                    help="runs per task (default: about 16 tasks per worker; no effect on results)")
-    s.add_argument("--out", required=True, help="CSV output, one row per run")
+    s.add_argument("--out", required=True,
+                   help="run table, one row per run: .csv, or .parquet (needs pyarrow)")
     s.add_argument("--json", default=None, help="JSON sidecar (default: --out with .json)")
+    s.add_argument("--resume", action="store_true",
+                   help="continue an earlier run of the same sweep: read --out and its sidecar "
+                        "(the definition must be the same), run only the rows not run "
+                        "(interrupted or failed), rewrite both")
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
     s.add_argument("--dry-run", action="store_true",
                    help="check and expand the definition, print the number of runs, simulate nothing")
@@ -173,14 +182,26 @@ def _definition(args) -> dict:
     return d
 
 
+def _first_line(exc) -> str:
+    return (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+
+
 def run(args) -> int:
     """Run the ``sweep`` subcommand; return the exit status."""
     from .cli import prog_name
-    from .sweep import Sweep, expand, run_sweep
+    from .sweep import NOT_RUN, Sweep, expand, run_sweep
+    from .sweeps.outputs import output_paths, write_or_fallback
+    from .sweeps.resume import check_previous, load_previous
+    from .sweeps.sizing import table_bytes
 
     PROG = f"{prog_name()} sweep"  # noqa: N806
 
+    def error(msg) -> int:
+        print(f"{PROG}: error: {msg}", file=sys.stderr)
+        return EXIT_BAD
+
     backend = args.backend or ("dask" if args.scheduler else "local")
+    previous = None
     try:
         if args.scheduler and backend != "dask":
             raise ValueError("--scheduler needs --backend dask")
@@ -188,39 +209,63 @@ def run(args) -> int:
             raise ValueError(f"--workers must be >= 1, got {args.workers}")
         if args.chunk_size is not None and args.chunk_size < 1:
             raise ValueError(f"--chunk-size must be >= 1, got {args.chunk_size}")
+        out, json_path = output_paths(args.out, args.json, create=not args.dry_run)
         sweep = Sweep.from_dict(_definition(args))
-        expand(sweep)  # every check, before any work (and before a cluster starts)
+        table = expand(sweep)  # every check, before any work (and before a cluster starts)
+        if args.resume:
+            previous = load_previous(out, json_path, sweep)
+            check_previous(previous, table, sweep)
     except ValueError as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return EXIT_BAD
+        return error(exc)
+    n_todo = sweep.n_runs if previous is None else int(
+        (previous["status"] == NOT_RUN).sum())
+    del table
     desc = (f"{sweep.n_runs} runs ({', '.join(sweep.controller)} / {', '.join(sweep.reference)}, "
             f"t_final = {sweep.t_final:g} s, dt = {sweep.dt:g} s)")
     if args.dry_run:
+        todo = f"; {n_todo} to run (resume)" if previous is not None else ""
         print(f"dry run: {desc}; grid {' x '.join(map(str, sweep.grid_shape))}"
-              f"{f' x {sweep.samples} samples' if sweep.samples > 1 else ''}")
+              f"{f' x {sweep.samples} samples' if sweep.samples > 1 else ''}; run table about "
+              f"{table_bytes(sweep) / 1e6:.3g} MB{todo}")
         return EXIT_OK
     try:
         res = run_sweep(sweep, backend=backend, workers=args.workers, mode=args.mode,
                         scheduler=args.scheduler, chunk_size=args.chunk_size,
-                        progress=not args.no_progress)
+                        progress=not args.no_progress, previous=previous)
     except ValueError as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return EXIT_BAD
+        return error(exc)
     except KeyboardInterrupt:  # before the first chunk (e.g. while a cluster starts)
         print(f"{PROG}: interrupted before any run finished; nothing written", file=sys.stderr)
         return EXIT_INTERRUPTED
-    except OSError as exc:  # e.g. cannot reach --scheduler
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return EXIT_BAD
-    csv_path, json_path = res.write(args.out, args.json)
+    except (OSError, RuntimeError) as exc:  # cannot reach --scheduler, cannot build the C
+        return error(_first_line(exc))
+    try:
+        table_path, json_written, write_error = write_or_fallback(res, out, json_path)
+    except OSError as exc:
+        print(f"{PROG}: error: results lost: {exc}", file=sys.stderr)
+        return EXIT_FALLBACK
     b = res.backend
     where = f"{b['name']} ({b.get('mode') or b.get('scheduler')}, {b['workers']} workers)"
-    print(f"{desc} on {where}: {res.n_done} done in {res.elapsed:.2f} s "
-          f"({res.runs_per_second:.0f} runs/s)")
+    kept = f", {res.resumed} kept from {table_path.name}" if res.resumed else ""
+    print(f"{desc} on {where}: {res.n_done - res.resumed} done in {res.elapsed:.2f} s "
+          f"({(res.n_done - res.resumed) / res.elapsed if res.elapsed > 0 else 0:.0f} runs/s)"
+          f"{kept}")
     print("outcomes: " + ", ".join(f"{k} {v}" for k, v in res.outcomes().items()))
-    print(f"wrote {csv_path} and {json_path}")
+    if write_error is not None:
+        print(f"{PROG}: error: {_first_line(write_error)}; the results are saved in "
+              f"{table_path} and {json_written}", file=sys.stderr)
+        return EXIT_FALLBACK
+    print(f"wrote {table_path} and {json_written}")
     if res.interrupted:
         print(f"{PROG}: interrupted: {len(res) - res.n_done} of {len(res)} runs not run "
-              "(status -1, outcome not_run)", file=sys.stderr)
+              "(status -1, outcome not_run); continue with --resume", file=sys.stderr)
         return EXIT_INTERRUPTED
+    if res.failures:
+        f = res.failures[0]
+        runs = (f"runs {f['first_run']}-{f['last_run']}" if f["first_run"] is not None
+                else f"{f['n_runs']} runs")
+        print(f"{PROG}: {len(res.failures)} chunk(s) failed, {len(res) - res.n_done} runs not "
+              f"run (listed in {json_written}); first: {runs} on {f['worker']}: "
+              f"{_first_line(f['error'])}; run them with --resume", file=sys.stderr)
+        return EXIT_FAILED
     return EXIT_OK

@@ -50,7 +50,13 @@ Modules, one job each: :mod:`.definition` (axis names, helpers, :class:`Sweep`, 
 table schema), :mod:`.expand` (definition -> run table), :mod:`.blocks` (the C inputs of
 a block of rows, and its simulation), :mod:`.backends` (local pool, dask), :mod:`.run`
 (:func:`run_sweep`), :mod:`.results` (:class:`SweepResult`, outcomes, versions),
-:mod:`.tables` (CSV I/O).
+:mod:`.tables` (CSV and Parquet I/O, atomic), :mod:`.resume` (an earlier output table, checked
+for resuming), :mod:`.sizing` (memory needed, checked before expansion).
+
+Nothing is lost: every file is written atomically (temporary + rename); a chunk that
+fails on its worker leaves its rows ``not_run`` and is recorded (worker, error) in
+``result.failures`` while the other chunks run; ``run_sweep(sw, previous=read_table(...))``
+then runs only the rows not yet run, and the table equals an uninterrupted run's.
 """
 
 from __future__ import annotations
@@ -77,10 +83,14 @@ from .definition import (
 )
 from .expand import expand
 from .results import SweepResult, outcome_of, versions
+from .resume import load_previous
 from .run import run_sweep
-from .tables import read_csv, write_csv
+from .sizing import check_memory, table_bytes
+from .tables import read_csv, read_table, table_suffixes, write_csv, write_table
 
-__all__ = ["Sweep", "SweepResult", "expand", "run_sweep", "read_csv", "write_csv", "grid", "geom",
+__all__ = ["Sweep", "SweepResult", "expand", "run_sweep", "read_csv", "write_csv", "read_table",
+           "write_table", "table_suffixes", "load_previous", "check_memory", "table_bytes",
+           "grid", "geom",
            "values", "uniform", "normal", "AXIS_NAMES", "INPUT_COLUMNS", "OUTPUT_COLUMNS",
            "COLUMN_DOC", "NOT_RUN", "outcome_of", "versions", "simulate_block", "c_block",
            "PLANT_NAMES", "GAIN_NAMES", "GAIN_DEFAULTS", "REF_NAMES", "REF_DEFAULTS",

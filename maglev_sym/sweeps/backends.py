@@ -1,6 +1,6 @@
 """Execution backends of a sweep: a local thread/process pool, or dask.distributed.
 
-Both run :func:`.blocks.simulate_block` on blocks of rows; they are looked up through the
+Both run :func:`.blocks.run_block` on blocks of rows; it is looked up through the
 module (``blocks.simulate_block``) at each submit.
 """
 
@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import signal
+import socket
 import threading
 
 from . import blocks
@@ -56,7 +57,7 @@ class LocalBackend:
                 cf.wait([self.pool.submit(_noop) for _ in range(workers)])  # start them all
 
     def submit(self, i, block):
-        return self.pool.submit(blocks.simulate_block, block)
+        return self.pool.submit(blocks.run_block, block)
 
     def wait(self, pending):
         done, _ = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
@@ -65,6 +66,10 @@ class LocalBackend:
     @staticmethod
     def result(fut):
         return fut.result()
+
+    def worker_of(self, fut):
+        """Who ran ``fut`` when its failure came from the pool, not from the chunk."""
+        return f"local {self.mode} pool on host {socket.gethostname()}"
 
     def drain(self, pending, grace):
         """Cancel the chunks not started; wait up to ``grace`` s for the running ones."""
@@ -105,7 +110,7 @@ class DaskBackend:
         self.ac = distributed.as_completed()
 
     def submit(self, i, block):
-        f = self.client.submit(blocks.simulate_block, block, key=f"maglev-sweep-{self.token}-{i}",
+        f = self.client.submit(blocks.run_block, block, key=f"maglev-sweep-{self.token}-{i}",
                                pure=False)
         self.ac.add(f)
         return f
@@ -116,6 +121,16 @@ class DaskBackend:
     @staticmethod
     def result(fut):
         return fut.result()
+
+    def worker_of(self, fut):
+        """Who ran ``fut`` when its failure came from dask (lost worker...), not the chunk."""
+        try:
+            where = self.client.who_has([fut]).get(fut.key) or ()
+        except Exception:  # noqa: BLE001 - informative only
+            where = ()
+        sched = getattr(self.client.scheduler, "address", "?")
+        return (f"dask worker(s) {', '.join(where)}" if where
+                else f"a dask worker of scheduler {sched} (see the error)")
 
     def drain(self, pending, grace):
         """Keep the chunks already finished, cancel the others (queued or running)."""

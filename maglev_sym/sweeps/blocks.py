@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import os
+import socket
+import sys
+import threading
+
 import numpy as np
 
 from ..controllers import controller_id, controllers
@@ -9,7 +14,7 @@ from ..parameters import PAPER_PLANT
 from ..references import REFERENCES, reference_id
 from .definition import GAIN_NAMES, NOT_RUN, PLANT_NAMES, REF_NAMES, STATE_NAMES, Sweep
 
-__all__ = ["c_block", "library", "simulate_block"]
+__all__ = ["c_block", "library", "simulate_block", "run_block", "worker_name"]
 
 
 def c_block(table: dict, lo: int, hi: int, sweep: Sweep) -> dict:
@@ -90,3 +95,32 @@ def simulate_block(block: dict) -> tuple[np.ndarray, np.ndarray]:
             metrics[rows, 5] = np.where(st == 0, tail, np.nan)
     return metrics, status
 
+
+
+def worker_name() -> str:
+    """Who runs this code: the dask worker's address and host, or host, pid and thread."""
+    host = socket.gethostname()
+    if "distributed" in sys.modules:
+        try:
+            from distributed import get_worker
+
+            w = get_worker()
+            return f"dask worker {w.name} at {w.address} (host {host}, pid {os.getpid()})"
+        except (ValueError, ImportError, AttributeError):
+            pass  # not inside a dask task
+    return f"host {host}, pid {os.getpid()}, thread {threading.current_thread().name}"
+
+
+def run_block(block: dict) -> dict:
+    """What a worker runs: :func:`simulate_block`, with a failure returned, not raised.
+
+    Returns ``{"metrics", "status"}`` or, if the block failed (e.g. this worker cannot
+    build or load the C library), ``{"error": "Type: message", "worker": worker_name()}``
+    -- recorded by the driver in the sweep's metadata; the block's rows stay not run.
+    ``simulate_block`` is the module global at the time of the call (tests replace it).
+    """
+    try:
+        metrics, status = simulate_block(block)
+    except Exception as exc:  # noqa: BLE001 - any failure of a chunk is data for the driver
+        return {"error": f"{type(exc).__name__}: {exc}", "worker": worker_name()}
+    return {"metrics": metrics, "status": status}

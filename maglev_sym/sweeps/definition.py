@@ -102,6 +102,24 @@ def normal(mean: float, std: float) -> dict:
     return {"normal": [mean, std]}
 
 
+class _Spaced:
+    """A linspace/geomspace grid axis, materialised only when the table is expanded.
+
+    ``len()`` is known from the specification, so the run count of a sweep is checked
+    before any value array is allocated (``lin:0,1,1e12`` is refused, not a MemoryError).
+    """
+
+    def __init__(self, kind, lo, hi, n):
+        self.kind, self.lo, self.hi, self.n = kind, lo, hi, n
+
+    def __len__(self):
+        return self.n
+
+    def __array__(self, dtype=None, copy=None):
+        f = np.linspace if self.kind == "linspace" else np.geomspace
+        return f(self.lo, self.hi, self.n).astype(dtype or float, copy=False)
+
+
 def _is_number(v) -> bool:
     return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
 
@@ -164,8 +182,7 @@ def _normalize_axis(name: str, spec):
                              f"hi = {hi!r}")
         if kind == "geomspace" and not lo > 0:
             raise ValueError(f"axis {name!r}: geomspace needs 0 < lo, got lo = {lo!r}")
-        vals = (np.linspace if kind == "linspace" else np.geomspace)(lo, hi, n)
-        return ("values", [float(v) for v in vals]), {kind: [lo, hi, n]}
+        return ("values", _Spaced(kind, lo, hi, n)), {kind: [lo, hi, n]}
     if len(args) != 2:
         raise ValueError(f"axis {name!r}: {kind} takes 2 arguments, got {args!r}")
     a, b = _num(name, args[0]), _num(name, args[1])
@@ -282,6 +299,14 @@ class Sweep:
             if n in self.axes:
                 self._axes[n], json_axes[n] = _normalize_axis(n, self.axes[n])
         self.axes = json_axes
+        if self.n_runs > MAX_RUNS:  # from the axis sizes: nothing is allocated yet
+            sizes = ", ".join(f"{k} {len(p)}" for k, (kind, p) in self._axes.items()
+                              if kind == "values" and len(p) > 1)
+            raise ValueError(
+                f"the sweep has {self.n_runs} runs (grid: {len(self.controller)} controller(s) "
+                f"x {len(self.reference)} reference(s){', ' + sizes if sizes else ''}; "
+                f"samples {self.samples}), more than the limit MAX_RUNS = {MAX_RUNS}; split it "
+                "into smaller sweeps")
         if self.samples > 1 and not self.random_axes:
             raise ValueError(f"samples = {self.samples} > 1 but no axis is random (uniform or "
                              "normal): the draws would be identical runs")

@@ -15,7 +15,6 @@ from .definition import (
     AXIS_NAMES,
     GAIN_DEFAULTS,
     GAIN_NAMES,
-    MAX_RUNS,
     PAPER_X0,
     PLANT_NAMES,
     REF_DEFAULTS,
@@ -23,6 +22,7 @@ from .definition import (
     STATE_NAMES,
     Sweep,
 )
+from .sizing import check_memory
 
 __all__ = ["expand"]
 
@@ -42,12 +42,12 @@ def expand(sweep: Sweep) -> dict:
     Raises
     ------
     ValueError
-        A perturbation that makes a parameter non-positive, gains that violate the
+        A table too large for the available memory, a perturbation that makes a
+        parameter non-positive, gains that violate the
         stability conditions, a sample period that is not a multiple of dt, ...
     """
+    check_memory(sweep)  # before anything is allocated (MAX_RUNS is checked by Sweep)
     n = sweep.n_runs
-    if n > MAX_RUNS:
-        raise ValueError(f"the sweep has {n} runs, more than the limit {MAX_RUNS}; split it")
     grid_names = ["controller", "reference"] + [k for k, (kind, _) in sweep._axes.items()
                                                 if kind == "values"]
     grid_vals = [np.array(sweep.controller), np.array(sweep.reference)] + [

@@ -13,9 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..atomic_io import atomic_write_text
 from ..simulation import STOP_REASONS
 from .definition import COLUMN_DOC, NOT_RUN, Sweep
-from .tables import write_csv
+from .tables import write_table
 
 __all__ = ["SweepResult", "outcome_of", "reason_name", "versions"]
 
@@ -52,6 +53,12 @@ class SweepResult:
         Wall time of the simulations, s.
     backend : dict
         Backend, workers, chunking.
+    failures : list of dict
+        One entry per failed chunk: ``chunk``, ``first_run``, ``last_run``, ``n_runs``,
+        ``worker`` (dask worker address or host/pid/thread) and ``error``; its rows
+        are ``not_run``.  Empty if every chunk ran.
+    resumed : int
+        Runs kept from an earlier table (``run_sweep(previous=...)``), not re-run.
     """
 
     sweep: Sweep
@@ -59,6 +66,8 @@ class SweepResult:
     interrupted: bool = False
     elapsed: float = 0.0
     backend: dict = field(default_factory=dict)
+    failures: list = field(default_factory=list)
+    resumed: int = 0
 
     def __len__(self) -> int:
         return len(self.table["run"])
@@ -75,17 +84,34 @@ class SweepResult:
         """``{outcome: count}``."""
         return dict(sorted(Counter(self.table["outcome"].tolist()).items()))
 
-    def write(self, csv_path, json_path=None) -> tuple[Path, Path]:
-        """Write the table as CSV and the definition/versions as a JSON sidecar.
+    @property
+    def complete(self) -> bool:
+        """Every run ran (not interrupted, no failed chunk)."""
+        return self.n_done == len(self)
 
-        ``json_path`` defaults to ``csv_path`` with the suffix ``.json``.
+    def write(self, csv_path, json_path=None) -> tuple[Path, Path]:
+        """Write the table (CSV, or Parquet for a ``.parquet`` name) and the JSON sidecar.
+
+        ``json_path`` defaults to ``csv_path`` with the suffix ``.json``.  Both files are
+        written atomically (temporary + rename: never a truncated or mixed file); the
+        table first, so a sidecar always describes a table that exists.
+
+        Raises
+        ------
+        ValueError
+            An unsupported table extension, or a JSON path equal to the table's.
+        OSError
+            The folder cannot be written (the files keep their old content).
         """
         csv_path = Path(csv_path)
         json_path = Path(json_path) if json_path else csv_path.with_suffix(".json")
+        if json_path.resolve() == csv_path.resolve():
+            raise ValueError(f"json_path {str(json_path)!r} is the table's path: the sidecar "
+                             "would replace the table")
         csv_path.parent.mkdir(parents=True, exist_ok=True)
-        write_csv(self.table, csv_path)
+        write_table(self.table, csv_path)
         json_path.parent.mkdir(parents=True, exist_ok=True)
-        json_path.write_text(json.dumps(self.metadata(csv_path), indent=2) + "\n")
+        atomic_write_text(json_path, json.dumps(self.metadata(csv_path), indent=2) + "\n")
         return csv_path, json_path
 
     def metadata(self, csv_path=None) -> dict:
@@ -95,6 +121,9 @@ class SweepResult:
             "n_runs": len(self),
             "n_done": self.n_done,
             "interrupted": self.interrupted,
+            "n_not_run": len(self) - self.n_done,
+            "failures": list(self.failures),
+            "resumed_runs": self.resumed,
             "outcomes": self.outcomes(),
             "backend": self.backend,
             "elapsed_s": self.elapsed,

@@ -16,6 +16,7 @@ from .blocks import c_block, library
 from .definition import CHUNK_STEPS, METRICS, NOT_RUN, Sweep
 from .expand import expand
 from .results import SweepResult, outcome_of, reason_name
+from .resume import check_previous, previous_results
 
 __all__ = ["run_sweep"]
 
@@ -23,7 +24,8 @@ __all__ = ["run_sweep"]
 def run_sweep(sweep: Sweep, backend: str = "local", workers: int | None = None,
               mode: str = "threads", scheduler: str | None = None, client=None,
               chunk_size: int | None = None, progress: bool = True, on_chunk=None,
-              cluster_kwargs: dict | None = None, grace: float = 5.0) -> SweepResult:
+              cluster_kwargs: dict | None = None, grace: float = 5.0,
+              previous: dict | None = None) -> SweepResult:
     """Expand ``sweep``, simulate every run on a backend, return the :class:`SweepResult`.
 
     Parameters
@@ -46,6 +48,15 @@ def run_sweep(sweep: Sweep, backend: str = "local", workers: int | None = None,
 
     grace : float
         After Ctrl-C, seconds to wait for the chunks already running (local backend).
+    previous : dict, optional
+        Resume: the run table of an earlier, incomplete run of this same sweep (e.g.
+        ``read_table`` of its output).  Its inputs must equal this sweep's expansion
+        row by row; its finished rows are kept as they are and only its ``not_run``
+        rows are simulated (the result equals an uninterrupted run's, bit for bit).
+
+    A chunk that fails (an exception on its worker, a lost worker) does not stop the
+    sweep: its rows stay ``not_run`` and ``result.failures`` records the chunk, its
+    runs, the worker and the error; the other chunks run to the end.
 
     Ctrl-C (KeyboardInterrupt) stops the sweep cleanly: queued chunks are cancelled,
     running ones get ``grace`` seconds to finish (a second Ctrl-C skips the wait),
@@ -55,7 +66,7 @@ def run_sweep(sweep: Sweep, backend: str = "local", workers: int | None = None,
     Raises
     ------
     ValueError
-        A bad definition (before any work starts).
+        A bad definition, or a ``previous`` table of another sweep (before any work).
     """
     if isinstance(sweep, dict):
         sweep = Sweep.from_dict(sweep)
@@ -67,6 +78,14 @@ def run_sweep(sweep: Sweep, backend: str = "local", workers: int | None = None,
         raise ValueError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
     table = expand(sweep)  # all validation happens here, before any work
     n = len(table["run"])
+    metrics = np.full((n, 6), np.nan)
+    status = np.full(n, NOT_RUN, dtype=np.int64)
+    if previous is not None:  # resume: keep the runs already run
+        check_previous(previous, table, sweep)
+        kept = previous_results(previous, sweep)
+        metrics[:], status[:] = kept
+    todo = np.flatnonzero(status == NOT_RUN)
+    n_kept = n - len(todo)
     library()  # build the library once, before workers look for it
     workers = workers or os.cpu_count() or 1
     token = f"{zlib.crc32(json.dumps(sweep.to_dict(), sort_keys=True).encode()):08x}-{os.getpid()}" \
@@ -75,11 +94,9 @@ def run_sweep(sweep: Sweep, backend: str = "local", workers: int | None = None,
           else DaskBackend(workers, scheduler, client, cluster_kwargs, token))
     workers = ex.workers
     if chunk_size is None:  # ~16 tasks per worker, each at most ~1 s (2e6 RK4 steps)
-        chunk_size = max(1, min(math.ceil(n / (16 * workers)),
+        chunk_size = max(1, min(math.ceil(len(todo) / (16 * workers)),
                                 int(CHUNK_STEPS // max(1, sweep.n_steps))))
-    bounds = [(lo, min(n, lo + chunk_size)) for lo in range(0, n, chunk_size)]
-    metrics = np.full((n, 6), np.nan)
-    status = np.full(n, NOT_RUN, dtype=np.int64)
+    bounds = chunk_bounds(todo, chunk_size)
     info = {"name": backend, "workers": workers, "chunk_size": chunk_size, "chunks": len(bounds)}
     if backend == "local":
         info["mode"] = mode
@@ -87,43 +104,59 @@ def run_sweep(sweep: Sweep, backend: str = "local", workers: int | None = None,
         info["scheduler"] = scheduler or ("client" if client is not None else "LocalCluster")
     from tqdm import tqdm
 
-    bar = tqdm(total=n, unit="run", disable=not progress, file=sys.stderr, smoothing=0.05,
-               desc=f"sweep ({backend}, {workers} worker{'s' * (workers > 1)})")
-    pending, where = {}, {}
+    bar = tqdm(total=n, initial=n_kept, unit="run", disable=not progress, file=sys.stderr,
+               smoothing=0.05, desc=f"sweep ({backend}, {workers} worker{'s' * (workers > 1)})")
+    pending, failures = {}, []
     interrupted = False
+
+    def collect(f):
+        """Store a finished chunk's results, or record its failure; return its size."""
+        i = pending.pop(f)
+        lo, hi = bounds[i]
+        try:
+            out = ex.result(f)
+        except Exception as exc:  # noqa: BLE001 - lost worker, cancelled task, ...
+            out = {"error": f"{type(exc).__name__}: {exc}", "worker": ex.worker_of(f)}
+        if "error" in out:
+            failures.append({"chunk": i, "first_run": int(lo), "last_run": int(hi - 1),
+                             "n_runs": int(hi - lo), "worker": out["worker"],
+                             "error": out["error"]})
+        else:
+            metrics[lo:hi], status[lo:hi] = out["metrics"], out["status"]
+        bar.update(hi - lo)
+        return hi - lo
+
     t0 = time.perf_counter()
-    nxt, n_done = 0, 0
+    nxt, n_done = 0, n_kept
     try:
         max_in_flight = 4 * workers
         while nxt < len(bounds) or pending:
             while nxt < len(bounds) and len(pending) < max_in_flight:
                 lo, hi = bounds[nxt]
-                f = ex.submit(nxt, c_block(table, lo, hi, sweep))
-                pending[f], where[f] = nxt, (lo, hi)
+                pending[ex.submit(nxt, c_block(table, lo, hi, sweep))] = nxt
                 nxt += 1
             for f in ex.wait(set(pending)):
-                lo, hi = where.pop(f)
-                del pending[f]
-                metrics[lo:hi], status[lo:hi] = ex.result(f)
-                n_done += hi - lo
-                bar.update(hi - lo)
+                n_done += collect(f)
                 if on_chunk is not None:
                     on_chunk(n_done, n)
     except KeyboardInterrupt:
         interrupted = True
         for f in ex.drain(list(pending), grace):  # keep whatever finishes meanwhile
-            try:
-                lo, hi = where[f]
-                metrics[lo:hi], status[lo:hi] = ex.result(f)
-                bar.update(hi - lo)
-            except Exception:  # noqa: BLE001 - a cancelled/failed chunk stays not_run
-                pass
+            collect(f)
         bar.write(f"interrupted: {int(np.count_nonzero(status != NOT_RUN))} of {n} runs "
                   "finished; the rest are marked not_run")
+    except Exception as exc:  # noqa: BLE001 - the backend itself failed: keep what finished
+        lost = {"chunk": None, "first_run": None, "last_run": None, "n_runs": None,
+                "worker": "backend", "error": f"{type(exc).__name__}: {exc}"}
+        for f in ex.drain(list(pending), grace):
+            collect(f)
+        lost["n_runs"] = int(np.count_nonzero(status == NOT_RUN)) - sum(
+            x["n_runs"] for x in failures)
+        failures.append(lost)
     finally:
         elapsed = time.perf_counter() - t0
         bar.close()
-        ex.close(interrupted)
+        ex.close(interrupted or bool(failures))
     table = dict(table)
     table["status"] = status
     table["stop_reason"] = np.array([reason_name(s) for s in status.tolist()], dtype=str).reshape(n)
@@ -137,4 +170,17 @@ def run_sweep(sweep: Sweep, backend: str = "local", workers: int | None = None,
         table[name] = metrics[:, j]
     if sweep.tail is not None:
         table["tail_rms_error"] = metrics[:, 5]
-    return SweepResult(sweep, table, interrupted, elapsed, info)
+    return SweepResult(sweep, table, interrupted, elapsed, info, failures, n_kept)
+
+
+def chunk_bounds(rows: np.ndarray, chunk_size: int) -> list[tuple[int, int]]:
+    """``[lo, hi)`` ranges covering the sorted row indices ``rows``, each contiguous and
+    at most ``chunk_size`` long (all rows when nothing was run before)."""
+    if len(rows) == 0:
+        return []
+    breaks = np.flatnonzero(np.diff(rows) != 1) + 1
+    out = []
+    for seg in np.split(rows, breaks):
+        a, b = int(seg[0]), int(seg[-1]) + 1
+        out += [(lo, min(b, lo + chunk_size)) for lo in range(a, b, chunk_size)]
+    return out
