@@ -21,6 +21,7 @@ from ..analysis.sweeps import (
     classify,
     tracks,
 )
+from ..atomic_io import atomic_savefig
 from ..experiments import PAPER_X0, equilibrium_current
 
 __all__ = ["LABELS", "COLORS", "SD_CLASSES", "pct", "roa_figure", "robustness_figures",
@@ -53,13 +54,12 @@ def _figure(**kw):
 
 
 def save(fig, path, dpi=110, tight=True):
-    """Write ``fig`` to ``path`` (folders created); return ``path``."""
+    """Write ``fig`` to ``path`` atomically (folders created); return ``path``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     if tight:
         fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    return path
+    return atomic_savefig(fig, path, dpi=dpi)
 
 
 def _legend_patches(classes, counts=None):

@@ -33,6 +33,7 @@ from ..analysis.sweeps import (
     intervals,
     tracks,
 )
+from ..atomic_io import OutputPathError, atomic_write_text, check_output_path
 from ..experiments import PAPER_X0
 from ..parameters import PAPER_PLANT, SlidingGains
 from ..sweeps import versions
@@ -452,9 +453,15 @@ def run(args: argparse.Namespace) -> int:
     """Run every analysis, write the figures and SWEEPS.md; return the exit status."""
     size = "full" if args.full else "quick"
     figures, docs = Path(args.figures), Path(args.docs)
-    figures.mkdir(parents=True, exist_ok=True)
-    docs.mkdir(parents=True, exist_ok=True)
     tables = Path(args.tables) if args.tables else None
+    try:  # every output folder writable before the first run
+        check_output_path(docs / "SWEEPS.md", what="--docs", create_parent=True)
+        check_output_path(figures / "sweep_roa.png", what="--figures", create_parent=True)
+        if tables is not None:
+            check_output_path(tables / "roa.csv", what="--tables", create_parent=True)
+    except OutputPathError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     run_kw = dict(backend=args.backend, workers=args.workers, scheduler=args.scheduler,
                   progress=not args.no_progress)
     runner = A.SweepRunner(size, tables, run_kw)
@@ -489,8 +496,7 @@ def run(args: argparse.Namespace) -> int:
     text = header(size, args, runner.n_runs, runner.t_sim, wall) + "\n".join(md) + (
         f"\nVersions: maglev_sym {v['maglev_sym']}, numpy {v['numpy']}, Python {v['python']}, "
         f"derivation {str(v.get('derivation_sha256'))[:12]}.\n")
-    out = docs / "SWEEPS.md"
-    out.write_text(text)
+    out = atomic_write_text(docs / "SWEEPS.md", text)
     print(text)
     print(f"wrote {out} and {figures}/sweep_*.png ({runner.n_runs} runs, {wall:.0f} s)")
     return 0

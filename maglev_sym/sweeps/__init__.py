@@ -68,6 +68,7 @@ from .definition import (
     GAIN_DEFAULTS,
     GAIN_NAMES,
     INPUT_COLUMNS,
+    MAX_RUNS,
     NOT_RUN,
     OUTPUT_COLUMNS,
     PLANT_NAMES,
@@ -92,6 +93,6 @@ __all__ = ["Sweep", "SweepResult", "expand", "run_sweep", "read_csv", "write_csv
            "write_table", "table_suffixes", "load_previous", "check_memory", "table_bytes",
            "grid", "geom",
            "values", "uniform", "normal", "AXIS_NAMES", "INPUT_COLUMNS", "OUTPUT_COLUMNS",
-           "COLUMN_DOC", "NOT_RUN", "outcome_of", "versions", "simulate_block", "c_block",
+           "COLUMN_DOC", "NOT_RUN", "MAX_RUNS", "outcome_of", "versions", "simulate_block", "c_block",
            "PLANT_NAMES", "GAIN_NAMES", "GAIN_DEFAULTS", "REF_NAMES", "REF_DEFAULTS",
            "STATE_NAMES"]
