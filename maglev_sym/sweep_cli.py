@@ -248,8 +248,7 @@ def run(args) -> int:
     where = f"{b['name']} ({b.get('mode') or b.get('scheduler')}, {b['workers']} workers)"
     kept = f", {res.resumed} kept from {table_path.name}" if res.resumed else ""
     print(f"{desc} on {where}: {res.n_done - res.resumed} done in {res.elapsed:.2f} s "
-          f"({(res.n_done - res.resumed) / res.elapsed if res.elapsed > 0 else 0:.0f} runs/s)"
-          f"{kept}")
+          f"({res.runs_per_second:.0f} runs/s){kept}")
     print("outcomes: " + ", ".join(f"{k} {v}" for k, v in res.outcomes().items()))
     if write_error is not None:
         print(f"{PROG}: error: {_first_line(write_error)}; the results are saved in "

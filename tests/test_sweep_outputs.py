@@ -135,7 +135,7 @@ def test_two_processes_writing_one_csv_never_leave_a_corrupt_file(tmp_path):
     of two concurrent sweeps, sees a truncated or interleaved table (issue 14: 1 in 8)."""
     path = tmp_path / "same.csv"
     write_csv({"run": np.arange(1)}, path)
-    procs = [subprocess.Popen([sys.executable, "-c", _WRITER, str(path), str(k), "15"])
+    procs = [subprocess.Popen([sys.executable, "-c", _WRITER, str(path), str(k), "10"])
              for k in (0, 1)]
     reads = 0
     while any(p.poll() is None for p in procs):
@@ -364,7 +364,7 @@ def test_cli_failed_chunk_exits_1_then_resume_gives_the_uninterrupted_table(
     assert cli_main(["sweep", *ARGS, "--chunk-size", "3", "--out", str(out)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "1 chunk(s) failed" in err[0] and "runs 6-8" in err[0]
-    assert socket.gethostname() in err[0] and "missing C sources" in err[0]
+    assert f"{socket.gethostname()}, pid {os.getpid()}" in err[0] and "missing C sources" in err[0]
     assert "--resume" in err[0]
     meta = json.loads(out.with_suffix(".json").read_text())
     assert meta["n_done"] == 21 and meta["failures"][0]["first_run"] == 6

@@ -78,7 +78,8 @@ class SweepResult:
 
     @property
     def runs_per_second(self) -> float:
-        return self.n_done / self.elapsed if self.elapsed > 0 else math.nan
+        """Runs simulated by this call per second of wall time (kept runs not counted)."""
+        return (self.n_done - self.resumed) / self.elapsed if self.elapsed > 0 else math.nan
 
     def outcomes(self) -> dict:
         """``{outcome: count}``."""
