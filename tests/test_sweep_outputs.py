@@ -409,3 +409,40 @@ def test_dask_worker_failure_is_isolated_and_names_the_worker(reference, monkeyp
     assert ok.sum() == 20 and not ok[4:8].any()
     for k, col in res.table.items():
         assert _same({k: col[ok]}, {k: reference.table[k][ok]}), k
+
+
+@pytest.mark.slow
+def test_a_dask_worker_without_the_c_sources_fails_only_its_chunks(reference, tmp_path):
+    """Issue 14's scenario end to end: a real worker process whose generated/ folder is
+    empty.  Kills: its failure failing the whole sweep, losing the good worker's runs, or
+    recording no (or the wrong) worker address; the resumed table equals the reference."""
+    from distributed import Client, LocalCluster
+
+    empty = tmp_path / "no_sources"
+    empty.mkdir()
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        good = set(client.scheduler_info()["workers"])
+        env = {**os.environ, "MAGLEV_SYM_GENERATED": str(empty)}
+        bad_proc = subprocess.Popen(
+            [sys.executable, "-m", "distributed.cli.dask_worker", cluster.scheduler_address,
+             "--nthreads", "1", "--nworkers", "1", "--no-dashboard", "--name", "nosources"],
+            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            client.wait_for_workers(2, timeout=120)
+            bad = set(client.scheduler_info()["workers"]) - good
+            res = run_sweep(Sweep(**SW), backend="dask", client=client, chunk_size=2,
+                            progress=False)
+        finally:
+            bad_proc.terminate()
+            bad_proc.wait(timeout=60)
+    assert res.failures, "the worker without sources got no chunk"
+    for f in res.failures:
+        assert "missing C sources" in f["error"] and "nosources" in f["worker"]
+        assert any(a in f["worker"] for a in bad)
+    ok = res.table["status"] != NOT_RUN
+    assert ok.sum() == 24 - sum(f["n_runs"] for f in res.failures) > 0
+    for k, col in res.table.items():
+        assert _same({k: col[ok]}, {k: reference.table[k][ok]}), k
+    again = run_sweep(Sweep(**SW), workers=2, progress=False, previous=res.table)
+    assert _same(again.table, reference.table)
