@@ -241,7 +241,9 @@ class Sweep:
     Raises
     ------
     ValueError
-        Unknown names, empty ranges, malformed specifications (what and why).
+        Unknown names, empty ranges, malformed specifications (what and why), more
+        than :data:`MAX_RUNS` runs (counted from the axis sizes, before any value array
+        is allocated).
     """
 
     controller: object = "nested"
