@@ -67,6 +67,13 @@ RULES = {
     "nested": ("gap", "low_gain"), "sliding": ("gap", "low_gain"),
     "nested_lyapunov": ("gap", "low_gain"), "sliding_surface": ("gap", "low_gain"),
     "stage_nested": ("gap", "low_gain"), "stage_sliding": ("gap", "low_gain"),
+    # the baseline controllers (docs/CONTROLLERS.md); lqr has no domain check: a reference
+    # without a real current (x* = F^-1(y*...) undefined) is reported as an overflow
+    "linearizing": ("gap", "low_gain"), "lqr": ("gap", "low_gain"),
+    "sliding_bl": ("gap", "low_gain"), "linearizing_lyapunov": ("gap", "low_gain"),
+    "lqr_deviation": ("gap", "low_gain"), "sliding_bl_surface": ("gap", "low_gain"),
+    "stage_linearizing": ("gap", "low_gain"), "stage_lqr": ("gap", "low_gain"),
+    "stage_sliding_bl": ("gap", "low_gain"),
 }
 #: which validity rule applies to each input of each function (None: none)
 VALIDITY = {
@@ -78,12 +85,22 @@ VALIDITY = {
     "sliding_surface": (None, None, "plant", "sliding"),
     "stage_nested": (None, None, "plant", "plant", "nested", None),
     "stage_sliding": (None, None, "plant", "plant", "sliding", None),
+    # linearizing: positive and Routh (k2 k3 > k1); sliding_bl: positive; lqr: any finite
+    "linearizing": (None, None, "plant", "linearizing"), "lqr": (None, None, "plant", None),
+    "sliding_bl": (None, None, "plant", "sliding"),
+    "linearizing_lyapunov": (None, None, "plant", "linearizing"),
+    "lqr_deviation": (None, None, "plant", None),
+    "sliding_bl_surface": (None, None, "plant", "sliding"),
+    "stage_linearizing": (None, None, "plant", "plant", "linearizing", None),
+    "stage_lqr": (None, None, "plant", "plant", None, None),
+    "stage_sliding_bl": (None, None, "plant", "plant", "sliding", None),
 }
 
 
 def test_manifest_lists_the_expected_functions(specs):
     """The manifest, the specs, the header's documented errors and RULES agree."""
-    assert FUNCTIONS == list(RULES) == list(specs)
+    assert FUNCTIONS == list(specs)
+    assert sorted(RULES) == sorted(FUNCTIONS) == sorted(VALIDITY) == sorted(BASE)
     header = (GENERATED / "maglev.h").read_text()
     for name, rules in RULES.items():
         checks = specs[name].checks
@@ -226,6 +243,9 @@ INPUTS = {
     "stage_nested": _inputs_stage(_inputs_nested),
     "stage_sliding": _inputs_stage(_inputs_sliding),
 }
+#: the functions whose random-point parity and rejection rules this file checks; the
+#: baselines' (same kinds of checks, their own samplers) are in test_baselines.py
+PARITY_FUNCTIONS = [f for f in FUNCTIONS if f in INPUTS]
 
 
 def _valid(kind, a):
@@ -306,7 +326,7 @@ REJECTED_IN_SAMPLES = {
 def parity_runs(lib, specs, rng_factory):
     """For every function: inputs, C outputs and statuses, expected statuses."""
     runs = {}
-    for k, name in enumerate(FUNCTIONS):
+    for k, name in enumerate(PARITY_FUNCTIONS):
         spec = specs[name]
         args = INPUTS[name](rng_factory(k))
         out, status = lib.batch(name, *args, check=False, fill=SENTINEL)
@@ -316,7 +336,15 @@ def parity_runs(lib, specs, rng_factory):
     return runs
 
 
-@pytest.mark.parametrize("name", FUNCTIONS)
+def test_every_function_has_a_parity_test():
+    """No generated function escapes parity: this file's samplers or test_baselines'."""
+    from test_baselines import INPUTS as BASELINE_INPUTS
+
+    assert set(FUNCTIONS) == set(PARITY_FUNCTIONS) | set(BASELINE_INPUTS)
+    assert not set(PARITY_FUNCTIONS) & set(BASELINE_INPUTS)
+
+
+@pytest.mark.parametrize("name", PARITY_FUNCTIONS)
 def test_c_rejects_exactly_the_points_python_rules_reject(parity_runs, name):
     run = parity_runs[name]
     st, exp = run["status"], run["expected"]
@@ -332,7 +360,7 @@ def test_c_rejects_exactly_the_points_python_rules_reject(parity_runs, name):
     assert np.all(run["out"][st != OK] == SENTINEL)
 
 
-@pytest.mark.parametrize("name", FUNCTIONS)
+@pytest.mark.parametrize("name", PARITY_FUNCTIONS)
 def test_parity_c_vs_sympy(parity_runs, specs, name):
     """|C - SymPy| <= PARITY_RTOL * max(|SymPy|, rounding scale) on every accepted point."""
     run = parity_runs[name]
@@ -425,6 +453,9 @@ def _base():
     x = np.array([0.3, 0.1, 2.0])
     ref = np.array([0.3, 0.0, 0.0, 0.0])
     F = flat_F(x[None], PAPER_PLANT[None])[0]
+    # baseline gains: (s + 1)^3, an LQR gain of any sign, the boundary layer's defaults
+    lin, lqr, sbl = (np.array([1.0, 3.0, 3.0]), np.array([-0.9, 5.4, 0.5]),
+                     np.array([1.5, 1.5, 1.0, 2.0]))
     return {
         "plant_rhs": [x, np.array([1.0]), PAPER_PLANT],
         "flat_map": [x, PAPER_PLANT],
@@ -440,6 +471,15 @@ def _base():
                          np.array([0.0])],
         "stage_sliding": [x, ref, PAPER_PLANT, PAPER_PLANT, np.array([20.0, 36.0, 24.0]),
                           np.array([30.0])],
+        "linearizing": [x, ref, PAPER_PLANT, lin],
+        "lqr": [x, ref, PAPER_PLANT, lqr],
+        "sliding_bl": [x, ref, PAPER_PLANT, sbl],
+        "linearizing_lyapunov": [x, ref, PAPER_PLANT, lin],
+        "lqr_deviation": [x, ref, PAPER_PLANT, lqr],
+        "sliding_bl_surface": [x, ref, PAPER_PLANT, sbl],
+        "stage_linearizing": [x, ref, PAPER_PLANT, PAPER_PLANT, lin, np.array([0.0])],
+        "stage_lqr": [x, ref, PAPER_PLANT, PAPER_PLANT, lqr, np.array([30.0])],
+        "stage_sliding_bl": [x, ref, PAPER_PLANT, PAPER_PLANT, sbl, np.array([30.0])],
     }
 
 
@@ -479,7 +519,7 @@ def test_invalid_parameter_returns_2_and_writes_nothing(lib, name):
     args = BASE[name]
     checked = 0
     for i, kind in enumerate(VALIDITY[name]):
-        if kind in ("plant", "nested", "sliding"):
+        if kind in ("plant", "nested", "sliding", "linearizing"):
             for j in range(len(args[i])):
                 for bad in (0.0, -0.0, -1.0, -1e-300):
                     assert _status(lib, name, _with(args, i, j, bad)) == PARAM, (i, j, bad)
@@ -491,6 +531,11 @@ def test_invalid_parameter_returns_2_and_writes_nothing(lib, name):
                                          (0.3, 2 * 0.7 / 0.3, 0.7, OK)):
                 g = np.array([K, alpha, beta, 1.0])
                 assert _status(lib, name, args[:i] + [g] + args[i + 1:]) == code, g
+                checked += 1
+        if kind == "linearizing":  # Routh: k2 k3 > k1; k2 k3 = k1 is marginal, rejected
+            for k, code in (((9.0, 3.0, 3.0), PARAM), ((9.0 * (1 - 1e-12), 3.0, 3.0), OK),
+                            ((1.0, 3.0, 3.0), OK)):
+                assert _status(lib, name, args[:i] + [np.array(k)] + args[i + 1:]) == code, k
                 checked += 1
         if kind == "bezier":
             for ti, tf in ((0.0, 0.0), (7.0, 0.0), (1.0, 1.0 - 1e-12)):
@@ -558,7 +603,8 @@ def test_zero_air_gap_returns_3(lib, name):
     assert s != SINGULAR
 
 
-CONTROLLERS = ["nested", "sliding", "nested_lyapunov", "sliding_surface"]
+CONTROLLERS = ["nested", "sliding", "nested_lyapunov", "sliding_surface", "linearizing", "lqr",
+               "sliding_bl", "linearizing_lyapunov", "lqr_deviation", "sliding_bl_surface"]
 
 
 @pytest.mark.parametrize("name", CONTROLLERS)

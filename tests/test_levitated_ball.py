@@ -190,17 +190,50 @@ def _sliding_gains(rng, n):
                             rng.uniform(10, 100, n)])
 
 
+def _linearizing_gains(rng, n):
+    """(k1, k2, k3) within a decade of (s + 20)^3's (8000, 1200, 60), Hurwitz (k2 k3 > k1)."""
+    out = np.empty((0, 3))
+    while len(out) < n:
+        k = np.array([8000.0, 1200.0, 60.0]) * 10.0 ** rng.uniform(-1, 1, (2 * n, 3))
+        out = np.vstack([out, k[k[:, 1] * k[:, 2] > k[:, 0]]])
+    return out[:n]
+
+
+def _sliding_bl_gains(rng, n):
+    """(W [m/s^3], phi [m/s^2], lambda1, lambda2) around the ball's (8, 0.4, 400, 40)."""
+    return np.column_stack([10.0 ** rng.uniform(-0.5, 1.5, n), 10.0 ** rng.uniform(-2, 0.5, n),
+                            rng.uniform(50, 2000, n), rng.uniform(10, 100, n)])
+
+
+def _lqr_gains(rng, n):
+    """Any finite gains are valid: signed, |k| from 1 to 1e5 (the ball's are ~1e4, 1e2, 50)."""
+    return rng.choice([-1.0, 1.0], (n, 3)) * 10.0 ** rng.uniform(0, 5, (n, 3))
+
+
+def _controller(name):
+    """The controller a function belongs to (``stage_lqr`` -> ``lqr``), or None."""
+    base = name.removeprefix("stage_")
+    for suffix in ("_lyapunov", "_surface", "_deviation"):
+        base = base.removesuffix(suffix)
+    return base if base in GAIN_SAMPLERS else None
+
+
+GAIN_SAMPLERS = {"nested": _nested_gains, "sliding": _sliding_gains,
+                 "linearizing": _linearizing_gains, "sliding_bl": _sliding_bl_gains,
+                 "lqr": _lqr_gains}
+
+
 def _inputs(name, kinds, rng, n):
     """Admissible random inputs of every argument of a ball function."""
     x = _states(rng, n)
-    P = BALL.params.sample(rng, n)
-    gains = {"nested": _nested_gains(rng, n), "sliding": _sliding_gains(rng, n)}
+    P, Pc = BALL.params.sample(rng, n), BALL.params.sample(rng, n)
+    gains = {c: sampler(rng, n) for c, sampler in GAIN_SAMPLERS.items()}
     out = []
     for k in kinds:
         if k == "x":
             out.append(x)
         elif k in ("plant", "plant_ctrl"):
-            out.append(P if k == "plant" else BALL.params.sample(rng, n))
+            out.append(P if k == "plant" else Pc)
         elif k == "u":
             out.append(rng.uniform(-30, 30, (n, 1)))
         elif k == "F":
@@ -218,11 +251,20 @@ def _inputs(name, kinds, rng, n):
         elif k == "ref":
             e = rng.uniform(-1, 1, (n, 3)) * np.array([2e-3, 5e-2, 5.0]) * 10.0 ** rng.uniform(
                 -3, 0, (n, 1))
-            if "sliding" in name:  # keep sigma away from 0: |sigma| >= 1e-4, both signs
+            if _controller(name) == "sliding":  # keep sigma away from 0: |sigma| >= 1e-4
                 W, lam1, lam2 = gains["sliding"].T
                 sigma = rng.choice([-1.0, 1.0], n) * 10.0 ** rng.uniform(-4, 1, n)
                 e[:, 2] = sigma - lam2 * e[:, 1] - lam1 * e[:, 0]
-            out.append(np.column_stack([_hand_F(x, P) - e, rng.uniform(-50, 50, n)]))
+            F = _hand_F(x, P)
+            if _controller(name) == "lqr":
+                # the reference state x* needs a real current: g - y*'' > 0 in the model the
+                # controller uses (by hand: m y*'' = m g - C i*^2 / y*^2); where y*'' = F3 - e3
+                # is not below g, e3 is redrawn so that g - y*'' is in [1e-3, 1] g
+                g_model = (Pc if name.startswith("stage_") else P)[:, 1]
+                bad = g_model - (F[:, 2] - e[:, 2]) <= 1e-3 * g_model
+                w = g_model * 10.0 ** rng.uniform(-3, 0, n)
+                e[bad, 2] = F[bad, 2] - (g_model[bad] - w[bad])
+            out.append(np.column_stack([F - e, rng.uniform(-50, 50, n)]))
         elif k in gains:
             out.append(gains[k])
         elif k == "umax":
@@ -453,7 +495,7 @@ TWIN_RTOL = 1e-9
 TRACK_TOL = 1e-6
 
 
-@pytest.mark.parametrize("controller", ["nested", "sliding"])
+@pytest.mark.parametrize("controller", ["nested", "sliding", "linearizing", "sliding_bl", "lqr"])
 @pytest.mark.parametrize("reference,gap0", [("bezier", 0.009), ("sine", 0.0075)])
 def test_tracking_c_and_twin_agree(controller, reference, gap0):
     kw = dict(t_final=2.0, dt=2e-4, plant=BALL, gains=BALL.default_gains(controller))

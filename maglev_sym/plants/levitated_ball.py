@@ -109,6 +109,13 @@ PLANT = Plant(
         "nested": (1.0, 0.002, 0.001, 20.0),
         # sliding: surface s^2 + 40 s + 400 = (s + 20)^2, the same bandwidth; W in m/s^3
         "sliding": (2.0, 400.0, 40.0),
+        # baselines at the same bandwidth (docs/CONTROLLERS.md): linearizing (s + 20)^3;
+        # boundary layer (s + W/phi)(s + 20)^2 with W/phi = 20 and phi = beta omega^2;
+        # LQR at the 6 mm gap, Q = diag(1 /m^2, 0, 0), R = 1 (controllers/lqr.py: no LQR
+        # of that family decays slower than R/L = 26.7 rad/s)
+        "linearizing": (8000.0, 1200.0, 60.0),
+        "sliding_bl": (8.0, 0.4, 400.0, 40.0),
+        "lqr": (-9887.370534821786, -172.9047528126909, 47.17673017926004),
     },
     flat_units=("m", "m/s", "m/s^2"),
     source="representative parameters of the Quanser MAGLEV teaching rig (see the "

@@ -1,0 +1,461 @@
+"""The baseline controllers (linearizing, lqr, sliding_bl): generated C, certificates,
+tracking, and the matched-bandwidth rule.
+
+* Parity: every new C function (through its ``*_batch`` entry point) against its SymPy
+  expression at >= 1,000 random admissible points, with the relative error of
+  ``tolerances.py``; the points are built here from hand-written plant formulas
+  (``sampling.py``), including both sides of the boundary layer.
+* Identities through the C, from formulas written out here: V' = -|e|^2 for the
+  linearizing controller on the exact model, sigma' = -W sat(sigma/phi) for the boundary
+  layer, the LQR input u*(t) - K dx from the flat parametrisation u* = L x3*' + R x3*.
+* Certificates along a simulated closed loop (C simulator, paper's sine from the
+  equilibrium current): V decreases (linearizing, LQR cost-to-go), |sigma| decreases.
+* Tracking of the sine reference in the C simulator, and the Python twin agrees.
+* Matched bandwidth: the characteristic polynomials of the linearised closed loops.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import sympy as sp
+from sampling import PAPER_PLANT, alpha1, alpha2, flat_F, plants, reference_for_errors, signed, states
+from tolerances import assert_close, rounding_scale
+
+#: the functions of the baseline controllers, named here independently of the registry
+BASELINE_FUNCTIONS = ("linearizing", "lqr", "sliding_bl", "linearizing_lyapunov", "lqr_deviation",
+                      "sliding_bl_surface", "stage_linearizing", "stage_lqr", "stage_sliding_bl")
+X0_EQ = (0.4, 0.0, 5.4655)  # the paper's sine start at the equilibrium current
+SINE = np.array([0.4, 0.1, math.pi / 4])
+N_POINTS = 4000
+OK, NONFINITE, PARAM = 0, 1, 2
+
+
+# =========================================================================== inputs
+def _linearizing_gains(rng, n):
+    """(k1, k2, k3) in [0.05, 50] with k2 k3 > k1 (Routh), by rejection."""
+    out = np.empty((0, 3))
+    while len(out) < n:
+        k = 10.0 ** rng.uniform(-1.3, 1.7, (2 * n, 3))
+        out = np.vstack([out, k[k[:, 1] * k[:, 2] > k[:, 0]]])
+    return out[:n]
+
+
+def _sliding_bl_gains(rng, n):
+    """(W, phi, lambda1, lambda2): W in [0.1, 30], phi in [0.05, 10], lambdas in [0.5, 60]."""
+    return np.column_stack([rng.uniform(0.1, 30, n), rng.uniform(0.05, 10, n),
+                            rng.uniform(0.5, 60, (n, 2))])
+
+
+def _errors(rng, n):
+    return rng.uniform(-1, 1, (n, 3)) * 10.0 ** rng.uniform(-3, 0.5, (n, 1))
+
+
+def _inputs_linearizing(rng):
+    x = states(rng, N_POINTS)
+    plant = plants(rng, N_POINTS)
+    ref = reference_for_errors(x, plant, _errors(rng, N_POINTS), rng.uniform(-20, 20, N_POINTS))
+    return [x, ref, plant, _linearizing_gains(rng, N_POINTS)]
+
+
+def _inputs_sliding_bl(rng):
+    x = states(rng, N_POINTS)
+    plant = plants(rng, N_POINTS)
+    g = _sliding_bl_gains(rng, N_POINTS)
+    W, phi, lam1, lam2 = g.T
+    e = _errors(rng, N_POINTS)
+    # sigma / phi uniform in [-3, 3] (both sides of the layer), a quarter within 1e-6..1e-3
+    # (relative) of the layer edges |sigma| = phi
+    s = rng.uniform(-3, 3, N_POINTS)
+    k = N_POINTS // 4
+    s[:k] = rng.choice([-1.0, 1.0], k) * (1 + signed(rng, k, 1e-6, 1e-3))
+    e[:, 2] = s * phi - lam2 * e[:, 1] - lam1 * e[:, 0]
+    ref = reference_for_errors(x, plant, e, rng.uniform(-20, 20, N_POINTS))
+    return [x, ref, plant, g]
+
+
+def _x3_ref(ref, plant):
+    """x3* = l |sin r0| sqrt(J W / Ce), W = r2 + alpha2 cos r0 (inverse of (2), x3 >= 0)."""
+    Ce, J, l = plant[:, 0], plant[:, 1], plant[:, 2]
+    W = ref[:, 2] + alpha2(plant) * np.cos(ref[:, 0])
+    return l * np.abs(np.sin(ref[:, 0])) * np.sqrt(J * W / Ce)
+
+
+def _lqr_refs(rng, n, plant):
+    """References with a real current: W = r2 + alpha2 cos r0 in alpha2 [1e-2, 10]."""
+    a2 = alpha2(plant)
+    r0 = signed(rng, n, 0.05, 1.4)
+    W = a2 * 10.0 ** rng.uniform(-2, 1, n)
+    return np.column_stack([r0, rng.uniform(-3, 3, n), W - a2 * np.cos(r0),
+                            rng.uniform(-20, 20, n)])
+
+
+def _inputs_lqr(rng):
+    plant = plants(rng, N_POINTS)
+    ref = _lqr_refs(rng, N_POINTS, plant)
+    x = states(rng, N_POINTS)
+    half = N_POINTS // 2  # half of the states close to x*(t)
+    xs = np.column_stack([ref[:, 0], ref[:, 1], _x3_ref(ref, plant)])
+    d = rng.uniform(-1, 1, (half, 3)) * 10.0 ** rng.uniform(-6, -1, (half, 1))
+    x[:half] = xs[:half] * (1 + d)
+    gains = rng.uniform(-50, 50, (N_POINTS, 3))
+    return [x, ref, plant, gains]
+
+
+def _stage(inputs):
+    def make(rng):
+        x, ref, plant_ctrl, gains = inputs(rng)
+        n = len(x)
+        umax = np.where(rng.uniform(size=n) < 0.5, 0.0, rng.uniform(1.0, 100.0, n))
+        return [x, ref, plants(rng, n), plant_ctrl, gains, umax.reshape(-1, 1)]
+    return make
+
+
+INPUTS = {
+    "linearizing": _inputs_linearizing, "linearizing_lyapunov": _inputs_linearizing,
+    "lqr": _inputs_lqr, "lqr_deviation": _inputs_lqr,
+    "sliding_bl": _inputs_sliding_bl, "sliding_bl_surface": _inputs_sliding_bl,
+    "stage_linearizing": _stage(_inputs_linearizing), "stage_lqr": _stage(_inputs_lqr),
+    "stage_sliding_bl": _stage(_inputs_sliding_bl),
+}
+
+
+def _env(spec, args, mask=slice(None)):
+    return {s: np.ascontiguousarray(a[mask, i]) for kind, a in zip(spec.arg_kinds(), args)
+            for i, s in enumerate(kind.symbols)}
+
+
+def test_every_baseline_function_is_generated_and_has_inputs(specs):
+    assert set(BASELINE_FUNCTIONS) <= set(specs)
+    assert set(INPUTS) == set(BASELINE_FUNCTIONS)
+
+
+# =========================================================================== parity
+@pytest.mark.parametrize("name", BASELINE_FUNCTIONS)
+def test_parity_c_vs_sympy(lib, specs, rng_factory, name):
+    """|C - SymPy| <= PARITY_RTOL * max(|SymPy|, rounding scale) at every point; all the
+    (regular, admissible) points are accepted."""
+    spec = specs[name]
+    args = INPUTS[name](rng_factory(100 + BASELINE_FUNCTIONS.index(name)))
+    out, status = lib.batch(name, *args, check=False)
+    assert np.all(status == OK), np.unique(status, return_counts=True)
+    assert len(status) >= 1000
+    env = _env(spec, args)
+    syms = list(env)
+    memo = {}
+    for j, (oname, expr) in enumerate(spec.outputs):
+        with np.errstate(all="ignore"):
+            s = np.broadcast_to(np.asarray(sp.lambdify(syms, expr, modules="numpy")(
+                *[env[k] for k in syms]), dtype=float), (len(status),))
+        value, m = rounding_scale(expr, env, memo)
+        assert_close(value, s, m, what=f"{name}.{oname} evaluator vs lambdify")
+        assert_close(out[:, j], s, m, what=f"{name}.{oname} C vs SymPy")
+
+
+def test_parity_samples_straddle_the_boundary_layer(lib, rng_factory):
+    args = _inputs_sliding_bl(rng_factory(7))
+    out, _ = lib.batch("sliding_bl_surface", *args)
+    ratio = out[:, 0] / args[3][:, 1]
+    assert (np.abs(ratio) < 1).sum() > 1000 and (np.abs(ratio) > 1).sum() > 1000
+    edge = np.abs(np.abs(ratio) - 1) < 1e-3
+    assert ((np.abs(ratio) > 1) & edge).sum() > 300 and ((np.abs(ratio) < 1) & edge).sum() > 300
+
+
+def test_status_codes(lib):
+    x, ref, plant = [0.4, 0.05, 5.4], [0.4, 0.0, 0.0, 0.0], PAPER_PLANT
+    assert lib.call_status("linearizing", x, ref, plant, [1.0, 3.0, 3.0])[0] == OK
+    # Routh: k2 k3 > k1 is required; k2 k3 = k1 (marginal) is rejected
+    assert lib.call_status("linearizing", x, ref, plant, [9.0, 3.0, 3.0])[0] == PARAM
+    assert lib.call_status("linearizing", x, ref, plant, [10.0, 3.0, 3.0])[0] == PARAM
+    assert lib.call_status("linearizing", x, ref, plant, [1.0, -3.0, 3.0])[0] == PARAM
+    for bad in ([1.5, 0.0, 1.0, 2.0], [-1.5, 1.5, 1.0, 2.0], [1.5, 1.5, 1.0, -2.0]):
+        assert lib.call_status("sliding_bl", x, ref, plant, bad)[0] == PARAM
+    # LQR gains of any sign are valid; non-finite ones are not
+    for g in ([0.0, 0.0, 0.0], [-1.0, -5.0, -0.5], [1e3, 1e2, 10.0]):
+        assert lib.call_status("lqr", x, ref, plant, g)[0] == OK
+    assert lib.call_status("lqr", x, ref, plant, [math.nan, 0.0, 0.0])[0] == NONFINITE
+    assert lib.call_status("lqr", x, [0.4, math.inf, 0, 0], plant, [0.0, 0.0, 0.0])[0] == NONFINITE
+
+
+# =========================================================================== identities
+def test_linearizing_lyapunov_derivative_is_minus_e_squared_through_c(lib, specs, rng):
+    """On the exact model the error chain is e' = A(k) e, and A^T P + P A = -I gives
+    V' = -|e|^2: the C's V' (plant + controller, unsimplified) equals it."""
+    x, ref, plant, gains = _inputs_linearizing(rng)
+    out, _ = lib.batch("linearizing_lyapunov", x, ref, plant, gains)
+    e = flat_F(x, plant) - ref[:, :3]
+    spec = specs["linearizing_lyapunov"]
+    env = _env(spec, [x, ref, plant, gains])
+    _, m_e = rounding_scale(spec.outputs[2][1], env)  # e3 is a difference: its own scale
+    assert_close(out[:, 2], e[:, 2], m_e, rtol=1e-11, what="e3 vs flat_F")
+    np.testing.assert_allclose(out[:, :2], e[:, :2], rtol=0, atol=0)
+    _, m = rounding_scale(spec.outputs[4][1], env)
+    assert_close(out[:, 4], -np.sum(e**2, axis=1), m, what="V' = -|e|^2")
+    assert np.all(out[:, 3] > 0)  # V > 0 for Hurwitz gains, e != 0
+
+
+def test_sliding_bl_reaching_law_through_c(lib, specs, rng):
+    """sigma' = -W sign(sigma) outside the layer and -W sigma / phi inside it."""
+    x, ref, plant, g = _inputs_sliding_bl(rng)
+    out, _ = lib.batch("sliding_bl_surface", x, ref, plant, g)
+    W, phi, lam1, lam2 = g.T
+    e = flat_F(x, plant) - ref[:, :3]
+    sigma_hand = e[:, 2] + lam2 * e[:, 1] + lam1 * e[:, 0]
+    spec = specs["sliding_bl_surface"]
+    env = _env(spec, [x, ref, plant, g])
+    _, m = rounding_scale(spec.outputs[0][1], env)
+    assert_close(out[:, 0], sigma_hand, m, rtol=1e-11, what="sigma")
+    outside = np.abs(out[:, 0]) > phi
+    expected = np.where(outside, -W * np.sign(out[:, 0]), -W * out[:, 0] / phi)
+    _, m = rounding_scale(spec.outputs[1][1], env)
+    assert outside.sum() > 1000 and (~outside).sum() > 1000
+    assert_close(out[:, 1], expected, m, what="sigma' = -W sat(sigma/phi)")
+
+
+def test_lqr_input_is_the_flat_feedforward_minus_state_feedback(lib, rng):
+    """u = u* - K (x - x*), with x* = (r0, r1, x3*) and u* = L x3*' + R x3* written out
+    from (1): x3* = l |sin r0| sqrt(J W / Ce), W = r2 + alpha2 cos r0."""
+    x, ref, plant, K = _inputs_lqr(rng)
+    u, _ = lib.batch("lqr", x, ref, plant, K)
+    dev, _ = lib.batch("lqr_deviation", x, ref, plant, K)
+    Ce, J, l, L, R = plant[:, 0], plant[:, 1], plant[:, 2], plant[:, 6], plant[:, 7]
+    r0, r1, r2, r3 = ref.T
+    a2 = alpha2(plant)
+    W = r2 + a2 * np.cos(r0)
+    Wdot = r3 - a2 * np.sin(r0) * r1
+    c = l * np.sqrt(J / Ce)
+    x3s = c * np.abs(np.sin(r0)) * np.sqrt(W)
+    x3s_dot = c * (np.sign(np.sin(r0)) * np.cos(r0) * r1 * np.sqrt(W)
+                   + np.abs(np.sin(r0)) * Wdot / (2 * np.sqrt(W)))
+    u_ref = L * x3s_dot + R * x3s
+    dx = x - np.column_stack([r0, r1, x3s])
+    scale = np.abs(L * x3s_dot) + np.abs(R * x3s) + np.sum(np.abs(K * dx), axis=1) + np.abs(
+        K[:, 2] * x3s)
+    assert_close(dev[:, :3], dx, np.abs(x) + np.abs(np.column_stack([r0, r1, x3s])),
+                 rtol=1e-11, what="dx")
+    assert_close(u[:, 0], u_ref - np.sum(K * dx, axis=1), scale, rtol=1e-11, what="u")
+    # dx' = f(x, u) - x*': the first row is x2 - r1 exactly
+    np.testing.assert_allclose(dev[:, 3], x[:, 1] - r1, rtol=1e-14, atol=1e-14)
+
+
+# =========================================================================== closed loops
+def _run(controller, **kw):
+    import maglev_sym as ms
+
+    kw = dict(dict(x0=X0_EQ, t_final=16.0, dt=1e-3), **kw)
+    return ms.simulate(controller, "sine", **kw)
+
+
+def _refs_at(lib, t):
+    out, _ = lib.batch("ref_sine", np.asarray(t).reshape(-1, 1), SINE)
+    return out
+
+
+def _tail_rms(res, start=8.0):
+    tail = res.t >= start - 1e-12
+    return float(np.sqrt(np.mean((res.x[tail, 0] - res.x1_ref[tail]) ** 2)))
+
+
+@pytest.mark.parametrize("controller", ["linearizing", "lqr", "sliding_bl"])
+def test_tracks_the_sine_from_the_equilibrium_current(controller):
+    res = _run(controller)
+    assert res.completed, res.status
+    # exact model, continuous time: the error decays (tail of the second period)
+    assert _tail_rms(res) < 1e-3
+    assert res.metrics["final_error"] < 1e-4
+
+
+@pytest.mark.parametrize("controller", ["linearizing", "lqr", "sliding_bl"])
+def test_python_twin_agrees_with_the_c_simulator(controller):
+    kw = dict(t_final=1.0, sample_period=None)
+    c = _run(controller, **kw)
+    p = _run(controller, backend="python", **kw)
+    assert c.status == p.status == "completed"
+    np.testing.assert_allclose(c.t, p.t, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(c.x, p.x, rtol=1e-9, atol=1e-11)
+    np.testing.assert_allclose(c.u, p.u, rtol=1e-9, atol=1e-9)
+    # and under a zero-order hold with a voltage limit
+    kw = dict(t_final=0.5, sample_period=5e-3, u_max=24.7)
+    c, p = _run(controller, **kw), _run(controller, backend="python", **kw)
+    assert c.status == p.status == "completed"
+    np.testing.assert_allclose(c.x, p.x, rtol=1e-9, atol=1e-11)
+    np.testing.assert_allclose(c.u, p.u, rtol=1e-9, atol=1e-9)
+
+
+def test_linearizing_lyapunov_decreases_along_the_closed_loop(lib):
+    res = _run("linearizing")
+    g = np.array([1.0, 3.0, 3.0])
+    out, _ = lib.batch("linearizing_lyapunov", res.x, _refs_at(lib, res.t), PAPER_PLANT, g)
+    V, Vdot = out[:, 3], out[:, 4]
+    live = V > 1e-20
+    assert live.sum() > 1000
+    assert np.all(Vdot[live] < 0)
+    assert np.all(np.diff(V) <= 1e-15 * V[:-1])
+    assert V[-1] < 1e-6 * V[0]
+
+
+def _lqr_cost(lib, res, refp):
+    from maglev_sym.controllers import lqr
+
+    _, P = lqr.lqr_solution(lqr.Q1_MATCHED, lqr.R_MATCHED)
+    ref, _ = lib.batch("ref_sine", res.t.reshape(-1, 1), refp)
+    out, _ = lib.batch("lqr_deviation", res.x, ref, PAPER_PLANT, np.array(lqr.GAINS.defaults))
+    dx, dxdot = out[:, :3], out[:, 3:]
+    V = np.einsum("ni,ij,nj->n", dx, P, dx)
+    return V, 2 * np.einsum("ni,ij,nj->n", dx, P, dxdot), dx, dxdot
+
+
+@pytest.mark.parametrize("x0", [(0.45, 0.0, 5.4655), (0.3, 0.2, 5.0)])
+def test_lqr_cost_to_go_decreases_in_regulation_at_the_design_point(lib, x0):
+    """Regulation at 0.4 rad (the Jacobian's point): V = dx^T P dx, with P the Riccati
+    solution of the default weights and dx, dx' from the C, decreases strictly."""
+    from maglev_sym.parameters import SineReference
+
+    refp = np.array([0.4, 0.0, math.pi / 4])
+    res = _run("lqr", x0=x0, reference_params=SineReference(*refp))
+    assert res.completed
+    V, Vdot, dx, dxdot = _lqr_cost(lib, res, refp)
+    live = V > 1e-20
+    assert live.sum() > 1000
+    assert np.all(Vdot[live] < 0)
+    assert np.all(np.diff(V) < 0)
+    assert V[-1] < 1e-12 * V[0]
+    # dx' from the C is the derivative of the logged dx (central differences: error
+    # dt^2 |dx'''| / 6, up to 1e-4 of |dx'| in the fast current transient)
+    fd = (dx[2:] - dx[:-2]) / (res.t[2:] - res.t[:-2])[:, None]
+    np.testing.assert_allclose(fd, dxdot[1:-1], rtol=0, atol=2e-4 * np.abs(dxdot).max())
+
+
+def test_lqr_cost_to_go_envelope_decays_while_tracking_the_sine(lib):
+    """Tracking the sine (reference in [0.3, 0.5] rad, Jacobian frozen at 0.4 rad) the
+    frozen-point V is not monotone (V' > 0 on a few per cent of the steps: it is not a
+    Lyapunov function of the time-varying linearisation), but its envelope -- the
+    maximum over each second -- decays at least at the rate 2 omega = 2 of V for a
+    decay rate 1 of dx, within a margin: by a factor e^-1.5 per second."""
+    res = _run("lqr")
+    V, Vdot, _, _ = _lqr_cost(lib, res, SINE)
+    env = V[:16000].reshape(16, 1000).max(axis=1)
+    assert np.all(np.log(env[1:] / env[:-1]) < -1.5)
+    assert 0 < np.mean(Vdot > 0) < 0.1
+
+
+def test_sliding_bl_surface_reaches_the_layer_and_decays(lib):
+    """From a state outside the layer (|sigma| > phi): |sigma| decreases at the rate W
+    until the layer, then exponentially with rate W / phi."""
+    W, phi = 1.5, 1.5
+    res = _run("sliding_bl", x0=(0.5, 0.0, 5.0))
+    assert res.completed
+    out, _ = lib.batch("sliding_bl_surface", res.x, _refs_at(lib, res.t), PAPER_PLANT,
+                       [W, phi, 1.0, 2.0])
+    sigma, sdot = out[:, 0], out[:, 1]
+    assert abs(sigma[0]) > 1.2 * phi
+    outside = np.abs(sigma) > phi
+    np.testing.assert_allclose(sdot[outside], -W * np.sign(sigma[outside]), rtol=1e-9)
+    np.testing.assert_allclose(sdot[~outside], -W * sigma[~outside] / phi, rtol=1e-9,
+                               atol=1e-12)
+    t_reach = (abs(sigma[0]) - phi) / W  # constant reaching rate
+    assert abs(res.t[np.argmax(~outside)] - t_reach) < 2e-3
+    assert np.all(np.diff(np.abs(sigma)) <= 1e-12)
+
+
+# =========================================================================== bandwidth
+S = sp.Symbol("s")
+OMEGA = sp.Symbol("omega", positive=True)
+
+
+class _FlatStub:
+    """A derivation whose flat map is REF + E: a law on it is a function of the errors."""
+
+    def __init__(self, E):
+        from maglev_sym.controllers import REF
+
+        self.plant = type("P", (), {"n": 3})()
+        self.flat_map = REF[:3, 0] + E
+
+
+def _char_poly_of_law(law, subs):
+    """s^3 + c3 s^2 + c2 s + c1 of e''' = v(e) linearised at e = 0 (h = 0, p = 1)."""
+    from maglev_sym.controllers import REF
+
+    E = sp.Matrix(sp.symbols("E1 E2 E3", real=True))
+    v = law(_FlatStub(E), sp.S.Zero, sp.S.One).u - REF[3]
+    grad = [sp.simplify(sp.diff(v, Ei).subs({**dict.fromkeys(E, 0), **subs})) for Ei in E]
+    return sp.expand(S**3 - grad[2] * S**2 - grad[1] * S - grad[0])
+
+
+def test_nested_linearisation_is_a_triple_pole_at_minus_omega():
+    from maglev_sym.controllers import nested
+
+    poly = _char_poly_of_law(nested.law, {nested.omega: OMEGA})
+    assert sp.expand(poly - (S + OMEGA) ** 3) == 0
+
+
+def test_linearizing_defaults_match_the_nested_closed_loop():
+    from maglev_sym.controllers import linearizing as lin
+
+    poly = _char_poly_of_law(lin.law, dict(zip(lin.GAINS.symbols,
+                                               lin.gains_for_bandwidth(OMEGA))))
+    assert sp.expand(poly - (S + OMEGA) ** 3) == 0
+    assert tuple(lin.GAINS.defaults) == (1.0, 3.0, 3.0)  # omega = 1, the paper's nested
+    # the Lyapunov matrix solves A^T P + P A = -I symbolically, and is positive definite
+    A = lin.companion()
+    P = lin.lyapunov_matrix()
+    assert (A.T * P + P * A + sp.eye(3)).applyfunc(sp.simplify) == sp.zeros(3, 3)
+    Pd = np.array(P.subs(dict(zip(lin.GAINS.symbols, (1, 3, 3)))), dtype=float)
+    assert np.all(np.linalg.eigvalsh(Pd) > 0)
+
+
+def test_sliding_bl_defaults_match_the_nested_closed_loop():
+    from maglev_sym.controllers import sliding_bl as sbl
+
+    W, phi, lam1, lam2 = sbl.GAINS.symbols
+    poly = _char_poly_of_law(sbl.law, {})  # inside the layer
+    assert sp.expand(poly - (S + W / phi) * (S**2 + lam2 * S + lam1)) == 0
+    at = dict(zip(sbl.GAINS.symbols, sbl.gains_for_bandwidth(OMEGA)))
+    assert sp.expand(poly.subs(at) - (S + OMEGA) ** 3) == 0
+    assert tuple(sbl.GAINS.defaults) == (1.5, 1.5, 1.0, 2.0)
+
+
+def _jacobian_by_hand(angle=0.4, plant=PAPER_PLANT):
+    """A, B of (1) at rest at ``angle`` with the equilibrium current, written out."""
+    a1, a2 = alpha1(plant), alpha2(plant)
+    L, R = plant[6], plant[7]
+    s, c = math.sin(angle), math.cos(angle)
+    i_eq = s * math.sqrt(a2 * c / a1)  # a1 i^2 / sin^2 = a2 cos
+    A = np.array([[0.0, 1.0, 0.0],
+                  [-2 * a1 * i_eq**2 * c / s**3 + a2 * s, 0.0, 2 * a1 * i_eq / s**2],
+                  [0.0, 0.0, -R / L]])
+    return A, np.array([[0.0], [0.0], [1.0 / L]])
+
+
+def test_lqr_defaults_are_the_riccati_gains_of_the_matched_weights():
+    import scipy.linalg
+
+    from maglev_sym.controllers import lqr
+
+    A, B = _jacobian_by_hand()
+    np.testing.assert_allclose(lqr.jacobian(0.4)[0], A, rtol=1e-12, atol=1e-12)
+    P = scipy.linalg.solve_continuous_are(A, B, np.diag([lqr.Q1_MATCHED, 0, 0]), np.eye(1))
+    K = (B.T @ P).ravel()
+    np.testing.assert_allclose(lqr.GAINS.defaults, K, rtol=1e-9)
+    np.testing.assert_allclose(lqr.lqr_gains(lqr.Q1_MATCHED, 1.0, 0.4), K, rtol=1e-9)
+    # the characteristic polynomial of A - B K: its slowest root decays at omega = 1
+    poles = np.roots(np.poly(A - B @ K[None]))
+    assert abs(np.min(-poles.real) - 1.0) < 1e-8
+    np.testing.assert_allclose(lqr.matched_weight(1.0), lqr.Q1_MATCHED, rtol=1e-8)
+
+
+def test_lqr_cannot_match_the_pole_magnitude():
+    """Why the LQR is matched on the decay rate: over weights from 1e-6 to 1e8 every LQR
+    pole has magnitude > 4.5 rad/s (the open-loop +-4.585j), never the nested 1 rad/s."""
+    import scipy.linalg
+
+    A, B = _jacobian_by_hand()
+    assert np.allclose(np.sort(np.abs(np.linalg.eigvals(A)))[:2], 4.5845, atol=1e-4)
+    for q in 10.0 ** np.arange(-6, 9):
+        for Q in (np.diag([q, 0, 0]), q * np.eye(3)):
+            P = scipy.linalg.solve_continuous_are(A, B, Q, np.eye(1))
+            poles = np.linalg.eigvals(A - B @ (B.T @ P))
+            assert np.min(np.abs(poles)) > 4.5
