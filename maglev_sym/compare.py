@@ -13,11 +13,13 @@ Metrics (a run that stops early gets no metrics, only its stop reason and time):
   i.e. per RK4 step dt (u1^2 + 2 u2^2 + 2 u3^2 + u4^2) / 6 over the four stage inputs.
 
 Robustness: the controller's model wrong by +-5 % on one of Ce, m, R, L
-(``controller_params=PlantParams().perturbed(name=+-0.05)``), in continuous time and
-under a zero-order hold Ts = 1, 2, 5 ms, always with |u| <= 30 V; the target is a
-tail RMS error under 1e-3 rad.
+(``controller_params=PlantParams().perturbed(name=+-0.05)``), and on all four at once
+in :data:`N_RANDOM` seeded random combinations (each relative error uniform in
+[-5 %, 5 %]), in continuous time and under a zero-order hold Ts = 1, 2, 5 ms, always
+with |u| <= 30 V; the target is a tail RMS error under 1e-3 rad.
 
-Run with ``python -m maglev_sym.compare`` (options: ``--docs``, ``--figures``).
+Run with ``python -m maglev_sym.compare`` (options: ``--docs``, ``--figures``,
+``--random N``).
 """
 
 from __future__ import annotations
@@ -30,11 +32,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .atomic_io import atomic_savefig, atomic_write_text, check_output_path
 from .parameters import PlantParams
+from .plots import new_figure
 from .simulation import simulate
 
-__all__ = ["ROWS", "Row", "run_row", "robustness", "main", "TARGET", "X0", "PERTURBATIONS",
-           "SAMPLE_PERIODS"]
+__all__ = ["ROWS", "Row", "run_row", "robustness", "random_errors", "random_robustness",
+           "main", "TARGET", "X0", "PERTURBATIONS", "SAMPLE_PERIODS", "N_RANDOM"]
 
 X0 = (0.4, 0.0, 5.4655)
 T_FINAL, DT, TAIL_START = 16.0, 1e-3, 8.0
@@ -42,6 +46,8 @@ TARGET = 1e-3
 U_MAX = 30.0
 PERTURBATIONS = [(name, sign * 0.05) for name in ("Ce", "m", "R", "L") for sign in (1, -1)]
 SAMPLE_PERIODS = (None, 1e-3, 2e-3, 5e-3)
+#: the random model errors: N_RANDOM combinations of (Ce, m, R, L), each U(-5 %, 5 %)
+N_RANDOM, RANDOM_SEED, RANDOM_NAMES, RANDOM_SPAN = 200, 20261216, ("Ce", "m", "R", "L"), 0.05
 COMMAND = "python -m maglev_sym.compare"
 
 
@@ -92,6 +98,11 @@ def run_row(row: Row, **kw) -> dict:
             "energy": res.metrics["energy"] if ok else None}
 
 
+def _summary(r: dict) -> dict:
+    """A run's metrics without its logged trajectory (kept only for the figures)."""
+    return {k: v for k, v in r.items() if k != "result"}
+
+
 def robustness(row: Row) -> dict:
     """Tail RMS of every (perturbation, Ts) case, with |u| <= 30 V."""
     out = {}
@@ -99,7 +110,30 @@ def robustness(row: Row) -> dict:
         for name, rel in [("none", 0.0)] + PERTURBATIONS:
             cp = PlantParams().perturbed(**({} if name == "none" else {name: rel}))
             r = run_row(row, controller_params=cp, sample_period=ts, u_max=U_MAX)
-            out[(name, rel, ts)] = r
+            out[(name, rel, ts)] = _summary(r)
+    return out
+
+
+def random_errors(n: int = N_RANDOM, seed: int = RANDOM_SEED) -> np.ndarray:
+    """(n, 4) relative model errors of (Ce, m, R, L), each uniform in [-5 %, 5 %] (seeded).
+
+    Raises
+    ------
+    ValueError
+        If ``n`` is negative.
+    """
+    if not isinstance(n, (int, np.integer)) or n < 0:
+        raise ValueError(f"the number of random combinations must be an integer >= 0, got {n!r}")
+    return np.random.default_rng(seed).uniform(-RANDOM_SPAN, RANDOM_SPAN, (int(n), 4))
+
+
+def random_robustness(row: Row, errors: np.ndarray) -> dict:
+    """``{Ts: [metrics of each combination]}``: all four model errors at once, |u| <= 30 V."""
+    out = {}
+    for ts in SAMPLE_PERIODS:
+        out[ts] = [_summary(run_row(row, controller_params=PlantParams().perturbed(
+            **dict(zip(RANDOM_NAMES, map(float, e)))), sample_period=ts, u_max=U_MAX))
+            for e in errors]
     return out
 
 
@@ -132,70 +166,19 @@ def _ts_label(ts):
 
 
 # ---------------------------------------------------------------- figures
-def _figures(nominal: dict, robust: dict, fig_dir: Path) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig_dir.mkdir(parents=True, exist_ok=True)
-    paths = []
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    styles = {row.label: (colors[i % len(colors)], "-" if i % 2 == 0 else "--")
-              for i, row in enumerate(ROWS)}
-
-    fig, axes = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
-    for row in ROWS:
-        res = nominal[row.label]["result"]
-        c, ls = styles[row.label]
-        e = res.x[:, 0] - res.x1_ref
-        axes[0].plot(res.t, e, color=c, ls=ls, lw=1.2, label=row.label)
-        axes[1].semilogy(res.t, np.maximum(np.abs(e), 1e-12), color=c, ls=ls, lw=1.0)
-    axes[0].set_ylabel("x1 - x1* [rad]")
-    axes[0].legend(fontsize=8, ncol=2)
-    axes[0].set_title("Tracking error, sine reference from the equilibrium current "
-                      "(exact model, continuous time)")
-    axes[1].axhline(TARGET, color="k", lw=0.8, ls=":")
-    axes[1].set_ylabel("|x1 - x1*| [rad]")
-    axes[1].set_xlabel("t [s]")
-    axes[1].set_ylim(1e-10, 1)
-    p = fig_dir / "compare_tracking.png"
+def _save(fig, path: Path) -> Path:
     fig.tight_layout()
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    paths.append(p)
+    return atomic_savefig(fig, path, dpi=110)
 
-    fig, axes = plt.subplots(2, 1, figsize=(9, 7))
-    for row in ROWS:
-        res = nominal[row.label]["result"]
-        c, ls = styles[row.label]
-        axes[0].plot(res.t, res.u, color=c, ls=ls, lw=1.0, label=row.label)
-        early = res.t <= 0.5
-        axes[1].plot(res.t[early], res.u[early], color=c, ls=ls, lw=1.0)
-    axes[0].set_ylabel("u [V]")
-    axes[0].legend(fontsize=8, ncol=2)
-    axes[0].set_title("Input voltage (exact model, continuous time, no limit)")
-    axes[1].set_ylabel("u [V], first 0.5 s")
-    axes[1].set_xlabel("t [s]")
-    p = fig_dir / "compare_input.png"
-    fig.tight_layout()
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    paths.append(p)
 
-    fig, ax = plt.subplots(figsize=(10, 5))
+def _worst_bars(ax, worst_of, colors, title):
+    """Grouped log bars: per controller and Ts the worst tail RMS (1 and hatched: a failure)."""
     width = 0.8 / len(SAMPLE_PERIODS)
     x = np.arange(len(ROWS))
     for j, ts in enumerate(SAMPLE_PERIODS):
-        worst, stopped = [], []
-        for row in ROWS:
-            cases = [v for (n, r, t), v in robust[row.label].items() if t == ts]
-            if any(c["tail_rms"] is None for c in cases):
-                worst.append(1.0)
-                stopped.append(True)
-            else:
-                worst.append(max(c["tail_rms"] for c in cases))
-                stopped.append(False)
+        cases = [worst_of(row, ts) for row in ROWS]
+        stopped = [any(c["tail_rms"] is None for c in cs) for cs in cases]
+        worst = [1.0 if s else max(c["tail_rms"] for c in cs) for cs, s in zip(cases, stopped)]
         bars = ax.bar(x + (j - 1.5) * width, worst, width, label=_ts_label(ts),
                       color=colors[j], log=True)
         for b, s in zip(bars, stopped):
@@ -206,14 +189,61 @@ def _figures(nominal: dict, robust: dict, fig_dir: Path) -> list[Path]:
     ax.set_xticks(x)
     ax.set_xticklabels([r.label for r in ROWS], fontsize=8, rotation=10)
     ax.set_ylabel("worst tail RMS error [rad]")
-    ax.set_title("Worst tail RMS over the model errors +-5 % on Ce, m, R, L (one at a time),"
-                 " |u| <= 30 V\n(hatched at 1: some run stopped or crossed x1 = 0)", fontsize=10)
+    ax.set_title(title, fontsize=10)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    p = fig_dir / "compare_robustness.png"
-    fig.tight_layout()
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    paths.append(p)
+
+
+def _figures(nominal: dict, robust: dict, rand: dict, fig_dir: Path) -> list[Path]:
+    import matplotlib
+
+    paths = []
+    colors = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
+    styles = {row.label: (colors[i % len(colors)], "-" if i % 2 == 0 else "--")
+              for i, row in enumerate(ROWS)}
+
+    fig, axes = new_figure(2, 1, figsize=(9, 7), sharex=True)
+    for row in ROWS:
+        res = nominal[row.label]["result"]
+        c, ls = styles[row.label]
+        e = res.x[:, 0] - res.x1_ref
+        axes[0].plot(res.t, e, color=c, ls=ls, lw=1.2, label=row.label)
+        axes[1].semilogy(res.t, np.maximum(np.abs(e), 1e-12), color=c, ls=ls, lw=1.0)
+    axes[0].set_ylabel("x1 - x1* [rad]")
+    axes[0].legend(fontsize=8, ncol=2, loc="upper right")
+    axes[0].set_title("Tracking error, sine reference from the equilibrium current "
+                      "(exact model, continuous time)")
+    axes[1].axhline(TARGET, color="k", lw=0.8, ls=":")
+    axes[1].set_ylabel("|x1 - x1*| [rad]")
+    axes[1].set_xlabel("t [s]")
+    axes[1].set_ylim(1e-10, 1)
+    paths.append(_save(fig, fig_dir / "compare_tracking.png"))
+
+    fig, axes = new_figure(2, 1, figsize=(9, 7))
+    for row in ROWS:
+        res = nominal[row.label]["result"]
+        c, ls = styles[row.label]
+        axes[0].plot(res.t, res.u, color=c, ls=ls, lw=1.0, label=row.label)
+        early = res.t <= 0.5
+        axes[1].plot(res.t[early], res.u[early], color=c, ls=ls, lw=1.0)
+    axes[0].set_ylabel("u [V]")
+    axes[0].legend(fontsize=8, ncol=2, loc="upper right")
+    axes[0].set_title("Input voltage (exact model, continuous time, no limit)")
+    axes[1].set_ylabel("u [V], first 0.5 s")
+    axes[1].set_xlabel("t [s]")
+    paths.append(_save(fig, fig_dir / "compare_input.png"))
+
+    n_rand = len(next(iter(rand.values()))[SAMPLE_PERIODS[0]]) if rand else 0
+    fig, axes = new_figure(2 if n_rand else 1, 1, figsize=(10, 9 if n_rand else 5),
+                           squeeze=False)
+    _worst_bars(axes[0, 0], lambda row, ts: [v for (n, r, t), v in robust[row.label].items()
+                                             if t == ts], colors,
+                "Worst tail RMS over the model errors +-5 % on Ce, m, R, L (one at a time),"
+                " |u| <= 30 V\n(hatched at 1: some run stopped or crossed x1 = 0)")
+    if n_rand:
+        _worst_bars(axes[1, 0], lambda row, ts: rand[row.label][ts], colors,
+                    f"Worst tail RMS over {n_rand} random combinations (all four errors in "
+                    "+-5 %), |u| <= 30 V\n(hatched at 1: some run stopped or crossed x1 = 0)")
+    paths.append(_save(fig, fig_dir / "compare_robustness.png"))
     return paths
 
 
@@ -231,12 +261,14 @@ def _bandwidth_facts() -> dict:
             "q1": lqr.Q1_MATCHED, "K": tuple(lqr.GAINS.defaults)}
 
 
-def _document(nominal, robust, figs, elapsed) -> str:
+def _document(nominal, robust, rand, errors, elapsed) -> str:
     bw = _bandwidth_facts()
     L = []
     L.append("# Controllers compared: the paper's and fair baselines at matched bandwidth\n")
     L.append(f"Every number below is produced by `{COMMAND}` (module `maglev_sym/compare.py`), "
-             f"which wrote this file and `figures/compare_*.png` (run time {elapsed:.0f} s). "
+             "which wrote this file and `figures/compare_*.png` (run time "
+             f"{elapsed['total']:.0f} s on the project's shared 2-core machine, of which "
+             f"{elapsed['random']:.0f} s for the random combinations). "
              "Setting: the paper's sine reference 0.4 + 0.1 sin(pi t / 4), start at the "
              "equilibrium current x0 = (0.4, 0, 5.4655), 2 periods (16 s), RK4 with "
              "dt = 1 ms, generated C simulator.\n")
@@ -283,6 +315,15 @@ def _document(nominal, robust, figs, elapsed) -> str:
              f"{bw['lqr_poles']}.")
     L.append("* The paper's `sliding` is not matched (its surface poles are -1.61 and -22.4 "
              "and its reaching law is discontinuous); it is compared as published.\n")
+    L.append("The laws are generic (flat map, h, p and the flat inverse of any declared "
+             "plant), so the baselines are generated for the levitated ball too, with "
+             "defaults at its bandwidth omega = 20 rad/s (`plants/levitated_ball.py`, "
+             "`gain_defaults`): linearizing (8000, 1200, 60) = (s + 20)^3, sliding_bl "
+             "(8, 0.4, 400, 40). No LQR with Q = diag(q1, 0, 0) decays as slowly as 20 rad/s "
+             "there: at the 6 mm gap the Jacobian's poles are +-57.18 and -R/L = -26.67, and "
+             "the cheapest LQR keeps -26.67 (mirroring +57.18); the ball's LQR defaults "
+             "(q1 = 1 /m^2, R = 1: poles -57.19, -57.17, -26.67) are that limit, 1.33 times "
+             "the matched rate (`tests/test_baselines.py`).\n")
     L.append("Checked symbolically in `tests/test_baselines.py` (characteristic polynomials "
              "of the linearised laws, derived from the controller modules' `law`), and "
              "numerically for the LQR (Riccati gains recomputed from a hand-written "
@@ -334,9 +375,40 @@ def _document(nominal, robust, figs, elapsed) -> str:
             cells.append(f"{w} ({verdict})")
         L.append(f"| {row.label} | " + " | ".join(cells) + " |")
     L.append("")
+    L += _random_section(rand, errors)
     L.append("![robustness](../figures/compare_robustness.png)\n")
     L += _why(robust)
     return "\n".join(L) + "\n"
+
+
+def _random_section(rand, errors) -> list[str]:
+    """The table of the random combinations: worst, median, how many meet the target."""
+    if not len(errors):
+        return []
+    n = len(errors)
+    L = [f"### {n} random combinations: all four model errors at once\n",
+         f"Each combination draws the relative errors of Ce, m, R and L independently and "
+         f"uniformly in [-5 %, +5 %] (seed {RANDOM_SEED}, `compare.random_errors`); |u| <= 30 V. "
+         "Each cell: worst tail RMS [rad] over the combinations that completed, the median, "
+         f"how many of the {n} meet the target, and how many stopped or crossed x1 = 0.\n",
+         "| controller | " + " | ".join(_ts_label(t) for t in SAMPLE_PERIODS)
+         + " |\n|---" + "|---" * len(SAMPLE_PERIODS) + "|"]
+    for row in ROWS:
+        cells = []
+        for ts in SAMPLE_PERIODS:
+            cases = rand[row.label][ts]
+            tails = np.array([c["tail_rms"] for c in cases if c["tail_rms"] is not None])
+            failed = n - len(tails)
+            meets = int(np.sum(tails < TARGET))
+            worst = f"{tails.max():.2e}" if len(tails) else "--"
+            med = f"{np.median(tails):.2e}" if len(tails) else "--"
+            verdict = "" if not len(tails) else (
+                "" if failed == 0 and tails.max() < TARGET else
+                f", worst x{tails.max() / TARGET:.3g} the target")
+            cells.append(f"{worst} (median {med}; {meets}/{n} meet, {failed} failed{verdict})")
+        L.append(f"| {row.label} | " + " | ".join(cells) + " |")
+    L.append("")
+    return L
 
 
 def _why(robust) -> list[str]:
@@ -391,18 +463,33 @@ def _why(robust) -> list[str]:
 def main(argv=None) -> int:
     """Run the comparison; write the document and the figures."""
     ap = argparse.ArgumentParser(prog="python -m maglev_sym.compare", description=__doc__.split(
-        "\n")[0])
+        "\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     ap.add_argument("--docs", default="docs/CONTROLLERS.md", help="output document")
     ap.add_argument("--figures", default="figures", help="output directory of the figures")
+    ap.add_argument("--random", type=int, default=N_RANDOM,
+                    help="number of random model-error combinations (0: none)")
     args = ap.parse_args(argv)
+    if args.random < 0:
+        ap.error(f"--random must be >= 0, got {args.random}")
+    docs = check_output_path(args.docs, what="--docs", suffixes=(".md",), create_parent=True)
+    fig_dir = Path(args.figures)
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    for name in ("tracking", "input", "robustness"):
+        check_output_path(fig_dir / f"compare_{name}.png", what="--figures")
     t0 = time.perf_counter()
     nominal = {row.label: run_row(row) for row in ROWS}
     robust = {row.label: robustness(row) for row in ROWS}
-    figs = _figures(nominal, robust, Path(args.figures))
-    elapsed = time.perf_counter() - t0
-    Path(args.docs).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.docs).write_text(_document(nominal, robust, figs, elapsed))
-    print(f"wrote {args.docs} and {', '.join(map(str, figs))} ({elapsed:.1f} s)")
+    t1 = time.perf_counter()
+    errors = random_errors(args.random)
+    rand = {row.label: random_robustness(row, errors) for row in ROWS}
+    t2 = time.perf_counter()
+    figs = _figures(nominal, robust, rand, fig_dir)
+    elapsed = {"one_at_a_time": t1 - t0, "random": t2 - t1,
+               "total": time.perf_counter() - t0}
+    atomic_write_text(docs, _document(nominal, robust, rand, errors, elapsed))
+    print(f"wrote {docs} and {', '.join(map(str, figs))} (nominal and one at a time "
+          f"{elapsed['one_at_a_time']:.1f} s, {len(errors)} random combinations "
+          f"{elapsed['random']:.1f} s, total {elapsed['total']:.1f} s)")
     return 0
 
 
