@@ -12,6 +12,12 @@ tracking, and the matched-bandwidth rule.
   equilibrium current): V decreases (linearizing, LQR cost-to-go), |sigma| decreases.
 * Tracking of the sine reference in the C simulator, and the Python twin agrees.
 * Matched bandwidth: the characteristic polynomials of the linearised closed loops.
+* Second plant: the levitated ball's declared baseline gains follow the same rules at
+  its bandwidth (LQR from a hand-written Jacobian), and no LQR there is as slow as the
+  matched rate (the design function refuses); the ball's parity, status and tracking
+  tests of every controller are in test_levitated_ball.py.
+* The comparison (maglev_sym/compare.py): the random model errors are seeded, within
+  +-5 % and applied to the right parameters of the controller's model.
 """
 
 from __future__ import annotations
@@ -459,3 +465,108 @@ def test_lqr_cannot_match_the_pole_magnitude():
             P = scipy.linalg.solve_continuous_are(A, B, Q, np.eye(1))
             poles = np.linalg.eigvals(A - B @ (B.T @ P))
             assert np.min(np.abs(poles)) > 4.5
+
+
+# =========================================================================== second plant
+BALL_NOMINAL = {"m": 0.068, "g": 9.81, "C": 3.2654e-5, "L": 0.4125, "R": 11.0}
+
+
+def _ball_jacobian_by_hand(gap=0.006, p=BALL_NOMINAL):
+    """A, B of m x1'' = m g - C x3^2 / x1^2, L x3' = u - R x3 at rest at ``gap``, by hand."""
+    i0 = gap * math.sqrt(p["m"] * p["g"] / p["C"])  # force balance
+    A = np.array([[0.0, 1.0, 0.0],
+                  [2 * p["C"] * i0**2 / (p["m"] * gap**3), 0.0, -2 * p["C"] * i0 / (p["m"] * gap**2)],
+                  [0.0, 0.0, -p["R"] / p["L"]]])
+    return A, np.array([[0.0], [0.0], [1.0 / p["L"]]])
+
+
+def test_ball_defaults_are_the_matched_designs():
+    """The ball's declared baseline gains follow the rules at its bandwidth omega = 20 (the
+    nested controller's there, beta = 1 mm): k = (w^3, 3 w^2, 3 w); (W, phi, lambda) =
+    (beta w^3, beta w^2, w^2, 2 w); the LQR gain is the Riccati gain of a hand-written
+    Jacobian at 6 mm with Q = diag(1, 0, 0), R = 1.  Kills stale or beam-valued ball
+    defaults and a Jacobian taken on the wrong plant or point."""
+    import scipy.linalg
+
+    from maglev_sym.controllers import lqr
+    from maglev_sym.plants import get_plant
+
+    ball = get_plant("levitated_ball")
+    w, beta = 20.0, 1e-3
+    assert ball.default_gains("nested").omega == w and ball.default_gains("nested").beta == beta
+    np.testing.assert_allclose(ball.default_gains("linearizing").as_array(),
+                               [w**3, 3 * w**2, 3 * w], rtol=1e-15)
+    np.testing.assert_allclose(ball.default_gains("sliding_bl").as_array(),
+                               [beta * w**3, beta * w**2, w**2, 2 * w], rtol=1e-15)
+    A, B = _ball_jacobian_by_hand()
+    np.testing.assert_allclose(lqr.jacobian(plant=ball)[0], A, rtol=1e-12)
+    P = scipy.linalg.solve_continuous_are(A, B, np.diag([lqr.Q1_BALL, 0, 0]), np.eye(1))
+    K = (B.T @ P).ravel()
+    np.testing.assert_allclose(ball.default_gains("lqr").as_array(), K, rtol=1e-9)
+    poles = np.sort(np.linalg.eigvals(A - B @ K[None]).real)
+    np.testing.assert_allclose(poles, [-57.19, -57.17, -26.67], atol=0.01)
+
+
+def test_no_lqr_on_the_ball_is_as_slow_as_the_matched_rate():
+    """By hand the ball's open-loop poles are +-sqrt(2 g / x0) = +-57.18 and -R/L = -26.67;
+    over q1 = 1e-6 .. 1e12 no LQR decays slower than R/L, so matched_weight(20) must
+    refuse (ValueError) instead of returning a weight.  Kills a silent wrong match."""
+    import scipy.linalg
+
+    from maglev_sym.controllers import lqr
+
+    A, B = _ball_jacobian_by_hand()
+    assert np.allclose(np.sort(np.linalg.eigvals(A).real),
+                       [-math.sqrt(2 * 9.81 / 0.006), -11.0 / 0.4125, math.sqrt(2 * 9.81 / 0.006)])
+    for q in 10.0 ** np.arange(-6, 13):
+        P = scipy.linalg.solve_continuous_are(A, B, np.diag([q, 0, 0]), np.eye(1))
+        poles = np.linalg.eigvals(A - B @ (B.T @ P))
+        assert np.min(-poles.real) >= 11.0 / 0.4125 * (1 - 1e-9)
+    with pytest.raises(ValueError, match="decays as slowly"):
+        lqr.matched_weight(plant="levitated_ball")
+    assert lqr.matched_weight() == pytest.approx(lqr.Q1_MATCHED, rel=1e-8)  # the beam: 1
+
+
+def test_lqr_reference_without_a_real_current_is_an_overflow(lib):
+    """A reference with y*'' + alpha2 cos y* < 0 has no reference state (x3*^2 < 0): the
+    LQR returns the overflow status (no domain check, RULES in test_codegen) and writes
+    nothing; the linearizing law is defined there."""
+    x, plant = [0.4, 0.05, 5.4], PAPER_PLANT
+    ref = [0.4, 0.0, -2.0 * alpha2(plant), 0.0]
+    st, out = lib.call_status("lqr", x, ref, plant, [-0.9, 5.4, 0.5], fill=-1.0)
+    assert st == 6 and out[0] == -1.0
+    assert lib.call_status("linearizing", x, ref, plant, [1.0, 3.0, 3.0])[0] == OK
+
+
+# =========================================================================== comparison
+def test_random_errors_are_seeded_uniform_within_five_percent():
+    from maglev_sym import compare
+
+    e = compare.random_errors()
+    assert e.shape == (200, 4) and np.all(np.abs(e) <= 0.05)
+    assert np.array_equal(e, compare.random_errors())  # seeded
+    assert 0.04 < np.abs(e).max() and np.all(np.abs(e.mean(axis=0)) < 0.01)
+    assert compare.random_errors(0).shape == (0, 4)
+    for bad in (-1, 2.5, "3"):
+        with pytest.raises(ValueError):
+            compare.random_errors(bad)
+
+
+def test_random_robustness_puts_each_error_on_its_parameter(monkeypatch):
+    """A 'random' combination with only m +5 % gives the one-at-a-time m +5 % run, and
+    one with only L -5 % the L -5 % run (same tail RMS): kills errors applied to the wrong
+    parameters, to the plant instead of the controller, or not at all."""
+    from maglev_sym import compare
+    from maglev_sym.parameters import PlantParams
+
+    monkeypatch.setattr(compare, "SAMPLE_PERIODS", (2e-3,))
+    row = compare.ROWS[0]
+    got = compare.random_robustness(row, np.array([[0.0, 0.05, 0.0, 0.0],
+                                                   [0.0, 0.0, 0.0, -0.05]]))[2e-3]
+    for r, kw in zip(got, ({"m": 0.05}, {"L": -0.05})):
+        ref = compare.run_row(row, controller_params=PlantParams().perturbed(**kw),
+                              sample_period=2e-3, u_max=compare.U_MAX)
+        assert r["tail_rms"] is not None
+        assert r["tail_rms"] == ref["tail_rms"] and r["status"] == ref["status"]
+    exact = compare.run_row(row, sample_period=2e-3, u_max=compare.U_MAX)
+    assert got[0]["tail_rms"] != exact["tail_rms"]

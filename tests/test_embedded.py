@@ -183,6 +183,26 @@ def test_float_error_within_documented_bound(admissible, name, set_name):
     assert c.n_ok >= 0.95 * c.n, f"{name}: only {c.n_ok} of {c.n} points compared"
 
 
+@pytest.mark.parametrize("name", ["lqr", "lqr_deviation", "stage_lqr"])
+def test_float_sets_draw_only_realisable_references(admissible, name):
+    """The LQR takes the flat inverse at the reference: it needs a real reference current,
+    W* = y*'' + alpha2 cos y* >= 0 (by hand, alpha2 = m g r / J of the controller's model).
+    Every set keeps only such references, so all points are compared; the unconstrained
+    draws of the references violate it at > 1 % of the points, where both variants return
+    the overflow status (kills dropping the redraw: the set then loses ~6 % of its points)."""
+    from sampling import alpha2
+
+    ld, _ = P._libraries()
+    for set_name in P.SETS:
+        args = admissible[(name, set_name)]
+        ref = args[1]
+        model = args[3] if name.startswith("stage_") else args[2]
+        assert np.all(ref[:, 2] + alpha2(model) * np.cos(ref[:, 0]) >= 0), set_name
+        assert np.all(ld.batch(name, *args, check=False)[1] == 0), set_name
+        raw = P._refs(np.random.default_rng(1), len(ref))
+        assert np.mean(raw[:, 2] + alpha2(model) * np.cos(raw[:, 0]) < 0) > 0.01
+
+
 def test_float_error_along_closed_loop_trajectories(trajectories):
     sets, runs = trajectories
     assert len(runs) == 8

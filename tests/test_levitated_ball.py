@@ -491,7 +491,12 @@ TWIN_RTOL = 1e-9
 #: error obeys (s + omega)^3 e = 0, so from <= 3 mm it is < 3e-3 (1 + 20 + 200) e^-20
 #: ~ 1.4e-9 m after 1 s, plus RK4's O(dt^4).  Sliding: after the reaching time the error
 #: follows sigma = e'' + lambda2 e' + lambda1 e within the chattering band ~ W dt of
-#: sigma, i.e. |e| ~ W dt / lambda1 = 5e-7 m.  Measured: nested 5e-10 m, sliding 7e-8 m.
+#: sigma, i.e. |e| ~ W dt / lambda1 = 5e-7 m.  The baselines at the ball's bandwidth:
+#: linearizing and sliding_bl (inside its layer) give the nested (s + 20)^3; the LQR's
+#: error decays at >= 26.7 rad/s.  Measured (worst reference): nested 5.6e-10 m,
+#: sliding 1.3e-7 m, linearizing 5.5e-10 m, sliding_bl 5.6e-10 m, lqr 4.6e-13 m; with
+#: the beam's gains (k = (1, 3, 3), or the beam's LQR gain) instead of the ball's the
+#: test fails.
 TRACK_TOL = 1e-6
 
 

@@ -23,7 +23,7 @@ the nested controller's omega = 20: the cheapest one (q1 -> 0) mirrors the unsta
 pole and leaves the coil's -26.67, and larger q1 only move the poles out
 (:func:`matched_weight` raises).  The ball's defaults (``plants/levitated_ball.py``,
 ``gain_defaults["lqr"]``) are the design with q1 = :data:`Q1_BALL`, R = 1, whose poles
-(-57.19, -57.17, -26.67) are within 1e-3 of that limit: the slowest-decaying LQR,
+(-57.19, -57.17, -26.67) are within 0.02 % of that limit: the slowest-decaying LQR,
 1.33 times faster than the matched rate.
 
 The certificate is dx = x - x*(t) and dx' along the *true* closed loop; the LQR
