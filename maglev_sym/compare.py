@@ -49,6 +49,8 @@ SAMPLE_PERIODS = (None, 1e-3, 2e-3, 5e-3)
 #: the random model errors: N_RANDOM combinations of (Ce, m, R, L), each U(-5 %, 5 %)
 N_RANDOM, RANDOM_SEED, RANDOM_NAMES, RANDOM_SPAN = 200, 20261216, ("Ce", "m", "R", "L"), 0.05
 COMMAND = "python -m maglev_sym.compare"
+#: the status of a run whose beam went through the zero air gap (sin x1 <= 0)
+CROSSED = "crossed sin x1 = 0"
 
 
 @dataclass(frozen=True)
@@ -83,16 +85,24 @@ def tail_rms(res) -> float:
     return float(np.sqrt(np.mean((res.x[tail, 0] - res.x1_ref[tail]) ** 2)))
 
 
+def first_gap_crossing(x1) -> int | None:
+    """Index of the first logged angle with sin x1 <= 0 (the beam went through the zero
+    air gap, at x1 = 0 or, swinging over, at x1 = pi), or None."""
+    off = np.flatnonzero(np.sin(np.asarray(x1, dtype=float)) <= 0.0)
+    return int(off[0]) if off.size else None
+
+
 def run_row(row: Row, **kw) -> dict:
     """Metrics of one run: status, t_stop, tail RMS, peak |u|, energy (None if it stopped)."""
     res = row.simulate(**kw)
-    # a run whose beam angle reaches x1 <= 0 went through the zero air gap (sin x1 = 0):
+    # a run whose beam angle leaves (0, pi) went through the zero air gap:
     # the fixed-step simulator can step over that singularity (issue 13, item 6), so such a
     # "completed" run is reported as a failure, without metrics
-    crossed = bool(len(res.x) and np.any(res.x[:, 0] <= 0.0))
+    k = first_gap_crossing(res.x[:, 0])
+    crossed = k is not None
     ok = res.completed and not crossed
-    return {"result": res, "status": res.status if not crossed else "crossed x1 = 0",
-            "t_stop": res.t_stop if not crossed else float(res.t[np.argmax(res.x[:, 0] <= 0)]),
+    return {"result": res, "status": res.status if not crossed else CROSSED,
+            "t_stop": res.t_stop if not crossed else float(res.t[k]),
             "tail_rms": tail_rms(res) if ok else None,
             "peak_u": res.metrics["max_abs_u"] if ok else None,
             "energy": res.metrics["energy"] if ok else None}
@@ -145,8 +155,8 @@ def _fmt(v, spec=".3g"):
 def _case(r) -> str:
     """Tail RMS, or the stop reason and time of a run that did not complete."""
     if r["tail_rms"] is None:
-        if r["status"] == "crossed x1 = 0":
-            return f"x1 <= 0 @ {r['t_stop']:.3g} s"
+        if r["status"] == CROSSED:
+            return f"sin x1 <= 0 @ {r['t_stop']:.3g} s"
         return f"stop {r['status']} @ {r['t_stop']:.3g} s"
     flag = "" if r["tail_rms"] < TARGET else " ✗"
     return f"{r['tail_rms']:.2e}{flag}"
@@ -171,8 +181,9 @@ def _save(fig, path: Path) -> Path:
     return atomic_savefig(fig, path, dpi=110)
 
 
-def _worst_bars(ax, worst_of, colors, title):
-    """Grouped log bars: per controller and Ts the worst tail RMS (1 and hatched: a failure)."""
+def _worst_bars(ax, worst_of, colors, title, medians=False):
+    """Grouped log bars: per controller and Ts the worst tail RMS (1 and hatched: a failure);
+    ``medians``: a black dot at the median tail RMS of the completed runs."""
     width = 0.8 / len(SAMPLE_PERIODS)
     x = np.arange(len(ROWS))
     for j, ts in enumerate(SAMPLE_PERIODS):
@@ -185,6 +196,11 @@ def _worst_bars(ax, worst_of, colors, title):
             if s:
                 b.set_hatch("xx")
                 b.set_edgecolor("k")
+        if medians:
+            med = [np.median([c["tail_rms"] for c in cs if c["tail_rms"] is not None] or [np.nan])
+                   for cs in cases]
+            ax.plot(x + (j - 1.5) * width, med, "o", color="k", ms=4,
+                    label="median (completed runs)" if j == 0 else None)
     ax.axhline(TARGET, color="k", ls=":", lw=1, label="target 1e-3 rad")
     ax.set_xticks(x)
     ax.set_xticklabels([r.label for r in ROWS], fontsize=8, rotation=10)
@@ -238,11 +254,12 @@ def _figures(nominal: dict, robust: dict, rand: dict, fig_dir: Path) -> list[Pat
     _worst_bars(axes[0, 0], lambda row, ts: [v for (n, r, t), v in robust[row.label].items()
                                              if t == ts], colors,
                 "Worst tail RMS over the model errors +-5 % on Ce, m, R, L (one at a time),"
-                " |u| <= 30 V\n(hatched at 1: some run stopped or crossed x1 = 0)")
+                " |u| <= 30 V\n(hatched at 1: some run stopped or crossed sin x1 = 0)")
     if n_rand:
         _worst_bars(axes[1, 0], lambda row, ts: rand[row.label][ts], colors,
                     f"Worst tail RMS over {n_rand} random combinations (all four errors in "
-                    "+-5 %), |u| <= 30 V\n(hatched at 1: some run stopped or crossed x1 = 0)")
+                    "+-5 %), |u| <= 30 V\n(hatched at 1: some run stopped or crossed sin x1 = 0)",
+                    medians=True)
     paths.append(_save(fig, fig_dir / "compare_robustness.png"))
     return paths
 
@@ -390,7 +407,7 @@ def _random_section(rand, errors) -> list[str]:
          f"Each combination draws the relative errors of Ce, m, R and L independently and "
          f"uniformly in [-5 %, +5 %] (seed {RANDOM_SEED}, `compare.random_errors`); |u| <= 30 V. "
          "Each cell: worst tail RMS [rad] over the combinations that completed, the median, "
-         f"how many of the {n} meet the target, and how many stopped or crossed x1 = 0.\n",
+         f"how many of the {n} meet the target, and how many stopped or crossed sin x1 = 0.\n",
          "| controller | " + " | ".join(_ts_label(t) for t in SAMPLE_PERIODS)
          + " |\n|---" + "|---" * len(SAMPLE_PERIODS) + "|"]
     for row in ROWS:
@@ -437,7 +454,7 @@ def _why(robust) -> list[str]:
              f"through k3 e3, giving e1 of order k3 delta / k1 = 3 delta / omega^2 = "
              f"{3 * delta:.3g} rad at omega = 1 (measured, `linearizing`: m -5 % "
              f"{meas('linearizing', 'm', -0.05)}, m +5 % {meas('linearizing', 'm', 0.05)}; "
-             "'failed': the beam crossed x1 = 0; far outside the linear range, hence the "
+             "'failed': the beam crossed sin x1 = 0; far outside the linear range, hence the "
              f"asymmetry) and {3 * delta / 4:.3g} rad at omega = 2 (measured "
              f"{meas('nested, omega = 2', 'm', -0.05)} / {meas('nested, omega = 2', 'm', 0.05)}). "
              "The jerk-channel mismatch adds to it with unit DC gain over k1 = omega^3; with "

@@ -570,3 +570,16 @@ def test_random_robustness_puts_each_error_on_its_parameter(monkeypatch):
         assert r["tail_rms"] == ref["tail_rms"] and r["status"] == ref["status"]
     exact = compare.run_row(row, sample_period=2e-3, u_max=compare.U_MAX)
     assert got[0]["tail_rms"] != exact["tail_rms"]
+
+
+def test_a_swing_over_the_top_is_a_crossing_of_the_gap():
+    """sin x1 = 0 at x1 = 0 *and* at x1 = pi: a beam that swings over the top went through
+    the zero air gap too (kills the check x1 <= 0 alone, which let runs with a tail RMS of
+    1e4 rad count as completed)."""
+    from maglev_sym import compare
+
+    assert compare.first_gap_crossing([0.4, 3.0, 3.2, 0.5]) == 2
+    assert compare.first_gap_crossing([0.4, 0.1, -0.1]) == 2
+    assert compare.first_gap_crossing([0.4, 0.0]) == 1
+    assert compare.first_gap_crossing([0.4, 1.0, 3.1]) is None
+    assert compare.first_gap_crossing([]) is None

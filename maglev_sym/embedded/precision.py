@@ -49,7 +49,7 @@ from functools import cache
 
 import numpy as np
 
-from . import api
+from . import api, realisable
 
 __all__ = ["U_FLOAT", "RATIO_BOUND", "Kernel", "kernels", "running_error", "compare",
            "admissible_sets", "trajectory_sets", "closed_loop_runs", "inputs_for", "SETS",
@@ -415,36 +415,10 @@ def inputs_for(name, rng, n, general, near_singular):
             src = {"x": x, pk: v.get(pk, np.tile(nominal[pk], (n, 1)))}
             v[k] = load_library().batch(prod.name, *[src[a] for a in prod.args],
                                         check=False)[0]
-    if "ref" in f.args:
-        _realisable_references(name, f.args, v, rng)
+    if "ref" in f.args:  # only references at which the algorithm is real (realisable.py)
+        realisable.redraw(lambda: running_error(kernels()[name], [v[a] for a in f.args], True)[0],
+                          v["ref"], lambda m: _refs(rng, m))
     return [v[k] for k in f.args]
-
-
-#: rounds of redrawing in :func:`_realisable_references`
-REF_REDRAWS = 20
-
-
-def _realisable_references(name, args, v, rng):
-    """Redraw, in place, the references at which ``name`` has no real value.
-
-    A controller that takes the flat inverse at the reference (``lqr``: x*(t) =
-    F^-1(y*, y*', y*'')) has no real value where the reference asks for a negative
-    squared current (beam: y*'' + alpha2 cos y* < 0, 5.7 % of the draws of ``_refs``):
-    the square root is NaN in both variants, both wrappers return the overflow status
-    and the point is never compared.  No controller can track such a reference (no real
-    current produces it), so the sets keep only references where the *algorithm*
-    (the CasADi SX instructions, evaluated in double by :func:`running_error`, not the
-    generated C under test) is real; rows that stay NaN for another reason are kept.
-    """
-    k = kernels()[name]
-    n_bad = None
-    for _ in range(REF_REDRAWS):
-        val, _, _ = running_error(k, [v[a] for a in args], with_aux=True)
-        bad = np.isnan(val).any(axis=1)
-        if not bad.any() or (n_bad is not None and bad.sum() >= n_bad):
-            return
-        n_bad = int(bad.sum())
-        v["ref"][bad] = _refs(rng, n_bad)
 
 
 #: name -> (general plants/gains, near-singular states, description)
