@@ -49,7 +49,7 @@ from functools import cache
 
 import numpy as np
 
-from . import api
+from . import api, realisable
 
 __all__ = ["U_FLOAT", "RATIO_BOUND", "Kernel", "kernels", "running_error", "compare",
            "admissible_sets", "trajectory_sets", "closed_loop_runs", "inputs_for", "SETS",
@@ -415,6 +415,9 @@ def inputs_for(name, rng, n, general, near_singular):
             src = {"x": x, pk: v.get(pk, np.tile(nominal[pk], (n, 1)))}
             v[k] = load_library().batch(prod.name, *[src[a] for a in prod.args],
                                         check=False)[0]
+    if "ref" in f.args:  # only references at which the algorithm is real (realisable.py)
+        realisable.redraw(lambda: running_error(kernels()[name], [v[a] for a in f.args], True)[0],
+                          v["ref"], lambda m: _refs(rng, m))
     return [v[k] for k in f.args]
 
 
