@@ -12,7 +12,7 @@
 #define BALL_VERSION_MINOR 1
 #define BALL_VERSION_PATCH 0
 #define BALL_VERSION_STRING "0.1.0"
-#define BALL_DERIVATION_HASH "a8312234d31d045faaba6a251aa008945aef2ce22b2b6d9f4ff11153c05c0b6b"
+#define BALL_DERIVATION_HASH "bb0efe02be088f4c32d95a6ffa1e74af9f6c503beed8851bdf9ab8552c37ec2c"
 
 /* C API of the single-electromagnet levitated ball:
  * derived flatness maps, controllers and their certificates (C99, no heap, no

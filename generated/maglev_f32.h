@@ -12,7 +12,7 @@
 #define MAGLEV_VERSION_MINOR 1
 #define MAGLEV_VERSION_PATCH 0
 #define MAGLEV_VERSION_STRING "0.1.0"
-#define MAGLEV_DERIVATION_HASH "2a91c59a54f64fedba5207425e29e3c0eaf86e76f25f322d0d2dd143cfb4b55d"
+#define MAGLEV_DERIVATION_HASH "93706aadc25525549f9bd342af35ea7eb2f671d92664b3f3e33dcf02fc43a0bf"
 
 /* C API of the beam-balance magnetic levitation system (paper, eq. (1)):
  * derived flatness maps, controllers and their certificates (C99, no heap, no
