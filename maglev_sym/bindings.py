@@ -22,25 +22,54 @@ __all__ = ["MaglevStatusError", "MaglevLibrary", "load_library", "manifest_path"
 
 _dptr = ctypes.POINTER(ctypes.c_double)
 _iptr = ctypes.POINTER(ctypes.c_int)
-_lptr = ctypes.POINTER(ctypes.c_long)
+
+
+#: runs of at most this many rows get their logs from a ctypes buffer (size rounded up
+#: to a power of two: a few cached buffer types; no NumPy address look-ups, which cost
+#: microseconds); longer runs from NumPy
+_SMALL_ROWS = 1 << 16
 
 
 class SimulatorRun:
     """The logs of one simulator call, allocated once, in one block (reused while their
     size fits).  Rows past ``n_rows`` are not written (their values are undefined).
+
+    The block also holds the metrics, the row count and a copy of the initial state
+    (``x0``: :meth:`MaglevLibrary.simulate_run` fills it), so that one buffer address
+    gives every pointer of the call.
     """
 
     def __init__(self, rows: int, nx: int):
         self.rows = rows
-        block = np.empty(rows * (4 + nx))
+        logs = rows * (4 + nx)
+        extra = 5 + 1 + nx  # metrics, n_rows (a C long, 8 bytes or fewer), x0
+        if rows <= _SMALL_ROWS:
+            size = 1 << max(0, (logs + extra - 1).bit_length())
+            buf = (ctypes.c_double * size)()
+            block, base = np.frombuffer(buf, dtype=np.float64), ctypes.addressof(buf)
+        else:
+            block = np.empty(logs + extra)
+            base = block.ctypes.data
         self.t, self.u, self.xref, self.energy = (block[i * rows:(i + 1) * rows]
                                                   for i in range(4))
-        self.x = block[4 * rows:].reshape(rows, nx)
-        self.metrics = np.zeros(5)
-        self.n_rows = ctypes.c_long(0)
-        base, step = block.ctypes.data, rows * block.itemsize
+        self.x = block[4 * rows:logs].reshape(rows, nx)
+        self.metrics = block[logs:logs + 5]
+        self._n_rows = block[logs + 5:logs + 6].view(np.dtype("l"))[:1]
+        self.x0 = block[logs + 6:logs + 6 + nx]
+        self.x0_address = base + 8 * (logs + 6)
+        step = rows * 8
         self.pointers = (base, base + 4 * step, base + step, base + 2 * step, base + 3 * step)
-        self.tail = (ctypes.byref(self.n_rows), self.metrics.ctypes.data)
+        self.tail = (base + 8 * (logs + 5), base + 8 * logs)
+        self._keep = block
+
+    @property
+    def n_rows(self):
+        """The number of rows written (an object with ``.value``, as a ``c_long``)."""
+        return ctypes.c_long(int(self._n_rows[0]))
+
+    def rows_written(self) -> int:
+        """The number of rows the simulator wrote."""
+        return int(self._n_rows[0])
 
 
 class MaglevStatusError(ValueError):
@@ -115,8 +144,7 @@ class MaglevLibrary:
         # addresses as plain integers (c_void_p): data_as() costs microseconds per array
         vp = ctypes.c_void_p
         sim.argtypes = [ctypes.c_int, ctypes.c_int] + [vp] * 5 + [
-            ctypes.c_double, ctypes.c_long, ctypes.c_long, ctypes.c_double] + [vp] * 5 + [
-            _lptr, vp]
+            ctypes.c_double, ctypes.c_long, ctypes.c_long, ctypes.c_double] + [vp] * 7
         sim.restype = ctypes.c_int
         simb = getattr(self._lib, manifest["prefix"] + "simulate_batch")
         simb.argtypes = [ctypes.c_long, ctypes.c_int, ctypes.c_int] + [_dptr] * 5 + [
@@ -165,6 +193,17 @@ class MaglevLibrary:
             run = SimulatorRun(rows, self.nx)
         status = self._sim(controller, reference, *addresses, dt, n_steps, hold, u_max,
                            *run.pointers, *run.tail)
+        return status, run
+
+    def simulate_run(self, controller: int, reference: int, x0, addresses, dt: float,
+                     n_steps: int, hold: int, u_max: float) -> tuple[int, SimulatorRun]:
+        """:meth:`simulate_addresses` with ``x0`` given as values (copied into the new run's
+        block) and ``addresses`` those of the other four arrays (plant_sim, plant_ctrl,
+        gains, refp).  The caller has checked every argument."""
+        run = SimulatorRun(n_steps + 1, self.nx)
+        run.x0[:] = x0
+        status = self._sim(controller, reference, run.x0_address, *addresses, dt, n_steps,
+                           hold, u_max, *run.pointers, *run.tail)
         return status, run
 
     def simulate_batch(self, controller: int, reference: int, x0, plant_sim, plant_ctrl, gains,

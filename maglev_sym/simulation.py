@@ -5,11 +5,13 @@
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass, field
 from functools import cache, lru_cache
 
 import numpy as np
 
+from .arguments import check_run_size, hold_of, instance_of, n_steps_of, real, real_vector
 from .controllers import controller_id, get_controller
 from .parameters import PlantParams, plant_params_class
 from .plants import Plant, default_plant, get_plant
@@ -30,17 +32,6 @@ def _stop_reasons(plant_name: str) -> dict[int, tuple[str, str]]:
     return stop_reasons(get_plant(plant_name).status_text_fields())
 
 
-@cache
-def _default(cls, *args):
-    """The default instance of a (frozen) parameter dataclass, built once."""
-    return cls(*args)
-
-
-@cache
-def _default_gains(plant, ctrl):
-    return plant.default_gains(ctrl)
-
-
 @lru_cache(maxsize=1024)
 def _array(value) -> tuple[np.ndarray, int]:
     """``value.as_array()`` of a frozen parameter dataclass (read-only) and its address,
@@ -50,18 +41,12 @@ def _array(value) -> tuple[np.ndarray, int]:
     return a, a.ctypes.data
 
 
-#: the loaded library of each plant (memoised per process: a regenerated generated/
-#: is picked up by a new process, or by ``maglev_sym.bindings.load_library``)
-_LIBRARIES: dict = {}
-
-
 def _library(plant):
-    lib = _LIBRARIES.get(plant.name)
-    if lib is None:
-        from .bindings import load_library
+    """The loaded library of ``plant`` (memoised per process by
+    :func:`maglev_sym.bindings.load_library`)."""
+    from .bindings import load_library
 
-        lib = _LIBRARIES[plant.name] = load_library(plant=plant)
-    return lib
+    return load_library(plant=plant)
 
 
 #: stop reason code -> (name, explanation) of the beam-balance simulator
@@ -120,28 +105,74 @@ class SimulationResult:
         return to_xarray(self)
 
 
-def n_steps_of(t_final, dt) -> int:
-    """Number of RK4 steps of a run; ValueError unless t_final is a multiple of dt."""
-    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be a finite positive number, got {dt!r}")
-    if not (isinstance(t_final, (int, float)) and math.isfinite(t_final) and t_final >= 0):
-        raise ValueError(f"t_final must be a finite number >= 0, got {t_final!r}")
-    n = int(round(t_final / dt))
-    if abs(n * dt - t_final) > 1e-9 * max(1.0, t_final):
-        raise ValueError(f"t_final = {t_final} is not a multiple of dt = {dt}")
-    return n
+
+class _Setup:
+    """What a run needs that depends only on (plant, controller, reference): resolved once
+    per process (registries, classes, ids, default values and their C arrays)."""
+
+    def __init__(self, controller, reference, plant):
+        if not (plant is None or isinstance(plant, (str, Plant))):
+            raise ValueError(f"plant must be a registered plant name or a Plant, got "
+                             f"{type(plant).__name__} {plant!r}")
+        self.plant = plant = get_plant(plant)
+        self.ctrl = get_controller(controller)
+        self.ref = get_reference(reference)
+        self.name, self.ref_name = self.ctrl.name, self.ref.name
+        self.cid, self.rid = controller_id(self.name), reference_id(self.ref_name)
+        self.nx = plant.n
+        self.x0_labels = ", ".join(f"{f.name} {f.unit}" for f in plant.state)
+        self.pcls = PlantParams if plant is default_plant() else plant_params_class(plant)
+        self.gcls, self.rcls = self.ctrl.gains_dataclass, self.ref.dataclass
+        self.has_omega = "omega" in self.ctrl.gains.names
+        self.x0 = real_vector(plant.default_initial_state(), "x0", self.nx)
+        self.x0.flags.writeable = False
+        self.params = self.pcls()
+        self.gains = plant.default_gains(self.ctrl)
+        self.refp = self.rcls(*plant.default_reference(self.ref))
+        self.reasons = stop_reasons_of(plant)
+        self.lib = None
+        self.default_arrays = {id(v): _array(v) for v in (self.params, self.gains, self.refp)}
+
+    def arrays(self, values) -> list:
+        """``_array`` of each value (the defaults' without hashing them)."""
+        d = self.default_arrays
+        return [d[id(v)] if id(v) in d else _array(v) for v in values]
 
 
-def hold_of(sample_period, dt) -> int:
-    """Zero-order-hold period in steps (0: continuous-time control)."""
-    if sample_period is None:
-        return 0
-    if not (math.isfinite(sample_period) and sample_period > 0):
-        raise ValueError(f"sample_period must be > 0, got {sample_period!r}")
-    k = int(round(sample_period / dt))
-    if k < 1 or abs(k * dt - sample_period) > 1e-9 * sample_period:
-        raise ValueError(f"sample_period = {sample_period} must be a multiple of dt = {dt}")
-    return k
+_SETUPS: dict = {}
+
+
+def _setup(controller, reference, plant) -> _Setup:
+    key = (controller, reference, plant)
+    try:
+        s = _SETUPS.get(key)
+    except TypeError:  # unhashable (a list...): _Setup raises the ValueError
+        return _Setup(controller, reference, plant)
+    if s is None:
+        s = _SETUPS[key] = _Setup(controller, reference, plant)
+    return s
+
+
+def _resolve(s: _Setup, x0, params, gains, omega, reference_params, controller_params):
+    """The checked inputs of a run (see :func:`resolve_inputs`)."""
+    x0 = s.x0 if x0 is None else real_vector(x0, "x0", s.nx, s.x0_labels)
+    params = s.params if params is None else instance_of(params, s.pcls, "params",
+                                                         "the plant's defaults")
+    cparams = params if controller_params is None else instance_of(
+        controller_params, s.pcls, "controller_params", "params: no model error")
+    gains = s.gains if gains is None else instance_of(
+        gains, s.gcls, f"gains of the {s.name} controller", "its defaults")
+    if omega is not None:
+        w = real(omega, "omega", minimum=0.0)
+        if not s.has_omega:
+            if w != 1.0:
+                raise ValueError(f"omega applies to controllers with an omega gain, not "
+                                 f"{s.name!r}")
+        elif w != gains.omega:
+            gains = gains.replace(omega=w)
+    refp = s.refp if reference_params is None else instance_of(
+        reference_params, s.rcls, f"reference_params of {s.ref_name!r}", "its defaults")
+    return x0, params, cparams, gains, refp
 
 
 def resolve_inputs(controller, reference, x0, params, gains, omega, reference_params,
@@ -149,39 +180,40 @@ def resolve_inputs(controller, reference, x0, params, gains, omega, reference_pa
     """Validate names and fill defaults; return ``(x0, params, controller_params, gains, ref)``.
 
     ``controller`` and ``reference`` are registry names; the parameter objects default to
-    the plant's (the paper's for the beam balance).
+    the plant's (the paper's for the beam balance).  Only ``None`` means a default: any
+    other value must be of the declared type (ValueError naming the argument otherwise).
     """
-    plant = get_plant(plant)
-    ctrl = get_controller(controller)
-    ref = get_reference(reference)
-    x0 = np.asarray(plant.default_initial_state() if x0 is None else x0, dtype=float).reshape(-1)
-    if x0.size != plant.n or not np.all(np.isfinite(x0)):
-        raise ValueError(f"x0 must be {plant.n} finite numbers ("
-                         + ", ".join(f"{f.name} {f.unit}" for f in plant.state) + f"), got {x0}")
-    pcls = PlantParams if plant is default_plant() else plant_params_class(plant)
-    params = _default(pcls) if params is None else params
-    if not isinstance(params, pcls):
-        raise ValueError(f"params must be a {pcls.__name__}")
-    controller_params = params if controller_params is None else controller_params
-    if not isinstance(controller_params, pcls):
-        raise ValueError(f"controller_params must be a {pcls.__name__}")
-    gcls = ctrl.gains_dataclass
-    gains = _default_gains(plant, ctrl) if gains is None else gains
-    if not isinstance(gains, gcls):
-        raise ValueError(f"gains for the {ctrl.name} controller must be {gcls.__name__}")
-    if omega is not None:
-        if "omega" not in ctrl.gains.names:
-            if omega not in (1, 1.0):
-                raise ValueError(f"omega applies to controllers with an omega gain, not "
-                                 f"{ctrl.name!r}")
-        else:
-            gains = gains.replace(omega=float(omega))
-    rcls = ref.dataclass
-    if reference_params is None:
-        reference_params = _default(rcls, *plant.default_reference(ref))
-    if not isinstance(reference_params, rcls):
-        raise ValueError(f"reference_params for {ref.name!r} must be {rcls.__name__}")
-    return x0, params, controller_params, gains, reference_params
+    return _resolve(_setup(controller, reference, plant), x0, params, gains, omega,
+                    reference_params, controller_params)
+
+
+#: runs longer than this many steps call the C simulator in a worker thread, so that
+#: Ctrl-C (KeyboardInterrupt) reaches the caller at once (a thread costs ~50 us: short
+#: runs call it directly)
+THREAD_STEPS = 50_000
+#: how often the waiting main thread wakes up (s)
+_POLL = 0.05
+
+
+def _call_c(s: _Setup, x0, arrays, dt, n, hold, u_max):
+    lib = s.lib
+    if lib is None:
+        lib = s.lib = _library(s.plant)
+    args = (s.cid, s.rid, x0, [addr for _, addr in arrays], dt, n, hold, u_max)
+    if n <= THREAD_STEPS:
+        return lib.simulate_run(*args)
+    # the thread holds x0 and the arrays (their memory must outlive the C call even if
+    # the caller is interrupted); the C code keeps no global state, so an abandoned run
+    # does not disturb the next one
+    out = []
+    worker = threading.Thread(target=lambda keep: out.append(lib.simulate_run(*args)),
+                              args=((x0, arrays),), daemon=True, name="maglev-simulate")
+    worker.start()
+    while worker.is_alive():
+        worker.join(_POLL)
+    if not out:
+        raise RuntimeError("the simulator thread ended without a result")
+    return out[0]
 
 
 def simulate(controller: str = "nested", reference: str = "bezier", x0=None,
@@ -199,10 +231,12 @@ def simulate(controller: str = "nested", reference: str = "bezier", x0=None,
         ``"sliding"``, ...).
     reference : {"bezier", "sine"}
     x0 : sequence of float, optional
-        Initial state (beam balance: x1 rad, x2 rad/s, x3 A); default: the plant's
-        declared initial state (the paper's (-0.1, 0, 0.5) for the beam balance).
+        Initial state (beam balance: x1 rad, x2 rad/s, x3 A): a list, tuple or 1-D array
+        of the plant's state size; default: the plant's declared initial state (the
+        paper's (-0.1, 0, 0.5) for the beam balance).
     t_final, dt : float
-        Horizon and RK4 step, s (t_final a multiple of dt).
+        Horizon (>= 0) and RK4 step (> 0), s; t_final a multiple of dt.  The logs
+        (``(t_final/dt + 1) * 7 * 8`` bytes) must fit in half the available memory.
     backend : {"c", "python"}
         The generated C simulator, or the Python twin (lambdified from the same spec).
     params : PlantParams, optional
@@ -210,9 +244,10 @@ def simulate(controller: str = "nested", reference: str = "bezier", x0=None,
     gains : the controller's gain dataclass, optional
         Controller gains (its declared defaults: the paper's).
     sample_period : float, optional
-        Zero-order-hold period (a multiple of dt); None = controller at every stage.
+        Zero-order-hold period, s (a multiple of dt, at most t_final); None = controller
+        at every stage.
     u_max : float, optional
-        Voltage limit |u| <= u_max; None = unlimited.
+        Voltage limit |u| <= u_max, V (finite, > 0); None = unlimited.
     omega : float, optional
         Bandwidth of the time-scaled nested controller (overrides ``gains.omega``).
     reference_params : BezierReference or SineReference, optional
@@ -226,45 +261,55 @@ def simulate(controller: str = "nested", reference: str = "bezier", x0=None,
     Returns
     -------
     SimulationResult
+
+    Raises
+    ------
+    ValueError
+        Any invalid argument, named, with the reason: only ``None`` selects a default;
+        numbers must be real (``int``, ``float``, NumPy scalars, 0-d arrays; not
+        ``bool``, ``str`` or complex) and finite.
+    KeyboardInterrupt
+        Ctrl-C: a long C run is waited for in a worker thread, so the interrupt is raised
+        within ~0.05 s (the abandoned C run finishes in the background).
     """
-    plant = get_plant(plant)
-    x0, params, cparams, gains, refobj = resolve_inputs(
-        controller, reference, x0, params, gains, omega, reference_params, controller_params,
-        plant)
-    name = get_controller(controller).name
+    s = _setup(controller, reference, plant)
+    x0, params, cparams, gains, refobj = _resolve(s, x0, params, gains, omega,
+                                                  reference_params, controller_params)
     n = n_steps_of(t_final, dt)
-    hold = hold_of(sample_period, dt)
-    if u_max is not None and not (math.isfinite(u_max) and u_max > 0):
-        raise ValueError(f"u_max must be a finite positive voltage, got {u_max!r}")
-    x0 = np.ascontiguousarray(x0)
-    arrays = [_array(v) for v in (params, cparams, gains, refobj)]
-    vectors = (x0, *(a for a, _ in arrays))
+    dt = float(dt)
+    hold = hold_of(sample_period, dt, float(t_final))
+    if u_max is not None:
+        u_max = real(u_max, "u_max", minimum=0.0, unit="V (None: no limit)")
+    if backend != "c" and backend != "python":
+        raise ValueError(f"backend must be 'c' or 'python', got {backend!r}")
+    if form != "derived" and form != "printed":
+        raise ValueError(f"form must be 'derived' or 'printed', got {form!r}")
+    check_run_size(n, s.nx)
+    arrays = s.arrays((params, cparams, gains, refobj))
     if backend == "c":
         if form != "derived":
             raise ValueError("form='printed' is available with backend='python' only")
-        lib = _library(plant)
-        status, run = lib.simulate_addresses(
-            controller_id(name), reference_id(reference),
-            [x0.ctypes.data, *(addr for _, addr in arrays)], float(dt), n, hold,
-            float(u_max) if u_max is not None else 0.0)
-        k = run.n_rows.value
-        T, X, U, XR, E, t_stop = (run.t[:k], run.x[:k], run.u[:k], run.xref[:k],
-                                  run.energy[:k], run.metrics[4])
-    elif backend == "python":
+        status, run = _call_c(s, x0, arrays, dt, n, hold, 0.0 if u_max is None else u_max)
+        k = run.rows_written()
+        T, X, U, XR, E = run.t[:k], run.x[:k], run.u[:k], run.xref[:k], run.energy[:k]
+        m = run.metrics
+        t_stop = float(m[4])
+        metrics = {"final_error": float(m[0]), "rms_error": float(m[1]),
+                   "max_abs_u": float(m[2]), "energy": float(E[-1]) if k else 0.0}
+    else:
         from .pysim import simulate_python
 
         status, T, X, U, XR, E, t_stop = simulate_python(
-            name, reference, *vectors, dt, n, hold, u_max, form, plant=plant)
-    else:
-        raise ValueError(f"backend must be 'c' or 'python', got {backend!r}")
+            s.name, s.ref_name, x0, *(a for a, _ in arrays), dt, n, hold, u_max, form,
+            plant=s.plant)
+        e = X[:, 0] - XR if len(T) else np.zeros(0)
+        metrics = {
+            "final_error": float(abs(e[-1])) if len(e) else math.nan,
+            "rms_error": float(np.sqrt(np.mean(e**2))) if len(e) else math.nan,
+            "max_abs_u": float(np.max(np.abs(U))) if len(U) else math.nan,
+            "energy": float(E[-1]) if len(E) else 0.0,
+        }
     if status == 0:
         t_stop = n * dt
-    e = X[:, 0] - XR if len(T) else np.zeros(0)
-    metrics = {
-        "final_error": float(abs(e[-1])) if len(e) else math.nan,
-        "rms_error": float(np.sqrt(np.mean(e**2))) if len(e) else math.nan,
-        "max_abs_u": float(np.max(np.abs(U))) if len(U) else math.nan,
-        "energy": float(E[-1]) if len(E) else 0.0,
-    }
-    return SimulationResult(T, X, U, XR, E, stop_reasons_of(plant)[status][0], status,
-                            float(t_stop), metrics, name, reference, plant.name)
+    return SimulationResult(T, X, U, XR, E, s.reasons[status][0], status, float(t_stop),
+                            metrics, s.name, s.ref_name, s.plant.name)
