@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .atomic_io import atomic_write_text
 from .plants import get_plant
 from .simulation import SimulationResult, simulate
 
@@ -154,7 +155,7 @@ def _update_doc(path: Path, section: str) -> bool:
     a, b = text.find(BEGIN), text.find(END)
     if a < 0 or b < a:
         return False
-    path.write_text(text[:a] + section + text[b + len(END):], encoding="utf-8")
+    atomic_write_text(path, text[:a] + section + text[b + len(END):])
     return True
 
 

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from . import plots, readings
+from .atomic_io import atomic_write_text
 from .operating_point import equilibrium_current
 from .paper import SECTION4
 from .parameters import PAPER_PLANT
@@ -99,7 +100,7 @@ def run_demo(figures: Path, docs: Path) -> dict:
     print("== paper check ==")
     checks = run_checks()
     print(report_table(checks))
-    (docs / "paper-check.md").write_text(report_markdown(checks))
+    atomic_write_text(docs / "paper-check.md", report_markdown(checks))
 
     print("== experiments ==")
     i_eq = equilibrium_current(-0.1)
@@ -205,7 +206,7 @@ def run_demo(figures: Path, docs: Path) -> dict:
 
     ball = run_ball_demo(figures, docs)
     R["ball"] = ball.runs
-    (docs / "REPRODUCTION.md").write_text(text)
+    atomic_write_text(docs / "REPRODUCTION.md", text)
     print(f"wrote {docs / 'REPRODUCTION.md'} and figures in {figures}/")
     return R
 

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 __all__ = ["plot_run", "plot_tracking", "plot_states", "plot_input", "plot_energy",
-           "plot_many_tracking", "save", "new_figure"]
+           "plot_many_tracking", "save", "new_figure", "figure_suffixes"]
 
 
 def __getattr__(name):  # plots.plt: pyplot on demand (it may pick a backend then, not here)
@@ -45,14 +45,29 @@ def _mark_stop(ax, res, color):
         ax.plot([res.t_stop], [ax.get_ylim()[1]], marker="v", color=color, clip_on=False)
 
 
+def figure_suffixes() -> tuple[str, ...]:
+    """The file extensions a figure can be saved as (``".png"``, ``".pdf"``, ...)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    return tuple(f".{k}" for k in FigureCanvasBase.get_supported_filetypes())
+
+
 def save(fig, path):
-    """Write ``fig`` as PNG (folders created, tight layout, 110 dpi); return ``fig``.
+    """Write ``fig`` (format from the suffix: PNG, PDF, SVG...; folders created, tight
+    layout, 110 dpi) atomically; return ``fig``.
 
     A pyplot-managed figure is closed afterwards (a plain Figure needs no closing).
+
+    Raises
+    ------
+    maglev_sym.atomic_io.OutputPathError
+        An unsupported extension (checked before anything is written).
     """
+    from .atomic_io import atomic_savefig
+
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    atomic_savefig(fig, path, dpi=110)
     if "matplotlib.pyplot" in sys.modules:
         sys.modules["matplotlib.pyplot"].close(fig)
     return fig

@@ -11,6 +11,7 @@ import platform
 import time
 from pathlib import Path
 
+from ..atomic_io import atomic_write_text
 from .markdown import table
 from .report_checks import (
     GENERATOR_CHANGE_TEXT,
@@ -64,5 +65,5 @@ def write_report(path: Path | None = None, base: Path | None = None,
     L += body
     L.append(f"_Report generated in {time.monotonic() - t0:.0f} s._\n")
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(L))
+    atomic_write_text(path, "\n".join(L))
     return path, verdict
