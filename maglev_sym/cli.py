@@ -5,7 +5,8 @@ report), embedded (report | pil | static-analysis | sanitize | fuzz | cross), be
 (the benchmarks of a source checkout), demo.
 
 Exit status of ``simulate``: 0 the run completed; 3 it stopped early because the
-trajectory left the admissible set (reason and time on stderr); 2 bad arguments.
+trajectory left the admissible set (reason and time on stderr); 2 bad arguments or an
+output that cannot be written; 130 interrupted (Ctrl-C).
 """
 
 from __future__ import annotations
@@ -14,9 +15,12 @@ import argparse
 import sys
 from pathlib import Path
 
+from . import simulate_cli
+from .simulate_cli import finite_float, positive_float
+
 __all__ = ["main"]
 
-EXIT_OK, EXIT_BAD_ARGS, EXIT_STOPPED = 0, 2, 3
+EXIT_OK, EXIT_BAD_ARGS, EXIT_STOPPED, EXIT_INTERRUPTED = 0, 2, 3, 130
 
 
 class HelpFormatter(argparse.RawDescriptionHelpFormatter):
@@ -48,26 +52,6 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message):  # argparse's own: usage + message, exit 2, no traceback
         self.print_usage(sys.stderr)
         self.exit(EXIT_BAD_ARGS, f"{self.prog}: error: {message}\n")
-
-
-def _positive_float(text):
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not v > 0 or v != v or v == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
-    return v
-
-
-def _finite_float(text):
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if v != v or v in (float("inf"), float("-inf")):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-    return v
 
 
 def _controller_names() -> list[str]:
@@ -104,36 +88,19 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--write", default="docs/paper-check.md",
                    help="Markdown report to write ('' to skip)")
 
-    s = _add(sub, "simulate", "simulate one closed-loop run on the generated C")
-    s.add_argument("--controller", choices=_controller_names(), default="nested",
-                   help="registered controller")
-    s.add_argument("--reference", choices=_reference_names(), default="bezier",
-                   help="reference trajectory of x1")
-    s.add_argument("--x0", nargs=3, type=_finite_float, metavar=("X1", "X2", "X3"),
-                   default=[-0.1, 0.0, 0.5], help="initial state: rad, rad/s, A")
-    s.add_argument("--t-final", type=_positive_float, default=10.0, help="horizon, s")
-    s.add_argument("--dt", type=_positive_float, default=1e-3, help="RK4 step, s")
-    s.add_argument("--omega", type=_positive_float, default=1.0,
-                   help="bandwidth of the time-scaled nested controller (1 = paper; "
-                        "controllers with an omega gain only)")
-    s.add_argument("--sample-period", type=_positive_float, default=None,
-                   help="zero-order-hold period, s (multiple of dt; default: continuous)")
-    s.add_argument("--u-max", type=_positive_float, default=None,
-                   help="voltage limit, V (default: none)")
-    s.add_argument("--csv", required=True, help="CSV output: t,x1,x2,x3,u,x1_ref")
-    s.add_argument("--plot", default=None, help="optional PNG plot")
+    simulate_cli.add_parser(sub)
 
     w = _add(sub, "tune-omega", "smallest bandwidth omega of the scaled nested controller "
              "that tracks a scenario")
     w.add_argument("--reference", choices=_reference_names(), default="bezier",
                    help="reference trajectory of x1")
-    w.add_argument("--x0", nargs=3, type=_finite_float, metavar=("X1", "X2", "X3"),
+    w.add_argument("--x0", nargs=3, type=finite_float, metavar=("X1", "X2", "X3"),
                    default=[-0.1, 0.0, 0.5], help="initial state: rad, rad/s, A")
-    w.add_argument("--t-final", type=_positive_float, default=10.0, help="horizon, s")
-    w.add_argument("--u-max", type=_positive_float, default=None,
+    w.add_argument("--t-final", type=positive_float, default=10.0, help="horizon, s")
+    w.add_argument("--u-max", type=positive_float, default=None,
                    help="voltage limit, V (default: none)")
-    w.add_argument("--tol", type=_positive_float, default=1e-3, help="final |e| required, rad")
-    w.add_argument("--omega-max", type=_positive_float, default=20.0,
+    w.add_argument("--tol", type=positive_float, default=1e-3, help="final |e| required, rad")
+    w.add_argument("--omega-max", type=positive_float, default=20.0,
                    help="largest bandwidth tried (dimensionless)")
 
     from . import sweep_cli
@@ -187,51 +154,25 @@ def _cmd_codegen(args):
 
 
 def _cmd_check_paper(args):
+    from .atomic_io import OutputPathError, atomic_write_text, check_output_path
     from .paper_check import report_markdown, report_table, run_checks
 
+    if args.write:
+        try:
+            check_output_path(args.write, what="--write", create_parent=True)
+        except OutputPathError as exc:
+            print(f"{prog_name()} check-paper: error: {exc}", file=sys.stderr)
+            return EXIT_BAD_ARGS
     results = run_checks()
     print(report_table(results))
     if args.write:
-        Path(args.write).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.write).write_text(report_markdown(results))
+        atomic_write_text(args.write, report_markdown(results))
         print(f"wrote {args.write}")
     return EXIT_OK
 
 
-def _has_gain(controller: str, gain: str) -> bool:
-    from .controllers import get_controller
-
-    return gain in get_controller(controller).gains.names
-
-
 def _cmd_simulate(args):
-    import numpy as np
-
-    from .simulation import simulate
-
-    try:
-        res = simulate(args.controller, args.reference, tuple(args.x0), t_final=args.t_final,
-                       dt=args.dt, sample_period=args.sample_period, u_max=args.u_max,
-                       omega=args.omega if _has_gain(args.controller, "omega") else None)
-    except ValueError as exc:
-        print(f"{prog_name()} simulate: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_ARGS
-    table = np.column_stack([res.t, res.x, res.u, res.x1_ref])
-    Path(args.csv).parent.mkdir(parents=True, exist_ok=True)
-    np.savetxt(args.csv, table, delimiter=",", header="t,x1,x2,x3,u,x1_ref", comments="",
-               fmt="%.12g")
-    if args.plot:
-        from .plots import plot_run
-
-        plot_run(res, args.plot, title=f"{args.controller} / {args.reference}, x0 = {args.x0}")
-    m = res.metrics
-    print(f"{res.status}: t_stop = {res.t_stop:.4f} s, final |e| = {m['final_error']:.3g} rad, "
-          f"RMS e = {m['rms_error']:.3g} rad, max |u| = {m['max_abs_u']:.3g} V, "
-          f"int u^2 = {m['energy']:.4g} V^2 s; {len(res.t)} rows -> {args.csv}")
-    if not res.completed:
-        print(f"stopped at t = {res.t_stop:.6g} s: {res.status} ({res.reason})", file=sys.stderr)
-        return EXIT_STOPPED
-    return EXIT_OK
+    return simulate_cli.run(args, f"{prog_name()}")
 
 
 def _cmd_tune_omega(args):
@@ -306,7 +247,11 @@ def _cmd_demo(args):
 
 
 def main(argv=None) -> int:
-    """Entry point of ``maglev-sym`` and ``python -m maglev_sym``; returns the exit status."""
+    """Entry point of ``maglev-sym`` and ``python -m maglev_sym``; returns the exit status.
+
+    With ``argv=None`` (the program's own command line) a Ctrl-C ends the process at
+    once with status 130; with an explicit ``argv`` (a caller in Python) 130 is returned.
+    """
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
     if args.command == "bench":
@@ -317,4 +262,28 @@ def main(argv=None) -> int:
                "simulate": _cmd_simulate, "tune-omega": _cmd_tune_omega, "demo": _cmd_demo,
                "sweep": _cmd_sweep, "sweeps": _cmd_sweeps,
                "embedded": _cmd_embedded}[args.command]
-    return handler(args)
+    try:
+        return handler(args)
+    except KeyboardInterrupt:  # Ctrl-C: one line, no traceback (files are written atomically)
+        print(f"{prog_name()} {args.command}: interrupted", file=sys.stderr)
+        if argv is None:  # the program itself: exit now (see below)
+            _exit_now(EXIT_INTERRUPTED)
+        return EXIT_INTERRUPTED
+
+
+def _exit_now(status: int) -> None:
+    """Flush the standard streams and end the process with ``status`` at once.
+
+    The interpreter's normal teardown of the imported SymPy/CasADi modules takes about
+    a second, too long for a Ctrl-C (and an interrupted C run may still be going in a
+    worker thread); nothing is lost: every output is written atomically, so an
+    interrupted write has already removed its temporary file.
+    """
+    import os
+
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(status)

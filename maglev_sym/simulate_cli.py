@@ -1,0 +1,260 @@
+"""``maglev-sym simulate``: one closed-loop run -> CSV (a file or stdout), plot, summary.
+
+Hooked into :mod:`maglev_sym.cli` by ``simulate_cli.add_parser(sub)`` and the handler
+``simulate_cli.run``.  Exit status: 0 the run completed; 3 it stopped early because the
+trajectory left the admissible set (reason and time on stderr); 2 bad arguments or an
+output that cannot be written (one line on stderr, no traceback; the output paths are
+checked before the run, and written atomically: a failure leaves the old files).
+
+See :data:`SET_HELP` for ``--set NAME=VALUE``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import math
+import sys
+
+__all__ = ["add_parser", "run", "positive_float", "finite_float", "set_arguments"]
+
+EXIT_OK, EXIT_BAD_ARGS, EXIT_STOPPED = 0, 2, 3
+#: ``--set``: the help text (also the epilog of ``simulate --help``)
+SET_HELP = """\
+--set NAME=VALUE (repeatable) takes the names and the value grammar of
+'maglev-sym sweep --vary', one value only: x1_0 x2_0 x3_0 (x3_0=equilibrium: the
+current holding the beam at x1_0), plant.NAME (relative perturbation of the simulated
+plant: plant.m=0.1 is 10 % heavier; the controller keeps the nominal values),
+gain.NAME (of the controller), ref.NAME (of the reference), Ts (zero-order-hold
+period, s; 0 = continuous), u_max (V; none = no limit)."""
+#: the columns of the CSV (the contract of ``simulate --csv``)
+CSV_HEADER = "t,x1,x2,x3,u,x1_ref"
+
+
+def positive_float(text):
+    """argparse type: a finite number > 0."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (v > 0 and math.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return v
+
+
+def finite_float(text):
+    """argparse type: a finite number."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return v
+
+
+def _names_epilog() -> str:
+    from .sweep import GAIN_NAMES, PLANT_NAMES, REF_NAMES
+
+    lines = [SET_HELP, "", "Names:", "  x1_0 x2_0 x3_0 Ts u_max",
+             f"  plant.{{{','.join(PLANT_NAMES)}}}"]
+    lines += [f"  gain.{{{','.join(g)}}}  ({c})" for c, g in GAIN_NAMES.items()]
+    lines += [f"  ref.{{{','.join(r)}}}  ({n})" for n, r in REF_NAMES.items()]
+    return "\n".join(lines) + "\n"
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    """Add the ``simulate`` subcommand to ``sub`` (of :func:`maglev_sym.cli.build_parser`)."""
+    from .controllers import controllers
+    from .plants import default_plant
+    from .references import REFERENCES
+
+    plant = default_plant()
+    x0 = " ".join(f"{v:g}" for v in plant.default_initial_state())
+    units = ", ".join(f.unit for f in plant.state)
+    text = "simulate one closed-loop run on the generated C"
+    s = sub.add_parser("simulate", help=text, epilog=_names_epilog(),
+                       description=f"{text}: CSV (a file or stdout), plot, one-line summary")
+    s.add_argument("--controller", choices=list(controllers()), default="nested",
+                   help="registered controller")
+    s.add_argument("--reference", choices=list(REFERENCES), default="bezier",
+                   help="reference trajectory of x1")
+    s.add_argument("--x0", nargs=plant.n, type=finite_float,
+                   metavar=tuple(f.name.upper() for f in plant.state), default=None,
+                   help=f"initial state: {units} (default: {x0}, the paper's)")
+    s.add_argument("--t-final", type=positive_float, default=10.0, help="horizon, s")
+    s.add_argument("--dt", type=positive_float, default=1e-3, help="RK4 step, s")
+    s.add_argument("--omega", type=positive_float, default=None,
+                   help="bandwidth of the time-scaled nested controller, dimensionless "
+                        "(controllers with an omega gain only; default: 1 = the paper)")
+    s.add_argument("--sample-period", type=positive_float, default=None,
+                   help="zero-order-hold period, s (a multiple of dt, at most t-final; "
+                        "default: continuous)")
+    s.add_argument("--u-max", type=positive_float, default=None,
+                   help="voltage limit, V (default: none)")
+    s.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="set one input by its sweep name (repeatable; see below; "
+                        "default: none)")
+    s.add_argument("--csv", default=None, metavar="FILE",
+                   help=f"CSV output {CSV_HEADER}, one row per step; '-' = stdout "
+                        "(default: none)")
+    s.add_argument("--plot", default=None, metavar="FILE",
+                   help="plot; the format from the extension: .png, .pdf, .svg... "
+                        "(default: none)")
+    return s
+
+
+# ------------------------------------------------------------------------ --set
+def _one_value(name, spec):
+    if isinstance(spec, (int, float)) and not isinstance(spec, bool):
+        return float(spec)
+    if name == "x3_0" and spec == "equilibrium":
+        return spec
+    if name == "u_max" and spec in ("none", "inf"):
+        return None
+    raise ValueError(f"--set {name}: one value only, got {spec!r} (use "
+                     "'maglev-sym sweep --vary' for several)")
+
+
+def set_arguments(args) -> dict:
+    """The :func:`maglev_sym.simulate` keyword arguments of parsed ``simulate`` arguments,
+    ``--set`` applied (names, grammar and checks of the sweep definition).
+
+    Raises
+    ------
+    ValueError
+        An unknown name (the message lists the valid ones), a malformed value, a name
+        given twice or also by its own option (``--x0``, ``--sample-period``, ``--u-max``,
+        ``--omega``).
+    """
+    from .simulation import resolve_inputs
+
+    x0, params, _, gains, refp = resolve_inputs(args.controller, args.reference, args.x0,
+                                                None, None, None, None, None)
+    kw = dict(controller=args.controller, reference=args.reference, x0=tuple(map(float, x0)),
+              t_final=args.t_final, dt=args.dt, sample_period=args.sample_period,
+              u_max=args.u_max, gains=gains,
+              omega=args.omega if "omega" in type(gains).field_names() else None)
+    if args.omega is not None and kw["omega"] is None:
+        raise ValueError(f"--omega applies to controllers with an omega gain, not "
+                         f"{args.controller!r}")
+    if not args.set:
+        return kw
+    from .sweep import AXIS_NAMES, STATE_NAMES, Sweep
+    from .sweep_cli import parse_axis
+    from .sweeps.expand import expand
+
+    given = {}
+    for text in args.set:
+        try:
+            name, spec = parse_axis(text)
+        except ValueError as exc:  # the sweep's grammar, under this option's name
+            raise ValueError(str(exc).replace("--vary", "--set")) from None
+        if name not in AXIS_NAMES:
+            raise ValueError(f"--set: unknown name {name!r}; valid names: "
+                             f"{', '.join(AXIS_NAMES)}")
+        if name in given:
+            raise ValueError(f"--set {name} given twice")
+        given[name] = _one_value(name, spec)
+    own = {"--x0": [n for n in given if n.endswith("_0")] if args.x0 is not None else [],
+           "--sample-period": ["Ts"] if args.sample_period is not None and "Ts" in given else [],
+           "--u-max": ["u_max"] if args.u_max is not None and "u_max" in given else [],
+           "--omega": (["gain.omega"] if args.omega is not None and "gain.omega" in given
+                       else [])}
+    for opt, names in own.items():
+        if names:
+            raise ValueError(f"{opt} and --set {', '.join(names)} both give the same input")
+    axes = dict(zip(STATE_NAMES, kw["x0"]))
+    axes.update({n: ("none" if v is None else v) for n, v in given.items()})
+    row = {k: v[0] for k, v in expand(Sweep(args.controller, args.reference, axes,
+                                            t_final=args.t_final, dt=args.dt)).items()}
+    kw["x0"] = tuple(float(row[n]) for n in STATE_NAMES)
+    rel = {n[6:]: float(row[n]) for n in given if n.startswith("plant.")}
+    if rel:
+        kw["params"], kw["controller_params"] = params.perturbed(**rel), params
+    g = {n[5:]: float(row[n]) for n in given if n.startswith("gain.")}
+    if g:
+        kw["gains"], kw["omega"] = gains.replace(**g), None if "omega" in g else kw["omega"]
+    r = {n[4:]: float(row[n]) for n in given if n.startswith("ref.")}
+    if r:
+        kw["reference_params"] = refp.replace(**r)
+    if "Ts" in given:
+        kw["sample_period"] = float(row["Ts"]) or None
+    if "u_max" in given:
+        kw["u_max"] = None if math.isinf(row["u_max"]) else float(row["u_max"])
+    return kw
+
+
+# ------------------------------------------------------------------------ the command
+def _check_outputs(args) -> None:
+    from .atomic_io import OutputPathError, check_output_path
+
+    if args.csv is not None and args.csv != "-":
+        check_output_path(args.csv, what="--csv", create_parent=True)
+    if args.plot is not None:
+        from .plots import figure_suffixes
+
+        check_output_path(args.plot, what="--plot", suffixes=figure_suffixes(),
+                          create_parent=True)
+        if args.csv not in (None, "-") and str(args.csv) == str(args.plot):
+            raise OutputPathError(f"--csv and --plot name the same file {args.csv!r}")
+
+
+def _write_outputs(args, res) -> None:
+    import numpy as np
+
+    from .atomic_io import atomic_writer
+
+    table = np.column_stack([res.t, res.x, res.u, res.x1_ref])
+
+    def plot():
+        if args.plot:
+            from .plots import plot_run
+
+            plot_run(res, args.plot, title=f"{args.controller} / {args.reference}, "
+                     f"x0 = {[float(v) for v in res.x[0]] if len(res.t) else '-'}")
+
+    with contextlib.ExitStack() as stack:
+        if args.csv not in (None, "-"):  # renamed into place after the plot succeeded
+            fh = stack.enter_context(atomic_writer(args.csv))
+            np.savetxt(fh, table, delimiter=",", header=CSV_HEADER, comments="", fmt="%.12g")
+        plot()
+        if args.csv == "-":
+            np.savetxt(sys.stdout, table, delimiter=",", header=CSV_HEADER, comments="",
+                       fmt="%.12g")
+            sys.stdout.flush()
+
+
+def run(args, prog: str = "maglev-sym") -> int:
+    """Run the ``simulate`` subcommand; return the exit status."""
+    from .simulation import simulate
+
+    def fail(msg) -> int:
+        print(f"{prog} simulate: error: {msg}", file=sys.stderr)
+        return EXIT_BAD_ARGS
+
+    try:
+        kw = set_arguments(args)
+        _check_outputs(args)
+        res = simulate(**kw)
+    except ValueError as exc:  # includes atomic_io.OutputPathError
+        return fail(exc)
+    except MemoryError:
+        return fail(f"not enough memory for {args.t_final / args.dt:.4g} steps")
+    try:
+        _write_outputs(args, res)
+    except ValueError as exc:
+        return fail(exc)
+    except OSError as exc:
+        return fail(f"cannot write the output: {exc.strerror or exc}")
+    m = res.metrics
+    dest = [p for p in ((args.csv if args.csv != "-" else "stdout"), args.plot) if p]
+    print(f"{res.status}: t_stop = {res.t_stop:.4f} s, final |e| = {m['final_error']:.3g} rad, "
+          f"RMS e = {m['rms_error']:.3g} rad, max |u| = {m['max_abs_u']:.3g} V, "
+          f"int u^2 = {m['energy']:.4g} V^2 s; {len(res.t)} rows"
+          + (f" -> {', '.join(dest)}" if dest else " (not written: no --csv, --plot)"),
+          file=sys.stderr if args.csv == "-" else sys.stdout)
+    if not res.completed:
+        print(f"stopped at t = {res.t_stop:.6g} s: {res.status} ({res.reason})", file=sys.stderr)
+        return EXIT_STOPPED
+    return EXIT_OK
