@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .arguments import C_LONG_MAX, real
 from .build import build_library, default_generated_dir
 
 __all__ = ["MaglevStatusError", "MaglevLibrary", "load_library", "manifest_path",
@@ -70,6 +71,21 @@ class SimulatorRun:
     def rows_written(self) -> int:
         """The number of rows the simulator wrote."""
         return int(self._n_rows[0])
+
+
+#: the simulator's input arrays, in argument order (for messages)
+_SIM_ARRAYS = ("x0", "plant_sim", "plant_ctrl", "gains", "refp")
+
+
+def _count(value, name: str) -> int:
+    """A step count of the simulator: an integer (or integral float) in [0, C_LONG_MAX]."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
+                                                                    np.floating)):
+        raise ValueError(f"simulate: {name} must be an integer, got {value!r}")
+    if not (value == value and 0 <= value <= C_LONG_MAX and float(value) == int(value)):
+        raise ValueError(f"simulate: {name} must be an integer in [0, {C_LONG_MAX}] (a C "
+                         f"long), got {value!r}")
+    return int(value)
 
 
 class MaglevStatusError(ValueError):
@@ -163,17 +179,31 @@ class MaglevLibrary:
         """
         if self._sim is None:
             raise ValueError("only the double-precision library contains the simulator")
-        rows = int(n_steps) + 1
+        dt, n_steps, hold, u_max = self._sim_scalars(controller, reference, dt, n_steps, hold,
+                                                     u_max)
+        rows = n_steps + 1
         if run is None or run.rows < rows or run.x.shape[1] != self.nx:
             run = SimulatorRun(rows, self.nx)
         arrays = [np.ascontiguousarray(a, dtype=np.float64)
                   for a in (x0, plant_sim, plant_ctrl, gains, refp)]
-        for a, n in zip(arrays, self._sim_lengths(controller, reference)):
+        for a, n, nm in zip(arrays, self._sim_lengths(controller, reference), _SIM_ARRAYS):
             if a.size != n:
-                raise ValueError(f"simulate: expected {n} values, got {a.size}")
+                raise ValueError(f"simulate: {nm} must have {n} values, got {a.size}")
         return self.simulate_addresses(controller, reference,
                                        [a.ctypes.data for a in arrays], dt, n_steps, hold,
                                        u_max, run)
+
+    def _sim_scalars(self, controller, reference, dt, n_steps, hold, u_max) -> tuple:
+        """The checked scalar arguments of the simulator: ``(dt, n_steps, hold, u_max)``."""
+        for value, ids, nm in ((controller, self.controller_ids, "controller"),
+                               (reference, self.reference_ids, "reference")):
+            if isinstance(value, bool) or value not in ids.values():
+                raise ValueError(f"simulate: {nm} must be a C id {ids}, got {value!r}")
+        dt = real(dt, "dt", minimum=0.0, unit="s")
+        u_max = 0.0 if u_max is None else float(u_max)
+        if not u_max >= 0:
+            raise ValueError(f"simulate: u_max must be >= 0 (0 or inf: no limit), got {u_max!r}")
+        return dt, _count(n_steps, "n_steps"), _count(hold, "hold"), u_max
 
     def _sim_lengths(self, controller: int, reference: int) -> tuple:
         v = self.manifest["vectors"]
@@ -212,12 +242,19 @@ class MaglevLibrary:
         """Call ``<prefix>simulate_batch`` on k rows; return ``(metrics (k, 5), status (k,))``."""
         if self._simb is None:
             raise ValueError("only the double-precision library contains the simulator")
+        dt, n_steps, hold, u_max = self._sim_scalars(controller, reference, dt, n_steps, hold,
+                                                     u_max)
         arrays = [np.ascontiguousarray(a, dtype=np.float64)
                   for a in (x0, plant_sim, plant_ctrl, gains, refp)]
-        k = arrays[0].shape[0]
+        k = arrays[0].shape[0] if arrays[0].ndim == 2 else -1
+        for a, n, nm in zip(arrays, self._sim_lengths(controller, reference), _SIM_ARRAYS):
+            if a.shape != (max(k, 0), n):  # the C reads k rows of n values from each
+                raise ValueError(f"simulate_batch: {nm} must have shape (k, {n}) with k = "
+                                 f"{'x0.shape[0]' if k >= 0 else 'rows of a 2-D x0'}, got "
+                                 f"{a.shape}")
         out, st = np.zeros((k, 5)), np.zeros(k, dtype=np.intc)
-        self._simb(k, int(controller), int(reference), *map(_p, arrays), float(dt), int(n_steps),
-                   int(hold), float(u_max), _p(out), st.ctypes.data_as(_iptr))
+        self._simb(k, int(controller), int(reference), *map(_p, arrays), dt, n_steps,
+                   hold, u_max, _p(out), st.ctypes.data_as(_iptr))
         return out, st
 
     def _p(self, arr: np.ndarray):

@@ -184,3 +184,26 @@ def test_python_backend_checks_the_same_arguments():
         ms.simulate(**dict(BASE, backend="python", params=0))
     with pytest.raises(ValueError, match="sample_period must be a real number"):
         ms.simulate(**dict(BASE, backend="python", sample_period="abc"))
+
+
+def test_bindings_simulator_calls_check_shapes_and_counts(lib):
+    """The ctypes layer is public too: arrays of the wrong length/shape would be read past
+    their end by the C (the heap-buffer-overflow of issue 15), a count beyond the C long
+    would wrap.  Kills the removal of any of these checks."""
+    P, G, S = PAPER_PLANT.as_array(), NestedGains().as_array(), SineReference().as_array()
+    x0 = np.array(X0)
+    with pytest.raises(ValueError, match="plant_ctrl must have 8 values, got 4"):
+        lib.simulate(0, 1, x0, P, G, G, S, 1e-3, 10, 0, 0.0)
+    with pytest.raises(ValueError, match="n_steps must be an integer in"):
+        lib.simulate(0, 1, x0, P, P, G, S, 1e-3, -1, 0, 0.0)
+    with pytest.raises(ValueError, match="hold must be an integer in"):
+        lib.simulate(0, 1, x0, P, P, G, S, 1e-3, 10, 2**70, 0.0)
+    with pytest.raises(ValueError, match="controller must be a C id"):
+        lib.simulate(7, 1, x0, P, P, G, S, 1e-3, 10, 0, 0.0)
+    k2 = lambda a: np.tile(a, (2, 1))  # noqa: E731
+    with pytest.raises(ValueError, match=r"gains must have shape \(k, 4\)"):
+        lib.simulate_batch(0, 1, k2(x0), k2(P), k2(P), k2(G)[:, :3], k2(S), 1e-3, 10, 0, 0.0)
+    with pytest.raises(ValueError, match=r"refp must have shape \(k, 3\)"):
+        lib.simulate_batch(0, 1, k2(x0), k2(P), k2(P), k2(G), S, 1e-3, 10, 0, 0.0)
+    out, st = lib.simulate_batch(0, 1, k2(x0), k2(P), k2(P), k2(G), k2(S), 1e-3, 10.0, 0, 0.0)
+    assert out.shape == (2, 5) and list(st) == [0, 0]
