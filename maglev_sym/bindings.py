@@ -37,40 +37,64 @@ class SimulatorRun:
 
     The block also holds the metrics, the row count and a copy of the initial state
     (``x0``: :meth:`MaglevLibrary.simulate_run` fills it), so that one buffer address
-    gives every pointer of the call.
+    gives every pointer of the call.  The views (``t``, ``x``...) are made on access.
     """
 
+    _LONG = np.dtype("l")
+
     def __init__(self, rows: int, nx: int):
-        self.rows = rows
-        logs = rows * (4 + nx)
+        self.rows, self.nx = rows, nx
+        self._logs = logs = rows * (4 + nx)
         extra = 5 + 1 + nx  # metrics, n_rows (a C long, 8 bytes or fewer), x0
         if rows <= _SMALL_ROWS:
-            size = 1 << max(0, (logs + extra - 1).bit_length())
-            buf = (ctypes.c_double * size)()
-            block, base = np.frombuffer(buf, dtype=np.float64), ctypes.addressof(buf)
+            buf = (ctypes.c_double * (1 << (logs + extra - 1).bit_length()))()
+            self._block, base = np.frombuffer(buf), ctypes.addressof(buf)
         else:
-            block = np.empty(logs + extra)
-            base = block.ctypes.data
-        self.t, self.u, self.xref, self.energy = (block[i * rows:(i + 1) * rows]
-                                                  for i in range(4))
-        self.x = block[4 * rows:logs].reshape(rows, nx)
-        self.metrics = block[logs:logs + 5]
-        self._n_rows = block[logs + 5:logs + 6].view(np.dtype("l"))[:1]
-        self.x0 = block[logs + 6:logs + 6 + nx]
-        self.x0_address = base + 8 * (logs + 6)
+            self._block = np.empty(logs + extra)
+            base = self._block.ctypes.data
         step = rows * 8
         self.pointers = (base, base + 4 * step, base + step, base + 2 * step, base + 3 * step)
-        self.tail = (base + 8 * (logs + 5), base + 8 * logs)
-        self._keep = block
+        self.tail = (base + 8 * (logs + 5), base + 8 * logs)  # n_rows, metrics
+        self.x0_address = base + 8 * (logs + 6)
+
+    def _column(self, i: int, k: int | None = None) -> np.ndarray:
+        r = self.rows
+        return self._block[i * r:i * r + (r if k is None else k)]
+
+    t = property(lambda self: self._column(0), doc="time of each row, s")
+    u = property(lambda self: self._column(1), doc="input at each row, V")
+    xref = property(lambda self: self._column(2), doc="reference x1* at each row")
+    energy = property(lambda self: self._column(3), doc="cumulative int u^2 dt")
+
+    @property
+    def x(self) -> np.ndarray:
+        """The state at each row, ``(rows, nx)``."""
+        return self._block[4 * self.rows:self._logs].reshape(self.rows, self.nx)
+
+    @property
+    def metrics(self) -> np.ndarray:
+        """final_error, rms_error, max_abs_u, energy, t_stop (a view)."""
+        return self._block[self._logs:self._logs + 5]
+
+    @property
+    def x0(self) -> np.ndarray:
+        """The initial state passed to the C (a view)."""
+        return self._block[self._logs + 6:self._logs + 6 + self.nx]
 
     @property
     def n_rows(self):
         """The number of rows written (an object with ``.value``, as a ``c_long``)."""
-        return ctypes.c_long(int(self._n_rows[0]))
+        return ctypes.c_long(self.rows_written())
 
     def rows_written(self) -> int:
         """The number of rows the simulator wrote."""
-        return int(self._n_rows[0])
+        return int(self._block[self._logs + 5:self._logs + 6].view(self._LONG)[0])
+
+    def logs(self, k: int) -> tuple:
+        """Views of the first ``k`` rows: ``(t, x, u, xref, energy)``."""
+        r, b = self.rows, self._block
+        return (b[:k], b[4 * r:4 * r + k * self.nx].reshape(k, self.nx), b[r:r + k],
+                b[2 * r:2 * r + k], b[3 * r:3 * r + k])
 
 
 #: the simulator's input arrays, in argument order (for messages)
@@ -231,7 +255,8 @@ class MaglevLibrary:
         block) and ``addresses`` those of the other four arrays (plant_sim, plant_ctrl,
         gains, refp).  The caller has checked every argument."""
         run = SimulatorRun(n_steps + 1, self.nx)
-        run.x0[:] = x0
+        o = run._logs + 6
+        run._block[o:o + self.nx] = x0
         status = self._sim(controller, reference, run.x0_address, *addresses, dt, n_steps,
                            hold, u_max, *run.pointers, *run.tail)
         return status, run

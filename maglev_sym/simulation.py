@@ -291,11 +291,11 @@ def simulate(controller: str = "nested", reference: str = "bezier", x0=None,
             raise ValueError("form='printed' is available with backend='python' only")
         status, run = _call_c(s, x0, arrays, dt, n, hold, 0.0 if u_max is None else u_max)
         k = run.rows_written()
-        T, X, U, XR, E = run.t[:k], run.x[:k], run.u[:k], run.xref[:k], run.energy[:k]
-        m = run.metrics
-        t_stop = float(m[4])
-        metrics = {"final_error": float(m[0]), "rms_error": float(m[1]),
-                   "max_abs_u": float(m[2]), "energy": float(E[-1]) if k else 0.0}
+        T, X, U, XR, E = run.logs(k)
+        m = run.metrics.tolist()
+        t_stop = m[4]
+        metrics = {"final_error": m[0], "rms_error": m[1], "max_abs_u": m[2],
+                   "energy": float(E[-1]) if k else 0.0}
     else:
         from .pysim import simulate_python
 
