@@ -252,20 +252,23 @@ def main(argv=None) -> int:
     With ``argv=None`` (the program's own command line) a Ctrl-C ends the process at
     once with status 130; with an explicit ``argv`` (a caller in Python) 130 is returned.
     """
-    parser = build_parser()
-    args, extra = parser.parse_known_args(argv)
-    if args.command == "bench":
-        return _cmd_bench(args, extra)
-    if extra:
-        parser.error(f"unrecognized arguments: {' '.join(extra)}")
-    handler = {"codegen": _cmd_codegen, "check-paper": _cmd_check_paper,
-               "simulate": _cmd_simulate, "tune-omega": _cmd_tune_omega, "demo": _cmd_demo,
-               "sweep": _cmd_sweep, "sweeps": _cmd_sweeps,
-               "embedded": _cmd_embedded}[args.command]
+    command = "main"
     try:
+        parser = build_parser()
+        args, extra = parser.parse_known_args(argv)
+        command = args.command
+        if command == "bench":
+            return _cmd_bench(args, extra)
+        if extra:
+            parser.error(f"unrecognized arguments: {' '.join(extra)}")
+        handler = {"codegen": _cmd_codegen, "check-paper": _cmd_check_paper,
+                   "simulate": _cmd_simulate, "tune-omega": _cmd_tune_omega, "demo": _cmd_demo,
+                   "sweep": _cmd_sweep, "sweeps": _cmd_sweeps,
+                   "embedded": _cmd_embedded}[command]
         return handler(args)
     except KeyboardInterrupt:  # Ctrl-C: one line, no traceback (files are written atomically)
-        print(f"{prog_name()} {args.command}: interrupted", file=sys.stderr)
+        print(f"{prog_name()}{'' if command == 'main' else ' ' + command}: interrupted",
+              file=sys.stderr)
         if argv is None:  # the program itself: exit now (see below)
             _exit_now(EXIT_INTERRUPTED)
         return EXIT_INTERRUPTED

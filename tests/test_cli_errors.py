@@ -211,8 +211,10 @@ def test_ctrl_c_stops_a_long_run_within_half_a_second(tmp_path):
     CSV and no temporary, within 0.5 s.  Kills the worker thread (the signal would wait
     for the C call), the 130 handler, or the immediate exit."""
     csv = tmp_path / "never.csv"
-    code = ("import sys; from maglev_sym import cli; from maglev_sym.bindings import "
-            "load_library; load_library(); print('ready', flush=True); "
+    # everything main() imports is imported before 'ready' (on a loaded machine the imports
+    # alone can take a second), so that the signal lands in the run
+    code = ("import sys; from maglev_sym import cli, simulation, plots; from maglev_sym.bindings "
+            "import load_library; load_library(); cli.build_parser(); print('ready', flush=True); "
             f"sys.argv = ['maglev-sym', 'simulate', '--reference', 'sine', '--x0', '0.4', "
             f"'0', '5.4655', '--t-final', '10000', '--csv', {str(csv)!r}]; sys.exit(cli.main())")
     p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
