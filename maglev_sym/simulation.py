@@ -105,7 +105,6 @@ class SimulationResult:
         return to_xarray(self)
 
 
-
 class _Setup:
     """What a run needs that depends only on (plant, controller, reference): resolved once
     per process (registries, classes, ids, default values and their C arrays)."""
