@@ -19,7 +19,7 @@ import os
 
 import numpy as np
 
-__all__ = ["real", "real_vector", "name_of", "instance_of", "n_steps_of", "hold_of",
+__all__ = ["real", "real_vector", "real_values", "name_of", "instance_of", "n_steps_of", "hold_of",
            "check_run_size", "C_LONG_MAX", "LOG_MEMORY_FRACTION", "SMALL_RUN_BYTES",
            "log_bytes", "memory_limit"]
 
@@ -86,22 +86,36 @@ def real(value, name: str, *, minimum: float | None = None, strict: bool = True,
     return v
 
 
+def real_values(value, name: str, n: int, labels: str = "") -> tuple[float, ...]:
+    """``value`` as a tuple of ``n`` finite Python floats (see :func:`real_vector`)."""
+    if isinstance(value, (list, tuple)):
+        if len(value) != n:
+            raise ValueError(f"{_what(name, n, labels)}, got {len(value)} values: {value!r}")
+        out = []
+        for i, v in enumerate(value):
+            if type(v) is float:
+                if not math.isfinite(v):
+                    raise ValueError(f"{_what(name, n, labels)}, got {list(value)}")
+                out.append(v)
+            else:
+                out.append(real(v, f"{name}[{i}]"))
+        return tuple(out)
+    return tuple(real_vector(value, name, n, labels).tolist())
+
+
+def _what(name, n, labels):
+    return f"{name} must be {n} finite real numbers" + (f" ({labels})" if labels else "")
+
+
 def real_vector(value, name: str, n: int, labels: str = "") -> np.ndarray:
-    """``value`` as a contiguous float64 array of shape ``(n,)``, every entry finite.
+    """``value`` as a new float64 array of shape ``(n,)``, every entry finite.
 
     A list or tuple of real numbers (see :func:`real`) or a real array of shape ``(n,)``;
     ``labels`` (e.g. ``"x1 rad, x2 rad/s, x3 A"``) is shown in the message.
     """
-    what = f"{name} must be {n} finite real numbers" + (f" ({labels})" if labels else "")
     if isinstance(value, (list, tuple)):
-        if len(value) != n:
-            raise ValueError(f"{what}, got {len(value)} values: {value!r}")
-        for i, v in enumerate(value):
-            if type(v) not in _FAST:
-                real(v, f"{name}[{i}]")
-            elif not math.isfinite(v):
-                raise ValueError(f"{what}, got {list(value)}")
-        return np.array(value, dtype=float)
+        return np.array(real_values(value, name, n, labels))
+    what = _what(name, n, labels)
     if isinstance(value, np.ndarray):
         if value.dtype.kind not in "iuf":
             raise ValueError(f"{what}, got an array of dtype {value.dtype}")

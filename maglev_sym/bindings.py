@@ -40,17 +40,15 @@ class SimulatorRun:
     gives every pointer of the call.  The views (``t``, ``x``...) are made on access.
     """
 
-    _LONG = np.dtype("l")
-
     def __init__(self, rows: int, nx: int):
         self.rows, self.nx = rows, nx
         self._logs = logs = rows * (4 + nx)
         extra = 5 + 1 + nx  # metrics, n_rows (a C long, 8 bytes or fewer), x0
         if rows <= _SMALL_ROWS:
-            buf = (ctypes.c_double * (1 << (logs + extra - 1).bit_length()))()
+            self._buf = buf = (ctypes.c_double * (1 << (logs + extra - 1).bit_length()))()
             self._block, base = np.frombuffer(buf), ctypes.addressof(buf)
         else:
-            self._block = np.empty(logs + extra)
+            self._buf = self._block = np.empty(logs + extra)
             base = self._block.ctypes.data
         step = rows * 8
         self.pointers = (base, base + 4 * step, base + step, base + 2 * step, base + 3 * step)
@@ -88,7 +86,7 @@ class SimulatorRun:
 
     def rows_written(self) -> int:
         """The number of rows the simulator wrote."""
-        return int(self._block[self._logs + 5:self._logs + 6].view(self._LONG)[0])
+        return ctypes.c_long.from_address(self.tail[0]).value
 
     def logs(self, k: int) -> tuple:
         """Views of the first ``k`` rows: ``(t, x, u, xref, energy)``."""
@@ -256,7 +254,7 @@ class MaglevLibrary:
         gains, refp).  The caller has checked every argument."""
         run = SimulatorRun(n_steps + 1, self.nx)
         o = run._logs + 6
-        run._block[o:o + self.nx] = x0
+        run._buf[o:o + self.nx] = x0
         status = self._sim(controller, reference, run.x0_address, *addresses, dt, n_steps,
                            hold, u_max, *run.pointers, *run.tail)
         return status, run

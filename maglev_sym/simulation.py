@@ -11,7 +11,7 @@ from functools import cache, lru_cache
 
 import numpy as np
 
-from .arguments import check_run_size, hold_of, instance_of, n_steps_of, real, real_vector
+from .arguments import check_run_size, hold_of, instance_of, n_steps_of, real, real_values
 from .controllers import controller_id, get_controller
 from .parameters import PlantParams, plant_params_class
 from .plants import Plant, default_plant, get_plant
@@ -123,8 +123,7 @@ class _Setup:
         self.pcls = PlantParams if plant is default_plant() else plant_params_class(plant)
         self.gcls, self.rcls = self.ctrl.gains_dataclass, self.ref.dataclass
         self.has_omega = "omega" in self.ctrl.gains.names
-        self.x0 = real_vector(plant.default_initial_state(), "x0", self.nx)
-        self.x0.flags.writeable = False
+        self.x0 = real_values(plant.default_initial_state(), "x0", self.nx)
         self.params = self.pcls()
         self.gains = plant.default_gains(self.ctrl)
         self.refp = self.rcls(*plant.default_reference(self.ref))
@@ -153,8 +152,8 @@ def _setup(controller, reference, plant) -> _Setup:
 
 
 def _resolve(s: _Setup, x0, params, gains, omega, reference_params, controller_params):
-    """The checked inputs of a run (see :func:`resolve_inputs`)."""
-    x0 = s.x0 if x0 is None else real_vector(x0, "x0", s.nx, s.x0_labels)
+    """The checked inputs of a run (see :func:`resolve_inputs`; x0 as a tuple of floats)."""
+    x0 = s.x0 if x0 is None else real_values(x0, "x0", s.nx, s.x0_labels)
     params = s.params if params is None else instance_of(params, s.pcls, "params",
                                                          "the plant's defaults")
     cparams = params if controller_params is None else instance_of(
@@ -182,8 +181,9 @@ def resolve_inputs(controller, reference, x0, params, gains, omega, reference_pa
     the plant's (the paper's for the beam balance).  Only ``None`` means a default: any
     other value must be of the declared type (ValueError naming the argument otherwise).
     """
-    return _resolve(_setup(controller, reference, plant), x0, params, gains, omega,
-                    reference_params, controller_params)
+    x0, *rest = _resolve(_setup(controller, reference, plant), x0, params, gains, omega,
+                         reference_params, controller_params)
+    return (np.array(x0), *rest)
 
 
 #: runs longer than this many steps call the C simulator in a worker thread, so that
@@ -299,7 +299,7 @@ def simulate(controller: str = "nested", reference: str = "bezier", x0=None,
         from .pysim import simulate_python
 
         status, T, X, U, XR, E, t_stop = simulate_python(
-            s.name, s.ref_name, x0, *(a for a, _ in arrays), dt, n, hold, u_max, form,
+            s.name, s.ref_name, np.array(x0), *(a for a, _ in arrays), dt, n, hold, u_max, form,
             plant=s.plant)
         e = X[:, 0] - XR if len(T) else np.zeros(0)
         metrics = {
