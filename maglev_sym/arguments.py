@@ -146,6 +146,11 @@ def instance_of(value, cls: type, name: str, default_text: str = "the defaults")
 def n_steps_of(t_final, dt) -> int:
     """Number of RK4 steps of a run; ValueError unless ``t_final`` is a multiple of ``dt``
     and the count fits a C ``long``."""
+    if type(dt) is float and type(t_final) is float and 0.0 < dt < math.inf and \
+            0.0 <= t_final < math.inf and t_final <= dt * 1e15:  # the common case, fast
+        n = round(t_final / dt)
+        if abs(n * dt - t_final) <= 1e-9 * max(1.0, t_final):
+            return n
     dt = real(dt, "dt", minimum=0.0, unit="s")
     t_final = real(t_final, "t_final", minimum=0.0, strict=False, unit="s")
     ratio = t_final / dt

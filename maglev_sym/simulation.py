@@ -130,11 +130,23 @@ class _Setup:
         self.reasons = stop_reasons_of(plant)
         self.lib = None
         self.default_arrays = {id(v): _array(v) for v in (self.params, self.gains, self.refp)}
+        self.defaults = (self.params, self.params, self.gains, self.refp)
+        self.default_addresses = [a for _, a in self.arrays(self.defaults)]
 
     def arrays(self, values) -> list:
         """``_array`` of each value (the defaults' without hashing them)."""
         d = self.default_arrays
         return [d[id(v)] if id(v) in d else _array(v) for v in values]
+
+    def addresses(self, values) -> tuple[list | None, list]:
+        """``(keep, addresses)``: the C addresses of the ``arrays`` of ``values``; the caller
+        holds ``keep`` during the call (an LRU eviction by another thread must not free
+        an array the C is reading; the defaults' are held by this setup)."""
+        d = self.defaults
+        if values[0] is d[0] and values[1] is d[1] and values[2] is d[2] and values[3] is d[3]:
+            return None, self.default_addresses
+        keep = self.arrays(values)
+        return keep, [a for _, a in keep]
 
 
 _SETUPS: dict = {}
@@ -194,19 +206,23 @@ THREAD_STEPS = 50_000
 _POLL = 0.05
 
 
-def _call_c(s: _Setup, x0, arrays, dt, n, hold, u_max):
+def _call_c(s: _Setup, x0, values, dt, n, hold, u_max):
     lib = s.lib
     if lib is None:
         lib = s.lib = _library(s.plant)
-    args = (s.cid, s.rid, x0, [addr for _, addr in arrays], dt, n, hold, u_max)
     if n <= THREAD_STEPS:
-        return lib.simulate_run(*args)
-    # the thread holds x0 and the arrays (their memory must outlive the C call even if
-    # the caller is interrupted); the C code keeps no global state, so an abandoned run
-    # does not disturb the next one
+        keep, addresses = s.addresses(values)
+        out = lib.simulate_run(s.cid, s.rid, x0, addresses, dt, n, hold, u_max)
+        del keep  # alive until the C call returned
+        return out
+    # the thread holds the parameter objects, whose cached arrays (_array) it reads: their
+    # memory must outlive the C call even if the caller is interrupted; the C code keeps
+    # no global state, so an abandoned run does not disturb the next one
+    arrays = s.arrays(values)
+    args = (s.cid, s.rid, x0, [a for _, a in arrays], dt, n, hold, u_max)
     out = []
     worker = threading.Thread(target=lambda keep: out.append(lib.simulate_run(*args)),
-                              args=((x0, arrays),), daemon=True, name="maglev-simulate")
+                              args=((values, arrays),), daemon=True, name="maglev-simulate")
     worker.start()
     while worker.is_alive():
         worker.join(_POLL)
@@ -284,11 +300,11 @@ def simulate(controller: str = "nested", reference: str = "bezier", x0=None,
     if form != "derived" and form != "printed":
         raise ValueError(f"form must be 'derived' or 'printed', got {form!r}")
     check_run_size(n, s.nx)
-    arrays = s.arrays((params, cparams, gains, refobj))
+    values = (params, cparams, gains, refobj)
     if backend == "c":
         if form != "derived":
             raise ValueError("form='printed' is available with backend='python' only")
-        status, run = _call_c(s, x0, arrays, dt, n, hold, 0.0 if u_max is None else u_max)
+        status, run = _call_c(s, x0, values, dt, n, hold, 0.0 if u_max is None else u_max)
         k = run.rows_written()
         T, X, U, XR, E = run.logs(k)
         m = run.metrics.tolist()
@@ -299,7 +315,8 @@ def simulate(controller: str = "nested", reference: str = "bezier", x0=None,
         from .pysim import simulate_python
 
         status, T, X, U, XR, E, t_stop = simulate_python(
-            s.name, s.ref_name, np.array(x0), *(a for a, _ in arrays), dt, n, hold, u_max, form,
+            s.name, s.ref_name, np.array(x0), *(a for a, _ in s.arrays(values)), dt, n, hold,
+            u_max, form,
             plant=s.plant)
         e = X[:, 0] - XR if len(T) else np.zeros(0)
         metrics = {
