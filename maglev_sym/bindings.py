@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .arguments import C_LONG_MAX, real
 from .build import build_library, default_generated_dir
 
 __all__ = ["MaglevStatusError", "MaglevLibrary", "load_library", "manifest_path",
@@ -22,25 +23,91 @@ __all__ = ["MaglevStatusError", "MaglevLibrary", "load_library", "manifest_path"
 
 _dptr = ctypes.POINTER(ctypes.c_double)
 _iptr = ctypes.POINTER(ctypes.c_int)
-_lptr = ctypes.POINTER(ctypes.c_long)
+
+
+#: runs of at most this many rows get their logs from a ctypes buffer (size rounded up
+#: to a power of two: a few cached buffer types; no NumPy address look-ups, which cost
+#: microseconds); longer runs from NumPy
+_SMALL_ROWS = 1 << 16
 
 
 class SimulatorRun:
     """The logs of one simulator call, allocated once, in one block (reused while their
     size fits).  Rows past ``n_rows`` are not written (their values are undefined).
+
+    The block also holds the metrics, the row count and a copy of the initial state
+    (``x0``: :meth:`MaglevLibrary.simulate_run` fills it), so that one buffer address
+    gives every pointer of the call.  The views (``t``, ``x``...) are made on access.
     """
 
     def __init__(self, rows: int, nx: int):
-        self.rows = rows
-        block = np.empty(rows * (4 + nx))
-        self.t, self.u, self.xref, self.energy = (block[i * rows:(i + 1) * rows]
-                                                  for i in range(4))
-        self.x = block[4 * rows:].reshape(rows, nx)
-        self.metrics = np.zeros(5)
-        self.n_rows = ctypes.c_long(0)
-        base, step = block.ctypes.data, rows * block.itemsize
+        self.rows, self.nx = rows, nx
+        self._logs = logs = rows * (4 + nx)
+        extra = 5 + 1 + nx  # metrics, n_rows (a C long, 8 bytes or fewer), x0
+        if rows <= _SMALL_ROWS:
+            self._buf = buf = (ctypes.c_double * (1 << (logs + extra - 1).bit_length()))()
+            self._block, base = np.frombuffer(buf), ctypes.addressof(buf)
+        else:
+            self._buf = self._block = np.empty(logs + extra)
+            base = self._block.ctypes.data
+        step = rows * 8
         self.pointers = (base, base + 4 * step, base + step, base + 2 * step, base + 3 * step)
-        self.tail = (ctypes.byref(self.n_rows), self.metrics.ctypes.data)
+        self.tail = (base + 8 * (logs + 5), base + 8 * logs)  # n_rows, metrics
+        self.x0_address = base + 8 * (logs + 6)
+
+    def _column(self, i: int, k: int | None = None) -> np.ndarray:
+        r = self.rows
+        return self._block[i * r:i * r + (r if k is None else k)]
+
+    t = property(lambda self: self._column(0), doc="time of each row, s")
+    u = property(lambda self: self._column(1), doc="input at each row, V")
+    xref = property(lambda self: self._column(2), doc="reference x1* at each row")
+    energy = property(lambda self: self._column(3), doc="cumulative int u^2 dt")
+
+    @property
+    def x(self) -> np.ndarray:
+        """The state at each row, ``(rows, nx)``."""
+        return self._block[4 * self.rows:self._logs].reshape(self.rows, self.nx)
+
+    @property
+    def metrics(self) -> np.ndarray:
+        """final_error, rms_error, max_abs_u, energy, t_stop (a view)."""
+        return self._block[self._logs:self._logs + 5]
+
+    @property
+    def x0(self) -> np.ndarray:
+        """The initial state passed to the C (a view)."""
+        return self._block[self._logs + 6:self._logs + 6 + self.nx]
+
+    @property
+    def n_rows(self):
+        """The number of rows written (an object with ``.value``, as a ``c_long``)."""
+        return ctypes.c_long(self.rows_written())
+
+    def rows_written(self) -> int:
+        """The number of rows the simulator wrote."""
+        return ctypes.c_long.from_address(self.tail[0]).value
+
+    def logs(self, k: int) -> tuple:
+        """Views of the first ``k`` rows: ``(t, x, u, xref, energy)``."""
+        r, b = self.rows, self._block
+        return (b[:k], b[4 * r:4 * r + k * self.nx].reshape(k, self.nx), b[r:r + k],
+                b[2 * r:2 * r + k], b[3 * r:3 * r + k])
+
+
+#: the simulator's input arrays, in argument order (for messages)
+_SIM_ARRAYS = ("x0", "plant_sim", "plant_ctrl", "gains", "refp")
+
+
+def _count(value, name: str) -> int:
+    """A step count of the simulator: an integer (or integral float) in [0, C_LONG_MAX]."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
+                                                                    np.floating)):
+        raise ValueError(f"simulate: {name} must be an integer, got {value!r}")
+    if not (value == value and 0 <= value <= C_LONG_MAX and float(value) == int(value)):
+        raise ValueError(f"simulate: {name} must be an integer in [0, {C_LONG_MAX}] (a C "
+                         f"long), got {value!r}")
+    return int(value)
 
 
 class MaglevStatusError(ValueError):
@@ -115,8 +182,7 @@ class MaglevLibrary:
         # addresses as plain integers (c_void_p): data_as() costs microseconds per array
         vp = ctypes.c_void_p
         sim.argtypes = [ctypes.c_int, ctypes.c_int] + [vp] * 5 + [
-            ctypes.c_double, ctypes.c_long, ctypes.c_long, ctypes.c_double] + [vp] * 5 + [
-            _lptr, vp]
+            ctypes.c_double, ctypes.c_long, ctypes.c_long, ctypes.c_double] + [vp] * 7
         sim.restype = ctypes.c_int
         simb = getattr(self._lib, manifest["prefix"] + "simulate_batch")
         simb.argtypes = [ctypes.c_long, ctypes.c_int, ctypes.c_int] + [_dptr] * 5 + [
@@ -135,17 +201,31 @@ class MaglevLibrary:
         """
         if self._sim is None:
             raise ValueError("only the double-precision library contains the simulator")
-        rows = int(n_steps) + 1
+        dt, n_steps, hold, u_max = self._sim_scalars(controller, reference, dt, n_steps, hold,
+                                                     u_max)
+        rows = n_steps + 1
         if run is None or run.rows < rows or run.x.shape[1] != self.nx:
             run = SimulatorRun(rows, self.nx)
         arrays = [np.ascontiguousarray(a, dtype=np.float64)
                   for a in (x0, plant_sim, plant_ctrl, gains, refp)]
-        for a, n in zip(arrays, self._sim_lengths(controller, reference)):
+        for a, n, nm in zip(arrays, self._sim_lengths(controller, reference), _SIM_ARRAYS):
             if a.size != n:
-                raise ValueError(f"simulate: expected {n} values, got {a.size}")
+                raise ValueError(f"simulate: {nm} must have {n} values, got {a.size}")
         return self.simulate_addresses(controller, reference,
                                        [a.ctypes.data for a in arrays], dt, n_steps, hold,
                                        u_max, run)
+
+    def _sim_scalars(self, controller, reference, dt, n_steps, hold, u_max) -> tuple:
+        """The checked scalar arguments of the simulator: ``(dt, n_steps, hold, u_max)``."""
+        for value, ids, nm in ((controller, self.controller_ids, "controller"),
+                               (reference, self.reference_ids, "reference")):
+            if isinstance(value, bool) or value not in ids.values():
+                raise ValueError(f"simulate: {nm} must be a C id {ids}, got {value!r}")
+        dt = real(dt, "dt", minimum=0.0, unit="s")
+        u_max = 0.0 if u_max is None else float(u_max)
+        if not u_max >= 0:
+            raise ValueError(f"simulate: u_max must be >= 0 (0 or inf: no limit), got {u_max!r}")
+        return dt, _count(n_steps, "n_steps"), _count(hold, "hold"), u_max
 
     def _sim_lengths(self, controller: int, reference: int) -> tuple:
         v = self.manifest["vectors"]
@@ -167,18 +247,37 @@ class MaglevLibrary:
                            *run.pointers, *run.tail)
         return status, run
 
+    def simulate_run(self, controller: int, reference: int, x0, addresses, dt: float,
+                     n_steps: int, hold: int, u_max: float) -> tuple[int, SimulatorRun]:
+        """:meth:`simulate_addresses` with ``x0`` given as values (copied into the new run's
+        block) and ``addresses`` those of the other four arrays (plant_sim, plant_ctrl,
+        gains, refp).  The caller has checked every argument."""
+        run = SimulatorRun(n_steps + 1, self.nx)
+        o = run._logs + 6
+        run._buf[o:o + self.nx] = x0
+        status = self._sim(controller, reference, run.x0_address, *addresses, dt, n_steps,
+                           hold, u_max, *run.pointers, *run.tail)
+        return status, run
+
     def simulate_batch(self, controller: int, reference: int, x0, plant_sim, plant_ctrl, gains,
                        refp, dt: float, n_steps: int, hold: int, u_max: float
                        ) -> tuple[np.ndarray, np.ndarray]:
         """Call ``<prefix>simulate_batch`` on k rows; return ``(metrics (k, 5), status (k,))``."""
         if self._simb is None:
             raise ValueError("only the double-precision library contains the simulator")
+        dt, n_steps, hold, u_max = self._sim_scalars(controller, reference, dt, n_steps, hold,
+                                                     u_max)
         arrays = [np.ascontiguousarray(a, dtype=np.float64)
                   for a in (x0, plant_sim, plant_ctrl, gains, refp)]
-        k = arrays[0].shape[0]
+        k = arrays[0].shape[0] if arrays[0].ndim == 2 else -1
+        for a, n, nm in zip(arrays, self._sim_lengths(controller, reference), _SIM_ARRAYS):
+            if a.shape != (max(k, 0), n):  # the C reads k rows of n values from each
+                raise ValueError(f"simulate_batch: {nm} must have shape (k, {n}) with k = "
+                                 f"{'x0.shape[0]' if k >= 0 else 'rows of a 2-D x0'}, got "
+                                 f"{a.shape}")
         out, st = np.zeros((k, 5)), np.zeros(k, dtype=np.intc)
-        self._simb(k, int(controller), int(reference), *map(_p, arrays), float(dt), int(n_steps),
-                   int(hold), float(u_max), _p(out), st.ctypes.data_as(_iptr))
+        self._simb(k, int(controller), int(reference), *map(_p, arrays), dt, n_steps,
+                   hold, u_max, _p(out), st.ctypes.data_as(_iptr))
         return out, st
 
     def _p(self, arr: np.ndarray):
