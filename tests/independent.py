@@ -1,0 +1,48 @@
+"""Independent references for the closed-loop tests: written by hand, not derived by the package.
+
+Only the *definitions* are restated here, from the paper's text: the plant (1) and the
+sinusoidal reference y*(t) = c + a sin(w t) of Section 4.  Nothing is lambdified from
+the derivation or read from generated code, so a test comparing the package with these
+functions fails if the derivation, the code generator or the simulator is wrong.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def plant_rhs(x, u: float, p) -> np.ndarray:
+    """Right-hand side of the paper's plant (1), typed in from the paper.
+
+    Parameters
+    ----------
+    x : sequence of float
+        State (x1 rad, x2 rad/s, x3 A).
+    u : float
+        Coil voltage, V.
+    p : PlantParams
+        The plant's parameters (Ce, J, l, m, g, r, L, R).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(x2, Ce/J (x3 / (l sin x1))^2 - m g r cos(x1) / J, (u - R x3) / L)``.
+    """
+    x1, x2, x3 = (float(v) for v in x)
+    acc = p.Ce / p.J * (x3 / (p.l * math.sin(x1))) ** 2 - p.m * p.g * p.r * math.cos(x1) / p.J
+    return np.array([x2, acc, (u - p.R * x3) / p.L])
+
+
+def angular_acceleration(x: np.ndarray, p) -> np.ndarray:
+    """x1'' = F3 along rows of states ``x`` (n x 3): the second row of (1), vectorised."""
+    x1, x3 = x[:, 0], x[:, 2]
+    return p.Ce / p.J * (x3 / (p.l * np.sin(x1))) ** 2 - p.m * p.g * p.r * np.cos(x1) / p.J
+
+
+def sine_reference(t, c: float, a: float, w: float) -> np.ndarray:
+    """y*, y*', y*'', y*''' of y*(t) = c + a sin(w t), columns of an (n x 4) array."""
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    s, co = np.sin(w * t), np.cos(w * t)
+    return np.column_stack([c + a * s, a * w * co, -a * w**2 * s, -a * w**3 * co])
