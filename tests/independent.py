@@ -46,3 +46,19 @@ def sine_reference(t, c: float, a: float, w: float) -> np.ndarray:
     t = np.atleast_1d(np.asarray(t, dtype=float))
     s, co = np.sin(w * t), np.cos(w * t)
     return np.column_stack([c + a * s, a * w * co, -a * w**2 * s, -a * w**3 * co])
+
+
+def bezier_reference(t, x_i: float, x_f: float, t_i: float, t_f: float) -> np.ndarray:
+    """y* = x_i + (x_f - x_i) psi(tau) and its derivatives (n x 4), tau clipped to [0, 1].
+
+    psi(tau) = tau^5 (126 - 420 tau + 540 tau^2 - 315 tau^3 + 70 tau^4), the paper's
+    rest-to-rest polynomial; its derivatives come from :class:`numpy.polynomial.Polynomial`.
+    """
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    psi = np.polynomial.Polynomial([0, 0, 0, 0, 0, 126, -420, 540, -315, 70])
+    T = t_f - t_i
+    tau = np.clip((t - t_i) / T, 0.0, 1.0)
+    cols = [x_i + (x_f - x_i) * psi(tau)]
+    for k in (1, 2, 3):
+        cols.append((x_f - x_i) * psi.deriv(k)(tau) / T**k)
+    return np.column_stack(cols)
