@@ -71,6 +71,12 @@ sanitize: $(STAMP) embedded-tools
 fuzz: $(STAMP) embedded-tools
 	$(PY) -m maglev_sym embedded fuzz --seconds 20
 
+# ---- mutation testing (not part of make test): seeded mutants of the derivation, the
+# code generator and the generated C, each alone on a copy; writes docs/MUTATION.md (~20 min)
+.PHONY: mutation
+mutation: $(STAMP)
+	nice -n 10 $(PY) tests/mutation/run.py
+
 # what CI runs after the README's test command (see .ci/run)
 ci: static-analysis sanitize pil fuzz docs
 

@@ -1,0 +1,266 @@
+"""``make mutation``: apply each mutant alone to a copy of the repository, run the tests
+that should notice it, and write the kill score to docs/MUTATION.md.
+
+Usage (from the repository root)::
+
+    python tests/mutation/run.py [--seed S] [--jobs N] [--sample GROUP=K ...] [--list]
+                                 [--only SUBSTRING] [--report docs/MUTATION.md]
+
+For each mutant: ``maglev_sym``, ``tests``, ``generated`` and ``pyproject.toml`` are
+copied to a temporary folder, the edit is applied there; a Python mutant is followed by
+``maglev-sym codegen`` into the copy (the whole pipeline then carries the mutation, as a
+real bug would); the copy's tests of the mutant's group run with ``pytest -x`` and a
+timeout, with ``MAGLEV_SYM_GENERATED`` pointing at the copy's C.  Outcomes:
+
+* killed: a test failed (or codegen / compilation failed: "killed (build)");
+* survived: every test passed;
+* timeout: counted as killed, listed;
+* equivalent: a code-generator mutant whose regenerated C is byte-identical to the
+  original (no behaviour of the toolkit can change), not counted.
+
+The score is killed / (mutants - equivalent).  Nothing of the repository is modified
+except the report, written atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import filecmp
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(ROOT))
+
+from mutants import Mutant, c_mutants, python_mutants, select  # noqa: E402
+
+from maglev_sym.atomic_io import atomic_write_text  # noqa: E402
+
+#: fast tests with independent references, first those most likely to fail early
+_CLOSED_LOOP = ["tests/test_sliding_reaching_law.py", "tests/test_mismatched_params.py"]
+TESTS = {
+    "derivation": _CLOSED_LOOP + ["tests/test_derivation.py", "tests/test_lyapunov_c.py",
+                                  "tests/test_simulation.py"],
+    "controllers": _CLOSED_LOOP + ["tests/test_lyapunov_c.py", "tests/test_simulation.py",
+                                   "tests/test_derivation.py"],
+    "codegen": _CLOSED_LOOP + ["tests/test_simulation.py", "tests/test_lyapunov_c.py"],
+    "generated C": _CLOSED_LOOP + ["tests/test_simulation.py", "tests/test_lyapunov_c.py"],
+}
+#: the unmutated copy must pass every group's tests before any mutant is run
+TESTS["baseline"] = sorted({t for ts in TESTS.values() for t in ts})
+#: default sample size per group (the full catalogue is printed by --list); sized for a
+#: run of about 20 minutes on two cores
+SAMPLE = {"derivation": 8, "controllers": 10, "codegen": 6, "generated C": 14}
+SEED = 15
+TIMEOUT = 420.0
+COPY = ("maglev_sym", "tests", "generated", "pyproject.toml")
+
+
+@dataclass
+class Outcome:
+    mutant: Mutant
+    status: str  # killed, killed (build), survived, timeout, equivalent
+    detail: str
+    seconds: float
+
+
+def _copy_repo(dest: Path) -> None:
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".pytest_cache")
+    for name in COPY:
+        src = ROOT / name
+        if src.is_dir():
+            shutil.copytree(src, dest / name, ignore=ignore)
+        else:
+            shutil.copy2(src, dest / name)
+
+
+def _same_tree(a: Path, b: Path) -> bool:
+    cmp = filecmp.dircmp(a, b)
+    if cmp.left_only or cmp.right_only:
+        return False
+    _, mismatch, errors = filecmp.cmpfiles(a, b, cmp.common_files, shallow=False)
+    return not mismatch and not errors
+
+
+def _first_failure(output: str) -> str:
+    for line in output.splitlines():
+        if line.startswith(("FAILED ", "ERROR ")):
+            return line.split(" - ")[0][:160]
+    tail = [ln for ln in output.splitlines() if ln.strip()]
+    return (tail[-1] if tail else "")[:160]
+
+
+def run_one(m: Mutant, build_dir: Path, python: str, timeout: float) -> Outcome:
+    """Apply ``m`` to a fresh copy, regenerate if needed, run its group's tests."""
+    t0 = time.monotonic()
+    with tempfile.TemporaryDirectory(prefix="maglev-mutant-") as tmp:
+        work = Path(tmp)
+        _copy_repo(work)
+        target = work / m.path
+        original = target.read_text()
+        target.write_text(m.apply(original))
+        env = dict(os.environ, PYTHONPATH=str(work), MAGLEV_SYM_GENERATED=str(work / "generated"),
+                   MAGLEV_SYM_BUILD_DIR=str(build_dir), PYTHONDONTWRITEBYTECODE="1",
+                   MPLBACKEND="Agg")
+
+        def elapsed() -> float:
+            return time.monotonic() - t0
+
+        if m.regenerate:
+            out = work / "regenerated"
+            try:
+                p = subprocess.run([python, "-m", "maglev_sym", "codegen", "--out", str(out)],
+                                   cwd=work, env=env, capture_output=True, text=True,
+                                   timeout=timeout)
+            except subprocess.TimeoutExpired:
+                return Outcome(m, "timeout", "codegen timed out", elapsed())
+            if p.returncode != 0:
+                last = (p.stderr.strip().splitlines() or ["?"])[-1]
+                return Outcome(m, "killed (build)", f"codegen failed: {last[:140]}", elapsed())
+            if _same_tree(out, ROOT / "generated") and m.group == "codegen":
+                return Outcome(m, "equivalent", "regenerated C byte-identical", elapsed())
+            shutil.rmtree(work / "generated")
+            out.rename(work / "generated")
+        cmd = [python, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-o", "addopts=",
+               *TESTS[m.group]]
+        try:
+            p = subprocess.run(cmd, cwd=work, env=env, capture_output=True, text=True,
+                               timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return Outcome(m, "timeout", f"tests > {timeout:.0f} s", elapsed())
+        text = p.stdout + p.stderr
+        if p.returncode == 0:
+            return Outcome(m, "survived", "all tests passed", elapsed())
+        if "compilation failed" in text:
+            return Outcome(m, "killed (build)", "C compilation failed", elapsed())
+        return Outcome(m, "killed", _first_failure(text), elapsed())
+
+
+def _table(outcomes: list[Outcome]) -> list[str]:
+    rows = ["| group | mutants | killed | of which build | timeout | survived | equivalent | "
+            "kill score |", "|---|---|---|---|---|---|---|---|"]
+    groups = sorted({o.mutant.group for o in outcomes}) + ["all"]
+    for g in groups:
+        os_ = [o for o in outcomes if g == "all" or o.mutant.group == g]
+        n = len(os_)
+        k = sum(o.status.startswith("killed") for o in os_)
+        b = sum(o.status == "killed (build)" for o in os_)
+        to = sum(o.status == "timeout" for o in os_)
+        s = sum(o.status == "survived" for o in os_)
+        e = sum(o.status == "equivalent" for o in os_)
+        denom = n - e
+        score = f"{100.0 * (k + to) / denom:.0f} %" if denom else "-"
+        rows.append(f"| {g} | {n} | {k} | {b} | {to} | {s} | {e} | {score} |")
+    return rows
+
+
+def report(outcomes: list[Outcome], args, catalogue: dict[str, int], wall: float) -> str:
+    """docs/MUTATION.md: the score, per group, every mutant and its outcome."""
+    lines = [
+        "# Mutation testing", "",
+        "Written by `make mutation` (`tests/mutation/run.py`); do not edit by hand.", "",
+        f"Seed {args.seed}; sample per group " + ", ".join(
+            f"{g} {min(args.sample.get(g, 0), catalogue.get(g, 0))} of {catalogue.get(g, 0)}"
+            for g in sorted(catalogue)) + f"; {args.jobs} job(s); wall time {wall / 60:.1f} min.",
+        "",
+        "Each mutant is one edit applied alone to a copy of the repository; Python mutants "
+        "are followed by `maglev-sym codegen`, so the generated C, the Python twin and the "
+        "derivation all carry the mutation. Score = (killed + timeout) / (mutants - "
+        "equivalent). Equivalent: a code-generator mutant whose regenerated C is "
+        "byte-identical to the committed one. 'of which build': codegen or the C "
+        "compiler rejected the mutant.", "",
+        *_table(outcomes), "",
+        "## Survivors", "",
+    ]
+    surv = [o for o in outcomes if o.status == "survived"]
+    if not surv:
+        lines.append("None.")
+    for o in surv:
+        why = args.why.get(o.mutant.ident, "not analysed yet")
+        lines.append(f"* `{o.mutant.ident}`: {why}")
+    lines += ["", "## Every mutant", "", "| outcome | group | mutant | detail | s |",
+              "|---|---|---|---|---|"]
+    for o in outcomes:
+        ident = o.mutant.ident.replace("|", "\\|")
+        detail = o.detail.replace("|", "\\|")
+        lines.append(f"| {o.status} | {o.mutant.group} | `{ident}` | {detail} | "
+                     f"{o.seconds:.0f} |")
+    return "\n".join(lines) + "\n"
+
+
+def _parse_sample(items) -> dict[str, int]:
+    out = dict(SAMPLE)
+    for it in items or []:
+        g, _, k = it.rpartition("=")
+        out[g] = int(k)
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0],
+                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    ap.add_argument("--seed", type=int, default=SEED, help="sample seed")
+    ap.add_argument("--jobs", type=int, default=2, help="mutants run in parallel")
+    ap.add_argument("--sample", action="append", metavar="GROUP=K",
+                    help=f"mutants per group (default {SAMPLE})")
+    ap.add_argument("--only", help="run only mutants whose ident contains this")
+    ap.add_argument("--list", action="store_true", help="print the catalogue and exit")
+    ap.add_argument("--timeout", type=float, default=TIMEOUT, help="per-mutant step, s")
+    ap.add_argument("--report", default=str(ROOT / "docs" / "MUTATION.md"))
+    args = ap.parse_args(argv)
+    args.sample = _parse_sample(args.sample)
+    from survivors import WHY
+
+    args.why = WHY
+    everything = python_mutants(ROOT) + c_mutants(ROOT)
+    catalogue: dict[str, int] = {}
+    for m in everything:
+        catalogue[m.group] = catalogue.get(m.group, 0) + 1
+    chosen = select(everything, args.sample, args.seed)
+    if args.only:
+        chosen = [m for m in everything if args.only in m.ident]
+    if args.list:
+        for m in chosen:
+            print(f"{m.group:12s} {m.ident}")
+        print(f"{len(chosen)} selected of {len(everything)}: {catalogue}")
+        return 0
+    build_dir = Path(tempfile.mkdtemp(prefix="maglev-mutation-build-"))
+    t0 = time.monotonic()
+    outcomes: list[Outcome] = []
+    try:
+        if not args.only:
+            base = run_one(Mutant("baseline", "pyproject.toml", "no edit", 0, 0, "", "none",
+                                  False), build_dir, sys.executable, args.timeout)
+            print(f"baseline: {base.status} in {base.seconds:.0f} s ({base.detail})", flush=True)
+            if base.status != "survived":
+                print("the unmutated copy fails its tests: no score", file=sys.stderr)
+                return 1
+        with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as ex:
+            futs = [ex.submit(run_one, m, build_dir, sys.executable, args.timeout)
+                    for m in chosen]
+            for k, f in enumerate(futs):
+                o = f.result()
+                outcomes.append(o)
+                print(f"[{k + 1}/{len(chosen)}] {o.status:15s} {o.seconds:5.0f} s  "
+                      f"{o.mutant.ident}  ({o.detail})", flush=True)
+    finally:
+        shutil.rmtree(build_dir, ignore_errors=True)
+    wall = time.monotonic() - t0
+    text = report(outcomes, args, catalogue, wall)
+    if not args.only:
+        atomic_write_text(args.report, text)
+        print(f"wrote {args.report}")
+    print("\n".join(_table(outcomes)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
