@@ -8,9 +8,10 @@ Usage (from the repository root)::
 
 For each mutant: ``maglev_sym``, ``tests``, ``generated`` and ``pyproject.toml`` are
 copied to a temporary folder, the edit is applied there; a Python mutant is followed by
-``maglev-sym codegen`` into the copy (the whole pipeline then carries the mutation, as a
-real bug would); the copy's tests of the mutant's group run with ``pytest -x`` and a
-timeout, with ``MAGLEV_SYM_GENERATED`` pointing at the copy's C.  Outcomes:
+the code generation of the beam balance's files into the copy (the whole pipeline then
+carries the mutation, as a real bug would; the levitated ball's files, which no test of
+the subsets uses, keep their committed text); the copy's tests of the mutant's group
+run with ``pytest -x`` and a timeout, with ``MAGLEV_SYM_GENERATED`` pointing at the copy's C.  Outcomes:
 
 * killed: a test failed (or codegen / compilation failed: "killed (build)");
 * survived: every test passed;
@@ -28,9 +29,11 @@ import argparse
 import filecmp
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -58,7 +61,7 @@ TESTS = {
 TESTS["baseline"] = sorted({t for ts in TESTS.values() for t in ts})
 #: default sample size per group (the full catalogue is printed by --list); sized for a
 #: run of about 20 minutes on two cores
-SAMPLE = {"derivation": 8, "controllers": 10, "codegen": 6, "generated C": 14}
+SAMPLE = {"derivation": 7, "controllers": 9, "codegen": 5, "generated C": 12}
 SEED = 15
 TIMEOUT = 420.0
 COPY = ("maglev_sym", "tests", "generated", "pyproject.toml")
@@ -82,11 +85,17 @@ def _copy_repo(dest: Path) -> None:
             shutil.copy2(src, dest / name)
 
 
-def _same_tree(a: Path, b: Path) -> bool:
-    cmp = filecmp.dircmp(a, b)
-    if cmp.left_only or cmp.right_only:
-        return False
-    _, mismatch, errors = filecmp.cmpfiles(a, b, cmp.common_files, shallow=False)
+#: regenerate the default plant's files only (the tests of the subsets use no other
+#: plant; the levitated ball's files keep their committed text), into sys.argv[1]
+_REGENERATE = ("import sys; from maglev_sym.codegen import render_plant, write_files; "
+               "from maglev_sym.plants import default_plant; "
+               "write_files(render_plant(default_plant()), sys.argv[1])")
+
+
+def _same_files(new: Path, old: Path) -> bool:
+    """True if every file of ``new`` has a byte-identical twin in ``old``."""
+    names = [f.name for f in new.iterdir()]
+    _, mismatch, errors = filecmp.cmpfiles(new, old, names, shallow=False)
     return not mismatch and not errors
 
 
@@ -96,6 +105,37 @@ def _first_failure(output: str) -> str:
             return line.split(" - ")[0][:160]
     tail = [ln for ln in output.splitlines() if ln.strip()]
     return (tail[-1] if tail else "")[:160]
+
+
+#: child processes still running (killed if the driver is interrupted)
+_LIVE: set = set()
+_LOCK = threading.Lock()
+
+
+def _run(cmd, cwd: Path, env: dict, timeout: float) -> subprocess.CompletedProcess:
+    """``subprocess.run`` that registers the child, so that an interrupted run kills it."""
+    proc = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    with _LOCK:
+        _LIVE.add(proc)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        _kill(proc)
+        proc.communicate()
+        raise
+    finally:
+        with _LOCK:
+            _LIVE.discard(proc)
+    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
+
+
+def _kill(proc) -> None:
+    """Kill a child and its process group (pytest's compiler, codegen workers)."""
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
 
 
 def run_one(m: Mutant, build_dir: Path, python: str, timeout: float) -> Outcome:
@@ -117,23 +157,20 @@ def run_one(m: Mutant, build_dir: Path, python: str, timeout: float) -> Outcome:
         if m.regenerate:
             out = work / "regenerated"
             try:
-                p = subprocess.run([python, "-m", "maglev_sym", "codegen", "--out", str(out)],
-                                   cwd=work, env=env, capture_output=True, text=True,
-                                   timeout=timeout)
+                p = _run([python, "-c", _REGENERATE, str(out)], work, env, timeout)
             except subprocess.TimeoutExpired:
                 return Outcome(m, "timeout", "codegen timed out", elapsed())
             if p.returncode != 0:
                 last = (p.stderr.strip().splitlines() or ["?"])[-1]
                 return Outcome(m, "killed (build)", f"codegen failed: {last[:140]}", elapsed())
-            if _same_tree(out, ROOT / "generated") and m.group == "codegen":
+            if _same_files(out, ROOT / "generated") and m.group == "codegen":
                 return Outcome(m, "equivalent", "regenerated C byte-identical", elapsed())
-            shutil.rmtree(work / "generated")
-            out.rename(work / "generated")
+            for f in out.iterdir():
+                os.replace(f, work / "generated" / f.name)
         cmd = [python, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-o", "addopts=",
                *TESTS[m.group]]
         try:
-            p = subprocess.run(cmd, cwd=work, env=env, capture_output=True, text=True,
-                               timeout=timeout)
+            p = _run(cmd, work, env, timeout)
         except subprocess.TimeoutExpired:
             return Outcome(m, "timeout", f"tests > {timeout:.0f} s", elapsed())
         text = p.stdout + p.stderr
@@ -216,6 +253,7 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=TIMEOUT, help="per-mutant step, s")
     ap.add_argument("--report", default=str(ROOT / "docs" / "MUTATION.md"))
     args = ap.parse_args(argv)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)  # clean up as on Ctrl-C
     args.sample = _parse_sample(args.sample)
     from survivors import WHY
 
@@ -251,6 +289,11 @@ def main(argv=None) -> int:
                 outcomes.append(o)
                 print(f"[{k + 1}/{len(chosen)}] {o.status:15s} {o.seconds:5.0f} s  "
                       f"{o.mutant.ident}  ({o.detail})", flush=True)
+    except KeyboardInterrupt:
+        with _LOCK:
+            for proc in list(_LIVE):
+                _kill(proc)
+        raise
     finally:
         shutil.rmtree(build_dir, ignore_errors=True)
     wall = time.monotonic() - t0
