@@ -48,7 +48,8 @@ from mutants import Mutant, c_mutants, python_mutants, select  # noqa: E402
 from maglev_sym.atomic_io import atomic_write_text  # noqa: E402
 
 #: fast tests with independent references, first those most likely to fail early
-_CLOSED_LOOP = ["tests/test_sliding_reaching_law.py", "tests/test_mismatched_params.py"]
+_CLOSED_LOOP = ["tests/test_sliding_reaching_law.py", "tests/test_mismatched_params.py",
+                "tests/test_limits_and_references.py"]
 TESTS = {
     "derivation": _CLOSED_LOOP + ["tests/test_derivation.py", "tests/test_lyapunov_c.py",
                                   "tests/test_simulation.py"],
