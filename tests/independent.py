@@ -62,3 +62,17 @@ def bezier_reference(t, x_i: float, x_f: float, t_i: float, t_f: float) -> np.nd
     for k in (1, 2, 3):
         cols.append((x_f - x_i) * psi.deriv(k)(tau) / T**k)
     return np.column_stack(cols)
+
+
+def jerk(x: np.ndarray, u: np.ndarray, p) -> np.ndarray:
+    """d/dt x1'' along (1) for rows of states ``x`` and inputs ``u``, by the chain rule by hand.
+
+    With a1 = Ce / (J l^2): x1'' = a1 x3^2 / sin^2 x1 - (m g r / J) cos x1, so
+    x1''' = 2 a1 x3 x3' / sin^2 x1 - 2 a1 x3^2 cos(x1) x2 / sin^3 x1 + (m g r / J) sin(x1) x2.
+    """
+    x1, x2, x3 = x[:, 0], x[:, 1], x[:, 2]
+    x3dot = (u - p.R * x3) / p.L
+    a1 = p.Ce / (p.J * p.l**2)
+    return (2 * a1 * x3 * x3dot / np.sin(x1) ** 2
+            - 2 * a1 * x3**2 * np.cos(x1) * x2 / np.sin(x1) ** 3
+            + p.m * p.g * p.r / p.J * np.sin(x1) * x2)

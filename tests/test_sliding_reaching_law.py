@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from independent import angular_acceleration, sine_reference
+from independent import angular_acceleration, jerk, sine_reference
 
 from maglev_sym.parameters import PAPER_PLANT, SineReference, SlidingGains
 from maglev_sym.simulation import simulate
@@ -90,17 +90,12 @@ def test_reaching_law_holds_at_random_states_through_the_C_controller(lib, rng):
     u, _ = lib.batch("sliding", x, r, p.as_array(), g.as_array())
     u = u[:, 0]
     x1, x2, x3 = x.T
-    x3dot = (u - p.R * x3) / p.L
     a1 = p.Ce / (p.J * p.l**2)
-    # d/dt of x1'' = a1 x3^2 / sin^2 x1 - (m g r / J) cos x1, by hand
-    jerk = (2 * a1 * x3 * x3dot / np.sin(x1) ** 2
-            - 2 * a1 * x3**2 * np.cos(x1) * x2 / np.sin(x1) ** 3
-            + p.m * p.g * p.r / p.J * np.sin(x1) * x2)
     acc = angular_acceleration(x, p)
     e1, e2, e3 = x1 - r[:, 0], x2 - r[:, 1], acc - r[:, 2]
     sigma = e3 + g.lambda2 * e2 + g.lambda1 * e1
-    sigma_dot = (jerk - r[:, 3]) + g.lambda2 * e3 + g.lambda1 * e2
+    sigma_dot = (jerk(x, u, p) - r[:, 3]) + g.lambda2 * e3 + g.lambda1 * e2
     away = np.abs(sigma) > 1e-3
-    scale = np.abs(2 * a1 * x3 * x3dot / np.sin(x1) ** 2) + 100.0
+    scale = np.abs(2 * a1 * x3 * (u - p.R * x3) / p.L / np.sin(x1) ** 2) + 100.0
     np.testing.assert_array_less(np.abs(sigma_dot[away] + g.W * np.sign(sigma[away])),
                                  1e-9 * scale[away])
