@@ -51,7 +51,8 @@ from maglev_sym.atomic_io import atomic_write_text  # noqa: E402
 _CLOSED_LOOP = ["tests/test_sliding_reaching_law.py", "tests/test_mismatched_params.py",
                 "tests/test_limits_and_references.py"]
 TESTS = {
-    "derivation": _CLOSED_LOOP + ["tests/test_flat_dynamics.py", "tests/test_derivation.py",
+    "derivation": _CLOSED_LOOP + ["tests/test_flat_dynamics.py", "tests/test_derive_refusals.py",
+                                  "tests/test_derivation.py",
                                   "tests/test_lyapunov_c.py",
                                   "tests/test_simulation.py"],
     "controllers": _CLOSED_LOOP + ["tests/test_lyapunov_c.py", "tests/test_simulation.py",
