@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import filecmp
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -204,13 +205,15 @@ def _table(outcomes: list[Outcome]) -> list[str]:
 
 def report(outcomes: list[Outcome], args, catalogue: dict[str, int], wall: float) -> str:
     """docs/MUTATION.md: the score, per group, every mutant and its outcome."""
+    first = getattr(args, "first_pass", "") or (
+        f"Seed {args.seed}; sample per group " + ", ".join(
+            f"{g} {min(args.sample.get(g, 0), catalogue.get(g, 0))} of {catalogue.get(g, 0)}"
+            for g in sorted(catalogue)) + f"; {args.jobs} job(s); wall time {wall / 60:.1f} min.")
     lines = [
         "# Mutation testing", "",
         "Written by `make mutation` (`tests/mutation/run.py`); do not edit by hand.", "",
-        f"Seed {args.seed}; sample per group " + ", ".join(
-            f"{g} {min(args.sample.get(g, 0), catalogue.get(g, 0))} of {catalogue.get(g, 0)}"
-            for g in sorted(catalogue)) + f"; {args.jobs} job(s); wall time {wall / 60:.1f} min.",
-        "",
+        first, "",
+        *([args.second_pass, ""] if getattr(args, "second_pass", "") else []),
         "Each mutant is one edit applied alone to a copy of the repository; Python mutants "
         "are followed by `maglev-sym codegen`, so the generated C, the Python twin and the "
         "derivation all carry the mutation. Score = (killed + timeout) / (mutants - "
@@ -236,6 +239,23 @@ def report(outcomes: list[Outcome], args, catalogue: dict[str, int], wall: float
     return "\n".join(lines) + "\n"
 
 
+def _previous(report_path: Path, catalogue: dict[str, Mutant]) -> tuple[list[Outcome], str]:
+    """The outcomes of the report at ``report_path`` (its 'Every mutant' table) and its
+    header line (seed, sample, wall time)."""
+    outcomes, header = [], ""
+    for line in report_path.read_text().splitlines():
+        if line.startswith("Seed "):
+            header = line
+        m = re.match(r"^\| ([a-z ()]+) \| ([\w ]+) \| `(.*)` \| (.*) \| (\d+) \|$", line)
+        if m:
+            ident = m.group(3).replace("\\|", "|")
+            if ident not in catalogue:
+                raise SystemExit(f"{report_path}: mutant no longer in the catalogue: {ident}")
+            outcomes.append(Outcome(catalogue[ident], m.group(1),
+                                    m.group(4).replace("\\|", "|"), float(m.group(5))))
+    return outcomes, header
+
+
 def _parse_sample(items) -> dict[str, int]:
     out = dict(SAMPLE)
     for it in items or []:
@@ -255,6 +275,9 @@ def main(argv=None) -> int:
     ap.add_argument("--list", action="store_true", help="print the catalogue and exit")
     ap.add_argument("--timeout", type=float, default=TIMEOUT, help="per-mutant step, s")
     ap.add_argument("--report", default=str(ROOT / "docs" / "MUTATION.md"))
+    ap.add_argument("--rerun-survivors", action="store_true",
+                    help="re-run the survivors of the existing report with the current tests "
+                         "(after adding tests that should kill them) and update the report")
     args = ap.parse_args(argv)
     signal.signal(signal.SIGTERM, signal.default_int_handler)  # clean up as on Ctrl-C
     args.sample = _parse_sample(args.sample)
@@ -266,6 +289,10 @@ def main(argv=None) -> int:
     for m in everything:
         catalogue[m.group] = catalogue.get(m.group, 0) + 1
     chosen = select(everything, args.sample, args.seed)
+    previous: list[Outcome] = []
+    if args.rerun_survivors:
+        previous, args.first_pass = _previous(Path(args.report), {m.ident: m for m in everything})
+        chosen = [o.mutant for o in previous if o.status == "survived"]
     if args.only:
         chosen = [m for m in everything if args.only in m.ident]
     if args.list:
@@ -300,6 +327,12 @@ def main(argv=None) -> int:
     finally:
         shutil.rmtree(build_dir, ignore_errors=True)
     wall = time.monotonic() - t0
+    if previous:  # second pass: the re-run survivors replace their first-pass rows
+        again = {o.mutant.ident: o for o in outcomes}
+        outcomes = [again.get(o.mutant.ident, o) for o in previous]
+        args.second_pass = (f"Second pass ({wall / 60:.1f} min): the {len(again)} survivors of "
+                            "the first pass re-run with the tests added since: "
+                            + ", ".join(f"{k} {o.status}" for k, o in again.items()) + ".")
     text = report(outcomes, args, catalogue, wall)
     if not args.only:
         atomic_write_text(args.report, text)
