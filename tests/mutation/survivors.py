@@ -1,10 +1,26 @@
 """Why each surviving mutant of ``make mutation`` survives (ident -> reason).
 
 Filled in by hand after a run: a survivor is either equivalent (no observable behaviour
-changes, with the argument) or a test hole (then a test is added and the entry removed).
+changes, with the argument) or a test hole (then a test is added, the survivors are
+re-run with ``--rerun-survivors`` and the entry is removed).  Entries of mutants that
+did not survive are not shown.
 """
 
 from __future__ import annotations
 
 WHY: dict[str, str] = {
+    "maglev_sym/controllers/base.py:sat line 28: sp.Max(...): first two arguments swapped":
+        "equivalent: max(s, -level) = max(-level, s); CasADi prints fmax with its operands "
+        "in the other order (so the C text differs), and fmax is commutative for the "
+        "finite operands the wrappers let through (non-finite input returns status 1 "
+        "before any evaluation).",
+    "generated/maglev_sim.c:maglev_simulate line 2915: plant_sim and plant_ctrl swapped in "
+    "a call":
+        "equivalent: maglev_sim_same(a, b, n) is symmetric in a and b (every value equal).",
+    "generated/maglev_sim.c:maglev_sim_run_nested_bezier line 1271: comparison > -> >=":
+        "equivalent: i_pos = x3 >= 0 instead of x3 > 0 differs only at x3 = 0 exactly, where "
+        "p = 0 and the stage has already stopped the run with status 4 (zero current).",
+    "generated/maglev_sim.c:maglev_sim_run_sliding_sine line 2372: comparison > -> >=":
+        "equivalent: i_pos = x3 >= 0 instead of x3 > 0 differs only at x3 = 0 exactly, where "
+        "p = 0 and the stage has already stopped the run with status 4 (zero current).",
 }
