@@ -187,7 +187,19 @@ def python_mutants(root: Path, targets=None) -> list[Mutant]:
         if key not in seen:
             seen.add(key)
             unique.append(m)
-    return unique
+    return _numbered(unique)
+
+
+def _numbered(mutants: list[Mutant]) -> list[Mutant]:
+    """The same edit at two places of one line (x[:-1], F[:-1]): number the twins, so that
+    every ident is unique (the first keeps its plain ident)."""
+    names: dict[str, int] = {}
+    out = []
+    for m in mutants:
+        k = names[m.ident] = names.get(m.ident, 0) + 1
+        out.append(m if k == 1 else Mutant(m.group, m.path, m.where, m.start, m.end,
+                                           m.replacement, f"{m.what} (#{k})", m.regenerate))
+    return out
 
 
 _C_FUNC = re.compile(r"^(?:static |inline )*(?:int|void|long|double) (\w+)\(", re.M)
@@ -249,7 +261,7 @@ def c_mutants(root: Path, targets=None) -> list[Mutant]:
                             continue  # loop bounds: out-of-bounds access, not a semantic edit
                         add(m.start(1), m.end(1), m.group(1) + "=",
                             f"comparison {m.group(1)} -> {m.group(1)}=")
-    return out
+    return _numbered(out)
 
 
 def select(mutants: list[Mutant], per_group: dict[str, int], seed: int) -> list[Mutant]:
