@@ -292,7 +292,9 @@ def main(argv=None) -> int:
     previous: list[Outcome] = []
     if args.rerun_survivors:
         previous, args.first_pass = _previous(Path(args.report), {m.ident: m for m in everything})
-        chosen = [o.mutant for o in previous if o.status == "survived"]
+        # survivors already argued equivalent (tests/mutation/survivors.py) are not re-run
+        chosen = [o.mutant for o in previous if o.status == "survived"
+                  and not WHY.get(o.mutant.ident, "").startswith("equivalent")]
     if args.only:
         chosen = [m for m in everything if args.only in m.ident]
     if args.list:
