@@ -15,7 +15,8 @@ Here the controller's model is wrong on purpose and the C trajectory is checked 
 Mutants killed: plant_sim and plant_ctrl swapped anywhere in the generated simulator
 (the run with the roles swapped is asserted to differ from the right one by far more
 than the tolerances), the nominal kernel used although the parameters differ, the
-mismatched kernel reading one vector for the other.
+mismatched kernel reading one vector for the other, wrong RK4 or energy weights in the
+loops of the mismatched kernels (which no nominal-parameter test runs).
 """
 
 from __future__ import annotations
@@ -40,8 +41,10 @@ SIL_TOL = 1e-9  # C vs Python twin, as in test_simulation.py
 
 
 def _max_diff(a, b) -> float:
+    """x, u and the energy int u^2 dt (relative), as in test_simulation.py."""
     assert a.status == b.status and len(a.t) == len(b.t)
-    return max(np.max(np.abs(a.x - b.x)), 1e-2 * np.max(np.abs(a.u - b.u)))
+    return max(np.max(np.abs(a.x - b.x)), 1e-2 * np.max(np.abs(a.u - b.u)),
+               np.max(np.abs(a.energy - b.energy)) / max(1.0, abs(a.energy[-1])))
 
 
 @pytest.mark.parametrize("model", [MODEL_J, MODEL_CE], ids=["J", "Ce"])
@@ -65,6 +68,10 @@ def test_C_nested_with_model_error_matches_independent_scipy_integration(lib, mo
     idx = np.searchsorted(res.t, t_eval - 1e-12)
     err = np.max(np.abs(res.x[idx] - sol.y.T))
     assert err < 1e-7  # RK4 at dt = 1 ms (test_simulation: 1e-8 without model error)
+    # the energy int u^2 dt against the trapezoidal rule on the logged input (smooth u:
+    # the rules differ by O(dt^2)); kills wrong RK4 energy weights of the mismatched loop
+    trap = np.concatenate([[0.0], np.cumsum(np.diff(res.t) * (res.u[1:]**2 + res.u[:-1]**2) / 2)])
+    assert np.max(np.abs(res.energy - trap)) < 1e-5 * res.energy[-1]
     # the test can fail: the same run with the roles of the two vectors swapped is far off
     swapped = simulate("nested", "sine", X0_SINE, t_final=t_final, dt=1e-3, params=model,
                        controller_params=P)
