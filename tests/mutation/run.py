@@ -45,6 +45,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(ROOT))
 
 from mutants import Mutant, c_mutants, python_mutants, select  # noqa: E402
+from survivors import WHY  # noqa: E402
 
 from maglev_sym.atomic_io import atomic_write_text  # noqa: E402
 
@@ -185,9 +186,20 @@ def run_one(m: Mutant, build_dir: Path, python: str, timeout: float) -> Outcome:
         return Outcome(m, "killed", _first_failure(text), elapsed())
 
 
+def _equivalent(o: Outcome) -> bool:
+    """Byte-identical C, or a survivor argued equivalent in tests/mutation/survivors.py."""
+    return o.status == "equivalent" or (
+        o.status == "survived" and WHY.get(o.mutant.ident, "").startswith("equivalent"))
+
+
+def _pct(num: int, denom: int) -> str:
+    return f"{100.0 * num / denom:.0f} %" if denom else "-"
+
+
 def _table(outcomes: list[Outcome]) -> list[str]:
-    rows = ["| group | mutants | killed | of which build | timeout | survived | equivalent | "
-            "kill score |", "|---|---|---|---|---|---|---|---|"]
+    rows = ["| group | mutants | killed | of which build | timeout | survived | of which "
+            "argued equivalent | equivalent (same C) | kill score | kill score, argued "
+            "equivalents excluded |", "|---|---|---|---|---|---|---|---|---|---|"]
     groups = sorted({o.mutant.group for o in outcomes}) + ["all"]
     for g in groups:
         os_ = [o for o in outcomes if g == "all" or o.mutant.group == g]
@@ -196,10 +208,11 @@ def _table(outcomes: list[Outcome]) -> list[str]:
         b = sum(o.status == "killed (build)" for o in os_)
         to = sum(o.status == "timeout" for o in os_)
         s = sum(o.status == "survived" for o in os_)
+        a = sum(o.status == "survived" and _equivalent(o) for o in os_)
         e = sum(o.status == "equivalent" for o in os_)
-        denom = n - e
-        score = f"{100.0 * (k + to) / denom:.0f} %" if denom else "-"
-        rows.append(f"| {g} | {n} | {k} | {b} | {to} | {s} | {e} | {score} |")
+
+        rows.append(f"| {g} | {n} | {k} | {b} | {to} | {s} | {a} | {e} | "
+                    f"{_pct(k + to, n - e)} | {_pct(k + to, n - e - a)} |")
     return rows
 
 
@@ -215,11 +228,15 @@ def report(outcomes: list[Outcome], args, catalogue: dict[str, int], wall: float
         first, "",
         *([args.second_pass, ""] if getattr(args, "second_pass", "") else []),
         "Each mutant is one edit applied alone to a copy of the repository; Python mutants "
-        "are followed by `maglev-sym codegen`, so the generated C, the Python twin and the "
-        "derivation all carry the mutation. Score = (killed + timeout) / (mutants - "
-        "equivalent). Equivalent: a code-generator mutant whose regenerated C is "
-        "byte-identical to the committed one. 'of which build': codegen or the C "
-        "compiler rejected the mutant.", "",
+        "are followed by the code generation of the beam balance's files into the copy, so "
+        "the generated C, the Python twin and the derivation all carry the mutation. Kill "
+        "score = (killed + timeout) / (mutants - equivalent), where equivalent (same C) is "
+        "a code-generator mutant whose regenerated C is byte-identical to the committed "
+        "one; the last column also leaves out the survivors argued equivalent below "
+        "(`tests/mutation/survivors.py`). 'of which build': the code generator or the C "
+        "compiler rejected the mutant; timeout: the tests ran longer than the limit "
+        "(counted as killed). The tests of each group are listed in "
+        "`tests/mutation/run.py` (`TESTS`).", "",
         *_table(outcomes), "",
         "## Survivors", "",
     ]
@@ -246,6 +263,8 @@ def _previous(report_path: Path, catalogue: dict[str, Mutant]) -> tuple[list[Out
     for line in report_path.read_text().splitlines():
         if line.startswith("Seed "):
             header = line
+        if line.startswith("Second pass"):
+            header += "\n\n" + line
         m = re.match(r"^\| ([a-z ()]+) \| ([\w ]+) \| `(.*)` \| (.*) \| (\d+) \|$", line)
         if m:
             ident = m.group(3).replace("\\|", "|")
@@ -281,8 +300,6 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     signal.signal(signal.SIGTERM, signal.default_int_handler)  # clean up as on Ctrl-C
     args.sample = _parse_sample(args.sample)
-    from survivors import WHY
-
     args.why = WHY
     everything = python_mutants(ROOT) + c_mutants(ROOT)
     catalogue: dict[str, int] = {}
@@ -306,7 +323,7 @@ def main(argv=None) -> int:
     t0 = time.monotonic()
     outcomes: list[Outcome] = []
     try:
-        if not args.only:
+        if not args.only and chosen:
             base = run_one(Mutant("baseline", "pyproject.toml", "no edit", 0, 0, "", "none",
                                   False), build_dir, sys.executable, args.timeout)
             print(f"baseline: {base.status} in {base.seconds:.0f} s ({base.detail})", flush=True)
@@ -329,14 +346,15 @@ def main(argv=None) -> int:
     finally:
         shutil.rmtree(build_dir, ignore_errors=True)
     wall = time.monotonic() - t0
-    if previous:  # second pass: the re-run survivors replace their first-pass rows
-        again = {o.mutant.ident: o for o in outcomes}
+    again = {o.mutant.ident: o for o in outcomes}
+    if previous:  # second pass: the re-run survivors replace their rows
         outcomes = [again.get(o.mutant.ident, o) for o in previous]
+    if previous and again:
         args.second_pass = (f"Second pass ({wall / 60:.1f} min): the {len(again)} survivors of "
                             "the first pass re-run with the tests added since: "
                             + ", ".join(f"{k} {o.status}" for k, o in again.items()) + ".")
     text = report(outcomes, args, catalogue, wall)
-    if not args.only:
+    if not args.only or args.rerun_survivors:
         atomic_write_text(args.report, text)
         print(f"wrote {args.report}")
     print("\n".join(_table(outcomes)))
