@@ -264,17 +264,20 @@ def c_mutants(root: Path, targets=None) -> list[Mutant]:
     return _numbered(out)
 
 
-def select(mutants: list[Mutant], per_group: dict[str, int], seed: int) -> list[Mutant]:
+def select(mutants: list[Mutant], per_group: dict[str, int], seed: int,
+           always: bool = True) -> list[Mutant]:
     """A seeded sample of at most ``per_group[group]`` mutants of each group.
 
-    Mutants matching :data:`ALWAYS` (the holes of issue 15) are always included.
+    Mutants matching :data:`ALWAYS` (the holes of issue 15) are included first unless
+    ``always`` is False (a purely random, held-out sample).
     """
     rng = random.Random(seed)
     out = []
     groups = sorted({m.group for m in mutants})
     for g in groups:
         ms = [m for m in mutants if m.group == g]
-        must = [m for m in ms if any(p in m.path and w in m.what for p, w in ALWAYS)]
+        must = [m for m in ms if always and any(p in m.path and w in m.what
+                                                for p, w in ALWAYS)]
         rest = [m for m in ms if m not in must]
         k = max(0, min(len(rest), per_group.get(g, 0) - len(must)))
         out.extend(must + rng.sample(rest, k))

@@ -291,6 +291,8 @@ def main(argv=None) -> int:
     ap.add_argument("--sample", action="append", metavar="GROUP=K",
                     help=f"mutants per group (default {SAMPLE})")
     ap.add_argument("--only", help="run only mutants whose ident contains this")
+    ap.add_argument("--held-out", action="store_true",
+                    help="a purely random sample (without the issue's named mutants)")
     ap.add_argument("--list", action="store_true", help="print the catalogue and exit")
     ap.add_argument("--timeout", type=float, default=TIMEOUT, help="per-mutant step, s")
     ap.add_argument("--report", default=str(ROOT / "docs" / "MUTATION.md"))
@@ -305,7 +307,7 @@ def main(argv=None) -> int:
     catalogue: dict[str, int] = {}
     for m in everything:
         catalogue[m.group] = catalogue.get(m.group, 0) + 1
-    chosen = select(everything, args.sample, args.seed)
+    chosen = select(everything, args.sample, args.seed, always=not args.held_out)
     previous: list[Outcome] = []
     if args.rerun_survivors:
         previous, args.first_pass = _previous(Path(args.report), {m.ident: m for m in everything})
