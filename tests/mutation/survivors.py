@@ -10,16 +10,15 @@ from __future__ import annotations
 
 WHY: dict[str, str] = {
     "maglev_sym/controllers/base.py:sat line 28: sp.Max(...): first two arguments swapped":
-        "equivalent: max(s, -level) = max(-level, s); CasADi prints fmax with its operands "
-        "in the other order (so the C text differs), and fmax is commutative for the "
-        "finite operands the wrappers let through (non-finite input returns status 1 "
-        "before any evaluation).",
+        "equivalent: max(s, -level) = max(-level, s), and SymPy orders the arguments of "
+        "Max canonically, so the derivation and the regenerated C are byte-identical "
+        "(checked).",
     "maglev_sym/symbolic/flatness.py:derive line 144: -1 -> drop the minus":
         "equivalent for both registered plants: lower = {x1: F1} instead of {x1: F1, x2: "
         "F2}; it is substituted into the current branches, the gap and F_n at zero current, "
         "which depend on x1 and the current only (the force does not depend on the "
-        "velocity), so the derivation and the generated C are unchanged.  It would matter "
-        "for a plant whose F_n depends on x2 .. x_{n-1}.",
+        "velocity), so the derivation and the regenerated C are unchanged (checked: "
+        "byte-identical).  It would matter for a plant whose F_n depends on x2 .. x_{n-1}.",
     "generated/maglev_sim.c:maglev_simulate line 2915: plant_sim and plant_ctrl swapped in "
     "a call":
         "equivalent: maglev_sim_same(a, b, n) is symmetric in a and b (every value equal).",
