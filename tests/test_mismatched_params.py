@@ -56,7 +56,13 @@ def test_C_nested_with_model_error_matches_independent_scipy_integration(lib, mo
     assert res.completed, res.status
     P_ctrl, G = model.as_array(), g.as_array()
 
+    calls = [0]
+
     def rhs(t, x):
+        # DOP853 needs ~ 430 evaluations here; a broken controller makes the problem stiff
+        # and the integration crawl: fail fast instead (a mutant then fails, not times out)
+        calls[0] += 1
+        assert calls[0] < 20_000, "the independent integration does not converge"
         r = sine_reference(t, s.c, s.a, s.w)[0]
         u = lib.call("nested", x, r, P_ctrl, G)[0]
         return plant_rhs(x, u, P)
