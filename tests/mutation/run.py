@@ -50,8 +50,8 @@ from survivors import WHY  # noqa: E402
 from maglev_sym.atomic_io import atomic_write_text  # noqa: E402
 
 #: fast tests with independent references, first those most likely to fail early
-_CLOSED_LOOP = ["tests/test_sliding_reaching_law.py", "tests/test_mismatched_params.py",
-                "tests/test_limits_and_references.py"]
+_CLOSED_LOOP = ["tests/test_low_gain_boundary.py", "tests/test_sliding_reaching_law.py",
+                "tests/test_mismatched_params.py", "tests/test_limits_and_references.py"]
 TESTS = {
     "derivation": _CLOSED_LOOP + ["tests/test_flat_dynamics.py", "tests/test_derive_refusals.py",
                                   "tests/test_derivation.py",
