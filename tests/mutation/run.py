@@ -1,0 +1,367 @@
+"""``make mutation``: apply each mutant alone to a copy of the repository, run the tests
+that should notice it, and write the kill score to docs/MUTATION.md.
+
+Usage (from the repository root)::
+
+    python tests/mutation/run.py [--seed S] [--jobs N] [--sample GROUP=K ...] [--list]
+                                 [--only SUBSTRING] [--report docs/MUTATION.md]
+
+For each mutant: ``maglev_sym``, ``tests``, ``generated`` and ``pyproject.toml`` are
+copied to a temporary folder, the edit is applied there; a Python mutant is followed by
+the code generation of the beam balance's files into the copy (the whole pipeline then
+carries the mutation, as a real bug would; the levitated ball's files, which no test of
+the subsets uses, keep their committed text); the copy's tests of the mutant's group
+run with ``pytest -x`` and a timeout, with ``MAGLEV_SYM_GENERATED`` pointing at the copy's C.  Outcomes:
+
+* killed: a test failed (or codegen / compilation failed: "killed (build)");
+* survived: every test passed;
+* timeout: counted as killed, listed;
+* equivalent: a code-generator mutant whose regenerated C is byte-identical to the
+  original (no behaviour of the toolkit can change), not counted.
+
+The score is killed / (mutants - equivalent).  Nothing of the repository is modified
+except the report, written atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import filecmp
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(ROOT))
+
+from mutants import Mutant, c_mutants, python_mutants, select  # noqa: E402
+from survivors import WHY  # noqa: E402
+
+from maglev_sym.atomic_io import atomic_write_text  # noqa: E402
+
+#: fast tests with independent references, first those most likely to fail early
+_CLOSED_LOOP = ["tests/test_low_gain_boundary.py", "tests/test_sliding_reaching_law.py",
+                "tests/test_mismatched_params.py", "tests/test_limits_and_references.py"]
+TESTS = {
+    "derivation": _CLOSED_LOOP + ["tests/test_flat_dynamics.py", "tests/test_derive_refusals.py",
+                                  "tests/test_derivation.py",
+                                  "tests/test_lyapunov_c.py",
+                                  "tests/test_simulation.py"],
+    "controllers": _CLOSED_LOOP + ["tests/test_lyapunov_c.py", "tests/test_simulation.py",
+                                   "tests/test_derivation.py"],
+    "codegen": _CLOSED_LOOP + ["tests/test_simulation.py", "tests/test_lyapunov_c.py"],
+    "generated C": _CLOSED_LOOP + ["tests/test_simulation.py", "tests/test_lyapunov_c.py"],
+}
+#: the unmutated copy must pass every group's tests before any mutant is run
+TESTS["baseline"] = sorted({t for ts in TESTS.values() for t in ts})
+#: default sample size per group (the full catalogue is printed by --list); sized for a
+#: run of about 20 minutes on two cores
+SAMPLE = {"derivation": 7, "controllers": 9, "codegen": 5, "generated C": 12}
+SEED = 15
+TIMEOUT = 420.0
+COPY = ("maglev_sym", "tests", "generated", "pyproject.toml")
+
+
+@dataclass
+class Outcome:
+    mutant: Mutant
+    status: str  # killed, killed (build), survived, timeout, equivalent
+    detail: str
+    seconds: float
+
+
+def _copy_repo(dest: Path) -> None:
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".pytest_cache")
+    for name in COPY:
+        src = ROOT / name
+        if src.is_dir():
+            shutil.copytree(src, dest / name, ignore=ignore)
+        else:
+            shutil.copy2(src, dest / name)
+
+
+#: regenerate the default plant's files only (the tests of the subsets use no other
+#: plant; the levitated ball's files keep their committed text), into sys.argv[1]
+_REGENERATE = ("import sys; from maglev_sym.codegen import render_plant, write_files; "
+               "from maglev_sym.plants import default_plant; "
+               "write_files(render_plant(default_plant()), sys.argv[1])")
+
+
+def _same_files(new: Path, old: Path) -> bool:
+    """True if every file of ``new`` has a byte-identical twin in ``old``."""
+    names = [f.name for f in new.iterdir()]
+    _, mismatch, errors = filecmp.cmpfiles(new, old, names, shallow=False)
+    return not mismatch and not errors
+
+
+def _first_failure(output: str) -> str:
+    for line in output.splitlines():
+        if line.startswith(("FAILED ", "ERROR ")):
+            return line.split(" - ")[0][:160]
+    tail = [ln for ln in output.splitlines() if ln.strip()]
+    return (tail[-1] if tail else "")[:160]
+
+
+#: child processes still running (killed if the driver is interrupted)
+_LIVE: set = set()
+_LOCK = threading.Lock()
+
+
+def _run(cmd, cwd: Path, env: dict, timeout: float) -> subprocess.CompletedProcess:
+    """``subprocess.run`` that registers the child, so that an interrupted run kills it."""
+    proc = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    with _LOCK:
+        _LIVE.add(proc)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        _kill(proc)
+        proc.communicate()
+        raise
+    finally:
+        with _LOCK:
+            _LIVE.discard(proc)
+    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
+
+
+def _kill(proc) -> None:
+    """Kill a child and its process group (pytest's compiler, codegen workers)."""
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+
+
+def run_one(m: Mutant, build_dir: Path, python: str, timeout: float) -> Outcome:
+    """Apply ``m`` to a fresh copy, regenerate if needed, run its group's tests."""
+    t0 = time.monotonic()
+    with tempfile.TemporaryDirectory(prefix="maglev-mutant-") as tmp:
+        work = Path(tmp)
+        _copy_repo(work)
+        target = work / m.path
+        original = target.read_text()
+        target.write_text(m.apply(original))
+        env = dict(os.environ, PYTHONPATH=str(work), MAGLEV_SYM_GENERATED=str(work / "generated"),
+                   MAGLEV_SYM_BUILD_DIR=str(build_dir), PYTHONDONTWRITEBYTECODE="1",
+                   MPLBACKEND="Agg")
+
+        def elapsed() -> float:
+            return time.monotonic() - t0
+
+        if m.regenerate:
+            out = work / "regenerated"
+            try:
+                p = _run([python, "-c", _REGENERATE, str(out)], work, env, timeout)
+            except subprocess.TimeoutExpired:
+                return Outcome(m, "timeout", "codegen timed out", elapsed())
+            if p.returncode != 0:
+                last = (p.stderr.strip().splitlines() or ["?"])[-1]
+                return Outcome(m, "killed (build)", f"codegen failed: {last[:140]}", elapsed())
+            if _same_files(out, ROOT / "generated") and m.group == "codegen":
+                return Outcome(m, "equivalent", "regenerated C byte-identical", elapsed())
+            for f in out.iterdir():
+                os.replace(f, work / "generated" / f.name)
+        cmd = [python, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-o", "addopts=",
+               *TESTS[m.group]]
+        try:
+            p = _run(cmd, work, env, timeout)
+        except subprocess.TimeoutExpired:
+            return Outcome(m, "timeout", f"tests > {timeout:.0f} s", elapsed())
+        text = p.stdout + p.stderr
+        if p.returncode == 0:
+            return Outcome(m, "survived", "all tests passed", elapsed())
+        if "compilation failed" in text:
+            return Outcome(m, "killed (build)", "C compilation failed", elapsed())
+        return Outcome(m, "killed", _first_failure(text), elapsed())
+
+
+def _equivalent(o: Outcome) -> bool:
+    """Byte-identical C, or a survivor argued equivalent in tests/mutation/survivors.py."""
+    return o.status == "equivalent" or (
+        o.status == "survived" and WHY.get(o.mutant.ident, "").startswith("equivalent"))
+
+
+def _pct(num: int, denom: int) -> str:
+    return f"{100.0 * num / denom:.0f} %" if denom else "-"
+
+
+def _table(outcomes: list[Outcome]) -> list[str]:
+    rows = ["| group | mutants | killed | of which build | timeout | survived | of which "
+            "argued equivalent | equivalent (same C) | kill score | kill score, argued "
+            "equivalents excluded |", "|---|---|---|---|---|---|---|---|---|---|"]
+    groups = sorted({o.mutant.group for o in outcomes}) + ["all"]
+    for g in groups:
+        os_ = [o for o in outcomes if g == "all" or o.mutant.group == g]
+        n = len(os_)
+        k = sum(o.status.startswith("killed") for o in os_)
+        b = sum(o.status == "killed (build)" for o in os_)
+        to = sum(o.status == "timeout" for o in os_)
+        s = sum(o.status == "survived" for o in os_)
+        a = sum(o.status == "survived" and _equivalent(o) for o in os_)
+        e = sum(o.status == "equivalent" for o in os_)
+
+        rows.append(f"| {g} | {n} | {k} | {b} | {to} | {s} | {a} | {e} | "
+                    f"{_pct(k + to, n - e)} | {_pct(k + to, n - e - a)} |")
+    return rows
+
+
+def report(outcomes: list[Outcome], args, catalogue: dict[str, int], wall: float) -> str:
+    """docs/MUTATION.md: the score, per group, every mutant and its outcome."""
+    first = getattr(args, "first_pass", "") or (
+        f"Seed {args.seed}; sample per group " + ", ".join(
+            f"{g} {min(args.sample.get(g, 0), catalogue.get(g, 0))} of {catalogue.get(g, 0)}"
+            for g in sorted(catalogue)) + f"; {args.jobs} job(s); wall time {wall / 60:.1f} min.")
+    lines = [
+        "# Mutation testing", "",
+        "Written by `make mutation` (`tests/mutation/run.py`); do not edit by hand.", "",
+        first, "",
+        *([args.second_pass, ""] if getattr(args, "second_pass", "") else []),
+        "Each mutant is one edit applied alone to a copy of the repository; Python mutants "
+        "are followed by the code generation of the beam balance's files into the copy, so "
+        "the generated C, the Python twin and the derivation all carry the mutation. Kill "
+        "score = (killed + timeout) / (mutants - equivalent), where equivalent (same C) is "
+        "a code-generator mutant whose regenerated C is byte-identical to the committed "
+        "one; the last column also leaves out the survivors argued equivalent below "
+        "(`tests/mutation/survivors.py`). 'of which build': the code generator or the C "
+        "compiler rejected the mutant; timeout: the tests ran longer than the limit "
+        "(counted as killed). The tests of each group are listed in "
+        "`tests/mutation/run.py` (`TESTS`).", "",
+        *_table(outcomes), "",
+        "## Survivors", "",
+    ]
+    surv = [o for o in outcomes if o.status == "survived"]
+    if not surv:
+        lines.append("None.")
+    for o in surv:
+        why = args.why.get(o.mutant.ident, "not analysed yet")
+        lines.append(f"* `{o.mutant.ident}`: {why}")
+    lines += ["", "## Every mutant", "", "| outcome | group | mutant | detail | s |",
+              "|---|---|---|---|---|"]
+    for o in outcomes:
+        ident = o.mutant.ident.replace("|", "\\|")
+        detail = o.detail.replace("|", "\\|")
+        lines.append(f"| {o.status} | {o.mutant.group} | `{ident}` | {detail} | "
+                     f"{o.seconds:.0f} |")
+    return "\n".join(lines) + "\n"
+
+
+def _previous(report_path: Path, catalogue: dict[str, Mutant]) -> tuple[list[Outcome], str]:
+    """The outcomes of the report at ``report_path`` (its 'Every mutant' table) and its
+    header line (seed, sample, wall time)."""
+    outcomes, header = [], ""
+    for line in report_path.read_text().splitlines():
+        if line.startswith("Seed "):
+            header = line
+        if line.startswith("Second pass"):
+            header += "\n\n" + line
+        m = re.match(r"^\| ([a-z ()]+) \| ([\w ]+) \| `(.*)` \| (.*) \| (\d+) \|$", line)
+        if m:
+            ident = m.group(3).replace("\\|", "|")
+            if ident not in catalogue:
+                raise SystemExit(f"{report_path}: mutant no longer in the catalogue: {ident}")
+            outcomes.append(Outcome(catalogue[ident], m.group(1),
+                                    m.group(4).replace("\\|", "|"), float(m.group(5))))
+    return outcomes, header
+
+
+def _parse_sample(items) -> dict[str, int]:
+    out = dict(SAMPLE)
+    for it in items or []:
+        g, _, k = it.rpartition("=")
+        out[g] = int(k)
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0],
+                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    ap.add_argument("--seed", type=int, default=SEED, help="sample seed")
+    ap.add_argument("--jobs", type=int, default=2, help="mutants run in parallel")
+    ap.add_argument("--sample", action="append", metavar="GROUP=K",
+                    help=f"mutants per group (default {SAMPLE})")
+    ap.add_argument("--only", help="run only mutants whose ident contains this")
+    ap.add_argument("--held-out", action="store_true",
+                    help="a purely random sample (without the issue's named mutants)")
+    ap.add_argument("--list", action="store_true", help="print the catalogue and exit")
+    ap.add_argument("--timeout", type=float, default=TIMEOUT, help="per-mutant step, s")
+    ap.add_argument("--report", default=str(ROOT / "docs" / "MUTATION.md"))
+    ap.add_argument("--rerun-survivors", action="store_true",
+                    help="re-run the survivors of the existing report with the current tests "
+                         "(after adding tests that should kill them) and update the report")
+    args = ap.parse_args(argv)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)  # clean up as on Ctrl-C
+    args.sample = _parse_sample(args.sample)
+    args.why = WHY
+    everything = python_mutants(ROOT) + c_mutants(ROOT)
+    catalogue: dict[str, int] = {}
+    for m in everything:
+        catalogue[m.group] = catalogue.get(m.group, 0) + 1
+    chosen = select(everything, args.sample, args.seed, always=not args.held_out)
+    previous: list[Outcome] = []
+    if args.rerun_survivors:
+        previous, args.first_pass = _previous(Path(args.report), {m.ident: m for m in everything})
+        # survivors already argued equivalent (tests/mutation/survivors.py) are not re-run
+        chosen = [o.mutant for o in previous if o.status == "survived"
+                  and not WHY.get(o.mutant.ident, "").startswith("equivalent")]
+    if args.only:
+        chosen = [m for m in everything if args.only in m.ident]
+    if args.list:
+        for m in chosen:
+            print(f"{m.group:12s} {m.ident}")
+        print(f"{len(chosen)} selected of {len(everything)}: {catalogue}")
+        return 0
+    build_dir = Path(tempfile.mkdtemp(prefix="maglev-mutation-build-"))
+    t0 = time.monotonic()
+    outcomes: list[Outcome] = []
+    try:
+        if not args.only and chosen:
+            base = run_one(Mutant("baseline", "pyproject.toml", "no edit", 0, 0, "", "none",
+                                  False), build_dir, sys.executable, args.timeout)
+            print(f"baseline: {base.status} in {base.seconds:.0f} s ({base.detail})", flush=True)
+            if base.status != "survived":
+                print("the unmutated copy fails its tests: no score", file=sys.stderr)
+                return 1
+        with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as ex:
+            futs = [ex.submit(run_one, m, build_dir, sys.executable, args.timeout)
+                    for m in chosen]
+            for k, f in enumerate(futs):
+                o = f.result()
+                outcomes.append(o)
+                print(f"[{k + 1}/{len(chosen)}] {o.status:15s} {o.seconds:5.0f} s  "
+                      f"{o.mutant.ident}  ({o.detail})", flush=True)
+    except KeyboardInterrupt:
+        with _LOCK:
+            for proc in list(_LIVE):
+                _kill(proc)
+        raise
+    finally:
+        shutil.rmtree(build_dir, ignore_errors=True)
+    wall = time.monotonic() - t0
+    again = {o.mutant.ident: o for o in outcomes}
+    if previous:  # second pass: the re-run survivors replace their rows
+        outcomes = [again.get(o.mutant.ident, o) for o in previous]
+    if previous and again:
+        args.second_pass = (f"Second pass ({wall / 60:.1f} min): the {len(again)} survivors of "
+                            "the first pass re-run with the tests added since: "
+                            + ", ".join(f"{k} {o.status}" for k, o in again.items()) + ".")
+    text = report(outcomes, args, catalogue, wall)
+    if not args.only or args.rerun_survivors:
+        atomic_write_text(args.report, text)
+        print(f"wrote {args.report}")
+    print("\n".join(_table(outcomes)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
