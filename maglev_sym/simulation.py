@@ -246,7 +246,7 @@ def simulate(controller: str = "nested", reference: str = "bezier", x0=None,
         status, run = lib.simulate_addresses(
             controller_id(name), reference_id(reference),
             [x0.ctypes.data, *(addr for _, addr in arrays)], float(dt), n, hold,
-            float(u_max) if u_max is not None else 0.0)
+            float(u_max) if u_max is not None else math.inf)
         k = run.n_rows.value
         T, X, U, XR, E, t_stop = (run.t[:k], run.x[:k], run.u[:k], run.xref[:k],
                                   run.energy[:k], run.metrics[4])

@@ -76,8 +76,8 @@ VALIDITY = {
     "nested": (None, None, "plant", "nested"), "sliding": (None, None, "plant", "sliding"),
     "nested_lyapunov": (None, None, "plant", "nested"),
     "sliding_surface": (None, None, "plant", "sliding"),
-    "stage_nested": (None, None, "plant", "plant", "nested", None),
-    "stage_sliding": (None, None, "plant", "plant", "sliding", None),
+    "stage_nested": (None, None, "plant", "plant", "nested", "umax"),
+    "stage_sliding": (None, None, "plant", "plant", "sliding", "umax"),
 }
 
 
@@ -203,11 +203,12 @@ def _inputs_sliding(rng):
 
 def _inputs_stage(controller_inputs):
     """Fused stage: the controller's model (plant_ctrl) and the simulated plant differ;
-    half of the points have a voltage limit (umax > 0), half none (umax = 0)."""
+    half of the points have a voltage limit (umax > 0), half none (umax = +inf, the
+    C API's MAGLEV_NO_LIMIT)."""
     def inputs(rng):
         x, ref, plant_ctrl, gains = controller_inputs(rng)
         n = len(x)
-        umax = np.where(rng.uniform(size=n) < 0.5, 0.0, rng.uniform(1.0, 100.0, n))
+        umax = np.where(rng.uniform(size=n) < 0.5, np.inf, rng.uniform(1.0, 100.0, n))
         return [x, ref, plants(rng, n), plant_ctrl, gains, umax.reshape(-1, 1)]
     return inputs
 
@@ -232,11 +233,20 @@ def _valid(kind, a):
     """Python's validity rule of a parameter vector (rows), as in parameters.py."""
     if kind is None:
         return np.ones(len(a), dtype=bool)
-    if kind in ("plant", "sliding"):
-        return np.all(a > 0, axis=1)
+    tiny, huge = np.finfo(float).tiny, np.finfo(float).max
+    if kind == "umax":  # a positive normal limit, or +inf (no limit); never NaN
+        return np.all(a >= tiny, axis=1)
+    if kind == "plant":  # positive normal numbers, alpha1, alpha2 finite and normal
+        Ce, J, l, m, g, r = (a[:, i] for i in range(6))
+        with np.errstate(all="ignore"):
+            alphas = [Ce / (J * l * l), m * g * r / J]
+        return np.all(a >= tiny, axis=1) & np.all([(x >= tiny) & (x <= huge) for x in alphas],
+                                                  axis=0)
+    if kind == "sliding":
+        return np.all(a >= tiny, axis=1)
     if kind == "nested":
         K, alpha, beta = a[:, 0], a[:, 1], a[:, 2]
-        return np.all(a > 0, axis=1) & ~(alpha * K < 2 * beta * (1 - 1e-12))
+        return np.all(a >= tiny, axis=1) & ~(alpha * K < 2 * beta * (1 - 1e-12))
     if kind == "bezier":
         return a[:, 3] > a[:, 2]
     raise AssertionError(kind)
@@ -250,7 +260,8 @@ def expected_status(name, args, outputs):
     def reject(mask, code):
         st[(st == OK) & mask] = code
 
-    reject(~np.all([np.all(np.isfinite(a), axis=1) for a in args], axis=0), NONFINITE)
+    reject(~np.all([np.all(np.isfinite(a), axis=1) for a, kind in zip(args, VALIDITY[name])
+                    if kind != "umax"], axis=0), NONFINITE)
     for a, kind in zip(args, VALIDITY[name]):
         reject(~_valid(kind, a), PARAM)
     first = args[0]
@@ -437,7 +448,7 @@ def _base():
         "nested_lyapunov": [x, ref, PAPER_PLANT, np.array([1.0, 3.0, 1.5, 1.0])],
         "sliding_surface": [x, ref, PAPER_PLANT, np.array([20.0, 36.0, 24.0])],
         "stage_nested": [x, ref, PAPER_PLANT, PAPER_PLANT, np.array([1.0, 3.0, 1.5, 1.0]),
-                         np.array([0.0])],
+                         np.array([math.inf])],
         "stage_sliding": [x, ref, PAPER_PLANT, PAPER_PLANT, np.array([20.0, 36.0, 24.0]),
                           np.array([30.0])],
     }
@@ -469,6 +480,8 @@ def test_base_point_is_accepted(lib, name):
 def test_nonfinite_input_returns_1_and_writes_nothing(lib, name):
     args = BASE[name]
     for i, a in enumerate(args):
+        if VALIDITY[name][i] == "umax":  # the limit: +inf means none, NaN is ERR_PARAM
+            continue
         for j in range(len(a)):
             for bad in (math.nan, math.inf, -math.inf):
                 assert _status(lib, name, _with(args, i, j, bad)) == NONFINITE, (i, j, bad)
@@ -481,9 +494,18 @@ def test_invalid_parameter_returns_2_and_writes_nothing(lib, name):
     for i, kind in enumerate(VALIDITY[name]):
         if kind in ("plant", "nested", "sliding"):
             for j in range(len(args[i])):
-                for bad in (0.0, -0.0, -1.0, -1e-300):
+                for bad in (0.0, -0.0, -1.0, -1e-300, 1e-310, 5e-324):  # subnormals too
                     assert _status(lib, name, _with(args, i, j, bad)) == PARAM, (i, j, bad)
                     checked += 1
+        if kind == "umax":  # kills "umax <= 0 or NaN means no limit" (fails open)
+            for bad in (math.nan, -math.nan, 0.0, -0.0, -1.0, -math.inf, 1e-310):
+                assert _status(lib, name, _with(args, i, 0, bad)) == PARAM, bad
+                checked += 1
+            assert _status(lib, name, _with(args, i, 0, math.inf)) == OK
+        if kind == "plant":  # derived constants: alpha2 = m g r / J overflows, alpha1 underflows
+            for j, v in ((3, 1e308), (2, 1e-200), (1, 1e305)):  # alpha1(J=1e305) subnormal
+                assert _status(lib, name, _with(args, i, j, v)) == PARAM, (j, v)
+                checked += 1
         if kind == "nested":  # alpha K < 2 beta; the boundary alpha K = 2 beta is valid
             for K, alpha, beta, code in ((1.0, 2.9, 1.5, PARAM), (0.5, 3.0, 1.5, PARAM),
                                          (1.0, 3.0 * (1 - 1e-9), 1.5, PARAM),
@@ -783,8 +805,9 @@ def test_generated_c_has_no_heap_stdio_or_global_mutable_state():
         code = _strip_c_comments(src.read_text())
         assert FORBIDDEN.search(code) is None, (src.name, FORBIDDEN.search(code))
         includes = re.findall(r"#include\s*[<\"]([^>\"]+)", code)
-        # only the C standard's math.h and stddef.h (NULL), and the generated headers
-        std = {"math.h", "stddef.h"}
+        # only the C standard's math.h, stddef.h (NULL) and float.h (DBL_MIN...), and
+        # the generated headers
+        std = {"math.h", "stddef.h", "float.h"}
         assert set(includes) <= std | own_headers, includes
         # every file that calls libm includes math.h (the CasADi ABI shim calls none)
         if re.search(r"\b(sin|cos|sqrt|fabs|isfinite)f?\(", code):
@@ -795,7 +818,9 @@ def test_generated_c_has_no_heap_stdio_or_global_mutable_state():
         header = _strip_c_comments(h.read_text())
         assert FORBIDDEN.search(header) is None, h.name
         # a header includes only generated headers (the simulator's includes the API's)
-        assert set(re.findall(r"#include\s*[<\"]([^>\"]+)", header)) <= own_headers, h.name
+        # and math.h, for INFINITY (<PREFIX>NO_LIMIT, the stages' "no voltage limit")
+        assert set(re.findall(r"#include\s*[<\"]([^>\"]+)", header)) <= own_headers | {
+            "math.h"}, h.name
 
 
 def test_header_declares_every_manifest_function_and_status_code():

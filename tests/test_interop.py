@@ -219,7 +219,7 @@ def _point(kind, rng, x, plant):
     if key == "ref":
         return np.concatenate([[x[0] + rng.uniform(-0.1, 0.1)], rng.uniform(-1.0, 1.0, 3)])
     if key == "umax":
-        return np.array([rng.choice([0.0, rng.uniform(5.0, 50.0)])])
+        return np.array([rng.choice([np.inf, rng.uniform(5.0, 50.0)])])  # inf: no limit
     if key == "nested":
         return nested_gains(rng, 1)[0]
     if key == "sliding":

@@ -226,7 +226,7 @@ def _inputs(name, kinds, rng, n):
         elif k in gains:
             out.append(gains[k])
         elif k == "umax":
-            out.append(np.where(rng.uniform(size=n) < 0.5, 0.0,
+            out.append(np.where(rng.uniform(size=n) < 0.5, np.inf,  # inf: no limit
                                 rng.uniform(1, 50, n)).reshape(-1, 1))
         else:
             raise AssertionError(f"no sampler for argument kind {k!r} of {name}")

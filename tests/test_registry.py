@@ -83,7 +83,7 @@ def test_c_abi_matches_symbols_by_name(lib, specs, name, rng):
         values = {"x": [0.4 + 0.1 * rng.standard_normal(), 0.05, 5.0 + rng.uniform()],
                   "u": [3.0], "plant": plant.as_array(),
                   "plant_ctrl": plant.as_array() * rng.uniform(0.9, 1.1, 8),
-                  "ref": [0.41, 0.02, -0.01, 0.003], "umax": [0.0]}
+                  "ref": [0.41, 0.02, -0.01, 0.003], "umax": [np.inf]}
         for c in controllers().values():
             values[c.name] = c.gains.sample(rng, 1)[0]
         expected = _by_name(spec, values)

@@ -16,11 +16,12 @@ from ..controllers import controllers
 from ..plants import default_plant, plants
 from ..references import REFERENCES
 from ..spec.status import STATUS_TABLE, c_meanings, status_name
+from ..spec.vectors import c_range_helpers
 from .c_printer import DOUBLE, FLOAT, Precision, print_kernel
 from .spec import FunctionSpec, arg_kinds, function_specs
 from .sympy_to_casadi import to_casadi
 
-__all__ = ["GENERATOR", "status_codes", "thresholds", "build_casadi_function", "render_all",
+__all__ = ["GENERATOR", "ieee_guard", "status_codes", "thresholds", "build_casadi_function", "render_all",
            "render_plant", "MAX_ARGS"]
 
 GENERATOR = "maglev_sym.codegen"
@@ -46,6 +47,32 @@ BANNER = (
     " * Derivation hash: {h}\n"
     " */\n"
 )
+
+
+def ieee_guard(name: str) -> list[str]:
+    """C lines that stop the compilation of ``name`` under fast-math or finite-math-only.
+
+    The input checks test NaN and infinity (``isfinite``, ``isnan``); GCC and Clang
+    define ``__FAST_MATH__`` for ``-ffast-math`` and ``__FINITE_MATH_ONLY__`` > 0 for
+    ``-ffinite-math-only``, under which they may fold those tests to constants: a NaN
+    input would then pass the checks and give status 0 with a NaN output.
+
+    Parameters
+    ----------
+    name : str
+        The file, named in the error message.
+
+    Returns
+    -------
+    list of str
+        The preprocessor lines.
+    """
+    return ["/* the checks need IEEE NaN and infinity: refuse fast-math builds */",
+            "#if defined(__FAST_MATH__) || (defined(__FINITE_MATH_ONLY__) && "
+            "(__FINITE_MATH_ONLY__ > 0))",
+            f'#error "{name}: do not compile with -ffast-math or -ffinite-math-only '
+            '(NaN/inf input checks would be optimised away)"',
+            "#endif", ""]
 
 
 def build_casadi_function(spec: FunctionSpec) -> ca.Function:
@@ -209,6 +236,9 @@ def render_header(specs, dhash, prec: Precision = DOUBLE, plant=None) -> str:
     for th in plant.thresholds():
         L.append(f"#define {tg.tp}{th.name} {prec.lit(th.value)} /* {th.doc} */")
     L.append("")
+    L += ["/* umax of the fused stages: no voltage limit (umax NaN, <= 0 or subnormal is",
+          f" * {tg.st('ERR_PARAM')}) */", "#include <math.h>",
+          f"#define {tg.mp}NO_LIMIT INFINITY", ""]
     L += render_x_macro(specs, tg)
     for a, k in _used_kinds(specs):
         vals = ", ".join(prec.lit(v) for v in _nominal(plant, a, k))
@@ -243,32 +273,8 @@ def _check_errors(spec, tg):
 
 
 def _validators(specs, tg: _Target) -> str:
-    T, lit, h = tg.T, tg.prec.lit, tg.prefix  # helpers named per variant (MISRA C:2012 rule 5.9)
-    out = [f"""
-static int {h}all_finite(const {T} *v, int n)
-{{
-  int i;
-  int ok = 1;
-  for (i = 0; i < n; ++i) {{
-    if (isfinite(v[i]) == 0) {{
-      ok = 0;
-    }}
-  }}
-  return ok;
-}}
-
-static int {h}all_positive(const {T} *v, int n)
-{{
-  int i;
-  int ok = 1;
-  for (i = 0; i < n; ++i) {{
-    if (!(v[i] > {lit(0.0)})) {{
-      ok = 0;
-    }}
-  }}
-  return ok;
-}}
-"""]
+    h = tg.prefix  # helpers named per variant (MISRA C:2012 rule 5.9)
+    out = [c_range_helpers(tg.prec, h)]
     done = set()
     for _, k in _used_kinds(specs):
         if k.check and k.check not in done:
@@ -292,8 +298,10 @@ def render_wrapper(spec: FunctionSpec, tg: _Target) -> str:
     L = [_prototype(spec, tg), "{", f"  {T} buf[{n_all}];", "  int status;"]
     null = " || ".join(f"({n} == NULL)" for n in names) + " || (out == NULL)"
     L += [f"  if ({null}) {{", f"    status = {tg.st('ERR_NULL')};"]
+    # a vector that admits +inf (the voltage limit) is checked for NaN by its validator
     fin = " ||\n             ".join(
-        f"({h}all_finite({n}, {k.size_macro}) == 0)" for n, k in zip(names, kinds))
+        f"({h}all_finite({n}, {k.size_macro}) == 0)" for n, k in zip(names, kinds)
+        if k.vector is None or k.vector.finite_required)
     L += [f"  }} else if ({fin}) {{", f"    status = {tg.st('ERR_NONFINITE')};"]
     par = [f"({h}valid_{k.check}({n}) == 0)" for n, k in zip(names, kinds) if k.check]
     if par:
@@ -340,8 +348,9 @@ def render_source(specs, dhash, prec: Precision = DOUBLE, header: str | None = N
     plant = plant or default_plant()
     tg = _Target(plant, prec)
     header = header or (f"{plant.file_stem}.h" if prec is DOUBLE else f"{plant.file_stem}_f32.h")
-    L = [BANNER.format(gen=GENERATOR, h=dhash), "#include <math.h>", "#include <stddef.h>",
-         f'#include "{header}"', ""]
+    src = f"{plant.file_stem}.c" if prec is DOUBLE else f"{plant.file_stem}_f32.c"
+    L = [BANNER.format(gen=GENERATOR, h=dhash), "#include <float.h>", "#include <math.h>",
+         "#include <stddef.h>", f'#include "{header}"', "", *ieee_guard(src)]
     L.append("/* ---- input validation (printed from the declared constraints) ---- */")
     L.append(_validators(specs, tg))
     L.append("/* ---- kernels printed from the CasADi SX algorithm of each derived function ---- */")

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from ..spec.vectors import c_range_helpers
 from .c_printer import DOUBLE, print_kernel
 
 __all__ = ["SplitKernel", "split_kernel", "Harmonic", "harmonic_form", "finite_expr",
@@ -233,12 +234,7 @@ def render_validators(specs, h: str) -> list[str]:
         C lines: ``all_finite``, ``all_positive`` and one ``valid_<check>`` per check.
     """
     C = ["/* ---- parameters: validated once per run ---- */",
-         f"static int {h}all_finite(const double *v, int n)", "{", "  int i;", "  int ok = 1;",
-         "  for (i = 0; i < n; ++i) {", "    if (isfinite(v[i]) == 0) {", "      ok = 0;",
-         "    }", "  }", "  return ok;", "}", "",
-         f"static int {h}all_positive(const double *v, int n)", "{", "  int i;", "  int ok = 1;",
-         "  for (i = 0; i < n; ++i) {", "    if (!(v[i] > 0.0)) {", "      ok = 0;", "    }",
-         "  }", "  return ok;", "}", ""]
+         *c_range_helpers(DOUBLE, h).strip("\n").split("\n"), ""]
     done = set()
     for s in specs:
         for k in s.arg_kinds():
@@ -266,8 +262,9 @@ def param_status(spec, names: dict, h: str, mp: str) -> list[str]:
         C lines setting ``s`` to OK, ERR_NONFINITE or ERR_PARAM.
     """
     ks = [k for k in spec.arg_kinds() if k.key not in _VARYING]
+    # a vector that admits +inf (the voltage limit) is checked for NaN by its validator
     fin = " ||\n      ".join(f"({h}all_finite({names[k.key]}, {k.size_macro}) == 0)"
-                             for k in ks)
+                             for k in ks if k.vector is None or k.vector.finite_required)
     par = " || ".join(f"({h}valid_{k.check}({names[k.key]}) == 0)" for k in ks if k.check)
     L = [f"if ({fin}) {{", f"  s = {mp}ERR_NONFINITE;"]
     if par:

@@ -208,9 +208,12 @@ def render_sampled(plant, ctrls, refs, h: str) -> list[str]:
           "                     double *u)", "{", f"  int s = {mp}SIM_BADARG;"]
     C += _cases(ctrls, lambda c: [f"s = {p}{c.name}(x, r, plant, gains, u);"],
                 f"s = {mp}SIM_BADARG;")
-    C += [f"  if (s == {mp}OK && u_max > 0.0 && isfinite(u_max)) {{",
+    C += [f"  if ((s == {mp}OK) && ({h}valid_umax(&u_max) == 0)) {{",
+          f"    s = {mp}ERR_PARAM; /* the limit of the stage functions: NaN, <= 0 invalid */",
+          f"  }} else if (s == {mp}OK) {{",
           "    if (*u > u_max) {", "      *u = u_max;", "    } else if (*u < -u_max) {",
-          "      *u = -u_max;", "    }", "  }",
+          "      *u = -u_max;", "    }", "  } else {", "    /* the controller's status */",
+          "  }",
           f"  if (s == {mp}OK && !(fabs(*u) <= {mp}BLOWUP)) {{", f"    s = {mp}SIM_BLOWUP;", "  }",
           "  return s;", "}", ""]
     C += HELD.replace("H_", h).replace("PFX_", p).replace("MPX_", mp).splitlines()
@@ -264,7 +267,7 @@ def render_entry(plant, ctrls, refs, by_name, kern: Kernels, runs, h: str) -> li
           "                    double *x_log, double *u_log, double *xref_log,",
           "                    double *energy_log, long *n_rows, double *metrics)", "{",
           f"  double q[{nq_ctrl}];", f"  double qr[{nq_ref}];",
-          "  const double umax = (u_max > 0.0 && isfinite(u_max)) ? u_max : 0.0; /* 0: no limit */",
+          f"  const double umax = u_max; /* {mp}NO_LIMIT (+inf): none; NaN, <= 0: ERR_PARAM */",
           "  int st_par = " + mp + "OK;", f"  int st_ref = {mp}OK;", "  int s = " + mp + "OK;",
           "  int nominal;", "  int status;",
           "  if (!x0 || !plant_sim || !plant_ctrl || !gains || !refp || !n_rows || !metrics) {",

@@ -81,7 +81,8 @@ def _header(plant, banner, ctrls, refs) -> str:
           " *   refp: the reference's parameters (" + ", ".join(
               f"{r.name} [{mp}N{r.name.upper()}]" for r in refs) + ")",
           " *   hold: 0 = controller at every RK4 stage; k >= 1 = ZOH, period k*dt",
-          " *   u_max: voltage limit, <= 0 or infinite = none",
+          f" *   u_max: voltage limit |u| <= u_max; {mp}NO_LIMIT (+inf) = none; NaN, <= 0 or",
+          f" *          subnormal: {mp}ERR_PARAM (at the first evaluation, as a parameter)",
           " * Logs (each may be NULL; else n_steps+1 rows): t, x (NX per row), u at the",
           " * step start, y*, cumulative int u^2 dt (RK4-weighted stage average).",
           " * *n_rows receives the number of rows written (all rows up to the stop).",
@@ -127,7 +128,7 @@ def render_simulator(plant, specs, dhash) -> dict[str, str]:
     dict
         ``{<stem>_sim.h: ..., <stem>_sim.c: ...}``.
     """
-    from .render import BANNER, GENERATOR
+    from .render import BANNER, GENERATOR, ieee_guard
 
     mp, stem = plant.macro_prefix, plant.file_stem
     h = f"{plant.prefix}sim_"  # helpers of this translation unit (names unique per plant)
@@ -138,7 +139,8 @@ def render_simulator(plant, specs, dhash) -> dict[str, str]:
     stage_specs = [by_name[f"stage_{c.name}"] for c in ctrls]
     lay = stage_layout(stage_specs)
 
-    C = [banner, "#include <math.h>", "#include <stddef.h>", "", f'#include "{stem}_sim.h"', ""]
+    C = [banner, "#include <float.h>", "#include <math.h>", "#include <stddef.h>", "", f'#include "{stem}_sim.h"', "",
+         *ieee_guard(f"{stem}_sim.c")]
     C += [f"#define {mp}SIM_NO {lay.n_all} /* stage kernel outputs: xdot, u, gap, p */", "",
           "/* the per-stage kernels are inlined into the loops (a hint elsewhere) */",
           "#if defined(__GNUC__)",

@@ -17,12 +17,17 @@ import sympy as sp
 from ..controllers import REF, controllers
 from ..plants import default_plant
 from ..references import REFERENCES, t
-from ..spec.vectors import Vector
+from ..spec.vectors import Field, Vector
 
 __all__ = ["ArgKind", "arg_kinds", "FunctionSpec", "function_specs", "ctrl_plant_symbols",
            "U_MAX", "stage_outputs"]
 
 U_MAX = sp.Symbol("u_max", real=True)
+#: the voltage limit of the fused stages: a positive normal number, or +inf for none
+#: (``<PREFIX>NO_LIMIT``); NaN, 0, negative and subnormal limits are invalid (ERR_PARAM)
+UMAX = Vector("umax", "umax", "voltage limit |u| <= umax [V]; +inf (NO_LIMIT): no limit", [
+    Field("u_max", 20.0, "V", "voltage limit |u| <= u_max; +inf: no limit", positive=True,
+          symbol=U_MAX, infinite=True)])
 
 
 def ctrl_plant_symbols(plant) -> tuple[sp.Symbol, ...]:
@@ -74,8 +79,7 @@ def arg_kinds(plant=None) -> dict[str, ArgKind]:
                            symbols=ctrl_plant_symbols(plant),
                            doc=plant.params.doc.replace("plant parameters",
                                                         "plant parameters the controller uses")),
-        "umax": ArgKind("umax", "umax", (U_MAX,),
-                        "voltage limit |u| <= umax [V]; umax <= 0: no limit", f"{mp}NU"),
+        "umax": kind("umax", UMAX, macro=f"{mp}NU"),
     }
     for ref in REFERENCES.values():
         kinds[ref.name] = kind(ref.name, ref.vector)
@@ -133,7 +137,7 @@ def stage_outputs(plant, u_ctrl: sp.Expr) -> list[tuple[str, sp.Expr]]:
     """Fused RK4 stage: controller on its model parameters, voltage limit, plant on the true ones."""
     f = plant.vector_field()
     u_model = u_ctrl.subs(dict(zip(plant.params.symbols, ctrl_plant_symbols(plant))))
-    u_applied = sp.Piecewise((sp.Min(sp.Max(u_model, -U_MAX), U_MAX), U_MAX > 0), (u_model, True))
+    u_applied = sp.Min(sp.Max(u_model, -U_MAX), U_MAX)  # U_MAX = +inf: no limit
     xdot = f.subs(plant.u, u_applied)
     return [(f"xdot{i + 1}", xdot[i]) for i in range(plant.n)] + [("u", u_applied)]
 

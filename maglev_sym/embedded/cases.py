@@ -74,19 +74,21 @@ def _kinds():
 
 
 def _relation_fn(vec, c, precision: str):
-    from ..spec.vectors import REL_TOL, REL_TOL_VALUE
-
-    syms = [sp.Symbol(n, real=True) for n in vec.names]
-    return sp.lambdify([syms], c.relation.subs(REL_TOL, REL_TOL_VALUE[precision]), "numpy")
+    return vec.relation_fn(c, precision, "numpy")
 
 
 def invalid_vectors(seed: int = MODEL_SEED, per_constraint: int = 2) -> list[Invalid]:
     """For every validated kind and every declared constraint: points violating it.
 
-    Positivity constraints get ``0, -0, -1`` in that field; any other constraint gets
-    random perturbations of the defaults that violate it in double and, after rounding
-    to float, under the float tolerance too (so both variants must reject them).
+    Positivity constraints get ``0, -0, -1`` and the subnormal ``1e-310`` in that field;
+    any other constraint gets random perturbations of the defaults that violate it in
+    double and, after rounding to float, under the float tolerance too (so both variants
+    must reject them).  The derived-constant bounds (``REAL_MIN``, ``REAL_MAX``) differ
+    by precision and no float-representable point violates them in double: they are
+    tested per variant by ``tests/test_c_contract.py``.
     """
+    from ..spec.vectors import REAL_MAX, REAL_MIN
+
     out = []
     rng = np.random.default_rng(seed)
     for key, meta in api.vector_kinds().items():
@@ -99,10 +101,12 @@ def invalid_vectors(seed: int = MODEL_SEED, per_constraint: int = 2) -> list[Inv
             sym = rel.lhs if isinstance(rel, sp.StrictGreaterThan) and rel.rhs == 0 else None
             if sym is not None and sym.is_Symbol:
                 i = vec.index(str(sym))
-                for v in (0.0, -0.0, -1.0):
+                for v in (0.0, -0.0, -1.0, 1e-310):
                     row = d.copy()
                     row[i] = v
                     out.append(Invalid(key, f"{key}.{sym} = {v!r}", tuple(row)))
+                continue
+            if rel.free_symbols & {REAL_MIN, REAL_MAX}:
                 continue
             ok_d, ok_f = _relation_fn(vec, c, "double"), _relation_fn(vec, c, "float")
             pos = np.array([f.positive for f in vec.fields])

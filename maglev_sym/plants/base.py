@@ -101,6 +101,11 @@ class Plant:
     source: str = ""
     module: str = ""
 
+    def __post_init__(self):
+        # the derived constants must be finite normal numbers: a constraint of the
+        # parameter vector (Python dataclass and C validator alike)
+        self.params.declare_derived(self.derived_constants)
+
     # ---------------------------------------------------------------- symbols
     @property
     def state_symbols(self) -> tuple[sp.Symbol, ...]:

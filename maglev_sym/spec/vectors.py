@@ -22,7 +22,8 @@ from collections.abc import Sequence
 import numpy as np
 import sympy as sp
 
-__all__ = ["Field", "Constraint", "Vector", "VectorValue", "REL_TOL", "REL_TOL_FLOAT"]
+__all__ = ["Field", "Constraint", "Vector", "VectorValue", "REL_TOL", "REL_TOL_FLOAT",
+           "REAL_MIN", "REAL_MAX", "c_range_helpers"]
 
 #: symbol of the relative tolerance of a constraint that must hold with equality in
 #: floating point (the paper's gains meet alpha*K >= 2*beta with equality)
@@ -30,6 +31,14 @@ REL_TOL = sp.Symbol("rel_tol", positive=True)
 #: its value in double and in single precision
 REL_TOL_VALUE = {"double": 1e-12, "float": 1e-6}
 REL_TOL_FLOAT = REL_TOL_VALUE["float"]
+#: the smallest positive normal and the largest finite number of the precision a constraint
+#: is evaluated in (C: DBL_MIN / DBL_MAX or FLT_MIN / FLT_MAX of <float.h>; Python: double)
+REAL_MIN = sp.Symbol("REAL_MIN", positive=True)
+REAL_MAX = sp.Symbol("REAL_MAX", positive=True)
+_REAL_LIMITS = {"double": (sys.float_info.min, sys.float_info.max),
+                "float": (1.1754943508222875e-38, 3.4028234663852886e38)}
+_C_LIMITS = {"double": ("DBL_MIN", "DBL_MAX"), "float": ("FLT_MIN", "FLT_MAX")}
+_PRECISION_SYMBOLS = {REL_TOL, REAL_MIN, REAL_MAX}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,9 +56,15 @@ class Field:
     doc : str
         One-line meaning.
     positive : bool
-        Declares the symbol positive (and adds the constraint ``symbol > 0``).
+        Declares the symbol positive (and adds the constraint ``symbol > 0``, checked as
+        "a positive *normal* number of the precision": a subnormal value is rejected,
+        as it would make the kernels divide by ~0).
     symbol : sympy.Symbol, optional
         The symbol, when it must be shared with another declaration.
+    infinite : bool
+        ``+inf`` is an admissible value (a limit's "no limit"); NaN never is.  The C API
+        then checks this vector's NaN in its validator (status ``ERR_PARAM``) instead of
+        its finiteness check.
     """
 
     name: str
@@ -58,6 +73,7 @@ class Field:
     doc: str
     positive: bool = False
     symbol: sp.Symbol | None = None
+    infinite: bool = False
 
     def __post_init__(self):
         if self.symbol is None:
@@ -112,12 +128,49 @@ class Vector:
                                  "(it evaluated to a constant)")
         self.constraints = tuple(positive) + tuple(user)
         self.validated = validated and bool(self.constraints)
-        free = set().union(*(c.relation.free_symbols for c in self.constraints)) - {REL_TOL}
+        free = set().union(*(c.relation.free_symbols for c in self.constraints)) - _PRECISION_SYMBOLS
         undeclared = free - set(self._real)
         if undeclared:
             raise ValueError(f"vector {name}: constraints use undeclared {sorted(map(str, undeclared))}")
         self._np_checks = None
         self._math_checks = None
+        self.derived: dict[str, sp.Expr] = {}
+        #: whether every field must be finite (no field declared ``infinite``)
+        self.finite_required = not any(f.infinite for f in self.fields)
+
+    def declare_derived(self, derived: dict) -> None:
+        """Require named combinations of the fields (``alpha2 = m g r / J``) to be normal.
+
+        Each becomes a constraint: its numerator and denominator (products of fields),
+        then the quotient, in ``[REAL_MIN, REAL_MAX]`` of the precision (the C validator
+        tests them in that order, so it never divides by 0 nor by a subnormal number, and
+        a constant that overflows or underflows is an invalid parameter, not a kernel
+        failure later).  Call it before the vector is used (the plant declarations do).
+
+        Parameters
+        ----------
+        derived : dict
+            ``{name: SymPy expression in the fields' symbols}``.
+        """
+        to_real = dict(zip(self.symbols, self._real))
+        added = []
+        for name, expr in derived.items():
+            if name in self.derived:
+                continue
+            e = sp.sympify(expr).xreplace(to_real)
+            if not e.free_symbols <= set(self._real):
+                raise ValueError(f"vector {self.name}: derived {name} uses undeclared symbols")
+            num, den = sp.fraction(sp.factor_terms(e))
+            parts = [x for x in (num, den) if not (x.is_Number or x.is_Symbol or x == e)]
+            why = (f"derived constant {name} = {expr} must be a finite normal number (no "
+                   "overflow or underflow)")
+            # one relation per bound, in this order: the C && chain and the Python check
+            # test the numerator and denominator before the quotient
+            added += [Constraint(r, why) for x in parts + [e]
+                      for r in (x >= REAL_MIN, x <= REAL_MAX)]
+            self.derived[name] = e
+        self.constraints = self.constraints + tuple(added)
+        self._np_checks = self._math_checks = None
 
     def renamed(self, name: str) -> Vector:
         """The same vector under another kind name (a controller's gains take its name)."""
@@ -152,8 +205,20 @@ class Vector:
         return self.names.index(name)
 
     # ---------------------------------------------------------------- Python checks
-    def _relation(self, c: Constraint, precision: str = "double") -> sp.Basic:
-        return c.relation.subs(REL_TOL, REL_TOL_VALUE[precision])
+    def relation_fn(self, c: Constraint, precision: str = "double", modules: str = "math"):
+        """``fn(values) -> bool`` (or a boolean array): the constraint ``c`` as evaluated in
+        ``precision`` (its tolerance and normal-number limits; positivity means a positive
+        normal number).
+
+        The limits are passed as arguments, not printed: a printed DBL_MAX rounds to inf.
+        """
+        rel = c.relation
+        if _is_positivity(rel, self._real):  # a positive normal number
+            rel = sp.GreaterThan(rel.lhs, REAL_MIN)
+        lo, hi = _REAL_LIMITS[precision]
+        fn = sp.lambdify([self._real, (REAL_MIN, REAL_MAX)],
+                         rel.subs(REL_TOL, REL_TOL_VALUE[precision]), modules=modules)
+        return lambda values: fn(values, (lo, hi))
 
     def check(self, values: Sequence[float], owner: str | None = None) -> None:
         """Raise ValueError naming the field and the reason if ``values`` is not admissible."""
@@ -165,17 +230,19 @@ class Vector:
         for f, v in zip(self.fields, values):
             if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
                 raise ValueError(f"{owner}.{f.name} must be a real number, got {v!r}")
-            if not math.isfinite(v):
+            if not math.isfinite(v) and not (f.infinite and v == math.inf):
                 raise ValueError(f"{owner}.{f.name} must be finite, got {v!r}")
         if self._math_checks is None:  # compiled once: a check costs microseconds
-            self._math_checks = [sp.lambdify([self._real], self._relation(c), modules="math")
+            self._math_checks = [self.relation_fn(c, "double", "math")
                                  for c in self.constraints]
         floats = [float(v) for v in values]
         for c, fn in zip(self.constraints, self._math_checks):
             if not fn(floats):
-                used = sorted(c.relation.free_symbols - {REL_TOL}, key=self._real.index)
+                used = sorted(c.relation.free_symbols - _PRECISION_SYMBOLS, key=self._real.index)
                 shown = ", ".join(f"{owner}.{s} = {floats[self._real.index(s)]!r}" for s in used)
-                raise ValueError(f"{shown} violates {c.relation.subs(REL_TOL, 0)}: {c.reason}")
+                rel = c.relation.subs(REL_TOL, 0)
+                extra = " (a normal number)" if _is_positivity(c.relation, self._real) else ""
+                raise ValueError(f"{shown} violates {rel}{extra}: {c.reason}")
 
     def violations(self, values: np.ndarray) -> list[tuple[Constraint, np.ndarray]]:
         """Vectorised check of an (n, len) array: ``[(constraint, bad_row_mask)]``.
@@ -183,14 +250,15 @@ class Vector:
         Non-finite values fail every constraint that involves them.
         """
         if self._np_checks is None:
-            self._np_checks = [sp.lambdify([self._real], self._relation(c), modules="numpy")
+            self._np_checks = [self.relation_fn(c, "double", "numpy")
                                for c in self.constraints]
         a = np.asarray(values, dtype=float).reshape(-1, len(self.fields))
         cols = [a[:, i] for i in range(a.shape[1])]
         out = []
-        finite = np.all(np.isfinite(a), axis=1)
+        inf_ok = np.array([f.infinite for f in self.fields])
+        finite = np.all(np.isfinite(a) | (inf_ok & (a == np.inf)), axis=1)
         for c, fn in zip(self.constraints, self._np_checks):
-            with np.errstate(invalid="ignore", over="ignore"):
+            with np.errstate(invalid="ignore", over="ignore", divide="ignore", under="ignore"):
                 ok = np.broadcast_to(np.asarray(fn(cols), dtype=bool), (a.shape[0],))
             out.append((c, ~(ok & finite)))
         return out
@@ -198,7 +266,7 @@ class Vector:
     def admissible(self, values: np.ndarray) -> np.ndarray:
         """Boolean mask of the rows of ``values`` that pass every constraint."""
         a = np.asarray(values, dtype=float).reshape(-1, len(self.fields))
-        ok = np.all(np.isfinite(a), axis=1)
+        ok = np.ones(a.shape[0], dtype=bool)
         for _, bad in self.violations(a):
             ok &= ~bad
         return ok
@@ -224,20 +292,34 @@ class Vector:
 
     # ---------------------------------------------------------------- C
     def c_validator(self, prec, prefix: str, size_macro: str) -> str:
-        """C source of ``static int <prefix>valid_<name>(const T *v)`` from the constraints."""
+        """C source of ``static int <prefix>valid_<name>(const T *v)`` from the constraints.
+
+        Positivity is "a positive normal number" (``>= DBL_MIN`` / ``FLT_MIN``, one loop
+        when every field is positive); the other relations follow in declaration order,
+        joined by ``&&``, so a relation is evaluated only on fields that passed the
+        earlier ones (the derived constants divide only by a normal denominator).
+        """
         T = prec.ctype
-        tol = REL_TOL_VALUE["double" if T == "double" else "float"]
-        terms = [_c_relation(c.relation.subs(REL_TOL, tol), self._real, "v", prec)
+        precision = "double" if T == "double" else "float"
+        tol = REL_TOL_VALUE[precision]
+        lo, hi = _C_LIMITS[precision]
+        pos = [c for c in self.constraints if _is_positivity(c.relation, self._real)]
+        terms = [_c_relation(c.relation.subs(REL_TOL, tol), self._real, "v", prec, (lo, hi))
                  for c in self.constraints if not _is_positivity(c.relation, self._real)]
-        npos = sum(1 for c in self.constraints if _is_positivity(c.relation, self._real))
         # positivity of every field is checked with one loop (smaller code)
-        all_pos = npos == len(self.fields) and npos > 0
-        if npos and not all_pos:
-            terms = [_c_relation(c.relation, self._real, "v", prec)
-                     for c in self.constraints if _is_positivity(c.relation, self._real)] + terms
+        all_pos = len(pos) == len(self.fields) and pos and self.finite_required
+        if pos and not all_pos:
+            terms = [_c_relation(sp.GreaterThan(c.relation.lhs, REAL_MIN), self._real, "v",
+                                 prec, (lo, hi)) for c in pos] + terms
+        if not self.finite_required:  # the wrapper's finiteness check skips this vector
+            terms = [f"(isnan(v[{i}]) == 0)" if f.infinite else f"(isfinite(v[{i}]) != 0)"
+                     for i, f in enumerate(self.fields)] + terms
         parts = ([f"({prefix}all_positive(v, {size_macro}) != 0)"] if all_pos else []) + terms
         doc = "; ".join(str(c.relation.subs(REL_TOL, 0)) if not _is_positivity(
-            c.relation, self._real) else f"{c.relation.lhs} > 0" for c in self.constraints)
+            c.relation, self._real) else f"{c.relation.lhs} >= {lo}" for c in self.constraints
+            if not c.reason.startswith("derived constant"))
+        doc += "".join(f"; {n} in [{lo}, {hi}]" for n in self.derived)
+        doc += "".join(f"; {f.name} may be +inf, not NaN" for f in self.fields if f.infinite)
         body = " &&\n         ".join(parts) if parts else "1"
         return (f"/* {self.name}: {doc} */\n"
                 f"static int {prefix}valid_{self.name}(const {T} *v)\n{{\n  return {body};\n}}\n")
@@ -297,6 +379,42 @@ class VectorValue:
 
 
 # ------------------------------------------------------------------------- C printing
+def c_range_helpers(prec, h: str) -> str:
+    """C source of ``<h>all_finite`` and ``<h>all_positive`` (positive *normal*) for type T.
+
+    ``all_finite`` uses only ``isfinite`` (no comparison with a NaN, which would raise
+    FE_INVALID); ``all_positive`` is called on finite vectors only.
+    """
+    T = prec.ctype
+    lo = _C_LIMITS["double" if T == "double" else "float"][0]
+    return f"""
+static int {h}all_finite(const {T} *v, int n)
+{{
+  int i;
+  int ok = 1;
+  for (i = 0; i < n; ++i) {{
+    if (isfinite(v[i]) == 0) {{
+      ok = 0;
+    }}
+  }}
+  return ok;
+}}
+
+/* every element a positive normal number (a subnormal parameter is invalid) */
+static int {h}all_positive(const {T} *v, int n)
+{{
+  int i;
+  int ok = 1;
+  for (i = 0; i < n; ++i) {{
+    if (!(v[i] >= {lo})) {{
+      ok = 0;
+    }}
+  }}
+  return ok;
+}}
+"""
+
+
 def _is_positivity(rel, symbols) -> bool:
     return (isinstance(rel, sp.StrictGreaterThan) and rel.lhs in symbols and rel.rhs == 0)
 
@@ -305,39 +423,54 @@ _REL_OPS = {sp.StrictGreaterThan: ">", sp.GreaterThan: ">=", sp.StrictLessThan: 
             sp.LessThan: "<="}
 
 
-def _c_relation(rel, symbols, arg: str, prec) -> str:
-    """Print a relation between polynomial expressions as fully parenthesised C."""
+def _c_relation(rel, symbols, arg: str, prec, limits=("DBL_MIN", "DBL_MAX")) -> str:
+    """Print a relation between rational expressions as fully parenthesised C."""
     for cls, op in _REL_OPS.items():
         if isinstance(rel, cls):
-            return f"({_c_expr(rel.lhs, symbols, arg, prec)} {op} {_c_expr(rel.rhs, symbols, arg, prec)})"
+            return (f"({_c_expr(rel.lhs, symbols, arg, prec, limits)} {op} "
+                    f"{_c_expr(rel.rhs, symbols, arg, prec, limits)})")
     if isinstance(rel, sp.And):
-        return "(" + " && ".join(_c_relation(a, symbols, arg, prec) for a in rel.args) + ")"
+        return "(" + " && ".join(_c_relation(a, symbols, arg, prec, limits)
+                                 for a in rel.args) + ")"
     raise NotImplementedError(f"cannot print constraint {rel} in C")
 
 
-def _c_expr(e, symbols, arg, prec) -> str:
+def _c_expr(e, symbols, arg, prec, limits=("DBL_MIN", "DBL_MAX")) -> str:
     e = sp.sympify(e)
     if e == REL_TOL:
         raise AssertionError("substitute REL_TOL before printing")
+    if e == REAL_MIN:
+        return limits[0]
+    if e == REAL_MAX:
+        return limits[1]
     if e.is_Symbol:
         return f"{arg}[{symbols.index(e)}]"
     if e.is_Number:
         return prec.lit(float(e))
     if isinstance(e, sp.Add):
         terms = sorted(e.args, key=lambda a: not a.is_Number)
-        acc = _c_expr(terms[0], symbols, arg, prec)
+        acc = _c_expr(terms[0], symbols, arg, prec, limits)
         for a in terms[1:]:
             c, rest = a.as_coeff_Mul()
             if c < 0:
-                acc = f"({acc} - {_c_expr(-a, symbols, arg, prec)})"
+                acc = f"({acc} - {_c_expr(-a, symbols, arg, prec, limits)})"
             else:
-                acc = f"({acc} + {_c_expr(a, symbols, arg, prec)})"
+                acc = f"({acc} + {_c_expr(a, symbols, arg, prec, limits)})"
+        return acc
+    num, den = sp.fraction(e)
+    if den != 1:
+        return f"({_c_expr(num, symbols, arg, prec, limits)} / {_c_expr(den, symbols, arg, prec, limits)})"
+    if isinstance(e, sp.Pow) and e.exp.is_Integer and e.exp > 1:
+        acc = _c_expr(e.base, symbols, arg, prec, limits)
+        base = acc
+        for _ in range(int(e.exp) - 1):
+            acc = f"({acc} * {base})"
         return acc
     if isinstance(e, sp.Mul):
         args = sorted(e.args, key=lambda a: (not a.is_Number, _order(a, symbols)))
-        acc = _c_expr(args[0], symbols, arg, prec)
+        acc = _c_expr(args[0], symbols, arg, prec, limits)
         for a in args[1:]:
-            acc = f"({acc} * {_c_expr(a, symbols, arg, prec)})"
+            acc = f"({acc} * {_c_expr(a, symbols, arg, prec, limits)})"
         return acc
     raise NotImplementedError(f"cannot print {e} in a C constraint")
 

@@ -35,7 +35,7 @@ def c_block(table: dict, lo: int, hi: int, sweep: Sweep) -> dict:
     u_max = table["u_max"][sl]
     return {"controller": ctrl, "reference": refc, "x0": x0, "plant_sim": plant,
             "plant_ctrl": PAPER_PLANT.as_array(), "gains": gains, "refp": refp, "hold": hold,
-            "u_max": np.where(np.isinf(u_max), 0.0, u_max), "dt": sweep.dt,
+            "u_max": u_max, "dt": sweep.dt,  # +inf: no limit (MAGLEV_NO_LIMIT)
             "n_steps": sweep.n_steps, "n_head": sweep.n_head}
 
 
