@@ -75,95 +75,7 @@ static int ballf_valid_umax(const float *v)
 
 /* ---- kernels printed from the CasADi SX algorithm of each derived function ---- */
 /* plant_rhs: Plant vector field: xdot = f(x, u). */
-static void ballf_k_plant_rhs(const float *x, const float *u, const float *plant, float *out)
-{
-  float w0;
-  float w1;
-  float w2;
-  float w3;
-  float w4;
-  float w5;
-  w0 = x[1];
-  out[0] = w0;
-  w0 = plant[1];
-  w1 = plant[2];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w3 = x[0];
-  w4 = w3 * w3;
-  w5 = plant[0];
-  w4 = w4 * w5;
-  w1 = w1 / w4;
-  w0 = w0 - w1;
-  out[1] = w0;
-  w0 = u[0];
-  w1 = plant[3];
-  w0 = w0 / w1;
-  w4 = plant[4];
-  w2 = w2 * w4;
-  w2 = w2 / w1;
-  w0 = w0 - w2;
-  out[2] = w0;
-  out[3] = w3;
-}
-
-/* flat_map: Flat coordinates F = (y, y', y'') (Lie derivatives of the flat output). */
-static void ballf_k_flat_map(const float *x, const float *plant, float *out)
-{
-  float w0;
-  float w1;
-  float w2;
-  float w3;
-  float w4;
-  w0 = x[0];
-  out[0] = w0;
-  w1 = x[1];
-  out[1] = w1;
-  w1 = plant[1];
-  w2 = plant[2];
-  w3 = x[2];
-  w3 = w3 * w3;
-  w2 = w2 * w3;
-  w3 = w0 * w0;
-  w4 = plant[0];
-  w3 = w3 * w4;
-  w2 = w2 / w3;
-  w1 = w1 - w2;
-  out[2] = w1;
-  out[3] = w0;
-}
-
-/* flat_inverse: Inverse of the flat map, branch x3 >= 0. */
-static void ballf_k_flat_inverse(const float *F, const float *plant, float *out)
-{
-  float w0;
-  float w1;
-  float w2;
-  float w3;
-  w0 = F[0];
-  out[0] = w0;
-  w1 = F[1];
-  out[1] = w1;
-  w1 = plant[0];
-  w1 = sqrtf(w1);
-  w2 = plant[2];
-  w2 = sqrtf(w2);
-  w1 = w1 / w2;
-  w2 = plant[1];
-  w3 = F[2];
-  w2 = w2 - w3;
-  w3 = sqrtf(w2);
-  w1 = w1 * w3;
-  w3 = fabsf(w0);
-  w1 = w1 * w3;
-  out[2] = w1;
-  out[3] = w0;
-  out[4] = w2;
-}
-
-/* h_p: Drift h(x) and input gain p(x) of F3' = h + p u (state form). */
-static void ballf_k_h_p(const float *x, const float *plant, float *out)
+static int ballf_k_plant_rhs(const float *x, const float *u, const float *plant, float *out)
 {
   float w0;
   float w1;
@@ -173,34 +85,201 @@ static void ballf_k_h_p(const float *x, const float *plant, float *out)
   float w5;
   float w6;
   float w7;
-  w0 = plant[2];
-  w1 = w0 + w0;
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w3 = x[0];
-  w4 = plant[4];
-  w4 = w3 * w4;
-  w5 = x[1];
-  w6 = plant[3];
-  w5 = w5 * w6;
-  w4 = w4 + w5;
-  w1 = w1 * w4;
-  w4 = w3 * w3;
-  w5 = w4 * w3;
-  w5 = w5 * w6;
-  w7 = plant[0];
-  w5 = w5 * w7;
-  w1 = w1 / w5;
-  out[0] = w1;
-  w1 = (-2.0f);
-  w1 = w1 * w2;
-  w1 = w1 * w0;
-  w4 = w4 * w6;
-  w4 = w4 * w7;
-  w1 = w1 / w4;
-  out[1] = w1;
-  out[2] = w3;
+  float w8;
+  float w9;
+  float w10;
+  float w11;
+  float w12;
+  float w13;
+  float w14;
+  float w15;
+  float w16;
+  float w17;
+  float w18;
+  int status;
+  w6 = x[0];
+  if (!(fabsf(w6) >= BALLF_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    w0 = x[1];
+    out[0] = w0;
+    w1 = plant[1];
+    w2 = plant[2];
+    w3 = x[2];
+    w4 = w3 * w3;
+    w5 = w2 * w4;
+    w7 = w6 * w6;
+    w8 = plant[0];
+    w9 = w7 * w8;
+    w10 = w5 / w9;
+    w11 = w1 - w10;
+    out[1] = w11;
+    w12 = u[0];
+    w13 = plant[3];
+    w14 = w12 / w13;
+    w15 = plant[4];
+    w16 = w3 * w15;
+    w17 = w16 / w13;
+    w18 = w14 - w17;
+    out[2] = w18;
+    out[3] = w6;
+    status = BALL_OK;
+  }
+  return status;
+}
+
+/* flat_map: Flat coordinates F = (y, y', y'') (Lie derivatives of the flat output). */
+static int ballf_k_flat_map(const float *x, const float *plant, float *out)
+{
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
+  float w5;
+  float w6;
+  float w7;
+  float w8;
+  float w9;
+  float w10;
+  float w11;
+  int status;
+  w0 = x[0];
+  if (!(fabsf(w0) >= BALLF_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    out[0] = w0;
+    w1 = x[1];
+    out[1] = w1;
+    w2 = plant[1];
+    w3 = plant[2];
+    w4 = x[2];
+    w5 = w4 * w4;
+    w6 = w3 * w5;
+    w7 = w0 * w0;
+    w8 = plant[0];
+    w9 = w7 * w8;
+    w10 = w6 / w9;
+    w11 = w2 - w10;
+    out[2] = w11;
+    out[3] = w0;
+    status = BALL_OK;
+  }
+  return status;
+}
+
+/* flat_inverse: Inverse of the flat map, branch x3 >= 0. */
+static int ballf_k_flat_inverse(const float *F, const float *plant, float *out)
+{
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
+  float w5;
+  float w6;
+  float w7;
+  float w8;
+  float w9;
+  float w10;
+  float w11;
+  float w12;
+  float w13;
+  int status;
+  w0 = F[0];
+  if (!(fabsf(w0) >= BALLF_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    w7 = plant[1];
+    w8 = F[2];
+    w9 = w7 - w8;
+    if (!(w9 >= 0.0f)) {
+      status = BALL_ERR_DOMAIN;
+    } else {
+      out[0] = w0;
+      w1 = F[1];
+      out[1] = w1;
+      w2 = plant[0];
+      w3 = sqrtf(w2);
+      w4 = plant[2];
+      w5 = sqrtf(w4);
+      w6 = w3 / w5;
+      w10 = sqrtf(w9);
+      w11 = w6 * w10;
+      w12 = fabsf(w0);
+      w13 = w11 * w12;
+      out[2] = w13;
+      out[3] = w0;
+      out[4] = w9;
+      status = BALL_OK;
+    }
+  }
+  return status;
+}
+
+/* h_p: Drift h(x) and input gain p(x) of F3' = h + p u (state form). */
+static int ballf_k_h_p(const float *x, const float *plant, float *out)
+{
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
+  float w5;
+  float w6;
+  float w7;
+  float w8;
+  float w9;
+  float w10;
+  float w11;
+  float w12;
+  float w13;
+  float w14;
+  float w15;
+  float w16;
+  float w17;
+  float w18;
+  float w19;
+  float w20;
+  float w21;
+  float w22;
+  float w23;
+  float w24;
+  int status;
+  w5 = x[0];
+  if (!(fabsf(w5) >= BALLF_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    w0 = plant[2];
+    w1 = w0 + w0;
+    w2 = x[2];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w6 = plant[4];
+    w7 = w5 * w6;
+    w8 = x[1];
+    w9 = plant[3];
+    w10 = w8 * w9;
+    w11 = w7 + w10;
+    w12 = w4 * w11;
+    w13 = w5 * w5;
+    w14 = w13 * w5;
+    w15 = w14 * w9;
+    w16 = plant[0];
+    w17 = w15 * w16;
+    w18 = w12 / w17;
+    out[0] = w18;
+    w19 = (-2.0f);
+    w20 = w19 * w2;
+    w21 = w20 * w0;
+    w22 = w13 * w9;
+    w23 = w22 * w16;
+    w24 = w21 / w23;
+    out[1] = w24;
+    out[2] = w5;
+    status = BALL_OK;
+  }
+  return status;
 }
 
 /* ref_bezier: Bezier reference and derivatives up to the third. */
@@ -372,192 +451,7 @@ static void ballf_k_ref_sine(const float *t, const float *refp, float *out)
 }
 
 /* nested: Nested-saturation controller (8), (10), (13), (16): voltage u. */
-static void ballf_k_nested(const float *x, const float *ref, const float *plant, const float *gains, float *out)
-{
-  float w0;
-  float w1;
-  float w2;
-  float w3;
-  float w4;
-  float w5;
-  float w6;
-  float w7;
-  float w8;
-  float w9;
-  float w10;
-  float w11;
-  float w12;
-  float w13;
-  float w14;
-  float w15;
-  float w16;
-  float w17;
-  float w18;
-  float w19;
-  float w20;
-  w0 = (-0.5f);
-  w1 = plant[3];
-  w0 = w0 * w1;
-  w2 = plant[0];
-  w0 = w0 * w2;
-  w3 = x[0];
-  w4 = w3 * w3;
-  w0 = w0 * w4;
-  w5 = ref[3];
-  w6 = gains[3];
-  w7 = w6 * w6;
-  w8 = w7 * w6;
-  w9 = gains[0];
-  w10 = gains[1];
-  w11 = -w10;
-  w12 = x[1];
-  w13 = ref[1];
-  w13 = w12 - w13;
-  w14 = w13 / w6;
-  w15 = plant[1];
-  w16 = ref[2];
-  w15 = w15 - w16;
-  w16 = plant[2];
-  w17 = x[2];
-  w18 = w17 * w17;
-  w19 = w16 * w18;
-  w20 = w4 * w2;
-  w19 = w19 / w20;
-  w15 = w15 - w19;
-  w15 = w15 / w7;
-  w14 = w14 + w15;
-  w7 = gains[2];
-  w19 = -w7;
-  w20 = ref[0];
-  w20 = w3 - w20;
-  w20 = w20 + w15;
-  w13 = w13 + w13;
-  w13 = w13 / w6;
-  w20 = w20 + w13;
-  w19 = (w19 > w20) ? w19 : w20;
-  w7 = (w7 < w19) ? w7 : w19;
-  w14 = w14 + w7;
-  w14 = w14 / w9;
-  w11 = (w11 > w14) ? w11 : w14;
-  w10 = (w10 < w11) ? w10 : w11;
-  w9 = w9 * w10;
-  w9 = w9 + w15;
-  w8 = w8 * w9;
-  w5 = w5 - w8;
-  w8 = (-2.0f);
-  w9 = w8 * w16;
-  w9 = w9 * w18;
-  w18 = plant[4];
-  w18 = w3 * w18;
-  w12 = w12 * w1;
-  w18 = w18 + w12;
-  w9 = w9 * w18;
-  w18 = w4 * w3;
-  w18 = w18 * w1;
-  w18 = w18 * w2;
-  w9 = w9 / w18;
-  w5 = w5 + w9;
-  w0 = w0 * w5;
-  w5 = w17 * w16;
-  w0 = w0 / w5;
-  out[0] = w0;
-  out[1] = w3;
-  w8 = w8 * w17;
-  w8 = w8 * w16;
-  w4 = w4 * w1;
-  w4 = w4 * w2;
-  w8 = w8 / w4;
-  out[2] = w8;
-}
-
-/* sliding: Sliding-mode controller (33): voltage u. */
-static void ballf_k_sliding(const float *x, const float *ref, const float *plant, const float *gains, float *out)
-{
-  float w0;
-  float w1;
-  float w2;
-  float w3;
-  float w4;
-  float w5;
-  float w6;
-  float w7;
-  float w8;
-  float w9;
-  float w10;
-  float w11;
-  float w12;
-  float w13;
-  float w14;
-  float w15;
-  float w16;
-  float w17;
-  w0 = (-0.5f);
-  w1 = plant[3];
-  w0 = w0 * w1;
-  w2 = plant[0];
-  w0 = w0 * w2;
-  w3 = x[0];
-  w4 = w3 * w3;
-  w0 = w0 * w4;
-  w5 = ref[3];
-  w6 = gains[0];
-  w7 = plant[1];
-  w8 = ref[2];
-  w7 = w7 - w8;
-  w8 = gains[1];
-  w9 = ref[0];
-  w9 = w3 - w9;
-  w9 = w8 * w9;
-  w9 = w7 + w9;
-  w10 = gains[2];
-  w11 = x[1];
-  w12 = ref[1];
-  w12 = w11 - w12;
-  w13 = w10 * w12;
-  w9 = w9 + w13;
-  w13 = plant[2];
-  w14 = x[2];
-  w15 = w14 * w14;
-  w16 = w13 * w15;
-  w17 = w4 * w2;
-  w16 = w16 / w17;
-  w9 = w9 - w16;
-  w9 = (w9 < 0.0f) ? -1.0f : ((w9 > 0.0f) ? 1.0f : 0.0f);
-  w6 = w6 * w9;
-  w5 = w5 - w6;
-  w8 = w8 * w12;
-  w5 = w5 - w8;
-  w7 = w7 - w16;
-  w10 = w10 * w7;
-  w5 = w5 - w10;
-  w10 = (-2.0f);
-  w7 = w10 * w13;
-  w7 = w7 * w15;
-  w15 = plant[4];
-  w15 = w3 * w15;
-  w11 = w11 * w1;
-  w15 = w15 + w11;
-  w7 = w7 * w15;
-  w15 = w4 * w3;
-  w15 = w15 * w1;
-  w15 = w15 * w2;
-  w7 = w7 / w15;
-  w5 = w5 + w7;
-  w0 = w0 * w5;
-  w5 = w14 * w13;
-  w0 = w0 / w5;
-  out[0] = w0;
-  out[1] = w3;
-  w10 = w10 * w14;
-  w10 = w10 * w13;
-  w4 = w4 * w1;
-  w4 = w4 * w2;
-  w10 = w10 / w4;
-  out[2] = w10;
-}
-
-/* nested_lyapunov: q, V1, V2, V3, V and their derivatives along the closed loop. */
-static void ballf_k_nested_lyapunov(const float *x, const float *ref, const float *plant, const float *gains, float *out)
+static int ballf_k_nested(const float *x, const float *ref, const float *plant, const float *gains, float *out)
 {
   float w0;
   float w1;
@@ -585,227 +479,138 @@ static void ballf_k_nested_lyapunov(const float *x, const float *ref, const floa
   float w23;
   float w24;
   float w25;
-  w0 = x[0];
-  w1 = ref[0];
-  w1 = w0 - w1;
-  w2 = plant[1];
-  w3 = ref[2];
-  w2 = w2 - w3;
-  w3 = plant[2];
-  w4 = x[2];
-  w5 = w4 * w4;
-  w6 = w3 * w5;
-  w7 = w0 * w0;
-  w8 = plant[0];
-  w9 = w7 * w8;
-  w6 = w6 / w9;
-  w2 = w2 - w6;
-  w6 = gains[3];
-  w10 = w6 * w6;
-  w11 = w2 / w10;
-  w1 = w1 + w11;
-  w12 = x[1];
-  w13 = ref[1];
-  w13 = w12 - w13;
-  w14 = w13 + w13;
-  w14 = w14 / w6;
-  w1 = w1 + w14;
-  out[0] = w1;
-  w14 = w13 / w6;
-  w14 = w14 + w11;
-  out[1] = w14;
-  out[2] = w11;
-  w15 = 0.5f;
-  w16 = w1 * w1;
-  w16 = w15 * w16;
-  out[3] = w16;
-  w17 = w14 * w14;
-  w17 = w15 * w17;
-  out[4] = w17;
-  w18 = w2 * w2;
-  w15 = w15 * w18;
-  w18 = w10 * w10;
-  w15 = w15 / w18;
-  out[5] = w15;
-  w17 = w17 + w16;
-  w17 = w17 + w15;
-  out[6] = w17;
-  w17 = (-2.0f);
-  w15 = w17 * w4;
-  w15 = w15 * w3;
-  w16 = (-0.5f);
-  w16 = w16 * w8;
-  w16 = w16 * w7;
-  w19 = ref[3];
-  w20 = w10 * w6;
-  w21 = gains[0];
-  w22 = gains[1];
-  w23 = -w22;
-  w24 = gains[2];
-  w25 = -w24;
-  w25 = (w25 > w1) ? w25 : w1;
-  w24 = (w24 < w25) ? w24 : w25;
-  w24 = w14 + w24;
-  w24 = w24 / w21;
-  w23 = (w23 > w24) ? w23 : w24;
-  w22 = (w22 < w23) ? w22 : w23;
-  w21 = w21 * w22;
-  w21 = w21 + w11;
-  w20 = w20 * w21;
-  w20 = w19 - w20;
-  w17 = w17 * w3;
-  w17 = w17 * w5;
-  w21 = plant[4];
-  w11 = w0 * w21;
-  w22 = plant[3];
-  w23 = w12 * w22;
-  w11 = w11 + w23;
-  w17 = w17 * w11;
-  w11 = w7 * w0;
-  w23 = w11 * w22;
-  w23 = w23 * w8;
-  w17 = w17 / w23;
-  w20 = w20 + w17;
-  w16 = w16 * w20;
-  w20 = w4 * w3;
-  w16 = w16 / w20;
-  w4 = w4 * w21;
-  w4 = w4 / w22;
-  w16 = w16 - w4;
-  w16 = w15 * w16;
-  w16 = w16 / w9;
-  w16 = w16 - w19;
-  w12 = w12 + w12;
-  w12 = w12 * w3;
-  w12 = w12 * w5;
-  w11 = w11 * w8;
-  w12 = w12 / w11;
-  w16 = w16 + w12;
-  w10 = w16 / w10;
-  w13 = w13 + w10;
-  w12 = w2 + w2;
-  w12 = w12 / w6;
-  w13 = w13 + w12;
-  w1 = w1 * w13;
-  out[7] = w1;
-  w6 = w2 / w6;
-  w6 = w6 + w10;
-  w14 = w14 * w6;
-  out[8] = w14;
-  w2 = w2 * w16;
-  w2 = w2 / w18;
-  out[9] = w2;
-  w14 = w14 + w1;
-  w14 = w14 + w2;
-  out[10] = w14;
-  out[11] = w0;
-  w7 = w7 * w22;
-  w7 = w7 * w8;
-  w15 = w15 / w7;
-  out[12] = w15;
+  float w26;
+  float w27;
+  float w28;
+  float w29;
+  float w30;
+  float w31;
+  float w32;
+  float w33;
+  float w34;
+  float w35;
+  float w36;
+  float w37;
+  float w38;
+  float w39;
+  float w40;
+  float w41;
+  float w42;
+  float w43;
+  float w44;
+  float w45;
+  float w46;
+  float w47;
+  float w48;
+  float w49;
+  float w50;
+  float w51;
+  float w52;
+  float w53;
+  float w54;
+  float w55;
+  float w56;
+  float w57;
+  float w58;
+  float w59;
+  float w60;
+  float w61;
+  float w62;
+  float w63;
+  float w64;
+  float w65;
+  float w66;
+  float w67;
+  float w68;
+  float w69;
+  int status;
+  w5 = x[0];
+  if (!(fabsf(w5) >= BALLF_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    w1 = plant[3];
+    w3 = plant[0];
+    w6 = w5 * w5;
+    w22 = plant[2];
+    w23 = x[2];
+    w49 = (-2.0f);
+    w65 = w49 * w23;
+    w66 = w65 * w22;
+    w67 = w6 * w1;
+    w68 = w67 * w3;
+    w69 = w66 / w68;
+    if (!(fabsf(w69) >= BALLF_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      w0 = (-0.5f);
+      w2 = w0 * w1;
+      w4 = w2 * w3;
+      w7 = w4 * w6;
+      w8 = ref[3];
+      w9 = gains[3];
+      w10 = w9 * w9;
+      w11 = w10 * w9;
+      w12 = gains[0];
+      w13 = gains[1];
+      w14 = -w13;
+      w15 = x[1];
+      w16 = ref[1];
+      w17 = w15 - w16;
+      w18 = w17 / w9;
+      w19 = plant[1];
+      w20 = ref[2];
+      w21 = w19 - w20;
+      w24 = w23 * w23;
+      w25 = w22 * w24;
+      w26 = w6 * w3;
+      w27 = w25 / w26;
+      w28 = w21 - w27;
+      w29 = w28 / w10;
+      w30 = w18 + w29;
+      w31 = gains[2];
+      w32 = -w31;
+      w33 = ref[0];
+      w34 = w5 - w33;
+      w35 = w34 + w29;
+      w36 = w17 + w17;
+      w37 = w36 / w9;
+      w38 = w35 + w37;
+      w39 = (w32 > w38) ? w32 : w38;
+      w40 = (w31 < w39) ? w31 : w39;
+      w41 = w30 + w40;
+      w42 = w41 / w12;
+      w43 = (w14 > w42) ? w14 : w42;
+      w44 = (w13 < w43) ? w13 : w43;
+      w45 = w12 * w44;
+      w46 = w45 + w29;
+      w47 = w11 * w46;
+      w48 = w8 - w47;
+      w50 = w49 * w22;
+      w51 = w50 * w24;
+      w52 = plant[4];
+      w53 = w5 * w52;
+      w54 = w15 * w1;
+      w55 = w53 + w54;
+      w56 = w51 * w55;
+      w57 = w6 * w5;
+      w58 = w57 * w1;
+      w59 = w58 * w3;
+      w60 = w56 / w59;
+      w61 = w48 + w60;
+      w62 = w7 * w61;
+      w63 = w23 * w22;
+      w64 = w62 / w63;
+      out[0] = w64;
+      out[1] = w5;
+      out[2] = w69;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
-/* sliding_surface: Sliding variable sigma and sigma' along the closed loop. */
-static void ballf_k_sliding_surface(const float *x, const float *ref, const float *plant, const float *gains, float *out)
-{
-  float w0;
-  float w1;
-  float w2;
-  float w3;
-  float w4;
-  float w5;
-  float w6;
-  float w7;
-  float w8;
-  float w9;
-  float w10;
-  float w11;
-  float w12;
-  float w13;
-  float w14;
-  float w15;
-  float w16;
-  w0 = plant[1];
-  w1 = ref[2];
-  w0 = w0 - w1;
-  w1 = gains[1];
-  w2 = x[0];
-  w3 = ref[0];
-  w3 = w2 - w3;
-  w3 = w1 * w3;
-  w3 = w0 + w3;
-  w4 = gains[2];
-  w5 = x[1];
-  w6 = ref[1];
-  w6 = w5 - w6;
-  w7 = w4 * w6;
-  w3 = w3 + w7;
-  w7 = plant[2];
-  w8 = x[2];
-  w9 = w8 * w8;
-  w10 = w7 * w9;
-  w11 = w2 * w2;
-  w12 = plant[0];
-  w13 = w11 * w12;
-  w10 = w10 / w13;
-  w3 = w3 - w10;
-  out[0] = w3;
-  w1 = w1 * w6;
-  w6 = ref[3];
-  w14 = w1 - w6;
-  w0 = w0 - w10;
-  w4 = w4 * w0;
-  w14 = w14 + w4;
-  w0 = (-2.0f);
-  w10 = w0 * w8;
-  w10 = w10 * w7;
-  w15 = (-0.5f);
-  w15 = w15 * w12;
-  w15 = w15 * w11;
-  w16 = gains[0];
-  w3 = (w3 < 0.0f) ? -1.0f : ((w3 > 0.0f) ? 1.0f : 0.0f);
-  w16 = w16 * w3;
-  w6 = w6 - w16;
-  w6 = w6 - w1;
-  w6 = w6 - w4;
-  w0 = w0 * w7;
-  w0 = w0 * w9;
-  w4 = plant[4];
-  w1 = w2 * w4;
-  w16 = plant[3];
-  w3 = w5 * w16;
-  w1 = w1 + w3;
-  w0 = w0 * w1;
-  w1 = w11 * w2;
-  w3 = w1 * w16;
-  w3 = w3 * w12;
-  w0 = w0 / w3;
-  w6 = w6 + w0;
-  w15 = w15 * w6;
-  w6 = w8 * w7;
-  w15 = w15 / w6;
-  w8 = w8 * w4;
-  w8 = w8 / w16;
-  w15 = w15 - w8;
-  w15 = w10 * w15;
-  w15 = w15 / w13;
-  w14 = w14 + w15;
-  w5 = w5 + w5;
-  w5 = w5 * w7;
-  w5 = w5 * w9;
-  w1 = w1 * w12;
-  w5 = w5 / w1;
-  w14 = w14 + w5;
-  out[1] = w14;
-  out[2] = w2;
-  w11 = w11 * w16;
-  w11 = w11 * w12;
-  w10 = w10 / w11;
-  out[3] = w10;
-}
-
-/* stage_nested: One closed-loop RK4 stage, nested-saturation tracking controller (16): xdot = f(x, clip(u)) with u from the controller's model parameters. */
-static void ballf_k_stage_nested(const float *x, const float *ref, const float *plant, const float *plant_ctrl, const float *gains, const float *umax, float *out)
+/* sliding: Sliding-mode controller (33): voltage u. */
+static int ballf_k_sliding(const float *x, const float *ref, const float *plant, const float *gains, float *out)
 {
   float w0;
   float w1;
@@ -830,103 +635,121 @@ static void ballf_k_stage_nested(const float *x, const float *ref, const float *
   float w20;
   float w21;
   float w22;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = plant[1];
-  w2 = plant[2];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
+  float w23;
+  float w24;
+  float w25;
+  float w26;
+  float w27;
+  float w28;
+  float w29;
+  float w30;
+  float w31;
+  float w32;
+  float w33;
+  float w34;
+  float w35;
+  float w36;
+  float w37;
+  float w38;
+  float w39;
+  float w40;
+  float w41;
+  float w42;
+  float w43;
+  float w44;
+  float w45;
+  float w46;
+  float w47;
+  float w48;
+  float w49;
+  float w50;
+  float w51;
+  float w52;
+  float w53;
+  float w54;
+  float w55;
+  float w56;
+  float w57;
+  float w58;
+  float w59;
+  int status;
   w5 = x[0];
-  w6 = w5 * w5;
-  w7 = plant[0];
-  w7 = w6 * w7;
-  w2 = w2 / w7;
-  w1 = w1 - w2;
-  out[1] = w1;
-  w1 = umax[0];
-  w2 = -w1;
-  w7 = (-0.5f);
-  w8 = plant_ctrl[3];
-  w7 = w7 * w8;
-  w9 = plant_ctrl[0];
-  w7 = w7 * w9;
-  w7 = w7 * w6;
-  w10 = ref[3];
-  w11 = gains[3];
-  w12 = w11 * w11;
-  w13 = w12 * w11;
-  w14 = gains[0];
-  w15 = gains[1];
-  w16 = -w15;
-  w17 = ref[1];
-  w17 = w0 - w17;
-  w18 = w17 / w11;
-  w19 = plant_ctrl[1];
-  w20 = ref[2];
-  w19 = w19 - w20;
-  w20 = plant_ctrl[2];
-  w21 = w20 * w4;
-  w22 = w6 * w9;
-  w21 = w21 / w22;
-  w19 = w19 - w21;
-  w19 = w19 / w12;
-  w18 = w18 + w19;
-  w12 = gains[2];
-  w21 = -w12;
-  w22 = ref[0];
-  w22 = w5 - w22;
-  w22 = w22 + w19;
-  w17 = w17 + w17;
-  w17 = w17 / w11;
-  w22 = w22 + w17;
-  w21 = (w21 > w22) ? w21 : w22;
-  w12 = (w12 < w21) ? w12 : w21;
-  w18 = w18 + w12;
-  w18 = w18 / w14;
-  w16 = (w16 > w18) ? w16 : w18;
-  w15 = (w15 < w16) ? w15 : w16;
-  w14 = w14 * w15;
-  w14 = w14 + w19;
-  w13 = w13 * w14;
-  w10 = w10 - w13;
-  w13 = (-2.0f);
-  w14 = w13 * w20;
-  w14 = w14 * w4;
-  w4 = plant_ctrl[4];
-  w4 = w5 * w4;
-  w0 = w0 * w8;
-  w4 = w4 + w0;
-  w14 = w14 * w4;
-  w4 = w6 * w5;
-  w4 = w4 * w8;
-  w4 = w4 * w9;
-  w14 = w14 / w4;
-  w10 = w10 + w14;
-  w7 = w7 * w10;
-  w10 = w3 * w20;
-  w7 = w7 / w10;
-  w2 = (w2 > w7) ? w2 : w7;
-  w1 = (w1 < w2) ? w1 : w2;
-  w2 = plant[3];
-  w7 = w1 / w2;
-  w10 = plant[4];
-  w10 = w3 * w10;
-  w10 = w10 / w2;
-  w7 = w7 - w10;
-  out[2] = w7;
-  out[3] = w1;
-  out[4] = w5;
-  w13 = w13 * w3;
-  w13 = w13 * w20;
-  w6 = w6 * w8;
-  w6 = w6 * w9;
-  w13 = w13 / w6;
-  out[5] = w13;
+  if (!(fabsf(w5) >= BALLF_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    w1 = plant[3];
+    w3 = plant[0];
+    w6 = w5 * w5;
+    w24 = plant[2];
+    w25 = x[2];
+    w39 = (-2.0f);
+    w55 = w39 * w25;
+    w56 = w55 * w24;
+    w57 = w6 * w1;
+    w58 = w57 * w3;
+    w59 = w56 / w58;
+    if (!(fabsf(w59) >= BALLF_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      w0 = (-0.5f);
+      w2 = w0 * w1;
+      w4 = w2 * w3;
+      w7 = w4 * w6;
+      w8 = ref[3];
+      w9 = gains[0];
+      w10 = plant[1];
+      w11 = ref[2];
+      w12 = w10 - w11;
+      w13 = gains[1];
+      w14 = ref[0];
+      w15 = w5 - w14;
+      w16 = w13 * w15;
+      w17 = w12 + w16;
+      w18 = gains[2];
+      w19 = x[1];
+      w20 = ref[1];
+      w21 = w19 - w20;
+      w22 = w18 * w21;
+      w23 = w17 + w22;
+      w26 = w25 * w25;
+      w27 = w24 * w26;
+      w28 = w6 * w3;
+      w29 = w27 / w28;
+      w30 = w23 - w29;
+      w31 = (w30 < 0.0f) ? -1.0f : ((w30 > 0.0f) ? 1.0f : 0.0f);
+      w32 = w9 * w31;
+      w33 = w8 - w32;
+      w34 = w13 * w21;
+      w35 = w33 - w34;
+      w36 = w12 - w29;
+      w37 = w18 * w36;
+      w38 = w35 - w37;
+      w40 = w39 * w24;
+      w41 = w40 * w26;
+      w42 = plant[4];
+      w43 = w5 * w42;
+      w44 = w19 * w1;
+      w45 = w43 + w44;
+      w46 = w41 * w45;
+      w47 = w6 * w5;
+      w48 = w47 * w1;
+      w49 = w48 * w3;
+      w50 = w46 / w49;
+      w51 = w38 + w50;
+      w52 = w7 * w51;
+      w53 = w25 * w24;
+      w54 = w52 / w53;
+      out[0] = w54;
+      out[1] = w5;
+      out[2] = w59;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
-/* stage_sliding: One closed-loop RK4 stage, sliding-mode comparison controller (33): xdot = f(x, clip(u)) with u from the controller's model parameters. */
-static void ballf_k_stage_sliding(const float *x, const float *ref, const float *plant, const float *plant_ctrl, const float *gains, const float *umax, float *out)
+/* nested_lyapunov: q, V1, V2, V3, V and their derivatives along the closed loop. */
+static int ballf_k_nested_lyapunov(const float *x, const float *ref, const float *plant, const float *gains, float *out)
 {
   float w0;
   float w1;
@@ -948,89 +771,758 @@ static void ballf_k_stage_sliding(const float *x, const float *ref, const float 
   float w17;
   float w18;
   float w19;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = plant[1];
-  w2 = plant[2];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = x[0];
-  w6 = w5 * w5;
-  w7 = plant[0];
-  w7 = w6 * w7;
-  w2 = w2 / w7;
-  w1 = w1 - w2;
-  out[1] = w1;
-  w1 = umax[0];
-  w2 = -w1;
-  w7 = (-0.5f);
-  w8 = plant_ctrl[3];
-  w7 = w7 * w8;
-  w9 = plant_ctrl[0];
-  w7 = w7 * w9;
-  w7 = w7 * w6;
-  w10 = ref[3];
-  w11 = gains[0];
-  w12 = plant_ctrl[1];
-  w13 = ref[2];
-  w12 = w12 - w13;
-  w13 = gains[1];
-  w14 = ref[0];
-  w14 = w5 - w14;
-  w14 = w13 * w14;
-  w14 = w12 + w14;
-  w15 = gains[2];
-  w16 = ref[1];
-  w16 = w0 - w16;
-  w17 = w15 * w16;
-  w14 = w14 + w17;
-  w17 = plant_ctrl[2];
-  w18 = w17 * w4;
-  w19 = w6 * w9;
-  w18 = w18 / w19;
-  w14 = w14 - w18;
-  w14 = (w14 < 0.0f) ? -1.0f : ((w14 > 0.0f) ? 1.0f : 0.0f);
-  w11 = w11 * w14;
-  w10 = w10 - w11;
-  w13 = w13 * w16;
-  w10 = w10 - w13;
-  w12 = w12 - w18;
-  w15 = w15 * w12;
-  w10 = w10 - w15;
-  w15 = (-2.0f);
-  w12 = w15 * w17;
-  w12 = w12 * w4;
-  w4 = plant_ctrl[4];
-  w4 = w5 * w4;
-  w0 = w0 * w8;
-  w4 = w4 + w0;
-  w12 = w12 * w4;
-  w4 = w6 * w5;
-  w4 = w4 * w8;
-  w4 = w4 * w9;
-  w12 = w12 / w4;
-  w10 = w10 + w12;
-  w7 = w7 * w10;
-  w10 = w3 * w17;
-  w7 = w7 / w10;
-  w2 = (w2 > w7) ? w2 : w7;
-  w1 = (w1 < w2) ? w1 : w2;
-  w2 = plant[3];
-  w7 = w1 / w2;
-  w10 = plant[4];
-  w10 = w3 * w10;
-  w10 = w10 / w2;
-  w7 = w7 - w10;
-  out[2] = w7;
-  out[3] = w1;
-  out[4] = w5;
-  w15 = w15 * w3;
-  w15 = w15 * w17;
-  w6 = w6 * w8;
-  w6 = w6 * w9;
-  w15 = w15 / w6;
-  out[5] = w15;
+  float w20;
+  float w21;
+  float w22;
+  float w23;
+  float w24;
+  float w25;
+  float w26;
+  float w27;
+  float w28;
+  float w29;
+  float w30;
+  float w31;
+  float w32;
+  float w33;
+  float w34;
+  float w35;
+  float w36;
+  float w37;
+  float w38;
+  float w39;
+  float w40;
+  float w41;
+  float w42;
+  float w43;
+  float w44;
+  float w45;
+  float w46;
+  float w47;
+  float w48;
+  float w49;
+  float w50;
+  float w51;
+  float w52;
+  float w53;
+  float w54;
+  float w55;
+  float w56;
+  float w57;
+  float w58;
+  float w59;
+  float w60;
+  float w61;
+  float w62;
+  float w63;
+  float w64;
+  float w65;
+  float w66;
+  float w67;
+  float w68;
+  float w69;
+  float w70;
+  float w71;
+  float w72;
+  float w73;
+  float w74;
+  float w75;
+  float w76;
+  float w77;
+  float w78;
+  float w79;
+  float w80;
+  float w81;
+  float w82;
+  float w83;
+  float w84;
+  float w85;
+  float w86;
+  float w87;
+  float w88;
+  float w89;
+  float w90;
+  float w91;
+  float w92;
+  float w93;
+  float w94;
+  float w95;
+  float w96;
+  float w97;
+  float w98;
+  float w99;
+  float w100;
+  float w101;
+  float w102;
+  float w103;
+  float w104;
+  int status;
+  w0 = x[0];
+  if (!(fabsf(w0) >= BALLF_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    w6 = plant[2];
+    w7 = x[2];
+    w10 = w0 * w0;
+    w11 = plant[0];
+    w38 = (-2.0f);
+    w39 = w38 * w7;
+    w40 = w39 * w6;
+    w65 = plant[3];
+    w102 = w10 * w65;
+    w103 = w102 * w11;
+    w104 = w40 / w103;
+    if (!(fabsf(w104) >= BALLF_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      w1 = ref[0];
+      w2 = w0 - w1;
+      w3 = plant[1];
+      w4 = ref[2];
+      w5 = w3 - w4;
+      w8 = w7 * w7;
+      w9 = w6 * w8;
+      w12 = w10 * w11;
+      w13 = w9 / w12;
+      w14 = w5 - w13;
+      w15 = gains[3];
+      w16 = w15 * w15;
+      w17 = w14 / w16;
+      w18 = w2 + w17;
+      w19 = x[1];
+      w20 = ref[1];
+      w21 = w19 - w20;
+      w22 = w21 + w21;
+      w23 = w22 / w15;
+      w24 = w18 + w23;
+      out[0] = w24;
+      w25 = w21 / w15;
+      w26 = w25 + w17;
+      out[1] = w26;
+      out[2] = w17;
+      w27 = 0.5f;
+      w28 = w24 * w24;
+      w29 = w27 * w28;
+      out[3] = w29;
+      w30 = w26 * w26;
+      w31 = w27 * w30;
+      out[4] = w31;
+      w32 = w14 * w14;
+      w33 = w27 * w32;
+      w34 = w16 * w16;
+      w35 = w33 / w34;
+      out[5] = w35;
+      w36 = w31 + w29;
+      w37 = w36 + w35;
+      out[6] = w37;
+      w41 = (-0.5f);
+      w42 = w41 * w11;
+      w43 = w42 * w10;
+      w44 = ref[3];
+      w45 = w16 * w15;
+      w46 = gains[0];
+      w47 = gains[1];
+      w48 = -w47;
+      w49 = gains[2];
+      w50 = -w49;
+      w51 = (w50 > w24) ? w50 : w24;
+      w52 = (w49 < w51) ? w49 : w51;
+      w53 = w26 + w52;
+      w54 = w53 / w46;
+      w55 = (w48 > w54) ? w48 : w54;
+      w56 = (w47 < w55) ? w47 : w55;
+      w57 = w46 * w56;
+      w58 = w57 + w17;
+      w59 = w45 * w58;
+      w60 = w44 - w59;
+      w61 = w38 * w6;
+      w62 = w61 * w8;
+      w63 = plant[4];
+      w64 = w0 * w63;
+      w66 = w19 * w65;
+      w67 = w64 + w66;
+      w68 = w62 * w67;
+      w69 = w10 * w0;
+      w70 = w69 * w65;
+      w71 = w70 * w11;
+      w72 = w68 / w71;
+      w73 = w60 + w72;
+      w74 = w43 * w73;
+      w75 = w7 * w6;
+      w76 = w74 / w75;
+      w77 = w7 * w63;
+      w78 = w77 / w65;
+      w79 = w76 - w78;
+      w80 = w40 * w79;
+      w81 = w80 / w12;
+      w82 = w81 - w44;
+      w83 = w19 + w19;
+      w84 = w83 * w6;
+      w85 = w84 * w8;
+      w86 = w69 * w11;
+      w87 = w85 / w86;
+      w88 = w82 + w87;
+      w89 = w88 / w16;
+      w90 = w21 + w89;
+      w91 = w14 + w14;
+      w92 = w91 / w15;
+      w93 = w90 + w92;
+      w94 = w24 * w93;
+      out[7] = w94;
+      w95 = w14 / w15;
+      w96 = w95 + w89;
+      w97 = w26 * w96;
+      out[8] = w97;
+      w98 = w14 * w88;
+      w99 = w98 / w34;
+      out[9] = w99;
+      w100 = w97 + w94;
+      w101 = w100 + w99;
+      out[10] = w101;
+      out[11] = w0;
+      out[12] = w104;
+      status = BALL_OK;
+    }
+  }
+  return status;
+}
+
+/* sliding_surface: Sliding variable sigma and sigma' along the closed loop. */
+static int ballf_k_sliding_surface(const float *x, const float *ref, const float *plant, const float *gains, float *out)
+{
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
+  float w5;
+  float w6;
+  float w7;
+  float w8;
+  float w9;
+  float w10;
+  float w11;
+  float w12;
+  float w13;
+  float w14;
+  float w15;
+  float w16;
+  float w17;
+  float w18;
+  float w19;
+  float w20;
+  float w21;
+  float w22;
+  float w23;
+  float w24;
+  float w25;
+  float w26;
+  float w27;
+  float w28;
+  float w29;
+  float w30;
+  float w31;
+  float w32;
+  float w33;
+  float w34;
+  float w35;
+  float w36;
+  float w37;
+  float w38;
+  float w39;
+  float w40;
+  float w41;
+  float w42;
+  float w43;
+  float w44;
+  float w45;
+  float w46;
+  float w47;
+  float w48;
+  float w49;
+  float w50;
+  float w51;
+  float w52;
+  float w53;
+  float w54;
+  float w55;
+  float w56;
+  float w57;
+  float w58;
+  float w59;
+  float w60;
+  float w61;
+  float w62;
+  float w63;
+  float w64;
+  float w65;
+  float w66;
+  float w67;
+  float w68;
+  float w69;
+  float w70;
+  float w71;
+  float w72;
+  int status;
+  w4 = x[0];
+  if (!(fabsf(w4) >= BALLF_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    w15 = plant[2];
+    w16 = x[2];
+    w19 = w4 * w4;
+    w20 = plant[0];
+    w30 = (-2.0f);
+    w31 = w30 * w16;
+    w32 = w31 * w15;
+    w46 = plant[3];
+    w70 = w19 * w46;
+    w71 = w70 * w20;
+    w72 = w32 / w71;
+    if (!(fabsf(w72) >= BALLF_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      w0 = plant[1];
+      w1 = ref[2];
+      w2 = w0 - w1;
+      w3 = gains[1];
+      w5 = ref[0];
+      w6 = w4 - w5;
+      w7 = w3 * w6;
+      w8 = w2 + w7;
+      w9 = gains[2];
+      w10 = x[1];
+      w11 = ref[1];
+      w12 = w10 - w11;
+      w13 = w9 * w12;
+      w14 = w8 + w13;
+      w17 = w16 * w16;
+      w18 = w15 * w17;
+      w21 = w19 * w20;
+      w22 = w18 / w21;
+      w23 = w14 - w22;
+      out[0] = w23;
+      w24 = w3 * w12;
+      w25 = ref[3];
+      w26 = w24 - w25;
+      w27 = w2 - w22;
+      w28 = w9 * w27;
+      w29 = w26 + w28;
+      w33 = (-0.5f);
+      w34 = w33 * w20;
+      w35 = w34 * w19;
+      w36 = gains[0];
+      w37 = (w23 < 0.0f) ? -1.0f : ((w23 > 0.0f) ? 1.0f : 0.0f);
+      w38 = w36 * w37;
+      w39 = w25 - w38;
+      w40 = w39 - w24;
+      w41 = w40 - w28;
+      w42 = w30 * w15;
+      w43 = w42 * w17;
+      w44 = plant[4];
+      w45 = w4 * w44;
+      w47 = w10 * w46;
+      w48 = w45 + w47;
+      w49 = w43 * w48;
+      w50 = w19 * w4;
+      w51 = w50 * w46;
+      w52 = w51 * w20;
+      w53 = w49 / w52;
+      w54 = w41 + w53;
+      w55 = w35 * w54;
+      w56 = w16 * w15;
+      w57 = w55 / w56;
+      w58 = w16 * w44;
+      w59 = w58 / w46;
+      w60 = w57 - w59;
+      w61 = w32 * w60;
+      w62 = w61 / w21;
+      w63 = w29 + w62;
+      w64 = w10 + w10;
+      w65 = w64 * w15;
+      w66 = w65 * w17;
+      w67 = w50 * w20;
+      w68 = w66 / w67;
+      w69 = w63 + w68;
+      out[1] = w69;
+      out[2] = w4;
+      out[3] = w72;
+      status = BALL_OK;
+    }
+  }
+  return status;
+}
+
+/* stage_nested: One closed-loop RK4 stage, nested-saturation tracking controller (16): xdot = f(x, clip(u)) with u from the controller's model parameters. */
+static int ballf_k_stage_nested(const float *x, const float *ref, const float *plant, const float *plant_ctrl, const float *gains, const float *umax, float *out)
+{
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
+  float w5;
+  float w6;
+  float w7;
+  float w8;
+  float w9;
+  float w10;
+  float w11;
+  float w12;
+  float w13;
+  float w14;
+  float w15;
+  float w16;
+  float w17;
+  float w18;
+  float w19;
+  float w20;
+  float w21;
+  float w22;
+  float w23;
+  float w24;
+  float w25;
+  float w26;
+  float w27;
+  float w28;
+  float w29;
+  float w30;
+  float w31;
+  float w32;
+  float w33;
+  float w34;
+  float w35;
+  float w36;
+  float w37;
+  float w38;
+  float w39;
+  float w40;
+  float w41;
+  float w42;
+  float w43;
+  float w44;
+  float w45;
+  float w46;
+  float w47;
+  float w48;
+  float w49;
+  float w50;
+  float w51;
+  float w52;
+  float w53;
+  float w54;
+  float w55;
+  float w56;
+  float w57;
+  float w58;
+  float w59;
+  float w60;
+  float w61;
+  float w62;
+  float w63;
+  float w64;
+  float w65;
+  float w66;
+  float w67;
+  float w68;
+  float w69;
+  float w70;
+  float w71;
+  float w72;
+  float w73;
+  float w74;
+  float w75;
+  float w76;
+  float w77;
+  float w78;
+  float w79;
+  float w80;
+  float w81;
+  float w82;
+  float w83;
+  float w84;
+  float w85;
+  float w86;
+  int status;
+  w6 = x[0];
+  if (!(fabsf(w6) >= BALLF_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    w3 = x[2];
+    w7 = w6 * w6;
+    w15 = plant_ctrl[3];
+    w17 = plant_ctrl[0];
+    w33 = plant_ctrl[2];
+    w58 = (-2.0f);
+    w82 = w58 * w3;
+    w83 = w82 * w33;
+    w84 = w7 * w15;
+    w85 = w84 * w17;
+    w86 = w83 / w85;
+    if (!(fabsf(w86) >= BALLF_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      w0 = x[1];
+      out[0] = w0;
+      w1 = plant[1];
+      w2 = plant[2];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = plant[0];
+      w9 = w7 * w8;
+      w10 = w5 / w9;
+      w11 = w1 - w10;
+      out[1] = w11;
+      w12 = umax[0];
+      w13 = -w12;
+      w14 = (-0.5f);
+      w16 = w14 * w15;
+      w18 = w16 * w17;
+      w19 = w18 * w7;
+      w20 = ref[3];
+      w21 = gains[3];
+      w22 = w21 * w21;
+      w23 = w22 * w21;
+      w24 = gains[0];
+      w25 = gains[1];
+      w26 = -w25;
+      w27 = ref[1];
+      w28 = w0 - w27;
+      w29 = w28 / w21;
+      w30 = plant_ctrl[1];
+      w31 = ref[2];
+      w32 = w30 - w31;
+      w34 = w33 * w4;
+      w35 = w7 * w17;
+      w36 = w34 / w35;
+      w37 = w32 - w36;
+      w38 = w37 / w22;
+      w39 = w29 + w38;
+      w40 = gains[2];
+      w41 = -w40;
+      w42 = ref[0];
+      w43 = w6 - w42;
+      w44 = w43 + w38;
+      w45 = w28 + w28;
+      w46 = w45 / w21;
+      w47 = w44 + w46;
+      w48 = (w41 > w47) ? w41 : w47;
+      w49 = (w40 < w48) ? w40 : w48;
+      w50 = w39 + w49;
+      w51 = w50 / w24;
+      w52 = (w26 > w51) ? w26 : w51;
+      w53 = (w25 < w52) ? w25 : w52;
+      w54 = w24 * w53;
+      w55 = w54 + w38;
+      w56 = w23 * w55;
+      w57 = w20 - w56;
+      w59 = w58 * w33;
+      w60 = w59 * w4;
+      w61 = plant_ctrl[4];
+      w62 = w6 * w61;
+      w63 = w0 * w15;
+      w64 = w62 + w63;
+      w65 = w60 * w64;
+      w66 = w7 * w6;
+      w67 = w66 * w15;
+      w68 = w67 * w17;
+      w69 = w65 / w68;
+      w70 = w57 + w69;
+      w71 = w19 * w70;
+      w72 = w3 * w33;
+      w73 = w71 / w72;
+      w74 = (w13 > w73) ? w13 : w73;
+      w75 = (w12 < w74) ? w12 : w74;
+      w76 = plant[3];
+      w77 = w75 / w76;
+      w78 = plant[4];
+      w79 = w3 * w78;
+      w80 = w79 / w76;
+      w81 = w77 - w80;
+      out[2] = w81;
+      out[3] = w75;
+      out[4] = w6;
+      out[5] = w86;
+      status = BALL_OK;
+    }
+  }
+  return status;
+}
+
+/* stage_sliding: One closed-loop RK4 stage, sliding-mode comparison controller (33): xdot = f(x, clip(u)) with u from the controller's model parameters. */
+static int ballf_k_stage_sliding(const float *x, const float *ref, const float *plant, const float *plant_ctrl, const float *gains, const float *umax, float *out)
+{
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
+  float w5;
+  float w6;
+  float w7;
+  float w8;
+  float w9;
+  float w10;
+  float w11;
+  float w12;
+  float w13;
+  float w14;
+  float w15;
+  float w16;
+  float w17;
+  float w18;
+  float w19;
+  float w20;
+  float w21;
+  float w22;
+  float w23;
+  float w24;
+  float w25;
+  float w26;
+  float w27;
+  float w28;
+  float w29;
+  float w30;
+  float w31;
+  float w32;
+  float w33;
+  float w34;
+  float w35;
+  float w36;
+  float w37;
+  float w38;
+  float w39;
+  float w40;
+  float w41;
+  float w42;
+  float w43;
+  float w44;
+  float w45;
+  float w46;
+  float w47;
+  float w48;
+  float w49;
+  float w50;
+  float w51;
+  float w52;
+  float w53;
+  float w54;
+  float w55;
+  float w56;
+  float w57;
+  float w58;
+  float w59;
+  float w60;
+  float w61;
+  float w62;
+  float w63;
+  float w64;
+  float w65;
+  float w66;
+  float w67;
+  float w68;
+  float w69;
+  float w70;
+  float w71;
+  float w72;
+  float w73;
+  float w74;
+  float w75;
+  float w76;
+  int status;
+  w6 = x[0];
+  if (!(fabsf(w6) >= BALLF_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    w3 = x[2];
+    w7 = w6 * w6;
+    w15 = plant_ctrl[3];
+    w17 = plant_ctrl[0];
+    w35 = plant_ctrl[2];
+    w48 = (-2.0f);
+    w72 = w48 * w3;
+    w73 = w72 * w35;
+    w74 = w7 * w15;
+    w75 = w74 * w17;
+    w76 = w73 / w75;
+    if (!(fabsf(w76) >= BALLF_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      w0 = x[1];
+      out[0] = w0;
+      w1 = plant[1];
+      w2 = plant[2];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = plant[0];
+      w9 = w7 * w8;
+      w10 = w5 / w9;
+      w11 = w1 - w10;
+      out[1] = w11;
+      w12 = umax[0];
+      w13 = -w12;
+      w14 = (-0.5f);
+      w16 = w14 * w15;
+      w18 = w16 * w17;
+      w19 = w18 * w7;
+      w20 = ref[3];
+      w21 = gains[0];
+      w22 = plant_ctrl[1];
+      w23 = ref[2];
+      w24 = w22 - w23;
+      w25 = gains[1];
+      w26 = ref[0];
+      w27 = w6 - w26;
+      w28 = w25 * w27;
+      w29 = w24 + w28;
+      w30 = gains[2];
+      w31 = ref[1];
+      w32 = w0 - w31;
+      w33 = w30 * w32;
+      w34 = w29 + w33;
+      w36 = w35 * w4;
+      w37 = w7 * w17;
+      w38 = w36 / w37;
+      w39 = w34 - w38;
+      w40 = (w39 < 0.0f) ? -1.0f : ((w39 > 0.0f) ? 1.0f : 0.0f);
+      w41 = w21 * w40;
+      w42 = w20 - w41;
+      w43 = w25 * w32;
+      w44 = w42 - w43;
+      w45 = w24 - w38;
+      w46 = w30 * w45;
+      w47 = w44 - w46;
+      w49 = w48 * w35;
+      w50 = w49 * w4;
+      w51 = plant_ctrl[4];
+      w52 = w6 * w51;
+      w53 = w0 * w15;
+      w54 = w52 + w53;
+      w55 = w50 * w54;
+      w56 = w7 * w6;
+      w57 = w56 * w15;
+      w58 = w57 * w17;
+      w59 = w55 / w58;
+      w60 = w47 + w59;
+      w61 = w19 * w60;
+      w62 = w3 * w35;
+      w63 = w61 / w62;
+      w64 = (w13 > w63) ? w13 : w63;
+      w65 = (w12 < w64) ? w12 : w64;
+      w66 = plant[3];
+      w67 = w65 / w66;
+      w68 = plant[4];
+      w69 = w3 * w68;
+      w70 = w69 / w66;
+      w71 = w67 - w70;
+      out[2] = w71;
+      out[3] = w65;
+      out[4] = w6;
+      out[5] = w76;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* ---- checked public API ---- */
@@ -1047,17 +1539,17 @@ int ballf_plant_rhs(const float *x, const float *u, const float *plant, float *o
   } else if ((ballf_valid_plant(plant) == 0)) {
     status = BALL_ERR_PARAM;
   } else {
-    ballf_k_plant_rhs(x, u, plant, buf);
-    if (!(fabsf(buf[3]) >= BALLF_GAP_MIN)) {
-      status = BALL_ERR_SINGULAR;
-    } else if (ballf_all_finite(buf, 4) == 0) {
+    status = ballf_k_plant_rhs(x, u, plant, buf);
+    if ((status == BALL_OK) && (ballf_all_finite(buf, 4) == 0)) {
       status = BALL_ERR_OVERFLOW;
-    } else {
+    } else if (status == BALL_OK) {
       int i;
       for (i = 0; i < 3; ++i) {
         out[i] = buf[i];
       }
       status = BALL_OK;
+    } else {
+      /* a domain check failed: nothing written */
     }
   }
   return status;
@@ -1099,17 +1591,17 @@ int ballf_flat_map(const float *x, const float *plant, float *out)
   } else if ((ballf_valid_plant(plant) == 0)) {
     status = BALL_ERR_PARAM;
   } else {
-    ballf_k_flat_map(x, plant, buf);
-    if (!(fabsf(buf[3]) >= BALLF_GAP_MIN)) {
-      status = BALL_ERR_SINGULAR;
-    } else if (ballf_all_finite(buf, 4) == 0) {
+    status = ballf_k_flat_map(x, plant, buf);
+    if ((status == BALL_OK) && (ballf_all_finite(buf, 4) == 0)) {
       status = BALL_ERR_OVERFLOW;
-    } else {
+    } else if (status == BALL_OK) {
       int i;
       for (i = 0; i < 3; ++i) {
         out[i] = buf[i];
       }
       status = BALL_OK;
+    } else {
+      /* a domain check failed: nothing written */
     }
   }
   return status;
@@ -1151,19 +1643,17 @@ int ballf_flat_inverse(const float *F, const float *plant, float *out)
   } else if ((ballf_valid_plant(plant) == 0)) {
     status = BALL_ERR_PARAM;
   } else {
-    ballf_k_flat_inverse(F, plant, buf);
-    if (!(fabsf(buf[3]) >= BALLF_GAP_MIN)) {
-      status = BALL_ERR_SINGULAR;
-    } else if (!(buf[4] >= 0.0f)) {
-      status = BALL_ERR_DOMAIN;
-    } else if (ballf_all_finite(buf, 5) == 0) {
+    status = ballf_k_flat_inverse(F, plant, buf);
+    if ((status == BALL_OK) && (ballf_all_finite(buf, 5) == 0)) {
       status = BALL_ERR_OVERFLOW;
-    } else {
+    } else if (status == BALL_OK) {
       int i;
       for (i = 0; i < 3; ++i) {
         out[i] = buf[i];
       }
       status = BALL_OK;
+    } else {
+      /* a domain check failed: nothing written */
     }
   }
   return status;
@@ -1205,17 +1695,17 @@ int ballf_h_p(const float *x, const float *plant, float *out)
   } else if ((ballf_valid_plant(plant) == 0)) {
     status = BALL_ERR_PARAM;
   } else {
-    ballf_k_h_p(x, plant, buf);
-    if (!(fabsf(buf[2]) >= BALLF_GAP_MIN)) {
-      status = BALL_ERR_SINGULAR;
-    } else if (ballf_all_finite(buf, 3) == 0) {
+    status = ballf_k_h_p(x, plant, buf);
+    if ((status == BALL_OK) && (ballf_all_finite(buf, 3) == 0)) {
       status = BALL_ERR_OVERFLOW;
-    } else {
+    } else if (status == BALL_OK) {
       int i;
       for (i = 0; i < 2; ++i) {
         out[i] = buf[i];
       }
       status = BALL_OK;
+    } else {
+      /* a domain check failed: nothing written */
     }
   }
   return status;
@@ -1357,19 +1847,17 @@ int ballf_nested(const float *x, const float *ref, const float *plant, const flo
   } else if ((ballf_valid_plant(plant) == 0) || (ballf_valid_nested(gains) == 0)) {
     status = BALL_ERR_PARAM;
   } else {
-    ballf_k_nested(x, ref, plant, gains, buf);
-    if (!(fabsf(buf[1]) >= BALLF_GAP_MIN)) {
-      status = BALL_ERR_SINGULAR;
-    } else if (!(fabsf(buf[2]) >= BALLF_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else if (ballf_all_finite(buf, 3) == 0) {
+    status = ballf_k_nested(x, ref, plant, gains, buf);
+    if ((status == BALL_OK) && (ballf_all_finite(buf, 3) == 0)) {
       status = BALL_ERR_OVERFLOW;
-    } else {
+    } else if (status == BALL_OK) {
       int i;
       for (i = 0; i < 1; ++i) {
         out[i] = buf[i];
       }
       status = BALL_OK;
+    } else {
+      /* a domain check failed: nothing written */
     }
   }
   return status;
@@ -1413,19 +1901,17 @@ int ballf_sliding(const float *x, const float *ref, const float *plant, const fl
   } else if ((ballf_valid_plant(plant) == 0) || (ballf_valid_sliding(gains) == 0)) {
     status = BALL_ERR_PARAM;
   } else {
-    ballf_k_sliding(x, ref, plant, gains, buf);
-    if (!(fabsf(buf[1]) >= BALLF_GAP_MIN)) {
-      status = BALL_ERR_SINGULAR;
-    } else if (!(fabsf(buf[2]) >= BALLF_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else if (ballf_all_finite(buf, 3) == 0) {
+    status = ballf_k_sliding(x, ref, plant, gains, buf);
+    if ((status == BALL_OK) && (ballf_all_finite(buf, 3) == 0)) {
       status = BALL_ERR_OVERFLOW;
-    } else {
+    } else if (status == BALL_OK) {
       int i;
       for (i = 0; i < 1; ++i) {
         out[i] = buf[i];
       }
       status = BALL_OK;
+    } else {
+      /* a domain check failed: nothing written */
     }
   }
   return status;
@@ -1469,19 +1955,17 @@ int ballf_nested_lyapunov(const float *x, const float *ref, const float *plant, 
   } else if ((ballf_valid_plant(plant) == 0) || (ballf_valid_nested(gains) == 0)) {
     status = BALL_ERR_PARAM;
   } else {
-    ballf_k_nested_lyapunov(x, ref, plant, gains, buf);
-    if (!(fabsf(buf[11]) >= BALLF_GAP_MIN)) {
-      status = BALL_ERR_SINGULAR;
-    } else if (!(fabsf(buf[12]) >= BALLF_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else if (ballf_all_finite(buf, 13) == 0) {
+    status = ballf_k_nested_lyapunov(x, ref, plant, gains, buf);
+    if ((status == BALL_OK) && (ballf_all_finite(buf, 13) == 0)) {
       status = BALL_ERR_OVERFLOW;
-    } else {
+    } else if (status == BALL_OK) {
       int i;
       for (i = 0; i < 11; ++i) {
         out[i] = buf[i];
       }
       status = BALL_OK;
+    } else {
+      /* a domain check failed: nothing written */
     }
   }
   return status;
@@ -1525,19 +2009,17 @@ int ballf_sliding_surface(const float *x, const float *ref, const float *plant, 
   } else if ((ballf_valid_plant(plant) == 0) || (ballf_valid_sliding(gains) == 0)) {
     status = BALL_ERR_PARAM;
   } else {
-    ballf_k_sliding_surface(x, ref, plant, gains, buf);
-    if (!(fabsf(buf[2]) >= BALLF_GAP_MIN)) {
-      status = BALL_ERR_SINGULAR;
-    } else if (!(fabsf(buf[3]) >= BALLF_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else if (ballf_all_finite(buf, 4) == 0) {
+    status = ballf_k_sliding_surface(x, ref, plant, gains, buf);
+    if ((status == BALL_OK) && (ballf_all_finite(buf, 4) == 0)) {
       status = BALL_ERR_OVERFLOW;
-    } else {
+    } else if (status == BALL_OK) {
       int i;
       for (i = 0; i < 2; ++i) {
         out[i] = buf[i];
       }
       status = BALL_OK;
+    } else {
+      /* a domain check failed: nothing written */
     }
   }
   return status;
@@ -1582,19 +2064,17 @@ int ballf_stage_nested(const float *x, const float *ref, const float *plant, con
   } else if ((ballf_valid_plant(plant) == 0) || (ballf_valid_plant(plant_ctrl) == 0) || (ballf_valid_nested(gains) == 0) || (ballf_valid_umax(umax) == 0)) {
     status = BALL_ERR_PARAM;
   } else {
-    ballf_k_stage_nested(x, ref, plant, plant_ctrl, gains, umax, buf);
-    if (!(fabsf(buf[4]) >= BALLF_GAP_MIN)) {
-      status = BALL_ERR_SINGULAR;
-    } else if (!(fabsf(buf[5]) >= BALLF_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else if (ballf_all_finite(buf, 6) == 0) {
+    status = ballf_k_stage_nested(x, ref, plant, plant_ctrl, gains, umax, buf);
+    if ((status == BALL_OK) && (ballf_all_finite(buf, 6) == 0)) {
       status = BALL_ERR_OVERFLOW;
-    } else {
+    } else if (status == BALL_OK) {
       int i;
       for (i = 0; i < 4; ++i) {
         out[i] = buf[i];
       }
       status = BALL_OK;
+    } else {
+      /* a domain check failed: nothing written */
     }
   }
   return status;
@@ -1639,19 +2119,17 @@ int ballf_stage_sliding(const float *x, const float *ref, const float *plant, co
   } else if ((ballf_valid_plant(plant) == 0) || (ballf_valid_plant(plant_ctrl) == 0) || (ballf_valid_sliding(gains) == 0) || (ballf_valid_umax(umax) == 0)) {
     status = BALL_ERR_PARAM;
   } else {
-    ballf_k_stage_sliding(x, ref, plant, plant_ctrl, gains, umax, buf);
-    if (!(fabsf(buf[4]) >= BALLF_GAP_MIN)) {
-      status = BALL_ERR_SINGULAR;
-    } else if (!(fabsf(buf[5]) >= BALLF_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else if (ballf_all_finite(buf, 6) == 0) {
+    status = ballf_k_stage_sliding(x, ref, plant, plant_ctrl, gains, umax, buf);
+    if ((status == BALL_OK) && (ballf_all_finite(buf, 6) == 0)) {
       status = BALL_ERR_OVERFLOW;
-    } else {
+    } else if (status == BALL_OK) {
       int i;
       for (i = 0; i < 4; ++i) {
         out[i] = buf[i];
       }
       status = BALL_OK;
+    } else {
+      /* a domain check failed: nothing written */
     }
   }
   return status;

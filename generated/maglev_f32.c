@@ -83,128 +83,7 @@ static int maglevf_valid_umax(const float *v)
 
 /* ---- kernels printed from the CasADi SX algorithm of each derived function ---- */
 /* plant_rhs: Plant vector field: xdot = f(x, u). */
-static void maglevf_k_plant_rhs(const float *x, const float *u, const float *plant, float *out)
-{
-  float w0;
-  float w1;
-  float w2;
-  float w3;
-  float w4;
-  float w5;
-  float w6;
-  w0 = x[1];
-  out[0] = w0;
-  w0 = plant[0];
-  w1 = x[2];
-  w2 = w1 * w1;
-  w0 = w0 * w2;
-  w2 = plant[1];
-  w3 = plant[2];
-  w3 = w3 * w3;
-  w3 = w2 * w3;
-  w4 = x[0];
-  w5 = sinf(w4);
-  w6 = w5 * w5;
-  w3 = w3 * w6;
-  w0 = w0 / w3;
-  w3 = plant[4];
-  w6 = plant[3];
-  w3 = w3 * w6;
-  w6 = plant[5];
-  w3 = w3 * w6;
-  w4 = cosf(w4);
-  w3 = w3 * w4;
-  w3 = w3 / w2;
-  w0 = w0 - w3;
-  out[1] = w0;
-  w0 = u[0];
-  w3 = plant[6];
-  w0 = w0 / w3;
-  w2 = plant[7];
-  w1 = w1 * w2;
-  w1 = w1 / w3;
-  w0 = w0 - w1;
-  out[2] = w0;
-  out[3] = w5;
-}
-
-/* flat_map: Flat coordinates F = (y, y', y'') (Lie derivatives of the flat output). */
-static void maglevf_k_flat_map(const float *x, const float *plant, float *out)
-{
-  float w0;
-  float w1;
-  float w2;
-  float w3;
-  float w4;
-  float w5;
-  w0 = x[0];
-  out[0] = w0;
-  w1 = x[1];
-  out[1] = w1;
-  w1 = plant[0];
-  w2 = x[2];
-  w2 = w2 * w2;
-  w1 = w1 * w2;
-  w2 = plant[1];
-  w3 = plant[2];
-  w3 = w3 * w3;
-  w3 = w2 * w3;
-  w4 = sinf(w0);
-  w5 = w4 * w4;
-  w3 = w3 * w5;
-  w1 = w1 / w3;
-  w3 = plant[4];
-  w5 = plant[3];
-  w3 = w3 * w5;
-  w5 = plant[5];
-  w3 = w3 * w5;
-  w0 = cosf(w0);
-  w3 = w3 * w0;
-  w3 = w3 / w2;
-  w1 = w1 - w3;
-  out[2] = w1;
-  out[3] = w4;
-}
-
-/* flat_inverse: Inverse of the flat map, branch x3 >= 0. */
-static void maglevf_k_flat_inverse(const float *F, const float *plant, float *out)
-{
-  float w0;
-  float w1;
-  float w2;
-  float w3;
-  float w4;
-  w0 = F[0];
-  out[0] = w0;
-  w1 = F[1];
-  out[1] = w1;
-  w1 = plant[2];
-  w2 = plant[0];
-  w2 = sqrtf(w2);
-  w1 = w1 / w2;
-  w2 = F[2];
-  w3 = plant[1];
-  w2 = w2 * w3;
-  w3 = plant[4];
-  w4 = plant[3];
-  w3 = w3 * w4;
-  w4 = plant[5];
-  w3 = w3 * w4;
-  w4 = cosf(w0);
-  w3 = w3 * w4;
-  w2 = w2 + w3;
-  w3 = sqrtf(w2);
-  w1 = w1 * w3;
-  w0 = sinf(w0);
-  w3 = fabsf(w0);
-  w1 = w1 * w3;
-  out[2] = w1;
-  out[3] = w0;
-  out[4] = w2;
-}
-
-/* h_p: Drift h(x) and input gain p(x) of F3' = h + p u (state form). */
-static void maglevf_k_h_p(const float *x, const float *plant, float *out)
+static int maglevf_k_plant_rhs(const float *x, const float *u, const float *plant, float *out)
 {
   float w0;
   float w1;
@@ -217,51 +96,292 @@ static void maglevf_k_h_p(const float *x, const float *plant, float *out)
   float w8;
   float w9;
   float w10;
-  w0 = (-2.0f);
-  w1 = plant[0];
-  w0 = w0 * w1;
-  w2 = plant[7];
-  w0 = w0 * w2;
-  w2 = x[2];
-  w3 = w2 * w2;
-  w0 = w0 * w3;
-  w4 = x[0];
-  w5 = sinf(w4);
-  w0 = w0 * w5;
-  w6 = x[1];
-  w7 = plant[6];
-  w6 = w6 * w7;
-  w8 = w1 + w1;
-  w8 = w8 * w3;
-  w4 = cosf(w4);
-  w8 = w8 * w4;
-  w4 = plant[4];
-  w3 = plant[3];
-  w4 = w4 * w3;
-  w3 = plant[5];
-  w4 = w4 * w3;
-  w3 = plant[2];
-  w3 = w3 * w3;
-  w4 = w4 * w3;
-  w9 = w5 * w5;
-  w10 = w9 * w9;
-  w4 = w4 * w10;
-  w8 = w8 - w4;
-  w6 = w6 * w8;
-  w0 = w0 - w6;
-  w6 = plant[1];
-  w6 = w6 * w7;
-  w6 = w6 * w3;
-  w3 = w9 * w5;
-  w3 = w6 * w3;
-  w0 = w0 / w3;
-  out[0] = w0;
-  w2 = w2 + w2;
-  w2 = w2 * w1;
-  w6 = w6 * w9;
-  w2 = w2 / w6;
-  out[1] = w2;
-  out[2] = w5;
+  float w11;
+  float w12;
+  float w13;
+  float w14;
+  float w15;
+  float w16;
+  float w17;
+  float w18;
+  float w19;
+  float w20;
+  float w21;
+  float w22;
+  float w23;
+  float w24;
+  float w25;
+  float w26;
+  float w27;
+  float w28;
+  float w29;
+  int status;
+  w9 = x[0];
+  w10 = sinf(w9);
+  if (!(fabsf(w10) >= MAGLEVF_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    w0 = x[1];
+    out[0] = w0;
+    w1 = plant[0];
+    w2 = x[2];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = plant[1];
+    w6 = plant[2];
+    w7 = w6 * w6;
+    w8 = w5 * w7;
+    w11 = w10 * w10;
+    w12 = w8 * w11;
+    w13 = w4 / w12;
+    w14 = plant[4];
+    w15 = plant[3];
+    w16 = w14 * w15;
+    w17 = plant[5];
+    w18 = w16 * w17;
+    w19 = cosf(w9);
+    w20 = w18 * w19;
+    w21 = w20 / w5;
+    w22 = w13 - w21;
+    out[1] = w22;
+    w23 = u[0];
+    w24 = plant[6];
+    w25 = w23 / w24;
+    w26 = plant[7];
+    w27 = w2 * w26;
+    w28 = w27 / w24;
+    w29 = w25 - w28;
+    out[2] = w29;
+    out[3] = w10;
+    status = MAGLEV_OK;
+  }
+  return status;
+}
+
+/* flat_map: Flat coordinates F = (y, y', y'') (Lie derivatives of the flat output). */
+static int maglevf_k_flat_map(const float *x, const float *plant, float *out)
+{
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
+  float w5;
+  float w6;
+  float w7;
+  float w8;
+  float w9;
+  float w10;
+  float w11;
+  float w12;
+  float w13;
+  float w14;
+  float w15;
+  float w16;
+  float w17;
+  float w18;
+  float w19;
+  float w20;
+  float w21;
+  float w22;
+  int status;
+  w0 = x[0];
+  w10 = sinf(w0);
+  if (!(fabsf(w10) >= MAGLEVF_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    out[0] = w0;
+    w1 = x[1];
+    out[1] = w1;
+    w2 = plant[0];
+    w3 = x[2];
+    w4 = w3 * w3;
+    w5 = w2 * w4;
+    w6 = plant[1];
+    w7 = plant[2];
+    w8 = w7 * w7;
+    w9 = w6 * w8;
+    w11 = w10 * w10;
+    w12 = w9 * w11;
+    w13 = w5 / w12;
+    w14 = plant[4];
+    w15 = plant[3];
+    w16 = w14 * w15;
+    w17 = plant[5];
+    w18 = w16 * w17;
+    w19 = cosf(w0);
+    w20 = w18 * w19;
+    w21 = w20 / w6;
+    w22 = w13 - w21;
+    out[2] = w22;
+    out[3] = w10;
+    status = MAGLEV_OK;
+  }
+  return status;
+}
+
+/* flat_inverse: Inverse of the flat map, branch x3 >= 0. */
+static int maglevf_k_flat_inverse(const float *F, const float *plant, float *out)
+{
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
+  float w5;
+  float w6;
+  float w7;
+  float w8;
+  float w9;
+  float w10;
+  float w11;
+  float w12;
+  float w13;
+  float w14;
+  float w15;
+  float w16;
+  float w17;
+  float w18;
+  float w19;
+  float w20;
+  float w21;
+  int status;
+  w0 = F[0];
+  w19 = sinf(w0);
+  if (!(fabsf(w19) >= MAGLEVF_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    w6 = F[2];
+    w7 = plant[1];
+    w8 = w6 * w7;
+    w9 = plant[4];
+    w10 = plant[3];
+    w11 = w9 * w10;
+    w12 = plant[5];
+    w13 = w11 * w12;
+    w14 = cosf(w0);
+    w15 = w13 * w14;
+    w16 = w8 + w15;
+    if (!(w16 >= 0.0f)) {
+      status = MAGLEV_ERR_DOMAIN;
+    } else {
+      out[0] = w0;
+      w1 = F[1];
+      out[1] = w1;
+      w2 = plant[2];
+      w3 = plant[0];
+      w4 = sqrtf(w3);
+      w5 = w2 / w4;
+      w17 = sqrtf(w16);
+      w18 = w5 * w17;
+      w20 = fabsf(w19);
+      w21 = w18 * w20;
+      out[2] = w21;
+      out[3] = w19;
+      out[4] = w16;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
+}
+
+/* h_p: Drift h(x) and input gain p(x) of F3' = h + p u (state form). */
+static int maglevf_k_h_p(const float *x, const float *plant, float *out)
+{
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
+  float w5;
+  float w6;
+  float w7;
+  float w8;
+  float w9;
+  float w10;
+  float w11;
+  float w12;
+  float w13;
+  float w14;
+  float w15;
+  float w16;
+  float w17;
+  float w18;
+  float w19;
+  float w20;
+  float w21;
+  float w22;
+  float w23;
+  float w24;
+  float w25;
+  float w26;
+  float w27;
+  float w28;
+  float w29;
+  float w30;
+  float w31;
+  float w32;
+  float w33;
+  float w34;
+  float w35;
+  float w36;
+  float w37;
+  float w38;
+  float w39;
+  float w40;
+  float w41;
+  int status;
+  w8 = x[0];
+  w9 = sinf(w8);
+  if (!(fabsf(w9) >= MAGLEVF_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    w0 = (-2.0f);
+    w1 = plant[0];
+    w2 = w0 * w1;
+    w3 = plant[7];
+    w4 = w2 * w3;
+    w5 = x[2];
+    w6 = w5 * w5;
+    w7 = w4 * w6;
+    w10 = w7 * w9;
+    w11 = x[1];
+    w12 = plant[6];
+    w13 = w11 * w12;
+    w14 = w1 + w1;
+    w15 = w14 * w6;
+    w16 = cosf(w8);
+    w17 = w15 * w16;
+    w18 = plant[4];
+    w19 = plant[3];
+    w20 = w18 * w19;
+    w21 = plant[5];
+    w22 = w20 * w21;
+    w23 = plant[2];
+    w24 = w23 * w23;
+    w25 = w22 * w24;
+    w26 = w9 * w9;
+    w27 = w26 * w26;
+    w28 = w25 * w27;
+    w29 = w17 - w28;
+    w30 = w13 * w29;
+    w31 = w10 - w30;
+    w32 = plant[1];
+    w33 = w32 * w12;
+    w34 = w33 * w24;
+    w35 = w26 * w9;
+    w36 = w34 * w35;
+    w37 = w31 / w36;
+    out[0] = w37;
+    w38 = w5 + w5;
+    w39 = w38 * w1;
+    w40 = w34 * w26;
+    w41 = w39 / w40;
+    out[1] = w41;
+    out[2] = w9;
+    status = MAGLEV_OK;
+  }
+  return status;
 }
 
 /* ref_bezier: Bezier reference and derivatives up to the third. */
@@ -433,240 +553,7 @@ static void maglevf_k_ref_sine(const float *t, const float *refp, float *out)
 }
 
 /* nested: Nested-saturation controller (8), (10), (13), (16): voltage u. */
-static void maglevf_k_nested(const float *x, const float *ref, const float *plant, const float *gains, float *out)
-{
-  float w0;
-  float w1;
-  float w2;
-  float w3;
-  float w4;
-  float w5;
-  float w6;
-  float w7;
-  float w8;
-  float w9;
-  float w10;
-  float w11;
-  float w12;
-  float w13;
-  float w14;
-  float w15;
-  float w16;
-  float w17;
-  float w18;
-  float w19;
-  float w20;
-  float w21;
-  float w22;
-  float w23;
-  float w24;
-  w0 = 0.5f;
-  w1 = plant[1];
-  w0 = w0 * w1;
-  w2 = plant[6];
-  w0 = w0 * w2;
-  w3 = plant[2];
-  w3 = w3 * w3;
-  w0 = w0 * w3;
-  w4 = x[0];
-  w5 = sinf(w4);
-  w6 = w5 * w5;
-  w0 = w0 * w6;
-  w7 = ref[3];
-  w8 = gains[3];
-  w9 = w8 * w8;
-  w10 = w9 * w8;
-  w11 = gains[0];
-  w12 = gains[1];
-  w13 = -w12;
-  w14 = x[1];
-  w15 = ref[1];
-  w15 = w14 - w15;
-  w16 = w15 / w8;
-  w17 = plant[0];
-  w18 = x[2];
-  w19 = w18 * w18;
-  w20 = w17 * w19;
-  w21 = w1 * w3;
-  w21 = w21 * w6;
-  w20 = w20 / w21;
-  w21 = ref[2];
-  w20 = w20 - w21;
-  w21 = plant[4];
-  w22 = plant[3];
-  w21 = w21 * w22;
-  w22 = plant[5];
-  w21 = w21 * w22;
-  w22 = cosf(w4);
-  w23 = w21 * w22;
-  w23 = w23 / w1;
-  w20 = w20 - w23;
-  w20 = w20 / w9;
-  w16 = w16 + w20;
-  w9 = gains[2];
-  w23 = -w9;
-  w24 = ref[0];
-  w4 = w4 - w24;
-  w4 = w4 + w20;
-  w15 = w15 + w15;
-  w15 = w15 / w8;
-  w4 = w4 + w15;
-  w23 = (w23 > w4) ? w23 : w4;
-  w9 = (w9 < w23) ? w9 : w23;
-  w16 = w16 + w9;
-  w16 = w16 / w11;
-  w13 = (w13 > w16) ? w13 : w16;
-  w12 = (w12 < w13) ? w12 : w13;
-  w11 = w11 * w12;
-  w11 = w11 + w20;
-  w10 = w10 * w11;
-  w7 = w7 - w10;
-  w10 = (-2.0f);
-  w10 = w10 * w17;
-  w11 = plant[7];
-  w10 = w10 * w11;
-  w10 = w10 * w19;
-  w10 = w10 * w5;
-  w14 = w14 * w2;
-  w11 = w17 + w17;
-  w11 = w11 * w19;
-  w11 = w11 * w22;
-  w21 = w21 * w3;
-  w22 = w6 * w6;
-  w21 = w21 * w22;
-  w11 = w11 - w21;
-  w14 = w14 * w11;
-  w10 = w10 - w14;
-  w1 = w1 * w2;
-  w1 = w1 * w3;
-  w3 = w6 * w5;
-  w3 = w1 * w3;
-  w10 = w10 / w3;
-  w7 = w7 - w10;
-  w0 = w0 * w7;
-  w7 = w18 * w17;
-  w0 = w0 / w7;
-  out[0] = w0;
-  out[1] = w5;
-  w18 = w18 + w18;
-  w18 = w18 * w17;
-  w1 = w1 * w6;
-  w18 = w18 / w1;
-  out[2] = w18;
-}
-
-/* sliding: Sliding-mode controller (33): voltage u. */
-static void maglevf_k_sliding(const float *x, const float *ref, const float *plant, const float *gains, float *out)
-{
-  float w0;
-  float w1;
-  float w2;
-  float w3;
-  float w4;
-  float w5;
-  float w6;
-  float w7;
-  float w8;
-  float w9;
-  float w10;
-  float w11;
-  float w12;
-  float w13;
-  float w14;
-  float w15;
-  float w16;
-  float w17;
-  float w18;
-  float w19;
-  float w20;
-  w0 = 0.5f;
-  w1 = plant[1];
-  w0 = w0 * w1;
-  w2 = plant[6];
-  w0 = w0 * w2;
-  w3 = plant[2];
-  w3 = w3 * w3;
-  w0 = w0 * w3;
-  w4 = x[0];
-  w5 = sinf(w4);
-  w6 = w5 * w5;
-  w0 = w0 * w6;
-  w7 = ref[3];
-  w8 = gains[0];
-  w9 = gains[1];
-  w10 = ref[0];
-  w10 = w4 - w10;
-  w10 = w9 * w10;
-  w11 = ref[2];
-  w10 = w10 - w11;
-  w12 = gains[2];
-  w13 = x[1];
-  w14 = ref[1];
-  w14 = w13 - w14;
-  w15 = w12 * w14;
-  w10 = w10 + w15;
-  w15 = plant[0];
-  w16 = x[2];
-  w17 = w16 * w16;
-  w18 = w15 * w17;
-  w19 = w1 * w3;
-  w19 = w19 * w6;
-  w18 = w18 / w19;
-  w10 = w10 + w18;
-  w19 = plant[4];
-  w20 = plant[3];
-  w19 = w19 * w20;
-  w20 = plant[5];
-  w19 = w19 * w20;
-  w4 = cosf(w4);
-  w20 = w19 * w4;
-  w20 = w20 / w1;
-  w10 = w10 - w20;
-  w10 = (w10 < 0.0f) ? -1.0f : ((w10 > 0.0f) ? 1.0f : 0.0f);
-  w8 = w8 * w10;
-  w7 = w7 - w8;
-  w9 = w9 * w14;
-  w7 = w7 - w9;
-  w18 = w18 - w11;
-  w18 = w18 - w20;
-  w12 = w12 * w18;
-  w7 = w7 - w12;
-  w12 = (-2.0f);
-  w12 = w12 * w15;
-  w18 = plant[7];
-  w12 = w12 * w18;
-  w12 = w12 * w17;
-  w12 = w12 * w5;
-  w13 = w13 * w2;
-  w18 = w15 + w15;
-  w18 = w18 * w17;
-  w18 = w18 * w4;
-  w19 = w19 * w3;
-  w4 = w6 * w6;
-  w19 = w19 * w4;
-  w18 = w18 - w19;
-  w13 = w13 * w18;
-  w12 = w12 - w13;
-  w1 = w1 * w2;
-  w1 = w1 * w3;
-  w3 = w6 * w5;
-  w3 = w1 * w3;
-  w12 = w12 / w3;
-  w7 = w7 - w12;
-  w0 = w0 * w7;
-  w7 = w16 * w15;
-  w0 = w0 / w7;
-  out[0] = w0;
-  out[1] = w5;
-  w16 = w16 + w16;
-  w16 = w16 * w15;
-  w1 = w1 * w6;
-  w16 = w16 / w1;
-  out[2] = w16;
-}
-
-/* nested_lyapunov: q, V1, V2, V3, V and their derivatives along the closed loop. */
-static void maglevf_k_nested_lyapunov(const float *x, const float *ref, const float *plant, const float *gains, float *out)
+static int maglevf_k_nested(const float *x, const float *ref, const float *plant, const float *gains, float *out)
 {
   float w0;
   float w1;
@@ -699,279 +586,173 @@ static void maglevf_k_nested_lyapunov(const float *x, const float *ref, const fl
   float w28;
   float w29;
   float w30;
-  w0 = x[0];
-  w1 = ref[0];
-  w1 = w0 - w1;
-  w2 = plant[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w5 = w2 * w4;
-  w6 = plant[1];
-  w7 = plant[2];
-  w7 = w7 * w7;
-  w8 = w6 * w7;
-  w9 = sinf(w0);
-  w10 = w9 * w9;
-  w11 = w8 * w10;
-  w5 = w5 / w11;
-  w12 = ref[2];
-  w5 = w5 - w12;
-  w12 = plant[4];
-  w13 = plant[3];
-  w12 = w12 * w13;
-  w13 = plant[5];
-  w12 = w12 * w13;
-  w0 = cosf(w0);
-  w13 = w12 * w0;
-  w13 = w13 / w6;
-  w5 = w5 - w13;
-  w13 = gains[3];
-  w14 = w13 * w13;
-  w15 = w5 / w14;
-  w1 = w1 + w15;
-  w16 = x[1];
-  w17 = ref[1];
-  w17 = w16 - w17;
-  w18 = w17 + w17;
-  w18 = w18 / w13;
-  w1 = w1 + w18;
-  out[0] = w1;
-  w18 = w17 / w13;
-  w18 = w18 + w15;
-  out[1] = w18;
-  out[2] = w15;
-  w19 = 0.5f;
-  w20 = w1 * w1;
-  w20 = w19 * w20;
-  out[3] = w20;
-  w21 = w18 * w18;
-  w21 = w19 * w21;
-  out[4] = w21;
-  w22 = w5 * w5;
-  w22 = w19 * w22;
-  w23 = w14 * w14;
-  w22 = w22 / w23;
-  out[5] = w22;
-  w21 = w21 + w20;
-  w21 = w21 + w22;
-  out[6] = w21;
-  w21 = w12 * w9;
-  w21 = w21 / w6;
-  w22 = (-2.0f);
-  w22 = w22 * w2;
-  w20 = w22 * w4;
-  w20 = w20 * w0;
-  w24 = w10 * w9;
-  w8 = w8 * w24;
-  w20 = w20 / w8;
-  w21 = w21 + w20;
-  w21 = w16 * w21;
-  w20 = ref[3];
-  w21 = w21 - w20;
-  w8 = w3 + w3;
-  w8 = w8 * w2;
-  w19 = w19 * w6;
-  w19 = w19 * w7;
-  w19 = w19 * w10;
-  w25 = w14 * w13;
-  w26 = gains[0];
-  w27 = gains[1];
-  w28 = -w27;
-  w29 = gains[2];
-  w30 = -w29;
-  w30 = (w30 > w1) ? w30 : w1;
-  w29 = (w29 < w30) ? w29 : w30;
-  w29 = w18 + w29;
-  w29 = w29 / w26;
-  w28 = (w28 > w29) ? w28 : w29;
-  w27 = (w27 < w28) ? w27 : w28;
-  w26 = w26 * w27;
-  w26 = w26 + w15;
-  w25 = w25 * w26;
-  w20 = w20 - w25;
-  w25 = plant[7];
-  w22 = w22 * w25;
-  w22 = w22 * w4;
-  w22 = w22 * w9;
-  w26 = plant[6];
-  w16 = w16 * w26;
-  w15 = w2 + w2;
-  w15 = w15 * w4;
-  w15 = w15 * w0;
-  w12 = w12 * w7;
-  w0 = w10 * w10;
-  w12 = w12 * w0;
-  w15 = w15 - w12;
-  w16 = w16 * w15;
-  w22 = w22 - w16;
-  w6 = w6 * w26;
-  w6 = w6 * w7;
-  w24 = w6 * w24;
-  w22 = w22 / w24;
-  w20 = w20 - w22;
-  w19 = w19 * w20;
-  w2 = w3 * w2;
-  w19 = w19 / w2;
-  w3 = w3 * w25;
-  w3 = w3 / w26;
-  w19 = w19 - w3;
-  w19 = w8 * w19;
-  w19 = w19 / w11;
-  w21 = w21 + w19;
-  w14 = w21 / w14;
-  w17 = w17 + w14;
-  w19 = w5 + w5;
-  w19 = w19 / w13;
-  w17 = w17 + w19;
-  w1 = w1 * w17;
-  out[7] = w1;
-  w13 = w5 / w13;
-  w13 = w13 + w14;
-  w18 = w18 * w13;
-  out[8] = w18;
-  w5 = w5 * w21;
-  w5 = w5 / w23;
-  out[9] = w5;
-  w18 = w18 + w1;
-  w18 = w18 + w5;
-  out[10] = w18;
-  out[11] = w9;
-  w6 = w6 * w10;
-  w8 = w8 / w6;
-  out[12] = w8;
+  float w31;
+  float w32;
+  float w33;
+  float w34;
+  float w35;
+  float w36;
+  float w37;
+  float w38;
+  float w39;
+  float w40;
+  float w41;
+  float w42;
+  float w43;
+  float w44;
+  float w45;
+  float w46;
+  float w47;
+  float w48;
+  float w49;
+  float w50;
+  float w51;
+  float w52;
+  float w53;
+  float w54;
+  float w55;
+  float w56;
+  float w57;
+  float w58;
+  float w59;
+  float w60;
+  float w61;
+  float w62;
+  float w63;
+  float w64;
+  float w65;
+  float w66;
+  float w67;
+  float w68;
+  float w69;
+  float w70;
+  float w71;
+  float w72;
+  float w73;
+  float w74;
+  float w75;
+  float w76;
+  float w77;
+  float w78;
+  float w79;
+  float w80;
+  float w81;
+  float w82;
+  float w83;
+  float w84;
+  float w85;
+  float w86;
+  float w87;
+  float w88;
+  float w89;
+  int status;
+  w8 = x[0];
+  w9 = sinf(w8);
+  if (!(fabsf(w9) >= MAGLEVF_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    w1 = plant[1];
+    w3 = plant[6];
+    w5 = plant[2];
+    w6 = w5 * w5;
+    w10 = w9 * w9;
+    w23 = plant[0];
+    w24 = x[2];
+    w77 = w1 * w3;
+    w78 = w77 * w6;
+    w86 = w24 + w24;
+    w87 = w86 * w23;
+    w88 = w78 * w10;
+    w89 = w87 / w88;
+    if (!(fabsf(w89) >= MAGLEVF_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      w0 = 0.5f;
+      w2 = w0 * w1;
+      w4 = w2 * w3;
+      w7 = w4 * w6;
+      w11 = w7 * w10;
+      w12 = ref[3];
+      w13 = gains[3];
+      w14 = w13 * w13;
+      w15 = w14 * w13;
+      w16 = gains[0];
+      w17 = gains[1];
+      w18 = -w17;
+      w19 = x[1];
+      w20 = ref[1];
+      w21 = w19 - w20;
+      w22 = w21 / w13;
+      w25 = w24 * w24;
+      w26 = w23 * w25;
+      w27 = w1 * w6;
+      w28 = w27 * w10;
+      w29 = w26 / w28;
+      w30 = ref[2];
+      w31 = w29 - w30;
+      w32 = plant[4];
+      w33 = plant[3];
+      w34 = w32 * w33;
+      w35 = plant[5];
+      w36 = w34 * w35;
+      w37 = cosf(w8);
+      w38 = w36 * w37;
+      w39 = w38 / w1;
+      w40 = w31 - w39;
+      w41 = w40 / w14;
+      w42 = w22 + w41;
+      w43 = gains[2];
+      w44 = -w43;
+      w45 = ref[0];
+      w46 = w8 - w45;
+      w47 = w46 + w41;
+      w48 = w21 + w21;
+      w49 = w48 / w13;
+      w50 = w47 + w49;
+      w51 = (w44 > w50) ? w44 : w50;
+      w52 = (w43 < w51) ? w43 : w51;
+      w53 = w42 + w52;
+      w54 = w53 / w16;
+      w55 = (w18 > w54) ? w18 : w54;
+      w56 = (w17 < w55) ? w17 : w55;
+      w57 = w16 * w56;
+      w58 = w57 + w41;
+      w59 = w15 * w58;
+      w60 = w12 - w59;
+      w61 = (-2.0f);
+      w62 = w61 * w23;
+      w63 = plant[7];
+      w64 = w62 * w63;
+      w65 = w64 * w25;
+      w66 = w65 * w9;
+      w67 = w19 * w3;
+      w68 = w23 + w23;
+      w69 = w68 * w25;
+      w70 = w69 * w37;
+      w71 = w36 * w6;
+      w72 = w10 * w10;
+      w73 = w71 * w72;
+      w74 = w70 - w73;
+      w75 = w67 * w74;
+      w76 = w66 - w75;
+      w79 = w10 * w9;
+      w80 = w78 * w79;
+      w81 = w76 / w80;
+      w82 = w60 - w81;
+      w83 = w11 * w82;
+      w84 = w24 * w23;
+      w85 = w83 / w84;
+      out[0] = w85;
+      out[1] = w9;
+      out[2] = w89;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
-/* sliding_surface: Sliding variable sigma and sigma' along the closed loop. */
-static void maglevf_k_sliding_surface(const float *x, const float *ref, const float *plant, const float *gains, float *out)
-{
-  float w0;
-  float w1;
-  float w2;
-  float w3;
-  float w4;
-  float w5;
-  float w6;
-  float w7;
-  float w8;
-  float w9;
-  float w10;
-  float w11;
-  float w12;
-  float w13;
-  float w14;
-  float w15;
-  float w16;
-  float w17;
-  float w18;
-  float w19;
-  float w20;
-  float w21;
-  float w22;
-  w0 = gains[1];
-  w1 = x[0];
-  w2 = ref[0];
-  w2 = w1 - w2;
-  w2 = w0 * w2;
-  w3 = ref[2];
-  w2 = w2 - w3;
-  w4 = gains[2];
-  w5 = x[1];
-  w6 = ref[1];
-  w6 = w5 - w6;
-  w7 = w4 * w6;
-  w2 = w2 + w7;
-  w7 = plant[0];
-  w8 = x[2];
-  w9 = w8 * w8;
-  w10 = w7 * w9;
-  w11 = plant[1];
-  w12 = plant[2];
-  w12 = w12 * w12;
-  w13 = w11 * w12;
-  w14 = sinf(w1);
-  w15 = w14 * w14;
-  w16 = w13 * w15;
-  w10 = w10 / w16;
-  w2 = w2 + w10;
-  w17 = plant[4];
-  w18 = plant[3];
-  w17 = w17 * w18;
-  w18 = plant[5];
-  w17 = w17 * w18;
-  w1 = cosf(w1);
-  w18 = w17 * w1;
-  w18 = w18 / w11;
-  w2 = w2 - w18;
-  out[0] = w2;
-  w19 = w17 * w14;
-  w19 = w19 / w11;
-  w20 = (-2.0f);
-  w20 = w20 * w7;
-  w21 = w20 * w9;
-  w21 = w21 * w1;
-  w22 = w15 * w14;
-  w13 = w13 * w22;
-  w21 = w21 / w13;
-  w19 = w19 + w21;
-  w19 = w5 * w19;
-  w21 = ref[3];
-  w19 = w19 - w21;
-  w0 = w0 * w6;
-  w19 = w19 + w0;
-  w10 = w10 - w3;
-  w10 = w10 - w18;
-  w4 = w4 * w10;
-  w19 = w19 + w4;
-  w10 = w8 + w8;
-  w10 = w10 * w7;
-  w18 = 0.5f;
-  w18 = w18 * w11;
-  w18 = w18 * w12;
-  w18 = w18 * w15;
-  w3 = gains[0];
-  w2 = (w2 < 0.0f) ? -1.0f : ((w2 > 0.0f) ? 1.0f : 0.0f);
-  w3 = w3 * w2;
-  w21 = w21 - w3;
-  w21 = w21 - w0;
-  w21 = w21 - w4;
-  w4 = plant[7];
-  w20 = w20 * w4;
-  w20 = w20 * w9;
-  w20 = w20 * w14;
-  w0 = plant[6];
-  w5 = w5 * w0;
-  w3 = w7 + w7;
-  w3 = w3 * w9;
-  w3 = w3 * w1;
-  w17 = w17 * w12;
-  w1 = w15 * w15;
-  w17 = w17 * w1;
-  w3 = w3 - w17;
-  w5 = w5 * w3;
-  w20 = w20 - w5;
-  w11 = w11 * w0;
-  w11 = w11 * w12;
-  w22 = w11 * w22;
-  w20 = w20 / w22;
-  w21 = w21 - w20;
-  w18 = w18 * w21;
-  w7 = w8 * w7;
-  w18 = w18 / w7;
-  w8 = w8 * w4;
-  w8 = w8 / w0;
-  w18 = w18 - w8;
-  w18 = w10 * w18;
-  w18 = w18 / w16;
-  w19 = w19 + w18;
-  out[1] = w19;
-  out[2] = w14;
-  w11 = w11 * w15;
-  w10 = w10 / w11;
-  out[3] = w10;
-}
-
-/* stage_nested: One closed-loop RK4 stage, nested-saturation tracking controller (16): xdot = f(x, clip(u)) with u from the controller's model parameters. */
-static void maglevf_k_stage_nested(const float *x, const float *ref, const float *plant, const float *plant_ctrl, const float *gains, const float *umax, float *out)
+/* sliding: Sliding-mode controller (33): voltage u. */
+static int maglevf_k_sliding(const float *x, const float *ref, const float *plant, const float *gains, float *out)
 {
   float w0;
   float w1;
@@ -1000,132 +781,159 @@ static void maglevf_k_stage_nested(const float *x, const float *ref, const float
   float w24;
   float w25;
   float w26;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = plant[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = plant[1];
-  w5 = plant[2];
-  w5 = w5 * w5;
-  w5 = w4 * w5;
-  w6 = x[0];
-  w7 = sinf(w6);
-  w8 = w7 * w7;
-  w5 = w5 * w8;
-  w1 = w1 / w5;
-  w5 = plant[4];
-  w9 = plant[3];
-  w5 = w5 * w9;
-  w9 = plant[5];
-  w5 = w5 * w9;
-  w9 = cosf(w6);
-  w5 = w5 * w9;
-  w5 = w5 / w4;
-  w1 = w1 - w5;
-  out[1] = w1;
-  w1 = umax[0];
-  w5 = -w1;
-  w4 = 0.5f;
-  w10 = plant_ctrl[1];
-  w4 = w4 * w10;
-  w11 = plant_ctrl[6];
-  w4 = w4 * w11;
-  w12 = plant_ctrl[2];
-  w12 = w12 * w12;
-  w4 = w4 * w12;
-  w4 = w4 * w8;
-  w13 = ref[3];
-  w14 = gains[3];
-  w15 = w14 * w14;
-  w16 = w15 * w14;
-  w17 = gains[0];
-  w18 = gains[1];
-  w19 = -w18;
-  w20 = ref[1];
-  w20 = w0 - w20;
-  w21 = w20 / w14;
-  w22 = plant_ctrl[0];
-  w23 = w22 * w3;
-  w24 = w10 * w12;
-  w24 = w24 * w8;
-  w23 = w23 / w24;
-  w24 = ref[2];
-  w23 = w23 - w24;
-  w24 = plant_ctrl[4];
-  w25 = plant_ctrl[3];
-  w24 = w24 * w25;
-  w25 = plant_ctrl[5];
-  w24 = w24 * w25;
-  w25 = w24 * w9;
-  w25 = w25 / w10;
-  w23 = w23 - w25;
-  w23 = w23 / w15;
-  w21 = w21 + w23;
-  w15 = gains[2];
-  w25 = -w15;
-  w26 = ref[0];
-  w6 = w6 - w26;
-  w6 = w6 + w23;
-  w20 = w20 + w20;
-  w20 = w20 / w14;
-  w6 = w6 + w20;
-  w25 = (w25 > w6) ? w25 : w6;
-  w15 = (w15 < w25) ? w15 : w25;
-  w21 = w21 + w15;
-  w21 = w21 / w17;
-  w19 = (w19 > w21) ? w19 : w21;
-  w18 = (w18 < w19) ? w18 : w19;
-  w17 = w17 * w18;
-  w17 = w17 + w23;
-  w16 = w16 * w17;
-  w13 = w13 - w16;
-  w16 = (-2.0f);
-  w16 = w16 * w22;
-  w17 = plant_ctrl[7];
-  w16 = w16 * w17;
-  w16 = w16 * w3;
-  w16 = w16 * w7;
-  w0 = w0 * w11;
-  w17 = w22 + w22;
-  w17 = w17 * w3;
-  w17 = w17 * w9;
-  w24 = w24 * w12;
-  w9 = w8 * w8;
-  w24 = w24 * w9;
-  w17 = w17 - w24;
-  w0 = w0 * w17;
-  w16 = w16 - w0;
-  w10 = w10 * w11;
-  w10 = w10 * w12;
-  w12 = w8 * w7;
-  w12 = w10 * w12;
-  w16 = w16 / w12;
-  w13 = w13 - w16;
-  w4 = w4 * w13;
-  w13 = w2 * w22;
-  w4 = w4 / w13;
-  w5 = (w5 > w4) ? w5 : w4;
-  w1 = (w1 < w5) ? w1 : w5;
-  w5 = plant[6];
-  w4 = w1 / w5;
-  w13 = plant[7];
-  w13 = w2 * w13;
-  w13 = w13 / w5;
-  w4 = w4 - w13;
-  out[2] = w4;
-  out[3] = w1;
-  out[4] = w7;
-  w2 = w2 + w2;
-  w2 = w2 * w22;
-  w10 = w10 * w8;
-  w2 = w2 / w10;
-  out[5] = w2;
+  float w27;
+  float w28;
+  float w29;
+  float w30;
+  float w31;
+  float w32;
+  float w33;
+  float w34;
+  float w35;
+  float w36;
+  float w37;
+  float w38;
+  float w39;
+  float w40;
+  float w41;
+  float w42;
+  float w43;
+  float w44;
+  float w45;
+  float w46;
+  float w47;
+  float w48;
+  float w49;
+  float w50;
+  float w51;
+  float w52;
+  float w53;
+  float w54;
+  float w55;
+  float w56;
+  float w57;
+  float w58;
+  float w59;
+  float w60;
+  float w61;
+  float w62;
+  float w63;
+  float w64;
+  float w65;
+  float w66;
+  float w67;
+  float w68;
+  float w69;
+  float w70;
+  float w71;
+  float w72;
+  float w73;
+  float w74;
+  float w75;
+  float w76;
+  float w77;
+  float w78;
+  float w79;
+  float w80;
+  int status;
+  w8 = x[0];
+  w9 = sinf(w8);
+  if (!(fabsf(w9) >= MAGLEVF_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    w1 = plant[1];
+    w3 = plant[6];
+    w5 = plant[2];
+    w6 = w5 * w5;
+    w10 = w9 * w9;
+    w26 = plant[0];
+    w27 = x[2];
+    w68 = w1 * w3;
+    w69 = w68 * w6;
+    w77 = w27 + w27;
+    w78 = w77 * w26;
+    w79 = w69 * w10;
+    w80 = w78 / w79;
+    if (!(fabsf(w80) >= MAGLEVF_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      w0 = 0.5f;
+      w2 = w0 * w1;
+      w4 = w2 * w3;
+      w7 = w4 * w6;
+      w11 = w7 * w10;
+      w12 = ref[3];
+      w13 = gains[0];
+      w14 = gains[1];
+      w15 = ref[0];
+      w16 = w8 - w15;
+      w17 = w14 * w16;
+      w18 = ref[2];
+      w19 = w17 - w18;
+      w20 = gains[2];
+      w21 = x[1];
+      w22 = ref[1];
+      w23 = w21 - w22;
+      w24 = w20 * w23;
+      w25 = w19 + w24;
+      w28 = w27 * w27;
+      w29 = w26 * w28;
+      w30 = w1 * w6;
+      w31 = w30 * w10;
+      w32 = w29 / w31;
+      w33 = w25 + w32;
+      w34 = plant[4];
+      w35 = plant[3];
+      w36 = w34 * w35;
+      w37 = plant[5];
+      w38 = w36 * w37;
+      w39 = cosf(w8);
+      w40 = w38 * w39;
+      w41 = w40 / w1;
+      w42 = w33 - w41;
+      w43 = (w42 < 0.0f) ? -1.0f : ((w42 > 0.0f) ? 1.0f : 0.0f);
+      w44 = w13 * w43;
+      w45 = w12 - w44;
+      w46 = w14 * w23;
+      w47 = w45 - w46;
+      w48 = w32 - w18;
+      w49 = w48 - w41;
+      w50 = w20 * w49;
+      w51 = w47 - w50;
+      w52 = (-2.0f);
+      w53 = w52 * w26;
+      w54 = plant[7];
+      w55 = w53 * w54;
+      w56 = w55 * w28;
+      w57 = w56 * w9;
+      w58 = w21 * w3;
+      w59 = w26 + w26;
+      w60 = w59 * w28;
+      w61 = w60 * w39;
+      w62 = w38 * w6;
+      w63 = w10 * w10;
+      w64 = w62 * w63;
+      w65 = w61 - w64;
+      w66 = w58 * w65;
+      w67 = w57 - w66;
+      w70 = w10 * w9;
+      w71 = w69 * w70;
+      w72 = w67 / w71;
+      w73 = w51 - w72;
+      w74 = w11 * w73;
+      w75 = w27 * w26;
+      w76 = w74 / w75;
+      out[0] = w76;
+      out[1] = w9;
+      out[2] = w80;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
-/* stage_sliding: One closed-loop RK4 stage, sliding-mode comparison controller (33): xdot = f(x, clip(u)) with u from the controller's model parameters. */
-static void maglevf_k_stage_sliding(const float *x, const float *ref, const float *plant, const float *plant_ctrl, const float *gains, const float *umax, float *out)
+/* nested_lyapunov: q, V1, V2, V3, V and their derivatives along the closed loop. */
+static int maglevf_k_nested_lyapunov(const float *x, const float *ref, const float *plant, const float *gains, float *out)
 {
   float w0;
   float w1;
@@ -1150,119 +958,965 @@ static void maglevf_k_stage_sliding(const float *x, const float *ref, const floa
   float w20;
   float w21;
   float w22;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = plant[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = plant[1];
-  w5 = plant[2];
-  w5 = w5 * w5;
-  w5 = w4 * w5;
-  w6 = x[0];
-  w7 = sinf(w6);
-  w8 = w7 * w7;
-  w5 = w5 * w8;
-  w1 = w1 / w5;
-  w5 = plant[4];
-  w9 = plant[3];
-  w5 = w5 * w9;
-  w9 = plant[5];
-  w5 = w5 * w9;
-  w9 = cosf(w6);
-  w5 = w5 * w9;
-  w5 = w5 / w4;
-  w1 = w1 - w5;
-  out[1] = w1;
-  w1 = umax[0];
-  w5 = -w1;
-  w4 = 0.5f;
-  w10 = plant_ctrl[1];
-  w4 = w4 * w10;
-  w11 = plant_ctrl[6];
-  w4 = w4 * w11;
-  w12 = plant_ctrl[2];
-  w12 = w12 * w12;
-  w4 = w4 * w12;
-  w4 = w4 * w8;
-  w13 = ref[3];
-  w14 = gains[0];
-  w15 = gains[1];
-  w16 = ref[0];
-  w6 = w6 - w16;
-  w6 = w15 * w6;
-  w16 = ref[2];
-  w6 = w6 - w16;
-  w17 = gains[2];
-  w18 = ref[1];
-  w18 = w0 - w18;
-  w19 = w17 * w18;
-  w6 = w6 + w19;
-  w19 = plant_ctrl[0];
-  w20 = w19 * w3;
-  w21 = w10 * w12;
-  w21 = w21 * w8;
-  w20 = w20 / w21;
-  w6 = w6 + w20;
-  w21 = plant_ctrl[4];
-  w22 = plant_ctrl[3];
-  w21 = w21 * w22;
-  w22 = plant_ctrl[5];
-  w21 = w21 * w22;
-  w22 = w21 * w9;
-  w22 = w22 / w10;
-  w6 = w6 - w22;
-  w6 = (w6 < 0.0f) ? -1.0f : ((w6 > 0.0f) ? 1.0f : 0.0f);
-  w14 = w14 * w6;
-  w13 = w13 - w14;
-  w15 = w15 * w18;
-  w13 = w13 - w15;
-  w20 = w20 - w16;
-  w20 = w20 - w22;
-  w17 = w17 * w20;
-  w13 = w13 - w17;
-  w17 = (-2.0f);
-  w17 = w17 * w19;
-  w20 = plant_ctrl[7];
-  w17 = w17 * w20;
-  w17 = w17 * w3;
-  w17 = w17 * w7;
-  w0 = w0 * w11;
-  w20 = w19 + w19;
-  w20 = w20 * w3;
-  w20 = w20 * w9;
-  w21 = w21 * w12;
-  w9 = w8 * w8;
-  w21 = w21 * w9;
-  w20 = w20 - w21;
-  w0 = w0 * w20;
-  w17 = w17 - w0;
-  w10 = w10 * w11;
-  w10 = w10 * w12;
-  w12 = w8 * w7;
-  w12 = w10 * w12;
-  w17 = w17 / w12;
-  w13 = w13 - w17;
-  w4 = w4 * w13;
-  w13 = w2 * w19;
-  w4 = w4 / w13;
-  w5 = (w5 > w4) ? w5 : w4;
-  w1 = (w1 < w5) ? w1 : w5;
-  w5 = plant[6];
-  w4 = w1 / w5;
-  w13 = plant[7];
-  w13 = w2 * w13;
-  w13 = w13 / w5;
-  w4 = w4 - w13;
-  out[2] = w4;
-  out[3] = w1;
-  out[4] = w7;
-  w2 = w2 + w2;
-  w2 = w2 * w19;
-  w10 = w10 * w8;
-  w2 = w2 / w10;
-  out[5] = w2;
+  float w23;
+  float w24;
+  float w25;
+  float w26;
+  float w27;
+  float w28;
+  float w29;
+  float w30;
+  float w31;
+  float w32;
+  float w33;
+  float w34;
+  float w35;
+  float w36;
+  float w37;
+  float w38;
+  float w39;
+  float w40;
+  float w41;
+  float w42;
+  float w43;
+  float w44;
+  float w45;
+  float w46;
+  float w47;
+  float w48;
+  float w49;
+  float w50;
+  float w51;
+  float w52;
+  float w53;
+  float w54;
+  float w55;
+  float w56;
+  float w57;
+  float w58;
+  float w59;
+  float w60;
+  float w61;
+  float w62;
+  float w63;
+  float w64;
+  float w65;
+  float w66;
+  float w67;
+  float w68;
+  float w69;
+  float w70;
+  float w71;
+  float w72;
+  float w73;
+  float w74;
+  float w75;
+  float w76;
+  float w77;
+  float w78;
+  float w79;
+  float w80;
+  float w81;
+  float w82;
+  float w83;
+  float w84;
+  float w85;
+  float w86;
+  float w87;
+  float w88;
+  float w89;
+  float w90;
+  float w91;
+  float w92;
+  float w93;
+  float w94;
+  float w95;
+  float w96;
+  float w97;
+  float w98;
+  float w99;
+  float w100;
+  float w101;
+  float w102;
+  float w103;
+  float w104;
+  float w105;
+  float w106;
+  float w107;
+  float w108;
+  float w109;
+  float w110;
+  float w111;
+  float w112;
+  float w113;
+  float w114;
+  float w115;
+  float w116;
+  float w117;
+  float w118;
+  float w119;
+  float w120;
+  float w121;
+  float w122;
+  float w123;
+  float w124;
+  float w125;
+  float w126;
+  int status;
+  w0 = x[0];
+  w11 = sinf(w0);
+  if (!(fabsf(w11) >= MAGLEVF_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    w3 = plant[0];
+    w4 = x[2];
+    w7 = plant[1];
+    w8 = plant[2];
+    w9 = w8 * w8;
+    w12 = w11 * w11;
+    w62 = w4 + w4;
+    w63 = w62 * w3;
+    w87 = plant[6];
+    w98 = w7 * w87;
+    w99 = w98 * w9;
+    w125 = w99 * w12;
+    w126 = w63 / w125;
+    if (!(fabsf(w126) >= MAGLEVF_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      w1 = ref[0];
+      w2 = w0 - w1;
+      w5 = w4 * w4;
+      w6 = w3 * w5;
+      w10 = w7 * w9;
+      w13 = w10 * w12;
+      w14 = w6 / w13;
+      w15 = ref[2];
+      w16 = w14 - w15;
+      w17 = plant[4];
+      w18 = plant[3];
+      w19 = w17 * w18;
+      w20 = plant[5];
+      w21 = w19 * w20;
+      w22 = cosf(w0);
+      w23 = w21 * w22;
+      w24 = w23 / w7;
+      w25 = w16 - w24;
+      w26 = gains[3];
+      w27 = w26 * w26;
+      w28 = w25 / w27;
+      w29 = w2 + w28;
+      w30 = x[1];
+      w31 = ref[1];
+      w32 = w30 - w31;
+      w33 = w32 + w32;
+      w34 = w33 / w26;
+      w35 = w29 + w34;
+      out[0] = w35;
+      w36 = w32 / w26;
+      w37 = w36 + w28;
+      out[1] = w37;
+      out[2] = w28;
+      w38 = 0.5f;
+      w39 = w35 * w35;
+      w40 = w38 * w39;
+      out[3] = w40;
+      w41 = w37 * w37;
+      w42 = w38 * w41;
+      out[4] = w42;
+      w43 = w25 * w25;
+      w44 = w38 * w43;
+      w45 = w27 * w27;
+      w46 = w44 / w45;
+      out[5] = w46;
+      w47 = w42 + w40;
+      w48 = w47 + w46;
+      out[6] = w48;
+      w49 = w21 * w11;
+      w50 = w49 / w7;
+      w51 = (-2.0f);
+      w52 = w51 * w3;
+      w53 = w52 * w5;
+      w54 = w53 * w22;
+      w55 = w12 * w11;
+      w56 = w10 * w55;
+      w57 = w54 / w56;
+      w58 = w50 + w57;
+      w59 = w30 * w58;
+      w60 = ref[3];
+      w61 = w59 - w60;
+      w64 = w38 * w7;
+      w65 = w64 * w9;
+      w66 = w65 * w12;
+      w67 = w27 * w26;
+      w68 = gains[0];
+      w69 = gains[1];
+      w70 = -w69;
+      w71 = gains[2];
+      w72 = -w71;
+      w73 = (w72 > w35) ? w72 : w35;
+      w74 = (w71 < w73) ? w71 : w73;
+      w75 = w37 + w74;
+      w76 = w75 / w68;
+      w77 = (w70 > w76) ? w70 : w76;
+      w78 = (w69 < w77) ? w69 : w77;
+      w79 = w68 * w78;
+      w80 = w79 + w28;
+      w81 = w67 * w80;
+      w82 = w60 - w81;
+      w83 = plant[7];
+      w84 = w52 * w83;
+      w85 = w84 * w5;
+      w86 = w85 * w11;
+      w88 = w30 * w87;
+      w89 = w3 + w3;
+      w90 = w89 * w5;
+      w91 = w90 * w22;
+      w92 = w21 * w9;
+      w93 = w12 * w12;
+      w94 = w92 * w93;
+      w95 = w91 - w94;
+      w96 = w88 * w95;
+      w97 = w86 - w96;
+      w100 = w99 * w55;
+      w101 = w97 / w100;
+      w102 = w82 - w101;
+      w103 = w66 * w102;
+      w104 = w4 * w3;
+      w105 = w103 / w104;
+      w106 = w4 * w83;
+      w107 = w106 / w87;
+      w108 = w105 - w107;
+      w109 = w63 * w108;
+      w110 = w109 / w13;
+      w111 = w61 + w110;
+      w112 = w111 / w27;
+      w113 = w32 + w112;
+      w114 = w25 + w25;
+      w115 = w114 / w26;
+      w116 = w113 + w115;
+      w117 = w35 * w116;
+      out[7] = w117;
+      w118 = w25 / w26;
+      w119 = w118 + w112;
+      w120 = w37 * w119;
+      out[8] = w120;
+      w121 = w25 * w111;
+      w122 = w121 / w45;
+      out[9] = w122;
+      w123 = w120 + w117;
+      w124 = w123 + w122;
+      out[10] = w124;
+      out[11] = w11;
+      out[12] = w126;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
+}
+
+/* sliding_surface: Sliding variable sigma and sigma' along the closed loop. */
+static int maglevf_k_sliding_surface(const float *x, const float *ref, const float *plant, const float *gains, float *out)
+{
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
+  float w5;
+  float w6;
+  float w7;
+  float w8;
+  float w9;
+  float w10;
+  float w11;
+  float w12;
+  float w13;
+  float w14;
+  float w15;
+  float w16;
+  float w17;
+  float w18;
+  float w19;
+  float w20;
+  float w21;
+  float w22;
+  float w23;
+  float w24;
+  float w25;
+  float w26;
+  float w27;
+  float w28;
+  float w29;
+  float w30;
+  float w31;
+  float w32;
+  float w33;
+  float w34;
+  float w35;
+  float w36;
+  float w37;
+  float w38;
+  float w39;
+  float w40;
+  float w41;
+  float w42;
+  float w43;
+  float w44;
+  float w45;
+  float w46;
+  float w47;
+  float w48;
+  float w49;
+  float w50;
+  float w51;
+  float w52;
+  float w53;
+  float w54;
+  float w55;
+  float w56;
+  float w57;
+  float w58;
+  float w59;
+  float w60;
+  float w61;
+  float w62;
+  float w63;
+  float w64;
+  float w65;
+  float w66;
+  float w67;
+  float w68;
+  float w69;
+  float w70;
+  float w71;
+  float w72;
+  float w73;
+  float w74;
+  float w75;
+  float w76;
+  float w77;
+  float w78;
+  float w79;
+  float w80;
+  float w81;
+  float w82;
+  float w83;
+  float w84;
+  float w85;
+  float w86;
+  float w87;
+  float w88;
+  float w89;
+  float w90;
+  float w91;
+  float w92;
+  float w93;
+  float w94;
+  float w95;
+  float w96;
+  int status;
+  w1 = x[0];
+  w21 = sinf(w1);
+  if (!(fabsf(w21) >= MAGLEVF_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    w13 = plant[0];
+    w14 = x[2];
+    w17 = plant[1];
+    w18 = plant[2];
+    w19 = w18 * w18;
+    w22 = w21 * w21;
+    w54 = w14 + w14;
+    w55 = w54 * w13;
+    w70 = plant[6];
+    w81 = w17 * w70;
+    w82 = w81 * w19;
+    w95 = w82 * w22;
+    w96 = w55 / w95;
+    if (!(fabsf(w96) >= MAGLEVF_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      w0 = gains[1];
+      w2 = ref[0];
+      w3 = w1 - w2;
+      w4 = w0 * w3;
+      w5 = ref[2];
+      w6 = w4 - w5;
+      w7 = gains[2];
+      w8 = x[1];
+      w9 = ref[1];
+      w10 = w8 - w9;
+      w11 = w7 * w10;
+      w12 = w6 + w11;
+      w15 = w14 * w14;
+      w16 = w13 * w15;
+      w20 = w17 * w19;
+      w23 = w20 * w22;
+      w24 = w16 / w23;
+      w25 = w12 + w24;
+      w26 = plant[4];
+      w27 = plant[3];
+      w28 = w26 * w27;
+      w29 = plant[5];
+      w30 = w28 * w29;
+      w31 = cosf(w1);
+      w32 = w30 * w31;
+      w33 = w32 / w17;
+      w34 = w25 - w33;
+      out[0] = w34;
+      w35 = w30 * w21;
+      w36 = w35 / w17;
+      w37 = (-2.0f);
+      w38 = w37 * w13;
+      w39 = w38 * w15;
+      w40 = w39 * w31;
+      w41 = w22 * w21;
+      w42 = w20 * w41;
+      w43 = w40 / w42;
+      w44 = w36 + w43;
+      w45 = w8 * w44;
+      w46 = ref[3];
+      w47 = w45 - w46;
+      w48 = w0 * w10;
+      w49 = w47 + w48;
+      w50 = w24 - w5;
+      w51 = w50 - w33;
+      w52 = w7 * w51;
+      w53 = w49 + w52;
+      w56 = 0.5f;
+      w57 = w56 * w17;
+      w58 = w57 * w19;
+      w59 = w58 * w22;
+      w60 = gains[0];
+      w61 = (w34 < 0.0f) ? -1.0f : ((w34 > 0.0f) ? 1.0f : 0.0f);
+      w62 = w60 * w61;
+      w63 = w46 - w62;
+      w64 = w63 - w48;
+      w65 = w64 - w52;
+      w66 = plant[7];
+      w67 = w38 * w66;
+      w68 = w67 * w15;
+      w69 = w68 * w21;
+      w71 = w8 * w70;
+      w72 = w13 + w13;
+      w73 = w72 * w15;
+      w74 = w73 * w31;
+      w75 = w30 * w19;
+      w76 = w22 * w22;
+      w77 = w75 * w76;
+      w78 = w74 - w77;
+      w79 = w71 * w78;
+      w80 = w69 - w79;
+      w83 = w82 * w41;
+      w84 = w80 / w83;
+      w85 = w65 - w84;
+      w86 = w59 * w85;
+      w87 = w14 * w13;
+      w88 = w86 / w87;
+      w89 = w14 * w66;
+      w90 = w89 / w70;
+      w91 = w88 - w90;
+      w92 = w55 * w91;
+      w93 = w92 / w23;
+      w94 = w53 + w93;
+      out[1] = w94;
+      out[2] = w21;
+      out[3] = w96;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
+}
+
+/* stage_nested: One closed-loop RK4 stage, nested-saturation tracking controller (16): xdot = f(x, clip(u)) with u from the controller's model parameters. */
+static int maglevf_k_stage_nested(const float *x, const float *ref, const float *plant, const float *plant_ctrl, const float *gains, const float *umax, float *out)
+{
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
+  float w5;
+  float w6;
+  float w7;
+  float w8;
+  float w9;
+  float w10;
+  float w11;
+  float w12;
+  float w13;
+  float w14;
+  float w15;
+  float w16;
+  float w17;
+  float w18;
+  float w19;
+  float w20;
+  float w21;
+  float w22;
+  float w23;
+  float w24;
+  float w25;
+  float w26;
+  float w27;
+  float w28;
+  float w29;
+  float w30;
+  float w31;
+  float w32;
+  float w33;
+  float w34;
+  float w35;
+  float w36;
+  float w37;
+  float w38;
+  float w39;
+  float w40;
+  float w41;
+  float w42;
+  float w43;
+  float w44;
+  float w45;
+  float w46;
+  float w47;
+  float w48;
+  float w49;
+  float w50;
+  float w51;
+  float w52;
+  float w53;
+  float w54;
+  float w55;
+  float w56;
+  float w57;
+  float w58;
+  float w59;
+  float w60;
+  float w61;
+  float w62;
+  float w63;
+  float w64;
+  float w65;
+  float w66;
+  float w67;
+  float w68;
+  float w69;
+  float w70;
+  float w71;
+  float w72;
+  float w73;
+  float w74;
+  float w75;
+  float w76;
+  float w77;
+  float w78;
+  float w79;
+  float w80;
+  float w81;
+  float w82;
+  float w83;
+  float w84;
+  float w85;
+  float w86;
+  float w87;
+  float w88;
+  float w89;
+  float w90;
+  float w91;
+  float w92;
+  float w93;
+  float w94;
+  float w95;
+  float w96;
+  float w97;
+  float w98;
+  float w99;
+  float w100;
+  float w101;
+  float w102;
+  float w103;
+  float w104;
+  float w105;
+  float w106;
+  float w107;
+  float w108;
+  float w109;
+  float w110;
+  float w111;
+  float w112;
+  float w113;
+  float w114;
+  float w115;
+  int status;
+  w9 = x[0];
+  w10 = sinf(w9);
+  if (!(fabsf(w10) >= MAGLEVF_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    w2 = x[2];
+    w11 = w10 * w10;
+    w26 = plant_ctrl[1];
+    w28 = plant_ctrl[6];
+    w30 = plant_ctrl[2];
+    w31 = w30 * w30;
+    w44 = plant_ctrl[0];
+    w95 = w26 * w28;
+    w96 = w95 * w31;
+    w112 = w2 + w2;
+    w113 = w112 * w44;
+    w114 = w96 * w11;
+    w115 = w113 / w114;
+    if (!(fabsf(w115) >= MAGLEVF_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      w0 = x[1];
+      out[0] = w0;
+      w1 = plant[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w5 = plant[1];
+      w6 = plant[2];
+      w7 = w6 * w6;
+      w8 = w5 * w7;
+      w12 = w8 * w11;
+      w13 = w4 / w12;
+      w14 = plant[4];
+      w15 = plant[3];
+      w16 = w14 * w15;
+      w17 = plant[5];
+      w18 = w16 * w17;
+      w19 = cosf(w9);
+      w20 = w18 * w19;
+      w21 = w20 / w5;
+      w22 = w13 - w21;
+      out[1] = w22;
+      w23 = umax[0];
+      w24 = -w23;
+      w25 = 0.5f;
+      w27 = w25 * w26;
+      w29 = w27 * w28;
+      w32 = w29 * w31;
+      w33 = w32 * w11;
+      w34 = ref[3];
+      w35 = gains[3];
+      w36 = w35 * w35;
+      w37 = w36 * w35;
+      w38 = gains[0];
+      w39 = gains[1];
+      w40 = -w39;
+      w41 = ref[1];
+      w42 = w0 - w41;
+      w43 = w42 / w35;
+      w45 = w44 * w3;
+      w46 = w26 * w31;
+      w47 = w46 * w11;
+      w48 = w45 / w47;
+      w49 = ref[2];
+      w50 = w48 - w49;
+      w51 = plant_ctrl[4];
+      w52 = plant_ctrl[3];
+      w53 = w51 * w52;
+      w54 = plant_ctrl[5];
+      w55 = w53 * w54;
+      w56 = w55 * w19;
+      w57 = w56 / w26;
+      w58 = w50 - w57;
+      w59 = w58 / w36;
+      w60 = w43 + w59;
+      w61 = gains[2];
+      w62 = -w61;
+      w63 = ref[0];
+      w64 = w9 - w63;
+      w65 = w64 + w59;
+      w66 = w42 + w42;
+      w67 = w66 / w35;
+      w68 = w65 + w67;
+      w69 = (w62 > w68) ? w62 : w68;
+      w70 = (w61 < w69) ? w61 : w69;
+      w71 = w60 + w70;
+      w72 = w71 / w38;
+      w73 = (w40 > w72) ? w40 : w72;
+      w74 = (w39 < w73) ? w39 : w73;
+      w75 = w38 * w74;
+      w76 = w75 + w59;
+      w77 = w37 * w76;
+      w78 = w34 - w77;
+      w79 = (-2.0f);
+      w80 = w79 * w44;
+      w81 = plant_ctrl[7];
+      w82 = w80 * w81;
+      w83 = w82 * w3;
+      w84 = w83 * w10;
+      w85 = w0 * w28;
+      w86 = w44 + w44;
+      w87 = w86 * w3;
+      w88 = w87 * w19;
+      w89 = w55 * w31;
+      w90 = w11 * w11;
+      w91 = w89 * w90;
+      w92 = w88 - w91;
+      w93 = w85 * w92;
+      w94 = w84 - w93;
+      w97 = w11 * w10;
+      w98 = w96 * w97;
+      w99 = w94 / w98;
+      w100 = w78 - w99;
+      w101 = w33 * w100;
+      w102 = w2 * w44;
+      w103 = w101 / w102;
+      w104 = (w24 > w103) ? w24 : w103;
+      w105 = (w23 < w104) ? w23 : w104;
+      w106 = plant[6];
+      w107 = w105 / w106;
+      w108 = plant[7];
+      w109 = w2 * w108;
+      w110 = w109 / w106;
+      w111 = w107 - w110;
+      out[2] = w111;
+      out[3] = w105;
+      out[4] = w10;
+      out[5] = w115;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
+}
+
+/* stage_sliding: One closed-loop RK4 stage, sliding-mode comparison controller (33): xdot = f(x, clip(u)) with u from the controller's model parameters. */
+static int maglevf_k_stage_sliding(const float *x, const float *ref, const float *plant, const float *plant_ctrl, const float *gains, const float *umax, float *out)
+{
+  float w0;
+  float w1;
+  float w2;
+  float w3;
+  float w4;
+  float w5;
+  float w6;
+  float w7;
+  float w8;
+  float w9;
+  float w10;
+  float w11;
+  float w12;
+  float w13;
+  float w14;
+  float w15;
+  float w16;
+  float w17;
+  float w18;
+  float w19;
+  float w20;
+  float w21;
+  float w22;
+  float w23;
+  float w24;
+  float w25;
+  float w26;
+  float w27;
+  float w28;
+  float w29;
+  float w30;
+  float w31;
+  float w32;
+  float w33;
+  float w34;
+  float w35;
+  float w36;
+  float w37;
+  float w38;
+  float w39;
+  float w40;
+  float w41;
+  float w42;
+  float w43;
+  float w44;
+  float w45;
+  float w46;
+  float w47;
+  float w48;
+  float w49;
+  float w50;
+  float w51;
+  float w52;
+  float w53;
+  float w54;
+  float w55;
+  float w56;
+  float w57;
+  float w58;
+  float w59;
+  float w60;
+  float w61;
+  float w62;
+  float w63;
+  float w64;
+  float w65;
+  float w66;
+  float w67;
+  float w68;
+  float w69;
+  float w70;
+  float w71;
+  float w72;
+  float w73;
+  float w74;
+  float w75;
+  float w76;
+  float w77;
+  float w78;
+  float w79;
+  float w80;
+  float w81;
+  float w82;
+  float w83;
+  float w84;
+  float w85;
+  float w86;
+  float w87;
+  float w88;
+  float w89;
+  float w90;
+  float w91;
+  float w92;
+  float w93;
+  float w94;
+  float w95;
+  float w96;
+  float w97;
+  float w98;
+  float w99;
+  float w100;
+  float w101;
+  float w102;
+  float w103;
+  float w104;
+  float w105;
+  float w106;
+  int status;
+  w9 = x[0];
+  w10 = sinf(w9);
+  if (!(fabsf(w10) >= MAGLEVF_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    w2 = x[2];
+    w11 = w10 * w10;
+    w26 = plant_ctrl[1];
+    w28 = plant_ctrl[6];
+    w30 = plant_ctrl[2];
+    w31 = w30 * w30;
+    w47 = plant_ctrl[0];
+    w86 = w26 * w28;
+    w87 = w86 * w31;
+    w103 = w2 + w2;
+    w104 = w103 * w47;
+    w105 = w87 * w11;
+    w106 = w104 / w105;
+    if (!(fabsf(w106) >= MAGLEVF_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      w0 = x[1];
+      out[0] = w0;
+      w1 = plant[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w5 = plant[1];
+      w6 = plant[2];
+      w7 = w6 * w6;
+      w8 = w5 * w7;
+      w12 = w8 * w11;
+      w13 = w4 / w12;
+      w14 = plant[4];
+      w15 = plant[3];
+      w16 = w14 * w15;
+      w17 = plant[5];
+      w18 = w16 * w17;
+      w19 = cosf(w9);
+      w20 = w18 * w19;
+      w21 = w20 / w5;
+      w22 = w13 - w21;
+      out[1] = w22;
+      w23 = umax[0];
+      w24 = -w23;
+      w25 = 0.5f;
+      w27 = w25 * w26;
+      w29 = w27 * w28;
+      w32 = w29 * w31;
+      w33 = w32 * w11;
+      w34 = ref[3];
+      w35 = gains[0];
+      w36 = gains[1];
+      w37 = ref[0];
+      w38 = w9 - w37;
+      w39 = w36 * w38;
+      w40 = ref[2];
+      w41 = w39 - w40;
+      w42 = gains[2];
+      w43 = ref[1];
+      w44 = w0 - w43;
+      w45 = w42 * w44;
+      w46 = w41 + w45;
+      w48 = w47 * w3;
+      w49 = w26 * w31;
+      w50 = w49 * w11;
+      w51 = w48 / w50;
+      w52 = w46 + w51;
+      w53 = plant_ctrl[4];
+      w54 = plant_ctrl[3];
+      w55 = w53 * w54;
+      w56 = plant_ctrl[5];
+      w57 = w55 * w56;
+      w58 = w57 * w19;
+      w59 = w58 / w26;
+      w60 = w52 - w59;
+      w61 = (w60 < 0.0f) ? -1.0f : ((w60 > 0.0f) ? 1.0f : 0.0f);
+      w62 = w35 * w61;
+      w63 = w34 - w62;
+      w64 = w36 * w44;
+      w65 = w63 - w64;
+      w66 = w51 - w40;
+      w67 = w66 - w59;
+      w68 = w42 * w67;
+      w69 = w65 - w68;
+      w70 = (-2.0f);
+      w71 = w70 * w47;
+      w72 = plant_ctrl[7];
+      w73 = w71 * w72;
+      w74 = w73 * w3;
+      w75 = w74 * w10;
+      w76 = w0 * w28;
+      w77 = w47 + w47;
+      w78 = w77 * w3;
+      w79 = w78 * w19;
+      w80 = w57 * w31;
+      w81 = w11 * w11;
+      w82 = w80 * w81;
+      w83 = w79 - w82;
+      w84 = w76 * w83;
+      w85 = w75 - w84;
+      w88 = w11 * w10;
+      w89 = w87 * w88;
+      w90 = w85 / w89;
+      w91 = w69 - w90;
+      w92 = w33 * w91;
+      w93 = w2 * w47;
+      w94 = w92 / w93;
+      w95 = (w24 > w94) ? w24 : w94;
+      w96 = (w23 < w95) ? w23 : w95;
+      w97 = plant[6];
+      w98 = w96 / w97;
+      w99 = plant[7];
+      w100 = w2 * w99;
+      w101 = w100 / w97;
+      w102 = w98 - w101;
+      out[2] = w102;
+      out[3] = w96;
+      out[4] = w10;
+      out[5] = w106;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* ---- checked public API ---- */
@@ -1279,17 +1933,17 @@ int maglevf_plant_rhs(const float *x, const float *u, const float *plant, float 
   } else if ((maglevf_valid_plant(plant) == 0)) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    maglevf_k_plant_rhs(x, u, plant, buf);
-    if (!(fabsf(buf[3]) >= MAGLEVF_SIN_MIN)) {
-      status = MAGLEV_ERR_SINGULAR;
-    } else if (maglevf_all_finite(buf, 4) == 0) {
+    status = maglevf_k_plant_rhs(x, u, plant, buf);
+    if ((status == MAGLEV_OK) && (maglevf_all_finite(buf, 4) == 0)) {
       status = MAGLEV_ERR_OVERFLOW;
-    } else {
+    } else if (status == MAGLEV_OK) {
       int i;
       for (i = 0; i < 3; ++i) {
         out[i] = buf[i];
       }
       status = MAGLEV_OK;
+    } else {
+      /* a domain check failed: nothing written */
     }
   }
   return status;
@@ -1331,17 +1985,17 @@ int maglevf_flat_map(const float *x, const float *plant, float *out)
   } else if ((maglevf_valid_plant(plant) == 0)) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    maglevf_k_flat_map(x, plant, buf);
-    if (!(fabsf(buf[3]) >= MAGLEVF_SIN_MIN)) {
-      status = MAGLEV_ERR_SINGULAR;
-    } else if (maglevf_all_finite(buf, 4) == 0) {
+    status = maglevf_k_flat_map(x, plant, buf);
+    if ((status == MAGLEV_OK) && (maglevf_all_finite(buf, 4) == 0)) {
       status = MAGLEV_ERR_OVERFLOW;
-    } else {
+    } else if (status == MAGLEV_OK) {
       int i;
       for (i = 0; i < 3; ++i) {
         out[i] = buf[i];
       }
       status = MAGLEV_OK;
+    } else {
+      /* a domain check failed: nothing written */
     }
   }
   return status;
@@ -1383,19 +2037,17 @@ int maglevf_flat_inverse(const float *F, const float *plant, float *out)
   } else if ((maglevf_valid_plant(plant) == 0)) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    maglevf_k_flat_inverse(F, plant, buf);
-    if (!(fabsf(buf[3]) >= MAGLEVF_SIN_MIN)) {
-      status = MAGLEV_ERR_SINGULAR;
-    } else if (!(buf[4] >= 0.0f)) {
-      status = MAGLEV_ERR_DOMAIN;
-    } else if (maglevf_all_finite(buf, 5) == 0) {
+    status = maglevf_k_flat_inverse(F, plant, buf);
+    if ((status == MAGLEV_OK) && (maglevf_all_finite(buf, 5) == 0)) {
       status = MAGLEV_ERR_OVERFLOW;
-    } else {
+    } else if (status == MAGLEV_OK) {
       int i;
       for (i = 0; i < 3; ++i) {
         out[i] = buf[i];
       }
       status = MAGLEV_OK;
+    } else {
+      /* a domain check failed: nothing written */
     }
   }
   return status;
@@ -1437,17 +2089,17 @@ int maglevf_h_p(const float *x, const float *plant, float *out)
   } else if ((maglevf_valid_plant(plant) == 0)) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    maglevf_k_h_p(x, plant, buf);
-    if (!(fabsf(buf[2]) >= MAGLEVF_SIN_MIN)) {
-      status = MAGLEV_ERR_SINGULAR;
-    } else if (maglevf_all_finite(buf, 3) == 0) {
+    status = maglevf_k_h_p(x, plant, buf);
+    if ((status == MAGLEV_OK) && (maglevf_all_finite(buf, 3) == 0)) {
       status = MAGLEV_ERR_OVERFLOW;
-    } else {
+    } else if (status == MAGLEV_OK) {
       int i;
       for (i = 0; i < 2; ++i) {
         out[i] = buf[i];
       }
       status = MAGLEV_OK;
+    } else {
+      /* a domain check failed: nothing written */
     }
   }
   return status;
@@ -1589,19 +2241,17 @@ int maglevf_nested(const float *x, const float *ref, const float *plant, const f
   } else if ((maglevf_valid_plant(plant) == 0) || (maglevf_valid_nested(gains) == 0)) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    maglevf_k_nested(x, ref, plant, gains, buf);
-    if (!(fabsf(buf[1]) >= MAGLEVF_SIN_MIN)) {
-      status = MAGLEV_ERR_SINGULAR;
-    } else if (!(fabsf(buf[2]) >= MAGLEVF_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else if (maglevf_all_finite(buf, 3) == 0) {
+    status = maglevf_k_nested(x, ref, plant, gains, buf);
+    if ((status == MAGLEV_OK) && (maglevf_all_finite(buf, 3) == 0)) {
       status = MAGLEV_ERR_OVERFLOW;
-    } else {
+    } else if (status == MAGLEV_OK) {
       int i;
       for (i = 0; i < 1; ++i) {
         out[i] = buf[i];
       }
       status = MAGLEV_OK;
+    } else {
+      /* a domain check failed: nothing written */
     }
   }
   return status;
@@ -1645,19 +2295,17 @@ int maglevf_sliding(const float *x, const float *ref, const float *plant, const 
   } else if ((maglevf_valid_plant(plant) == 0) || (maglevf_valid_sliding(gains) == 0)) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    maglevf_k_sliding(x, ref, plant, gains, buf);
-    if (!(fabsf(buf[1]) >= MAGLEVF_SIN_MIN)) {
-      status = MAGLEV_ERR_SINGULAR;
-    } else if (!(fabsf(buf[2]) >= MAGLEVF_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else if (maglevf_all_finite(buf, 3) == 0) {
+    status = maglevf_k_sliding(x, ref, plant, gains, buf);
+    if ((status == MAGLEV_OK) && (maglevf_all_finite(buf, 3) == 0)) {
       status = MAGLEV_ERR_OVERFLOW;
-    } else {
+    } else if (status == MAGLEV_OK) {
       int i;
       for (i = 0; i < 1; ++i) {
         out[i] = buf[i];
       }
       status = MAGLEV_OK;
+    } else {
+      /* a domain check failed: nothing written */
     }
   }
   return status;
@@ -1701,19 +2349,17 @@ int maglevf_nested_lyapunov(const float *x, const float *ref, const float *plant
   } else if ((maglevf_valid_plant(plant) == 0) || (maglevf_valid_nested(gains) == 0)) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    maglevf_k_nested_lyapunov(x, ref, plant, gains, buf);
-    if (!(fabsf(buf[11]) >= MAGLEVF_SIN_MIN)) {
-      status = MAGLEV_ERR_SINGULAR;
-    } else if (!(fabsf(buf[12]) >= MAGLEVF_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else if (maglevf_all_finite(buf, 13) == 0) {
+    status = maglevf_k_nested_lyapunov(x, ref, plant, gains, buf);
+    if ((status == MAGLEV_OK) && (maglevf_all_finite(buf, 13) == 0)) {
       status = MAGLEV_ERR_OVERFLOW;
-    } else {
+    } else if (status == MAGLEV_OK) {
       int i;
       for (i = 0; i < 11; ++i) {
         out[i] = buf[i];
       }
       status = MAGLEV_OK;
+    } else {
+      /* a domain check failed: nothing written */
     }
   }
   return status;
@@ -1757,19 +2403,17 @@ int maglevf_sliding_surface(const float *x, const float *ref, const float *plant
   } else if ((maglevf_valid_plant(plant) == 0) || (maglevf_valid_sliding(gains) == 0)) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    maglevf_k_sliding_surface(x, ref, plant, gains, buf);
-    if (!(fabsf(buf[2]) >= MAGLEVF_SIN_MIN)) {
-      status = MAGLEV_ERR_SINGULAR;
-    } else if (!(fabsf(buf[3]) >= MAGLEVF_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else if (maglevf_all_finite(buf, 4) == 0) {
+    status = maglevf_k_sliding_surface(x, ref, plant, gains, buf);
+    if ((status == MAGLEV_OK) && (maglevf_all_finite(buf, 4) == 0)) {
       status = MAGLEV_ERR_OVERFLOW;
-    } else {
+    } else if (status == MAGLEV_OK) {
       int i;
       for (i = 0; i < 2; ++i) {
         out[i] = buf[i];
       }
       status = MAGLEV_OK;
+    } else {
+      /* a domain check failed: nothing written */
     }
   }
   return status;
@@ -1814,19 +2458,17 @@ int maglevf_stage_nested(const float *x, const float *ref, const float *plant, c
   } else if ((maglevf_valid_plant(plant) == 0) || (maglevf_valid_plant(plant_ctrl) == 0) || (maglevf_valid_nested(gains) == 0) || (maglevf_valid_umax(umax) == 0)) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    maglevf_k_stage_nested(x, ref, plant, plant_ctrl, gains, umax, buf);
-    if (!(fabsf(buf[4]) >= MAGLEVF_SIN_MIN)) {
-      status = MAGLEV_ERR_SINGULAR;
-    } else if (!(fabsf(buf[5]) >= MAGLEVF_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else if (maglevf_all_finite(buf, 6) == 0) {
+    status = maglevf_k_stage_nested(x, ref, plant, plant_ctrl, gains, umax, buf);
+    if ((status == MAGLEV_OK) && (maglevf_all_finite(buf, 6) == 0)) {
       status = MAGLEV_ERR_OVERFLOW;
-    } else {
+    } else if (status == MAGLEV_OK) {
       int i;
       for (i = 0; i < 4; ++i) {
         out[i] = buf[i];
       }
       status = MAGLEV_OK;
+    } else {
+      /* a domain check failed: nothing written */
     }
   }
   return status;
@@ -1871,19 +2513,17 @@ int maglevf_stage_sliding(const float *x, const float *ref, const float *plant, 
   } else if ((maglevf_valid_plant(plant) == 0) || (maglevf_valid_plant(plant_ctrl) == 0) || (maglevf_valid_sliding(gains) == 0) || (maglevf_valid_umax(umax) == 0)) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    maglevf_k_stage_sliding(x, ref, plant, plant_ctrl, gains, umax, buf);
-    if (!(fabsf(buf[4]) >= MAGLEVF_SIN_MIN)) {
-      status = MAGLEV_ERR_SINGULAR;
-    } else if (!(fabsf(buf[5]) >= MAGLEVF_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else if (maglevf_all_finite(buf, 6) == 0) {
+    status = maglevf_k_stage_sliding(x, ref, plant, plant_ctrl, gains, umax, buf);
+    if ((status == MAGLEV_OK) && (maglevf_all_finite(buf, 6) == 0)) {
       status = MAGLEV_ERR_OVERFLOW;
-    } else {
+    } else if (status == MAGLEV_OK) {
       int i;
       for (i = 0; i < 4; ++i) {
         out[i] = buf[i];
       }
       status = MAGLEV_OK;
+    } else {
+      /* a domain check failed: nothing written */
     }
   }
   return status;

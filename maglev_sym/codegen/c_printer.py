@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-__all__ = ["Precision", "DOUBLE", "FLOAT", "print_kernel"]
+__all__ = ["Precision", "DOUBLE", "FLOAT", "print_kernel", "Guard", "print_guarded_kernel"]
 
 
 @dataclass(frozen=True)
@@ -56,8 +56,6 @@ def print_kernel(f: ca.Function, name: str, arg_names: list[str], prec: Precisio
         raise ValueError("kernel functions must have exactly one (vector) output")
     ops = _op_names()
     T = prec.ctype
-    z = prec.lit(0.0)
-    one = prec.lit(1.0)
     lines = []
     nw = f.sz_w()
     params = ", ".join(f"const {T} *{a}" for a in arg_names) + f", {T} *out"
@@ -70,9 +68,23 @@ def print_kernel(f: ca.Function, name: str, arg_names: list[str], prec: Precisio
     for i, arg in enumerate(arg_names):
         if i not in used:
             lines.append(f"  (void){arg};")
-    # work variables that hold a flag (exactly 0 or 1, the result of a comparison or
-    # of a logical operation): conditions are tested as flag > 0.5, never with ==/!=
     flags: set[int] = set()
+    for k in range(f.n_instructions()):
+        lines.append("  " + _instruction(f, k, ops, arg_names, prec, flags))
+    lines.append("}")
+    return "\n".join(lines) + "\n"
+
+
+def _instruction(f: ca.Function, k: int, ops: dict, arg_names: list[str], prec: Precision,
+                 flags: set[int]) -> str:
+    """C statement of instruction ``k`` of ``f`` (no indentation).
+
+    ``flags`` holds the work variables that hold a flag (exactly 0 or 1, the result of a
+    comparison or of a logical operation): conditions are tested as flag > 0.5, never
+    with ==/!=; it is updated.
+    """
+    z = prec.lit(0.0)
+    one = prec.lit(1.0)
     half = prec.lit(0.5)
 
     def flag(j: int) -> str:
@@ -81,61 +93,156 @@ def print_kernel(f: ca.Function, name: str, arg_names: list[str], prec: Precisio
                                       "without a floating-point equality test")
         return f"(w{j} > {half})"
 
-    for k in range(f.n_instructions()):
-        op = ops[f.instruction_id(k)]
-        i_in = f.instruction_input(k)
-        i_out = f.instruction_output(k)
-        a = [f"w{j}" for j in i_in]
-        o = f"w{i_out[0]}" if op != "OUTPUT" else None
-        if op == "INPUT":
-            lines.append(f"  {o} = {arg_names[i_in[0]]}[{i_in[1]}];")
-            continue
-        if op == "OUTPUT":
-            lines.append(f"  out[{i_out[1]}] = w{i_in[0]};")
-            continue
-        if op == "CONST":
-            rhs = prec.lit(f.instruction_constant(k))
-        elif op == "ASSIGN":
-            rhs = a[0]
-        elif op in ("ADD", "SUB", "MUL", "DIV"):
-            sym = {"ADD": "+", "SUB": "-", "MUL": "*", "DIV": "/"}[op]
-            rhs = f"{a[0]} {sym} {a[1]}"
-        elif op == "NEG":
-            rhs = f"-{a[0]}"
-        elif op == "SQ":
-            rhs = f"{a[0]} * {a[0]}"
-        elif op == "TWICE":
-            rhs = f"{a[0]} + {a[0]}"
-        elif op == "INV":
-            rhs = f"{one} / {a[0]}"
-        elif op in ("SQRT", "SIN", "COS", "TAN", "EXP", "LOG", "FABS"):
-            rhs = f"{prec.fn(op.lower())}({a[0]})"
-        elif op in ("POW", "CONSTPOW"):
-            rhs = f"{prec.fn('pow')}({a[0]}, {a[1]})"
-        elif op in ("FMIN", "FMAX"):
-            # a compare-select instead of a libm call (inputs are checked finite; NaN
-            # results are caught by the output check); a*_min / a*_max in one instruction
-            cmp = "<" if op == "FMIN" else ">"
-            rhs = f"({a[0]} {cmp} {a[1]}) ? {a[0]} : {a[1]}"
-        elif op == "SIGN":
-            rhs = f"({a[0]} < {z}) ? -{one} : (({a[0]} > {z}) ? {one} : {z})"
-        elif op in ("LT", "LE"):
-            sym = {"LT": "<", "LE": "<="}[op]
-            rhs = f"({a[0]} {sym} {a[1]}) ? {one} : {z}"
-        elif op == "NOT":
-            rhs = f"{flag(i_in[0])} ? {z} : {one}"
-        elif op == "AND":
-            rhs = f"({flag(i_in[0])} && {flag(i_in[1])}) ? {one} : {z}"
-        elif op == "OR":
-            rhs = f"({flag(i_in[0])} || {flag(i_in[1])}) ? {one} : {z}"
-        elif op == "IF_ELSE_ZERO":
-            rhs = f"{flag(i_in[0])} ? {a[1]} : {z}"
+    op = ops[f.instruction_id(k)]
+    i_in = f.instruction_input(k)
+    i_out = f.instruction_output(k)
+    a = [f"w{j}" for j in i_in]
+    o = f"w{i_out[0]}" if op != "OUTPUT" else None
+    if op == "INPUT":
+        return f"{o} = {arg_names[i_in[0]]}[{i_in[1]}];"
+    if op == "OUTPUT":
+        return f"out[{i_out[1]}] = w{i_in[0]};"
+    if op == "CONST":
+        rhs = prec.lit(f.instruction_constant(k))
+    elif op == "ASSIGN":
+        rhs = a[0]
+    elif op in ("ADD", "SUB", "MUL", "DIV"):
+        sym = {"ADD": "+", "SUB": "-", "MUL": "*", "DIV": "/"}[op]
+        rhs = f"{a[0]} {sym} {a[1]}"
+    elif op == "NEG":
+        rhs = f"-{a[0]}"
+    elif op == "SQ":
+        rhs = f"{a[0]} * {a[0]}"
+    elif op == "TWICE":
+        rhs = f"{a[0]} + {a[0]}"
+    elif op == "INV":
+        rhs = f"{one} / {a[0]}"
+    elif op in ("SQRT", "SIN", "COS", "TAN", "EXP", "LOG", "FABS"):
+        rhs = f"{prec.fn(op.lower())}({a[0]})"
+    elif op in ("POW", "CONSTPOW"):
+        rhs = f"{prec.fn('pow')}({a[0]}, {a[1]})"
+    elif op in ("FMIN", "FMAX"):
+        # a compare-select instead of a libm call (inputs are checked finite; NaN
+        # results are caught by the output check); a*_min / a*_max in one instruction
+        cmp = "<" if op == "FMIN" else ">"
+        rhs = f"({a[0]} {cmp} {a[1]}) ? {a[0]} : {a[1]}"
+    elif op == "SIGN":
+        rhs = f"({a[0]} < {z}) ? -{one} : (({a[0]} > {z}) ? {one} : {z})"
+    elif op in ("LT", "LE"):
+        sym = {"LT": "<", "LE": "<="}[op]
+        rhs = f"({a[0]} {sym} {a[1]}) ? {one} : {z}"
+    elif op == "NOT":
+        rhs = f"{flag(i_in[0])} ? {z} : {one}"
+    elif op == "AND":
+        rhs = f"({flag(i_in[0])} && {flag(i_in[1])}) ? {one} : {z}"
+    elif op == "OR":
+        rhs = f"({flag(i_in[0])} || {flag(i_in[1])}) ? {one} : {z}"
+    elif op == "IF_ELSE_ZERO":
+        rhs = f"{flag(i_in[0])} ? {a[1]} : {z}"
+    else:
+        raise NotImplementedError(f"CasADi operation OP_{op} is not supported by the printer")
+    if op in ("LT", "LE", "NOT", "AND", "OR"):
+        flags.add(i_out[0])
+    else:
+        flags.discard(i_out[0])
+    return f"{o} = {rhs};"
+
+
+@dataclass(frozen=True)
+class Guard:
+    """A domain check made inside a guarded kernel, before anything that depends on it.
+
+    ``index``: the kernel output (an aux value) it tests; ``fails``: C condition on that
+    value's variable, ``{w}`` standing for it, true when the check fails; ``status``: the
+    C macro the kernel then returns.
+    """
+
+    index: int
+    fails: str
+    status: str
+
+
+def print_guarded_kernel(f: ca.Function, name: str, arg_names: list[str], guards: list[Guard],
+                         ok: str, prec: Precision = DOUBLE) -> str:
+    """C source of ``static int name(const T *arg0, ..., T *out)``: ``f`` with its checks.
+
+    The instructions each guard's value depends on are evaluated first, then the check;
+    only if it passes are the instructions of the next guard, and finally the rest,
+    evaluated.  So no division by ~0 and no square root of a negative number that a check
+    exists for is ever executed (no FE_DIVBYZERO / FE_INVALID flag, no errno, no libm
+    call on the target) on the inputs that check rejects.  The kernel returns the status
+    of the first failing guard (nothing written to ``out``) or ``ok``, with every output
+    of ``f`` written.  The work variables are single-assignment (CasADi
+    ``live_variables`` off), so that instructions can be regrouped.
+
+    Parameters
+    ----------
+    f : casadi.Function
+        SX function with vector inputs and one vector output.
+    name : str
+        C name of the kernel.
+    arg_names : list of str
+        C names of the inputs.
+    guards : list of Guard
+        The checks, in the order they are made.
+    ok : str
+        The C macro of success.
+    prec : Precision, optional
+        Scalar type of the kernel.
+
+    Returns
+    -------
+    str
+        The C function.
+    """
+    if f.n_out() != 1:
+        raise ValueError("kernel functions must have exactly one (vector) output")
+    ins = f.sx_in()
+    g = ca.Function(f.name(), ins, f.call(ins), {"live_variables": False})
+    ops = _op_names()
+    T = prec.ctype
+    n = g.n_instructions()
+    producer, source = {}, {}
+    for k in range(n):
+        if ops[g.instruction_id(k)] == "OUTPUT":
+            source[g.instruction_output(k)[1]] = g.instruction_input(k)[0]
         else:
-            raise NotImplementedError(f"CasADi operation OP_{op} is not supported by the printer")
-        if op in ("LT", "LE", "NOT", "AND", "OR"):
-            flags.add(i_out[0])
-        else:
-            flags.discard(i_out[0])
-        lines.append(f"  {o} = {rhs};")
-    lines.append("}")
+            producer[g.instruction_output(k)[0]] = k
+
+    def closure(w: int, into: set) -> None:
+        stack = [w]
+        while stack:
+            k = producer[stack.pop()]
+            if k not in into:
+                into.add(k)
+                if ops[g.instruction_id(k)] != "INPUT":
+                    stack.extend(g.instruction_input(k))
+
+    done: set[int] = set()
+    segments = []
+    for gd in guards:
+        need: set[int] = set()
+        closure(source[gd.index], need)
+        segments.append(sorted(need - done))
+        done |= need
+    segments.append([k for k in range(n) if k not in done])  # the rest, and the outputs
+    params = ", ".join(f"const {T} *{a}" for a in arg_names) + f", {T} *out"
+    lines = [f"static int {name}({params})", "{"]
+    lines += [f"  {T} w{i};" for i in sorted(producer)]
+    lines.append("  int status;")
+    used = {g.instruction_input(k)[0] for k in range(n) if ops[g.instruction_id(k)] == "INPUT"}
+    lines += [f"  (void){arg};" for i, arg in enumerate(arg_names) if i not in used]
+    flags: set[int] = set()
+    ind = "  "
+    for seg, gd in zip(segments, guards):
+        lines += [ind + _instruction(g, k, ops, arg_names, prec, flags) for k in seg]
+        lines += [f"{ind}if ({gd.fails.format(w=f'w{source[gd.index]}')}) {{",
+                  f"{ind}  status = {gd.status};", f"{ind}}} else {{"]
+        ind += "  "
+    lines += [ind + _instruction(g, k, ops, arg_names, prec, flags) for k in segments[-1]]
+    lines.append(f"{ind}status = {ok};")
+    for _ in guards:
+        ind = ind[:-2]
+        lines.append(f"{ind}}}")
+    lines += ["  return status;", "}"]
     return "\n".join(lines) + "\n"

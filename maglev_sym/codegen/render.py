@@ -17,7 +17,7 @@ from ..plants import default_plant, plants
 from ..references import REFERENCES
 from ..spec.status import STATUS_TABLE, c_meanings, status_name
 from ..spec.vectors import c_range_helpers
-from .c_printer import DOUBLE, FLOAT, Precision, print_kernel
+from .c_printer import DOUBLE, FLOAT, Guard, Precision, print_guarded_kernel, print_kernel
 from .spec import FunctionSpec, arg_kinds, function_specs
 from .sympy_to_casadi import to_casadi
 
@@ -283,6 +283,29 @@ def _validators(specs, tg: _Target) -> str:
     return "\n".join(out) + "\n"
 
 
+def _guards(spec: FunctionSpec, tg: _Target) -> list[Guard]:
+    """The wrapper's domain checks of ``spec``, in order, as guards of its kernel.
+
+    The gap checks first, then the input gain and the flat inverse's domain, each on the
+    kernel's own aux value (the very radicand the output takes the root of, so that
+    rounding cannot pass the check and then give NaN).
+    """
+    prec = tg.prec
+    aux_index = {n: spec.n_out + i for i, (n, _) in enumerate(spec.aux)}
+    gap_macro = f"{tg.tp}{tg.plant.gap_threshold.name}"
+    p_macro = f"{tg.tp}{tg.plant.p_threshold.name}"
+    out = [Guard(aux_index["gap"], f"!({prec.fn('fabs')}({{w}}) >= {gap_macro})",
+                 tg.st("ERR_SINGULAR")) for c in spec.checks if c.startswith("gap:")]
+    for c in spec.checks:
+        if c == "low_gain":
+            out.append(Guard(aux_index["p"], f"!({prec.fn('fabs')}({{w}}) >= {p_macro})",
+                             tg.st("ERR_LOW_GAIN")))
+        elif c == "domain":
+            out.append(Guard(aux_index["Wm"], f"!({{w}} >= {prec.lit(0.0)})",
+                             tg.st("ERR_DOMAIN")))
+    return out
+
+
 def _row(name: str, size: str, n: int) -> str:
     """Argument of the batch call: row i of ``name``; no ``* 1`` (MISRA C:2012 rule 2.2)."""
     idx = "i" if n == 1 else f"i * {size}"
@@ -290,11 +313,10 @@ def _row(name: str, size: str, n: int) -> str:
 
 
 def render_wrapper(spec: FunctionSpec, tg: _Target) -> str:
-    T, h, prec = tg.T, tg.prefix, tg.prec
+    T, h = tg.T, tg.prefix
     names = _arg_names(spec)
     kinds = spec.arg_kinds()
     n_all = spec.n_out + len(spec.aux)
-    aux_index = {n: spec.n_out + i for i, (n, _) in enumerate(spec.aux)}
     L = [_prototype(spec, tg), "{", f"  {T} buf[{n_all}];", "  int status;"]
     null = " || ".join(f"({n} == NULL)" for n in names) + " || (out == NULL)"
     L += [f"  if ({null}) {{", f"    status = {tg.st('ERR_NULL')};"]
@@ -306,28 +328,21 @@ def render_wrapper(spec: FunctionSpec, tg: _Target) -> str:
     par = [f"({h}valid_{k.check}({n}) == 0)" for n, k in zip(names, kinds) if k.check]
     if par:
         L += [f"  }} else if ({' || '.join(par)}) {{", f"    status = {tg.st('ERR_PARAM')};"]
-    L += ["  } else {", f"    {h}k_{spec.name}({', '.join(names)}, buf);"]
-    post = []
-    gap_macro = f"{tg.tp}{tg.plant.gap_threshold.name}"
-    p_macro = f"{tg.tp}{tg.plant.p_threshold.name}"
-    for c in spec.checks:
-        if c.startswith("gap:"):
-            post.append((f"!({prec.fn('fabs')}(buf[{aux_index['gap']}]) >= {gap_macro})",
-                         tg.st("ERR_SINGULAR")))
-    for c in spec.checks:
-        if c == "low_gain":
-            post.append((f"!({prec.fn('fabs')}(buf[{aux_index['p']}]) >= {p_macro})",
-                         tg.st("ERR_LOW_GAIN")))
-        elif c == "domain":
-            post.append((f"!(buf[{aux_index['Wm']}] >= {prec.lit(0.0)})", tg.st("ERR_DOMAIN")))
-    post.append((f"{h}all_finite(buf, {n_all}) == 0", tg.st("ERR_OVERFLOW")))
-    kw = "if"
-    for cond, st in post:
-        L += [f"    {kw} ({cond}) {{", f"      status = {st};"]
-        kw = "} else if"
-    L += ["    } else {", "      int i;", f"      for (i = 0; i < {spec.n_out}; ++i) {{",
+    call = f"{h}k_{spec.name}({', '.join(names)}, buf)"
+    if spec.checks:  # the domain checks are made inside the kernel (see _guards)
+        L += ["  } else {", f"    status = {call};",
+              f"    if ((status == {tg.st('OK')}) && ({h}all_finite(buf, {n_all}) == 0)) {{",
+              f"      status = {tg.st('ERR_OVERFLOW')};",
+              f"    }} else if (status == {tg.st('OK')}) {{"]
+    else:
+        L += ["  } else {", f"    {call};", f"    if ({h}all_finite(buf, {n_all}) == 0) {{",
+              f"      status = {tg.st('ERR_OVERFLOW')};", "    } else {"]
+    L += ["      int i;", f"      for (i = 0; i < {spec.n_out}; ++i) {{",
           "        out[i] = buf[i];",
-          "      }", f"      status = {tg.st('OK')};", "    }", "  }", "  return status;", "}", ""]
+          "      }", f"      status = {tg.st('OK')};"]
+    if spec.checks:
+        L += ["    } else {", "      /* a domain check failed: nothing written */"]
+    L += ["    }", "  }", "  return status;", "}", ""]
     # batch entry point: NULL arguments are checked once, not per row
     L.append(_batch_prototype(spec, tg))
     nulls = " || ".join(f"({n} == NULL)" for n in names) + " || (out == NULL)"
@@ -357,7 +372,11 @@ def render_source(specs, dhash, prec: Precision = DOUBLE, header: str | None = N
     for s in specs:
         f = build_casadi_function(s)
         L.append(f"/* {s.name}: {s.doc} */")
-        L.append(print_kernel(f, f"{tg.prefix}k_{s.name}", _arg_names(s), prec))
+        if s.checks:
+            L.append(print_guarded_kernel(f, f"{tg.prefix}k_{s.name}", _arg_names(s),
+                                          _guards(s, tg), tg.st("OK"), prec))
+        else:
+            L.append(print_kernel(f, f"{tg.prefix}k_{s.name}", _arg_names(s), prec))
     L.append("/* ---- checked public API ---- */")
     for s in specs:
         L.append(render_wrapper(s, tg))

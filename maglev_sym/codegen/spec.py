@@ -114,8 +114,8 @@ class FunctionSpec:
         if not self.kinds:
             self.kinds = arg_kinds(plant)
         # the gap check uses the kernel's own gap value (an aux output), so sin is evaluated
-        # once per call; the kernel may then divide by ~0 under IEC 60559 arithmetic
-        # (C99 Annex F) before the wrapper discards the result with <PREFIX>ERR_SINGULAR
+        # once per call; the checked API's kernel makes the check before anything that
+        # depends on it (c_printer.print_guarded_kernel): no division by ~0 on rejection
         for c in self.checks:
             if c.startswith("gap:") and not any(n == "gap" for n, _ in self.aux):
                 arg = self.kinds[c.split(":")[1]]

@@ -1,0 +1,206 @@
+"""The C contract survives its build flags and bad inputs (issue 15, items 4 and 5).
+
+A small C harness, compiled here against ``generated/maglev.c`` and ``maglev_f32.c``
+with the library's strict flags, calls the public API on rejected inputs and reports,
+for every call: the status, whether the outputs (pre-filled with a sentinel) are
+untouched, the floating-point exception flags ``FE_DIVBYZERO | FE_INVALID`` raised by
+the call (``fetestexcept``) and ``errno``.  The expected statuses are the documented
+contract (README, ``maglev.h``), written here, not read from the generator.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from maglev_sym import PlantParams
+from maglev_sym.build import STRICT_FLAGS, find_compiler
+
+REPO = Path(__file__).resolve().parents[1]
+GEN = REPO / "generated"
+MANIFEST = json.loads((GEN / "manifest.json").read_text())
+OK, NONFINITE, PARAM, SINGULAR, LOW_GAIN, DOMAIN, OVERFLOW, NULL = range(8)
+#: functions with a linearizing input (|p| >= P_MIN is checked)
+LOW_GAIN_FUNCTIONS = {"nested", "sliding", "nested_lyapunov", "sliding_surface",
+                      "stage_nested", "stage_sliding"}
+NOMINAL = {"x": [0.4, 0.1, 5.46], "u": [1.0], "t": [0.5],
+           "plant": [9.9081e-06, 0.01, 0.2, 0.6, 9.81, 0.009, 0.2703, 4.5],
+           "F": [0.4, 0.1, -0.00974535482375849], "bezier": [-0.1, 0.4, 0.0, 7.0],
+           "sine": [0.4, 0.1, math.pi / 4], "ref": [0.4, 0.1, -0.00974535482375849, 0.0],
+           "nested": [1.0, 3.0, 1.5, 1.0], "sliding": [20.0, 36.0, 24.0], "umax": [20.0]}
+NOMINAL["plant_ctrl"] = NOMINAL["plant"]
+COMPILERS = [c for c in dict.fromkeys([find_compiler(), "gcc", "clang"]) if shutil.which(c)]
+
+
+def _cases():
+    """(function, variant, what, args by kind, expected status) of every call."""
+    out = []
+    for fn in MANIFEST["functions"]:
+        name = fn["name"].removeprefix("maglev_")
+        args = fn["args"]
+        for variant in ("double", "float"):
+            def case(what, status, name=name, variant=variant, args=args, **changes):
+                vals = {k: list(NOMINAL[k]) for k in args}
+                for key, (i, v) in changes.items():
+                    vals[key][i] = v
+                out.append((name, variant, what, [vals[k] for k in args], status))
+
+            case("nominal point", OK)
+            if "x" in args:
+                case("x1 = 0 (sin x1 = 0: zero air gap)", SINGULAR, x=(0, 0.0))
+                case("x1 = pi (sin x1 ~ 1e-16)", SINGULAR, x=(0, math.pi))
+                case("x1 = NaN", NONFINITE, x=(0, math.nan))
+                if name in LOW_GAIN_FUNCTIONS:
+                    case("x3 = 0 (zero current, p = 0)", LOW_GAIN, x=(2, 0.0))
+                    case("x3 = 1e-30 (p ~ 0)", LOW_GAIN, x=(2, 1e-30))
+            if "F" in args:
+                case("F1 = 0 (zero air gap)", SINGULAR, F=(0, 0.0))
+                case("F3 = -1000 (negative radicand)", DOMAIN, F=(2, -1000.0))
+            if "plant" in args:
+                case("L = 1e-310 (subnormal)", PARAM, plant=(6, 1e-310))
+                case("L = 0", PARAM, plant=(6, 0.0))
+                big = 1e308 if variant == "double" else 1e38  # (float)1e308 is inf: status 1
+                case(f"m = {big:g} (alpha2 = m g r / J overflows)", PARAM, plant=(3, big))
+                case("l = 1e-160 (J l^2 underflows: alpha1 overflows)", PARAM,
+                     plant=(2, 1e-160))
+                # float only: J l^2 = 1e-40 is below FLT_MIN, a normal double
+                case("J = 1e-30, l = 1e-5 (J l^2 subnormal in float)",
+                     PARAM if variant == "float" else OK, plant=(1, 1e-30))
+                out[-1][3][args.index("plant")][2] = 1e-5
+            if "umax" in args:
+                case("umax = NaN", PARAM, umax=(0, math.nan))
+                case("umax = 0 (was: no limit)", PARAM, umax=(0, 0.0))
+                case("umax = -1 (was: no limit)", PARAM, umax=(0, -1.0))
+                case("umax = -inf", PARAM, umax=(0, -math.inf))
+                case("umax = +inf (NO_LIMIT)", OK, umax=(0, math.inf))
+            if "nested" in args:
+                case("K = 0", PARAM, nested=(0, 0.0))
+    return out
+
+
+def _lit(v: float, variant: str) -> str:
+    if math.isnan(v):
+        return "NAN"
+    if math.isinf(v):
+        return "INFINITY" if v > 0 else "-INFINITY"
+    if variant == "float":
+        v = float(np.float32(v)) if abs(v) < 3.4e38 else v
+        return f"(float){float(v).hex()}"
+    return float(v).hex()
+
+
+def _harness(cases) -> str:
+    C = ["#include <errno.h>", "#include <fenv.h>", "#include <math.h>", "#include <stdio.h>",
+         '#include "maglev.h"', '#include "maglev_f32.h"', "",
+         "#define NOUT 8", "static int untouched_d(const double *o)",
+         "{ int i; for (i = 0; i < NOUT; ++i) { if (!(o[i] == -7777.0)) return 0; } return 1; }",
+         "static int untouched_f(const float *o)",
+         "{ int i; for (i = 0; i < NOUT; ++i) { if (!(o[i] == -7777.0f)) return 0; } return 1; }",
+         "int main(void)", "{", "  int s;", "  int fl;", "  int er;", "  int i;",
+         "  double od[NOUT];", "  float of[NOUT];",
+         "  /* positive control: the harness sees a division by zero */",
+         "  { volatile double z = 0.0; volatile double q; feclearexcept(FE_ALL_EXCEPT);",
+         "    q = 1.0 / z; (void)q;",
+         '    printf("control|double|1/0|0|%d|0|1\\n", fetestexcept(FE_DIVBYZERO) != 0); }']
+    for k, (name, variant, _what, args, _) in enumerate(cases):
+        T, pre, o, un = (("double", "maglev_", "od", "untouched_d") if variant == "double"
+                         else ("float", "maglevf_", "of", "untouched_f"))
+        decl = [f"    {T} a{j}[] = {{{', '.join(_lit(v, variant) for v in a)}}};"
+                for j, a in enumerate(args)]
+        call = ", ".join(f"a{j}" for j in range(len(args)))
+        C += ["  {", *decl,
+              f"    for (i = 0; i < NOUT; ++i) {{ {o}[i] = -7777.0{'f' if T == 'float' else ''}; }}",
+              "    feclearexcept(FE_ALL_EXCEPT);", "    errno = 0;",
+              f"    s = {pre}{name}({call}, {o});",
+              "    fl = fetestexcept(FE_DIVBYZERO | FE_INVALID);", "    er = errno;",
+              f'    printf("{name}|{variant}|%d|%d|%d|%d|%d\\n", {k}, s, fl != 0, er, {un}({o}));',
+              "  }"]
+    C += ["  return 0;", "}", ""]
+    return "\n".join(C)
+
+
+@pytest.fixture(scope="module", params=COMPILERS)
+def results(request, tmp_path_factory):
+    cc = request.param
+    d = tmp_path_factory.mktemp(f"contract_{cc}")
+    cases = _cases()
+    (d / "h.c").write_text(_harness(cases))
+    exe = d / "h"
+    flags = [f for f in STRICT_FLAGS if f != "-pedantic"]
+    subprocess.run([cc, *flags, "-Wno-overflow", f"-I{GEN}", str(d / "h.c"), str(GEN / "maglev.c"),
+                    str(GEN / "maglev_f32.c"), "-o", str(exe), "-lm"], check=True,
+                   capture_output=True, text=True)
+    lines = subprocess.run([str(exe)], check=True, capture_output=True,
+                           text=True).stdout.splitlines()
+    control = lines[0].split("|")
+    return cc, cases, control, [ln.split("|") for ln in lines[1:]]
+
+
+def test_harness_sees_a_division_by_zero(results):
+    """Positive control: without it, a harness that never saw a flag would pass."""
+    _, _, control, _ = results
+    assert control[4] == "1"
+
+
+def test_rejected_inputs_return_their_status_without_fp_exception_or_errno(results):
+    """Kills: sqrt before the domain check (FE_INVALID, errno = EDOM on glibc), division
+    by sin^2 x1 or by p before the singular / low-gain checks (FE_DIVBYZERO), a validator
+    that accepts subnormal parameters or overflowing derived constants (status 0 or 6
+    instead of 2), umax NaN / <= 0 read as "no limit" (status 0 instead of 2), and any
+    output written on error (sentinel)."""
+    cc, cases, _, rows = results
+    assert len(rows) == len(cases)
+    bad = []
+    for (name, variant, what, _, expect), row in zip(cases, rows):
+        s, flag, err, untouched = (int(v) for v in row[3:])
+        # flags are the contract on rejection only: on success clang's float build may
+        # raise FE_INVALID in vector lanes it computes and discards (-fno-trapping-math)
+        if s != expect or (s != OK and (untouched != 1 or flag or err)):
+            bad.append(f"{variant} {name} [{what}]: status {s} (want {expect}), "
+                       f"FE_DIVBYZERO|FE_INVALID raised {flag}, errno {err}, "
+                       f"outputs untouched {untouched}")
+    assert not bad, f"{cc}: " + "\n".join(bad)
+
+
+def test_every_rejection_kind_is_exercised():
+    """The case list reaches statuses 1 to 5 in both variants (not only the easy ones)."""
+    got = {(v, s) for _, v, _, _, s in _cases()}
+    for v in ("double", "float"):
+        assert {(v, s) for s in (OK, NONFINITE, PARAM, SINGULAR, LOW_GAIN, DOMAIN)} <= got
+
+
+@pytest.mark.parametrize("flag", ["-ffast-math", "-ffinite-math-only"])
+@pytest.mark.parametrize("src", ["maglev.c", "maglev_f32.c", "maglev_sim.c"])
+def test_fast_math_build_is_refused(tmp_path, flag, src):
+    """Kills: building under fast-math, where isfinite() folds to 1 and x3 = NaN gave
+    status 0 and u = NaN. The control build without the flag compiles."""
+    cc = find_compiler()
+    base = [cc, "-std=c99", "-O2", f"-I{GEN}", "-c", str(GEN / src)]
+    subprocess.run([*base, "-o", str(tmp_path / "ok.o")], check=True, capture_output=True)
+    bad = subprocess.run([*base, flag, "-o", str(tmp_path / "bad.o")], capture_output=True,
+                         text=True)
+    assert bad.returncode != 0
+    assert "#error" in bad.stderr and "fast-math" in bad.stderr, bad.stderr[-500:]
+
+
+@pytest.mark.parametrize("changes", [dict(m=1e308, g=1e10), dict(L=1e-310), dict(J=5e-324),
+                                     dict(l=1e-160), dict(Ce=1e-300, J=1e10)])
+def test_python_rejects_what_the_c_validator_rejects(changes):
+    """The dataclass uses the same declarations as the C validator: denormal fields and
+    derived constants (alpha1, alpha2) that overflow or underflow raise ValueError.
+    Kills: a Python check that only tests > 0 (PlantParams(m=1e308, g=1e10) was
+    accepted with alpha2 = inf)."""
+    with pytest.raises(ValueError):
+        PlantParams(**changes)
+
+
+def test_python_accepts_the_paper_plant_and_a_large_but_finite_one():
+    """Control: the constraints do not reject admissible values."""
+    PlantParams()
+    PlantParams(m=1e10, J=1e-3)
