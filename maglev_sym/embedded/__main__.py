@@ -50,6 +50,10 @@ def cmd_pil(args) -> int:
                   f"float controller vs host twin: {res.loop_float['max_rel_state']:.2e}")
             print("  peak stack incl. libm (typ/worst, bytes): nested float "
                   f"{res.stack[('nested', 'f')]}, double {res.stack[('nested', 'd')]}")
+        for v, e in res.error_paths.items():
+            print(f"  error paths ({'float' if v == 'f' else 'double'}): {e['calls']} calls "
+                  f"(statuses {e['statuses']}), {e['wrong_status']} wrong status, "
+                  f"{e['written']} wrote an output on error")
         for f in res.failures:
             print(f"  FAIL: {f}")
         ok &= res.passed

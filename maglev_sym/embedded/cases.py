@@ -20,8 +20,9 @@ import sympy as sp
 
 from . import api
 
-__all__ = ["Invalid", "Special", "StageRoles", "invalid_vectors", "special_cases",
-           "stage_roles", "model_mismatch", "write_cases_header", "MODEL_SPREAD"]
+__all__ = ["Invalid", "Special", "StageRoles", "Adversarial", "invalid_vectors",
+           "special_cases", "stage_roles", "model_mismatch", "adversarial_calls",
+           "write_cases_header", "MODEL_SPREAD"]
 
 #: relative spread of the controller's model plant_ctrl around the plant (Vector.sample)
 MODEL_SPREAD = 0.1
@@ -188,6 +189,62 @@ def _no_real_current(spec, f, dflt):
         if fn(row) < 0:
             return arg, elem, 10.0 * row[start + elem]
     raise RuntimeError("no negative radicand found")
+
+
+@dataclass(frozen=True)
+class Adversarial:
+    """One call of an error path: ``fn`` on ``args`` (every argument, nominal except the
+    bad one) must return ``status`` and write nothing."""
+
+    fn: str
+    what: str
+    args: tuple[tuple[float, ...], ...]
+    status: str
+
+
+def adversarial_calls() -> list[Adversarial]:
+    """Every error path of every function, from the header's nominal point: NaN and
+    +-inf in each element of each argument (the voltage limit: NaN, 0, -1, -inf are
+    ERR_PARAM, +inf is no limit), every :func:`invalid_vectors` row in each validated
+    argument, and every :func:`special_cases` row (singular gap, zero current, no real
+    current).  The expected statuses are the documented contract, valid in both
+    precisions (every value is float-representable or rounds to the same verdict)."""
+    dflt = api.header_defaults()
+    inv = invalid_vectors()
+    spc = special_cases()
+    meta = api.vector_kinds()
+    out = []
+    for f in api.functions():
+        base = [tuple(dflt[k]) for k in f.args]
+
+        def call(what, status, arg, values, f=f, base=base):
+            args = list(base)
+            args[arg] = tuple(values)
+            out.append(Adversarial(f.name, what, tuple(args), status))
+
+        for a, k in enumerate(f.args):
+            for e in range(len(base[a])):
+                for v in (math.nan, math.inf, -math.inf):
+                    row = list(base[a])
+                    row[e] = v
+                    if k == "umax":
+                        st = "OK" if v == math.inf else "ERR_PARAM"
+                    else:
+                        st = "ERR_NONFINITE"
+                    call(f"{k}[{e}] = {v}", st, a, row)
+            if k == "umax":
+                for v in (0.0, -0.0, -1.0, 1e-310):
+                    call(f"umax = {v!r}", "ERR_PARAM", a, [v])
+            if meta[k]["validated"]:
+                for i in inv:
+                    if i.kind == k:
+                        call(i.what, "ERR_PARAM", a, i.values)
+        for sp_ in spc:
+            if sp_.fn == f.name:
+                row = list(base[sp_.arg])
+                row[sp_.elem] = sp_.value
+                call(sp_.what, sp_.status, sp_.arg, row)
+    return out
 
 
 def model_mismatch() -> np.ndarray:

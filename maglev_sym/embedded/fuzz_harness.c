@@ -15,7 +15,8 @@
  *   with saturation (every float is reachable without undefined conversions).
  * Checked on every call: status in [MAGLEV_OK, MAGLEV_ERR_NULL]; outputs untouched
  * (sentinel) on a nonzero status; every output finite on status 0; nothing written past
- * the outputs (guard words); for the stages |u| <= umax on success when umax > 0; batch:
+ * the outputs (guard words); for the stages |u| <= umax on success (umax NaN or <= 0: an
+ * error, +inf: no limit); batch:
  * the return value is the number of nonzero statuses (-1 for status == NULL) and every
  * row agrees with the single-point call. A violation calls abort().
  * Compiled with -DMAGLEV_FUZZ_REPLAY (no libFuzzer) it gets a main() that runs the
@@ -186,6 +187,9 @@ static void check_row(int s, const double *out, int nout, int has_limit, double 
   }
   if (s == MAGLEV_OK && has_limit && umax > 0.0 && !(fabs(out[nout - 1]) <= umax)) {
     abort(); /* the stages' voltage limit */
+  }
+  if (s == MAGLEV_OK && has_limit && !(umax > 0.0)) {
+    abort(); /* a NaN or non-positive limit is MAGLEV_ERR_PARAM, not "no limit" */
   }
 }
 

@@ -66,6 +66,10 @@ PIL_CRITERIA = {
                    "<= 1e-9 over 2 s",
     "loop_float": "pil_loop_float on the target vs its host twin: relative state deviation "
                   "<= 1e-5 over 2 s",
+    "error_paths": "every function on the adversarial inputs of cases.adversarial_calls (NaN, "
+                   "+-inf, subnormal and constraint-violating parameters, bad voltage limits, "
+                   "singular x1, zero current, negative radicand), both variants: the "
+                   "documented status and the outputs (pre-filled with a sentinel) untouched",
 }
 
 
@@ -78,6 +82,15 @@ def _lit_d(v: float) -> str:
 
 def _lit_f(v: float) -> str:
     return float(np.float32(v)).hex() + "f"
+
+
+def _lit_any(v: float, ctype: str) -> str:
+    """Exact literal of ``v`` in ``ctype``, NaN and infinities included (<math.h> macros)."""
+    if math.isnan(v):
+        return "NAN"
+    if math.isinf(v):
+        return "INFINITY" if v > 0 else "(-INFINITY)"
+    return _lit_d(v) if ctype == "double" else _lit_f(v)
 
 
 def _array(ctype: str, name: str, values, lit) -> str:
@@ -122,7 +135,8 @@ def write_data(data: PilData, path: Path) -> Path:
     (float arrays pre-rounded), and one ``pil_arg_<kind>`` (double and float values, row
     stride: the kind's length per point, 0 for a parameter) per kind of the manifest."""
     kinds = api.vector_kinds()
-    L = ['/* Written by maglev_sym.embedded.pil -- do not edit. */', '#include "pil_data.h"', ""]
+    L = ['/* Written by maglev_sym.embedded.pil -- do not edit. */', "#include <math.h>",
+         '#include "maglev.h"', '#include "pil_data.h"', ""]
     H = ["/* Data of the processor-in-the-loop run, written by maglev_sym.embedded.pil from a",
          " * host closed-loop run (hex floating literals: exact) -- do not edit. */",
          "#ifndef MAGLEV_PIL_DATA_H", "#define MAGLEV_PIL_DATA_H", "",
@@ -153,6 +167,7 @@ def write_data(data: PilData, path: Path) -> Path:
         H.append(f"extern const double {pre}{k}[];")
         H.append(f"extern const float {pre}{k}f[];")
         H.append(f"extern const PilArg pil_arg_{k};")
+    _adversarial(L, H)
     L.append(_array("double", "pil_x0", data.x0, _lit_d))
     L.append(f"const double pil_dt = {_lit_d(LOOP_DT)};")
     L.append(f"const long pil_loop_steps = {data.loop_steps};")
@@ -163,6 +178,32 @@ def write_data(data: PilData, path: Path) -> Path:
     path.write_text("\n".join(L) + "\n")
     path.with_name("pil_data.h").write_text("\n".join(H))
     return path
+
+
+def _adversarial(L: list, H: list) -> None:
+    """The error-path calls (:func:`.cases.adversarial_calls`) as C tables: function index
+    (manifest order), expected status, and every argument flattened (width pil_adv_w)."""
+    from .cases import adversarial_calls
+
+    calls = adversarial_calls()
+    names = api.function_names()
+    mp = api.plant().macro_prefix
+    w = max(sum(len(a) for a in c.args) for c in calls)
+    rows = [[v for a in c.args for v in a] + [0.0] * (w - sum(len(a) for a in c.args))
+            for c in calls]
+    L.append(f"const long pil_adv_n = {len(calls)};")
+    L.append(f"const long pil_adv_w = {w};")
+    L.append(f"const int pil_adv_fn[{len(calls)}] = {{"
+             + ", ".join(str(names.index(c.fn)) for c in calls) + "};")
+    L.append(f"const int pil_adv_status[{len(calls)}] = {{"
+             + ", ".join(f"{mp}{c.status}" for c in calls) + "};")
+    for ctype, name in (("double", "pil_adv_d"), ("float", "pil_adv_f")):
+        body = ",\n".join(", ".join(_lit_any(v, ctype) for v in r) for r in rows)
+        L.append(f"const {ctype} {name}[{len(calls) * w}] = {{\n{body}\n}};")
+    H += ["", "/* error paths: function index, expected status, arguments (width pil_adv_w) */",
+          "extern const long pil_adv_n, pil_adv_w;",
+          "extern const int pil_adv_fn[], pil_adv_status[];",
+          "extern const double pil_adv_d[];", "extern const float pil_adv_f[];"]
 
 
 def _fw_sources(data_c: Path):
@@ -268,6 +309,8 @@ def parse_output(text: str) -> dict:
             out["L"][p[1]][int(p[2])] = [_f64(h) for h in p[3:7]]
         elif p[0] == "R":
             out["R"][p[1]] = int(p[2])
+        elif p[0] == "E":
+            out.setdefault("E", {})[(p[1], int(p[2]))] = (int(p[3]), int(p[4]))
     return out
 
 
@@ -299,6 +342,7 @@ class PilResult:
     loop_double: dict = field(default_factory=dict)
     loop_float: dict = field(default_factory=dict)
     text_size: dict = field(default_factory=dict)
+    error_paths: dict = field(default_factory=dict)  # variant -> {calls, wrong_status, written}
     failures: list = field(default_factory=list)
 
     @property
@@ -468,8 +512,38 @@ def run_pil(target: str = "cortex-m4f", base: Path | None = None, data: PilData 
     vs = _loop_deviation(tgt_f, host_d)
     res.loop_float["vs_double_max_abs"] = vs["max_abs"]
     res.loop_float["vs_double_max_rel_state"] = vs["max_rel_state"]
+    res.error_paths = _error_paths(parsed)
     _judge(res)
     return res
+
+
+def _error_paths(parsed: dict) -> dict:
+    """Per variant: calls made, wrong statuses, calls that wrote an output on error, and
+    the first few offending calls (function, what, status, expected)."""
+    from ..spec.status import Status
+    from .cases import adversarial_calls
+
+    calls = adversarial_calls()
+    out = {}
+    for v in ("f", "d"):
+        got = {i: parsed.get("E", {}).get((v, i)) for i in range(len(calls))}
+        bad = []
+        wrong = written = missing = 0
+        for i, c in enumerate(calls):
+            if got[i] is None:
+                missing += 1
+                continue
+            s, untouched = got[i]
+            want = int(Status[c.status])
+            wrong += s != want
+            written += s != 0 and untouched != 1
+            if (s != want or (s != 0 and untouched != 1)) and len(bad) < 5:
+                bad.append(f"{c.fn} [{c.what}]: status {s}, expected {want}, "
+                           f"outputs untouched {untouched}")
+        out[v] = {"calls": len(calls) - missing, "missing": missing, "wrong_status": wrong,
+                  "written": written, "statuses": sorted({int(Status[c.status]) for c in calls}),
+                  "examples": bad}
+    return out
 
 
 def _judge(res: PilResult) -> None:
@@ -492,6 +566,11 @@ def _judge(res: PilResult) -> None:
         res.failures.append(f"double closed loop: {res.loop_double}")
     if res.loop_float.get("status") != 0 or res.loop_float["max_rel_state"] > 1e-5:
         res.failures.append(f"float closed loop: {res.loop_float}")
+    for v, e in res.error_paths.items():
+        if e["missing"] or e["wrong_status"] or e["written"]:
+            res.failures.append(f"error paths ({v}): {e['missing']} missing, "
+                                f"{e['wrong_status']} wrong statuses, {e['written']} wrote "
+                                f"outputs: {e['examples']}")
     for (fn, v), (_, b) in res.stack.items():
         if not 0 < b < 16384:
             res.failures.append(f"stack probe of {fn} ({v}) gave {b} bytes")

@@ -10,6 +10,8 @@
  *   L <v> <step> <x1> <x2> <x3> <u>  closed loop on the target (d: maglev_simulate,
  *                                    double controller; f: pil_loop_float)
  *   R <v> <status>                closed-loop status
+ *   E <v> <i> <status> <untouched>  error path i (pil_adv_*): status, and 1 if no output
+ *                                   was written (outputs pre-filled with a sentinel)
  */
 #include <math.h>
 #include <stdint.h>
@@ -155,6 +157,56 @@ static uint32_t __attribute__((noinline)) stack_probe(int fn, int v, int with_ad
   return (uint32_t)((uintptr_t)call_sp - (uintptr_t)p);
 }
 
+#define SENTINEL (-7777.0)
+
+/* error path i of pil_adv_* in variant v (0 float, 1 double); *untouched: no output
+ * written */
+static int call_adv(long i, int v, int *untouched)
+{
+  const int fn = pil_adv_fn[i];
+  const double *ad[MAXARG];
+  const float *af[MAXARG];
+  double od[MAXOUT];
+  float of[MAXOUT];
+  long off = 0;
+  int k, s;
+  for (k = 0; k < fns[fn].nin; ++k) {
+    ad[k] = &pil_adv_d[pil_adv_w * i + off];
+    af[k] = &pil_adv_f[pil_adv_w * i + off];
+    off += fns[fn].len[k];
+  }
+  for (k = 0; k < MAXOUT; ++k) {
+    od[k] = SENTINEL;
+    of[k] = (float)SENTINEL;
+  }
+  if (v == 0) {
+    switch (fn) {
+#define PIL_ADV_F(name, na, no, k0, k1, k2, k3, k4, k5) \
+  case HN_##name: s = maglevf_##name(HARNESS_ARGS##na(af), of); break;
+      MAGLEV_FOR_EACH_FUNCTION(PIL_ADV_F)
+    default:
+      s = -1;
+      break;
+    }
+  } else {
+    switch (fn) {
+#define PIL_ADV_D(name, na, no, k0, k1, k2, k3, k4, k5) \
+  case HN_##name: s = maglev_##name(HARNESS_ARGS##na(ad), od); break;
+      MAGLEV_FOR_EACH_FUNCTION(PIL_ADV_D)
+    default:
+      s = -1;
+      break;
+    }
+  }
+  *untouched = 1;
+  for (k = 0; k < MAXOUT; ++k) {
+    if (!(od[k] == SENTINEL) || !(of[k] == (float)SENTINEL)) {
+      *untouched = 0;
+    }
+  }
+  return s;
+}
+
 static void emit_f(long step, const double *x, double u)
 {
   sh_text("L f");
@@ -247,7 +299,8 @@ int main(void)
   /* 4. closed loops on the target */
   if (pil_loop_steps + 1 <= LOOP_MAX) {
     s = maglev_simulate(MAGLEV_CTRL_NESTED, MAGLEV_REF_SINE, pil_x0, pil_p_plant, pil_p_plant,
-                        pil_p_nested, pil_p_sine, pil_dt, pil_loop_steps, 0, 0.0, lt, lx, lu, lr,
+                        pil_p_nested, pil_p_sine, pil_dt, pil_loop_steps, 0, MAGLEV_NO_LIMIT, lt,
+                        lx, lu, lr,
                         le, &rows, metrics);
     for (i = 0; i < rows; ++i) {
       sh_text("L d");
@@ -267,6 +320,19 @@ int main(void)
   sh_text("R f");
   sh_dec(s);
   sh_flush();
+  /* 5. error paths on the target: NaN, inf, subnormal and invalid parameters, bad limits,
+   * singular x1, zero current, negative radicand */
+  for (i = 0; i < pil_adv_n; ++i) {
+    int v, untouched;
+    for (v = 0; v < 2; ++v) {
+      s = call_adv(i, v, &untouched);
+      sh_text(v == 0 ? "E f" : "E d");
+      sh_dec(i);
+      sh_dec(s);
+      sh_dec(untouched);
+      sh_flush();
+    }
+  }
   sh_puts("END\n");
   return 0;
 }

@@ -162,7 +162,9 @@ static void SFX(batch)(const struct desc *d)
     }
   }
   b[0][1 * d->len[0]] = (REAL)NAN;                      /* row 1: non-finite */
-  b[d->nin - 1][3 * d->len[d->nin - 1]] = (REAL)INFINITY; /* row 3 */
+  /* row 3: +inf in the last argument (NaN in the voltage limit, where +inf means none) */
+  b[d->nin - 1][3 * d->len[d->nin - 1]] =
+      strcmp(d->kind[d->nin - 1], "umax") == 0 ? (REAL)NAN : (REAL)INFINITY;
   o = (REAL *)xmalloc((size_t)(NB * d->nout) * sizeof(REAL));
   r = SFX(dispatch_batch)(d->fn, NB, b, o, st);
   ++n_calls;
@@ -216,11 +218,14 @@ static int SFX(close)(REAL a, REAL b, double tol)
 }
 
 /* a fused RK4 stage against its parts (roles from harness_cases.h): u = clip(controller(
- * x, ref, plant_ctrl, gains)) with |u| <= umax exactly when umax > 0 (none for umax <= 0),
- * xdot = plant_rhs(x, u, plant); p (low gain) comes from plant_ctrl, not from the plant. */
+ * x, ref, plant_ctrl, gains)) with |u| <= umax (umax = +inf, MAGLEV_NO_LIMIT: none),
+ * xdot = plant_rhs(x, u, plant); p (low gain) comes from plant_ctrl, not from the plant.
+ * A limit that is NaN, <= 0 or subnormal is MAGLEV_ERR_PARAM (it used to mean "none"). */
 static void SFX(stage_checks)(const hc_stage_t *hs)
 {
-  static const double limits[] = {0.0, -0.0, -1.0, -1e30, 1e30, 1e-3, 1.0, 5.0, 30.0, 1e4};
+  static const double limits[] = {(double)INFINITY, 1e30, 1e-3, 1.0, 5.0, 30.0, 1e4};
+  static const double bad_limits[] = {0.0, -0.0, -1.0, -1e30, -(double)INFINITY, (double)NAN,
+                                      1e-310};
   const struct desc *d = find_fn(hs->stage), *ctrl = find_fn(hs->ctrl), *rhs = find_fn(hs->rhs);
   const double tol = (sizeof(REAL) == sizeof(float)) ? 1e-4 : 1e-12;
   REAL store[MAXARG][MAXLEN], cst[MAXARG][MAXLEN], rst[MAXARG][MAXLEN];
@@ -232,13 +237,20 @@ static void SFX(stage_checks)(const hc_stage_t *hs)
     fail(PREC, hs->stage, "stage", "stage, controller or plant_rhs not in the X-macro", 0);
     return;
   }
+  for (e = 0; e < (int)(sizeof bad_limits / sizeof bad_limits[0]); ++e) {
+    SFX(base)(d, store, in);
+    store[hs->umax_arg][0] = SFX(to_real)(bad_limits[e]);
+    snprintf(what, sizeof what, "invalid umax = %g", bad_limits[e]);
+    SFX(expect)(d, in, 0, MAGLEV_ERR_PARAM, what);
+  }
   for (e = 0; e < (int)(sizeof limits / sizeof limits[0]); ++e) {
     const REAL *u_applied;
     SFX(base)(d, store, in);
     for (j = 0; j < d->len[hs->ctrl_plant_arg]; ++j) { /* the controller's own model */
       store[hs->ctrl_plant_arg][j] = SFX(to_real)(hc_model[j]);
     }
-    store[hs->umax_arg][0] = SFX(to_real)(limits[e]);
+    /* +inf itself (MAGLEV_NO_LIMIT), not saturated by to_real */
+    store[hs->umax_arg][0] = isinf(limits[e]) ? (REAL)INFINITY : SFX(to_real)(limits[e]);
     snprintf(what, sizeof what, "umax = %g", limits[e]);
     SFX(expect)(d, in, 0, MAGLEV_OK, what);
     s = SFX(call)(d, in, 0, out);
@@ -324,7 +336,9 @@ static void SFX(run_all)(void)
           SFX(base)(d, store, in);
           store[i][j] = (e == 0) ? (REAL)NAN : (e == 1) ? (REAL)INFINITY : (REAL)(-INFINITY);
           snprintf(what, sizeof what, "non-finite arg %d[%d] (%d)", i, j, e);
-          SFX(expect)(d, in, 0, MAGLEV_ERR_NONFINITE, what);
+          /* the voltage limit: +inf is "no limit", NaN and -inf are invalid limits */
+          SFX(expect)(d, in, 0, strcmp(d->kind[i], "umax") != 0 ? MAGLEV_ERR_NONFINITE
+                                : (e == 1) ? MAGLEV_OK : MAGLEV_ERR_PARAM, what);
         }
       }
     }

@@ -133,6 +133,30 @@ MISRA_RULES = {
 }
 
 
+_FUNC = re.compile(r"^(?:static\s+)?(?:inline\s+)?(?:int|long|void|double|float)\s+(\w+)\(")
+_MACRO = re.compile(r"^#\s*define\s+(\w+)")
+
+
+def site_of(lines: list[str], line: int) -> str:
+    """Stable name of where line ``line`` (1-based) of a file is: the C function whose
+    definition encloses it, the macro it defines, or ``file scope``.
+
+    Line numbers churn with every generator change; the enclosing function (``maglev_k_h_p``,
+    ``maglevf_valid_nested``...) does not.
+    """
+    if 0 < line <= len(lines):
+        m = _MACRO.match(lines[line - 1])
+        if m:
+            return f"#define {m.group(1)}"
+    for i in range(min(line, len(lines)) - 1, -1, -1):
+        m = _FUNC.match(lines[i])
+        if m:
+            return m.group(1)
+        if lines[i].startswith("}") and i < line - 1:
+            break
+    return "file scope"
+
+
 @dataclass
 class Finding:
     tool: str
@@ -141,6 +165,12 @@ class Finding:
     line: int
     message: str
     text: str = ""  # the source line (filled by run_static_analysis)
+    function: str = ""  # enclosing function / macro (filled by run_static_analysis)
+
+    @property
+    def site(self) -> str:
+        """``file:function``: the allow-list's key of where the finding is."""
+        return f"{self.file}:{self.function}"
 
     @property
     def key(self):
@@ -265,4 +295,5 @@ def run_static_analysis(source_dir: Path | None = None, base: Path | None = None
                 lines[f.file] = p.read_text().splitlines() if p.exists() else []
             if f.line <= len(lines[f.file]):
                 f.text = lines[f.file][f.line - 1]
+            f.function = site_of(lines[f.file], f.line)
     return res
