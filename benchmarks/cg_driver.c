@@ -68,7 +68,8 @@ int main(int argc, char **argv)
   }
   status = sim(nested ? MAGLEV_CTRL_NESTED : MAGLEV_CTRL_SLIDING,
                sine ? MAGLEV_REF_SINE : MAGLEV_REF_BEZIER, x0, PLANT, plant_ctrl,
-               nested ? NESTED : SLIDING, sine ? SINE : BEZIER, 1e-3, n, 0, 0.0, t, x, u, xr, e,
+               nested ? NESTED : SLIDING, sine ? SINE : BEZIER, 1e-3, n, 0, MAGLEV_NO_LIMIT, t, x,
+               u, xr, e,
                &rows, m);
   sink = rows > 0 ? x[MAGLEV_NX * rows - MAGLEV_NX] : 0.0;
   free(t);

@@ -112,7 +112,7 @@ def wall_ratio(lib, steps: int, reps: int) -> dict:
         ptrs = [a.ctypes.data for a in arrs] + [a.ctypes.data for a in logs]
 
         def run(fn, ptrs=ptrs, m=m, rows=rows, c=c):
-            return fn(controller_id(c), reference_id("sine"), *ptrs[:5], DT, steps, 0, 0.0,
+            return fn(controller_id(c), reference_id("sine"), *ptrs[:5], DT, steps, 0, float("inf"),
                       *ptrs[5:], ctypes.addressof(rows), m.ctypes.data)
 
         stats, vals = interleaved({"gen": lambda run=run: run(lib.maglev_simulate),

@@ -227,18 +227,21 @@ def print_guarded_kernel(f: ca.Function, name: str, arg_names: list[str], guards
         done |= need
     segments.append([k for k in range(n) if k not in done])  # the rest, and the outputs
     params = ", ".join(f"const {T} *{a}" for a in arg_names) + f", {T} *out"
-    lines = [f"static int {name}({params})", "{"]
-    lines += [f"  {T} w{i};" for i in sorted(producer)]
-    lines.append("  int status;")
+    def decls(seg, ind):  # each variable in the block that assigns it (cppcheck variableScope)
+        return [f"{ind}{T} w{g.instruction_output(k)[0]};" for k in seg
+                if ops[g.instruction_id(k)] != "OUTPUT"]
+
+    lines = [f"static int {name}({params})", "{", *decls(segments[0], "  "), "  int status;"]
     used = {g.instruction_input(k)[0] for k in range(n) if ops[g.instruction_id(k)] == "INPUT"}
     lines += [f"  (void){arg};" for i, arg in enumerate(arg_names) if i not in used]
     flags: set[int] = set()
     ind = "  "
-    for seg, gd in zip(segments, guards):
+    for i, (seg, gd) in enumerate(zip(segments, guards)):
         lines += [ind + _instruction(g, k, ops, arg_names, prec, flags) for k in seg]
         lines += [f"{ind}if ({gd.fails.format(w=f'w{source[gd.index]}')}) {{",
                   f"{ind}  status = {gd.status};", f"{ind}}} else {{"]
         ind += "  "
+        lines += decls(segments[i + 1], ind)
     lines += [ind + _instruction(g, k, ops, arg_names, prec, flags) for k in segments[-1]]
     lines.append(f"{ind}status = {ok};")
     for _ in guards:

@@ -70,7 +70,7 @@ def cmd_static(args) -> int:
         if all(f.allowed for f in fs):
             tag = "allowed"
         elif key in ALLOWED:
-            tag = f"UNEXPLAINED {sum(not f.allowed for f in fs)} (outside the allowance)"
+            tag = f"UNEXPLAINED {sum(not f.allowed for f in fs)} (outside allowance/pins)"
         elif key in GENERATOR_CHANGES:
             tag = f"FIX (generator change {GENERATOR_CHANGES[key]})"
         else:
@@ -79,6 +79,8 @@ def cmd_static(args) -> int:
               f"{fs[0].message[:70]}")
     for t, why in res.skipped.items():
         print(f"  SKIPPED {t}: {why}")
+    for e in res.pin_errors:
+        print(f"  PIN {e}")
     n = len(res.unexplained)
     print(f"static analysis: {len(res.findings)} findings, {n} not in the allow-list -> "
           f"{'PASS' if res.passed else 'FAIL'}")

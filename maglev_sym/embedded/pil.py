@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import api, points
+from . import api, pil_errors, points
 from .precision import U_FLOAT, kernels, running_error
 from .toolchain import EMBEDDED_DIR, FLOAT_STRICT, TARGETS, build_dir, run, tool
 
@@ -82,15 +82,6 @@ def _lit_d(v: float) -> str:
 
 def _lit_f(v: float) -> str:
     return float(np.float32(v)).hex() + "f"
-
-
-def _lit_any(v: float, ctype: str) -> str:
-    """Exact literal of ``v`` in ``ctype``, NaN and infinities included (<math.h> macros)."""
-    if math.isnan(v):
-        return "NAN"
-    if math.isinf(v):
-        return "INFINITY" if v > 0 else "(-INFINITY)"
-    return _lit_d(v) if ctype == "double" else _lit_f(v)
 
 
 def _array(ctype: str, name: str, values, lit) -> str:
@@ -167,7 +158,7 @@ def write_data(data: PilData, path: Path) -> Path:
         H.append(f"extern const double {pre}{k}[];")
         H.append(f"extern const float {pre}{k}f[];")
         H.append(f"extern const PilArg pil_arg_{k};")
-    _adversarial(L, H)
+    pil_errors.write_tables(L, H)
     L.append(_array("double", "pil_x0", data.x0, _lit_d))
     L.append(f"const double pil_dt = {_lit_d(LOOP_DT)};")
     L.append(f"const long pil_loop_steps = {data.loop_steps};")
@@ -178,32 +169,6 @@ def write_data(data: PilData, path: Path) -> Path:
     path.write_text("\n".join(L) + "\n")
     path.with_name("pil_data.h").write_text("\n".join(H))
     return path
-
-
-def _adversarial(L: list, H: list) -> None:
-    """The error-path calls (:func:`.cases.adversarial_calls`) as C tables: function index
-    (manifest order), expected status, and every argument flattened (width pil_adv_w)."""
-    from .cases import adversarial_calls
-
-    calls = adversarial_calls()
-    names = api.function_names()
-    mp = api.plant().macro_prefix
-    w = max(sum(len(a) for a in c.args) for c in calls)
-    rows = [[v for a in c.args for v in a] + [0.0] * (w - sum(len(a) for a in c.args))
-            for c in calls]
-    L.append(f"const long pil_adv_n = {len(calls)};")
-    L.append(f"const long pil_adv_w = {w};")
-    L.append(f"const int pil_adv_fn[{len(calls)}] = {{"
-             + ", ".join(str(names.index(c.fn)) for c in calls) + "};")
-    L.append(f"const int pil_adv_status[{len(calls)}] = {{"
-             + ", ".join(f"{mp}{c.status}" for c in calls) + "};")
-    for ctype, name in (("double", "pil_adv_d"), ("float", "pil_adv_f")):
-        body = ",\n".join(", ".join(_lit_any(v, ctype) for v in r) for r in rows)
-        L.append(f"const {ctype} {name}[{len(calls) * w}] = {{\n{body}\n}};")
-    H += ["", "/* error paths: function index, expected status, arguments (width pil_adv_w) */",
-          "extern const long pil_adv_n, pil_adv_w;",
-          "extern const int pil_adv_fn[], pil_adv_status[];",
-          "extern const double pil_adv_d[];", "extern const float pil_adv_f[];"]
 
 
 def _fw_sources(data_c: Path):
@@ -512,38 +477,10 @@ def run_pil(target: str = "cortex-m4f", base: Path | None = None, data: PilData 
     vs = _loop_deviation(tgt_f, host_d)
     res.loop_float["vs_double_max_abs"] = vs["max_abs"]
     res.loop_float["vs_double_max_rel_state"] = vs["max_rel_state"]
-    res.error_paths = _error_paths(parsed)
+    res.error_paths = pil_errors.judge(parsed)
     _judge(res)
     return res
 
-
-def _error_paths(parsed: dict) -> dict:
-    """Per variant: calls made, wrong statuses, calls that wrote an output on error, and
-    the first few offending calls (function, what, status, expected)."""
-    from ..spec.status import Status
-    from .cases import adversarial_calls
-
-    calls = adversarial_calls()
-    out = {}
-    for v in ("f", "d"):
-        got = {i: parsed.get("E", {}).get((v, i)) for i in range(len(calls))}
-        bad = []
-        wrong = written = missing = 0
-        for i, c in enumerate(calls):
-            if got[i] is None:
-                missing += 1
-                continue
-            s, untouched = got[i]
-            want = int(Status[c.status])
-            wrong += s != want
-            written += s != 0 and untouched != 1
-            if (s != want or (s != 0 and untouched != 1)) and len(bad) < 5:
-                bad.append(f"{c.fn} [{c.what}]: status {s}, expected {want}, "
-                           f"outputs untouched {untouched}")
-        out[v] = {"calls": len(calls) - missing, "missing": missing, "wrong_status": wrong,
-                  "written": written, "statuses": sorted({int(Status[c.status]) for c in calls}),
-                  "examples": bad}
-    return out
 
 
 def _judge(res: PilResult) -> None:

@@ -75,15 +75,17 @@ def section_static(r, L, verdict):
         tool_, rule = key
         n_out = sum(not f.allowed for f in fs)
         if key in ALLOWED and n_out == 0:
-            a = ALLOWED[key]
-            scope = ""
-            if a.files or a.line:
-                shown = (a.line or "").replace("{P}", "MAGLEV[F]_").replace("|", "\\|")
-                scope = (" (only in " + ", ".join(a.files).format(stem=api.plant().file_stem)
-                         + (f", on lines matching `{shown}`" if a.line else "") + ")")
-            st = f"allowed{scope}: {a.reason}"
+            used = [a for a in ALLOWED[key] if any(f.allowance is a for f in fs)]
+            parts = []
+            for a in used:
+                sites = sorted({f.site for f in fs if f.allowance is a})
+                n = sum(f.allowance is a for f in fs)
+                parts.append(f"{n} at {len(sites)} sites (`{a.sites}`"
+                             + (f", lines `{a.line}`" if a.line else "") + f"): {a.reason}")
+            st = "allowed, counts pinned per site: " + "; ".join(parts)
+            st = st.replace("{stem}", api.plant().file_stem).replace("|", "\\|")
         elif key in ALLOWED:
-            st = f"**{n_out} outside the allowance**"
+            st = f"**{n_out} outside the allowance or its pinned counts**"
         elif key in GENERATOR_CHANGES:
             st = f"**to fix: generator change {GENERATOR_CHANGES[key]}**"
         else:
@@ -97,7 +99,8 @@ def section_static(r, L, verdict):
         L.append(table(["tool", "rule", "findings", "files", "status"], rows))
     tools_clean = sorted(set(res.versions) - {f.tool for f in res.findings})
     L.append(f"No finding at all from: {', '.join(tools_clean) or 'none'}. "
-             f"Findings not in the allow-list: {len(res.unexplained)}"
+             f"Findings not in the allow-list: {len(res.unexplained)}; sites whose count "
+             f"differs from its pin: {len(res.pin_errors)}"
              + (" (each maps to a requested generator change, section 8; until they are made "
                 "`make static-analysis` fails)."
                 if res.unexplained and all(f.key in GENERATOR_CHANGES for f in res.unexplained)

@@ -4,9 +4,11 @@ clang-tidy (including the clang static analyzer) and clang -Weverything.
 The analysed files are the default plant's API, ``<stem>.c`` and ``<stem>_f32.c``
 (``maglev.c``, ``maglev_f32.c``, with their headers); the simulator and other plants'
 files are not part of the analysis.  Every finding is either covered by an
-:class:`Allowance` of :data:`ALLOWED` -- keyed by (tool, rule), optionally restricted to
-files and to the source line's text -- with a reason, or it fails the run
-(``python -m maglev_sym.embedded static-analysis`` exits 1).  Findings
+:class:`Allowance` of :data:`ALLOWED` -- per (tool, rule), restricted to sites (file and
+enclosing function, not line numbers) and optionally to the source line's text, with the
+reason that is true at those sites -- *and* at a site whose number of findings is pinned
+in :data:`.static_pins.PINNED`, or it fails the run (``python -m maglev_sym.embedded
+static-analysis`` exits 1).  Findings
 that *should* be fixed are never allowed: :data:`GENERATOR_CHANGES` names the
 change to ``maglev_sym.codegen`` that removes each of them.
 """
@@ -21,7 +23,7 @@ from pathlib import Path
 from . import api
 from .toolchain import FLOAT_STRICT, build_dir, run, tool
 
-__all__ = ["ALLOWED", "Allowance", "GENERATOR_CHANGES", "CLANG_TIDY_CHECKS", "Finding",
+__all__ = ["ALLOWED", "Allowance", "site_of", "GENERATOR_CHANGES", "CLANG_TIDY_CHECKS", "Finding",
            "AnalysisResult", "run_static_analysis", "MISRA_RULES", "analysed_sources"]
 
 
@@ -36,76 +38,109 @@ CLANG_TIDY_CHECKS = ",".join([
 
 @dataclass(frozen=True)
 class Allowance:
-    """Why the findings of one (tool, rule) are not defects, and which ones it covers.
+    """Why some findings of one (tool, rule) are not defects, and where.
 
-    ``files``: file names (``{stem}`` is the default plant's file stem) the allowance is
-    restricted to (empty: every analysed file); ``line``: a regular expression the finding's
-    source line must match (None: any line), ``{P}`` standing for the plant's macro
-    prefixes (``MAGLEV_`` or ``MAGLEVF_``).  A finding outside them is unexplained.
+    ``sites``: a regular expression the finding's site (``file:function``, see
+    :func:`site_of`) must match in full, ``{stem}`` standing for the default plant's file
+    stem and ``{p}`` for its function prefixes (``maglev_`` or ``maglevf_``); ``line``: a
+    regular expression the source line must match (None: any), ``{P}`` standing for the
+    macro prefixes (``MAGLEV_`` or ``MAGLEVF_``).  A finding is explained only if an
+    allowance covers it *and* the number of findings of its rule at its site equals the
+    count pinned in :data:`.static_pins.PINNED`: one more violation at an allowed site, or
+    one at a new site, fails the run.
     """
 
     reason: str
-    files: tuple[str, ...] = ()
+    sites: str
     line: str | None = None
 
     def covers(self, f) -> bool:
-        stem = api.plant().file_stem
-        if self.files and f.file not in {t.format(stem=stem) for t in self.files}:
-            return False
         pl = api.plant()
+        pat = self.sites.format(stem=re.escape(pl.file_stem),
+                                p=f"(?:{pl.prefix}|{pl.float_prefix})")
+        if re.fullmatch(pat, f.site) is None:
+            return False
         pattern = None if self.line is None else self.line.format(
             P=f"(?:{pl.macro_prefix}|{pl.float_prefix.upper()})")
         return pattern is None or re.search(pattern, f.text) is not None
 
 
-_HEADERS = ("{stem}.h", "{stem}_f32.h")
+_HEADERS = r"{stem}(?:_f32)?\.h"
+_SOURCES = r"{stem}(?:_f32)?\.c"
 
-#: (tool, rule) -> Allowance: findings that are explained, not defects
+#: (tool, rule) -> the allowances of that rule: findings that are explained, not defects
 ALLOWED = {
-    ("cppcheck", "misra-c2012-8.7"): Allowance(
+    ("cppcheck", "misra-c2012-8.7"): (Allowance(
         "advisory rule 8.7 (no external linkage for an object or function referenced in only "
         "one translation unit): the maglev_* / maglevf_* functions are the public API of a "
         "library; their callers are the application's translation units, which are not part "
-        "of the analysed set"),
-    ("cppcheck", "unusedFunction"): Allowance(
+        "of the analysed set", sites=_SOURCES + r":{p}\w+"),),
+    ("cppcheck", "unusedFunction"): (Allowance(
         "same reason as 8.7: public API functions of a library are called by the application, "
-        "not by the library"),
-    ("cppcheck", "misra-c2012-2.5"): Allowance(
+        "not by the library", sites=_SOURCES + r":{p}\w+"),),
+    ("cppcheck", "misra-c2012-2.5"): (Allowance(
         "advisory rule 2.5 (unused macro): only the header's interface macros for the "
         "application and the test harnesses -- the function X-macro and its counts "
         "(FOR_EACH_FUNCTION, NFUNCTIONS, MAX_ARGS, MAX_OUT), the argument lengths LEN_<kind> "
-        "and nominal values DEFAULT_<kind>, and the simulator's status codes SIM_* (used by "
-        "maglev_sim.c, which is not in the analysed set); the library's own translation "
-        "units have no use for them",
-        files=_HEADERS,
+        "and nominal values DEFAULT_<kind>, the stages' NO_LIMIT, and the simulator's status "
+        "codes SIM_* (used by maglev_sim.c, which is not in the analysed set); the library's "
+        "own translation units have no use for them",
+        sites=_HEADERS + r":#define \w+",
         line=r"^#define {P}(FOR_EACH_FUNCTION|NFUNCTIONS|MAX_ARGS|MAX_OUT|LEN_\w+|"
-             r"DEFAULT_\w+|SIM_\w+)\b"),
-    ("cppcheck", "misra-c2012-20.7"): Allowance(
+             r"DEFAULT_\w+|SIM_\w+|NO_LIMIT)\b"),),
+    ("cppcheck", "misra-c2012-20.7"): (Allowance(
         "required rule 20.7 (parenthesised macro parameters) on the X-macro "
         "FOR_EACH_FUNCTION(X): its parameter X is the name of a function-like macro applied "
         "to token lists (function names and argument kinds), not an expression; `(X)(...)` "
         "would not invoke the macro at all. Only that one line is covered",
-        files=_HEADERS, line=r"^#define {P}FOR_EACH_FUNCTION\(X\)"),
-    ("clang-tidy", "readability-identifier-length"): Allowance(
-        "names follow the paper and the documented C API (x, u, t, F, p, g, n, i, v) and the "
-        "generator's single-assignment temporaries w0..wN; longer names would not make the "
-        "printed expression graph more readable"),
-    ("clang-tidy", "readability-magic-numbers"): Allowance(
-        "the numeric constants are coefficients of the derived expressions (e.g. 0.5, -2, the "
-        "Bezier polynomial's 126, 420, ...), printed where the derivation has them, and the "
-        "validators' constraint constants printed from the declared SymPy relations with the "
-        "tolerance substituted (alpha*K >= 2*beta*(1 - rel_tol) becomes "
-        "`(v[0] * v[1]) >= (1.999999999998 * v[2])` in double, 1.999998f in float); naming "
-        "each would only add indirection. Thresholds are named macros (MAGLEV_SIN_MIN, "
-        "MAGLEV_P_MIN)"),
-    ("clang-tidy", "bugprone-easily-swappable-parameters"): Allowance(
+        sites=_HEADERS + r":#define \w+FOR_EACH_FUNCTION",
+        line=r"^#define {P}FOR_EACH_FUNCTION\(X\)"),),
+    ("clang-tidy", "readability-identifier-length"): (
+        Allowance(
+            "kernels with domain checks: the work variables w0..wN, one per CasADi "
+            "instruction and assigned once (CasADi live_variables off, so that each check is "
+            "placed before the operations it guards), and the documented argument names "
+            "(x, u, t, F); a w is a node of the printed expression graph, a longer name "
+            "would not make it more readable", sites=_SOURCES + r":{p}k_(?!ref_)\w+"),
+        Allowance(
+            "reference kernels (no domain check): CasADi's work vector with live-variable "
+            "allocation, so w0..wN are reused slots (registers), not quantities, and the "
+            "argument t of the documented API", sites=_SOURCES + r":{p}k_ref_\w+"),
+        Allowance(
+            "the documented C API's argument names (x, u, t, F) in the checked wrappers, the "
+            "row status s of their batch forms, and v (the vector), n, i and the flag ok in "
+            "the validators and the range helpers", sites=_SOURCES + r":{p}(?!k_)\w+"),
+    ),
+    ("clang-tidy", "readability-magic-numbers"): (
+        Allowance(
+            "the numeric constants of the kernels are coefficients of the derived expressions "
+            "(e.g. 0.5, -2, the Bezier polynomial's 126, 420, ...), printed where the "
+            "derivation has them; naming each would only add indirection. Thresholds are "
+            "named macros (SIN_MIN, P_MIN)", sites=_SOURCES + r":{p}k_\w+"),
+        Allowance(
+            "not a coefficient: the validator's constant of the declared rule alpha*K >= "
+            "2*beta*(1 - rel_tol) with the relative tolerance substituted, "
+            "`(v[0] * v[1]) >= (1.999999999998 * v[2])` (2 (1 - 1e-12)) in double and "
+            "1.999998f (2 (1 - 1e-6)) in float; the tolerance is declared once "
+            "(spec/vectors.py REL_TOL_VALUE)", sites=_SOURCES + r":{p}valid_nested"),
+        Allowance(
+            "indices into the validated vector (v[3] = m ... v[5] = r) in the checks of the "
+            "derived constants alpha1, alpha2 printed from the declarations; the fields' "
+            "order is the documented C layout", sites=_SOURCES + r":{p}valid_plant"),
+        Allowance(
+            "the length of the kernel's buffer (outputs and the aux values the checks use: "
+            "5, 6, 11), computed per function by the generator, in the checked wrappers' "
+            "output copy and finiteness test", sites=_SOURCES + r":{p}(?!k_|valid_)\w+"),
+    ),
+    ("clang-tidy", "bugprone-easily-swappable-parameters"): (Allowance(
         "the API is plain arrays in a documented order by design (README, maglev.h: "
         "`int maglev_NAME(const T *in..., T *out)`); each argument has its own documented "
         "length macro; changing it to structs would change the ABI the bindings, the "
-        "simulator and users rely on"),
-    ("clang-tidy", "readability-uppercase-literal-suffix"): Allowance(
+        "simulator and users rely on; the static kernels maglev[f]_k_NAME take the argument list "
+        "of the function they evaluate", sites=_SOURCES + r":{p}\w+"),),
+    ("clang-tidy", "readability-uppercase-literal-suffix"): (Allowance(
         "style only: C99 accepts 'f' and 'F'; MISRA C:2012 rule 7.3 and CERT DCL16-C concern "
-        "the lowercase 'l' suffix, which the generator never emits"),
+        "the lowercase 'l' suffix, which the generator never emits", sites=_SOURCES + r":.*"),),
 }
 
 #: (tool, rule) -> the generator change that removes the finding (see docs/EMBEDDED.md)
@@ -172,15 +207,16 @@ class Finding:
         """``file:function``: the allow-list's key of where the finding is."""
         return f"{self.file}:{self.function}"
 
+    allowance: Allowance | None = None  # set by explain(): the allowance that covers it
+
     @property
     def key(self):
         return (self.tool, self.rule)
 
     @property
     def allowed(self) -> bool:
-        """Covered by the allowance of its (tool, rule), if any."""
-        a = ALLOWED.get(self.key)
-        return a is not None and a.covers(self)
+        """Covered by an allowance of its (tool, rule) at a site whose count is pinned."""
+        return self.allowance is not None
 
 
 @dataclass
@@ -188,6 +224,37 @@ class AnalysisResult:
     findings: list[Finding] = field(default_factory=list)
     versions: dict = field(default_factory=dict)
     skipped: dict = field(default_factory=dict)  # tool -> reason
+    pin_errors: list = field(default_factory=list)  # sites whose count is not the pinned one
+
+    def explain(self, pinned: dict | None = None) -> None:
+        """Mark each finding covered by an allowance at a site with the pinned count.
+
+        Parameters
+        ----------
+        pinned : dict, optional
+            ``{(tool, rule): {site: count}}`` (default :data:`.static_pins.PINNED`).
+        """
+        from .static_pins import PINNED
+
+        pinned = PINNED if pinned is None else pinned
+        self.pin_errors = []
+        at: dict = {}
+        for f in self.findings:
+            at.setdefault((f.key, f.site), []).append(f)
+        for (key, site), fs in sorted(at.items()):
+            want = pinned.get(key, {}).get(site)
+            ok = want == len(fs)
+            if want is not None and not ok:
+                self.pin_errors.append(f"{key[0]} {key[1]} at {site}: {len(fs)} findings, "
+                                       f"{want} pinned")
+            for f in fs:
+                f.allowance = next((a for a in ALLOWED.get(key, ()) if a.covers(f)), None) \
+                    if ok else None
+        for key, sites in pinned.items():
+            for site in sites:
+                if (key, site) not in at:
+                    self.pin_errors.append(f"{key[0]} {key[1]} at {site}: 0 findings, "
+                                           f"{sites[site]} pinned (lower the pin)")
 
     def by_rule(self) -> dict:
         out: dict = {}
@@ -201,7 +268,7 @@ class AnalysisResult:
 
     @property
     def passed(self) -> bool:
-        return not self.unexplained and not self.skipped
+        return not self.unexplained and not self.skipped and not self.pin_errors
 
 
 def _cppcheck(srcs: list[Path], g: Path, out: Path, res: AnalysisResult) -> None:
@@ -296,4 +363,5 @@ def run_static_analysis(source_dir: Path | None = None, base: Path | None = None
             if f.line <= len(lines[f.file]):
                 f.text = lines[f.file][f.line - 1]
             f.function = site_of(lines[f.file], f.line)
+    res.explain()
     return res
