@@ -243,7 +243,7 @@ def test_bound_criterion_is_sharp_for_the_fused_stage(arg, hit):
     of, sf = lf.batch("stage_nested", *bad, check=False)
     od, sd = ld.batch("stage_nested", *[a.astype(float) for a in xf], check=False)
     _, m, _ = P.running_error(P.kernels()["stage_nested"], [a.astype(float) for a in xf])
-    ok = (sf == 0) & (sd == 0) & (xf[5][:, 0] <= 0)  # no voltage limit
+    ok = (sf == 0) & (sd == 0) & np.isinf(xf[5][:, 0])  # no voltage limit (+inf)
     assert ok.sum() > 500
     err = np.abs(of[ok].astype(float) - od[ok])
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -396,7 +396,7 @@ def test_static_analysis_findings_are_all_known(tmp_path):
         run_static_analysis,
     )
 
-    assert all(len(v.reason) > 40 for v in ALLOWED.values())
+    assert all(len(a.reason) > 40 for v in ALLOWED.values() for a in v)
     assert set(GENERATOR_CHANGES.values()) <= set(GENERATOR_CHANGE_TEXT)
     res = run_static_analysis(base=tmp_path)
     unknown = [f for f in res.findings if not f.allowed and f.key not in GENERATOR_CHANGES]

@@ -102,7 +102,8 @@ def test_magic_number_reason_of_the_validators_is_the_tolerance():
     assert "1.999999999998" in d and "1.999998f" in f
     (a,) = [a for a in ALLOWED[("clang-tidy", "readability-magic-numbers")]
             if a.sites.endswith("valid_nested")]
-    assert "1e-12" in a.reason and "1e-6" in a.reason and a.reason.startswith("not a coef")
+    assert "1.999999999998 " in a.reason and "1.999998f" in a.reason
+    assert a.reason.startswith("not a coefficient")
 
 
 def _fake_output(calls, mutate=None):

@@ -24,7 +24,8 @@ of Numerical Algorithms*, 2nd ed., sec. 3.3): a computed value ``v^`` satisfies
   branch-ambiguous when ``|a - b| <= 4 u (m_a + m_b)`` (and ``m_a + m_b > 0``: on
   inputs both variants see the same values, so the same branch);
 * ``c ? a : 0`` (CasADi ``if_else_zero``, the voltage limit of the fused stage
-  functions ``stage_*``, ``umax > 0``): ``m_a`` where ``c`` holds, else 0.
+  functions ``stage_*``, ``umax > 0``): ``m_a`` where ``c`` holds, else 0 (the stages now
+  clip with fmin/fmax, umax = +inf for none).
 
 So ``m`` is the size of everything the algorithm rounds, weighted by how much each
 rounding moves the result.  Where nothing cancels ``m`` is a small multiple of
@@ -395,8 +396,9 @@ def inputs_for(name, rng, n, general, near_singular):
         elif k in refs:
             v[k] = REFERENCES[k].vector.sample(rng, n, REF_SPREAD)
         elif k == "umax":
-            # half the points without a limit (umax <= 0), half with |u| <= umax in [1, 100] V
-            v[k] = np.where(rng.uniform(0, 1, n) < 0.5, rng.choice([0.0, -1.0], n),
+            # half the points without a limit (umax = +inf, NO_LIMIT), half with
+            # |u| <= umax in [1, 100] V
+            v[k] = np.where(rng.uniform(0, 1, n) < 0.5, np.inf,
                             10.0 ** rng.uniform(0, 2, n))[:, None]
     x = _states(rng, n, near_singular)
     for k in f.args:
@@ -495,7 +497,7 @@ def trajectory_inputs(controller: str, reference: str, res):
         if "umax" in f.args:
             i = f.arg("umax")
             inputs = [np.vstack([a, a]) for a in inputs]
-            inputs[i] = np.repeat([[0.0], [TRAJECTORY_UMAX]], n, axis=0)
+            inputs[i] = np.repeat([[np.inf], [TRAJECTORY_UMAX]], n, axis=0)  # none, then 30 V
         out[f.name] = inputs
     return out
 

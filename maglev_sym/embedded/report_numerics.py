@@ -122,7 +122,7 @@ def section_precision(r, L, verdict):
     L.append("The fused RK4 stages `stage_nested` / `stage_sliding` (outputs xdot1..3 and the "
              "applied u) get a second plant vector `plant_ctrl` (the controller's model: the "
              "plant itself in `paper`, an independent `Vector.sample` in `general` and "
-             "`near_singular`) and a limit `umax`: at half the points none (`umax` 0 or -1), "
+             "`near_singular`) and a limit `umax`: at half the points none (`umax` = +inf), "
              "at the others `umax` in [1, 100] V, active at many of them.\n")
     L.append("Large `max rel. error` only where `kappa` is large: outputs that are nearly 0 "
              "relative to the terms they are computed from (Bezier derivatives outside the "

@@ -20,6 +20,7 @@ import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..spec.vectors import REL_TOL_VALUE as _TOL
 from . import api
 from .toolchain import FLOAT_STRICT, build_dir, run, tool
 
@@ -120,8 +121,9 @@ ALLOWED = {
         Allowance(
             "not a coefficient: the validator's constant of the declared rule alpha*K >= "
             "2*beta*(1 - rel_tol) with the relative tolerance substituted, "
-            "`(v[0] * v[1]) >= (1.999999999998 * v[2])` (2 (1 - 1e-12)) in double and "
-            "1.999998f (2 (1 - 1e-6)) in float; the tolerance is declared once "
+            f"`(v[0] * v[1]) >= ({2 * (1 - _TOL['double'])!r} * v[2])` (2 (1 - "
+            f"{_TOL['double']:g})) in double and {2 * (1 - _TOL['float']):.7g}f (2 (1 - "
+            f"{_TOL['float']:g})) in float; the tolerance is declared once "
             "(spec/vectors.py REL_TOL_VALUE)", sites=_SOURCES + r":{p}valid_nested"),
         Allowance(
             "indices into the validated vector (v[3] = m ... v[5] = r) in the checks of the "
