@@ -314,7 +314,9 @@ def test_sanitizer_driver_passes(tmp_path):
 
 
 def _kernel_call(name):
-    return re.compile(rf"^(\s*)maglev_k_{name}\((x, ref, plant, [a-z_, ]*buf)\);$", re.M)
+    # the kernels with domain checks return their status (print_guarded_kernel)
+    return re.compile(rf"^(\s*)(?:status = )?maglev_k_{name}\((x, ref, plant, [a-z_, ]*buf)\);$",
+                      re.M)
 
 
 @pytest.mark.parametrize("name, bug, expect", [

@@ -45,6 +45,20 @@ GENERATOR_CHANGE_TEXT = {
            "fused multiply-adds on FPU targets (see the contraction row of section 1): the "
            "results then differ from the host build, from the PIL-verified firmware and from "
            "the rounding model of section 2"),
+    "G7": ("`c_printer.print_guarded_kernel` (used by `render.render_source` for every "
+           "function with domain checks): single-assignment work variables, each check "
+           "evaluated on its own aux value before any instruction that depends on it, the "
+           "kernel returning the status; cppcheck variableScope: each w declared in the "
+           "block that assigns it",
+           "sqrt of a negative radicand (errno EDOM, FE_INVALID, a library sqrtf call on the "
+           "M4F) and divisions by sin^2 x1 or by p (FE_DIVBYZERO) on the inputs the checks "
+           "reject (docs/C_CONTRACT.md)"),
+    "G8": ("`Vector.c_validator`, `c_range_helpers`: positive fields are normal numbers "
+           "(>= DBL_MIN / FLT_MIN), the plant's derived constants (numerator, denominator, "
+           "quotient) finite and normal; `stage_*` umax: NaN / <= 0 invalid, +inf "
+           "(`MAGLEV_NO_LIMIT`) no limit; `#error` under -ffast-math / -ffinite-math-only",
+           "subnormal or overflowing parameters failing later as status 6, limits that failed "
+           "open, isfinite() folded away (docs/C_CONTRACT.md)"),
 }
 
 
