@@ -80,9 +80,10 @@ def test_chunking_does_not_change_results(small_reference, chunk_size):
     assert _same(r.table, small_reference.table)
 
 
-def _raw_simulate(x0, plant_sim, plant_ctrl, gains, refp, dt, n, hold=0, u_max=0.0,
+def _raw_simulate(x0, plant_sim, plant_ctrl, gains, refp, dt, n, hold=0, u_max=np.inf,
                   controller=0, reference=1):
-    """One run through the non-batch C entry point (the one simulate() uses)."""
+    """One run through the non-batch C entry point (the one simulate() uses); u_max = inf:
+    no limit (MAGLEV_NO_LIMIT)."""
     arrs = [np.ascontiguousarray(a, dtype=float) for a in (x0, plant_sim, plant_ctrl, gains, refp)]
     s, run = load_library().simulate(controller, reference, *arrs, dt, n, hold, u_max)
     return s, np.array(run.metrics, dtype=float)
