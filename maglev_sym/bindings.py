@@ -10,6 +10,7 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import json
+import math
 from functools import cache
 from pathlib import Path
 
@@ -222,9 +223,9 @@ class MaglevLibrary:
             if isinstance(value, bool) or value not in ids.values():
                 raise ValueError(f"simulate: {nm} must be a C id {ids}, got {value!r}")
         dt = real(dt, "dt", minimum=0.0, unit="s")
-        u_max = 0.0 if u_max is None else float(u_max)
-        if not u_max >= 0:
-            raise ValueError(f"simulate: u_max must be >= 0 (0 or inf: no limit), got {u_max!r}")
+        u_max = math.inf if u_max is None else float(u_max)
+        if not u_max > 0:  # NaN, 0 and negative are refused by the C too (status 2)
+            raise ValueError(f"simulate: u_max must be > 0 (inf or None: no limit), got {u_max!r}")
         return dt, _count(n_steps, "n_steps"), _count(hold, "hold"), u_max
 
     def _sim_lengths(self, controller: int, reference: int) -> tuple:

@@ -304,7 +304,7 @@ def simulate(controller: str = "nested", reference: str = "bezier", x0=None,
     if backend == "c":
         if form != "derived":
             raise ValueError("form='printed' is available with backend='python' only")
-        status, run = _call_c(s, x0, values, dt, n, hold, 0.0 if u_max is None else u_max)
+        status, run = _call_c(s, x0, values, dt, n, hold, math.inf if u_max is None else u_max)
         k = run.rows_written()
         T, X, U, XR, E = run.logs(k)
         m = run.metrics.tolist()

@@ -16,12 +16,13 @@ from ..controllers import controllers
 from ..plants import default_plant, plants
 from ..references import REFERENCES
 from ..spec.status import STATUS_TABLE, c_meanings, status_name
-from .c_printer import DOUBLE, FLOAT, Precision, print_kernel
+from ..spec.vectors import c_range_helpers
+from .c_printer import DOUBLE, FLOAT, Guard, Precision, print_guarded_kernel, print_kernel
 from .cmake import render_package, version_macros
 from .spec import FunctionSpec, arg_kinds, function_specs
 from .sympy_to_casadi import to_casadi
 
-__all__ = ["GENERATOR", "status_codes", "thresholds", "build_casadi_function", "render_all",
+__all__ = ["GENERATOR", "ieee_guard", "status_codes", "thresholds", "build_casadi_function", "render_all",
            "render_plant", "MAX_ARGS"]
 
 GENERATOR = "maglev_sym.codegen"
@@ -47,6 +48,32 @@ BANNER = (
     " * Derivation hash: {h}\n"
     " */\n"
 )
+
+
+def ieee_guard(name: str) -> list[str]:
+    """C lines that stop the compilation of ``name`` under fast-math or finite-math-only.
+
+    The input checks test NaN and infinity (``isfinite``, ``isnan``); GCC and Clang
+    define ``__FAST_MATH__`` for ``-ffast-math`` and ``__FINITE_MATH_ONLY__`` > 0 for
+    ``-ffinite-math-only``, under which they may fold those tests to constants: a NaN
+    input would then pass the checks and give status 0 with a NaN output.
+
+    Parameters
+    ----------
+    name : str
+        The file, named in the error message.
+
+    Returns
+    -------
+    list of str
+        The preprocessor lines.
+    """
+    return ["/* the checks need IEEE NaN and infinity: refuse fast-math builds */",
+            "#if defined(__FAST_MATH__) || (defined(__FINITE_MATH_ONLY__) && "
+            "(__FINITE_MATH_ONLY__ > 0))",
+            f'#error "{name}: do not compile with -ffast-math or -ffinite-math-only '
+            '(NaN/inf input checks would be optimised away)"',
+            "#endif", ""]
 
 
 def build_casadi_function(spec: FunctionSpec) -> ca.Function:
@@ -211,6 +238,9 @@ def render_header(specs, dhash, prec: Precision = DOUBLE, plant=None) -> str:
     for th in plant.thresholds():
         L.append(f"#define {tg.tp}{th.name} {prec.lit(th.value)} /* {th.doc} */")
     L.append("")
+    L += ["/* umax of the fused stages: no voltage limit (umax NaN, <= 0 or subnormal is",
+          f" * {tg.st('ERR_PARAM')}) */", "#include <math.h>",
+          f"#define {tg.mp}NO_LIMIT INFINITY", ""]
     L += render_x_macro(specs, tg)
     for a, k in _used_kinds(specs):
         vals = ", ".join(prec.lit(v) for v in _nominal(plant, a, k))
@@ -245,38 +275,37 @@ def _check_errors(spec, tg):
 
 
 def _validators(specs, tg: _Target) -> str:
-    T, lit, h = tg.T, tg.prec.lit, tg.prefix  # helpers named per variant (MISRA C:2012 rule 5.9)
-    out = [f"""
-static int {h}all_finite(const {T} *v, int n)
-{{
-  int i;
-  int ok = 1;
-  for (i = 0; i < n; ++i) {{
-    if (isfinite(v[i]) == 0) {{
-      ok = 0;
-    }}
-  }}
-  return ok;
-}}
-
-static int {h}all_positive(const {T} *v, int n)
-{{
-  int i;
-  int ok = 1;
-  for (i = 0; i < n; ++i) {{
-    if (!(v[i] > {lit(0.0)})) {{
-      ok = 0;
-    }}
-  }}
-  return ok;
-}}
-"""]
+    h = tg.prefix  # helpers named per variant (MISRA C:2012 rule 5.9)
+    out = [c_range_helpers(tg.prec, h)]
     done = set()
     for _, k in _used_kinds(specs):
         if k.check and k.check not in done:
             done.add(k.check)
             out.append(k.vector.c_validator(tg.prec, h, k.size_macro))
     return "\n".join(out) + "\n"
+
+
+def _guards(spec: FunctionSpec, tg: _Target) -> list[Guard]:
+    """The wrapper's domain checks of ``spec``, in order, as guards of its kernel.
+
+    The gap checks first, then the input gain and the flat inverse's domain, each on the
+    kernel's own aux value (the very radicand the output takes the root of, so that
+    rounding cannot pass the check and then give NaN).
+    """
+    prec = tg.prec
+    aux_index = {n: spec.n_out + i for i, (n, _) in enumerate(spec.aux)}
+    gap_macro = f"{tg.tp}{tg.plant.gap_threshold.name}"
+    p_macro = f"{tg.tp}{tg.plant.p_threshold.name}"
+    out = [Guard(aux_index["gap"], f"!({prec.fn('fabs')}({{w}}) >= {gap_macro})",
+                 tg.st("ERR_SINGULAR")) for c in spec.checks if c.startswith("gap:")]
+    for c in spec.checks:
+        if c == "low_gain":
+            out.append(Guard(aux_index["p"], f"!({prec.fn('fabs')}({{w}}) >= {p_macro})",
+                             tg.st("ERR_LOW_GAIN")))
+        elif c == "domain":
+            out.append(Guard(aux_index["Wm"], f"!({{w}} >= {prec.lit(0.0)})",
+                             tg.st("ERR_DOMAIN")))
+    return out
 
 
 def _row(name: str, size: str, n: int) -> str:
@@ -286,42 +315,36 @@ def _row(name: str, size: str, n: int) -> str:
 
 
 def render_wrapper(spec: FunctionSpec, tg: _Target) -> str:
-    T, h, prec = tg.T, tg.prefix, tg.prec
+    T, h = tg.T, tg.prefix
     names = _arg_names(spec)
     kinds = spec.arg_kinds()
     n_all = spec.n_out + len(spec.aux)
-    aux_index = {n: spec.n_out + i for i, (n, _) in enumerate(spec.aux)}
     L = [_prototype(spec, tg), "{", f"  {T} buf[{n_all}];", "  int status;"]
     null = " || ".join(f"({n} == NULL)" for n in names) + " || (out == NULL)"
     L += [f"  if ({null}) {{", f"    status = {tg.st('ERR_NULL')};"]
+    # a vector that admits +inf (the voltage limit) is checked for NaN by its validator
     fin = " ||\n             ".join(
-        f"({h}all_finite({n}, {k.size_macro}) == 0)" for n, k in zip(names, kinds))
+        f"({h}all_finite({n}, {k.size_macro}) == 0)" for n, k in zip(names, kinds)
+        if k.vector is None or k.vector.finite_required)
     L += [f"  }} else if ({fin}) {{", f"    status = {tg.st('ERR_NONFINITE')};"]
     par = [f"({h}valid_{k.check}({n}) == 0)" for n, k in zip(names, kinds) if k.check]
     if par:
         L += [f"  }} else if ({' || '.join(par)}) {{", f"    status = {tg.st('ERR_PARAM')};"]
-    L += ["  } else {", f"    {h}k_{spec.name}({', '.join(names)}, buf);"]
-    post = []
-    gap_macro = f"{tg.tp}{tg.plant.gap_threshold.name}"
-    p_macro = f"{tg.tp}{tg.plant.p_threshold.name}"
-    for c in spec.checks:
-        if c.startswith("gap:"):
-            post.append((f"!({prec.fn('fabs')}(buf[{aux_index['gap']}]) >= {gap_macro})",
-                         tg.st("ERR_SINGULAR")))
-    for c in spec.checks:
-        if c == "low_gain":
-            post.append((f"!({prec.fn('fabs')}(buf[{aux_index['p']}]) >= {p_macro})",
-                         tg.st("ERR_LOW_GAIN")))
-        elif c == "domain":
-            post.append((f"!(buf[{aux_index['Wm']}] >= {prec.lit(0.0)})", tg.st("ERR_DOMAIN")))
-    post.append((f"{h}all_finite(buf, {n_all}) == 0", tg.st("ERR_OVERFLOW")))
-    kw = "if"
-    for cond, st in post:
-        L += [f"    {kw} ({cond}) {{", f"      status = {st};"]
-        kw = "} else if"
-    L += ["    } else {", "      int i;", f"      for (i = 0; i < {spec.n_out}; ++i) {{",
+    call = f"{h}k_{spec.name}({', '.join(names)}, buf)"
+    if spec.checks:  # the domain checks are made inside the kernel (see _guards)
+        L += ["  } else {", f"    status = {call};",
+              f"    if ((status == {tg.st('OK')}) && ({h}all_finite(buf, {n_all}) == 0)) {{",
+              f"      status = {tg.st('ERR_OVERFLOW')};",
+              f"    }} else if (status == {tg.st('OK')}) {{"]
+    else:
+        L += ["  } else {", f"    {call};", f"    if ({h}all_finite(buf, {n_all}) == 0) {{",
+              f"      status = {tg.st('ERR_OVERFLOW')};", "    } else {"]
+    L += ["      int i;", f"      for (i = 0; i < {spec.n_out}; ++i) {{",
           "        out[i] = buf[i];",
-          "      }", f"      status = {tg.st('OK')};", "    }", "  }", "  return status;", "}", ""]
+          "      }", f"      status = {tg.st('OK')};"]
+    if spec.checks:
+        L += ["    } else {", "      /* a domain check failed: nothing written */"]
+    L += ["    }", "  }", "  return status;", "}", ""]
     # batch entry point: NULL arguments are checked once, not per row
     L.append(_batch_prototype(spec, tg))
     nulls = " || ".join(f"({n} == NULL)" for n in names) + " || (out == NULL)"
@@ -342,15 +365,20 @@ def render_source(specs, dhash, prec: Precision = DOUBLE, header: str | None = N
     plant = plant or default_plant()
     tg = _Target(plant, prec)
     header = header or (f"{plant.file_stem}.h" if prec is DOUBLE else f"{plant.file_stem}_f32.h")
-    L = [BANNER.format(gen=GENERATOR, h=dhash), "#include <math.h>", "#include <stddef.h>",
-         f'#include "{header}"', ""]
+    src = f"{plant.file_stem}.c" if prec is DOUBLE else f"{plant.file_stem}_f32.c"
+    L = [BANNER.format(gen=GENERATOR, h=dhash), "#include <float.h>", "#include <math.h>",
+         "#include <stddef.h>", f'#include "{header}"', "", *ieee_guard(src)]
     L.append("/* ---- input validation (printed from the declared constraints) ---- */")
     L.append(_validators(specs, tg))
     L.append("/* ---- kernels printed from the CasADi SX algorithm of each derived function ---- */")
     for s in specs:
         f = build_casadi_function(s)
         L.append(f"/* {s.name}: {s.doc} */")
-        L.append(print_kernel(f, f"{tg.prefix}k_{s.name}", _arg_names(s), prec))
+        if s.checks:
+            L.append(print_guarded_kernel(f, f"{tg.prefix}k_{s.name}", _arg_names(s),
+                                          _guards(s, tg), tg.st("OK"), prec))
+        else:
+            L.append(print_kernel(f, f"{tg.prefix}k_{s.name}", _arg_names(s), prec))
     L.append("/* ---- checked public API ---- */")
     for s in specs:
         L.append(render_wrapper(s, tg))

@@ -20,8 +20,9 @@ import sympy as sp
 
 from . import api
 
-__all__ = ["Invalid", "Special", "StageRoles", "invalid_vectors", "special_cases",
-           "stage_roles", "model_mismatch", "write_cases_header", "MODEL_SPREAD"]
+__all__ = ["Invalid", "Special", "StageRoles", "Adversarial", "invalid_vectors",
+           "special_cases", "stage_roles", "model_mismatch", "adversarial_calls",
+           "write_cases_header", "MODEL_SPREAD"]
 
 #: relative spread of the controller's model plant_ctrl around the plant (Vector.sample)
 MODEL_SPREAD = 0.1
@@ -74,19 +75,21 @@ def _kinds():
 
 
 def _relation_fn(vec, c, precision: str):
-    from ..spec.vectors import REL_TOL, REL_TOL_VALUE
-
-    syms = [sp.Symbol(n, real=True) for n in vec.names]
-    return sp.lambdify([syms], c.relation.subs(REL_TOL, REL_TOL_VALUE[precision]), "numpy")
+    return vec.relation_fn(c, precision, "numpy")
 
 
 def invalid_vectors(seed: int = MODEL_SEED, per_constraint: int = 2) -> list[Invalid]:
     """For every validated kind and every declared constraint: points violating it.
 
-    Positivity constraints get ``0, -0, -1`` in that field; any other constraint gets
-    random perturbations of the defaults that violate it in double and, after rounding
-    to float, under the float tolerance too (so both variants must reject them).
+    Positivity constraints get ``0, -0, -1`` and the subnormal ``1e-310`` in that field;
+    any other constraint gets random perturbations of the defaults that violate it in
+    double and, after rounding to float, under the float tolerance too (so both variants
+    must reject them).  The derived-constant bounds (``REAL_MIN``, ``REAL_MAX``) differ
+    by precision and no float-representable point violates them in double: they are
+    tested per variant by ``tests/test_c_contract.py``.
     """
+    from ..spec.vectors import REAL_MAX, REAL_MIN
+
     out = []
     rng = np.random.default_rng(seed)
     for key, meta in api.vector_kinds().items():
@@ -99,10 +102,12 @@ def invalid_vectors(seed: int = MODEL_SEED, per_constraint: int = 2) -> list[Inv
             sym = rel.lhs if isinstance(rel, sp.StrictGreaterThan) and rel.rhs == 0 else None
             if sym is not None and sym.is_Symbol:
                 i = vec.index(str(sym))
-                for v in (0.0, -0.0, -1.0):
+                for v in (0.0, -0.0, -1.0, 1e-310):
                     row = d.copy()
                     row[i] = v
                     out.append(Invalid(key, f"{key}.{sym} = {v!r}", tuple(row)))
+                continue
+            if rel.free_symbols & {REAL_MIN, REAL_MAX}:
                 continue
             ok_d, ok_f = _relation_fn(vec, c, "double"), _relation_fn(vec, c, "float")
             pos = np.array([f.positive for f in vec.fields])
@@ -184,6 +189,62 @@ def _no_real_current(spec, f, dflt):
         if fn(row) < 0:
             return arg, elem, 10.0 * row[start + elem]
     raise RuntimeError("no negative radicand found")
+
+
+@dataclass(frozen=True)
+class Adversarial:
+    """One call of an error path: ``fn`` on ``args`` (every argument, nominal except the
+    bad one) must return ``status`` and write nothing."""
+
+    fn: str
+    what: str
+    args: tuple[tuple[float, ...], ...]
+    status: str
+
+
+def adversarial_calls() -> list[Adversarial]:
+    """Every error path of every function, from the header's nominal point: NaN and
+    +-inf in each element of each argument (the voltage limit: NaN, 0, -1, -inf are
+    ERR_PARAM, +inf is no limit), every :func:`invalid_vectors` row in each validated
+    argument, and every :func:`special_cases` row (singular gap, zero current, no real
+    current).  The expected statuses are the documented contract, valid in both
+    precisions (every value is float-representable or rounds to the same verdict)."""
+    dflt = api.header_defaults()
+    inv = invalid_vectors()
+    spc = special_cases()
+    meta = api.vector_kinds()
+    out = []
+    for f in api.functions():
+        base = [tuple(dflt[k]) for k in f.args]
+
+        def call(what, status, arg, values, f=f, base=base):
+            args = list(base)
+            args[arg] = tuple(values)
+            out.append(Adversarial(f.name, what, tuple(args), status))
+
+        for a, k in enumerate(f.args):
+            for e in range(len(base[a])):
+                for v in (math.nan, math.inf, -math.inf):
+                    row = list(base[a])
+                    row[e] = v
+                    if k == "umax":
+                        st = "OK" if v == math.inf else "ERR_PARAM"
+                    else:
+                        st = "ERR_NONFINITE"
+                    call(f"{k}[{e}] = {v}", st, a, row)
+            if k == "umax":
+                for v in (0.0, -0.0, -1.0, 1e-310):
+                    call(f"umax = {v!r}", "ERR_PARAM", a, [v])
+            if meta[k]["validated"]:
+                for i in inv:
+                    if i.kind == k:
+                        call(i.what, "ERR_PARAM", a, i.values)
+        for sp_ in spc:
+            if sp_.fn == f.name:
+                row = list(base[sp_.arg])
+                row[sp_.elem] = sp_.value
+                call(sp_.what, sp_.status, sp_.arg, row)
+    return out
 
 
 def model_mismatch() -> np.ndarray:

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import api, points
+from . import api, pil_errors, points
 from .precision import U_FLOAT, kernels, running_error
 from .toolchain import EMBEDDED_DIR, FLOAT_STRICT, TARGETS, build_dir, run, tool
 
@@ -66,6 +66,10 @@ PIL_CRITERIA = {
                    "<= 1e-9 over 2 s",
     "loop_float": "pil_loop_float on the target vs its host twin: relative state deviation "
                   "<= 1e-5 over 2 s",
+    "error_paths": "every function on the adversarial inputs of cases.adversarial_calls (NaN, "
+                   "+-inf, subnormal and constraint-violating parameters, bad voltage limits, "
+                   "singular x1, zero current, negative radicand), both variants: the "
+                   "documented status and the outputs (pre-filled with a sentinel) untouched",
 }
 
 
@@ -122,7 +126,8 @@ def write_data(data: PilData, path: Path) -> Path:
     (float arrays pre-rounded), and one ``pil_arg_<kind>`` (double and float values, row
     stride: the kind's length per point, 0 for a parameter) per kind of the manifest."""
     kinds = api.vector_kinds()
-    L = ['/* Written by maglev_sym.embedded.pil -- do not edit. */', '#include "pil_data.h"', ""]
+    L = ['/* Written by maglev_sym.embedded.pil -- do not edit. */', "#include <math.h>",
+         '#include "maglev.h"', '#include "pil_data.h"', ""]
     H = ["/* Data of the processor-in-the-loop run, written by maglev_sym.embedded.pil from a",
          " * host closed-loop run (hex floating literals: exact) -- do not edit. */",
          "#ifndef MAGLEV_PIL_DATA_H", "#define MAGLEV_PIL_DATA_H", "",
@@ -153,6 +158,7 @@ def write_data(data: PilData, path: Path) -> Path:
         H.append(f"extern const double {pre}{k}[];")
         H.append(f"extern const float {pre}{k}f[];")
         H.append(f"extern const PilArg pil_arg_{k};")
+    pil_errors.write_tables(L, H)
     L.append(_array("double", "pil_x0", data.x0, _lit_d))
     L.append(f"const double pil_dt = {_lit_d(LOOP_DT)};")
     L.append(f"const long pil_loop_steps = {data.loop_steps};")
@@ -268,6 +274,8 @@ def parse_output(text: str) -> dict:
             out["L"][p[1]][int(p[2])] = [_f64(h) for h in p[3:7]]
         elif p[0] == "R":
             out["R"][p[1]] = int(p[2])
+        elif p[0] == "E":
+            out.setdefault("E", {})[(p[1], int(p[2]))] = (int(p[3]), int(p[4]))
     return out
 
 
@@ -299,6 +307,7 @@ class PilResult:
     loop_double: dict = field(default_factory=dict)
     loop_float: dict = field(default_factory=dict)
     text_size: dict = field(default_factory=dict)
+    error_paths: dict = field(default_factory=dict)  # variant -> {calls, wrong_status, written}
     failures: list = field(default_factory=list)
 
     @property
@@ -468,8 +477,10 @@ def run_pil(target: str = "cortex-m4f", base: Path | None = None, data: PilData 
     vs = _loop_deviation(tgt_f, host_d)
     res.loop_float["vs_double_max_abs"] = vs["max_abs"]
     res.loop_float["vs_double_max_rel_state"] = vs["max_rel_state"]
+    res.error_paths = pil_errors.judge(parsed)
     _judge(res)
     return res
+
 
 
 def _judge(res: PilResult) -> None:
@@ -492,6 +503,11 @@ def _judge(res: PilResult) -> None:
         res.failures.append(f"double closed loop: {res.loop_double}")
     if res.loop_float.get("status") != 0 or res.loop_float["max_rel_state"] > 1e-5:
         res.failures.append(f"float closed loop: {res.loop_float}")
+    for v, e in res.error_paths.items():
+        if e["missing"] or e["wrong_status"] or e["written"]:
+            res.failures.append(f"error paths ({v}): {e['missing']} missing, "
+                                f"{e['wrong_status']} wrong statuses, {e['written']} wrote "
+                                f"outputs: {e['examples']}")
     for (fn, v), (_, b) in res.stack.items():
         if not 0 < b < 16384:
             res.failures.append(f"stack probe of {fn} ({v}) gave {b} bytes")

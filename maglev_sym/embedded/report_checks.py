@@ -45,6 +45,20 @@ GENERATOR_CHANGE_TEXT = {
            "fused multiply-adds on FPU targets (see the contraction row of section 1): the "
            "results then differ from the host build, from the PIL-verified firmware and from "
            "the rounding model of section 2"),
+    "G7": ("`c_printer.print_guarded_kernel` (used by `render.render_source` for every "
+           "function with domain checks): single-assignment work variables, each check "
+           "evaluated on its own aux value before any instruction that depends on it, the "
+           "kernel returning the status; cppcheck variableScope: each w declared in the "
+           "block that assigns it",
+           "sqrt of a negative radicand (errno EDOM, FE_INVALID, a library sqrtf call on the "
+           "M4F) and divisions by sin^2 x1 or by p (FE_DIVBYZERO) on the inputs the checks "
+           "reject (docs/C_CONTRACT.md)"),
+    "G8": ("`Vector.c_validator`, `c_range_helpers`: positive fields are normal numbers "
+           "(>= DBL_MIN / FLT_MIN), the plant's derived constants (numerator, denominator, "
+           "quotient) finite and normal; `stage_*` umax: NaN / <= 0 invalid, +inf "
+           "(`MAGLEV_NO_LIMIT`) no limit; `#error` under -ffast-math / -ffinite-math-only",
+           "subnormal or overflowing parameters failing later as status 6, limits that failed "
+           "open, isfinite() folded away (docs/C_CONTRACT.md)"),
 }
 
 
@@ -75,15 +89,17 @@ def section_static(r, L, verdict):
         tool_, rule = key
         n_out = sum(not f.allowed for f in fs)
         if key in ALLOWED and n_out == 0:
-            a = ALLOWED[key]
-            scope = ""
-            if a.files or a.line:
-                shown = (a.line or "").replace("{P}", "MAGLEV[F]_").replace("|", "\\|")
-                scope = (" (only in " + ", ".join(a.files).format(stem=api.plant().file_stem)
-                         + (f", on lines matching `{shown}`" if a.line else "") + ")")
-            st = f"allowed{scope}: {a.reason}"
+            used = [a for a in ALLOWED[key] if any(f.allowance is a for f in fs)]
+            parts = []
+            for a in used:
+                sites = sorted({f.site for f in fs if f.allowance is a})
+                n = sum(f.allowance is a for f in fs)
+                parts.append(f"{n} at {len(sites)} sites (`{a.sites}`"
+                             + (f", lines `{a.line}`" if a.line else "") + f"): {a.reason}")
+            st = "allowed, counts pinned per site: " + "; ".join(parts)
+            st = st.replace("{stem}", api.plant().file_stem).replace("|", "\\|")
         elif key in ALLOWED:
-            st = f"**{n_out} outside the allowance**"
+            st = f"**{n_out} outside the allowance or its pinned counts**"
         elif key in GENERATOR_CHANGES:
             st = f"**to fix: generator change {GENERATOR_CHANGES[key]}**"
         else:
@@ -97,7 +113,8 @@ def section_static(r, L, verdict):
         L.append(table(["tool", "rule", "findings", "files", "status"], rows))
     tools_clean = sorted(set(res.versions) - {f.tool for f in res.findings})
     L.append(f"No finding at all from: {', '.join(tools_clean) or 'none'}. "
-             f"Findings not in the allow-list: {len(res.unexplained)}"
+             f"Findings not in the allow-list: {len(res.unexplained)}; sites whose count "
+             f"differs from its pin: {len(res.pin_errors)}"
              + (" (each maps to a requested generator change, section 8; until they are made "
                 "`make static-analysis` fails)."
                 if res.unexplained and all(f.key in GENERATOR_CHANGES for f in res.unexplained)
