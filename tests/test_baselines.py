@@ -114,7 +114,7 @@ def _stage(inputs):
     def make(rng):
         x, ref, plant_ctrl, gains = inputs(rng)
         n = len(x)
-        umax = np.where(rng.uniform(size=n) < 0.5, 0.0, rng.uniform(1.0, 100.0, n))
+        umax = np.where(rng.uniform(size=n) < 0.5, np.inf, rng.uniform(1.0, 100.0, n))
         return [x, ref, plants(rng, n), plant_ctrl, gains, umax.reshape(-1, 1)]
     return make
 

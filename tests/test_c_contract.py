@@ -21,6 +21,7 @@ import pytest
 
 from maglev_sym import PlantParams
 from maglev_sym.build import STRICT_FLAGS, find_compiler
+from maglev_sym.controllers import controllers
 
 REPO = Path(__file__).resolve().parents[1]
 GEN = REPO / "generated"
@@ -28,13 +29,20 @@ MANIFEST = json.loads((GEN / "manifest.json").read_text())
 OK, NONFINITE, PARAM, SINGULAR, LOW_GAIN, DOMAIN, OVERFLOW, NULL = range(8)
 #: functions with a linearizing input (|p| >= P_MIN is checked)
 LOW_GAIN_FUNCTIONS = {"nested", "sliding", "nested_lyapunov", "sliding_surface",
-                      "stage_nested", "stage_sliding"}
+                      "stage_nested", "stage_sliding",
+                      # the baselines (docs/CONTROLLERS.md): the same linearizing input
+                      "linearizing", "lqr", "sliding_bl", "linearizing_lyapunov",
+                      "lqr_deviation", "sliding_bl_surface", "stage_linearizing", "stage_lqr",
+                      "stage_sliding_bl"}
 NOMINAL = {"x": [0.4, 0.1, 5.46], "u": [1.0], "t": [0.5],
            "plant": [9.9081e-06, 0.01, 0.2, 0.6, 9.81, 0.009, 0.2703, 4.5],
            "F": [0.4, 0.1, -0.00974535482375849], "bezier": [-0.1, 0.4, 0.0, 7.0],
            "sine": [0.4, 0.1, math.pi / 4], "ref": [0.4, 0.1, -0.00974535482375849, 0.0],
            "nested": [1.0, 3.0, 1.5, 1.0], "sliding": [20.0, 36.0, 24.0], "umax": [20.0]}
 NOMINAL["plant_ctrl"] = NOMINAL["plant"]
+# the baselines' gains (inputs, not expected values): their declared defaults
+NOMINAL.update({name: [f.default for f in c.gains.fields] for name, c in controllers().items()
+                if name not in NOMINAL})
 COMPILERS = [c for c in dict.fromkeys([find_compiler(), "gcc", "clang"]) if shutil.which(c)]
 
 

@@ -488,7 +488,7 @@ def _base():
         "linearizing_lyapunov": [x, ref, PAPER_PLANT, lin],
         "lqr_deviation": [x, ref, PAPER_PLANT, lqr],
         "sliding_bl_surface": [x, ref, PAPER_PLANT, sbl],
-        "stage_linearizing": [x, ref, PAPER_PLANT, PAPER_PLANT, lin, np.array([0.0])],
+        "stage_linearizing": [x, ref, PAPER_PLANT, PAPER_PLANT, lin, np.array([np.inf])],
         "stage_lqr": [x, ref, PAPER_PLANT, PAPER_PLANT, lqr, np.array([30.0])],
         "stage_sliding_bl": [x, ref, PAPER_PLANT, PAPER_PLANT, sbl, np.array([30.0])],
     }

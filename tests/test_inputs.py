@@ -8,6 +8,7 @@ Each test's docstring names the bug (observed on an older main) or the mutant it
 from __future__ import annotations
 
 import math
+import re
 import time
 
 import numpy as np
@@ -39,7 +40,8 @@ BAD = [
     (dict(u_max=math.inf), r"u_max must be finite"),
     (dict(u_max=math.nan), r"u_max must be finite"),
     (dict(u_max=0), r"u_max must be > 0"),
-    (dict(controller=["nested"]), r"controller must be one of \['nested', 'sliding'\]"),
+    (dict(controller=["nested"]),
+     "controller must be one of " + re.escape(str(list(ms.controllers.controllers())))),
     (dict(reference=1), r"reference must be one of"),
     (dict(plant=["beam_balance"]), r"plant must be a registered plant name"),
     (dict(x0=(0.4 + 1j, 0.0, 5.4655)), r"x0\[0\] must be a real number, got complex"),
@@ -193,17 +195,17 @@ def test_bindings_simulator_calls_check_shapes_and_counts(lib):
     P, G, S = PAPER_PLANT.as_array(), NestedGains().as_array(), SineReference().as_array()
     x0 = np.array(X0)
     with pytest.raises(ValueError, match="plant_ctrl must have 8 values, got 4"):
-        lib.simulate(0, 1, x0, P, G, G, S, 1e-3, 10, 0, 0.0)
+        lib.simulate(0, 1, x0, P, G, G, S, 1e-3, 10, 0, math.inf)
     with pytest.raises(ValueError, match="n_steps must be an integer in"):
-        lib.simulate(0, 1, x0, P, P, G, S, 1e-3, -1, 0, 0.0)
+        lib.simulate(0, 1, x0, P, P, G, S, 1e-3, -1, 0, math.inf)
     with pytest.raises(ValueError, match="hold must be an integer in"):
-        lib.simulate(0, 1, x0, P, P, G, S, 1e-3, 10, 2**70, 0.0)
+        lib.simulate(0, 1, x0, P, P, G, S, 1e-3, 10, 2**70, math.inf)
     with pytest.raises(ValueError, match="controller must be a C id"):
-        lib.simulate(7, 1, x0, P, P, G, S, 1e-3, 10, 0, 0.0)
+        lib.simulate(7, 1, x0, P, P, G, S, 1e-3, 10, 0, math.inf)
     k2 = lambda a: np.tile(a, (2, 1))  # noqa: E731
     with pytest.raises(ValueError, match=r"gains must have shape \(k, 4\)"):
-        lib.simulate_batch(0, 1, k2(x0), k2(P), k2(P), k2(G)[:, :3], k2(S), 1e-3, 10, 0, 0.0)
+        lib.simulate_batch(0, 1, k2(x0), k2(P), k2(P), k2(G)[:, :3], k2(S), 1e-3, 10, 0, math.inf)
     with pytest.raises(ValueError, match=r"refp must have shape \(k, 3\)"):
-        lib.simulate_batch(0, 1, k2(x0), k2(P), k2(P), k2(G), S, 1e-3, 10, 0, 0.0)
-    out, st = lib.simulate_batch(0, 1, k2(x0), k2(P), k2(P), k2(G), k2(S), 1e-3, 10.0, 0, 0.0)
+        lib.simulate_batch(0, 1, k2(x0), k2(P), k2(P), k2(G), S, 1e-3, 10, 0, math.inf)
+    out, st = lib.simulate_batch(0, 1, k2(x0), k2(P), k2(P), k2(G), k2(S), 1e-3, 10.0, 0, math.inf)
     assert out.shape == (2, 5) and list(st) == [0, 0]
