@@ -113,7 +113,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         description=__doc__.split("\n\n")[0], epilog=_epilog())
     s.add_argument("--spec", default=None,
                    help="JSON sweep definition (or a sweep's JSON sidecar, to re-run it); "
-                        "the options below override it")
+                        "the options below override it (default: none, the options define the sweep)")
     s.add_argument("--controller", nargs="+", default=None, metavar="NAME",
                    help="registered controller(s): " + ", ".join(_controllers())
                         + " (default: nested)")
@@ -131,7 +131,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="final |e| below which a completed run is 'tracked', rad (default 1e-3)")
     s.add_argument("--tail", type=float, default=None,
                    help="also the RMS error over the last TAIL seconds (column tail_rms_error; "
-                        "'tracked' then uses it)")
+                        "'tracked' then uses it; default: none, no tail column)")
     s.add_argument("--backend", choices=["local", "dask"], default=None,
                    help="local (default) or dask (default with --scheduler)")
     s.add_argument("--workers", type=int, default=None,

@@ -184,12 +184,16 @@ def _options(parser):
     return [a for a in parser._actions if a.option_strings and a.dest != "help"]
 
 
-@pytest.mark.parametrize("command", ["simulate", "tune-omega", "codegen", "check-paper"])
+@pytest.mark.parametrize("command", ["simulate", "tune-omega", "codegen", "check-paper",
+                                     "sweep", "sweeps"])
 def test_every_option_help_states_its_default(command):
-    """Issue 14.2: kills an option added without a default in its --help."""
+    """Issue 14.2: kills an option added without a default in its --help (on/off flags and
+    required options have none)."""
     sub = cli.build_parser()._subparsers._group_actions[0].choices[command]
     text = sub.format_help()
     for a in _options(sub):
+        if a.nargs == 0 or a.required:
+            continue
         h = sub._get_formatter()._expand_help(a) if a.help else ""
         assert "default" in h, (command, a.dest, h)
     assert command != "simulate" or "--set NAME=VALUE" in text

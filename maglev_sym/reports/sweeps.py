@@ -431,12 +431,13 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
     ap.add_argument("--full", action="store_true", help="full size (make sweeps-full)")
     ap.add_argument("--figures", default="figures", help="folder of the sweep_*.png figures")
     ap.add_argument("--docs", default="docs", help="folder of SWEEPS.md")
-    ap.add_argument("--tables", default=None, help="also write every run table (CSV + JSON) here")
+    ap.add_argument("--tables", default=None,
+                    help="also write every run table (CSV + JSON) here (default: none, not written)")
     ap.add_argument("--backend", choices=["local", "dask"], default="local",
                     help="where the runs execute")
     ap.add_argument("--workers", type=int, default=None,
                     help="workers (default: all cores)")
-    ap.add_argument("--scheduler", default=None, help="dask scheduler address")
+    ap.add_argument("--scheduler", default=None, help="dask scheduler address (default: a LocalCluster)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bars")
     ap.add_argument("--skip-throughput", action="store_true", help="(for quick checks)")
     return ap
