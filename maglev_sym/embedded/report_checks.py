@@ -175,12 +175,13 @@ def section_sanitize(r, L, verdict):
         L.append("Informational, not a failure: `-fsanitize=float-divide-by-zero` (not part of "
                  "`undefined`, because IEEE 754 / C99 Annex F define x/0) reports a division by "
                  "zero at these sites, reached with finite inputs whose products underflow to 0 "
-                 "(e.g. parameters ~1e-40), with zero current before the low-gain check, or with "
-                 "a singular angle (`sin x1 = 0`): every kernel computes its outputs and its own "
-                 "`sin x1` first, and the wrapper tests the air gap and the gain on those aux "
-                 "outputs afterwards. Every such call returns `MAGLEV_ERR_SINGULAR`, "
-                 "`MAGLEV_ERR_LOW_GAIN` or `MAGLEV_ERR_OVERFLOW` and writes nothing (checked by "
-                 "the driver). On the Cortex-M4F this only sets the FPU's sticky DZC flag "
+                 "(e.g. parameters ~1e-40 among the driver's random magnitudes 1e-40..1e40). "
+                 "The domain checks (air gap, gain, radicand) run before the operations they "
+                 "guard (G7), so a singular angle or a zero current never reaches a division "
+                 "(tests/test_c_contract.py checks the FP flags); an underflowed intermediate "
+                 "is not known before it is computed. The contract holds at every such call "
+                 "(checked by the driver: outputs untouched on a nonzero status, finite on "
+                 "status 0). On the Cortex-M4F this only sets the FPU's sticky DZC flag "
                  "(divide-by-zero traps are not available on that FPU).\n")
         L.append(table(["file", "kernel", "sites"], rows))
 
