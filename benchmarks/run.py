@@ -145,7 +145,7 @@ def batch(lib, n: int, horizon: float, reps: int) -> dict:
 
     def work(a, b):
         lib.maglev_simulate_batch(b - a, 0, 1, *[r[a:].ctypes.data for r in rows], DT, steps, 0,
-                                  0.0, metrics[a:].ctypes.data, status[a:].ctypes.data)
+                                  float("inf"), metrics[a:].ctypes.data, status[a:].ctypes.data)
 
     def run(threads):
         cuts = np.linspace(0, n, threads + 1).astype(int)
