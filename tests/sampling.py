@@ -103,3 +103,15 @@ def corner_q(rng, n, gains):
     q2 = rng.choice([-1.0, 1.0], n) * alpha * K * (1 + d2) - sat_q1
     q3 = rng.uniform(-5, 5, n)
     return np.stack([q1, q2, q3], axis=1)
+
+
+def stage_inputs(controller_inputs):
+    """Fused stage: the controller's model (plant_ctrl) and the simulated plant differ;
+    half of the points have a voltage limit (umax > 0), half none (umax = +inf, the
+    C API's MAGLEV_NO_LIMIT)."""
+    def inputs(rng):
+        x, ref, plant_ctrl, gains = controller_inputs(rng)
+        n = len(x)
+        umax = np.where(rng.uniform(size=n) < 0.5, np.inf, rng.uniform(1.0, 100.0, n))
+        return [x, ref, plants(rng, n), plant_ctrl, gains, umax.reshape(-1, 1)]
+    return inputs

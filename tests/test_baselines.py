@@ -27,7 +27,17 @@ import math
 import numpy as np
 import pytest
 import sympy as sp
-from sampling import PAPER_PLANT, alpha1, alpha2, flat_F, plants, reference_for_errors, signed, states
+from sampling import (
+    PAPER_PLANT,
+    alpha1,
+    alpha2,
+    flat_F,
+    plants,
+    reference_for_errors,
+    signed,
+    stage_inputs,
+    states,
+)
 from tolerances import assert_close, rounding_scale
 
 #: the functions of the baseline controllers, named here independently of the registry
@@ -110,21 +120,12 @@ def _inputs_lqr(rng):
     return [x, ref, plant, gains]
 
 
-def _stage(inputs):
-    def make(rng):
-        x, ref, plant_ctrl, gains = inputs(rng)
-        n = len(x)
-        umax = np.where(rng.uniform(size=n) < 0.5, np.inf, rng.uniform(1.0, 100.0, n))
-        return [x, ref, plants(rng, n), plant_ctrl, gains, umax.reshape(-1, 1)]
-    return make
-
-
 INPUTS = {
     "linearizing": _inputs_linearizing, "linearizing_lyapunov": _inputs_linearizing,
     "lqr": _inputs_lqr, "lqr_deviation": _inputs_lqr,
     "sliding_bl": _inputs_sliding_bl, "sliding_bl_surface": _inputs_sliding_bl,
-    "stage_linearizing": _stage(_inputs_linearizing), "stage_lqr": _stage(_inputs_lqr),
-    "stage_sliding_bl": _stage(_inputs_sliding_bl),
+    "stage_linearizing": stage_inputs(_inputs_linearizing), "stage_lqr": stage_inputs(_inputs_lqr),
+    "stage_sliding_bl": stage_inputs(_inputs_sliding_bl),
 }
 
 

@@ -36,6 +36,7 @@ from sampling import (
     reference_for_errors,
     signed,
     sliding_gains,
+    stage_inputs,
     states,
 )
 from tolerances import P_MIN, PARITY_RTOL, SIN_MIN, assert_close, relative_error, rounding_scale
@@ -218,18 +219,6 @@ def _inputs_sliding(rng):
     return [x, _reference(x, plant, e, rng), plant, gains]
 
 
-def _inputs_stage(controller_inputs):
-    """Fused stage: the controller's model (plant_ctrl) and the simulated plant differ;
-    half of the points have a voltage limit (umax > 0), half none (umax = +inf, the
-    C API's MAGLEV_NO_LIMIT)."""
-    def inputs(rng):
-        x, ref, plant_ctrl, gains = controller_inputs(rng)
-        n = len(x)
-        umax = np.where(rng.uniform(size=n) < 0.5, np.inf, rng.uniform(1.0, 100.0, n))
-        return [x, ref, plants(rng, n), plant_ctrl, gains, umax.reshape(-1, 1)]
-    return inputs
-
-
 INPUTS = {
     "plant_rhs": _inputs_state_only("plant_rhs"),
     "flat_map": _inputs_state_only("flat_map"),
@@ -241,8 +230,8 @@ INPUTS = {
     "nested_lyapunov": _inputs_nested,
     "sliding": _inputs_sliding,
     "sliding_surface": _inputs_sliding,
-    "stage_nested": _inputs_stage(_inputs_nested),
-    "stage_sliding": _inputs_stage(_inputs_sliding),
+    "stage_nested": stage_inputs(_inputs_nested),
+    "stage_sliding": stage_inputs(_inputs_sliding),
 }
 #: the functions whose random-point parity and rejection rules this file checks; the
 #: baselines' (same kinds of checks, their own samplers) are in test_baselines.py
