@@ -27,8 +27,12 @@ check-generated: $(STAMP)
 lint: $(STAMP)
 	$(PY) -m ruff check $(wildcard maglev_sym tests benchmarks)
 
+# the suite runs on every core (pytest-xdist); each test file stays on one worker, so a
+# file's module-scoped fixtures (derivations, compiled harnesses) are built once.
+# PYTEST_WORKERS=0 runs it in this process.
+PYTEST_WORKERS ?= auto
 test: $(STAMP) lint check-generated
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile
 
 demo: $(STAMP) codegen
 	$(PY) -m maglev_sym demo
