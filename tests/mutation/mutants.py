@@ -35,7 +35,8 @@ class Mutant:
     Attributes
     ----------
     group : str
-        Report group (``derivation``, ``controllers``, ``codegen``, ``generated C``).
+        Report group (``derivation``, ``controllers``, ``codegen``, ``simulator C`` (the
+    generated closed-loop simulator), ``controller C`` (the generated checked API)).
     path : str
         File, relative to the repository root.
     where : str
@@ -86,12 +87,12 @@ PY_TARGETS = {
 
 #: group -> (generated file, C functions whose bodies are mutated)
 C_TARGETS = {
-    "generated C": [("generated/maglev_sim.c",
+    "simulator C": [("generated/maglev_sim.c",
                      ("maglev_sim_pre_nested", "maglev_sim_pre_sliding",
                       "maglev_sim_run_nested_sine", "maglev_sim_run_sliding_sine",
-                      "maglev_sim_run_nested_bezier", "maglev_sim_held", "maglev_simulate")),
-                    ("generated/maglev.c", ("maglev_k_sliding", "maglev_k_sliding_surface",
-                                            "maglev_k_nested"))],
+                      "maglev_sim_run_nested_bezier", "maglev_sim_held", "maglev_simulate"))],
+    "controller C": [("generated/maglev.c", ("maglev_k_sliding", "maglev_k_sliding_surface",
+                                             "maglev_k_nested"))],
 }
 
 _BINOP = {ast.Add: ast.Sub, ast.Sub: ast.Add, ast.Mult: ast.Div, ast.Div: ast.Mult,
@@ -266,13 +267,14 @@ def c_mutants(root: Path, targets=None) -> list[Mutant]:
 
 def select(mutants: list[Mutant], per_group: dict[str, int], seed: int,
            always: bool = True) -> list[Mutant]:
-    """A seeded sample of at most ``per_group[group]`` mutants of each group.
+    """A seeded sample of at most ``per_group[group]`` mutants of each group, in run order
+    (round robin over the groups).
 
     Mutants matching :data:`ALWAYS` (the holes of issue 15) are included first unless
     ``always`` is False (a purely random, held-out sample).
     """
     rng = random.Random(seed)
-    out = []
+    queues = []
     groups = sorted({m.group for m in mutants})
     for g in groups:
         ms = [m for m in mutants if m.group == g]
@@ -280,8 +282,13 @@ def select(mutants: list[Mutant], per_group: dict[str, int], seed: int,
                                                 for p, w in ALWAYS)]
         rest = [m for m in ms if m not in must]
         k = max(0, min(len(rest), per_group.get(g, 0) - len(must)))
-        out.extend(must + rng.sample(rest, k))
-    return sorted(out, key=lambda m: (m.group, m.path, m.start))
+        queues.append(must + rng.sample(rest, k))
+    # round robin over the groups, each in its drawn order: a run stopped by its time
+    # budget has then run about as many mutants of every group, each a seeded sample
+    out = []
+    for k in range(max((len(q) for q in queues), default=0)):
+        out.extend(q[k] for q in queues if k < len(q))
+    return out
 
 
 #: (path, description) substrings of mutants always selected: the holes named in issue 15

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import filecmp
+import json
 import os
 import re
 import shutil
@@ -49,26 +50,42 @@ from survivors import WHY  # noqa: E402
 
 from maglev_sym.atomic_io import atomic_write_text  # noqa: E402
 
-#: fast tests with independent references, first those most likely to fail early
-_CLOSED_LOOP = ["tests/test_low_gain_boundary.py", "tests/test_sliding_reaching_law.py",
-                "tests/test_mismatched_params.py", "tests/test_limits_and_references.py"]
+#: Tests of each group, cheapest likely killer first (``pytest -x`` stops at the first
+#: failure, so the order sets the cost of a killed mutant; a survivor runs them all).  The
+#: order comes from the kills of earlier runs (docs/MUTATION.md, 'detail') and the
+#: measured durations (``pytest --durations``): the mismatched-parameter closed loops
+#: against the Python twin and scipy (~4 s) kill most simulator and controller mutants.
+#: Entries are pytest node ids (a file, or ``file::test`` for all its parametrisations).
+_CLOSED_LOOP = ["tests/test_mismatched_params.py", "tests/test_sliding_reaching_law.py",
+                "tests/test_limits_and_references.py", "tests/test_low_gain_boundary.py",
+                "tests/test_simulation.py"]
+_PYTHON = ["tests/test_derive_refusals.py", "tests/test_flat_dynamics.py",
+           "tests/test_derivation.py"]
+_PARITY = ["tests/test_codegen.py::test_parity_c_vs_sympy",
+           "tests/test_codegen.py::test_c_rejects_exactly_the_points_python_rules_reject"]
 TESTS = {
-    "derivation": _CLOSED_LOOP + ["tests/test_flat_dynamics.py", "tests/test_derive_refusals.py",
-                                  "tests/test_derivation.py",
-                                  "tests/test_lyapunov_c.py",
-                                  "tests/test_simulation.py"],
-    "controllers": _CLOSED_LOOP + ["tests/test_lyapunov_c.py", "tests/test_simulation.py",
-                                   "tests/test_derivation.py"],
-    "codegen": _CLOSED_LOOP + ["tests/test_simulation.py", "tests/test_lyapunov_c.py"],
-    "generated C": _CLOSED_LOOP + ["tests/test_simulation.py", "tests/test_lyapunov_c.py"],
+    "derivation": _PYTHON + _CLOSED_LOOP + ["tests/test_lyapunov_c.py"],
+    "controllers": _CLOSED_LOOP + ["tests/test_lyapunov_c.py", "tests/test_derivation.py"],
+    "codegen": _CLOSED_LOOP + _PARITY + ["tests/test_lyapunov_c.py"],
+    "simulator C": _CLOSED_LOOP + ["tests/test_lyapunov_c.py"],
+    "controller C": _PARITY + _CLOSED_LOOP + ["tests/test_lyapunov_c.py"],
 }
+#: A Python mutant whose regenerated C (hence also the Python twin, lambdified from the
+#: same spec expressions) is byte-identical to the committed one cannot fail a test that
+#: compares the C with the twin or with an independent reference: only the tests of the
+#: Python derivation itself are run for it (a codegen mutant is then 'equivalent').
+SAME_C_TESTS = _PYTHON + ["tests/test_simulation.py"]
 #: the unmutated copy must pass every group's tests before any mutant is run
-TESTS["baseline"] = sorted({t for ts in TESTS.values() for t in ts})
-#: default sample size per group (the full catalogue is printed by --list); sized for a
-#: run of about 20 minutes on two cores
-SAMPLE = {"derivation": 7, "controllers": 9, "codegen": 5, "generated C": 12}
+TESTS["baseline"] = list(dict.fromkeys(t for ts in TESTS.values() for t in ts))
+#: default sample size per group (the full catalogue is printed by --list): about 100
+#: mutants, ~35 min with 2 jobs on this project's shared 2-core machine
+SAMPLE = {"derivation": 20, "controllers": 20, "codegen": 20, "simulator C": 20,
+          "controller C": 20}
 SEED = 15
-TIMEOUT = 420.0
+#: per-mutant time limit: TIMEOUT_FACTOR x the baseline's test time (the baseline runs the
+#: union of all groups' tests, alone), at least TIMEOUT_MIN s; --timeout overrides it
+TIMEOUT_FACTOR = 3.0
+TIMEOUT_MIN = 120.0
 COPY = ("maglev_sym", "tests", "generated", "pyproject.toml")
 
 
@@ -168,22 +185,27 @@ def run_one(m: Mutant, build_dir: Path, python: str, timeout: float) -> Outcome:
             if p.returncode != 0:
                 last = (p.stderr.strip().splitlines() or ["?"])[-1]
                 return Outcome(m, "killed (build)", f"codegen failed: {last[:140]}", elapsed())
-            if _same_files(out, ROOT / "generated") and m.group == "codegen":
+            same_c = _same_files(out, ROOT / "generated")
+            if same_c and m.group == "codegen":
                 return Outcome(m, "equivalent", "regenerated C byte-identical", elapsed())
             for f in out.iterdir():
                 os.replace(f, work / "generated" / f.name)
+        else:
+            same_c = False
+        tests = SAME_C_TESTS if same_c else TESTS[m.group]
+        note = " (regenerated C byte-identical: Python tests only)" if same_c else ""
         cmd = [python, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-o", "addopts=",
-               *TESTS[m.group]]
+               *tests]
         try:
             p = _run(cmd, work, env, timeout)
         except subprocess.TimeoutExpired:
             return Outcome(m, "timeout", f"tests > {timeout:.0f} s", elapsed())
         text = p.stdout + p.stderr
         if p.returncode == 0:
-            return Outcome(m, "survived", "all tests passed", elapsed())
+            return Outcome(m, "survived", "all tests passed" + note, elapsed())
         if "compilation failed" in text:
             return Outcome(m, "killed (build)", "C compilation failed", elapsed())
-        return Outcome(m, "killed", _first_failure(text), elapsed())
+        return Outcome(m, "killed", _first_failure(text) + note, elapsed())
 
 
 def _equivalent(o: Outcome) -> bool:
@@ -218,10 +240,16 @@ def _table(outcomes: list[Outcome]) -> list[str]:
 
 def report(outcomes: list[Outcome], args, catalogue: dict[str, int], wall: float) -> str:
     """docs/MUTATION.md: the score, per group, every mutant and its outcome."""
+    ran = {g: sum(o.mutant.group == g for o in outcomes) for g in catalogue}
     first = getattr(args, "first_pass", "") or (
         f"Seed {args.seed}; sample per group " + ", ".join(
-            f"{g} {min(args.sample.get(g, 0), catalogue.get(g, 0))} of {catalogue.get(g, 0)}"
-            for g in sorted(catalogue)) + f"; {args.jobs} job(s); wall time {wall / 60:.1f} min.")
+            f"{g} {ran[g]} of {catalogue.get(g, 0)}"
+            for g in sorted(catalogue)) + f"; {args.jobs} job(s); wall time {wall / 60:.1f} min"
+        + (f"; time budget {args.budget:g} min: {args.not_started} mutants of the seeded "
+           "order not started" if getattr(args, "not_started", 0) else "")
+        + (f" (baseline, all groups' tests on the unmutated copy: {args.baseline:.0f} s; "
+           f"time limit per mutant step {args.timeout:.0f} s)" if getattr(args, "baseline", 0)
+           else "") + ".")
     lines = [
         "# Mutation testing", "",
         "Written by `make mutation` (`tests/mutation/run.py`); do not edit by hand.", "",
@@ -275,6 +303,26 @@ def _previous(report_path: Path, catalogue: dict[str, Mutant]) -> tuple[list[Out
     return outcomes, header
 
 
+def _journal_read(path: Path, seed: int) -> dict[str, Outcome]:
+    """Outcomes already recorded by an earlier (interrupted) run with the same seed."""
+    if not path.exists():
+        return {}
+    data = json.loads(path.read_text())
+    if data.get("seed") != seed:
+        return {}
+    by_ident = {m.ident: m for m in python_mutants(ROOT) + c_mutants(ROOT)}
+    return {r["ident"]: Outcome(by_ident[r["ident"]], r["status"], r["detail"], r["seconds"])
+            for r in data["outcomes"] if r["ident"] in by_ident}
+
+
+def _journal_write(path: Path, seed: int, outcomes: list[Outcome]) -> None:
+    """Every outcome so far (rewritten atomically after each mutant), for --resume."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, json.dumps({"seed": seed, "outcomes": [
+        {"ident": o.mutant.ident, "status": o.status, "detail": o.detail,
+         "seconds": round(o.seconds, 1)} for o in outcomes]}, indent=1) + "\n")
+
+
 def _parse_sample(items) -> dict[str, int]:
     out = dict(SAMPLE)
     for it in items or []:
@@ -294,8 +342,17 @@ def main(argv=None) -> int:
     ap.add_argument("--held-out", action="store_true",
                     help="a purely random sample (without the issue's named mutants)")
     ap.add_argument("--list", action="store_true", help="print the catalogue and exit")
-    ap.add_argument("--timeout", type=float, default=TIMEOUT, help="per-mutant step, s")
+    ap.add_argument("--timeout", type=float, default=None,
+                    help=f"per-mutant step, s (default: {TIMEOUT_FACTOR:g} x the baseline's "
+                         f"time, at least {TIMEOUT_MIN:g} s)")
     ap.add_argument("--report", default=str(ROOT / "docs" / "MUTATION.md"))
+    ap.add_argument("--budget", type=float, default=0.0,
+                    help="minutes: no mutant is started after this (0: no limit); the "
+                         "report covers the mutants run, the sample order being round robin")
+    ap.add_argument("--journal", type=Path, default=ROOT / "build" / "mutation-journal.json",
+                    help="outcomes so far, rewritten after each mutant")
+    ap.add_argument("--resume", action="store_true",
+                    help="reuse the outcomes of the journal (same seed) instead of re-running")
     ap.add_argument("--rerun-survivors", action="store_true",
                     help="re-run the survivors of the existing report with the current tests "
                          "(after adding tests that should kill them) and update the report")
@@ -327,19 +384,36 @@ def main(argv=None) -> int:
     try:
         if not args.only and chosen:
             base = run_one(Mutant("baseline", "pyproject.toml", "no edit", 0, 0, "", "none",
-                                  False), build_dir, sys.executable, args.timeout)
+                                  False), build_dir, sys.executable, args.timeout or 1800.0)
             print(f"baseline: {base.status} in {base.seconds:.0f} s ({base.detail})", flush=True)
             if base.status != "survived":
                 print("the unmutated copy fails its tests: no score", file=sys.stderr)
                 return 1
+            if args.timeout is None:
+                args.timeout = max(TIMEOUT_MIN, TIMEOUT_FACTOR * base.seconds)
+            args.baseline = base.seconds
+        args.timeout = args.timeout or TIMEOUT_MIN * 3
+        done = _journal_read(args.journal, args.seed) if args.resume else {}
+        deadline = t0 + 60.0 * args.budget if args.budget else float("inf")
+
+        def job(m: Mutant):
+            if m.ident in done:
+                return done[m.ident]
+            if time.monotonic() > deadline:
+                return None  # the time budget is spent: not started
+            return run_one(m, build_dir, sys.executable, args.timeout)
+
         with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as ex:
-            futs = [ex.submit(run_one, m, build_dir, sys.executable, args.timeout)
-                    for m in chosen]
+            futs = [ex.submit(job, m) for m in chosen]
             for k, f in enumerate(futs):
                 o = f.result()
+                if o is None:
+                    continue
                 outcomes.append(o)
+                _journal_write(args.journal, args.seed, outcomes)
                 print(f"[{k + 1}/{len(chosen)}] {o.status:15s} {o.seconds:5.0f} s  "
                       f"{o.mutant.ident}  ({o.detail})", flush=True)
+        args.not_started = len(chosen) - len(outcomes)
     except KeyboardInterrupt:
         with _LOCK:
             for proc in list(_LIVE):
