@@ -132,13 +132,17 @@ def _first_failure(output: str) -> str:
 #: child processes still running (killed if the driver is interrupted)
 _LIVE: set = set()
 _LOCK = threading.Lock()
+#: set on Ctrl-C: no new child is started
+_STOP = threading.Event()
 
 
 def _run(cmd, cwd: Path, env: dict, timeout: float) -> subprocess.CompletedProcess:
     """``subprocess.run`` that registers the child, so that an interrupted run kills it."""
-    proc = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
     with _LOCK:
+        if _STOP.is_set():
+            raise KeyboardInterrupt
+        proc = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True, start_new_session=True)
         _LIVE.add(proc)
     try:
         out, err = proc.communicate(timeout=timeout)
@@ -403,7 +407,8 @@ def main(argv=None) -> int:
                 return None  # the time budget is spent: not started
             return run_one(m, build_dir, sys.executable, args.timeout)
 
-        with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as ex:
+        ex = ThreadPoolExecutor(max_workers=max(1, args.jobs))
+        try:
             futs = [ex.submit(job, m) for m in chosen]
             for k, f in enumerate(futs):
                 o = f.result()
@@ -413,9 +418,14 @@ def main(argv=None) -> int:
                 _journal_write(args.journal, args.seed, outcomes)
                 print(f"[{k + 1}/{len(chosen)}] {o.status:15s} {o.seconds:5.0f} s  "
                       f"{o.mutant.ident}  ({o.detail})", flush=True)
+        finally:
+            # on Ctrl-C the queued mutants are dropped and the running ones killed (below)
+            # at once, not after the pool's threads have finished them
+            ex.shutdown(wait=False, cancel_futures=True)
         args.not_started = len(chosen) - len(outcomes)
     except KeyboardInterrupt:
         with _LOCK:
+            _STOP.set()
             for proc in list(_LIVE):
                 _kill(proc)
         raise
