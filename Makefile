@@ -73,10 +73,13 @@ fuzz: $(STAMP) embedded-tools
 	$(PY) -m maglev_sym embedded fuzz --seconds 20
 
 # ---- mutation testing (not part of make test): seeded mutants of the derivation, the
-# code generator and the generated C, each alone on a copy; writes docs/MUTATION.md (~20 min)
+# controllers, the code generator and the generated C, each alone on a copy; writes
+# docs/MUTATION.md (100 mutants, ~40 min with 2 jobs on an idle 2-core machine).
+# Options: make mutation MUTATION_ARGS="--budget 45 --jobs 1" (see run.py --help)
+MUTATION_ARGS ?=
 .PHONY: mutation
 mutation: $(STAMP)
-	nice -n 10 $(PY) tests/mutation/run.py
+	nice -n 10 $(PY) tests/mutation/run.py $(MUTATION_ARGS)
 
 # what CI runs after the README's test command (see .ci/run)
 ci: static-analysis sanitize pil fuzz docs

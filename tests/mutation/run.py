@@ -11,7 +11,8 @@ copied to a temporary folder, the edit is applied there; a Python mutant is foll
 the code generation of the beam balance's files into the copy (the whole pipeline then
 carries the mutation, as a real bug would; the levitated ball's files, which no test of
 the subsets uses, keep their committed text); the copy's tests of the mutant's group
-run with ``pytest -x`` and a timeout, with ``MAGLEV_SYM_GENERATED`` pointing at the copy's C.  Outcomes:
+(``TESTS``, cheapest likely killer first) run with ``pytest -x`` and a time limit, with
+``MAGLEV_SYM_GENERATED`` pointing at the copy's C.  Outcomes:
 
 * killed: a test failed (or codegen / compilation failed: "killed (build)");
 * survived: every test passed;
@@ -19,8 +20,17 @@ run with ``pytest -x`` and a timeout, with ``MAGLEV_SYM_GENERATED`` pointing at 
 * equivalent: a code-generator mutant whose regenerated C is byte-identical to the
   original (no behaviour of the toolkit can change), not counted.
 
-The score is killed / (mutants - equivalent).  Nothing of the repository is modified
-except the report, written atomically.
+A derivation or controller mutant whose regenerated C is byte-identical runs only the
+tests of the Python derivation (``SAME_C_TESTS``): the C and the twin cannot tell it
+apart.  A survivor argued equivalent in ``tests/mutation/survivors.py`` is left out of
+the second score only if its CHECK holds (byte-identical C in this run, or the named
+premise test passes on the repository).
+
+The mutants run in a seeded order, round robin over the groups (``--budget``: no mutant
+is started after that many minutes; the report covers those run).  Each outcome is
+journalled (``--journal``), so an interrupted run can be continued (``--resume``).
+Nothing of the repository is modified except the report and the journal, written
+atomically.
 """
 
 from __future__ import annotations
@@ -46,7 +56,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(ROOT))
 
 from mutants import Mutant, c_mutants, python_mutants, select  # noqa: E402
-from survivors import WHY  # noqa: E402
+from survivors import SAME_C, WHY  # noqa: E402
 
 from maglev_sym.atomic_io import atomic_write_text  # noqa: E402
 
@@ -212,10 +222,34 @@ def run_one(m: Mutant, build_dir: Path, python: str, timeout: float) -> Outcome:
         return Outcome(m, "killed", _first_failure(text) + note, elapsed())
 
 
-def _equivalent(o: Outcome) -> bool:
-    """Byte-identical C, or a survivor argued equivalent in tests/mutation/survivors.py."""
-    return o.status == "equivalent" or (
-        o.status == "survived" and WHY.get(o.mutant.ident, "").startswith("equivalent"))
+#: node ids of the survivors' checks that failed on the unmutated repository
+_FAILED_CHECKS: set = set()
+
+
+def _argued(o: Outcome) -> bool:
+    """A survivor argued equivalent in tests/mutation/survivors.py whose CHECK holds."""
+    a = WHY.get(o.mutant.ident)
+    if o.status != "survived" or a is None or not a.equivalent:
+        return False
+    if a.check == SAME_C:
+        return "regenerated C byte-identical" in o.detail
+    return a.check not in _FAILED_CHECKS
+
+
+def verify_checks(outcomes: list[Outcome], python: str) -> dict[str, bool]:
+    """Run the tests named as CHECKs of the survivors' arguments on the repository itself
+    (``make test`` runs them too); node id -> passed."""
+    nodes = sorted({WHY[o.mutant.ident].check for o in outcomes if o.status == "survived"
+                    and o.mutant.ident in WHY and WHY[o.mutant.ident].check not in ("", SAME_C)})
+    result = {}
+    for node in nodes:
+        p = subprocess.run([python, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-o",
+                            "addopts=", node], cwd=ROOT, capture_output=True, text=True,
+                           env=dict(os.environ, PYTHONPATH=str(ROOT)))
+        result[node] = p.returncode == 0
+        if not result[node]:
+            _FAILED_CHECKS.add(node)
+    return result
 
 
 def _pct(num: int, denom: int) -> str:
@@ -234,7 +268,7 @@ def _table(outcomes: list[Outcome]) -> list[str]:
         b = sum(o.status == "killed (build)" for o in os_)
         to = sum(o.status == "timeout" for o in os_)
         s = sum(o.status == "survived" for o in os_)
-        a = sum(o.status == "survived" and _equivalent(o) for o in os_)
+        a = sum(_argued(o) for o in os_)
         e = sum(o.status == "equivalent" for o in os_)
 
         rows.append(f"| {g} | {n} | {k} | {b} | {to} | {s} | {a} | {e} | "
@@ -261,14 +295,21 @@ def report(outcomes: list[Outcome], args, catalogue: dict[str, int], wall: float
         *([args.second_pass, ""] if getattr(args, "second_pass", "") else []),
         "Each mutant is one edit applied alone to a copy of the repository; Python mutants "
         "are followed by the code generation of the beam balance's files into the copy, so "
-        "the generated C, the Python twin and the derivation all carry the mutation. Kill "
-        "score = (killed + timeout) / (mutants - equivalent), where equivalent (same C) is "
-        "a code-generator mutant whose regenerated C is byte-identical to the committed "
-        "one; the last column also leaves out the survivors argued equivalent below "
-        "(`tests/mutation/survivors.py`). 'of which build': the code generator or the C "
-        "compiler rejected the mutant; timeout: the tests ran longer than the limit "
-        "(counted as killed). The tests of each group are listed in "
-        "`tests/mutation/run.py` (`TESTS`).", "",
+        "the generated C, the Python twin and the derivation all carry the mutation. A "
+        "derivation or controller mutant whose regenerated C is byte-identical runs only "
+        "the tests of the Python derivation (the C and the twin cannot tell it apart). "
+        "Kill score = (killed + timeout) / (mutants - equivalent), where equivalent (same "
+        "C) is a code-generator mutant whose regenerated C is byte-identical to the "
+        "committed one; the last column also leaves out the survivors argued equivalent "
+        "below (`tests/mutation/survivors.py`), each with a CHECK verified by this run "
+        "(the regenerated C byte-identical, or a premise test that passes). 'of which "
+        "build': the code generator or the C compiler rejected the mutant; timeout: the "
+        "tests ran longer than the limit (counted as killed). Groups: derivation "
+        "(`maglev_sym/symbolic/flatness.py`), controllers (`maglev_sym/controllers/`), "
+        "codegen (`maglev_sym/codegen/spec.py`, `sim_kernels.py`, `references.py`), "
+        "simulator C (`generated/maglev_sim.c`: the closed-loop simulator), controller C "
+        "(`generated/maglev.c`: the checked API's kernels). The tests of each group, in "
+        "run order, are listed in `tests/mutation/run.py` (`TESTS`).", "",
         *_table(outcomes), "",
         "## Survivors", "",
     ]
@@ -276,8 +317,19 @@ def report(outcomes: list[Outcome], args, catalogue: dict[str, int], wall: float
     if not surv:
         lines.append("None.")
     for o in surv:
-        why = args.why.get(o.mutant.ident, "not analysed yet")
-        lines.append(f"* `{o.mutant.ident}`: {why}")
+        a = args.why.get(o.mutant.ident)
+        if a is None:
+            lines.append(f"* `{o.mutant.ident}`: not analysed yet")
+            continue
+        if a.check == SAME_C:
+            check = ("check: regenerated C byte-identical (this run)" if _argued(o)
+                     else "check FAILED: the regenerated C differs")
+        elif a.check:
+            check = (f"check FAILED: `{a.check}`" if a.check in _FAILED_CHECKS
+                     else f"check: `{a.check}` passes")
+        else:
+            check = "a test hole"
+        lines.append(f"* `{o.mutant.ident}`: {a.reason} ({check})")
     lines += ["", "## Every mutant", "", "| outcome | group | mutant | detail | s |",
               "|---|---|---|---|---|"]
     for o in outcomes:
@@ -374,7 +426,7 @@ def main(argv=None) -> int:
         previous, args.first_pass = _previous(Path(args.report), {m.ident: m for m in everything})
         # survivors already argued equivalent (tests/mutation/survivors.py) are not re-run
         chosen = [o.mutant for o in previous if o.status == "survived"
-                  and not WHY.get(o.mutant.ident, "").startswith("equivalent")]
+                  and not (o.mutant.ident in WHY and WHY[o.mutant.ident].equivalent)]
     if args.only:
         chosen = [m for m in everything if args.only in m.ident]
     if args.list:
@@ -439,6 +491,9 @@ def main(argv=None) -> int:
         args.second_pass = (f"Second pass ({wall / 60:.1f} min): the {len(again)} survivors of "
                             "the first pass re-run with the tests added since: "
                             + ", ".join(f"{k} {o.status}" for k, o in again.items()) + ".")
+    checks = verify_checks(outcomes, sys.executable)
+    for node, ok in checks.items():
+        print(f"check {node}: {'passed' if ok else 'FAILED'}")
     text = report(outcomes, args, catalogue, wall)
     if not args.only or args.rerun_survivors:
         atomic_write_text(args.report, text)
