@@ -7,8 +7,12 @@ test.  These tests check those premises on the generated simulator through the p
 
 from __future__ import annotations
 
+import re
+import subprocess
+
 import pytest
 
+from maglev_sym.build import default_generated_dir, find_compiler
 from maglev_sym.simulation import simulate
 
 
@@ -32,3 +36,45 @@ def test_zero_gap_stops_before_the_sign_test(controller):
     res = simulate(controller, "sine", (0.0, 0.0, 1.0), t_final=0.01, dt=1e-3)
     assert res.status == "zero_air_gap"
     assert res.t_stop == 0.0 and len(res.t) == 0
+
+
+_VALUES = ("0.0", "-0.0", "1.0", "-2.5", "1e-300", "INFINITY", "-INFINITY", "NAN")
+
+
+def test_nominal_test_is_symmetric_in_its_two_vectors(tmp_path):
+    """``maglev_sim_same(a, b, n)`` (which picks the nominal-model kernel) gives the same
+    answer for (a, b) and (b, a), so swapping ``plant_sim`` and ``plant_ctrl`` in its call
+    changes nothing.  Checked by compiling the committed function alone with a driver
+    that tries every pair of 2-vectors over signed zeros, infinities and NaN."""
+    text = (default_generated_dir() / "maglev_sim.c").read_text()
+    m = re.search(r"^static int maglev_sim_same\(.*?^\}\n", text, re.S | re.M)
+    assert m, "maglev_sim_same not found in generated/maglev_sim.c"
+    vals = ", ".join(_VALUES)
+    driver = f"""#include <math.h>
+#include <stdio.h>
+{m.group(0)}
+int main(void)
+{{
+  static const double v[] = {{{vals}}};
+  const int k = (int)(sizeof v / sizeof v[0]);
+  int i, j, p, q, asym = 0, eq = 0, ne = 0;
+  for (i = 0; i < k; ++i) for (j = 0; j < k; ++j) for (p = 0; p < k; ++p) for (q = 0; q < k; ++q) {{
+    const double a[2] = {{v[i], v[j]}}, b[2] = {{v[p], v[q]}};
+    const int ab = maglev_sim_same(a, b, 2), ba = maglev_sim_same(b, a, 2);
+    asym += ab != ba;
+    eq += ab;
+    ne += !ab;
+  }}
+  printf("%d %d %d\\n", asym, eq, ne);
+  return 0;
+}}
+"""
+    src = tmp_path / "same.c"
+    src.write_text(driver)
+    exe = tmp_path / "same"
+    subprocess.run([find_compiler(), "-std=c99", "-O2", str(src), "-o", str(exe), "-lm"],
+                   check=True, capture_output=True)
+    asym, eq, ne = map(int, subprocess.run([str(exe)], check=True, capture_output=True,
+                                           text=True).stdout.split())
+    assert asym == 0
+    assert eq > 0 and ne > 0  # the driver exercises both answers

@@ -283,11 +283,11 @@ def report(outcomes: list[Outcome], args, catalogue: dict[str, int], wall: float
         f"Seed {args.seed}; sample per group " + ", ".join(
             f"{g} {ran[g]} of {catalogue.get(g, 0)}"
             for g in sorted(catalogue)) + f"; {args.jobs} job(s); wall time {wall / 60:.1f} min"
-        + (f"; time budget {args.budget:g} min: {args.not_started} mutants of the seeded "
-           "order not started" if getattr(args, "not_started", 0) else "")
         + (f" (baseline, all groups' tests on the unmutated copy: {args.baseline:.0f} s; "
            f"time limit per mutant step {args.timeout:.0f} s)" if getattr(args, "baseline", 0)
-           else "") + ".")
+           else "")
+        + (f"; time budget {args.budget:g} min: {args.not_started} mutants of the seeded "
+           "order not started" if getattr(args, "not_started", 0) else "") + ".")
     lines = [
         "# Mutation testing", "",
         "Written by `make mutation` (`tests/mutation/run.py`); do not edit by hand.", "",

@@ -53,6 +53,19 @@ _I_POS = Argued(
     "tests/test_mutation_premises.py::test_zero_current_stops_before_the_sign_test")
 
 WHY: dict[str, Argued] = {
+    "generated/maglev_sim.c:maglev_simulate line 6206: plant_sim and plant_ctrl swapped in "
+    "a call":
+        Argued("equivalent: the call is nominal = maglev_sim_same(plant_sim, plant_ctrl, n), "
+               "which tests a[i] < b[i] || a[i] > b[i] for every i: symmetric in a and b, so "
+               "the same kernel is chosen.",
+               "tests/test_mutation_premises.py::"
+               "test_nominal_test_is_symmetric_in_its_two_vectors"),
+    "maglev_sym/symbolic/flatness.py:derive line 144: -1 -> drop the minus":
+        Argued("equivalent for both registered plants: lower = {x1: F1} instead of {x1: F1, "
+               "x2: F2}; it is substituted into the current branches, the gap and F_n at zero "
+               "current, which depend on x1 and the current only (the force does not depend "
+               "on the velocity), so the derivation's outputs are unchanged.  It would matter "
+               "for a plant whose F_n depends on x2 .. x_{n-1}.", SAME_C),
     "maglev_sym/controllers/base.py:sat line 28: sp.Max(...): first two arguments swapped":
         Argued("equivalent: max(s, -level) = max(-level, s), and SymPy orders the arguments "
                "of Max canonically, so the derivation and the regenerated C are unchanged.",
