@@ -66,7 +66,8 @@ from maglev_sym.atomic_io import atomic_write_text  # noqa: E402
 #: measured durations (``pytest --durations``): the mismatched-parameter closed loops
 #: against the Python twin and scipy (~4 s) kill most simulator and controller mutants.
 #: Entries are pytest node ids (a file, or ``file::test`` for all its parametrisations).
-_CLOSED_LOOP = ["tests/test_mismatched_params.py", "tests/test_sliding_reaching_law.py",
+_CLOSED_LOOP = ["tests/test_mismatched_params.py", "tests/test_mismatched_baselines.py",
+                "tests/test_sliding_reaching_law.py",
                 "tests/test_limits_and_references.py", "tests/test_low_gain_boundary.py",
                 "tests/test_simulation.py"]
 _PYTHON = ["tests/test_derive_refusals.py", "tests/test_flat_dynamics.py",
@@ -75,7 +76,9 @@ _PARITY = ["tests/test_codegen.py::test_parity_c_vs_sympy",
            "tests/test_codegen.py::test_c_rejects_exactly_the_points_python_rules_reject"]
 TESTS = {
     "derivation": _PYTHON + _CLOSED_LOOP + ["tests/test_lyapunov_c.py"],
-    "controllers": _CLOSED_LOOP + ["tests/test_lyapunov_c.py", "tests/test_derivation.py"],
+    # the Lyapunov certificates do not enter the closed loop: only test_lyapunov_c sees them
+    "controllers": _CLOSED_LOOP[:1] + ["tests/test_lyapunov_c.py"] + _CLOSED_LOOP[1:]
+    + ["tests/test_derivation.py"],
     "codegen": _CLOSED_LOOP + _PARITY + ["tests/test_lyapunov_c.py"],
     "simulator C": _CLOSED_LOOP + ["tests/test_lyapunov_c.py"],
     "controller C": _PARITY + _CLOSED_LOOP + ["tests/test_lyapunov_c.py"],

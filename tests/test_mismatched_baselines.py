@@ -1,0 +1,46 @@
+"""The baseline controllers (linearizing, lqr, sliding_bl) with a controller model that
+differs from the plant, continuous-time control, C against the Python twin.
+
+``tests/test_mismatched_params.py`` does this for the paper's two controllers only, so
+``plant_sim`` and ``plant_ctrl`` could be swapped in the call of a baseline's
+mismatched-model kernel (``maglev_sim_pre_linearizing(plant_sim, plant_ctrl, ...)`` in
+``maglev_simulate``) without a test failing (found by ``make mutation``).  The twin
+(``backend="python"``) takes the two parameter sets by name, so it is an independent
+check of which vector the C feeds to the controller and which to the plant.
+
+Mutants killed: the two vectors swapped in each baseline's kernel call, the nominal
+kernel forced although the parameters differ.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from maglev_sym.parameters import PAPER_PLANT
+from maglev_sym.simulation import simulate
+
+P = PAPER_PLANT
+MODEL = P.replace(Ce=1.05 * P.Ce, J=P.J / 1.05, R=1.05 * P.R, L=P.L / 1.05, m=1.05 * P.m)
+SIL_TOL = 1e-9  # C vs Python twin, as in test_simulation.py
+#: (controller, reference, x0): cases whose runs complete with the model error
+CASES = [("linearizing", "bezier", (-0.1, 0.0, 1.4563)),
+         ("lqr", "sine", (0.4, 0.0, 5.4655)),
+         ("sliding_bl", "bezier", (-0.1, 0.0, 1.4563))]
+
+
+@pytest.mark.parametrize("controller,reference,x0", CASES)
+def test_baseline_with_model_error_matches_python_twin(controller, reference, x0):
+    kw = dict(t_final=2.0, dt=1e-3)
+    c = simulate(controller, reference, x0, controller_params=MODEL, **kw)
+    p = simulate(controller, reference, x0, controller_params=MODEL, backend="python", **kw)
+    assert c.completed, c.status
+    assert p.status == c.status and len(p.t) == len(c.t)
+    assert np.max(np.abs(c.x - p.x)) <= SIL_TOL
+    assert np.max(np.abs(c.u - p.u)) <= 1e2 * SIL_TOL
+    # the model error matters: a swapped or ignored vector cannot hide within the tolerance
+    swapped = simulate(controller, reference, x0, params=MODEL, controller_params=P, **kw)
+    nominal = simulate(controller, reference, x0, **kw)
+    for other in (swapped, nominal):
+        k = min(len(other.t), len(c.t))
+        assert np.max(np.abs(other.x[:k] - c.x[:k])) > 1e-4
