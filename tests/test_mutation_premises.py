@@ -78,3 +78,19 @@ int main(void)
                                            text=True).stdout.split())
     assert asym == 0
     assert eq > 0 and ne > 0  # the driver exercises both answers
+
+
+@pytest.mark.parametrize("where", ["params", "controller_params"])
+@pytest.mark.parametrize("bad", [0.0, -0.0, float("nan"), float("inf"), -1.0, 1e-310])
+def test_the_simulator_sees_only_positive_normal_parameters(where, bad):
+    """Premise of 'plant_sim -> plant_ctrl in a nominal kernel's call': the nominal kernel
+    is chosen when every value of the two vectors compares equal (a[i] < b[i] || a[i] >
+    b[i] false); for positive normal doubles that means the same double, so the kernel
+    reads the same numbers from either vector.  Zero, signed zero, NaN, inf, negative and
+    subnormal values (the only ones where 'compares equal' and 'is the same' differ, or
+    where NaN compares equal to anything) are refused before the C runs."""
+    from maglev_sym.parameters import PAPER_PLANT
+
+    with pytest.raises(ValueError, match="PlantParams.m"):
+        simulate("sliding_bl", "bezier", (-0.1, 0.0, 1.4563), t_final=0.01, dt=1e-3,
+                 **{where: PAPER_PLANT.replace(m=bad)})

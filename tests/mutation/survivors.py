@@ -60,6 +60,21 @@ WHY: dict[str, Argued] = {
                "the same kernel is chosen.",
                "tests/test_mutation_premises.py::"
                "test_nominal_test_is_symmetric_in_its_two_vectors"),
+    "generated/maglev_sim.c:maglev_simulate line 6283: plant_sim -> plant_ctrl in a call":
+        Argued("equivalent: the call is the nominal kernel maglev_sim_pre_sliding_bl_nom, "
+               "reached only when nominal = maglev_sim_same(plant_sim, plant_ctrl) holds, i.e. "
+               "every value compares equal; the API passes only positive normal numbers "
+               "(checked), for which that means the same double, so the kernel reads the "
+               "same numbers.  A direct C call with NaN, zero or a negative value gets status "
+               "1 or 2 from the parameter check, and the loop stops at row 0 before it uses "
+               "the kernel's output.",
+               "tests/test_mutation_premises.py::"
+               "test_the_simulator_sees_only_positive_normal_parameters"),
+    "maglev_sym/symbolic/flatness.py:derive line 147: sp.Eq(...): first two arguments "
+    "swapped":
+        Argued("equivalent: sp.solve(Eq(F_n, F), x_n) and sp.solve(Eq(F, F_n), x_n) solve the "
+               "same equation F_n - F = 0 (up to sign) for the current: the same two branches, "
+               "so the derivation's outputs are unchanged.", SAME_C),
     "maglev_sym/symbolic/flatness.py:derive line 144: -1 -> drop the minus":
         Argued("equivalent for both registered plants: lower = {x1: F1} instead of {x1: F1, "
                "x2: F2}; it is substituted into the current branches, the gap and F_n at zero "
