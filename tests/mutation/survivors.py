@@ -52,7 +52,22 @@ _I_POS = Argued(
     "p = 0 and the stage has already stopped the run with status 4 (zero current).",
     "tests/test_mutation_premises.py::test_zero_current_stops_before_the_sign_test")
 
+#: g_pos = gap > 0 -> gap >= 0: at gap = 0 the run has stopped with status 3 (checked)
+_G_POS = Argued(
+    "equivalent: g_pos = gap >= 0 instead of gap > 0 differs only at a zero gap, where the "
+    "stage has already stopped the run with status 3 (|sin x1| < SIN_MIN).",
+    "tests/test_mutation_premises.py::test_zero_gap_stops_before_the_sign_test")
+
+#: the loops' sign tests (prepared arguments: these mutants were not in the last sample)
+_SIGN_TESTS = {
+    f"generated/maglev_sim.c:{fn} line {line}: comparison > -> >=": arg
+    for fn, lines in (("maglev_sim_run_nested_sine", (2713, 2714)),
+                      ("maglev_sim_run_sliding_sine", (3445, 3446)),
+                      ("maglev_sim_run_nested_bezier", (2344, 2345)))
+    for line, arg in zip(lines, (_I_POS, _G_POS))}
+
 WHY: dict[str, Argued] = {
+    **_SIGN_TESTS,
     "generated/maglev_sim.c:maglev_simulate line 6206: plant_sim and plant_ctrl swapped in "
     "a call":
         Argued("equivalent: the call is nominal = maglev_sim_same(plant_sim, plant_ctrl, n), "
