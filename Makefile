@@ -74,7 +74,8 @@ fuzz: $(STAMP) embedded-tools
 
 # ---- mutation testing (not part of make test): seeded mutants of the derivation, the
 # controllers, the code generator and the generated C, each alone on a copy; writes
-# docs/MUTATION.md (100 mutants, ~40 min with 2 jobs on an idle 2-core machine).
+# docs/MUTATION.md (up to 100 mutants; measured: 51 in 49.5 min with 2 jobs on the shared
+# 2-core machine at load average ~11, so a time budget is usually wanted).
 # Options: make mutation MUTATION_ARGS="--budget 45 --jobs 1" (see run.py --help)
 MUTATION_ARGS ?=
 .PHONY: mutation

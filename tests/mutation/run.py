@@ -90,8 +90,9 @@ TESTS = {
 SAME_C_TESTS = _PYTHON + ["tests/test_simulation.py"]
 #: the unmutated copy must pass every group's tests before any mutant is run
 TESTS["baseline"] = list(dict.fromkeys(t for ts in TESTS.values() for t in ts))
-#: default sample size per group (the full catalogue is printed by --list): about 100
-#: mutants, ~35 min with 2 jobs on this project's shared 2-core machine
+#: default sample size per group (the full catalogue is printed by --list); the run order
+#: is round robin, so ``--budget`` cuts every group's sample alike (docs/MUTATION.md gives
+#: the measured wall time)
 SAMPLE = {"derivation": 20, "controllers": 20, "codegen": 20, "simulator C": 20,
           "controller C": 20}
 SEED = 15
