@@ -1,31 +1,103 @@
-"""Why each surviving mutant of ``make mutation`` survives (ident -> reason).
+"""Why each surviving mutant of ``make mutation`` survives: ident -> :class:`Argued`.
 
-Filled in by hand after a run: a survivor is either equivalent (no observable behaviour
-changes, with the argument) or a test hole (then a test is added, the survivors are
-re-run with ``--rerun-survivors`` and the entry is removed).  Entries of mutants that
-did not survive are not shown.
+Filled in by hand after a run.  A survivor is either equivalent (no observable behaviour
+changes) or a test hole; a hole gets a test (then the survivors are re-run with
+``--rerun-survivors`` and the entry is removed).  Every argument of equivalence names a
+CHECK, which ``tests/mutation/run.py`` verifies before it counts the survivor as
+equivalent:
+
+* :data:`SAME_C`: the runner regenerated the C from the mutated package and found it
+  byte-identical to the committed C (the outcome's detail says so); the Python twin is
+  lambdified from the same spec expressions, and the Python tests of the derivation
+  passed;
+* a pytest node id: a test, part of ``make test``, that pins the premise of the argument
+  (for instance that the changed branch is unreachable); the runner runs it on the
+  unmutated repository and counts the survivor only if it passes.
+
+Entries of mutants that did not survive are not shown.
 """
 
 from __future__ import annotations
 
-WHY: dict[str, str] = {
-    "maglev_sym/controllers/base.py:sat line 28: sp.Max(...): first two arguments swapped":
-        "equivalent: max(s, -level) = max(-level, s), and SymPy orders the arguments of "
-        "Max canonically, so the derivation and the regenerated C are byte-identical "
-        "(checked).",
-    "maglev_sym/symbolic/flatness.py:derive line 144: -1 -> drop the minus":
-        "equivalent for both registered plants: lower = {x1: F1} instead of {x1: F1, x2: "
-        "F2}; it is substituted into the current branches, the gap and F_n at zero current, "
-        "which depend on x1 and the current only (the force does not depend on the "
-        "velocity), so the derivation and the regenerated C are unchanged (checked: "
-        "byte-identical).  It would matter for a plant whose F_n depends on x2 .. x_{n-1}.",
-    "generated/maglev_sim.c:maglev_simulate line 2915: plant_sim and plant_ctrl swapped in "
+from dataclasses import dataclass
+
+#: check: the regenerated C is byte-identical (verified by the runner, per mutant)
+SAME_C = "same C"
+
+
+@dataclass(frozen=True)
+class Argued:
+    """Why one survivor survives.
+
+    Attributes
+    ----------
+    reason : str
+        Starts with ``equivalent:`` when the mutant cannot change any behaviour.
+    check : str
+        :data:`SAME_C`, or a pytest node id (``tests/test_x.py::test_y``) backing the
+        argument; empty for a survivor that is a test hole.
+    """
+
+    reason: str
+    check: str = ""
+
+    @property
+    def equivalent(self) -> bool:
+        return self.reason.startswith("equivalent") and bool(self.check)
+
+
+#: i_pos = x3 > 0 -> x3 >= 0 in a loop: the premise, checked by the named test
+_I_POS = Argued(
+    "equivalent: i_pos = x3 >= 0 instead of x3 > 0 differs only at x3 = 0 exactly, where "
+    "p = 0 and the stage has already stopped the run with status 4 (zero current).",
+    "tests/test_mutation_premises.py::test_zero_current_stops_before_the_sign_test")
+
+#: g_pos = gap > 0 -> gap >= 0: at gap = 0 the run has stopped with status 3 (checked)
+_G_POS = Argued(
+    "equivalent: g_pos = gap >= 0 instead of gap > 0 differs only at a zero gap, where the "
+    "stage has already stopped the run with status 3 (|sin x1| < SIN_MIN).",
+    "tests/test_mutation_premises.py::test_zero_gap_stops_before_the_sign_test")
+
+#: the loops' sign tests (prepared arguments: these mutants were not in the last sample)
+_SIGN_TESTS = {
+    f"generated/maglev_sim.c:{fn} line {line}: comparison > -> >=": arg
+    for fn, lines in (("maglev_sim_run_nested_sine", (2713, 2714)),
+                      ("maglev_sim_run_sliding_sine", (3445, 3446)),
+                      ("maglev_sim_run_nested_bezier", (2344, 2345)))
+    for line, arg in zip(lines, (_I_POS, _G_POS))}
+
+WHY: dict[str, Argued] = {
+    **_SIGN_TESTS,
+    "generated/maglev_sim.c:maglev_simulate line 6206: plant_sim and plant_ctrl swapped in "
     "a call":
-        "equivalent: maglev_sim_same(a, b, n) is symmetric in a and b (every value equal).",
-    "generated/maglev_sim.c:maglev_sim_run_nested_bezier line 1271: comparison > -> >=":
-        "equivalent: i_pos = x3 >= 0 instead of x3 > 0 differs only at x3 = 0 exactly, where "
-        "p = 0 and the stage has already stopped the run with status 4 (zero current).",
-    "generated/maglev_sim.c:maglev_sim_run_sliding_sine line 2372: comparison > -> >=":
-        "equivalent: i_pos = x3 >= 0 instead of x3 > 0 differs only at x3 = 0 exactly, where "
-        "p = 0 and the stage has already stopped the run with status 4 (zero current).",
+        Argued("equivalent: the call is nominal = maglev_sim_same(plant_sim, plant_ctrl, n), "
+               "which tests a[i] < b[i] || a[i] > b[i] for every i: symmetric in a and b, so "
+               "the same kernel is chosen.",
+               "tests/test_mutation_premises.py::"
+               "test_nominal_test_is_symmetric_in_its_two_vectors"),
+    "generated/maglev_sim.c:maglev_simulate line 6283: plant_sim -> plant_ctrl in a call":
+        Argued("equivalent: the call is the nominal kernel maglev_sim_pre_sliding_bl_nom, "
+               "reached only when nominal = maglev_sim_same(plant_sim, plant_ctrl) holds, i.e. "
+               "every value compares equal; the API passes only positive normal numbers "
+               "(checked), for which that means the same double, so the kernel reads the "
+               "same numbers.  A direct C call with NaN, zero or a negative value gets status "
+               "1 or 2 from the parameter check, and the loop stops at row 0 before it uses "
+               "the kernel's output.",
+               "tests/test_mutation_premises.py::"
+               "test_the_simulator_sees_only_positive_normal_parameters"),
+    "maglev_sym/symbolic/flatness.py:derive line 147: sp.Eq(...): first two arguments "
+    "swapped":
+        Argued("equivalent: sp.solve(Eq(F_n, F), x_n) and sp.solve(Eq(F, F_n), x_n) solve the "
+               "same equation F_n - F = 0 (up to sign) for the current: the same two branches, "
+               "so the derivation's outputs are unchanged.", SAME_C),
+    "maglev_sym/symbolic/flatness.py:derive line 144: -1 -> drop the minus":
+        Argued("equivalent for both registered plants: lower = {x1: F1} instead of {x1: F1, "
+               "x2: F2}; it is substituted into the current branches, the gap and F_n at zero "
+               "current, which depend on x1 and the current only (the force does not depend "
+               "on the velocity), so the derivation's outputs are unchanged.  It would matter "
+               "for a plant whose F_n depends on x2 .. x_{n-1}.", SAME_C),
+    "maglev_sym/controllers/base.py:sat line 28: sp.Max(...): first two arguments swapped":
+        Argued("equivalent: max(s, -level) = max(-level, s), and SymPy orders the arguments "
+               "of Max canonically, so the derivation and the regenerated C are unchanged.",
+               SAME_C),
 }
