@@ -416,14 +416,21 @@ long hw_simulate_batch(long n, int controller, int reference_id, const double *x
 }
 
 /* ---- the lean loop: the best closed loop we can write by hand (continuous-time control,
- * sine reference).  Parameters checked and combined once per run; the reference once per
- * step by sin/cos and at t + dt/2, t + dt by angle addition (as the generated loop); one
- * sincos per stage, shared by controller and plant; the state checked once per step; per
- * stage only what can fail there (singular, low gain, overflow, blow-up, zero current). */
+ * sine reference).  Parameters checked once per run and combined into the constants a
+ * stage needs (reciprocals included: two divisions per stage, by sin^2 x1 and by x3);
+ * the reference's sin/cos advanced from step to step by angle addition (t + dt/2 and
+ * t + dt from t), evaluated afresh with sin/cos every HW_ANCHOR steps (as the generated
+ * loop); one sincos per stage, shared by controller and plant; the state checked once
+ * per step; per stage only what can fail there (singular, low gain, overflow, blow-up,
+ * zero current); the component loops written out. */
+#define HW_ANCHOR 32
+
 typedef struct {
   double a1, a2, RL, iL, c0, a, aw, aw2, aw3, sh, ch, s1, c1;
-  double g[4];
-  double a1c, a2c, RLc, iLc; /* the controller's model */
+  double K, iK, alpha, beta, w3, iw, i2w, iw2; /* nested: K, 1/K, alpha, beta, w^3, 1/w, 2/w, 1/w^2 */
+  double W, l1, l2;                            /* sliding */
+  double a1c, a2c, RLc2, kp, ikp;              /* the controller's model: a1, a2, 2 R/L,
+                                                * 2 a1/L and its reciprocal */
 } hw_lean;
 
 static inline int hw_lean_stage(const hw_lean *P, int nested, const double *x, const double *r,
@@ -431,33 +438,34 @@ static inline int hw_lean_stage(const hw_lean *P, int nested, const double *x, c
 {
   const double s = sin(x[0]), c = cos(x[0]);
   const double s2 = s * s, x3 = x[2];
-  double mag, e1, e2, e3, v, h, p, u;
+  double is2, x32, mag, e1, e2, e3, v, h, p, u;
   if (isnan((x[0] - x[0]) + (x[1] - x[1]) + (x[2] - x[2])) != 0) {
     return HW_ERR_NONFINITE;
   }
   if (!(fabs(s) >= HW_SIN_MIN)) {
     return HW_ERR_SINGULAR;
   }
-  mag = P->a1c * x3 * x3 / s2;
+  is2 = 1.0 / s2;
+  x32 = x3 * x3 * is2;
+  mag = P->a1c * x32;
   e1 = x[0] - r[0];
   e2 = x[1] - r[1];
   e3 = mag - P->a2c * c - r[2];
   if (nested) {
-    const double K = P->g[0], alpha = P->g[1], beta = P->g[2], w = P->g[3];
-    const double q3 = e3 / (w * w), q2 = e2 / w + q3, q1 = e1 + 2.0 * e2 / w + q3;
-    v = r[3] + w * w * w * (-q3 - K * hw_sat((q2 + hw_sat(q1, beta)) / K, alpha));
+    const double q3 = e3 * P->iw2, q2 = e2 * P->iw + q3, q1 = e1 + e2 * P->i2w + q3;
+    v = r[3] + P->w3 * (-q3 - P->K * hw_sat((q2 + hw_sat(q1, P->beta)) * P->iK, P->alpha));
   } else {
-    const double sigma = e3 + P->g[2] * e2 + P->g[1] * e1;
-    v = r[3] - P->g[2] * e3 - P->g[1] * e2 - P->g[0] * hw_sign(sigma);
+    const double sigma = e3 + P->l2 * e2 + P->l1 * e1;
+    v = r[3] - P->l2 * e3 - P->l1 * e2 - P->W * hw_sign(sigma);
   }
-  h = -2.0 * P->RLc * mag - x[1] * (2.0 * mag * c / s - P->a2c * s);
-  p = 2.0 * P->a1c * P->iLc * x3 / s2;
+  h = -P->RLc2 * mag - x[1] * (2.0 * mag * c - P->a2c * s2) * s * is2;
+  p = P->kp * x3 * is2;
   if (!(fabs(p) >= HW_P_MIN)) {
     return HW_ERR_LOW_GAIN;
   }
-  u = (v - h) / p;
+  u = (v - h) * s2 * P->ikp / x3;
   k[0] = x[1];
-  k[1] = P->a1 * x3 * x3 / s2 - P->a2 * c;
+  k[1] = P->a1 * x32 - P->a2 * c;
   k[2] = P->iL * u - P->RL * x3;
   if (isnan((k[1] - k[1]) + (k[2] - k[2]) + (p - p)) != 0) {
     return HW_ERR_OVERFLOW;
@@ -488,9 +496,10 @@ int hw_simulate_lean(int controller, int reference_id, const double *x0, const d
   hw_plant d;
   double x[3], xs[3], k1[3], k2[3], k3[3], k4[3], r0[4], rh[4], r1[4];
   double energy = 0.0, sum_e2 = 0.0, max_u = 0.0, e_last = 0.0, t_stop = 0.0;
-  double u0 = 0.0, us = 0.0, g0 = 0.0, gs = 0.0;
+  double u0 = 0.0, us = 0.0, g0 = 0.0, gs = 0.0, sw = 0.0, cw = 1.0;
+  const double h2 = 0.5 * dt, e1w = dt / 6.0, e2w = dt / 3.0;
   long step, rows = 0;
-  int status = HW_OK, i, nested, i_pos, g_pos;
+  int status = HW_OK, nested, i_pos, g_pos;
   (void)u_max;
   if (!x0 || !plant_sim || !plant_ctrl || !gains || !refp || !n_rows || !metrics) {
     return HW_ERR_NULL;
@@ -524,10 +533,24 @@ int hw_simulate_lean(int controller, int reference_id, const double *x0, const d
   hw_plant_groups(plant_ctrl, &d);
   P.a1c = d.a1;
   P.a2c = d.a2;
-  P.RLc = d.R / d.L;
-  P.iLc = 1.0 / d.L;
-  for (i = 0; i < 4; ++i) {
-    P.g[i] = i < (nested ? 4 : 3) ? gains[i] : 0.0;
+  P.RLc2 = 2.0 * d.R / d.L;
+  P.kp = 2.0 * d.a1 / d.L;
+  P.ikp = 1.0 / P.kp;
+  if (nested) {
+    P.K = gains[0];
+    P.iK = 1.0 / gains[0];
+    P.alpha = gains[1];
+    P.beta = gains[2];
+    P.w3 = gains[3] * gains[3] * gains[3];
+    P.iw = 1.0 / gains[3];
+    P.i2w = 2.0 / gains[3];
+    P.iw2 = 1.0 / (gains[3] * gains[3]);
+    P.W = P.l1 = P.l2 = 0.0;
+  } else {
+    P.W = gains[0];
+    P.l1 = gains[1];
+    P.l2 = gains[2];
+    P.K = P.iK = P.alpha = P.beta = P.w3 = P.iw = P.i2w = P.iw2 = 0.0;
   }
   P.c0 = refp[0];
   P.a = refp[1];
@@ -538,16 +561,19 @@ int hw_simulate_lean(int controller, int reference_id, const double *x0, const d
   P.ch = cos(0.5 * dt * refp[2]);
   P.s1 = sin(dt * refp[2]);
   P.c1 = cos(dt * refp[2]);
-  for (i = 0; i < 3; ++i) {
-    x[i] = x0[i];
-  }
+  x[0] = x0[0];
+  x[1] = x0[1];
+  x[2] = x0[2];
   i_pos = g_pos = 0;
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
-    const double sw = sin(refp[2] * t), cw = cos(refp[2] * t);
     double sa, ca;
     t_stop = t;
-    hw_lean_ref(&P, sw, cw, r0);
+    if (step % HW_ANCHOR == 0) { /* else sw, cw and r0 are the last step's at t + dt */
+      sw = sin(refp[2] * t);
+      cw = cos(refp[2] * t);
+      hw_lean_ref(&P, sw, cw, r0);
+    }
     if (!(isfinite(x[0]) && fabs(x[1]) <= HW_BLOWUP && fabs(x[2]) <= HW_BLOWUP)) {
       status = isfinite(x[1]) && isfinite(x[2]) ? HW_SIM_BLOWUP : HW_ERR_NONFINITE;
       break;
@@ -588,46 +614,52 @@ int hw_simulate_lean(int controller, int reference_id, const double *x0, const d
     if (step == n_steps) {
       break;
     }
-    energy += dt / 6.0 * u0 * u0;
+    energy += e1w * (u0 * u0);
     sa = sw * P.ch + cw * P.sh;
     ca = cw * P.ch - sw * P.sh;
     hw_lean_ref(&P, sa, ca, rh);
-    for (i = 0; i < 3; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + h2 * k1[0];
+    xs[1] = x[1] + h2 * k1[1];
+    xs[2] = x[2] + h2 * k1[2];
     status = hw_lean_stage(&P, nested, xs, rh, k2, &us, &gs);
     if (status != HW_OK || (((xs[2] > 0.0) != i_pos) && ((gs > 0.0) == g_pos))) {
       status = status != HW_OK ? status : HW_ERR_LOW_GAIN;
-      t_stop = t + 0.5 * dt;
+      t_stop = t + h2;
       break;
     }
-    energy += dt / 3.0 * us * us;
-    for (i = 0; i < 3; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    energy += e2w * (us * us);
+    xs[0] = x[0] + h2 * k2[0];
+    xs[1] = x[1] + h2 * k2[1];
+    xs[2] = x[2] + h2 * k2[2];
     status = hw_lean_stage(&P, nested, xs, rh, k3, &us, &gs);
     if (status != HW_OK || (((xs[2] > 0.0) != i_pos) && ((gs > 0.0) == g_pos))) {
       status = status != HW_OK ? status : HW_ERR_LOW_GAIN;
-      t_stop = t + 0.5 * dt;
+      t_stop = t + h2;
       break;
     }
-    energy += dt / 3.0 * us * us;
+    energy += e2w * (us * us);
     sa = sw * P.c1 + cw * P.s1;
     ca = cw * P.c1 - sw * P.s1;
-    hw_lean_ref(&P, sa, ca, r1);
-    for (i = 0; i < 3; ++i) {
-      xs[i] = x[i] + dt * k3[i];
-    }
+    sw = sa;
+    cw = ca;
+    hw_lean_ref(&P, sw, cw, r1);
+    xs[0] = x[0] + dt * k3[0];
+    xs[1] = x[1] + dt * k3[1];
+    xs[2] = x[2] + dt * k3[2];
     status = hw_lean_stage(&P, nested, xs, r1, k4, &us, &gs);
     if (status != HW_OK || (((xs[2] > 0.0) != i_pos) && ((gs > 0.0) == g_pos))) {
       status = status != HW_OK ? status : HW_ERR_LOW_GAIN;
-      t_stop = t + dt;
+      t_stop = (double)(step + 1) * dt;
       break;
     }
-    energy += dt / 6.0 * us * us;
-    for (i = 0; i < 3; ++i) {
-      x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    energy += e1w * (us * us);
+    x[0] += e1w * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] += e1w * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] += e1w * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
+    r0[0] = r1[0]; /* the next step's reference, unless it is an anchor step */
+    r0[1] = r1[1];
+    r0[2] = r1[2];
+    r0[3] = r1[3];
   }
   *n_rows = rows;
   metrics[0] = fabs(e_last);

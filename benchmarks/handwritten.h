@@ -48,8 +48,9 @@ int hw_simulate(int controller, int reference, const double *x0, const double *p
                 double *metrics);
 
 /* The lean loop: the same arguments; continuous-time control (hold = 0) and the sine
- * reference only, no voltage limit. Parameters checked once per run, the reference's
- * sin/cos once per step (t + dt/2 and t + dt by angle addition), one sincos per stage. */
+ * reference only, no voltage limit. Parameters checked and combined once per run, the
+ * reference's sin/cos advanced by angle addition (afresh every 32 steps), one sincos
+ * per stage. */
 int hw_simulate_lean(int controller, int reference, const double *x0, const double *plant_sim,
                      const double *plant_ctrl, const double *gains, const double *refp,
                      double dt, long n_steps, long hold, double u_max, double *t_log,

@@ -105,49 +105,70 @@ static void ball_sim_pre_nested(const double *plant, const double *plant_ctrl, c
   double w3;
   double w4;
   double w5;
+  double w6;
+  double w7;
   w0 = plant[2];
+  w1 = plant[0];
+  w0 = w0 / w1;
+  w0 = -w0;
   out[0] = w0;
-  w0 = plant[0];
-  out[1] = w0;
   w0 = plant[1];
-  out[2] = w0;
+  out[1] = w0;
   w0 = (-0.5);
   w1 = plant_ctrl[3];
   w0 = w0 * w1;
   w2 = plant_ctrl[0];
   w0 = w0 * w2;
-  out[3] = w0;
-  w0 = gains[3];
-  out[4] = w0;
-  w3 = plant_ctrl[1];
-  out[5] = w3;
   w3 = plant_ctrl[2];
-  out[6] = w3;
-  out[7] = w2;
-  w2 = w0 * w0;
-  out[8] = w2;
-  w4 = gains[2];
-  w5 = -w4;
+  w0 = w0 / w3;
+  out[2] = w0;
+  w0 = gains[3];
+  w4 = 1.0 / w0;
+  out[3] = w4;
+  w4 = plant_ctrl[1];
+  out[4] = w4;
+  w4 = w3 / w2;
+  w4 = -w4;
+  out[5] = w4;
+  w4 = w0 * w0;
+  w5 = 1.0 / w4;
+  out[6] = w5;
+  w5 = 2.0;
+  w5 = w5 / w0;
+  out[7] = w5;
+  w5 = gains[2];
+  w6 = -w5;
+  out[8] = w6;
   out[9] = w5;
-  out[10] = w4;
-  w4 = gains[0];
-  out[11] = w4;
-  w4 = gains[1];
-  w5 = -w4;
-  out[12] = w5;
-  out[13] = w4;
-  w2 = w2 * w0;
-  out[14] = w2;
-  w2 = (-2.0);
-  w2 = w2 * w3;
-  out[15] = w2;
-  w2 = plant_ctrl[4];
-  out[16] = w2;
-  out[17] = w1;
-  w1 = plant[3];
+  w5 = gains[0];
+  w6 = 1.0 / w5;
+  out[10] = w6;
+  w6 = gains[1];
+  w7 = -w6;
+  out[11] = w7;
+  out[12] = w6;
+  w5 = -w5;
+  out[13] = w5;
+  w5 = (-1.0);
+  w5 = w5 / w4;
+  out[14] = w5;
+  w4 = w4 * w0;
+  out[15] = w4;
+  w4 = (-2.0);
+  w4 = w4 * w3;
+  w2 = w1 * w2;
+  w4 = w4 / w2;
+  out[16] = w4;
+  w4 = plant_ctrl[4];
+  out[17] = w4;
   out[18] = w1;
-  w1 = plant[4];
-  out[19] = w1;
+  w1 = plant[3];
+  w4 = 1.0 / w1;
+  out[19] = w4;
+  w4 = plant[4];
+  w4 = w4 / w1;
+  w4 = -w4;
+  out[20] = w4;
 }
 
 BALL_SIM_INLINE void ball_sim_stage_nested(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -176,95 +197,86 @@ BALL_SIM_INLINE void ball_sim_stage_nested(const double *x, const double *ref, c
   double w21;
   w0 = x[1];
   out[0] = w0;
-  w1 = q[2];
+  w1 = q[1];
   w2 = q[0];
   w3 = x[2];
   w4 = w3 * w3;
   w2 = w2 * w4;
   w5 = x[0];
   w6 = w5 * w5;
-  w7 = q[1];
-  w7 = w6 * w7;
-  w2 = w2 / w7;
-  w1 = w1 - w2;
+  w2 = w2 / w6;
+  w1 = w1 + w2;
   out[1] = w1;
-  w1 = umax[0];
-  w2 = -w1;
-  w7 = q[3];
-  w7 = w7 * w6;
-  w8 = ref[3];
-  w9 = q[14];
-  w10 = q[11];
+  w1 = q[19];
+  w2 = umax[0];
+  w7 = -w2;
+  w8 = q[2];
+  w8 = w8 * w6;
+  w9 = ref[3];
+  w10 = q[15];
   w11 = q[13];
   w12 = q[12];
-  w13 = ref[1];
-  w13 = w0 - w13;
-  w14 = q[4];
-  w15 = w13 / w14;
-  w16 = q[5];
-  w17 = ref[2];
-  w16 = w16 - w17;
+  w13 = q[11];
+  w14 = q[10];
+  w15 = q[3];
+  w16 = ref[1];
+  w16 = w0 - w16;
+  w15 = w15 * w16;
   w17 = q[6];
-  w18 = w17 * w4;
-  w19 = q[7];
-  w20 = w6 * w19;
-  w18 = w18 / w20;
-  w16 = w16 - w18;
-  w18 = q[8];
-  w16 = w16 / w18;
-  w15 = w15 + w16;
-  w18 = q[10];
-  w20 = q[9];
+  w18 = q[4];
+  w19 = ref[2];
+  w18 = w18 - w19;
+  w19 = q[5];
+  w19 = w19 * w4;
+  w19 = w19 / w6;
+  w18 = w18 + w19;
+  w17 = w17 * w18;
+  w15 = w15 + w17;
+  w19 = q[9];
+  w20 = q[8];
   w21 = ref[0];
   w21 = w5 - w21;
-  w21 = w21 + w16;
-  w13 = w13 + w13;
-  w13 = w13 / w14;
-  w21 = w21 + w13;
+  w21 = w21 + w17;
+  w17 = q[7];
+  w17 = w17 * w16;
+  w21 = w21 + w17;
   w20 = (w20 > w21) ? w20 : w21;
-  w18 = (w18 < w20) ? w18 : w20;
-  w15 = w15 + w18;
-  w15 = w15 / w10;
-  w12 = (w12 > w15) ? w12 : w15;
-  w11 = (w11 < w12) ? w11 : w12;
+  w19 = (w19 < w20) ? w19 : w20;
+  w15 = w15 + w19;
+  w14 = w14 * w15;
+  w13 = (w13 > w14) ? w13 : w14;
+  w12 = (w12 < w13) ? w12 : w13;
+  w11 = w11 * w12;
+  w12 = q[14];
+  w12 = w12 * w18;
+  w11 = w11 + w12;
   w10 = w10 * w11;
-  w10 = w10 + w16;
-  w9 = w9 * w10;
-  w8 = w8 - w9;
-  w9 = q[15];
-  w9 = w9 * w4;
-  w4 = q[16];
-  w4 = w5 * w4;
-  w10 = q[17];
-  w0 = w0 * w10;
-  w4 = w4 + w0;
-  w9 = w9 * w4;
-  w4 = w6 * w5;
-  w4 = w4 * w10;
-  w4 = w4 * w19;
-  w9 = w9 / w4;
-  w8 = w8 + w9;
-  w7 = w7 * w8;
-  w8 = w3 * w17;
-  w7 = w7 / w8;
-  w2 = (w2 > w7) ? w2 : w7;
-  w1 = (w1 < w2) ? w1 : w2;
-  w2 = q[18];
-  w7 = w1 / w2;
-  w8 = q[19];
-  w8 = w3 * w8;
-  w8 = w8 / w2;
-  w7 = w7 - w8;
-  out[2] = w7;
-  out[3] = w1;
+  w9 = w9 + w10;
+  w10 = q[16];
+  w4 = w10 * w4;
+  w11 = q[17];
+  w11 = w11 * w5;
+  w12 = q[18];
+  w12 = w12 * w0;
+  w11 = w11 + w12;
+  w4 = w4 * w11;
+  w11 = w6 * w5;
+  w4 = w4 / w11;
+  w9 = w9 + w4;
+  w8 = w8 * w9;
+  w8 = w8 / w3;
+  w7 = (w7 > w8) ? w7 : w8;
+  w2 = (w2 < w7) ? w2 : w7;
+  w1 = w1 * w2;
+  w7 = q[20];
+  w7 = w7 * w3;
+  w1 = w1 + w7;
+  out[2] = w1;
+  out[3] = w2;
   out[4] = w5;
-  w5 = (-2.0);
-  w5 = w5 * w3;
-  w5 = w5 * w17;
-  w6 = w6 * w10;
-  w6 = w6 * w19;
-  w5 = w5 / w6;
-  out[5] = w5;
+  w10 = w10 * w3;
+  w10 = w10 / w6;
+  out[5] = w10;
 }
 
 /* stage_nested (nominal: plant_ctrl = plant) */
@@ -276,39 +288,61 @@ static void ball_sim_pre_nested_nom(const double *plant, const double *gains, do
   double w3;
   double w4;
   double w5;
+  double w6;
+  double w7;
   w0 = plant[2];
-  out[0] = w0;
   w1 = plant[0];
-  out[1] = w1;
+  w2 = w0 / w1;
+  w2 = -w2;
+  out[0] = w2;
   w2 = plant[1];
-  out[2] = w2;
+  out[1] = w2;
   w2 = (-0.5);
   w3 = plant[3];
   w2 = w2 * w3;
   w2 = w2 * w1;
-  out[3] = w2;
+  w2 = w2 / w0;
+  out[2] = w2;
   w2 = gains[3];
-  out[4] = w2;
-  w1 = w2 * w2;
-  out[5] = w1;
-  w4 = gains[2];
-  w5 = -w4;
-  out[6] = w5;
-  out[7] = w4;
-  w4 = gains[0];
-  out[8] = w4;
-  w4 = gains[1];
-  w5 = -w4;
-  out[9] = w5;
-  out[10] = w4;
-  w1 = w1 * w2;
-  out[11] = w1;
-  w1 = (-2.0);
-  w1 = w1 * w0;
-  out[12] = w1;
-  w1 = plant[4];
-  out[13] = w1;
-  out[14] = w3;
+  w4 = 1.0 / w2;
+  out[3] = w4;
+  w4 = w2 * w2;
+  w5 = 1.0 / w4;
+  out[4] = w5;
+  w5 = 2.0;
+  w5 = w5 / w2;
+  out[5] = w5;
+  w5 = gains[2];
+  w6 = -w5;
+  out[6] = w6;
+  out[7] = w5;
+  w5 = gains[0];
+  w6 = 1.0 / w5;
+  out[8] = w6;
+  w6 = gains[1];
+  w7 = -w6;
+  out[9] = w7;
+  out[10] = w6;
+  w5 = -w5;
+  out[11] = w5;
+  w5 = (-1.0);
+  w5 = w5 / w4;
+  out[12] = w5;
+  w4 = w4 * w2;
+  out[13] = w4;
+  w4 = (-2.0);
+  w4 = w4 * w0;
+  w1 = w3 * w1;
+  w4 = w4 / w1;
+  out[14] = w4;
+  w4 = plant[4];
+  out[15] = w4;
+  out[16] = w3;
+  w1 = 1.0 / w3;
+  out[17] = w1;
+  w4 = w4 / w3;
+  w4 = -w4;
+  out[18] = w4;
 }
 
 BALL_SIM_INLINE void ball_sim_stage_nested_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -337,87 +371,82 @@ BALL_SIM_INLINE void ball_sim_stage_nested_nom(const double *x, const double *re
   double w21;
   w0 = x[1];
   out[0] = w0;
-  w1 = q[2];
+  w1 = q[1];
   w2 = q[0];
   w3 = x[2];
   w4 = w3 * w3;
-  w5 = w2 * w4;
-  w6 = x[0];
-  w7 = w6 * w6;
-  w8 = q[1];
-  w9 = w7 * w8;
-  w5 = w5 / w9;
-  w9 = w1 - w5;
-  out[1] = w9;
-  w9 = umax[0];
-  w10 = -w9;
-  w11 = q[3];
-  w11 = w11 * w7;
-  w12 = ref[3];
+  w2 = w2 * w4;
+  w5 = x[0];
+  w6 = w5 * w5;
+  w2 = w2 / w6;
+  w7 = w1 + w2;
+  out[1] = w7;
+  w7 = q[17];
+  w8 = umax[0];
+  w9 = -w8;
+  w10 = q[2];
+  w10 = w10 * w6;
+  w11 = ref[3];
+  w12 = q[13];
   w13 = q[11];
-  w14 = q[8];
-  w15 = q[10];
-  w16 = q[9];
-  w17 = ref[1];
-  w17 = w0 - w17;
-  w18 = q[4];
-  w19 = w17 / w18;
+  w14 = q[10];
+  w15 = q[9];
+  w16 = q[8];
+  w17 = q[3];
+  w18 = ref[1];
+  w18 = w0 - w18;
+  w17 = w17 * w18;
+  w19 = q[4];
   w20 = ref[2];
   w1 = w1 - w20;
-  w1 = w1 - w5;
-  w5 = q[5];
-  w1 = w1 / w5;
-  w19 = w19 + w1;
-  w5 = q[7];
+  w1 = w1 + w2;
+  w19 = w19 * w1;
+  w17 = w17 + w19;
+  w2 = q[7];
   w20 = q[6];
   w21 = ref[0];
-  w21 = w6 - w21;
-  w21 = w21 + w1;
-  w17 = w17 + w17;
-  w17 = w17 / w18;
-  w21 = w21 + w17;
+  w21 = w5 - w21;
+  w21 = w21 + w19;
+  w19 = q[5];
+  w19 = w19 * w18;
+  w21 = w21 + w19;
   w20 = (w20 > w21) ? w20 : w21;
-  w5 = (w5 < w20) ? w5 : w20;
-  w19 = w19 + w5;
-  w19 = w19 / w14;
-  w16 = (w16 > w19) ? w16 : w19;
-  w15 = (w15 < w16) ? w15 : w16;
-  w14 = w14 * w15;
-  w14 = w14 + w1;
+  w2 = (w2 < w20) ? w2 : w20;
+  w17 = w17 + w2;
+  w16 = w16 * w17;
+  w15 = (w15 > w16) ? w15 : w16;
+  w14 = (w14 < w15) ? w14 : w15;
   w13 = w13 * w14;
-  w12 = w12 - w13;
-  w13 = q[12];
-  w13 = w13 * w4;
-  w4 = q[13];
-  w14 = w6 * w4;
-  w1 = q[14];
-  w0 = w0 * w1;
-  w14 = w14 + w0;
-  w13 = w13 * w14;
-  w14 = w7 * w6;
+  w14 = q[12];
   w14 = w14 * w1;
-  w14 = w14 * w8;
-  w13 = w13 / w14;
-  w12 = w12 + w13;
-  w11 = w11 * w12;
-  w12 = w3 * w2;
-  w11 = w11 / w12;
-  w10 = (w10 > w11) ? w10 : w11;
-  w9 = (w9 < w10) ? w9 : w10;
-  w10 = w9 / w1;
-  w4 = w3 * w4;
-  w4 = w4 / w1;
-  w10 = w10 - w4;
-  out[2] = w10;
-  out[3] = w9;
-  out[4] = w6;
-  w6 = (-2.0);
-  w6 = w6 * w3;
-  w6 = w6 * w2;
-  w7 = w7 * w1;
+  w13 = w13 + w14;
+  w12 = w12 * w13;
+  w11 = w11 + w12;
+  w12 = q[14];
+  w4 = w12 * w4;
+  w13 = q[15];
+  w13 = w13 * w5;
+  w14 = q[16];
+  w14 = w14 * w0;
+  w13 = w13 + w14;
+  w4 = w4 * w13;
+  w13 = w6 * w5;
+  w4 = w4 / w13;
+  w11 = w11 + w4;
+  w10 = w10 * w11;
+  w10 = w10 / w3;
+  w9 = (w9 > w10) ? w9 : w10;
+  w8 = (w8 < w9) ? w8 : w9;
   w7 = w7 * w8;
-  w6 = w6 / w7;
-  out[5] = w6;
+  w9 = q[18];
+  w9 = w9 * w3;
+  w7 = w7 + w9;
+  out[2] = w7;
+  out[3] = w8;
+  out[4] = w5;
+  w12 = w12 * w3;
+  w12 = w12 / w6;
+  out[5] = w12;
 }
 
 /* stage_sliding */
@@ -426,39 +455,55 @@ static void ball_sim_pre_sliding(const double *plant, const double *plant_ctrl, 
   double w0;
   double w1;
   double w2;
+  double w3;
+  double w4;
+  double w5;
   w0 = plant[2];
+  w1 = plant[0];
+  w0 = w0 / w1;
+  w0 = -w0;
   out[0] = w0;
-  w0 = plant[0];
-  out[1] = w0;
   w0 = plant[1];
-  out[2] = w0;
+  out[1] = w0;
   w0 = (-0.5);
   w1 = plant_ctrl[3];
   w0 = w0 * w1;
   w2 = plant_ctrl[0];
   w0 = w0 * w2;
-  out[3] = w0;
+  w3 = plant_ctrl[2];
+  w0 = w0 / w3;
+  out[2] = w0;
   w0 = plant_ctrl[1];
-  out[4] = w0;
+  out[3] = w0;
   w0 = gains[1];
-  out[5] = w0;
-  w0 = gains[2];
-  out[6] = w0;
-  w0 = plant_ctrl[2];
-  out[7] = w0;
-  out[8] = w2;
-  w2 = gains[0];
-  out[9] = w2;
-  w2 = (-2.0);
-  w2 = w2 * w0;
-  out[10] = w2;
-  w2 = plant_ctrl[4];
-  out[11] = w2;
+  out[4] = w0;
+  w4 = gains[2];
+  out[5] = w4;
+  w5 = w3 / w2;
+  w5 = -w5;
+  out[6] = w5;
+  w5 = gains[0];
+  w5 = -w5;
+  out[7] = w5;
+  w0 = -w0;
+  out[8] = w0;
+  w4 = -w4;
+  out[9] = w4;
+  w4 = (-2.0);
+  w4 = w4 * w3;
+  w2 = w1 * w2;
+  w4 = w4 / w2;
+  out[10] = w4;
+  w4 = plant_ctrl[4];
+  out[11] = w4;
   out[12] = w1;
   w1 = plant[3];
-  out[13] = w1;
-  w1 = plant[4];
-  out[14] = w1;
+  w4 = 1.0 / w1;
+  out[13] = w4;
+  w4 = plant[4];
+  w4 = w4 / w1;
+  w4 = -w4;
+  out[14] = w4;
 }
 
 BALL_SIM_INLINE void ball_sim_stage_sliding(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -478,91 +523,77 @@ BALL_SIM_INLINE void ball_sim_stage_sliding(const double *x, const double *ref, 
   double w12;
   double w13;
   double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
   w0 = x[1];
   out[0] = w0;
-  w1 = q[2];
+  w1 = q[1];
   w2 = q[0];
   w3 = x[2];
   w4 = w3 * w3;
   w2 = w2 * w4;
   w5 = x[0];
   w6 = w5 * w5;
-  w7 = q[1];
-  w7 = w6 * w7;
-  w2 = w2 / w7;
-  w1 = w1 - w2;
+  w2 = w2 / w6;
+  w1 = w1 + w2;
   out[1] = w1;
-  w1 = umax[0];
-  w2 = -w1;
-  w7 = q[3];
-  w7 = w7 * w6;
-  w8 = ref[3];
-  w9 = q[9];
-  w10 = q[4];
-  w11 = ref[2];
-  w10 = w10 - w11;
-  w11 = q[5];
-  w12 = ref[0];
-  w12 = w5 - w12;
-  w12 = w11 * w12;
-  w12 = w10 + w12;
-  w13 = q[6];
+  w1 = q[13];
+  w2 = umax[0];
+  w7 = -w2;
+  w8 = q[2];
+  w8 = w8 * w6;
+  w9 = ref[3];
+  w10 = q[7];
+  w11 = q[3];
+  w12 = ref[2];
+  w11 = w11 - w12;
+  w12 = q[4];
+  w13 = ref[0];
+  w13 = w5 - w13;
+  w12 = w12 * w13;
+  w12 = w11 + w12;
+  w13 = q[5];
   w14 = ref[1];
   w14 = w0 - w14;
-  w15 = w13 * w14;
-  w12 = w12 + w15;
-  w15 = q[7];
-  w16 = w15 * w4;
-  w17 = q[8];
-  w18 = w6 * w17;
-  w16 = w16 / w18;
-  w12 = w12 - w16;
+  w13 = w13 * w14;
+  w12 = w12 + w13;
+  w13 = q[6];
+  w13 = w13 * w4;
+  w13 = w13 / w6;
+  w12 = w12 + w13;
   w12 = (w12 < 0.0) ? -1.0 : ((w12 > 0.0) ? 1.0 : 0.0);
-  w9 = w9 * w12;
-  w8 = w8 - w9;
-  w11 = w11 * w14;
-  w8 = w8 - w11;
-  w10 = w10 - w16;
-  w13 = w13 * w10;
-  w8 = w8 - w13;
-  w13 = q[10];
-  w13 = w13 * w4;
-  w4 = q[11];
-  w4 = w5 * w4;
-  w10 = q[12];
-  w0 = w0 * w10;
-  w4 = w4 + w0;
-  w13 = w13 * w4;
-  w4 = w6 * w5;
-  w4 = w4 * w10;
-  w4 = w4 * w17;
-  w13 = w13 / w4;
-  w8 = w8 + w13;
-  w7 = w7 * w8;
-  w8 = w3 * w15;
-  w7 = w7 / w8;
-  w2 = (w2 > w7) ? w2 : w7;
-  w1 = (w1 < w2) ? w1 : w2;
-  w2 = q[13];
-  w7 = w1 / w2;
-  w8 = q[14];
-  w8 = w3 * w8;
-  w8 = w8 / w2;
-  w7 = w7 - w8;
-  out[2] = w7;
-  out[3] = w1;
+  w10 = w10 * w12;
+  w9 = w9 + w10;
+  w10 = q[8];
+  w10 = w10 * w14;
+  w9 = w9 + w10;
+  w10 = q[9];
+  w11 = w11 + w13;
+  w10 = w10 * w11;
+  w9 = w9 + w10;
+  w10 = q[10];
+  w4 = w10 * w4;
+  w11 = q[11];
+  w11 = w11 * w5;
+  w13 = q[12];
+  w13 = w13 * w0;
+  w11 = w11 + w13;
+  w4 = w4 * w11;
+  w11 = w6 * w5;
+  w4 = w4 / w11;
+  w9 = w9 + w4;
+  w8 = w8 * w9;
+  w8 = w8 / w3;
+  w7 = (w7 > w8) ? w7 : w8;
+  w2 = (w2 < w7) ? w2 : w7;
+  w1 = w1 * w2;
+  w7 = q[14];
+  w7 = w7 * w3;
+  w1 = w1 + w7;
+  out[2] = w1;
+  out[3] = w2;
   out[4] = w5;
-  w5 = (-2.0);
-  w5 = w5 * w3;
-  w5 = w5 * w15;
-  w6 = w6 * w10;
-  w6 = w6 * w17;
-  w5 = w5 / w6;
-  out[5] = w5;
+  w10 = w10 * w3;
+  w10 = w10 / w6;
+  out[5] = w10;
 }
 
 /* stage_sliding (nominal: plant_ctrl = plant) */
@@ -572,29 +603,45 @@ static void ball_sim_pre_sliding_nom(const double *plant, const double *gains, d
   double w1;
   double w2;
   double w3;
+  double w4;
+  double w5;
   w0 = plant[2];
-  out[0] = w0;
   w1 = plant[0];
-  out[1] = w1;
+  w2 = w0 / w1;
+  w2 = -w2;
+  out[0] = w2;
   w2 = plant[1];
-  out[2] = w2;
+  out[1] = w2;
   w2 = (-0.5);
   w3 = plant[3];
   w2 = w2 * w3;
   w2 = w2 * w1;
-  out[3] = w2;
+  w2 = w2 / w0;
+  out[2] = w2;
   w2 = gains[1];
-  out[4] = w2;
-  w2 = gains[2];
-  out[5] = w2;
-  w2 = gains[0];
+  out[3] = w2;
+  w4 = gains[2];
+  out[4] = w4;
+  w5 = gains[0];
+  w5 = -w5;
+  out[5] = w5;
+  w2 = -w2;
   out[6] = w2;
-  w2 = (-2.0);
-  w2 = w2 * w0;
-  out[7] = w2;
-  w2 = plant[4];
-  out[8] = w2;
-  out[9] = w3;
+  w4 = -w4;
+  out[7] = w4;
+  w4 = (-2.0);
+  w4 = w4 * w0;
+  w1 = w3 * w1;
+  w4 = w4 / w1;
+  out[8] = w4;
+  w4 = plant[4];
+  out[9] = w4;
+  out[10] = w3;
+  w1 = 1.0 / w3;
+  out[11] = w1;
+  w4 = w4 / w3;
+  w4 = -w4;
+  out[12] = w4;
 }
 
 BALL_SIM_INLINE void ball_sim_stage_sliding_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -615,82 +662,73 @@ BALL_SIM_INLINE void ball_sim_stage_sliding_nom(const double *x, const double *r
   double w13;
   double w14;
   double w15;
-  double w16;
-  double w17;
-  double w18;
   w0 = x[1];
   out[0] = w0;
-  w1 = q[2];
+  w1 = q[1];
   w2 = q[0];
   w3 = x[2];
   w4 = w3 * w3;
-  w5 = w2 * w4;
-  w6 = x[0];
-  w7 = w6 * w6;
-  w8 = q[1];
-  w9 = w7 * w8;
-  w5 = w5 / w9;
-  w9 = w1 - w5;
-  out[1] = w9;
-  w9 = umax[0];
-  w10 = -w9;
-  w11 = q[3];
-  w11 = w11 * w7;
-  w12 = ref[3];
-  w13 = q[6];
-  w14 = ref[2];
-  w1 = w1 - w14;
+  w2 = w2 * w4;
+  w5 = x[0];
+  w6 = w5 * w5;
+  w2 = w2 / w6;
+  w7 = w1 + w2;
+  out[1] = w7;
+  w7 = q[11];
+  w8 = umax[0];
+  w9 = -w8;
+  w10 = q[2];
+  w10 = w10 * w6;
+  w11 = ref[3];
+  w12 = q[5];
+  w13 = ref[2];
+  w1 = w1 - w13;
+  w13 = q[3];
+  w14 = ref[0];
+  w14 = w5 - w14;
+  w13 = w13 * w14;
+  w13 = w1 + w13;
   w14 = q[4];
-  w15 = ref[0];
-  w15 = w6 - w15;
-  w15 = w14 * w15;
-  w15 = w1 + w15;
-  w16 = q[5];
-  w17 = ref[1];
-  w17 = w0 - w17;
-  w18 = w16 * w17;
-  w15 = w15 + w18;
-  w15 = w15 - w5;
-  w15 = (w15 < 0.0) ? -1.0 : ((w15 > 0.0) ? 1.0 : 0.0);
-  w13 = w13 * w15;
-  w12 = w12 - w13;
-  w14 = w14 * w17;
-  w12 = w12 - w14;
-  w1 = w1 - w5;
-  w16 = w16 * w1;
-  w12 = w12 - w16;
-  w16 = q[7];
-  w16 = w16 * w4;
-  w4 = q[8];
-  w1 = w6 * w4;
-  w5 = q[9];
-  w0 = w0 * w5;
-  w1 = w1 + w0;
-  w16 = w16 * w1;
-  w1 = w7 * w6;
+  w15 = ref[1];
+  w15 = w0 - w15;
+  w14 = w14 * w15;
+  w13 = w13 + w14;
+  w13 = w13 + w2;
+  w13 = (w13 < 0.0) ? -1.0 : ((w13 > 0.0) ? 1.0 : 0.0);
+  w12 = w12 * w13;
+  w11 = w11 + w12;
+  w12 = q[6];
+  w12 = w12 * w15;
+  w11 = w11 + w12;
+  w12 = q[7];
+  w1 = w1 + w2;
+  w12 = w12 * w1;
+  w11 = w11 + w12;
+  w12 = q[8];
+  w4 = w12 * w4;
+  w1 = q[9];
   w1 = w1 * w5;
-  w1 = w1 * w8;
-  w16 = w16 / w1;
-  w12 = w12 + w16;
-  w11 = w11 * w12;
-  w12 = w3 * w2;
-  w11 = w11 / w12;
-  w10 = (w10 > w11) ? w10 : w11;
-  w9 = (w9 < w10) ? w9 : w10;
-  w10 = w9 / w5;
-  w4 = w3 * w4;
-  w4 = w4 / w5;
-  w10 = w10 - w4;
-  out[2] = w10;
-  out[3] = w9;
-  out[4] = w6;
-  w6 = (-2.0);
-  w6 = w6 * w3;
-  w6 = w6 * w2;
-  w7 = w7 * w5;
+  w2 = q[10];
+  w2 = w2 * w0;
+  w1 = w1 + w2;
+  w4 = w4 * w1;
+  w1 = w6 * w5;
+  w4 = w4 / w1;
+  w11 = w11 + w4;
+  w10 = w10 * w11;
+  w10 = w10 / w3;
+  w9 = (w9 > w10) ? w9 : w10;
+  w8 = (w8 < w9) ? w8 : w9;
   w7 = w7 * w8;
-  w6 = w6 / w7;
-  out[5] = w6;
+  w9 = q[12];
+  w9 = w9 * w3;
+  w7 = w7 + w9;
+  out[2] = w7;
+  out[3] = w8;
+  out[4] = w5;
+  w12 = w12 * w3;
+  w12 = w12 / w6;
+  out[5] = w12;
 }
 
 /* stage_linearizing */
@@ -699,39 +737,51 @@ static void ball_sim_pre_linearizing(const double *plant, const double *plant_ct
   double w0;
   double w1;
   double w2;
+  double w3;
   w0 = plant[2];
+  w1 = plant[0];
+  w0 = w0 / w1;
+  w0 = -w0;
   out[0] = w0;
-  w0 = plant[0];
-  out[1] = w0;
   w0 = plant[1];
-  out[2] = w0;
+  out[1] = w0;
   w0 = (-0.5);
   w1 = plant_ctrl[3];
   w0 = w0 * w1;
   w2 = plant_ctrl[0];
   w0 = w0 * w2;
-  out[3] = w0;
+  w3 = plant_ctrl[2];
+  w0 = w0 / w3;
+  out[2] = w0;
   w0 = gains[0];
-  out[4] = w0;
+  w0 = -w0;
+  out[3] = w0;
   w0 = gains[1];
-  out[5] = w0;
+  w0 = -w0;
+  out[4] = w0;
   w0 = plant_ctrl[1];
+  out[5] = w0;
+  w0 = w3 / w2;
+  w0 = -w0;
   out[6] = w0;
-  w0 = plant_ctrl[2];
+  w0 = gains[2];
+  w0 = -w0;
   out[7] = w0;
-  out[8] = w2;
-  w2 = gains[2];
-  out[9] = w2;
-  w2 = (-2.0);
-  w2 = w2 * w0;
-  out[10] = w2;
-  w2 = plant_ctrl[4];
-  out[11] = w2;
-  out[12] = w1;
+  w0 = (-2.0);
+  w0 = w0 * w3;
+  w2 = w1 * w2;
+  w0 = w0 / w2;
+  out[8] = w0;
+  w0 = plant_ctrl[4];
+  out[9] = w0;
+  out[10] = w1;
   w1 = plant[3];
-  out[13] = w1;
-  w1 = plant[4];
-  out[14] = w1;
+  w0 = 1.0 / w1;
+  out[11] = w0;
+  w0 = plant[4];
+  w0 = w0 / w1;
+  w0 = -w0;
+  out[12] = w0;
 }
 
 BALL_SIM_INLINE void ball_sim_stage_linearizing(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -749,83 +799,69 @@ BALL_SIM_INLINE void ball_sim_stage_linearizing(const double *x, const double *r
   double w10;
   double w11;
   double w12;
-  double w13;
-  double w14;
   w0 = x[1];
   out[0] = w0;
-  w1 = q[2];
+  w1 = q[1];
   w2 = q[0];
   w3 = x[2];
   w4 = w3 * w3;
   w2 = w2 * w4;
   w5 = x[0];
   w6 = w5 * w5;
-  w7 = q[1];
-  w7 = w6 * w7;
-  w2 = w2 / w7;
-  w1 = w1 - w2;
+  w2 = w2 / w6;
+  w1 = w1 + w2;
   out[1] = w1;
-  w1 = umax[0];
-  w2 = -w1;
-  w7 = q[3];
-  w7 = w7 * w6;
-  w8 = ref[3];
-  w9 = q[4];
-  w10 = ref[0];
-  w10 = w5 - w10;
-  w9 = w9 * w10;
-  w8 = w8 - w9;
-  w9 = q[5];
-  w10 = ref[1];
-  w10 = w0 - w10;
-  w9 = w9 * w10;
-  w8 = w8 - w9;
-  w9 = q[9];
-  w10 = q[6];
-  w11 = ref[2];
-  w10 = w10 - w11;
-  w11 = q[7];
-  w12 = w11 * w4;
-  w13 = q[8];
-  w14 = w6 * w13;
-  w12 = w12 / w14;
-  w10 = w10 - w12;
-  w9 = w9 * w10;
-  w8 = w8 - w9;
-  w9 = q[10];
-  w9 = w9 * w4;
-  w4 = q[11];
-  w4 = w5 * w4;
-  w10 = q[12];
-  w0 = w0 * w10;
-  w4 = w4 + w0;
-  w9 = w9 * w4;
-  w4 = w6 * w5;
-  w4 = w4 * w10;
-  w4 = w4 * w13;
-  w9 = w9 / w4;
-  w8 = w8 + w9;
-  w7 = w7 * w8;
-  w8 = w3 * w11;
-  w7 = w7 / w8;
-  w2 = (w2 > w7) ? w2 : w7;
-  w1 = (w1 < w2) ? w1 : w2;
-  w2 = q[13];
-  w7 = w1 / w2;
-  w8 = q[14];
-  w8 = w3 * w8;
-  w8 = w8 / w2;
-  w7 = w7 - w8;
-  out[2] = w7;
-  out[3] = w1;
+  w1 = q[11];
+  w2 = umax[0];
+  w7 = -w2;
+  w8 = q[2];
+  w8 = w8 * w6;
+  w9 = ref[3];
+  w10 = q[3];
+  w11 = ref[0];
+  w11 = w5 - w11;
+  w10 = w10 * w11;
+  w9 = w9 + w10;
+  w10 = q[4];
+  w11 = ref[1];
+  w11 = w0 - w11;
+  w10 = w10 * w11;
+  w9 = w9 + w10;
+  w10 = q[7];
+  w11 = q[5];
+  w12 = ref[2];
+  w11 = w11 - w12;
+  w12 = q[6];
+  w12 = w12 * w4;
+  w12 = w12 / w6;
+  w11 = w11 + w12;
+  w10 = w10 * w11;
+  w9 = w9 + w10;
+  w10 = q[8];
+  w4 = w10 * w4;
+  w11 = q[9];
+  w11 = w11 * w5;
+  w12 = q[10];
+  w12 = w12 * w0;
+  w11 = w11 + w12;
+  w4 = w4 * w11;
+  w11 = w6 * w5;
+  w4 = w4 / w11;
+  w9 = w9 + w4;
+  w8 = w8 * w9;
+  w8 = w8 / w3;
+  w7 = (w7 > w8) ? w7 : w8;
+  w2 = (w2 < w7) ? w2 : w7;
+  w1 = w1 * w2;
+  w7 = q[12];
+  w7 = w7 * w3;
+  w1 = w1 + w7;
+  out[2] = w1;
+  out[3] = w2;
   out[4] = w5;
-  w5 = (-2.0);
-  w5 = w5 * w3;
-  w5 = w5 * w11;
-  w6 = w6 * w10;
-  w6 = w6 * w13;
-  w5 = w5 / w6;
-  out[5] = w5;
+  w10 = w10 * w3;
+  w10 = w10 / w6;
+  out[5] = w10;
 }
 
 /* stage_linearizing (nominal: plant_ctrl = plant) */
@@ -836,28 +872,40 @@ static void ball_sim_pre_linearizing_nom(const double *plant, const double *gain
   double w2;
   double w3;
   w0 = plant[2];
-  out[0] = w0;
   w1 = plant[0];
-  out[1] = w1;
+  w2 = w0 / w1;
+  w2 = -w2;
+  out[0] = w2;
   w2 = plant[1];
-  out[2] = w2;
+  out[1] = w2;
   w2 = (-0.5);
   w3 = plant[3];
   w2 = w2 * w3;
   w2 = w2 * w1;
-  out[3] = w2;
+  w2 = w2 / w0;
+  out[2] = w2;
   w2 = gains[0];
-  out[4] = w2;
+  w2 = -w2;
+  out[3] = w2;
   w2 = gains[1];
-  out[5] = w2;
+  w2 = -w2;
+  out[4] = w2;
   w2 = gains[2];
-  out[6] = w2;
+  w2 = -w2;
+  out[5] = w2;
   w2 = (-2.0);
   w2 = w2 * w0;
-  out[7] = w2;
+  w1 = w3 * w1;
+  w2 = w2 / w1;
+  out[6] = w2;
   w2 = plant[4];
-  out[8] = w2;
-  out[9] = w3;
+  out[7] = w2;
+  out[8] = w3;
+  w1 = 1.0 / w3;
+  out[9] = w1;
+  w2 = w2 / w3;
+  w2 = -w2;
+  out[10] = w2;
 }
 
 BALL_SIM_INLINE void ball_sim_stage_linearizing_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -876,74 +924,65 @@ BALL_SIM_INLINE void ball_sim_stage_linearizing_nom(const double *x, const doubl
   double w11;
   double w12;
   double w13;
-  double w14;
   w0 = x[1];
   out[0] = w0;
-  w1 = q[2];
+  w1 = q[1];
   w2 = q[0];
   w3 = x[2];
   w4 = w3 * w3;
-  w5 = w2 * w4;
-  w6 = x[0];
-  w7 = w6 * w6;
-  w8 = q[1];
-  w9 = w7 * w8;
-  w5 = w5 / w9;
-  w9 = w1 - w5;
-  out[1] = w9;
-  w9 = umax[0];
-  w10 = -w9;
-  w11 = q[3];
-  w11 = w11 * w7;
-  w12 = ref[3];
-  w13 = q[4];
-  w14 = ref[0];
-  w14 = w6 - w14;
-  w13 = w13 * w14;
-  w12 = w12 - w13;
-  w13 = q[5];
-  w14 = ref[1];
-  w14 = w0 - w14;
-  w13 = w13 * w14;
-  w12 = w12 - w13;
-  w13 = q[6];
-  w14 = ref[2];
-  w1 = w1 - w14;
-  w1 = w1 - w5;
-  w13 = w13 * w1;
-  w12 = w12 - w13;
-  w13 = q[7];
-  w13 = w13 * w4;
-  w4 = q[8];
-  w1 = w6 * w4;
-  w5 = q[9];
-  w0 = w0 * w5;
-  w1 = w1 + w0;
-  w13 = w13 * w1;
-  w1 = w7 * w6;
+  w2 = w2 * w4;
+  w5 = x[0];
+  w6 = w5 * w5;
+  w2 = w2 / w6;
+  w7 = w1 + w2;
+  out[1] = w7;
+  w7 = q[9];
+  w8 = umax[0];
+  w9 = -w8;
+  w10 = q[2];
+  w10 = w10 * w6;
+  w11 = ref[3];
+  w12 = q[3];
+  w13 = ref[0];
+  w13 = w5 - w13;
+  w12 = w12 * w13;
+  w11 = w11 + w12;
+  w12 = q[4];
+  w13 = ref[1];
+  w13 = w0 - w13;
+  w12 = w12 * w13;
+  w11 = w11 + w12;
+  w12 = q[5];
+  w13 = ref[2];
+  w1 = w1 - w13;
+  w1 = w1 + w2;
+  w12 = w12 * w1;
+  w11 = w11 + w12;
+  w12 = q[6];
+  w4 = w12 * w4;
+  w1 = q[7];
   w1 = w1 * w5;
-  w1 = w1 * w8;
-  w13 = w13 / w1;
-  w12 = w12 + w13;
-  w11 = w11 * w12;
-  w12 = w3 * w2;
-  w11 = w11 / w12;
-  w10 = (w10 > w11) ? w10 : w11;
-  w9 = (w9 < w10) ? w9 : w10;
-  w10 = w9 / w5;
-  w4 = w3 * w4;
-  w4 = w4 / w5;
-  w10 = w10 - w4;
-  out[2] = w10;
-  out[3] = w9;
-  out[4] = w6;
-  w6 = (-2.0);
-  w6 = w6 * w3;
-  w6 = w6 * w2;
-  w7 = w7 * w5;
+  w2 = q[8];
+  w2 = w2 * w0;
+  w1 = w1 + w2;
+  w4 = w4 * w1;
+  w1 = w6 * w5;
+  w4 = w4 / w1;
+  w11 = w11 + w4;
+  w10 = w10 * w11;
+  w10 = w10 / w3;
+  w9 = (w9 > w10) ? w9 : w10;
+  w8 = (w8 < w9) ? w8 : w9;
   w7 = w7 * w8;
-  w6 = w6 / w7;
-  out[5] = w6;
+  w9 = q[10];
+  w9 = w9 * w3;
+  w7 = w7 + w9;
+  out[2] = w7;
+  out[3] = w8;
+  out[4] = w5;
+  w12 = w12 * w3;
+  w12 = w12 / w6;
+  out[5] = w12;
 }
 
 /* stage_lqr */
@@ -956,40 +995,53 @@ static void ball_sim_pre_lqr(const double *plant, const double *plant_ctrl, cons
   double w4;
   double w5;
   w0 = plant[2];
+  w1 = plant[0];
+  w0 = w0 / w1;
+  w0 = -w0;
   out[0] = w0;
-  w0 = plant[0];
-  out[1] = w0;
   w0 = plant[1];
+  out[1] = w0;
+  w0 = gains[0];
+  w0 = -w0;
   out[2] = w0;
-  w0 = (-0.5);
-  w1 = plant_ctrl[3];
-  w0 = w0 * w1;
+  w0 = gains[1];
+  w0 = -w0;
   out[3] = w0;
-  w0 = plant_ctrl[2];
-  w2 = sqrt(w0);
-  out[4] = w2;
-  w3 = plant_ctrl[0];
-  w4 = sqrt(w3);
+  w0 = plant_ctrl[1];
+  out[4] = w0;
+  w0 = plant_ctrl[0];
+  w1 = sqrt(w0);
+  w2 = plant_ctrl[2];
+  w3 = sqrt(w2);
+  w4 = w1 / w3;
+  w4 = -w4;
   out[5] = w4;
-  w5 = plant_ctrl[1];
-  out[6] = w5;
-  w5 = plant_ctrl[4];
-  out[7] = w5;
-  out[8] = w1;
-  w1 = gains[0];
-  out[9] = w1;
-  w1 = gains[1];
-  out[10] = w1;
-  w4 = w4 / w2;
-  out[11] = w4;
   w4 = gains[2];
-  out[12] = w4;
-  w4 = plant[3];
+  w4 = -w4;
+  out[6] = w4;
+  w4 = (-0.5);
+  w5 = plant_ctrl[3];
+  w4 = w4 * w5;
+  w4 = w4 / w3;
+  w4 = w4 * w1;
+  out[7] = w4;
+  w4 = (-2.0);
+  w1 = w4 / w5;
+  out[8] = w1;
+  w1 = plant_ctrl[4];
+  out[9] = w1;
+  out[10] = w5;
+  w1 = plant[3];
+  w3 = 1.0 / w1;
+  out[11] = w3;
+  w3 = plant[4];
+  w3 = w3 / w1;
+  w3 = -w3;
+  out[12] = w3;
+  w4 = w4 * w2;
+  w5 = w5 * w0;
+  w4 = w4 / w5;
   out[13] = w4;
-  w4 = plant[4];
-  out[14] = w4;
-  out[15] = w0;
-  out[16] = w3;
 }
 
 BALL_SIM_INLINE void ball_sim_stage_lqr(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -1009,86 +1061,73 @@ BALL_SIM_INLINE void ball_sim_stage_lqr(const double *x, const double *ref, cons
   double w12;
   double w13;
   double w14;
-  double w15;
   w0 = x[1];
   out[0] = w0;
-  w1 = q[2];
+  w1 = q[1];
   w2 = q[0];
   w3 = x[2];
   w4 = w3 * w3;
   w2 = w2 * w4;
   w4 = x[0];
   w5 = w4 * w4;
-  w6 = q[1];
-  w6 = w5 * w6;
-  w2 = w2 / w6;
-  w1 = w1 - w2;
+  w2 = w2 / w5;
+  w1 = w1 + w2;
   out[1] = w1;
-  w1 = umax[0];
-  w2 = -w1;
-  w6 = q[3];
-  w7 = ref[0];
-  w8 = w7 * w7;
-  w6 = w6 * w8;
-  w8 = q[4];
-  w6 = w6 / w8;
-  w8 = q[5];
-  w6 = w6 * w8;
-  w8 = q[6];
-  w9 = ref[2];
-  w8 = w8 - w9;
-  w9 = sqrt(w8);
-  w6 = w6 / w9;
-  w10 = ref[3];
-  w11 = (-2.0);
-  w8 = w11 * w8;
-  w12 = q[7];
-  w12 = w7 * w12;
-  w13 = ref[1];
-  w14 = q[8];
-  w15 = w13 * w14;
-  w12 = w12 + w15;
-  w8 = w8 * w12;
-  w12 = w7 * w14;
-  w8 = w8 / w12;
-  w10 = w10 + w8;
-  w6 = w6 * w10;
-  w10 = fabs(w7);
-  w6 = w6 / w10;
-  w8 = q[9];
-  w7 = w4 - w7;
-  w8 = w8 * w7;
-  w7 = q[10];
-  w0 = w0 - w13;
-  w7 = w7 * w0;
-  w8 = w8 + w7;
-  w7 = q[12];
-  w0 = q[11];
-  w0 = w0 * w9;
-  w0 = w0 * w10;
-  w0 = w3 - w0;
-  w7 = w7 * w0;
-  w8 = w8 + w7;
-  w6 = w6 - w8;
-  w2 = (w2 > w6) ? w2 : w6;
-  w1 = (w1 < w2) ? w1 : w2;
-  w2 = q[13];
-  w6 = w1 / w2;
-  w8 = q[14];
-  w8 = w3 * w8;
-  w8 = w8 / w2;
-  w6 = w6 - w8;
-  out[2] = w6;
-  out[3] = w1;
+  w1 = q[11];
+  w2 = umax[0];
+  w6 = -w2;
+  w7 = q[2];
+  w8 = ref[0];
+  w9 = w4 - w8;
+  w7 = w7 * w9;
+  w9 = q[3];
+  w10 = ref[1];
+  w0 = w0 - w10;
+  w9 = w9 * w0;
+  w7 = w7 + w9;
+  w9 = q[6];
+  w0 = q[5];
+  w11 = q[4];
+  w12 = ref[2];
+  w11 = w11 - w12;
+  w12 = sqrt(w11);
+  w0 = w0 * w12;
+  w13 = fabs(w8);
+  w0 = w0 * w13;
+  w0 = w3 + w0;
+  w9 = w9 * w0;
+  w7 = w7 + w9;
+  w9 = q[7];
+  w0 = w8 * w8;
+  w9 = w9 * w0;
+  w9 = w9 / w12;
+  w12 = ref[3];
+  w0 = q[8];
+  w0 = w0 * w11;
+  w11 = q[9];
+  w11 = w11 * w8;
+  w14 = q[10];
+  w14 = w14 * w10;
+  w11 = w11 + w14;
+  w0 = w0 * w11;
+  w0 = w0 / w8;
+  w12 = w12 + w0;
+  w9 = w9 * w12;
+  w9 = w9 / w13;
+  w7 = w7 + w9;
+  w6 = (w6 > w7) ? w6 : w7;
+  w2 = (w2 < w6) ? w2 : w6;
+  w1 = w1 * w2;
+  w6 = q[12];
+  w6 = w6 * w3;
+  w1 = w1 + w6;
+  out[2] = w1;
+  out[3] = w2;
   out[4] = w4;
-  w11 = w11 * w3;
-  w3 = q[15];
-  w11 = w11 * w3;
-  w5 = w5 * w14;
-  w14 = q[16];
-  w5 = w5 * w14;
-  w11 = w11 / w5;
-  out[5] = w11;
+  w4 = q[13];
+  w4 = w4 * w3;
+  w4 = w4 / w5;
+  out[5] = w4;
 }
 
 /* stage_lqr (nominal: plant_ctrl = plant) */
@@ -1098,31 +1137,50 @@ static void ball_sim_pre_lqr_nom(const double *plant, const double *gains, doubl
   double w1;
   double w2;
   double w3;
+  double w4;
+  double w5;
   w0 = plant[2];
-  out[0] = w0;
   w1 = plant[0];
-  out[1] = w1;
+  w2 = w0 / w1;
+  w2 = -w2;
+  out[0] = w2;
   w2 = plant[1];
+  out[1] = w2;
+  w2 = gains[0];
+  w2 = -w2;
   out[2] = w2;
-  w2 = (-0.5);
-  w3 = plant[3];
-  w2 = w2 * w3;
+  w2 = gains[1];
+  w2 = -w2;
   out[3] = w2;
-  w0 = sqrt(w0);
-  out[4] = w0;
-  w1 = sqrt(w1);
-  out[5] = w1;
+  w2 = sqrt(w1);
+  w3 = sqrt(w0);
+  w4 = w2 / w3;
+  w4 = -w4;
+  out[4] = w4;
+  w4 = gains[2];
+  w4 = -w4;
+  out[5] = w4;
+  w4 = (-0.5);
+  w5 = plant[3];
+  w4 = w4 * w5;
+  w4 = w4 / w3;
+  w4 = w4 * w2;
+  out[6] = w4;
+  w4 = (-2.0);
+  w2 = w4 / w5;
+  out[7] = w2;
   w2 = plant[4];
-  out[6] = w2;
-  out[7] = w3;
-  w3 = gains[0];
-  out[8] = w3;
-  w3 = gains[1];
-  out[9] = w3;
-  w1 = w1 / w0;
-  out[10] = w1;
-  w1 = gains[2];
-  out[11] = w1;
+  out[8] = w2;
+  out[9] = w5;
+  w3 = 1.0 / w5;
+  out[10] = w3;
+  w2 = w2 / w5;
+  w2 = -w2;
+  out[11] = w2;
+  w4 = w4 * w0;
+  w5 = w5 * w1;
+  w4 = w4 / w5;
+  out[12] = w4;
 }
 
 BALL_SIM_INLINE void ball_sim_stage_lqr_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -1142,84 +1200,72 @@ BALL_SIM_INLINE void ball_sim_stage_lqr_nom(const double *x, const double *ref, 
   double w12;
   double w13;
   double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
   w0 = x[1];
   out[0] = w0;
-  w1 = q[2];
+  w1 = q[1];
   w2 = q[0];
   w3 = x[2];
   w4 = w3 * w3;
-  w4 = w2 * w4;
-  w5 = x[0];
-  w6 = w5 * w5;
-  w7 = q[1];
-  w8 = w6 * w7;
-  w4 = w4 / w8;
-  w4 = w1 - w4;
-  out[1] = w4;
-  w4 = umax[0];
-  w8 = -w4;
-  w9 = q[3];
-  w10 = ref[0];
-  w11 = w10 * w10;
-  w9 = w9 * w11;
-  w11 = q[4];
-  w9 = w9 / w11;
-  w11 = q[5];
-  w9 = w9 * w11;
-  w11 = ref[2];
-  w1 = w1 - w11;
-  w11 = sqrt(w1);
-  w9 = w9 / w11;
-  w12 = ref[3];
-  w13 = (-2.0);
-  w1 = w13 * w1;
-  w14 = q[6];
-  w15 = w10 * w14;
-  w16 = ref[1];
-  w17 = q[7];
-  w18 = w16 * w17;
-  w15 = w15 + w18;
-  w1 = w1 * w15;
-  w15 = w10 * w17;
-  w1 = w1 / w15;
-  w12 = w12 + w1;
-  w9 = w9 * w12;
-  w12 = fabs(w10);
-  w9 = w9 / w12;
-  w1 = q[8];
-  w10 = w5 - w10;
-  w1 = w1 * w10;
-  w10 = q[9];
-  w0 = w0 - w16;
+  w2 = w2 * w4;
+  w4 = x[0];
+  w5 = w4 * w4;
+  w2 = w2 / w5;
+  w2 = w1 + w2;
+  out[1] = w2;
+  w2 = q[10];
+  w6 = umax[0];
+  w7 = -w6;
+  w8 = q[2];
+  w9 = ref[0];
+  w10 = w4 - w9;
+  w8 = w8 * w10;
+  w10 = q[3];
+  w11 = ref[1];
+  w0 = w0 - w11;
   w10 = w10 * w0;
-  w1 = w1 + w10;
-  w10 = q[11];
-  w0 = q[10];
-  w0 = w0 * w11;
+  w8 = w8 + w10;
+  w10 = q[5];
+  w0 = q[4];
+  w12 = ref[2];
+  w1 = w1 - w12;
+  w12 = sqrt(w1);
   w0 = w0 * w12;
-  w0 = w3 - w0;
+  w13 = fabs(w9);
+  w0 = w0 * w13;
+  w0 = w3 + w0;
   w10 = w10 * w0;
-  w1 = w1 + w10;
-  w9 = w9 - w1;
-  w8 = (w8 > w9) ? w8 : w9;
-  w4 = (w4 < w8) ? w4 : w8;
-  w8 = w4 / w17;
-  w14 = w3 * w14;
-  w14 = w14 / w17;
-  w8 = w8 - w14;
-  out[2] = w8;
-  out[3] = w4;
-  out[4] = w5;
-  w13 = w13 * w3;
-  w13 = w13 * w2;
-  w6 = w6 * w17;
-  w6 = w6 * w7;
-  w13 = w13 / w6;
-  out[5] = w13;
+  w8 = w8 + w10;
+  w10 = q[6];
+  w0 = w9 * w9;
+  w10 = w10 * w0;
+  w10 = w10 / w12;
+  w12 = ref[3];
+  w0 = q[7];
+  w0 = w0 * w1;
+  w1 = q[8];
+  w1 = w1 * w9;
+  w14 = q[9];
+  w14 = w14 * w11;
+  w1 = w1 + w14;
+  w0 = w0 * w1;
+  w0 = w0 / w9;
+  w12 = w12 + w0;
+  w10 = w10 * w12;
+  w10 = w10 / w13;
+  w8 = w8 + w10;
+  w7 = (w7 > w8) ? w7 : w8;
+  w6 = (w6 < w7) ? w6 : w7;
+  w2 = w2 * w6;
+  w7 = q[11];
+  w7 = w7 * w3;
+  w2 = w2 + w7;
+  out[2] = w2;
+  out[3] = w6;
+  out[4] = w4;
+  w4 = q[12];
+  w4 = w4 * w3;
+  w4 = w4 / w5;
+  out[5] = w4;
 }
 
 /* stage_sliding_bl */
@@ -1228,41 +1274,58 @@ static void ball_sim_pre_sliding_bl(const double *plant, const double *plant_ctr
   double w0;
   double w1;
   double w2;
+  double w3;
+  double w4;
+  double w5;
   w0 = plant[2];
+  w1 = plant[0];
+  w0 = w0 / w1;
+  w0 = -w0;
   out[0] = w0;
-  w0 = plant[0];
-  out[1] = w0;
   w0 = plant[1];
-  out[2] = w0;
+  out[1] = w0;
   w0 = (-0.5);
   w1 = plant_ctrl[3];
   w0 = w0 * w1;
   w2 = plant_ctrl[0];
   w0 = w0 * w2;
-  out[3] = w0;
+  w3 = plant_ctrl[2];
+  w0 = w0 / w3;
+  out[2] = w0;
   w0 = plant_ctrl[1];
-  out[4] = w0;
+  out[3] = w0;
   w0 = gains[2];
-  out[5] = w0;
-  w0 = gains[3];
-  out[6] = w0;
-  w0 = plant_ctrl[2];
-  out[7] = w0;
-  out[8] = w2;
-  w2 = gains[1];
-  out[9] = w2;
-  w2 = gains[0];
-  out[10] = w2;
-  w2 = (-2.0);
-  w2 = w2 * w0;
-  out[11] = w2;
-  w2 = plant_ctrl[4];
-  out[12] = w2;
+  out[4] = w0;
+  w4 = gains[3];
+  out[5] = w4;
+  w5 = w3 / w2;
+  w5 = -w5;
+  out[6] = w5;
+  w5 = gains[1];
+  w5 = 1.0 / w5;
+  out[7] = w5;
+  w5 = gains[0];
+  w5 = -w5;
+  out[8] = w5;
+  w0 = -w0;
+  out[9] = w0;
+  w4 = -w4;
+  out[10] = w4;
+  w4 = (-2.0);
+  w4 = w4 * w3;
+  w2 = w1 * w2;
+  w4 = w4 / w2;
+  out[11] = w4;
+  w4 = plant_ctrl[4];
+  out[12] = w4;
   out[13] = w1;
   w1 = plant[3];
-  out[14] = w1;
-  w1 = plant[4];
-  out[15] = w1;
+  w4 = 1.0 / w1;
+  out[14] = w4;
+  w4 = plant[4];
+  w4 = w4 / w1;
+  w4 = -w4;
+  out[15] = w4;
 }
 
 BALL_SIM_INLINE void ball_sim_stage_sliding_bl(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -1285,95 +1348,82 @@ BALL_SIM_INLINE void ball_sim_stage_sliding_bl(const double *x, const double *re
   double w15;
   double w16;
   double w17;
-  double w18;
-  double w19;
-  double w20;
   w0 = x[1];
   out[0] = w0;
-  w1 = q[2];
+  w1 = q[1];
   w2 = q[0];
   w3 = x[2];
   w4 = w3 * w3;
   w2 = w2 * w4;
   w5 = x[0];
   w6 = w5 * w5;
-  w7 = q[1];
-  w7 = w6 * w7;
-  w2 = w2 / w7;
-  w1 = w1 - w2;
+  w2 = w2 / w6;
+  w1 = w1 + w2;
   out[1] = w1;
-  w1 = umax[0];
-  w2 = -w1;
-  w7 = q[3];
-  w7 = w7 * w6;
-  w8 = ref[3];
-  w9 = q[10];
-  w10 = 1.0;
-  w11 = (-1.0);
-  w12 = q[4];
-  w13 = ref[2];
-  w12 = w12 - w13;
-  w13 = q[5];
-  w14 = ref[0];
-  w14 = w5 - w14;
-  w14 = w13 * w14;
-  w14 = w12 + w14;
-  w15 = q[6];
-  w16 = ref[1];
-  w16 = w0 - w16;
-  w17 = w15 * w16;
-  w14 = w14 + w17;
-  w17 = q[7];
-  w18 = w17 * w4;
-  w19 = q[8];
-  w20 = w6 * w19;
-  w18 = w18 / w20;
-  w14 = w14 - w18;
-  w20 = q[9];
-  w14 = w14 / w20;
-  w11 = (w11 > w14) ? w11 : w14;
-  w10 = (w10 < w11) ? w10 : w11;
-  w9 = w9 * w10;
-  w8 = w8 - w9;
-  w13 = w13 * w16;
-  w8 = w8 - w13;
-  w12 = w12 - w18;
-  w15 = w15 * w12;
-  w8 = w8 - w15;
-  w15 = q[11];
-  w15 = w15 * w4;
-  w4 = q[12];
-  w4 = w5 * w4;
-  w12 = q[13];
-  w0 = w0 * w12;
-  w4 = w4 + w0;
-  w15 = w15 * w4;
-  w4 = w6 * w5;
-  w4 = w4 * w12;
-  w4 = w4 * w19;
-  w15 = w15 / w4;
-  w8 = w8 + w15;
-  w7 = w7 * w8;
-  w8 = w3 * w17;
-  w7 = w7 / w8;
-  w2 = (w2 > w7) ? w2 : w7;
-  w1 = (w1 < w2) ? w1 : w2;
-  w2 = q[14];
-  w7 = w1 / w2;
-  w8 = q[15];
-  w8 = w3 * w8;
-  w8 = w8 / w2;
-  w7 = w7 - w8;
-  out[2] = w7;
-  out[3] = w1;
+  w1 = q[14];
+  w2 = umax[0];
+  w7 = -w2;
+  w8 = q[2];
+  w8 = w8 * w6;
+  w9 = ref[3];
+  w10 = q[8];
+  w11 = 1.0;
+  w12 = (-1.0);
+  w13 = q[7];
+  w14 = q[3];
+  w15 = ref[2];
+  w14 = w14 - w15;
+  w15 = q[4];
+  w16 = ref[0];
+  w16 = w5 - w16;
+  w15 = w15 * w16;
+  w15 = w14 + w15;
+  w16 = q[5];
+  w17 = ref[1];
+  w17 = w0 - w17;
+  w16 = w16 * w17;
+  w15 = w15 + w16;
+  w16 = q[6];
+  w16 = w16 * w4;
+  w16 = w16 / w6;
+  w15 = w15 + w16;
+  w13 = w13 * w15;
+  w12 = (w12 > w13) ? w12 : w13;
+  w11 = (w11 < w12) ? w11 : w12;
+  w10 = w10 * w11;
+  w9 = w9 + w10;
+  w10 = q[9];
+  w10 = w10 * w17;
+  w9 = w9 + w10;
+  w10 = q[10];
+  w14 = w14 + w16;
+  w10 = w10 * w14;
+  w9 = w9 + w10;
+  w10 = q[11];
+  w4 = w10 * w4;
+  w14 = q[12];
+  w14 = w14 * w5;
+  w16 = q[13];
+  w16 = w16 * w0;
+  w14 = w14 + w16;
+  w4 = w4 * w14;
+  w14 = w6 * w5;
+  w4 = w4 / w14;
+  w9 = w9 + w4;
+  w8 = w8 * w9;
+  w8 = w8 / w3;
+  w7 = (w7 > w8) ? w7 : w8;
+  w2 = (w2 < w7) ? w2 : w7;
+  w1 = w1 * w2;
+  w7 = q[15];
+  w7 = w7 * w3;
+  w1 = w1 + w7;
+  out[2] = w1;
+  out[3] = w2;
   out[4] = w5;
-  w5 = (-2.0);
-  w5 = w5 * w3;
-  w5 = w5 * w17;
-  w6 = w6 * w12;
-  w6 = w6 * w19;
-  w5 = w5 / w6;
-  out[5] = w5;
+  w10 = w10 * w3;
+  w10 = w10 / w6;
+  out[5] = w10;
 }
 
 /* stage_sliding_bl (nominal: plant_ctrl = plant) */
@@ -1383,31 +1433,48 @@ static void ball_sim_pre_sliding_bl_nom(const double *plant, const double *gains
   double w1;
   double w2;
   double w3;
+  double w4;
+  double w5;
   w0 = plant[2];
-  out[0] = w0;
   w1 = plant[0];
-  out[1] = w1;
+  w2 = w0 / w1;
+  w2 = -w2;
+  out[0] = w2;
   w2 = plant[1];
-  out[2] = w2;
+  out[1] = w2;
   w2 = (-0.5);
   w3 = plant[3];
   w2 = w2 * w3;
   w2 = w2 * w1;
-  out[3] = w2;
+  w2 = w2 / w0;
+  out[2] = w2;
   w2 = gains[2];
-  out[4] = w2;
-  w2 = gains[3];
-  out[5] = w2;
-  w2 = gains[1];
-  out[6] = w2;
-  w2 = gains[0];
+  out[3] = w2;
+  w4 = gains[3];
+  out[4] = w4;
+  w5 = gains[1];
+  w5 = 1.0 / w5;
+  out[5] = w5;
+  w5 = gains[0];
+  w5 = -w5;
+  out[6] = w5;
+  w2 = -w2;
   out[7] = w2;
-  w2 = (-2.0);
-  w2 = w2 * w0;
-  out[8] = w2;
-  w2 = plant[4];
-  out[9] = w2;
-  out[10] = w3;
+  w4 = -w4;
+  out[8] = w4;
+  w4 = (-2.0);
+  w4 = w4 * w0;
+  w1 = w3 * w1;
+  w4 = w4 / w1;
+  out[9] = w4;
+  w4 = plant[4];
+  out[10] = w4;
+  out[11] = w3;
+  w1 = 1.0 / w3;
+  out[12] = w1;
+  w4 = w4 / w3;
+  w4 = -w4;
+  out[13] = w4;
 }
 
 BALL_SIM_INLINE void ball_sim_stage_sliding_bl_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -1431,111 +1498,177 @@ BALL_SIM_INLINE void ball_sim_stage_sliding_bl_nom(const double *x, const double
   double w16;
   double w17;
   double w18;
-  double w19;
-  double w20;
   w0 = x[1];
   out[0] = w0;
-  w1 = q[2];
+  w1 = q[1];
   w2 = q[0];
   w3 = x[2];
   w4 = w3 * w3;
-  w5 = w2 * w4;
-  w6 = x[0];
-  w7 = w6 * w6;
-  w8 = q[1];
-  w9 = w7 * w8;
-  w5 = w5 / w9;
-  w9 = w1 - w5;
-  out[1] = w9;
-  w9 = umax[0];
-  w10 = -w9;
-  w11 = q[3];
-  w11 = w11 * w7;
-  w12 = ref[3];
-  w13 = q[7];
-  w14 = 1.0;
-  w15 = (-1.0);
+  w2 = w2 * w4;
+  w5 = x[0];
+  w6 = w5 * w5;
+  w2 = w2 / w6;
+  w7 = w1 + w2;
+  out[1] = w7;
+  w7 = q[12];
+  w8 = umax[0];
+  w9 = -w8;
+  w10 = q[2];
+  w10 = w10 * w6;
+  w11 = ref[3];
+  w12 = q[6];
+  w13 = 1.0;
+  w14 = (-1.0);
+  w15 = q[5];
   w16 = ref[2];
   w1 = w1 - w16;
-  w16 = q[4];
+  w16 = q[3];
   w17 = ref[0];
-  w17 = w6 - w17;
-  w17 = w16 * w17;
-  w17 = w1 + w17;
-  w18 = q[5];
-  w19 = ref[1];
-  w19 = w0 - w19;
-  w20 = w18 * w19;
-  w17 = w17 + w20;
-  w17 = w17 - w5;
-  w20 = q[6];
-  w17 = w17 / w20;
-  w15 = (w15 > w17) ? w15 : w17;
-  w14 = (w14 < w15) ? w14 : w15;
-  w13 = w13 * w14;
-  w12 = w12 - w13;
-  w16 = w16 * w19;
-  w12 = w12 - w16;
-  w1 = w1 - w5;
-  w18 = w18 * w1;
-  w12 = w12 - w18;
-  w18 = q[8];
-  w18 = w18 * w4;
-  w4 = q[9];
-  w1 = w6 * w4;
-  w5 = q[10];
-  w0 = w0 * w5;
-  w1 = w1 + w0;
-  w18 = w18 * w1;
-  w1 = w7 * w6;
+  w17 = w5 - w17;
+  w16 = w16 * w17;
+  w16 = w1 + w16;
+  w17 = q[4];
+  w18 = ref[1];
+  w18 = w0 - w18;
+  w17 = w17 * w18;
+  w16 = w16 + w17;
+  w16 = w16 + w2;
+  w15 = w15 * w16;
+  w14 = (w14 > w15) ? w14 : w15;
+  w13 = (w13 < w14) ? w13 : w14;
+  w12 = w12 * w13;
+  w11 = w11 + w12;
+  w12 = q[7];
+  w12 = w12 * w18;
+  w11 = w11 + w12;
+  w12 = q[8];
+  w1 = w1 + w2;
+  w12 = w12 * w1;
+  w11 = w11 + w12;
+  w12 = q[9];
+  w4 = w12 * w4;
+  w1 = q[10];
   w1 = w1 * w5;
-  w1 = w1 * w8;
-  w18 = w18 / w1;
-  w12 = w12 + w18;
-  w11 = w11 * w12;
-  w12 = w3 * w2;
-  w11 = w11 / w12;
-  w10 = (w10 > w11) ? w10 : w11;
-  w9 = (w9 < w10) ? w9 : w10;
-  w10 = w9 / w5;
-  w4 = w3 * w4;
-  w4 = w4 / w5;
-  w10 = w10 - w4;
-  out[2] = w10;
-  out[3] = w9;
-  out[4] = w6;
-  w6 = (-2.0);
-  w6 = w6 * w3;
-  w6 = w6 * w2;
-  w7 = w7 * w5;
+  w2 = q[11];
+  w2 = w2 * w0;
+  w1 = w1 + w2;
+  w4 = w4 * w1;
+  w1 = w6 * w5;
+  w4 = w4 / w1;
+  w11 = w11 + w4;
+  w10 = w10 * w11;
+  w10 = w10 / w3;
+  w9 = (w9 > w10) ? w9 : w10;
+  w8 = (w8 < w9) ? w8 : w9;
   w7 = w7 * w8;
-  w6 = w6 / w7;
-  out[5] = w6;
+  w9 = q[13];
+  w9 = w9 * w3;
+  w7 = w7 + w9;
+  out[2] = w7;
+  out[3] = w8;
+  out[4] = w5;
+  w12 = w12 * w3;
+  w12 = w12 / w6;
+  out[5] = w12;
 }
 
-/* ref_bezier */
+/* ref_bezier: polynomials in tau = min(1, max(0, g(t))) */
 static void ball_sim_pre_ref_bezier(const double *refp, double *out)
 {
   double w0;
   double w1;
   double w2;
+  double w3;
+  w0 = 70.0;
+  w1 = refp[1];
+  w2 = refp[0];
+  w1 = w1 - w2;
+  w0 = w0 * w1;
+  out[0] = w0;
+  w0 = (-315.0);
+  w0 = w0 * w1;
+  out[1] = w0;
+  w0 = 540.0;
+  w0 = w0 * w1;
+  out[2] = w0;
+  w0 = (-420.0);
+  w0 = w0 * w1;
+  out[3] = w0;
+  w0 = 126.0;
+  w0 = w0 * w1;
+  out[4] = w0;
+  out[5] = w2;
+  w2 = 630.0;
+  w2 = w2 * w1;
+  w0 = refp[3];
+  w3 = refp[2];
+  w0 = w0 - w3;
+  w2 = w2 / w0;
+  out[6] = w2;
+  w2 = (-2520.0);
+  w2 = w2 * w1;
+  w2 = w2 / w0;
+  out[7] = w2;
+  w2 = 3780.0;
+  w2 = w2 * w1;
+  w2 = w2 / w0;
+  out[8] = w2;
+  w2 = 5040.0;
+  w2 = w2 * w1;
+  w3 = w0 * w0;
+  w2 = w2 / w3;
+  out[9] = w2;
+  w2 = (-17640.0);
+  w2 = w2 * w1;
+  w2 = w2 / w3;
+  out[10] = w2;
+  w2 = 22680.0;
+  w2 = w2 * w1;
+  w2 = w2 / w3;
+  out[11] = w2;
+  w2 = (-12600.0);
+  w2 = w2 * w1;
+  w2 = w2 / w3;
+  out[12] = w2;
+  w2 = 2520.0;
+  w2 = w2 * w1;
+  w2 = w2 / w3;
+  out[13] = w2;
+  w2 = 35280.0;
+  w2 = w2 * w1;
+  w3 = w3 * w0;
+  w2 = w2 / w3;
+  out[14] = w2;
+  w2 = (-105840.0);
+  w2 = w2 * w1;
+  w2 = w2 / w3;
+  out[15] = w2;
+  w2 = 113400.0;
+  w2 = w2 * w1;
+  w2 = w2 / w3;
+  out[16] = w2;
+  w2 = (-50400.0);
+  w2 = w2 * w1;
+  w2 = w2 / w3;
+  out[17] = w2;
+  w2 = 7560.0;
+  w2 = w2 * w1;
+  w2 = w2 / w3;
+  out[18] = w2;
+}
+
+static void ball_sim_pre_g_bezier(const double *refp, double *out)
+{
+  double w0;
+  double w1;
   w0 = refp[2];
   out[0] = w0;
   w1 = refp[3];
   w1 = w1 - w0;
   out[1] = w1;
-  w0 = refp[1];
-  w2 = refp[0];
-  w0 = w0 - w2;
-  out[2] = w0;
-  out[3] = w2;
-  w2 = w1 * w1;
-  out[4] = w2;
-  w2 = w2 * w1;
-  out[5] = w2;
 }
 
-BALL_SIM_INLINE void ball_sim_k_ref_bezier(const double *t, const double *q, double *out)
+BALL_SIM_INLINE void ball_sim_k_ref_bezier(const double *tau, const double *q, double *out)
 {
   double w0;
   double w1;
@@ -1544,138 +1677,111 @@ BALL_SIM_INLINE void ball_sim_k_ref_bezier(const double *t, const double *q, dou
   double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  w0 = q[3];
-  w1 = 1.0;
-  w2 = 0.0;
-  w3 = t[0];
-  w4 = q[0];
-  w3 = w3 - w4;
-  w4 = q[1];
-  w3 = w3 / w4;
-  w2 = (w2 > w3) ? w2 : w3;
-  w1 = (w1 < w2) ? w1 : w2;
+  w0 = q[0];
+  w1 = tau[0];
+  w0 = w0 * w1;
+  w2 = q[1];
+  w0 = w0 + w2;
+  w0 = w0 * w1;
+  w2 = q[2];
+  w0 = w0 + w2;
+  w0 = w0 * w1;
+  w2 = q[3];
+  w0 = w0 + w2;
+  w0 = w0 * w1;
+  w2 = q[4];
+  w0 = w0 + w2;
   w2 = w1 * w1;
   w3 = w2 * w2;
-  w5 = w3 * w1;
-  w6 = q[2];
-  w7 = w5 * w6;
-  w8 = 126.0;
-  w9 = (-420.0);
-  w10 = w9 * w1;
-  w8 = w8 + w10;
-  w10 = (-315.0);
-  w11 = w2 * w1;
-  w10 = w10 * w11;
-  w8 = w8 + w10;
-  w10 = 70.0;
-  w10 = w10 * w3;
-  w8 = w8 + w10;
-  w10 = 540.0;
-  w10 = w10 * w2;
-  w8 = w8 + w10;
-  w7 = w7 * w8;
-  w0 = w0 + w7;
+  w4 = w3 * w1;
+  w0 = w0 * w4;
+  w4 = q[5];
+  w0 = w0 + w4;
   out[0] = w0;
-  w0 = (-945.0);
-  w0 = w0 * w2;
-  w9 = w9 + w0;
-  w0 = 280.0;
-  w0 = w0 * w11;
-  w9 = w9 + w0;
-  w0 = 1080.0;
-  w7 = w0 * w1;
-  w9 = w9 + w7;
-  w5 = w5 * w9;
-  w9 = 5.0;
-  w7 = w9 * w3;
-  w7 = w7 * w8;
-  w5 = w5 + w7;
-  w5 = w6 * w5;
-  w5 = w5 / w4;
-  out[1] = w5;
-  w5 = 10.0;
-  w4 = w5 * w11;
-  w4 = w4 * w6;
-  w7 = 252.0;
-  w8 = (-840.0);
-  w8 = w8 * w1;
-  w7 = w7 + w8;
-  w8 = (-630.0);
-  w8 = w8 * w11;
-  w7 = w7 + w8;
-  w8 = 140.0;
-  w8 = w8 * w3;
-  w7 = w7 + w8;
-  w0 = w0 * w2;
-  w7 = w7 + w0;
-  w0 = 3.0;
-  w0 = w0 * w2;
-  w8 = 36.0;
-  w3 = (-63.0);
-  w3 = w3 * w1;
-  w8 = w8 + w3;
-  w3 = 28.0;
-  w3 = w3 * w2;
-  w8 = w8 + w3;
-  w0 = w0 * w8;
-  w0 = w7 + w0;
-  w3 = (-84.0);
-  w10 = (-189.0);
-  w10 = w10 * w2;
-  w3 = w3 + w10;
-  w10 = 56.0;
-  w10 = w10 * w11;
-  w3 = w3 + w10;
-  w10 = 216.0;
-  w10 = w10 * w1;
-  w3 = w3 + w10;
-  w9 = w9 * w3;
-  w9 = w9 * w1;
-  w0 = w0 + w9;
-  w4 = w4 * w0;
-  w0 = q[4];
-  w4 = w4 / w0;
+  w0 = q[6];
+  w4 = w0 * w1;
+  w5 = q[7];
+  w4 = w4 + w5;
+  w4 = w4 * w1;
+  w6 = q[8];
+  w4 = w4 + w6;
+  w4 = w4 * w1;
+  w4 = w4 + w5;
+  w4 = w4 * w1;
+  w4 = w4 + w0;
+  w4 = w4 * w3;
+  out[1] = w4;
+  w4 = q[9];
+  w4 = w4 * w1;
+  w3 = q[10];
+  w4 = w4 + w3;
+  w4 = w4 * w1;
+  w3 = q[11];
+  w4 = w4 + w3;
+  w4 = w4 * w1;
+  w3 = q[12];
+  w4 = w4 + w3;
+  w4 = w4 * w1;
+  w3 = q[13];
+  w4 = w4 + w3;
+  w3 = w2 * w1;
+  w4 = w4 * w3;
   out[2] = w4;
-  w4 = 30.0;
+  w4 = q[14];
+  w4 = w4 * w1;
+  w3 = q[15];
+  w4 = w4 + w3;
+  w4 = w4 * w1;
+  w3 = q[16];
+  w4 = w4 + w3;
+  w4 = w4 * w1;
+  w3 = q[17];
+  w4 = w4 + w3;
+  w4 = w4 * w1;
+  w1 = q[18];
+  w4 = w4 + w1;
   w4 = w4 * w2;
-  w4 = w4 * w6;
-  w6 = 7.0;
-  w6 = w6 * w11;
-  w11 = (-9.0);
-  w0 = 8.0;
-  w0 = w0 * w1;
-  w11 = w11 + w0;
-  w6 = w6 * w11;
-  w7 = w7 + w6;
-  w5 = w5 * w3;
-  w5 = w5 * w1;
-  w7 = w7 + w5;
-  w5 = 15.0;
-  w5 = w5 * w2;
-  w5 = w5 * w8;
-  w7 = w7 + w5;
-  w4 = w4 * w7;
-  w7 = q[5];
-  w4 = w4 / w7;
   out[3] = w4;
 }
 
+BALL_SIM_INLINE void ball_sim_k_g_bezier(const double *t, const double *q, double *out)
+{
+  double w0;
+  double w1;
+  w0 = t[0];
+  w1 = q[0];
+  w0 = w0 - w1;
+  w1 = q[1];
+  w0 = w0 / w1;
+  out[0] = w0;
+}
+
 /* reference at t: the checks of ball_ref_bezier, its parameters' status st_p
- * computed once per run */
-static inline int ball_sim_ref_bezier(double t, int st_p, const double *q, double *r)
+ * computed once per run; outside g in [0, 1) the values at the
+ * bound, computed once per run */
+BALL_SIM_INLINE int ball_sim_ref_bezier(double t, int st_p, const double *q, double *r)
 {
   int s;
+  double g;
   if (isfinite(t) == 0) {
     s = BALL_ERR_NONFINITE;
   } else if (st_p != BALL_OK) {
     s = st_p;
   } else {
-    ball_sim_k_ref_bezier(&t, q, r);
+    ball_sim_k_g_bezier(&t, q + 19, &g);
+    if (g >= 1.0) {
+      r[0] = q[25];
+      r[1] = q[26];
+      r[2] = q[27];
+      r[3] = q[28];
+    } else if (g < 0.0) {
+      r[0] = q[21];
+      r[1] = q[22];
+      r[2] = q[23];
+      r[3] = q[24];
+    } else {
+      ball_sim_k_ref_bezier(&g, q, r);
+    }
     s = ((isnan((r[0] - r[0]) + (r[1] - r[1]) + (r[2] - r[2]) + (r[3] - r[3])) == 0)) ? BALL_OK : BALL_ERR_OVERFLOW;
   }
   return s;
@@ -1763,20 +1869,24 @@ static inline int ball_sim_ref_sine_at(double t, int st_p, const double *q,
 }
 
 /* reference at t = t0 + dt/2 (rot = 0) or t0 + dt (rot = 2): sin and cos of
- * theta(t) from sc0 (at t0) by angle addition */
+ * theta(t) from sc0 (at t0) by angle addition, into sc (which may be sc0) */
 static inline int ball_sim_ref_sine_adv(double t, int st_p, const double *q,
-                                    const double *sc0, int rot, double *r)
+                                    const double *sc0, int rot, double *sc,
+                                    double *r)
 {
   int s;
-  double sc[2];
+  double sn;
+  double cn;
   const double *cs = q + 6 + rot;
   if (isfinite(t) == 0) {
     s = BALL_ERR_NONFINITE;
   } else if (st_p != BALL_OK) {
     s = st_p;
   } else {
-    sc[0] = sc0[0] * cs[1] + sc0[1] * cs[0];
-    sc[1] = sc0[1] * cs[1] - sc0[0] * cs[0];
+    sn = sc0[0] * cs[1] + sc0[1] * cs[0];
+    cn = sc0[1] * cs[1] - sc0[0] * cs[0];
+    sc[0] = sn;
+    sc[1] = cn;
     ball_sim_k_sc_sine(sc, q, r);
     s = ((isnan((r[0] - r[0]) + (r[1] - r[1]) + (r[2] - r[2]) + (r[3] - r[3])) == 0)) ? BALL_OK : BALL_ERR_OVERFLOW;
   }
@@ -1894,9 +2004,10 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < BALL_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
@@ -1928,17 +2039,17 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < BALL_NX; ++i) {
-        x_log[BALL_NX * rows + i] = x[i];
-      }
+      x_log[BALL_NX * rows + 0] = x[0];
+      x_log[BALL_NX * rows + 1] = x[1];
+      x_log[BALL_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -1963,9 +2074,9 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ball_sim_stage_nested(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
@@ -1974,14 +2085,14 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     ball_sim_stage_nested(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -1989,15 +2100,15 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ball_sim_stage_nested(xs, r1, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
@@ -2006,13 +2117,13 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
     {
       const double t_next = (double)(step + 1) * dt;
@@ -2078,9 +2189,10 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < BALL_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
@@ -2112,17 +2224,17 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < BALL_NX; ++i) {
-        x_log[BALL_NX * rows + i] = x[i];
-      }
+      x_log[BALL_NX * rows + 0] = x[0];
+      x_log[BALL_NX * rows + 1] = x[1];
+      x_log[BALL_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -2147,9 +2259,9 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
@@ -2158,14 +2270,14 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -2173,15 +2285,15 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ball_sim_stage_nested_nom(xs, r1, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
@@ -2190,13 +2302,13 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
     {
       const double t_next = (double)(step + 1) * dt;
@@ -2229,6 +2341,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
   double rh[BALL_NREF];
   double r1[BALL_NREF];
   double sc0[2] = {0.0, 0.0};
+  double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
   double sum_e2 = 0.0;
@@ -2263,9 +2376,10 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < BALL_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
@@ -2297,17 +2411,17 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < BALL_NX; ++i) {
-        x_log[BALL_NX * rows + i] = x[i];
-      }
+      x_log[BALL_NX * rows + 0] = x[0];
+      x_log[BALL_NX * rows + 1] = x[1];
+      x_log[BALL_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -2332,10 +2446,10 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
-    st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, rh);
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ball_sim_stage_nested(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -2343,14 +2457,14 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     ball_sim_stage_nested(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -2358,16 +2472,16 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
-    st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, r1);
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ball_sim_stage_nested(xs, r1, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
     if (status != BALL_OK) {
@@ -2375,15 +2489,19 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
-    /* no carry: the next step's reference is evaluated at its t, not advanced */
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
   }
   *n_rows = rows;
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
@@ -2411,6 +2529,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
   double rh[BALL_NREF];
   double r1[BALL_NREF];
   double sc0[2] = {0.0, 0.0};
+  double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
   double sum_e2 = 0.0;
@@ -2445,9 +2564,10 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < BALL_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
@@ -2479,17 +2599,17 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < BALL_NX; ++i) {
-        x_log[BALL_NX * rows + i] = x[i];
-      }
+      x_log[BALL_NX * rows + 0] = x[0];
+      x_log[BALL_NX * rows + 1] = x[1];
+      x_log[BALL_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -2514,10 +2634,10 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
-    st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, rh);
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -2525,14 +2645,14 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -2540,16 +2660,16 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
-    st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, r1);
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ball_sim_stage_nested_nom(xs, r1, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
     if (status != BALL_OK) {
@@ -2557,15 +2677,19 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
-    /* no carry: the next step's reference is evaluated at its t, not advanced */
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
   }
   *n_rows = rows;
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
@@ -2626,9 +2750,10 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < BALL_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
@@ -2660,17 +2785,17 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < BALL_NX; ++i) {
-        x_log[BALL_NX * rows + i] = x[i];
-      }
+      x_log[BALL_NX * rows + 0] = x[0];
+      x_log[BALL_NX * rows + 1] = x[1];
+      x_log[BALL_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -2695,9 +2820,9 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ball_sim_stage_sliding(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
@@ -2706,14 +2831,14 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     ball_sim_stage_sliding(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -2721,15 +2846,15 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ball_sim_stage_sliding(xs, r1, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
@@ -2738,13 +2863,13 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
     {
       const double t_next = (double)(step + 1) * dt;
@@ -2810,9 +2935,10 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < BALL_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
@@ -2844,17 +2970,17 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < BALL_NX; ++i) {
-        x_log[BALL_NX * rows + i] = x[i];
-      }
+      x_log[BALL_NX * rows + 0] = x[0];
+      x_log[BALL_NX * rows + 1] = x[1];
+      x_log[BALL_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -2879,9 +3005,9 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
@@ -2890,14 +3016,14 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -2905,15 +3031,15 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ball_sim_stage_sliding_nom(xs, r1, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
@@ -2922,13 +3048,13 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
     {
       const double t_next = (double)(step + 1) * dt;
@@ -2961,6 +3087,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
   double rh[BALL_NREF];
   double r1[BALL_NREF];
   double sc0[2] = {0.0, 0.0};
+  double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
   double sum_e2 = 0.0;
@@ -2995,9 +3122,10 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < BALL_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
@@ -3029,17 +3157,17 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < BALL_NX; ++i) {
-        x_log[BALL_NX * rows + i] = x[i];
-      }
+      x_log[BALL_NX * rows + 0] = x[0];
+      x_log[BALL_NX * rows + 1] = x[1];
+      x_log[BALL_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -3064,10 +3192,10 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
-    st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, rh);
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ball_sim_stage_sliding(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -3075,14 +3203,14 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     ball_sim_stage_sliding(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -3090,16 +3218,16 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
-    st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, r1);
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ball_sim_stage_sliding(xs, r1, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
     if (status != BALL_OK) {
@@ -3107,15 +3235,19 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
-    /* no carry: the next step's reference is evaluated at its t, not advanced */
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
   }
   *n_rows = rows;
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
@@ -3143,6 +3275,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
   double rh[BALL_NREF];
   double r1[BALL_NREF];
   double sc0[2] = {0.0, 0.0};
+  double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
   double sum_e2 = 0.0;
@@ -3177,9 +3310,10 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < BALL_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
@@ -3211,17 +3345,17 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < BALL_NX; ++i) {
-        x_log[BALL_NX * rows + i] = x[i];
-      }
+      x_log[BALL_NX * rows + 0] = x[0];
+      x_log[BALL_NX * rows + 1] = x[1];
+      x_log[BALL_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -3246,10 +3380,10 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
-    st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, rh);
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -3257,14 +3391,14 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -3272,16 +3406,16 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
-    st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, r1);
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ball_sim_stage_sliding_nom(xs, r1, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
     if (status != BALL_OK) {
@@ -3289,15 +3423,19 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
-    /* no carry: the next step's reference is evaluated at its t, not advanced */
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
   }
   *n_rows = rows;
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
@@ -3358,9 +3496,10 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < BALL_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
@@ -3392,17 +3531,17 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < BALL_NX; ++i) {
-        x_log[BALL_NX * rows + i] = x[i];
-      }
+      x_log[BALL_NX * rows + 0] = x[0];
+      x_log[BALL_NX * rows + 1] = x[1];
+      x_log[BALL_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -3427,9 +3566,9 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ball_sim_stage_linearizing(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
@@ -3438,14 +3577,14 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     ball_sim_stage_linearizing(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -3453,15 +3592,15 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ball_sim_stage_linearizing(xs, r1, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
@@ -3470,13 +3609,13 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
     {
       const double t_next = (double)(step + 1) * dt;
@@ -3542,9 +3681,10 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < BALL_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
@@ -3576,17 +3716,17 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < BALL_NX; ++i) {
-        x_log[BALL_NX * rows + i] = x[i];
-      }
+      x_log[BALL_NX * rows + 0] = x[0];
+      x_log[BALL_NX * rows + 1] = x[1];
+      x_log[BALL_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -3611,9 +3751,9 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
@@ -3622,14 +3762,14 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -3637,15 +3777,15 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ball_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
@@ -3654,13 +3794,13 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
     {
       const double t_next = (double)(step + 1) * dt;
@@ -3693,6 +3833,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
   double rh[BALL_NREF];
   double r1[BALL_NREF];
   double sc0[2] = {0.0, 0.0};
+  double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
   double sum_e2 = 0.0;
@@ -3727,9 +3868,10 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < BALL_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
@@ -3761,17 +3903,17 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < BALL_NX; ++i) {
-        x_log[BALL_NX * rows + i] = x[i];
-      }
+      x_log[BALL_NX * rows + 0] = x[0];
+      x_log[BALL_NX * rows + 1] = x[1];
+      x_log[BALL_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -3796,10 +3938,10 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
-    st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, rh);
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ball_sim_stage_linearizing(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -3807,14 +3949,14 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     ball_sim_stage_linearizing(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -3822,16 +3964,16 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
-    st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, r1);
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ball_sim_stage_linearizing(xs, r1, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
     if (status != BALL_OK) {
@@ -3839,15 +3981,19 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
-    /* no carry: the next step's reference is evaluated at its t, not advanced */
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
   }
   *n_rows = rows;
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
@@ -3875,6 +4021,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
   double rh[BALL_NREF];
   double r1[BALL_NREF];
   double sc0[2] = {0.0, 0.0};
+  double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
   double sum_e2 = 0.0;
@@ -3909,9 +4056,10 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < BALL_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
@@ -3943,17 +4091,17 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < BALL_NX; ++i) {
-        x_log[BALL_NX * rows + i] = x[i];
-      }
+      x_log[BALL_NX * rows + 0] = x[0];
+      x_log[BALL_NX * rows + 1] = x[1];
+      x_log[BALL_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -3978,10 +4126,10 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
-    st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, rh);
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -3989,14 +4137,14 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -4004,16 +4152,16 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
-    st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, r1);
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ball_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
     if (status != BALL_OK) {
@@ -4021,15 +4169,19 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
-    /* no carry: the next step's reference is evaluated at its t, not advanced */
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
   }
   *n_rows = rows;
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
@@ -4090,9 +4242,10 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < BALL_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
@@ -4124,17 +4277,17 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < BALL_NX; ++i) {
-        x_log[BALL_NX * rows + i] = x[i];
-      }
+      x_log[BALL_NX * rows + 0] = x[0];
+      x_log[BALL_NX * rows + 1] = x[1];
+      x_log[BALL_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4159,9 +4312,9 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ball_sim_stage_lqr(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
@@ -4170,14 +4323,14 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     ball_sim_stage_lqr(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -4185,15 +4338,15 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ball_sim_stage_lqr(xs, r1, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
@@ -4202,13 +4355,13 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
     {
       const double t_next = (double)(step + 1) * dt;
@@ -4274,9 +4427,10 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < BALL_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
@@ -4308,17 +4462,17 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < BALL_NX; ++i) {
-        x_log[BALL_NX * rows + i] = x[i];
-      }
+      x_log[BALL_NX * rows + 0] = x[0];
+      x_log[BALL_NX * rows + 1] = x[1];
+      x_log[BALL_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4343,9 +4497,9 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
@@ -4354,14 +4508,14 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -4369,15 +4523,15 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ball_sim_stage_lqr_nom(xs, r1, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
@@ -4386,13 +4540,13 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
     {
       const double t_next = (double)(step + 1) * dt;
@@ -4425,6 +4579,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
   double rh[BALL_NREF];
   double r1[BALL_NREF];
   double sc0[2] = {0.0, 0.0};
+  double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
   double sum_e2 = 0.0;
@@ -4459,9 +4614,10 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < BALL_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
@@ -4493,17 +4649,17 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < BALL_NX; ++i) {
-        x_log[BALL_NX * rows + i] = x[i];
-      }
+      x_log[BALL_NX * rows + 0] = x[0];
+      x_log[BALL_NX * rows + 1] = x[1];
+      x_log[BALL_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4528,10 +4684,10 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
-    st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, rh);
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ball_sim_stage_lqr(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -4539,14 +4695,14 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     ball_sim_stage_lqr(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -4554,16 +4710,16 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
-    st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, r1);
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ball_sim_stage_lqr(xs, r1, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
     if (status != BALL_OK) {
@@ -4571,15 +4727,19 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
-    /* no carry: the next step's reference is evaluated at its t, not advanced */
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
   }
   *n_rows = rows;
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
@@ -4607,6 +4767,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
   double rh[BALL_NREF];
   double r1[BALL_NREF];
   double sc0[2] = {0.0, 0.0};
+  double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
   double sum_e2 = 0.0;
@@ -4641,9 +4802,10 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < BALL_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
@@ -4675,17 +4837,17 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < BALL_NX; ++i) {
-        x_log[BALL_NX * rows + i] = x[i];
-      }
+      x_log[BALL_NX * rows + 0] = x[0];
+      x_log[BALL_NX * rows + 1] = x[1];
+      x_log[BALL_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4710,10 +4872,10 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
-    st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, rh);
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -4721,14 +4883,14 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -4736,16 +4898,16 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
-    st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, r1);
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ball_sim_stage_lqr_nom(xs, r1, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
     if (status != BALL_OK) {
@@ -4753,15 +4915,19 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
-    /* no carry: the next step's reference is evaluated at its t, not advanced */
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
   }
   *n_rows = rows;
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
@@ -4822,9 +4988,10 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < BALL_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
@@ -4856,17 +5023,17 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < BALL_NX; ++i) {
-        x_log[BALL_NX * rows + i] = x[i];
-      }
+      x_log[BALL_NX * rows + 0] = x[0];
+      x_log[BALL_NX * rows + 1] = x[1];
+      x_log[BALL_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4891,9 +5058,9 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
@@ -4902,14 +5069,14 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -4917,15 +5084,15 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ball_sim_stage_sliding_bl(xs, r1, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
@@ -4934,13 +5101,13 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
     {
       const double t_next = (double)(step + 1) * dt;
@@ -5006,9 +5173,10 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < BALL_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
@@ -5040,17 +5208,17 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < BALL_NX; ++i) {
-        x_log[BALL_NX * rows + i] = x[i];
-      }
+      x_log[BALL_NX * rows + 0] = x[0];
+      x_log[BALL_NX * rows + 1] = x[1];
+      x_log[BALL_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5075,9 +5243,9 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
@@ -5086,14 +5254,14 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -5101,15 +5269,15 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ball_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
@@ -5118,13 +5286,13 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
     {
       const double t_next = (double)(step + 1) * dt;
@@ -5157,6 +5325,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
   double rh[BALL_NREF];
   double r1[BALL_NREF];
   double sc0[2] = {0.0, 0.0};
+  double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
   double sum_e2 = 0.0;
@@ -5191,9 +5360,10 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < BALL_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
@@ -5225,17 +5395,17 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < BALL_NX; ++i) {
-        x_log[BALL_NX * rows + i] = x[i];
-      }
+      x_log[BALL_NX * rows + 0] = x[0];
+      x_log[BALL_NX * rows + 1] = x[1];
+      x_log[BALL_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5260,10 +5430,10 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
-    st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, rh);
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -5271,14 +5441,14 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -5286,16 +5456,16 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
-    st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, r1);
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ball_sim_stage_sliding_bl(xs, r1, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
     if (status != BALL_OK) {
@@ -5303,15 +5473,19 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
-    /* no carry: the next step's reference is evaluated at its t, not advanced */
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
   }
   *n_rows = rows;
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
@@ -5339,6 +5513,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
   double rh[BALL_NREF];
   double r1[BALL_NREF];
   double sc0[2] = {0.0, 0.0};
+  double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
   double sum_e2 = 0.0;
@@ -5373,9 +5548,10 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < BALL_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
@@ -5407,17 +5583,17 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < BALL_NX; ++i) {
-        x_log[BALL_NX * rows + i] = x[i];
-      }
+      x_log[BALL_NX * rows + 0] = x[0];
+      x_log[BALL_NX * rows + 1] = x[1];
+      x_log[BALL_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5442,10 +5618,10 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
-    st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, rh);
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -5453,14 +5629,14 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != BALL_OK) {
@@ -5468,16 +5644,16 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < BALL_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
-    st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, r1);
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ball_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
     status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
     if (status != BALL_OK) {
@@ -5485,15 +5661,19 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
       break;
     }
     us = o[3];
-    for (i = 0; i < BALL_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
-    /* no carry: the next step's reference is evaluated at its t, not advanced */
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
   }
   *n_rows = rows;
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
@@ -5731,8 +5911,8 @@ int ball_simulate(int controller, int reference, const double *x0,
                     double *x_log, double *u_log, double *xref_log,
                     double *energy_log, long *n_rows, double *metrics)
 {
-  double q[20];
-  double qr[10];
+  double q[21];
+  double qr[29];
   const double umax = u_max; /* BALL_NO_LIMIT (+inf): none; NaN, <= 0: ERR_PARAM */
   int st_par = BALL_OK;
   int st_ref = BALL_OK;
@@ -5763,6 +5943,13 @@ int ball_simulate(int controller, int reference, const double *x0,
       s = BALL_OK;
     }
     ball_sim_pre_ref_bezier(refp, qr);
+    ball_sim_pre_g_bezier(refp, qr + 19);
+    {
+      double tau = 0.0;
+      ball_sim_k_ref_bezier(&tau, qr, qr + 21);
+      tau = 1.0;
+      ball_sim_k_ref_bezier(&tau, qr, qr + 25);
+    }
     break;
   case 1:
     if ((ball_sim_all_finite(refp, BALL_NSINE) == 0)) {

@@ -116,20 +116,22 @@ static void maglev_sim_pre_nested(const double *plant, const double *plant_ctrl,
   double w6;
   double w7;
   double w8;
+  double w9;
   w0 = plant[0];
+  w1 = plant[1];
+  w2 = plant[2];
+  w2 = w2 * w2;
+  w2 = w1 * w2;
+  w0 = w0 / w2;
   out[0] = w0;
-  w0 = plant[1];
-  w1 = plant[2];
-  w1 = w1 * w1;
-  w1 = w0 * w1;
-  out[1] = w1;
-  w1 = plant[4];
+  w0 = plant[4];
   w2 = plant[3];
-  w1 = w1 * w2;
+  w0 = w0 * w2;
   w2 = plant[5];
-  w1 = w1 * w2;
-  out[2] = w1;
-  out[3] = w0;
+  w0 = w0 * w2;
+  w0 = w0 / w1;
+  w0 = -w0;
+  out[1] = w0;
   w0 = 0.5;
   w1 = plant_ctrl[1];
   w0 = w0 * w1;
@@ -138,51 +140,72 @@ static void maglev_sim_pre_nested(const double *plant, const double *plant_ctrl,
   w3 = plant_ctrl[2];
   w3 = w3 * w3;
   w0 = w0 * w3;
-  out[4] = w0;
-  w0 = gains[3];
-  out[5] = w0;
   w4 = plant_ctrl[0];
-  out[6] = w4;
+  w0 = w0 / w4;
+  out[2] = w0;
+  w0 = gains[3];
+  w5 = 1.0 / w0;
+  out[3] = w5;
   w5 = w1 * w3;
-  out[7] = w5;
+  w5 = w4 / w5;
+  out[4] = w5;
   w5 = plant_ctrl[4];
   w6 = plant_ctrl[3];
   w5 = w5 * w6;
   w6 = plant_ctrl[5];
   w5 = w5 * w6;
-  out[8] = w5;
-  out[9] = w1;
+  w6 = w5 / w1;
+  w6 = -w6;
+  out[5] = w6;
   w6 = w0 * w0;
-  out[10] = w6;
+  w7 = 1.0 / w6;
+  out[6] = w7;
+  w7 = 2.0;
+  w7 = w7 / w0;
+  out[7] = w7;
   w7 = gains[2];
   w8 = -w7;
-  out[11] = w8;
-  out[12] = w7;
+  out[8] = w8;
+  out[9] = w7;
   w7 = gains[0];
+  w8 = 1.0 / w7;
+  out[10] = w8;
+  w8 = gains[1];
+  w9 = -w8;
+  out[11] = w9;
+  out[12] = w8;
+  w7 = -w7;
   out[13] = w7;
-  w7 = gains[1];
-  w8 = -w7;
+  w7 = (-1.0);
+  w8 = w7 / w6;
   out[14] = w8;
-  out[15] = w7;
   w6 = w6 * w0;
+  out[15] = w6;
+  w6 = -w2;
   out[16] = w6;
-  w6 = (-2.0);
-  w6 = w6 * w4;
-  w0 = plant_ctrl[7];
-  w6 = w6 * w0;
+  w6 = w4 + w4;
   out[17] = w6;
-  out[18] = w2;
-  w4 = w4 + w4;
-  out[19] = w4;
   w5 = w5 * w3;
-  out[20] = w5;
+  w5 = -w5;
+  out[18] = w5;
+  w5 = (-2.0);
+  w5 = w5 * w4;
+  w4 = plant_ctrl[7];
+  w5 = w5 * w4;
+  out[19] = w5;
   w1 = w1 * w2;
   w1 = w1 * w3;
-  out[21] = w1;
-  w1 = plant[6];
-  out[22] = w1;
-  w1 = plant[7];
-  out[23] = w1;
+  w7 = w7 / w1;
+  out[20] = w7;
+  w7 = plant[6];
+  w3 = 1.0 / w7;
+  out[21] = w3;
+  w3 = plant[7];
+  w3 = w3 / w7;
+  w3 = -w3;
+  out[22] = w3;
+  w6 = w6 / w1;
+  out[23] = w6;
 }
 
 MAGLEV_SIM_INLINE void maglev_sim_stage_nested(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -210,109 +233,102 @@ MAGLEV_SIM_INLINE void maglev_sim_stage_nested(const double *x, const double *re
   double w20;
   double w21;
   double w22;
+  double w23;
   w0 = x[1];
   out[0] = w0;
   w1 = q[0];
   w2 = x[2];
   w3 = w2 * w2;
   w1 = w1 * w3;
-  w4 = q[1];
-  w5 = x[0];
-  w6 = sin(w5);
-  w7 = w6 * w6;
-  w4 = w4 * w7;
-  w1 = w1 / w4;
-  w4 = q[2];
-  w8 = cos(w5);
-  w4 = w4 * w8;
-  w9 = q[3];
-  w4 = w4 / w9;
-  w1 = w1 - w4;
+  w4 = x[0];
+  w5 = sin(w4);
+  w6 = w5 * w5;
+  w1 = w1 / w6;
+  w7 = q[1];
+  w8 = cos(w4);
+  w7 = w7 * w8;
+  w1 = w1 + w7;
   out[1] = w1;
-  w1 = umax[0];
-  w4 = -w1;
-  w9 = q[4];
-  w9 = w9 * w7;
-  w10 = ref[3];
-  w11 = q[16];
-  w12 = q[13];
-  w13 = q[15];
-  w14 = q[14];
-  w15 = ref[1];
-  w15 = w0 - w15;
-  w16 = q[5];
-  w17 = w15 / w16;
-  w18 = q[6];
-  w19 = w18 * w3;
-  w20 = q[7];
-  w20 = w20 * w7;
-  w19 = w19 / w20;
-  w20 = ref[2];
-  w19 = w19 - w20;
-  w20 = q[8];
-  w20 = w20 * w8;
-  w21 = q[9];
-  w20 = w20 / w21;
-  w19 = w19 - w20;
-  w20 = q[10];
-  w19 = w19 / w20;
+  w1 = q[21];
+  w7 = umax[0];
+  w9 = -w7;
+  w10 = q[2];
+  w10 = w10 * w6;
+  w11 = ref[3];
+  w12 = q[15];
+  w13 = q[13];
+  w14 = q[12];
+  w15 = q[11];
+  w16 = q[10];
+  w17 = q[3];
+  w18 = ref[1];
+  w18 = w0 - w18;
+  w17 = w17 * w18;
+  w19 = q[6];
+  w20 = q[4];
+  w20 = w20 * w3;
+  w20 = w20 / w6;
+  w21 = ref[2];
+  w20 = w20 - w21;
+  w21 = q[5];
+  w21 = w21 * w8;
+  w20 = w20 + w21;
+  w19 = w19 * w20;
   w17 = w17 + w19;
-  w20 = q[12];
-  w21 = q[11];
-  w22 = ref[0];
-  w5 = w5 - w22;
-  w5 = w5 + w19;
-  w15 = w15 + w15;
-  w15 = w15 / w16;
-  w5 = w5 + w15;
-  w21 = (w21 > w5) ? w21 : w5;
-  w20 = (w20 < w21) ? w20 : w21;
-  w17 = w17 + w20;
-  w17 = w17 / w12;
-  w14 = (w14 > w17) ? w14 : w17;
-  w13 = (w13 < w14) ? w13 : w14;
+  w21 = q[9];
+  w22 = q[8];
+  w23 = ref[0];
+  w4 = w4 - w23;
+  w4 = w4 + w19;
+  w19 = q[7];
+  w19 = w19 * w18;
+  w4 = w4 + w19;
+  w22 = (w22 > w4) ? w22 : w4;
+  w21 = (w21 < w22) ? w21 : w22;
+  w17 = w17 + w21;
+  w16 = w16 * w17;
+  w15 = (w15 > w16) ? w15 : w16;
+  w14 = (w14 < w15) ? w14 : w15;
+  w13 = w13 * w14;
+  w14 = q[14];
+  w14 = w14 * w20;
+  w13 = w13 + w14;
   w12 = w12 * w13;
-  w12 = w12 + w19;
-  w11 = w11 * w12;
-  w10 = w10 - w11;
-  w11 = q[17];
-  w11 = w11 * w3;
-  w11 = w11 * w6;
-  w12 = q[18];
-  w0 = w0 * w12;
-  w12 = q[19];
-  w12 = w12 * w3;
-  w12 = w12 * w8;
-  w8 = q[20];
-  w3 = w7 * w7;
-  w8 = w8 * w3;
-  w12 = w12 - w8;
-  w0 = w0 * w12;
-  w11 = w11 - w0;
-  w0 = q[21];
-  w12 = w7 * w6;
-  w12 = w0 * w12;
-  w11 = w11 / w12;
-  w10 = w10 - w11;
-  w9 = w9 * w10;
-  w10 = w2 * w18;
-  w9 = w9 / w10;
-  w4 = (w4 > w9) ? w4 : w9;
-  w1 = (w1 < w4) ? w1 : w4;
-  w4 = q[22];
-  w9 = w1 / w4;
-  w10 = q[23];
-  w10 = w2 * w10;
-  w10 = w10 / w4;
-  w9 = w9 - w10;
-  out[2] = w9;
-  out[3] = w1;
-  out[4] = w6;
-  w2 = w2 + w2;
-  w2 = w2 * w18;
-  w0 = w0 * w7;
-  w2 = w2 / w0;
-  out[5] = w2;
+  w11 = w11 + w12;
+  w12 = q[20];
+  w13 = q[16];
+  w13 = w13 * w0;
+  w0 = q[17];
+  w0 = w0 * w3;
+  w0 = w0 * w8;
+  w8 = q[18];
+  w14 = w6 * w6;
+  w8 = w8 * w14;
+  w0 = w0 + w8;
+  w13 = w13 * w0;
+  w0 = q[19];
+  w0 = w0 * w3;
+  w0 = w0 * w5;
+  w13 = w13 + w0;
+  w12 = w12 * w13;
+  w13 = w6 * w5;
+  w12 = w12 / w13;
+  w11 = w11 + w12;
+  w10 = w10 * w11;
+  w10 = w10 / w2;
+  w9 = (w9 > w10) ? w9 : w10;
+  w7 = (w7 < w9) ? w7 : w9;
+  w1 = w1 * w7;
+  w9 = q[22];
+  w9 = w9 * w2;
+  w1 = w1 + w9;
+  out[2] = w1;
+  out[3] = w7;
+  out[4] = w5;
+  w5 = q[23];
+  w5 = w5 * w2;
+  w5 = w5 / w6;
+  out[5] = w5;
 }
 
 /* stage_nested (nominal: plant_ctrl = plant) */
@@ -327,58 +343,79 @@ static void maglev_sim_pre_nested_nom(const double *plant, const double *gains, 
   double w6;
   double w7;
   double w8;
+  double w9;
   w0 = plant[0];
-  out[0] = w0;
   w1 = plant[1];
   w2 = plant[2];
   w2 = w2 * w2;
   w3 = w1 * w2;
-  out[1] = w3;
-  w4 = plant[4];
-  w5 = plant[3];
+  w3 = w0 / w3;
+  out[0] = w3;
+  w3 = plant[4];
+  w4 = plant[3];
+  w3 = w3 * w4;
+  w4 = plant[5];
+  w3 = w3 * w4;
+  w4 = w3 / w1;
+  w4 = -w4;
+  out[1] = w4;
+  w4 = 0.5;
+  w4 = w4 * w1;
+  w5 = plant[6];
   w4 = w4 * w5;
-  w5 = plant[5];
-  w4 = w4 * w5;
+  w4 = w4 * w2;
+  w4 = w4 / w0;
   out[2] = w4;
-  out[3] = w1;
-  w5 = 0.5;
-  w5 = w5 * w1;
-  w6 = plant[6];
-  w5 = w5 * w6;
-  w5 = w5 * w2;
-  out[4] = w5;
-  w5 = gains[3];
-  out[5] = w5;
-  out[6] = w3;
-  out[7] = w4;
-  w3 = w5 * w5;
-  out[8] = w3;
+  w4 = gains[3];
+  w6 = 1.0 / w4;
+  out[3] = w6;
+  w6 = w4 * w4;
+  w7 = 1.0 / w6;
+  out[4] = w7;
+  w7 = 2.0;
+  w7 = w7 / w4;
+  out[5] = w7;
   w7 = gains[2];
   w8 = -w7;
-  out[9] = w8;
-  out[10] = w7;
+  out[6] = w8;
+  out[7] = w7;
   w7 = gains[0];
+  w8 = 1.0 / w7;
+  out[8] = w8;
+  w8 = gains[1];
+  w9 = -w8;
+  out[9] = w9;
+  out[10] = w8;
+  w7 = -w7;
   out[11] = w7;
-  w7 = gains[1];
-  w8 = -w7;
+  w7 = (-1.0);
+  w8 = w7 / w6;
   out[12] = w8;
-  out[13] = w7;
-  w3 = w3 * w5;
-  out[14] = w3;
+  w6 = w6 * w4;
+  out[13] = w6;
+  w6 = -w5;
+  out[14] = w6;
+  w6 = w0 + w0;
+  out[15] = w6;
+  w3 = w3 * w2;
+  w3 = -w3;
+  out[16] = w3;
   w3 = (-2.0);
   w3 = w3 * w0;
-  w5 = plant[7];
-  w3 = w3 * w5;
-  out[15] = w3;
-  out[16] = w6;
-  w0 = w0 + w0;
-  out[17] = w0;
-  w4 = w4 * w2;
-  out[18] = w4;
-  w1 = w1 * w6;
+  w0 = plant[7];
+  w3 = w3 * w0;
+  out[17] = w3;
+  w1 = w1 * w5;
   w1 = w1 * w2;
-  out[19] = w1;
-  out[20] = w5;
+  w7 = w7 / w1;
+  out[18] = w7;
+  w7 = 1.0 / w5;
+  out[19] = w7;
+  w0 = w0 / w5;
+  w0 = -w0;
+  out[20] = w0;
+  w6 = w6 / w1;
+  out[21] = w6;
 }
 
 MAGLEV_SIM_INLINE void maglev_sim_stage_nested_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -406,105 +443,97 @@ MAGLEV_SIM_INLINE void maglev_sim_stage_nested_nom(const double *x, const double
   double w20;
   double w21;
   double w22;
+  double w23;
   w0 = x[1];
   out[0] = w0;
   w1 = q[0];
   w2 = x[2];
   w3 = w2 * w2;
-  w4 = w1 * w3;
-  w5 = q[1];
-  w6 = x[0];
-  w7 = sin(w6);
-  w8 = w7 * w7;
-  w5 = w5 * w8;
-  w5 = w4 / w5;
-  w9 = q[2];
-  w10 = cos(w6);
-  w9 = w9 * w10;
-  w11 = q[3];
-  w9 = w9 / w11;
-  w5 = w5 - w9;
-  out[1] = w5;
-  w5 = umax[0];
-  w9 = -w5;
-  w12 = q[4];
-  w12 = w12 * w8;
+  w1 = w1 * w3;
+  w4 = x[0];
+  w5 = sin(w4);
+  w6 = w5 * w5;
+  w1 = w1 / w6;
+  w7 = q[1];
+  w8 = cos(w4);
+  w7 = w7 * w8;
+  w9 = w1 + w7;
+  out[1] = w9;
+  w9 = q[19];
+  w10 = umax[0];
+  w11 = -w10;
+  w12 = q[2];
+  w12 = w12 * w6;
   w13 = ref[3];
-  w14 = q[14];
+  w14 = q[13];
   w15 = q[11];
-  w16 = q[13];
-  w17 = q[12];
-  w18 = ref[1];
-  w18 = w0 - w18;
-  w19 = q[5];
-  w20 = w18 / w19;
-  w21 = q[6];
-  w21 = w21 * w8;
-  w4 = w4 / w21;
-  w21 = ref[2];
-  w4 = w4 - w21;
-  w21 = q[7];
-  w21 = w21 * w10;
-  w21 = w21 / w11;
-  w4 = w4 - w21;
-  w21 = q[8];
-  w4 = w4 / w21;
-  w20 = w20 + w4;
-  w21 = q[10];
-  w11 = q[9];
-  w22 = ref[0];
-  w6 = w6 - w22;
-  w6 = w6 + w4;
-  w18 = w18 + w18;
-  w18 = w18 / w19;
-  w6 = w6 + w18;
-  w11 = (w11 > w6) ? w11 : w6;
-  w21 = (w21 < w11) ? w21 : w11;
-  w20 = w20 + w21;
-  w20 = w20 / w15;
-  w17 = (w17 > w20) ? w17 : w20;
+  w16 = q[10];
+  w17 = q[9];
+  w18 = q[8];
+  w19 = q[3];
+  w20 = ref[1];
+  w20 = w0 - w20;
+  w19 = w19 * w20;
+  w21 = q[4];
+  w22 = ref[2];
+  w1 = w1 - w22;
+  w1 = w1 + w7;
+  w21 = w21 * w1;
+  w19 = w19 + w21;
+  w7 = q[7];
+  w22 = q[6];
+  w23 = ref[0];
+  w4 = w4 - w23;
+  w4 = w4 + w21;
+  w21 = q[5];
+  w21 = w21 * w20;
+  w4 = w4 + w21;
+  w22 = (w22 > w4) ? w22 : w4;
+  w7 = (w7 < w22) ? w7 : w22;
+  w19 = w19 + w7;
+  w18 = w18 * w19;
+  w17 = (w17 > w18) ? w17 : w18;
   w16 = (w16 < w17) ? w16 : w17;
   w15 = w15 * w16;
-  w15 = w15 + w4;
+  w16 = q[12];
+  w16 = w16 * w1;
+  w15 = w15 + w16;
   w14 = w14 * w15;
-  w13 = w13 - w14;
-  w14 = q[15];
-  w14 = w14 * w3;
-  w14 = w14 * w7;
-  w15 = q[16];
-  w0 = w0 * w15;
-  w4 = q[17];
-  w4 = w4 * w3;
-  w4 = w4 * w10;
-  w10 = q[18];
-  w3 = w8 * w8;
-  w10 = w10 * w3;
-  w4 = w4 - w10;
-  w0 = w0 * w4;
-  w14 = w14 - w0;
-  w0 = q[19];
-  w4 = w8 * w7;
-  w4 = w0 * w4;
-  w14 = w14 / w4;
-  w13 = w13 - w14;
-  w12 = w12 * w13;
-  w13 = w2 * w1;
-  w12 = w12 / w13;
-  w9 = (w9 > w12) ? w9 : w12;
-  w5 = (w5 < w9) ? w5 : w9;
-  w9 = w5 / w15;
-  w12 = q[20];
-  w12 = w2 * w12;
-  w12 = w12 / w15;
-  w9 = w9 - w12;
-  out[2] = w9;
-  out[3] = w5;
-  out[4] = w7;
-  w2 = w2 + w2;
-  w2 = w2 * w1;
+  w13 = w13 + w14;
+  w14 = q[18];
+  w15 = q[14];
+  w15 = w15 * w0;
+  w0 = q[15];
+  w0 = w0 * w3;
   w0 = w0 * w8;
-  w2 = w2 / w0;
-  out[5] = w2;
+  w8 = q[16];
+  w16 = w6 * w6;
+  w8 = w8 * w16;
+  w0 = w0 + w8;
+  w15 = w15 * w0;
+  w0 = q[17];
+  w0 = w0 * w3;
+  w0 = w0 * w5;
+  w15 = w15 + w0;
+  w14 = w14 * w15;
+  w15 = w6 * w5;
+  w14 = w14 / w15;
+  w13 = w13 + w14;
+  w12 = w12 * w13;
+  w12 = w12 / w2;
+  w11 = (w11 > w12) ? w11 : w12;
+  w10 = (w10 < w11) ? w10 : w11;
+  w9 = w9 * w10;
+  w11 = q[20];
+  w11 = w11 * w2;
+  w9 = w9 + w11;
+  out[2] = w9;
+  out[3] = w10;
+  out[4] = w5;
+  w5 = q[21];
+  w5 = w5 * w2;
+  w5 = w5 / w6;
+  out[5] = w5;
 }
 
 /* stage_sliding */
@@ -517,20 +546,22 @@ static void maglev_sim_pre_sliding(const double *plant, const double *plant_ctrl
   double w4;
   double w5;
   double w6;
+  double w7;
   w0 = plant[0];
+  w1 = plant[1];
+  w2 = plant[2];
+  w2 = w2 * w2;
+  w2 = w1 * w2;
+  w0 = w0 / w2;
   out[0] = w0;
-  w0 = plant[1];
-  w1 = plant[2];
-  w1 = w1 * w1;
-  w1 = w0 * w1;
-  out[1] = w1;
-  w1 = plant[4];
+  w0 = plant[4];
   w2 = plant[3];
-  w1 = w1 * w2;
+  w0 = w0 * w2;
   w2 = plant[5];
-  w1 = w1 * w2;
-  out[2] = w1;
-  out[3] = w0;
+  w0 = w0 * w2;
+  w0 = w0 / w1;
+  w0 = -w0;
+  out[1] = w0;
   w0 = 0.5;
   w1 = plant_ctrl[1];
   w0 = w0 * w1;
@@ -539,41 +570,57 @@ static void maglev_sim_pre_sliding(const double *plant, const double *plant_ctrl
   w3 = plant_ctrl[2];
   w3 = w3 * w3;
   w0 = w0 * w3;
-  out[4] = w0;
+  w4 = plant_ctrl[0];
+  w0 = w0 / w4;
+  out[2] = w0;
   w0 = gains[1];
-  out[5] = w0;
-  w0 = gains[2];
-  out[6] = w0;
-  w0 = plant_ctrl[0];
-  out[7] = w0;
-  w4 = w1 * w3;
-  out[8] = w4;
-  w4 = plant_ctrl[4];
-  w5 = plant_ctrl[3];
-  w4 = w4 * w5;
-  w5 = plant_ctrl[5];
-  w4 = w4 * w5;
-  out[9] = w4;
-  out[10] = w1;
-  w5 = gains[0];
+  out[3] = w0;
+  w5 = gains[2];
+  out[4] = w5;
+  w6 = w1 * w3;
+  w6 = w4 / w6;
+  out[5] = w6;
+  w6 = plant_ctrl[4];
+  w7 = plant_ctrl[3];
+  w6 = w6 * w7;
+  w7 = plant_ctrl[5];
+  w6 = w6 * w7;
+  w7 = w6 / w1;
+  w7 = -w7;
+  out[6] = w7;
+  w7 = gains[0];
+  w7 = -w7;
+  out[7] = w7;
+  w0 = -w0;
+  out[8] = w0;
+  w5 = -w5;
+  out[9] = w5;
+  w5 = -w2;
+  out[10] = w5;
+  w5 = w4 + w4;
   out[11] = w5;
-  w5 = (-2.0);
-  w5 = w5 * w0;
-  w6 = plant_ctrl[7];
-  w5 = w5 * w6;
-  out[12] = w5;
-  out[13] = w2;
-  w0 = w0 + w0;
-  out[14] = w0;
-  w4 = w4 * w3;
-  out[15] = w4;
+  w6 = w6 * w3;
+  w6 = -w6;
+  out[12] = w6;
+  w6 = (-2.0);
+  w6 = w6 * w4;
+  w4 = plant_ctrl[7];
+  w6 = w6 * w4;
+  out[13] = w6;
+  w6 = (-1.0);
   w1 = w1 * w2;
   w1 = w1 * w3;
-  out[16] = w1;
-  w1 = plant[6];
-  out[17] = w1;
-  w1 = plant[7];
-  out[18] = w1;
+  w6 = w6 / w1;
+  out[14] = w6;
+  w6 = plant[6];
+  w3 = 1.0 / w6;
+  out[15] = w3;
+  w3 = plant[7];
+  w3 = w3 / w6;
+  w3 = -w3;
+  out[16] = w3;
+  w5 = w5 / w1;
+  out[17] = w5;
 }
 
 MAGLEV_SIM_INLINE void maglev_sim_stage_sliding(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -595,103 +642,91 @@ MAGLEV_SIM_INLINE void maglev_sim_stage_sliding(const double *x, const double *r
   double w14;
   double w15;
   double w16;
-  double w17;
-  double w18;
-  double w19;
   w0 = x[1];
   out[0] = w0;
   w1 = q[0];
   w2 = x[2];
   w3 = w2 * w2;
   w1 = w1 * w3;
-  w4 = q[1];
-  w5 = x[0];
-  w6 = sin(w5);
-  w7 = w6 * w6;
-  w4 = w4 * w7;
-  w1 = w1 / w4;
-  w4 = q[2];
-  w8 = cos(w5);
-  w4 = w4 * w8;
-  w9 = q[3];
-  w4 = w4 / w9;
-  w1 = w1 - w4;
+  w4 = x[0];
+  w5 = sin(w4);
+  w6 = w5 * w5;
+  w1 = w1 / w6;
+  w7 = q[1];
+  w8 = cos(w4);
+  w7 = w7 * w8;
+  w1 = w1 + w7;
   out[1] = w1;
-  w1 = umax[0];
-  w4 = -w1;
-  w9 = q[4];
-  w9 = w9 * w7;
-  w10 = ref[3];
-  w11 = q[11];
-  w12 = q[5];
-  w13 = ref[0];
-  w5 = w5 - w13;
-  w5 = w12 * w5;
-  w13 = ref[2];
-  w5 = w5 - w13;
-  w14 = q[6];
+  w1 = q[15];
+  w7 = umax[0];
+  w9 = -w7;
+  w10 = q[2];
+  w10 = w10 * w6;
+  w11 = ref[3];
+  w12 = q[7];
+  w13 = q[3];
+  w14 = ref[0];
+  w4 = w4 - w14;
+  w13 = w13 * w4;
+  w4 = ref[2];
+  w13 = w13 - w4;
+  w14 = q[4];
   w15 = ref[1];
   w15 = w0 - w15;
-  w16 = w14 * w15;
-  w5 = w5 + w16;
-  w16 = q[7];
-  w17 = w16 * w3;
-  w18 = q[8];
-  w18 = w18 * w7;
-  w17 = w17 / w18;
-  w5 = w5 + w17;
-  w18 = q[9];
-  w18 = w18 * w8;
-  w19 = q[10];
-  w18 = w18 / w19;
-  w5 = w5 - w18;
-  w5 = (w5 < 0.0) ? -1.0 : ((w5 > 0.0) ? 1.0 : 0.0);
-  w11 = w11 * w5;
-  w10 = w10 - w11;
-  w12 = w12 * w15;
-  w10 = w10 - w12;
-  w17 = w17 - w13;
-  w17 = w17 - w18;
-  w14 = w14 * w17;
-  w10 = w10 - w14;
-  w14 = q[12];
+  w14 = w14 * w15;
+  w13 = w13 + w14;
+  w14 = q[5];
   w14 = w14 * w3;
-  w14 = w14 * w6;
-  w17 = q[13];
-  w0 = w0 * w17;
-  w17 = q[14];
-  w17 = w17 * w3;
-  w17 = w17 * w8;
-  w8 = q[15];
-  w3 = w7 * w7;
-  w8 = w8 * w3;
-  w17 = w17 - w8;
-  w0 = w0 * w17;
-  w14 = w14 - w0;
-  w0 = q[16];
-  w17 = w7 * w6;
-  w17 = w0 * w17;
-  w14 = w14 / w17;
-  w10 = w10 - w14;
-  w9 = w9 * w10;
-  w10 = w2 * w16;
-  w9 = w9 / w10;
-  w4 = (w4 > w9) ? w4 : w9;
-  w1 = (w1 < w4) ? w1 : w4;
-  w4 = q[17];
-  w9 = w1 / w4;
-  w10 = q[18];
-  w10 = w2 * w10;
-  w10 = w10 / w4;
-  w9 = w9 - w10;
-  out[2] = w9;
-  out[3] = w1;
-  out[4] = w6;
-  w2 = w2 + w2;
-  w2 = w2 * w16;
-  w0 = w0 * w7;
-  w2 = w2 / w0;
-  out[5] = w2;
+  w14 = w14 / w6;
+  w13 = w13 + w14;
+  w16 = q[6];
+  w16 = w16 * w8;
+  w13 = w13 + w16;
+  w13 = (w13 < 0.0) ? -1.0 : ((w13 > 0.0) ? 1.0 : 0.0);
+  w12 = w12 * w13;
+  w11 = w11 + w12;
+  w12 = q[8];
+  w12 = w12 * w15;
+  w11 = w11 + w12;
+  w12 = q[9];
+  w14 = w14 - w4;
+  w14 = w14 + w16;
+  w12 = w12 * w14;
+  w11 = w11 + w12;
+  w12 = q[14];
+  w14 = q[10];
+  w14 = w14 * w0;
+  w0 = q[11];
+  w0 = w0 * w3;
+  w0 = w0 * w8;
+  w8 = q[12];
+  w16 = w6 * w6;
+  w8 = w8 * w16;
+  w0 = w0 + w8;
+  w14 = w14 * w0;
+  w0 = q[13];
+  w0 = w0 * w3;
+  w0 = w0 * w5;
+  w14 = w14 + w0;
+  w12 = w12 * w14;
+  w14 = w6 * w5;
+  w12 = w12 / w14;
+  w11 = w11 + w12;
+  w10 = w10 * w11;
+  w10 = w10 / w2;
+  w9 = (w9 > w10) ? w9 : w10;
+  w7 = (w7 < w9) ? w7 : w9;
+  w1 = w1 * w7;
+  w9 = q[16];
+  w9 = w9 * w2;
+  w1 = w1 + w9;
+  out[2] = w1;
+  out[3] = w7;
+  out[4] = w5;
+  w5 = q[17];
+  w5 = w5 * w2;
+  w5 = w5 / w6;
+  out[5] = w5;
 }
 
 /* stage_sliding (nominal: plant_ctrl = plant) */
@@ -704,48 +739,64 @@ static void maglev_sim_pre_sliding_nom(const double *plant, const double *gains,
   double w4;
   double w5;
   double w6;
+  double w7;
   w0 = plant[0];
-  out[0] = w0;
   w1 = plant[1];
   w2 = plant[2];
   w2 = w2 * w2;
   w3 = w1 * w2;
-  out[1] = w3;
-  w4 = plant[4];
-  w5 = plant[3];
+  w3 = w0 / w3;
+  out[0] = w3;
+  w3 = plant[4];
+  w4 = plant[3];
+  w3 = w3 * w4;
+  w4 = plant[5];
+  w3 = w3 * w4;
+  w4 = w3 / w1;
+  w4 = -w4;
+  out[1] = w4;
+  w4 = 0.5;
+  w4 = w4 * w1;
+  w5 = plant[6];
   w4 = w4 * w5;
-  w5 = plant[5];
-  w4 = w4 * w5;
+  w4 = w4 * w2;
+  w4 = w4 / w0;
   out[2] = w4;
-  out[3] = w1;
-  w5 = 0.5;
-  w5 = w5 * w1;
-  w6 = plant[6];
-  w5 = w5 * w6;
-  w5 = w5 * w2;
-  out[4] = w5;
-  w5 = gains[1];
-  out[5] = w5;
-  w5 = gains[2];
-  out[6] = w5;
-  out[7] = w3;
-  out[8] = w4;
-  w3 = gains[0];
-  out[9] = w3;
+  w4 = gains[1];
+  out[3] = w4;
+  w6 = gains[2];
+  out[4] = w6;
+  w7 = gains[0];
+  w7 = -w7;
+  out[5] = w7;
+  w4 = -w4;
+  out[6] = w4;
+  w6 = -w6;
+  out[7] = w6;
+  w6 = -w5;
+  out[8] = w6;
+  w6 = w0 + w0;
+  out[9] = w6;
+  w3 = w3 * w2;
+  w3 = -w3;
+  out[10] = w3;
   w3 = (-2.0);
   w3 = w3 * w0;
-  w5 = plant[7];
-  w3 = w3 * w5;
-  out[10] = w3;
-  out[11] = w6;
-  w0 = w0 + w0;
-  out[12] = w0;
-  w4 = w4 * w2;
-  out[13] = w4;
-  w1 = w1 * w6;
+  w0 = plant[7];
+  w3 = w3 * w0;
+  out[11] = w3;
+  w3 = (-1.0);
+  w1 = w1 * w5;
   w1 = w1 * w2;
-  out[14] = w1;
-  out[15] = w5;
+  w3 = w3 / w1;
+  out[12] = w3;
+  w3 = 1.0 / w5;
+  out[13] = w3;
+  w0 = w0 / w5;
+  w0 = -w0;
+  out[14] = w0;
+  w6 = w6 / w1;
+  out[15] = w6;
 }
 
 MAGLEV_SIM_INLINE void maglev_sim_stage_sliding_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -768,98 +819,86 @@ MAGLEV_SIM_INLINE void maglev_sim_stage_sliding_nom(const double *x, const doubl
   double w15;
   double w16;
   double w17;
-  double w18;
-  double w19;
   w0 = x[1];
   out[0] = w0;
   w1 = q[0];
   w2 = x[2];
   w3 = w2 * w2;
-  w4 = w1 * w3;
-  w5 = q[1];
-  w6 = x[0];
-  w7 = sin(w6);
-  w8 = w7 * w7;
-  w5 = w5 * w8;
-  w5 = w4 / w5;
-  w9 = q[2];
-  w10 = cos(w6);
-  w9 = w9 * w10;
-  w11 = q[3];
-  w9 = w9 / w11;
-  w5 = w5 - w9;
-  out[1] = w5;
-  w5 = umax[0];
-  w9 = -w5;
-  w12 = q[4];
-  w12 = w12 * w8;
+  w1 = w1 * w3;
+  w4 = x[0];
+  w5 = sin(w4);
+  w6 = w5 * w5;
+  w1 = w1 / w6;
+  w7 = q[1];
+  w8 = cos(w4);
+  w7 = w7 * w8;
+  w9 = w1 + w7;
+  out[1] = w9;
+  w9 = q[13];
+  w10 = umax[0];
+  w11 = -w10;
+  w12 = q[2];
+  w12 = w12 * w6;
   w13 = ref[3];
-  w14 = q[9];
-  w15 = q[5];
+  w14 = q[5];
+  w15 = q[3];
   w16 = ref[0];
-  w6 = w6 - w16;
-  w6 = w15 * w6;
-  w16 = ref[2];
-  w6 = w6 - w16;
-  w17 = q[6];
-  w18 = ref[1];
-  w18 = w0 - w18;
-  w19 = w17 * w18;
-  w6 = w6 + w19;
-  w19 = q[7];
-  w19 = w19 * w8;
-  w4 = w4 / w19;
-  w6 = w6 + w4;
-  w19 = q[8];
-  w19 = w19 * w10;
-  w19 = w19 / w11;
-  w6 = w6 - w19;
-  w6 = (w6 < 0.0) ? -1.0 : ((w6 > 0.0) ? 1.0 : 0.0);
-  w14 = w14 * w6;
-  w13 = w13 - w14;
-  w15 = w15 * w18;
-  w13 = w13 - w15;
   w4 = w4 - w16;
-  w4 = w4 - w19;
-  w17 = w17 * w4;
-  w13 = w13 - w17;
-  w17 = q[10];
-  w17 = w17 * w3;
-  w17 = w17 * w7;
-  w4 = q[11];
-  w0 = w0 * w4;
-  w19 = q[12];
-  w19 = w19 * w3;
-  w19 = w19 * w10;
-  w10 = q[13];
-  w3 = w8 * w8;
-  w10 = w10 * w3;
-  w19 = w19 - w10;
-  w0 = w0 * w19;
-  w17 = w17 - w0;
-  w0 = q[14];
-  w19 = w8 * w7;
-  w19 = w0 * w19;
-  w17 = w17 / w19;
-  w13 = w13 - w17;
-  w12 = w12 * w13;
-  w13 = w2 * w1;
-  w12 = w12 / w13;
-  w9 = (w9 > w12) ? w9 : w12;
-  w5 = (w5 < w9) ? w5 : w9;
-  w9 = w5 / w4;
-  w12 = q[15];
-  w12 = w2 * w12;
-  w12 = w12 / w4;
-  w9 = w9 - w12;
-  out[2] = w9;
-  out[3] = w5;
-  out[4] = w7;
-  w2 = w2 + w2;
-  w2 = w2 * w1;
+  w15 = w15 * w4;
+  w4 = ref[2];
+  w15 = w15 - w4;
+  w16 = q[4];
+  w17 = ref[1];
+  w17 = w0 - w17;
+  w16 = w16 * w17;
+  w15 = w15 + w16;
+  w15 = w15 + w1;
+  w15 = w15 + w7;
+  w15 = (w15 < 0.0) ? -1.0 : ((w15 > 0.0) ? 1.0 : 0.0);
+  w14 = w14 * w15;
+  w13 = w13 + w14;
+  w14 = q[6];
+  w14 = w14 * w17;
+  w13 = w13 + w14;
+  w14 = q[7];
+  w1 = w1 - w4;
+  w1 = w1 + w7;
+  w14 = w14 * w1;
+  w13 = w13 + w14;
+  w14 = q[12];
+  w1 = q[8];
+  w1 = w1 * w0;
+  w0 = q[9];
+  w0 = w0 * w3;
   w0 = w0 * w8;
-  w2 = w2 / w0;
-  out[5] = w2;
+  w8 = q[10];
+  w7 = w6 * w6;
+  w8 = w8 * w7;
+  w0 = w0 + w8;
+  w1 = w1 * w0;
+  w0 = q[11];
+  w0 = w0 * w3;
+  w0 = w0 * w5;
+  w1 = w1 + w0;
+  w14 = w14 * w1;
+  w1 = w6 * w5;
+  w14 = w14 / w1;
+  w13 = w13 + w14;
+  w12 = w12 * w13;
+  w12 = w12 / w2;
+  w11 = (w11 > w12) ? w11 : w12;
+  w10 = (w10 < w11) ? w10 : w11;
+  w9 = w9 * w10;
+  w11 = q[14];
+  w11 = w11 * w2;
+  w9 = w9 + w11;
+  out[2] = w9;
+  out[3] = w10;
+  out[4] = w5;
+  w5 = q[15];
+  w5 = w5 * w2;
+  w5 = w5 / w6;
+  out[5] = w5;
 }
 
 /* stage_linearizing */
@@ -871,21 +910,21 @@ static void maglev_sim_pre_linearizing(const double *plant, const double *plant_
   double w3;
   double w4;
   double w5;
-  double w6;
   w0 = plant[0];
+  w1 = plant[1];
+  w2 = plant[2];
+  w2 = w2 * w2;
+  w2 = w1 * w2;
+  w0 = w0 / w2;
   out[0] = w0;
-  w0 = plant[1];
-  w1 = plant[2];
-  w1 = w1 * w1;
-  w1 = w0 * w1;
-  out[1] = w1;
-  w1 = plant[4];
+  w0 = plant[4];
   w2 = plant[3];
-  w1 = w1 * w2;
+  w0 = w0 * w2;
   w2 = plant[5];
-  w1 = w1 * w2;
-  out[2] = w1;
-  out[3] = w0;
+  w0 = w0 * w2;
+  w0 = w0 / w1;
+  w0 = -w0;
+  out[1] = w0;
   w0 = 0.5;
   w1 = plant_ctrl[1];
   w0 = w0 * w1;
@@ -894,41 +933,55 @@ static void maglev_sim_pre_linearizing(const double *plant, const double *plant_
   w3 = plant_ctrl[2];
   w3 = w3 * w3;
   w0 = w0 * w3;
-  out[4] = w0;
+  w4 = plant_ctrl[0];
+  w0 = w0 / w4;
+  out[2] = w0;
   w0 = gains[0];
-  out[5] = w0;
+  w0 = -w0;
+  out[3] = w0;
   w0 = gains[1];
-  out[6] = w0;
-  w0 = plant_ctrl[0];
-  out[7] = w0;
-  w4 = w1 * w3;
-  out[8] = w4;
-  w4 = plant_ctrl[4];
+  w0 = -w0;
+  out[4] = w0;
+  w0 = w1 * w3;
+  w0 = w4 / w0;
+  out[5] = w0;
+  w0 = plant_ctrl[4];
   w5 = plant_ctrl[3];
-  w4 = w4 * w5;
+  w0 = w0 * w5;
   w5 = plant_ctrl[5];
-  w4 = w4 * w5;
-  out[9] = w4;
-  out[10] = w1;
+  w0 = w0 * w5;
+  w5 = w0 / w1;
+  w5 = -w5;
+  out[6] = w5;
   w5 = gains[2];
-  out[11] = w5;
-  w5 = (-2.0);
-  w5 = w5 * w0;
-  w6 = plant_ctrl[7];
-  w5 = w5 * w6;
-  out[12] = w5;
-  out[13] = w2;
-  w0 = w0 + w0;
-  out[14] = w0;
-  w4 = w4 * w3;
-  out[15] = w4;
+  w5 = -w5;
+  out[7] = w5;
+  w5 = -w2;
+  out[8] = w5;
+  w5 = w4 + w4;
+  out[9] = w5;
+  w0 = w0 * w3;
+  w0 = -w0;
+  out[10] = w0;
+  w0 = (-2.0);
+  w0 = w0 * w4;
+  w4 = plant_ctrl[7];
+  w0 = w0 * w4;
+  out[11] = w0;
+  w0 = (-1.0);
   w1 = w1 * w2;
   w1 = w1 * w3;
-  out[16] = w1;
-  w1 = plant[6];
-  out[17] = w1;
-  w1 = plant[7];
-  out[18] = w1;
+  w0 = w0 / w1;
+  out[12] = w0;
+  w0 = plant[6];
+  w3 = 1.0 / w0;
+  out[13] = w3;
+  w3 = plant[7];
+  w3 = w3 / w0;
+  w3 = -w3;
+  out[14] = w3;
+  w5 = w5 / w1;
+  out[15] = w5;
 }
 
 MAGLEV_SIM_INLINE void maglev_sim_stage_linearizing(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -947,94 +1000,82 @@ MAGLEV_SIM_INLINE void maglev_sim_stage_linearizing(const double *x, const doubl
   double w11;
   double w12;
   double w13;
-  double w14;
   w0 = x[1];
   out[0] = w0;
   w1 = q[0];
   w2 = x[2];
   w3 = w2 * w2;
   w1 = w1 * w3;
-  w4 = q[1];
-  w5 = x[0];
-  w6 = sin(w5);
-  w7 = w6 * w6;
-  w4 = w4 * w7;
-  w1 = w1 / w4;
-  w4 = q[2];
-  w8 = cos(w5);
-  w4 = w4 * w8;
-  w9 = q[3];
-  w4 = w4 / w9;
-  w1 = w1 - w4;
+  w4 = x[0];
+  w5 = sin(w4);
+  w6 = w5 * w5;
+  w1 = w1 / w6;
+  w7 = q[1];
+  w8 = cos(w4);
+  w7 = w7 * w8;
+  w1 = w1 + w7;
   out[1] = w1;
-  w1 = umax[0];
-  w4 = -w1;
-  w9 = q[4];
-  w9 = w9 * w7;
-  w10 = ref[3];
-  w11 = q[5];
-  w12 = ref[0];
-  w5 = w5 - w12;
-  w11 = w11 * w5;
-  w10 = w10 - w11;
-  w11 = q[6];
-  w5 = ref[1];
-  w5 = w0 - w5;
-  w11 = w11 * w5;
-  w10 = w10 - w11;
-  w11 = q[11];
-  w5 = q[7];
-  w12 = w5 * w3;
-  w13 = q[8];
-  w13 = w13 * w7;
-  w12 = w12 / w13;
+  w1 = q[13];
+  w7 = umax[0];
+  w9 = -w7;
+  w10 = q[2];
+  w10 = w10 * w6;
+  w11 = ref[3];
+  w12 = q[3];
+  w13 = ref[0];
+  w4 = w4 - w13;
+  w12 = w12 * w4;
+  w11 = w11 + w12;
+  w12 = q[4];
+  w4 = ref[1];
+  w4 = w0 - w4;
+  w12 = w12 * w4;
+  w11 = w11 + w12;
+  w12 = q[7];
+  w4 = q[5];
+  w4 = w4 * w3;
+  w4 = w4 / w6;
   w13 = ref[2];
-  w12 = w12 - w13;
-  w13 = q[9];
+  w4 = w4 - w13;
+  w13 = q[6];
   w13 = w13 * w8;
-  w14 = q[10];
-  w13 = w13 / w14;
-  w12 = w12 - w13;
-  w11 = w11 * w12;
-  w10 = w10 - w11;
-  w11 = q[12];
-  w11 = w11 * w3;
-  w11 = w11 * w6;
-  w12 = q[13];
-  w0 = w0 * w12;
-  w12 = q[14];
-  w12 = w12 * w3;
-  w12 = w12 * w8;
-  w8 = q[15];
-  w3 = w7 * w7;
-  w8 = w8 * w3;
-  w12 = w12 - w8;
-  w0 = w0 * w12;
-  w11 = w11 - w0;
-  w0 = q[16];
-  w12 = w7 * w6;
-  w12 = w0 * w12;
-  w11 = w11 / w12;
-  w10 = w10 - w11;
-  w9 = w9 * w10;
-  w10 = w2 * w5;
-  w9 = w9 / w10;
-  w4 = (w4 > w9) ? w4 : w9;
-  w1 = (w1 < w4) ? w1 : w4;
-  w4 = q[17];
-  w9 = w1 / w4;
-  w10 = q[18];
-  w10 = w2 * w10;
-  w10 = w10 / w4;
-  w9 = w9 - w10;
-  out[2] = w9;
-  out[3] = w1;
-  out[4] = w6;
-  w2 = w2 + w2;
-  w2 = w2 * w5;
-  w0 = w0 * w7;
-  w2 = w2 / w0;
-  out[5] = w2;
+  w4 = w4 + w13;
+  w12 = w12 * w4;
+  w11 = w11 + w12;
+  w12 = q[12];
+  w4 = q[8];
+  w4 = w4 * w0;
+  w0 = q[9];
+  w0 = w0 * w3;
+  w0 = w0 * w8;
+  w8 = q[10];
+  w13 = w6 * w6;
+  w8 = w8 * w13;
+  w0 = w0 + w8;
+  w4 = w4 * w0;
+  w0 = q[11];
+  w0 = w0 * w3;
+  w0 = w0 * w5;
+  w4 = w4 + w0;
+  w12 = w12 * w4;
+  w4 = w6 * w5;
+  w12 = w12 / w4;
+  w11 = w11 + w12;
+  w10 = w10 * w11;
+  w10 = w10 / w2;
+  w9 = (w9 > w10) ? w9 : w10;
+  w7 = (w7 < w9) ? w7 : w9;
+  w1 = w1 * w7;
+  w9 = q[14];
+  w9 = w9 * w2;
+  w1 = w1 + w9;
+  out[2] = w1;
+  out[3] = w7;
+  out[4] = w5;
+  w5 = q[15];
+  w5 = w5 * w2;
+  w5 = w5 / w6;
+  out[5] = w5;
 }
 
 /* stage_linearizing (nominal: plant_ctrl = plant) */
@@ -1046,49 +1087,61 @@ static void maglev_sim_pre_linearizing_nom(const double *plant, const double *ga
   double w3;
   double w4;
   double w5;
-  double w6;
   w0 = plant[0];
-  out[0] = w0;
   w1 = plant[1];
   w2 = plant[2];
   w2 = w2 * w2;
   w3 = w1 * w2;
-  out[1] = w3;
-  w4 = plant[4];
-  w5 = plant[3];
+  w3 = w0 / w3;
+  out[0] = w3;
+  w3 = plant[4];
+  w4 = plant[3];
+  w3 = w3 * w4;
+  w4 = plant[5];
+  w3 = w3 * w4;
+  w4 = w3 / w1;
+  w4 = -w4;
+  out[1] = w4;
+  w4 = 0.5;
+  w4 = w4 * w1;
+  w5 = plant[6];
   w4 = w4 * w5;
-  w5 = plant[5];
-  w4 = w4 * w5;
+  w4 = w4 * w2;
+  w4 = w4 / w0;
   out[2] = w4;
-  out[3] = w1;
-  w5 = 0.5;
-  w5 = w5 * w1;
-  w6 = plant[6];
-  w5 = w5 * w6;
-  w5 = w5 * w2;
-  out[4] = w5;
-  w5 = gains[0];
-  out[5] = w5;
-  w5 = gains[1];
-  out[6] = w5;
-  out[7] = w3;
-  out[8] = w4;
-  w3 = gains[2];
-  out[9] = w3;
+  w4 = gains[0];
+  w4 = -w4;
+  out[3] = w4;
+  w4 = gains[1];
+  w4 = -w4;
+  out[4] = w4;
+  w4 = gains[2];
+  w4 = -w4;
+  out[5] = w4;
+  w4 = -w5;
+  out[6] = w4;
+  w4 = w0 + w0;
+  out[7] = w4;
+  w3 = w3 * w2;
+  w3 = -w3;
+  out[8] = w3;
   w3 = (-2.0);
   w3 = w3 * w0;
-  w5 = plant[7];
-  w3 = w3 * w5;
-  out[10] = w3;
-  out[11] = w6;
-  w0 = w0 + w0;
-  out[12] = w0;
-  w4 = w4 * w2;
-  out[13] = w4;
-  w1 = w1 * w6;
+  w0 = plant[7];
+  w3 = w3 * w0;
+  out[9] = w3;
+  w3 = (-1.0);
+  w1 = w1 * w5;
   w1 = w1 * w2;
-  out[14] = w1;
-  out[15] = w5;
+  w3 = w3 / w1;
+  out[10] = w3;
+  w3 = 1.0 / w5;
+  out[11] = w3;
+  w0 = w0 / w5;
+  w0 = -w0;
+  out[12] = w0;
+  w4 = w4 / w1;
+  out[13] = w4;
 }
 
 MAGLEV_SIM_INLINE void maglev_sim_stage_linearizing_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -1114,84 +1167,72 @@ MAGLEV_SIM_INLINE void maglev_sim_stage_linearizing_nom(const double *x, const d
   w1 = q[0];
   w2 = x[2];
   w3 = w2 * w2;
-  w4 = w1 * w3;
-  w5 = q[1];
-  w6 = x[0];
-  w7 = sin(w6);
-  w8 = w7 * w7;
-  w5 = w5 * w8;
-  w5 = w4 / w5;
-  w9 = q[2];
-  w10 = cos(w6);
-  w9 = w9 * w10;
-  w11 = q[3];
-  w9 = w9 / w11;
-  w5 = w5 - w9;
-  out[1] = w5;
-  w5 = umax[0];
-  w9 = -w5;
-  w12 = q[4];
-  w12 = w12 * w8;
+  w1 = w1 * w3;
+  w4 = x[0];
+  w5 = sin(w4);
+  w6 = w5 * w5;
+  w1 = w1 / w6;
+  w7 = q[1];
+  w8 = cos(w4);
+  w7 = w7 * w8;
+  w9 = w1 + w7;
+  out[1] = w9;
+  w9 = q[11];
+  w10 = umax[0];
+  w11 = -w10;
+  w12 = q[2];
+  w12 = w12 * w6;
   w13 = ref[3];
-  w14 = q[5];
+  w14 = q[3];
   w15 = ref[0];
-  w6 = w6 - w15;
-  w14 = w14 * w6;
-  w13 = w13 - w14;
-  w14 = q[6];
-  w6 = ref[1];
-  w6 = w0 - w6;
-  w14 = w14 * w6;
-  w13 = w13 - w14;
-  w14 = q[9];
-  w6 = q[7];
-  w6 = w6 * w8;
-  w4 = w4 / w6;
-  w6 = ref[2];
-  w4 = w4 - w6;
-  w6 = q[8];
-  w6 = w6 * w10;
-  w6 = w6 / w11;
-  w4 = w4 - w6;
+  w4 = w4 - w15;
   w14 = w14 * w4;
-  w13 = w13 - w14;
+  w13 = w13 + w14;
+  w14 = q[4];
+  w4 = ref[1];
+  w4 = w0 - w4;
+  w14 = w14 * w4;
+  w13 = w13 + w14;
+  w14 = q[5];
+  w4 = ref[2];
+  w1 = w1 - w4;
+  w1 = w1 + w7;
+  w14 = w14 * w1;
+  w13 = w13 + w14;
   w14 = q[10];
-  w14 = w14 * w3;
-  w14 = w14 * w7;
-  w4 = q[11];
-  w0 = w0 * w4;
-  w6 = q[12];
-  w6 = w6 * w3;
-  w6 = w6 * w10;
-  w10 = q[13];
-  w3 = w8 * w8;
-  w10 = w10 * w3;
-  w6 = w6 - w10;
-  w0 = w0 * w6;
-  w14 = w14 - w0;
-  w0 = q[14];
-  w6 = w8 * w7;
-  w6 = w0 * w6;
-  w14 = w14 / w6;
-  w13 = w13 - w14;
-  w12 = w12 * w13;
-  w13 = w2 * w1;
-  w12 = w12 / w13;
-  w9 = (w9 > w12) ? w9 : w12;
-  w5 = (w5 < w9) ? w5 : w9;
-  w9 = w5 / w4;
-  w12 = q[15];
-  w12 = w2 * w12;
-  w12 = w12 / w4;
-  w9 = w9 - w12;
-  out[2] = w9;
-  out[3] = w5;
-  out[4] = w7;
-  w2 = w2 + w2;
-  w2 = w2 * w1;
+  w1 = q[6];
+  w1 = w1 * w0;
+  w0 = q[7];
+  w0 = w0 * w3;
   w0 = w0 * w8;
-  w2 = w2 / w0;
-  out[5] = w2;
+  w8 = q[8];
+  w7 = w6 * w6;
+  w8 = w8 * w7;
+  w0 = w0 + w8;
+  w1 = w1 * w0;
+  w0 = q[9];
+  w0 = w0 * w3;
+  w0 = w0 * w5;
+  w1 = w1 + w0;
+  w14 = w14 * w1;
+  w1 = w6 * w5;
+  w14 = w14 / w1;
+  w13 = w13 + w14;
+  w12 = w12 * w13;
+  w12 = w12 / w2;
+  w11 = (w11 > w12) ? w11 : w12;
+  w10 = (w10 < w11) ? w10 : w11;
+  w9 = w9 * w10;
+  w11 = q[12];
+  w11 = w11 * w2;
+  w9 = w9 + w11;
+  out[2] = w9;
+  out[3] = w10;
+  out[4] = w5;
+  w5 = q[13];
+  w5 = w5 * w2;
+  w5 = w5 / w6;
+  out[5] = w5;
 }
 
 /* stage_lqr */
@@ -1204,20 +1245,26 @@ static void maglev_sim_pre_lqr(const double *plant, const double *plant_ctrl, co
   double w4;
   double w5;
   double w6;
-  double w7;
   w0 = plant[0];
+  w1 = plant[1];
+  w2 = plant[2];
+  w2 = w2 * w2;
+  w2 = w1 * w2;
+  w0 = w0 / w2;
   out[0] = w0;
-  w0 = plant[1];
-  w1 = plant[2];
-  w1 = w1 * w1;
-  w1 = w0 * w1;
-  out[1] = w1;
-  w1 = plant[4];
+  w0 = plant[4];
   w2 = plant[3];
-  w1 = w1 * w2;
+  w0 = w0 * w2;
   w2 = plant[5];
-  w1 = w1 * w2;
-  out[2] = w1;
+  w0 = w0 * w2;
+  w0 = w0 / w1;
+  w0 = -w0;
+  out[1] = w0;
+  w0 = gains[0];
+  w0 = -w0;
+  out[2] = w0;
+  w0 = gains[1];
+  w0 = -w0;
   out[3] = w0;
   w0 = plant_ctrl[1];
   out[4] = w0;
@@ -1227,43 +1274,50 @@ static void maglev_sim_pre_lqr(const double *plant, const double *plant_ctrl, co
   w2 = plant_ctrl[5];
   w1 = w1 * w2;
   out[5] = w1;
-  w2 = 0.5;
-  w2 = w2 * w0;
-  w3 = plant_ctrl[6];
-  w2 = w2 * w3;
-  w4 = plant_ctrl[2];
-  w2 = w2 * w4;
-  w5 = plant_ctrl[0];
-  w6 = sqrt(w5);
-  w2 = w2 / w6;
-  out[6] = w2;
-  w2 = (-2.0);
-  w7 = plant_ctrl[7];
-  w2 = w2 * w7;
-  w7 = w4 * w4;
-  w2 = w2 * w7;
-  out[7] = w2;
-  out[8] = w3;
-  w2 = w7 + w7;
-  out[9] = w2;
-  w1 = w1 * w7;
-  out[10] = w1;
-  w0 = w0 * w3;
-  w0 = w0 * w7;
-  out[11] = w0;
-  w0 = gains[0];
-  out[12] = w0;
-  w0 = gains[1];
-  out[13] = w0;
-  w4 = w4 / w6;
-  out[14] = w4;
-  w4 = gains[2];
-  out[15] = w4;
-  w4 = plant[6];
-  out[16] = w4;
-  w4 = plant[7];
-  out[17] = w4;
-  out[18] = w5;
+  w2 = plant_ctrl[2];
+  w3 = plant_ctrl[0];
+  w4 = sqrt(w3);
+  w5 = w2 / w4;
+  w5 = -w5;
+  out[6] = w5;
+  w5 = gains[2];
+  w5 = -w5;
+  out[7] = w5;
+  w5 = 0.5;
+  w5 = w5 * w0;
+  w6 = plant_ctrl[6];
+  w5 = w5 * w6;
+  w5 = w5 * w2;
+  w5 = w5 / w4;
+  out[8] = w5;
+  w5 = -w6;
+  out[9] = w5;
+  w2 = w2 * w2;
+  w5 = w2 + w2;
+  out[10] = w5;
+  w1 = w1 * w2;
+  w1 = -w1;
+  out[11] = w1;
+  w1 = (-2.0);
+  w5 = plant_ctrl[7];
+  w1 = w1 * w5;
+  w1 = w1 * w2;
+  out[12] = w1;
+  w1 = (-1.0);
+  w0 = w0 * w6;
+  w0 = w0 * w2;
+  w1 = w1 / w0;
+  out[13] = w1;
+  w1 = plant[6];
+  w2 = 1.0 / w1;
+  out[14] = w2;
+  w2 = plant[7];
+  w2 = w2 / w1;
+  w2 = -w2;
+  out[15] = w2;
+  w3 = w3 + w3;
+  w3 = w3 / w0;
+  out[16] = w3;
 }
 
 MAGLEV_SIM_INLINE void maglev_sim_stage_lqr(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -1286,100 +1340,91 @@ MAGLEV_SIM_INLINE void maglev_sim_stage_lqr(const double *x, const double *ref, 
   double w15;
   double w16;
   double w17;
-  double w18;
-  double w19;
   w0 = x[1];
   out[0] = w0;
   w1 = q[0];
   w2 = x[2];
   w3 = w2 * w2;
   w1 = w1 * w3;
-  w3 = q[1];
-  w4 = x[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w3 = w3 * w6;
-  w1 = w1 / w3;
-  w3 = q[2];
-  w7 = cos(w4);
-  w3 = w3 * w7;
-  w7 = q[3];
-  w3 = w3 / w7;
-  w1 = w1 - w3;
+  w3 = x[0];
+  w4 = sin(w3);
+  w5 = w4 * w4;
+  w1 = w1 / w5;
+  w6 = q[1];
+  w7 = cos(w3);
+  w6 = w6 * w7;
+  w1 = w1 + w6;
   out[1] = w1;
-  w1 = umax[0];
-  w3 = -w1;
-  w7 = q[6];
-  w8 = ref[2];
-  w9 = q[4];
-  w8 = w8 * w9;
-  w9 = q[5];
-  w10 = ref[0];
-  w11 = cos(w10);
-  w9 = w9 * w11;
-  w8 = w8 + w9;
-  w9 = sqrt(w8);
-  w7 = w7 / w9;
-  w12 = sin(w10);
-  w13 = w12 * w12;
-  w7 = w7 * w13;
-  w14 = ref[3];
-  w15 = q[7];
-  w16 = w13 * w12;
-  w15 = w15 * w16;
-  w15 = w15 * w8;
-  w17 = ref[1];
-  w18 = q[8];
-  w18 = w17 * w18;
-  w19 = q[9];
-  w19 = w19 * w13;
-  w19 = w19 * w8;
-  w19 = w19 * w11;
-  w11 = q[10];
-  w13 = w13 * w13;
-  w11 = w11 * w13;
-  w19 = w19 - w11;
-  w18 = w18 * w19;
-  w15 = w15 - w18;
-  w18 = q[11];
-  w16 = w18 * w16;
-  w15 = w15 / w16;
-  w14 = w14 - w15;
-  w7 = w7 * w14;
-  w12 = fabs(w12);
-  w7 = w7 / w12;
-  w14 = q[12];
-  w4 = w4 - w10;
-  w14 = w14 * w4;
-  w4 = q[13];
-  w0 = w0 - w17;
-  w4 = w4 * w0;
-  w14 = w14 + w4;
-  w4 = q[15];
-  w0 = q[14];
-  w0 = w0 * w9;
+  w1 = q[14];
+  w6 = umax[0];
+  w7 = -w6;
+  w8 = q[2];
+  w9 = ref[0];
+  w3 = w3 - w9;
+  w8 = w8 * w3;
+  w3 = q[3];
+  w10 = ref[1];
+  w0 = w0 - w10;
+  w3 = w3 * w0;
+  w8 = w8 + w3;
+  w3 = q[7];
+  w0 = q[6];
+  w11 = q[4];
+  w12 = ref[2];
+  w11 = w11 * w12;
+  w12 = q[5];
+  w13 = cos(w9);
+  w12 = w12 * w13;
+  w11 = w11 + w12;
+  w12 = sqrt(w11);
   w0 = w0 * w12;
-  w0 = w2 - w0;
-  w4 = w4 * w0;
-  w14 = w14 + w4;
-  w7 = w7 - w14;
-  w3 = (w3 > w7) ? w3 : w7;
-  w1 = (w1 < w3) ? w1 : w3;
-  w3 = q[16];
-  w7 = w1 / w3;
-  w14 = q[17];
-  w14 = w2 * w14;
-  w14 = w14 / w3;
-  w7 = w7 - w14;
-  out[2] = w7;
-  out[3] = w1;
-  out[4] = w5;
-  w2 = w2 + w2;
-  w5 = q[18];
-  w2 = w2 * w5;
-  w18 = w18 * w6;
-  w2 = w2 / w18;
-  out[5] = w2;
+  w9 = sin(w9);
+  w14 = fabs(w9);
+  w0 = w0 * w14;
+  w0 = w2 + w0;
+  w3 = w3 * w0;
+  w8 = w8 + w3;
+  w3 = q[8];
+  w3 = w3 / w12;
+  w12 = w9 * w9;
+  w3 = w3 * w12;
+  w0 = ref[3];
+  w15 = q[13];
+  w16 = q[9];
+  w16 = w16 * w10;
+  w10 = q[10];
+  w10 = w10 * w12;
+  w10 = w10 * w11;
+  w10 = w10 * w13;
+  w13 = q[11];
+  w17 = w12 * w12;
+  w13 = w13 * w17;
+  w10 = w10 + w13;
+  w16 = w16 * w10;
+  w10 = q[12];
+  w12 = w12 * w9;
+  w10 = w10 * w12;
+  w10 = w10 * w11;
+  w16 = w16 + w10;
+  w15 = w15 * w16;
+  w15 = w15 / w12;
+  w0 = w0 + w15;
+  w3 = w3 * w0;
+  w3 = w3 / w14;
+  w8 = w8 + w3;
+  w7 = (w7 > w8) ? w7 : w8;
+  w6 = (w6 < w7) ? w6 : w7;
+  w1 = w1 * w6;
+  w7 = q[15];
+  w7 = w7 * w2;
+  w1 = w1 + w7;
+  out[2] = w1;
+  out[3] = w6;
+  out[4] = w4;
+  w4 = q[16];
+  w4 = w4 * w2;
+  w4 = w4 / w5;
+  out[5] = w4;
 }
 
 /* stage_lqr (nominal: plant_ctrl = plant) */
@@ -1394,50 +1439,67 @@ static void maglev_sim_pre_lqr_nom(const double *plant, const double *gains, dou
   double w6;
   double w7;
   w0 = plant[0];
-  out[0] = w0;
   w1 = plant[1];
   w2 = plant[2];
   w3 = w2 * w2;
   w4 = w1 * w3;
-  out[1] = w4;
+  w4 = w0 / w4;
+  out[0] = w4;
   w4 = plant[4];
   w5 = plant[3];
   w4 = w4 * w5;
   w5 = plant[5];
   w4 = w4 * w5;
-  out[2] = w4;
-  out[3] = w1;
-  out[4] = w4;
-  w5 = 0.5;
-  w5 = w5 * w1;
-  w6 = plant[6];
-  w5 = w5 * w6;
-  w5 = w5 * w2;
-  w0 = sqrt(w0);
-  w5 = w5 / w0;
-  out[5] = w5;
-  w5 = (-2.0);
-  w7 = plant[7];
-  w5 = w5 * w7;
-  w5 = w5 * w3;
-  out[6] = w5;
+  w5 = w4 / w1;
+  w5 = -w5;
+  out[1] = w5;
+  w5 = gains[0];
+  w5 = -w5;
+  out[2] = w5;
+  w5 = gains[1];
+  w5 = -w5;
+  out[3] = w5;
+  out[4] = w1;
+  out[5] = w4;
+  w5 = sqrt(w0);
+  w6 = w2 / w5;
+  w6 = -w6;
+  out[6] = w6;
+  w6 = gains[2];
+  w6 = -w6;
   out[7] = w6;
-  w5 = w3 + w3;
-  out[8] = w5;
+  w6 = 0.5;
+  w6 = w6 * w1;
+  w7 = plant[6];
+  w6 = w6 * w7;
+  w6 = w6 * w2;
+  w6 = w6 / w5;
+  out[8] = w6;
+  w6 = -w7;
+  out[9] = w6;
+  w6 = w3 + w3;
+  out[10] = w6;
   w4 = w4 * w3;
-  out[9] = w4;
-  w1 = w1 * w6;
+  w4 = -w4;
+  out[11] = w4;
+  w4 = (-2.0);
+  w6 = plant[7];
+  w4 = w4 * w6;
+  w4 = w4 * w3;
+  out[12] = w4;
+  w4 = (-1.0);
+  w1 = w1 * w7;
   w1 = w1 * w3;
-  out[10] = w1;
-  w1 = gains[0];
-  out[11] = w1;
-  w1 = gains[1];
-  out[12] = w1;
-  w2 = w2 / w0;
-  out[13] = w2;
-  w2 = gains[2];
-  out[14] = w2;
-  out[15] = w7;
+  w4 = w4 / w1;
+  out[13] = w4;
+  w4 = 1.0 / w7;
+  out[14] = w4;
+  w6 = w6 / w7;
+  w6 = -w6;
+  out[15] = w6;
+  w0 = w0 + w0;
+  w0 = w0 / w1;
+  out[16] = w0;
 }
 
 MAGLEV_SIM_INLINE void maglev_sim_stage_lqr_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -1460,99 +1522,91 @@ MAGLEV_SIM_INLINE void maglev_sim_stage_lqr_nom(const double *x, const double *r
   double w15;
   double w16;
   double w17;
-  double w18;
-  double w19;
-  double w20;
-  double w21;
   w0 = x[1];
   out[0] = w0;
   w1 = q[0];
   w2 = x[2];
   w3 = w2 * w2;
-  w3 = w1 * w3;
-  w4 = q[1];
-  w5 = x[0];
-  w6 = sin(w5);
-  w7 = w6 * w6;
-  w4 = w4 * w7;
-  w3 = w3 / w4;
-  w4 = q[2];
-  w8 = cos(w5);
-  w4 = w4 * w8;
-  w8 = q[3];
-  w4 = w4 / w8;
-  w3 = w3 - w4;
-  out[1] = w3;
-  w3 = umax[0];
-  w4 = -w3;
-  w9 = q[5];
-  w10 = ref[2];
-  w10 = w10 * w8;
-  w8 = q[4];
-  w11 = ref[0];
-  w12 = cos(w11);
-  w8 = w8 * w12;
-  w10 = w10 + w8;
-  w8 = sqrt(w10);
-  w9 = w9 / w8;
-  w13 = sin(w11);
-  w14 = w13 * w13;
-  w9 = w9 * w14;
-  w15 = ref[3];
-  w16 = q[6];
-  w17 = w14 * w13;
-  w16 = w16 * w17;
+  w1 = w1 * w3;
+  w3 = x[0];
+  w4 = sin(w3);
+  w5 = w4 * w4;
+  w1 = w1 / w5;
+  w6 = q[1];
+  w7 = cos(w3);
+  w6 = w6 * w7;
+  w1 = w1 + w6;
+  out[1] = w1;
+  w1 = q[14];
+  w6 = umax[0];
+  w7 = -w6;
+  w8 = q[2];
+  w9 = ref[0];
+  w3 = w3 - w9;
+  w8 = w8 * w3;
+  w3 = q[3];
+  w10 = ref[1];
+  w0 = w0 - w10;
+  w3 = w3 * w0;
+  w8 = w8 + w3;
+  w3 = q[7];
+  w0 = q[6];
+  w11 = q[4];
+  w12 = ref[2];
+  w11 = w11 * w12;
+  w12 = q[5];
+  w13 = cos(w9);
+  w12 = w12 * w13;
+  w11 = w11 + w12;
+  w12 = sqrt(w11);
+  w0 = w0 * w12;
+  w9 = sin(w9);
+  w14 = fabs(w9);
+  w0 = w0 * w14;
+  w0 = w2 + w0;
+  w3 = w3 * w0;
+  w8 = w8 + w3;
+  w3 = q[8];
+  w3 = w3 / w12;
+  w12 = w9 * w9;
+  w3 = w3 * w12;
+  w0 = ref[3];
+  w15 = q[13];
+  w16 = q[9];
   w16 = w16 * w10;
-  w18 = ref[1];
-  w19 = q[7];
-  w20 = w18 * w19;
-  w21 = q[8];
-  w21 = w21 * w14;
-  w21 = w21 * w10;
-  w21 = w21 * w12;
-  w12 = q[9];
-  w14 = w14 * w14;
-  w12 = w12 * w14;
-  w21 = w21 - w12;
-  w20 = w20 * w21;
-  w16 = w16 - w20;
-  w20 = q[10];
-  w17 = w20 * w17;
-  w16 = w16 / w17;
-  w15 = w15 - w16;
-  w9 = w9 * w15;
-  w13 = fabs(w13);
-  w9 = w9 / w13;
-  w15 = q[11];
-  w5 = w5 - w11;
-  w15 = w15 * w5;
-  w5 = q[12];
-  w0 = w0 - w18;
-  w5 = w5 * w0;
-  w15 = w15 + w5;
-  w5 = q[14];
-  w0 = q[13];
-  w0 = w0 * w8;
-  w0 = w0 * w13;
-  w0 = w2 - w0;
-  w5 = w5 * w0;
-  w15 = w15 + w5;
-  w9 = w9 - w15;
-  w4 = (w4 > w9) ? w4 : w9;
-  w3 = (w3 < w4) ? w3 : w4;
-  w4 = w3 / w19;
-  w9 = q[15];
-  w9 = w2 * w9;
-  w9 = w9 / w19;
-  w4 = w4 - w9;
-  out[2] = w4;
-  out[3] = w3;
-  out[4] = w6;
-  w2 = w2 + w2;
-  w2 = w2 * w1;
-  w20 = w20 * w7;
-  w2 = w2 / w20;
-  out[5] = w2;
+  w10 = q[10];
+  w10 = w10 * w12;
+  w10 = w10 * w11;
+  w10 = w10 * w13;
+  w13 = q[11];
+  w17 = w12 * w12;
+  w13 = w13 * w17;
+  w10 = w10 + w13;
+  w16 = w16 * w10;
+  w10 = q[12];
+  w12 = w12 * w9;
+  w10 = w10 * w12;
+  w10 = w10 * w11;
+  w16 = w16 + w10;
+  w15 = w15 * w16;
+  w15 = w15 / w12;
+  w0 = w0 + w15;
+  w3 = w3 * w0;
+  w3 = w3 / w14;
+  w8 = w8 + w3;
+  w7 = (w7 > w8) ? w7 : w8;
+  w6 = (w6 < w7) ? w6 : w7;
+  w1 = w1 * w6;
+  w7 = q[15];
+  w7 = w7 * w2;
+  w1 = w1 + w7;
+  out[2] = w1;
+  out[3] = w6;
+  out[4] = w4;
+  w4 = q[16];
+  w4 = w4 * w2;
+  w4 = w4 / w5;
+  out[5] = w4;
 }
 
 /* stage_sliding_bl */
@@ -1565,20 +1619,22 @@ static void maglev_sim_pre_sliding_bl(const double *plant, const double *plant_c
   double w4;
   double w5;
   double w6;
+  double w7;
   w0 = plant[0];
+  w1 = plant[1];
+  w2 = plant[2];
+  w2 = w2 * w2;
+  w2 = w1 * w2;
+  w0 = w0 / w2;
   out[0] = w0;
-  w0 = plant[1];
-  w1 = plant[2];
-  w1 = w1 * w1;
-  w1 = w0 * w1;
-  out[1] = w1;
-  w1 = plant[4];
+  w0 = plant[4];
   w2 = plant[3];
-  w1 = w1 * w2;
+  w0 = w0 * w2;
   w2 = plant[5];
-  w1 = w1 * w2;
-  out[2] = w1;
-  out[3] = w0;
+  w0 = w0 * w2;
+  w0 = w0 / w1;
+  w0 = -w0;
+  out[1] = w0;
   w0 = 0.5;
   w1 = plant_ctrl[1];
   w0 = w0 * w1;
@@ -1587,43 +1643,60 @@ static void maglev_sim_pre_sliding_bl(const double *plant, const double *plant_c
   w3 = plant_ctrl[2];
   w3 = w3 * w3;
   w0 = w0 * w3;
-  out[4] = w0;
+  w4 = plant_ctrl[0];
+  w0 = w0 / w4;
+  out[2] = w0;
   w0 = gains[2];
-  out[5] = w0;
-  w0 = gains[3];
-  out[6] = w0;
-  w0 = plant_ctrl[0];
-  out[7] = w0;
-  w4 = w1 * w3;
-  out[8] = w4;
-  w4 = plant_ctrl[4];
-  w5 = plant_ctrl[3];
-  w4 = w4 * w5;
-  w5 = plant_ctrl[5];
-  w4 = w4 * w5;
-  out[9] = w4;
-  out[10] = w1;
-  w5 = gains[1];
+  out[3] = w0;
+  w5 = gains[3];
+  out[4] = w5;
+  w6 = w1 * w3;
+  w6 = w4 / w6;
+  out[5] = w6;
+  w6 = plant_ctrl[4];
+  w7 = plant_ctrl[3];
+  w6 = w6 * w7;
+  w7 = plant_ctrl[5];
+  w6 = w6 * w7;
+  w7 = w6 / w1;
+  w7 = -w7;
+  out[6] = w7;
+  w7 = gains[1];
+  w7 = 1.0 / w7;
+  out[7] = w7;
+  w7 = gains[0];
+  w7 = -w7;
+  out[8] = w7;
+  w0 = -w0;
+  out[9] = w0;
+  w5 = -w5;
+  out[10] = w5;
+  w5 = -w2;
   out[11] = w5;
-  w5 = gains[0];
+  w5 = w4 + w4;
   out[12] = w5;
-  w5 = (-2.0);
-  w5 = w5 * w0;
-  w6 = plant_ctrl[7];
-  w5 = w5 * w6;
-  out[13] = w5;
-  out[14] = w2;
-  w0 = w0 + w0;
-  out[15] = w0;
-  w4 = w4 * w3;
-  out[16] = w4;
+  w6 = w6 * w3;
+  w6 = -w6;
+  out[13] = w6;
+  w6 = (-2.0);
+  w6 = w6 * w4;
+  w4 = plant_ctrl[7];
+  w6 = w6 * w4;
+  out[14] = w6;
+  w6 = (-1.0);
   w1 = w1 * w2;
   w1 = w1 * w3;
-  out[17] = w1;
-  w1 = plant[6];
-  out[18] = w1;
-  w1 = plant[7];
-  out[19] = w1;
+  w6 = w6 / w1;
+  out[15] = w6;
+  w6 = plant[6];
+  w3 = 1.0 / w6;
+  out[16] = w3;
+  w3 = plant[7];
+  w3 = w3 / w6;
+  w3 = -w3;
+  out[17] = w3;
+  w5 = w5 / w1;
+  out[18] = w5;
 }
 
 MAGLEV_SIM_INLINE void maglev_sim_stage_sliding_bl(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -1648,107 +1721,96 @@ MAGLEV_SIM_INLINE void maglev_sim_stage_sliding_bl(const double *x, const double
   double w17;
   double w18;
   double w19;
-  double w20;
-  double w21;
   w0 = x[1];
   out[0] = w0;
   w1 = q[0];
   w2 = x[2];
   w3 = w2 * w2;
   w1 = w1 * w3;
-  w4 = q[1];
-  w5 = x[0];
-  w6 = sin(w5);
-  w7 = w6 * w6;
-  w4 = w4 * w7;
-  w1 = w1 / w4;
-  w4 = q[2];
-  w8 = cos(w5);
-  w4 = w4 * w8;
-  w9 = q[3];
-  w4 = w4 / w9;
-  w1 = w1 - w4;
+  w4 = x[0];
+  w5 = sin(w4);
+  w6 = w5 * w5;
+  w1 = w1 / w6;
+  w7 = q[1];
+  w8 = cos(w4);
+  w7 = w7 * w8;
+  w1 = w1 + w7;
   out[1] = w1;
-  w1 = umax[0];
-  w4 = -w1;
-  w9 = q[4];
-  w9 = w9 * w7;
-  w10 = ref[3];
-  w11 = q[12];
-  w12 = 1.0;
-  w13 = (-1.0);
-  w14 = q[5];
-  w15 = ref[0];
-  w5 = w5 - w15;
-  w5 = w14 * w5;
-  w15 = ref[2];
-  w5 = w5 - w15;
-  w16 = q[6];
-  w17 = ref[1];
-  w17 = w0 - w17;
-  w18 = w16 * w17;
-  w5 = w5 + w18;
-  w18 = q[7];
-  w19 = w18 * w3;
-  w20 = q[8];
-  w20 = w20 * w7;
-  w19 = w19 / w20;
-  w5 = w5 + w19;
-  w20 = q[9];
-  w20 = w20 * w8;
-  w21 = q[10];
-  w20 = w20 / w21;
-  w5 = w5 - w20;
-  w21 = q[11];
-  w5 = w5 / w21;
-  w13 = (w13 > w5) ? w13 : w5;
-  w12 = (w12 < w13) ? w12 : w13;
-  w11 = w11 * w12;
-  w10 = w10 - w11;
-  w14 = w14 * w17;
-  w10 = w10 - w14;
-  w19 = w19 - w15;
-  w19 = w19 - w20;
-  w16 = w16 * w19;
-  w10 = w10 - w16;
-  w16 = q[13];
-  w16 = w16 * w3;
-  w16 = w16 * w6;
-  w19 = q[14];
-  w0 = w0 * w19;
-  w19 = q[15];
-  w19 = w19 * w3;
+  w1 = q[16];
+  w7 = umax[0];
+  w9 = -w7;
+  w10 = q[2];
+  w10 = w10 * w6;
+  w11 = ref[3];
+  w12 = q[8];
+  w13 = 1.0;
+  w14 = (-1.0);
+  w15 = q[7];
+  w16 = q[3];
+  w17 = ref[0];
+  w4 = w4 - w17;
+  w16 = w16 * w4;
+  w4 = ref[2];
+  w16 = w16 - w4;
+  w17 = q[4];
+  w18 = ref[1];
+  w18 = w0 - w18;
+  w17 = w17 * w18;
+  w16 = w16 + w17;
+  w17 = q[5];
+  w17 = w17 * w3;
+  w17 = w17 / w6;
+  w16 = w16 + w17;
+  w19 = q[6];
   w19 = w19 * w8;
-  w8 = q[16];
-  w3 = w7 * w7;
-  w8 = w8 * w3;
-  w19 = w19 - w8;
-  w0 = w0 * w19;
-  w16 = w16 - w0;
-  w0 = q[17];
-  w19 = w7 * w6;
-  w19 = w0 * w19;
-  w16 = w16 / w19;
-  w10 = w10 - w16;
-  w9 = w9 * w10;
-  w10 = w2 * w18;
-  w9 = w9 / w10;
-  w4 = (w4 > w9) ? w4 : w9;
-  w1 = (w1 < w4) ? w1 : w4;
-  w4 = q[18];
-  w9 = w1 / w4;
-  w10 = q[19];
-  w10 = w2 * w10;
-  w10 = w10 / w4;
-  w9 = w9 - w10;
-  out[2] = w9;
-  out[3] = w1;
-  out[4] = w6;
-  w2 = w2 + w2;
-  w2 = w2 * w18;
-  w0 = w0 * w7;
-  w2 = w2 / w0;
-  out[5] = w2;
+  w16 = w16 + w19;
+  w15 = w15 * w16;
+  w14 = (w14 > w15) ? w14 : w15;
+  w13 = (w13 < w14) ? w13 : w14;
+  w12 = w12 * w13;
+  w11 = w11 + w12;
+  w12 = q[9];
+  w12 = w12 * w18;
+  w11 = w11 + w12;
+  w12 = q[10];
+  w17 = w17 - w4;
+  w17 = w17 + w19;
+  w12 = w12 * w17;
+  w11 = w11 + w12;
+  w12 = q[15];
+  w17 = q[11];
+  w17 = w17 * w0;
+  w0 = q[12];
+  w0 = w0 * w3;
+  w0 = w0 * w8;
+  w8 = q[13];
+  w19 = w6 * w6;
+  w8 = w8 * w19;
+  w0 = w0 + w8;
+  w17 = w17 * w0;
+  w0 = q[14];
+  w0 = w0 * w3;
+  w0 = w0 * w5;
+  w17 = w17 + w0;
+  w12 = w12 * w17;
+  w17 = w6 * w5;
+  w12 = w12 / w17;
+  w11 = w11 + w12;
+  w10 = w10 * w11;
+  w10 = w10 / w2;
+  w9 = (w9 > w10) ? w9 : w10;
+  w7 = (w7 < w9) ? w7 : w9;
+  w1 = w1 * w7;
+  w9 = q[17];
+  w9 = w9 * w2;
+  w1 = w1 + w9;
+  out[2] = w1;
+  out[3] = w7;
+  out[4] = w5;
+  w5 = q[18];
+  w5 = w5 * w2;
+  w5 = w5 / w6;
+  out[5] = w5;
 }
 
 /* stage_sliding_bl (nominal: plant_ctrl = plant) */
@@ -1761,50 +1823,67 @@ static void maglev_sim_pre_sliding_bl_nom(const double *plant, const double *gai
   double w4;
   double w5;
   double w6;
+  double w7;
   w0 = plant[0];
-  out[0] = w0;
   w1 = plant[1];
   w2 = plant[2];
   w2 = w2 * w2;
   w3 = w1 * w2;
-  out[1] = w3;
-  w4 = plant[4];
-  w5 = plant[3];
+  w3 = w0 / w3;
+  out[0] = w3;
+  w3 = plant[4];
+  w4 = plant[3];
+  w3 = w3 * w4;
+  w4 = plant[5];
+  w3 = w3 * w4;
+  w4 = w3 / w1;
+  w4 = -w4;
+  out[1] = w4;
+  w4 = 0.5;
+  w4 = w4 * w1;
+  w5 = plant[6];
   w4 = w4 * w5;
-  w5 = plant[5];
-  w4 = w4 * w5;
+  w4 = w4 * w2;
+  w4 = w4 / w0;
   out[2] = w4;
-  out[3] = w1;
-  w5 = 0.5;
-  w5 = w5 * w1;
-  w6 = plant[6];
-  w5 = w5 * w6;
-  w5 = w5 * w2;
-  out[4] = w5;
-  w5 = gains[2];
-  out[5] = w5;
-  w5 = gains[3];
-  out[6] = w5;
-  out[7] = w3;
-  out[8] = w4;
-  w3 = gains[1];
-  out[9] = w3;
-  w3 = gains[0];
-  out[10] = w3;
+  w4 = gains[2];
+  out[3] = w4;
+  w6 = gains[3];
+  out[4] = w6;
+  w7 = gains[1];
+  w7 = 1.0 / w7;
+  out[5] = w7;
+  w7 = gains[0];
+  w7 = -w7;
+  out[6] = w7;
+  w4 = -w4;
+  out[7] = w4;
+  w6 = -w6;
+  out[8] = w6;
+  w6 = -w5;
+  out[9] = w6;
+  w6 = w0 + w0;
+  out[10] = w6;
+  w3 = w3 * w2;
+  w3 = -w3;
+  out[11] = w3;
   w3 = (-2.0);
   w3 = w3 * w0;
-  w5 = plant[7];
-  w3 = w3 * w5;
-  out[11] = w3;
-  out[12] = w6;
-  w0 = w0 + w0;
-  out[13] = w0;
-  w4 = w4 * w2;
-  out[14] = w4;
-  w1 = w1 * w6;
+  w0 = plant[7];
+  w3 = w3 * w0;
+  out[12] = w3;
+  w3 = (-1.0);
+  w1 = w1 * w5;
   w1 = w1 * w2;
-  out[15] = w1;
-  out[16] = w5;
+  w3 = w3 / w1;
+  out[13] = w3;
+  w3 = 1.0 / w5;
+  out[14] = w3;
+  w0 = w0 / w5;
+  w0 = -w0;
+  out[15] = w0;
+  w6 = w6 / w1;
+  out[16] = w6;
 }
 
 MAGLEV_SIM_INLINE void maglev_sim_stage_sliding_bl_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -1830,127 +1909,190 @@ MAGLEV_SIM_INLINE void maglev_sim_stage_sliding_bl_nom(const double *x, const do
   double w18;
   double w19;
   double w20;
-  double w21;
   w0 = x[1];
   out[0] = w0;
   w1 = q[0];
   w2 = x[2];
   w3 = w2 * w2;
-  w4 = w1 * w3;
-  w5 = q[1];
-  w6 = x[0];
-  w7 = sin(w6);
-  w8 = w7 * w7;
-  w5 = w5 * w8;
-  w5 = w4 / w5;
-  w9 = q[2];
-  w10 = cos(w6);
-  w9 = w9 * w10;
-  w11 = q[3];
-  w9 = w9 / w11;
-  w5 = w5 - w9;
-  out[1] = w5;
-  w5 = umax[0];
-  w9 = -w5;
-  w12 = q[4];
-  w12 = w12 * w8;
+  w1 = w1 * w3;
+  w4 = x[0];
+  w5 = sin(w4);
+  w6 = w5 * w5;
+  w1 = w1 / w6;
+  w7 = q[1];
+  w8 = cos(w4);
+  w7 = w7 * w8;
+  w9 = w1 + w7;
+  out[1] = w9;
+  w9 = q[14];
+  w10 = umax[0];
+  w11 = -w10;
+  w12 = q[2];
+  w12 = w12 * w6;
   w13 = ref[3];
-  w14 = q[10];
+  w14 = q[6];
   w15 = 1.0;
   w16 = (-1.0);
   w17 = q[5];
-  w18 = ref[0];
-  w6 = w6 - w18;
-  w6 = w17 * w6;
-  w18 = ref[2];
-  w6 = w6 - w18;
-  w19 = q[6];
+  w18 = q[3];
+  w19 = ref[0];
+  w4 = w4 - w19;
+  w18 = w18 * w4;
+  w4 = ref[2];
+  w18 = w18 - w4;
+  w19 = q[4];
   w20 = ref[1];
   w20 = w0 - w20;
-  w21 = w19 * w20;
-  w6 = w6 + w21;
-  w21 = q[7];
-  w21 = w21 * w8;
-  w4 = w4 / w21;
-  w6 = w6 + w4;
-  w21 = q[8];
-  w21 = w21 * w10;
-  w21 = w21 / w11;
-  w6 = w6 - w21;
-  w11 = q[9];
-  w6 = w6 / w11;
-  w16 = (w16 > w6) ? w16 : w6;
+  w19 = w19 * w20;
+  w18 = w18 + w19;
+  w18 = w18 + w1;
+  w18 = w18 + w7;
+  w17 = w17 * w18;
+  w16 = (w16 > w17) ? w16 : w17;
   w15 = (w15 < w16) ? w15 : w16;
   w14 = w14 * w15;
-  w13 = w13 - w14;
-  w17 = w17 * w20;
-  w13 = w13 - w17;
-  w4 = w4 - w18;
-  w4 = w4 - w21;
-  w19 = w19 * w4;
-  w13 = w13 - w19;
-  w19 = q[11];
-  w19 = w19 * w3;
-  w19 = w19 * w7;
-  w4 = q[12];
-  w0 = w0 * w4;
-  w21 = q[13];
-  w21 = w21 * w3;
-  w21 = w21 * w10;
-  w10 = q[14];
-  w3 = w8 * w8;
-  w10 = w10 * w3;
-  w21 = w21 - w10;
-  w0 = w0 * w21;
-  w19 = w19 - w0;
-  w0 = q[15];
-  w21 = w8 * w7;
-  w21 = w0 * w21;
-  w19 = w19 / w21;
-  w13 = w13 - w19;
-  w12 = w12 * w13;
-  w13 = w2 * w1;
-  w12 = w12 / w13;
-  w9 = (w9 > w12) ? w9 : w12;
-  w5 = (w5 < w9) ? w5 : w9;
-  w9 = w5 / w4;
-  w12 = q[16];
-  w12 = w2 * w12;
-  w12 = w12 / w4;
-  w9 = w9 - w12;
-  out[2] = w9;
-  out[3] = w5;
-  out[4] = w7;
-  w2 = w2 + w2;
-  w2 = w2 * w1;
+  w13 = w13 + w14;
+  w14 = q[7];
+  w14 = w14 * w20;
+  w13 = w13 + w14;
+  w14 = q[8];
+  w1 = w1 - w4;
+  w1 = w1 + w7;
+  w14 = w14 * w1;
+  w13 = w13 + w14;
+  w14 = q[13];
+  w1 = q[9];
+  w1 = w1 * w0;
+  w0 = q[10];
+  w0 = w0 * w3;
   w0 = w0 * w8;
-  w2 = w2 / w0;
-  out[5] = w2;
+  w8 = q[11];
+  w7 = w6 * w6;
+  w8 = w8 * w7;
+  w0 = w0 + w8;
+  w1 = w1 * w0;
+  w0 = q[12];
+  w0 = w0 * w3;
+  w0 = w0 * w5;
+  w1 = w1 + w0;
+  w14 = w14 * w1;
+  w1 = w6 * w5;
+  w14 = w14 / w1;
+  w13 = w13 + w14;
+  w12 = w12 * w13;
+  w12 = w12 / w2;
+  w11 = (w11 > w12) ? w11 : w12;
+  w10 = (w10 < w11) ? w10 : w11;
+  w9 = w9 * w10;
+  w11 = q[15];
+  w11 = w11 * w2;
+  w9 = w9 + w11;
+  out[2] = w9;
+  out[3] = w10;
+  out[4] = w5;
+  w5 = q[16];
+  w5 = w5 * w2;
+  w5 = w5 / w6;
+  out[5] = w5;
 }
 
-/* ref_bezier */
+/* ref_bezier: polynomials in tau = min(1, max(0, g(t))) */
 static void maglev_sim_pre_ref_bezier(const double *refp, double *out)
 {
   double w0;
   double w1;
   double w2;
+  double w3;
+  w0 = 70.0;
+  w1 = refp[1];
+  w2 = refp[0];
+  w1 = w1 - w2;
+  w0 = w0 * w1;
+  out[0] = w0;
+  w0 = (-315.0);
+  w0 = w0 * w1;
+  out[1] = w0;
+  w0 = 540.0;
+  w0 = w0 * w1;
+  out[2] = w0;
+  w0 = (-420.0);
+  w0 = w0 * w1;
+  out[3] = w0;
+  w0 = 126.0;
+  w0 = w0 * w1;
+  out[4] = w0;
+  out[5] = w2;
+  w2 = 630.0;
+  w2 = w2 * w1;
+  w0 = refp[3];
+  w3 = refp[2];
+  w0 = w0 - w3;
+  w2 = w2 / w0;
+  out[6] = w2;
+  w2 = (-2520.0);
+  w2 = w2 * w1;
+  w2 = w2 / w0;
+  out[7] = w2;
+  w2 = 3780.0;
+  w2 = w2 * w1;
+  w2 = w2 / w0;
+  out[8] = w2;
+  w2 = 5040.0;
+  w2 = w2 * w1;
+  w3 = w0 * w0;
+  w2 = w2 / w3;
+  out[9] = w2;
+  w2 = (-17640.0);
+  w2 = w2 * w1;
+  w2 = w2 / w3;
+  out[10] = w2;
+  w2 = 22680.0;
+  w2 = w2 * w1;
+  w2 = w2 / w3;
+  out[11] = w2;
+  w2 = (-12600.0);
+  w2 = w2 * w1;
+  w2 = w2 / w3;
+  out[12] = w2;
+  w2 = 2520.0;
+  w2 = w2 * w1;
+  w2 = w2 / w3;
+  out[13] = w2;
+  w2 = 35280.0;
+  w2 = w2 * w1;
+  w3 = w3 * w0;
+  w2 = w2 / w3;
+  out[14] = w2;
+  w2 = (-105840.0);
+  w2 = w2 * w1;
+  w2 = w2 / w3;
+  out[15] = w2;
+  w2 = 113400.0;
+  w2 = w2 * w1;
+  w2 = w2 / w3;
+  out[16] = w2;
+  w2 = (-50400.0);
+  w2 = w2 * w1;
+  w2 = w2 / w3;
+  out[17] = w2;
+  w2 = 7560.0;
+  w2 = w2 * w1;
+  w2 = w2 / w3;
+  out[18] = w2;
+}
+
+static void maglev_sim_pre_g_bezier(const double *refp, double *out)
+{
+  double w0;
+  double w1;
   w0 = refp[2];
   out[0] = w0;
   w1 = refp[3];
   w1 = w1 - w0;
   out[1] = w1;
-  w0 = refp[1];
-  w2 = refp[0];
-  w0 = w0 - w2;
-  out[2] = w0;
-  out[3] = w2;
-  w2 = w1 * w1;
-  out[4] = w2;
-  w2 = w2 * w1;
-  out[5] = w2;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_k_ref_bezier(const double *t, const double *q, double *out)
+MAGLEV_SIM_INLINE void maglev_sim_k_ref_bezier(const double *tau, const double *q, double *out)
 {
   double w0;
   double w1;
@@ -1959,138 +2101,111 @@ MAGLEV_SIM_INLINE void maglev_sim_k_ref_bezier(const double *t, const double *q,
   double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  w0 = q[3];
-  w1 = 1.0;
-  w2 = 0.0;
-  w3 = t[0];
-  w4 = q[0];
-  w3 = w3 - w4;
-  w4 = q[1];
-  w3 = w3 / w4;
-  w2 = (w2 > w3) ? w2 : w3;
-  w1 = (w1 < w2) ? w1 : w2;
+  w0 = q[0];
+  w1 = tau[0];
+  w0 = w0 * w1;
+  w2 = q[1];
+  w0 = w0 + w2;
+  w0 = w0 * w1;
+  w2 = q[2];
+  w0 = w0 + w2;
+  w0 = w0 * w1;
+  w2 = q[3];
+  w0 = w0 + w2;
+  w0 = w0 * w1;
+  w2 = q[4];
+  w0 = w0 + w2;
   w2 = w1 * w1;
   w3 = w2 * w2;
-  w5 = w3 * w1;
-  w6 = q[2];
-  w7 = w5 * w6;
-  w8 = 126.0;
-  w9 = (-420.0);
-  w10 = w9 * w1;
-  w8 = w8 + w10;
-  w10 = (-315.0);
-  w11 = w2 * w1;
-  w10 = w10 * w11;
-  w8 = w8 + w10;
-  w10 = 70.0;
-  w10 = w10 * w3;
-  w8 = w8 + w10;
-  w10 = 540.0;
-  w10 = w10 * w2;
-  w8 = w8 + w10;
-  w7 = w7 * w8;
-  w0 = w0 + w7;
+  w4 = w3 * w1;
+  w0 = w0 * w4;
+  w4 = q[5];
+  w0 = w0 + w4;
   out[0] = w0;
-  w0 = (-945.0);
-  w0 = w0 * w2;
-  w9 = w9 + w0;
-  w0 = 280.0;
-  w0 = w0 * w11;
-  w9 = w9 + w0;
-  w0 = 1080.0;
-  w7 = w0 * w1;
-  w9 = w9 + w7;
-  w5 = w5 * w9;
-  w9 = 5.0;
-  w7 = w9 * w3;
-  w7 = w7 * w8;
-  w5 = w5 + w7;
-  w5 = w6 * w5;
-  w5 = w5 / w4;
-  out[1] = w5;
-  w5 = 10.0;
-  w4 = w5 * w11;
-  w4 = w4 * w6;
-  w7 = 252.0;
-  w8 = (-840.0);
-  w8 = w8 * w1;
-  w7 = w7 + w8;
-  w8 = (-630.0);
-  w8 = w8 * w11;
-  w7 = w7 + w8;
-  w8 = 140.0;
-  w8 = w8 * w3;
-  w7 = w7 + w8;
-  w0 = w0 * w2;
-  w7 = w7 + w0;
-  w0 = 3.0;
-  w0 = w0 * w2;
-  w8 = 36.0;
-  w3 = (-63.0);
-  w3 = w3 * w1;
-  w8 = w8 + w3;
-  w3 = 28.0;
-  w3 = w3 * w2;
-  w8 = w8 + w3;
-  w0 = w0 * w8;
-  w0 = w7 + w0;
-  w3 = (-84.0);
-  w10 = (-189.0);
-  w10 = w10 * w2;
-  w3 = w3 + w10;
-  w10 = 56.0;
-  w10 = w10 * w11;
-  w3 = w3 + w10;
-  w10 = 216.0;
-  w10 = w10 * w1;
-  w3 = w3 + w10;
-  w9 = w9 * w3;
-  w9 = w9 * w1;
-  w0 = w0 + w9;
-  w4 = w4 * w0;
-  w0 = q[4];
-  w4 = w4 / w0;
+  w0 = q[6];
+  w4 = w0 * w1;
+  w5 = q[7];
+  w4 = w4 + w5;
+  w4 = w4 * w1;
+  w6 = q[8];
+  w4 = w4 + w6;
+  w4 = w4 * w1;
+  w4 = w4 + w5;
+  w4 = w4 * w1;
+  w4 = w4 + w0;
+  w4 = w4 * w3;
+  out[1] = w4;
+  w4 = q[9];
+  w4 = w4 * w1;
+  w3 = q[10];
+  w4 = w4 + w3;
+  w4 = w4 * w1;
+  w3 = q[11];
+  w4 = w4 + w3;
+  w4 = w4 * w1;
+  w3 = q[12];
+  w4 = w4 + w3;
+  w4 = w4 * w1;
+  w3 = q[13];
+  w4 = w4 + w3;
+  w3 = w2 * w1;
+  w4 = w4 * w3;
   out[2] = w4;
-  w4 = 30.0;
+  w4 = q[14];
+  w4 = w4 * w1;
+  w3 = q[15];
+  w4 = w4 + w3;
+  w4 = w4 * w1;
+  w3 = q[16];
+  w4 = w4 + w3;
+  w4 = w4 * w1;
+  w3 = q[17];
+  w4 = w4 + w3;
+  w4 = w4 * w1;
+  w1 = q[18];
+  w4 = w4 + w1;
   w4 = w4 * w2;
-  w4 = w4 * w6;
-  w6 = 7.0;
-  w6 = w6 * w11;
-  w11 = (-9.0);
-  w0 = 8.0;
-  w0 = w0 * w1;
-  w11 = w11 + w0;
-  w6 = w6 * w11;
-  w7 = w7 + w6;
-  w5 = w5 * w3;
-  w5 = w5 * w1;
-  w7 = w7 + w5;
-  w5 = 15.0;
-  w5 = w5 * w2;
-  w5 = w5 * w8;
-  w7 = w7 + w5;
-  w4 = w4 * w7;
-  w7 = q[5];
-  w4 = w4 / w7;
   out[3] = w4;
 }
 
+MAGLEV_SIM_INLINE void maglev_sim_k_g_bezier(const double *t, const double *q, double *out)
+{
+  double w0;
+  double w1;
+  w0 = t[0];
+  w1 = q[0];
+  w0 = w0 - w1;
+  w1 = q[1];
+  w0 = w0 / w1;
+  out[0] = w0;
+}
+
 /* reference at t: the checks of maglev_ref_bezier, its parameters' status st_p
- * computed once per run */
-static inline int maglev_sim_ref_bezier(double t, int st_p, const double *q, double *r)
+ * computed once per run; outside g in [0, 1) the values at the
+ * bound, computed once per run */
+MAGLEV_SIM_INLINE int maglev_sim_ref_bezier(double t, int st_p, const double *q, double *r)
 {
   int s;
+  double g;
   if (isfinite(t) == 0) {
     s = MAGLEV_ERR_NONFINITE;
   } else if (st_p != MAGLEV_OK) {
     s = st_p;
   } else {
-    maglev_sim_k_ref_bezier(&t, q, r);
+    maglev_sim_k_g_bezier(&t, q + 19, &g);
+    if (g >= 1.0) {
+      r[0] = q[25];
+      r[1] = q[26];
+      r[2] = q[27];
+      r[3] = q[28];
+    } else if (g < 0.0) {
+      r[0] = q[21];
+      r[1] = q[22];
+      r[2] = q[23];
+      r[3] = q[24];
+    } else {
+      maglev_sim_k_ref_bezier(&g, q, r);
+    }
     s = ((isnan((r[0] - r[0]) + (r[1] - r[1]) + (r[2] - r[2]) + (r[3] - r[3])) == 0)) ? MAGLEV_OK : MAGLEV_ERR_OVERFLOW;
   }
   return s;
@@ -2178,20 +2293,24 @@ static inline int maglev_sim_ref_sine_at(double t, int st_p, const double *q,
 }
 
 /* reference at t = t0 + dt/2 (rot = 0) or t0 + dt (rot = 2): sin and cos of
- * theta(t) from sc0 (at t0) by angle addition */
+ * theta(t) from sc0 (at t0) by angle addition, into sc (which may be sc0) */
 static inline int maglev_sim_ref_sine_adv(double t, int st_p, const double *q,
-                                    const double *sc0, int rot, double *r)
+                                    const double *sc0, int rot, double *sc,
+                                    double *r)
 {
   int s;
-  double sc[2];
+  double sn;
+  double cn;
   const double *cs = q + 6 + rot;
   if (isfinite(t) == 0) {
     s = MAGLEV_ERR_NONFINITE;
   } else if (st_p != MAGLEV_OK) {
     s = st_p;
   } else {
-    sc[0] = sc0[0] * cs[1] + sc0[1] * cs[0];
-    sc[1] = sc0[1] * cs[1] - sc0[0] * cs[0];
+    sn = sc0[0] * cs[1] + sc0[1] * cs[0];
+    cn = sc0[1] * cs[1] - sc0[0] * cs[0];
+    sc[0] = sn;
+    sc[1] = cn;
     maglev_sim_k_sc_sine(sc, q, r);
     s = ((isnan((r[0] - r[0]) + (r[1] - r[1]) + (r[2] - r[2]) + (r[3] - r[3])) == 0)) ? MAGLEV_OK : MAGLEV_ERR_OVERFLOW;
   }
@@ -2309,9 +2428,10 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < MAGLEV_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
@@ -2343,17 +2463,17 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        x_log[MAGLEV_NX * rows + i] = x[i];
-      }
+      x_log[MAGLEV_NX * rows + 0] = x[0];
+      x_log[MAGLEV_NX * rows + 1] = x[1];
+      x_log[MAGLEV_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -2378,9 +2498,9 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     maglev_sim_stage_nested(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
@@ -2389,14 +2509,14 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     maglev_sim_stage_nested(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -2404,15 +2524,15 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     maglev_sim_stage_nested(xs, r1, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
@@ -2421,13 +2541,13 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
     {
       const double t_next = (double)(step + 1) * dt;
@@ -2493,9 +2613,10 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < MAGLEV_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
@@ -2527,17 +2648,17 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        x_log[MAGLEV_NX * rows + i] = x[i];
-      }
+      x_log[MAGLEV_NX * rows + 0] = x[0];
+      x_log[MAGLEV_NX * rows + 1] = x[1];
+      x_log[MAGLEV_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -2562,9 +2683,9 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
@@ -2573,14 +2694,14 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -2588,15 +2709,15 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     maglev_sim_stage_nested_nom(xs, r1, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
@@ -2605,13 +2726,13 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
     {
       const double t_next = (double)(step + 1) * dt;
@@ -2644,6 +2765,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
   double rh[MAGLEV_NREF];
   double r1[MAGLEV_NREF];
   double sc0[2] = {0.0, 0.0};
+  double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
   double sum_e2 = 0.0;
@@ -2678,9 +2800,10 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < MAGLEV_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
@@ -2712,17 +2835,17 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        x_log[MAGLEV_NX * rows + i] = x[i];
-      }
+      x_log[MAGLEV_NX * rows + 0] = x[0];
+      x_log[MAGLEV_NX * rows + 1] = x[1];
+      x_log[MAGLEV_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -2747,10 +2870,10 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
-    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, rh);
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     maglev_sim_stage_nested(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -2758,14 +2881,14 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     maglev_sim_stage_nested(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -2773,16 +2896,16 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
-    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, r1);
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     maglev_sim_stage_nested(xs, r1, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
     if (status != MAGLEV_OK) {
@@ -2790,15 +2913,19 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
-    /* no carry: the next step's reference is evaluated at its t, not advanced */
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
   }
   *n_rows = rows;
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
@@ -2826,6 +2953,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
   double rh[MAGLEV_NREF];
   double r1[MAGLEV_NREF];
   double sc0[2] = {0.0, 0.0};
+  double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
   double sum_e2 = 0.0;
@@ -2860,9 +2988,10 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < MAGLEV_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
@@ -2894,17 +3023,17 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        x_log[MAGLEV_NX * rows + i] = x[i];
-      }
+      x_log[MAGLEV_NX * rows + 0] = x[0];
+      x_log[MAGLEV_NX * rows + 1] = x[1];
+      x_log[MAGLEV_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -2929,10 +3058,10 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
-    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, rh);
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -2940,14 +3069,14 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -2955,16 +3084,16 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
-    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, r1);
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     maglev_sim_stage_nested_nom(xs, r1, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
     if (status != MAGLEV_OK) {
@@ -2972,15 +3101,19 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
-    /* no carry: the next step's reference is evaluated at its t, not advanced */
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
   }
   *n_rows = rows;
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
@@ -3041,9 +3174,10 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < MAGLEV_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
@@ -3075,17 +3209,17 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        x_log[MAGLEV_NX * rows + i] = x[i];
-      }
+      x_log[MAGLEV_NX * rows + 0] = x[0];
+      x_log[MAGLEV_NX * rows + 1] = x[1];
+      x_log[MAGLEV_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -3110,9 +3244,9 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     maglev_sim_stage_sliding(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
@@ -3121,14 +3255,14 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     maglev_sim_stage_sliding(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -3136,15 +3270,15 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     maglev_sim_stage_sliding(xs, r1, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
@@ -3153,13 +3287,13 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
     {
       const double t_next = (double)(step + 1) * dt;
@@ -3225,9 +3359,10 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < MAGLEV_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
@@ -3259,17 +3394,17 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        x_log[MAGLEV_NX * rows + i] = x[i];
-      }
+      x_log[MAGLEV_NX * rows + 0] = x[0];
+      x_log[MAGLEV_NX * rows + 1] = x[1];
+      x_log[MAGLEV_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -3294,9 +3429,9 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
@@ -3305,14 +3440,14 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -3320,15 +3455,15 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     maglev_sim_stage_sliding_nom(xs, r1, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
@@ -3337,13 +3472,13 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
     {
       const double t_next = (double)(step + 1) * dt;
@@ -3376,6 +3511,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
   double rh[MAGLEV_NREF];
   double r1[MAGLEV_NREF];
   double sc0[2] = {0.0, 0.0};
+  double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
   double sum_e2 = 0.0;
@@ -3410,9 +3546,10 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < MAGLEV_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
@@ -3444,17 +3581,17 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        x_log[MAGLEV_NX * rows + i] = x[i];
-      }
+      x_log[MAGLEV_NX * rows + 0] = x[0];
+      x_log[MAGLEV_NX * rows + 1] = x[1];
+      x_log[MAGLEV_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -3479,10 +3616,10 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
-    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, rh);
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     maglev_sim_stage_sliding(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -3490,14 +3627,14 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     maglev_sim_stage_sliding(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -3505,16 +3642,16 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
-    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, r1);
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     maglev_sim_stage_sliding(xs, r1, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
     if (status != MAGLEV_OK) {
@@ -3522,15 +3659,19 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
-    /* no carry: the next step's reference is evaluated at its t, not advanced */
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
   }
   *n_rows = rows;
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
@@ -3558,6 +3699,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
   double rh[MAGLEV_NREF];
   double r1[MAGLEV_NREF];
   double sc0[2] = {0.0, 0.0};
+  double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
   double sum_e2 = 0.0;
@@ -3592,9 +3734,10 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < MAGLEV_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
@@ -3626,17 +3769,17 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        x_log[MAGLEV_NX * rows + i] = x[i];
-      }
+      x_log[MAGLEV_NX * rows + 0] = x[0];
+      x_log[MAGLEV_NX * rows + 1] = x[1];
+      x_log[MAGLEV_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -3661,10 +3804,10 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
-    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, rh);
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -3672,14 +3815,14 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -3687,16 +3830,16 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
-    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, r1);
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     maglev_sim_stage_sliding_nom(xs, r1, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
     if (status != MAGLEV_OK) {
@@ -3704,15 +3847,19 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
-    /* no carry: the next step's reference is evaluated at its t, not advanced */
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
   }
   *n_rows = rows;
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
@@ -3773,9 +3920,10 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < MAGLEV_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
@@ -3807,17 +3955,17 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        x_log[MAGLEV_NX * rows + i] = x[i];
-      }
+      x_log[MAGLEV_NX * rows + 0] = x[0];
+      x_log[MAGLEV_NX * rows + 1] = x[1];
+      x_log[MAGLEV_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -3842,9 +3990,9 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
@@ -3853,14 +4001,14 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -3868,15 +4016,15 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     maglev_sim_stage_linearizing(xs, r1, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
@@ -3885,13 +4033,13 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
     {
       const double t_next = (double)(step + 1) * dt;
@@ -3957,9 +4105,10 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < MAGLEV_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
@@ -3991,17 +4140,17 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        x_log[MAGLEV_NX * rows + i] = x[i];
-      }
+      x_log[MAGLEV_NX * rows + 0] = x[0];
+      x_log[MAGLEV_NX * rows + 1] = x[1];
+      x_log[MAGLEV_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4026,9 +4175,9 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
@@ -4037,14 +4186,14 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -4052,15 +4201,15 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     maglev_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
@@ -4069,13 +4218,13 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
     {
       const double t_next = (double)(step + 1) * dt;
@@ -4108,6 +4257,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
   double rh[MAGLEV_NREF];
   double r1[MAGLEV_NREF];
   double sc0[2] = {0.0, 0.0};
+  double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
   double sum_e2 = 0.0;
@@ -4142,9 +4292,10 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < MAGLEV_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
@@ -4176,17 +4327,17 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        x_log[MAGLEV_NX * rows + i] = x[i];
-      }
+      x_log[MAGLEV_NX * rows + 0] = x[0];
+      x_log[MAGLEV_NX * rows + 1] = x[1];
+      x_log[MAGLEV_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4211,10 +4362,10 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
-    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, rh);
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -4222,14 +4373,14 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -4237,16 +4388,16 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
-    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, r1);
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     maglev_sim_stage_linearizing(xs, r1, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
     if (status != MAGLEV_OK) {
@@ -4254,15 +4405,19 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
-    /* no carry: the next step's reference is evaluated at its t, not advanced */
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
   }
   *n_rows = rows;
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
@@ -4290,6 +4445,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
   double rh[MAGLEV_NREF];
   double r1[MAGLEV_NREF];
   double sc0[2] = {0.0, 0.0};
+  double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
   double sum_e2 = 0.0;
@@ -4324,9 +4480,10 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < MAGLEV_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
@@ -4358,17 +4515,17 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        x_log[MAGLEV_NX * rows + i] = x[i];
-      }
+      x_log[MAGLEV_NX * rows + 0] = x[0];
+      x_log[MAGLEV_NX * rows + 1] = x[1];
+      x_log[MAGLEV_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4393,10 +4550,10 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
-    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, rh);
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -4404,14 +4561,14 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -4419,16 +4576,16 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
-    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, r1);
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     maglev_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
     if (status != MAGLEV_OK) {
@@ -4436,15 +4593,19 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
-    /* no carry: the next step's reference is evaluated at its t, not advanced */
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
   }
   *n_rows = rows;
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
@@ -4505,9 +4666,10 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < MAGLEV_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
@@ -4539,17 +4701,17 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        x_log[MAGLEV_NX * rows + i] = x[i];
-      }
+      x_log[MAGLEV_NX * rows + 0] = x[0];
+      x_log[MAGLEV_NX * rows + 1] = x[1];
+      x_log[MAGLEV_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4574,9 +4736,9 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     maglev_sim_stage_lqr(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
@@ -4585,14 +4747,14 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     maglev_sim_stage_lqr(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -4600,15 +4762,15 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     maglev_sim_stage_lqr(xs, r1, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
@@ -4617,13 +4779,13 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
     {
       const double t_next = (double)(step + 1) * dt;
@@ -4689,9 +4851,10 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < MAGLEV_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
@@ -4723,17 +4886,17 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        x_log[MAGLEV_NX * rows + i] = x[i];
-      }
+      x_log[MAGLEV_NX * rows + 0] = x[0];
+      x_log[MAGLEV_NX * rows + 1] = x[1];
+      x_log[MAGLEV_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4758,9 +4921,9 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
@@ -4769,14 +4932,14 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -4784,15 +4947,15 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     maglev_sim_stage_lqr_nom(xs, r1, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
@@ -4801,13 +4964,13 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
     {
       const double t_next = (double)(step + 1) * dt;
@@ -4840,6 +5003,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
   double rh[MAGLEV_NREF];
   double r1[MAGLEV_NREF];
   double sc0[2] = {0.0, 0.0};
+  double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
   double sum_e2 = 0.0;
@@ -4874,9 +5038,10 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < MAGLEV_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
@@ -4908,17 +5073,17 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        x_log[MAGLEV_NX * rows + i] = x[i];
-      }
+      x_log[MAGLEV_NX * rows + 0] = x[0];
+      x_log[MAGLEV_NX * rows + 1] = x[1];
+      x_log[MAGLEV_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4943,10 +5108,10 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
-    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, rh);
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     maglev_sim_stage_lqr(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -4954,14 +5119,14 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     maglev_sim_stage_lqr(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -4969,16 +5134,16 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
-    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, r1);
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     maglev_sim_stage_lqr(xs, r1, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
     if (status != MAGLEV_OK) {
@@ -4986,15 +5151,19 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
-    /* no carry: the next step's reference is evaluated at its t, not advanced */
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
   }
   *n_rows = rows;
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
@@ -5022,6 +5191,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
   double rh[MAGLEV_NREF];
   double r1[MAGLEV_NREF];
   double sc0[2] = {0.0, 0.0};
+  double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
   double sum_e2 = 0.0;
@@ -5056,9 +5226,10 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < MAGLEV_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
@@ -5090,17 +5261,17 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        x_log[MAGLEV_NX * rows + i] = x[i];
-      }
+      x_log[MAGLEV_NX * rows + 0] = x[0];
+      x_log[MAGLEV_NX * rows + 1] = x[1];
+      x_log[MAGLEV_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5125,10 +5296,10 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
-    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, rh);
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -5136,14 +5307,14 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -5151,16 +5322,16 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
-    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, r1);
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     maglev_sim_stage_lqr_nom(xs, r1, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
     if (status != MAGLEV_OK) {
@@ -5168,15 +5339,19 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
-    /* no carry: the next step's reference is evaluated at its t, not advanced */
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
   }
   *n_rows = rows;
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
@@ -5237,9 +5412,10 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < MAGLEV_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
@@ -5271,17 +5447,17 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        x_log[MAGLEV_NX * rows + i] = x[i];
-      }
+      x_log[MAGLEV_NX * rows + 0] = x[0];
+      x_log[MAGLEV_NX * rows + 1] = x[1];
+      x_log[MAGLEV_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5306,9 +5482,9 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
@@ -5317,14 +5493,14 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -5332,15 +5508,15 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     maglev_sim_stage_sliding_bl(xs, r1, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
@@ -5349,13 +5525,13 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
     {
       const double t_next = (double)(step + 1) * dt;
@@ -5421,9 +5597,10 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < MAGLEV_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
@@ -5455,17 +5632,17 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        x_log[MAGLEV_NX * rows + i] = x[i];
-      }
+      x_log[MAGLEV_NX * rows + 0] = x[0];
+      x_log[MAGLEV_NX * rows + 1] = x[1];
+      x_log[MAGLEV_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5490,9 +5667,9 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
@@ -5501,14 +5678,14 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -5516,15 +5693,15 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     maglev_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
@@ -5533,13 +5710,13 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
     {
       const double t_next = (double)(step + 1) * dt;
@@ -5572,6 +5749,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
   double rh[MAGLEV_NREF];
   double r1[MAGLEV_NREF];
   double sc0[2] = {0.0, 0.0};
+  double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
   double sum_e2 = 0.0;
@@ -5606,9 +5784,10 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < MAGLEV_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
@@ -5640,17 +5819,17 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        x_log[MAGLEV_NX * rows + i] = x[i];
-      }
+      x_log[MAGLEV_NX * rows + 0] = x[0];
+      x_log[MAGLEV_NX * rows + 1] = x[1];
+      x_log[MAGLEV_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5675,10 +5854,10 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
-    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, rh);
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -5686,14 +5865,14 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -5701,16 +5880,16 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
-    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, r1);
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     maglev_sim_stage_sliding_bl(xs, r1, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
     if (status != MAGLEV_OK) {
@@ -5718,15 +5897,19 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
-    /* no carry: the next step's reference is evaluated at its t, not advanced */
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
   }
   *n_rows = rows;
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
@@ -5754,6 +5937,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
   double rh[MAGLEV_NREF];
   double r1[MAGLEV_NREF];
   double sc0[2] = {0.0, 0.0};
+  double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
   double sum_e2 = 0.0;
@@ -5788,9 +5972,10 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     int st_r0;
     int st_rh;
     if (carry != 0) {
-      for (i = 0; i < MAGLEV_NREF; ++i) {
-        r0[i] = r1[i];
-      }
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
       st_r0 = st_r1;
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
@@ -5822,17 +6007,17 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     u0 = o[3];
     i_pos = x[2] > 0.0;
     g_pos = o[4] > 0.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k1[i] = o[i];
-    }
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
     /* log row `step`: the state at t and the input applied from t on */
     if (t_log) {
       t_log[rows] = t;
     }
     if (x_log) {
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        x_log[MAGLEV_NX * rows + i] = x[i];
-      }
+      x_log[MAGLEV_NX * rows + 0] = x[0];
+      x_log[MAGLEV_NX * rows + 1] = x[1];
+      x_log[MAGLEV_NX * rows + 2] = x[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5857,10 +6042,10 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     e_step += dt * 1.0 * u0 * u0 / 6.0;
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k1[i];
-    }
-    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, rh);
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -5868,14 +6053,14 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k2[i] = o[i];
-    }
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 3 at t + dt/2: the same reference */
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 0.5 * dt * k2[i];
-    }
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
     maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
     if (status != MAGLEV_OK) {
@@ -5883,16 +6068,16 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k3[i] = o[i];
-    }
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      xs[i] = x[i] + 1.0 * dt * k3[i];
-    }
-    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, r1);
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     maglev_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
     status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
     if (status != MAGLEV_OK) {
@@ -5900,15 +6085,19 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
       break;
     }
     us = o[3];
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      k4[i] = o[i];
-    }
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
     e_step += dt * 1.0 * us * us / 6.0;
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
     t_prev = t;
-    /* no carry: the next step's reference is evaluated at its t, not advanced */
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
   }
   *n_rows = rows;
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
@@ -6147,7 +6336,7 @@ int maglev_simulate(int controller, int reference, const double *x0,
                     double *energy_log, long *n_rows, double *metrics)
 {
   double q[24];
-  double qr[10];
+  double qr[29];
   const double umax = u_max; /* MAGLEV_NO_LIMIT (+inf): none; NaN, <= 0: ERR_PARAM */
   int st_par = MAGLEV_OK;
   int st_ref = MAGLEV_OK;
@@ -6178,6 +6367,13 @@ int maglev_simulate(int controller, int reference, const double *x0,
       s = MAGLEV_OK;
     }
     maglev_sim_pre_ref_bezier(refp, qr);
+    maglev_sim_pre_g_bezier(refp, qr + 19);
+    {
+      double tau = 0.0;
+      maglev_sim_k_ref_bezier(&tau, qr, qr + 21);
+      tau = 1.0;
+      maglev_sim_k_ref_bezier(&tau, qr, qr + 25);
+    }
     break;
   case 1:
     if ((maglev_sim_all_finite(refp, MAGLEV_NSINE) == 0)) {

@@ -52,15 +52,16 @@ def instructions(driver: Path, *args: str) -> int:
     return int(m.group(1))
 
 
-def per_step(driver: Path, impl: str, controller: str, reference: str, n: int) -> float:
-    return (instructions(driver, impl, controller, reference, str(n))
-            - instructions(driver, impl, controller, reference, "0")) / n
+def per_step(driver: Path, impl: str, controller: str, reference: str, n: int,
+             model: str = "nominal") -> float:
+    return (instructions(driver, impl, controller, reference, str(n), model)
+            - instructions(driver, impl, controller, reference, "0", model)) / n
 
 
 @pytest.mark.parametrize("case", sorted(BUDGET["per_step"]))
 def test_instructions_per_rk4_step_within_budget(driver, case):
-    controller, reference = case.split("/")
-    got = per_step(driver, "gen", controller, reference, BUDGET["steps"])
+    controller, reference, *model = case.split("/")  # model: nominal (default) or mismatch
+    got = per_step(driver, "gen", controller, reference, BUDGET["steps"], *model)
     budget = BUDGET["per_step"][case]
     assert got <= budget * (1 + BUDGET["tolerance"]), (
         f"{case}: {got:.0f} instructions per RK4 step, budget {budget} "

@@ -9,9 +9,16 @@ dispatch to a loop.  The fixed C text comes from :mod:`.sim_templates`.
 
 from __future__ import annotations
 
+import re
 from typing import NamedTuple
 
-from .sim_kernels import Kernels, finite_by_construction, finite_expr, param_status
+from .sim_kernels import (
+    HARMONIC_ANCHOR,
+    Kernels,
+    finite_by_construction,
+    finite_expr,
+    param_status,
+)
 from .sim_templates import BATCH, CARRY, HELD, LOOP
 
 __all__ = ["StageLayout", "stage_layout", "render_checks", "render_loops", "render_sampled",
@@ -54,6 +61,15 @@ def stage_layout(stage_specs) -> StageLayout:
                 {n: s.n_out + i for i, (n, _) in enumerate(s.aux)} != aux:
             raise ValueError(f"{s.name}: unexpected output layout")
     return StageLayout(n_all, s0.n_out - 1, aux["gap"], aux["p"])
+
+
+#: the carry of a harmonic reference: its value and its (sin, cos) at t + dt (advanced by
+#: angle addition, in sc0) are the next step's, except every HARMONIC_ANCHOR steps
+HARMONIC_CARRY = CARRY.replace(
+    "      carry = !(t_next < t4) && !(t_next > t4);\n",
+    f"      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % {HARMONIC_ANCHOR} != 0);\n"
+    f"      /* sin, cos evaluated afresh every {HARMONIC_ANCHOR} steps */\n")
+assert HARMONIC_CARRY != CARRY
 
 
 def _cases(items, fmt, default, var="which", indent="  "):
@@ -165,19 +181,42 @@ def render_loops(plant, ctrls, refs, harm: dict, lay: StageLayout, h: str):
                 loop = LOOP
                 if r.name in harm:
                     rn = f"{h}ref_{r.name}"
-                    loop = (loop.replace("  double r1[MPX_NREF];\n",
-                                         "  double r1[MPX_NREF];\n  double sc0[2] = {0.0, 0.0};\n")
+                    loop = (loop.replace("  double r1[MPX_NREF];\n", "  double r1[MPX_NREF];\n"
+                                         "  double sc0[2] = {0.0, 0.0};\n  double sch[2];\n")
                             .replace("REF_(t, st_ref, qr, r0)", f"{rn}_at(t, st_ref, qr, sc0, r0)")
-                            .replace("REF_(ts, st_ref, qr, rh)", f"{rn}_adv(ts, st_ref, qr, sc0, 0, rh)")
-                            .replace("REF_(t4, st_ref, qr, r1)", f"{rn}_adv(t4, st_ref, qr, sc0, 2, r1)")
-                            .replace(CARRY, "    /* no carry: the next step's reference is "
-                                     "evaluated at its t, not advanced */\n"))
-                C += (loop.replace("RUN_", name).replace("STAGE_", f"{h}stage_{tag}")
-                      .replace("REF_", f"{h}ref_{r.name}").replace("H_", h).replace("MPX_", mp)
-                      .replace("IU_", str(iu)).replace("IGAP_", str(igap))
-                      .replace("IC_", str(ic))).splitlines()
+                            .replace("REF_(ts, st_ref, qr, rh)",
+                                     f"{rn}_adv(ts, st_ref, qr, sc0, 0, sch, rh)")
+                            .replace("REF_(t4, st_ref, qr, r1)",
+                                     f"{rn}_adv(t4, st_ref, qr, sc0, 2, sc0, r1)")
+                            .replace(CARRY, HARMONIC_CARRY))
+                C += unroll((loop.replace("RUN_", name).replace("STAGE_", f"{h}stage_{tag}")
+                             .replace("REF_", f"{h}ref_{r.name}").replace("H_", h)
+                             .replace("MPX_", mp).replace("IU_", str(iu))
+                             .replace("IGAP_", str(igap)).replace("IC_", str(ic))),
+                            {f"{mp}NX": plant.n, f"{mp}NREF": plant.n + 1}).splitlines()
                 C.append("")
     return C, runs
+
+
+_FOR = re.compile(r"^(?P<ind>    +)for \(i = 0; i < (?P<n>\w+); \+\+i\) \{\n"
+                  r"(?P<body>(?:(?P=ind)  [^\n]*\n)+?)(?P=ind)\}\n", re.M)
+
+
+_INDEX = re.compile(r"\bi\b")
+
+
+def unroll(text: str, sizes: dict) -> str:
+    """``text`` with the loops ``for (i = 0; i < N; ++i) { ... }`` over a size macro N of
+    ``sizes`` (its value) written out, inside the step loop (indented by 4 or more);
+    GCC at -O2 keeps such short loops, with their counter and branch, as loops."""
+    def one(m):
+        if m.group("n") not in sizes or "{" in m.group("body"):
+            return m.group(0)
+        ind = m.group("ind")
+        body = [line[len(ind) + 2:] for line in m.group("body").splitlines()]
+        return "".join(ind + _INDEX.sub(str(k), line) + "\n"
+                       for k in range(sizes[m.group("n")]) for line in body)
+    return _FOR.sub(one, text)
 
 
 def render_sampled(plant, ctrls, refs, h: str) -> list[str]:
@@ -291,7 +330,8 @@ def render_entry(plant, ctrls, refs, by_name, kern: Kernels, runs, h: str) -> li
                 f"  qr[{o + 1}] = cos(th);", f"  {h}k_th_{r.name}(&dt, qr + {nb}, &th);",
                 f"  qr[{o + 2}] = sin(th);", f"  qr[{o + 3}] = cos(th);", "}"]
     C += _cases(refs, lambda r: param_status(by_name[f"ref_{r.name}"], names_r, h, mp)
-                + [f"{h}pre_ref_{r.name}(refp, qr);"] + harm_pre(r), "s = " + mp + "SIM_BADARG;",
+                + [f"{h}pre_ref_{r.name}(refp, qr);"] + harm_pre(r) + kern.pre.get(r.name, []),
+                "s = " + mp + "SIM_BADARG;",
                 var="reference")
     C += ["  st_ref = s;", f"  nominal = {h}same(plant_sim, plant_ctrl, {mp}NPLANT);"]
     names_c = {"plant": "plant_sim", "plant_ctrl": "plant_ctrl", "umax": "(&umax)"}

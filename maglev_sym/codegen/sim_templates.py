@@ -12,10 +12,11 @@ __all__ = ["LOOP", "HELD", "CARRY", "BATCH"]
 
 # One continuous-time loop, specialised per controller, reference and model (RUN_, STAGE_,
 # REF_); H_ / MPX_: the helpers' and macros' prefixes; IU_, IGAP_, IC_: indices of u and
-# the gap in the stage outputs and of the current in the state.  The same operations in
-# the same order as the checked loop it replaced (so the same bits), with the reference
-# evaluated once per distinct time: stages 2 and 3 share t + dt/2, and the last stage's
-# reference at t + dt is the next step's when (step + 1) dt rounds to the same time.  The
+# the gap in the stage outputs and of the current in the state.  The operations of the
+# checked loop it replaced, with the reference evaluated once per distinct time: stages 2
+# and 3 share t + dt/2, and the last stage runs at the next step's time (step + 1) dt, so
+# its reference is the next step's (CARRY).  The loops over the state's components are
+# written out by sim_loop.unroll.  The
 # checks at the end of a step (zero-current crossing) are made at the start of the next
 # one, where the kernel has the new gap, before anything of the new step is reported.
 LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, int st_par,
@@ -167,7 +168,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     }
     e_step += dt * 2.0 * us * us / 6.0;
     /* stage 4 at t + dt */
-    t4 = t + 1.0 * dt;
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     for (i = 0; i < MPX_NX; ++i) {
       xs[i] = x[i] + 1.0 * dt * k3[i];
     }

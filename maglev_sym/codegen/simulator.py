@@ -12,8 +12,12 @@ CasADi's ``extract_parametric`` into a part that depends on the parameters only
 (evaluated once per run) and the per-stage part.  The controller's model parameters
 and the simulated plant's are separate symbols; when they are equal (checked once per
 run) a *nominal* kernel, built with one set of symbols, lets CSE merge the terms the
-controller and the plant share.  Every node of these kernels is the same operation on
-the same values as in the checked API's kernels, so the results are the same bits.
+controller and the plant share.  The parameter-only factors of each product (and terms
+of each sum) are grouped first, so that they are hoisted too (a division by a parameter
+becomes a multiplication by its reciprocal); the Bezier reference is printed in Horner
+form and the sine reference advanced by angle addition.  The kernels compute the same
+expressions as the checked API's in another order: results agree to rounding, not to
+the bit (docs/BENCHMARKS.md measures by how much).
 The checks of the checked API are made where they can fail: parameters once per run
 (the status they give is reported at the first evaluation, as the checked API would),
 the state, the reference and the kernel outputs at every stage.  The sampled-data
