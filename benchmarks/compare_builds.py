@@ -98,7 +98,7 @@ def main(argv=None) -> int:
                             if A[0] != B[0] or A[1] != B[1] or abs(A[2] - B[2]) > 1e-12:
                                 rows.append(f"{c}/{r} x0={x0} mismatch={mismatch} hold={hold} "
                                             f"u_max={umax}: status {A[0]} -> {B[0]}, rows "
-                                            f"{A[1]} -> {B[1]}, t_stop {A[2]!r} -> {B[2]!r}")
+                                            f"{A[1]} -> {B[1]}, t_stop {float(A[2])!r} -> {float(B[2])!r}")
                                 continue
                             same += 1
                             if not A[1]:
