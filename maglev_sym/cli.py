@@ -142,6 +142,9 @@ def build_parser() -> argparse.ArgumentParser:
     d = _add(sub, "demo", "paper check, all experiments, figures and reports")
     d.add_argument("--figures", default="figures", help="folder of the figures")
     d.add_argument("--docs", default="docs", help="folder of the Markdown reports")
+    d.add_argument("--compare", choices=["quick", "full", "none"], default="quick",
+                   help="the controller comparison (docs/CONTROLLERS.md): full = its "
+                        "region of attraction on the make-sweeps grid, none = skip it")
     return p
 
 
@@ -240,9 +243,15 @@ def _cmd_bench(args, extra):
 
 
 def _cmd_demo(args):
+    from .atomic_io import OutputPathError
     from .experiments import run_demo
 
-    run_demo(Path(args.figures), Path(args.docs))
+    try:
+        run_demo(Path(args.figures), Path(args.docs),
+                 compare={"quick": True, "full": "full", "none": False}[args.compare])
+    except OutputPathError as exc:
+        print(f"{prog_name()} demo: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_ARGS
     return EXIT_OK
 
 

@@ -19,7 +19,7 @@ from .operating_point import equilibrium_current
 from .paper import SECTION4
 from .parameters import PAPER_PLANT
 from .simulation import SimulationResult, simulate
-from .tuning import OMEGA_CRITERIA, recommend_omega, smallest_omega
+from .tuning import OMEGA_CRITERIA, smallest_omega
 
 __all__ = ["PAPER_X0", "equilibrium_current", "run_demo", "settling_time", "overshoot",
            "chattering"]
@@ -91,12 +91,18 @@ def _magnetic_term_at_stop(res, params=PAPER_PLANT):
     return params.alpha1 * x3**2 / math.sin(x1) ** 2, x1, x3
 
 
-def run_demo(figures: Path, docs: Path) -> dict:
-    """Run every scenario, write all figures and ``docs/REPRODUCTION.md``."""
+def run_demo(figures: Path, docs: Path, compare: bool | str = True) -> dict:
+    """Run every scenario, write all figures and ``docs/REPRODUCTION.md``; with
+    ``compare`` also the controller comparison (``docs/CONTROLLERS.md``,
+    :mod:`maglev_sym.compare`; ``"full"``: its finer region-of-attraction grid)."""
     from .paper_check import report_markdown, report_table, run_checks
 
     figures.mkdir(parents=True, exist_ok=True)
     docs.mkdir(parents=True, exist_ok=True)
+    if compare:  # its outputs checked before the first run
+        from .compare import check_outputs
+
+        check_outputs(docs / "CONTROLLERS.md", figures)
     print("== paper check ==")
     checks = run_checks()
     print(report_table(checks))
@@ -208,6 +214,11 @@ def run_demo(figures: Path, docs: Path) -> dict:
     R["ball"] = ball.runs
     atomic_write_text(docs / "REPRODUCTION.md", text)
     print(f"wrote {docs / 'REPRODUCTION.md'} and figures in {figures}/")
+    if compare:
+        print("== the controllers compared (docs/CONTROLLERS.md) ==")
+        from . import compare as cmp
+
+        R["compare"] = cmp.write(docs / "CONTROLLERS.md", figures, full=compare == "full")
     return R
 
 
@@ -395,7 +406,9 @@ def _omega_section() -> str:
             if ch.result is not None:
                 low = f"{float(np.min(ch.result.x[:, 0])):.2f} rad"
         L.append(f"| {ref} | " + " | ".join(cells) + f" | {low} |")
-    rec = recommend_omega(PAPER_X0)
+    from .compare import recommendation
+
+    rec = recommendation()  # shared with the comparison's scaled row
     over = next((c.omega for c in rec.checks if rec.omega is not None and c.omega > rec.omega
                  and any(v > 30.0 for v in c.peak_u.values())), None)
     L += ["", "Even the last threshold leaves the beam falling far below its start before the "

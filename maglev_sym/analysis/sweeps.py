@@ -19,9 +19,10 @@ from ..simulation import simulate
 from ..sweeps import Sweep, grid, run_sweep, uniform, values
 
 __all__ = ["SIZES", "TOL_STRICT", "TOL_LOOSE", "T_SINE", "T_BEZIER", "TAIL", "PLANT_ERR",
-           "CLASSES", "MERGE", "PAPER_CONTROLLERS", "SweepRunner", "classify", "tracks",
+           "CLASSES", "MERGE", "PAPER_CONTROLLERS", "swept_controllers", "SweepRunner", "classify", "tracks",
            "intervals", "bridged", "RegionOfAttraction", "CriticalCurrent", "Robustness",
-           "SampledData", "Throughput", "region_of_attraction", "critical_current",
+           "SampledData", "Throughput", "VoltageRegion", "voltage_region",
+           "region_of_attraction", "critical_current",
            "robustness", "sampled_data", "throughput", "smallest_omegas"]
 
 TOL_STRICT, TOL_LOOSE = 1e-3, 1e-2  # rad: steady-state RMS error of a "tracking" run
@@ -30,8 +31,17 @@ T_SINE, T_BEZIER = 16.0, 10.0
 #: rest-to-rest reference after its transition (7-10 s)
 TAIL = {"sine": 4.0, "bezier": 3.0}
 PLANT_ERR = ("Ce", "m", "L", "R")
-#: the report compares the paper's two controllers (figure panels, table columns)
+#: the paper's two controllers (the throughput benchmark runs the first)
 PAPER_CONTROLLERS = ("nested", "sliding")
+
+
+def swept_controllers() -> tuple[str, ...]:
+    """Every registered controller, in registry order: the maps, the robustness and the
+    sampled-data tables have one entry per controller (a new plugin appears without a
+    change here)."""
+    from ..controllers import controllers
+
+    return tuple(controllers())
 
 #: problem sizes: quick (make sweeps) and full (make sweeps-full)
 SIZES = {
@@ -41,6 +51,9 @@ SIZES = {
                   Ts=(0, 1, 2, 3, 4, 5, 6, 7, 8, 10, 12, 15, 20, 25, 30, 40, 50),
                   U=(None, 80, 60, 50, 45, 40, 35, 32, 30, 28, 26, 24, 22, 20, 18, 15, 12, 10),
                   bench=400, repeats=3),
+    # a seconds-long run of every analysis (tests): not a result
+    "smoke": dict(roa=(6, 4), crit=5, mirror=(3, 2), eq_line=5, mc=3, levels=(0.02, 0.1),
+                  oat=(0.01,), Ts=(0, 1, 5), U=(None, 30), bench=4, repeats=1),
     "full": dict(roa=(201, 113), crit=801, mirror=(26, 15), eq_line=501, mc=1000,
                  levels=(0.005, 0.01, 0.02, 0.05, 0.1, 0.15, 0.2),
                  oat=tuple(float(v) for v in np.geomspace(1e-3, 0.3, 30)),
@@ -53,6 +66,11 @@ SIZES = {
 CLASSES = ["tracked", "large_error", "zero_current", "zero_air_gap", "no_real_current", "blowup",
            "nonfinite", "other"]
 MERGE = 3  # gaps of at most this many grid points are bridged when listing intervals
+
+
+def _slug(name: str) -> str:
+    """A file-name stem of a configuration name (``nested, on reference`` -> ``nested_on_reference``)."""
+    return "_".join("".join(ch if ch.isalnum() else " " for ch in name).split())
 
 
 def classify(outcome: np.ndarray) -> np.ndarray:
@@ -147,28 +165,30 @@ class RegionOfAttraction:
     x1: np.ndarray
     x3: np.ndarray
     table: dict
-    cls: np.ndarray  # (2, n1, n3) outcome classes
-    ok: np.ndarray  # (2, n1, n3) tracks
+    cls: np.ndarray  # (n_controllers, n1, n3) outcome classes
+    ok: np.ndarray  # (n_controllers, n1, n3) tracks
     mirror_shape: tuple[int, int]
     n_mirror: int
     mismatches: int
     xe: np.ndarray  # angles of the equilibrium line
-    eq_ok: np.ndarray  # (2, ne)
-    eq_outcome: np.ndarray  # (2 * ne,)
+    eq_ok: np.ndarray  # (n_controllers, ne)
+    eq_outcome: np.ndarray  # (n_controllers * ne,)
+    controllers: tuple = PAPER_CONTROLLERS
 
 
 def region_of_attraction(runner: SweepRunner) -> RegionOfAttraction:
-    """Region of attraction of both controllers on the sinusoid (see docs/SWEEPS.md)."""
+    """Region of attraction of every controller on the sinusoid (see docs/SWEEPS.md)."""
     p = runner.p
-    ctrl = list(PAPER_CONTROLLERS)
+    ctrl = list(swept_controllers())
+    nc = len(ctrl)
     n1, n3 = p["roa"]
     x1 = np.linspace(-1.0, 1.5, n1)
     x3 = np.linspace(0.0, 14.0, n3)
     sw = sweep_of("sine", controller=ctrl,
                   axes={"x1_0": grid(-1.0, 1.5, n1), "x3_0": grid(0.0, 14.0, n3)})
     t = runner.run(sw, "roa")
-    cls = classify(t["outcome"]).reshape(2, n1, n3)
-    ok = tracks(t, TOL_STRICT).reshape(2, n1, n3)
+    cls = classify(t["outcome"]).reshape(nc, n1, n3)
+    ok = tracks(t, TOL_STRICT).reshape(nc, n1, n3)
     # mirror check: outcome at -x3 equals the outcome at +x3
     m1, m3 = p["mirror"]
     xm3 = np.linspace(0.5, 14.0, m3)
@@ -182,10 +202,10 @@ def region_of_attraction(runner: SweepRunner) -> RegionOfAttraction:
     ne = p["eq_line"]
     eq = runner.run(sweep_of("sine", controller=ctrl,
                              axes={"x1_0": grid(-1.0, 1.5, ne), "x3_0": "equilibrium"}), "roa_eq")
-    eq_ok = tracks(eq, TOL_STRICT).reshape(2, ne)
+    eq_ok = tracks(eq, TOL_STRICT).reshape(nc, ne)
     xe = np.linspace(-1.0, 1.5, ne)
     return RegionOfAttraction(x1, x3, t, cls, ok, (m1, m3), n_mirror, mism, xe, eq_ok,
-                              eq["outcome"])
+                              eq["outcome"], tuple(ctrl))
 
 
 @dataclass
@@ -196,22 +216,25 @@ class CriticalCurrent:
     #: (x1(0), scanned max x3(0), equilibrium current, [intervals per controller], step,
     #: [outcomes in the bridged gaps per controller])
     rows: list = field(default_factory=list)
+    controllers: tuple = PAPER_CONTROLLERS
 
 
 def critical_current(runner: SweepRunner) -> CriticalCurrent:
     """Scan x3(0) at x1(0) = -0.1 and 0.4 rad."""
     nc = runner.p["crit"]
+    ctrl = swept_controllers()
+    k_all = range(len(ctrl))
     out_rows = []
     for a, hi in ((-0.1, 4.0), (0.4, 8.0)):
-        t = runner.run(sweep_of("sine", controller=list(PAPER_CONTROLLERS),
+        t = runner.run(sweep_of("sine", controller=list(ctrl),
                                 axes={"x1_0": a, "x3_0": grid(0.0, hi, nc)}), f"crit_{a:+.1f}")
         x3 = np.linspace(0.0, hi, nc)
-        ok = tracks(t, TOL_STRICT).reshape(2, nc)
-        out = t["outcome"].reshape(2, nc)
-        gaps = [bridged(ok[k], out[k]) for k in (0, 1)]
+        ok = tracks(t, TOL_STRICT).reshape(len(ctrl), nc)
+        out = t["outcome"].reshape(len(ctrl), nc)
+        gaps = [bridged(ok[k], out[k]) for k in k_all]
         out_rows.append((a, hi, equilibrium_current(a),
-                         [intervals(x3, ok[k], MERGE) for k in (0, 1)], hi / (nc - 1), gaps))
-    return CriticalCurrent(nc, out_rows)
+                         [intervals(x3, ok[k], MERGE) for k in k_all], hi / (nc - 1), gaps))
+    return CriticalCurrent(nc, out_rows, ctrl)
 
 
 # ------------------------------------------------------------------ robustness
@@ -233,18 +256,19 @@ class Robustness:
 
 
 def configs(omega_sine: float) -> list:
-    """The start/controller configurations of the robustness analysis."""
+    """The start/controller configurations of the robustness analysis: every registered
+    controller from the two starts, and the time-scaled nested controller from the paper's
+    x0 (colour: the controller; line style: the start)."""
     s1 = {"x1_0": 0.4, "x3_0": equilibrium_current(0.4)}
     s2 = {"x1_0": PAPER_X0[0], "x3_0": equilibrium_current(PAPER_X0[0])}
-    nested, sliding = PAPER_CONTROLLERS
-    return [
-        ("nested, on reference", nested, s1, "C0", "-"),
-        ("sliding, on reference", sliding, s1, "C3", "-"),
-        ("nested, x1(0)=-0.1 eq.", nested, s2, "C0", "--"),
-        ("sliding, x1(0)=-0.1 eq.", sliding, s2, "C3", "--"),
-        (f"nested w={omega_sine:.2f}, paper x0", nested,
-         {"x1_0": PAPER_X0[0], "x3_0": PAPER_X0[2], "gain.omega": omega_sine}, "C2", ":"),
-    ]
+    ctrl = swept_controllers()
+    colour = {c: f"C{i % 10}" for i, c in enumerate(ctrl)}
+    out = [(f"{c}, on reference", c, s1, colour[c], "-") for c in ctrl]
+    out += [(f"{c}, x1(0)=-0.1 eq.", c, s2, colour[c], "--") for c in ctrl]
+    out.append((f"nested w={omega_sine:.2f}, paper x0", "nested",
+                {"x1_0": PAPER_X0[0], "x3_0": PAPER_X0[2], "gain.omega": omega_sine},
+                "k", ":"))
+    return out
 
 
 def robustness(runner: SweepRunner, omega_sine: float) -> Robustness:
@@ -256,14 +280,14 @@ def robustness(runner: SweepRunner, omega_sine: float) -> Robustness:
         for lvl in levels:
             ax = dict(start, **{f"plant.{p}": uniform(-lvl, lvl) for p in PLANT_ERR})
             mc_res[name, lvl] = runner.run(sweep_of("sine", controller=ctrl, samples=mc, seed=2026,
-                                                    axes=ax), f"robust_{ctrl}_{lvl:g}")
+                                                    axes=ax), f"robust_{_slug(name)}_{lvl:g}")
     d = np.array(sorted({0.0, *oat, *(-v for v in oat)}))
     oat_res = {}
     for name, ctrl, start, _, _ in cfgs:
         for p in PLANT_ERR:
             oat_res[name, p] = runner.run(sweep_of("sine", controller=ctrl,
                                                    axes=dict(start, **{f"plant.{p}": values(*d)})),
-                                          f"oat_{ctrl}_{p}")
+                                          f"oat_{_slug(name)}_{p}")
     return Robustness(omega_sine, equilibrium_current(PAPER_X0[0]), equilibrium_current(0.4),
                       cfgs, mc, levels, oat, d, mc_res, oat_res)
 
@@ -319,12 +343,11 @@ def sampled_data(runner: SweepRunner, omega_sine: float, omega_bezier: float) ->
     s1 = {"x1_0": 0.4, "x3_0": i_eq04}
     s2 = {"x1_0": PAPER_X0[0], "x3_0": i_eq}
     paper = {"x1_0": PAPER_X0[0], "x3_0": PAPER_X0[2]}
-    nested, sliding = PAPER_CONTROLLERS
-    rows = [("nested, x1(0)=-0.1 eq.", nested, s2, {}),
-            ("sliding, x1(0)=-0.1 eq.", sliding, s2, {}),
-            ("nested w*, paper x0", nested, paper, {"sine": omega_sine, "bezier": omega_bezier}),
-            ("nested, on reference", nested, s1, None),
-            ("sliding, on reference", sliding, s1, None)]
+    ctrl = swept_controllers()
+    rows = [(f"{c}, x1(0)=-0.1 eq.", c, s2, {}) for c in ctrl]
+    rows.append(("nested w*, paper x0", "nested", paper,
+                 {"sine": omega_sine, "bezier": omega_bezier}))
+    rows += [(f"{c}, on reference", c, s1, None) for c in ctrl]
     refs = [("bezier", T_BEZIER), ("sine", T_SINE)]
     res = {}
     for name, ctrl, start, om in rows:
@@ -335,7 +358,7 @@ def sampled_data(runner: SweepRunner, omega_sine: float, omega_bezier: float) ->
             if om:
                 ax["gain.omega"] = om[ref]
             res[name, ref] = runner.run(sweep_of(ref, controller=ctrl, axes=ax),
-                                        f"sampled_{ctrl}_{ref}")
+                                        f"sampled_{_slug(name)}_{ref}")
     limits = {}
     for name, _, _, _ in rows:  # the order of the figure's panels and of the table
         for ref, _ in refs:
@@ -355,6 +378,41 @@ def sampled_data(runner: SweepRunner, omega_sine: float, omega_bezier: float) ->
                               if r.completed else r.status)
     return SampledData(omega_sine, omega_bezier, i_eq, i_eq04, Ts, U, rows, refs, res, limits,
                        confirm)
+
+
+# ------------------------------------------------------------------ voltage limit
+@dataclass
+class VoltageRegion:
+    """The guaranteed no-clip region of the nested controller (analysis.voltage_region):
+    per (omega, u_max) the radius by the bound (B) and by the exact linear-region |u|,
+    and closed-loop runs started inside (0.98 rho) and outside (3 rho) that region."""
+
+    omega_scaled: float
+    #: (omega, u_max) -> {"bound": RegionResult, "exact": RegionResult,
+    #: "checks": {(which, scale): RegionCheck}}
+    cases: dict
+    n_check: int
+
+
+def voltage_region(n_check: int = 16, workers: int | None = None) -> VoltageRegion:
+    """Radii of the guaranteed region for every case of ``REGION_CASES`` and the check."""
+    from ..compare import scaled_omega
+    from . import voltage_region as VR
+
+    w_s = scaled_omega()
+    cases = {}
+    for om, um in VR.REGION_CASES:
+        w = w_s if om is None else om
+        res = {which: VR.guaranteed_radius(um, w, which, n_dirs=200, n_times=32)
+               for which in ("bound", "exact")}
+        checks = {}
+        for which, rr in res.items():
+            if rr.rho > 0:
+                for scale in (0.98, 3.0):
+                    checks[which, scale] = VR.check_region(rr.rho, um, w, scale, n_check,
+                                                           workers=workers)
+        cases[w, um] = dict(res, checks=checks)
+    return VoltageRegion(w_s, cases, n_check)
 
 
 # ------------------------------------------------------------------ throughput

@@ -25,7 +25,7 @@ from ..atomic_io import atomic_savefig
 from ..experiments import PAPER_X0, equilibrium_current
 
 __all__ = ["LABELS", "COLORS", "SD_CLASSES", "pct", "roa_figure", "robustness_figures",
-           "sampled_data_figure", "save"]
+           "sampled_data_figure", "save", "voltage_overlays"]
 
 LABELS = {"tracked": f"completed, tail RMS e < {TOL_STRICT:g} rad",
           "loose": f"completed, tail RMS e < {TOL_LOOSE:g} rad",
@@ -76,38 +76,86 @@ def _class_map(classes):
     return cmap, BoundaryNorm(np.arange(len(classes) + 1) - 0.5, len(classes))
 
 
-def roa_figure(r: RegionOfAttraction, path=None):
-    """Outcome maps over (x1(0), x3(0)), one panel per controller."""
+def _gains_label(name: str) -> str:
+    from ..plants import default_plant
+
+    g = default_plant().default_gains(name)
+    return ", ".join(f"{f}={getattr(g, f):.3g}" for f in g.__dataclass_fields__)
+
+
+def roa_figure(r: RegionOfAttraction, path=None, overlays=None):
+    """Outcome maps over (x1(0), x3(0)), one panel per controller.
+
+    ``overlays``: ``{controller: [fn, ...]}``, each ``fn(ax)`` draws on that controller's
+    panel (e.g. the boundary of the guaranteed voltage region, :func:`voltage_overlays`).
+    """
     cmap, norm = _class_map(CLASSES)
     n1, n3 = len(r.x1), len(r.x3)
-    fig = _figure(figsize=(13, 5.6))
-    axes = fig.subplots(1, 2, sharey=True)
+    ctrl = r.controllers
+    ncol = min(3, len(ctrl))
+    nrow = -(-len(ctrl) // ncol)
+    fig = _figure(figsize=(6.2 * ncol, 5.0 * nrow))
+    axes = np.atleast_1d(fig.subplots(nrow, ncol, sharey=True, squeeze=False)).reshape(-1)
     xs = np.linspace(-1.0, 1.5, 400)
     ieq = np.array([equilibrium_current(v) for v in xs])
-    for k, (ax, name) in enumerate(zip(axes, ["nested saturation (paper gains K=1, alpha=3, "
-                                              "beta=1.5)", "sliding mode (W=20, lambda1=36, "
-                                              "lambda2=24)"])):
+    for k, name in enumerate(ctrl):
+        ax = axes[k]
         idx = np.vectorize(CLASSES.index)(r.cls[k])
         ax.pcolormesh(r.x1, r.x3, idx.T, cmap=cmap, norm=norm, shading="nearest")
         ax.plot(xs, ieq, "k--", lw=1.2, label="equilibrium current of x1(0)")
         ax.plot([-0.5, 0.5], [0.5, 0.5], color="w", lw=2.5, label="Fig. 8: x3(0) = 0.5 A")
         ax.plot([PAPER_X0[0]], [PAPER_X0[2]], "*", ms=13, mfc="w", mec="k",
                 label="paper's x0 (-0.1, 0, 0.5)")
-        ax.set_title(name, fontsize=10)
+        for fn in (overlays or {}).get(name, []):
+            fn(ax)
+        ax.set_title(f"{name} ({_gains_label(name)})", fontsize=9)
         ax.set_xlabel("initial angle $x_1(0)$ [rad]")
         ax.set_ylim(0, 14)
         counts = {c: int(np.count_nonzero(r.cls[k] == c)) for c in CLASSES}
         present = [c for c in CLASSES if counts[c]]
-        leg1 = ax.legend(handles=_legend_patches(present, counts), fontsize=7, loc="upper right",
+        leg1 = ax.legend(handles=_legend_patches(present, counts), fontsize=6, loc="upper right",
                          framealpha=0.9)
         ax.add_artist(leg1)
-        ax.legend(fontsize=7, loc="upper left", framealpha=0.9)
-    axes[0].set_ylabel("initial current $x_3(0)$ [A]")
+        ax.legend(fontsize=6, loc="upper left", framealpha=0.9)
+    for ax in axes[len(ctrl):]:
+        ax.axis("off")
+    for ax in axes[::ncol]:
+        ax.set_ylabel("initial current $x_3(0)$ [A]")
     fig.suptitle(f"Region of attraction, sinusoidal reference, x2(0) = 0, {T_SINE:g} s, "
                  f"{n1} x {n3} grid per controller", fontsize=11)
     if path is not None:
         save(fig, path)
     return fig
+
+
+def voltage_overlays(v) -> dict:
+    """``{"nested": [fn(ax)]}``: the projections onto (x1(0), x3(0)) at t = 0 of the
+    guaranteed no-clip regions abs(q) <= rho of the paper's nested controller (omega = 1),
+    one contour per voltage limit (exact linear-region abs(u)), and a cross at the centre."""
+    from matplotlib.lines import Line2D
+
+    from ..analysis.voltage_region import region_map
+
+    x1 = np.linspace(-0.2, 1.2, 561)
+    x3 = np.linspace(0.05, 14.0, 559)
+    _, shadow = region_map(x1, x3, 1.0)
+    cases = [(um, c["exact"].rho) for (w, um), c in v.cases.items()
+             if w == 1.0 and c["exact"].rho > 0]
+    styles = ["-", "--", ":"]
+
+    def draw(ax):
+        handles = []
+        for k, (um, rho) in enumerate(cases):
+            ax.contour(x1, x3, shadow.T, levels=[rho], colors="m",
+                       linestyles=styles[k % len(styles)], linewidths=1.6)
+            handles.append(Line2D([], [], color="m", ls=styles[k % len(styles)],
+                                  label=f"no clip at {um:g} V guaranteed (rho = {rho:.2g})"))
+        ax.plot([0.4], [equilibrium_current(0.4)], "m+", ms=10)
+        leg = ax.legend(handles=handles, fontsize=6, loc="lower right", framealpha=0.9,
+                        title="projection over x2(0)", title_fontsize=6)
+        ax.add_artist(leg)
+
+    return {"nested": [draw]}
 
 
 def robustness_figures(r: Robustness, folder=None) -> dict:
@@ -186,7 +234,7 @@ def sampled_data_figure(s: SampledData, path=None):
     """Outcome maps over (Ts, u_max), one row per start/controller, one column per reference."""
     cmap, norm = _class_map(SD_CLASSES)
     Ts, U = s.Ts, s.U
-    fig = _figure(figsize=(13, 3.0 * len(s.rows)))
+    fig = _figure(figsize=(13, 2.4 * len(s.rows) + 0.8))
     axes = fig.subplots(len(s.rows), 2, squeeze=False)
     for i, (name, _, _, om) in enumerate(s.rows):
         for j, (ref, _) in enumerate(s.refs):

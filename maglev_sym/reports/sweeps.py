@@ -29,6 +29,7 @@ from ..analysis.sweeps import (
     Robustness,
     SampledData,
     Throughput,
+    VoltageRegion,
     bridged,
     intervals,
     tracks,
@@ -41,6 +42,7 @@ from . import sweep_figures as F
 from .sweep_figures import LABELS, pct
 
 __all__ = ["roa_markdown", "critical_current_markdown", "robustness_markdown",
+           "voltage_markdown",
            "sampled_data_markdown", "throughput_markdown", "HOWTO", "header", "add_arguments",
            "main", "run"]
 
@@ -58,89 +60,89 @@ def fmt_counts(c: dict) -> str:
     return ", ".join(f"{v} {k}" for k, v in c.items()) if c else "none"
 
 
-def roa_markdown(r: RegionOfAttraction) -> list[str]:
-    """The region-of-attraction section."""
+def roa_markdown(r: RegionOfAttraction, voltage=None) -> list[str]:
+    """The region-of-attraction section (one column per controller); ``voltage``: the
+    check of the guaranteed voltage region (:func:`voltage_markdown`)."""
     md = []
     say = md.append
     x1, x3, cls, ok, xe, eq_ok = r.x1, r.x3, r.cls, r.ok, r.xe, r.eq_ok
+    ctrl = r.controllers
+    nk = len(ctrl)
     n1, n3, ne = len(x1), len(x3), len(xe)
     (m1, m3), n_mirror, mism = r.mirror_shape, r.n_mirror, r.mismatches
-    eq = {"outcome": r.eq_outcome}
     n = n1 * n3
+    cell = (x1[1] - x1[0]) * (x3[1] - x3[0])
     say("## Region of attraction over (x1(0), x3(0))")
     say("")
-    say(f"Sinusoidal reference 0.4 + 0.1 sin(pi t/4), paper's gains, x2(0) = 0, "
-             f"horizon {T_SINE:g} s, dt = 1 ms, continuous-time control; grid x1(0) in "
-             f"[-1, 1.5] rad ({n1} points) x x3(0) in [0, 14] A ({n3} points), {2 * n} runs. "
-             f"A run *tracks* if it completes and the RMS of e over the last "
-             f"{TAIL['sine']:g} s is below {TOL_STRICT:g} rad. "
-             "Figure: `figures/sweep_roa.png`.")
+    say(f"Sinusoidal reference 0.4 + 0.1 sin(pi t/4), each controller's default gains, "
+        f"x2(0) = 0, horizon {T_SINE:g} s, dt = 1 ms, continuous-time control; grid x1(0) in "
+        f"[-1, 1.5] rad ({n1} points) x x3(0) in [0, 14] A ({n3} points), {nk * n} runs "
+        f"({nk} controllers: every one of the registry). A run *tracks* if it completes and "
+        f"the RMS of e over the last {TAIL['sine']:g} s is below {TOL_STRICT:g} rad. The "
+        f"*area* counts a grid cell ({cell:.4g} rad A) per tracking point. Figure: "
+        "`figures/sweep_roa.png`.")
     say("")
-    say("| outcome | nested saturation | sliding mode |")
-    say("|---|---|---|")
+    say("| outcome | " + " | ".join(ctrl) + " |")
+    say("|---|" + "---|" * nk)
     for c in CLASSES:
-        k0, k1 = (int(np.count_nonzero(cls[i] == c)) for i in (0, 1))
-        if k0 or k1:
-            say(f"| {LABELS[c]} | {k0} ({pct(k0, n)}) | {k1} ({pct(k1, n)}) |")
-    both = int(np.count_nonzero(ok[0] & ok[1]))
-    only_n = int(np.count_nonzero(ok[0] & ~ok[1]))
-    only_s = int(np.count_nonzero(~ok[0] & ok[1]))
+        ks = [int(np.count_nonzero(cls[i] == c)) for i in range(nk)]
+        if any(ks):
+            say(f"| {LABELS[c]} | " + " | ".join(f"{k} ({pct(k, n)})" for k in ks) + " |")
+    say("| area tracked [rad A] | " + " | ".join(f"{ok[i].sum() * cell:.3g}" for i in range(nk))
+        + " |")
     say("")
     j05 = int(np.argmin(np.abs(x3 - 0.5)))
     seg = (x1 >= -0.5 - 1e-12) & (x1 <= 0.5 + 1e-12)
-    f8 = [int(np.count_nonzero(ok[k][seg, j05])) for k in (0, 1)]
-    f8_nested = ", ".join(f"{v:+.3f}" for v in x1[seg][ok[0][seg, j05]])
-    say(f"* Both controllers track from {both} grid points; only the nested one from "
-             f"{only_n}, only the sliding-mode one from {only_s}.")
-    say(f"* On Fig. 8's line (x3(0) = {x3[j05]:g} A, x1(0) in [-0.5, 0.5], "
-             f"{int(seg.sum())} grid points) the nested controller tracks from {f8[0]}"
-             f"{f' (x1(0) = {f8_nested} rad)' if f8[0] else ''} and the sliding-mode "
-             f"controller from {f8[1]}.")
-    say(f"* Along the equilibrium current (x3(0) = current holding the beam at x1(0), "
-             f"{ne} angles in [-1, 1.5] rad): nested tracks from {int(eq_ok[0].sum())}, "
-             f"sliding mode from {int(eq_ok[1].sum())}; the nested controller's tracking "
-             f"angles (gaps of up to {MERGE} grid points bridged): "
-             f"{fmt_intervals(intervals(xe, eq_ok[0], MERGE), 'rad', 3)}, not tracking "
-             f"inside them: {fmt_counts(bridged(eq_ok[0], eq['outcome'][:ne]))}.")
+    for i, c in enumerate(ctrl):
+        f8 = int(np.count_nonzero(ok[i][seg, j05]))
+        f8_x = ", ".join(f"{v:+.3f}" for v in x1[seg][ok[i][seg, j05]])
+        say(f"* `{c}`: on Fig. 8's line (x3(0) = {x3[j05]:g} A, x1(0) in [-0.5, 0.5], "
+            f"{int(seg.sum())} grid points) tracks from {f8}"
+            f"{f' (x1(0) = {f8_x} rad)' if 0 < f8 <= 4 else ''}; along the equilibrium "
+            f"current ({ne} angles in [-1, 1.5] rad) from {int(eq_ok[i].sum())}, at the "
+            f"angles (gaps of up to {MERGE} grid points bridged) "
+            f"{fmt_intervals(intervals(xe, eq_ok[i], MERGE), 'rad', 3)}, not tracking inside "
+            f"them: {fmt_counts(bridged(eq_ok[i], r.eq_outcome[i * ne:(i + 1) * ne]))}.")
     say(f"* The closed loop is symmetric in the sign of the current: on a {m1} x {m3} "
-             f"grid with x3(0) = +/-[0.5, 14] A, {mism} of {n_mirror} runs (both controllers) "
-             "differ in outcome between x3(0) and -x3(0), so only x3(0) >= 0 is mapped.")
+        f"grid with x3(0) = +/-[0.5, 14] A, {mism} of {n_mirror} runs (all controllers) "
+        "differ in outcome between x3(0) and -x3(0), so only x3(0) >= 0 is mapped.")
     say("* The column x1(0) = 0 (on the singular set sin x1 = 0) stops at once "
-             "(zero_air_gap); isolated zero_air_gap points elsewhere are runs whose "
-             "trajectory crossed x1 = 0 with an RK4 evaluation within |sin x1| < 1e-6.")
+        "(zero_air_gap); isolated zero_air_gap points elsewhere are runs whose "
+        "trajectory crossed x1 = 0 with an RK4 evaluation within |sin x1| < 1e-6.")
     say("")
     return md
 
 
 def critical_current_markdown(c: CriticalCurrent) -> list[str]:
-    """The critical-current table."""
+    """The critical-current table (one column per controller)."""
     md = []
     say = md.append
-    nc, rows = c.n_points, c.rows
+    nc, rows, ctrl = c.n_points, c.rows, c.controllers
     say("### Which initial currents work at a given angle")
     say("")
     say(f"x3(0) scanned on a {nc}-point grid, same setup; intervals of x3(0) from which "
-             f"the run tracks (tail RMS e < {TOL_STRICT:g} rad), with gaps of up to {MERGE} "
-             "grid points bridged and the outcomes of the points in those gaps:")
+        f"the run tracks (tail RMS e < {TOL_STRICT:g} rad), with gaps of up to {MERGE} "
+        "grid points bridged and the outcomes of the points in those gaps:")
     say("")
-    say("| x1(0) | scanned x3(0) | equilibrium current | nested saturation | sliding mode |")
-    say("|---|---|---|---|---|")
+    say("| x1(0) | scanned x3(0) | equilibrium current | " + " | ".join(ctrl) + " |")
+    say("|---|---|---|" + "---|" * len(ctrl))
 
     def gap(g):
         return f" (in the gaps: {fmt_counts(g)})" if g else ""
 
     for a, hi, ieq, iv, step, gaps in rows:
         say(f"| {a:g} rad | [0, {hi:g}] A, step {step:.3g} A | {ieq:.4f} A | "
-                 f"{fmt_intervals(iv[0], nd=3)}{gap(gaps[0])} | "
-                 f"{fmt_intervals(iv[1], nd=3)}{gap(gaps[1])} |")
+            + " | ".join(f"{fmt_intervals(iv[k], nd=3)}{gap(gaps[k])}"
+                         for k in range(len(ctrl))) + " |")
     say("")
-    inside = any(a <= PAPER_X0[2] <= b for a, b in rows[0][3][0])
-    say(f"The paper's x3(0) = {PAPER_X0[2]:g} A at x1(0) = {PAPER_X0[0]:g} rad is "
-             + ("inside" if inside else "outside") + " the nested controller's intervals"
-             + ("." if inside else ": its failure (docs/REPRODUCTION.md) is not an isolated "
-                "bad point, the start lies outside the region of attraction."))
-    say("")
-
+    k_n = list(ctrl).index("nested") if "nested" in ctrl else None
+    if k_n is not None:
+        inside = any(a <= PAPER_X0[2] <= b for a, b in rows[0][3][k_n])
+        say(f"The paper's x3(0) = {PAPER_X0[2]:g} A at x1(0) = {PAPER_X0[0]:g} rad is "
+            + ("inside" if inside else "outside") + " the nested controller's intervals"
+            + ("." if inside else ": its failure (docs/REPRODUCTION.md) is not an isolated "
+               "bad point, the start lies outside the region of attraction."))
+        say("")
     return md
 
 
@@ -211,6 +213,8 @@ def robustness_markdown(r: Robustness) -> list[str]:
         say(f"| {name} | " + " | ".join(cells) + " |")
     say("")
     # why: the static offset a model error leaves in the linear error chain
+    on_ref = {c: name for name, c, start, *_ in cfgs
+              if start.get("x1_0") == 0.4 and "gain.omega" not in start}
     a2c = PAPER_PLANT.alpha2 * np.cos(0.4)
     lam1 = SlidingGains().lambda1
     say("Why the nested controller is so sensitive: an error eps in Ce or m makes the "
@@ -231,9 +235,9 @@ def robustness_markdown(r: Robustness) -> list[str]:
         i = int(np.argmin(np.abs(d - target)))
         eps = d[i]
         meas = {c: " / ".join(
-            f"{oat_res[cfgs[k][0], p]['tail_rms_error'][i]:.2e}"
-            if oat_res[cfgs[k][0], p]["status"][i] == 0 else "stopped" for p in ("Ce", "m"))
-            for k, c in ((0, "nested"), (1, "sliding"))}
+            f"{oat_res[on_ref[c], p]['tail_rms_error'][i]:.2e}"
+            if oat_res[on_ref[c], p]["status"][i] == 0 else "stopped" for p in ("Ce", "m"))
+            for c in ("nested", "sliding")}
         delta = eps * a2c
         say(f"| {100 * eps:+.3g} % | {delta:.3g} | {3 * delta:.2e} | {meas['nested']} | "
                  f"{delta / lam1:.2e} | {meas['sliding']} |")
@@ -306,6 +310,78 @@ def sampled_data_markdown(s: SampledData) -> list[str]:
              "zero-order hold (the held voltage cannot bring the current to zero exactly "
              "with the gap, see tests/test_simulation.py); the start on the reference "
              "separates that effect from the sample period itself.")
+    say("")
+    return md
+
+
+def voltage_markdown(v: VoltageRegion) -> list[str]:
+    """The voltage-limit section: derivation, guaranteed radii, and the closed-loop check."""
+    from ..analysis.voltage_region import linear_closed_loop
+
+    A = linear_closed_loop()
+    As = np.array(((A + A.T) / 2).tolist(), dtype=float)
+    eig = np.linalg.eigvalsh(As)
+    md = ["## Voltage limit in the design: where the nested controller never clips", ""]
+    say = md.append
+    say("The nested law is u = (y*''' + v - h)/p with v = omega^3 (-q3 - K sat_alpha((q2 + "
+        "sat_beta(q1))/K)) (`controllers/nested.py`). The outer saturation bounds the "
+        "correction, abs(v + omega^3 q3) <= omega^3 alpha K, so everywhere")
+    say("")
+    say("    abs(u) <= B(x, t) = (abs(y*''' - h) + omega^3 (abs(q3) + alpha K)) / abs(p).   (B)")
+    say("")
+    say("In the linear region Lambda = {abs(q1) <= beta, abs(q2 + q1) <= alpha K} neither "
+        "saturation is active and, on the exact model without clipping, q' = -omega A q with "
+        f"A = {A.tolist()} (derived from the law with its saturations removed, "
+        "`analysis.voltage_region.linear_closed_loop`), so V = q^T q / 2 (the paper's (30)) "
+        "has V' = -omega q^T A_s q, A_s = (A + A^T)/2 with eigenvalues "
+        f"{', '.join(f'{e:g}' for e in eig)}: V' <= -omega {eig[0]:g} q^T q < 0. Hence a "
+        "sublevel set {V <= c} = {abs(q) <= rho}, rho = sqrt(2 c), that lies in Lambda, has a "
+        "real current, and needs abs(u) <= u_max at every time of the reference is forward "
+        "invariant: a run started in it never reaches the limit (the clipped and the "
+        "unclipped closed loops coincide) and its error decays. The largest such rho is "
+        "found numerically (`analysis.voltage_region.guaranteed_radius`): 200 directions "
+        "(Fibonacci lattice) x 32 times of one period x 120 geometric radii (refined by 40 "
+        "linear steps), with the bound (B) and with the exact abs(u) of the law (sharper: "
+        "(B) charges the full saturation level omega^3 alpha K even where the saturation is "
+        "inactive). The largest ball in Lambda has rho = min(beta, alpha K / sqrt 2). "
+        f"Scaled row: omega = {v.omega_scaled:g} (the rig rule, `compare.scaled_omega`). "
+        "This is a sampled computation, not a proof: the check below tests it.")
+    say("")
+    say("Check (closed loop, generated C, sine reference, exact model, continuous time, *no* "
+        f"limit so that the logged u is the unclipped one): {v.n_check} runs started at "
+        "t = 0 on the sphere abs(q) = 0.98 rho (random directions, seed 2026) and "
+        f"{v.n_check} on abs(q) = 3 rho (outside); *clip*: runs whose peak abs(u) over the "
+        "logged steps (the input at each step start) exceeds u_max; *V max / V(0)*: the "
+        "largest ratio along the runs (<= 1: V never grew).")
+    say("")
+    say("| omega | u_max [V] | peak abs(u) of the reference [V] | rho by (B) | rho exact | "
+        "limited by (exact) | inside (B): clip, V max/V(0) | inside (exact): clip, "
+        "V max/V(0) | outside 3 rho (exact): clip |")
+    say("|---|---|---|---|---|---|---|---|---|")
+    for (w, um), c in v.cases.items():
+        b, e, ch = c["bound"], c["exact"], c["checks"]
+
+        def cell(key, ch=ch):
+            k = ch.get(key)
+            if k is None:
+                return "-- (empty)"
+            return f"{k.clipped}/{k.n}, {k.v_ratio:.3g}"
+
+        def out(key, ch=ch):
+            k = ch.get(key)
+            return "--" if k is None else f"{k.clipped}/{k.n} (peak {np.nanmax(k.peak_u):.4g} V)"
+
+        say(f"| {w:g} | {um:g} | {e.u_ref_peak:.4g} | {b.rho:.3g} | {e.rho:.3g} | "
+            f"{e.limiting} | {cell(('bound', 0.98))} | {cell(('exact', 0.98))} | "
+            f"{out(('exact', 3.0))} |")
+    say("")
+    say("Reading it: the paper's sine already needs the peak feed-forward voltage of the "
+        "table's third column, so at 30 V the margin is a fraction of a volt and the "
+        "guaranteed region is a thin neighbourhood of the reference; it grows with u_max. "
+        "Where the bound (B) gives no region (omega^3 alpha K / abs(p) alone exceeds the "
+        "limit) the exact linear-region value still can. The projections of the omega = 1 "
+        "regions onto (x1(0), x3(0)) are drawn on the nested panel of "
+        "`figures/sweep_roa.png` (magenta).")
     say("")
     return md
 
@@ -452,7 +528,7 @@ def main(argv=None) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Run every analysis, write the figures and SWEEPS.md; return the exit status."""
-    size = "full" if args.full else "quick"
+    size = "full" if args.full else getattr(args, "size", None) or "quick"
     figures, docs = Path(args.figures), Path(args.docs)
     tables = Path(args.tables) if args.tables else None
     try:  # every output folder writable before the first run
@@ -472,9 +548,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"== sweeps ({size}) ==", flush=True)
         print("smallest working omega of the time-scaled nested controller ...", flush=True)
         om_s, om_b = A.smallest_omegas()
+        print("voltage limit in the design ...", flush=True)
+        vr = A.voltage_region(workers=args.workers)
         print("region of attraction ...", flush=True)
         roa = A.region_of_attraction(runner)
-        F.roa_figure(roa, figures / "sweep_roa.png")
+        F.roa_figure(roa, figures / "sweep_roa.png", overlays=F.voltage_overlays(vr))
         md += roa_markdown(roa)
         md += critical_current_markdown(A.critical_current(runner))
         print("robustness ...", flush=True)
@@ -485,6 +563,7 @@ def run(args: argparse.Namespace) -> int:
         sd = A.sampled_data(runner, om_s, om_b)
         F.sampled_data_figure(sd, figures / "sweep_sampled_data.png")
         md += sampled_data_markdown(sd)
+        md += voltage_markdown(vr)
         if not args.skip_throughput:
             print("throughput ...", flush=True)
             md += throughput_markdown(A.throughput(runner))

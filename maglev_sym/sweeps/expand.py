@@ -97,14 +97,19 @@ def expand(sweep: Sweep) -> dict:
     for c in sweep.controller:
         rows = ctrl == c
         gvals = {}
-        for g_name, default in zip(GAIN_NAMES[c], GAIN_DEFAULTS[c].as_array()):
+        fields = controllers()[c].gains.fields
+        for g_name, default, fld in zip(GAIN_NAMES[c], GAIN_DEFAULTS[c].as_array(), fields):
             col = cols.setdefault(f"gain.{g_name}", np.full(n, np.nan))
             v = np.asarray(given.get(f"gain.{g_name}", np.full(n, default)), dtype=float)
             col[rows] = v[rows]
             gvals[g_name] = v[rows]
-            bad = np.flatnonzero(~(gvals[g_name] > 0) | ~np.isfinite(gvals[g_name]))
+            # finite always; > 0 only where the field is declared positive (an LQR gain
+            # may be negative)
+            bad = np.flatnonzero(~np.isfinite(gvals[g_name])
+                                 | ((~(gvals[g_name] > 0)) if fld.positive else False))
             if bad.size:
-                raise ValueError(f"axis 'gain.{g_name}': gains must be finite and > 0, got "
+                need = "finite and > 0" if fld.positive else "finite"
+                raise ValueError(f"axis 'gain.{g_name}': {c} gains must be {need}, got "
                                  f"{float(gvals[g_name][bad[0]]):g} ({bad.size} runs)")
         # the declared constraints of the gain vector, vectorised (positivity is checked above)
         gmat = np.column_stack([gvals[g] for g in GAIN_NAMES[c]])

@@ -1,0 +1,521 @@
+"""Markdown (``docs/CONTROLLERS.md``) and figures (``figures/compare_*.png``) of the
+controller comparison of :mod:`maglev_sym.compare`.  Every table iterates over the
+comparison's rows (the registry plus the scaled nested controller); every number is
+taken from the runs of :func:`maglev_sym.compare.run_all`.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .. import compare as C
+from ..atomic_io import atomic_savefig
+from ..parameters import PlantParams
+from ..plots import new_figure
+
+__all__ = ["FIGURES", "document", "figures", "summary", "robust_set"]
+
+FIGURES = ("compare_summary.png", "compare_tracking.png", "compare_input.png",
+           "compare_robustness.png")
+
+
+# ---------------------------------------------------------------- numbers
+def robust_set(c, label: str) -> list[dict]:
+    """The +-5 % set of one row: the 8 one-at-a-time errors and the random combinations,
+    at every sample period (continuous and each ZOH), |u| <= 30 V."""
+    rb = c.robust[label]
+    one = [v for (n, _, _), v in rb.items() if n != "none"]
+    return one + [r for ts in C.SAMPLE_PERIODS for r in c.rand[label][ts]]
+
+
+def summary(c) -> dict:
+    """Per row: the numbers of the comparison table."""
+    out = {}
+    for row in c.rows:
+        nom = c.nominal[row.label]
+        s = robust_set(c, row.label)
+        tails = [r["tail_rms"] for r in s if r["tail_rms"] is not None]
+        out[row.label] = {
+            "tail_rms": nom["tail_rms"], "peak_u": nom["peak_u"], "energy": nom["energy"],
+            "status": nom["status"], "roa": c.roa[row.label]["area"],
+            "n_set": len(s), "n_failed": len(s) - len(tails),
+            "worst": max(tails) if tails else None,
+            "meets": sum(t < C.TARGET for t in tails),
+            "ts": c.ts[row.label]["largest"]}
+    return out
+
+
+# ---------------------------------------------------------------- formatting
+def _fmt(v, spec=".3g"):
+    return "--" if v is None else format(v, spec)
+
+
+def _case(r) -> str:
+    """Tail RMS, or the stop reason and time of a run that did not complete."""
+    if r["tail_rms"] is None:
+        if r["status"] == C.CROSSED:
+            return f"sin x1 <= 0 @ {r['t_stop']:.3g} s"
+        return f"stop {r['status']} @ {r['t_stop']:.3g} s"
+    flag = "" if r["tail_rms"] < C.TARGET else " ✗"
+    return f"{r['tail_rms']:.2e}{flag}"
+
+
+def _worst(cases: list) -> tuple[str, str]:
+    """The worst tail RMS of a set of runs and its ratio to the target."""
+    stopped = [x for x in cases if x["tail_rms"] is None]
+    if stopped:
+        return f"{len(stopped)} failed", "fails"
+    w = max(x["tail_rms"] for x in cases)
+    return f"{w:.2e}", ("meets" if w < C.TARGET else f"misses x{w / C.TARGET:.3g}")
+
+
+def _ts_label(ts):
+    return "continuous" if ts is None else f"ZOH {ts * 1e3:g} ms"
+
+
+def _ts_cell(v) -> str:
+    if v is None:
+        return "none (not even continuous)"
+    if v == 0.0:
+        return "continuous only"
+    end = " (grid end)" if v == C.TS_GRID[-1] else ""
+    return f"{v * 1e3:g} ms{end}"
+
+
+# ---------------------------------------------------------------- figures
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    return atomic_savefig(fig, path, dpi=110)
+
+
+def _styles(rows):
+    import matplotlib
+
+    colors = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
+    return {row.label: (colors[i % len(colors)], "-" if i % 2 == 0 else "--")
+            for i, row in enumerate(rows)}, colors
+
+
+def _worst_bars(ax, rows, worst_of, colors, title, medians=False):
+    """Grouped log bars: per controller and Ts the worst tail RMS (1 and hatched: a failure);
+    ``medians``: a black dot at the median tail RMS of the completed runs."""
+    width = 0.8 / len(C.SAMPLE_PERIODS)
+    x = np.arange(len(rows))
+    for j, ts in enumerate(C.SAMPLE_PERIODS):
+        cases = [worst_of(row, ts) for row in rows]
+        stopped = [any(r["tail_rms"] is None for r in cs) for cs in cases]
+        worst = [1.0 if s else max(r["tail_rms"] for r in cs) for cs, s in zip(cases, stopped)]
+        off = (j - (len(C.SAMPLE_PERIODS) - 1) / 2) * width
+        bars = ax.bar(x + off, worst, width, label=_ts_label(ts), color=colors[j], log=True)
+        for b, s in zip(bars, stopped):
+            if s:
+                b.set_hatch("xx")
+                b.set_edgecolor("k")
+        if medians:
+            med = [np.median([r["tail_rms"] for r in cs if r["tail_rms"] is not None] or [np.nan])
+                   for cs in cases]
+            ax.plot(x + off, med, "o", color="k", ms=4,
+                    label="median (completed runs)" if j == 0 else None)
+    ax.axhline(C.TARGET, color="k", ls=":", lw=1, label="target 1e-3 rad")
+    ax.set_xticks(x)
+    ax.set_xticklabels([r.label for r in rows], fontsize=8, rotation=12)
+    ax.set_ylabel("worst tail RMS error [rad]")
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+
+
+def _summary_figure(c, path: Path) -> Path:
+    s = summary(c)
+    labels = [r.label for r in c.rows]
+    fig, axes = new_figure(2, 3, figsize=(14, 7.5))
+    panels = [
+        ("tracking: tail RMS error [rad]\n(exact model, continuous)",
+         [s[k]["tail_rms"] for k in labels], True, C.TARGET),
+        ("peak |u| [V] (exact model, continuous)", [s[k]["peak_u"] for k in labels], False,
+         C.U_MAX),
+        ("integral of u^2 [V^2 s]\n(RK4-weighted stages)", [s[k]["energy"] for k in labels],
+         False, None),
+        (f"region of attraction area [rad A]\n({c.roa_grid[0]} x {c.roa_grid[1]} grid)",
+         [s[k]["roa"] for k in labels], False, None),
+        ("+-5 % set: worst tail RMS [rad]\n(hatched at 1: some run failed)",
+         [1.0 if s[k]["n_failed"] else s[k]["worst"] for k in labels], True, C.TARGET),
+        ("+-5 % set: share meeting 1e-3 rad [%]",
+         [100.0 * s[k]["meets"] / s[k]["n_set"] for k in labels], False, None),
+    ]
+    for ax, (title, vals, log, line) in zip(axes.flat, panels):
+        v = [np.nan if x is None else x for x in vals]
+        bars = ax.bar(np.arange(len(labels)), v, color="C0", log=log)
+        if "hatched" in title:
+            for b, k in zip(bars, labels):
+                if s[k]["n_failed"]:
+                    b.set_hatch("xx")
+                    b.set_edgecolor("k")
+        if line is not None:
+            ax.axhline(line, color="k", ls=":", lw=1)
+        ax.set_title(title, fontsize=9)
+        ax.set_xticks(np.arange(len(labels)))
+        ax.set_xticklabels(labels, fontsize=7, rotation=25, ha="right")
+        ax.grid(True, axis="y", alpha=0.3)
+    fig.suptitle("Controllers compared: sine reference from the equilibrium current, 16 s "
+                 "(dotted: target 1e-3 rad, limit 30 V)", fontsize=11)
+    return _save(fig, path)
+
+
+def figures(c, fig_dir: Path) -> list[Path]:
+    """Write the comparison's figures into ``fig_dir``; return their paths."""
+    fig_dir = Path(fig_dir)
+    styles, colors = _styles(c.rows)
+    paths = [_summary_figure(c, fig_dir / FIGURES[0])]
+
+    fig, axes = new_figure(2, 1, figsize=(9, 7), sharex=True)
+    for row in c.rows:
+        res = c.nominal[row.label]["result"]
+        col, ls = styles[row.label]
+        e = res.x[:, 0] - res.x1_ref
+        axes[0].plot(res.t, e, color=col, ls=ls, lw=1.2, label=row.label)
+        axes[1].semilogy(res.t, np.maximum(np.abs(e), 1e-12), color=col, ls=ls, lw=1.0)
+    axes[0].set_ylabel("x1 - x1* [rad]")
+    axes[0].legend(fontsize=8, ncol=2, loc="upper right")
+    axes[0].set_title("Tracking error, sine reference from the equilibrium current "
+                      "(exact model, continuous time)")
+    axes[1].axhline(C.TARGET, color="k", lw=0.8, ls=":")
+    axes[1].set_ylabel("|x1 - x1*| [rad]")
+    axes[1].set_xlabel("t [s]")
+    axes[1].set_ylim(1e-10, 1)
+    paths.append(_save(fig, fig_dir / FIGURES[1]))
+
+    fig, axes = new_figure(2, 1, figsize=(9, 7))
+    for row in c.rows:
+        res = c.nominal[row.label]["result"]
+        col, ls = styles[row.label]
+        axes[0].plot(res.t, res.u, color=col, ls=ls, lw=1.0, label=row.label)
+        early = res.t <= 0.5
+        axes[1].plot(res.t[early], res.u[early], color=col, ls=ls, lw=1.0)
+    axes[0].set_ylabel("u [V]")
+    axes[0].legend(fontsize=8, ncol=2, loc="upper right")
+    axes[0].set_title("Input voltage (exact model, continuous time, no limit)")
+    axes[1].set_ylabel("u [V], first 0.5 s")
+    axes[1].set_xlabel("t [s]")
+    paths.append(_save(fig, fig_dir / FIGURES[2]))
+
+    n_rand = len(c.errors)
+    fig, axes = new_figure(2 if n_rand else 1, 1, figsize=(11, 9 if n_rand else 5),
+                           squeeze=False)
+    _worst_bars(axes[0, 0], c.rows,
+                lambda row, ts: [v for (_, _, t), v in c.robust[row.label].items() if t == ts],
+                colors, "Worst tail RMS over the model errors +-5 % on Ce, m, R, L (one at a "
+                "time) and the exact model, |u| <= 30 V\n(hatched at 1: some run stopped or "
+                "crossed sin x1 = 0)")
+    if n_rand:
+        _worst_bars(axes[1, 0], c.rows, lambda row, ts: c.rand[row.label][ts], colors,
+                    f"Worst tail RMS over {n_rand} random combinations (all four errors in "
+                    "+-5 %), |u| <= 30 V\n(hatched at 1: some run stopped or crossed sin x1 = 0)",
+                    medians=True)
+    paths.append(_save(fig, fig_dir / FIGURES[3]))
+    return paths
+
+
+# ---------------------------------------------------------------- the document
+def _gains_text(name: str, omega=None) -> str:
+    from ..plants import default_plant
+
+    g = default_plant().default_gains(name)
+    if omega is not None:
+        g = g.replace(omega=omega)
+    return ", ".join(f"{f} = {getattr(g, f):.6g}" for f in g.__dataclass_fields__)
+
+
+def _bandwidth_facts() -> dict:
+    from ..controllers import lqr
+
+    def fmt(ps):
+        return ", ".join(f"{p.real:.4g}{p.imag:+.4g}j" if abs(p.imag) > 1e-9 else f"{p.real:.4g}"
+                         for p in np.sort_complex(ps))
+
+    A, _ = lqr.jacobian()
+    return {"lqr_poles": fmt(lqr.closed_loop_poles(lqr.GAINS.defaults)),
+            "open_poles": fmt(np.linalg.eigvals(A)), "q1": lqr.Q1_MATCHED}
+
+
+def _comparison_table(c) -> list[str]:
+    s = summary(c)
+    n_set = next(iter(s.values()))["n_set"]
+    L = ["## The comparison\n",
+         "One row per controller of the registry (`maglev_sym.controllers.controllers()`) "
+         "and the scaled nested controller. *Tracking*: tail RMS error over the last period "
+         "(t in [8, 16] s) with the exact model, continuous time, no voltage limit; *peak "
+         "abs(u)* and *integral u^2* of that run (quadrature below); *RoA area*: the area "
+         f"of the {c.roa_grid[0]} x {c.roa_grid[1]} grid over x1(0) in "
+         f"[{C.ROA_BOX[0][0]:g}, {C.ROA_BOX[0][1]:g}] rad, x3(0) in "
+         f"[{C.ROA_BOX[1][0]:g}, {C.ROA_BOX[1][1]:g}] A (x2(0) = 0) from which the run "
+         "completes with tail RMS < 1e-3 rad (each grid point stands for one cell; the box "
+         f"has area {(C.ROA_BOX[0][1] - C.ROA_BOX[0][0]) * (C.ROA_BOX[1][1] - C.ROA_BOX[1][0]):g}"
+         " rad A); *+-5 % set*: the "
+         f"{n_set} runs with the controller's model wrong (8 one at a time, "
+         f"{len(c.errors)} random combinations, each in continuous time and under a ZOH of "
+         "1, 2, 5 ms, |u| <= 30 V): the worst tail RMS over the runs that completed, how "
+         "many failed (stopped or crossed sin x1 = 0), and the share that meets 1e-3 rad; "
+         "*largest Ts*: the end of the contiguous range of ZOH periods "
+         f"{{{', '.join(f'{t * 1e3:g}' for t in C.TS_GRID)}}} ms that meet 1e-3 rad with the "
+         "exact model and |u| <= 30 V.\n",
+         "| controller | tracking [rad] | peak abs(u) [V] | integral u^2 [V^2 s] | RoA area "
+         "[rad A] | +-5 % set: worst [rad] (failed) | +-5 % set: meets 1e-3 | largest Ts |",
+         "|---|---|---|---|---|---|---|---|"]
+    for row in c.rows:
+        v = s[row.label]
+        tr = _fmt(v["tail_rms"], ".2e") if v["tail_rms"] is not None else v["status"]
+        worst = _fmt(v["worst"], ".2e")
+        L.append(f"| {row.label} | {tr} | {_fmt(v['peak_u'], '.4g')} | "
+                 f"{_fmt(v['energy'], '.5g')} | {v['roa']:.3g} | {worst} ({v['n_failed']}) | "
+                 f"{v['meets']}/{v['n_set']} ({100.0 * v['meets'] / v['n_set']:.1f} %) | "
+                 f"{_ts_cell(v['ts'])} |")
+    best = [k for k, v in s.items() if v["n_failed"] == 0 and v["worst"] is not None
+            and v["worst"] < C.TARGET]
+    L.append("")
+    if best:
+        L.append(f"Meeting 1e-3 rad over the whole +-5 % set: {', '.join(best)}.\n")
+    else:
+        closest = min((v["worst"] / C.TARGET, k) for k, v in s.items()
+                      if v["worst"] is not None and v["n_failed"] == 0) if any(
+            v["n_failed"] == 0 and v["worst"] is not None for v in s.values()) else None
+        L.append("**No controller meets 1e-3 rad over the +-5 % set.** "
+                 + (f"Closest: {closest[1]}, whose worst run misses by a factor "
+                    f"{closest[0]:.3g}; " if closest else "")
+                 + "by how much each misses, and why, in the sections below.\n")
+    L.append("![summary](../figures/compare_summary.png)\n")
+    return L
+
+
+def _controllers_table(c) -> list[str]:
+    from ..controllers import controllers
+
+    reg = controllers()
+    L = ["## The controllers\n", "| row | registered controller | law | gains |",
+         "|---|---|---|---|"]
+    for row in c.rows:
+        L.append(f"| {row.label} | `{row.controller}` | {reg[row.controller].title} | "
+                 f"{_gains_text(row.controller, row.omega)} |")
+    L.append("")
+    L.append(f"The scaled nested row is the nested law at omega = {C.scaled_omega():g}: the "
+             "smallest omega of `tuning.OMEGA_GRID` that meets the rig rule of "
+             "`tuning.recommend_omega` from the paper's x0 (continuous tracking with peak "
+             "abs(u) <= 30 V, the beam falling at most 0.05 rad, and tracking under a ZOH of "
+             "1, 2, 5 ms with abs(u) <= 30 V; docs/REPRODUCTION.md, \"Omega\", "
+             "docs/SCALED_CONTROLLER.md).\n")
+    return L
+
+
+def _bandwidth_section() -> list[str]:
+    bw = _bandwidth_facts()
+    return [
+        "## Matched bandwidth: the rule\n",
+        "The nested controller (16), unsaturated, with q = T diag(1, 1/omega, 1/omega^2) e, "
+        "is v = omega^3 (-q1 - q2 - q3) = -omega^3 e1 - 3 omega^2 e2 - 3 omega e3, so the "
+        "error chain e''' = v has the characteristic polynomial s^3 + 3 omega s^2 + "
+        "3 omega^2 s + omega^3 = **(s + omega)^3**: a triple pole at -omega (-1 rad/s for "
+        "the paper's controller).\n",
+        "Rule: each baseline's linearised closed loop has the same dominant pole magnitude "
+        "(here equal to its decay rate) omega = 1 rad/s.\n",
+        "* `linearizing`: k = (omega^3, 3 omega^2, 3 omega) gives exactly (s + omega)^3. "
+        "With the exact model it is the nested controller without its saturations; the two "
+        "nominal runs coincide because the saturations never engage on this reference from "
+        "this start.",
+        "* `sliding_bl`: inside the layer the closed loop is (s + W/phi)(s^2 + lambda2 s + "
+        "lambda1); lambda = (omega^2, 2 omega) and W/phi = omega give (s + omega)^3. With "
+        "these lambdas sigma = omega^2 q1, so phi = beta omega^2 = 1.5 puts the layer edge "
+        "where the nested inner saturation |q1| = beta engages; W = omega phi = 1.5 "
+        "rad/s^3 is the reaching rate outside it.",
+        f"* `lqr`: the Jacobian of (1) at rest at 0.4 rad has the poles {bw['open_poles']} "
+        "(the beam oscillates about the magnetic equilibrium). Every LQR closed loop has "
+        "poles of magnitude > 4.5 rad/s, so the magnitude 1 cannot be matched; we match "
+        "the decay rate of the slowest pole instead: Q = diag(q1, 0, 0), R = 1 with "
+        f"q1 = {bw['q1']:.8g} (by Brent's method, `lqr.matched_weight`) gives the poles "
+        f"{bw['lqr_poles']}.",
+        "* The paper's `sliding` is not matched (its surface poles are -1.61 and -22.4 and "
+        "its reaching law is discontinuous); it is compared as published.\n",
+        "Checked symbolically in `tests/test_baselines.py` (characteristic polynomials of "
+        "the linearised laws, derived from the controller modules' `law`), and numerically "
+        "for the LQR (Riccati gains recomputed from a hand-written Jacobian).\n"]
+
+
+def _nominal_section(c) -> list[str]:
+    L = ["## Nominal run (exact model, continuous time, no voltage limit)\n",
+         "Quadrature of the integral of u^2, the same for every controller: the simulator's "
+         "RK4-weighted stage average, per step dt (u1^2 + 2 u2^2 + 2 u3^2 + u4^2)/6 over the "
+         "four stage inputs (`res.metrics[\"energy\"]`). Peak abs(u) over the logged inputs "
+         "(one per step, at its start). Tail: t in [8, 16] s.\n",
+         "| controller | status | tail RMS error [rad] | peak abs(u) [V] | "
+         "integral u^2 dt [V^2 s] | input jumps > 1 V between steps |",
+         "|---|---|---|---|---|---|"]
+    for row in c.rows:
+        r = c.nominal[row.label]
+        u = r["result"].u
+        jumps = int(np.sum(np.abs(np.diff(u)) > 1.0))
+        L.append(f"| {row.label} | {r['status']} | {_fmt(r['tail_rms'], '.3e')} | "
+                 f"{_fmt(r['peak_u'], '.4g')} | {_fmt(r['energy'], '.5g')} | {jumps} of "
+                 f"{len(u) - 1} |")
+    L.append("")
+    L.append("A controller that switches (the paper's sliding mode: the sign(sigma) term, "
+             "2 W / p ~ 5-10 V) shows input jumps; its peak abs(u) and integral include them "
+             "(figures/compare_input.png).\n")
+    L.append("![tracking](../figures/compare_tracking.png)\n")
+    L.append("![input](../figures/compare_input.png)\n")
+    return L
+
+
+def _robust_section(c) -> list[str]:
+    L = ["## Robustness: model errors, sampled data, abs(u) <= 30 V\n",
+         "Tail RMS error [rad] with the controller's model wrong by the given relative error "
+         "on one parameter (the plant keeps the paper's values), and abs(u) <= 30 V. Target: "
+         f"< {C.TARGET:g} rad; ✗ marks a miss; *sin x1 <= 0*: the beam crossed the zero air "
+         "gap (a failure even if the fixed-step simulator completed).\n"]
+    heads = ["exact"] + [f"{n} {r * 100:+.0f}%" for n, r in C.PERTURBATIONS]
+    for ts in C.SAMPLE_PERIODS:
+        L.append(f"### {_ts_label(ts)}\n")
+        L.append("| controller | " + " | ".join(heads) + " | worst | vs 1e-3 |")
+        L.append("|---" * (len(heads) + 3) + "|")
+        for row in c.rows:
+            rb = c.robust[row.label]
+            cells = [_case(rb[("none", 0.0, ts)])] + [_case(rb[(n, r, ts)])
+                                                      for n, r in C.PERTURBATIONS]
+            worst, verdict = _worst([rb[(n, r, ts)] for n, r in C.PERTURBATIONS]
+                                    + [rb[("none", 0.0, ts)]])
+            L.append(f"| {row.label} | " + " | ".join(cells) + f" | {worst} | {verdict} |")
+        L.append("")
+    L += _random_section(c)
+    L.append("![robustness](../figures/compare_robustness.png)\n")
+    L += _ts_section(c)
+    return L
+
+
+def _random_section(c) -> list[str]:
+    """The table of the random combinations: worst, median, how many meet the target."""
+    errors = c.errors
+    if not len(errors):
+        return []
+    n = len(errors)
+    L = [f"### {n} random combinations: all four model errors at once\n",
+         "Each combination draws the relative errors of Ce, m, R and L independently and "
+         f"uniformly in [-5 %, +5 %] (seed {C.RANDOM_SEED}, `compare.random_errors`); "
+         "abs(u) <= 30 V. Each cell: worst tail RMS [rad] over the combinations that "
+         f"completed, the median, how many of the {n} meet the target, and how many stopped "
+         "or crossed sin x1 = 0.\n",
+         "| controller | " + " | ".join(_ts_label(t) for t in C.SAMPLE_PERIODS)
+         + " |\n|---" + "|---" * len(C.SAMPLE_PERIODS) + "|"]
+    for row in c.rows:
+        cells = []
+        for ts in C.SAMPLE_PERIODS:
+            cases = c.rand[row.label][ts]
+            tails = np.array([r["tail_rms"] for r in cases if r["tail_rms"] is not None])
+            failed = n - len(tails)
+            meets = int(np.sum(tails < C.TARGET))
+            worst = f"{tails.max():.2e}" if len(tails) else "--"
+            med = f"{np.median(tails):.2e}" if len(tails) else "--"
+            verdict = "" if not len(tails) or (failed == 0 and tails.max() < C.TARGET) else (
+                f", worst x{tails.max() / C.TARGET:.3g} the target")
+            cells.append(f"{worst} (median {med}; {meets}/{n} meet, {failed} failed{verdict})")
+        L.append(f"| {row.label} | " + " | ".join(cells) + " |")
+    L.append("")
+    return L
+
+
+def _ts_section(c) -> list[str]:
+    L = ["### Sampled data: the largest working Ts\n",
+         "Exact model, abs(u) <= 30 V, ZOH period scanned; each cell the tail RMS [rad] "
+         "(✗: misses 1e-3 rad).\n"]
+    grid = (None,) + C.TS_GRID
+    L.append("| controller | " + " | ".join("cont." if t is None else f"{t * 1e3:g} ms"
+                                            for t in grid) + " | largest Ts |")
+    L.append("|---" * (len(grid) + 2) + "|")
+    for row in c.rows:
+        runs = c.ts[row.label]["runs"]
+        cells = []
+        for t in grid:
+            r = runs[t]
+            cells.append("stop" if r["tail_rms"] is None else (
+                f"{r['tail_rms']:.1e}" + ("" if r["tail_rms"] < C.TARGET else " ✗")))
+        L.append(f"| {row.label} | " + " | ".join(cells) + f" | "
+                 f"{_ts_cell(c.ts[row.label]['largest'])} |")
+    L.append("")
+    return L
+
+
+def _why_section(c) -> list[str]:
+    """Why the controllers miss: the rest point a model error leaves (exact, from the C),
+    its first-order F3-bias term, and the measured tail RMS."""
+    from ..analysis.steady_state import bias_term, rest_error
+
+    eps = 0.05
+    a2c = PlantParams().alpha2 * math.cos(0.4)
+    L = ["## Why they miss: the offset a model error leaves\n",
+         "A controller without integral action computes the flat coordinate F3 = alpha1 "
+         "x3^2 / sin^2 x1 - alpha2 cos x1 (and h, p) from its model. Regulating at "
+         "y = 0.4 rad, the closed loop rests where the true plant is at rest (x2 = 0, "
+         "x3 = x3_eq(x1)) and the controller's voltage holds the current (x3' = 0); "
+         "`maglev_sym.analysis.steady_state.rest_error` finds that point with Brent's method "
+         "on the generated C (controller on its wrong model, true plant). For the "
+         "(s + omega)^3 loops the rest condition, to first order in the error eps, is "
+         "omega^3 e1 + 3 omega e3^ + (jerk-channel mismatch) = 0 with the F3 bias "
+         "e3^ = -eps alpha2 cos x1 for m (alpha2 = m g r / J) and +eps alpha2 cos x1 for Ce "
+         "(alpha1; at rest alpha1 x3^2 / sin^2 x1 = alpha2 cos x1), so the F3 term alone "
+         "gives **e1 = 3 eps alpha2 cos x1 / omega^2** for m (and -that for Ce), "
+         f"alpha2 cos 0.4 = {a2c:.4g} rad/s^2. An error in R or L enters only the jerk "
+         "channel, divided by omega^3.\n",
+         f"Rest error x1 - 0.4 [rad] for eps = +-{eps * 100:g} % (exact rest point; "
+         "*--*: none within 0.3 rad, or the law has a controller state), the F3-bias "
+         "formula (for the rows with an omega), and the measured tail RMS on the sine "
+         "(continuous time, abs(u) <= 30 V):\n",
+         "| controller | error | rest error, exact | 3 eps alpha2 cos x1 / omega^2 | measured "
+         "tail RMS (sine) |", "|---|---|---|---|---|"]
+    from ..plants import default_plant
+
+    for row in c.rows:
+        g = default_plant().default_gains(row.controller)
+        omega = row.omega if row.omega is not None else getattr(g, "omega", None)
+        for name, rel in C.PERTURBATIONS:
+            if name not in ("m", "Ce") and rel < 0:
+                continue  # R and L: one sign is enough for the table
+            e = rest_error(row.controller, {name: rel}, omega=row.omega)
+            formula = (f"{bias_term(name, rel, omega):+.3e}" if omega is not None
+                       and name in ("m", "Ce") else "--")
+            meas = _case(c.robust[row.label][(name, rel, None)])
+            L.append(f"| {row.label} | {name} {rel * 100:+.0f} % | "
+                     f"{'--' if e is None else f'{e:+.3e}'} | {formula} | {meas} |")
+    L.append("")
+    L.append("Reading it: for the (s + omega)^3 loops the exact rest error of an m or Ce "
+             "error is the F3-bias formula to first order (tests/test_compare.py checks the "
+             "first-order coefficient against 3 alpha2 cos x1 / omega^2); at 5 % the paper's "
+             "omega = 1 needs an offset far outside the linear range, so the beam swings "
+             "through the zero air gap or settles on another branch, and the measured tail "
+             "RMS is of the order of the rest error or the run fails. Scaling omega divides "
+             "the bias by omega^2 (and the jerk-channel term by omega^3), but no stateless "
+             "law removes it: meeting 1e-3 rad with 5 % model errors needs integral action "
+             "on e1 (or an estimate of the F3 bias), i.e. a controller with a state.\n")
+    return L
+
+
+def document(c) -> str:
+    """The Markdown of docs/CONTROLLERS.md."""
+    el = c.elapsed
+    L = ["# Controllers compared: the registry's controllers and the scaled nested "
+         "controller\n",
+         f"Every number below is produced by `{C.COMMAND}` (run by `make demo`; module "
+         "`maglev_sym/compare.py`, text `maglev_sym/reports/compare.py`), which wrote this "
+         f"file and `figures/compare_*.png` in {el['total']:.0f} s on {c.workers} threads "
+         f"of the project's shared 2-core machine (nominal, one at a time and the Ts scan "
+         f"{el['one_at_a_time']:.0f} s, random combinations {el['random']:.0f} s, region of "
+         f"attraction {el['roa']:.0f} s). Setting: the paper's sine reference 0.4 + 0.1 "
+         "sin(pi t / 4), start at the equilibrium current x0 = (0.4, 0, 5.4655), 2 periods "
+         "(16 s), RK4 with dt = 1 ms, generated C simulator. `--full` maps the region of "
+         f"attraction on the {C.ROA_GRID_FULL[0]} x {C.ROA_GRID_FULL[1]} grid of `make sweeps`."
+         "\n"]
+    L += _comparison_table(c)
+    L += _controllers_table(c)
+    L += _bandwidth_section()
+    L += _nominal_section(c)
+    L += _robust_section(c)
+    L += _why_section(c)
+    return "\n".join(L) + "\n"
