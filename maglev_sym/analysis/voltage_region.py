@@ -243,7 +243,8 @@ def initial_states(rho: float, omega: float = 1.0, n: int = 32, t0: float = 0.0,
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     r = np.repeat(reference_at(np.array([t0])), n, axis=0)
     F = _flat_of(d * rho, r, omega)
-    x = lam["x"](*(tuple(F.T), tuple(r.T), tuple(P), tuple(G)))
+    with np.errstate(invalid="ignore"):  # no real current: nan, dropped by the caller
+        x = lam["x"](*(tuple(F.T), tuple(r.T), tuple(P), tuple(G)))
     return np.column_stack([np.broadcast_to(np.asarray(c, float), (n,)) for c in x])
 
 
