@@ -138,3 +138,14 @@ def test_bad_arguments_are_refused():
         rest_error("nope", {})
     with pytest.raises(ValueError):
         C.random_errors(True)
+
+
+def test_demo_runs_the_comparison_unless_told_not_to(monkeypatch):
+    from maglev_sym import cli, experiments
+
+    seen = []
+    monkeypatch.setattr(experiments, "run_demo",
+                        lambda figures, docs, compare=True: seen.append(compare))
+    for argv in (["demo"], ["demo", "--compare", "full"], ["demo", "--compare", "none"]):
+        assert cli.main(argv) == 0
+    assert seen == [True, "full", False]

@@ -268,8 +268,9 @@ def region_map(x1: np.ndarray, x3: np.ndarray, omega: float = 1.0, t0: float = 0
         return np.stack([np.asarray(c, float) * np.ones_like(A1) for c in
                          lam["q"]((F[0], f2, F[2]), tuple(r), tuple(P), tuple(G))], axis=-1)
 
-    a = q_of(F[1])  # q at x2 = 0
-    b = q_of(F[1] + 1.0) - a  # q is affine in x2 = F2
+    with np.errstate(all="ignore"):  # the column x1 = 0 (zero air gap) is nan
+        a = q_of(F[1])  # q at x2 = 0
+        b = q_of(F[1] + 1.0) - a  # q is affine in x2 = F2
     slice_ = np.linalg.norm(a, axis=-1)
     shadow = np.sqrt(np.maximum(0.0, slice_**2 - np.sum(a * b, axis=-1) ** 2
                                 / np.sum(b * b, axis=-1)))
