@@ -29,7 +29,7 @@ import numpy as np
 
 from ..parameters import PlantParams
 
-__all__ = ["rest_error", "bias_term", "first_order"]
+__all__ = ["rest_error", "bias_term", "first_order", "stateless"]
 
 
 def _gains(controller: str, omega: float | None):
@@ -60,8 +60,8 @@ def rest_error(controller: str, errors: dict, y: float = 0.4, omega: float | Non
 
     name = get_controller(controller).name
     lib = load_library()
-    if [i["name"] for i in lib.functions[name]["inputs"]] != ["x", "ref", "plant", "gains"]:
-        return None
+    if not stateless(name):
+        return None  # a law with a controller state (integral action...): no such rest point
     plant = PlantParams().as_array()
     model = PlantParams().perturbed(**errors).as_array()
     gains = _gains(name, omega)
@@ -84,6 +84,18 @@ def rest_error(controller: str, errors: dict, y: float = 0.4, omega: float | Non
     k = idx[np.argmin(np.abs(xs[idx] - y))]
     root = scipy.optimize.brentq(g, xs[k], xs[k + 1], xtol=1e-14)
     return float(root - y)
+
+
+def stateless(controller: str) -> bool:
+    """Whether the generated law is u(x, ref, plant, gains) on the plant's state alone (no
+    controller state), the form :func:`rest_error` solves."""
+    from ..bindings import load_library
+    from ..controllers import get_controller
+    from ..plants import default_plant
+
+    ins = load_library().functions[get_controller(controller).name]["inputs"]
+    return ([i["name"] for i in ins] == ["x", "ref", "plant", "gains"]
+            and ins[0]["length"] == default_plant().n)
 
 
 def bias_term(name: str, eps: float, omega: float = 1.0, y: float = 0.4) -> float:

@@ -304,7 +304,7 @@ def _ts_section(c) -> list[str]:
 def _why_section(c) -> list[str]:
     """Why the controllers miss: the rest point a model error leaves (exact, from the C),
     its first-order F3-bias term, and the measured tail RMS."""
-    from ..analysis.steady_state import bias_term, rest_error
+    from ..analysis.steady_state import bias_term, rest_error, stateless
 
     eps = 0.05
     a2c = PlantParams().alpha2 * math.cos(0.4)
@@ -338,7 +338,7 @@ def _why_section(c) -> list[str]:
                 continue  # R and L: one sign is enough for the table
             e = rest_error(row.controller, {name: rel}, omega=row.omega)
             formula = (f"{bias_term(name, rel, omega):+.3e}" if omega is not None
-                       and name in ("m", "Ce") else "--")
+                       and name in ("m", "Ce") and stateless(row.controller) else "--")
             meas = _case(c.robust[row.label][(name, rel, None)])
             L.append(f"| {row.label} | {name} {rel * 100:+.0f} % | "
                      f"{'--' if e is None else f'{e:+.3e}'} | {formula} | {meas} |")
