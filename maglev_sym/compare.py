@@ -288,6 +288,7 @@ def run_all(n_random: int = N_RANDOM, roa_grid: tuple[int, int] = ROA_GRID,
             workers: int | None = None, progress=print) -> Comparison:
     """Every run of the comparison (the order of the runs does not change a result)."""
     n_work = workers or os.cpu_count() or 1
+    load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
     rs = rows()
     progress(f"compare: {len(rs)} controllers ({', '.join(r.label for r in rs)}), "
@@ -306,7 +307,7 @@ def run_all(n_random: int = N_RANDOM, roa_grid: tuple[int, int] = ROA_GRID,
     progress(f"compare: region of attraction ({roa_grid[0]} x {roa_grid[1]}) {t3 - t2:.1f} s")
     return Comparison(rs, nominal, robust, rand, errors, ts, roa, tuple(roa_grid),
                       {"one_at_a_time": t1 - t0, "random": t2 - t1, "roa": t3 - t2,
-                       "total": t3 - t0}, n_work)
+                       "total": t3 - t0, "load": (load0, os.getloadavg()[0])}, n_work)
 
 
 def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
