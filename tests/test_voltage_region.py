@@ -100,3 +100,13 @@ def test_region_map_at_the_equilibrium():
     # x2 = 0 leaves only e2 = -r1: q = (2 e2, e2, 0), |q| = sqrt(5) |r1|
     assert sl[0, 0] == pytest.approx(np.sqrt(5) * abs(r[1]), rel=1e-9)
     assert sh[0, 0] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_the_region_stays_on_the_reference_side_of_the_zero_air_gap():
+    """At 60 V (omega = 1) the ball is limited by the admissible set; every start on its
+    boundary has sin x1 > 0 (kills a test of |sin x1| > 0 only, which let the ball reach
+    across x1 = 0: a run from x1(0) = -0.15 then crossed the gap, measured)."""
+    r = V.guaranteed_radius(60.0, 1.0, "exact", n_dirs=60, n_times=8, n_radii=60, refine=10)
+    x0 = V.initial_states(0.98 * r.rho, 1.0, 64)
+    x0 = x0[np.all(np.isfinite(x0), axis=1)]
+    assert len(x0) > 32 and np.all(np.sin(x0[:, 0]) > 0)

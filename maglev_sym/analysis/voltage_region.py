@@ -159,7 +159,10 @@ def _violations(rho, dirs, r, lam, P, G, u_max, which, beta, aK):
     cols = (tuple(F.T), tuple(rr.T), tuple(P), tuple(G))
     lin = (np.abs(q[:, 0]) <= beta) & (np.abs(q[:, 1] + q[:, 0]) <= aK)
     W = np.asarray(lam["W"](*cols), float) * np.ones(len(q))
-    real = (W > 0) & (np.abs(np.sin(F[:, 0])) > 1e-6)
+    # a real current, and on the reference's side of the zero air gap: sin x1 > 0 (the
+    # reference lies in (0, pi); a ball reaching x1 < 0 is not inside one admissible
+    # component, and a run started there crosses the gap)
+    real = (W > 0) & (np.sin(F[:, 0]) > 1e-6)
     with np.errstate(all="ignore"):
         need = np.abs(np.asarray(lam["bound" if which == "bound" else "u"](*cols), float))
     volt = real & (need <= u_max)

@@ -71,6 +71,15 @@ def voltage_markdown(v: VoltageRegion) -> list[str]:
             f"{e.limiting} | {cell(('bound', 0.98))} | {cell(('exact', 0.98))} | "
             f"{out(('exact', 3.0))} |")
     say("")
+    failed = [(w, um, which, k.clipped, k.n) for (w, um), c in v.cases.items()
+              for (which, scale), k in c["checks"].items() if scale < 1 and k.clipped]
+    if failed:
+        say("**The check fails** for " + "; ".join(
+            f"omega = {w:g}, u_max = {um:g} V ({which}: {cl} of {n} runs started inside "
+            "exceeded u_max or stopped)" for w, um, which, cl, n in failed)
+            + ": the sampled radius is not conservative there (a direction or time between "
+            "the samples), so that row's rho is not a guaranteed region.")
+        say("")
     say("Reading it: the paper's sine already needs the peak feed-forward voltage of the "
         "table's third column, so at 30 V the margin is a fraction of a volt and the "
         "guaranteed region is a thin neighbourhood of the reference; it grows with u_max. "
