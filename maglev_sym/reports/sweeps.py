@@ -39,8 +39,10 @@ from ..parameters import PAPER_PLANT, SlidingGains
 from ..sweeps import versions
 from . import sweep_figures as F
 from .sweep_figures import LABELS, pct
+from .voltage import voltage_markdown
 
 __all__ = ["roa_markdown", "critical_current_markdown", "robustness_markdown",
+           "voltage_markdown",
            "sampled_data_markdown", "throughput_markdown", "HOWTO", "header", "add_arguments",
            "main", "run"]
 
@@ -58,89 +60,89 @@ def fmt_counts(c: dict) -> str:
     return ", ".join(f"{v} {k}" for k, v in c.items()) if c else "none"
 
 
-def roa_markdown(r: RegionOfAttraction) -> list[str]:
-    """The region-of-attraction section."""
+def roa_markdown(r: RegionOfAttraction, voltage=None) -> list[str]:
+    """The region-of-attraction section (one column per controller); ``voltage``: the
+    check of the guaranteed voltage region (:func:`voltage_markdown`)."""
     md = []
     say = md.append
     x1, x3, cls, ok, xe, eq_ok = r.x1, r.x3, r.cls, r.ok, r.xe, r.eq_ok
+    ctrl = r.controllers
+    nk = len(ctrl)
     n1, n3, ne = len(x1), len(x3), len(xe)
     (m1, m3), n_mirror, mism = r.mirror_shape, r.n_mirror, r.mismatches
-    eq = {"outcome": r.eq_outcome}
     n = n1 * n3
+    cell = (x1[1] - x1[0]) * (x3[1] - x3[0])
     say("## Region of attraction over (x1(0), x3(0))")
     say("")
-    say(f"Sinusoidal reference 0.4 + 0.1 sin(pi t/4), paper's gains, x2(0) = 0, "
-             f"horizon {T_SINE:g} s, dt = 1 ms, continuous-time control; grid x1(0) in "
-             f"[-1, 1.5] rad ({n1} points) x x3(0) in [0, 14] A ({n3} points), {2 * n} runs. "
-             f"A run *tracks* if it completes and the RMS of e over the last "
-             f"{TAIL['sine']:g} s is below {TOL_STRICT:g} rad. "
-             "Figure: `figures/sweep_roa.png`.")
+    say(f"Sinusoidal reference 0.4 + 0.1 sin(pi t/4), each controller's default gains, "
+        f"x2(0) = 0, horizon {T_SINE:g} s, dt = 1 ms, continuous-time control; grid x1(0) in "
+        f"[-1, 1.5] rad ({n1} points) x x3(0) in [0, 14] A ({n3} points), {nk * n} runs "
+        f"({nk} controllers: every one of the registry). A run *tracks* if it completes and "
+        f"the RMS of e over the last {TAIL['sine']:g} s is below {TOL_STRICT:g} rad. The "
+        f"*area* counts a grid cell ({cell:.4g} rad A) per tracking point. Figure: "
+        "`figures/sweep_roa.png`.")
     say("")
-    say("| outcome | nested saturation | sliding mode |")
-    say("|---|---|---|")
+    say("| outcome | " + " | ".join(ctrl) + " |")
+    say("|---|" + "---|" * nk)
     for c in CLASSES:
-        k0, k1 = (int(np.count_nonzero(cls[i] == c)) for i in (0, 1))
-        if k0 or k1:
-            say(f"| {LABELS[c]} | {k0} ({pct(k0, n)}) | {k1} ({pct(k1, n)}) |")
-    both = int(np.count_nonzero(ok[0] & ok[1]))
-    only_n = int(np.count_nonzero(ok[0] & ~ok[1]))
-    only_s = int(np.count_nonzero(~ok[0] & ok[1]))
+        ks = [int(np.count_nonzero(cls[i] == c)) for i in range(nk)]
+        if any(ks):
+            say(f"| {LABELS[c]} | " + " | ".join(f"{k} ({pct(k, n)})" for k in ks) + " |")
+    say("| area tracked [rad A] | " + " | ".join(f"{ok[i].sum() * cell:.3g}" for i in range(nk))
+        + " |")
     say("")
     j05 = int(np.argmin(np.abs(x3 - 0.5)))
     seg = (x1 >= -0.5 - 1e-12) & (x1 <= 0.5 + 1e-12)
-    f8 = [int(np.count_nonzero(ok[k][seg, j05])) for k in (0, 1)]
-    f8_nested = ", ".join(f"{v:+.3f}" for v in x1[seg][ok[0][seg, j05]])
-    say(f"* Both controllers track from {both} grid points; only the nested one from "
-             f"{only_n}, only the sliding-mode one from {only_s}.")
-    say(f"* On Fig. 8's line (x3(0) = {x3[j05]:g} A, x1(0) in [-0.5, 0.5], "
-             f"{int(seg.sum())} grid points) the nested controller tracks from {f8[0]}"
-             f"{f' (x1(0) = {f8_nested} rad)' if f8[0] else ''} and the sliding-mode "
-             f"controller from {f8[1]}.")
-    say(f"* Along the equilibrium current (x3(0) = current holding the beam at x1(0), "
-             f"{ne} angles in [-1, 1.5] rad): nested tracks from {int(eq_ok[0].sum())}, "
-             f"sliding mode from {int(eq_ok[1].sum())}; the nested controller's tracking "
-             f"angles (gaps of up to {MERGE} grid points bridged): "
-             f"{fmt_intervals(intervals(xe, eq_ok[0], MERGE), 'rad', 3)}, not tracking "
-             f"inside them: {fmt_counts(bridged(eq_ok[0], eq['outcome'][:ne]))}.")
+    for i, c in enumerate(ctrl):
+        f8 = int(np.count_nonzero(ok[i][seg, j05]))
+        f8_x = ", ".join(f"{v:+.3f}" for v in x1[seg][ok[i][seg, j05]])
+        say(f"* `{c}`: on Fig. 8's line (x3(0) = {x3[j05]:g} A, x1(0) in [-0.5, 0.5], "
+            f"{int(seg.sum())} grid points) tracks from {f8}"
+            f"{f' (x1(0) = {f8_x} rad)' if 0 < f8 <= 4 else ''}; along the equilibrium "
+            f"current ({ne} angles in [-1, 1.5] rad) from {int(eq_ok[i].sum())}, at the "
+            f"angles (gaps of up to {MERGE} grid points bridged) "
+            f"{fmt_intervals(intervals(xe, eq_ok[i], MERGE), 'rad', 3)}, not tracking inside "
+            f"them: {fmt_counts(bridged(eq_ok[i], r.eq_outcome[i * ne:(i + 1) * ne]))}.")
     say(f"* The closed loop is symmetric in the sign of the current: on a {m1} x {m3} "
-             f"grid with x3(0) = +/-[0.5, 14] A, {mism} of {n_mirror} runs (both controllers) "
-             "differ in outcome between x3(0) and -x3(0), so only x3(0) >= 0 is mapped.")
+        f"grid with x3(0) = +/-[0.5, 14] A, {mism} of {n_mirror} runs (all controllers) "
+        "differ in outcome between x3(0) and -x3(0), so only x3(0) >= 0 is mapped.")
     say("* The column x1(0) = 0 (on the singular set sin x1 = 0) stops at once "
-             "(zero_air_gap); isolated zero_air_gap points elsewhere are runs whose "
-             "trajectory crossed x1 = 0 with an RK4 evaluation within |sin x1| < 1e-6.")
+        "(zero_air_gap); isolated zero_air_gap points elsewhere are runs whose "
+        "trajectory crossed x1 = 0 with an RK4 evaluation within |sin x1| < 1e-6.")
     say("")
     return md
 
 
 def critical_current_markdown(c: CriticalCurrent) -> list[str]:
-    """The critical-current table."""
+    """The critical-current table (one column per controller)."""
     md = []
     say = md.append
-    nc, rows = c.n_points, c.rows
+    nc, rows, ctrl = c.n_points, c.rows, c.controllers
     say("### Which initial currents work at a given angle")
     say("")
     say(f"x3(0) scanned on a {nc}-point grid, same setup; intervals of x3(0) from which "
-             f"the run tracks (tail RMS e < {TOL_STRICT:g} rad), with gaps of up to {MERGE} "
-             "grid points bridged and the outcomes of the points in those gaps:")
+        f"the run tracks (tail RMS e < {TOL_STRICT:g} rad), with gaps of up to {MERGE} "
+        "grid points bridged and the outcomes of the points in those gaps:")
     say("")
-    say("| x1(0) | scanned x3(0) | equilibrium current | nested saturation | sliding mode |")
-    say("|---|---|---|---|---|")
+    say("| x1(0) | scanned x3(0) | equilibrium current | " + " | ".join(ctrl) + " |")
+    say("|---|---|---|" + "---|" * len(ctrl))
 
     def gap(g):
         return f" (in the gaps: {fmt_counts(g)})" if g else ""
 
     for a, hi, ieq, iv, step, gaps in rows:
         say(f"| {a:g} rad | [0, {hi:g}] A, step {step:.3g} A | {ieq:.4f} A | "
-                 f"{fmt_intervals(iv[0], nd=3)}{gap(gaps[0])} | "
-                 f"{fmt_intervals(iv[1], nd=3)}{gap(gaps[1])} |")
+            + " | ".join(f"{fmt_intervals(iv[k], nd=3)}{gap(gaps[k])}"
+                         for k in range(len(ctrl))) + " |")
     say("")
-    inside = any(a <= PAPER_X0[2] <= b for a, b in rows[0][3][0])
-    say(f"The paper's x3(0) = {PAPER_X0[2]:g} A at x1(0) = {PAPER_X0[0]:g} rad is "
-             + ("inside" if inside else "outside") + " the nested controller's intervals"
-             + ("." if inside else ": its failure (docs/REPRODUCTION.md) is not an isolated "
-                "bad point, the start lies outside the region of attraction."))
-    say("")
-
+    k_n = list(ctrl).index("nested") if "nested" in ctrl else None
+    if k_n is not None:
+        inside = any(a <= PAPER_X0[2] <= b for a, b in rows[0][3][k_n])
+        say(f"The paper's x3(0) = {PAPER_X0[2]:g} A at x1(0) = {PAPER_X0[0]:g} rad is "
+            + ("inside" if inside else "outside") + " the nested controller's intervals"
+            + ("." if inside else ": its failure (docs/REPRODUCTION.md) is not an isolated "
+               "bad point, the start lies outside the region of attraction."))
+        say("")
     return md
 
 
@@ -211,8 +213,13 @@ def robustness_markdown(r: Robustness) -> list[str]:
         say(f"| {name} | " + " | ".join(cells) + " |")
     say("")
     # why: the static offset a model error leaves in the linear error chain
+    on_ref = {c: name for name, c, start, *_ in cfgs
+              if start.get("x1_0") == 0.4 and "gain.omega" not in start}
     a2c = PAPER_PLANT.alpha2 * np.cos(0.4)
     lam1 = SlidingGains().lambda1
+    from ..analysis.steady_state import first_order
+
+    c_r = {c: first_order(c, "R") or 0.0 for c in ("nested", "sliding")}
     say("Why the nested controller is so sensitive: an error eps in Ce or m makes the "
              "controller's flat coordinate F3 (angular acceleration) wrong by about "
              f"delta = eps alpha2 cos x1 (alpha2 cos 0.4 = {a2c:.3f} rad/s^2). With the "
@@ -220,8 +227,13 @@ def robustness_markdown(r: Robustness) -> list[str]:
              "the angle error settles at 3 delta; the sliding surface e3 + lambda2 e2 + "
              f"lambda1 e1 = 0 leaves delta / lambda1 (lambda1 = {lam1:g}), {3 * lam1:g} times "
              "less. Neither law has integral action. Errors in L and R do not enter F3 but "
-             "the jerk channel, where the nested correction is bounded by alpha K = 3 and the "
-             "sliding-mode switching gain W = 20 rejects them. Static prediction vs the "
+             "the jerk channel h + p u, with unit DC gain: at rest the jerk mismatch leaves "
+             "e1 = -(mismatch)/k1 with k1 = omega^3 = 1, and the exact rest point of the "
+             "closed loop (`analysis.steady_state`, Brent's method on the generated C) moves "
+             f"by abs(d e1 / d eps) = {abs(c_r['nested']):.4g} rad per unit relative error in "
+             f"R for the nested controller and {abs(c_r['sliding']):.2g} for the sliding mode, "
+             "whose discontinuous switching (W = 20) rejects it; the saturations never engage "
+             "at these levels, so the bound alpha K plays no part. Static prediction vs the "
              "measured tail RMS error (start on the reference):")
     say("")
     say("| error eps | delta [rad/s^2] | nested: 3 delta | nested measured, Ce / m | "
@@ -231,9 +243,9 @@ def robustness_markdown(r: Robustness) -> list[str]:
         i = int(np.argmin(np.abs(d - target)))
         eps = d[i]
         meas = {c: " / ".join(
-            f"{oat_res[cfgs[k][0], p]['tail_rms_error'][i]:.2e}"
-            if oat_res[cfgs[k][0], p]["status"][i] == 0 else "stopped" for p in ("Ce", "m"))
-            for k, c in ((0, "nested"), (1, "sliding"))}
+            f"{oat_res[on_ref[c], p]['tail_rms_error'][i]:.2e}"
+            if oat_res[on_ref[c], p]["status"][i] == 0 else "stopped" for p in ("Ce", "m"))
+            for c in ("nested", "sliding")}
         delta = eps * a2c
         say(f"| {100 * eps:+.3g} % | {delta:.3g} | {3 * delta:.2e} | {meas['nested']} | "
                  f"{delta / lam1:.2e} | {meas['sliding']} |")
@@ -452,7 +464,7 @@ def main(argv=None) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Run every analysis, write the figures and SWEEPS.md; return the exit status."""
-    size = "full" if args.full else "quick"
+    size = "full" if args.full else getattr(args, "size", None) or "quick"
     figures, docs = Path(args.figures), Path(args.docs)
     tables = Path(args.tables) if args.tables else None
     try:  # every output folder writable before the first run
@@ -472,9 +484,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"== sweeps ({size}) ==", flush=True)
         print("smallest working omega of the time-scaled nested controller ...", flush=True)
         om_s, om_b = A.smallest_omegas()
+        print("voltage limit in the design ...", flush=True)
+        vr = A.voltage_region(workers=args.workers)
         print("region of attraction ...", flush=True)
         roa = A.region_of_attraction(runner)
-        F.roa_figure(roa, figures / "sweep_roa.png")
+        F.roa_figure(roa, figures / "sweep_roa.png", overlays=F.voltage_overlays(vr))
         md += roa_markdown(roa)
         md += critical_current_markdown(A.critical_current(runner))
         print("robustness ...", flush=True)
@@ -485,6 +499,7 @@ def run(args: argparse.Namespace) -> int:
         sd = A.sampled_data(runner, om_s, om_b)
         F.sampled_data_figure(sd, figures / "sweep_sampled_data.png")
         md += sampled_data_markdown(sd)
+        md += voltage_markdown(vr)
         if not args.skip_throughput:
             print("throughput ...", flush=True)
             md += throughput_markdown(A.throughput(runner))
