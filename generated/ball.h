@@ -138,6 +138,17 @@
 #define BALL_DEFAULT_plant_ctrl {0.068, 9.81, 3.2654e-05, 0.4125, 11.0}
 #define BALL_DEFAULT_umax {20.0}
 
+/* The tick-count time entry points:  X(name, base, kind): name(ticks, tick, kind,
+ * out) is base(t, kind, out) at t = ticks[0] * tick[0] s (uint32 ticks). */
+#include <stdint.h>
+#define BALL_NTICK 1
+#define BALL_LEN_tick BALL_NTICK
+#define BALL_DEFAULT_tick {0.001}
+#define BALL_NTICK_FUNCTIONS 2
+#define BALL_FOR_EACH_TICK_FUNCTION(X) \
+  X(ref_bezier_ticks, ref_bezier, bezier) \
+  X(ref_sine_ticks, ref_sine, sine)
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -267,6 +278,18 @@ long ball_stage_lqr_batch(long n, const double *x, const double *ref, const doub
  * Errors: BALL_ERR_NULL, BALL_ERR_NONFINITE, BALL_ERR_PARAM, BALL_ERR_SINGULAR, BALL_ERR_LOW_GAIN, BALL_ERR_OVERFLOW. */
 int ball_stage_sliding_bl(const double *x, const double *ref, const double *plant, const double *plant_ctrl, const double *gains, const double *umax, double *out);
 long ball_stage_sliding_bl_batch(long n, const double *x, const double *ref, const double *plant, const double *plant_ctrl, const double *gains, const double *umax, double *out, int *status);
+
+/* ball_ref_bezier at the time t = ticks[0] * tick[0] s (uint32 ticks: 49.7 days at 1 ms),
+ * the time never rounded to a single double; see docs/C_CONTRACT.md.
+ * out[4] = (d0, d1, d2, d3)
+ * Errors: BALL_ERR_NULL, BALL_ERR_NONFINITE, BALL_ERR_PARAM, BALL_ERR_OVERFLOW (the time is not representable). */
+int ball_ref_bezier_ticks(const uint32_t *ticks, const double *tick, const double *refp, double *out);
+
+/* ball_ref_sine at the time t = ticks[0] * tick[0] s (uint32 ticks: 49.7 days at 1 ms),
+ * the time never rounded to a single double; see docs/C_CONTRACT.md.
+ * out[4] = (d0, d1, d2, d3)
+ * Errors: BALL_ERR_NULL, BALL_ERR_NONFINITE, BALL_ERR_PARAM, BALL_ERR_OVERFLOW (the time is not representable). */
+int ball_ref_sine_ticks(const uint32_t *ticks, const double *tick, const double *refp, double *out);
 
 #ifdef __cplusplus
 }

@@ -138,6 +138,17 @@
 #define BALLF_DEFAULT_plant_ctrl {0.068f, 9.81f, 3.2654e-05f, 0.4125f, 11.0f}
 #define BALLF_DEFAULT_umax {20.0f}
 
+/* The tick-count time entry points:  X(name, base, kind): name(ticks, tick, kind,
+ * out) is base(t, kind, out) at t = ticks[0] * tick[0] s (uint32 ticks). */
+#include <stdint.h>
+#define BALL_NTICK 1
+#define BALL_LEN_tick BALL_NTICK
+#define BALLF_DEFAULT_tick {0.001f}
+#define BALL_NTICK_FUNCTIONS 2
+#define BALL_FOR_EACH_TICK_FUNCTION(X) \
+  X(ref_bezier_ticks, ref_bezier, bezier) \
+  X(ref_sine_ticks, ref_sine, sine)
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -267,6 +278,18 @@ long ballf_stage_lqr_batch(long n, const float *x, const float *ref, const float
  * Errors: BALL_ERR_NULL, BALL_ERR_NONFINITE, BALL_ERR_PARAM, BALL_ERR_SINGULAR, BALL_ERR_LOW_GAIN, BALL_ERR_OVERFLOW. */
 int ballf_stage_sliding_bl(const float *x, const float *ref, const float *plant, const float *plant_ctrl, const float *gains, const float *umax, float *out);
 long ballf_stage_sliding_bl_batch(long n, const float *x, const float *ref, const float *plant, const float *plant_ctrl, const float *gains, const float *umax, float *out, int *status);
+
+/* ballf_ref_bezier at the time t = ticks[0] * tick[0] s (uint32 ticks: 49.7 days at 1 ms),
+ * the time never rounded to a single float; see docs/C_CONTRACT.md.
+ * out[4] = (d0, d1, d2, d3)
+ * Errors: BALL_ERR_NULL, BALL_ERR_NONFINITE, BALL_ERR_PARAM, BALL_ERR_OVERFLOW (the time is not representable). */
+int ballf_ref_bezier_ticks(const uint32_t *ticks, const float *tick, const float *refp, float *out);
+
+/* ballf_ref_sine at the time t = ticks[0] * tick[0] s (uint32 ticks: 49.7 days at 1 ms),
+ * the time never rounded to a single float; see docs/C_CONTRACT.md.
+ * out[4] = (d0, d1, d2, d3)
+ * Errors: BALL_ERR_NULL, BALL_ERR_NONFINITE, BALL_ERR_PARAM, BALL_ERR_OVERFLOW (the time is not representable). */
+int ballf_ref_sine_ticks(const uint32_t *ticks, const float *tick, const float *refp, float *out);
 
 #ifdef __cplusplus
 }

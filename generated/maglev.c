@@ -93,6 +93,12 @@ static int maglev_valid_umax(const double *v)
          (v[0] >= DBL_MIN);
 }
 
+/* tick: tick >= DBL_MIN */
+static int maglev_valid_tick(const double *v)
+{
+  return (maglev_all_positive(v, MAGLEV_NTICK) != 0);
+}
+
 
 /* ---- kernels printed from the CasADi SX algorithm of each derived function ---- */
 /* plant_rhs: Plant vector field: xdot = f(x, u). */
@@ -5115,4 +5121,168 @@ long maglev_stage_sliding_bl_batch(long n, const double *x, const double *ref, c
     }
   }
   return nbad;
+}
+
+
+/* ---- double-double arithmetic of the *_ticks entry points (no wider type) ---- */
+/* s + e == a + b exactly (Knuth's two-sum) */
+static void maglev_two_sum(double a, double b, double *s, double *e)
+{
+  const double x = a + b;
+  const double bv = x - a;
+  *s = x;
+  *e = (a - (x - bv)) + (b - bv);
+}
+
+/* p + e == a * b exactly (Dekker with Veltkamp's split); 0 if |a| or |b| is too large to
+ * split without overflow (nothing is then computed) */
+static int maglev_two_prod(double a, double b, double *p, double *e)
+{
+  int ok = 0;
+  if ((fabs(a) <= (DBL_MAX / 268435456.0)) && (fabs(b) <= (DBL_MAX / 268435456.0))) {
+    const double ca = 134217729.0 * a;
+    const double cb = 134217729.0 * b;
+    const double ah = ca - (ca - a);
+    const double bh = cb - (cb - b);
+    const double al = a - ah;
+    const double bl = b - bh;
+    const double x = a * b;
+    *p = x;
+    *e = (((ah * bh) - x) + (ah * bl) + (al * bh)) + (al * bl);
+    ok = 1;
+  }
+  return ok;
+}
+
+/* (hi, lo) += (bh, bl), renormalised */
+static void maglev_dd_add(double *hi, double *lo, double bh, double bl)
+{
+  double s;
+  double e;
+  maglev_two_sum(*hi, bh, &s, &e);
+  e = e + (*lo + bl);
+  *hi = s + e;
+  *lo = e - (*hi - s);
+}
+
+/* maglev_ref_bezier at t = ticks[0] * tick[0] s, t formed and reduced in double-double
+ * (time origin moved to t_i) */
+int maglev_ref_bezier_ticks(const uint32_t *ticks, const double *tick, const double *refp, double *out)
+{
+  int status;
+  if ((ticks == NULL) || (tick == NULL) || (refp == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglev_all_finite(tick, MAGLEV_NTICK) == 0) || (maglev_all_finite(refp, MAGLEV_NBEZIER) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if ((maglev_valid_tick(tick) == 0) || (maglev_valid_bezier(refp) == 0)) {
+    status = MAGLEV_ERR_PARAM;
+  } else {
+    double p[MAGLEV_NBEZIER];
+    double tr[MAGLEV_NT];
+    double th;
+    double tl;
+    double a;
+    double b;
+    int i;
+    int ok;
+    for (i = 0; i < MAGLEV_NBEZIER; ++i) {
+      p[i] = refp[i];
+    }
+    /* t = (ticks & 0xFFFF0000) * tick + (ticks & 0xFFFF) * tick, each product
+     * exact (16-bit integers are exact in double) */
+    ok = maglev_two_prod((double)(ticks[0] & 0xFFFF0000U), tick[0], &th, &tl);
+    if (maglev_two_prod((double)(ticks[0] & 0xFFFFU), tick[0], &a, &b) == 0) {
+      ok = 0;
+    }
+    maglev_dd_add(&th, &tl, a, b);
+    /* time origin: t_i; every instant moves with it */
+    maglev_dd_add(&th, &tl, -refp[2], 0.0);
+    p[3] = refp[3] - refp[2];
+    p[2] = 0.0;
+    for (i = 0; i < MAGLEV_NBEZIER; ++i) {
+      if (!(fabs(p[i]) <= DBL_MAX)) {
+        ok = 0;
+      }
+    }
+    if ((ok == 0) || !(fabs(th) <= DBL_MAX)) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      tr[0] = th + tl;
+      status = maglev_ref_bezier(tr, p, out);
+    }
+  }
+  return status;
+}
+
+/* maglev_ref_sine at t = ticks[0] * tick[0] s, t formed and reduced in double-double
+ * (t modulo the period 2*pi/w) */
+int maglev_ref_sine_ticks(const uint32_t *ticks, const double *tick, const double *refp, double *out)
+{
+  int status;
+  if ((ticks == NULL) || (tick == NULL) || (refp == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglev_all_finite(tick, MAGLEV_NTICK) == 0) || (maglev_all_finite(refp, MAGLEV_NSINE) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if (maglev_valid_tick(tick) == 0) {
+    status = MAGLEV_ERR_PARAM;
+  } else {
+    double p[MAGLEV_NSINE];
+    double tr[MAGLEV_NT];
+    double th;
+    double tl;
+    double a;
+    double b;
+    int i;
+    int ok;
+    for (i = 0; i < MAGLEV_NSINE; ++i) {
+      p[i] = refp[i];
+    }
+    /* t = (ticks & 0xFFFF0000) * tick + (ticks & 0xFFFF) * tick, each product
+     * exact (16-bit integers are exact in double) */
+    ok = maglev_two_prod((double)(ticks[0] & 0xFFFF0000U), tick[0], &th, &tl);
+    if (maglev_two_prod((double)(ticks[0] & 0xFFFFU), tick[0], &a, &b) == 0) {
+      ok = 0;
+    }
+    maglev_dd_add(&th, &tl, a, b);
+    /* period P = 2*pi/w as double-double (ph, pl) */
+    {
+      double ph;
+      double pl;
+      double q;
+      double r;
+      int pass;
+      ph = 6.283185307179586 / refp[2];
+      if (fabs(th) >= ph) {
+        /* pl = (C - ph * v) / v, with ph * v exact */
+        if (maglev_two_prod(ph, refp[2], &a, &b) == 0) {
+          ok = 0;
+        }
+        r = ((6.283185307179586 - a) - b) + 2.4492935982947064e-16;
+        pl = r / refp[2];
+        /* t -= n P, n an integer below 2^24 per pass (n P exact); t stays
+         * congruent to ticks * tick modulo P, and within one period of 0 */
+        for (pass = 0; (pass < 3) && (ok == 1) && (fabs(th) >= ph); ++pass) {
+          q = th / ph;
+          if (fabs(q) < 8388608.0) {
+            q = (double)(long)q;
+          }
+          if (maglev_two_prod(q, ph, &a, &b) == 0) {
+            ok = 0;
+          }
+          maglev_dd_add(&th, &tl, -a, -b);
+          maglev_dd_add(&th, &tl, -(q * pl), 0.0);
+        }
+        if (!(fabs(th) <= (2.0 * ph))) {
+          ok = 0;
+        }
+      }
+    }
+    if ((ok == 0) || !(fabs(th) <= DBL_MAX)) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      tr[0] = th + tl;
+      status = maglev_ref_sine(tr, p, out);
+    }
+  }
+  return status;
 }

@@ -138,6 +138,17 @@
 #define MAGLEV_DEFAULT_plant_ctrl {9.9081e-06, 0.01, 0.2, 0.6, 9.81, 0.009, 0.2703, 4.5}
 #define MAGLEV_DEFAULT_umax {20.0}
 
+/* The tick-count time entry points:  X(name, base, kind): name(ticks, tick, kind,
+ * out) is base(t, kind, out) at t = ticks[0] * tick[0] s (uint32 ticks). */
+#include <stdint.h>
+#define MAGLEV_NTICK 1
+#define MAGLEV_LEN_tick MAGLEV_NTICK
+#define MAGLEV_DEFAULT_tick {0.001}
+#define MAGLEV_NTICK_FUNCTIONS 2
+#define MAGLEV_FOR_EACH_TICK_FUNCTION(X) \
+  X(ref_bezier_ticks, ref_bezier, bezier) \
+  X(ref_sine_ticks, ref_sine, sine)
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -267,6 +278,18 @@ long maglev_stage_lqr_batch(long n, const double *x, const double *ref, const do
  * Errors: MAGLEV_ERR_NULL, MAGLEV_ERR_NONFINITE, MAGLEV_ERR_PARAM, MAGLEV_ERR_SINGULAR, MAGLEV_ERR_LOW_GAIN, MAGLEV_ERR_OVERFLOW. */
 int maglev_stage_sliding_bl(const double *x, const double *ref, const double *plant, const double *plant_ctrl, const double *gains, const double *umax, double *out);
 long maglev_stage_sliding_bl_batch(long n, const double *x, const double *ref, const double *plant, const double *plant_ctrl, const double *gains, const double *umax, double *out, int *status);
+
+/* maglev_ref_bezier at the time t = ticks[0] * tick[0] s (uint32 ticks: 49.7 days at 1 ms),
+ * the time never rounded to a single double; see docs/C_CONTRACT.md.
+ * out[4] = (d0, d1, d2, d3)
+ * Errors: MAGLEV_ERR_NULL, MAGLEV_ERR_NONFINITE, MAGLEV_ERR_PARAM, MAGLEV_ERR_OVERFLOW (the time is not representable). */
+int maglev_ref_bezier_ticks(const uint32_t *ticks, const double *tick, const double *refp, double *out);
+
+/* maglev_ref_sine at the time t = ticks[0] * tick[0] s (uint32 ticks: 49.7 days at 1 ms),
+ * the time never rounded to a single double; see docs/C_CONTRACT.md.
+ * out[4] = (d0, d1, d2, d3)
+ * Errors: MAGLEV_ERR_NULL, MAGLEV_ERR_NONFINITE, MAGLEV_ERR_PARAM, MAGLEV_ERR_OVERFLOW (the time is not representable). */
+int maglev_ref_sine_ticks(const uint32_t *ticks, const double *tick, const double *refp, double *out);
 
 #ifdef __cplusplus
 }

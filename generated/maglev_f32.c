@@ -93,6 +93,12 @@ static int maglevf_valid_umax(const float *v)
          (v[0] >= FLT_MIN);
 }
 
+/* tick: tick >= FLT_MIN */
+static int maglevf_valid_tick(const float *v)
+{
+  return (maglevf_all_positive(v, MAGLEV_NTICK) != 0);
+}
+
 
 /* ---- kernels printed from the CasADi SX algorithm of each derived function ---- */
 /* plant_rhs: Plant vector field: xdot = f(x, u). */
@@ -5115,4 +5121,168 @@ long maglevf_stage_sliding_bl_batch(long n, const float *x, const float *ref, co
     }
   }
   return nbad;
+}
+
+
+/* ---- double-float arithmetic of the *_ticks entry points (no wider type) ---- */
+/* s + e == a + b exactly (Knuth's two-sum) */
+static void maglevf_two_sum(float a, float b, float *s, float *e)
+{
+  const float x = a + b;
+  const float bv = x - a;
+  *s = x;
+  *e = (a - (x - bv)) + (b - bv);
+}
+
+/* p + e == a * b exactly (Dekker with Veltkamp's split); 0 if |a| or |b| is too large to
+ * split without overflow (nothing is then computed) */
+static int maglevf_two_prod(float a, float b, float *p, float *e)
+{
+  int ok = 0;
+  if ((fabsf(a) <= (FLT_MAX / 16384.0f)) && (fabsf(b) <= (FLT_MAX / 16384.0f))) {
+    const float ca = 4097.0f * a;
+    const float cb = 4097.0f * b;
+    const float ah = ca - (ca - a);
+    const float bh = cb - (cb - b);
+    const float al = a - ah;
+    const float bl = b - bh;
+    const float x = a * b;
+    *p = x;
+    *e = (((ah * bh) - x) + (ah * bl) + (al * bh)) + (al * bl);
+    ok = 1;
+  }
+  return ok;
+}
+
+/* (hi, lo) += (bh, bl), renormalised */
+static void maglevf_dd_add(float *hi, float *lo, float bh, float bl)
+{
+  float s;
+  float e;
+  maglevf_two_sum(*hi, bh, &s, &e);
+  e = e + (*lo + bl);
+  *hi = s + e;
+  *lo = e - (*hi - s);
+}
+
+/* maglevf_ref_bezier at t = ticks[0] * tick[0] s, t formed and reduced in double-float
+ * (time origin moved to t_i) */
+int maglevf_ref_bezier_ticks(const uint32_t *ticks, const float *tick, const float *refp, float *out)
+{
+  int status;
+  if ((ticks == NULL) || (tick == NULL) || (refp == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglevf_all_finite(tick, MAGLEV_NTICK) == 0) || (maglevf_all_finite(refp, MAGLEV_NBEZIER) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if ((maglevf_valid_tick(tick) == 0) || (maglevf_valid_bezier(refp) == 0)) {
+    status = MAGLEV_ERR_PARAM;
+  } else {
+    float p[MAGLEV_NBEZIER];
+    float tr[MAGLEV_NT];
+    float th;
+    float tl;
+    float a;
+    float b;
+    int i;
+    int ok;
+    for (i = 0; i < MAGLEV_NBEZIER; ++i) {
+      p[i] = refp[i];
+    }
+    /* t = (ticks & 0xFFFF0000) * tick + (ticks & 0xFFFF) * tick, each product
+     * exact (16-bit integers are exact in float) */
+    ok = maglevf_two_prod((float)(ticks[0] & 0xFFFF0000U), tick[0], &th, &tl);
+    if (maglevf_two_prod((float)(ticks[0] & 0xFFFFU), tick[0], &a, &b) == 0) {
+      ok = 0;
+    }
+    maglevf_dd_add(&th, &tl, a, b);
+    /* time origin: t_i; every instant moves with it */
+    maglevf_dd_add(&th, &tl, -refp[2], 0.0f);
+    p[3] = refp[3] - refp[2];
+    p[2] = 0.0f;
+    for (i = 0; i < MAGLEV_NBEZIER; ++i) {
+      if (!(fabsf(p[i]) <= FLT_MAX)) {
+        ok = 0;
+      }
+    }
+    if ((ok == 0) || !(fabsf(th) <= FLT_MAX)) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      tr[0] = th + tl;
+      status = maglevf_ref_bezier(tr, p, out);
+    }
+  }
+  return status;
+}
+
+/* maglevf_ref_sine at t = ticks[0] * tick[0] s, t formed and reduced in double-float
+ * (t modulo the period 2*pi/w) */
+int maglevf_ref_sine_ticks(const uint32_t *ticks, const float *tick, const float *refp, float *out)
+{
+  int status;
+  if ((ticks == NULL) || (tick == NULL) || (refp == NULL) || (out == NULL)) {
+    status = MAGLEV_ERR_NULL;
+  } else if ((maglevf_all_finite(tick, MAGLEV_NTICK) == 0) || (maglevf_all_finite(refp, MAGLEV_NSINE) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if (maglevf_valid_tick(tick) == 0) {
+    status = MAGLEV_ERR_PARAM;
+  } else {
+    float p[MAGLEV_NSINE];
+    float tr[MAGLEV_NT];
+    float th;
+    float tl;
+    float a;
+    float b;
+    int i;
+    int ok;
+    for (i = 0; i < MAGLEV_NSINE; ++i) {
+      p[i] = refp[i];
+    }
+    /* t = (ticks & 0xFFFF0000) * tick + (ticks & 0xFFFF) * tick, each product
+     * exact (16-bit integers are exact in float) */
+    ok = maglevf_two_prod((float)(ticks[0] & 0xFFFF0000U), tick[0], &th, &tl);
+    if (maglevf_two_prod((float)(ticks[0] & 0xFFFFU), tick[0], &a, &b) == 0) {
+      ok = 0;
+    }
+    maglevf_dd_add(&th, &tl, a, b);
+    /* period P = 2*pi/w as double-float (ph, pl) */
+    {
+      float ph;
+      float pl;
+      float q;
+      float r;
+      int pass;
+      ph = 6.2831854820251465f / refp[2];
+      if (fabsf(th) >= ph) {
+        /* pl = (C - ph * v) / v, with ph * v exact */
+        if (maglevf_two_prod(ph, refp[2], &a, &b) == 0) {
+          ok = 0;
+        }
+        r = ((6.2831854820251465f - a) - b) + (-1.7484555314695172e-07f);
+        pl = r / refp[2];
+        /* t -= n P, n an integer below 2^24 per pass (n P exact); t stays
+         * congruent to ticks * tick modulo P, and within one period of 0 */
+        for (pass = 0; (pass < 3) && (ok == 1) && (fabsf(th) >= ph); ++pass) {
+          q = th / ph;
+          if (fabsf(q) < 8388608.0f) {
+            q = (float)(long)q;
+          }
+          if (maglevf_two_prod(q, ph, &a, &b) == 0) {
+            ok = 0;
+          }
+          maglevf_dd_add(&th, &tl, -a, -b);
+          maglevf_dd_add(&th, &tl, -(q * pl), 0.0f);
+        }
+        if (!(fabsf(th) <= (2.0f * ph))) {
+          ok = 0;
+        }
+      }
+    }
+    if ((ok == 0) || !(fabsf(th) <= FLT_MAX)) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      tr[0] = th + tl;
+      status = maglevf_ref_sine(tr, p, out);
+    }
+  }
+  return status;
 }

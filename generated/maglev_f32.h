@@ -138,6 +138,17 @@
 #define MAGLEVF_DEFAULT_plant_ctrl {9.9081e-06f, 0.01f, 0.2f, 0.6f, 9.81f, 0.009f, 0.2703f, 4.5f}
 #define MAGLEVF_DEFAULT_umax {20.0f}
 
+/* The tick-count time entry points:  X(name, base, kind): name(ticks, tick, kind,
+ * out) is base(t, kind, out) at t = ticks[0] * tick[0] s (uint32 ticks). */
+#include <stdint.h>
+#define MAGLEV_NTICK 1
+#define MAGLEV_LEN_tick MAGLEV_NTICK
+#define MAGLEVF_DEFAULT_tick {0.001f}
+#define MAGLEV_NTICK_FUNCTIONS 2
+#define MAGLEV_FOR_EACH_TICK_FUNCTION(X) \
+  X(ref_bezier_ticks, ref_bezier, bezier) \
+  X(ref_sine_ticks, ref_sine, sine)
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -267,6 +278,18 @@ long maglevf_stage_lqr_batch(long n, const float *x, const float *ref, const flo
  * Errors: MAGLEV_ERR_NULL, MAGLEV_ERR_NONFINITE, MAGLEV_ERR_PARAM, MAGLEV_ERR_SINGULAR, MAGLEV_ERR_LOW_GAIN, MAGLEV_ERR_OVERFLOW. */
 int maglevf_stage_sliding_bl(const float *x, const float *ref, const float *plant, const float *plant_ctrl, const float *gains, const float *umax, float *out);
 long maglevf_stage_sliding_bl_batch(long n, const float *x, const float *ref, const float *plant, const float *plant_ctrl, const float *gains, const float *umax, float *out, int *status);
+
+/* maglevf_ref_bezier at the time t = ticks[0] * tick[0] s (uint32 ticks: 49.7 days at 1 ms),
+ * the time never rounded to a single float; see docs/C_CONTRACT.md.
+ * out[4] = (d0, d1, d2, d3)
+ * Errors: MAGLEV_ERR_NULL, MAGLEV_ERR_NONFINITE, MAGLEV_ERR_PARAM, MAGLEV_ERR_OVERFLOW (the time is not representable). */
+int maglevf_ref_bezier_ticks(const uint32_t *ticks, const float *tick, const float *refp, float *out);
+
+/* maglevf_ref_sine at the time t = ticks[0] * tick[0] s (uint32 ticks: 49.7 days at 1 ms),
+ * the time never rounded to a single float; see docs/C_CONTRACT.md.
+ * out[4] = (d0, d1, d2, d3)
+ * Errors: MAGLEV_ERR_NULL, MAGLEV_ERR_NONFINITE, MAGLEV_ERR_PARAM, MAGLEV_ERR_OVERFLOW (the time is not representable). */
+int maglevf_ref_sine_ticks(const uint32_t *ticks, const float *tick, const float *refp, float *out);
 
 #ifdef __cplusplus
 }

@@ -16,7 +16,8 @@ import sympy as sp
 from .spec.vectors import Constraint, Field, Vector
 
 __all__ = ["Reference", "REFERENCES", "get_reference", "reference_id", "BEZIER_SYMBOLS",
-           "SINE_SYMBOLS", "bezier_psi", "bezier", "sine", "N_DERIVATIVES", "t"]
+           "SINE_SYMBOLS", "bezier_psi", "bezier", "sine", "N_DERIVATIVES", "t", "TICK",
+           "check_time_reduction"]
 
 #: the controllers need y*, y*', y*'', y*'''
 N_DERIVATIVES = 4
@@ -40,6 +41,12 @@ SINE = Vector("sine", "refp", "sine reference parameters (c, a, w)", [
 ])
 c_off, a_amp, w_freq = SINE.symbols
 SINE_SYMBOLS = SINE.symbols
+
+
+#: the tick period of the tick-count time of the ``*_ticks`` entry points: t = ticks * tick,
+#: ticks a uint32 counter (49.7 days at 1 ms)
+TICK = Vector("tick", "tick", "tick period [s]: t = ticks * tick (the *_ticks entry points)", [
+    Field("tick", 1e-3, "s", "tick period: the time is t = ticks * tick", positive=True)])
 
 
 def bezier_psi(tau: sp.Expr = _tau) -> sp.Expr:
@@ -80,6 +87,12 @@ class Reference:
     derivatives: Callable[[], list[sp.Expr]]
     class_name: str
     doc: str
+    #: fields that are instants (shifted with the time origin; the first is the new
+    #: origin of the ``*_ticks`` entry points' reduction); empty: none
+    instants: tuple[str, ...] = ()
+    #: the period in t of every derivative, as a function of the parameters (``None``: not
+    #: periodic); the ``*_ticks`` entry points reduce t modulo it
+    period: Callable[[], sp.Expr] | None = None
 
     @property
     def dataclass(self) -> type:
@@ -96,11 +109,45 @@ REFERENCES: dict[str, Reference] = {
         "Rest-to-rest reference y*(t) = x_i + (x_f - x_i) psi((t - t_i)/(t_f - t_i)).\n\n"
         "psi is the degree-9 polynomial with psi(0) = 0, psi(1) = 1 and vanishing\n"
         "derivatives of order 1..4 at both ends; tau is clipped to [0, 1].  The paper\n"
-        "says only that the beam reaches x_f \"after 7 seconds\"; we take t_i = 0, t_f = 7 s."),
+        "says only that the beam reaches x_f \"after 7 seconds\"; we take t_i = 0, t_f = 7 s.",
+        instants=("t_i", "t_f")),
     "sine": Reference(
         "sine", SINE, sine, "SineReference",
-        "Sinusoidal reference y*(t) = c + a sin(w t) (paper: 0.4 + 0.1 sin(pi t / 4))."),
+        "Sinusoidal reference y*(t) = c + a sin(w t) (paper: 0.4 + 0.1 sin(pi t / 4)).",
+        period=lambda: 2 * sp.pi / w_freq),
 }
+
+
+def check_time_reduction(ref: Reference) -> None:
+    """Prove that the ``*_ticks`` reduction of ``ref``'s time leaves every derivative unchanged.
+
+    The reduction moves the time origin to the first instant s (``t - s``, every instant
+    ``- s``), then takes t modulo the period.  Both must be exact symmetries of the
+    derivatives; SymPy checks ``d_k(t - s; instants - s) == d_k(t)`` and
+    ``d_k(t + P) == d_k(t)``.
+
+    Raises
+    ------
+    ValueError
+        If a declared instant is not a field, or a symmetry does not hold.
+    """
+    ders = ref.derivatives()
+    by_name = dict(zip(ref.vector.names, ref.vector.symbols))
+    unknown = [n for n in ref.instants if n not in by_name]
+    if unknown:
+        raise ValueError(f"reference {ref.name}: instants {unknown} are not fields")
+    moves = []
+    if ref.instants:
+        s = sp.Symbol("s_shift", real=True)
+        moves.append(("time origin", {t: t - s, **{by_name[n]: by_name[n] - s
+                                                    for n in ref.instants}}))
+    if ref.period is not None:
+        moves.append(("period", {t: t + ref.period()}))
+    for what, sub in moves:
+        for k, d in enumerate(ders):
+            if sp.simplify(sp.expand_trig(d.xreplace(sub) - d)) != 0:
+                raise ValueError(f"reference {ref.name}: derivative {k} is not invariant "
+                                 f"under its declared {what}")
 
 
 def get_reference(name: str | Reference) -> Reference:

@@ -21,6 +21,7 @@ from .c_printer import DOUBLE, FLOAT, Guard, Precision, print_guarded_kernel, pr
 from .cmake import render_package, version_macros
 from .spec import FunctionSpec, arg_kinds, function_specs
 from .sympy_to_casadi import to_casadi
+from .ticks import TICK, render_tick_wrapper, tick_functions, tick_helpers, tick_prototype
 
 __all__ = ["GENERATOR", "ieee_guard", "status_codes", "thresholds", "build_casadi_function", "render_all",
            "render_plant", "MAX_ARGS"]
@@ -246,6 +247,7 @@ def render_header(specs, dhash, prec: Precision = DOUBLE, plant=None) -> str:
         vals = ", ".join(prec.lit(v) for v in _nominal(plant, a, k))
         L.append(f"#define {tg.tp}DEFAULT_{a} {{{vals}}}")
     L.append("")
+    L += render_tick_x_macro(specs, tg)
     L.append("#ifdef __cplusplus\nextern \"C\" {\n#endif\n")
     for s in specs:
         outs = ", ".join(n for n, _ in s.outputs)
@@ -254,9 +256,44 @@ def render_header(specs, dhash, prec: Precision = DOUBLE, plant=None) -> str:
         L.append(_prototype(s, tg) + ";")
         L.append(_batch_prototype(s, tg) + ";")
         L.append("")
+    for r in tick_functions(specs):
+        L.append(f"/* {tg.prefix}ref_{r.name} at the time t = ticks[0] * tick[0] s (uint32 ticks: "
+                 "49.7 days at 1 ms),\n * the time never rounded to a single "
+                 f"{T}; see docs/C_CONTRACT.md.\n * out[{len(_ref_outputs(specs, r))}] = "
+                 f"({', '.join(_ref_outputs(specs, r))})\n * Errors: {tg.st('ERR_NULL')}, "
+                 f"{tg.st('ERR_NONFINITE')}, {tg.st('ERR_PARAM')}, {tg.st('ERR_OVERFLOW')} "
+                 "(the time is not representable). */")
+        L.append(tick_prototype(r, tg) + ";")
+        L.append("")
     L.append("#ifdef __cplusplus\n}\n#endif\n")
     L.append(f"#endif /* {guard} */")
     return "\n".join(L) + "\n"
+
+
+def _ref_outputs(specs, ref) -> list[str]:
+    (spec,) = [s for s in specs if s.name == f"ref_{ref.name}"]
+    return [n for n, _ in spec.outputs]
+
+
+def render_tick_x_macro(specs, tg: _Target) -> list[str]:
+    """The tick-count time entry points as an X-macro ``X(name, base, kind)``.
+
+    ``name`` is ``<prefix>name(const uint32_t *ticks, const T *tick, const T *<kind>, T *out)``,
+    ``base`` the function it evaluates (of FOR_EACH_FUNCTION), ``kind`` its parameter vector.
+    """
+    refs = tick_functions(specs)
+    mp = tg.mp
+    L = ["/* The tick-count time entry points:  X(name, base, kind): name(ticks, tick, kind,",
+         " * out) is base(t, kind, out) at t = ticks[0] * tick[0] s (uint32 ticks). */",
+         "#include <stdint.h>",
+         f"#define {mp}NTICK {len(TICK)}",
+         f"#define {mp}LEN_tick {mp}NTICK",
+         f"#define {tg.tp}DEFAULT_tick {TICK.c_initializer(tg.prec)}",
+         f"#define {mp}NTICK_FUNCTIONS {len(refs)}",
+         f"#define {mp}FOR_EACH_TICK_FUNCTION(X) \\"]
+    L += [f"  X(ref_{r.name}_ticks, ref_{r.name}, {r.name}) \\" for r in refs]
+    L[-1] = L[-1][:-2]
+    return L + [""]
 
 
 def _check_errors(spec, tg):
@@ -282,6 +319,8 @@ def _validators(specs, tg: _Target) -> str:
         if k.check and k.check not in done:
             done.add(k.check)
             out.append(k.vector.c_validator(tg.prec, h, k.size_macro))
+    if tick_functions(specs):
+        out.append(TICK.c_validator(tg.prec, h, f"{tg.mp}NTICK"))
     return "\n".join(out) + "\n"
 
 
@@ -382,6 +421,10 @@ def render_source(specs, dhash, prec: Precision = DOUBLE, header: str | None = N
     L.append("/* ---- checked public API ---- */")
     for s in specs:
         L.append(render_wrapper(s, tg))
+    refs = tick_functions(specs)
+    if refs:
+        L.append(tick_helpers(tg))
+        L += [render_tick_wrapper(r, tg) for r in refs]
     return "\n".join(L)
 
 

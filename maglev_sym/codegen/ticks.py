@@ -1,0 +1,213 @@
+"""The tick-count time entry points ``<prefix>ref_<name>_ticks`` (printed from the registry).
+
+``int <prefix>ref_<name>_ticks(const uint32_t *ticks, const T *tick, const T *refp, T *out)``
+evaluates ``<prefix>ref_<name>`` at t = ticks * tick without ever forming t in ``T``: a
+float time freezes (at t = 86,400 s, t + 0.001f == t).  The time is formed as an
+unevaluated sum of two ``T`` (a "double-float" in the float API: every product by Dekker's
+exact two-product with Veltkamp's split, every sum by Knuth's two-sum, so no ``double`` on
+the Cortex-M4F), then reduced by the exact symmetries the reference declares
+(:class:`maglev_sym.references.Reference`: ``instants`` -- the time origin moves to the
+first one; ``period`` -- t modulo the period, itself formed as a double-float), and only
+the reduced time is rounded to ``T``.  Both symmetries are proved with SymPy at generation
+(:func:`maglev_sym.references.check_time_reduction`).
+
+Error bound (float API, u = 2^-24): the reduced time r has |r - r*| <= u |r| + |t| 2^-44
++ n P 2^-45 where n is the number of periods removed, so the phase error of a periodic
+reference is at most 2 pi (u + n 2^-44); the rest is the float kernel's error at a time
+within one period of 0.  The periodic reduction needs n < 2^48 (at most three passes of
+up to 2^24 periods) and every split operand below ``T_MAX / 2^14``; beyond, the time cannot
+be represented and the status is ``ERR_OVERFLOW``, nothing written.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from ..references import REFERENCES, TICK, check_time_reduction
+
+__all__ = ["tick_functions", "tick_helpers", "render_tick_wrapper", "tick_prototype",
+           "period_monomial", "TICK"]
+
+#: Veltkamp's splitter 2^ceil(p/2) + 1 and the largest magnitude it may split
+_SPLIT = {"double": ("134217729.0", "(DBL_MAX / 268435456.0)"),
+          "float": ("4097.0f", "(FLT_MAX / 16384.0f)")}
+
+
+def tick_functions(specs) -> list:
+    """The references with a ``ref_<name>`` function in ``specs``, in registry order."""
+    names = {s.name for s in specs}
+    return [r for r in REFERENCES.values() if f"ref_{r.name}" in names]
+
+
+def period_monomial(ref) -> tuple[sp.Expr, int, int]:
+    """The declared period as ``(C, field index, +1 or -1)``: P = C * v[i]^e.
+
+    Raises NotImplementedError for any other form (the double-float evaluation of P is
+    printed for this form only).
+    """
+    P = sp.sympify(ref.period())
+    syms = ref.vector.symbols
+    for i, s in enumerate(syms):
+        for e in (1, -1):
+            c = sp.simplify(P / s**e)
+            if not c.free_symbols and c.is_positive:
+                return c, i, e
+    raise NotImplementedError(f"reference {ref.name}: period {P} is not C * field^(+-1)")
+
+
+def _two_float(c: sp.Expr, prec) -> tuple[str, str]:
+    """The exact constant ``c`` as an unevaluated sum hi + lo of two numbers of the precision."""
+    import numpy as np
+
+    exact = sp.Float(sp.N(c, 80), 80)
+    rnd = (lambda v: float(np.float32(float(v)))) if prec.ctype == "float" else float
+    hi = rnd(exact)
+    lo = rnd(exact - sp.Float(hi, 80))
+    return prec.lit(hi), prec.lit(lo)
+
+
+def tick_prototype(ref, tg) -> str:
+    T = tg.T
+    return (f"int {tg.prefix}ref_{ref.name}_ticks(const uint32_t *ticks, const {T} *tick, "
+            f"const {T} *refp, {T} *out)")
+
+
+def tick_helpers(tg) -> str:
+    """Static helpers: exact two-sum and two-product (Dekker, Veltkamp split), in ``T``."""
+    T, h = tg.T, tg.prefix
+    splitter, smax = _SPLIT["double" if T == "double" else "float"]
+    fabs = tg.prec.fn("fabs")
+    return f"""
+/* ---- double-{T} arithmetic of the *_ticks entry points (no wider type) ---- */
+/* s + e == a + b exactly (Knuth's two-sum) */
+static void {h}two_sum({T} a, {T} b, {T} *s, {T} *e)
+{{
+  const {T} x = a + b;
+  const {T} bv = x - a;
+  *s = x;
+  *e = (a - (x - bv)) + (b - bv);
+}}
+
+/* p + e == a * b exactly (Dekker with Veltkamp's split); 0 if |a| or |b| is too large to
+ * split without overflow (nothing is then computed) */
+static int {h}two_prod({T} a, {T} b, {T} *p, {T} *e)
+{{
+  int ok = 0;
+  if (({fabs}(a) <= {smax}) && ({fabs}(b) <= {smax})) {{
+    const {T} ca = {splitter} * a;
+    const {T} cb = {splitter} * b;
+    const {T} ah = ca - (ca - a);
+    const {T} bh = cb - (cb - b);
+    const {T} al = a - ah;
+    const {T} bl = b - bh;
+    const {T} x = a * b;
+    *p = x;
+    *e = (((ah * bh) - x) + (ah * bl) + (al * bh)) + (al * bl);
+    ok = 1;
+  }}
+  return ok;
+}}
+
+/* (hi, lo) += (bh, bl), renormalised */
+static void {h}dd_add({T} *hi, {T} *lo, {T} bh, {T} bl)
+{{
+  {T} s;
+  {T} e;
+  {h}two_sum(*hi, bh, &s, &e);
+  e = e + (*lo + bl);
+  *hi = s + e;
+  *lo = e - (*hi - s);
+}}
+"""
+
+
+def render_tick_wrapper(ref, tg) -> str:
+    """C source of ``<prefix>ref_<name>_ticks`` for ``ref`` in the target's precision."""
+    check_time_reduction(ref)  # the reduction must be an exact symmetry of the reference
+    T, h, prec = tg.T, tg.prefix, tg.prec
+    vec = ref.vector
+    n = f"{tg.mp}N{vec.name.upper()}"
+    nt = f"{tg.mp}NTICK"
+    z = prec.lit(0.0)
+    tmax = "DBL_MAX" if T == "double" else "FLT_MAX"
+    fabs = prec.fn("fabs")
+    fin = [f"({h}all_finite(tick, {nt}) == 0)", f"({h}all_finite(refp, {n}) == 0)"]
+    par = [f"({h}valid_tick(tick) == 0)"] + ([f"({h}valid_{vec.name}(refp) == 0)"]
+                                              if vec.validated else [])
+    par_c = " || ".join(par) if len(par) > 1 else par[0][1:-1]
+    how = ([f"time origin moved to {ref.instants[0]}"] if ref.instants else []) + (
+        [f"t modulo the period {ref.period()}"] if ref.period is not None else [])
+    doc = [f"/* {h}ref_{ref.name} at t = ticks[0] * tick[0] s, t formed and reduced in "
+           f"double-{T}", f" * ({'; '.join(how) or 'no reduction'}) */"]
+    L = doc + [tick_prototype(ref, tg), "{", "  int status;",
+               "  if ((ticks == NULL) || (tick == NULL) || (refp == NULL) || (out == NULL)) {",
+               f"    status = {tg.st('ERR_NULL')};",
+               f"  }} else if ({' || '.join(fin)}) {{",
+               f"    status = {tg.st('ERR_NONFINITE')};",
+               f"  }} else if ({par_c}) {{",
+               f"    status = {tg.st('ERR_PARAM')};",
+               "  } else {",
+               f"    {T} p[{n}];",
+               f"    {T} tr[{tg.mp}NT];",
+               f"    {T} th;", f"    {T} tl;", f"    {T} a;", f"    {T} b;",
+               "    int i;",
+               "    int ok;",
+               f"    for (i = 0; i < {n}; ++i) {{", "      p[i] = refp[i];", "    }",
+               "    /* t = (ticks & 0xFFFF0000) * tick + (ticks & 0xFFFF) * tick, each product",
+               f"     * exact (16-bit integers are exact in {T}) */",
+               f"    ok = {h}two_prod(({T})(ticks[0] & 0xFFFF0000U), tick[0], &th, &tl);",
+               f"    if ({h}two_prod(({T})(ticks[0] & 0xFFFFU), tick[0], &a, &b) == 0) {{",
+               "      ok = 0;", "    }",
+               f"    {h}dd_add(&th, &tl, a, b);"]
+    if ref.instants:
+        o = vec.index(ref.instants[0])
+        L += [f"    /* time origin: {ref.instants[0]}; every instant moves with it */",
+              f"    {h}dd_add(&th, &tl, -refp[{o}], {z});"]
+        for name in ref.instants[1:]:
+            j = vec.index(name)
+            L.append(f"    p[{j}] = refp[{j}] - refp[{o}];")
+        L.append(f"    p[{o}] = {z};")
+        L += ["    for (i = 0; i < " + n + "; ++i) {",
+              f"      if (!({fabs}(p[i]) <= {tmax})) {{", "        ok = 0;", "      }",
+              "    }"]
+    if ref.period is not None:
+        c, j, e = period_monomial(ref)
+        chi, clo = _two_float(c, prec)
+        L += [f"    /* period P = {ref.period()} as double-{T} (ph, pl) */", "    {",
+              f"      {T} ph;", f"      {T} pl;", f"      {T} q;"]
+        L += [f"      {T} r;"] if e == -1 else []
+        L += ["      int pass;"]
+        if e == -1:
+            L += [f"      ph = {chi} / refp[{j}];",
+                  f"      if ({fabs}(th) >= ph) {{",
+                  "        /* pl = (C - ph * v) / v, with ph * v exact */",
+                  f"        if ({h}two_prod(ph, refp[{j}], &a, &b) == 0) {{",
+                  "          ok = 0;", "        }",
+                  f"        r = (({chi} - a) - b) + {clo};",
+                  f"        pl = r / refp[{j}];"]
+        else:
+            L += [f"      ph = {chi} * refp[{j}];",
+                  f"      if ({fabs}(th) >= ph) {{",
+                  f"        if ({h}two_prod({chi}, refp[{j}], &ph, &pl) == 0) {{",
+                  "          ok = 0;", "        }",
+                  f"        pl = pl + ({clo} * refp[{j}]);"]
+        L += ["        /* t -= n P, n an integer below 2^24 per pass (n P exact); t stays",
+              "         * congruent to ticks * tick modulo P, and within one period of 0 */",
+              f"        for (pass = 0; (pass < 3) && (ok == 1) && ({fabs}(th) >= ph); ++pass) {{",
+              "          q = th / ph;",
+              f"          if ({fabs}(q) < {prec.lit(2.0 ** 23)}) {{",
+              f"            q = ({T})(long)q;", "          }",
+              f"          if ({h}two_prod(q, ph, &a, &b) == 0) {{", "            ok = 0;",
+              "          }",
+              f"          {h}dd_add(&th, &tl, -a, -b);",
+              f"          {h}dd_add(&th, &tl, -(q * pl), {z});",
+              "        }",
+              f"        if (!({fabs}(th) <= ({prec.lit(2.0)} * ph))) {{", "          ok = 0;",
+              "        }", "      }", "    }"]
+    L += [f"    if ((ok == 0) || !({fabs}(th) <= {tmax})) {{",
+          f"      status = {tg.st('ERR_OVERFLOW')};",
+          "    } else {",
+          "      tr[0] = th + tl;",
+          f"      status = {h}ref_{ref.name}(tr, p, out);",
+          "    }", "  }", "  return status;", "}", ""]
+    return "\n".join(L)
