@@ -4368,21 +4368,24 @@ int ball_ref_sine_ticks(const uint32_t *ticks, const double *tick, const double 
       ok = 0;
     }
     ball_dd_add(&th, &tl, a, b);
-    /* period P = 2*pi/w as double-double (ph, pl) */
+    /* period |P| = |2*pi/w| as double-double (ph, pl), formed only when
+     * t spans a period (so never divided by 0) */
     {
       double ph;
       double pl;
       double q;
+      double va;
       double r;
       int pass;
-      ph = 6.283185307179586 / refp[2];
-      if (fabs(th) >= ph) {
+      va = fabs(refp[2]);
+      if ((fabs(th) * va) >= 6.283185307179586) {
+        ph = 6.283185307179586 / va;
         /* pl = (C - ph * v) / v, with ph * v exact */
-        if (ball_two_prod(ph, refp[2], &a, &b) == 0) {
+        if (ball_two_prod(ph, va, &a, &b) == 0) {
           ok = 0;
         }
         r = ((6.283185307179586 - a) - b) + 2.4492935982947064e-16;
-        pl = r / refp[2];
+        pl = r / va;
         /* t -= n P, n an integer below 2^24 per pass (n P exact); t stays
          * congruent to ticks * tick modulo P, and within one period of 0 */
         for (pass = 0; (pass < 3) && (ok == 1) && (fabs(th) >= ph); ++pass) {

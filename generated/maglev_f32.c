@@ -5244,21 +5244,24 @@ int maglevf_ref_sine_ticks(const uint32_t *ticks, const float *tick, const float
       ok = 0;
     }
     maglevf_dd_add(&th, &tl, a, b);
-    /* period P = 2*pi/w as double-float (ph, pl) */
+    /* period |P| = |2*pi/w| as double-float (ph, pl), formed only when
+     * t spans a period (so never divided by 0) */
     {
       float ph;
       float pl;
       float q;
+      float va;
       float r;
       int pass;
-      ph = 6.2831854820251465f / refp[2];
-      if (fabsf(th) >= ph) {
+      va = fabsf(refp[2]);
+      if ((fabsf(th) * va) >= 6.2831854820251465f) {
+        ph = 6.2831854820251465f / va;
         /* pl = (C - ph * v) / v, with ph * v exact */
-        if (maglevf_two_prod(ph, refp[2], &a, &b) == 0) {
+        if (maglevf_two_prod(ph, va, &a, &b) == 0) {
           ok = 0;
         }
         r = ((6.2831854820251465f - a) - b) + (-1.7484555314695172e-07f);
-        pl = r / refp[2];
+        pl = r / va;
         /* t -= n P, n an integer below 2^24 per pass (n P exact); t stays
          * congruent to ticks * tick modulo P, and within one period of 0 */
         for (pass = 0; (pass < 3) && (ok == 1) && (fabsf(th) >= ph); ++pass) {

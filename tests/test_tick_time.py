@@ -25,10 +25,10 @@ from __future__ import annotations
 import ctypes
 import dataclasses
 import functools
-from fractions import Fraction
 import math
 import shutil
 import subprocess
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
@@ -113,7 +113,7 @@ def tick_counts(seed=20261216, n=600):
 
 
 def sine_bound(refp, ticks, tick):
-    c, a, w = refp
+    c, a, w = refp[0], refp[1], abs(refp[2])
     n = math.floor(ticks * tick * w / (2 * math.pi))
     return [U * (a * w ** k * (4 * math.pi + 8 + 16 * n * U) + (2 * abs(c) if k == 0 else 0))
             for k in range(4)]
@@ -124,10 +124,10 @@ def f32(v):
 
 
 SINE_PARAMS = [f32([0.4, 0.1, math.pi / 4]), f32([0.0, 1.0, 2 * math.pi * 50.0 / 1000]),
-               f32([-0.2, 0.3, 3.7])]
+               f32([-0.2, 0.3, 3.7]), f32([0.1, 0.2, -0.9])]
 
 
-@pytest.mark.parametrize("refp", SINE_PARAMS, ids=["paper", "slow", "3.7rad/s"])
+@pytest.mark.parametrize("refp", SINE_PARAMS, ids=["paper", "50Hz", "3.7rad/s", "negative_w"])
 def test_sine_ticks_within_bound_to_49_days(lib, refp):
     worst = 0.0
     for k in tick_counts():
@@ -242,7 +242,7 @@ def test_generator_refuses_a_wrong_period():
 
 def test_every_reference_has_its_ticks_function():
     """Both plants' headers, both precisions, one entry per registered reference."""
-    for stem, pre in (("maglev", "MAGLEV"), ("ball", "BALL")):
+    for stem, pre in (("maglev", "MAGLEV_"), ("ball", "BALL_")):
         for h, fp in ((f"{stem}.h", stem), (f"{stem}_f32.h", stem + "f")):
             text = (GEN / h).read_text()
             for r in REFERENCES:

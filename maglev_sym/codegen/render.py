@@ -459,6 +459,9 @@ def render_manifest(specs, dhash, plant=None) -> str:
         "controllers": [{"id": i, "name": c.name, "gains": c.name, "title": c.title}
                         for i, c in enumerate(controllers().values())],
         "references": [{"id": i, "name": r.name} for i, r in enumerate(REFERENCES.values())],
+        "tick_functions": [
+            {"name": f"{plant.prefix}ref_{r.name}_ticks", "base": f"{plant.prefix}ref_{r.name}",
+             "kind": r.name, "tick": _vector_doc(TICK)} for r in tick_functions(specs)],
         "functions": [
             {"name": f"{plant.prefix}{s.name}", "args": list(s.args), "inputs": [
                 {"name": k.name, "length": len(k.symbols), "symbols": [str(x) for x in k.symbols]}

@@ -173,24 +173,24 @@ def render_tick_wrapper(ref, tg) -> str:
     if ref.period is not None:
         c, j, e = period_monomial(ref)
         chi, clo = _two_float(c, prec)
-        L += [f"    /* period P = {ref.period()} as double-{T} (ph, pl) */", "    {",
-              f"      {T} ph;", f"      {T} pl;", f"      {T} q;"]
+        L += [f"    /* period |P| = |{ref.period()}| as double-{T} (ph, pl), formed only when",
+              "     * t spans a period (so never divided by 0) */", "    {",
+              f"      {T} ph;", f"      {T} pl;", f"      {T} q;", f"      {T} va;"]
         L += [f"      {T} r;"] if e == -1 else []
-        L += ["      int pass;"]
+        L += ["      int pass;", f"      va = {fabs}(refp[{j}]);"]
         if e == -1:
-            L += [f"      ph = {chi} / refp[{j}];",
-                  f"      if ({fabs}(th) >= ph) {{",
+            L += [f"      if (({fabs}(th) * va) >= {chi}) {{",
+                  f"        ph = {chi} / va;",
                   "        /* pl = (C - ph * v) / v, with ph * v exact */",
-                  f"        if ({h}two_prod(ph, refp[{j}], &a, &b) == 0) {{",
+                  f"        if ({h}two_prod(ph, va, &a, &b) == 0) {{",
                   "          ok = 0;", "        }",
                   f"        r = (({chi} - a) - b) + {clo};",
-                  f"        pl = r / refp[{j}];"]
+                  "        pl = r / va;"]
         else:
-            L += [f"      ph = {chi} * refp[{j}];",
-                  f"      if ({fabs}(th) >= ph) {{",
-                  f"        if ({h}two_prod({chi}, refp[{j}], &ph, &pl) == 0) {{",
+            L += [f"      if ({fabs}(th) >= ({chi} * va)) {{",
+                  f"        if ({h}two_prod({chi}, va, &ph, &pl) == 0) {{",
                   "          ok = 0;", "        }",
-                  f"        pl = pl + ({clo} * refp[{j}]);"]
+                  f"        pl = pl + ({clo} * va);"]
         L += ["        /* t -= n P, n an integer below 2^24 per pass (n P exact); t stays",
               "         * congruent to ticks * tick modulo P, and within one period of 0 */",
               f"        for (pass = 0; (pass < 3) && (ok == 1) && ({fabs}(th) >= ph); ++pass) {{",

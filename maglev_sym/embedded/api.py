@@ -100,6 +100,13 @@ def header_defaults(g: Path | None = None) -> dict[str, list[float]]:
     return out
 
 
+def tick_function_names(g: Path | None = None) -> list[str]:
+    """The tick-count time entry points (``ref_<name>_ticks``), without the prefix, in the
+    order of the header's ``MAGLEV_FOR_EACH_TICK_FUNCTION``."""
+    m = manifest(g)
+    return [f["name"].removeprefix(m["prefix"]) for f in m.get("tick_functions", [])]
+
+
 def controller_kinds(g: Path | None = None) -> list[str]:
     """Kinds that are a controller's gain vector (registry order)."""
     return [c["gains"] for c in manifest(g)["controllers"]]

@@ -90,12 +90,14 @@ def invalid_vectors(seed: int = MODEL_SEED, per_constraint: int = 2) -> list[Inv
     """
     from ..spec.vectors import REAL_MAX, REAL_MIN
 
+    from ..references import TICK
+
     out = []
     rng = np.random.default_rng(seed)
-    for key, meta in api.vector_kinds().items():
-        if not meta["validated"]:
-            continue
-        vec = _kinds()[key].vector
+    # the manifest's validated kinds, and the tick period of the *_ticks entry points
+    todo = [(key, _kinds()[key].vector) for key, meta in api.vector_kinds().items()
+            if meta["validated"]] + [(TICK.name, TICK)]
+    for key, vec in todo:
         d = vec.defaults
         for ci, c in enumerate(vec.constraints):
             rel = c.relation

@@ -35,7 +35,8 @@ def counted_names(g: Path | None = None) -> list[str]:
     m = api.manifest(g)
     pre, fpre = m["prefix"], m["float_prefix"]
     return [name for n in api.function_names(g)
-            for name in (f"{pre}{n}", f"{pre}{n}_batch", f"{fpre}{n}", f"{fpre}{n}_batch")]
+            for name in (f"{pre}{n}", f"{pre}{n}_batch", f"{fpre}{n}", f"{fpre}{n}_batch")] + [
+        name for n in api.tick_function_names(g) for name in (f"{pre}{n}", f"{fpre}{n}")]
 
 
 def fuzz_compiler(out: Path) -> str | None:
@@ -99,6 +100,13 @@ def run_fuzz(seconds: float = 20.0, base: Path | None = None, seed: int = 1) -> 
         for mode in SEED_MODES:
             (corpus / f"seed{f}_{mode}").write_bytes(bytes([f, mode]))
             (corpus / f"seed{f}_{mode}_nan").write_bytes(bytes([f, mode]) + _NAN_SLOT)
+        (corpus / f"seed{f}_null").write_bytes(bytes([f, 0x70, 0]))
+    nf = len(api.functions())
+    for f in range(nf, nf + len(api.tick_function_names())):  # the *_ticks entry points
+        for mode in (0, 1):
+            (corpus / f"seed{f}_{mode}").write_bytes(bytes([f, mode]))
+            (corpus / f"seed{f}_{mode}_max").write_bytes(bytes([f, mode, 1, 255, 255, 255, 255]))
+            (corpus / f"seed{f}_{mode}_nan").write_bytes(bytes([f, mode, 0]) + _NAN_SLOT)
         (corpus / f"seed{f}_null").write_bytes(bytes([f, 0x70, 0]))
     p = run([exe, f"-max_total_time={int(seconds)}", f"-seed={seed}", "-print_final_stats=1",
              f"-artifact_prefix={out}/", "-close_fd_mask=1", corpus],

@@ -30,7 +30,10 @@
 #include "harness.h"
 
 #define NF HARNESS_NF
-#define NW (4 * NF) /* counted entries: function x {double, double batch, float, float batch} */
+#define NTF MAGLEV_NTICK_FUNCTIONS
+/* counted entries: function x {double, double batch, float, float batch}, then the tick
+ * functions x {double, float} */
+#define NW (4 * NF + 2 * NTF)
 #define MAXROWS 4
 #define MAXARG HARNESS_MAXARG
 #define MAXLEN HARNESS_MAXLEN
@@ -170,6 +173,34 @@ static long call_fb(int f, long n, const float *const *a, float *o, int *st)
   switch (f) { MAGLEV_FOR_EACH_FUNCTION(CASE_FB) default: abort(); }
 }
 
+/* the tick-count time entry points (MAGLEV_FOR_EACH_TICK_FUNCTION), selected by byte 0
+ * = NF + index: byte 1 the mode (bit 0 float, bits 4-6 == 7 NULL pointer chosen by the
+ * next byte: ticks, tick, parameters, out); then a tag byte for the tick count (odd: the
+ * next 4 bytes, little-endian; else 1000), then tick period and parameters as above */
+#define TENUM(name, base, kind) TN_##name,
+enum { MAGLEV_FOR_EACH_TICK_FUNCTION(TENUM) TN_COUNT };
+typedef struct {
+  const char *name;
+  int base; /* HN_<base>: its output count */
+  int len;
+  double nom[MAXLEN];
+} TFn;
+#define TFN_ROW(name, base, kind) {#name, HN_##base, MAGLEV_LEN_##kind, MAGLEV_DEFAULT_##kind},
+static const TFn TFN[NTF] = {MAGLEV_FOR_EACH_TICK_FUNCTION(TFN_ROW)};
+static const double TICK_NOM[MAGLEV_NTICK] = MAGLEV_DEFAULT_tick;
+#define TCASE_D(name, base, kind) case TN_##name: return maglev_##name(k, t, p, o);
+#define TCASE_F(name, base, kind) case TN_##name: return maglevf_##name(k, t, p, o);
+
+static int tcall_d(int f, const uint32_t *k, const double *t, const double *p, double *o)
+{
+  switch (f) { MAGLEV_FOR_EACH_TICK_FUNCTION(TCASE_D) default: abort(); }
+}
+
+static int tcall_f(int f, const uint32_t *k, const float *t, const float *p, float *o)
+{
+  switch (f) { MAGLEV_FOR_EACH_TICK_FUNCTION(TCASE_F) default: abort(); }
+}
+
 /* one row's outputs (as doubles) for status s; umax: that row's limit or 0 */
 static void check_row(int s, const double *out, int nout, int has_limit, double umax)
 {
@@ -193,6 +224,58 @@ static void check_row(int s, const double *out, int nout, int has_limit, double 
   }
 }
 
+static void fuzz_tick(int f, int mode, Rd *rd)
+{
+  const TFn *fn = &TFN[f];
+  const int isf = mode & 1;
+  const int nout = FN[fn->base].nout;
+  double td[MAGLEV_NTICK], pd[MAXLEN], outd[MAXOUT + GUARD];
+  float tf[MAGLEV_NTICK], pf[MAXLEN], outf[MAXOUT + GUARD];
+  uint32_t k = 1000u;
+  int null_arg = -1, b, j, s, i;
+  if (((mode >> 4) & 7) == 7 && rd_byte(rd, &b)) {
+    null_arg = b % 4;
+  }
+  if (rd_byte(rd, &b) && (b & 1) && rd->n >= 4) {
+    k = (uint32_t)rd->p[0] | ((uint32_t)rd->p[1] << 8) | ((uint32_t)rd->p[2] << 16) |
+        ((uint32_t)rd->p[3] << 24);
+    rd->p += 4;
+    rd->n -= 4;
+  }
+  for (j = 0; j < MAGLEV_NTICK; ++j) {
+    td[j] = decode(rd, TICK_NOM[j]);
+    tf[j] = to_float(td[j]);
+  }
+  for (j = 0; j < fn->len; ++j) {
+    pd[j] = decode(rd, fn->nom[j]);
+    pf[j] = to_float(pd[j]);
+  }
+  for (i = 0; i < MAXOUT + GUARD; ++i) {
+    outd[i] = SENT;
+    outf[i] = (float)SENT;
+  }
+  if (isf) {
+    s = tcall_f(f, null_arg == 0 ? NULL : &k, null_arg == 1 ? NULL : tf,
+                null_arg == 2 ? NULL : pf, null_arg == 3 ? NULL : outf);
+    for (i = 0; i < MAXOUT + GUARD; ++i) {
+      outd[i] = (double)outf[i];
+    }
+  } else {
+    s = tcall_d(f, null_arg == 0 ? NULL : &k, null_arg == 1 ? NULL : td,
+                null_arg == 2 ? NULL : pd, null_arg == 3 ? NULL : outd);
+  }
+  if (null_arg >= 0 && s != MAGLEV_ERR_NULL) {
+    abort();
+  }
+  check_row(s, outd, nout, 0, 0.0);
+  for (i = nout; i < MAXOUT + GUARD; ++i) {
+    if (!(outd[i] == SENT)) {
+      abort(); /* written past the outputs */
+    }
+  }
+  counts[4 * NF + 2 * f + isf][s]++;
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
   static double in[MAXARG][MAXROWS * MAXLEN];
@@ -209,7 +292,13 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
   if (size == 0) {
     return 0;
   }
-  f = data[0] % NF;
+  f = data[0] % (NF + NTF);
+  if (f >= NF) {
+    rd.p = data + 2;
+    rd.n = size > 2 ? size - 2 : 0;
+    fuzz_tick(f - NF, size > 1 ? data[1] : 0, &rd);
+    return 0;
+  }
   fn = &FN[f];
   umax_arg = arg_of_kind(fn, "umax");
   mode = size > 1 ? data[1] : 0;
@@ -351,9 +440,14 @@ int main(int argc, char **argv)
     fclose(f);
     (void)LLVMFuzzerTestOneInput(buf, n);
   }
-  for (w = 0; w < NW; ++w) { /* entry w = 4 * function + 2 * float + batch */
-    printf("function %d %s%s%s:", w, (w & 2) ? "maglevf_" : "maglev_", FN[w / 4].name,
-           (w & 1) ? "_batch" : "");
+  for (w = 0; w < NW; ++w) { /* entry w = 4 * function + 2 * float + batch, then ticks */
+    if (w >= 4 * NF) {
+      printf("function %d %s%s:", w, ((w - 4 * NF) & 1) ? "maglevf_" : "maglev_",
+             TFN[(w - 4 * NF) / 2].name);
+    } else {
+      printf("function %d %s%s%s:", w, (w & 2) ? "maglevf_" : "maglev_", FN[w / 4].name,
+             (w & 1) ? "_batch" : "");
+    }
     for (st = 0; st < 8; ++st) {
       printf(" %ld", counts[w][st]);
     }

@@ -99,18 +99,21 @@ static double random_value(void)
 #define SFX(name) name##_d
 #define PREC "double"
 #define HUGE_FINITE 1.7976931348623157e308
+#define TICK_DEFAULT MAGLEV_DEFAULT_tick
 #include "sanitize_impl.h"
 #undef REAL
 #undef API
 #undef SFX
 #undef PREC
 #undef HUGE_FINITE
+#undef TICK_DEFAULT
 
 #define REAL float
 #define API(name) maglevf_##name
 #define SFX(name) name##_f
 #define PREC "float"
 #define HUGE_FINITE 3.4028234663852886e38
+#define TICK_DEFAULT MAGLEVF_DEFAULT_tick
 #include "sanitize_impl.h"
 
 int main(void)
@@ -121,6 +124,8 @@ int main(void)
   }
   run_all_d();
   run_all_f();
+  run_ticks_d();
+  run_ticks_f();
   printf("sanitize driver: %ld calls, %ld contract failures\n", n_calls, n_fail);
   return n_fail == 0 ? 0 : 1;
 }

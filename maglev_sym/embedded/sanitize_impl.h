@@ -397,3 +397,147 @@ static void SFX(run_all)(void)
     printf("covered %s %s\n", PREC, d->name);
   }
 }
+
+/* ---- the tick-count time entry points (MAGLEV_FOR_EACH_TICK_FUNCTION): valid tick
+ * counts up to UINT32_MAX, NULL in every argument, non-finite and invalid tick periods
+ * and parameter vectors (hc_invalid of the kinds "tick" and <kind>), extreme and random
+ * values; exact-size heap copies; outputs untouched on error, finite on success ---- */
+typedef int (*SFX(tick_fn))(const uint32_t *, const REAL *, const REAL *, REAL *);
+struct SFX(tick_desc) {
+  const char *name;
+  SFX(tick_fn) f;
+  const char *kind;
+  int len;
+  int base; /* HN_<base>: its output count */
+  double nom[MAXLEN];
+};
+#define SAN_TICK_ROW(name, base, kind) \
+  {#name, API(name), #kind, MAGLEV_LEN_##kind, HN_##base, MAGLEV_DEFAULT_##kind},
+static const struct SFX(tick_desc) SFX(tick_fns)[] = {MAGLEV_FOR_EACH_TICK_FUNCTION(SAN_TICK_ROW)};
+#undef SAN_TICK_ROW
+
+static void SFX(tick_expect)(const struct SFX(tick_desc) *d, const uint32_t *k, const REAL *tick,
+                             const REAL *refp, int out_null, int want, const char *what)
+{
+  uint32_t *hk = NULL;
+  REAL *ht = NULL, *hp = NULL, *ho = NULL;
+  int j, s;
+  if (k != NULL) {
+    hk = (uint32_t *)xmalloc(sizeof(uint32_t));
+    hk[0] = k[0];
+  }
+  if (tick != NULL) {
+    ht = (REAL *)xmalloc((size_t)MAGLEV_NTICK * sizeof(REAL));
+    ht[0] = tick[0];
+  }
+  if (refp != NULL) {
+    hp = (REAL *)xmalloc((size_t)d->len * sizeof(REAL));
+    memcpy(hp, refp, (size_t)d->len * sizeof(REAL));
+  }
+  if (!out_null) {
+    ho = (REAL *)xmalloc((size_t)fns[d->base].nout * sizeof(REAL));
+    for (j = 0; j < fns[d->base].nout; ++j) {
+      ho[j] = (REAL)SENTINEL;
+    }
+  }
+  s = d->f(hk, ht, hp, ho);
+  ++n_calls;
+  if (s < MAGLEV_OK || s > MAGLEV_ERR_NULL) {
+    fail(PREC, d->name, what, "status out of range", s);
+  } else if (want >= 0 && s != want) {
+    char msg[64];
+    snprintf(msg, sizeof msg, "expected status %d", want);
+    fail(PREC, d->name, what, msg, s);
+  }
+  for (j = 0; ho != NULL && j < fns[d->base].nout; ++j) {
+    if (s != MAGLEV_OK && !(ho[j] == (REAL)SENTINEL)) {
+      fail(PREC, d->name, what, "output written on error", s);
+      break;
+    }
+    if (s == MAGLEV_OK && !isfinite(ho[j])) {
+      fail(PREC, d->name, what, "non-finite output on success", s);
+      break;
+    }
+  }
+  free(hk);
+  free(ht);
+  free(hp);
+  free(ho);
+}
+
+static void SFX(run_ticks)(void)
+{
+  static const uint32_t counts[] = {0u, 1u, 65535u, 65536u, 86400000u, 4294967295u};
+  static const double extremes[] = {HUGE_FINITE, 1e-30, 1e30, 1.0, 1e-3, 7.0e4};
+  int f, c, e, j, i;
+  for (f = 0; f < (int)(sizeof SFX(tick_fns) / sizeof SFX(tick_fns)[0]); ++f) {
+    const struct SFX(tick_desc) *d = &SFX(tick_fns)[f];
+    const REAL tick0[MAGLEV_NTICK] = TICK_DEFAULT;
+    REAL tick[MAGLEV_NTICK];
+    REAL p[MAXLEN];
+    REAL p0[MAXLEN];
+    char what[160];
+    uint32_t k = 1000u;
+    for (j = 0; j < d->len; ++j) {
+      p0[j] = SFX(to_real)(d->nom[j]);
+    }
+    for (c = 0; c < (int)(sizeof counts / sizeof counts[0]); ++c) {
+      snprintf(what, sizeof what, "valid, ticks = %lu", (unsigned long)counts[c]);
+      SFX(tick_expect)(d, &counts[c], tick0, p0, 0, MAGLEV_OK, what);
+    }
+    SFX(tick_expect)(d, NULL, tick0, p0, 0, MAGLEV_ERR_NULL, "NULL ticks");
+    SFX(tick_expect)(d, &k, NULL, p0, 0, MAGLEV_ERR_NULL, "NULL tick");
+    SFX(tick_expect)(d, &k, tick0, NULL, 0, MAGLEV_ERR_NULL, "NULL refp");
+    SFX(tick_expect)(d, &k, tick0, p0, 1, MAGLEV_ERR_NULL, "NULL out");
+    for (e = 0; e < 3; ++e) {
+      const REAL bad = (e == 0) ? (REAL)NAN : (e == 1) ? (REAL)INFINITY : (REAL)(-INFINITY);
+      tick[0] = bad;
+      snprintf(what, sizeof what, "non-finite tick (%d)", e);
+      SFX(tick_expect)(d, &k, tick, p0, 0, MAGLEV_ERR_NONFINITE, what);
+      for (j = 0; j < d->len; ++j) {
+        memcpy(p, p0, sizeof p);
+        p[j] = bad;
+        snprintf(what, sizeof what, "non-finite refp[%d] (%d)", j, e);
+        SFX(tick_expect)(d, &k, tick0, p, 0, MAGLEV_ERR_NONFINITE, what);
+      }
+    }
+    for (e = 0; e < HC_NINVALID; ++e) {
+      const int is_tick = strcmp(hc_invalid[e].kind, "tick") == 0;
+      if (!is_tick && strcmp(hc_invalid[e].kind, d->kind) != 0) {
+        continue;
+      }
+      memcpy(p, p0, sizeof p);
+      tick[0] = tick0[0];
+      for (j = 0; j < (is_tick ? MAGLEV_NTICK : d->len); ++j) {
+        if (is_tick) {
+          tick[j] = SFX(to_real)(hc_invalid[e].v[j]);
+        } else {
+          p[j] = SFX(to_real)(hc_invalid[e].v[j]);
+        }
+      }
+      SFX(tick_expect)(d, &k, tick, p, 0, MAGLEV_ERR_PARAM, hc_invalid[e].what);
+    }
+    for (e = 0; e < (int)(sizeof extremes / sizeof extremes[0]); ++e) {
+      for (c = 0; c < (int)(sizeof counts / sizeof counts[0]); ++c) {
+        tick[0] = SFX(to_real)(extremes[e]);
+        snprintf(what, sizeof what, "tick = %g, ticks = %lu", extremes[e],
+                 (unsigned long)counts[c]);
+        SFX(tick_expect)(d, &counts[c], tick, p0, 0, -1, what);
+        for (j = 0; j < d->len; ++j) {
+          memcpy(p, p0, sizeof p);
+          p[j] = SFX(to_real)(extremes[e]);
+          SFX(tick_expect)(d, &counts[c], tick0, p, 0, -1, "extreme refp");
+        }
+      }
+    }
+    for (e = 0; e < N_RANDOM; ++e) {
+      const uint32_t kr = (uint32_t)(rnd() * 4294967295.0);
+      tick[0] = (rnd() < 0.5) ? SFX(to_real)(fabs(random_value())) : tick0[0];
+      for (i = 0; i < d->len; ++i) {
+        p[i] = (rnd() < 0.3) ? SFX(to_real)(random_value()) : p0[i];
+      }
+      SFX(tick_expect)(d, &kr, tick, p, 0, -1, "random");
+    }
+    printf("covered %s %s\n", PREC, d->name);
+  }
+}
