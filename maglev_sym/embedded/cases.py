@@ -88,9 +88,8 @@ def invalid_vectors(seed: int = MODEL_SEED, per_constraint: int = 2) -> list[Inv
     by precision and no float-representable point violates them in double: they are
     tested per variant by ``tests/test_c_contract.py``.
     """
-    from ..spec.vectors import REAL_MAX, REAL_MIN
-
     from ..references import TICK
+    from ..spec.vectors import REAL_MAX, REAL_MIN
 
     out = []
     rng = np.random.default_rng(seed)
