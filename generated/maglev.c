@@ -5134,11 +5134,13 @@ static void maglev_two_sum(double a, double b, double *s, double *e)
   *e = (a - (x - bv)) + (b - bv);
 }
 
-/* p + e == a * b exactly (Dekker with Veltkamp's split); 0 if |a| or |b| is too large to
- * split without overflow (nothing is then computed) */
+/* p + e == a * b exactly (Dekker with Veltkamp's split); returns 0 (p = e = 0) if |a| or
+ * |b| is too large to split without overflow */
 static int maglev_two_prod(double a, double b, double *p, double *e)
 {
   int ok = 0;
+  *p = 0.0;
+  *e = 0.0;
   if ((fabs(a) <= (DBL_MAX / 268435456.0)) && (fabs(b) <= (DBL_MAX / 268435456.0))) {
     const double ca = 134217729.0 * a;
     const double cb = 134217729.0 * b;
@@ -5165,6 +5167,51 @@ static void maglev_dd_add(double *hi, double *lo, double bh, double bl)
   *lo = e - (*hi - s);
 }
 
+/* (th, tl) = ticks * tick: (ticks & 0xFFFF0000) * tick + (ticks & 0xFFFF) * tick, each a
+ * 16-bit integer (exact in double) times tick, each product exact; 0 if tick is too large */
+static int maglev_tick_time(const uint32_t *ticks, double tick, double *th, double *tl)
+{
+  const uint32_t khi = ticks[0] & 0xFFFF0000U;
+  const uint32_t klo = ticks[0] & 0xFFFFU;
+  double a;
+  double b;
+  int ok = maglev_two_prod((double)khi, tick, th, tl);
+  if (maglev_two_prod((double)klo, tick, &a, &b) == 0) {
+    ok = 0;
+  }
+  maglev_dd_add(th, tl, a, b);
+  return ok;
+}
+
+/* (th, tl) -= n (ph + pl), n an integer below 2^24 per pass (n ph exact), at most three
+ * passes: the time stays congruent to itself modulo the period, and ends within one period
+ * of 0; 0 if it does not (more than 2^48 periods) */
+static int maglev_reduce_period(double *th, double *tl, double ph, double pl)
+{
+  int ok = 1;
+  int pass;
+  for (pass = 0; pass < 3; ++pass) {
+    if ((ok == 1) && (fabs(*th) >= ph)) {
+      double q = *th / ph;
+      double a;
+      double b;
+      if (fabs(q) < 8388608.0) {
+        const long nq = (long)q;
+        q = (double)nq;
+      }
+      if (maglev_two_prod(q, ph, &a, &b) == 0) {
+        ok = 0;
+      }
+      maglev_dd_add(th, tl, -a, -b);
+      maglev_dd_add(th, tl, -(q * pl), 0.0);
+    }
+  }
+  if (!(fabs(*th) <= (2.0 * ph))) {
+    ok = 0;
+  }
+  return ok;
+}
+
 /* maglev_ref_bezier at t = ticks[0] * tick[0] s, t formed and reduced in double-double
  * (time origin moved to t_i) */
 int maglev_ref_bezier_ticks(const uint32_t *ticks, const double *tick, const double *refp, double *out)
@@ -5178,23 +5225,14 @@ int maglev_ref_bezier_ticks(const uint32_t *ticks, const double *tick, const dou
     status = MAGLEV_ERR_PARAM;
   } else {
     double p[MAGLEV_NBEZIER];
-    double tr[MAGLEV_NT];
     double th;
     double tl;
-    double a;
-    double b;
     int i;
     int ok;
     for (i = 0; i < MAGLEV_NBEZIER; ++i) {
       p[i] = refp[i];
     }
-    /* t = (ticks & 0xFFFF0000) * tick + (ticks & 0xFFFF) * tick, each product
-     * exact (16-bit integers are exact in double) */
-    ok = maglev_two_prod((double)(ticks[0] & 0xFFFF0000U), tick[0], &th, &tl);
-    if (maglev_two_prod((double)(ticks[0] & 0xFFFFU), tick[0], &a, &b) == 0) {
-      ok = 0;
-    }
-    maglev_dd_add(&th, &tl, a, b);
+    ok = maglev_tick_time(ticks, tick[0], &th, &tl);
     /* time origin: t_i; every instant moves with it */
     maglev_dd_add(&th, &tl, -refp[2], 0.0);
     p[3] = refp[3] - refp[2];
@@ -5207,6 +5245,7 @@ int maglev_ref_bezier_ticks(const uint32_t *ticks, const double *tick, const dou
     if ((ok == 0) || !(fabs(th) <= DBL_MAX)) {
       status = MAGLEV_ERR_OVERFLOW;
     } else {
+      double tr[MAGLEV_NT];
       tr[0] = th + tl;
       status = maglev_ref_bezier(tr, p, out);
     }
@@ -5227,62 +5266,33 @@ int maglev_ref_sine_ticks(const uint32_t *ticks, const double *tick, const doubl
     status = MAGLEV_ERR_PARAM;
   } else {
     double p[MAGLEV_NSINE];
-    double tr[MAGLEV_NT];
     double th;
     double tl;
-    double a;
-    double b;
     int i;
     int ok;
     for (i = 0; i < MAGLEV_NSINE; ++i) {
       p[i] = refp[i];
     }
-    /* t = (ticks & 0xFFFF0000) * tick + (ticks & 0xFFFF) * tick, each product
-     * exact (16-bit integers are exact in double) */
-    ok = maglev_two_prod((double)(ticks[0] & 0xFFFF0000U), tick[0], &th, &tl);
-    if (maglev_two_prod((double)(ticks[0] & 0xFFFFU), tick[0], &a, &b) == 0) {
-      ok = 0;
-    }
-    maglev_dd_add(&th, &tl, a, b);
-    /* period |P| = |2*pi/w| as double-double (ph, pl), formed only when
-     * t spans a period (so never divided by 0) */
-    {
-      double ph;
-      double pl;
-      double q;
-      double va;
-      double r;
-      int pass;
-      va = fabs(refp[2]);
-      if ((fabs(th) * va) >= 6.283185307179586) {
-        ph = 6.283185307179586 / va;
-        /* pl = (C - ph * v) / v, with ph * v exact */
-        if (maglev_two_prod(ph, va, &a, &b) == 0) {
-          ok = 0;
-        }
-        r = ((6.283185307179586 - a) - b) + 2.4492935982947064e-16;
-        pl = r / va;
-        /* t -= n P, n an integer below 2^24 per pass (n P exact); t stays
-         * congruent to ticks * tick modulo P, and within one period of 0 */
-        for (pass = 0; (pass < 3) && (ok == 1) && (fabs(th) >= ph); ++pass) {
-          q = th / ph;
-          if (fabs(q) < 8388608.0) {
-            q = (double)(long)q;
-          }
-          if (maglev_two_prod(q, ph, &a, &b) == 0) {
-            ok = 0;
-          }
-          maglev_dd_add(&th, &tl, -a, -b);
-          maglev_dd_add(&th, &tl, -(q * pl), 0.0);
-        }
-        if (!(fabs(th) <= (2.0 * ph))) {
-          ok = 0;
-        }
+    ok = maglev_tick_time(ticks, tick[0], &th, &tl);
+    /* the period |P| = |2*pi/w| as double-double (ph, pl), formed only when
+     * t spans it (so never divided by 0) */
+    if ((fabs(th) * fabs(refp[2])) >= 6.283185307179586) {
+      const double va = fabs(refp[2]);
+      const double ph = 6.283185307179586 / va;
+      double a;
+      double b;
+      /* pl = (C - ph |v|) / |v|, ph |v| exact */
+      if (maglev_two_prod(ph, va, &a, &b) == 0) {
+        ok = 0;
+      }
+      if (maglev_reduce_period(&th, &tl, ph, (((6.283185307179586 - a) - b) + 2.4492935982947064e-16) / va) == 0) {
+        ok = 0;
       }
     }
     if ((ok == 0) || !(fabs(th) <= DBL_MAX)) {
       status = MAGLEV_ERR_OVERFLOW;
     } else {
+      double tr[MAGLEV_NT];
       tr[0] = th + tl;
       status = maglev_ref_sine(tr, p, out);
     }

@@ -5134,11 +5134,13 @@ static void maglevf_two_sum(float a, float b, float *s, float *e)
   *e = (a - (x - bv)) + (b - bv);
 }
 
-/* p + e == a * b exactly (Dekker with Veltkamp's split); 0 if |a| or |b| is too large to
- * split without overflow (nothing is then computed) */
+/* p + e == a * b exactly (Dekker with Veltkamp's split); returns 0 (p = e = 0) if |a| or
+ * |b| is too large to split without overflow */
 static int maglevf_two_prod(float a, float b, float *p, float *e)
 {
   int ok = 0;
+  *p = 0.0f;
+  *e = 0.0f;
   if ((fabsf(a) <= (FLT_MAX / 16384.0f)) && (fabsf(b) <= (FLT_MAX / 16384.0f))) {
     const float ca = 4097.0f * a;
     const float cb = 4097.0f * b;
@@ -5165,6 +5167,51 @@ static void maglevf_dd_add(float *hi, float *lo, float bh, float bl)
   *lo = e - (*hi - s);
 }
 
+/* (th, tl) = ticks * tick: (ticks & 0xFFFF0000) * tick + (ticks & 0xFFFF) * tick, each a
+ * 16-bit integer (exact in float) times tick, each product exact; 0 if tick is too large */
+static int maglevf_tick_time(const uint32_t *ticks, float tick, float *th, float *tl)
+{
+  const uint32_t khi = ticks[0] & 0xFFFF0000U;
+  const uint32_t klo = ticks[0] & 0xFFFFU;
+  float a;
+  float b;
+  int ok = maglevf_two_prod((float)khi, tick, th, tl);
+  if (maglevf_two_prod((float)klo, tick, &a, &b) == 0) {
+    ok = 0;
+  }
+  maglevf_dd_add(th, tl, a, b);
+  return ok;
+}
+
+/* (th, tl) -= n (ph + pl), n an integer below 2^24 per pass (n ph exact), at most three
+ * passes: the time stays congruent to itself modulo the period, and ends within one period
+ * of 0; 0 if it does not (more than 2^48 periods) */
+static int maglevf_reduce_period(float *th, float *tl, float ph, float pl)
+{
+  int ok = 1;
+  int pass;
+  for (pass = 0; pass < 3; ++pass) {
+    if ((ok == 1) && (fabsf(*th) >= ph)) {
+      float q = *th / ph;
+      float a;
+      float b;
+      if (fabsf(q) < 8388608.0f) {
+        const long nq = (long)q;
+        q = (float)nq;
+      }
+      if (maglevf_two_prod(q, ph, &a, &b) == 0) {
+        ok = 0;
+      }
+      maglevf_dd_add(th, tl, -a, -b);
+      maglevf_dd_add(th, tl, -(q * pl), 0.0f);
+    }
+  }
+  if (!(fabsf(*th) <= (2.0f * ph))) {
+    ok = 0;
+  }
+  return ok;
+}
+
 /* maglevf_ref_bezier at t = ticks[0] * tick[0] s, t formed and reduced in double-float
  * (time origin moved to t_i) */
 int maglevf_ref_bezier_ticks(const uint32_t *ticks, const float *tick, const float *refp, float *out)
@@ -5178,23 +5225,14 @@ int maglevf_ref_bezier_ticks(const uint32_t *ticks, const float *tick, const flo
     status = MAGLEV_ERR_PARAM;
   } else {
     float p[MAGLEV_NBEZIER];
-    float tr[MAGLEV_NT];
     float th;
     float tl;
-    float a;
-    float b;
     int i;
     int ok;
     for (i = 0; i < MAGLEV_NBEZIER; ++i) {
       p[i] = refp[i];
     }
-    /* t = (ticks & 0xFFFF0000) * tick + (ticks & 0xFFFF) * tick, each product
-     * exact (16-bit integers are exact in float) */
-    ok = maglevf_two_prod((float)(ticks[0] & 0xFFFF0000U), tick[0], &th, &tl);
-    if (maglevf_two_prod((float)(ticks[0] & 0xFFFFU), tick[0], &a, &b) == 0) {
-      ok = 0;
-    }
-    maglevf_dd_add(&th, &tl, a, b);
+    ok = maglevf_tick_time(ticks, tick[0], &th, &tl);
     /* time origin: t_i; every instant moves with it */
     maglevf_dd_add(&th, &tl, -refp[2], 0.0f);
     p[3] = refp[3] - refp[2];
@@ -5207,6 +5245,7 @@ int maglevf_ref_bezier_ticks(const uint32_t *ticks, const float *tick, const flo
     if ((ok == 0) || !(fabsf(th) <= FLT_MAX)) {
       status = MAGLEV_ERR_OVERFLOW;
     } else {
+      float tr[MAGLEV_NT];
       tr[0] = th + tl;
       status = maglevf_ref_bezier(tr, p, out);
     }
@@ -5227,62 +5266,33 @@ int maglevf_ref_sine_ticks(const uint32_t *ticks, const float *tick, const float
     status = MAGLEV_ERR_PARAM;
   } else {
     float p[MAGLEV_NSINE];
-    float tr[MAGLEV_NT];
     float th;
     float tl;
-    float a;
-    float b;
     int i;
     int ok;
     for (i = 0; i < MAGLEV_NSINE; ++i) {
       p[i] = refp[i];
     }
-    /* t = (ticks & 0xFFFF0000) * tick + (ticks & 0xFFFF) * tick, each product
-     * exact (16-bit integers are exact in float) */
-    ok = maglevf_two_prod((float)(ticks[0] & 0xFFFF0000U), tick[0], &th, &tl);
-    if (maglevf_two_prod((float)(ticks[0] & 0xFFFFU), tick[0], &a, &b) == 0) {
-      ok = 0;
-    }
-    maglevf_dd_add(&th, &tl, a, b);
-    /* period |P| = |2*pi/w| as double-float (ph, pl), formed only when
-     * t spans a period (so never divided by 0) */
-    {
-      float ph;
-      float pl;
-      float q;
-      float va;
-      float r;
-      int pass;
-      va = fabsf(refp[2]);
-      if ((fabsf(th) * va) >= 6.2831854820251465f) {
-        ph = 6.2831854820251465f / va;
-        /* pl = (C - ph * v) / v, with ph * v exact */
-        if (maglevf_two_prod(ph, va, &a, &b) == 0) {
-          ok = 0;
-        }
-        r = ((6.2831854820251465f - a) - b) + (-1.7484555314695172e-07f);
-        pl = r / va;
-        /* t -= n P, n an integer below 2^24 per pass (n P exact); t stays
-         * congruent to ticks * tick modulo P, and within one period of 0 */
-        for (pass = 0; (pass < 3) && (ok == 1) && (fabsf(th) >= ph); ++pass) {
-          q = th / ph;
-          if (fabsf(q) < 8388608.0f) {
-            q = (float)(long)q;
-          }
-          if (maglevf_two_prod(q, ph, &a, &b) == 0) {
-            ok = 0;
-          }
-          maglevf_dd_add(&th, &tl, -a, -b);
-          maglevf_dd_add(&th, &tl, -(q * pl), 0.0f);
-        }
-        if (!(fabsf(th) <= (2.0f * ph))) {
-          ok = 0;
-        }
+    ok = maglevf_tick_time(ticks, tick[0], &th, &tl);
+    /* the period |P| = |2*pi/w| as double-float (ph, pl), formed only when
+     * t spans it (so never divided by 0) */
+    if ((fabsf(th) * fabsf(refp[2])) >= 6.2831854820251465f) {
+      const float va = fabsf(refp[2]);
+      const float ph = 6.2831854820251465f / va;
+      float a;
+      float b;
+      /* pl = (C - ph |v|) / |v|, ph |v| exact */
+      if (maglevf_two_prod(ph, va, &a, &b) == 0) {
+        ok = 0;
+      }
+      if (maglevf_reduce_period(&th, &tl, ph, (((6.2831854820251465f - a) - b) + (-1.7484555314695172e-07f)) / va) == 0) {
+        ok = 0;
       }
     }
     if ((ok == 0) || !(fabsf(th) <= FLT_MAX)) {
       status = MAGLEV_ERR_OVERFLOW;
     } else {
+      float tr[MAGLEV_NT];
       tr[0] = th + tl;
       status = maglevf_ref_sine(tr, p, out);
     }

@@ -73,10 +73,12 @@ def tick_prototype(ref, tg) -> str:
 
 
 def tick_helpers(tg) -> str:
-    """Static helpers: exact two-sum and two-product (Dekker, Veltkamp split), in ``T``."""
-    T, h = tg.T, tg.prefix
+    """Static helpers in ``T``: exact two-sum and two-product (Dekker, Veltkamp split), the
+    double-``T`` sum, the tick time and the reduction modulo a double-``T`` period."""
+    T, h, prec = tg.T, tg.prefix, tg.prec
     splitter, smax = _SPLIT["double" if T == "double" else "float"]
-    fabs = tg.prec.fn("fabs")
+    fabs = prec.fn("fabs")
+    z = prec.lit(0.0)
     return f"""
 /* ---- double-{T} arithmetic of the *_ticks entry points (no wider type) ---- */
 /* s + e == a + b exactly (Knuth's two-sum) */
@@ -88,11 +90,13 @@ static void {h}two_sum({T} a, {T} b, {T} *s, {T} *e)
   *e = (a - (x - bv)) + (b - bv);
 }}
 
-/* p + e == a * b exactly (Dekker with Veltkamp's split); 0 if |a| or |b| is too large to
- * split without overflow (nothing is then computed) */
+/* p + e == a * b exactly (Dekker with Veltkamp's split); returns 0 (p = e = 0) if |a| or
+ * |b| is too large to split without overflow */
 static int {h}two_prod({T} a, {T} b, {T} *p, {T} *e)
 {{
   int ok = 0;
+  *p = {z};
+  *e = {z};
   if (({fabs}(a) <= {smax}) && ({fabs}(b) <= {smax})) {{
     const {T} ca = {splitter} * a;
     const {T} cb = {splitter} * b;
@@ -118,6 +122,51 @@ static void {h}dd_add({T} *hi, {T} *lo, {T} bh, {T} bl)
   *hi = s + e;
   *lo = e - (*hi - s);
 }}
+
+/* (th, tl) = ticks * tick: (ticks & 0xFFFF0000) * tick + (ticks & 0xFFFF) * tick, each a
+ * 16-bit integer (exact in {T}) times tick, each product exact; 0 if tick is too large */
+static int {h}tick_time(const uint32_t *ticks, {T} tick, {T} *th, {T} *tl)
+{{
+  const uint32_t khi = ticks[0] & 0xFFFF0000U;
+  const uint32_t klo = ticks[0] & 0xFFFFU;
+  {T} a;
+  {T} b;
+  int ok = {h}two_prod(({T})khi, tick, th, tl);
+  if ({h}two_prod(({T})klo, tick, &a, &b) == 0) {{
+    ok = 0;
+  }}
+  {h}dd_add(th, tl, a, b);
+  return ok;
+}}
+
+/* (th, tl) -= n (ph + pl), n an integer below 2^24 per pass (n ph exact), at most three
+ * passes: the time stays congruent to itself modulo the period, and ends within one period
+ * of 0; 0 if it does not (more than 2^48 periods) */
+static int {h}reduce_period({T} *th, {T} *tl, {T} ph, {T} pl)
+{{
+  int ok = 1;
+  int pass;
+  for (pass = 0; pass < 3; ++pass) {{
+    if ((ok == 1) && ({fabs}(*th) >= ph)) {{
+      {T} q = *th / ph;
+      {T} a;
+      {T} b;
+      if ({fabs}(q) < {prec.lit(2.0 ** 23)}) {{
+        const long nq = (long)q;
+        q = ({T})nq;
+      }}
+      if ({h}two_prod(q, ph, &a, &b) == 0) {{
+        ok = 0;
+      }}
+      {h}dd_add(th, tl, -a, -b);
+      {h}dd_add(th, tl, -(q * pl), {z});
+    }}
+  }}
+  if (!({fabs}(*th) <= ({prec.lit(2.0)} * ph))) {{
+    ok = 0;
+  }}
+  return ok;
+}}
 """
 
 
@@ -137,28 +186,22 @@ def render_tick_wrapper(ref, tg) -> str:
     par_c = " || ".join(par) if len(par) > 1 else par[0][1:-1]
     how = ([f"time origin moved to {ref.instants[0]}"] if ref.instants else []) + (
         [f"t modulo the period {ref.period()}"] if ref.period is not None else [])
-    doc = [f"/* {h}ref_{ref.name} at t = ticks[0] * tick[0] s, t formed and reduced in "
-           f"double-{T}", f" * ({'; '.join(how) or 'no reduction'}) */"]
-    L = doc + [tick_prototype(ref, tg), "{", "  int status;",
-               "  if ((ticks == NULL) || (tick == NULL) || (refp == NULL) || (out == NULL)) {",
-               f"    status = {tg.st('ERR_NULL')};",
-               f"  }} else if ({' || '.join(fin)}) {{",
-               f"    status = {tg.st('ERR_NONFINITE')};",
-               f"  }} else if ({par_c}) {{",
-               f"    status = {tg.st('ERR_PARAM')};",
-               "  } else {",
-               f"    {T} p[{n}];",
-               f"    {T} tr[{tg.mp}NT];",
-               f"    {T} th;", f"    {T} tl;", f"    {T} a;", f"    {T} b;",
-               "    int i;",
-               "    int ok;",
-               f"    for (i = 0; i < {n}; ++i) {{", "      p[i] = refp[i];", "    }",
-               "    /* t = (ticks & 0xFFFF0000) * tick + (ticks & 0xFFFF) * tick, each product",
-               f"     * exact (16-bit integers are exact in {T}) */",
-               f"    ok = {h}two_prod(({T})(ticks[0] & 0xFFFF0000U), tick[0], &th, &tl);",
-               f"    if ({h}two_prod(({T})(ticks[0] & 0xFFFFU), tick[0], &a, &b) == 0) {{",
-               "      ok = 0;", "    }",
-               f"    {h}dd_add(&th, &tl, a, b);"]
+    L = [f"/* {h}ref_{ref.name} at t = ticks[0] * tick[0] s, t formed and reduced in "
+         f"double-{T}", f" * ({'; '.join(how) or 'no reduction'}) */",
+         tick_prototype(ref, tg), "{", "  int status;",
+         "  if ((ticks == NULL) || (tick == NULL) || (refp == NULL) || (out == NULL)) {",
+         f"    status = {tg.st('ERR_NULL')};",
+         f"  }} else if ({' || '.join(fin)}) {{",
+         f"    status = {tg.st('ERR_NONFINITE')};",
+         f"  }} else if ({par_c}) {{",
+         f"    status = {tg.st('ERR_PARAM')};",
+         "  } else {",
+         f"    {T} p[{n}];",
+         f"    {T} th;", f"    {T} tl;",
+         "    int i;",
+         "    int ok;",
+         f"    for (i = 0; i < {n}; ++i) {{", "      p[i] = refp[i];", "    }",
+         f"    ok = {h}tick_time(ticks, tick[0], &th, &tl);"]
     if ref.instants:
         o = vec.index(ref.instants[0])
         L += [f"    /* time origin: {ref.instants[0]}; every instant moves with it */",
@@ -173,40 +216,28 @@ def render_tick_wrapper(ref, tg) -> str:
     if ref.period is not None:
         c, j, e = period_monomial(ref)
         chi, clo = _two_float(c, prec)
-        L += [f"    /* period |P| = |{ref.period()}| as double-{T} (ph, pl), formed only when",
-              "     * t spans a period (so never divided by 0) */", "    {",
-              f"      {T} ph;", f"      {T} pl;", f"      {T} q;", f"      {T} va;"]
-        L += [f"      {T} r;"] if e == -1 else []
-        L += ["      int pass;", f"      va = {fabs}(refp[{j}]);"]
+        L += [f"    /* the period |P| = |{ref.period()}| as double-{T} (ph, pl), formed only when",
+              "     * t spans it (so never divided by 0) */"]
         if e == -1:
-            L += [f"      if (({fabs}(th) * va) >= {chi}) {{",
-                  f"        ph = {chi} / va;",
-                  "        /* pl = (C - ph * v) / v, with ph * v exact */",
-                  f"        if ({h}two_prod(ph, va, &a, &b) == 0) {{",
-                  "          ok = 0;", "        }",
-                  f"        r = (({chi} - a) - b) + {clo};",
-                  "        pl = r / va;"]
+            L += [f"    if (({fabs}(th) * {fabs}(refp[{j}])) >= {chi}) {{",
+                  f"      const {T} va = {fabs}(refp[{j}]);",
+                  f"      const {T} ph = {chi} / va;", f"      {T} a;", f"      {T} b;",
+                  "      /* pl = (C - ph |v|) / |v|, ph |v| exact */",
+                  f"      if ({h}two_prod(ph, va, &a, &b) == 0) {{", "        ok = 0;",
+                  "      }",
+                  f"      if ({h}reduce_period(&th, &tl, ph, ((({chi} - a) - b) + {clo}) / va) "
+                  "== 0) {", "        ok = 0;", "      }", "    }"]
         else:
-            L += [f"      if ({fabs}(th) >= ({chi} * va)) {{",
-                  f"        if ({h}two_prod({chi}, va, &ph, &pl) == 0) {{",
-                  "          ok = 0;", "        }",
-                  f"        pl = pl + ({clo} * va);"]
-        L += ["        /* t -= n P, n an integer below 2^24 per pass (n P exact); t stays",
-              "         * congruent to ticks * tick modulo P, and within one period of 0 */",
-              f"        for (pass = 0; (pass < 3) && (ok == 1) && ({fabs}(th) >= ph); ++pass) {{",
-              "          q = th / ph;",
-              f"          if ({fabs}(q) < {prec.lit(2.0 ** 23)}) {{",
-              f"            q = ({T})(long)q;", "          }",
-              f"          if ({h}two_prod(q, ph, &a, &b) == 0) {{", "            ok = 0;",
-              "          }",
-              f"          {h}dd_add(&th, &tl, -a, -b);",
-              f"          {h}dd_add(&th, &tl, -(q * pl), {z});",
-              "        }",
-              f"        if (!({fabs}(th) <= ({prec.lit(2.0)} * ph))) {{", "          ok = 0;",
-              "        }", "      }", "    }"]
+            L += [f"    if ({fabs}(th) >= ({chi} * {fabs}(refp[{j}]))) {{",
+                  f"      const {T} va = {fabs}(refp[{j}]);", f"      {T} ph;", f"      {T} pl;",
+                  f"      if ({h}two_prod({chi}, va, &ph, &pl) == 0) {{", "        ok = 0;",
+                  "      }",
+                  f"      if ({h}reduce_period(&th, &tl, ph, pl + ({clo} * va)) == 0) {{",
+                  "        ok = 0;", "      }", "    }"]
     L += [f"    if ((ok == 0) || !({fabs}(th) <= {tmax})) {{",
           f"      status = {tg.st('ERR_OVERFLOW')};",
           "    } else {",
+          f"      {T} tr[{tg.mp}NT];",
           "      tr[0] = th + tl;",
           f"      status = {h}ref_{ref.name}(tr, p, out);",
           "    }", "  }", "  return status;", "}", ""]
