@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import api, pil_errors, points
+from . import api, pil_errors, pil_ticks, points
 from .precision import U_FLOAT, kernels, running_error
 from .toolchain import EMBEDDED_DIR, FLOAT_STRICT, TARGETS, build_dir, run, tool
 
@@ -159,6 +159,7 @@ def write_data(data: PilData, path: Path) -> Path:
         H.append(f"extern const float {pre}{k}f[];")
         H.append(f"extern const PilArg pil_arg_{k};")
     pil_errors.write_tables(L, H)
+    pil_ticks.write_tables(L, H)
     L.append(_array("double", "pil_x0", data.x0, _lit_d))
     L.append(f"const double pil_dt = {_lit_d(LOOP_DT)};")
     L.append(f"const long pil_loop_steps = {data.loop_steps};")
@@ -276,6 +277,10 @@ def parse_output(text: str) -> dict:
             out["R"][p[1]] = int(p[2])
         elif p[0] == "E":
             out.setdefault("E", {})[(p[1], int(p[2]))] = (int(p[3]), int(p[4]))
+        elif p[0] == "T":
+            conv = _f32 if p[1] == "f" else _f64
+            out.setdefault("T", {})[(p[1], int(p[2]))] = (int(p[3]), int(p[4]),
+                                                          [conv(h) for h in p[5:]])
     return out
 
 
@@ -308,6 +313,7 @@ class PilResult:
     loop_float: dict = field(default_factory=dict)
     text_size: dict = field(default_factory=dict)
     error_paths: dict = field(default_factory=dict)  # variant -> {calls, wrong_status, written}
+    tick_paths: dict = field(default_factory=dict)  # the *_ticks entry points (pil_ticks)
     failures: list = field(default_factory=list)
 
     @property
@@ -478,6 +484,7 @@ def run_pil(target: str = "cortex-m4f", base: Path | None = None, data: PilData 
     res.loop_float["vs_double_max_abs"] = vs["max_abs"]
     res.loop_float["vs_double_max_rel_state"] = vs["max_rel_state"]
     res.error_paths = pil_errors.judge(parsed)
+    res.tick_paths = pil_ticks.judge(parsed)
     _judge(res)
     return res
 
@@ -508,6 +515,9 @@ def _judge(res: PilResult) -> None:
             res.failures.append(f"error paths ({v}): {e['missing']} missing, "
                                 f"{e['wrong_status']} wrong statuses, {e['written']} wrote "
                                 f"outputs: {e['examples']}")
+    for v, e in res.tick_paths.items():
+        if e["missing"] or e["wrong_status"] or e["written"] or e.get("accuracy_ratio", 0) > 1:
+            res.failures.append(f"tick entry points ({v}): {e}")
     for (fn, v), (_, b) in res.stack.items():
         if not 0 < b < 16384:
             res.failures.append(f"stack probe of {fn} ({v}) gave {b} bytes")

@@ -12,6 +12,7 @@
  *   R <v> <status>                closed-loop status
  *   E <v> <i> <status> <untouched>  error path i (pil_adv_*): status, and 1 if no output
  *                                   was written (outputs pre-filled with a sentinel)
+ *   T <v> <i> <status> <untouched> <out>  tick-count time entry point call i (pil_tk_*)
  */
 #include <math.h>
 #include <stdint.h>
@@ -158,6 +159,43 @@ static uint32_t __attribute__((noinline)) stack_probe(int fn, int v, int with_ad
 }
 
 #define SENTINEL (-7777.0)
+
+/* the tick-count time entry points (MAGLEV_FOR_EACH_TICK_FUNCTION) */
+#define PIL_TENUM(name, base, kind) PT_##name,
+enum { MAGLEV_FOR_EACH_TICK_FUNCTION(PIL_TENUM) PIL_NTF };
+
+/* tick call i of pil_tk_* in variant v (0 float, 1 double): status, outputs, untouched */
+static int call_tick(long i, int v, int *untouched, int *nout, float *of, double *od)
+{
+  const uint32_t k = pil_tk_ticks[i];
+  const double *ad = &pil_tk_d[pil_tk_w * i];
+  const float *af = &pil_tk_f[pil_tk_w * i];
+  int j, s;
+  for (j = 0; j < MAXOUT; ++j) {
+    od[j] = SENTINEL;
+    of[j] = (float)SENTINEL;
+  }
+  *nout = 0;
+  switch (pil_tk_fn[i]) {
+#define PIL_TCASE(name, base, kind)                                                          \
+  case PT_##name:                                                                           \
+    *nout = fns[HN_##base].nout;                                                            \
+    s = (v == 0) ? maglevf_##name(&k, af, af + MAGLEV_NTICK, of)                            \
+                 : maglev_##name(&k, ad, ad + MAGLEV_NTICK, od);                            \
+    break;
+    MAGLEV_FOR_EACH_TICK_FUNCTION(PIL_TCASE)
+  default:
+    s = -1;
+    break;
+  }
+  *untouched = 1;
+  for (j = 0; j < MAXOUT; ++j) {
+    if (!(od[j] == SENTINEL) || !(of[j] == (float)SENTINEL)) {
+      *untouched = 0;
+    }
+  }
+  return s;
+}
 
 /* error path i of pil_adv_* in variant v (0 float, 1 double); *untouched: no output
  * written */
@@ -330,6 +368,27 @@ int main(void)
       sh_dec(i);
       sh_dec(s);
       sh_dec(untouched);
+      sh_flush();
+    }
+  }
+  /* 6. the tick-count time entry points: error paths and accuracy to 2^32 - 1 ticks */
+  for (i = 0; i < pil_tk_n; ++i) {
+    int v, untouched, nout;
+    for (v = 0; v < 2; ++v) {
+      float of[MAXOUT];
+      double od[MAXOUT];
+      s = call_tick(i, v, &untouched, &nout, of, od);
+      sh_text(v == 0 ? "T f" : "T d");
+      sh_dec(i);
+      sh_dec(s);
+      sh_dec(untouched);
+      for (k = 0; k < nout && s == MAGLEV_OK; ++k) {
+        if (v == 0) {
+          sh_hex32(bits32(of[k]));
+        } else {
+          sh_hex64(bits64(od[k]));
+        }
+      }
       sh_flush();
     }
   }

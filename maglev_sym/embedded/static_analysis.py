@@ -84,19 +84,21 @@ ALLOWED = {
         "application and the test harnesses -- the function X-macro and its counts "
         "(FOR_EACH_FUNCTION, NFUNCTIONS, MAX_ARGS, MAX_OUT), the argument lengths LEN_<kind> "
         "and nominal values DEFAULT_<kind>, the version and derivation hash VERSION_* and "
-        "DERIVATION_HASH (for the application's #if checks), the stages' NO_LIMIT, and the "
+        "DERIVATION_HASH (for the application's #if checks), the stages' NO_LIMIT, the "
+        "tick-count entry points' X-macro count NTICK_FUNCTIONS, and the "
         "simulator's status codes SIM_* (used by maglev_sim.c, which is not in the analysed "
         "set); the library's own translation units have no use for them",
         sites=_HEADERS + r":#define \w+",
         line=r"^#define {P}(FOR_EACH_FUNCTION|NFUNCTIONS|MAX_ARGS|MAX_OUT|LEN_\w+|"
-             r"DEFAULT_\w+|VERSION_(MAJOR|MINOR|PATCH|STRING)|DERIVATION_HASH|SIM_\w+|NO_LIMIT)\b"),),
+             r"DEFAULT_\w+|VERSION_(MAJOR|MINOR|PATCH|STRING)|DERIVATION_HASH|SIM_\w+|NO_LIMIT|"
+             r"NTICK_FUNCTIONS)\b"),),
     ("cppcheck", "misra-c2012-20.7"): (Allowance(
         "required rule 20.7 (parenthesised macro parameters) on the X-macro "
-        "FOR_EACH_FUNCTION(X): its parameter X is the name of a function-like macro applied "
+        "FOR_EACH_FUNCTION(X) and FOR_EACH_TICK_FUNCTION(X): its parameter X is the name of a function-like macro applied "
         "to token lists (function names and argument kinds), not an expression; `(X)(...)` "
-        "would not invoke the macro at all. Only that one line is covered",
-        sites=_HEADERS + r":#define \w+FOR_EACH_FUNCTION",
-        line=r"^#define {P}FOR_EACH_FUNCTION\(X\)"),),
+        "would not invoke the macro at all. Only those lines are covered",
+        sites=_HEADERS + r":#define \w+FOR_EACH_(?:TICK_)?FUNCTION",
+        line=r"^#define {P}FOR_EACH_(?:TICK_)?FUNCTION\(X\)"),),
     ("clang-tidy", "readability-identifier-length"): (
         Allowance(
             "kernels with domain checks: the work variables w0..wN, one per CasADi "
@@ -108,6 +110,15 @@ ALLOWED = {
             "reference kernels (no domain check): CasADi's work vector with live-variable "
             "allocation, so w0..wN are reused slots (registers), not quantities, and the "
             "argument t of the documented API", sites=_SOURCES + r":{p}k_ref_\w+"),
+        Allowance(
+            "the double-float arithmetic of the *_ticks entry points: the names of the "
+            "published error-free transformations (Knuth's two-sum s + e = a + b, Dekker's "
+            "two-product p + e = a * b with the split halves ah, al, bh, bl and x = fl(a b)), "
+            "th/tl and ph/pl the high and low parts of the time and of the period, q the "
+            "quotient, p the reduced parameters, v the validated vector; each is one "
+            "quantity of the algorithm, named as in its references",
+            sites=_SOURCES + r":{p}(two_sum|two_prod|dd_add|tick_time|reduce_period|"
+                             r"valid_tick|ref_\w+_ticks)"),
         Allowance(
             "the documented C API's argument names (x, u, t, F) in the checked wrappers, the "
             "row status s of their batch forms, and v (the vector), n, i and the flag ok in "
@@ -131,11 +142,23 @@ ALLOWED = {
             "derived constants alpha1, alpha2 printed from the declarations; the fields' "
             "order is the documented C layout", sites=_SOURCES + r":{p}valid_plant"),
         Allowance(
+            "the constants of the double-float arithmetic of the *_ticks entry points: the "
+            "split bound T_MAX / 2^14 (float) or / 2^28 (double) under which Veltkamp's split "
+            "cannot overflow, 2^23 (below it a quotient is truncated to an integer, above it "
+            "it is one), 2 (the reduced time must lie within two periods) and the constant C "
+            "of the declared period C / v as the two numbers hi + lo (2 pi: 6.2831855f and "
+            "-1.7484555e-07f), printed from the reference's declaration (references.py)",
+            sites=_SOURCES + r":{p}(two_prod|reduce_period|ref_\w+_ticks)"),
+        Allowance(
             "the length of the kernel's buffer (outputs and the aux values the checks use: "
             "5, 6, 11), computed per function by the generator, in the checked wrappers' "
             "output copy and finiteness test", sites=_SOURCES + r":{p}(?!k_|valid_)\w+"),
     ),
     ("clang-tidy", "bugprone-easily-swappable-parameters"): (Allowance(
+        "the error-free transformations of the *_ticks entry points return their two results "
+        "(s, e) or (p, e) through two pointers of the same type, in the order of the "
+        "published algorithms (the high part first); they are static and called only by "
+        "the generated code", sites=_SOURCES + r":{p}(two_sum|two_prod)"), Allowance(
         "the API is plain arrays in a documented order by design (README, maglev.h: "
         "`int maglev_NAME(const T *in..., T *out)`); each argument has its own documented "
         "length macro; changing it to structs would change the ABI the bindings, the "

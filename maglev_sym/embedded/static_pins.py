@@ -360,8 +360,6 @@ PINNED: dict[tuple[str, str], dict[str, int]] = {
         'maglev.c:maglev_nested': 1,
         'maglev.c:maglev_nested_lyapunov': 1,
         'maglev.c:maglev_plant_rhs': 1,
-        'maglev.c:maglev_ref_bezier': 1,
-        'maglev.c:maglev_ref_sine': 1,
         'maglev.c:maglev_sliding': 1,
         'maglev.c:maglev_sliding_bl': 1,
         'maglev.c:maglev_sliding_bl_surface': 1,
@@ -381,8 +379,6 @@ PINNED: dict[tuple[str, str], dict[str, int]] = {
         'maglev_f32.c:maglevf_nested': 1,
         'maglev_f32.c:maglevf_nested_lyapunov': 1,
         'maglev_f32.c:maglevf_plant_rhs': 1,
-        'maglev_f32.c:maglevf_ref_bezier': 1,
-        'maglev_f32.c:maglevf_ref_sine': 1,
         'maglev_f32.c:maglevf_sliding': 1,
         'maglev_f32.c:maglevf_sliding_bl': 1,
         'maglev_f32.c:maglevf_sliding_bl_surface': 1,
@@ -438,3 +434,67 @@ PINNED: dict[tuple[str, str], dict[str, int]] = {
         'maglev_f32.c:maglevf_stage_sliding_bl_batch': 1,
     },
 }
+
+# ---- issue 15 item 4 (branch capi): the tick-count time entry points ref_<name>_ticks
+# and their static helpers (two_sum, two_prod, dd_add, tick_time, reduce_period,
+# valid_tick), both precisions; merged into PINNED below. Removed with them: the four
+# misra-c2012-8.7 pins of maglev[f]_ref_bezier / maglev[f]_ref_sine (now also called by
+# the *_ticks functions of their own file, so 8.7 no longer applies) ----
+_TICKS: dict[tuple[str, str], dict[str, int]] = {
+    ('clang-tidy', 'bugprone-easily-swappable-parameters'): {
+        'maglev.c:maglev_two_prod': 1,
+        'maglev.c:maglev_two_sum': 1,
+        'maglev_f32.c:maglevf_two_prod': 1,
+        'maglev_f32.c:maglevf_two_sum': 1,
+    },
+    ('clang-tidy', 'readability-identifier-length'): {
+        'maglev.c:maglev_dd_add': 6,
+        'maglev.c:maglev_reduce_period': 9,
+        'maglev.c:maglev_ref_bezier_ticks': 6,
+        'maglev.c:maglev_ref_sine_ticks': 10,
+        'maglev.c:maglev_tick_time': 5,
+        'maglev.c:maglev_two_prod': 12,
+        'maglev.c:maglev_two_sum': 6,
+        'maglev.c:maglev_valid_tick': 1,
+        'maglev_f32.c:maglevf_dd_add': 6,
+        'maglev_f32.c:maglevf_reduce_period': 9,
+        'maglev_f32.c:maglevf_ref_bezier_ticks': 6,
+        'maglev_f32.c:maglevf_ref_sine_ticks': 10,
+        'maglev_f32.c:maglevf_tick_time': 5,
+        'maglev_f32.c:maglevf_two_prod': 12,
+        'maglev_f32.c:maglevf_two_sum': 6,
+        'maglev_f32.c:maglevf_valid_tick': 1,
+    },
+    ('clang-tidy', 'readability-magic-numbers'): {
+        'maglev.c:maglev_reduce_period': 2,
+        'maglev.c:maglev_ref_sine_ticks': 3,
+        'maglev.c:maglev_two_prod': 1,
+        'maglev_f32.c:maglevf_reduce_period': 2,
+        'maglev_f32.c:maglevf_ref_sine_ticks': 3,
+        'maglev_f32.c:maglevf_two_prod': 1,
+    },
+    ('clang-tidy', 'readability-uppercase-literal-suffix'): {
+        'maglev_f32.c:maglevf_reduce_period': 3,
+        'maglev_f32.c:maglevf_ref_bezier_ticks': 2,
+        'maglev_f32.c:maglevf_ref_sine_ticks': 3,
+        'maglev_f32.c:maglevf_two_prod': 5,
+    },
+    ('cppcheck', 'misra-c2012-2.5'): {
+        'maglev.h:#define MAGLEV_DEFAULT_tick': 1,
+        'maglev.h:#define MAGLEV_LEN_tick': 1,
+        'maglev.h:#define MAGLEV_NTICK_FUNCTIONS': 1,
+        'maglev_f32.h:#define MAGLEVF_DEFAULT_tick': 1,
+    },
+    ('cppcheck', 'misra-c2012-20.7'): {
+        'maglev.h:#define MAGLEV_FOR_EACH_TICK_FUNCTION': 1,
+        'maglev_f32.h:#define MAGLEV_FOR_EACH_TICK_FUNCTION': 1,
+    },
+    ('cppcheck', 'unusedFunction'): {
+        'maglev.c:maglev_ref_bezier_ticks': 1,
+        'maglev.c:maglev_ref_sine_ticks': 1,
+        'maglev_f32.c:maglevf_ref_bezier_ticks': 1,
+        'maglev_f32.c:maglevf_ref_sine_ticks': 1,
+    },
+}
+for _key, _sites in _TICKS.items():
+    PINNED.setdefault(_key, {}).update(_sites)
