@@ -123,7 +123,7 @@ def f32(v):
     return [float(np.float32(x)) for x in v]
 
 
-SINE_PARAMS = [f32([0.4, 0.1, math.pi / 4]), f32([0.0, 1.0, 2 * math.pi * 50.0 / 1000]),
+SINE_PARAMS = [f32([0.4, 0.1, math.pi / 4]), f32([0.0, 1.0, 2 * math.pi * 50.0]),
                f32([-0.2, 0.3, 3.7]), f32([0.1, 0.2, -0.9])]
 
 

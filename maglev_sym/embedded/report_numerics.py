@@ -295,6 +295,18 @@ def section_pil(r, L, verdict):
             f"range (x1: {lfp['max_abs'][0]:.1e} rad), u: {lfp['max_rel_u']:.2e}. Against the "
             f"double closed loop: x1 within {lfp['vs_double_max_abs'][0]:.1e} rad, x3 within "
             f"{lfp['vs_double_max_abs'][2]:.1e} A, u within {lfp['vs_double_max_abs'][3]:.1e} V.\n")
+        tp = res.tick_paths
+        if tp:
+            tf, td = tp.get("f", {}), tp.get("d", {})
+            L.append(
+                f"* Tick-count time entry points (`*_ref_<name>_ticks`, `pil_ticks.py`): "
+                f"{tf.get('calls')} float and {td.get('calls')} double calls (NaN/inf/invalid "
+                f"tick periods and parameters, a time beyond the double-float range, the "
+                f"defaults at tick counts up to 2^32 - 1 = 49.7 days at 1 ms); wrong statuses "
+                f"{tf.get('wrong_status')} / {td.get('wrong_status')}, outputs written on error "
+                f"{tf.get('written')} / {td.get('written')}; float accuracy against the exact "
+                f"reference at t = ticks * tick: {tf.get('accuracy_ratio', float('nan')):.3f} "
+                "of the bound 64 u times the derivative's scale (must be <= 1).\n")
         if res.failures:
             L.append("Failures:\n")
             L += [f"* {f}" for f in res.failures]

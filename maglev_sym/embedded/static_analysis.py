@@ -94,9 +94,9 @@ ALLOWED = {
              r"NTICK_FUNCTIONS)\b"),),
     ("cppcheck", "misra-c2012-20.7"): (Allowance(
         "required rule 20.7 (parenthesised macro parameters) on the X-macro "
-        "FOR_EACH_FUNCTION(X) and FOR_EACH_TICK_FUNCTION(X): its parameter X is the name of a function-like macro applied "
-        "to token lists (function names and argument kinds), not an expression; `(X)(...)` "
-        "would not invoke the macro at all. Only those lines are covered",
+        "FOR_EACH_FUNCTION(X) and FOR_EACH_TICK_FUNCTION(X): its parameter X is the name of "
+        "a function-like macro applied to token lists (function names and argument kinds), "
+        "not an expression; `(X)(...)` would not invoke the macro at all. Only those lines are covered",
         sites=_HEADERS + r":#define \w+FOR_EACH_(?:TICK_)?FUNCTION",
         line=r"^#define {P}FOR_EACH_(?:TICK_)?FUNCTION\(X\)"),),
     ("clang-tidy", "readability-identifier-length"): (
