@@ -249,3 +249,28 @@ def test_every_reference_has_its_ticks_function():
                 assert f"int {fp}_ref_{r}_ticks(const uint32_t *ticks" in text, (h, r)
                 assert f"X(ref_{r}_ticks, ref_{r}, {r})" in text
             assert f"#define {pre}NTICK_FUNCTIONS {len(REFERENCES)}" in text
+
+
+if __name__ == "__main__":  # the table of docs/C_CONTRACT.md: error / bound, measured
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        so = Path(d) / "libticks.so"
+        subprocess.run([find_compiler(), *STRICT_FLAGS, "-fPIC", "-shared",
+                        str(GEN / "maglev_f32.c"), str(GEN / "maglev.c"), "-I", str(GEN), "-o",
+                        str(so), "-lm"], check=True)
+        h = ctypes.CDLL(str(so))
+        for refp in SINE_PARAMS:
+            worst, worst_abs, old = 0.0, [0.0] * 4, 0.0
+            for k in tick_counts():
+                out = call_ticks(h, "sine", k, TICK, refp)[1]
+                want, b = exact("sine", k, TICK, refp), sine_bound(refp, k, TICK)
+                for j in range(4):
+                    worst = max(worst, abs(out[j] - want[j]) / b[j])
+                    worst_abs[j] = max(worst_abs[j], abs(out[j] - want[j]))
+                if k >= 86_400_000:
+                    tf = float(np.float32(np.float32(k) * np.float32(TICK)))
+                    o = call_time(h, "sine", tf, refp)[1]
+                    old = max(old, max(abs(o[j] - want[j]) / b[j] for j in range(4)))
+            print(refp, f"error/bound {worst:.3f}", [f"{x:.2e}" for x in worst_abs],
+                  f"old path error/bound {old:.3g}")
