@@ -60,7 +60,9 @@ def test_every_generated_function_is_enumerated():
     names = [f["name"].removeprefix(man["prefix"]) for f in man["functions"]]
     assert api.function_names() == names and set(P.kernels()) == set(names)
     assert [f.n_out for f in api.functions()] == [len(f["outputs"]) for f in man["functions"]]
-    assert len(fuzz.counted_names()) == 4 * len(names)
+    ticks = [f["name"].removeprefix(man["prefix"]) for f in man["tick_functions"]]
+    assert api.tick_function_names() == ticks and len(ticks) > 0
+    assert len(fuzz.counted_names()) == 4 * len(names) + 2 * len(ticks)
     assert set(n for n, _ in P.admissible_sets(4)) == set(names)
 
 
@@ -116,12 +118,15 @@ def test_invalid_vectors_are_rejected_by_both_variants():
 
     inv = cases.invalid_vectors()
     kinds = {i.kind for i in inv}
-    assert kinds == {k for k, v in api.vector_kinds().items() if v["validated"]}
+    # the manifest's validated kinds and the tick period of the *_ticks entry points
+    from maglev_sym.references import TICK
+
+    assert kinds == {k for k, v in api.vector_kinds().items() if v["validated"]} | {"tick"}
     from maglev_sym.codegen.spec import arg_kinds
 
     ak = arg_kinds(api.plant())
     for i in inv:
-        vec = ak[i.kind].vector
+        vec = ak[i.kind].vector if i.kind != "tick" else TICK
         n_bad = sum(bool(b[0]) for _, b in vec.violations(np.array([i.values])))
         # a zero field may break a second relation (K = 0: alpha*K < 2*beta); the others
         # violate exactly the one they were drawn for
@@ -458,16 +463,20 @@ def test_fuzz_counts_follow_the_manifest(tmp_path):
 
     man = json.loads((generated_dir() / "manifest.json").read_text())
     base = [f["name"].removeprefix(man["prefix"]) for f in man["functions"]]
+    ticks = [f["name"].removeprefix(man["prefix"]) for f in man["tick_functions"]]
     names = counted_names()
-    assert len(names) == 4 * len(base)
+    assert len(names) == 4 * len(base) + 2 * len(ticks)
     for i, n in enumerate(base):
         assert names[4 * i:4 * i + 4] == [f"maglev_{n}", f"maglev_{n}_batch", f"maglevf_{n}",
                                           f"maglevf_{n}_batch"]
+    # then the tick-count time entry points, double and float (no batch form)
+    assert names[4 * len(base):] == [p + n for n in ticks for p in ("maglev_", "maglevf_")]
     g = tmp_path / "g"
     shutil.copytree(generated_dir(), g)
     man["functions"] = man["functions"][1:]
+    man["tick_functions"] = man["tick_functions"][1:]
     (g / "manifest.json").write_text(json.dumps(man))
-    assert counted_names(g) == names[4:]
+    assert counted_names(g) == names[4:4 * len(base)] + names[4 * len(base) + 2:]
 
 
 def test_harnesses_select_the_default_plants_files(tmp_path):
