@@ -853,9 +853,10 @@ def test_generated_c_has_no_heap_stdio_or_global_mutable_state():
         header = _strip_c_comments(h.read_text())
         assert FORBIDDEN.search(header) is None, h.name
         # a header includes only generated headers (the simulator's includes the API's)
-        # and math.h, for INFINITY (<PREFIX>NO_LIMIT, the stages' "no voltage limit")
+        # and math.h, for INFINITY (<PREFIX>NO_LIMIT, the stages' "no voltage limit"), and
+        # stdint.h for the uint32_t tick count of the *_ticks entry points
         assert set(re.findall(r"#include\s*[<\"]([^>\"]+)", header)) <= own_headers | {
-            "math.h"}, h.name
+            "math.h", "stdint.h"}, h.name
 
 
 def test_header_declares_every_manifest_function_and_status_code():
