@@ -85,6 +85,12 @@ static int ball_valid_umax(const double *v)
          (v[0] >= DBL_MIN);
 }
 
+/* tick: tick >= DBL_MIN */
+static int ball_valid_tick(const double *v)
+{
+  return (ball_all_positive(v, BALL_NTICK) != 0);
+}
+
 
 /* ---- kernels printed from the CasADi SX algorithm of each derived function ---- */
 /* plant_rhs: Plant vector field: xdot = f(x, u). */
@@ -4239,4 +4245,181 @@ long ball_stage_sliding_bl_batch(long n, const double *x, const double *ref, con
     }
   }
   return nbad;
+}
+
+
+/* ---- double-double arithmetic of the *_ticks entry points (no wider type) ---- */
+/* s + e == a + b exactly (Knuth's two-sum) */
+static void ball_two_sum(double a, double b, double *s, double *e)
+{
+  const double x = a + b;
+  const double bv = x - a;
+  *s = x;
+  *e = (a - (x - bv)) + (b - bv);
+}
+
+/* p + e == a * b exactly (Dekker with Veltkamp's split); returns 0 (p = e = 0) if |a| or
+ * |b| is too large to split without overflow */
+static int ball_two_prod(double a, double b, double *p, double *e)
+{
+  int ok = 0;
+  *p = 0.0;
+  *e = 0.0;
+  if ((fabs(a) <= (DBL_MAX / 268435456.0)) && (fabs(b) <= (DBL_MAX / 268435456.0))) {
+    const double ca = 134217729.0 * a;
+    const double cb = 134217729.0 * b;
+    const double ah = ca - (ca - a);
+    const double bh = cb - (cb - b);
+    const double al = a - ah;
+    const double bl = b - bh;
+    const double x = a * b;
+    *p = x;
+    *e = (((ah * bh) - x) + (ah * bl) + (al * bh)) + (al * bl);
+    ok = 1;
+  }
+  return ok;
+}
+
+/* (hi, lo) += (bh, bl), renormalised */
+static void ball_dd_add(double *hi, double *lo, double bh, double bl)
+{
+  double s;
+  double e;
+  ball_two_sum(*hi, bh, &s, &e);
+  e = e + (*lo + bl);
+  *hi = s + e;
+  *lo = e - (*hi - s);
+}
+
+/* (th, tl) = ticks * tick: (ticks & 0xFFFF0000) * tick + (ticks & 0xFFFF) * tick, each a
+ * 16-bit integer (exact in double) times tick, each product exact; 0 if tick is too large */
+static int ball_tick_time(const uint32_t *ticks, double tick, double *th, double *tl)
+{
+  const uint32_t khi = ticks[0] & 0xFFFF0000U;
+  const uint32_t klo = ticks[0] & 0xFFFFU;
+  double a;
+  double b;
+  int ok = ball_two_prod((double)khi, tick, th, tl);
+  if (ball_two_prod((double)klo, tick, &a, &b) == 0) {
+    ok = 0;
+  }
+  ball_dd_add(th, tl, a, b);
+  return ok;
+}
+
+/* (th, tl) -= n (ph + pl), n an integer below 2^24 per pass (n ph exact), at most three
+ * passes: the time stays congruent to itself modulo the period, and ends within one period
+ * of 0; 0 if it does not (more than 2^48 periods) */
+static int ball_reduce_period(double *th, double *tl, double ph, double pl)
+{
+  int ok = 1;
+  int pass;
+  for (pass = 0; pass < 3; ++pass) {
+    if ((ok == 1) && (fabs(*th) >= ph)) {
+      double q = *th / ph;
+      double a;
+      double b;
+      if (fabs(q) < 8388608.0) {
+        const long nq = (long)q;
+        q = (double)nq;
+      }
+      if (ball_two_prod(q, ph, &a, &b) == 0) {
+        ok = 0;
+      }
+      ball_dd_add(th, tl, -a, -b);
+      ball_dd_add(th, tl, -(q * pl), 0.0);
+    }
+  }
+  if (!(fabs(*th) <= (2.0 * ph))) {
+    ok = 0;
+  }
+  return ok;
+}
+
+/* ball_ref_bezier at t = ticks[0] * tick[0] s, t formed and reduced in double-double
+ * (time origin moved to t_i) */
+int ball_ref_bezier_ticks(const uint32_t *ticks, const double *tick, const double *refp, double *out)
+{
+  int status;
+  if ((ticks == NULL) || (tick == NULL) || (refp == NULL) || (out == NULL)) {
+    status = BALL_ERR_NULL;
+  } else if ((ball_all_finite(tick, BALL_NTICK) == 0) || (ball_all_finite(refp, BALL_NBEZIER) == 0)) {
+    status = BALL_ERR_NONFINITE;
+  } else if ((ball_valid_tick(tick) == 0) || (ball_valid_bezier(refp) == 0)) {
+    status = BALL_ERR_PARAM;
+  } else {
+    double p[BALL_NBEZIER];
+    double th;
+    double tl;
+    int i;
+    int ok;
+    for (i = 0; i < BALL_NBEZIER; ++i) {
+      p[i] = refp[i];
+    }
+    ok = ball_tick_time(ticks, tick[0], &th, &tl);
+    /* time origin: t_i; every instant moves with it */
+    ball_dd_add(&th, &tl, -refp[2], 0.0);
+    p[3] = refp[3] - refp[2];
+    p[2] = 0.0;
+    for (i = 0; i < BALL_NBEZIER; ++i) {
+      if (!(fabs(p[i]) <= DBL_MAX)) {
+        ok = 0;
+      }
+    }
+    if ((ok == 0) || !(fabs(th) <= DBL_MAX)) {
+      status = BALL_ERR_OVERFLOW;
+    } else {
+      double tr[BALL_NT];
+      tr[0] = th + tl;
+      status = ball_ref_bezier(tr, p, out);
+    }
+  }
+  return status;
+}
+
+/* ball_ref_sine at t = ticks[0] * tick[0] s, t formed and reduced in double-double
+ * (t modulo the period 2*pi/w) */
+int ball_ref_sine_ticks(const uint32_t *ticks, const double *tick, const double *refp, double *out)
+{
+  int status;
+  if ((ticks == NULL) || (tick == NULL) || (refp == NULL) || (out == NULL)) {
+    status = BALL_ERR_NULL;
+  } else if ((ball_all_finite(tick, BALL_NTICK) == 0) || (ball_all_finite(refp, BALL_NSINE) == 0)) {
+    status = BALL_ERR_NONFINITE;
+  } else if (ball_valid_tick(tick) == 0) {
+    status = BALL_ERR_PARAM;
+  } else {
+    double p[BALL_NSINE];
+    double th;
+    double tl;
+    int i;
+    int ok;
+    for (i = 0; i < BALL_NSINE; ++i) {
+      p[i] = refp[i];
+    }
+    ok = ball_tick_time(ticks, tick[0], &th, &tl);
+    /* the period |P| = |2*pi/w| as double-double (ph, pl), formed only when
+     * t spans it (so never divided by 0) */
+    if ((fabs(th) * fabs(refp[2])) >= 6.283185307179586) {
+      const double va = fabs(refp[2]);
+      const double ph = 6.283185307179586 / va;
+      double a;
+      double b;
+      /* pl = (C - ph |v|) / |v|, ph |v| exact */
+      if (ball_two_prod(ph, va, &a, &b) == 0) {
+        ok = 0;
+      }
+      if (ball_reduce_period(&th, &tl, ph, (((6.283185307179586 - a) - b) + 2.4492935982947064e-16) / va) == 0) {
+        ok = 0;
+      }
+    }
+    if ((ok == 0) || !(fabs(th) <= DBL_MAX)) {
+      status = BALL_ERR_OVERFLOW;
+    } else {
+      double tr[BALL_NT];
+      tr[0] = th + tl;
+      status = ball_ref_sine(tr, p, out);
+    }
+  }
+  return status;
 }
