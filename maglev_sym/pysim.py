@@ -60,8 +60,14 @@ def lambdified(form: str = "derived", plant=None) -> dict:
         for c in controllers().values():
             law = c.derive(plant.derivation(), h, p)
             args = [list(k.symbols) for k in specs[c.name].arg_kinds()]
-            # same outputs as the spec function: u, then the aux (gap, p)
-            fns[c.name] = sp.lambdify(args, [law.u, plant.gap, law.p], modules="math", cse=True)
+            # same outputs as the spec function: u (clipped and z' if it has states), then
+            # the aux (gap, p)
+            outs = [law.u]
+            if c.states:
+                from .codegen.spec import clip, state_outputs
+
+                outs = [clip(law.u)] + [e for _, e in state_outputs(c, plant.derivation(), law)]
+            fns[c.name] = sp.lambdify(args, outs + [plant.gap, law.p], modules="math", cse=True)
     return fns
 
 
@@ -83,9 +89,15 @@ def _finite(v):
 def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, refp, dt, n_steps,
                     hold=0, u_max=None, form="derived", plant=None):
     """Python twin of ``<prefix>simulate``; returns (status, t, x, u, xref, energy, t_stop)."""
+    from .controllers import get_controller
+
     plant = get_plant(plant)
     fns = lambdified(form, plant)
     ctrl, ref, gap = fns[controller], fns[reference], fns["gap"]
+    # a controller with internal states z: its function takes (x, z) and the limit and
+    # returns the clipped u, then z' (the C's order of outputs)
+    nz = len(get_controller(controller).states)
+    umax_arg = [u_max if u_max is not None else math.inf]
     gap_min, p_min = plant.gap_threshold.value, plant.p_threshold.value
     nx = plant.n
     plant_sim, plant_ctrl = list(map(float, plant_sim)), list(map(float, plant_ctrl))
@@ -95,25 +107,29 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
     def reference_at(tt):
         return ref([tt], refp)
 
-    def control(x, tt):
+    def control(x, tt, z=()):
+        """(u, y*, z') at (x, z) and time tt."""
         r = reference_at(tt)[:nx + 1]
         if not _finite(x) or not _finite(r):
             raise _Stop(Status.ERR_NONFINITE)
         if abs(gap(x)) < gap_min:
             raise _Stop(Status.ERR_SINGULAR)
         try:
-            uu, _gap, p = ctrl(x, r, plant_ctrl, gains)
+            if nz:
+                uu, *zd, _gap, p = ctrl(list(x) + list(z), r, plant_ctrl, gains, umax_arg)
+            else:
+                (uu, _gap, p), zd = ctrl(x, r, plant_ctrl, gains), []
         except (ValueError, ZeroDivisionError):  # math domain error: only the printed p of (7)
             raise _Stop(Status.ERR_NONFINITE) from None
         if not abs(p) >= p_min:
             raise _Stop(Status.ERR_LOW_GAIN)
-        if not (math.isfinite(uu) and math.isfinite(p)):
+        if not (math.isfinite(uu) and math.isfinite(p) and _finite(zd)):
             raise _Stop(Status.ERR_OVERFLOW)
         if limit is not None:
             uu = min(max(uu, -limit), limit)
         if not abs(uu) <= BLOWUP:
             raise _Stop(Status.SIM_BLOWUP)
-        return uu, r[0]
+        return uu, r[0], [float(v) for v in zd]
 
     def rhs(x, uu):
         if not _finite(x):
@@ -127,6 +143,7 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
 
     T, Xs, U, XR, E = [], [], [], [], []
     x = [float(v) for v in x0]
+    z = [0.0] * nz  # the controller's states, z(0) = 0
     energy, status, t_stop, u_held = 0.0, 0, 0.0, 0.0
     for step in range(n_steps + 1):
         tk = step * dt
@@ -135,8 +152,10 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
             if not math.isfinite(x[0]) or not all(abs(v) <= BLOWUP for v in x[1:]):
                 raise _Stop(Status.SIM_BLOWUP if _finite(x) else Status.ERR_NONFINITE)
             if hold == 0 or step % hold == 0:
-                u0, xr = control(x, tk)
+                u0, xr, zd0 = control(x, tk, z)
                 u_held = u0
+                if hold != 0:  # sampled data: forward Euler over the hold, z += Ts z'
+                    z = [z[i] + (hold * dt) * zd0[i] for i in range(nz)]
             else:
                 u0, xr = u_held, reference_at(tk)[0]
             k1 = rhs(x, u0)
@@ -150,14 +169,19 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
         E.append(energy)
         if step == n_steps:
             break
-        ks, us_all = [k1], [u0]
+        ks, us_all, kz = [k1], [u0], [zd0 if hold == 0 else []]
         try:
             for c in (0.5, 0.5, 1.0):
                 xs = [x[i] + c * dt * ks[-1][i] for i in range(nx)]
                 t_stop = tk + c * dt
                 if hold == 0 and crossed_zero_current(x, xs, gap):
                     raise _Stop(Status.ERR_LOW_GAIN)
-                us = control(xs, tk + c * dt)[0] if hold == 0 else u_held
+                if hold == 0:
+                    zs = [z[i] + c * dt * kz[-1][i] for i in range(nz)]
+                    us, _xr, zds = control(xs, tk + c * dt, zs)
+                    kz.append(zds)
+                else:
+                    us = u_held
                 ks.append(rhs(xs, us))
                 us_all.append(us)
         except _Stop as s:
@@ -171,6 +195,9 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
         if hold == 0 and crossed_zero_current(x, xn, gap):
             status, t_stop = int(Status.ERR_LOW_GAIN), tk + dt
             break
+        if hold == 0:
+            z = [z[i] + dt / 6.0 * (kz[0][i] + 2.0 * kz[1][i] + 2.0 * kz[2][i] + kz[3][i])
+                 for i in range(nz)]
         x = xn
         energy += e_step
     return (status, np.array(T), np.array(Xs).reshape(-1, nx), np.array(U), np.array(XR),

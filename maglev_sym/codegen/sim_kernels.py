@@ -29,6 +29,11 @@ _VARYING = ("x", "ref", "t")
 _KEPT = ("umax",)
 
 
+def _varying(key: str) -> bool:
+    """True for the kinds that change along a run (``xa_<name>``: a controller's (x, z))."""
+    return key in _VARYING or key.startswith("xa_")
+
+
 @dataclass(frozen=True)
 class SplitKernel:
     """A FunctionSpec split into its parameter-only part and its per-call part.
@@ -66,7 +71,7 @@ def split_kernel(spec, nominal: bool = False) -> SplitKernel:
     f = build_casadi_function(spec)
     ins = dict(zip(spec.args, f.sx_in()))
     (out,) = f.call([ins[a] for a in spec.args])
-    params = [a for a in spec.args if a not in _VARYING + _KEPT]
+    params = [a for a in spec.args if not _varying(a) and a not in _KEPT]
     if nominal:
         out = ca.substitute(out, ins["plant_ctrl"], ins["plant"])
         params.remove("plant_ctrl")
@@ -74,7 +79,7 @@ def split_kernel(spec, nominal: bool = False) -> SplitKernel:
                                             {"extract_trivial": True})
     q = ca.SX.sym("q", len(syms))
     e = ca.substitute(e, ca.vertcat(*syms), q)
-    varying = tuple(a for a in spec.args if a in _VARYING)
+    varying = tuple(a for a in spec.args if _varying(a))
     kept = tuple(a for a in spec.args if a in _KEPT)
     pre = ca.Function("pre", [ins[a] for a in params], [ca.cse(ca.vertcat(*pexprs))])
     run = ca.Function("run", [ins[a] for a in varying + kept] + [q], [ca.cse(e)])
@@ -193,7 +198,7 @@ def finite_by_construction(spec) -> set[int]:
     """
     import sympy as sp
 
-    xs = set(next(k for k in spec.arg_kinds() if k.key == "x").symbols)
+    xs = set(next(k for k in spec.arg_kinds() if k.key == "x" or k.key.startswith("xa_")).symbols)
     out = set()
     for i, e in enumerate(spec.all_exprs()):
         if e in xs or (isinstance(e, (sp.sin, sp.cos)) and e.args[0] in xs):
@@ -261,7 +266,7 @@ def param_status(spec, names: dict, h: str, mp: str) -> list[str]:
     list of str
         C lines setting ``s`` to OK, ERR_NONFINITE or ERR_PARAM.
     """
-    ks = [k for k in spec.arg_kinds() if k.key not in _VARYING]
+    ks = [k for k in spec.arg_kinds() if not _varying(k.key)]
     # a vector that admits +inf (the voltage limit) is checked for NaN by its validator
     fin = " ||\n      ".join(f"({h}all_finite({names[k.key]}, {k.size_macro}) == 0)"
                              for k in ks if k.vector is None or k.vector.finite_required)

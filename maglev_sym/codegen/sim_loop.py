@@ -28,8 +28,22 @@ class StageLayout(NamedTuple):
     ip: int
 
 
+def _layout_of(s) -> StageLayout:
+    """The output layout of one fused stage (ValueError unless its last output is u)."""
+    if [n for n, _ in s.outputs][-1] != "u":
+        raise ValueError(f"{s.name}: unexpected output layout")
+    aux = {n: s.n_out + i for i, (n, _) in enumerate(s.aux)}
+    return StageLayout(s.n_out + len(s.aux), s.n_out - 1, aux["gap"], aux["p"])
+
+
+def _stateful(s) -> bool:
+    """True for the stage of a controller with internal states (its state is (x, z))."""
+    return s.args[0] != "x"
+
+
 def stage_layout(stage_specs) -> StageLayout:
-    """The output layout shared by the fused stages (the loop relies on it).
+    """The output layout shared by the fused stages of the static controllers (the loop
+    relies on it); a controller with internal states has its own (:func:`_layout_of`).
 
     Parameters
     ----------
@@ -46,14 +60,13 @@ def stage_layout(stage_specs) -> StageLayout:
     ValueError
         If a stage does not end its outputs with u or has another layout.
     """
-    s0 = stage_specs[0]
-    n_all = s0.n_out + len(s0.aux)
-    aux = {n: s0.n_out + i for i, (n, _) in enumerate(s0.aux)}
+    base = [s for s in stage_specs if not _stateful(s)]
+    lay = _layout_of(base[0])
     for s in stage_specs:
-        if [n for n, _ in s.outputs][-1] != "u" or s.n_out + len(s.aux) != n_all or \
-                {n: s.n_out + i for i, (n, _) in enumerate(s.aux)} != aux:
+        own = _layout_of(s)
+        if not _stateful(s) and own != lay:
             raise ValueError(f"{s.name}: unexpected output layout")
-    return StageLayout(n_all, s0.n_out - 1, aux["gap"], aux["p"])
+    return lay
 
 
 def _cases(items, fmt, default, var="which", indent="  "):
@@ -84,6 +97,36 @@ def render_checks(plant, stage_specs, lay: StageLayout, h: str) -> list[str]:
     list of str
         C lines: ``check``, ``crossed``, ``state_ok``, ``state_finite``, ``stage_status``.
     """
+    base = [s for s in stage_specs if not _stateful(s)]
+    C = _check_lines(plant, base, lay, h)
+    for s in stage_specs:
+        if _stateful(s):
+            # a controller with states: its own output layout, so its own check and
+            # stage_status (named with its name); the other helpers are shared
+            sfx = "_" + s.name[len("stage_"):]
+            sub = [line.replace(f"{h}check(", f"{h}check{sfx}(")
+                   .replace(f"{h}stage_status(", f"{h}stage_status{sfx}(")
+                   for line in _check_lines(plant, [s], _layout_of(s), h)]
+            C += _only(sub, h, ("check", "stage_status"), sfx)
+    return C
+
+
+def _only(lines: list[str], h: str, names, suffix: str) -> list[str]:
+    """The C functions ``names`` (with ``suffix``) of ``lines`` (blank-line separated blocks
+    that start with a comment or the definition)."""
+    blocks, cur = [], []
+    for line in lines:
+        cur.append(line)
+        if line == "":
+            blocks.append(cur)
+            cur = []
+    keep = [f"{h}{n}{suffix}(" for n in names]
+    return [line for b in blocks if any(k in "".join(b) and f"int {k}" in "".join(b)
+                                        for k in keep) for line in b]
+
+
+def _check_lines(plant, stage_specs, lay: StageLayout, h: str) -> list[str]:
+    """The text of :func:`render_checks` for stages of one layout."""
     mp = plant.macro_prefix
     tp = plant.prefix.upper()
     sin_min, p_min = f"{tp}{plant.gap_threshold.name}", f"{tp}{plant.p_threshold.name}"
@@ -172,12 +215,59 @@ def render_loops(plant, ctrls, refs, harm: dict, lay: StageLayout, h: str):
                             .replace("REF_(t4, st_ref, qr, r1)", f"{rn}_adv(t4, st_ref, qr, sc0, 2, r1)")
                             .replace(CARRY, "    /* no carry: the next step's reference is "
                                      "evaluated at its t, not advanced */\n"))
+                nz = len(c.states)
+                if nz:
+                    loop = stateful_loop(loop, c)
                 C += (loop.replace("RUN_", name).replace("STAGE_", f"{h}stage_{tag}")
                       .replace("REF_", f"{h}ref_{r.name}").replace("H_", h).replace("MPX_", mp)
-                      .replace("IU_", str(iu)).replace("IGAP_", str(igap))
+                      .replace("IU_", str(iu + nz)).replace("IGAP_", str(igap + nz))
                       .replace("IC_", str(ic))).splitlines()
                 C.append("")
     return C, runs
+
+
+def _sub(text: str, old: str, new: str) -> str:
+    """``text`` with ``old`` replaced; ValueError if ``old`` is absent (a changed template
+    must not silently lose the controller state)."""
+    if old not in text:
+        raise ValueError(f"template text not found: {old!r}")
+    return text.replace(old, new)
+
+
+def stateful_loop(loop: str, controller) -> str:
+    """The continuous-time loop ``loop`` for a controller with internal states z.
+
+    RK4 integrates the augmented state (x, z) (``MPX_NXA_<NAME>`` components, the stage
+    kernel's first outputs are x' then z'); z(0) = 0; the logs keep the plant's columns
+    and the state checks look at x only (z' is a tested kernel output); the controller's
+    own ``check`` and ``stage_status`` (its output layout) are called.
+
+    Parameters
+    ----------
+    loop : str
+        The loop template (:data:`.sim_templates.LOOP`, after the reference's changes).
+    controller : Controller
+        The controller (its name and states).
+
+    Returns
+    -------
+    str
+        The template with the augmented state.
+    """
+    name = controller.name
+    nxa = f"MPX_NXA_{name.upper()}"
+    log = "        x_log[MPX_NX * rows + i] = x[i];\n"
+    log_loop = "      for (i = 0; i < MPX_NX; ++i) {\n" + log
+    loop = _sub(loop, log_loop, "@LOG@")
+    loop = _sub(loop, "  for (i = 0; i < MPX_NX; ++i) {\n    x[i] = x0[i];\n  }\n",
+                f"  for (i = 0; i < {nxa}; ++i) {{ /* z(0) = 0 */\n"
+                "    x[i] = i < MPX_NX ? x0[i] : 0.0;\n  }\n")
+    loop = _sub(loop, "double o[MPX_SIM_NO];", "double o[MPX_SIM_NO + %d];" % len(controller.states))
+    loop = _sub(loop, "MPX_NX]", f"{nxa}]")
+    loop = _sub(loop, "i < MPX_NX;", f"i < {nxa};")
+    loop = _sub(loop, "H_check(", f"H_check_{name}(")
+    loop = _sub(loop, "H_stage_status(", f"H_stage_status_{name}(")
+    return loop.replace("@LOG@", log_loop)
 
 
 def render_sampled(plant, ctrls, refs, h: str) -> list[str]:
@@ -203,11 +293,24 @@ def render_sampled(plant, ctrls, refs, h: str) -> list[str]:
           f"  int s = {mp}SIM_BADARG;"]
     C += _cases(refs, lambda r: [f"s = {p}ref_{r.name}(&t, refp, r);"], f"s = {mp}SIM_BADARG;")
     C += ["  return s;", "}", "",
-          "static int ctrl_eval(int which, const double *x, const double *r,",
+          "/* the controller at (x, z): u (clipped below) and, for a controller with",
+          " * internal states, z' (else zdot is left alone) */",
+          "static int ctrl_eval(int which, const double *x, const double *z, const double *r,",
           "                     const double *plant, const double *gains, double u_max,",
-          "                     double *u)", "{", f"  int s = {mp}SIM_BADARG;"]
-    C += _cases(ctrls, lambda c: [f"s = {p}{c.name}(x, r, plant, gains, u);"],
-                f"s = {mp}SIM_BADARG;")
+          "                     double *u, double *zdot)", "{", f"  int s = {mp}SIM_BADARG;"]
+
+    def call(c):
+        if not c.states:
+            return [f"s = {p}{c.name}(x, r, plant, gains, u);"]
+        nxa, nz = f"{mp}NXA_{c.name.upper()}", len(c.states)
+        return ["{", f"  double xa[{nxa}];", f"  double o[{1 + nz}];", "  int k;",
+                f"  for (k = 0; k < {mp}NX; ++k) {{", "    xa[k] = x[k];", "  }",
+                f"  for (k = 0; k < {nz}; ++k) {{", f"    xa[{mp}NX + k] = z[k];", "  }",
+                f"  s = {p}{c.name}(xa, r, plant, gains, &u_max, o);",
+                f"  if (s == {mp}OK) {{", "    *u = o[0];",
+                f"    for (k = 0; k < {nz}; ++k) {{", "      zdot[k] = o[1 + k];", "    }",
+                "  }", "}"]
+    C += _cases(ctrls, call, f"s = {mp}SIM_BADARG;")
     C += [f"  if ((s == {mp}OK) && ({h}valid_umax(&u_max) == 0)) {{",
           f"    s = {mp}ERR_PARAM; /* the limit of the stage functions: NaN, <= 0 invalid */",
           f"  }} else if (s == {mp}OK) {{",
@@ -216,7 +319,9 @@ def render_sampled(plant, ctrls, refs, h: str) -> list[str]:
           "  }",
           f"  if (s == {mp}OK && !(fabs(*u) <= {mp}BLOWUP)) {{", f"    s = {mp}SIM_BLOWUP;", "  }",
           "  return s;", "}", ""]
-    C += HELD.replace("H_", h).replace("PFX_", p).replace("MPX_", mp).splitlines()
+    nz = max([1] + [len(c.states) for c in ctrls])
+    C += (HELD.replace("H_", h).replace("PFX_", p).replace("MPX_", mp)
+          .replace("NZ_", str(nz))).splitlines()
     C.append("")
     return C
 

@@ -202,7 +202,9 @@ CARRY_
 
 # The zero-order-hold loop: controller once per hold period, plant at every stage, both
 # through the checked API (parameters re-validated per call; no zero-current monitor:
-# the input is held, so p = 0 is not a singularity of the sampled loop).
+# the input is held, so p = 0 is not a singularity of the sampled loop).  NZ_: the
+# largest number of controller states (at least 1); a controller's states z are updated
+# at the sample instants by forward Euler, z(t_k + Ts) = z(t_k) + Ts z'(t_k).
 HELD = r"""static int H_held(int controller, int reference, const double *x0,
                   const double *plant_sim, const double *plant_ctrl,
                   const double *gains, const double *refp, double dt,
@@ -213,6 +215,7 @@ HELD = r"""static int H_held(int controller, int reference, const double *x0,
   static const double c_stage[4] = {0.0, 0.5, 0.5, 1.0};
   static const double w_stage[4] = {1.0, 2.0, 2.0, 1.0};
   double x[MPX_NX], xs[MPX_NX], k[4][MPX_NX];
+  double z[NZ_], zdot[NZ_]; /* the controller's states (if any), z(0) = 0 */
   double energy = 0.0, e_step = 0.0, sum_e2 = 0.0, max_u = 0.0, e_last = 0.0, u_held = 0.0;
   double t_stop = 0.0;
   long step, rows = 0;
@@ -220,6 +223,10 @@ HELD = r"""static int H_held(int controller, int reference, const double *x0,
 
   for (i = 0; i < MPX_NX; ++i) {
     x[i] = x0[i];
+  }
+  for (i = 0; i < NZ_; ++i) {
+    z[i] = 0.0;
+    zdot[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -231,8 +238,12 @@ HELD = r"""static int H_held(int controller, int reference, const double *x0,
     }
     if (status == MPX_OK) {
       if (step % hold == 0) {
-        status = ctrl_eval(controller, x, r, plant_ctrl, gains, u_max, &u0);
+        status = ctrl_eval(controller, x, z, r, plant_ctrl, gains, u_max, &u0, zdot);
         u_held = u0;
+        /* the controller's states: forward Euler over the hold period, z += Ts z' */
+        for (i = 0; i < NZ_; ++i) {
+          z[i] += ((double)hold * dt) * zdot[i];
+        }
       } else {
         u0 = u_held;
       }

@@ -20,7 +20,7 @@ from ..references import REFERENCES, t
 from ..spec.vectors import Field, Vector
 
 __all__ = ["ArgKind", "arg_kinds", "FunctionSpec", "function_specs", "ctrl_plant_symbols",
-           "U_MAX", "stage_outputs"]
+           "U_MAX", "stage_outputs", "state_key", "state_vector"]
 
 U_MAX = sp.Symbol("u_max", real=True)
 #: the voltage limit of the fused stages: a positive normal number, or +inf for none
@@ -33,6 +33,21 @@ UMAX = Vector("umax", "umax", "voltage limit |u| <= umax [V]; +inf (NO_LIMIT): n
 def ctrl_plant_symbols(plant) -> tuple[sp.Symbol, ...]:
     """The controller's own copy of the plant parameters (a model that may differ)."""
     return tuple(sp.Symbol(f"{s.name}_c", positive=True) for s in plant.params.symbols)
+
+
+def state_key(controller) -> str:
+    """The argument kind of a controller's state: ``x``, or ``xa_<name>`` (the augmented
+    state (x, z)) for a controller with internal states."""
+    return f"xa_{controller.name}" if controller.states else "x"
+
+
+def state_vector(plant, controller) -> Vector:
+    """The augmented state (x, z) of a controller with internal states (z0 = 0)."""
+    fields = list(plant.state) + [Field(z.name, 0.0, z.unit, z.doc, symbol=z.symbol)
+                                  for z in controller.states]
+    return Vector(state_key(controller), "xa", "augmented state (" + ", ".join(
+        f"{f.name} [{f.unit}]" for f in fields) + f"): plant state and {controller.name}'s "
+        "internal states", fields, validated=False)
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,6 +100,9 @@ def arg_kinds(plant=None) -> dict[str, ArgKind]:
         kinds[ref.name] = kind(ref.name, ref.vector)
     for c in controllers().values():
         kinds[c.name] = kind(c.name, c.gains)
+        if c.states:
+            key = state_key(c)
+            kinds[key] = kind(key, state_vector(plant, c), macro=f"{mp}NXA_{c.name.upper()}")
     return kinds
 
 
@@ -133,13 +151,30 @@ class FunctionSpec:
         return [e for _, e in self.outputs] + [e for _, e in self.aux]
 
 
-def stage_outputs(plant, u_ctrl: sp.Expr) -> list[tuple[str, sp.Expr]]:
-    """Fused RK4 stage: controller on its model parameters, voltage limit, plant on the true ones."""
+def clip(u: sp.Expr) -> sp.Expr:
+    """The voltage limit: u clipped to [-u_max, u_max] (u_max = +inf: no limit)."""
+    return sp.Min(sp.Max(u, -U_MAX), U_MAX)
+
+
+def state_outputs(controller, derivation, law) -> list[tuple[str, sp.Expr]]:
+    """A stateful controller's z' (``zdot<i>``), on the parameters of ``law``."""
+    zdot = controller.dynamics(derivation, law, clip(law.u), U_MAX)
+    return [(f"{z.name}dot", e) for z, e in zip(controller.states, zdot)]
+
+
+def stage_outputs(plant, u_ctrl: sp.Expr, zdot=()) -> list[tuple[str, sp.Expr]]:
+    """Fused RK4 stage: controller on its model parameters, voltage limit, plant on the true ones.
+
+    The outputs are x', then the controller states' z' (``zdot``: (name, expr) on the
+    plant's symbols, evaluated on the controller's model parameters), then u.
+    """
     f = plant.vector_field()
-    u_model = u_ctrl.subs(dict(zip(plant.params.symbols, ctrl_plant_symbols(plant))))
-    u_applied = sp.Min(sp.Max(u_model, -U_MAX), U_MAX)  # U_MAX = +inf: no limit
+    cp = dict(zip(plant.params.symbols, ctrl_plant_symbols(plant)))
+    u_model = u_ctrl.subs(cp)
+    u_applied = clip(u_model)  # U_MAX = +inf: no limit
     xdot = f.subs(plant.u, u_applied)
-    return [(f"xdot{i + 1}", xdot[i]) for i in range(plant.n)] + [("u", u_applied)]
+    return ([(f"xdot{i + 1}", xdot[i]) for i in range(plant.n)]
+            + [(n, e.subs(cp)) for n, e in zdot] + [("u", u_applied)])
 
 
 @cache
@@ -176,21 +211,35 @@ def function_specs(plant=None) -> list[FunctionSpec]:
                         "reference and derivatives up to the third.", ["t", ref.name],
                         [(f"d{k}", ders[k]) for k in range(len(ders))]))
     laws = {c.name: c.derive(d) for c in controllers().values()}
+    zdots = {c.name: state_outputs(c, d, laws[c.name]) for c in controllers().values()
+             if c.states}
     for c in controllers().values():
-        out.append(spec(c.name, c.doc, ["x", "ref", "plant", c.name], [("u", laws[c.name].u)],
-                        aux=[("p", laws[c.name].p)], checks=["gap:x", "low_gain"]))
+        xk = state_key(c)
+        if c.states:
+            # a stateful controller: the clipped voltage (it needs the limit for its
+            # anti-windup) and z', for firmware that integrates z itself
+            out.append(spec(c.name, c.doc, [xk, "ref", "plant", c.name, "umax"],
+                            [("u", clip(laws[c.name].u))] + zdots[c.name],
+                            aux=[("p", laws[c.name].p)], checks=[f"gap:{xk}", "low_gain"]))
+        else:
+            out.append(spec(c.name, c.doc, ["x", "ref", "plant", c.name],
+                            [("u", laws[c.name].u)],
+                            aux=[("p", laws[c.name].p)], checks=["gap:x", "low_gain"]))
     for c in controllers().values():
+        xk = state_key(c)
         cert = c.certificate(d, laws[c.name])
-        out.append(spec(c.certificate_name, c.certificate_doc, ["x", "ref", "plant", c.name],
+        out.append(spec(c.certificate_name, c.certificate_doc, [xk, "ref", "plant", c.name],
                         list(cert.items()), aux=[("p", laws[c.name].p)],
-                        checks=["gap:x", "low_gain"]))
+                        checks=[f"gap:{xk}", "low_gain"]))
     cp = dict(zip(plant.params.symbols, ctrl_plant_symbols(plant)))
     for c in controllers().values():
+        xk = state_key(c)
         # fused closed-loop stages for simulators: sin/cos and common terms computed once
         out.append(spec(f"stage_{c.name}", f"One closed-loop RK4 stage, {c.title}: "
-                        "xdot = f(x, clip(u)) with u from the controller's model parameters.",
-                        ["x", "ref", "plant", "plant_ctrl", c.name, "umax"],
-                        stage_outputs(plant, laws[c.name].u),
-                        aux=[("p", laws[c.name].p.subs(cp))], checks=["gap:x", "low_gain"]))
+                        "xdot = f(x, clip(u)) with u from the controller's model parameters"
+                        + (" (and its states' z')." if c.states else "."),
+                        [xk, "ref", "plant", "plant_ctrl", c.name, "umax"],
+                        stage_outputs(plant, laws[c.name].u, zdots.get(c.name, ())),
+                        aux=[("p", laws[c.name].p.subs(cp))], checks=[f"gap:{xk}", "low_gain"]))
     return out
 

@@ -17,7 +17,8 @@ import sympy as sp
 
 from ..spec.vectors import Vector
 
-__all__ = ["Controller", "ControlLaw", "REF", "sat", "tracking_errors", "error_derivatives"]
+__all__ = ["Controller", "ControlLaw", "ControllerState", "REF", "sat", "tracking_errors",
+           "error_derivatives"]
 
 #: reference derivatives (y*, y*', y*'', y*''') of the flat output
 REF = sp.Matrix(sp.symbols("r0 r1 r2 r3", real=True))
@@ -49,6 +50,29 @@ class ControlLaw:
     parts: dict
 
 
+@dataclass(frozen=True)
+class ControllerState:
+    """One internal state z of a controller (an integrator, an observer state...).
+
+    Parameters
+    ----------
+    name : str
+        Its name (also the SymPy symbol the law uses, ``sp.Symbol(name, real=True)``).
+    unit : str
+        Its unit.
+    doc : str
+        One line: what it is.
+    """
+
+    name: str
+    unit: str
+    doc: str
+
+    @property
+    def symbol(self) -> sp.Symbol:
+        return sp.Symbol(self.name, real=True)
+
+
 @dataclass(frozen=True, eq=False)
 class Controller:
     """Declaration of one controller.
@@ -76,6 +100,15 @@ class Controller:
         Header comment of the certificate function.
     doc : str
         Header comment of the control function.
+    states : tuple of ControllerState, optional
+        The controller's internal states z (empty: a static law).  The law may use their
+        symbols; ``dynamics`` gives z'.  Every generated function of such a controller
+        takes the augmented state (x, z) (argument kind ``xa_<name>``), the simulator
+        integrates it with z(0) = 0 and logs the plant's columns only.
+    dynamics : callable, optional
+        ``dynamics(derivation, law, u_applied, u_max)`` -> list of z' (one per state), in
+        the state, the reference, the gains, the law's unclipped ``law.u``, the applied
+        (clipped) input ``u_applied`` and the limit ``u_max`` (+inf: none).
     """
 
     name: str
@@ -89,8 +122,12 @@ class Controller:
     certificate_doc: str
     doc: str
     module: str = ""
+    states: tuple = ()
+    dynamics: Callable | None = None
 
     def __post_init__(self):
+        if bool(self.states) != (self.dynamics is not None):
+            raise ValueError(f"controller {self.name!r}: states and dynamics go together")
         # the gain vector's C names (validator, size macro) follow the registered name
         object.__setattr__(self, "gains", self.gains.renamed(self.name))
 
@@ -103,6 +140,11 @@ class Controller:
                                             module=self.module or None)
             object.__setattr__(self, "_gains_dataclass", cls)
         return cls
+
+    @property
+    def state_symbols(self) -> tuple[sp.Symbol, ...]:
+        """The symbols of the internal states z (empty for a static law)."""
+        return tuple(s.symbol for s in self.states)
 
     @property
     def certificate_name(self) -> str:
