@@ -262,7 +262,7 @@ def stateful_loop(loop: str, controller) -> str:
     loop = _sub(loop, "  for (i = 0; i < MPX_NX; ++i) {\n    x[i] = x0[i];\n  }\n",
                 f"  for (i = 0; i < {nxa}; ++i) {{ /* z(0) = 0 */\n"
                 "    x[i] = i < MPX_NX ? x0[i] : 0.0;\n  }\n")
-    loop = _sub(loop, "double o[MPX_SIM_NO];", "double o[MPX_SIM_NO + %d];" % len(controller.states))
+    loop = _sub(loop, "double o[MPX_SIM_NO];", f"double o[MPX_SIM_NO + {len(controller.states)}];")
     loop = _sub(loop, "MPX_NX]", f"{nxa}]")
     loop = _sub(loop, "i < MPX_NX;", f"i < {nxa};")
     loop = _sub(loop, "H_check(", f"H_check_{name}(")

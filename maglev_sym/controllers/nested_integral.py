@@ -26,8 +26,7 @@ from __future__ import annotations
 import sympy as sp
 
 from ..spec.vectors import Constraint, Field, Vector
-from .base import REF, ControlLaw, Controller, ControllerState, error_derivatives, sat, \
-    tracking_errors
+from .base import REF, ControlLaw, Controller, ControllerState, error_derivatives, sat, tracking_errors
 
 #: the bandwidth of the defaults (rad/s) on the beam balance (docs/NESTED_INTEGRAL.md)
 DEFAULT_OMEGA = 5.5
