@@ -145,7 +145,7 @@
 #define BALL_DEFAULT_lqr {(-9887.370534821786), (-172.9047528126909), 47.17673017926004}
 #define BALL_DEFAULT_sliding_bl {8.0, 0.4, 400.0, 40.0}
 #define BALL_DEFAULT_xa_nested_integral {0.006, 0.0, 0.8575748108803732, 0.0}
-#define BALL_DEFAULT_nested_integral {1.0, 3.0, 1.2, 0.5, 5.5}
+#define BALL_DEFAULT_nested_integral {1.0, 0.003, 0.0012, 0.0005, 20.0}
 #define BALL_DEFAULT_umax {20.0}
 #define BALL_DEFAULT_plant_ctrl {0.068, 9.81, 3.2654e-05, 0.4125, 11.0}
 

@@ -145,7 +145,7 @@
 #define BALLF_DEFAULT_lqr {(-9887.370534821786f), (-172.9047528126909f), 47.17673017926004f}
 #define BALLF_DEFAULT_sliding_bl {8.0f, 0.4f, 400.0f, 40.0f}
 #define BALLF_DEFAULT_xa_nested_integral {0.006f, 0.0f, 0.8575748108803732f, 0.0f}
-#define BALLF_DEFAULT_nested_integral {1.0f, 3.0f, 1.2f, 0.5f, 5.5f}
+#define BALLF_DEFAULT_nested_integral {1.0f, 0.003f, 0.0012f, 0.0005f, 20.0f}
 #define BALLF_DEFAULT_umax {20.0f}
 #define BALLF_DEFAULT_plant_ctrl {0.068f, 9.81f, 3.2654e-05f, 0.4125f, 11.0f}
 

@@ -116,6 +116,9 @@ PLANT = Plant(
         "linearizing": (8000.0, 1200.0, 60.0),
         "sliding_bl": (8.0, 0.4, 400.0, 40.0),
         "lqr": (-9887.370534821786, -172.9047528126909, 47.17673017926004),
+        # nested saturation with integral action: four poles at -omega = -20 rad/s
+        # unsaturated ((s + omega)^4); levels in metres, alpha K > 2 beta, beta > 2 gamma
+        "nested_integral": (1.0, 0.003, 0.0012, 0.0005, 20.0),
     },
     flat_units=("m", "m/s", "m/s^2"),
     source="representative parameters of the Quanser MAGLEV teaching rig (see the "
