@@ -339,9 +339,10 @@ def parity_runs(lib, specs, rng_factory):
 def test_every_function_has_a_parity_test():
     """No generated function escapes parity: this file's samplers or test_baselines'."""
     from test_baselines import INPUTS as BASELINE_INPUTS
+    from test_nested_integral_parity import INPUTS as NI_INPUTS
 
-    assert set(FUNCTIONS) == set(PARITY_FUNCTIONS) | set(BASELINE_INPUTS)
-    assert not set(PARITY_FUNCTIONS) & set(BASELINE_INPUTS)
+    assert set(FUNCTIONS) == set(PARITY_FUNCTIONS) | set(BASELINE_INPUTS) | set(NI_INPUTS)
+    assert not set(PARITY_FUNCTIONS) & (set(BASELINE_INPUTS) | set(NI_INPUTS))
 
 
 @pytest.mark.parametrize("name", PARITY_FUNCTIONS)
