@@ -75,6 +75,9 @@ RULES = {
     "lqr_deviation": ("gap", "low_gain"), "sliding_bl_surface": ("gap", "low_gain"),
     "stage_linearizing": ("gap", "low_gain"), "stage_lqr": ("gap", "low_gain"),
     "stage_sliding_bl": ("gap", "low_gain"),
+    # integral action (docs/NESTED_INTEGRAL.md): the state argument is (x, z)
+    "nested_integral": ("gap", "low_gain"), "nested_integral_lyapunov": ("gap", "low_gain"),
+    "stage_nested_integral": ("gap", "low_gain"),
 }
 #: which validity rule applies to each input of each function (None: none)
 VALIDITY = {
@@ -95,6 +98,9 @@ VALIDITY = {
     "stage_linearizing": (None, None, "plant", "plant", "linearizing", "umax"),
     "stage_lqr": (None, None, "plant", "plant", None, "umax"),
     "stage_sliding_bl": (None, None, "plant", "plant", "sliding", "umax"),
+    "nested_integral": (None, None, "plant", "nested_integral", "umax"),
+    "nested_integral_lyapunov": (None, None, "plant", "nested_integral"),
+    "stage_nested_integral": (None, None, "plant", "plant", "nested_integral", "umax"),
 }
 
 
@@ -258,6 +264,9 @@ def _valid(kind, a):
         return np.all(a >= tiny, axis=1) & ~(alpha * K < 2 * beta * (1 - 1e-12))
     if kind == "bezier":
         return a[:, 3] > a[:, 2]
+    if kind == "nested_integral":  # K, alpha, beta, gamma, omega: alpha K > 2 beta > 4 gamma
+        K, alpha, beta, gamma = a[:, 0], a[:, 1], a[:, 2], a[:, 3]
+        return np.all(a >= tiny, axis=1) & (alpha * K > 2 * beta) & (beta > 2 * gamma)
     raise AssertionError(kind)
 
 
@@ -457,6 +466,8 @@ def _base():
     # baseline gains: (s + 1)^3, an LQR gain of any sign, the boundary layer's defaults
     lin, lqr, sbl = (np.array([1.0, 3.0, 3.0]), np.array([-0.9, 5.4, 0.5]),
                      np.array([1.5, 1.5, 1.0, 2.0]))
+    # integral action: the state (x, z) and its declared default gains
+    xa, ni = np.append(x, 0.01), np.array([1.0, 3.0, 1.2, 0.5, 5.5])
     return {
         "plant_rhs": [x, np.array([1.0]), PAPER_PLANT],
         "flat_map": [x, PAPER_PLANT],
@@ -481,6 +492,9 @@ def _base():
         "stage_linearizing": [x, ref, PAPER_PLANT, PAPER_PLANT, lin, np.array([np.inf])],
         "stage_lqr": [x, ref, PAPER_PLANT, PAPER_PLANT, lqr, np.array([30.0])],
         "stage_sliding_bl": [x, ref, PAPER_PLANT, PAPER_PLANT, sbl, np.array([30.0])],
+        "nested_integral": [xa, ref, PAPER_PLANT, ni, np.array([30.0])],
+        "nested_integral_lyapunov": [xa, ref, PAPER_PLANT, ni],
+        "stage_nested_integral": [xa, ref, PAPER_PLANT, PAPER_PLANT, ni, np.array([np.inf])],
     }
 
 
@@ -522,7 +536,7 @@ def test_invalid_parameter_returns_2_and_writes_nothing(lib, name):
     args = BASE[name]
     checked = 0
     for i, kind in enumerate(VALIDITY[name]):
-        if kind in ("plant", "nested", "sliding", "linearizing"):
+        if kind in ("plant", "nested", "sliding", "linearizing", "nested_integral"):
             for j in range(len(args[i])):
                 for bad in (0.0, -0.0, -1.0, -1e-300, 1e-310, 5e-324):  # subnormals too
                     assert _status(lib, name, _with(args, i, j, bad)) == PARAM, (i, j, bad)
@@ -548,6 +562,11 @@ def test_invalid_parameter_returns_2_and_writes_nothing(lib, name):
             for k, code in (((9.0, 3.0, 3.0), PARAM), ((9.0 * (1 - 1e-12), 3.0, 3.0), OK),
                             ((1.0, 3.0, 3.0), OK)):
                 assert _status(lib, name, args[:i] + [np.array(k)] + args[i + 1:]) == code, k
+                checked += 1
+        if kind == "nested_integral":  # strict: alpha K = 2 beta and beta = 2 gamma rejected
+            for g, code in (((1.0, 2.4, 1.2, 0.5, 5.5), PARAM), ((1.0, 3.0, 1.2, 0.6, 5.5), PARAM),
+                            ((1.0, 2.41, 1.2, 0.59, 5.5), OK)):
+                assert _status(lib, name, args[:i] + [np.array(g)] + args[i + 1:]) == code, g
                 checked += 1
         if kind == "bezier":
             for ti, tf in ((0.0, 0.0), (7.0, 0.0), (1.0, 1.0 - 1e-12)):

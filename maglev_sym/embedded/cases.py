@@ -164,7 +164,8 @@ def special_cases() -> list[Special]:
                 out += [Special(f.name, arg, gi, v, "ERR_SINGULAR", f"singular gap, "
                                 f"{f.args[arg]}[{gi}] = {v!r}") for v in gvals]
             elif chk == "low_gain":
-                arg = f.arg("x")
+                # the state (``xa_<name>``: a controller's (x, z), the plant's x first)
+                arg = f.arg(next(k for k in f.args if k == "x" or k.startswith("xa_")))
                 out += [Special(f.name, arg, plant.current_index, v, "ERR_LOW_GAIN",
                                 f"current x[{plant.current_index}] = {v!r}") for v in (0.0, 1e-30)]
             elif chk == "domain":
@@ -264,8 +265,8 @@ def stage_roles() -> list[StageRoles]:
     aux = {s.name: dict(s.aux) for s in function_specs(plant)}
     out = []
     for st in fns:
-        if "umax" not in st.args or "plant_ctrl" not in st.args:
-            continue
+        if "umax" not in st.args or "plant_ctrl" not in st.args or st.args[0] != "x":
+            continue  # (a stage on (x, z) of a controller with states has no such split)
         want = [k for k in st.args if k not in ("plant_ctrl", "umax")]
         ctrl = next(f for f in fns if f.outputs == ("u",) and list(f.args) == want)
         xdot = tuple(o for o in st.outputs if o != "u")

@@ -80,6 +80,10 @@ def trajectory_points(res, reference: str, params: dict, ld) -> dict[str, np.nda
         if k in base:
             out[k] = base[k]
             continue
+        if k.startswith("xa_"):  # a controller's (x, z): the logged state, z = 0
+            nz = api.vector_kinds()[k]["length"] - base["x"].shape[1]
+            out[k] = np.column_stack([base["x"], np.zeros((len(t), nz))])
+            continue
         f = producer(k)
         out[k] = ld.batch(f.name, *inputs_of(f, base, params))[0]
     return out

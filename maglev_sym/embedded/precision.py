@@ -404,6 +404,9 @@ def inputs_for(name, rng, n, general, near_singular):
     for k in f.args:
         if k == "x":
             v[k] = x
+        elif k.startswith("xa_"):  # a controller's (x, z): the state, then z
+            nz = api.vector_kinds()[k]["length"] - x.shape[1]
+            v[k] = np.column_stack([x, rng.normal(0.0, 0.1, (n, nz))])
         elif k == "u":
             v[k] = rng.uniform(-50, 50, (n, 1))
         elif k == "ref":
@@ -442,7 +445,7 @@ SETS = {
 
 def depends_on_state(name) -> bool:
     """The function takes the state or the flat coordinates (not a reference alone)."""
-    return bool({"x", "F"} & set(api.function(name).args))
+    return any(k in ("x", "F") or k.startswith("xa_") for k in api.function(name).args)
 
 
 def admissible_sets(n: int = 20000, seed: int = 20261213):
