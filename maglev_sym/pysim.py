@@ -66,7 +66,7 @@ def lambdified(form: str = "derived", plant=None) -> dict:
             if c.states:
                 from .codegen.spec import clip, state_outputs
 
-                outs = [clip(law.u)] + [e for _, e in state_outputs(c, plant.derivation(), law)]
+                outs = [e for _, e in state_outputs(c, plant.derivation(), law)] + [clip(law.u)]
             fns[c.name] = sp.lambdify(args, outs + [plant.gap, law.p], modules="math", cse=True)
     return fns
 
@@ -95,7 +95,7 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
     fns = lambdified(form, plant)
     ctrl, ref, gap = fns[controller], fns[reference], fns["gap"]
     # a controller with internal states z: its function takes (x, z) and the limit and
-    # returns the clipped u, then z' (the C's order of outputs)
+    # returns z', then the clipped u (the C's order of outputs)
     nz = len(get_controller(controller).states)
     umax_arg = [u_max if u_max is not None else math.inf]
     gap_min, p_min = plant.gap_threshold.value, plant.p_threshold.value
@@ -116,7 +116,7 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
             raise _Stop(Status.ERR_SINGULAR)
         try:
             if nz:
-                uu, *zd, _gap, p = ctrl(list(x) + list(z), r, plant_ctrl, gains, umax_arg)
+                *zd, uu, _gap, p = ctrl(list(x) + list(z), r, plant_ctrl, gains, umax_arg)
             else:
                 (uu, _gap, p), zd = ctrl(x, r, plant_ctrl, gains), []
         except (ValueError, ZeroDivisionError):  # math domain error: only the printed p of (7)

@@ -1,7 +1,7 @@
 """nested_integral: the controller with an internal state (z' = e1), through the C.
 
 * the checked C API ``maglev_nested_integral(xa, ref, plant, gains, umax, out)`` with
-  xa = (x, z) and out = (u, z'), against the law written again here in numpy (Teel's
+  xa = (x, z) and out = (z', u), against the law written again here in numpy (Teel's
   coordinates, three nested saturations, the linearizing input from ``maglev_h_p``);
 * anti-windup: z' = e1 while the voltage is within the limit, z' = 0 while clipped;
 * the generated simulator against the Python twin with model errors (controller
@@ -64,8 +64,8 @@ def test_c_api_is_the_law_and_integrates_the_error_when_not_clipped(lib):
                               [rng.uniform(-5, 5)]])
         u, e1 = _law(x, z, ref, plant, g, lib.call("h_p", x, plant))
         out = lib.call("nested_integral", np.append(x, z), ref, plant, g, [math.inf])
-        assert out[0] == pytest.approx(u, rel=1e-9, abs=1e-9)
-        assert out[1] == pytest.approx(e1, rel=1e-12, abs=1e-15)
+        assert out[1] == pytest.approx(u, rel=1e-9, abs=1e-9)
+        assert out[0] == pytest.approx(e1, rel=1e-12, abs=1e-15)
 
 
 def test_anti_windup_stops_the_integrator_while_the_voltage_is_clipped(lib):
@@ -82,10 +82,10 @@ def test_anti_windup_stops_the_integrator_while_the_voltage_is_clipped(lib):
         out = lib.call("nested_integral", np.append(x, z), ref, PAPER_PLANT, g, [umax])
         if abs(u) > umax:
             n_clipped += 1
-            assert out[0] == math.copysign(umax, u) and out[1] == 0.0
+            assert out[1] == math.copysign(umax, u) and out[0] == 0.0
         else:
             n_free += 1
-            assert out[0] == pytest.approx(u, rel=1e-9) and out[1] == e1
+            assert out[1] == pytest.approx(u, rel=1e-9) and out[0] == e1
     assert n_clipped > 50 and n_free > 50
 
 
@@ -93,7 +93,7 @@ def test_the_state_argument_has_the_plant_state_then_z(lib):
     f = lib.functions["nested_integral"]
     assert [i["name"] for i in f["inputs"]] == ["xa", "ref", "plant", "gains", "umax"]
     assert f["inputs"][0]["symbols"] == ["x1", "x2", "x3", "z1"]
-    assert f["outputs"] == ["u", "z1dot"]
+    assert f["outputs"] == ["z1dot", "u"]  # u last, as in every function with a limit
     stage = lib.functions["stage_nested_integral"]
     assert stage["outputs"] == ["xdot1", "xdot2", "xdot3", "z1dot", "u"]
 
@@ -122,7 +122,7 @@ def test_generated_simulator_equals_the_python_twin_with_model_errors(error, ts)
     ref0 = lib.call("ref_sine", [0.0], ms.SineReference().as_array())
     u0 = lib.call("nested_integral", np.append(X0, 0.0), ref0,
                   PlantParams().perturbed(**error).as_array(),
-                  get_controller("nested_integral").gains_dataclass().as_array(), [20.0])[0]
+                  get_controller("nested_integral").gains_dataclass().as_array(), [20.0])[1]
     assert c.u[0] == u0
 
 

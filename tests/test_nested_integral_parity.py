@@ -58,7 +58,7 @@ def _umax(rng, xa, ref, plant, g):
 
     u, _ = load_library().batch("nested_integral", xa, ref, plant, g,
                                 np.full((len(xa), 1), np.inf))
-    lim = np.abs(u[:, 0]) * rng.choice([0.5, 2.0], len(xa))
+    lim = np.abs(u[:, -1]) * rng.choice([0.5, 2.0], len(xa))
     lim = np.where(rng.uniform(size=len(xa)) < 0.5, np.inf, np.maximum(lim, 1e-3))
     return lim.reshape(-1, 1)
 
@@ -99,6 +99,6 @@ def test_the_limit_samples_clip_about_half_of_the_limited_points(lib):
     xa, ref, plant, g, umax = _inputs_controller(np.random.default_rng(3))
     out, _ = lib.batch("nested_integral", xa, ref, plant, g, umax)
     lim = np.isfinite(umax[:, 0])
-    clipped = lim & (np.abs(out[:, 0]) == umax[:, 0])
+    clipped = lim & (np.abs(out[:, 1]) == umax[:, 0])
     assert 0.3 < clipped.sum() / lim.sum() < 0.7
-    assert np.all(out[clipped, 1] == 0.0)  # anti-windup: z' = 0 while clipped
+    assert np.all(out[clipped, 0] == 0.0)  # anti-windup: z' = 0 while clipped

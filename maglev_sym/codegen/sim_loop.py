@@ -307,8 +307,8 @@ def render_sampled(plant, ctrls, refs, h: str) -> list[str]:
                 f"  for (k = 0; k < {mp}NX; ++k) {{", "    xa[k] = x[k];", "  }",
                 f"  for (k = 0; k < {nz}; ++k) {{", f"    xa[{mp}NX + k] = z[k];", "  }",
                 f"  s = {p}{c.name}(xa, r, plant, gains, &u_max, o);",
-                f"  if (s == {mp}OK) {{", "    *u = o[0];",
-                f"    for (k = 0; k < {nz}; ++k) {{", "      zdot[k] = o[1 + k];", "    }",
+                f"  if (s == {mp}OK) {{", f"    *u = o[{nz}];",
+                f"    for (k = 0; k < {nz}; ++k) {{", "      zdot[k] = o[k];", "    }",
                 "  }", "}"]
     C += _cases(ctrls, call, f"s = {mp}SIM_BADARG;")
     C += [f"  if ((s == {mp}OK) && ({h}valid_umax(&u_max) == 0)) {{",

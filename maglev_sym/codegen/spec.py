@@ -216,10 +216,11 @@ def function_specs(plant=None) -> list[FunctionSpec]:
     for c in controllers().values():
         xk = state_key(c)
         if c.states:
-            # a stateful controller: the clipped voltage (it needs the limit for its
-            # anti-windup) and z', for firmware that integrates z itself
+            # a stateful controller: z', for firmware that integrates z itself, and the
+            # clipped voltage last (it needs the limit for its anti-windup; u is the last
+            # output of every function with a limit, as in the stages)
             out.append(spec(c.name, c.doc, [xk, "ref", "plant", c.name, "umax"],
-                            [("u", clip(laws[c.name].u))] + zdots[c.name],
+                            zdots[c.name] + [("u", clip(laws[c.name].u))],
                             aux=[("p", laws[c.name].p)], checks=[f"gap:{xk}", "low_gain"]))
         else:
             out.append(spec(c.name, c.doc, ["x", "ref", "plant", c.name],
