@@ -38,6 +38,11 @@ _VARYING = ("x", "ref", "t")
 _KEPT = ("umax",)
 
 
+def _varying(key: str) -> bool:
+    """True for the kinds that change along a run (``xa_<name>``: a controller's (x, z))."""
+    return key in _VARYING or key.startswith("xa_")
+
+
 @dataclass(frozen=True)
 class SplitKernel:
     """A FunctionSpec split into its parameter-only part and its per-call part.
@@ -70,7 +75,7 @@ def split_kernel(spec, nominal: bool = False) -> SplitKernel:
     SplitKernel
         The parameter-only part and the per-call part.
     """
-    params = [a for a in spec.args if a not in _VARYING + _KEPT]
+    params = [a for a in spec.args if not _varying(a) and a not in _KEPT]
     if nominal:
         params.remove("plant_ctrl")
     out, ins, gsyms, gdefs = _grouped_kernel(spec, nominal)
@@ -84,7 +89,7 @@ def split_kernel(spec, nominal: bool = False) -> SplitKernel:
     pexprs = ca.vertcat(*pexprs)
     if gsyms:
         pexprs = ca.substitute(pexprs, ca.vertcat(*gsyms), ca.vertcat(*gdefs))
-    varying = tuple(a for a in spec.args if a in _VARYING)
+    varying = tuple(a for a in spec.args if _varying(a))
     kept = tuple(a for a in spec.args if a in _KEPT)
     pre = ca.Function("pre", [ins[a] for a in params], [ca.cse(pexprs)])
     run = ca.Function("run", [ins[a] for a in varying + kept] + [q], [ca.cse(e)])
@@ -165,11 +170,20 @@ def group_parameters(exprs, params, sub=None) -> tuple[list, dict]:
             else:
                 args = [a for a, _ in parts]
                 out = (e if all(a is b for a, b in zip(args, e.args)) else
-                       e.func(*args, evaluate=False), False)
+                       _rebuild(e, args), False)
         memo[e] = out
         return out
 
     return [rw(e)[0] for e in exprs], groups
+
+
+def _rebuild(e, args):
+    """``e.func(*args)`` unevaluated where the class allows it (a Piecewise's
+    ``ExprCondPair``, e.g. of a conditional integrator, takes no ``evaluate``)."""
+    try:
+        return e.func(*args, evaluate=False)
+    except TypeError:
+        return e.func(*args)
 
 
 def _grouped_kernel(spec, nominal: bool):
@@ -186,7 +200,7 @@ def _grouped_kernel(spec, nominal: bool):
     sub = (dict(zip(spec.kinds["plant_ctrl"].symbols, spec.kinds["plant"].symbols))
            if nominal else None)
     params = {sym for key, kind in zip(spec.args, spec.arg_kinds())
-              if key not in _VARYING + _KEPT for sym in kind.symbols}
+              if not _varying(key) and key not in _KEPT for sym in kind.symbols}
     exprs, groups = group_parameters(spec.all_exprs(), params, sub)
     # each group is a symbol of its own in the per-stage part (CasADi would fold
     # x * (1/y) back into x / y), and its definition in the parameter-only part
@@ -414,7 +428,7 @@ def finite_by_construction(spec) -> set[int]:
     """
     import sympy as sp
 
-    xs = set(next(k for k in spec.arg_kinds() if k.key == "x").symbols)
+    xs = set(next(k for k in spec.arg_kinds() if k.key == "x" or k.key.startswith("xa_")).symbols)
     out = set()
     for i, e in enumerate(spec.all_exprs()):
         if e in xs or (isinstance(e, (sp.sin, sp.cos)) and e.args[0] in xs):
@@ -484,7 +498,7 @@ def param_status(spec, names: dict, h: str, mp: str) -> list[str]:
     list of str
         C lines setting ``s`` to OK, ERR_NONFINITE or ERR_PARAM.
     """
-    ks = [k for k in spec.arg_kinds() if k.key not in _VARYING]
+    ks = [k for k in spec.arg_kinds() if not _varying(k.key)]
     # a vector that admits +inf (the voltage limit) is checked for NaN by its validator
     fin = " ||\n      ".join(f"({h}all_finite({names[k.key]}, {k.size_macro}) == 0)"
                              for k in ks if k.vector is None or k.vector.finite_required)
