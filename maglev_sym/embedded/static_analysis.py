@@ -124,6 +124,14 @@ ALLOWED = {
             "row status s of their batch forms, and v (the vector), n, i and the flag ok in "
             "the validators and the range helpers", sites=_SOURCES + r":{p}(?!k_)\w+"),
     ),
+    ("clang-tidy", "readability-function-cognitive-complexity"): (Allowance(
+        "the nested_integral kernels (control function and fused stage): the three nested "
+        "saturations of the four-integrator chain and the anti-windup switch (z' = e1 only "
+        "while the voltage is not clipped) are printed from the derivation as branches of "
+        "one straight-line expression graph; splitting them into functions would put the "
+        "generator's structure, not the law's, into the C, and the parity tests check the "
+        "kernel against the derivation branch by branch",
+        sites=_SOURCES + r":{p}k_(?:stage_)?nested_integral"),),
     ("clang-tidy", "readability-magic-numbers"): (
         Allowance(
             "the numeric constants of the kernels are coefficients of the derived expressions "
@@ -137,6 +145,11 @@ ALLOWED = {
             f"{_TOL['double']:g})) in double and {2 * (1 - _TOL['float']):.7g}f (2 (1 - "
             f"{_TOL['float']:g})) in float; the tolerance is declared once "
             "(spec/vectors.py REL_TOL_VALUE)", sites=_SOURCES + r":{p}valid_nested"),
+        Allowance(
+            "not a coefficient: the factor 2 of the strict level conditions alpha*K > 2*beta "
+            "and beta > 2*gamma declared by the nested_integral gains (Teel's construction "
+            "needs them strict, so no tolerance is applied)",
+            sites=_SOURCES + r":{p}valid_nested_integral", line=r"> \(2\.0f? \* v\[[23]\]\)"),
         Allowance(
             "indices into the validated vector (v[3] = m ... v[5] = r) in the checks of the "
             "derived constants alpha1, alpha2 printed from the declarations; the fields' "

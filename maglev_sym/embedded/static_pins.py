@@ -498,3 +498,92 @@ _TICKS: dict[tuple[str, str], dict[str, int]] = {
 }
 for _key, _sites in _TICKS.items():
     PINNED.setdefault(_key, {}).update(_sites)
+
+
+#: the nested_integral controller's functions (a controller with an internal state:
+#: the same kinds of findings as the other controllers' functions, plus the cognitive
+#: complexity of its kernels, allowed in static_analysis.ALLOWED with its reason)
+_NESTED_INTEGRAL: dict[tuple[str, str], dict[str, int]] = {
+    ('clang-tidy', 'bugprone-easily-swappable-parameters'): {
+        'maglev.c:maglev_k_nested_integral': 1,
+        'maglev.c:maglev_k_nested_integral_lyapunov': 1,
+        'maglev.c:maglev_k_stage_nested_integral': 1,
+        'maglev_f32.c:maglevf_k_nested_integral': 1,
+        'maglev_f32.c:maglevf_k_nested_integral_lyapunov': 1,
+        'maglev_f32.c:maglevf_k_stage_nested_integral': 1,
+    },
+    ('clang-tidy', 'readability-function-cognitive-complexity'): {
+        'maglev.c:maglev_k_nested_integral': 1,
+        'maglev.c:maglev_k_stage_nested_integral': 1,
+        'maglev_f32.c:maglevf_k_nested_integral': 1,
+        'maglev_f32.c:maglevf_k_stage_nested_integral': 1,
+    },
+    ('clang-tidy', 'readability-identifier-length'): {
+        'maglev.c:maglev_k_nested_integral': 11,
+        'maglev.c:maglev_k_nested_integral_lyapunov': 11,
+        'maglev.c:maglev_k_stage_nested_integral': 11,
+        'maglev.c:maglev_nested_integral': 2,
+        'maglev.c:maglev_nested_integral_batch': 3,
+        'maglev.c:maglev_nested_integral_lyapunov': 2,
+        'maglev.c:maglev_nested_integral_lyapunov_batch': 3,
+        'maglev.c:maglev_stage_nested_integral': 2,
+        'maglev.c:maglev_stage_nested_integral_batch': 3,
+        'maglev.c:maglev_valid_nested_integral': 1,
+        'maglev_f32.c:maglevf_k_nested_integral': 11,
+        'maglev_f32.c:maglevf_k_nested_integral_lyapunov': 11,
+        'maglev_f32.c:maglevf_k_stage_nested_integral': 11,
+        'maglev_f32.c:maglevf_nested_integral': 2,
+        'maglev_f32.c:maglevf_nested_integral_batch': 3,
+        'maglev_f32.c:maglevf_nested_integral_lyapunov': 2,
+        'maglev_f32.c:maglevf_nested_integral_lyapunov_batch': 3,
+        'maglev_f32.c:maglevf_stage_nested_integral': 2,
+        'maglev_f32.c:maglevf_stage_nested_integral_batch': 3,
+        'maglev_f32.c:maglevf_valid_nested_integral': 1,
+    },
+    ('clang-tidy', 'readability-magic-numbers'): {
+        'maglev.c:maglev_k_nested_integral': 8,
+        'maglev.c:maglev_k_nested_integral_lyapunov': 18,
+        'maglev.c:maglev_k_stage_nested_integral': 13,
+        'maglev.c:maglev_nested_integral_lyapunov': 3,
+        'maglev.c:maglev_stage_nested_integral': 3,
+        'maglev.c:maglev_valid_nested_integral': 2,
+        'maglev_f32.c:maglevf_k_nested_integral': 8,
+        'maglev_f32.c:maglevf_k_nested_integral_lyapunov': 18,
+        'maglev_f32.c:maglevf_k_stage_nested_integral': 13,
+        'maglev_f32.c:maglevf_nested_integral_lyapunov': 3,
+        'maglev_f32.c:maglevf_stage_nested_integral': 3,
+        'maglev_f32.c:maglevf_valid_nested_integral': 2,
+    },
+    ('clang-tidy', 'readability-uppercase-literal-suffix'): {
+        'maglev_f32.c:maglevf_k_nested_integral': 6,
+        'maglev_f32.c:maglevf_k_nested_integral_lyapunov': 4,
+        'maglev_f32.c:maglevf_k_stage_nested_integral': 6,
+        'maglev_f32.c:maglevf_valid_nested_integral': 2,
+    },
+    ('cppcheck', 'misra-c2012-2.5'): {
+        'maglev.h:#define MAGLEV_DEFAULT_nested_integral': 1,
+        'maglev.h:#define MAGLEV_DEFAULT_xa_nested_integral': 1,
+        'maglev.h:#define MAGLEV_LEN_nested_integral': 1,
+        'maglev.h:#define MAGLEV_LEN_xa_nested_integral': 1,
+        'maglev_f32.h:#define MAGLEVF_DEFAULT_nested_integral': 1,
+        'maglev_f32.h:#define MAGLEVF_DEFAULT_xa_nested_integral': 1,
+    },
+    ('cppcheck', 'misra-c2012-8.7'): {
+        'maglev.c:maglev_nested_integral': 1,
+        'maglev.c:maglev_nested_integral_lyapunov': 1,
+        'maglev.c:maglev_stage_nested_integral': 1,
+        'maglev_f32.c:maglevf_nested_integral': 1,
+        'maglev_f32.c:maglevf_nested_integral_lyapunov': 1,
+        'maglev_f32.c:maglevf_stage_nested_integral': 1,
+    },
+    ('cppcheck', 'unusedFunction'): {
+        'maglev.c:maglev_nested_integral_batch': 1,
+        'maglev.c:maglev_nested_integral_lyapunov_batch': 1,
+        'maglev.c:maglev_stage_nested_integral_batch': 1,
+        'maglev_f32.c:maglevf_nested_integral_batch': 1,
+        'maglev_f32.c:maglevf_nested_integral_lyapunov_batch': 1,
+        'maglev_f32.c:maglevf_stage_nested_integral_batch': 1,
+    },
+}
+for _key, _sites in _NESTED_INTEGRAL.items():
+    PINNED.setdefault(_key, {}).update(_sites)
