@@ -162,7 +162,7 @@ def test_stage_roles_come_from_the_manifest():
     from maglev_sym.embedded import cases
 
     roles = cases.stage_roles()
-    stages = [f.name for f in api.functions() if "umax" in f.args]
+    stages = [f.name for f in api.functions() if "umax" in f.args and "x" in f.args]  # (x, z): no stage role
     assert [r.stage for r in roles] == stages and stages
     for r in roles:
         st, c, rhs = api.function(r.stage), api.function(r.ctrl), api.function(r.rhs)
@@ -335,7 +335,8 @@ def test_sanitizer_driver_passes(tmp_path):
     assert res.passed, res.stdout + res.stderr[-3000:]
     assert res.calls > 50000
     # the driver (compiled from the X-macro) covers every manifest function, in order
-    assert res.covered == {"double": api.function_names(), "float": api.function_names()}
+    every = api.function_names() + api.tick_function_names()
+    assert res.covered == {"double": every, "float": every}
 
 
 def _kernel_call(name):
@@ -444,7 +445,7 @@ def test_fuzz_smoke(tmp_path):
     # the replay (compiled from the X-macro) counts one entry per manifest function, variant
     # and form, in the manifest's order
     names = api.function_names()
-    assert len(res.replay_names) == 4 * len(names)
+    assert len(res.replay_names) == 4 * len(names) + 2 * len(api.tick_function_names())
     assert res.replay_names == counted_names()
     assert set(res.status_counts) == set(counted_names())
     for name, c in res.status_counts.items():

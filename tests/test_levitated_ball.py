@@ -218,9 +218,19 @@ def _controller(name):
     return base if base in GAIN_SAMPLERS else None
 
 
+def _nested_integral_gains(rng, n):
+    """(K, alpha, beta, gamma, omega) with the strict levels alpha K > 2 beta > 4 gamma
+    (metres for the ball: gamma 0.1 to 1 mm), omega 5 to 50 rad/s."""
+    K = rng.uniform(0.5, 2.0, n)
+    gamma = 10.0 ** rng.uniform(-4, -3, n)
+    beta = gamma * rng.uniform(2.1, 4.0, n)
+    alpha = beta * rng.uniform(2.1, 4.0, n) / K
+    return np.column_stack([K, alpha, beta, gamma, rng.uniform(5, 50, n)])
+
+
 GAIN_SAMPLERS = {"nested": _nested_gains, "sliding": _sliding_gains,
                  "linearizing": _linearizing_gains, "sliding_bl": _sliding_bl_gains,
-                 "lqr": _lqr_gains}
+                 "lqr": _lqr_gains, "nested_integral": _nested_integral_gains}
 
 
 def _inputs(name, kinds, rng, n):
@@ -232,6 +242,8 @@ def _inputs(name, kinds, rng, n):
     for k in kinds:
         if k == "x":
             out.append(x)
+        elif k.startswith("xa_"):  # a controller's (x, z): the state, then its integral
+            out.append(np.column_stack([x, rng.uniform(-1e-2, 1e-2, n)]))
         elif k in ("plant", "plant_ctrl"):
             out.append(P if k == "plant" else Pc)
         elif k == "u":

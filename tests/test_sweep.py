@@ -298,9 +298,12 @@ def test_sweeps_report_end_to_end_on_a_tiny_size(monkeypatch, tmp_path):
     for heading in ("## Region of attraction", "### Which initial currents", "## Robustness",
                     "## Sampled-data limits", "## Running your own sweep"):
         assert heading in text
-    # runs counted: roa 2*5*4, mirror 2*2*3*2, eq 2*5, crit 2*2*11, mc 5 cfg*2 lvl*4,
-    # oat 5 cfg*4 params*3 values, sampled 8 panels*2*2
-    n = 40 + 24 + 10 + 44 + 40 + 60 + 32
+    # runs counted, for nc swept controllers: roa nc*5*4, mirror 2*nc*3*2, eq nc*5,
+    # crit 2*nc*11, mc (2 nc + 1) cfg*2 lvl*4, oat (2 nc + 1) cfg*4 params*3 values,
+    # sampled (3 nc + 2) panels*2 Ts*2 U (nc = 2: 250)
+    nc = len(analysis.swept_controllers())
+    n = 20 * nc + 12 * nc + 5 * nc + 22 * nc + 8 * (2 * nc + 1) + 12 * (2 * nc + 1) \
+        + 4 * (3 * nc + 2)
     assert f"**quick**): {n} closed-loop runs" in text
     assert "omega = 2.00" in text and "Bezier 3.00" in text
     for name in ("roa", "robustness_rate", "robustness_error", "robustness_oat", "sampled_data"):

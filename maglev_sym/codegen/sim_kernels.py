@@ -330,7 +330,7 @@ def polynomial_form(spec) -> Polynomial | None:
     """
     import sympy as sp
 
-    from .sympy_to_casadi import _int_power, to_casadi
+    from .sympy_to_casadi import int_power, to_casadi
 
     kinds = {k.key: k for k in spec.arg_kinds()}
     if "t" not in kinds:
@@ -368,7 +368,7 @@ def polynomial_form(spec) -> Polynomial | None:
             acc = to_casadi(cs[-1], symbols, memo)
             for c in reversed(cs[m:-1]):
                 acc = acc * tx + to_casadi(c, symbols, memo) if c != 0 else acc * tx
-            acc = acc * _int_power(tx, m)
+            acc = acc * int_power(tx, m)
         outs.append(acc + to_casadi(cs[0], symbols, memo) if cs[0] != 0 else acc)
     gx = to_casadi(g, {**symbols, tsym: t}, {})
     return Polynomial(_split(gx, [t], pins, pkeys, ("t",)),

@@ -18,14 +18,14 @@ class UndeclaredSymbolError(ValueError):
     """An expression uses a symbol that is not a declared input of the function."""
 
 
-def _int_power(base, n: int):
+def int_power(base, n: int):
     if n == 0:
         return ca.SX(1.0)
     if n < 0:
-        return 1.0 / _int_power(base, -n)
+        return 1.0 / int_power(base, -n)
     if n == 1:
         return base
-    half = _int_power(base, n // 2)
+    half = int_power(base, n // 2)
     sq = half * half
     return sq * base if n % 2 else sq
 
@@ -92,13 +92,13 @@ def _translate(e, syms, memo):
     if isinstance(e, sp.Pow):
         b, x = e.args
         if x.is_Integer:
-            return _int_power(tr(b), int(x))
+            return int_power(tr(b), int(x))
         if x == sp.Rational(1, 2):
             return ca.sqrt(tr(b))
         if x == -sp.Rational(1, 2):
             return 1.0 / ca.sqrt(tr(b))
         if x.is_Rational and x.q == 2:
-            return _int_power(ca.sqrt(tr(b)), int(x.p))
+            return int_power(ca.sqrt(tr(b)), int(x.p))
         return ca.power(tr(b), tr(x))
     unary = {sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.exp: ca.exp, sp.log: ca.log,
              sp.Abs: ca.fabs, sp.sign: ca.sign}

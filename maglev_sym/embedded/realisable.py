@@ -33,18 +33,24 @@ def redraw(evaluate: Callable[[], np.ndarray], refs: np.ndarray,
         ``draw(m)`` -> (m, len) new references.
     rounds : int
         At most this many redraws; it stops early when no row is NaN or when the
-        number of NaN rows stops falling (NaN for another reason: those rows are kept).
+        number of NaN rows has not fallen for three rounds (NaN for another reason:
+        those rows are kept).
 
     Returns
     -------
     int
         The number of rows still NaN.
     """
-    n_bad = len(refs) + 1
+    best, stalled = len(refs) + 1, 0
     for _ in range(rounds):
         bad = np.isnan(evaluate()).any(axis=1)
-        if not bad.any() or bad.sum() >= n_bad:
+        if not bad.any():
+            return 0
+        # a few rows redrawn can all land on unrealisable references again: stop only
+        # after three rounds without progress (rows NaN for another reason never improve)
+        stalled = stalled + 1 if bad.sum() >= best else 0
+        if stalled >= 3:
             return int(bad.sum())
-        n_bad = int(bad.sum())
-        refs[bad] = draw(n_bad)
+        best = min(best, int(bad.sum()))
+        refs[bad] = draw(int(bad.sum()))
     return int(np.isnan(evaluate()).any(axis=1).sum())

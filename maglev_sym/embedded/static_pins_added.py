@@ -1,0 +1,156 @@
+"""Pinned static-analysis counts of the later additions to the generated API (data of
+:mod:`.static_pins`, which merges them into ``PINNED``): the tick-count entry points
+and the nested_integral controller's functions."""
+
+from __future__ import annotations
+
+__all__ = ["TICKS", "NESTED_INTEGRAL"]
+
+# ---- issue 15 item 4 (branch capi): the tick-count time entry points ref_<name>_ticks
+# and their static helpers (two_sum, two_prod, dd_add, tick_time, reduce_period,
+# valid_tick), both precisions; merged into PINNED below. Removed with them: the four
+# misra-c2012-8.7 pins of maglev[f]_ref_bezier / maglev[f]_ref_sine (now also called by
+# the *_ticks functions of their own file, so 8.7 no longer applies) ----
+TICKS: dict[tuple[str, str], dict[str, int]] = {
+    ('clang-tidy', 'bugprone-easily-swappable-parameters'): {
+        'maglev.c:maglev_two_prod': 1,
+        'maglev.c:maglev_two_sum': 1,
+        'maglev_f32.c:maglevf_two_prod': 1,
+        'maglev_f32.c:maglevf_two_sum': 1,
+    },
+    ('clang-tidy', 'readability-identifier-length'): {
+        'maglev.c:maglev_dd_add': 6,
+        'maglev.c:maglev_reduce_period': 9,
+        'maglev.c:maglev_ref_bezier_ticks': 6,
+        'maglev.c:maglev_ref_sine_ticks': 10,
+        'maglev.c:maglev_tick_time': 5,
+        'maglev.c:maglev_two_prod': 12,
+        'maglev.c:maglev_two_sum': 6,
+        'maglev.c:maglev_valid_tick': 1,
+        'maglev_f32.c:maglevf_dd_add': 6,
+        'maglev_f32.c:maglevf_reduce_period': 9,
+        'maglev_f32.c:maglevf_ref_bezier_ticks': 6,
+        'maglev_f32.c:maglevf_ref_sine_ticks': 10,
+        'maglev_f32.c:maglevf_tick_time': 5,
+        'maglev_f32.c:maglevf_two_prod': 12,
+        'maglev_f32.c:maglevf_two_sum': 6,
+        'maglev_f32.c:maglevf_valid_tick': 1,
+    },
+    ('clang-tidy', 'readability-magic-numbers'): {
+        'maglev.c:maglev_reduce_period': 2,
+        'maglev.c:maglev_ref_sine_ticks': 3,
+        'maglev.c:maglev_two_prod': 1,
+        'maglev_f32.c:maglevf_reduce_period': 2,
+        'maglev_f32.c:maglevf_ref_sine_ticks': 3,
+        'maglev_f32.c:maglevf_two_prod': 1,
+    },
+    ('clang-tidy', 'readability-uppercase-literal-suffix'): {
+        'maglev_f32.c:maglevf_reduce_period': 3,
+        'maglev_f32.c:maglevf_ref_bezier_ticks': 2,
+        'maglev_f32.c:maglevf_ref_sine_ticks': 3,
+        'maglev_f32.c:maglevf_two_prod': 5,
+    },
+    ('cppcheck', 'misra-c2012-2.5'): {
+        'maglev.h:#define MAGLEV_DEFAULT_tick': 1,
+        'maglev.h:#define MAGLEV_LEN_tick': 1,
+        'maglev.h:#define MAGLEV_NTICK_FUNCTIONS': 1,
+        'maglev_f32.h:#define MAGLEVF_DEFAULT_tick': 1,
+    },
+    ('cppcheck', 'misra-c2012-20.7'): {
+        'maglev.h:#define MAGLEV_FOR_EACH_TICK_FUNCTION': 1,
+        'maglev_f32.h:#define MAGLEV_FOR_EACH_TICK_FUNCTION': 1,
+    },
+    ('cppcheck', 'unusedFunction'): {
+        'maglev.c:maglev_ref_bezier_ticks': 1,
+        'maglev.c:maglev_ref_sine_ticks': 1,
+        'maglev_f32.c:maglevf_ref_bezier_ticks': 1,
+        'maglev_f32.c:maglevf_ref_sine_ticks': 1,
+    },
+}
+
+
+#: the nested_integral controller's functions (a controller with an internal state:
+#: the same kinds of findings as the other controllers' functions, plus the cognitive
+#: complexity of its kernels, allowed in static_analysis.ALLOWED with its reason)
+NESTED_INTEGRAL: dict[tuple[str, str], dict[str, int]] = {
+    ('clang-tidy', 'bugprone-easily-swappable-parameters'): {
+        'maglev.c:maglev_k_nested_integral': 1,
+        'maglev.c:maglev_k_nested_integral_lyapunov': 1,
+        'maglev.c:maglev_k_stage_nested_integral': 1,
+        'maglev_f32.c:maglevf_k_nested_integral': 1,
+        'maglev_f32.c:maglevf_k_nested_integral_lyapunov': 1,
+        'maglev_f32.c:maglevf_k_stage_nested_integral': 1,
+    },
+    ('clang-tidy', 'readability-function-cognitive-complexity'): {
+        'maglev.c:maglev_k_nested_integral': 1,
+        'maglev.c:maglev_k_stage_nested_integral': 1,
+        'maglev_f32.c:maglevf_k_nested_integral': 1,
+        'maglev_f32.c:maglevf_k_stage_nested_integral': 1,
+    },
+    ('clang-tidy', 'readability-identifier-length'): {
+        'maglev.c:maglev_k_nested_integral': 11,
+        'maglev.c:maglev_k_nested_integral_lyapunov': 11,
+        'maglev.c:maglev_k_stage_nested_integral': 11,
+        'maglev.c:maglev_nested_integral': 2,
+        'maglev.c:maglev_nested_integral_batch': 3,
+        'maglev.c:maglev_nested_integral_lyapunov': 2,
+        'maglev.c:maglev_nested_integral_lyapunov_batch': 3,
+        'maglev.c:maglev_stage_nested_integral': 2,
+        'maglev.c:maglev_stage_nested_integral_batch': 3,
+        'maglev.c:maglev_valid_nested_integral': 1,
+        'maglev_f32.c:maglevf_k_nested_integral': 11,
+        'maglev_f32.c:maglevf_k_nested_integral_lyapunov': 11,
+        'maglev_f32.c:maglevf_k_stage_nested_integral': 11,
+        'maglev_f32.c:maglevf_nested_integral': 2,
+        'maglev_f32.c:maglevf_nested_integral_batch': 3,
+        'maglev_f32.c:maglevf_nested_integral_lyapunov': 2,
+        'maglev_f32.c:maglevf_nested_integral_lyapunov_batch': 3,
+        'maglev_f32.c:maglevf_stage_nested_integral': 2,
+        'maglev_f32.c:maglevf_stage_nested_integral_batch': 3,
+        'maglev_f32.c:maglevf_valid_nested_integral': 1,
+    },
+    ('clang-tidy', 'readability-magic-numbers'): {
+        'maglev.c:maglev_k_nested_integral': 8,
+        'maglev.c:maglev_k_nested_integral_lyapunov': 18,
+        'maglev.c:maglev_k_stage_nested_integral': 13,
+        'maglev.c:maglev_nested_integral_lyapunov': 3,
+        'maglev.c:maglev_stage_nested_integral': 3,
+        'maglev.c:maglev_valid_nested_integral': 2,
+        'maglev_f32.c:maglevf_k_nested_integral': 8,
+        'maglev_f32.c:maglevf_k_nested_integral_lyapunov': 18,
+        'maglev_f32.c:maglevf_k_stage_nested_integral': 13,
+        'maglev_f32.c:maglevf_nested_integral_lyapunov': 3,
+        'maglev_f32.c:maglevf_stage_nested_integral': 3,
+        'maglev_f32.c:maglevf_valid_nested_integral': 2,
+    },
+    ('clang-tidy', 'readability-uppercase-literal-suffix'): {
+        'maglev_f32.c:maglevf_k_nested_integral': 6,
+        'maglev_f32.c:maglevf_k_nested_integral_lyapunov': 4,
+        'maglev_f32.c:maglevf_k_stage_nested_integral': 6,
+        'maglev_f32.c:maglevf_valid_nested_integral': 2,
+    },
+    ('cppcheck', 'misra-c2012-2.5'): {
+        'maglev.h:#define MAGLEV_DEFAULT_nested_integral': 1,
+        'maglev.h:#define MAGLEV_DEFAULT_xa_nested_integral': 1,
+        'maglev.h:#define MAGLEV_LEN_nested_integral': 1,
+        'maglev.h:#define MAGLEV_LEN_xa_nested_integral': 1,
+        'maglev_f32.h:#define MAGLEVF_DEFAULT_nested_integral': 1,
+        'maglev_f32.h:#define MAGLEVF_DEFAULT_xa_nested_integral': 1,
+    },
+    ('cppcheck', 'misra-c2012-8.7'): {
+        'maglev.c:maglev_nested_integral': 1,
+        'maglev.c:maglev_nested_integral_lyapunov': 1,
+        'maglev.c:maglev_stage_nested_integral': 1,
+        'maglev_f32.c:maglevf_nested_integral': 1,
+        'maglev_f32.c:maglevf_nested_integral_lyapunov': 1,
+        'maglev_f32.c:maglevf_stage_nested_integral': 1,
+    },
+    ('cppcheck', 'unusedFunction'): {
+        'maglev.c:maglev_nested_integral_batch': 1,
+        'maglev.c:maglev_nested_integral_lyapunov_batch': 1,
+        'maglev.c:maglev_stage_nested_integral_batch': 1,
+        'maglev_f32.c:maglevf_nested_integral_batch': 1,
+        'maglev_f32.c:maglevf_nested_integral_lyapunov_batch': 1,
+        'maglev_f32.c:maglevf_stage_nested_integral_batch': 1,
+    },
+}
