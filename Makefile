@@ -32,7 +32,7 @@ lint: $(STAMP)
 # PYTEST_WORKERS=0 runs it in this process.
 PYTEST_WORKERS ?= auto
 test: $(STAMP) lint check-generated
-	$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile
+	$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile --durations=15
 
 demo: $(STAMP) codegen
 	$(PY) -m maglev_sym demo
@@ -86,8 +86,15 @@ MUTATION_ARGS ?=
 mutation: $(STAMP)
 	nice -n 10 $(PY) tests/mutation/run.py $(MUTATION_ARGS)
 
-# what CI runs after the README's test command (see .ci/run)
-ci: static-analysis sanitize pil fuzz docs
+# what CI runs after the README's test command (see .ci/run): only what `make test` does
+# not already run.  tests/test_embedded.py runs the static analysis (as strict as `make
+# static-analysis`: pins, skips and generator changes fail), the sanitizer driver and PIL
+# on the Cortex-M4F; CI adds PIL on the Cortex-M3, 20 s of fuzzing and the strict docs.
+.PHONY: pil-m3
+pil-m3: $(STAMP) embedded-tools
+	$(PY) -m maglev_sym embedded pil --target cortex-m3
+
+ci: pil-m3 fuzz docs
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache .hypothesis

@@ -415,8 +415,9 @@ def test_pil_on_qemu_cortex_m4f(tmp_path):
 
 @need_static
 def test_static_analysis_findings_are_all_known(tmp_path):
-    """Every finding is allow-listed with a reason or maps to a requested generator change
-    (`make static-analysis` itself fails until those are made)."""
+    """Every finding is allow-listed with a reason for its site: as strict as
+    `make static-analysis` (a finding that maps to a requested generator change fails
+    too), so CI runs the analysis once, here."""
     from maglev_sym.embedded.report import GENERATOR_CHANGE_TEXT
     from maglev_sym.embedded.static_analysis import (
         ALLOWED,
@@ -427,8 +428,11 @@ def test_static_analysis_findings_are_all_known(tmp_path):
     assert all(len(a.reason) > 40 for v in ALLOWED.values() for a in v)
     assert set(GENERATOR_CHANGES.values()) <= set(GENERATOR_CHANGE_TEXT)
     res = run_static_analysis(base=tmp_path)
-    unknown = [f for f in res.findings if not f.allowed and f.key not in GENERATOR_CHANGES]
+    unknown = [f for f in res.findings if not f.allowed]
     assert not unknown, unknown[:10]
+    assert not res.skipped, res.skipped  # every analyser ran
+    assert not res.pin_errors, res.pin_errors[:10]  # each site's count is the pinned one
+    assert res.passed
     assert not any(f.tool == "gcc -fanalyzer" for f in res.findings)
     assert not any(f.rule.startswith("clang-analyzer") for f in res.findings)
 
