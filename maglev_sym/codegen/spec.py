@@ -152,8 +152,55 @@ class FunctionSpec:
 
 
 def clip(u: sp.Expr) -> sp.Expr:
-    """The voltage limit: u clipped to [-u_max, u_max] (u_max = +inf: no limit)."""
-    return sp.Min(sp.Max(u, -U_MAX), U_MAX)
+    """The voltage limit: u clipped to [-u_max, u_max] (u_max = +inf: no limit).
+
+    Built unevaluated: the arguments are stored in SymPy's canonical order, as the
+    evaluated ``Min``/``Max`` store them, but without the comparisons of ``u`` against
+    ``-u_max`` and ``u_max`` (``factor_terms`` of the whole law: seconds per controller)
+    that could only drop an argument; the expression is the clip either way.
+    """
+    return sp.Min(sp.Max(u, -U_MAX, evaluate=False), U_MAX, evaluate=False)
+
+
+def rename(expr: sp.Expr, mapping: dict) -> sp.Expr:
+    """``expr`` with symbols renamed, as ``expr.subs(mapping)`` gives it, faster.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        The expression.
+    mapping : dict
+        Symbol -> symbol with the same assumptions (``ctrl_plant_symbols``).
+
+    Returns
+    -------
+    sympy.Expr
+        Every node that contains a renamed symbol is rebuilt from its renamed arguments
+        with evaluation (as ``subs`` rebuilds it), except ``Min``/``Max``: their
+        arguments are only put in canonical order, since re-comparing renamed arguments
+        (same assumptions) cannot find what the first evaluation did not.
+    """
+    memo: dict = {}
+
+    def go(e):
+        r = memo.get(e)
+        if r is None:
+            if e in mapping:
+                r = mapping[e]
+            elif not e.args:
+                r = e
+            else:
+                args = [go(a) for a in e.args]
+                if all(a is b for a, b in zip(args, e.args)):
+                    r = e
+                elif isinstance(e, (sp.Min, sp.Max)):
+                    r = e.func(*args, evaluate=False)
+                else:
+                    r = e.func(*args)
+            memo[e] = r
+        return r
+
+    return go(sp.sympify(expr))
 
 
 def state_outputs(controller, derivation, law) -> list[tuple[str, sp.Expr]]:
@@ -170,7 +217,7 @@ def stage_outputs(plant, u_ctrl: sp.Expr, zdot=()) -> list[tuple[str, sp.Expr]]:
     """
     f = plant.vector_field()
     cp = dict(zip(plant.params.symbols, ctrl_plant_symbols(plant)))
-    u_model = u_ctrl.subs(cp)
+    u_model = rename(u_ctrl, cp)
     u_applied = clip(u_model)  # U_MAX = +inf: no limit
     xdot = f.subs(plant.u, u_applied)
     # symbols for symbols, unevaluated: re-evaluating the Min/Max and Abs of a z' (its
