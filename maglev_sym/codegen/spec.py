@@ -157,8 +157,13 @@ def clip(u: sp.Expr) -> sp.Expr:
     Built unevaluated: the arguments are stored in SymPy's canonical order, as the
     evaluated ``Min``/``Max`` store them, but without the comparisons of ``u`` against
     ``-u_max`` and ``u_max`` (``factor_terms`` of the whole law: seconds per controller)
-    that could only drop an argument; the expression is the clip either way.
+    that could only drop an argument; the expression is the clip either way.  A number
+    ``u``, or a ``u`` that is itself a ``Min``/``Max`` (which evaluation would flatten), is
+    evaluated.
     """
+    u = sp.sympify(u)
+    if u.is_number or isinstance(u, (sp.Min, sp.Max)):
+        return sp.Min(sp.Max(u, -U_MAX), U_MAX)
     return sp.Min(sp.Max(u, -U_MAX, evaluate=False), U_MAX, evaluate=False)
 
 

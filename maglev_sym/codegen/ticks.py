@@ -21,6 +21,8 @@ be represented and the status is ``ERR_OVERFLOW``, nothing written.
 
 from __future__ import annotations
 
+from functools import cache
+
 import sympy as sp
 
 from ..references import REFERENCES, TICK, check_time_reduction
@@ -39,6 +41,7 @@ def tick_functions(specs) -> list:
     return [r for r in REFERENCES.values() if f"ref_{r.name}" in names]
 
 
+@cache
 def period_monomial(ref) -> tuple[sp.Expr, int, int]:
     """The declared period as ``(C, field index, +1 or -1)``: P = C * v[i]^e.
 
@@ -170,9 +173,17 @@ static int {h}reduce_period({T} *th, {T} *tl, {T} ph, {T} pl)
 """
 
 
+@cache
+def _proved_time_reduction(ref) -> bool:
+    """:func:`check_time_reduction` once per reference object and process (the proof
+    depends on the declaration only; every plant and precision shares it)."""
+    check_time_reduction(ref)
+    return True
+
+
 def render_tick_wrapper(ref, tg) -> str:
     """C source of ``<prefix>ref_<name>_ticks`` for ``ref`` in the target's precision."""
-    check_time_reduction(ref)  # the reduction must be an exact symmetry of the reference
+    _proved_time_reduction(ref)  # the reduction must be an exact symmetry of the reference
     T, h, prec = tg.T, tg.prefix, tg.prec
     vec = ref.vector
     n = f"{tg.mp}N{vec.name.upper()}"

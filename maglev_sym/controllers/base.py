@@ -25,8 +25,18 @@ REF = sp.Matrix(sp.symbols("r0 r1 r2 r3", real=True))
 
 
 def sat(s: sp.Expr, level: sp.Expr) -> sp.Expr:
-    """Linear saturation sigma_m(s) of (15): s clipped to [-level, level]."""
-    return sp.Min(sp.Max(s, -level), level)
+    """Linear saturation sigma_m(s) of (15): s clipped to [-level, level].
+
+    For a symbolic ``s`` the ``Min``/``Max`` are built unevaluated (arguments in SymPy's
+    canonical order, as evaluation stores them): evaluating them compares ``s`` with
+    ``-level`` and ``level`` through ``factor_terms`` of the whole argument, seconds per
+    law, and for the laws here finds nothing to drop.  A number ``s``, or an ``s`` that is
+    itself a ``Min``/``Max`` (which evaluation would flatten), is evaluated.
+    """
+    s, level = sp.sympify(s), sp.sympify(level)
+    if s.is_number or isinstance(s, (sp.Min, sp.Max)):
+        return sp.Min(sp.Max(s, -level), level)
+    return sp.Min(sp.Max(s, -level, evaluate=False), level, evaluate=False)
 
 
 def tracking_errors(derivation) -> sp.Matrix:
