@@ -20,6 +20,7 @@ from ..spec.vectors import c_range_helpers
 from .c_printer import DOUBLE, FLOAT, Guard, Precision, print_guarded_kernel, print_kernel
 from .cmake import render_package, version_macros
 from .spec import FunctionSpec, arg_kinds, function_specs
+from .sympy_fast import MemoReprPrinter
 from .sympy_to_casadi import to_casadi
 from .ticks import TICK, render_tick_wrapper, tick_functions, tick_helpers, tick_prototype
 
@@ -92,14 +93,15 @@ def build_casadi_function(spec: FunctionSpec) -> ca.Function:
 
 
 def derivation_hash(specs: list[FunctionSpec]) -> str:
-    """sha256 of the symbolic expressions and argument layout of every function."""
+    """sha256 of the symbolic expressions (``sp.srepr``) and argument layout of every function."""
     h = hashlib.sha256()
+    printer = MemoReprPrinter()
     for s in specs:
         h.update(s.name.encode())
         for k in s.arg_kinds():
             h.update(repr([str(x) for x in k.symbols]).encode())
         for e in s.all_exprs():
-            h.update(sp.srepr(e).encode())
+            h.update(printer.doprint(e).encode())
     return h.hexdigest()
 
 
@@ -400,7 +402,10 @@ def render_wrapper(spec: FunctionSpec, tg: _Target) -> str:
 
 
 def render_source(specs, dhash, prec: Precision = DOUBLE, header: str | None = None,
-                  plant=None) -> str:
+                  plant=None, functions: dict | None = None) -> str:
+    """The C source of ``specs`` in ``prec``; ``functions`` (spec name -> CasADi function,
+    filled as built) shares the CasADi functions between the two precisions."""
+    functions = {} if functions is None else functions
     plant = plant or default_plant()
     tg = _Target(plant, prec)
     header = header or (f"{plant.file_stem}.h" if prec is DOUBLE else f"{plant.file_stem}_f32.h")
@@ -411,7 +416,9 @@ def render_source(specs, dhash, prec: Precision = DOUBLE, header: str | None = N
     L.append(_validators(specs, tg))
     L.append("/* ---- kernels printed from the CasADi SX algorithm of each derived function ---- */")
     for s in specs:
-        f = build_casadi_function(s)
+        f = functions.get(s.name)
+        if f is None:
+            f = functions[s.name] = build_casadi_function(s)
         L.append(f"/* {s.name}: {s.doc} */")
         if s.checks:
             L.append(print_guarded_kernel(f, f"{tg.prefix}k_{s.name}", _arg_names(s),
@@ -479,11 +486,12 @@ def render_plant(plant, specs: list[FunctionSpec] | None = None) -> dict[str, st
     dhash = derivation_hash(specs)
     stem = plant.file_stem
     suffix = "" if plant.name == default_plant().name else f"_{plant.name}"
+    functions: dict = {}  # one CasADi function per spec, printed in both precisions
     files = {
         f"{stem}.h": render_header(specs, dhash, plant=plant),
-        f"{stem}.c": render_source(specs, dhash, plant=plant),
+        f"{stem}.c": render_source(specs, dhash, plant=plant, functions=functions),
         f"{stem}_f32.h": render_header(specs, dhash, FLOAT, plant=plant),
-        f"{stem}_f32.c": render_source(specs, dhash, FLOAT, plant=plant),
+        f"{stem}_f32.c": render_source(specs, dhash, FLOAT, plant=plant, functions=functions),
         f"manifest{suffix}.json": render_manifest(specs, dhash, plant=plant),
     }
     files.update(render_simulator(plant, specs, dhash))

@@ -18,6 +18,7 @@ from ..controllers import REF, controllers
 from ..plants import default_plant
 from ..references import REFERENCES, t
 from ..spec.vectors import Field, Vector
+from .sympy_fast import rename
 
 __all__ = ["ArgKind", "arg_kinds", "FunctionSpec", "function_specs", "ctrl_plant_symbols",
            "U_MAX", "stage_outputs", "state_key", "state_vector"]
@@ -165,47 +166,6 @@ def clip(u: sp.Expr) -> sp.Expr:
     if u.is_number or isinstance(u, (sp.Min, sp.Max)):
         return sp.Min(sp.Max(u, -U_MAX), U_MAX)
     return sp.Min(sp.Max(u, -U_MAX, evaluate=False), U_MAX, evaluate=False)
-
-
-def rename(expr: sp.Expr, mapping: dict) -> sp.Expr:
-    """``expr`` with symbols renamed, as ``expr.subs(mapping)`` gives it, faster.
-
-    Parameters
-    ----------
-    expr : sympy.Expr
-        The expression.
-    mapping : dict
-        Symbol -> symbol with the same assumptions (``ctrl_plant_symbols``).
-
-    Returns
-    -------
-    sympy.Expr
-        Every node that contains a renamed symbol is rebuilt from its renamed arguments
-        with evaluation (as ``subs`` rebuilds it), except ``Min``/``Max``: their
-        arguments are only put in canonical order, since re-comparing renamed arguments
-        (same assumptions) cannot find what the first evaluation did not.
-    """
-    memo: dict = {}
-
-    def go(e):
-        r = memo.get(e)
-        if r is None:
-            if e in mapping:
-                r = mapping[e]
-            elif not e.args:
-                r = e
-            else:
-                args = [go(a) for a in e.args]
-                if all(a is b for a, b in zip(args, e.args)):
-                    r = e
-                elif isinstance(e, (sp.Min, sp.Max)):
-                    r = e.func(*args, evaluate=False)
-                else:
-                    r = e.func(*args)
-            memo[e] = r
-        return r
-
-    return go(sp.sympify(expr))
 
 
 def state_outputs(controller, derivation, law) -> list[tuple[str, sp.Expr]]:
