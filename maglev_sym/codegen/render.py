@@ -10,7 +10,6 @@ import hashlib
 import json
 
 import casadi as ca
-import sympy as sp
 
 from ..controllers import controllers
 from ..plants import default_plant, plants
