@@ -11,6 +11,9 @@ import ctypes
 import ctypes.util
 import json
 import math
+import struct
+import sys
+import threading
 from functools import cache
 from pathlib import Path
 
@@ -20,7 +23,7 @@ from .arguments import C_LONG_MAX, real
 from .build import build_library, default_generated_dir
 
 __all__ = ["MaglevStatusError", "MaglevLibrary", "load_library", "manifest_path",
-           "SimulatorRun", "host_libm_sincos"]
+           "SimulatorRun", "RunPool", "c_addresses", "host_libm_sincos"]
 
 _dptr = ctypes.POINTER(ctypes.c_double)
 _iptr = ctypes.POINTER(ctypes.c_int)
@@ -55,6 +58,7 @@ class SimulatorRun:
         self.pointers = (base, base + 4 * step, base + step, base + 2 * step, base + 3 * step)
         self.tail = (base + 8 * (logs + 5), base + 8 * logs)  # n_rows, metrics
         self.x0_address = base + 8 * (logs + 6)
+        self._x_rows = self._block[4 * rows:logs].reshape(rows, nx)  # the x log, row by row
 
     def _column(self, i: int, k: int | None = None) -> np.ndarray:
         r = self.rows
@@ -89,11 +93,81 @@ class SimulatorRun:
         """The number of rows the simulator wrote."""
         return ctypes.c_long.from_address(self.tail[0]).value
 
+    def c_arguments(self) -> tuple:
+        """``(x0, outputs, head)`` for a pooled call, built once per run: the x0 pointer and
+        the output pointers (t, x, u, xref, energy, n_rows, metrics) as ``c_void_p``, and
+        ``(struct format, offset)`` of the block's metrics, n_rows and x0."""
+        args = self.__dict__.get("_c_arguments")
+        if args is None:
+            ptrs = c_addresses((self.x0_address, *self.pointers, *self.tail))
+            args = self._c_arguments = (ptrs[0], ptrs[1:], (f"6d{self.nx}d", 8 * self._logs))
+        return args
+
     def logs(self, k: int) -> tuple:
         """Views of the first ``k`` rows: ``(t, x, u, xref, energy)``."""
         r, b = self.rows, self._block
-        return (b[:k], b[4 * r:4 * r + k * self.nx].reshape(k, self.nx), b[r:r + k],
-                b[2 * r:2 * r + k], b[3 * r:3 * r + k])
+        return (b[:k], self._x_rows[:k], b[r:r + k], b[2 * r:2 * r + k], b[3 * r:3 * r + k])
+
+    def reference_count(self) -> int:
+        """``sys.getrefcount`` of the block while no view of the logs exists (its run's
+        own references), as :meth:`RunPool.take` counts it."""
+        return sys.getrefcount(self._block)
+
+
+def c_addresses(addresses) -> tuple:
+    """Integer addresses as ``c_void_p`` objects (ctypes passes them without converting)."""
+    return tuple(ctypes.c_void_p(a) for a in addresses)
+
+
+#: runs of at most this many rows are pooled by :meth:`MaglevLibrary.simulate_logs`
+POOL_ROWS = 1 << 12
+#: runs kept per size and thread (two are in use when a caller keeps each last result)
+POOL_DEPTH = 4
+
+
+class RunPool:
+    """Simulator runs (log blocks) for reuse once every view of their logs is gone.
+
+    A run is free when nothing but itself refers to its block: every NumPy view of the
+    logs refers to the block (NumPy makes a view of a view refer to it too), so the
+    block's reference count says whether a result of an earlier call is still alive.
+    Each thread has its own runs, and a run is marked busy from :meth:`take` until the
+    views of its new logs exist (:meth:`release`).
+    """
+
+    def __init__(self, depth: int = POOL_DEPTH):
+        self.depth = depth
+        self._local = threading.local()
+
+    def take(self, rows: int, nx: int) -> SimulatorRun:
+        """A free run of this thread with at least ``rows`` rows (the next power of two),
+        else a new one (kept if fewer than ``depth`` runs of its size are)."""
+        size = 1 << (rows - 1).bit_length()
+        try:
+            runs = self._local.runs
+        except AttributeError:
+            runs = self._local.runs = {}
+        key = (size, nx)
+        kept = runs.get(key)
+        if kept is None:
+            kept = runs[key] = []
+        for run in kept:
+            if not run.busy and sys.getrefcount(run._block) == run.free_refs:
+                run.busy = True
+                return run
+        run = SimulatorRun(size, nx)
+        run.busy, run.free_refs = True, run.reference_count()
+        if len(kept) < self.depth:
+            kept.append(run)
+        return run
+
+    @staticmethod
+    def release(run: SimulatorRun) -> None:
+        """``run`` may be taken again once the views of its logs are gone."""
+        run.busy = False
+
+
+_POOL = RunPool()
 
 
 #: the simulator's input arrays, in argument order (for messages)
@@ -177,6 +251,7 @@ class MaglevLibrary:
         self.controller_ids = {c["name"]: c["id"] for c in manifest["controllers"]}
         self.reference_ids = {r["name"]: r["id"] for r in manifest["references"]}
         self._sim = self._simb = None
+        self._scalars: dict = {}  # (dt, n_steps, hold, u_max) -> ctypes objects (simulate_logs)
         if precision == "float":
             return
         sim = getattr(self._lib, manifest["prefix"] + "simulate")
@@ -259,6 +334,41 @@ class MaglevLibrary:
         status = self._sim(controller, reference, run.x0_address, *addresses, dt, n_steps,
                            hold, u_max, *run.pointers, *run.tail)
         return status, run
+
+    def simulate_logs(self, controller: int, reference: int, x0, addresses, dt: float,
+                      n_steps: int, hold: int, u_max: float) -> tuple[int, list, tuple]:
+        """:meth:`simulate_run`, returning ``(status, metrics, logs)``: the five metrics as
+        floats (final_error, rms_error, max_abs_u, energy, t_stop) and the views
+        ``(t, x, u, xref, energy)`` of the rows written.
+
+        Short runs (at most :data:`POOL_ROWS` rows) reuse a pooled block once the views
+        of its previous logs are gone (:class:`RunPool`); the metrics and the row count
+        are zeroed before each call, as in a new block.  ``addresses`` may be integers or
+        ``c_void_p`` (:func:`c_addresses`: passed without conversion).
+        """
+        rows = n_steps + 1
+        if rows > POOL_ROWS:
+            status, run = self.simulate_run(controller, reference, x0, addresses, dt, n_steps,
+                                            hold, u_max)
+            return status, run.metrics.tolist(), run.logs(run.rows_written())
+        key = (dt, n_steps, hold, u_max)
+        scalars = self._scalars.get(key)
+        if scalars is None:  # the scalar arguments as ctypes objects, for repeated runs
+            if len(self._scalars) >= 64:
+                self._scalars.clear()
+            scalars = self._scalars[key] = (ctypes.c_double(dt), ctypes.c_long(n_steps),
+                                            ctypes.c_long(hold), ctypes.c_double(u_max))
+        run = _POOL.take(rows, self.nx)
+        try:
+            x0_ptr, outputs, (fmt, offset) = run.c_arguments()
+            # metrics, n_rows (0.0 has the bits of a C long 0) and x0, in one write
+            struct.pack_into(fmt, run._buf, offset, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, *x0)
+            status = self._sim(controller, reference, x0_ptr, *addresses, *scalars, *outputs)
+            *metrics, k = struct.unpack_from("5dl", run._buf, offset)
+            logs = run.logs(k)
+        finally:
+            _POOL.release(run)
+        return status, metrics, logs
 
     def simulate_batch(self, controller: int, reference: int, x0, plant_sim, plant_ctrl, gains,
                        refp, dt: float, n_steps: int, hold: int, u_max: float

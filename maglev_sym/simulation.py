@@ -132,6 +132,7 @@ class _Setup:
         self.default_arrays = {id(v): _array(v) for v in (self.params, self.gains, self.refp)}
         self.defaults = (self.params, self.params, self.gains, self.refp)
         self.default_addresses = [a for _, a in self.arrays(self.defaults)]
+        self.c_default_addresses = None  # as c_void_p, made with the library (_call_c)
 
     def arrays(self, values) -> list:
         """``_array`` of each value (the defaults' without hashing them)."""
@@ -144,7 +145,7 @@ class _Setup:
         an array the C is reading; the defaults' are held by this setup)."""
         d = self.defaults
         if values[0] is d[0] and values[1] is d[1] and values[2] is d[2] and values[3] is d[3]:
-            return None, self.default_addresses
+            return None, self.c_default_addresses or self.default_addresses
         keep = self.arrays(values)
         return keep, [a for _, a in keep]
 
@@ -207,12 +208,17 @@ _POLL = 0.05
 
 
 def _call_c(s: _Setup, x0, values, dt, n, hold, u_max):
+    """``(status, metrics, logs)`` of the C simulator (see ``MaglevLibrary.simulate_logs``)."""
     lib = s.lib
     if lib is None:
-        lib = s.lib = _library(s.plant)
+        from .bindings import c_addresses
+
+        lib = _library(s.plant)
+        s.c_default_addresses = c_addresses(s.default_addresses)
+        s.lib = lib
     if n <= THREAD_STEPS:
         keep, addresses = s.addresses(values)
-        out = lib.simulate_run(s.cid, s.rid, x0, addresses, dt, n, hold, u_max)
+        out = lib.simulate_logs(s.cid, s.rid, x0, addresses, dt, n, hold, u_max)
         del keep  # alive until the C call returned
         return out
     # the thread holds the parameter objects, whose cached arrays (_array) it reads: their
@@ -228,7 +234,8 @@ def _call_c(s: _Setup, x0, values, dt, n, hold, u_max):
         worker.join(_POLL)
     if not out:
         raise RuntimeError("the simulator thread ended without a result")
-    return out[0]
+    status, run = out[0]
+    return status, run.metrics.tolist(), run.logs(run.rows_written())
 
 
 def simulate(controller: str = "nested", reference: str = "bezier", x0=None,
@@ -304,13 +311,11 @@ def simulate(controller: str = "nested", reference: str = "bezier", x0=None,
     if backend == "c":
         if form != "derived":
             raise ValueError("form='printed' is available with backend='python' only")
-        status, run = _call_c(s, x0, values, dt, n, hold, math.inf if u_max is None else u_max)
-        k = run.rows_written()
-        T, X, U, XR, E = run.logs(k)
-        m = run.metrics.tolist()
+        status, m, (T, X, U, XR, E) = _call_c(s, x0, values, dt, n, hold,
+                                              math.inf if u_max is None else u_max)
         t_stop = m[4]
         metrics = {"final_error": m[0], "rms_error": m[1], "max_abs_u": m[2],
-                   "energy": float(E[-1]) if k else 0.0}
+                   "energy": float(E[-1]) if len(T) else 0.0}
     else:
         from .pysim import simulate_python
 
