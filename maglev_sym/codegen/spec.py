@@ -18,6 +18,7 @@ from ..controllers import REF, controllers
 from ..plants import default_plant
 from ..references import REFERENCES, t
 from ..spec.vectors import Field, Vector
+from .sympy_fast import rename
 
 __all__ = ["ArgKind", "arg_kinds", "FunctionSpec", "function_specs", "ctrl_plant_symbols",
            "U_MAX", "stage_outputs", "state_key", "state_vector"]
@@ -152,8 +153,19 @@ class FunctionSpec:
 
 
 def clip(u: sp.Expr) -> sp.Expr:
-    """The voltage limit: u clipped to [-u_max, u_max] (u_max = +inf: no limit)."""
-    return sp.Min(sp.Max(u, -U_MAX), U_MAX)
+    """The voltage limit: u clipped to [-u_max, u_max] (u_max = +inf: no limit).
+
+    Built unevaluated: the arguments are stored in SymPy's canonical order, as the
+    evaluated ``Min``/``Max`` store them, but without the comparisons of ``u`` against
+    ``-u_max`` and ``u_max`` (``factor_terms`` of the whole law: seconds per controller)
+    that could only drop an argument; the expression is the clip either way.  A number
+    ``u``, or a ``u`` that is itself a ``Min``/``Max`` (which evaluation would flatten), is
+    evaluated.
+    """
+    u = sp.sympify(u)
+    if u.is_number or isinstance(u, (sp.Min, sp.Max)):
+        return sp.Min(sp.Max(u, -U_MAX), U_MAX)
+    return sp.Min(sp.Max(u, -U_MAX, evaluate=False), U_MAX, evaluate=False)
 
 
 def state_outputs(controller, derivation, law) -> list[tuple[str, sp.Expr]]:
@@ -170,7 +182,7 @@ def stage_outputs(plant, u_ctrl: sp.Expr, zdot=()) -> list[tuple[str, sp.Expr]]:
     """
     f = plant.vector_field()
     cp = dict(zip(plant.params.symbols, ctrl_plant_symbols(plant)))
-    u_model = u_ctrl.subs(cp)
+    u_model = rename(u_ctrl, cp)
     u_applied = clip(u_model)  # U_MAX = +inf: no limit
     xdot = f.subs(plant.u, u_applied)
     # symbols for symbols, unevaluated: re-evaluating the Min/Max and Abs of a z' (its
