@@ -19,6 +19,7 @@ from ..spec.status import STATUS_TABLE, c_meanings, status_name
 from ..spec.vectors import c_range_helpers
 from .c_printer import DOUBLE, FLOAT, Guard, Precision, print_guarded_kernel, print_kernel
 from .cmake import render_package, version_macros
+from .limits import c_literal, guard_thresholds
 from .spec import FunctionSpec, arg_kinds, function_specs
 from .sympy_to_casadi import to_casadi
 from .ticks import TICK, render_tick_wrapper, tick_functions, tick_helpers, tick_prototype
@@ -244,7 +245,7 @@ def render_header(specs, dhash, prec: Precision = DOUBLE, plant=None) -> str:
           f"#define {tg.mp}NO_LIMIT INFINITY", ""]
     L += render_x_macro(specs, tg)
     for a, k in _used_kinds(specs):
-        vals = ", ".join(prec.lit(v) for v in _nominal(plant, a, k))
+        vals = ", ".join(c_literal(prec, v, tg.mp) for v in _nominal(plant, a, k))
         L.append(f"#define {tg.tp}DEFAULT_{a} {{{vals}}}")
     L.append("")
     L += render_tick_x_macro(specs, tg)
@@ -333,8 +334,7 @@ def _guards(spec: FunctionSpec, tg: _Target) -> list[Guard]:
     """
     prec = tg.prec
     aux_index = {n: spec.n_out + i for i, (n, _) in enumerate(spec.aux)}
-    gap_macro = f"{tg.tp}{tg.plant.gap_threshold.name}"
-    p_macro = f"{tg.tp}{tg.plant.p_threshold.name}"
+    gap_macro, p_macro = guard_thresholds(spec, tg)  # macros, or the runtime limits
     out = [Guard(aux_index["gap"], f"!({prec.fn('fabs')}({{w}}) >= {gap_macro})",
                  tg.st("ERR_SINGULAR")) for c in spec.checks if c.startswith("gap:")]
     for c in spec.checks:
@@ -430,7 +430,8 @@ def render_source(specs, dhash, prec: Precision = DOUBLE, header: str | None = N
 
 def _vector_doc(vec) -> list[dict]:
     return [{"index": i, "name": f.name, "symbol": str(f.symbol), "unit": f.unit, "doc": f.doc,
-             "default": f.default} for i, f in enumerate(vec.fields)]
+             "default": f.default if f.default != float("inf") else "inf"}
+            for i, f in enumerate(vec.fields)]
 
 
 def render_manifest(specs, dhash, plant=None) -> str:

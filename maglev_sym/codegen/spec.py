@@ -96,6 +96,9 @@ def arg_kinds(plant=None) -> dict[str, ArgKind]:
                                                         "plant parameters the controller uses")),
         "umax": kind("umax", UMAX, macro=f"{mp}NU"),
     }
+    from .limits import LIMITS_KEY, limits_vector  # the runtime limits (codegen/limits.py)
+
+    kinds[LIMITS_KEY] = kind(LIMITS_KEY, limits_vector(plant))
     for ref in REFERENCES.values():
         kinds[ref.name] = kind(ref.name, ref.vector)
     for c in controllers().values():
@@ -246,5 +249,7 @@ def function_specs(plant=None) -> list[FunctionSpec]:
                         [xk, "ref", "plant", "plant_ctrl", c.name, "umax"],
                         stage_outputs(plant, laws[c.name].u, zdots.get(c.name, ())),
                         aux=[("p", laws[c.name].p.subs(cp))], checks=[f"gap:{xk}", "low_gain"]))
-    return out
+    from .limits import limited_specs  # <ctrl>_limited: the runtime limits (codegen/limits.py)
+
+    return out + limited_specs(plant, controllers().values(), laws, zdots)
 

@@ -1,0 +1,128 @@
+"""The physical limits as a runtime vector, and the ``<prefix><ctrl>_limited`` entry points.
+
+Today's plain controller functions refuse the singular set with fixed thresholds printed
+into the C (``<PREFIX>SIN_MIN`` / ``GAP_MIN`` on the plant's gap, ``<PREFIX>P_MIN`` on the
+input gain p) and apply no voltage limit (a stateful controller takes the one-field
+``umax``).  The declared ``limits`` vector makes the three limits runtime parameters::
+
+    limits = (gap_min, p_min, u_max)
+
+* ``gap_min`` -- smallest accepted |gap(x)| (the plant's gap: |sin x1| for the beam
+  balance, |x1| in m for the levitated ball); below it: ``ERR_SINGULAR``;
+* ``p_min`` -- smallest accepted |p| (the input gain of F_n' = h + p u; p is proportional
+  to the coil current); below it: ``ERR_LOW_GAIN``;
+* ``u_max`` -- voltage limit |u| <= u_max, ``+inf`` (``<PREFIX>NO_LIMIT``) for none.
+
+``gap_min`` and ``p_min`` are positive normal finite numbers, ``u_max`` a positive normal
+number or ``+inf``; NaN, 0, negative, subnormal (and an infinite ``gap_min`` or ``p_min``)
+are ``ERR_PARAM`` with nothing written.  The defaults are the plant's thresholds and
+``u_max = +inf``: with them, ``<ctrl>_limited`` returns what ``<ctrl>`` returns, bit for bit
+(a stateful controller: what it returns with ``umax = +inf``).
+
+For every registered controller, :func:`limited_specs` adds
+``int <prefix><ctrl>_limited(const T *x, const T *ref, const T *plant, const T *gains,
+const T *limits, T *out)`` (``x`` the augmented state of a stateful controller): the plain
+function's outputs with the voltage clipped to ``u_max`` (u last), its checks made against
+the runtime limits (:func:`guard_thresholds`).  They are ordinary entries of the function
+list, so the X-macro, the manifest, the batch variants and the harnesses get them.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+
+import sympy as sp
+
+from ..spec.vectors import Field, Vector
+from .spec import U_MAX, FunctionSpec, clip, state_key
+
+__all__ = ["LIMITS_KEY", "limits_vector", "limited_specs", "guard_thresholds",
+           "limited_name", "gap_unit", "c_literal"]
+
+#: the argument kind (and C argument name) of the limits
+LIMITS_KEY = "limits"
+#: the suffix of the entry points: ``<prefix><ctrl>_limited``
+SUFFIX = "_limited"
+
+
+def limited_name(controller: str) -> str:
+    """The function name (without prefix) of ``controller``'s limited entry point."""
+    return f"{controller}{SUFFIX}"
+
+
+def gap_unit(plant) -> str:
+    """The unit of the plant's gap: the state's unit when the gap is a state, else ``1``
+    (the beam balance's gap sin x1 is a number)."""
+    for f in plant.state:
+        if sp.sympify(plant.gap) == f.symbol:
+            return f.unit
+    return "1"
+
+
+@cache
+def limits_vector(plant) -> Vector:
+    """The declared limits of ``plant``'s API: (gap_min, p_min, u_max), defaults the
+    plant's thresholds and no voltage limit."""
+    gth, pth = plant.gap_threshold, plant.p_threshold
+    p_unit = f"{plant.flat_units[0]}/({plant.input.unit} s^{plant.n})" if plant.flat_units \
+        else "1"
+    return Vector(LIMITS_KEY, LIMITS_KEY,
+                  f"physical limits (gap_min [{gap_unit(plant)}], p_min [{p_unit}], u_max "
+                  "[V]; u_max = +inf (NO_LIMIT): no voltage limit)", [
+                      Field("gap_min", gth.value, gap_unit(plant),
+                            f"{gth.doc} (default {plant.macro_prefix}{gth.name}); |gap| below "
+                            "it: ERR_SINGULAR", positive=True,
+                            symbol=sp.Symbol("gap_min", positive=True)),
+                      Field("p_min", pth.value, p_unit,
+                            f"{pth.doc} (default {plant.macro_prefix}{pth.name}); below it: "
+                            "ERR_LOW_GAIN", positive=True,
+                            symbol=sp.Symbol("p_min", positive=True)),
+                      Field("u_max", math.inf, "V",
+                            "voltage limit |u| <= u_max; +inf (NO_LIMIT): no limit",
+                            positive=True, symbol=U_MAX, infinite=True)])
+
+
+def limited_specs(plant, controllers, laws, zdots) -> list[FunctionSpec]:
+    """``<ctrl>_limited`` for every controller, in registry order.
+
+    Parameters
+    ----------
+    plant : Plant
+    controllers : iterable of Controller
+        The registered controllers.
+    laws : dict
+        ``{name: law}`` of the derivation (``law.u``, ``law.p``).
+    zdots : dict
+        ``{name: [(name, z')]}`` of the stateful controllers (the limit enters their
+        anti-windup through ``U_MAX``, the symbol of the ``u_max`` field).
+    """
+    out = []
+    for c in controllers:
+        xk = state_key(c)
+        law = laws[c.name]
+        outputs = list(zdots.get(c.name, ())) + [("u", clip(law.u))]
+        out.append(FunctionSpec(
+            limited_name(c.name), f"{c.doc.rstrip('.')}, with runtime limits: ERR_SINGULAR "
+            "below limits.gap_min, ERR_LOW_GAIN below limits.p_min, u clipped to "
+            "[-limits.u_max, limits.u_max].", [xk, "ref", "plant", c.name, LIMITS_KEY],
+            outputs, aux=[("p", law.p)], checks=[f"gap:{xk}", "low_gain"], plant=plant))
+    return out
+
+
+def guard_thresholds(spec, tg) -> tuple[str, str]:
+    """The C spelling of the gap and input-gain thresholds of ``spec``'s checks.
+
+    ``limits[i]`` for a function taking the limits (validated before its kernel runs),
+    else the plant's threshold macros of the target's precision.
+    """
+    if LIMITS_KEY in spec.args:
+        vec = limits_vector(tg.plant)
+        a = LIMITS_KEY
+        return f"{a}[{vec.index('gap_min')}]", f"{a}[{vec.index('p_min')}]"
+    return (f"{tg.tp}{tg.plant.gap_threshold.name}", f"{tg.tp}{tg.plant.p_threshold.name}")
+
+
+def c_literal(prec, value: float, macro_prefix: str) -> str:
+    """A default as a C literal; ``+inf`` is ``<PREFIX>NO_LIMIT`` (spelled, not printed)."""
+    return f"{macro_prefix}NO_LIMIT" if value == math.inf else prec.lit(value)
