@@ -157,7 +157,7 @@
 #define BALL_DEFAULT_nested_integral {1.0, 0.003, 0.0012, 0.0005, 20.0}
 #define BALL_DEFAULT_umax {20.0}
 #define BALL_DEFAULT_plant_ctrl {0.068, 9.81, 3.2654e-05, 0.4125, 11.0}
-#define BALL_DEFAULT_limits {1e-06, 1e-06, BALL_NO_LIMIT}
+#define BALL_DEFAULT_limits {1e-06, 1e-06, (double)BALL_NO_LIMIT}
 
 /* The tick-count time entry points:  X(name, base, kind): name(ticks, tick, kind,
  * out) is base(t, kind, out) at t = ticks[0] * tick[0] s (uint32 ticks). */

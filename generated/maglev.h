@@ -157,7 +157,7 @@
 #define MAGLEV_DEFAULT_nested_integral {1.0, 3.0, 1.2, 0.5, 5.5}
 #define MAGLEV_DEFAULT_umax {20.0}
 #define MAGLEV_DEFAULT_plant_ctrl {9.9081e-06, 0.01, 0.2, 0.6, 9.81, 0.009, 0.2703, 4.5}
-#define MAGLEV_DEFAULT_limits {1e-06, 1e-06, MAGLEV_NO_LIMIT}
+#define MAGLEV_DEFAULT_limits {1e-06, 1e-06, (double)MAGLEV_NO_LIMIT}
 
 /* The tick-count time entry points:  X(name, base, kind): name(ticks, tick, kind,
  * out) is base(t, kind, out) at t = ticks[0] * tick[0] s (uint32 ticks). */

@@ -129,7 +129,8 @@ def test_nominal_defaults_are_admissible_for_every_function(lib):
     defaults = {}
     for k in MANIFEST["vectors"]:
         init = re.search(rf"#define MAGLEV_DEFAULT_{k} \{{(.*)\}}", HEADER).group(1)
-        defaults[k] = [float(v.strip("() ")) for v in init.split(",")]
+        defaults[k] = [np.inf if v.strip().endswith("MAGLEV_NO_LIMIT") else float(v.strip("() "))
+                       for v in init.split(",")]
     for f in MANIFEST["functions"]:
         short = f["name"][len("maglev_"):]
         out = lib.call(short, *[defaults[k] for k in f["args"]])  # raises on a nonzero status

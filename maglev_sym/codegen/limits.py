@@ -125,4 +125,7 @@ def guard_thresholds(spec, tg) -> tuple[str, str]:
 
 def c_literal(prec, value: float, macro_prefix: str) -> str:
     """A default as a C literal; ``+inf`` is ``<PREFIX>NO_LIMIT`` (spelled, not printed)."""
-    return f"{macro_prefix}NO_LIMIT" if value == math.inf else prec.lit(value)
+    if value != math.inf:
+        return prec.lit(value)
+    # INFINITY is a float: cast in double initializers (-Wdouble-promotion)
+    return f"{macro_prefix}NO_LIMIT" if prec.ctype == "float" else f"(double){macro_prefix}NO_LIMIT"

@@ -11,6 +11,7 @@ default plant's ``file_stem`` (``maglev``), so other plants' files in ``generate
 from __future__ import annotations
 
 import json
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -95,7 +96,8 @@ def header_defaults(g: Path | None = None) -> dict[str, list[float]]:
     mp = plant().macro_prefix
     out = {}
     for m in re.finditer(rf"^#define {mp}DEFAULT_(\w+) \{{(.*)\}}\s*$", text, re.M):
-        out[m.group(1)] = [float(_LIT.fullmatch(v.strip()).group(1))
+        out[m.group(1)] = [math.inf if v.strip().endswith(f"{mp}NO_LIMIT")  # a limit: none
+                           else float(_LIT.fullmatch(v.strip()).group(1))
                            for v in m.group(2).split(",")]
     return out
 
@@ -125,13 +127,13 @@ def vector_kinds(g: Path | None = None) -> dict:
 def parameter_kinds(g: Path | None = None) -> list[str]:
     """Kinds that are parameters of a call, constant along a run: the plant's parameter
     vector (``plant``, ``plant_ctrl``), every controller's gains, every reference's
-    parameters and the limit ``umax``."""
+    parameters and the limits (``umax``, ``limits``: the vectors admitting +inf)."""
     from ..codegen.spec import arg_kinds
 
     kinds = arg_kinds(plant())
     ctrl_ref = set(controller_kinds(g)) | set(reference_kinds(g))
-    return [k for k in vector_kinds(g) if k in ctrl_ref or k == "umax"
-            or kinds[k].vector is plant().params]
+    return [k for k in vector_kinds(g) if k in ctrl_ref or kinds[k].vector is plant().params
+            or (kinds[k].vector is not None and not kinds[k].vector.finite_required)]
 
 
 def per_point_kinds(g: Path | None = None) -> list[str]:

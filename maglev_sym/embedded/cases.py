@@ -21,7 +21,7 @@ import sympy as sp
 from . import api
 
 __all__ = ["Invalid", "Special", "StageRoles", "Adversarial", "invalid_vectors",
-           "special_cases", "stage_roles", "model_mismatch", "adversarial_calls",
+           "special_cases", "stage_roles", "model_mismatch", "adversarial_calls", "limit_elements",
            "write_cases_header", "MODEL_SPREAD"]
 
 #: relative spread of the controller's model plant_ctrl around the plant (Vector.sample)
@@ -215,6 +215,7 @@ def adversarial_calls() -> list[Adversarial]:
     inv = invalid_vectors()
     spc = special_cases()
     meta = api.vector_kinds()
+    limit_elems = limit_elements()
     out = []
     for f in api.functions():
         base = [tuple(dflt[k]) for k in f.args]
@@ -229,8 +230,8 @@ def adversarial_calls() -> list[Adversarial]:
                 for v in (math.nan, math.inf, -math.inf):
                     row = list(base[a])
                     row[e] = v
-                    if k == "umax":
-                        st = "OK" if v == math.inf else "ERR_PARAM"
+                    if k in limit_elems:  # its validator checks NaN and inf
+                        st = "OK" if v == math.inf and e in limit_elems[k] else "ERR_PARAM"
                     else:
                         st = "ERR_NONFINITE"
                     call(f"{k}[{e}] = {v}", st, a, row)
@@ -300,7 +301,20 @@ def _low_gain_field(ctrl, p_expr) -> int:
     return -1
 
 
+def limit_elements() -> dict[str, tuple[int, ...]]:
+    """``{kind: elements that may be +inf}`` of every argument kind admitting +inf (the
+    voltage limits ``umax`` and ``limits``): such a kind's validator, not the finiteness
+    check, rejects its NaN and infinite elements (``ERR_PARAM``); +inf in a listed element
+    is "no limit" (``OK``), and the last output u is then clipped to that element."""
+    kinds = _kinds()
+    return {k: tuple(i for i, f in enumerate(kinds[k].vector.fields) if f.infinite)
+            for k in api.vector_kinds() if kinds[k].vector is not None
+            and not kinds[k].vector.finite_required}
+
+
 def _lit(v: float) -> str:
+    if v == math.inf:  # a limit's "none" (NO_LIMIT)
+        return "(double)INFINITY"
     if not math.isfinite(v):
         raise ValueError(f"non-finite test value {v}")
     return "-0.0" if v == 0 and math.copysign(1, v) < 0 else repr(float(v))
@@ -346,6 +360,17 @@ def write_cases_header(path: Path) -> Path:
           f"{r.ctrl_plant_arg}, {r.umax_arg}, {_ints(r.ctrl_from)}, {_ints(r.rhs_from)}, "
           f"{r.u_out}, {_ints(r.xdot_out)}, {r.low_gain_elem}}}," for r in stg]
     L += ["};", "#define HC_NSTAGE ((int)(sizeof hc_stage / sizeof hc_stage[0]))", "",
+          "/* kinds admitting +inf (limits): their validator rejects NaN and inf (ERR_PARAM);",
+          " * +inf in the listed element is no limit, and bounds |u| (the last output) */",
+          "typedef struct { const char *kind; int elem; } hc_limit_t;",
+          "static const hc_limit_t hc_limit[] = {"]
+    L += [f"  {{{_c_str(k)}, {e}}}," for k, es in limit_elements().items() for e in es]
+    L += ["};", "#define HC_NLIMIT ((int)(sizeof hc_limit / sizeof hc_limit[0]))",
+          "/* the element of `kind` that may be +inf, or -1 (a kind not admitting +inf) */",
+          "static int hc_limit_elem(const char *kind)", "{", "  int i;",
+          "  for (i = 0; i < HC_NLIMIT; ++i) {",
+          "    if (strcmp(hc_limit[i].kind, kind) == 0) {", "      return hc_limit[i].elem;",
+          "    }", "  }", "  return -1;", "}", "",
           "/* the controller's model plant_ctrl of the stage checks (admissible, != plant) */",
           f"static const double hc_model[{len(model)}] = {{{', '.join(map(_lit, model))}}};",
           "", "#endif", ""]

@@ -75,13 +75,13 @@ PIL_CRITERIA = {
 
 def _lit_d(v: float) -> str:
     v = float(v)
-    if not math.isfinite(v):
+    if not math.isfinite(v) and v != math.inf:  # +inf: a limit's "none" (NO_LIMIT)
         raise ValueError(f"non-finite value {v} in PIL data")
-    return v.hex()
+    return v.hex() if v != math.inf else "(double)INFINITY"
 
 
 def _lit_f(v: float) -> str:
-    return float(np.float32(v)).hex() + "f"
+    return float(np.float32(v)).hex() + "f" if v != math.inf else "INFINITY"
 
 
 def _array(ctype: str, name: str, values, lit) -> str:

@@ -101,3 +101,29 @@ def inputs_of(f: api.ApiFunction, points: dict, params: dict, n: int | None = No
         else:
             out.append(np.tile(params[k], (n, 1)))
     return out
+
+
+def limit_samples(vector, nominal, rng, n: int) -> np.ndarray:
+    """``n`` values of a limit kind (``umax``, ``limits``): each element that may be +inf
+    (a voltage limit) is +inf (``NO_LIMIT``) at half the points and in [1, 100] V at the
+    others; the other elements keep their ``nominal`` values.
+
+    Parameters
+    ----------
+    vector : Vector
+        The kind's declared vector (its ``infinite`` fields are sampled).
+    nominal : array_like
+        The nominal value of the kind.
+    rng : numpy.random.Generator
+    n : int
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, len(vector))``.
+    """
+    out = np.tile(np.asarray(nominal, dtype=float), (n, 1))
+    for i, f in enumerate(vector.fields):
+        if f.infinite:
+            out[:, i] = np.where(rng.uniform(0, 1, n) < 0.5, np.inf, 10.0 ** rng.uniform(0, 2, n))
+    return out

@@ -395,11 +395,8 @@ def inputs_for(name, rng, n, general, near_singular):
                     else np.tile(nominal[k], (n, 1)))
         elif k in refs:
             v[k] = REFERENCES[k].vector.sample(rng, n, REF_SPREAD)
-        elif k == "umax":
-            # half the points without a limit (umax = +inf, NO_LIMIT), half with
-            # |u| <= umax in [1, 100] V
-            v[k] = np.where(rng.uniform(0, 1, n) < 0.5, np.inf,
-                            10.0 ** rng.uniform(0, 2, n))[:, None]
+        elif not getattr(kinds[k].vector, "finite_required", True):  # umax, limits
+            v[k] = points.limit_samples(kinds[k].vector, nominal[k], rng, n)
     x = _states(rng, n, near_singular)
     for k in f.args:
         if k == "x":

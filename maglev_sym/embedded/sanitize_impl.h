@@ -89,17 +89,6 @@ static void SFX(base)(const struct desc *d, REAL store[MAXARG][MAXLEN], REAL *in
   }
 }
 
-static int SFX(arg_of_kind)(const struct desc *d, const char *kind)
-{
-  int i;
-  for (i = 0; i < d->nin; ++i) {
-    if (strcmp(d->kind[i], kind) == 0) {
-      return i;
-    }
-  }
-  return -1;
-}
-
 /* check one call: status in range, expected status (if >= 0), outputs untouched on
  * error and finite on success */
 static void SFX(expect)(const struct desc *d, REAL *const in[MAXARG], int out_null, int want,
@@ -107,7 +96,11 @@ static void SFX(expect)(const struct desc *d, REAL *const in[MAXARG], int out_nu
 {
   REAL out[MAXOUT];
   int j, s;
-  const int ua = SFX(arg_of_kind)(d, "umax");
+  int ua = -1, ue = -1; /* the argument and element of a voltage limit (harness_cases.h) */
+  for (j = 0; j < d->nin && ua < 0; ++j) {
+    ue = hc_limit_elem(d->kind[j]);
+    ua = ue >= 0 ? j : -1;
+  }
   for (j = 0; j < MAXOUT; ++j) {
     out[j] = (REAL)SENTINEL;
   }
@@ -138,7 +131,7 @@ static void SFX(expect)(const struct desc *d, REAL *const in[MAXARG], int out_nu
   /* the voltage limit of the fused stages: |u| <= umax whenever umax > 0 (u: the last
    * output) */
   if (ua >= 0 && s == MAGLEV_OK && in[ua] != NULL) {
-    const REAL lim = in[ua][0];
+    const REAL lim = in[ua][ue];
     if (lim > (REAL)0.0 && !(fabs((double)out[d->nout - 1]) <= (double)lim)) {
       fail(PREC, d->name, what, "|u| > umax on success", s);
     }
@@ -336,9 +329,10 @@ static void SFX(run_all)(void)
           SFX(base)(d, store, in);
           store[i][j] = (e == 0) ? (REAL)NAN : (e == 1) ? (REAL)INFINITY : (REAL)(-INFINITY);
           snprintf(what, sizeof what, "non-finite arg %d[%d] (%d)", i, j, e);
-          /* the voltage limit: +inf is "no limit", NaN and -inf are invalid limits */
-          SFX(expect)(d, in, 0, strcmp(d->kind[i], "umax") != 0 ? MAGLEV_ERR_NONFINITE
-                                : (e == 1) ? MAGLEV_OK : MAGLEV_ERR_PARAM, what);
+          /* a limit (hc_limit): +inf is "no limit" in its element, NaN and -inf invalid */
+          SFX(expect)(d, in, 0, hc_limit_elem(d->kind[i]) < 0 ? MAGLEV_ERR_NONFINITE
+                                : (e == 1 && j == hc_limit_elem(d->kind[i])) ? MAGLEV_OK
+                                : MAGLEV_ERR_PARAM, what);
         }
       }
     }
