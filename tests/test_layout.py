@@ -185,7 +185,9 @@ def _imports_ctypes(name: str) -> bool:
 def test_ctypes_only_in_the_bindings():
     users = {n for n in MODULES if _imports_ctypes(n)}
     assert "maglev_sym.bindings" in users  # the checker sees it where it is
-    assert users - {"maglev_sym.bindings"} - CTYPES_EXCEPTIONS == set()
+    # bindings_limits: the *_limited and *_ticks entry points (uint32_t ticks), same rules
+    assert users - {"maglev_sym.bindings", "maglev_sym.bindings_limits"} - CTYPES_EXCEPTIONS \
+        == set()
     assert CTYPES_EXCEPTIONS - users == set(), "fixed: remove from CTYPES_EXCEPTIONS"
 
 
