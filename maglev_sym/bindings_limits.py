@@ -39,7 +39,6 @@ def _plant(lib):
     return get_plant(lib.manifest["plant"])
 
 
-@cache
 def limits_class(plant=None) -> type:
     """The frozen dataclass ``Limits`` of ``plant``'s declared limits vector.
 
@@ -54,10 +53,16 @@ def limits_class(plant=None) -> type:
         ``Limits(gap_min, p_min, u_max)``, checked on construction (``ValueError``); its
         defaults are the plant's thresholds and ``u_max = inf`` (no voltage limit).
     """
-    from .codegen.limits import limits_vector
-    from .plants import default_plant, get_plant
+    from .plants import get_plant
 
-    p = get_plant(plant)
+    return _limits_class(get_plant(plant))  # one class per plant, however it is named
+
+
+@cache
+def _limits_class(p) -> type:
+    from .codegen.limits import limits_vector
+    from .plants import default_plant
+
     doc = (f"Physical limits of the ``*_limited`` C entry points ({p.title}): ERR_SINGULAR "
            "below gap_min, ERR_LOW_GAIN below p_min, |u| clipped to u_max (inf: none).")
     return limits_vector(p).make_dataclass(
