@@ -78,6 +78,10 @@ RULES = {
     # integral action (docs/NESTED_INTEGRAL.md): the state argument is (x, z)
     "nested_integral": ("gap", "low_gain"), "nested_integral_lyapunov": ("gap", "low_gain"),
     "stage_nested_integral": ("gap", "low_gain"),
+    # runtime limits (docs/C_CONTRACT.md): the checks against limits.gap_min and p_min
+    "nested_limited": ("gap", "low_gain"), "sliding_limited": ("gap", "low_gain"),
+    "linearizing_limited": ("gap", "low_gain"), "lqr_limited": ("gap", "low_gain"),
+    "sliding_bl_limited": ("gap", "low_gain"), "nested_integral_limited": ("gap", "low_gain"),
 }
 #: which validity rule applies to each input of each function (None: none)
 VALIDITY = {
@@ -101,6 +105,12 @@ VALIDITY = {
     "nested_integral": (None, None, "plant", "nested_integral", "umax"),
     "nested_integral_lyapunov": (None, None, "plant", "nested_integral"),
     "stage_nested_integral": (None, None, "plant", "plant", "nested_integral", "umax"),
+    "nested_limited": (None, None, "plant", "nested", "limits"),
+    "sliding_limited": (None, None, "plant", "sliding", "limits"),
+    "linearizing_limited": (None, None, "plant", "linearizing", "limits"),
+    "lqr_limited": (None, None, "plant", None, "limits"),
+    "sliding_bl_limited": (None, None, "plant", "sliding", "limits"),
+    "nested_integral_limited": (None, None, "plant", "nested_integral", "limits"),
 }
 
 
@@ -251,6 +261,8 @@ def _valid(kind, a):
     tiny, huge = np.finfo(float).tiny, np.finfo(float).max
     if kind == "umax":  # a positive normal limit, or +inf (no limit); never NaN
         return np.all(a >= tiny, axis=1)
+    if kind == "limits":  # gap_min, p_min finite positive normal; u_max as umax
+        return np.all(a >= tiny, axis=1) & np.all(np.isfinite(a[:, :2]), axis=1)
     if kind == "plant":  # positive normal numbers, alpha1, alpha2 finite and normal
         Ce, J, l, m, g, r = (a[:, i] for i in range(6))
         with np.errstate(all="ignore"):
@@ -348,8 +360,10 @@ def parity_runs(lib, specs, rng_factory):
 def test_every_function_has_a_parity_test():
     """No generated function escapes parity: this file's samplers or test_baselines'."""
     from test_baselines import INPUTS as BASELINE_INPUTS
+    from test_limited import INPUTS as LIMITED_INPUTS
     from test_nested_integral_parity import INPUTS as NI_INPUTS
 
+    NI_INPUTS = {**NI_INPUTS, **LIMITED_INPUTS}  # noqa: N806 (the *_limited: test_limited.py)
     assert set(FUNCTIONS) == set(PARITY_FUNCTIONS) | set(BASELINE_INPUTS) | set(NI_INPUTS)
     assert not set(PARITY_FUNCTIONS) & (set(BASELINE_INPUTS) | set(NI_INPUTS))
 
@@ -495,6 +509,11 @@ def _base():
         "nested_integral": [xa, ref, PAPER_PLANT, ni, np.array([30.0])],
         "nested_integral_lyapunov": [xa, ref, PAPER_PLANT, ni],
         "stage_nested_integral": [xa, ref, PAPER_PLANT, PAPER_PLANT, ni, np.array([np.inf])],
+        **{f"{n}_limited": [xa if n == "nested_integral" else x, ref, PAPER_PLANT, g,
+                            np.array([SIN_MIN, P_MIN, 30.0])]
+           for n, g in (("nested", np.array([1.0, 3.0, 1.5, 1.0])),
+                        ("sliding", np.array([20.0, 36.0, 24.0])), ("linearizing", lin),
+                        ("lqr", lqr), ("sliding_bl", sbl), ("nested_integral", ni))},
     }
 
 
@@ -524,7 +543,7 @@ def test_base_point_is_accepted(lib, name):
 def test_nonfinite_input_returns_1_and_writes_nothing(lib, name):
     args = BASE[name]
     for i, a in enumerate(args):
-        if VALIDITY[name][i] == "umax":  # the limit: +inf means none, NaN is ERR_PARAM
+        if VALIDITY[name][i] in ("umax", "limits"):  # +inf: none, NaN: ERR_PARAM
             continue
         for j in range(len(a)):
             for bad in (math.nan, math.inf, -math.inf):
@@ -546,6 +565,13 @@ def test_invalid_parameter_returns_2_and_writes_nothing(lib, name):
                 assert _status(lib, name, _with(args, i, 0, bad)) == PARAM, bad
                 checked += 1
             assert _status(lib, name, _with(args, i, 0, math.inf)) == OK
+        if kind == "limits":  # no field fails open; +inf only in u_max (no voltage limit)
+            for j in range(3):
+                for bad in (math.nan, 0.0, -0.0, -1.0, -math.inf, 1e-310) + (
+                        (math.inf,) if j < 2 else ()):
+                    assert _status(lib, name, _with(args, i, j, bad)) == PARAM, (j, bad)
+                    checked += 1
+            assert _status(lib, name, _with(args, i, 2, math.inf)) == OK
         if kind == "plant":  # derived constants: alpha2 = m g r / J overflows, alpha1 underflows
             for j, v in ((3, 1e308), (2, 1e-200), (1, 1e305)):  # alpha1(J=1e305) subnormal
                 assert _status(lib, name, _with(args, i, j, v)) == PARAM, (j, v)
