@@ -35,12 +35,16 @@ LOW_GAIN_FUNCTIONS = {"nested", "sliding", "nested_lyapunov", "sliding_surface",
                       "lqr_deviation", "sliding_bl_surface", "stage_linearizing", "stage_lqr",
                       "stage_sliding_bl",
                       # integral action on the nested law: the same linearizing input
-                      "nested_integral", "nested_integral_lyapunov", "stage_nested_integral"}
+                      "nested_integral", "nested_integral_lyapunov", "stage_nested_integral",
+                      # the runtime limits (docs/C_CONTRACT.md): |p| >= limits.p_min
+                      "nested_limited", "sliding_limited", "linearizing_limited",
+                      "lqr_limited", "sliding_bl_limited", "nested_integral_limited"}
 NOMINAL = {"x": [0.4, 0.1, 5.46], "u": [1.0], "t": [0.5],
            "plant": [9.9081e-06, 0.01, 0.2, 0.6, 9.81, 0.009, 0.2703, 4.5],
            "F": [0.4, 0.1, -0.00974535482375849], "bezier": [-0.1, 0.4, 0.0, 7.0],
            "sine": [0.4, 0.1, math.pi / 4], "ref": [0.4, 0.1, -0.00974535482375849, 0.0],
-           "nested": [1.0, 3.0, 1.5, 1.0], "sliding": [20.0, 36.0, 24.0], "umax": [20.0]}
+           "nested": [1.0, 3.0, 1.5, 1.0], "sliding": [20.0, 36.0, 24.0], "umax": [20.0],
+           "limits": [1e-6, 1e-6, 20.0]}  # gap_min, p_min, u_max
 NOMINAL["plant_ctrl"] = NOMINAL["plant"]
 # the baselines' gains (inputs, not expected values): their declared defaults
 NOMINAL.update({name: [f.default for f in c.gains.fields] for name, c in controllers().items()
@@ -93,6 +97,15 @@ def _cases():
                 case("umax = -1 (was: no limit)", PARAM, umax=(0, -1.0))
                 case("umax = -inf", PARAM, umax=(0, -math.inf))
                 case("umax = +inf (NO_LIMIT)", OK, umax=(0, math.inf))
+            if "limits" in args:  # NaN or a zeroed limit must not fail open
+                for i, field in enumerate(("gap_min", "p_min", "u_max")):
+                    for v in (math.nan, 0.0, -1.0, -math.inf, 1e-310):
+                        case(f"{field} = {v!r}", PARAM, limits=(i, v))
+                case("gap_min = +inf", PARAM, limits=(0, math.inf))
+                case("p_min = +inf", PARAM, limits=(1, math.inf))
+                case("u_max = +inf (NO_LIMIT)", OK, limits=(2, math.inf))
+                case("gap_min = 0.5 > |sin 0.4|", SINGULAR, limits=(0, 0.5))
+                case("p_min = 1e30 > |p|", LOW_GAIN, limits=(1, 1e30))
             if "nested" in args:
                 case("K = 0", PARAM, nested=(0, 0.0))
     return out
