@@ -100,7 +100,9 @@ def run_fuzz(seconds: float = 20.0, base: Path | None = None, seed: int = 1) -> 
         for mode in SEED_MODES:
             (corpus / f"seed{f}_{mode}").write_bytes(bytes([f, mode]))
             (corpus / f"seed{f}_{mode}_nan").write_bytes(bytes([f, mode]) + _NAN_SLOT)
-        (corpus / f"seed{f}_null").write_bytes(bytes([f, 0x70, 0]))
+            # a NULL first argument in every mode (bits 4-6 = 7): the NULL check of each
+            # variant and form is reached by a seed, not left to the mutations' luck
+            (corpus / f"seed{f}_{mode}_null").write_bytes(bytes([f, 0x70 | mode, 0]))
     nf = len(api.functions())
     for f in range(nf, nf + len(api.tick_function_names())):  # the *_ticks entry points
         for mode in (0, 1):
