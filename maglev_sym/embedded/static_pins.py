@@ -437,7 +437,8 @@ PINNED: dict[tuple[str, str], dict[str, int]] = {
 
 # the later additions (tick-count entry points, nested_integral), in their own module
 from .static_pins_added import NESTED_INTEGRAL, TICKS  # noqa: E402  (data after PINNED)
+from .static_pins_limits import LIMITED  # noqa: E402  (the *_limited entry points)
 
-for _block in (TICKS, NESTED_INTEGRAL):
+for _block in (TICKS, NESTED_INTEGRAL, LIMITED):
     for _key, _sites in _block.items():
         PINNED.setdefault(_key, {}).update(_sites)
