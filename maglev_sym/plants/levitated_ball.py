@@ -119,6 +119,9 @@ PLANT = Plant(
         # nested saturation with integral action: four poles at -omega = -20 rad/s
         # unsaturated ((s + omega)^4); levels in metres, alpha K > 2 beta, beta > 2 gamma
         "nested_integral": (1.0, 0.003, 0.0012, 0.0005, 20.0),
+        # super-twisting on the surface (s + 20)^2: super_twisting.gains_for_bandwidth(20,
+        # beta = 1 mm), L = beta omega^4 = 160 m/s^4, k1 = 2 sqrt(L), k2 = 2 L
+        "super_twisting": (25.298221281347036, 320.0, 400.0, 40.0),
     },
     flat_units=("m", "m/s", "m/s^2"),
     source="representative parameters of the Quanser MAGLEV teaching rig (see the "
