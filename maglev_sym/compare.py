@@ -1,8 +1,9 @@
-"""Comparison of every registered controller (and the scaled nested controller).
+"""Comparison of every registered controller (and the scaled nested and super-twisting rows).
 
 Runs every controller of the registry (:func:`maglev_sym.controllers.controllers`, so a
 new plugin appears here without a change) plus the bandwidth-scaled nested controller at
-the omega of the rig rule (:func:`maglev_sym.tuning.recommend_omega`) on the paper's sine
+the omega of the rig rule (:func:`maglev_sym.tuning.recommend_omega`) and the super-twisting
+gains of that bandwidth, on the paper's sine
 reference from the equilibrium current (x0 = (0.4, 0, 5.4655)), 2 periods (16 s),
 dt = 1 ms, and writes ``docs/CONTROLLERS.md`` and ``figures/compare_*.png``
 (:mod:`maglev_sym.reports.compare`).
@@ -45,6 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .analysis.tracking import HORIZON, TOL, tail_start
 from .atomic_io import OutputPathError, check_output_path
 from .parameters import PlantParams
 from .simulation import simulate
@@ -55,8 +57,10 @@ __all__ = ["Row", "rows", "recommendation", "scaled_omega", "run_row", "robustne
            "Comparison"]
 
 X0 = (0.4, 0.0, 5.4655)
-T_FINAL, DT, TAIL_START = 16.0, 1e-3, 8.0
-TARGET = 1e-3
+# horizon, steady-state window and target: the one definition of a tracking run
+# (maglev_sym/analysis/tracking.py, shared with the sweeps)
+T_FINAL, DT, TAIL_START = HORIZON["sine"], 1e-3, tail_start("sine")
+TARGET = TOL
 U_MAX = 30.0
 PERTURBATIONS = [(name, sign * 0.05) for name in ("Ce", "m", "R", "L") for sign in (1, -1)]
 SAMPLE_PERIODS = (None, 1e-3, 2e-3, 5e-3)
@@ -91,6 +95,16 @@ class Row:
         """The omega this row overrides (None: the controller's default gains)."""
         return dict(self.kwargs).get("omega")
 
+    @property
+    def gain_overrides(self) -> dict:
+        """``{gain name: value}`` this row sets (an ``omega``, or every field of its
+        ``gains``); empty for the controller's default gains."""
+        kw = dict(self.kwargs)
+        if "gains" in kw:
+            g = kw["gains"]
+            return {f: float(getattr(g, f)) for f in g.__dataclass_fields__}
+        return {"omega": float(kw["omega"])} if "omega" in kw else {}
+
 
 @cache
 def recommendation():
@@ -112,9 +126,12 @@ def scaled_omega() -> float:
 
 
 def rows(omega: float | None = None) -> tuple[Row, ...]:
-    """Every registered controller with its default gains, and after ``nested`` the scaled
-    nested controller at ``omega`` (default :func:`scaled_omega`)."""
+    """Every registered controller with its default gains; after ``nested`` the scaled
+    nested controller at ``omega`` (default :func:`scaled_omega`), after
+    ``super_twisting`` the super-twisting gains of the same bandwidth
+    (:func:`maglev_sym.controllers.super_twisting.gains_for_bandwidth`)."""
     from .controllers import controllers
+    from .controllers.super_twisting import gains_for_bandwidth
 
     out = []
     for name, c in controllers().items():
@@ -123,6 +140,11 @@ def rows(omega: float | None = None) -> tuple[Row, ...]:
             w = scaled_omega() if omega is None else float(omega)
             out.append(Row(f"nested, scaled (omega = {w:g})", "nested", (("omega", w),),
                            "the nested law (16) time-scaled by the rig rule of tuning.py"))
+        if name == "super_twisting":
+            w = scaled_omega() if omega is None else float(omega)
+            g = c.gains_dataclass(*gains_for_bandwidth(w))
+            out.append(Row(f"super_twisting, scaled (omega = {w:g})", name, (("gains", g),),
+                           "the super-twisting rule at the scaled nested row's bandwidth"))
     return tuple(out)
 
 
@@ -255,8 +277,7 @@ def roa_area(rows_: tuple[Row, ...], grid: tuple[int, int] = ROA_GRID,
     out = {}
     for row in rows_:
         axes = {"x1_0": sgrid(a1, b1, n1), "x3_0": sgrid(a3, b3, n3)}
-        if row.omega is not None:
-            axes["gain.omega"] = row.omega
+        axes.update({f"gain.{k}": v for k, v in row.gain_overrides.items()})
         sw = Sweep(controller=row.controller, reference="sine", t_final=T_FINAL, dt=DT,
                    tail=T_FINAL - TAIL_START, tol=TARGET, axes=axes)
         res = run_sweep(sw, backend="local", workers=workers, progress=False)

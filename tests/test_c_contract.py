@@ -35,7 +35,9 @@ LOW_GAIN_FUNCTIONS = {"nested", "sliding", "nested_lyapunov", "sliding_surface",
                       "lqr_deviation", "sliding_bl_surface", "stage_linearizing", "stage_lqr",
                       "stage_sliding_bl",
                       # integral action on the nested law: the same linearizing input
-                      "nested_integral", "nested_integral_lyapunov", "stage_nested_integral"}
+                      "nested_integral", "nested_integral_lyapunov", "stage_nested_integral",
+                      # super-twisting on the flat error chain: the same linearizing input
+                      "super_twisting", "super_twisting_surface", "stage_super_twisting"}
 NOMINAL = {"x": [0.4, 0.1, 5.46], "u": [1.0], "t": [0.5],
            "plant": [9.9081e-06, 0.01, 0.2, 0.6, 9.81, 0.009, 0.2703, 4.5],
            "F": [0.4, 0.1, -0.00974535482375849], "bezier": [-0.1, 0.4, 0.0, 7.0],

@@ -78,6 +78,9 @@ RULES = {
     # integral action (docs/NESTED_INTEGRAL.md): the state argument is (x, z)
     "nested_integral": ("gap", "low_gain"), "nested_integral_lyapunov": ("gap", "low_gain"),
     "stage_nested_integral": ("gap", "low_gain"),
+    # super-twisting (docs/SUPER_TWISTING.md): the state argument is (x, z)
+    "super_twisting": ("gap", "low_gain"), "super_twisting_surface": ("gap", "low_gain"),
+    "stage_super_twisting": ("gap", "low_gain"),
 }
 #: which validity rule applies to each input of each function (None: none)
 VALIDITY = {
@@ -101,6 +104,10 @@ VALIDITY = {
     "nested_integral": (None, None, "plant", "nested_integral", "umax"),
     "nested_integral_lyapunov": (None, None, "plant", "nested_integral"),
     "stage_nested_integral": (None, None, "plant", "plant", "nested_integral", "umax"),
+    # super_twisting: every gain positive (the "sliding" rule)
+    "super_twisting": (None, None, "plant", "sliding", "umax"),
+    "super_twisting_surface": (None, None, "plant", "sliding"),
+    "stage_super_twisting": (None, None, "plant", "plant", "sliding", "umax"),
 }
 
 
@@ -349,9 +356,11 @@ def test_every_function_has_a_parity_test():
     """No generated function escapes parity: this file's samplers or test_baselines'."""
     from test_baselines import INPUTS as BASELINE_INPUTS
     from test_nested_integral_parity import INPUTS as NI_INPUTS
+    from test_super_twisting_parity import INPUTS as ST_INPUTS
 
-    assert set(FUNCTIONS) == set(PARITY_FUNCTIONS) | set(BASELINE_INPUTS) | set(NI_INPUTS)
-    assert not set(PARITY_FUNCTIONS) & (set(BASELINE_INPUTS) | set(NI_INPUTS))
+    others = set(BASELINE_INPUTS) | set(NI_INPUTS) | set(ST_INPUTS)
+    assert set(FUNCTIONS) == set(PARITY_FUNCTIONS) | others
+    assert not set(PARITY_FUNCTIONS) & others
 
 
 @pytest.mark.parametrize("name", PARITY_FUNCTIONS)
@@ -468,6 +477,7 @@ def _base():
                      np.array([1.5, 1.5, 1.0, 2.0]))
     # integral action: the state (x, z) and its declared default gains
     xa, ni = np.append(x, 0.01), np.array([1.0, 3.0, 1.2, 0.5, 5.5])
+    st = np.array([2.449489742783178, 3.0, 1.0, 2.0])  # super_twisting defaults
     return {
         "plant_rhs": [x, np.array([1.0]), PAPER_PLANT],
         "flat_map": [x, PAPER_PLANT],
@@ -495,6 +505,9 @@ def _base():
         "nested_integral": [xa, ref, PAPER_PLANT, ni, np.array([30.0])],
         "nested_integral_lyapunov": [xa, ref, PAPER_PLANT, ni],
         "stage_nested_integral": [xa, ref, PAPER_PLANT, PAPER_PLANT, ni, np.array([np.inf])],
+        "super_twisting": [xa, ref, PAPER_PLANT, st, np.array([30.0])],
+        "super_twisting_surface": [xa, ref, PAPER_PLANT, st],
+        "stage_super_twisting": [xa, ref, PAPER_PLANT, PAPER_PLANT, st, np.array([np.inf])],
     }
 
 

@@ -1,7 +1,7 @@
 """The controller comparison (maglev_sym/compare.py, reports/compare.py).
 
 * The rows come from the registry (a controller added to the registry appears; kills a
-  hand-typed list) plus one scaled nested row at the given omega.
+  hand-typed list) plus the scaled nested and super-twisting rows at the given omega.
 * The largest working Ts is the end of the *contiguous* range (kills "any Ts that
   works", off-by-one, and "continuous only" reported as a period).
 * The summary counts failures and target hits over the whole +-5 % set (kills a worst
@@ -27,9 +27,15 @@ def test_rows_follow_the_registry(monkeypatch):
     import maglev_sym.controllers as ctrl
 
     reg = dict(ctrl.controllers())
-    assert [r.label for r in C.rows(omega=3.0) if r.omega is None] == list(reg)
-    scaled = [r for r in C.rows(omega=3.0) if r.omega is not None]
-    assert len(scaled) == 1 and scaled[0].controller == "nested" and scaled[0].omega == 3.0
+    assert [r.label for r in C.rows(omega=3.0) if not r.gain_overrides] == list(reg)
+    scaled = [r for r in C.rows(omega=3.0) if r.gain_overrides]
+    assert [r.controller for r in scaled] == ["nested", "super_twisting"]
+    assert scaled[0].omega == 3.0 and scaled[0].gain_overrides == {"omega": 3.0}
+    # the super-twisting row: the gain rule at the same bandwidth (surface (s + 3)^2)
+    from maglev_sym.controllers.super_twisting import gains_for_bandwidth
+
+    st = scaled[1].gain_overrides
+    assert tuple(st.values()) == gains_for_bandwidth(3.0) and st["lambda1"] == 9.0
     extra = dict(reg, extra_ctrl=reg["sliding"])
     monkeypatch.setattr(ctrl, "controllers", lambda: extra)
     assert "extra_ctrl" in [r.label for r in C.rows(omega=3.0)]

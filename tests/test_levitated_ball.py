@@ -228,9 +228,16 @@ def _nested_integral_gains(rng, n):
     return np.column_stack([K, alpha, beta, gamma, rng.uniform(5, 50, n)])
 
 
+def _super_twisting_gains(rng, n):
+    """(k1, k2 [m/s^4], lambda1, lambda2) around the ball's (25.3, 320, 400, 40)."""
+    return np.column_stack([10.0 ** rng.uniform(0.5, 2, n), 10.0 ** rng.uniform(1.5, 3.5, n),
+                            rng.uniform(50, 2000, n), rng.uniform(10, 100, n)])
+
+
 GAIN_SAMPLERS = {"nested": _nested_gains, "sliding": _sliding_gains,
                  "linearizing": _linearizing_gains, "sliding_bl": _sliding_bl_gains,
-                 "lqr": _lqr_gains, "nested_integral": _nested_integral_gains}
+                 "lqr": _lqr_gains, "nested_integral": _nested_integral_gains,
+                 "super_twisting": _super_twisting_gains}
 
 
 def _inputs(name, kinds, rng, n):

@@ -17,6 +17,7 @@ import numpy as np
 from ..experiments import PAPER_X0, equilibrium_current
 from ..simulation import simulate
 from ..sweeps import Sweep, grid, run_sweep, uniform, values
+from .tracking import HORIZON, TAIL, TOL
 
 __all__ = ["SIZES", "TOL_STRICT", "TOL_LOOSE", "T_SINE", "T_BEZIER", "TAIL", "PLANT_ERR",
            "CLASSES", "MERGE", "PAPER_CONTROLLERS", "swept_controllers", "SweepRunner", "classify", "tracks",
@@ -25,11 +26,10 @@ __all__ = ["SIZES", "TOL_STRICT", "TOL_LOOSE", "T_SINE", "T_BEZIER", "TAIL", "PL
            "region_of_attraction", "critical_current",
            "robustness", "sampled_data", "throughput", "smallest_omegas"]
 
-TOL_STRICT, TOL_LOOSE = 1e-3, 1e-2  # rad: steady-state RMS error of a "tracking" run
-T_SINE, T_BEZIER = 16.0, 10.0
-#: steady-state window: the last half period of the sinusoid (12-16 s), the rest phase of the
-#: rest-to-rest reference after its transition (7-10 s)
-TAIL = {"sine": 4.0, "bezier": 3.0}
+# the definition of a run that tracks (tolerance, horizons, steady-state window): one
+# place, shared with the comparison (maglev_sym/analysis/tracking.py)
+TOL_STRICT, TOL_LOOSE = TOL, 1e-2  # rad: steady-state RMS error of a "tracking" run
+T_SINE, T_BEZIER = HORIZON["sine"], HORIZON["bezier"]
 PLANT_ERR = ("Ce", "m", "L", "R")
 #: the paper's two controllers (the throughput benchmark runs the first)
 PAPER_CONTROLLERS = ("nested", "sliding")

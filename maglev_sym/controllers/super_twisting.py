@@ -20,10 +20,10 @@ k1 = 2 sqrt(L), k2 = 2 L (margin: k2 - L - 2 L^2 / k1^2 = L / 2).
 
 Matched bandwidth: lambda1 = omega^2, lambda2 = 2 omega (the surface (s + omega)^2, as
 ``sliding_bl``) and L = phi omega^2 with phi = beta omega^2 the nested controller's
-inner saturation (``sliding_bl``'s layer edge).  Then sigma = phi S and t = T / omega
-turn the super-twisting loop into the same loop S_T = -2 |S|^(1/2) sign S + Z,
-Z_T = -4 sign S for every omega: it converges from the layer edge in a time
-proportional to 1 / omega.  Beam balance (omega = 1, beta = 1.5): L = 1.5 rad/s^4.
+inner saturation (``sliding_bl``'s layer edge).  Then sigma = phi S, z = phi omega Z
+and t = T / omega turn the super-twisting loop into the same loop
+S_T = -2 |S|^(1/2) sign S + Z, Z_T = -2 sign S for every omega: it converges from the
+layer edge in a time proportional to 1 / omega.  Beam balance (omega = 1, beta = 1.5): L = 1.5 rad/s^4.
 
 Anti-windup with the voltage limit: z' = -k2 sign(sigma) while |u| <= u_max, z' = 0
 while the voltage is clipped (conditional integration, as ``nested_integral``).  The

@@ -1,6 +1,6 @@
 """Markdown (``docs/CONTROLLERS.md``) of the controller comparison of
 :mod:`maglev_sym.compare` (figures: :mod:`.compare_figures`).  Every table iterates over the
-comparison's rows (the registry plus the scaled nested controller); every number is
+comparison's rows (the registry plus the scaled rows); every number is
 taken from the runs of :func:`maglev_sym.compare.run_all`.
 """
 
@@ -77,12 +77,12 @@ def _ts_cell(v) -> str:
 
 
 # ---------------------------------------------------------------- the document
-def _gains_text(name: str, omega=None) -> str:
+def _gains_text(name: str, overrides: dict | None = None) -> str:
     from ..plants import default_plant
 
     g = default_plant().default_gains(name)
-    if omega is not None:
-        g = g.replace(omega=omega)
+    if overrides:
+        g = g.replace(**overrides)
     return ", ".join(f"{f} = {getattr(g, f):.6g}" for f in g.__dataclass_fields__)
 
 
@@ -103,9 +103,11 @@ def _comparison_table(c) -> list[str]:
     n_set = next(iter(s.values()))["n_set"]
     L = ["## The comparison\n",
          "One row per controller of the registry (`maglev_sym.controllers.controllers()`) "
-         "and the scaled nested controller. *Tracking*: tail RMS error over the last period "
-         "(t in [8, 16] s) with the exact model, continuous time, no voltage limit; *peak "
-         "abs(u)* and *integral u^2* of that run (quadrature below); *RoA area*: the area "
+         "and the scaled nested and super-twisting rows. *Tracking*: tail RMS error over the "
+         f"last period (t in [{C.TAIL_START:g}, {C.T_FINAL:g}] s, the one steady-state "
+         "window of `maglev_sym/analysis/tracking.py`, also that of docs/SWEEPS.md) with "
+         "the exact model, continuous time, no voltage limit; *peak abs(u)* and *integral "
+         "u^2* of that run (quadrature below); *RoA area*: the area "
          f"of the {c.roa_grid[0]} x {c.roa_grid[1]} grid over x1(0) in "
          f"[{C.ROA_BOX[0][0]:g}, {C.ROA_BOX[0][1]:g}] rad, x3(0) in "
          f"[{C.ROA_BOX[1][0]:g}, {C.ROA_BOX[1][1]:g}] A (x2(0) = 0) from which the run "
@@ -155,14 +157,17 @@ def _controllers_table(c) -> list[str]:
          "|---|---|---|---|"]
     for row in c.rows:
         L.append(f"| {row.label} | `{row.controller}` | {reg[row.controller].title} | "
-                 f"{_gains_text(row.controller, row.omega)} |")
+                 f"{_gains_text(row.controller, row.gain_overrides)} |")
     L.append("")
     L.append(f"The scaled nested row is the nested law at omega = {C.scaled_omega():g}: the "
              "smallest omega of `tuning.OMEGA_GRID` that meets the rig rule of "
              "`tuning.recommend_omega` from the paper's x0 (continuous tracking with peak "
              "abs(u) <= 30 V, the beam falling at most 0.05 rad, and tracking under a ZOH of "
              "1, 2, 5 ms with abs(u) <= 30 V; docs/REPRODUCTION.md, \"Omega\", "
-             "docs/SCALED_CONTROLLER.md).\n")
+             "docs/SCALED_CONTROLLER.md). The scaled super-twisting row applies the same "
+             "bandwidth to the super-twisting rule (`super_twisting.gains_for_bandwidth`: "
+             "surface (s + omega)^2, L = beta omega^4, k1 = 2 sqrt(L), k2 = 2 L; "
+             "docs/SUPER_TWISTING.md).\n")
     return L
 
 
@@ -192,6 +197,12 @@ def _bandwidth_section() -> list[str]:
         "the decay rate of the slowest pole instead: Q = diag(q1, 0, 0), R = 1 with "
         f"q1 = {bw['q1']:.8g} (by Brent's method, `lqr.matched_weight`) gives the poles "
         f"{bw['lqr_poles']}.",
+        "* `super_twisting`: the surface of `sliding_bl`, (s + omega)^2, and the "
+        "super-twisting gains of the Lipschitz bound L = phi omega^2 = beta omega^4 = 1.5 "
+        "rad/s^4 (k1 = 2 sqrt(L), k2 = 2 L, Moreno and Osorio's condition k2 > L + "
+        "2 L^2 / k1^2 with margin L / 2): with sigma = phi S, t = T / omega its loop is the "
+        "same for every omega, so it converges from the layer edge phi in a time "
+        "proportional to 1 / omega (docs/SUPER_TWISTING.md).",
         "* The paper's `sliding` is not matched (its surface poles are -1.61 and -22.4 and "
         "its reaching law is discontinuous); it is compared as published.\n",
         "Checked symbolically in `tests/test_baselines.py` (characteristic polynomials of "
@@ -326,7 +337,7 @@ def _why_section(c) -> list[str]:
          "*--*: none within 0.3 rad, or the law has a controller state), the F3-bias "
          "formula (for the rows with an omega), and the measured tail RMS on the sine "
          "(continuous time, abs(u) <= 30 V):\n",
-         "| controller | error | rest error, exact | 3 eps alpha2 cos x1 / omega^2 | measured "
+         "| controller | error | rest error, exact | F3-bias formula | measured "
          "tail RMS (sine) |", "|---|---|---|---|---|"]
     from ..plants import default_plant
 
@@ -339,6 +350,9 @@ def _why_section(c) -> list[str]:
             e = rest_error(row.controller, {name: rel}, omega=row.omega)
             formula = (f"{bias_term(name, rel, omega):+.3e}" if omega is not None
                        and name in ("m", "Ce") and stateless(row.controller) else "--")
+            if row.controller == "super_twisting" and name in ("m", "Ce"):
+                lam1 = row.gain_overrides.get("lambda1", g.lambda1)
+                formula = f"{surface_bias(name, rel, lam1):+.3e}"
             meas = _case(c.robust[row.label][(name, rel, None)])
             L.append(f"| {row.label} | {name} {rel * 100:+.0f} % | "
                      f"{'--' if e is None else f'{e:+.3e}'} | {formula} | {meas} |")
@@ -352,14 +366,26 @@ def _why_section(c) -> list[str]:
              "the bias by omega^2 (and the jerk-channel term by omega^3), but no stateless "
              "law removes it: meeting 1e-3 rad with 5 % model errors needs integral action "
              "on e1 (or an estimate of the F3 bias), i.e. a controller with a state.\n")
+    L.append("A state is not enough if it integrates the wrong signal: the super-twisting "
+             "integral z removes what enters the jerk channel (R, L: sigma' = w + d, z -> -d) "
+             "but drives the *model's* sigma = e3^ + lambda2 e2 + lambda1 e1 to zero, and e3^ "
+             "carries the F3 bias, so at rest lambda1 e1 = -e3^: **e1 = -+eps alpha2 cos x1 "
+             "/ lambda1** for Ce / m (the formula column of its rows; with lambda1 = omega^2 it "
+             "is a third of the (s + omega)^3 loops' offset at the same omega).\n")
     return L
+
+
+def surface_bias(name: str, eps: float, lam1: float, y: float = 0.4) -> float:
+    """-e3^ / lambda1: the rest error of a law that drives the model's sigma to zero, for
+    a relative error ``eps`` of the model's ``name`` (Ce: e3^ = +eps alpha2 cos y; m: -)."""
+    a2c = PlantParams().alpha2 * math.cos(y)
+    return {"m": 1.0, "Ce": -1.0}.get(name, 0.0) * eps * a2c / lam1
 
 
 def document(c) -> str:
     """The Markdown of docs/CONTROLLERS.md."""
     el = c.elapsed
-    L = ["# Controllers compared: the registry's controllers and the scaled nested "
-         "controller\n",
+    L = ["# Controllers compared: the registry's controllers and the scaled rows\n",
          f"Every number below is produced by `{C.COMMAND}` (run by `make demo`; module "
          "`maglev_sym/compare.py`, text `maglev_sym/reports/compare.py`), which wrote this "
          f"file and `figures/compare_*.png` in {el['total']:.0f} s on {c.workers} threads "

@@ -21,6 +21,7 @@ from ..analysis.sweeps import (
     classify,
     tracks,
 )
+from ..analysis.tracking import window_text
 from ..atomic_io import atomic_savefig
 from ..experiments import PAPER_X0, equilibrium_current
 
@@ -171,7 +172,8 @@ def robustness_figures(r: Robustness, folder=None) -> dict:
             ax.plot([100 * lv for lv in levels], rate, marker="o", color=col, ls=ls, label=name)
         ax.set_xscale("log")
         ax.set_xlabel("uniform relative error on Ce, m, L, R: +/- [%]")
-        ax.set_title(f"tracks: completed, RMS e over 12-16 s < {tol:g} rad", fontsize=10)
+        ax.set_title(f"tracks: completed, RMS e over {window_text('sine')} < {tol:g} rad",
+                     fontsize=10)
         ax.grid(True, alpha=0.3, which="both")
     axes[0].set_ylabel(f"runs that track [%] ({mc} plants per point)")
     axes[0].legend(fontsize=8)
@@ -193,8 +195,8 @@ def robustness_figures(r: Robustness, folder=None) -> dict:
             ax.axvline(tol, color="grey", lw=0.8, ls=":")
         ax.set_xscale("log")
         ax.set_xlim(1e-6, 10)
-        ax.set_xlabel("RMS e over 12-16 s [rad] (stopped runs: not shown, curve ends below "
-                      "100 %)")
+        ax.set_xlabel(f"RMS e over {window_text('sine')} [rad] (stopped runs: not shown, "
+                      "curve ends below 100 %)")
         ax.set_title(f"+/-{100 * lv:g} % on Ce, m, L, R (uniform, {mc} plants)", fontsize=10)
         ax.grid(True, alpha=0.3, which="both")
         ax.legend(fontsize=7, loc="upper left")
@@ -219,8 +221,8 @@ def robustness_figures(r: Robustness, folder=None) -> dict:
         ax.set_title(f"error on {p} only (x at the top: run stopped)", fontsize=10)
         ax.set_xlabel(f"relative error of the plant's {p} [%]")
         ax.grid(True, alpha=0.3, which="both")
-    axes[0, 0].set_ylabel("RMS e over 12-16 s [rad]")
-    axes[1, 0].set_ylabel("RMS e over 12-16 s [rad]")
+    axes[0, 0].set_ylabel(f"RMS e over {window_text('sine')} [rad]")
+    axes[1, 0].set_ylabel(f"RMS e over {window_text('sine')} [rad]")
     axes[0, 0].legend(fontsize=7)
     fig.suptitle("One parameter at a time, nominal controller, sinusoid, 16 s", fontsize=11)
     figs["sweep_robustness_oat.png"] = fig

@@ -368,7 +368,7 @@ HOWTO = """## Running your own sweep
 ```sh
 # region of attraction of both controllers on a 41 x 41 grid, 2 local workers
 .venv/bin/python -m maglev_sym sweep --controller nested sliding --reference sine \\
-    --vary x1_0=lin:-0.6,1.0,41 --vary x3_0=lin:0,10,41 --tail 4 --out roa.csv
+    --vary x1_0=lin:-0.6,1.0,41 --vary x3_0=lin:0,10,41 --tail 8 --out roa.csv
 # 500 random plants (+/-10 % on m and R) for the nested controller, on a Dask cluster
 .venv/bin/python -m maglev_sym sweep --vary x1_0=0.4 --vary x3_0=equilibrium \\
     --vary plant.m=uniform:-0.1,0.1 --vary plant.R=uniform:-0.1,0.1 --samples 500 --seed 1 \\
@@ -400,13 +400,13 @@ def _header(size, args, n_runs, t_sim, wall):
         "every table).",
         "",
         "Outcome of a run: *tracked* = completed the horizon and the RMS tracking error over "
-        f"the steady-state window -- the last {TAIL['sine']:g} s of the sinusoid (half a "
-        f"period), the last {TAIL['bezier']:g} s of the rest-to-rest run (after the transition "
-        "ends at 7 s) -- is below the tolerance (a single final sample misleads: under a "
-        "zero-order hold it can be small by chance while the error oscillates); *large error* "
-        "= completed with a larger error (this includes trajectories that diverge without "
-        "tripping a stop, e.g. with a voltage limit); otherwise the simulator's stop reason "
-        "(`maglev_sym.simulation.STOP_REASONS`).",
+        f"the steady-state window -- the last {TAIL['sine']:g} s of the sinusoid (its last "
+        f"period; analysis/tracking.py), the last {TAIL['bezier']:g} s of the rest-to-rest "
+        "run (after the transition ends at 7 s) -- is below the tolerance (a single final "
+        "sample misleads: under a zero-order hold it can be small by chance while the error "
+        "oscillates); *large error* = completed with a larger error (this includes "
+        "trajectories that diverge without tripping a stop, e.g. with a voltage limit); "
+        "otherwise the simulator's stop reason (`maglev_sym.simulation.STOP_REASONS`).",
         "",
     ])
 
@@ -427,13 +427,13 @@ def header(size, args, n_runs, t_sim, wall) -> str:
         "every table).",
         "",
         "Outcome of a run: *tracked* = completed the horizon and the RMS tracking error over "
-        f"the steady-state window -- the last {TAIL['sine']:g} s of the sinusoid (half a "
-        f"period), the last {TAIL['bezier']:g} s of the rest-to-rest run (after the transition "
-        "ends at 7 s) -- is below the tolerance (a single final sample misleads: under a "
-        "zero-order hold it can be small by chance while the error oscillates); *large error* "
-        "= completed with a larger error (this includes trajectories that diverge without "
-        "tripping a stop, e.g. with a voltage limit); otherwise the simulator's stop reason "
-        "(`maglev_sym.simulation.STOP_REASONS`).",
+        f"the steady-state window -- the last {TAIL['sine']:g} s of the sinusoid (its last "
+        f"period; analysis/tracking.py), the last {TAIL['bezier']:g} s of the rest-to-rest "
+        "run (after the transition ends at 7 s) -- is below the tolerance (a single final "
+        "sample misleads: under a zero-order hold it can be small by chance while the error "
+        "oscillates); *large error* = completed with a larger error (this includes "
+        "trajectories that diverge without tripping a stop, e.g. with a voltage limit); "
+        "otherwise the simulator's stop reason (`maglev_sym.simulation.STOP_REASONS`).",
         "",
     ])
 

@@ -1,0 +1,36 @@
+"""The one definition of "the run tracks", shared by the comparison and the sweeps.
+
+A run *tracks* if it completes its horizon and the RMS of x1 - x1* over the
+steady-state window, the last :data:`TAIL` seconds, is below :data:`TOL`.  The
+region-of-attraction column of ``docs/CONTROLLERS.md`` (:func:`maglev_sym.compare.roa_area`),
+the comparison's tail RMS error, and every map, robustness and sampled-data table of
+``docs/SWEEPS.md`` (:mod:`maglev_sym.analysis.sweeps`) use these constants; nothing else
+states a window.
+
+* sine: horizon 16 s (two periods of the paper's 0.4 + 0.1 sin(pi t / 4)), window the
+  last period, t in [8, 16] s (issue 13's target: "tail RMS error (last period)");
+* bezier: horizon 10 s, window the rest phase after the transition, t in [7, 10] s.
+"""
+
+from __future__ import annotations
+
+__all__ = ["TOL", "HORIZON", "TAIL", "tail_start", "window_text"]
+
+#: tolerance on the steady-state RMS error of a run that tracks, rad
+TOL = 1e-3
+#: horizon of a run, s, per reference
+HORIZON = {"sine": 16.0, "bezier": 10.0}
+#: steady-state window, s: the last period of the sine, the rest phase of the Bezier run
+TAIL = {"sine": 8.0, "bezier": 3.0}
+
+
+def tail_start(reference: str) -> float:
+    """Start of the steady-state window of ``reference``, s (ValueError if unknown)."""
+    if reference not in TAIL:
+        raise ValueError(f"reference must be one of {sorted(TAIL)}, got {reference!r}")
+    return HORIZON[reference] - TAIL[reference]
+
+
+def window_text(reference: str) -> str:
+    """``"8-16 s"``: the window of ``reference`` for figure labels."""
+    return f"{tail_start(reference):g}-{HORIZON[reference]:g} s"
