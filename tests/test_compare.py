@@ -155,3 +155,29 @@ def test_demo_runs_the_comparison_unless_told_not_to(monkeypatch):
     for argv in (["demo"], ["demo", "--compare", "full"], ["demo", "--compare", "none"]):
         assert cli.main(argv) == 0
     assert seen == [True, "full", False]
+
+
+def test_one_tracking_definition_for_the_comparison_and_the_sweeps(monkeypatch):
+    """The comparison's tail RMS and RoA column and the sweeps' maps use the one window
+    of analysis/tracking.py, the last sine period (kills the old split: 8 s in the
+    comparison, 4 s in the sweeps, and a RoA sweep with a window of its own)."""
+    from maglev_sym import sweeps as S
+    from maglev_sym.analysis import sweeps as A
+    from maglev_sym.analysis import tracking
+
+    assert tracking.TAIL["sine"] == 8.0 == C.T_FINAL - C.TAIL_START == A.TAIL["sine"]
+    assert C.TARGET == A.TOL_STRICT == tracking.TOL and C.T_FINAL == A.T_SINE
+    sw = A.sweep_of("sine", controller="nested", axes={"x1_0": 0.4, "x3_0": 5.4655})
+    assert (sw.t_final, sw.tail, sw.tol) == (C.T_FINAL, C.T_FINAL - C.TAIL_START, C.TARGET)
+    seen = []
+
+    def fake(sweep, **kw):
+        seen.append(sweep)
+        raise RuntimeError("stop")
+
+    monkeypatch.setattr(S, "run_sweep", fake)
+    with pytest.raises(RuntimeError, match="stop"):
+        C.roa_area((C.Row("nested", "nested"),), grid=(2, 2), workers=1)
+    assert (seen[0].t_final, seen[0].tail, seen[0].tol) == (sw.t_final, sw.tail, sw.tol)
+    with pytest.raises(ValueError, match="reference"):
+        tracking.tail_start("step")
