@@ -435,9 +435,9 @@ PINNED: dict[tuple[str, str], dict[str, int]] = {
     },
 }
 
-# the later additions (tick-count entry points, nested_integral), in their own module
-from .static_pins_added import NESTED_INTEGRAL, TICKS  # noqa: E402  (data after PINNED)
+# the later additions (tick-count entry points, nested_integral, super_twisting), in their own module
+from .static_pins_added import NESTED_INTEGRAL, SUPER_TWISTING, TICKS  # noqa: E402
 
-for _block in (TICKS, NESTED_INTEGRAL):
+for _block in (TICKS, NESTED_INTEGRAL, SUPER_TWISTING):
     for _key, _sites in _block.items():
         PINNED.setdefault(_key, {}).update(_sites)

@@ -1,10 +1,10 @@
 """Pinned static-analysis counts of the later additions to the generated API (data of
 :mod:`.static_pins`, which merges them into ``PINNED``): the tick-count entry points
-and the nested_integral controller's functions."""
+the nested_integral and super_twisting controllers' functions."""
 
 from __future__ import annotations
 
-__all__ = ["TICKS", "NESTED_INTEGRAL"]
+__all__ = ["TICKS", "NESTED_INTEGRAL", "SUPER_TWISTING"]
 
 # ---- issue 15 item 4 (branch capi): the tick-count time entry points ref_<name>_ticks
 # and their static helpers (two_sum, two_prod, dd_add, tick_time, reduce_period,
@@ -152,5 +152,88 @@ NESTED_INTEGRAL: dict[tuple[str, str], dict[str, int]] = {
         'maglev_f32.c:maglevf_nested_integral_batch': 1,
         'maglev_f32.c:maglevf_nested_integral_lyapunov_batch': 1,
         'maglev_f32.c:maglevf_stage_nested_integral_batch': 1,
+    },
+}
+
+
+#: the super_twisting controller's functions (issue 13 item 3: a second controller with an
+#: internal state, the integral z of the super-twisting term): the same kinds and sites as
+#: nested_integral's, each covered by the same allowance of static_analysis.ALLOWED -- the
+#: kernels' CasADi work-vector names and derived coefficients (the 1/2 of 1/p, the -2 of h,
+#: the +-1 of sign(sigma), CasADi's 0.5 threshold of its boolean selects), the wrappers'
+#: argument names and buffer lengths,
+#: the unused-in-one-file batch forms and the exported default/length macros; no cognitive
+#: complexity finding (a single sign switch and the anti-windup test)
+SUPER_TWISTING: dict[tuple[str, str], dict[str, int]] = {
+    ('clang-tidy', 'bugprone-easily-swappable-parameters'): {
+        'maglev.c:maglev_k_stage_super_twisting': 1,
+        'maglev.c:maglev_k_super_twisting': 1,
+        'maglev.c:maglev_k_super_twisting_surface': 1,
+        'maglev_f32.c:maglevf_k_stage_super_twisting': 1,
+        'maglev_f32.c:maglevf_k_super_twisting': 1,
+        'maglev_f32.c:maglevf_k_super_twisting_surface': 1,
+    },
+    ('clang-tidy', 'readability-identifier-length'): {
+        'maglev.c:maglev_k_stage_super_twisting': 11,
+        'maglev.c:maglev_k_super_twisting': 11,
+        'maglev.c:maglev_k_super_twisting_surface': 11,
+        'maglev.c:maglev_stage_super_twisting': 2,
+        'maglev.c:maglev_stage_super_twisting_batch': 3,
+        'maglev.c:maglev_super_twisting': 2,
+        'maglev.c:maglev_super_twisting_batch': 3,
+        'maglev.c:maglev_super_twisting_surface': 2,
+        'maglev.c:maglev_super_twisting_surface_batch': 3,
+        'maglev.c:maglev_valid_super_twisting': 1,
+        'maglev_f32.c:maglevf_k_stage_super_twisting': 11,
+        'maglev_f32.c:maglevf_k_super_twisting': 11,
+        'maglev_f32.c:maglevf_k_super_twisting_surface': 11,
+        'maglev_f32.c:maglevf_stage_super_twisting': 2,
+        'maglev_f32.c:maglevf_stage_super_twisting_batch': 3,
+        'maglev_f32.c:maglevf_super_twisting': 2,
+        'maglev_f32.c:maglevf_super_twisting_batch': 3,
+        'maglev_f32.c:maglevf_super_twisting_surface': 2,
+        'maglev_f32.c:maglevf_super_twisting_surface_batch': 3,
+        'maglev_f32.c:maglevf_valid_super_twisting': 1,
+    },
+    ('clang-tidy', 'readability-magic-numbers'): {
+        'maglev.c:maglev_k_stage_super_twisting': 11,
+        'maglev.c:maglev_k_super_twisting': 6,
+        'maglev.c:maglev_k_super_twisting_surface': 6,
+        'maglev.c:maglev_stage_super_twisting': 3,
+        'maglev.c:maglev_super_twisting_surface': 2,
+        'maglev_f32.c:maglevf_k_stage_super_twisting': 11,
+        'maglev_f32.c:maglevf_k_super_twisting': 6,
+        'maglev_f32.c:maglevf_k_super_twisting_surface': 6,
+        'maglev_f32.c:maglevf_stage_super_twisting': 3,
+        'maglev_f32.c:maglevf_super_twisting_surface': 2,
+    },
+    ('clang-tidy', 'readability-uppercase-literal-suffix'): {
+        'maglev_f32.c:maglevf_k_stage_super_twisting': 5,
+        'maglev_f32.c:maglevf_k_super_twisting': 5,
+        'maglev_f32.c:maglevf_k_super_twisting_surface': 4,
+    },
+    ('cppcheck', 'misra-c2012-2.5'): {
+        'maglev.h:#define MAGLEV_DEFAULT_super_twisting': 1,
+        'maglev.h:#define MAGLEV_DEFAULT_xa_super_twisting': 1,
+        'maglev.h:#define MAGLEV_LEN_super_twisting': 1,
+        'maglev.h:#define MAGLEV_LEN_xa_super_twisting': 1,
+        'maglev_f32.h:#define MAGLEVF_DEFAULT_super_twisting': 1,
+        'maglev_f32.h:#define MAGLEVF_DEFAULT_xa_super_twisting': 1,
+    },
+    ('cppcheck', 'misra-c2012-8.7'): {
+        'maglev.c:maglev_stage_super_twisting': 1,
+        'maglev.c:maglev_super_twisting': 1,
+        'maglev.c:maglev_super_twisting_surface': 1,
+        'maglev_f32.c:maglevf_stage_super_twisting': 1,
+        'maglev_f32.c:maglevf_super_twisting': 1,
+        'maglev_f32.c:maglevf_super_twisting_surface': 1,
+    },
+    ('cppcheck', 'unusedFunction'): {
+        'maglev.c:maglev_stage_super_twisting_batch': 1,
+        'maglev.c:maglev_super_twisting_batch': 1,
+        'maglev.c:maglev_super_twisting_surface_batch': 1,
+        'maglev_f32.c:maglevf_stage_super_twisting_batch': 1,
+        'maglev_f32.c:maglevf_super_twisting_batch': 1,
+        'maglev_f32.c:maglevf_super_twisting_surface_batch': 1,
     },
 }
