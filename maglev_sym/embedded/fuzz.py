@@ -100,7 +100,8 @@ def run_fuzz(seconds: float = 20.0, base: Path | None = None, seed: int = 1) -> 
         for mode in SEED_MODES:
             (corpus / f"seed{f}_{mode}").write_bytes(bytes([f, mode]))
             (corpus / f"seed{f}_{mode}_nan").write_bytes(bytes([f, mode]) + _NAN_SLOT)
-        (corpus / f"seed{f}_null").write_bytes(bytes([f, 0x70, 0]))
+        for mode in (0x70, 0x71, 0x72, 0x73):  # a NULL argument: each variant and form seeded
+            (corpus / f"seed{f}_null{mode:x}").write_bytes(bytes([f, mode, 0]))
     nf = len(api.functions())
     for f in range(nf, nf + len(api.tick_function_names())):  # the *_ticks entry points
         for mode in (0, 1):

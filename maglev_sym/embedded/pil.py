@@ -341,7 +341,7 @@ def _compare_fn(name, inputs, tgt_f, tgt_d, n_out) -> FnComparison:
     hdf, sdf = ld.batch(name, *[a.astype(np.float64) for a in xf], check=False)
     xdf = [a.astype(np.float64) if a.ndim > 1 else np.tile(a.astype(np.float64), (n, 1))
            for a in xf]
-    _, m, _ = running_error(kernels()[name], xdf)
+    _, m, amb = running_error(kernels()[name], xdf)  # amb: sign() within 4 u m of 0, not compared
     st_f = np.array([tgt_f[i][0] for i in range(n)])
     st_d = np.array([tgt_d[i][0] for i in range(n)])
     ok_f = st_f == 0
@@ -355,17 +355,17 @@ def _compare_fn(name, inputs, tgt_f, tgt_d, n_out) -> FnComparison:
             od[i] = np.asarray(tgt_d[i][1])
     mism = int((st_f != sf).sum() + (st_d != sd).sum())
     bf = ok_f & (sf == 0)
-    bd = ok_d & (sd == 0)
+    bd, cf = ok_d & (sd == 0), bf & ~amb
     ulp_f = ulp_distance(of[bf], hf[bf]) if bf.any() else np.zeros((0, n_out), dtype=np.int64)
     ulp_d = ulp_distance(od[bd], hd[bd], np.float64) if bd.any() else np.zeros((0, n_out),
                                                                                  dtype=np.int64)
     with np.errstate(divide="ignore", invalid="ignore"):
-        e_same = np.abs(of[bf].astype(float) - hf[bf].astype(float))
-        r_same = np.where(e_same == 0, 0.0, e_same / (U_FLOAT * m[bf]))
-        bdf = ok_f & (sdf == 0)
+        e_same = np.abs(of[cf].astype(float) - hf[cf].astype(float))
+        r_same = np.where(e_same == 0, 0.0, e_same / (U_FLOAT * m[cf]))
+        bdf = ok_f & (sdf == 0) & ~amb
         e_dd = np.abs(of[bdf].astype(float) - hdf[bdf])
         r_dd = np.where(e_dd == 0, 0.0, e_dd / (U_FLOAT * m[bdf]))
-        bm = ok_f & (sd == 0)
+        bm = ok_f & (sd == 0) & ~amb
         den = np.abs(hd[bm])
         rel = np.where(den > 0, np.abs(of[bm].astype(float) - hd[bm]) / np.where(den > 0, den, 1),
                        0.0)
