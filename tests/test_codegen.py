@@ -78,10 +78,14 @@ RULES = {
     # integral action (docs/NESTED_INTEGRAL.md): the state argument is (x, z)
     "nested_integral": ("gap", "low_gain"), "nested_integral_lyapunov": ("gap", "low_gain"),
     "stage_nested_integral": ("gap", "low_gain"),
+    # super-twisting (docs/SUPER_TWISTING.md): the state argument is (x, z)
+    "super_twisting": ("gap", "low_gain"), "super_twisting_surface": ("gap", "low_gain"),
+    "stage_super_twisting": ("gap", "low_gain"),
     # runtime limits (docs/C_CONTRACT.md): the checks against limits.gap_min and p_min
     "nested_limited": ("gap", "low_gain"), "sliding_limited": ("gap", "low_gain"),
     "linearizing_limited": ("gap", "low_gain"), "lqr_limited": ("gap", "low_gain"),
     "sliding_bl_limited": ("gap", "low_gain"), "nested_integral_limited": ("gap", "low_gain"),
+    "super_twisting_limited": ("gap", "low_gain"),
 }
 #: which validity rule applies to each input of each function (None: none)
 VALIDITY = {
@@ -105,12 +109,17 @@ VALIDITY = {
     "nested_integral": (None, None, "plant", "nested_integral", "umax"),
     "nested_integral_lyapunov": (None, None, "plant", "nested_integral"),
     "stage_nested_integral": (None, None, "plant", "plant", "nested_integral", "umax"),
+    # super_twisting: every gain positive (the "sliding" rule)
+    "super_twisting": (None, None, "plant", "sliding", "umax"),
+    "super_twisting_surface": (None, None, "plant", "sliding"),
+    "stage_super_twisting": (None, None, "plant", "plant", "sliding", "umax"),
     "nested_limited": (None, None, "plant", "nested", "limits"),
     "sliding_limited": (None, None, "plant", "sliding", "limits"),
     "linearizing_limited": (None, None, "plant", "linearizing", "limits"),
     "lqr_limited": (None, None, "plant", None, "limits"),
     "sliding_bl_limited": (None, None, "plant", "sliding", "limits"),
     "nested_integral_limited": (None, None, "plant", "nested_integral", "limits"),
+    "super_twisting_limited": (None, None, "plant", "sliding", "limits"),
 }
 
 
@@ -362,10 +371,11 @@ def test_every_function_has_a_parity_test():
     from test_baselines import INPUTS as BASELINE_INPUTS
     from test_limited import INPUTS as LIMITED_INPUTS
     from test_nested_integral_parity import INPUTS as NI_INPUTS
+    from test_super_twisting_parity import INPUTS as ST_INPUTS
 
-    NI_INPUTS = {**NI_INPUTS, **LIMITED_INPUTS}  # noqa: N806 (the *_limited: test_limited.py)
-    assert set(FUNCTIONS) == set(PARITY_FUNCTIONS) | set(BASELINE_INPUTS) | set(NI_INPUTS)
-    assert not set(PARITY_FUNCTIONS) & (set(BASELINE_INPUTS) | set(NI_INPUTS))
+    others = set(BASELINE_INPUTS) | set(NI_INPUTS) | set(ST_INPUTS) | set(LIMITED_INPUTS)
+    assert set(FUNCTIONS) == set(PARITY_FUNCTIONS) | others
+    assert not set(PARITY_FUNCTIONS) & others
 
 
 @pytest.mark.parametrize("name", PARITY_FUNCTIONS)
@@ -482,6 +492,7 @@ def _base():
                      np.array([1.5, 1.5, 1.0, 2.0]))
     # integral action: the state (x, z) and its declared default gains
     xa, ni = np.append(x, 0.01), np.array([1.0, 3.0, 1.2, 0.5, 5.5])
+    st = np.array([2.449489742783178, 3.0, 1.0, 2.0])  # super_twisting defaults
     return {
         "plant_rhs": [x, np.array([1.0]), PAPER_PLANT],
         "flat_map": [x, PAPER_PLANT],
@@ -509,11 +520,15 @@ def _base():
         "nested_integral": [xa, ref, PAPER_PLANT, ni, np.array([30.0])],
         "nested_integral_lyapunov": [xa, ref, PAPER_PLANT, ni],
         "stage_nested_integral": [xa, ref, PAPER_PLANT, PAPER_PLANT, ni, np.array([np.inf])],
-        **{f"{n}_limited": [xa if n == "nested_integral" else x, ref, PAPER_PLANT, g,
-                            np.array([SIN_MIN, P_MIN, 30.0])]
+        "super_twisting": [xa, ref, PAPER_PLANT, st, np.array([30.0])],
+        "super_twisting_surface": [xa, ref, PAPER_PLANT, st],
+        "stage_super_twisting": [xa, ref, PAPER_PLANT, PAPER_PLANT, st, np.array([np.inf])],
+        **{f"{n}_limited": [xa if n in ("nested_integral", "super_twisting") else x, ref,
+                            PAPER_PLANT, g, np.array([SIN_MIN, P_MIN, 30.0])]
            for n, g in (("nested", np.array([1.0, 3.0, 1.5, 1.0])),
                         ("sliding", np.array([20.0, 36.0, 24.0])), ("linearizing", lin),
-                        ("lqr", lqr), ("sliding_bl", sbl), ("nested_integral", ni))},
+                        ("lqr", lqr), ("sliding_bl", sbl), ("nested_integral", ni),
+                        ("super_twisting", st))},
     }
 
 
