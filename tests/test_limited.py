@@ -268,8 +268,10 @@ def _plain_sampler(name):
     import test_baselines
     import test_codegen
     import test_nested_integral_parity
+    import test_super_twisting_parity
 
-    for mod in (test_codegen, test_baselines, test_nested_integral_parity):
+    for mod in (test_codegen, test_baselines, test_nested_integral_parity,
+                test_super_twisting_parity):
         if name in mod.INPUTS:
             return mod.INPUTS[name]
     raise KeyError(name)
