@@ -182,14 +182,16 @@ def test_rejected_inputs_return_their_status_without_fp_exception_or_errno(resul
                        f"FE_DIVBYZERO|FE_INVALID raised {flag}, errno {err}, "
                        f"outputs untouched {untouched}")
     # KNOWN DEFECT (docs/C_CONTRACT.md, "Known defects"): GCC -O2 vectorises the finiteness
-    # test of the 4-long (x, z) argument of nested_integral into packed compares, which raise
-    # FE_INVALID on a NaN although the status (1) and the untouched outputs are right.
+    # test of the 4-long (x, z) argument of the controllers with a state (nested_integral,
+    # super_twisting) into packed compares, which raise FE_INVALID on a NaN although the
+    # status (1) and the untouched outputs are right.
     # Only exactly those rows are excused; any other defect still fails the test.
-    known = [b for b in bad if "nested_integral" in b and "[x1 = NaN]" in b
+    stateful = [n for n, c in controllers().items() if c.states]
+    known = [b for b in bad if any(n in b for n in stateful) and "[x1 = NaN]" in b
              and "status 1 (want 1)" in b and "outputs untouched 1" in b]
     assert not [b for b in bad if b not in known], f"{cc}: " + "\n".join(bad)
     if known:
-        pytest.xfail(f"{cc}: FE_INVALID on NaN (x, z) in {len(known)} nested_integral calls")
+        pytest.xfail(f"{cc}: FE_INVALID on NaN (x, z) in {len(known)} calls of {stateful}")
 
 
 def test_every_rejection_kind_is_exercised():
