@@ -151,8 +151,8 @@ def test_sigma_reaches_zero_and_the_input_does_not_chatter():
     """Second-order sliding: |sigma| <= 1e-5 rad/s^2 from t = 0.5 s on (from -0.157), and a
     continuous u: total variation per second under a fifth of the paper's sliding mode and
     no step-to-step jump above 0.05 V (its sign(sigma) jumps by ~7.7 V).  Kills the
-    mutant sign(sigma) for |sigma|^(1/2) sign(sigma) (a first-order, chattering law) and
-    k1 -> 0 (no reaching term: sigma oscillates)."""
+    mutant sign(sigma) for |sigma|^(1/2) sign(sigma) in the law (a first-order, chattering
+    law; run on the regenerated C, it fails here and in the C API test)."""
     st = ms.simulate("super_twisting", "sine", x0=X0, t_final=16.0, dt=1e-3)
     sl = ms.simulate("sliding", "sine", x0=X0, t_final=16.0, dt=1e-3)
     assert st.completed and sl.completed
