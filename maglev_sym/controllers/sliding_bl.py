@@ -6,10 +6,9 @@ paper's (33).  On the true closed loop sigma' = -W sign(sigma) outside the layer
 |sigma| > phi (the paper's reaching law) and sigma' = -(W / phi) sigma inside it, so
 the input is continuous and does not chatter.
 
-Why not super-twisting: the super-twisting algorithm needs an integral state
-(v = -k1 |sigma|^(1/2) sign(sigma) + z, z' = -k2 sign(sigma)), and the generated
-simulator has no controller states; the boundary layer is the stateless
-chattering-free alternative.
+The boundary layer is the stateless chattering-free alternative; the super-twisting
+algorithm (v = -k1 |sigma|^(1/2) sign(sigma) + z, z' = -k2 sign(sigma)) needs an
+integral state and is its own plugin, :mod:`maglev_sym.controllers.super_twisting`.
 
 Matched bandwidth (docs/CONTROLLERS.md): inside the layer the error chain is linear with
 characteristic polynomial (s + W/phi)(s^2 + lambda2 s + lambda1).  The defaults
