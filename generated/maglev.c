@@ -6,6 +6,7 @@
 #include <float.h>
 #include <math.h>
 #include <stddef.h>
+#include <string.h>
 #include "maglev.h"
 
 /* the checks need IEEE NaN and infinity: refuse fast-math builds */
@@ -15,12 +16,21 @@
 
 /* ---- input validation (printed from the declared constraints) ---- */
 
+#if (DBL_MANT_DIG != 53) || (DBL_MAX_EXP != 1024)
+#error "maglev_all_finite reads the IEEE 754 binary64 bit pattern of double"
+#endif
+
+/* infinity or NaN <=> exponent field all ones: an integer test of the bit pattern, which
+   no compiler turns into a floating-point compare (GCC vectorised isfinite() into packed
+   ordered compares, raising FE_INVALID on a quiet NaN) */
 static int maglev_all_finite(const double *v, int n)
 {
   int i;
   int ok = 1;
   for (i = 0; i < n; ++i) {
-    if (isfinite(v[i]) == 0) {
+    uint64_t bits;
+    (void)memcpy(&bits, &v[i], sizeof(bits));
+    if ((bits & 0x7FF0000000000000ULL) == 0x7FF0000000000000ULL) {
       ok = 0;
     }
   }

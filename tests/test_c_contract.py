@@ -49,6 +49,9 @@ NOMINAL.update({name: [f.default for f in c.gains.fields] for name, c in control
 NOMINAL.update({f"xa_{name}": NOMINAL["x"] + [0.0] * len(c.states)
                 for name, c in controllers().items() if c.states})
 COMPILERS = [c for c in dict.fromkeys([find_compiler(), "gcc", "clang"]) if shutil.which(c)]
+#: (compiler, optimisation) of each harness build: the strict flags' -O2, and GCC at -O3
+#: (more vectorisation; GCC 12 -O2 had vectorised isfinite() into signalling compares)
+BUILDS = [(c, "-O2") for c in COMPILERS] + [(c, "-O3") for c in COMPILERS if c == "gcc"]
 
 
 def _cases():
@@ -139,21 +142,21 @@ def _harness(cases) -> str:
     return "\n".join(C)
 
 
-@pytest.fixture(scope="module", params=COMPILERS)
+@pytest.fixture(scope="module", params=BUILDS, ids=[" ".join(b) for b in BUILDS])
 def results(request, tmp_path_factory):
-    cc = request.param
-    d = tmp_path_factory.mktemp(f"contract_{cc}")
+    cc, opt = request.param
+    d = tmp_path_factory.mktemp(f"contract_{cc}{opt}")
     cases = _cases()
     (d / "h.c").write_text(_harness(cases))
     exe = d / "h"
-    flags = [f for f in STRICT_FLAGS if f != "-pedantic"]
+    flags = [f for f in STRICT_FLAGS if f not in ("-pedantic", "-O2")] + [opt]
     subprocess.run([cc, *flags, "-Wno-overflow", f"-I{GEN}", str(d / "h.c"), str(GEN / "maglev.c"),
                     str(GEN / "maglev_f32.c"), "-o", str(exe), "-lm"], check=True,
                    capture_output=True, text=True)
     lines = subprocess.run([str(exe)], check=True, capture_output=True,
                            text=True).stdout.splitlines()
     control = lines[0].split("|")
-    return cc, cases, control, [ln.split("|") for ln in lines[1:]]
+    return f"{cc} {opt}", cases, control, [ln.split("|") for ln in lines[1:]]
 
 
 def test_harness_sees_a_division_by_zero(results):
@@ -166,8 +169,10 @@ def test_rejected_inputs_return_their_status_without_fp_exception_or_errno(resul
     """Kills: sqrt before the domain check (FE_INVALID, errno = EDOM on glibc), division
     by sin^2 x1 or by p before the singular / low-gain checks (FE_DIVBYZERO), a validator
     that accepts subnormal parameters or overflowing derived constants (status 0 or 6
-    instead of 2), umax NaN / <= 0 read as "no limit" (status 0 instead of 2), and any
-    output written on error (sentinel)."""
+    instead of 2), umax NaN / <= 0 read as "no limit" (status 0 instead of 2), any
+    output written on error (sentinel), and an ``all_finite`` written with ``isfinite()``
+    (GCC -O2 / -O3 vectorise it for the 4-long (x, z) of nested_integral into packed
+    ordered compares: FE_INVALID on x1 = NaN, 6 rows per GCC build)."""
     cc, cases, _, rows = results
     assert len(rows) == len(cases)
     bad = []
@@ -179,15 +184,7 @@ def test_rejected_inputs_return_their_status_without_fp_exception_or_errno(resul
             bad.append(f"{variant} {name} [{what}]: status {s} (want {expect}), "
                        f"FE_DIVBYZERO|FE_INVALID raised {flag}, errno {err}, "
                        f"outputs untouched {untouched}")
-    # KNOWN DEFECT (docs/C_CONTRACT.md, "Known defects"): GCC -O2 vectorises the finiteness
-    # test of the 4-long (x, z) argument of nested_integral into packed compares, which raise
-    # FE_INVALID on a NaN although the status (1) and the untouched outputs are right.
-    # Only exactly those rows are excused; any other defect still fails the test.
-    known = [b for b in bad if "nested_integral" in b and "[x1 = NaN]" in b
-             and "status 1 (want 1)" in b and "outputs untouched 1" in b]
-    assert not [b for b in bad if b not in known], f"{cc}: " + "\n".join(bad)
-    if known:
-        pytest.xfail(f"{cc}: FE_INVALID on NaN (x, z) in {len(known)} nested_integral calls")
+    assert not bad, f"{cc}: " + "\n".join(bad)
 
 
 def test_every_rejection_kind_is_exercised():

@@ -406,7 +406,7 @@ def render_source(specs, dhash, prec: Precision = DOUBLE, header: str | None = N
     header = header or (f"{plant.file_stem}.h" if prec is DOUBLE else f"{plant.file_stem}_f32.h")
     src = f"{plant.file_stem}.c" if prec is DOUBLE else f"{plant.file_stem}_f32.c"
     L = [BANNER.format(gen=GENERATOR, h=dhash), "#include <float.h>", "#include <math.h>",
-         "#include <stddef.h>", f'#include "{header}"', "", *ieee_guard(src)]
+         "#include <stddef.h>", "#include <string.h>", f'#include "{header}"', "", *ieee_guard(src)]
     L.append("/* ---- input validation (printed from the declared constraints) ---- */")
     L.append(_validators(specs, tg))
     L.append("/* ---- kernels printed from the CasADi SX algorithm of each derived function ---- */")

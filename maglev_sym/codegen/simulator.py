@@ -143,7 +143,8 @@ def render_simulator(plant, specs, dhash) -> dict[str, str]:
     stage_specs = [by_name[f"stage_{c.name}"] for c in ctrls]
     lay = stage_layout(stage_specs)
 
-    C = [banner, "#include <float.h>", "#include <math.h>", "#include <stddef.h>", "",
+    C = [banner, "#include <float.h>", "#include <math.h>", "#include <stddef.h>",
+         "#include <string.h>", "",
          f'#include "{stem}_sim.h"', "",
          *ieee_guard(f"{stem}_sim.c")]
     C += [f"#define {mp}SIM_NO {lay.n_all} /* stage kernel outputs: xdot, u, gap, p */", "",

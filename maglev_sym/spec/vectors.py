@@ -382,18 +382,39 @@ class VectorValue:
 def c_range_helpers(prec, h: str) -> str:
     """C source of ``<h>all_finite`` and ``<h>all_positive`` (positive *normal*) for type T.
 
-    ``all_finite`` uses only ``isfinite`` (no comparison with a NaN, which would raise
-    FE_INVALID); ``all_positive`` is called on finite vectors only.
+    ``all_finite`` tests the bit pattern (exponent field all ones: infinity or NaN),
+    copied by ``memcpy`` into an unsigned integer of the same width: integer operations
+    only, so no compiler can turn it into a floating-point comparison.  GCC 12 at -O2
+    vectorised the former ``isfinite()`` loop into packed ordered compares, which raise
+    FE_INVALID on a quiet NaN (docs/C_CONTRACT.md); the integer test is also immune to
+    fast-math (which the sources refuse anyway).  The source needs ``<stdint.h>`` and
+    ``<string.h>`` and refuses, by ``#error``, a type that is not IEEE 754 binary64 /
+    binary32.  ``all_positive`` is called on finite vectors only.
     """
     T = prec.ctype
-    lo = _C_LIMITS["double" if T == "double" else "float"][0]
+    dbl = T == "double"
+    lo = _C_LIMITS["double" if dbl else "float"][0]
+    U, mask, mant, emax, fmt = (("uint64_t", "0x7FF0000000000000ULL", "DBL_MANT_DIG 53",
+                                 "DBL_MAX_EXP 1024", "binary64") if dbl else
+                                ("uint32_t", "0x7F800000UL", "FLT_MANT_DIG 24",
+                                 "FLT_MAX_EXP 128", "binary32"))
+    (mn, mv), (en, ev) = mant.split(), emax.split()
     return f"""
+#if ({mn} != {mv}) || ({en} != {ev})
+#error "{h}all_finite reads the IEEE 754 {fmt} bit pattern of {T}"
+#endif
+
+/* infinity or NaN <=> exponent field all ones: an integer test of the bit pattern, which
+   no compiler turns into a floating-point compare (GCC vectorised isfinite() into packed
+   ordered compares, raising FE_INVALID on a quiet NaN) */
 static int {h}all_finite(const {T} *v, int n)
 {{
   int i;
   int ok = 1;
   for (i = 0; i < n; ++i) {{
-    if (isfinite(v[i]) == 0) {{
+    {U} bits;
+    (void)memcpy(&bits, &v[i], sizeof(bits));
+    if ((bits & {mask}) == {mask}) {{
       ok = 0;
     }}
   }}
