@@ -189,112 +189,177 @@ static void ball_sim_pre_nested(const double *plant, const double *plant_ctrl, c
   out[20] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_nested(const double *x, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_nested(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  double w20;
-  double w21;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = x[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w1 = w1 + w2;
-  out[1] = w1;
-  w1 = q[19];
-  w2 = umax[0];
-  w7 = -w2;
-  w8 = q[2];
-  w8 = w8 * w6;
-  w9 = ref[3];
-  w10 = q[15];
-  w11 = q[13];
-  w12 = q[12];
-  w13 = q[11];
-  w14 = q[10];
-  w15 = q[3];
-  w16 = ref[1];
-  w16 = w0 - w16;
-  w15 = w15 * w16;
-  w17 = q[6];
-  w18 = q[4];
-  w19 = ref[2];
-  w18 = w18 - w19;
-  w19 = q[5];
-  w19 = w19 * w4;
-  w19 = w19 / w6;
-  w18 = w18 + w19;
-  w17 = w17 * w18;
-  w15 = w15 + w17;
-  w19 = q[9];
-  w20 = q[8];
-  w21 = ref[0];
-  w21 = w5 - w21;
-  w21 = w21 + w17;
-  w17 = q[7];
-  w17 = w17 * w16;
-  w21 = w21 + w17;
-  w20 = (w20 > w21) ? w20 : w21;
-  w19 = (w19 < w20) ? w19 : w20;
-  w15 = w15 + w19;
-  w14 = w14 * w15;
-  w13 = (w13 > w14) ? w13 : w14;
-  w12 = (w12 < w13) ? w12 : w13;
-  w11 = w11 * w12;
-  w12 = q[14];
-  w12 = w12 * w18;
-  w11 = w11 + w12;
-  w10 = w10 * w11;
-  w9 = w9 + w10;
-  w10 = q[16];
-  w4 = w10 * w4;
-  w11 = q[17];
-  w11 = w11 * w5;
-  w12 = q[18];
-  w12 = w12 * w0;
-  w11 = w11 + w12;
-  w4 = w4 * w11;
-  w11 = w6 * w5;
-  w4 = w4 / w11;
-  w9 = w9 + w4;
-  w8 = w8 * w9;
-  w8 = w8 / w3;
-  w7 = (w7 > w8) ? w7 : w8;
-  w2 = (w2 < w7) ? w2 : w7;
-  w1 = w1 * w2;
-  w7 = q[20];
-  w7 = w7 * w3;
-  w1 = w1 + w7;
-  out[2] = w1;
-  out[3] = w2;
-  out[4] = w5;
-  w10 = w10 * w3;
-  w10 = w10 / w6;
-  out[5] = w10;
+  int status;
+  w6 = x[0];
+  out[4] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w55;
+    double w74;
+    double w75;
+    w3 = x[2];
+    w7 = w6 * w6;
+    w55 = q[16];
+    w74 = w55 * w3;
+    w75 = w74 / w7;
+    out[5] = w75;
+    if (!(fabs(w75) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[19];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = q[15];
+      w17 = q[13];
+      w18 = q[12];
+      w19 = q[11];
+      w20 = q[10];
+      w21 = q[3];
+      w22 = ref[1];
+      w23 = w0 - w22;
+      w24 = w21 * w23;
+      w25 = q[6];
+      w26 = q[4];
+      w27 = ref[2];
+      w28 = w26 - w27;
+      w29 = q[5];
+      w30 = w29 * w4;
+      w31 = w30 / w7;
+      w32 = w28 + w31;
+      w33 = w25 * w32;
+      w34 = w24 + w33;
+      w35 = q[9];
+      w36 = q[8];
+      w37 = ref[0];
+      w38 = w6 - w37;
+      w39 = w38 + w33;
+      w40 = q[7];
+      w41 = w40 * w23;
+      w42 = w39 + w41;
+      w43 = (w36 > w42) ? w36 : w42;
+      w44 = (w35 < w43) ? w35 : w43;
+      w45 = w34 + w44;
+      w46 = w20 * w45;
+      w47 = (w19 > w46) ? w19 : w46;
+      w48 = (w18 < w47) ? w18 : w47;
+      w49 = w17 * w48;
+      w50 = q[14];
+      w51 = w50 * w32;
+      w52 = w49 + w51;
+      w53 = w16 * w52;
+      w54 = w15 + w53;
+      w56 = w55 * w4;
+      w57 = q[17];
+      w58 = w57 * w6;
+      w59 = q[18];
+      w60 = w59 * w0;
+      w61 = w58 + w60;
+      w62 = w56 * w61;
+      w63 = w7 * w6;
+      w64 = w62 / w63;
+      w65 = w54 + w64;
+      w66 = w14 * w65;
+      w67 = w66 / w3;
+      w68 = (w12 > w67) ? w12 : w67;
+      w69 = (w11 < w68) ? w11 : w68;
+      w70 = w10 * w69;
+      w71 = q[20];
+      w72 = w71 * w3;
+      w73 = w70 + w72;
+      out[2] = w73;
+      out[3] = w69;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_nested (nominal: plant_ctrl = plant) */
@@ -363,108 +428,169 @@ static void ball_sim_pre_nested_nom(const double *plant, const double *gains, do
   out[18] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_nested_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_nested_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  double w20;
-  double w21;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = x[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w7 = w1 + w2;
-  out[1] = w7;
-  w7 = q[17];
-  w8 = umax[0];
-  w9 = -w8;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = q[13];
-  w13 = q[11];
-  w14 = q[10];
-  w15 = q[9];
-  w16 = q[8];
-  w17 = q[3];
-  w18 = ref[1];
-  w18 = w0 - w18;
-  w17 = w17 * w18;
-  w19 = q[4];
-  w20 = ref[2];
-  w1 = w1 - w20;
-  w1 = w1 + w2;
-  w19 = w19 * w1;
-  w17 = w17 + w19;
-  w2 = q[7];
-  w20 = q[6];
-  w21 = ref[0];
-  w21 = w5 - w21;
-  w21 = w21 + w19;
-  w19 = q[5];
-  w19 = w19 * w18;
-  w21 = w21 + w19;
-  w20 = (w20 > w21) ? w20 : w21;
-  w2 = (w2 < w20) ? w2 : w20;
-  w17 = w17 + w2;
-  w16 = w16 * w17;
-  w15 = (w15 > w16) ? w15 : w16;
-  w14 = (w14 < w15) ? w14 : w15;
-  w13 = w13 * w14;
-  w14 = q[12];
-  w14 = w14 * w1;
-  w13 = w13 + w14;
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = q[14];
-  w4 = w12 * w4;
-  w13 = q[15];
-  w13 = w13 * w5;
-  w14 = q[16];
-  w14 = w14 * w0;
-  w13 = w13 + w14;
-  w4 = w4 * w13;
-  w13 = w6 * w5;
-  w4 = w4 / w13;
-  w11 = w11 + w4;
-  w10 = w10 * w11;
-  w10 = w10 / w3;
-  w9 = (w9 > w10) ? w9 : w10;
-  w8 = (w8 < w9) ? w8 : w9;
-  w7 = w7 * w8;
-  w9 = q[18];
-  w9 = w9 * w3;
-  w7 = w7 + w9;
-  out[2] = w7;
-  out[3] = w8;
-  out[4] = w5;
-  w12 = w12 * w3;
-  w12 = w12 / w6;
-  out[5] = w12;
+  int status;
+  w6 = x[0];
+  out[4] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w51;
+    double w70;
+    double w71;
+    w3 = x[2];
+    w7 = w6 * w6;
+    w51 = q[14];
+    w70 = w51 * w3;
+    w71 = w70 / w7;
+    out[5] = w71;
+    if (!(fabs(w71) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[17];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = q[13];
+      w17 = q[11];
+      w18 = q[10];
+      w19 = q[9];
+      w20 = q[8];
+      w21 = q[3];
+      w22 = ref[1];
+      w23 = w0 - w22;
+      w24 = w21 * w23;
+      w25 = q[4];
+      w26 = ref[2];
+      w27 = w1 - w26;
+      w28 = w27 + w8;
+      w29 = w25 * w28;
+      w30 = w24 + w29;
+      w31 = q[7];
+      w32 = q[6];
+      w33 = ref[0];
+      w34 = w6 - w33;
+      w35 = w34 + w29;
+      w36 = q[5];
+      w37 = w36 * w23;
+      w38 = w35 + w37;
+      w39 = (w32 > w38) ? w32 : w38;
+      w40 = (w31 < w39) ? w31 : w39;
+      w41 = w30 + w40;
+      w42 = w20 * w41;
+      w43 = (w19 > w42) ? w19 : w42;
+      w44 = (w18 < w43) ? w18 : w43;
+      w45 = w17 * w44;
+      w46 = q[12];
+      w47 = w46 * w28;
+      w48 = w45 + w47;
+      w49 = w16 * w48;
+      w50 = w15 + w49;
+      w52 = w51 * w4;
+      w53 = q[15];
+      w54 = w53 * w6;
+      w55 = q[16];
+      w56 = w55 * w0;
+      w57 = w54 + w56;
+      w58 = w52 * w57;
+      w59 = w7 * w6;
+      w60 = w58 / w59;
+      w61 = w50 + w60;
+      w62 = w14 * w61;
+      w63 = w62 / w3;
+      w64 = (w12 > w63) ? w12 : w63;
+      w65 = (w11 < w64) ? w11 : w64;
+      w66 = w10 * w65;
+      w67 = q[18];
+      w68 = w67 * w3;
+      w69 = w66 + w68;
+      out[2] = w69;
+      out[3] = w65;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_sliding */
@@ -524,94 +650,155 @@ static void ball_sim_pre_sliding(const double *plant, const double *plant_ctrl, 
   out[14] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_sliding(const double *x, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_sliding(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = x[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w1 = w1 + w2;
-  out[1] = w1;
-  w1 = q[13];
-  w2 = umax[0];
-  w7 = -w2;
-  w8 = q[2];
-  w8 = w8 * w6;
-  w9 = ref[3];
-  w10 = q[7];
-  w11 = q[3];
-  w12 = ref[2];
-  w11 = w11 - w12;
-  w12 = q[4];
-  w13 = ref[0];
-  w13 = w5 - w13;
-  w12 = w12 * w13;
-  w12 = w11 + w12;
-  w13 = q[5];
-  w14 = ref[1];
-  w14 = w0 - w14;
-  w13 = w13 * w14;
-  w12 = w12 + w13;
-  w13 = q[6];
-  w13 = w13 * w4;
-  w13 = w13 / w6;
-  w12 = w12 + w13;
-  w12 = (w12 < 0.0) ? -1.0 : ((w12 > 0.0) ? 1.0 : 0.0);
-  w10 = w10 * w12;
-  w9 = w9 + w10;
-  w10 = q[8];
-  w10 = w10 * w14;
-  w9 = w9 + w10;
-  w10 = q[9];
-  w11 = w11 + w13;
-  w10 = w10 * w11;
-  w9 = w9 + w10;
-  w10 = q[10];
-  w4 = w10 * w4;
-  w11 = q[11];
-  w11 = w11 * w5;
-  w13 = q[12];
-  w13 = w13 * w0;
-  w11 = w11 + w13;
-  w4 = w4 * w11;
-  w11 = w6 * w5;
-  w4 = w4 / w11;
-  w9 = w9 + w4;
-  w8 = w8 * w9;
-  w8 = w8 / w3;
-  w7 = (w7 > w8) ? w7 : w8;
-  w2 = (w2 < w7) ? w2 : w7;
-  w1 = w1 * w2;
-  w7 = q[14];
-  w7 = w7 * w3;
-  w1 = w1 + w7;
-  out[2] = w1;
-  out[3] = w2;
-  out[4] = w5;
-  w10 = w10 * w3;
-  w10 = w10 / w6;
-  out[5] = w10;
+  int status;
+  w6 = x[0];
+  out[4] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w44;
+    double w63;
+    double w64;
+    w3 = x[2];
+    w7 = w6 * w6;
+    w44 = q[10];
+    w63 = w44 * w3;
+    w64 = w63 / w7;
+    out[5] = w64;
+    if (!(fabs(w64) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[13];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = q[7];
+      w17 = q[3];
+      w18 = ref[2];
+      w19 = w17 - w18;
+      w20 = q[4];
+      w21 = ref[0];
+      w22 = w6 - w21;
+      w23 = w20 * w22;
+      w24 = w19 + w23;
+      w25 = q[5];
+      w26 = ref[1];
+      w27 = w0 - w26;
+      w28 = w25 * w27;
+      w29 = w24 + w28;
+      w30 = q[6];
+      w31 = w30 * w4;
+      w32 = w31 / w7;
+      w33 = w29 + w32;
+      w34 = (w33 < 0.0) ? -1.0 : ((w33 > 0.0) ? 1.0 : 0.0);
+      w35 = w16 * w34;
+      w36 = w15 + w35;
+      w37 = q[8];
+      w38 = w37 * w27;
+      w39 = w36 + w38;
+      w40 = q[9];
+      w41 = w19 + w32;
+      w42 = w40 * w41;
+      w43 = w39 + w42;
+      w45 = w44 * w4;
+      w46 = q[11];
+      w47 = w46 * w6;
+      w48 = q[12];
+      w49 = w48 * w0;
+      w50 = w47 + w49;
+      w51 = w45 * w50;
+      w52 = w7 * w6;
+      w53 = w51 / w52;
+      w54 = w43 + w53;
+      w55 = w14 * w54;
+      w56 = w55 / w3;
+      w57 = (w12 > w56) ? w12 : w56;
+      w58 = (w11 < w57) ? w11 : w57;
+      w59 = w10 * w58;
+      w60 = q[14];
+      w61 = w60 * w3;
+      w62 = w59 + w61;
+      out[2] = w62;
+      out[3] = w58;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_sliding (nominal: plant_ctrl = plant) */
@@ -662,91 +849,147 @@ static void ball_sim_pre_sliding_nom(const double *plant, const double *gains, d
   out[12] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_sliding_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_sliding_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = x[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w7 = w1 + w2;
-  out[1] = w7;
-  w7 = q[11];
-  w8 = umax[0];
-  w9 = -w8;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = q[5];
-  w13 = ref[2];
-  w1 = w1 - w13;
-  w13 = q[3];
-  w14 = ref[0];
-  w14 = w5 - w14;
-  w13 = w13 * w14;
-  w13 = w1 + w13;
-  w14 = q[4];
-  w15 = ref[1];
-  w15 = w0 - w15;
-  w14 = w14 * w15;
-  w13 = w13 + w14;
-  w13 = w13 + w2;
-  w13 = (w13 < 0.0) ? -1.0 : ((w13 > 0.0) ? 1.0 : 0.0);
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = q[6];
-  w12 = w12 * w15;
-  w11 = w11 + w12;
-  w12 = q[7];
-  w1 = w1 + w2;
-  w12 = w12 * w1;
-  w11 = w11 + w12;
-  w12 = q[8];
-  w4 = w12 * w4;
-  w1 = q[9];
-  w1 = w1 * w5;
-  w2 = q[10];
-  w2 = w2 * w0;
-  w1 = w1 + w2;
-  w4 = w4 * w1;
-  w1 = w6 * w5;
-  w4 = w4 / w1;
-  w11 = w11 + w4;
-  w10 = w10 * w11;
-  w10 = w10 / w3;
-  w9 = (w9 > w10) ? w9 : w10;
-  w8 = (w8 < w9) ? w8 : w9;
-  w7 = w7 * w8;
-  w9 = q[12];
-  w9 = w9 * w3;
-  w7 = w7 + w9;
-  out[2] = w7;
-  out[3] = w8;
-  out[4] = w5;
-  w12 = w12 * w3;
-  w12 = w12 / w6;
-  out[5] = w12;
+  int status;
+  w6 = x[0];
+  out[4] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w40;
+    double w59;
+    double w60;
+    w3 = x[2];
+    w7 = w6 * w6;
+    w40 = q[8];
+    w59 = w40 * w3;
+    w60 = w59 / w7;
+    out[5] = w60;
+    if (!(fabs(w60) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[11];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = q[5];
+      w17 = ref[2];
+      w18 = w1 - w17;
+      w19 = q[3];
+      w20 = ref[0];
+      w21 = w6 - w20;
+      w22 = w19 * w21;
+      w23 = w18 + w22;
+      w24 = q[4];
+      w25 = ref[1];
+      w26 = w0 - w25;
+      w27 = w24 * w26;
+      w28 = w23 + w27;
+      w29 = w28 + w8;
+      w30 = (w29 < 0.0) ? -1.0 : ((w29 > 0.0) ? 1.0 : 0.0);
+      w31 = w16 * w30;
+      w32 = w15 + w31;
+      w33 = q[6];
+      w34 = w33 * w26;
+      w35 = w32 + w34;
+      w36 = q[7];
+      w37 = w18 + w8;
+      w38 = w36 * w37;
+      w39 = w35 + w38;
+      w41 = w40 * w4;
+      w42 = q[9];
+      w43 = w42 * w6;
+      w44 = q[10];
+      w45 = w44 * w0;
+      w46 = w43 + w45;
+      w47 = w41 * w46;
+      w48 = w7 * w6;
+      w49 = w47 / w48;
+      w50 = w39 + w49;
+      w51 = w14 * w50;
+      w52 = w51 / w3;
+      w53 = (w12 > w52) ? w12 : w52;
+      w54 = (w11 < w53) ? w11 : w53;
+      w55 = w10 * w54;
+      w56 = q[12];
+      w57 = w56 * w3;
+      w58 = w55 + w57;
+      out[2] = w58;
+      out[3] = w54;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_linearizing */
@@ -802,84 +1045,139 @@ static void ball_sim_pre_linearizing(const double *plant, const double *plant_ct
   out[12] = w0;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_linearizing(const double *x, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_linearizing(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = x[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w1 = w1 + w2;
-  out[1] = w1;
-  w1 = q[11];
-  w2 = umax[0];
-  w7 = -w2;
-  w8 = q[2];
-  w8 = w8 * w6;
-  w9 = ref[3];
-  w10 = q[3];
-  w11 = ref[0];
-  w11 = w5 - w11;
-  w10 = w10 * w11;
-  w9 = w9 + w10;
-  w10 = q[4];
-  w11 = ref[1];
-  w11 = w0 - w11;
-  w10 = w10 * w11;
-  w9 = w9 + w10;
-  w10 = q[7];
-  w11 = q[5];
-  w12 = ref[2];
-  w11 = w11 - w12;
-  w12 = q[6];
-  w12 = w12 * w4;
-  w12 = w12 / w6;
-  w11 = w11 + w12;
-  w10 = w10 * w11;
-  w9 = w9 + w10;
-  w10 = q[8];
-  w4 = w10 * w4;
-  w11 = q[9];
-  w11 = w11 * w5;
-  w12 = q[10];
-  w12 = w12 * w0;
-  w11 = w11 + w12;
-  w4 = w4 * w11;
-  w11 = w6 * w5;
-  w4 = w4 / w11;
-  w9 = w9 + w4;
-  w8 = w8 * w9;
-  w8 = w8 / w3;
-  w7 = (w7 > w8) ? w7 : w8;
-  w2 = (w2 < w7) ? w2 : w7;
-  w1 = w1 * w2;
-  w7 = q[12];
-  w7 = w7 * w3;
-  w1 = w1 + w7;
-  out[2] = w1;
-  out[3] = w2;
-  out[4] = w5;
-  w10 = w10 * w3;
-  w10 = w10 / w6;
-  out[5] = w10;
+  int status;
+  w6 = x[0];
+  out[4] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w36;
+    double w55;
+    double w56;
+    w3 = x[2];
+    w7 = w6 * w6;
+    w36 = q[8];
+    w55 = w36 * w3;
+    w56 = w55 / w7;
+    out[5] = w56;
+    if (!(fabs(w56) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[11];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = q[3];
+      w17 = ref[0];
+      w18 = w6 - w17;
+      w19 = w16 * w18;
+      w20 = w15 + w19;
+      w21 = q[4];
+      w22 = ref[1];
+      w23 = w0 - w22;
+      w24 = w21 * w23;
+      w25 = w20 + w24;
+      w26 = q[7];
+      w27 = q[5];
+      w28 = ref[2];
+      w29 = w27 - w28;
+      w30 = q[6];
+      w31 = w30 * w4;
+      w32 = w31 / w7;
+      w33 = w29 + w32;
+      w34 = w26 * w33;
+      w35 = w25 + w34;
+      w37 = w36 * w4;
+      w38 = q[9];
+      w39 = w38 * w6;
+      w40 = q[10];
+      w41 = w40 * w0;
+      w42 = w39 + w41;
+      w43 = w37 * w42;
+      w44 = w7 * w6;
+      w45 = w43 / w44;
+      w46 = w35 + w45;
+      w47 = w14 * w46;
+      w48 = w47 / w3;
+      w49 = (w12 > w48) ? w12 : w48;
+      w50 = (w11 < w49) ? w11 : w49;
+      w51 = w10 * w50;
+      w52 = q[12];
+      w53 = w52 * w3;
+      w54 = w51 + w53;
+      out[2] = w54;
+      out[3] = w50;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_linearizing (nominal: plant_ctrl = plant) */
@@ -926,81 +1224,131 @@ static void ball_sim_pre_linearizing_nom(const double *plant, const double *gain
   out[10] = w2;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_linearizing_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_linearizing_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = x[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w7 = w1 + w2;
-  out[1] = w7;
-  w7 = q[9];
-  w8 = umax[0];
-  w9 = -w8;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = q[3];
-  w13 = ref[0];
-  w13 = w5 - w13;
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = q[4];
-  w13 = ref[1];
-  w13 = w0 - w13;
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = q[5];
-  w13 = ref[2];
-  w1 = w1 - w13;
-  w1 = w1 + w2;
-  w12 = w12 * w1;
-  w11 = w11 + w12;
-  w12 = q[6];
-  w4 = w12 * w4;
-  w1 = q[7];
-  w1 = w1 * w5;
-  w2 = q[8];
-  w2 = w2 * w0;
-  w1 = w1 + w2;
-  w4 = w4 * w1;
-  w1 = w6 * w5;
-  w4 = w4 / w1;
-  w11 = w11 + w4;
-  w10 = w10 * w11;
-  w10 = w10 / w3;
-  w9 = (w9 > w10) ? w9 : w10;
-  w8 = (w8 < w9) ? w8 : w9;
-  w7 = w7 * w8;
-  w9 = q[10];
-  w9 = w9 * w3;
-  w7 = w7 + w9;
-  out[2] = w7;
-  out[3] = w8;
-  out[4] = w5;
-  w12 = w12 * w3;
-  w12 = w12 / w6;
-  out[5] = w12;
+  int status;
+  w6 = x[0];
+  out[4] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w32;
+    double w51;
+    double w52;
+    w3 = x[2];
+    w7 = w6 * w6;
+    w32 = q[6];
+    w51 = w32 * w3;
+    w52 = w51 / w7;
+    out[5] = w52;
+    if (!(fabs(w52) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[9];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = q[3];
+      w17 = ref[0];
+      w18 = w6 - w17;
+      w19 = w16 * w18;
+      w20 = w15 + w19;
+      w21 = q[4];
+      w22 = ref[1];
+      w23 = w0 - w22;
+      w24 = w21 * w23;
+      w25 = w20 + w24;
+      w26 = q[5];
+      w27 = ref[2];
+      w28 = w1 - w27;
+      w29 = w28 + w8;
+      w30 = w26 * w29;
+      w31 = w25 + w30;
+      w33 = w32 * w4;
+      w34 = q[7];
+      w35 = w34 * w6;
+      w36 = q[8];
+      w37 = w36 * w0;
+      w38 = w35 + w37;
+      w39 = w33 * w38;
+      w40 = w7 * w6;
+      w41 = w39 / w40;
+      w42 = w31 + w41;
+      w43 = w14 * w42;
+      w44 = w43 / w3;
+      w45 = (w12 > w44) ? w12 : w44;
+      w46 = (w11 < w45) ? w11 : w45;
+      w47 = w10 * w46;
+      w48 = q[10];
+      w49 = w48 * w3;
+      w50 = w47 + w49;
+      out[2] = w50;
+      out[3] = w46;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_lqr */
@@ -1062,90 +1410,147 @@ static void ball_sim_pre_lqr(const double *plant, const double *plant_ctrl, cons
   out[13] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_lqr(const double *x, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_lqr(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w4 = x[0];
-  w5 = w4 * w4;
-  w2 = w2 / w5;
-  w1 = w1 + w2;
-  out[1] = w1;
-  w1 = q[11];
-  w2 = umax[0];
-  w6 = -w2;
-  w7 = q[2];
-  w8 = ref[0];
-  w9 = w4 - w8;
-  w7 = w7 * w9;
-  w9 = q[3];
-  w10 = ref[1];
-  w0 = w0 - w10;
-  w9 = w9 * w0;
-  w7 = w7 + w9;
-  w9 = q[6];
-  w0 = q[5];
-  w11 = q[4];
-  w12 = ref[2];
-  w11 = w11 - w12;
-  w12 = sqrt(w11);
-  w0 = w0 * w12;
-  w13 = fabs(w8);
-  w0 = w0 * w13;
-  w0 = w3 + w0;
-  w9 = w9 * w0;
-  w7 = w7 + w9;
-  w9 = q[7];
-  w0 = w8 * w8;
-  w9 = w9 * w0;
-  w9 = w9 / w12;
-  w12 = ref[3];
-  w0 = q[8];
-  w0 = w0 * w11;
-  w11 = q[9];
-  w11 = w11 * w8;
-  w14 = q[10];
-  w14 = w14 * w10;
-  w11 = w11 + w14;
-  w0 = w0 * w11;
-  w0 = w0 / w8;
-  w12 = w12 + w0;
-  w9 = w9 * w12;
-  w9 = w9 / w13;
-  w7 = w7 + w9;
-  w6 = (w6 > w7) ? w6 : w7;
-  w2 = (w2 < w6) ? w2 : w6;
-  w1 = w1 * w2;
-  w6 = q[12];
-  w6 = w6 * w3;
-  w1 = w1 + w6;
-  out[2] = w1;
-  out[3] = w2;
-  out[4] = w4;
-  w4 = q[13];
-  w4 = w4 * w3;
-  w4 = w4 / w5;
-  out[5] = w4;
+  int status;
+  w6 = x[0];
+  out[4] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w58;
+    double w59;
+    double w60;
+    w3 = x[2];
+    w7 = w6 * w6;
+    w58 = q[13];
+    w59 = w58 * w3;
+    w60 = w59 / w7;
+    out[5] = w60;
+    if (!(fabs(w60) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[11];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = ref[0];
+      w15 = w6 - w14;
+      w16 = w13 * w15;
+      w17 = q[3];
+      w18 = ref[1];
+      w19 = w0 - w18;
+      w20 = w17 * w19;
+      w21 = w16 + w20;
+      w22 = q[6];
+      w23 = q[5];
+      w24 = q[4];
+      w25 = ref[2];
+      w26 = w24 - w25;
+      w27 = sqrt(w26);
+      w28 = w23 * w27;
+      w29 = fabs(w14);
+      w30 = w28 * w29;
+      w31 = w3 + w30;
+      w32 = w22 * w31;
+      w33 = w21 + w32;
+      w34 = q[7];
+      w35 = w14 * w14;
+      w36 = w34 * w35;
+      w37 = w36 / w27;
+      w38 = ref[3];
+      w39 = q[8];
+      w40 = w39 * w26;
+      w41 = q[9];
+      w42 = w41 * w14;
+      w43 = q[10];
+      w44 = w43 * w18;
+      w45 = w42 + w44;
+      w46 = w40 * w45;
+      w47 = w46 / w14;
+      w48 = w38 + w47;
+      w49 = w37 * w48;
+      w50 = w49 / w29;
+      w51 = w33 + w50;
+      w52 = (w12 > w51) ? w12 : w51;
+      w53 = (w11 < w52) ? w11 : w52;
+      w54 = w10 * w53;
+      w55 = q[12];
+      w56 = w55 * w3;
+      w57 = w54 + w56;
+      out[2] = w57;
+      out[3] = w53;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_lqr (nominal: plant_ctrl = plant) */
@@ -1201,89 +1606,145 @@ static void ball_sim_pre_lqr_nom(const double *plant, const double *gains, doubl
   out[12] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_lqr_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_lqr_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w4 = x[0];
-  w5 = w4 * w4;
-  w2 = w2 / w5;
-  w2 = w1 + w2;
-  out[1] = w2;
-  w2 = q[10];
-  w6 = umax[0];
-  w7 = -w6;
-  w8 = q[2];
-  w9 = ref[0];
-  w10 = w4 - w9;
-  w8 = w8 * w10;
-  w10 = q[3];
-  w11 = ref[1];
-  w0 = w0 - w11;
-  w10 = w10 * w0;
-  w8 = w8 + w10;
-  w10 = q[5];
-  w0 = q[4];
-  w12 = ref[2];
-  w1 = w1 - w12;
-  w12 = sqrt(w1);
-  w0 = w0 * w12;
-  w13 = fabs(w9);
-  w0 = w0 * w13;
-  w0 = w3 + w0;
-  w10 = w10 * w0;
-  w8 = w8 + w10;
-  w10 = q[6];
-  w0 = w9 * w9;
-  w10 = w10 * w0;
-  w10 = w10 / w12;
-  w12 = ref[3];
-  w0 = q[7];
-  w0 = w0 * w1;
-  w1 = q[8];
-  w1 = w1 * w9;
-  w14 = q[9];
-  w14 = w14 * w11;
-  w1 = w1 + w14;
-  w0 = w0 * w1;
-  w0 = w0 / w9;
-  w12 = w12 + w0;
-  w10 = w10 * w12;
-  w10 = w10 / w13;
-  w8 = w8 + w10;
-  w7 = (w7 > w8) ? w7 : w8;
-  w6 = (w6 < w7) ? w6 : w7;
-  w2 = w2 * w6;
-  w7 = q[11];
-  w7 = w7 * w3;
-  w2 = w2 + w7;
-  out[2] = w2;
-  out[3] = w6;
-  out[4] = w4;
-  w4 = q[12];
-  w4 = w4 * w3;
-  w4 = w4 / w5;
-  out[5] = w4;
+  int status;
+  w6 = x[0];
+  out[4] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w57;
+    double w58;
+    double w59;
+    w3 = x[2];
+    w7 = w6 * w6;
+    w57 = q[12];
+    w58 = w57 * w3;
+    w59 = w58 / w7;
+    out[5] = w59;
+    if (!(fabs(w59) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[10];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = ref[0];
+      w15 = w6 - w14;
+      w16 = w13 * w15;
+      w17 = q[3];
+      w18 = ref[1];
+      w19 = w0 - w18;
+      w20 = w17 * w19;
+      w21 = w16 + w20;
+      w22 = q[5];
+      w23 = q[4];
+      w24 = ref[2];
+      w25 = w1 - w24;
+      w26 = sqrt(w25);
+      w27 = w23 * w26;
+      w28 = fabs(w14);
+      w29 = w27 * w28;
+      w30 = w3 + w29;
+      w31 = w22 * w30;
+      w32 = w21 + w31;
+      w33 = q[6];
+      w34 = w14 * w14;
+      w35 = w33 * w34;
+      w36 = w35 / w26;
+      w37 = ref[3];
+      w38 = q[7];
+      w39 = w38 * w25;
+      w40 = q[8];
+      w41 = w40 * w14;
+      w42 = q[9];
+      w43 = w42 * w18;
+      w44 = w41 + w43;
+      w45 = w39 * w44;
+      w46 = w45 / w14;
+      w47 = w37 + w46;
+      w48 = w36 * w47;
+      w49 = w48 / w28;
+      w50 = w32 + w49;
+      w51 = (w12 > w50) ? w12 : w50;
+      w52 = (w11 < w51) ? w11 : w51;
+      w53 = w10 * w52;
+      w54 = q[11];
+      w55 = w54 * w3;
+      w56 = w53 + w55;
+      out[2] = w56;
+      out[3] = w52;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_sliding_bl */
@@ -1346,102 +1807,165 @@ static void ball_sim_pre_sliding_bl(const double *plant, const double *plant_ctr
   out[15] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_sliding_bl(const double *x, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_sliding_bl(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = x[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w1 = w1 + w2;
-  out[1] = w1;
-  w1 = q[14];
-  w2 = umax[0];
-  w7 = -w2;
-  w8 = q[2];
-  w8 = w8 * w6;
-  w9 = ref[3];
-  w10 = q[8];
-  w11 = 1.0;
-  w12 = (-1.0);
-  w13 = q[7];
-  w14 = q[3];
-  w15 = ref[2];
-  w14 = w14 - w15;
-  w15 = q[4];
-  w16 = ref[0];
-  w16 = w5 - w16;
-  w15 = w15 * w16;
-  w15 = w14 + w15;
-  w16 = q[5];
-  w17 = ref[1];
-  w17 = w0 - w17;
-  w16 = w16 * w17;
-  w15 = w15 + w16;
-  w16 = q[6];
-  w16 = w16 * w4;
-  w16 = w16 / w6;
-  w15 = w15 + w16;
-  w13 = w13 * w15;
-  w12 = (w12 > w13) ? w12 : w13;
-  w11 = (w11 < w12) ? w11 : w12;
-  w10 = w10 * w11;
-  w9 = w9 + w10;
-  w10 = q[9];
-  w10 = w10 * w17;
-  w9 = w9 + w10;
-  w10 = q[10];
-  w14 = w14 + w16;
-  w10 = w10 * w14;
-  w9 = w9 + w10;
-  w10 = q[11];
-  w4 = w10 * w4;
-  w14 = q[12];
-  w14 = w14 * w5;
-  w16 = q[13];
-  w16 = w16 * w0;
-  w14 = w14 + w16;
-  w4 = w4 * w14;
-  w14 = w6 * w5;
-  w4 = w4 / w14;
-  w9 = w9 + w4;
-  w8 = w8 * w9;
-  w8 = w8 / w3;
-  w7 = (w7 > w8) ? w7 : w8;
-  w2 = (w2 < w7) ? w2 : w7;
-  w1 = w1 * w2;
-  w7 = q[15];
-  w7 = w7 * w3;
-  w1 = w1 + w7;
-  out[2] = w1;
-  out[3] = w2;
-  out[4] = w5;
-  w10 = w10 * w3;
-  w10 = w10 / w6;
-  out[5] = w10;
+  int status;
+  w6 = x[0];
+  out[4] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w49;
+    double w68;
+    double w69;
+    w3 = x[2];
+    w7 = w6 * w6;
+    w49 = q[11];
+    w68 = w49 * w3;
+    w69 = w68 / w7;
+    out[5] = w69;
+    if (!(fabs(w69) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[14];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = q[8];
+      w17 = 1.0;
+      w18 = (-1.0);
+      w19 = q[7];
+      w20 = q[3];
+      w21 = ref[2];
+      w22 = w20 - w21;
+      w23 = q[4];
+      w24 = ref[0];
+      w25 = w6 - w24;
+      w26 = w23 * w25;
+      w27 = w22 + w26;
+      w28 = q[5];
+      w29 = ref[1];
+      w30 = w0 - w29;
+      w31 = w28 * w30;
+      w32 = w27 + w31;
+      w33 = q[6];
+      w34 = w33 * w4;
+      w35 = w34 / w7;
+      w36 = w32 + w35;
+      w37 = w19 * w36;
+      w38 = (w18 > w37) ? w18 : w37;
+      w39 = (w17 < w38) ? w17 : w38;
+      w40 = w16 * w39;
+      w41 = w15 + w40;
+      w42 = q[9];
+      w43 = w42 * w30;
+      w44 = w41 + w43;
+      w45 = q[10];
+      w46 = w22 + w35;
+      w47 = w45 * w46;
+      w48 = w44 + w47;
+      w50 = w49 * w4;
+      w51 = q[12];
+      w52 = w51 * w6;
+      w53 = q[13];
+      w54 = w53 * w0;
+      w55 = w52 + w54;
+      w56 = w50 * w55;
+      w57 = w7 * w6;
+      w58 = w56 / w57;
+      w59 = w48 + w58;
+      w60 = w14 * w59;
+      w61 = w60 / w3;
+      w62 = (w12 > w61) ? w12 : w61;
+      w63 = (w11 < w62) ? w11 : w62;
+      w64 = w10 * w63;
+      w65 = q[15];
+      w66 = w65 * w3;
+      w67 = w64 + w66;
+      out[2] = w67;
+      out[3] = w63;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_sliding_bl (nominal: plant_ctrl = plant) */
@@ -1495,99 +2019,157 @@ static void ball_sim_pre_sliding_bl_nom(const double *plant, const double *gains
   out[13] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_sliding_bl_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_sliding_bl_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = x[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w7 = w1 + w2;
-  out[1] = w7;
-  w7 = q[12];
-  w8 = umax[0];
-  w9 = -w8;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = q[6];
-  w13 = 1.0;
-  w14 = (-1.0);
-  w15 = q[5];
-  w16 = ref[2];
-  w1 = w1 - w16;
-  w16 = q[3];
-  w17 = ref[0];
-  w17 = w5 - w17;
-  w16 = w16 * w17;
-  w16 = w1 + w16;
-  w17 = q[4];
-  w18 = ref[1];
-  w18 = w0 - w18;
-  w17 = w17 * w18;
-  w16 = w16 + w17;
-  w16 = w16 + w2;
-  w15 = w15 * w16;
-  w14 = (w14 > w15) ? w14 : w15;
-  w13 = (w13 < w14) ? w13 : w14;
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = q[7];
-  w12 = w12 * w18;
-  w11 = w11 + w12;
-  w12 = q[8];
-  w1 = w1 + w2;
-  w12 = w12 * w1;
-  w11 = w11 + w12;
-  w12 = q[9];
-  w4 = w12 * w4;
-  w1 = q[10];
-  w1 = w1 * w5;
-  w2 = q[11];
-  w2 = w2 * w0;
-  w1 = w1 + w2;
-  w4 = w4 * w1;
-  w1 = w6 * w5;
-  w4 = w4 / w1;
-  w11 = w11 + w4;
-  w10 = w10 * w11;
-  w10 = w10 / w3;
-  w9 = (w9 > w10) ? w9 : w10;
-  w8 = (w8 < w9) ? w8 : w9;
-  w7 = w7 * w8;
-  w9 = q[13];
-  w9 = w9 * w3;
-  w7 = w7 + w9;
-  out[2] = w7;
-  out[3] = w8;
-  out[4] = w5;
-  w12 = w12 * w3;
-  w12 = w12 / w6;
-  out[5] = w12;
+  int status;
+  w6 = x[0];
+  out[4] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w45;
+    double w64;
+    double w65;
+    w3 = x[2];
+    w7 = w6 * w6;
+    w45 = q[9];
+    w64 = w45 * w3;
+    w65 = w64 / w7;
+    out[5] = w65;
+    if (!(fabs(w65) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[12];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = q[6];
+      w17 = 1.0;
+      w18 = (-1.0);
+      w19 = q[5];
+      w20 = ref[2];
+      w21 = w1 - w20;
+      w22 = q[3];
+      w23 = ref[0];
+      w24 = w6 - w23;
+      w25 = w22 * w24;
+      w26 = w21 + w25;
+      w27 = q[4];
+      w28 = ref[1];
+      w29 = w0 - w28;
+      w30 = w27 * w29;
+      w31 = w26 + w30;
+      w32 = w31 + w8;
+      w33 = w19 * w32;
+      w34 = (w18 > w33) ? w18 : w33;
+      w35 = (w17 < w34) ? w17 : w34;
+      w36 = w16 * w35;
+      w37 = w15 + w36;
+      w38 = q[7];
+      w39 = w38 * w29;
+      w40 = w37 + w39;
+      w41 = q[8];
+      w42 = w21 + w8;
+      w43 = w41 * w42;
+      w44 = w40 + w43;
+      w46 = w45 * w4;
+      w47 = q[10];
+      w48 = w47 * w6;
+      w49 = q[11];
+      w50 = w49 * w0;
+      w51 = w48 + w50;
+      w52 = w46 * w51;
+      w53 = w7 * w6;
+      w54 = w52 / w53;
+      w55 = w44 + w54;
+      w56 = w14 * w55;
+      w57 = w56 / w3;
+      w58 = (w12 > w57) ? w12 : w57;
+      w59 = (w11 < w58) ? w11 : w58;
+      w60 = w10 * w59;
+      w61 = q[13];
+      w62 = w61 * w3;
+      w63 = w60 + w62;
+      out[2] = w63;
+      out[3] = w59;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_nested_integral */
@@ -1673,140 +2255,220 @@ static void ball_sim_pre_nested_integral(const double *plant, const double *plan
   out[24] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_nested_integral(const double *xa, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_nested_integral(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  double w20;
-  double w21;
-  double w22;
-  double w23;
-  double w24;
-  double w25;
-  double w26;
-  double w27;
-  w0 = xa[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = xa[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = xa[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w1 = w1 + w2;
-  out[1] = w1;
-  w1 = q[23];
-  w2 = umax[0];
-  w7 = -w2;
-  w8 = q[2];
-  w8 = w8 * w6;
-  w9 = ref[3];
-  w10 = q[19];
-  w11 = q[17];
-  w12 = q[16];
-  w13 = q[15];
-  w14 = q[14];
-  w15 = q[3];
-  w16 = ref[1];
-  w16 = w0 - w16;
-  w15 = w15 * w16;
-  w17 = q[6];
-  w18 = q[4];
-  w19 = ref[2];
-  w18 = w18 - w19;
-  w19 = q[5];
-  w19 = w19 * w4;
-  w19 = w19 / w6;
-  w18 = w18 + w19;
-  w17 = w17 * w18;
-  w15 = w15 + w17;
-  w19 = q[13];
-  w20 = q[12];
-  w21 = ref[0];
-  w22 = w5 - w21;
-  w23 = w22 + w17;
-  w24 = q[7];
-  w24 = w24 * w16;
-  w23 = w23 + w24;
-  w24 = q[11];
-  w25 = q[10];
-  w26 = (-3.0);
-  w26 = w26 * w21;
-  w21 = 3.0;
-  w21 = w21 * w5;
-  w26 = w26 + w21;
-  w21 = q[8];
-  w27 = xa[3];
-  w21 = w21 * w27;
-  w26 = w26 + w21;
-  w26 = w26 + w17;
-  w17 = q[9];
-  w17 = w17 * w16;
-  w26 = w26 + w17;
-  w25 = (w25 > w26) ? w25 : w26;
-  w24 = (w24 < w25) ? w24 : w25;
-  w23 = w23 + w24;
-  w20 = (w20 > w23) ? w20 : w23;
-  w19 = (w19 < w20) ? w19 : w20;
-  w15 = w15 + w19;
-  w14 = w14 * w15;
-  w13 = (w13 > w14) ? w13 : w14;
-  w12 = (w12 < w13) ? w12 : w13;
-  w11 = w11 * w12;
-  w12 = q[18];
-  w12 = w12 * w18;
-  w11 = w11 + w12;
-  w10 = w10 * w11;
-  w9 = w9 + w10;
-  w10 = q[20];
-  w4 = w10 * w4;
-  w11 = q[21];
-  w11 = w11 * w5;
-  w12 = q[22];
-  w12 = w12 * w0;
-  w11 = w11 + w12;
-  w4 = w4 * w11;
-  w11 = w6 * w5;
-  w4 = w4 / w11;
-  w9 = w9 + w4;
-  w8 = w8 * w9;
-  w8 = w8 / w3;
-  w7 = (w7 > w8) ? w7 : w8;
-  w7 = (w2 < w7) ? w2 : w7;
-  w1 = w1 * w7;
-  w9 = q[24];
-  w9 = w9 * w3;
-  w1 = w1 + w9;
-  out[2] = w1;
-  w8 = fabs(w8);
-  w8 = (w8 <= w2) ? 1.0 : 0.0;
-  w8 = (w8 > 0.5) ? w22 : 0.0;
-  out[3] = w8;
-  out[4] = w7;
-  out[5] = w5;
-  w10 = w10 * w3;
-  w10 = w10 / w6;
-  out[6] = w10;
+  int status;
+  w6 = xa[0];
+  out[5] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w73;
+    double w95;
+    double w96;
+    w3 = xa[2];
+    w7 = w6 * w6;
+    w73 = q[20];
+    w95 = w73 * w3;
+    w96 = w95 / w7;
+    out[6] = w96;
+    if (!(fabs(w96) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      double w81;
+      double w82;
+      double w83;
+      double w84;
+      double w85;
+      double w86;
+      double w87;
+      double w88;
+      double w89;
+      double w90;
+      double w91;
+      double w92;
+      double w93;
+      double w94;
+      w0 = xa[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[23];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = q[19];
+      w17 = q[17];
+      w18 = q[16];
+      w19 = q[15];
+      w20 = q[14];
+      w21 = q[3];
+      w22 = ref[1];
+      w23 = w0 - w22;
+      w24 = w21 * w23;
+      w25 = q[6];
+      w26 = q[4];
+      w27 = ref[2];
+      w28 = w26 - w27;
+      w29 = q[5];
+      w30 = w29 * w4;
+      w31 = w30 / w7;
+      w32 = w28 + w31;
+      w33 = w25 * w32;
+      w34 = w24 + w33;
+      w35 = q[13];
+      w36 = q[12];
+      w37 = ref[0];
+      w38 = w6 - w37;
+      w39 = w38 + w33;
+      w40 = q[7];
+      w41 = w40 * w23;
+      w42 = w39 + w41;
+      w43 = q[11];
+      w44 = q[10];
+      w45 = (-3.0);
+      w46 = w45 * w37;
+      w47 = 3.0;
+      w48 = w47 * w6;
+      w49 = w46 + w48;
+      w50 = q[8];
+      w51 = xa[3];
+      w52 = w50 * w51;
+      w53 = w49 + w52;
+      w54 = w53 + w33;
+      w55 = q[9];
+      w56 = w55 * w23;
+      w57 = w54 + w56;
+      w58 = (w44 > w57) ? w44 : w57;
+      w59 = (w43 < w58) ? w43 : w58;
+      w60 = w42 + w59;
+      w61 = (w36 > w60) ? w36 : w60;
+      w62 = (w35 < w61) ? w35 : w61;
+      w63 = w34 + w62;
+      w64 = w20 * w63;
+      w65 = (w19 > w64) ? w19 : w64;
+      w66 = (w18 < w65) ? w18 : w65;
+      w67 = w17 * w66;
+      w68 = q[18];
+      w69 = w68 * w32;
+      w70 = w67 + w69;
+      w71 = w16 * w70;
+      w72 = w15 + w71;
+      w74 = w73 * w4;
+      w75 = q[21];
+      w76 = w75 * w6;
+      w77 = q[22];
+      w78 = w77 * w0;
+      w79 = w76 + w78;
+      w80 = w74 * w79;
+      w81 = w7 * w6;
+      w82 = w80 / w81;
+      w83 = w72 + w82;
+      w84 = w14 * w83;
+      w85 = w84 / w3;
+      w86 = (w12 > w85) ? w12 : w85;
+      w87 = (w11 < w86) ? w11 : w86;
+      w88 = w10 * w87;
+      w89 = q[24];
+      w90 = w89 * w3;
+      w91 = w88 + w90;
+      out[2] = w91;
+      w92 = fabs(w85);
+      w93 = (w92 <= w11) ? 1.0 : 0.0;
+      w94 = (w93 > 0.5) ? w38 : 0.0;
+      out[3] = w94;
+      out[4] = w87;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_nested_integral (nominal: plant_ctrl = plant) */
@@ -1883,136 +2545,212 @@ static void ball_sim_pre_nested_integral_nom(const double *plant, const double *
   out[22] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_nested_integral_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_nested_integral_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  double w20;
-  double w21;
-  double w22;
-  double w23;
-  double w24;
-  double w25;
-  double w26;
-  double w27;
-  w0 = xa[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = xa[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = xa[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w7 = w1 + w2;
-  out[1] = w7;
-  w7 = q[21];
-  w8 = umax[0];
-  w9 = -w8;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = q[17];
-  w13 = q[15];
-  w14 = q[14];
-  w15 = q[13];
-  w16 = q[12];
-  w17 = q[3];
-  w18 = ref[1];
-  w18 = w0 - w18;
-  w17 = w17 * w18;
-  w19 = q[4];
-  w20 = ref[2];
-  w1 = w1 - w20;
-  w1 = w1 + w2;
-  w19 = w19 * w1;
-  w17 = w17 + w19;
-  w2 = q[11];
-  w20 = q[10];
-  w21 = ref[0];
-  w22 = w5 - w21;
-  w23 = w22 + w19;
-  w24 = q[5];
-  w24 = w24 * w18;
-  w23 = w23 + w24;
-  w24 = q[9];
-  w25 = q[8];
-  w26 = (-3.0);
-  w26 = w26 * w21;
-  w21 = 3.0;
-  w21 = w21 * w5;
-  w26 = w26 + w21;
-  w21 = q[6];
-  w27 = xa[3];
-  w21 = w21 * w27;
-  w26 = w26 + w21;
-  w26 = w26 + w19;
-  w19 = q[7];
-  w19 = w19 * w18;
-  w26 = w26 + w19;
-  w25 = (w25 > w26) ? w25 : w26;
-  w24 = (w24 < w25) ? w24 : w25;
-  w23 = w23 + w24;
-  w20 = (w20 > w23) ? w20 : w23;
-  w2 = (w2 < w20) ? w2 : w20;
-  w17 = w17 + w2;
-  w16 = w16 * w17;
-  w15 = (w15 > w16) ? w15 : w16;
-  w14 = (w14 < w15) ? w14 : w15;
-  w13 = w13 * w14;
-  w14 = q[16];
-  w14 = w14 * w1;
-  w13 = w13 + w14;
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = q[18];
-  w4 = w12 * w4;
-  w13 = q[19];
-  w13 = w13 * w5;
-  w14 = q[20];
-  w14 = w14 * w0;
-  w13 = w13 + w14;
-  w4 = w4 * w13;
-  w13 = w6 * w5;
-  w4 = w4 / w13;
-  w11 = w11 + w4;
-  w10 = w10 * w11;
-  w10 = w10 / w3;
-  w9 = (w9 > w10) ? w9 : w10;
-  w9 = (w8 < w9) ? w8 : w9;
-  w7 = w7 * w9;
-  w11 = q[22];
-  w11 = w11 * w3;
-  w7 = w7 + w11;
-  out[2] = w7;
-  w10 = fabs(w10);
-  w10 = (w10 <= w8) ? 1.0 : 0.0;
-  w10 = (w10 > 0.5) ? w22 : 0.0;
-  out[3] = w10;
-  out[4] = w9;
-  out[5] = w5;
-  w12 = w12 * w3;
-  w12 = w12 / w6;
-  out[6] = w12;
+  int status;
+  w6 = xa[0];
+  out[5] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w69;
+    double w91;
+    double w92;
+    w3 = xa[2];
+    w7 = w6 * w6;
+    w69 = q[18];
+    w91 = w69 * w3;
+    w92 = w91 / w7;
+    out[6] = w92;
+    if (!(fabs(w92) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      double w81;
+      double w82;
+      double w83;
+      double w84;
+      double w85;
+      double w86;
+      double w87;
+      double w88;
+      double w89;
+      double w90;
+      w0 = xa[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[21];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = q[17];
+      w17 = q[15];
+      w18 = q[14];
+      w19 = q[13];
+      w20 = q[12];
+      w21 = q[3];
+      w22 = ref[1];
+      w23 = w0 - w22;
+      w24 = w21 * w23;
+      w25 = q[4];
+      w26 = ref[2];
+      w27 = w1 - w26;
+      w28 = w27 + w8;
+      w29 = w25 * w28;
+      w30 = w24 + w29;
+      w31 = q[11];
+      w32 = q[10];
+      w33 = ref[0];
+      w34 = w6 - w33;
+      w35 = w34 + w29;
+      w36 = q[5];
+      w37 = w36 * w23;
+      w38 = w35 + w37;
+      w39 = q[9];
+      w40 = q[8];
+      w41 = (-3.0);
+      w42 = w41 * w33;
+      w43 = 3.0;
+      w44 = w43 * w6;
+      w45 = w42 + w44;
+      w46 = q[6];
+      w47 = xa[3];
+      w48 = w46 * w47;
+      w49 = w45 + w48;
+      w50 = w49 + w29;
+      w51 = q[7];
+      w52 = w51 * w23;
+      w53 = w50 + w52;
+      w54 = (w40 > w53) ? w40 : w53;
+      w55 = (w39 < w54) ? w39 : w54;
+      w56 = w38 + w55;
+      w57 = (w32 > w56) ? w32 : w56;
+      w58 = (w31 < w57) ? w31 : w57;
+      w59 = w30 + w58;
+      w60 = w20 * w59;
+      w61 = (w19 > w60) ? w19 : w60;
+      w62 = (w18 < w61) ? w18 : w61;
+      w63 = w17 * w62;
+      w64 = q[16];
+      w65 = w64 * w28;
+      w66 = w63 + w65;
+      w67 = w16 * w66;
+      w68 = w15 + w67;
+      w70 = w69 * w4;
+      w71 = q[19];
+      w72 = w71 * w6;
+      w73 = q[20];
+      w74 = w73 * w0;
+      w75 = w72 + w74;
+      w76 = w70 * w75;
+      w77 = w7 * w6;
+      w78 = w76 / w77;
+      w79 = w68 + w78;
+      w80 = w14 * w79;
+      w81 = w80 / w3;
+      w82 = (w12 > w81) ? w12 : w81;
+      w83 = (w11 < w82) ? w11 : w82;
+      w84 = w10 * w83;
+      w85 = q[22];
+      w86 = w85 * w3;
+      w87 = w84 + w86;
+      out[2] = w87;
+      w88 = fabs(w81);
+      w89 = (w88 <= w11) ? 1.0 : 0.0;
+      w90 = (w89 > 0.5) ? w34 : 0.0;
+      out[3] = w90;
+      out[4] = w83;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* ref_bezier: polynomials in tau = min(1, max(0, g(t))) */
@@ -2337,14 +3075,14 @@ static inline int ball_sim_ref_sine_adv(double t, int st_p, const double *q,
 }
 
 /* the checks of the fused stage's wrapper that depend on the stage's values (outputs
- * 0, 4: finite at a finite state, not tested; u = o[3]: non-finite fails the blow-up test) */
-static inline int ball_sim_check(const double *o)
+ * 0, 4: finite at a finite state, not tested; u = o[3]: non-finite fails the blow-up test);
+ * ks: the stage kernel's status (its guards: the gap, then p, each tested before
+ * the divisions by it) */
+static inline int ball_sim_check(const double *o, int ks)
 {
   int s;
-  if (!(fabs(o[4]) >= BALL_GAP_MIN)) {
-    s = BALL_ERR_SINGULAR;
-  } else if (!(fabs(o[5]) >= BALL_P_MIN)) {
-    s = BALL_ERR_LOW_GAIN;
+  if (ks != BALL_OK) {
+    s = ks;
   } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[5] - o[5])) == 0))) {
     s = BALL_ERR_OVERFLOW;
   } else if (!(fabs(o[3]) <= BALL_BLOWUP)) {
@@ -2383,7 +3121,7 @@ static inline int ball_sim_state_finite(const double *x)
  * at the step's start), in the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
 static inline int ball_sim_stage_status(int i_pos, int g_pos, const double *xs,
-                                     const double *o, int st_ref)
+                                     const double *o, int ks, int st_ref)
 {
   int s;
   if (ball_sim_crossed(i_pos, g_pos, xs[2], o[4]) != 0) {
@@ -2393,20 +3131,20 @@ static inline int ball_sim_stage_status(int i_pos, int g_pos, const double *xs,
   } else if (ball_sim_state_finite(xs) == 0) {
     s = BALL_ERR_NONFINITE;
   } else {
-    s = ball_sim_check(o);
+    s = ball_sim_check(o, ks);
   }
   return s;
 }
 
 /* the checks of the fused stage's wrapper that depend on the stage's values (outputs
- * 0, 5: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test) */
-static inline int ball_sim_check_nested_integral(const double *o)
+ * 0, 5: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test);
+ * ks: the stage kernel's status (its guards: the gap, then p, each tested before
+ * the divisions by it) */
+static inline int ball_sim_check_nested_integral(const double *o, int ks)
 {
   int s;
-  if (!(fabs(o[5]) >= BALL_GAP_MIN)) {
-    s = BALL_ERR_SINGULAR;
-  } else if (!(fabs(o[6]) >= BALL_P_MIN)) {
-    s = BALL_ERR_LOW_GAIN;
+  if (ks != BALL_OK) {
+    s = ks;
   } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[3] - o[3]) + (o[6] - o[6])) == 0))) {
     s = BALL_ERR_OVERFLOW;
   } else if (!(fabs(o[4]) <= BALL_BLOWUP)) {
@@ -2421,7 +3159,7 @@ static inline int ball_sim_check_nested_integral(const double *o)
  * at the step's start), in the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
 static inline int ball_sim_stage_status_nested_integral(int i_pos, int g_pos, const double *xs,
-                                     const double *o, int st_ref)
+                                     const double *o, int ks, int st_ref)
 {
   int s;
   if (ball_sim_crossed(i_pos, g_pos, xs[2], o[5]) != 0) {
@@ -2431,7 +3169,7 @@ static inline int ball_sim_stage_status_nested_integral(int i_pos, int g_pos, co
   } else if (ball_sim_state_finite(xs) == 0) {
     s = BALL_ERR_NONFINITE;
   } else {
-    s = ball_sim_check_nested_integral(o);
+    s = ball_sim_check_nested_integral(o, ks);
   }
   return s;
 }
@@ -2466,6 +3204,7 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -2476,6 +3215,10 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -2493,7 +3236,7 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_nested(x, r0, &umax, q, o);
+    ks = ball_sim_stage_nested(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -2512,7 +3255,7 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -2559,8 +3302,8 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_nested(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -2574,8 +3317,8 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_nested(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -2591,8 +3334,8 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_nested(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_nested(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -2651,6 +3394,7 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -2661,6 +3405,10 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -2678,7 +3426,7 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_nested_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_nested_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -2697,7 +3445,7 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -2744,8 +3492,8 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -2759,8 +3507,8 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -2776,8 +3524,8 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_nested_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_nested_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -2838,6 +3586,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -2848,6 +3597,10 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -2865,7 +3618,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_nested(x, r0, &umax, q, o);
+    ks = ball_sim_stage_nested(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -2884,7 +3637,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -2931,8 +3684,8 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_nested(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -2946,8 +3699,8 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_nested(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -2963,8 +3716,8 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_nested(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_nested(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -3026,6 +3779,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -3036,6 +3790,10 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -3053,7 +3811,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_nested_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_nested_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -3072,7 +3830,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -3119,8 +3877,8 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3134,8 +3892,8 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3151,8 +3909,8 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_nested_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_nested_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -3212,6 +3970,7 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -3222,6 +3981,10 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -3239,7 +4002,7 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_sliding(x, r0, &umax, q, o);
+    ks = ball_sim_stage_sliding(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -3258,7 +4021,7 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -3305,8 +4068,8 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3320,8 +4083,8 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3337,8 +4100,8 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_sliding(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_sliding(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -3397,6 +4160,7 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -3407,6 +4171,10 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -3424,7 +4192,7 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_sliding_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_sliding_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -3443,7 +4211,7 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -3490,8 +4258,8 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3505,8 +4273,8 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3522,8 +4290,8 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_sliding_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_sliding_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -3584,6 +4352,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -3594,6 +4363,10 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -3611,7 +4384,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_sliding(x, r0, &umax, q, o);
+    ks = ball_sim_stage_sliding(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -3630,7 +4403,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -3677,8 +4450,8 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3692,8 +4465,8 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3709,8 +4482,8 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_sliding(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_sliding(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -3772,6 +4545,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -3782,6 +4556,10 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -3799,7 +4577,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_sliding_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_sliding_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -3818,7 +4596,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -3865,8 +4643,8 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3880,8 +4658,8 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3897,8 +4675,8 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_sliding_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_sliding_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -3958,6 +4736,7 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -3968,6 +4747,10 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -3985,7 +4768,7 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_linearizing(x, r0, &umax, q, o);
+    ks = ball_sim_stage_linearizing(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4004,7 +4787,7 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -4051,8 +4834,8 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_linearizing(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4066,8 +4849,8 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_linearizing(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4083,8 +4866,8 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_linearizing(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_linearizing(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -4143,6 +4926,7 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -4153,6 +4937,10 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4170,7 +4958,7 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_linearizing_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_linearizing_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4189,7 +4977,7 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -4236,8 +5024,8 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4251,8 +5039,8 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4268,8 +5056,8 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -4330,6 +5118,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -4340,6 +5129,10 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4357,7 +5150,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_linearizing(x, r0, &umax, q, o);
+    ks = ball_sim_stage_linearizing(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4376,7 +5169,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -4423,8 +5216,8 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_linearizing(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4438,8 +5231,8 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_linearizing(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4455,8 +5248,8 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_linearizing(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_linearizing(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -4518,6 +5311,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -4528,6 +5322,10 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4545,7 +5343,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_linearizing_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_linearizing_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4564,7 +5362,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -4611,8 +5409,8 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4626,8 +5424,8 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4643,8 +5441,8 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -4704,6 +5502,7 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -4714,6 +5513,10 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4731,7 +5534,7 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_lqr(x, r0, &umax, q, o);
+    ks = ball_sim_stage_lqr(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4750,7 +5553,7 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -4797,8 +5600,8 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_lqr(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4812,8 +5615,8 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_lqr(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4829,8 +5632,8 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_lqr(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_lqr(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -4889,6 +5692,7 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -4899,6 +5703,10 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4916,7 +5724,7 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_lqr_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_lqr_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4935,7 +5743,7 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -4982,8 +5790,8 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4997,8 +5805,8 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5014,8 +5822,8 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_lqr_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_lqr_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5076,6 +5884,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -5086,6 +5895,10 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5103,7 +5916,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_lqr(x, r0, &umax, q, o);
+    ks = ball_sim_stage_lqr(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5122,7 +5935,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -5169,8 +5982,8 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_lqr(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5184,8 +5997,8 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_lqr(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5201,8 +6014,8 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_lqr(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_lqr(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5264,6 +6077,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -5274,6 +6088,10 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5291,7 +6109,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_lqr_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_lqr_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5310,7 +6128,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -5357,8 +6175,8 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5372,8 +6190,8 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5389,8 +6207,8 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_lqr_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_lqr_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5450,6 +6268,7 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -5460,6 +6279,10 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5477,7 +6300,7 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_sliding_bl(x, r0, &umax, q, o);
+    ks = ball_sim_stage_sliding_bl(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5496,7 +6319,7 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -5543,8 +6366,8 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5558,8 +6381,8 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5575,8 +6398,8 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_sliding_bl(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_sliding_bl(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5635,6 +6458,7 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -5645,6 +6469,10 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5662,7 +6490,7 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5681,7 +6509,7 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -5728,8 +6556,8 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5743,8 +6571,8 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5760,8 +6588,8 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5822,6 +6650,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -5832,6 +6661,10 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5849,7 +6682,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_sliding_bl(x, r0, &umax, q, o);
+    ks = ball_sim_stage_sliding_bl(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5868,7 +6701,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -5915,8 +6748,8 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5930,8 +6763,8 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5947,8 +6780,8 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_sliding_bl(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_sliding_bl(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -6010,6 +6843,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -6020,6 +6854,10 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -6037,7 +6875,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -6056,7 +6894,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -6103,8 +6941,8 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6118,8 +6956,8 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6135,8 +6973,8 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -6196,6 +7034,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
@@ -6206,6 +7045,10 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -6223,7 +7066,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_nested_integral(x, r0, &umax, q, o);
+    ks = ball_sim_stage_nested_integral(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -6242,7 +7085,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check_nested_integral(o);
+      status = ball_sim_check_nested_integral(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -6291,8 +7134,8 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6308,8 +7151,8 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6327,8 +7170,8 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_nested_integral(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_nested_integral(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -6389,6 +7232,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
@@ -6399,6 +7243,10 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -6416,7 +7264,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -6435,7 +7283,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check_nested_integral(o);
+      status = ball_sim_check_nested_integral(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -6484,8 +7332,8 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6501,8 +7349,8 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6520,8 +7368,8 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -6584,6 +7432,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
@@ -6594,6 +7443,10 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -6611,7 +7464,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_nested_integral(x, r0, &umax, q, o);
+    ks = ball_sim_stage_nested_integral(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -6630,7 +7483,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check_nested_integral(o);
+      status = ball_sim_check_nested_integral(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -6679,8 +7532,8 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6696,8 +7549,8 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6715,8 +7568,8 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_nested_integral(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_nested_integral(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -6780,6 +7633,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
@@ -6790,6 +7644,10 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -6807,7 +7665,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -6826,7 +7684,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check_nested_integral(o);
+      status = ball_sim_check_nested_integral(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -6875,8 +7733,8 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6892,8 +7750,8 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6911,8 +7769,8 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;

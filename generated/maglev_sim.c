@@ -226,127 +226,203 @@ static void maglev_sim_pre_nested(const double *plant, const double *plant_ctrl,
   out[23] = w6;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_nested(const double *x, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_nested(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  double w20;
-  double w21;
-  double w22;
-  double w23;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = x[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w1 = w1 + w7;
-  out[1] = w1;
-  w1 = q[21];
-  w7 = umax[0];
-  w9 = -w7;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = q[15];
-  w13 = q[13];
-  w14 = q[12];
-  w15 = q[11];
-  w16 = q[10];
-  w17 = q[3];
-  w18 = ref[1];
-  w18 = w0 - w18;
-  w17 = w17 * w18;
-  w19 = q[6];
-  w20 = q[4];
-  w20 = w20 * w3;
-  w20 = w20 / w6;
-  w21 = ref[2];
-  w20 = w20 - w21;
-  w21 = q[5];
-  w21 = w21 * w8;
-  w20 = w20 + w21;
-  w19 = w19 * w20;
-  w17 = w17 + w19;
-  w21 = q[9];
-  w22 = q[8];
-  w23 = ref[0];
-  w4 = w4 - w23;
-  w4 = w4 + w19;
-  w19 = q[7];
-  w19 = w19 * w18;
-  w4 = w4 + w19;
-  w22 = (w22 > w4) ? w22 : w4;
-  w21 = (w21 < w22) ? w21 : w22;
-  w17 = w17 + w21;
-  w16 = w16 * w17;
-  w15 = (w15 > w16) ? w15 : w16;
-  w14 = (w14 < w15) ? w14 : w15;
-  w13 = w13 * w14;
-  w14 = q[14];
-  w14 = w14 * w20;
-  w13 = w13 + w14;
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = q[20];
-  w13 = q[16];
-  w13 = w13 * w0;
-  w0 = q[17];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[18];
-  w14 = w6 * w6;
-  w8 = w8 * w14;
-  w0 = w0 + w8;
-  w13 = w13 * w0;
-  w0 = q[19];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w13 = w13 + w0;
-  w12 = w12 * w13;
-  w13 = w6 * w5;
-  w12 = w12 / w13;
-  w11 = w11 + w12;
-  w10 = w10 * w11;
-  w10 = w10 / w2;
-  w9 = (w9 > w10) ? w9 : w10;
-  w7 = (w7 < w9) ? w7 : w9;
-  w1 = w1 * w7;
-  w9 = q[22];
-  w9 = w9 * w2;
-  w1 = w1 + w9;
-  out[2] = w1;
-  out[3] = w7;
-  out[4] = w5;
-  w5 = q[23];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[5] = w5;
+  int status;
+  w5 = x[0];
+  w6 = sin(w5);
+  out[4] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w86;
+    double w87;
+    double w88;
+    w2 = x[2];
+    w7 = w6 * w6;
+    w86 = q[23];
+    w87 = w86 * w2;
+    w88 = w87 / w7;
+    out[5] = w88;
+    if (!(fabs(w88) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      double w81;
+      double w82;
+      double w83;
+      double w84;
+      double w85;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[21];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = q[15];
+      w20 = q[13];
+      w21 = q[12];
+      w22 = q[11];
+      w23 = q[10];
+      w24 = q[3];
+      w25 = ref[1];
+      w26 = w0 - w25;
+      w27 = w24 * w26;
+      w28 = q[6];
+      w29 = q[4];
+      w30 = w29 * w3;
+      w31 = w30 / w7;
+      w32 = ref[2];
+      w33 = w31 - w32;
+      w34 = q[5];
+      w35 = w34 * w10;
+      w36 = w33 + w35;
+      w37 = w28 * w36;
+      w38 = w27 + w37;
+      w39 = q[9];
+      w40 = q[8];
+      w41 = ref[0];
+      w42 = w5 - w41;
+      w43 = w42 + w37;
+      w44 = q[7];
+      w45 = w44 * w26;
+      w46 = w43 + w45;
+      w47 = (w40 > w46) ? w40 : w46;
+      w48 = (w39 < w47) ? w39 : w47;
+      w49 = w38 + w48;
+      w50 = w23 * w49;
+      w51 = (w22 > w50) ? w22 : w50;
+      w52 = (w21 < w51) ? w21 : w51;
+      w53 = w20 * w52;
+      w54 = q[14];
+      w55 = w54 * w36;
+      w56 = w53 + w55;
+      w57 = w19 * w56;
+      w58 = w18 + w57;
+      w59 = q[20];
+      w60 = q[16];
+      w61 = w60 * w0;
+      w62 = q[17];
+      w63 = w62 * w3;
+      w64 = w63 * w10;
+      w65 = q[18];
+      w66 = w7 * w7;
+      w67 = w65 * w66;
+      w68 = w64 + w67;
+      w69 = w61 * w68;
+      w70 = q[19];
+      w71 = w70 * w3;
+      w72 = w71 * w6;
+      w73 = w69 + w72;
+      w74 = w59 * w73;
+      w75 = w7 * w6;
+      w76 = w74 / w75;
+      w77 = w58 + w76;
+      w78 = w17 * w77;
+      w79 = w78 / w2;
+      w80 = (w15 > w79) ? w15 : w79;
+      w81 = (w14 < w80) ? w14 : w80;
+      w82 = w13 * w81;
+      w83 = q[22];
+      w84 = w83 * w2;
+      w85 = w82 + w84;
+      out[2] = w85;
+      out[3] = w81;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_nested (nominal: plant_ctrl = plant) */
@@ -436,122 +512,193 @@ static void maglev_sim_pre_nested_nom(const double *plant, const double *gains, 
   out[21] = w6;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_nested_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_nested_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  double w20;
-  double w21;
-  double w22;
-  double w23;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = x[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w9 = w1 + w7;
-  out[1] = w9;
-  w9 = q[19];
-  w10 = umax[0];
-  w11 = -w10;
-  w12 = q[2];
-  w12 = w12 * w6;
-  w13 = ref[3];
-  w14 = q[13];
-  w15 = q[11];
-  w16 = q[10];
-  w17 = q[9];
-  w18 = q[8];
-  w19 = q[3];
-  w20 = ref[1];
-  w20 = w0 - w20;
-  w19 = w19 * w20;
-  w21 = q[4];
-  w22 = ref[2];
-  w1 = w1 - w22;
-  w1 = w1 + w7;
-  w21 = w21 * w1;
-  w19 = w19 + w21;
-  w7 = q[7];
-  w22 = q[6];
-  w23 = ref[0];
-  w4 = w4 - w23;
-  w4 = w4 + w21;
-  w21 = q[5];
-  w21 = w21 * w20;
-  w4 = w4 + w21;
-  w22 = (w22 > w4) ? w22 : w4;
-  w7 = (w7 < w22) ? w7 : w22;
-  w19 = w19 + w7;
-  w18 = w18 * w19;
-  w17 = (w17 > w18) ? w17 : w18;
-  w16 = (w16 < w17) ? w16 : w17;
-  w15 = w15 * w16;
-  w16 = q[12];
-  w16 = w16 * w1;
-  w15 = w15 + w16;
-  w14 = w14 * w15;
-  w13 = w13 + w14;
-  w14 = q[18];
-  w15 = q[14];
-  w15 = w15 * w0;
-  w0 = q[15];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[16];
-  w16 = w6 * w6;
-  w8 = w8 * w16;
-  w0 = w0 + w8;
-  w15 = w15 * w0;
-  w0 = q[17];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w15 = w15 + w0;
-  w14 = w14 * w15;
-  w15 = w6 * w5;
-  w14 = w14 / w15;
-  w13 = w13 + w14;
-  w12 = w12 * w13;
-  w12 = w12 / w2;
-  w11 = (w11 > w12) ? w11 : w12;
-  w10 = (w10 < w11) ? w10 : w11;
-  w9 = w9 * w10;
-  w11 = q[20];
-  w11 = w11 * w2;
-  w9 = w9 + w11;
-  out[2] = w9;
-  out[3] = w10;
-  out[4] = w5;
-  w5 = q[21];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[5] = w5;
+  int status;
+  w5 = x[0];
+  w6 = sin(w5);
+  out[4] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w81;
+    double w82;
+    double w83;
+    w2 = x[2];
+    w7 = w6 * w6;
+    w81 = q[21];
+    w82 = w81 * w2;
+    w83 = w82 / w7;
+    out[5] = w83;
+    if (!(fabs(w83) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[19];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = q[13];
+      w20 = q[11];
+      w21 = q[10];
+      w22 = q[9];
+      w23 = q[8];
+      w24 = q[3];
+      w25 = ref[1];
+      w26 = w0 - w25;
+      w27 = w24 * w26;
+      w28 = q[4];
+      w29 = ref[2];
+      w30 = w8 - w29;
+      w31 = w30 + w11;
+      w32 = w28 * w31;
+      w33 = w27 + w32;
+      w34 = q[7];
+      w35 = q[6];
+      w36 = ref[0];
+      w37 = w5 - w36;
+      w38 = w37 + w32;
+      w39 = q[5];
+      w40 = w39 * w26;
+      w41 = w38 + w40;
+      w42 = (w35 > w41) ? w35 : w41;
+      w43 = (w34 < w42) ? w34 : w42;
+      w44 = w33 + w43;
+      w45 = w23 * w44;
+      w46 = (w22 > w45) ? w22 : w45;
+      w47 = (w21 < w46) ? w21 : w46;
+      w48 = w20 * w47;
+      w49 = q[12];
+      w50 = w49 * w31;
+      w51 = w48 + w50;
+      w52 = w19 * w51;
+      w53 = w18 + w52;
+      w54 = q[18];
+      w55 = q[14];
+      w56 = w55 * w0;
+      w57 = q[15];
+      w58 = w57 * w3;
+      w59 = w58 * w10;
+      w60 = q[16];
+      w61 = w7 * w7;
+      w62 = w60 * w61;
+      w63 = w59 + w62;
+      w64 = w56 * w63;
+      w65 = q[17];
+      w66 = w65 * w3;
+      w67 = w66 * w6;
+      w68 = w64 + w67;
+      w69 = w54 * w68;
+      w70 = w7 * w6;
+      w71 = w69 / w70;
+      w72 = w53 + w71;
+      w73 = w17 * w72;
+      w74 = w73 / w2;
+      w75 = (w15 > w74) ? w15 : w74;
+      w76 = (w14 < w75) ? w14 : w75;
+      w77 = w13 * w76;
+      w78 = q[20];
+      w79 = w78 * w2;
+      w80 = w77 + w79;
+      out[2] = w80;
+      out[3] = w76;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_sliding */
@@ -641,110 +788,183 @@ static void maglev_sim_pre_sliding(const double *plant, const double *plant_ctrl
   out[17] = w5;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_sliding(const double *x, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_sliding(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = x[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w1 = w1 + w7;
-  out[1] = w1;
-  w1 = q[15];
-  w7 = umax[0];
-  w9 = -w7;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = q[7];
-  w13 = q[3];
-  w14 = ref[0];
-  w4 = w4 - w14;
-  w13 = w13 * w4;
-  w4 = ref[2];
-  w13 = w13 - w4;
-  w14 = q[4];
-  w15 = ref[1];
-  w15 = w0 - w15;
-  w14 = w14 * w15;
-  w13 = w13 + w14;
-  w14 = q[5];
-  w14 = w14 * w3;
-  w14 = w14 / w6;
-  w13 = w13 + w14;
-  w16 = q[6];
-  w16 = w16 * w8;
-  w13 = w13 + w16;
-  w13 = (w13 < 0.0) ? -1.0 : ((w13 > 0.0) ? 1.0 : 0.0);
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = q[8];
-  w12 = w12 * w15;
-  w11 = w11 + w12;
-  w12 = q[9];
-  w14 = w14 - w4;
-  w14 = w14 + w16;
-  w12 = w12 * w14;
-  w11 = w11 + w12;
-  w12 = q[14];
-  w14 = q[10];
-  w14 = w14 * w0;
-  w0 = q[11];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[12];
-  w16 = w6 * w6;
-  w8 = w8 * w16;
-  w0 = w0 + w8;
-  w14 = w14 * w0;
-  w0 = q[13];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w14 = w14 + w0;
-  w12 = w12 * w14;
-  w14 = w6 * w5;
-  w12 = w12 / w14;
-  w11 = w11 + w12;
-  w10 = w10 * w11;
-  w10 = w10 / w2;
-  w9 = (w9 > w10) ? w9 : w10;
-  w7 = (w7 < w9) ? w7 : w9;
-  w1 = w1 * w7;
-  w9 = q[16];
-  w9 = w9 * w2;
-  w1 = w1 + w9;
-  out[2] = w1;
-  out[3] = w7;
-  out[4] = w5;
-  w5 = q[17];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[5] = w5;
+  int status;
+  w5 = x[0];
+  w6 = sin(w5);
+  out[4] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w76;
+    double w77;
+    double w78;
+    w2 = x[2];
+    w7 = w6 * w6;
+    w76 = q[17];
+    w77 = w76 * w2;
+    w78 = w77 / w7;
+    out[5] = w78;
+    if (!(fabs(w78) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[15];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = q[7];
+      w20 = q[3];
+      w21 = ref[0];
+      w22 = w5 - w21;
+      w23 = w20 * w22;
+      w24 = ref[2];
+      w25 = w23 - w24;
+      w26 = q[4];
+      w27 = ref[1];
+      w28 = w0 - w27;
+      w29 = w26 * w28;
+      w30 = w25 + w29;
+      w31 = q[5];
+      w32 = w31 * w3;
+      w33 = w32 / w7;
+      w34 = w30 + w33;
+      w35 = q[6];
+      w36 = w35 * w10;
+      w37 = w34 + w36;
+      w38 = (w37 < 0.0) ? -1.0 : ((w37 > 0.0) ? 1.0 : 0.0);
+      w39 = w19 * w38;
+      w40 = w18 + w39;
+      w41 = q[8];
+      w42 = w41 * w28;
+      w43 = w40 + w42;
+      w44 = q[9];
+      w45 = w33 - w24;
+      w46 = w45 + w36;
+      w47 = w44 * w46;
+      w48 = w43 + w47;
+      w49 = q[14];
+      w50 = q[10];
+      w51 = w50 * w0;
+      w52 = q[11];
+      w53 = w52 * w3;
+      w54 = w53 * w10;
+      w55 = q[12];
+      w56 = w7 * w7;
+      w57 = w55 * w56;
+      w58 = w54 + w57;
+      w59 = w51 * w58;
+      w60 = q[13];
+      w61 = w60 * w3;
+      w62 = w61 * w6;
+      w63 = w59 + w62;
+      w64 = w49 * w63;
+      w65 = w7 * w6;
+      w66 = w64 / w65;
+      w67 = w48 + w66;
+      w68 = w17 * w67;
+      w69 = w68 / w2;
+      w70 = (w15 > w69) ? w15 : w69;
+      w71 = (w14 < w70) ? w14 : w70;
+      w72 = w13 * w71;
+      w73 = q[16];
+      w74 = w73 * w2;
+      w75 = w72 + w74;
+      out[2] = w75;
+      out[3] = w71;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_sliding (nominal: plant_ctrl = plant) */
@@ -817,106 +1037,173 @@ static void maglev_sim_pre_sliding_nom(const double *plant, const double *gains,
   out[15] = w6;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_sliding_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_sliding_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = x[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w9 = w1 + w7;
-  out[1] = w9;
-  w9 = q[13];
-  w10 = umax[0];
-  w11 = -w10;
-  w12 = q[2];
-  w12 = w12 * w6;
-  w13 = ref[3];
-  w14 = q[5];
-  w15 = q[3];
-  w16 = ref[0];
-  w4 = w4 - w16;
-  w15 = w15 * w4;
-  w4 = ref[2];
-  w15 = w15 - w4;
-  w16 = q[4];
-  w17 = ref[1];
-  w17 = w0 - w17;
-  w16 = w16 * w17;
-  w15 = w15 + w16;
-  w15 = w15 + w1;
-  w15 = w15 + w7;
-  w15 = (w15 < 0.0) ? -1.0 : ((w15 > 0.0) ? 1.0 : 0.0);
-  w14 = w14 * w15;
-  w13 = w13 + w14;
-  w14 = q[6];
-  w14 = w14 * w17;
-  w13 = w13 + w14;
-  w14 = q[7];
-  w1 = w1 - w4;
-  w1 = w1 + w7;
-  w14 = w14 * w1;
-  w13 = w13 + w14;
-  w14 = q[12];
-  w1 = q[8];
-  w1 = w1 * w0;
-  w0 = q[9];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[10];
-  w7 = w6 * w6;
-  w8 = w8 * w7;
-  w0 = w0 + w8;
-  w1 = w1 * w0;
-  w0 = q[11];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w1 = w1 + w0;
-  w14 = w14 * w1;
-  w1 = w6 * w5;
-  w14 = w14 / w1;
-  w13 = w13 + w14;
-  w12 = w12 * w13;
-  w12 = w12 / w2;
-  w11 = (w11 > w12) ? w11 : w12;
-  w10 = (w10 < w11) ? w10 : w11;
-  w9 = w9 * w10;
-  w11 = q[14];
-  w11 = w11 * w2;
-  w9 = w9 + w11;
-  out[2] = w9;
-  out[3] = w10;
-  out[4] = w5;
-  w5 = q[15];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[5] = w5;
+  int status;
+  w5 = x[0];
+  w6 = sin(w5);
+  out[4] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w71;
+    double w72;
+    double w73;
+    w2 = x[2];
+    w7 = w6 * w6;
+    w71 = q[15];
+    w72 = w71 * w2;
+    w73 = w72 / w7;
+    out[5] = w73;
+    if (!(fabs(w73) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[13];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = q[5];
+      w20 = q[3];
+      w21 = ref[0];
+      w22 = w5 - w21;
+      w23 = w20 * w22;
+      w24 = ref[2];
+      w25 = w23 - w24;
+      w26 = q[4];
+      w27 = ref[1];
+      w28 = w0 - w27;
+      w29 = w26 * w28;
+      w30 = w25 + w29;
+      w31 = w30 + w8;
+      w32 = w31 + w11;
+      w33 = (w32 < 0.0) ? -1.0 : ((w32 > 0.0) ? 1.0 : 0.0);
+      w34 = w19 * w33;
+      w35 = w18 + w34;
+      w36 = q[6];
+      w37 = w36 * w28;
+      w38 = w35 + w37;
+      w39 = q[7];
+      w40 = w8 - w24;
+      w41 = w40 + w11;
+      w42 = w39 * w41;
+      w43 = w38 + w42;
+      w44 = q[12];
+      w45 = q[8];
+      w46 = w45 * w0;
+      w47 = q[9];
+      w48 = w47 * w3;
+      w49 = w48 * w10;
+      w50 = q[10];
+      w51 = w7 * w7;
+      w52 = w50 * w51;
+      w53 = w49 + w52;
+      w54 = w46 * w53;
+      w55 = q[11];
+      w56 = w55 * w3;
+      w57 = w56 * w6;
+      w58 = w54 + w57;
+      w59 = w44 * w58;
+      w60 = w7 * w6;
+      w61 = w59 / w60;
+      w62 = w43 + w61;
+      w63 = w17 * w62;
+      w64 = w63 / w2;
+      w65 = (w15 > w64) ? w15 : w64;
+      w66 = (w14 < w65) ? w14 : w65;
+      w67 = w13 * w66;
+      w68 = q[14];
+      w69 = w68 * w2;
+      w70 = w67 + w69;
+      out[2] = w70;
+      out[3] = w66;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_linearizing */
@@ -1002,98 +1289,165 @@ static void maglev_sim_pre_linearizing(const double *plant, const double *plant_
   out[15] = w5;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_linearizing(const double *x, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_linearizing(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = x[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w1 = w1 + w7;
-  out[1] = w1;
-  w1 = q[13];
-  w7 = umax[0];
-  w9 = -w7;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = q[3];
-  w13 = ref[0];
-  w4 = w4 - w13;
-  w12 = w12 * w4;
-  w11 = w11 + w12;
-  w12 = q[4];
-  w4 = ref[1];
-  w4 = w0 - w4;
-  w12 = w12 * w4;
-  w11 = w11 + w12;
-  w12 = q[7];
-  w4 = q[5];
-  w4 = w4 * w3;
-  w4 = w4 / w6;
-  w13 = ref[2];
-  w4 = w4 - w13;
-  w13 = q[6];
-  w13 = w13 * w8;
-  w4 = w4 + w13;
-  w12 = w12 * w4;
-  w11 = w11 + w12;
-  w12 = q[12];
-  w4 = q[8];
-  w4 = w4 * w0;
-  w0 = q[9];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[10];
-  w13 = w6 * w6;
-  w8 = w8 * w13;
-  w0 = w0 + w8;
-  w4 = w4 * w0;
-  w0 = q[11];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w4 = w4 + w0;
-  w12 = w12 * w4;
-  w4 = w6 * w5;
-  w12 = w12 / w4;
-  w11 = w11 + w12;
-  w10 = w10 * w11;
-  w10 = w10 / w2;
-  w9 = (w9 > w10) ? w9 : w10;
-  w7 = (w7 < w9) ? w7 : w9;
-  w1 = w1 * w7;
-  w9 = q[14];
-  w9 = w9 * w2;
-  w1 = w1 + w9;
-  out[2] = w1;
-  out[3] = w7;
-  out[4] = w5;
-  w5 = q[15];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[5] = w5;
+  int status;
+  w5 = x[0];
+  w6 = sin(w5);
+  out[4] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w67;
+    double w68;
+    double w69;
+    w2 = x[2];
+    w7 = w6 * w6;
+    w67 = q[15];
+    w68 = w67 * w2;
+    w69 = w68 / w7;
+    out[5] = w69;
+    if (!(fabs(w69) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[13];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = q[3];
+      w20 = ref[0];
+      w21 = w5 - w20;
+      w22 = w19 * w21;
+      w23 = w18 + w22;
+      w24 = q[4];
+      w25 = ref[1];
+      w26 = w0 - w25;
+      w27 = w24 * w26;
+      w28 = w23 + w27;
+      w29 = q[7];
+      w30 = q[5];
+      w31 = w30 * w3;
+      w32 = w31 / w7;
+      w33 = ref[2];
+      w34 = w32 - w33;
+      w35 = q[6];
+      w36 = w35 * w10;
+      w37 = w34 + w36;
+      w38 = w29 * w37;
+      w39 = w28 + w38;
+      w40 = q[12];
+      w41 = q[8];
+      w42 = w41 * w0;
+      w43 = q[9];
+      w44 = w43 * w3;
+      w45 = w44 * w10;
+      w46 = q[10];
+      w47 = w7 * w7;
+      w48 = w46 * w47;
+      w49 = w45 + w48;
+      w50 = w42 * w49;
+      w51 = q[11];
+      w52 = w51 * w3;
+      w53 = w52 * w6;
+      w54 = w50 + w53;
+      w55 = w40 * w54;
+      w56 = w7 * w6;
+      w57 = w55 / w56;
+      w58 = w39 + w57;
+      w59 = w17 * w58;
+      w60 = w59 / w2;
+      w61 = (w15 > w60) ? w15 : w60;
+      w62 = (w14 < w61) ? w14 : w61;
+      w63 = w13 * w62;
+      w64 = q[14];
+      w65 = w64 * w2;
+      w66 = w63 + w65;
+      out[2] = w66;
+      out[3] = w62;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_linearizing (nominal: plant_ctrl = plant) */
@@ -1162,95 +1516,155 @@ static void maglev_sim_pre_linearizing_nom(const double *plant, const double *ga
   out[13] = w4;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_linearizing_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_linearizing_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = x[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w9 = w1 + w7;
-  out[1] = w9;
-  w9 = q[11];
-  w10 = umax[0];
-  w11 = -w10;
-  w12 = q[2];
-  w12 = w12 * w6;
-  w13 = ref[3];
-  w14 = q[3];
-  w15 = ref[0];
-  w4 = w4 - w15;
-  w14 = w14 * w4;
-  w13 = w13 + w14;
-  w14 = q[4];
-  w4 = ref[1];
-  w4 = w0 - w4;
-  w14 = w14 * w4;
-  w13 = w13 + w14;
-  w14 = q[5];
-  w4 = ref[2];
-  w1 = w1 - w4;
-  w1 = w1 + w7;
-  w14 = w14 * w1;
-  w13 = w13 + w14;
-  w14 = q[10];
-  w1 = q[6];
-  w1 = w1 * w0;
-  w0 = q[7];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[8];
-  w7 = w6 * w6;
-  w8 = w8 * w7;
-  w0 = w0 + w8;
-  w1 = w1 * w0;
-  w0 = q[9];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w1 = w1 + w0;
-  w14 = w14 * w1;
-  w1 = w6 * w5;
-  w14 = w14 / w1;
-  w13 = w13 + w14;
-  w12 = w12 * w13;
-  w12 = w12 / w2;
-  w11 = (w11 > w12) ? w11 : w12;
-  w10 = (w10 < w11) ? w10 : w11;
-  w9 = w9 * w10;
-  w11 = q[12];
-  w11 = w11 * w2;
-  w9 = w9 + w11;
-  out[2] = w9;
-  out[3] = w10;
-  out[4] = w5;
-  w5 = q[13];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[5] = w5;
+  int status;
+  w5 = x[0];
+  w6 = sin(w5);
+  out[4] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w62;
+    double w63;
+    double w64;
+    w2 = x[2];
+    w7 = w6 * w6;
+    w62 = q[13];
+    w63 = w62 * w2;
+    w64 = w63 / w7;
+    out[5] = w64;
+    if (!(fabs(w64) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[11];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = q[3];
+      w20 = ref[0];
+      w21 = w5 - w20;
+      w22 = w19 * w21;
+      w23 = w18 + w22;
+      w24 = q[4];
+      w25 = ref[1];
+      w26 = w0 - w25;
+      w27 = w24 * w26;
+      w28 = w23 + w27;
+      w29 = q[5];
+      w30 = ref[2];
+      w31 = w8 - w30;
+      w32 = w31 + w11;
+      w33 = w29 * w32;
+      w34 = w28 + w33;
+      w35 = q[10];
+      w36 = q[6];
+      w37 = w36 * w0;
+      w38 = q[7];
+      w39 = w38 * w3;
+      w40 = w39 * w10;
+      w41 = q[8];
+      w42 = w7 * w7;
+      w43 = w41 * w42;
+      w44 = w40 + w43;
+      w45 = w37 * w44;
+      w46 = q[9];
+      w47 = w46 * w3;
+      w48 = w47 * w6;
+      w49 = w45 + w48;
+      w50 = w35 * w49;
+      w51 = w7 * w6;
+      w52 = w50 / w51;
+      w53 = w34 + w52;
+      w54 = w17 * w53;
+      w55 = w54 / w2;
+      w56 = (w15 > w55) ? w15 : w55;
+      w57 = (w14 < w56) ? w14 : w56;
+      w58 = w13 * w57;
+      w59 = q[12];
+      w60 = w59 * w2;
+      w61 = w58 + w60;
+      out[2] = w61;
+      out[3] = w57;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_lqr */
@@ -1338,111 +1752,183 @@ static void maglev_sim_pre_lqr(const double *plant, const double *plant_ctrl, co
   out[16] = w3;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_lqr(const double *x, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_lqr(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w3 = x[0];
-  w4 = sin(w3);
-  w5 = w4 * w4;
-  w1 = w1 / w5;
-  w6 = q[1];
-  w7 = cos(w3);
-  w6 = w6 * w7;
-  w1 = w1 + w6;
-  out[1] = w1;
-  w1 = q[14];
-  w6 = umax[0];
-  w7 = -w6;
-  w8 = q[2];
-  w9 = ref[0];
-  w3 = w3 - w9;
-  w8 = w8 * w3;
-  w3 = q[3];
-  w10 = ref[1];
-  w0 = w0 - w10;
-  w3 = w3 * w0;
-  w8 = w8 + w3;
-  w3 = q[7];
-  w0 = q[6];
-  w11 = q[4];
-  w12 = ref[2];
-  w11 = w11 * w12;
-  w12 = q[5];
-  w13 = cos(w9);
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = sqrt(w11);
-  w0 = w0 * w12;
-  w9 = sin(w9);
-  w14 = fabs(w9);
-  w0 = w0 * w14;
-  w0 = w2 + w0;
-  w3 = w3 * w0;
-  w8 = w8 + w3;
-  w3 = q[8];
-  w3 = w3 / w12;
-  w12 = w9 * w9;
-  w3 = w3 * w12;
-  w0 = ref[3];
-  w15 = q[13];
-  w16 = q[9];
-  w16 = w16 * w10;
-  w10 = q[10];
-  w10 = w10 * w12;
-  w10 = w10 * w11;
-  w10 = w10 * w13;
-  w13 = q[11];
-  w17 = w12 * w12;
-  w13 = w13 * w17;
-  w10 = w10 + w13;
-  w16 = w16 * w10;
-  w10 = q[12];
-  w12 = w12 * w9;
-  w10 = w10 * w12;
-  w10 = w10 * w11;
-  w16 = w16 + w10;
-  w15 = w15 * w16;
-  w15 = w15 / w12;
-  w0 = w0 + w15;
-  w3 = w3 * w0;
-  w3 = w3 / w14;
-  w8 = w8 + w3;
-  w7 = (w7 > w8) ? w7 : w8;
-  w6 = (w6 < w7) ? w6 : w7;
-  w1 = w1 * w6;
-  w7 = q[15];
-  w7 = w7 * w2;
-  w1 = w1 + w7;
-  out[2] = w1;
-  out[3] = w6;
-  out[4] = w4;
-  w4 = q[16];
-  w4 = w4 * w2;
-  w4 = w4 / w5;
-  out[5] = w4;
+  int status;
+  w5 = x[0];
+  w6 = sin(w5);
+  out[4] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w76;
+    double w77;
+    double w78;
+    w2 = x[2];
+    w7 = w6 * w6;
+    w76 = q[16];
+    w77 = w76 * w2;
+    w78 = w77 / w7;
+    out[5] = w78;
+    if (!(fabs(w78) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[14];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = ref[0];
+      w18 = w5 - w17;
+      w19 = w16 * w18;
+      w20 = q[3];
+      w21 = ref[1];
+      w22 = w0 - w21;
+      w23 = w20 * w22;
+      w24 = w19 + w23;
+      w25 = q[7];
+      w26 = q[6];
+      w27 = q[4];
+      w28 = ref[2];
+      w29 = w27 * w28;
+      w30 = q[5];
+      w31 = cos(w17);
+      w32 = w30 * w31;
+      w33 = w29 + w32;
+      w34 = sqrt(w33);
+      w35 = w26 * w34;
+      w36 = sin(w17);
+      w37 = fabs(w36);
+      w38 = w35 * w37;
+      w39 = w2 + w38;
+      w40 = w25 * w39;
+      w41 = w24 + w40;
+      w42 = q[8];
+      w43 = w42 / w34;
+      w44 = w36 * w36;
+      w45 = w43 * w44;
+      w46 = ref[3];
+      w47 = q[13];
+      w48 = q[9];
+      w49 = w48 * w21;
+      w50 = q[10];
+      w51 = w50 * w44;
+      w52 = w51 * w33;
+      w53 = w52 * w31;
+      w54 = q[11];
+      w55 = w44 * w44;
+      w56 = w54 * w55;
+      w57 = w53 + w56;
+      w58 = w49 * w57;
+      w59 = q[12];
+      w60 = w44 * w36;
+      w61 = w59 * w60;
+      w62 = w61 * w33;
+      w63 = w58 + w62;
+      w64 = w47 * w63;
+      w65 = w64 / w60;
+      w66 = w46 + w65;
+      w67 = w45 * w66;
+      w68 = w67 / w37;
+      w69 = w41 + w68;
+      w70 = (w15 > w69) ? w15 : w69;
+      w71 = (w14 < w70) ? w14 : w70;
+      w72 = w13 * w71;
+      w73 = q[15];
+      w74 = w73 * w2;
+      w75 = w72 + w74;
+      out[2] = w75;
+      out[3] = w71;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_lqr (nominal: plant_ctrl = plant) */
@@ -1520,111 +2006,183 @@ static void maglev_sim_pre_lqr_nom(const double *plant, const double *gains, dou
   out[16] = w0;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_lqr_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_lqr_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w3 = x[0];
-  w4 = sin(w3);
-  w5 = w4 * w4;
-  w1 = w1 / w5;
-  w6 = q[1];
-  w7 = cos(w3);
-  w6 = w6 * w7;
-  w1 = w1 + w6;
-  out[1] = w1;
-  w1 = q[14];
-  w6 = umax[0];
-  w7 = -w6;
-  w8 = q[2];
-  w9 = ref[0];
-  w3 = w3 - w9;
-  w8 = w8 * w3;
-  w3 = q[3];
-  w10 = ref[1];
-  w0 = w0 - w10;
-  w3 = w3 * w0;
-  w8 = w8 + w3;
-  w3 = q[7];
-  w0 = q[6];
-  w11 = q[4];
-  w12 = ref[2];
-  w11 = w11 * w12;
-  w12 = q[5];
-  w13 = cos(w9);
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = sqrt(w11);
-  w0 = w0 * w12;
-  w9 = sin(w9);
-  w14 = fabs(w9);
-  w0 = w0 * w14;
-  w0 = w2 + w0;
-  w3 = w3 * w0;
-  w8 = w8 + w3;
-  w3 = q[8];
-  w3 = w3 / w12;
-  w12 = w9 * w9;
-  w3 = w3 * w12;
-  w0 = ref[3];
-  w15 = q[13];
-  w16 = q[9];
-  w16 = w16 * w10;
-  w10 = q[10];
-  w10 = w10 * w12;
-  w10 = w10 * w11;
-  w10 = w10 * w13;
-  w13 = q[11];
-  w17 = w12 * w12;
-  w13 = w13 * w17;
-  w10 = w10 + w13;
-  w16 = w16 * w10;
-  w10 = q[12];
-  w12 = w12 * w9;
-  w10 = w10 * w12;
-  w10 = w10 * w11;
-  w16 = w16 + w10;
-  w15 = w15 * w16;
-  w15 = w15 / w12;
-  w0 = w0 + w15;
-  w3 = w3 * w0;
-  w3 = w3 / w14;
-  w8 = w8 + w3;
-  w7 = (w7 > w8) ? w7 : w8;
-  w6 = (w6 < w7) ? w6 : w7;
-  w1 = w1 * w6;
-  w7 = q[15];
-  w7 = w7 * w2;
-  w1 = w1 + w7;
-  out[2] = w1;
-  out[3] = w6;
-  out[4] = w4;
-  w4 = q[16];
-  w4 = w4 * w2;
-  w4 = w4 / w5;
-  out[5] = w4;
+  int status;
+  w5 = x[0];
+  w6 = sin(w5);
+  out[4] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w76;
+    double w77;
+    double w78;
+    w2 = x[2];
+    w7 = w6 * w6;
+    w76 = q[16];
+    w77 = w76 * w2;
+    w78 = w77 / w7;
+    out[5] = w78;
+    if (!(fabs(w78) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[14];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = ref[0];
+      w18 = w5 - w17;
+      w19 = w16 * w18;
+      w20 = q[3];
+      w21 = ref[1];
+      w22 = w0 - w21;
+      w23 = w20 * w22;
+      w24 = w19 + w23;
+      w25 = q[7];
+      w26 = q[6];
+      w27 = q[4];
+      w28 = ref[2];
+      w29 = w27 * w28;
+      w30 = q[5];
+      w31 = cos(w17);
+      w32 = w30 * w31;
+      w33 = w29 + w32;
+      w34 = sqrt(w33);
+      w35 = w26 * w34;
+      w36 = sin(w17);
+      w37 = fabs(w36);
+      w38 = w35 * w37;
+      w39 = w2 + w38;
+      w40 = w25 * w39;
+      w41 = w24 + w40;
+      w42 = q[8];
+      w43 = w42 / w34;
+      w44 = w36 * w36;
+      w45 = w43 * w44;
+      w46 = ref[3];
+      w47 = q[13];
+      w48 = q[9];
+      w49 = w48 * w21;
+      w50 = q[10];
+      w51 = w50 * w44;
+      w52 = w51 * w33;
+      w53 = w52 * w31;
+      w54 = q[11];
+      w55 = w44 * w44;
+      w56 = w54 * w55;
+      w57 = w53 + w56;
+      w58 = w49 * w57;
+      w59 = q[12];
+      w60 = w44 * w36;
+      w61 = w59 * w60;
+      w62 = w61 * w33;
+      w63 = w58 + w62;
+      w64 = w47 * w63;
+      w65 = w64 / w60;
+      w66 = w46 + w65;
+      w67 = w45 * w66;
+      w68 = w67 / w37;
+      w69 = w41 + w68;
+      w70 = (w15 > w69) ? w15 : w69;
+      w71 = (w14 < w70) ? w14 : w70;
+      w72 = w13 * w71;
+      w73 = q[15];
+      w74 = w73 * w2;
+      w75 = w72 + w74;
+      out[2] = w75;
+      out[3] = w71;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_sliding_bl */
@@ -1717,118 +2275,193 @@ static void maglev_sim_pre_sliding_bl(const double *plant, const double *plant_c
   out[18] = w5;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_sliding_bl(const double *x, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_sliding_bl(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = x[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w1 = w1 + w7;
-  out[1] = w1;
-  w1 = q[16];
-  w7 = umax[0];
-  w9 = -w7;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = q[8];
-  w13 = 1.0;
-  w14 = (-1.0);
-  w15 = q[7];
-  w16 = q[3];
-  w17 = ref[0];
-  w4 = w4 - w17;
-  w16 = w16 * w4;
-  w4 = ref[2];
-  w16 = w16 - w4;
-  w17 = q[4];
-  w18 = ref[1];
-  w18 = w0 - w18;
-  w17 = w17 * w18;
-  w16 = w16 + w17;
-  w17 = q[5];
-  w17 = w17 * w3;
-  w17 = w17 / w6;
-  w16 = w16 + w17;
-  w19 = q[6];
-  w19 = w19 * w8;
-  w16 = w16 + w19;
-  w15 = w15 * w16;
-  w14 = (w14 > w15) ? w14 : w15;
-  w13 = (w13 < w14) ? w13 : w14;
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = q[9];
-  w12 = w12 * w18;
-  w11 = w11 + w12;
-  w12 = q[10];
-  w17 = w17 - w4;
-  w17 = w17 + w19;
-  w12 = w12 * w17;
-  w11 = w11 + w12;
-  w12 = q[15];
-  w17 = q[11];
-  w17 = w17 * w0;
-  w0 = q[12];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[13];
-  w19 = w6 * w6;
-  w8 = w8 * w19;
-  w0 = w0 + w8;
-  w17 = w17 * w0;
-  w0 = q[14];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w17 = w17 + w0;
-  w12 = w12 * w17;
-  w17 = w6 * w5;
-  w12 = w12 / w17;
-  w11 = w11 + w12;
-  w10 = w10 * w11;
-  w10 = w10 / w2;
-  w9 = (w9 > w10) ? w9 : w10;
-  w7 = (w7 < w9) ? w7 : w9;
-  w1 = w1 * w7;
-  w9 = q[17];
-  w9 = w9 * w2;
-  w1 = w1 + w9;
-  out[2] = w1;
-  out[3] = w7;
-  out[4] = w5;
-  w5 = q[18];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[5] = w5;
+  int status;
+  w5 = x[0];
+  w6 = sin(w5);
+  out[4] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w81;
+    double w82;
+    double w83;
+    w2 = x[2];
+    w7 = w6 * w6;
+    w81 = q[18];
+    w82 = w81 * w2;
+    w83 = w82 / w7;
+    out[5] = w83;
+    if (!(fabs(w83) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[16];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = q[8];
+      w20 = 1.0;
+      w21 = (-1.0);
+      w22 = q[7];
+      w23 = q[3];
+      w24 = ref[0];
+      w25 = w5 - w24;
+      w26 = w23 * w25;
+      w27 = ref[2];
+      w28 = w26 - w27;
+      w29 = q[4];
+      w30 = ref[1];
+      w31 = w0 - w30;
+      w32 = w29 * w31;
+      w33 = w28 + w32;
+      w34 = q[5];
+      w35 = w34 * w3;
+      w36 = w35 / w7;
+      w37 = w33 + w36;
+      w38 = q[6];
+      w39 = w38 * w10;
+      w40 = w37 + w39;
+      w41 = w22 * w40;
+      w42 = (w21 > w41) ? w21 : w41;
+      w43 = (w20 < w42) ? w20 : w42;
+      w44 = w19 * w43;
+      w45 = w18 + w44;
+      w46 = q[9];
+      w47 = w46 * w31;
+      w48 = w45 + w47;
+      w49 = q[10];
+      w50 = w36 - w27;
+      w51 = w50 + w39;
+      w52 = w49 * w51;
+      w53 = w48 + w52;
+      w54 = q[15];
+      w55 = q[11];
+      w56 = w55 * w0;
+      w57 = q[12];
+      w58 = w57 * w3;
+      w59 = w58 * w10;
+      w60 = q[13];
+      w61 = w7 * w7;
+      w62 = w60 * w61;
+      w63 = w59 + w62;
+      w64 = w56 * w63;
+      w65 = q[14];
+      w66 = w65 * w3;
+      w67 = w66 * w6;
+      w68 = w64 + w67;
+      w69 = w54 * w68;
+      w70 = w7 * w6;
+      w71 = w69 / w70;
+      w72 = w53 + w71;
+      w73 = w17 * w72;
+      w74 = w73 / w2;
+      w75 = (w15 > w74) ? w15 : w74;
+      w76 = (w14 < w75) ? w14 : w75;
+      w77 = w13 * w76;
+      w78 = q[17];
+      w79 = w78 * w2;
+      w80 = w77 + w79;
+      out[2] = w80;
+      out[3] = w76;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_sliding_bl (nominal: plant_ctrl = plant) */
@@ -1904,114 +2537,183 @@ static void maglev_sim_pre_sliding_bl_nom(const double *plant, const double *gai
   out[16] = w6;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_sliding_bl_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_sliding_bl_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  double w20;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = x[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w9 = w1 + w7;
-  out[1] = w9;
-  w9 = q[14];
-  w10 = umax[0];
-  w11 = -w10;
-  w12 = q[2];
-  w12 = w12 * w6;
-  w13 = ref[3];
-  w14 = q[6];
-  w15 = 1.0;
-  w16 = (-1.0);
-  w17 = q[5];
-  w18 = q[3];
-  w19 = ref[0];
-  w4 = w4 - w19;
-  w18 = w18 * w4;
-  w4 = ref[2];
-  w18 = w18 - w4;
-  w19 = q[4];
-  w20 = ref[1];
-  w20 = w0 - w20;
-  w19 = w19 * w20;
-  w18 = w18 + w19;
-  w18 = w18 + w1;
-  w18 = w18 + w7;
-  w17 = w17 * w18;
-  w16 = (w16 > w17) ? w16 : w17;
-  w15 = (w15 < w16) ? w15 : w16;
-  w14 = w14 * w15;
-  w13 = w13 + w14;
-  w14 = q[7];
-  w14 = w14 * w20;
-  w13 = w13 + w14;
-  w14 = q[8];
-  w1 = w1 - w4;
-  w1 = w1 + w7;
-  w14 = w14 * w1;
-  w13 = w13 + w14;
-  w14 = q[13];
-  w1 = q[9];
-  w1 = w1 * w0;
-  w0 = q[10];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[11];
-  w7 = w6 * w6;
-  w8 = w8 * w7;
-  w0 = w0 + w8;
-  w1 = w1 * w0;
-  w0 = q[12];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w1 = w1 + w0;
-  w14 = w14 * w1;
-  w1 = w6 * w5;
-  w14 = w14 / w1;
-  w13 = w13 + w14;
-  w12 = w12 * w13;
-  w12 = w12 / w2;
-  w11 = (w11 > w12) ? w11 : w12;
-  w10 = (w10 < w11) ? w10 : w11;
-  w9 = w9 * w10;
-  w11 = q[15];
-  w11 = w11 * w2;
-  w9 = w9 + w11;
-  out[2] = w9;
-  out[3] = w10;
-  out[4] = w5;
-  w5 = q[16];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[5] = w5;
+  int status;
+  w5 = x[0];
+  w6 = sin(w5);
+  out[4] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w76;
+    double w77;
+    double w78;
+    w2 = x[2];
+    w7 = w6 * w6;
+    w76 = q[16];
+    w77 = w76 * w2;
+    w78 = w77 / w7;
+    out[5] = w78;
+    if (!(fabs(w78) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[14];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = q[6];
+      w20 = 1.0;
+      w21 = (-1.0);
+      w22 = q[5];
+      w23 = q[3];
+      w24 = ref[0];
+      w25 = w5 - w24;
+      w26 = w23 * w25;
+      w27 = ref[2];
+      w28 = w26 - w27;
+      w29 = q[4];
+      w30 = ref[1];
+      w31 = w0 - w30;
+      w32 = w29 * w31;
+      w33 = w28 + w32;
+      w34 = w33 + w8;
+      w35 = w34 + w11;
+      w36 = w22 * w35;
+      w37 = (w21 > w36) ? w21 : w36;
+      w38 = (w20 < w37) ? w20 : w37;
+      w39 = w19 * w38;
+      w40 = w18 + w39;
+      w41 = q[7];
+      w42 = w41 * w31;
+      w43 = w40 + w42;
+      w44 = q[8];
+      w45 = w8 - w27;
+      w46 = w45 + w11;
+      w47 = w44 * w46;
+      w48 = w43 + w47;
+      w49 = q[13];
+      w50 = q[9];
+      w51 = w50 * w0;
+      w52 = q[10];
+      w53 = w52 * w3;
+      w54 = w53 * w10;
+      w55 = q[11];
+      w56 = w7 * w7;
+      w57 = w55 * w56;
+      w58 = w54 + w57;
+      w59 = w51 * w58;
+      w60 = q[12];
+      w61 = w60 * w3;
+      w62 = w61 * w6;
+      w63 = w59 + w62;
+      w64 = w49 * w63;
+      w65 = w7 * w6;
+      w66 = w64 / w65;
+      w67 = w48 + w66;
+      w68 = w17 * w67;
+      w69 = w68 / w2;
+      w70 = (w15 > w69) ? w15 : w69;
+      w71 = (w14 < w70) ? w14 : w70;
+      w72 = w13 * w71;
+      w73 = q[15];
+      w74 = w73 * w2;
+      w75 = w72 + w74;
+      out[2] = w75;
+      out[3] = w71;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_nested_integral */
@@ -2126,154 +2828,246 @@ static void maglev_sim_pre_nested_integral(const double *plant, const double *pl
   out[27] = w6;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_nested_integral(const double *xa, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_nested_integral(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  double w20;
-  double w21;
-  double w22;
-  double w23;
-  double w24;
-  double w25;
-  double w26;
-  double w27;
-  double w28;
-  w0 = xa[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = xa[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = xa[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w1 = w1 + w7;
-  out[1] = w1;
-  w1 = q[25];
-  w7 = umax[0];
-  w9 = -w7;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = q[19];
-  w13 = q[17];
-  w14 = q[16];
-  w15 = q[15];
-  w16 = q[14];
-  w17 = q[3];
-  w18 = ref[1];
-  w18 = w0 - w18;
-  w17 = w17 * w18;
-  w19 = q[6];
-  w20 = q[4];
-  w20 = w20 * w3;
-  w20 = w20 / w6;
-  w21 = ref[2];
-  w20 = w20 - w21;
-  w21 = q[5];
-  w21 = w21 * w8;
-  w20 = w20 + w21;
-  w19 = w19 * w20;
-  w17 = w17 + w19;
-  w21 = q[13];
-  w22 = q[12];
-  w23 = ref[0];
-  w24 = w4 - w23;
-  w25 = w24 + w19;
-  w26 = q[7];
-  w26 = w26 * w18;
-  w25 = w25 + w26;
-  w26 = q[11];
-  w27 = q[10];
-  w28 = (-3.0);
-  w28 = w28 * w23;
-  w23 = 3.0;
-  w23 = w23 * w4;
-  w28 = w28 + w23;
-  w23 = q[8];
-  w4 = xa[3];
-  w23 = w23 * w4;
-  w28 = w28 + w23;
-  w28 = w28 + w19;
-  w19 = q[9];
-  w19 = w19 * w18;
-  w28 = w28 + w19;
-  w27 = (w27 > w28) ? w27 : w28;
-  w26 = (w26 < w27) ? w26 : w27;
-  w25 = w25 + w26;
-  w22 = (w22 > w25) ? w22 : w25;
-  w21 = (w21 < w22) ? w21 : w22;
-  w17 = w17 + w21;
-  w16 = w16 * w17;
-  w15 = (w15 > w16) ? w15 : w16;
-  w14 = (w14 < w15) ? w14 : w15;
-  w13 = w13 * w14;
-  w14 = q[18];
-  w14 = w14 * w20;
-  w13 = w13 + w14;
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = q[24];
-  w13 = q[20];
-  w13 = w13 * w0;
-  w0 = q[21];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[22];
-  w14 = w6 * w6;
-  w8 = w8 * w14;
-  w0 = w0 + w8;
-  w13 = w13 * w0;
-  w0 = q[23];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w13 = w13 + w0;
-  w12 = w12 * w13;
-  w13 = w6 * w5;
-  w12 = w12 / w13;
-  w11 = w11 + w12;
-  w10 = w10 * w11;
-  w10 = w10 / w2;
-  w9 = (w9 > w10) ? w9 : w10;
-  w9 = (w7 < w9) ? w7 : w9;
-  w1 = w1 * w9;
-  w11 = q[26];
-  w11 = w11 * w2;
-  w1 = w1 + w11;
-  out[2] = w1;
-  w10 = fabs(w10);
-  w10 = (w10 <= w7) ? 1.0 : 0.0;
-  w10 = (w10 > 0.5) ? w24 : 0.0;
-  out[3] = w10;
-  out[4] = w9;
-  out[5] = w5;
-  w5 = q[27];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[6] = w5;
+  int status;
+  w5 = xa[0];
+  w6 = sin(w5);
+  out[5] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w107;
+    double w108;
+    double w109;
+    w2 = xa[2];
+    w7 = w6 * w6;
+    w107 = q[27];
+    w108 = w107 * w2;
+    w109 = w108 / w7;
+    out[6] = w109;
+    if (!(fabs(w109) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      double w81;
+      double w82;
+      double w83;
+      double w84;
+      double w85;
+      double w86;
+      double w87;
+      double w88;
+      double w89;
+      double w90;
+      double w91;
+      double w92;
+      double w93;
+      double w94;
+      double w95;
+      double w96;
+      double w97;
+      double w98;
+      double w99;
+      double w100;
+      double w101;
+      double w102;
+      double w103;
+      double w104;
+      double w105;
+      double w106;
+      w0 = xa[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[25];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = q[19];
+      w20 = q[17];
+      w21 = q[16];
+      w22 = q[15];
+      w23 = q[14];
+      w24 = q[3];
+      w25 = ref[1];
+      w26 = w0 - w25;
+      w27 = w24 * w26;
+      w28 = q[6];
+      w29 = q[4];
+      w30 = w29 * w3;
+      w31 = w30 / w7;
+      w32 = ref[2];
+      w33 = w31 - w32;
+      w34 = q[5];
+      w35 = w34 * w10;
+      w36 = w33 + w35;
+      w37 = w28 * w36;
+      w38 = w27 + w37;
+      w39 = q[13];
+      w40 = q[12];
+      w41 = ref[0];
+      w42 = w5 - w41;
+      w43 = w42 + w37;
+      w44 = q[7];
+      w45 = w44 * w26;
+      w46 = w43 + w45;
+      w47 = q[11];
+      w48 = q[10];
+      w49 = (-3.0);
+      w50 = w49 * w41;
+      w51 = 3.0;
+      w52 = w51 * w5;
+      w53 = w50 + w52;
+      w54 = q[8];
+      w55 = xa[3];
+      w56 = w54 * w55;
+      w57 = w53 + w56;
+      w58 = w57 + w37;
+      w59 = q[9];
+      w60 = w59 * w26;
+      w61 = w58 + w60;
+      w62 = (w48 > w61) ? w48 : w61;
+      w63 = (w47 < w62) ? w47 : w62;
+      w64 = w46 + w63;
+      w65 = (w40 > w64) ? w40 : w64;
+      w66 = (w39 < w65) ? w39 : w65;
+      w67 = w38 + w66;
+      w68 = w23 * w67;
+      w69 = (w22 > w68) ? w22 : w68;
+      w70 = (w21 < w69) ? w21 : w69;
+      w71 = w20 * w70;
+      w72 = q[18];
+      w73 = w72 * w36;
+      w74 = w71 + w73;
+      w75 = w19 * w74;
+      w76 = w18 + w75;
+      w77 = q[24];
+      w78 = q[20];
+      w79 = w78 * w0;
+      w80 = q[21];
+      w81 = w80 * w3;
+      w82 = w81 * w10;
+      w83 = q[22];
+      w84 = w7 * w7;
+      w85 = w83 * w84;
+      w86 = w82 + w85;
+      w87 = w79 * w86;
+      w88 = q[23];
+      w89 = w88 * w3;
+      w90 = w89 * w6;
+      w91 = w87 + w90;
+      w92 = w77 * w91;
+      w93 = w7 * w6;
+      w94 = w92 / w93;
+      w95 = w76 + w94;
+      w96 = w17 * w95;
+      w97 = w96 / w2;
+      w98 = (w15 > w97) ? w15 : w97;
+      w99 = (w14 < w98) ? w14 : w98;
+      w100 = w13 * w99;
+      w101 = q[26];
+      w102 = w101 * w2;
+      w103 = w100 + w102;
+      out[2] = w103;
+      w104 = fabs(w97);
+      w105 = (w104 <= w14) ? 1.0 : 0.0;
+      w106 = (w105 > 0.5) ? w42 : 0.0;
+      out[3] = w106;
+      out[4] = w99;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_nested_integral (nominal: plant_ctrl = plant) */
@@ -2371,149 +3165,236 @@ static void maglev_sim_pre_nested_integral_nom(const double *plant, const double
   out[25] = w6;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_nested_integral_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_nested_integral_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  double w20;
-  double w21;
-  double w22;
-  double w23;
-  double w24;
-  double w25;
-  double w26;
-  double w27;
-  double w28;
-  w0 = xa[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = xa[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = xa[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w9 = w1 + w7;
-  out[1] = w9;
-  w9 = q[23];
-  w10 = umax[0];
-  w11 = -w10;
-  w12 = q[2];
-  w12 = w12 * w6;
-  w13 = ref[3];
-  w14 = q[17];
-  w15 = q[15];
-  w16 = q[14];
-  w17 = q[13];
-  w18 = q[12];
-  w19 = q[3];
-  w20 = ref[1];
-  w20 = w0 - w20;
-  w19 = w19 * w20;
-  w21 = q[4];
-  w22 = ref[2];
-  w1 = w1 - w22;
-  w1 = w1 + w7;
-  w21 = w21 * w1;
-  w19 = w19 + w21;
-  w7 = q[11];
-  w22 = q[10];
-  w23 = ref[0];
-  w24 = w4 - w23;
-  w25 = w24 + w21;
-  w26 = q[5];
-  w26 = w26 * w20;
-  w25 = w25 + w26;
-  w26 = q[9];
-  w27 = q[8];
-  w28 = (-3.0);
-  w28 = w28 * w23;
-  w23 = 3.0;
-  w23 = w23 * w4;
-  w28 = w28 + w23;
-  w23 = q[6];
-  w4 = xa[3];
-  w23 = w23 * w4;
-  w28 = w28 + w23;
-  w28 = w28 + w21;
-  w21 = q[7];
-  w21 = w21 * w20;
-  w28 = w28 + w21;
-  w27 = (w27 > w28) ? w27 : w28;
-  w26 = (w26 < w27) ? w26 : w27;
-  w25 = w25 + w26;
-  w22 = (w22 > w25) ? w22 : w25;
-  w7 = (w7 < w22) ? w7 : w22;
-  w19 = w19 + w7;
-  w18 = w18 * w19;
-  w17 = (w17 > w18) ? w17 : w18;
-  w16 = (w16 < w17) ? w16 : w17;
-  w15 = w15 * w16;
-  w16 = q[16];
-  w16 = w16 * w1;
-  w15 = w15 + w16;
-  w14 = w14 * w15;
-  w13 = w13 + w14;
-  w14 = q[22];
-  w15 = q[18];
-  w15 = w15 * w0;
-  w0 = q[19];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[20];
-  w16 = w6 * w6;
-  w8 = w8 * w16;
-  w0 = w0 + w8;
-  w15 = w15 * w0;
-  w0 = q[21];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w15 = w15 + w0;
-  w14 = w14 * w15;
-  w15 = w6 * w5;
-  w14 = w14 / w15;
-  w13 = w13 + w14;
-  w12 = w12 * w13;
-  w12 = w12 / w2;
-  w11 = (w11 > w12) ? w11 : w12;
-  w11 = (w10 < w11) ? w10 : w11;
-  w9 = w9 * w11;
-  w13 = q[24];
-  w13 = w13 * w2;
-  w9 = w9 + w13;
-  out[2] = w9;
-  w12 = fabs(w12);
-  w12 = (w12 <= w10) ? 1.0 : 0.0;
-  w12 = (w12 > 0.5) ? w24 : 0.0;
-  out[3] = w12;
-  out[4] = w11;
-  out[5] = w5;
-  w5 = q[25];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[6] = w5;
+  int status;
+  w5 = xa[0];
+  w6 = sin(w5);
+  out[5] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w102;
+    double w103;
+    double w104;
+    w2 = xa[2];
+    w7 = w6 * w6;
+    w102 = q[25];
+    w103 = w102 * w2;
+    w104 = w103 / w7;
+    out[6] = w104;
+    if (!(fabs(w104) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      double w81;
+      double w82;
+      double w83;
+      double w84;
+      double w85;
+      double w86;
+      double w87;
+      double w88;
+      double w89;
+      double w90;
+      double w91;
+      double w92;
+      double w93;
+      double w94;
+      double w95;
+      double w96;
+      double w97;
+      double w98;
+      double w99;
+      double w100;
+      double w101;
+      w0 = xa[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[23];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = q[17];
+      w20 = q[15];
+      w21 = q[14];
+      w22 = q[13];
+      w23 = q[12];
+      w24 = q[3];
+      w25 = ref[1];
+      w26 = w0 - w25;
+      w27 = w24 * w26;
+      w28 = q[4];
+      w29 = ref[2];
+      w30 = w8 - w29;
+      w31 = w30 + w11;
+      w32 = w28 * w31;
+      w33 = w27 + w32;
+      w34 = q[11];
+      w35 = q[10];
+      w36 = ref[0];
+      w37 = w5 - w36;
+      w38 = w37 + w32;
+      w39 = q[5];
+      w40 = w39 * w26;
+      w41 = w38 + w40;
+      w42 = q[9];
+      w43 = q[8];
+      w44 = (-3.0);
+      w45 = w44 * w36;
+      w46 = 3.0;
+      w47 = w46 * w5;
+      w48 = w45 + w47;
+      w49 = q[6];
+      w50 = xa[3];
+      w51 = w49 * w50;
+      w52 = w48 + w51;
+      w53 = w52 + w32;
+      w54 = q[7];
+      w55 = w54 * w26;
+      w56 = w53 + w55;
+      w57 = (w43 > w56) ? w43 : w56;
+      w58 = (w42 < w57) ? w42 : w57;
+      w59 = w41 + w58;
+      w60 = (w35 > w59) ? w35 : w59;
+      w61 = (w34 < w60) ? w34 : w60;
+      w62 = w33 + w61;
+      w63 = w23 * w62;
+      w64 = (w22 > w63) ? w22 : w63;
+      w65 = (w21 < w64) ? w21 : w64;
+      w66 = w20 * w65;
+      w67 = q[16];
+      w68 = w67 * w31;
+      w69 = w66 + w68;
+      w70 = w19 * w69;
+      w71 = w18 + w70;
+      w72 = q[22];
+      w73 = q[18];
+      w74 = w73 * w0;
+      w75 = q[19];
+      w76 = w75 * w3;
+      w77 = w76 * w10;
+      w78 = q[20];
+      w79 = w7 * w7;
+      w80 = w78 * w79;
+      w81 = w77 + w80;
+      w82 = w74 * w81;
+      w83 = q[21];
+      w84 = w83 * w3;
+      w85 = w84 * w6;
+      w86 = w82 + w85;
+      w87 = w72 * w86;
+      w88 = w7 * w6;
+      w89 = w87 / w88;
+      w90 = w71 + w89;
+      w91 = w17 * w90;
+      w92 = w91 / w2;
+      w93 = (w15 > w92) ? w15 : w92;
+      w94 = (w14 < w93) ? w14 : w93;
+      w95 = w13 * w94;
+      w96 = q[24];
+      w97 = w96 * w2;
+      w98 = w95 + w97;
+      out[2] = w98;
+      w99 = fabs(w92);
+      w100 = (w99 <= w14) ? 1.0 : 0.0;
+      w101 = (w100 > 0.5) ? w37 : 0.0;
+      out[3] = w101;
+      out[4] = w94;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* ref_bezier: polynomials in tau = min(1, max(0, g(t))) */
@@ -2838,14 +3719,14 @@ static inline int maglev_sim_ref_sine_adv(double t, int st_p, const double *q,
 }
 
 /* the checks of the fused stage's wrapper that depend on the stage's values (outputs
- * 0, 4: finite at a finite state, not tested; u = o[3]: non-finite fails the blow-up test) */
-static inline int maglev_sim_check(const double *o)
+ * 0, 4: finite at a finite state, not tested; u = o[3]: non-finite fails the blow-up test);
+ * ks: the stage kernel's status (its guards: the gap, then p, each tested before
+ * the divisions by it) */
+static inline int maglev_sim_check(const double *o, int ks)
 {
   int s;
-  if (!(fabs(o[4]) >= MAGLEV_SIN_MIN)) {
-    s = MAGLEV_ERR_SINGULAR;
-  } else if (!(fabs(o[5]) >= MAGLEV_P_MIN)) {
-    s = MAGLEV_ERR_LOW_GAIN;
+  if (ks != MAGLEV_OK) {
+    s = ks;
   } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[5] - o[5])) == 0))) {
     s = MAGLEV_ERR_OVERFLOW;
   } else if (!(fabs(o[3]) <= MAGLEV_BLOWUP)) {
@@ -2884,7 +3765,7 @@ static inline int maglev_sim_state_finite(const double *x)
  * at the step's start), in the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
 static inline int maglev_sim_stage_status(int i_pos, int g_pos, const double *xs,
-                                     const double *o, int st_ref)
+                                     const double *o, int ks, int st_ref)
 {
   int s;
   if (maglev_sim_crossed(i_pos, g_pos, xs[2], o[4]) != 0) {
@@ -2894,20 +3775,20 @@ static inline int maglev_sim_stage_status(int i_pos, int g_pos, const double *xs
   } else if (maglev_sim_state_finite(xs) == 0) {
     s = MAGLEV_ERR_NONFINITE;
   } else {
-    s = maglev_sim_check(o);
+    s = maglev_sim_check(o, ks);
   }
   return s;
 }
 
 /* the checks of the fused stage's wrapper that depend on the stage's values (outputs
- * 0, 5: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test) */
-static inline int maglev_sim_check_nested_integral(const double *o)
+ * 0, 5: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test);
+ * ks: the stage kernel's status (its guards: the gap, then p, each tested before
+ * the divisions by it) */
+static inline int maglev_sim_check_nested_integral(const double *o, int ks)
 {
   int s;
-  if (!(fabs(o[5]) >= MAGLEV_SIN_MIN)) {
-    s = MAGLEV_ERR_SINGULAR;
-  } else if (!(fabs(o[6]) >= MAGLEV_P_MIN)) {
-    s = MAGLEV_ERR_LOW_GAIN;
+  if (ks != MAGLEV_OK) {
+    s = ks;
   } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[3] - o[3]) + (o[6] - o[6])) == 0))) {
     s = MAGLEV_ERR_OVERFLOW;
   } else if (!(fabs(o[4]) <= MAGLEV_BLOWUP)) {
@@ -2922,7 +3803,7 @@ static inline int maglev_sim_check_nested_integral(const double *o)
  * at the step's start), in the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
 static inline int maglev_sim_stage_status_nested_integral(int i_pos, int g_pos, const double *xs,
-                                     const double *o, int st_ref)
+                                     const double *o, int ks, int st_ref)
 {
   int s;
   if (maglev_sim_crossed(i_pos, g_pos, xs[2], o[5]) != 0) {
@@ -2932,7 +3813,7 @@ static inline int maglev_sim_stage_status_nested_integral(int i_pos, int g_pos, 
   } else if (maglev_sim_state_finite(xs) == 0) {
     s = MAGLEV_ERR_NONFINITE;
   } else {
-    s = maglev_sim_check_nested_integral(o);
+    s = maglev_sim_check_nested_integral(o, ks);
   }
   return s;
 }
@@ -2967,6 +3848,7 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -2977,6 +3859,10 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -2994,7 +3880,7 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_nested(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_nested(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -3013,7 +3899,7 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -3060,8 +3946,8 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_nested(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -3075,8 +3961,8 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_nested(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -3092,8 +3978,8 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_nested(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_nested(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -3152,6 +4038,7 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -3162,6 +4049,10 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -3179,7 +4070,7 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_nested_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_nested_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -3198,7 +4089,7 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -3245,8 +4136,8 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -3260,8 +4151,8 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -3277,8 +4168,8 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_nested_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_nested_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -3339,6 +4230,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -3349,6 +4241,10 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -3366,7 +4262,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_nested(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_nested(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -3385,7 +4281,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -3432,8 +4328,8 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_nested(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -3447,8 +4343,8 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_nested(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -3464,8 +4360,8 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_nested(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_nested(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -3527,6 +4423,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -3537,6 +4434,10 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -3554,7 +4455,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_nested_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_nested_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -3573,7 +4474,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -3620,8 +4521,8 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -3635,8 +4536,8 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -3652,8 +4553,8 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_nested_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_nested_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -3713,6 +4614,7 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -3723,6 +4625,10 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -3740,7 +4646,7 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_sliding(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_sliding(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -3759,7 +4665,7 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -3806,8 +4712,8 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -3821,8 +4727,8 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -3838,8 +4744,8 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_sliding(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_sliding(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -3898,6 +4804,7 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -3908,6 +4815,10 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -3925,7 +4836,7 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_sliding_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_sliding_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -3944,7 +4855,7 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -3991,8 +4902,8 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4006,8 +4917,8 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4023,8 +4934,8 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_sliding_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_sliding_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -4085,6 +4996,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -4095,6 +5007,10 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4112,7 +5028,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_sliding(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_sliding(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4131,7 +5047,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -4178,8 +5094,8 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4193,8 +5109,8 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4210,8 +5126,8 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_sliding(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_sliding(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -4273,6 +5189,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -4283,6 +5200,10 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4300,7 +5221,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_sliding_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_sliding_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4319,7 +5240,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -4366,8 +5287,8 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4381,8 +5302,8 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4398,8 +5319,8 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_sliding_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_sliding_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -4459,6 +5380,7 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -4469,6 +5391,10 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4486,7 +5412,7 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_linearizing(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_linearizing(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4505,7 +5431,7 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -4552,8 +5478,8 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4567,8 +5493,8 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4584,8 +5510,8 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_linearizing(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_linearizing(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -4644,6 +5570,7 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -4654,6 +5581,10 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4671,7 +5602,7 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_linearizing_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_linearizing_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4690,7 +5621,7 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -4737,8 +5668,8 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4752,8 +5683,8 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4769,8 +5700,8 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -4831,6 +5762,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -4841,6 +5773,10 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4858,7 +5794,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_linearizing(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_linearizing(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4877,7 +5813,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -4924,8 +5860,8 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4939,8 +5875,8 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4956,8 +5892,8 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_linearizing(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_linearizing(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5019,6 +5955,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -5029,6 +5966,10 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5046,7 +5987,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_linearizing_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_linearizing_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5065,7 +6006,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -5112,8 +6053,8 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5127,8 +6068,8 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5144,8 +6085,8 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5205,6 +6146,7 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -5215,6 +6157,10 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5232,7 +6178,7 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_lqr(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_lqr(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5251,7 +6197,7 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -5298,8 +6244,8 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_lqr(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5313,8 +6259,8 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_lqr(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5330,8 +6276,8 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_lqr(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_lqr(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5390,6 +6336,7 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -5400,6 +6347,10 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5417,7 +6368,7 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_lqr_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_lqr_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5436,7 +6387,7 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -5483,8 +6434,8 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5498,8 +6449,8 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5515,8 +6466,8 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_lqr_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_lqr_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5577,6 +6528,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -5587,6 +6539,10 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5604,7 +6560,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_lqr(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_lqr(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5623,7 +6579,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -5670,8 +6626,8 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_lqr(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5685,8 +6641,8 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_lqr(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5702,8 +6658,8 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_lqr(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_lqr(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5765,6 +6721,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -5775,6 +6732,10 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5792,7 +6753,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_lqr_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_lqr_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5811,7 +6772,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -5858,8 +6819,8 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5873,8 +6834,8 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5890,8 +6851,8 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_lqr_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_lqr_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5951,6 +6912,7 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -5961,6 +6923,10 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5978,7 +6944,7 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_sliding_bl(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_sliding_bl(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5997,7 +6963,7 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -6044,8 +7010,8 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6059,8 +7025,8 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6076,8 +7042,8 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_sliding_bl(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_sliding_bl(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6136,6 +7102,7 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -6146,6 +7113,10 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -6163,7 +7134,7 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -6182,7 +7153,7 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -6229,8 +7200,8 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6244,8 +7215,8 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6261,8 +7232,8 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6323,6 +7294,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -6333,6 +7305,10 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -6350,7 +7326,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_sliding_bl(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_sliding_bl(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -6369,7 +7345,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -6416,8 +7392,8 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6431,8 +7407,8 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6448,8 +7424,8 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_sliding_bl(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_sliding_bl(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6511,6 +7487,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -6521,6 +7498,10 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -6538,7 +7519,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -6557,7 +7538,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -6604,8 +7585,8 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6619,8 +7600,8 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6636,8 +7617,8 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6697,6 +7678,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
@@ -6707,6 +7689,10 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -6724,7 +7710,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_nested_integral(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_nested_integral(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -6743,7 +7729,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check_nested_integral(o);
+      status = maglev_sim_check_nested_integral(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -6792,8 +7778,8 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6809,8 +7795,8 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6828,8 +7814,8 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_nested_integral(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_nested_integral(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6890,6 +7876,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
@@ -6900,6 +7887,10 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -6917,7 +7908,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -6936,7 +7927,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check_nested_integral(o);
+      status = maglev_sim_check_nested_integral(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -6985,8 +7976,8 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7002,8 +7993,8 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7021,8 +8012,8 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -7085,6 +8076,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
@@ -7095,6 +8087,10 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -7112,7 +8108,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_nested_integral(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_nested_integral(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -7131,7 +8127,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check_nested_integral(o);
+      status = maglev_sim_check_nested_integral(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -7180,8 +8176,8 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7197,8 +8193,8 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7216,8 +8212,8 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_nested_integral(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_nested_integral(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -7281,6 +8277,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
@@ -7291,6 +8288,10 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -7308,7 +8309,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -7327,7 +8328,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check_nested_integral(o);
+      status = maglev_sim_check_nested_integral(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -7376,8 +8377,8 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7393,8 +8394,8 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7412,8 +8413,8 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;

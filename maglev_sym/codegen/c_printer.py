@@ -163,7 +163,8 @@ class Guard:
 
 
 def print_guarded_kernel(f: ca.Function, name: str, arg_names: list[str], guards: list[Guard],
-                         ok: str, prec: Precision = DOUBLE) -> str:
+                         ok: str, prec: Precision = DOUBLE, storage: str = "static",
+                         write_guards: bool = False) -> str:
     """C source of ``static int name(const T *arg0, ..., T *out)``: ``f`` with its checks.
 
     The instructions each guard's value depends on are evaluated first, then the check;
@@ -189,6 +190,13 @@ def print_guarded_kernel(f: ca.Function, name: str, arg_names: list[str], guards
         The C macro of success.
     prec : Precision, optional
         Scalar type of the kernel.
+    storage : str, optional
+        What precedes ``int`` (the simulator's ``static inline`` macro).
+    write_guards : bool, optional
+        Write each guard's value to its output as soon as it is computed (before its
+        check): a caller that tests those outputs itself (the simulator's loop, whose
+        stop-reason order puts other checks first) then sees them on failure too.  The
+        other outputs are written only if every check passes.
 
     Returns
     -------
@@ -231,13 +239,19 @@ def print_guarded_kernel(f: ca.Function, name: str, arg_names: list[str], guards
         return [f"{ind}{T} w{g.instruction_output(k)[0]};" for k in seg
                 if ops[g.instruction_id(k)] != "OUTPUT"]
 
-    lines = [f"static int {name}({params})", "{", *decls(segments[0], "  "), "  int status;"]
+    early = {gd.index for gd in guards} if write_guards else set()
+    if early:  # the guards' OUTPUT instructions: replaced by the early writes
+        segments[-1] = [k for k in segments[-1] if ops[g.instruction_id(k)] != "OUTPUT"
+                        or g.instruction_output(k)[1] not in early]
+    lines = [f"{storage} int {name}({params})", "{", *decls(segments[0], "  "), "  int status;"]
     used = {g.instruction_input(k)[0] for k in range(n) if ops[g.instruction_id(k)] == "INPUT"}
     lines += [f"  (void){arg};" for i, arg in enumerate(arg_names) if i not in used]
     flags: set[int] = set()
     ind = "  "
     for i, (seg, gd) in enumerate(zip(segments, guards)):
         lines += [ind + _instruction(g, k, ops, arg_names, prec, flags) for k in seg]
+        if write_guards:
+            lines.append(f"{ind}out[{gd.index}] = w{source[gd.index]};")
         lines += [f"{ind}if ({gd.fails.format(w=f'w{source[gd.index]}')}) {{",
                   f"{ind}  status = {gd.status};", f"{ind}}} else {{"]
         ind += "  "

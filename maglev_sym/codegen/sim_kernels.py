@@ -20,12 +20,12 @@ from dataclasses import dataclass
 import casadi as ca
 
 from ..spec.vectors import c_range_helpers
-from .c_printer import DOUBLE, print_kernel
+from .c_printer import DOUBLE, Guard, print_guarded_kernel, print_kernel
 
 __all__ = ["HARMONIC_ANCHOR", "group_parameters", "SplitKernel", "split_kernel", "Harmonic",
            "harmonic_form", "Polynomial", "polynomial_form", "finite_expr",
            "finite_by_construction", "Kernels", "render_validators", "param_status",
-           "render_kernels"]
+           "stage_guards", "render_kernels"]
 
 #: a harmonic reference's (sin, cos) is carried from step to step by angle addition and
 #: evaluated afresh with sin and cos every this many steps (so the rounding of at most
@@ -509,6 +509,31 @@ def param_status(spec, names: dict, h: str, mp: str) -> list[str]:
     return L + ["} else {", f"  s = {mp}OK;", "}"]
 
 
+def stage_guards(plant, spec) -> list:
+    """The checks of a fused stage that its simulator kernel makes before the divisions
+    they protect: the gap (``ERR_SINGULAR``), then the input gain p (``ERR_LOW_GAIN``),
+    on the kernel's own aux outputs, as the checked API's kernels (``render._guards``).
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant (its thresholds and prefixes).
+    spec : FunctionSpec
+        A fused ``stage_<controller>``.
+
+    Returns
+    -------
+    list of Guard
+        The guards, in the order the loop reports them.
+    """
+    tp, mp = plant.prefix.upper(), plant.macro_prefix
+    aux = {n: spec.n_out + i for i, (n, _) in enumerate(spec.aux)}
+    return [Guard(aux["gap"], f"!(fabs({{w}}) >= {tp}{plant.gap_threshold.name})",
+                  f"{mp}ERR_SINGULAR"),
+            Guard(aux["p"], f"!(fabs({{w}}) >= {tp}{plant.p_threshold.name})",
+                  f"{mp}ERR_LOW_GAIN")]
+
+
 def render_kernels(plant, ctrls, refs, by_name, h: str) -> Kernels:
     """Print the split kernels of every fused stage (general and nominal) and reference.
 
@@ -541,9 +566,10 @@ def render_kernels(plant, ctrls, refs, by_name, h: str) -> Kernels:
             nq[tag] = sk.nq
             C.append(f"/* {s.name}{' (nominal: plant_ctrl = plant)' if nominal else ''} */")
             C.append(print_kernel(sk.pre, f"{h}pre_{tag}", [kinds[a].name for a in sk.params]))
-            C.append(print_kernel(sk.run, f"{h}stage_{tag}",
-                                  [kinds[a].name for a in sk.varying + sk.kept] + ["q"],
-                                  storage=f"{mp}SIM_INLINE"))
+            C.append(print_guarded_kernel(
+                sk.run, f"{h}stage_{tag}", [kinds[a].name for a in sk.varying + sk.kept] + ["q"],
+                stage_guards(plant, s), f"{mp}OK", storage=f"{mp}SIM_INLINE",
+                write_guards=True))
     harm, qoff, pre = {}, {}, {}
     for r in refs:
         s = by_name[f"ref_{r.name}"]

@@ -144,9 +144,7 @@ def _only(lines: list[str], h: str, names, suffix: str) -> list[str]:
 def _check_lines(plant, stage_specs, lay: StageLayout, h: str) -> list[str]:
     """The text of :func:`render_checks` for stages of one layout."""
     mp = plant.macro_prefix
-    tp = plant.prefix.upper()
-    sin_min, p_min = f"{tp}{plant.gap_threshold.name}", f"{tp}{plant.p_threshold.name}"
-    n_all, iu, igap, ip = lay
+    n_all, iu, igap, _ = lay
     ic = plant.current_index
     # outputs the finiteness test skips: finite by construction at a finite state (checked
     # before), or u, whose NaN / infinity the blow-up test catches (and reports as overflow)
@@ -154,10 +152,11 @@ def _check_lines(plant, stage_specs, lay: StageLayout, h: str) -> list[str]:
     tested = [i for i in range(n_all) if i not in sure]
     C = ["/* the checks of the fused stage's wrapper that depend on the stage's values (outputs",
           f" * {', '.join(map(str, sorted(sure - {iu})))}: finite at a finite state, not tested;"
-          f" u = o[{iu}]: non-finite fails the blow-up test) */",
-          f"static inline int {h}check(const double *o)", "{", "  int s;",
-          f"  if (!(fabs(o[{igap}]) >= {sin_min})) {{", f"    s = {mp}ERR_SINGULAR;",
-          f"  }} else if (!(fabs(o[{ip}]) >= {p_min})) {{", f"    s = {mp}ERR_LOW_GAIN;",
+          f" u = o[{iu}]: non-finite fails the blow-up test);",
+          " * ks: the stage kernel's status (its guards: the gap, then p, each tested before",
+          " * the divisions by it) */",
+          f"static inline int {h}check(const double *o, int ks)", "{", "  int s;",
+          f"  if (ks != {mp}OK) {{", "    s = ks;",
           f"  }} else if (!({finite_expr('o', tested)})) {{", f"    s = {mp}ERR_OVERFLOW;",
           f"  }} else if (!(fabs(o[{iu}]) <= {mp}BLOWUP)) {{",
           f"    s = isnan(o[{iu}] - o[{iu}]) != 0 ? {mp}ERR_OVERFLOW : {mp}SIM_BLOWUP;",
@@ -180,11 +179,12 @@ def _check_lines(plant, stage_specs, lay: StageLayout, h: str) -> list[str]:
           " * at the step's start), in the order",
           " * of the checked loop: zero-current crossing, reference, state, kernel outputs */",
           f"static inline int {h}stage_status(int i_pos, int g_pos, const double *xs,",
-          "                                     const double *o, int st_ref)", "{", "  int s;",
+          "                                     const double *o, int ks, int st_ref)", "{",
+          "  int s;",
           f"  if ({h}crossed(i_pos, g_pos, xs[{ic}], o[{igap}]) != 0) {{",
           f"    s = {mp}ERR_LOW_GAIN;", f"  }} else if (st_ref != {mp}OK) {{", "    s = st_ref;",
           f"  }} else if ({h}state_finite(xs) == 0) {{", f"    s = {mp}ERR_NONFINITE;",
-          "  } else {", f"    s = {h}check(o);", "  }", "  return s;", "}", ""]
+          "  } else {", f"    s = {h}check(o, ks);", "  }", "  return s;", "}", ""]
     return C
 
 

@@ -16,7 +16,9 @@ __all__ = ["LOOP", "HELD", "CARRY", "BATCH"]
 # checked loop it replaced, with the reference evaluated once per distinct time: stages 2
 # and 3 share t + dt/2, and the last stage runs at the next step's time (step + 1) dt, so
 # its reference is the next step's (CARRY).  The loops over the state's components are
-# written out by sim_loop.unroll.  The
+# written out by sim_loop.unroll.  The stage kernel checks the gap, then the input gain
+# p, before what divides by them (its status ks; on failure only those two outputs are
+# written) and the loop reports ks in its stop-reason order (H_check).  The
 # checks at the end of a step (zero-current crossing) are made at the start of the next
 # one, where the kernel has the new gap, before anything of the new step is reported.
 LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, int st_par,
@@ -49,6 +51,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MPX_NX; ++i) {
@@ -59,6 +62,10 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -75,7 +82,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     } else {
       st_r0 = REF_(t, st_ref, qr, r0);
     }
-    STAGE_(x, r0, &umax, q, o);
+    ks = STAGE_(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (H_crossed(i_pos, g_pos, x[IC_], o[IGAP_]) != 0) {
@@ -94,7 +101,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
       status = st_par;
     }
     if (status == MPX_OK) {
-      status = H_check(o);
+      status = H_check(o, ks);
     }
     if (status != MPX_OK) {
       break;
@@ -141,8 +148,8 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
       xs[i] = x[i] + 0.5 * dt * k1[i];
     }
     st_rh = REF_(ts, st_ref, qr, rh);
-    STAGE_(xs, rh, &umax, q, o);
-    status = H_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = STAGE_(xs, rh, &umax, q, o);
+    status = H_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MPX_OK) {
       t_stop = ts;
       break;
@@ -156,8 +163,8 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     for (i = 0; i < MPX_NX; ++i) {
       xs[i] = x[i] + 0.5 * dt * k2[i];
     }
-    STAGE_(xs, rh, &umax, q, o);
-    status = H_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = STAGE_(xs, rh, &umax, q, o);
+    status = H_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MPX_OK) {
       t_stop = ts;
       break;
@@ -173,8 +180,8 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
       xs[i] = x[i] + 1.0 * dt * k3[i];
     }
     st_r1 = REF_(t4, st_ref, qr, r1);
-    STAGE_(xs, r1, &umax, q, o);
-    status = H_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = STAGE_(xs, r1, &umax, q, o);
+    status = H_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MPX_OK) {
       t_stop = t4;
       break;
