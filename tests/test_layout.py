@@ -25,7 +25,6 @@ MAX_LINES = 520
 CTYPES_EXCEPTIONS: set[str] = set()
 #: modules still longer than MAX_LINES (not owned by this change; reported to the lead)
 LONG_EXCEPTIONS: set[str] = {
-    "maglev_sym.codegen.sim_kernels",  # 635 lines after the perf + integral merge: split due
     "maglev_sym.embedded.pil",  # 523 lines after the tick-count PIL checks: split due
 }
 #: (importer, imported private name) pairs still present (reported to the lead)

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-__all__ = ["Precision", "DOUBLE", "FLOAT", "print_kernel", "Guard", "print_guarded_kernel"]
+__all__ = ["Precision", "DOUBLE", "FLOAT", "print_kernel", "Guard", "print_guarded_kernel",
+           "finite_expr"]
 
 
 @dataclass(frozen=True)
@@ -263,3 +264,30 @@ def print_guarded_kernel(f: ca.Function, name: str, arg_names: list[str], guards
         lines.append(f"{ind}}}")
     lines += ["  return status;", "}"]
     return "\n".join(lines) + "\n"
+
+
+def finite_expr(v: str, n, always: str = "1") -> str:
+    """C condition: ``v[i]`` finite for every index i, as one NaN test.
+
+    v - v is +0 for a finite v, NaN for an infinite or NaN one; a sum of +0 and NaN terms
+    cannot overflow.
+
+    Parameters
+    ----------
+    v : str
+        The C array.
+    n : int or iterable of int
+        The indices (an int: ``range(n)``).
+    always : str, optional
+        The condition when there is nothing to test.
+
+    Returns
+    -------
+    str
+        The C condition.
+    """
+    idx = range(n) if isinstance(n, int) else list(n)
+    if not idx:
+        return always
+    terms = " + ".join(f"({v}[{i}] - {v}[{i}])" for i in idx)
+    return f"(isnan({terms}) == 0)"
