@@ -3191,6 +3191,7 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -3294,8 +3295,7 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -3312,7 +3312,7 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -3327,7 +3327,7 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -3344,7 +3344,8 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -3381,6 +3382,7 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -3484,8 +3486,7 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -3502,7 +3503,7 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -3517,7 +3518,7 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -3534,7 +3535,8 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -3573,6 +3575,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -3676,8 +3679,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -3694,7 +3696,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -3709,7 +3711,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -3726,7 +3728,8 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -3766,6 +3769,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -3869,8 +3873,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -3887,7 +3890,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -3902,7 +3905,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -3919,7 +3922,8 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -3957,6 +3961,7 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4060,8 +4065,7 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -4078,7 +4082,7 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -4093,7 +4097,7 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -4110,7 +4114,8 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4147,6 +4152,7 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4250,8 +4256,7 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -4268,7 +4273,7 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -4283,7 +4288,7 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -4300,7 +4305,8 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4339,6 +4345,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4442,8 +4449,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -4460,7 +4466,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -4475,7 +4481,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -4492,7 +4498,8 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4532,6 +4539,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4635,8 +4643,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -4653,7 +4660,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -4668,7 +4675,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -4685,7 +4692,8 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4723,6 +4731,7 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4826,8 +4835,7 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -4844,7 +4852,7 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -4859,7 +4867,7 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -4876,7 +4884,8 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4913,6 +4922,7 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5016,8 +5026,7 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -5034,7 +5043,7 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -5049,7 +5058,7 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -5066,7 +5075,8 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -5105,6 +5115,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5208,8 +5219,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -5226,7 +5236,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -5241,7 +5251,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -5258,7 +5268,8 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -5298,6 +5309,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5401,8 +5413,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -5419,7 +5430,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -5434,7 +5445,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -5451,7 +5462,8 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -5489,6 +5501,7 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5592,8 +5605,7 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -5610,7 +5622,7 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -5625,7 +5637,7 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -5642,7 +5654,8 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -5679,6 +5692,7 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5782,8 +5796,7 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -5800,7 +5813,7 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -5815,7 +5828,7 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -5832,7 +5845,8 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -5871,6 +5885,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5974,8 +5989,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -5992,7 +6006,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -6007,7 +6021,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -6024,7 +6038,8 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6064,6 +6079,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6167,8 +6183,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -6185,7 +6200,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -6200,7 +6215,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -6217,7 +6232,8 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6255,6 +6271,7 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6358,8 +6375,7 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -6376,7 +6392,7 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -6391,7 +6407,7 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -6408,7 +6424,8 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6445,6 +6462,7 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6548,8 +6566,7 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -6566,7 +6583,7 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -6581,7 +6598,7 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -6598,7 +6615,8 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6637,6 +6655,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6740,8 +6759,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -6758,7 +6776,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -6773,7 +6791,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -6790,7 +6808,8 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6830,6 +6849,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6933,8 +6953,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -6951,7 +6970,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -6966,7 +6985,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -6983,7 +7002,8 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -7021,6 +7041,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -7125,8 +7146,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -7145,7 +7165,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -7162,7 +7182,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -7181,7 +7201,8 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -7219,6 +7240,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -7323,8 +7345,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -7343,7 +7364,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -7360,7 +7381,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -7379,7 +7400,8 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -7419,6 +7441,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -7523,8 +7546,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -7543,7 +7565,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -7560,7 +7582,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -7579,7 +7601,8 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -7620,6 +7643,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -7724,8 +7748,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -7744,7 +7767,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -7761,7 +7784,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -7780,7 +7803,8 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -7895,7 +7919,7 @@ static int ball_sim_held(int controller, int reference, const double *x0,
   static const double w_stage[4] = {1.0, 2.0, 2.0, 1.0};
   double x[BALL_NX], xs[BALL_NX], k[4][BALL_NX];
   double z[1], zdot[1]; /* the controller's states (if any), z(0) = 0 */
-  double energy = 0.0, e_step = 0.0, sum_e2 = 0.0, max_u = 0.0, e_last = 0.0, u_held = 0.0;
+  double energy = 0.0, e_step = 0.0, e_sum, sum_e2 = 0.0, max_u = 0.0, e_last = 0.0, u_held = 0.0;
   double t_stop = 0.0;
   long step, rows = 0;
   int status = BALL_OK, i, j;
@@ -7962,7 +7986,7 @@ static int ball_sim_held(int controller, int reference, const double *x0,
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
+    e_sum = 0.0;
     for (j = 0; j < 4; ++j) {
       double us = u_held;
       const double ts = t + c_stage[j] * dt;
@@ -7976,8 +8000,9 @@ static int ball_sim_held(int controller, int reference, const double *x0,
         t_stop = ts;
         break;
       }
-      e_step += dt * w_stage[j] * us * us / 6.0;
+      e_sum += w_stage[j] * us * us;
     }
+    e_step = dt / 6.0 * e_sum;
     if (status != BALL_OK) {
       break;
     }

@@ -3835,6 +3835,7 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -3938,8 +3939,7 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -3956,7 +3956,7 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -3971,7 +3971,7 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -3988,7 +3988,8 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4025,6 +4026,7 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4128,8 +4130,7 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -4146,7 +4147,7 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -4161,7 +4162,7 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -4178,7 +4179,8 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4217,6 +4219,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4320,8 +4323,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -4338,7 +4340,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -4353,7 +4355,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -4370,7 +4372,8 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4410,6 +4413,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4513,8 +4517,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -4531,7 +4534,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -4546,7 +4549,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -4563,7 +4566,8 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4601,6 +4605,7 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4704,8 +4709,7 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -4722,7 +4726,7 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -4737,7 +4741,7 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -4754,7 +4758,8 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4791,6 +4796,7 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4894,8 +4900,7 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -4912,7 +4917,7 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -4927,7 +4932,7 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -4944,7 +4949,8 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4983,6 +4989,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5086,8 +5093,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -5104,7 +5110,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -5119,7 +5125,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -5136,7 +5142,8 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -5176,6 +5183,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5279,8 +5287,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -5297,7 +5304,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -5312,7 +5319,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -5329,7 +5336,8 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -5367,6 +5375,7 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5470,8 +5479,7 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -5488,7 +5496,7 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -5503,7 +5511,7 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -5520,7 +5528,8 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -5557,6 +5566,7 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5660,8 +5670,7 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -5678,7 +5687,7 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -5693,7 +5702,7 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -5710,7 +5719,8 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -5749,6 +5759,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5852,8 +5863,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -5870,7 +5880,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -5885,7 +5895,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -5902,7 +5912,8 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -5942,6 +5953,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6045,8 +6057,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -6063,7 +6074,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -6078,7 +6089,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -6095,7 +6106,8 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6133,6 +6145,7 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6236,8 +6249,7 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -6254,7 +6266,7 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -6269,7 +6281,7 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -6286,7 +6298,8 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6323,6 +6336,7 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6426,8 +6440,7 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -6444,7 +6457,7 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -6459,7 +6472,7 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -6476,7 +6489,8 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6515,6 +6529,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6618,8 +6633,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -6636,7 +6650,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -6651,7 +6665,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -6668,7 +6682,8 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6708,6 +6723,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6811,8 +6827,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -6829,7 +6844,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -6844,7 +6859,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -6861,7 +6876,8 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6899,6 +6915,7 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -7002,8 +7019,7 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -7020,7 +7036,7 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -7035,7 +7051,7 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -7052,7 +7068,8 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -7089,6 +7106,7 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -7192,8 +7210,7 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -7210,7 +7227,7 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -7225,7 +7242,7 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -7242,7 +7259,8 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -7281,6 +7299,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -7384,8 +7403,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -7402,7 +7420,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -7417,7 +7435,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -7434,7 +7452,8 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -7474,6 +7493,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -7577,8 +7597,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -7595,7 +7614,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -7610,7 +7629,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -7627,7 +7646,8 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -7665,6 +7685,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -7769,8 +7790,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -7789,7 +7809,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -7806,7 +7826,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -7825,7 +7845,8 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -7863,6 +7884,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -7967,8 +7989,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -7987,7 +8008,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -8004,7 +8025,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -8023,7 +8044,8 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -8063,6 +8085,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -8167,8 +8190,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -8187,7 +8209,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -8204,7 +8226,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -8223,7 +8245,8 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -8264,6 +8287,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -8368,8 +8392,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -8388,7 +8411,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
@@ -8405,7 +8428,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -8424,7 +8447,8 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -8539,7 +8563,7 @@ static int maglev_sim_held(int controller, int reference, const double *x0,
   static const double w_stage[4] = {1.0, 2.0, 2.0, 1.0};
   double x[MAGLEV_NX], xs[MAGLEV_NX], k[4][MAGLEV_NX];
   double z[1], zdot[1]; /* the controller's states (if any), z(0) = 0 */
-  double energy = 0.0, e_step = 0.0, sum_e2 = 0.0, max_u = 0.0, e_last = 0.0, u_held = 0.0;
+  double energy = 0.0, e_step = 0.0, e_sum, sum_e2 = 0.0, max_u = 0.0, e_last = 0.0, u_held = 0.0;
   double t_stop = 0.0;
   long step, rows = 0;
   int status = MAGLEV_OK, i, j;
@@ -8606,7 +8630,7 @@ static int maglev_sim_held(int controller, int reference, const double *x0,
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
+    e_sum = 0.0;
     for (j = 0; j < 4; ++j) {
       double us = u_held;
       const double ts = t + c_stage[j] * dt;
@@ -8620,8 +8644,9 @@ static int maglev_sim_held(int controller, int reference, const double *x0,
         t_stop = ts;
         break;
       }
-      e_step += dt * w_stage[j] * us * us / 6.0;
+      e_sum += w_stage[j] * us * us;
     }
+    e_step = dt / 6.0 * e_sum;
     if (status != MAGLEV_OK) {
       break;
     }

@@ -187,9 +187,10 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
         except _Stop as s:
             status = s.code
             break
-        e_step = 0.0  # the step's energy counts only if the whole step succeeds
+        e_sum = 0.0  # the step's energy counts only if the whole step succeeds
         for wi, ui in zip((1.0, 2.0, 2.0, 1.0), us_all):
-            e_step += dt * wi * ui * ui / 6.0
+            e_sum += wi * ui * ui  # the RK4-weighted sum of u^2 (the C's order)
+        e_step = dt / 6.0 * e_sum
         xn = [x[i] + dt / 6.0 * (ks[0][i] + 2.0 * ks[1][i] + 2.0 * ks[2][i] + ks[3][i])
               for i in range(nx)]
         if hold == 0 and crossed_zero_current(x, xn, gap):

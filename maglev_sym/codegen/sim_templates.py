@@ -38,6 +38,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
   double r1[MPX_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -140,8 +141,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     for (i = 0; i < MPX_NX; ++i) {
@@ -158,7 +158,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     for (i = 0; i < MPX_NX; ++i) {
       k2[i] = o[i];
     }
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     for (i = 0; i < MPX_NX; ++i) {
       xs[i] = x[i] + 0.5 * dt * k2[i];
@@ -173,7 +173,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     for (i = 0; i < MPX_NX; ++i) {
       k3[i] = o[i];
     }
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     for (i = 0; i < MPX_NX; ++i) {
@@ -190,7 +190,8 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     for (i = 0; i < MPX_NX; ++i) {
       k4[i] = o[i];
     }
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     for (i = 0; i < MPX_NX; ++i) {
       x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
     }
@@ -224,7 +225,7 @@ HELD = r"""static int H_held(int controller, int reference, const double *x0,
   static const double w_stage[4] = {1.0, 2.0, 2.0, 1.0};
   double x[MPX_NX], xs[MPX_NX], k[4][MPX_NX];
   double z[NZ_], zdot[NZ_]; /* the controller's states (if any), z(0) = 0 */
-  double energy = 0.0, e_step = 0.0, sum_e2 = 0.0, max_u = 0.0, e_last = 0.0, u_held = 0.0;
+  double energy = 0.0, e_step = 0.0, e_sum, sum_e2 = 0.0, max_u = 0.0, e_last = 0.0, u_held = 0.0;
   double t_stop = 0.0;
   long step, rows = 0;
   int status = MPX_OK, i, j;
@@ -291,7 +292,7 @@ HELD = r"""static int H_held(int controller, int reference, const double *x0,
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
+    e_sum = 0.0;
     for (j = 0; j < 4; ++j) {
       double us = u_held;
       const double ts = t + c_stage[j] * dt;
@@ -305,8 +306,9 @@ HELD = r"""static int H_held(int controller, int reference, const double *x0,
         t_stop = ts;
         break;
       }
-      e_step += dt * w_stage[j] * us * us / 6.0;
+      e_sum += w_stage[j] * us * us;
     }
+    e_step = dt / 6.0 * e_sum;
     if (status != MPX_OK) {
       break;
     }
