@@ -25,7 +25,8 @@ the state, the reference and the kernel outputs at every stage.  The sampled-dat
 
 This module's job: the public :func:`render_simulator` and the simulator's header; it
 assembles the C source from :mod:`.sim_kernels` (the stage kernels and parameter
-checks; the splitting in :mod:`.sim_split`, the references in :mod:`.sim_refs`), :mod:`.sim_loop` (per-stage checks, loops, dispatch, entry points) and
+checks; the splitting in :mod:`.sim_split`, the references in :mod:`.sim_refs`),
+:mod:`.sim_loop` (per-stage checks, loops, dispatch, entry points) and
 :mod:`.sim_templates` (the fixed C text of the loops).
 """
 
