@@ -16,21 +16,19 @@
 
 /* ---- input validation (printed from the declared constraints) ---- */
 
-#if (FLT_MANT_DIG != 24) || (FLT_MAX_EXP != 128)
-#error "maglevf_all_finite reads the IEEE 754 binary32 bit pattern of float"
-#endif
-
-/* infinity or NaN <=> exponent field all ones: an integer test of the bit pattern, which
-   no compiler turns into a floating-point compare (GCC vectorised isfinite() into packed
-   ordered compares, raising FE_INVALID on a quiet NaN) */
+/* infinity or NaN <=> exponent field all ones (IEEE 754 binary32, a build requirement):
+   an integer test of the bit pattern, which no compiler turns into a floating-point
+   compare (GCC vectorised isfinite() into packed ordered compares, raising FE_INVALID
+   on a quiet NaN) */
 static int maglevf_all_finite(const float *v, int n)
 {
+  const uint32_t exponent = 0x7F800000U; /* the exponent field */
   int i;
   int ok = 1;
   for (i = 0; i < n; ++i) {
     uint32_t bits;
     (void)memcpy(&bits, &v[i], sizeof(bits));
-    if ((bits & 0x7F800000UL) == 0x7F800000UL) {
+    if ((bits & exponent) == exponent) {
       ok = 0;
     }
   }

@@ -25,21 +25,19 @@
 #endif
 
 /* ---- parameters: validated once per run ---- */
-#if (DBL_MANT_DIG != 53) || (DBL_MAX_EXP != 1024)
-#error "maglev_sim_all_finite reads the IEEE 754 binary64 bit pattern of double"
-#endif
-
-/* infinity or NaN <=> exponent field all ones: an integer test of the bit pattern, which
-   no compiler turns into a floating-point compare (GCC vectorised isfinite() into packed
-   ordered compares, raising FE_INVALID on a quiet NaN) */
+/* infinity or NaN <=> exponent field all ones (IEEE 754 binary64, a build requirement):
+   an integer test of the bit pattern, which no compiler turns into a floating-point
+   compare (GCC vectorised isfinite() into packed ordered compares, raising FE_INVALID
+   on a quiet NaN) */
 static int maglev_sim_all_finite(const double *v, int n)
 {
+  const uint64_t exponent = 0x7FF0000000000000ULL; /* the exponent field */
   int i;
   int ok = 1;
   for (i = 0; i < n; ++i) {
     uint64_t bits;
     (void)memcpy(&bits, &v[i], sizeof(bits));
-    if ((bits & 0x7FF0000000000000ULL) == 0x7FF0000000000000ULL) {
+    if ((bits & exponent) == exponent) {
       ok = 0;
     }
   }

@@ -92,6 +92,15 @@ ALLOWED = {
         line=r"^#define {P}(FOR_EACH_FUNCTION|NFUNCTIONS|MAX_ARGS|MAX_OUT|LEN_\w+|"
              r"DEFAULT_\w+|VERSION_(MAJOR|MINOR|PATCH|STRING)|DERIVATION_HASH|SIM_\w+|NO_LIMIT|"
              r"NTICK_FUNCTIONS)\b"),),
+    ("cppcheck", "misra-c2012-21.15"): (Allowance(
+        "required rule 21.15 (memcpy's pointer arguments of compatible types) in the range "
+        "helper all_finite only: it copies a double (float) into a uint64_t (uint32_t) to "
+        "test the exponent field with integer operations, the one well-defined way in C to "
+        "read an object's representation without a floating-point compare (isfinite() was "
+        "vectorised by GCC into packed ordered compares, which raise FE_INVALID on a quiet "
+        "NaN; docs/C_CONTRACT.md); the sizes are equal and every bit pattern is a valid "
+        "unsigned integer", sites=_SOURCES + r":{p}all_finite",
+        line=r"memcpy\(&bits, &v\[i\], sizeof\(bits\)\)"),),
     ("cppcheck", "misra-c2012-20.7"): (Allowance(
         "required rule 20.7 (parenthesised macro parameters) on the X-macro "
         "FOR_EACH_FUNCTION(X) and FOR_EACH_TICK_FUNCTION(X): its parameter X is the name of "

@@ -436,8 +436,8 @@ PINNED: dict[tuple[str, str], dict[str, int]] = {
 }
 
 # the later additions (tick-count entry points, nested_integral), in their own module
-from .static_pins_added import NESTED_INTEGRAL, TICKS  # noqa: E402  (data after PINNED)
+from .static_pins_added import ALL_FINITE, NESTED_INTEGRAL, TICKS  # noqa: E402  (data after PINNED)
 
-for _block in (TICKS, NESTED_INTEGRAL):
+for _block in (TICKS, NESTED_INTEGRAL, ALL_FINITE):
     for _key, _sites in _block.items():
         PINNED.setdefault(_key, {}).update(_sites)

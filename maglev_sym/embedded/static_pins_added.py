@@ -1,10 +1,10 @@
 """Pinned static-analysis counts of the later additions to the generated API (data of
-:mod:`.static_pins`, which merges them into ``PINNED``): the tick-count entry points
-and the nested_integral controller's functions."""
+:mod:`.static_pins`, which merges them into ``PINNED``): the tick-count entry points,
+the nested_integral controller's functions and the bit-pattern test of all_finite."""
 
 from __future__ import annotations
 
-__all__ = ["TICKS", "NESTED_INTEGRAL"]
+__all__ = ["TICKS", "NESTED_INTEGRAL", "ALL_FINITE"]
 
 # ---- issue 15 item 4 (branch capi): the tick-count time entry points ref_<name>_ticks
 # and their static helpers (two_sum, two_prod, dd_add, tick_time, reduce_period,
@@ -152,5 +152,15 @@ NESTED_INTEGRAL: dict[tuple[str, str], dict[str, int]] = {
         'maglev_f32.c:maglevf_nested_integral_batch': 1,
         'maglev_f32.c:maglevf_nested_integral_lyapunov_batch': 1,
         'maglev_f32.c:maglevf_stage_nested_integral_batch': 1,
+    },
+}
+
+# ---- branch simc: all_finite tests the bit pattern (memcpy of the double / float into a
+# uint64_t / uint32_t; isfinite() was vectorised by GCC into signalling compares): one
+# misra-c2012-21.15 per precision, explained in static_analysis.ALLOWED ----
+ALL_FINITE: dict[tuple[str, str], dict[str, int]] = {
+    ('cppcheck', 'misra-c2012-21.15'): {
+        'maglev.c:maglev_all_finite': 1,
+        'maglev_f32.c:maglevf_all_finite': 1,
     },
 }

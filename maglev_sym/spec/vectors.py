@@ -388,33 +388,28 @@ def c_range_helpers(prec, h: str) -> str:
     vectorised the former ``isfinite()`` loop into packed ordered compares, which raise
     FE_INVALID on a quiet NaN (docs/C_CONTRACT.md); the integer test is also immune to
     fast-math (which the sources refuse anyway).  The source needs ``<stdint.h>`` and
-    ``<string.h>`` and refuses, by ``#error``, a type that is not IEEE 754 binary64 /
-    binary32.  ``all_positive`` is called on finite vectors only.
+    ``<string.h>`` and IEEE 754 binary64 / binary32 types (a build requirement of the
+    library, docs/C_CONTRACT.md).  ``all_positive`` is called on finite vectors only.
     """
     T = prec.ctype
     dbl = T == "double"
     lo = _C_LIMITS["double" if dbl else "float"][0]
-    U, mask, mant, emax, fmt = (("uint64_t", "0x7FF0000000000000ULL", "DBL_MANT_DIG 53",
-                                 "DBL_MAX_EXP 1024", "binary64") if dbl else
-                                ("uint32_t", "0x7F800000UL", "FLT_MANT_DIG 24",
-                                 "FLT_MAX_EXP 128", "binary32"))
-    (mn, mv), (en, ev) = mant.split(), emax.split()
+    U, mask, fmt = (("uint64_t", "0x7FF0000000000000ULL", "binary64") if dbl else
+                    ("uint32_t", "0x7F800000U", "binary32"))
     return f"""
-#if ({mn} != {mv}) || ({en} != {ev})
-#error "{h}all_finite reads the IEEE 754 {fmt} bit pattern of {T}"
-#endif
-
-/* infinity or NaN <=> exponent field all ones: an integer test of the bit pattern, which
-   no compiler turns into a floating-point compare (GCC vectorised isfinite() into packed
-   ordered compares, raising FE_INVALID on a quiet NaN) */
+/* infinity or NaN <=> exponent field all ones (IEEE 754 {fmt}, a build requirement):
+   an integer test of the bit pattern, which no compiler turns into a floating-point
+   compare (GCC vectorised isfinite() into packed ordered compares, raising FE_INVALID
+   on a quiet NaN) */
 static int {h}all_finite(const {T} *v, int n)
 {{
+  const {U} exponent = {mask}; /* the exponent field */
   int i;
   int ok = 1;
   for (i = 0; i < n; ++i) {{
     {U} bits;
     (void)memcpy(&bits, &v[i], sizeof(bits));
-    if ((bits & {mask}) == {mask}) {{
+    if ((bits & exponent) == exponent) {{
       ok = 0;
     }}
   }}
