@@ -860,9 +860,10 @@ def test_generated_c_has_no_heap_stdio_or_global_mutable_state():
         code = _strip_c_comments(src.read_text())
         assert FORBIDDEN.search(code) is None, (src.name, FORBIDDEN.search(code))
         includes = re.findall(r"#include\s*[<\"]([^>\"]+)", code)
-        # only the C standard's math.h, stddef.h (NULL) and float.h (DBL_MIN...), and
-        # the generated headers
-        std = {"math.h", "stddef.h", "float.h"}
+        # only the C standard's math.h, stddef.h (NULL), float.h (DBL_MIN...) and string.h
+        # (memcpy: all_finite reads the bit pattern of a double / float), and the
+        # generated headers
+        std = {"math.h", "stddef.h", "float.h", "string.h"}
         assert set(includes) <= std | own_headers, includes
         # every file that calls libm includes math.h (the CasADi ABI shim calls none)
         if re.search(r"\b(sin|cos|sqrt|fabs|isfinite)f?\(", code):
