@@ -6,6 +6,7 @@
 #include <float.h>
 #include <math.h>
 #include <stddef.h>
+#include <string.h>
 
 #include "ball_sim.h"
 
@@ -24,12 +25,19 @@
 #endif
 
 /* ---- parameters: validated once per run ---- */
+/* infinity or NaN <=> exponent field all ones (IEEE 754 binary64, a build requirement):
+   an integer test of the bit pattern, which no compiler turns into a floating-point
+   compare (GCC vectorised isfinite() into packed ordered compares, raising FE_INVALID
+   on a quiet NaN) */
 static int ball_sim_all_finite(const double *v, int n)
 {
+  const uint64_t exponent = 0x7FF0000000000000ULL; /* the exponent field */
   int i;
   int ok = 1;
   for (i = 0; i < n; ++i) {
-    if (isfinite(v[i]) == 0) {
+    uint64_t bits;
+    (void)memcpy(&bits, &v[i], sizeof(bits));
+    if ((bits & exponent) == exponent) {
       ok = 0;
     }
   }
@@ -185,112 +193,177 @@ static void ball_sim_pre_nested(const double *plant, const double *plant_ctrl, c
   out[20] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_nested(const double *x, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_nested(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  double w20;
-  double w21;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = x[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w1 = w1 + w2;
-  out[1] = w1;
-  w1 = q[19];
-  w2 = umax[0];
-  w7 = -w2;
-  w8 = q[2];
-  w8 = w8 * w6;
-  w9 = ref[3];
-  w10 = q[15];
-  w11 = q[13];
-  w12 = q[12];
-  w13 = q[11];
-  w14 = q[10];
-  w15 = q[3];
-  w16 = ref[1];
-  w16 = w0 - w16;
-  w15 = w15 * w16;
-  w17 = q[6];
-  w18 = q[4];
-  w19 = ref[2];
-  w18 = w18 - w19;
-  w19 = q[5];
-  w19 = w19 * w4;
-  w19 = w19 / w6;
-  w18 = w18 + w19;
-  w17 = w17 * w18;
-  w15 = w15 + w17;
-  w19 = q[9];
-  w20 = q[8];
-  w21 = ref[0];
-  w21 = w5 - w21;
-  w21 = w21 + w17;
-  w17 = q[7];
-  w17 = w17 * w16;
-  w21 = w21 + w17;
-  w20 = (w20 > w21) ? w20 : w21;
-  w19 = (w19 < w20) ? w19 : w20;
-  w15 = w15 + w19;
-  w14 = w14 * w15;
-  w13 = (w13 > w14) ? w13 : w14;
-  w12 = (w12 < w13) ? w12 : w13;
-  w11 = w11 * w12;
-  w12 = q[14];
-  w12 = w12 * w18;
-  w11 = w11 + w12;
-  w10 = w10 * w11;
-  w9 = w9 + w10;
-  w10 = q[16];
-  w4 = w10 * w4;
-  w11 = q[17];
-  w11 = w11 * w5;
-  w12 = q[18];
-  w12 = w12 * w0;
-  w11 = w11 + w12;
-  w4 = w4 * w11;
-  w11 = w6 * w5;
-  w4 = w4 / w11;
-  w9 = w9 + w4;
-  w8 = w8 * w9;
-  w8 = w8 / w3;
-  w7 = (w7 > w8) ? w7 : w8;
-  w2 = (w2 < w7) ? w2 : w7;
-  w1 = w1 * w2;
-  w7 = q[20];
-  w7 = w7 * w3;
-  w1 = w1 + w7;
-  out[2] = w1;
-  out[3] = w2;
-  out[4] = w5;
-  w10 = w10 * w3;
-  w10 = w10 / w6;
-  out[5] = w10;
+  int status;
+  w6 = x[0];
+  out[4] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w55;
+    double w74;
+    double w75;
+    w3 = x[2];
+    w7 = w6 * w6;
+    w55 = q[16];
+    w74 = w55 * w3;
+    w75 = w74 / w7;
+    out[5] = w75;
+    if (!(fabs(w75) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[19];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = q[15];
+      w17 = q[13];
+      w18 = q[12];
+      w19 = q[11];
+      w20 = q[10];
+      w21 = q[3];
+      w22 = ref[1];
+      w23 = w0 - w22;
+      w24 = w21 * w23;
+      w25 = q[6];
+      w26 = q[4];
+      w27 = ref[2];
+      w28 = w26 - w27;
+      w29 = q[5];
+      w30 = w29 * w4;
+      w31 = w30 / w7;
+      w32 = w28 + w31;
+      w33 = w25 * w32;
+      w34 = w24 + w33;
+      w35 = q[9];
+      w36 = q[8];
+      w37 = ref[0];
+      w38 = w6 - w37;
+      w39 = w38 + w33;
+      w40 = q[7];
+      w41 = w40 * w23;
+      w42 = w39 + w41;
+      w43 = (w36 > w42) ? w36 : w42;
+      w44 = (w35 < w43) ? w35 : w43;
+      w45 = w34 + w44;
+      w46 = w20 * w45;
+      w47 = (w19 > w46) ? w19 : w46;
+      w48 = (w18 < w47) ? w18 : w47;
+      w49 = w17 * w48;
+      w50 = q[14];
+      w51 = w50 * w32;
+      w52 = w49 + w51;
+      w53 = w16 * w52;
+      w54 = w15 + w53;
+      w56 = w55 * w4;
+      w57 = q[17];
+      w58 = w57 * w6;
+      w59 = q[18];
+      w60 = w59 * w0;
+      w61 = w58 + w60;
+      w62 = w56 * w61;
+      w63 = w7 * w6;
+      w64 = w62 / w63;
+      w65 = w54 + w64;
+      w66 = w14 * w65;
+      w67 = w66 / w3;
+      w68 = (w12 > w67) ? w12 : w67;
+      w69 = (w11 < w68) ? w11 : w68;
+      w70 = w10 * w69;
+      w71 = q[20];
+      w72 = w71 * w3;
+      w73 = w70 + w72;
+      out[2] = w73;
+      out[3] = w69;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_nested (nominal: plant_ctrl = plant) */
@@ -359,108 +432,169 @@ static void ball_sim_pre_nested_nom(const double *plant, const double *gains, do
   out[18] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_nested_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_nested_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  double w20;
-  double w21;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = x[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w7 = w1 + w2;
-  out[1] = w7;
-  w7 = q[17];
-  w8 = umax[0];
-  w9 = -w8;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = q[13];
-  w13 = q[11];
-  w14 = q[10];
-  w15 = q[9];
-  w16 = q[8];
-  w17 = q[3];
-  w18 = ref[1];
-  w18 = w0 - w18;
-  w17 = w17 * w18;
-  w19 = q[4];
-  w20 = ref[2];
-  w1 = w1 - w20;
-  w1 = w1 + w2;
-  w19 = w19 * w1;
-  w17 = w17 + w19;
-  w2 = q[7];
-  w20 = q[6];
-  w21 = ref[0];
-  w21 = w5 - w21;
-  w21 = w21 + w19;
-  w19 = q[5];
-  w19 = w19 * w18;
-  w21 = w21 + w19;
-  w20 = (w20 > w21) ? w20 : w21;
-  w2 = (w2 < w20) ? w2 : w20;
-  w17 = w17 + w2;
-  w16 = w16 * w17;
-  w15 = (w15 > w16) ? w15 : w16;
-  w14 = (w14 < w15) ? w14 : w15;
-  w13 = w13 * w14;
-  w14 = q[12];
-  w14 = w14 * w1;
-  w13 = w13 + w14;
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = q[14];
-  w4 = w12 * w4;
-  w13 = q[15];
-  w13 = w13 * w5;
-  w14 = q[16];
-  w14 = w14 * w0;
-  w13 = w13 + w14;
-  w4 = w4 * w13;
-  w13 = w6 * w5;
-  w4 = w4 / w13;
-  w11 = w11 + w4;
-  w10 = w10 * w11;
-  w10 = w10 / w3;
-  w9 = (w9 > w10) ? w9 : w10;
-  w8 = (w8 < w9) ? w8 : w9;
-  w7 = w7 * w8;
-  w9 = q[18];
-  w9 = w9 * w3;
-  w7 = w7 + w9;
-  out[2] = w7;
-  out[3] = w8;
-  out[4] = w5;
-  w12 = w12 * w3;
-  w12 = w12 / w6;
-  out[5] = w12;
+  int status;
+  w6 = x[0];
+  out[4] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w51;
+    double w70;
+    double w71;
+    w3 = x[2];
+    w7 = w6 * w6;
+    w51 = q[14];
+    w70 = w51 * w3;
+    w71 = w70 / w7;
+    out[5] = w71;
+    if (!(fabs(w71) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[17];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = q[13];
+      w17 = q[11];
+      w18 = q[10];
+      w19 = q[9];
+      w20 = q[8];
+      w21 = q[3];
+      w22 = ref[1];
+      w23 = w0 - w22;
+      w24 = w21 * w23;
+      w25 = q[4];
+      w26 = ref[2];
+      w27 = w1 - w26;
+      w28 = w27 + w8;
+      w29 = w25 * w28;
+      w30 = w24 + w29;
+      w31 = q[7];
+      w32 = q[6];
+      w33 = ref[0];
+      w34 = w6 - w33;
+      w35 = w34 + w29;
+      w36 = q[5];
+      w37 = w36 * w23;
+      w38 = w35 + w37;
+      w39 = (w32 > w38) ? w32 : w38;
+      w40 = (w31 < w39) ? w31 : w39;
+      w41 = w30 + w40;
+      w42 = w20 * w41;
+      w43 = (w19 > w42) ? w19 : w42;
+      w44 = (w18 < w43) ? w18 : w43;
+      w45 = w17 * w44;
+      w46 = q[12];
+      w47 = w46 * w28;
+      w48 = w45 + w47;
+      w49 = w16 * w48;
+      w50 = w15 + w49;
+      w52 = w51 * w4;
+      w53 = q[15];
+      w54 = w53 * w6;
+      w55 = q[16];
+      w56 = w55 * w0;
+      w57 = w54 + w56;
+      w58 = w52 * w57;
+      w59 = w7 * w6;
+      w60 = w58 / w59;
+      w61 = w50 + w60;
+      w62 = w14 * w61;
+      w63 = w62 / w3;
+      w64 = (w12 > w63) ? w12 : w63;
+      w65 = (w11 < w64) ? w11 : w64;
+      w66 = w10 * w65;
+      w67 = q[18];
+      w68 = w67 * w3;
+      w69 = w66 + w68;
+      out[2] = w69;
+      out[3] = w65;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_sliding */
@@ -520,94 +654,155 @@ static void ball_sim_pre_sliding(const double *plant, const double *plant_ctrl, 
   out[14] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_sliding(const double *x, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_sliding(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = x[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w1 = w1 + w2;
-  out[1] = w1;
-  w1 = q[13];
-  w2 = umax[0];
-  w7 = -w2;
-  w8 = q[2];
-  w8 = w8 * w6;
-  w9 = ref[3];
-  w10 = q[7];
-  w11 = q[3];
-  w12 = ref[2];
-  w11 = w11 - w12;
-  w12 = q[4];
-  w13 = ref[0];
-  w13 = w5 - w13;
-  w12 = w12 * w13;
-  w12 = w11 + w12;
-  w13 = q[5];
-  w14 = ref[1];
-  w14 = w0 - w14;
-  w13 = w13 * w14;
-  w12 = w12 + w13;
-  w13 = q[6];
-  w13 = w13 * w4;
-  w13 = w13 / w6;
-  w12 = w12 + w13;
-  w12 = (w12 < 0.0) ? -1.0 : ((w12 > 0.0) ? 1.0 : 0.0);
-  w10 = w10 * w12;
-  w9 = w9 + w10;
-  w10 = q[8];
-  w10 = w10 * w14;
-  w9 = w9 + w10;
-  w10 = q[9];
-  w11 = w11 + w13;
-  w10 = w10 * w11;
-  w9 = w9 + w10;
-  w10 = q[10];
-  w4 = w10 * w4;
-  w11 = q[11];
-  w11 = w11 * w5;
-  w13 = q[12];
-  w13 = w13 * w0;
-  w11 = w11 + w13;
-  w4 = w4 * w11;
-  w11 = w6 * w5;
-  w4 = w4 / w11;
-  w9 = w9 + w4;
-  w8 = w8 * w9;
-  w8 = w8 / w3;
-  w7 = (w7 > w8) ? w7 : w8;
-  w2 = (w2 < w7) ? w2 : w7;
-  w1 = w1 * w2;
-  w7 = q[14];
-  w7 = w7 * w3;
-  w1 = w1 + w7;
-  out[2] = w1;
-  out[3] = w2;
-  out[4] = w5;
-  w10 = w10 * w3;
-  w10 = w10 / w6;
-  out[5] = w10;
+  int status;
+  w6 = x[0];
+  out[4] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w44;
+    double w63;
+    double w64;
+    w3 = x[2];
+    w7 = w6 * w6;
+    w44 = q[10];
+    w63 = w44 * w3;
+    w64 = w63 / w7;
+    out[5] = w64;
+    if (!(fabs(w64) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[13];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = q[7];
+      w17 = q[3];
+      w18 = ref[2];
+      w19 = w17 - w18;
+      w20 = q[4];
+      w21 = ref[0];
+      w22 = w6 - w21;
+      w23 = w20 * w22;
+      w24 = w19 + w23;
+      w25 = q[5];
+      w26 = ref[1];
+      w27 = w0 - w26;
+      w28 = w25 * w27;
+      w29 = w24 + w28;
+      w30 = q[6];
+      w31 = w30 * w4;
+      w32 = w31 / w7;
+      w33 = w29 + w32;
+      w34 = (w33 < 0.0) ? -1.0 : ((w33 > 0.0) ? 1.0 : 0.0);
+      w35 = w16 * w34;
+      w36 = w15 + w35;
+      w37 = q[8];
+      w38 = w37 * w27;
+      w39 = w36 + w38;
+      w40 = q[9];
+      w41 = w19 + w32;
+      w42 = w40 * w41;
+      w43 = w39 + w42;
+      w45 = w44 * w4;
+      w46 = q[11];
+      w47 = w46 * w6;
+      w48 = q[12];
+      w49 = w48 * w0;
+      w50 = w47 + w49;
+      w51 = w45 * w50;
+      w52 = w7 * w6;
+      w53 = w51 / w52;
+      w54 = w43 + w53;
+      w55 = w14 * w54;
+      w56 = w55 / w3;
+      w57 = (w12 > w56) ? w12 : w56;
+      w58 = (w11 < w57) ? w11 : w57;
+      w59 = w10 * w58;
+      w60 = q[14];
+      w61 = w60 * w3;
+      w62 = w59 + w61;
+      out[2] = w62;
+      out[3] = w58;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_sliding (nominal: plant_ctrl = plant) */
@@ -658,91 +853,147 @@ static void ball_sim_pre_sliding_nom(const double *plant, const double *gains, d
   out[12] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_sliding_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_sliding_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = x[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w7 = w1 + w2;
-  out[1] = w7;
-  w7 = q[11];
-  w8 = umax[0];
-  w9 = -w8;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = q[5];
-  w13 = ref[2];
-  w1 = w1 - w13;
-  w13 = q[3];
-  w14 = ref[0];
-  w14 = w5 - w14;
-  w13 = w13 * w14;
-  w13 = w1 + w13;
-  w14 = q[4];
-  w15 = ref[1];
-  w15 = w0 - w15;
-  w14 = w14 * w15;
-  w13 = w13 + w14;
-  w13 = w13 + w2;
-  w13 = (w13 < 0.0) ? -1.0 : ((w13 > 0.0) ? 1.0 : 0.0);
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = q[6];
-  w12 = w12 * w15;
-  w11 = w11 + w12;
-  w12 = q[7];
-  w1 = w1 + w2;
-  w12 = w12 * w1;
-  w11 = w11 + w12;
-  w12 = q[8];
-  w4 = w12 * w4;
-  w1 = q[9];
-  w1 = w1 * w5;
-  w2 = q[10];
-  w2 = w2 * w0;
-  w1 = w1 + w2;
-  w4 = w4 * w1;
-  w1 = w6 * w5;
-  w4 = w4 / w1;
-  w11 = w11 + w4;
-  w10 = w10 * w11;
-  w10 = w10 / w3;
-  w9 = (w9 > w10) ? w9 : w10;
-  w8 = (w8 < w9) ? w8 : w9;
-  w7 = w7 * w8;
-  w9 = q[12];
-  w9 = w9 * w3;
-  w7 = w7 + w9;
-  out[2] = w7;
-  out[3] = w8;
-  out[4] = w5;
-  w12 = w12 * w3;
-  w12 = w12 / w6;
-  out[5] = w12;
+  int status;
+  w6 = x[0];
+  out[4] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w40;
+    double w59;
+    double w60;
+    w3 = x[2];
+    w7 = w6 * w6;
+    w40 = q[8];
+    w59 = w40 * w3;
+    w60 = w59 / w7;
+    out[5] = w60;
+    if (!(fabs(w60) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[11];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = q[5];
+      w17 = ref[2];
+      w18 = w1 - w17;
+      w19 = q[3];
+      w20 = ref[0];
+      w21 = w6 - w20;
+      w22 = w19 * w21;
+      w23 = w18 + w22;
+      w24 = q[4];
+      w25 = ref[1];
+      w26 = w0 - w25;
+      w27 = w24 * w26;
+      w28 = w23 + w27;
+      w29 = w28 + w8;
+      w30 = (w29 < 0.0) ? -1.0 : ((w29 > 0.0) ? 1.0 : 0.0);
+      w31 = w16 * w30;
+      w32 = w15 + w31;
+      w33 = q[6];
+      w34 = w33 * w26;
+      w35 = w32 + w34;
+      w36 = q[7];
+      w37 = w18 + w8;
+      w38 = w36 * w37;
+      w39 = w35 + w38;
+      w41 = w40 * w4;
+      w42 = q[9];
+      w43 = w42 * w6;
+      w44 = q[10];
+      w45 = w44 * w0;
+      w46 = w43 + w45;
+      w47 = w41 * w46;
+      w48 = w7 * w6;
+      w49 = w47 / w48;
+      w50 = w39 + w49;
+      w51 = w14 * w50;
+      w52 = w51 / w3;
+      w53 = (w12 > w52) ? w12 : w52;
+      w54 = (w11 < w53) ? w11 : w53;
+      w55 = w10 * w54;
+      w56 = q[12];
+      w57 = w56 * w3;
+      w58 = w55 + w57;
+      out[2] = w58;
+      out[3] = w54;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_linearizing */
@@ -798,84 +1049,139 @@ static void ball_sim_pre_linearizing(const double *plant, const double *plant_ct
   out[12] = w0;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_linearizing(const double *x, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_linearizing(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = x[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w1 = w1 + w2;
-  out[1] = w1;
-  w1 = q[11];
-  w2 = umax[0];
-  w7 = -w2;
-  w8 = q[2];
-  w8 = w8 * w6;
-  w9 = ref[3];
-  w10 = q[3];
-  w11 = ref[0];
-  w11 = w5 - w11;
-  w10 = w10 * w11;
-  w9 = w9 + w10;
-  w10 = q[4];
-  w11 = ref[1];
-  w11 = w0 - w11;
-  w10 = w10 * w11;
-  w9 = w9 + w10;
-  w10 = q[7];
-  w11 = q[5];
-  w12 = ref[2];
-  w11 = w11 - w12;
-  w12 = q[6];
-  w12 = w12 * w4;
-  w12 = w12 / w6;
-  w11 = w11 + w12;
-  w10 = w10 * w11;
-  w9 = w9 + w10;
-  w10 = q[8];
-  w4 = w10 * w4;
-  w11 = q[9];
-  w11 = w11 * w5;
-  w12 = q[10];
-  w12 = w12 * w0;
-  w11 = w11 + w12;
-  w4 = w4 * w11;
-  w11 = w6 * w5;
-  w4 = w4 / w11;
-  w9 = w9 + w4;
-  w8 = w8 * w9;
-  w8 = w8 / w3;
-  w7 = (w7 > w8) ? w7 : w8;
-  w2 = (w2 < w7) ? w2 : w7;
-  w1 = w1 * w2;
-  w7 = q[12];
-  w7 = w7 * w3;
-  w1 = w1 + w7;
-  out[2] = w1;
-  out[3] = w2;
-  out[4] = w5;
-  w10 = w10 * w3;
-  w10 = w10 / w6;
-  out[5] = w10;
+  int status;
+  w6 = x[0];
+  out[4] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w36;
+    double w55;
+    double w56;
+    w3 = x[2];
+    w7 = w6 * w6;
+    w36 = q[8];
+    w55 = w36 * w3;
+    w56 = w55 / w7;
+    out[5] = w56;
+    if (!(fabs(w56) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[11];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = q[3];
+      w17 = ref[0];
+      w18 = w6 - w17;
+      w19 = w16 * w18;
+      w20 = w15 + w19;
+      w21 = q[4];
+      w22 = ref[1];
+      w23 = w0 - w22;
+      w24 = w21 * w23;
+      w25 = w20 + w24;
+      w26 = q[7];
+      w27 = q[5];
+      w28 = ref[2];
+      w29 = w27 - w28;
+      w30 = q[6];
+      w31 = w30 * w4;
+      w32 = w31 / w7;
+      w33 = w29 + w32;
+      w34 = w26 * w33;
+      w35 = w25 + w34;
+      w37 = w36 * w4;
+      w38 = q[9];
+      w39 = w38 * w6;
+      w40 = q[10];
+      w41 = w40 * w0;
+      w42 = w39 + w41;
+      w43 = w37 * w42;
+      w44 = w7 * w6;
+      w45 = w43 / w44;
+      w46 = w35 + w45;
+      w47 = w14 * w46;
+      w48 = w47 / w3;
+      w49 = (w12 > w48) ? w12 : w48;
+      w50 = (w11 < w49) ? w11 : w49;
+      w51 = w10 * w50;
+      w52 = q[12];
+      w53 = w52 * w3;
+      w54 = w51 + w53;
+      out[2] = w54;
+      out[3] = w50;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_linearizing (nominal: plant_ctrl = plant) */
@@ -922,81 +1228,131 @@ static void ball_sim_pre_linearizing_nom(const double *plant, const double *gain
   out[10] = w2;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_linearizing_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_linearizing_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = x[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w7 = w1 + w2;
-  out[1] = w7;
-  w7 = q[9];
-  w8 = umax[0];
-  w9 = -w8;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = q[3];
-  w13 = ref[0];
-  w13 = w5 - w13;
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = q[4];
-  w13 = ref[1];
-  w13 = w0 - w13;
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = q[5];
-  w13 = ref[2];
-  w1 = w1 - w13;
-  w1 = w1 + w2;
-  w12 = w12 * w1;
-  w11 = w11 + w12;
-  w12 = q[6];
-  w4 = w12 * w4;
-  w1 = q[7];
-  w1 = w1 * w5;
-  w2 = q[8];
-  w2 = w2 * w0;
-  w1 = w1 + w2;
-  w4 = w4 * w1;
-  w1 = w6 * w5;
-  w4 = w4 / w1;
-  w11 = w11 + w4;
-  w10 = w10 * w11;
-  w10 = w10 / w3;
-  w9 = (w9 > w10) ? w9 : w10;
-  w8 = (w8 < w9) ? w8 : w9;
-  w7 = w7 * w8;
-  w9 = q[10];
-  w9 = w9 * w3;
-  w7 = w7 + w9;
-  out[2] = w7;
-  out[3] = w8;
-  out[4] = w5;
-  w12 = w12 * w3;
-  w12 = w12 / w6;
-  out[5] = w12;
+  int status;
+  w6 = x[0];
+  out[4] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w32;
+    double w51;
+    double w52;
+    w3 = x[2];
+    w7 = w6 * w6;
+    w32 = q[6];
+    w51 = w32 * w3;
+    w52 = w51 / w7;
+    out[5] = w52;
+    if (!(fabs(w52) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[9];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = q[3];
+      w17 = ref[0];
+      w18 = w6 - w17;
+      w19 = w16 * w18;
+      w20 = w15 + w19;
+      w21 = q[4];
+      w22 = ref[1];
+      w23 = w0 - w22;
+      w24 = w21 * w23;
+      w25 = w20 + w24;
+      w26 = q[5];
+      w27 = ref[2];
+      w28 = w1 - w27;
+      w29 = w28 + w8;
+      w30 = w26 * w29;
+      w31 = w25 + w30;
+      w33 = w32 * w4;
+      w34 = q[7];
+      w35 = w34 * w6;
+      w36 = q[8];
+      w37 = w36 * w0;
+      w38 = w35 + w37;
+      w39 = w33 * w38;
+      w40 = w7 * w6;
+      w41 = w39 / w40;
+      w42 = w31 + w41;
+      w43 = w14 * w42;
+      w44 = w43 / w3;
+      w45 = (w12 > w44) ? w12 : w44;
+      w46 = (w11 < w45) ? w11 : w45;
+      w47 = w10 * w46;
+      w48 = q[10];
+      w49 = w48 * w3;
+      w50 = w47 + w49;
+      out[2] = w50;
+      out[3] = w46;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_lqr */
@@ -1058,90 +1414,147 @@ static void ball_sim_pre_lqr(const double *plant, const double *plant_ctrl, cons
   out[13] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_lqr(const double *x, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_lqr(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w4 = x[0];
-  w5 = w4 * w4;
-  w2 = w2 / w5;
-  w1 = w1 + w2;
-  out[1] = w1;
-  w1 = q[11];
-  w2 = umax[0];
-  w6 = -w2;
-  w7 = q[2];
-  w8 = ref[0];
-  w9 = w4 - w8;
-  w7 = w7 * w9;
-  w9 = q[3];
-  w10 = ref[1];
-  w0 = w0 - w10;
-  w9 = w9 * w0;
-  w7 = w7 + w9;
-  w9 = q[6];
-  w0 = q[5];
-  w11 = q[4];
-  w12 = ref[2];
-  w11 = w11 - w12;
-  w12 = sqrt(w11);
-  w0 = w0 * w12;
-  w13 = fabs(w8);
-  w0 = w0 * w13;
-  w0 = w3 + w0;
-  w9 = w9 * w0;
-  w7 = w7 + w9;
-  w9 = q[7];
-  w0 = w8 * w8;
-  w9 = w9 * w0;
-  w9 = w9 / w12;
-  w12 = ref[3];
-  w0 = q[8];
-  w0 = w0 * w11;
-  w11 = q[9];
-  w11 = w11 * w8;
-  w14 = q[10];
-  w14 = w14 * w10;
-  w11 = w11 + w14;
-  w0 = w0 * w11;
-  w0 = w0 / w8;
-  w12 = w12 + w0;
-  w9 = w9 * w12;
-  w9 = w9 / w13;
-  w7 = w7 + w9;
-  w6 = (w6 > w7) ? w6 : w7;
-  w2 = (w2 < w6) ? w2 : w6;
-  w1 = w1 * w2;
-  w6 = q[12];
-  w6 = w6 * w3;
-  w1 = w1 + w6;
-  out[2] = w1;
-  out[3] = w2;
-  out[4] = w4;
-  w4 = q[13];
-  w4 = w4 * w3;
-  w4 = w4 / w5;
-  out[5] = w4;
+  int status;
+  w6 = x[0];
+  out[4] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w58;
+    double w59;
+    double w60;
+    w3 = x[2];
+    w7 = w6 * w6;
+    w58 = q[13];
+    w59 = w58 * w3;
+    w60 = w59 / w7;
+    out[5] = w60;
+    if (!(fabs(w60) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[11];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = ref[0];
+      w15 = w6 - w14;
+      w16 = w13 * w15;
+      w17 = q[3];
+      w18 = ref[1];
+      w19 = w0 - w18;
+      w20 = w17 * w19;
+      w21 = w16 + w20;
+      w22 = q[6];
+      w23 = q[5];
+      w24 = q[4];
+      w25 = ref[2];
+      w26 = w24 - w25;
+      w27 = sqrt(w26);
+      w28 = w23 * w27;
+      w29 = fabs(w14);
+      w30 = w28 * w29;
+      w31 = w3 + w30;
+      w32 = w22 * w31;
+      w33 = w21 + w32;
+      w34 = q[7];
+      w35 = w14 * w14;
+      w36 = w34 * w35;
+      w37 = w36 / w27;
+      w38 = ref[3];
+      w39 = q[8];
+      w40 = w39 * w26;
+      w41 = q[9];
+      w42 = w41 * w14;
+      w43 = q[10];
+      w44 = w43 * w18;
+      w45 = w42 + w44;
+      w46 = w40 * w45;
+      w47 = w46 / w14;
+      w48 = w38 + w47;
+      w49 = w37 * w48;
+      w50 = w49 / w29;
+      w51 = w33 + w50;
+      w52 = (w12 > w51) ? w12 : w51;
+      w53 = (w11 < w52) ? w11 : w52;
+      w54 = w10 * w53;
+      w55 = q[12];
+      w56 = w55 * w3;
+      w57 = w54 + w56;
+      out[2] = w57;
+      out[3] = w53;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_lqr (nominal: plant_ctrl = plant) */
@@ -1197,89 +1610,145 @@ static void ball_sim_pre_lqr_nom(const double *plant, const double *gains, doubl
   out[12] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_lqr_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_lqr_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w4 = x[0];
-  w5 = w4 * w4;
-  w2 = w2 / w5;
-  w2 = w1 + w2;
-  out[1] = w2;
-  w2 = q[10];
-  w6 = umax[0];
-  w7 = -w6;
-  w8 = q[2];
-  w9 = ref[0];
-  w10 = w4 - w9;
-  w8 = w8 * w10;
-  w10 = q[3];
-  w11 = ref[1];
-  w0 = w0 - w11;
-  w10 = w10 * w0;
-  w8 = w8 + w10;
-  w10 = q[5];
-  w0 = q[4];
-  w12 = ref[2];
-  w1 = w1 - w12;
-  w12 = sqrt(w1);
-  w0 = w0 * w12;
-  w13 = fabs(w9);
-  w0 = w0 * w13;
-  w0 = w3 + w0;
-  w10 = w10 * w0;
-  w8 = w8 + w10;
-  w10 = q[6];
-  w0 = w9 * w9;
-  w10 = w10 * w0;
-  w10 = w10 / w12;
-  w12 = ref[3];
-  w0 = q[7];
-  w0 = w0 * w1;
-  w1 = q[8];
-  w1 = w1 * w9;
-  w14 = q[9];
-  w14 = w14 * w11;
-  w1 = w1 + w14;
-  w0 = w0 * w1;
-  w0 = w0 / w9;
-  w12 = w12 + w0;
-  w10 = w10 * w12;
-  w10 = w10 / w13;
-  w8 = w8 + w10;
-  w7 = (w7 > w8) ? w7 : w8;
-  w6 = (w6 < w7) ? w6 : w7;
-  w2 = w2 * w6;
-  w7 = q[11];
-  w7 = w7 * w3;
-  w2 = w2 + w7;
-  out[2] = w2;
-  out[3] = w6;
-  out[4] = w4;
-  w4 = q[12];
-  w4 = w4 * w3;
-  w4 = w4 / w5;
-  out[5] = w4;
+  int status;
+  w6 = x[0];
+  out[4] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w57;
+    double w58;
+    double w59;
+    w3 = x[2];
+    w7 = w6 * w6;
+    w57 = q[12];
+    w58 = w57 * w3;
+    w59 = w58 / w7;
+    out[5] = w59;
+    if (!(fabs(w59) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[10];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = ref[0];
+      w15 = w6 - w14;
+      w16 = w13 * w15;
+      w17 = q[3];
+      w18 = ref[1];
+      w19 = w0 - w18;
+      w20 = w17 * w19;
+      w21 = w16 + w20;
+      w22 = q[5];
+      w23 = q[4];
+      w24 = ref[2];
+      w25 = w1 - w24;
+      w26 = sqrt(w25);
+      w27 = w23 * w26;
+      w28 = fabs(w14);
+      w29 = w27 * w28;
+      w30 = w3 + w29;
+      w31 = w22 * w30;
+      w32 = w21 + w31;
+      w33 = q[6];
+      w34 = w14 * w14;
+      w35 = w33 * w34;
+      w36 = w35 / w26;
+      w37 = ref[3];
+      w38 = q[7];
+      w39 = w38 * w25;
+      w40 = q[8];
+      w41 = w40 * w14;
+      w42 = q[9];
+      w43 = w42 * w18;
+      w44 = w41 + w43;
+      w45 = w39 * w44;
+      w46 = w45 / w14;
+      w47 = w37 + w46;
+      w48 = w36 * w47;
+      w49 = w48 / w28;
+      w50 = w32 + w49;
+      w51 = (w12 > w50) ? w12 : w50;
+      w52 = (w11 < w51) ? w11 : w51;
+      w53 = w10 * w52;
+      w54 = q[11];
+      w55 = w54 * w3;
+      w56 = w53 + w55;
+      out[2] = w56;
+      out[3] = w52;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_sliding_bl */
@@ -1342,102 +1811,165 @@ static void ball_sim_pre_sliding_bl(const double *plant, const double *plant_ctr
   out[15] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_sliding_bl(const double *x, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_sliding_bl(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = x[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w1 = w1 + w2;
-  out[1] = w1;
-  w1 = q[14];
-  w2 = umax[0];
-  w7 = -w2;
-  w8 = q[2];
-  w8 = w8 * w6;
-  w9 = ref[3];
-  w10 = q[8];
-  w11 = 1.0;
-  w12 = (-1.0);
-  w13 = q[7];
-  w14 = q[3];
-  w15 = ref[2];
-  w14 = w14 - w15;
-  w15 = q[4];
-  w16 = ref[0];
-  w16 = w5 - w16;
-  w15 = w15 * w16;
-  w15 = w14 + w15;
-  w16 = q[5];
-  w17 = ref[1];
-  w17 = w0 - w17;
-  w16 = w16 * w17;
-  w15 = w15 + w16;
-  w16 = q[6];
-  w16 = w16 * w4;
-  w16 = w16 / w6;
-  w15 = w15 + w16;
-  w13 = w13 * w15;
-  w12 = (w12 > w13) ? w12 : w13;
-  w11 = (w11 < w12) ? w11 : w12;
-  w10 = w10 * w11;
-  w9 = w9 + w10;
-  w10 = q[9];
-  w10 = w10 * w17;
-  w9 = w9 + w10;
-  w10 = q[10];
-  w14 = w14 + w16;
-  w10 = w10 * w14;
-  w9 = w9 + w10;
-  w10 = q[11];
-  w4 = w10 * w4;
-  w14 = q[12];
-  w14 = w14 * w5;
-  w16 = q[13];
-  w16 = w16 * w0;
-  w14 = w14 + w16;
-  w4 = w4 * w14;
-  w14 = w6 * w5;
-  w4 = w4 / w14;
-  w9 = w9 + w4;
-  w8 = w8 * w9;
-  w8 = w8 / w3;
-  w7 = (w7 > w8) ? w7 : w8;
-  w2 = (w2 < w7) ? w2 : w7;
-  w1 = w1 * w2;
-  w7 = q[15];
-  w7 = w7 * w3;
-  w1 = w1 + w7;
-  out[2] = w1;
-  out[3] = w2;
-  out[4] = w5;
-  w10 = w10 * w3;
-  w10 = w10 / w6;
-  out[5] = w10;
+  int status;
+  w6 = x[0];
+  out[4] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w49;
+    double w68;
+    double w69;
+    w3 = x[2];
+    w7 = w6 * w6;
+    w49 = q[11];
+    w68 = w49 * w3;
+    w69 = w68 / w7;
+    out[5] = w69;
+    if (!(fabs(w69) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[14];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = q[8];
+      w17 = 1.0;
+      w18 = (-1.0);
+      w19 = q[7];
+      w20 = q[3];
+      w21 = ref[2];
+      w22 = w20 - w21;
+      w23 = q[4];
+      w24 = ref[0];
+      w25 = w6 - w24;
+      w26 = w23 * w25;
+      w27 = w22 + w26;
+      w28 = q[5];
+      w29 = ref[1];
+      w30 = w0 - w29;
+      w31 = w28 * w30;
+      w32 = w27 + w31;
+      w33 = q[6];
+      w34 = w33 * w4;
+      w35 = w34 / w7;
+      w36 = w32 + w35;
+      w37 = w19 * w36;
+      w38 = (w18 > w37) ? w18 : w37;
+      w39 = (w17 < w38) ? w17 : w38;
+      w40 = w16 * w39;
+      w41 = w15 + w40;
+      w42 = q[9];
+      w43 = w42 * w30;
+      w44 = w41 + w43;
+      w45 = q[10];
+      w46 = w22 + w35;
+      w47 = w45 * w46;
+      w48 = w44 + w47;
+      w50 = w49 * w4;
+      w51 = q[12];
+      w52 = w51 * w6;
+      w53 = q[13];
+      w54 = w53 * w0;
+      w55 = w52 + w54;
+      w56 = w50 * w55;
+      w57 = w7 * w6;
+      w58 = w56 / w57;
+      w59 = w48 + w58;
+      w60 = w14 * w59;
+      w61 = w60 / w3;
+      w62 = (w12 > w61) ? w12 : w61;
+      w63 = (w11 < w62) ? w11 : w62;
+      w64 = w10 * w63;
+      w65 = q[15];
+      w66 = w65 * w3;
+      w67 = w64 + w66;
+      out[2] = w67;
+      out[3] = w63;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_sliding_bl (nominal: plant_ctrl = plant) */
@@ -1491,99 +2023,157 @@ static void ball_sim_pre_sliding_bl_nom(const double *plant, const double *gains
   out[13] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_sliding_bl_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_sliding_bl_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = x[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = x[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w7 = w1 + w2;
-  out[1] = w7;
-  w7 = q[12];
-  w8 = umax[0];
-  w9 = -w8;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = q[6];
-  w13 = 1.0;
-  w14 = (-1.0);
-  w15 = q[5];
-  w16 = ref[2];
-  w1 = w1 - w16;
-  w16 = q[3];
-  w17 = ref[0];
-  w17 = w5 - w17;
-  w16 = w16 * w17;
-  w16 = w1 + w16;
-  w17 = q[4];
-  w18 = ref[1];
-  w18 = w0 - w18;
-  w17 = w17 * w18;
-  w16 = w16 + w17;
-  w16 = w16 + w2;
-  w15 = w15 * w16;
-  w14 = (w14 > w15) ? w14 : w15;
-  w13 = (w13 < w14) ? w13 : w14;
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = q[7];
-  w12 = w12 * w18;
-  w11 = w11 + w12;
-  w12 = q[8];
-  w1 = w1 + w2;
-  w12 = w12 * w1;
-  w11 = w11 + w12;
-  w12 = q[9];
-  w4 = w12 * w4;
-  w1 = q[10];
-  w1 = w1 * w5;
-  w2 = q[11];
-  w2 = w2 * w0;
-  w1 = w1 + w2;
-  w4 = w4 * w1;
-  w1 = w6 * w5;
-  w4 = w4 / w1;
-  w11 = w11 + w4;
-  w10 = w10 * w11;
-  w10 = w10 / w3;
-  w9 = (w9 > w10) ? w9 : w10;
-  w8 = (w8 < w9) ? w8 : w9;
-  w7 = w7 * w8;
-  w9 = q[13];
-  w9 = w9 * w3;
-  w7 = w7 + w9;
-  out[2] = w7;
-  out[3] = w8;
-  out[4] = w5;
-  w12 = w12 * w3;
-  w12 = w12 / w6;
-  out[5] = w12;
+  int status;
+  w6 = x[0];
+  out[4] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w45;
+    double w64;
+    double w65;
+    w3 = x[2];
+    w7 = w6 * w6;
+    w45 = q[9];
+    w64 = w45 * w3;
+    w65 = w64 / w7;
+    out[5] = w65;
+    if (!(fabs(w65) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[12];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = q[6];
+      w17 = 1.0;
+      w18 = (-1.0);
+      w19 = q[5];
+      w20 = ref[2];
+      w21 = w1 - w20;
+      w22 = q[3];
+      w23 = ref[0];
+      w24 = w6 - w23;
+      w25 = w22 * w24;
+      w26 = w21 + w25;
+      w27 = q[4];
+      w28 = ref[1];
+      w29 = w0 - w28;
+      w30 = w27 * w29;
+      w31 = w26 + w30;
+      w32 = w31 + w8;
+      w33 = w19 * w32;
+      w34 = (w18 > w33) ? w18 : w33;
+      w35 = (w17 < w34) ? w17 : w34;
+      w36 = w16 * w35;
+      w37 = w15 + w36;
+      w38 = q[7];
+      w39 = w38 * w29;
+      w40 = w37 + w39;
+      w41 = q[8];
+      w42 = w21 + w8;
+      w43 = w41 * w42;
+      w44 = w40 + w43;
+      w46 = w45 * w4;
+      w47 = q[10];
+      w48 = w47 * w6;
+      w49 = q[11];
+      w50 = w49 * w0;
+      w51 = w48 + w50;
+      w52 = w46 * w51;
+      w53 = w7 * w6;
+      w54 = w52 / w53;
+      w55 = w44 + w54;
+      w56 = w14 * w55;
+      w57 = w56 / w3;
+      w58 = (w12 > w57) ? w12 : w57;
+      w59 = (w11 < w58) ? w11 : w58;
+      w60 = w10 * w59;
+      w61 = q[13];
+      w62 = w61 * w3;
+      w63 = w60 + w62;
+      out[2] = w63;
+      out[3] = w59;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_nested_integral */
@@ -1669,140 +2259,220 @@ static void ball_sim_pre_nested_integral(const double *plant, const double *plan
   out[24] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_nested_integral(const double *xa, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_nested_integral(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  double w20;
-  double w21;
-  double w22;
-  double w23;
-  double w24;
-  double w25;
-  double w26;
-  double w27;
-  w0 = xa[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = xa[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = xa[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w1 = w1 + w2;
-  out[1] = w1;
-  w1 = q[23];
-  w2 = umax[0];
-  w7 = -w2;
-  w8 = q[2];
-  w8 = w8 * w6;
-  w9 = ref[3];
-  w10 = q[19];
-  w11 = q[17];
-  w12 = q[16];
-  w13 = q[15];
-  w14 = q[14];
-  w15 = q[3];
-  w16 = ref[1];
-  w16 = w0 - w16;
-  w15 = w15 * w16;
-  w17 = q[6];
-  w18 = q[4];
-  w19 = ref[2];
-  w18 = w18 - w19;
-  w19 = q[5];
-  w19 = w19 * w4;
-  w19 = w19 / w6;
-  w18 = w18 + w19;
-  w17 = w17 * w18;
-  w15 = w15 + w17;
-  w19 = q[13];
-  w20 = q[12];
-  w21 = ref[0];
-  w22 = w5 - w21;
-  w23 = w22 + w17;
-  w24 = q[7];
-  w24 = w24 * w16;
-  w23 = w23 + w24;
-  w24 = q[11];
-  w25 = q[10];
-  w26 = (-3.0);
-  w26 = w26 * w21;
-  w21 = 3.0;
-  w21 = w21 * w5;
-  w26 = w26 + w21;
-  w21 = q[8];
-  w27 = xa[3];
-  w21 = w21 * w27;
-  w26 = w26 + w21;
-  w26 = w26 + w17;
-  w17 = q[9];
-  w17 = w17 * w16;
-  w26 = w26 + w17;
-  w25 = (w25 > w26) ? w25 : w26;
-  w24 = (w24 < w25) ? w24 : w25;
-  w23 = w23 + w24;
-  w20 = (w20 > w23) ? w20 : w23;
-  w19 = (w19 < w20) ? w19 : w20;
-  w15 = w15 + w19;
-  w14 = w14 * w15;
-  w13 = (w13 > w14) ? w13 : w14;
-  w12 = (w12 < w13) ? w12 : w13;
-  w11 = w11 * w12;
-  w12 = q[18];
-  w12 = w12 * w18;
-  w11 = w11 + w12;
-  w10 = w10 * w11;
-  w9 = w9 + w10;
-  w10 = q[20];
-  w4 = w10 * w4;
-  w11 = q[21];
-  w11 = w11 * w5;
-  w12 = q[22];
-  w12 = w12 * w0;
-  w11 = w11 + w12;
-  w4 = w4 * w11;
-  w11 = w6 * w5;
-  w4 = w4 / w11;
-  w9 = w9 + w4;
-  w8 = w8 * w9;
-  w8 = w8 / w3;
-  w7 = (w7 > w8) ? w7 : w8;
-  w7 = (w2 < w7) ? w2 : w7;
-  w1 = w1 * w7;
-  w9 = q[24];
-  w9 = w9 * w3;
-  w1 = w1 + w9;
-  out[2] = w1;
-  w8 = fabs(w8);
-  w8 = (w8 <= w2) ? 1.0 : 0.0;
-  w8 = (w8 > 0.5) ? w22 : 0.0;
-  out[3] = w8;
-  out[4] = w7;
-  out[5] = w5;
-  w10 = w10 * w3;
-  w10 = w10 / w6;
-  out[6] = w10;
+  int status;
+  w6 = xa[0];
+  out[5] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w73;
+    double w95;
+    double w96;
+    w3 = xa[2];
+    w7 = w6 * w6;
+    w73 = q[20];
+    w95 = w73 * w3;
+    w96 = w95 / w7;
+    out[6] = w96;
+    if (!(fabs(w96) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      double w81;
+      double w82;
+      double w83;
+      double w84;
+      double w85;
+      double w86;
+      double w87;
+      double w88;
+      double w89;
+      double w90;
+      double w91;
+      double w92;
+      double w93;
+      double w94;
+      w0 = xa[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[23];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = q[19];
+      w17 = q[17];
+      w18 = q[16];
+      w19 = q[15];
+      w20 = q[14];
+      w21 = q[3];
+      w22 = ref[1];
+      w23 = w0 - w22;
+      w24 = w21 * w23;
+      w25 = q[6];
+      w26 = q[4];
+      w27 = ref[2];
+      w28 = w26 - w27;
+      w29 = q[5];
+      w30 = w29 * w4;
+      w31 = w30 / w7;
+      w32 = w28 + w31;
+      w33 = w25 * w32;
+      w34 = w24 + w33;
+      w35 = q[13];
+      w36 = q[12];
+      w37 = ref[0];
+      w38 = w6 - w37;
+      w39 = w38 + w33;
+      w40 = q[7];
+      w41 = w40 * w23;
+      w42 = w39 + w41;
+      w43 = q[11];
+      w44 = q[10];
+      w45 = (-3.0);
+      w46 = w45 * w37;
+      w47 = 3.0;
+      w48 = w47 * w6;
+      w49 = w46 + w48;
+      w50 = q[8];
+      w51 = xa[3];
+      w52 = w50 * w51;
+      w53 = w49 + w52;
+      w54 = w53 + w33;
+      w55 = q[9];
+      w56 = w55 * w23;
+      w57 = w54 + w56;
+      w58 = (w44 > w57) ? w44 : w57;
+      w59 = (w43 < w58) ? w43 : w58;
+      w60 = w42 + w59;
+      w61 = (w36 > w60) ? w36 : w60;
+      w62 = (w35 < w61) ? w35 : w61;
+      w63 = w34 + w62;
+      w64 = w20 * w63;
+      w65 = (w19 > w64) ? w19 : w64;
+      w66 = (w18 < w65) ? w18 : w65;
+      w67 = w17 * w66;
+      w68 = q[18];
+      w69 = w68 * w32;
+      w70 = w67 + w69;
+      w71 = w16 * w70;
+      w72 = w15 + w71;
+      w74 = w73 * w4;
+      w75 = q[21];
+      w76 = w75 * w6;
+      w77 = q[22];
+      w78 = w77 * w0;
+      w79 = w76 + w78;
+      w80 = w74 * w79;
+      w81 = w7 * w6;
+      w82 = w80 / w81;
+      w83 = w72 + w82;
+      w84 = w14 * w83;
+      w85 = w84 / w3;
+      w86 = (w12 > w85) ? w12 : w85;
+      w87 = (w11 < w86) ? w11 : w86;
+      w88 = w10 * w87;
+      w89 = q[24];
+      w90 = w89 * w3;
+      w91 = w88 + w90;
+      out[2] = w91;
+      w92 = fabs(w85);
+      w93 = (w92 <= w11) ? 1.0 : 0.0;
+      w94 = (w93 > 0.5) ? w38 : 0.0;
+      out[3] = w94;
+      out[4] = w87;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_nested_integral (nominal: plant_ctrl = plant) */
@@ -1879,136 +2549,212 @@ static void ball_sim_pre_nested_integral_nom(const double *plant, const double *
   out[22] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_nested_integral_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_nested_integral_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  double w20;
-  double w21;
-  double w22;
-  double w23;
-  double w24;
-  double w25;
-  double w26;
-  double w27;
-  w0 = xa[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = xa[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = xa[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w7 = w1 + w2;
-  out[1] = w7;
-  w7 = q[21];
-  w8 = umax[0];
-  w9 = -w8;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = q[17];
-  w13 = q[15];
-  w14 = q[14];
-  w15 = q[13];
-  w16 = q[12];
-  w17 = q[3];
-  w18 = ref[1];
-  w18 = w0 - w18;
-  w17 = w17 * w18;
-  w19 = q[4];
-  w20 = ref[2];
-  w1 = w1 - w20;
-  w1 = w1 + w2;
-  w19 = w19 * w1;
-  w17 = w17 + w19;
-  w2 = q[11];
-  w20 = q[10];
-  w21 = ref[0];
-  w22 = w5 - w21;
-  w23 = w22 + w19;
-  w24 = q[5];
-  w24 = w24 * w18;
-  w23 = w23 + w24;
-  w24 = q[9];
-  w25 = q[8];
-  w26 = (-3.0);
-  w26 = w26 * w21;
-  w21 = 3.0;
-  w21 = w21 * w5;
-  w26 = w26 + w21;
-  w21 = q[6];
-  w27 = xa[3];
-  w21 = w21 * w27;
-  w26 = w26 + w21;
-  w26 = w26 + w19;
-  w19 = q[7];
-  w19 = w19 * w18;
-  w26 = w26 + w19;
-  w25 = (w25 > w26) ? w25 : w26;
-  w24 = (w24 < w25) ? w24 : w25;
-  w23 = w23 + w24;
-  w20 = (w20 > w23) ? w20 : w23;
-  w2 = (w2 < w20) ? w2 : w20;
-  w17 = w17 + w2;
-  w16 = w16 * w17;
-  w15 = (w15 > w16) ? w15 : w16;
-  w14 = (w14 < w15) ? w14 : w15;
-  w13 = w13 * w14;
-  w14 = q[16];
-  w14 = w14 * w1;
-  w13 = w13 + w14;
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = q[18];
-  w4 = w12 * w4;
-  w13 = q[19];
-  w13 = w13 * w5;
-  w14 = q[20];
-  w14 = w14 * w0;
-  w13 = w13 + w14;
-  w4 = w4 * w13;
-  w13 = w6 * w5;
-  w4 = w4 / w13;
-  w11 = w11 + w4;
-  w10 = w10 * w11;
-  w10 = w10 / w3;
-  w9 = (w9 > w10) ? w9 : w10;
-  w9 = (w8 < w9) ? w8 : w9;
-  w7 = w7 * w9;
-  w11 = q[22];
-  w11 = w11 * w3;
-  w7 = w7 + w11;
-  out[2] = w7;
-  w10 = fabs(w10);
-  w10 = (w10 <= w8) ? 1.0 : 0.0;
-  w10 = (w10 > 0.5) ? w22 : 0.0;
-  out[3] = w10;
-  out[4] = w9;
-  out[5] = w5;
-  w12 = w12 * w3;
-  w12 = w12 / w6;
-  out[6] = w12;
+  int status;
+  w6 = xa[0];
+  out[5] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w69;
+    double w91;
+    double w92;
+    w3 = xa[2];
+    w7 = w6 * w6;
+    w69 = q[18];
+    w91 = w69 * w3;
+    w92 = w91 / w7;
+    out[6] = w92;
+    if (!(fabs(w92) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      double w81;
+      double w82;
+      double w83;
+      double w84;
+      double w85;
+      double w86;
+      double w87;
+      double w88;
+      double w89;
+      double w90;
+      w0 = xa[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[21];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = q[17];
+      w17 = q[15];
+      w18 = q[14];
+      w19 = q[13];
+      w20 = q[12];
+      w21 = q[3];
+      w22 = ref[1];
+      w23 = w0 - w22;
+      w24 = w21 * w23;
+      w25 = q[4];
+      w26 = ref[2];
+      w27 = w1 - w26;
+      w28 = w27 + w8;
+      w29 = w25 * w28;
+      w30 = w24 + w29;
+      w31 = q[11];
+      w32 = q[10];
+      w33 = ref[0];
+      w34 = w6 - w33;
+      w35 = w34 + w29;
+      w36 = q[5];
+      w37 = w36 * w23;
+      w38 = w35 + w37;
+      w39 = q[9];
+      w40 = q[8];
+      w41 = (-3.0);
+      w42 = w41 * w33;
+      w43 = 3.0;
+      w44 = w43 * w6;
+      w45 = w42 + w44;
+      w46 = q[6];
+      w47 = xa[3];
+      w48 = w46 * w47;
+      w49 = w45 + w48;
+      w50 = w49 + w29;
+      w51 = q[7];
+      w52 = w51 * w23;
+      w53 = w50 + w52;
+      w54 = (w40 > w53) ? w40 : w53;
+      w55 = (w39 < w54) ? w39 : w54;
+      w56 = w38 + w55;
+      w57 = (w32 > w56) ? w32 : w56;
+      w58 = (w31 < w57) ? w31 : w57;
+      w59 = w30 + w58;
+      w60 = w20 * w59;
+      w61 = (w19 > w60) ? w19 : w60;
+      w62 = (w18 < w61) ? w18 : w61;
+      w63 = w17 * w62;
+      w64 = q[16];
+      w65 = w64 * w28;
+      w66 = w63 + w65;
+      w67 = w16 * w66;
+      w68 = w15 + w67;
+      w70 = w69 * w4;
+      w71 = q[19];
+      w72 = w71 * w6;
+      w73 = q[20];
+      w74 = w73 * w0;
+      w75 = w72 + w74;
+      w76 = w70 * w75;
+      w77 = w7 * w6;
+      w78 = w76 / w77;
+      w79 = w68 + w78;
+      w80 = w14 * w79;
+      w81 = w80 / w3;
+      w82 = (w12 > w81) ? w12 : w81;
+      w83 = (w11 < w82) ? w11 : w82;
+      w84 = w10 * w83;
+      w85 = q[22];
+      w86 = w85 * w3;
+      w87 = w84 + w86;
+      out[2] = w87;
+      w88 = fabs(w81);
+      w89 = (w88 <= w11) ? 1.0 : 0.0;
+      w90 = (w89 > 0.5) ? w34 : 0.0;
+      out[3] = w90;
+      out[4] = w83;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_super_twisting */
@@ -2072,129 +2818,216 @@ static void ball_sim_pre_super_twisting(const double *plant, const double *plant
   out[16] = w4;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_super_twisting(const double *xa, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_super_twisting(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  w0 = xa[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = xa[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = xa[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w1 = w1 + w2;
-  out[1] = w1;
-  w1 = q[14];
-  w2 = umax[0];
-  w7 = -w2;
-  w8 = q[2];
-  w8 = w8 * w6;
-  w9 = ref[3];
-  w10 = xa[3];
-  w9 = w9 + w10;
-  w10 = q[3];
-  w11 = ref[1];
-  w12 = w0 - w11;
-  w10 = w10 * w12;
-  w9 = w9 + w10;
-  w10 = q[6];
-  w13 = q[4];
-  w14 = ref[2];
-  w15 = w13 - w14;
-  w16 = q[5];
-  w16 = w16 * w4;
-  w16 = w16 / w6;
-  w17 = w15 + w16;
-  w10 = w10 * w17;
-  w9 = w9 + w10;
-  w10 = q[10];
-  w14 = w14 - w13;
-  w13 = q[7];
-  w17 = ref[0];
-  w18 = w17 - w5;
-  w18 = w13 * w18;
-  w14 = w14 + w18;
-  w18 = q[8];
-  w11 = w11 - w0;
-  w11 = w18 * w11;
-  w14 = w14 + w11;
-  w11 = q[9];
-  w11 = w11 * w4;
-  w11 = w11 / w6;
-  w14 = w14 + w11;
-  w14 = fabs(w14);
-  w14 = sqrt(w14);
-  w14 = w10 * w14;
-  w17 = w5 - w17;
-  w13 = w13 * w17;
-  w15 = w15 + w13;
-  w18 = w18 * w12;
-  w15 = w15 + w18;
-  w15 = w15 + w16;
-  w16 = (w15 < 0.0) ? -1.0 : ((w15 > 0.0) ? 1.0 : 0.0);
-  w14 = w14 * w16;
-  w14 = w9 + w14;
-  w18 = q[11];
-  w4 = w18 * w4;
-  w12 = q[12];
-  w12 = w12 * w5;
-  w13 = q[13];
-  w13 = w13 * w0;
-  w12 = w12 + w13;
-  w4 = w4 * w12;
-  w12 = w6 * w5;
-  w4 = w4 / w12;
-  w14 = w14 + w4;
-  w14 = w8 * w14;
-  w14 = w14 / w3;
-  w7 = (w7 > w14) ? w7 : w14;
-  w7 = (w2 < w7) ? w2 : w7;
-  w1 = w1 * w7;
-  w14 = q[15];
-  w14 = w14 * w3;
-  w1 = w1 + w14;
-  out[2] = w1;
-  w15 = fabs(w15);
-  w15 = sqrt(w15);
-  w10 = w10 * w15;
-  w10 = w10 * w16;
-  w9 = w9 + w10;
-  w9 = w9 + w4;
-  w8 = w8 * w9;
-  w8 = w8 / w3;
-  w8 = fabs(w8);
-  w8 = (w8 <= w2) ? 1.0 : 0.0;
-  w2 = q[16];
-  w2 = w2 * w16;
-  w2 = -w2;
-  w8 = (w8 > 0.5) ? w2 : 0.0;
-  out[3] = w8;
-  out[4] = w7;
-  out[5] = w5;
-  w18 = w18 * w3;
-  w18 = w18 / w6;
-  out[6] = w18;
+  int status;
+  w6 = xa[0];
+  out[5] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w60;
+    double w93;
+    double w94;
+    w3 = xa[2];
+    w7 = w6 * w6;
+    w60 = q[11];
+    w93 = w60 * w3;
+    w94 = w93 / w7;
+    out[6] = w94;
+    if (!(fabs(w94) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      double w81;
+      double w82;
+      double w83;
+      double w84;
+      double w85;
+      double w86;
+      double w87;
+      double w88;
+      double w89;
+      double w90;
+      double w91;
+      double w92;
+      w0 = xa[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[14];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = xa[3];
+      w17 = w15 + w16;
+      w18 = q[3];
+      w19 = ref[1];
+      w20 = w0 - w19;
+      w21 = w18 * w20;
+      w22 = w17 + w21;
+      w23 = q[6];
+      w24 = q[4];
+      w25 = ref[2];
+      w26 = w24 - w25;
+      w27 = q[5];
+      w28 = w27 * w4;
+      w29 = w28 / w7;
+      w30 = w26 + w29;
+      w31 = w23 * w30;
+      w32 = w22 + w31;
+      w33 = q[10];
+      w34 = w25 - w24;
+      w35 = q[7];
+      w36 = ref[0];
+      w37 = w36 - w6;
+      w38 = w35 * w37;
+      w39 = w34 + w38;
+      w40 = q[8];
+      w41 = w19 - w0;
+      w42 = w40 * w41;
+      w43 = w39 + w42;
+      w44 = q[9];
+      w45 = w44 * w4;
+      w46 = w45 / w7;
+      w47 = w43 + w46;
+      w48 = fabs(w47);
+      w49 = sqrt(w48);
+      w50 = w33 * w49;
+      w51 = w6 - w36;
+      w52 = w35 * w51;
+      w53 = w26 + w52;
+      w54 = w40 * w20;
+      w55 = w53 + w54;
+      w56 = w55 + w29;
+      w57 = (w56 < 0.0) ? -1.0 : ((w56 > 0.0) ? 1.0 : 0.0);
+      w58 = w50 * w57;
+      w59 = w32 + w58;
+      w61 = w60 * w4;
+      w62 = q[12];
+      w63 = w62 * w6;
+      w64 = q[13];
+      w65 = w64 * w0;
+      w66 = w63 + w65;
+      w67 = w61 * w66;
+      w68 = w7 * w6;
+      w69 = w67 / w68;
+      w70 = w59 + w69;
+      w71 = w14 * w70;
+      w72 = w71 / w3;
+      w73 = (w12 > w72) ? w12 : w72;
+      w74 = (w11 < w73) ? w11 : w73;
+      w75 = w10 * w74;
+      w76 = q[15];
+      w77 = w76 * w3;
+      w78 = w75 + w77;
+      out[2] = w78;
+      w79 = fabs(w56);
+      w80 = sqrt(w79);
+      w81 = w33 * w80;
+      w82 = w81 * w57;
+      w83 = w32 + w82;
+      w84 = w83 + w69;
+      w85 = w14 * w84;
+      w86 = w85 / w3;
+      w87 = fabs(w86);
+      w88 = (w87 <= w11) ? 1.0 : 0.0;
+      w89 = q[16];
+      w90 = w89 * w57;
+      w91 = -w90;
+      w92 = (w88 > 0.5) ? w91 : 0.0;
+      out[3] = w92;
+      out[4] = w74;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_super_twisting (nominal: plant_ctrl = plant) */
@@ -2249,125 +3082,208 @@ static void ball_sim_pre_super_twisting_nom(const double *plant, const double *g
   out[14] = w2;
 }
 
-BALL_SIM_INLINE void ball_sim_stage_super_twisting_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
+BALL_SIM_INLINE int ball_sim_stage_super_twisting_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  w0 = xa[1];
-  out[0] = w0;
-  w1 = q[1];
-  w2 = q[0];
-  w3 = xa[2];
-  w4 = w3 * w3;
-  w2 = w2 * w4;
-  w5 = xa[0];
-  w6 = w5 * w5;
-  w2 = w2 / w6;
-  w7 = w1 + w2;
-  out[1] = w7;
-  w7 = q[12];
-  w8 = umax[0];
-  w9 = -w8;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = xa[3];
-  w11 = w11 + w12;
-  w12 = q[3];
-  w13 = ref[1];
-  w14 = w0 - w13;
-  w12 = w12 * w14;
-  w11 = w11 + w12;
-  w12 = q[4];
-  w15 = ref[2];
-  w16 = w1 - w15;
-  w17 = w16 + w2;
-  w12 = w12 * w17;
-  w11 = w11 + w12;
-  w12 = q[8];
-  w15 = w15 - w1;
-  w1 = q[5];
-  w17 = ref[0];
-  w18 = w17 - w5;
-  w18 = w1 * w18;
-  w15 = w15 + w18;
-  w18 = q[6];
-  w13 = w13 - w0;
-  w13 = w18 * w13;
-  w15 = w15 + w13;
-  w13 = q[7];
-  w13 = w13 * w4;
-  w13 = w13 / w6;
-  w15 = w15 + w13;
-  w15 = fabs(w15);
-  w15 = sqrt(w15);
-  w15 = w12 * w15;
-  w17 = w5 - w17;
-  w1 = w1 * w17;
-  w16 = w16 + w1;
-  w18 = w18 * w14;
-  w16 = w16 + w18;
-  w16 = w16 + w2;
-  w2 = (w16 < 0.0) ? -1.0 : ((w16 > 0.0) ? 1.0 : 0.0);
-  w15 = w15 * w2;
-  w15 = w11 + w15;
-  w18 = q[9];
-  w4 = w18 * w4;
-  w14 = q[10];
-  w14 = w14 * w5;
-  w1 = q[11];
-  w1 = w1 * w0;
-  w14 = w14 + w1;
-  w4 = w4 * w14;
-  w14 = w6 * w5;
-  w4 = w4 / w14;
-  w15 = w15 + w4;
-  w15 = w10 * w15;
-  w15 = w15 / w3;
-  w9 = (w9 > w15) ? w9 : w15;
-  w9 = (w8 < w9) ? w8 : w9;
-  w7 = w7 * w9;
-  w15 = q[13];
-  w15 = w15 * w3;
-  w7 = w7 + w15;
-  out[2] = w7;
-  w16 = fabs(w16);
-  w16 = sqrt(w16);
-  w12 = w12 * w16;
-  w12 = w12 * w2;
-  w11 = w11 + w12;
-  w11 = w11 + w4;
-  w10 = w10 * w11;
-  w10 = w10 / w3;
-  w10 = fabs(w10);
-  w10 = (w10 <= w8) ? 1.0 : 0.0;
-  w8 = q[14];
-  w8 = w8 * w2;
-  w8 = -w8;
-  w10 = (w10 > 0.5) ? w8 : 0.0;
-  out[3] = w10;
-  out[4] = w9;
-  out[5] = w5;
-  w18 = w18 * w3;
-  w18 = w18 / w6;
-  out[6] = w18;
+  int status;
+  w6 = xa[0];
+  out[5] = w6;
+  if (!(fabs(w6) >= BALL_GAP_MIN)) {
+    status = BALL_ERR_SINGULAR;
+  } else {
+    double w3;
+    double w7;
+    double w56;
+    double w89;
+    double w90;
+    w3 = xa[2];
+    w7 = w6 * w6;
+    w56 = q[9];
+    w89 = w56 * w3;
+    w90 = w89 / w7;
+    out[6] = w90;
+    if (!(fabs(w90) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      double w81;
+      double w82;
+      double w83;
+      double w84;
+      double w85;
+      double w86;
+      double w87;
+      double w88;
+      w0 = xa[1];
+      out[0] = w0;
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = w5 / w7;
+      w9 = w1 + w8;
+      out[1] = w9;
+      w10 = q[12];
+      w11 = umax[0];
+      w12 = -w11;
+      w13 = q[2];
+      w14 = w13 * w7;
+      w15 = ref[3];
+      w16 = xa[3];
+      w17 = w15 + w16;
+      w18 = q[3];
+      w19 = ref[1];
+      w20 = w0 - w19;
+      w21 = w18 * w20;
+      w22 = w17 + w21;
+      w23 = q[4];
+      w24 = ref[2];
+      w25 = w1 - w24;
+      w26 = w25 + w8;
+      w27 = w23 * w26;
+      w28 = w22 + w27;
+      w29 = q[8];
+      w30 = w24 - w1;
+      w31 = q[5];
+      w32 = ref[0];
+      w33 = w32 - w6;
+      w34 = w31 * w33;
+      w35 = w30 + w34;
+      w36 = q[6];
+      w37 = w19 - w0;
+      w38 = w36 * w37;
+      w39 = w35 + w38;
+      w40 = q[7];
+      w41 = w40 * w4;
+      w42 = w41 / w7;
+      w43 = w39 + w42;
+      w44 = fabs(w43);
+      w45 = sqrt(w44);
+      w46 = w29 * w45;
+      w47 = w6 - w32;
+      w48 = w31 * w47;
+      w49 = w25 + w48;
+      w50 = w36 * w20;
+      w51 = w49 + w50;
+      w52 = w51 + w8;
+      w53 = (w52 < 0.0) ? -1.0 : ((w52 > 0.0) ? 1.0 : 0.0);
+      w54 = w46 * w53;
+      w55 = w28 + w54;
+      w57 = w56 * w4;
+      w58 = q[10];
+      w59 = w58 * w6;
+      w60 = q[11];
+      w61 = w60 * w0;
+      w62 = w59 + w61;
+      w63 = w57 * w62;
+      w64 = w7 * w6;
+      w65 = w63 / w64;
+      w66 = w55 + w65;
+      w67 = w14 * w66;
+      w68 = w67 / w3;
+      w69 = (w12 > w68) ? w12 : w68;
+      w70 = (w11 < w69) ? w11 : w69;
+      w71 = w10 * w70;
+      w72 = q[13];
+      w73 = w72 * w3;
+      w74 = w71 + w73;
+      out[2] = w74;
+      w75 = fabs(w52);
+      w76 = sqrt(w75);
+      w77 = w29 * w76;
+      w78 = w77 * w53;
+      w79 = w28 + w78;
+      w80 = w79 + w65;
+      w81 = w14 * w80;
+      w82 = w81 / w3;
+      w83 = fabs(w82);
+      w84 = (w83 <= w11) ? 1.0 : 0.0;
+      w85 = q[14];
+      w86 = w85 * w53;
+      w87 = -w86;
+      w88 = (w84 > 0.5) ? w87 : 0.0;
+      out[3] = w88;
+      out[4] = w70;
+      status = BALL_OK;
+    }
+  }
+  return status;
 }
 
 /* ref_bezier: polynomials in tau = min(1, max(0, g(t))) */
@@ -2692,14 +3608,14 @@ static inline int ball_sim_ref_sine_adv(double t, int st_p, const double *q,
 }
 
 /* the checks of the fused stage's wrapper that depend on the stage's values (outputs
- * 0, 4: finite at a finite state, not tested; u = o[3]: non-finite fails the blow-up test) */
-static inline int ball_sim_check(const double *o)
+ * 0, 4: finite at a finite state, not tested; u = o[3]: non-finite fails the blow-up test);
+ * ks: the stage kernel's status (its guards: the gap, then p, each tested before
+ * the divisions by it) */
+static inline int ball_sim_check(const double *o, int ks)
 {
   int s;
-  if (!(fabs(o[4]) >= BALL_GAP_MIN)) {
-    s = BALL_ERR_SINGULAR;
-  } else if (!(fabs(o[5]) >= BALL_P_MIN)) {
-    s = BALL_ERR_LOW_GAIN;
+  if (ks != BALL_OK) {
+    s = ks;
   } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[5] - o[5])) == 0))) {
     s = BALL_ERR_OVERFLOW;
   } else if (!(fabs(o[3]) <= BALL_BLOWUP)) {
@@ -2738,7 +3654,7 @@ static inline int ball_sim_state_finite(const double *x)
  * at the step's start), in the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
 static inline int ball_sim_stage_status(int i_pos, int g_pos, const double *xs,
-                                     const double *o, int st_ref)
+                                     const double *o, int ks, int st_ref)
 {
   int s;
   if (ball_sim_crossed(i_pos, g_pos, xs[2], o[4]) != 0) {
@@ -2748,20 +3664,20 @@ static inline int ball_sim_stage_status(int i_pos, int g_pos, const double *xs,
   } else if (ball_sim_state_finite(xs) == 0) {
     s = BALL_ERR_NONFINITE;
   } else {
-    s = ball_sim_check(o);
+    s = ball_sim_check(o, ks);
   }
   return s;
 }
 
 /* the checks of the fused stage's wrapper that depend on the stage's values (outputs
- * 0, 5: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test) */
-static inline int ball_sim_check_nested_integral(const double *o)
+ * 0, 5: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test);
+ * ks: the stage kernel's status (its guards: the gap, then p, each tested before
+ * the divisions by it) */
+static inline int ball_sim_check_nested_integral(const double *o, int ks)
 {
   int s;
-  if (!(fabs(o[5]) >= BALL_GAP_MIN)) {
-    s = BALL_ERR_SINGULAR;
-  } else if (!(fabs(o[6]) >= BALL_P_MIN)) {
-    s = BALL_ERR_LOW_GAIN;
+  if (ks != BALL_OK) {
+    s = ks;
   } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[3] - o[3]) + (o[6] - o[6])) == 0))) {
     s = BALL_ERR_OVERFLOW;
   } else if (!(fabs(o[4]) <= BALL_BLOWUP)) {
@@ -2776,7 +3692,7 @@ static inline int ball_sim_check_nested_integral(const double *o)
  * at the step's start), in the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
 static inline int ball_sim_stage_status_nested_integral(int i_pos, int g_pos, const double *xs,
-                                     const double *o, int st_ref)
+                                     const double *o, int ks, int st_ref)
 {
   int s;
   if (ball_sim_crossed(i_pos, g_pos, xs[2], o[5]) != 0) {
@@ -2786,20 +3702,20 @@ static inline int ball_sim_stage_status_nested_integral(int i_pos, int g_pos, co
   } else if (ball_sim_state_finite(xs) == 0) {
     s = BALL_ERR_NONFINITE;
   } else {
-    s = ball_sim_check_nested_integral(o);
+    s = ball_sim_check_nested_integral(o, ks);
   }
   return s;
 }
 
 /* the checks of the fused stage's wrapper that depend on the stage's values (outputs
- * 0, 5: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test) */
-static inline int ball_sim_check_super_twisting(const double *o)
+ * 0, 5: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test);
+ * ks: the stage kernel's status (its guards: the gap, then p, each tested before
+ * the divisions by it) */
+static inline int ball_sim_check_super_twisting(const double *o, int ks)
 {
   int s;
-  if (!(fabs(o[5]) >= BALL_GAP_MIN)) {
-    s = BALL_ERR_SINGULAR;
-  } else if (!(fabs(o[6]) >= BALL_P_MIN)) {
-    s = BALL_ERR_LOW_GAIN;
+  if (ks != BALL_OK) {
+    s = ks;
   } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[3] - o[3]) + (o[6] - o[6])) == 0))) {
     s = BALL_ERR_OVERFLOW;
   } else if (!(fabs(o[4]) <= BALL_BLOWUP)) {
@@ -2814,7 +3730,7 @@ static inline int ball_sim_check_super_twisting(const double *o)
  * at the step's start), in the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
 static inline int ball_sim_stage_status_super_twisting(int i_pos, int g_pos, const double *xs,
-                                     const double *o, int st_ref)
+                                     const double *o, int ks, int st_ref)
 {
   int s;
   if (ball_sim_crossed(i_pos, g_pos, xs[2], o[5]) != 0) {
@@ -2824,7 +3740,7 @@ static inline int ball_sim_stage_status_super_twisting(int i_pos, int g_pos, con
   } else if (ball_sim_state_finite(xs) == 0) {
     s = BALL_ERR_NONFINITE;
   } else {
-    s = ball_sim_check_super_twisting(o);
+    s = ball_sim_check_super_twisting(o, ks);
   }
   return s;
 }
@@ -2846,6 +3762,7 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -2859,6 +3776,7 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -2869,6 +3787,10 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -2886,7 +3808,7 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_nested(x, r0, &umax, q, o);
+    ks = ball_sim_stage_nested(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -2905,7 +3827,7 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -2944,16 +3866,15 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_nested(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -2962,13 +3883,13 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_nested(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -2977,15 +3898,15 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_nested(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_nested(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -2994,7 +3915,8 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -3031,6 +3953,7 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -3044,6 +3967,7 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -3054,6 +3978,10 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -3071,7 +3999,7 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_nested_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_nested_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -3090,7 +4018,7 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -3129,16 +4057,15 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3147,13 +4074,13 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3162,15 +4089,15 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_nested_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_nested_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -3179,7 +4106,8 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -3218,6 +4146,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -3231,6 +4160,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -3241,6 +4171,10 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -3258,7 +4192,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_nested(x, r0, &umax, q, o);
+    ks = ball_sim_stage_nested(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -3277,7 +4211,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -3316,16 +4250,15 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_nested(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3334,13 +4267,13 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_nested(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3349,15 +4282,15 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_nested(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_nested(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -3366,7 +4299,8 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -3406,6 +4340,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -3419,6 +4354,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -3429,6 +4365,10 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -3446,7 +4386,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_nested_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_nested_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -3465,7 +4405,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -3504,16 +4444,15 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3522,13 +4461,13 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3537,15 +4476,15 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_nested_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_nested_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -3554,7 +4493,8 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -3592,6 +4532,7 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -3605,6 +4546,7 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -3615,6 +4557,10 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -3632,7 +4578,7 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_sliding(x, r0, &umax, q, o);
+    ks = ball_sim_stage_sliding(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -3651,7 +4597,7 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -3690,16 +4636,15 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3708,13 +4653,13 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3723,15 +4668,15 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_sliding(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_sliding(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -3740,7 +4685,8 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -3777,6 +4723,7 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -3790,6 +4737,7 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -3800,6 +4748,10 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -3817,7 +4769,7 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_sliding_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_sliding_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -3836,7 +4788,7 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -3875,16 +4827,15 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3893,13 +4844,13 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3908,15 +4859,15 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_sliding_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_sliding_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -3925,7 +4876,8 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -3964,6 +4916,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -3977,6 +4930,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -3987,6 +4941,10 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4004,7 +4962,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_sliding(x, r0, &umax, q, o);
+    ks = ball_sim_stage_sliding(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4023,7 +4981,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -4062,16 +5020,15 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4080,13 +5037,13 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4095,15 +5052,15 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_sliding(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_sliding(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -4112,7 +5069,8 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4152,6 +5110,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4165,6 +5124,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -4175,6 +5135,10 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4192,7 +5156,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_sliding_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_sliding_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4211,7 +5175,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -4250,16 +5214,15 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4268,13 +5231,13 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4283,15 +5246,15 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_sliding_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_sliding_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -4300,7 +5263,8 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4338,6 +5302,7 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4351,6 +5316,7 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -4361,6 +5327,10 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4378,7 +5348,7 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_linearizing(x, r0, &umax, q, o);
+    ks = ball_sim_stage_linearizing(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4397,7 +5367,7 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -4436,16 +5406,15 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_linearizing(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4454,13 +5423,13 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_linearizing(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4469,15 +5438,15 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_linearizing(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_linearizing(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -4486,7 +5455,8 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4523,6 +5493,7 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4536,6 +5507,7 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -4546,6 +5518,10 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4563,7 +5539,7 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_linearizing_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_linearizing_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4582,7 +5558,7 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -4621,16 +5597,15 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4639,13 +5614,13 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4654,15 +5629,15 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -4671,7 +5646,8 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4710,6 +5686,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4723,6 +5700,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -4733,6 +5711,10 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4750,7 +5732,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_linearizing(x, r0, &umax, q, o);
+    ks = ball_sim_stage_linearizing(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4769,7 +5751,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -4808,16 +5790,15 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_linearizing(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4826,13 +5807,13 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_linearizing(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4841,15 +5822,15 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_linearizing(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_linearizing(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -4858,7 +5839,8 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4898,6 +5880,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4911,6 +5894,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -4921,6 +5905,10 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4938,7 +5926,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_linearizing_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_linearizing_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4957,7 +5945,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -4996,16 +5984,15 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5014,13 +6001,13 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5029,15 +6016,15 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5046,7 +6033,8 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -5084,6 +6072,7 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5097,6 +6086,7 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -5107,6 +6097,10 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5124,7 +6118,7 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_lqr(x, r0, &umax, q, o);
+    ks = ball_sim_stage_lqr(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5143,7 +6137,7 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -5182,16 +6176,15 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_lqr(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5200,13 +6193,13 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_lqr(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5215,15 +6208,15 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_lqr(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_lqr(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5232,7 +6225,8 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -5269,6 +6263,7 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5282,6 +6277,7 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -5292,6 +6288,10 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5309,7 +6309,7 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_lqr_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_lqr_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5328,7 +6328,7 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -5367,16 +6367,15 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5385,13 +6384,13 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5400,15 +6399,15 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_lqr_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_lqr_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5417,7 +6416,8 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -5456,6 +6456,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5469,6 +6470,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -5479,6 +6481,10 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5496,7 +6502,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_lqr(x, r0, &umax, q, o);
+    ks = ball_sim_stage_lqr(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5515,7 +6521,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -5554,16 +6560,15 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_lqr(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5572,13 +6577,13 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_lqr(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5587,15 +6592,15 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_lqr(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_lqr(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5604,7 +6609,8 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -5644,6 +6650,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5657,6 +6664,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -5667,6 +6675,10 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5684,7 +6696,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_lqr_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_lqr_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5703,7 +6715,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -5742,16 +6754,15 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5760,13 +6771,13 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5775,15 +6786,15 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_lqr_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_lqr_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5792,7 +6803,8 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -5830,6 +6842,7 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5843,6 +6856,7 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -5853,6 +6867,10 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5870,7 +6888,7 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_sliding_bl(x, r0, &umax, q, o);
+    ks = ball_sim_stage_sliding_bl(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5889,7 +6907,7 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -5928,16 +6946,15 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5946,13 +6963,13 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5961,15 +6978,15 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_sliding_bl(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_sliding_bl(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5978,7 +6995,8 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6015,6 +7033,7 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6028,6 +7047,7 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -6038,6 +7058,10 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -6055,7 +7079,7 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -6074,7 +7098,7 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -6113,16 +7137,15 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6131,13 +7154,13 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6146,15 +7169,15 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -6163,7 +7186,8 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6202,6 +7226,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6215,6 +7240,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -6225,6 +7251,10 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -6242,7 +7272,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_sliding_bl(x, r0, &umax, q, o);
+    ks = ball_sim_stage_sliding_bl(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -6261,7 +7291,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -6300,16 +7330,15 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6318,13 +7347,13 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6333,15 +7362,15 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_sliding_bl(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_sliding_bl(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -6350,7 +7379,8 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6390,6 +7420,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6403,6 +7434,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
@@ -6413,6 +7445,10 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -6430,7 +7466,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -6449,7 +7485,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check(o);
+      status = ball_sim_check(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -6488,16 +7524,15 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6506,13 +7541,13 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6521,15 +7556,15 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -6538,7 +7573,8 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6576,6 +7612,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6589,6 +7626,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
@@ -6599,6 +7637,10 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -6616,7 +7658,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_nested_integral(x, r0, &umax, q, o);
+    ks = ball_sim_stage_nested_integral(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -6635,7 +7677,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check_nested_integral(o);
+      status = ball_sim_check_nested_integral(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -6675,8 +7717,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -6684,8 +7725,8 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6695,14 +7736,14 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6712,7 +7753,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -6720,8 +7761,8 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_nested_integral(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_nested_integral(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -6731,7 +7772,8 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6769,6 +7811,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6782,6 +7825,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
@@ -6792,6 +7836,10 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -6809,7 +7857,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -6828,7 +7876,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check_nested_integral(o);
+      status = ball_sim_check_nested_integral(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -6868,8 +7916,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -6877,8 +7924,8 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6888,14 +7935,14 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6905,7 +7952,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -6913,8 +7960,8 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -6924,7 +7971,8 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6964,6 +8012,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6977,6 +8026,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
@@ -6987,6 +8037,10 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -7004,7 +8058,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_nested_integral(x, r0, &umax, q, o);
+    ks = ball_sim_stage_nested_integral(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -7023,7 +8077,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check_nested_integral(o);
+      status = ball_sim_check_nested_integral(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -7063,8 +8117,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -7072,8 +8125,8 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7083,14 +8136,14 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7100,7 +8153,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -7108,8 +8161,8 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_nested_integral(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_nested_integral(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -7119,7 +8172,8 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -7160,6 +8214,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -7173,6 +8228,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
@@ -7183,6 +8239,10 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -7200,7 +8260,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -7219,7 +8279,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check_nested_integral(o);
+      status = ball_sim_check_nested_integral(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -7259,8 +8319,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -7268,8 +8327,8 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7279,14 +8338,14 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7296,7 +8355,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -7304,8 +8363,8 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -7315,7 +8374,8 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -7354,6 +8414,7 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -7367,6 +8428,7 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
@@ -7377,6 +8439,10 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -7394,7 +8460,7 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_super_twisting(x, r0, &umax, q, o);
+    ks = ball_sim_stage_super_twisting(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -7413,7 +8479,7 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check_super_twisting(o);
+      status = ball_sim_check_super_twisting(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -7453,8 +8519,7 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -7462,8 +8527,8 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_super_twisting(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7473,14 +8538,14 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    ball_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_super_twisting(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7490,7 +8555,7 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -7498,8 +8563,8 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_super_twisting(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_super_twisting(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -7509,7 +8574,8 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -7547,6 +8613,7 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
   double r1[BALL_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -7560,6 +8627,7 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
@@ -7570,6 +8638,10 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -7587,7 +8659,7 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
     } else {
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    ball_sim_stage_super_twisting_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_super_twisting_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -7606,7 +8678,7 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check_super_twisting(o);
+      status = ball_sim_check_super_twisting(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -7646,8 +8718,7 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -7655,8 +8726,8 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
-    ball_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7666,14 +8737,14 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    ball_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7683,7 +8754,7 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -7691,8 +8762,8 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
-    ball_sim_stage_super_twisting_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_super_twisting_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -7702,7 +8773,8 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -7742,6 +8814,7 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -7755,6 +8828,7 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
@@ -7765,6 +8839,10 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -7782,7 +8860,7 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_super_twisting(x, r0, &umax, q, o);
+    ks = ball_sim_stage_super_twisting(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -7801,7 +8879,7 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check_super_twisting(o);
+      status = ball_sim_check_super_twisting(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -7841,8 +8919,7 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -7850,8 +8927,8 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_super_twisting(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7861,14 +8938,14 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    ball_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_super_twisting(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7878,7 +8955,7 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -7886,8 +8963,8 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_super_twisting(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_super_twisting(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -7897,7 +8974,8 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -7938,6 +9016,7 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -7951,6 +9030,7 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < BALL_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
@@ -7961,6 +9041,10 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -7978,7 +9062,7 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
     } else {
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    ball_sim_stage_super_twisting_nom(x, r0, &umax, q, o);
+    ks = ball_sim_stage_super_twisting_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -7997,7 +9081,7 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
       status = st_par;
     }
     if (status == BALL_OK) {
-      status = ball_sim_check_super_twisting(o);
+      status = ball_sim_check_super_twisting(o, ks);
     }
     if (status != BALL_OK) {
       break;
@@ -8037,8 +9121,7 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -8046,8 +9129,8 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    ball_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8057,14 +9140,14 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    ball_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_rh);
+    ks = ball_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8074,7 +9157,7 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -8082,8 +9165,8 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    ball_sim_stage_super_twisting_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_r1);
+    ks = ball_sim_stage_super_twisting_nom(xs, r1, &umax, q, o);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -8093,7 +9176,8 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -8228,7 +9312,7 @@ static int ball_sim_held(int controller, int reference, const double *x0,
   static const double w_stage[4] = {1.0, 2.0, 2.0, 1.0};
   double x[BALL_NX], xs[BALL_NX], k[4][BALL_NX];
   double z[1], zdot[1]; /* the controller's states (if any), z(0) = 0 */
-  double energy = 0.0, e_step = 0.0, sum_e2 = 0.0, max_u = 0.0, e_last = 0.0, u_held = 0.0;
+  double energy = 0.0, e_step = 0.0, e_sum, sum_e2 = 0.0, max_u = 0.0, e_last = 0.0, u_held = 0.0;
   double t_stop = 0.0;
   long step, rows = 0;
   int status = BALL_OK, i, j;
@@ -8295,7 +9379,7 @@ static int ball_sim_held(int controller, int reference, const double *x0,
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
+    e_sum = 0.0;
     for (j = 0; j < 4; ++j) {
       double us = u_held;
       const double ts = t + c_stage[j] * dt;
@@ -8309,8 +9393,9 @@ static int ball_sim_held(int controller, int reference, const double *x0,
         t_stop = ts;
         break;
       }
-      e_step += dt * w_stage[j] * us * us / 6.0;
+      e_sum += w_stage[j] * us * us;
     }
+    e_step = dt / 6.0 * e_sum;
     if (status != BALL_OK) {
       break;
     }

@@ -6,6 +6,7 @@
 #include <float.h>
 #include <math.h>
 #include <stddef.h>
+#include <string.h>
 #include "maglev_f32.h"
 
 /* the checks need IEEE NaN and infinity: refuse fast-math builds */
@@ -15,12 +16,19 @@
 
 /* ---- input validation (printed from the declared constraints) ---- */
 
+/* infinity or NaN <=> exponent field all ones (IEEE 754 binary32, a build requirement):
+   an integer test of the bit pattern, which no compiler turns into a floating-point
+   compare (GCC vectorised isfinite() into packed ordered compares, raising FE_INVALID
+   on a quiet NaN) */
 static int maglevf_all_finite(const float *v, int n)
 {
+  const uint32_t exponent = 0x7F800000U; /* the exponent field */
   int i;
   int ok = 1;
   for (i = 0; i < n; ++i) {
-    if (isfinite(v[i]) == 0) {
+    uint32_t bits;
+    (void)memcpy(&bits, &v[i], sizeof(bits));
+    if ((bits & exponent) == exponent) {
       ok = 0;
     }
   }

@@ -6,6 +6,7 @@
 #include <float.h>
 #include <math.h>
 #include <stddef.h>
+#include <string.h>
 
 #include "maglev_sim.h"
 
@@ -24,12 +25,19 @@
 #endif
 
 /* ---- parameters: validated once per run ---- */
+/* infinity or NaN <=> exponent field all ones (IEEE 754 binary64, a build requirement):
+   an integer test of the bit pattern, which no compiler turns into a floating-point
+   compare (GCC vectorised isfinite() into packed ordered compares, raising FE_INVALID
+   on a quiet NaN) */
 static int maglev_sim_all_finite(const double *v, int n)
 {
+  const uint64_t exponent = 0x7FF0000000000000ULL; /* the exponent field */
   int i;
   int ok = 1;
   for (i = 0; i < n; ++i) {
-    if (isfinite(v[i]) == 0) {
+    uint64_t bits;
+    (void)memcpy(&bits, &v[i], sizeof(bits));
+    if ((bits & exponent) == exponent) {
       ok = 0;
     }
   }
@@ -222,127 +230,203 @@ static void maglev_sim_pre_nested(const double *plant, const double *plant_ctrl,
   out[23] = w6;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_nested(const double *x, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_nested(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  double w20;
-  double w21;
-  double w22;
-  double w23;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = x[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w1 = w1 + w7;
-  out[1] = w1;
-  w1 = q[21];
-  w7 = umax[0];
-  w9 = -w7;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = q[15];
-  w13 = q[13];
-  w14 = q[12];
-  w15 = q[11];
-  w16 = q[10];
-  w17 = q[3];
-  w18 = ref[1];
-  w18 = w0 - w18;
-  w17 = w17 * w18;
-  w19 = q[6];
-  w20 = q[4];
-  w20 = w20 * w3;
-  w20 = w20 / w6;
-  w21 = ref[2];
-  w20 = w20 - w21;
-  w21 = q[5];
-  w21 = w21 * w8;
-  w20 = w20 + w21;
-  w19 = w19 * w20;
-  w17 = w17 + w19;
-  w21 = q[9];
-  w22 = q[8];
-  w23 = ref[0];
-  w4 = w4 - w23;
-  w4 = w4 + w19;
-  w19 = q[7];
-  w19 = w19 * w18;
-  w4 = w4 + w19;
-  w22 = (w22 > w4) ? w22 : w4;
-  w21 = (w21 < w22) ? w21 : w22;
-  w17 = w17 + w21;
-  w16 = w16 * w17;
-  w15 = (w15 > w16) ? w15 : w16;
-  w14 = (w14 < w15) ? w14 : w15;
-  w13 = w13 * w14;
-  w14 = q[14];
-  w14 = w14 * w20;
-  w13 = w13 + w14;
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = q[20];
-  w13 = q[16];
-  w13 = w13 * w0;
-  w0 = q[17];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[18];
-  w14 = w6 * w6;
-  w8 = w8 * w14;
-  w0 = w0 + w8;
-  w13 = w13 * w0;
-  w0 = q[19];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w13 = w13 + w0;
-  w12 = w12 * w13;
-  w13 = w6 * w5;
-  w12 = w12 / w13;
-  w11 = w11 + w12;
-  w10 = w10 * w11;
-  w10 = w10 / w2;
-  w9 = (w9 > w10) ? w9 : w10;
-  w7 = (w7 < w9) ? w7 : w9;
-  w1 = w1 * w7;
-  w9 = q[22];
-  w9 = w9 * w2;
-  w1 = w1 + w9;
-  out[2] = w1;
-  out[3] = w7;
-  out[4] = w5;
-  w5 = q[23];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[5] = w5;
+  int status;
+  w5 = x[0];
+  w6 = sin(w5);
+  out[4] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w86;
+    double w87;
+    double w88;
+    w2 = x[2];
+    w7 = w6 * w6;
+    w86 = q[23];
+    w87 = w86 * w2;
+    w88 = w87 / w7;
+    out[5] = w88;
+    if (!(fabs(w88) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      double w81;
+      double w82;
+      double w83;
+      double w84;
+      double w85;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[21];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = q[15];
+      w20 = q[13];
+      w21 = q[12];
+      w22 = q[11];
+      w23 = q[10];
+      w24 = q[3];
+      w25 = ref[1];
+      w26 = w0 - w25;
+      w27 = w24 * w26;
+      w28 = q[6];
+      w29 = q[4];
+      w30 = w29 * w3;
+      w31 = w30 / w7;
+      w32 = ref[2];
+      w33 = w31 - w32;
+      w34 = q[5];
+      w35 = w34 * w10;
+      w36 = w33 + w35;
+      w37 = w28 * w36;
+      w38 = w27 + w37;
+      w39 = q[9];
+      w40 = q[8];
+      w41 = ref[0];
+      w42 = w5 - w41;
+      w43 = w42 + w37;
+      w44 = q[7];
+      w45 = w44 * w26;
+      w46 = w43 + w45;
+      w47 = (w40 > w46) ? w40 : w46;
+      w48 = (w39 < w47) ? w39 : w47;
+      w49 = w38 + w48;
+      w50 = w23 * w49;
+      w51 = (w22 > w50) ? w22 : w50;
+      w52 = (w21 < w51) ? w21 : w51;
+      w53 = w20 * w52;
+      w54 = q[14];
+      w55 = w54 * w36;
+      w56 = w53 + w55;
+      w57 = w19 * w56;
+      w58 = w18 + w57;
+      w59 = q[20];
+      w60 = q[16];
+      w61 = w60 * w0;
+      w62 = q[17];
+      w63 = w62 * w3;
+      w64 = w63 * w10;
+      w65 = q[18];
+      w66 = w7 * w7;
+      w67 = w65 * w66;
+      w68 = w64 + w67;
+      w69 = w61 * w68;
+      w70 = q[19];
+      w71 = w70 * w3;
+      w72 = w71 * w6;
+      w73 = w69 + w72;
+      w74 = w59 * w73;
+      w75 = w7 * w6;
+      w76 = w74 / w75;
+      w77 = w58 + w76;
+      w78 = w17 * w77;
+      w79 = w78 / w2;
+      w80 = (w15 > w79) ? w15 : w79;
+      w81 = (w14 < w80) ? w14 : w80;
+      w82 = w13 * w81;
+      w83 = q[22];
+      w84 = w83 * w2;
+      w85 = w82 + w84;
+      out[2] = w85;
+      out[3] = w81;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_nested (nominal: plant_ctrl = plant) */
@@ -432,122 +516,193 @@ static void maglev_sim_pre_nested_nom(const double *plant, const double *gains, 
   out[21] = w6;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_nested_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_nested_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  double w20;
-  double w21;
-  double w22;
-  double w23;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = x[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w9 = w1 + w7;
-  out[1] = w9;
-  w9 = q[19];
-  w10 = umax[0];
-  w11 = -w10;
-  w12 = q[2];
-  w12 = w12 * w6;
-  w13 = ref[3];
-  w14 = q[13];
-  w15 = q[11];
-  w16 = q[10];
-  w17 = q[9];
-  w18 = q[8];
-  w19 = q[3];
-  w20 = ref[1];
-  w20 = w0 - w20;
-  w19 = w19 * w20;
-  w21 = q[4];
-  w22 = ref[2];
-  w1 = w1 - w22;
-  w1 = w1 + w7;
-  w21 = w21 * w1;
-  w19 = w19 + w21;
-  w7 = q[7];
-  w22 = q[6];
-  w23 = ref[0];
-  w4 = w4 - w23;
-  w4 = w4 + w21;
-  w21 = q[5];
-  w21 = w21 * w20;
-  w4 = w4 + w21;
-  w22 = (w22 > w4) ? w22 : w4;
-  w7 = (w7 < w22) ? w7 : w22;
-  w19 = w19 + w7;
-  w18 = w18 * w19;
-  w17 = (w17 > w18) ? w17 : w18;
-  w16 = (w16 < w17) ? w16 : w17;
-  w15 = w15 * w16;
-  w16 = q[12];
-  w16 = w16 * w1;
-  w15 = w15 + w16;
-  w14 = w14 * w15;
-  w13 = w13 + w14;
-  w14 = q[18];
-  w15 = q[14];
-  w15 = w15 * w0;
-  w0 = q[15];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[16];
-  w16 = w6 * w6;
-  w8 = w8 * w16;
-  w0 = w0 + w8;
-  w15 = w15 * w0;
-  w0 = q[17];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w15 = w15 + w0;
-  w14 = w14 * w15;
-  w15 = w6 * w5;
-  w14 = w14 / w15;
-  w13 = w13 + w14;
-  w12 = w12 * w13;
-  w12 = w12 / w2;
-  w11 = (w11 > w12) ? w11 : w12;
-  w10 = (w10 < w11) ? w10 : w11;
-  w9 = w9 * w10;
-  w11 = q[20];
-  w11 = w11 * w2;
-  w9 = w9 + w11;
-  out[2] = w9;
-  out[3] = w10;
-  out[4] = w5;
-  w5 = q[21];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[5] = w5;
+  int status;
+  w5 = x[0];
+  w6 = sin(w5);
+  out[4] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w81;
+    double w82;
+    double w83;
+    w2 = x[2];
+    w7 = w6 * w6;
+    w81 = q[21];
+    w82 = w81 * w2;
+    w83 = w82 / w7;
+    out[5] = w83;
+    if (!(fabs(w83) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[19];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = q[13];
+      w20 = q[11];
+      w21 = q[10];
+      w22 = q[9];
+      w23 = q[8];
+      w24 = q[3];
+      w25 = ref[1];
+      w26 = w0 - w25;
+      w27 = w24 * w26;
+      w28 = q[4];
+      w29 = ref[2];
+      w30 = w8 - w29;
+      w31 = w30 + w11;
+      w32 = w28 * w31;
+      w33 = w27 + w32;
+      w34 = q[7];
+      w35 = q[6];
+      w36 = ref[0];
+      w37 = w5 - w36;
+      w38 = w37 + w32;
+      w39 = q[5];
+      w40 = w39 * w26;
+      w41 = w38 + w40;
+      w42 = (w35 > w41) ? w35 : w41;
+      w43 = (w34 < w42) ? w34 : w42;
+      w44 = w33 + w43;
+      w45 = w23 * w44;
+      w46 = (w22 > w45) ? w22 : w45;
+      w47 = (w21 < w46) ? w21 : w46;
+      w48 = w20 * w47;
+      w49 = q[12];
+      w50 = w49 * w31;
+      w51 = w48 + w50;
+      w52 = w19 * w51;
+      w53 = w18 + w52;
+      w54 = q[18];
+      w55 = q[14];
+      w56 = w55 * w0;
+      w57 = q[15];
+      w58 = w57 * w3;
+      w59 = w58 * w10;
+      w60 = q[16];
+      w61 = w7 * w7;
+      w62 = w60 * w61;
+      w63 = w59 + w62;
+      w64 = w56 * w63;
+      w65 = q[17];
+      w66 = w65 * w3;
+      w67 = w66 * w6;
+      w68 = w64 + w67;
+      w69 = w54 * w68;
+      w70 = w7 * w6;
+      w71 = w69 / w70;
+      w72 = w53 + w71;
+      w73 = w17 * w72;
+      w74 = w73 / w2;
+      w75 = (w15 > w74) ? w15 : w74;
+      w76 = (w14 < w75) ? w14 : w75;
+      w77 = w13 * w76;
+      w78 = q[20];
+      w79 = w78 * w2;
+      w80 = w77 + w79;
+      out[2] = w80;
+      out[3] = w76;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_sliding */
@@ -637,110 +792,183 @@ static void maglev_sim_pre_sliding(const double *plant, const double *plant_ctrl
   out[17] = w5;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_sliding(const double *x, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_sliding(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = x[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w1 = w1 + w7;
-  out[1] = w1;
-  w1 = q[15];
-  w7 = umax[0];
-  w9 = -w7;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = q[7];
-  w13 = q[3];
-  w14 = ref[0];
-  w4 = w4 - w14;
-  w13 = w13 * w4;
-  w4 = ref[2];
-  w13 = w13 - w4;
-  w14 = q[4];
-  w15 = ref[1];
-  w15 = w0 - w15;
-  w14 = w14 * w15;
-  w13 = w13 + w14;
-  w14 = q[5];
-  w14 = w14 * w3;
-  w14 = w14 / w6;
-  w13 = w13 + w14;
-  w16 = q[6];
-  w16 = w16 * w8;
-  w13 = w13 + w16;
-  w13 = (w13 < 0.0) ? -1.0 : ((w13 > 0.0) ? 1.0 : 0.0);
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = q[8];
-  w12 = w12 * w15;
-  w11 = w11 + w12;
-  w12 = q[9];
-  w14 = w14 - w4;
-  w14 = w14 + w16;
-  w12 = w12 * w14;
-  w11 = w11 + w12;
-  w12 = q[14];
-  w14 = q[10];
-  w14 = w14 * w0;
-  w0 = q[11];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[12];
-  w16 = w6 * w6;
-  w8 = w8 * w16;
-  w0 = w0 + w8;
-  w14 = w14 * w0;
-  w0 = q[13];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w14 = w14 + w0;
-  w12 = w12 * w14;
-  w14 = w6 * w5;
-  w12 = w12 / w14;
-  w11 = w11 + w12;
-  w10 = w10 * w11;
-  w10 = w10 / w2;
-  w9 = (w9 > w10) ? w9 : w10;
-  w7 = (w7 < w9) ? w7 : w9;
-  w1 = w1 * w7;
-  w9 = q[16];
-  w9 = w9 * w2;
-  w1 = w1 + w9;
-  out[2] = w1;
-  out[3] = w7;
-  out[4] = w5;
-  w5 = q[17];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[5] = w5;
+  int status;
+  w5 = x[0];
+  w6 = sin(w5);
+  out[4] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w76;
+    double w77;
+    double w78;
+    w2 = x[2];
+    w7 = w6 * w6;
+    w76 = q[17];
+    w77 = w76 * w2;
+    w78 = w77 / w7;
+    out[5] = w78;
+    if (!(fabs(w78) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[15];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = q[7];
+      w20 = q[3];
+      w21 = ref[0];
+      w22 = w5 - w21;
+      w23 = w20 * w22;
+      w24 = ref[2];
+      w25 = w23 - w24;
+      w26 = q[4];
+      w27 = ref[1];
+      w28 = w0 - w27;
+      w29 = w26 * w28;
+      w30 = w25 + w29;
+      w31 = q[5];
+      w32 = w31 * w3;
+      w33 = w32 / w7;
+      w34 = w30 + w33;
+      w35 = q[6];
+      w36 = w35 * w10;
+      w37 = w34 + w36;
+      w38 = (w37 < 0.0) ? -1.0 : ((w37 > 0.0) ? 1.0 : 0.0);
+      w39 = w19 * w38;
+      w40 = w18 + w39;
+      w41 = q[8];
+      w42 = w41 * w28;
+      w43 = w40 + w42;
+      w44 = q[9];
+      w45 = w33 - w24;
+      w46 = w45 + w36;
+      w47 = w44 * w46;
+      w48 = w43 + w47;
+      w49 = q[14];
+      w50 = q[10];
+      w51 = w50 * w0;
+      w52 = q[11];
+      w53 = w52 * w3;
+      w54 = w53 * w10;
+      w55 = q[12];
+      w56 = w7 * w7;
+      w57 = w55 * w56;
+      w58 = w54 + w57;
+      w59 = w51 * w58;
+      w60 = q[13];
+      w61 = w60 * w3;
+      w62 = w61 * w6;
+      w63 = w59 + w62;
+      w64 = w49 * w63;
+      w65 = w7 * w6;
+      w66 = w64 / w65;
+      w67 = w48 + w66;
+      w68 = w17 * w67;
+      w69 = w68 / w2;
+      w70 = (w15 > w69) ? w15 : w69;
+      w71 = (w14 < w70) ? w14 : w70;
+      w72 = w13 * w71;
+      w73 = q[16];
+      w74 = w73 * w2;
+      w75 = w72 + w74;
+      out[2] = w75;
+      out[3] = w71;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_sliding (nominal: plant_ctrl = plant) */
@@ -813,106 +1041,173 @@ static void maglev_sim_pre_sliding_nom(const double *plant, const double *gains,
   out[15] = w6;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_sliding_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_sliding_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = x[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w9 = w1 + w7;
-  out[1] = w9;
-  w9 = q[13];
-  w10 = umax[0];
-  w11 = -w10;
-  w12 = q[2];
-  w12 = w12 * w6;
-  w13 = ref[3];
-  w14 = q[5];
-  w15 = q[3];
-  w16 = ref[0];
-  w4 = w4 - w16;
-  w15 = w15 * w4;
-  w4 = ref[2];
-  w15 = w15 - w4;
-  w16 = q[4];
-  w17 = ref[1];
-  w17 = w0 - w17;
-  w16 = w16 * w17;
-  w15 = w15 + w16;
-  w15 = w15 + w1;
-  w15 = w15 + w7;
-  w15 = (w15 < 0.0) ? -1.0 : ((w15 > 0.0) ? 1.0 : 0.0);
-  w14 = w14 * w15;
-  w13 = w13 + w14;
-  w14 = q[6];
-  w14 = w14 * w17;
-  w13 = w13 + w14;
-  w14 = q[7];
-  w1 = w1 - w4;
-  w1 = w1 + w7;
-  w14 = w14 * w1;
-  w13 = w13 + w14;
-  w14 = q[12];
-  w1 = q[8];
-  w1 = w1 * w0;
-  w0 = q[9];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[10];
-  w7 = w6 * w6;
-  w8 = w8 * w7;
-  w0 = w0 + w8;
-  w1 = w1 * w0;
-  w0 = q[11];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w1 = w1 + w0;
-  w14 = w14 * w1;
-  w1 = w6 * w5;
-  w14 = w14 / w1;
-  w13 = w13 + w14;
-  w12 = w12 * w13;
-  w12 = w12 / w2;
-  w11 = (w11 > w12) ? w11 : w12;
-  w10 = (w10 < w11) ? w10 : w11;
-  w9 = w9 * w10;
-  w11 = q[14];
-  w11 = w11 * w2;
-  w9 = w9 + w11;
-  out[2] = w9;
-  out[3] = w10;
-  out[4] = w5;
-  w5 = q[15];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[5] = w5;
+  int status;
+  w5 = x[0];
+  w6 = sin(w5);
+  out[4] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w71;
+    double w72;
+    double w73;
+    w2 = x[2];
+    w7 = w6 * w6;
+    w71 = q[15];
+    w72 = w71 * w2;
+    w73 = w72 / w7;
+    out[5] = w73;
+    if (!(fabs(w73) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[13];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = q[5];
+      w20 = q[3];
+      w21 = ref[0];
+      w22 = w5 - w21;
+      w23 = w20 * w22;
+      w24 = ref[2];
+      w25 = w23 - w24;
+      w26 = q[4];
+      w27 = ref[1];
+      w28 = w0 - w27;
+      w29 = w26 * w28;
+      w30 = w25 + w29;
+      w31 = w30 + w8;
+      w32 = w31 + w11;
+      w33 = (w32 < 0.0) ? -1.0 : ((w32 > 0.0) ? 1.0 : 0.0);
+      w34 = w19 * w33;
+      w35 = w18 + w34;
+      w36 = q[6];
+      w37 = w36 * w28;
+      w38 = w35 + w37;
+      w39 = q[7];
+      w40 = w8 - w24;
+      w41 = w40 + w11;
+      w42 = w39 * w41;
+      w43 = w38 + w42;
+      w44 = q[12];
+      w45 = q[8];
+      w46 = w45 * w0;
+      w47 = q[9];
+      w48 = w47 * w3;
+      w49 = w48 * w10;
+      w50 = q[10];
+      w51 = w7 * w7;
+      w52 = w50 * w51;
+      w53 = w49 + w52;
+      w54 = w46 * w53;
+      w55 = q[11];
+      w56 = w55 * w3;
+      w57 = w56 * w6;
+      w58 = w54 + w57;
+      w59 = w44 * w58;
+      w60 = w7 * w6;
+      w61 = w59 / w60;
+      w62 = w43 + w61;
+      w63 = w17 * w62;
+      w64 = w63 / w2;
+      w65 = (w15 > w64) ? w15 : w64;
+      w66 = (w14 < w65) ? w14 : w65;
+      w67 = w13 * w66;
+      w68 = q[14];
+      w69 = w68 * w2;
+      w70 = w67 + w69;
+      out[2] = w70;
+      out[3] = w66;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_linearizing */
@@ -998,98 +1293,165 @@ static void maglev_sim_pre_linearizing(const double *plant, const double *plant_
   out[15] = w5;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_linearizing(const double *x, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_linearizing(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = x[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w1 = w1 + w7;
-  out[1] = w1;
-  w1 = q[13];
-  w7 = umax[0];
-  w9 = -w7;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = q[3];
-  w13 = ref[0];
-  w4 = w4 - w13;
-  w12 = w12 * w4;
-  w11 = w11 + w12;
-  w12 = q[4];
-  w4 = ref[1];
-  w4 = w0 - w4;
-  w12 = w12 * w4;
-  w11 = w11 + w12;
-  w12 = q[7];
-  w4 = q[5];
-  w4 = w4 * w3;
-  w4 = w4 / w6;
-  w13 = ref[2];
-  w4 = w4 - w13;
-  w13 = q[6];
-  w13 = w13 * w8;
-  w4 = w4 + w13;
-  w12 = w12 * w4;
-  w11 = w11 + w12;
-  w12 = q[12];
-  w4 = q[8];
-  w4 = w4 * w0;
-  w0 = q[9];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[10];
-  w13 = w6 * w6;
-  w8 = w8 * w13;
-  w0 = w0 + w8;
-  w4 = w4 * w0;
-  w0 = q[11];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w4 = w4 + w0;
-  w12 = w12 * w4;
-  w4 = w6 * w5;
-  w12 = w12 / w4;
-  w11 = w11 + w12;
-  w10 = w10 * w11;
-  w10 = w10 / w2;
-  w9 = (w9 > w10) ? w9 : w10;
-  w7 = (w7 < w9) ? w7 : w9;
-  w1 = w1 * w7;
-  w9 = q[14];
-  w9 = w9 * w2;
-  w1 = w1 + w9;
-  out[2] = w1;
-  out[3] = w7;
-  out[4] = w5;
-  w5 = q[15];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[5] = w5;
+  int status;
+  w5 = x[0];
+  w6 = sin(w5);
+  out[4] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w67;
+    double w68;
+    double w69;
+    w2 = x[2];
+    w7 = w6 * w6;
+    w67 = q[15];
+    w68 = w67 * w2;
+    w69 = w68 / w7;
+    out[5] = w69;
+    if (!(fabs(w69) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[13];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = q[3];
+      w20 = ref[0];
+      w21 = w5 - w20;
+      w22 = w19 * w21;
+      w23 = w18 + w22;
+      w24 = q[4];
+      w25 = ref[1];
+      w26 = w0 - w25;
+      w27 = w24 * w26;
+      w28 = w23 + w27;
+      w29 = q[7];
+      w30 = q[5];
+      w31 = w30 * w3;
+      w32 = w31 / w7;
+      w33 = ref[2];
+      w34 = w32 - w33;
+      w35 = q[6];
+      w36 = w35 * w10;
+      w37 = w34 + w36;
+      w38 = w29 * w37;
+      w39 = w28 + w38;
+      w40 = q[12];
+      w41 = q[8];
+      w42 = w41 * w0;
+      w43 = q[9];
+      w44 = w43 * w3;
+      w45 = w44 * w10;
+      w46 = q[10];
+      w47 = w7 * w7;
+      w48 = w46 * w47;
+      w49 = w45 + w48;
+      w50 = w42 * w49;
+      w51 = q[11];
+      w52 = w51 * w3;
+      w53 = w52 * w6;
+      w54 = w50 + w53;
+      w55 = w40 * w54;
+      w56 = w7 * w6;
+      w57 = w55 / w56;
+      w58 = w39 + w57;
+      w59 = w17 * w58;
+      w60 = w59 / w2;
+      w61 = (w15 > w60) ? w15 : w60;
+      w62 = (w14 < w61) ? w14 : w61;
+      w63 = w13 * w62;
+      w64 = q[14];
+      w65 = w64 * w2;
+      w66 = w63 + w65;
+      out[2] = w66;
+      out[3] = w62;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_linearizing (nominal: plant_ctrl = plant) */
@@ -1158,95 +1520,155 @@ static void maglev_sim_pre_linearizing_nom(const double *plant, const double *ga
   out[13] = w4;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_linearizing_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_linearizing_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = x[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w9 = w1 + w7;
-  out[1] = w9;
-  w9 = q[11];
-  w10 = umax[0];
-  w11 = -w10;
-  w12 = q[2];
-  w12 = w12 * w6;
-  w13 = ref[3];
-  w14 = q[3];
-  w15 = ref[0];
-  w4 = w4 - w15;
-  w14 = w14 * w4;
-  w13 = w13 + w14;
-  w14 = q[4];
-  w4 = ref[1];
-  w4 = w0 - w4;
-  w14 = w14 * w4;
-  w13 = w13 + w14;
-  w14 = q[5];
-  w4 = ref[2];
-  w1 = w1 - w4;
-  w1 = w1 + w7;
-  w14 = w14 * w1;
-  w13 = w13 + w14;
-  w14 = q[10];
-  w1 = q[6];
-  w1 = w1 * w0;
-  w0 = q[7];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[8];
-  w7 = w6 * w6;
-  w8 = w8 * w7;
-  w0 = w0 + w8;
-  w1 = w1 * w0;
-  w0 = q[9];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w1 = w1 + w0;
-  w14 = w14 * w1;
-  w1 = w6 * w5;
-  w14 = w14 / w1;
-  w13 = w13 + w14;
-  w12 = w12 * w13;
-  w12 = w12 / w2;
-  w11 = (w11 > w12) ? w11 : w12;
-  w10 = (w10 < w11) ? w10 : w11;
-  w9 = w9 * w10;
-  w11 = q[12];
-  w11 = w11 * w2;
-  w9 = w9 + w11;
-  out[2] = w9;
-  out[3] = w10;
-  out[4] = w5;
-  w5 = q[13];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[5] = w5;
+  int status;
+  w5 = x[0];
+  w6 = sin(w5);
+  out[4] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w62;
+    double w63;
+    double w64;
+    w2 = x[2];
+    w7 = w6 * w6;
+    w62 = q[13];
+    w63 = w62 * w2;
+    w64 = w63 / w7;
+    out[5] = w64;
+    if (!(fabs(w64) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[11];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = q[3];
+      w20 = ref[0];
+      w21 = w5 - w20;
+      w22 = w19 * w21;
+      w23 = w18 + w22;
+      w24 = q[4];
+      w25 = ref[1];
+      w26 = w0 - w25;
+      w27 = w24 * w26;
+      w28 = w23 + w27;
+      w29 = q[5];
+      w30 = ref[2];
+      w31 = w8 - w30;
+      w32 = w31 + w11;
+      w33 = w29 * w32;
+      w34 = w28 + w33;
+      w35 = q[10];
+      w36 = q[6];
+      w37 = w36 * w0;
+      w38 = q[7];
+      w39 = w38 * w3;
+      w40 = w39 * w10;
+      w41 = q[8];
+      w42 = w7 * w7;
+      w43 = w41 * w42;
+      w44 = w40 + w43;
+      w45 = w37 * w44;
+      w46 = q[9];
+      w47 = w46 * w3;
+      w48 = w47 * w6;
+      w49 = w45 + w48;
+      w50 = w35 * w49;
+      w51 = w7 * w6;
+      w52 = w50 / w51;
+      w53 = w34 + w52;
+      w54 = w17 * w53;
+      w55 = w54 / w2;
+      w56 = (w15 > w55) ? w15 : w55;
+      w57 = (w14 < w56) ? w14 : w56;
+      w58 = w13 * w57;
+      w59 = q[12];
+      w60 = w59 * w2;
+      w61 = w58 + w60;
+      out[2] = w61;
+      out[3] = w57;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_lqr */
@@ -1334,111 +1756,183 @@ static void maglev_sim_pre_lqr(const double *plant, const double *plant_ctrl, co
   out[16] = w3;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_lqr(const double *x, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_lqr(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w3 = x[0];
-  w4 = sin(w3);
-  w5 = w4 * w4;
-  w1 = w1 / w5;
-  w6 = q[1];
-  w7 = cos(w3);
-  w6 = w6 * w7;
-  w1 = w1 + w6;
-  out[1] = w1;
-  w1 = q[14];
-  w6 = umax[0];
-  w7 = -w6;
-  w8 = q[2];
-  w9 = ref[0];
-  w3 = w3 - w9;
-  w8 = w8 * w3;
-  w3 = q[3];
-  w10 = ref[1];
-  w0 = w0 - w10;
-  w3 = w3 * w0;
-  w8 = w8 + w3;
-  w3 = q[7];
-  w0 = q[6];
-  w11 = q[4];
-  w12 = ref[2];
-  w11 = w11 * w12;
-  w12 = q[5];
-  w13 = cos(w9);
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = sqrt(w11);
-  w0 = w0 * w12;
-  w9 = sin(w9);
-  w14 = fabs(w9);
-  w0 = w0 * w14;
-  w0 = w2 + w0;
-  w3 = w3 * w0;
-  w8 = w8 + w3;
-  w3 = q[8];
-  w3 = w3 / w12;
-  w12 = w9 * w9;
-  w3 = w3 * w12;
-  w0 = ref[3];
-  w15 = q[13];
-  w16 = q[9];
-  w16 = w16 * w10;
-  w10 = q[10];
-  w10 = w10 * w12;
-  w10 = w10 * w11;
-  w10 = w10 * w13;
-  w13 = q[11];
-  w17 = w12 * w12;
-  w13 = w13 * w17;
-  w10 = w10 + w13;
-  w16 = w16 * w10;
-  w10 = q[12];
-  w12 = w12 * w9;
-  w10 = w10 * w12;
-  w10 = w10 * w11;
-  w16 = w16 + w10;
-  w15 = w15 * w16;
-  w15 = w15 / w12;
-  w0 = w0 + w15;
-  w3 = w3 * w0;
-  w3 = w3 / w14;
-  w8 = w8 + w3;
-  w7 = (w7 > w8) ? w7 : w8;
-  w6 = (w6 < w7) ? w6 : w7;
-  w1 = w1 * w6;
-  w7 = q[15];
-  w7 = w7 * w2;
-  w1 = w1 + w7;
-  out[2] = w1;
-  out[3] = w6;
-  out[4] = w4;
-  w4 = q[16];
-  w4 = w4 * w2;
-  w4 = w4 / w5;
-  out[5] = w4;
+  int status;
+  w5 = x[0];
+  w6 = sin(w5);
+  out[4] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w76;
+    double w77;
+    double w78;
+    w2 = x[2];
+    w7 = w6 * w6;
+    w76 = q[16];
+    w77 = w76 * w2;
+    w78 = w77 / w7;
+    out[5] = w78;
+    if (!(fabs(w78) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[14];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = ref[0];
+      w18 = w5 - w17;
+      w19 = w16 * w18;
+      w20 = q[3];
+      w21 = ref[1];
+      w22 = w0 - w21;
+      w23 = w20 * w22;
+      w24 = w19 + w23;
+      w25 = q[7];
+      w26 = q[6];
+      w27 = q[4];
+      w28 = ref[2];
+      w29 = w27 * w28;
+      w30 = q[5];
+      w31 = cos(w17);
+      w32 = w30 * w31;
+      w33 = w29 + w32;
+      w34 = sqrt(w33);
+      w35 = w26 * w34;
+      w36 = sin(w17);
+      w37 = fabs(w36);
+      w38 = w35 * w37;
+      w39 = w2 + w38;
+      w40 = w25 * w39;
+      w41 = w24 + w40;
+      w42 = q[8];
+      w43 = w42 / w34;
+      w44 = w36 * w36;
+      w45 = w43 * w44;
+      w46 = ref[3];
+      w47 = q[13];
+      w48 = q[9];
+      w49 = w48 * w21;
+      w50 = q[10];
+      w51 = w50 * w44;
+      w52 = w51 * w33;
+      w53 = w52 * w31;
+      w54 = q[11];
+      w55 = w44 * w44;
+      w56 = w54 * w55;
+      w57 = w53 + w56;
+      w58 = w49 * w57;
+      w59 = q[12];
+      w60 = w44 * w36;
+      w61 = w59 * w60;
+      w62 = w61 * w33;
+      w63 = w58 + w62;
+      w64 = w47 * w63;
+      w65 = w64 / w60;
+      w66 = w46 + w65;
+      w67 = w45 * w66;
+      w68 = w67 / w37;
+      w69 = w41 + w68;
+      w70 = (w15 > w69) ? w15 : w69;
+      w71 = (w14 < w70) ? w14 : w70;
+      w72 = w13 * w71;
+      w73 = q[15];
+      w74 = w73 * w2;
+      w75 = w72 + w74;
+      out[2] = w75;
+      out[3] = w71;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_lqr (nominal: plant_ctrl = plant) */
@@ -1516,111 +2010,183 @@ static void maglev_sim_pre_lqr_nom(const double *plant, const double *gains, dou
   out[16] = w0;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_lqr_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_lqr_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w3 = x[0];
-  w4 = sin(w3);
-  w5 = w4 * w4;
-  w1 = w1 / w5;
-  w6 = q[1];
-  w7 = cos(w3);
-  w6 = w6 * w7;
-  w1 = w1 + w6;
-  out[1] = w1;
-  w1 = q[14];
-  w6 = umax[0];
-  w7 = -w6;
-  w8 = q[2];
-  w9 = ref[0];
-  w3 = w3 - w9;
-  w8 = w8 * w3;
-  w3 = q[3];
-  w10 = ref[1];
-  w0 = w0 - w10;
-  w3 = w3 * w0;
-  w8 = w8 + w3;
-  w3 = q[7];
-  w0 = q[6];
-  w11 = q[4];
-  w12 = ref[2];
-  w11 = w11 * w12;
-  w12 = q[5];
-  w13 = cos(w9);
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = sqrt(w11);
-  w0 = w0 * w12;
-  w9 = sin(w9);
-  w14 = fabs(w9);
-  w0 = w0 * w14;
-  w0 = w2 + w0;
-  w3 = w3 * w0;
-  w8 = w8 + w3;
-  w3 = q[8];
-  w3 = w3 / w12;
-  w12 = w9 * w9;
-  w3 = w3 * w12;
-  w0 = ref[3];
-  w15 = q[13];
-  w16 = q[9];
-  w16 = w16 * w10;
-  w10 = q[10];
-  w10 = w10 * w12;
-  w10 = w10 * w11;
-  w10 = w10 * w13;
-  w13 = q[11];
-  w17 = w12 * w12;
-  w13 = w13 * w17;
-  w10 = w10 + w13;
-  w16 = w16 * w10;
-  w10 = q[12];
-  w12 = w12 * w9;
-  w10 = w10 * w12;
-  w10 = w10 * w11;
-  w16 = w16 + w10;
-  w15 = w15 * w16;
-  w15 = w15 / w12;
-  w0 = w0 + w15;
-  w3 = w3 * w0;
-  w3 = w3 / w14;
-  w8 = w8 + w3;
-  w7 = (w7 > w8) ? w7 : w8;
-  w6 = (w6 < w7) ? w6 : w7;
-  w1 = w1 * w6;
-  w7 = q[15];
-  w7 = w7 * w2;
-  w1 = w1 + w7;
-  out[2] = w1;
-  out[3] = w6;
-  out[4] = w4;
-  w4 = q[16];
-  w4 = w4 * w2;
-  w4 = w4 / w5;
-  out[5] = w4;
+  int status;
+  w5 = x[0];
+  w6 = sin(w5);
+  out[4] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w76;
+    double w77;
+    double w78;
+    w2 = x[2];
+    w7 = w6 * w6;
+    w76 = q[16];
+    w77 = w76 * w2;
+    w78 = w77 / w7;
+    out[5] = w78;
+    if (!(fabs(w78) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[14];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = ref[0];
+      w18 = w5 - w17;
+      w19 = w16 * w18;
+      w20 = q[3];
+      w21 = ref[1];
+      w22 = w0 - w21;
+      w23 = w20 * w22;
+      w24 = w19 + w23;
+      w25 = q[7];
+      w26 = q[6];
+      w27 = q[4];
+      w28 = ref[2];
+      w29 = w27 * w28;
+      w30 = q[5];
+      w31 = cos(w17);
+      w32 = w30 * w31;
+      w33 = w29 + w32;
+      w34 = sqrt(w33);
+      w35 = w26 * w34;
+      w36 = sin(w17);
+      w37 = fabs(w36);
+      w38 = w35 * w37;
+      w39 = w2 + w38;
+      w40 = w25 * w39;
+      w41 = w24 + w40;
+      w42 = q[8];
+      w43 = w42 / w34;
+      w44 = w36 * w36;
+      w45 = w43 * w44;
+      w46 = ref[3];
+      w47 = q[13];
+      w48 = q[9];
+      w49 = w48 * w21;
+      w50 = q[10];
+      w51 = w50 * w44;
+      w52 = w51 * w33;
+      w53 = w52 * w31;
+      w54 = q[11];
+      w55 = w44 * w44;
+      w56 = w54 * w55;
+      w57 = w53 + w56;
+      w58 = w49 * w57;
+      w59 = q[12];
+      w60 = w44 * w36;
+      w61 = w59 * w60;
+      w62 = w61 * w33;
+      w63 = w58 + w62;
+      w64 = w47 * w63;
+      w65 = w64 / w60;
+      w66 = w46 + w65;
+      w67 = w45 * w66;
+      w68 = w67 / w37;
+      w69 = w41 + w68;
+      w70 = (w15 > w69) ? w15 : w69;
+      w71 = (w14 < w70) ? w14 : w70;
+      w72 = w13 * w71;
+      w73 = q[15];
+      w74 = w73 * w2;
+      w75 = w72 + w74;
+      out[2] = w75;
+      out[3] = w71;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_sliding_bl */
@@ -1713,118 +2279,193 @@ static void maglev_sim_pre_sliding_bl(const double *plant, const double *plant_c
   out[18] = w5;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_sliding_bl(const double *x, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_sliding_bl(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = x[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w1 = w1 + w7;
-  out[1] = w1;
-  w1 = q[16];
-  w7 = umax[0];
-  w9 = -w7;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = q[8];
-  w13 = 1.0;
-  w14 = (-1.0);
-  w15 = q[7];
-  w16 = q[3];
-  w17 = ref[0];
-  w4 = w4 - w17;
-  w16 = w16 * w4;
-  w4 = ref[2];
-  w16 = w16 - w4;
-  w17 = q[4];
-  w18 = ref[1];
-  w18 = w0 - w18;
-  w17 = w17 * w18;
-  w16 = w16 + w17;
-  w17 = q[5];
-  w17 = w17 * w3;
-  w17 = w17 / w6;
-  w16 = w16 + w17;
-  w19 = q[6];
-  w19 = w19 * w8;
-  w16 = w16 + w19;
-  w15 = w15 * w16;
-  w14 = (w14 > w15) ? w14 : w15;
-  w13 = (w13 < w14) ? w13 : w14;
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = q[9];
-  w12 = w12 * w18;
-  w11 = w11 + w12;
-  w12 = q[10];
-  w17 = w17 - w4;
-  w17 = w17 + w19;
-  w12 = w12 * w17;
-  w11 = w11 + w12;
-  w12 = q[15];
-  w17 = q[11];
-  w17 = w17 * w0;
-  w0 = q[12];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[13];
-  w19 = w6 * w6;
-  w8 = w8 * w19;
-  w0 = w0 + w8;
-  w17 = w17 * w0;
-  w0 = q[14];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w17 = w17 + w0;
-  w12 = w12 * w17;
-  w17 = w6 * w5;
-  w12 = w12 / w17;
-  w11 = w11 + w12;
-  w10 = w10 * w11;
-  w10 = w10 / w2;
-  w9 = (w9 > w10) ? w9 : w10;
-  w7 = (w7 < w9) ? w7 : w9;
-  w1 = w1 * w7;
-  w9 = q[17];
-  w9 = w9 * w2;
-  w1 = w1 + w9;
-  out[2] = w1;
-  out[3] = w7;
-  out[4] = w5;
-  w5 = q[18];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[5] = w5;
+  int status;
+  w5 = x[0];
+  w6 = sin(w5);
+  out[4] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w81;
+    double w82;
+    double w83;
+    w2 = x[2];
+    w7 = w6 * w6;
+    w81 = q[18];
+    w82 = w81 * w2;
+    w83 = w82 / w7;
+    out[5] = w83;
+    if (!(fabs(w83) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[16];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = q[8];
+      w20 = 1.0;
+      w21 = (-1.0);
+      w22 = q[7];
+      w23 = q[3];
+      w24 = ref[0];
+      w25 = w5 - w24;
+      w26 = w23 * w25;
+      w27 = ref[2];
+      w28 = w26 - w27;
+      w29 = q[4];
+      w30 = ref[1];
+      w31 = w0 - w30;
+      w32 = w29 * w31;
+      w33 = w28 + w32;
+      w34 = q[5];
+      w35 = w34 * w3;
+      w36 = w35 / w7;
+      w37 = w33 + w36;
+      w38 = q[6];
+      w39 = w38 * w10;
+      w40 = w37 + w39;
+      w41 = w22 * w40;
+      w42 = (w21 > w41) ? w21 : w41;
+      w43 = (w20 < w42) ? w20 : w42;
+      w44 = w19 * w43;
+      w45 = w18 + w44;
+      w46 = q[9];
+      w47 = w46 * w31;
+      w48 = w45 + w47;
+      w49 = q[10];
+      w50 = w36 - w27;
+      w51 = w50 + w39;
+      w52 = w49 * w51;
+      w53 = w48 + w52;
+      w54 = q[15];
+      w55 = q[11];
+      w56 = w55 * w0;
+      w57 = q[12];
+      w58 = w57 * w3;
+      w59 = w58 * w10;
+      w60 = q[13];
+      w61 = w7 * w7;
+      w62 = w60 * w61;
+      w63 = w59 + w62;
+      w64 = w56 * w63;
+      w65 = q[14];
+      w66 = w65 * w3;
+      w67 = w66 * w6;
+      w68 = w64 + w67;
+      w69 = w54 * w68;
+      w70 = w7 * w6;
+      w71 = w69 / w70;
+      w72 = w53 + w71;
+      w73 = w17 * w72;
+      w74 = w73 / w2;
+      w75 = (w15 > w74) ? w15 : w74;
+      w76 = (w14 < w75) ? w14 : w75;
+      w77 = w13 * w76;
+      w78 = q[17];
+      w79 = w78 * w2;
+      w80 = w77 + w79;
+      out[2] = w80;
+      out[3] = w76;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_sliding_bl (nominal: plant_ctrl = plant) */
@@ -1900,114 +2541,183 @@ static void maglev_sim_pre_sliding_bl_nom(const double *plant, const double *gai
   out[16] = w6;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_sliding_bl_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_sliding_bl_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  double w20;
-  w0 = x[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = x[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = x[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w9 = w1 + w7;
-  out[1] = w9;
-  w9 = q[14];
-  w10 = umax[0];
-  w11 = -w10;
-  w12 = q[2];
-  w12 = w12 * w6;
-  w13 = ref[3];
-  w14 = q[6];
-  w15 = 1.0;
-  w16 = (-1.0);
-  w17 = q[5];
-  w18 = q[3];
-  w19 = ref[0];
-  w4 = w4 - w19;
-  w18 = w18 * w4;
-  w4 = ref[2];
-  w18 = w18 - w4;
-  w19 = q[4];
-  w20 = ref[1];
-  w20 = w0 - w20;
-  w19 = w19 * w20;
-  w18 = w18 + w19;
-  w18 = w18 + w1;
-  w18 = w18 + w7;
-  w17 = w17 * w18;
-  w16 = (w16 > w17) ? w16 : w17;
-  w15 = (w15 < w16) ? w15 : w16;
-  w14 = w14 * w15;
-  w13 = w13 + w14;
-  w14 = q[7];
-  w14 = w14 * w20;
-  w13 = w13 + w14;
-  w14 = q[8];
-  w1 = w1 - w4;
-  w1 = w1 + w7;
-  w14 = w14 * w1;
-  w13 = w13 + w14;
-  w14 = q[13];
-  w1 = q[9];
-  w1 = w1 * w0;
-  w0 = q[10];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[11];
-  w7 = w6 * w6;
-  w8 = w8 * w7;
-  w0 = w0 + w8;
-  w1 = w1 * w0;
-  w0 = q[12];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w1 = w1 + w0;
-  w14 = w14 * w1;
-  w1 = w6 * w5;
-  w14 = w14 / w1;
-  w13 = w13 + w14;
-  w12 = w12 * w13;
-  w12 = w12 / w2;
-  w11 = (w11 > w12) ? w11 : w12;
-  w10 = (w10 < w11) ? w10 : w11;
-  w9 = w9 * w10;
-  w11 = q[15];
-  w11 = w11 * w2;
-  w9 = w9 + w11;
-  out[2] = w9;
-  out[3] = w10;
-  out[4] = w5;
-  w5 = q[16];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[5] = w5;
+  int status;
+  w5 = x[0];
+  w6 = sin(w5);
+  out[4] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w76;
+    double w77;
+    double w78;
+    w2 = x[2];
+    w7 = w6 * w6;
+    w76 = q[16];
+    w77 = w76 * w2;
+    w78 = w77 / w7;
+    out[5] = w78;
+    if (!(fabs(w78) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      w0 = x[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[14];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = q[6];
+      w20 = 1.0;
+      w21 = (-1.0);
+      w22 = q[5];
+      w23 = q[3];
+      w24 = ref[0];
+      w25 = w5 - w24;
+      w26 = w23 * w25;
+      w27 = ref[2];
+      w28 = w26 - w27;
+      w29 = q[4];
+      w30 = ref[1];
+      w31 = w0 - w30;
+      w32 = w29 * w31;
+      w33 = w28 + w32;
+      w34 = w33 + w8;
+      w35 = w34 + w11;
+      w36 = w22 * w35;
+      w37 = (w21 > w36) ? w21 : w36;
+      w38 = (w20 < w37) ? w20 : w37;
+      w39 = w19 * w38;
+      w40 = w18 + w39;
+      w41 = q[7];
+      w42 = w41 * w31;
+      w43 = w40 + w42;
+      w44 = q[8];
+      w45 = w8 - w27;
+      w46 = w45 + w11;
+      w47 = w44 * w46;
+      w48 = w43 + w47;
+      w49 = q[13];
+      w50 = q[9];
+      w51 = w50 * w0;
+      w52 = q[10];
+      w53 = w52 * w3;
+      w54 = w53 * w10;
+      w55 = q[11];
+      w56 = w7 * w7;
+      w57 = w55 * w56;
+      w58 = w54 + w57;
+      w59 = w51 * w58;
+      w60 = q[12];
+      w61 = w60 * w3;
+      w62 = w61 * w6;
+      w63 = w59 + w62;
+      w64 = w49 * w63;
+      w65 = w7 * w6;
+      w66 = w64 / w65;
+      w67 = w48 + w66;
+      w68 = w17 * w67;
+      w69 = w68 / w2;
+      w70 = (w15 > w69) ? w15 : w69;
+      w71 = (w14 < w70) ? w14 : w70;
+      w72 = w13 * w71;
+      w73 = q[15];
+      w74 = w73 * w2;
+      w75 = w72 + w74;
+      out[2] = w75;
+      out[3] = w71;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_nested_integral */
@@ -2122,154 +2832,246 @@ static void maglev_sim_pre_nested_integral(const double *plant, const double *pl
   out[27] = w6;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_nested_integral(const double *xa, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_nested_integral(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  double w20;
-  double w21;
-  double w22;
-  double w23;
-  double w24;
-  double w25;
-  double w26;
-  double w27;
-  double w28;
-  w0 = xa[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = xa[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = xa[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w1 = w1 + w7;
-  out[1] = w1;
-  w1 = q[25];
-  w7 = umax[0];
-  w9 = -w7;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = q[19];
-  w13 = q[17];
-  w14 = q[16];
-  w15 = q[15];
-  w16 = q[14];
-  w17 = q[3];
-  w18 = ref[1];
-  w18 = w0 - w18;
-  w17 = w17 * w18;
-  w19 = q[6];
-  w20 = q[4];
-  w20 = w20 * w3;
-  w20 = w20 / w6;
-  w21 = ref[2];
-  w20 = w20 - w21;
-  w21 = q[5];
-  w21 = w21 * w8;
-  w20 = w20 + w21;
-  w19 = w19 * w20;
-  w17 = w17 + w19;
-  w21 = q[13];
-  w22 = q[12];
-  w23 = ref[0];
-  w24 = w4 - w23;
-  w25 = w24 + w19;
-  w26 = q[7];
-  w26 = w26 * w18;
-  w25 = w25 + w26;
-  w26 = q[11];
-  w27 = q[10];
-  w28 = (-3.0);
-  w28 = w28 * w23;
-  w23 = 3.0;
-  w23 = w23 * w4;
-  w28 = w28 + w23;
-  w23 = q[8];
-  w4 = xa[3];
-  w23 = w23 * w4;
-  w28 = w28 + w23;
-  w28 = w28 + w19;
-  w19 = q[9];
-  w19 = w19 * w18;
-  w28 = w28 + w19;
-  w27 = (w27 > w28) ? w27 : w28;
-  w26 = (w26 < w27) ? w26 : w27;
-  w25 = w25 + w26;
-  w22 = (w22 > w25) ? w22 : w25;
-  w21 = (w21 < w22) ? w21 : w22;
-  w17 = w17 + w21;
-  w16 = w16 * w17;
-  w15 = (w15 > w16) ? w15 : w16;
-  w14 = (w14 < w15) ? w14 : w15;
-  w13 = w13 * w14;
-  w14 = q[18];
-  w14 = w14 * w20;
-  w13 = w13 + w14;
-  w12 = w12 * w13;
-  w11 = w11 + w12;
-  w12 = q[24];
-  w13 = q[20];
-  w13 = w13 * w0;
-  w0 = q[21];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[22];
-  w14 = w6 * w6;
-  w8 = w8 * w14;
-  w0 = w0 + w8;
-  w13 = w13 * w0;
-  w0 = q[23];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w13 = w13 + w0;
-  w12 = w12 * w13;
-  w13 = w6 * w5;
-  w12 = w12 / w13;
-  w11 = w11 + w12;
-  w10 = w10 * w11;
-  w10 = w10 / w2;
-  w9 = (w9 > w10) ? w9 : w10;
-  w9 = (w7 < w9) ? w7 : w9;
-  w1 = w1 * w9;
-  w11 = q[26];
-  w11 = w11 * w2;
-  w1 = w1 + w11;
-  out[2] = w1;
-  w10 = fabs(w10);
-  w10 = (w10 <= w7) ? 1.0 : 0.0;
-  w10 = (w10 > 0.5) ? w24 : 0.0;
-  out[3] = w10;
-  out[4] = w9;
-  out[5] = w5;
-  w5 = q[27];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[6] = w5;
+  int status;
+  w5 = xa[0];
+  w6 = sin(w5);
+  out[5] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w107;
+    double w108;
+    double w109;
+    w2 = xa[2];
+    w7 = w6 * w6;
+    w107 = q[27];
+    w108 = w107 * w2;
+    w109 = w108 / w7;
+    out[6] = w109;
+    if (!(fabs(w109) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      double w81;
+      double w82;
+      double w83;
+      double w84;
+      double w85;
+      double w86;
+      double w87;
+      double w88;
+      double w89;
+      double w90;
+      double w91;
+      double w92;
+      double w93;
+      double w94;
+      double w95;
+      double w96;
+      double w97;
+      double w98;
+      double w99;
+      double w100;
+      double w101;
+      double w102;
+      double w103;
+      double w104;
+      double w105;
+      double w106;
+      w0 = xa[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[25];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = q[19];
+      w20 = q[17];
+      w21 = q[16];
+      w22 = q[15];
+      w23 = q[14];
+      w24 = q[3];
+      w25 = ref[1];
+      w26 = w0 - w25;
+      w27 = w24 * w26;
+      w28 = q[6];
+      w29 = q[4];
+      w30 = w29 * w3;
+      w31 = w30 / w7;
+      w32 = ref[2];
+      w33 = w31 - w32;
+      w34 = q[5];
+      w35 = w34 * w10;
+      w36 = w33 + w35;
+      w37 = w28 * w36;
+      w38 = w27 + w37;
+      w39 = q[13];
+      w40 = q[12];
+      w41 = ref[0];
+      w42 = w5 - w41;
+      w43 = w42 + w37;
+      w44 = q[7];
+      w45 = w44 * w26;
+      w46 = w43 + w45;
+      w47 = q[11];
+      w48 = q[10];
+      w49 = (-3.0);
+      w50 = w49 * w41;
+      w51 = 3.0;
+      w52 = w51 * w5;
+      w53 = w50 + w52;
+      w54 = q[8];
+      w55 = xa[3];
+      w56 = w54 * w55;
+      w57 = w53 + w56;
+      w58 = w57 + w37;
+      w59 = q[9];
+      w60 = w59 * w26;
+      w61 = w58 + w60;
+      w62 = (w48 > w61) ? w48 : w61;
+      w63 = (w47 < w62) ? w47 : w62;
+      w64 = w46 + w63;
+      w65 = (w40 > w64) ? w40 : w64;
+      w66 = (w39 < w65) ? w39 : w65;
+      w67 = w38 + w66;
+      w68 = w23 * w67;
+      w69 = (w22 > w68) ? w22 : w68;
+      w70 = (w21 < w69) ? w21 : w69;
+      w71 = w20 * w70;
+      w72 = q[18];
+      w73 = w72 * w36;
+      w74 = w71 + w73;
+      w75 = w19 * w74;
+      w76 = w18 + w75;
+      w77 = q[24];
+      w78 = q[20];
+      w79 = w78 * w0;
+      w80 = q[21];
+      w81 = w80 * w3;
+      w82 = w81 * w10;
+      w83 = q[22];
+      w84 = w7 * w7;
+      w85 = w83 * w84;
+      w86 = w82 + w85;
+      w87 = w79 * w86;
+      w88 = q[23];
+      w89 = w88 * w3;
+      w90 = w89 * w6;
+      w91 = w87 + w90;
+      w92 = w77 * w91;
+      w93 = w7 * w6;
+      w94 = w92 / w93;
+      w95 = w76 + w94;
+      w96 = w17 * w95;
+      w97 = w96 / w2;
+      w98 = (w15 > w97) ? w15 : w97;
+      w99 = (w14 < w98) ? w14 : w98;
+      w100 = w13 * w99;
+      w101 = q[26];
+      w102 = w101 * w2;
+      w103 = w100 + w102;
+      out[2] = w103;
+      w104 = fabs(w97);
+      w105 = (w104 <= w14) ? 1.0 : 0.0;
+      w106 = (w105 > 0.5) ? w42 : 0.0;
+      out[3] = w106;
+      out[4] = w99;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_nested_integral (nominal: plant_ctrl = plant) */
@@ -2367,149 +3169,236 @@ static void maglev_sim_pre_nested_integral_nom(const double *plant, const double
   out[25] = w6;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_nested_integral_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_nested_integral_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  double w20;
-  double w21;
-  double w22;
-  double w23;
-  double w24;
-  double w25;
-  double w26;
-  double w27;
-  double w28;
-  w0 = xa[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = xa[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = xa[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w9 = w1 + w7;
-  out[1] = w9;
-  w9 = q[23];
-  w10 = umax[0];
-  w11 = -w10;
-  w12 = q[2];
-  w12 = w12 * w6;
-  w13 = ref[3];
-  w14 = q[17];
-  w15 = q[15];
-  w16 = q[14];
-  w17 = q[13];
-  w18 = q[12];
-  w19 = q[3];
-  w20 = ref[1];
-  w20 = w0 - w20;
-  w19 = w19 * w20;
-  w21 = q[4];
-  w22 = ref[2];
-  w1 = w1 - w22;
-  w1 = w1 + w7;
-  w21 = w21 * w1;
-  w19 = w19 + w21;
-  w7 = q[11];
-  w22 = q[10];
-  w23 = ref[0];
-  w24 = w4 - w23;
-  w25 = w24 + w21;
-  w26 = q[5];
-  w26 = w26 * w20;
-  w25 = w25 + w26;
-  w26 = q[9];
-  w27 = q[8];
-  w28 = (-3.0);
-  w28 = w28 * w23;
-  w23 = 3.0;
-  w23 = w23 * w4;
-  w28 = w28 + w23;
-  w23 = q[6];
-  w4 = xa[3];
-  w23 = w23 * w4;
-  w28 = w28 + w23;
-  w28 = w28 + w21;
-  w21 = q[7];
-  w21 = w21 * w20;
-  w28 = w28 + w21;
-  w27 = (w27 > w28) ? w27 : w28;
-  w26 = (w26 < w27) ? w26 : w27;
-  w25 = w25 + w26;
-  w22 = (w22 > w25) ? w22 : w25;
-  w7 = (w7 < w22) ? w7 : w22;
-  w19 = w19 + w7;
-  w18 = w18 * w19;
-  w17 = (w17 > w18) ? w17 : w18;
-  w16 = (w16 < w17) ? w16 : w17;
-  w15 = w15 * w16;
-  w16 = q[16];
-  w16 = w16 * w1;
-  w15 = w15 + w16;
-  w14 = w14 * w15;
-  w13 = w13 + w14;
-  w14 = q[22];
-  w15 = q[18];
-  w15 = w15 * w0;
-  w0 = q[19];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[20];
-  w16 = w6 * w6;
-  w8 = w8 * w16;
-  w0 = w0 + w8;
-  w15 = w15 * w0;
-  w0 = q[21];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w15 = w15 + w0;
-  w14 = w14 * w15;
-  w15 = w6 * w5;
-  w14 = w14 / w15;
-  w13 = w13 + w14;
-  w12 = w12 * w13;
-  w12 = w12 / w2;
-  w11 = (w11 > w12) ? w11 : w12;
-  w11 = (w10 < w11) ? w10 : w11;
-  w9 = w9 * w11;
-  w13 = q[24];
-  w13 = w13 * w2;
-  w9 = w9 + w13;
-  out[2] = w9;
-  w12 = fabs(w12);
-  w12 = (w12 <= w10) ? 1.0 : 0.0;
-  w12 = (w12 > 0.5) ? w24 : 0.0;
-  out[3] = w12;
-  out[4] = w11;
-  out[5] = w5;
-  w5 = q[25];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[6] = w5;
+  int status;
+  w5 = xa[0];
+  w6 = sin(w5);
+  out[5] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w102;
+    double w103;
+    double w104;
+    w2 = xa[2];
+    w7 = w6 * w6;
+    w102 = q[25];
+    w103 = w102 * w2;
+    w104 = w103 / w7;
+    out[6] = w104;
+    if (!(fabs(w104) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      double w81;
+      double w82;
+      double w83;
+      double w84;
+      double w85;
+      double w86;
+      double w87;
+      double w88;
+      double w89;
+      double w90;
+      double w91;
+      double w92;
+      double w93;
+      double w94;
+      double w95;
+      double w96;
+      double w97;
+      double w98;
+      double w99;
+      double w100;
+      double w101;
+      w0 = xa[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[23];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = q[17];
+      w20 = q[15];
+      w21 = q[14];
+      w22 = q[13];
+      w23 = q[12];
+      w24 = q[3];
+      w25 = ref[1];
+      w26 = w0 - w25;
+      w27 = w24 * w26;
+      w28 = q[4];
+      w29 = ref[2];
+      w30 = w8 - w29;
+      w31 = w30 + w11;
+      w32 = w28 * w31;
+      w33 = w27 + w32;
+      w34 = q[11];
+      w35 = q[10];
+      w36 = ref[0];
+      w37 = w5 - w36;
+      w38 = w37 + w32;
+      w39 = q[5];
+      w40 = w39 * w26;
+      w41 = w38 + w40;
+      w42 = q[9];
+      w43 = q[8];
+      w44 = (-3.0);
+      w45 = w44 * w36;
+      w46 = 3.0;
+      w47 = w46 * w5;
+      w48 = w45 + w47;
+      w49 = q[6];
+      w50 = xa[3];
+      w51 = w49 * w50;
+      w52 = w48 + w51;
+      w53 = w52 + w32;
+      w54 = q[7];
+      w55 = w54 * w26;
+      w56 = w53 + w55;
+      w57 = (w43 > w56) ? w43 : w56;
+      w58 = (w42 < w57) ? w42 : w57;
+      w59 = w41 + w58;
+      w60 = (w35 > w59) ? w35 : w59;
+      w61 = (w34 < w60) ? w34 : w60;
+      w62 = w33 + w61;
+      w63 = w23 * w62;
+      w64 = (w22 > w63) ? w22 : w63;
+      w65 = (w21 < w64) ? w21 : w64;
+      w66 = w20 * w65;
+      w67 = q[16];
+      w68 = w67 * w31;
+      w69 = w66 + w68;
+      w70 = w19 * w69;
+      w71 = w18 + w70;
+      w72 = q[22];
+      w73 = q[18];
+      w74 = w73 * w0;
+      w75 = q[19];
+      w76 = w75 * w3;
+      w77 = w76 * w10;
+      w78 = q[20];
+      w79 = w7 * w7;
+      w80 = w78 * w79;
+      w81 = w77 + w80;
+      w82 = w74 * w81;
+      w83 = q[21];
+      w84 = w83 * w3;
+      w85 = w84 * w6;
+      w86 = w82 + w85;
+      w87 = w72 * w86;
+      w88 = w7 * w6;
+      w89 = w87 / w88;
+      w90 = w71 + w89;
+      w91 = w17 * w90;
+      w92 = w91 / w2;
+      w93 = (w15 > w92) ? w15 : w92;
+      w94 = (w14 < w93) ? w14 : w93;
+      w95 = w13 * w94;
+      w96 = q[24];
+      w97 = w96 * w2;
+      w98 = w95 + w97;
+      out[2] = w98;
+      w99 = fabs(w92);
+      w100 = (w99 <= w14) ? 1.0 : 0.0;
+      w101 = (w100 > 0.5) ? w37 : 0.0;
+      out[3] = w101;
+      out[4] = w94;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_super_twisting */
@@ -2606,148 +3495,248 @@ static void maglev_sim_pre_super_twisting(const double *plant, const double *pla
   out[20] = w5;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_super_twisting(const double *xa, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_super_twisting(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  double w20;
-  double w21;
-  w0 = xa[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = xa[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = xa[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w1 = w1 + w7;
-  out[1] = w1;
-  w1 = q[17];
-  w7 = umax[0];
-  w9 = -w7;
-  w10 = q[2];
-  w10 = w10 * w6;
-  w11 = ref[3];
-  w12 = xa[3];
-  w11 = w11 + w12;
-  w12 = q[3];
-  w13 = ref[1];
-  w14 = w0 - w13;
-  w12 = w12 * w14;
-  w11 = w11 + w12;
-  w12 = q[6];
-  w15 = q[4];
-  w15 = w15 * w3;
-  w15 = w15 / w6;
-  w16 = ref[2];
-  w17 = w15 - w16;
-  w18 = q[5];
-  w18 = w18 * w8;
-  w17 = w17 + w18;
-  w12 = w12 * w17;
-  w11 = w11 + w12;
-  w12 = q[11];
-  w17 = q[7];
-  w19 = ref[0];
-  w20 = w19 - w4;
-  w20 = w17 * w20;
-  w20 = w16 + w20;
-  w21 = q[8];
-  w13 = w13 - w0;
-  w13 = w21 * w13;
-  w20 = w20 + w13;
-  w13 = q[9];
-  w13 = w13 * w8;
-  w20 = w20 + w13;
-  w13 = q[10];
-  w13 = w13 * w3;
-  w13 = w13 / w6;
-  w20 = w20 + w13;
-  w20 = fabs(w20);
-  w20 = sqrt(w20);
-  w20 = w12 * w20;
-  w4 = w4 - w19;
-  w17 = w17 * w4;
-  w17 = w17 - w16;
-  w21 = w21 * w14;
-  w17 = w17 + w21;
-  w17 = w17 + w15;
-  w17 = w17 + w18;
-  w18 = (w17 < 0.0) ? -1.0 : ((w17 > 0.0) ? 1.0 : 0.0);
-  w20 = w20 * w18;
-  w20 = w11 + w20;
-  w15 = q[16];
-  w21 = q[12];
-  w21 = w21 * w0;
-  w0 = q[13];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[14];
-  w14 = w6 * w6;
-  w8 = w8 * w14;
-  w0 = w0 + w8;
-  w21 = w21 * w0;
-  w0 = q[15];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w21 = w21 + w0;
-  w15 = w15 * w21;
-  w21 = w6 * w5;
-  w15 = w15 / w21;
-  w20 = w20 + w15;
-  w20 = w10 * w20;
-  w20 = w20 / w2;
-  w9 = (w9 > w20) ? w9 : w20;
-  w9 = (w7 < w9) ? w7 : w9;
-  w1 = w1 * w9;
-  w20 = q[18];
-  w20 = w20 * w2;
-  w1 = w1 + w20;
-  out[2] = w1;
-  w17 = fabs(w17);
-  w17 = sqrt(w17);
-  w12 = w12 * w17;
-  w12 = w12 * w18;
-  w11 = w11 + w12;
-  w11 = w11 + w15;
-  w10 = w10 * w11;
-  w10 = w10 / w2;
-  w10 = fabs(w10);
-  w10 = (w10 <= w7) ? 1.0 : 0.0;
-  w7 = q[19];
-  w7 = w7 * w18;
-  w7 = -w7;
-  w10 = (w10 > 0.5) ? w7 : 0.0;
-  out[3] = w10;
-  out[4] = w9;
-  out[5] = w5;
-  w5 = q[20];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[6] = w5;
+  int status;
+  w5 = xa[0];
+  w6 = sin(w5);
+  out[5] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w108;
+    double w109;
+    double w110;
+    w2 = xa[2];
+    w7 = w6 * w6;
+    w108 = q[20];
+    w109 = w108 * w2;
+    w110 = w109 / w7;
+    out[6] = w110;
+    if (!(fabs(w110) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      double w81;
+      double w82;
+      double w83;
+      double w84;
+      double w85;
+      double w86;
+      double w87;
+      double w88;
+      double w89;
+      double w90;
+      double w91;
+      double w92;
+      double w93;
+      double w94;
+      double w95;
+      double w96;
+      double w97;
+      double w98;
+      double w99;
+      double w100;
+      double w101;
+      double w102;
+      double w103;
+      double w104;
+      double w105;
+      double w106;
+      double w107;
+      w0 = xa[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[17];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = xa[3];
+      w20 = w18 + w19;
+      w21 = q[3];
+      w22 = ref[1];
+      w23 = w0 - w22;
+      w24 = w21 * w23;
+      w25 = w20 + w24;
+      w26 = q[6];
+      w27 = q[4];
+      w28 = w27 * w3;
+      w29 = w28 / w7;
+      w30 = ref[2];
+      w31 = w29 - w30;
+      w32 = q[5];
+      w33 = w32 * w10;
+      w34 = w31 + w33;
+      w35 = w26 * w34;
+      w36 = w25 + w35;
+      w37 = q[11];
+      w38 = q[7];
+      w39 = ref[0];
+      w40 = w39 - w5;
+      w41 = w38 * w40;
+      w42 = w30 + w41;
+      w43 = q[8];
+      w44 = w22 - w0;
+      w45 = w43 * w44;
+      w46 = w42 + w45;
+      w47 = q[9];
+      w48 = w47 * w10;
+      w49 = w46 + w48;
+      w50 = q[10];
+      w51 = w50 * w3;
+      w52 = w51 / w7;
+      w53 = w49 + w52;
+      w54 = fabs(w53);
+      w55 = sqrt(w54);
+      w56 = w37 * w55;
+      w57 = w5 - w39;
+      w58 = w38 * w57;
+      w59 = w58 - w30;
+      w60 = w43 * w23;
+      w61 = w59 + w60;
+      w62 = w61 + w29;
+      w63 = w62 + w33;
+      w64 = (w63 < 0.0) ? -1.0 : ((w63 > 0.0) ? 1.0 : 0.0);
+      w65 = w56 * w64;
+      w66 = w36 + w65;
+      w67 = q[16];
+      w68 = q[12];
+      w69 = w68 * w0;
+      w70 = q[13];
+      w71 = w70 * w3;
+      w72 = w71 * w10;
+      w73 = q[14];
+      w74 = w7 * w7;
+      w75 = w73 * w74;
+      w76 = w72 + w75;
+      w77 = w69 * w76;
+      w78 = q[15];
+      w79 = w78 * w3;
+      w80 = w79 * w6;
+      w81 = w77 + w80;
+      w82 = w67 * w81;
+      w83 = w7 * w6;
+      w84 = w82 / w83;
+      w85 = w66 + w84;
+      w86 = w17 * w85;
+      w87 = w86 / w2;
+      w88 = (w15 > w87) ? w15 : w87;
+      w89 = (w14 < w88) ? w14 : w88;
+      w90 = w13 * w89;
+      w91 = q[18];
+      w92 = w91 * w2;
+      w93 = w90 + w92;
+      out[2] = w93;
+      w94 = fabs(w63);
+      w95 = sqrt(w94);
+      w96 = w37 * w95;
+      w97 = w96 * w64;
+      w98 = w36 + w97;
+      w99 = w98 + w84;
+      w100 = w17 * w99;
+      w101 = w100 / w2;
+      w102 = fabs(w101);
+      w103 = (w102 <= w14) ? 1.0 : 0.0;
+      w104 = q[19];
+      w105 = w104 * w64;
+      w106 = -w105;
+      w107 = (w103 > 0.5) ? w106 : 0.0;
+      out[3] = w107;
+      out[4] = w89;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* stage_super_twisting (nominal: plant_ctrl = plant) */
@@ -2827,143 +3816,238 @@ static void maglev_sim_pre_super_twisting_nom(const double *plant, const double 
   out[18] = w3;
 }
 
-MAGLEV_SIM_INLINE void maglev_sim_stage_super_twisting_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
+MAGLEV_SIM_INLINE int maglev_sim_stage_super_twisting_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
   double w5;
   double w6;
-  double w7;
-  double w8;
-  double w9;
-  double w10;
-  double w11;
-  double w12;
-  double w13;
-  double w14;
-  double w15;
-  double w16;
-  double w17;
-  double w18;
-  double w19;
-  double w20;
-  double w21;
-  w0 = xa[1];
-  out[0] = w0;
-  w1 = q[0];
-  w2 = xa[2];
-  w3 = w2 * w2;
-  w1 = w1 * w3;
-  w4 = xa[0];
-  w5 = sin(w4);
-  w6 = w5 * w5;
-  w1 = w1 / w6;
-  w7 = q[1];
-  w8 = cos(w4);
-  w7 = w7 * w8;
-  w9 = w1 + w7;
-  out[1] = w9;
-  w9 = q[15];
-  w10 = umax[0];
-  w11 = -w10;
-  w12 = q[2];
-  w12 = w12 * w6;
-  w13 = ref[3];
-  w14 = xa[3];
-  w13 = w13 + w14;
-  w14 = q[3];
-  w15 = ref[1];
-  w16 = w0 - w15;
-  w14 = w14 * w16;
-  w13 = w13 + w14;
-  w14 = q[4];
-  w17 = ref[2];
-  w18 = w1 - w17;
-  w18 = w18 + w7;
-  w14 = w14 * w18;
-  w13 = w13 + w14;
-  w14 = q[9];
-  w18 = q[5];
-  w19 = ref[0];
-  w20 = w19 - w4;
-  w20 = w18 * w20;
-  w20 = w17 + w20;
-  w21 = q[6];
-  w15 = w15 - w0;
-  w15 = w21 * w15;
-  w20 = w20 + w15;
-  w15 = q[7];
-  w15 = w15 * w8;
-  w20 = w20 + w15;
-  w15 = q[8];
-  w15 = w15 * w3;
-  w15 = w15 / w6;
-  w20 = w20 + w15;
-  w20 = fabs(w20);
-  w20 = sqrt(w20);
-  w20 = w14 * w20;
-  w4 = w4 - w19;
-  w18 = w18 * w4;
-  w18 = w18 - w17;
-  w21 = w21 * w16;
-  w18 = w18 + w21;
-  w18 = w18 + w1;
-  w18 = w18 + w7;
-  w7 = (w18 < 0.0) ? -1.0 : ((w18 > 0.0) ? 1.0 : 0.0);
-  w20 = w20 * w7;
-  w20 = w13 + w20;
-  w1 = q[14];
-  w21 = q[10];
-  w21 = w21 * w0;
-  w0 = q[11];
-  w0 = w0 * w3;
-  w0 = w0 * w8;
-  w8 = q[12];
-  w16 = w6 * w6;
-  w8 = w8 * w16;
-  w0 = w0 + w8;
-  w21 = w21 * w0;
-  w0 = q[13];
-  w0 = w0 * w3;
-  w0 = w0 * w5;
-  w21 = w21 + w0;
-  w1 = w1 * w21;
-  w21 = w6 * w5;
-  w1 = w1 / w21;
-  w20 = w20 + w1;
-  w20 = w12 * w20;
-  w20 = w20 / w2;
-  w11 = (w11 > w20) ? w11 : w20;
-  w11 = (w10 < w11) ? w10 : w11;
-  w9 = w9 * w11;
-  w20 = q[16];
-  w20 = w20 * w2;
-  w9 = w9 + w20;
-  out[2] = w9;
-  w18 = fabs(w18);
-  w18 = sqrt(w18);
-  w14 = w14 * w18;
-  w14 = w14 * w7;
-  w13 = w13 + w14;
-  w13 = w13 + w1;
-  w12 = w12 * w13;
-  w12 = w12 / w2;
-  w12 = fabs(w12);
-  w12 = (w12 <= w10) ? 1.0 : 0.0;
-  w10 = q[17];
-  w10 = w10 * w7;
-  w10 = -w10;
-  w12 = (w12 > 0.5) ? w10 : 0.0;
-  out[3] = w12;
-  out[4] = w11;
-  out[5] = w5;
-  w5 = q[18];
-  w5 = w5 * w2;
-  w5 = w5 / w6;
-  out[6] = w5;
+  int status;
+  w5 = xa[0];
+  w6 = sin(w5);
+  out[5] = w6;
+  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
+    status = MAGLEV_ERR_SINGULAR;
+  } else {
+    double w2;
+    double w7;
+    double w103;
+    double w104;
+    double w105;
+    w2 = xa[2];
+    w7 = w6 * w6;
+    w103 = q[18];
+    w104 = w103 * w2;
+    w105 = w104 / w7;
+    out[6] = w105;
+    if (!(fabs(w105) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w8;
+      double w9;
+      double w10;
+      double w11;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w40;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
+      double w48;
+      double w49;
+      double w50;
+      double w51;
+      double w52;
+      double w53;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      double w81;
+      double w82;
+      double w83;
+      double w84;
+      double w85;
+      double w86;
+      double w87;
+      double w88;
+      double w89;
+      double w90;
+      double w91;
+      double w92;
+      double w93;
+      double w94;
+      double w95;
+      double w96;
+      double w97;
+      double w98;
+      double w99;
+      double w100;
+      double w101;
+      double w102;
+      w0 = xa[1];
+      out[0] = w0;
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w8 = w4 / w7;
+      w9 = q[1];
+      w10 = cos(w5);
+      w11 = w9 * w10;
+      w12 = w8 + w11;
+      out[1] = w12;
+      w13 = q[15];
+      w14 = umax[0];
+      w15 = -w14;
+      w16 = q[2];
+      w17 = w16 * w7;
+      w18 = ref[3];
+      w19 = xa[3];
+      w20 = w18 + w19;
+      w21 = q[3];
+      w22 = ref[1];
+      w23 = w0 - w22;
+      w24 = w21 * w23;
+      w25 = w20 + w24;
+      w26 = q[4];
+      w27 = ref[2];
+      w28 = w8 - w27;
+      w29 = w28 + w11;
+      w30 = w26 * w29;
+      w31 = w25 + w30;
+      w32 = q[9];
+      w33 = q[5];
+      w34 = ref[0];
+      w35 = w34 - w5;
+      w36 = w33 * w35;
+      w37 = w27 + w36;
+      w38 = q[6];
+      w39 = w22 - w0;
+      w40 = w38 * w39;
+      w41 = w37 + w40;
+      w42 = q[7];
+      w43 = w42 * w10;
+      w44 = w41 + w43;
+      w45 = q[8];
+      w46 = w45 * w3;
+      w47 = w46 / w7;
+      w48 = w44 + w47;
+      w49 = fabs(w48);
+      w50 = sqrt(w49);
+      w51 = w32 * w50;
+      w52 = w5 - w34;
+      w53 = w33 * w52;
+      w54 = w53 - w27;
+      w55 = w38 * w23;
+      w56 = w54 + w55;
+      w57 = w56 + w8;
+      w58 = w57 + w11;
+      w59 = (w58 < 0.0) ? -1.0 : ((w58 > 0.0) ? 1.0 : 0.0);
+      w60 = w51 * w59;
+      w61 = w31 + w60;
+      w62 = q[14];
+      w63 = q[10];
+      w64 = w63 * w0;
+      w65 = q[11];
+      w66 = w65 * w3;
+      w67 = w66 * w10;
+      w68 = q[12];
+      w69 = w7 * w7;
+      w70 = w68 * w69;
+      w71 = w67 + w70;
+      w72 = w64 * w71;
+      w73 = q[13];
+      w74 = w73 * w3;
+      w75 = w74 * w6;
+      w76 = w72 + w75;
+      w77 = w62 * w76;
+      w78 = w7 * w6;
+      w79 = w77 / w78;
+      w80 = w61 + w79;
+      w81 = w17 * w80;
+      w82 = w81 / w2;
+      w83 = (w15 > w82) ? w15 : w82;
+      w84 = (w14 < w83) ? w14 : w83;
+      w85 = w13 * w84;
+      w86 = q[16];
+      w87 = w86 * w2;
+      w88 = w85 + w87;
+      out[2] = w88;
+      w89 = fabs(w58);
+      w90 = sqrt(w89);
+      w91 = w32 * w90;
+      w92 = w91 * w59;
+      w93 = w31 + w92;
+      w94 = w93 + w79;
+      w95 = w17 * w94;
+      w96 = w95 / w2;
+      w97 = fabs(w96);
+      w98 = (w97 <= w14) ? 1.0 : 0.0;
+      w99 = q[17];
+      w100 = w99 * w59;
+      w101 = -w100;
+      w102 = (w98 > 0.5) ? w101 : 0.0;
+      out[3] = w102;
+      out[4] = w84;
+      status = MAGLEV_OK;
+    }
+  }
+  return status;
 }
 
 /* ref_bezier: polynomials in tau = min(1, max(0, g(t))) */
@@ -3288,14 +4372,14 @@ static inline int maglev_sim_ref_sine_adv(double t, int st_p, const double *q,
 }
 
 /* the checks of the fused stage's wrapper that depend on the stage's values (outputs
- * 0, 4: finite at a finite state, not tested; u = o[3]: non-finite fails the blow-up test) */
-static inline int maglev_sim_check(const double *o)
+ * 0, 4: finite at a finite state, not tested; u = o[3]: non-finite fails the blow-up test);
+ * ks: the stage kernel's status (its guards: the gap, then p, each tested before
+ * the divisions by it) */
+static inline int maglev_sim_check(const double *o, int ks)
 {
   int s;
-  if (!(fabs(o[4]) >= MAGLEV_SIN_MIN)) {
-    s = MAGLEV_ERR_SINGULAR;
-  } else if (!(fabs(o[5]) >= MAGLEV_P_MIN)) {
-    s = MAGLEV_ERR_LOW_GAIN;
+  if (ks != MAGLEV_OK) {
+    s = ks;
   } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[5] - o[5])) == 0))) {
     s = MAGLEV_ERR_OVERFLOW;
   } else if (!(fabs(o[3]) <= MAGLEV_BLOWUP)) {
@@ -3334,7 +4418,7 @@ static inline int maglev_sim_state_finite(const double *x)
  * at the step's start), in the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
 static inline int maglev_sim_stage_status(int i_pos, int g_pos, const double *xs,
-                                     const double *o, int st_ref)
+                                     const double *o, int ks, int st_ref)
 {
   int s;
   if (maglev_sim_crossed(i_pos, g_pos, xs[2], o[4]) != 0) {
@@ -3344,20 +4428,20 @@ static inline int maglev_sim_stage_status(int i_pos, int g_pos, const double *xs
   } else if (maglev_sim_state_finite(xs) == 0) {
     s = MAGLEV_ERR_NONFINITE;
   } else {
-    s = maglev_sim_check(o);
+    s = maglev_sim_check(o, ks);
   }
   return s;
 }
 
 /* the checks of the fused stage's wrapper that depend on the stage's values (outputs
- * 0, 5: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test) */
-static inline int maglev_sim_check_nested_integral(const double *o)
+ * 0, 5: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test);
+ * ks: the stage kernel's status (its guards: the gap, then p, each tested before
+ * the divisions by it) */
+static inline int maglev_sim_check_nested_integral(const double *o, int ks)
 {
   int s;
-  if (!(fabs(o[5]) >= MAGLEV_SIN_MIN)) {
-    s = MAGLEV_ERR_SINGULAR;
-  } else if (!(fabs(o[6]) >= MAGLEV_P_MIN)) {
-    s = MAGLEV_ERR_LOW_GAIN;
+  if (ks != MAGLEV_OK) {
+    s = ks;
   } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[3] - o[3]) + (o[6] - o[6])) == 0))) {
     s = MAGLEV_ERR_OVERFLOW;
   } else if (!(fabs(o[4]) <= MAGLEV_BLOWUP)) {
@@ -3372,7 +4456,7 @@ static inline int maglev_sim_check_nested_integral(const double *o)
  * at the step's start), in the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
 static inline int maglev_sim_stage_status_nested_integral(int i_pos, int g_pos, const double *xs,
-                                     const double *o, int st_ref)
+                                     const double *o, int ks, int st_ref)
 {
   int s;
   if (maglev_sim_crossed(i_pos, g_pos, xs[2], o[5]) != 0) {
@@ -3382,20 +4466,20 @@ static inline int maglev_sim_stage_status_nested_integral(int i_pos, int g_pos, 
   } else if (maglev_sim_state_finite(xs) == 0) {
     s = MAGLEV_ERR_NONFINITE;
   } else {
-    s = maglev_sim_check_nested_integral(o);
+    s = maglev_sim_check_nested_integral(o, ks);
   }
   return s;
 }
 
 /* the checks of the fused stage's wrapper that depend on the stage's values (outputs
- * 0, 5: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test) */
-static inline int maglev_sim_check_super_twisting(const double *o)
+ * 0, 5: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test);
+ * ks: the stage kernel's status (its guards: the gap, then p, each tested before
+ * the divisions by it) */
+static inline int maglev_sim_check_super_twisting(const double *o, int ks)
 {
   int s;
-  if (!(fabs(o[5]) >= MAGLEV_SIN_MIN)) {
-    s = MAGLEV_ERR_SINGULAR;
-  } else if (!(fabs(o[6]) >= MAGLEV_P_MIN)) {
-    s = MAGLEV_ERR_LOW_GAIN;
+  if (ks != MAGLEV_OK) {
+    s = ks;
   } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[3] - o[3]) + (o[6] - o[6])) == 0))) {
     s = MAGLEV_ERR_OVERFLOW;
   } else if (!(fabs(o[4]) <= MAGLEV_BLOWUP)) {
@@ -3410,7 +4494,7 @@ static inline int maglev_sim_check_super_twisting(const double *o)
  * at the step's start), in the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
 static inline int maglev_sim_stage_status_super_twisting(int i_pos, int g_pos, const double *xs,
-                                     const double *o, int st_ref)
+                                     const double *o, int ks, int st_ref)
 {
   int s;
   if (maglev_sim_crossed(i_pos, g_pos, xs[2], o[5]) != 0) {
@@ -3420,7 +4504,7 @@ static inline int maglev_sim_stage_status_super_twisting(int i_pos, int g_pos, c
   } else if (maglev_sim_state_finite(xs) == 0) {
     s = MAGLEV_ERR_NONFINITE;
   } else {
-    s = maglev_sim_check_super_twisting(o);
+    s = maglev_sim_check_super_twisting(o, ks);
   }
   return s;
 }
@@ -3442,6 +4526,7 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -3455,6 +4540,7 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -3465,6 +4551,10 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -3482,7 +4572,7 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_nested(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_nested(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -3501,7 +4591,7 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -3540,16 +4630,15 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_nested(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -3558,13 +4647,13 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_nested(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -3573,15 +4662,15 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_nested(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_nested(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -3590,7 +4679,8 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -3627,6 +4717,7 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -3640,6 +4731,7 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -3650,6 +4742,10 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -3667,7 +4763,7 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_nested_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_nested_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -3686,7 +4782,7 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -3725,16 +4821,15 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -3743,13 +4838,13 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -3758,15 +4853,15 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_nested_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_nested_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -3775,7 +4870,8 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -3814,6 +4910,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -3827,6 +4924,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -3837,6 +4935,10 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -3854,7 +4956,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_nested(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_nested(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -3873,7 +4975,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -3912,16 +5014,15 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_nested(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -3930,13 +5031,13 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_nested(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -3945,15 +5046,15 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_nested(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_nested(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -3962,7 +5063,8 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4002,6 +5104,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4015,6 +5118,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -4025,6 +5129,10 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4042,7 +5150,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_nested_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_nested_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4061,7 +5169,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -4100,16 +5208,15 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4118,13 +5225,13 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4133,15 +5240,15 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_nested_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_nested_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -4150,7 +5257,8 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4188,6 +5296,7 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4201,6 +5310,7 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -4211,6 +5321,10 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4228,7 +5342,7 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_sliding(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_sliding(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4247,7 +5361,7 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -4286,16 +5400,15 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4304,13 +5417,13 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4319,15 +5432,15 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_sliding(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_sliding(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -4336,7 +5449,8 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4373,6 +5487,7 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4386,6 +5501,7 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -4396,6 +5512,10 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4413,7 +5533,7 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_sliding_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_sliding_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4432,7 +5552,7 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -4471,16 +5591,15 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4489,13 +5608,13 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4504,15 +5623,15 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_sliding_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_sliding_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -4521,7 +5640,8 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4560,6 +5680,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4573,6 +5694,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -4583,6 +5705,10 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4600,7 +5726,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_sliding(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_sliding(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4619,7 +5745,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -4658,16 +5784,15 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4676,13 +5801,13 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4691,15 +5816,15 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_sliding(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_sliding(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -4708,7 +5833,8 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4748,6 +5874,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4761,6 +5888,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -4771,6 +5899,10 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4788,7 +5920,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_sliding_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_sliding_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4807,7 +5939,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -4846,16 +5978,15 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4864,13 +5995,13 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4879,15 +6010,15 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_sliding_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_sliding_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -4896,7 +6027,8 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -4934,6 +6066,7 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -4947,6 +6080,7 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -4957,6 +6091,10 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -4974,7 +6112,7 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_linearizing(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_linearizing(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -4993,7 +6131,7 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -5032,16 +6170,15 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5050,13 +6187,13 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5065,15 +6202,15 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_linearizing(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_linearizing(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5082,7 +6219,8 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -5119,6 +6257,7 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5132,6 +6271,7 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -5142,6 +6282,10 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5159,7 +6303,7 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_linearizing_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_linearizing_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5178,7 +6322,7 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -5217,16 +6361,15 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5235,13 +6378,13 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5250,15 +6393,15 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5267,7 +6410,8 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -5306,6 +6450,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5319,6 +6464,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -5329,6 +6475,10 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5346,7 +6496,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_linearizing(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_linearizing(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5365,7 +6515,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -5404,16 +6554,15 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5422,13 +6571,13 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5437,15 +6586,15 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_linearizing(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_linearizing(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5454,7 +6603,8 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -5494,6 +6644,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5507,6 +6658,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -5517,6 +6669,10 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5534,7 +6690,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_linearizing_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_linearizing_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5553,7 +6709,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -5592,16 +6748,15 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5610,13 +6765,13 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5625,15 +6780,15 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5642,7 +6797,8 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -5680,6 +6836,7 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5693,6 +6850,7 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -5703,6 +6861,10 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5720,7 +6882,7 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_lqr(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_lqr(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5739,7 +6901,7 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -5778,16 +6940,15 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_lqr(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5796,13 +6957,13 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_lqr(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5811,15 +6972,15 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_lqr(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_lqr(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5828,7 +6989,8 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -5865,6 +7027,7 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -5878,6 +7041,7 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -5888,6 +7052,10 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -5905,7 +7073,7 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_lqr_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_lqr_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -5924,7 +7092,7 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -5963,16 +7131,15 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5981,13 +7148,13 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5996,15 +7163,15 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_lqr_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_lqr_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6013,7 +7180,8 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6052,6 +7220,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6065,6 +7234,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -6075,6 +7245,10 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -6092,7 +7266,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_lqr(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_lqr(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -6111,7 +7285,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -6150,16 +7324,15 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_lqr(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6168,13 +7341,13 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_lqr(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6183,15 +7356,15 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_lqr(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_lqr(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6200,7 +7373,8 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6240,6 +7414,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6253,6 +7428,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -6263,6 +7439,10 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -6280,7 +7460,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_lqr_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_lqr_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -6299,7 +7479,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -6338,16 +7518,15 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6356,13 +7535,13 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6371,15 +7550,15 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_lqr_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_lqr_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6388,7 +7567,8 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6426,6 +7606,7 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6439,6 +7620,7 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -6449,6 +7631,10 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -6466,7 +7652,7 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_sliding_bl(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_sliding_bl(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -6485,7 +7671,7 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -6524,16 +7710,15 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6542,13 +7727,13 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6557,15 +7742,15 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_sliding_bl(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_sliding_bl(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6574,7 +7759,8 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6611,6 +7797,7 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6624,6 +7811,7 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -6634,6 +7822,10 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -6651,7 +7843,7 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -6670,7 +7862,7 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -6709,16 +7901,15 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6727,13 +7918,13 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6742,15 +7933,15 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6759,7 +7950,8 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6798,6 +7990,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6811,6 +8004,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -6821,6 +8015,10 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -6838,7 +8036,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_sliding_bl(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_sliding_bl(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -6857,7 +8055,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -6896,16 +8094,15 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6914,13 +8111,13 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6929,15 +8126,15 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_sliding_bl(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_sliding_bl(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6946,7 +8143,8 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -6986,6 +8184,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -6999,6 +8198,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
@@ -7009,6 +8209,10 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -7026,7 +8230,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
@@ -7045,7 +8249,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check(o);
+      status = maglev_sim_check(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -7084,16 +8288,15 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
     xs[1] = x[1] + 0.5 * dt * k1[1];
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7102,13 +8305,13 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     k2[0] = o[0];
     k2[1] = o[1];
     k2[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
-    maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7117,15 +8320,15 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     k3[0] = o[0];
     k3[1] = o[1];
     k3[2] = o[2];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
     xs[1] = x[1] + 1.0 * dt * k3[1];
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -7134,7 +8337,8 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     k4[0] = o[0];
     k4[1] = o[1];
     k4[2] = o[2];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -7172,6 +8376,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -7185,6 +8390,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
@@ -7195,6 +8401,10 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -7212,7 +8422,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_nested_integral(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_nested_integral(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -7231,7 +8441,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check_nested_integral(o);
+      status = maglev_sim_check_nested_integral(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -7271,8 +8481,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -7280,8 +8489,8 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7291,14 +8500,14 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7308,7 +8517,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -7316,8 +8525,8 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_nested_integral(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_nested_integral(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -7327,7 +8536,8 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -7365,6 +8575,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -7378,6 +8589,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
@@ -7388,6 +8600,10 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -7405,7 +8621,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -7424,7 +8640,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check_nested_integral(o);
+      status = maglev_sim_check_nested_integral(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -7464,8 +8680,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -7473,8 +8688,8 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7484,14 +8699,14 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7501,7 +8716,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -7509,8 +8724,8 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -7520,7 +8735,8 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -7560,6 +8776,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -7573,6 +8790,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
@@ -7583,6 +8801,10 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -7600,7 +8822,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_nested_integral(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_nested_integral(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -7619,7 +8841,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check_nested_integral(o);
+      status = maglev_sim_check_nested_integral(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -7659,8 +8881,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -7668,8 +8889,8 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7679,14 +8900,14 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7696,7 +8917,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -7704,8 +8925,8 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_nested_integral(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_nested_integral(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -7715,7 +8936,8 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -7756,6 +8978,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -7769,6 +8992,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
@@ -7779,6 +9003,10 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -7796,7 +9024,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -7815,7 +9043,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check_nested_integral(o);
+      status = maglev_sim_check_nested_integral(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -7855,8 +9083,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -7864,8 +9091,8 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7875,14 +9102,14 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7892,7 +9119,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -7900,8 +9127,8 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -7911,7 +9138,8 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -7950,6 +9178,7 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -7963,6 +9192,7 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
@@ -7973,6 +9203,10 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -7990,7 +9224,7 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_super_twisting(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_super_twisting(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -8009,7 +9243,7 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check_super_twisting(o);
+      status = maglev_sim_check_super_twisting(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -8049,8 +9283,7 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -8058,8 +9291,8 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_super_twisting(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8069,14 +9302,14 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    maglev_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_super_twisting(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8086,7 +9319,7 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -8094,8 +9327,8 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_super_twisting(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_super_twisting(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -8105,7 +9338,8 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -8143,6 +9377,7 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
   double r1[MAGLEV_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -8156,6 +9391,7 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
@@ -8166,6 +9402,10 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -8183,7 +9423,7 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
     } else {
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
-    maglev_sim_stage_super_twisting_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_super_twisting_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -8202,7 +9442,7 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check_super_twisting(o);
+      status = maglev_sim_check_super_twisting(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -8242,8 +9482,7 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -8251,8 +9490,8 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
-    maglev_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8262,14 +9501,14 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    maglev_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8279,7 +9518,7 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -8287,8 +9526,8 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
-    maglev_sim_stage_super_twisting_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_super_twisting_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -8298,7 +9537,8 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -8338,6 +9578,7 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -8351,6 +9592,7 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
@@ -8361,6 +9603,10 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -8378,7 +9624,7 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_super_twisting(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_super_twisting(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -8397,7 +9643,7 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check_super_twisting(o);
+      status = maglev_sim_check_super_twisting(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -8437,8 +9683,7 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -8446,8 +9691,8 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_super_twisting(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8457,14 +9702,14 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    maglev_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_super_twisting(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8474,7 +9719,7 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -8482,8 +9727,8 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_super_twisting(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_super_twisting(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -8493,7 +9738,8 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -8534,6 +9780,7 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
   double sch[2];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -8547,6 +9794,7 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
@@ -8557,6 +9805,10 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -8574,7 +9826,7 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
     } else {
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
-    maglev_sim_stage_super_twisting_nom(x, r0, &umax, q, o);
+    ks = maglev_sim_stage_super_twisting_nom(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
@@ -8593,7 +9845,7 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
       status = st_par;
     }
     if (status == MAGLEV_OK) {
-      status = maglev_sim_check_super_twisting(o);
+      status = maglev_sim_check_super_twisting(o, ks);
     }
     if (status != MAGLEV_OK) {
       break;
@@ -8633,8 +9885,7 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     xs[0] = x[0] + 0.5 * dt * k1[0];
@@ -8642,8 +9893,8 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
     xs[2] = x[2] + 0.5 * dt * k1[2];
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
-    maglev_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8653,14 +9904,14 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
     k2[1] = o[1];
     k2[2] = o[2];
     k2[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     xs[0] = x[0] + 0.5 * dt * k2[0];
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
-    maglev_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_rh);
+    ks = maglev_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8670,7 +9921,7 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
     k3[1] = o[1];
     k3[2] = o[2];
     k3[3] = o[3];
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     xs[0] = x[0] + 1.0 * dt * k3[0];
@@ -8678,8 +9929,8 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
     xs[2] = x[2] + 1.0 * dt * k3[2];
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
-    maglev_sim_stage_super_twisting_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, st_r1);
+    ks = maglev_sim_stage_super_twisting_nom(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -8689,7 +9940,8 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
     k4[1] = o[1];
     k4[2] = o[2];
     k4[3] = o[3];
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
     x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
     x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
@@ -8824,7 +10076,7 @@ static int maglev_sim_held(int controller, int reference, const double *x0,
   static const double w_stage[4] = {1.0, 2.0, 2.0, 1.0};
   double x[MAGLEV_NX], xs[MAGLEV_NX], k[4][MAGLEV_NX];
   double z[1], zdot[1]; /* the controller's states (if any), z(0) = 0 */
-  double energy = 0.0, e_step = 0.0, sum_e2 = 0.0, max_u = 0.0, e_last = 0.0, u_held = 0.0;
+  double energy = 0.0, e_step = 0.0, e_sum, sum_e2 = 0.0, max_u = 0.0, e_last = 0.0, u_held = 0.0;
   double t_stop = 0.0;
   long step, rows = 0;
   int status = MAGLEV_OK, i, j;
@@ -8891,7 +10143,7 @@ static int maglev_sim_held(int controller, int reference, const double *x0,
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
+    e_sum = 0.0;
     for (j = 0; j < 4; ++j) {
       double us = u_held;
       const double ts = t + c_stage[j] * dt;
@@ -8905,8 +10157,9 @@ static int maglev_sim_held(int controller, int reference, const double *x0,
         t_stop = ts;
         break;
       }
-      e_step += dt * w_stage[j] * us * us / 6.0;
+      e_sum += w_stage[j] * us * us;
     }
+    e_step = dt / 6.0 * e_sum;
     if (status != MAGLEV_OK) {
       break;
     }

@@ -16,7 +16,9 @@ __all__ = ["LOOP", "HELD", "CARRY", "BATCH"]
 # checked loop it replaced, with the reference evaluated once per distinct time: stages 2
 # and 3 share t + dt/2, and the last stage runs at the next step's time (step + 1) dt, so
 # its reference is the next step's (CARRY).  The loops over the state's components are
-# written out by sim_loop.unroll.  The
+# written out by sim_loop.unroll.  The stage kernel checks the gap, then the input gain
+# p, before what divides by them (its status ks; on failure only those two outputs are
+# written) and the loop reports ks in its stop-reason order (H_check).  The
 # checks at the end of a step (zero-current crossing) are made at the start of the next
 # one, where the kernel has the new gap, before anything of the new step is reported.
 LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, int st_par,
@@ -36,6 +38,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
   double r1[MPX_NREF];
   double energy = 0.0;
   double e_step = 0.0;
+  double e_sum;
   double sum_e2 = 0.0;
   double max_u = 0.0;
   double e_last = 0.0;
@@ -49,6 +52,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
   int carry = 0;
   int i_pos = 0;
   int g_pos = 0;
+  int ks;
   int i;
 
   for (i = 0; i < MPX_NX; ++i) {
@@ -59,6 +63,10 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     r0[i] = 0.0;
     rh[i] = 0.0;
     r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
   }
   for (step = 0; step <= n_steps; ++step) {
     const double t = (double)step * dt;
@@ -75,7 +83,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     } else {
       st_r0 = REF_(t, st_ref, qr, r0);
     }
-    STAGE_(x, r0, &umax, q, o);
+    ks = STAGE_(x, r0, &umax, q, o);
     if (step > 0) {
       /* end of the previous step: did it step over the zero current? */
       if (H_crossed(i_pos, g_pos, x[IC_], o[IGAP_]) != 0) {
@@ -94,7 +102,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
       status = st_par;
     }
     if (status == MPX_OK) {
-      status = H_check(o);
+      status = H_check(o, ks);
     }
     if (status != MPX_OK) {
       break;
@@ -133,16 +141,15 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
-    e_step += dt * 1.0 * u0 * u0 / 6.0;
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
     /* stage 2 at t + dt/2 */
     ts = t + 0.5 * dt;
     for (i = 0; i < MPX_NX; ++i) {
       xs[i] = x[i] + 0.5 * dt * k1[i];
     }
     st_rh = REF_(ts, st_ref, qr, rh);
-    STAGE_(xs, rh, &umax, q, o);
-    status = H_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = STAGE_(xs, rh, &umax, q, o);
+    status = H_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MPX_OK) {
       t_stop = ts;
       break;
@@ -151,13 +158,13 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     for (i = 0; i < MPX_NX; ++i) {
       k2[i] = o[i];
     }
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 3 at t + dt/2: the same reference */
     for (i = 0; i < MPX_NX; ++i) {
       xs[i] = x[i] + 0.5 * dt * k2[i];
     }
-    STAGE_(xs, rh, &umax, q, o);
-    status = H_stage_status(i_pos, g_pos, xs, o, st_rh);
+    ks = STAGE_(xs, rh, &umax, q, o);
+    status = H_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MPX_OK) {
       t_stop = ts;
       break;
@@ -166,15 +173,15 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     for (i = 0; i < MPX_NX; ++i) {
       k3[i] = o[i];
     }
-    e_step += dt * 2.0 * us * us / 6.0;
+    e_sum += 2.0 * us * us;
     /* stage 4 at t + dt */
     t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
     for (i = 0; i < MPX_NX; ++i) {
       xs[i] = x[i] + 1.0 * dt * k3[i];
     }
     st_r1 = REF_(t4, st_ref, qr, r1);
-    STAGE_(xs, r1, &umax, q, o);
-    status = H_stage_status(i_pos, g_pos, xs, o, st_r1);
+    ks = STAGE_(xs, r1, &umax, q, o);
+    status = H_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MPX_OK) {
       t_stop = t4;
       break;
@@ -183,7 +190,8 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     for (i = 0; i < MPX_NX; ++i) {
       k4[i] = o[i];
     }
-    e_step += dt * 1.0 * us * us / 6.0;
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
     for (i = 0; i < MPX_NX; ++i) {
       x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
     }
@@ -217,7 +225,7 @@ HELD = r"""static int H_held(int controller, int reference, const double *x0,
   static const double w_stage[4] = {1.0, 2.0, 2.0, 1.0};
   double x[MPX_NX], xs[MPX_NX], k[4][MPX_NX];
   double z[NZ_], zdot[NZ_]; /* the controller's states (if any), z(0) = 0 */
-  double energy = 0.0, e_step = 0.0, sum_e2 = 0.0, max_u = 0.0, e_last = 0.0, u_held = 0.0;
+  double energy = 0.0, e_step = 0.0, e_sum, sum_e2 = 0.0, max_u = 0.0, e_last = 0.0, u_held = 0.0;
   double t_stop = 0.0;
   long step, rows = 0;
   int status = MPX_OK, i, j;
@@ -284,7 +292,7 @@ HELD = r"""static int H_held(int controller, int reference, const double *x0,
       break;
     }
     /* one RK4 step; its energy counts only if the whole step succeeds */
-    e_step = 0.0;
+    e_sum = 0.0;
     for (j = 0; j < 4; ++j) {
       double us = u_held;
       const double ts = t + c_stage[j] * dt;
@@ -298,8 +306,9 @@ HELD = r"""static int H_held(int controller, int reference, const double *x0,
         t_stop = ts;
         break;
       }
-      e_step += dt * w_stage[j] * us * us / 6.0;
+      e_sum += w_stage[j] * us * us;
     }
+    e_step = dt / 6.0 * e_sum;
     if (status != MPX_OK) {
       break;
     }

@@ -24,8 +24,9 @@ the state, the reference and the kernel outputs at every stage.  The sampled-dat
 (zero-order hold) mode calls the checked API.
 
 This module's job: the public :func:`render_simulator` and the simulator's header; it
-assembles the C source from :mod:`.sim_kernels` (the split kernels and parameter
-checks), :mod:`.sim_loop` (per-stage checks, loops, dispatch, entry points) and
+assembles the C source from :mod:`.sim_kernels` (the stage kernels and parameter
+checks; the splitting in :mod:`.sim_split`, the references in :mod:`.sim_refs`),
+:mod:`.sim_loop` (per-stage checks, loops, dispatch, entry points) and
 :mod:`.sim_templates` (the fixed C text of the loops).
 """
 
@@ -143,7 +144,8 @@ def render_simulator(plant, specs, dhash) -> dict[str, str]:
     stage_specs = [by_name[f"stage_{c.name}"] for c in ctrls]
     lay = stage_layout(stage_specs)
 
-    C = [banner, "#include <float.h>", "#include <math.h>", "#include <stddef.h>", "",
+    C = [banner, "#include <float.h>", "#include <math.h>", "#include <stddef.h>",
+         "#include <string.h>", "",
          f'#include "{stem}_sim.h"', "",
          *ieee_guard(f"{stem}_sim.c")]
     C += [f"#define {mp}SIM_NO {lay.n_all} /* stage kernel outputs: xdot, u, gap, p */", "",

@@ -435,10 +435,16 @@ PINNED: dict[tuple[str, str], dict[str, int]] = {
     },
 }
 
-# the later additions (tick-count entry points, nested_integral, super_twisting), in their own module
-from .static_pins_added import NESTED_INTEGRAL, SUPER_TWISTING, TICKS  # noqa: E402
+# the later additions (tick-count entry points, nested_integral, super_twisting, the
+# bit-pattern all_finite), in their own module
+from .static_pins_added import (  # noqa: E402  (data after PINNED)
+    ALL_FINITE,
+    NESTED_INTEGRAL,
+    SUPER_TWISTING,
+    TICKS,
+)
 from .static_pins_limits import LIMITED  # noqa: E402  (the *_limited entry points)
 
-for _block in (TICKS, NESTED_INTEGRAL, SUPER_TWISTING, LIMITED):
+for _block in (TICKS, NESTED_INTEGRAL, SUPER_TWISTING, LIMITED, ALL_FINITE):
     for _key, _sites in _block.items():
         PINNED.setdefault(_key, {}).update(_sites)

@@ -382,18 +382,34 @@ class VectorValue:
 def c_range_helpers(prec, h: str) -> str:
     """C source of ``<h>all_finite`` and ``<h>all_positive`` (positive *normal*) for type T.
 
-    ``all_finite`` uses only ``isfinite`` (no comparison with a NaN, which would raise
-    FE_INVALID); ``all_positive`` is called on finite vectors only.
+    ``all_finite`` tests the bit pattern (exponent field all ones: infinity or NaN),
+    copied by ``memcpy`` into an unsigned integer of the same width: integer operations
+    only, so no compiler can turn it into a floating-point comparison.  GCC 12 at -O2
+    vectorised the former ``isfinite()`` loop into packed ordered compares, which raise
+    FE_INVALID on a quiet NaN (docs/C_CONTRACT.md); the integer test is also immune to
+    fast-math (which the sources refuse anyway).  The source needs ``<stdint.h>`` and
+    ``<string.h>`` and IEEE 754 binary64 / binary32 types (a build requirement of the
+    library, docs/C_CONTRACT.md).  ``all_positive`` is called on finite vectors only.
     """
     T = prec.ctype
-    lo = _C_LIMITS["double" if T == "double" else "float"][0]
+    dbl = T == "double"
+    lo = _C_LIMITS["double" if dbl else "float"][0]
+    U, mask, fmt = (("uint64_t", "0x7FF0000000000000ULL", "binary64") if dbl else
+                    ("uint32_t", "0x7F800000U", "binary32"))
     return f"""
+/* infinity or NaN <=> exponent field all ones (IEEE 754 {fmt}, a build requirement):
+   an integer test of the bit pattern, which no compiler turns into a floating-point
+   compare (GCC vectorised isfinite() into packed ordered compares, raising FE_INVALID
+   on a quiet NaN) */
 static int {h}all_finite(const {T} *v, int n)
 {{
+  const {U} exponent = {mask}; /* the exponent field */
   int i;
   int ok = 1;
   for (i = 0; i < n; ++i) {{
-    if (isfinite(v[i]) == 0) {{
+    {U} bits;
+    (void)memcpy(&bits, &v[i], sizeof(bits));
+    if ((bits & exponent) == exponent) {{
       ok = 0;
     }}
   }}
