@@ -109,14 +109,13 @@ class SimulatorRun:
         return (b[:k], self._x_rows[:k], b[r:r + k], b[2 * r:2 * r + k], b[3 * r:3 * r + k])
 
     def reference_count(self) -> int:
-        """``sys.getrefcount`` of the block while no view of the logs exists (its run's
-        own references), as :meth:`RunPool.take` counts it."""
+        """The block's ``sys.getrefcount`` with no view of the logs (:meth:`RunPool.take`)."""
         return sys.getrefcount(self._block)
 
 
 def c_addresses(addresses) -> tuple:
-    """Integer addresses as ``c_void_p`` objects (ctypes passes them without converting)."""
-    return tuple(ctypes.c_void_p(a) for a in addresses)
+    """Integer addresses as ``c_void_p`` (ctypes passes them without converting)."""
+    return tuple(map(ctypes.c_void_p, addresses))
 
 
 #: runs of at most this many rows are pooled by :meth:`MaglevLibrary.simulate_logs`
@@ -128,11 +127,10 @@ POOL_DEPTH = 4
 class RunPool:
     """Simulator runs (log blocks) for reuse once every view of their logs is gone.
 
-    A run is free when nothing but itself refers to its block: every NumPy view of the
-    logs refers to the block (NumPy makes a view of a view refer to it too), so the
-    block's reference count says whether a result of an earlier call is still alive.
-    Each thread has its own runs, and a run is marked busy from :meth:`take` until the
-    views of its new logs exist (:meth:`release`).
+    A run is free when only it refers to its block: every NumPy view of the logs (and a
+    view of a view) refers to the block, so its reference count tells whether a result of
+    an earlier call lives.  Runs are per thread; ``busy`` from :meth:`take` until the
+    views of the new logs exist (the caller resets it).
     """
 
     def __init__(self, depth: int = POOL_DEPTH):
@@ -160,11 +158,6 @@ class RunPool:
         if len(kept) < self.depth:
             kept.append(run)
         return run
-
-    @staticmethod
-    def release(run: SimulatorRun) -> None:
-        """``run`` may be taken again once the views of its logs are gone."""
-        run.busy = False
 
 
 _POOL = RunPool()
@@ -367,7 +360,7 @@ class MaglevLibrary:
             *metrics, k = struct.unpack_from("5dl", run._buf, offset)
             logs = run.logs(k)
         finally:
-            _POOL.release(run)
+            run.busy = False  # free again once the views of these logs are gone
         return status, metrics, logs
 
     def simulate_batch(self, controller: int, reference: int, x0, plant_sim, plant_ctrl, gains,
