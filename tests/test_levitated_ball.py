@@ -211,9 +211,9 @@ def _lqr_gains(rng, n):
 
 
 def _controller(name):
-    """The controller a function belongs to (``stage_lqr`` -> ``lqr``), or None."""
+    """The controller a function belongs to (``stage_lqr``, ``lqr_limited`` -> ``lqr``), or None."""
     base = name.removeprefix("stage_")
-    for suffix in ("_lyapunov", "_surface", "_deviation"):
+    for suffix in ("_lyapunov", "_surface", "_deviation", "_limited"):
         base = base.removesuffix(suffix)
     return base if base in GAIN_SAMPLERS else None
 
