@@ -125,13 +125,14 @@ ALLOWED = {
             "the validators and the range helpers", sites=_SOURCES + r":{p}(?!k_)\w+"),
     ),
     ("clang-tidy", "readability-function-cognitive-complexity"): (Allowance(
-        "the nested_integral kernels (control function and fused stage): the three nested "
+        "the nested_integral kernels (control function, its runtime-limit variant "
+        "nested_integral_limited and fused stage): the three nested "
         "saturations of the four-integrator chain and the anti-windup switch (z' = e1 only "
         "while the voltage is not clipped) are printed from the derivation as branches of "
         "one straight-line expression graph; splitting them into functions would put the "
         "generator's structure, not the law's, into the C, and the parity tests check the "
         "kernel against the derivation branch by branch",
-        sites=_SOURCES + r":{p}k_(?:stage_)?nested_integral"),),
+        sites=_SOURCES + r":{p}k_(?:stage_)?nested_integral(?:_limited)?"),),
     ("clang-tidy", "readability-magic-numbers"): (
         Allowance(
             "the numeric constants of the kernels are coefficients of the derived expressions "

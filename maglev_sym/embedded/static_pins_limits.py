@@ -6,7 +6,9 @@ whose reasons apply unchanged), as the plain controller functions they extend: t
 kernels' single-letter CasADi work variables and literal coefficients, the public
 functions' external linkage (8.7, unusedFunction: called by the application), the
 header's interface macros LEN_limits / DEFAULT_limits (2.5), and the validator
-``valid_limits`` (its one-letter argument ``v``, as every validator). Measured with
+``valid_limits`` (its one-letter argument ``v``, as every validator), and the cognitive
+complexity of ``k_nested_integral_limited`` (the nested_integral law's allowance, whose site
+pattern now names it). Measured with
 ``python -m maglev_sym embedded static-analysis`` on the generated files of this change.
 """
 
