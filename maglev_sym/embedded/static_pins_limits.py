@@ -131,3 +131,36 @@ LIMITED: dict[tuple[str, str], dict[str, int]] = {
         'maglev_f32.c:maglevf_sliding_limited_batch': 1,
     },
 }
+
+# super_twisting_limited (the super_twisting plugin's limited entry points; same kinds and
+# allowances as nested_integral_limited), measured on the merged tree
+for _key, _sites in {
+    ('clang-tidy', 'bugprone-easily-swappable-parameters'): {
+        'maglev.c:maglev_k_super_twisting_limited': 1,
+        'maglev_f32.c:maglevf_k_super_twisting_limited': 1,
+    },
+    ('clang-tidy', 'readability-identifier-length'): {
+        'maglev.c:maglev_k_super_twisting_limited': 11,
+        'maglev.c:maglev_super_twisting_limited': 2,
+        'maglev.c:maglev_super_twisting_limited_batch': 3,
+        'maglev_f32.c:maglevf_k_super_twisting_limited': 11,
+        'maglev_f32.c:maglevf_super_twisting_limited': 2,
+        'maglev_f32.c:maglevf_super_twisting_limited_batch': 3,
+    },
+    ('clang-tidy', 'readability-magic-numbers'): {
+        'maglev.c:maglev_k_super_twisting_limited': 6,
+        'maglev_f32.c:maglevf_k_super_twisting_limited': 6,
+    },
+    ('clang-tidy', 'readability-uppercase-literal-suffix'): {
+        'maglev_f32.c:maglevf_k_super_twisting_limited': 5,
+    },
+    ('cppcheck', 'misra-c2012-8.7'): {
+        'maglev.c:maglev_super_twisting_limited': 1,
+        'maglev_f32.c:maglevf_super_twisting_limited': 1,
+    },
+    ('cppcheck', 'unusedFunction'): {
+        'maglev.c:maglev_super_twisting_limited_batch': 1,
+        'maglev_f32.c:maglevf_super_twisting_limited_batch': 1,
+    },
+}.items():
+    LIMITED.setdefault(_key, {}).update(_sites)
