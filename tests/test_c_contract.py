@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -26,6 +27,9 @@ from maglev_sym.controllers import controllers
 REPO = Path(__file__).resolve().parents[1]
 GEN = REPO / "generated"
 MANIFEST = json.loads((GEN / "manifest.json").read_text())
+#: the harness's output buffer: the longest output of any function (a fixed 8 overflowed
+#: the 14 outputs of nested_integral_lyapunov, unnoticed while every call shared main())
+NOUT = max(len(f["outputs"]) for f in MANIFEST["functions"])
 OK, NONFINITE, PARAM, SINGULAR, LOW_GAIN, DOMAIN, OVERFLOW, NULL = range(8)
 #: functions with a linearizing input (|p| >= P_MIN is checked)
 LOW_GAIN_FUNCTIONS = {"nested", "sliding", "nested_lyapunov", "sliding_surface",
@@ -55,7 +59,18 @@ NOMINAL.update({name: [f.default for f in c.gains.fields] for name, c in control
 # a controller with internal states takes (x, z) as one argument: the nominal x, z = 0
 NOMINAL.update({f"xa_{name}": NOMINAL["x"] + [0.0] * len(c.states)
                 for name, c in controllers().items() if c.states})
-COMPILERS = [c for c in dict.fromkeys([find_compiler(), "gcc", "clang"]) if shutil.which(c)]
+def _distinct_compilers(names):
+    """The names that resolve to different programs (``cc`` is usually gcc: one build)."""
+    seen, out = set(), []
+    for c in names:
+        path = shutil.which(c) if c else None
+        if path and os.path.realpath(path) not in seen:
+            seen.add(os.path.realpath(path))
+            out.append(c)
+    return out
+
+
+COMPILERS = _distinct_compilers(["gcc", "clang", find_compiler()])
 #: (compiler, optimisation) of each harness build: the strict flags' -O2, and GCC at -O3
 #: (more vectorisation; GCC 12 -O2 had vectorised isfinite() into signalling compares)
 BUILDS = [(c, "-O2") for c in COMPILERS] + [(c, "-O3") for c in COMPILERS if c == "gcc"]
@@ -129,32 +144,35 @@ def _lit(v: float, variant: str) -> str:
 
 
 def _harness(cases) -> str:
+    """One small function per case (built at -O0, a single main() of every call would
+    need megabytes of stack), called in order by main()."""
     C = ["#include <errno.h>", "#include <fenv.h>", "#include <math.h>", "#include <stdio.h>",
          '#include "maglev.h"', '#include "maglev_f32.h"', "",
-         "#define NOUT 8", "static int untouched_d(const double *o)",
+         f"#define NOUT {NOUT}", "static int untouched_d(const double *o)",
          "{ int i; for (i = 0; i < NOUT; ++i) { if (!(o[i] == -7777.0)) return 0; } return 1; }",
          "static int untouched_f(const float *o)",
-         "{ int i; for (i = 0; i < NOUT; ++i) { if (!(o[i] == -7777.0f)) return 0; } return 1; }",
-         "int main(void)", "{", "  int s;", "  int fl;", "  int er;", "  int i;",
-         "  double od[NOUT];", "  float of[NOUT];",
-         "  /* positive control: the harness sees a division by zero */",
-         "  { volatile double z = 0.0; volatile double q; feclearexcept(FE_ALL_EXCEPT);",
-         "    q = 1.0 / z; (void)q;",
-         '    printf("control|double|1/0|0|%d|0|1\\n", fetestexcept(FE_DIVBYZERO) != 0); }']
+         "{ int i; for (i = 0; i < NOUT; ++i) { if (!(o[i] == -7777.0f)) return 0; } return 1; }"]
     for k, (name, variant, _what, args, _) in enumerate(cases):
         T, pre, o, un = (("double", "maglev_", "od", "untouched_d") if variant == "double"
                          else ("float", "maglevf_", "of", "untouched_f"))
-        decl = [f"    {T} a{j}[] = {{{', '.join(_lit(v, variant) for v in a)}}};"
+        decl = [f"  {T} a{j}[] = {{{', '.join(_lit(v, variant) for v in a)}}};"
                 for j, a in enumerate(args)]
         call = ", ".join(f"a{j}" for j in range(len(args)))
-        C += ["  {", *decl,
-              f"    for (i = 0; i < NOUT; ++i) {{ {o}[i] = -7777.0{'f' if T == 'float' else ''}; }}",
-              "    feclearexcept(FE_ALL_EXCEPT);", "    errno = 0;",
-              f"    s = {pre}{name}({call}, {o});",
-              "    fl = fetestexcept(FE_DIVBYZERO | FE_INVALID);", "    er = errno;",
-              f'    printf("{name}|{variant}|%d|%d|%d|%d|%d\\n", {k}, s, fl != 0, er, {un}({o}));',
-              "  }"]
-    C += ["  return 0;", "}", ""]
+        C += [f"static void case{k}(void)", "{", "  int s;", "  int fl;", "  int er;", "  int i;",
+              f"  {T} {o}[NOUT];", *decl,
+              f"  for (i = 0; i < NOUT; ++i) {{ {o}[i] = -7777.0{'f' if T == 'float' else ''}; }}",
+              "  feclearexcept(FE_ALL_EXCEPT);", "  errno = 0;",
+              f"  s = {pre}{name}({call}, {o});",
+              "  fl = fetestexcept(FE_DIVBYZERO | FE_INVALID);", "  er = errno;",
+              f'  printf("{name}|{variant}|%d|%d|%d|%d|%d\\n", {k}, s, fl != 0, er, {un}({o}));',
+              "}"]
+    C += ["int main(void)", "{",
+          "  /* positive control: the harness sees a division by zero */",
+          "  { volatile double z = 0.0; volatile double q; feclearexcept(FE_ALL_EXCEPT);",
+          "    q = 1.0 / z; (void)q;",
+          '    printf("control|double|1/0|0|%d|0|1\\n", fetestexcept(FE_DIVBYZERO) != 0); }',
+          *(f"  case{k}();" for k in range(len(cases))),
+          "  return 0;", "}", ""]
     return "\n".join(C)
 
 
@@ -165,9 +183,15 @@ def results(request, tmp_path_factory):
     cases = _cases()
     (d / "h.c").write_text(_harness(cases))
     exe = d / "h"
-    flags = [f for f in STRICT_FLAGS if f not in ("-pedantic", "-O2")] + [opt]
-    subprocess.run([cc, *flags, "-Wno-overflow", f"-I{GEN}", str(d / "h.c"), str(GEN / "maglev.c"),
-                    str(GEN / "maglev_f32.c"), "-o", str(exe), "-lm"], check=True,
+    flags = [f for f in STRICT_FLAGS if f not in ("-pedantic", "-O2")]
+    # the library under test is built at `opt`; the harness (one main() of thousands of
+    # calls, which clang -O2 took 11 min to optimise) at -O0: it only calls and records
+    objs = []
+    for src, o in ((d / "h.c", "-O0"), (GEN / "maglev.c", opt), (GEN / "maglev_f32.c", opt)):
+        objs.append(d / (src.stem + ".o"))
+        subprocess.run([cc, *flags, o, "-Wno-overflow", f"-I{GEN}", "-c", str(src),
+                        "-o", str(objs[-1])], check=True, capture_output=True, text=True)
+    subprocess.run([cc, *map(str, objs), "-o", str(exe), "-lm"], check=True,
                    capture_output=True, text=True)
     lines = subprocess.run([str(exe)], check=True, capture_output=True,
                            text=True).stdout.splitlines()
