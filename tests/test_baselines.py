@@ -38,7 +38,7 @@ from sampling import (
     stage_inputs,
     states,
 )
-from tolerances import assert_close, rounding_scale
+from tolerances import assert_close, assert_parity_with_sympy, rounding_scale
 
 #: the functions of the baseline controllers, named here independently of the registry
 BASELINE_FUNCTIONS = ("linearizing", "lqr", "sliding_bl", "linearizing_lyapunov", "lqr_deviation",
@@ -146,19 +146,8 @@ def test_parity_c_vs_sympy(lib, specs, rng_factory, name):
     (regular, admissible) points are accepted."""
     spec = specs[name]
     args = INPUTS[name](rng_factory(100 + BASELINE_FUNCTIONS.index(name)))
-    out, status = lib.batch(name, *args, check=False)
-    assert np.all(status == OK), np.unique(status, return_counts=True)
+    _, status = assert_parity_with_sympy(lib, spec, name, args)
     assert len(status) >= 1000
-    env = _env(spec, args)
-    syms = list(env)
-    memo = {}
-    for j, (oname, expr) in enumerate(spec.outputs):
-        with np.errstate(all="ignore"):
-            s = np.broadcast_to(np.asarray(sp.lambdify(syms, expr, modules="numpy")(
-                *[env[k] for k in syms]), dtype=float), (len(status),))
-        value, m = rounding_scale(expr, env, memo)
-        assert_close(value, s, m, what=f"{name}.{oname} evaluator vs lambdify")
-        assert_close(out[:, j], s, m, what=f"{name}.{oname} C vs SymPy")
 
 
 def test_parity_samples_straddle_the_boundary_layer(lib, rng_factory):

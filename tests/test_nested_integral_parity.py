@@ -8,9 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import sympy as sp
 from sampling import flat_F, plants, stage_inputs, states
-from tolerances import assert_close, rounding_scale
+from tolerances import assert_parity_with_sympy
 
 N_POINTS = 4000
 T4 = np.array([[1.0, 3, 3, 1], [0, 1, 2, 1], [0, 0, 1, 1], [0, 0, 0, 1]])
@@ -80,19 +79,7 @@ def test_parity_c_vs_sympy(lib, specs, rng_factory, name):
     """|C - SymPy| <= PARITY_RTOL * max(|SymPy|, rounding scale) at every point."""
     spec = specs[name]
     args = INPUTS[name](rng_factory(200 + sorted(INPUTS).index(name)))
-    out, status = lib.batch(name, *args, check=False)
-    assert np.all(status == 0), np.unique(status, return_counts=True)
-    env = {s: np.ascontiguousarray(a[:, i]) for kind, a in zip(spec.arg_kinds(), args)
-           for i, s in enumerate(kind.symbols)}
-    syms = list(env)
-    memo = {}
-    for j, (oname, expr) in enumerate(spec.outputs):
-        with np.errstate(all="ignore"):
-            s = np.broadcast_to(np.asarray(sp.lambdify(syms, expr, modules="numpy")(
-                *[env[k] for k in syms]), dtype=float), (len(status),))
-        value, m = rounding_scale(expr, env, memo)
-        assert_close(value, s, m, what=f"{name}.{oname} evaluator vs lambdify")
-        assert_close(out[:, j], s, m, what=f"{name}.{oname} C vs SymPy")
+    assert_parity_with_sympy(lib, spec, name, args)
 
 
 def test_the_limit_samples_clip_about_half_of_the_limited_points(lib):

@@ -199,3 +199,28 @@ def assert_close(c, s, scale, rtol=PARITY_RTOL, what=""):
             f"{np.unravel_index(i, err.shape)}: c = {np.ravel(c)[i]!r}, s = {np.ravel(s)[i]!r}, "
             f"scale = {np.ravel(np.broadcast_to(scale, np.shape(err)))[i]!r}, "
             f"error = {np.ravel(err)[i]:.3g}")
+
+
+def sympy_env(spec, args, mask=slice(None)) -> dict:
+    """symbol -> column of the batch argument it is read from (the spec's argument kinds)."""
+    return {s: np.ascontiguousarray(a[mask, i]) for kind, a in zip(spec.arg_kinds(), args)
+            for i, s in enumerate(kind.symbols)}
+
+
+def assert_parity_with_sympy(lib, spec, name, args, ok_status=0):
+    """Every point accepted (status ``ok_status``) and every output of the C batch call
+    equal to the lambdified SymPy expression within :data:`PARITY_RTOL` of the rounding
+    scale (the scale's own evaluator is checked against lambdify on the way)."""
+    out, status = lib.batch(name, *args, check=False)
+    assert np.all(status == ok_status), np.unique(status, return_counts=True)
+    env = sympy_env(spec, args)
+    syms = list(env)
+    memo: dict = {}
+    for j, (oname, expr) in enumerate(spec.outputs):
+        with np.errstate(all="ignore"):
+            s = np.broadcast_to(np.asarray(sp.lambdify(syms, expr, modules="numpy")(
+                *[env[k] for k in syms]), dtype=float), (len(status),))
+        value, m = rounding_scale(expr, env, memo)
+        assert_close(value, s, m, what=f"{name}.{oname} evaluator vs lambdify")
+        assert_close(out[:, j], s, m, what=f"{name}.{oname} C vs SymPy")
+    return out, status
