@@ -24,12 +24,14 @@ LIMITED: dict[tuple[str, str], dict[str, int]] = {
         'maglev.c:maglev_k_nested_limited': 1,
         'maglev.c:maglev_k_sliding_bl_limited': 1,
         'maglev.c:maglev_k_sliding_limited': 1,
+        'maglev.c:maglev_k_super_twisting_limited': 1,
         'maglev_f32.c:maglevf_k_linearizing_limited': 1,
         'maglev_f32.c:maglevf_k_lqr_limited': 1,
         'maglev_f32.c:maglevf_k_nested_integral_limited': 1,
         'maglev_f32.c:maglevf_k_nested_limited': 1,
         'maglev_f32.c:maglevf_k_sliding_bl_limited': 1,
         'maglev_f32.c:maglevf_k_sliding_limited': 1,
+        'maglev_f32.c:maglevf_k_super_twisting_limited': 1,
     },
     ('clang-tidy', 'readability-function-cognitive-complexity'): {
         'maglev.c:maglev_k_nested_integral_limited': 1,
@@ -42,6 +44,7 @@ LIMITED: dict[tuple[str, str], dict[str, int]] = {
         'maglev.c:maglev_k_nested_limited': 11,
         'maglev.c:maglev_k_sliding_bl_limited': 11,
         'maglev.c:maglev_k_sliding_limited': 11,
+        'maglev.c:maglev_k_super_twisting_limited': 11,
         'maglev.c:maglev_linearizing_limited': 2,
         'maglev.c:maglev_linearizing_limited_batch': 3,
         'maglev.c:maglev_lqr_limited': 2,
@@ -54,6 +57,8 @@ LIMITED: dict[tuple[str, str], dict[str, int]] = {
         'maglev.c:maglev_sliding_bl_limited_batch': 3,
         'maglev.c:maglev_sliding_limited': 2,
         'maglev.c:maglev_sliding_limited_batch': 3,
+        'maglev.c:maglev_super_twisting_limited': 2,
+        'maglev.c:maglev_super_twisting_limited_batch': 3,
         'maglev.c:maglev_valid_limits': 1,
         'maglev_f32.c:maglevf_k_linearizing_limited': 11,
         'maglev_f32.c:maglevf_k_lqr_limited': 11,
@@ -61,6 +66,7 @@ LIMITED: dict[tuple[str, str], dict[str, int]] = {
         'maglev_f32.c:maglevf_k_nested_limited': 11,
         'maglev_f32.c:maglevf_k_sliding_bl_limited': 11,
         'maglev_f32.c:maglevf_k_sliding_limited': 11,
+        'maglev_f32.c:maglevf_k_super_twisting_limited': 11,
         'maglev_f32.c:maglevf_linearizing_limited': 2,
         'maglev_f32.c:maglevf_linearizing_limited_batch': 3,
         'maglev_f32.c:maglevf_lqr_limited': 2,
@@ -73,6 +79,8 @@ LIMITED: dict[tuple[str, str], dict[str, int]] = {
         'maglev_f32.c:maglevf_sliding_bl_limited_batch': 3,
         'maglev_f32.c:maglevf_sliding_limited': 2,
         'maglev_f32.c:maglevf_sliding_limited_batch': 3,
+        'maglev_f32.c:maglevf_super_twisting_limited': 2,
+        'maglev_f32.c:maglevf_super_twisting_limited_batch': 3,
         'maglev_f32.c:maglevf_valid_limits': 1,
     },
     ('clang-tidy', 'readability-magic-numbers'): {
@@ -82,12 +90,14 @@ LIMITED: dict[tuple[str, str], dict[str, int]] = {
         'maglev.c:maglev_k_nested_limited': 5,
         'maglev.c:maglev_k_sliding_bl_limited': 5,
         'maglev.c:maglev_k_sliding_limited': 5,
+        'maglev.c:maglev_k_super_twisting_limited': 6,
         'maglev_f32.c:maglevf_k_linearizing_limited': 5,
         'maglev_f32.c:maglevf_k_lqr_limited': 5,
         'maglev_f32.c:maglevf_k_nested_integral_limited': 8,
         'maglev_f32.c:maglevf_k_nested_limited': 5,
         'maglev_f32.c:maglevf_k_sliding_bl_limited': 5,
         'maglev_f32.c:maglevf_k_sliding_limited': 5,
+        'maglev_f32.c:maglevf_k_super_twisting_limited': 6,
     },
     ('clang-tidy', 'readability-uppercase-literal-suffix'): {
         'maglev_f32.c:maglevf_k_linearizing_limited': 2,
@@ -96,6 +106,7 @@ LIMITED: dict[tuple[str, str], dict[str, int]] = {
         'maglev_f32.c:maglevf_k_nested_limited': 2,
         'maglev_f32.c:maglevf_k_sliding_bl_limited': 4,
         'maglev_f32.c:maglevf_k_sliding_limited': 3,
+        'maglev_f32.c:maglevf_k_super_twisting_limited': 5,
     },
     ('cppcheck', 'misra-c2012-2.5'): {
         'maglev.h:#define MAGLEV_DEFAULT_limits': 1,
@@ -109,12 +120,14 @@ LIMITED: dict[tuple[str, str], dict[str, int]] = {
         'maglev.c:maglev_nested_limited': 1,
         'maglev.c:maglev_sliding_bl_limited': 1,
         'maglev.c:maglev_sliding_limited': 1,
+        'maglev.c:maglev_super_twisting_limited': 1,
         'maglev_f32.c:maglevf_linearizing_limited': 1,
         'maglev_f32.c:maglevf_lqr_limited': 1,
         'maglev_f32.c:maglevf_nested_integral_limited': 1,
         'maglev_f32.c:maglevf_nested_limited': 1,
         'maglev_f32.c:maglevf_sliding_bl_limited': 1,
         'maglev_f32.c:maglevf_sliding_limited': 1,
+        'maglev_f32.c:maglevf_super_twisting_limited': 1,
     },
     ('cppcheck', 'unusedFunction'): {
         'maglev.c:maglev_linearizing_limited_batch': 1,
@@ -123,44 +136,13 @@ LIMITED: dict[tuple[str, str], dict[str, int]] = {
         'maglev.c:maglev_nested_limited_batch': 1,
         'maglev.c:maglev_sliding_bl_limited_batch': 1,
         'maglev.c:maglev_sliding_limited_batch': 1,
+        'maglev.c:maglev_super_twisting_limited_batch': 1,
         'maglev_f32.c:maglevf_linearizing_limited_batch': 1,
         'maglev_f32.c:maglevf_lqr_limited_batch': 1,
         'maglev_f32.c:maglevf_nested_integral_limited_batch': 1,
         'maglev_f32.c:maglevf_nested_limited_batch': 1,
         'maglev_f32.c:maglevf_sliding_bl_limited_batch': 1,
         'maglev_f32.c:maglevf_sliding_limited_batch': 1,
-    },
-}
-
-# super_twisting_limited (the super_twisting plugin's limited entry points; same kinds and
-# allowances as nested_integral_limited), measured on the merged tree
-for _key, _sites in {
-    ('clang-tidy', 'bugprone-easily-swappable-parameters'): {
-        'maglev.c:maglev_k_super_twisting_limited': 1,
-        'maglev_f32.c:maglevf_k_super_twisting_limited': 1,
-    },
-    ('clang-tidy', 'readability-identifier-length'): {
-        'maglev.c:maglev_k_super_twisting_limited': 11,
-        'maglev.c:maglev_super_twisting_limited': 2,
-        'maglev.c:maglev_super_twisting_limited_batch': 3,
-        'maglev_f32.c:maglevf_k_super_twisting_limited': 11,
-        'maglev_f32.c:maglevf_super_twisting_limited': 2,
-        'maglev_f32.c:maglevf_super_twisting_limited_batch': 3,
-    },
-    ('clang-tidy', 'readability-magic-numbers'): {
-        'maglev.c:maglev_k_super_twisting_limited': 6,
-        'maglev_f32.c:maglevf_k_super_twisting_limited': 6,
-    },
-    ('clang-tidy', 'readability-uppercase-literal-suffix'): {
-        'maglev_f32.c:maglevf_k_super_twisting_limited': 5,
-    },
-    ('cppcheck', 'misra-c2012-8.7'): {
-        'maglev.c:maglev_super_twisting_limited': 1,
-        'maglev_f32.c:maglevf_super_twisting_limited': 1,
-    },
-    ('cppcheck', 'unusedFunction'): {
-        'maglev.c:maglev_super_twisting_limited_batch': 1,
         'maglev_f32.c:maglevf_super_twisting_limited_batch': 1,
     },
-}.items():
-    LIMITED.setdefault(_key, {}).update(_sites)
+}
