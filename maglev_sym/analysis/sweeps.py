@@ -17,7 +17,7 @@ import numpy as np
 from ..experiments import PAPER_X0, equilibrium_current
 from ..simulation import simulate
 from ..sweeps import Sweep, grid, run_sweep, uniform, values
-from .tracking import HORIZON, TAIL, TOL
+from .tracking import HORIZON, TAIL, TOL, tracks_result
 
 __all__ = ["SIZES", "TOL_STRICT", "TOL_LOOSE", "T_SINE", "T_BEZIER", "TAIL", "PLANT_ERR",
            "CLASSES", "MERGE", "PAPER_CONTROLLERS", "swept_controllers", "SweepRunner", "classify", "tracks",
@@ -149,11 +149,17 @@ class SweepRunner:
 
 
 def smallest_omegas() -> tuple[float, float]:
-    """Smallest working omega of the time-scaled nested controller: (sine, bezier)."""
+    """Smallest working omega of the time-scaled nested controller: (sine, bezier).
+
+    "Working" is this report's own definition (:mod:`.tracking`: completes its horizon
+    with tail RMS error below TOL_STRICT), not the final-sample criterion of
+    :func:`maglev_sym.tuning.tracks` (docs/REPRODUCTION.md's thresholds), so that the
+    omega rows of the robustness and sampled-data tables track at zero model error."""
     from ..tuning import smallest_omega
 
-    return (smallest_omega("sine", PAPER_X0, t_final=T_SINE, tol=TOL_STRICT).omega,
-            smallest_omega("bezier", PAPER_X0, t_final=T_BEZIER, tol=TOL_STRICT).omega)
+    return tuple(smallest_omega(ref, PAPER_X0, t_final=HORIZON[ref], tol=TOL_STRICT,
+                                works=tracks_result(ref, TOL_STRICT)).omega
+                 for ref in ("sine", "bezier"))
 
 
 # ------------------------------------------------------------------ region of attraction

@@ -14,7 +14,7 @@ states a window.
 
 from __future__ import annotations
 
-__all__ = ["TOL", "HORIZON", "TAIL", "tail_start", "window_text"]
+__all__ = ["TOL", "HORIZON", "TAIL", "tail_start", "window_text", "tail_rms", "tracks_result"]
 
 #: tolerance on the steady-state RMS error of a run that tracks, rad
 TOL = 1e-3
@@ -34,3 +34,24 @@ def tail_start(reference: str) -> float:
 def window_text(reference: str) -> str:
     """``"8-16 s"``: the window of ``reference`` for figure labels."""
     return f"{tail_start(reference):g}-{HORIZON[reference]:g} s"
+
+
+def tail_rms(res, reference: str) -> float:
+    """RMS of x1 - x1* of a :class:`~maglev_sym.simulation.SimulationResult` over the
+    window of ``reference``; nan unless the run completed its horizon."""
+    import math
+
+    import numpy as np
+
+    start = tail_start(reference)
+    if not res.completed or res.t[-1] < HORIZON[reference] - 1e-9:
+        return math.nan
+    tail = res.t >= start - 1e-12
+    return float(np.sqrt(np.mean((res.x[tail, 0] - res.x1_ref[tail]) ** 2)))
+
+
+def tracks_result(reference: str, tol: float = TOL):
+    """``works(res)``: the run of ``reference`` completed its horizon and its tail RMS
+    error is below ``tol`` (the definition above, for :func:`maglev_sym.tuning.smallest_omega`)."""
+    tail_start(reference)  # ValueError on an unknown reference, at once
+    return lambda res: bool(tail_rms(res, reference) < tol)
