@@ -35,6 +35,7 @@ from harness import (  # noqa: E402
     machine_info,
 )
 
+from maglev_sym.atomic_io import atomic_write_text  # noqa: E402
 from maglev_sym.build import STRICT_FLAGS, find_compiler  # noqa: E402
 
 GEN = ROOT / "generated"
@@ -43,6 +44,9 @@ from maglev_sym.codegen.sim_kernels import HARMONIC_ANCHOR as ANCHOR  # noqa: E4
 
 X0 = (0.4, 0.0, 6.5)
 DT = 1e-3
+#: issue 12's batch target and the baseline's rate on the machine where it was set
+#: ("Batch, 4,000 runs of 1 s: 2,846 sims/s on one thread"; target 7,000 per thread)
+ISSUE_TARGET_RATE, ISSUE_BASELINE_RATE = 7000, 2846
 CASES = [("nested", "sine"), ("sliding", "sine"), ("nested", "bezier"), ("sliding", "bezier")]
 
 
@@ -295,19 +299,29 @@ def write_report(path: Path, ctx: dict) -> str:
                  f"thread, {bt[names[0], 2] / bt[names[1], 2]:.2f}x on two.")
     ir = cg["gen", "nested", "sine", "nominal"]
     per_sim = ir * 1000
-    L += [f"- Throughput bound: a 1 s run is 1,000 RK4 steps of {ir:,.0f} instructions "
+    L += [f"- Throughput: a 1 s run is 1,000 RK4 steps of {ir:,.0f} instructions "
           f"(nested, sine): {per_sim / 1e6:.2f} M instructions; at the measured "
-          f"{bt[names[0], 1]:,.0f} sims/s on one thread that is "
-          f"{per_sim * bt[names[0], 1] / 1e9:.2f} G instructions/s, i.e. "
-          f"{per_sim * bt[names[0], 1] / 2.0e9:.2f} instructions per cycle at 2.0 GHz.  "
-          f"7,000 sims/s per thread would need {7000 * per_sim / 1e9:.1f} G instructions/s "
-          f"= {7000 * per_sim / 2.0e9:.1f} instructions per cycle on this 2.0 GHz core (a "
-          "dependent chain of divisions and 4 sincos per step runs nowhere near that), or "
-          f"{2.0e9 / 7000 / 1000:.0f} cycles per RK4 step.",
-          f"- `maglev_sym codegen` into an empty folder: {ctx['codegen'][0]:.1f} s wall, "
+          f"{bt[names[0], 1]:,.0f} sims/s on one thread this core retires "
+          f"{per_sim * bt[names[0], 1] / 1e9:.2f} G instructions/s.  7,000 sims/s per thread "
+          f"would need {7000 * per_sim / 1e9:.1f} G instructions/s here."]
+    if len(names) > 1:
+        # the issue's target was set on a machine where the baseline ran ISSUE_BASELINE_RATE
+        # sims/s: the same speed-up on this machine is the comparable target
+        scaled = ISSUE_TARGET_RATE * bt[names[1], 1] / ISSUE_BASELINE_RATE
+        L.append(
+            f"- The issue's 7,000 sims/s per thread was set where {names[1]} ran "
+            f"{ISSUE_BASELINE_RATE:,} sims/s (issue 12's measurement), i.e. "
+            f"{ISSUE_TARGET_RATE / ISSUE_BASELINE_RATE:.2f}x the baseline; here {names[1]} "
+            f"runs {bt[names[1], 1]:,.0f} sims/s in the same run, so the same speed-up is "
+            f"{scaled:,.0f} sims/s on this machine; measured: {bt[names[0], 1]:,.0f} "
+            f"({bt[names[0], 1] / bt[names[1], 1]:.2f}x the baseline: "
+            f"{'met' if bt[names[0], 1] >= scaled else 'not met'} as a ratio; the absolute "
+            f"7,000 would need {7000 / bt[names[0], 1]:.1f}x the instruction rate this core "
+            "retired in the same run).")
+    L += [f"- `maglev_sym codegen` into an empty folder: {ctx['codegen'][0]:.1f} s wall, "
           f"{ctx['codegen'][1]:.1f} s CPU.", ""]
     text = "\n".join(L)
-    path.write_text(text)
+    atomic_write_text(path, text)
     return text
 
 
