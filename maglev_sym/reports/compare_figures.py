@@ -3,6 +3,7 @@ the nominal tracking error and input, and the worst tail RMS over the +-5 % set.
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -58,7 +59,8 @@ def _worst_bars(ax, rows, worst_of, colors, title, medians=False):
                     label="median (completed runs)" if j == 0 else None)
     ax.axhline(C.TARGET, color="k", ls=":", lw=1, label="target 1e-3 rad")
     ax.set_xticks(x)
-    ax.set_xticklabels([r.label for r in rows], fontsize=8, rotation=12)
+    # wrapped, not rotated: the long "..., scaled (omega = 5.5)" labels overlapped
+    ax.set_xticklabels([textwrap.fill(r.label, 16) for r in rows], fontsize=8)
     ax.set_ylabel("worst tail RMS error [rad]")
     ax.set_title(title, fontsize=10)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
