@@ -2,8 +2,9 @@
 
 * ``<prefix><ctrl>_limited(x, ref, plant, gains, limits, out)`` (:mod:`maglev_sym.codegen.limits`):
   :func:`call_limited`, with the limits given as a :func:`limits_class` instance, a
-  mapping or a sequence ``(gap_min, p_min, u_max)``, checked against the declared
-  ``limits`` vector (``ValueError`` naming the field) before the C is called;
+  mapping or a sequence ``(gap_min, p_min, u_max, i_min)`` (or the pre-existing
+  ``(gap_min, p_min, u_max)``: i_min = 0), checked against the declared ``limits``
+  vector (``ValueError`` naming the field and the reason) before the C is called;
 * ``<prefix>ref_<name>_ticks(ticks, tick, refp, out)`` (:mod:`maglev_sym.codegen.ticks`):
   :func:`call_ticks`, the reference at t = ticks * tick without forming t in the
   library's precision; ``ticks`` an integer in [0, 2^32 - 1], ``tick`` and ``refp``
@@ -50,8 +51,9 @@ def limits_class(plant=None) -> type:
     Returns
     -------
     type
-        ``Limits(gap_min, p_min, u_max)``, checked on construction (``ValueError``); its
-        defaults are the plant's thresholds and ``u_max = inf`` (no voltage limit).
+        ``Limits(gap_min, p_min, u_max, i_min)``, checked on construction
+        (``ValueError``); its defaults are the plant's thresholds, ``u_max = inf`` (no
+        voltage limit) and ``i_min = 0`` (no current bound).
     """
     from .plants import get_plant
 
@@ -64,7 +66,8 @@ def _limits_class(p) -> type:
     from .plants import default_plant
 
     doc = (f"Physical limits of the ``*_limited`` C entry points ({p.title}): ERR_SINGULAR "
-           "below gap_min, ERR_LOW_GAIN below p_min, |u| clipped to u_max (inf: none).")
+           "below gap_min, ERR_LOW_GAIN below p_min or below i_min (|current|, 0: none), "
+           "|u| clipped to u_max (inf: none).")
     return limits_vector(p).make_dataclass(
         "Limits", doc, module=__name__ if p is default_plant() else None)
 
@@ -75,20 +78,26 @@ def limits_values(limits, plant=None) -> np.ndarray:
     Parameters
     ----------
     limits : None, Limits, mapping or sequence of float
-        None: the defaults; a mapping may give some fields (the others default).
+        None: the defaults; a mapping may give some fields (the others default); a
+        sequence gives every field in C order ``(gap_min, p_min, u_max, i_min)``, or the
+        first three only (the form from before i_min existed), meaning ``i_min = 0``
+        (no current bound).
     plant : Plant or str, optional
 
     Returns
     -------
     numpy.ndarray
-        ``(gap_min, p_min, u_max)`` as float64.
+        ``(gap_min, p_min, u_max, i_min)`` as float64.
 
     Raises
     ------
     ValueError
         A wrong type, length or field name; NaN, 0, negative, subnormal, or an infinite
-        gap_min or p_min (the C would return ERR_PARAM).
+        gap_min or p_min; an i_min that is NaN, negative, subnormal or infinite (the C
+        would return ERR_PARAM).  The message names the field and the violated rule.
     """
+    from .codegen.limits import LEGACY_LENGTH
+
     cls = limits_class(plant)
     vec = cls.VECTOR
     if limits is None:
@@ -106,6 +115,8 @@ def limits_values(limits, plant=None) -> np.ndarray:
                          f"{len(vec)} numbers {list(vec.names)}, got {limits!r}")
     values = list(np.asarray(limits, dtype=object).reshape(-1)) if isinstance(
         limits, np.ndarray) else list(limits)
+    if len(values) == LEGACY_LENGTH:  # (gap_min, p_min, u_max): the later fields default
+        values += [f.default for f in vec.fields[LEGACY_LENGTH:]]
     vec.check(values, owner="limits")
     return np.array(values, dtype=float)
 
@@ -127,7 +138,8 @@ def call_limited(lib, controller: str, x, ref, params, gains, limits=None) -> np
         The plant parameters the controller uses.
     gains : array_like or the controller's gains dataclass
     limits : None, Limits, mapping or sequence, optional
-        See :func:`limits_values`; checked before the C is called.
+        See :func:`limits_values`; checked before the C is called.  A 3-sequence
+        ``(gap_min, p_min, u_max)`` (the form before ``i_min``) means ``i_min = 0``.
 
     Returns
     -------
@@ -139,7 +151,7 @@ def call_limited(lib, controller: str, x, ref, params, gains, limits=None) -> np
     ValueError
         Unknown controller or invalid limits (before the call);
         :class:`~maglev_sym.bindings.MaglevStatusError` on a nonzero status (3: gap below
-        gap_min, 4: |p| below p_min...).
+        gap_min, 4: |current| below i_min or |p| below p_min...).
     """
     from .codegen.limits import limited_name
 

@@ -35,15 +35,21 @@ from functools import cache
 import sympy as sp
 
 from ..spec.vectors import Field, Vector
-from .spec import U_MAX, FunctionSpec, clip, state_key
+from .spec import U_MAX, FunctionSpec, arg_kinds, clip, state_key
 
-__all__ = ["LIMITS_KEY", "limits_vector", "limited_specs", "guard_thresholds",
-           "limited_name", "gap_unit", "c_literal"]
+__all__ = ["LIMITS_KEY", "LEGACY_LENGTH", "MIN_CURRENT", "CURRENT_AUX", "limits_vector", "limited_specs",
+           "guard_thresholds", "limited_name", "gap_unit", "current_field", "c_literal"]
 
 #: the argument kind (and C argument name) of the limits
 LIMITS_KEY = "limits"
 #: the suffix of the entry points: ``<prefix><ctrl>_limited``
 SUFFIX = "_limited"
+#: the length of the vector before i_min was appended: a sequence of this length (the
+#: pre-existing Python form) is completed with the defaults of the later fields (i_min = 0)
+LEGACY_LENGTH = 3
+#: the check |x_n| >= limits.i_min (FunctionSpec.checks), on the aux output CURRENT_AUX
+MIN_CURRENT = "min_current"
+CURRENT_AUX = "current"
 
 
 def limited_name(controller: str) -> str:
@@ -60,16 +66,23 @@ def gap_unit(plant) -> str:
     return "1"
 
 
+def current_field(plant):
+    """The plant's state field of the coil current (``plant.current_index``)."""
+    return plant.state[plant.current_index]
+
+
 @cache
 def limits_vector(plant) -> Vector:
-    """The declared limits of ``plant``'s API: (gap_min, p_min, u_max), defaults the
-    plant's thresholds and no voltage limit."""
+    """The declared limits of ``plant``'s API: (gap_min, p_min, u_max, i_min), defaults
+    the plant's thresholds, no voltage limit and no current bound (i_min = 0)."""
     gth, pth = plant.gap_threshold, plant.p_threshold
     p_unit = f"{plant.flat_units[0]}/({plant.input.unit} s^{plant.n})" if plant.flat_units \
         else "1"
+    cur = current_field(plant)
     return Vector(LIMITS_KEY, LIMITS_KEY,
                   f"physical limits (gap_min [{gap_unit(plant)}], p_min [{p_unit}], u_max "
-                  "[V]; u_max = +inf (NO_LIMIT): no voltage limit)", [
+                  f"[V], i_min [{cur.unit}]; u_max = +inf (NO_LIMIT): no voltage limit; "
+                  "i_min = 0: no current bound)", [
                       Field("gap_min", gth.value, gap_unit(plant),
                             f"{gth.doc} (default {plant.macro_prefix}{gth.name}); |gap| below "
                             "it: ERR_SINGULAR", positive=True,
@@ -80,7 +93,12 @@ def limits_vector(plant) -> Vector:
                             symbol=sp.Symbol("p_min", positive=True)),
                       Field("u_max", math.inf, "V",
                             "voltage limit |u| <= u_max; +inf (NO_LIMIT): no limit",
-                            positive=True, symbol=U_MAX, infinite=True)])
+                            positive=True, symbol=U_MAX, infinite=True),
+                      # appended last: indices 0-2 keep their meaning
+                      Field("i_min", 0.0, cur.unit,
+                            f"smallest accepted |{cur.name}| ({cur.doc}); below it: "
+                            "ERR_LOW_GAIN; 0: no bound", nonnegative=True,
+                            symbol=sp.Symbol("i_min", nonnegative=True))])
 
 
 def limited_specs(plant, controllers, laws, zdots) -> list[FunctionSpec]:
@@ -102,25 +120,31 @@ def limited_specs(plant, controllers, laws, zdots) -> list[FunctionSpec]:
         xk = state_key(c)
         law = laws[c.name]
         outputs = list(zdots.get(c.name, ())) + [("u", clip(law.u))]
+        current = arg_kinds(plant)[xk].symbols[plant.current_index]  # x_n, also of (x, z)
         out.append(FunctionSpec(
             limited_name(c.name), f"{c.doc.rstrip('.')}, with runtime limits: ERR_SINGULAR "
-            "below limits.gap_min, ERR_LOW_GAIN below limits.p_min, u clipped to "
-            "[-limits.u_max, limits.u_max].", [xk, "ref", "plant", c.name, LIMITS_KEY],
-            outputs, aux=[("p", law.p)], checks=[f"gap:{xk}", "low_gain"], plant=plant))
+            "below limits.gap_min, ERR_LOW_GAIN below limits.i_min (|current|) or "
+            "limits.p_min, u clipped to [-limits.u_max, limits.u_max].",
+            [xk, "ref", "plant", c.name, LIMITS_KEY], outputs,
+            aux=[(CURRENT_AUX, current), ("p", law.p)],
+            checks=[f"gap:{xk}", MIN_CURRENT, "low_gain"], plant=plant))
     return out
 
 
-def guard_thresholds(spec, tg) -> tuple[str, str]:
-    """The C spelling of the gap and input-gain thresholds of ``spec``'s checks.
+def guard_thresholds(spec, tg) -> dict[str, str]:
+    """The C spelling of the thresholds of ``spec``'s checks: ``{"gap": .., "low_gain":
+    .., MIN_CURRENT: ..}``.
 
     ``limits[i]`` for a function taking the limits (validated before its kernel runs),
-    else the plant's threshold macros of the target's precision.
+    else the plant's threshold macros of the target's precision (no current bound).
     """
     if LIMITS_KEY in spec.args:
         vec = limits_vector(tg.plant)
         a = LIMITS_KEY
-        return f"{a}[{vec.index('gap_min')}]", f"{a}[{vec.index('p_min')}]"
-    return (f"{tg.tp}{tg.plant.gap_threshold.name}", f"{tg.tp}{tg.plant.p_threshold.name}")
+        return {"gap": f"{a}[{vec.index('gap_min')}]", "low_gain": f"{a}[{vec.index('p_min')}]",
+                MIN_CURRENT: f"{a}[{vec.index('i_min')}]"}
+    return {"gap": f"{tg.tp}{tg.plant.gap_threshold.name}",
+            "low_gain": f"{tg.tp}{tg.plant.p_threshold.name}"}
 
 
 def c_literal(prec, value: float, macro_prefix: str) -> str:

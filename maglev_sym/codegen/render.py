@@ -18,7 +18,7 @@ from ..spec.status import STATUS_TABLE, c_meanings, status_name
 from ..spec.vectors import c_range_helpers
 from .c_printer import DOUBLE, FLOAT, Guard, Precision, print_guarded_kernel, print_kernel
 from .cmake import render_package, version_macros
-from .limits import c_literal, guard_thresholds
+from .limits import CURRENT_AUX, MIN_CURRENT, c_literal, guard_thresholds
 from .spec import FunctionSpec, arg_kinds, function_specs
 from .sympy_fast import MemoReprPrinter
 from .sympy_to_casadi import to_casadi
@@ -305,12 +305,12 @@ def _check_errors(spec, tg):
     for c in spec.checks:
         if c.startswith("gap"):
             errs.append(tg.st("ERR_SINGULAR"))
-        elif c == "low_gain":
+        elif c in ("low_gain", MIN_CURRENT):
             errs.append(tg.st("ERR_LOW_GAIN"))
         elif c == "domain":
             errs.append(tg.st("ERR_DOMAIN"))
     errs.append(tg.st("ERR_OVERFLOW"))
-    return errs
+    return list(dict.fromkeys(errs))  # the current and gain checks share ERR_LOW_GAIN
 
 
 def _validators(specs, tg: _Target) -> str:
@@ -329,18 +329,20 @@ def _validators(specs, tg: _Target) -> str:
 def _guards(spec: FunctionSpec, tg: _Target) -> list[Guard]:
     """The wrapper's domain checks of ``spec``, in order, as guards of its kernel.
 
-    The gap checks first, then the input gain and the flat inverse's domain, each on the
-    kernel's own aux value (the very radicand the output takes the root of, so that
+    The gap checks first, then, in ``spec.checks`` order, the current (``limits.i_min``,
+    the ``*_limited`` functions), the input gain and the flat inverse's domain, each on
+    the kernel's own aux value (the very radicand the output takes the root of, so that
     rounding cannot pass the check and then give NaN).
     """
     prec = tg.prec
     aux_index = {n: spec.n_out + i for i, (n, _) in enumerate(spec.aux)}
-    gap_macro, p_macro = guard_thresholds(spec, tg)  # macros, or the runtime limits
-    out = [Guard(aux_index["gap"], f"!({prec.fn('fabs')}({{w}}) >= {gap_macro})",
+    th = guard_thresholds(spec, tg)  # macros, or the runtime limits
+    out = [Guard(aux_index["gap"], f"!({prec.fn('fabs')}({{w}}) >= {th['gap']})",
                  tg.st("ERR_SINGULAR")) for c in spec.checks if c.startswith("gap:")]
     for c in spec.checks:
-        if c == "low_gain":
-            out.append(Guard(aux_index["p"], f"!({prec.fn('fabs')}({{w}}) >= {p_macro})",
+        if c in ("low_gain", MIN_CURRENT):
+            aux = "p" if c == "low_gain" else CURRENT_AUX
+            out.append(Guard(aux_index[aux], f"!({prec.fn('fabs')}({{w}}) >= {th[c]})",
                              tg.st("ERR_LOW_GAIN")))
         elif c == "domain":
             out.append(Guard(aux_index["Wm"], f"!({{w}} >= {prec.lit(0.0)})",

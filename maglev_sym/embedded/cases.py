@@ -81,7 +81,9 @@ def _relation_fn(vec, c, precision: str):
 def invalid_vectors(seed: int = MODEL_SEED, per_constraint: int = 2) -> list[Invalid]:
     """For every validated kind and every declared constraint: points violating it.
 
-    Positivity constraints get ``0, -0, -1`` and the subnormal ``1e-310`` in that field;
+    Positivity constraints get ``0, -0, -1`` and the subnormal ``1e-310`` in that field,
+    nonnegativity constraints (0 admissible) ``-1`` and ``-1e-30`` (a double subnormal
+    would round to a valid float 0: the per-precision subnormals are tests/test_limited.py's);
     any other constraint gets random perturbations of the defaults that violate it in
     double and, after rounding to float, under the float tolerance too (so both variants
     must reject them).  The derived-constant bounds (``REAL_MIN``, ``REAL_MAX``) differ
@@ -100,13 +102,13 @@ def invalid_vectors(seed: int = MODEL_SEED, per_constraint: int = 2) -> list[Inv
         d = vec.defaults
         for ci, c in enumerate(vec.constraints):
             rel = c.relation
-            sym = rel.lhs if isinstance(rel, sp.StrictGreaterThan) and rel.rhs == 0 else None
-            if sym is not None and sym.is_Symbol:
-                i = vec.index(str(sym))
-                for v in (0.0, -0.0, -1.0, 1e-310):
+            sign = vec.sign_field(c)
+            if sign is not None:  # positive: 0, -0, -1, subnormal; nonnegative (0 valid):
+                kind, i = sign    # -1, and -1e-30 (negative and normal in both precisions)
+                for v in ((0.0, -0.0, -1.0, 1e-310) if kind == "positive" else (-1.0, -1e-30)):
                     row = d.copy()
                     row[i] = v
-                    out.append(Invalid(key, f"{key}.{sym} = {v!r}", tuple(row)))
+                    out.append(Invalid(key, f"{key}.{vec.names[i]} = {v!r}", tuple(row)))
                 continue
             if rel.free_symbols & {REAL_MIN, REAL_MAX}:
                 continue

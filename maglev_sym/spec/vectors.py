@@ -59,6 +59,10 @@ class Field:
         Declares the symbol positive (and adds the constraint ``symbol > 0``, checked as
         "a positive *normal* number of the precision": a subnormal value is rejected,
         as it would make the kernels divide by ~0).
+    nonnegative : bool
+        0 or a positive normal number (a bound whose 0 means "none": the constraint
+        ``symbol >= 0``, checked as ``symbol == 0 or symbol >= REAL_MIN``; NaN, negative
+        and subnormal values are rejected).  Exclusive with ``positive``.
     symbol : sympy.Symbol, optional
         The symbol, when it must be shared with another declaration.
     infinite : bool
@@ -74,11 +78,15 @@ class Field:
     positive: bool = False
     symbol: sp.Symbol | None = None
     infinite: bool = False
+    nonnegative: bool = False
 
     def __post_init__(self):
+        if self.positive and self.nonnegative:
+            raise ValueError(f"field {self.name}: positive and nonnegative are exclusive")
         if self.symbol is None:
-            sym = sp.Symbol(self.name, positive=True) if self.positive else sp.Symbol(
-                self.name, real=True)
+            sym = (sp.Symbol(self.name, positive=True) if self.positive else
+                   sp.Symbol(self.name, nonnegative=True) if self.nonnegative else
+                   sp.Symbol(self.name, real=True))
             object.__setattr__(self, "symbol", sym)
 
 
@@ -121,6 +129,9 @@ class Vector:
         to_real = dict(zip(self.symbols, self._real))
         positive = [Constraint(sp.StrictGreaterThan(r, 0), f"{f.name} must be > 0 ({f.doc})")
                     for f, r in zip(self.fields, self._real) if f.positive]
+        positive += [Constraint(sp.GreaterThan(r, 0), f"{f.name} must be 0 (none) or a "
+                                f"positive normal number ({f.doc})")
+                     for f, r in zip(self.fields, self._real) if f.nonnegative]
         user = [Constraint(c.relation.xreplace(to_real), c.reason) for c in constraints]
         for c in user:
             if not isinstance(c.relation, sp.core.relational.Relational):
@@ -204,6 +215,14 @@ class Vector:
     def index(self, name: str) -> int:
         return self.names.index(name)
 
+    def sign_field(self, c: Constraint) -> tuple[str, int] | None:
+        """``("positive" | "nonnegative", field index)`` if ``c`` is a field's sign
+        constraint (declared by ``Field.positive`` / ``Field.nonnegative``), else None."""
+        for kind, test in (("positive", _is_positivity), ("nonnegative", _is_nonnegativity)):
+            if test(c.relation, self._real):
+                return kind, self._real.index(c.relation.lhs)
+        return None
+
     # ---------------------------------------------------------------- Python checks
     def relation_fn(self, c: Constraint, precision: str = "double", modules: str = "math"):
         """``fn(values) -> bool`` (or a boolean array): the constraint ``c`` as evaluated in
@@ -212,9 +231,7 @@ class Vector:
 
         The limits are passed as arguments, not printed: a printed DBL_MAX rounds to inf.
         """
-        rel = c.relation
-        if _is_positivity(rel, self._real):  # a positive normal number
-            rel = sp.GreaterThan(rel.lhs, REAL_MIN)
+        rel = _sign_relation(c.relation, self._real)  # positive: a positive normal number
         lo, hi = _REAL_LIMITS[precision]
         fn = sp.lambdify([self._real, (REAL_MIN, REAL_MAX)],
                          rel.subs(REL_TOL, REL_TOL_VALUE[precision]), modules=modules)
@@ -241,7 +258,9 @@ class Vector:
                 used = sorted(c.relation.free_symbols - _PRECISION_SYMBOLS, key=self._real.index)
                 shown = ", ".join(f"{owner}.{s} = {floats[self._real.index(s)]!r}" for s in used)
                 rel = c.relation.subs(REL_TOL, 0)
-                extra = " (a normal number)" if _is_positivity(c.relation, self._real) else ""
+                extra = (" (a normal number)" if _is_positivity(c.relation, self._real) else
+                         " (0 or a normal number)" if _is_nonnegativity(c.relation, self._real)
+                         else "")
                 raise ValueError(f"{shown} violates {rel}{extra}: {c.reason}")
 
     def violations(self, values: np.ndarray) -> list[tuple[Constraint, np.ndarray]]:
@@ -276,15 +295,17 @@ class Vector:
         """``n`` admissible random points around the defaults (rejection sampling).
 
         Each field is drawn as ``default * exp(spread * N(0, 1))`` for positive fields and
-        ``default + spread * max(|default|, 1) * N(0, 1)`` otherwise; rows violating a
-        constraint are redrawn.
+        ``default + spread * max(|default|, 1) * N(0, 1)`` otherwise (its absolute value
+        for a nonnegative field); rows violating a constraint are redrawn.
         """
         d = self.defaults
         pos = np.array([f.positive for f in self.fields])
+        nonneg = np.array([f.nonnegative for f in self.fields])
         out = np.empty((0, len(d)))
         for _ in range(100):
             z = rng.standard_normal((2 * n + 8, len(d)))
             cand = np.where(pos, d * np.exp(spread * z), d + spread * np.maximum(np.abs(d), 1) * z)
+            cand = np.where(nonneg, np.abs(cand), cand)
             out = np.vstack([out, cand[self.admissible(cand)]])
             if len(out) >= n:
                 return out[:n]
@@ -295,7 +316,9 @@ class Vector:
         """C source of ``static int <prefix>valid_<name>(const T *v)`` from the constraints.
 
         Positivity is "a positive normal number" (``>= DBL_MIN`` / ``FLT_MIN``, one loop
-        when every field is positive); the other relations follow in declaration order,
+        when every field is positive), nonnegativity "0 or a positive normal number"
+        (``(v >= 0 && v <= 0) || v >= DBL_MIN``: no ``==`` on floats, -Wfloat-equal);
+        the other relations follow in declaration order,
         joined by ``&&``, so a relation is evaluated only on fields that passed the
         earlier ones (the derived constants divide only by a normal denominator).
         """
@@ -304,20 +327,21 @@ class Vector:
         tol = REL_TOL_VALUE[precision]
         lo, hi = _C_LIMITS[precision]
         pos = [c for c in self.constraints if _is_positivity(c.relation, self._real)]
-        terms = [_c_relation(c.relation.subs(REL_TOL, tol), self._real, "v", prec, (lo, hi))
+        terms = [_c_relation(_sign_relation(c.relation.subs(REL_TOL, tol), self._real),
+                             self._real, "v", prec, (lo, hi))
                  for c in self.constraints if not _is_positivity(c.relation, self._real)]
         # positivity of every field is checked with one loop (smaller code)
         all_pos = len(pos) == len(self.fields) and pos and self.finite_required
         if pos and not all_pos:
-            terms = [_c_relation(sp.GreaterThan(c.relation.lhs, REAL_MIN), self._real, "v",
+            terms = [_c_relation(_sign_relation(c.relation, self._real), self._real, "v",
                                  prec, (lo, hi)) for c in pos] + terms
         if not self.finite_required:  # the wrapper's finiteness check skips this vector
             terms = [f"(isnan(v[{i}]) == 0)" if f.infinite else f"(isfinite(v[{i}]) != 0)"
                      for i, f in enumerate(self.fields)] + terms
         parts = ([f"({prefix}all_positive(v, {size_macro}) != 0)"] if all_pos else []) + terms
-        doc = "; ".join(str(c.relation.subs(REL_TOL, 0)) if not _is_positivity(
-            c.relation, self._real) else f"{c.relation.lhs} >= {lo}" for c in self.constraints
-            if not c.reason.startswith("derived constant"))
+        doc = "; ".join(_c_doc(c.relation.subs(REL_TOL, 0), self._real, lo)
+                        for c in self.constraints
+                        if not c.reason.startswith("derived constant"))
         doc += "".join(f"; {n} in [{lo}, {hi}]" for n in self.derived)
         doc += "".join(f"; {f.name} may be +inf, not NaN" for f in self.fields if f.infinite)
         body = " &&\n         ".join(parts) if parts else "1"
@@ -435,6 +459,31 @@ def _is_positivity(rel, symbols) -> bool:
     return (isinstance(rel, sp.StrictGreaterThan) and rel.lhs in symbols and rel.rhs == 0)
 
 
+def _is_nonnegativity(rel, symbols) -> bool:
+    return (isinstance(rel, sp.GreaterThan) and rel.lhs in symbols and rel.rhs == 0)
+
+
+def _sign_relation(rel, symbols):
+    """The relation as evaluated: ``x > 0`` is ``x >= REAL_MIN`` (a positive normal
+    number), ``x >= 0`` is ``(x >= 0 and x <= 0) or x >= REAL_MIN`` (0, or a positive
+    normal number: no subnormal; -0 is 0); any other relation is itself."""
+    if _is_positivity(rel, symbols):
+        return sp.GreaterThan(rel.lhs, REAL_MIN)
+    if _is_nonnegativity(rel, symbols):
+        x = rel.lhs
+        return sp.Or(sp.And(sp.GreaterThan(x, 0), sp.LessThan(x, 0)), sp.GreaterThan(x, REAL_MIN))
+    return rel
+
+
+def _c_doc(rel, symbols, lo: str) -> str:
+    """A constraint as the validator's comment shows it."""
+    if _is_positivity(rel, symbols):
+        return f"{rel.lhs} >= {lo}"
+    if _is_nonnegativity(rel, symbols):
+        return f"{rel.lhs} = 0 or {rel.lhs} >= {lo}"
+    return str(rel)
+
+
 _REL_OPS = {sp.StrictGreaterThan: ">", sp.GreaterThan: ">=", sp.StrictLessThan: "<",
             sp.LessThan: "<="}
 
@@ -445,9 +494,10 @@ def _c_relation(rel, symbols, arg: str, prec, limits=("DBL_MIN", "DBL_MAX")) -> 
         if isinstance(rel, cls):
             return (f"({_c_expr(rel.lhs, symbols, arg, prec, limits)} {op} "
                     f"{_c_expr(rel.rhs, symbols, arg, prec, limits)})")
-    if isinstance(rel, sp.And):
-        return "(" + " && ".join(_c_relation(a, symbols, arg, prec, limits)
-                                 for a in rel.args) + ")"
+    if isinstance(rel, (sp.And, sp.Or)):
+        op = " && " if isinstance(rel, sp.And) else " || "
+        args = sorted(rel.args, key=sp.default_sort_key) if isinstance(rel, sp.Or) else rel.args
+        return "(" + op.join(_c_relation(a, symbols, arg, prec, limits) for a in args) + ")"
     raise NotImplementedError(f"cannot print constraint {rel} in C")
 
 
