@@ -22,23 +22,25 @@ from collections.abc import Sequence
 import numpy as np
 import sympy as sp
 
-__all__ = ["Field", "Constraint", "Vector", "VectorValue", "REL_TOL", "REL_TOL_FLOAT",
-           "REAL_MIN", "REAL_MAX", "c_range_helpers"]
+from .relations import (
+    C_LIMITS,
+    PRECISION_SYMBOLS,
+    REAL_LIMITS,
+    REAL_MAX,
+    REAL_MIN,
+    REL_TOL,
+    REL_TOL_FLOAT,
+    REL_TOL_VALUE,
+    c_doc,
+    c_range_helpers,
+    c_relation,
+    is_nonnegativity,
+    is_positivity,
+    sign_relation,
+)
 
-#: symbol of the relative tolerance of a constraint that must hold with equality in
-#: floating point (the paper's gains meet alpha*K >= 2*beta with equality)
-REL_TOL = sp.Symbol("rel_tol", positive=True)
-#: its value in double and in single precision
-REL_TOL_VALUE = {"double": 1e-12, "float": 1e-6}
-REL_TOL_FLOAT = REL_TOL_VALUE["float"]
-#: the smallest positive normal and the largest finite number of the precision a constraint
-#: is evaluated in (C: DBL_MIN / DBL_MAX or FLT_MIN / FLT_MAX of <float.h>; Python: double)
-REAL_MIN = sp.Symbol("REAL_MIN", positive=True)
-REAL_MAX = sp.Symbol("REAL_MAX", positive=True)
-_REAL_LIMITS = {"double": (sys.float_info.min, sys.float_info.max),
-                "float": (1.1754943508222875e-38, 3.4028234663852886e38)}
-_C_LIMITS = {"double": ("DBL_MIN", "DBL_MAX"), "float": ("FLT_MIN", "FLT_MAX")}
-_PRECISION_SYMBOLS = {REL_TOL, REAL_MIN, REAL_MAX}
+__all__ = ["Field", "Constraint", "Vector", "VectorValue", "REL_TOL", "REL_TOL_FLOAT",
+           "REL_TOL_VALUE", "REAL_MIN", "REAL_MAX", "c_range_helpers"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -139,7 +141,7 @@ class Vector:
                                  "(it evaluated to a constant)")
         self.constraints = tuple(positive) + tuple(user)
         self.validated = validated and bool(self.constraints)
-        free = set().union(*(c.relation.free_symbols for c in self.constraints)) - _PRECISION_SYMBOLS
+        free = set().union(*(c.relation.free_symbols for c in self.constraints)) - PRECISION_SYMBOLS
         undeclared = free - set(self._real)
         if undeclared:
             raise ValueError(f"vector {name}: constraints use undeclared {sorted(map(str, undeclared))}")
@@ -218,7 +220,7 @@ class Vector:
     def sign_field(self, c: Constraint) -> tuple[str, int] | None:
         """``("positive" | "nonnegative", field index)`` if ``c`` is a field's sign
         constraint (declared by ``Field.positive`` / ``Field.nonnegative``), else None."""
-        for kind, test in (("positive", _is_positivity), ("nonnegative", _is_nonnegativity)):
+        for kind, test in (("positive", is_positivity), ("nonnegative", is_nonnegativity)):
             if test(c.relation, self._real):
                 return kind, self._real.index(c.relation.lhs)
         return None
@@ -231,8 +233,8 @@ class Vector:
 
         The limits are passed as arguments, not printed: a printed DBL_MAX rounds to inf.
         """
-        rel = _sign_relation(c.relation, self._real)  # positive: a positive normal number
-        lo, hi = _REAL_LIMITS[precision]
+        rel = sign_relation(c.relation, self._real)  # positive: a positive normal number
+        lo, hi = REAL_LIMITS[precision]
         fn = sp.lambdify([self._real, (REAL_MIN, REAL_MAX)],
                          rel.subs(REL_TOL, REL_TOL_VALUE[precision]), modules=modules)
         return lambda values: fn(values, (lo, hi))
@@ -255,11 +257,11 @@ class Vector:
         floats = [float(v) for v in values]
         for c, fn in zip(self.constraints, self._math_checks):
             if not fn(floats):
-                used = sorted(c.relation.free_symbols - _PRECISION_SYMBOLS, key=self._real.index)
+                used = sorted(c.relation.free_symbols - PRECISION_SYMBOLS, key=self._real.index)
                 shown = ", ".join(f"{owner}.{s} = {floats[self._real.index(s)]!r}" for s in used)
                 rel = c.relation.subs(REL_TOL, 0)
-                extra = (" (a normal number)" if _is_positivity(c.relation, self._real) else
-                         " (0 or a normal number)" if _is_nonnegativity(c.relation, self._real)
+                extra = (" (a normal number)" if is_positivity(c.relation, self._real) else
+                         " (0 or a normal number)" if is_nonnegativity(c.relation, self._real)
                          else "")
                 raise ValueError(f"{shown} violates {rel}{extra}: {c.reason}")
 
@@ -325,21 +327,21 @@ class Vector:
         T = prec.ctype
         precision = "double" if T == "double" else "float"
         tol = REL_TOL_VALUE[precision]
-        lo, hi = _C_LIMITS[precision]
-        pos = [c for c in self.constraints if _is_positivity(c.relation, self._real)]
-        terms = [_c_relation(_sign_relation(c.relation.subs(REL_TOL, tol), self._real),
+        lo, hi = C_LIMITS[precision]
+        pos = [c for c in self.constraints if is_positivity(c.relation, self._real)]
+        terms = [c_relation(sign_relation(c.relation.subs(REL_TOL, tol), self._real),
                              self._real, "v", prec, (lo, hi))
-                 for c in self.constraints if not _is_positivity(c.relation, self._real)]
+                 for c in self.constraints if not is_positivity(c.relation, self._real)]
         # positivity of every field is checked with one loop (smaller code)
         all_pos = len(pos) == len(self.fields) and pos and self.finite_required
         if pos and not all_pos:
-            terms = [_c_relation(_sign_relation(c.relation, self._real), self._real, "v",
+            terms = [c_relation(sign_relation(c.relation, self._real), self._real, "v",
                                  prec, (lo, hi)) for c in pos] + terms
         if not self.finite_required:  # the wrapper's finiteness check skips this vector
             terms = [f"(isnan(v[{i}]) == 0)" if f.infinite else f"(isfinite(v[{i}]) != 0)"
                      for i, f in enumerate(self.fields)] + terms
         parts = ([f"({prefix}all_positive(v, {size_macro}) != 0)"] if all_pos else []) + terms
-        doc = "; ".join(_c_doc(c.relation.subs(REL_TOL, 0), self._real, lo)
+        doc = "; ".join(c_doc(c.relation.subs(REL_TOL, 0), self._real, lo)
                         for c in self.constraints
                         if not c.reason.startswith("derived constant"))
         doc += "".join(f"; {n} in [{lo}, {hi}]" for n in self.derived)
@@ -400,146 +402,3 @@ class VectorValue:
     def replace(self, **changes):
         """A copy with some fields changed (checked again)."""
         return dataclasses.replace(self, **changes)
-
-
-# ------------------------------------------------------------------------- C printing
-def c_range_helpers(prec, h: str) -> str:
-    """C source of ``<h>all_finite`` and ``<h>all_positive`` (positive *normal*) for type T.
-
-    ``all_finite`` tests the bit pattern (exponent field all ones: infinity or NaN),
-    copied by ``memcpy`` into an unsigned integer of the same width: integer operations
-    only, so no compiler can turn it into a floating-point comparison.  GCC 12 at -O2
-    vectorised the former ``isfinite()`` loop into packed ordered compares, which raise
-    FE_INVALID on a quiet NaN (docs/C_CONTRACT.md); the integer test is also immune to
-    fast-math (which the sources refuse anyway).  The source needs ``<stdint.h>`` and
-    ``<string.h>`` and IEEE 754 binary64 / binary32 types (a build requirement of the
-    library, docs/C_CONTRACT.md).  ``all_positive`` is called on finite vectors only.
-    """
-    T = prec.ctype
-    dbl = T == "double"
-    lo = _C_LIMITS["double" if dbl else "float"][0]
-    U, mask, fmt = (("uint64_t", "0x7FF0000000000000ULL", "binary64") if dbl else
-                    ("uint32_t", "0x7F800000U", "binary32"))
-    return f"""
-/* infinity or NaN <=> exponent field all ones (IEEE 754 {fmt}, a build requirement):
-   an integer test of the bit pattern, which no compiler turns into a floating-point
-   compare (GCC vectorised isfinite() into packed ordered compares, raising FE_INVALID
-   on a quiet NaN) */
-static int {h}all_finite(const {T} *v, int n)
-{{
-  const {U} exponent = {mask}; /* the exponent field */
-  int i;
-  int ok = 1;
-  for (i = 0; i < n; ++i) {{
-    {U} bits;
-    (void)memcpy(&bits, &v[i], sizeof(bits));
-    if ((bits & exponent) == exponent) {{
-      ok = 0;
-    }}
-  }}
-  return ok;
-}}
-
-/* every element a positive normal number (a subnormal parameter is invalid) */
-static int {h}all_positive(const {T} *v, int n)
-{{
-  int i;
-  int ok = 1;
-  for (i = 0; i < n; ++i) {{
-    if (!(v[i] >= {lo})) {{
-      ok = 0;
-    }}
-  }}
-  return ok;
-}}
-"""
-
-
-def _is_positivity(rel, symbols) -> bool:
-    return (isinstance(rel, sp.StrictGreaterThan) and rel.lhs in symbols and rel.rhs == 0)
-
-
-def _is_nonnegativity(rel, symbols) -> bool:
-    return (isinstance(rel, sp.GreaterThan) and rel.lhs in symbols and rel.rhs == 0)
-
-
-def _sign_relation(rel, symbols):
-    """The relation as evaluated: ``x > 0`` is ``x >= REAL_MIN`` (a positive normal
-    number), ``x >= 0`` is ``(x >= 0 and x <= 0) or x >= REAL_MIN`` (0, or a positive
-    normal number: no subnormal; -0 is 0); any other relation is itself."""
-    if _is_positivity(rel, symbols):
-        return sp.GreaterThan(rel.lhs, REAL_MIN)
-    if _is_nonnegativity(rel, symbols):
-        x = rel.lhs
-        return sp.Or(sp.And(sp.GreaterThan(x, 0), sp.LessThan(x, 0)), sp.GreaterThan(x, REAL_MIN))
-    return rel
-
-
-def _c_doc(rel, symbols, lo: str) -> str:
-    """A constraint as the validator's comment shows it."""
-    if _is_positivity(rel, symbols):
-        return f"{rel.lhs} >= {lo}"
-    if _is_nonnegativity(rel, symbols):
-        return f"{rel.lhs} = 0 or {rel.lhs} >= {lo}"
-    return str(rel)
-
-
-_REL_OPS = {sp.StrictGreaterThan: ">", sp.GreaterThan: ">=", sp.StrictLessThan: "<",
-            sp.LessThan: "<="}
-
-
-def _c_relation(rel, symbols, arg: str, prec, limits=("DBL_MIN", "DBL_MAX")) -> str:
-    """Print a relation between rational expressions as fully parenthesised C."""
-    for cls, op in _REL_OPS.items():
-        if isinstance(rel, cls):
-            return (f"({_c_expr(rel.lhs, symbols, arg, prec, limits)} {op} "
-                    f"{_c_expr(rel.rhs, symbols, arg, prec, limits)})")
-    if isinstance(rel, (sp.And, sp.Or)):
-        op = " && " if isinstance(rel, sp.And) else " || "
-        args = sorted(rel.args, key=sp.default_sort_key) if isinstance(rel, sp.Or) else rel.args
-        return "(" + op.join(_c_relation(a, symbols, arg, prec, limits) for a in args) + ")"
-    raise NotImplementedError(f"cannot print constraint {rel} in C")
-
-
-def _c_expr(e, symbols, arg, prec, limits=("DBL_MIN", "DBL_MAX")) -> str:
-    e = sp.sympify(e)
-    if e == REL_TOL:
-        raise AssertionError("substitute REL_TOL before printing")
-    if e == REAL_MIN:
-        return limits[0]
-    if e == REAL_MAX:
-        return limits[1]
-    if e.is_Symbol:
-        return f"{arg}[{symbols.index(e)}]"
-    if e.is_Number:
-        return prec.lit(float(e))
-    if isinstance(e, sp.Add):
-        terms = sorted(e.args, key=lambda a: not a.is_Number)
-        acc = _c_expr(terms[0], symbols, arg, prec, limits)
-        for a in terms[1:]:
-            c, rest = a.as_coeff_Mul()
-            if c < 0:
-                acc = f"({acc} - {_c_expr(-a, symbols, arg, prec, limits)})"
-            else:
-                acc = f"({acc} + {_c_expr(a, symbols, arg, prec, limits)})"
-        return acc
-    num, den = sp.fraction(e)
-    if den != 1:
-        return f"({_c_expr(num, symbols, arg, prec, limits)} / {_c_expr(den, symbols, arg, prec, limits)})"
-    if isinstance(e, sp.Pow) and e.exp.is_Integer and e.exp > 1:
-        acc = _c_expr(e.base, symbols, arg, prec, limits)
-        base = acc
-        for _ in range(int(e.exp) - 1):
-            acc = f"({acc} * {base})"
-        return acc
-    if isinstance(e, sp.Mul):
-        args = sorted(e.args, key=lambda a: (not a.is_Number, _order(a, symbols)))
-        acc = _c_expr(args[0], symbols, arg, prec, limits)
-        for a in args[1:]:
-            acc = f"({acc} * {_c_expr(a, symbols, arg, prec, limits)})"
-        return acc
-    raise NotImplementedError(f"cannot print {e} in a C constraint")
-
-
-def _order(a, symbols) -> int:
-    return symbols.index(a) if a in symbols else len(symbols)
