@@ -51,7 +51,12 @@ NOMINAL = {"x": [0.4, 0.1, 5.46], "u": [1.0], "t": [0.5],
            "F": [0.4, 0.1, -0.00974535482375849], "bezier": [-0.1, 0.4, 0.0, 7.0],
            "sine": [0.4, 0.1, math.pi / 4], "ref": [0.4, 0.1, -0.00974535482375849, 0.0],
            "nested": [1.0, 3.0, 1.5, 1.0], "sliding": [20.0, 36.0, 24.0], "umax": [20.0],
-           "limits": [1e-6, 1e-6, 20.0]}  # gap_min, p_min, u_max
+           }
+#: the limits' layout as the manifest publishes it (the rules in _cases are the contract);
+#: nominal: the defaults, with a finite voltage limit of 20 V
+LIMIT_FIELDS = MANIFEST["vectors"]["limits"]["fields"]
+LIMIT_INDEX = {f["name"]: f["index"] for f in LIMIT_FIELDS}
+NOMINAL["limits"] = [20.0 if f["default"] == "inf" else f["default"] for f in LIMIT_FIELDS]
 NOMINAL["plant_ctrl"] = NOMINAL["plant"]
 # the baselines' gains (inputs, not expected values): their declared defaults
 NOMINAL.update({name: [f.default for f in c.gains.fields] for name, c in controllers().items()
@@ -119,14 +124,31 @@ def _cases():
                 case("umax = -inf", PARAM, umax=(0, -math.inf))
                 case("umax = +inf (NO_LIMIT)", OK, umax=(0, math.inf))
             if "limits" in args:  # NaN or a zeroed limit must not fail open
-                for i, field in enumerate(("gap_min", "p_min", "u_max")):
+                # a new field needs its contract written below
+                assert set(LIMIT_INDEX) == {"gap_min", "p_min", "u_max", "i_min"}
+                g, p, u, i = (LIMIT_INDEX[k] for k in ("gap_min", "p_min", "u_max", "i_min"))
+                for field in ("gap_min", "p_min", "u_max"):
                     for v in (math.nan, 0.0, -1.0, -math.inf, 1e-310):
-                        case(f"{field} = {v!r}", PARAM, limits=(i, v))
-                case("gap_min = +inf", PARAM, limits=(0, math.inf))
-                case("p_min = +inf", PARAM, limits=(1, math.inf))
-                case("u_max = +inf (NO_LIMIT)", OK, limits=(2, math.inf))
-                case("gap_min = 0.5 > |sin 0.4|", SINGULAR, limits=(0, 0.5))
-                case("p_min = 1e30 > |p|", LOW_GAIN, limits=(1, 1e30))
+                        case(f"{field} = {v!r}", PARAM, limits=(LIMIT_INDEX[field], v))
+                case("gap_min = +inf", PARAM, limits=(g, math.inf))
+                case("p_min = +inf", PARAM, limits=(p, math.inf))
+                case("u_max = +inf (NO_LIMIT)", OK, limits=(u, math.inf))
+                case("gap_min = 0.5 > |sin 0.4|", SINGULAR, limits=(g, 0.5))
+                case("p_min = 1e30 > |p|", LOW_GAIN, limits=(p, 1e30))
+                # i_min: 0 (no bound) or a positive normal number of the precision
+                for v in (math.nan, -1.0, -1e-30, -math.inf, math.inf):
+                    case(f"i_min = {v!r}", PARAM, limits=(i, v))
+                sub = 1e-310 if variant == "double" else 1e-40  # subnormal in the variant
+                case(f"i_min = {sub!r} (subnormal)", PARAM, limits=(i, sub))
+                case("i_min = 0 (no bound)", OK, limits=(i, 0.0))
+                case("i_min = -0.0", OK, limits=(i, -0.0))
+                case("i_min = 5 < |x3| = 5.46", OK, limits=(i, 5.0))
+                case("i_min = 6 > |x3| = 5.46", LOW_GAIN, limits=(i, 6.0))
+                case("i_min = 6 > |x3|, x3 = -5.46", LOW_GAIN, limits=(i, 6.0),
+                     **{xk: (2, -5.46)})
+                case("i_min = 6 > |x3| and gap_min = 0.5 > |sin 0.4|: the gap first",
+                     SINGULAR, limits=(i, 6.0))
+                out[-1][3][args.index("limits")][g] = 0.5
             if "nested" in args:
                 case("K = 0", PARAM, nested=(0, 0.0))
     return out

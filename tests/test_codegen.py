@@ -45,9 +45,11 @@ from maglev_sym import controllers
 from maglev_sym.bindings import MaglevStatusError
 from maglev_sym.build import STRICT_FLAGS, compile_check
 from maglev_sym.codegen import render_all, write_files
+from maglev_sym.codegen.limits import limits_vector
 from maglev_sym.codegen.render import build_casadi_function
 from maglev_sym.codegen.spec import FunctionSpec, function_specs
 from maglev_sym.codegen.sympy_to_casadi import UndeclaredSymbolError, to_casadi
+from maglev_sym.plants import get_plant
 
 REPO = Path(__file__).resolve().parents[1]
 GENERATED = REPO / "generated"
@@ -81,11 +83,11 @@ RULES = {
     # super-twisting (docs/SUPER_TWISTING.md): the state argument is (x, z)
     "super_twisting": ("gap", "low_gain"), "super_twisting_surface": ("gap", "low_gain"),
     "stage_super_twisting": ("gap", "low_gain"),
-    # runtime limits (docs/C_CONTRACT.md): the checks against limits.gap_min and p_min
-    "nested_limited": ("gap", "low_gain"), "sliding_limited": ("gap", "low_gain"),
-    "linearizing_limited": ("gap", "low_gain"), "lqr_limited": ("gap", "low_gain"),
-    "sliding_bl_limited": ("gap", "low_gain"), "nested_integral_limited": ("gap", "low_gain"),
-    "super_twisting_limited": ("gap", "low_gain"),
+    # runtime limits (docs/C_CONTRACT.md): the checks against limits.gap_min, then
+    # limits.i_min (|current|) and p_min
+    **{f"{n}_limited": ("gap", "min_current", "low_gain") for n in (
+        "nested", "sliding", "linearizing", "lqr", "sliding_bl", "nested_integral",
+        "super_twisting")},
 }
 #: which validity rule applies to each input of each function (None: none)
 VALIDITY = {
@@ -263,6 +265,12 @@ INPUTS = {
 PARITY_FUNCTIONS = [f for f in FUNCTIONS if f in INPUTS]
 
 
+def _limits_row(**values):
+    """A limits vector in the manifest's layout: ``values`` by name, the others default."""
+    fields = MANIFEST["vectors"]["limits"]["fields"]
+    return np.array([values.get(f["name"], float(f["default"])) for f in fields])
+
+
 def _valid(kind, a):
     """Python's validity rule of a parameter vector (rows), as in parameters.py."""
     if kind is None:
@@ -270,8 +278,16 @@ def _valid(kind, a):
     tiny, huge = np.finfo(float).tiny, np.finfo(float).max
     if kind == "umax":  # a positive normal limit, or +inf (no limit); never NaN
         return np.all(a >= tiny, axis=1)
-    if kind == "limits":  # gap_min, p_min finite positive normal; u_max as umax
-        return np.all(a >= tiny, axis=1) & np.all(np.isfinite(a[:, :2]), axis=1)
+    if kind == "limits":  # per field, its declared flags: positive normal / 0 or positive
+        ok = np.ones(len(a), dtype=bool)  # normal (nonnegative); finite unless infinite
+        for i, f in enumerate(limits_vector(get_plant("beam_balance")).fields):
+            c = a[:, i]
+            ok &= np.isfinite(c) | (f.infinite & (c == np.inf))
+            if f.positive:
+                ok &= c >= tiny
+            elif f.nonnegative:
+                ok &= (c == 0) | (c >= tiny)
+        return ok
     if kind == "plant":  # positive normal numbers, alpha1, alpha2 finite and normal
         Ce, J, l, m, g, r = (a[:, i] for i in range(6))
         with np.errstate(all="ignore"):
@@ -524,7 +540,7 @@ def _base():
         "super_twisting_surface": [xa, ref, PAPER_PLANT, st],
         "stage_super_twisting": [xa, ref, PAPER_PLANT, PAPER_PLANT, st, np.array([np.inf])],
         **{f"{n}_limited": [xa if n in ("nested_integral", "super_twisting") else x, ref,
-                            PAPER_PLANT, g, np.array([SIN_MIN, P_MIN, 30.0])]
+                            PAPER_PLANT, g, _limits_row(gap_min=SIN_MIN, p_min=P_MIN, u_max=30.0)]
            for n, g in (("nested", np.array([1.0, 3.0, 1.5, 1.0])),
                         ("sliding", np.array([20.0, 36.0, 24.0])), ("linearizing", lin),
                         ("lqr", lqr), ("sliding_bl", sbl), ("nested_integral", ni),

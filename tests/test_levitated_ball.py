@@ -289,9 +289,12 @@ def _inputs(name, kinds, rng, n):
         elif k == "umax":
             out.append(np.where(rng.uniform(size=n) < 0.5, np.inf,  # inf: no limit
                                 rng.uniform(1, 50, n)).reshape(-1, 1))
-        elif k == "limits":  # the default thresholds (the tests below), u_max as umax
+        elif k == "limits":  # the default thresholds (the tests below), u_max as umax,
+            # the other fields (i_min) their defaults, in the manifest's layout
             u = np.where(rng.uniform(size=n) < 0.5, np.inf, rng.uniform(1, 50, n))
-            out.append(np.column_stack([np.full(n, GAP_MIN), np.full(n, P_MIN), u]))
+            cols = {"gap_min": np.full(n, GAP_MIN), "p_min": np.full(n, P_MIN), "u_max": u}
+            out.append(np.column_stack([cols.get(f["name"], np.full(n, float(f["default"])))
+                                        for f in MANIFEST["vectors"]["limits"]["fields"]]))
         else:
             raise AssertionError(f"no sampler for argument kind {k!r} of {name}")
     return out

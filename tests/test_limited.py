@@ -1,6 +1,7 @@
 """The runtime physical limits: ``<prefix><ctrl>_limited(x, ref, plant, gains, limits, out)``.
 
-``limits = (gap_min, p_min, u_max)`` (maglev_sym/codegen/limits.py).  References are
+``limits = (gap_min, p_min, u_max, i_min)`` (maglev_sym/codegen/limits.py; the current
+bound i_min is tested in test_limited_current.py).  References are
 independent of the C: the gap sin x1 and the input gain p = 2 alpha1 x3 / (L sin^2 x1)
 are typed in from the paper's plant (1) (as in test_low_gain_boundary.py), the control
 law u is the SymPy expression evaluated by Python, and the plain C function (whose own
@@ -72,8 +73,9 @@ def test_every_controller_has_its_limited_entry_point(lib):
         f = lib.functions[f"{name}_limited"]
         assert f["args"] == [state_key(c), "ref", "plant", name, "limits"]
         assert f["outputs"] == [f"{z.name}dot" for z in c.states] + ["u"]
+    # the layout is the contract: i_min appended, indices 0-2 unchanged
     assert [x["name"] for x in man["vectors"]["limits"]["fields"]] == ["gap_min", "p_min",
-                                                                       "u_max"]
+                                                                       "u_max", "i_min"]
 
 
 @pytest.mark.parametrize("plant_name", ["beam_balance", "levitated_ball"])
@@ -81,18 +83,20 @@ def test_every_controller_has_its_limited_entry_point(lib):
 def test_default_limits_equal_the_plain_function_bitwise(plant_name, precision, rng):
     """Kills: a changed default of gap_min, p_min or u_max in limits_vector (e.g. p_min =
     1e-5: the states with 1e-6 <= |p| < 1e-5 then give 4 instead of 0), a guard of the
-    limited kernel reading the wrong field, a finite default voltage limit."""
+    limited kernel reading the wrong field, a finite default voltage limit, a nonzero
+    default i_min (the small currents, either sign, then give 4 where the plain gives 0)."""
     plant = get_plant(plant_name)
     lib = load_library(precision=precision, plant=plant_name)
     params = plant.params.defaults
     dflt = limits_vector(plant).defaults
-    assert list(dflt) == [plant.gap_threshold.value, plant.p_threshold.value, math.inf]
+    assert list(dflt) == [plant.gap_threshold.value, plant.p_threshold.value, math.inf, 0.0]
     x0 = np.array([f.default for f in plant.state])
     th = plant.gap_threshold.value
     states = [x0 * (1 + 0.05 * rng.standard_normal(len(x0))) for _ in range(8)]
     # the gap around its threshold (sin x1 ~ x1 there), the current over 14 decades
     states += [np.r_[th * f, x0[1:]] for f in (0.5, 0.9, 0.999, 1.001, 1.1, 2.0)]
     states += [np.r_[x0[:-1], c] for c in np.r_[0.0, np.logspace(-14, 0, 43)]]
+    states += [np.r_[x0[:-1], c] for c in np.r_[-0.0, -np.logspace(-14, 0, 15)]]
     ref = list(load_library(plant=plant_name).call("flat_map", x0, params)) + [0.0]
     seen = set()
     for name in CONTROLLERS:
@@ -121,7 +125,7 @@ def test_gap_and_p_boundaries_give_0_3_4(libp, name):
                  (1e-6, p * (1 - eps)): 0, (1e-6, p * (1 + eps)): 4,
                  (gap * (1 + eps), p * (1 + eps)): 3}
         for (gmin, pmin), want in cases.items():
-            s, out = _limited(libp, name, xa, REF, params, g, [gmin, pmin, math.inf])
+            s, out = _limited(libp, name, xa, REF, params, g, [gmin, pmin, math.inf, 0.0])
             assert s == want, (name, x, gmin, pmin, s)
             if s != 0:
                 assert np.all(out == SENTINEL), (name, x, out)
@@ -136,8 +140,8 @@ def test_invalid_limits_are_status_2_and_write_nothing(libp, name):
     that accepts +inf where it means "reject every state"."""
     params, g = PAPER_PLANT.as_array(), _gains(get_plant("beam_balance"), name)
     xa = _state(name, [0.3, 0.1, 0.6])
-    base = [1e-6, 1e-6, 20.0]
-    for i in range(3):
+    base = [1e-6, 1e-6, 20.0, 0.0]
+    for i in range(3):  # i_min (0 valid): test_limited_current.py
         bad = [math.nan, 0.0, -0.0, -1.0, 1e-310, -math.inf] + ([math.inf] if i < 2 else [])
         for v in bad:
             lim = list(base)
@@ -146,7 +150,7 @@ def test_invalid_limits_are_status_2_and_write_nothing(libp, name):
             assert s == 2 and np.all(out == SENTINEL), (name, i, v, s, out)
             with pytest.raises(ValueError):  # refused by the binding, before the C
                 limits_values(lim)
-    lim = base[:2] + [math.inf]  # +inf is "no voltage limit" (MAGLEV_NO_LIMIT)
+    lim = base[:2] + [math.inf, 0.0]  # +inf is "no voltage limit" (MAGLEV_NO_LIMIT)
     assert _limited(libp, name, xa, REF, params, g, lim)[0] == 0
 
 
@@ -175,7 +179,7 @@ def test_u_max_clips_the_voltage(libp, name):
         u = _sympy_u(name, xa, params, g)
         assert abs(u) > 1e-3, u
         for umax in (abs(u) / 2, abs(u) / 7, 2 * abs(u) + 1):
-            s, out = _limited(libp, name, xa, REF, params, g, [1e-6, 1e-6, umax])
+            s, out = _limited(libp, name, xa, REF, params, g, [1e-6, 1e-6, umax, 0.0])
             assert s == 0
             want = min(max(u, -umax), umax)
             if abs(u) > umax:
@@ -278,19 +282,23 @@ def _plain_sampler(name):
 
 
 def _random_limits(rng, x, plant):
-    """Per point: gap_min and p_min around the point's own |sin x1| and |p| (a third each:
-    either side of the boundary), else the defaults; u_max +inf at half the points."""
+    """Per point: gap_min, p_min or i_min around the point's own |sin x1|, |p| or |x3| (a
+    quarter each: either side of the boundary), else the defaults; u_max +inf at half
+    the points."""
     n = len(x)
     gap, p = np.abs(np.sin(x[:, 0])), np.empty(n)
     a1 = plant[:, 0] / (plant[:, 1] * plant[:, 2] ** 2)
     with np.errstate(all="ignore"):
         p = np.abs(2 * a1 * x[:, 2] / (plant[:, 6] * np.sin(x[:, 0]) ** 2))
-    which = rng.integers(0, 3, n)
-    lim = np.tile([1e-6, 1e-6, np.inf], (n, 1))
+    which = rng.integers(0, 4, n)
+    lim = np.tile([1e-6, 1e-6, np.inf, 0.0], (n, 1))
     f = 10.0 ** rng.uniform(-1, 1, n)
     lim[which == 1, 0] = np.maximum(gap[which == 1] * f[which == 1], 1e-300)
     ok_p = (which == 2) & np.isfinite(p) & (p > 0)
     lim[ok_p, 1] = np.maximum(p[ok_p] * f[ok_p], 1e-300)
+    cur = np.abs(x[:, 2])
+    ok_i = (which == 3) & (cur > 0)
+    lim[ok_i, 3] = np.maximum(cur[ok_i] * f[ok_i], 1e-300)
     half = rng.random(n) < 0.5
     lim[half, 2] = 10.0 ** rng.uniform(-1, 2.5, half.sum())
     return lim, gap, p
@@ -313,9 +321,12 @@ INPUTS = {f"{n}_limited": (lambda rng, n=n: _limited_inputs(n, rng)[0]) for n in
 @pytest.mark.parametrize("name", CONTROLLERS)
 def test_limited_parity_statuses_and_values_vs_sympy(lib, specs, rng_factory, name):
     """On the plain function's parity sample with random limits around each point's own
-    gap and p: status 3 exactly where |sin x1| < gap_min, 4 where |p| < p_min (p typed in
-    from the plant, not derived), and the outputs equal the SymPy expressions (u clipped
-    to u_max) within the rounding scale of tests/tolerances.py."""
+    gap, p and current: status 3 exactly where |sin x1| < gap_min, 4 where |x3| < i_min
+    or |p| < p_min (p typed in from the plant, not derived), and the outputs equal the
+    SymPy expressions (u clipped to u_max) within the rounding scale of tests/tolerances.py.
+
+    Kills: a current guard on the wrong state element or limits field, a strict / reversed
+    comparison (random points either side of i_min), the current checked before the gap."""
     from test_codegen import _env, _lambdified
     from tolerances import assert_close, rounding_scale
 
@@ -327,11 +338,17 @@ def test_limited_parity_statuses_and_values_vs_sympy(lib, specs, rng_factory, na
                       check=False)[1]
     keep = np.isin(plain, (0, 3, 4))  # points the plain function accepts or rejects by a guard
     lim = args[-1]
-    want = np.where(~(gap >= lim[:, 0]), 3, np.where(~(p >= lim[:, 1]), 4, 0))
-    close = (np.abs(gap / lim[:, 0] - 1) < 1e-12) | (np.abs(p / lim[:, 1] - 1) < 1e-9)
+    cur = np.abs(args[0][:, 2])
+    want = np.where(~(gap >= lim[:, 0]), 3,
+                    np.where(~(cur >= lim[:, 3]) | ~(p >= lim[:, 1]), 4, 0))
+    with np.errstate(all="ignore"):
+        close = ((np.abs(gap / lim[:, 0] - 1) < 1e-12) | (np.abs(p / lim[:, 1] - 1) < 1e-9)
+                 | (np.abs(cur / lim[:, 3] - 1) < 1e-12))
     sel = keep & ~close & (st != 6)
     assert np.array_equal(st[sel], want[sel]), np.flatnonzero(st[sel] != want[sel])[:5]
     assert {3, 4, 0} <= set(st[sel])
+    by_current = sel & (cur < lim[:, 3]) & (gap >= lim[:, 0]) & (p >= lim[:, 1])
+    assert by_current.sum() > 100, by_current.sum()  # the i_min guard alone decides these
     assert np.all(out[st != 0] == SENTINEL)
     ok = st == 0
     assert ok.sum() > 1000

@@ -150,8 +150,10 @@ def _gap_values(plant) -> tuple[int, list[float]]:
 
 
 def special_cases() -> list[Special]:
-    """Singular states, zero current and no real current, for every function whose
-    wrapper makes that check (:attr:`FunctionSpec.checks`)."""
+    """Singular states, zero current, a current below ``limits.i_min`` and no real
+    current, for every function whose wrapper makes that check
+    (:attr:`FunctionSpec.checks`)."""
+    from ..codegen.limits import LIMITS_KEY, MIN_CURRENT, limits_vector
     from ..codegen.spec import function_specs
 
     plant = api.plant()
@@ -171,6 +173,12 @@ def special_cases() -> list[Special]:
                 arg = f.arg(next(k for k in f.args if k == "x" or k.startswith("xa_")))
                 out += [Special(f.name, arg, plant.current_index, v, "ERR_LOW_GAIN",
                                 f"current x[{plant.current_index}] = {v!r}") for v in (0.0, 1e-30)]
+            elif chk == MIN_CURRENT:  # limits.i_min above the nominal |current|
+                xk = next(k for k in f.args if k == "x" or k.startswith("xa_"))
+                ic, elem = plant.current_index, limits_vector(plant).index("i_min")
+                v = 2.0 * abs(dflt[xk][ic]) + 1.0
+                out.append(Special(f.name, f.arg(LIMITS_KEY), elem, v, "ERR_LOW_GAIN",
+                                   f"limits.i_min = {v!r} > |{xk}[{ic}]| (current)"))
             elif chk == "domain":
                 arg, elem, v = _no_real_current(s, f, dflt)
                 out.append(Special(f.name, arg, elem, v, "ERR_DOMAIN",
