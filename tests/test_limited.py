@@ -334,7 +334,8 @@ def test_limited_parity_statuses_and_values_vs_sympy(lib, specs, rng_factory, na
     spec = specs[fname]
     args, gap, p = _limited_inputs(name, rng_factory(300 + PARITY[fname]))
     out, st = lib.batch(fname, *args, check=False, fill=SENTINEL)
-    plain = lib.batch(name, *(args[:4] + ([args[4][:, 2:]] if name in STATEFUL else [])),
+    iu = limits_vector(get_plant("beam_balance")).index("u_max")  # the plain umax
+    plain = lib.batch(name, *(args[:4] + ([args[4][:, iu:iu + 1]] if name in STATEFUL else [])),
                       check=False)[1]
     keep = np.isin(plain, (0, 3, 4))  # points the plain function accepts or rejects by a guard
     lim = args[-1]
