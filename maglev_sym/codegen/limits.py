@@ -3,27 +3,40 @@
 Today's plain controller functions refuse the singular set with fixed thresholds printed
 into the C (``<PREFIX>SIN_MIN`` / ``GAP_MIN`` on the plant's gap, ``<PREFIX>P_MIN`` on the
 input gain p) and apply no voltage limit (a stateful controller takes the one-field
-``umax``).  The declared ``limits`` vector makes the three limits runtime parameters::
+``umax``).  The declared ``limits`` vector makes the limits runtime parameters::
 
-    limits = (gap_min, p_min, u_max)
+    limits = (gap_min, p_min, u_max, i_min)
 
 * ``gap_min`` -- smallest accepted |gap(x)| (the plant's gap: |sin x1| for the beam
   balance, |x1| in m for the levitated ball); below it: ``ERR_SINGULAR``;
 * ``p_min`` -- smallest accepted |p| (the input gain of F_n' = h + p u; p is proportional
-  to the coil current); below it: ``ERR_LOW_GAIN``;
-* ``u_max`` -- voltage limit |u| <= u_max, ``+inf`` (``<PREFIX>NO_LIMIT``) for none.
+  to the coil current at a given gap); below it: ``ERR_LOW_GAIN``;
+* ``u_max`` -- voltage limit |u| <= u_max, ``+inf`` (``<PREFIX>NO_LIMIT``) for none;
+* ``i_min`` -- smallest accepted |x_n| (the coil current, ``plant.current_index``: x3 of
+  both plants; its unit, A, is the state's), e.g. a driver's minimum coil current;
+  below it: ``ERR_LOW_GAIN``, as the p check; ``0`` for no bound.  Appended last (the
+  first three indices keep their meaning; a Python 3-sequence means ``i_min = 0``,
+  :data:`LEGACY_LENGTH`).
 
 ``gap_min`` and ``p_min`` are positive normal finite numbers, ``u_max`` a positive normal
-number or ``+inf``; NaN, 0, negative, subnormal (and an infinite ``gap_min`` or ``p_min``)
-are ``ERR_PARAM`` with nothing written.  The defaults are the plant's thresholds and
-``u_max = +inf``: with them, ``<ctrl>_limited`` returns what ``<ctrl>`` returns, bit for bit
-(a stateful controller: what it returns with ``umax = +inf``).
+number or ``+inf``, ``i_min`` 0 or a positive normal finite number (``Field.nonnegative``);
+NaN, a zero ``gap_min`` / ``p_min`` / ``u_max``, negative, subnormal (of the precision),
+an infinite ``gap_min``, ``p_min`` or ``i_min`` are ``ERR_PARAM`` with nothing written.
+
+Status order of ``<ctrl>_limited``: NULL (7); a non-finite x, ref, plant or gains (1);
+invalid plant, gains or limits (2); then, in the guarded kernel, each before anything
+that depends on it: |gap| < gap_min (3), |x_n| < i_min (4), |p| < p_min (4); then
+overflow (6).  The defaults are the plant's thresholds, ``u_max = +inf`` and
+``i_min = 0`` (|x_n| >= 0 holds for every finite state): with them, ``<ctrl>_limited``
+returns what ``<ctrl>`` returns, bit for bit (a stateful controller: what it returns
+with ``umax = +inf``).
 
 For every registered controller, :func:`limited_specs` adds
 ``int <prefix><ctrl>_limited(const T *x, const T *ref, const T *plant, const T *gains,
 const T *limits, T *out)`` (``x`` the augmented state of a stateful controller): the plain
 function's outputs with the voltage clipped to ``u_max`` (u last), its checks made against
-the runtime limits (:func:`guard_thresholds`).  They are ordinary entries of the function
+the runtime limits (:func:`guard_thresholds`), the current check on the kernel's aux
+output :data:`CURRENT_AUX` (x_n itself).  They are ordinary entries of the function
 list, so the X-macro, the manifest, the batch variants and the harnesses get them.
 """
 
