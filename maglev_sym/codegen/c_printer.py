@@ -235,6 +235,16 @@ def print_guarded_kernel(f: ca.Function, name: str, arg_names: list[str], guards
         segments.append(sorted(need - done))
         done |= need
     segments.append([k for k in range(n) if k not in done])  # the rest, and the outputs
+    # a later guard whose value needs only input loads (a state element itself, as the
+    # current bound of the *_limited functions) joins the previous check as `else if`,
+    # its loads made before that check: one more branch, not one more nesting level of
+    # the whole kernel (clang-tidy's cognitive complexity); not with write_guards
+    chained = [i > 0 and not write_guards and all(
+        ops[g.instruction_id(k)] == "INPUT" for k in segments[i]) for i in range(len(guards))]
+    for i in range(len(guards) - 1, 0, -1):
+        if chained[i]:
+            segments[i - 1] += segments[i]
+            segments[i] = []
     params = ", ".join(f"const {T} *{a}" for a in arg_names) + f", {T} *out"
     def decls(seg, ind):  # each variable in the block that assigns it (cppcheck variableScope)
         return [f"{ind}{T} w{g.instruction_output(k)[0]};" for k in seg
@@ -249,17 +259,23 @@ def print_guarded_kernel(f: ca.Function, name: str, arg_names: list[str], guards
     lines += [f"  (void){arg};" for i, arg in enumerate(arg_names) if i not in used]
     flags: set[int] = set()
     ind = "  "
+    opened = 0
     for i, (seg, gd) in enumerate(zip(segments, guards)):
         lines += [ind + _instruction(g, k, ops, arg_names, prec, flags) for k in seg]
         if write_guards:
             lines.append(f"{ind}out[{gd.index}] = w{source[gd.index]};")
-        lines += [f"{ind}if ({gd.fails.format(w=f'w{source[gd.index]}')}) {{",
-                  f"{ind}  status = {gd.status};", f"{ind}}} else {{"]
+        cond = gd.fails.format(w=f"w{source[gd.index]}")
+        lines.append(f"{ind}}} else if ({cond}) {{" if chained[i] else f"{ind}if ({cond}) {{")
+        lines.append(f"{ind}  status = {gd.status};")
+        if i + 1 < len(guards) and chained[i + 1]:
+            continue
+        lines.append(f"{ind}}} else {{")
         ind += "  "
+        opened += 1
         lines += decls(segments[i + 1], ind)
     lines += [ind + _instruction(g, k, ops, arg_names, prec, flags) for k in segments[-1]]
     lines.append(f"{ind}status = {ok};")
-    for _ in guards:
+    for _ in range(opened):
         ind = ind[:-2]
         lines.append(f"{ind}}}")
     lines += ["  return status;", "}"]
