@@ -6,9 +6,11 @@ whose reasons apply unchanged), as the plain controller functions they extend: t
 kernels' single-letter CasADi work variables and literal coefficients, the public
 functions' external linkage (8.7, unusedFunction: called by the application), the
 header's interface macros LEN_limits / DEFAULT_limits (2.5), and the validator
-``valid_limits`` (its one-letter argument ``v``, as every validator), and the cognitive
-complexity of ``k_nested_integral_limited`` (the nested_integral law's allowance, whose site
-pattern now names it). Measured with
+``valid_limits`` (its one-letter argument ``v``, as every validator; in float the
+lowercase suffix of the i_min rule's ``0.0f``), the wrappers' kernel buffer length 5 of the
+two stateful controllers (z', u and the aux values gap, current, p since i_min), and the
+cognitive complexity of ``k_nested_integral_limited`` (the nested_integral law's
+allowance, whose site pattern now names it). Measured with
 ``python -m maglev_sym embedded static-analysis`` on the generated files of this change.
 """
 
@@ -98,6 +100,12 @@ LIMITED: dict[tuple[str, str], dict[str, int]] = {
         'maglev_f32.c:maglevf_k_sliding_bl_limited': 5,
         'maglev_f32.c:maglevf_k_sliding_limited': 5,
         'maglev_f32.c:maglevf_k_super_twisting_limited': 6,
+        # the wrappers' kernel buffer of 5 (z', u, and the aux gap, current, p since
+        # i_min): buf[5] and all_finite(buf, 5), the existing wrappers' allowance
+        'maglev.c:maglev_nested_integral_limited': 2,
+        'maglev.c:maglev_super_twisting_limited': 2,
+        'maglev_f32.c:maglevf_nested_integral_limited': 2,
+        'maglev_f32.c:maglevf_super_twisting_limited': 2,
     },
     ('clang-tidy', 'readability-uppercase-literal-suffix'): {
         'maglev_f32.c:maglevf_k_linearizing_limited': 2,
@@ -107,6 +115,8 @@ LIMITED: dict[tuple[str, str], dict[str, int]] = {
         'maglev_f32.c:maglevf_k_sliding_bl_limited': 4,
         'maglev_f32.c:maglevf_k_sliding_limited': 3,
         'maglev_f32.c:maglevf_k_super_twisting_limited': 5,
+        # the float validator's 0.0f of the i_min rule (0 or a positive normal number)
+        'maglev_f32.c:maglevf_valid_limits': 1,
     },
     ('cppcheck', 'misra-c2012-2.5'): {
         'maglev.h:#define MAGLEV_DEFAULT_limits': 1,
