@@ -175,7 +175,10 @@ def print_guarded_kernel(f: ca.Function, name: str, arg_names: list[str], guards
     call on the target) on the inputs that check rejects.  The kernel returns the status
     of the first failing guard (nothing written to ``out``) or ``ok``, with every output
     of ``f`` written.  The work variables are single-assignment (CasADi
-    ``live_variables`` off), so that instructions can be regrouped.
+    ``live_variables`` off), so that instructions can be regrouped.  A later guard whose
+    value is an input element itself (no instruction but its load: the current bound of
+    the ``*_limited`` functions) is chained to the previous check as ``else if``, its
+    load made before that check (not with ``write_guards``).
 
     Parameters
     ----------
