@@ -81,7 +81,9 @@ def _relation_fn(vec, c, precision: str):
 def invalid_vectors(seed: int = MODEL_SEED, per_constraint: int = 2) -> list[Invalid]:
     """For every validated kind and every declared constraint: points violating it.
 
-    Positivity constraints get ``0, -0, -1`` and the subnormal ``1e-310`` in that field;
+    Positivity constraints get ``0, -0, -1`` and the subnormal ``1e-310`` in that field,
+    nonnegativity constraints (0 admissible) ``-1`` and ``-1e-30`` (a double subnormal
+    would round to a valid float 0: the per-precision subnormals are tests/test_limited.py's);
     any other constraint gets random perturbations of the defaults that violate it in
     double and, after rounding to float, under the float tolerance too (so both variants
     must reject them).  The derived-constant bounds (``REAL_MIN``, ``REAL_MAX``) differ
@@ -100,13 +102,13 @@ def invalid_vectors(seed: int = MODEL_SEED, per_constraint: int = 2) -> list[Inv
         d = vec.defaults
         for ci, c in enumerate(vec.constraints):
             rel = c.relation
-            sym = rel.lhs if isinstance(rel, sp.StrictGreaterThan) and rel.rhs == 0 else None
-            if sym is not None and sym.is_Symbol:
-                i = vec.index(str(sym))
-                for v in (0.0, -0.0, -1.0, 1e-310):
+            sign = vec.sign_field(c)
+            if sign is not None:  # positive: 0, -0, -1, subnormal; nonnegative (0 valid):
+                kind, i = sign    # -1, and -1e-30 (negative and normal in both precisions)
+                for v in ((0.0, -0.0, -1.0, 1e-310) if kind == "positive" else (-1.0, -1e-30)):
                     row = d.copy()
                     row[i] = v
-                    out.append(Invalid(key, f"{key}.{sym} = {v!r}", tuple(row)))
+                    out.append(Invalid(key, f"{key}.{vec.names[i]} = {v!r}", tuple(row)))
                 continue
             if rel.free_symbols & {REAL_MIN, REAL_MAX}:
                 continue
@@ -148,8 +150,10 @@ def _gap_values(plant) -> tuple[int, list[float]]:
 
 
 def special_cases() -> list[Special]:
-    """Singular states, zero current and no real current, for every function whose
-    wrapper makes that check (:attr:`FunctionSpec.checks`)."""
+    """Singular states, zero current, a current below ``limits.i_min`` and no real
+    current, for every function whose wrapper makes that check
+    (:attr:`FunctionSpec.checks`)."""
+    from ..codegen.limits import LIMITS_KEY, MIN_CURRENT, limits_vector
     from ..codegen.spec import function_specs
 
     plant = api.plant()
@@ -169,6 +173,12 @@ def special_cases() -> list[Special]:
                 arg = f.arg(next(k for k in f.args if k == "x" or k.startswith("xa_")))
                 out += [Special(f.name, arg, plant.current_index, v, "ERR_LOW_GAIN",
                                 f"current x[{plant.current_index}] = {v!r}") for v in (0.0, 1e-30)]
+            elif chk == MIN_CURRENT:  # limits.i_min above the nominal |current|
+                xk = next(k for k in f.args if k == "x" or k.startswith("xa_"))
+                ic, elem = plant.current_index, limits_vector(plant).index("i_min")
+                v = 2.0 * abs(dflt[xk][ic]) + 1.0
+                out.append(Special(f.name, f.arg(LIMITS_KEY), elem, v, "ERR_LOW_GAIN",
+                                   f"limits.i_min = {v!r} > |{xk}[{ic}]| (current)"))
             elif chk == "domain":
                 arg, elem, v = _no_real_current(s, f, dflt)
                 out.append(Special(f.name, arg, elem, v, "ERR_DOMAIN",
