@@ -81,7 +81,9 @@ TESTS = {
     + ["tests/test_derivation.py"],
     "codegen": _CLOSED_LOOP + _PARITY + ["tests/test_lyapunov_c.py"],
     "simulator C": _CLOSED_LOOP + ["tests/test_lyapunov_c.py"],
-    "controller C": _PARITY + _CLOSED_LOOP + ["tests/test_lyapunov_c.py"],
+    # the *_limited entry points are controller C too: their own bitwise/boundary tests last
+    "controller C": _PARITY + _CLOSED_LOOP + ["tests/test_lyapunov_c.py", "tests/test_limited.py",
+                                              "tests/test_limited_current.py"],
 }
 #: A Python mutant whose regenerated C (hence also the Python twin, lambdified from the
 #: same spec expressions) is byte-identical to the committed one cannot fail a test that
