@@ -22,7 +22,26 @@ from functools import cache
 
 import sympy as sp
 
-__all__ = ["lie_derivative", "PlantDerivation", "derive", "flat_symbols"]
+__all__ = ["lie_derivative", "PlantDerivation", "derive", "flat_symbols", "simplify_rational"]
+
+
+def simplify_rational(expr: sp.Expr) -> sp.Expr:
+    """``sp.simplify`` with each trigonometric function application held as a symbol.
+
+    The derivation needs the rational simplification (common denominator, cancelled
+    factors, signs factored out), not trigonometric identities: with sin(x1), cos(x1)...
+    frozen, ``simplify`` skips its trigonometric passes (>90% of its time on the beam
+    balance's h) and, on the registered plants, returns the very expression that
+    ``sp.simplify`` returns (tests/test_flatness_fast.py).  Valid for any expression: an
+    identity of rational functions of independent symbols holds on substituting them back.
+    """
+    trig = sorted(expr.atoms(sp.functions.elementary.trigonometric.TrigonometricFunction),
+                  key=sp.default_sort_key)
+    if not trig:
+        return sp.simplify(expr)
+    held = {a: sp.Dummy(str(a)) for a in trig}
+    back = {d: a for a, d in held.items()}
+    return sp.simplify(expr.xreplace(held)).xreplace(back)
 
 
 def lie_derivative(scalar: sp.Expr, field: sp.Matrix, state: sp.Matrix) -> sp.Expr:
@@ -135,16 +154,16 @@ def derive(plant) -> PlantDerivation:
             raise NotImplementedError(f"{plant.name}: F{k + 1} = {F[k]} is not x{k + 1}; only "
                                       "chain-form plants are supported")
     flat_map = sp.Matrix(F)
-    h = sp.simplify(lie_derivative(F[-1], f0, X))
-    p = sp.simplify(lie_derivative(F[-1], g, X))
-    if sp.simplify(p) == 0:
+    h = simplify_rational(lie_derivative(F[-1], f0, X))
+    p = simplify_rational(lie_derivative(F[-1], g, X))
+    if sp.simplify(p) == 0:  # with the trigonometric identities (cheap: p is simple)
         raise ValueError(f"{plant.name}: u does not reach F{n}'")
     nominal = _nominal_subs(plant)
     current = X[-1]
     lower = dict(zip(X[:-1], FLAT[:-1]))
     # the inverse: solve F_n(x) = F_n for the current, choose the branch by its sign at
     # the nominal point, then |gap| instead of gap so that it holds for either sign of it
-    sols = sp.solve(sp.Eq(F[-1], FLAT[-1]), current)
+    sols = sp.solve(sp.Eq(F[-1], FLAT[-1]), current, simplify=False)
     if len(sols) != 2:
         raise NotImplementedError(f"{plant.name}: expected two current branches, got {sols}")
     sample = dict(nominal)
@@ -154,7 +173,7 @@ def derive(plant) -> PlantDerivation:
     for s in sols:
         sign = 1 if float(s.subs(sample)) > 0 else -1
         expr = s.subs(lower)
-        expr = sp.simplify(expr / gap_F) * sp.Abs(gap_F)
+        expr = simplify_rational(expr / gap_F) * sp.Abs(gap_F)
         inverse[sign] = sp.Matrix(list(FLAT[:-1]) + [expr])
     if set(inverse) != {1, -1}:
         raise NotImplementedError(f"{plant.name}: could not tell the current branches apart")
