@@ -27,6 +27,7 @@ __all__ = ["MaglevStatusError", "MaglevLibrary", "load_library", "manifest_path"
 
 _dptr = ctypes.POINTER(ctypes.c_double)
 _iptr = ctypes.POINTER(ctypes.c_int)
+_vp = ctypes.c_void_p
 
 
 #: runs of at most this many rows get their logs from a ctypes buffer (size rounded up
@@ -59,6 +60,10 @@ class SimulatorRun:
         self.tail = (base + 8 * (logs + 5), base + 8 * logs)  # n_rows, metrics
         self.x0_address = base + 8 * (logs + 6)
         self._x_rows = self._block[4 * rows:logs].reshape(rows, nx)  # the x log, row by row
+        self._views = None  # (k, logs(k)) of the last pooled call (pooled_logs)
+        ptrs = c_addresses((self.x0_address, *self.pointers, *self.tail))
+        #: x0 pointer, output pointers (c_void_p), struct format and offset of the head
+        self.c_args = (ptrs[0], ptrs[1:], f"6d{nx}d", 8 * logs)
 
     def _column(self, i: int, k: int | None = None) -> np.ndarray:
         r = self.rows
@@ -97,20 +102,38 @@ class SimulatorRun:
         """``(x0, outputs, head)`` for a pooled call, built once per run: the x0 pointer and
         the output pointers (t, x, u, xref, energy, n_rows, metrics) as ``c_void_p``, and
         ``(struct format, offset)`` of the block's metrics, n_rows and x0."""
-        args = self.__dict__.get("_c_arguments")
-        if args is None:
-            ptrs = c_addresses((self.x0_address, *self.pointers, *self.tail))
-            args = self._c_arguments = (ptrs[0], ptrs[1:], (f"6d{self.nx}d", 8 * self._logs))
-        return args
+        x0, outputs, fmt, offset = self.c_args
+        return x0, outputs, (fmt, offset)
 
     def logs(self, k: int) -> tuple:
         """Views of the first ``k`` rows: ``(t, x, u, xref, energy)``."""
         r, b = self.rows, self._block
         return (b[:k], self._x_rows[:k], b[r:r + k], b[2 * r:2 * r + k], b[3 * r:3 * r + k])
 
+    def pooled_logs(self, k: int) -> tuple:
+        """:meth:`logs`, the same view objects as the last call's if ``k`` is the same
+        (a pooled run is only reused when no one holds them: :meth:`is_free`)."""
+        v = self._views
+        if v is not None and v[0] == k:
+            return v[1]
+        views = self.logs(k)
+        self._views = (k, views)
+        return views
+
     def reference_count(self) -> int:
         """The block's ``sys.getrefcount`` with no view of the logs (:meth:`RunPool.take`)."""
         return sys.getrefcount(self._block)
+
+    def is_free(self) -> bool:
+        """Whether no view of the logs lives outside this run: none of the block (a view of
+        a view refers to the block too) and none of the views kept by :meth:`pooled_logs`
+        (each referred to by the kept tuple only).  ``free_refs``: set by :meth:`RunPool.take`."""
+        v = self._views
+        if v is None:
+            return sys.getrefcount(self._block) == self.free_refs
+        rc, vs = sys.getrefcount, v[1]
+        return (rc(self._block) == self.free_refs + 5 and rc(vs[0]) == 2 and rc(vs[1]) == 2
+                and rc(vs[2]) == 2 and rc(vs[3]) == 2 and rc(vs[4]) == 2)
 
 
 def c_addresses(addresses) -> tuple:
@@ -150,7 +173,7 @@ class RunPool:
         if kept is None:
             kept = runs[key] = []
         for run in kept:
-            if not run.busy and sys.getrefcount(run._block) == run.free_refs:
+            if not run.busy and run.is_free():
                 run.busy = True
                 return run
         run = SimulatorRun(size, nx)
@@ -243,8 +266,9 @@ class MaglevLibrary:
         self.nx = manifest["vectors"]["x"]["length"]
         self.controller_ids = {c["name"]: c["id"] for c in manifest["controllers"]}
         self.reference_ids = {r["name"]: r["id"] for r in manifest["references"]}
-        self._sim = self._simb = None
-        self._scalars: dict = {}  # (dt, n_steps, hold, u_max) -> ctypes objects (simulate_logs)
+        self._sim = self._simb = self._sim_raw = None
+        #: (controller, reference, dt, n_steps, hold, u_max) -> their ctypes objects
+        self._heads: dict = {}
         if precision == "float":
             return
         sim = getattr(self._lib, manifest["prefix"] + "simulate")
@@ -253,6 +277,10 @@ class MaglevLibrary:
         sim.argtypes = [ctypes.c_int, ctypes.c_int] + [vp] * 5 + [
             ctypes.c_double, ctypes.c_long, ctypes.c_long, ctypes.c_double] + [vp] * 7
         sim.restype = ctypes.c_int
+        # the same function without a prototype, for simulate_logs: its arguments are all
+        # ctypes objects of the declared types, passed without from_param conversions
+        self._sim_raw = self._lib[manifest["prefix"] + "simulate"]
+        self._sim_raw.restype = ctypes.c_int
         simb = getattr(self._lib, manifest["prefix"] + "simulate_batch")
         simb.argtypes = [ctypes.c_long, ctypes.c_int, ctypes.c_int] + [_dptr] * 5 + [
             ctypes.c_double, ctypes.c_long, ctypes.c_long, ctypes.c_double, _dptr, _iptr]
@@ -344,21 +372,28 @@ class MaglevLibrary:
             status, run = self.simulate_run(controller, reference, x0, addresses, dt, n_steps,
                                             hold, u_max)
             return status, run.metrics.tolist(), run.logs(run.rows_written())
-        key = (dt, n_steps, hold, u_max)
-        scalars = self._scalars.get(key)
-        if scalars is None:  # the scalar arguments as ctypes objects, for repeated runs
-            if len(self._scalars) >= 64:
-                self._scalars.clear()
-            scalars = self._scalars[key] = (ctypes.c_double(dt), ctypes.c_long(n_steps),
-                                            ctypes.c_long(hold), ctypes.c_double(u_max))
+        key = (controller, reference, dt, n_steps, hold, u_max)
+        head = self._heads.get(key)
+        if head is None:  # the scalar arguments as ctypes objects, for repeated runs
+            if len(self._heads) >= 64:
+                self._heads.clear()
+            head = self._heads[key] = (
+                (ctypes.c_int(controller), ctypes.c_int(reference)),
+                (ctypes.c_double(dt), ctypes.c_long(n_steps), ctypes.c_long(hold),
+                 ctypes.c_double(u_max)))
+        ids, scalars = head
+        for a in addresses:  # the unprototyped call would pass an int as a C int
+            if type(a) is not _vp:
+                addresses = c_addresses(addresses)
+                break
         run = _POOL.take(rows, self.nx)
         try:
-            x0_ptr, outputs, (fmt, offset) = run.c_arguments()
+            x0_ptr, outputs, fmt, offset = run.c_args
             # metrics, n_rows (0.0 has the bits of a C long 0) and x0, in one write
             struct.pack_into(fmt, run._buf, offset, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, *x0)
-            status = self._sim(controller, reference, x0_ptr, *addresses, *scalars, *outputs)
+            status = self._sim_raw(*ids, x0_ptr, *addresses, *scalars, *outputs)
             *metrics, k = struct.unpack_from("5dl", run._buf, offset)
-            logs = run.logs(k)
+            logs = run.pooled_logs(k)
         finally:
             run.busy = False  # free again once the views of these logs are gone
         return status, metrics, logs

@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import ctypes
 import math
 import threading
 from dataclasses import dataclass, field
@@ -33,12 +34,13 @@ def _stop_reasons(plant_name: str) -> dict[int, tuple[str, str]]:
 
 
 @lru_cache(maxsize=1024)
-def _array(value) -> tuple[np.ndarray, int]:
-    """``value.as_array()`` of a frozen parameter dataclass (read-only) and its address,
-    cached (a ``PlantParams`` is immutable, so its array is too)."""
+def _array(value) -> tuple[np.ndarray, ctypes.c_void_p]:
+    """``value.as_array()`` of a frozen parameter dataclass (read-only) and its address (a
+    ``c_void_p``: passed to the C as it is), cached (a ``PlantParams`` is immutable, so its
+    array is too)."""
     a = value.as_array()
     a.flags.writeable = False
-    return a, a.ctypes.data
+    return a, ctypes.c_void_p(a.ctypes.data)
 
 
 def _library(plant):
@@ -131,8 +133,7 @@ class _Setup:
         self.lib = None
         self.default_arrays = {id(v): _array(v) for v in (self.params, self.gains, self.refp)}
         self.defaults = (self.params, self.params, self.gains, self.refp)
-        self.default_addresses = [a for _, a in self.arrays(self.defaults)]
-        self.c_default_addresses = None  # as c_void_p, made with the library (_call_c)
+        self.default_addresses = tuple(a for _, a in self.arrays(self.defaults))
 
     def arrays(self, values) -> list:
         """``_array`` of each value (the defaults' without hashing them)."""
@@ -145,7 +146,7 @@ class _Setup:
         an array the C is reading; the defaults' are held by this setup)."""
         d = self.defaults
         if values[0] is d[0] and values[1] is d[1] and values[2] is d[2] and values[3] is d[3]:
-            return None, self.c_default_addresses or self.default_addresses
+            return None, self.default_addresses
         keep = self.arrays(values)
         return keep, [a for _, a in keep]
 
@@ -211,11 +212,7 @@ def _call_c(s: _Setup, x0, values, dt, n, hold, u_max):
     """``(status, metrics, logs)`` of the C simulator (see ``MaglevLibrary.simulate_logs``)."""
     lib = s.lib
     if lib is None:
-        from .bindings import c_addresses
-
-        lib = _library(s.plant)
-        s.c_default_addresses = c_addresses(s.default_addresses)
-        s.lib = lib
+        lib = s.lib = _library(s.plant)
     if n <= THREAD_STEPS:
         keep, addresses = s.addresses(values)
         out = lib.simulate_logs(s.cid, s.rid, x0, addresses, dt, n, hold, u_max)
