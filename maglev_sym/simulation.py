@@ -296,7 +296,7 @@ def simulate(controller: str = "nested", reference: str = "bezier", x0=None,
                                                   reference_params, controller_params)
     n = n_steps_of(t_final, dt)
     dt = float(dt)
-    hold = hold_of(sample_period, dt, float(t_final))
+    hold = 0 if sample_period is None else hold_of(sample_period, dt, float(t_final))
     if u_max is not None:
         u_max = real(u_max, "u_max", minimum=0.0, unit="V (None: no limit)")
     if backend != "c" and backend != "python":
