@@ -28,6 +28,8 @@ __all__ = ["MaglevStatusError", "MaglevLibrary", "load_library", "manifest_path"
 _dptr = ctypes.POINTER(ctypes.c_double)
 _iptr = ctypes.POINTER(ctypes.c_int)
 _vp = ctypes.c_void_p
+#: the five metrics and the row count, as the simulator writes them after the logs
+_METRICS_ROWS = struct.Struct("5dl")
 
 
 #: runs of at most this many rows get their logs from a ctypes buffer (size rounded up
@@ -62,8 +64,9 @@ class SimulatorRun:
         self._x_rows = self._block[4 * rows:logs].reshape(rows, nx)  # the x log, row by row
         self._views = None  # (k, logs(k)) of the last pooled call (pooled_logs)
         ptrs = c_addresses((self.x0_address, *self.pointers, *self.tail))
-        #: x0 pointer, output pointers (c_void_p), struct format and offset of the head
-        self.c_args = (ptrs[0], ptrs[1:], f"6d{nx}d", 8 * logs)
+        #: x0 pointer, output pointers (c_void_p), the ``struct.Struct`` and offset of the
+        #: block's metrics, n_rows and x0
+        self.c_args = (ptrs[0], ptrs[1:], struct.Struct(f"6d{nx}d"), 8 * logs)
 
     def _column(self, i: int, k: int | None = None) -> np.ndarray:
         r = self.rows
@@ -102,8 +105,8 @@ class SimulatorRun:
         """``(x0, outputs, head)`` for a pooled call, built once per run: the x0 pointer and
         the output pointers (t, x, u, xref, energy, n_rows, metrics) as ``c_void_p``, and
         ``(struct format, offset)`` of the block's metrics, n_rows and x0."""
-        x0, outputs, fmt, offset = self.c_args
-        return x0, outputs, (fmt, offset)
+        x0, outputs, head, offset = self.c_args
+        return x0, outputs, (head.format, offset)
 
     def logs(self, k: int) -> tuple:
         """Views of the first ``k`` rows: ``(t, x, u, xref, energy)``."""
@@ -388,11 +391,11 @@ class MaglevLibrary:
                 break
         run = _POOL.take(rows, self.nx)
         try:
-            x0_ptr, outputs, fmt, offset = run.c_args
+            x0_ptr, outputs, head, offset = run.c_args
             # metrics, n_rows (0.0 has the bits of a C long 0) and x0, in one write
-            struct.pack_into(fmt, run._buf, offset, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, *x0)
+            head.pack_into(run._buf, offset, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, *x0)
             status = self._sim_raw(*ids, x0_ptr, *addresses, *scalars, *outputs)
-            *metrics, k = struct.unpack_from("5dl", run._buf, offset)
+            *metrics, k = _METRICS_ROWS.unpack_from(run._buf, offset)
             logs = run.pooled_logs(k)
         finally:
             run.busy = False  # free again once the views of these logs are gone
