@@ -19,8 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .arguments import C_LONG_MAX, real
+from .arguments import real
 from .build import build_library, default_generated_dir
+from .c_arrays import SIM_ARRAYS, as_c_array, step_count
 
 __all__ = ["MaglevStatusError", "MaglevLibrary", "load_library", "manifest_path",
            "SimulatorRun", "RunPool", "c_addresses", "host_libm_sincos"]
@@ -28,8 +29,7 @@ __all__ = ["MaglevStatusError", "MaglevLibrary", "load_library", "manifest_path"
 _dptr = ctypes.POINTER(ctypes.c_double)
 _iptr = ctypes.POINTER(ctypes.c_int)
 _vp = ctypes.c_void_p
-#: the five metrics and the row count, as the simulator writes them after the logs
-_METRICS_ROWS = struct.Struct("5dl")
+_METRICS_ROWS = struct.Struct("5dl")  # the five metrics and the row count after the logs
 
 
 #: runs of at most this many rows get their logs from a ctypes buffer (size rounded up
@@ -101,21 +101,13 @@ class SimulatorRun:
         """The number of rows the simulator wrote."""
         return ctypes.c_long.from_address(self.tail[0]).value
 
-    def c_arguments(self) -> tuple:
-        """``(x0, outputs, head)`` for a pooled call, built once per run: the x0 pointer and
-        the output pointers (t, x, u, xref, energy, n_rows, metrics) as ``c_void_p``, and
-        ``(struct format, offset)`` of the block's metrics, n_rows and x0."""
-        x0, outputs, head, offset = self.c_args
-        return x0, outputs, (head.format, offset)
-
     def logs(self, k: int) -> tuple:
         """Views of the first ``k`` rows: ``(t, x, u, xref, energy)``."""
         r, b = self.rows, self._block
         return (b[:k], self._x_rows[:k], b[r:r + k], b[2 * r:2 * r + k], b[3 * r:3 * r + k])
 
     def pooled_logs(self, k: int) -> tuple:
-        """:meth:`logs`, the same view objects as the last call's if ``k`` is the same
-        (a pooled run is only reused when no one holds them: :meth:`is_free`)."""
+        """:meth:`logs`, the last call's view objects again for the same ``k``."""
         v = self._views
         if v is not None and v[0] == k:
             return v[1]
@@ -128,9 +120,8 @@ class SimulatorRun:
         return sys.getrefcount(self._block)
 
     def is_free(self) -> bool:
-        """Whether no view of the logs lives outside this run: none of the block (a view of
-        a view refers to the block too) and none of the views kept by :meth:`pooled_logs`
-        (each referred to by the kept tuple only).  ``free_refs``: set by :meth:`RunPool.take`."""
+        """No view of the logs lives outside: of the block (a view of a view refers to it)
+        nor of :meth:`pooled_logs`' views (``free_refs``: set by :meth:`RunPool.take`)."""
         v = self._views
         if v is None:
             return sys.getrefcount(self._block) == self.free_refs
@@ -189,21 +180,6 @@ class RunPool:
 _POOL = RunPool()
 
 
-#: the simulator's input arrays, in argument order (for messages)
-_SIM_ARRAYS = ("x0", "plant_sim", "plant_ctrl", "gains", "refp")
-
-
-def _count(value, name: str) -> int:
-    """A step count of the simulator: an integer (or integral float) in [0, C_LONG_MAX]."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
-                                                                    np.floating)):
-        raise ValueError(f"simulate: {name} must be an integer, got {value!r}")
-    if not (value == value and 0 <= value <= C_LONG_MAX and float(value) == int(value)):
-        raise ValueError(f"simulate: {name} must be an integer in [0, {C_LONG_MAX}] (a C "
-                         f"long), got {value!r}")
-    return int(value)
-
-
 class MaglevStatusError(ValueError):
     """A generated C function returned a nonzero status."""
 
@@ -211,19 +187,6 @@ class MaglevStatusError(ValueError):
         self.function, self.status, self.index = function, status, index
         where = "" if index is None else f" at point {index}"
         super().__init__(f"{function}{where} returned status {status}: {meaning}")
-
-
-def _as_c(a, n_cols: int, n_rows: int | None = None, dtype=np.float64) -> np.ndarray:
-    arr = np.ascontiguousarray(np.asarray(a, dtype=dtype))
-    if n_rows is None:
-        arr = arr.reshape(-1)
-        if arr.size != n_cols:
-            raise ValueError(f"expected {n_cols} values, got {arr.size}")
-    else:
-        arr = arr.reshape(n_rows, -1) if arr.size == n_rows * n_cols else arr
-        if arr.shape != (n_rows, n_cols):
-            raise ValueError(f"expected shape ({n_rows}, {n_cols}), got {np.shape(a)}")
-    return arr
 
 
 def _p(arr: np.ndarray):
@@ -280,8 +243,7 @@ class MaglevLibrary:
         sim.argtypes = [ctypes.c_int, ctypes.c_int] + [vp] * 5 + [
             ctypes.c_double, ctypes.c_long, ctypes.c_long, ctypes.c_double] + [vp] * 7
         sim.restype = ctypes.c_int
-        # the same function without a prototype, for simulate_logs: its arguments are all
-        # ctypes objects of the declared types, passed without from_param conversions
+        # unprototyped, for simulate_logs (ctypes objects of the declared types: no from_param)
         self._sim_raw = self._lib[manifest["prefix"] + "simulate"]
         self._sim_raw.restype = ctypes.c_int
         simb = getattr(self._lib, manifest["prefix"] + "simulate_batch")
@@ -308,7 +270,7 @@ class MaglevLibrary:
             run = SimulatorRun(rows, self.nx)
         arrays = [np.ascontiguousarray(a, dtype=np.float64)
                   for a in (x0, plant_sim, plant_ctrl, gains, refp)]
-        for a, n, nm in zip(arrays, self._sim_lengths(controller, reference), _SIM_ARRAYS):
+        for a, n, nm in zip(arrays, self._sim_lengths(controller, reference), SIM_ARRAYS):
             if a.size != n:
                 raise ValueError(f"simulate: {nm} must have {n} values, got {a.size}")
         return self.simulate_addresses(controller, reference,
@@ -325,7 +287,7 @@ class MaglevLibrary:
         u_max = math.inf if u_max is None else float(u_max)
         if not u_max > 0:  # NaN, 0 and negative are refused by the C too (status 2)
             raise ValueError(f"simulate: u_max must be > 0 (inf or None: no limit), got {u_max!r}")
-        return dt, _count(n_steps, "n_steps"), _count(hold, "hold"), u_max
+        return dt, step_count(n_steps, "n_steps"), step_count(hold, "hold"), u_max
 
     def _sim_lengths(self, controller: int, reference: int) -> tuple:
         v = self.manifest["vectors"]
@@ -412,7 +374,7 @@ class MaglevLibrary:
         arrays = [np.ascontiguousarray(a, dtype=np.float64)
                   for a in (x0, plant_sim, plant_ctrl, gains, refp)]
         k = arrays[0].shape[0] if arrays[0].ndim == 2 else -1
-        for a, n, nm in zip(arrays, self._sim_lengths(controller, reference), _SIM_ARRAYS):
+        for a, n, nm in zip(arrays, self._sim_lengths(controller, reference), SIM_ARRAYS):
             if a.shape != (max(k, 0), n):  # the C reads k rows of n values from each
                 raise ValueError(f"simulate_batch: {nm} must have shape (k, {n}) with k = "
                                  f"{'x0.shape[0]' if k >= 0 else 'rows of a 2-D x0'}, got "
@@ -437,7 +399,7 @@ class MaglevLibrary:
         if len(inputs) != len(f["inputs"]):
             raise ValueError(f"maglev_{name} takes {len(f['inputs'])} inputs "
                              f"({', '.join(i['name'] for i in f['inputs'])}), got {len(inputs)}")
-        args = [_as_c(a, spec["length"], dtype=self.dtype) for a, spec in zip(inputs, f["inputs"])]
+        args = [as_c_array(a, spec["length"], dtype=self.dtype) for a, spec in zip(inputs, f["inputs"])]
         out = np.zeros(self.n_out(name), dtype=self.dtype)
         s = getattr(self._lib, f["name"])(*map(self._p, args), self._p(out))
         if s != 0:
@@ -447,7 +409,7 @@ class MaglevLibrary:
     def call_status(self, name: str, *inputs, fill: float = np.nan) -> tuple[int, np.ndarray]:
         """Like :meth:`call` but return ``(status, out)``; ``out`` starts as ``fill``."""
         f = self.functions[name]
-        args = [_as_c(a, spec["length"], dtype=self.dtype) for a, spec in zip(inputs, f["inputs"])]
+        args = [as_c_array(a, spec["length"], dtype=self.dtype) for a, spec in zip(inputs, f["inputs"])]
         out = np.full(self.n_out(name), fill, dtype=self.dtype)
         s = getattr(self._lib, f["name"])(*map(self._p, args), self._p(out))
         return s, out
@@ -471,7 +433,7 @@ class MaglevLibrary:
             arr = np.asarray(a, dtype=self.dtype).reshape(-1, spec["length"])
             if arr.shape[0] == 1 and n > 1:
                 arr = np.broadcast_to(arr, (n, spec["length"]))
-            args.append(_as_c(arr, spec["length"], n, dtype=self.dtype))
+            args.append(as_c_array(arr, spec["length"], n, dtype=self.dtype))
         out = np.full((n, self.n_out(name)), fill, dtype=self.dtype)
         status = np.zeros(n, dtype=np.intc)
         getattr(self._lib, f["name"] + "_batch")(n, *map(self._p, args), self._p(out),

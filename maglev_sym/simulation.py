@@ -4,7 +4,6 @@
 
 from __future__ import annotations
 
-import ctypes
 import math
 import threading
 from dataclasses import dataclass, field
@@ -34,13 +33,15 @@ def _stop_reasons(plant_name: str) -> dict[int, tuple[str, str]]:
 
 
 @lru_cache(maxsize=1024)
-def _array(value) -> tuple[np.ndarray, ctypes.c_void_p]:
+def _array(value) -> tuple:
     """``value.as_array()`` of a frozen parameter dataclass (read-only) and its address (a
     ``c_void_p``: passed to the C as it is), cached (a ``PlantParams`` is immutable, so its
     array is too)."""
+    from .bindings import c_addresses
+
     a = value.as_array()
     a.flags.writeable = False
-    return a, ctypes.c_void_p(a.ctypes.data)
+    return a, c_addresses((a.ctypes.data,))[0]
 
 
 def _library(plant):
