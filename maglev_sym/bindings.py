@@ -343,7 +343,7 @@ class MaglevLibrary:
             if len(self._heads) >= 64:
                 self._heads.clear()
             head = self._heads[key] = (
-                (ctypes.c_int(controller), ctypes.c_int(reference)),
+                (int(controller), int(reference)),  # a Python int goes as a C int
                 (ctypes.c_double(dt), ctypes.c_long(n_steps), ctypes.c_long(hold),
                  ctypes.c_double(u_max)))
         ids, scalars = head
