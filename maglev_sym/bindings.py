@@ -30,11 +30,11 @@ _dptr = ctypes.POINTER(ctypes.c_double)
 _iptr = ctypes.POINTER(ctypes.c_int)
 _vp = ctypes.c_void_p
 _METRICS_ROWS = struct.Struct("5dl")  # the five metrics and the row count after the logs
+_SCALARS = (ctypes.c_double, ctypes.c_long, ctypes.c_long, ctypes.c_double)  # dt n hold u_max
 
 
-#: runs of at most this many rows get their logs from a ctypes buffer (size rounded up
-#: to a power of two: a few cached buffer types; no NumPy address look-ups, which cost
-#: microseconds); longer runs from NumPy
+#: runs of at most this many rows get their logs from a ctypes buffer (size a power of two: few
+#: cached buffer types; no NumPy address look-ups, which cost microseconds); longer from NumPy
 _SMALL_ROWS = 1 << 16
 
 
@@ -62,7 +62,7 @@ class SimulatorRun:
         self.tail = (base + 8 * (logs + 5), base + 8 * logs)  # n_rows, metrics
         self.x0_address = base + 8 * (logs + 6)
         self._x_rows = self._block[4 * rows:logs].reshape(rows, nx)  # the x log, row by row
-        self._views = None  # (k, logs(k)) of the last pooled call (pooled_logs)
+        self._views = self.last_call = None  # see pooled_logs, MaglevLibrary.simulate_logs
         ptrs = c_addresses((self.x0_address, *self.pointers, *self.tail))
         #: x0 pointer, output pointers (c_void_p), the ``struct.Struct`` and offset of the
         #: block's metrics, n_rows and x0
@@ -243,9 +243,8 @@ class MaglevLibrary:
         sim.argtypes = [ctypes.c_int, ctypes.c_int] + [vp] * 5 + [
             ctypes.c_double, ctypes.c_long, ctypes.c_long, ctypes.c_double] + [vp] * 7
         sim.restype = ctypes.c_int
-        # unprototyped, for simulate_logs (ctypes objects of the declared types: no from_param)
+        # unprototyped (restype int), for simulate_logs: ctypes objects of the declared types
         self._sim_raw = self._lib[manifest["prefix"] + "simulate"]
-        self._sim_raw.restype = ctypes.c_int
         simb = getattr(self._lib, manifest["prefix"] + "simulate_batch")
         simb.argtypes = [ctypes.c_long, ctypes.c_int, ctypes.c_int] + [_dptr] * 5 + [
             ctypes.c_double, ctypes.c_long, ctypes.c_long, ctypes.c_double, _dptr, _iptr]
@@ -338,15 +337,12 @@ class MaglevLibrary:
                                             hold, u_max)
             return status, run.metrics.tolist(), run.logs(run.rows_written())
         key = (controller, reference, dt, n_steps, hold, u_max)
-        head = self._heads.get(key)
-        if head is None:  # the scalar arguments as ctypes objects, for repeated runs
+        entry = self._heads.get(key)
+        if entry is None:  # ids (a Python int goes as a C int) and scalars, made once
             if len(self._heads) >= 64:
                 self._heads.clear()
-            head = self._heads[key] = (
-                (int(controller), int(reference)),  # a Python int goes as a C int
-                (ctypes.c_double(dt), ctypes.c_long(n_steps), ctypes.c_long(hold),
-                 ctypes.c_double(u_max)))
-        ids, scalars = head
+            entry = self._heads[key] = ((int(controller), int(reference)), tuple(
+                t(v) for t, v in zip(_SCALARS, (dt, n_steps, hold, u_max))))
         for a in addresses:  # the unprototyped call would pass an int as a C int
             if type(a) is not _vp:
                 addresses = c_addresses(addresses)
@@ -356,7 +352,11 @@ class MaglevLibrary:
             x0_ptr, outputs, head, offset = run.c_args
             # metrics, n_rows (0.0 has the bits of a C long 0) and x0, in one write
             head.pack_into(run._buf, offset, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, *x0)
-            status = self._sim_raw(*ids, x0_ptr, *addresses, *scalars, *outputs)
+            call = run.last_call  # the argument tuple, again for the same entry and addresses
+            if call is None or call[0] is not entry or call[1] is not addresses:
+                call = run.last_call = (entry, addresses, (*entry[0], x0_ptr, *addresses,
+                                                           *entry[1], *outputs))
+            status = self._sim_raw(*call[2])
             *metrics, k = _METRICS_ROWS.unpack_from(run._buf, offset)
             logs = run.pooled_logs(k)
         finally:
