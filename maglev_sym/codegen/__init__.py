@@ -76,6 +76,8 @@ def render_all_parallel(jobs: int | None = None) -> dict[str, str]:
     # fork where it exists (the imported SymPy and CasADi are inherited; nothing else
     # runs threads here yet), spawn elsewhere
     method = "fork" if sys.platform.startswith("linux") else "spawn"
+    if method == "fork":  # sp.simplify imports it at its first call: once, before the fork
+        import sympy.physics.units  # noqa: F401
     with ProcessPoolExecutor(max_workers=min(jobs - 1, len(names) - 1),
                              mp_context=multiprocessing.get_context(method)) as pool:
         futures = [pool.submit(_render_plant_named, n) for n in names[1:]]
