@@ -19,19 +19,22 @@ from pathlib import Path
 
 import numpy as np
 
-from .arguments import C_LONG_MAX, real
+from .arguments import real
 from .build import build_library, default_generated_dir
+from .c_arrays import SIM_ARRAYS, as_c_array, step_count
 
 __all__ = ["MaglevStatusError", "MaglevLibrary", "load_library", "manifest_path",
            "SimulatorRun", "RunPool", "c_addresses", "host_libm_sincos"]
 
 _dptr = ctypes.POINTER(ctypes.c_double)
 _iptr = ctypes.POINTER(ctypes.c_int)
+_vp = ctypes.c_void_p
+_METRICS_ROWS = struct.Struct("5dl")  # the five metrics and the row count after the logs
+_SCALARS = (ctypes.c_double, ctypes.c_long, ctypes.c_long, ctypes.c_double)  # dt n hold u_max
 
 
-#: runs of at most this many rows get their logs from a ctypes buffer (size rounded up
-#: to a power of two: a few cached buffer types; no NumPy address look-ups, which cost
-#: microseconds); longer runs from NumPy
+#: runs of at most this many rows get their logs from a ctypes buffer (size a power of two: few
+#: cached buffer types; no NumPy address look-ups, which cost microseconds); longer from NumPy
 _SMALL_ROWS = 1 << 16
 
 
@@ -59,6 +62,11 @@ class SimulatorRun:
         self.tail = (base + 8 * (logs + 5), base + 8 * logs)  # n_rows, metrics
         self.x0_address = base + 8 * (logs + 6)
         self._x_rows = self._block[4 * rows:logs].reshape(rows, nx)  # the x log, row by row
+        self._views = self.last_call = None  # see pooled_logs, MaglevLibrary.simulate_logs
+        ptrs = c_addresses((self.x0_address, *self.pointers, *self.tail))
+        #: x0 pointer, output pointers (c_void_p), the ``struct.Struct`` and offset of the
+        #: block's metrics, n_rows and x0
+        self.c_args = (ptrs[0], ptrs[1:], struct.Struct(f"6d{nx}d"), 8 * logs)
 
     def _column(self, i: int, k: int | None = None) -> np.ndarray:
         r = self.rows
@@ -93,24 +101,33 @@ class SimulatorRun:
         """The number of rows the simulator wrote."""
         return ctypes.c_long.from_address(self.tail[0]).value
 
-    def c_arguments(self) -> tuple:
-        """``(x0, outputs, head)`` for a pooled call, built once per run: the x0 pointer and
-        the output pointers (t, x, u, xref, energy, n_rows, metrics) as ``c_void_p``, and
-        ``(struct format, offset)`` of the block's metrics, n_rows and x0."""
-        args = self.__dict__.get("_c_arguments")
-        if args is None:
-            ptrs = c_addresses((self.x0_address, *self.pointers, *self.tail))
-            args = self._c_arguments = (ptrs[0], ptrs[1:], (f"6d{self.nx}d", 8 * self._logs))
-        return args
-
     def logs(self, k: int) -> tuple:
         """Views of the first ``k`` rows: ``(t, x, u, xref, energy)``."""
         r, b = self.rows, self._block
         return (b[:k], self._x_rows[:k], b[r:r + k], b[2 * r:2 * r + k], b[3 * r:3 * r + k])
 
+    def pooled_logs(self, k: int) -> tuple:
+        """:meth:`logs`, the last call's view objects again for the same ``k``."""
+        v = self._views
+        if v is not None and v[0] == k:
+            return v[1]
+        views = self.logs(k)
+        self._views = (k, views)
+        return views
+
     def reference_count(self) -> int:
         """The block's ``sys.getrefcount`` with no view of the logs (:meth:`RunPool.take`)."""
         return sys.getrefcount(self._block)
+
+    def is_free(self) -> bool:
+        """No view of the logs lives outside: of the block (a view of a view refers to it)
+        nor of :meth:`pooled_logs`' views (``free_refs``: set by :meth:`RunPool.take`)."""
+        v = self._views
+        if v is None:
+            return sys.getrefcount(self._block) == self.free_refs
+        rc, vs = sys.getrefcount, v[1]
+        return (rc(self._block) == self.free_refs + 5 and rc(vs[0]) == 2 and rc(vs[1]) == 2
+                and rc(vs[2]) == 2 and rc(vs[3]) == 2 and rc(vs[4]) == 2)
 
 
 def c_addresses(addresses) -> tuple:
@@ -150,7 +167,7 @@ class RunPool:
         if kept is None:
             kept = runs[key] = []
         for run in kept:
-            if not run.busy and sys.getrefcount(run._block) == run.free_refs:
+            if not run.busy and run.is_free():
                 run.busy = True
                 return run
         run = SimulatorRun(size, nx)
@@ -163,21 +180,6 @@ class RunPool:
 _POOL = RunPool()
 
 
-#: the simulator's input arrays, in argument order (for messages)
-_SIM_ARRAYS = ("x0", "plant_sim", "plant_ctrl", "gains", "refp")
-
-
-def _count(value, name: str) -> int:
-    """A step count of the simulator: an integer (or integral float) in [0, C_LONG_MAX]."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
-                                                                    np.floating)):
-        raise ValueError(f"simulate: {name} must be an integer, got {value!r}")
-    if not (value == value and 0 <= value <= C_LONG_MAX and float(value) == int(value)):
-        raise ValueError(f"simulate: {name} must be an integer in [0, {C_LONG_MAX}] (a C "
-                         f"long), got {value!r}")
-    return int(value)
-
-
 class MaglevStatusError(ValueError):
     """A generated C function returned a nonzero status."""
 
@@ -185,19 +187,6 @@ class MaglevStatusError(ValueError):
         self.function, self.status, self.index = function, status, index
         where = "" if index is None else f" at point {index}"
         super().__init__(f"{function}{where} returned status {status}: {meaning}")
-
-
-def _as_c(a, n_cols: int, n_rows: int | None = None, dtype=np.float64) -> np.ndarray:
-    arr = np.ascontiguousarray(np.asarray(a, dtype=dtype))
-    if n_rows is None:
-        arr = arr.reshape(-1)
-        if arr.size != n_cols:
-            raise ValueError(f"expected {n_cols} values, got {arr.size}")
-    else:
-        arr = arr.reshape(n_rows, -1) if arr.size == n_rows * n_cols else arr
-        if arr.shape != (n_rows, n_cols):
-            raise ValueError(f"expected shape ({n_rows}, {n_cols}), got {np.shape(a)}")
-    return arr
 
 
 def _p(arr: np.ndarray):
@@ -243,8 +232,9 @@ class MaglevLibrary:
         self.nx = manifest["vectors"]["x"]["length"]
         self.controller_ids = {c["name"]: c["id"] for c in manifest["controllers"]}
         self.reference_ids = {r["name"]: r["id"] for r in manifest["references"]}
-        self._sim = self._simb = None
-        self._scalars: dict = {}  # (dt, n_steps, hold, u_max) -> ctypes objects (simulate_logs)
+        self._sim = self._simb = self._sim_raw = None
+        #: (controller, reference, dt, n_steps, hold, u_max) -> their ctypes objects
+        self._heads: dict = {}
         if precision == "float":
             return
         sim = getattr(self._lib, manifest["prefix"] + "simulate")
@@ -253,6 +243,8 @@ class MaglevLibrary:
         sim.argtypes = [ctypes.c_int, ctypes.c_int] + [vp] * 5 + [
             ctypes.c_double, ctypes.c_long, ctypes.c_long, ctypes.c_double] + [vp] * 7
         sim.restype = ctypes.c_int
+        # unprototyped (restype int), for simulate_logs: ctypes objects of the declared types
+        self._sim_raw = self._lib[manifest["prefix"] + "simulate"]
         simb = getattr(self._lib, manifest["prefix"] + "simulate_batch")
         simb.argtypes = [ctypes.c_long, ctypes.c_int, ctypes.c_int] + [_dptr] * 5 + [
             ctypes.c_double, ctypes.c_long, ctypes.c_long, ctypes.c_double, _dptr, _iptr]
@@ -277,7 +269,7 @@ class MaglevLibrary:
             run = SimulatorRun(rows, self.nx)
         arrays = [np.ascontiguousarray(a, dtype=np.float64)
                   for a in (x0, plant_sim, plant_ctrl, gains, refp)]
-        for a, n, nm in zip(arrays, self._sim_lengths(controller, reference), _SIM_ARRAYS):
+        for a, n, nm in zip(arrays, self._sim_lengths(controller, reference), SIM_ARRAYS):
             if a.size != n:
                 raise ValueError(f"simulate: {nm} must have {n} values, got {a.size}")
         return self.simulate_addresses(controller, reference,
@@ -294,7 +286,7 @@ class MaglevLibrary:
         u_max = math.inf if u_max is None else float(u_max)
         if not u_max > 0:  # NaN, 0 and negative are refused by the C too (status 2)
             raise ValueError(f"simulate: u_max must be > 0 (inf or None: no limit), got {u_max!r}")
-        return dt, _count(n_steps, "n_steps"), _count(hold, "hold"), u_max
+        return dt, step_count(n_steps, "n_steps"), step_count(hold, "hold"), u_max
 
     def _sim_lengths(self, controller: int, reference: int) -> tuple:
         v = self.manifest["vectors"]
@@ -344,21 +336,29 @@ class MaglevLibrary:
             status, run = self.simulate_run(controller, reference, x0, addresses, dt, n_steps,
                                             hold, u_max)
             return status, run.metrics.tolist(), run.logs(run.rows_written())
-        key = (dt, n_steps, hold, u_max)
-        scalars = self._scalars.get(key)
-        if scalars is None:  # the scalar arguments as ctypes objects, for repeated runs
-            if len(self._scalars) >= 64:
-                self._scalars.clear()
-            scalars = self._scalars[key] = (ctypes.c_double(dt), ctypes.c_long(n_steps),
-                                            ctypes.c_long(hold), ctypes.c_double(u_max))
+        key = (controller, reference, dt, n_steps, hold, u_max)
+        entry = self._heads.get(key)
+        if entry is None:  # ids (a Python int goes as a C int) and scalars, made once
+            if len(self._heads) >= 64:
+                self._heads.clear()
+            entry = self._heads[key] = ((int(controller), int(reference)), tuple(
+                t(v) for t, v in zip(_SCALARS, (dt, n_steps, hold, u_max))))
+        for a in addresses:  # the unprototyped call would pass an int as a C int
+            if type(a) is not _vp:
+                addresses = c_addresses(addresses)
+                break
         run = _POOL.take(rows, self.nx)
         try:
-            x0_ptr, outputs, (fmt, offset) = run.c_arguments()
+            x0_ptr, outputs, head, offset = run.c_args
             # metrics, n_rows (0.0 has the bits of a C long 0) and x0, in one write
-            struct.pack_into(fmt, run._buf, offset, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, *x0)
-            status = self._sim(controller, reference, x0_ptr, *addresses, *scalars, *outputs)
-            *metrics, k = struct.unpack_from("5dl", run._buf, offset)
-            logs = run.logs(k)
+            head.pack_into(run._buf, offset, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, *x0)
+            call = run.last_call  # the argument tuple, again for the same entry and addresses
+            if call is None or call[0] is not entry or call[1] is not addresses:
+                call = run.last_call = (entry, addresses, (*entry[0], x0_ptr, *addresses,
+                                                           *entry[1], *outputs))
+            status = self._sim_raw(*call[2])
+            *metrics, k = _METRICS_ROWS.unpack_from(run._buf, offset)
+            logs = run.pooled_logs(k)
         finally:
             run.busy = False  # free again once the views of these logs are gone
         return status, metrics, logs
@@ -374,7 +374,7 @@ class MaglevLibrary:
         arrays = [np.ascontiguousarray(a, dtype=np.float64)
                   for a in (x0, plant_sim, plant_ctrl, gains, refp)]
         k = arrays[0].shape[0] if arrays[0].ndim == 2 else -1
-        for a, n, nm in zip(arrays, self._sim_lengths(controller, reference), _SIM_ARRAYS):
+        for a, n, nm in zip(arrays, self._sim_lengths(controller, reference), SIM_ARRAYS):
             if a.shape != (max(k, 0), n):  # the C reads k rows of n values from each
                 raise ValueError(f"simulate_batch: {nm} must have shape (k, {n}) with k = "
                                  f"{'x0.shape[0]' if k >= 0 else 'rows of a 2-D x0'}, got "
@@ -399,7 +399,7 @@ class MaglevLibrary:
         if len(inputs) != len(f["inputs"]):
             raise ValueError(f"maglev_{name} takes {len(f['inputs'])} inputs "
                              f"({', '.join(i['name'] for i in f['inputs'])}), got {len(inputs)}")
-        args = [_as_c(a, spec["length"], dtype=self.dtype) for a, spec in zip(inputs, f["inputs"])]
+        args = [as_c_array(a, spec["length"], dtype=self.dtype) for a, spec in zip(inputs, f["inputs"])]
         out = np.zeros(self.n_out(name), dtype=self.dtype)
         s = getattr(self._lib, f["name"])(*map(self._p, args), self._p(out))
         if s != 0:
@@ -409,7 +409,7 @@ class MaglevLibrary:
     def call_status(self, name: str, *inputs, fill: float = np.nan) -> tuple[int, np.ndarray]:
         """Like :meth:`call` but return ``(status, out)``; ``out`` starts as ``fill``."""
         f = self.functions[name]
-        args = [_as_c(a, spec["length"], dtype=self.dtype) for a, spec in zip(inputs, f["inputs"])]
+        args = [as_c_array(a, spec["length"], dtype=self.dtype) for a, spec in zip(inputs, f["inputs"])]
         out = np.full(self.n_out(name), fill, dtype=self.dtype)
         s = getattr(self._lib, f["name"])(*map(self._p, args), self._p(out))
         return s, out
@@ -433,7 +433,7 @@ class MaglevLibrary:
             arr = np.asarray(a, dtype=self.dtype).reshape(-1, spec["length"])
             if arr.shape[0] == 1 and n > 1:
                 arr = np.broadcast_to(arr, (n, spec["length"]))
-            args.append(_as_c(arr, spec["length"], n, dtype=self.dtype))
+            args.append(as_c_array(arr, spec["length"], n, dtype=self.dtype))
         out = np.full((n, self.n_out(name)), fill, dtype=self.dtype)
         status = np.zeros(n, dtype=np.intc)
         getattr(self._lib, f["name"] + "_batch")(n, *map(self._p, args), self._p(out),
