@@ -15,7 +15,7 @@
 #error "ball_sim.c: do not compile with -ffast-math or -ffinite-math-only (NaN/inf input checks would be optimised away)"
 #endif
 
-#define BALL_SIM_NO 6 /* stage kernel outputs: xdot, u, gap, p */
+#define BALL_SIM_NO 8 /* stage kernel outputs: xdot, u, gap, p */
 
 /* the per-stage kernels are inlined into the loops (a hint elsewhere) */
 #if defined(__GNUC__)
@@ -118,6 +118,14 @@ static int ball_sim_valid_bezier(const double *v)
 
 /* ---- kernels printed from the fused stage and reference FunctionSpecs, split into
  * a parameter-only part (once per run) and the per-stage part ---- */
+/* the gap function G(x) (k = x_n / G at the start of a run) */
+static void ball_sim_gap(const double *x, double *out)
+{
+  double w0;
+  w0 = x[0];
+  out[0] = w0;
+}
+
 /* stage_nested */
 static void ball_sim_pre_nested(const double *plant, const double *plant_ctrl, const double *gains, double *out)
 {
@@ -129,6 +137,9 @@ static void ball_sim_pre_nested(const double *plant, const double *plant_ctrl, c
   double w5;
   double w6;
   double w7;
+  double w8;
+  double w9;
+  double w10;
   w0 = plant[2];
   w1 = plant[0];
   w0 = w0 / w1;
@@ -136,84 +147,477 @@ static void ball_sim_pre_nested(const double *plant, const double *plant_ctrl, c
   out[0] = w0;
   w0 = plant[1];
   out[1] = w0;
-  w0 = (-0.5);
-  w1 = plant_ctrl[3];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[0];
-  w0 = w0 * w2;
-  w3 = plant_ctrl[2];
-  w0 = w0 / w3;
-  out[2] = w0;
   w0 = gains[3];
-  w4 = 1.0 / w0;
-  out[3] = w4;
-  w4 = plant_ctrl[1];
-  out[4] = w4;
-  w4 = w3 / w2;
-  w4 = -w4;
+  w1 = 1.0 / w0;
+  out[2] = w1;
+  w1 = plant_ctrl[1];
+  out[3] = w1;
+  w1 = plant_ctrl[2];
+  w2 = plant_ctrl[0];
+  w3 = w1 / w2;
+  w3 = -w3;
+  out[4] = w3;
+  w3 = w0 * w0;
+  w4 = 1.0 / w3;
   out[5] = w4;
-  w4 = w0 * w0;
-  w5 = 1.0 / w4;
-  out[6] = w5;
-  w5 = 2.0;
-  w5 = w5 / w0;
+  w4 = 2.0;
+  w4 = w4 / w0;
+  out[6] = w4;
+  w4 = gains[2];
+  w5 = -w4;
   out[7] = w5;
-  w5 = gains[2];
-  w6 = -w5;
-  out[8] = w6;
+  out[8] = w4;
+  w4 = gains[0];
+  w5 = 1.0 / w4;
   out[9] = w5;
-  w5 = gains[0];
-  w6 = 1.0 / w5;
+  w5 = gains[1];
+  w6 = -w5;
   out[10] = w6;
-  w6 = gains[1];
-  w7 = -w6;
-  out[11] = w7;
-  out[12] = w6;
-  w5 = -w5;
-  out[13] = w5;
+  out[11] = w5;
+  w5 = -w4;
+  out[12] = w5;
   w5 = (-1.0);
-  w5 = w5 / w4;
-  out[14] = w5;
-  w4 = w4 * w0;
-  out[15] = w4;
-  w4 = (-2.0);
-  w4 = w4 * w3;
-  w2 = w1 * w2;
-  w4 = w4 / w2;
-  out[16] = w4;
-  w4 = plant_ctrl[4];
-  out[17] = w4;
-  out[18] = w1;
-  w1 = plant[3];
-  w4 = 1.0 / w1;
-  out[19] = w4;
-  w4 = plant[4];
-  w4 = w4 / w1;
-  w4 = -w4;
-  out[20] = w4;
+  w5 = w5 / w3;
+  out[13] = w5;
+  w3 = w3 * w0;
+  out[14] = w3;
+  w0 = (-2.0);
+  w0 = w0 * w1;
+  w5 = w0 / w2;
+  out[15] = w5;
+  w5 = plant_ctrl[4];
+  w6 = w0 * w5;
+  w7 = plant_ctrl[3];
+  w8 = w7 * w2;
+  w6 = w6 / w8;
+  out[16] = w6;
+  w6 = 0.5;
+  w6 = w6 * w7;
+  w6 = w6 * w2;
+  w6 = w6 / w1;
+  out[17] = w6;
+  w6 = (-0.5);
+  w6 = w6 * w7;
+  w6 = w6 * w2;
+  w9 = w6 / w1;
+  out[18] = w9;
+  w9 = plant[3];
+  w10 = 1.0 / w9;
+  out[19] = w10;
+  w10 = w1 + w1;
+  w2 = w10 / w2;
+  out[20] = w2;
+  out[21] = w4;
+  w3 = -w3;
+  out[22] = w3;
+  w10 = w10 * w5;
+  w10 = w10 / w8;
+  out[23] = w10;
+  w10 = w7 / w9;
+  out[24] = w10;
+  w7 = w9 - w7;
+  w7 = fabs(w7);
+  w10 = 0.0;
+  w7 = (w7 <= w10) ? 1.0 : 0.0;
+  w10 = 1.0;
+  w7 = (w7 > 0.5) ? w10 : 0.0;
+  out[25] = w7;
+  w5 = w5 / w9;
+  out[26] = w5;
+  w5 = plant[4];
+  w5 = w5 / w9;
+  w5 = -w5;
+  out[27] = w5;
+  w1 = w1 * w9;
+  w6 = w6 / w1;
+  out[28] = w6;
+  w0 = w0 / w8;
+  out[29] = w0;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_nested(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w6;
+  double w9;
   int status;
-  w6 = x[0];
-  out[4] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
+  w9 = x[0];
+  out[4] = w9;
+  if (isnan(w9) != 0) {
+    status = BALL_ERR_NONFINITE;
+  } else {
+    double w88;
+    double w99;
+    double w100;
+    double w101;
+    double w102;
+    w88 = 1.0;
+    w99 = q[25];
+    w100 = w88 - w9;
+    w101 = w99 * w100;
+    w102 = w9 + w101;
+    out[5] = w102;
+    if (!(fabs(w102) >= BALL_GAP_MIN)) {
+      status = BALL_ERR_SINGULAR;
+    } else {
+      double w3;
+      double w115;
+      double w116;
+      double w117;
+      double w118;
+      double w119;
+      double w120;
+      w3 = x[2];
+      w115 = q[29];
+      w116 = w115 * w3;
+      w117 = 1e-06;
+      w118 = fabs(w9);
+      w119 = (w117 > w118) ? w117 : w118;
+      w120 = w116 / w119;
+      out[6] = w120;
+      if (!(fabs(w120) >= BALL_P_MIN)) {
+        status = BALL_ERR_LOW_GAIN;
+      } else {
+        double w0;
+        double w4;
+        double w8;
+        double w10;
+        double w13;
+        double w14;
+        double w15;
+        double w16;
+        double w17;
+        double w18;
+        double w19;
+        double w20;
+        double w21;
+        double w22;
+        double w23;
+        double w24;
+        double w25;
+        double w26;
+        double w27;
+        double w28;
+        double w29;
+        double w30;
+        double w31;
+        double w32;
+        double w33;
+        double w34;
+        double w35;
+        double w36;
+        double w37;
+        double w38;
+        double w39;
+        double w40;
+        double w41;
+        double w42;
+        double w60;
+        double w69;
+        double w70;
+        double w71;
+        double w72;
+        double w73;
+        double w74;
+        double w75;
+        double w76;
+        double w77;
+        double w78;
+        double w79;
+        double w80;
+        double w81;
+        double w82;
+        double w83;
+        double w84;
+        double w85;
+        double w86;
+        double w87;
+        double w89;
+        double w90;
+        double w91;
+        double w92;
+        w0 = x[1];
+        w4 = w3 * w3;
+        w8 = q[17];
+        w10 = ref[3];
+        w13 = q[11];
+        w14 = q[10];
+        w15 = q[9];
+        w16 = q[2];
+        w17 = ref[1];
+        w18 = w0 - w17;
+        w19 = w16 * w18;
+        w20 = q[5];
+        w21 = q[3];
+        w22 = ref[2];
+        w23 = w21 - w22;
+        w24 = q[4];
+        w25 = w24 * w4;
+        w26 = w23 + w25;
+        w27 = w20 * w26;
+        w28 = w19 + w27;
+        w29 = q[8];
+        w30 = q[7];
+        w31 = ref[0];
+        w32 = w9 - w31;
+        w33 = w32 + w27;
+        w34 = q[6];
+        w35 = w34 * w18;
+        w36 = w33 + w35;
+        w37 = (w30 > w36) ? w30 : w36;
+        w38 = (w29 < w37) ? w29 : w37;
+        w39 = w28 + w38;
+        w40 = w15 * w39;
+        w41 = (w14 > w40) ? w14 : w40;
+        w42 = (w13 < w41) ? w13 : w41;
+        w60 = umax[0];
+        w69 = q[20];
+        w70 = w69 * w0;
+        w71 = w70 * w4;
+        w72 = q[22];
+        w73 = q[21];
+        w74 = w73 * w42;
+        w75 = w74 + w27;
+        w76 = w72 * w75;
+        w77 = w10 + w76;
+        w78 = w9 * w77;
+        w79 = w71 - w78;
+        w80 = q[23];
+        w81 = w80 * w9;
+        w82 = w81 * w4;
+        w83 = w79 + w82;
+        w84 = w83 / w3;
+        w85 = fabs(w84);
+        w86 = w8 * w85;
+        w87 = (w86 <= w60) ? 1.0 : 0.0;
+        w89 = (w87 > 0.5) ? w88 : 0.0;
+        w90 = (w87 > 0.5) ? 0.0 : 1.0;
+        w91 = (w90 > 0.5) ? w9 : 0.0;
+        w92 = w89 + w91;
+        out[7] = w92;
+        if (!(fabs(w92) >= BALL_GAP_MIN)) {
+          status = BALL_ERR_SINGULAR;
+        } else {
+          double w1;
+          double w2;
+          double w5;
+          double w6;
+          double w7;
+          double w11;
+          double w12;
+          double w43;
+          double w44;
+          double w45;
+          double w46;
+          double w47;
+          double w48;
+          double w49;
+          double w50;
+          double w51;
+          double w52;
+          double w53;
+          double w54;
+          double w55;
+          double w56;
+          double w57;
+          double w58;
+          double w59;
+          double w61;
+          double w62;
+          double w63;
+          double w64;
+          double w65;
+          double w66;
+          double w67;
+          double w68;
+          double w93;
+          double w94;
+          double w95;
+          double w96;
+          double w97;
+          double w98;
+          double w103;
+          double w104;
+          double w105;
+          double w106;
+          double w107;
+          double w108;
+          double w109;
+          double w110;
+          double w111;
+          double w112;
+          double w113;
+          double w114;
+          out[0] = w0;
+          w1 = q[1];
+          w2 = q[0];
+          w5 = w2 * w4;
+          w6 = w1 + w5;
+          out[1] = w6;
+          w7 = q[19];
+          w11 = q[14];
+          w12 = q[12];
+          w43 = w12 * w42;
+          w44 = q[13];
+          w45 = w44 * w26;
+          w46 = w43 + w45;
+          w47 = w11 * w46;
+          w48 = w10 + w47;
+          w49 = w9 * w48;
+          w50 = q[15];
+          w51 = w50 * w0;
+          w52 = w51 * w4;
+          w53 = w49 + w52;
+          w54 = q[16];
+          w55 = w54 * w9;
+          w56 = w55 * w4;
+          w57 = w53 + w56;
+          w58 = w8 * w57;
+          w59 = w58 / w3;
+          w61 = -w60;
+          w62 = q[18];
+          w63 = w62 * w57;
+          w64 = w63 / w3;
+          w65 = (w61 > w64) ? w61 : w64;
+          w66 = (w60 < w65) ? w60 : w65;
+          w67 = w59 + w66;
+          w68 = w7 * w67;
+          w93 = w68 / w92;
+          w94 = q[24];
+          w95 = w94 * w0;
+          w96 = w95 * w3;
+          w97 = w0 * w3;
+          w98 = w96 - w97;
+          w103 = w98 / w102;
+          w104 = w93 + w103;
+          w105 = q[26];
+          w106 = w105 * w3;
+          w107 = w104 + w106;
+          w108 = q[27];
+          w109 = w108 * w3;
+          w110 = w107 + w109;
+          w111 = q[28];
+          w112 = w111 * w48;
+          w113 = w112 / w3;
+          w114 = w110 + w113;
+          out[2] = w114;
+          out[3] = w66;
+          status = BALL_OK;
+        }
+      }
+    }
+  }
+  return status;
+}
+
+/* stage_nested (nominal: plant_ctrl = plant) */
+static void ball_sim_pre_nested_nom(const double *plant, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  w0 = plant[2];
+  w1 = plant[0];
+  w2 = w0 / w1;
+  w2 = -w2;
+  out[0] = w2;
+  w2 = plant[1];
+  out[1] = w2;
+  w2 = gains[3];
+  w3 = 1.0 / w2;
+  out[2] = w3;
+  w3 = w2 * w2;
+  w4 = 1.0 / w3;
+  out[3] = w4;
+  w4 = 2.0;
+  w4 = w4 / w2;
+  out[4] = w4;
+  w4 = gains[2];
+  w5 = -w4;
+  out[5] = w5;
+  out[6] = w4;
+  w4 = gains[0];
+  w5 = 1.0 / w4;
+  out[7] = w5;
+  w5 = gains[1];
+  w6 = -w5;
+  out[8] = w6;
+  out[9] = w5;
+  w5 = -w4;
+  out[10] = w5;
+  w5 = (-1.0);
+  w5 = w5 / w3;
+  out[11] = w5;
+  w3 = w3 * w2;
+  out[12] = w3;
+  w2 = (-2.0);
+  w2 = w2 * w0;
+  w5 = w2 / w1;
+  out[13] = w5;
+  w5 = plant[4];
+  w6 = w2 * w5;
+  w7 = plant[3];
+  w8 = w7 * w1;
+  w6 = w6 / w8;
+  out[14] = w6;
+  w6 = 0.5;
+  w6 = w6 * w7;
+  w6 = w6 * w1;
+  w6 = w6 / w0;
+  out[15] = w6;
+  w6 = (-0.5);
+  w9 = w6 * w7;
+  w9 = w9 * w1;
+  w9 = w9 / w0;
+  out[16] = w9;
+  w7 = 1.0 / w7;
+  out[17] = w7;
+  w7 = w0 + w0;
+  w9 = w7 / w1;
+  out[18] = w9;
+  out[19] = w4;
+  w3 = -w3;
+  out[20] = w3;
+  w7 = w7 * w5;
+  w7 = w7 / w8;
+  out[21] = w7;
+  w6 = w6 * w1;
+  w6 = w6 / w0;
+  out[22] = w6;
+  w2 = w2 / w8;
+  out[23] = w2;
+}
+
+BALL_SIM_INLINE int ball_sim_stage_nested_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w9;
+  int status;
+  w9 = x[0];
+  out[4] = w9;
+  if (isnan(w9) != 0) {
+    status = BALL_ERR_NONFINITE;
   } else {
     double w3;
-    double w7;
-    double w55;
-    double w74;
-    double w75;
+    double w95;
+    double w96;
+    double w97;
+    double w98;
+    double w99;
+    double w100;
     w3 = x[2];
-    w7 = w6 * w6;
-    w55 = q[16];
-    w74 = w55 * w3;
-    w75 = w74 / w7;
-    out[5] = w75;
-    if (!(fabs(w75) >= BALL_P_MIN)) {
+    w95 = q[23];
+    w96 = w95 * w3;
+    w97 = 1e-06;
+    w98 = fabs(w9);
+    w99 = (w97 > w98) ? w97 : w98;
+    w100 = w96 / w99;
+    out[6] = w100;
+    if (!(fabs(w100) >= BALL_P_MIN)) {
       status = BALL_ERR_LOW_GAIN;
     } else {
       double w0;
@@ -222,10 +626,7 @@ BALL_SIM_INLINE int ball_sim_stage_nested(const double *x, const double *ref, co
       double w4;
       double w5;
       double w8;
-      double w9;
       double w10;
-      double w11;
-      double w12;
       double w13;
       double w14;
       double w15;
@@ -253,13 +654,1235 @@ BALL_SIM_INLINE int ball_sim_stage_nested(const double *x, const double *ref, co
       double w37;
       double w38;
       double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
+      double w57;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      double w81;
+      double w82;
+      double w83;
+      double w84;
+      double w85;
+      double w86;
+      double w87;
+      double w88;
+      double w89;
+      w0 = x[1];
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = q[15];
+      w10 = ref[3];
+      w13 = q[9];
+      w14 = q[8];
+      w15 = q[7];
+      w16 = q[2];
+      w17 = ref[1];
+      w18 = w0 - w17;
+      w19 = w16 * w18;
+      w20 = q[3];
+      w21 = ref[2];
+      w22 = w1 - w21;
+      w23 = w22 + w5;
+      w24 = w20 * w23;
+      w25 = w19 + w24;
+      w26 = q[6];
+      w27 = q[5];
+      w28 = ref[0];
+      w29 = w9 - w28;
+      w30 = w29 + w24;
+      w31 = q[4];
+      w32 = w31 * w18;
+      w33 = w30 + w32;
+      w34 = (w27 > w33) ? w27 : w33;
+      w35 = (w26 < w34) ? w26 : w34;
+      w36 = w25 + w35;
+      w37 = w15 * w36;
+      w38 = (w14 > w37) ? w14 : w37;
+      w39 = (w13 < w38) ? w13 : w38;
+      w57 = umax[0];
+      w66 = q[18];
+      w67 = w66 * w0;
+      w68 = w67 * w4;
+      w69 = q[20];
+      w70 = q[19];
+      w71 = w70 * w39;
+      w72 = w71 + w24;
+      w73 = w69 * w72;
+      w74 = w10 + w73;
+      w75 = w9 * w74;
+      w76 = w68 - w75;
+      w77 = q[21];
+      w78 = w77 * w9;
+      w79 = w78 * w4;
+      w80 = w76 + w79;
+      w81 = w80 / w3;
+      w82 = fabs(w81);
+      w83 = w8 * w82;
+      w84 = (w83 <= w57) ? 1.0 : 0.0;
+      w85 = 1.0;
+      w86 = (w84 > 0.5) ? w85 : 0.0;
+      w87 = (w84 > 0.5) ? 0.0 : 1.0;
+      w88 = (w87 > 0.5) ? w9 : 0.0;
+      w89 = w86 + w88;
+      out[7] = w89;
+      if (!(fabs(w89) >= BALL_GAP_MIN)) {
+        status = BALL_ERR_SINGULAR;
+      } else {
+        double w6;
+        double w7;
+        double w11;
+        double w12;
+        double w40;
+        double w41;
+        double w42;
+        double w43;
+        double w44;
+        double w45;
+        double w46;
+        double w47;
+        double w48;
+        double w49;
+        double w50;
+        double w51;
+        double w52;
+        double w53;
+        double w54;
+        double w55;
+        double w56;
+        double w58;
+        double w59;
+        double w60;
+        double w61;
+        double w62;
+        double w63;
+        double w64;
+        double w65;
+        double w90;
+        double w91;
+        double w92;
+        double w93;
+        double w94;
+        out[0] = w0;
+        w6 = w1 + w5;
+        out[1] = w6;
+        w7 = q[17];
+        w11 = q[12];
+        w12 = q[10];
+        w40 = w12 * w39;
+        w41 = q[11];
+        w42 = w41 * w23;
+        w43 = w40 + w42;
+        w44 = w11 * w43;
+        w45 = w10 + w44;
+        w46 = w9 * w45;
+        w47 = q[13];
+        w48 = w47 * w0;
+        w49 = w48 * w4;
+        w50 = w46 + w49;
+        w51 = q[14];
+        w52 = w51 * w9;
+        w53 = w52 * w4;
+        w54 = w50 + w53;
+        w55 = w8 * w54;
+        w56 = w55 / w3;
+        w58 = -w57;
+        w59 = q[16];
+        w60 = w59 * w54;
+        w61 = w60 / w3;
+        w62 = (w58 > w61) ? w58 : w61;
+        w63 = (w57 < w62) ? w57 : w62;
+        w64 = w56 + w63;
+        w65 = w7 * w64;
+        w90 = w65 / w89;
+        w91 = q[22];
+        w92 = w91 * w45;
+        w93 = w92 / w3;
+        w94 = w90 + w93;
+        out[2] = w94;
+        out[3] = w63;
+        out[5] = w85;
+        status = BALL_OK;
+      }
+    }
+  }
+  return status;
+}
+
+/* stage_sliding */
+static void ball_sim_pre_sliding(const double *plant, const double *plant_ctrl, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  w0 = plant[2];
+  w1 = plant[0];
+  w0 = w0 / w1;
+  w0 = -w0;
+  out[0] = w0;
+  w0 = plant[1];
+  out[1] = w0;
+  w0 = plant_ctrl[1];
+  out[2] = w0;
+  w0 = gains[1];
+  out[3] = w0;
+  w1 = gains[2];
+  out[4] = w1;
+  w2 = plant_ctrl[2];
+  w3 = plant_ctrl[0];
+  w4 = w2 / w3;
+  w4 = -w4;
+  out[5] = w4;
+  w4 = gains[0];
+  w5 = -w4;
+  out[6] = w5;
+  w0 = -w0;
+  out[7] = w0;
+  w1 = -w1;
+  out[8] = w1;
+  w1 = (-2.0);
+  w1 = w1 * w2;
+  w0 = w1 / w3;
+  out[9] = w0;
+  w0 = plant_ctrl[4];
+  w5 = w1 * w0;
+  w6 = plant_ctrl[3];
+  w7 = w6 * w3;
+  w5 = w5 / w7;
+  out[10] = w5;
+  w5 = 0.5;
+  w5 = w5 * w6;
+  w5 = w5 * w3;
+  w5 = w5 / w2;
+  out[11] = w5;
+  w5 = (-0.5);
+  w5 = w5 * w6;
+  w5 = w5 * w3;
+  w8 = w5 / w2;
+  out[12] = w8;
+  w8 = plant[3];
+  w9 = 1.0 / w8;
+  out[13] = w9;
+  out[14] = w4;
+  w4 = w2 + w2;
+  w3 = w4 / w3;
+  out[15] = w3;
+  w4 = w4 * w0;
+  w4 = w4 / w7;
+  out[16] = w4;
+  w4 = w6 / w8;
+  out[17] = w4;
+  w6 = w8 - w6;
+  w6 = fabs(w6);
+  w4 = 0.0;
+  w6 = (w6 <= w4) ? 1.0 : 0.0;
+  w4 = 1.0;
+  w6 = (w6 > 0.5) ? w4 : 0.0;
+  out[18] = w6;
+  w0 = w0 / w8;
+  out[19] = w0;
+  w0 = plant[4];
+  w0 = w0 / w8;
+  w0 = -w0;
+  out[20] = w0;
+  w2 = w2 * w8;
+  w5 = w5 / w2;
+  out[21] = w5;
+  w1 = w1 / w7;
+  out[22] = w1;
+}
+
+BALL_SIM_INLINE int ball_sim_stage_sliding(const double *x, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w9;
+  int status;
+  w9 = x[0];
+  out[4] = w9;
+  if (isnan(w9) != 0) {
+    status = BALL_ERR_NONFINITE;
+  } else {
+    double w78;
+    double w89;
+    double w90;
+    double w91;
+    double w92;
+    w78 = 1.0;
+    w89 = q[18];
+    w90 = w78 - w9;
+    w91 = w89 * w90;
+    w92 = w9 + w91;
+    out[5] = w92;
+    if (!(fabs(w92) >= BALL_GAP_MIN)) {
+      status = BALL_ERR_SINGULAR;
+    } else {
+      double w3;
+      double w105;
+      double w106;
+      double w107;
+      double w108;
+      double w109;
+      double w110;
+      w3 = x[2];
+      w105 = q[22];
+      w106 = w105 * w3;
+      w107 = 1e-06;
+      w108 = fabs(w9);
+      w109 = (w107 > w108) ? w107 : w108;
+      w110 = w106 / w109;
+      out[6] = w110;
+      if (!(fabs(w110) >= BALL_P_MIN)) {
+        status = BALL_ERR_LOW_GAIN;
+      } else {
+        double w0;
+        double w4;
+        double w8;
+        double w10;
+        double w12;
+        double w13;
+        double w14;
+        double w15;
+        double w16;
+        double w17;
+        double w18;
+        double w19;
+        double w20;
+        double w21;
+        double w22;
+        double w23;
+        double w24;
+        double w25;
+        double w26;
+        double w27;
+        double w28;
+        double w35;
+        double w49;
+        double w58;
+        double w59;
+        double w60;
+        double w61;
+        double w62;
+        double w63;
+        double w64;
+        double w65;
+        double w66;
+        double w67;
+        double w68;
+        double w69;
+        double w70;
+        double w71;
+        double w72;
+        double w73;
+        double w74;
+        double w75;
+        double w76;
+        double w77;
+        double w79;
+        double w80;
+        double w81;
+        double w82;
+        w0 = x[1];
+        w4 = w3 * w3;
+        w8 = q[11];
+        w10 = ref[3];
+        w12 = q[2];
+        w13 = ref[2];
+        w14 = w12 - w13;
+        w15 = q[3];
+        w16 = ref[0];
+        w17 = w9 - w16;
+        w18 = w15 * w17;
+        w19 = w14 + w18;
+        w20 = q[4];
+        w21 = ref[1];
+        w22 = w0 - w21;
+        w23 = w20 * w22;
+        w24 = w19 + w23;
+        w25 = q[5];
+        w26 = w25 * w4;
+        w27 = w24 + w26;
+        w28 = (w27 < 0.0) ? -1.0 : ((w27 > 0.0) ? 1.0 : 0.0);
+        w35 = w14 + w26;
+        w49 = umax[0];
+        w58 = q[14];
+        w59 = w58 * w28;
+        w60 = w59 - w10;
+        w61 = w15 * w22;
+        w62 = w60 + w61;
+        w63 = w20 * w35;
+        w64 = w62 + w63;
+        w65 = w9 * w64;
+        w66 = q[15];
+        w67 = w66 * w0;
+        w68 = w67 * w4;
+        w69 = w65 + w68;
+        w70 = q[16];
+        w71 = w70 * w9;
+        w72 = w71 * w4;
+        w73 = w69 + w72;
+        w74 = w73 / w3;
+        w75 = fabs(w74);
+        w76 = w8 * w75;
+        w77 = (w76 <= w49) ? 1.0 : 0.0;
+        w79 = (w77 > 0.5) ? w78 : 0.0;
+        w80 = (w77 > 0.5) ? 0.0 : 1.0;
+        w81 = (w80 > 0.5) ? w9 : 0.0;
+        w82 = w79 + w81;
+        out[7] = w82;
+        if (!(fabs(w82) >= BALL_GAP_MIN)) {
+          status = BALL_ERR_SINGULAR;
+        } else {
+          double w1;
+          double w2;
+          double w5;
+          double w6;
+          double w7;
+          double w11;
+          double w29;
+          double w30;
+          double w31;
+          double w32;
+          double w33;
+          double w34;
+          double w36;
+          double w37;
+          double w38;
+          double w39;
+          double w40;
+          double w41;
+          double w42;
+          double w43;
+          double w44;
+          double w45;
+          double w46;
+          double w47;
+          double w48;
+          double w50;
+          double w51;
+          double w52;
+          double w53;
+          double w54;
+          double w55;
+          double w56;
+          double w57;
+          double w83;
+          double w84;
+          double w85;
+          double w86;
+          double w87;
+          double w88;
+          double w93;
+          double w94;
+          double w95;
+          double w96;
+          double w97;
+          double w98;
+          double w99;
+          double w100;
+          double w101;
+          double w102;
+          double w103;
+          double w104;
+          out[0] = w0;
+          w1 = q[1];
+          w2 = q[0];
+          w5 = w2 * w4;
+          w6 = w1 + w5;
+          out[1] = w6;
+          w7 = q[13];
+          w11 = q[6];
+          w29 = w11 * w28;
+          w30 = w10 + w29;
+          w31 = q[7];
+          w32 = w31 * w22;
+          w33 = w30 + w32;
+          w34 = q[8];
+          w36 = w34 * w35;
+          w37 = w33 + w36;
+          w38 = w9 * w37;
+          w39 = q[9];
+          w40 = w39 * w0;
+          w41 = w40 * w4;
+          w42 = w38 + w41;
+          w43 = q[10];
+          w44 = w43 * w9;
+          w45 = w44 * w4;
+          w46 = w42 + w45;
+          w47 = w8 * w46;
+          w48 = w47 / w3;
+          w50 = -w49;
+          w51 = q[12];
+          w52 = w51 * w46;
+          w53 = w52 / w3;
+          w54 = (w50 > w53) ? w50 : w53;
+          w55 = (w49 < w54) ? w49 : w54;
+          w56 = w48 + w55;
+          w57 = w7 * w56;
+          w83 = w57 / w82;
+          w84 = q[17];
+          w85 = w84 * w0;
+          w86 = w85 * w3;
+          w87 = w0 * w3;
+          w88 = w86 - w87;
+          w93 = w88 / w92;
+          w94 = w83 + w93;
+          w95 = q[19];
+          w96 = w95 * w3;
+          w97 = w94 + w96;
+          w98 = q[20];
+          w99 = w98 * w3;
+          w100 = w97 + w99;
+          w101 = q[21];
+          w102 = w101 * w37;
+          w103 = w102 / w3;
+          w104 = w100 + w103;
+          out[2] = w104;
+          out[3] = w55;
+          status = BALL_OK;
+        }
+      }
+    }
+  }
+  return status;
+}
+
+/* stage_sliding (nominal: plant_ctrl = plant) */
+static void ball_sim_pre_sliding_nom(const double *plant, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  w0 = plant[2];
+  w1 = plant[0];
+  w2 = w0 / w1;
+  w2 = -w2;
+  out[0] = w2;
+  w2 = plant[1];
+  out[1] = w2;
+  w2 = gains[1];
+  out[2] = w2;
+  w3 = gains[2];
+  out[3] = w3;
+  w4 = gains[0];
+  w5 = -w4;
+  out[4] = w5;
+  w2 = -w2;
+  out[5] = w2;
+  w3 = -w3;
+  out[6] = w3;
+  w3 = (-2.0);
+  w3 = w3 * w0;
+  w2 = w3 / w1;
+  out[7] = w2;
+  w2 = plant[4];
+  w5 = w3 * w2;
+  w6 = plant[3];
+  w7 = w6 * w1;
+  w5 = w5 / w7;
+  out[8] = w5;
+  w5 = 0.5;
+  w5 = w5 * w6;
+  w5 = w5 * w1;
+  w5 = w5 / w0;
+  out[9] = w5;
+  w5 = (-0.5);
+  w8 = w5 * w6;
+  w8 = w8 * w1;
+  w8 = w8 / w0;
+  out[10] = w8;
+  w6 = 1.0 / w6;
+  out[11] = w6;
+  out[12] = w4;
+  w4 = w0 + w0;
+  w6 = w4 / w1;
+  out[13] = w6;
+  w4 = w4 * w2;
+  w4 = w4 / w7;
+  out[14] = w4;
+  w5 = w5 * w1;
+  w5 = w5 / w0;
+  out[15] = w5;
+  w3 = w3 / w7;
+  out[16] = w3;
+}
+
+BALL_SIM_INLINE int ball_sim_stage_sliding_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w9;
+  int status;
+  w9 = x[0];
+  out[4] = w9;
+  if (isnan(w9) != 0) {
+    status = BALL_ERR_NONFINITE;
+  } else {
+    double w3;
+    double w85;
+    double w86;
+    double w87;
+    double w88;
+    double w89;
+    double w90;
+    w3 = x[2];
+    w85 = q[16];
+    w86 = w85 * w3;
+    w87 = 1e-06;
+    w88 = fabs(w9);
+    w89 = (w87 > w88) ? w87 : w88;
+    w90 = w86 / w89;
+    out[6] = w90;
+    if (!(fabs(w90) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w10;
+      double w12;
+      double w13;
+      double w14;
+      double w15;
+      double w16;
+      double w17;
+      double w18;
+      double w19;
+      double w20;
+      double w21;
+      double w22;
+      double w23;
+      double w24;
+      double w25;
+      double w32;
       double w46;
+      double w55;
+      double w56;
+      double w57;
+      double w58;
+      double w59;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      w0 = x[1];
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = q[9];
+      w10 = ref[3];
+      w12 = ref[2];
+      w13 = w1 - w12;
+      w14 = q[2];
+      w15 = ref[0];
+      w16 = w9 - w15;
+      w17 = w14 * w16;
+      w18 = w13 + w17;
+      w19 = q[3];
+      w20 = ref[1];
+      w21 = w0 - w20;
+      w22 = w19 * w21;
+      w23 = w18 + w22;
+      w24 = w23 + w5;
+      w25 = (w24 < 0.0) ? -1.0 : ((w24 > 0.0) ? 1.0 : 0.0);
+      w32 = w13 + w5;
+      w46 = umax[0];
+      w55 = q[12];
+      w56 = w55 * w25;
+      w57 = w56 - w10;
+      w58 = w14 * w21;
+      w59 = w57 + w58;
+      w60 = w19 * w32;
+      w61 = w59 + w60;
+      w62 = w9 * w61;
+      w63 = q[13];
+      w64 = w63 * w0;
+      w65 = w64 * w4;
+      w66 = w62 + w65;
+      w67 = q[14];
+      w68 = w67 * w9;
+      w69 = w68 * w4;
+      w70 = w66 + w69;
+      w71 = w70 / w3;
+      w72 = fabs(w71);
+      w73 = w8 * w72;
+      w74 = (w73 <= w46) ? 1.0 : 0.0;
+      w75 = 1.0;
+      w76 = (w74 > 0.5) ? w75 : 0.0;
+      w77 = (w74 > 0.5) ? 0.0 : 1.0;
+      w78 = (w77 > 0.5) ? w9 : 0.0;
+      w79 = w76 + w78;
+      out[7] = w79;
+      if (!(fabs(w79) >= BALL_GAP_MIN)) {
+        status = BALL_ERR_SINGULAR;
+      } else {
+        double w6;
+        double w7;
+        double w11;
+        double w26;
+        double w27;
+        double w28;
+        double w29;
+        double w30;
+        double w31;
+        double w33;
+        double w34;
+        double w35;
+        double w36;
+        double w37;
+        double w38;
+        double w39;
+        double w40;
+        double w41;
+        double w42;
+        double w43;
+        double w44;
+        double w45;
+        double w47;
+        double w48;
+        double w49;
+        double w50;
+        double w51;
+        double w52;
+        double w53;
+        double w54;
+        double w80;
+        double w81;
+        double w82;
+        double w83;
+        double w84;
+        out[0] = w0;
+        w6 = w1 + w5;
+        out[1] = w6;
+        w7 = q[11];
+        w11 = q[4];
+        w26 = w11 * w25;
+        w27 = w10 + w26;
+        w28 = q[5];
+        w29 = w28 * w21;
+        w30 = w27 + w29;
+        w31 = q[6];
+        w33 = w31 * w32;
+        w34 = w30 + w33;
+        w35 = w9 * w34;
+        w36 = q[7];
+        w37 = w36 * w0;
+        w38 = w37 * w4;
+        w39 = w35 + w38;
+        w40 = q[8];
+        w41 = w40 * w9;
+        w42 = w41 * w4;
+        w43 = w39 + w42;
+        w44 = w8 * w43;
+        w45 = w44 / w3;
+        w47 = -w46;
+        w48 = q[10];
+        w49 = w48 * w43;
+        w50 = w49 / w3;
+        w51 = (w47 > w50) ? w47 : w50;
+        w52 = (w46 < w51) ? w46 : w51;
+        w53 = w45 + w52;
+        w54 = w7 * w53;
+        w80 = w54 / w79;
+        w81 = q[15];
+        w82 = w81 * w34;
+        w83 = w82 / w3;
+        w84 = w80 + w83;
+        out[2] = w84;
+        out[3] = w52;
+        out[5] = w75;
+        status = BALL_OK;
+      }
+    }
+  }
+  return status;
+}
+
+/* stage_linearizing */
+static void ball_sim_pre_linearizing(const double *plant, const double *plant_ctrl, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
+  w0 = plant[2];
+  w1 = plant[0];
+  w0 = w0 / w1;
+  w0 = -w0;
+  out[0] = w0;
+  w0 = plant[1];
+  out[1] = w0;
+  w0 = gains[0];
+  w1 = -w0;
+  out[2] = w1;
+  w1 = gains[1];
+  w2 = -w1;
+  out[3] = w2;
+  w2 = plant_ctrl[1];
+  out[4] = w2;
+  w2 = plant_ctrl[2];
+  w3 = plant_ctrl[0];
+  w4 = w2 / w3;
+  w4 = -w4;
+  out[5] = w4;
+  w4 = gains[2];
+  w5 = -w4;
+  out[6] = w5;
+  w5 = (-2.0);
+  w5 = w5 * w2;
+  w6 = w5 / w3;
+  out[7] = w6;
+  w6 = plant_ctrl[4];
+  w7 = w5 * w6;
+  w8 = plant_ctrl[3];
+  w9 = w8 * w3;
+  w7 = w7 / w9;
+  out[8] = w7;
+  w7 = 0.5;
+  w7 = w7 * w8;
+  w7 = w7 * w3;
+  w7 = w7 / w2;
+  out[9] = w7;
+  w7 = (-0.5);
+  w7 = w7 * w8;
+  w7 = w7 * w3;
+  w10 = w7 / w2;
+  out[10] = w10;
+  w10 = plant[3];
+  w11 = 1.0 / w10;
+  out[11] = w11;
+  out[12] = w0;
+  out[13] = w1;
+  out[14] = w4;
+  w4 = w2 + w2;
+  w3 = w4 / w3;
+  out[15] = w3;
+  w4 = w4 * w6;
+  w4 = w4 / w9;
+  out[16] = w4;
+  w4 = w8 / w10;
+  out[17] = w4;
+  w8 = w10 - w8;
+  w8 = fabs(w8);
+  w4 = 0.0;
+  w8 = (w8 <= w4) ? 1.0 : 0.0;
+  w4 = 1.0;
+  w8 = (w8 > 0.5) ? w4 : 0.0;
+  out[18] = w8;
+  w6 = w6 / w10;
+  out[19] = w6;
+  w6 = plant[4];
+  w6 = w6 / w10;
+  w6 = -w6;
+  out[20] = w6;
+  w2 = w2 * w10;
+  w7 = w7 / w2;
+  out[21] = w7;
+  w5 = w5 / w9;
+  out[22] = w5;
+}
+
+BALL_SIM_INLINE int ball_sim_stage_linearizing(const double *x, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w9;
+  int status;
+  w9 = x[0];
+  out[4] = w9;
+  if (isnan(w9) != 0) {
+    status = BALL_ERR_NONFINITE;
+  } else {
+    double w72;
+    double w83;
+    double w84;
+    double w85;
+    double w86;
+    w72 = 1.0;
+    w83 = q[18];
+    w84 = w72 - w9;
+    w85 = w83 * w84;
+    w86 = w9 + w85;
+    out[5] = w86;
+    if (!(fabs(w86) >= BALL_GAP_MIN)) {
+      status = BALL_ERR_SINGULAR;
+    } else {
+      double w3;
+      double w99;
+      double w100;
+      double w101;
+      double w102;
+      double w103;
+      double w104;
+      w3 = x[2];
+      w99 = q[22];
+      w100 = w99 * w3;
+      w101 = 1e-06;
+      w102 = fabs(w9);
+      w103 = (w101 > w102) ? w101 : w102;
+      w104 = w100 / w103;
+      out[6] = w104;
+      if (!(fabs(w104) >= BALL_P_MIN)) {
+        status = BALL_ERR_LOW_GAIN;
+      } else {
+        double w0;
+        double w4;
+        double w8;
+        double w10;
+        double w12;
+        double w13;
+        double w17;
+        double w18;
+        double w22;
+        double w23;
+        double w24;
+        double w25;
+        double w26;
+        double w27;
+        double w41;
+        double w50;
+        double w51;
+        double w52;
+        double w53;
+        double w54;
+        double w55;
+        double w56;
+        double w57;
+        double w58;
+        double w59;
+        double w60;
+        double w61;
+        double w62;
+        double w63;
+        double w64;
+        double w65;
+        double w66;
+        double w67;
+        double w68;
+        double w69;
+        double w70;
+        double w71;
+        double w73;
+        double w74;
+        double w75;
+        double w76;
+        w0 = x[1];
+        w4 = w3 * w3;
+        w8 = q[9];
+        w10 = ref[3];
+        w12 = ref[0];
+        w13 = w9 - w12;
+        w17 = ref[1];
+        w18 = w0 - w17;
+        w22 = q[4];
+        w23 = ref[2];
+        w24 = w22 - w23;
+        w25 = q[5];
+        w26 = w25 * w4;
+        w27 = w24 + w26;
+        w41 = umax[0];
+        w50 = q[12];
+        w51 = w50 * w13;
+        w52 = w51 - w10;
+        w53 = q[13];
+        w54 = w53 * w18;
+        w55 = w52 + w54;
+        w56 = q[14];
+        w57 = w56 * w27;
+        w58 = w55 + w57;
+        w59 = w9 * w58;
+        w60 = q[15];
+        w61 = w60 * w0;
+        w62 = w61 * w4;
+        w63 = w59 + w62;
+        w64 = q[16];
+        w65 = w64 * w9;
+        w66 = w65 * w4;
+        w67 = w63 + w66;
+        w68 = w67 / w3;
+        w69 = fabs(w68);
+        w70 = w8 * w69;
+        w71 = (w70 <= w41) ? 1.0 : 0.0;
+        w73 = (w71 > 0.5) ? w72 : 0.0;
+        w74 = (w71 > 0.5) ? 0.0 : 1.0;
+        w75 = (w74 > 0.5) ? w9 : 0.0;
+        w76 = w73 + w75;
+        out[7] = w76;
+        if (!(fabs(w76) >= BALL_GAP_MIN)) {
+          status = BALL_ERR_SINGULAR;
+        } else {
+          double w1;
+          double w2;
+          double w5;
+          double w6;
+          double w7;
+          double w11;
+          double w14;
+          double w15;
+          double w16;
+          double w19;
+          double w20;
+          double w21;
+          double w28;
+          double w29;
+          double w30;
+          double w31;
+          double w32;
+          double w33;
+          double w34;
+          double w35;
+          double w36;
+          double w37;
+          double w38;
+          double w39;
+          double w40;
+          double w42;
+          double w43;
+          double w44;
+          double w45;
+          double w46;
+          double w47;
+          double w48;
+          double w49;
+          double w77;
+          double w78;
+          double w79;
+          double w80;
+          double w81;
+          double w82;
+          double w87;
+          double w88;
+          double w89;
+          double w90;
+          double w91;
+          double w92;
+          double w93;
+          double w94;
+          double w95;
+          double w96;
+          double w97;
+          double w98;
+          out[0] = w0;
+          w1 = q[1];
+          w2 = q[0];
+          w5 = w2 * w4;
+          w6 = w1 + w5;
+          out[1] = w6;
+          w7 = q[11];
+          w11 = q[2];
+          w14 = w11 * w13;
+          w15 = w10 + w14;
+          w16 = q[3];
+          w19 = w16 * w18;
+          w20 = w15 + w19;
+          w21 = q[6];
+          w28 = w21 * w27;
+          w29 = w20 + w28;
+          w30 = w9 * w29;
+          w31 = q[7];
+          w32 = w31 * w0;
+          w33 = w32 * w4;
+          w34 = w30 + w33;
+          w35 = q[8];
+          w36 = w35 * w9;
+          w37 = w36 * w4;
+          w38 = w34 + w37;
+          w39 = w8 * w38;
+          w40 = w39 / w3;
+          w42 = -w41;
+          w43 = q[10];
+          w44 = w43 * w38;
+          w45 = w44 / w3;
+          w46 = (w42 > w45) ? w42 : w45;
+          w47 = (w41 < w46) ? w41 : w46;
+          w48 = w40 + w47;
+          w49 = w7 * w48;
+          w77 = w49 / w76;
+          w78 = q[17];
+          w79 = w78 * w0;
+          w80 = w79 * w3;
+          w81 = w0 * w3;
+          w82 = w80 - w81;
+          w87 = w82 / w86;
+          w88 = w77 + w87;
+          w89 = q[19];
+          w90 = w89 * w3;
+          w91 = w88 + w90;
+          w92 = q[20];
+          w93 = w92 * w3;
+          w94 = w91 + w93;
+          w95 = q[21];
+          w96 = w95 * w29;
+          w97 = w96 / w3;
+          w98 = w94 + w97;
+          out[2] = w98;
+          out[3] = w47;
+          status = BALL_OK;
+        }
+      }
+    }
+  }
+  return status;
+}
+
+/* stage_linearizing (nominal: plant_ctrl = plant) */
+static void ball_sim_pre_linearizing_nom(const double *plant, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  double w10;
+  w0 = plant[2];
+  w1 = plant[0];
+  w2 = w0 / w1;
+  w2 = -w2;
+  out[0] = w2;
+  w2 = plant[1];
+  out[1] = w2;
+  w2 = gains[0];
+  w3 = -w2;
+  out[2] = w3;
+  w3 = gains[1];
+  w4 = -w3;
+  out[3] = w4;
+  w4 = gains[2];
+  w5 = -w4;
+  out[4] = w5;
+  w5 = (-2.0);
+  w5 = w5 * w0;
+  w6 = w5 / w1;
+  out[5] = w6;
+  w6 = plant[4];
+  w7 = w5 * w6;
+  w8 = plant[3];
+  w9 = w8 * w1;
+  w7 = w7 / w9;
+  out[6] = w7;
+  w7 = 0.5;
+  w7 = w7 * w8;
+  w7 = w7 * w1;
+  w7 = w7 / w0;
+  out[7] = w7;
+  w7 = (-0.5);
+  w10 = w7 * w8;
+  w10 = w10 * w1;
+  w10 = w10 / w0;
+  out[8] = w10;
+  w8 = 1.0 / w8;
+  out[9] = w8;
+  out[10] = w2;
+  out[11] = w3;
+  out[12] = w4;
+  w4 = w0 + w0;
+  w3 = w4 / w1;
+  out[13] = w3;
+  w4 = w4 * w6;
+  w4 = w4 / w9;
+  out[14] = w4;
+  w7 = w7 * w1;
+  w7 = w7 / w0;
+  out[15] = w7;
+  w5 = w5 / w9;
+  out[16] = w5;
+}
+
+BALL_SIM_INLINE int ball_sim_stage_linearizing_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w9;
+  int status;
+  w9 = x[0];
+  out[4] = w9;
+  if (isnan(w9) != 0) {
+    status = BALL_ERR_NONFINITE;
+  } else {
+    double w3;
+    double w79;
+    double w80;
+    double w81;
+    double w82;
+    double w83;
+    double w84;
+    w3 = x[2];
+    w79 = q[16];
+    w80 = w79 * w3;
+    w81 = 1e-06;
+    w82 = fabs(w9);
+    w83 = (w81 > w82) ? w81 : w82;
+    w84 = w80 / w83;
+    out[6] = w84;
+    if (!(fabs(w84) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w10;
+      double w12;
+      double w13;
+      double w17;
+      double w18;
+      double w22;
+      double w23;
+      double w24;
+      double w38;
       double w47;
       double w48;
       double w49;
@@ -268,6 +1891,7 @@ BALL_SIM_INLINE int ball_sim_stage_nested(const double *x, const double *ref, co
       double w52;
       double w53;
       double w54;
+      double w55;
       double w56;
       double w57;
       double w58;
@@ -287,1069 +1911,128 @@ BALL_SIM_INLINE int ball_sim_stage_nested(const double *x, const double *ref, co
       double w72;
       double w73;
       w0 = x[1];
-      out[0] = w0;
       w1 = q[1];
       w2 = q[0];
       w4 = w3 * w3;
       w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[19];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = q[15];
-      w17 = q[13];
-      w18 = q[12];
-      w19 = q[11];
-      w20 = q[10];
-      w21 = q[3];
-      w22 = ref[1];
-      w23 = w0 - w22;
-      w24 = w21 * w23;
-      w25 = q[6];
-      w26 = q[4];
-      w27 = ref[2];
-      w28 = w26 - w27;
-      w29 = q[5];
-      w30 = w29 * w4;
-      w31 = w30 / w7;
-      w32 = w28 + w31;
-      w33 = w25 * w32;
-      w34 = w24 + w33;
-      w35 = q[9];
-      w36 = q[8];
-      w37 = ref[0];
-      w38 = w6 - w37;
-      w39 = w38 + w33;
-      w40 = q[7];
-      w41 = w40 * w23;
-      w42 = w39 + w41;
-      w43 = (w36 > w42) ? w36 : w42;
-      w44 = (w35 < w43) ? w35 : w43;
-      w45 = w34 + w44;
-      w46 = w20 * w45;
-      w47 = (w19 > w46) ? w19 : w46;
-      w48 = (w18 < w47) ? w18 : w47;
-      w49 = w17 * w48;
-      w50 = q[14];
-      w51 = w50 * w32;
+      w8 = q[7];
+      w10 = ref[3];
+      w12 = ref[0];
+      w13 = w9 - w12;
+      w17 = ref[1];
+      w18 = w0 - w17;
+      w22 = ref[2];
+      w23 = w1 - w22;
+      w24 = w23 + w5;
+      w38 = umax[0];
+      w47 = q[10];
+      w48 = w47 * w13;
+      w49 = w48 - w10;
+      w50 = q[11];
+      w51 = w50 * w18;
       w52 = w49 + w51;
-      w53 = w16 * w52;
-      w54 = w15 + w53;
-      w56 = w55 * w4;
-      w57 = q[17];
-      w58 = w57 * w6;
-      w59 = q[18];
-      w60 = w59 * w0;
-      w61 = w58 + w60;
-      w62 = w56 * w61;
-      w63 = w7 * w6;
-      w64 = w62 / w63;
-      w65 = w54 + w64;
-      w66 = w14 * w65;
-      w67 = w66 / w3;
-      w68 = (w12 > w67) ? w12 : w67;
-      w69 = (w11 < w68) ? w11 : w68;
-      w70 = w10 * w69;
-      w71 = q[20];
-      w72 = w71 * w3;
+      w53 = q[12];
+      w54 = w53 * w24;
+      w55 = w52 + w54;
+      w56 = w9 * w55;
+      w57 = q[13];
+      w58 = w57 * w0;
+      w59 = w58 * w4;
+      w60 = w56 + w59;
+      w61 = q[14];
+      w62 = w61 * w9;
+      w63 = w62 * w4;
+      w64 = w60 + w63;
+      w65 = w64 / w3;
+      w66 = fabs(w65);
+      w67 = w8 * w66;
+      w68 = (w67 <= w38) ? 1.0 : 0.0;
+      w69 = 1.0;
+      w70 = (w68 > 0.5) ? w69 : 0.0;
+      w71 = (w68 > 0.5) ? 0.0 : 1.0;
+      w72 = (w71 > 0.5) ? w9 : 0.0;
       w73 = w70 + w72;
-      out[2] = w73;
-      out[3] = w69;
-      status = BALL_OK;
-    }
-  }
-  return status;
-}
-
-/* stage_nested (nominal: plant_ctrl = plant) */
-static void ball_sim_pre_nested_nom(const double *plant, const double *gains, double *out)
-{
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
-  double w6;
-  double w7;
-  w0 = plant[2];
-  w1 = plant[0];
-  w2 = w0 / w1;
-  w2 = -w2;
-  out[0] = w2;
-  w2 = plant[1];
-  out[1] = w2;
-  w2 = (-0.5);
-  w3 = plant[3];
-  w2 = w2 * w3;
-  w2 = w2 * w1;
-  w2 = w2 / w0;
-  out[2] = w2;
-  w2 = gains[3];
-  w4 = 1.0 / w2;
-  out[3] = w4;
-  w4 = w2 * w2;
-  w5 = 1.0 / w4;
-  out[4] = w5;
-  w5 = 2.0;
-  w5 = w5 / w2;
-  out[5] = w5;
-  w5 = gains[2];
-  w6 = -w5;
-  out[6] = w6;
-  out[7] = w5;
-  w5 = gains[0];
-  w6 = 1.0 / w5;
-  out[8] = w6;
-  w6 = gains[1];
-  w7 = -w6;
-  out[9] = w7;
-  out[10] = w6;
-  w5 = -w5;
-  out[11] = w5;
-  w5 = (-1.0);
-  w5 = w5 / w4;
-  out[12] = w5;
-  w4 = w4 * w2;
-  out[13] = w4;
-  w4 = (-2.0);
-  w4 = w4 * w0;
-  w1 = w3 * w1;
-  w4 = w4 / w1;
-  out[14] = w4;
-  w4 = plant[4];
-  out[15] = w4;
-  out[16] = w3;
-  w1 = 1.0 / w3;
-  out[17] = w1;
-  w4 = w4 / w3;
-  w4 = -w4;
-  out[18] = w4;
-}
-
-BALL_SIM_INLINE int ball_sim_stage_nested_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
-{
-  double w6;
-  int status;
-  w6 = x[0];
-  out[4] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
-  } else {
-    double w3;
-    double w7;
-    double w51;
-    double w70;
-    double w71;
-    w3 = x[2];
-    w7 = w6 * w6;
-    w51 = q[14];
-    w70 = w51 * w3;
-    w71 = w70 / w7;
-    out[5] = w71;
-    if (!(fabs(w71) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[17];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = q[13];
-      w17 = q[11];
-      w18 = q[10];
-      w19 = q[9];
-      w20 = q[8];
-      w21 = q[3];
-      w22 = ref[1];
-      w23 = w0 - w22;
-      w24 = w21 * w23;
-      w25 = q[4];
-      w26 = ref[2];
-      w27 = w1 - w26;
-      w28 = w27 + w8;
-      w29 = w25 * w28;
-      w30 = w24 + w29;
-      w31 = q[7];
-      w32 = q[6];
-      w33 = ref[0];
-      w34 = w6 - w33;
-      w35 = w34 + w29;
-      w36 = q[5];
-      w37 = w36 * w23;
-      w38 = w35 + w37;
-      w39 = (w32 > w38) ? w32 : w38;
-      w40 = (w31 < w39) ? w31 : w39;
-      w41 = w30 + w40;
-      w42 = w20 * w41;
-      w43 = (w19 > w42) ? w19 : w42;
-      w44 = (w18 < w43) ? w18 : w43;
-      w45 = w17 * w44;
-      w46 = q[12];
-      w47 = w46 * w28;
-      w48 = w45 + w47;
-      w49 = w16 * w48;
-      w50 = w15 + w49;
-      w52 = w51 * w4;
-      w53 = q[15];
-      w54 = w53 * w6;
-      w55 = q[16];
-      w56 = w55 * w0;
-      w57 = w54 + w56;
-      w58 = w52 * w57;
-      w59 = w7 * w6;
-      w60 = w58 / w59;
-      w61 = w50 + w60;
-      w62 = w14 * w61;
-      w63 = w62 / w3;
-      w64 = (w12 > w63) ? w12 : w63;
-      w65 = (w11 < w64) ? w11 : w64;
-      w66 = w10 * w65;
-      w67 = q[18];
-      w68 = w67 * w3;
-      w69 = w66 + w68;
-      out[2] = w69;
-      out[3] = w65;
-      status = BALL_OK;
-    }
-  }
-  return status;
-}
-
-/* stage_sliding */
-static void ball_sim_pre_sliding(const double *plant, const double *plant_ctrl, const double *gains, double *out)
-{
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
-  w0 = plant[2];
-  w1 = plant[0];
-  w0 = w0 / w1;
-  w0 = -w0;
-  out[0] = w0;
-  w0 = plant[1];
-  out[1] = w0;
-  w0 = (-0.5);
-  w1 = plant_ctrl[3];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[0];
-  w0 = w0 * w2;
-  w3 = plant_ctrl[2];
-  w0 = w0 / w3;
-  out[2] = w0;
-  w0 = plant_ctrl[1];
-  out[3] = w0;
-  w0 = gains[1];
-  out[4] = w0;
-  w4 = gains[2];
-  out[5] = w4;
-  w5 = w3 / w2;
-  w5 = -w5;
-  out[6] = w5;
-  w5 = gains[0];
-  w5 = -w5;
-  out[7] = w5;
-  w0 = -w0;
-  out[8] = w0;
-  w4 = -w4;
-  out[9] = w4;
-  w4 = (-2.0);
-  w4 = w4 * w3;
-  w2 = w1 * w2;
-  w4 = w4 / w2;
-  out[10] = w4;
-  w4 = plant_ctrl[4];
-  out[11] = w4;
-  out[12] = w1;
-  w1 = plant[3];
-  w4 = 1.0 / w1;
-  out[13] = w4;
-  w4 = plant[4];
-  w4 = w4 / w1;
-  w4 = -w4;
-  out[14] = w4;
-}
-
-BALL_SIM_INLINE int ball_sim_stage_sliding(const double *x, const double *ref, const double *umax, const double *q, double *out)
-{
-  double w6;
-  int status;
-  w6 = x[0];
-  out[4] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
-  } else {
-    double w3;
-    double w7;
-    double w44;
-    double w63;
-    double w64;
-    w3 = x[2];
-    w7 = w6 * w6;
-    w44 = q[10];
-    w63 = w44 * w3;
-    w64 = w63 / w7;
-    out[5] = w64;
-    if (!(fabs(w64) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[13];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = q[7];
-      w17 = q[3];
-      w18 = ref[2];
-      w19 = w17 - w18;
-      w20 = q[4];
-      w21 = ref[0];
-      w22 = w6 - w21;
-      w23 = w20 * w22;
-      w24 = w19 + w23;
-      w25 = q[5];
-      w26 = ref[1];
-      w27 = w0 - w26;
-      w28 = w25 * w27;
-      w29 = w24 + w28;
-      w30 = q[6];
-      w31 = w30 * w4;
-      w32 = w31 / w7;
-      w33 = w29 + w32;
-      w34 = (w33 < 0.0) ? -1.0 : ((w33 > 0.0) ? 1.0 : 0.0);
-      w35 = w16 * w34;
-      w36 = w15 + w35;
-      w37 = q[8];
-      w38 = w37 * w27;
-      w39 = w36 + w38;
-      w40 = q[9];
-      w41 = w19 + w32;
-      w42 = w40 * w41;
-      w43 = w39 + w42;
-      w45 = w44 * w4;
-      w46 = q[11];
-      w47 = w46 * w6;
-      w48 = q[12];
-      w49 = w48 * w0;
-      w50 = w47 + w49;
-      w51 = w45 * w50;
-      w52 = w7 * w6;
-      w53 = w51 / w52;
-      w54 = w43 + w53;
-      w55 = w14 * w54;
-      w56 = w55 / w3;
-      w57 = (w12 > w56) ? w12 : w56;
-      w58 = (w11 < w57) ? w11 : w57;
-      w59 = w10 * w58;
-      w60 = q[14];
-      w61 = w60 * w3;
-      w62 = w59 + w61;
-      out[2] = w62;
-      out[3] = w58;
-      status = BALL_OK;
-    }
-  }
-  return status;
-}
-
-/* stage_sliding (nominal: plant_ctrl = plant) */
-static void ball_sim_pre_sliding_nom(const double *plant, const double *gains, double *out)
-{
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
-  w0 = plant[2];
-  w1 = plant[0];
-  w2 = w0 / w1;
-  w2 = -w2;
-  out[0] = w2;
-  w2 = plant[1];
-  out[1] = w2;
-  w2 = (-0.5);
-  w3 = plant[3];
-  w2 = w2 * w3;
-  w2 = w2 * w1;
-  w2 = w2 / w0;
-  out[2] = w2;
-  w2 = gains[1];
-  out[3] = w2;
-  w4 = gains[2];
-  out[4] = w4;
-  w5 = gains[0];
-  w5 = -w5;
-  out[5] = w5;
-  w2 = -w2;
-  out[6] = w2;
-  w4 = -w4;
-  out[7] = w4;
-  w4 = (-2.0);
-  w4 = w4 * w0;
-  w1 = w3 * w1;
-  w4 = w4 / w1;
-  out[8] = w4;
-  w4 = plant[4];
-  out[9] = w4;
-  out[10] = w3;
-  w1 = 1.0 / w3;
-  out[11] = w1;
-  w4 = w4 / w3;
-  w4 = -w4;
-  out[12] = w4;
-}
-
-BALL_SIM_INLINE int ball_sim_stage_sliding_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
-{
-  double w6;
-  int status;
-  w6 = x[0];
-  out[4] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
-  } else {
-    double w3;
-    double w7;
-    double w40;
-    double w59;
-    double w60;
-    w3 = x[2];
-    w7 = w6 * w6;
-    w40 = q[8];
-    w59 = w40 * w3;
-    w60 = w59 / w7;
-    out[5] = w60;
-    if (!(fabs(w60) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[11];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = q[5];
-      w17 = ref[2];
-      w18 = w1 - w17;
-      w19 = q[3];
-      w20 = ref[0];
-      w21 = w6 - w20;
-      w22 = w19 * w21;
-      w23 = w18 + w22;
-      w24 = q[4];
-      w25 = ref[1];
-      w26 = w0 - w25;
-      w27 = w24 * w26;
-      w28 = w23 + w27;
-      w29 = w28 + w8;
-      w30 = (w29 < 0.0) ? -1.0 : ((w29 > 0.0) ? 1.0 : 0.0);
-      w31 = w16 * w30;
-      w32 = w15 + w31;
-      w33 = q[6];
-      w34 = w33 * w26;
-      w35 = w32 + w34;
-      w36 = q[7];
-      w37 = w18 + w8;
-      w38 = w36 * w37;
-      w39 = w35 + w38;
-      w41 = w40 * w4;
-      w42 = q[9];
-      w43 = w42 * w6;
-      w44 = q[10];
-      w45 = w44 * w0;
-      w46 = w43 + w45;
-      w47 = w41 * w46;
-      w48 = w7 * w6;
-      w49 = w47 / w48;
-      w50 = w39 + w49;
-      w51 = w14 * w50;
-      w52 = w51 / w3;
-      w53 = (w12 > w52) ? w12 : w52;
-      w54 = (w11 < w53) ? w11 : w53;
-      w55 = w10 * w54;
-      w56 = q[12];
-      w57 = w56 * w3;
-      w58 = w55 + w57;
-      out[2] = w58;
-      out[3] = w54;
-      status = BALL_OK;
-    }
-  }
-  return status;
-}
-
-/* stage_linearizing */
-static void ball_sim_pre_linearizing(const double *plant, const double *plant_ctrl, const double *gains, double *out)
-{
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  w0 = plant[2];
-  w1 = plant[0];
-  w0 = w0 / w1;
-  w0 = -w0;
-  out[0] = w0;
-  w0 = plant[1];
-  out[1] = w0;
-  w0 = (-0.5);
-  w1 = plant_ctrl[3];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[0];
-  w0 = w0 * w2;
-  w3 = plant_ctrl[2];
-  w0 = w0 / w3;
-  out[2] = w0;
-  w0 = gains[0];
-  w0 = -w0;
-  out[3] = w0;
-  w0 = gains[1];
-  w0 = -w0;
-  out[4] = w0;
-  w0 = plant_ctrl[1];
-  out[5] = w0;
-  w0 = w3 / w2;
-  w0 = -w0;
-  out[6] = w0;
-  w0 = gains[2];
-  w0 = -w0;
-  out[7] = w0;
-  w0 = (-2.0);
-  w0 = w0 * w3;
-  w2 = w1 * w2;
-  w0 = w0 / w2;
-  out[8] = w0;
-  w0 = plant_ctrl[4];
-  out[9] = w0;
-  out[10] = w1;
-  w1 = plant[3];
-  w0 = 1.0 / w1;
-  out[11] = w0;
-  w0 = plant[4];
-  w0 = w0 / w1;
-  w0 = -w0;
-  out[12] = w0;
-}
-
-BALL_SIM_INLINE int ball_sim_stage_linearizing(const double *x, const double *ref, const double *umax, const double *q, double *out)
-{
-  double w6;
-  int status;
-  w6 = x[0];
-  out[4] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
-  } else {
-    double w3;
-    double w7;
-    double w36;
-    double w55;
-    double w56;
-    w3 = x[2];
-    w7 = w6 * w6;
-    w36 = q[8];
-    w55 = w36 * w3;
-    w56 = w55 / w7;
-    out[5] = w56;
-    if (!(fabs(w56) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[11];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = q[3];
-      w17 = ref[0];
-      w18 = w6 - w17;
-      w19 = w16 * w18;
-      w20 = w15 + w19;
-      w21 = q[4];
-      w22 = ref[1];
-      w23 = w0 - w22;
-      w24 = w21 * w23;
-      w25 = w20 + w24;
-      w26 = q[7];
-      w27 = q[5];
-      w28 = ref[2];
-      w29 = w27 - w28;
-      w30 = q[6];
-      w31 = w30 * w4;
-      w32 = w31 / w7;
-      w33 = w29 + w32;
-      w34 = w26 * w33;
-      w35 = w25 + w34;
-      w37 = w36 * w4;
-      w38 = q[9];
-      w39 = w38 * w6;
-      w40 = q[10];
-      w41 = w40 * w0;
-      w42 = w39 + w41;
-      w43 = w37 * w42;
-      w44 = w7 * w6;
-      w45 = w43 / w44;
-      w46 = w35 + w45;
-      w47 = w14 * w46;
-      w48 = w47 / w3;
-      w49 = (w12 > w48) ? w12 : w48;
-      w50 = (w11 < w49) ? w11 : w49;
-      w51 = w10 * w50;
-      w52 = q[12];
-      w53 = w52 * w3;
-      w54 = w51 + w53;
-      out[2] = w54;
-      out[3] = w50;
-      status = BALL_OK;
-    }
-  }
-  return status;
-}
-
-/* stage_linearizing (nominal: plant_ctrl = plant) */
-static void ball_sim_pre_linearizing_nom(const double *plant, const double *gains, double *out)
-{
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  w0 = plant[2];
-  w1 = plant[0];
-  w2 = w0 / w1;
-  w2 = -w2;
-  out[0] = w2;
-  w2 = plant[1];
-  out[1] = w2;
-  w2 = (-0.5);
-  w3 = plant[3];
-  w2 = w2 * w3;
-  w2 = w2 * w1;
-  w2 = w2 / w0;
-  out[2] = w2;
-  w2 = gains[0];
-  w2 = -w2;
-  out[3] = w2;
-  w2 = gains[1];
-  w2 = -w2;
-  out[4] = w2;
-  w2 = gains[2];
-  w2 = -w2;
-  out[5] = w2;
-  w2 = (-2.0);
-  w2 = w2 * w0;
-  w1 = w3 * w1;
-  w2 = w2 / w1;
-  out[6] = w2;
-  w2 = plant[4];
-  out[7] = w2;
-  out[8] = w3;
-  w1 = 1.0 / w3;
-  out[9] = w1;
-  w2 = w2 / w3;
-  w2 = -w2;
-  out[10] = w2;
-}
-
-BALL_SIM_INLINE int ball_sim_stage_linearizing_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
-{
-  double w6;
-  int status;
-  w6 = x[0];
-  out[4] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
-  } else {
-    double w3;
-    double w7;
-    double w32;
-    double w51;
-    double w52;
-    w3 = x[2];
-    w7 = w6 * w6;
-    w32 = q[6];
-    w51 = w32 * w3;
-    w52 = w51 / w7;
-    out[5] = w52;
-    if (!(fabs(w52) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[9];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = q[3];
-      w17 = ref[0];
-      w18 = w6 - w17;
-      w19 = w16 * w18;
-      w20 = w15 + w19;
-      w21 = q[4];
-      w22 = ref[1];
-      w23 = w0 - w22;
-      w24 = w21 * w23;
-      w25 = w20 + w24;
-      w26 = q[5];
-      w27 = ref[2];
-      w28 = w1 - w27;
-      w29 = w28 + w8;
-      w30 = w26 * w29;
-      w31 = w25 + w30;
-      w33 = w32 * w4;
-      w34 = q[7];
-      w35 = w34 * w6;
-      w36 = q[8];
-      w37 = w36 * w0;
-      w38 = w35 + w37;
-      w39 = w33 * w38;
-      w40 = w7 * w6;
-      w41 = w39 / w40;
-      w42 = w31 + w41;
-      w43 = w14 * w42;
-      w44 = w43 / w3;
-      w45 = (w12 > w44) ? w12 : w44;
-      w46 = (w11 < w45) ? w11 : w45;
-      w47 = w10 * w46;
-      w48 = q[10];
-      w49 = w48 * w3;
-      w50 = w47 + w49;
-      out[2] = w50;
-      out[3] = w46;
-      status = BALL_OK;
+      out[7] = w73;
+      if (!(fabs(w73) >= BALL_GAP_MIN)) {
+        status = BALL_ERR_SINGULAR;
+      } else {
+        double w6;
+        double w7;
+        double w11;
+        double w14;
+        double w15;
+        double w16;
+        double w19;
+        double w20;
+        double w21;
+        double w25;
+        double w26;
+        double w27;
+        double w28;
+        double w29;
+        double w30;
+        double w31;
+        double w32;
+        double w33;
+        double w34;
+        double w35;
+        double w36;
+        double w37;
+        double w39;
+        double w40;
+        double w41;
+        double w42;
+        double w43;
+        double w44;
+        double w45;
+        double w46;
+        double w74;
+        double w75;
+        double w76;
+        double w77;
+        double w78;
+        out[0] = w0;
+        w6 = w1 + w5;
+        out[1] = w6;
+        w7 = q[9];
+        w11 = q[2];
+        w14 = w11 * w13;
+        w15 = w10 + w14;
+        w16 = q[3];
+        w19 = w16 * w18;
+        w20 = w15 + w19;
+        w21 = q[4];
+        w25 = w21 * w24;
+        w26 = w20 + w25;
+        w27 = w9 * w26;
+        w28 = q[5];
+        w29 = w28 * w0;
+        w30 = w29 * w4;
+        w31 = w27 + w30;
+        w32 = q[6];
+        w33 = w32 * w9;
+        w34 = w33 * w4;
+        w35 = w31 + w34;
+        w36 = w8 * w35;
+        w37 = w36 / w3;
+        w39 = -w38;
+        w40 = q[8];
+        w41 = w40 * w35;
+        w42 = w41 / w3;
+        w43 = (w39 > w42) ? w39 : w42;
+        w44 = (w38 < w43) ? w38 : w43;
+        w45 = w37 + w44;
+        w46 = w7 * w45;
+        w74 = w46 / w73;
+        w75 = q[15];
+        w76 = w75 * w26;
+        w77 = w76 / w3;
+        w78 = w74 + w77;
+        out[2] = w78;
+        out[3] = w44;
+        out[5] = w69;
+        status = BALL_OK;
+      }
     }
   }
   return status;
@@ -1416,142 +2099,162 @@ static void ball_sim_pre_lqr(const double *plant, const double *plant_ctrl, cons
 
 BALL_SIM_INLINE int ball_sim_stage_lqr(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w6;
+  double w11;
   int status;
-  w6 = x[0];
-  out[4] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
+  w11 = x[0];
+  out[4] = w11;
+  if (isnan(w11) != 0) {
+    status = BALL_ERR_NONFINITE;
   } else {
-    double w3;
-    double w7;
-    double w58;
-    double w59;
-    double w60;
-    w3 = x[2];
-    w7 = w6 * w6;
-    w58 = q[13];
-    w59 = w58 * w3;
-    w60 = w59 / w7;
-    out[5] = w60;
-    if (!(fabs(w60) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
+    out[5] = w11;
+    if (!(fabs(w11) >= BALL_GAP_MIN)) {
+      status = BALL_ERR_SINGULAR;
     } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[11];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = ref[0];
-      w15 = w6 - w14;
-      w16 = w13 * w15;
-      w17 = q[3];
-      w18 = ref[1];
-      w19 = w0 - w18;
-      w20 = w17 * w19;
-      w21 = w16 + w20;
-      w22 = q[6];
-      w23 = q[5];
-      w24 = q[4];
-      w25 = ref[2];
-      w26 = w24 - w25;
-      w27 = sqrt(w26);
-      w28 = w23 * w27;
-      w29 = fabs(w14);
-      w30 = w28 * w29;
-      w31 = w3 + w30;
-      w32 = w22 * w31;
-      w33 = w21 + w32;
-      w34 = q[7];
-      w35 = w14 * w14;
-      w36 = w34 * w35;
-      w37 = w36 / w27;
-      w38 = ref[3];
-      w39 = q[8];
-      w40 = w39 * w26;
-      w41 = q[9];
-      w42 = w41 * w14;
-      w43 = q[10];
-      w44 = w43 * w18;
-      w45 = w42 + w44;
-      w46 = w40 * w45;
-      w47 = w46 / w14;
-      w48 = w38 + w47;
-      w49 = w37 * w48;
-      w50 = w49 / w29;
-      w51 = w33 + w50;
-      w52 = (w12 > w51) ? w12 : w51;
-      w53 = (w11 < w52) ? w11 : w52;
-      w54 = w10 * w53;
-      w55 = q[12];
-      w56 = w55 * w3;
-      w57 = w54 + w56;
-      out[2] = w57;
-      out[3] = w53;
-      status = BALL_OK;
+      double w3;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      double w66;
+      w3 = x[2];
+      w61 = q[13];
+      w62 = w61 * w3;
+      w63 = 1e-06;
+      w64 = fabs(w11);
+      w65 = (w63 > w64) ? w63 : w64;
+      w66 = w62 / w65;
+      out[6] = w66;
+      if (!(fabs(w66) >= BALL_P_MIN)) {
+        status = BALL_ERR_LOW_GAIN;
+      } else {
+        double w0;
+        double w1;
+        double w2;
+        double w4;
+        double w5;
+        double w6;
+        double w7;
+        double w8;
+        double w9;
+        double w10;
+        double w12;
+        double w13;
+        double w14;
+        double w15;
+        double w16;
+        double w17;
+        double w18;
+        double w19;
+        double w20;
+        double w21;
+        double w22;
+        double w23;
+        double w24;
+        double w25;
+        double w26;
+        double w27;
+        double w28;
+        double w29;
+        double w30;
+        double w31;
+        double w32;
+        double w33;
+        double w34;
+        double w35;
+        double w36;
+        double w37;
+        double w38;
+        double w39;
+        double w40;
+        double w41;
+        double w42;
+        double w43;
+        double w44;
+        double w45;
+        double w46;
+        double w47;
+        double w48;
+        double w49;
+        double w50;
+        double w51;
+        double w52;
+        double w53;
+        double w54;
+        double w55;
+        double w56;
+        double w57;
+        double w58;
+        double w59;
+        double w60;
+        double w67;
+        w0 = x[1];
+        out[0] = w0;
+        w1 = q[1];
+        w2 = q[0];
+        w4 = w3 * w3;
+        w5 = w2 * w4;
+        w6 = w1 + w5;
+        out[1] = w6;
+        w7 = q[11];
+        w8 = umax[0];
+        w9 = -w8;
+        w10 = q[2];
+        w12 = ref[0];
+        w13 = w11 - w12;
+        w14 = w10 * w13;
+        w15 = q[3];
+        w16 = ref[1];
+        w17 = w0 - w16;
+        w18 = w15 * w17;
+        w19 = w14 + w18;
+        w20 = q[6];
+        w21 = w11 * w3;
+        w22 = q[5];
+        w23 = q[4];
+        w24 = ref[2];
+        w25 = w23 - w24;
+        w26 = sqrt(w25);
+        w27 = w22 * w26;
+        w28 = fabs(w12);
+        w29 = w27 * w28;
+        w30 = w21 + w29;
+        w31 = w20 * w30;
+        w32 = w19 + w31;
+        w33 = q[7];
+        w34 = w12 * w12;
+        w35 = w33 * w34;
+        w36 = w35 / w26;
+        w37 = ref[3];
+        w38 = q[8];
+        w39 = w38 * w25;
+        w40 = q[9];
+        w41 = w40 * w12;
+        w42 = q[10];
+        w43 = w42 * w16;
+        w44 = w41 + w43;
+        w45 = w39 * w44;
+        w46 = w45 / w12;
+        w47 = w37 + w46;
+        w48 = w36 * w47;
+        w49 = w48 / w28;
+        w50 = w32 + w49;
+        w51 = (w9 > w50) ? w9 : w50;
+        w52 = (w8 < w51) ? w8 : w51;
+        w53 = w7 * w52;
+        w54 = w0 * w3;
+        w55 = w53 - w54;
+        w56 = q[12];
+        w57 = w56 * w11;
+        w58 = w57 * w3;
+        w59 = w55 + w58;
+        w60 = w59 / w11;
+        out[2] = w60;
+        out[3] = w52;
+        w67 = 1.0;
+        out[7] = w67;
+        status = BALL_OK;
+      }
     }
   }
   return status;
@@ -1612,140 +2315,160 @@ static void ball_sim_pre_lqr_nom(const double *plant, const double *gains, doubl
 
 BALL_SIM_INLINE int ball_sim_stage_lqr_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w6;
+  double w11;
   int status;
-  w6 = x[0];
-  out[4] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
+  w11 = x[0];
+  out[4] = w11;
+  if (isnan(w11) != 0) {
+    status = BALL_ERR_NONFINITE;
   } else {
-    double w3;
-    double w7;
-    double w57;
-    double w58;
-    double w59;
-    w3 = x[2];
-    w7 = w6 * w6;
-    w57 = q[12];
-    w58 = w57 * w3;
-    w59 = w58 / w7;
-    out[5] = w59;
-    if (!(fabs(w59) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
+    out[5] = w11;
+    if (!(fabs(w11) >= BALL_GAP_MIN)) {
+      status = BALL_ERR_SINGULAR;
     } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[10];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = ref[0];
-      w15 = w6 - w14;
-      w16 = w13 * w15;
-      w17 = q[3];
-      w18 = ref[1];
-      w19 = w0 - w18;
-      w20 = w17 * w19;
-      w21 = w16 + w20;
-      w22 = q[5];
-      w23 = q[4];
-      w24 = ref[2];
-      w25 = w1 - w24;
-      w26 = sqrt(w25);
-      w27 = w23 * w26;
-      w28 = fabs(w14);
-      w29 = w27 * w28;
-      w30 = w3 + w29;
-      w31 = w22 * w30;
-      w32 = w21 + w31;
-      w33 = q[6];
-      w34 = w14 * w14;
-      w35 = w33 * w34;
-      w36 = w35 / w26;
-      w37 = ref[3];
-      w38 = q[7];
-      w39 = w38 * w25;
-      w40 = q[8];
-      w41 = w40 * w14;
-      w42 = q[9];
-      w43 = w42 * w18;
-      w44 = w41 + w43;
-      w45 = w39 * w44;
-      w46 = w45 / w14;
-      w47 = w37 + w46;
-      w48 = w36 * w47;
-      w49 = w48 / w28;
-      w50 = w32 + w49;
-      w51 = (w12 > w50) ? w12 : w50;
-      w52 = (w11 < w51) ? w11 : w51;
-      w53 = w10 * w52;
-      w54 = q[11];
-      w55 = w54 * w3;
-      w56 = w53 + w55;
-      out[2] = w56;
-      out[3] = w52;
-      status = BALL_OK;
+      double w3;
+      double w60;
+      double w61;
+      double w62;
+      double w63;
+      double w64;
+      double w65;
+      w3 = x[2];
+      w60 = q[12];
+      w61 = w60 * w3;
+      w62 = 1e-06;
+      w63 = fabs(w11);
+      w64 = (w62 > w63) ? w62 : w63;
+      w65 = w61 / w64;
+      out[6] = w65;
+      if (!(fabs(w65) >= BALL_P_MIN)) {
+        status = BALL_ERR_LOW_GAIN;
+      } else {
+        double w0;
+        double w1;
+        double w2;
+        double w4;
+        double w5;
+        double w6;
+        double w7;
+        double w8;
+        double w9;
+        double w10;
+        double w12;
+        double w13;
+        double w14;
+        double w15;
+        double w16;
+        double w17;
+        double w18;
+        double w19;
+        double w20;
+        double w21;
+        double w22;
+        double w23;
+        double w24;
+        double w25;
+        double w26;
+        double w27;
+        double w28;
+        double w29;
+        double w30;
+        double w31;
+        double w32;
+        double w33;
+        double w34;
+        double w35;
+        double w36;
+        double w37;
+        double w38;
+        double w39;
+        double w40;
+        double w41;
+        double w42;
+        double w43;
+        double w44;
+        double w45;
+        double w46;
+        double w47;
+        double w48;
+        double w49;
+        double w50;
+        double w51;
+        double w52;
+        double w53;
+        double w54;
+        double w55;
+        double w56;
+        double w57;
+        double w58;
+        double w59;
+        double w66;
+        w0 = x[1];
+        out[0] = w0;
+        w1 = q[1];
+        w2 = q[0];
+        w4 = w3 * w3;
+        w5 = w2 * w4;
+        w6 = w1 + w5;
+        out[1] = w6;
+        w7 = q[10];
+        w8 = umax[0];
+        w9 = -w8;
+        w10 = q[2];
+        w12 = ref[0];
+        w13 = w11 - w12;
+        w14 = w10 * w13;
+        w15 = q[3];
+        w16 = ref[1];
+        w17 = w0 - w16;
+        w18 = w15 * w17;
+        w19 = w14 + w18;
+        w20 = q[5];
+        w21 = w11 * w3;
+        w22 = q[4];
+        w23 = ref[2];
+        w24 = w1 - w23;
+        w25 = sqrt(w24);
+        w26 = w22 * w25;
+        w27 = fabs(w12);
+        w28 = w26 * w27;
+        w29 = w21 + w28;
+        w30 = w20 * w29;
+        w31 = w19 + w30;
+        w32 = q[6];
+        w33 = w12 * w12;
+        w34 = w32 * w33;
+        w35 = w34 / w25;
+        w36 = ref[3];
+        w37 = q[7];
+        w38 = w37 * w24;
+        w39 = q[8];
+        w40 = w39 * w12;
+        w41 = q[9];
+        w42 = w41 * w16;
+        w43 = w40 + w42;
+        w44 = w38 * w43;
+        w45 = w44 / w12;
+        w46 = w36 + w45;
+        w47 = w35 * w46;
+        w48 = w47 / w27;
+        w49 = w31 + w48;
+        w50 = (w9 > w49) ? w9 : w49;
+        w51 = (w8 < w50) ? w8 : w50;
+        w52 = w7 * w51;
+        w53 = w0 * w3;
+        w54 = w52 - w53;
+        w55 = q[11];
+        w56 = w55 * w11;
+        w57 = w56 * w3;
+        w58 = w54 + w57;
+        w59 = w58 / w11;
+        out[2] = w59;
+        out[3] = w51;
+        w66 = 1.0;
+        out[7] = w66;
+        status = BALL_OK;
+      }
     }
   }
   return status;
@@ -1760,6 +2483,10 @@ static void ball_sim_pre_sliding_bl(const double *plant, const double *plant_ctr
   double w3;
   double w4;
   double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
   w0 = plant[2];
   w1 = plant[0];
   w0 = w0 / w1;
@@ -1767,206 +2494,335 @@ static void ball_sim_pre_sliding_bl(const double *plant, const double *plant_ctr
   out[0] = w0;
   w0 = plant[1];
   out[1] = w0;
-  w0 = (-0.5);
-  w1 = plant_ctrl[3];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[0];
-  w0 = w0 * w2;
-  w3 = plant_ctrl[2];
-  w0 = w0 / w3;
-  out[2] = w0;
   w0 = plant_ctrl[1];
-  out[3] = w0;
+  out[2] = w0;
   w0 = gains[2];
-  out[4] = w0;
-  w4 = gains[3];
+  out[3] = w0;
+  w1 = gains[3];
+  out[4] = w1;
+  w2 = plant_ctrl[2];
+  w3 = plant_ctrl[0];
+  w4 = w2 / w3;
+  w4 = -w4;
   out[5] = w4;
-  w5 = w3 / w2;
-  w5 = -w5;
-  out[6] = w5;
-  w5 = gains[1];
-  w5 = 1.0 / w5;
+  w4 = gains[1];
+  w4 = 1.0 / w4;
+  out[6] = w4;
+  w4 = gains[0];
+  w5 = -w4;
   out[7] = w5;
-  w5 = gains[0];
-  w5 = -w5;
-  out[8] = w5;
   w0 = -w0;
-  out[9] = w0;
-  w4 = -w4;
-  out[10] = w4;
-  w4 = (-2.0);
-  w4 = w4 * w3;
-  w2 = w1 * w2;
-  w4 = w4 / w2;
-  out[11] = w4;
-  w4 = plant_ctrl[4];
-  out[12] = w4;
-  out[13] = w1;
-  w1 = plant[3];
-  w4 = 1.0 / w1;
-  out[14] = w4;
-  w4 = plant[4];
-  w4 = w4 / w1;
-  w4 = -w4;
+  out[8] = w0;
+  w1 = -w1;
+  out[9] = w1;
+  w1 = (-2.0);
+  w1 = w1 * w2;
+  w0 = w1 / w3;
+  out[10] = w0;
+  w0 = plant_ctrl[4];
+  w5 = w1 * w0;
+  w6 = plant_ctrl[3];
+  w7 = w6 * w3;
+  w5 = w5 / w7;
+  out[11] = w5;
+  w5 = 0.5;
+  w5 = w5 * w6;
+  w5 = w5 * w3;
+  w5 = w5 / w2;
+  out[12] = w5;
+  w5 = (-0.5);
+  w5 = w5 * w6;
+  w5 = w5 * w3;
+  w8 = w5 / w2;
+  out[13] = w8;
+  w8 = plant[3];
+  w9 = 1.0 / w8;
+  out[14] = w9;
   out[15] = w4;
+  w4 = w2 + w2;
+  w3 = w4 / w3;
+  out[16] = w3;
+  w4 = w4 * w0;
+  w4 = w4 / w7;
+  out[17] = w4;
+  w4 = w6 / w8;
+  out[18] = w4;
+  w6 = w8 - w6;
+  w6 = fabs(w6);
+  w4 = 0.0;
+  w6 = (w6 <= w4) ? 1.0 : 0.0;
+  w4 = 1.0;
+  w6 = (w6 > 0.5) ? w4 : 0.0;
+  out[19] = w6;
+  w0 = w0 / w8;
+  out[20] = w0;
+  w0 = plant[4];
+  w0 = w0 / w8;
+  w0 = -w0;
+  out[21] = w0;
+  w2 = w2 * w8;
+  w5 = w5 / w2;
+  out[22] = w5;
+  w1 = w1 / w7;
+  out[23] = w1;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_sliding_bl(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w6;
+  double w9;
   int status;
-  w6 = x[0];
-  out[4] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
+  w9 = x[0];
+  out[4] = w9;
+  if (isnan(w9) != 0) {
+    status = BALL_ERR_NONFINITE;
   } else {
-    double w3;
-    double w7;
-    double w49;
-    double w68;
-    double w69;
-    w3 = x[2];
-    w7 = w6 * w6;
-    w49 = q[11];
-    w68 = w49 * w3;
-    w69 = w68 / w7;
-    out[5] = w69;
-    if (!(fabs(w69) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
+    double w12;
+    double w93;
+    double w94;
+    double w95;
+    double w96;
+    w12 = 1.0;
+    w93 = q[19];
+    w94 = w12 - w9;
+    w95 = w93 * w94;
+    w96 = w9 + w95;
+    out[5] = w96;
+    if (!(fabs(w96) >= BALL_GAP_MIN)) {
+      status = BALL_ERR_SINGULAR;
     } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[14];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = q[8];
-      w17 = 1.0;
-      w18 = (-1.0);
-      w19 = q[7];
-      w20 = q[3];
-      w21 = ref[2];
-      w22 = w20 - w21;
-      w23 = q[4];
-      w24 = ref[0];
-      w25 = w6 - w24;
-      w26 = w23 * w25;
-      w27 = w22 + w26;
-      w28 = q[5];
-      w29 = ref[1];
-      w30 = w0 - w29;
-      w31 = w28 * w30;
-      w32 = w27 + w31;
-      w33 = q[6];
-      w34 = w33 * w4;
-      w35 = w34 / w7;
-      w36 = w32 + w35;
-      w37 = w19 * w36;
-      w38 = (w18 > w37) ? w18 : w37;
-      w39 = (w17 < w38) ? w17 : w38;
-      w40 = w16 * w39;
-      w41 = w15 + w40;
-      w42 = q[9];
-      w43 = w42 * w30;
-      w44 = w41 + w43;
-      w45 = q[10];
-      w46 = w22 + w35;
-      w47 = w45 * w46;
-      w48 = w44 + w47;
-      w50 = w49 * w4;
-      w51 = q[12];
-      w52 = w51 * w6;
-      w53 = q[13];
-      w54 = w53 * w0;
-      w55 = w52 + w54;
-      w56 = w50 * w55;
-      w57 = w7 * w6;
-      w58 = w56 / w57;
-      w59 = w48 + w58;
-      w60 = w14 * w59;
-      w61 = w60 / w3;
-      w62 = (w12 > w61) ? w12 : w61;
-      w63 = (w11 < w62) ? w11 : w62;
-      w64 = w10 * w63;
-      w65 = q[15];
-      w66 = w65 * w3;
-      w67 = w64 + w66;
-      out[2] = w67;
-      out[3] = w63;
-      status = BALL_OK;
+      double w3;
+      double w109;
+      double w110;
+      double w111;
+      double w112;
+      double w113;
+      double w114;
+      w3 = x[2];
+      w109 = q[23];
+      w110 = w109 * w3;
+      w111 = 1e-06;
+      w112 = fabs(w9);
+      w113 = (w111 > w112) ? w111 : w112;
+      w114 = w110 / w113;
+      out[6] = w114;
+      if (!(fabs(w114) >= BALL_P_MIN)) {
+        status = BALL_ERR_LOW_GAIN;
+      } else {
+        double w0;
+        double w4;
+        double w8;
+        double w10;
+        double w13;
+        double w14;
+        double w15;
+        double w16;
+        double w17;
+        double w18;
+        double w19;
+        double w20;
+        double w21;
+        double w22;
+        double w23;
+        double w24;
+        double w25;
+        double w26;
+        double w27;
+        double w28;
+        double w29;
+        double w30;
+        double w31;
+        double w32;
+        double w33;
+        double w40;
+        double w54;
+        double w63;
+        double w64;
+        double w65;
+        double w66;
+        double w67;
+        double w68;
+        double w69;
+        double w70;
+        double w71;
+        double w72;
+        double w73;
+        double w74;
+        double w75;
+        double w76;
+        double w77;
+        double w78;
+        double w79;
+        double w80;
+        double w81;
+        double w82;
+        double w83;
+        double w84;
+        double w85;
+        double w86;
+        w0 = x[1];
+        w4 = w3 * w3;
+        w8 = q[12];
+        w10 = ref[3];
+        w13 = (-1.0);
+        w14 = q[6];
+        w15 = q[2];
+        w16 = ref[2];
+        w17 = w15 - w16;
+        w18 = q[3];
+        w19 = ref[0];
+        w20 = w9 - w19;
+        w21 = w18 * w20;
+        w22 = w17 + w21;
+        w23 = q[4];
+        w24 = ref[1];
+        w25 = w0 - w24;
+        w26 = w23 * w25;
+        w27 = w22 + w26;
+        w28 = q[5];
+        w29 = w28 * w4;
+        w30 = w27 + w29;
+        w31 = w14 * w30;
+        w32 = (w13 > w31) ? w13 : w31;
+        w33 = (w12 < w32) ? w12 : w32;
+        w40 = w17 + w29;
+        w54 = umax[0];
+        w63 = q[15];
+        w64 = w63 * w33;
+        w65 = w64 - w10;
+        w66 = w18 * w25;
+        w67 = w65 + w66;
+        w68 = w23 * w40;
+        w69 = w67 + w68;
+        w70 = w9 * w69;
+        w71 = q[16];
+        w72 = w71 * w0;
+        w73 = w72 * w4;
+        w74 = w70 + w73;
+        w75 = q[17];
+        w76 = w75 * w9;
+        w77 = w76 * w4;
+        w78 = w74 + w77;
+        w79 = w78 / w3;
+        w80 = fabs(w79);
+        w81 = w8 * w80;
+        w82 = (w81 <= w54) ? 1.0 : 0.0;
+        w83 = (w82 > 0.5) ? w12 : 0.0;
+        w84 = (w82 > 0.5) ? 0.0 : 1.0;
+        w85 = (w84 > 0.5) ? w9 : 0.0;
+        w86 = w83 + w85;
+        out[7] = w86;
+        if (!(fabs(w86) >= BALL_GAP_MIN)) {
+          status = BALL_ERR_SINGULAR;
+        } else {
+          double w1;
+          double w2;
+          double w5;
+          double w6;
+          double w7;
+          double w11;
+          double w34;
+          double w35;
+          double w36;
+          double w37;
+          double w38;
+          double w39;
+          double w41;
+          double w42;
+          double w43;
+          double w44;
+          double w45;
+          double w46;
+          double w47;
+          double w48;
+          double w49;
+          double w50;
+          double w51;
+          double w52;
+          double w53;
+          double w55;
+          double w56;
+          double w57;
+          double w58;
+          double w59;
+          double w60;
+          double w61;
+          double w62;
+          double w87;
+          double w88;
+          double w89;
+          double w90;
+          double w91;
+          double w92;
+          double w97;
+          double w98;
+          double w99;
+          double w100;
+          double w101;
+          double w102;
+          double w103;
+          double w104;
+          double w105;
+          double w106;
+          double w107;
+          double w108;
+          out[0] = w0;
+          w1 = q[1];
+          w2 = q[0];
+          w5 = w2 * w4;
+          w6 = w1 + w5;
+          out[1] = w6;
+          w7 = q[14];
+          w11 = q[7];
+          w34 = w11 * w33;
+          w35 = w10 + w34;
+          w36 = q[8];
+          w37 = w36 * w25;
+          w38 = w35 + w37;
+          w39 = q[9];
+          w41 = w39 * w40;
+          w42 = w38 + w41;
+          w43 = w9 * w42;
+          w44 = q[10];
+          w45 = w44 * w0;
+          w46 = w45 * w4;
+          w47 = w43 + w46;
+          w48 = q[11];
+          w49 = w48 * w9;
+          w50 = w49 * w4;
+          w51 = w47 + w50;
+          w52 = w8 * w51;
+          w53 = w52 / w3;
+          w55 = -w54;
+          w56 = q[13];
+          w57 = w56 * w51;
+          w58 = w57 / w3;
+          w59 = (w55 > w58) ? w55 : w58;
+          w60 = (w54 < w59) ? w54 : w59;
+          w61 = w53 + w60;
+          w62 = w7 * w61;
+          w87 = w62 / w86;
+          w88 = q[18];
+          w89 = w88 * w0;
+          w90 = w89 * w3;
+          w91 = w0 * w3;
+          w92 = w90 - w91;
+          w97 = w92 / w96;
+          w98 = w87 + w97;
+          w99 = q[20];
+          w100 = w99 * w3;
+          w101 = w98 + w100;
+          w102 = q[21];
+          w103 = w102 * w3;
+          w104 = w101 + w103;
+          w105 = q[22];
+          w106 = w105 * w42;
+          w107 = w106 / w3;
+          w108 = w104 + w107;
+          out[2] = w108;
+          out[3] = w60;
+          status = BALL_OK;
+        }
+      }
     }
   }
   return status;
@@ -1981,6 +2837,9 @@ static void ball_sim_pre_sliding_bl_nom(const double *plant, const double *gains
   double w3;
   double w4;
   double w5;
+  double w6;
+  double w7;
+  double w8;
   w0 = plant[2];
   w1 = plant[0];
   w2 = w0 / w1;
@@ -1988,62 +2847,81 @@ static void ball_sim_pre_sliding_bl_nom(const double *plant, const double *gains
   out[0] = w2;
   w2 = plant[1];
   out[1] = w2;
-  w2 = (-0.5);
-  w3 = plant[3];
-  w2 = w2 * w3;
-  w2 = w2 * w1;
-  w2 = w2 / w0;
-  out[2] = w2;
   w2 = gains[2];
-  out[3] = w2;
-  w4 = gains[3];
+  out[2] = w2;
+  w3 = gains[3];
+  out[3] = w3;
+  w4 = gains[1];
+  w4 = 1.0 / w4;
   out[4] = w4;
-  w5 = gains[1];
-  w5 = 1.0 / w5;
+  w4 = gains[0];
+  w5 = -w4;
   out[5] = w5;
-  w5 = gains[0];
-  w5 = -w5;
-  out[6] = w5;
   w2 = -w2;
-  out[7] = w2;
-  w4 = -w4;
-  out[8] = w4;
-  w4 = (-2.0);
-  w4 = w4 * w0;
-  w1 = w3 * w1;
-  w4 = w4 / w1;
-  out[9] = w4;
-  w4 = plant[4];
-  out[10] = w4;
-  out[11] = w3;
-  w1 = 1.0 / w3;
-  out[12] = w1;
-  w4 = w4 / w3;
-  w4 = -w4;
+  out[6] = w2;
+  w3 = -w3;
+  out[7] = w3;
+  w3 = (-2.0);
+  w3 = w3 * w0;
+  w2 = w3 / w1;
+  out[8] = w2;
+  w2 = plant[4];
+  w5 = w3 * w2;
+  w6 = plant[3];
+  w7 = w6 * w1;
+  w5 = w5 / w7;
+  out[9] = w5;
+  w5 = 0.5;
+  w5 = w5 * w6;
+  w5 = w5 * w1;
+  w5 = w5 / w0;
+  out[10] = w5;
+  w5 = (-0.5);
+  w8 = w5 * w6;
+  w8 = w8 * w1;
+  w8 = w8 / w0;
+  out[11] = w8;
+  w6 = 1.0 / w6;
+  out[12] = w6;
   out[13] = w4;
+  w4 = w0 + w0;
+  w6 = w4 / w1;
+  out[14] = w6;
+  w4 = w4 * w2;
+  w4 = w4 / w7;
+  out[15] = w4;
+  w5 = w5 * w1;
+  w5 = w5 / w0;
+  out[16] = w5;
+  w3 = w3 / w7;
+  out[17] = w3;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_sliding_bl_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w6;
+  double w9;
   int status;
-  w6 = x[0];
-  out[4] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
+  w9 = x[0];
+  out[4] = w9;
+  if (isnan(w9) != 0) {
+    status = BALL_ERR_NONFINITE;
   } else {
     double w3;
-    double w7;
-    double w45;
-    double w64;
-    double w65;
+    double w89;
+    double w90;
+    double w91;
+    double w92;
+    double w93;
+    double w94;
     w3 = x[2];
-    w7 = w6 * w6;
-    w45 = q[9];
-    w64 = w45 * w3;
-    w65 = w64 / w7;
-    out[5] = w65;
-    if (!(fabs(w65) >= BALL_P_MIN)) {
+    w89 = q[17];
+    w90 = w89 * w3;
+    w91 = 1e-06;
+    w92 = fabs(w9);
+    w93 = (w91 > w92) ? w91 : w92;
+    w94 = w90 / w93;
+    out[6] = w94;
+    if (!(fabs(w94) >= BALL_P_MIN)) {
       status = BALL_ERR_LOW_GAIN;
     } else {
       double w0;
@@ -2052,9 +2930,7 @@ BALL_SIM_INLINE int ball_sim_stage_sliding_bl_nom(const double *x, const double 
       double w4;
       double w5;
       double w8;
-      double w9;
       double w10;
-      double w11;
       double w12;
       double w13;
       double w14;
@@ -2074,103 +2950,165 @@ BALL_SIM_INLINE int ball_sim_stage_sliding_bl_nom(const double *x, const double 
       double w28;
       double w29;
       double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
       double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
       double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
       double w60;
       double w61;
       double w62;
       double w63;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      double w81;
+      double w82;
+      double w83;
       w0 = x[1];
-      out[0] = w0;
       w1 = q[1];
       w2 = q[0];
       w4 = w3 * w3;
       w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[12];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = q[6];
-      w17 = 1.0;
-      w18 = (-1.0);
-      w19 = q[5];
-      w20 = ref[2];
-      w21 = w1 - w20;
+      w8 = q[10];
+      w10 = ref[3];
+      w12 = 1.0;
+      w13 = (-1.0);
+      w14 = q[4];
+      w15 = ref[2];
+      w16 = w1 - w15;
+      w17 = q[2];
+      w18 = ref[0];
+      w19 = w9 - w18;
+      w20 = w17 * w19;
+      w21 = w16 + w20;
       w22 = q[3];
-      w23 = ref[0];
-      w24 = w6 - w23;
+      w23 = ref[1];
+      w24 = w0 - w23;
       w25 = w22 * w24;
       w26 = w21 + w25;
-      w27 = q[4];
-      w28 = ref[1];
-      w29 = w0 - w28;
-      w30 = w27 * w29;
-      w31 = w26 + w30;
-      w32 = w31 + w8;
-      w33 = w19 * w32;
-      w34 = (w18 > w33) ? w18 : w33;
-      w35 = (w17 < w34) ? w17 : w34;
-      w36 = w16 * w35;
-      w37 = w15 + w36;
-      w38 = q[7];
-      w39 = w38 * w29;
-      w40 = w37 + w39;
-      w41 = q[8];
-      w42 = w21 + w8;
-      w43 = w41 * w42;
-      w44 = w40 + w43;
-      w46 = w45 * w4;
-      w47 = q[10];
-      w48 = w47 * w6;
-      w49 = q[11];
-      w50 = w49 * w0;
-      w51 = w48 + w50;
-      w52 = w46 * w51;
-      w53 = w7 * w6;
-      w54 = w52 / w53;
-      w55 = w44 + w54;
-      w56 = w14 * w55;
-      w57 = w56 / w3;
-      w58 = (w12 > w57) ? w12 : w57;
-      w59 = (w11 < w58) ? w11 : w58;
-      w60 = w10 * w59;
-      w61 = q[13];
-      w62 = w61 * w3;
-      w63 = w60 + w62;
-      out[2] = w63;
-      out[3] = w59;
-      status = BALL_OK;
+      w27 = w26 + w5;
+      w28 = w14 * w27;
+      w29 = (w13 > w28) ? w13 : w28;
+      w30 = (w12 < w29) ? w12 : w29;
+      w37 = w16 + w5;
+      w51 = umax[0];
+      w60 = q[13];
+      w61 = w60 * w30;
+      w62 = w61 - w10;
+      w63 = w17 * w24;
+      w64 = w62 + w63;
+      w65 = w22 * w37;
+      w66 = w64 + w65;
+      w67 = w9 * w66;
+      w68 = q[14];
+      w69 = w68 * w0;
+      w70 = w69 * w4;
+      w71 = w67 + w70;
+      w72 = q[15];
+      w73 = w72 * w9;
+      w74 = w73 * w4;
+      w75 = w71 + w74;
+      w76 = w75 / w3;
+      w77 = fabs(w76);
+      w78 = w8 * w77;
+      w79 = (w78 <= w51) ? 1.0 : 0.0;
+      w80 = (w79 > 0.5) ? w12 : 0.0;
+      w81 = (w79 > 0.5) ? 0.0 : 1.0;
+      w82 = (w81 > 0.5) ? w9 : 0.0;
+      w83 = w80 + w82;
+      out[7] = w83;
+      if (!(fabs(w83) >= BALL_GAP_MIN)) {
+        status = BALL_ERR_SINGULAR;
+      } else {
+        double w6;
+        double w7;
+        double w11;
+        double w31;
+        double w32;
+        double w33;
+        double w34;
+        double w35;
+        double w36;
+        double w38;
+        double w39;
+        double w40;
+        double w41;
+        double w42;
+        double w43;
+        double w44;
+        double w45;
+        double w46;
+        double w47;
+        double w48;
+        double w49;
+        double w50;
+        double w52;
+        double w53;
+        double w54;
+        double w55;
+        double w56;
+        double w57;
+        double w58;
+        double w59;
+        double w84;
+        double w85;
+        double w86;
+        double w87;
+        double w88;
+        out[0] = w0;
+        w6 = w1 + w5;
+        out[1] = w6;
+        w7 = q[12];
+        w11 = q[5];
+        w31 = w11 * w30;
+        w32 = w10 + w31;
+        w33 = q[6];
+        w34 = w33 * w24;
+        w35 = w32 + w34;
+        w36 = q[7];
+        w38 = w36 * w37;
+        w39 = w35 + w38;
+        w40 = w9 * w39;
+        w41 = q[8];
+        w42 = w41 * w0;
+        w43 = w42 * w4;
+        w44 = w40 + w43;
+        w45 = q[9];
+        w46 = w45 * w9;
+        w47 = w46 * w4;
+        w48 = w44 + w47;
+        w49 = w8 * w48;
+        w50 = w49 / w3;
+        w52 = -w51;
+        w53 = q[11];
+        w54 = w53 * w48;
+        w55 = w54 / w3;
+        w56 = (w52 > w55) ? w52 : w55;
+        w57 = (w51 < w56) ? w51 : w56;
+        w58 = w50 + w57;
+        w59 = w7 * w58;
+        w84 = w59 / w83;
+        w85 = q[16];
+        w86 = w85 * w39;
+        w87 = w86 / w3;
+        w88 = w84 + w87;
+        out[2] = w88;
+        out[3] = w57;
+        out[5] = w12;
+        status = BALL_OK;
+      }
     }
   }
   return status;
@@ -2187,6 +3125,9 @@ static void ball_sim_pre_nested_integral(const double *plant, const double *plan
   double w5;
   double w6;
   double w7;
+  double w8;
+  double w9;
+  double w10;
   w0 = plant[2];
   w1 = plant[0];
   w0 = w0 / w1;
@@ -2194,92 +3135,536 @@ static void ball_sim_pre_nested_integral(const double *plant, const double *plan
   out[0] = w0;
   w0 = plant[1];
   out[1] = w0;
-  w0 = (-0.5);
-  w1 = plant_ctrl[3];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[0];
-  w0 = w0 * w2;
-  w3 = plant_ctrl[2];
-  w0 = w0 / w3;
-  out[2] = w0;
   w0 = gains[4];
-  w4 = 1.0 / w0;
-  out[3] = w4;
-  w4 = plant_ctrl[1];
-  out[4] = w4;
-  w4 = w3 / w2;
-  w4 = -w4;
+  w1 = 1.0 / w0;
+  out[2] = w1;
+  w1 = plant_ctrl[1];
+  out[3] = w1;
+  w1 = plant_ctrl[2];
+  w2 = plant_ctrl[0];
+  w3 = w1 / w2;
+  w3 = -w3;
+  out[4] = w3;
+  w3 = w0 * w0;
+  w4 = 1.0 / w3;
   out[5] = w4;
-  w4 = w0 * w0;
-  w5 = 1.0 / w4;
-  out[6] = w5;
-  w5 = 2.0;
-  w5 = w5 / w0;
-  out[7] = w5;
-  out[8] = w0;
-  w5 = 3.0;
-  w5 = w5 / w0;
+  w4 = 2.0;
+  w4 = w4 / w0;
+  out[6] = w4;
+  out[7] = w0;
+  w4 = 3.0;
+  w4 = w4 / w0;
+  out[8] = w4;
+  w4 = gains[3];
+  w5 = -w4;
   out[9] = w5;
-  w5 = gains[3];
-  w6 = -w5;
-  out[10] = w6;
+  out[10] = w4;
+  w4 = gains[2];
+  w5 = -w4;
   out[11] = w5;
-  w5 = gains[2];
-  w6 = -w5;
-  out[12] = w6;
+  out[12] = w4;
+  w4 = gains[0];
+  w5 = 1.0 / w4;
   out[13] = w5;
-  w5 = gains[0];
-  w6 = 1.0 / w5;
+  w5 = gains[1];
+  w6 = -w5;
   out[14] = w6;
-  w6 = gains[1];
-  w7 = -w6;
-  out[15] = w7;
-  out[16] = w6;
-  w5 = -w5;
-  out[17] = w5;
+  out[15] = w5;
+  w5 = -w4;
+  out[16] = w5;
   w5 = (-1.0);
-  w5 = w5 / w4;
-  out[18] = w5;
-  w4 = w4 * w0;
-  out[19] = w4;
-  w4 = (-2.0);
-  w4 = w4 * w3;
-  w2 = w1 * w2;
-  w4 = w4 / w2;
-  out[20] = w4;
-  w4 = plant_ctrl[4];
-  out[21] = w4;
-  out[22] = w1;
-  w1 = plant[3];
-  w4 = 1.0 / w1;
-  out[23] = w4;
-  w4 = plant[4];
-  w4 = w4 / w1;
-  w4 = -w4;
-  out[24] = w4;
+  w5 = w5 / w3;
+  out[17] = w5;
+  w3 = w3 * w0;
+  out[18] = w3;
+  w0 = (-2.0);
+  w0 = w0 * w1;
+  w5 = w0 / w2;
+  out[19] = w5;
+  w5 = plant_ctrl[4];
+  w6 = w0 * w5;
+  w7 = plant_ctrl[3];
+  w8 = w7 * w2;
+  w6 = w6 / w8;
+  out[20] = w6;
+  w6 = 0.5;
+  w6 = w6 * w7;
+  w6 = w6 * w2;
+  w6 = w6 / w1;
+  out[21] = w6;
+  w6 = (-0.5);
+  w6 = w6 * w7;
+  w6 = w6 * w2;
+  w9 = w6 / w1;
+  out[22] = w9;
+  w9 = plant[3];
+  w10 = 1.0 / w9;
+  out[23] = w10;
+  w10 = w1 + w1;
+  w2 = w10 / w2;
+  out[24] = w2;
+  out[25] = w4;
+  w3 = -w3;
+  out[26] = w3;
+  w10 = w10 * w5;
+  w10 = w10 / w8;
+  out[27] = w10;
+  w10 = w7 / w9;
+  out[28] = w10;
+  w7 = w9 - w7;
+  w7 = fabs(w7);
+  w10 = 0.0;
+  w7 = (w7 <= w10) ? 1.0 : 0.0;
+  w10 = 1.0;
+  w7 = (w7 > 0.5) ? w10 : 0.0;
+  out[29] = w7;
+  w5 = w5 / w9;
+  out[30] = w5;
+  w5 = plant[4];
+  w5 = w5 / w9;
+  w5 = -w5;
+  out[31] = w5;
+  w1 = w1 * w9;
+  w6 = w6 / w1;
+  out[32] = w6;
+  w0 = w0 / w8;
+  out[33] = w0;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_nested_integral(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w6;
+  double w9;
   int status;
-  w6 = xa[0];
-  out[5] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
+  w9 = xa[0];
+  out[5] = w9;
+  if (isnan(w9) != 0) {
+    status = BALL_ERR_NONFINITE;
+  } else {
+    double w106;
+    double w117;
+    double w118;
+    double w119;
+    double w120;
+    w106 = 1.0;
+    w117 = q[29];
+    w118 = w106 - w9;
+    w119 = w117 * w118;
+    w120 = w9 + w119;
+    out[6] = w120;
+    if (!(fabs(w120) >= BALL_GAP_MIN)) {
+      status = BALL_ERR_SINGULAR;
+    } else {
+      double w3;
+      double w136;
+      double w137;
+      double w138;
+      double w139;
+      double w140;
+      double w141;
+      w3 = xa[2];
+      w136 = q[33];
+      w137 = w136 * w3;
+      w138 = 1e-06;
+      w139 = fabs(w9);
+      w140 = (w138 > w139) ? w138 : w139;
+      w141 = w137 / w140;
+      out[7] = w141;
+      if (!(fabs(w141) >= BALL_P_MIN)) {
+        status = BALL_ERR_LOW_GAIN;
+      } else {
+        double w0;
+        double w4;
+        double w8;
+        double w10;
+        double w13;
+        double w14;
+        double w15;
+        double w16;
+        double w17;
+        double w18;
+        double w19;
+        double w20;
+        double w21;
+        double w22;
+        double w23;
+        double w24;
+        double w25;
+        double w26;
+        double w27;
+        double w28;
+        double w29;
+        double w30;
+        double w31;
+        double w32;
+        double w33;
+        double w34;
+        double w35;
+        double w36;
+        double w37;
+        double w38;
+        double w39;
+        double w40;
+        double w41;
+        double w42;
+        double w43;
+        double w44;
+        double w45;
+        double w46;
+        double w47;
+        double w48;
+        double w49;
+        double w50;
+        double w51;
+        double w52;
+        double w53;
+        double w54;
+        double w55;
+        double w56;
+        double w57;
+        double w58;
+        double w59;
+        double w60;
+        double w78;
+        double w87;
+        double w88;
+        double w89;
+        double w90;
+        double w91;
+        double w92;
+        double w93;
+        double w94;
+        double w95;
+        double w96;
+        double w97;
+        double w98;
+        double w99;
+        double w100;
+        double w101;
+        double w102;
+        double w103;
+        double w104;
+        double w105;
+        double w107;
+        double w108;
+        double w109;
+        double w110;
+        w0 = xa[1];
+        w4 = w3 * w3;
+        w8 = q[21];
+        w10 = ref[3];
+        w13 = q[15];
+        w14 = q[14];
+        w15 = q[13];
+        w16 = q[2];
+        w17 = ref[1];
+        w18 = w0 - w17;
+        w19 = w16 * w18;
+        w20 = q[5];
+        w21 = q[3];
+        w22 = ref[2];
+        w23 = w21 - w22;
+        w24 = q[4];
+        w25 = w24 * w4;
+        w26 = w23 + w25;
+        w27 = w20 * w26;
+        w28 = w19 + w27;
+        w29 = q[12];
+        w30 = q[11];
+        w31 = ref[0];
+        w32 = w9 - w31;
+        w33 = w32 + w27;
+        w34 = q[6];
+        w35 = w34 * w18;
+        w36 = w33 + w35;
+        w37 = q[10];
+        w38 = q[9];
+        w39 = (-3.0);
+        w40 = w39 * w31;
+        w41 = 3.0;
+        w42 = w41 * w9;
+        w43 = w40 + w42;
+        w44 = q[7];
+        w45 = xa[3];
+        w46 = w44 * w45;
+        w47 = w43 + w46;
+        w48 = w47 + w27;
+        w49 = q[8];
+        w50 = w49 * w18;
+        w51 = w48 + w50;
+        w52 = (w38 > w51) ? w38 : w51;
+        w53 = (w37 < w52) ? w37 : w52;
+        w54 = w36 + w53;
+        w55 = (w30 > w54) ? w30 : w54;
+        w56 = (w29 < w55) ? w29 : w55;
+        w57 = w28 + w56;
+        w58 = w15 * w57;
+        w59 = (w14 > w58) ? w14 : w58;
+        w60 = (w13 < w59) ? w13 : w59;
+        w78 = umax[0];
+        w87 = q[24];
+        w88 = w87 * w0;
+        w89 = w88 * w4;
+        w90 = q[26];
+        w91 = q[25];
+        w92 = w91 * w60;
+        w93 = w92 + w27;
+        w94 = w90 * w93;
+        w95 = w10 + w94;
+        w96 = w9 * w95;
+        w97 = w89 - w96;
+        w98 = q[27];
+        w99 = w98 * w9;
+        w100 = w99 * w4;
+        w101 = w97 + w100;
+        w102 = w101 / w3;
+        w103 = fabs(w102);
+        w104 = w8 * w103;
+        w105 = (w104 <= w78) ? 1.0 : 0.0;
+        w107 = (w105 > 0.5) ? w106 : 0.0;
+        w108 = (w105 > 0.5) ? 0.0 : 1.0;
+        w109 = (w108 > 0.5) ? w9 : 0.0;
+        w110 = w107 + w109;
+        out[8] = w110;
+        if (!(fabs(w110) >= BALL_GAP_MIN)) {
+          status = BALL_ERR_SINGULAR;
+        } else {
+          double w1;
+          double w2;
+          double w5;
+          double w6;
+          double w7;
+          double w11;
+          double w12;
+          double w61;
+          double w62;
+          double w63;
+          double w64;
+          double w65;
+          double w66;
+          double w67;
+          double w68;
+          double w69;
+          double w70;
+          double w71;
+          double w72;
+          double w73;
+          double w74;
+          double w75;
+          double w76;
+          double w77;
+          double w79;
+          double w80;
+          double w81;
+          double w82;
+          double w83;
+          double w84;
+          double w85;
+          double w86;
+          double w111;
+          double w112;
+          double w113;
+          double w114;
+          double w115;
+          double w116;
+          double w121;
+          double w122;
+          double w123;
+          double w124;
+          double w125;
+          double w126;
+          double w127;
+          double w128;
+          double w129;
+          double w130;
+          double w131;
+          double w132;
+          double w133;
+          double w134;
+          double w135;
+          out[0] = w0;
+          w1 = q[1];
+          w2 = q[0];
+          w5 = w2 * w4;
+          w6 = w1 + w5;
+          out[1] = w6;
+          w7 = q[23];
+          w11 = q[18];
+          w12 = q[16];
+          w61 = w12 * w60;
+          w62 = q[17];
+          w63 = w62 * w26;
+          w64 = w61 + w63;
+          w65 = w11 * w64;
+          w66 = w10 + w65;
+          w67 = w9 * w66;
+          w68 = q[19];
+          w69 = w68 * w0;
+          w70 = w69 * w4;
+          w71 = w67 + w70;
+          w72 = q[20];
+          w73 = w72 * w9;
+          w74 = w73 * w4;
+          w75 = w71 + w74;
+          w76 = w8 * w75;
+          w77 = w76 / w3;
+          w79 = -w78;
+          w80 = q[22];
+          w81 = w80 * w75;
+          w82 = w81 / w3;
+          w83 = (w79 > w82) ? w79 : w82;
+          w84 = (w78 < w83) ? w78 : w83;
+          w85 = w77 + w84;
+          w86 = w7 * w85;
+          w111 = w86 / w110;
+          w112 = q[28];
+          w113 = w112 * w0;
+          w114 = w113 * w3;
+          w115 = w0 * w3;
+          w116 = w114 - w115;
+          w121 = w116 / w120;
+          w122 = w111 + w121;
+          w123 = q[30];
+          w124 = w123 * w3;
+          w125 = w122 + w124;
+          w126 = q[31];
+          w127 = w126 * w3;
+          w128 = w125 + w127;
+          w129 = q[32];
+          w130 = w129 * w66;
+          w131 = w130 / w3;
+          w132 = w128 + w131;
+          out[2] = w132;
+          w133 = fabs(w82);
+          w134 = (w133 <= w78) ? 1.0 : 0.0;
+          w135 = (w134 > 0.5) ? w32 : 0.0;
+          out[3] = w135;
+          out[4] = w84;
+          status = BALL_OK;
+        }
+      }
+    }
+  }
+  return status;
+}
+
+/* stage_nested_integral (nominal: plant_ctrl = plant) */
+static void ball_sim_pre_nested_integral_nom(const double *plant, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  w0 = plant[2];
+  w1 = plant[0];
+  w2 = w0 / w1;
+  w2 = -w2;
+  out[0] = w2;
+  w2 = plant[1];
+  out[1] = w2;
+  w2 = gains[4];
+  w3 = 1.0 / w2;
+  out[2] = w3;
+  w3 = w2 * w2;
+  w4 = 1.0 / w3;
+  out[3] = w4;
+  w4 = 2.0;
+  w4 = w4 / w2;
+  out[4] = w4;
+  out[5] = w2;
+  w4 = 3.0;
+  w4 = w4 / w2;
+  out[6] = w4;
+  w4 = gains[3];
+  w5 = -w4;
+  out[7] = w5;
+  out[8] = w4;
+  w4 = gains[2];
+  w5 = -w4;
+  out[9] = w5;
+  out[10] = w4;
+  w4 = gains[0];
+  w5 = 1.0 / w4;
+  out[11] = w5;
+  w5 = gains[1];
+  w6 = -w5;
+  out[12] = w6;
+  out[13] = w5;
+  w5 = -w4;
+  out[14] = w5;
+  w5 = (-1.0);
+  w5 = w5 / w3;
+  out[15] = w5;
+  w3 = w3 * w2;
+  out[16] = w3;
+  w2 = (-2.0);
+  w2 = w2 * w0;
+  w5 = w2 / w1;
+  out[17] = w5;
+  w5 = plant[4];
+  w6 = w2 * w5;
+  w7 = plant[3];
+  w8 = w7 * w1;
+  w6 = w6 / w8;
+  out[18] = w6;
+  w6 = 0.5;
+  w6 = w6 * w7;
+  w6 = w6 * w1;
+  w6 = w6 / w0;
+  out[19] = w6;
+  w6 = (-0.5);
+  w9 = w6 * w7;
+  w9 = w9 * w1;
+  w9 = w9 / w0;
+  out[20] = w9;
+  w7 = 1.0 / w7;
+  out[21] = w7;
+  w7 = w0 + w0;
+  w9 = w7 / w1;
+  out[22] = w9;
+  out[23] = w4;
+  w3 = -w3;
+  out[24] = w3;
+  w7 = w7 * w5;
+  w7 = w7 / w8;
+  out[25] = w7;
+  w6 = w6 * w1;
+  w6 = w6 / w0;
+  out[26] = w6;
+  w2 = w2 / w8;
+  out[27] = w2;
+}
+
+BALL_SIM_INLINE int ball_sim_stage_nested_integral_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w9;
+  int status;
+  w9 = xa[0];
+  out[5] = w9;
+  if (isnan(w9) != 0) {
+    status = BALL_ERR_NONFINITE;
   } else {
     double w3;
-    double w7;
-    double w73;
-    double w95;
-    double w96;
+    double w116;
+    double w117;
+    double w118;
+    double w119;
+    double w120;
+    double w121;
     w3 = xa[2];
-    w7 = w6 * w6;
-    w73 = q[20];
-    w95 = w73 * w3;
-    w96 = w95 / w7;
-    out[6] = w96;
-    if (!(fabs(w96) >= BALL_P_MIN)) {
+    w116 = q[27];
+    w117 = w116 * w3;
+    w118 = 1e-06;
+    w119 = fabs(w9);
+    w120 = (w118 > w119) ? w118 : w119;
+    w121 = w117 / w120;
+    out[7] = w121;
+    if (!(fabs(w121) >= BALL_P_MIN)) {
       status = BALL_ERR_LOW_GAIN;
     } else {
       double w0;
@@ -2288,10 +3673,7 @@ BALL_SIM_INLINE int ball_sim_stage_nested_integral(const double *xa, const doubl
       double w4;
       double w5;
       double w8;
-      double w9;
       double w10;
-      double w11;
-      double w12;
       double w13;
       double w14;
       double w15;
@@ -2337,21 +3719,727 @@ BALL_SIM_INLINE int ball_sim_stage_nested_integral(const double *xa, const doubl
       double w55;
       double w56;
       double w57;
-      double w58;
-      double w59;
-      double w60;
+      double w75;
+      double w84;
+      double w85;
+      double w86;
+      double w87;
+      double w88;
+      double w89;
+      double w90;
+      double w91;
+      double w92;
+      double w93;
+      double w94;
+      double w95;
+      double w96;
+      double w97;
+      double w98;
+      double w99;
+      double w100;
+      double w101;
+      double w102;
+      double w103;
+      double w104;
+      double w105;
+      double w106;
+      double w107;
+      w0 = xa[1];
+      w1 = q[1];
+      w2 = q[0];
+      w4 = w3 * w3;
+      w5 = w2 * w4;
+      w8 = q[19];
+      w10 = ref[3];
+      w13 = q[13];
+      w14 = q[12];
+      w15 = q[11];
+      w16 = q[2];
+      w17 = ref[1];
+      w18 = w0 - w17;
+      w19 = w16 * w18;
+      w20 = q[3];
+      w21 = ref[2];
+      w22 = w1 - w21;
+      w23 = w22 + w5;
+      w24 = w20 * w23;
+      w25 = w19 + w24;
+      w26 = q[10];
+      w27 = q[9];
+      w28 = ref[0];
+      w29 = w9 - w28;
+      w30 = w29 + w24;
+      w31 = q[4];
+      w32 = w31 * w18;
+      w33 = w30 + w32;
+      w34 = q[8];
+      w35 = q[7];
+      w36 = (-3.0);
+      w37 = w36 * w28;
+      w38 = 3.0;
+      w39 = w38 * w9;
+      w40 = w37 + w39;
+      w41 = q[5];
+      w42 = xa[3];
+      w43 = w41 * w42;
+      w44 = w40 + w43;
+      w45 = w44 + w24;
+      w46 = q[6];
+      w47 = w46 * w18;
+      w48 = w45 + w47;
+      w49 = (w35 > w48) ? w35 : w48;
+      w50 = (w34 < w49) ? w34 : w49;
+      w51 = w33 + w50;
+      w52 = (w27 > w51) ? w27 : w51;
+      w53 = (w26 < w52) ? w26 : w52;
+      w54 = w25 + w53;
+      w55 = w15 * w54;
+      w56 = (w14 > w55) ? w14 : w55;
+      w57 = (w13 < w56) ? w13 : w56;
+      w75 = umax[0];
+      w84 = q[22];
+      w85 = w84 * w0;
+      w86 = w85 * w4;
+      w87 = q[24];
+      w88 = q[23];
+      w89 = w88 * w57;
+      w90 = w89 + w24;
+      w91 = w87 * w90;
+      w92 = w10 + w91;
+      w93 = w9 * w92;
+      w94 = w86 - w93;
+      w95 = q[25];
+      w96 = w95 * w9;
+      w97 = w96 * w4;
+      w98 = w94 + w97;
+      w99 = w98 / w3;
+      w100 = fabs(w99);
+      w101 = w8 * w100;
+      w102 = (w101 <= w75) ? 1.0 : 0.0;
+      w103 = 1.0;
+      w104 = (w102 > 0.5) ? w103 : 0.0;
+      w105 = (w102 > 0.5) ? 0.0 : 1.0;
+      w106 = (w105 > 0.5) ? w9 : 0.0;
+      w107 = w104 + w106;
+      out[8] = w107;
+      if (!(fabs(w107) >= BALL_GAP_MIN)) {
+        status = BALL_ERR_SINGULAR;
+      } else {
+        double w6;
+        double w7;
+        double w11;
+        double w12;
+        double w58;
+        double w59;
+        double w60;
+        double w61;
+        double w62;
+        double w63;
+        double w64;
+        double w65;
+        double w66;
+        double w67;
+        double w68;
+        double w69;
+        double w70;
+        double w71;
+        double w72;
+        double w73;
+        double w74;
+        double w76;
+        double w77;
+        double w78;
+        double w79;
+        double w80;
+        double w81;
+        double w82;
+        double w83;
+        double w108;
+        double w109;
+        double w110;
+        double w111;
+        double w112;
+        double w113;
+        double w114;
+        double w115;
+        out[0] = w0;
+        w6 = w1 + w5;
+        out[1] = w6;
+        w7 = q[21];
+        w11 = q[16];
+        w12 = q[14];
+        w58 = w12 * w57;
+        w59 = q[15];
+        w60 = w59 * w23;
+        w61 = w58 + w60;
+        w62 = w11 * w61;
+        w63 = w10 + w62;
+        w64 = w9 * w63;
+        w65 = q[17];
+        w66 = w65 * w0;
+        w67 = w66 * w4;
+        w68 = w64 + w67;
+        w69 = q[18];
+        w70 = w69 * w9;
+        w71 = w70 * w4;
+        w72 = w68 + w71;
+        w73 = w8 * w72;
+        w74 = w73 / w3;
+        w76 = -w75;
+        w77 = q[20];
+        w78 = w77 * w72;
+        w79 = w78 / w3;
+        w80 = (w76 > w79) ? w76 : w79;
+        w81 = (w75 < w80) ? w75 : w80;
+        w82 = w74 + w81;
+        w83 = w7 * w82;
+        w108 = w83 / w107;
+        w109 = q[26];
+        w110 = w109 * w63;
+        w111 = w110 / w3;
+        w112 = w108 + w111;
+        out[2] = w112;
+        w113 = fabs(w79);
+        w114 = (w113 <= w75) ? 1.0 : 0.0;
+        w115 = (w114 > 0.5) ? w29 : 0.0;
+        out[3] = w115;
+        out[4] = w81;
+        out[6] = w103;
+        status = BALL_OK;
+      }
+    }
+  }
+  return status;
+}
+
+/* stage_super_twisting */
+static void ball_sim_pre_super_twisting(const double *plant, const double *plant_ctrl, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  w0 = plant[2];
+  w1 = plant[0];
+  w0 = w0 / w1;
+  w0 = -w0;
+  out[0] = w0;
+  w0 = plant[1];
+  out[1] = w0;
+  w0 = gains[2];
+  w1 = -w0;
+  out[2] = w1;
+  w1 = plant_ctrl[1];
+  out[3] = w1;
+  w1 = plant_ctrl[2];
+  w2 = plant_ctrl[0];
+  w3 = w1 / w2;
+  w4 = -w3;
+  out[4] = w4;
+  w4 = gains[3];
+  w5 = -w4;
+  out[5] = w5;
+  out[6] = w0;
+  out[7] = w4;
+  out[8] = w3;
+  w3 = gains[0];
+  w4 = -w3;
+  out[9] = w4;
+  w4 = (-2.0);
+  w4 = w4 * w1;
+  w0 = w4 / w2;
+  out[10] = w0;
+  w0 = plant_ctrl[4];
+  w5 = w4 * w0;
+  w6 = plant_ctrl[3];
+  w7 = w6 * w2;
+  w5 = w5 / w7;
+  out[11] = w5;
+  w5 = 0.5;
+  w5 = w5 * w6;
+  w5 = w5 * w2;
+  w5 = w5 / w1;
+  out[12] = w5;
+  w5 = (-0.5);
+  w5 = w5 * w6;
+  w5 = w5 * w2;
+  w8 = w5 / w1;
+  out[13] = w8;
+  w8 = plant[3];
+  w9 = 1.0 / w8;
+  out[14] = w9;
+  out[15] = w3;
+  w3 = w1 + w1;
+  w2 = w3 / w2;
+  out[16] = w2;
+  w3 = w3 * w0;
+  w3 = w3 / w7;
+  out[17] = w3;
+  w3 = w6 / w8;
+  out[18] = w3;
+  w6 = w8 - w6;
+  w6 = fabs(w6);
+  w3 = 0.0;
+  w6 = (w6 <= w3) ? 1.0 : 0.0;
+  w3 = 1.0;
+  w6 = (w6 > 0.5) ? w3 : 0.0;
+  out[19] = w6;
+  w0 = w0 / w8;
+  out[20] = w0;
+  w0 = plant[4];
+  w0 = w0 / w8;
+  w0 = -w0;
+  out[21] = w0;
+  w1 = w1 * w8;
+  w5 = w5 / w1;
+  out[22] = w5;
+  w5 = gains[1];
+  out[23] = w5;
+  w4 = w4 / w7;
+  out[24] = w4;
+}
+
+BALL_SIM_INLINE int ball_sim_stage_super_twisting(const double *xa, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w9;
+  int status;
+  w9 = xa[0];
+  out[5] = w9;
+  if (isnan(w9) != 0) {
+    status = BALL_ERR_NONFINITE;
+  } else {
+    double w94;
+    double w105;
+    double w106;
+    double w107;
+    double w108;
+    w94 = 1.0;
+    w105 = q[19];
+    w106 = w94 - w9;
+    w107 = w105 * w106;
+    w108 = w9 + w107;
+    out[6] = w108;
+    if (!(fabs(w108) >= BALL_GAP_MIN)) {
+      status = BALL_ERR_SINGULAR;
+    } else {
+      double w3;
+      double w127;
+      double w128;
+      double w129;
+      double w130;
+      double w131;
+      double w132;
+      w3 = xa[2];
+      w127 = q[24];
+      w128 = w127 * w3;
+      w129 = 1e-06;
+      w130 = fabs(w9);
+      w131 = (w129 > w130) ? w129 : w130;
+      w132 = w128 / w131;
+      out[7] = w132;
+      if (!(fabs(w132) >= BALL_P_MIN)) {
+        status = BALL_ERR_LOW_GAIN;
+      } else {
+        double w0;
+        double w4;
+        double w8;
+        double w10;
+        double w11;
+        double w12;
+        double w14;
+        double w15;
+        double w19;
+        double w20;
+        double w21;
+        double w22;
+        double w23;
+        double w24;
+        double w28;
+        double w29;
+        double w30;
+        double w31;
+        double w32;
+        double w33;
+        double w34;
+        double w35;
+        double w36;
+        double w37;
+        double w38;
+        double w39;
+        double w40;
+        double w41;
+        double w42;
+        double w44;
+        double w45;
+        double w46;
+        double w47;
+        double w48;
+        double w49;
+        double w50;
+        double w64;
+        double w73;
+        double w74;
+        double w75;
+        double w76;
+        double w77;
+        double w78;
+        double w79;
+        double w80;
+        double w81;
+        double w82;
+        double w83;
+        double w84;
+        double w85;
+        double w86;
+        double w87;
+        double w88;
+        double w89;
+        double w90;
+        double w91;
+        double w92;
+        double w93;
+        double w95;
+        double w96;
+        double w97;
+        double w98;
+        w0 = xa[1];
+        w4 = w3 * w3;
+        w8 = q[12];
+        w10 = ref[3];
+        w11 = xa[3];
+        w12 = w10 + w11;
+        w14 = ref[1];
+        w15 = w0 - w14;
+        w19 = q[3];
+        w20 = ref[2];
+        w21 = w19 - w20;
+        w22 = q[4];
+        w23 = w22 * w4;
+        w24 = w21 + w23;
+        w28 = w20 - w19;
+        w29 = q[6];
+        w30 = ref[0];
+        w31 = w30 - w9;
+        w32 = w29 * w31;
+        w33 = w28 + w32;
+        w34 = q[7];
+        w35 = w14 - w0;
+        w36 = w34 * w35;
+        w37 = w33 + w36;
+        w38 = q[8];
+        w39 = w38 * w4;
+        w40 = w37 + w39;
+        w41 = fabs(w40);
+        w42 = sqrt(w41);
+        w44 = w9 - w30;
+        w45 = w29 * w44;
+        w46 = w21 + w45;
+        w47 = w34 * w15;
+        w48 = w46 + w47;
+        w49 = w48 + w23;
+        w50 = (w49 < 0.0) ? -1.0 : ((w49 > 0.0) ? 1.0 : 0.0);
+        w64 = umax[0];
+        w73 = w29 * w15;
+        w74 = w73 - w12;
+        w75 = w34 * w24;
+        w76 = w74 + w75;
+        w77 = q[15];
+        w78 = w77 * w42;
+        w79 = w78 * w50;
+        w80 = w76 + w79;
+        w81 = w9 * w80;
+        w82 = q[16];
+        w83 = w82 * w0;
+        w84 = w83 * w4;
+        w85 = w81 + w84;
+        w86 = q[17];
+        w87 = w86 * w9;
+        w88 = w87 * w4;
+        w89 = w85 + w88;
+        w90 = w89 / w3;
+        w91 = fabs(w90);
+        w92 = w8 * w91;
+        w93 = (w92 <= w64) ? 1.0 : 0.0;
+        w95 = (w93 > 0.5) ? w94 : 0.0;
+        w96 = (w93 > 0.5) ? 0.0 : 1.0;
+        w97 = (w96 > 0.5) ? w9 : 0.0;
+        w98 = w95 + w97;
+        out[8] = w98;
+        if (!(fabs(w98) >= BALL_GAP_MIN)) {
+          status = BALL_ERR_SINGULAR;
+        } else {
+          double w1;
+          double w2;
+          double w5;
+          double w6;
+          double w7;
+          double w13;
+          double w16;
+          double w17;
+          double w18;
+          double w25;
+          double w26;
+          double w27;
+          double w43;
+          double w51;
+          double w52;
+          double w53;
+          double w54;
+          double w55;
+          double w56;
+          double w57;
+          double w58;
+          double w59;
+          double w60;
+          double w61;
+          double w62;
+          double w63;
+          double w65;
+          double w66;
+          double w67;
+          double w68;
+          double w69;
+          double w70;
+          double w71;
+          double w72;
+          double w99;
+          double w100;
+          double w101;
+          double w102;
+          double w103;
+          double w104;
+          double w109;
+          double w110;
+          double w111;
+          double w112;
+          double w113;
+          double w114;
+          double w115;
+          double w116;
+          double w117;
+          double w118;
+          double w119;
+          double w120;
+          double w121;
+          double w122;
+          double w123;
+          double w124;
+          double w125;
+          double w126;
+          out[0] = w0;
+          w1 = q[1];
+          w2 = q[0];
+          w5 = w2 * w4;
+          w6 = w1 + w5;
+          out[1] = w6;
+          w7 = q[14];
+          w13 = q[2];
+          w16 = w13 * w15;
+          w17 = w12 + w16;
+          w18 = q[5];
+          w25 = w18 * w24;
+          w26 = w17 + w25;
+          w27 = q[9];
+          w43 = w27 * w42;
+          w51 = w43 * w50;
+          w52 = w26 + w51;
+          w53 = w9 * w52;
+          w54 = q[10];
+          w55 = w54 * w0;
+          w56 = w55 * w4;
+          w57 = w53 + w56;
+          w58 = q[11];
+          w59 = w58 * w9;
+          w60 = w59 * w4;
+          w61 = w57 + w60;
+          w62 = w8 * w61;
+          w63 = w62 / w3;
+          w65 = -w64;
+          w66 = q[13];
+          w67 = w66 * w61;
+          w68 = w67 / w3;
+          w69 = (w65 > w68) ? w65 : w68;
+          w70 = (w64 < w69) ? w64 : w69;
+          w71 = w63 + w70;
+          w72 = w7 * w71;
+          w99 = w72 / w98;
+          w100 = q[18];
+          w101 = w100 * w0;
+          w102 = w101 * w3;
+          w103 = w0 * w3;
+          w104 = w102 - w103;
+          w109 = w104 / w108;
+          w110 = w99 + w109;
+          w111 = q[20];
+          w112 = w111 * w3;
+          w113 = w110 + w112;
+          w114 = q[21];
+          w115 = w114 * w3;
+          w116 = w113 + w115;
+          w117 = q[22];
+          w118 = w117 * w52;
+          w119 = w118 / w3;
+          w120 = w116 + w119;
+          out[2] = w120;
+          w121 = fabs(w68);
+          w122 = (w121 <= w64) ? 1.0 : 0.0;
+          w123 = q[23];
+          w124 = w123 * w50;
+          w125 = -w124;
+          w126 = (w122 > 0.5) ? w125 : 0.0;
+          out[3] = w126;
+          out[4] = w70;
+          status = BALL_OK;
+        }
+      }
+    }
+  }
+  return status;
+}
+
+/* stage_super_twisting (nominal: plant_ctrl = plant) */
+static void ball_sim_pre_super_twisting_nom(const double *plant, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  w0 = plant[2];
+  w1 = plant[0];
+  w2 = w0 / w1;
+  w3 = -w2;
+  out[0] = w3;
+  w3 = plant[1];
+  out[1] = w3;
+  w3 = gains[2];
+  w4 = -w3;
+  out[2] = w4;
+  w4 = gains[3];
+  w5 = -w4;
+  out[3] = w5;
+  out[4] = w3;
+  out[5] = w4;
+  out[6] = w2;
+  w2 = gains[0];
+  w4 = -w2;
+  out[7] = w4;
+  w4 = (-2.0);
+  w4 = w4 * w0;
+  w3 = w4 / w1;
+  out[8] = w3;
+  w3 = plant[4];
+  w5 = w4 * w3;
+  w6 = plant[3];
+  w7 = w6 * w1;
+  w5 = w5 / w7;
+  out[9] = w5;
+  w5 = 0.5;
+  w5 = w5 * w6;
+  w5 = w5 * w1;
+  w5 = w5 / w0;
+  out[10] = w5;
+  w5 = (-0.5);
+  w8 = w5 * w6;
+  w8 = w8 * w1;
+  w8 = w8 / w0;
+  out[11] = w8;
+  w6 = 1.0 / w6;
+  out[12] = w6;
+  out[13] = w2;
+  w2 = w0 + w0;
+  w6 = w2 / w1;
+  out[14] = w6;
+  w2 = w2 * w3;
+  w2 = w2 / w7;
+  out[15] = w2;
+  w5 = w5 * w1;
+  w5 = w5 / w0;
+  out[16] = w5;
+  w5 = gains[1];
+  out[17] = w5;
+  w4 = w4 / w7;
+  out[18] = w4;
+}
+
+BALL_SIM_INLINE int ball_sim_stage_super_twisting_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w9;
+  int status;
+  w9 = xa[0];
+  out[5] = w9;
+  if (isnan(w9) != 0) {
+    status = BALL_ERR_NONFINITE;
+  } else {
+    double w3;
+    double w107;
+    double w108;
+    double w109;
+    double w110;
+    double w111;
+    double w112;
+    w3 = xa[2];
+    w107 = q[18];
+    w108 = w107 * w3;
+    w109 = 1e-06;
+    w110 = fabs(w9);
+    w111 = (w109 > w110) ? w109 : w110;
+    w112 = w108 / w111;
+    out[7] = w112;
+    if (!(fabs(w112) >= BALL_P_MIN)) {
+      status = BALL_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w2;
+      double w4;
+      double w5;
+      double w8;
+      double w10;
+      double w11;
+      double w12;
+      double w14;
+      double w15;
+      double w19;
+      double w20;
+      double w21;
+      double w25;
+      double w26;
+      double w27;
+      double w28;
+      double w29;
+      double w30;
+      double w31;
+      double w32;
+      double w33;
+      double w34;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w39;
+      double w41;
+      double w42;
+      double w43;
+      double w44;
+      double w45;
+      double w46;
+      double w47;
       double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
       double w70;
       double w71;
       double w72;
+      double w73;
       double w74;
       double w75;
       double w76;
@@ -2373,914 +4461,166 @@ BALL_SIM_INLINE int ball_sim_stage_nested_integral(const double *xa, const doubl
       double w92;
       double w93;
       double w94;
+      double w95;
       w0 = xa[1];
-      out[0] = w0;
       w1 = q[1];
       w2 = q[0];
       w4 = w3 * w3;
       w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[23];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = q[19];
-      w17 = q[17];
-      w18 = q[16];
-      w19 = q[15];
-      w20 = q[14];
-      w21 = q[3];
-      w22 = ref[1];
-      w23 = w0 - w22;
-      w24 = w21 * w23;
-      w25 = q[6];
+      w8 = q[10];
+      w10 = ref[3];
+      w11 = xa[3];
+      w12 = w10 + w11;
+      w14 = ref[1];
+      w15 = w0 - w14;
+      w19 = ref[2];
+      w20 = w1 - w19;
+      w21 = w20 + w5;
+      w25 = w19 - w1;
       w26 = q[4];
-      w27 = ref[2];
-      w28 = w26 - w27;
-      w29 = q[5];
-      w30 = w29 * w4;
-      w31 = w30 / w7;
-      w32 = w28 + w31;
-      w33 = w25 * w32;
-      w34 = w24 + w33;
-      w35 = q[13];
-      w36 = q[12];
-      w37 = ref[0];
-      w38 = w6 - w37;
-      w39 = w38 + w33;
-      w40 = q[7];
-      w41 = w40 * w23;
-      w42 = w39 + w41;
-      w43 = q[11];
-      w44 = q[10];
-      w45 = (-3.0);
-      w46 = w45 * w37;
-      w47 = 3.0;
-      w48 = w47 * w6;
-      w49 = w46 + w48;
-      w50 = q[8];
-      w51 = xa[3];
-      w52 = w50 * w51;
-      w53 = w49 + w52;
-      w54 = w53 + w33;
-      w55 = q[9];
-      w56 = w55 * w23;
-      w57 = w54 + w56;
-      w58 = (w44 > w57) ? w44 : w57;
-      w59 = (w43 < w58) ? w43 : w58;
-      w60 = w42 + w59;
-      w61 = (w36 > w60) ? w36 : w60;
-      w62 = (w35 < w61) ? w35 : w61;
-      w63 = w34 + w62;
-      w64 = w20 * w63;
-      w65 = (w19 > w64) ? w19 : w64;
-      w66 = (w18 < w65) ? w18 : w65;
-      w67 = w17 * w66;
-      w68 = q[18];
-      w69 = w68 * w32;
-      w70 = w67 + w69;
-      w71 = w16 * w70;
-      w72 = w15 + w71;
-      w74 = w73 * w4;
-      w75 = q[21];
-      w76 = w75 * w6;
-      w77 = q[22];
-      w78 = w77 * w0;
-      w79 = w76 + w78;
-      w80 = w74 * w79;
-      w81 = w7 * w6;
-      w82 = w80 / w81;
-      w83 = w72 + w82;
-      w84 = w14 * w83;
-      w85 = w84 / w3;
-      w86 = (w12 > w85) ? w12 : w85;
-      w87 = (w11 < w86) ? w11 : w86;
-      w88 = w10 * w87;
-      w89 = q[24];
-      w90 = w89 * w3;
-      w91 = w88 + w90;
-      out[2] = w91;
-      w92 = fabs(w85);
-      w93 = (w92 <= w11) ? 1.0 : 0.0;
-      w94 = (w93 > 0.5) ? w38 : 0.0;
-      out[3] = w94;
-      out[4] = w87;
-      status = BALL_OK;
-    }
-  }
-  return status;
-}
-
-/* stage_nested_integral (nominal: plant_ctrl = plant) */
-static void ball_sim_pre_nested_integral_nom(const double *plant, const double *gains, double *out)
-{
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
-  double w6;
-  double w7;
-  w0 = plant[2];
-  w1 = plant[0];
-  w2 = w0 / w1;
-  w2 = -w2;
-  out[0] = w2;
-  w2 = plant[1];
-  out[1] = w2;
-  w2 = (-0.5);
-  w3 = plant[3];
-  w2 = w2 * w3;
-  w2 = w2 * w1;
-  w2 = w2 / w0;
-  out[2] = w2;
-  w2 = gains[4];
-  w4 = 1.0 / w2;
-  out[3] = w4;
-  w4 = w2 * w2;
-  w5 = 1.0 / w4;
-  out[4] = w5;
-  w5 = 2.0;
-  w5 = w5 / w2;
-  out[5] = w5;
-  out[6] = w2;
-  w5 = 3.0;
-  w5 = w5 / w2;
-  out[7] = w5;
-  w5 = gains[3];
-  w6 = -w5;
-  out[8] = w6;
-  out[9] = w5;
-  w5 = gains[2];
-  w6 = -w5;
-  out[10] = w6;
-  out[11] = w5;
-  w5 = gains[0];
-  w6 = 1.0 / w5;
-  out[12] = w6;
-  w6 = gains[1];
-  w7 = -w6;
-  out[13] = w7;
-  out[14] = w6;
-  w5 = -w5;
-  out[15] = w5;
-  w5 = (-1.0);
-  w5 = w5 / w4;
-  out[16] = w5;
-  w4 = w4 * w2;
-  out[17] = w4;
-  w4 = (-2.0);
-  w4 = w4 * w0;
-  w1 = w3 * w1;
-  w4 = w4 / w1;
-  out[18] = w4;
-  w4 = plant[4];
-  out[19] = w4;
-  out[20] = w3;
-  w1 = 1.0 / w3;
-  out[21] = w1;
-  w4 = w4 / w3;
-  w4 = -w4;
-  out[22] = w4;
-}
-
-BALL_SIM_INLINE int ball_sim_stage_nested_integral_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
-{
-  double w6;
-  int status;
-  w6 = xa[0];
-  out[5] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
-  } else {
-    double w3;
-    double w7;
-    double w69;
-    double w91;
-    double w92;
-    w3 = xa[2];
-    w7 = w6 * w6;
-    w69 = q[18];
-    w91 = w69 * w3;
-    w92 = w91 / w7;
-    out[6] = w92;
-    if (!(fabs(w92) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      double w76;
-      double w77;
-      double w78;
-      double w79;
-      double w80;
-      double w81;
-      double w82;
-      double w83;
-      double w84;
-      double w85;
-      double w86;
-      double w87;
-      double w88;
-      double w89;
-      double w90;
-      w0 = xa[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[21];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = q[17];
-      w17 = q[15];
-      w18 = q[14];
-      w19 = q[13];
-      w20 = q[12];
-      w21 = q[3];
-      w22 = ref[1];
-      w23 = w0 - w22;
-      w24 = w21 * w23;
-      w25 = q[4];
-      w26 = ref[2];
-      w27 = w1 - w26;
-      w28 = w27 + w8;
-      w29 = w25 * w28;
-      w30 = w24 + w29;
-      w31 = q[11];
-      w32 = q[10];
-      w33 = ref[0];
-      w34 = w6 - w33;
-      w35 = w34 + w29;
-      w36 = q[5];
-      w37 = w36 * w23;
-      w38 = w35 + w37;
-      w39 = q[9];
-      w40 = q[8];
-      w41 = (-3.0);
-      w42 = w41 * w33;
-      w43 = 3.0;
-      w44 = w43 * w6;
-      w45 = w42 + w44;
-      w46 = q[6];
-      w47 = xa[3];
-      w48 = w46 * w47;
-      w49 = w45 + w48;
-      w50 = w49 + w29;
-      w51 = q[7];
-      w52 = w51 * w23;
-      w53 = w50 + w52;
-      w54 = (w40 > w53) ? w40 : w53;
-      w55 = (w39 < w54) ? w39 : w54;
-      w56 = w38 + w55;
-      w57 = (w32 > w56) ? w32 : w56;
-      w58 = (w31 < w57) ? w31 : w57;
-      w59 = w30 + w58;
-      w60 = w20 * w59;
-      w61 = (w19 > w60) ? w19 : w60;
-      w62 = (w18 < w61) ? w18 : w61;
-      w63 = w17 * w62;
-      w64 = q[16];
-      w65 = w64 * w28;
-      w66 = w63 + w65;
-      w67 = w16 * w66;
-      w68 = w15 + w67;
-      w70 = w69 * w4;
-      w71 = q[19];
-      w72 = w71 * w6;
-      w73 = q[20];
-      w74 = w73 * w0;
-      w75 = w72 + w74;
-      w76 = w70 * w75;
-      w77 = w7 * w6;
-      w78 = w76 / w77;
-      w79 = w68 + w78;
-      w80 = w14 * w79;
-      w81 = w80 / w3;
-      w82 = (w12 > w81) ? w12 : w81;
-      w83 = (w11 < w82) ? w11 : w82;
-      w84 = w10 * w83;
-      w85 = q[22];
-      w86 = w85 * w3;
-      w87 = w84 + w86;
-      out[2] = w87;
-      w88 = fabs(w81);
-      w89 = (w88 <= w11) ? 1.0 : 0.0;
-      w90 = (w89 > 0.5) ? w34 : 0.0;
-      out[3] = w90;
-      out[4] = w83;
-      status = BALL_OK;
-    }
-  }
-  return status;
-}
-
-/* stage_super_twisting */
-static void ball_sim_pre_super_twisting(const double *plant, const double *plant_ctrl, const double *gains, double *out)
-{
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
-  double w6;
-  w0 = plant[2];
-  w1 = plant[0];
-  w0 = w0 / w1;
-  w0 = -w0;
-  out[0] = w0;
-  w0 = plant[1];
-  out[1] = w0;
-  w0 = (-0.5);
-  w1 = plant_ctrl[3];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[0];
-  w0 = w0 * w2;
-  w3 = plant_ctrl[2];
-  w0 = w0 / w3;
-  out[2] = w0;
-  w0 = gains[2];
-  w4 = -w0;
-  out[3] = w4;
-  w4 = plant_ctrl[1];
-  out[4] = w4;
-  w4 = w3 / w2;
-  w5 = -w4;
-  out[5] = w5;
-  w5 = gains[3];
-  w6 = -w5;
-  out[6] = w6;
-  out[7] = w0;
-  out[8] = w5;
-  out[9] = w4;
-  w4 = gains[0];
-  w4 = -w4;
-  out[10] = w4;
-  w4 = (-2.0);
-  w4 = w4 * w3;
-  w2 = w1 * w2;
-  w4 = w4 / w2;
-  out[11] = w4;
-  w4 = plant_ctrl[4];
-  out[12] = w4;
-  out[13] = w1;
-  w1 = plant[3];
-  w4 = 1.0 / w1;
-  out[14] = w4;
-  w4 = plant[4];
-  w4 = w4 / w1;
-  w4 = -w4;
-  out[15] = w4;
-  w4 = gains[1];
-  out[16] = w4;
-}
-
-BALL_SIM_INLINE int ball_sim_stage_super_twisting(const double *xa, const double *ref, const double *umax, const double *q, double *out)
-{
-  double w6;
-  int status;
-  w6 = xa[0];
-  out[5] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
-  } else {
-    double w3;
-    double w7;
-    double w60;
-    double w93;
-    double w94;
-    w3 = xa[2];
-    w7 = w6 * w6;
-    w60 = q[11];
-    w93 = w60 * w3;
-    w94 = w93 / w7;
-    out[6] = w94;
-    if (!(fabs(w94) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      double w76;
-      double w77;
-      double w78;
-      double w79;
-      double w80;
-      double w81;
-      double w82;
-      double w83;
-      double w84;
-      double w85;
-      double w86;
-      double w87;
-      double w88;
-      double w89;
-      double w90;
-      double w91;
-      double w92;
-      w0 = xa[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[14];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = xa[3];
-      w17 = w15 + w16;
-      w18 = q[3];
-      w19 = ref[1];
-      w20 = w0 - w19;
-      w21 = w18 * w20;
-      w22 = w17 + w21;
-      w23 = q[6];
-      w24 = q[4];
-      w25 = ref[2];
-      w26 = w24 - w25;
-      w27 = q[5];
-      w28 = w27 * w4;
-      w29 = w28 / w7;
-      w30 = w26 + w29;
-      w31 = w23 * w30;
-      w32 = w22 + w31;
-      w33 = q[10];
-      w34 = w25 - w24;
-      w35 = q[7];
-      w36 = ref[0];
-      w37 = w36 - w6;
-      w38 = w35 * w37;
-      w39 = w34 + w38;
-      w40 = q[8];
-      w41 = w19 - w0;
-      w42 = w40 * w41;
-      w43 = w39 + w42;
-      w44 = q[9];
-      w45 = w44 * w4;
-      w46 = w45 / w7;
-      w47 = w43 + w46;
-      w48 = fabs(w47);
-      w49 = sqrt(w48);
-      w50 = w33 * w49;
-      w51 = w6 - w36;
-      w52 = w35 * w51;
-      w53 = w26 + w52;
-      w54 = w40 * w20;
-      w55 = w53 + w54;
-      w56 = w55 + w29;
-      w57 = (w56 < 0.0) ? -1.0 : ((w56 > 0.0) ? 1.0 : 0.0);
-      w58 = w50 * w57;
-      w59 = w32 + w58;
-      w61 = w60 * w4;
-      w62 = q[12];
-      w63 = w62 * w6;
-      w64 = q[13];
-      w65 = w64 * w0;
-      w66 = w63 + w65;
-      w67 = w61 * w66;
-      w68 = w7 * w6;
-      w69 = w67 / w68;
-      w70 = w59 + w69;
-      w71 = w14 * w70;
-      w72 = w71 / w3;
-      w73 = (w12 > w72) ? w12 : w72;
-      w74 = (w11 < w73) ? w11 : w73;
-      w75 = w10 * w74;
-      w76 = q[15];
-      w77 = w76 * w3;
-      w78 = w75 + w77;
-      out[2] = w78;
-      w79 = fabs(w56);
-      w80 = sqrt(w79);
-      w81 = w33 * w80;
-      w82 = w81 * w57;
-      w83 = w32 + w82;
-      w84 = w83 + w69;
-      w85 = w14 * w84;
-      w86 = w85 / w3;
-      w87 = fabs(w86);
-      w88 = (w87 <= w11) ? 1.0 : 0.0;
-      w89 = q[16];
-      w90 = w89 * w57;
-      w91 = -w90;
-      w92 = (w88 > 0.5) ? w91 : 0.0;
-      out[3] = w92;
-      out[4] = w74;
-      status = BALL_OK;
-    }
-  }
-  return status;
-}
-
-/* stage_super_twisting (nominal: plant_ctrl = plant) */
-static void ball_sim_pre_super_twisting_nom(const double *plant, const double *gains, double *out)
-{
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
-  double w6;
-  w0 = plant[2];
-  w1 = plant[0];
-  w2 = w0 / w1;
-  w3 = -w2;
-  out[0] = w3;
-  w3 = plant[1];
-  out[1] = w3;
-  w3 = (-0.5);
-  w4 = plant[3];
-  w3 = w3 * w4;
-  w3 = w3 * w1;
-  w3 = w3 / w0;
-  out[2] = w3;
-  w3 = gains[2];
-  w5 = -w3;
-  out[3] = w5;
-  w5 = gains[3];
-  w6 = -w5;
-  out[4] = w6;
-  out[5] = w3;
-  out[6] = w5;
-  out[7] = w2;
-  w2 = gains[0];
-  w2 = -w2;
-  out[8] = w2;
-  w2 = (-2.0);
-  w2 = w2 * w0;
-  w1 = w4 * w1;
-  w2 = w2 / w1;
-  out[9] = w2;
-  w2 = plant[4];
-  out[10] = w2;
-  out[11] = w4;
-  w1 = 1.0 / w4;
-  out[12] = w1;
-  w2 = w2 / w4;
-  w2 = -w2;
-  out[13] = w2;
-  w2 = gains[1];
-  out[14] = w2;
-}
-
-BALL_SIM_INLINE int ball_sim_stage_super_twisting_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
-{
-  double w6;
-  int status;
-  w6 = xa[0];
-  out[5] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
-  } else {
-    double w3;
-    double w7;
-    double w56;
-    double w89;
-    double w90;
-    w3 = xa[2];
-    w7 = w6 * w6;
-    w56 = q[9];
-    w89 = w56 * w3;
-    w90 = w89 / w7;
-    out[6] = w90;
-    if (!(fabs(w90) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      double w76;
-      double w77;
-      double w78;
-      double w79;
-      double w80;
-      double w81;
-      double w82;
-      double w83;
-      double w84;
-      double w85;
-      double w86;
-      double w87;
-      double w88;
-      w0 = xa[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[12];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = xa[3];
-      w17 = w15 + w16;
-      w18 = q[3];
-      w19 = ref[1];
-      w20 = w0 - w19;
-      w21 = w18 * w20;
-      w22 = w17 + w21;
-      w23 = q[4];
-      w24 = ref[2];
-      w25 = w1 - w24;
-      w26 = w25 + w8;
-      w27 = w23 * w26;
-      w28 = w22 + w27;
-      w29 = q[8];
-      w30 = w24 - w1;
+      w27 = ref[0];
+      w28 = w27 - w9;
+      w29 = w26 * w28;
+      w30 = w25 + w29;
       w31 = q[5];
-      w32 = ref[0];
-      w33 = w32 - w6;
-      w34 = w31 * w33;
-      w35 = w30 + w34;
-      w36 = q[6];
-      w37 = w19 - w0;
-      w38 = w36 * w37;
-      w39 = w35 + w38;
-      w40 = q[7];
-      w41 = w40 * w4;
-      w42 = w41 / w7;
-      w43 = w39 + w42;
-      w44 = fabs(w43);
-      w45 = sqrt(w44);
-      w46 = w29 * w45;
-      w47 = w6 - w32;
-      w48 = w31 * w47;
-      w49 = w25 + w48;
-      w50 = w36 * w20;
-      w51 = w49 + w50;
-      w52 = w51 + w8;
-      w53 = (w52 < 0.0) ? -1.0 : ((w52 > 0.0) ? 1.0 : 0.0);
-      w54 = w46 * w53;
-      w55 = w28 + w54;
-      w57 = w56 * w4;
-      w58 = q[10];
-      w59 = w58 * w6;
-      w60 = q[11];
-      w61 = w60 * w0;
-      w62 = w59 + w61;
-      w63 = w57 * w62;
-      w64 = w7 * w6;
-      w65 = w63 / w64;
-      w66 = w55 + w65;
-      w67 = w14 * w66;
-      w68 = w67 / w3;
-      w69 = (w12 > w68) ? w12 : w68;
-      w70 = (w11 < w69) ? w11 : w69;
-      w71 = w10 * w70;
-      w72 = q[13];
-      w73 = w72 * w3;
-      w74 = w71 + w73;
-      out[2] = w74;
-      w75 = fabs(w52);
-      w76 = sqrt(w75);
-      w77 = w29 * w76;
-      w78 = w77 * w53;
-      w79 = w28 + w78;
-      w80 = w79 + w65;
-      w81 = w14 * w80;
-      w82 = w81 / w3;
-      w83 = fabs(w82);
-      w84 = (w83 <= w11) ? 1.0 : 0.0;
-      w85 = q[14];
-      w86 = w85 * w53;
-      w87 = -w86;
-      w88 = (w84 > 0.5) ? w87 : 0.0;
-      out[3] = w88;
-      out[4] = w70;
-      status = BALL_OK;
+      w32 = w14 - w0;
+      w33 = w31 * w32;
+      w34 = w30 + w33;
+      w35 = q[6];
+      w36 = w35 * w4;
+      w37 = w34 + w36;
+      w38 = fabs(w37);
+      w39 = sqrt(w38);
+      w41 = w9 - w27;
+      w42 = w26 * w41;
+      w43 = w20 + w42;
+      w44 = w31 * w15;
+      w45 = w43 + w44;
+      w46 = w45 + w5;
+      w47 = (w46 < 0.0) ? -1.0 : ((w46 > 0.0) ? 1.0 : 0.0);
+      w61 = umax[0];
+      w70 = w26 * w15;
+      w71 = w70 - w12;
+      w72 = w31 * w21;
+      w73 = w71 + w72;
+      w74 = q[13];
+      w75 = w74 * w39;
+      w76 = w75 * w47;
+      w77 = w73 + w76;
+      w78 = w9 * w77;
+      w79 = q[14];
+      w80 = w79 * w0;
+      w81 = w80 * w4;
+      w82 = w78 + w81;
+      w83 = q[15];
+      w84 = w83 * w9;
+      w85 = w84 * w4;
+      w86 = w82 + w85;
+      w87 = w86 / w3;
+      w88 = fabs(w87);
+      w89 = w8 * w88;
+      w90 = (w89 <= w61) ? 1.0 : 0.0;
+      w91 = 1.0;
+      w92 = (w90 > 0.5) ? w91 : 0.0;
+      w93 = (w90 > 0.5) ? 0.0 : 1.0;
+      w94 = (w93 > 0.5) ? w9 : 0.0;
+      w95 = w92 + w94;
+      out[8] = w95;
+      if (!(fabs(w95) >= BALL_GAP_MIN)) {
+        status = BALL_ERR_SINGULAR;
+      } else {
+        double w6;
+        double w7;
+        double w13;
+        double w16;
+        double w17;
+        double w18;
+        double w22;
+        double w23;
+        double w24;
+        double w40;
+        double w48;
+        double w49;
+        double w50;
+        double w51;
+        double w52;
+        double w53;
+        double w54;
+        double w55;
+        double w56;
+        double w57;
+        double w58;
+        double w59;
+        double w60;
+        double w62;
+        double w63;
+        double w64;
+        double w65;
+        double w66;
+        double w67;
+        double w68;
+        double w69;
+        double w96;
+        double w97;
+        double w98;
+        double w99;
+        double w100;
+        double w101;
+        double w102;
+        double w103;
+        double w104;
+        double w105;
+        double w106;
+        out[0] = w0;
+        w6 = w1 + w5;
+        out[1] = w6;
+        w7 = q[12];
+        w13 = q[2];
+        w16 = w13 * w15;
+        w17 = w12 + w16;
+        w18 = q[3];
+        w22 = w18 * w21;
+        w23 = w17 + w22;
+        w24 = q[7];
+        w40 = w24 * w39;
+        w48 = w40 * w47;
+        w49 = w23 + w48;
+        w50 = w9 * w49;
+        w51 = q[8];
+        w52 = w51 * w0;
+        w53 = w52 * w4;
+        w54 = w50 + w53;
+        w55 = q[9];
+        w56 = w55 * w9;
+        w57 = w56 * w4;
+        w58 = w54 + w57;
+        w59 = w8 * w58;
+        w60 = w59 / w3;
+        w62 = -w61;
+        w63 = q[11];
+        w64 = w63 * w58;
+        w65 = w64 / w3;
+        w66 = (w62 > w65) ? w62 : w65;
+        w67 = (w61 < w66) ? w61 : w66;
+        w68 = w60 + w67;
+        w69 = w7 * w68;
+        w96 = w69 / w95;
+        w97 = q[16];
+        w98 = w97 * w49;
+        w99 = w98 / w3;
+        w100 = w96 + w99;
+        out[2] = w100;
+        w101 = fabs(w65);
+        w102 = (w101 <= w61) ? 1.0 : 0.0;
+        w103 = q[17];
+        w104 = w103 * w47;
+        w105 = -w104;
+        w106 = (w102 > 0.5) ? w105 : 0.0;
+        out[3] = w106;
+        out[4] = w67;
+        out[6] = w91;
+        status = BALL_OK;
+      }
     }
   }
   return status;
@@ -3616,7 +4956,7 @@ static inline int ball_sim_check(const double *o, int ks)
   int s;
   if (ks != BALL_OK) {
     s = ks;
-  } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[5] - o[5])) == 0))) {
+  } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[5] - o[5]) + (o[6] - o[6]) + (o[7] - o[7])) == 0))) {
     s = BALL_ERR_OVERFLOW;
   } else if (!(fabs(o[3]) <= BALL_BLOWUP)) {
     s = isnan(o[3] - o[3]) != 0 ? BALL_ERR_OVERFLOW : BALL_SIM_BLOWUP;
@@ -3626,18 +4966,14 @@ static inline int ball_sim_check(const double *o, int ks)
   return s;
 }
 
-/* Continuous-time control only: p has the sign of the current times a function of
- * the gap's magnitude. If the current changes sign while the gap does not, the exact
- * trajectory passed through p = 0, where the linearizing input is unbounded; RK4
- * just stepped over it. (Both changing sign together is the removable crossing
- * of the zero gap.) The gaps are the kernels' own gap outputs. */
-static inline int ball_sim_crossed(int i_from_pos, int g_from_pos, double i_to, double g_to)
+/* Continuous-time control only: the loop integrates k = x_n / G for the current
+ * (finite through the removable crossing of the zero gap, where current and gap
+ * vanish together), and p G is k times a nonzero function of the parameters
+ * (2 a1 k / L on the beam). If k changes sign, the exact trajectory passed through
+ * p = 0, where the linearizing input is unbounded; RK4 just stepped over it. */
+static inline int ball_sim_crossed(int k_from_pos, double k_to)
 {
-  int crossed = 0;
-  if ((i_to > 0.0) != (i_from_pos != 0)) {
-    crossed = (g_to > 0.0) == (g_from_pos != 0);
-  }
-  return crossed;
+  return (k_to > 0.0) != (k_from_pos != 0);
 }
 
 static inline int ball_sim_state_ok(const double *x)
@@ -3650,14 +4986,14 @@ static inline int ball_sim_state_finite(const double *x)
   return (isnan((x[0] - x[0]) + (x[1] - x[1]) + (x[2] - x[2])) == 0);
 }
 
-/* status of stage 2, 3 or 4 at xs (i_pos, g_pos: signs of the current and the gap
- * at the step's start), in the order
+/* status of stage 2, 3 or 4 at xs (i_pos: the sign of k at the step's start), in
+ * the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
-static inline int ball_sim_stage_status(int i_pos, int g_pos, const double *xs,
+static inline int ball_sim_stage_status(int i_pos, const double *xs,
                                      const double *o, int ks, int st_ref)
 {
   int s;
-  if (ball_sim_crossed(i_pos, g_pos, xs[2], o[4]) != 0) {
+  if (ball_sim_crossed(i_pos, xs[2]) != 0) {
     s = BALL_ERR_LOW_GAIN;
   } else if (st_ref != BALL_OK) {
     s = st_ref;
@@ -3678,7 +5014,7 @@ static inline int ball_sim_check_nested_integral(const double *o, int ks)
   int s;
   if (ks != BALL_OK) {
     s = ks;
-  } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[3] - o[3]) + (o[6] - o[6])) == 0))) {
+  } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[3] - o[3]) + (o[6] - o[6]) + (o[7] - o[7]) + (o[8] - o[8])) == 0))) {
     s = BALL_ERR_OVERFLOW;
   } else if (!(fabs(o[4]) <= BALL_BLOWUP)) {
     s = isnan(o[4] - o[4]) != 0 ? BALL_ERR_OVERFLOW : BALL_SIM_BLOWUP;
@@ -3688,14 +5024,14 @@ static inline int ball_sim_check_nested_integral(const double *o, int ks)
   return s;
 }
 
-/* status of stage 2, 3 or 4 at xs (i_pos, g_pos: signs of the current and the gap
- * at the step's start), in the order
+/* status of stage 2, 3 or 4 at xs (i_pos: the sign of k at the step's start), in
+ * the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
-static inline int ball_sim_stage_status_nested_integral(int i_pos, int g_pos, const double *xs,
+static inline int ball_sim_stage_status_nested_integral(int i_pos, const double *xs,
                                      const double *o, int ks, int st_ref)
 {
   int s;
-  if (ball_sim_crossed(i_pos, g_pos, xs[2], o[5]) != 0) {
+  if (ball_sim_crossed(i_pos, xs[2]) != 0) {
     s = BALL_ERR_LOW_GAIN;
   } else if (st_ref != BALL_OK) {
     s = st_ref;
@@ -3716,7 +5052,7 @@ static inline int ball_sim_check_super_twisting(const double *o, int ks)
   int s;
   if (ks != BALL_OK) {
     s = ks;
-  } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[3] - o[3]) + (o[6] - o[6])) == 0))) {
+  } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[3] - o[3]) + (o[6] - o[6]) + (o[7] - o[7]) + (o[8] - o[8])) == 0))) {
     s = BALL_ERR_OVERFLOW;
   } else if (!(fabs(o[4]) <= BALL_BLOWUP)) {
     s = isnan(o[4] - o[4]) != 0 ? BALL_ERR_OVERFLOW : BALL_SIM_BLOWUP;
@@ -3726,14 +5062,14 @@ static inline int ball_sim_check_super_twisting(const double *o, int ks)
   return s;
 }
 
-/* status of stage 2, 3 or 4 at xs (i_pos, g_pos: signs of the current and the gap
- * at the step's start), in the order
+/* status of stage 2, 3 or 4 at xs (i_pos: the sign of k at the step's start), in
+ * the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
-static inline int ball_sim_stage_status_super_twisting(int i_pos, int g_pos, const double *xs,
+static inline int ball_sim_stage_status_super_twisting(int i_pos, const double *xs,
                                      const double *o, int ks, int st_ref)
 {
   int s;
-  if (ball_sim_crossed(i_pos, g_pos, xs[2], o[5]) != 0) {
+  if (ball_sim_crossed(i_pos, xs[2]) != 0) {
     s = BALL_ERR_LOW_GAIN;
   } else if (st_ref != BALL_OK) {
     s = st_ref;
@@ -3750,7 +5086,8 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -3775,12 +5112,22 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -3809,9 +5156,13 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_nested(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -3820,8 +5171,8 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -3834,7 +5185,6 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -3843,9 +5193,9 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -3874,7 +5224,7 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_nested(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3889,7 +5239,7 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_nested(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -3906,7 +5256,7 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_nested(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -3941,7 +5291,8 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -3966,12 +5317,22 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -4000,9 +5361,13 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_nested_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -4011,8 +5376,8 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -4025,7 +5390,6 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -4034,9 +5398,9 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4065,7 +5429,7 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4080,7 +5444,7 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4097,7 +5461,7 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_nested_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -4132,7 +5496,8 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -4159,12 +5524,22 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -4193,9 +5568,13 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_nested(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -4204,8 +5583,8 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -4218,7 +5597,6 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -4227,9 +5605,9 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4258,7 +5636,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_nested(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4273,7 +5651,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_nested(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4290,7 +5668,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_nested(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -4326,7 +5704,8 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -4353,12 +5732,22 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -4387,9 +5776,13 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_nested_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -4398,8 +5791,8 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -4412,7 +5805,6 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -4421,9 +5813,9 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4452,7 +5844,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4467,7 +5859,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4484,7 +5876,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_nested_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -4520,7 +5912,8 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -4545,12 +5938,22 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -4579,9 +5982,13 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_sliding(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -4590,8 +5997,8 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -4604,7 +6011,6 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -4613,9 +6019,9 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4644,7 +6050,7 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4659,7 +6065,7 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4676,7 +6082,7 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_sliding(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -4711,7 +6117,8 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -4736,12 +6143,22 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -4770,9 +6187,13 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_sliding_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -4781,8 +6202,8 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -4795,7 +6216,6 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -4804,9 +6224,9 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4835,7 +6255,7 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4850,7 +6270,7 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4867,7 +6287,7 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_sliding_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -4902,7 +6322,8 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -4929,12 +6350,22 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -4963,9 +6394,13 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_sliding(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -4974,8 +6409,8 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -4988,7 +6423,6 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -4997,9 +6431,9 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5028,7 +6462,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5043,7 +6477,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5060,7 +6494,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_sliding(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5096,7 +6530,8 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -5123,12 +6558,22 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -5157,9 +6602,13 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_sliding_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -5168,8 +6617,8 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -5182,7 +6631,6 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -5191,9 +6639,9 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5222,7 +6670,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5237,7 +6685,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5254,7 +6702,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_sliding_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5290,7 +6738,8 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -5315,12 +6764,22 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -5349,9 +6808,13 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_linearizing(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -5360,8 +6823,8 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -5374,7 +6837,6 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -5383,9 +6845,9 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5414,7 +6876,7 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5429,7 +6891,7 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5446,7 +6908,7 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_linearizing(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5481,7 +6943,8 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -5506,12 +6969,22 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -5540,9 +7013,13 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_linearizing_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -5551,8 +7028,8 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -5565,7 +7042,6 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -5574,9 +7050,9 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5605,7 +7081,7 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5620,7 +7096,7 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5637,7 +7113,7 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5672,7 +7148,8 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -5699,12 +7176,22 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -5733,9 +7220,13 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_linearizing(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -5744,8 +7235,8 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -5758,7 +7249,6 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -5767,9 +7257,9 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5798,7 +7288,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5813,7 +7303,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5830,7 +7320,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_linearizing(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5866,7 +7356,8 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -5893,12 +7384,22 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -5927,9 +7428,13 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_linearizing_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -5938,8 +7443,8 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -5952,7 +7457,6 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -5961,9 +7465,9 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5992,7 +7496,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6007,7 +7511,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6024,7 +7528,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -6060,7 +7564,8 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -6085,12 +7590,22 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -6119,9 +7634,13 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_lqr(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -6130,8 +7649,8 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -6144,7 +7663,6 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -6153,9 +7671,9 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -6184,7 +7702,7 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6199,7 +7717,7 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6216,7 +7734,7 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_lqr(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -6251,7 +7769,8 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -6276,12 +7795,22 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -6310,9 +7839,13 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_lqr_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -6321,8 +7854,8 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -6335,7 +7868,6 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -6344,9 +7876,9 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -6375,7 +7907,7 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6390,7 +7922,7 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6407,7 +7939,7 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_lqr_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -6442,7 +7974,8 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -6469,12 +8002,22 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -6503,9 +8046,13 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_lqr(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -6514,8 +8061,8 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -6528,7 +8075,6 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -6537,9 +8083,9 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -6568,7 +8114,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6583,7 +8129,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6600,7 +8146,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_lqr(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -6636,7 +8182,8 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -6663,12 +8210,22 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -6697,9 +8254,13 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_lqr_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -6708,8 +8269,8 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -6722,7 +8283,6 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -6731,9 +8291,9 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -6762,7 +8322,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6777,7 +8337,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6794,7 +8354,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_lqr_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -6830,7 +8390,8 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -6855,12 +8416,22 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -6889,9 +8460,13 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_sliding_bl(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -6900,8 +8475,8 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -6914,7 +8489,6 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -6923,9 +8497,9 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -6954,7 +8528,7 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6969,7 +8543,7 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6986,7 +8560,7 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_sliding_bl(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -7021,7 +8595,8 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -7046,12 +8621,22 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -7080,9 +8665,13 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -7091,8 +8680,8 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -7105,7 +8694,6 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -7114,9 +8702,9 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7145,7 +8733,7 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7160,7 +8748,7 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7177,7 +8765,7 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -7212,7 +8800,8 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -7239,12 +8828,22 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -7273,9 +8872,13 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_sliding_bl(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -7284,8 +8887,8 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -7298,7 +8901,6 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -7307,9 +8909,9 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7338,7 +8940,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7353,7 +8955,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7370,7 +8972,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_sliding_bl(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -7406,7 +9008,8 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -7433,12 +9036,22 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -7467,9 +9080,13 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -7478,8 +9095,8 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -7492,7 +9109,6 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -7501,9 +9117,9 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7532,7 +9148,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7547,7 +9163,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7564,7 +9180,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -7600,7 +9216,8 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NXA_NESTED_INTEGRAL];
+  double x[BALL_NXA_NESTED_INTEGRAL]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NXA_NESTED_INTEGRAL]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NXA_NESTED_INTEGRAL];
   double k1[BALL_NXA_NESTED_INTEGRAL];
   double k2[BALL_NXA_NESTED_INTEGRAL];
@@ -7625,12 +9242,22 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
     x[i] = i < BALL_NX ? x0[i] : 0.0;
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -7659,9 +9286,14 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_nested_integral(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -7670,8 +9302,8 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -7684,7 +9316,6 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
-    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -7694,9 +9325,9 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7726,7 +9357,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7743,7 +9374,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7762,7 +9393,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_nested_integral(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -7799,7 +9430,8 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NXA_NESTED_INTEGRAL];
+  double x[BALL_NXA_NESTED_INTEGRAL]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NXA_NESTED_INTEGRAL]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NXA_NESTED_INTEGRAL];
   double k1[BALL_NXA_NESTED_INTEGRAL];
   double k2[BALL_NXA_NESTED_INTEGRAL];
@@ -7824,12 +9456,22 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
     x[i] = i < BALL_NX ? x0[i] : 0.0;
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -7858,9 +9500,14 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -7869,8 +9516,8 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -7883,7 +9530,6 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
-    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -7893,9 +9539,9 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7925,7 +9571,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7942,7 +9588,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7961,7 +9607,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -7998,7 +9644,8 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NXA_NESTED_INTEGRAL];
+  double x[BALL_NXA_NESTED_INTEGRAL]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NXA_NESTED_INTEGRAL]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NXA_NESTED_INTEGRAL];
   double k1[BALL_NXA_NESTED_INTEGRAL];
   double k2[BALL_NXA_NESTED_INTEGRAL];
@@ -8025,12 +9672,22 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
     x[i] = i < BALL_NX ? x0[i] : 0.0;
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -8059,9 +9716,14 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_nested_integral(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -8070,8 +9732,8 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -8084,7 +9746,6 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
-    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -8094,9 +9755,9 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -8126,7 +9787,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8143,7 +9804,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8162,7 +9823,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_nested_integral(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -8200,7 +9861,8 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NXA_NESTED_INTEGRAL];
+  double x[BALL_NXA_NESTED_INTEGRAL]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NXA_NESTED_INTEGRAL]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NXA_NESTED_INTEGRAL];
   double k1[BALL_NXA_NESTED_INTEGRAL];
   double k2[BALL_NXA_NESTED_INTEGRAL];
@@ -8227,12 +9889,22 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
     x[i] = i < BALL_NX ? x0[i] : 0.0;
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -8261,9 +9933,14 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -8272,8 +9949,8 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -8286,7 +9963,6 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
-    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -8296,9 +9972,9 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -8328,7 +10004,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8345,7 +10021,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8364,7 +10040,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -8402,7 +10078,8 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NXA_SUPER_TWISTING];
+  double x[BALL_NXA_SUPER_TWISTING]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NXA_SUPER_TWISTING]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NXA_SUPER_TWISTING];
   double k1[BALL_NXA_SUPER_TWISTING];
   double k2[BALL_NXA_SUPER_TWISTING];
@@ -8427,12 +10104,22 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
     x[i] = i < BALL_NX ? x0[i] : 0.0;
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -8461,9 +10148,14 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_super_twisting(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -8472,8 +10164,8 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -8486,7 +10178,6 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
-    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -8496,9 +10187,9 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -8528,7 +10219,7 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8545,7 +10236,7 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = ball_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8564,7 +10255,7 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_super_twisting(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -8601,7 +10292,8 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NXA_SUPER_TWISTING];
+  double x[BALL_NXA_SUPER_TWISTING]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NXA_SUPER_TWISTING]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NXA_SUPER_TWISTING];
   double k1[BALL_NXA_SUPER_TWISTING];
   double k2[BALL_NXA_SUPER_TWISTING];
@@ -8626,12 +10318,22 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
     x[i] = i < BALL_NX ? x0[i] : 0.0;
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -8660,9 +10362,14 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_super_twisting_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -8671,8 +10378,8 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -8685,7 +10392,6 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
-    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -8695,9 +10401,9 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -8727,7 +10433,7 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8744,7 +10450,7 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = ball_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8763,7 +10469,7 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_super_twisting_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -8800,7 +10506,8 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NXA_SUPER_TWISTING];
+  double x[BALL_NXA_SUPER_TWISTING]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NXA_SUPER_TWISTING]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NXA_SUPER_TWISTING];
   double k1[BALL_NXA_SUPER_TWISTING];
   double k2[BALL_NXA_SUPER_TWISTING];
@@ -8827,12 +10534,22 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
     x[i] = i < BALL_NX ? x0[i] : 0.0;
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -8861,9 +10578,14 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_super_twisting(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -8872,8 +10594,8 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -8886,7 +10608,6 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
-    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -8896,9 +10617,9 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -8928,7 +10649,7 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8945,7 +10666,7 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = ball_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8964,7 +10685,7 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_super_twisting(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -9002,7 +10723,8 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NXA_SUPER_TWISTING];
+  double x[BALL_NXA_SUPER_TWISTING]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NXA_SUPER_TWISTING]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NXA_SUPER_TWISTING];
   double k1[BALL_NXA_SUPER_TWISTING];
   double k2[BALL_NXA_SUPER_TWISTING];
@@ -9029,12 +10751,22 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < BALL_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
     x[i] = i < BALL_NX ? x0[i] : 0.0;
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -9063,9 +10795,14 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_super_twisting_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -9074,8 +10811,8 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -9088,7 +10825,6 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
-    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -9098,9 +10834,9 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -9130,7 +10866,7 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -9147,7 +10883,7 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = ball_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -9166,7 +10902,7 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_super_twisting_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -9483,7 +11219,7 @@ int ball_simulate(int controller, int reference, const double *x0,
                     double *x_log, double *u_log, double *xref_log,
                     double *energy_log, long *n_rows, double *metrics)
 {
-  double q[25];
+  double q[34];
   double qr[29];
   const double umax = u_max; /* BALL_NO_LIMIT (+inf): none; NaN, <= 0: ERR_PARAM */
   int st_par = BALL_OK;

@@ -15,7 +15,7 @@
 #error "maglev_sim.c: do not compile with -ffast-math or -ffinite-math-only (NaN/inf input checks would be optimised away)"
 #endif
 
-#define MAGLEV_SIM_NO 6 /* stage kernel outputs: xdot, u, gap, p */
+#define MAGLEV_SIM_NO 8 /* stage kernel outputs: xdot, u, gap, p */
 
 /* the per-stage kernels are inlined into the loops (a hint elsewhere) */
 #if defined(__GNUC__)
@@ -126,6 +126,15 @@ static int maglev_sim_valid_bezier(const double *v)
 
 /* ---- kernels printed from the fused stage and reference FunctionSpecs, split into
  * a parameter-only part (once per run) and the per-stage part ---- */
+/* the gap function G(x) (k = x_n / G at the start of a run) */
+static void maglev_sim_gap(const double *x, double *out)
+{
+  double w0;
+  w0 = x[0];
+  w0 = sin(w0);
+  out[0] = w0;
+}
+
 /* stage_nested */
 static void maglev_sim_pre_nested(const double *plant, const double *plant_ctrl, const double *gains, double *out)
 {
@@ -139,6 +148,10 @@ static void maglev_sim_pre_nested(const double *plant, const double *plant_ctrl,
   double w7;
   double w8;
   double w9;
+  double w10;
+  double w11;
+  double w12;
+  double w13;
   w0 = plant[0];
   w1 = plant[1];
   w2 = plant[2];
@@ -154,118 +167,529 @@ static void maglev_sim_pre_nested(const double *plant, const double *plant_ctrl,
   w0 = w0 / w1;
   w0 = -w0;
   out[1] = w0;
-  w0 = 0.5;
-  w1 = plant_ctrl[1];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[6];
-  w0 = w0 * w2;
+  w0 = gains[3];
+  w1 = 1.0 / w0;
+  out[2] = w1;
+  w1 = plant_ctrl[0];
+  w2 = plant_ctrl[1];
   w3 = plant_ctrl[2];
   w3 = w3 * w3;
-  w0 = w0 * w3;
-  w4 = plant_ctrl[0];
-  w0 = w0 / w4;
-  out[2] = w0;
-  w0 = gains[3];
-  w5 = 1.0 / w0;
+  w4 = w2 * w3;
+  w5 = w1 / w4;
   out[3] = w5;
-  w5 = w1 * w3;
-  w5 = w4 / w5;
-  out[4] = w5;
   w5 = plant_ctrl[4];
   w6 = plant_ctrl[3];
-  w5 = w5 * w6;
-  w6 = plant_ctrl[5];
-  w5 = w5 * w6;
-  w6 = w5 / w1;
-  w6 = -w6;
-  out[5] = w6;
-  w6 = w0 * w0;
-  w7 = 1.0 / w6;
-  out[6] = w7;
-  w7 = 2.0;
-  w7 = w7 / w0;
-  out[7] = w7;
-  w7 = gains[2];
-  w8 = -w7;
-  out[8] = w8;
-  out[9] = w7;
-  w7 = gains[0];
-  w8 = 1.0 / w7;
-  out[10] = w8;
-  w8 = gains[1];
-  w9 = -w8;
-  out[11] = w9;
-  out[12] = w8;
+  w7 = w5 * w6;
+  w8 = plant_ctrl[5];
+  w7 = w7 * w8;
+  w7 = w7 / w2;
   w7 = -w7;
-  out[13] = w7;
-  w7 = (-1.0);
-  w8 = w7 / w6;
-  out[14] = w8;
-  w6 = w6 * w0;
-  out[15] = w6;
-  w6 = -w2;
-  out[16] = w6;
-  w6 = w4 + w4;
-  out[17] = w6;
-  w5 = w5 * w3;
-  w5 = -w5;
-  out[18] = w5;
-  w5 = (-2.0);
-  w5 = w5 * w4;
+  out[4] = w7;
+  w7 = w0 * w0;
+  w9 = 1.0 / w7;
+  out[5] = w9;
+  w9 = 2.0;
+  w9 = w9 / w0;
+  out[6] = w9;
+  w9 = gains[2];
+  w10 = -w9;
+  out[7] = w10;
+  out[8] = w9;
+  w9 = gains[0];
+  w10 = 1.0 / w9;
+  out[9] = w10;
+  w10 = gains[1];
+  w11 = -w10;
+  out[10] = w11;
+  out[11] = w10;
+  w10 = -w9;
+  out[12] = w10;
+  w10 = (-1.0);
+  w10 = w10 / w7;
+  out[13] = w10;
+  w7 = w7 * w0;
+  out[14] = w7;
+  w7 = w1 + w1;
+  w4 = w7 / w4;
+  out[15] = w4;
   w4 = plant_ctrl[7];
-  w5 = w5 * w4;
-  out[19] = w5;
+  w0 = w7 * w4;
+  w10 = plant_ctrl[6];
+  w11 = w2 * w10;
+  w11 = w11 * w3;
+  w0 = w0 / w11;
+  out[16] = w0;
+  w0 = (-0.5);
+  w12 = w0 * w2;
+  w12 = w12 * w10;
+  w12 = w12 * w3;
+  w12 = w12 / w1;
+  out[17] = w12;
+  w12 = 0.5;
+  w12 = w12 * w2;
+  w12 = w12 * w10;
+  w12 = w12 * w3;
+  w2 = w12 / w1;
+  out[18] = w2;
+  w2 = plant[6];
+  w13 = 1.0 / w2;
+  out[19] = w13;
+  out[20] = w9;
+  w9 = w10 / w2;
+  out[21] = w9;
+  w9 = w2 - w10;
+  w9 = fabs(w9);
+  w13 = 0.0;
+  w9 = (w9 <= w13) ? 1.0 : 0.0;
+  w13 = 1.0;
+  w9 = (w9 > 0.5) ? w13 : 0.0;
+  out[22] = w9;
+  w4 = w4 / w2;
+  out[23] = w4;
+  w4 = plant[7];
+  w4 = w4 / w2;
+  w4 = -w4;
+  out[24] = w4;
   w1 = w1 * w2;
-  w1 = w1 * w3;
-  w7 = w7 / w1;
-  out[20] = w7;
-  w7 = plant[6];
-  w3 = 1.0 / w7;
-  out[21] = w3;
-  w3 = plant[7];
-  w3 = w3 / w7;
-  w3 = -w3;
-  out[22] = w3;
-  w6 = w6 / w1;
-  out[23] = w6;
+  w12 = w12 / w1;
+  out[25] = w12;
+  w0 = w0 * w10;
+  w0 = w0 * w5;
+  w0 = w0 * w6;
+  w0 = w0 * w8;
+  w0 = w0 * w3;
+  w0 = w0 / w1;
+  out[26] = w0;
+  w7 = w7 / w11;
+  out[27] = w7;
 }
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_nested(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
+  double w6;
+  double w52;
+  int status;
+  w6 = x[0];
+  w52 = sin(w6);
+  out[4] = w52;
+  if (isnan(w52) != 0) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else {
+    double w91;
+    double w104;
+    double w105;
+    double w106;
+    double w107;
+    w91 = 1.0;
+    w104 = q[22];
+    w105 = w91 - w52;
+    w106 = w104 * w105;
+    w107 = w106 + w52;
+    out[5] = w107;
+    if (!(fabs(w107) >= MAGLEV_SIN_MIN)) {
+      status = MAGLEV_ERR_SINGULAR;
+    } else {
+      double w2;
+      double w125;
+      double w126;
+      double w127;
+      double w128;
+      double w129;
+      double w130;
+      w2 = x[2];
+      w125 = q[27];
+      w126 = w125 * w2;
+      w127 = 1e-06;
+      w128 = fabs(w52);
+      w129 = (w127 > w128) ? w127 : w128;
+      w130 = w126 / w129;
+      out[6] = w130;
+      if (!(fabs(w130) >= MAGLEV_P_MIN)) {
+        status = MAGLEV_ERR_LOW_GAIN;
+      } else {
+        double w0;
+        double w3;
+        double w7;
+        double w12;
+        double w13;
+        double w15;
+        double w16;
+        double w17;
+        double w18;
+        double w19;
+        double w20;
+        double w21;
+        double w22;
+        double w23;
+        double w24;
+        double w25;
+        double w26;
+        double w27;
+        double w28;
+        double w29;
+        double w30;
+        double w31;
+        double w32;
+        double w33;
+        double w34;
+        double w35;
+        double w36;
+        double w37;
+        double w38;
+        double w39;
+        double w40;
+        double w41;
+        double w42;
+        double w43;
+        double w44;
+        double w45;
+        double w54;
+        double w55;
+        double w56;
+        double w58;
+        double w59;
+        double w60;
+        double w61;
+        double w63;
+        double w64;
+        double w65;
+        double w69;
+        double w71;
+        double w78;
+        double w79;
+        double w80;
+        double w81;
+        double w82;
+        double w83;
+        double w84;
+        double w85;
+        double w86;
+        double w87;
+        double w88;
+        double w89;
+        double w90;
+        double w92;
+        double w93;
+        double w94;
+        double w95;
+        w0 = x[1];
+        w3 = w2 * w2;
+        w7 = cos(w6);
+        w12 = ref[3];
+        w13 = q[14];
+        w15 = q[11];
+        w16 = q[10];
+        w17 = q[9];
+        w18 = q[2];
+        w19 = ref[1];
+        w20 = w0 - w19;
+        w21 = w18 * w20;
+        w22 = q[5];
+        w23 = q[3];
+        w24 = w23 * w3;
+        w25 = ref[2];
+        w26 = w24 - w25;
+        w27 = q[4];
+        w28 = w27 * w7;
+        w29 = w26 + w28;
+        w30 = w22 * w29;
+        w31 = w21 + w30;
+        w32 = q[8];
+        w33 = q[7];
+        w34 = ref[0];
+        w35 = w6 - w34;
+        w36 = w35 + w30;
+        w37 = q[6];
+        w38 = w37 * w20;
+        w39 = w36 + w38;
+        w40 = (w33 > w39) ? w33 : w39;
+        w41 = (w32 < w40) ? w32 : w40;
+        w42 = w31 + w41;
+        w43 = w17 * w42;
+        w44 = (w16 > w43) ? w16 : w43;
+        w45 = (w15 < w44) ? w15 : w44;
+        w54 = w27 * w0;
+        w55 = w52 * w52;
+        w56 = w54 * w55;
+        w58 = q[15];
+        w59 = w58 * w0;
+        w60 = w59 * w3;
+        w61 = w60 * w7;
+        w63 = q[16];
+        w64 = w63 * w3;
+        w65 = w64 * w52;
+        w69 = umax[0];
+        w71 = q[18];
+        w78 = q[20];
+        w79 = w78 * w45;
+        w80 = w79 + w30;
+        w81 = w13 * w80;
+        w82 = w81 - w12;
+        w83 = w82 * w52;
+        w84 = w56 - w83;
+        w85 = w84 + w61;
+        w86 = w85 + w65;
+        w87 = w86 / w2;
+        w88 = fabs(w87);
+        w89 = w71 * w88;
+        w90 = (w89 <= w69) ? 1.0 : 0.0;
+        w92 = (w90 > 0.5) ? w91 : 0.0;
+        w93 = (w90 > 0.5) ? 0.0 : 1.0;
+        w94 = (w93 > 0.5) ? w52 : 0.0;
+        w95 = w92 + w94;
+        out[7] = w95;
+        if (!(fabs(w95) >= MAGLEV_SIN_MIN)) {
+          status = MAGLEV_ERR_SINGULAR;
+        } else {
+          double w1;
+          double w4;
+          double w5;
+          double w8;
+          double w9;
+          double w10;
+          double w11;
+          double w14;
+          double w46;
+          double w47;
+          double w48;
+          double w49;
+          double w50;
+          double w51;
+          double w53;
+          double w57;
+          double w62;
+          double w66;
+          double w67;
+          double w68;
+          double w70;
+          double w72;
+          double w73;
+          double w74;
+          double w75;
+          double w76;
+          double w77;
+          double w96;
+          double w97;
+          double w98;
+          double w99;
+          double w100;
+          double w101;
+          double w102;
+          double w103;
+          double w108;
+          double w109;
+          double w110;
+          double w111;
+          double w112;
+          double w113;
+          double w114;
+          double w115;
+          double w116;
+          double w117;
+          double w118;
+          double w119;
+          double w120;
+          double w121;
+          double w122;
+          double w123;
+          double w124;
+          out[0] = w0;
+          w1 = q[0];
+          w4 = w1 * w3;
+          w5 = q[1];
+          w8 = w5 * w7;
+          w9 = w4 + w8;
+          out[1] = w9;
+          w10 = q[19];
+          w11 = q[17];
+          w14 = q[12];
+          w46 = w14 * w45;
+          w47 = q[13];
+          w48 = w47 * w29;
+          w49 = w46 + w48;
+          w50 = w13 * w49;
+          w51 = w12 + w50;
+          w53 = w51 * w52;
+          w57 = w53 + w56;
+          w62 = w57 + w61;
+          w66 = w62 + w65;
+          w67 = w11 * w66;
+          w68 = w67 / w2;
+          w70 = -w69;
+          w72 = w71 * w66;
+          w73 = w72 / w2;
+          w74 = (w70 > w73) ? w70 : w73;
+          w75 = (w69 < w74) ? w69 : w74;
+          w76 = w68 + w75;
+          w77 = w10 * w76;
+          w96 = w77 / w95;
+          w97 = q[21];
+          w98 = w97 * w0;
+          w99 = w98 * w2;
+          w100 = w99 * w7;
+          w101 = w0 * w2;
+          w102 = w101 * w7;
+          w103 = w100 - w102;
+          w108 = w103 / w107;
+          w109 = w96 + w108;
+          w110 = q[23];
+          w111 = w110 * w2;
+          w112 = w109 + w111;
+          w113 = q[24];
+          w114 = w113 * w2;
+          w115 = w112 + w114;
+          w116 = q[25];
+          w117 = w116 * w51;
+          w118 = w117 / w2;
+          w119 = w115 + w118;
+          w120 = q[26];
+          w121 = w120 * w0;
+          w122 = w121 * w52;
+          w123 = w122 / w2;
+          w124 = w119 + w123;
+          out[2] = w124;
+          out[3] = w75;
+          status = MAGLEV_OK;
+        }
+      }
+    }
+  }
+  return status;
+}
+
+/* stage_nested (nominal: plant_ctrl = plant) */
+static void maglev_sim_pre_nested_nom(const double *plant, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
   double w5;
   double w6;
+  double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
+  w0 = plant[0];
+  w1 = plant[1];
+  w2 = plant[2];
+  w2 = w2 * w2;
+  w3 = w1 * w2;
+  w4 = w0 / w3;
+  out[0] = w4;
+  w4 = plant[4];
+  w5 = plant[3];
+  w6 = w4 * w5;
+  w7 = plant[5];
+  w6 = w6 * w7;
+  w6 = w6 / w1;
+  w6 = -w6;
+  out[1] = w6;
+  w6 = gains[3];
+  w8 = 1.0 / w6;
+  out[2] = w8;
+  w8 = w6 * w6;
+  w9 = 1.0 / w8;
+  out[3] = w9;
+  w9 = 2.0;
+  w9 = w9 / w6;
+  out[4] = w9;
+  w9 = gains[2];
+  w10 = -w9;
+  out[5] = w10;
+  out[6] = w9;
+  w9 = gains[0];
+  w10 = 1.0 / w9;
+  out[7] = w10;
+  w10 = gains[1];
+  w11 = -w10;
+  out[8] = w11;
+  out[9] = w10;
+  w10 = -w9;
+  out[10] = w10;
+  w10 = (-1.0);
+  w10 = w10 / w8;
+  out[11] = w10;
+  w8 = w8 * w6;
+  out[12] = w8;
+  w8 = w0 + w0;
+  w3 = w8 / w3;
+  out[13] = w3;
+  w3 = plant[7];
+  w3 = w8 * w3;
+  w6 = plant[6];
+  w10 = w1 * w6;
+  w10 = w10 * w2;
+  w3 = w3 / w10;
+  out[14] = w3;
+  w3 = (-0.5);
+  w11 = w3 * w1;
+  w11 = w11 * w6;
+  w11 = w11 * w2;
+  w11 = w11 / w0;
+  out[15] = w11;
+  w11 = 0.5;
+  w11 = w11 * w1;
+  w1 = w11 * w6;
+  w1 = w1 * w2;
+  w1 = w1 / w0;
+  out[16] = w1;
+  w6 = 1.0 / w6;
+  out[17] = w6;
+  out[18] = w9;
+  w11 = w11 * w2;
+  w11 = w11 / w0;
+  out[19] = w11;
+  w3 = w3 * w4;
+  w3 = w3 * w5;
+  w3 = w3 * w7;
+  w3 = w3 * w2;
+  w3 = w3 / w0;
+  out[20] = w3;
+  w8 = w8 / w10;
+  out[21] = w8;
+}
+
+MAGLEV_SIM_INLINE int maglev_sim_stage_nested_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w6;
+  double w48;
   int status;
-  w5 = x[0];
-  w6 = sin(w5);
-  out[4] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = x[0];
+  w48 = sin(w6);
+  out[4] = w48;
+  if (isnan(w48) != 0) {
+    status = MAGLEV_ERR_NONFINITE;
   } else {
     double w2;
-    double w7;
-    double w86;
-    double w87;
-    double w88;
+    double w102;
+    double w103;
+    double w104;
+    double w105;
+    double w106;
+    double w107;
     w2 = x[2];
-    w7 = w6 * w6;
-    w86 = q[23];
-    w87 = w86 * w2;
-    w88 = w87 / w7;
-    out[5] = w88;
-    if (!(fabs(w88) >= MAGLEV_P_MIN)) {
+    w102 = q[21];
+    w103 = w102 * w2;
+    w104 = 1e-06;
+    w105 = fabs(w48);
+    w106 = (w104 > w105) ? w104 : w105;
+    w107 = w103 / w106;
+    out[6] = w107;
+    if (!(fabs(w107) >= MAGLEV_P_MIN)) {
       status = MAGLEV_ERR_LOW_GAIN;
     } else {
       double w0;
       double w1;
       double w3;
       double w4;
+      double w5;
+      double w7;
       double w8;
-      double w9;
-      double w10;
-      double w11;
       double w12;
       double w13;
-      double w14;
       double w15;
       double w16;
       double w17;
@@ -293,19 +717,1469 @@ MAGLEV_SIM_INLINE int maglev_sim_stage_nested(const double *x, const double *ref
       double w39;
       double w40;
       double w41;
+      double w50;
+      double w51;
+      double w52;
+      double w54;
+      double w55;
+      double w56;
+      double w57;
+      double w59;
+      double w60;
+      double w61;
+      double w65;
+      double w67;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      double w81;
+      double w82;
+      double w83;
+      double w84;
+      double w85;
+      double w86;
+      double w87;
+      double w88;
+      double w89;
+      double w90;
+      double w91;
+      w0 = x[1];
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w5 = q[1];
+      w7 = cos(w6);
+      w8 = w5 * w7;
+      w12 = ref[3];
+      w13 = q[12];
+      w15 = q[9];
+      w16 = q[8];
+      w17 = q[7];
+      w18 = q[2];
+      w19 = ref[1];
+      w20 = w0 - w19;
+      w21 = w18 * w20;
+      w22 = q[3];
+      w23 = ref[2];
+      w24 = w4 - w23;
+      w25 = w24 + w8;
+      w26 = w22 * w25;
+      w27 = w21 + w26;
+      w28 = q[6];
+      w29 = q[5];
+      w30 = ref[0];
+      w31 = w6 - w30;
+      w32 = w31 + w26;
+      w33 = q[4];
+      w34 = w33 * w20;
+      w35 = w32 + w34;
+      w36 = (w29 > w35) ? w29 : w35;
+      w37 = (w28 < w36) ? w28 : w36;
+      w38 = w27 + w37;
+      w39 = w17 * w38;
+      w40 = (w16 > w39) ? w16 : w39;
+      w41 = (w15 < w40) ? w15 : w40;
+      w50 = w5 * w0;
+      w51 = w48 * w48;
+      w52 = w50 * w51;
+      w54 = q[13];
+      w55 = w54 * w0;
+      w56 = w55 * w3;
+      w57 = w56 * w7;
+      w59 = q[14];
+      w60 = w59 * w3;
+      w61 = w60 * w48;
+      w65 = umax[0];
+      w67 = q[16];
+      w74 = q[18];
+      w75 = w74 * w41;
+      w76 = w75 + w26;
+      w77 = w13 * w76;
+      w78 = w77 - w12;
+      w79 = w78 * w48;
+      w80 = w52 - w79;
+      w81 = w80 + w57;
+      w82 = w81 + w61;
+      w83 = w82 / w2;
+      w84 = fabs(w83);
+      w85 = w67 * w84;
+      w86 = (w85 <= w65) ? 1.0 : 0.0;
+      w87 = 1.0;
+      w88 = (w86 > 0.5) ? w87 : 0.0;
+      w89 = (w86 > 0.5) ? 0.0 : 1.0;
+      w90 = (w89 > 0.5) ? w48 : 0.0;
+      w91 = w88 + w90;
+      out[7] = w91;
+      if (!(fabs(w91) >= MAGLEV_SIN_MIN)) {
+        status = MAGLEV_ERR_SINGULAR;
+      } else {
+        double w9;
+        double w10;
+        double w11;
+        double w14;
+        double w42;
+        double w43;
+        double w44;
+        double w45;
+        double w46;
+        double w47;
+        double w49;
+        double w53;
+        double w58;
+        double w62;
+        double w63;
+        double w64;
+        double w66;
+        double w68;
+        double w69;
+        double w70;
+        double w71;
+        double w72;
+        double w73;
+        double w92;
+        double w93;
+        double w94;
+        double w95;
+        double w96;
+        double w97;
+        double w98;
+        double w99;
+        double w100;
+        double w101;
+        out[0] = w0;
+        w9 = w4 + w8;
+        out[1] = w9;
+        w10 = q[17];
+        w11 = q[15];
+        w14 = q[10];
+        w42 = w14 * w41;
+        w43 = q[11];
+        w44 = w43 * w25;
+        w45 = w42 + w44;
+        w46 = w13 * w45;
+        w47 = w12 + w46;
+        w49 = w47 * w48;
+        w53 = w49 + w52;
+        w58 = w53 + w57;
+        w62 = w58 + w61;
+        w63 = w11 * w62;
+        w64 = w63 / w2;
+        w66 = -w65;
+        w68 = w67 * w62;
+        w69 = w68 / w2;
+        w70 = (w66 > w69) ? w66 : w69;
+        w71 = (w65 < w70) ? w65 : w70;
+        w72 = w64 + w71;
+        w73 = w10 * w72;
+        w92 = w73 / w91;
+        w93 = q[19];
+        w94 = w93 * w47;
+        w95 = w94 / w2;
+        w96 = w92 + w95;
+        w97 = q[20];
+        w98 = w97 * w0;
+        w99 = w98 * w48;
+        w100 = w99 / w2;
+        w101 = w96 + w100;
+        out[2] = w101;
+        out[3] = w71;
+        out[5] = w87;
+        status = MAGLEV_OK;
+      }
+    }
+  }
+  return status;
+}
+
+/* stage_sliding */
+static void maglev_sim_pre_sliding(const double *plant, const double *plant_ctrl, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
+  double w12;
+  double w13;
+  double w14;
+  double w15;
+  w0 = plant[0];
+  w1 = plant[1];
+  w2 = plant[2];
+  w2 = w2 * w2;
+  w2 = w1 * w2;
+  w0 = w0 / w2;
+  out[0] = w0;
+  w0 = plant[4];
+  w2 = plant[3];
+  w0 = w0 * w2;
+  w2 = plant[5];
+  w0 = w0 * w2;
+  w0 = w0 / w1;
+  w0 = -w0;
+  out[1] = w0;
+  w0 = gains[1];
+  out[2] = w0;
+  w1 = gains[2];
+  out[3] = w1;
+  w2 = plant_ctrl[0];
+  w3 = plant_ctrl[1];
+  w4 = plant_ctrl[2];
+  w4 = w4 * w4;
+  w5 = w3 * w4;
+  w6 = w2 / w5;
+  out[4] = w6;
+  w7 = plant_ctrl[4];
+  w8 = plant_ctrl[3];
+  w9 = w7 * w8;
+  w10 = plant_ctrl[5];
+  w9 = w9 * w10;
+  w9 = w9 / w3;
+  w11 = -w9;
+  out[5] = w11;
+  w11 = gains[0];
+  w12 = -w11;
+  out[6] = w12;
+  w0 = -w0;
+  out[7] = w0;
+  w1 = -w1;
+  out[8] = w1;
+  w1 = w2 + w2;
+  w5 = w1 / w5;
+  out[9] = w5;
+  w5 = plant_ctrl[7];
+  w0 = w1 * w5;
+  w12 = plant_ctrl[6];
+  w13 = w3 * w12;
+  w13 = w13 * w4;
+  w0 = w0 / w13;
+  out[10] = w0;
+  w0 = (-0.5);
+  w14 = w0 * w3;
+  w14 = w14 * w12;
+  w14 = w14 * w4;
+  w14 = w14 / w2;
+  out[11] = w14;
+  w14 = 0.5;
+  w14 = w14 * w3;
+  w14 = w14 * w12;
+  w14 = w14 * w4;
+  w3 = w14 / w2;
+  out[12] = w3;
+  w3 = plant[6];
+  w15 = 1.0 / w3;
+  out[13] = w15;
+  out[14] = w11;
+  w6 = -w6;
+  out[15] = w6;
+  out[16] = w9;
+  w9 = w12 / w3;
+  out[17] = w9;
+  w9 = w3 - w12;
+  w9 = fabs(w9);
+  w6 = 0.0;
+  w9 = (w9 <= w6) ? 1.0 : 0.0;
+  w6 = 1.0;
+  w9 = (w9 > 0.5) ? w6 : 0.0;
+  out[18] = w9;
+  w5 = w5 / w3;
+  out[19] = w5;
+  w5 = plant[7];
+  w5 = w5 / w3;
+  w5 = -w5;
+  out[20] = w5;
+  w2 = w2 * w3;
+  w14 = w14 / w2;
+  out[21] = w14;
+  w0 = w0 * w12;
+  w0 = w0 * w7;
+  w0 = w0 * w8;
+  w0 = w0 * w10;
+  w0 = w0 * w4;
+  w0 = w0 / w2;
+  out[22] = w0;
+  w1 = w1 / w13;
+  out[23] = w1;
+}
+
+MAGLEV_SIM_INLINE int maglev_sim_stage_sliding(const double *x, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w6;
+  double w42;
+  int status;
+  w6 = x[0];
+  w42 = sin(w6);
+  out[4] = w42;
+  if (isnan(w42) != 0) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else {
+    double w98;
+    double w111;
+    double w112;
+    double w113;
+    double w114;
+    w98 = 1.0;
+    w111 = q[18];
+    w112 = w98 - w42;
+    w113 = w111 * w112;
+    w114 = w113 + w42;
+    out[5] = w114;
+    if (!(fabs(w114) >= MAGLEV_SIN_MIN)) {
+      status = MAGLEV_ERR_SINGULAR;
+    } else {
+      double w2;
+      double w132;
+      double w133;
+      double w134;
+      double w135;
+      double w136;
+      double w137;
+      w2 = x[2];
+      w132 = q[23];
+      w133 = w132 * w2;
+      w134 = 1e-06;
+      w135 = fabs(w42);
+      w136 = (w134 > w135) ? w134 : w135;
+      w137 = w133 / w136;
+      out[6] = w137;
+      if (!(fabs(w137) >= MAGLEV_P_MIN)) {
+        status = MAGLEV_ERR_LOW_GAIN;
+      } else {
+        double w0;
+        double w3;
+        double w7;
+        double w12;
+        double w15;
+        double w18;
+        double w21;
+        double w25;
+        double w26;
+        double w28;
+        double w29;
+        double w34;
+        double w37;
+        double w44;
+        double w45;
+        double w46;
+        double w48;
+        double w49;
+        double w50;
+        double w51;
+        double w53;
+        double w54;
+        double w55;
+        double w59;
+        double w61;
+        double w68;
+        double w69;
+        double w70;
+        double w71;
+        double w72;
+        double w73;
+        double w74;
+        double w75;
+        double w76;
+        double w77;
+        double w78;
+        double w79;
+        double w80;
+        double w81;
+        double w82;
+        double w83;
+        double w84;
+        double w85;
+        double w86;
+        double w87;
+        double w88;
+        double w89;
+        double w90;
+        double w91;
+        double w92;
+        double w93;
+        double w94;
+        double w95;
+        double w96;
+        double w97;
+        double w99;
+        double w100;
+        double w101;
+        double w102;
+        w0 = x[1];
+        w3 = w2 * w2;
+        w7 = cos(w6);
+        w12 = ref[3];
+        w15 = ref[0];
+        w18 = ref[2];
+        w21 = ref[1];
+        w25 = q[4];
+        w26 = w25 * w3;
+        w28 = q[5];
+        w29 = w28 * w7;
+        w34 = q[7];
+        w37 = q[8];
+        w44 = w28 * w0;
+        w45 = w42 * w42;
+        w46 = w44 * w45;
+        w48 = q[9];
+        w49 = w48 * w0;
+        w50 = w49 * w3;
+        w51 = w50 * w7;
+        w53 = q[10];
+        w54 = w53 * w3;
+        w55 = w54 * w42;
+        w59 = umax[0];
+        w61 = q[12];
+        w68 = q[14];
+        w69 = w15 - w6;
+        w70 = w34 * w69;
+        w71 = w70 - w18;
+        w72 = w21 - w0;
+        w73 = w37 * w72;
+        w74 = w71 + w73;
+        w75 = w74 + w26;
+        w76 = w75 + w29;
+        w77 = (w76 < 0.0) ? -1.0 : ((w76 > 0.0) ? 1.0 : 0.0);
+        w78 = w68 * w77;
+        w79 = w78 - w12;
+        w80 = w34 * w72;
+        w81 = w79 + w80;
+        w82 = q[15];
+        w83 = w82 * w3;
+        w84 = w18 + w83;
+        w85 = q[16];
+        w86 = w85 * w7;
+        w87 = w84 + w86;
+        w88 = w37 * w87;
+        w89 = w81 + w88;
+        w90 = w89 * w42;
+        w91 = w46 - w90;
+        w92 = w91 + w51;
+        w93 = w92 + w55;
+        w94 = w93 / w2;
+        w95 = fabs(w94);
+        w96 = w61 * w95;
+        w97 = (w96 <= w59) ? 1.0 : 0.0;
+        w99 = (w97 > 0.5) ? w98 : 0.0;
+        w100 = (w97 > 0.5) ? 0.0 : 1.0;
+        w101 = (w100 > 0.5) ? w42 : 0.0;
+        w102 = w99 + w101;
+        out[7] = w102;
+        if (!(fabs(w102) >= MAGLEV_SIN_MIN)) {
+          status = MAGLEV_ERR_SINGULAR;
+        } else {
+          double w1;
+          double w4;
+          double w5;
+          double w8;
+          double w9;
+          double w10;
+          double w11;
+          double w13;
+          double w14;
+          double w16;
+          double w17;
+          double w19;
+          double w20;
+          double w22;
+          double w23;
+          double w24;
+          double w27;
+          double w30;
+          double w31;
+          double w32;
+          double w33;
+          double w35;
+          double w36;
+          double w38;
+          double w39;
+          double w40;
+          double w41;
+          double w43;
+          double w47;
+          double w52;
+          double w56;
+          double w57;
+          double w58;
+          double w60;
+          double w62;
+          double w63;
+          double w64;
+          double w65;
+          double w66;
+          double w67;
+          double w103;
+          double w104;
+          double w105;
+          double w106;
+          double w107;
+          double w108;
+          double w109;
+          double w110;
+          double w115;
+          double w116;
+          double w117;
+          double w118;
+          double w119;
+          double w120;
+          double w121;
+          double w122;
+          double w123;
+          double w124;
+          double w125;
+          double w126;
+          double w127;
+          double w128;
+          double w129;
+          double w130;
+          double w131;
+          out[0] = w0;
+          w1 = q[0];
+          w4 = w1 * w3;
+          w5 = q[1];
+          w8 = w5 * w7;
+          w9 = w4 + w8;
+          out[1] = w9;
+          w10 = q[13];
+          w11 = q[11];
+          w13 = q[6];
+          w14 = q[2];
+          w16 = w6 - w15;
+          w17 = w14 * w16;
+          w19 = w17 - w18;
+          w20 = q[3];
+          w22 = w0 - w21;
+          w23 = w20 * w22;
+          w24 = w19 + w23;
+          w27 = w24 + w26;
+          w30 = w27 + w29;
+          w31 = (w30 < 0.0) ? -1.0 : ((w30 > 0.0) ? 1.0 : 0.0);
+          w32 = w13 * w31;
+          w33 = w12 + w32;
+          w35 = w34 * w22;
+          w36 = w33 + w35;
+          w38 = w26 - w18;
+          w39 = w38 + w29;
+          w40 = w37 * w39;
+          w41 = w36 + w40;
+          w43 = w41 * w42;
+          w47 = w43 + w46;
+          w52 = w47 + w51;
+          w56 = w52 + w55;
+          w57 = w11 * w56;
+          w58 = w57 / w2;
+          w60 = -w59;
+          w62 = w61 * w56;
+          w63 = w62 / w2;
+          w64 = (w60 > w63) ? w60 : w63;
+          w65 = (w59 < w64) ? w59 : w64;
+          w66 = w58 + w65;
+          w67 = w10 * w66;
+          w103 = w67 / w102;
+          w104 = q[17];
+          w105 = w104 * w0;
+          w106 = w105 * w2;
+          w107 = w106 * w7;
+          w108 = w0 * w2;
+          w109 = w108 * w7;
+          w110 = w107 - w109;
+          w115 = w110 / w114;
+          w116 = w103 + w115;
+          w117 = q[19];
+          w118 = w117 * w2;
+          w119 = w116 + w118;
+          w120 = q[20];
+          w121 = w120 * w2;
+          w122 = w119 + w121;
+          w123 = q[21];
+          w124 = w123 * w41;
+          w125 = w124 / w2;
+          w126 = w122 + w125;
+          w127 = q[22];
+          w128 = w127 * w0;
+          w129 = w128 * w42;
+          w130 = w129 / w2;
+          w131 = w126 + w130;
+          out[2] = w131;
+          out[3] = w65;
+          status = MAGLEV_OK;
+        }
+      }
+    }
+  }
+  return status;
+}
+
+/* stage_sliding (nominal: plant_ctrl = plant) */
+static void maglev_sim_pre_sliding_nom(const double *plant, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
+  double w12;
+  double w13;
+  w0 = plant[0];
+  w1 = plant[1];
+  w2 = plant[2];
+  w2 = w2 * w2;
+  w3 = w1 * w2;
+  w4 = w0 / w3;
+  out[0] = w4;
+  w5 = plant[4];
+  w6 = plant[3];
+  w7 = w5 * w6;
+  w8 = plant[5];
+  w7 = w7 * w8;
+  w7 = w7 / w1;
+  w9 = -w7;
+  out[1] = w9;
+  w9 = gains[1];
+  out[2] = w9;
+  w10 = gains[2];
+  out[3] = w10;
+  w11 = gains[0];
+  w12 = -w11;
+  out[4] = w12;
+  w9 = -w9;
+  out[5] = w9;
+  w10 = -w10;
+  out[6] = w10;
+  w10 = w0 + w0;
+  w3 = w10 / w3;
+  out[7] = w3;
+  w3 = plant[7];
+  w3 = w10 * w3;
+  w9 = plant[6];
+  w12 = w1 * w9;
+  w12 = w12 * w2;
+  w3 = w3 / w12;
+  out[8] = w3;
+  w3 = (-0.5);
+  w13 = w3 * w1;
+  w13 = w13 * w9;
+  w13 = w13 * w2;
+  w13 = w13 / w0;
+  out[9] = w13;
+  w13 = 0.5;
+  w13 = w13 * w1;
+  w1 = w13 * w9;
+  w1 = w1 * w2;
+  w1 = w1 / w0;
+  out[10] = w1;
+  w9 = 1.0 / w9;
+  out[11] = w9;
+  out[12] = w11;
+  w4 = -w4;
+  out[13] = w4;
+  out[14] = w7;
+  w13 = w13 * w2;
+  w13 = w13 / w0;
+  out[15] = w13;
+  w3 = w3 * w5;
+  w3 = w3 * w6;
+  w3 = w3 * w8;
+  w3 = w3 * w2;
+  w3 = w3 / w0;
+  out[16] = w3;
+  w10 = w10 / w12;
+  out[17] = w10;
+}
+
+MAGLEV_SIM_INLINE int maglev_sim_stage_sliding_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w6;
+  double w38;
+  int status;
+  w6 = x[0];
+  w38 = sin(w6);
+  out[4] = w38;
+  if (isnan(w38) != 0) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else {
+    double w2;
+    double w109;
+    double w110;
+    double w111;
+    double w112;
+    double w113;
+    double w114;
+    w2 = x[2];
+    w109 = q[17];
+    w110 = w109 * w2;
+    w111 = 1e-06;
+    w112 = fabs(w38);
+    w113 = (w111 > w112) ? w111 : w112;
+    w114 = w110 / w113;
+    out[6] = w114;
+    if (!(fabs(w114) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w1;
+      double w3;
+      double w4;
+      double w5;
+      double w7;
+      double w8;
+      double w12;
+      double w15;
+      double w18;
+      double w21;
+      double w30;
+      double w33;
+      double w40;
+      double w41;
       double w42;
-      double w43;
       double w44;
       double w45;
       double w46;
       double w47;
-      double w48;
       double w49;
       double w50;
       double w51;
-      double w52;
-      double w53;
-      double w54;
+      double w55;
+      double w57;
+      double w64;
+      double w65;
+      double w66;
+      double w67;
+      double w68;
+      double w69;
+      double w70;
+      double w71;
+      double w72;
+      double w73;
+      double w74;
+      double w75;
+      double w76;
+      double w77;
+      double w78;
+      double w79;
+      double w80;
+      double w81;
+      double w82;
+      double w83;
+      double w84;
+      double w85;
+      double w86;
+      double w87;
+      double w88;
+      double w89;
+      double w90;
+      double w91;
+      double w92;
+      double w93;
+      double w94;
+      double w95;
+      double w96;
+      double w97;
+      double w98;
+      w0 = x[1];
+      w1 = q[0];
+      w3 = w2 * w2;
+      w4 = w1 * w3;
+      w5 = q[1];
+      w7 = cos(w6);
+      w8 = w5 * w7;
+      w12 = ref[3];
+      w15 = ref[0];
+      w18 = ref[2];
+      w21 = ref[1];
+      w30 = q[5];
+      w33 = q[6];
+      w40 = w5 * w0;
+      w41 = w38 * w38;
+      w42 = w40 * w41;
+      w44 = q[7];
+      w45 = w44 * w0;
+      w46 = w45 * w3;
+      w47 = w46 * w7;
+      w49 = q[8];
+      w50 = w49 * w3;
+      w51 = w50 * w38;
+      w55 = umax[0];
+      w57 = q[10];
+      w64 = q[12];
+      w65 = w15 - w6;
+      w66 = w30 * w65;
+      w67 = w66 - w18;
+      w68 = w21 - w0;
+      w69 = w33 * w68;
+      w70 = w67 + w69;
+      w71 = w70 + w4;
+      w72 = w71 + w8;
+      w73 = (w72 < 0.0) ? -1.0 : ((w72 > 0.0) ? 1.0 : 0.0);
+      w74 = w64 * w73;
+      w75 = w74 - w12;
+      w76 = w30 * w68;
+      w77 = w75 + w76;
+      w78 = q[13];
+      w79 = w78 * w3;
+      w80 = w18 + w79;
+      w81 = q[14];
+      w82 = w81 * w7;
+      w83 = w80 + w82;
+      w84 = w33 * w83;
+      w85 = w77 + w84;
+      w86 = w85 * w38;
+      w87 = w42 - w86;
+      w88 = w87 + w47;
+      w89 = w88 + w51;
+      w90 = w89 / w2;
+      w91 = fabs(w90);
+      w92 = w57 * w91;
+      w93 = (w92 <= w55) ? 1.0 : 0.0;
+      w94 = 1.0;
+      w95 = (w93 > 0.5) ? w94 : 0.0;
+      w96 = (w93 > 0.5) ? 0.0 : 1.0;
+      w97 = (w96 > 0.5) ? w38 : 0.0;
+      w98 = w95 + w97;
+      out[7] = w98;
+      if (!(fabs(w98) >= MAGLEV_SIN_MIN)) {
+        status = MAGLEV_ERR_SINGULAR;
+      } else {
+        double w9;
+        double w10;
+        double w11;
+        double w13;
+        double w14;
+        double w16;
+        double w17;
+        double w19;
+        double w20;
+        double w22;
+        double w23;
+        double w24;
+        double w25;
+        double w26;
+        double w27;
+        double w28;
+        double w29;
+        double w31;
+        double w32;
+        double w34;
+        double w35;
+        double w36;
+        double w37;
+        double w39;
+        double w43;
+        double w48;
+        double w52;
+        double w53;
+        double w54;
+        double w56;
+        double w58;
+        double w59;
+        double w60;
+        double w61;
+        double w62;
+        double w63;
+        double w99;
+        double w100;
+        double w101;
+        double w102;
+        double w103;
+        double w104;
+        double w105;
+        double w106;
+        double w107;
+        double w108;
+        out[0] = w0;
+        w9 = w4 + w8;
+        out[1] = w9;
+        w10 = q[11];
+        w11 = q[9];
+        w13 = q[4];
+        w14 = q[2];
+        w16 = w6 - w15;
+        w17 = w14 * w16;
+        w19 = w17 - w18;
+        w20 = q[3];
+        w22 = w0 - w21;
+        w23 = w20 * w22;
+        w24 = w19 + w23;
+        w25 = w24 + w4;
+        w26 = w25 + w8;
+        w27 = (w26 < 0.0) ? -1.0 : ((w26 > 0.0) ? 1.0 : 0.0);
+        w28 = w13 * w27;
+        w29 = w12 + w28;
+        w31 = w30 * w22;
+        w32 = w29 + w31;
+        w34 = w4 - w18;
+        w35 = w34 + w8;
+        w36 = w33 * w35;
+        w37 = w32 + w36;
+        w39 = w37 * w38;
+        w43 = w39 + w42;
+        w48 = w43 + w47;
+        w52 = w48 + w51;
+        w53 = w11 * w52;
+        w54 = w53 / w2;
+        w56 = -w55;
+        w58 = w57 * w52;
+        w59 = w58 / w2;
+        w60 = (w56 > w59) ? w56 : w59;
+        w61 = (w55 < w60) ? w55 : w60;
+        w62 = w54 + w61;
+        w63 = w10 * w62;
+        w99 = w63 / w98;
+        w100 = q[15];
+        w101 = w100 * w37;
+        w102 = w101 / w2;
+        w103 = w99 + w102;
+        w104 = q[16];
+        w105 = w104 * w0;
+        w106 = w105 * w38;
+        w107 = w106 / w2;
+        w108 = w103 + w107;
+        out[2] = w108;
+        out[3] = w61;
+        out[5] = w94;
+        status = MAGLEV_OK;
+      }
+    }
+  }
+  return status;
+}
+
+/* stage_linearizing */
+static void maglev_sim_pre_linearizing(const double *plant, const double *plant_ctrl, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
+  double w12;
+  double w13;
+  double w14;
+  w0 = plant[0];
+  w1 = plant[1];
+  w2 = plant[2];
+  w2 = w2 * w2;
+  w2 = w1 * w2;
+  w0 = w0 / w2;
+  out[0] = w0;
+  w0 = plant[4];
+  w2 = plant[3];
+  w0 = w0 * w2;
+  w2 = plant[5];
+  w0 = w0 * w2;
+  w0 = w0 / w1;
+  w0 = -w0;
+  out[1] = w0;
+  w0 = gains[0];
+  w0 = -w0;
+  out[2] = w0;
+  w0 = gains[1];
+  w0 = -w0;
+  out[3] = w0;
+  w0 = plant_ctrl[0];
+  w1 = plant_ctrl[1];
+  w2 = plant_ctrl[2];
+  w2 = w2 * w2;
+  w3 = w1 * w2;
+  w4 = w0 / w3;
+  out[4] = w4;
+  w5 = plant_ctrl[4];
+  w6 = plant_ctrl[3];
+  w7 = w5 * w6;
+  w8 = plant_ctrl[5];
+  w7 = w7 * w8;
+  w7 = w7 / w1;
+  w9 = -w7;
+  out[5] = w9;
+  w9 = gains[2];
+  w9 = -w9;
+  out[6] = w9;
+  w9 = w0 + w0;
+  w3 = w9 / w3;
+  out[7] = w3;
+  w3 = plant_ctrl[7];
+  w10 = w9 * w3;
+  w11 = plant_ctrl[6];
+  w12 = w1 * w11;
+  w12 = w12 * w2;
+  w10 = w10 / w12;
+  out[8] = w10;
+  w10 = (-0.5);
+  w13 = w10 * w1;
+  w13 = w13 * w11;
+  w13 = w13 * w2;
+  w13 = w13 / w0;
+  out[9] = w13;
+  w13 = 0.5;
+  w13 = w13 * w1;
+  w13 = w13 * w11;
+  w13 = w13 * w2;
+  w1 = w13 / w0;
+  out[10] = w1;
+  w1 = plant[6];
+  w14 = 1.0 / w1;
+  out[11] = w14;
+  w4 = -w4;
+  out[12] = w4;
+  out[13] = w7;
+  w7 = w11 / w1;
+  out[14] = w7;
+  w7 = w1 - w11;
+  w7 = fabs(w7);
+  w4 = 0.0;
+  w7 = (w7 <= w4) ? 1.0 : 0.0;
+  w4 = 1.0;
+  w7 = (w7 > 0.5) ? w4 : 0.0;
+  out[15] = w7;
+  w3 = w3 / w1;
+  out[16] = w3;
+  w3 = plant[7];
+  w3 = w3 / w1;
+  w3 = -w3;
+  out[17] = w3;
+  w0 = w0 * w1;
+  w13 = w13 / w0;
+  out[18] = w13;
+  w10 = w10 * w11;
+  w10 = w10 * w5;
+  w10 = w10 * w6;
+  w10 = w10 * w8;
+  w10 = w10 * w2;
+  w10 = w10 / w0;
+  out[19] = w10;
+  w9 = w9 / w12;
+  out[20] = w9;
+}
+
+MAGLEV_SIM_INLINE int maglev_sim_stage_linearizing(const double *x, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w6;
+  double w33;
+  int status;
+  w6 = x[0];
+  w33 = sin(w6);
+  out[4] = w33;
+  if (isnan(w33) != 0) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else {
+    double w81;
+    double w94;
+    double w95;
+    double w96;
+    double w97;
+    w81 = 1.0;
+    w94 = q[15];
+    w95 = w81 - w33;
+    w96 = w94 * w95;
+    w97 = w96 + w33;
+    out[5] = w97;
+    if (!(fabs(w97) >= MAGLEV_SIN_MIN)) {
+      status = MAGLEV_ERR_SINGULAR;
+    } else {
+      double w2;
+      double w115;
+      double w116;
+      double w117;
+      double w118;
+      double w119;
+      double w120;
+      w2 = x[2];
+      w115 = q[20];
+      w116 = w115 * w2;
+      w117 = 1e-06;
+      w118 = fabs(w33);
+      w119 = (w117 > w118) ? w117 : w118;
+      w120 = w116 / w119;
+      out[6] = w120;
+      if (!(fabs(w120) >= MAGLEV_P_MIN)) {
+        status = MAGLEV_ERR_LOW_GAIN;
+      } else {
+        double w0;
+        double w3;
+        double w7;
+        double w12;
+        double w13;
+        double w14;
+        double w18;
+        double w19;
+        double w23;
+        double w26;
+        double w28;
+        double w35;
+        double w36;
+        double w37;
+        double w39;
+        double w40;
+        double w41;
+        double w42;
+        double w44;
+        double w45;
+        double w46;
+        double w50;
+        double w52;
+        double w59;
+        double w60;
+        double w61;
+        double w62;
+        double w63;
+        double w64;
+        double w65;
+        double w66;
+        double w67;
+        double w68;
+        double w69;
+        double w70;
+        double w71;
+        double w72;
+        double w73;
+        double w74;
+        double w75;
+        double w76;
+        double w77;
+        double w78;
+        double w79;
+        double w80;
+        double w82;
+        double w83;
+        double w84;
+        double w85;
+        w0 = x[1];
+        w3 = w2 * w2;
+        w7 = cos(w6);
+        w12 = ref[3];
+        w13 = q[2];
+        w14 = ref[0];
+        w18 = q[3];
+        w19 = ref[1];
+        w23 = q[6];
+        w26 = ref[2];
+        w28 = q[5];
+        w35 = w28 * w0;
+        w36 = w33 * w33;
+        w37 = w35 * w36;
+        w39 = q[7];
+        w40 = w39 * w0;
+        w41 = w40 * w3;
+        w42 = w41 * w7;
+        w44 = q[8];
+        w45 = w44 * w3;
+        w46 = w45 * w33;
+        w50 = umax[0];
+        w52 = q[10];
+        w59 = w14 - w6;
+        w60 = w13 * w59;
+        w61 = w60 - w12;
+        w62 = w19 - w0;
+        w63 = w18 * w62;
+        w64 = w61 + w63;
+        w65 = q[12];
+        w66 = w65 * w3;
+        w67 = w26 + w66;
+        w68 = q[13];
+        w69 = w68 * w7;
+        w70 = w67 + w69;
+        w71 = w23 * w70;
+        w72 = w64 + w71;
+        w73 = w72 * w33;
+        w74 = w37 - w73;
+        w75 = w74 + w42;
+        w76 = w75 + w46;
+        w77 = w76 / w2;
+        w78 = fabs(w77);
+        w79 = w52 * w78;
+        w80 = (w79 <= w50) ? 1.0 : 0.0;
+        w82 = (w80 > 0.5) ? w81 : 0.0;
+        w83 = (w80 > 0.5) ? 0.0 : 1.0;
+        w84 = (w83 > 0.5) ? w33 : 0.0;
+        w85 = w82 + w84;
+        out[7] = w85;
+        if (!(fabs(w85) >= MAGLEV_SIN_MIN)) {
+          status = MAGLEV_ERR_SINGULAR;
+        } else {
+          double w1;
+          double w4;
+          double w5;
+          double w8;
+          double w9;
+          double w10;
+          double w11;
+          double w15;
+          double w16;
+          double w17;
+          double w20;
+          double w21;
+          double w22;
+          double w24;
+          double w25;
+          double w27;
+          double w29;
+          double w30;
+          double w31;
+          double w32;
+          double w34;
+          double w38;
+          double w43;
+          double w47;
+          double w48;
+          double w49;
+          double w51;
+          double w53;
+          double w54;
+          double w55;
+          double w56;
+          double w57;
+          double w58;
+          double w86;
+          double w87;
+          double w88;
+          double w89;
+          double w90;
+          double w91;
+          double w92;
+          double w93;
+          double w98;
+          double w99;
+          double w100;
+          double w101;
+          double w102;
+          double w103;
+          double w104;
+          double w105;
+          double w106;
+          double w107;
+          double w108;
+          double w109;
+          double w110;
+          double w111;
+          double w112;
+          double w113;
+          double w114;
+          out[0] = w0;
+          w1 = q[0];
+          w4 = w1 * w3;
+          w5 = q[1];
+          w8 = w5 * w7;
+          w9 = w4 + w8;
+          out[1] = w9;
+          w10 = q[11];
+          w11 = q[9];
+          w15 = w6 - w14;
+          w16 = w13 * w15;
+          w17 = w12 + w16;
+          w20 = w0 - w19;
+          w21 = w18 * w20;
+          w22 = w17 + w21;
+          w24 = q[4];
+          w25 = w24 * w3;
+          w27 = w25 - w26;
+          w29 = w28 * w7;
+          w30 = w27 + w29;
+          w31 = w23 * w30;
+          w32 = w22 + w31;
+          w34 = w32 * w33;
+          w38 = w34 + w37;
+          w43 = w38 + w42;
+          w47 = w43 + w46;
+          w48 = w11 * w47;
+          w49 = w48 / w2;
+          w51 = -w50;
+          w53 = w52 * w47;
+          w54 = w53 / w2;
+          w55 = (w51 > w54) ? w51 : w54;
+          w56 = (w50 < w55) ? w50 : w55;
+          w57 = w49 + w56;
+          w58 = w10 * w57;
+          w86 = w58 / w85;
+          w87 = q[14];
+          w88 = w87 * w0;
+          w89 = w88 * w2;
+          w90 = w89 * w7;
+          w91 = w0 * w2;
+          w92 = w91 * w7;
+          w93 = w90 - w92;
+          w98 = w93 / w97;
+          w99 = w86 + w98;
+          w100 = q[16];
+          w101 = w100 * w2;
+          w102 = w99 + w101;
+          w103 = q[17];
+          w104 = w103 * w2;
+          w105 = w102 + w104;
+          w106 = q[18];
+          w107 = w106 * w32;
+          w108 = w107 / w2;
+          w109 = w105 + w108;
+          w110 = q[19];
+          w111 = w110 * w0;
+          w112 = w111 * w33;
+          w113 = w112 / w2;
+          w114 = w109 + w113;
+          out[2] = w114;
+          out[3] = w56;
+          status = MAGLEV_OK;
+        }
+      }
+    }
+  }
+  return status;
+}
+
+/* stage_linearizing (nominal: plant_ctrl = plant) */
+static void maglev_sim_pre_linearizing_nom(const double *plant, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
+  double w12;
+  w0 = plant[0];
+  w1 = plant[1];
+  w2 = plant[2];
+  w2 = w2 * w2;
+  w3 = w1 * w2;
+  w4 = w0 / w3;
+  out[0] = w4;
+  w5 = plant[4];
+  w6 = plant[3];
+  w7 = w5 * w6;
+  w8 = plant[5];
+  w7 = w7 * w8;
+  w7 = w7 / w1;
+  w9 = -w7;
+  out[1] = w9;
+  w9 = gains[0];
+  w9 = -w9;
+  out[2] = w9;
+  w9 = gains[1];
+  w9 = -w9;
+  out[3] = w9;
+  w9 = gains[2];
+  w9 = -w9;
+  out[4] = w9;
+  w9 = w0 + w0;
+  w3 = w9 / w3;
+  out[5] = w3;
+  w3 = plant[7];
+  w3 = w9 * w3;
+  w10 = plant[6];
+  w11 = w1 * w10;
+  w11 = w11 * w2;
+  w3 = w3 / w11;
+  out[6] = w3;
+  w3 = (-0.5);
+  w12 = w3 * w1;
+  w12 = w12 * w10;
+  w12 = w12 * w2;
+  w12 = w12 / w0;
+  out[7] = w12;
+  w12 = 0.5;
+  w12 = w12 * w1;
+  w1 = w12 * w10;
+  w1 = w1 * w2;
+  w1 = w1 / w0;
+  out[8] = w1;
+  w10 = 1.0 / w10;
+  out[9] = w10;
+  w4 = -w4;
+  out[10] = w4;
+  out[11] = w7;
+  w12 = w12 * w2;
+  w12 = w12 / w0;
+  out[12] = w12;
+  w3 = w3 * w5;
+  w3 = w3 * w6;
+  w3 = w3 * w8;
+  w3 = w3 * w2;
+  w3 = w3 / w0;
+  out[13] = w3;
+  w9 = w9 / w11;
+  out[14] = w9;
+}
+
+MAGLEV_SIM_INLINE int maglev_sim_stage_linearizing_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w6;
+  double w29;
+  int status;
+  w6 = x[0];
+  w29 = sin(w6);
+  out[4] = w29;
+  if (isnan(w29) != 0) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else {
+    double w2;
+    double w92;
+    double w93;
+    double w94;
+    double w95;
+    double w96;
+    double w97;
+    w2 = x[2];
+    w92 = q[14];
+    w93 = w92 * w2;
+    w94 = 1e-06;
+    w95 = fabs(w29);
+    w96 = (w94 > w95) ? w94 : w95;
+    w97 = w93 / w96;
+    out[6] = w97;
+    if (!(fabs(w97) >= MAGLEV_P_MIN)) {
+      status = MAGLEV_ERR_LOW_GAIN;
+    } else {
+      double w0;
+      double w3;
+      double w5;
+      double w7;
+      double w12;
+      double w13;
+      double w14;
+      double w18;
+      double w19;
+      double w23;
+      double w24;
+      double w31;
+      double w32;
+      double w33;
+      double w35;
+      double w36;
+      double w37;
+      double w38;
+      double w40;
+      double w41;
+      double w42;
+      double w46;
+      double w48;
       double w55;
       double w56;
       double w57;
@@ -333,1339 +2207,145 @@ MAGLEV_SIM_INLINE int maglev_sim_stage_nested(const double *x, const double *ref
       double w79;
       double w80;
       double w81;
-      double w82;
-      double w83;
-      double w84;
-      double w85;
       w0 = x[1];
-      out[0] = w0;
-      w1 = q[0];
       w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[21];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = q[15];
-      w20 = q[13];
-      w21 = q[12];
-      w22 = q[11];
-      w23 = q[10];
-      w24 = q[3];
-      w25 = ref[1];
-      w26 = w0 - w25;
-      w27 = w24 * w26;
-      w28 = q[6];
-      w29 = q[4];
-      w30 = w29 * w3;
-      w31 = w30 / w7;
-      w32 = ref[2];
-      w33 = w31 - w32;
-      w34 = q[5];
-      w35 = w34 * w10;
-      w36 = w33 + w35;
-      w37 = w28 * w36;
-      w38 = w27 + w37;
-      w39 = q[9];
-      w40 = q[8];
-      w41 = ref[0];
-      w42 = w5 - w41;
-      w43 = w42 + w37;
-      w44 = q[7];
-      w45 = w44 * w26;
-      w46 = w43 + w45;
-      w47 = (w40 > w46) ? w40 : w46;
-      w48 = (w39 < w47) ? w39 : w47;
-      w49 = w38 + w48;
-      w50 = w23 * w49;
-      w51 = (w22 > w50) ? w22 : w50;
-      w52 = (w21 < w51) ? w21 : w51;
-      w53 = w20 * w52;
-      w54 = q[14];
-      w55 = w54 * w36;
-      w56 = w53 + w55;
-      w57 = w19 * w56;
-      w58 = w18 + w57;
-      w59 = q[20];
-      w60 = q[16];
-      w61 = w60 * w0;
-      w62 = q[17];
-      w63 = w62 * w3;
-      w64 = w63 * w10;
-      w65 = q[18];
-      w66 = w7 * w7;
-      w67 = w65 * w66;
-      w68 = w64 + w67;
-      w69 = w61 * w68;
-      w70 = q[19];
-      w71 = w70 * w3;
-      w72 = w71 * w6;
-      w73 = w69 + w72;
-      w74 = w59 * w73;
-      w75 = w7 * w6;
-      w76 = w74 / w75;
-      w77 = w58 + w76;
-      w78 = w17 * w77;
-      w79 = w78 / w2;
-      w80 = (w15 > w79) ? w15 : w79;
-      w81 = (w14 < w80) ? w14 : w80;
-      w82 = w13 * w81;
-      w83 = q[22];
-      w84 = w83 * w2;
-      w85 = w82 + w84;
-      out[2] = w85;
-      out[3] = w81;
-      status = MAGLEV_OK;
-    }
-  }
-  return status;
-}
-
-/* stage_nested (nominal: plant_ctrl = plant) */
-static void maglev_sim_pre_nested_nom(const double *plant, const double *gains, double *out)
-{
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
-  double w6;
-  double w7;
-  double w8;
-  double w9;
-  w0 = plant[0];
-  w1 = plant[1];
-  w2 = plant[2];
-  w2 = w2 * w2;
-  w3 = w1 * w2;
-  w3 = w0 / w3;
-  out[0] = w3;
-  w3 = plant[4];
-  w4 = plant[3];
-  w3 = w3 * w4;
-  w4 = plant[5];
-  w3 = w3 * w4;
-  w4 = w3 / w1;
-  w4 = -w4;
-  out[1] = w4;
-  w4 = 0.5;
-  w4 = w4 * w1;
-  w5 = plant[6];
-  w4 = w4 * w5;
-  w4 = w4 * w2;
-  w4 = w4 / w0;
-  out[2] = w4;
-  w4 = gains[3];
-  w6 = 1.0 / w4;
-  out[3] = w6;
-  w6 = w4 * w4;
-  w7 = 1.0 / w6;
-  out[4] = w7;
-  w7 = 2.0;
-  w7 = w7 / w4;
-  out[5] = w7;
-  w7 = gains[2];
-  w8 = -w7;
-  out[6] = w8;
-  out[7] = w7;
-  w7 = gains[0];
-  w8 = 1.0 / w7;
-  out[8] = w8;
-  w8 = gains[1];
-  w9 = -w8;
-  out[9] = w9;
-  out[10] = w8;
-  w7 = -w7;
-  out[11] = w7;
-  w7 = (-1.0);
-  w8 = w7 / w6;
-  out[12] = w8;
-  w6 = w6 * w4;
-  out[13] = w6;
-  w6 = -w5;
-  out[14] = w6;
-  w6 = w0 + w0;
-  out[15] = w6;
-  w3 = w3 * w2;
-  w3 = -w3;
-  out[16] = w3;
-  w3 = (-2.0);
-  w3 = w3 * w0;
-  w0 = plant[7];
-  w3 = w3 * w0;
-  out[17] = w3;
-  w1 = w1 * w5;
-  w1 = w1 * w2;
-  w7 = w7 / w1;
-  out[18] = w7;
-  w7 = 1.0 / w5;
-  out[19] = w7;
-  w0 = w0 / w5;
-  w0 = -w0;
-  out[20] = w0;
-  w6 = w6 / w1;
-  out[21] = w6;
-}
-
-MAGLEV_SIM_INLINE int maglev_sim_stage_nested_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
-{
-  double w5;
-  double w6;
-  int status;
-  w5 = x[0];
-  w6 = sin(w5);
-  out[4] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
-  } else {
-    double w2;
-    double w7;
-    double w81;
-    double w82;
-    double w83;
-    w2 = x[2];
-    w7 = w6 * w6;
-    w81 = q[21];
-    w82 = w81 * w2;
-    w83 = w82 / w7;
-    out[5] = w83;
-    if (!(fabs(w83) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      double w76;
-      double w77;
-      double w78;
-      double w79;
-      double w80;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[19];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = q[13];
-      w20 = q[11];
-      w21 = q[10];
-      w22 = q[9];
-      w23 = q[8];
-      w24 = q[3];
-      w25 = ref[1];
-      w26 = w0 - w25;
-      w27 = w24 * w26;
-      w28 = q[4];
-      w29 = ref[2];
-      w30 = w8 - w29;
-      w31 = w30 + w11;
-      w32 = w28 * w31;
-      w33 = w27 + w32;
-      w34 = q[7];
-      w35 = q[6];
-      w36 = ref[0];
-      w37 = w5 - w36;
-      w38 = w37 + w32;
-      w39 = q[5];
-      w40 = w39 * w26;
-      w41 = w38 + w40;
-      w42 = (w35 > w41) ? w35 : w41;
-      w43 = (w34 < w42) ? w34 : w42;
-      w44 = w33 + w43;
-      w45 = w23 * w44;
-      w46 = (w22 > w45) ? w22 : w45;
-      w47 = (w21 < w46) ? w21 : w46;
-      w48 = w20 * w47;
-      w49 = q[12];
-      w50 = w49 * w31;
-      w51 = w48 + w50;
-      w52 = w19 * w51;
-      w53 = w18 + w52;
-      w54 = q[18];
-      w55 = q[14];
-      w56 = w55 * w0;
-      w57 = q[15];
-      w58 = w57 * w3;
-      w59 = w58 * w10;
-      w60 = q[16];
-      w61 = w7 * w7;
-      w62 = w60 * w61;
-      w63 = w59 + w62;
-      w64 = w56 * w63;
-      w65 = q[17];
-      w66 = w65 * w3;
-      w67 = w66 * w6;
-      w68 = w64 + w67;
-      w69 = w54 * w68;
-      w70 = w7 * w6;
-      w71 = w69 / w70;
-      w72 = w53 + w71;
-      w73 = w17 * w72;
-      w74 = w73 / w2;
-      w75 = (w15 > w74) ? w15 : w74;
-      w76 = (w14 < w75) ? w14 : w75;
-      w77 = w13 * w76;
-      w78 = q[20];
-      w79 = w78 * w2;
-      w80 = w77 + w79;
-      out[2] = w80;
-      out[3] = w76;
-      status = MAGLEV_OK;
-    }
-  }
-  return status;
-}
-
-/* stage_sliding */
-static void maglev_sim_pre_sliding(const double *plant, const double *plant_ctrl, const double *gains, double *out)
-{
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
-  double w6;
-  double w7;
-  w0 = plant[0];
-  w1 = plant[1];
-  w2 = plant[2];
-  w2 = w2 * w2;
-  w2 = w1 * w2;
-  w0 = w0 / w2;
-  out[0] = w0;
-  w0 = plant[4];
-  w2 = plant[3];
-  w0 = w0 * w2;
-  w2 = plant[5];
-  w0 = w0 * w2;
-  w0 = w0 / w1;
-  w0 = -w0;
-  out[1] = w0;
-  w0 = 0.5;
-  w1 = plant_ctrl[1];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[6];
-  w0 = w0 * w2;
-  w3 = plant_ctrl[2];
-  w3 = w3 * w3;
-  w0 = w0 * w3;
-  w4 = plant_ctrl[0];
-  w0 = w0 / w4;
-  out[2] = w0;
-  w0 = gains[1];
-  out[3] = w0;
-  w5 = gains[2];
-  out[4] = w5;
-  w6 = w1 * w3;
-  w6 = w4 / w6;
-  out[5] = w6;
-  w6 = plant_ctrl[4];
-  w7 = plant_ctrl[3];
-  w6 = w6 * w7;
-  w7 = plant_ctrl[5];
-  w6 = w6 * w7;
-  w7 = w6 / w1;
-  w7 = -w7;
-  out[6] = w7;
-  w7 = gains[0];
-  w7 = -w7;
-  out[7] = w7;
-  w0 = -w0;
-  out[8] = w0;
-  w5 = -w5;
-  out[9] = w5;
-  w5 = -w2;
-  out[10] = w5;
-  w5 = w4 + w4;
-  out[11] = w5;
-  w6 = w6 * w3;
-  w6 = -w6;
-  out[12] = w6;
-  w6 = (-2.0);
-  w6 = w6 * w4;
-  w4 = plant_ctrl[7];
-  w6 = w6 * w4;
-  out[13] = w6;
-  w6 = (-1.0);
-  w1 = w1 * w2;
-  w1 = w1 * w3;
-  w6 = w6 / w1;
-  out[14] = w6;
-  w6 = plant[6];
-  w3 = 1.0 / w6;
-  out[15] = w3;
-  w3 = plant[7];
-  w3 = w3 / w6;
-  w3 = -w3;
-  out[16] = w3;
-  w5 = w5 / w1;
-  out[17] = w5;
-}
-
-MAGLEV_SIM_INLINE int maglev_sim_stage_sliding(const double *x, const double *ref, const double *umax, const double *q, double *out)
-{
-  double w5;
-  double w6;
-  int status;
-  w5 = x[0];
-  w6 = sin(w5);
-  out[4] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
-  } else {
-    double w2;
-    double w7;
-    double w76;
-    double w77;
-    double w78;
-    w2 = x[2];
-    w7 = w6 * w6;
-    w76 = q[17];
-    w77 = w76 * w2;
-    w78 = w77 / w7;
-    out[5] = w78;
-    if (!(fabs(w78) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[15];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = q[7];
-      w20 = q[3];
-      w21 = ref[0];
-      w22 = w5 - w21;
-      w23 = w20 * w22;
+      w5 = q[1];
+      w7 = cos(w6);
+      w12 = ref[3];
+      w13 = q[2];
+      w14 = ref[0];
+      w18 = q[3];
+      w19 = ref[1];
+      w23 = q[4];
       w24 = ref[2];
-      w25 = w23 - w24;
-      w26 = q[4];
-      w27 = ref[1];
-      w28 = w0 - w27;
-      w29 = w26 * w28;
-      w30 = w25 + w29;
-      w31 = q[5];
-      w32 = w31 * w3;
-      w33 = w32 / w7;
-      w34 = w30 + w33;
-      w35 = q[6];
-      w36 = w35 * w10;
-      w37 = w34 + w36;
-      w38 = (w37 < 0.0) ? -1.0 : ((w37 > 0.0) ? 1.0 : 0.0);
-      w39 = w19 * w38;
-      w40 = w18 + w39;
-      w41 = q[8];
-      w42 = w41 * w28;
-      w43 = w40 + w42;
-      w44 = q[9];
-      w45 = w33 - w24;
-      w46 = w45 + w36;
-      w47 = w44 * w46;
-      w48 = w43 + w47;
-      w49 = q[14];
-      w50 = q[10];
-      w51 = w50 * w0;
-      w52 = q[11];
-      w53 = w52 * w3;
-      w54 = w53 * w10;
-      w55 = q[12];
-      w56 = w7 * w7;
-      w57 = w55 * w56;
-      w58 = w54 + w57;
-      w59 = w51 * w58;
-      w60 = q[13];
-      w61 = w60 * w3;
-      w62 = w61 * w6;
-      w63 = w59 + w62;
-      w64 = w49 * w63;
-      w65 = w7 * w6;
-      w66 = w64 / w65;
-      w67 = w48 + w66;
-      w68 = w17 * w67;
-      w69 = w68 / w2;
-      w70 = (w15 > w69) ? w15 : w69;
-      w71 = (w14 < w70) ? w14 : w70;
-      w72 = w13 * w71;
-      w73 = q[16];
-      w74 = w73 * w2;
-      w75 = w72 + w74;
-      out[2] = w75;
-      out[3] = w71;
-      status = MAGLEV_OK;
-    }
-  }
-  return status;
-}
-
-/* stage_sliding (nominal: plant_ctrl = plant) */
-static void maglev_sim_pre_sliding_nom(const double *plant, const double *gains, double *out)
-{
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
-  double w6;
-  double w7;
-  w0 = plant[0];
-  w1 = plant[1];
-  w2 = plant[2];
-  w2 = w2 * w2;
-  w3 = w1 * w2;
-  w3 = w0 / w3;
-  out[0] = w3;
-  w3 = plant[4];
-  w4 = plant[3];
-  w3 = w3 * w4;
-  w4 = plant[5];
-  w3 = w3 * w4;
-  w4 = w3 / w1;
-  w4 = -w4;
-  out[1] = w4;
-  w4 = 0.5;
-  w4 = w4 * w1;
-  w5 = plant[6];
-  w4 = w4 * w5;
-  w4 = w4 * w2;
-  w4 = w4 / w0;
-  out[2] = w4;
-  w4 = gains[1];
-  out[3] = w4;
-  w6 = gains[2];
-  out[4] = w6;
-  w7 = gains[0];
-  w7 = -w7;
-  out[5] = w7;
-  w4 = -w4;
-  out[6] = w4;
-  w6 = -w6;
-  out[7] = w6;
-  w6 = -w5;
-  out[8] = w6;
-  w6 = w0 + w0;
-  out[9] = w6;
-  w3 = w3 * w2;
-  w3 = -w3;
-  out[10] = w3;
-  w3 = (-2.0);
-  w3 = w3 * w0;
-  w0 = plant[7];
-  w3 = w3 * w0;
-  out[11] = w3;
-  w3 = (-1.0);
-  w1 = w1 * w5;
-  w1 = w1 * w2;
-  w3 = w3 / w1;
-  out[12] = w3;
-  w3 = 1.0 / w5;
-  out[13] = w3;
-  w0 = w0 / w5;
-  w0 = -w0;
-  out[14] = w0;
-  w6 = w6 / w1;
-  out[15] = w6;
-}
-
-MAGLEV_SIM_INLINE int maglev_sim_stage_sliding_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
-{
-  double w5;
-  double w6;
-  int status;
-  w5 = x[0];
-  w6 = sin(w5);
-  out[4] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
-  } else {
-    double w2;
-    double w7;
-    double w71;
-    double w72;
-    double w73;
-    w2 = x[2];
-    w7 = w6 * w6;
-    w71 = q[15];
-    w72 = w71 * w2;
-    w73 = w72 / w7;
-    out[5] = w73;
-    if (!(fabs(w73) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[13];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = q[5];
-      w20 = q[3];
-      w21 = ref[0];
-      w22 = w5 - w21;
-      w23 = w20 * w22;
-      w24 = ref[2];
-      w25 = w23 - w24;
-      w26 = q[4];
-      w27 = ref[1];
-      w28 = w0 - w27;
-      w29 = w26 * w28;
-      w30 = w25 + w29;
-      w31 = w30 + w8;
-      w32 = w31 + w11;
-      w33 = (w32 < 0.0) ? -1.0 : ((w32 > 0.0) ? 1.0 : 0.0);
-      w34 = w19 * w33;
-      w35 = w18 + w34;
-      w36 = q[6];
-      w37 = w36 * w28;
-      w38 = w35 + w37;
-      w39 = q[7];
-      w40 = w8 - w24;
-      w41 = w40 + w11;
-      w42 = w39 * w41;
-      w43 = w38 + w42;
-      w44 = q[12];
-      w45 = q[8];
-      w46 = w45 * w0;
-      w47 = q[9];
-      w48 = w47 * w3;
-      w49 = w48 * w10;
-      w50 = q[10];
-      w51 = w7 * w7;
-      w52 = w50 * w51;
-      w53 = w49 + w52;
-      w54 = w46 * w53;
-      w55 = q[11];
-      w56 = w55 * w3;
-      w57 = w56 * w6;
-      w58 = w54 + w57;
-      w59 = w44 * w58;
-      w60 = w7 * w6;
-      w61 = w59 / w60;
-      w62 = w43 + w61;
-      w63 = w17 * w62;
-      w64 = w63 / w2;
-      w65 = (w15 > w64) ? w15 : w64;
-      w66 = (w14 < w65) ? w14 : w65;
-      w67 = w13 * w66;
-      w68 = q[14];
-      w69 = w68 * w2;
-      w70 = w67 + w69;
-      out[2] = w70;
-      out[3] = w66;
-      status = MAGLEV_OK;
-    }
-  }
-  return status;
-}
-
-/* stage_linearizing */
-static void maglev_sim_pre_linearizing(const double *plant, const double *plant_ctrl, const double *gains, double *out)
-{
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
-  w0 = plant[0];
-  w1 = plant[1];
-  w2 = plant[2];
-  w2 = w2 * w2;
-  w2 = w1 * w2;
-  w0 = w0 / w2;
-  out[0] = w0;
-  w0 = plant[4];
-  w2 = plant[3];
-  w0 = w0 * w2;
-  w2 = plant[5];
-  w0 = w0 * w2;
-  w0 = w0 / w1;
-  w0 = -w0;
-  out[1] = w0;
-  w0 = 0.5;
-  w1 = plant_ctrl[1];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[6];
-  w0 = w0 * w2;
-  w3 = plant_ctrl[2];
-  w3 = w3 * w3;
-  w0 = w0 * w3;
-  w4 = plant_ctrl[0];
-  w0 = w0 / w4;
-  out[2] = w0;
-  w0 = gains[0];
-  w0 = -w0;
-  out[3] = w0;
-  w0 = gains[1];
-  w0 = -w0;
-  out[4] = w0;
-  w0 = w1 * w3;
-  w0 = w4 / w0;
-  out[5] = w0;
-  w0 = plant_ctrl[4];
-  w5 = plant_ctrl[3];
-  w0 = w0 * w5;
-  w5 = plant_ctrl[5];
-  w0 = w0 * w5;
-  w5 = w0 / w1;
-  w5 = -w5;
-  out[6] = w5;
-  w5 = gains[2];
-  w5 = -w5;
-  out[7] = w5;
-  w5 = -w2;
-  out[8] = w5;
-  w5 = w4 + w4;
-  out[9] = w5;
-  w0 = w0 * w3;
-  w0 = -w0;
-  out[10] = w0;
-  w0 = (-2.0);
-  w0 = w0 * w4;
-  w4 = plant_ctrl[7];
-  w0 = w0 * w4;
-  out[11] = w0;
-  w0 = (-1.0);
-  w1 = w1 * w2;
-  w1 = w1 * w3;
-  w0 = w0 / w1;
-  out[12] = w0;
-  w0 = plant[6];
-  w3 = 1.0 / w0;
-  out[13] = w3;
-  w3 = plant[7];
-  w3 = w3 / w0;
-  w3 = -w3;
-  out[14] = w3;
-  w5 = w5 / w1;
-  out[15] = w5;
-}
-
-MAGLEV_SIM_INLINE int maglev_sim_stage_linearizing(const double *x, const double *ref, const double *umax, const double *q, double *out)
-{
-  double w5;
-  double w6;
-  int status;
-  w5 = x[0];
-  w6 = sin(w5);
-  out[4] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
-  } else {
-    double w2;
-    double w7;
-    double w67;
-    double w68;
-    double w69;
-    w2 = x[2];
-    w7 = w6 * w6;
-    w67 = q[15];
-    w68 = w67 * w2;
-    w69 = w68 / w7;
-    out[5] = w69;
-    if (!(fabs(w69) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[13];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = q[3];
-      w20 = ref[0];
-      w21 = w5 - w20;
-      w22 = w19 * w21;
-      w23 = w18 + w22;
-      w24 = q[4];
-      w25 = ref[1];
-      w26 = w0 - w25;
-      w27 = w24 * w26;
-      w28 = w23 + w27;
-      w29 = q[7];
-      w30 = q[5];
-      w31 = w30 * w3;
-      w32 = w31 / w7;
-      w33 = ref[2];
-      w34 = w32 - w33;
-      w35 = q[6];
-      w36 = w35 * w10;
-      w37 = w34 + w36;
-      w38 = w29 * w37;
-      w39 = w28 + w38;
-      w40 = q[12];
-      w41 = q[8];
-      w42 = w41 * w0;
-      w43 = q[9];
-      w44 = w43 * w3;
-      w45 = w44 * w10;
-      w46 = q[10];
-      w47 = w7 * w7;
-      w48 = w46 * w47;
-      w49 = w45 + w48;
-      w50 = w42 * w49;
-      w51 = q[11];
-      w52 = w51 * w3;
-      w53 = w52 * w6;
-      w54 = w50 + w53;
-      w55 = w40 * w54;
-      w56 = w7 * w6;
-      w57 = w55 / w56;
-      w58 = w39 + w57;
-      w59 = w17 * w58;
-      w60 = w59 / w2;
-      w61 = (w15 > w60) ? w15 : w60;
-      w62 = (w14 < w61) ? w14 : w61;
-      w63 = w13 * w62;
-      w64 = q[14];
-      w65 = w64 * w2;
+      w31 = w5 * w0;
+      w32 = w29 * w29;
+      w33 = w31 * w32;
+      w35 = q[5];
+      w36 = w35 * w0;
+      w37 = w36 * w3;
+      w38 = w37 * w7;
+      w40 = q[6];
+      w41 = w40 * w3;
+      w42 = w41 * w29;
+      w46 = umax[0];
+      w48 = q[8];
+      w55 = w14 - w6;
+      w56 = w13 * w55;
+      w57 = w56 - w12;
+      w58 = w19 - w0;
+      w59 = w18 * w58;
+      w60 = w57 + w59;
+      w61 = q[10];
+      w62 = w61 * w3;
+      w63 = w24 + w62;
+      w64 = q[11];
+      w65 = w64 * w7;
       w66 = w63 + w65;
-      out[2] = w66;
-      out[3] = w62;
-      status = MAGLEV_OK;
-    }
-  }
-  return status;
-}
-
-/* stage_linearizing (nominal: plant_ctrl = plant) */
-static void maglev_sim_pre_linearizing_nom(const double *plant, const double *gains, double *out)
-{
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
-  w0 = plant[0];
-  w1 = plant[1];
-  w2 = plant[2];
-  w2 = w2 * w2;
-  w3 = w1 * w2;
-  w3 = w0 / w3;
-  out[0] = w3;
-  w3 = plant[4];
-  w4 = plant[3];
-  w3 = w3 * w4;
-  w4 = plant[5];
-  w3 = w3 * w4;
-  w4 = w3 / w1;
-  w4 = -w4;
-  out[1] = w4;
-  w4 = 0.5;
-  w4 = w4 * w1;
-  w5 = plant[6];
-  w4 = w4 * w5;
-  w4 = w4 * w2;
-  w4 = w4 / w0;
-  out[2] = w4;
-  w4 = gains[0];
-  w4 = -w4;
-  out[3] = w4;
-  w4 = gains[1];
-  w4 = -w4;
-  out[4] = w4;
-  w4 = gains[2];
-  w4 = -w4;
-  out[5] = w4;
-  w4 = -w5;
-  out[6] = w4;
-  w4 = w0 + w0;
-  out[7] = w4;
-  w3 = w3 * w2;
-  w3 = -w3;
-  out[8] = w3;
-  w3 = (-2.0);
-  w3 = w3 * w0;
-  w0 = plant[7];
-  w3 = w3 * w0;
-  out[9] = w3;
-  w3 = (-1.0);
-  w1 = w1 * w5;
-  w1 = w1 * w2;
-  w3 = w3 / w1;
-  out[10] = w3;
-  w3 = 1.0 / w5;
-  out[11] = w3;
-  w0 = w0 / w5;
-  w0 = -w0;
-  out[12] = w0;
-  w4 = w4 / w1;
-  out[13] = w4;
-}
-
-MAGLEV_SIM_INLINE int maglev_sim_stage_linearizing_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
-{
-  double w5;
-  double w6;
-  int status;
-  w5 = x[0];
-  w6 = sin(w5);
-  out[4] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
-  } else {
-    double w2;
-    double w7;
-    double w62;
-    double w63;
-    double w64;
-    w2 = x[2];
-    w7 = w6 * w6;
-    w62 = q[13];
-    w63 = w62 * w2;
-    w64 = w63 / w7;
-    out[5] = w64;
-    if (!(fabs(w64) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[11];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = q[3];
-      w20 = ref[0];
-      w21 = w5 - w20;
-      w22 = w19 * w21;
-      w23 = w18 + w22;
-      w24 = q[4];
-      w25 = ref[1];
-      w26 = w0 - w25;
-      w27 = w24 * w26;
-      w28 = w23 + w27;
-      w29 = q[5];
-      w30 = ref[2];
-      w31 = w8 - w30;
-      w32 = w31 + w11;
-      w33 = w29 * w32;
-      w34 = w28 + w33;
-      w35 = q[10];
-      w36 = q[6];
-      w37 = w36 * w0;
-      w38 = q[7];
-      w39 = w38 * w3;
-      w40 = w39 * w10;
-      w41 = q[8];
-      w42 = w7 * w7;
-      w43 = w41 * w42;
-      w44 = w40 + w43;
-      w45 = w37 * w44;
-      w46 = q[9];
-      w47 = w46 * w3;
-      w48 = w47 * w6;
-      w49 = w45 + w48;
-      w50 = w35 * w49;
-      w51 = w7 * w6;
-      w52 = w50 / w51;
-      w53 = w34 + w52;
-      w54 = w17 * w53;
-      w55 = w54 / w2;
-      w56 = (w15 > w55) ? w15 : w55;
-      w57 = (w14 < w56) ? w14 : w56;
-      w58 = w13 * w57;
-      w59 = q[12];
-      w60 = w59 * w2;
-      w61 = w58 + w60;
-      out[2] = w61;
-      out[3] = w57;
-      status = MAGLEV_OK;
+      w67 = w23 * w66;
+      w68 = w60 + w67;
+      w69 = w68 * w29;
+      w70 = w33 - w69;
+      w71 = w70 + w38;
+      w72 = w71 + w42;
+      w73 = w72 / w2;
+      w74 = fabs(w73);
+      w75 = w48 * w74;
+      w76 = (w75 <= w46) ? 1.0 : 0.0;
+      w77 = 1.0;
+      w78 = (w76 > 0.5) ? w77 : 0.0;
+      w79 = (w76 > 0.5) ? 0.0 : 1.0;
+      w80 = (w79 > 0.5) ? w29 : 0.0;
+      w81 = w78 + w80;
+      out[7] = w81;
+      if (!(fabs(w81) >= MAGLEV_SIN_MIN)) {
+        status = MAGLEV_ERR_SINGULAR;
+      } else {
+        double w1;
+        double w4;
+        double w8;
+        double w9;
+        double w10;
+        double w11;
+        double w15;
+        double w16;
+        double w17;
+        double w20;
+        double w21;
+        double w22;
+        double w25;
+        double w26;
+        double w27;
+        double w28;
+        double w30;
+        double w34;
+        double w39;
+        double w43;
+        double w44;
+        double w45;
+        double w47;
+        double w49;
+        double w50;
+        double w51;
+        double w52;
+        double w53;
+        double w54;
+        double w82;
+        double w83;
+        double w84;
+        double w85;
+        double w86;
+        double w87;
+        double w88;
+        double w89;
+        double w90;
+        double w91;
+        out[0] = w0;
+        w1 = q[0];
+        w4 = w1 * w3;
+        w8 = w5 * w7;
+        w9 = w4 + w8;
+        out[1] = w9;
+        w10 = q[9];
+        w11 = q[7];
+        w15 = w6 - w14;
+        w16 = w13 * w15;
+        w17 = w12 + w16;
+        w20 = w0 - w19;
+        w21 = w18 * w20;
+        w22 = w17 + w21;
+        w25 = w4 - w24;
+        w26 = w25 + w8;
+        w27 = w23 * w26;
+        w28 = w22 + w27;
+        w30 = w28 * w29;
+        w34 = w30 + w33;
+        w39 = w34 + w38;
+        w43 = w39 + w42;
+        w44 = w11 * w43;
+        w45 = w44 / w2;
+        w47 = -w46;
+        w49 = w48 * w43;
+        w50 = w49 / w2;
+        w51 = (w47 > w50) ? w47 : w50;
+        w52 = (w46 < w51) ? w46 : w51;
+        w53 = w45 + w52;
+        w54 = w10 * w53;
+        w82 = w54 / w81;
+        w83 = q[12];
+        w84 = w83 * w28;
+        w85 = w84 / w2;
+        w86 = w82 + w85;
+        w87 = q[13];
+        w88 = w87 * w0;
+        w89 = w88 * w29;
+        w90 = w89 / w2;
+        w91 = w86 + w90;
+        out[2] = w91;
+        out[3] = w52;
+        out[5] = w77;
+        status = MAGLEV_OK;
+      }
     }
   }
   return status;
@@ -1758,178 +2438,200 @@ static void maglev_sim_pre_lqr(const double *plant, const double *plant_ctrl, co
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_lqr(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w5;
   double w6;
+  double w23;
   int status;
-  w5 = x[0];
-  w6 = sin(w5);
-  out[4] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = x[0];
+  w23 = sin(w6);
+  out[4] = w23;
+  if (isnan(w23) != 0) {
+    status = MAGLEV_ERR_NONFINITE;
   } else {
-    double w2;
-    double w7;
-    double w76;
-    double w77;
-    double w78;
-    w2 = x[2];
-    w7 = w6 * w6;
-    w76 = q[16];
-    w77 = w76 * w2;
-    w78 = w77 / w7;
-    out[5] = w78;
-    if (!(fabs(w78) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
+    out[5] = w23;
+    if (!(fabs(w23) >= MAGLEV_SIN_MIN)) {
+      status = MAGLEV_ERR_SINGULAR;
     } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[14];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = ref[0];
-      w18 = w5 - w17;
-      w19 = w16 * w18;
-      w20 = q[3];
-      w21 = ref[1];
-      w22 = w0 - w21;
-      w23 = w20 * w22;
-      w24 = w19 + w23;
-      w25 = q[7];
-      w26 = q[6];
-      w27 = q[4];
-      w28 = ref[2];
-      w29 = w27 * w28;
-      w30 = q[5];
-      w31 = cos(w17);
-      w32 = w30 * w31;
-      w33 = w29 + w32;
-      w34 = sqrt(w33);
-      w35 = w26 * w34;
-      w36 = sin(w17);
-      w37 = fabs(w36);
-      w38 = w35 * w37;
-      w39 = w2 + w38;
-      w40 = w25 * w39;
-      w41 = w24 + w40;
-      w42 = q[8];
-      w43 = w42 / w34;
-      w44 = w36 * w36;
-      w45 = w43 * w44;
-      w46 = ref[3];
-      w47 = q[13];
-      w48 = q[9];
-      w49 = w48 * w21;
-      w50 = q[10];
-      w51 = w50 * w44;
-      w52 = w51 * w33;
-      w53 = w52 * w31;
-      w54 = q[11];
-      w55 = w44 * w44;
-      w56 = w54 * w55;
-      w57 = w53 + w56;
-      w58 = w49 * w57;
-      w59 = q[12];
-      w60 = w44 * w36;
-      w61 = w59 * w60;
-      w62 = w61 * w33;
-      w63 = w58 + w62;
-      w64 = w47 * w63;
-      w65 = w64 / w60;
-      w66 = w46 + w65;
-      w67 = w45 * w66;
-      w68 = w67 / w37;
-      w69 = w41 + w68;
-      w70 = (w15 > w69) ? w15 : w69;
-      w71 = (w14 < w70) ? w14 : w70;
-      w72 = w13 * w71;
-      w73 = q[15];
-      w74 = w73 * w2;
-      w75 = w72 + w74;
-      out[2] = w75;
-      out[3] = w71;
-      status = MAGLEV_OK;
+      double w2;
+      double w80;
+      double w81;
+      double w82;
+      double w83;
+      double w84;
+      double w85;
+      w2 = x[2];
+      w80 = q[16];
+      w81 = w80 * w2;
+      w82 = 1e-06;
+      w83 = fabs(w23);
+      w84 = (w82 > w83) ? w82 : w83;
+      w85 = w81 / w84;
+      out[6] = w85;
+      if (!(fabs(w85) >= MAGLEV_P_MIN)) {
+        status = MAGLEV_ERR_LOW_GAIN;
+      } else {
+        double w0;
+        double w1;
+        double w3;
+        double w4;
+        double w5;
+        double w7;
+        double w8;
+        double w9;
+        double w10;
+        double w11;
+        double w12;
+        double w13;
+        double w14;
+        double w15;
+        double w16;
+        double w17;
+        double w18;
+        double w19;
+        double w20;
+        double w21;
+        double w22;
+        double w24;
+        double w25;
+        double w26;
+        double w27;
+        double w28;
+        double w29;
+        double w30;
+        double w31;
+        double w32;
+        double w33;
+        double w34;
+        double w35;
+        double w36;
+        double w37;
+        double w38;
+        double w39;
+        double w40;
+        double w41;
+        double w42;
+        double w43;
+        double w44;
+        double w45;
+        double w46;
+        double w47;
+        double w48;
+        double w49;
+        double w50;
+        double w51;
+        double w52;
+        double w53;
+        double w54;
+        double w55;
+        double w56;
+        double w57;
+        double w58;
+        double w59;
+        double w60;
+        double w61;
+        double w62;
+        double w63;
+        double w64;
+        double w65;
+        double w66;
+        double w67;
+        double w68;
+        double w69;
+        double w70;
+        double w71;
+        double w72;
+        double w73;
+        double w74;
+        double w75;
+        double w76;
+        double w77;
+        double w78;
+        double w79;
+        double w86;
+        w0 = x[1];
+        out[0] = w0;
+        w1 = q[0];
+        w3 = w2 * w2;
+        w4 = w1 * w3;
+        w5 = q[1];
+        w7 = cos(w6);
+        w8 = w5 * w7;
+        w9 = w4 + w8;
+        out[1] = w9;
+        w10 = q[14];
+        w11 = umax[0];
+        w12 = -w11;
+        w13 = q[2];
+        w14 = ref[0];
+        w15 = w6 - w14;
+        w16 = w13 * w15;
+        w17 = q[3];
+        w18 = ref[1];
+        w19 = w0 - w18;
+        w20 = w17 * w19;
+        w21 = w16 + w20;
+        w22 = q[7];
+        w24 = w2 * w23;
+        w25 = q[6];
+        w26 = q[4];
+        w27 = ref[2];
+        w28 = w26 * w27;
+        w29 = q[5];
+        w30 = cos(w14);
+        w31 = w29 * w30;
+        w32 = w28 + w31;
+        w33 = sqrt(w32);
+        w34 = w25 * w33;
+        w35 = sin(w14);
+        w36 = fabs(w35);
+        w37 = w34 * w36;
+        w38 = w24 + w37;
+        w39 = w22 * w38;
+        w40 = w21 + w39;
+        w41 = q[8];
+        w42 = w41 / w33;
+        w43 = w35 * w35;
+        w44 = w42 * w43;
+        w45 = ref[3];
+        w46 = q[13];
+        w47 = q[9];
+        w48 = w47 * w18;
+        w49 = q[10];
+        w50 = w49 * w43;
+        w51 = w50 * w32;
+        w52 = w51 * w30;
+        w53 = q[11];
+        w54 = w43 * w43;
+        w55 = w53 * w54;
+        w56 = w52 + w55;
+        w57 = w48 * w56;
+        w58 = q[12];
+        w59 = w43 * w35;
+        w60 = w58 * w59;
+        w61 = w60 * w32;
+        w62 = w57 + w61;
+        w63 = w46 * w62;
+        w64 = w63 / w59;
+        w65 = w45 + w64;
+        w66 = w44 * w65;
+        w67 = w66 / w36;
+        w68 = w40 + w67;
+        w69 = (w12 > w68) ? w12 : w68;
+        w70 = (w11 < w69) ? w11 : w69;
+        w71 = w10 * w70;
+        w72 = w0 * w2;
+        w73 = w72 * w7;
+        w74 = w71 - w73;
+        w75 = q[15];
+        w76 = w75 * w2;
+        w77 = w76 * w23;
+        w78 = w74 + w77;
+        w79 = w78 / w23;
+        out[2] = w79;
+        out[3] = w70;
+        w86 = 1.0;
+        out[7] = w86;
+        status = MAGLEV_OK;
+      }
     }
   }
   return status;
@@ -2012,178 +2714,200 @@ static void maglev_sim_pre_lqr_nom(const double *plant, const double *gains, dou
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_lqr_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w5;
   double w6;
+  double w23;
   int status;
-  w5 = x[0];
-  w6 = sin(w5);
-  out[4] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = x[0];
+  w23 = sin(w6);
+  out[4] = w23;
+  if (isnan(w23) != 0) {
+    status = MAGLEV_ERR_NONFINITE;
   } else {
-    double w2;
-    double w7;
-    double w76;
-    double w77;
-    double w78;
-    w2 = x[2];
-    w7 = w6 * w6;
-    w76 = q[16];
-    w77 = w76 * w2;
-    w78 = w77 / w7;
-    out[5] = w78;
-    if (!(fabs(w78) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
+    out[5] = w23;
+    if (!(fabs(w23) >= MAGLEV_SIN_MIN)) {
+      status = MAGLEV_ERR_SINGULAR;
     } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[14];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = ref[0];
-      w18 = w5 - w17;
-      w19 = w16 * w18;
-      w20 = q[3];
-      w21 = ref[1];
-      w22 = w0 - w21;
-      w23 = w20 * w22;
-      w24 = w19 + w23;
-      w25 = q[7];
-      w26 = q[6];
-      w27 = q[4];
-      w28 = ref[2];
-      w29 = w27 * w28;
-      w30 = q[5];
-      w31 = cos(w17);
-      w32 = w30 * w31;
-      w33 = w29 + w32;
-      w34 = sqrt(w33);
-      w35 = w26 * w34;
-      w36 = sin(w17);
-      w37 = fabs(w36);
-      w38 = w35 * w37;
-      w39 = w2 + w38;
-      w40 = w25 * w39;
-      w41 = w24 + w40;
-      w42 = q[8];
-      w43 = w42 / w34;
-      w44 = w36 * w36;
-      w45 = w43 * w44;
-      w46 = ref[3];
-      w47 = q[13];
-      w48 = q[9];
-      w49 = w48 * w21;
-      w50 = q[10];
-      w51 = w50 * w44;
-      w52 = w51 * w33;
-      w53 = w52 * w31;
-      w54 = q[11];
-      w55 = w44 * w44;
-      w56 = w54 * w55;
-      w57 = w53 + w56;
-      w58 = w49 * w57;
-      w59 = q[12];
-      w60 = w44 * w36;
-      w61 = w59 * w60;
-      w62 = w61 * w33;
-      w63 = w58 + w62;
-      w64 = w47 * w63;
-      w65 = w64 / w60;
-      w66 = w46 + w65;
-      w67 = w45 * w66;
-      w68 = w67 / w37;
-      w69 = w41 + w68;
-      w70 = (w15 > w69) ? w15 : w69;
-      w71 = (w14 < w70) ? w14 : w70;
-      w72 = w13 * w71;
-      w73 = q[15];
-      w74 = w73 * w2;
-      w75 = w72 + w74;
-      out[2] = w75;
-      out[3] = w71;
-      status = MAGLEV_OK;
+      double w2;
+      double w80;
+      double w81;
+      double w82;
+      double w83;
+      double w84;
+      double w85;
+      w2 = x[2];
+      w80 = q[16];
+      w81 = w80 * w2;
+      w82 = 1e-06;
+      w83 = fabs(w23);
+      w84 = (w82 > w83) ? w82 : w83;
+      w85 = w81 / w84;
+      out[6] = w85;
+      if (!(fabs(w85) >= MAGLEV_P_MIN)) {
+        status = MAGLEV_ERR_LOW_GAIN;
+      } else {
+        double w0;
+        double w1;
+        double w3;
+        double w4;
+        double w5;
+        double w7;
+        double w8;
+        double w9;
+        double w10;
+        double w11;
+        double w12;
+        double w13;
+        double w14;
+        double w15;
+        double w16;
+        double w17;
+        double w18;
+        double w19;
+        double w20;
+        double w21;
+        double w22;
+        double w24;
+        double w25;
+        double w26;
+        double w27;
+        double w28;
+        double w29;
+        double w30;
+        double w31;
+        double w32;
+        double w33;
+        double w34;
+        double w35;
+        double w36;
+        double w37;
+        double w38;
+        double w39;
+        double w40;
+        double w41;
+        double w42;
+        double w43;
+        double w44;
+        double w45;
+        double w46;
+        double w47;
+        double w48;
+        double w49;
+        double w50;
+        double w51;
+        double w52;
+        double w53;
+        double w54;
+        double w55;
+        double w56;
+        double w57;
+        double w58;
+        double w59;
+        double w60;
+        double w61;
+        double w62;
+        double w63;
+        double w64;
+        double w65;
+        double w66;
+        double w67;
+        double w68;
+        double w69;
+        double w70;
+        double w71;
+        double w72;
+        double w73;
+        double w74;
+        double w75;
+        double w76;
+        double w77;
+        double w78;
+        double w79;
+        double w86;
+        w0 = x[1];
+        out[0] = w0;
+        w1 = q[0];
+        w3 = w2 * w2;
+        w4 = w1 * w3;
+        w5 = q[1];
+        w7 = cos(w6);
+        w8 = w5 * w7;
+        w9 = w4 + w8;
+        out[1] = w9;
+        w10 = q[14];
+        w11 = umax[0];
+        w12 = -w11;
+        w13 = q[2];
+        w14 = ref[0];
+        w15 = w6 - w14;
+        w16 = w13 * w15;
+        w17 = q[3];
+        w18 = ref[1];
+        w19 = w0 - w18;
+        w20 = w17 * w19;
+        w21 = w16 + w20;
+        w22 = q[7];
+        w24 = w2 * w23;
+        w25 = q[6];
+        w26 = q[4];
+        w27 = ref[2];
+        w28 = w26 * w27;
+        w29 = q[5];
+        w30 = cos(w14);
+        w31 = w29 * w30;
+        w32 = w28 + w31;
+        w33 = sqrt(w32);
+        w34 = w25 * w33;
+        w35 = sin(w14);
+        w36 = fabs(w35);
+        w37 = w34 * w36;
+        w38 = w24 + w37;
+        w39 = w22 * w38;
+        w40 = w21 + w39;
+        w41 = q[8];
+        w42 = w41 / w33;
+        w43 = w35 * w35;
+        w44 = w42 * w43;
+        w45 = ref[3];
+        w46 = q[13];
+        w47 = q[9];
+        w48 = w47 * w18;
+        w49 = q[10];
+        w50 = w49 * w43;
+        w51 = w50 * w32;
+        w52 = w51 * w30;
+        w53 = q[11];
+        w54 = w43 * w43;
+        w55 = w53 * w54;
+        w56 = w52 + w55;
+        w57 = w48 * w56;
+        w58 = q[12];
+        w59 = w43 * w35;
+        w60 = w58 * w59;
+        w61 = w60 * w32;
+        w62 = w57 + w61;
+        w63 = w46 * w62;
+        w64 = w63 / w59;
+        w65 = w45 + w64;
+        w66 = w44 * w65;
+        w67 = w66 / w36;
+        w68 = w40 + w67;
+        w69 = (w12 > w68) ? w12 : w68;
+        w70 = (w11 < w69) ? w11 : w69;
+        w71 = w10 * w70;
+        w72 = w0 * w2;
+        w73 = w72 * w7;
+        w74 = w71 - w73;
+        w75 = q[15];
+        w76 = w75 * w2;
+        w77 = w76 * w23;
+        w78 = w74 + w77;
+        w79 = w78 / w23;
+        out[2] = w79;
+        out[3] = w70;
+        w86 = 1.0;
+        out[7] = w86;
+        status = MAGLEV_OK;
+      }
     }
   }
   return status;
@@ -2200,6 +2924,14 @@ static void maglev_sim_pre_sliding_bl(const double *plant, const double *plant_c
   double w5;
   double w6;
   double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
+  double w12;
+  double w13;
+  double w14;
+  double w15;
   w0 = plant[0];
   w1 = plant[1];
   w2 = plant[2];
@@ -2215,254 +2947,407 @@ static void maglev_sim_pre_sliding_bl(const double *plant, const double *plant_c
   w0 = w0 / w1;
   w0 = -w0;
   out[1] = w0;
-  w0 = 0.5;
-  w1 = plant_ctrl[1];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[6];
-  w0 = w0 * w2;
-  w3 = plant_ctrl[2];
-  w3 = w3 * w3;
-  w0 = w0 * w3;
-  w4 = plant_ctrl[0];
-  w0 = w0 / w4;
-  out[2] = w0;
   w0 = gains[2];
-  out[3] = w0;
-  w5 = gains[3];
-  out[4] = w5;
-  w6 = w1 * w3;
-  w6 = w4 / w6;
-  out[5] = w6;
-  w6 = plant_ctrl[4];
-  w7 = plant_ctrl[3];
-  w6 = w6 * w7;
-  w7 = plant_ctrl[5];
-  w6 = w6 * w7;
-  w7 = w6 / w1;
-  w7 = -w7;
-  out[6] = w7;
-  w7 = gains[1];
-  w7 = 1.0 / w7;
-  out[7] = w7;
-  w7 = gains[0];
-  w7 = -w7;
-  out[8] = w7;
+  out[2] = w0;
+  w1 = gains[3];
+  out[3] = w1;
+  w2 = plant_ctrl[0];
+  w3 = plant_ctrl[1];
+  w4 = plant_ctrl[2];
+  w4 = w4 * w4;
+  w5 = w3 * w4;
+  w6 = w2 / w5;
+  out[4] = w6;
+  w7 = plant_ctrl[4];
+  w8 = plant_ctrl[3];
+  w9 = w7 * w8;
+  w10 = plant_ctrl[5];
+  w9 = w9 * w10;
+  w9 = w9 / w3;
+  w11 = -w9;
+  out[5] = w11;
+  w11 = gains[1];
+  w11 = 1.0 / w11;
+  out[6] = w11;
+  w11 = gains[0];
+  w12 = -w11;
+  out[7] = w12;
   w0 = -w0;
-  out[9] = w0;
-  w5 = -w5;
+  out[8] = w0;
+  w1 = -w1;
+  out[9] = w1;
+  w1 = w2 + w2;
+  w5 = w1 / w5;
   out[10] = w5;
-  w5 = -w2;
-  out[11] = w5;
-  w5 = w4 + w4;
-  out[12] = w5;
-  w6 = w6 * w3;
+  w5 = plant_ctrl[7];
+  w0 = w1 * w5;
+  w12 = plant_ctrl[6];
+  w13 = w3 * w12;
+  w13 = w13 * w4;
+  w0 = w0 / w13;
+  out[11] = w0;
+  w0 = (-0.5);
+  w14 = w0 * w3;
+  w14 = w14 * w12;
+  w14 = w14 * w4;
+  w14 = w14 / w2;
+  out[12] = w14;
+  w14 = 0.5;
+  w14 = w14 * w3;
+  w14 = w14 * w12;
+  w14 = w14 * w4;
+  w3 = w14 / w2;
+  out[13] = w3;
+  w3 = plant[6];
+  w15 = 1.0 / w3;
+  out[14] = w15;
+  out[15] = w11;
   w6 = -w6;
-  out[13] = w6;
-  w6 = (-2.0);
-  w6 = w6 * w4;
-  w4 = plant_ctrl[7];
-  w6 = w6 * w4;
-  out[14] = w6;
-  w6 = (-1.0);
-  w1 = w1 * w2;
-  w1 = w1 * w3;
-  w6 = w6 / w1;
-  out[15] = w6;
-  w6 = plant[6];
-  w3 = 1.0 / w6;
-  out[16] = w3;
-  w3 = plant[7];
-  w3 = w3 / w6;
-  w3 = -w3;
-  out[17] = w3;
-  w5 = w5 / w1;
-  out[18] = w5;
+  out[16] = w6;
+  out[17] = w9;
+  w9 = w12 / w3;
+  out[18] = w9;
+  w9 = w3 - w12;
+  w9 = fabs(w9);
+  w6 = 0.0;
+  w9 = (w9 <= w6) ? 1.0 : 0.0;
+  w6 = 1.0;
+  w9 = (w9 > 0.5) ? w6 : 0.0;
+  out[19] = w9;
+  w5 = w5 / w3;
+  out[20] = w5;
+  w5 = plant[7];
+  w5 = w5 / w3;
+  w5 = -w5;
+  out[21] = w5;
+  w2 = w2 * w3;
+  w14 = w14 / w2;
+  out[22] = w14;
+  w0 = w0 * w12;
+  w0 = w0 * w7;
+  w0 = w0 * w8;
+  w0 = w0 * w10;
+  w0 = w0 * w4;
+  w0 = w0 / w2;
+  out[23] = w0;
+  w1 = w1 / w13;
+  out[24] = w1;
 }
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_sliding_bl(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w5;
   double w6;
+  double w47;
   int status;
-  w5 = x[0];
-  w6 = sin(w5);
-  out[4] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = x[0];
+  w47 = sin(w6);
+  out[4] = w47;
+  if (isnan(w47) != 0) {
+    status = MAGLEV_ERR_NONFINITE;
   } else {
-    double w2;
-    double w7;
-    double w81;
-    double w82;
-    double w83;
-    w2 = x[2];
-    w7 = w6 * w6;
-    w81 = q[18];
-    w82 = w81 * w2;
-    w83 = w82 / w7;
-    out[5] = w83;
-    if (!(fabs(w83) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
+    double w14;
+    double w117;
+    double w118;
+    double w119;
+    double w120;
+    w14 = 1.0;
+    w117 = q[19];
+    w118 = w14 - w47;
+    w119 = w117 * w118;
+    w120 = w119 + w47;
+    out[5] = w120;
+    if (!(fabs(w120) >= MAGLEV_SIN_MIN)) {
+      status = MAGLEV_ERR_SINGULAR;
     } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      double w76;
-      double w77;
-      double w78;
-      double w79;
-      double w80;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[16];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = q[8];
-      w20 = 1.0;
-      w21 = (-1.0);
-      w22 = q[7];
-      w23 = q[3];
-      w24 = ref[0];
-      w25 = w5 - w24;
-      w26 = w23 * w25;
-      w27 = ref[2];
-      w28 = w26 - w27;
-      w29 = q[4];
-      w30 = ref[1];
-      w31 = w0 - w30;
-      w32 = w29 * w31;
-      w33 = w28 + w32;
-      w34 = q[5];
-      w35 = w34 * w3;
-      w36 = w35 / w7;
-      w37 = w33 + w36;
-      w38 = q[6];
-      w39 = w38 * w10;
-      w40 = w37 + w39;
-      w41 = w22 * w40;
-      w42 = (w21 > w41) ? w21 : w41;
-      w43 = (w20 < w42) ? w20 : w42;
-      w44 = w19 * w43;
-      w45 = w18 + w44;
-      w46 = q[9];
-      w47 = w46 * w31;
-      w48 = w45 + w47;
-      w49 = q[10];
-      w50 = w36 - w27;
-      w51 = w50 + w39;
-      w52 = w49 * w51;
-      w53 = w48 + w52;
-      w54 = q[15];
-      w55 = q[11];
-      w56 = w55 * w0;
-      w57 = q[12];
-      w58 = w57 * w3;
-      w59 = w58 * w10;
-      w60 = q[13];
-      w61 = w7 * w7;
-      w62 = w60 * w61;
-      w63 = w59 + w62;
-      w64 = w56 * w63;
-      w65 = q[14];
-      w66 = w65 * w3;
-      w67 = w66 * w6;
-      w68 = w64 + w67;
-      w69 = w54 * w68;
-      w70 = w7 * w6;
-      w71 = w69 / w70;
-      w72 = w53 + w71;
-      w73 = w17 * w72;
-      w74 = w73 / w2;
-      w75 = (w15 > w74) ? w15 : w74;
-      w76 = (w14 < w75) ? w14 : w75;
-      w77 = w13 * w76;
-      w78 = q[17];
-      w79 = w78 * w2;
-      w80 = w77 + w79;
-      out[2] = w80;
-      out[3] = w76;
-      status = MAGLEV_OK;
+      double w2;
+      double w138;
+      double w139;
+      double w140;
+      double w141;
+      double w142;
+      double w143;
+      w2 = x[2];
+      w138 = q[24];
+      w139 = w138 * w2;
+      w140 = 1e-06;
+      w141 = fabs(w47);
+      w142 = (w140 > w141) ? w140 : w141;
+      w143 = w139 / w142;
+      out[6] = w143;
+      if (!(fabs(w143) >= MAGLEV_P_MIN)) {
+        status = MAGLEV_ERR_LOW_GAIN;
+      } else {
+        double w0;
+        double w3;
+        double w7;
+        double w12;
+        double w15;
+        double w16;
+        double w18;
+        double w21;
+        double w24;
+        double w28;
+        double w29;
+        double w31;
+        double w32;
+        double w39;
+        double w42;
+        double w49;
+        double w50;
+        double w51;
+        double w53;
+        double w54;
+        double w55;
+        double w56;
+        double w58;
+        double w59;
+        double w60;
+        double w64;
+        double w66;
+        double w73;
+        double w74;
+        double w75;
+        double w76;
+        double w77;
+        double w78;
+        double w79;
+        double w80;
+        double w81;
+        double w82;
+        double w83;
+        double w84;
+        double w85;
+        double w86;
+        double w87;
+        double w88;
+        double w89;
+        double w90;
+        double w91;
+        double w92;
+        double w93;
+        double w94;
+        double w95;
+        double w96;
+        double w97;
+        double w98;
+        double w99;
+        double w100;
+        double w101;
+        double w102;
+        double w103;
+        double w104;
+        double w105;
+        double w106;
+        double w107;
+        double w108;
+        w0 = x[1];
+        w3 = w2 * w2;
+        w7 = cos(w6);
+        w12 = ref[3];
+        w15 = (-1.0);
+        w16 = q[6];
+        w18 = ref[0];
+        w21 = ref[2];
+        w24 = ref[1];
+        w28 = q[4];
+        w29 = w28 * w3;
+        w31 = q[5];
+        w32 = w31 * w7;
+        w39 = q[8];
+        w42 = q[9];
+        w49 = w31 * w0;
+        w50 = w47 * w47;
+        w51 = w49 * w50;
+        w53 = q[10];
+        w54 = w53 * w0;
+        w55 = w54 * w3;
+        w56 = w55 * w7;
+        w58 = q[11];
+        w59 = w58 * w3;
+        w60 = w59 * w47;
+        w64 = umax[0];
+        w66 = q[13];
+        w73 = q[15];
+        w74 = w18 - w6;
+        w75 = w39 * w74;
+        w76 = w75 - w21;
+        w77 = w24 - w0;
+        w78 = w42 * w77;
+        w79 = w76 + w78;
+        w80 = w79 + w29;
+        w81 = w80 + w32;
+        w82 = w16 * w81;
+        w83 = (w15 > w82) ? w15 : w82;
+        w84 = (w14 < w83) ? w14 : w83;
+        w85 = w73 * w84;
+        w86 = w85 - w12;
+        w87 = w39 * w77;
+        w88 = w86 + w87;
+        w89 = q[16];
+        w90 = w89 * w3;
+        w91 = w21 + w90;
+        w92 = q[17];
+        w93 = w92 * w7;
+        w94 = w91 + w93;
+        w95 = w42 * w94;
+        w96 = w88 + w95;
+        w97 = w96 * w47;
+        w98 = w51 - w97;
+        w99 = w98 + w56;
+        w100 = w99 + w60;
+        w101 = w100 / w2;
+        w102 = fabs(w101);
+        w103 = w66 * w102;
+        w104 = (w103 <= w64) ? 1.0 : 0.0;
+        w105 = (w104 > 0.5) ? w14 : 0.0;
+        w106 = (w104 > 0.5) ? 0.0 : 1.0;
+        w107 = (w106 > 0.5) ? w47 : 0.0;
+        w108 = w105 + w107;
+        out[7] = w108;
+        if (!(fabs(w108) >= MAGLEV_SIN_MIN)) {
+          status = MAGLEV_ERR_SINGULAR;
+        } else {
+          double w1;
+          double w4;
+          double w5;
+          double w8;
+          double w9;
+          double w10;
+          double w11;
+          double w13;
+          double w17;
+          double w19;
+          double w20;
+          double w22;
+          double w23;
+          double w25;
+          double w26;
+          double w27;
+          double w30;
+          double w33;
+          double w34;
+          double w35;
+          double w36;
+          double w37;
+          double w38;
+          double w40;
+          double w41;
+          double w43;
+          double w44;
+          double w45;
+          double w46;
+          double w48;
+          double w52;
+          double w57;
+          double w61;
+          double w62;
+          double w63;
+          double w65;
+          double w67;
+          double w68;
+          double w69;
+          double w70;
+          double w71;
+          double w72;
+          double w109;
+          double w110;
+          double w111;
+          double w112;
+          double w113;
+          double w114;
+          double w115;
+          double w116;
+          double w121;
+          double w122;
+          double w123;
+          double w124;
+          double w125;
+          double w126;
+          double w127;
+          double w128;
+          double w129;
+          double w130;
+          double w131;
+          double w132;
+          double w133;
+          double w134;
+          double w135;
+          double w136;
+          double w137;
+          out[0] = w0;
+          w1 = q[0];
+          w4 = w1 * w3;
+          w5 = q[1];
+          w8 = w5 * w7;
+          w9 = w4 + w8;
+          out[1] = w9;
+          w10 = q[14];
+          w11 = q[12];
+          w13 = q[7];
+          w17 = q[2];
+          w19 = w6 - w18;
+          w20 = w17 * w19;
+          w22 = w20 - w21;
+          w23 = q[3];
+          w25 = w0 - w24;
+          w26 = w23 * w25;
+          w27 = w22 + w26;
+          w30 = w27 + w29;
+          w33 = w30 + w32;
+          w34 = w16 * w33;
+          w35 = (w15 > w34) ? w15 : w34;
+          w36 = (w14 < w35) ? w14 : w35;
+          w37 = w13 * w36;
+          w38 = w12 + w37;
+          w40 = w39 * w25;
+          w41 = w38 + w40;
+          w43 = w29 - w21;
+          w44 = w43 + w32;
+          w45 = w42 * w44;
+          w46 = w41 + w45;
+          w48 = w46 * w47;
+          w52 = w48 + w51;
+          w57 = w52 + w56;
+          w61 = w57 + w60;
+          w62 = w11 * w61;
+          w63 = w62 / w2;
+          w65 = -w64;
+          w67 = w66 * w61;
+          w68 = w67 / w2;
+          w69 = (w65 > w68) ? w65 : w68;
+          w70 = (w64 < w69) ? w64 : w69;
+          w71 = w63 + w70;
+          w72 = w10 * w71;
+          w109 = w72 / w108;
+          w110 = q[18];
+          w111 = w110 * w0;
+          w112 = w111 * w2;
+          w113 = w112 * w7;
+          w114 = w0 * w2;
+          w115 = w114 * w7;
+          w116 = w113 - w115;
+          w121 = w116 / w120;
+          w122 = w109 + w121;
+          w123 = q[20];
+          w124 = w123 * w2;
+          w125 = w122 + w124;
+          w126 = q[21];
+          w127 = w126 * w2;
+          w128 = w125 + w127;
+          w129 = q[22];
+          w130 = w129 * w46;
+          w131 = w130 / w2;
+          w132 = w128 + w131;
+          w133 = q[23];
+          w134 = w133 * w0;
+          w135 = w134 * w47;
+          w136 = w135 / w2;
+          w137 = w132 + w136;
+          out[2] = w137;
+          out[3] = w70;
+          status = MAGLEV_OK;
+        }
+      }
     }
   }
   return status;
@@ -2479,449 +3364,139 @@ static void maglev_sim_pre_sliding_bl_nom(const double *plant, const double *gai
   double w5;
   double w6;
   double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
+  double w12;
+  double w13;
   w0 = plant[0];
   w1 = plant[1];
   w2 = plant[2];
   w2 = w2 * w2;
   w3 = w1 * w2;
-  w3 = w0 / w3;
-  out[0] = w3;
-  w3 = plant[4];
-  w4 = plant[3];
-  w3 = w3 * w4;
-  w4 = plant[5];
-  w3 = w3 * w4;
-  w4 = w3 / w1;
-  w4 = -w4;
-  out[1] = w4;
-  w4 = 0.5;
-  w4 = w4 * w1;
-  w5 = plant[6];
-  w4 = w4 * w5;
-  w4 = w4 * w2;
-  w4 = w4 / w0;
-  out[2] = w4;
-  w4 = gains[2];
-  out[3] = w4;
-  w6 = gains[3];
-  out[4] = w6;
-  w7 = gains[1];
-  w7 = 1.0 / w7;
-  out[5] = w7;
-  w7 = gains[0];
-  w7 = -w7;
-  out[6] = w7;
-  w4 = -w4;
-  out[7] = w4;
-  w6 = -w6;
-  out[8] = w6;
-  w6 = -w5;
-  out[9] = w6;
-  w6 = w0 + w0;
-  out[10] = w6;
-  w3 = w3 * w2;
-  w3 = -w3;
-  out[11] = w3;
-  w3 = (-2.0);
-  w3 = w3 * w0;
-  w0 = plant[7];
-  w3 = w3 * w0;
-  out[12] = w3;
-  w3 = (-1.0);
-  w1 = w1 * w5;
+  w4 = w0 / w3;
+  out[0] = w4;
+  w5 = plant[4];
+  w6 = plant[3];
+  w7 = w5 * w6;
+  w8 = plant[5];
+  w7 = w7 * w8;
+  w7 = w7 / w1;
+  w9 = -w7;
+  out[1] = w9;
+  w9 = gains[2];
+  out[2] = w9;
+  w10 = gains[3];
+  out[3] = w10;
+  w11 = gains[1];
+  w11 = 1.0 / w11;
+  out[4] = w11;
+  w11 = gains[0];
+  w12 = -w11;
+  out[5] = w12;
+  w9 = -w9;
+  out[6] = w9;
+  w10 = -w10;
+  out[7] = w10;
+  w10 = w0 + w0;
+  w3 = w10 / w3;
+  out[8] = w3;
+  w3 = plant[7];
+  w3 = w10 * w3;
+  w9 = plant[6];
+  w12 = w1 * w9;
+  w12 = w12 * w2;
+  w3 = w3 / w12;
+  out[9] = w3;
+  w3 = (-0.5);
+  w13 = w3 * w1;
+  w13 = w13 * w9;
+  w13 = w13 * w2;
+  w13 = w13 / w0;
+  out[10] = w13;
+  w13 = 0.5;
+  w13 = w13 * w1;
+  w1 = w13 * w9;
   w1 = w1 * w2;
-  w3 = w3 / w1;
-  out[13] = w3;
-  w3 = 1.0 / w5;
-  out[14] = w3;
-  w0 = w0 / w5;
-  w0 = -w0;
-  out[15] = w0;
-  w6 = w6 / w1;
-  out[16] = w6;
+  w1 = w1 / w0;
+  out[11] = w1;
+  w9 = 1.0 / w9;
+  out[12] = w9;
+  out[13] = w11;
+  w4 = -w4;
+  out[14] = w4;
+  out[15] = w7;
+  w13 = w13 * w2;
+  w13 = w13 / w0;
+  out[16] = w13;
+  w3 = w3 * w5;
+  w3 = w3 * w6;
+  w3 = w3 * w8;
+  w3 = w3 * w2;
+  w3 = w3 / w0;
+  out[17] = w3;
+  w10 = w10 / w12;
+  out[18] = w10;
 }
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_sliding_bl_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w5;
   double w6;
+  double w43;
   int status;
-  w5 = x[0];
-  w6 = sin(w5);
-  out[4] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = x[0];
+  w43 = sin(w6);
+  out[4] = w43;
+  if (isnan(w43) != 0) {
+    status = MAGLEV_ERR_NONFINITE;
   } else {
     double w2;
-    double w7;
-    double w76;
-    double w77;
-    double w78;
+    double w115;
+    double w116;
+    double w117;
+    double w118;
+    double w119;
+    double w120;
     w2 = x[2];
-    w7 = w6 * w6;
-    w76 = q[16];
-    w77 = w76 * w2;
-    w78 = w77 / w7;
-    out[5] = w78;
-    if (!(fabs(w78) >= MAGLEV_P_MIN)) {
+    w115 = q[18];
+    w116 = w115 * w2;
+    w117 = 1e-06;
+    w118 = fabs(w43);
+    w119 = (w117 > w118) ? w117 : w118;
+    w120 = w116 / w119;
+    out[6] = w120;
+    if (!(fabs(w120) >= MAGLEV_P_MIN)) {
       status = MAGLEV_ERR_LOW_GAIN;
     } else {
       double w0;
       double w1;
       double w3;
       double w4;
+      double w5;
+      double w7;
       double w8;
-      double w9;
-      double w10;
-      double w11;
       double w12;
-      double w13;
       double w14;
       double w15;
       double w16;
-      double w17;
       double w18;
-      double w19;
-      double w20;
       double w21;
-      double w22;
-      double w23;
       double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
       double w35;
-      double w36;
-      double w37;
       double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
       double w45;
       double w46;
       double w47;
-      double w48;
       double w49;
       double w50;
       double w51;
       double w52;
-      double w53;
       double w54;
       double w55;
       double w56;
-      double w57;
-      double w58;
-      double w59;
       double w60;
-      double w61;
       double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[14];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = q[6];
-      w20 = 1.0;
-      w21 = (-1.0);
-      w22 = q[5];
-      w23 = q[3];
-      w24 = ref[0];
-      w25 = w5 - w24;
-      w26 = w23 * w25;
-      w27 = ref[2];
-      w28 = w26 - w27;
-      w29 = q[4];
-      w30 = ref[1];
-      w31 = w0 - w30;
-      w32 = w29 * w31;
-      w33 = w28 + w32;
-      w34 = w33 + w8;
-      w35 = w34 + w11;
-      w36 = w22 * w35;
-      w37 = (w21 > w36) ? w21 : w36;
-      w38 = (w20 < w37) ? w20 : w37;
-      w39 = w19 * w38;
-      w40 = w18 + w39;
-      w41 = q[7];
-      w42 = w41 * w31;
-      w43 = w40 + w42;
-      w44 = q[8];
-      w45 = w8 - w27;
-      w46 = w45 + w11;
-      w47 = w44 * w46;
-      w48 = w43 + w47;
-      w49 = q[13];
-      w50 = q[9];
-      w51 = w50 * w0;
-      w52 = q[10];
-      w53 = w52 * w3;
-      w54 = w53 * w10;
-      w55 = q[11];
-      w56 = w7 * w7;
-      w57 = w55 * w56;
-      w58 = w54 + w57;
-      w59 = w51 * w58;
-      w60 = q[12];
-      w61 = w60 * w3;
-      w62 = w61 * w6;
-      w63 = w59 + w62;
-      w64 = w49 * w63;
-      w65 = w7 * w6;
-      w66 = w64 / w65;
-      w67 = w48 + w66;
-      w68 = w17 * w67;
-      w69 = w68 / w2;
-      w70 = (w15 > w69) ? w15 : w69;
-      w71 = (w14 < w70) ? w14 : w70;
-      w72 = w13 * w71;
-      w73 = q[15];
-      w74 = w73 * w2;
-      w75 = w72 + w74;
-      out[2] = w75;
-      out[3] = w71;
-      status = MAGLEV_OK;
-    }
-  }
-  return status;
-}
-
-/* stage_nested_integral */
-static void maglev_sim_pre_nested_integral(const double *plant, const double *plant_ctrl, const double *gains, double *out)
-{
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
-  double w6;
-  double w7;
-  double w8;
-  double w9;
-  w0 = plant[0];
-  w1 = plant[1];
-  w2 = plant[2];
-  w2 = w2 * w2;
-  w2 = w1 * w2;
-  w0 = w0 / w2;
-  out[0] = w0;
-  w0 = plant[4];
-  w2 = plant[3];
-  w0 = w0 * w2;
-  w2 = plant[5];
-  w0 = w0 * w2;
-  w0 = w0 / w1;
-  w0 = -w0;
-  out[1] = w0;
-  w0 = 0.5;
-  w1 = plant_ctrl[1];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[6];
-  w0 = w0 * w2;
-  w3 = plant_ctrl[2];
-  w3 = w3 * w3;
-  w0 = w0 * w3;
-  w4 = plant_ctrl[0];
-  w0 = w0 / w4;
-  out[2] = w0;
-  w0 = gains[4];
-  w5 = 1.0 / w0;
-  out[3] = w5;
-  w5 = w1 * w3;
-  w5 = w4 / w5;
-  out[4] = w5;
-  w5 = plant_ctrl[4];
-  w6 = plant_ctrl[3];
-  w5 = w5 * w6;
-  w6 = plant_ctrl[5];
-  w5 = w5 * w6;
-  w6 = w5 / w1;
-  w6 = -w6;
-  out[5] = w6;
-  w6 = w0 * w0;
-  w7 = 1.0 / w6;
-  out[6] = w7;
-  w7 = 2.0;
-  w7 = w7 / w0;
-  out[7] = w7;
-  out[8] = w0;
-  w7 = 3.0;
-  w7 = w7 / w0;
-  out[9] = w7;
-  w7 = gains[3];
-  w8 = -w7;
-  out[10] = w8;
-  out[11] = w7;
-  w7 = gains[2];
-  w8 = -w7;
-  out[12] = w8;
-  out[13] = w7;
-  w7 = gains[0];
-  w8 = 1.0 / w7;
-  out[14] = w8;
-  w8 = gains[1];
-  w9 = -w8;
-  out[15] = w9;
-  out[16] = w8;
-  w7 = -w7;
-  out[17] = w7;
-  w7 = (-1.0);
-  w8 = w7 / w6;
-  out[18] = w8;
-  w6 = w6 * w0;
-  out[19] = w6;
-  w6 = -w2;
-  out[20] = w6;
-  w6 = w4 + w4;
-  out[21] = w6;
-  w5 = w5 * w3;
-  w5 = -w5;
-  out[22] = w5;
-  w5 = (-2.0);
-  w5 = w5 * w4;
-  w4 = plant_ctrl[7];
-  w5 = w5 * w4;
-  out[23] = w5;
-  w1 = w1 * w2;
-  w1 = w1 * w3;
-  w7 = w7 / w1;
-  out[24] = w7;
-  w7 = plant[6];
-  w3 = 1.0 / w7;
-  out[25] = w3;
-  w3 = plant[7];
-  w3 = w3 / w7;
-  w3 = -w3;
-  out[26] = w3;
-  w6 = w6 / w1;
-  out[27] = w6;
-}
-
-MAGLEV_SIM_INLINE int maglev_sim_stage_nested_integral(const double *xa, const double *ref, const double *umax, const double *q, double *out)
-{
-  double w5;
-  double w6;
-  int status;
-  w5 = xa[0];
-  w6 = sin(w5);
-  out[5] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
-  } else {
-    double w2;
-    double w7;
-    double w107;
-    double w108;
-    double w109;
-    w2 = xa[2];
-    w7 = w6 * w6;
-    w107 = q[27];
-    w108 = w107 * w2;
-    w109 = w108 / w7;
-    out[6] = w109;
-    if (!(fabs(w109) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
       double w69;
       double w70;
       double w71;
@@ -2958,117 +3533,650 @@ MAGLEV_SIM_INLINE int maglev_sim_stage_nested_integral(const double *xa, const d
       double w102;
       double w103;
       double w104;
-      double w105;
-      double w106;
-      w0 = xa[1];
-      out[0] = w0;
+      w0 = x[1];
       w1 = q[0];
       w3 = w2 * w2;
       w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[25];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = q[19];
-      w20 = q[17];
-      w21 = q[16];
-      w22 = q[15];
-      w23 = q[14];
-      w24 = q[3];
-      w25 = ref[1];
-      w26 = w0 - w25;
-      w27 = w24 * w26;
-      w28 = q[6];
-      w29 = q[4];
-      w30 = w29 * w3;
-      w31 = w30 / w7;
-      w32 = ref[2];
-      w33 = w31 - w32;
-      w34 = q[5];
-      w35 = w34 * w10;
-      w36 = w33 + w35;
-      w37 = w28 * w36;
-      w38 = w27 + w37;
-      w39 = q[13];
-      w40 = q[12];
-      w41 = ref[0];
-      w42 = w5 - w41;
-      w43 = w42 + w37;
-      w44 = q[7];
-      w45 = w44 * w26;
-      w46 = w43 + w45;
-      w47 = q[11];
-      w48 = q[10];
-      w49 = (-3.0);
-      w50 = w49 * w41;
-      w51 = 3.0;
-      w52 = w51 * w5;
-      w53 = w50 + w52;
-      w54 = q[8];
-      w55 = xa[3];
-      w56 = w54 * w55;
-      w57 = w53 + w56;
-      w58 = w57 + w37;
-      w59 = q[9];
-      w60 = w59 * w26;
-      w61 = w58 + w60;
-      w62 = (w48 > w61) ? w48 : w61;
-      w63 = (w47 < w62) ? w47 : w62;
-      w64 = w46 + w63;
-      w65 = (w40 > w64) ? w40 : w64;
-      w66 = (w39 < w65) ? w39 : w65;
-      w67 = w38 + w66;
-      w68 = w23 * w67;
-      w69 = (w22 > w68) ? w22 : w68;
-      w70 = (w21 < w69) ? w21 : w69;
-      w71 = w20 * w70;
-      w72 = q[18];
-      w73 = w72 * w36;
-      w74 = w71 + w73;
-      w75 = w19 * w74;
-      w76 = w18 + w75;
-      w77 = q[24];
-      w78 = q[20];
-      w79 = w78 * w0;
-      w80 = q[21];
-      w81 = w80 * w3;
-      w82 = w81 * w10;
-      w83 = q[22];
-      w84 = w7 * w7;
-      w85 = w83 * w84;
-      w86 = w82 + w85;
-      w87 = w79 * w86;
-      w88 = q[23];
-      w89 = w88 * w3;
-      w90 = w89 * w6;
-      w91 = w87 + w90;
-      w92 = w77 * w91;
-      w93 = w7 * w6;
-      w94 = w92 / w93;
-      w95 = w76 + w94;
-      w96 = w17 * w95;
+      w5 = q[1];
+      w7 = cos(w6);
+      w8 = w5 * w7;
+      w12 = ref[3];
+      w14 = 1.0;
+      w15 = (-1.0);
+      w16 = q[4];
+      w18 = ref[0];
+      w21 = ref[2];
+      w24 = ref[1];
+      w35 = q[6];
+      w38 = q[7];
+      w45 = w5 * w0;
+      w46 = w43 * w43;
+      w47 = w45 * w46;
+      w49 = q[8];
+      w50 = w49 * w0;
+      w51 = w50 * w3;
+      w52 = w51 * w7;
+      w54 = q[9];
+      w55 = w54 * w3;
+      w56 = w55 * w43;
+      w60 = umax[0];
+      w62 = q[11];
+      w69 = q[13];
+      w70 = w18 - w6;
+      w71 = w35 * w70;
+      w72 = w71 - w21;
+      w73 = w24 - w0;
+      w74 = w38 * w73;
+      w75 = w72 + w74;
+      w76 = w75 + w4;
+      w77 = w76 + w8;
+      w78 = w16 * w77;
+      w79 = (w15 > w78) ? w15 : w78;
+      w80 = (w14 < w79) ? w14 : w79;
+      w81 = w69 * w80;
+      w82 = w81 - w12;
+      w83 = w35 * w73;
+      w84 = w82 + w83;
+      w85 = q[14];
+      w86 = w85 * w3;
+      w87 = w21 + w86;
+      w88 = q[15];
+      w89 = w88 * w7;
+      w90 = w87 + w89;
+      w91 = w38 * w90;
+      w92 = w84 + w91;
+      w93 = w92 * w43;
+      w94 = w47 - w93;
+      w95 = w94 + w52;
+      w96 = w95 + w56;
       w97 = w96 / w2;
-      w98 = (w15 > w97) ? w15 : w97;
-      w99 = (w14 < w98) ? w14 : w98;
-      w100 = w13 * w99;
-      w101 = q[26];
-      w102 = w101 * w2;
-      w103 = w100 + w102;
-      out[2] = w103;
-      w104 = fabs(w97);
-      w105 = (w104 <= w14) ? 1.0 : 0.0;
-      w106 = (w105 > 0.5) ? w42 : 0.0;
-      out[3] = w106;
-      out[4] = w99;
-      status = MAGLEV_OK;
+      w98 = fabs(w97);
+      w99 = w62 * w98;
+      w100 = (w99 <= w60) ? 1.0 : 0.0;
+      w101 = (w100 > 0.5) ? w14 : 0.0;
+      w102 = (w100 > 0.5) ? 0.0 : 1.0;
+      w103 = (w102 > 0.5) ? w43 : 0.0;
+      w104 = w101 + w103;
+      out[7] = w104;
+      if (!(fabs(w104) >= MAGLEV_SIN_MIN)) {
+        status = MAGLEV_ERR_SINGULAR;
+      } else {
+        double w9;
+        double w10;
+        double w11;
+        double w13;
+        double w17;
+        double w19;
+        double w20;
+        double w22;
+        double w23;
+        double w25;
+        double w26;
+        double w27;
+        double w28;
+        double w29;
+        double w30;
+        double w31;
+        double w32;
+        double w33;
+        double w34;
+        double w36;
+        double w37;
+        double w39;
+        double w40;
+        double w41;
+        double w42;
+        double w44;
+        double w48;
+        double w53;
+        double w57;
+        double w58;
+        double w59;
+        double w61;
+        double w63;
+        double w64;
+        double w65;
+        double w66;
+        double w67;
+        double w68;
+        double w105;
+        double w106;
+        double w107;
+        double w108;
+        double w109;
+        double w110;
+        double w111;
+        double w112;
+        double w113;
+        double w114;
+        out[0] = w0;
+        w9 = w4 + w8;
+        out[1] = w9;
+        w10 = q[12];
+        w11 = q[10];
+        w13 = q[5];
+        w17 = q[2];
+        w19 = w6 - w18;
+        w20 = w17 * w19;
+        w22 = w20 - w21;
+        w23 = q[3];
+        w25 = w0 - w24;
+        w26 = w23 * w25;
+        w27 = w22 + w26;
+        w28 = w27 + w4;
+        w29 = w28 + w8;
+        w30 = w16 * w29;
+        w31 = (w15 > w30) ? w15 : w30;
+        w32 = (w14 < w31) ? w14 : w31;
+        w33 = w13 * w32;
+        w34 = w12 + w33;
+        w36 = w35 * w25;
+        w37 = w34 + w36;
+        w39 = w4 - w21;
+        w40 = w39 + w8;
+        w41 = w38 * w40;
+        w42 = w37 + w41;
+        w44 = w42 * w43;
+        w48 = w44 + w47;
+        w53 = w48 + w52;
+        w57 = w53 + w56;
+        w58 = w11 * w57;
+        w59 = w58 / w2;
+        w61 = -w60;
+        w63 = w62 * w57;
+        w64 = w63 / w2;
+        w65 = (w61 > w64) ? w61 : w64;
+        w66 = (w60 < w65) ? w60 : w65;
+        w67 = w59 + w66;
+        w68 = w10 * w67;
+        w105 = w68 / w104;
+        w106 = q[16];
+        w107 = w106 * w42;
+        w108 = w107 / w2;
+        w109 = w105 + w108;
+        w110 = q[17];
+        w111 = w110 * w0;
+        w112 = w111 * w43;
+        w113 = w112 / w2;
+        w114 = w109 + w113;
+        out[2] = w114;
+        out[3] = w66;
+        out[5] = w14;
+        status = MAGLEV_OK;
+      }
+    }
+  }
+  return status;
+}
+
+/* stage_nested_integral */
+static void maglev_sim_pre_nested_integral(const double *plant, const double *plant_ctrl, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
+  double w12;
+  double w13;
+  w0 = plant[0];
+  w1 = plant[1];
+  w2 = plant[2];
+  w2 = w2 * w2;
+  w2 = w1 * w2;
+  w0 = w0 / w2;
+  out[0] = w0;
+  w0 = plant[4];
+  w2 = plant[3];
+  w0 = w0 * w2;
+  w2 = plant[5];
+  w0 = w0 * w2;
+  w0 = w0 / w1;
+  w0 = -w0;
+  out[1] = w0;
+  w0 = gains[4];
+  w1 = 1.0 / w0;
+  out[2] = w1;
+  w1 = plant_ctrl[0];
+  w2 = plant_ctrl[1];
+  w3 = plant_ctrl[2];
+  w3 = w3 * w3;
+  w4 = w2 * w3;
+  w5 = w1 / w4;
+  out[3] = w5;
+  w5 = plant_ctrl[4];
+  w6 = plant_ctrl[3];
+  w7 = w5 * w6;
+  w8 = plant_ctrl[5];
+  w7 = w7 * w8;
+  w7 = w7 / w2;
+  w7 = -w7;
+  out[4] = w7;
+  w7 = w0 * w0;
+  w9 = 1.0 / w7;
+  out[5] = w9;
+  w9 = 2.0;
+  w9 = w9 / w0;
+  out[6] = w9;
+  out[7] = w0;
+  w9 = 3.0;
+  w9 = w9 / w0;
+  out[8] = w9;
+  w9 = gains[3];
+  w10 = -w9;
+  out[9] = w10;
+  out[10] = w9;
+  w9 = gains[2];
+  w10 = -w9;
+  out[11] = w10;
+  out[12] = w9;
+  w9 = gains[0];
+  w10 = 1.0 / w9;
+  out[13] = w10;
+  w10 = gains[1];
+  w11 = -w10;
+  out[14] = w11;
+  out[15] = w10;
+  w10 = -w9;
+  out[16] = w10;
+  w10 = (-1.0);
+  w10 = w10 / w7;
+  out[17] = w10;
+  w7 = w7 * w0;
+  out[18] = w7;
+  w7 = w1 + w1;
+  w4 = w7 / w4;
+  out[19] = w4;
+  w4 = plant_ctrl[7];
+  w0 = w7 * w4;
+  w10 = plant_ctrl[6];
+  w11 = w2 * w10;
+  w11 = w11 * w3;
+  w0 = w0 / w11;
+  out[20] = w0;
+  w0 = (-0.5);
+  w12 = w0 * w2;
+  w12 = w12 * w10;
+  w12 = w12 * w3;
+  w12 = w12 / w1;
+  out[21] = w12;
+  w12 = 0.5;
+  w12 = w12 * w2;
+  w12 = w12 * w10;
+  w12 = w12 * w3;
+  w2 = w12 / w1;
+  out[22] = w2;
+  w2 = plant[6];
+  w13 = 1.0 / w2;
+  out[23] = w13;
+  out[24] = w9;
+  w9 = w10 / w2;
+  out[25] = w9;
+  w9 = w2 - w10;
+  w9 = fabs(w9);
+  w13 = 0.0;
+  w9 = (w9 <= w13) ? 1.0 : 0.0;
+  w13 = 1.0;
+  w9 = (w9 > 0.5) ? w13 : 0.0;
+  out[26] = w9;
+  w4 = w4 / w2;
+  out[27] = w4;
+  w4 = plant[7];
+  w4 = w4 / w2;
+  w4 = -w4;
+  out[28] = w4;
+  w1 = w1 * w2;
+  w12 = w12 / w1;
+  out[29] = w12;
+  w0 = w0 * w10;
+  w0 = w0 * w5;
+  w0 = w0 * w6;
+  w0 = w0 * w8;
+  w0 = w0 * w3;
+  w0 = w0 / w1;
+  out[30] = w0;
+  w7 = w7 / w11;
+  out[31] = w7;
+}
+
+MAGLEV_SIM_INLINE int maglev_sim_stage_nested_integral(const double *xa, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w6;
+  double w70;
+  int status;
+  w6 = xa[0];
+  w70 = sin(w6);
+  out[5] = w70;
+  if (isnan(w70) != 0) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else {
+    double w109;
+    double w122;
+    double w123;
+    double w124;
+    double w125;
+    w109 = 1.0;
+    w122 = q[26];
+    w123 = w109 - w70;
+    w124 = w122 * w123;
+    w125 = w124 + w70;
+    out[6] = w125;
+    if (!(fabs(w125) >= MAGLEV_SIN_MIN)) {
+      status = MAGLEV_ERR_SINGULAR;
+    } else {
+      double w2;
+      double w146;
+      double w147;
+      double w148;
+      double w149;
+      double w150;
+      double w151;
+      w2 = xa[2];
+      w146 = q[31];
+      w147 = w146 * w2;
+      w148 = 1e-06;
+      w149 = fabs(w70);
+      w150 = (w148 > w149) ? w148 : w149;
+      w151 = w147 / w150;
+      out[7] = w151;
+      if (!(fabs(w151) >= MAGLEV_P_MIN)) {
+        status = MAGLEV_ERR_LOW_GAIN;
+      } else {
+        double w0;
+        double w3;
+        double w7;
+        double w12;
+        double w13;
+        double w15;
+        double w16;
+        double w17;
+        double w18;
+        double w19;
+        double w20;
+        double w21;
+        double w22;
+        double w23;
+        double w24;
+        double w25;
+        double w26;
+        double w27;
+        double w28;
+        double w29;
+        double w30;
+        double w31;
+        double w32;
+        double w33;
+        double w34;
+        double w35;
+        double w36;
+        double w37;
+        double w38;
+        double w39;
+        double w40;
+        double w41;
+        double w42;
+        double w43;
+        double w44;
+        double w45;
+        double w46;
+        double w47;
+        double w48;
+        double w49;
+        double w50;
+        double w51;
+        double w52;
+        double w53;
+        double w54;
+        double w55;
+        double w56;
+        double w57;
+        double w58;
+        double w59;
+        double w60;
+        double w61;
+        double w62;
+        double w63;
+        double w72;
+        double w73;
+        double w74;
+        double w76;
+        double w77;
+        double w78;
+        double w79;
+        double w81;
+        double w82;
+        double w83;
+        double w87;
+        double w89;
+        double w96;
+        double w97;
+        double w98;
+        double w99;
+        double w100;
+        double w101;
+        double w102;
+        double w103;
+        double w104;
+        double w105;
+        double w106;
+        double w107;
+        double w108;
+        double w110;
+        double w111;
+        double w112;
+        double w113;
+        w0 = xa[1];
+        w3 = w2 * w2;
+        w7 = cos(w6);
+        w12 = ref[3];
+        w13 = q[18];
+        w15 = q[15];
+        w16 = q[14];
+        w17 = q[13];
+        w18 = q[2];
+        w19 = ref[1];
+        w20 = w0 - w19;
+        w21 = w18 * w20;
+        w22 = q[5];
+        w23 = q[3];
+        w24 = w23 * w3;
+        w25 = ref[2];
+        w26 = w24 - w25;
+        w27 = q[4];
+        w28 = w27 * w7;
+        w29 = w26 + w28;
+        w30 = w22 * w29;
+        w31 = w21 + w30;
+        w32 = q[12];
+        w33 = q[11];
+        w34 = ref[0];
+        w35 = w6 - w34;
+        w36 = w35 + w30;
+        w37 = q[6];
+        w38 = w37 * w20;
+        w39 = w36 + w38;
+        w40 = q[10];
+        w41 = q[9];
+        w42 = (-3.0);
+        w43 = w42 * w34;
+        w44 = 3.0;
+        w45 = w44 * w6;
+        w46 = w43 + w45;
+        w47 = q[7];
+        w48 = xa[3];
+        w49 = w47 * w48;
+        w50 = w46 + w49;
+        w51 = w50 + w30;
+        w52 = q[8];
+        w53 = w52 * w20;
+        w54 = w51 + w53;
+        w55 = (w41 > w54) ? w41 : w54;
+        w56 = (w40 < w55) ? w40 : w55;
+        w57 = w39 + w56;
+        w58 = (w33 > w57) ? w33 : w57;
+        w59 = (w32 < w58) ? w32 : w58;
+        w60 = w31 + w59;
+        w61 = w17 * w60;
+        w62 = (w16 > w61) ? w16 : w61;
+        w63 = (w15 < w62) ? w15 : w62;
+        w72 = w27 * w0;
+        w73 = w70 * w70;
+        w74 = w72 * w73;
+        w76 = q[19];
+        w77 = w76 * w0;
+        w78 = w77 * w3;
+        w79 = w78 * w7;
+        w81 = q[20];
+        w82 = w81 * w3;
+        w83 = w82 * w70;
+        w87 = umax[0];
+        w89 = q[22];
+        w96 = q[24];
+        w97 = w96 * w63;
+        w98 = w97 + w30;
+        w99 = w13 * w98;
+        w100 = w99 - w12;
+        w101 = w100 * w70;
+        w102 = w74 - w101;
+        w103 = w102 + w79;
+        w104 = w103 + w83;
+        w105 = w104 / w2;
+        w106 = fabs(w105);
+        w107 = w89 * w106;
+        w108 = (w107 <= w87) ? 1.0 : 0.0;
+        w110 = (w108 > 0.5) ? w109 : 0.0;
+        w111 = (w108 > 0.5) ? 0.0 : 1.0;
+        w112 = (w111 > 0.5) ? w70 : 0.0;
+        w113 = w110 + w112;
+        out[8] = w113;
+        if (!(fabs(w113) >= MAGLEV_SIN_MIN)) {
+          status = MAGLEV_ERR_SINGULAR;
+        } else {
+          double w1;
+          double w4;
+          double w5;
+          double w8;
+          double w9;
+          double w10;
+          double w11;
+          double w14;
+          double w64;
+          double w65;
+          double w66;
+          double w67;
+          double w68;
+          double w69;
+          double w71;
+          double w75;
+          double w80;
+          double w84;
+          double w85;
+          double w86;
+          double w88;
+          double w90;
+          double w91;
+          double w92;
+          double w93;
+          double w94;
+          double w95;
+          double w114;
+          double w115;
+          double w116;
+          double w117;
+          double w118;
+          double w119;
+          double w120;
+          double w121;
+          double w126;
+          double w127;
+          double w128;
+          double w129;
+          double w130;
+          double w131;
+          double w132;
+          double w133;
+          double w134;
+          double w135;
+          double w136;
+          double w137;
+          double w138;
+          double w139;
+          double w140;
+          double w141;
+          double w142;
+          double w143;
+          double w144;
+          double w145;
+          out[0] = w0;
+          w1 = q[0];
+          w4 = w1 * w3;
+          w5 = q[1];
+          w8 = w5 * w7;
+          w9 = w4 + w8;
+          out[1] = w9;
+          w10 = q[23];
+          w11 = q[21];
+          w14 = q[16];
+          w64 = w14 * w63;
+          w65 = q[17];
+          w66 = w65 * w29;
+          w67 = w64 + w66;
+          w68 = w13 * w67;
+          w69 = w12 + w68;
+          w71 = w69 * w70;
+          w75 = w71 + w74;
+          w80 = w75 + w79;
+          w84 = w80 + w83;
+          w85 = w11 * w84;
+          w86 = w85 / w2;
+          w88 = -w87;
+          w90 = w89 * w84;
+          w91 = w90 / w2;
+          w92 = (w88 > w91) ? w88 : w91;
+          w93 = (w87 < w92) ? w87 : w92;
+          w94 = w86 + w93;
+          w95 = w10 * w94;
+          w114 = w95 / w113;
+          w115 = q[25];
+          w116 = w115 * w0;
+          w117 = w116 * w2;
+          w118 = w117 * w7;
+          w119 = w0 * w2;
+          w120 = w119 * w7;
+          w121 = w118 - w120;
+          w126 = w121 / w125;
+          w127 = w114 + w126;
+          w128 = q[27];
+          w129 = w128 * w2;
+          w130 = w127 + w129;
+          w131 = q[28];
+          w132 = w131 * w2;
+          w133 = w130 + w132;
+          w134 = q[29];
+          w135 = w134 * w69;
+          w136 = w135 / w2;
+          w137 = w133 + w136;
+          w138 = q[30];
+          w139 = w138 * w0;
+          w140 = w139 * w70;
+          w141 = w140 / w2;
+          w142 = w137 + w141;
+          out[2] = w142;
+          w143 = fabs(w91);
+          w144 = (w143 <= w87) ? 1.0 : 0.0;
+          w145 = (w144 > 0.5) ? w35 : 0.0;
+          out[3] = w145;
+          out[4] = w93;
+          status = MAGLEV_OK;
+        }
+      }
     }
   }
   return status;
@@ -3087,124 +4195,134 @@ static void maglev_sim_pre_nested_integral_nom(const double *plant, const double
   double w7;
   double w8;
   double w9;
+  double w10;
+  double w11;
   w0 = plant[0];
   w1 = plant[1];
   w2 = plant[2];
   w2 = w2 * w2;
   w3 = w1 * w2;
-  w3 = w0 / w3;
-  out[0] = w3;
-  w3 = plant[4];
-  w4 = plant[3];
-  w3 = w3 * w4;
-  w4 = plant[5];
-  w3 = w3 * w4;
-  w4 = w3 / w1;
-  w4 = -w4;
-  out[1] = w4;
-  w4 = 0.5;
-  w4 = w4 * w1;
-  w5 = plant[6];
-  w4 = w4 * w5;
-  w4 = w4 * w2;
-  w4 = w4 / w0;
-  out[2] = w4;
-  w4 = gains[4];
-  w6 = 1.0 / w4;
-  out[3] = w6;
-  w6 = w4 * w4;
-  w7 = 1.0 / w6;
-  out[4] = w7;
-  w7 = 2.0;
-  w7 = w7 / w4;
-  out[5] = w7;
-  out[6] = w4;
-  w7 = 3.0;
-  w7 = w7 / w4;
-  out[7] = w7;
-  w7 = gains[3];
-  w8 = -w7;
-  out[8] = w8;
-  out[9] = w7;
-  w7 = gains[2];
-  w8 = -w7;
-  out[10] = w8;
-  out[11] = w7;
-  w7 = gains[0];
-  w8 = 1.0 / w7;
-  out[12] = w8;
-  w8 = gains[1];
-  w9 = -w8;
-  out[13] = w9;
-  out[14] = w8;
-  w7 = -w7;
-  out[15] = w7;
-  w7 = (-1.0);
-  w8 = w7 / w6;
-  out[16] = w8;
-  w6 = w6 * w4;
-  out[17] = w6;
-  w6 = -w5;
-  out[18] = w6;
-  w6 = w0 + w0;
-  out[19] = w6;
-  w3 = w3 * w2;
-  w3 = -w3;
-  out[20] = w3;
-  w3 = (-2.0);
-  w3 = w3 * w0;
-  w0 = plant[7];
-  w3 = w3 * w0;
-  out[21] = w3;
-  w1 = w1 * w5;
-  w1 = w1 * w2;
-  w7 = w7 / w1;
-  out[22] = w7;
-  w7 = 1.0 / w5;
-  out[23] = w7;
-  w0 = w0 / w5;
-  w0 = -w0;
-  out[24] = w0;
+  w4 = w0 / w3;
+  out[0] = w4;
+  w4 = plant[4];
+  w5 = plant[3];
+  w6 = w4 * w5;
+  w7 = plant[5];
+  w6 = w6 * w7;
   w6 = w6 / w1;
-  out[25] = w6;
+  w6 = -w6;
+  out[1] = w6;
+  w6 = gains[4];
+  w8 = 1.0 / w6;
+  out[2] = w8;
+  w8 = w6 * w6;
+  w9 = 1.0 / w8;
+  out[3] = w9;
+  w9 = 2.0;
+  w9 = w9 / w6;
+  out[4] = w9;
+  out[5] = w6;
+  w9 = 3.0;
+  w9 = w9 / w6;
+  out[6] = w9;
+  w9 = gains[3];
+  w10 = -w9;
+  out[7] = w10;
+  out[8] = w9;
+  w9 = gains[2];
+  w10 = -w9;
+  out[9] = w10;
+  out[10] = w9;
+  w9 = gains[0];
+  w10 = 1.0 / w9;
+  out[11] = w10;
+  w10 = gains[1];
+  w11 = -w10;
+  out[12] = w11;
+  out[13] = w10;
+  w10 = -w9;
+  out[14] = w10;
+  w10 = (-1.0);
+  w10 = w10 / w8;
+  out[15] = w10;
+  w8 = w8 * w6;
+  out[16] = w8;
+  w8 = w0 + w0;
+  w3 = w8 / w3;
+  out[17] = w3;
+  w3 = plant[7];
+  w3 = w8 * w3;
+  w6 = plant[6];
+  w10 = w1 * w6;
+  w10 = w10 * w2;
+  w3 = w3 / w10;
+  out[18] = w3;
+  w3 = (-0.5);
+  w11 = w3 * w1;
+  w11 = w11 * w6;
+  w11 = w11 * w2;
+  w11 = w11 / w0;
+  out[19] = w11;
+  w11 = 0.5;
+  w11 = w11 * w1;
+  w1 = w11 * w6;
+  w1 = w1 * w2;
+  w1 = w1 / w0;
+  out[20] = w1;
+  w6 = 1.0 / w6;
+  out[21] = w6;
+  out[22] = w9;
+  w11 = w11 * w2;
+  w11 = w11 / w0;
+  out[23] = w11;
+  w3 = w3 * w4;
+  w3 = w3 * w5;
+  w3 = w3 * w7;
+  w3 = w3 * w2;
+  w3 = w3 / w0;
+  out[24] = w3;
+  w8 = w8 / w10;
+  out[25] = w8;
 }
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_nested_integral_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w5;
   double w6;
+  double w66;
   int status;
-  w5 = xa[0];
-  w6 = sin(w5);
-  out[5] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = xa[0];
+  w66 = sin(w6);
+  out[5] = w66;
+  if (isnan(w66) != 0) {
+    status = MAGLEV_ERR_NONFINITE;
   } else {
     double w2;
-    double w7;
-    double w102;
-    double w103;
-    double w104;
+    double w123;
+    double w124;
+    double w125;
+    double w126;
+    double w127;
+    double w128;
     w2 = xa[2];
-    w7 = w6 * w6;
-    w102 = q[25];
-    w103 = w102 * w2;
-    w104 = w103 / w7;
-    out[6] = w104;
-    if (!(fabs(w104) >= MAGLEV_P_MIN)) {
+    w123 = q[25];
+    w124 = w123 * w2;
+    w125 = 1e-06;
+    w126 = fabs(w66);
+    w127 = (w125 > w126) ? w125 : w126;
+    w128 = w124 / w127;
+    out[7] = w128;
+    if (!(fabs(w128) >= MAGLEV_P_MIN)) {
       status = MAGLEV_ERR_LOW_GAIN;
     } else {
       double w0;
       double w1;
       double w3;
       double w4;
+      double w5;
+      double w7;
       double w8;
-      double w9;
-      double w10;
-      double w11;
       double w12;
       double w13;
-      double w14;
       double w15;
       double w16;
       double w17;
@@ -3250,38 +4368,18 @@ MAGLEV_SIM_INLINE int maglev_sim_stage_nested_integral_nom(const double *xa, con
       double w57;
       double w58;
       double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
       double w68;
       double w69;
       double w70;
-      double w71;
       double w72;
       double w73;
       double w74;
       double w75;
-      double w76;
       double w77;
       double w78;
       double w79;
-      double w80;
-      double w81;
-      double w82;
       double w83;
-      double w84;
       double w85;
-      double w86;
-      double w87;
-      double w88;
-      double w89;
-      double w90;
-      double w91;
       double w92;
       double w93;
       double w94;
@@ -3292,110 +4390,182 @@ MAGLEV_SIM_INLINE int maglev_sim_stage_nested_integral_nom(const double *xa, con
       double w99;
       double w100;
       double w101;
+      double w102;
+      double w103;
+      double w104;
+      double w105;
+      double w106;
+      double w107;
+      double w108;
+      double w109;
       w0 = xa[1];
-      out[0] = w0;
       w1 = q[0];
       w3 = w2 * w2;
       w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[23];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = q[17];
-      w20 = q[15];
-      w21 = q[14];
-      w22 = q[13];
-      w23 = q[12];
-      w24 = q[3];
-      w25 = ref[1];
-      w26 = w0 - w25;
-      w27 = w24 * w26;
-      w28 = q[4];
-      w29 = ref[2];
-      w30 = w8 - w29;
-      w31 = w30 + w11;
-      w32 = w28 * w31;
-      w33 = w27 + w32;
-      w34 = q[11];
-      w35 = q[10];
-      w36 = ref[0];
-      w37 = w5 - w36;
-      w38 = w37 + w32;
-      w39 = q[5];
-      w40 = w39 * w26;
-      w41 = w38 + w40;
-      w42 = q[9];
-      w43 = q[8];
-      w44 = (-3.0);
-      w45 = w44 * w36;
-      w46 = 3.0;
-      w47 = w46 * w5;
-      w48 = w45 + w47;
-      w49 = q[6];
-      w50 = xa[3];
-      w51 = w49 * w50;
-      w52 = w48 + w51;
-      w53 = w52 + w32;
-      w54 = q[7];
-      w55 = w54 * w26;
-      w56 = w53 + w55;
-      w57 = (w43 > w56) ? w43 : w56;
-      w58 = (w42 < w57) ? w42 : w57;
-      w59 = w41 + w58;
-      w60 = (w35 > w59) ? w35 : w59;
-      w61 = (w34 < w60) ? w34 : w60;
-      w62 = w33 + w61;
-      w63 = w23 * w62;
-      w64 = (w22 > w63) ? w22 : w63;
-      w65 = (w21 < w64) ? w21 : w64;
-      w66 = w20 * w65;
-      w67 = q[16];
-      w68 = w67 * w31;
-      w69 = w66 + w68;
-      w70 = w19 * w69;
-      w71 = w18 + w70;
-      w72 = q[22];
-      w73 = q[18];
-      w74 = w73 * w0;
-      w75 = q[19];
-      w76 = w75 * w3;
-      w77 = w76 * w10;
-      w78 = q[20];
-      w79 = w7 * w7;
-      w80 = w78 * w79;
-      w81 = w77 + w80;
-      w82 = w74 * w81;
-      w83 = q[21];
-      w84 = w83 * w3;
-      w85 = w84 * w6;
-      w86 = w82 + w85;
-      w87 = w72 * w86;
-      w88 = w7 * w6;
-      w89 = w87 / w88;
-      w90 = w71 + w89;
-      w91 = w17 * w90;
-      w92 = w91 / w2;
-      w93 = (w15 > w92) ? w15 : w92;
-      w94 = (w14 < w93) ? w14 : w93;
+      w5 = q[1];
+      w7 = cos(w6);
+      w8 = w5 * w7;
+      w12 = ref[3];
+      w13 = q[16];
+      w15 = q[13];
+      w16 = q[12];
+      w17 = q[11];
+      w18 = q[2];
+      w19 = ref[1];
+      w20 = w0 - w19;
+      w21 = w18 * w20;
+      w22 = q[3];
+      w23 = ref[2];
+      w24 = w4 - w23;
+      w25 = w24 + w8;
+      w26 = w22 * w25;
+      w27 = w21 + w26;
+      w28 = q[10];
+      w29 = q[9];
+      w30 = ref[0];
+      w31 = w6 - w30;
+      w32 = w31 + w26;
+      w33 = q[4];
+      w34 = w33 * w20;
+      w35 = w32 + w34;
+      w36 = q[8];
+      w37 = q[7];
+      w38 = (-3.0);
+      w39 = w38 * w30;
+      w40 = 3.0;
+      w41 = w40 * w6;
+      w42 = w39 + w41;
+      w43 = q[5];
+      w44 = xa[3];
+      w45 = w43 * w44;
+      w46 = w42 + w45;
+      w47 = w46 + w26;
+      w48 = q[6];
+      w49 = w48 * w20;
+      w50 = w47 + w49;
+      w51 = (w37 > w50) ? w37 : w50;
+      w52 = (w36 < w51) ? w36 : w51;
+      w53 = w35 + w52;
+      w54 = (w29 > w53) ? w29 : w53;
+      w55 = (w28 < w54) ? w28 : w54;
+      w56 = w27 + w55;
+      w57 = w17 * w56;
+      w58 = (w16 > w57) ? w16 : w57;
+      w59 = (w15 < w58) ? w15 : w58;
+      w68 = w5 * w0;
+      w69 = w66 * w66;
+      w70 = w68 * w69;
+      w72 = q[17];
+      w73 = w72 * w0;
+      w74 = w73 * w3;
+      w75 = w74 * w7;
+      w77 = q[18];
+      w78 = w77 * w3;
+      w79 = w78 * w66;
+      w83 = umax[0];
+      w85 = q[20];
+      w92 = q[22];
+      w93 = w92 * w59;
+      w94 = w93 + w26;
       w95 = w13 * w94;
-      w96 = q[24];
-      w97 = w96 * w2;
-      w98 = w95 + w97;
-      out[2] = w98;
-      w99 = fabs(w92);
-      w100 = (w99 <= w14) ? 1.0 : 0.0;
-      w101 = (w100 > 0.5) ? w37 : 0.0;
-      out[3] = w101;
-      out[4] = w94;
-      status = MAGLEV_OK;
+      w96 = w95 - w12;
+      w97 = w96 * w66;
+      w98 = w70 - w97;
+      w99 = w98 + w75;
+      w100 = w99 + w79;
+      w101 = w100 / w2;
+      w102 = fabs(w101);
+      w103 = w85 * w102;
+      w104 = (w103 <= w83) ? 1.0 : 0.0;
+      w105 = 1.0;
+      w106 = (w104 > 0.5) ? w105 : 0.0;
+      w107 = (w104 > 0.5) ? 0.0 : 1.0;
+      w108 = (w107 > 0.5) ? w66 : 0.0;
+      w109 = w106 + w108;
+      out[8] = w109;
+      if (!(fabs(w109) >= MAGLEV_SIN_MIN)) {
+        status = MAGLEV_ERR_SINGULAR;
+      } else {
+        double w9;
+        double w10;
+        double w11;
+        double w14;
+        double w60;
+        double w61;
+        double w62;
+        double w63;
+        double w64;
+        double w65;
+        double w67;
+        double w71;
+        double w76;
+        double w80;
+        double w81;
+        double w82;
+        double w84;
+        double w86;
+        double w87;
+        double w88;
+        double w89;
+        double w90;
+        double w91;
+        double w110;
+        double w111;
+        double w112;
+        double w113;
+        double w114;
+        double w115;
+        double w116;
+        double w117;
+        double w118;
+        double w119;
+        double w120;
+        double w121;
+        double w122;
+        out[0] = w0;
+        w9 = w4 + w8;
+        out[1] = w9;
+        w10 = q[21];
+        w11 = q[19];
+        w14 = q[14];
+        w60 = w14 * w59;
+        w61 = q[15];
+        w62 = w61 * w25;
+        w63 = w60 + w62;
+        w64 = w13 * w63;
+        w65 = w12 + w64;
+        w67 = w65 * w66;
+        w71 = w67 + w70;
+        w76 = w71 + w75;
+        w80 = w76 + w79;
+        w81 = w11 * w80;
+        w82 = w81 / w2;
+        w84 = -w83;
+        w86 = w85 * w80;
+        w87 = w86 / w2;
+        w88 = (w84 > w87) ? w84 : w87;
+        w89 = (w83 < w88) ? w83 : w88;
+        w90 = w82 + w89;
+        w91 = w10 * w90;
+        w110 = w91 / w109;
+        w111 = q[23];
+        w112 = w111 * w65;
+        w113 = w112 / w2;
+        w114 = w110 + w113;
+        w115 = q[24];
+        w116 = w115 * w0;
+        w117 = w116 * w66;
+        w118 = w117 / w2;
+        w119 = w114 + w118;
+        out[2] = w119;
+        w120 = fabs(w87);
+        w121 = (w120 <= w83) ? 1.0 : 0.0;
+        w122 = (w121 > 0.5) ? w31 : 0.0;
+        out[3] = w122;
+        out[4] = w89;
+        out[6] = w105;
+        status = MAGLEV_OK;
+      }
     }
   }
   return status;
@@ -3414,6 +4584,10 @@ static void maglev_sim_pre_super_twisting(const double *plant, const double *pla
   double w7;
   double w8;
   double w9;
+  double w10;
+  double w11;
+  double w12;
+  double w13;
   w0 = plant[0];
   w1 = plant[1];
   w2 = plant[2];
@@ -3429,120 +4603,563 @@ static void maglev_sim_pre_super_twisting(const double *plant, const double *pla
   w0 = w0 / w1;
   w0 = -w0;
   out[1] = w0;
-  w0 = 0.5;
-  w1 = plant_ctrl[1];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[6];
-  w0 = w0 * w2;
+  w0 = gains[2];
+  w1 = -w0;
+  out[2] = w1;
+  w1 = plant_ctrl[0];
+  w2 = plant_ctrl[1];
   w3 = plant_ctrl[2];
   w3 = w3 * w3;
-  w0 = w0 * w3;
-  w4 = plant_ctrl[0];
-  w0 = w0 / w4;
-  out[2] = w0;
-  w0 = gains[2];
-  w5 = -w0;
+  w4 = w2 * w3;
+  w5 = w1 / w4;
   out[3] = w5;
-  w5 = w1 * w3;
-  w5 = w4 / w5;
-  out[4] = w5;
   w6 = plant_ctrl[4];
   w7 = plant_ctrl[3];
-  w6 = w6 * w7;
-  w7 = plant_ctrl[5];
-  w6 = w6 * w7;
-  w7 = w6 / w1;
-  w8 = -w7;
-  out[5] = w8;
-  w8 = gains[3];
-  w9 = -w8;
-  out[6] = w9;
-  out[7] = w0;
-  out[8] = w8;
-  out[9] = w7;
+  w8 = w6 * w7;
+  w9 = plant_ctrl[5];
+  w8 = w8 * w9;
+  w8 = w8 / w2;
+  w10 = -w8;
+  out[4] = w10;
+  w10 = gains[3];
+  w11 = -w10;
+  out[5] = w11;
+  out[6] = w0;
+  out[7] = w10;
   w5 = -w5;
+  out[8] = w5;
+  out[9] = w8;
+  w8 = gains[0];
+  w5 = -w8;
   out[10] = w5;
-  w5 = gains[0];
-  w5 = -w5;
-  out[11] = w5;
-  w5 = -w2;
-  out[12] = w5;
-  w5 = w4 + w4;
-  out[13] = w5;
-  w6 = w6 * w3;
-  w6 = -w6;
-  out[14] = w6;
-  w6 = (-2.0);
-  w6 = w6 * w4;
+  w5 = w1 + w1;
+  w4 = w5 / w4;
+  out[11] = w4;
   w4 = plant_ctrl[7];
-  w6 = w6 * w4;
-  out[15] = w6;
-  w6 = (-1.0);
+  w10 = w5 * w4;
+  w0 = plant_ctrl[6];
+  w11 = w2 * w0;
+  w11 = w11 * w3;
+  w10 = w10 / w11;
+  out[12] = w10;
+  w10 = (-0.5);
+  w12 = w10 * w2;
+  w12 = w12 * w0;
+  w12 = w12 * w3;
+  w12 = w12 / w1;
+  out[13] = w12;
+  w12 = 0.5;
+  w12 = w12 * w2;
+  w12 = w12 * w0;
+  w12 = w12 * w3;
+  w2 = w12 / w1;
+  out[14] = w2;
+  w2 = plant[6];
+  w13 = 1.0 / w2;
+  out[15] = w13;
+  out[16] = w8;
+  w8 = w0 / w2;
+  out[17] = w8;
+  w8 = w2 - w0;
+  w8 = fabs(w8);
+  w13 = 0.0;
+  w8 = (w8 <= w13) ? 1.0 : 0.0;
+  w13 = 1.0;
+  w8 = (w8 > 0.5) ? w13 : 0.0;
+  out[18] = w8;
+  w4 = w4 / w2;
+  out[19] = w4;
+  w4 = plant[7];
+  w4 = w4 / w2;
+  w4 = -w4;
+  out[20] = w4;
   w1 = w1 * w2;
-  w1 = w1 * w3;
-  w6 = w6 / w1;
-  out[16] = w6;
-  w6 = plant[6];
-  w3 = 1.0 / w6;
-  out[17] = w3;
-  w3 = plant[7];
-  w3 = w3 / w6;
-  w3 = -w3;
-  out[18] = w3;
-  w3 = gains[1];
-  out[19] = w3;
-  w5 = w5 / w1;
-  out[20] = w5;
+  w12 = w12 / w1;
+  out[21] = w12;
+  w10 = w10 * w0;
+  w10 = w10 * w6;
+  w10 = w10 * w7;
+  w10 = w10 * w9;
+  w10 = w10 * w3;
+  w10 = w10 / w1;
+  out[22] = w10;
+  w10 = gains[1];
+  out[23] = w10;
+  w5 = w5 / w11;
+  out[24] = w5;
 }
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_super_twisting(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
+  double w6;
+  double w59;
+  int status;
+  w6 = xa[0];
+  w59 = sin(w6);
+  out[5] = w59;
+  if (isnan(w59) != 0) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else {
+    double w110;
+    double w123;
+    double w124;
+    double w125;
+    double w126;
+    w110 = 1.0;
+    w123 = q[18];
+    w124 = w110 - w59;
+    w125 = w123 * w124;
+    w126 = w125 + w59;
+    out[6] = w126;
+    if (!(fabs(w126) >= MAGLEV_SIN_MIN)) {
+      status = MAGLEV_ERR_SINGULAR;
+    } else {
+      double w2;
+      double w150;
+      double w151;
+      double w152;
+      double w153;
+      double w154;
+      double w155;
+      w2 = xa[2];
+      w150 = q[24];
+      w151 = w150 * w2;
+      w152 = 1e-06;
+      w153 = fabs(w59);
+      w154 = (w152 > w153) ? w152 : w153;
+      w155 = w151 / w154;
+      out[7] = w155;
+      if (!(fabs(w155) >= MAGLEV_P_MIN)) {
+        status = MAGLEV_ERR_LOW_GAIN;
+      } else {
+        double w0;
+        double w3;
+        double w7;
+        double w12;
+        double w13;
+        double w14;
+        double w15;
+        double w16;
+        double w20;
+        double w21;
+        double w22;
+        double w23;
+        double w25;
+        double w26;
+        double w31;
+        double w32;
+        double w33;
+        double w34;
+        double w35;
+        double w36;
+        double w37;
+        double w38;
+        double w39;
+        double w40;
+        double w41;
+        double w42;
+        double w43;
+        double w44;
+        double w45;
+        double w46;
+        double w47;
+        double w61;
+        double w62;
+        double w63;
+        double w65;
+        double w66;
+        double w67;
+        double w68;
+        double w70;
+        double w71;
+        double w72;
+        double w76;
+        double w78;
+        double w85;
+        double w86;
+        double w87;
+        double w88;
+        double w89;
+        double w90;
+        double w91;
+        double w92;
+        double w93;
+        double w94;
+        double w95;
+        double w96;
+        double w97;
+        double w98;
+        double w99;
+        double w100;
+        double w101;
+        double w102;
+        double w103;
+        double w104;
+        double w105;
+        double w106;
+        double w107;
+        double w108;
+        double w109;
+        double w111;
+        double w112;
+        double w113;
+        double w114;
+        w0 = xa[1];
+        w3 = w2 * w2;
+        w7 = cos(w6);
+        w12 = ref[3];
+        w13 = xa[3];
+        w14 = w12 + w13;
+        w15 = q[2];
+        w16 = ref[1];
+        w20 = q[5];
+        w21 = q[3];
+        w22 = w21 * w3;
+        w23 = ref[2];
+        w25 = q[4];
+        w26 = w25 * w7;
+        w31 = q[6];
+        w32 = ref[0];
+        w33 = w32 - w6;
+        w34 = w31 * w33;
+        w35 = w23 + w34;
+        w36 = q[7];
+        w37 = w16 - w0;
+        w38 = w36 * w37;
+        w39 = w35 + w38;
+        w40 = q[8];
+        w41 = w40 * w3;
+        w42 = w39 + w41;
+        w43 = q[9];
+        w44 = w43 * w7;
+        w45 = w42 + w44;
+        w46 = fabs(w45);
+        w47 = sqrt(w46);
+        w61 = w25 * w0;
+        w62 = w59 * w59;
+        w63 = w61 * w62;
+        w65 = q[11];
+        w66 = w65 * w0;
+        w67 = w66 * w3;
+        w68 = w67 * w7;
+        w70 = q[12];
+        w71 = w70 * w3;
+        w72 = w71 * w59;
+        w76 = umax[0];
+        w78 = q[14];
+        w85 = w15 * w37;
+        w86 = w85 - w14;
+        w87 = w23 + w41;
+        w88 = w87 + w44;
+        w89 = w20 * w88;
+        w90 = w86 + w89;
+        w91 = q[16];
+        w92 = w91 * w47;
+        w93 = w15 * w33;
+        w94 = w93 - w23;
+        w95 = w20 * w37;
+        w96 = w94 + w95;
+        w97 = w96 + w22;
+        w98 = w97 + w26;
+        w99 = (w98 < 0.0) ? -1.0 : ((w98 > 0.0) ? 1.0 : 0.0);
+        w100 = w92 * w99;
+        w101 = w90 + w100;
+        w102 = w101 * w59;
+        w103 = w63 - w102;
+        w104 = w103 + w68;
+        w105 = w104 + w72;
+        w106 = w105 / w2;
+        w107 = fabs(w106);
+        w108 = w78 * w107;
+        w109 = (w108 <= w76) ? 1.0 : 0.0;
+        w111 = (w109 > 0.5) ? w110 : 0.0;
+        w112 = (w109 > 0.5) ? 0.0 : 1.0;
+        w113 = (w112 > 0.5) ? w59 : 0.0;
+        w114 = w111 + w113;
+        out[8] = w114;
+        if (!(fabs(w114) >= MAGLEV_SIN_MIN)) {
+          status = MAGLEV_ERR_SINGULAR;
+        } else {
+          double w1;
+          double w4;
+          double w5;
+          double w8;
+          double w9;
+          double w10;
+          double w11;
+          double w17;
+          double w18;
+          double w19;
+          double w24;
+          double w27;
+          double w28;
+          double w29;
+          double w30;
+          double w48;
+          double w49;
+          double w50;
+          double w51;
+          double w52;
+          double w53;
+          double w54;
+          double w55;
+          double w56;
+          double w57;
+          double w58;
+          double w60;
+          double w64;
+          double w69;
+          double w73;
+          double w74;
+          double w75;
+          double w77;
+          double w79;
+          double w80;
+          double w81;
+          double w82;
+          double w83;
+          double w84;
+          double w115;
+          double w116;
+          double w117;
+          double w118;
+          double w119;
+          double w120;
+          double w121;
+          double w122;
+          double w127;
+          double w128;
+          double w129;
+          double w130;
+          double w131;
+          double w132;
+          double w133;
+          double w134;
+          double w135;
+          double w136;
+          double w137;
+          double w138;
+          double w139;
+          double w140;
+          double w141;
+          double w142;
+          double w143;
+          double w144;
+          double w145;
+          double w146;
+          double w147;
+          double w148;
+          double w149;
+          out[0] = w0;
+          w1 = q[0];
+          w4 = w1 * w3;
+          w5 = q[1];
+          w8 = w5 * w7;
+          w9 = w4 + w8;
+          out[1] = w9;
+          w10 = q[15];
+          w11 = q[13];
+          w17 = w0 - w16;
+          w18 = w15 * w17;
+          w19 = w14 + w18;
+          w24 = w22 - w23;
+          w27 = w24 + w26;
+          w28 = w20 * w27;
+          w29 = w19 + w28;
+          w30 = q[10];
+          w48 = w30 * w47;
+          w49 = w6 - w32;
+          w50 = w31 * w49;
+          w51 = w50 - w23;
+          w52 = w36 * w17;
+          w53 = w51 + w52;
+          w54 = w53 + w22;
+          w55 = w54 + w26;
+          w56 = (w55 < 0.0) ? -1.0 : ((w55 > 0.0) ? 1.0 : 0.0);
+          w57 = w48 * w56;
+          w58 = w29 + w57;
+          w60 = w58 * w59;
+          w64 = w60 + w63;
+          w69 = w64 + w68;
+          w73 = w69 + w72;
+          w74 = w11 * w73;
+          w75 = w74 / w2;
+          w77 = -w76;
+          w79 = w78 * w73;
+          w80 = w79 / w2;
+          w81 = (w77 > w80) ? w77 : w80;
+          w82 = (w76 < w81) ? w76 : w81;
+          w83 = w75 + w82;
+          w84 = w10 * w83;
+          w115 = w84 / w114;
+          w116 = q[17];
+          w117 = w116 * w0;
+          w118 = w117 * w2;
+          w119 = w118 * w7;
+          w120 = w0 * w2;
+          w121 = w120 * w7;
+          w122 = w119 - w121;
+          w127 = w122 / w126;
+          w128 = w115 + w127;
+          w129 = q[19];
+          w130 = w129 * w2;
+          w131 = w128 + w130;
+          w132 = q[20];
+          w133 = w132 * w2;
+          w134 = w131 + w133;
+          w135 = q[21];
+          w136 = w135 * w58;
+          w137 = w136 / w2;
+          w138 = w134 + w137;
+          w139 = q[22];
+          w140 = w139 * w0;
+          w141 = w140 * w59;
+          w142 = w141 / w2;
+          w143 = w138 + w142;
+          out[2] = w143;
+          w144 = fabs(w80);
+          w145 = (w144 <= w76) ? 1.0 : 0.0;
+          w146 = q[23];
+          w147 = w146 * w56;
+          w148 = -w147;
+          w149 = (w145 > 0.5) ? w148 : 0.0;
+          out[3] = w149;
+          out[4] = w82;
+          status = MAGLEV_OK;
+        }
+      }
+    }
+  }
+  return status;
+}
+
+/* stage_super_twisting (nominal: plant_ctrl = plant) */
+static void maglev_sim_pre_super_twisting_nom(const double *plant, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
   double w5;
   double w6;
+  double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
+  w0 = plant[0];
+  w1 = plant[1];
+  w2 = plant[2];
+  w2 = w2 * w2;
+  w3 = w1 * w2;
+  w4 = w0 / w3;
+  out[0] = w4;
+  w5 = plant[4];
+  w6 = plant[3];
+  w7 = w5 * w6;
+  w8 = plant[5];
+  w7 = w7 * w8;
+  w7 = w7 / w1;
+  w9 = -w7;
+  out[1] = w9;
+  w9 = gains[2];
+  w10 = -w9;
+  out[2] = w10;
+  w10 = gains[3];
+  w11 = -w10;
+  out[3] = w11;
+  out[4] = w9;
+  out[5] = w10;
+  w4 = -w4;
+  out[6] = w4;
+  out[7] = w7;
+  w7 = gains[0];
+  w4 = -w7;
+  out[8] = w4;
+  w4 = w0 + w0;
+  w3 = w4 / w3;
+  out[9] = w3;
+  w3 = plant[7];
+  w3 = w4 * w3;
+  w10 = plant[6];
+  w9 = w1 * w10;
+  w9 = w9 * w2;
+  w3 = w3 / w9;
+  out[10] = w3;
+  w3 = (-0.5);
+  w11 = w3 * w1;
+  w11 = w11 * w10;
+  w11 = w11 * w2;
+  w11 = w11 / w0;
+  out[11] = w11;
+  w11 = 0.5;
+  w11 = w11 * w1;
+  w1 = w11 * w10;
+  w1 = w1 * w2;
+  w1 = w1 / w0;
+  out[12] = w1;
+  w10 = 1.0 / w10;
+  out[13] = w10;
+  out[14] = w7;
+  w11 = w11 * w2;
+  w11 = w11 / w0;
+  out[15] = w11;
+  w3 = w3 * w5;
+  w3 = w3 * w6;
+  w3 = w3 * w8;
+  w3 = w3 * w2;
+  w3 = w3 / w0;
+  out[16] = w3;
+  w3 = gains[1];
+  out[17] = w3;
+  w4 = w4 / w9;
+  out[18] = w4;
+}
+
+MAGLEV_SIM_INLINE int maglev_sim_stage_super_twisting_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w6;
+  double w55;
   int status;
-  w5 = xa[0];
-  w6 = sin(w5);
-  out[5] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = xa[0];
+  w55 = sin(w6);
+  out[5] = w55;
+  if (isnan(w55) != 0) {
+    status = MAGLEV_ERR_NONFINITE;
   } else {
     double w2;
-    double w7;
-    double w108;
-    double w109;
-    double w110;
+    double w127;
+    double w128;
+    double w129;
+    double w130;
+    double w131;
+    double w132;
     w2 = xa[2];
-    w7 = w6 * w6;
-    w108 = q[20];
-    w109 = w108 * w2;
-    w110 = w109 / w7;
-    out[6] = w110;
-    if (!(fabs(w110) >= MAGLEV_P_MIN)) {
+    w127 = q[18];
+    w128 = w127 * w2;
+    w129 = 1e-06;
+    w130 = fabs(w55);
+    w131 = (w129 > w130) ? w129 : w130;
+    w132 = w128 / w131;
+    out[7] = w132;
+    if (!(fabs(w132) >= MAGLEV_P_MIN)) {
       status = MAGLEV_ERR_LOW_GAIN;
     } else {
       double w0;
       double w1;
       double w3;
       double w4;
+      double w5;
+      double w7;
       double w8;
-      double w9;
-      double w10;
-      double w11;
       double w12;
       double w13;
       double w14;
       double w15;
       double w16;
-      double w17;
-      double w18;
-      double w19;
       double w20;
       double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
       double w27;
       double w28;
       double w29;
@@ -3560,43 +5177,18 @@ MAGLEV_SIM_INLINE int maglev_sim_stage_super_twisting(const double *xa, const do
       double w41;
       double w42;
       double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
       double w57;
       double w58;
       double w59;
-      double w60;
       double w61;
       double w62;
       double w63;
       double w64;
-      double w65;
       double w66;
       double w67;
       double w68;
-      double w69;
-      double w70;
-      double w71;
       double w72;
-      double w73;
       double w74;
-      double w75;
-      double w76;
-      double w77;
-      double w78;
-      double w79;
-      double w80;
       double w81;
       double w82;
       double w83;
@@ -3624,427 +5216,196 @@ MAGLEV_SIM_INLINE int maglev_sim_stage_super_twisting(const double *xa, const do
       double w105;
       double w106;
       double w107;
+      double w108;
+      double w109;
+      double w110;
       w0 = xa[1];
-      out[0] = w0;
       w1 = q[0];
       w3 = w2 * w2;
       w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[17];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = xa[3];
-      w20 = w18 + w19;
-      w21 = q[3];
-      w22 = ref[1];
-      w23 = w0 - w22;
-      w24 = w21 * w23;
-      w25 = w20 + w24;
-      w26 = q[6];
+      w5 = q[1];
+      w7 = cos(w6);
+      w8 = w5 * w7;
+      w12 = ref[3];
+      w13 = xa[3];
+      w14 = w12 + w13;
+      w15 = q[2];
+      w16 = ref[1];
+      w20 = q[3];
+      w21 = ref[2];
       w27 = q[4];
-      w28 = w27 * w3;
-      w29 = w28 / w7;
-      w30 = ref[2];
-      w31 = w29 - w30;
+      w28 = ref[0];
+      w29 = w28 - w6;
+      w30 = w27 * w29;
+      w31 = w21 + w30;
       w32 = q[5];
-      w33 = w32 * w10;
-      w34 = w31 + w33;
-      w35 = w26 * w34;
-      w36 = w25 + w35;
-      w37 = q[11];
-      w38 = q[7];
-      w39 = ref[0];
-      w40 = w39 - w5;
-      w41 = w38 * w40;
-      w42 = w30 + w41;
-      w43 = q[8];
-      w44 = w22 - w0;
-      w45 = w43 * w44;
-      w46 = w42 + w45;
-      w47 = q[9];
-      w48 = w47 * w10;
-      w49 = w46 + w48;
-      w50 = q[10];
-      w51 = w50 * w3;
-      w52 = w51 / w7;
-      w53 = w49 + w52;
-      w54 = fabs(w53);
-      w55 = sqrt(w54);
-      w56 = w37 * w55;
-      w57 = w5 - w39;
-      w58 = w38 * w57;
-      w59 = w58 - w30;
-      w60 = w43 * w23;
-      w61 = w59 + w60;
-      w62 = w61 + w29;
-      w63 = w62 + w33;
-      w64 = (w63 < 0.0) ? -1.0 : ((w63 > 0.0) ? 1.0 : 0.0);
-      w65 = w56 * w64;
-      w66 = w36 + w65;
-      w67 = q[16];
-      w68 = q[12];
-      w69 = w68 * w0;
-      w70 = q[13];
-      w71 = w70 * w3;
-      w72 = w71 * w10;
-      w73 = q[14];
-      w74 = w7 * w7;
-      w75 = w73 * w74;
-      w76 = w72 + w75;
-      w77 = w69 * w76;
-      w78 = q[15];
-      w79 = w78 * w3;
-      w80 = w79 * w6;
-      w81 = w77 + w80;
-      w82 = w67 * w81;
-      w83 = w7 * w6;
-      w84 = w82 / w83;
-      w85 = w66 + w84;
-      w86 = w17 * w85;
-      w87 = w86 / w2;
-      w88 = (w15 > w87) ? w15 : w87;
-      w89 = (w14 < w88) ? w14 : w88;
-      w90 = w13 * w89;
-      w91 = q[18];
-      w92 = w91 * w2;
-      w93 = w90 + w92;
-      out[2] = w93;
-      w94 = fabs(w63);
-      w95 = sqrt(w94);
-      w96 = w37 * w95;
-      w97 = w96 * w64;
-      w98 = w36 + w97;
-      w99 = w98 + w84;
-      w100 = w17 * w99;
-      w101 = w100 / w2;
-      w102 = fabs(w101);
-      w103 = (w102 <= w14) ? 1.0 : 0.0;
-      w104 = q[19];
-      w105 = w104 * w64;
-      w106 = -w105;
-      w107 = (w103 > 0.5) ? w106 : 0.0;
-      out[3] = w107;
-      out[4] = w89;
-      status = MAGLEV_OK;
-    }
-  }
-  return status;
-}
-
-/* stage_super_twisting (nominal: plant_ctrl = plant) */
-static void maglev_sim_pre_super_twisting_nom(const double *plant, const double *gains, double *out)
-{
-  double w0;
-  double w1;
-  double w2;
-  double w3;
-  double w4;
-  double w5;
-  double w6;
-  double w7;
-  double w8;
-  double w9;
-  w0 = plant[0];
-  w1 = plant[1];
-  w2 = plant[2];
-  w2 = w2 * w2;
-  w3 = w1 * w2;
-  w3 = w0 / w3;
-  out[0] = w3;
-  w4 = plant[4];
-  w5 = plant[3];
-  w4 = w4 * w5;
-  w5 = plant[5];
-  w4 = w4 * w5;
-  w5 = w4 / w1;
-  w6 = -w5;
-  out[1] = w6;
-  w6 = 0.5;
-  w6 = w6 * w1;
-  w7 = plant[6];
-  w6 = w6 * w7;
-  w6 = w6 * w2;
-  w6 = w6 / w0;
-  out[2] = w6;
-  w6 = gains[2];
-  w8 = -w6;
-  out[3] = w8;
-  w8 = gains[3];
-  w9 = -w8;
-  out[4] = w9;
-  out[5] = w6;
-  out[6] = w8;
-  out[7] = w5;
-  w3 = -w3;
-  out[8] = w3;
-  w3 = gains[0];
-  w3 = -w3;
-  out[9] = w3;
-  w3 = -w7;
-  out[10] = w3;
-  w3 = w0 + w0;
-  out[11] = w3;
-  w4 = w4 * w2;
-  w4 = -w4;
-  out[12] = w4;
-  w4 = (-2.0);
-  w4 = w4 * w0;
-  w0 = plant[7];
-  w4 = w4 * w0;
-  out[13] = w4;
-  w4 = (-1.0);
-  w1 = w1 * w7;
-  w1 = w1 * w2;
-  w4 = w4 / w1;
-  out[14] = w4;
-  w4 = 1.0 / w7;
-  out[15] = w4;
-  w0 = w0 / w7;
-  w0 = -w0;
-  out[16] = w0;
-  w0 = gains[1];
-  out[17] = w0;
-  w3 = w3 / w1;
-  out[18] = w3;
-}
-
-MAGLEV_SIM_INLINE int maglev_sim_stage_super_twisting_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
-{
-  double w5;
-  double w6;
-  int status;
-  w5 = xa[0];
-  w6 = sin(w5);
-  out[5] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
-  } else {
-    double w2;
-    double w7;
-    double w103;
-    double w104;
-    double w105;
-    w2 = xa[2];
-    w7 = w6 * w6;
-    w103 = q[18];
-    w104 = w103 * w2;
-    w105 = w104 / w7;
-    out[6] = w105;
-    if (!(fabs(w105) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      double w76;
-      double w77;
-      double w78;
-      double w79;
-      double w80;
-      double w81;
-      double w82;
-      double w83;
-      double w84;
-      double w85;
-      double w86;
-      double w87;
-      double w88;
-      double w89;
-      double w90;
-      double w91;
-      double w92;
-      double w93;
-      double w94;
-      double w95;
-      double w96;
-      double w97;
-      double w98;
-      double w99;
-      double w100;
-      double w101;
-      double w102;
-      w0 = xa[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[15];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = xa[3];
-      w20 = w18 + w19;
-      w21 = q[3];
-      w22 = ref[1];
-      w23 = w0 - w22;
-      w24 = w21 * w23;
-      w25 = w20 + w24;
-      w26 = q[4];
-      w27 = ref[2];
-      w28 = w8 - w27;
-      w29 = w28 + w11;
-      w30 = w26 * w29;
-      w31 = w25 + w30;
-      w32 = q[9];
-      w33 = q[5];
-      w34 = ref[0];
-      w35 = w34 - w5;
-      w36 = w33 * w35;
-      w37 = w27 + w36;
-      w38 = q[6];
-      w39 = w22 - w0;
-      w40 = w38 * w39;
-      w41 = w37 + w40;
-      w42 = q[7];
-      w43 = w42 * w10;
-      w44 = w41 + w43;
-      w45 = q[8];
-      w46 = w45 * w3;
-      w47 = w46 / w7;
-      w48 = w44 + w47;
-      w49 = fabs(w48);
-      w50 = sqrt(w49);
-      w51 = w32 * w50;
-      w52 = w5 - w34;
-      w53 = w33 * w52;
-      w54 = w53 - w27;
-      w55 = w38 * w23;
-      w56 = w54 + w55;
-      w57 = w56 + w8;
-      w58 = w57 + w11;
-      w59 = (w58 < 0.0) ? -1.0 : ((w58 > 0.0) ? 1.0 : 0.0);
-      w60 = w51 * w59;
-      w61 = w31 + w60;
-      w62 = q[14];
-      w63 = q[10];
-      w64 = w63 * w0;
-      w65 = q[11];
-      w66 = w65 * w3;
-      w67 = w66 * w10;
-      w68 = q[12];
-      w69 = w7 * w7;
-      w70 = w68 * w69;
-      w71 = w67 + w70;
-      w72 = w64 * w71;
-      w73 = q[13];
-      w74 = w73 * w3;
-      w75 = w74 * w6;
-      w76 = w72 + w75;
-      w77 = w62 * w76;
-      w78 = w7 * w6;
-      w79 = w77 / w78;
-      w80 = w61 + w79;
-      w81 = w17 * w80;
-      w82 = w81 / w2;
-      w83 = (w15 > w82) ? w15 : w82;
-      w84 = (w14 < w83) ? w14 : w83;
-      w85 = w13 * w84;
-      w86 = q[16];
-      w87 = w86 * w2;
-      w88 = w85 + w87;
-      out[2] = w88;
-      w89 = fabs(w58);
-      w90 = sqrt(w89);
-      w91 = w32 * w90;
-      w92 = w91 * w59;
-      w93 = w31 + w92;
-      w94 = w93 + w79;
-      w95 = w17 * w94;
-      w96 = w95 / w2;
-      w97 = fabs(w96);
-      w98 = (w97 <= w14) ? 1.0 : 0.0;
-      w99 = q[17];
-      w100 = w99 * w59;
-      w101 = -w100;
-      w102 = (w98 > 0.5) ? w101 : 0.0;
-      out[3] = w102;
-      out[4] = w84;
-      status = MAGLEV_OK;
+      w33 = w16 - w0;
+      w34 = w32 * w33;
+      w35 = w31 + w34;
+      w36 = q[6];
+      w37 = w36 * w3;
+      w38 = w35 + w37;
+      w39 = q[7];
+      w40 = w39 * w7;
+      w41 = w38 + w40;
+      w42 = fabs(w41);
+      w43 = sqrt(w42);
+      w57 = w5 * w0;
+      w58 = w55 * w55;
+      w59 = w57 * w58;
+      w61 = q[9];
+      w62 = w61 * w0;
+      w63 = w62 * w3;
+      w64 = w63 * w7;
+      w66 = q[10];
+      w67 = w66 * w3;
+      w68 = w67 * w55;
+      w72 = umax[0];
+      w74 = q[12];
+      w81 = w15 * w33;
+      w82 = w81 - w14;
+      w83 = w21 + w37;
+      w84 = w83 + w40;
+      w85 = w20 * w84;
+      w86 = w82 + w85;
+      w87 = q[14];
+      w88 = w87 * w43;
+      w89 = w15 * w29;
+      w90 = w89 - w21;
+      w91 = w20 * w33;
+      w92 = w90 + w91;
+      w93 = w92 + w4;
+      w94 = w93 + w8;
+      w95 = (w94 < 0.0) ? -1.0 : ((w94 > 0.0) ? 1.0 : 0.0);
+      w96 = w88 * w95;
+      w97 = w86 + w96;
+      w98 = w97 * w55;
+      w99 = w59 - w98;
+      w100 = w99 + w64;
+      w101 = w100 + w68;
+      w102 = w101 / w2;
+      w103 = fabs(w102);
+      w104 = w74 * w103;
+      w105 = (w104 <= w72) ? 1.0 : 0.0;
+      w106 = 1.0;
+      w107 = (w105 > 0.5) ? w106 : 0.0;
+      w108 = (w105 > 0.5) ? 0.0 : 1.0;
+      w109 = (w108 > 0.5) ? w55 : 0.0;
+      w110 = w107 + w109;
+      out[8] = w110;
+      if (!(fabs(w110) >= MAGLEV_SIN_MIN)) {
+        status = MAGLEV_ERR_SINGULAR;
+      } else {
+        double w9;
+        double w10;
+        double w11;
+        double w17;
+        double w18;
+        double w19;
+        double w22;
+        double w23;
+        double w24;
+        double w25;
+        double w26;
+        double w44;
+        double w45;
+        double w46;
+        double w47;
+        double w48;
+        double w49;
+        double w50;
+        double w51;
+        double w52;
+        double w53;
+        double w54;
+        double w56;
+        double w60;
+        double w65;
+        double w69;
+        double w70;
+        double w71;
+        double w73;
+        double w75;
+        double w76;
+        double w77;
+        double w78;
+        double w79;
+        double w80;
+        double w111;
+        double w112;
+        double w113;
+        double w114;
+        double w115;
+        double w116;
+        double w117;
+        double w118;
+        double w119;
+        double w120;
+        double w121;
+        double w122;
+        double w123;
+        double w124;
+        double w125;
+        double w126;
+        out[0] = w0;
+        w9 = w4 + w8;
+        out[1] = w9;
+        w10 = q[13];
+        w11 = q[11];
+        w17 = w0 - w16;
+        w18 = w15 * w17;
+        w19 = w14 + w18;
+        w22 = w4 - w21;
+        w23 = w22 + w8;
+        w24 = w20 * w23;
+        w25 = w19 + w24;
+        w26 = q[8];
+        w44 = w26 * w43;
+        w45 = w6 - w28;
+        w46 = w27 * w45;
+        w47 = w46 - w21;
+        w48 = w32 * w17;
+        w49 = w47 + w48;
+        w50 = w49 + w4;
+        w51 = w50 + w8;
+        w52 = (w51 < 0.0) ? -1.0 : ((w51 > 0.0) ? 1.0 : 0.0);
+        w53 = w44 * w52;
+        w54 = w25 + w53;
+        w56 = w54 * w55;
+        w60 = w56 + w59;
+        w65 = w60 + w64;
+        w69 = w65 + w68;
+        w70 = w11 * w69;
+        w71 = w70 / w2;
+        w73 = -w72;
+        w75 = w74 * w69;
+        w76 = w75 / w2;
+        w77 = (w73 > w76) ? w73 : w76;
+        w78 = (w72 < w77) ? w72 : w77;
+        w79 = w71 + w78;
+        w80 = w10 * w79;
+        w111 = w80 / w110;
+        w112 = q[15];
+        w113 = w112 * w54;
+        w114 = w113 / w2;
+        w115 = w111 + w114;
+        w116 = q[16];
+        w117 = w116 * w0;
+        w118 = w117 * w55;
+        w119 = w118 / w2;
+        w120 = w115 + w119;
+        out[2] = w120;
+        w121 = fabs(w76);
+        w122 = (w121 <= w72) ? 1.0 : 0.0;
+        w123 = q[17];
+        w124 = w123 * w52;
+        w125 = -w124;
+        w126 = (w122 > 0.5) ? w125 : 0.0;
+        out[3] = w126;
+        out[4] = w78;
+        out[6] = w106;
+        status = MAGLEV_OK;
+      }
     }
   }
   return status;
@@ -4380,7 +5741,7 @@ static inline int maglev_sim_check(const double *o, int ks)
   int s;
   if (ks != MAGLEV_OK) {
     s = ks;
-  } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[5] - o[5])) == 0))) {
+  } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[5] - o[5]) + (o[6] - o[6]) + (o[7] - o[7])) == 0))) {
     s = MAGLEV_ERR_OVERFLOW;
   } else if (!(fabs(o[3]) <= MAGLEV_BLOWUP)) {
     s = isnan(o[3] - o[3]) != 0 ? MAGLEV_ERR_OVERFLOW : MAGLEV_SIM_BLOWUP;
@@ -4390,18 +5751,14 @@ static inline int maglev_sim_check(const double *o, int ks)
   return s;
 }
 
-/* Continuous-time control only: p has the sign of the current times a function of
- * the gap's magnitude. If the current changes sign while the gap does not, the exact
- * trajectory passed through p = 0, where the linearizing input is unbounded; RK4
- * just stepped over it. (Both changing sign together is the removable crossing
- * of the zero gap.) The gaps are the kernels' own gap outputs. */
-static inline int maglev_sim_crossed(int i_from_pos, int g_from_pos, double i_to, double g_to)
+/* Continuous-time control only: the loop integrates k = x_n / G for the current
+ * (finite through the removable crossing of the zero gap, where current and gap
+ * vanish together), and p G is k times a nonzero function of the parameters
+ * (2 a1 k / L on the beam). If k changes sign, the exact trajectory passed through
+ * p = 0, where the linearizing input is unbounded; RK4 just stepped over it. */
+static inline int maglev_sim_crossed(int k_from_pos, double k_to)
 {
-  int crossed = 0;
-  if ((i_to > 0.0) != (i_from_pos != 0)) {
-    crossed = (g_to > 0.0) == (g_from_pos != 0);
-  }
-  return crossed;
+  return (k_to > 0.0) != (k_from_pos != 0);
 }
 
 static inline int maglev_sim_state_ok(const double *x)
@@ -4414,14 +5771,14 @@ static inline int maglev_sim_state_finite(const double *x)
   return (isnan((x[0] - x[0]) + (x[1] - x[1]) + (x[2] - x[2])) == 0);
 }
 
-/* status of stage 2, 3 or 4 at xs (i_pos, g_pos: signs of the current and the gap
- * at the step's start), in the order
+/* status of stage 2, 3 or 4 at xs (i_pos: the sign of k at the step's start), in
+ * the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
-static inline int maglev_sim_stage_status(int i_pos, int g_pos, const double *xs,
+static inline int maglev_sim_stage_status(int i_pos, const double *xs,
                                      const double *o, int ks, int st_ref)
 {
   int s;
-  if (maglev_sim_crossed(i_pos, g_pos, xs[2], o[4]) != 0) {
+  if (maglev_sim_crossed(i_pos, xs[2]) != 0) {
     s = MAGLEV_ERR_LOW_GAIN;
   } else if (st_ref != MAGLEV_OK) {
     s = st_ref;
@@ -4442,7 +5799,7 @@ static inline int maglev_sim_check_nested_integral(const double *o, int ks)
   int s;
   if (ks != MAGLEV_OK) {
     s = ks;
-  } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[3] - o[3]) + (o[6] - o[6])) == 0))) {
+  } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[3] - o[3]) + (o[6] - o[6]) + (o[7] - o[7]) + (o[8] - o[8])) == 0))) {
     s = MAGLEV_ERR_OVERFLOW;
   } else if (!(fabs(o[4]) <= MAGLEV_BLOWUP)) {
     s = isnan(o[4] - o[4]) != 0 ? MAGLEV_ERR_OVERFLOW : MAGLEV_SIM_BLOWUP;
@@ -4452,14 +5809,14 @@ static inline int maglev_sim_check_nested_integral(const double *o, int ks)
   return s;
 }
 
-/* status of stage 2, 3 or 4 at xs (i_pos, g_pos: signs of the current and the gap
- * at the step's start), in the order
+/* status of stage 2, 3 or 4 at xs (i_pos: the sign of k at the step's start), in
+ * the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
-static inline int maglev_sim_stage_status_nested_integral(int i_pos, int g_pos, const double *xs,
+static inline int maglev_sim_stage_status_nested_integral(int i_pos, const double *xs,
                                      const double *o, int ks, int st_ref)
 {
   int s;
-  if (maglev_sim_crossed(i_pos, g_pos, xs[2], o[5]) != 0) {
+  if (maglev_sim_crossed(i_pos, xs[2]) != 0) {
     s = MAGLEV_ERR_LOW_GAIN;
   } else if (st_ref != MAGLEV_OK) {
     s = st_ref;
@@ -4480,7 +5837,7 @@ static inline int maglev_sim_check_super_twisting(const double *o, int ks)
   int s;
   if (ks != MAGLEV_OK) {
     s = ks;
-  } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[3] - o[3]) + (o[6] - o[6])) == 0))) {
+  } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[3] - o[3]) + (o[6] - o[6]) + (o[7] - o[7]) + (o[8] - o[8])) == 0))) {
     s = MAGLEV_ERR_OVERFLOW;
   } else if (!(fabs(o[4]) <= MAGLEV_BLOWUP)) {
     s = isnan(o[4] - o[4]) != 0 ? MAGLEV_ERR_OVERFLOW : MAGLEV_SIM_BLOWUP;
@@ -4490,14 +5847,14 @@ static inline int maglev_sim_check_super_twisting(const double *o, int ks)
   return s;
 }
 
-/* status of stage 2, 3 or 4 at xs (i_pos, g_pos: signs of the current and the gap
- * at the step's start), in the order
+/* status of stage 2, 3 or 4 at xs (i_pos: the sign of k at the step's start), in
+ * the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
-static inline int maglev_sim_stage_status_super_twisting(int i_pos, int g_pos, const double *xs,
+static inline int maglev_sim_stage_status_super_twisting(int i_pos, const double *xs,
                                      const double *o, int ks, int st_ref)
 {
   int s;
-  if (maglev_sim_crossed(i_pos, g_pos, xs[2], o[5]) != 0) {
+  if (maglev_sim_crossed(i_pos, xs[2]) != 0) {
     s = MAGLEV_ERR_LOW_GAIN;
   } else if (st_ref != MAGLEV_OK) {
     s = st_ref;
@@ -4514,7 +5871,8 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -4539,12 +5897,22 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -4573,9 +5941,13 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_nested(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -4584,8 +5956,8 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -4598,7 +5970,6 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -4607,9 +5978,9 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4638,7 +6009,7 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_nested(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4653,7 +6024,7 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_nested(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4670,7 +6041,7 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_nested(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -4705,7 +6076,8 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -4730,12 +6102,22 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -4764,9 +6146,13 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_nested_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -4775,8 +6161,8 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -4789,7 +6175,6 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -4798,9 +6183,9 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4829,7 +6214,7 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4844,7 +6229,7 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4861,7 +6246,7 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_nested_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -4896,7 +6281,8 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -4923,12 +6309,22 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -4957,9 +6353,13 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_nested(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -4968,8 +6368,8 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -4982,7 +6382,6 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -4991,9 +6390,9 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5022,7 +6421,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_nested(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5037,7 +6436,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_nested(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5054,7 +6453,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_nested(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5090,7 +6489,8 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -5117,12 +6517,22 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -5151,9 +6561,13 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_nested_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -5162,8 +6576,8 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -5176,7 +6590,6 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -5185,9 +6598,9 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5216,7 +6629,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5231,7 +6644,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5248,7 +6661,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_nested_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5284,7 +6697,8 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -5309,12 +6723,22 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -5343,9 +6767,13 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_sliding(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -5354,8 +6782,8 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -5368,7 +6796,6 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -5377,9 +6804,9 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5408,7 +6835,7 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5423,7 +6850,7 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5440,7 +6867,7 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_sliding(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5475,7 +6902,8 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -5500,12 +6928,22 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -5534,9 +6972,13 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_sliding_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -5545,8 +6987,8 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -5559,7 +7001,6 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -5568,9 +7009,9 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5599,7 +7040,7 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5614,7 +7055,7 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5631,7 +7072,7 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_sliding_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5666,7 +7107,8 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -5693,12 +7135,22 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -5727,9 +7179,13 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_sliding(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -5738,8 +7194,8 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -5752,7 +7208,6 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -5761,9 +7216,9 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5792,7 +7247,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5807,7 +7262,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5824,7 +7279,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_sliding(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5860,7 +7315,8 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -5887,12 +7343,22 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -5921,9 +7387,13 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_sliding_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -5932,8 +7402,8 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -5946,7 +7416,6 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -5955,9 +7424,9 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5986,7 +7455,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6001,7 +7470,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6018,7 +7487,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_sliding_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6054,7 +7523,8 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -6079,12 +7549,22 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -6113,9 +7593,13 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_linearizing(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -6124,8 +7608,8 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -6138,7 +7622,6 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -6147,9 +7630,9 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -6178,7 +7661,7 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6193,7 +7676,7 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6210,7 +7693,7 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_linearizing(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6245,7 +7728,8 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -6270,12 +7754,22 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -6304,9 +7798,13 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_linearizing_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -6315,8 +7813,8 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -6329,7 +7827,6 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -6338,9 +7835,9 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -6369,7 +7866,7 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6384,7 +7881,7 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6401,7 +7898,7 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6436,7 +7933,8 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -6463,12 +7961,22 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -6497,9 +8005,13 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_linearizing(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -6508,8 +8020,8 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -6522,7 +8034,6 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -6531,9 +8042,9 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -6562,7 +8073,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6577,7 +8088,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6594,7 +8105,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_linearizing(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6630,7 +8141,8 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -6657,12 +8169,22 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -6691,9 +8213,13 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_linearizing_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -6702,8 +8228,8 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -6716,7 +8242,6 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -6725,9 +8250,9 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -6756,7 +8281,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6771,7 +8296,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6788,7 +8313,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6824,7 +8349,8 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -6849,12 +8375,22 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -6883,9 +8419,13 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_lqr(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -6894,8 +8434,8 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -6908,7 +8448,6 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -6917,9 +8456,9 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -6948,7 +8487,7 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6963,7 +8502,7 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6980,7 +8519,7 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_lqr(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -7015,7 +8554,8 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -7040,12 +8580,22 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -7074,9 +8624,13 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_lqr_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -7085,8 +8639,8 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -7099,7 +8653,6 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -7108,9 +8661,9 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7139,7 +8692,7 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7154,7 +8707,7 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7171,7 +8724,7 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_lqr_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -7206,7 +8759,8 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -7233,12 +8787,22 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -7267,9 +8831,13 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_lqr(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -7278,8 +8846,8 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -7292,7 +8860,6 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -7301,9 +8868,9 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7332,7 +8899,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7347,7 +8914,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7364,7 +8931,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_lqr(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -7400,7 +8967,8 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -7427,12 +8995,22 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -7461,9 +9039,13 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_lqr_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -7472,8 +9054,8 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -7486,7 +9068,6 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -7495,9 +9076,9 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7526,7 +9107,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7541,7 +9122,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7558,7 +9139,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_lqr_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -7594,7 +9175,8 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -7619,12 +9201,22 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -7653,9 +9245,13 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_sliding_bl(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -7664,8 +9260,8 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -7678,7 +9274,6 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -7687,9 +9282,9 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7718,7 +9313,7 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7733,7 +9328,7 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7750,7 +9345,7 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_sliding_bl(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -7785,7 +9380,8 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -7810,12 +9406,22 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -7844,9 +9450,13 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -7855,8 +9465,8 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -7869,7 +9479,6 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -7878,9 +9487,9 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7909,7 +9518,7 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7924,7 +9533,7 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7941,7 +9550,7 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -7976,7 +9585,8 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -8003,12 +9613,22 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -8037,9 +9657,13 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_sliding_bl(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -8048,8 +9672,8 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -8062,7 +9686,6 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -8071,9 +9694,9 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -8102,7 +9725,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8117,7 +9740,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8134,7 +9757,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_sliding_bl(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -8170,7 +9793,8 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -8197,12 +9821,22 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -8231,9 +9865,13 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -8242,8 +9880,8 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -8256,7 +9894,6 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
-    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -8265,9 +9902,9 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -8296,7 +9933,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8311,7 +9948,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8328,7 +9965,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -8364,7 +10001,8 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NXA_NESTED_INTEGRAL];
+  double x[MAGLEV_NXA_NESTED_INTEGRAL]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NXA_NESTED_INTEGRAL]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NXA_NESTED_INTEGRAL];
   double k1[MAGLEV_NXA_NESTED_INTEGRAL];
   double k2[MAGLEV_NXA_NESTED_INTEGRAL];
@@ -8389,12 +10027,22 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
     x[i] = i < MAGLEV_NX ? x0[i] : 0.0;
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -8423,9 +10071,14 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_nested_integral(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -8434,8 +10087,8 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -8448,7 +10101,6 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
-    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -8458,9 +10110,9 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -8490,7 +10142,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8507,7 +10159,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8526,7 +10178,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_nested_integral(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -8563,7 +10215,8 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NXA_NESTED_INTEGRAL];
+  double x[MAGLEV_NXA_NESTED_INTEGRAL]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NXA_NESTED_INTEGRAL]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NXA_NESTED_INTEGRAL];
   double k1[MAGLEV_NXA_NESTED_INTEGRAL];
   double k2[MAGLEV_NXA_NESTED_INTEGRAL];
@@ -8588,12 +10241,22 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
     x[i] = i < MAGLEV_NX ? x0[i] : 0.0;
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -8622,9 +10285,14 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -8633,8 +10301,8 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -8647,7 +10315,6 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
-    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -8657,9 +10324,9 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -8689,7 +10356,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8706,7 +10373,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8725,7 +10392,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -8762,7 +10429,8 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NXA_NESTED_INTEGRAL];
+  double x[MAGLEV_NXA_NESTED_INTEGRAL]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NXA_NESTED_INTEGRAL]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NXA_NESTED_INTEGRAL];
   double k1[MAGLEV_NXA_NESTED_INTEGRAL];
   double k2[MAGLEV_NXA_NESTED_INTEGRAL];
@@ -8789,12 +10457,22 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
     x[i] = i < MAGLEV_NX ? x0[i] : 0.0;
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -8823,9 +10501,14 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_nested_integral(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -8834,8 +10517,8 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -8848,7 +10531,6 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
-    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -8858,9 +10540,9 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -8890,7 +10572,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8907,7 +10589,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8926,7 +10608,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_nested_integral(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -8964,7 +10646,8 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NXA_NESTED_INTEGRAL];
+  double x[MAGLEV_NXA_NESTED_INTEGRAL]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NXA_NESTED_INTEGRAL]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NXA_NESTED_INTEGRAL];
   double k1[MAGLEV_NXA_NESTED_INTEGRAL];
   double k2[MAGLEV_NXA_NESTED_INTEGRAL];
@@ -8991,12 +10674,22 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
     x[i] = i < MAGLEV_NX ? x0[i] : 0.0;
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -9025,9 +10718,14 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -9036,8 +10734,8 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -9050,7 +10748,6 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
-    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -9060,9 +10757,9 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -9092,7 +10789,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -9109,7 +10806,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -9128,7 +10825,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -9166,7 +10863,8 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NXA_SUPER_TWISTING];
+  double x[MAGLEV_NXA_SUPER_TWISTING]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NXA_SUPER_TWISTING]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NXA_SUPER_TWISTING];
   double k1[MAGLEV_NXA_SUPER_TWISTING];
   double k2[MAGLEV_NXA_SUPER_TWISTING];
@@ -9191,12 +10889,22 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
     x[i] = i < MAGLEV_NX ? x0[i] : 0.0;
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -9225,9 +10933,14 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_super_twisting(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -9236,8 +10949,8 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -9250,7 +10963,6 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
-    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -9260,9 +10972,9 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -9292,7 +11004,7 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -9309,7 +11021,7 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = maglev_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -9328,7 +11040,7 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_super_twisting(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -9365,7 +11077,8 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NXA_SUPER_TWISTING];
+  double x[MAGLEV_NXA_SUPER_TWISTING]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NXA_SUPER_TWISTING]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NXA_SUPER_TWISTING];
   double k1[MAGLEV_NXA_SUPER_TWISTING];
   double k2[MAGLEV_NXA_SUPER_TWISTING];
@@ -9390,12 +11103,22 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
     x[i] = i < MAGLEV_NX ? x0[i] : 0.0;
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -9424,9 +11147,14 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_super_twisting_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -9435,8 +11163,8 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -9449,7 +11177,6 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
-    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -9459,9 +11186,9 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -9491,7 +11218,7 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -9508,7 +11235,7 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = maglev_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -9527,7 +11254,7 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_super_twisting_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -9564,7 +11291,8 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NXA_SUPER_TWISTING];
+  double x[MAGLEV_NXA_SUPER_TWISTING]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NXA_SUPER_TWISTING]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NXA_SUPER_TWISTING];
   double k1[MAGLEV_NXA_SUPER_TWISTING];
   double k2[MAGLEV_NXA_SUPER_TWISTING];
@@ -9591,12 +11319,22 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
     x[i] = i < MAGLEV_NX ? x0[i] : 0.0;
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -9625,9 +11363,14 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_super_twisting(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -9636,8 +11379,8 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -9650,7 +11393,6 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
-    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -9660,9 +11402,9 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -9692,7 +11434,7 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -9709,7 +11451,7 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = maglev_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -9728,7 +11470,7 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_super_twisting(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -9766,7 +11508,8 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NXA_SUPER_TWISTING];
+  double x[MAGLEV_NXA_SUPER_TWISTING]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NXA_SUPER_TWISTING]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NXA_SUPER_TWISTING];
   double k1[MAGLEV_NXA_SUPER_TWISTING];
   double k2[MAGLEV_NXA_SUPER_TWISTING];
@@ -9793,12 +11536,22 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MAGLEV_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
     x[i] = i < MAGLEV_NX ? x0[i] : 0.0;
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -9827,9 +11580,14 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_super_twisting_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -9838,8 +11596,8 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -9852,7 +11610,6 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
-    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -9862,9 +11619,9 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -9894,7 +11651,7 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -9911,7 +11668,7 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = maglev_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -9930,7 +11687,7 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_super_twisting_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -10247,7 +12004,7 @@ int maglev_simulate(int controller, int reference, const double *x0,
                     double *x_log, double *u_log, double *xref_log,
                     double *energy_log, long *n_rows, double *metrics)
 {
-  double q[28];
+  double q[32];
   double qr[29];
   const double umax = u_max; /* MAGLEV_NO_LIMIT (+inf): none; NaN, <= 0: ERR_PARAM */
   int st_par = MAGLEV_OK;

@@ -28,7 +28,7 @@ from .sim_split import SplitKernel, group_parameters, is_varying, split_kernel
 __all__ = ["HARMONIC_ANCHOR", "group_parameters", "SplitKernel", "split_kernel", "Harmonic",
            "harmonic_form", "Polynomial", "polynomial_form", "finite_expr",
            "finite_by_construction", "Kernels", "render_validators", "param_status",
-           "stage_guards", "render_kernels"]
+           "stage_guards", "gap_kernel", "regular_guards", "render_kernels"]
 
 
 def finite_by_construction(spec) -> set[int]:
@@ -153,6 +153,49 @@ def stage_guards(plant, spec) -> list:
                   f"{mp}ERR_LOW_GAIN")]
 
 
+def gap_kernel(plant, xname: str, h: str) -> list[str]:
+    """C of ``<h>gap(x, &g)``: the plant's gap function G(x), with which the loop forms
+    k = x_n / G from the initial state (the stage kernels read the current as k)."""
+    import casadi as ca
+
+    from .sympy_to_casadi import to_casadi
+
+    x = ca.SX.sym(xname, plant.n)
+    g = to_casadi(plant.gap, dict(zip(plant.state_symbols, [x[i] for i in range(plant.n)])), {})
+    return ["/* the gap function G(x) (k = x_n / G at the start of a run) */",
+            print_kernel(ca.Function("gap", [x], [g]), f"{h}gap", [xname])]
+
+
+def regular_guards(plant, spec) -> list:
+    """The guards of a regular-form stage (:mod:`.sim_kform`), in the order it makes them:
+    the gap G (written for the loop, which logs the current k G; fails on NaN only), then
+    ``gap_l`` (|gap_l| >= G_MIN: a mismatched inductance makes the crossing singular),
+    the regularised gain p (|p| >= P_MIN) and ``gap_sat`` (|gap_sat| >= G_MIN: a clipped
+    voltage at the gap); a guard whose value is a constant (1: nothing to check) is left
+    out.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant (its thresholds and prefixes).
+    spec : FunctionSpec
+        A regular ``stage_<controller>``.
+
+    Returns
+    -------
+    list of Guard
+        The guards.
+    """
+    tp, mp = plant.prefix.upper(), plant.macro_prefix
+    gmin = f"!(fabs({{w}}) >= {tp}{plant.gap_threshold.name})"
+    kinds = {"gap": ("isnan({w}) != 0", f"{mp}ERR_NONFINITE"),
+             "gap_l": (gmin, f"{mp}ERR_SINGULAR"),
+             "p": (f"!(fabs({{w}}) >= {tp}{plant.p_threshold.name})", f"{mp}ERR_LOW_GAIN"),
+             "gap_sat": (gmin, f"{mp}ERR_SINGULAR")}
+    return [Guard(spec.n_out + i, *kinds[n]) for i, (n, e) in enumerate(spec.aux)
+            if not e.is_Number]
+
+
 def render_kernels(plant, ctrls, refs, by_name, h: str) -> Kernels:
     """Print the split kernels of every fused stage (general and nominal) and reference.
 
@@ -172,14 +215,17 @@ def render_kernels(plant, ctrls, refs, by_name, h: str) -> Kernels:
     Kernels
         The C text and the sizes and harmonic forms the loops use.
     """
+    from .sim_kform import regular_stage
+
     mp = plant.macro_prefix
-    stage_specs = [by_name[f"stage_{c.name}"] for c in ctrls]
-    kinds = stage_specs[0].kinds
+    kinds = by_name[f"stage_{ctrls[0].name}"].kinds
     C = ["/* ---- kernels printed from the fused stage and reference FunctionSpecs, split into",
          " * a parameter-only part (once per run) and the per-stage part ---- */"]
+    C += gap_kernel(plant, kinds["x"].name, h)
     nq = {}
-    for c, s in zip(ctrls, stage_specs):
+    for c in ctrls:
         for nominal in (False, True):
+            s = regular_stage(plant, c.name, nominal)
             sk = split_kernel(s, nominal)
             tag = f"{c.name}_nom" if nominal else c.name
             nq[tag] = sk.nq
@@ -187,7 +233,7 @@ def render_kernels(plant, ctrls, refs, by_name, h: str) -> Kernels:
             C.append(print_kernel(sk.pre, f"{h}pre_{tag}", [kinds[a].name for a in sk.params]))
             C.append(print_guarded_kernel(
                 sk.run, f"{h}stage_{tag}", [kinds[a].name for a in sk.varying + sk.kept] + ["q"],
-                stage_guards(plant, s), f"{mp}OK", storage=f"{mp}SIM_INLINE",
+                regular_guards(plant, s), f"{mp}OK", storage=f"{mp}SIM_INLINE",
                 write_guards=True))
     harm, qoff, pre = {}, {}, {}
     for r in refs:

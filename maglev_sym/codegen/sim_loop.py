@@ -144,7 +144,7 @@ def _only(lines: list[str], h: str, names, suffix: str) -> list[str]:
 def _check_lines(plant, stage_specs, lay: StageLayout, h: str) -> list[str]:
     """The text of :func:`render_checks` for stages of one layout."""
     mp = plant.macro_prefix
-    n_all, iu, igap, _ = lay
+    n_all, iu, _, _ = lay
     ic = plant.current_index
     # outputs the finiteness test skips: finite by construction at a finite state (checked
     # before), or u, whose NaN / infinity the blow-up test catches (and reports as overflow)
@@ -161,27 +161,25 @@ def _check_lines(plant, stage_specs, lay: StageLayout, h: str) -> list[str]:
           f"  }} else if (!(fabs(o[{iu}]) <= {mp}BLOWUP)) {{",
           f"    s = isnan(o[{iu}] - o[{iu}]) != 0 ? {mp}ERR_OVERFLOW : {mp}SIM_BLOWUP;",
           "  } else {", f"    s = {mp}OK;", "  }", "  return s;", "}", "",
-          "/* Continuous-time control only: p has the sign of the current times a function of",
-          " * the gap's magnitude. If the current changes sign while the gap does not, the exact",
-          " * trajectory passed through p = 0, where the linearizing input is unbounded; RK4",
-          " * just stepped over it. (Both changing sign together is the removable crossing",
-          " * of the zero gap.) The gaps are the kernels' own gap outputs. */",
-          f"static inline int {h}crossed(int i_from_pos, int g_from_pos, double i_to, double g_to)",
-          "{", "  int crossed = 0;", "  if ((i_to > 0.0) != (i_from_pos != 0)) {",
-          "    crossed = (g_to > 0.0) == (g_from_pos != 0);", "  }", "  return crossed;",
-          "}", "",
+          "/* Continuous-time control only: the loop integrates k = x_n / G for the current",
+          " * (finite through the removable crossing of the zero gap, where current and gap",
+          " * vanish together), and p G is k times a nonzero function of the parameters",
+          " * (2 a1 k / L on the beam). If k changes sign, the exact trajectory passed through",
+          " * p = 0, where the linearizing input is unbounded; RK4 just stepped over it. */",
+          f"static inline int {h}crossed(int k_from_pos, double k_to)",
+          "{", "  return (k_to > 0.0) != (k_from_pos != 0);", "}", "",
           f"static inline int {h}state_ok(const double *x)", "{",
           "  return (isfinite(x[0]) != 0)" + "".join(
               f" && (fabs(x[{i}]) <= {mp}BLOWUP)" for i in range(1, plant.n)) + ";", "}", "",
           f"static inline int {h}state_finite(const double *x)", "{",
           f"  return {finite_expr('x', plant.n)};", "}", "",
-          "/* status of stage 2, 3 or 4 at xs (i_pos, g_pos: signs of the current and the gap",
-          " * at the step's start), in the order",
+          "/* status of stage 2, 3 or 4 at xs (i_pos: the sign of k at the step's start), in",
+          " * the order",
           " * of the checked loop: zero-current crossing, reference, state, kernel outputs */",
-          f"static inline int {h}stage_status(int i_pos, int g_pos, const double *xs,",
+          f"static inline int {h}stage_status(int i_pos, const double *xs,",
           "                                     const double *o, int ks, int st_ref)", "{",
           "  int s;",
-          f"  if ({h}crossed(i_pos, g_pos, xs[{ic}], o[{igap}]) != 0) {{",
+          f"  if ({h}crossed(i_pos, xs[{ic}]) != 0) {{",
           f"    s = {mp}ERR_LOW_GAIN;", f"  }} else if (st_ref != {mp}OK) {{", "    s = st_ref;",
           f"  }} else if ({h}state_finite(xs) == 0) {{", f"    s = {mp}ERR_NONFINITE;",
           "  } else {", f"    s = {h}check(o, ks);", "  }", "  return s;", "}", ""]
@@ -213,6 +211,7 @@ def render_loops(plant, ctrls, refs, harm: dict, lay: StageLayout, h: str):
     """
     mp, ic = plant.macro_prefix, plant.current_index
     iu, igap = lay.iu, lay.igap
+    gap_min = f"{plant.prefix.upper()}{plant.gap_threshold.name}"
     C = []
     runs = []
     for ci, c in enumerate(ctrls):
@@ -240,7 +239,8 @@ def render_loops(plant, ctrls, refs, harm: dict, lay: StageLayout, h: str):
                 C += unroll((loop.replace("RUN_", name).replace("STAGE_", f"{h}stage_{tag}")
                              .replace("REF_", f"{h}ref_{r.name}").replace("H_", h)
                              .replace("MPX_", mp).replace("IU_", str(iu + nz))
-                             .replace("IGAP_", str(igap + nz)).replace("IC_", str(ic))),
+                             .replace("IGAP_", str(igap + nz)).replace("IC_", str(ic))
+                             .replace("GAPMIN_", gap_min).replace("GAPFN_", f"{h}gap")),
                             sizes).splitlines()
                 C.append("")
     return C, runs
@@ -297,7 +297,7 @@ def stateful_loop(loop: str, controller) -> str:
     """
     name = controller.name
     nxa = f"MPX_NXA_{name.upper()}"
-    log = "        x_log[MPX_NX * rows + i] = x[i];\n"
+    log = "        x_log[MPX_NX * rows + i] = xl[i];\n"
     log_loop = "      for (i = 0; i < MPX_NX; ++i) {\n" + log
     loop = _sub(loop, log_loop, "@LOG@")
     loop = _sub(loop, "  for (i = 0; i < MPX_NX; ++i) {\n    x[i] = x0[i];\n  }\n",

@@ -146,7 +146,11 @@ def group_parameters(exprs, params, sub=None) -> tuple[list, dict]:
                 var = [a for a, c in parts if not c]
                 single_reciprocal = (len(par) == 1 and isinstance(e, sp.Mul) and
                                      par[0].is_Pow and par[0].exp.is_negative)
-                if len(par) >= 2 or single_reciprocal:
+                # a parameter-only flag (a Piecewise, e.g. L_c = L of the regular stage) is
+                # a group of its own: the stage multiplies by it, it compares nothing
+                flag = (len(par) == 1 and isinstance(e, sp.Mul)
+                        and isinstance(par[0], sp.Piecewise))
+                if len(par) >= 2 or single_reciprocal or flag:
                     var = [group(e.func(*par))] + var
                 elif par:
                     var = par + var

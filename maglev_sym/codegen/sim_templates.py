@@ -26,7 +26,8 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MPX_NX];
+  double x[MPX_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MPX_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MPX_NX];
   double k1[MPX_NX];
   double k2[MPX_NX];
@@ -51,12 +52,22 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
   int st_r1 = MPX_OK;
   int carry = 0;
   int i_pos = 0;
-  int g_pos = 0;
   int ks;
   int i;
 
   for (i = 0; i < MPX_NX; ++i) {
     x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      GAPFN_(x0, &g0);
+    }
+    if (fabs(g0) >= GAPMIN_) {
+      x[IC_] = x0[IC_] / g0;
+    } else if (st_par == MPX_OK) {
+      st_par = MPX_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
   }
   for (i = 0; i < MPX_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
@@ -84,9 +95,13 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
       st_r0 = REF_(t, st_ref, qr, r0);
     }
     ks = STAGE_(x, r0, &umax, q, o);
+    for (i = 0; i < MPX_NX; ++i) {
+      xl[i] = x[i];
+    }
+    xl[IC_] = x[IC_] * o[IGAP_]; /* the kernel's gap: written whatever its status */
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (H_crossed(i_pos, g_pos, x[IC_], o[IGAP_]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (H_crossed(i_pos, x[IC_]) != 0) {
         status = MPX_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -95,8 +110,8 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     }
     t_stop = t;
     status = st_r0;
-    if (status == MPX_OK && H_state_ok(x) == 0) {
-      status = H_state_finite(x) != 0 ? MPX_SIM_BLOWUP : MPX_ERR_NONFINITE;
+    if (status == MPX_OK && H_state_ok(xl) == 0) {
+      status = H_state_finite(xl) != 0 ? MPX_SIM_BLOWUP : MPX_ERR_NONFINITE;
     }
     if (status == MPX_OK) {
       status = st_par;
@@ -109,7 +124,6 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     }
     u0 = o[IU_];
     i_pos = x[IC_] > 0.0;
-    g_pos = o[IGAP_] > 0.0;
     for (i = 0; i < MPX_NX; ++i) {
       k1[i] = o[i];
     }
@@ -119,7 +133,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     }
     if (x_log) {
       for (i = 0; i < MPX_NX; ++i) {
-        x_log[MPX_NX * rows + i] = x[i];
+        x_log[MPX_NX * rows + i] = xl[i];
       }
     }
     if (u_log) {
@@ -149,7 +163,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     }
     st_rh = REF_(ts, st_ref, qr, rh);
     ks = STAGE_(xs, rh, &umax, q, o);
-    status = H_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = H_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MPX_OK) {
       t_stop = ts;
       break;
@@ -164,7 +178,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
       xs[i] = x[i] + 0.5 * dt * k2[i];
     }
     ks = STAGE_(xs, rh, &umax, q, o);
-    status = H_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    status = H_stage_status(i_pos, xs, o, ks, st_rh);
     if (status != MPX_OK) {
       t_stop = ts;
       break;
@@ -181,7 +195,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     }
     st_r1 = REF_(t4, st_ref, qr, r1);
     ks = STAGE_(xs, r1, &umax, q, o);
-    status = H_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    status = H_stage_status(i_pos, xs, o, ks, st_r1);
     if (status != MPX_OK) {
       t_stop = t4;
       break;

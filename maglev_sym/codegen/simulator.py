@@ -141,7 +141,10 @@ def render_simulator(plant, specs, dhash) -> dict[str, str]:
     refs = list(REFERENCES.values())
     by_name = {s.name: s for s in specs}
     banner = BANNER.format(gen=GENERATOR, h=dhash)
-    stage_specs = [by_name[f"stage_{c.name}"] for c in ctrls]
+    from .sim_kform import regular_stage
+
+    # the continuous-time loops integrate k = x_n / G: their stages are the regular form
+    stage_specs = [regular_stage(plant, c.name, False) for c in ctrls]
     lay = stage_layout(stage_specs)
 
     C = [banner, "#include <float.h>", "#include <math.h>", "#include <stddef.h>",

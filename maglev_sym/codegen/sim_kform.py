@@ -1,0 +1,166 @@
+"""The continuous-time stages in the regular form: the current read as k = x_n / G.
+
+One job: derive, for every registered controller, the fused RK4 stage of the
+continuous-time simulator in the coordinates ``(x1, ..., k)``, ``k = x_n / G`` (G the
+plant's gap function; maglev_sym/crossing.py), with G cancelled symbolically, so that a
+crossing of the zero gap (current and gap vanishing together) is a regular point of the
+integrated vector field and its result converges as dt shrinks.
+
+With the controller's law ``u = (w - h_c) / p_c`` (``w`` found by calling the law with
+symbolic h, p) and ``x_n' = A(x) + B u``:
+
+* ``u = (G w - G h_c) / (p_c G)``: ``G h_c`` and ``p_c G`` are regular (p_c G is
+  proportional to k: the zero current is k = 0);
+* ``k' = B w / (p_c G) + D + S / gap_l + B (clip(u) - u) / gap_sat`` with D the regular
+  part of the drift ``-B h_c / (p_c G) + (A - k G' x1') / G``, S / G its part that still
+  divides by G (zero when the controller's inductance is the plant's: ``gap_l = 1`` then,
+  else G), and ``gap_sat = 1`` while the voltage is not clipped (clip(u) - u = 0), else G;
+* the low-gain check is made on ``p_reg = p_c G / max(|G|, G_MIN)`` (``|p|`` itself where
+  ``|G| >= G_MIN``), so that nothing divides by zero.
+
+The guards (in the order the kernel makes them): ``gap`` (G itself, written for the loop:
+the logged current is k G; fails only on NaN), ``gap_l`` (general model only: |gap_l| >=
+G_MIN, zero_air_gap), ``p`` (|p_reg| >= P_MIN, zero_current), ``gap_sat`` (|gap_sat| >=
+G_MIN, zero_air_gap: a clipped voltage at the gap is a true singularity).
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import sympy as sp
+
+from ..controllers import controllers
+from ..controllers.base import ControlLaw
+from .spec import U_MAX, FunctionSpec, clip, ctrl_plant_symbols, state_key
+from .sympy_fast import rename
+
+__all__ = ["regular_stage", "divides_by", "l_condition"]
+
+
+def divides_by(expr: sp.Expr, G: sp.Expr) -> bool:
+    """True if any subexpression of ``expr`` is a negative power of ``G``."""
+    return any(isinstance(a, sp.Pow) and a.base == G and a.exp.is_negative
+               for a in sp.preorder_traversal(expr))
+
+
+def _split(expr: sp.Expr, G: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
+    """``expr`` expanded, as (the terms free of 1/G, the terms dividing by G)."""
+    reg, sing = [], []
+    for t in sp.Add.make_args(sp.expand(expr)):
+        (sing if divides_by(t, G) else reg).append(t)
+    return sp.Add(*reg), sp.Add(*sing)
+
+
+def _over(num: sp.Expr, den: sp.Expr) -> sp.Expr:
+    """``num / den`` unevaluated: a Piecewise denominator stays one (SymPy would move the
+    division into its branches, and the C evaluates both: 1 / G at G = 0)."""
+    return sp.Mul(num, sp.Pow(den, -1, evaluate=False), evaluate=False)
+
+
+def l_condition(plant, S: sp.Expr):
+    """The parameter pairs (controller's, plant's) whose equality makes ``S`` vanish.
+
+    Returns the list of pairs of the smallest such set found among single parameters
+    (the inductance on both plants), or None if no single equality does it.
+    """
+    for s, c in zip(plant.params.symbols, ctrl_plant_symbols(plant)):
+        if S.has(c) and sp.expand(S.xreplace({c: s})) == 0:
+            return [(c, s)]
+    return None
+
+
+@cache
+def regular_stage(plant, controller_name: str, nominal: bool) -> FunctionSpec:
+    """The fused continuous-time stage of a controller in ``(x1, ..., k)``.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant (its gap must depend on x1 only, x_n' must be affine in u).
+    controller_name : str
+        A registered controller.
+    nominal : bool
+        True: the controller's model is the simulated plant (one set of symbols; every
+        1/G cancels).  False: the controller's own parameters; the term that still
+        divides by G is kept behind ``gap_l``.
+
+    Returns
+    -------
+    FunctionSpec
+        ``stage_<name>`` with the arguments of the x-form stage, the outputs (x', with k'
+        for the current, then z', then the clipped u) and the aux ``gap``, ``gap_l``
+        (general only), ``p`` (the regularised gain) and ``gap_sat``.
+    """
+    c = controllers()[controller_name]
+    d = plant.derivation()
+    xs, ic = plant.state_symbols, plant.current_index
+    xn, x1, G = xs[ic], xs[0], plant.gap
+    if not G.free_symbols <= {x1} | set(plant.params.symbols):
+        raise ValueError(f"{plant.name}: the gap must depend on x1 only")
+    cp = {} if nominal else dict(zip(plant.params.symbols, ctrl_plant_symbols(plant)))
+    kmap = {xn: xn * G}
+
+    def K(e):  # on the controller's model parameters, the current as k G
+        return (rename(e, cp) if cp else e).xreplace(kmap)
+
+    H, P, Us = sp.Dummy("h", real=True), sp.Dummy("p", real=True), sp.Dummy("u", real=True)
+    law = c.derive(d, H, P)
+    w = law.u * P + H
+    f = plant.vector_field()
+    B = sp.diff(f[ic], plant.u)
+    A = f[ic].subs(plant.u, 0)
+    if B.has(plant.u) or B.has(xn):
+        raise ValueError(f"{plant.name}: x_n' must be affine in u with a gain free of x_n")
+    drift = A.xreplace(kmap) / G - xn * sp.diff(G, x1) * f[0] / G
+    if w.has(H) or w.has(P):
+        # not u = (w - h) / p (the LQR): u(x) does not vanish with G, the crossing is a
+        # true singularity: k' = (B clip(u) + A - k G' x1') / G behind the gap check
+        law = c.derive(d)
+        pG = sp.cancel(K(law.p) * G)
+        u_k = K(law.u)
+        gap_l, gap_sat = G, sp.S.One
+        kdot = _over(B * clip(u_k) + sp.expand(A.xreplace(kmap)) - xn * sp.diff(G, x1) * f[0],
+                     gap_l)
+    else:
+        w_k = K(w)
+        pG = sp.cancel(K(d.p_state) * G)
+        Gh = sp.expand(sp.cancel(K(d.h_state) * G))
+        u_k = (G * w_k - Gh) / pG
+        reg, sing = _split(-B * sp.expand(K(d.h_state)) / pG + drift, G)
+        S = sp.expand(sing * G)
+        for e in (w_k, Gh, pG, reg, S):
+            if divides_by(e, G):
+                raise ValueError(f"{c.name}: G did not cancel in {e}")
+        if nominal and S != 0:
+            raise ValueError(f"{c.name}: the nominal drift still divides by G: {S} / G")
+        kdot = B * w_k / pG + reg
+        gap_l = sp.S.One
+        if S != 0:
+            pairs = l_condition(plant, S)
+            # G + e (1 - G), e = 1 iff L_c = L: e is a parameter-only flag (computed once
+            # per run); the stage compares nothing with it
+            e = sp.Piecewise((1, sp.Abs(pairs[0][0] - pairs[0][1]) <= 0), (0, True))
+            gap_l = G + e * (1 - G) if pairs else G
+            kdot += _over(S, gap_l)
+        gap_sat = sp.Piecewise((1, sp.Abs(u_k) <= U_MAX), (G, True))
+        kdot += _over(B * (clip(u_k) - u_k), gap_sat)
+    u_c = clip(u_k)
+    xdot = [sp.expand(f[i].xreplace(kmap)) if i != ic else kdot for i in range(plant.n)]
+    for i, e in enumerate(xdot):
+        if i != ic and divides_by(e, G):
+            raise ValueError(f"{plant.name}: x{i + 1}' divides by G in k")
+    zdot = []
+    if c.states:
+        parts = {n: K(v) for n, v in law.parts.items()}
+        zd = c.dynamics(d, ControlLaw(u=Us, p=P, parts=parts), clip(Us), U_MAX)
+        with sp.evaluate(False):
+            zdot = [(f"{z.name}dot", e.xreplace({Us: u_k})) for z, e in zip(c.states, zd)]
+    g_min = plant.gap_threshold.value
+    aux = [("gap", G), ("gap_l", gap_l), ("p", pG / sp.Max(sp.Abs(G), sp.Float(g_min))),
+           ("gap_sat", gap_sat)]
+    outs = [(f"xdot{i + 1}", e) for i, e in enumerate(xdot)] + zdot + [("u", u_c)]
+    return FunctionSpec(f"stage_{c.name}", f"One closed-loop RK4 stage of {c.title} in "
+                        "(x1, ..., k = x_n / G) (the regular form).",
+                        [state_key(c), "ref", "plant", "plant_ctrl", c.name, "umax"],
+                        outs, aux=aux, checks=[], plant=plant)
