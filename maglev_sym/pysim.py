@@ -6,6 +6,12 @@ references and each controller with its ``p``) and applies the same checks, in t
 same order, with the same thresholds and stop reasons as the generated loop
 (:mod:`maglev_sym.codegen.simulator`), so tests can compare the two step by step
 (SIL).  It is slow and meant for verification, not for production runs.
+
+Continuous-time control (``hold=0``, the derived form) integrates k = x_n / G for the
+current, as the C loop does, with the regular-form stages of
+:mod:`maglev_sym.codegen.sim_kform` (lambdified; their guards checked in the kernel's
+order), so that a crossing of the zero gap is a regular point; the logs hold x_n = k G.
+Sampled data and the printed form keep x_n.
 """
 
 from __future__ import annotations
@@ -19,7 +25,7 @@ import sympy as sp
 from .plants import default_plant, get_plant
 from .spec.status import BLOWUP, Status
 
-__all__ = ["lambdified", "simulate_python", "crossed_zero_current", "BLOWUP"]
+__all__ = ["lambdified", "regular_stages", "simulate_python", "crossed_zero_current", "BLOWUP"]
 
 
 class _Stop(Exception):
@@ -69,6 +75,25 @@ def lambdified(form: str = "derived", plant=None) -> dict:
                 outs = [e for _, e in state_outputs(c, plant.derivation(), law)] + [clip(law.u)]
             fns[c.name] = sp.lambdify(args, outs + [plant.gap, law.p], modules="math", cse=True)
     return fns
+
+
+@cache
+def regular_stages(controller: str, nominal: bool, plant=None) -> tuple:
+    """The regular-form stage of ``controller`` lambdified: ``(guards, sat, outputs)``,
+    callables of the stage's arguments giving ``[G, gap_l, p]``, ``[gap_sat]`` and the
+    outputs (x' with k', z', clipped u); evaluated in that order, each after the
+    previous one's checks passed (the C kernel's guard order)."""
+    from .codegen.sim_kform import regular_stage
+
+    spec = regular_stage(get_plant(plant), controller, nominal)
+    args = [list(k.symbols) for k in spec.arg_kinds()]
+    aux = dict(spec.aux)
+
+    def fn(exprs):
+        return sp.lambdify(args, exprs, modules="math", cse=True)
+
+    return (fn([aux["gap"], aux["gap_l"], aux["p"]]), fn([aux["gap_sat"]]),
+            fn([e for _, e in spec.outputs]))
 
 
 def crossed_zero_current(x_from, x_to, gap=None) -> bool:
@@ -141,29 +166,75 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
             raise _Stop(Status.ERR_OVERFLOW)
         return out
 
+    ic, kform = plant.current_index, hold == 0 and form == "derived"
+    if kform:
+        same = all(not (a < b or a > b) for a, b in zip(plant_sim, plant_ctrl))
+        g_fn, sat_fn, out_fn = regular_stages(controller, same, plant.name)
+
+    def stage(s, tt, z=()):
+        """(s', u, y*, z') of the regular stage at (s, z) (s: the state with k), time tt."""
+        r = reference_at(tt)[:nx + 1]
+        if not _finite(s) or not _finite(r):
+            raise _Stop(Status.ERR_NONFINITE)
+        a = (list(s) + list(z) if nz else list(s), r, plant_sim, plant_ctrl, gains, umax_arg)
+        g, g_l, p = g_fn(*a)
+        if math.isnan(g):
+            raise _Stop(Status.ERR_NONFINITE)
+        if not abs(g_l) >= gap_min:
+            raise _Stop(Status.ERR_SINGULAR)
+        if not abs(p) >= p_min:
+            raise _Stop(Status.ERR_LOW_GAIN)
+        if not abs(sat_fn(*a)[0]) >= gap_min:
+            raise _Stop(Status.ERR_SINGULAR)
+        out = out_fn(*a)
+        if not _finite(out):
+            raise _Stop(Status.ERR_OVERFLOW)
+        if not abs(out[-1]) <= BLOWUP:
+            raise _Stop(Status.SIM_BLOWUP)
+        return out[:nx], out[-1], r[0], [float(v) for v in out[nx:nx + nz]]
+
+    def physical(s):
+        """The state with the current x_n = k G (continuous time; else s itself)."""
+        xp = list(s)
+        if kform:
+            xp[ic] = s[ic] * gap(s)
+        return xp
+
     T, Xs, U, XR, E = [], [], [], [], []
     x = [float(v) for v in x0]
+    formed = True
+    if kform:
+        g0 = gap(x) if math.isfinite(x[0]) else 0.0
+        formed = abs(g0) >= gap_min
+        if formed:
+            x[ic] = x[ic] / g0
     z = [0.0] * nz  # the controller's states, z(0) = 0
     energy, status, t_stop, u_held = 0.0, 0, 0.0, 0.0
     for step in range(n_steps + 1):
         tk = step * dt
         t_stop = tk
         try:
-            if not math.isfinite(x[0]) or not all(abs(v) <= BLOWUP for v in x[1:]):
-                raise _Stop(Status.SIM_BLOWUP if _finite(x) else Status.ERR_NONFINITE)
-            if hold == 0 or step % hold == 0:
-                u0, xr, zd0 = control(x, tk, z)
-                u_held = u0
-                if hold != 0:  # sampled data: forward Euler over the hold, z += Ts z'
-                    z = [z[i] + (hold * dt) * zd0[i] for i in range(nz)]
+            xp = physical(x) if formed else list(x)
+            if not math.isfinite(xp[0]) or not all(abs(v) <= BLOWUP for v in xp[1:]):
+                raise _Stop(Status.SIM_BLOWUP if _finite(xp) else Status.ERR_NONFINITE)
+            if not formed:  # x0 on the gap: k = x_n / G cannot be formed
+                raise _Stop(Status.ERR_SINGULAR)
+            if kform:
+                k1, u0, xr, zd0 = stage(x, tk, z)
             else:
-                u0, xr = u_held, reference_at(tk)[0]
-            k1 = rhs(x, u0)
+                if hold == 0 or step % hold == 0:
+                    u0, xr, zd0 = control(x, tk, z)
+                    u_held = u0
+                    if hold != 0:  # sampled data: forward Euler over the hold, z += Ts z'
+                        z = [z[i] + (hold * dt) * zd0[i] for i in range(nz)]
+                else:
+                    u0, xr = u_held, reference_at(tk)[0]
+                k1 = rhs(x, u0)
         except _Stop as s:
             status = s.code
             break
         T.append(tk)
-        Xs.append(list(x))
+        Xs.append(xp)
         U.append(u0)
         XR.append(xr)
         E.append(energy)
@@ -174,6 +245,15 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
             for c in (0.5, 0.5, 1.0):
                 xs = [x[i] + c * dt * ks[-1][i] for i in range(nx)]
                 t_stop = tk + c * dt
+                if kform and (xs[ic] > 0.0) != (x[ic] > 0.0):  # k changed sign: p passed 0
+                    raise _Stop(Status.ERR_LOW_GAIN)
+                if kform:
+                    zs = [z[i] + c * dt * kz[-1][i] for i in range(nz)]
+                    kx, us, _xr, zds = stage(xs, tk + c * dt, zs)
+                    ks.append(kx)
+                    kz.append(zds)
+                    us_all.append(us)
+                    continue
                 if hold == 0 and crossed_zero_current(x, xs, gap):
                     raise _Stop(Status.ERR_LOW_GAIN)
                 if hold == 0:
@@ -193,7 +273,10 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
         e_step = dt / 6.0 * e_sum
         xn = [x[i] + dt / 6.0 * (ks[0][i] + 2.0 * ks[1][i] + 2.0 * ks[2][i] + ks[3][i])
               for i in range(nx)]
-        if hold == 0 and crossed_zero_current(x, xn, gap):
+        if kform and (xn[ic] > 0.0) != (x[ic] > 0.0):
+            status, t_stop = int(Status.ERR_LOW_GAIN), tk + dt
+            break
+        if hold == 0 and not kform and crossed_zero_current(x, xn, gap):
             status, t_stop = int(Status.ERR_LOW_GAIN), tk + dt
             break
         if hold == 0:
