@@ -79,10 +79,11 @@ def lambdified(form: str = "derived", plant=None) -> dict:
 
 @cache
 def regular_stages(controller: str, nominal: bool, plant=None) -> tuple:
-    """The regular-form stage of ``controller`` lambdified: ``(guards, sat, outputs)``,
-    callables of the stage's arguments giving ``[G, gap_l, p]``, ``[gap_sat]`` and the
-    outputs (x' with k', z', clipped u); evaluated in that order, each after the
-    previous one's checks passed (the C kernel's guard order)."""
+    """The regular-form stage of ``controller`` lambdified: ``(guards, outputs)``,
+    callables of the stage's arguments giving ``[G, gap_l, p]`` (gap_l: 1 if the
+    crossing is singular, 0 if absent) and the outputs (x' with k', z', clipped u) then
+    clip(u) - u; the second is evaluated only after the first's checks passed (the C
+    kernel's guard order)."""
     from .codegen.sim_kform import regular_stage
 
     spec = regular_stage(get_plant(plant), controller, nominal)
@@ -92,8 +93,8 @@ def regular_stages(controller: str, nominal: bool, plant=None) -> tuple:
     def fn(exprs):
         return sp.lambdify(args, exprs, modules="math", cse=True)
 
-    return (fn([aux["gap"], aux["gap_l"], aux["p"]]), fn([aux["gap_sat"]]),
-            fn([e for _, e in spec.outputs]))
+    return (fn([aux["gap"], aux.get("gap_l", sp.S.Zero), aux["p"]]),
+            fn([e for _, e in spec.outputs] + [aux["excess"]]))
 
 
 def crossed_zero_current(x_from, x_to, gap=None) -> bool:
@@ -169,7 +170,7 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
     ic, kform = plant.current_index, hold == 0 and form == "derived"
     if kform:
         same = all(not (a < b or a > b) for a, b in zip(plant_sim, plant_ctrl))
-        g_fn, sat_fn, out_fn = regular_stages(controller, same, plant.name)
+        g_fn, out_fn = regular_stages(controller, same, plant.name)
 
     def stage(s, tt, z=()):
         """(s', u, y*, z') of the regular stage at (s, z) (s: the state with k), time tt."""
@@ -178,16 +179,15 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
             raise _Stop(Status.ERR_NONFINITE)
         a = (list(s) + list(z) if nz else list(s), r, plant_sim, plant_ctrl, gains, umax_arg)
         g, g_l, p = g_fn(*a)
-        if math.isnan(g):
-            raise _Stop(Status.ERR_NONFINITE)
-        if not abs(g_l) >= gap_min:
+        at_gap = not abs(g) >= gap_min
+        if at_gap and g_l > 0.5:  # a singular crossing: mismatched L, or not linearizing
             raise _Stop(Status.ERR_SINGULAR)
         if not abs(p) >= p_min:
             raise _Stop(Status.ERR_LOW_GAIN)
-        if not abs(sat_fn(*a)[0]) >= gap_min:
+        *out, excess = out_fn(*a)
+        if at_gap and (excess < 0.0 or excess > 0.0):  # the voltage clipped at the gap
             raise _Stop(Status.ERR_SINGULAR)
-        out = out_fn(*a)
-        if not _finite(out):
+        if not (_finite(out) and math.isfinite(p)):
             raise _Stop(Status.ERR_OVERFLOW)
         if not abs(out[-1]) <= BLOWUP:
             raise _Stop(Status.SIM_BLOWUP)

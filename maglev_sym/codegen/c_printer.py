@@ -154,12 +154,13 @@ class Guard:
     """A domain check made inside a guarded kernel, before anything that depends on it.
 
     ``index``: the kernel output (an aux value) it tests; ``fails``: C condition on that
-    value's variable, ``{w}`` standing for it, true when the check fails; ``status``: the
+    value's variable, ``{w}`` standing for it, true when the check fails (None: no check,
+    the value is only computed and, with ``write_guards``, written first); ``status``: the
     C macro the kernel then returns.
     """
 
     index: int
-    fails: str
+    fails: str | None
     status: str
 
 
@@ -253,13 +254,16 @@ def print_guarded_kernel(f: ca.Function, name: str, arg_names: list[str], guards
         lines += [ind + _instruction(g, k, ops, arg_names, prec, flags) for k in seg]
         if write_guards:
             lines.append(f"{ind}out[{gd.index}] = w{source[gd.index]};")
+        if gd.fails is None:  # written early only (for a caller that reads it on failure)
+            lines += decls(segments[i + 1], ind)
+            continue
         lines += [f"{ind}if ({gd.fails.format(w=f'w{source[gd.index]}')}) {{",
                   f"{ind}  status = {gd.status};", f"{ind}}} else {{"]
         ind += "  "
         lines += decls(segments[i + 1], ind)
     lines += [ind + _instruction(g, k, ops, arg_names, prec, flags) for k in segments[-1]]
     lines.append(f"{ind}status = {ok};")
-    for _ in guards:
+    for _ in [gd for gd in guards if gd.fails is not None]:
         ind = ind[:-2]
         lines.append(f"{ind}}}")
     lines += ["  return status;", "}"]

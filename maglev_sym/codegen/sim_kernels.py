@@ -168,11 +168,11 @@ def gap_kernel(plant, xname: str, h: str) -> list[str]:
 
 def regular_guards(plant, spec) -> list:
     """The guards of a regular-form stage (:mod:`.sim_kform`), in the order it makes them:
-    the gap G (written for the loop, which logs the current k G; fails on NaN only), then
-    ``gap_l`` (|gap_l| >= G_MIN: a mismatched inductance makes the crossing singular),
-    the regularised gain p (|p| >= P_MIN) and ``gap_sat`` (|gap_sat| >= G_MIN: a clipped
-    voltage at the gap); a guard whose value is a constant (1: nothing to check) is left
-    out.
+    the gap G and the flag ``gap_l`` (1: the crossing is singular, a mismatched
+    inductance or a law that is not linearizing) are not checked, only written first (the
+    loop reads them whatever the kernel's status: it logs the current k G and stops on
+    the gap, :func:`.sim_loop.render_checks`); then the regularised gain p (|p| >=
+    P_MIN) before the divisions by k.  ``excess`` (clip(u) - u) is tested by the loop.
 
     Parameters
     ----------
@@ -187,13 +187,14 @@ def regular_guards(plant, spec) -> list:
         The guards.
     """
     tp, mp = plant.prefix.upper(), plant.macro_prefix
-    gmin = f"!(fabs({{w}}) >= {tp}{plant.gap_threshold.name})"
-    kinds = {"gap": ("isnan({w}) != 0", f"{mp}ERR_NONFINITE"),
-             "gap_l": (gmin, f"{mp}ERR_SINGULAR"),
+    kinds = {"gap": (None, f"{mp}ERR_NONFINITE"),
+             "gap_l": (None, f"{mp}ERR_SINGULAR"),
              "p": (f"!(fabs({{w}}) >= {tp}{plant.p_threshold.name})", f"{mp}ERR_LOW_GAIN"),
-             "gap_sat": (gmin, f"{mp}ERR_SINGULAR")}
-    return [Guard(spec.n_out + i, *kinds[n]) for i, (n, e) in enumerate(spec.aux)
-            if not e.is_Number]
+             }
+    order = {"gap": 0, "gap_l": 1, "p": 2}
+    return sorted([Guard(spec.n_out + i, *kinds[n]) for i, (n, e) in enumerate(spec.aux)
+                   if n in order and not (n == "gap_l" and e.is_Number and e == 0)],
+                  key=lambda gd: order[[n for n, _ in spec.aux][gd.index - spec.n_out]])
 
 
 def render_kernels(plant, ctrls, refs, by_name, h: str) -> Kernels:

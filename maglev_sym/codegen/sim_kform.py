@@ -52,6 +52,20 @@ def _split(expr: sp.Expr, G: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
     return sp.Add(*reg), sp.Add(*sing)
 
 
+def _collect(expr: sp.Expr, params: set) -> sp.Expr:
+    """``expr`` expanded, its terms with the same non-parameter factors summed into one
+    (the parameter-only coefficient a sum: computed once per run, one product per
+    stage; ``R_c k / L - R k / L`` is ``(R_c - R) / L * k``)."""
+    coeff: dict = {}
+    for t in sp.Add.make_args(sp.expand(expr)):
+        par, var = [], []
+        for f in sp.Mul.make_args(t):
+            (par if f.free_symbols <= params else var).append(f)
+        key = sp.Mul(*var)
+        coeff[key] = coeff.get(key, sp.S.Zero) + sp.Mul(*par)
+    return sp.Add(*[sp.factor(c) * v for v, c in coeff.items()])
+
+
 def _over(num: sp.Expr, den: sp.Expr) -> sp.Expr:
     """``num / den`` unevaluated: a Piecewise denominator stays one (SymPy would move the
     division into its branches, and the C evaluates both: 1 / G at G = 0)."""
@@ -112,6 +126,9 @@ def regular_stage(plant, controller_name: str, nominal: bool) -> FunctionSpec:
     A = f[ic].subs(plant.u, 0)
     if B.has(plant.u) or B.has(xn):
         raise ValueError(f"{plant.name}: x_n' must be affine in u with a gain free of x_n")
+    g_min = plant.gap_threshold.value
+    Gm = sp.Max(sp.Abs(G), sp.Float(g_min))
+    inv_G = G / Gm**2  # 1 / G where |G| >= G_MIN (the guards make sure it is used there only)
     drift = A.xreplace(kmap) / G - xn * sp.diff(G, x1) * f[0] / G
     if w.has(H) or w.has(P):
         # not u = (w - h) / p (the LQR): u(x) does not vanish with G, the crossing is a
@@ -119,32 +136,39 @@ def regular_stage(plant, controller_name: str, nominal: bool) -> FunctionSpec:
         law = c.derive(d)
         pG = sp.cancel(K(law.p) * G)
         u_k = K(law.u)
-        gap_l, gap_sat = G, sp.S.One
-        kdot = _over(B * clip(u_k) + sp.expand(A.xreplace(kmap)) - xn * sp.diff(G, x1) * f[0],
-                     gap_l)
+        gap_l, excess = sp.S.One, sp.S.Zero
+        kdot = (B * clip(u_k) + sp.expand(A.xreplace(kmap))
+                - xn * sp.diff(G, x1) * f[0]) * inv_G
     else:
         w_k = K(w)
         pG = sp.cancel(K(d.p_state) * G)
         Gh = sp.expand(sp.cancel(K(d.h_state) * G))
-        u_k = (G * w_k - Gh) / pG
+        # one node, shared (unevaluated) by u, its clip, the test of the clip and k'
+        u_k = sp.Mul(G * w_k - Gh, sp.Pow(pG, -1), evaluate=False)
         reg, sing = _split(-B * sp.expand(K(d.h_state)) / pG + drift, G)
-        S = sp.expand(sing * G)
+        params = set(plant.params.symbols) | set(ctrl_plant_symbols(plant))
+        reg, S = _collect(reg, params), _collect(sing * G, params)
         for e in (w_k, Gh, pG, reg, S):
             if divides_by(e, G):
                 raise ValueError(f"{c.name}: G did not cancel in {e}")
         if nominal and S != 0:
             raise ValueError(f"{c.name}: the nominal drift still divides by G: {S} / G")
-        kdot = B * w_k / pG + reg
-        gap_l = sp.S.One
+        # the terms over k (B w / (p G) and the drift's) share one division by k
+        over_k = sp.Add(*[t for t in sp.Add.make_args(reg) if divides_by(t, xn)])
+        num_k = B * sp.cancel(xn / pG) * w_k + sp.expand(over_k * xn)
+        kdot = _over(num_k, xn) + (reg - over_k)
+        singular, gap_l = sp.S.Zero, None
         if S != 0:
             pairs = l_condition(plant, S)
-            # G + e (1 - G), e = 1 iff L_c = L: e is a parameter-only flag (computed once
-            # per run); the stage compares nothing with it
-            e = sp.Piecewise((1, sp.Abs(pairs[0][0] - pairs[0][1]) <= 0), (0, True))
-            gap_l = G + e * (1 - G) if pairs else G
-            kdot += _over(S, gap_l)
-        gap_sat = sp.Piecewise((1, sp.Abs(u_k) <= U_MAX), (G, True))
-        kdot += _over(B * (clip(u_k) - u_k), gap_sat)
+            # 1 iff L_c != L (else S = 0): a parameter-only flag, computed once per run
+            gap_l = (sp.Piecewise((1, sp.Abs(pairs[0][0] - pairs[0][1]) > 0), (0, True))
+                     if pairs else sp.S.One)
+            singular = S
+        # clip(u) - u: 0 exactly while the voltage is not clipped; nonzero at |G| < G_MIN,
+        # the loop stops (zero_air_gap), so inv_G is 1 / G wherever it is used
+        excess = sp.Add(clip(u_k), sp.Mul(-1, u_k, evaluate=False), evaluate=False)
+        # one product by 1 / G for the clip's excess and the mismatch term
+        kdot += (B * excess + singular) * inv_G
     u_c = clip(u_k)
     xdot = [sp.expand(f[i].xreplace(kmap)) if i != ic else kdot for i in range(plant.n)]
     for i, e in enumerate(xdot):
@@ -156,9 +180,10 @@ def regular_stage(plant, controller_name: str, nominal: bool) -> FunctionSpec:
         zd = c.dynamics(d, ControlLaw(u=Us, p=P, parts=parts), clip(Us), U_MAX)
         with sp.evaluate(False):
             zdot = [(f"{z.name}dot", e.xreplace({Us: u_k})) for z, e in zip(c.states, zd)]
-    g_min = plant.gap_threshold.value
-    aux = [("gap", G), ("gap_l", gap_l), ("p", pG / sp.Max(sp.Abs(G), sp.Float(g_min))),
-           ("gap_sat", gap_sat)]
+    # gap_l last (absent from a nominal linearizing stage: the loop's o[] keeps its 0)
+    aux = [("gap", G), ("p", pG / Gm), ("excess", excess)]
+    if gap_l is not None:
+        aux.append(("gap_l", gap_l))
     outs = [(f"xdot{i + 1}", e) for i, e in enumerate(xdot)] + zdot + [("u", u_c)]
     return FunctionSpec(f"stage_{c.name}", f"One closed-loop RK4 stage of {c.title} in "
                         "(x1, ..., k = x_n / G) (the regular form).",

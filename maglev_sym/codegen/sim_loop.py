@@ -146,9 +146,24 @@ def _check_lines(plant, stage_specs, lay: StageLayout, h: str) -> list[str]:
     mp = plant.macro_prefix
     n_all, iu, _, _ = lay
     ic = plant.current_index
+    # the regular stage's excess = clip(u) - u (sim_kform): nonzero iff the voltage is
+    # clipped; clipped at |G| < G_MIN, the crossing is singular
+    aux = {n: stage_specs[0].n_out + i for i, (n, _) in enumerate(stage_specs[0].aux)}
+    tp = plant.prefix.upper() + plant.gap_threshold.name
+    ie, ig, il = aux.get("excess"), aux.get("gap"), aux.get("gap_l")
+    # a singular crossing (gap_l = 1) stops on the gap before anything of the stage, as
+    # the x-form stage's gap check did; a nominal linearizing stage leaves o[il] at 0
+    pre = ([f"  if (!(fabs(o[{ig}]) >= {tp}) && (o[{il}] > 0.5)) {{",
+            f"    s = {mp}ERR_SINGULAR;"] if il is not None else [])
+    sat = ([f"  }} else if (!(fabs(o[{ig}]) >= {tp}) && ((o[{ie}] < 0.0) || (o[{ie}] > 0.0))) {{",
+            f"    s = {mp}ERR_SINGULAR;"] if ie is not None else [])
     # outputs the finiteness test skips: finite by construction at a finite state (checked
     # before), or u, whose NaN / infinity the blow-up test catches (and reports as overflow)
     sure = set.intersection(*[finite_by_construction(s) for s in stage_specs]) | {iu}
+    # the regular stages' gap_l (|G| + 0 or 1) is finite at a finite state; excess (clip(u)
+    # - u) is finite iff u is, which the blow-up test checks
+    sure |= {s.n_out + i for s in stage_specs[:1] for i, (n, _) in enumerate(s.aux)
+             if n in ("gap_l", "excess")}
     tested = [i for i in range(n_all) if i not in sure]
     C = ["/* the checks of the fused stage's wrapper that depend on the stage's values (outputs",
           f" * {', '.join(map(str, sorted(sure - {iu})))}: finite at a finite state, not tested;"
@@ -156,7 +171,7 @@ def _check_lines(plant, stage_specs, lay: StageLayout, h: str) -> list[str]:
           " * ks: the stage kernel's status (its guards: the gap, then p, each tested before",
           " * the divisions by it) */",
           f"static inline int {h}check(const double *o, int ks)", "{", "  int s;",
-          f"  if (ks != {mp}OK) {{", "    s = ks;",
+          *pre, ("  } else if" if pre else "  if") + f" (ks != {mp}OK) {{", "    s = ks;", *sat,
           f"  }} else if (!({finite_expr('o', tested)})) {{", f"    s = {mp}ERR_OVERFLOW;",
           f"  }} else if (!(fabs(o[{iu}]) <= {mp}BLOWUP)) {{",
           f"    s = isnan(o[{iu}] - o[{iu}]) != 0 ? {mp}ERR_OVERFLOW : {mp}SIM_BLOWUP;",

@@ -148,8 +148,7 @@ def group_parameters(exprs, params, sub=None) -> tuple[list, dict]:
                                      par[0].is_Pow and par[0].exp.is_negative)
                 # a parameter-only flag (a Piecewise, e.g. L_c = L of the regular stage) is
                 # a group of its own: the stage multiplies by it, it compares nothing
-                flag = (len(par) == 1 and isinstance(e, sp.Mul)
-                        and isinstance(par[0], sp.Piecewise))
+                flag = len(par) == 1 and isinstance(par[0], sp.Piecewise)
                 if len(par) >= 2 or single_reciprocal or flag:
                     var = [group(e.func(*par))] + var
                 elif par:
