@@ -200,22 +200,16 @@ static void ball_sim_pre_nested(const double *plant, const double *plant_ctrl, c
   w3 = 1.0 / w4;
   out[19] = w3;
   w0 = w4 - w0;
-  w3 = w0 / w4;
-  w3 = -w3;
-  out[20] = w3;
-  w3 = plant[4];
-  w3 = w3 - w6;
-  w3 = w3 / w4;
-  w3 = -w3;
-  out[21] = w3;
+  w0 = w0 / w4;
+  w0 = -w0;
+  out[20] = w0;
+  w0 = plant[4];
+  w0 = w0 - w6;
+  w0 = w0 / w4;
+  w0 = -w0;
+  out[21] = w0;
   w5 = w5 / w2;
   out[22] = w5;
-  w5 = 0.0;
-  w0 = fabs(w0);
-  w5 = (w5 < w0) ? 1.0 : 0.0;
-  w0 = 1.0;
-  w5 = (w5 > 0.5) ? w0 : 0.0;
-  out[23] = w5;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_nested(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -225,7 +219,7 @@ BALL_SIM_INLINE int ball_sim_stage_nested(const double *x, const double *ref, co
   w29 = x[0];
   out[4] = w29;
   double w86;
-  w86 = q[23];
+  w86 = 1.0;
   out[7] = w86;
   double w3;
   double w74;
@@ -485,6 +479,9 @@ BALL_SIM_INLINE int ball_sim_stage_nested_nom(const double *x, const double *ref
   int status;
   w26 = x[0];
   out[4] = w26;
+  double w76;
+  w76 = 1.0;
+  out[7] = w76;
   double w3;
   double w67;
   double w68;
@@ -707,22 +704,16 @@ static void ball_sim_pre_sliding(const double *plant, const double *plant_ctrl, 
   w1 = 1.0 / w4;
   out[13] = w1;
   w0 = w4 - w0;
-  w1 = w0 / w4;
-  w1 = -w1;
-  out[14] = w1;
-  w1 = plant[4];
-  w1 = w1 - w6;
-  w1 = w1 / w4;
-  w1 = -w1;
-  out[15] = w1;
+  w0 = w0 / w4;
+  w0 = -w0;
+  out[14] = w0;
+  w0 = plant[4];
+  w0 = w0 - w6;
+  w0 = w0 / w4;
+  w0 = -w0;
+  out[15] = w0;
   w5 = w5 / w3;
   out[16] = w5;
-  w5 = 0.0;
-  w0 = fabs(w0);
-  w5 = (w5 < w0) ? 1.0 : 0.0;
-  w0 = 1.0;
-  w5 = (w5 > 0.5) ? w0 : 0.0;
-  out[17] = w5;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_sliding(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -732,7 +723,7 @@ BALL_SIM_INLINE int ball_sim_stage_sliding(const double *x, const double *ref, c
   w14 = x[0];
   out[4] = w14;
   double w75;
-  w75 = q[17];
+  w75 = 1.0;
   out[7] = w75;
   double w3;
   double w63;
@@ -954,6 +945,9 @@ BALL_SIM_INLINE int ball_sim_stage_sliding_nom(const double *x, const double *re
   int status;
   w13 = x[0];
   out[4] = w13;
+  double w65;
+  w65 = 1.0;
+  out[7] = w65;
   double w3;
   double w56;
   double w57;
@@ -1152,22 +1146,16 @@ static void ball_sim_pre_linearizing(const double *plant, const double *plant_ct
   w2 = 1.0 / w4;
   out[11] = w2;
   w3 = w4 - w3;
-  w2 = w3 / w4;
-  w2 = -w2;
-  out[12] = w2;
-  w2 = plant[4];
-  w2 = w2 - w6;
-  w2 = w2 / w4;
-  w2 = -w2;
-  out[13] = w2;
+  w3 = w3 / w4;
+  w3 = -w3;
+  out[12] = w3;
+  w3 = plant[4];
+  w3 = w3 - w6;
+  w3 = w3 / w4;
+  w3 = -w3;
+  out[13] = w3;
   w5 = w5 / w1;
   out[14] = w5;
-  w5 = 0.0;
-  w3 = fabs(w3);
-  w5 = (w5 < w3) ? 1.0 : 0.0;
-  w3 = 1.0;
-  w5 = (w5 > 0.5) ? w3 : 0.0;
-  out[15] = w5;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_linearizing(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -1177,7 +1165,7 @@ BALL_SIM_INLINE int ball_sim_stage_linearizing(const double *x, const double *re
   w10 = x[0];
   out[4] = w10;
   double w67;
-  w67 = q[15];
+  w67 = 1.0;
   out[7] = w67;
   double w3;
   double w55;
@@ -1381,6 +1369,9 @@ BALL_SIM_INLINE int ball_sim_stage_linearizing_nom(const double *x, const double
   int status;
   w10 = x[0];
   out[4] = w10;
+  double w57;
+  w57 = 1.0;
+  out[7] = w57;
   double w3;
   double w48;
   double w49;
@@ -2000,22 +1991,16 @@ static void ball_sim_pre_sliding_bl(const double *plant, const double *plant_ctr
   w1 = 1.0 / w4;
   out[14] = w1;
   w0 = w4 - w0;
-  w1 = w0 / w4;
-  w1 = -w1;
-  out[15] = w1;
-  w1 = plant[4];
-  w1 = w1 - w6;
-  w1 = w1 / w4;
-  w1 = -w1;
-  out[16] = w1;
+  w0 = w0 / w4;
+  w0 = -w0;
+  out[15] = w0;
+  w0 = plant[4];
+  w0 = w0 - w6;
+  w0 = w0 / w4;
+  w0 = -w0;
+  out[16] = w0;
   w5 = w5 / w3;
   out[17] = w5;
-  w5 = 0.0;
-  w0 = fabs(w0);
-  w5 = (w5 < w0) ? 1.0 : 0.0;
-  w0 = 1.0;
-  w5 = (w5 > 0.5) ? w0 : 0.0;
-  out[18] = w5;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_sliding_bl(const double *x, const double *ref, const double *umax, const double *q, double *out)
@@ -2024,9 +2009,9 @@ BALL_SIM_INLINE int ball_sim_stage_sliding_bl(const double *x, const double *ref
   int status;
   w17 = x[0];
   out[4] = w17;
-  double w80;
-  w80 = q[18];
-  out[7] = w80;
+  double w10;
+  w10 = 1.0;
+  out[7] = w10;
   double w3;
   double w68;
   double w69;
@@ -2054,7 +2039,6 @@ BALL_SIM_INLINE int ball_sim_stage_sliding_bl(const double *x, const double *ref
     double w7;
     double w8;
     double w9;
-    double w10;
     double w11;
     double w12;
     double w13;
@@ -2128,7 +2112,6 @@ BALL_SIM_INLINE int ball_sim_stage_sliding_bl(const double *x, const double *ref
     w7 = q[10];
     w8 = ref[3];
     w9 = q[7];
-    w10 = 1.0;
     w11 = (-1.0);
     w12 = q[6];
     w13 = q[2];
@@ -2260,6 +2243,9 @@ BALL_SIM_INLINE int ball_sim_stage_sliding_bl_nom(const double *x, const double 
   int status;
   w16 = x[0];
   out[4] = w16;
+  double w10;
+  w10 = 1.0;
+  out[7] = w10;
   double w3;
   double w61;
   double w62;
@@ -2287,7 +2273,6 @@ BALL_SIM_INLINE int ball_sim_stage_sliding_bl_nom(const double *x, const double 
     double w7;
     double w8;
     double w9;
-    double w10;
     double w11;
     double w12;
     double w13;
@@ -2351,7 +2336,6 @@ BALL_SIM_INLINE int ball_sim_stage_sliding_bl_nom(const double *x, const double 
     w7 = q[8];
     w8 = ref[3];
     w9 = q[5];
-    w10 = 1.0;
     w11 = (-1.0);
     w12 = q[4];
     w13 = ref[2];
@@ -2494,22 +2478,16 @@ static void ball_sim_pre_nested_integral(const double *plant, const double *plan
   w3 = 1.0 / w4;
   out[23] = w3;
   w0 = w4 - w0;
-  w3 = w0 / w4;
-  w3 = -w3;
-  out[24] = w3;
-  w3 = plant[4];
-  w3 = w3 - w6;
-  w3 = w3 / w4;
-  w3 = -w3;
-  out[25] = w3;
+  w0 = w0 / w4;
+  w0 = -w0;
+  out[24] = w0;
+  w0 = plant[4];
+  w0 = w0 - w6;
+  w0 = w0 / w4;
+  w0 = -w0;
+  out[25] = w0;
   w5 = w5 / w2;
   out[26] = w5;
-  w5 = 0.0;
-  w0 = fabs(w0);
-  w5 = (w5 < w0) ? 1.0 : 0.0;
-  w0 = 1.0;
-  w5 = (w5 > 0.5) ? w0 : 0.0;
-  out[27] = w5;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_nested_integral(const double *xa, const double *ref, const double *umax, const double *q, double *out)
@@ -2519,7 +2497,7 @@ BALL_SIM_INLINE int ball_sim_stage_nested_integral(const double *xa, const doubl
   w29 = xa[0];
   out[5] = w29;
   double w107;
-  w107 = q[27];
+  w107 = 1.0;
   out[8] = w107;
   double w3;
   double w92;
@@ -2830,6 +2808,9 @@ BALL_SIM_INLINE int ball_sim_stage_nested_integral_nom(const double *xa, const d
   int status;
   w26 = xa[0];
   out[5] = w26;
+  double w97;
+  w97 = 1.0;
+  out[8] = w97;
   double w3;
   double w85;
   double w86;
@@ -3096,24 +3077,18 @@ static void ball_sim_pre_super_twisting(const double *plant, const double *plant
   w3 = 1.0 / w0;
   out[14] = w3;
   w4 = w0 - w4;
-  w3 = w4 / w0;
-  w3 = -w3;
-  out[15] = w3;
-  w3 = plant[4];
-  w3 = w3 - w6;
-  w3 = w3 / w0;
-  w3 = -w3;
-  out[16] = w3;
-  w3 = gains[1];
-  out[17] = w3;
+  w4 = w4 / w0;
+  w4 = -w4;
+  out[15] = w4;
+  w4 = plant[4];
+  w4 = w4 - w6;
+  w4 = w4 / w0;
+  w4 = -w4;
+  out[16] = w4;
+  w4 = gains[1];
+  out[17] = w4;
   w5 = w5 / w2;
   out[18] = w5;
-  w5 = 0.0;
-  w4 = fabs(w4);
-  w5 = (w5 < w4) ? 1.0 : 0.0;
-  w4 = 1.0;
-  w5 = (w5 > 0.5) ? w4 : 0.0;
-  out[19] = w5;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_super_twisting(const double *xa, const double *ref, const double *umax, const double *q, double *out)
@@ -3123,7 +3098,7 @@ BALL_SIM_INLINE int ball_sim_stage_super_twisting(const double *xa, const double
   w29 = xa[0];
   out[5] = w29;
   double w96;
-  w96 = q[19];
+  w96 = 1.0;
   out[8] = w96;
   double w3;
   double w78;
@@ -3391,6 +3366,9 @@ BALL_SIM_INLINE int ball_sim_stage_super_twisting_nom(const double *xa, const do
   int status;
   w26 = xa[0];
   out[5] = w26;
+  double w86;
+  w86 = 1.0;
+  out[8] = w86;
   double w3;
   double w71;
   double w72;
@@ -3904,9 +3882,7 @@ static inline int ball_sim_ref_sine_adv(double t, int st_p, const double *q,
 static inline int ball_sim_check(const double *o, int ks)
 {
   int s;
-  if (!(fabs(o[4]) >= BALL_GAP_MIN) && (o[7] > 0.5)) {
-    s = BALL_ERR_SINGULAR;
-  } else if (ks != BALL_OK) {
+  if (ks != BALL_OK) {
     s = ks;
   } else if (!(fabs(o[4]) >= BALL_GAP_MIN) && ((o[6] < 0.0) || (o[6] > 0.0))) {
     s = BALL_ERR_SINGULAR;
@@ -3930,6 +3906,16 @@ static inline int ball_sim_crossed(int k_from_pos, double k_to)
   return (k_to > 0.0) != (k_from_pos != 0);
 }
 
+/* Continuous-time control only: a singular crossing (gap_l = 1: a mismatched
+ * inductance, a law that is not linearizing, a plant that cannot cross G = 0)
+ * at the gap (|G| < G_MIN) or whose gap changed sign since the step's start:
+ * the trajectory reached the singular set (zero_air_gap); a removable one
+ * (gap_l = 0) passes. */
+static inline int ball_sim_gap_crossed(int g_from_pos, const double *o)
+{
+  return (o[7] > 0.5) && (((o[4] > 0.0) != (g_from_pos != 0)) || !(fabs(o[4]) >= BALL_GAP_MIN));
+}
+
 static inline int ball_sim_state_ok(const double *x)
 {
   return (isfinite(x[0]) != 0) && (fabs(x[1]) <= BALL_BLOWUP) && (fabs(x[2]) <= BALL_BLOWUP);
@@ -3943,11 +3929,13 @@ static inline int ball_sim_state_finite(const double *x)
 /* status of stage 2, 3 or 4 at xs (i_pos: the sign of k at the step's start), in
  * the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
-static inline int ball_sim_stage_status(int i_pos, const double *xs,
+static inline int ball_sim_stage_status(int i_pos, int g_pos, const double *xs,
                                      const double *o, int ks, int st_ref)
 {
   int s;
-  if (ball_sim_crossed(i_pos, xs[2]) != 0) {
+  if (ball_sim_gap_crossed(g_pos, o) != 0) {
+    s = BALL_ERR_SINGULAR;
+  } else if (ball_sim_crossed(i_pos, xs[2]) != 0) {
     s = BALL_ERR_LOW_GAIN;
   } else if (st_ref != BALL_OK) {
     s = st_ref;
@@ -3966,9 +3954,7 @@ static inline int ball_sim_stage_status(int i_pos, const double *xs,
 static inline int ball_sim_check_nested_integral(const double *o, int ks)
 {
   int s;
-  if (!(fabs(o[5]) >= BALL_GAP_MIN) && (o[8] > 0.5)) {
-    s = BALL_ERR_SINGULAR;
-  } else if (ks != BALL_OK) {
+  if (ks != BALL_OK) {
     s = ks;
   } else if (!(fabs(o[5]) >= BALL_GAP_MIN) && ((o[7] < 0.0) || (o[7] > 0.0))) {
     s = BALL_ERR_SINGULAR;
@@ -3982,14 +3968,26 @@ static inline int ball_sim_check_nested_integral(const double *o, int ks)
   return s;
 }
 
+/* Continuous-time control only: a singular crossing (gap_l = 1: a mismatched
+ * inductance, a law that is not linearizing, a plant that cannot cross G = 0)
+ * at the gap (|G| < G_MIN) or whose gap changed sign since the step's start:
+ * the trajectory reached the singular set (zero_air_gap); a removable one
+ * (gap_l = 0) passes. */
+static inline int ball_sim_gap_crossed_nested_integral(int g_from_pos, const double *o)
+{
+  return (o[8] > 0.5) && (((o[5] > 0.0) != (g_from_pos != 0)) || !(fabs(o[5]) >= BALL_GAP_MIN));
+}
+
 /* status of stage 2, 3 or 4 at xs (i_pos: the sign of k at the step's start), in
  * the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
-static inline int ball_sim_stage_status_nested_integral(int i_pos, const double *xs,
+static inline int ball_sim_stage_status_nested_integral(int i_pos, int g_pos, const double *xs,
                                      const double *o, int ks, int st_ref)
 {
   int s;
-  if (ball_sim_crossed(i_pos, xs[2]) != 0) {
+  if (ball_sim_gap_crossed_nested_integral(g_pos, o) != 0) {
+    s = BALL_ERR_SINGULAR;
+  } else if (ball_sim_crossed(i_pos, xs[2]) != 0) {
     s = BALL_ERR_LOW_GAIN;
   } else if (st_ref != BALL_OK) {
     s = st_ref;
@@ -4008,9 +4006,7 @@ static inline int ball_sim_stage_status_nested_integral(int i_pos, const double 
 static inline int ball_sim_check_super_twisting(const double *o, int ks)
 {
   int s;
-  if (!(fabs(o[5]) >= BALL_GAP_MIN) && (o[8] > 0.5)) {
-    s = BALL_ERR_SINGULAR;
-  } else if (ks != BALL_OK) {
+  if (ks != BALL_OK) {
     s = ks;
   } else if (!(fabs(o[5]) >= BALL_GAP_MIN) && ((o[7] < 0.0) || (o[7] > 0.0))) {
     s = BALL_ERR_SINGULAR;
@@ -4024,14 +4020,26 @@ static inline int ball_sim_check_super_twisting(const double *o, int ks)
   return s;
 }
 
+/* Continuous-time control only: a singular crossing (gap_l = 1: a mismatched
+ * inductance, a law that is not linearizing, a plant that cannot cross G = 0)
+ * at the gap (|G| < G_MIN) or whose gap changed sign since the step's start:
+ * the trajectory reached the singular set (zero_air_gap); a removable one
+ * (gap_l = 0) passes. */
+static inline int ball_sim_gap_crossed_super_twisting(int g_from_pos, const double *o)
+{
+  return (o[8] > 0.5) && (((o[5] > 0.0) != (g_from_pos != 0)) || !(fabs(o[5]) >= BALL_GAP_MIN));
+}
+
 /* status of stage 2, 3 or 4 at xs (i_pos: the sign of k at the step's start), in
  * the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
-static inline int ball_sim_stage_status_super_twisting(int i_pos, const double *xs,
+static inline int ball_sim_stage_status_super_twisting(int i_pos, int g_pos, const double *xs,
                                      const double *o, int ks, int st_ref)
 {
   int s;
-  if (ball_sim_crossed(i_pos, xs[2]) != 0) {
+  if (ball_sim_gap_crossed_super_twisting(g_pos, o) != 0) {
+    s = BALL_ERR_SINGULAR;
+  } else if (ball_sim_crossed(i_pos, xs[2]) != 0) {
     s = BALL_ERR_LOW_GAIN;
   } else if (st_ref != BALL_OK) {
     s = st_ref;
@@ -4074,6 +4082,7 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -4085,6 +4094,7 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -4122,6 +4132,11 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -4147,6 +4162,7 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -4186,7 +4202,7 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_nested(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4201,7 +4217,7 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_nested(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4218,7 +4234,7 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_nested(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -4279,6 +4295,7 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -4290,6 +4307,7 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -4327,6 +4345,11 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -4352,6 +4375,7 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -4391,7 +4415,7 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4406,7 +4430,7 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4423,7 +4447,7 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_nested_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -4486,6 +4510,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -4497,6 +4522,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -4534,6 +4560,11 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -4559,6 +4590,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -4598,7 +4630,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_nested(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4613,7 +4645,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_nested(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4630,7 +4662,7 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_nested(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -4694,6 +4726,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -4705,6 +4738,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -4742,6 +4776,11 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -4767,6 +4806,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -4806,7 +4846,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4821,7 +4861,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -4838,7 +4878,7 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_nested_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -4900,6 +4940,7 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -4911,6 +4952,7 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -4948,6 +4990,11 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -4973,6 +5020,7 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -5012,7 +5060,7 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5027,7 +5075,7 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5044,7 +5092,7 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_sliding(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5105,6 +5153,7 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -5116,6 +5165,7 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -5153,6 +5203,11 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -5178,6 +5233,7 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -5217,7 +5273,7 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5232,7 +5288,7 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5249,7 +5305,7 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_sliding_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5312,6 +5368,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -5323,6 +5380,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -5360,6 +5418,11 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -5385,6 +5448,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -5424,7 +5488,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5439,7 +5503,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5456,7 +5520,7 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_sliding(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5520,6 +5584,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -5531,6 +5596,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -5568,6 +5634,11 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -5593,6 +5664,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -5632,7 +5704,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5647,7 +5719,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5664,7 +5736,7 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_sliding_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5726,6 +5798,7 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -5737,6 +5810,7 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -5774,6 +5848,11 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -5799,6 +5878,7 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -5838,7 +5918,7 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5853,7 +5933,7 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -5870,7 +5950,7 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_linearizing(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -5931,6 +6011,7 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -5942,6 +6023,7 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -5979,6 +6061,11 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -6004,6 +6091,7 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -6043,7 +6131,7 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6058,7 +6146,7 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6075,7 +6163,7 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -6138,6 +6226,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -6149,6 +6238,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -6186,6 +6276,11 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -6211,6 +6306,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -6250,7 +6346,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6265,7 +6361,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6282,7 +6378,7 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_linearizing(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -6346,6 +6442,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -6357,6 +6454,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -6394,6 +6492,11 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -6419,6 +6522,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -6458,7 +6562,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6473,7 +6577,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6490,7 +6594,7 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -6552,6 +6656,7 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -6563,6 +6668,7 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -6600,6 +6706,11 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -6625,6 +6736,7 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -6664,7 +6776,7 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6679,7 +6791,7 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6696,7 +6808,7 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_lqr(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -6757,6 +6869,7 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -6768,6 +6881,7 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -6805,6 +6919,11 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -6830,6 +6949,7 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -6869,7 +6989,7 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6884,7 +7004,7 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -6901,7 +7021,7 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_lqr_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -6964,6 +7084,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -6975,6 +7096,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -7012,6 +7134,11 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -7037,6 +7164,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -7076,7 +7204,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7091,7 +7219,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7108,7 +7236,7 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_lqr(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -7172,6 +7300,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -7183,6 +7312,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -7220,6 +7350,11 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -7245,6 +7380,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -7284,7 +7420,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7299,7 +7435,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7316,7 +7452,7 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_lqr_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -7378,6 +7514,7 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -7389,6 +7526,7 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -7426,6 +7564,11 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -7451,6 +7594,7 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -7490,7 +7634,7 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7505,7 +7649,7 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7522,7 +7666,7 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_sliding_bl(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -7583,6 +7727,7 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -7594,6 +7739,7 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -7631,6 +7777,11 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -7656,6 +7807,7 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -7695,7 +7847,7 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7710,7 +7862,7 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7727,7 +7879,7 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -7790,6 +7942,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -7801,6 +7954,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -7838,6 +7992,11 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -7863,6 +8022,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -7902,7 +8062,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7917,7 +8077,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -7934,7 +8094,7 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_sliding_bl(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -7998,6 +8158,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -8009,6 +8170,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -8046,6 +8208,11 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -8071,6 +8238,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -8110,7 +8278,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8125,7 +8293,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = ball_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8142,7 +8310,7 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -8204,6 +8372,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -8215,6 +8384,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -8253,6 +8423,11 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     xl[2] = x[2];
     xl[3] = x[3];
     xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed_nested_integral(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -8278,6 +8453,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
+    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -8319,7 +8495,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8336,7 +8512,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8355,7 +8531,7 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_nested_integral(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -8418,6 +8594,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -8429,6 +8606,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -8467,6 +8645,11 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     xl[2] = x[2];
     xl[3] = x[3];
     xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed_nested_integral(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -8492,6 +8675,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
+    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -8533,7 +8717,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8550,7 +8734,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8569,7 +8753,7 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -8634,6 +8818,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -8645,6 +8830,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -8683,6 +8869,11 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     xl[2] = x[2];
     xl[3] = x[3];
     xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed_nested_integral(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -8708,6 +8899,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
+    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -8749,7 +8941,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8766,7 +8958,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = ball_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8785,7 +8977,7 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_nested_integral(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -8851,6 +9043,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -8862,6 +9055,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -8900,6 +9094,11 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     xl[2] = x[2];
     xl[3] = x[3];
     xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed_nested_integral(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -8925,6 +9124,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
+    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -8966,7 +9166,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -8983,7 +9183,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = ball_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -9002,7 +9202,7 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -9066,6 +9266,7 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -9077,6 +9278,7 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -9115,6 +9317,11 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
     xl[2] = x[2];
     xl[3] = x[3];
     xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed_super_twisting(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -9140,6 +9347,7 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
+    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -9181,7 +9389,7 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -9198,7 +9406,7 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = ball_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -9217,7 +9425,7 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_super_twisting(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -9280,6 +9488,7 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -9291,6 +9500,7 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -9329,6 +9539,11 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
     xl[2] = x[2];
     xl[3] = x[3];
     xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed_super_twisting(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -9354,6 +9569,7 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
+    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -9395,7 +9611,7 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = ball_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -9412,7 +9628,7 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = ball_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -9431,7 +9647,7 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = ball_sim_stage_super_twisting_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -9496,6 +9712,7 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -9507,6 +9724,7 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -9545,6 +9763,11 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
     xl[2] = x[2];
     xl[3] = x[3];
     xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed_super_twisting(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -9570,6 +9793,7 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
+    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -9611,7 +9835,7 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -9628,7 +9852,7 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = ball_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -9647,7 +9871,7 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_super_twisting(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -9713,6 +9937,7 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
   int st_r1 = BALL_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -9724,6 +9949,7 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
     if (isfinite(x0[0]) != 0) {
       ball_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= BALL_GAP_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == BALL_OK) {
@@ -9762,6 +9988,11 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
     xl[2] = x[2];
     xl[3] = x[3];
     xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed_super_twisting(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (ball_sim_crossed(i_pos, x[2]) != 0) {
@@ -9787,6 +10018,7 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
+    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -9828,7 +10060,7 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = ball_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = ball_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -9845,7 +10077,7 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = ball_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != BALL_OK) {
       t_stop = ts;
       break;
@@ -9864,7 +10096,7 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = ball_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = ball_sim_stage_super_twisting_nom(xs, r1, &umax, q, o);
-    status = ball_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_r1);
+    status = ball_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != BALL_OK) {
       t_stop = t4;
       break;
@@ -10181,7 +10413,7 @@ int ball_simulate(int controller, int reference, const double *x0,
                     double *x_log, double *u_log, double *xref_log,
                     double *energy_log, long *n_rows, double *metrics)
 {
-  double q[28];
+  double q[27];
   double qr[29];
   const double umax = u_max; /* BALL_NO_LIMIT (+inf): none; NaN, <= 0: ERR_PARAM */
   int st_par = BALL_OK;

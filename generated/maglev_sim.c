@@ -4668,9 +4668,7 @@ static inline int maglev_sim_ref_sine_adv(double t, int st_p, const double *q,
 static inline int maglev_sim_check(const double *o, int ks)
 {
   int s;
-  if (!(fabs(o[4]) >= MAGLEV_SIN_MIN) && (o[7] > 0.5)) {
-    s = MAGLEV_ERR_SINGULAR;
-  } else if (ks != MAGLEV_OK) {
+  if (ks != MAGLEV_OK) {
     s = ks;
   } else if (!(fabs(o[4]) >= MAGLEV_SIN_MIN) && ((o[6] < 0.0) || (o[6] > 0.0))) {
     s = MAGLEV_ERR_SINGULAR;
@@ -4694,6 +4692,16 @@ static inline int maglev_sim_crossed(int k_from_pos, double k_to)
   return (k_to > 0.0) != (k_from_pos != 0);
 }
 
+/* Continuous-time control only: a singular crossing (gap_l = 1: a mismatched
+ * inductance, a law that is not linearizing, a plant that cannot cross G = 0)
+ * at the gap (|G| < G_MIN) or whose gap changed sign since the step's start:
+ * the trajectory reached the singular set (zero_air_gap); a removable one
+ * (gap_l = 0) passes. */
+static inline int maglev_sim_gap_crossed(int g_from_pos, const double *o)
+{
+  return (o[7] > 0.5) && (((o[4] > 0.0) != (g_from_pos != 0)) || !(fabs(o[4]) >= MAGLEV_SIN_MIN));
+}
+
 static inline int maglev_sim_state_ok(const double *x)
 {
   return (isfinite(x[0]) != 0) && (fabs(x[1]) <= MAGLEV_BLOWUP) && (fabs(x[2]) <= MAGLEV_BLOWUP);
@@ -4707,11 +4715,13 @@ static inline int maglev_sim_state_finite(const double *x)
 /* status of stage 2, 3 or 4 at xs (i_pos: the sign of k at the step's start), in
  * the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
-static inline int maglev_sim_stage_status(int i_pos, const double *xs,
+static inline int maglev_sim_stage_status(int i_pos, int g_pos, const double *xs,
                                      const double *o, int ks, int st_ref)
 {
   int s;
-  if (maglev_sim_crossed(i_pos, xs[2]) != 0) {
+  if (maglev_sim_gap_crossed(g_pos, o) != 0) {
+    s = MAGLEV_ERR_SINGULAR;
+  } else if (maglev_sim_crossed(i_pos, xs[2]) != 0) {
     s = MAGLEV_ERR_LOW_GAIN;
   } else if (st_ref != MAGLEV_OK) {
     s = st_ref;
@@ -4730,9 +4740,7 @@ static inline int maglev_sim_stage_status(int i_pos, const double *xs,
 static inline int maglev_sim_check_nested_integral(const double *o, int ks)
 {
   int s;
-  if (!(fabs(o[5]) >= MAGLEV_SIN_MIN) && (o[8] > 0.5)) {
-    s = MAGLEV_ERR_SINGULAR;
-  } else if (ks != MAGLEV_OK) {
+  if (ks != MAGLEV_OK) {
     s = ks;
   } else if (!(fabs(o[5]) >= MAGLEV_SIN_MIN) && ((o[7] < 0.0) || (o[7] > 0.0))) {
     s = MAGLEV_ERR_SINGULAR;
@@ -4746,14 +4754,26 @@ static inline int maglev_sim_check_nested_integral(const double *o, int ks)
   return s;
 }
 
+/* Continuous-time control only: a singular crossing (gap_l = 1: a mismatched
+ * inductance, a law that is not linearizing, a plant that cannot cross G = 0)
+ * at the gap (|G| < G_MIN) or whose gap changed sign since the step's start:
+ * the trajectory reached the singular set (zero_air_gap); a removable one
+ * (gap_l = 0) passes. */
+static inline int maglev_sim_gap_crossed_nested_integral(int g_from_pos, const double *o)
+{
+  return (o[8] > 0.5) && (((o[5] > 0.0) != (g_from_pos != 0)) || !(fabs(o[5]) >= MAGLEV_SIN_MIN));
+}
+
 /* status of stage 2, 3 or 4 at xs (i_pos: the sign of k at the step's start), in
  * the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
-static inline int maglev_sim_stage_status_nested_integral(int i_pos, const double *xs,
+static inline int maglev_sim_stage_status_nested_integral(int i_pos, int g_pos, const double *xs,
                                      const double *o, int ks, int st_ref)
 {
   int s;
-  if (maglev_sim_crossed(i_pos, xs[2]) != 0) {
+  if (maglev_sim_gap_crossed_nested_integral(g_pos, o) != 0) {
+    s = MAGLEV_ERR_SINGULAR;
+  } else if (maglev_sim_crossed(i_pos, xs[2]) != 0) {
     s = MAGLEV_ERR_LOW_GAIN;
   } else if (st_ref != MAGLEV_OK) {
     s = st_ref;
@@ -4772,9 +4792,7 @@ static inline int maglev_sim_stage_status_nested_integral(int i_pos, const doubl
 static inline int maglev_sim_check_super_twisting(const double *o, int ks)
 {
   int s;
-  if (!(fabs(o[5]) >= MAGLEV_SIN_MIN) && (o[8] > 0.5)) {
-    s = MAGLEV_ERR_SINGULAR;
-  } else if (ks != MAGLEV_OK) {
+  if (ks != MAGLEV_OK) {
     s = ks;
   } else if (!(fabs(o[5]) >= MAGLEV_SIN_MIN) && ((o[7] < 0.0) || (o[7] > 0.0))) {
     s = MAGLEV_ERR_SINGULAR;
@@ -4788,14 +4806,26 @@ static inline int maglev_sim_check_super_twisting(const double *o, int ks)
   return s;
 }
 
+/* Continuous-time control only: a singular crossing (gap_l = 1: a mismatched
+ * inductance, a law that is not linearizing, a plant that cannot cross G = 0)
+ * at the gap (|G| < G_MIN) or whose gap changed sign since the step's start:
+ * the trajectory reached the singular set (zero_air_gap); a removable one
+ * (gap_l = 0) passes. */
+static inline int maglev_sim_gap_crossed_super_twisting(int g_from_pos, const double *o)
+{
+  return (o[8] > 0.5) && (((o[5] > 0.0) != (g_from_pos != 0)) || !(fabs(o[5]) >= MAGLEV_SIN_MIN));
+}
+
 /* status of stage 2, 3 or 4 at xs (i_pos: the sign of k at the step's start), in
  * the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
-static inline int maglev_sim_stage_status_super_twisting(int i_pos, const double *xs,
+static inline int maglev_sim_stage_status_super_twisting(int i_pos, int g_pos, const double *xs,
                                      const double *o, int ks, int st_ref)
 {
   int s;
-  if (maglev_sim_crossed(i_pos, xs[2]) != 0) {
+  if (maglev_sim_gap_crossed_super_twisting(g_pos, o) != 0) {
+    s = MAGLEV_ERR_SINGULAR;
+  } else if (maglev_sim_crossed(i_pos, xs[2]) != 0) {
     s = MAGLEV_ERR_LOW_GAIN;
   } else if (st_ref != MAGLEV_OK) {
     s = st_ref;
@@ -4838,6 +4868,7 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -4849,6 +4880,7 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -4886,6 +4918,11 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -4911,6 +4948,7 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -4950,7 +4988,7 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_nested(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4965,7 +5003,7 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_nested(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -4982,7 +5020,7 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_nested(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5043,6 +5081,7 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -5054,6 +5093,7 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -5091,6 +5131,11 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -5116,6 +5161,7 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -5155,7 +5201,7 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5170,7 +5216,7 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5187,7 +5233,7 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_nested_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5250,6 +5296,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -5261,6 +5308,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -5298,6 +5346,11 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -5323,6 +5376,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -5362,7 +5416,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_nested(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5377,7 +5431,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_nested(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5394,7 +5448,7 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_nested(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5458,6 +5512,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -5469,6 +5524,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -5506,6 +5562,11 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -5531,6 +5592,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -5570,7 +5632,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5585,7 +5647,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_nested_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5602,7 +5664,7 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_nested_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5664,6 +5726,7 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -5675,6 +5738,7 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -5712,6 +5776,11 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -5737,6 +5806,7 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -5776,7 +5846,7 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5791,7 +5861,7 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5808,7 +5878,7 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_sliding(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -5869,6 +5939,7 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -5880,6 +5951,7 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -5917,6 +5989,11 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -5942,6 +6019,7 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -5981,7 +6059,7 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -5996,7 +6074,7 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6013,7 +6091,7 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_sliding_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6076,6 +6154,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -6087,6 +6166,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -6124,6 +6204,11 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -6149,6 +6234,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -6188,7 +6274,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6203,7 +6289,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_sliding(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6220,7 +6306,7 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_sliding(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6284,6 +6370,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -6295,6 +6382,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -6332,6 +6420,11 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -6357,6 +6450,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -6396,7 +6490,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6411,7 +6505,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_sliding_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6428,7 +6522,7 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_sliding_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6490,6 +6584,7 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -6501,6 +6596,7 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -6538,6 +6634,11 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -6563,6 +6664,7 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -6602,7 +6704,7 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6617,7 +6719,7 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6634,7 +6736,7 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_linearizing(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6695,6 +6797,7 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -6706,6 +6809,7 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -6743,6 +6847,11 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -6768,6 +6877,7 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -6807,7 +6917,7 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6822,7 +6932,7 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -6839,7 +6949,7 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -6902,6 +7012,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -6913,6 +7024,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -6950,6 +7062,11 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -6975,6 +7092,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -7014,7 +7132,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7029,7 +7147,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_linearizing(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7046,7 +7164,7 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_linearizing(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -7110,6 +7228,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -7121,6 +7240,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -7158,6 +7278,11 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -7183,6 +7308,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -7222,7 +7348,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7237,7 +7363,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_linearizing_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7254,7 +7380,7 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_linearizing_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -7316,6 +7442,7 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -7327,6 +7454,7 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -7364,6 +7492,11 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -7389,6 +7522,7 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -7428,7 +7562,7 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7443,7 +7577,7 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7460,7 +7594,7 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_lqr(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -7521,6 +7655,7 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -7532,6 +7667,7 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -7569,6 +7705,11 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -7594,6 +7735,7 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -7633,7 +7775,7 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7648,7 +7790,7 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7665,7 +7807,7 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_lqr_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -7728,6 +7870,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -7739,6 +7882,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -7776,6 +7920,11 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -7801,6 +7950,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -7840,7 +7990,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7855,7 +8005,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_lqr(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -7872,7 +8022,7 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_lqr(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -7936,6 +8086,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -7947,6 +8098,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -7984,6 +8136,11 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -8009,6 +8166,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -8048,7 +8206,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8063,7 +8221,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_lqr_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8080,7 +8238,7 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_lqr_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -8142,6 +8300,7 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -8153,6 +8312,7 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -8190,6 +8350,11 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -8215,6 +8380,7 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -8254,7 +8420,7 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8269,7 +8435,7 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8286,7 +8452,7 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_sliding_bl(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -8347,6 +8513,7 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -8358,6 +8525,7 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -8395,6 +8563,11 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -8420,6 +8593,7 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -8459,7 +8633,7 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8474,7 +8648,7 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8491,7 +8665,7 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -8554,6 +8728,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -8565,6 +8740,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -8602,6 +8778,11 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -8627,6 +8808,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -8666,7 +8848,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8681,7 +8863,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_sliding_bl(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8698,7 +8880,7 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_sliding_bl(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -8762,6 +8944,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -8773,6 +8956,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -8810,6 +8994,11 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     xl[1] = x[1];
     xl[2] = x[2];
     xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -8835,6 +9024,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     }
     u0 = o[3];
     i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -8874,7 +9064,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     xs[2] = x[2] + 0.5 * dt * k1[2];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8889,7 +9079,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     xs[1] = x[1] + 0.5 * dt * k2[1];
     xs[2] = x[2] + 0.5 * dt * k2[2];
     ks = maglev_sim_stage_sliding_bl_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -8906,7 +9096,7 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     xs[2] = x[2] + 1.0 * dt * k3[2];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_sliding_bl_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -8968,6 +9158,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -8979,6 +9170,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -9017,6 +9209,11 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     xl[2] = x[2];
     xl[3] = x[3];
     xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed_nested_integral(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -9042,6 +9239,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
+    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -9083,7 +9281,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -9100,7 +9298,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -9119,7 +9317,7 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_nested_integral(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -9182,6 +9380,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -9193,6 +9392,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -9231,6 +9431,11 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     xl[2] = x[2];
     xl[3] = x[3];
     xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed_nested_integral(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -9256,6 +9461,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
+    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -9297,7 +9503,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -9314,7 +9520,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -9333,7 +9539,7 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -9398,6 +9604,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -9409,6 +9616,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -9447,6 +9655,11 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     xl[2] = x[2];
     xl[3] = x[3];
     xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed_nested_integral(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -9472,6 +9685,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
+    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -9513,7 +9727,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -9530,7 +9744,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = maglev_sim_stage_nested_integral(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -9549,7 +9763,7 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_nested_integral(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -9615,6 +9829,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -9626,6 +9841,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -9664,6 +9880,11 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     xl[2] = x[2];
     xl[3] = x[3];
     xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed_nested_integral(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -9689,6 +9910,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
+    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -9730,7 +9952,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -9747,7 +9969,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = maglev_sim_stage_nested_integral_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -9766,7 +9988,7 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_nested_integral_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_nested_integral(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -9830,6 +10052,7 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -9841,6 +10064,7 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -9879,6 +10103,11 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
     xl[2] = x[2];
     xl[3] = x[3];
     xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed_super_twisting(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -9904,6 +10133,7 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
+    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -9945,7 +10175,7 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -9962,7 +10192,7 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = maglev_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -9981,7 +10211,7 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_super_twisting(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -10044,6 +10274,7 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -10055,6 +10286,7 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -10093,6 +10325,11 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
     xl[2] = x[2];
     xl[3] = x[3];
     xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed_super_twisting(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -10118,6 +10355,7 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
+    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -10159,7 +10397,7 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
     ks = maglev_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -10176,7 +10414,7 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = maglev_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -10195,7 +10433,7 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
     ks = maglev_sim_stage_super_twisting_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -10260,6 +10498,7 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -10271,6 +10510,7 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -10309,6 +10549,11 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
     xl[2] = x[2];
     xl[3] = x[3];
     xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed_super_twisting(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -10334,6 +10579,7 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
+    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -10375,7 +10621,7 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -10392,7 +10638,7 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = maglev_sim_stage_super_twisting(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -10411,7 +10657,7 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_super_twisting(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;
@@ -10477,6 +10723,7 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
   int st_r1 = MAGLEV_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -10488,6 +10735,7 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
     if (isfinite(x0[0]) != 0) {
       maglev_sim_gap(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= MAGLEV_SIN_MIN) {
       x[2] = x0[2] / g0;
     } else if (st_par == MAGLEV_OK) {
@@ -10526,6 +10774,11 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
     xl[2] = x[2];
     xl[3] = x[3];
     xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed_super_twisting(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (maglev_sim_crossed(i_pos, x[2]) != 0) {
@@ -10551,6 +10804,7 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
     }
     u0 = o[4];
     i_pos = x[2] > 0.0;
+    g_pos = o[5] > 0.0;
     k1[0] = o[0];
     k1[1] = o[1];
     k1[2] = o[2];
@@ -10592,7 +10846,7 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
     xs[3] = x[3] + 0.5 * dt * k1[3];
     st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
     ks = maglev_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -10609,7 +10863,7 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
     xs[2] = x[2] + 0.5 * dt * k2[2];
     xs[3] = x[3] + 0.5 * dt * k2[3];
     ks = maglev_sim_stage_super_twisting_nom(xs, rh, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_rh);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MAGLEV_OK) {
       t_stop = ts;
       break;
@@ -10628,7 +10882,7 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
     xs[3] = x[3] + 1.0 * dt * k3[3];
     st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
     ks = maglev_sim_stage_super_twisting_nom(xs, r1, &umax, q, o);
-    status = maglev_sim_stage_status_super_twisting(i_pos, xs, o, ks, st_r1);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MAGLEV_OK) {
       t_stop = t4;
       break;

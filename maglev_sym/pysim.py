@@ -171,14 +171,35 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
     if kform:
         same = all(not (a < b or a > b) for a, b in zip(plant_sim, plant_ctrl))
         g_fn, out_fn = regular_stages(controller, same, plant.name)
+    singular = [False]  # gap_l: a parameter-only flag, known after the first evaluation
 
-    def stage(s, tt, z=()):
-        """(s', u, y*, z') of the regular stage at (s, z) (s: the state with k), time tt."""
+    def gap_value(s):
+        """G(s), NaN where math raises (sin of an infinity), as the C's sin gives it."""
+        try:
+            return gap(s)
+        except ValueError:
+            return math.nan
+
+    def gap_crossed(s, start):
+        """A singular crossing at the gap, or over it since ``start`` (the C's gap_crossed)."""
+        g = gap_value(s)
+        return singular[0] and ((g > 0.0) != (gap_value(start) > 0.0)
+                                or not abs(g) >= gap_min)
+
+    def stage(s, tt, z=(), start=None):
+        """(s', u, y*, z') of the regular stage at (s, z) (s: the state with k), time tt;
+        ``start``: the step's start (the crossing checks), None at the start itself."""
         r = reference_at(tt)[:nx + 1]
+        a = (list(s) + list(z) if nz else list(s), r, plant_sim, plant_ctrl, gains, umax_arg)
+        if start is not None:
+            if gap_crossed(s, start):
+                raise _Stop(Status.ERR_SINGULAR)
+            if (s[ic] > 0.0) != (start[ic] > 0.0):  # k changed sign: p passed 0
+                raise _Stop(Status.ERR_LOW_GAIN)
         if not _finite(s) or not _finite(r):
             raise _Stop(Status.ERR_NONFINITE)
-        a = (list(s) + list(z) if nz else list(s), r, plant_sim, plant_ctrl, gains, umax_arg)
         g, g_l, p = g_fn(*a)
+        singular[0] = g_l > 0.5
         at_gap = not abs(g) >= gap_min
         if at_gap and g_l > 0.5:  # a singular crossing: mismatched L, or not linearizing
             raise _Stop(Status.ERR_SINGULAR)
@@ -245,11 +266,9 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
             for c in (0.5, 0.5, 1.0):
                 xs = [x[i] + c * dt * ks[-1][i] for i in range(nx)]
                 t_stop = tk + c * dt
-                if kform and (xs[ic] > 0.0) != (x[ic] > 0.0):  # k changed sign: p passed 0
-                    raise _Stop(Status.ERR_LOW_GAIN)
                 if kform:
                     zs = [z[i] + c * dt * kz[-1][i] for i in range(nz)]
-                    kx, us, _xr, zds = stage(xs, tk + c * dt, zs)
+                    kx, us, _xr, zds = stage(xs, tk + c * dt, zs, start=x)
                     ks.append(kx)
                     kz.append(zds)
                     us_all.append(us)
@@ -273,6 +292,9 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
         e_step = dt / 6.0 * e_sum
         xn = [x[i] + dt / 6.0 * (ks[0][i] + 2.0 * ks[1][i] + 2.0 * ks[2][i] + ks[3][i])
               for i in range(nx)]
+        if kform and gap_crossed(xn, x):
+            status, t_stop = int(Status.ERR_SINGULAR), tk + dt
+            break
         if kform and (xn[ic] > 0.0) != (x[ic] > 0.0):
             status, t_stop = int(Status.ERR_LOW_GAIN), tk + dt
             break

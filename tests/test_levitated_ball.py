@@ -540,12 +540,12 @@ def test_tracking_c_and_twin_agree(controller, reference, gap0):
     assert 0 < c.x[:, 2].min() and c.x[:, 2].max() < 2.0 and c.metrics["max_abs_u"] < 20.0
 
 
-@pytest.mark.xfail(strict=True, reason="the generated simulator treats a change of sign of the "
-                   "gap between two evaluations as the beam's removable crossing; for the ball "
-                   "x1 < 0 is the far side of the magnet face (see docs/LEVITATED_BALL.md)")
 def test_a_step_through_the_magnet_face_is_a_stop():
     """30 % too much current at 6.5 mm yanks the ball up; one RK4 step jumps from
-    x1 = 14 um to x1 = -7 um, over the |x1| < 1 um band, and the run goes on."""
+    x1 = 14 um to x1 = -7 um, over the |x1| < 1 um band: the ball cannot cross G = 0
+    (``gap_crossable`` False), so the change of sign of the gap is a singular crossing
+    and the run stops (zero_air_gap).  Mutant killed: the ball's crossing treated as
+    removable (the run goes on behind the magnet face; an xfail before the regular form)."""
     r = simulate("nested", "sine", _x0(0.0065, 1.3), t_final=0.1, dt=1e-4, plant=BALL,
                  gains=BALL.default_gains("nested"))
     assert r.status == "zero_air_gap" or np.all(r.x[:, 0] > 0)

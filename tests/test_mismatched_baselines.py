@@ -31,7 +31,9 @@ CASES = [("linearizing", "bezier", (-0.1, 0.0, 1.4563)),
 
 @pytest.mark.parametrize("controller,reference,x0", CASES)
 def test_baseline_with_model_error_matches_python_twin(controller, reference, x0):
-    kw = dict(t_final=2.0, dt=1e-3)
+    # the bezier runs from x1 = -0.1 reach x1 = 0 at ~0.43 s, a singular crossing with
+    # L_c != L (zero_air_gap since the regular form, docs/REPRODUCTION.md): stop before it
+    kw = dict(t_final=2.0 if reference == "sine" else 0.4, dt=1e-3)
     c = simulate(controller, reference, x0, controller_params=MODEL, **kw)
     p = simulate(controller, reference, x0, controller_params=MODEL, backend="python", **kw)
     assert c.completed, c.status

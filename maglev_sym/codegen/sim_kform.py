@@ -180,6 +180,8 @@ def regular_stage(plant, controller_name: str, nominal: bool) -> FunctionSpec:
         zd = c.dynamics(d, ControlLaw(u=Us, p=P, parts=parts), clip(Us), U_MAX)
         with sp.evaluate(False):
             zdot = [(f"{z.name}dot", e.xreplace({Us: u_k})) for z, e in zip(c.states, zd)]
+    if not plant.gap_crossable:
+        gap_l = sp.S.One  # the plant cannot cross G = 0 (the ball): stop on the gap
     # gap_l last (absent from a nominal linearizing stage: the loop's o[] keeps its 0)
     aux = [("gap", G), ("p", pG / Gm), ("excess", excess)]
     if gap_l is not None:

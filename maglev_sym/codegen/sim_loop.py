@@ -122,8 +122,9 @@ def render_checks(plant, stage_specs, lay: StageLayout, h: str) -> list[str]:
             sfx = "_" + s.name[len("stage_"):]
             sub = [line.replace(f"{h}check(", f"{h}check{sfx}(")
                    .replace(f"{h}stage_status(", f"{h}stage_status{sfx}(")
+                   .replace(f"{h}gap_crossed(", f"{h}gap_crossed{sfx}(")
                    for line in _check_lines(plant, [s], _layout_of(s), h)]
-            C += _only(sub, h, ("check", "stage_status"), sfx)
+            C += _only(sub, h, ("check", "gap_crossed", "stage_status"), sfx)
     return C
 
 
@@ -151,17 +152,17 @@ def _check_lines(plant, stage_specs, lay: StageLayout, h: str) -> list[str]:
     aux = {n: stage_specs[0].n_out + i for i, (n, _) in enumerate(stage_specs[0].aux)}
     tp = plant.prefix.upper() + plant.gap_threshold.name
     ie, ig, il = aux.get("excess"), aux.get("gap"), aux.get("gap_l")
-    # a singular crossing (gap_l = 1) stops on the gap before anything of the stage, as
-    # the x-form stage's gap check did; a nominal linearizing stage leaves o[il] at 0
-    pre = ([f"  if (!(fabs(o[{ig}]) >= {tp}) && (o[{il}] > 0.5)) {{",
-            f"    s = {mp}ERR_SINGULAR;"] if il is not None else [])
+    # a singular crossing (gap_l = 1; a nominal linearizing stage leaves o[il] at 0) stops
+    # on the gap (|G| < G_MIN, as the x-form stage's check) or over it (its sign changed)
+    gl_test = (f"(o[{il}] > 0.5) && (((o[{ig}] > 0.0) != (g_from_pos != 0)) || "
+               f"!(fabs(o[{ig}]) >= {tp}))" if il is not None else "0")
     sat = ([f"  }} else if (!(fabs(o[{ig}]) >= {tp}) && ((o[{ie}] < 0.0) || (o[{ie}] > 0.0))) {{",
             f"    s = {mp}ERR_SINGULAR;"] if ie is not None else [])
     # outputs the finiteness test skips: finite by construction at a finite state (checked
     # before), or u, whose NaN / infinity the blow-up test catches (and reports as overflow)
     sure = set.intersection(*[finite_by_construction(s) for s in stage_specs]) | {iu}
-    # the regular stages' gap_l (|G| + 0 or 1) is finite at a finite state; excess (clip(u)
-    # - u) is finite iff u is, which the blow-up test checks
+    # the regular stages' gap_l is a flag (0 or 1); excess (clip(u) - u) is finite iff u
+    # is, which the blow-up test checks
     sure |= {s.n_out + i for s in stage_specs[:1] for i, (n, _) in enumerate(s.aux)
              if n in ("gap_l", "excess")}
     tested = [i for i in range(n_all) if i not in sure]
@@ -171,7 +172,7 @@ def _check_lines(plant, stage_specs, lay: StageLayout, h: str) -> list[str]:
           " * ks: the stage kernel's status (its guards: the gap, then p, each tested before",
           " * the divisions by it) */",
           f"static inline int {h}check(const double *o, int ks)", "{", "  int s;",
-          *pre, ("  } else if" if pre else "  if") + f" (ks != {mp}OK) {{", "    s = ks;", *sat,
+          f"  if (ks != {mp}OK) {{", "    s = ks;", *sat,
           f"  }} else if (!({finite_expr('o', tested)})) {{", f"    s = {mp}ERR_OVERFLOW;",
           f"  }} else if (!(fabs(o[{iu}]) <= {mp}BLOWUP)) {{",
           f"    s = isnan(o[{iu}] - o[{iu}]) != 0 ? {mp}ERR_OVERFLOW : {mp}SIM_BLOWUP;",
@@ -183,6 +184,13 @@ def _check_lines(plant, stage_specs, lay: StageLayout, h: str) -> list[str]:
           " * p = 0, where the linearizing input is unbounded; RK4 just stepped over it. */",
           f"static inline int {h}crossed(int k_from_pos, double k_to)",
           "{", "  return (k_to > 0.0) != (k_from_pos != 0);", "}", "",
+          "/* Continuous-time control only: a singular crossing (gap_l = 1: a mismatched",
+          " * inductance, a law that is not linearizing, a plant that cannot cross G = 0)",
+          " * at the gap (|G| < G_MIN) or whose gap changed sign since the step's start:",
+          " * the trajectory reached the singular set (zero_air_gap); a removable one",
+          " * (gap_l = 0) passes. */",
+          f"static inline int {h}gap_crossed(int g_from_pos, const double *o)", "{",
+          f"  return {gl_test};", "}", "",
           f"static inline int {h}state_ok(const double *x)", "{",
           "  return (isfinite(x[0]) != 0)" + "".join(
               f" && (fabs(x[{i}]) <= {mp}BLOWUP)" for i in range(1, plant.n)) + ";", "}", "",
@@ -191,10 +199,11 @@ def _check_lines(plant, stage_specs, lay: StageLayout, h: str) -> list[str]:
           "/* status of stage 2, 3 or 4 at xs (i_pos: the sign of k at the step's start), in",
           " * the order",
           " * of the checked loop: zero-current crossing, reference, state, kernel outputs */",
-          f"static inline int {h}stage_status(int i_pos, const double *xs,",
+          f"static inline int {h}stage_status(int i_pos, int g_pos, const double *xs,",
           "                                     const double *o, int ks, int st_ref)", "{",
           "  int s;",
-          f"  if ({h}crossed(i_pos, xs[{ic}]) != 0) {{",
+          f"  if ({h}gap_crossed(g_pos, o) != 0) {{", f"    s = {mp}ERR_SINGULAR;",
+          f"  }} else if ({h}crossed(i_pos, xs[{ic}]) != 0) {{",
           f"    s = {mp}ERR_LOW_GAIN;", f"  }} else if (st_ref != {mp}OK) {{", "    s = st_ref;",
           f"  }} else if ({h}state_finite(xs) == 0) {{", f"    s = {mp}ERR_NONFINITE;",
           "  } else {", f"    s = {h}check(o, ks);", "  }", "  return s;", "}", ""]
@@ -323,6 +332,7 @@ def stateful_loop(loop: str, controller) -> str:
     loop = _sub(loop, "i < MPX_NX;", f"i < {nxa};")
     loop = _sub(loop, "H_check(", f"H_check_{name}(")
     loop = _sub(loop, "H_stage_status(", f"H_stage_status_{name}(")
+    loop = _sub(loop, "H_gap_crossed(", f"H_gap_crossed_{name}(")
     return loop.replace("@LOG@", log_loop)
 
 

@@ -52,6 +52,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
   int st_r1 = MPX_OK;
   int carry = 0;
   int i_pos = 0;
+  int g_pos = 0;
   int ks;
   int i;
 
@@ -63,6 +64,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     if (isfinite(x0[0]) != 0) {
       GAPFN_(x0, &g0);
     }
+    g_pos = g0 > 0.0;
     if (fabs(g0) >= GAPMIN_) {
       x[IC_] = x0[IC_] / g0;
     } else if (st_par == MPX_OK) {
@@ -99,6 +101,11 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
       xl[i] = x[i];
     }
     xl[IC_] = x[IC_] * o[IGAP_]; /* the kernel's gap: written whatever its status */
+    if (H_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MPX_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
       /* end of the previous step: did it step over the zero current (k changed sign)? */
       if (H_crossed(i_pos, x[IC_]) != 0) {
@@ -124,6 +131,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     }
     u0 = o[IU_];
     i_pos = x[IC_] > 0.0;
+    g_pos = o[IGAP_] > 0.0;
     for (i = 0; i < MPX_NX; ++i) {
       k1[i] = o[i];
     }
@@ -163,7 +171,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     }
     st_rh = REF_(ts, st_ref, qr, rh);
     ks = STAGE_(xs, rh, &umax, q, o);
-    status = H_stage_status(i_pos, xs, o, ks, st_rh);
+    status = H_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MPX_OK) {
       t_stop = ts;
       break;
@@ -178,7 +186,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
       xs[i] = x[i] + 0.5 * dt * k2[i];
     }
     ks = STAGE_(xs, rh, &umax, q, o);
-    status = H_stage_status(i_pos, xs, o, ks, st_rh);
+    status = H_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
     if (status != MPX_OK) {
       t_stop = ts;
       break;
@@ -195,7 +203,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     }
     st_r1 = REF_(t4, st_ref, qr, r1);
     ks = STAGE_(xs, r1, &umax, q, o);
-    status = H_stage_status(i_pos, xs, o, ks, st_r1);
+    status = H_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
     if (status != MPX_OK) {
       t_stop = t4;
       break;

@@ -75,6 +75,10 @@ class Plant:
         controller's declared defaults, which are the paper's, for the beam balance).
     initial_state : tuple of float
         Default initial state of ``simulate`` (empty: the nominal state of ``state``).
+    gap_crossable : bool
+        True if the state may cross G = 0 (a removable crossing the continuous-time
+        simulator integrates through, maglev_sym/codegen/sim_kform.py); False: it stops on
+        the gap (zero_air_gap).
     flat_units : tuple of str
         Units of F1..Fn.
     source : str
@@ -97,6 +101,10 @@ class Plant:
     reference_defaults: dict = field(default_factory=dict)
     gain_defaults: dict = field(default_factory=dict)
     initial_state: tuple = ()
+    #: True if the state may cross G = 0 (the beam through the horizontal, sin x1 = 0):
+    #: the continuous-time simulator then integrates through a removable crossing; False
+    #: (the ball: x1 < 0 is behind the magnet face) stops on the gap
+    gap_crossable: bool = False
     flat_units: tuple[str, ...] = ()
     source: str = ""
     module: str = ""

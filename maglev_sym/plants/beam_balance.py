@@ -77,6 +77,7 @@ PLANT = Plant(
            "gap_c": "|sin x1| < {prefix}SIN_MIN",
            "domain": "F3 + alpha2 cos F1 < 0"},
     derived_constants={"alpha1": alpha1, "alpha2": alpha2},
+    gap_crossable=True,  # x1 = 0 is the horizontal: sin x1 = 0, the beam turns through it
     initial_state=SECTION4["x0_rest_to_rest"],  # the paper's start, x3(0) = 0.5 A
     flat_units=("rad", "rad/s", "rad/s^2"),
     source="the paper, eq. (1) and Section 4",
