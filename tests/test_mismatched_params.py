@@ -88,7 +88,9 @@ def test_C_nested_with_model_error_matches_independent_scipy_integration(lib, mo
 CASES = [("nested", "sine", X0_SINE, MODEL_J, {}),
          ("nested", "bezier", X0_BEZIER, MODEL_CE, {}),
          ("sliding", "sine", X0_SINE, MODEL_ALL, {}),
-         ("sliding", "bezier", X0_BEZIER, MODEL_ALL, {}),
+         # to 2.5 s: x1 crosses 0 at ~2.56 s, a singular crossing with L_c = L / 1.05
+         # (zero_air_gap since the regular form of the crossing, docs/C_CONTRACT.md)
+         ("sliding", "bezier", X0_BEZIER, MODEL_ALL, dict(t_final=2.5)),
          ("sliding", "sine", X0_SINE, MODEL_ALL, dict(sample_period=2e-3, u_max=40.0))]
 
 
@@ -96,14 +98,14 @@ CASES = [("nested", "sine", X0_SINE, MODEL_J, {}),
 def test_C_with_model_error_matches_python_twin(controller, reference, x0, model, mode):
     """Kills plant_sim/plant_ctrl swaps in every loop of the generated simulator
     (continuous-time and sampled), checked against the twin, which takes them by name."""
-    kw = dict(t_final=4.0, dt=1e-3, controller_params=model, **mode)
+    kw = {**dict(t_final=4.0, dt=1e-3, controller_params=model), **mode}
     c = simulate(controller, reference, x0, backend="c", **kw)
     p = simulate(controller, reference, x0, backend="python", **kw)
     assert c.completed, c.status
     assert _max_diff(c, p) <= SIL_TOL
-    nominal = simulate(controller, reference, x0, t_final=4.0, dt=1e-3, **mode)
-    swapped = simulate(controller, reference, x0, t_final=4.0, dt=1e-3, params=model,
-                       controller_params=P, **mode)
+    base = {**dict(t_final=4.0, dt=1e-3), **mode}
+    nominal = simulate(controller, reference, x0, **base)
+    swapped = simulate(controller, reference, x0, params=model, controller_params=P, **base)
     for other in (nominal, swapped):  # the model error matters, so a swap cannot hide
         k = min(len(other.t), len(c.t))
         assert np.max(np.abs(other.x[:k] - c.x[:k])) > 1e-4
