@@ -11,17 +11,20 @@ symbolic h, p) and ``x_n' = A(x) + B u``:
 
 * ``u = (G w - G h_c) / (p_c G)``: ``G h_c`` and ``p_c G`` are regular (p_c G is
   proportional to k: the zero current is k = 0);
-* ``k' = B w / (p_c G) + D + S / gap_l + B (clip(u) - u) / gap_sat`` with D the regular
-  part of the drift ``-B h_c / (p_c G) + (A - k G' x1') / G``, S / G its part that still
-  divides by G (zero when the controller's inductance is the plant's: ``gap_l = 1`` then,
-  else G), and ``gap_sat = 1`` while the voltage is not clipped (clip(u) - u = 0), else G;
+* ``k' = B w / (p_c G) + D + (B (clip(u) - u) + S) inv_G`` with D the regular part of
+  the drift ``-B h_c / (p_c G) + (A - k G' x1') / G``, S / G its part that still divides
+  by G (zero when the controller's inductance is the plant's), ``clip(u) - u`` zero
+  unless the voltage is clipped, and ``inv_G = G / max(|G|, G_MIN)^2`` (1 / G wherever
+  the loop lets it matter: nothing divides by zero, no FP flag);
 * the low-gain check is made on ``p_reg = p_c G / max(|G|, G_MIN)`` (``|p|`` itself where
-  ``|G| >= G_MIN``), so that nothing divides by zero.
+  ``|G| >= G_MIN``).
 
-The guards (in the order the kernel makes them): ``gap`` (G itself, written for the loop:
-the logged current is k G; fails only on NaN), ``gap_l`` (general model only: |gap_l| >=
-G_MIN, zero_air_gap), ``p`` (|p_reg| >= P_MIN, zero_current), ``gap_sat`` (|gap_sat| >=
-G_MIN, zero_air_gap: a clipped voltage at the gap is a true singularity).
+The aux outputs: ``gap`` (G, written first: the loop logs the current k G), ``p``
+(p_reg, the kernel's one guard), ``excess`` (clip(u) - u) and ``gap_l`` (a flag, 1 if the
+crossing is singular: L_c != L, a law that is not linearizing (LQR), a plant that cannot
+cross G = 0; absent from a nominal linearizing stage).  The loop stops with zero_air_gap
+on a singular crossing at or over the gap, and on a clipped voltage at |G| < G_MIN
+(:mod:`.sim_loop`).
 """
 
 from __future__ import annotations
