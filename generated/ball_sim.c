@@ -15,7 +15,7 @@
 #error "ball_sim.c: do not compile with -ffast-math or -ffinite-math-only (NaN/inf input checks would be optimised away)"
 #endif
 
-#define BALL_SIM_NO 8 /* stage kernel outputs: xdot, u, gap, p */
+#define BALL_SIM_NO 8 /* stage kernel outputs: xdot, u, gap, p, excess, gap_l */
 
 /* the per-stage kernels are inlined into the loops (a hint elsewhere) */
 #if defined(__GNUC__)
@@ -3877,8 +3877,8 @@ static inline int ball_sim_ref_sine_adv(double t, int st_p, const double *q,
 
 /* the checks of the fused stage's wrapper that depend on the stage's values (outputs
  * 0, 4, 6, 7: finite at a finite state, not tested; u = o[3]: non-finite fails the blow-up test);
- * ks: the stage kernel's status (its guards: the gap, then p, each tested before
- * the divisions by it) */
+ * ks: the stage kernel's status (its guard: the regularised gain p, tested before
+ * the divisions by k); then a voltage clipped at the gap (zero_air_gap) */
 static inline int ball_sim_check(const double *o, int ks)
 {
   int s;
@@ -3949,8 +3949,8 @@ static inline int ball_sim_stage_status(int i_pos, int g_pos, const double *xs,
 
 /* the checks of the fused stage's wrapper that depend on the stage's values (outputs
  * 0, 5, 7, 8: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test);
- * ks: the stage kernel's status (its guards: the gap, then p, each tested before
- * the divisions by it) */
+ * ks: the stage kernel's status (its guard: the regularised gain p, tested before
+ * the divisions by k); then a voltage clipped at the gap (zero_air_gap) */
 static inline int ball_sim_check_nested_integral(const double *o, int ks)
 {
   int s;
@@ -4001,8 +4001,8 @@ static inline int ball_sim_stage_status_nested_integral(int i_pos, int g_pos, co
 
 /* the checks of the fused stage's wrapper that depend on the stage's values (outputs
  * 0, 5, 7, 8: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test);
- * ks: the stage kernel's status (its guards: the gap, then p, each tested before
- * the divisions by it) */
+ * ks: the stage kernel's status (its guard: the regularised gain p, tested before
+ * the divisions by k); then a voltage clipped at the gap (zero_air_gap) */
 static inline int ball_sim_check_super_twisting(const double *o, int ks)
 {
   int s;

@@ -169,8 +169,8 @@ def _check_lines(plant, stage_specs, lay: StageLayout, h: str) -> list[str]:
     C = ["/* the checks of the fused stage's wrapper that depend on the stage's values (outputs",
           f" * {', '.join(map(str, sorted(sure - {iu})))}: finite at a finite state, not tested;"
           f" u = o[{iu}]: non-finite fails the blow-up test);",
-          " * ks: the stage kernel's status (its guards: the gap, then p, each tested before",
-          " * the divisions by it) */",
+          " * ks: the stage kernel's status (its guard: the regularised gain p, tested before",
+          " * the divisions by k); then a voltage clipped at the gap (zero_air_gap) */",
           f"static inline int {h}check(const double *o, int ks)", "{", "  int s;",
           f"  if (ks != {mp}OK) {{", "    s = ks;", *sat,
           f"  }} else if (!({finite_expr('o', tested)})) {{", f"    s = {mp}ERR_OVERFLOW;",

@@ -16,11 +16,13 @@ __all__ = ["LOOP", "HELD", "CARRY", "BATCH"]
 # checked loop it replaced, with the reference evaluated once per distinct time: stages 2
 # and 3 share t + dt/2, and the last stage runs at the next step's time (step + 1) dt, so
 # its reference is the next step's (CARRY).  The loops over the state's components are
-# written out by sim_loop.unroll.  The stage kernel checks the gap, then the input gain
-# p, before what divides by them (its status ks; on failure only those two outputs are
-# written) and the loop reports ks in its stop-reason order (H_check).  The
-# checks at the end of a step (zero-current crossing) are made at the start of the next
-# one, where the kernel has the new gap, before anything of the new step is reported.
+# written out by sim_loop.unroll.  The state holds k = x_n / G for the current (the
+# regular form, codegen/sim_kform.py; x0 and the logs hold x_n = k G).  The stage kernel
+# writes the gap and the singular-crossing flag first, then checks the regularised gain p
+# before what divides by k (its status ks; on failure only those outputs are written); the
+# loop reports the singular crossing (H_gap_crossed), then ks, in its stop-reason order.
+# The checks at the end of a step (zero-current and singular crossings) are made at the
+# start of the next one, where the kernel has the new gap, before anything else of it.
 LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, int st_par,
                  int st_ref, double umax, double dt, long n_steps, double *t_log,
                  double *x_log, double *u_log, double *xref_log, double *energy_log,

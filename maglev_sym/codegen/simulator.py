@@ -151,7 +151,7 @@ def render_simulator(plant, specs, dhash) -> dict[str, str]:
          "#include <string.h>", "",
          f'#include "{stem}_sim.h"', "",
          *ieee_guard(f"{stem}_sim.c")]
-    C += [f"#define {mp}SIM_NO {lay.n_all} /* stage kernel outputs: xdot, u, gap, p */", "",
+    C += [f"#define {mp}SIM_NO {lay.n_all} /* stage kernel outputs: xdot, u, gap, p, excess, gap_l */", "",
           "/* the per-stage kernels are inlined into the loops (a hint elsewhere) */",
           "#if defined(__GNUC__)",
           f"#define {mp}SIM_INLINE static inline __attribute__((always_inline))", "#else",
