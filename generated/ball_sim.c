@@ -15,7 +15,7 @@
 #error "ball_sim.c: do not compile with -ffast-math or -ffinite-math-only (NaN/inf input checks would be optimised away)"
 #endif
 
-#define BALL_SIM_NO 6 /* stage kernel outputs: xdot, u, gap, p */
+#define BALL_SIM_NO 8 /* stage kernel outputs: xdot, u, gap, p, excess, gap_l */
 
 /* the per-stage kernels are inlined into the loops (a hint elsewhere) */
 #if defined(__GNUC__)
@@ -118,6 +118,14 @@ static int ball_sim_valid_bezier(const double *v)
 
 /* ---- kernels printed from the fused stage and reference FunctionSpecs, split into
  * a parameter-only part (once per run) and the per-stage part ---- */
+/* the gap function G(x) (k = x_n / G at the start of a run) */
+static void ball_sim_gap(const double *x, double *out)
+{
+  double w0;
+  w0 = x[0];
+  out[0] = w0;
+}
+
 /* stage_nested */
 static void ball_sim_pre_nested(const double *plant, const double *plant_ctrl, const double *gains, double *out)
 {
@@ -136,232 +144,263 @@ static void ball_sim_pre_nested(const double *plant, const double *plant_ctrl, c
   out[0] = w0;
   w0 = plant[1];
   out[1] = w0;
-  w0 = (-0.5);
-  w1 = plant_ctrl[3];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[0];
-  w0 = w0 * w2;
-  w3 = plant_ctrl[2];
-  w0 = w0 / w3;
-  out[2] = w0;
   w0 = gains[3];
-  w4 = 1.0 / w0;
-  out[3] = w4;
-  w4 = plant_ctrl[1];
-  out[4] = w4;
-  w4 = w3 / w2;
-  w4 = -w4;
+  w1 = 1.0 / w0;
+  out[2] = w1;
+  w1 = plant_ctrl[1];
+  out[3] = w1;
+  w1 = plant_ctrl[2];
+  w2 = plant_ctrl[0];
+  w3 = w1 / w2;
+  w3 = -w3;
+  out[4] = w3;
+  w3 = w0 * w0;
+  w4 = 1.0 / w3;
   out[5] = w4;
-  w4 = w0 * w0;
-  w5 = 1.0 / w4;
-  out[6] = w5;
-  w5 = 2.0;
-  w5 = w5 / w0;
+  w4 = 2.0;
+  w4 = w4 / w0;
+  out[6] = w4;
+  w4 = gains[2];
+  w5 = -w4;
   out[7] = w5;
-  w5 = gains[2];
-  w6 = -w5;
-  out[8] = w6;
+  out[8] = w4;
+  w4 = gains[0];
+  w5 = 1.0 / w4;
   out[9] = w5;
-  w5 = gains[0];
-  w6 = 1.0 / w5;
+  w5 = gains[1];
+  w6 = -w5;
   out[10] = w6;
-  w6 = gains[1];
-  w7 = -w6;
-  out[11] = w7;
-  out[12] = w6;
-  w5 = -w5;
-  out[13] = w5;
-  w5 = (-1.0);
-  w5 = w5 / w4;
-  out[14] = w5;
-  w4 = w4 * w0;
-  out[15] = w4;
-  w4 = (-2.0);
-  w4 = w4 * w3;
-  w2 = w1 * w2;
-  w4 = w4 / w2;
-  out[16] = w4;
-  w4 = plant_ctrl[4];
-  out[17] = w4;
-  out[18] = w1;
-  w1 = plant[3];
-  w4 = 1.0 / w1;
-  out[19] = w4;
-  w4 = plant[4];
-  w4 = w4 / w1;
+  out[11] = w5;
   w4 = -w4;
-  out[20] = w4;
+  out[12] = w4;
+  w4 = (-1.0);
+  w4 = w4 / w3;
+  out[13] = w4;
+  w3 = w3 * w0;
+  out[14] = w3;
+  w3 = (-0.5);
+  w0 = plant_ctrl[3];
+  w3 = w3 * w0;
+  w3 = w3 * w2;
+  w4 = plant[3];
+  w5 = w1 * w4;
+  w5 = w3 / w5;
+  out[15] = w5;
+  w5 = (-2.0);
+  w5 = w5 * w1;
+  w6 = w5 / w2;
+  out[16] = w6;
+  w6 = plant_ctrl[4];
+  w7 = w5 * w6;
+  w2 = w0 * w2;
+  w7 = w7 / w2;
+  out[17] = w7;
+  w3 = w3 / w1;
+  out[18] = w3;
+  w3 = 1.0 / w4;
+  out[19] = w3;
+  w0 = w4 - w0;
+  w0 = w0 / w4;
+  w0 = -w0;
+  out[20] = w0;
+  w0 = plant[4];
+  w0 = w0 - w6;
+  w0 = w0 / w4;
+  w0 = -w0;
+  out[21] = w0;
+  w5 = w5 / w2;
+  out[22] = w5;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_nested(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w6;
+  double w29;
   int status;
-  w6 = x[0];
-  out[4] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
+  w29 = x[0];
+  out[4] = w29;
+  double w86;
+  w86 = 1.0;
+  out[7] = w86;
+  double w3;
+  double w74;
+  double w75;
+  double w76;
+  double w83;
+  double w84;
+  double w85;
+  w3 = x[2];
+  w74 = 1e-06;
+  w75 = fabs(w29);
+  w76 = (w74 > w75) ? w74 : w75;
+  w83 = q[22];
+  w84 = w83 * w3;
+  w85 = w84 / w76;
+  out[5] = w85;
+  if (!(fabs(w85) >= BALL_P_MIN)) {
+    status = BALL_ERR_LOW_GAIN;
   } else {
-    double w3;
+    double w0;
+    double w1;
+    double w2;
+    double w4;
+    double w5;
+    double w6;
     double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
     double w55;
-    double w74;
-    double w75;
-    w3 = x[2];
-    w7 = w6 * w6;
-    w55 = q[16];
-    w74 = w55 * w3;
-    w75 = w74 / w7;
-    out[5] = w75;
-    if (!(fabs(w75) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[19];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = q[15];
-      w17 = q[13];
-      w18 = q[12];
-      w19 = q[11];
-      w20 = q[10];
-      w21 = q[3];
-      w22 = ref[1];
-      w23 = w0 - w22;
-      w24 = w21 * w23;
-      w25 = q[6];
-      w26 = q[4];
-      w27 = ref[2];
-      w28 = w26 - w27;
-      w29 = q[5];
-      w30 = w29 * w4;
-      w31 = w30 / w7;
-      w32 = w28 + w31;
-      w33 = w25 * w32;
-      w34 = w24 + w33;
-      w35 = q[9];
-      w36 = q[8];
-      w37 = ref[0];
-      w38 = w6 - w37;
-      w39 = w38 + w33;
-      w40 = q[7];
-      w41 = w40 * w23;
-      w42 = w39 + w41;
-      w43 = (w36 > w42) ? w36 : w42;
-      w44 = (w35 < w43) ? w35 : w43;
-      w45 = w34 + w44;
-      w46 = w20 * w45;
-      w47 = (w19 > w46) ? w19 : w46;
-      w48 = (w18 < w47) ? w18 : w47;
-      w49 = w17 * w48;
-      w50 = q[14];
-      w51 = w50 * w32;
-      w52 = w49 + w51;
-      w53 = w16 * w52;
-      w54 = w15 + w53;
-      w56 = w55 * w4;
-      w57 = q[17];
-      w58 = w57 * w6;
-      w59 = q[18];
-      w60 = w59 * w0;
-      w61 = w58 + w60;
-      w62 = w56 * w61;
-      w63 = w7 * w6;
-      w64 = w62 / w63;
-      w65 = w54 + w64;
-      w66 = w14 * w65;
-      w67 = w66 / w3;
-      w68 = (w12 > w67) ? w12 : w67;
-      w69 = (w11 < w68) ? w11 : w68;
-      w70 = w10 * w69;
-      w71 = q[20];
-      w72 = w71 * w3;
-      w73 = w70 + w72;
-      out[2] = w73;
-      out[3] = w69;
-      status = BALL_OK;
-    }
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
+    double w69;
+    double w70;
+    double w71;
+    double w72;
+    double w73;
+    double w77;
+    double w78;
+    double w79;
+    double w80;
+    double w81;
+    double w82;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[1];
+    w2 = q[0];
+    w4 = w3 * w3;
+    w5 = w2 * w4;
+    w6 = w1 + w5;
+    out[1] = w6;
+    w7 = q[15];
+    w8 = ref[3];
+    w9 = q[14];
+    w10 = q[12];
+    w11 = q[11];
+    w12 = q[10];
+    w13 = q[9];
+    w14 = q[2];
+    w15 = ref[1];
+    w16 = w0 - w15;
+    w17 = w14 * w16;
+    w18 = q[5];
+    w19 = q[3];
+    w20 = ref[2];
+    w21 = w19 - w20;
+    w22 = q[4];
+    w23 = w22 * w4;
+    w24 = w21 + w23;
+    w25 = w18 * w24;
+    w26 = w17 + w25;
+    w27 = q[8];
+    w28 = q[7];
+    w30 = ref[0];
+    w31 = w29 - w30;
+    w32 = w31 + w25;
+    w33 = q[6];
+    w34 = w33 * w16;
+    w35 = w32 + w34;
+    w36 = (w28 > w35) ? w28 : w35;
+    w37 = (w27 < w36) ? w27 : w36;
+    w38 = w26 + w37;
+    w39 = w13 * w38;
+    w40 = (w12 > w39) ? w12 : w39;
+    w41 = (w11 < w40) ? w11 : w40;
+    w42 = w10 * w41;
+    w43 = q[13];
+    w44 = w43 * w24;
+    w45 = w42 + w44;
+    w46 = w9 * w45;
+    w47 = w8 + w46;
+    w48 = w7 * w47;
+    w49 = w48 / w3;
+    w50 = q[19];
+    w51 = umax[0];
+    w52 = -w51;
+    w53 = w29 * w47;
+    w54 = q[16];
+    w55 = w54 * w0;
+    w56 = w55 * w4;
+    w57 = w53 + w56;
+    w58 = q[17];
+    w59 = w58 * w29;
+    w60 = w59 * w4;
+    w61 = w57 + w60;
+    w62 = q[18];
+    w63 = w62 / w3;
+    w64 = w61 * w63;
+    w65 = (w52 > w64) ? w52 : w64;
+    w66 = (w51 < w65) ? w51 : w65;
+    w67 = w66 - w64;
+    w68 = w50 * w67;
+    w69 = q[20];
+    w70 = w69 * w0;
+    w71 = w70 * w3;
+    w72 = w68 + w71;
+    w73 = w29 * w72;
+    w77 = w76 * w76;
+    w78 = w73 / w77;
+    w79 = w49 + w78;
+    w80 = q[21];
+    w81 = w80 * w3;
+    w82 = w79 + w81;
+    out[2] = w82;
+    out[3] = w66;
+    out[6] = w67;
+    status = BALL_OK;
   }
   return status;
 }
@@ -376,7 +415,6 @@ static void ball_sim_pre_nested_nom(const double *plant, const double *gains, do
   double w4;
   double w5;
   double w6;
-  double w7;
   w0 = plant[2];
   w1 = plant[0];
   w2 = w0 / w1;
@@ -384,215 +422,226 @@ static void ball_sim_pre_nested_nom(const double *plant, const double *gains, do
   out[0] = w2;
   w2 = plant[1];
   out[1] = w2;
-  w2 = (-0.5);
-  w3 = plant[3];
-  w2 = w2 * w3;
-  w2 = w2 * w1;
-  w2 = w2 / w0;
-  out[2] = w2;
   w2 = gains[3];
-  w4 = 1.0 / w2;
+  w3 = 1.0 / w2;
+  out[2] = w3;
+  w3 = w2 * w2;
+  w4 = 1.0 / w3;
   out[3] = w4;
-  w4 = w2 * w2;
-  w5 = 1.0 / w4;
-  out[4] = w5;
-  w5 = 2.0;
-  w5 = w5 / w2;
+  w4 = 2.0;
+  w4 = w4 / w2;
+  out[4] = w4;
+  w4 = gains[2];
+  w5 = -w4;
   out[5] = w5;
-  w5 = gains[2];
-  w6 = -w5;
-  out[6] = w6;
+  out[6] = w4;
+  w4 = gains[0];
+  w5 = 1.0 / w4;
   out[7] = w5;
-  w5 = gains[0];
-  w6 = 1.0 / w5;
+  w5 = gains[1];
+  w6 = -w5;
   out[8] = w6;
-  w6 = gains[1];
-  w7 = -w6;
-  out[9] = w7;
-  out[10] = w6;
-  w5 = -w5;
-  out[11] = w5;
-  w5 = (-1.0);
-  w5 = w5 / w4;
-  out[12] = w5;
-  w4 = w4 * w2;
-  out[13] = w4;
+  out[9] = w5;
+  w4 = -w4;
+  out[10] = w4;
+  w4 = (-1.0);
+  w4 = w4 / w3;
+  out[11] = w4;
+  w3 = w3 * w2;
+  out[12] = w3;
+  w3 = (-0.5);
+  w2 = w3 * w1;
+  w2 = w2 / w0;
+  out[13] = w2;
+  w2 = plant[3];
+  w4 = 1.0 / w2;
+  out[14] = w4;
   w4 = (-2.0);
   w4 = w4 * w0;
-  w1 = w3 * w1;
-  w4 = w4 / w1;
-  out[14] = w4;
-  w4 = plant[4];
-  out[15] = w4;
-  out[16] = w3;
-  w1 = 1.0 / w3;
-  out[17] = w1;
-  w4 = w4 / w3;
-  w4 = -w4;
+  w5 = w4 / w1;
+  out[15] = w5;
+  w5 = plant[4];
+  w5 = w4 * w5;
+  w6 = w2 * w1;
+  w5 = w5 / w6;
+  out[16] = w5;
+  w3 = w3 * w2;
+  w3 = w3 * w1;
+  w3 = w3 / w0;
+  out[17] = w3;
+  w4 = w4 / w6;
   out[18] = w4;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_nested_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w6;
+  double w26;
   int status;
-  w6 = x[0];
-  out[4] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
+  w26 = x[0];
+  out[4] = w26;
+  double w76;
+  w76 = 1.0;
+  out[7] = w76;
+  double w3;
+  double w67;
+  double w68;
+  double w69;
+  double w73;
+  double w74;
+  double w75;
+  w3 = x[2];
+  w67 = 1e-06;
+  w68 = fabs(w26);
+  w69 = (w67 > w68) ? w67 : w68;
+  w73 = q[18];
+  w74 = w73 * w3;
+  w75 = w74 / w69;
+  out[5] = w75;
+  if (!(fabs(w75) >= BALL_P_MIN)) {
+    status = BALL_ERR_LOW_GAIN;
   } else {
-    double w3;
+    double w0;
+    double w1;
+    double w2;
+    double w4;
+    double w5;
+    double w6;
     double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
     double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
     double w70;
     double w71;
-    w3 = x[2];
-    w7 = w6 * w6;
-    w51 = q[14];
-    w70 = w51 * w3;
-    w71 = w70 / w7;
-    out[5] = w71;
-    if (!(fabs(w71) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[17];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = q[13];
-      w17 = q[11];
-      w18 = q[10];
-      w19 = q[9];
-      w20 = q[8];
-      w21 = q[3];
-      w22 = ref[1];
-      w23 = w0 - w22;
-      w24 = w21 * w23;
-      w25 = q[4];
-      w26 = ref[2];
-      w27 = w1 - w26;
-      w28 = w27 + w8;
-      w29 = w25 * w28;
-      w30 = w24 + w29;
-      w31 = q[7];
-      w32 = q[6];
-      w33 = ref[0];
-      w34 = w6 - w33;
-      w35 = w34 + w29;
-      w36 = q[5];
-      w37 = w36 * w23;
-      w38 = w35 + w37;
-      w39 = (w32 > w38) ? w32 : w38;
-      w40 = (w31 < w39) ? w31 : w39;
-      w41 = w30 + w40;
-      w42 = w20 * w41;
-      w43 = (w19 > w42) ? w19 : w42;
-      w44 = (w18 < w43) ? w18 : w43;
-      w45 = w17 * w44;
-      w46 = q[12];
-      w47 = w46 * w28;
-      w48 = w45 + w47;
-      w49 = w16 * w48;
-      w50 = w15 + w49;
-      w52 = w51 * w4;
-      w53 = q[15];
-      w54 = w53 * w6;
-      w55 = q[16];
-      w56 = w55 * w0;
-      w57 = w54 + w56;
-      w58 = w52 * w57;
-      w59 = w7 * w6;
-      w60 = w58 / w59;
-      w61 = w50 + w60;
-      w62 = w14 * w61;
-      w63 = w62 / w3;
-      w64 = (w12 > w63) ? w12 : w63;
-      w65 = (w11 < w64) ? w11 : w64;
-      w66 = w10 * w65;
-      w67 = q[18];
-      w68 = w67 * w3;
-      w69 = w66 + w68;
-      out[2] = w69;
-      out[3] = w65;
-      status = BALL_OK;
-    }
+    double w72;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[1];
+    w2 = q[0];
+    w4 = w3 * w3;
+    w5 = w2 * w4;
+    w6 = w1 + w5;
+    out[1] = w6;
+    w7 = q[13];
+    w8 = ref[3];
+    w9 = q[12];
+    w10 = q[10];
+    w11 = q[9];
+    w12 = q[8];
+    w13 = q[7];
+    w14 = q[2];
+    w15 = ref[1];
+    w16 = w0 - w15;
+    w17 = w14 * w16;
+    w18 = q[3];
+    w19 = ref[2];
+    w20 = w1 - w19;
+    w21 = w20 + w5;
+    w22 = w18 * w21;
+    w23 = w17 + w22;
+    w24 = q[6];
+    w25 = q[5];
+    w27 = ref[0];
+    w28 = w26 - w27;
+    w29 = w28 + w22;
+    w30 = q[4];
+    w31 = w30 * w16;
+    w32 = w29 + w31;
+    w33 = (w25 > w32) ? w25 : w32;
+    w34 = (w24 < w33) ? w24 : w33;
+    w35 = w23 + w34;
+    w36 = w13 * w35;
+    w37 = (w12 > w36) ? w12 : w36;
+    w38 = (w11 < w37) ? w11 : w37;
+    w39 = w10 * w38;
+    w40 = q[11];
+    w41 = w40 * w21;
+    w42 = w39 + w41;
+    w43 = w9 * w42;
+    w44 = w8 + w43;
+    w45 = w7 * w44;
+    w46 = w45 / w3;
+    w47 = q[14];
+    w48 = w47 * w26;
+    w49 = umax[0];
+    w50 = -w49;
+    w51 = w26 * w44;
+    w52 = q[15];
+    w53 = w52 * w0;
+    w54 = w53 * w4;
+    w55 = w51 + w54;
+    w56 = q[16];
+    w57 = w56 * w26;
+    w58 = w57 * w4;
+    w59 = w55 + w58;
+    w60 = q[17];
+    w61 = w60 / w3;
+    w62 = w59 * w61;
+    w63 = (w50 > w62) ? w50 : w62;
+    w64 = (w49 < w63) ? w49 : w63;
+    w65 = w64 - w62;
+    w66 = w48 * w65;
+    w70 = w69 * w69;
+    w71 = w66 / w70;
+    w72 = w46 + w71;
+    out[2] = w72;
+    out[3] = w64;
+    out[6] = w65;
+    status = BALL_OK;
   }
   return status;
 }
@@ -606,6 +655,8 @@ static void ball_sim_pre_sliding(const double *plant, const double *plant_ctrl, 
   double w3;
   double w4;
   double w5;
+  double w6;
+  double w7;
   w0 = plant[2];
   w1 = plant[0];
   w0 = w0 / w1;
@@ -613,194 +664,225 @@ static void ball_sim_pre_sliding(const double *plant, const double *plant_ctrl, 
   out[0] = w0;
   w0 = plant[1];
   out[1] = w0;
-  w0 = (-0.5);
-  w1 = plant_ctrl[3];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[0];
-  w0 = w0 * w2;
-  w3 = plant_ctrl[2];
-  w0 = w0 / w3;
-  out[2] = w0;
   w0 = plant_ctrl[1];
-  out[3] = w0;
+  out[2] = w0;
   w0 = gains[1];
-  out[4] = w0;
-  w4 = gains[2];
+  out[3] = w0;
+  w1 = gains[2];
+  out[4] = w1;
+  w2 = plant_ctrl[2];
+  w3 = plant_ctrl[0];
+  w4 = w2 / w3;
+  w4 = -w4;
   out[5] = w4;
-  w5 = w3 / w2;
-  w5 = -w5;
-  out[6] = w5;
-  w5 = gains[0];
-  w5 = -w5;
-  out[7] = w5;
+  w4 = gains[0];
+  w4 = -w4;
+  out[6] = w4;
   w0 = -w0;
-  out[8] = w0;
-  w4 = -w4;
-  out[9] = w4;
-  w4 = (-2.0);
-  w4 = w4 * w3;
-  w2 = w1 * w2;
-  w4 = w4 / w2;
-  out[10] = w4;
-  w4 = plant_ctrl[4];
-  out[11] = w4;
+  out[7] = w0;
+  w1 = -w1;
+  out[8] = w1;
+  w1 = (-0.5);
+  w0 = plant_ctrl[3];
+  w1 = w1 * w0;
+  w1 = w1 * w3;
+  w4 = plant[3];
+  w5 = w2 * w4;
+  w5 = w1 / w5;
+  out[9] = w5;
+  w5 = (-2.0);
+  w5 = w5 * w2;
+  w6 = w5 / w3;
+  out[10] = w6;
+  w6 = plant_ctrl[4];
+  w7 = w5 * w6;
+  w3 = w0 * w3;
+  w7 = w7 / w3;
+  out[11] = w7;
+  w1 = w1 / w2;
   out[12] = w1;
-  w1 = plant[3];
-  w4 = 1.0 / w1;
-  out[13] = w4;
-  w4 = plant[4];
-  w4 = w4 / w1;
-  w4 = -w4;
-  out[14] = w4;
+  w1 = 1.0 / w4;
+  out[13] = w1;
+  w0 = w4 - w0;
+  w0 = w0 / w4;
+  w0 = -w0;
+  out[14] = w0;
+  w0 = plant[4];
+  w0 = w0 - w6;
+  w0 = w0 / w4;
+  w0 = -w0;
+  out[15] = w0;
+  w5 = w5 / w3;
+  out[16] = w5;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_sliding(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w6;
+  double w14;
   int status;
-  w6 = x[0];
-  out[4] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
+  w14 = x[0];
+  out[4] = w14;
+  double w75;
+  w75 = 1.0;
+  out[7] = w75;
+  double w3;
+  double w63;
+  double w64;
+  double w65;
+  double w72;
+  double w73;
+  double w74;
+  w3 = x[2];
+  w63 = 1e-06;
+  w64 = fabs(w14);
+  w65 = (w63 > w64) ? w63 : w64;
+  w72 = q[16];
+  w73 = w72 * w3;
+  w74 = w73 / w65;
+  out[5] = w74;
+  if (!(fabs(w74) >= BALL_P_MIN)) {
+    status = BALL_ERR_LOW_GAIN;
   } else {
-    double w3;
+    double w0;
+    double w1;
+    double w2;
+    double w4;
+    double w5;
+    double w6;
     double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
     double w44;
-    double w63;
-    double w64;
-    w3 = x[2];
-    w7 = w6 * w6;
-    w44 = q[10];
-    w63 = w44 * w3;
-    w64 = w63 / w7;
-    out[5] = w64;
-    if (!(fabs(w64) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[13];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = q[7];
-      w17 = q[3];
-      w18 = ref[2];
-      w19 = w17 - w18;
-      w20 = q[4];
-      w21 = ref[0];
-      w22 = w6 - w21;
-      w23 = w20 * w22;
-      w24 = w19 + w23;
-      w25 = q[5];
-      w26 = ref[1];
-      w27 = w0 - w26;
-      w28 = w25 * w27;
-      w29 = w24 + w28;
-      w30 = q[6];
-      w31 = w30 * w4;
-      w32 = w31 / w7;
-      w33 = w29 + w32;
-      w34 = (w33 < 0.0) ? -1.0 : ((w33 > 0.0) ? 1.0 : 0.0);
-      w35 = w16 * w34;
-      w36 = w15 + w35;
-      w37 = q[8];
-      w38 = w37 * w27;
-      w39 = w36 + w38;
-      w40 = q[9];
-      w41 = w19 + w32;
-      w42 = w40 * w41;
-      w43 = w39 + w42;
-      w45 = w44 * w4;
-      w46 = q[11];
-      w47 = w46 * w6;
-      w48 = q[12];
-      w49 = w48 * w0;
-      w50 = w47 + w49;
-      w51 = w45 * w50;
-      w52 = w7 * w6;
-      w53 = w51 / w52;
-      w54 = w43 + w53;
-      w55 = w14 * w54;
-      w56 = w55 / w3;
-      w57 = (w12 > w56) ? w12 : w56;
-      w58 = (w11 < w57) ? w11 : w57;
-      w59 = w10 * w58;
-      w60 = q[14];
-      w61 = w60 * w3;
-      w62 = w59 + w61;
-      out[2] = w62;
-      out[3] = w58;
-      status = BALL_OK;
-    }
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w66;
+    double w67;
+    double w68;
+    double w69;
+    double w70;
+    double w71;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[1];
+    w2 = q[0];
+    w4 = w3 * w3;
+    w5 = w2 * w4;
+    w6 = w1 + w5;
+    out[1] = w6;
+    w7 = q[9];
+    w8 = ref[3];
+    w9 = q[6];
+    w10 = q[2];
+    w11 = ref[2];
+    w12 = w10 - w11;
+    w13 = q[3];
+    w15 = ref[0];
+    w16 = w14 - w15;
+    w17 = w13 * w16;
+    w18 = w12 + w17;
+    w19 = q[4];
+    w20 = ref[1];
+    w21 = w0 - w20;
+    w22 = w19 * w21;
+    w23 = w18 + w22;
+    w24 = q[5];
+    w25 = w24 * w4;
+    w26 = w23 + w25;
+    w27 = (w26 < 0.0) ? -1.0 : ((w26 > 0.0) ? 1.0 : 0.0);
+    w28 = w9 * w27;
+    w29 = w8 + w28;
+    w30 = q[7];
+    w31 = w30 * w21;
+    w32 = w29 + w31;
+    w33 = q[8];
+    w34 = w12 + w25;
+    w35 = w33 * w34;
+    w36 = w32 + w35;
+    w37 = w7 * w36;
+    w38 = w37 / w3;
+    w39 = q[13];
+    w40 = umax[0];
+    w41 = -w40;
+    w42 = w14 * w36;
+    w43 = q[10];
+    w44 = w43 * w0;
+    w45 = w44 * w4;
+    w46 = w42 + w45;
+    w47 = q[11];
+    w48 = w47 * w14;
+    w49 = w48 * w4;
+    w50 = w46 + w49;
+    w51 = q[12];
+    w52 = w51 / w3;
+    w53 = w50 * w52;
+    w54 = (w41 > w53) ? w41 : w53;
+    w55 = (w40 < w54) ? w40 : w54;
+    w56 = w55 - w53;
+    w57 = w39 * w56;
+    w58 = q[14];
+    w59 = w58 * w0;
+    w60 = w59 * w3;
+    w61 = w57 + w60;
+    w62 = w14 * w61;
+    w66 = w65 * w65;
+    w67 = w62 / w66;
+    w68 = w38 + w67;
+    w69 = q[15];
+    w70 = w69 * w3;
+    w71 = w68 + w70;
+    out[2] = w71;
+    out[3] = w55;
+    out[6] = w56;
+    status = BALL_OK;
   }
   return status;
 }
@@ -814,6 +896,7 @@ static void ball_sim_pre_sliding_nom(const double *plant, const double *gains, d
   double w3;
   double w4;
   double w5;
+  double w6;
   w0 = plant[2];
   w1 = plant[0];
   w2 = w0 / w1;
@@ -821,177 +904,188 @@ static void ball_sim_pre_sliding_nom(const double *plant, const double *gains, d
   out[0] = w2;
   w2 = plant[1];
   out[1] = w2;
-  w2 = (-0.5);
-  w3 = plant[3];
-  w2 = w2 * w3;
-  w2 = w2 * w1;
-  w2 = w2 / w0;
-  out[2] = w2;
   w2 = gains[1];
-  out[3] = w2;
-  w4 = gains[2];
-  out[4] = w4;
-  w5 = gains[0];
-  w5 = -w5;
-  out[5] = w5;
-  w2 = -w2;
-  out[6] = w2;
+  out[2] = w2;
+  w3 = gains[2];
+  out[3] = w3;
+  w4 = gains[0];
   w4 = -w4;
-  out[7] = w4;
+  out[4] = w4;
+  w2 = -w2;
+  out[5] = w2;
+  w3 = -w3;
+  out[6] = w3;
+  w3 = (-0.5);
+  w2 = w3 * w1;
+  w2 = w2 / w0;
+  out[7] = w2;
+  w2 = plant[3];
+  w4 = 1.0 / w2;
+  out[8] = w4;
   w4 = (-2.0);
   w4 = w4 * w0;
-  w1 = w3 * w1;
-  w4 = w4 / w1;
-  out[8] = w4;
-  w4 = plant[4];
-  out[9] = w4;
-  out[10] = w3;
-  w1 = 1.0 / w3;
-  out[11] = w1;
-  w4 = w4 / w3;
-  w4 = -w4;
+  w5 = w4 / w1;
+  out[9] = w5;
+  w5 = plant[4];
+  w5 = w4 * w5;
+  w6 = w2 * w1;
+  w5 = w5 / w6;
+  out[10] = w5;
+  w3 = w3 * w2;
+  w3 = w3 * w1;
+  w3 = w3 / w0;
+  out[11] = w3;
+  w4 = w4 / w6;
   out[12] = w4;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_sliding_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w6;
+  double w13;
   int status;
-  w6 = x[0];
-  out[4] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
+  w13 = x[0];
+  out[4] = w13;
+  double w65;
+  w65 = 1.0;
+  out[7] = w65;
+  double w3;
+  double w56;
+  double w57;
+  double w58;
+  double w62;
+  double w63;
+  double w64;
+  w3 = x[2];
+  w56 = 1e-06;
+  w57 = fabs(w13);
+  w58 = (w56 > w57) ? w56 : w57;
+  w62 = q[12];
+  w63 = w62 * w3;
+  w64 = w63 / w58;
+  out[5] = w64;
+  if (!(fabs(w64) >= BALL_P_MIN)) {
+    status = BALL_ERR_LOW_GAIN;
   } else {
-    double w3;
+    double w0;
+    double w1;
+    double w2;
+    double w4;
+    double w5;
+    double w6;
     double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
     double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
     double w59;
     double w60;
-    w3 = x[2];
-    w7 = w6 * w6;
-    w40 = q[8];
-    w59 = w40 * w3;
-    w60 = w59 / w7;
-    out[5] = w60;
-    if (!(fabs(w60) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[11];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = q[5];
-      w17 = ref[2];
-      w18 = w1 - w17;
-      w19 = q[3];
-      w20 = ref[0];
-      w21 = w6 - w20;
-      w22 = w19 * w21;
-      w23 = w18 + w22;
-      w24 = q[4];
-      w25 = ref[1];
-      w26 = w0 - w25;
-      w27 = w24 * w26;
-      w28 = w23 + w27;
-      w29 = w28 + w8;
-      w30 = (w29 < 0.0) ? -1.0 : ((w29 > 0.0) ? 1.0 : 0.0);
-      w31 = w16 * w30;
-      w32 = w15 + w31;
-      w33 = q[6];
-      w34 = w33 * w26;
-      w35 = w32 + w34;
-      w36 = q[7];
-      w37 = w18 + w8;
-      w38 = w36 * w37;
-      w39 = w35 + w38;
-      w41 = w40 * w4;
-      w42 = q[9];
-      w43 = w42 * w6;
-      w44 = q[10];
-      w45 = w44 * w0;
-      w46 = w43 + w45;
-      w47 = w41 * w46;
-      w48 = w7 * w6;
-      w49 = w47 / w48;
-      w50 = w39 + w49;
-      w51 = w14 * w50;
-      w52 = w51 / w3;
-      w53 = (w12 > w52) ? w12 : w52;
-      w54 = (w11 < w53) ? w11 : w53;
-      w55 = w10 * w54;
-      w56 = q[12];
-      w57 = w56 * w3;
-      w58 = w55 + w57;
-      out[2] = w58;
-      out[3] = w54;
-      status = BALL_OK;
-    }
+    double w61;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[1];
+    w2 = q[0];
+    w4 = w3 * w3;
+    w5 = w2 * w4;
+    w6 = w1 + w5;
+    out[1] = w6;
+    w7 = q[7];
+    w8 = ref[3];
+    w9 = q[4];
+    w10 = ref[2];
+    w11 = w1 - w10;
+    w12 = q[2];
+    w14 = ref[0];
+    w15 = w13 - w14;
+    w16 = w12 * w15;
+    w17 = w11 + w16;
+    w18 = q[3];
+    w19 = ref[1];
+    w20 = w0 - w19;
+    w21 = w18 * w20;
+    w22 = w17 + w21;
+    w23 = w22 + w5;
+    w24 = (w23 < 0.0) ? -1.0 : ((w23 > 0.0) ? 1.0 : 0.0);
+    w25 = w9 * w24;
+    w26 = w8 + w25;
+    w27 = q[5];
+    w28 = w27 * w20;
+    w29 = w26 + w28;
+    w30 = q[6];
+    w31 = w11 + w5;
+    w32 = w30 * w31;
+    w33 = w29 + w32;
+    w34 = w7 * w33;
+    w35 = w34 / w3;
+    w36 = q[8];
+    w37 = w36 * w13;
+    w38 = umax[0];
+    w39 = -w38;
+    w40 = w13 * w33;
+    w41 = q[9];
+    w42 = w41 * w0;
+    w43 = w42 * w4;
+    w44 = w40 + w43;
+    w45 = q[10];
+    w46 = w45 * w13;
+    w47 = w46 * w4;
+    w48 = w44 + w47;
+    w49 = q[11];
+    w50 = w49 / w3;
+    w51 = w48 * w50;
+    w52 = (w39 > w51) ? w39 : w51;
+    w53 = (w38 < w52) ? w38 : w52;
+    w54 = w53 - w51;
+    w55 = w37 * w54;
+    w59 = w58 * w58;
+    w60 = w55 / w59;
+    w61 = w35 + w60;
+    out[2] = w61;
+    out[3] = w53;
+    out[6] = w54;
+    status = BALL_OK;
   }
   return status;
 }
@@ -1003,6 +1097,10 @@ static void ball_sim_pre_linearizing(const double *plant, const double *plant_ct
   double w1;
   double w2;
   double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
   w0 = plant[2];
   w1 = plant[0];
   w0 = w0 / w1;
@@ -1010,176 +1108,207 @@ static void ball_sim_pre_linearizing(const double *plant, const double *plant_ct
   out[0] = w0;
   w0 = plant[1];
   out[1] = w0;
-  w0 = (-0.5);
-  w1 = plant_ctrl[3];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[0];
-  w0 = w0 * w2;
-  w3 = plant_ctrl[2];
-  w0 = w0 / w3;
-  out[2] = w0;
   w0 = gains[0];
   w0 = -w0;
-  out[3] = w0;
+  out[2] = w0;
   w0 = gains[1];
   w0 = -w0;
-  out[4] = w0;
+  out[3] = w0;
   w0 = plant_ctrl[1];
-  out[5] = w0;
-  w0 = w3 / w2;
-  w0 = -w0;
-  out[6] = w0;
-  w0 = gains[2];
-  w0 = -w0;
-  out[7] = w0;
-  w0 = (-2.0);
-  w0 = w0 * w3;
-  w2 = w1 * w2;
-  w0 = w0 / w2;
-  out[8] = w0;
-  w0 = plant_ctrl[4];
-  out[9] = w0;
-  out[10] = w1;
-  w1 = plant[3];
-  w0 = 1.0 / w1;
-  out[11] = w0;
-  w0 = plant[4];
-  w0 = w0 / w1;
-  w0 = -w0;
-  out[12] = w0;
+  out[4] = w0;
+  w0 = plant_ctrl[2];
+  w1 = plant_ctrl[0];
+  w2 = w0 / w1;
+  w2 = -w2;
+  out[5] = w2;
+  w2 = gains[2];
+  w2 = -w2;
+  out[6] = w2;
+  w2 = (-0.5);
+  w3 = plant_ctrl[3];
+  w2 = w2 * w3;
+  w2 = w2 * w1;
+  w4 = plant[3];
+  w5 = w0 * w4;
+  w5 = w2 / w5;
+  out[7] = w5;
+  w5 = (-2.0);
+  w5 = w5 * w0;
+  w6 = w5 / w1;
+  out[8] = w6;
+  w6 = plant_ctrl[4];
+  w7 = w5 * w6;
+  w1 = w3 * w1;
+  w7 = w7 / w1;
+  out[9] = w7;
+  w2 = w2 / w0;
+  out[10] = w2;
+  w2 = 1.0 / w4;
+  out[11] = w2;
+  w3 = w4 - w3;
+  w3 = w3 / w4;
+  w3 = -w3;
+  out[12] = w3;
+  w3 = plant[4];
+  w3 = w3 - w6;
+  w3 = w3 / w4;
+  w3 = -w3;
+  out[13] = w3;
+  w5 = w5 / w1;
+  out[14] = w5;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_linearizing(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w6;
+  double w10;
   int status;
-  w6 = x[0];
-  out[4] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
+  w10 = x[0];
+  out[4] = w10;
+  double w67;
+  w67 = 1.0;
+  out[7] = w67;
+  double w3;
+  double w55;
+  double w56;
+  double w57;
+  double w64;
+  double w65;
+  double w66;
+  w3 = x[2];
+  w55 = 1e-06;
+  w56 = fabs(w10);
+  w57 = (w55 > w56) ? w55 : w56;
+  w64 = q[14];
+  w65 = w64 * w3;
+  w66 = w65 / w57;
+  out[5] = w66;
+  if (!(fabs(w66) >= BALL_P_MIN)) {
+    status = BALL_ERR_LOW_GAIN;
   } else {
-    double w3;
+    double w0;
+    double w1;
+    double w2;
+    double w4;
+    double w5;
+    double w6;
     double w7;
+    double w8;
+    double w9;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
     double w36;
-    double w55;
-    double w56;
-    w3 = x[2];
-    w7 = w6 * w6;
-    w36 = q[8];
-    w55 = w36 * w3;
-    w56 = w55 / w7;
-    out[5] = w56;
-    if (!(fabs(w56) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[11];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = q[3];
-      w17 = ref[0];
-      w18 = w6 - w17;
-      w19 = w16 * w18;
-      w20 = w15 + w19;
-      w21 = q[4];
-      w22 = ref[1];
-      w23 = w0 - w22;
-      w24 = w21 * w23;
-      w25 = w20 + w24;
-      w26 = q[7];
-      w27 = q[5];
-      w28 = ref[2];
-      w29 = w27 - w28;
-      w30 = q[6];
-      w31 = w30 * w4;
-      w32 = w31 / w7;
-      w33 = w29 + w32;
-      w34 = w26 * w33;
-      w35 = w25 + w34;
-      w37 = w36 * w4;
-      w38 = q[9];
-      w39 = w38 * w6;
-      w40 = q[10];
-      w41 = w40 * w0;
-      w42 = w39 + w41;
-      w43 = w37 * w42;
-      w44 = w7 * w6;
-      w45 = w43 / w44;
-      w46 = w35 + w45;
-      w47 = w14 * w46;
-      w48 = w47 / w3;
-      w49 = (w12 > w48) ? w12 : w48;
-      w50 = (w11 < w49) ? w11 : w49;
-      w51 = w10 * w50;
-      w52 = q[12];
-      w53 = w52 * w3;
-      w54 = w51 + w53;
-      out[2] = w54;
-      out[3] = w50;
-      status = BALL_OK;
-    }
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[1];
+    w2 = q[0];
+    w4 = w3 * w3;
+    w5 = w2 * w4;
+    w6 = w1 + w5;
+    out[1] = w6;
+    w7 = q[7];
+    w8 = ref[3];
+    w9 = q[2];
+    w11 = ref[0];
+    w12 = w10 - w11;
+    w13 = w9 * w12;
+    w14 = w8 + w13;
+    w15 = q[3];
+    w16 = ref[1];
+    w17 = w0 - w16;
+    w18 = w15 * w17;
+    w19 = w14 + w18;
+    w20 = q[6];
+    w21 = q[4];
+    w22 = ref[2];
+    w23 = w21 - w22;
+    w24 = q[5];
+    w25 = w24 * w4;
+    w26 = w23 + w25;
+    w27 = w20 * w26;
+    w28 = w19 + w27;
+    w29 = w7 * w28;
+    w30 = w29 / w3;
+    w31 = q[11];
+    w32 = umax[0];
+    w33 = -w32;
+    w34 = w10 * w28;
+    w35 = q[8];
+    w36 = w35 * w0;
+    w37 = w36 * w4;
+    w38 = w34 + w37;
+    w39 = q[9];
+    w40 = w39 * w10;
+    w41 = w40 * w4;
+    w42 = w38 + w41;
+    w43 = q[10];
+    w44 = w43 / w3;
+    w45 = w42 * w44;
+    w46 = (w33 > w45) ? w33 : w45;
+    w47 = (w32 < w46) ? w32 : w46;
+    w48 = w47 - w45;
+    w49 = w31 * w48;
+    w50 = q[12];
+    w51 = w50 * w0;
+    w52 = w51 * w3;
+    w53 = w49 + w52;
+    w54 = w10 * w53;
+    w58 = w57 * w57;
+    w59 = w54 / w58;
+    w60 = w30 + w59;
+    w61 = q[13];
+    w62 = w61 * w3;
+    w63 = w60 + w62;
+    out[2] = w63;
+    out[3] = w47;
+    out[6] = w48;
+    status = BALL_OK;
   }
   return status;
 }
@@ -1191,6 +1320,9 @@ static void ball_sim_pre_linearizing_nom(const double *plant, const double *gain
   double w1;
   double w2;
   double w3;
+  double w4;
+  double w5;
+  double w6;
   w0 = plant[2];
   w1 = plant[0];
   w2 = w0 / w1;
@@ -1198,159 +1330,170 @@ static void ball_sim_pre_linearizing_nom(const double *plant, const double *gain
   out[0] = w2;
   w2 = plant[1];
   out[1] = w2;
+  w2 = gains[0];
+  w2 = -w2;
+  out[2] = w2;
+  w2 = gains[1];
+  w2 = -w2;
+  out[3] = w2;
+  w2 = gains[2];
+  w2 = -w2;
+  out[4] = w2;
   w2 = (-0.5);
+  w3 = w2 * w1;
+  w3 = w3 / w0;
+  out[5] = w3;
   w3 = plant[3];
+  w4 = 1.0 / w3;
+  out[6] = w4;
+  w4 = (-2.0);
+  w4 = w4 * w0;
+  w5 = w4 / w1;
+  out[7] = w5;
+  w5 = plant[4];
+  w5 = w4 * w5;
+  w6 = w3 * w1;
+  w5 = w5 / w6;
+  out[8] = w5;
   w2 = w2 * w3;
   w2 = w2 * w1;
   w2 = w2 / w0;
-  out[2] = w2;
-  w2 = gains[0];
-  w2 = -w2;
-  out[3] = w2;
-  w2 = gains[1];
-  w2 = -w2;
-  out[4] = w2;
-  w2 = gains[2];
-  w2 = -w2;
-  out[5] = w2;
-  w2 = (-2.0);
-  w2 = w2 * w0;
-  w1 = w3 * w1;
-  w2 = w2 / w1;
-  out[6] = w2;
-  w2 = plant[4];
-  out[7] = w2;
-  out[8] = w3;
-  w1 = 1.0 / w3;
-  out[9] = w1;
-  w2 = w2 / w3;
-  w2 = -w2;
-  out[10] = w2;
+  out[9] = w2;
+  w4 = w4 / w6;
+  out[10] = w4;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_linearizing_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w6;
+  double w10;
   int status;
-  w6 = x[0];
-  out[4] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
+  w10 = x[0];
+  out[4] = w10;
+  double w57;
+  w57 = 1.0;
+  out[7] = w57;
+  double w3;
+  double w48;
+  double w49;
+  double w50;
+  double w54;
+  double w55;
+  double w56;
+  w3 = x[2];
+  w48 = 1e-06;
+  w49 = fabs(w10);
+  w50 = (w48 > w49) ? w48 : w49;
+  w54 = q[10];
+  w55 = w54 * w3;
+  w56 = w55 / w50;
+  out[5] = w56;
+  if (!(fabs(w56) >= BALL_P_MIN)) {
+    status = BALL_ERR_LOW_GAIN;
   } else {
-    double w3;
+    double w0;
+    double w1;
+    double w2;
+    double w4;
+    double w5;
+    double w6;
     double w7;
+    double w8;
+    double w9;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
     double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
     double w51;
     double w52;
-    w3 = x[2];
-    w7 = w6 * w6;
-    w32 = q[6];
-    w51 = w32 * w3;
-    w52 = w51 / w7;
-    out[5] = w52;
-    if (!(fabs(w52) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[9];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = q[3];
-      w17 = ref[0];
-      w18 = w6 - w17;
-      w19 = w16 * w18;
-      w20 = w15 + w19;
-      w21 = q[4];
-      w22 = ref[1];
-      w23 = w0 - w22;
-      w24 = w21 * w23;
-      w25 = w20 + w24;
-      w26 = q[5];
-      w27 = ref[2];
-      w28 = w1 - w27;
-      w29 = w28 + w8;
-      w30 = w26 * w29;
-      w31 = w25 + w30;
-      w33 = w32 * w4;
-      w34 = q[7];
-      w35 = w34 * w6;
-      w36 = q[8];
-      w37 = w36 * w0;
-      w38 = w35 + w37;
-      w39 = w33 * w38;
-      w40 = w7 * w6;
-      w41 = w39 / w40;
-      w42 = w31 + w41;
-      w43 = w14 * w42;
-      w44 = w43 / w3;
-      w45 = (w12 > w44) ? w12 : w44;
-      w46 = (w11 < w45) ? w11 : w45;
-      w47 = w10 * w46;
-      w48 = q[10];
-      w49 = w48 * w3;
-      w50 = w47 + w49;
-      out[2] = w50;
-      out[3] = w46;
-      status = BALL_OK;
-    }
+    double w53;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[1];
+    w2 = q[0];
+    w4 = w3 * w3;
+    w5 = w2 * w4;
+    w6 = w1 + w5;
+    out[1] = w6;
+    w7 = q[5];
+    w8 = ref[3];
+    w9 = q[2];
+    w11 = ref[0];
+    w12 = w10 - w11;
+    w13 = w9 * w12;
+    w14 = w8 + w13;
+    w15 = q[3];
+    w16 = ref[1];
+    w17 = w0 - w16;
+    w18 = w15 * w17;
+    w19 = w14 + w18;
+    w20 = q[4];
+    w21 = ref[2];
+    w22 = w1 - w21;
+    w23 = w22 + w5;
+    w24 = w20 * w23;
+    w25 = w19 + w24;
+    w26 = w7 * w25;
+    w27 = w26 / w3;
+    w28 = q[6];
+    w29 = w28 * w10;
+    w30 = umax[0];
+    w31 = -w30;
+    w32 = w10 * w25;
+    w33 = q[7];
+    w34 = w33 * w0;
+    w35 = w34 * w4;
+    w36 = w32 + w35;
+    w37 = q[8];
+    w38 = w37 * w10;
+    w39 = w38 * w4;
+    w40 = w36 + w39;
+    w41 = q[9];
+    w42 = w41 / w3;
+    w43 = w40 * w42;
+    w44 = (w31 > w43) ? w31 : w43;
+    w45 = (w30 < w44) ? w30 : w44;
+    w46 = w45 - w43;
+    w47 = w29 * w46;
+    w51 = w50 * w50;
+    w52 = w47 / w51;
+    w53 = w27 + w52;
+    out[2] = w53;
+    out[3] = w45;
+    out[6] = w46;
+    status = BALL_OK;
   }
   return status;
 }
@@ -1416,143 +1559,161 @@ static void ball_sim_pre_lqr(const double *plant, const double *plant_ctrl, cons
 
 BALL_SIM_INLINE int ball_sim_stage_lqr(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w6;
+  double w7;
   int status;
-  w6 = x[0];
-  out[4] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
+  w7 = x[0];
+  out[4] = w7;
+  double w70;
+  w70 = 1.0;
+  out[7] = w70;
+  double w3;
+  double w61;
+  double w62;
+  double w63;
+  double w66;
+  double w67;
+  double w68;
+  w3 = x[2];
+  w61 = 1e-06;
+  w62 = fabs(w7);
+  w63 = (w61 > w62) ? w61 : w62;
+  w66 = q[13];
+  w67 = w66 * w3;
+  w68 = w67 / w63;
+  out[5] = w68;
+  if (!(fabs(w68) >= BALL_P_MIN)) {
+    status = BALL_ERR_LOW_GAIN;
   } else {
-    double w3;
-    double w7;
+    double w0;
+    double w1;
+    double w2;
+    double w4;
+    double w5;
+    double w6;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
     double w58;
     double w59;
     double w60;
-    w3 = x[2];
-    w7 = w6 * w6;
-    w58 = q[13];
-    w59 = w58 * w3;
-    w60 = w59 / w7;
-    out[5] = w60;
-    if (!(fabs(w60) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[11];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = ref[0];
-      w15 = w6 - w14;
-      w16 = w13 * w15;
-      w17 = q[3];
-      w18 = ref[1];
-      w19 = w0 - w18;
-      w20 = w17 * w19;
-      w21 = w16 + w20;
-      w22 = q[6];
-      w23 = q[5];
-      w24 = q[4];
-      w25 = ref[2];
-      w26 = w24 - w25;
-      w27 = sqrt(w26);
-      w28 = w23 * w27;
-      w29 = fabs(w14);
-      w30 = w28 * w29;
-      w31 = w3 + w30;
-      w32 = w22 * w31;
-      w33 = w21 + w32;
-      w34 = q[7];
-      w35 = w14 * w14;
-      w36 = w34 * w35;
-      w37 = w36 / w27;
-      w38 = ref[3];
-      w39 = q[8];
-      w40 = w39 * w26;
-      w41 = q[9];
-      w42 = w41 * w14;
-      w43 = q[10];
-      w44 = w43 * w18;
-      w45 = w42 + w44;
-      w46 = w40 * w45;
-      w47 = w46 / w14;
-      w48 = w38 + w47;
-      w49 = w37 * w48;
-      w50 = w49 / w29;
-      w51 = w33 + w50;
-      w52 = (w12 > w51) ? w12 : w51;
-      w53 = (w11 < w52) ? w11 : w52;
-      w54 = w10 * w53;
-      w55 = q[12];
-      w56 = w55 * w3;
-      w57 = w54 + w56;
-      out[2] = w57;
-      out[3] = w53;
-      status = BALL_OK;
-    }
+    double w64;
+    double w65;
+    double w69;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[1];
+    w2 = q[0];
+    w4 = w3 * w3;
+    w5 = w2 * w4;
+    w6 = w1 + w5;
+    out[1] = w6;
+    w8 = q[11];
+    w9 = umax[0];
+    w10 = -w9;
+    w11 = q[2];
+    w12 = ref[0];
+    w13 = w7 - w12;
+    w14 = w11 * w13;
+    w15 = q[3];
+    w16 = ref[1];
+    w17 = w0 - w16;
+    w18 = w15 * w17;
+    w19 = w14 + w18;
+    w20 = q[6];
+    w21 = w7 * w3;
+    w22 = q[5];
+    w23 = q[4];
+    w24 = ref[2];
+    w25 = w23 - w24;
+    w26 = sqrt(w25);
+    w27 = w22 * w26;
+    w28 = fabs(w12);
+    w29 = w27 * w28;
+    w30 = w21 + w29;
+    w31 = w20 * w30;
+    w32 = w19 + w31;
+    w33 = q[7];
+    w34 = w12 * w12;
+    w35 = w33 * w34;
+    w36 = w35 / w26;
+    w37 = ref[3];
+    w38 = q[8];
+    w39 = w38 * w25;
+    w40 = q[9];
+    w41 = w40 * w12;
+    w42 = q[10];
+    w43 = w42 * w16;
+    w44 = w41 + w43;
+    w45 = w39 * w44;
+    w46 = w45 / w12;
+    w47 = w37 + w46;
+    w48 = w36 * w47;
+    w49 = w48 / w28;
+    w50 = w32 + w49;
+    w51 = (w10 > w50) ? w10 : w50;
+    w52 = (w9 < w51) ? w9 : w51;
+    w53 = w8 * w52;
+    w54 = w0 * w3;
+    w55 = w53 - w54;
+    w56 = q[12];
+    w57 = w56 * w7;
+    w58 = w57 * w3;
+    w59 = w55 + w58;
+    w60 = w7 * w59;
+    w64 = w63 * w63;
+    w65 = w60 / w64;
+    out[2] = w65;
+    out[3] = w52;
+    w69 = 0.0;
+    out[6] = w69;
+    status = BALL_OK;
   }
   return status;
 }
@@ -1612,141 +1773,159 @@ static void ball_sim_pre_lqr_nom(const double *plant, const double *gains, doubl
 
 BALL_SIM_INLINE int ball_sim_stage_lqr_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w6;
+  double w7;
   int status;
-  w6 = x[0];
-  out[4] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
+  w7 = x[0];
+  out[4] = w7;
+  double w69;
+  w69 = 1.0;
+  out[7] = w69;
+  double w3;
+  double w60;
+  double w61;
+  double w62;
+  double w65;
+  double w66;
+  double w67;
+  w3 = x[2];
+  w60 = 1e-06;
+  w61 = fabs(w7);
+  w62 = (w60 > w61) ? w60 : w61;
+  w65 = q[12];
+  w66 = w65 * w3;
+  w67 = w66 / w62;
+  out[5] = w67;
+  if (!(fabs(w67) >= BALL_P_MIN)) {
+    status = BALL_ERR_LOW_GAIN;
   } else {
-    double w3;
-    double w7;
+    double w0;
+    double w1;
+    double w2;
+    double w4;
+    double w5;
+    double w6;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
     double w57;
     double w58;
     double w59;
-    w3 = x[2];
-    w7 = w6 * w6;
-    w57 = q[12];
-    w58 = w57 * w3;
-    w59 = w58 / w7;
-    out[5] = w59;
-    if (!(fabs(w59) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[10];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = ref[0];
-      w15 = w6 - w14;
-      w16 = w13 * w15;
-      w17 = q[3];
-      w18 = ref[1];
-      w19 = w0 - w18;
-      w20 = w17 * w19;
-      w21 = w16 + w20;
-      w22 = q[5];
-      w23 = q[4];
-      w24 = ref[2];
-      w25 = w1 - w24;
-      w26 = sqrt(w25);
-      w27 = w23 * w26;
-      w28 = fabs(w14);
-      w29 = w27 * w28;
-      w30 = w3 + w29;
-      w31 = w22 * w30;
-      w32 = w21 + w31;
-      w33 = q[6];
-      w34 = w14 * w14;
-      w35 = w33 * w34;
-      w36 = w35 / w26;
-      w37 = ref[3];
-      w38 = q[7];
-      w39 = w38 * w25;
-      w40 = q[8];
-      w41 = w40 * w14;
-      w42 = q[9];
-      w43 = w42 * w18;
-      w44 = w41 + w43;
-      w45 = w39 * w44;
-      w46 = w45 / w14;
-      w47 = w37 + w46;
-      w48 = w36 * w47;
-      w49 = w48 / w28;
-      w50 = w32 + w49;
-      w51 = (w12 > w50) ? w12 : w50;
-      w52 = (w11 < w51) ? w11 : w51;
-      w53 = w10 * w52;
-      w54 = q[11];
-      w55 = w54 * w3;
-      w56 = w53 + w55;
-      out[2] = w56;
-      out[3] = w52;
-      status = BALL_OK;
-    }
+    double w63;
+    double w64;
+    double w68;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[1];
+    w2 = q[0];
+    w4 = w3 * w3;
+    w5 = w2 * w4;
+    w6 = w1 + w5;
+    out[1] = w6;
+    w8 = q[10];
+    w9 = umax[0];
+    w10 = -w9;
+    w11 = q[2];
+    w12 = ref[0];
+    w13 = w7 - w12;
+    w14 = w11 * w13;
+    w15 = q[3];
+    w16 = ref[1];
+    w17 = w0 - w16;
+    w18 = w15 * w17;
+    w19 = w14 + w18;
+    w20 = q[5];
+    w21 = w7 * w3;
+    w22 = q[4];
+    w23 = ref[2];
+    w24 = w1 - w23;
+    w25 = sqrt(w24);
+    w26 = w22 * w25;
+    w27 = fabs(w12);
+    w28 = w26 * w27;
+    w29 = w21 + w28;
+    w30 = w20 * w29;
+    w31 = w19 + w30;
+    w32 = q[6];
+    w33 = w12 * w12;
+    w34 = w32 * w33;
+    w35 = w34 / w25;
+    w36 = ref[3];
+    w37 = q[7];
+    w38 = w37 * w24;
+    w39 = q[8];
+    w40 = w39 * w12;
+    w41 = q[9];
+    w42 = w41 * w16;
+    w43 = w40 + w42;
+    w44 = w38 * w43;
+    w45 = w44 / w12;
+    w46 = w36 + w45;
+    w47 = w35 * w46;
+    w48 = w47 / w27;
+    w49 = w31 + w48;
+    w50 = (w10 > w49) ? w10 : w49;
+    w51 = (w9 < w50) ? w9 : w50;
+    w52 = w8 * w51;
+    w53 = w0 * w3;
+    w54 = w52 - w53;
+    w55 = q[11];
+    w56 = w55 * w7;
+    w57 = w56 * w3;
+    w58 = w54 + w57;
+    w59 = w7 * w58;
+    w63 = w62 * w62;
+    w64 = w59 / w63;
+    out[2] = w64;
+    out[3] = w51;
+    w68 = 0.0;
+    out[6] = w68;
+    status = BALL_OK;
   }
   return status;
 }
@@ -1760,6 +1939,8 @@ static void ball_sim_pre_sliding_bl(const double *plant, const double *plant_ctr
   double w3;
   double w4;
   double w5;
+  double w6;
+  double w7;
   w0 = plant[2];
   w1 = plant[0];
   w0 = w0 / w1;
@@ -1767,207 +1948,236 @@ static void ball_sim_pre_sliding_bl(const double *plant, const double *plant_ctr
   out[0] = w0;
   w0 = plant[1];
   out[1] = w0;
-  w0 = (-0.5);
-  w1 = plant_ctrl[3];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[0];
-  w0 = w0 * w2;
-  w3 = plant_ctrl[2];
-  w0 = w0 / w3;
-  out[2] = w0;
   w0 = plant_ctrl[1];
-  out[3] = w0;
+  out[2] = w0;
   w0 = gains[2];
-  out[4] = w0;
-  w4 = gains[3];
+  out[3] = w0;
+  w1 = gains[3];
+  out[4] = w1;
+  w2 = plant_ctrl[2];
+  w3 = plant_ctrl[0];
+  w4 = w2 / w3;
+  w4 = -w4;
   out[5] = w4;
-  w5 = w3 / w2;
-  w5 = -w5;
-  out[6] = w5;
-  w5 = gains[1];
-  w5 = 1.0 / w5;
-  out[7] = w5;
-  w5 = gains[0];
-  w5 = -w5;
-  out[8] = w5;
+  w4 = gains[1];
+  w4 = 1.0 / w4;
+  out[6] = w4;
+  w4 = gains[0];
+  w4 = -w4;
+  out[7] = w4;
   w0 = -w0;
-  out[9] = w0;
-  w4 = -w4;
-  out[10] = w4;
-  w4 = (-2.0);
-  w4 = w4 * w3;
-  w2 = w1 * w2;
-  w4 = w4 / w2;
-  out[11] = w4;
-  w4 = plant_ctrl[4];
-  out[12] = w4;
+  out[8] = w0;
+  w1 = -w1;
+  out[9] = w1;
+  w1 = (-0.5);
+  w0 = plant_ctrl[3];
+  w1 = w1 * w0;
+  w1 = w1 * w3;
+  w4 = plant[3];
+  w5 = w2 * w4;
+  w5 = w1 / w5;
+  out[10] = w5;
+  w5 = (-2.0);
+  w5 = w5 * w2;
+  w6 = w5 / w3;
+  out[11] = w6;
+  w6 = plant_ctrl[4];
+  w7 = w5 * w6;
+  w3 = w0 * w3;
+  w7 = w7 / w3;
+  out[12] = w7;
+  w1 = w1 / w2;
   out[13] = w1;
-  w1 = plant[3];
-  w4 = 1.0 / w1;
-  out[14] = w4;
-  w4 = plant[4];
-  w4 = w4 / w1;
-  w4 = -w4;
-  out[15] = w4;
+  w1 = 1.0 / w4;
+  out[14] = w1;
+  w0 = w4 - w0;
+  w0 = w0 / w4;
+  w0 = -w0;
+  out[15] = w0;
+  w0 = plant[4];
+  w0 = w0 - w6;
+  w0 = w0 / w4;
+  w0 = -w0;
+  out[16] = w0;
+  w5 = w5 / w3;
+  out[17] = w5;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_sliding_bl(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w6;
+  double w17;
   int status;
-  w6 = x[0];
-  out[4] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
+  w17 = x[0];
+  out[4] = w17;
+  double w10;
+  w10 = 1.0;
+  out[7] = w10;
+  double w3;
+  double w68;
+  double w69;
+  double w70;
+  double w77;
+  double w78;
+  double w79;
+  w3 = x[2];
+  w68 = 1e-06;
+  w69 = fabs(w17);
+  w70 = (w68 > w69) ? w68 : w69;
+  w77 = q[17];
+  w78 = w77 * w3;
+  w79 = w78 / w70;
+  out[5] = w79;
+  if (!(fabs(w79) >= BALL_P_MIN)) {
+    status = BALL_ERR_LOW_GAIN;
   } else {
-    double w3;
+    double w0;
+    double w1;
+    double w2;
+    double w4;
+    double w5;
+    double w6;
     double w7;
+    double w8;
+    double w9;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
     double w49;
-    double w68;
-    double w69;
-    w3 = x[2];
-    w7 = w6 * w6;
-    w49 = q[11];
-    w68 = w49 * w3;
-    w69 = w68 / w7;
-    out[5] = w69;
-    if (!(fabs(w69) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[14];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = q[8];
-      w17 = 1.0;
-      w18 = (-1.0);
-      w19 = q[7];
-      w20 = q[3];
-      w21 = ref[2];
-      w22 = w20 - w21;
-      w23 = q[4];
-      w24 = ref[0];
-      w25 = w6 - w24;
-      w26 = w23 * w25;
-      w27 = w22 + w26;
-      w28 = q[5];
-      w29 = ref[1];
-      w30 = w0 - w29;
-      w31 = w28 * w30;
-      w32 = w27 + w31;
-      w33 = q[6];
-      w34 = w33 * w4;
-      w35 = w34 / w7;
-      w36 = w32 + w35;
-      w37 = w19 * w36;
-      w38 = (w18 > w37) ? w18 : w37;
-      w39 = (w17 < w38) ? w17 : w38;
-      w40 = w16 * w39;
-      w41 = w15 + w40;
-      w42 = q[9];
-      w43 = w42 * w30;
-      w44 = w41 + w43;
-      w45 = q[10];
-      w46 = w22 + w35;
-      w47 = w45 * w46;
-      w48 = w44 + w47;
-      w50 = w49 * w4;
-      w51 = q[12];
-      w52 = w51 * w6;
-      w53 = q[13];
-      w54 = w53 * w0;
-      w55 = w52 + w54;
-      w56 = w50 * w55;
-      w57 = w7 * w6;
-      w58 = w56 / w57;
-      w59 = w48 + w58;
-      w60 = w14 * w59;
-      w61 = w60 / w3;
-      w62 = (w12 > w61) ? w12 : w61;
-      w63 = (w11 < w62) ? w11 : w62;
-      w64 = w10 * w63;
-      w65 = q[15];
-      w66 = w65 * w3;
-      w67 = w64 + w66;
-      out[2] = w67;
-      out[3] = w63;
-      status = BALL_OK;
-    }
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w71;
+    double w72;
+    double w73;
+    double w74;
+    double w75;
+    double w76;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[1];
+    w2 = q[0];
+    w4 = w3 * w3;
+    w5 = w2 * w4;
+    w6 = w1 + w5;
+    out[1] = w6;
+    w7 = q[10];
+    w8 = ref[3];
+    w9 = q[7];
+    w11 = (-1.0);
+    w12 = q[6];
+    w13 = q[2];
+    w14 = ref[2];
+    w15 = w13 - w14;
+    w16 = q[3];
+    w18 = ref[0];
+    w19 = w17 - w18;
+    w20 = w16 * w19;
+    w21 = w15 + w20;
+    w22 = q[4];
+    w23 = ref[1];
+    w24 = w0 - w23;
+    w25 = w22 * w24;
+    w26 = w21 + w25;
+    w27 = q[5];
+    w28 = w27 * w4;
+    w29 = w26 + w28;
+    w30 = w12 * w29;
+    w31 = (w11 > w30) ? w11 : w30;
+    w32 = (w10 < w31) ? w10 : w31;
+    w33 = w9 * w32;
+    w34 = w8 + w33;
+    w35 = q[8];
+    w36 = w35 * w24;
+    w37 = w34 + w36;
+    w38 = q[9];
+    w39 = w15 + w28;
+    w40 = w38 * w39;
+    w41 = w37 + w40;
+    w42 = w7 * w41;
+    w43 = w42 / w3;
+    w44 = q[14];
+    w45 = umax[0];
+    w46 = -w45;
+    w47 = w17 * w41;
+    w48 = q[11];
+    w49 = w48 * w0;
+    w50 = w49 * w4;
+    w51 = w47 + w50;
+    w52 = q[12];
+    w53 = w52 * w17;
+    w54 = w53 * w4;
+    w55 = w51 + w54;
+    w56 = q[13];
+    w57 = w56 / w3;
+    w58 = w55 * w57;
+    w59 = (w46 > w58) ? w46 : w58;
+    w60 = (w45 < w59) ? w45 : w59;
+    w61 = w60 - w58;
+    w62 = w44 * w61;
+    w63 = q[15];
+    w64 = w63 * w0;
+    w65 = w64 * w3;
+    w66 = w62 + w65;
+    w67 = w17 * w66;
+    w71 = w70 * w70;
+    w72 = w67 / w71;
+    w73 = w43 + w72;
+    w74 = q[16];
+    w75 = w74 * w3;
+    w76 = w73 + w75;
+    out[2] = w76;
+    out[3] = w60;
+    out[6] = w61;
+    status = BALL_OK;
   }
   return status;
 }
@@ -1981,6 +2191,7 @@ static void ball_sim_pre_sliding_bl_nom(const double *plant, const double *gains
   double w3;
   double w4;
   double w5;
+  double w6;
   w0 = plant[2];
   w1 = plant[0];
   w2 = w0 / w1;
@@ -1988,190 +2199,199 @@ static void ball_sim_pre_sliding_bl_nom(const double *plant, const double *gains
   out[0] = w2;
   w2 = plant[1];
   out[1] = w2;
-  w2 = (-0.5);
-  w3 = plant[3];
-  w2 = w2 * w3;
-  w2 = w2 * w1;
-  w2 = w2 / w0;
-  out[2] = w2;
   w2 = gains[2];
-  out[3] = w2;
-  w4 = gains[3];
+  out[2] = w2;
+  w3 = gains[3];
+  out[3] = w3;
+  w4 = gains[1];
+  w4 = 1.0 / w4;
   out[4] = w4;
-  w5 = gains[1];
-  w5 = 1.0 / w5;
-  out[5] = w5;
-  w5 = gains[0];
-  w5 = -w5;
-  out[6] = w5;
-  w2 = -w2;
-  out[7] = w2;
+  w4 = gains[0];
   w4 = -w4;
-  out[8] = w4;
+  out[5] = w4;
+  w2 = -w2;
+  out[6] = w2;
+  w3 = -w3;
+  out[7] = w3;
+  w3 = (-0.5);
+  w2 = w3 * w1;
+  w2 = w2 / w0;
+  out[8] = w2;
+  w2 = plant[3];
+  w4 = 1.0 / w2;
+  out[9] = w4;
   w4 = (-2.0);
   w4 = w4 * w0;
-  w1 = w3 * w1;
-  w4 = w4 / w1;
-  out[9] = w4;
-  w4 = plant[4];
-  out[10] = w4;
-  out[11] = w3;
-  w1 = 1.0 / w3;
-  out[12] = w1;
-  w4 = w4 / w3;
-  w4 = -w4;
+  w5 = w4 / w1;
+  out[10] = w5;
+  w5 = plant[4];
+  w5 = w4 * w5;
+  w6 = w2 * w1;
+  w5 = w5 / w6;
+  out[11] = w5;
+  w3 = w3 * w2;
+  w3 = w3 * w1;
+  w3 = w3 / w0;
+  out[12] = w3;
+  w4 = w4 / w6;
   out[13] = w4;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_sliding_bl_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w6;
+  double w16;
   int status;
-  w6 = x[0];
-  out[4] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
+  w16 = x[0];
+  out[4] = w16;
+  double w10;
+  w10 = 1.0;
+  out[7] = w10;
+  double w3;
+  double w61;
+  double w62;
+  double w63;
+  double w67;
+  double w68;
+  double w69;
+  w3 = x[2];
+  w61 = 1e-06;
+  w62 = fabs(w16);
+  w63 = (w61 > w62) ? w61 : w62;
+  w67 = q[13];
+  w68 = w67 * w3;
+  w69 = w68 / w63;
+  out[5] = w69;
+  if (!(fabs(w69) >= BALL_P_MIN)) {
+    status = BALL_ERR_LOW_GAIN;
   } else {
-    double w3;
+    double w0;
+    double w1;
+    double w2;
+    double w4;
+    double w5;
+    double w6;
     double w7;
+    double w8;
+    double w9;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
     double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
     double w64;
     double w65;
-    w3 = x[2];
-    w7 = w6 * w6;
-    w45 = q[9];
-    w64 = w45 * w3;
-    w65 = w64 / w7;
-    out[5] = w65;
-    if (!(fabs(w65) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[12];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = q[6];
-      w17 = 1.0;
-      w18 = (-1.0);
-      w19 = q[5];
-      w20 = ref[2];
-      w21 = w1 - w20;
-      w22 = q[3];
-      w23 = ref[0];
-      w24 = w6 - w23;
-      w25 = w22 * w24;
-      w26 = w21 + w25;
-      w27 = q[4];
-      w28 = ref[1];
-      w29 = w0 - w28;
-      w30 = w27 * w29;
-      w31 = w26 + w30;
-      w32 = w31 + w8;
-      w33 = w19 * w32;
-      w34 = (w18 > w33) ? w18 : w33;
-      w35 = (w17 < w34) ? w17 : w34;
-      w36 = w16 * w35;
-      w37 = w15 + w36;
-      w38 = q[7];
-      w39 = w38 * w29;
-      w40 = w37 + w39;
-      w41 = q[8];
-      w42 = w21 + w8;
-      w43 = w41 * w42;
-      w44 = w40 + w43;
-      w46 = w45 * w4;
-      w47 = q[10];
-      w48 = w47 * w6;
-      w49 = q[11];
-      w50 = w49 * w0;
-      w51 = w48 + w50;
-      w52 = w46 * w51;
-      w53 = w7 * w6;
-      w54 = w52 / w53;
-      w55 = w44 + w54;
-      w56 = w14 * w55;
-      w57 = w56 / w3;
-      w58 = (w12 > w57) ? w12 : w57;
-      w59 = (w11 < w58) ? w11 : w58;
-      w60 = w10 * w59;
-      w61 = q[13];
-      w62 = w61 * w3;
-      w63 = w60 + w62;
-      out[2] = w63;
-      out[3] = w59;
-      status = BALL_OK;
-    }
+    double w66;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[1];
+    w2 = q[0];
+    w4 = w3 * w3;
+    w5 = w2 * w4;
+    w6 = w1 + w5;
+    out[1] = w6;
+    w7 = q[8];
+    w8 = ref[3];
+    w9 = q[5];
+    w11 = (-1.0);
+    w12 = q[4];
+    w13 = ref[2];
+    w14 = w1 - w13;
+    w15 = q[2];
+    w17 = ref[0];
+    w18 = w16 - w17;
+    w19 = w15 * w18;
+    w20 = w14 + w19;
+    w21 = q[3];
+    w22 = ref[1];
+    w23 = w0 - w22;
+    w24 = w21 * w23;
+    w25 = w20 + w24;
+    w26 = w25 + w5;
+    w27 = w12 * w26;
+    w28 = (w11 > w27) ? w11 : w27;
+    w29 = (w10 < w28) ? w10 : w28;
+    w30 = w9 * w29;
+    w31 = w8 + w30;
+    w32 = q[6];
+    w33 = w32 * w23;
+    w34 = w31 + w33;
+    w35 = q[7];
+    w36 = w14 + w5;
+    w37 = w35 * w36;
+    w38 = w34 + w37;
+    w39 = w7 * w38;
+    w40 = w39 / w3;
+    w41 = q[9];
+    w42 = w41 * w16;
+    w43 = umax[0];
+    w44 = -w43;
+    w45 = w16 * w38;
+    w46 = q[10];
+    w47 = w46 * w0;
+    w48 = w47 * w4;
+    w49 = w45 + w48;
+    w50 = q[11];
+    w51 = w50 * w16;
+    w52 = w51 * w4;
+    w53 = w49 + w52;
+    w54 = q[12];
+    w55 = w54 / w3;
+    w56 = w53 * w55;
+    w57 = (w44 > w56) ? w44 : w56;
+    w58 = (w43 < w57) ? w43 : w57;
+    w59 = w58 - w56;
+    w60 = w42 * w59;
+    w64 = w63 * w63;
+    w65 = w60 / w64;
+    w66 = w40 + w65;
+    out[2] = w66;
+    out[3] = w58;
+    out[6] = w59;
+    status = BALL_OK;
   }
   return status;
 }
@@ -2194,283 +2414,314 @@ static void ball_sim_pre_nested_integral(const double *plant, const double *plan
   out[0] = w0;
   w0 = plant[1];
   out[1] = w0;
-  w0 = (-0.5);
-  w1 = plant_ctrl[3];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[0];
-  w0 = w0 * w2;
-  w3 = plant_ctrl[2];
-  w0 = w0 / w3;
-  out[2] = w0;
   w0 = gains[4];
-  w4 = 1.0 / w0;
-  out[3] = w4;
-  w4 = plant_ctrl[1];
-  out[4] = w4;
-  w4 = w3 / w2;
-  w4 = -w4;
+  w1 = 1.0 / w0;
+  out[2] = w1;
+  w1 = plant_ctrl[1];
+  out[3] = w1;
+  w1 = plant_ctrl[2];
+  w2 = plant_ctrl[0];
+  w3 = w1 / w2;
+  w3 = -w3;
+  out[4] = w3;
+  w3 = w0 * w0;
+  w4 = 1.0 / w3;
   out[5] = w4;
-  w4 = w0 * w0;
-  w5 = 1.0 / w4;
-  out[6] = w5;
-  w5 = 2.0;
-  w5 = w5 / w0;
-  out[7] = w5;
-  out[8] = w0;
-  w5 = 3.0;
-  w5 = w5 / w0;
+  w4 = 2.0;
+  w4 = w4 / w0;
+  out[6] = w4;
+  out[7] = w0;
+  w4 = 3.0;
+  w4 = w4 / w0;
+  out[8] = w4;
+  w4 = gains[3];
+  w5 = -w4;
   out[9] = w5;
-  w5 = gains[3];
-  w6 = -w5;
-  out[10] = w6;
+  out[10] = w4;
+  w4 = gains[2];
+  w5 = -w4;
   out[11] = w5;
-  w5 = gains[2];
-  w6 = -w5;
-  out[12] = w6;
+  out[12] = w4;
+  w4 = gains[0];
+  w5 = 1.0 / w4;
   out[13] = w5;
-  w5 = gains[0];
-  w6 = 1.0 / w5;
+  w5 = gains[1];
+  w6 = -w5;
   out[14] = w6;
-  w6 = gains[1];
-  w7 = -w6;
-  out[15] = w7;
-  out[16] = w6;
-  w5 = -w5;
-  out[17] = w5;
-  w5 = (-1.0);
-  w5 = w5 / w4;
-  out[18] = w5;
-  w4 = w4 * w0;
-  out[19] = w4;
-  w4 = (-2.0);
-  w4 = w4 * w3;
-  w2 = w1 * w2;
-  w4 = w4 / w2;
-  out[20] = w4;
-  w4 = plant_ctrl[4];
-  out[21] = w4;
-  out[22] = w1;
-  w1 = plant[3];
-  w4 = 1.0 / w1;
-  out[23] = w4;
-  w4 = plant[4];
-  w4 = w4 / w1;
+  out[15] = w5;
   w4 = -w4;
-  out[24] = w4;
+  out[16] = w4;
+  w4 = (-1.0);
+  w4 = w4 / w3;
+  out[17] = w4;
+  w3 = w3 * w0;
+  out[18] = w3;
+  w3 = (-0.5);
+  w0 = plant_ctrl[3];
+  w3 = w3 * w0;
+  w3 = w3 * w2;
+  w4 = plant[3];
+  w5 = w1 * w4;
+  w5 = w3 / w5;
+  out[19] = w5;
+  w5 = (-2.0);
+  w5 = w5 * w1;
+  w6 = w5 / w2;
+  out[20] = w6;
+  w6 = plant_ctrl[4];
+  w7 = w5 * w6;
+  w2 = w0 * w2;
+  w7 = w7 / w2;
+  out[21] = w7;
+  w3 = w3 / w1;
+  out[22] = w3;
+  w3 = 1.0 / w4;
+  out[23] = w3;
+  w0 = w4 - w0;
+  w0 = w0 / w4;
+  w0 = -w0;
+  out[24] = w0;
+  w0 = plant[4];
+  w0 = w0 - w6;
+  w0 = w0 / w4;
+  w0 = -w0;
+  out[25] = w0;
+  w5 = w5 / w2;
+  out[26] = w5;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_nested_integral(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w6;
+  double w29;
   int status;
-  w6 = xa[0];
-  out[5] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
+  w29 = xa[0];
+  out[5] = w29;
+  double w107;
+  w107 = 1.0;
+  out[8] = w107;
+  double w3;
+  double w92;
+  double w93;
+  double w94;
+  double w104;
+  double w105;
+  double w106;
+  w3 = xa[2];
+  w92 = 1e-06;
+  w93 = fabs(w29);
+  w94 = (w92 > w93) ? w92 : w93;
+  w104 = q[26];
+  w105 = w104 * w3;
+  w106 = w105 / w94;
+  out[6] = w106;
+  if (!(fabs(w106) >= BALL_P_MIN)) {
+    status = BALL_ERR_LOW_GAIN;
   } else {
-    double w3;
+    double w0;
+    double w1;
+    double w2;
+    double w4;
+    double w5;
+    double w6;
     double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
+    double w69;
+    double w70;
+    double w71;
+    double w72;
     double w73;
+    double w74;
+    double w75;
+    double w76;
+    double w77;
+    double w78;
+    double w79;
+    double w80;
+    double w81;
+    double w82;
+    double w83;
+    double w84;
+    double w85;
+    double w86;
+    double w87;
+    double w88;
+    double w89;
+    double w90;
+    double w91;
     double w95;
     double w96;
-    w3 = xa[2];
-    w7 = w6 * w6;
-    w73 = q[20];
-    w95 = w73 * w3;
-    w96 = w95 / w7;
-    out[6] = w96;
-    if (!(fabs(w96) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w74;
-      double w75;
-      double w76;
-      double w77;
-      double w78;
-      double w79;
-      double w80;
-      double w81;
-      double w82;
-      double w83;
-      double w84;
-      double w85;
-      double w86;
-      double w87;
-      double w88;
-      double w89;
-      double w90;
-      double w91;
-      double w92;
-      double w93;
-      double w94;
-      w0 = xa[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[23];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = q[19];
-      w17 = q[17];
-      w18 = q[16];
-      w19 = q[15];
-      w20 = q[14];
-      w21 = q[3];
-      w22 = ref[1];
-      w23 = w0 - w22;
-      w24 = w21 * w23;
-      w25 = q[6];
-      w26 = q[4];
-      w27 = ref[2];
-      w28 = w26 - w27;
-      w29 = q[5];
-      w30 = w29 * w4;
-      w31 = w30 / w7;
-      w32 = w28 + w31;
-      w33 = w25 * w32;
-      w34 = w24 + w33;
-      w35 = q[13];
-      w36 = q[12];
-      w37 = ref[0];
-      w38 = w6 - w37;
-      w39 = w38 + w33;
-      w40 = q[7];
-      w41 = w40 * w23;
-      w42 = w39 + w41;
-      w43 = q[11];
-      w44 = q[10];
-      w45 = (-3.0);
-      w46 = w45 * w37;
-      w47 = 3.0;
-      w48 = w47 * w6;
-      w49 = w46 + w48;
-      w50 = q[8];
-      w51 = xa[3];
-      w52 = w50 * w51;
-      w53 = w49 + w52;
-      w54 = w53 + w33;
-      w55 = q[9];
-      w56 = w55 * w23;
-      w57 = w54 + w56;
-      w58 = (w44 > w57) ? w44 : w57;
-      w59 = (w43 < w58) ? w43 : w58;
-      w60 = w42 + w59;
-      w61 = (w36 > w60) ? w36 : w60;
-      w62 = (w35 < w61) ? w35 : w61;
-      w63 = w34 + w62;
-      w64 = w20 * w63;
-      w65 = (w19 > w64) ? w19 : w64;
-      w66 = (w18 < w65) ? w18 : w65;
-      w67 = w17 * w66;
-      w68 = q[18];
-      w69 = w68 * w32;
-      w70 = w67 + w69;
-      w71 = w16 * w70;
-      w72 = w15 + w71;
-      w74 = w73 * w4;
-      w75 = q[21];
-      w76 = w75 * w6;
-      w77 = q[22];
-      w78 = w77 * w0;
-      w79 = w76 + w78;
-      w80 = w74 * w79;
-      w81 = w7 * w6;
-      w82 = w80 / w81;
-      w83 = w72 + w82;
-      w84 = w14 * w83;
-      w85 = w84 / w3;
-      w86 = (w12 > w85) ? w12 : w85;
-      w87 = (w11 < w86) ? w11 : w86;
-      w88 = w10 * w87;
-      w89 = q[24];
-      w90 = w89 * w3;
-      w91 = w88 + w90;
-      out[2] = w91;
-      w92 = fabs(w85);
-      w93 = (w92 <= w11) ? 1.0 : 0.0;
-      w94 = (w93 > 0.5) ? w38 : 0.0;
-      out[3] = w94;
-      out[4] = w87;
-      status = BALL_OK;
-    }
+    double w97;
+    double w98;
+    double w99;
+    double w100;
+    double w101;
+    double w102;
+    double w103;
+    w0 = xa[1];
+    out[0] = w0;
+    w1 = q[1];
+    w2 = q[0];
+    w4 = w3 * w3;
+    w5 = w2 * w4;
+    w6 = w1 + w5;
+    out[1] = w6;
+    w7 = q[19];
+    w8 = ref[3];
+    w9 = q[18];
+    w10 = q[16];
+    w11 = q[15];
+    w12 = q[14];
+    w13 = q[13];
+    w14 = q[2];
+    w15 = ref[1];
+    w16 = w0 - w15;
+    w17 = w14 * w16;
+    w18 = q[5];
+    w19 = q[3];
+    w20 = ref[2];
+    w21 = w19 - w20;
+    w22 = q[4];
+    w23 = w22 * w4;
+    w24 = w21 + w23;
+    w25 = w18 * w24;
+    w26 = w17 + w25;
+    w27 = q[12];
+    w28 = q[11];
+    w30 = ref[0];
+    w31 = w29 - w30;
+    w32 = w31 + w25;
+    w33 = q[6];
+    w34 = w33 * w16;
+    w35 = w32 + w34;
+    w36 = q[10];
+    w37 = q[9];
+    w38 = (-3.0);
+    w39 = w38 * w30;
+    w40 = 3.0;
+    w41 = w40 * w29;
+    w42 = w39 + w41;
+    w43 = q[7];
+    w44 = xa[3];
+    w45 = w43 * w44;
+    w46 = w42 + w45;
+    w47 = w46 + w25;
+    w48 = q[8];
+    w49 = w48 * w16;
+    w50 = w47 + w49;
+    w51 = (w37 > w50) ? w37 : w50;
+    w52 = (w36 < w51) ? w36 : w51;
+    w53 = w35 + w52;
+    w54 = (w28 > w53) ? w28 : w53;
+    w55 = (w27 < w54) ? w27 : w54;
+    w56 = w26 + w55;
+    w57 = w13 * w56;
+    w58 = (w12 > w57) ? w12 : w57;
+    w59 = (w11 < w58) ? w11 : w58;
+    w60 = w10 * w59;
+    w61 = q[17];
+    w62 = w61 * w24;
+    w63 = w60 + w62;
+    w64 = w9 * w63;
+    w65 = w8 + w64;
+    w66 = w7 * w65;
+    w67 = w66 / w3;
+    w68 = q[23];
+    w69 = umax[0];
+    w70 = -w69;
+    w71 = w29 * w65;
+    w72 = q[20];
+    w73 = w72 * w0;
+    w74 = w73 * w4;
+    w75 = w71 + w74;
+    w76 = q[21];
+    w77 = w76 * w29;
+    w78 = w77 * w4;
+    w79 = w75 + w78;
+    w80 = q[22];
+    w81 = w80 / w3;
+    w82 = w79 * w81;
+    w83 = (w70 > w82) ? w70 : w82;
+    w84 = (w69 < w83) ? w69 : w83;
+    w85 = w84 - w82;
+    w86 = w68 * w85;
+    w87 = q[24];
+    w88 = w87 * w0;
+    w89 = w88 * w3;
+    w90 = w86 + w89;
+    w91 = w29 * w90;
+    w95 = w94 * w94;
+    w96 = w91 / w95;
+    w97 = w67 + w96;
+    w98 = q[25];
+    w99 = w98 * w3;
+    w100 = w97 + w99;
+    out[2] = w100;
+    w101 = fabs(w82);
+    w102 = (w101 <= w69) ? 1.0 : 0.0;
+    w103 = (w102 > 0.5) ? w31 : 0.0;
+    out[3] = w103;
+    out[4] = w84;
+    out[7] = w85;
+    status = BALL_OK;
   }
   return status;
 }
@@ -2485,7 +2736,6 @@ static void ball_sim_pre_nested_integral_nom(const double *plant, const double *
   double w4;
   double w5;
   double w6;
-  double w7;
   w0 = plant[2];
   w1 = plant[0];
   w2 = w0 / w1;
@@ -2493,266 +2743,277 @@ static void ball_sim_pre_nested_integral_nom(const double *plant, const double *
   out[0] = w2;
   w2 = plant[1];
   out[1] = w2;
-  w2 = (-0.5);
-  w3 = plant[3];
-  w2 = w2 * w3;
-  w2 = w2 * w1;
-  w2 = w2 / w0;
-  out[2] = w2;
   w2 = gains[4];
-  w4 = 1.0 / w2;
+  w3 = 1.0 / w2;
+  out[2] = w3;
+  w3 = w2 * w2;
+  w4 = 1.0 / w3;
   out[3] = w4;
-  w4 = w2 * w2;
-  w5 = 1.0 / w4;
-  out[4] = w5;
-  w5 = 2.0;
-  w5 = w5 / w2;
-  out[5] = w5;
-  out[6] = w2;
-  w5 = 3.0;
-  w5 = w5 / w2;
+  w4 = 2.0;
+  w4 = w4 / w2;
+  out[4] = w4;
+  out[5] = w2;
+  w4 = 3.0;
+  w4 = w4 / w2;
+  out[6] = w4;
+  w4 = gains[3];
+  w5 = -w4;
   out[7] = w5;
-  w5 = gains[3];
-  w6 = -w5;
-  out[8] = w6;
+  out[8] = w4;
+  w4 = gains[2];
+  w5 = -w4;
   out[9] = w5;
-  w5 = gains[2];
-  w6 = -w5;
-  out[10] = w6;
+  out[10] = w4;
+  w4 = gains[0];
+  w5 = 1.0 / w4;
   out[11] = w5;
-  w5 = gains[0];
-  w6 = 1.0 / w5;
+  w5 = gains[1];
+  w6 = -w5;
   out[12] = w6;
-  w6 = gains[1];
-  w7 = -w6;
-  out[13] = w7;
-  out[14] = w6;
-  w5 = -w5;
-  out[15] = w5;
-  w5 = (-1.0);
-  w5 = w5 / w4;
-  out[16] = w5;
-  w4 = w4 * w2;
-  out[17] = w4;
+  out[13] = w5;
+  w4 = -w4;
+  out[14] = w4;
+  w4 = (-1.0);
+  w4 = w4 / w3;
+  out[15] = w4;
+  w3 = w3 * w2;
+  out[16] = w3;
+  w3 = (-0.5);
+  w2 = w3 * w1;
+  w2 = w2 / w0;
+  out[17] = w2;
+  w2 = plant[3];
+  w4 = 1.0 / w2;
+  out[18] = w4;
   w4 = (-2.0);
   w4 = w4 * w0;
-  w1 = w3 * w1;
-  w4 = w4 / w1;
-  out[18] = w4;
-  w4 = plant[4];
-  out[19] = w4;
-  out[20] = w3;
-  w1 = 1.0 / w3;
-  out[21] = w1;
-  w4 = w4 / w3;
-  w4 = -w4;
+  w5 = w4 / w1;
+  out[19] = w5;
+  w5 = plant[4];
+  w5 = w4 * w5;
+  w6 = w2 * w1;
+  w5 = w5 / w6;
+  out[20] = w5;
+  w3 = w3 * w2;
+  w3 = w3 * w1;
+  w3 = w3 / w0;
+  out[21] = w3;
+  w4 = w4 / w6;
   out[22] = w4;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_nested_integral_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w6;
+  double w26;
   int status;
-  w6 = xa[0];
-  out[5] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
+  w26 = xa[0];
+  out[5] = w26;
+  double w97;
+  w97 = 1.0;
+  out[8] = w97;
+  double w3;
+  double w85;
+  double w86;
+  double w87;
+  double w94;
+  double w95;
+  double w96;
+  w3 = xa[2];
+  w85 = 1e-06;
+  w86 = fabs(w26);
+  w87 = (w85 > w86) ? w85 : w86;
+  w94 = q[22];
+  w95 = w94 * w3;
+  w96 = w95 / w87;
+  out[6] = w96;
+  if (!(fabs(w96) >= BALL_P_MIN)) {
+    status = BALL_ERR_LOW_GAIN;
   } else {
-    double w3;
+    double w0;
+    double w1;
+    double w2;
+    double w4;
+    double w5;
+    double w6;
     double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
     double w69;
+    double w70;
+    double w71;
+    double w72;
+    double w73;
+    double w74;
+    double w75;
+    double w76;
+    double w77;
+    double w78;
+    double w79;
+    double w80;
+    double w81;
+    double w82;
+    double w83;
+    double w84;
+    double w88;
+    double w89;
+    double w90;
     double w91;
     double w92;
-    w3 = xa[2];
-    w7 = w6 * w6;
-    w69 = q[18];
-    w91 = w69 * w3;
-    w92 = w91 / w7;
-    out[6] = w92;
-    if (!(fabs(w92) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      double w76;
-      double w77;
-      double w78;
-      double w79;
-      double w80;
-      double w81;
-      double w82;
-      double w83;
-      double w84;
-      double w85;
-      double w86;
-      double w87;
-      double w88;
-      double w89;
-      double w90;
-      w0 = xa[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[21];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = q[17];
-      w17 = q[15];
-      w18 = q[14];
-      w19 = q[13];
-      w20 = q[12];
-      w21 = q[3];
-      w22 = ref[1];
-      w23 = w0 - w22;
-      w24 = w21 * w23;
-      w25 = q[4];
-      w26 = ref[2];
-      w27 = w1 - w26;
-      w28 = w27 + w8;
-      w29 = w25 * w28;
-      w30 = w24 + w29;
-      w31 = q[11];
-      w32 = q[10];
-      w33 = ref[0];
-      w34 = w6 - w33;
-      w35 = w34 + w29;
-      w36 = q[5];
-      w37 = w36 * w23;
-      w38 = w35 + w37;
-      w39 = q[9];
-      w40 = q[8];
-      w41 = (-3.0);
-      w42 = w41 * w33;
-      w43 = 3.0;
-      w44 = w43 * w6;
-      w45 = w42 + w44;
-      w46 = q[6];
-      w47 = xa[3];
-      w48 = w46 * w47;
-      w49 = w45 + w48;
-      w50 = w49 + w29;
-      w51 = q[7];
-      w52 = w51 * w23;
-      w53 = w50 + w52;
-      w54 = (w40 > w53) ? w40 : w53;
-      w55 = (w39 < w54) ? w39 : w54;
-      w56 = w38 + w55;
-      w57 = (w32 > w56) ? w32 : w56;
-      w58 = (w31 < w57) ? w31 : w57;
-      w59 = w30 + w58;
-      w60 = w20 * w59;
-      w61 = (w19 > w60) ? w19 : w60;
-      w62 = (w18 < w61) ? w18 : w61;
-      w63 = w17 * w62;
-      w64 = q[16];
-      w65 = w64 * w28;
-      w66 = w63 + w65;
-      w67 = w16 * w66;
-      w68 = w15 + w67;
-      w70 = w69 * w4;
-      w71 = q[19];
-      w72 = w71 * w6;
-      w73 = q[20];
-      w74 = w73 * w0;
-      w75 = w72 + w74;
-      w76 = w70 * w75;
-      w77 = w7 * w6;
-      w78 = w76 / w77;
-      w79 = w68 + w78;
-      w80 = w14 * w79;
-      w81 = w80 / w3;
-      w82 = (w12 > w81) ? w12 : w81;
-      w83 = (w11 < w82) ? w11 : w82;
-      w84 = w10 * w83;
-      w85 = q[22];
-      w86 = w85 * w3;
-      w87 = w84 + w86;
-      out[2] = w87;
-      w88 = fabs(w81);
-      w89 = (w88 <= w11) ? 1.0 : 0.0;
-      w90 = (w89 > 0.5) ? w34 : 0.0;
-      out[3] = w90;
-      out[4] = w83;
-      status = BALL_OK;
-    }
+    double w93;
+    w0 = xa[1];
+    out[0] = w0;
+    w1 = q[1];
+    w2 = q[0];
+    w4 = w3 * w3;
+    w5 = w2 * w4;
+    w6 = w1 + w5;
+    out[1] = w6;
+    w7 = q[17];
+    w8 = ref[3];
+    w9 = q[16];
+    w10 = q[14];
+    w11 = q[13];
+    w12 = q[12];
+    w13 = q[11];
+    w14 = q[2];
+    w15 = ref[1];
+    w16 = w0 - w15;
+    w17 = w14 * w16;
+    w18 = q[3];
+    w19 = ref[2];
+    w20 = w1 - w19;
+    w21 = w20 + w5;
+    w22 = w18 * w21;
+    w23 = w17 + w22;
+    w24 = q[10];
+    w25 = q[9];
+    w27 = ref[0];
+    w28 = w26 - w27;
+    w29 = w28 + w22;
+    w30 = q[4];
+    w31 = w30 * w16;
+    w32 = w29 + w31;
+    w33 = q[8];
+    w34 = q[7];
+    w35 = (-3.0);
+    w36 = w35 * w27;
+    w37 = 3.0;
+    w38 = w37 * w26;
+    w39 = w36 + w38;
+    w40 = q[5];
+    w41 = xa[3];
+    w42 = w40 * w41;
+    w43 = w39 + w42;
+    w44 = w43 + w22;
+    w45 = q[6];
+    w46 = w45 * w16;
+    w47 = w44 + w46;
+    w48 = (w34 > w47) ? w34 : w47;
+    w49 = (w33 < w48) ? w33 : w48;
+    w50 = w32 + w49;
+    w51 = (w25 > w50) ? w25 : w50;
+    w52 = (w24 < w51) ? w24 : w51;
+    w53 = w23 + w52;
+    w54 = w13 * w53;
+    w55 = (w12 > w54) ? w12 : w54;
+    w56 = (w11 < w55) ? w11 : w55;
+    w57 = w10 * w56;
+    w58 = q[15];
+    w59 = w58 * w21;
+    w60 = w57 + w59;
+    w61 = w9 * w60;
+    w62 = w8 + w61;
+    w63 = w7 * w62;
+    w64 = w63 / w3;
+    w65 = q[18];
+    w66 = w65 * w26;
+    w67 = umax[0];
+    w68 = -w67;
+    w69 = w26 * w62;
+    w70 = q[19];
+    w71 = w70 * w0;
+    w72 = w71 * w4;
+    w73 = w69 + w72;
+    w74 = q[20];
+    w75 = w74 * w26;
+    w76 = w75 * w4;
+    w77 = w73 + w76;
+    w78 = q[21];
+    w79 = w78 / w3;
+    w80 = w77 * w79;
+    w81 = (w68 > w80) ? w68 : w80;
+    w82 = (w67 < w81) ? w67 : w81;
+    w83 = w82 - w80;
+    w84 = w66 * w83;
+    w88 = w87 * w87;
+    w89 = w84 / w88;
+    w90 = w64 + w89;
+    out[2] = w90;
+    w91 = fabs(w80);
+    w92 = (w91 <= w67) ? 1.0 : 0.0;
+    w93 = (w92 > 0.5) ? w28 : 0.0;
+    out[3] = w93;
+    out[4] = w82;
+    out[7] = w83;
+    status = BALL_OK;
   }
   return status;
 }
@@ -2767,6 +3028,7 @@ static void ball_sim_pre_super_twisting(const double *plant, const double *plant
   double w4;
   double w5;
   double w6;
+  double w7;
   w0 = plant[2];
   w1 = plant[0];
   w0 = w0 / w1;
@@ -2774,258 +3036,271 @@ static void ball_sim_pre_super_twisting(const double *plant, const double *plant
   out[0] = w0;
   w0 = plant[1];
   out[1] = w0;
-  w0 = (-0.5);
-  w1 = plant_ctrl[3];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[0];
-  w0 = w0 * w2;
-  w3 = plant_ctrl[2];
-  w0 = w0 / w3;
-  out[2] = w0;
   w0 = gains[2];
-  w4 = -w0;
-  out[3] = w4;
-  w4 = plant_ctrl[1];
+  w1 = -w0;
+  out[2] = w1;
+  w1 = plant_ctrl[1];
+  out[3] = w1;
+  w1 = plant_ctrl[2];
+  w2 = plant_ctrl[0];
+  w3 = w1 / w2;
+  w4 = -w3;
   out[4] = w4;
-  w4 = w3 / w2;
+  w4 = gains[3];
   w5 = -w4;
   out[5] = w5;
-  w5 = gains[3];
-  w6 = -w5;
-  out[6] = w6;
-  out[7] = w0;
-  out[8] = w5;
-  out[9] = w4;
-  w4 = gains[0];
-  w4 = -w4;
-  out[10] = w4;
-  w4 = (-2.0);
-  w4 = w4 * w3;
-  w2 = w1 * w2;
-  w4 = w4 / w2;
-  out[11] = w4;
-  w4 = plant_ctrl[4];
-  out[12] = w4;
-  out[13] = w1;
-  w1 = plant[3];
-  w4 = 1.0 / w1;
-  out[14] = w4;
-  w4 = plant[4];
-  w4 = w4 / w1;
+  out[6] = w0;
+  out[7] = w4;
+  out[8] = w3;
+  w3 = gains[0];
+  w3 = -w3;
+  out[9] = w3;
+  w3 = (-0.5);
+  w4 = plant_ctrl[3];
+  w3 = w3 * w4;
+  w3 = w3 * w2;
+  w0 = plant[3];
+  w5 = w1 * w0;
+  w5 = w3 / w5;
+  out[10] = w5;
+  w5 = (-2.0);
+  w5 = w5 * w1;
+  w6 = w5 / w2;
+  out[11] = w6;
+  w6 = plant_ctrl[4];
+  w7 = w5 * w6;
+  w2 = w4 * w2;
+  w7 = w7 / w2;
+  out[12] = w7;
+  w3 = w3 / w1;
+  out[13] = w3;
+  w3 = 1.0 / w0;
+  out[14] = w3;
+  w4 = w0 - w4;
+  w4 = w4 / w0;
   w4 = -w4;
   out[15] = w4;
-  w4 = gains[1];
+  w4 = plant[4];
+  w4 = w4 - w6;
+  w4 = w4 / w0;
+  w4 = -w4;
   out[16] = w4;
+  w4 = gains[1];
+  out[17] = w4;
+  w5 = w5 / w2;
+  out[18] = w5;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_super_twisting(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w6;
+  double w29;
   int status;
-  w6 = xa[0];
-  out[5] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
+  w29 = xa[0];
+  out[5] = w29;
+  double w96;
+  w96 = 1.0;
+  out[8] = w96;
+  double w3;
+  double w78;
+  double w79;
+  double w80;
+  double w93;
+  double w94;
+  double w95;
+  w3 = xa[2];
+  w78 = 1e-06;
+  w79 = fabs(w29);
+  w80 = (w78 > w79) ? w78 : w79;
+  w93 = q[18];
+  w94 = w93 * w3;
+  w95 = w94 / w80;
+  out[6] = w95;
+  if (!(fabs(w95) >= BALL_P_MIN)) {
+    status = BALL_ERR_LOW_GAIN;
   } else {
-    double w3;
+    double w0;
+    double w1;
+    double w2;
+    double w4;
+    double w5;
+    double w6;
     double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
     double w60;
-    double w93;
-    double w94;
-    w3 = xa[2];
-    w7 = w6 * w6;
-    w60 = q[11];
-    w93 = w60 * w3;
-    w94 = w93 / w7;
-    out[6] = w94;
-    if (!(fabs(w94) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      double w76;
-      double w77;
-      double w78;
-      double w79;
-      double w80;
-      double w81;
-      double w82;
-      double w83;
-      double w84;
-      double w85;
-      double w86;
-      double w87;
-      double w88;
-      double w89;
-      double w90;
-      double w91;
-      double w92;
-      w0 = xa[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[14];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = xa[3];
-      w17 = w15 + w16;
-      w18 = q[3];
-      w19 = ref[1];
-      w20 = w0 - w19;
-      w21 = w18 * w20;
-      w22 = w17 + w21;
-      w23 = q[6];
-      w24 = q[4];
-      w25 = ref[2];
-      w26 = w24 - w25;
-      w27 = q[5];
-      w28 = w27 * w4;
-      w29 = w28 / w7;
-      w30 = w26 + w29;
-      w31 = w23 * w30;
-      w32 = w22 + w31;
-      w33 = q[10];
-      w34 = w25 - w24;
-      w35 = q[7];
-      w36 = ref[0];
-      w37 = w36 - w6;
-      w38 = w35 * w37;
-      w39 = w34 + w38;
-      w40 = q[8];
-      w41 = w19 - w0;
-      w42 = w40 * w41;
-      w43 = w39 + w42;
-      w44 = q[9];
-      w45 = w44 * w4;
-      w46 = w45 / w7;
-      w47 = w43 + w46;
-      w48 = fabs(w47);
-      w49 = sqrt(w48);
-      w50 = w33 * w49;
-      w51 = w6 - w36;
-      w52 = w35 * w51;
-      w53 = w26 + w52;
-      w54 = w40 * w20;
-      w55 = w53 + w54;
-      w56 = w55 + w29;
-      w57 = (w56 < 0.0) ? -1.0 : ((w56 > 0.0) ? 1.0 : 0.0);
-      w58 = w50 * w57;
-      w59 = w32 + w58;
-      w61 = w60 * w4;
-      w62 = q[12];
-      w63 = w62 * w6;
-      w64 = q[13];
-      w65 = w64 * w0;
-      w66 = w63 + w65;
-      w67 = w61 * w66;
-      w68 = w7 * w6;
-      w69 = w67 / w68;
-      w70 = w59 + w69;
-      w71 = w14 * w70;
-      w72 = w71 / w3;
-      w73 = (w12 > w72) ? w12 : w72;
-      w74 = (w11 < w73) ? w11 : w73;
-      w75 = w10 * w74;
-      w76 = q[15];
-      w77 = w76 * w3;
-      w78 = w75 + w77;
-      out[2] = w78;
-      w79 = fabs(w56);
-      w80 = sqrt(w79);
-      w81 = w33 * w80;
-      w82 = w81 * w57;
-      w83 = w32 + w82;
-      w84 = w83 + w69;
-      w85 = w14 * w84;
-      w86 = w85 / w3;
-      w87 = fabs(w86);
-      w88 = (w87 <= w11) ? 1.0 : 0.0;
-      w89 = q[16];
-      w90 = w89 * w57;
-      w91 = -w90;
-      w92 = (w88 > 0.5) ? w91 : 0.0;
-      out[3] = w92;
-      out[4] = w74;
-      status = BALL_OK;
-    }
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
+    double w69;
+    double w70;
+    double w71;
+    double w72;
+    double w73;
+    double w74;
+    double w75;
+    double w76;
+    double w77;
+    double w81;
+    double w82;
+    double w83;
+    double w84;
+    double w85;
+    double w86;
+    double w87;
+    double w88;
+    double w89;
+    double w90;
+    double w91;
+    double w92;
+    w0 = xa[1];
+    out[0] = w0;
+    w1 = q[1];
+    w2 = q[0];
+    w4 = w3 * w3;
+    w5 = w2 * w4;
+    w6 = w1 + w5;
+    out[1] = w6;
+    w7 = q[10];
+    w8 = ref[3];
+    w9 = xa[3];
+    w10 = w8 + w9;
+    w11 = q[2];
+    w12 = ref[1];
+    w13 = w0 - w12;
+    w14 = w11 * w13;
+    w15 = w10 + w14;
+    w16 = q[5];
+    w17 = q[3];
+    w18 = ref[2];
+    w19 = w17 - w18;
+    w20 = q[4];
+    w21 = w20 * w4;
+    w22 = w19 + w21;
+    w23 = w16 * w22;
+    w24 = w15 + w23;
+    w25 = q[9];
+    w26 = w18 - w17;
+    w27 = q[6];
+    w28 = ref[0];
+    w30 = w28 - w29;
+    w31 = w27 * w30;
+    w32 = w26 + w31;
+    w33 = q[7];
+    w34 = w12 - w0;
+    w35 = w33 * w34;
+    w36 = w32 + w35;
+    w37 = q[8];
+    w38 = w37 * w4;
+    w39 = w36 + w38;
+    w40 = fabs(w39);
+    w41 = sqrt(w40);
+    w42 = w25 * w41;
+    w43 = w29 - w28;
+    w44 = w27 * w43;
+    w45 = w19 + w44;
+    w46 = w33 * w13;
+    w47 = w45 + w46;
+    w48 = w47 + w21;
+    w49 = (w48 < 0.0) ? -1.0 : ((w48 > 0.0) ? 1.0 : 0.0);
+    w50 = w42 * w49;
+    w51 = w24 + w50;
+    w52 = w7 * w51;
+    w53 = w52 / w3;
+    w54 = q[14];
+    w55 = umax[0];
+    w56 = -w55;
+    w57 = w29 * w51;
+    w58 = q[11];
+    w59 = w58 * w0;
+    w60 = w59 * w4;
+    w61 = w57 + w60;
+    w62 = q[12];
+    w63 = w62 * w29;
+    w64 = w63 * w4;
+    w65 = w61 + w64;
+    w66 = q[13];
+    w67 = w66 / w3;
+    w68 = w65 * w67;
+    w69 = (w56 > w68) ? w56 : w68;
+    w70 = (w55 < w69) ? w55 : w69;
+    w71 = w70 - w68;
+    w72 = w54 * w71;
+    w73 = q[15];
+    w74 = w73 * w0;
+    w75 = w74 * w3;
+    w76 = w72 + w75;
+    w77 = w29 * w76;
+    w81 = w80 * w80;
+    w82 = w77 / w81;
+    w83 = w53 + w82;
+    w84 = q[16];
+    w85 = w84 * w3;
+    w86 = w83 + w85;
+    out[2] = w86;
+    w87 = fabs(w68);
+    w88 = (w87 <= w55) ? 1.0 : 0.0;
+    w89 = q[17];
+    w90 = w89 * w49;
+    w91 = -w90;
+    w92 = (w88 > 0.5) ? w91 : 0.0;
+    out[3] = w92;
+    out[4] = w70;
+    out[7] = w71;
+    status = BALL_OK;
   }
   return status;
 }
@@ -3047,241 +3322,234 @@ static void ball_sim_pre_super_twisting_nom(const double *plant, const double *g
   out[0] = w3;
   w3 = plant[1];
   out[1] = w3;
-  w3 = (-0.5);
-  w4 = plant[3];
-  w3 = w3 * w4;
-  w3 = w3 * w1;
-  w3 = w3 / w0;
-  out[2] = w3;
   w3 = gains[2];
-  w5 = -w3;
+  w4 = -w3;
+  out[2] = w4;
+  w4 = gains[3];
+  w5 = -w4;
   out[3] = w5;
-  w5 = gains[3];
-  w6 = -w5;
-  out[4] = w6;
-  out[5] = w3;
-  out[6] = w5;
-  out[7] = w2;
+  out[4] = w3;
+  out[5] = w4;
+  out[6] = w2;
   w2 = gains[0];
   w2 = -w2;
-  out[8] = w2;
-  w2 = (-2.0);
-  w2 = w2 * w0;
-  w1 = w4 * w1;
-  w2 = w2 / w1;
-  out[9] = w2;
-  w2 = plant[4];
-  out[10] = w2;
-  out[11] = w4;
-  w1 = 1.0 / w4;
-  out[12] = w1;
-  w2 = w2 / w4;
-  w2 = -w2;
-  out[13] = w2;
+  out[7] = w2;
+  w2 = (-0.5);
+  w4 = w2 * w1;
+  w4 = w4 / w0;
+  out[8] = w4;
+  w4 = plant[3];
+  w3 = 1.0 / w4;
+  out[9] = w3;
+  w3 = (-2.0);
+  w3 = w3 * w0;
+  w5 = w3 / w1;
+  out[10] = w5;
+  w5 = plant[4];
+  w5 = w3 * w5;
+  w6 = w4 * w1;
+  w5 = w5 / w6;
+  out[11] = w5;
+  w2 = w2 * w4;
+  w2 = w2 * w1;
+  w2 = w2 / w0;
+  out[12] = w2;
   w2 = gains[1];
-  out[14] = w2;
+  out[13] = w2;
+  w3 = w3 / w6;
+  out[14] = w3;
 }
 
 BALL_SIM_INLINE int ball_sim_stage_super_twisting_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w6;
+  double w26;
   int status;
-  w6 = xa[0];
-  out[5] = w6;
-  if (!(fabs(w6) >= BALL_GAP_MIN)) {
-    status = BALL_ERR_SINGULAR;
+  w26 = xa[0];
+  out[5] = w26;
+  double w86;
+  w86 = 1.0;
+  out[8] = w86;
+  double w3;
+  double w71;
+  double w72;
+  double w73;
+  double w83;
+  double w84;
+  double w85;
+  w3 = xa[2];
+  w71 = 1e-06;
+  w72 = fabs(w26);
+  w73 = (w71 > w72) ? w71 : w72;
+  w83 = q[14];
+  w84 = w83 * w3;
+  w85 = w84 / w73;
+  out[6] = w85;
+  if (!(fabs(w85) >= BALL_P_MIN)) {
+    status = BALL_ERR_LOW_GAIN;
   } else {
-    double w3;
+    double w0;
+    double w1;
+    double w2;
+    double w4;
+    double w5;
+    double w6;
     double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
     double w56;
-    double w89;
-    double w90;
-    w3 = xa[2];
-    w7 = w6 * w6;
-    w56 = q[9];
-    w89 = w56 * w3;
-    w90 = w89 / w7;
-    out[6] = w90;
-    if (!(fabs(w90) >= BALL_P_MIN)) {
-      status = BALL_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w2;
-      double w4;
-      double w5;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      double w76;
-      double w77;
-      double w78;
-      double w79;
-      double w80;
-      double w81;
-      double w82;
-      double w83;
-      double w84;
-      double w85;
-      double w86;
-      double w87;
-      double w88;
-      w0 = xa[1];
-      out[0] = w0;
-      w1 = q[1];
-      w2 = q[0];
-      w4 = w3 * w3;
-      w5 = w2 * w4;
-      w8 = w5 / w7;
-      w9 = w1 + w8;
-      out[1] = w9;
-      w10 = q[12];
-      w11 = umax[0];
-      w12 = -w11;
-      w13 = q[2];
-      w14 = w13 * w7;
-      w15 = ref[3];
-      w16 = xa[3];
-      w17 = w15 + w16;
-      w18 = q[3];
-      w19 = ref[1];
-      w20 = w0 - w19;
-      w21 = w18 * w20;
-      w22 = w17 + w21;
-      w23 = q[4];
-      w24 = ref[2];
-      w25 = w1 - w24;
-      w26 = w25 + w8;
-      w27 = w23 * w26;
-      w28 = w22 + w27;
-      w29 = q[8];
-      w30 = w24 - w1;
-      w31 = q[5];
-      w32 = ref[0];
-      w33 = w32 - w6;
-      w34 = w31 * w33;
-      w35 = w30 + w34;
-      w36 = q[6];
-      w37 = w19 - w0;
-      w38 = w36 * w37;
-      w39 = w35 + w38;
-      w40 = q[7];
-      w41 = w40 * w4;
-      w42 = w41 / w7;
-      w43 = w39 + w42;
-      w44 = fabs(w43);
-      w45 = sqrt(w44);
-      w46 = w29 * w45;
-      w47 = w6 - w32;
-      w48 = w31 * w47;
-      w49 = w25 + w48;
-      w50 = w36 * w20;
-      w51 = w49 + w50;
-      w52 = w51 + w8;
-      w53 = (w52 < 0.0) ? -1.0 : ((w52 > 0.0) ? 1.0 : 0.0);
-      w54 = w46 * w53;
-      w55 = w28 + w54;
-      w57 = w56 * w4;
-      w58 = q[10];
-      w59 = w58 * w6;
-      w60 = q[11];
-      w61 = w60 * w0;
-      w62 = w59 + w61;
-      w63 = w57 * w62;
-      w64 = w7 * w6;
-      w65 = w63 / w64;
-      w66 = w55 + w65;
-      w67 = w14 * w66;
-      w68 = w67 / w3;
-      w69 = (w12 > w68) ? w12 : w68;
-      w70 = (w11 < w69) ? w11 : w69;
-      w71 = w10 * w70;
-      w72 = q[13];
-      w73 = w72 * w3;
-      w74 = w71 + w73;
-      out[2] = w74;
-      w75 = fabs(w52);
-      w76 = sqrt(w75);
-      w77 = w29 * w76;
-      w78 = w77 * w53;
-      w79 = w28 + w78;
-      w80 = w79 + w65;
-      w81 = w14 * w80;
-      w82 = w81 / w3;
-      w83 = fabs(w82);
-      w84 = (w83 <= w11) ? 1.0 : 0.0;
-      w85 = q[14];
-      w86 = w85 * w53;
-      w87 = -w86;
-      w88 = (w84 > 0.5) ? w87 : 0.0;
-      out[3] = w88;
-      out[4] = w70;
-      status = BALL_OK;
-    }
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
+    double w69;
+    double w70;
+    double w74;
+    double w75;
+    double w76;
+    double w77;
+    double w78;
+    double w79;
+    double w80;
+    double w81;
+    double w82;
+    w0 = xa[1];
+    out[0] = w0;
+    w1 = q[1];
+    w2 = q[0];
+    w4 = w3 * w3;
+    w5 = w2 * w4;
+    w6 = w1 + w5;
+    out[1] = w6;
+    w7 = q[8];
+    w8 = ref[3];
+    w9 = xa[3];
+    w10 = w8 + w9;
+    w11 = q[2];
+    w12 = ref[1];
+    w13 = w0 - w12;
+    w14 = w11 * w13;
+    w15 = w10 + w14;
+    w16 = q[3];
+    w17 = ref[2];
+    w18 = w1 - w17;
+    w19 = w18 + w5;
+    w20 = w16 * w19;
+    w21 = w15 + w20;
+    w22 = q[7];
+    w23 = w17 - w1;
+    w24 = q[4];
+    w25 = ref[0];
+    w27 = w25 - w26;
+    w28 = w24 * w27;
+    w29 = w23 + w28;
+    w30 = q[5];
+    w31 = w12 - w0;
+    w32 = w30 * w31;
+    w33 = w29 + w32;
+    w34 = q[6];
+    w35 = w34 * w4;
+    w36 = w33 + w35;
+    w37 = fabs(w36);
+    w38 = sqrt(w37);
+    w39 = w22 * w38;
+    w40 = w26 - w25;
+    w41 = w24 * w40;
+    w42 = w18 + w41;
+    w43 = w30 * w13;
+    w44 = w42 + w43;
+    w45 = w44 + w5;
+    w46 = (w45 < 0.0) ? -1.0 : ((w45 > 0.0) ? 1.0 : 0.0);
+    w47 = w39 * w46;
+    w48 = w21 + w47;
+    w49 = w7 * w48;
+    w50 = w49 / w3;
+    w51 = q[9];
+    w52 = w51 * w26;
+    w53 = umax[0];
+    w54 = -w53;
+    w55 = w26 * w48;
+    w56 = q[10];
+    w57 = w56 * w0;
+    w58 = w57 * w4;
+    w59 = w55 + w58;
+    w60 = q[11];
+    w61 = w60 * w26;
+    w62 = w61 * w4;
+    w63 = w59 + w62;
+    w64 = q[12];
+    w65 = w64 / w3;
+    w66 = w63 * w65;
+    w67 = (w54 > w66) ? w54 : w66;
+    w68 = (w53 < w67) ? w53 : w67;
+    w69 = w68 - w66;
+    w70 = w52 * w69;
+    w74 = w73 * w73;
+    w75 = w70 / w74;
+    w76 = w50 + w75;
+    out[2] = w76;
+    w77 = fabs(w66);
+    w78 = (w77 <= w53) ? 1.0 : 0.0;
+    w79 = q[13];
+    w80 = w79 * w46;
+    w81 = -w80;
+    w82 = (w78 > 0.5) ? w81 : 0.0;
+    out[3] = w82;
+    out[4] = w68;
+    out[7] = w69;
+    status = BALL_OK;
   }
   return status;
 }
@@ -3608,14 +3876,16 @@ static inline int ball_sim_ref_sine_adv(double t, int st_p, const double *q,
 }
 
 /* the checks of the fused stage's wrapper that depend on the stage's values (outputs
- * 0, 4: finite at a finite state, not tested; u = o[3]: non-finite fails the blow-up test);
- * ks: the stage kernel's status (its guards: the gap, then p, each tested before
- * the divisions by it) */
+ * 0, 4, 6, 7: finite at a finite state, not tested; u = o[3]: non-finite fails the blow-up test);
+ * ks: the stage kernel's status (its guard: the regularised gain p, tested before
+ * the divisions by k); then a voltage clipped at the gap (zero_air_gap) */
 static inline int ball_sim_check(const double *o, int ks)
 {
   int s;
   if (ks != BALL_OK) {
     s = ks;
+  } else if (!(fabs(o[4]) >= BALL_GAP_MIN) && ((o[6] < 0.0) || (o[6] > 0.0))) {
+    s = BALL_ERR_SINGULAR;
   } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[5] - o[5])) == 0))) {
     s = BALL_ERR_OVERFLOW;
   } else if (!(fabs(o[3]) <= BALL_BLOWUP)) {
@@ -3626,18 +3896,24 @@ static inline int ball_sim_check(const double *o, int ks)
   return s;
 }
 
-/* Continuous-time control only: p has the sign of the current times a function of
- * the gap's magnitude. If the current changes sign while the gap does not, the exact
- * trajectory passed through p = 0, where the linearizing input is unbounded; RK4
- * just stepped over it. (Both changing sign together is the removable crossing
- * of the zero gap.) The gaps are the kernels' own gap outputs. */
-static inline int ball_sim_crossed(int i_from_pos, int g_from_pos, double i_to, double g_to)
+/* Continuous-time control only: the loop integrates k = x_n / G for the current
+ * (finite through the removable crossing of the zero gap, where current and gap
+ * vanish together), and p G is k times a nonzero function of the parameters
+ * (2 a1 k / L on the beam). If k changes sign, the exact trajectory passed through
+ * p = 0, where the linearizing input is unbounded; RK4 just stepped over it. */
+static inline int ball_sim_crossed(int k_from_pos, double k_to)
 {
-  int crossed = 0;
-  if ((i_to > 0.0) != (i_from_pos != 0)) {
-    crossed = (g_to > 0.0) == (g_from_pos != 0);
-  }
-  return crossed;
+  return (k_to > 0.0) != (k_from_pos != 0);
+}
+
+/* Continuous-time control only: a singular crossing (gap_l = 1: a mismatched
+ * inductance, a law that is not linearizing, a plant that cannot cross G = 0)
+ * at the gap (|G| < G_MIN) or whose gap changed sign since the step's start:
+ * the trajectory reached the singular set (zero_air_gap); a removable one
+ * (gap_l = 0) passes. */
+static inline int ball_sim_gap_crossed(int g_from_pos, const double *o)
+{
+  return (o[7] > 0.5) && (((o[4] > 0.0) != (g_from_pos != 0)) || !(fabs(o[4]) >= BALL_GAP_MIN));
 }
 
 static inline int ball_sim_state_ok(const double *x)
@@ -3650,14 +3926,16 @@ static inline int ball_sim_state_finite(const double *x)
   return (isnan((x[0] - x[0]) + (x[1] - x[1]) + (x[2] - x[2])) == 0);
 }
 
-/* status of stage 2, 3 or 4 at xs (i_pos, g_pos: signs of the current and the gap
- * at the step's start), in the order
+/* status of stage 2, 3 or 4 at xs (i_pos: the sign of k at the step's start), in
+ * the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
 static inline int ball_sim_stage_status(int i_pos, int g_pos, const double *xs,
                                      const double *o, int ks, int st_ref)
 {
   int s;
-  if (ball_sim_crossed(i_pos, g_pos, xs[2], o[4]) != 0) {
+  if (ball_sim_gap_crossed(g_pos, o) != 0) {
+    s = BALL_ERR_SINGULAR;
+  } else if (ball_sim_crossed(i_pos, xs[2]) != 0) {
     s = BALL_ERR_LOW_GAIN;
   } else if (st_ref != BALL_OK) {
     s = st_ref;
@@ -3670,14 +3948,16 @@ static inline int ball_sim_stage_status(int i_pos, int g_pos, const double *xs,
 }
 
 /* the checks of the fused stage's wrapper that depend on the stage's values (outputs
- * 0, 5: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test);
- * ks: the stage kernel's status (its guards: the gap, then p, each tested before
- * the divisions by it) */
+ * 0, 5, 7, 8: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test);
+ * ks: the stage kernel's status (its guard: the regularised gain p, tested before
+ * the divisions by k); then a voltage clipped at the gap (zero_air_gap) */
 static inline int ball_sim_check_nested_integral(const double *o, int ks)
 {
   int s;
   if (ks != BALL_OK) {
     s = ks;
+  } else if (!(fabs(o[5]) >= BALL_GAP_MIN) && ((o[7] < 0.0) || (o[7] > 0.0))) {
+    s = BALL_ERR_SINGULAR;
   } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[3] - o[3]) + (o[6] - o[6])) == 0))) {
     s = BALL_ERR_OVERFLOW;
   } else if (!(fabs(o[4]) <= BALL_BLOWUP)) {
@@ -3688,14 +3968,26 @@ static inline int ball_sim_check_nested_integral(const double *o, int ks)
   return s;
 }
 
-/* status of stage 2, 3 or 4 at xs (i_pos, g_pos: signs of the current and the gap
- * at the step's start), in the order
+/* Continuous-time control only: a singular crossing (gap_l = 1: a mismatched
+ * inductance, a law that is not linearizing, a plant that cannot cross G = 0)
+ * at the gap (|G| < G_MIN) or whose gap changed sign since the step's start:
+ * the trajectory reached the singular set (zero_air_gap); a removable one
+ * (gap_l = 0) passes. */
+static inline int ball_sim_gap_crossed_nested_integral(int g_from_pos, const double *o)
+{
+  return (o[8] > 0.5) && (((o[5] > 0.0) != (g_from_pos != 0)) || !(fabs(o[5]) >= BALL_GAP_MIN));
+}
+
+/* status of stage 2, 3 or 4 at xs (i_pos: the sign of k at the step's start), in
+ * the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
 static inline int ball_sim_stage_status_nested_integral(int i_pos, int g_pos, const double *xs,
                                      const double *o, int ks, int st_ref)
 {
   int s;
-  if (ball_sim_crossed(i_pos, g_pos, xs[2], o[5]) != 0) {
+  if (ball_sim_gap_crossed_nested_integral(g_pos, o) != 0) {
+    s = BALL_ERR_SINGULAR;
+  } else if (ball_sim_crossed(i_pos, xs[2]) != 0) {
     s = BALL_ERR_LOW_GAIN;
   } else if (st_ref != BALL_OK) {
     s = st_ref;
@@ -3708,14 +4000,16 @@ static inline int ball_sim_stage_status_nested_integral(int i_pos, int g_pos, co
 }
 
 /* the checks of the fused stage's wrapper that depend on the stage's values (outputs
- * 0, 5: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test);
- * ks: the stage kernel's status (its guards: the gap, then p, each tested before
- * the divisions by it) */
+ * 0, 5, 7, 8: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test);
+ * ks: the stage kernel's status (its guard: the regularised gain p, tested before
+ * the divisions by k); then a voltage clipped at the gap (zero_air_gap) */
 static inline int ball_sim_check_super_twisting(const double *o, int ks)
 {
   int s;
   if (ks != BALL_OK) {
     s = ks;
+  } else if (!(fabs(o[5]) >= BALL_GAP_MIN) && ((o[7] < 0.0) || (o[7] > 0.0))) {
+    s = BALL_ERR_SINGULAR;
   } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[3] - o[3]) + (o[6] - o[6])) == 0))) {
     s = BALL_ERR_OVERFLOW;
   } else if (!(fabs(o[4]) <= BALL_BLOWUP)) {
@@ -3726,14 +4020,26 @@ static inline int ball_sim_check_super_twisting(const double *o, int ks)
   return s;
 }
 
-/* status of stage 2, 3 or 4 at xs (i_pos, g_pos: signs of the current and the gap
- * at the step's start), in the order
+/* Continuous-time control only: a singular crossing (gap_l = 1: a mismatched
+ * inductance, a law that is not linearizing, a plant that cannot cross G = 0)
+ * at the gap (|G| < G_MIN) or whose gap changed sign since the step's start:
+ * the trajectory reached the singular set (zero_air_gap); a removable one
+ * (gap_l = 0) passes. */
+static inline int ball_sim_gap_crossed_super_twisting(int g_from_pos, const double *o)
+{
+  return (o[8] > 0.5) && (((o[5] > 0.0) != (g_from_pos != 0)) || !(fabs(o[5]) >= BALL_GAP_MIN));
+}
+
+/* status of stage 2, 3 or 4 at xs (i_pos: the sign of k at the step's start), in
+ * the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
 static inline int ball_sim_stage_status_super_twisting(int i_pos, int g_pos, const double *xs,
                                      const double *o, int ks, int st_ref)
 {
   int s;
-  if (ball_sim_crossed(i_pos, g_pos, xs[2], o[5]) != 0) {
+  if (ball_sim_gap_crossed_super_twisting(g_pos, o) != 0) {
+    s = BALL_ERR_SINGULAR;
+  } else if (ball_sim_crossed(i_pos, xs[2]) != 0) {
     s = BALL_ERR_LOW_GAIN;
   } else if (st_ref != BALL_OK) {
     s = st_ref;
@@ -3750,7 +4056,8 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -3782,6 +4089,18 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -3809,9 +4128,18 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_nested(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -3820,8 +4148,8 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -3843,9 +4171,9 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -3941,7 +4269,8 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -3973,6 +4302,18 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -4000,9 +4341,18 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_nested_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -4011,8 +4361,8 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -4034,9 +4384,9 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4132,7 +4482,8 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -4166,6 +4517,18 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -4193,9 +4556,18 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_nested(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -4204,8 +4576,8 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -4227,9 +4599,9 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4326,7 +4698,8 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -4360,6 +4733,18 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -4387,9 +4772,18 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_nested_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -4398,8 +4792,8 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -4421,9 +4815,9 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4520,7 +4914,8 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -4552,6 +4947,18 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -4579,9 +4986,18 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_sliding(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -4590,8 +5006,8 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -4613,9 +5029,9 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4711,7 +5127,8 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -4743,6 +5160,18 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -4770,9 +5199,18 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_sliding_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -4781,8 +5219,8 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -4804,9 +5242,9 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4902,7 +5340,8 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -4936,6 +5375,18 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -4963,9 +5414,18 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_sliding(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -4974,8 +5434,8 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -4997,9 +5457,9 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5096,7 +5556,8 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -5130,6 +5591,18 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -5157,9 +5630,18 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_sliding_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -5168,8 +5650,8 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -5191,9 +5673,9 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5290,7 +5772,8 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -5322,6 +5805,18 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -5349,9 +5844,18 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_linearizing(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -5360,8 +5864,8 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -5383,9 +5887,9 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5481,7 +5985,8 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -5513,6 +6018,18 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -5540,9 +6057,18 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_linearizing_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -5551,8 +6077,8 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -5574,9 +6100,9 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5672,7 +6198,8 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -5706,6 +6233,18 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -5733,9 +6272,18 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_linearizing(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -5744,8 +6292,8 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -5767,9 +6315,9 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5866,7 +6414,8 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -5900,6 +6449,18 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -5927,9 +6488,18 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_linearizing_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -5938,8 +6508,8 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -5961,9 +6531,9 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -6060,7 +6630,8 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -6092,6 +6663,18 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -6119,9 +6702,18 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_lqr(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -6130,8 +6722,8 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -6153,9 +6745,9 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -6251,7 +6843,8 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -6283,6 +6876,18 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -6310,9 +6915,18 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_lqr_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -6321,8 +6935,8 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -6344,9 +6958,9 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -6442,7 +7056,8 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -6476,6 +7091,18 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -6503,9 +7130,18 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_lqr(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -6514,8 +7150,8 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -6537,9 +7173,9 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -6636,7 +7272,8 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -6670,6 +7307,18 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -6697,9 +7346,18 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_lqr_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -6708,8 +7366,8 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -6731,9 +7389,9 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -6830,7 +7488,8 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -6862,6 +7521,18 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -6889,9 +7560,18 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_sliding_bl(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -6900,8 +7580,8 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -6923,9 +7603,9 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7021,7 +7701,8 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -7053,6 +7734,18 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -7080,9 +7773,18 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -7091,8 +7793,8 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -7114,9 +7816,9 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7212,7 +7914,8 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -7246,6 +7949,18 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -7273,9 +7988,18 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_sliding_bl(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -7284,8 +8008,8 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -7307,9 +8031,9 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7406,7 +8130,8 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NX];
+  double x[BALL_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NX]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NX];
   double k1[BALL_NX];
   double k2[BALL_NX];
@@ -7440,6 +8165,18 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
   for (i = 0; i < BALL_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -7467,9 +8204,18 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -7478,8 +8224,8 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -7501,9 +8247,9 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7600,7 +8346,8 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NXA_NESTED_INTEGRAL];
+  double x[BALL_NXA_NESTED_INTEGRAL]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NXA_NESTED_INTEGRAL]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NXA_NESTED_INTEGRAL];
   double k1[BALL_NXA_NESTED_INTEGRAL];
   double k2[BALL_NXA_NESTED_INTEGRAL];
@@ -7632,6 +8379,18 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
   for (i = 0; i < BALL_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
     x[i] = i < BALL_NX ? x0[i] : 0.0;
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -7659,9 +8418,19 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_nested_integral(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed_nested_integral(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -7670,8 +8439,8 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -7694,9 +8463,9 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7799,7 +8568,8 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NXA_NESTED_INTEGRAL];
+  double x[BALL_NXA_NESTED_INTEGRAL]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NXA_NESTED_INTEGRAL]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NXA_NESTED_INTEGRAL];
   double k1[BALL_NXA_NESTED_INTEGRAL];
   double k2[BALL_NXA_NESTED_INTEGRAL];
@@ -7831,6 +8601,18 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
   for (i = 0; i < BALL_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
     x[i] = i < BALL_NX ? x0[i] : 0.0;
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -7858,9 +8640,19 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed_nested_integral(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -7869,8 +8661,8 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -7893,9 +8685,9 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7998,7 +8790,8 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NXA_NESTED_INTEGRAL];
+  double x[BALL_NXA_NESTED_INTEGRAL]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NXA_NESTED_INTEGRAL]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NXA_NESTED_INTEGRAL];
   double k1[BALL_NXA_NESTED_INTEGRAL];
   double k2[BALL_NXA_NESTED_INTEGRAL];
@@ -8032,6 +8825,18 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
   for (i = 0; i < BALL_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
     x[i] = i < BALL_NX ? x0[i] : 0.0;
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -8059,9 +8864,19 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_nested_integral(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed_nested_integral(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -8070,8 +8885,8 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -8094,9 +8909,9 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -8200,7 +9015,8 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NXA_NESTED_INTEGRAL];
+  double x[BALL_NXA_NESTED_INTEGRAL]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NXA_NESTED_INTEGRAL]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NXA_NESTED_INTEGRAL];
   double k1[BALL_NXA_NESTED_INTEGRAL];
   double k2[BALL_NXA_NESTED_INTEGRAL];
@@ -8234,6 +9050,18 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
   for (i = 0; i < BALL_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
     x[i] = i < BALL_NX ? x0[i] : 0.0;
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -8261,9 +9089,19 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed_nested_integral(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -8272,8 +9110,8 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -8296,9 +9134,9 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -8402,7 +9240,8 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NXA_SUPER_TWISTING];
+  double x[BALL_NXA_SUPER_TWISTING]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NXA_SUPER_TWISTING]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NXA_SUPER_TWISTING];
   double k1[BALL_NXA_SUPER_TWISTING];
   double k2[BALL_NXA_SUPER_TWISTING];
@@ -8434,6 +9273,18 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
   for (i = 0; i < BALL_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
     x[i] = i < BALL_NX ? x0[i] : 0.0;
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -8461,9 +9312,19 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_super_twisting(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed_super_twisting(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -8472,8 +9333,8 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -8496,9 +9357,9 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -8601,7 +9462,8 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NXA_SUPER_TWISTING];
+  double x[BALL_NXA_SUPER_TWISTING]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NXA_SUPER_TWISTING]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NXA_SUPER_TWISTING];
   double k1[BALL_NXA_SUPER_TWISTING];
   double k2[BALL_NXA_SUPER_TWISTING];
@@ -8633,6 +9495,18 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
   for (i = 0; i < BALL_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
     x[i] = i < BALL_NX ? x0[i] : 0.0;
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -8660,9 +9534,19 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
       st_r0 = ball_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = ball_sim_stage_super_twisting_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed_super_twisting(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -8671,8 +9555,8 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -8695,9 +9579,9 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -8800,7 +9684,8 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NXA_SUPER_TWISTING];
+  double x[BALL_NXA_SUPER_TWISTING]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NXA_SUPER_TWISTING]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NXA_SUPER_TWISTING];
   double k1[BALL_NXA_SUPER_TWISTING];
   double k2[BALL_NXA_SUPER_TWISTING];
@@ -8834,6 +9719,18 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
   for (i = 0; i < BALL_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
     x[i] = i < BALL_NX ? x0[i] : 0.0;
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -8861,9 +9758,19 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_super_twisting(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed_super_twisting(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -8872,8 +9779,8 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -8896,9 +9803,9 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -9002,7 +9909,8 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[BALL_NXA_SUPER_TWISTING];
+  double x[BALL_NXA_SUPER_TWISTING]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[BALL_NXA_SUPER_TWISTING]; /* the state as logged and checked: x_n = k G */
   double xs[BALL_NXA_SUPER_TWISTING];
   double k1[BALL_NXA_SUPER_TWISTING];
   double k2[BALL_NXA_SUPER_TWISTING];
@@ -9036,6 +9944,18 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
   for (i = 0; i < BALL_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
     x[i] = i < BALL_NX ? x0[i] : 0.0;
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      ball_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= BALL_GAP_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == BALL_OK) {
+      st_par = BALL_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < BALL_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -9063,9 +9983,19 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
       st_r0 = ball_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = ball_sim_stage_super_twisting_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (ball_sim_gap_crossed_super_twisting(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = BALL_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (ball_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (ball_sim_crossed(i_pos, x[2]) != 0) {
         status = BALL_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -9074,8 +10004,8 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
     }
     t_stop = t;
     status = st_r0;
-    if (status == BALL_OK && ball_sim_state_ok(x) == 0) {
-      status = ball_sim_state_finite(x) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
+    if (status == BALL_OK && ball_sim_state_ok(xl) == 0) {
+      status = ball_sim_state_finite(xl) != 0 ? BALL_SIM_BLOWUP : BALL_ERR_NONFINITE;
     }
     if (status == BALL_OK) {
       status = st_par;
@@ -9098,9 +10028,9 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[BALL_NX * rows + 0] = x[0];
-      x_log[BALL_NX * rows + 1] = x[1];
-      x_log[BALL_NX * rows + 2] = x[2];
+      x_log[BALL_NX * rows + 0] = xl[0];
+      x_log[BALL_NX * rows + 1] = xl[1];
+      x_log[BALL_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -9483,7 +10413,7 @@ int ball_simulate(int controller, int reference, const double *x0,
                     double *x_log, double *u_log, double *xref_log,
                     double *energy_log, long *n_rows, double *metrics)
 {
-  double q[25];
+  double q[27];
   double qr[29];
   const double umax = u_max; /* BALL_NO_LIMIT (+inf): none; NaN, <= 0: ERR_PARAM */
   int st_par = BALL_OK;

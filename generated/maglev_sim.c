@@ -15,7 +15,7 @@
 #error "maglev_sim.c: do not compile with -ffast-math or -ffinite-math-only (NaN/inf input checks would be optimised away)"
 #endif
 
-#define MAGLEV_SIM_NO 6 /* stage kernel outputs: xdot, u, gap, p */
+#define MAGLEV_SIM_NO 8 /* stage kernel outputs: xdot, u, gap, p, excess, gap_l */
 
 /* the per-stage kernels are inlined into the loops (a hint elsewhere) */
 #if defined(__GNUC__)
@@ -126,6 +126,15 @@ static int maglev_sim_valid_bezier(const double *v)
 
 /* ---- kernels printed from the fused stage and reference FunctionSpecs, split into
  * a parameter-only part (once per run) and the per-stage part ---- */
+/* the gap function G(x) (k = x_n / G at the start of a run) */
+static void maglev_sim_gap(const double *x, double *out)
+{
+  double w0;
+  w0 = x[0];
+  w0 = sin(w0);
+  out[0] = w0;
+}
+
 /* stage_nested */
 static void maglev_sim_pre_nested(const double *plant, const double *plant_ctrl, const double *gains, double *out)
 {
@@ -139,6 +148,8 @@ static void maglev_sim_pre_nested(const double *plant, const double *plant_ctrl,
   double w7;
   double w8;
   double w9;
+  double w10;
+  double w11;
   w0 = plant[0];
   w1 = plant[1];
   w2 = plant[2];
@@ -154,277 +165,314 @@ static void maglev_sim_pre_nested(const double *plant, const double *plant_ctrl,
   w0 = w0 / w1;
   w0 = -w0;
   out[1] = w0;
-  w0 = 0.5;
-  w1 = plant_ctrl[1];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[6];
-  w0 = w0 * w2;
+  w0 = gains[3];
+  w1 = 1.0 / w0;
+  out[2] = w1;
+  w1 = plant_ctrl[0];
+  w2 = plant_ctrl[1];
   w3 = plant_ctrl[2];
   w3 = w3 * w3;
-  w0 = w0 * w3;
-  w4 = plant_ctrl[0];
-  w0 = w0 / w4;
-  out[2] = w0;
-  w0 = gains[3];
-  w5 = 1.0 / w0;
+  w4 = w2 * w3;
+  w5 = w1 / w4;
   out[3] = w5;
-  w5 = w1 * w3;
-  w5 = w4 / w5;
-  out[4] = w5;
   w5 = plant_ctrl[4];
   w6 = plant_ctrl[3];
-  w5 = w5 * w6;
-  w6 = plant_ctrl[5];
-  w5 = w5 * w6;
-  w6 = w5 / w1;
-  w6 = -w6;
-  out[5] = w6;
-  w6 = w0 * w0;
-  w7 = 1.0 / w6;
-  out[6] = w7;
-  w7 = 2.0;
-  w7 = w7 / w0;
-  out[7] = w7;
-  w7 = gains[2];
-  w8 = -w7;
-  out[8] = w8;
-  out[9] = w7;
-  w7 = gains[0];
-  w8 = 1.0 / w7;
-  out[10] = w8;
-  w8 = gains[1];
-  w9 = -w8;
-  out[11] = w9;
-  out[12] = w8;
+  w7 = w5 * w6;
+  w8 = plant_ctrl[5];
+  w7 = w7 * w8;
+  w7 = w7 / w2;
   w7 = -w7;
-  out[13] = w7;
-  w7 = (-1.0);
-  w8 = w7 / w6;
-  out[14] = w8;
-  w6 = w6 * w0;
-  out[15] = w6;
-  w6 = -w2;
-  out[16] = w6;
-  w6 = w4 + w4;
-  out[17] = w6;
-  w5 = w5 * w3;
-  w5 = -w5;
-  out[18] = w5;
-  w5 = (-2.0);
-  w5 = w5 * w4;
+  out[4] = w7;
+  w7 = w0 * w0;
+  w9 = 1.0 / w7;
+  out[5] = w9;
+  w9 = 2.0;
+  w9 = w9 / w0;
+  out[6] = w9;
+  w9 = gains[2];
+  w10 = -w9;
+  out[7] = w10;
+  out[8] = w9;
+  w9 = gains[0];
+  w10 = 1.0 / w9;
+  out[9] = w10;
+  w10 = gains[1];
+  w11 = -w10;
+  out[10] = w11;
+  out[11] = w10;
+  w9 = -w9;
+  out[12] = w9;
+  w9 = (-1.0);
+  w9 = w9 / w7;
+  out[13] = w9;
+  w7 = w7 * w0;
+  out[14] = w7;
+  w7 = 0.5;
+  w7 = w7 * w2;
+  w0 = plant_ctrl[6];
+  w7 = w7 * w0;
+  w7 = w7 * w3;
+  w9 = plant[6];
+  w10 = w1 * w9;
+  w11 = w7 / w10;
+  out[15] = w11;
+  w11 = (-0.5);
+  w11 = w11 * w0;
+  w11 = w11 * w5;
+  w11 = w11 * w6;
+  w11 = w11 * w8;
+  w11 = w11 * w3;
+  w11 = w11 / w10;
+  out[16] = w11;
+  w11 = w1 + w1;
+  w4 = w11 / w4;
+  out[17] = w4;
   w4 = plant_ctrl[7];
-  w5 = w5 * w4;
-  out[19] = w5;
-  w1 = w1 * w2;
-  w1 = w1 * w3;
+  w10 = w11 * w4;
+  w2 = w2 * w0;
+  w2 = w2 * w3;
+  w10 = w10 / w2;
+  out[18] = w10;
   w7 = w7 / w1;
+  out[19] = w7;
+  w7 = 1.0 / w9;
   out[20] = w7;
-  w7 = plant[6];
-  w3 = 1.0 / w7;
-  out[21] = w3;
-  w3 = plant[7];
-  w3 = w3 / w7;
-  w3 = -w3;
-  out[22] = w3;
-  w6 = w6 / w1;
-  out[23] = w6;
+  w0 = w9 - w0;
+  w7 = w0 / w9;
+  w7 = -w7;
+  out[21] = w7;
+  w7 = plant[7];
+  w7 = w7 - w4;
+  w7 = w7 / w9;
+  w7 = -w7;
+  out[22] = w7;
+  w11 = w11 / w2;
+  out[23] = w11;
+  w11 = 0.0;
+  w0 = fabs(w0);
+  w11 = (w11 < w0) ? 1.0 : 0.0;
+  w0 = 1.0;
+  w11 = (w11 > 0.5) ? w0 : 0.0;
+  out[24] = w11;
 }
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_nested(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w5;
   double w6;
+  double w54;
   int status;
-  w5 = x[0];
-  w6 = sin(w5);
-  out[4] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = x[0];
+  w54 = sin(w6);
+  out[4] = w54;
+  double w100;
+  w100 = q[24];
+  out[7] = w100;
+  double w2;
+  double w88;
+  double w89;
+  double w90;
+  double w97;
+  double w98;
+  double w99;
+  w2 = x[2];
+  w88 = 1e-06;
+  w89 = fabs(w54);
+  w90 = (w88 > w89) ? w88 : w89;
+  w97 = q[23];
+  w98 = w97 * w2;
+  w99 = w98 / w90;
+  out[5] = w99;
+  if (!(fabs(w99) >= MAGLEV_P_MIN)) {
+    status = MAGLEV_ERR_LOW_GAIN;
   } else {
-    double w2;
+    double w0;
+    double w1;
+    double w3;
+    double w4;
+    double w5;
     double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
+    double w69;
+    double w70;
+    double w71;
+    double w72;
+    double w73;
+    double w74;
+    double w75;
+    double w76;
+    double w77;
+    double w78;
+    double w79;
+    double w80;
+    double w81;
+    double w82;
+    double w83;
+    double w84;
+    double w85;
     double w86;
     double w87;
-    double w88;
-    w2 = x[2];
-    w7 = w6 * w6;
-    w86 = q[23];
-    w87 = w86 * w2;
-    w88 = w87 / w7;
-    out[5] = w88;
-    if (!(fabs(w88) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      double w76;
-      double w77;
-      double w78;
-      double w79;
-      double w80;
-      double w81;
-      double w82;
-      double w83;
-      double w84;
-      double w85;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[21];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = q[15];
-      w20 = q[13];
-      w21 = q[12];
-      w22 = q[11];
-      w23 = q[10];
-      w24 = q[3];
-      w25 = ref[1];
-      w26 = w0 - w25;
-      w27 = w24 * w26;
-      w28 = q[6];
-      w29 = q[4];
-      w30 = w29 * w3;
-      w31 = w30 / w7;
-      w32 = ref[2];
-      w33 = w31 - w32;
-      w34 = q[5];
-      w35 = w34 * w10;
-      w36 = w33 + w35;
-      w37 = w28 * w36;
-      w38 = w27 + w37;
-      w39 = q[9];
-      w40 = q[8];
-      w41 = ref[0];
-      w42 = w5 - w41;
-      w43 = w42 + w37;
-      w44 = q[7];
-      w45 = w44 * w26;
-      w46 = w43 + w45;
-      w47 = (w40 > w46) ? w40 : w46;
-      w48 = (w39 < w47) ? w39 : w47;
-      w49 = w38 + w48;
-      w50 = w23 * w49;
-      w51 = (w22 > w50) ? w22 : w50;
-      w52 = (w21 < w51) ? w21 : w51;
-      w53 = w20 * w52;
-      w54 = q[14];
-      w55 = w54 * w36;
-      w56 = w53 + w55;
-      w57 = w19 * w56;
-      w58 = w18 + w57;
-      w59 = q[20];
-      w60 = q[16];
-      w61 = w60 * w0;
-      w62 = q[17];
-      w63 = w62 * w3;
-      w64 = w63 * w10;
-      w65 = q[18];
-      w66 = w7 * w7;
-      w67 = w65 * w66;
-      w68 = w64 + w67;
-      w69 = w61 * w68;
-      w70 = q[19];
-      w71 = w70 * w3;
-      w72 = w71 * w6;
-      w73 = w69 + w72;
-      w74 = w59 * w73;
-      w75 = w7 * w6;
-      w76 = w74 / w75;
-      w77 = w58 + w76;
-      w78 = w17 * w77;
-      w79 = w78 / w2;
-      w80 = (w15 > w79) ? w15 : w79;
-      w81 = (w14 < w80) ? w14 : w80;
-      w82 = w13 * w81;
-      w83 = q[22];
-      w84 = w83 * w2;
-      w85 = w82 + w84;
-      out[2] = w85;
-      out[3] = w81;
-      status = MAGLEV_OK;
-    }
+    double w91;
+    double w92;
+    double w93;
+    double w94;
+    double w95;
+    double w96;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[0];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = q[1];
+    w7 = cos(w6);
+    w8 = w5 * w7;
+    w9 = w4 + w8;
+    out[1] = w9;
+    w10 = q[15];
+    w11 = ref[3];
+    w12 = q[14];
+    w13 = q[12];
+    w14 = q[11];
+    w15 = q[10];
+    w16 = q[9];
+    w17 = q[2];
+    w18 = ref[1];
+    w19 = w0 - w18;
+    w20 = w17 * w19;
+    w21 = q[5];
+    w22 = q[3];
+    w23 = w22 * w3;
+    w24 = ref[2];
+    w25 = w23 - w24;
+    w26 = q[4];
+    w27 = w26 * w7;
+    w28 = w25 + w27;
+    w29 = w21 * w28;
+    w30 = w20 + w29;
+    w31 = q[8];
+    w32 = q[7];
+    w33 = ref[0];
+    w34 = w6 - w33;
+    w35 = w34 + w29;
+    w36 = q[6];
+    w37 = w36 * w19;
+    w38 = w35 + w37;
+    w39 = (w32 > w38) ? w32 : w38;
+    w40 = (w31 < w39) ? w31 : w39;
+    w41 = w30 + w40;
+    w42 = w16 * w41;
+    w43 = (w15 > w42) ? w15 : w42;
+    w44 = (w14 < w43) ? w14 : w43;
+    w45 = w13 * w44;
+    w46 = q[13];
+    w47 = w46 * w28;
+    w48 = w45 + w47;
+    w49 = w12 * w48;
+    w50 = w11 + w49;
+    w51 = w10 * w50;
+    w52 = q[16];
+    w53 = w52 * w0;
+    w55 = w53 * w54;
+    w56 = w51 + w55;
+    w57 = w56 / w2;
+    w58 = q[20];
+    w59 = umax[0];
+    w60 = -w59;
+    w61 = w50 * w54;
+    w62 = w26 * w0;
+    w63 = w54 * w54;
+    w64 = w62 * w63;
+    w65 = w61 + w64;
+    w66 = q[17];
+    w67 = w66 * w0;
+    w68 = w67 * w3;
+    w69 = w68 * w7;
+    w70 = w65 + w69;
+    w71 = q[18];
+    w72 = w71 * w3;
+    w73 = w72 * w54;
+    w74 = w70 + w73;
+    w75 = q[19];
+    w76 = w75 / w2;
+    w77 = w74 * w76;
+    w78 = (w60 > w77) ? w60 : w77;
+    w79 = (w59 < w78) ? w59 : w78;
+    w80 = w79 - w77;
+    w81 = w58 * w80;
+    w82 = q[21];
+    w83 = w82 * w0;
+    w84 = w83 * w2;
+    w85 = w84 * w7;
+    w86 = w81 + w85;
+    w87 = w86 * w54;
+    w91 = w90 * w90;
+    w92 = w87 / w91;
+    w93 = w57 + w92;
+    w94 = q[22];
+    w95 = w94 * w2;
+    w96 = w93 + w95;
+    out[2] = w96;
+    out[3] = w79;
+    out[6] = w80;
+    status = MAGLEV_OK;
   }
   return status;
 }
@@ -442,265 +490,272 @@ static void maglev_sim_pre_nested_nom(const double *plant, const double *gains, 
   double w7;
   double w8;
   double w9;
+  double w10;
+  double w11;
   w0 = plant[0];
   w1 = plant[1];
   w2 = plant[2];
   w2 = w2 * w2;
   w3 = w1 * w2;
-  w3 = w0 / w3;
-  out[0] = w3;
-  w3 = plant[4];
-  w4 = plant[3];
-  w3 = w3 * w4;
-  w4 = plant[5];
-  w3 = w3 * w4;
-  w4 = w3 / w1;
-  w4 = -w4;
-  out[1] = w4;
-  w4 = 0.5;
-  w4 = w4 * w1;
-  w5 = plant[6];
-  w4 = w4 * w5;
-  w4 = w4 * w2;
-  w4 = w4 / w0;
-  out[2] = w4;
-  w4 = gains[3];
-  w6 = 1.0 / w4;
-  out[3] = w6;
-  w6 = w4 * w4;
-  w7 = 1.0 / w6;
-  out[4] = w7;
-  w7 = 2.0;
-  w7 = w7 / w4;
-  out[5] = w7;
-  w7 = gains[2];
-  w8 = -w7;
-  out[6] = w8;
-  out[7] = w7;
-  w7 = gains[0];
-  w8 = 1.0 / w7;
-  out[8] = w8;
-  w8 = gains[1];
-  w9 = -w8;
-  out[9] = w9;
-  out[10] = w8;
-  w7 = -w7;
-  out[11] = w7;
-  w7 = (-1.0);
-  w8 = w7 / w6;
+  w4 = w0 / w3;
+  out[0] = w4;
+  w4 = plant[4];
+  w5 = plant[3];
+  w6 = w4 * w5;
+  w7 = plant[5];
+  w6 = w6 * w7;
+  w6 = w6 / w1;
+  w6 = -w6;
+  out[1] = w6;
+  w6 = gains[3];
+  w8 = 1.0 / w6;
+  out[2] = w8;
+  w8 = w6 * w6;
+  w9 = 1.0 / w8;
+  out[3] = w9;
+  w9 = 2.0;
+  w9 = w9 / w6;
+  out[4] = w9;
+  w9 = gains[2];
+  w10 = -w9;
+  out[5] = w10;
+  out[6] = w9;
+  w9 = gains[0];
+  w10 = 1.0 / w9;
+  out[7] = w10;
+  w10 = gains[1];
+  w11 = -w10;
+  out[8] = w11;
+  out[9] = w10;
+  w9 = -w9;
+  out[10] = w9;
+  w9 = (-1.0);
+  w9 = w9 / w8;
+  out[11] = w9;
+  w8 = w8 * w6;
   out[12] = w8;
-  w6 = w6 * w4;
+  w8 = 0.5;
+  w8 = w8 * w1;
+  w6 = w8 * w2;
+  w6 = w6 / w0;
   out[13] = w6;
-  w6 = -w5;
+  w6 = (-0.5);
+  w6 = w6 * w4;
+  w6 = w6 * w5;
+  w6 = w6 * w7;
+  w6 = w6 * w2;
+  w6 = w6 / w0;
   out[14] = w6;
   w6 = w0 + w0;
-  out[15] = w6;
-  w3 = w3 * w2;
-  w3 = -w3;
-  out[16] = w3;
-  w3 = (-2.0);
-  w3 = w3 * w0;
-  w0 = plant[7];
-  w3 = w3 * w0;
-  out[17] = w3;
-  w1 = w1 * w5;
+  w3 = w6 / w3;
+  out[15] = w3;
+  w3 = plant[7];
+  w3 = w6 * w3;
+  w7 = plant[6];
+  w1 = w1 * w7;
   w1 = w1 * w2;
-  w7 = w7 / w1;
+  w3 = w3 / w1;
+  out[16] = w3;
+  w8 = w8 * w7;
+  w8 = w8 * w2;
+  w8 = w8 / w0;
+  out[17] = w8;
+  w7 = 1.0 / w7;
   out[18] = w7;
-  w7 = 1.0 / w5;
-  out[19] = w7;
-  w0 = w0 / w5;
-  w0 = -w0;
-  out[20] = w0;
   w6 = w6 / w1;
-  out[21] = w6;
+  out[19] = w6;
 }
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_nested_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w5;
   double w6;
+  double w50;
   int status;
-  w5 = x[0];
-  w6 = sin(w5);
-  out[4] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = x[0];
+  w50 = sin(w6);
+  out[4] = w50;
+  double w2;
+  double w79;
+  double w80;
+  double w81;
+  double w85;
+  double w86;
+  double w87;
+  w2 = x[2];
+  w79 = 1e-06;
+  w80 = fabs(w50);
+  w81 = (w79 > w80) ? w79 : w80;
+  w85 = q[19];
+  w86 = w85 * w2;
+  w87 = w86 / w81;
+  out[5] = w87;
+  if (!(fabs(w87) >= MAGLEV_P_MIN)) {
+    status = MAGLEV_ERR_LOW_GAIN;
   } else {
-    double w2;
+    double w0;
+    double w1;
+    double w3;
+    double w4;
+    double w5;
     double w7;
-    double w81;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
+    double w69;
+    double w70;
+    double w71;
+    double w72;
+    double w73;
+    double w74;
+    double w75;
+    double w76;
+    double w77;
+    double w78;
     double w82;
     double w83;
-    w2 = x[2];
-    w7 = w6 * w6;
-    w81 = q[21];
-    w82 = w81 * w2;
-    w83 = w82 / w7;
-    out[5] = w83;
-    if (!(fabs(w83) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      double w76;
-      double w77;
-      double w78;
-      double w79;
-      double w80;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[19];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = q[13];
-      w20 = q[11];
-      w21 = q[10];
-      w22 = q[9];
-      w23 = q[8];
-      w24 = q[3];
-      w25 = ref[1];
-      w26 = w0 - w25;
-      w27 = w24 * w26;
-      w28 = q[4];
-      w29 = ref[2];
-      w30 = w8 - w29;
-      w31 = w30 + w11;
-      w32 = w28 * w31;
-      w33 = w27 + w32;
-      w34 = q[7];
-      w35 = q[6];
-      w36 = ref[0];
-      w37 = w5 - w36;
-      w38 = w37 + w32;
-      w39 = q[5];
-      w40 = w39 * w26;
-      w41 = w38 + w40;
-      w42 = (w35 > w41) ? w35 : w41;
-      w43 = (w34 < w42) ? w34 : w42;
-      w44 = w33 + w43;
-      w45 = w23 * w44;
-      w46 = (w22 > w45) ? w22 : w45;
-      w47 = (w21 < w46) ? w21 : w46;
-      w48 = w20 * w47;
-      w49 = q[12];
-      w50 = w49 * w31;
-      w51 = w48 + w50;
-      w52 = w19 * w51;
-      w53 = w18 + w52;
-      w54 = q[18];
-      w55 = q[14];
-      w56 = w55 * w0;
-      w57 = q[15];
-      w58 = w57 * w3;
-      w59 = w58 * w10;
-      w60 = q[16];
-      w61 = w7 * w7;
-      w62 = w60 * w61;
-      w63 = w59 + w62;
-      w64 = w56 * w63;
-      w65 = q[17];
-      w66 = w65 * w3;
-      w67 = w66 * w6;
-      w68 = w64 + w67;
-      w69 = w54 * w68;
-      w70 = w7 * w6;
-      w71 = w69 / w70;
-      w72 = w53 + w71;
-      w73 = w17 * w72;
-      w74 = w73 / w2;
-      w75 = (w15 > w74) ? w15 : w74;
-      w76 = (w14 < w75) ? w14 : w75;
-      w77 = w13 * w76;
-      w78 = q[20];
-      w79 = w78 * w2;
-      w80 = w77 + w79;
-      out[2] = w80;
-      out[3] = w76;
-      status = MAGLEV_OK;
-    }
+    double w84;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[0];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = q[1];
+    w7 = cos(w6);
+    w8 = w5 * w7;
+    w9 = w4 + w8;
+    out[1] = w9;
+    w10 = q[13];
+    w11 = ref[3];
+    w12 = q[12];
+    w13 = q[10];
+    w14 = q[9];
+    w15 = q[8];
+    w16 = q[7];
+    w17 = q[2];
+    w18 = ref[1];
+    w19 = w0 - w18;
+    w20 = w17 * w19;
+    w21 = q[3];
+    w22 = ref[2];
+    w23 = w4 - w22;
+    w24 = w23 + w8;
+    w25 = w21 * w24;
+    w26 = w20 + w25;
+    w27 = q[6];
+    w28 = q[5];
+    w29 = ref[0];
+    w30 = w6 - w29;
+    w31 = w30 + w25;
+    w32 = q[4];
+    w33 = w32 * w19;
+    w34 = w31 + w33;
+    w35 = (w28 > w34) ? w28 : w34;
+    w36 = (w27 < w35) ? w27 : w35;
+    w37 = w26 + w36;
+    w38 = w16 * w37;
+    w39 = (w15 > w38) ? w15 : w38;
+    w40 = (w14 < w39) ? w14 : w39;
+    w41 = w13 * w40;
+    w42 = q[11];
+    w43 = w42 * w24;
+    w44 = w41 + w43;
+    w45 = w12 * w44;
+    w46 = w11 + w45;
+    w47 = w10 * w46;
+    w48 = q[14];
+    w49 = w48 * w0;
+    w51 = w49 * w50;
+    w52 = w47 + w51;
+    w53 = w52 / w2;
+    w54 = q[18];
+    w55 = umax[0];
+    w56 = -w55;
+    w57 = w46 * w50;
+    w58 = w5 * w0;
+    w59 = w50 * w50;
+    w60 = w58 * w59;
+    w61 = w57 + w60;
+    w62 = q[15];
+    w63 = w62 * w0;
+    w64 = w63 * w3;
+    w65 = w64 * w7;
+    w66 = w61 + w65;
+    w67 = q[16];
+    w68 = w67 * w3;
+    w69 = w68 * w50;
+    w70 = w66 + w69;
+    w71 = q[17];
+    w72 = w71 / w2;
+    w73 = w70 * w72;
+    w74 = (w56 > w73) ? w56 : w73;
+    w75 = (w55 < w74) ? w55 : w74;
+    w76 = w75 - w73;
+    w77 = w54 * w76;
+    w78 = w77 * w50;
+    w82 = w81 * w81;
+    w83 = w78 / w82;
+    w84 = w53 + w83;
+    out[2] = w84;
+    out[3] = w75;
+    out[6] = w76;
+    status = MAGLEV_OK;
   }
   return status;
 }
@@ -716,6 +771,10 @@ static void maglev_sim_pre_sliding(const double *plant, const double *plant_ctrl
   double w5;
   double w6;
   double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
   w0 = plant[0];
   w1 = plant[1];
   w2 = plant[2];
@@ -731,242 +790,278 @@ static void maglev_sim_pre_sliding(const double *plant, const double *plant_ctrl
   w0 = w0 / w1;
   w0 = -w0;
   out[1] = w0;
-  w0 = 0.5;
-  w1 = plant_ctrl[1];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[6];
-  w0 = w0 * w2;
-  w3 = plant_ctrl[2];
-  w3 = w3 * w3;
-  w0 = w0 * w3;
-  w4 = plant_ctrl[0];
-  w0 = w0 / w4;
-  out[2] = w0;
   w0 = gains[1];
-  out[3] = w0;
-  w5 = gains[2];
-  out[4] = w5;
-  w6 = w1 * w3;
-  w6 = w4 / w6;
-  out[5] = w6;
+  out[2] = w0;
+  w1 = gains[2];
+  out[3] = w1;
+  w2 = plant_ctrl[0];
+  w3 = plant_ctrl[1];
+  w4 = plant_ctrl[2];
+  w4 = w4 * w4;
+  w5 = w3 * w4;
+  w6 = w2 / w5;
+  out[4] = w6;
   w6 = plant_ctrl[4];
   w7 = plant_ctrl[3];
-  w6 = w6 * w7;
-  w7 = plant_ctrl[5];
-  w6 = w6 * w7;
-  w7 = w6 / w1;
-  w7 = -w7;
-  out[6] = w7;
-  w7 = gains[0];
-  w7 = -w7;
-  out[7] = w7;
+  w8 = w6 * w7;
+  w9 = plant_ctrl[5];
+  w8 = w8 * w9;
+  w8 = w8 / w3;
+  w8 = -w8;
+  out[5] = w8;
+  w8 = gains[0];
+  w8 = -w8;
+  out[6] = w8;
   w0 = -w0;
-  out[8] = w0;
-  w5 = -w5;
-  out[9] = w5;
-  w5 = -w2;
-  out[10] = w5;
-  w5 = w4 + w4;
-  out[11] = w5;
-  w6 = w6 * w3;
-  w6 = -w6;
-  out[12] = w6;
-  w6 = (-2.0);
-  w6 = w6 * w4;
-  w4 = plant_ctrl[7];
-  w6 = w6 * w4;
-  out[13] = w6;
-  w6 = (-1.0);
-  w1 = w1 * w2;
+  out[7] = w0;
+  w1 = -w1;
+  out[8] = w1;
+  w1 = 0.5;
   w1 = w1 * w3;
-  w6 = w6 / w1;
-  out[14] = w6;
-  w6 = plant[6];
-  w3 = 1.0 / w6;
-  out[15] = w3;
-  w3 = plant[7];
-  w3 = w3 / w6;
-  w3 = -w3;
-  out[16] = w3;
-  w5 = w5 / w1;
-  out[17] = w5;
+  w0 = plant_ctrl[6];
+  w1 = w1 * w0;
+  w1 = w1 * w4;
+  w8 = plant[6];
+  w10 = w2 * w8;
+  w11 = w1 / w10;
+  out[9] = w11;
+  w11 = (-0.5);
+  w11 = w11 * w0;
+  w11 = w11 * w6;
+  w11 = w11 * w7;
+  w11 = w11 * w9;
+  w11 = w11 * w4;
+  w11 = w11 / w10;
+  out[10] = w11;
+  w11 = w2 + w2;
+  w5 = w11 / w5;
+  out[11] = w5;
+  w5 = plant_ctrl[7];
+  w10 = w11 * w5;
+  w3 = w3 * w0;
+  w3 = w3 * w4;
+  w10 = w10 / w3;
+  out[12] = w10;
+  w1 = w1 / w2;
+  out[13] = w1;
+  w1 = 1.0 / w8;
+  out[14] = w1;
+  w0 = w8 - w0;
+  w1 = w0 / w8;
+  w1 = -w1;
+  out[15] = w1;
+  w1 = plant[7];
+  w1 = w1 - w5;
+  w1 = w1 / w8;
+  w1 = -w1;
+  out[16] = w1;
+  w11 = w11 / w3;
+  out[17] = w11;
+  w11 = 0.0;
+  w0 = fabs(w0);
+  w11 = (w11 < w0) ? 1.0 : 0.0;
+  w0 = 1.0;
+  w11 = (w11 > 0.5) ? w0 : 0.0;
+  out[18] = w11;
 }
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_sliding(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w5;
   double w6;
+  double w44;
   int status;
-  w5 = x[0];
-  w6 = sin(w5);
-  out[4] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = x[0];
+  w44 = sin(w6);
+  out[4] = w44;
+  double w90;
+  w90 = q[18];
+  out[7] = w90;
+  double w2;
+  double w78;
+  double w79;
+  double w80;
+  double w87;
+  double w88;
+  double w89;
+  w2 = x[2];
+  w78 = 1e-06;
+  w79 = fabs(w44);
+  w80 = (w78 > w79) ? w78 : w79;
+  w87 = q[17];
+  w88 = w87 * w2;
+  w89 = w88 / w80;
+  out[5] = w89;
+  if (!(fabs(w89) >= MAGLEV_P_MIN)) {
+    status = MAGLEV_ERR_LOW_GAIN;
   } else {
-    double w2;
+    double w0;
+    double w1;
+    double w3;
+    double w4;
+    double w5;
     double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
+    double w69;
+    double w70;
+    double w71;
+    double w72;
+    double w73;
+    double w74;
+    double w75;
     double w76;
     double w77;
-    double w78;
-    w2 = x[2];
-    w7 = w6 * w6;
-    w76 = q[17];
-    w77 = w76 * w2;
-    w78 = w77 / w7;
-    out[5] = w78;
-    if (!(fabs(w78) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[15];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = q[7];
-      w20 = q[3];
-      w21 = ref[0];
-      w22 = w5 - w21;
-      w23 = w20 * w22;
-      w24 = ref[2];
-      w25 = w23 - w24;
-      w26 = q[4];
-      w27 = ref[1];
-      w28 = w0 - w27;
-      w29 = w26 * w28;
-      w30 = w25 + w29;
-      w31 = q[5];
-      w32 = w31 * w3;
-      w33 = w32 / w7;
-      w34 = w30 + w33;
-      w35 = q[6];
-      w36 = w35 * w10;
-      w37 = w34 + w36;
-      w38 = (w37 < 0.0) ? -1.0 : ((w37 > 0.0) ? 1.0 : 0.0);
-      w39 = w19 * w38;
-      w40 = w18 + w39;
-      w41 = q[8];
-      w42 = w41 * w28;
-      w43 = w40 + w42;
-      w44 = q[9];
-      w45 = w33 - w24;
-      w46 = w45 + w36;
-      w47 = w44 * w46;
-      w48 = w43 + w47;
-      w49 = q[14];
-      w50 = q[10];
-      w51 = w50 * w0;
-      w52 = q[11];
-      w53 = w52 * w3;
-      w54 = w53 * w10;
-      w55 = q[12];
-      w56 = w7 * w7;
-      w57 = w55 * w56;
-      w58 = w54 + w57;
-      w59 = w51 * w58;
-      w60 = q[13];
-      w61 = w60 * w3;
-      w62 = w61 * w6;
-      w63 = w59 + w62;
-      w64 = w49 * w63;
-      w65 = w7 * w6;
-      w66 = w64 / w65;
-      w67 = w48 + w66;
-      w68 = w17 * w67;
-      w69 = w68 / w2;
-      w70 = (w15 > w69) ? w15 : w69;
-      w71 = (w14 < w70) ? w14 : w70;
-      w72 = w13 * w71;
-      w73 = q[16];
-      w74 = w73 * w2;
-      w75 = w72 + w74;
-      out[2] = w75;
-      out[3] = w71;
-      status = MAGLEV_OK;
-    }
+    double w81;
+    double w82;
+    double w83;
+    double w84;
+    double w85;
+    double w86;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[0];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = q[1];
+    w7 = cos(w6);
+    w8 = w5 * w7;
+    w9 = w4 + w8;
+    out[1] = w9;
+    w10 = q[9];
+    w11 = ref[3];
+    w12 = q[6];
+    w13 = q[2];
+    w14 = ref[0];
+    w15 = w6 - w14;
+    w16 = w13 * w15;
+    w17 = ref[2];
+    w18 = w16 - w17;
+    w19 = q[3];
+    w20 = ref[1];
+    w21 = w0 - w20;
+    w22 = w19 * w21;
+    w23 = w18 + w22;
+    w24 = q[4];
+    w25 = w24 * w3;
+    w26 = w23 + w25;
+    w27 = q[5];
+    w28 = w27 * w7;
+    w29 = w26 + w28;
+    w30 = (w29 < 0.0) ? -1.0 : ((w29 > 0.0) ? 1.0 : 0.0);
+    w31 = w12 * w30;
+    w32 = w11 + w31;
+    w33 = q[7];
+    w34 = w33 * w21;
+    w35 = w32 + w34;
+    w36 = q[8];
+    w37 = w25 - w17;
+    w38 = w37 + w28;
+    w39 = w36 * w38;
+    w40 = w35 + w39;
+    w41 = w10 * w40;
+    w42 = q[10];
+    w43 = w42 * w0;
+    w45 = w43 * w44;
+    w46 = w41 + w45;
+    w47 = w46 / w2;
+    w48 = q[14];
+    w49 = umax[0];
+    w50 = -w49;
+    w51 = w40 * w44;
+    w52 = w27 * w0;
+    w53 = w44 * w44;
+    w54 = w52 * w53;
+    w55 = w51 + w54;
+    w56 = q[11];
+    w57 = w56 * w0;
+    w58 = w57 * w3;
+    w59 = w58 * w7;
+    w60 = w55 + w59;
+    w61 = q[12];
+    w62 = w61 * w3;
+    w63 = w62 * w44;
+    w64 = w60 + w63;
+    w65 = q[13];
+    w66 = w65 / w2;
+    w67 = w64 * w66;
+    w68 = (w50 > w67) ? w50 : w67;
+    w69 = (w49 < w68) ? w49 : w68;
+    w70 = w69 - w67;
+    w71 = w48 * w70;
+    w72 = q[15];
+    w73 = w72 * w0;
+    w74 = w73 * w2;
+    w75 = w74 * w7;
+    w76 = w71 + w75;
+    w77 = w76 * w44;
+    w81 = w80 * w80;
+    w82 = w77 / w81;
+    w83 = w47 + w82;
+    w84 = q[16];
+    w85 = w84 * w2;
+    w86 = w83 + w85;
+    out[2] = w86;
+    out[3] = w69;
+    out[6] = w70;
+    status = MAGLEV_OK;
   }
   return status;
 }
@@ -982,230 +1077,236 @@ static void maglev_sim_pre_sliding_nom(const double *plant, const double *gains,
   double w5;
   double w6;
   double w7;
+  double w8;
+  double w9;
   w0 = plant[0];
   w1 = plant[1];
   w2 = plant[2];
   w2 = w2 * w2;
   w3 = w1 * w2;
-  w3 = w0 / w3;
-  out[0] = w3;
-  w3 = plant[4];
-  w4 = plant[3];
-  w3 = w3 * w4;
-  w4 = plant[5];
-  w3 = w3 * w4;
-  w4 = w3 / w1;
-  w4 = -w4;
-  out[1] = w4;
-  w4 = 0.5;
-  w4 = w4 * w1;
-  w5 = plant[6];
-  w4 = w4 * w5;
-  w4 = w4 * w2;
-  w4 = w4 / w0;
-  out[2] = w4;
-  w4 = gains[1];
-  out[3] = w4;
-  w6 = gains[2];
-  out[4] = w6;
-  w7 = gains[0];
-  w7 = -w7;
-  out[5] = w7;
-  w4 = -w4;
-  out[6] = w4;
+  w4 = w0 / w3;
+  out[0] = w4;
+  w4 = plant[4];
+  w5 = plant[3];
+  w6 = w4 * w5;
+  w7 = plant[5];
+  w6 = w6 * w7;
+  w6 = w6 / w1;
   w6 = -w6;
+  out[1] = w6;
+  w6 = gains[1];
+  out[2] = w6;
+  w8 = gains[2];
+  out[3] = w8;
+  w9 = gains[0];
+  w9 = -w9;
+  out[4] = w9;
+  w6 = -w6;
+  out[5] = w6;
+  w8 = -w8;
+  out[6] = w8;
+  w8 = 0.5;
+  w8 = w8 * w1;
+  w6 = w8 * w2;
+  w6 = w6 / w0;
   out[7] = w6;
-  w6 = -w5;
+  w6 = (-0.5);
+  w6 = w6 * w4;
+  w6 = w6 * w5;
+  w6 = w6 * w7;
+  w6 = w6 * w2;
+  w6 = w6 / w0;
   out[8] = w6;
   w6 = w0 + w0;
-  out[9] = w6;
-  w3 = w3 * w2;
-  w3 = -w3;
-  out[10] = w3;
-  w3 = (-2.0);
-  w3 = w3 * w0;
-  w0 = plant[7];
-  w3 = w3 * w0;
-  out[11] = w3;
-  w3 = (-1.0);
-  w1 = w1 * w5;
+  w3 = w6 / w3;
+  out[9] = w3;
+  w3 = plant[7];
+  w3 = w6 * w3;
+  w7 = plant[6];
+  w1 = w1 * w7;
   w1 = w1 * w2;
   w3 = w3 / w1;
-  out[12] = w3;
-  w3 = 1.0 / w5;
-  out[13] = w3;
-  w0 = w0 / w5;
-  w0 = -w0;
-  out[14] = w0;
+  out[10] = w3;
+  w8 = w8 * w7;
+  w8 = w8 * w2;
+  w8 = w8 / w0;
+  out[11] = w8;
+  w7 = 1.0 / w7;
+  out[12] = w7;
   w6 = w6 / w1;
-  out[15] = w6;
+  out[13] = w6;
 }
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_sliding_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w5;
   double w6;
+  double w40;
   int status;
-  w5 = x[0];
-  w6 = sin(w5);
-  out[4] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = x[0];
+  w40 = sin(w6);
+  out[4] = w40;
+  double w2;
+  double w69;
+  double w70;
+  double w71;
+  double w75;
+  double w76;
+  double w77;
+  w2 = x[2];
+  w69 = 1e-06;
+  w70 = fabs(w40);
+  w71 = (w69 > w70) ? w69 : w70;
+  w75 = q[13];
+  w76 = w75 * w2;
+  w77 = w76 / w71;
+  out[5] = w77;
+  if (!(fabs(w77) >= MAGLEV_P_MIN)) {
+    status = MAGLEV_ERR_LOW_GAIN;
   } else {
-    double w2;
+    double w0;
+    double w1;
+    double w3;
+    double w4;
+    double w5;
     double w7;
-    double w71;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
     double w72;
     double w73;
-    w2 = x[2];
-    w7 = w6 * w6;
-    w71 = q[15];
-    w72 = w71 * w2;
-    w73 = w72 / w7;
-    out[5] = w73;
-    if (!(fabs(w73) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[13];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = q[5];
-      w20 = q[3];
-      w21 = ref[0];
-      w22 = w5 - w21;
-      w23 = w20 * w22;
-      w24 = ref[2];
-      w25 = w23 - w24;
-      w26 = q[4];
-      w27 = ref[1];
-      w28 = w0 - w27;
-      w29 = w26 * w28;
-      w30 = w25 + w29;
-      w31 = w30 + w8;
-      w32 = w31 + w11;
-      w33 = (w32 < 0.0) ? -1.0 : ((w32 > 0.0) ? 1.0 : 0.0);
-      w34 = w19 * w33;
-      w35 = w18 + w34;
-      w36 = q[6];
-      w37 = w36 * w28;
-      w38 = w35 + w37;
-      w39 = q[7];
-      w40 = w8 - w24;
-      w41 = w40 + w11;
-      w42 = w39 * w41;
-      w43 = w38 + w42;
-      w44 = q[12];
-      w45 = q[8];
-      w46 = w45 * w0;
-      w47 = q[9];
-      w48 = w47 * w3;
-      w49 = w48 * w10;
-      w50 = q[10];
-      w51 = w7 * w7;
-      w52 = w50 * w51;
-      w53 = w49 + w52;
-      w54 = w46 * w53;
-      w55 = q[11];
-      w56 = w55 * w3;
-      w57 = w56 * w6;
-      w58 = w54 + w57;
-      w59 = w44 * w58;
-      w60 = w7 * w6;
-      w61 = w59 / w60;
-      w62 = w43 + w61;
-      w63 = w17 * w62;
-      w64 = w63 / w2;
-      w65 = (w15 > w64) ? w15 : w64;
-      w66 = (w14 < w65) ? w14 : w65;
-      w67 = w13 * w66;
-      w68 = q[14];
-      w69 = w68 * w2;
-      w70 = w67 + w69;
-      out[2] = w70;
-      out[3] = w66;
-      status = MAGLEV_OK;
-    }
+    double w74;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[0];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = q[1];
+    w7 = cos(w6);
+    w8 = w5 * w7;
+    w9 = w4 + w8;
+    out[1] = w9;
+    w10 = q[7];
+    w11 = ref[3];
+    w12 = q[4];
+    w13 = q[2];
+    w14 = ref[0];
+    w15 = w6 - w14;
+    w16 = w13 * w15;
+    w17 = ref[2];
+    w18 = w16 - w17;
+    w19 = q[3];
+    w20 = ref[1];
+    w21 = w0 - w20;
+    w22 = w19 * w21;
+    w23 = w18 + w22;
+    w24 = w23 + w4;
+    w25 = w24 + w8;
+    w26 = (w25 < 0.0) ? -1.0 : ((w25 > 0.0) ? 1.0 : 0.0);
+    w27 = w12 * w26;
+    w28 = w11 + w27;
+    w29 = q[5];
+    w30 = w29 * w21;
+    w31 = w28 + w30;
+    w32 = q[6];
+    w33 = w4 - w17;
+    w34 = w33 + w8;
+    w35 = w32 * w34;
+    w36 = w31 + w35;
+    w37 = w10 * w36;
+    w38 = q[8];
+    w39 = w38 * w0;
+    w41 = w39 * w40;
+    w42 = w37 + w41;
+    w43 = w42 / w2;
+    w44 = q[12];
+    w45 = umax[0];
+    w46 = -w45;
+    w47 = w36 * w40;
+    w48 = w5 * w0;
+    w49 = w40 * w40;
+    w50 = w48 * w49;
+    w51 = w47 + w50;
+    w52 = q[9];
+    w53 = w52 * w0;
+    w54 = w53 * w3;
+    w55 = w54 * w7;
+    w56 = w51 + w55;
+    w57 = q[10];
+    w58 = w57 * w3;
+    w59 = w58 * w40;
+    w60 = w56 + w59;
+    w61 = q[11];
+    w62 = w61 / w2;
+    w63 = w60 * w62;
+    w64 = (w46 > w63) ? w46 : w63;
+    w65 = (w45 < w64) ? w45 : w64;
+    w66 = w65 - w63;
+    w67 = w44 * w66;
+    w68 = w67 * w40;
+    w72 = w71 * w71;
+    w73 = w68 / w72;
+    w74 = w43 + w73;
+    out[2] = w74;
+    out[3] = w65;
+    out[6] = w66;
+    status = MAGLEV_OK;
   }
   return status;
 }
@@ -1219,6 +1320,12 @@ static void maglev_sim_pre_linearizing(const double *plant, const double *plant_
   double w3;
   double w4;
   double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
   w0 = plant[0];
   w1 = plant[1];
   w2 = plant[2];
@@ -1234,222 +1341,258 @@ static void maglev_sim_pre_linearizing(const double *plant, const double *plant_
   w0 = w0 / w1;
   w0 = -w0;
   out[1] = w0;
-  w0 = 0.5;
-  w1 = plant_ctrl[1];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[6];
-  w0 = w0 * w2;
-  w3 = plant_ctrl[2];
-  w3 = w3 * w3;
-  w0 = w0 * w3;
-  w4 = plant_ctrl[0];
-  w0 = w0 / w4;
-  out[2] = w0;
   w0 = gains[0];
   w0 = -w0;
-  out[3] = w0;
+  out[2] = w0;
   w0 = gains[1];
   w0 = -w0;
-  out[4] = w0;
-  w0 = w1 * w3;
-  w0 = w4 / w0;
-  out[5] = w0;
-  w0 = plant_ctrl[4];
+  out[3] = w0;
+  w0 = plant_ctrl[0];
+  w1 = plant_ctrl[1];
+  w2 = plant_ctrl[2];
+  w2 = w2 * w2;
+  w3 = w1 * w2;
+  w4 = w0 / w3;
+  out[4] = w4;
+  w4 = plant_ctrl[4];
   w5 = plant_ctrl[3];
-  w0 = w0 * w5;
-  w5 = plant_ctrl[5];
-  w0 = w0 * w5;
-  w5 = w0 / w1;
-  w5 = -w5;
-  out[6] = w5;
-  w5 = gains[2];
-  w5 = -w5;
-  out[7] = w5;
-  w5 = -w2;
-  out[8] = w5;
-  w5 = w4 + w4;
-  out[9] = w5;
-  w0 = w0 * w3;
-  w0 = -w0;
-  out[10] = w0;
-  w0 = (-2.0);
-  w0 = w0 * w4;
-  w4 = plant_ctrl[7];
-  w0 = w0 * w4;
-  out[11] = w0;
-  w0 = (-1.0);
+  w6 = w4 * w5;
+  w7 = plant_ctrl[5];
+  w6 = w6 * w7;
+  w6 = w6 / w1;
+  w6 = -w6;
+  out[5] = w6;
+  w6 = gains[2];
+  w6 = -w6;
+  out[6] = w6;
+  w6 = 0.5;
+  w6 = w6 * w1;
+  w8 = plant_ctrl[6];
+  w6 = w6 * w8;
+  w6 = w6 * w2;
+  w9 = plant[6];
+  w10 = w0 * w9;
+  w11 = w6 / w10;
+  out[7] = w11;
+  w11 = (-0.5);
+  w11 = w11 * w8;
+  w11 = w11 * w4;
+  w11 = w11 * w5;
+  w11 = w11 * w7;
+  w11 = w11 * w2;
+  w11 = w11 / w10;
+  out[8] = w11;
+  w11 = w0 + w0;
+  w3 = w11 / w3;
+  out[9] = w3;
+  w3 = plant_ctrl[7];
+  w10 = w11 * w3;
+  w1 = w1 * w8;
   w1 = w1 * w2;
-  w1 = w1 * w3;
-  w0 = w0 / w1;
-  out[12] = w0;
-  w0 = plant[6];
-  w3 = 1.0 / w0;
-  out[13] = w3;
-  w3 = plant[7];
-  w3 = w3 / w0;
-  w3 = -w3;
-  out[14] = w3;
-  w5 = w5 / w1;
-  out[15] = w5;
+  w10 = w10 / w1;
+  out[10] = w10;
+  w6 = w6 / w0;
+  out[11] = w6;
+  w6 = 1.0 / w9;
+  out[12] = w6;
+  w8 = w9 - w8;
+  w6 = w8 / w9;
+  w6 = -w6;
+  out[13] = w6;
+  w6 = plant[7];
+  w6 = w6 - w3;
+  w6 = w6 / w9;
+  w6 = -w6;
+  out[14] = w6;
+  w11 = w11 / w1;
+  out[15] = w11;
+  w11 = 0.0;
+  w8 = fabs(w8);
+  w11 = (w11 < w8) ? 1.0 : 0.0;
+  w8 = 1.0;
+  w11 = (w11 > 0.5) ? w8 : 0.0;
+  out[16] = w11;
 }
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_linearizing(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w5;
   double w6;
+  double w35;
   int status;
-  w5 = x[0];
-  w6 = sin(w5);
-  out[4] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = x[0];
+  w35 = sin(w6);
+  out[4] = w35;
+  double w81;
+  w81 = q[16];
+  out[7] = w81;
+  double w2;
+  double w69;
+  double w70;
+  double w71;
+  double w78;
+  double w79;
+  double w80;
+  w2 = x[2];
+  w69 = 1e-06;
+  w70 = fabs(w35);
+  w71 = (w69 > w70) ? w69 : w70;
+  w78 = q[15];
+  w79 = w78 * w2;
+  w80 = w79 / w71;
+  out[5] = w80;
+  if (!(fabs(w80) >= MAGLEV_P_MIN)) {
+    status = MAGLEV_ERR_LOW_GAIN;
   } else {
-    double w2;
+    double w0;
+    double w1;
+    double w3;
+    double w4;
+    double w5;
     double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
     double w67;
     double w68;
-    double w69;
-    w2 = x[2];
-    w7 = w6 * w6;
-    w67 = q[15];
-    w68 = w67 * w2;
-    w69 = w68 / w7;
-    out[5] = w69;
-    if (!(fabs(w69) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[13];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = q[3];
-      w20 = ref[0];
-      w21 = w5 - w20;
-      w22 = w19 * w21;
-      w23 = w18 + w22;
-      w24 = q[4];
-      w25 = ref[1];
-      w26 = w0 - w25;
-      w27 = w24 * w26;
-      w28 = w23 + w27;
-      w29 = q[7];
-      w30 = q[5];
-      w31 = w30 * w3;
-      w32 = w31 / w7;
-      w33 = ref[2];
-      w34 = w32 - w33;
-      w35 = q[6];
-      w36 = w35 * w10;
-      w37 = w34 + w36;
-      w38 = w29 * w37;
-      w39 = w28 + w38;
-      w40 = q[12];
-      w41 = q[8];
-      w42 = w41 * w0;
-      w43 = q[9];
-      w44 = w43 * w3;
-      w45 = w44 * w10;
-      w46 = q[10];
-      w47 = w7 * w7;
-      w48 = w46 * w47;
-      w49 = w45 + w48;
-      w50 = w42 * w49;
-      w51 = q[11];
-      w52 = w51 * w3;
-      w53 = w52 * w6;
-      w54 = w50 + w53;
-      w55 = w40 * w54;
-      w56 = w7 * w6;
-      w57 = w55 / w56;
-      w58 = w39 + w57;
-      w59 = w17 * w58;
-      w60 = w59 / w2;
-      w61 = (w15 > w60) ? w15 : w60;
-      w62 = (w14 < w61) ? w14 : w61;
-      w63 = w13 * w62;
-      w64 = q[14];
-      w65 = w64 * w2;
-      w66 = w63 + w65;
-      out[2] = w66;
-      out[3] = w62;
-      status = MAGLEV_OK;
-    }
+    double w72;
+    double w73;
+    double w74;
+    double w75;
+    double w76;
+    double w77;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[0];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = q[1];
+    w7 = cos(w6);
+    w8 = w5 * w7;
+    w9 = w4 + w8;
+    out[1] = w9;
+    w10 = q[7];
+    w11 = ref[3];
+    w12 = q[2];
+    w13 = ref[0];
+    w14 = w6 - w13;
+    w15 = w12 * w14;
+    w16 = w11 + w15;
+    w17 = q[3];
+    w18 = ref[1];
+    w19 = w0 - w18;
+    w20 = w17 * w19;
+    w21 = w16 + w20;
+    w22 = q[6];
+    w23 = q[4];
+    w24 = w23 * w3;
+    w25 = ref[2];
+    w26 = w24 - w25;
+    w27 = q[5];
+    w28 = w27 * w7;
+    w29 = w26 + w28;
+    w30 = w22 * w29;
+    w31 = w21 + w30;
+    w32 = w10 * w31;
+    w33 = q[8];
+    w34 = w33 * w0;
+    w36 = w34 * w35;
+    w37 = w32 + w36;
+    w38 = w37 / w2;
+    w39 = q[12];
+    w40 = umax[0];
+    w41 = -w40;
+    w42 = w31 * w35;
+    w43 = w27 * w0;
+    w44 = w35 * w35;
+    w45 = w43 * w44;
+    w46 = w42 + w45;
+    w47 = q[9];
+    w48 = w47 * w0;
+    w49 = w48 * w3;
+    w50 = w49 * w7;
+    w51 = w46 + w50;
+    w52 = q[10];
+    w53 = w52 * w3;
+    w54 = w53 * w35;
+    w55 = w51 + w54;
+    w56 = q[11];
+    w57 = w56 / w2;
+    w58 = w55 * w57;
+    w59 = (w41 > w58) ? w41 : w58;
+    w60 = (w40 < w59) ? w40 : w59;
+    w61 = w60 - w58;
+    w62 = w39 * w61;
+    w63 = q[13];
+    w64 = w63 * w0;
+    w65 = w64 * w2;
+    w66 = w65 * w7;
+    w67 = w62 + w66;
+    w68 = w67 * w35;
+    w72 = w71 * w71;
+    w73 = w68 / w72;
+    w74 = w38 + w73;
+    w75 = q[14];
+    w76 = w75 * w2;
+    w77 = w74 + w76;
+    out[2] = w77;
+    out[3] = w60;
+    out[6] = w61;
+    status = MAGLEV_OK;
   }
   return status;
 }
@@ -1463,210 +1606,217 @@ static void maglev_sim_pre_linearizing_nom(const double *plant, const double *ga
   double w3;
   double w4;
   double w5;
+  double w6;
+  double w7;
+  double w8;
   w0 = plant[0];
   w1 = plant[1];
   w2 = plant[2];
   w2 = w2 * w2;
   w3 = w1 * w2;
-  w3 = w0 / w3;
-  out[0] = w3;
-  w3 = plant[4];
-  w4 = plant[3];
-  w3 = w3 * w4;
-  w4 = plant[5];
-  w3 = w3 * w4;
-  w4 = w3 / w1;
-  w4 = -w4;
-  out[1] = w4;
-  w4 = 0.5;
-  w4 = w4 * w1;
-  w5 = plant[6];
-  w4 = w4 * w5;
-  w4 = w4 * w2;
-  w4 = w4 / w0;
-  out[2] = w4;
-  w4 = gains[0];
-  w4 = -w4;
-  out[3] = w4;
-  w4 = gains[1];
-  w4 = -w4;
-  out[4] = w4;
-  w4 = gains[2];
-  w4 = -w4;
-  out[5] = w4;
-  w4 = -w5;
-  out[6] = w4;
-  w4 = w0 + w0;
-  out[7] = w4;
-  w3 = w3 * w2;
-  w3 = -w3;
-  out[8] = w3;
-  w3 = (-2.0);
-  w3 = w3 * w0;
-  w0 = plant[7];
-  w3 = w3 * w0;
-  out[9] = w3;
-  w3 = (-1.0);
-  w1 = w1 * w5;
+  w4 = w0 / w3;
+  out[0] = w4;
+  w4 = plant[4];
+  w5 = plant[3];
+  w6 = w4 * w5;
+  w7 = plant[5];
+  w6 = w6 * w7;
+  w6 = w6 / w1;
+  w6 = -w6;
+  out[1] = w6;
+  w6 = gains[0];
+  w6 = -w6;
+  out[2] = w6;
+  w6 = gains[1];
+  w6 = -w6;
+  out[3] = w6;
+  w6 = gains[2];
+  w6 = -w6;
+  out[4] = w6;
+  w6 = 0.5;
+  w6 = w6 * w1;
+  w8 = w6 * w2;
+  w8 = w8 / w0;
+  out[5] = w8;
+  w8 = (-0.5);
+  w8 = w8 * w4;
+  w8 = w8 * w5;
+  w8 = w8 * w7;
+  w8 = w8 * w2;
+  w8 = w8 / w0;
+  out[6] = w8;
+  w8 = w0 + w0;
+  w3 = w8 / w3;
+  out[7] = w3;
+  w3 = plant[7];
+  w3 = w8 * w3;
+  w7 = plant[6];
+  w1 = w1 * w7;
   w1 = w1 * w2;
   w3 = w3 / w1;
-  out[10] = w3;
-  w3 = 1.0 / w5;
-  out[11] = w3;
-  w0 = w0 / w5;
-  w0 = -w0;
-  out[12] = w0;
-  w4 = w4 / w1;
-  out[13] = w4;
+  out[8] = w3;
+  w6 = w6 * w7;
+  w6 = w6 * w2;
+  w6 = w6 / w0;
+  out[9] = w6;
+  w7 = 1.0 / w7;
+  out[10] = w7;
+  w8 = w8 / w1;
+  out[11] = w8;
 }
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_linearizing_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w5;
   double w6;
+  double w31;
   int status;
-  w5 = x[0];
-  w6 = sin(w5);
-  out[4] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = x[0];
+  w31 = sin(w6);
+  out[4] = w31;
+  double w2;
+  double w60;
+  double w61;
+  double w62;
+  double w66;
+  double w67;
+  double w68;
+  w2 = x[2];
+  w60 = 1e-06;
+  w61 = fabs(w31);
+  w62 = (w60 > w61) ? w60 : w61;
+  w66 = q[11];
+  w67 = w66 * w2;
+  w68 = w67 / w62;
+  out[5] = w68;
+  if (!(fabs(w68) >= MAGLEV_P_MIN)) {
+    status = MAGLEV_ERR_LOW_GAIN;
   } else {
-    double w2;
+    double w0;
+    double w1;
+    double w3;
+    double w4;
+    double w5;
     double w7;
-    double w62;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
     double w63;
     double w64;
-    w2 = x[2];
-    w7 = w6 * w6;
-    w62 = q[13];
-    w63 = w62 * w2;
-    w64 = w63 / w7;
-    out[5] = w64;
-    if (!(fabs(w64) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[11];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = q[3];
-      w20 = ref[0];
-      w21 = w5 - w20;
-      w22 = w19 * w21;
-      w23 = w18 + w22;
-      w24 = q[4];
-      w25 = ref[1];
-      w26 = w0 - w25;
-      w27 = w24 * w26;
-      w28 = w23 + w27;
-      w29 = q[5];
-      w30 = ref[2];
-      w31 = w8 - w30;
-      w32 = w31 + w11;
-      w33 = w29 * w32;
-      w34 = w28 + w33;
-      w35 = q[10];
-      w36 = q[6];
-      w37 = w36 * w0;
-      w38 = q[7];
-      w39 = w38 * w3;
-      w40 = w39 * w10;
-      w41 = q[8];
-      w42 = w7 * w7;
-      w43 = w41 * w42;
-      w44 = w40 + w43;
-      w45 = w37 * w44;
-      w46 = q[9];
-      w47 = w46 * w3;
-      w48 = w47 * w6;
-      w49 = w45 + w48;
-      w50 = w35 * w49;
-      w51 = w7 * w6;
-      w52 = w50 / w51;
-      w53 = w34 + w52;
-      w54 = w17 * w53;
-      w55 = w54 / w2;
-      w56 = (w15 > w55) ? w15 : w55;
-      w57 = (w14 < w56) ? w14 : w56;
-      w58 = w13 * w57;
-      w59 = q[12];
-      w60 = w59 * w2;
-      w61 = w58 + w60;
-      out[2] = w61;
-      out[3] = w57;
-      status = MAGLEV_OK;
-    }
+    double w65;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[0];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = q[1];
+    w7 = cos(w6);
+    w8 = w5 * w7;
+    w9 = w4 + w8;
+    out[1] = w9;
+    w10 = q[5];
+    w11 = ref[3];
+    w12 = q[2];
+    w13 = ref[0];
+    w14 = w6 - w13;
+    w15 = w12 * w14;
+    w16 = w11 + w15;
+    w17 = q[3];
+    w18 = ref[1];
+    w19 = w0 - w18;
+    w20 = w17 * w19;
+    w21 = w16 + w20;
+    w22 = q[4];
+    w23 = ref[2];
+    w24 = w4 - w23;
+    w25 = w24 + w8;
+    w26 = w22 * w25;
+    w27 = w21 + w26;
+    w28 = w10 * w27;
+    w29 = q[6];
+    w30 = w29 * w0;
+    w32 = w30 * w31;
+    w33 = w28 + w32;
+    w34 = w33 / w2;
+    w35 = q[10];
+    w36 = umax[0];
+    w37 = -w36;
+    w38 = w27 * w31;
+    w39 = w5 * w0;
+    w40 = w31 * w31;
+    w41 = w39 * w40;
+    w42 = w38 + w41;
+    w43 = q[7];
+    w44 = w43 * w0;
+    w45 = w44 * w3;
+    w46 = w45 * w7;
+    w47 = w42 + w46;
+    w48 = q[8];
+    w49 = w48 * w3;
+    w50 = w49 * w31;
+    w51 = w47 + w50;
+    w52 = q[9];
+    w53 = w52 / w2;
+    w54 = w51 * w53;
+    w55 = (w37 > w54) ? w37 : w54;
+    w56 = (w36 < w55) ? w36 : w55;
+    w57 = w56 - w54;
+    w58 = w35 * w57;
+    w59 = w58 * w31;
+    w63 = w62 * w62;
+    w64 = w59 / w63;
+    w65 = w34 + w64;
+    out[2] = w65;
+    out[3] = w56;
+    out[6] = w57;
+    status = MAGLEV_OK;
   }
   return status;
 }
@@ -1758,179 +1908,199 @@ static void maglev_sim_pre_lqr(const double *plant, const double *plant_ctrl, co
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_lqr(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w5;
   double w6;
+  double w23;
   int status;
-  w5 = x[0];
-  w6 = sin(w5);
-  out[4] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = x[0];
+  w23 = sin(w6);
+  out[4] = w23;
+  double w89;
+  w89 = 1.0;
+  out[7] = w89;
+  double w2;
+  double w80;
+  double w81;
+  double w82;
+  double w85;
+  double w86;
+  double w87;
+  w2 = x[2];
+  w80 = 1e-06;
+  w81 = fabs(w23);
+  w82 = (w80 > w81) ? w80 : w81;
+  w85 = q[16];
+  w86 = w85 * w2;
+  w87 = w86 / w82;
+  out[5] = w87;
+  if (!(fabs(w87) >= MAGLEV_P_MIN)) {
+    status = MAGLEV_ERR_LOW_GAIN;
   } else {
-    double w2;
+    double w0;
+    double w1;
+    double w3;
+    double w4;
+    double w5;
     double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
+    double w69;
+    double w70;
+    double w71;
+    double w72;
+    double w73;
+    double w74;
+    double w75;
     double w76;
     double w77;
     double w78;
-    w2 = x[2];
-    w7 = w6 * w6;
-    w76 = q[16];
-    w77 = w76 * w2;
-    w78 = w77 / w7;
-    out[5] = w78;
-    if (!(fabs(w78) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[14];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = ref[0];
-      w18 = w5 - w17;
-      w19 = w16 * w18;
-      w20 = q[3];
-      w21 = ref[1];
-      w22 = w0 - w21;
-      w23 = w20 * w22;
-      w24 = w19 + w23;
-      w25 = q[7];
-      w26 = q[6];
-      w27 = q[4];
-      w28 = ref[2];
-      w29 = w27 * w28;
-      w30 = q[5];
-      w31 = cos(w17);
-      w32 = w30 * w31;
-      w33 = w29 + w32;
-      w34 = sqrt(w33);
-      w35 = w26 * w34;
-      w36 = sin(w17);
-      w37 = fabs(w36);
-      w38 = w35 * w37;
-      w39 = w2 + w38;
-      w40 = w25 * w39;
-      w41 = w24 + w40;
-      w42 = q[8];
-      w43 = w42 / w34;
-      w44 = w36 * w36;
-      w45 = w43 * w44;
-      w46 = ref[3];
-      w47 = q[13];
-      w48 = q[9];
-      w49 = w48 * w21;
-      w50 = q[10];
-      w51 = w50 * w44;
-      w52 = w51 * w33;
-      w53 = w52 * w31;
-      w54 = q[11];
-      w55 = w44 * w44;
-      w56 = w54 * w55;
-      w57 = w53 + w56;
-      w58 = w49 * w57;
-      w59 = q[12];
-      w60 = w44 * w36;
-      w61 = w59 * w60;
-      w62 = w61 * w33;
-      w63 = w58 + w62;
-      w64 = w47 * w63;
-      w65 = w64 / w60;
-      w66 = w46 + w65;
-      w67 = w45 * w66;
-      w68 = w67 / w37;
-      w69 = w41 + w68;
-      w70 = (w15 > w69) ? w15 : w69;
-      w71 = (w14 < w70) ? w14 : w70;
-      w72 = w13 * w71;
-      w73 = q[15];
-      w74 = w73 * w2;
-      w75 = w72 + w74;
-      out[2] = w75;
-      out[3] = w71;
-      status = MAGLEV_OK;
-    }
+    double w79;
+    double w83;
+    double w84;
+    double w88;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[0];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = q[1];
+    w7 = cos(w6);
+    w8 = w5 * w7;
+    w9 = w4 + w8;
+    out[1] = w9;
+    w10 = q[14];
+    w11 = umax[0];
+    w12 = -w11;
+    w13 = q[2];
+    w14 = ref[0];
+    w15 = w6 - w14;
+    w16 = w13 * w15;
+    w17 = q[3];
+    w18 = ref[1];
+    w19 = w0 - w18;
+    w20 = w17 * w19;
+    w21 = w16 + w20;
+    w22 = q[7];
+    w24 = w2 * w23;
+    w25 = q[6];
+    w26 = q[4];
+    w27 = ref[2];
+    w28 = w26 * w27;
+    w29 = q[5];
+    w30 = cos(w14);
+    w31 = w29 * w30;
+    w32 = w28 + w31;
+    w33 = sqrt(w32);
+    w34 = w25 * w33;
+    w35 = sin(w14);
+    w36 = fabs(w35);
+    w37 = w34 * w36;
+    w38 = w24 + w37;
+    w39 = w22 * w38;
+    w40 = w21 + w39;
+    w41 = q[8];
+    w42 = w41 / w33;
+    w43 = w35 * w35;
+    w44 = w42 * w43;
+    w45 = ref[3];
+    w46 = q[13];
+    w47 = q[9];
+    w48 = w47 * w18;
+    w49 = q[10];
+    w50 = w49 * w43;
+    w51 = w50 * w32;
+    w52 = w51 * w30;
+    w53 = q[11];
+    w54 = w43 * w43;
+    w55 = w53 * w54;
+    w56 = w52 + w55;
+    w57 = w48 * w56;
+    w58 = q[12];
+    w59 = w43 * w35;
+    w60 = w58 * w59;
+    w61 = w60 * w32;
+    w62 = w57 + w61;
+    w63 = w46 * w62;
+    w64 = w63 / w59;
+    w65 = w45 + w64;
+    w66 = w44 * w65;
+    w67 = w66 / w36;
+    w68 = w40 + w67;
+    w69 = (w12 > w68) ? w12 : w68;
+    w70 = (w11 < w69) ? w11 : w69;
+    w71 = w10 * w70;
+    w72 = w0 * w2;
+    w73 = w72 * w7;
+    w74 = w71 - w73;
+    w75 = q[15];
+    w76 = w75 * w2;
+    w77 = w76 * w23;
+    w78 = w74 + w77;
+    w79 = w78 * w23;
+    w83 = w82 * w82;
+    w84 = w79 / w83;
+    out[2] = w84;
+    out[3] = w70;
+    w88 = 0.0;
+    out[6] = w88;
+    status = MAGLEV_OK;
   }
   return status;
 }
@@ -2012,179 +2182,199 @@ static void maglev_sim_pre_lqr_nom(const double *plant, const double *gains, dou
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_lqr_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w5;
   double w6;
+  double w23;
   int status;
-  w5 = x[0];
-  w6 = sin(w5);
-  out[4] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = x[0];
+  w23 = sin(w6);
+  out[4] = w23;
+  double w89;
+  w89 = 1.0;
+  out[7] = w89;
+  double w2;
+  double w80;
+  double w81;
+  double w82;
+  double w85;
+  double w86;
+  double w87;
+  w2 = x[2];
+  w80 = 1e-06;
+  w81 = fabs(w23);
+  w82 = (w80 > w81) ? w80 : w81;
+  w85 = q[16];
+  w86 = w85 * w2;
+  w87 = w86 / w82;
+  out[5] = w87;
+  if (!(fabs(w87) >= MAGLEV_P_MIN)) {
+    status = MAGLEV_ERR_LOW_GAIN;
   } else {
-    double w2;
+    double w0;
+    double w1;
+    double w3;
+    double w4;
+    double w5;
     double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
+    double w69;
+    double w70;
+    double w71;
+    double w72;
+    double w73;
+    double w74;
+    double w75;
     double w76;
     double w77;
     double w78;
-    w2 = x[2];
-    w7 = w6 * w6;
-    w76 = q[16];
-    w77 = w76 * w2;
-    w78 = w77 / w7;
-    out[5] = w78;
-    if (!(fabs(w78) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[14];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = ref[0];
-      w18 = w5 - w17;
-      w19 = w16 * w18;
-      w20 = q[3];
-      w21 = ref[1];
-      w22 = w0 - w21;
-      w23 = w20 * w22;
-      w24 = w19 + w23;
-      w25 = q[7];
-      w26 = q[6];
-      w27 = q[4];
-      w28 = ref[2];
-      w29 = w27 * w28;
-      w30 = q[5];
-      w31 = cos(w17);
-      w32 = w30 * w31;
-      w33 = w29 + w32;
-      w34 = sqrt(w33);
-      w35 = w26 * w34;
-      w36 = sin(w17);
-      w37 = fabs(w36);
-      w38 = w35 * w37;
-      w39 = w2 + w38;
-      w40 = w25 * w39;
-      w41 = w24 + w40;
-      w42 = q[8];
-      w43 = w42 / w34;
-      w44 = w36 * w36;
-      w45 = w43 * w44;
-      w46 = ref[3];
-      w47 = q[13];
-      w48 = q[9];
-      w49 = w48 * w21;
-      w50 = q[10];
-      w51 = w50 * w44;
-      w52 = w51 * w33;
-      w53 = w52 * w31;
-      w54 = q[11];
-      w55 = w44 * w44;
-      w56 = w54 * w55;
-      w57 = w53 + w56;
-      w58 = w49 * w57;
-      w59 = q[12];
-      w60 = w44 * w36;
-      w61 = w59 * w60;
-      w62 = w61 * w33;
-      w63 = w58 + w62;
-      w64 = w47 * w63;
-      w65 = w64 / w60;
-      w66 = w46 + w65;
-      w67 = w45 * w66;
-      w68 = w67 / w37;
-      w69 = w41 + w68;
-      w70 = (w15 > w69) ? w15 : w69;
-      w71 = (w14 < w70) ? w14 : w70;
-      w72 = w13 * w71;
-      w73 = q[15];
-      w74 = w73 * w2;
-      w75 = w72 + w74;
-      out[2] = w75;
-      out[3] = w71;
-      status = MAGLEV_OK;
-    }
+    double w79;
+    double w83;
+    double w84;
+    double w88;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[0];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = q[1];
+    w7 = cos(w6);
+    w8 = w5 * w7;
+    w9 = w4 + w8;
+    out[1] = w9;
+    w10 = q[14];
+    w11 = umax[0];
+    w12 = -w11;
+    w13 = q[2];
+    w14 = ref[0];
+    w15 = w6 - w14;
+    w16 = w13 * w15;
+    w17 = q[3];
+    w18 = ref[1];
+    w19 = w0 - w18;
+    w20 = w17 * w19;
+    w21 = w16 + w20;
+    w22 = q[7];
+    w24 = w2 * w23;
+    w25 = q[6];
+    w26 = q[4];
+    w27 = ref[2];
+    w28 = w26 * w27;
+    w29 = q[5];
+    w30 = cos(w14);
+    w31 = w29 * w30;
+    w32 = w28 + w31;
+    w33 = sqrt(w32);
+    w34 = w25 * w33;
+    w35 = sin(w14);
+    w36 = fabs(w35);
+    w37 = w34 * w36;
+    w38 = w24 + w37;
+    w39 = w22 * w38;
+    w40 = w21 + w39;
+    w41 = q[8];
+    w42 = w41 / w33;
+    w43 = w35 * w35;
+    w44 = w42 * w43;
+    w45 = ref[3];
+    w46 = q[13];
+    w47 = q[9];
+    w48 = w47 * w18;
+    w49 = q[10];
+    w50 = w49 * w43;
+    w51 = w50 * w32;
+    w52 = w51 * w30;
+    w53 = q[11];
+    w54 = w43 * w43;
+    w55 = w53 * w54;
+    w56 = w52 + w55;
+    w57 = w48 * w56;
+    w58 = q[12];
+    w59 = w43 * w35;
+    w60 = w58 * w59;
+    w61 = w60 * w32;
+    w62 = w57 + w61;
+    w63 = w46 * w62;
+    w64 = w63 / w59;
+    w65 = w45 + w64;
+    w66 = w44 * w65;
+    w67 = w66 / w36;
+    w68 = w40 + w67;
+    w69 = (w12 > w68) ? w12 : w68;
+    w70 = (w11 < w69) ? w11 : w69;
+    w71 = w10 * w70;
+    w72 = w0 * w2;
+    w73 = w72 * w7;
+    w74 = w71 - w73;
+    w75 = q[15];
+    w76 = w75 * w2;
+    w77 = w76 * w23;
+    w78 = w74 + w77;
+    w79 = w78 * w23;
+    w83 = w82 * w82;
+    w84 = w79 / w83;
+    out[2] = w84;
+    out[3] = w70;
+    w88 = 0.0;
+    out[6] = w88;
+    status = MAGLEV_OK;
   }
   return status;
 }
@@ -2200,6 +2390,10 @@ static void maglev_sim_pre_sliding_bl(const double *plant, const double *plant_c
   double w5;
   double w6;
   double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
   w0 = plant[0];
   w1 = plant[1];
   w2 = plant[2];
@@ -2215,255 +2409,291 @@ static void maglev_sim_pre_sliding_bl(const double *plant, const double *plant_c
   w0 = w0 / w1;
   w0 = -w0;
   out[1] = w0;
-  w0 = 0.5;
-  w1 = plant_ctrl[1];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[6];
-  w0 = w0 * w2;
-  w3 = plant_ctrl[2];
-  w3 = w3 * w3;
-  w0 = w0 * w3;
-  w4 = plant_ctrl[0];
-  w0 = w0 / w4;
-  out[2] = w0;
   w0 = gains[2];
-  out[3] = w0;
-  w5 = gains[3];
-  out[4] = w5;
-  w6 = w1 * w3;
-  w6 = w4 / w6;
-  out[5] = w6;
+  out[2] = w0;
+  w1 = gains[3];
+  out[3] = w1;
+  w2 = plant_ctrl[0];
+  w3 = plant_ctrl[1];
+  w4 = plant_ctrl[2];
+  w4 = w4 * w4;
+  w5 = w3 * w4;
+  w6 = w2 / w5;
+  out[4] = w6;
   w6 = plant_ctrl[4];
   w7 = plant_ctrl[3];
-  w6 = w6 * w7;
-  w7 = plant_ctrl[5];
-  w6 = w6 * w7;
-  w7 = w6 / w1;
-  w7 = -w7;
-  out[6] = w7;
-  w7 = gains[1];
-  w7 = 1.0 / w7;
-  out[7] = w7;
-  w7 = gains[0];
-  w7 = -w7;
-  out[8] = w7;
+  w8 = w6 * w7;
+  w9 = plant_ctrl[5];
+  w8 = w8 * w9;
+  w8 = w8 / w3;
+  w8 = -w8;
+  out[5] = w8;
+  w8 = gains[1];
+  w8 = 1.0 / w8;
+  out[6] = w8;
+  w8 = gains[0];
+  w8 = -w8;
+  out[7] = w8;
   w0 = -w0;
-  out[9] = w0;
-  w5 = -w5;
-  out[10] = w5;
-  w5 = -w2;
-  out[11] = w5;
-  w5 = w4 + w4;
-  out[12] = w5;
-  w6 = w6 * w3;
-  w6 = -w6;
-  out[13] = w6;
-  w6 = (-2.0);
-  w6 = w6 * w4;
-  w4 = plant_ctrl[7];
-  w6 = w6 * w4;
-  out[14] = w6;
-  w6 = (-1.0);
-  w1 = w1 * w2;
+  out[8] = w0;
+  w1 = -w1;
+  out[9] = w1;
+  w1 = 0.5;
   w1 = w1 * w3;
-  w6 = w6 / w1;
-  out[15] = w6;
-  w6 = plant[6];
-  w3 = 1.0 / w6;
-  out[16] = w3;
-  w3 = plant[7];
-  w3 = w3 / w6;
-  w3 = -w3;
-  out[17] = w3;
-  w5 = w5 / w1;
-  out[18] = w5;
+  w0 = plant_ctrl[6];
+  w1 = w1 * w0;
+  w1 = w1 * w4;
+  w8 = plant[6];
+  w10 = w2 * w8;
+  w11 = w1 / w10;
+  out[10] = w11;
+  w11 = (-0.5);
+  w11 = w11 * w0;
+  w11 = w11 * w6;
+  w11 = w11 * w7;
+  w11 = w11 * w9;
+  w11 = w11 * w4;
+  w11 = w11 / w10;
+  out[11] = w11;
+  w11 = w2 + w2;
+  w5 = w11 / w5;
+  out[12] = w5;
+  w5 = plant_ctrl[7];
+  w10 = w11 * w5;
+  w3 = w3 * w0;
+  w3 = w3 * w4;
+  w10 = w10 / w3;
+  out[13] = w10;
+  w1 = w1 / w2;
+  out[14] = w1;
+  w1 = 1.0 / w8;
+  out[15] = w1;
+  w0 = w8 - w0;
+  w1 = w0 / w8;
+  w1 = -w1;
+  out[16] = w1;
+  w1 = plant[7];
+  w1 = w1 - w5;
+  w1 = w1 / w8;
+  w1 = -w1;
+  out[17] = w1;
+  w11 = w11 / w3;
+  out[18] = w11;
+  w11 = 0.0;
+  w0 = fabs(w0);
+  w11 = (w11 < w0) ? 1.0 : 0.0;
+  w0 = 1.0;
+  w11 = (w11 > 0.5) ? w0 : 0.0;
+  out[19] = w11;
 }
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_sliding_bl(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w5;
   double w6;
+  double w49;
   int status;
-  w5 = x[0];
-  w6 = sin(w5);
-  out[4] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = x[0];
+  w49 = sin(w6);
+  out[4] = w49;
+  double w95;
+  w95 = q[19];
+  out[7] = w95;
+  double w2;
+  double w83;
+  double w84;
+  double w85;
+  double w92;
+  double w93;
+  double w94;
+  w2 = x[2];
+  w83 = 1e-06;
+  w84 = fabs(w49);
+  w85 = (w83 > w84) ? w83 : w84;
+  w92 = q[18];
+  w93 = w92 * w2;
+  w94 = w93 / w85;
+  out[5] = w94;
+  if (!(fabs(w94) >= MAGLEV_P_MIN)) {
+    status = MAGLEV_ERR_LOW_GAIN;
   } else {
-    double w2;
+    double w0;
+    double w1;
+    double w3;
+    double w4;
+    double w5;
     double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
+    double w69;
+    double w70;
+    double w71;
+    double w72;
+    double w73;
+    double w74;
+    double w75;
+    double w76;
+    double w77;
+    double w78;
+    double w79;
+    double w80;
     double w81;
     double w82;
-    double w83;
-    w2 = x[2];
-    w7 = w6 * w6;
-    w81 = q[18];
-    w82 = w81 * w2;
-    w83 = w82 / w7;
-    out[5] = w83;
-    if (!(fabs(w83) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      double w76;
-      double w77;
-      double w78;
-      double w79;
-      double w80;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[16];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = q[8];
-      w20 = 1.0;
-      w21 = (-1.0);
-      w22 = q[7];
-      w23 = q[3];
-      w24 = ref[0];
-      w25 = w5 - w24;
-      w26 = w23 * w25;
-      w27 = ref[2];
-      w28 = w26 - w27;
-      w29 = q[4];
-      w30 = ref[1];
-      w31 = w0 - w30;
-      w32 = w29 * w31;
-      w33 = w28 + w32;
-      w34 = q[5];
-      w35 = w34 * w3;
-      w36 = w35 / w7;
-      w37 = w33 + w36;
-      w38 = q[6];
-      w39 = w38 * w10;
-      w40 = w37 + w39;
-      w41 = w22 * w40;
-      w42 = (w21 > w41) ? w21 : w41;
-      w43 = (w20 < w42) ? w20 : w42;
-      w44 = w19 * w43;
-      w45 = w18 + w44;
-      w46 = q[9];
-      w47 = w46 * w31;
-      w48 = w45 + w47;
-      w49 = q[10];
-      w50 = w36 - w27;
-      w51 = w50 + w39;
-      w52 = w49 * w51;
-      w53 = w48 + w52;
-      w54 = q[15];
-      w55 = q[11];
-      w56 = w55 * w0;
-      w57 = q[12];
-      w58 = w57 * w3;
-      w59 = w58 * w10;
-      w60 = q[13];
-      w61 = w7 * w7;
-      w62 = w60 * w61;
-      w63 = w59 + w62;
-      w64 = w56 * w63;
-      w65 = q[14];
-      w66 = w65 * w3;
-      w67 = w66 * w6;
-      w68 = w64 + w67;
-      w69 = w54 * w68;
-      w70 = w7 * w6;
-      w71 = w69 / w70;
-      w72 = w53 + w71;
-      w73 = w17 * w72;
-      w74 = w73 / w2;
-      w75 = (w15 > w74) ? w15 : w74;
-      w76 = (w14 < w75) ? w14 : w75;
-      w77 = w13 * w76;
-      w78 = q[17];
-      w79 = w78 * w2;
-      w80 = w77 + w79;
-      out[2] = w80;
-      out[3] = w76;
-      status = MAGLEV_OK;
-    }
+    double w86;
+    double w87;
+    double w88;
+    double w89;
+    double w90;
+    double w91;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[0];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = q[1];
+    w7 = cos(w6);
+    w8 = w5 * w7;
+    w9 = w4 + w8;
+    out[1] = w9;
+    w10 = q[10];
+    w11 = ref[3];
+    w12 = q[7];
+    w13 = 1.0;
+    w14 = (-1.0);
+    w15 = q[6];
+    w16 = q[2];
+    w17 = ref[0];
+    w18 = w6 - w17;
+    w19 = w16 * w18;
+    w20 = ref[2];
+    w21 = w19 - w20;
+    w22 = q[3];
+    w23 = ref[1];
+    w24 = w0 - w23;
+    w25 = w22 * w24;
+    w26 = w21 + w25;
+    w27 = q[4];
+    w28 = w27 * w3;
+    w29 = w26 + w28;
+    w30 = q[5];
+    w31 = w30 * w7;
+    w32 = w29 + w31;
+    w33 = w15 * w32;
+    w34 = (w14 > w33) ? w14 : w33;
+    w35 = (w13 < w34) ? w13 : w34;
+    w36 = w12 * w35;
+    w37 = w11 + w36;
+    w38 = q[8];
+    w39 = w38 * w24;
+    w40 = w37 + w39;
+    w41 = q[9];
+    w42 = w28 - w20;
+    w43 = w42 + w31;
+    w44 = w41 * w43;
+    w45 = w40 + w44;
+    w46 = w10 * w45;
+    w47 = q[11];
+    w48 = w47 * w0;
+    w50 = w48 * w49;
+    w51 = w46 + w50;
+    w52 = w51 / w2;
+    w53 = q[15];
+    w54 = umax[0];
+    w55 = -w54;
+    w56 = w45 * w49;
+    w57 = w30 * w0;
+    w58 = w49 * w49;
+    w59 = w57 * w58;
+    w60 = w56 + w59;
+    w61 = q[12];
+    w62 = w61 * w0;
+    w63 = w62 * w3;
+    w64 = w63 * w7;
+    w65 = w60 + w64;
+    w66 = q[13];
+    w67 = w66 * w3;
+    w68 = w67 * w49;
+    w69 = w65 + w68;
+    w70 = q[14];
+    w71 = w70 / w2;
+    w72 = w69 * w71;
+    w73 = (w55 > w72) ? w55 : w72;
+    w74 = (w54 < w73) ? w54 : w73;
+    w75 = w74 - w72;
+    w76 = w53 * w75;
+    w77 = q[16];
+    w78 = w77 * w0;
+    w79 = w78 * w2;
+    w80 = w79 * w7;
+    w81 = w76 + w80;
+    w82 = w81 * w49;
+    w86 = w85 * w85;
+    w87 = w82 / w86;
+    w88 = w52 + w87;
+    w89 = q[17];
+    w90 = w89 * w2;
+    w91 = w88 + w90;
+    out[2] = w91;
+    out[3] = w74;
+    out[6] = w75;
+    status = MAGLEV_OK;
   }
   return status;
 }
@@ -2479,243 +2709,249 @@ static void maglev_sim_pre_sliding_bl_nom(const double *plant, const double *gai
   double w5;
   double w6;
   double w7;
+  double w8;
+  double w9;
   w0 = plant[0];
   w1 = plant[1];
   w2 = plant[2];
   w2 = w2 * w2;
   w3 = w1 * w2;
-  w3 = w0 / w3;
-  out[0] = w3;
-  w3 = plant[4];
-  w4 = plant[3];
-  w3 = w3 * w4;
-  w4 = plant[5];
-  w3 = w3 * w4;
-  w4 = w3 / w1;
-  w4 = -w4;
-  out[1] = w4;
-  w4 = 0.5;
-  w4 = w4 * w1;
-  w5 = plant[6];
-  w4 = w4 * w5;
-  w4 = w4 * w2;
-  w4 = w4 / w0;
-  out[2] = w4;
-  w4 = gains[2];
-  out[3] = w4;
-  w6 = gains[3];
-  out[4] = w6;
-  w7 = gains[1];
-  w7 = 1.0 / w7;
-  out[5] = w7;
-  w7 = gains[0];
-  w7 = -w7;
-  out[6] = w7;
-  w4 = -w4;
-  out[7] = w4;
+  w4 = w0 / w3;
+  out[0] = w4;
+  w4 = plant[4];
+  w5 = plant[3];
+  w6 = w4 * w5;
+  w7 = plant[5];
+  w6 = w6 * w7;
+  w6 = w6 / w1;
   w6 = -w6;
+  out[1] = w6;
+  w6 = gains[2];
+  out[2] = w6;
+  w8 = gains[3];
+  out[3] = w8;
+  w9 = gains[1];
+  w9 = 1.0 / w9;
+  out[4] = w9;
+  w9 = gains[0];
+  w9 = -w9;
+  out[5] = w9;
+  w6 = -w6;
+  out[6] = w6;
+  w8 = -w8;
+  out[7] = w8;
+  w8 = 0.5;
+  w8 = w8 * w1;
+  w6 = w8 * w2;
+  w6 = w6 / w0;
   out[8] = w6;
-  w6 = -w5;
+  w6 = (-0.5);
+  w6 = w6 * w4;
+  w6 = w6 * w5;
+  w6 = w6 * w7;
+  w6 = w6 * w2;
+  w6 = w6 / w0;
   out[9] = w6;
   w6 = w0 + w0;
-  out[10] = w6;
-  w3 = w3 * w2;
-  w3 = -w3;
-  out[11] = w3;
-  w3 = (-2.0);
-  w3 = w3 * w0;
-  w0 = plant[7];
-  w3 = w3 * w0;
-  out[12] = w3;
-  w3 = (-1.0);
-  w1 = w1 * w5;
+  w3 = w6 / w3;
+  out[10] = w3;
+  w3 = plant[7];
+  w3 = w6 * w3;
+  w7 = plant[6];
+  w1 = w1 * w7;
   w1 = w1 * w2;
   w3 = w3 / w1;
-  out[13] = w3;
-  w3 = 1.0 / w5;
-  out[14] = w3;
-  w0 = w0 / w5;
-  w0 = -w0;
-  out[15] = w0;
+  out[11] = w3;
+  w8 = w8 * w7;
+  w8 = w8 * w2;
+  w8 = w8 / w0;
+  out[12] = w8;
+  w7 = 1.0 / w7;
+  out[13] = w7;
   w6 = w6 / w1;
-  out[16] = w6;
+  out[14] = w6;
 }
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_sliding_bl_nom(const double *x, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w5;
   double w6;
+  double w45;
   int status;
-  w5 = x[0];
-  w6 = sin(w5);
-  out[4] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = x[0];
+  w45 = sin(w6);
+  out[4] = w45;
+  double w2;
+  double w74;
+  double w75;
+  double w76;
+  double w80;
+  double w81;
+  double w82;
+  w2 = x[2];
+  w74 = 1e-06;
+  w75 = fabs(w45);
+  w76 = (w74 > w75) ? w74 : w75;
+  w80 = q[14];
+  w81 = w80 * w2;
+  w82 = w81 / w76;
+  out[5] = w82;
+  if (!(fabs(w82) >= MAGLEV_P_MIN)) {
+    status = MAGLEV_ERR_LOW_GAIN;
   } else {
-    double w2;
+    double w0;
+    double w1;
+    double w3;
+    double w4;
+    double w5;
     double w7;
-    double w76;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
+    double w69;
+    double w70;
+    double w71;
+    double w72;
+    double w73;
     double w77;
     double w78;
-    w2 = x[2];
-    w7 = w6 * w6;
-    w76 = q[16];
-    w77 = w76 * w2;
-    w78 = w77 / w7;
-    out[5] = w78;
-    if (!(fabs(w78) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      w0 = x[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[14];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = q[6];
-      w20 = 1.0;
-      w21 = (-1.0);
-      w22 = q[5];
-      w23 = q[3];
-      w24 = ref[0];
-      w25 = w5 - w24;
-      w26 = w23 * w25;
-      w27 = ref[2];
-      w28 = w26 - w27;
-      w29 = q[4];
-      w30 = ref[1];
-      w31 = w0 - w30;
-      w32 = w29 * w31;
-      w33 = w28 + w32;
-      w34 = w33 + w8;
-      w35 = w34 + w11;
-      w36 = w22 * w35;
-      w37 = (w21 > w36) ? w21 : w36;
-      w38 = (w20 < w37) ? w20 : w37;
-      w39 = w19 * w38;
-      w40 = w18 + w39;
-      w41 = q[7];
-      w42 = w41 * w31;
-      w43 = w40 + w42;
-      w44 = q[8];
-      w45 = w8 - w27;
-      w46 = w45 + w11;
-      w47 = w44 * w46;
-      w48 = w43 + w47;
-      w49 = q[13];
-      w50 = q[9];
-      w51 = w50 * w0;
-      w52 = q[10];
-      w53 = w52 * w3;
-      w54 = w53 * w10;
-      w55 = q[11];
-      w56 = w7 * w7;
-      w57 = w55 * w56;
-      w58 = w54 + w57;
-      w59 = w51 * w58;
-      w60 = q[12];
-      w61 = w60 * w3;
-      w62 = w61 * w6;
-      w63 = w59 + w62;
-      w64 = w49 * w63;
-      w65 = w7 * w6;
-      w66 = w64 / w65;
-      w67 = w48 + w66;
-      w68 = w17 * w67;
-      w69 = w68 / w2;
-      w70 = (w15 > w69) ? w15 : w69;
-      w71 = (w14 < w70) ? w14 : w70;
-      w72 = w13 * w71;
-      w73 = q[15];
-      w74 = w73 * w2;
-      w75 = w72 + w74;
-      out[2] = w75;
-      out[3] = w71;
-      status = MAGLEV_OK;
-    }
+    double w79;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[0];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = q[1];
+    w7 = cos(w6);
+    w8 = w5 * w7;
+    w9 = w4 + w8;
+    out[1] = w9;
+    w10 = q[8];
+    w11 = ref[3];
+    w12 = q[5];
+    w13 = 1.0;
+    w14 = (-1.0);
+    w15 = q[4];
+    w16 = q[2];
+    w17 = ref[0];
+    w18 = w6 - w17;
+    w19 = w16 * w18;
+    w20 = ref[2];
+    w21 = w19 - w20;
+    w22 = q[3];
+    w23 = ref[1];
+    w24 = w0 - w23;
+    w25 = w22 * w24;
+    w26 = w21 + w25;
+    w27 = w26 + w4;
+    w28 = w27 + w8;
+    w29 = w15 * w28;
+    w30 = (w14 > w29) ? w14 : w29;
+    w31 = (w13 < w30) ? w13 : w30;
+    w32 = w12 * w31;
+    w33 = w11 + w32;
+    w34 = q[6];
+    w35 = w34 * w24;
+    w36 = w33 + w35;
+    w37 = q[7];
+    w38 = w4 - w20;
+    w39 = w38 + w8;
+    w40 = w37 * w39;
+    w41 = w36 + w40;
+    w42 = w10 * w41;
+    w43 = q[9];
+    w44 = w43 * w0;
+    w46 = w44 * w45;
+    w47 = w42 + w46;
+    w48 = w47 / w2;
+    w49 = q[13];
+    w50 = umax[0];
+    w51 = -w50;
+    w52 = w41 * w45;
+    w53 = w5 * w0;
+    w54 = w45 * w45;
+    w55 = w53 * w54;
+    w56 = w52 + w55;
+    w57 = q[10];
+    w58 = w57 * w0;
+    w59 = w58 * w3;
+    w60 = w59 * w7;
+    w61 = w56 + w60;
+    w62 = q[11];
+    w63 = w62 * w3;
+    w64 = w63 * w45;
+    w65 = w61 + w64;
+    w66 = q[12];
+    w67 = w66 / w2;
+    w68 = w65 * w67;
+    w69 = (w51 > w68) ? w51 : w68;
+    w70 = (w50 < w69) ? w50 : w69;
+    w71 = w70 - w68;
+    w72 = w49 * w71;
+    w73 = w72 * w45;
+    w77 = w76 * w76;
+    w78 = w73 / w77;
+    w79 = w48 + w78;
+    out[2] = w79;
+    out[3] = w70;
+    out[6] = w71;
+    status = MAGLEV_OK;
   }
   return status;
 }
@@ -2733,6 +2969,8 @@ static void maglev_sim_pre_nested_integral(const double *plant, const double *pl
   double w7;
   double w8;
   double w9;
+  double w10;
+  double w11;
   w0 = plant[0];
   w1 = plant[1];
   w2 = plant[2];
@@ -2748,328 +2986,365 @@ static void maglev_sim_pre_nested_integral(const double *plant, const double *pl
   w0 = w0 / w1;
   w0 = -w0;
   out[1] = w0;
-  w0 = 0.5;
-  w1 = plant_ctrl[1];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[6];
-  w0 = w0 * w2;
+  w0 = gains[4];
+  w1 = 1.0 / w0;
+  out[2] = w1;
+  w1 = plant_ctrl[0];
+  w2 = plant_ctrl[1];
   w3 = plant_ctrl[2];
   w3 = w3 * w3;
-  w0 = w0 * w3;
-  w4 = plant_ctrl[0];
-  w0 = w0 / w4;
-  out[2] = w0;
-  w0 = gains[4];
-  w5 = 1.0 / w0;
+  w4 = w2 * w3;
+  w5 = w1 / w4;
   out[3] = w5;
-  w5 = w1 * w3;
-  w5 = w4 / w5;
-  out[4] = w5;
   w5 = plant_ctrl[4];
   w6 = plant_ctrl[3];
-  w5 = w5 * w6;
-  w6 = plant_ctrl[5];
-  w5 = w5 * w6;
-  w6 = w5 / w1;
-  w6 = -w6;
-  out[5] = w6;
-  w6 = w0 * w0;
-  w7 = 1.0 / w6;
-  out[6] = w7;
-  w7 = 2.0;
-  w7 = w7 / w0;
-  out[7] = w7;
-  out[8] = w0;
-  w7 = 3.0;
-  w7 = w7 / w0;
-  out[9] = w7;
-  w7 = gains[3];
-  w8 = -w7;
-  out[10] = w8;
-  out[11] = w7;
-  w7 = gains[2];
-  w8 = -w7;
-  out[12] = w8;
-  out[13] = w7;
-  w7 = gains[0];
-  w8 = 1.0 / w7;
-  out[14] = w8;
-  w8 = gains[1];
-  w9 = -w8;
-  out[15] = w9;
-  out[16] = w8;
+  w7 = w5 * w6;
+  w8 = plant_ctrl[5];
+  w7 = w7 * w8;
+  w7 = w7 / w2;
   w7 = -w7;
-  out[17] = w7;
-  w7 = (-1.0);
-  w8 = w7 / w6;
-  out[18] = w8;
-  w6 = w6 * w0;
-  out[19] = w6;
-  w6 = -w2;
-  out[20] = w6;
-  w6 = w4 + w4;
-  out[21] = w6;
-  w5 = w5 * w3;
-  w5 = -w5;
-  out[22] = w5;
-  w5 = (-2.0);
-  w5 = w5 * w4;
+  out[4] = w7;
+  w7 = w0 * w0;
+  w9 = 1.0 / w7;
+  out[5] = w9;
+  w9 = 2.0;
+  w9 = w9 / w0;
+  out[6] = w9;
+  out[7] = w0;
+  w9 = 3.0;
+  w9 = w9 / w0;
+  out[8] = w9;
+  w9 = gains[3];
+  w10 = -w9;
+  out[9] = w10;
+  out[10] = w9;
+  w9 = gains[2];
+  w10 = -w9;
+  out[11] = w10;
+  out[12] = w9;
+  w9 = gains[0];
+  w10 = 1.0 / w9;
+  out[13] = w10;
+  w10 = gains[1];
+  w11 = -w10;
+  out[14] = w11;
+  out[15] = w10;
+  w9 = -w9;
+  out[16] = w9;
+  w9 = (-1.0);
+  w9 = w9 / w7;
+  out[17] = w9;
+  w7 = w7 * w0;
+  out[18] = w7;
+  w7 = 0.5;
+  w7 = w7 * w2;
+  w0 = plant_ctrl[6];
+  w7 = w7 * w0;
+  w7 = w7 * w3;
+  w9 = plant[6];
+  w10 = w1 * w9;
+  w11 = w7 / w10;
+  out[19] = w11;
+  w11 = (-0.5);
+  w11 = w11 * w0;
+  w11 = w11 * w5;
+  w11 = w11 * w6;
+  w11 = w11 * w8;
+  w11 = w11 * w3;
+  w11 = w11 / w10;
+  out[20] = w11;
+  w11 = w1 + w1;
+  w4 = w11 / w4;
+  out[21] = w4;
   w4 = plant_ctrl[7];
-  w5 = w5 * w4;
-  out[23] = w5;
-  w1 = w1 * w2;
-  w1 = w1 * w3;
+  w10 = w11 * w4;
+  w2 = w2 * w0;
+  w2 = w2 * w3;
+  w10 = w10 / w2;
+  out[22] = w10;
   w7 = w7 / w1;
+  out[23] = w7;
+  w7 = 1.0 / w9;
   out[24] = w7;
-  w7 = plant[6];
-  w3 = 1.0 / w7;
-  out[25] = w3;
-  w3 = plant[7];
-  w3 = w3 / w7;
-  w3 = -w3;
-  out[26] = w3;
-  w6 = w6 / w1;
-  out[27] = w6;
+  w0 = w9 - w0;
+  w7 = w0 / w9;
+  w7 = -w7;
+  out[25] = w7;
+  w7 = plant[7];
+  w7 = w7 - w4;
+  w7 = w7 / w9;
+  w7 = -w7;
+  out[26] = w7;
+  w11 = w11 / w2;
+  out[27] = w11;
+  w11 = 0.0;
+  w0 = fabs(w0);
+  w11 = (w11 < w0) ? 1.0 : 0.0;
+  w0 = 1.0;
+  w11 = (w11 > 0.5) ? w0 : 0.0;
+  out[28] = w11;
 }
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_nested_integral(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w5;
   double w6;
+  double w72;
   int status;
-  w5 = xa[0];
-  w6 = sin(w5);
-  out[5] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = xa[0];
+  w72 = sin(w6);
+  out[5] = w72;
+  double w121;
+  w121 = q[28];
+  out[8] = w121;
+  double w2;
+  double w106;
+  double w107;
+  double w108;
+  double w118;
+  double w119;
+  double w120;
+  w2 = xa[2];
+  w106 = 1e-06;
+  w107 = fabs(w72);
+  w108 = (w106 > w107) ? w106 : w107;
+  w118 = q[27];
+  w119 = w118 * w2;
+  w120 = w119 / w108;
+  out[6] = w120;
+  if (!(fabs(w120) >= MAGLEV_P_MIN)) {
+    status = MAGLEV_ERR_LOW_GAIN;
   } else {
-    double w2;
+    double w0;
+    double w1;
+    double w3;
+    double w4;
+    double w5;
     double w7;
-    double w107;
-    double w108;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
+    double w69;
+    double w70;
+    double w71;
+    double w73;
+    double w74;
+    double w75;
+    double w76;
+    double w77;
+    double w78;
+    double w79;
+    double w80;
+    double w81;
+    double w82;
+    double w83;
+    double w84;
+    double w85;
+    double w86;
+    double w87;
+    double w88;
+    double w89;
+    double w90;
+    double w91;
+    double w92;
+    double w93;
+    double w94;
+    double w95;
+    double w96;
+    double w97;
+    double w98;
+    double w99;
+    double w100;
+    double w101;
+    double w102;
+    double w103;
+    double w104;
+    double w105;
     double w109;
-    w2 = xa[2];
-    w7 = w6 * w6;
-    w107 = q[27];
-    w108 = w107 * w2;
-    w109 = w108 / w7;
-    out[6] = w109;
-    if (!(fabs(w109) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      double w76;
-      double w77;
-      double w78;
-      double w79;
-      double w80;
-      double w81;
-      double w82;
-      double w83;
-      double w84;
-      double w85;
-      double w86;
-      double w87;
-      double w88;
-      double w89;
-      double w90;
-      double w91;
-      double w92;
-      double w93;
-      double w94;
-      double w95;
-      double w96;
-      double w97;
-      double w98;
-      double w99;
-      double w100;
-      double w101;
-      double w102;
-      double w103;
-      double w104;
-      double w105;
-      double w106;
-      w0 = xa[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[25];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = q[19];
-      w20 = q[17];
-      w21 = q[16];
-      w22 = q[15];
-      w23 = q[14];
-      w24 = q[3];
-      w25 = ref[1];
-      w26 = w0 - w25;
-      w27 = w24 * w26;
-      w28 = q[6];
-      w29 = q[4];
-      w30 = w29 * w3;
-      w31 = w30 / w7;
-      w32 = ref[2];
-      w33 = w31 - w32;
-      w34 = q[5];
-      w35 = w34 * w10;
-      w36 = w33 + w35;
-      w37 = w28 * w36;
-      w38 = w27 + w37;
-      w39 = q[13];
-      w40 = q[12];
-      w41 = ref[0];
-      w42 = w5 - w41;
-      w43 = w42 + w37;
-      w44 = q[7];
-      w45 = w44 * w26;
-      w46 = w43 + w45;
-      w47 = q[11];
-      w48 = q[10];
-      w49 = (-3.0);
-      w50 = w49 * w41;
-      w51 = 3.0;
-      w52 = w51 * w5;
-      w53 = w50 + w52;
-      w54 = q[8];
-      w55 = xa[3];
-      w56 = w54 * w55;
-      w57 = w53 + w56;
-      w58 = w57 + w37;
-      w59 = q[9];
-      w60 = w59 * w26;
-      w61 = w58 + w60;
-      w62 = (w48 > w61) ? w48 : w61;
-      w63 = (w47 < w62) ? w47 : w62;
-      w64 = w46 + w63;
-      w65 = (w40 > w64) ? w40 : w64;
-      w66 = (w39 < w65) ? w39 : w65;
-      w67 = w38 + w66;
-      w68 = w23 * w67;
-      w69 = (w22 > w68) ? w22 : w68;
-      w70 = (w21 < w69) ? w21 : w69;
-      w71 = w20 * w70;
-      w72 = q[18];
-      w73 = w72 * w36;
-      w74 = w71 + w73;
-      w75 = w19 * w74;
-      w76 = w18 + w75;
-      w77 = q[24];
-      w78 = q[20];
-      w79 = w78 * w0;
-      w80 = q[21];
-      w81 = w80 * w3;
-      w82 = w81 * w10;
-      w83 = q[22];
-      w84 = w7 * w7;
-      w85 = w83 * w84;
-      w86 = w82 + w85;
-      w87 = w79 * w86;
-      w88 = q[23];
-      w89 = w88 * w3;
-      w90 = w89 * w6;
-      w91 = w87 + w90;
-      w92 = w77 * w91;
-      w93 = w7 * w6;
-      w94 = w92 / w93;
-      w95 = w76 + w94;
-      w96 = w17 * w95;
-      w97 = w96 / w2;
-      w98 = (w15 > w97) ? w15 : w97;
-      w99 = (w14 < w98) ? w14 : w98;
-      w100 = w13 * w99;
-      w101 = q[26];
-      w102 = w101 * w2;
-      w103 = w100 + w102;
-      out[2] = w103;
-      w104 = fabs(w97);
-      w105 = (w104 <= w14) ? 1.0 : 0.0;
-      w106 = (w105 > 0.5) ? w42 : 0.0;
-      out[3] = w106;
-      out[4] = w99;
-      status = MAGLEV_OK;
-    }
+    double w110;
+    double w111;
+    double w112;
+    double w113;
+    double w114;
+    double w115;
+    double w116;
+    double w117;
+    w0 = xa[1];
+    out[0] = w0;
+    w1 = q[0];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = q[1];
+    w7 = cos(w6);
+    w8 = w5 * w7;
+    w9 = w4 + w8;
+    out[1] = w9;
+    w10 = q[19];
+    w11 = ref[3];
+    w12 = q[18];
+    w13 = q[16];
+    w14 = q[15];
+    w15 = q[14];
+    w16 = q[13];
+    w17 = q[2];
+    w18 = ref[1];
+    w19 = w0 - w18;
+    w20 = w17 * w19;
+    w21 = q[5];
+    w22 = q[3];
+    w23 = w22 * w3;
+    w24 = ref[2];
+    w25 = w23 - w24;
+    w26 = q[4];
+    w27 = w26 * w7;
+    w28 = w25 + w27;
+    w29 = w21 * w28;
+    w30 = w20 + w29;
+    w31 = q[12];
+    w32 = q[11];
+    w33 = ref[0];
+    w34 = w6 - w33;
+    w35 = w34 + w29;
+    w36 = q[6];
+    w37 = w36 * w19;
+    w38 = w35 + w37;
+    w39 = q[10];
+    w40 = q[9];
+    w41 = (-3.0);
+    w42 = w41 * w33;
+    w43 = 3.0;
+    w44 = w43 * w6;
+    w45 = w42 + w44;
+    w46 = q[7];
+    w47 = xa[3];
+    w48 = w46 * w47;
+    w49 = w45 + w48;
+    w50 = w49 + w29;
+    w51 = q[8];
+    w52 = w51 * w19;
+    w53 = w50 + w52;
+    w54 = (w40 > w53) ? w40 : w53;
+    w55 = (w39 < w54) ? w39 : w54;
+    w56 = w38 + w55;
+    w57 = (w32 > w56) ? w32 : w56;
+    w58 = (w31 < w57) ? w31 : w57;
+    w59 = w30 + w58;
+    w60 = w16 * w59;
+    w61 = (w15 > w60) ? w15 : w60;
+    w62 = (w14 < w61) ? w14 : w61;
+    w63 = w13 * w62;
+    w64 = q[17];
+    w65 = w64 * w28;
+    w66 = w63 + w65;
+    w67 = w12 * w66;
+    w68 = w11 + w67;
+    w69 = w10 * w68;
+    w70 = q[20];
+    w71 = w70 * w0;
+    w73 = w71 * w72;
+    w74 = w69 + w73;
+    w75 = w74 / w2;
+    w76 = q[24];
+    w77 = umax[0];
+    w78 = -w77;
+    w79 = w68 * w72;
+    w80 = w26 * w0;
+    w81 = w72 * w72;
+    w82 = w80 * w81;
+    w83 = w79 + w82;
+    w84 = q[21];
+    w85 = w84 * w0;
+    w86 = w85 * w3;
+    w87 = w86 * w7;
+    w88 = w83 + w87;
+    w89 = q[22];
+    w90 = w89 * w3;
+    w91 = w90 * w72;
+    w92 = w88 + w91;
+    w93 = q[23];
+    w94 = w93 / w2;
+    w95 = w92 * w94;
+    w96 = (w78 > w95) ? w78 : w95;
+    w97 = (w77 < w96) ? w77 : w96;
+    w98 = w97 - w95;
+    w99 = w76 * w98;
+    w100 = q[25];
+    w101 = w100 * w0;
+    w102 = w101 * w2;
+    w103 = w102 * w7;
+    w104 = w99 + w103;
+    w105 = w104 * w72;
+    w109 = w108 * w108;
+    w110 = w105 / w109;
+    w111 = w75 + w110;
+    w112 = q[26];
+    w113 = w112 * w2;
+    w114 = w111 + w113;
+    out[2] = w114;
+    w115 = fabs(w95);
+    w116 = (w115 <= w77) ? 1.0 : 0.0;
+    w117 = (w116 > 0.5) ? w34 : 0.0;
+    out[3] = w117;
+    out[4] = w97;
+    out[7] = w98;
+    status = MAGLEV_OK;
   }
   return status;
 }
@@ -3087,316 +3362,323 @@ static void maglev_sim_pre_nested_integral_nom(const double *plant, const double
   double w7;
   double w8;
   double w9;
+  double w10;
+  double w11;
   w0 = plant[0];
   w1 = plant[1];
   w2 = plant[2];
   w2 = w2 * w2;
   w3 = w1 * w2;
-  w3 = w0 / w3;
-  out[0] = w3;
-  w3 = plant[4];
-  w4 = plant[3];
-  w3 = w3 * w4;
-  w4 = plant[5];
-  w3 = w3 * w4;
-  w4 = w3 / w1;
-  w4 = -w4;
-  out[1] = w4;
-  w4 = 0.5;
-  w4 = w4 * w1;
-  w5 = plant[6];
-  w4 = w4 * w5;
-  w4 = w4 * w2;
-  w4 = w4 / w0;
-  out[2] = w4;
-  w4 = gains[4];
-  w6 = 1.0 / w4;
-  out[3] = w6;
-  w6 = w4 * w4;
-  w7 = 1.0 / w6;
-  out[4] = w7;
-  w7 = 2.0;
-  w7 = w7 / w4;
-  out[5] = w7;
-  out[6] = w4;
-  w7 = 3.0;
-  w7 = w7 / w4;
-  out[7] = w7;
-  w7 = gains[3];
-  w8 = -w7;
-  out[8] = w8;
-  out[9] = w7;
-  w7 = gains[2];
-  w8 = -w7;
-  out[10] = w8;
-  out[11] = w7;
-  w7 = gains[0];
-  w8 = 1.0 / w7;
-  out[12] = w8;
-  w8 = gains[1];
-  w9 = -w8;
-  out[13] = w9;
-  out[14] = w8;
-  w7 = -w7;
-  out[15] = w7;
-  w7 = (-1.0);
-  w8 = w7 / w6;
+  w4 = w0 / w3;
+  out[0] = w4;
+  w4 = plant[4];
+  w5 = plant[3];
+  w6 = w4 * w5;
+  w7 = plant[5];
+  w6 = w6 * w7;
+  w6 = w6 / w1;
+  w6 = -w6;
+  out[1] = w6;
+  w6 = gains[4];
+  w8 = 1.0 / w6;
+  out[2] = w8;
+  w8 = w6 * w6;
+  w9 = 1.0 / w8;
+  out[3] = w9;
+  w9 = 2.0;
+  w9 = w9 / w6;
+  out[4] = w9;
+  out[5] = w6;
+  w9 = 3.0;
+  w9 = w9 / w6;
+  out[6] = w9;
+  w9 = gains[3];
+  w10 = -w9;
+  out[7] = w10;
+  out[8] = w9;
+  w9 = gains[2];
+  w10 = -w9;
+  out[9] = w10;
+  out[10] = w9;
+  w9 = gains[0];
+  w10 = 1.0 / w9;
+  out[11] = w10;
+  w10 = gains[1];
+  w11 = -w10;
+  out[12] = w11;
+  out[13] = w10;
+  w9 = -w9;
+  out[14] = w9;
+  w9 = (-1.0);
+  w9 = w9 / w8;
+  out[15] = w9;
+  w8 = w8 * w6;
   out[16] = w8;
-  w6 = w6 * w4;
+  w8 = 0.5;
+  w8 = w8 * w1;
+  w6 = w8 * w2;
+  w6 = w6 / w0;
   out[17] = w6;
-  w6 = -w5;
+  w6 = (-0.5);
+  w6 = w6 * w4;
+  w6 = w6 * w5;
+  w6 = w6 * w7;
+  w6 = w6 * w2;
+  w6 = w6 / w0;
   out[18] = w6;
   w6 = w0 + w0;
-  out[19] = w6;
-  w3 = w3 * w2;
-  w3 = -w3;
-  out[20] = w3;
-  w3 = (-2.0);
-  w3 = w3 * w0;
-  w0 = plant[7];
-  w3 = w3 * w0;
-  out[21] = w3;
-  w1 = w1 * w5;
+  w3 = w6 / w3;
+  out[19] = w3;
+  w3 = plant[7];
+  w3 = w6 * w3;
+  w7 = plant[6];
+  w1 = w1 * w7;
   w1 = w1 * w2;
-  w7 = w7 / w1;
+  w3 = w3 / w1;
+  out[20] = w3;
+  w8 = w8 * w7;
+  w8 = w8 * w2;
+  w8 = w8 / w0;
+  out[21] = w8;
+  w7 = 1.0 / w7;
   out[22] = w7;
-  w7 = 1.0 / w5;
-  out[23] = w7;
-  w0 = w0 / w5;
-  w0 = -w0;
-  out[24] = w0;
   w6 = w6 / w1;
-  out[25] = w6;
+  out[23] = w6;
 }
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_nested_integral_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w5;
   double w6;
+  double w68;
   int status;
-  w5 = xa[0];
-  w6 = sin(w5);
-  out[5] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = xa[0];
+  w68 = sin(w6);
+  out[5] = w68;
+  double w2;
+  double w97;
+  double w98;
+  double w99;
+  double w106;
+  double w107;
+  double w108;
+  w2 = xa[2];
+  w97 = 1e-06;
+  w98 = fabs(w68);
+  w99 = (w97 > w98) ? w97 : w98;
+  w106 = q[23];
+  w107 = w106 * w2;
+  w108 = w107 / w99;
+  out[6] = w108;
+  if (!(fabs(w108) >= MAGLEV_P_MIN)) {
+    status = MAGLEV_ERR_LOW_GAIN;
   } else {
-    double w2;
+    double w0;
+    double w1;
+    double w3;
+    double w4;
+    double w5;
     double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w69;
+    double w70;
+    double w71;
+    double w72;
+    double w73;
+    double w74;
+    double w75;
+    double w76;
+    double w77;
+    double w78;
+    double w79;
+    double w80;
+    double w81;
+    double w82;
+    double w83;
+    double w84;
+    double w85;
+    double w86;
+    double w87;
+    double w88;
+    double w89;
+    double w90;
+    double w91;
+    double w92;
+    double w93;
+    double w94;
+    double w95;
+    double w96;
+    double w100;
+    double w101;
     double w102;
     double w103;
     double w104;
-    w2 = xa[2];
-    w7 = w6 * w6;
-    w102 = q[25];
-    w103 = w102 * w2;
-    w104 = w103 / w7;
-    out[6] = w104;
-    if (!(fabs(w104) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      double w76;
-      double w77;
-      double w78;
-      double w79;
-      double w80;
-      double w81;
-      double w82;
-      double w83;
-      double w84;
-      double w85;
-      double w86;
-      double w87;
-      double w88;
-      double w89;
-      double w90;
-      double w91;
-      double w92;
-      double w93;
-      double w94;
-      double w95;
-      double w96;
-      double w97;
-      double w98;
-      double w99;
-      double w100;
-      double w101;
-      w0 = xa[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[23];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = q[17];
-      w20 = q[15];
-      w21 = q[14];
-      w22 = q[13];
-      w23 = q[12];
-      w24 = q[3];
-      w25 = ref[1];
-      w26 = w0 - w25;
-      w27 = w24 * w26;
-      w28 = q[4];
-      w29 = ref[2];
-      w30 = w8 - w29;
-      w31 = w30 + w11;
-      w32 = w28 * w31;
-      w33 = w27 + w32;
-      w34 = q[11];
-      w35 = q[10];
-      w36 = ref[0];
-      w37 = w5 - w36;
-      w38 = w37 + w32;
-      w39 = q[5];
-      w40 = w39 * w26;
-      w41 = w38 + w40;
-      w42 = q[9];
-      w43 = q[8];
-      w44 = (-3.0);
-      w45 = w44 * w36;
-      w46 = 3.0;
-      w47 = w46 * w5;
-      w48 = w45 + w47;
-      w49 = q[6];
-      w50 = xa[3];
-      w51 = w49 * w50;
-      w52 = w48 + w51;
-      w53 = w52 + w32;
-      w54 = q[7];
-      w55 = w54 * w26;
-      w56 = w53 + w55;
-      w57 = (w43 > w56) ? w43 : w56;
-      w58 = (w42 < w57) ? w42 : w57;
-      w59 = w41 + w58;
-      w60 = (w35 > w59) ? w35 : w59;
-      w61 = (w34 < w60) ? w34 : w60;
-      w62 = w33 + w61;
-      w63 = w23 * w62;
-      w64 = (w22 > w63) ? w22 : w63;
-      w65 = (w21 < w64) ? w21 : w64;
-      w66 = w20 * w65;
-      w67 = q[16];
-      w68 = w67 * w31;
-      w69 = w66 + w68;
-      w70 = w19 * w69;
-      w71 = w18 + w70;
-      w72 = q[22];
-      w73 = q[18];
-      w74 = w73 * w0;
-      w75 = q[19];
-      w76 = w75 * w3;
-      w77 = w76 * w10;
-      w78 = q[20];
-      w79 = w7 * w7;
-      w80 = w78 * w79;
-      w81 = w77 + w80;
-      w82 = w74 * w81;
-      w83 = q[21];
-      w84 = w83 * w3;
-      w85 = w84 * w6;
-      w86 = w82 + w85;
-      w87 = w72 * w86;
-      w88 = w7 * w6;
-      w89 = w87 / w88;
-      w90 = w71 + w89;
-      w91 = w17 * w90;
-      w92 = w91 / w2;
-      w93 = (w15 > w92) ? w15 : w92;
-      w94 = (w14 < w93) ? w14 : w93;
-      w95 = w13 * w94;
-      w96 = q[24];
-      w97 = w96 * w2;
-      w98 = w95 + w97;
-      out[2] = w98;
-      w99 = fabs(w92);
-      w100 = (w99 <= w14) ? 1.0 : 0.0;
-      w101 = (w100 > 0.5) ? w37 : 0.0;
-      out[3] = w101;
-      out[4] = w94;
-      status = MAGLEV_OK;
-    }
+    double w105;
+    w0 = xa[1];
+    out[0] = w0;
+    w1 = q[0];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = q[1];
+    w7 = cos(w6);
+    w8 = w5 * w7;
+    w9 = w4 + w8;
+    out[1] = w9;
+    w10 = q[17];
+    w11 = ref[3];
+    w12 = q[16];
+    w13 = q[14];
+    w14 = q[13];
+    w15 = q[12];
+    w16 = q[11];
+    w17 = q[2];
+    w18 = ref[1];
+    w19 = w0 - w18;
+    w20 = w17 * w19;
+    w21 = q[3];
+    w22 = ref[2];
+    w23 = w4 - w22;
+    w24 = w23 + w8;
+    w25 = w21 * w24;
+    w26 = w20 + w25;
+    w27 = q[10];
+    w28 = q[9];
+    w29 = ref[0];
+    w30 = w6 - w29;
+    w31 = w30 + w25;
+    w32 = q[4];
+    w33 = w32 * w19;
+    w34 = w31 + w33;
+    w35 = q[8];
+    w36 = q[7];
+    w37 = (-3.0);
+    w38 = w37 * w29;
+    w39 = 3.0;
+    w40 = w39 * w6;
+    w41 = w38 + w40;
+    w42 = q[5];
+    w43 = xa[3];
+    w44 = w42 * w43;
+    w45 = w41 + w44;
+    w46 = w45 + w25;
+    w47 = q[6];
+    w48 = w47 * w19;
+    w49 = w46 + w48;
+    w50 = (w36 > w49) ? w36 : w49;
+    w51 = (w35 < w50) ? w35 : w50;
+    w52 = w34 + w51;
+    w53 = (w28 > w52) ? w28 : w52;
+    w54 = (w27 < w53) ? w27 : w53;
+    w55 = w26 + w54;
+    w56 = w16 * w55;
+    w57 = (w15 > w56) ? w15 : w56;
+    w58 = (w14 < w57) ? w14 : w57;
+    w59 = w13 * w58;
+    w60 = q[15];
+    w61 = w60 * w24;
+    w62 = w59 + w61;
+    w63 = w12 * w62;
+    w64 = w11 + w63;
+    w65 = w10 * w64;
+    w66 = q[18];
+    w67 = w66 * w0;
+    w69 = w67 * w68;
+    w70 = w65 + w69;
+    w71 = w70 / w2;
+    w72 = q[22];
+    w73 = umax[0];
+    w74 = -w73;
+    w75 = w64 * w68;
+    w76 = w5 * w0;
+    w77 = w68 * w68;
+    w78 = w76 * w77;
+    w79 = w75 + w78;
+    w80 = q[19];
+    w81 = w80 * w0;
+    w82 = w81 * w3;
+    w83 = w82 * w7;
+    w84 = w79 + w83;
+    w85 = q[20];
+    w86 = w85 * w3;
+    w87 = w86 * w68;
+    w88 = w84 + w87;
+    w89 = q[21];
+    w90 = w89 / w2;
+    w91 = w88 * w90;
+    w92 = (w74 > w91) ? w74 : w91;
+    w93 = (w73 < w92) ? w73 : w92;
+    w94 = w93 - w91;
+    w95 = w72 * w94;
+    w96 = w95 * w68;
+    w100 = w99 * w99;
+    w101 = w96 / w100;
+    w102 = w71 + w101;
+    out[2] = w102;
+    w103 = fabs(w91);
+    w104 = (w103 <= w73) ? 1.0 : 0.0;
+    w105 = (w104 > 0.5) ? w30 : 0.0;
+    out[3] = w105;
+    out[4] = w93;
+    out[7] = w94;
+    status = MAGLEV_OK;
   }
   return status;
 }
@@ -3414,6 +3696,8 @@ static void maglev_sim_pre_super_twisting(const double *plant, const double *pla
   double w7;
   double w8;
   double w9;
+  double w10;
+  double w11;
   w0 = plant[0];
   w1 = plant[1];
   w2 = plant[2];
@@ -3429,312 +3713,330 @@ static void maglev_sim_pre_super_twisting(const double *plant, const double *pla
   w0 = w0 / w1;
   w0 = -w0;
   out[1] = w0;
-  w0 = 0.5;
-  w1 = plant_ctrl[1];
-  w0 = w0 * w1;
-  w2 = plant_ctrl[6];
-  w0 = w0 * w2;
+  w0 = gains[2];
+  w1 = -w0;
+  out[2] = w1;
+  w1 = plant_ctrl[0];
+  w2 = plant_ctrl[1];
   w3 = plant_ctrl[2];
   w3 = w3 * w3;
-  w0 = w0 * w3;
-  w4 = plant_ctrl[0];
-  w0 = w0 / w4;
-  out[2] = w0;
-  w0 = gains[2];
-  w5 = -w0;
+  w4 = w2 * w3;
+  w5 = w1 / w4;
   out[3] = w5;
-  w5 = w1 * w3;
-  w5 = w4 / w5;
-  out[4] = w5;
   w6 = plant_ctrl[4];
   w7 = plant_ctrl[3];
-  w6 = w6 * w7;
-  w7 = plant_ctrl[5];
-  w6 = w6 * w7;
-  w7 = w6 / w1;
-  w8 = -w7;
-  out[5] = w8;
-  w8 = gains[3];
-  w9 = -w8;
-  out[6] = w9;
-  out[7] = w0;
-  out[8] = w8;
-  out[9] = w7;
+  w8 = w6 * w7;
+  w9 = plant_ctrl[5];
+  w8 = w8 * w9;
+  w8 = w8 / w2;
+  w10 = -w8;
+  out[4] = w10;
+  w10 = gains[3];
+  w11 = -w10;
+  out[5] = w11;
+  out[6] = w0;
+  out[7] = w10;
   w5 = -w5;
-  out[10] = w5;
-  w5 = gains[0];
-  w5 = -w5;
-  out[11] = w5;
-  w5 = -w2;
-  out[12] = w5;
-  w5 = w4 + w4;
-  out[13] = w5;
-  w6 = w6 * w3;
-  w6 = -w6;
-  out[14] = w6;
-  w6 = (-2.0);
-  w6 = w6 * w4;
+  out[8] = w5;
+  out[9] = w8;
+  w8 = gains[0];
+  w8 = -w8;
+  out[10] = w8;
+  w8 = 0.5;
+  w8 = w8 * w2;
+  w5 = plant_ctrl[6];
+  w8 = w8 * w5;
+  w8 = w8 * w3;
+  w10 = plant[6];
+  w0 = w1 * w10;
+  w11 = w8 / w0;
+  out[11] = w11;
+  w11 = (-0.5);
+  w11 = w11 * w5;
+  w11 = w11 * w6;
+  w11 = w11 * w7;
+  w11 = w11 * w9;
+  w11 = w11 * w3;
+  w11 = w11 / w0;
+  out[12] = w11;
+  w11 = w1 + w1;
+  w4 = w11 / w4;
+  out[13] = w4;
   w4 = plant_ctrl[7];
-  w6 = w6 * w4;
-  out[15] = w6;
-  w6 = (-1.0);
-  w1 = w1 * w2;
-  w1 = w1 * w3;
-  w6 = w6 / w1;
-  out[16] = w6;
-  w6 = plant[6];
-  w3 = 1.0 / w6;
-  out[17] = w3;
-  w3 = plant[7];
-  w3 = w3 / w6;
-  w3 = -w3;
-  out[18] = w3;
-  w3 = gains[1];
-  out[19] = w3;
-  w5 = w5 / w1;
-  out[20] = w5;
+  w0 = w11 * w4;
+  w2 = w2 * w5;
+  w2 = w2 * w3;
+  w0 = w0 / w2;
+  out[14] = w0;
+  w8 = w8 / w1;
+  out[15] = w8;
+  w8 = 1.0 / w10;
+  out[16] = w8;
+  w5 = w10 - w5;
+  w8 = w5 / w10;
+  w8 = -w8;
+  out[17] = w8;
+  w8 = plant[7];
+  w8 = w8 - w4;
+  w8 = w8 / w10;
+  w8 = -w8;
+  out[18] = w8;
+  w8 = gains[1];
+  out[19] = w8;
+  w11 = w11 / w2;
+  out[20] = w11;
+  w11 = 0.0;
+  w5 = fabs(w5);
+  w11 = (w11 < w5) ? 1.0 : 0.0;
+  w5 = 1.0;
+  w11 = (w11 > 0.5) ? w5 : 0.0;
+  out[21] = w11;
 }
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_super_twisting(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w5;
   double w6;
+  double w61;
   int status;
-  w5 = xa[0];
-  w6 = sin(w5);
-  out[5] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = xa[0];
+  w61 = sin(w6);
+  out[5] = w61;
+  double w113;
+  w113 = q[21];
+  out[8] = w113;
+  double w2;
+  double w95;
+  double w96;
+  double w97;
+  double w110;
+  double w111;
+  double w112;
+  w2 = xa[2];
+  w95 = 1e-06;
+  w96 = fabs(w61);
+  w97 = (w95 > w96) ? w95 : w96;
+  w110 = q[20];
+  w111 = w110 * w2;
+  w112 = w111 / w97;
+  out[6] = w112;
+  if (!(fabs(w112) >= MAGLEV_P_MIN)) {
+    status = MAGLEV_ERR_LOW_GAIN;
   } else {
-    double w2;
+    double w0;
+    double w1;
+    double w3;
+    double w4;
+    double w5;
     double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
+    double w69;
+    double w70;
+    double w71;
+    double w72;
+    double w73;
+    double w74;
+    double w75;
+    double w76;
+    double w77;
+    double w78;
+    double w79;
+    double w80;
+    double w81;
+    double w82;
+    double w83;
+    double w84;
+    double w85;
+    double w86;
+    double w87;
+    double w88;
+    double w89;
+    double w90;
+    double w91;
+    double w92;
+    double w93;
+    double w94;
+    double w98;
+    double w99;
+    double w100;
+    double w101;
+    double w102;
+    double w103;
+    double w104;
+    double w105;
+    double w106;
+    double w107;
     double w108;
     double w109;
-    double w110;
-    w2 = xa[2];
-    w7 = w6 * w6;
-    w108 = q[20];
-    w109 = w108 * w2;
-    w110 = w109 / w7;
-    out[6] = w110;
-    if (!(fabs(w110) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      double w76;
-      double w77;
-      double w78;
-      double w79;
-      double w80;
-      double w81;
-      double w82;
-      double w83;
-      double w84;
-      double w85;
-      double w86;
-      double w87;
-      double w88;
-      double w89;
-      double w90;
-      double w91;
-      double w92;
-      double w93;
-      double w94;
-      double w95;
-      double w96;
-      double w97;
-      double w98;
-      double w99;
-      double w100;
-      double w101;
-      double w102;
-      double w103;
-      double w104;
-      double w105;
-      double w106;
-      double w107;
-      w0 = xa[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[17];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = xa[3];
-      w20 = w18 + w19;
-      w21 = q[3];
-      w22 = ref[1];
-      w23 = w0 - w22;
-      w24 = w21 * w23;
-      w25 = w20 + w24;
-      w26 = q[6];
-      w27 = q[4];
-      w28 = w27 * w3;
-      w29 = w28 / w7;
-      w30 = ref[2];
-      w31 = w29 - w30;
-      w32 = q[5];
-      w33 = w32 * w10;
-      w34 = w31 + w33;
-      w35 = w26 * w34;
-      w36 = w25 + w35;
-      w37 = q[11];
-      w38 = q[7];
-      w39 = ref[0];
-      w40 = w39 - w5;
-      w41 = w38 * w40;
-      w42 = w30 + w41;
-      w43 = q[8];
-      w44 = w22 - w0;
-      w45 = w43 * w44;
-      w46 = w42 + w45;
-      w47 = q[9];
-      w48 = w47 * w10;
-      w49 = w46 + w48;
-      w50 = q[10];
-      w51 = w50 * w3;
-      w52 = w51 / w7;
-      w53 = w49 + w52;
-      w54 = fabs(w53);
-      w55 = sqrt(w54);
-      w56 = w37 * w55;
-      w57 = w5 - w39;
-      w58 = w38 * w57;
-      w59 = w58 - w30;
-      w60 = w43 * w23;
-      w61 = w59 + w60;
-      w62 = w61 + w29;
-      w63 = w62 + w33;
-      w64 = (w63 < 0.0) ? -1.0 : ((w63 > 0.0) ? 1.0 : 0.0);
-      w65 = w56 * w64;
-      w66 = w36 + w65;
-      w67 = q[16];
-      w68 = q[12];
-      w69 = w68 * w0;
-      w70 = q[13];
-      w71 = w70 * w3;
-      w72 = w71 * w10;
-      w73 = q[14];
-      w74 = w7 * w7;
-      w75 = w73 * w74;
-      w76 = w72 + w75;
-      w77 = w69 * w76;
-      w78 = q[15];
-      w79 = w78 * w3;
-      w80 = w79 * w6;
-      w81 = w77 + w80;
-      w82 = w67 * w81;
-      w83 = w7 * w6;
-      w84 = w82 / w83;
-      w85 = w66 + w84;
-      w86 = w17 * w85;
-      w87 = w86 / w2;
-      w88 = (w15 > w87) ? w15 : w87;
-      w89 = (w14 < w88) ? w14 : w88;
-      w90 = w13 * w89;
-      w91 = q[18];
-      w92 = w91 * w2;
-      w93 = w90 + w92;
-      out[2] = w93;
-      w94 = fabs(w63);
-      w95 = sqrt(w94);
-      w96 = w37 * w95;
-      w97 = w96 * w64;
-      w98 = w36 + w97;
-      w99 = w98 + w84;
-      w100 = w17 * w99;
-      w101 = w100 / w2;
-      w102 = fabs(w101);
-      w103 = (w102 <= w14) ? 1.0 : 0.0;
-      w104 = q[19];
-      w105 = w104 * w64;
-      w106 = -w105;
-      w107 = (w103 > 0.5) ? w106 : 0.0;
-      out[3] = w107;
-      out[4] = w89;
-      status = MAGLEV_OK;
-    }
+    w0 = xa[1];
+    out[0] = w0;
+    w1 = q[0];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = q[1];
+    w7 = cos(w6);
+    w8 = w5 * w7;
+    w9 = w4 + w8;
+    out[1] = w9;
+    w10 = q[11];
+    w11 = ref[3];
+    w12 = xa[3];
+    w13 = w11 + w12;
+    w14 = q[2];
+    w15 = ref[1];
+    w16 = w0 - w15;
+    w17 = w14 * w16;
+    w18 = w13 + w17;
+    w19 = q[5];
+    w20 = q[3];
+    w21 = w20 * w3;
+    w22 = ref[2];
+    w23 = w21 - w22;
+    w24 = q[4];
+    w25 = w24 * w7;
+    w26 = w23 + w25;
+    w27 = w19 * w26;
+    w28 = w18 + w27;
+    w29 = q[10];
+    w30 = q[6];
+    w31 = ref[0];
+    w32 = w31 - w6;
+    w33 = w30 * w32;
+    w34 = w22 + w33;
+    w35 = q[7];
+    w36 = w15 - w0;
+    w37 = w35 * w36;
+    w38 = w34 + w37;
+    w39 = q[8];
+    w40 = w39 * w3;
+    w41 = w38 + w40;
+    w42 = q[9];
+    w43 = w42 * w7;
+    w44 = w41 + w43;
+    w45 = fabs(w44);
+    w46 = sqrt(w45);
+    w47 = w29 * w46;
+    w48 = w6 - w31;
+    w49 = w30 * w48;
+    w50 = w49 - w22;
+    w51 = w35 * w16;
+    w52 = w50 + w51;
+    w53 = w52 + w21;
+    w54 = w53 + w25;
+    w55 = (w54 < 0.0) ? -1.0 : ((w54 > 0.0) ? 1.0 : 0.0);
+    w56 = w47 * w55;
+    w57 = w28 + w56;
+    w58 = w10 * w57;
+    w59 = q[12];
+    w60 = w59 * w0;
+    w62 = w60 * w61;
+    w63 = w58 + w62;
+    w64 = w63 / w2;
+    w65 = q[16];
+    w66 = umax[0];
+    w67 = -w66;
+    w68 = w57 * w61;
+    w69 = w24 * w0;
+    w70 = w61 * w61;
+    w71 = w69 * w70;
+    w72 = w68 + w71;
+    w73 = q[13];
+    w74 = w73 * w0;
+    w75 = w74 * w3;
+    w76 = w75 * w7;
+    w77 = w72 + w76;
+    w78 = q[14];
+    w79 = w78 * w3;
+    w80 = w79 * w61;
+    w81 = w77 + w80;
+    w82 = q[15];
+    w83 = w82 / w2;
+    w84 = w81 * w83;
+    w85 = (w67 > w84) ? w67 : w84;
+    w86 = (w66 < w85) ? w66 : w85;
+    w87 = w86 - w84;
+    w88 = w65 * w87;
+    w89 = q[17];
+    w90 = w89 * w0;
+    w91 = w90 * w2;
+    w92 = w91 * w7;
+    w93 = w88 + w92;
+    w94 = w93 * w61;
+    w98 = w97 * w97;
+    w99 = w94 / w98;
+    w100 = w64 + w99;
+    w101 = q[18];
+    w102 = w101 * w2;
+    w103 = w100 + w102;
+    out[2] = w103;
+    w104 = fabs(w84);
+    w105 = (w104 <= w66) ? 1.0 : 0.0;
+    w106 = q[19];
+    w107 = w106 * w55;
+    w108 = -w107;
+    w109 = (w105 > 0.5) ? w108 : 0.0;
+    out[3] = w109;
+    out[4] = w86;
+    out[7] = w87;
+    status = MAGLEV_OK;
   }
   return status;
 }
@@ -3752,300 +4054,288 @@ static void maglev_sim_pre_super_twisting_nom(const double *plant, const double 
   double w7;
   double w8;
   double w9;
+  double w10;
+  double w11;
   w0 = plant[0];
   w1 = plant[1];
   w2 = plant[2];
   w2 = w2 * w2;
   w3 = w1 * w2;
-  w3 = w0 / w3;
-  out[0] = w3;
-  w4 = plant[4];
-  w5 = plant[3];
-  w4 = w4 * w5;
-  w5 = plant[5];
-  w4 = w4 * w5;
-  w5 = w4 / w1;
-  w6 = -w5;
-  out[1] = w6;
-  w6 = 0.5;
-  w6 = w6 * w1;
-  w7 = plant[6];
-  w6 = w6 * w7;
-  w6 = w6 * w2;
-  w6 = w6 / w0;
-  out[2] = w6;
-  w6 = gains[2];
-  w8 = -w6;
-  out[3] = w8;
-  w8 = gains[3];
-  w9 = -w8;
+  w4 = w0 / w3;
+  out[0] = w4;
+  w5 = plant[4];
+  w6 = plant[3];
+  w7 = w5 * w6;
+  w8 = plant[5];
+  w7 = w7 * w8;
+  w7 = w7 / w1;
+  w9 = -w7;
+  out[1] = w9;
+  w9 = gains[2];
+  w10 = -w9;
+  out[2] = w10;
+  w10 = gains[3];
+  w11 = -w10;
+  out[3] = w11;
   out[4] = w9;
-  out[5] = w6;
-  out[6] = w8;
-  out[7] = w5;
-  w3 = -w3;
-  out[8] = w3;
-  w3 = gains[0];
-  w3 = -w3;
-  out[9] = w3;
-  w3 = -w7;
-  out[10] = w3;
-  w3 = w0 + w0;
-  out[11] = w3;
-  w4 = w4 * w2;
+  out[5] = w10;
   w4 = -w4;
-  out[12] = w4;
-  w4 = (-2.0);
-  w4 = w4 * w0;
-  w0 = plant[7];
-  w4 = w4 * w0;
-  out[13] = w4;
-  w4 = (-1.0);
-  w1 = w1 * w7;
+  out[6] = w4;
+  out[7] = w7;
+  w7 = gains[0];
+  w7 = -w7;
+  out[8] = w7;
+  w7 = 0.5;
+  w7 = w7 * w1;
+  w4 = w7 * w2;
+  w4 = w4 / w0;
+  out[9] = w4;
+  w4 = (-0.5);
+  w4 = w4 * w5;
+  w4 = w4 * w6;
+  w4 = w4 * w8;
+  w4 = w4 * w2;
+  w4 = w4 / w0;
+  out[10] = w4;
+  w4 = w0 + w0;
+  w3 = w4 / w3;
+  out[11] = w3;
+  w3 = plant[7];
+  w3 = w4 * w3;
+  w8 = plant[6];
+  w1 = w1 * w8;
   w1 = w1 * w2;
-  w4 = w4 / w1;
-  out[14] = w4;
-  w4 = 1.0 / w7;
-  out[15] = w4;
-  w0 = w0 / w7;
-  w0 = -w0;
-  out[16] = w0;
-  w0 = gains[1];
-  out[17] = w0;
   w3 = w3 / w1;
-  out[18] = w3;
+  out[12] = w3;
+  w7 = w7 * w8;
+  w7 = w7 * w2;
+  w7 = w7 / w0;
+  out[13] = w7;
+  w8 = 1.0 / w8;
+  out[14] = w8;
+  w8 = gains[1];
+  out[15] = w8;
+  w4 = w4 / w1;
+  out[16] = w4;
 }
 
 MAGLEV_SIM_INLINE int maglev_sim_stage_super_twisting_nom(const double *xa, const double *ref, const double *umax, const double *q, double *out)
 {
-  double w5;
   double w6;
+  double w57;
   int status;
-  w5 = xa[0];
-  w6 = sin(w5);
-  out[5] = w6;
-  if (!(fabs(w6) >= MAGLEV_SIN_MIN)) {
-    status = MAGLEV_ERR_SINGULAR;
+  w6 = xa[0];
+  w57 = sin(w6);
+  out[5] = w57;
+  double w2;
+  double w86;
+  double w87;
+  double w88;
+  double w98;
+  double w99;
+  double w100;
+  w2 = xa[2];
+  w86 = 1e-06;
+  w87 = fabs(w57);
+  w88 = (w86 > w87) ? w86 : w87;
+  w98 = q[16];
+  w99 = w98 * w2;
+  w100 = w99 / w88;
+  out[6] = w100;
+  if (!(fabs(w100) >= MAGLEV_P_MIN)) {
+    status = MAGLEV_ERR_LOW_GAIN;
   } else {
-    double w2;
+    double w0;
+    double w1;
+    double w3;
+    double w4;
+    double w5;
     double w7;
-    double w103;
-    double w104;
-    double w105;
-    w2 = xa[2];
-    w7 = w6 * w6;
-    w103 = q[18];
-    w104 = w103 * w2;
-    w105 = w104 / w7;
-    out[6] = w105;
-    if (!(fabs(w105) >= MAGLEV_P_MIN)) {
-      status = MAGLEV_ERR_LOW_GAIN;
-    } else {
-      double w0;
-      double w1;
-      double w3;
-      double w4;
-      double w8;
-      double w9;
-      double w10;
-      double w11;
-      double w12;
-      double w13;
-      double w14;
-      double w15;
-      double w16;
-      double w17;
-      double w18;
-      double w19;
-      double w20;
-      double w21;
-      double w22;
-      double w23;
-      double w24;
-      double w25;
-      double w26;
-      double w27;
-      double w28;
-      double w29;
-      double w30;
-      double w31;
-      double w32;
-      double w33;
-      double w34;
-      double w35;
-      double w36;
-      double w37;
-      double w38;
-      double w39;
-      double w40;
-      double w41;
-      double w42;
-      double w43;
-      double w44;
-      double w45;
-      double w46;
-      double w47;
-      double w48;
-      double w49;
-      double w50;
-      double w51;
-      double w52;
-      double w53;
-      double w54;
-      double w55;
-      double w56;
-      double w57;
-      double w58;
-      double w59;
-      double w60;
-      double w61;
-      double w62;
-      double w63;
-      double w64;
-      double w65;
-      double w66;
-      double w67;
-      double w68;
-      double w69;
-      double w70;
-      double w71;
-      double w72;
-      double w73;
-      double w74;
-      double w75;
-      double w76;
-      double w77;
-      double w78;
-      double w79;
-      double w80;
-      double w81;
-      double w82;
-      double w83;
-      double w84;
-      double w85;
-      double w86;
-      double w87;
-      double w88;
-      double w89;
-      double w90;
-      double w91;
-      double w92;
-      double w93;
-      double w94;
-      double w95;
-      double w96;
-      double w97;
-      double w98;
-      double w99;
-      double w100;
-      double w101;
-      double w102;
-      w0 = xa[1];
-      out[0] = w0;
-      w1 = q[0];
-      w3 = w2 * w2;
-      w4 = w1 * w3;
-      w8 = w4 / w7;
-      w9 = q[1];
-      w10 = cos(w5);
-      w11 = w9 * w10;
-      w12 = w8 + w11;
-      out[1] = w12;
-      w13 = q[15];
-      w14 = umax[0];
-      w15 = -w14;
-      w16 = q[2];
-      w17 = w16 * w7;
-      w18 = ref[3];
-      w19 = xa[3];
-      w20 = w18 + w19;
-      w21 = q[3];
-      w22 = ref[1];
-      w23 = w0 - w22;
-      w24 = w21 * w23;
-      w25 = w20 + w24;
-      w26 = q[4];
-      w27 = ref[2];
-      w28 = w8 - w27;
-      w29 = w28 + w11;
-      w30 = w26 * w29;
-      w31 = w25 + w30;
-      w32 = q[9];
-      w33 = q[5];
-      w34 = ref[0];
-      w35 = w34 - w5;
-      w36 = w33 * w35;
-      w37 = w27 + w36;
-      w38 = q[6];
-      w39 = w22 - w0;
-      w40 = w38 * w39;
-      w41 = w37 + w40;
-      w42 = q[7];
-      w43 = w42 * w10;
-      w44 = w41 + w43;
-      w45 = q[8];
-      w46 = w45 * w3;
-      w47 = w46 / w7;
-      w48 = w44 + w47;
-      w49 = fabs(w48);
-      w50 = sqrt(w49);
-      w51 = w32 * w50;
-      w52 = w5 - w34;
-      w53 = w33 * w52;
-      w54 = w53 - w27;
-      w55 = w38 * w23;
-      w56 = w54 + w55;
-      w57 = w56 + w8;
-      w58 = w57 + w11;
-      w59 = (w58 < 0.0) ? -1.0 : ((w58 > 0.0) ? 1.0 : 0.0);
-      w60 = w51 * w59;
-      w61 = w31 + w60;
-      w62 = q[14];
-      w63 = q[10];
-      w64 = w63 * w0;
-      w65 = q[11];
-      w66 = w65 * w3;
-      w67 = w66 * w10;
-      w68 = q[12];
-      w69 = w7 * w7;
-      w70 = w68 * w69;
-      w71 = w67 + w70;
-      w72 = w64 * w71;
-      w73 = q[13];
-      w74 = w73 * w3;
-      w75 = w74 * w6;
-      w76 = w72 + w75;
-      w77 = w62 * w76;
-      w78 = w7 * w6;
-      w79 = w77 / w78;
-      w80 = w61 + w79;
-      w81 = w17 * w80;
-      w82 = w81 / w2;
-      w83 = (w15 > w82) ? w15 : w82;
-      w84 = (w14 < w83) ? w14 : w83;
-      w85 = w13 * w84;
-      w86 = q[16];
-      w87 = w86 * w2;
-      w88 = w85 + w87;
-      out[2] = w88;
-      w89 = fabs(w58);
-      w90 = sqrt(w89);
-      w91 = w32 * w90;
-      w92 = w91 * w59;
-      w93 = w31 + w92;
-      w94 = w93 + w79;
-      w95 = w17 * w94;
-      w96 = w95 / w2;
-      w97 = fabs(w96);
-      w98 = (w97 <= w14) ? 1.0 : 0.0;
-      w99 = q[17];
-      w100 = w99 * w59;
-      w101 = -w100;
-      w102 = (w98 > 0.5) ? w101 : 0.0;
-      out[3] = w102;
-      out[4] = w84;
-      status = MAGLEV_OK;
-    }
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
+    double w69;
+    double w70;
+    double w71;
+    double w72;
+    double w73;
+    double w74;
+    double w75;
+    double w76;
+    double w77;
+    double w78;
+    double w79;
+    double w80;
+    double w81;
+    double w82;
+    double w83;
+    double w84;
+    double w85;
+    double w89;
+    double w90;
+    double w91;
+    double w92;
+    double w93;
+    double w94;
+    double w95;
+    double w96;
+    double w97;
+    w0 = xa[1];
+    out[0] = w0;
+    w1 = q[0];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = q[1];
+    w7 = cos(w6);
+    w8 = w5 * w7;
+    w9 = w4 + w8;
+    out[1] = w9;
+    w10 = q[9];
+    w11 = ref[3];
+    w12 = xa[3];
+    w13 = w11 + w12;
+    w14 = q[2];
+    w15 = ref[1];
+    w16 = w0 - w15;
+    w17 = w14 * w16;
+    w18 = w13 + w17;
+    w19 = q[3];
+    w20 = ref[2];
+    w21 = w4 - w20;
+    w22 = w21 + w8;
+    w23 = w19 * w22;
+    w24 = w18 + w23;
+    w25 = q[8];
+    w26 = q[4];
+    w27 = ref[0];
+    w28 = w27 - w6;
+    w29 = w26 * w28;
+    w30 = w20 + w29;
+    w31 = q[5];
+    w32 = w15 - w0;
+    w33 = w31 * w32;
+    w34 = w30 + w33;
+    w35 = q[6];
+    w36 = w35 * w3;
+    w37 = w34 + w36;
+    w38 = q[7];
+    w39 = w38 * w7;
+    w40 = w37 + w39;
+    w41 = fabs(w40);
+    w42 = sqrt(w41);
+    w43 = w25 * w42;
+    w44 = w6 - w27;
+    w45 = w26 * w44;
+    w46 = w45 - w20;
+    w47 = w31 * w16;
+    w48 = w46 + w47;
+    w49 = w48 + w4;
+    w50 = w49 + w8;
+    w51 = (w50 < 0.0) ? -1.0 : ((w50 > 0.0) ? 1.0 : 0.0);
+    w52 = w43 * w51;
+    w53 = w24 + w52;
+    w54 = w10 * w53;
+    w55 = q[10];
+    w56 = w55 * w0;
+    w58 = w56 * w57;
+    w59 = w54 + w58;
+    w60 = w59 / w2;
+    w61 = q[14];
+    w62 = umax[0];
+    w63 = -w62;
+    w64 = w53 * w57;
+    w65 = w5 * w0;
+    w66 = w57 * w57;
+    w67 = w65 * w66;
+    w68 = w64 + w67;
+    w69 = q[11];
+    w70 = w69 * w0;
+    w71 = w70 * w3;
+    w72 = w71 * w7;
+    w73 = w68 + w72;
+    w74 = q[12];
+    w75 = w74 * w3;
+    w76 = w75 * w57;
+    w77 = w73 + w76;
+    w78 = q[13];
+    w79 = w78 / w2;
+    w80 = w77 * w79;
+    w81 = (w63 > w80) ? w63 : w80;
+    w82 = (w62 < w81) ? w62 : w81;
+    w83 = w82 - w80;
+    w84 = w61 * w83;
+    w85 = w84 * w57;
+    w89 = w88 * w88;
+    w90 = w85 / w89;
+    w91 = w60 + w90;
+    out[2] = w91;
+    w92 = fabs(w80);
+    w93 = (w92 <= w62) ? 1.0 : 0.0;
+    w94 = q[15];
+    w95 = w94 * w51;
+    w96 = -w95;
+    w97 = (w93 > 0.5) ? w96 : 0.0;
+    out[3] = w97;
+    out[4] = w82;
+    out[7] = w83;
+    status = MAGLEV_OK;
   }
   return status;
 }
@@ -4372,14 +4662,16 @@ static inline int maglev_sim_ref_sine_adv(double t, int st_p, const double *q,
 }
 
 /* the checks of the fused stage's wrapper that depend on the stage's values (outputs
- * 0, 4: finite at a finite state, not tested; u = o[3]: non-finite fails the blow-up test);
- * ks: the stage kernel's status (its guards: the gap, then p, each tested before
- * the divisions by it) */
+ * 0, 4, 6, 7: finite at a finite state, not tested; u = o[3]: non-finite fails the blow-up test);
+ * ks: the stage kernel's status (its guard: the regularised gain p, tested before
+ * the divisions by k); then a voltage clipped at the gap (zero_air_gap) */
 static inline int maglev_sim_check(const double *o, int ks)
 {
   int s;
   if (ks != MAGLEV_OK) {
     s = ks;
+  } else if (!(fabs(o[4]) >= MAGLEV_SIN_MIN) && ((o[6] < 0.0) || (o[6] > 0.0))) {
+    s = MAGLEV_ERR_SINGULAR;
   } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[5] - o[5])) == 0))) {
     s = MAGLEV_ERR_OVERFLOW;
   } else if (!(fabs(o[3]) <= MAGLEV_BLOWUP)) {
@@ -4390,18 +4682,24 @@ static inline int maglev_sim_check(const double *o, int ks)
   return s;
 }
 
-/* Continuous-time control only: p has the sign of the current times a function of
- * the gap's magnitude. If the current changes sign while the gap does not, the exact
- * trajectory passed through p = 0, where the linearizing input is unbounded; RK4
- * just stepped over it. (Both changing sign together is the removable crossing
- * of the zero gap.) The gaps are the kernels' own gap outputs. */
-static inline int maglev_sim_crossed(int i_from_pos, int g_from_pos, double i_to, double g_to)
+/* Continuous-time control only: the loop integrates k = x_n / G for the current
+ * (finite through the removable crossing of the zero gap, where current and gap
+ * vanish together), and p G is k times a nonzero function of the parameters
+ * (2 a1 k / L on the beam). If k changes sign, the exact trajectory passed through
+ * p = 0, where the linearizing input is unbounded; RK4 just stepped over it. */
+static inline int maglev_sim_crossed(int k_from_pos, double k_to)
 {
-  int crossed = 0;
-  if ((i_to > 0.0) != (i_from_pos != 0)) {
-    crossed = (g_to > 0.0) == (g_from_pos != 0);
-  }
-  return crossed;
+  return (k_to > 0.0) != (k_from_pos != 0);
+}
+
+/* Continuous-time control only: a singular crossing (gap_l = 1: a mismatched
+ * inductance, a law that is not linearizing, a plant that cannot cross G = 0)
+ * at the gap (|G| < G_MIN) or whose gap changed sign since the step's start:
+ * the trajectory reached the singular set (zero_air_gap); a removable one
+ * (gap_l = 0) passes. */
+static inline int maglev_sim_gap_crossed(int g_from_pos, const double *o)
+{
+  return (o[7] > 0.5) && (((o[4] > 0.0) != (g_from_pos != 0)) || !(fabs(o[4]) >= MAGLEV_SIN_MIN));
 }
 
 static inline int maglev_sim_state_ok(const double *x)
@@ -4414,14 +4712,16 @@ static inline int maglev_sim_state_finite(const double *x)
   return (isnan((x[0] - x[0]) + (x[1] - x[1]) + (x[2] - x[2])) == 0);
 }
 
-/* status of stage 2, 3 or 4 at xs (i_pos, g_pos: signs of the current and the gap
- * at the step's start), in the order
+/* status of stage 2, 3 or 4 at xs (i_pos: the sign of k at the step's start), in
+ * the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
 static inline int maglev_sim_stage_status(int i_pos, int g_pos, const double *xs,
                                      const double *o, int ks, int st_ref)
 {
   int s;
-  if (maglev_sim_crossed(i_pos, g_pos, xs[2], o[4]) != 0) {
+  if (maglev_sim_gap_crossed(g_pos, o) != 0) {
+    s = MAGLEV_ERR_SINGULAR;
+  } else if (maglev_sim_crossed(i_pos, xs[2]) != 0) {
     s = MAGLEV_ERR_LOW_GAIN;
   } else if (st_ref != MAGLEV_OK) {
     s = st_ref;
@@ -4434,14 +4734,16 @@ static inline int maglev_sim_stage_status(int i_pos, int g_pos, const double *xs
 }
 
 /* the checks of the fused stage's wrapper that depend on the stage's values (outputs
- * 0, 5: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test);
- * ks: the stage kernel's status (its guards: the gap, then p, each tested before
- * the divisions by it) */
+ * 0, 5, 7, 8: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test);
+ * ks: the stage kernel's status (its guard: the regularised gain p, tested before
+ * the divisions by k); then a voltage clipped at the gap (zero_air_gap) */
 static inline int maglev_sim_check_nested_integral(const double *o, int ks)
 {
   int s;
   if (ks != MAGLEV_OK) {
     s = ks;
+  } else if (!(fabs(o[5]) >= MAGLEV_SIN_MIN) && ((o[7] < 0.0) || (o[7] > 0.0))) {
+    s = MAGLEV_ERR_SINGULAR;
   } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[3] - o[3]) + (o[6] - o[6])) == 0))) {
     s = MAGLEV_ERR_OVERFLOW;
   } else if (!(fabs(o[4]) <= MAGLEV_BLOWUP)) {
@@ -4452,14 +4754,26 @@ static inline int maglev_sim_check_nested_integral(const double *o, int ks)
   return s;
 }
 
-/* status of stage 2, 3 or 4 at xs (i_pos, g_pos: signs of the current and the gap
- * at the step's start), in the order
+/* Continuous-time control only: a singular crossing (gap_l = 1: a mismatched
+ * inductance, a law that is not linearizing, a plant that cannot cross G = 0)
+ * at the gap (|G| < G_MIN) or whose gap changed sign since the step's start:
+ * the trajectory reached the singular set (zero_air_gap); a removable one
+ * (gap_l = 0) passes. */
+static inline int maglev_sim_gap_crossed_nested_integral(int g_from_pos, const double *o)
+{
+  return (o[8] > 0.5) && (((o[5] > 0.0) != (g_from_pos != 0)) || !(fabs(o[5]) >= MAGLEV_SIN_MIN));
+}
+
+/* status of stage 2, 3 or 4 at xs (i_pos: the sign of k at the step's start), in
+ * the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
 static inline int maglev_sim_stage_status_nested_integral(int i_pos, int g_pos, const double *xs,
                                      const double *o, int ks, int st_ref)
 {
   int s;
-  if (maglev_sim_crossed(i_pos, g_pos, xs[2], o[5]) != 0) {
+  if (maglev_sim_gap_crossed_nested_integral(g_pos, o) != 0) {
+    s = MAGLEV_ERR_SINGULAR;
+  } else if (maglev_sim_crossed(i_pos, xs[2]) != 0) {
     s = MAGLEV_ERR_LOW_GAIN;
   } else if (st_ref != MAGLEV_OK) {
     s = st_ref;
@@ -4472,14 +4786,16 @@ static inline int maglev_sim_stage_status_nested_integral(int i_pos, int g_pos, 
 }
 
 /* the checks of the fused stage's wrapper that depend on the stage's values (outputs
- * 0, 5: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test);
- * ks: the stage kernel's status (its guards: the gap, then p, each tested before
- * the divisions by it) */
+ * 0, 5, 7, 8: finite at a finite state, not tested; u = o[4]: non-finite fails the blow-up test);
+ * ks: the stage kernel's status (its guard: the regularised gain p, tested before
+ * the divisions by k); then a voltage clipped at the gap (zero_air_gap) */
 static inline int maglev_sim_check_super_twisting(const double *o, int ks)
 {
   int s;
   if (ks != MAGLEV_OK) {
     s = ks;
+  } else if (!(fabs(o[5]) >= MAGLEV_SIN_MIN) && ((o[7] < 0.0) || (o[7] > 0.0))) {
+    s = MAGLEV_ERR_SINGULAR;
   } else if (!((isnan((o[1] - o[1]) + (o[2] - o[2]) + (o[3] - o[3]) + (o[6] - o[6])) == 0))) {
     s = MAGLEV_ERR_OVERFLOW;
   } else if (!(fabs(o[4]) <= MAGLEV_BLOWUP)) {
@@ -4490,14 +4806,26 @@ static inline int maglev_sim_check_super_twisting(const double *o, int ks)
   return s;
 }
 
-/* status of stage 2, 3 or 4 at xs (i_pos, g_pos: signs of the current and the gap
- * at the step's start), in the order
+/* Continuous-time control only: a singular crossing (gap_l = 1: a mismatched
+ * inductance, a law that is not linearizing, a plant that cannot cross G = 0)
+ * at the gap (|G| < G_MIN) or whose gap changed sign since the step's start:
+ * the trajectory reached the singular set (zero_air_gap); a removable one
+ * (gap_l = 0) passes. */
+static inline int maglev_sim_gap_crossed_super_twisting(int g_from_pos, const double *o)
+{
+  return (o[8] > 0.5) && (((o[5] > 0.0) != (g_from_pos != 0)) || !(fabs(o[5]) >= MAGLEV_SIN_MIN));
+}
+
+/* status of stage 2, 3 or 4 at xs (i_pos: the sign of k at the step's start), in
+ * the order
  * of the checked loop: zero-current crossing, reference, state, kernel outputs */
 static inline int maglev_sim_stage_status_super_twisting(int i_pos, int g_pos, const double *xs,
                                      const double *o, int ks, int st_ref)
 {
   int s;
-  if (maglev_sim_crossed(i_pos, g_pos, xs[2], o[5]) != 0) {
+  if (maglev_sim_gap_crossed_super_twisting(g_pos, o) != 0) {
+    s = MAGLEV_ERR_SINGULAR;
+  } else if (maglev_sim_crossed(i_pos, xs[2]) != 0) {
     s = MAGLEV_ERR_LOW_GAIN;
   } else if (st_ref != MAGLEV_OK) {
     s = st_ref;
@@ -4514,7 +4842,8 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -4546,6 +4875,18 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -4573,9 +4914,18 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_nested(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -4584,8 +4934,8 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -4607,9 +4957,9 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4705,7 +5055,8 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -4737,6 +5088,18 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -4764,9 +5127,18 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_nested_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -4775,8 +5147,8 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -4798,9 +5170,9 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -4896,7 +5268,8 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -4930,6 +5303,18 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -4957,9 +5342,18 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_nested(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -4968,8 +5362,8 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -4991,9 +5385,9 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5090,7 +5484,8 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -5124,6 +5519,18 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -5151,9 +5558,18 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_nested_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -5162,8 +5578,8 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -5185,9 +5601,9 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5284,7 +5700,8 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -5316,6 +5733,18 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -5343,9 +5772,18 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_sliding(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -5354,8 +5792,8 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -5377,9 +5815,9 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5475,7 +5913,8 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -5507,6 +5946,18 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -5534,9 +5985,18 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_sliding_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -5545,8 +6005,8 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -5568,9 +6028,9 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5666,7 +6126,8 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -5700,6 +6161,18 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -5727,9 +6200,18 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_sliding(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -5738,8 +6220,8 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -5761,9 +6243,9 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -5860,7 +6342,8 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -5894,6 +6377,18 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -5921,9 +6416,18 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_sliding_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -5932,8 +6436,8 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -5955,9 +6459,9 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -6054,7 +6558,8 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -6086,6 +6591,18 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -6113,9 +6630,18 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_linearizing(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -6124,8 +6650,8 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -6147,9 +6673,9 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -6245,7 +6771,8 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -6277,6 +6804,18 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -6304,9 +6843,18 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_linearizing_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -6315,8 +6863,8 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -6338,9 +6886,9 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -6436,7 +6984,8 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -6470,6 +7019,18 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -6497,9 +7058,18 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_linearizing(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -6508,8 +7078,8 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -6531,9 +7101,9 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -6630,7 +7200,8 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -6664,6 +7235,18 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -6691,9 +7274,18 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_linearizing_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -6702,8 +7294,8 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -6725,9 +7317,9 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -6824,7 +7416,8 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -6856,6 +7449,18 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -6883,9 +7488,18 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_lqr(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -6894,8 +7508,8 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -6917,9 +7531,9 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7015,7 +7629,8 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -7047,6 +7662,18 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -7074,9 +7701,18 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_lqr_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -7085,8 +7721,8 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -7108,9 +7744,9 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7206,7 +7842,8 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -7240,6 +7877,18 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -7267,9 +7916,18 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_lqr(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -7278,8 +7936,8 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -7301,9 +7959,9 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7400,7 +8058,8 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -7434,6 +8093,18 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -7461,9 +8132,18 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_lqr_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -7472,8 +8152,8 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -7495,9 +8175,9 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7594,7 +8274,8 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -7626,6 +8307,18 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -7653,9 +8346,18 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_sliding_bl(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -7664,8 +8366,8 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -7687,9 +8389,9 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7785,7 +8487,8 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -7817,6 +8520,18 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -7844,9 +8559,18 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -7855,8 +8579,8 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -7878,9 +8602,9 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -7976,7 +8700,8 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -8010,6 +8735,18 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -8037,9 +8774,18 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_sliding_bl(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -8048,8 +8794,8 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -8071,9 +8817,9 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -8170,7 +8916,8 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NX];
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NX];
   double k1[MAGLEV_NX];
   double k2[MAGLEV_NX];
@@ -8204,6 +8951,18 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
   for (i = 0; i < MAGLEV_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -8231,9 +8990,18 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_sliding_bl_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[4]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -8242,8 +9010,8 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -8265,9 +9033,9 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -8364,7 +9132,8 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NXA_NESTED_INTEGRAL];
+  double x[MAGLEV_NXA_NESTED_INTEGRAL]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NXA_NESTED_INTEGRAL]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NXA_NESTED_INTEGRAL];
   double k1[MAGLEV_NXA_NESTED_INTEGRAL];
   double k2[MAGLEV_NXA_NESTED_INTEGRAL];
@@ -8396,6 +9165,18 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
   for (i = 0; i < MAGLEV_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
     x[i] = i < MAGLEV_NX ? x0[i] : 0.0;
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -8423,9 +9204,19 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_nested_integral(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed_nested_integral(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -8434,8 +9225,8 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -8458,9 +9249,9 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -8563,7 +9354,8 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NXA_NESTED_INTEGRAL];
+  double x[MAGLEV_NXA_NESTED_INTEGRAL]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NXA_NESTED_INTEGRAL]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NXA_NESTED_INTEGRAL];
   double k1[MAGLEV_NXA_NESTED_INTEGRAL];
   double k2[MAGLEV_NXA_NESTED_INTEGRAL];
@@ -8595,6 +9387,18 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
   for (i = 0; i < MAGLEV_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
     x[i] = i < MAGLEV_NX ? x0[i] : 0.0;
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -8622,9 +9426,19 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed_nested_integral(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -8633,8 +9447,8 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -8657,9 +9471,9 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -8762,7 +9576,8 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NXA_NESTED_INTEGRAL];
+  double x[MAGLEV_NXA_NESTED_INTEGRAL]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NXA_NESTED_INTEGRAL]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NXA_NESTED_INTEGRAL];
   double k1[MAGLEV_NXA_NESTED_INTEGRAL];
   double k2[MAGLEV_NXA_NESTED_INTEGRAL];
@@ -8796,6 +9611,18 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
   for (i = 0; i < MAGLEV_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
     x[i] = i < MAGLEV_NX ? x0[i] : 0.0;
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -8823,9 +9650,19 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_nested_integral(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed_nested_integral(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -8834,8 +9671,8 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -8858,9 +9695,9 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -8964,7 +9801,8 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NXA_NESTED_INTEGRAL];
+  double x[MAGLEV_NXA_NESTED_INTEGRAL]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NXA_NESTED_INTEGRAL]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NXA_NESTED_INTEGRAL];
   double k1[MAGLEV_NXA_NESTED_INTEGRAL];
   double k2[MAGLEV_NXA_NESTED_INTEGRAL];
@@ -8998,6 +9836,18 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
   for (i = 0; i < MAGLEV_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
     x[i] = i < MAGLEV_NX ? x0[i] : 0.0;
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -9025,9 +9875,19 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_nested_integral_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed_nested_integral(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -9036,8 +9896,8 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -9060,9 +9920,9 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -9166,7 +10026,8 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NXA_SUPER_TWISTING];
+  double x[MAGLEV_NXA_SUPER_TWISTING]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NXA_SUPER_TWISTING]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NXA_SUPER_TWISTING];
   double k1[MAGLEV_NXA_SUPER_TWISTING];
   double k2[MAGLEV_NXA_SUPER_TWISTING];
@@ -9198,6 +10059,18 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
   for (i = 0; i < MAGLEV_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
     x[i] = i < MAGLEV_NX ? x0[i] : 0.0;
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -9225,9 +10098,19 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_super_twisting(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed_super_twisting(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -9236,8 +10119,8 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -9260,9 +10143,9 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -9365,7 +10248,8 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NXA_SUPER_TWISTING];
+  double x[MAGLEV_NXA_SUPER_TWISTING]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NXA_SUPER_TWISTING]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NXA_SUPER_TWISTING];
   double k1[MAGLEV_NXA_SUPER_TWISTING];
   double k2[MAGLEV_NXA_SUPER_TWISTING];
@@ -9397,6 +10281,18 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
   for (i = 0; i < MAGLEV_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
     x[i] = i < MAGLEV_NX ? x0[i] : 0.0;
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -9424,9 +10320,19 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
       st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
     }
     ks = maglev_sim_stage_super_twisting_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed_super_twisting(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -9435,8 +10341,8 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -9459,9 +10365,9 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -9564,7 +10470,8 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NXA_SUPER_TWISTING];
+  double x[MAGLEV_NXA_SUPER_TWISTING]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NXA_SUPER_TWISTING]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NXA_SUPER_TWISTING];
   double k1[MAGLEV_NXA_SUPER_TWISTING];
   double k2[MAGLEV_NXA_SUPER_TWISTING];
@@ -9598,6 +10505,18 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
   for (i = 0; i < MAGLEV_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
     x[i] = i < MAGLEV_NX ? x0[i] : 0.0;
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -9625,9 +10544,19 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_super_twisting(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed_super_twisting(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -9636,8 +10565,8 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -9660,9 +10589,9 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -9766,7 +10695,8 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MAGLEV_NXA_SUPER_TWISTING];
+  double x[MAGLEV_NXA_SUPER_TWISTING]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NXA_SUPER_TWISTING]; /* the state as logged and checked: x_n = k G */
   double xs[MAGLEV_NXA_SUPER_TWISTING];
   double k1[MAGLEV_NXA_SUPER_TWISTING];
   double k2[MAGLEV_NXA_SUPER_TWISTING];
@@ -9800,6 +10730,18 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
   for (i = 0; i < MAGLEV_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
     x[i] = i < MAGLEV_NX ? x0[i] : 0.0;
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -9827,9 +10769,19 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
       st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
     }
     ks = maglev_sim_stage_super_twisting_nom(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed_super_twisting(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (maglev_sim_crossed(i_pos, g_pos, x[2], o[5]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
         status = MAGLEV_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -9838,8 +10790,8 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
     }
     t_stop = t;
     status = st_r0;
-    if (status == MAGLEV_OK && maglev_sim_state_ok(x) == 0) {
-      status = maglev_sim_state_finite(x) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
     }
     if (status == MAGLEV_OK) {
       status = st_par;
@@ -9862,9 +10814,9 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
       t_log[rows] = t;
     }
     if (x_log) {
-      x_log[MAGLEV_NX * rows + 0] = x[0];
-      x_log[MAGLEV_NX * rows + 1] = x[1];
-      x_log[MAGLEV_NX * rows + 2] = x[2];
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
     }
     if (u_log) {
       u_log[rows] = u0;
@@ -10247,7 +11199,7 @@ int maglev_simulate(int controller, int reference, const double *x0,
                     double *x_log, double *u_log, double *xref_log,
                     double *energy_log, long *n_rows, double *metrics)
 {
-  double q[28];
+  double q[29];
   double qr[29];
   const double umax = u_max; /* MAGLEV_NO_LIMIT (+inf): none; NaN, <= 0: ERR_PARAM */
   int st_par = MAGLEV_OK;

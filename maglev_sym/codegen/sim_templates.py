@@ -16,17 +16,20 @@ __all__ = ["LOOP", "HELD", "CARRY", "BATCH"]
 # checked loop it replaced, with the reference evaluated once per distinct time: stages 2
 # and 3 share t + dt/2, and the last stage runs at the next step's time (step + 1) dt, so
 # its reference is the next step's (CARRY).  The loops over the state's components are
-# written out by sim_loop.unroll.  The stage kernel checks the gap, then the input gain
-# p, before what divides by them (its status ks; on failure only those two outputs are
-# written) and the loop reports ks in its stop-reason order (H_check).  The
-# checks at the end of a step (zero-current crossing) are made at the start of the next
-# one, where the kernel has the new gap, before anything of the new step is reported.
+# written out by sim_loop.unroll.  The state holds k = x_n / G for the current (the
+# regular form, codegen/sim_kform.py; x0 and the logs hold x_n = k G).  The stage kernel
+# writes the gap and the singular-crossing flag first, then checks the regularised gain p
+# before what divides by k (its status ks; on failure only those outputs are written); the
+# loop reports the singular crossing (H_gap_crossed), then ks, in its stop-reason order.
+# The checks at the end of a step (zero-current and singular crossings) are made at the
+# start of the next one, where the kernel has the new gap, before anything else of it.
 LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, int st_par,
                  int st_ref, double umax, double dt, long n_steps, double *t_log,
                  double *x_log, double *u_log, double *xref_log, double *energy_log,
                  long *n_rows, double *metrics)
 {
-  double x[MPX_NX];
+  double x[MPX_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MPX_NX]; /* the state as logged and checked: x_n = k G */
   double xs[MPX_NX];
   double k1[MPX_NX];
   double k2[MPX_NX];
@@ -58,6 +61,18 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
   for (i = 0; i < MPX_NX; ++i) {
     x[i] = x0[i];
   }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      GAPFN_(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= GAPMIN_) {
+      x[IC_] = x0[IC_] / g0;
+    } else if (st_par == MPX_OK) {
+      st_par = MPX_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
   for (i = 0; i < MPX_NREF; ++i) { /* read (by a kernel whose result is discarded) only
                                       * after a failed evaluation */
     r0[i] = 0.0;
@@ -84,9 +99,18 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
       st_r0 = REF_(t, st_ref, qr, r0);
     }
     ks = STAGE_(x, r0, &umax, q, o);
+    for (i = 0; i < MPX_NX; ++i) {
+      xl[i] = x[i];
+    }
+    xl[IC_] = x[IC_] * o[IGAP_]; /* the kernel's gap: written whatever its status */
+    if (H_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MPX_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
     if (step > 0) {
-      /* end of the previous step: did it step over the zero current? */
-      if (H_crossed(i_pos, g_pos, x[IC_], o[IGAP_]) != 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (H_crossed(i_pos, x[IC_]) != 0) {
         status = MPX_ERR_LOW_GAIN;
         t_stop = t_prev + dt;
         break;
@@ -95,8 +119,8 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     }
     t_stop = t;
     status = st_r0;
-    if (status == MPX_OK && H_state_ok(x) == 0) {
-      status = H_state_finite(x) != 0 ? MPX_SIM_BLOWUP : MPX_ERR_NONFINITE;
+    if (status == MPX_OK && H_state_ok(xl) == 0) {
+      status = H_state_finite(xl) != 0 ? MPX_SIM_BLOWUP : MPX_ERR_NONFINITE;
     }
     if (status == MPX_OK) {
       status = st_par;
@@ -119,7 +143,7 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
     }
     if (x_log) {
       for (i = 0; i < MPX_NX; ++i) {
-        x_log[MPX_NX * rows + i] = x[i];
+        x_log[MPX_NX * rows + i] = xl[i];
       }
     }
     if (u_log) {

@@ -141,14 +141,17 @@ def render_simulator(plant, specs, dhash) -> dict[str, str]:
     refs = list(REFERENCES.values())
     by_name = {s.name: s for s in specs}
     banner = BANNER.format(gen=GENERATOR, h=dhash)
-    stage_specs = [by_name[f"stage_{c.name}"] for c in ctrls]
+    from .sim_kform import regular_stage
+
+    # the continuous-time loops integrate k = x_n / G: their stages are the regular form
+    stage_specs = [regular_stage(plant, c.name, False) for c in ctrls]
     lay = stage_layout(stage_specs)
 
     C = [banner, "#include <float.h>", "#include <math.h>", "#include <stddef.h>",
          "#include <string.h>", "",
          f'#include "{stem}_sim.h"', "",
          *ieee_guard(f"{stem}_sim.c")]
-    C += [f"#define {mp}SIM_NO {lay.n_all} /* stage kernel outputs: xdot, u, gap, p */", "",
+    C += [f"#define {mp}SIM_NO {lay.n_all} /* stage kernel outputs: xdot, u, gap, p, excess, gap_l */", "",
           "/* the per-stage kernels are inlined into the loops (a hint elsewhere) */",
           "#if defined(__GNUC__)",
           f"#define {mp}SIM_INLINE static inline __attribute__((always_inline))", "#else",
