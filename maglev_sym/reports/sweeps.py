@@ -106,9 +106,13 @@ def roa_markdown(r: RegionOfAttraction, voltage=None) -> list[str]:
     say(f"* The closed loop is symmetric in the sign of the current: on a {m1} x {m3} "
         f"grid with x3(0) = +/-[0.5, 14] A, {mism} of {n_mirror} runs (all controllers) "
         "differ in outcome between x3(0) and -x3(0), so only x3(0) >= 0 is mapped.")
-    say("* The column x1(0) = 0 (on the singular set sin x1 = 0) stops at once "
-        "(zero_air_gap); isolated zero_air_gap points elsewhere are runs whose "
-        "trajectory crossed x1 = 0 with an RK4 evaluation within |sin x1| < 1e-6.")
+    say("* The column x1(0) = 0 (on the singular set sin x1 = 0, where k = x3 / sin x1 "
+        "cannot be formed) stops at once (zero_air_gap). Elsewhere a crossing of x1 = 0 "
+        "is removable for the linearizing laws with the exact model and passes (the "
+        "continuous-time loop integrates k, docs/C_CONTRACT.md); zero_air_gap points are "
+        "crossings that are singular: the LQR (not a linearizing law), a controller "
+        "inductance other than the plant's (the robustness sweeps), or the voltage "
+        "clipped at the crossing.")
     say("")
     return md
 

@@ -69,7 +69,7 @@ from maglev_sym.atomic_io import atomic_write_text  # noqa: E402
 _CLOSED_LOOP = ["tests/test_mismatched_params.py", "tests/test_mismatched_baselines.py",
                 "tests/test_sliding_reaching_law.py",
                 "tests/test_limits_and_references.py", "tests/test_low_gain_boundary.py",
-                "tests/test_simulation.py"]
+                "tests/test_simulation.py", "tests/test_crossing_dt.py"]
 _PYTHON = ["tests/test_derive_refusals.py", "tests/test_flat_dynamics.py",
            "tests/test_derivation.py"]
 _PARITY = ["tests/test_codegen.py::test_parity_c_vs_sympy",
