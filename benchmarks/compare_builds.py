@@ -32,6 +32,7 @@ sys.path.insert(0, str(ROOT))
 
 from harness import compile_shared  # noqa: E402
 
+from maglev_sym.atomic_io import atomic_write_text  # noqa: E402
 from maglev_sym.controllers import controller_id, controllers  # noqa: E402
 from maglev_sym.experiments import equilibrium_current  # noqa: E402
 from maglev_sym.references import reference_id  # noqa: E402
@@ -39,6 +40,7 @@ from maglev_sym.simulation import resolve_inputs  # noqa: E402
 
 N = 8000
 DT = 1e-3
+CLEAR = 0.05
 
 
 def load(gen: Path, out: Path):
@@ -87,6 +89,9 @@ def main(argv=None) -> int:
                (-0.1, 0.0, equilibrium_current(-0.1)), (0.3, 0.1, 5.0), (-0.1, 0.0, 0.5)]
         total = same = 0
         worst, worst_ratio, worst_well, rows = 0.0, 0.0, 0.0, []
+        # runs that stay clear of the zero gap (|sin x1| >= CLEAR in both builds): the
+        # regular form of the crossing must move them at rounding level only
+        clear, n_clear = {}, 0
         for c in controllers():
             for r in ("sine", "bezier"):
                 for x0 in x0s:
@@ -108,6 +113,10 @@ def main(argv=None) -> int:
                             k = min(S[1], A[1])
                             sens = float(np.max(np.abs(S[3][:k] - A[3][:k]))) if k else 0.0
                             worst = max(worst, dx)
+                            if min(np.min(np.abs(np.sin(A[3][:, 0]))),
+                                   np.min(np.abs(np.sin(B[3][:, 0])))) >= CLEAR:
+                                n_clear += 1
+                                clear[c] = max(clear.get(c, 0.0), dx)
                             if sens <= 1e-13:
                                 worst_well = max(worst_well, dx)
                             worst_ratio = max(worst_ratio, dx / max(sens, 1e-15))
@@ -116,8 +125,11 @@ def main(argv=None) -> int:
                 + f"; max |dx| = {worst:.1e} over all runs; over the runs whose own change under "
                 f"a 1-ulp change of the controller's Ce is at most 1e-13 (well conditioned), "
                 f"max |dx| = {worst_well:.1e}; the largest ratio of a run's |dx| to that "
-                f"sensitivity is {worst_ratio:.3g} (baseline {a.baseline}).")
-    a.out.write_text(text + "\n")
+                f"sensitivity is {worst_ratio:.3g}; over the {n_clear} runs that stay clear of "
+                f"the zero gap (|sin x1| >= {CLEAR:g} in both builds), max |dx| per "
+                "controller: " + ", ".join(f"{k} {v:.1e}" for k, v in clear.items())
+                + f" (baseline {a.baseline}).")
+    atomic_write_text(a.out, text + "\n")
     print(text)
     return 0
 

@@ -282,7 +282,17 @@ def write_report(path: Path, ctx: dict) -> str:
           f"evaluated afresh every {ANCHOR} steps.  Each changes the rounding of an evaluation, "
           "not the formulas.  `benchmarks/compare_builds.py` runs 300 closed loops (every "
           "controller, both references, five initial states, nominal and mismatched model, "
-          "continuous, voltage-limited and ZOH, 8 s) on both builds: " + ctx["compare"], ""]
+          "continuous, voltage-limited and ZOH, 8 s) on both builds: "
+          + compare_text(HERE / "compare_builds_issue12.txt"), "",
+          "The regular form of the crossing (issue 13, item 6; docs/C_CONTRACT.md) changes "
+          "results deliberately: the continuous-time loops integrate k = x3 / sin x1 instead "
+          "of x3, so RK4 discretises the same vector field in other coordinates (its "
+          "truncation error changes: O(h^4) where the law is smooth, O(h) at the sliding "
+          "mode's sign switching and where the voltage clip engages), and a crossing of the "
+          "zero gap is a regular point (linearizing laws with the exact inductance) or a "
+          "stop (zero_air_gap: the LQR, a mismatched inductance, the ball).  "
+          "`benchmarks/compare_builds.py --baseline <the commit before>` now runs 420 closed "
+          "loops (seven controllers): " + ctx["compare"], ""]
     fc, fc0, fcmin, fc0min = ctx["fixed"]
     bt = ctx["batch"]
     names = list(dict.fromkeys(k[0] for k in bt))
