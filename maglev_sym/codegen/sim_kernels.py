@@ -1,9 +1,10 @@
 """The simulator's kernels: the fused stages printed, with the checks of their parameters.
 
 One job: turn the fused ``stage_<controller>`` FunctionSpecs into the ``static inline``
-C kernels of the continuous-time loop, split into a parameter-only part (once per run)
-and the per-stage part (:mod:`.sim_split`), each stage testing its gap, then its input
-gain, before the divisions they protect (:func:`stage_guards`); collect the reference
+C kernels of the continuous-time loop in the regular form (:mod:`.sim_kform`), split into
+a parameter-only part (once per run) and the per-stage part (:mod:`.sim_split`), each
+stage writing its gap first and testing its regularised input gain before the divisions
+by k (:func:`regular_guards`); collect the reference
 kernels (:mod:`.sim_refs`); print the parameter validators and the per-run parameter
 status from the declared constraints.
 """
@@ -28,7 +29,7 @@ from .sim_split import SplitKernel, group_parameters, is_varying, split_kernel
 __all__ = ["HARMONIC_ANCHOR", "group_parameters", "SplitKernel", "split_kernel", "Harmonic",
            "harmonic_form", "Polynomial", "polynomial_form", "finite_expr",
            "finite_by_construction", "Kernels", "render_validators", "param_status",
-           "stage_guards", "gap_kernel", "regular_guards", "render_kernels"]
+           "gap_kernel", "regular_guards", "render_kernels"]
 
 
 def finite_by_construction(spec) -> set[int]:
@@ -126,31 +127,6 @@ def param_status(spec, names: dict, h: str, mp: str) -> list[str]:
     if par:
         L += [f"}} else if ({par}) {{", f"  s = {mp}ERR_PARAM;"]
     return L + ["} else {", f"  s = {mp}OK;", "}"]
-
-
-def stage_guards(plant, spec) -> list:
-    """The checks of a fused stage that its simulator kernel makes before the divisions
-    they protect: the gap (``ERR_SINGULAR``), then the input gain p (``ERR_LOW_GAIN``),
-    on the kernel's own aux outputs, as the checked API's kernels (``render._guards``).
-
-    Parameters
-    ----------
-    plant : Plant
-        The plant (its thresholds and prefixes).
-    spec : FunctionSpec
-        A fused ``stage_<controller>``.
-
-    Returns
-    -------
-    list of Guard
-        The guards, in the order the loop reports them.
-    """
-    tp, mp = plant.prefix.upper(), plant.macro_prefix
-    aux = {n: spec.n_out + i for i, (n, _) in enumerate(spec.aux)}
-    return [Guard(aux["gap"], f"!(fabs({{w}}) >= {tp}{plant.gap_threshold.name})",
-                  f"{mp}ERR_SINGULAR"),
-            Guard(aux["p"], f"!(fabs({{w}}) >= {tp}{plant.p_threshold.name})",
-                  f"{mp}ERR_LOW_GAIN")]
 
 
 def gap_kernel(plant, xname: str, h: str) -> list[str]:
