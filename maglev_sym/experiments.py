@@ -350,9 +350,22 @@ sin x1 = 0 (zero air gap) and plant (1) is singular. Along the closed loop the
 flat coordinates stay smooth (the error chain is linear), so W = F3 + alpha2 cos x1
 stays bounded and x3^2 = W sin^2 x1 / alpha1 must vanish at the crossing: current
 and gap reach zero together, the state-form controller u(x) has a bounded limit
-(0/0 removable), and the trajectory passes through. The simulator stops only if an
-evaluation lands within |sin x1| < 1e-6; in the well-posed run above the
-crossing happens without stop and tracking continues (fig. 2, orange). Physically
+(0/0 removable), and the trajectory passes through. The continuous-time simulator
+integrates k = x3 / sin x1 (finite through the crossing) with the closed loop in a
+regular form (G cancelled in SymPy, `maglev_sym/codegen/sim_kform.py`), so a removable
+crossing is a regular point and its outcome no longer depends on dt; in the well-posed
+run above the crossing happens without stop and tracking continues (fig. 2, orange).
+What changed with it (`tests/test_crossing_dt.py` runs each case at dt = 1, 0.5, 0.25,
+0.125 ms): sliding/sine from the paper's x0 completes at every dt (integrating x3, it
+stopped with zero_air_gap at 0.78 s for dt <= 0.5 ms: an RK4 stage landed in
+|sin x1| < 1e-6); sliding/bezier with Ce x 10 completes at every dt (integrating x3, it
+was flagged zero_current at 2.561 s at 1 ms: x3 and sin x1 changed sign in different
+steps); nested/bezier from the equilibrium at -0.1 rad ends on the reference to
+rounding at every dt. The paper's nested runs still stop with zero_current, a true
+p = 0 whose stop time converges with dt. A crossing stays singular, and stops with
+zero_air_gap, when the controller's inductance differs from the plant's (the term
+k x2 cot x1 (L_c / L - 1)), the voltage is clipped at the gap, or the law is not
+linearizing (LQR); see docs/C_CONTRACT.md. Physically
 a negative angle means the magnet is on the other side of the coil; model (1) is
 even in sin x1 and does not distinguish.
 
