@@ -36,6 +36,7 @@ from ..analysis.sweeps import (
 from ..atomic_io import OutputPathError, atomic_write_text, check_output_path
 from ..experiments import PAPER_X0
 from ..parameters import PAPER_PLANT, SlidingGains
+from ..spec.status import Status
 from ..sweeps import versions
 from . import sweep_figures as F
 from .sweep_figures import LABELS, pct
@@ -188,6 +189,21 @@ def robustness_markdown(r: Robustness) -> list[str]:
                          f"({pct(tracks(t, TOL_STRICT).sum(), n)}); med {med}")
         say(f"| {name} | " + " | ".join(cells) + " |")
     say("")
+    # the starts that cross x1 = 0: with the plant's L perturbed (every Monte Carlo plant)
+    # the crossing is singular (the term k x2 cot x1 (L_c / L - 1)) and the run stops there
+    gap = Status.ERR_SINGULAR
+    shares = []
+    for name, *_ in cfgs:
+        st = np.concatenate([mc_res[name, lv]["status"] for lv in levels])
+        if np.count_nonzero(st == gap):
+            shares.append(f"{name} {pct(np.count_nonzero(st == gap), st.size)}")
+    if shares:
+        say("Runs that cross x1 = 0 meet a singular crossing when the controller's inductance "
+            "is not the plant's (the term k x2 cot x1 (L_c / L - 1) of the regular form, "
+            "docs/C_CONTRACT.md): the simulator stops them with zero_air_gap, at every dt, "
+            "instead of stepping over the singularity as the x3 form did. Share of the Monte "
+            "Carlo runs (all levels) stopped so: " + "; ".join(shares) + ".")
+        say("")
     say(f"One parameter at a time (grid {len(d)} values in +/-{100 * max(oat):g} %): the "
              f"largest relative error, on both sides, up to which every grid value still "
              f"tracks with tail RMS e < {TOL_LOOSE:g} rad:")
