@@ -28,7 +28,8 @@ def test_a_held_view_keeps_its_data(field):
     want = kept.copy()
     for k in range(5):
         other = _run(6.0 + 0.2 * k)
-        assert other.x[0, 2] == 6.0 + 0.2 * k
+        # the logged x3 is k sin x1 with k = x3(0) / sin x1(0): x3(0) to 1 ulp
+        assert other.x[0, 2] == pytest.approx(6.0 + 0.2 * k, rel=1e-15)
         del other
     np.testing.assert_array_equal(kept, want)
 
