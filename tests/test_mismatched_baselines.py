@@ -1,4 +1,5 @@
-"""The baseline controllers (linearizing, lqr, sliding_bl) with a controller model that
+"""The baseline controllers (linearizing, lqr, sliding_bl, and the stateful nested_integral
+and super_twisting) with a controller model that
 differs from the plant, continuous-time control, C against the Python twin.
 
 ``tests/test_mismatched_params.py`` does this for the paper's two controllers only, so
@@ -23,17 +24,22 @@ from maglev_sym.simulation import simulate
 P = PAPER_PLANT
 MODEL = P.replace(Ce=1.05 * P.Ce, J=P.J / 1.05, R=1.05 * P.R, L=P.L / 1.05, m=1.05 * P.m)
 SIL_TOL = 1e-9  # C vs Python twin, as in test_simulation.py
-#: (controller, reference, x0): cases whose runs complete with the model error
-CASES = [("linearizing", "bezier", (-0.1, 0.0, 1.4563)),
-         ("lqr", "sine", (0.4, 0.0, 5.4655)),
-         ("sliding_bl", "bezier", (-0.1, 0.0, 1.4563))]
+#: (controller, reference, x0, t_final): runs that complete with the model error (the
+#: bezier runs from x1 = -0.1 reach x1 = 0 at ~0.43 s, a singular crossing with L_c != L,
+#: zero_air_gap since the regular form (docs/REPRODUCTION.md): they stop before it;
+#: super_twisting with this model error leaves the reference after ~1.2 s)
+CASES = [("linearizing", "bezier", (-0.1, 0.0, 1.4563), 0.4),
+         ("lqr", "sine", (0.4, 0.0, 5.4655), 2.0),
+         ("sliding_bl", "bezier", (-0.1, 0.0, 1.4563), 0.4),
+         # the stateful controllers' mismatched kernels (pre_nested_integral(plant_sim,
+         # plant_ctrl, ...) swapped survived make mutation before they were here)
+         ("nested_integral", "sine", (0.4, 0.0, 5.4655), 2.0),
+         ("super_twisting", "sine", (0.4, 0.0, 5.4655), 1.0)]
 
 
-@pytest.mark.parametrize("controller,reference,x0", CASES)
-def test_baseline_with_model_error_matches_python_twin(controller, reference, x0):
-    # the bezier runs from x1 = -0.1 reach x1 = 0 at ~0.43 s, a singular crossing with
-    # L_c != L (zero_air_gap since the regular form, docs/REPRODUCTION.md): stop before it
-    kw = dict(t_final=2.0 if reference == "sine" else 0.4, dt=1e-3)
+@pytest.mark.parametrize("controller,reference,x0,t_final", CASES)
+def test_baseline_with_model_error_matches_python_twin(controller, reference, x0, t_final):
+    kw = dict(t_final=t_final, dt=1e-3)
     c = simulate(controller, reference, x0, controller_params=MODEL, **kw)
     p = simulate(controller, reference, x0, controller_params=MODEL, backend="python", **kw)
     assert c.completed, c.status

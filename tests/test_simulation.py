@@ -10,6 +10,7 @@ from scipy.integrate import solve_ivp
 
 from maglev_sym import paper
 from maglev_sym.bindings import load_library
+from maglev_sym.controllers import controllers
 from maglev_sym.experiments import equilibrium_current
 from maglev_sym.parameters import PAPER_PLANT, NestedGains, SineReference
 from maglev_sym.pysim import lambdified
@@ -177,3 +178,19 @@ def test_omega_one_is_the_papers_controller():
     v_p = v16(q[:, 0], q[:, 1], q[:, 2], 1.0, 3.0, 1.5)
     scale = np.maximum(1.0, np.abs(hp[:, 0]))
     assert np.max(np.abs(v_c - v_p) / scale) < 1e-10
+
+
+@pytest.mark.parametrize("mismatch", [False, True])
+@pytest.mark.parametrize("reference", ["sine", "bezier"])
+@pytest.mark.parametrize("controller", sorted(controllers()))
+def test_a_run_stopped_at_t0_has_nan_error_metrics(controller, reference, mismatch):
+    """x0 on the gap stops every loop at its first evaluation, with no row: the error
+    metrics are undefined (nan), the energy 0.  Each generated loop (controller x reference
+    x general/nominal kernel) writes its own metrics; kills ``rows > 0`` -> ``rows >= 0`` in
+    any of them (which would report final_error = 0 for a run that logged nothing; found by
+    make mutation in maglev_sim_run_sliding_sine)."""
+    kw = dict(controller_params=PAPER_PLANT.replace(m=1.1 * PAPER_PLANT.m)) if mismatch else {}
+    res = simulate(controller, reference, (0.0, 0.0, 0.5), t_final=0.01, dt=1e-3, **kw)
+    assert res.status == "zero_air_gap" and len(res.t) == 0
+    assert all(math.isnan(res.metrics[k]) for k in ("final_error", "rms_error", "max_abs_u"))
+    assert res.metrics["energy"] == 0.0

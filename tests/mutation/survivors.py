@@ -68,7 +68,7 @@ _SIGN_TESTS = {
 
 WHY: dict[str, Argued] = {
     **_SIGN_TESTS,
-    "generated/maglev_sim.c:maglev_simulate line 6206: plant_sim and plant_ctrl swapped in "
+    "generated/maglev_sim.c:maglev_simulate line 11266: plant_sim and plant_ctrl swapped in "
     "a call":
         Argued("equivalent: the call is nominal = maglev_sim_same(plant_sim, plant_ctrl, n), "
                "which tests a[i] < b[i] || a[i] > b[i] for every i: symmetric in a and b, so "
@@ -85,18 +85,28 @@ WHY: dict[str, Argued] = {
                "the kernel's output.",
                "tests/test_mutation_premises.py::"
                "test_the_simulator_sees_only_positive_normal_parameters"),
-    "maglev_sym/symbolic/flatness.py:derive line 147: sp.Eq(...): first two arguments "
+    "maglev_sym/symbolic/flatness.py:derive line 166: sp.Eq(...): first two arguments "
     "swapped":
         Argued("equivalent: sp.solve(Eq(F_n, F), x_n) and sp.solve(Eq(F, F_n), x_n) solve the "
                "same equation F_n - F = 0 (up to sign) for the current: the same two branches, "
                "so the derivation's outputs are unchanged.", SAME_C),
-    "maglev_sym/symbolic/flatness.py:derive line 144: -1 -> drop the minus":
+    "maglev_sym/symbolic/flatness.py:derive line 163: -1 -> drop the minus":
         Argued("equivalent for both registered plants: lower = {x1: F1} instead of {x1: F1, "
                "x2: F2}; it is substituted into the current branches, the gap and F_n at zero "
                "current, which depend on x1 and the current only (the force does not depend "
                "on the velocity), so the derivation's outputs are unchanged.  It would matter "
                "for a plant whose F_n depends on x2 .. x_{n-1}.", SAME_C),
-    "maglev_sym/controllers/base.py:sat line 28: sp.Max(...): first two arguments swapped":
+    "generated/maglev_sim.c:maglev_sim_run_sliding_sine line 6333: comparison > -> >=":
+        Argued("a test hole, not equivalent: metrics[1] = rows >= 0 ? sqrt(sum_e2 / rows) : "
+               "NAN gives the same NaN for a run that logged no row (sum_e2 = 0, 0.0 / 0.0 is "
+               "NaN; tests/test_simulation.py::test_a_run_stopped_at_t0_has_nan_error_metrics "
+               "checks the value for every loop), but the division raises FE_INVALID, and no "
+               "test checks the FP flags of a run stopped at its first evaluation."),
+    "maglev_sym/controllers/base.py:error_derivatives line 51: in n + 1: constant 1 -> 2":
+        Argued("equivalent: REF is the column (y*, y*', ..., y*^(n)) of n + 1 rows, so "
+               "REF[1:n + 2, 0] is clamped to REF[1:n + 1, 0] (a slice's end past the last "
+               "row is the last row): the same error derivatives.", SAME_C),
+    "maglev_sym/controllers/base.py:sat line 38: sp.Max(...): first two arguments swapped":
         Argued("equivalent: max(s, -level) = max(-level, s), and SymPy orders the arguments "
                "of Max canonically, so the derivation and the regenerated C are unchanged.",
                SAME_C),
