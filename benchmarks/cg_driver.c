@@ -7,7 +7,9 @@
  *     REFERENCE   sine | bezier (hw: sine only)
  *     N           RK4 steps of one closed-loop run, dt = 1 ms, logs on
  *     MODEL       nominal (default: plant_ctrl = plant) | mismatch (controller's model
- *                 with m 10 % heavier: the non-nominal kernels)
+ *                 with m 10 % heavier, its L exact: the exact_l kernels) | mismatch_l
+ *                 (m 10 % heavier and L 1e-9 relative off: the same trajectory to ~1e-9,
+ *                 on the general kernels)
  * x0 = (0.4, 0, 6.5); every parameter is the header's MAGLEV_DEFAULT_<kind>.
  * Per-step counts are differences of two runs (N = 10000 minus N = 0), so process
  * start-up, dynamic linking and set-up cancel.  Exit status: the C status.
@@ -42,7 +44,7 @@ int main(int argc, char **argv)
   int nested, sine, status, i;
   long n, rows = 0;
   if (argc < 5 || argc > 6) {
-    fprintf(stderr, "usage: %s gen|hw|lean nested|sliding sine|bezier N [nominal|mismatch]\n",
+    fprintf(stderr, "usage: %s gen|hw|lean nested|sliding sine|bezier N [nominal|mismatch|mismatch_l]\n",
             argv[0]);
     return 2;
   }
@@ -55,8 +57,11 @@ int main(int argc, char **argv)
   for (i = 0; i < MAGLEV_NPLANT; ++i) {
     plant_ctrl[i] = PLANT[i];
   }
-  if (argc == 6 && strcmp(argv[5], "mismatch") == 0) {
+  if (argc == 6 && strncmp(argv[5], "mismatch", 8) == 0) {
     plant_ctrl[3] *= 1.1; /* m */
+  }
+  if (argc == 6 && strcmp(argv[5], "mismatch_l") == 0) {
+    plant_ctrl[6] *= 1.0 + 1e-9; /* L */
   }
   t = malloc(sizeof(double) * (size_t)(n + 1));
   x = malloc(sizeof(double) * MAGLEV_NX * (size_t)(n + 1));

@@ -48,6 +48,12 @@ DT = 1e-3
 #: ("Batch, 4,000 runs of 1 s: 2,846 sims/s on one thread"; target 7,000 per thread)
 ISSUE_TARGET_RATE, ISSUE_BASELINE_RATE = 7000, 2846
 CASES = [("nested", "sine"), ("sliding", "sine"), ("nested", "bezier"), ("sliding", "bezier")]
+#: the controller models of benchmarks/cg_driver.c measured per loop (mismatch_l: the
+#: generated loop's general kernels; the hand-written loops have one kernel)
+MODELS = {"gen": ("nominal", "mismatch", "mismatch_l"), "hw": ("nominal", "mismatch"),
+          "lean": ("nominal", "mismatch")}
+MODEL_LABELS = {"nominal": "nominal", "mismatch": "m 10 % off",
+                "mismatch_l": "m 10 % off, L 1e-9 off"}
 
 
 def log(msg: str) -> None:
@@ -63,23 +69,53 @@ def callgrind_per_step(tmp: Path, steps: int) -> dict:
                     "-o", str(drv), "-lm"], check=True)
 
     def ir(*args):
-        p = subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null",
-                            str(drv), *args], capture_output=True, text=True)
-        return int(re.search(r"Collected : (\d+)", p.stderr).group(1))
+        """(Ir of the run, Ir spent in libm) from callgrind's per-object totals."""
+        with tempfile.NamedTemporaryFile(suffix=".cg") as out:
+            p = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out.name}",
+                                str(drv), *args], capture_output=True, text=True)
+            ann = subprocess.run(["callgrind_annotate", "--threshold=100", "--auto=no", out.name],
+                                 capture_output=True, text=True).stdout
+        # glibc's libm functions: sources under sysdeps/ieee754 and sysdeps/x86/fpu (the
+        # object name is printed only where it changes, so match the source path)
+        libm = sum(int(m.group(1).replace(",", "")) for m in re.finditer(
+            r"^\s*([\d,]+) \([^)]*\)\s+\S*sysdeps/(?:ieee754|x86/fpu)/\S*", ann, re.M))
+        return int(re.search(r"Collected : (\d+)", p.stderr).group(1)), libm
 
     from concurrent.futures import ThreadPoolExecutor
 
     keys = [(impl, c, r, model) for impl in ("gen", "hw", "lean") for c, r in CASES
-            if impl == "gen" or r == "sine" for model in ("nominal", "mismatch")]
+            if impl == "gen" or r == "sine" for model in MODELS[impl]]
 
     def one(key):
         impl, c, r, model = key
-        v = (ir(impl, c, r, str(steps), model) - ir(impl, c, r, "0", model)) / steps
-        log(f"callgrind {impl} {c} {r} {model}: {v:.0f}")
-        return v
+        (a, la), (b, lb) = ir(impl, c, r, str(steps), model), ir(impl, c, r, "0", model)
+        v, lm = (a - b) / steps, (la - lb) / steps
+        log(f"callgrind {impl} {c} {r} {model}: {v:.0f} ({lm:.0f} in libm)")
+        return v, lm
 
     with ThreadPoolExecutor(os.cpu_count() or 1) as ex:  # counts do not depend on load
-        return dict(zip(keys, ex.map(one, keys)))
+        res = dict(zip(keys, ex.map(one, keys)))
+    return {k: v for k, (v, _) in res.items()}, {k: lm for k, (_, lm) in res.items()}
+
+
+#: glibc's sincos takes its short path for |x| < 0.855469 (0x3feb6000, s_sin.c)
+GLIBC_SINCOS_SHORT = 0.855469
+
+
+def sincos_long_share() -> dict:
+    """(controller, reference, model) -> the share of logged steps of the callgrind runs
+    (benchmarks/cg_driver.c's, through ``simulate``) whose |x1| is beyond glibc's sincos
+    short path: where the libm part of an instruction count comes from."""
+    from maglev_sym.parameters import PAPER_PLANT as P
+    from maglev_sym.simulation import simulate
+
+    models = {"nominal": P, "mismatch": P.replace(m=1.1 * P.m)}
+    out = {}
+    for c, r in CASES:
+        for model, cp in models.items():
+            x1 = simulate(c, r, x0=X0, t_final=10.0, dt=DT, controller_params=cp).x[:, 0]
+            out[c, r, model] = float(np.mean(np.abs(x1) >= GLIBC_SINCOS_SHORT))
+    return out
 
 
 def load_both(tmp: Path):
@@ -200,8 +236,11 @@ def batch(libs: dict, n: int, horizon: float, reps: int) -> dict:
            for name, lib in libs.items() for threads in (1, 2)}
     stats, _ = interleaved(fns, reps, 1)
     out = {k: n / st.median for k, st in stats.items()}
+    # the best rep of each: the closest to an idle machine that this shared VM gives (its
+    # neighbours' load only ever slows a rep down)
+    out.update({(*k, "best"): n / st.min for k, st in stats.items()})
     for k, v in out.items():
-        log(f"batch {k[0]}, {k[1]} thread(s): {v:.0f} sims/s")
+        log(f"batch {' '.join(map(str, k))} thread(s): {v:.0f} sims/s")
     return out
 
 
@@ -230,6 +269,56 @@ def compare_text(path: Path) -> str:
     return path.read_text().strip() if path.exists() else "(not run)"
 
 
+README_START, README_END = "<!-- make bench: start -->", "<!-- make bench: end -->"
+
+
+def readme_summary(ctx: dict) -> str:
+    """The README's speed summary: the numbers of this run (between the README markers)."""
+    cg, bt, (fc, _, fcmin, _) = ctx["cg"], ctx["batch"], ctx["fixed"]
+    names = list(dict.fromkeys(k[0] for k in bt))
+    me = names[0]
+
+    def row(impl, model):
+        return " | ".join(f"{cg[impl, c, r, model]:,.0f}" if (impl, c, r, model) in cg else ""
+                          for c, r in CASES)
+    L = [f"| RK4 step, 10 s run, x0 = {X0}, dt = 1 ms | nested, sine | sliding, sine | "
+         "nested, Bezier | sliding, Bezier |", "|---|---|---|---|---|",
+         "| generated simulator on main ffb329f (issue #12's measurement) | 4,365 | 4,165 | | |"]
+    for model in MODELS["gen"]:
+        L.append(f"| generated simulator, now ({MODEL_LABELS[model]}) | {row('gen', model)} |")
+    for model in MODELS["lean"]:
+        L.append(f"| lean hand-written loop (`hw_simulate_lean`), {MODEL_LABELS[model]} | "
+                 f"{row('lean', model)} |")
+    worst = max(cg["gen", c, r, m] for c, r in CASES for m in ("nominal", "mismatch"))
+    (g_n, _, n_n), (g_s, _, n_s) = ctx["wall"]["nested"], ctx["wall"]["sliding"]
+    L += ["", f"Nominal and with the controller's m 10 % off (L exact), every loop is at most "
+          f"{worst:,.0f} instructions per step (the issue's 1,400: "
+          f"{'met' if worst <= 1400 else 'not met'}); with the inductance off as well, the "
+          "general kernel carries the crossing's mismatch term (docs/BENCHMARKS.md says "
+          "where each step's instructions go, libm's sincos included).  From the same run "
+          f"(load {ctx['load']} at the start): wall time generated / lean "
+          f"{g_n / n_n:.2f} nested, {g_s / n_s:.2f} sliding; batch {bt[me, 1]:,.0f} sims/s on "
+          f"one thread (median of {ctx['batch_reps']} reps)"
+          + (f", {bt[me, 1] / bt[names[1], 1]:.2f}x {names[1]} in the same run (the issue's "
+             f"7,000 was {ISSUE_TARGET_RATE / ISSUE_BASELINE_RATE:.2f}x its {names[1]} "
+             "measurement)" if len(names) > 1 else "")
+          + f"; 2-thread efficiency {bt[me, 2] / (2 * bt[me, 1]):.0%} by the medians, "
+          f"{bt[me, 2, 'best'] / (2 * bt[me, 1, 'best']):.0%} by the best reps (the issue's 90 "
+          f"% on an idle machine); `simulate()`'s fixed cost {fc * 1e6:.1f} us median, "
+          f"{fcmin * 1e6:.1f} us minimum at t_final = 0.01 s (the issue's 30 us); "
+          f"`make codegen` {ctx['codegen'][0]:.1f} s wall (the issue's 10 s)."]
+    return "\n".join(L)
+
+
+def update_readme(path: Path, summary: str) -> None:
+    """Replace the text between the README's ``make bench`` markers by ``summary``."""
+    text = path.read_text()
+    a, b = text.find(README_START), text.find(README_END)
+    if a < 0 or b < a:
+        raise ValueError(f"{path}: the markers {README_START!r} ... {README_END!r} are missing")
+    atomic_write_text(path, text[:a + len(README_START)] + "\n" + summary + "\n" + text[b:])
+
+
 def write_report(path: Path, ctx: dict) -> str:
     cg, wall = ctx["cg"], ctx["wall"]
     L = ["# Benchmarks", "", "Written by `make bench` (`benchmarks/run.py`); every number below "
@@ -241,8 +330,12 @@ def write_report(path: Path, ctx: dict) -> str:
          "## Instructions per RK4 step (callgrind)", "",
          f"`benchmarks/cg_driver.c`, x0 = {X0}, dt = 1 ms, controller at every RK4 stage, logs "
          f"on, build.py's flags (-O2); (Ir({ctx['cg_steps']:,} steps) - Ir(0 steps)) / "
-         f"{ctx['cg_steps']:,}.  *nominal*: the controller's model is the plant; *mismatch*: "
-         "its m is 10 % off.  Hand-written: `hw_simulate` of `benchmarks/handwritten.c` (sine "
+         f"{ctx['cg_steps']:,}; in parentheses, the part spent in libm (sin, cos).  Models: "
+         "*nominal*: the controller's model is the plant (the generated loop's nominal "
+         "kernels); *m 10 % off*: its m is 10 % heavier, its L exact (the exact_l kernels); "
+         "*m 10 % off, L 1e-9 off*: the same with L 1e-9 relative off as well (the general "
+         "kernels, with the mismatch term of the crossing; the same trajectory to ~1e-9).  "
+         "Hand-written: `hw_simulate` of `benchmarks/handwritten.c` (sine "
          "only; the reference at every stage); lean: its `hw_simulate_lean`, the best loop we "
          "could write (parameters checked and combined once per run, reciprocals included: "
          "two divisions per stage; the reference's sin/cos advanced by angle addition and "
@@ -254,12 +347,30 @@ def write_report(path: Path, ctx: dict) -> str:
          "`benchmarks/budget.json`, checked by `tests/test_perf_budget.py`.", "",
          "| loop | model | nested, sine | sliding, sine | nested, Bezier | sliding, Bezier |",
          "|---|---|---|---|---|---|"]
+    libm, sh = ctx["cg_libm"], ctx["sincos_share"]
     for impl, label in (("gen", "generated `maglev_simulate`"), ("hw", "hand-written"),
                         ("lean", "hand-written, lean")):
-        for model in ("nominal", "mismatch"):
-            cells = [f"{cg[impl, c, r, model]:,.0f}" if (impl, c, r, model) in cg else "--"
-                     for c, r in CASES]
-            L.append(f"| {label} | {model} | " + " | ".join(cells) + " |")
+        for model in MODELS[impl]:
+            cells = [f"{cg[k]:,.0f} ({libm[k]:,.0f})" if (k := (impl, c, r, model)) in cg
+                     else "--" for c, r in CASES]
+            L.append(f"| {label} | {MODEL_LABELS[model]} | " + " | ".join(cells) + " |")
+
+    def extra(model):
+        return ", ".join(
+            f"{c}/{r} {cg['gen', c, r, model] - cg['gen', c, r, 'nominal']:+,.0f} "
+            f"({libm['gen', c, r, model] - libm['gen', c, r, 'nominal']:+,.0f} in libm)"
+            for c, r in CASES)
+    L += ["", "Over the nominal loop, the model error costs (per step): with L exact "
+          f"{extra('mismatch')}; with L off as well {extra('mismatch_l')}.  The kernel's "
+          "share is the controller's model terms that the nominal kernel merges with the "
+          "plant's (the same values there); the general kernel adds the crossing's mismatch "
+          "term k x2 cot x1 (L_c / L - 1) and its flag.  libm's share is not the code's: the "
+          "runs with the model error follow another trajectory (the nested law settles at a "
+          "biased angle), on which glibc's sincos takes its longer path (|x1| >= "
+          f"{GLIBC_SINCOS_SHORT}) more often; share of the logged steps there, nominal / m "
+          "10 % off: " + ", ".join(
+              f"{c}/{r} {sh[c, r, 'nominal']:.0%} / {sh[c, r, 'mismatch']:.0%}"
+              for c, r in CASES) + "."]
     L += ["", "## Wall time, interleaved in one process", "",
           f"One run of {ctx['wall_steps']:,} steps (sine, nominal), the three loops in one "
           "shared library, called round-robin; medians.", "",
@@ -301,9 +412,14 @@ def write_report(path: Path, ctx: dict) -> str:
           f"median ({fcmin * 1e6:.1f} us min); t_final = 0: {fc0 * 1e6:.1f} us "
           f"({fc0min * 1e6:.1f} us min).",
           f"- `maglev_simulate_batch`, {ctx['batch_n']:,} runs of 1 s (nested, sine), the "
-          "libraries' runs interleaved: " + "; ".join(
+          f"libraries' runs interleaved, {ctx['batch_reps']} reps; medians: " + "; ".join(
               f"{nm}: {bt[nm, 1]:,.0f} sims/s on one thread, {bt[nm, 2]:,.0f} on two "
-              f"({bt[nm, 2] / (2 * bt[nm, 1]):.0%} efficiency)" for nm in names) + "."]
+              f"({bt[nm, 2] / (2 * bt[nm, 1]):.0%} efficiency)" for nm in names) + ".",
+          "- The best rep of each (this VM's neighbours only ever slow a rep down, so the "
+          "best is the closest to an idle machine): " + "; ".join(
+              f"{nm}: {bt[nm, 1, 'best']:,.0f} sims/s on one thread, {bt[nm, 2, 'best']:,.0f} "
+              f"on two ({bt[nm, 2, 'best'] / (2 * bt[nm, 1, 'best']):.0%} efficiency)"
+              for nm in names) + "."]
     if len(names) > 1:
         L.append(f"- this commit / {names[1]}: {bt[names[0], 1] / bt[names[1], 1]:.2f}x on one "
                  f"thread, {bt[names[0], 2] / bt[names[1], 2]:.2f}x on two.")
@@ -343,6 +459,10 @@ def main(argv=None) -> int:
                     "measured in the same run (the issue's; '' for none)")
     ap.add_argument("--compare", type=Path, default=HERE / "compare_builds.txt",
                     help="summary written by benchmarks/compare_builds.py")
+    ap.add_argument("--readme", type=Path, default=ROOT / "README.md",
+                    help="README whose speed summary (between its make-bench markers) is "
+                         "rewritten from this run")
+    ap.add_argument("--no-readme", dest="readme", action="store_const", const=None)
     a = ap.parse_args(argv)
     q = a.quick
     with tempfile.TemporaryDirectory() as d:
@@ -354,14 +474,19 @@ def main(argv=None) -> int:
             base = baseline_library(tmp, a.baseline)
             if base is not None:
                 libs[a.baseline] = base
-        ctx = {"machine": machine_info(), "load": load_average(), "cg_steps": steps,
-               "cg": callgrind_per_step(tmp, steps),
+        load0 = load_average()
+        cg, cg_libm = callgrind_per_step(tmp, steps)
+        ctx = {"machine": machine_info(), "load": load0, "cg_steps": steps,
+               "cg": cg, "cg_libm": cg_libm, "sincos_share": sincos_long_share(),
                "wall_steps": 10000, "wall": wall_ratio(lib, 10000, 20 if q else 200),
                "fixed": fixed_cost(200 if q else 2000), "batch_n": 400 if q else 4000,
-               "batch": batch(libs, 400 if q else 4000, 1.0, 2 if q else 5),
+               "batch_reps": 2 if q else 9,
+               "batch": batch(libs, 400 if q else 4000, 1.0, 2 if q else 9),
                "codegen": codegen_seconds(), "compare": compare_text(a.compare)}
         ctx["load_end"] = load_average()
     print(write_report(a.out, ctx))
+    if a.readme is not None:
+        update_readme(a.readme, readme_summary(ctx))
     return 0
 
 

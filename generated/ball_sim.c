@@ -4255,6 +4255,9 @@ static int ball_sim_run_nested_bezier(const double *x0, const double *q, const d
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -4468,6 +4471,9 @@ static int ball_sim_run_nested_nom_bezier(const double *x0, const double *q, con
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -4684,6 +4690,9 @@ static int ball_sim_run_nested_sine(const double *x0, const double *q, const dou
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -4900,6 +4909,9 @@ static int ball_sim_run_nested_nom_sine(const double *x0, const double *q, const
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -5113,6 +5125,9 @@ static int ball_sim_run_sliding_bezier(const double *x0, const double *q, const 
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -5326,6 +5341,9 @@ static int ball_sim_run_sliding_nom_bezier(const double *x0, const double *q, co
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -5542,6 +5560,9 @@ static int ball_sim_run_sliding_sine(const double *x0, const double *q, const do
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -5758,6 +5779,9 @@ static int ball_sim_run_sliding_nom_sine(const double *x0, const double *q, cons
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -5971,6 +5995,9 @@ static int ball_sim_run_linearizing_bezier(const double *x0, const double *q, co
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -6184,6 +6211,9 @@ static int ball_sim_run_linearizing_nom_bezier(const double *x0, const double *q
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -6400,6 +6430,9 @@ static int ball_sim_run_linearizing_sine(const double *x0, const double *q, cons
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -6616,6 +6649,9 @@ static int ball_sim_run_linearizing_nom_sine(const double *x0, const double *q, 
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -6829,6 +6865,9 @@ static int ball_sim_run_lqr_bezier(const double *x0, const double *q, const doub
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -7042,6 +7081,9 @@ static int ball_sim_run_lqr_nom_bezier(const double *x0, const double *q, const 
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -7258,6 +7300,9 @@ static int ball_sim_run_lqr_sine(const double *x0, const double *q, const double
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -7474,6 +7519,9 @@ static int ball_sim_run_lqr_nom_sine(const double *x0, const double *q, const do
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -7687,6 +7735,9 @@ static int ball_sim_run_sliding_bl_bezier(const double *x0, const double *q, con
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -7900,6 +7951,9 @@ static int ball_sim_run_sliding_bl_nom_bezier(const double *x0, const double *q,
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -8116,6 +8170,9 @@ static int ball_sim_run_sliding_bl_sine(const double *x0, const double *q, const
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -8332,6 +8389,9 @@ static int ball_sim_run_sliding_bl_nom_sine(const double *x0, const double *q, c
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -8554,6 +8614,9 @@ static int ball_sim_run_nested_integral_bezier(const double *x0, const double *q
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -8776,6 +8839,9 @@ static int ball_sim_run_nested_integral_nom_bezier(const double *x0, const doubl
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -9001,6 +9067,9 @@ static int ball_sim_run_nested_integral_sine(const double *x0, const double *q, 
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -9226,6 +9295,9 @@ static int ball_sim_run_nested_integral_nom_sine(const double *x0, const double 
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -9448,6 +9520,9 @@ static int ball_sim_run_super_twisting_bezier(const double *x0, const double *q,
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -9670,6 +9745,9 @@ static int ball_sim_run_super_twisting_nom_bezier(const double *x0, const double
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -9895,6 +9973,9 @@ static int ball_sim_run_super_twisting_sine(const double *x0, const double *q, c
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -10120,6 +10201,9 @@ static int ball_sim_run_super_twisting_nom_sine(const double *x0, const double *
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -10420,6 +10504,7 @@ int ball_simulate(int controller, int reference, const double *x0,
   int st_ref = BALL_OK;
   int s = BALL_OK;
   int nominal;
+  int model = 0;
   int status;
   if (!x0 || !plant_sim || !plant_ctrl || !gains || !refp || !n_rows || !metrics) {
     return BALL_ERR_NULL;
@@ -10490,8 +10575,10 @@ int ball_simulate(int controller, int reference, const double *x0,
       s = BALL_OK;
     }
     if (nominal != 0) {
+      model = 1;
       ball_sim_pre_nested_nom(plant_sim, gains, q);
     } else {
+      model = 0;
       ball_sim_pre_nested(plant_sim, plant_ctrl, gains, q);
     }
     break;
@@ -10506,8 +10593,10 @@ int ball_simulate(int controller, int reference, const double *x0,
       s = BALL_OK;
     }
     if (nominal != 0) {
+      model = 1;
       ball_sim_pre_sliding_nom(plant_sim, gains, q);
     } else {
+      model = 0;
       ball_sim_pre_sliding(plant_sim, plant_ctrl, gains, q);
     }
     break;
@@ -10522,8 +10611,10 @@ int ball_simulate(int controller, int reference, const double *x0,
       s = BALL_OK;
     }
     if (nominal != 0) {
+      model = 1;
       ball_sim_pre_linearizing_nom(plant_sim, gains, q);
     } else {
+      model = 0;
       ball_sim_pre_linearizing(plant_sim, plant_ctrl, gains, q);
     }
     break;
@@ -10538,8 +10629,10 @@ int ball_simulate(int controller, int reference, const double *x0,
       s = BALL_OK;
     }
     if (nominal != 0) {
+      model = 1;
       ball_sim_pre_lqr_nom(plant_sim, gains, q);
     } else {
+      model = 0;
       ball_sim_pre_lqr(plant_sim, plant_ctrl, gains, q);
     }
     break;
@@ -10554,8 +10647,10 @@ int ball_simulate(int controller, int reference, const double *x0,
       s = BALL_OK;
     }
     if (nominal != 0) {
+      model = 1;
       ball_sim_pre_sliding_bl_nom(plant_sim, gains, q);
     } else {
+      model = 0;
       ball_sim_pre_sliding_bl(plant_sim, plant_ctrl, gains, q);
     }
     break;
@@ -10570,8 +10665,10 @@ int ball_simulate(int controller, int reference, const double *x0,
       s = BALL_OK;
     }
     if (nominal != 0) {
+      model = 1;
       ball_sim_pre_nested_integral_nom(plant_sim, gains, q);
     } else {
+      model = 0;
       ball_sim_pre_nested_integral(plant_sim, plant_ctrl, gains, q);
     }
     break;
@@ -10586,8 +10683,10 @@ int ball_simulate(int controller, int reference, const double *x0,
       s = BALL_OK;
     }
     if (nominal != 0) {
+      model = 1;
       ball_sim_pre_super_twisting_nom(plant_sim, gains, q);
     } else {
+      model = 0;
       ball_sim_pre_super_twisting(plant_sim, plant_ctrl, gains, q);
     }
     break;
@@ -10597,88 +10696,88 @@ int ball_simulate(int controller, int reference, const double *x0,
   }
   st_par = s;
   status = BALL_SIM_BADARG;
-  if (controller == 0 && reference == 0 && nominal == 0) {
+  if (controller == 0 && reference == 0 && model == 0) {
     status = ball_sim_run_nested_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 0 && reference == 0 && nominal != 0) {
+  } else if (controller == 0 && reference == 0 && model == 1) {
     status = ball_sim_run_nested_nom_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 0 && reference == 1 && nominal == 0) {
+  } else if (controller == 0 && reference == 1 && model == 0) {
     status = ball_sim_run_nested_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 0 && reference == 1 && nominal != 0) {
+  } else if (controller == 0 && reference == 1 && model == 1) {
     status = ball_sim_run_nested_nom_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 1 && reference == 0 && nominal == 0) {
+  } else if (controller == 1 && reference == 0 && model == 0) {
     status = ball_sim_run_sliding_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 1 && reference == 0 && nominal != 0) {
+  } else if (controller == 1 && reference == 0 && model == 1) {
     status = ball_sim_run_sliding_nom_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 1 && reference == 1 && nominal == 0) {
+  } else if (controller == 1 && reference == 1 && model == 0) {
     status = ball_sim_run_sliding_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 1 && reference == 1 && nominal != 0) {
+  } else if (controller == 1 && reference == 1 && model == 1) {
     status = ball_sim_run_sliding_nom_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 2 && reference == 0 && nominal == 0) {
+  } else if (controller == 2 && reference == 0 && model == 0) {
     status = ball_sim_run_linearizing_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 2 && reference == 0 && nominal != 0) {
+  } else if (controller == 2 && reference == 0 && model == 1) {
     status = ball_sim_run_linearizing_nom_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 2 && reference == 1 && nominal == 0) {
+  } else if (controller == 2 && reference == 1 && model == 0) {
     status = ball_sim_run_linearizing_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 2 && reference == 1 && nominal != 0) {
+  } else if (controller == 2 && reference == 1 && model == 1) {
     status = ball_sim_run_linearizing_nom_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 3 && reference == 0 && nominal == 0) {
+  } else if (controller == 3 && reference == 0 && model == 0) {
     status = ball_sim_run_lqr_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 3 && reference == 0 && nominal != 0) {
+  } else if (controller == 3 && reference == 0 && model == 1) {
     status = ball_sim_run_lqr_nom_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 3 && reference == 1 && nominal == 0) {
+  } else if (controller == 3 && reference == 1 && model == 0) {
     status = ball_sim_run_lqr_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 3 && reference == 1 && nominal != 0) {
+  } else if (controller == 3 && reference == 1 && model == 1) {
     status = ball_sim_run_lqr_nom_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 4 && reference == 0 && nominal == 0) {
+  } else if (controller == 4 && reference == 0 && model == 0) {
     status = ball_sim_run_sliding_bl_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 4 && reference == 0 && nominal != 0) {
+  } else if (controller == 4 && reference == 0 && model == 1) {
     status = ball_sim_run_sliding_bl_nom_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 4 && reference == 1 && nominal == 0) {
+  } else if (controller == 4 && reference == 1 && model == 0) {
     status = ball_sim_run_sliding_bl_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 4 && reference == 1 && nominal != 0) {
+  } else if (controller == 4 && reference == 1 && model == 1) {
     status = ball_sim_run_sliding_bl_nom_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 5 && reference == 0 && nominal == 0) {
+  } else if (controller == 5 && reference == 0 && model == 0) {
     status = ball_sim_run_nested_integral_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 5 && reference == 0 && nominal != 0) {
+  } else if (controller == 5 && reference == 0 && model == 1) {
     status = ball_sim_run_nested_integral_nom_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 5 && reference == 1 && nominal == 0) {
+  } else if (controller == 5 && reference == 1 && model == 0) {
     status = ball_sim_run_nested_integral_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 5 && reference == 1 && nominal != 0) {
+  } else if (controller == 5 && reference == 1 && model == 1) {
     status = ball_sim_run_nested_integral_nom_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 6 && reference == 0 && nominal == 0) {
+  } else if (controller == 6 && reference == 0 && model == 0) {
     status = ball_sim_run_super_twisting_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 6 && reference == 0 && nominal != 0) {
+  } else if (controller == 6 && reference == 0 && model == 1) {
     status = ball_sim_run_super_twisting_nom_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 6 && reference == 1 && nominal == 0) {
+  } else if (controller == 6 && reference == 1 && model == 0) {
     status = ball_sim_run_super_twisting_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 6 && reference == 1 && nominal != 0) {
+  } else if (controller == 6 && reference == 1 && model == 1) {
     status = ball_sim_run_super_twisting_nom_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
   } else {

@@ -760,6 +760,323 @@ MAGLEV_SIM_INLINE int maglev_sim_stage_nested_nom(const double *x, const double 
   return status;
 }
 
+/* stage_nested (exact_l: plant_ctrl's inductance = plant's) */
+static void maglev_sim_pre_nested_exl(const double *plant, const double *plant_ctrl, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
+  w0 = plant[0];
+  w1 = plant[1];
+  w2 = plant[2];
+  w2 = w2 * w2;
+  w2 = w1 * w2;
+  w0 = w0 / w2;
+  out[0] = w0;
+  w0 = plant[4];
+  w2 = plant[3];
+  w0 = w0 * w2;
+  w2 = plant[5];
+  w0 = w0 * w2;
+  w0 = w0 / w1;
+  w0 = -w0;
+  out[1] = w0;
+  w0 = gains[3];
+  w1 = 1.0 / w0;
+  out[2] = w1;
+  w1 = plant_ctrl[0];
+  w2 = plant_ctrl[1];
+  w3 = plant_ctrl[2];
+  w3 = w3 * w3;
+  w4 = w2 * w3;
+  w5 = w1 / w4;
+  out[3] = w5;
+  w5 = plant_ctrl[4];
+  w6 = plant_ctrl[3];
+  w7 = w5 * w6;
+  w8 = plant_ctrl[5];
+  w7 = w7 * w8;
+  w7 = w7 / w2;
+  w7 = -w7;
+  out[4] = w7;
+  w7 = w0 * w0;
+  w9 = 1.0 / w7;
+  out[5] = w9;
+  w9 = 2.0;
+  w9 = w9 / w0;
+  out[6] = w9;
+  w9 = gains[2];
+  w10 = -w9;
+  out[7] = w10;
+  out[8] = w9;
+  w9 = gains[0];
+  w10 = 1.0 / w9;
+  out[9] = w10;
+  w10 = gains[1];
+  w11 = -w10;
+  out[10] = w11;
+  out[11] = w10;
+  w9 = -w9;
+  out[12] = w9;
+  w9 = (-1.0);
+  w9 = w9 / w7;
+  out[13] = w9;
+  w7 = w7 * w0;
+  out[14] = w7;
+  w7 = 0.5;
+  w7 = w7 * w2;
+  w0 = w7 * w3;
+  w0 = w0 / w1;
+  out[15] = w0;
+  w0 = (-0.5);
+  w0 = w0 * w5;
+  w0 = w0 * w6;
+  w0 = w0 * w8;
+  w0 = w0 * w3;
+  w0 = w0 / w1;
+  out[16] = w0;
+  w0 = plant[7];
+  w8 = plant_ctrl[7];
+  w0 = w0 - w8;
+  w6 = plant[6];
+  w0 = w0 / w6;
+  w0 = -w0;
+  out[17] = w0;
+  w0 = w1 + w1;
+  w4 = w0 / w4;
+  out[18] = w4;
+  w8 = w0 * w8;
+  w2 = w2 * w6;
+  w2 = w2 * w3;
+  w8 = w8 / w2;
+  out[19] = w8;
+  w7 = w7 * w6;
+  w7 = w7 * w3;
+  w7 = w7 / w1;
+  out[20] = w7;
+  w6 = 1.0 / w6;
+  out[21] = w6;
+  w0 = w0 / w2;
+  out[22] = w0;
+}
+
+MAGLEV_SIM_INLINE int maglev_sim_stage_nested_exl(const double *x, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w6;
+  double w54;
+  int status;
+  w6 = x[0];
+  w54 = sin(w6);
+  out[4] = w54;
+  double w2;
+  double w86;
+  double w87;
+  double w88;
+  double w92;
+  double w93;
+  double w94;
+  w2 = x[2];
+  w86 = 1e-06;
+  w87 = fabs(w54);
+  w88 = (w86 > w87) ? w86 : w87;
+  w92 = q[22];
+  w93 = w92 * w2;
+  w94 = w93 / w88;
+  out[5] = w94;
+  if (!(fabs(w94) >= MAGLEV_P_MIN)) {
+    status = MAGLEV_ERR_LOW_GAIN;
+  } else {
+    double w0;
+    double w1;
+    double w3;
+    double w4;
+    double w5;
+    double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
+    double w69;
+    double w70;
+    double w71;
+    double w72;
+    double w73;
+    double w74;
+    double w75;
+    double w76;
+    double w77;
+    double w78;
+    double w79;
+    double w80;
+    double w81;
+    double w82;
+    double w83;
+    double w84;
+    double w85;
+    double w89;
+    double w90;
+    double w91;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[0];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = q[1];
+    w7 = cos(w6);
+    w8 = w5 * w7;
+    w9 = w4 + w8;
+    out[1] = w9;
+    w10 = q[15];
+    w11 = ref[3];
+    w12 = q[14];
+    w13 = q[12];
+    w14 = q[11];
+    w15 = q[10];
+    w16 = q[9];
+    w17 = q[2];
+    w18 = ref[1];
+    w19 = w0 - w18;
+    w20 = w17 * w19;
+    w21 = q[5];
+    w22 = q[3];
+    w23 = w22 * w3;
+    w24 = ref[2];
+    w25 = w23 - w24;
+    w26 = q[4];
+    w27 = w26 * w7;
+    w28 = w25 + w27;
+    w29 = w21 * w28;
+    w30 = w20 + w29;
+    w31 = q[8];
+    w32 = q[7];
+    w33 = ref[0];
+    w34 = w6 - w33;
+    w35 = w34 + w29;
+    w36 = q[6];
+    w37 = w36 * w19;
+    w38 = w35 + w37;
+    w39 = (w32 > w38) ? w32 : w38;
+    w40 = (w31 < w39) ? w31 : w39;
+    w41 = w30 + w40;
+    w42 = w16 * w41;
+    w43 = (w15 > w42) ? w15 : w42;
+    w44 = (w14 < w43) ? w14 : w43;
+    w45 = w13 * w44;
+    w46 = q[13];
+    w47 = w46 * w28;
+    w48 = w45 + w47;
+    w49 = w12 * w48;
+    w50 = w11 + w49;
+    w51 = w10 * w50;
+    w52 = q[16];
+    w53 = w52 * w0;
+    w55 = w53 * w54;
+    w56 = w51 + w55;
+    w57 = w56 / w2;
+    w58 = q[17];
+    w59 = w58 * w2;
+    w60 = w57 + w59;
+    w61 = q[21];
+    w62 = umax[0];
+    w63 = -w62;
+    w64 = w50 * w54;
+    w65 = w26 * w0;
+    w66 = w54 * w54;
+    w67 = w65 * w66;
+    w68 = w64 + w67;
+    w69 = q[18];
+    w70 = w69 * w0;
+    w71 = w70 * w3;
+    w72 = w71 * w7;
+    w73 = w68 + w72;
+    w74 = q[19];
+    w75 = w74 * w3;
+    w76 = w75 * w54;
+    w77 = w73 + w76;
+    w78 = q[20];
+    w79 = w78 / w2;
+    w80 = w77 * w79;
+    w81 = (w63 > w80) ? w63 : w80;
+    w82 = (w62 < w81) ? w62 : w81;
+    w83 = w82 - w80;
+    w84 = w61 * w83;
+    w85 = w84 * w54;
+    w89 = w88 * w88;
+    w90 = w85 / w89;
+    w91 = w60 + w90;
+    out[2] = w91;
+    out[3] = w82;
+    out[6] = w83;
+    status = MAGLEV_OK;
+  }
+  return status;
+}
+
 /* stage_sliding */
 static void maglev_sim_pre_sliding(const double *plant, const double *plant_ctrl, const double *gains, double *out)
 {
@@ -1311,6 +1628,285 @@ MAGLEV_SIM_INLINE int maglev_sim_stage_sliding_nom(const double *x, const double
   return status;
 }
 
+/* stage_sliding (exact_l: plant_ctrl's inductance = plant's) */
+static void maglev_sim_pre_sliding_exl(const double *plant, const double *plant_ctrl, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  w0 = plant[0];
+  w1 = plant[1];
+  w2 = plant[2];
+  w2 = w2 * w2;
+  w2 = w1 * w2;
+  w0 = w0 / w2;
+  out[0] = w0;
+  w0 = plant[4];
+  w2 = plant[3];
+  w0 = w0 * w2;
+  w2 = plant[5];
+  w0 = w0 * w2;
+  w0 = w0 / w1;
+  w0 = -w0;
+  out[1] = w0;
+  w0 = gains[1];
+  out[2] = w0;
+  w1 = gains[2];
+  out[3] = w1;
+  w2 = plant_ctrl[0];
+  w3 = plant_ctrl[1];
+  w4 = plant_ctrl[2];
+  w4 = w4 * w4;
+  w5 = w3 * w4;
+  w6 = w2 / w5;
+  out[4] = w6;
+  w6 = plant_ctrl[4];
+  w7 = plant_ctrl[3];
+  w8 = w6 * w7;
+  w9 = plant_ctrl[5];
+  w8 = w8 * w9;
+  w8 = w8 / w3;
+  w8 = -w8;
+  out[5] = w8;
+  w8 = gains[0];
+  w8 = -w8;
+  out[6] = w8;
+  w0 = -w0;
+  out[7] = w0;
+  w1 = -w1;
+  out[8] = w1;
+  w1 = 0.5;
+  w1 = w1 * w3;
+  w0 = w1 * w4;
+  w0 = w0 / w2;
+  out[9] = w0;
+  w0 = (-0.5);
+  w0 = w0 * w6;
+  w0 = w0 * w7;
+  w0 = w0 * w9;
+  w0 = w0 * w4;
+  w0 = w0 / w2;
+  out[10] = w0;
+  w0 = plant[7];
+  w9 = plant_ctrl[7];
+  w0 = w0 - w9;
+  w7 = plant[6];
+  w0 = w0 / w7;
+  w0 = -w0;
+  out[11] = w0;
+  w0 = w2 + w2;
+  w5 = w0 / w5;
+  out[12] = w5;
+  w9 = w0 * w9;
+  w3 = w3 * w7;
+  w3 = w3 * w4;
+  w9 = w9 / w3;
+  out[13] = w9;
+  w1 = w1 * w7;
+  w1 = w1 * w4;
+  w1 = w1 / w2;
+  out[14] = w1;
+  w7 = 1.0 / w7;
+  out[15] = w7;
+  w0 = w0 / w3;
+  out[16] = w0;
+}
+
+MAGLEV_SIM_INLINE int maglev_sim_stage_sliding_exl(const double *x, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w6;
+  double w44;
+  int status;
+  w6 = x[0];
+  w44 = sin(w6);
+  out[4] = w44;
+  double w2;
+  double w76;
+  double w77;
+  double w78;
+  double w82;
+  double w83;
+  double w84;
+  w2 = x[2];
+  w76 = 1e-06;
+  w77 = fabs(w44);
+  w78 = (w76 > w77) ? w76 : w77;
+  w82 = q[16];
+  w83 = w82 * w2;
+  w84 = w83 / w78;
+  out[5] = w84;
+  if (!(fabs(w84) >= MAGLEV_P_MIN)) {
+    status = MAGLEV_ERR_LOW_GAIN;
+  } else {
+    double w0;
+    double w1;
+    double w3;
+    double w4;
+    double w5;
+    double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
+    double w69;
+    double w70;
+    double w71;
+    double w72;
+    double w73;
+    double w74;
+    double w75;
+    double w79;
+    double w80;
+    double w81;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[0];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = q[1];
+    w7 = cos(w6);
+    w8 = w5 * w7;
+    w9 = w4 + w8;
+    out[1] = w9;
+    w10 = q[9];
+    w11 = ref[3];
+    w12 = q[6];
+    w13 = q[2];
+    w14 = ref[0];
+    w15 = w6 - w14;
+    w16 = w13 * w15;
+    w17 = ref[2];
+    w18 = w16 - w17;
+    w19 = q[3];
+    w20 = ref[1];
+    w21 = w0 - w20;
+    w22 = w19 * w21;
+    w23 = w18 + w22;
+    w24 = q[4];
+    w25 = w24 * w3;
+    w26 = w23 + w25;
+    w27 = q[5];
+    w28 = w27 * w7;
+    w29 = w26 + w28;
+    w30 = (w29 < 0.0) ? -1.0 : ((w29 > 0.0) ? 1.0 : 0.0);
+    w31 = w12 * w30;
+    w32 = w11 + w31;
+    w33 = q[7];
+    w34 = w33 * w21;
+    w35 = w32 + w34;
+    w36 = q[8];
+    w37 = w25 - w17;
+    w38 = w37 + w28;
+    w39 = w36 * w38;
+    w40 = w35 + w39;
+    w41 = w10 * w40;
+    w42 = q[10];
+    w43 = w42 * w0;
+    w45 = w43 * w44;
+    w46 = w41 + w45;
+    w47 = w46 / w2;
+    w48 = q[11];
+    w49 = w48 * w2;
+    w50 = w47 + w49;
+    w51 = q[15];
+    w52 = umax[0];
+    w53 = -w52;
+    w54 = w40 * w44;
+    w55 = w27 * w0;
+    w56 = w44 * w44;
+    w57 = w55 * w56;
+    w58 = w54 + w57;
+    w59 = q[12];
+    w60 = w59 * w0;
+    w61 = w60 * w3;
+    w62 = w61 * w7;
+    w63 = w58 + w62;
+    w64 = q[13];
+    w65 = w64 * w3;
+    w66 = w65 * w44;
+    w67 = w63 + w66;
+    w68 = q[14];
+    w69 = w68 / w2;
+    w70 = w67 * w69;
+    w71 = (w53 > w70) ? w53 : w70;
+    w72 = (w52 < w71) ? w52 : w71;
+    w73 = w72 - w70;
+    w74 = w51 * w73;
+    w75 = w74 * w44;
+    w79 = w78 * w78;
+    w80 = w75 / w79;
+    w81 = w50 + w80;
+    out[2] = w81;
+    out[3] = w72;
+    out[6] = w73;
+    status = MAGLEV_OK;
+  }
+  return status;
+}
+
 /* stage_linearizing */
 static void maglev_sim_pre_linearizing(const double *plant, const double *plant_ctrl, const double *gains, double *out)
 {
@@ -1816,6 +2412,264 @@ MAGLEV_SIM_INLINE int maglev_sim_stage_linearizing_nom(const double *x, const do
     out[2] = w65;
     out[3] = w56;
     out[6] = w57;
+    status = MAGLEV_OK;
+  }
+  return status;
+}
+
+/* stage_linearizing (exact_l: plant_ctrl's inductance = plant's) */
+static void maglev_sim_pre_linearizing_exl(const double *plant, const double *plant_ctrl, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  w0 = plant[0];
+  w1 = plant[1];
+  w2 = plant[2];
+  w2 = w2 * w2;
+  w2 = w1 * w2;
+  w0 = w0 / w2;
+  out[0] = w0;
+  w0 = plant[4];
+  w2 = plant[3];
+  w0 = w0 * w2;
+  w2 = plant[5];
+  w0 = w0 * w2;
+  w0 = w0 / w1;
+  w0 = -w0;
+  out[1] = w0;
+  w0 = gains[0];
+  w0 = -w0;
+  out[2] = w0;
+  w0 = gains[1];
+  w0 = -w0;
+  out[3] = w0;
+  w0 = plant_ctrl[0];
+  w1 = plant_ctrl[1];
+  w2 = plant_ctrl[2];
+  w2 = w2 * w2;
+  w3 = w1 * w2;
+  w4 = w0 / w3;
+  out[4] = w4;
+  w4 = plant_ctrl[4];
+  w5 = plant_ctrl[3];
+  w6 = w4 * w5;
+  w7 = plant_ctrl[5];
+  w6 = w6 * w7;
+  w6 = w6 / w1;
+  w6 = -w6;
+  out[5] = w6;
+  w6 = gains[2];
+  w6 = -w6;
+  out[6] = w6;
+  w6 = 0.5;
+  w6 = w6 * w1;
+  w8 = w6 * w2;
+  w8 = w8 / w0;
+  out[7] = w8;
+  w8 = (-0.5);
+  w8 = w8 * w4;
+  w8 = w8 * w5;
+  w8 = w8 * w7;
+  w8 = w8 * w2;
+  w8 = w8 / w0;
+  out[8] = w8;
+  w8 = plant[7];
+  w7 = plant_ctrl[7];
+  w8 = w8 - w7;
+  w5 = plant[6];
+  w8 = w8 / w5;
+  w8 = -w8;
+  out[9] = w8;
+  w8 = w0 + w0;
+  w3 = w8 / w3;
+  out[10] = w3;
+  w7 = w8 * w7;
+  w1 = w1 * w5;
+  w1 = w1 * w2;
+  w7 = w7 / w1;
+  out[11] = w7;
+  w6 = w6 * w5;
+  w6 = w6 * w2;
+  w6 = w6 / w0;
+  out[12] = w6;
+  w5 = 1.0 / w5;
+  out[13] = w5;
+  w8 = w8 / w1;
+  out[14] = w8;
+}
+
+MAGLEV_SIM_INLINE int maglev_sim_stage_linearizing_exl(const double *x, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w6;
+  double w35;
+  int status;
+  w6 = x[0];
+  w35 = sin(w6);
+  out[4] = w35;
+  double w2;
+  double w67;
+  double w68;
+  double w69;
+  double w73;
+  double w74;
+  double w75;
+  w2 = x[2];
+  w67 = 1e-06;
+  w68 = fabs(w35);
+  w69 = (w67 > w68) ? w67 : w68;
+  w73 = q[14];
+  w74 = w73 * w2;
+  w75 = w74 / w69;
+  out[5] = w75;
+  if (!(fabs(w75) >= MAGLEV_P_MIN)) {
+    status = MAGLEV_ERR_LOW_GAIN;
+  } else {
+    double w0;
+    double w1;
+    double w3;
+    double w4;
+    double w5;
+    double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w70;
+    double w71;
+    double w72;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[0];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = q[1];
+    w7 = cos(w6);
+    w8 = w5 * w7;
+    w9 = w4 + w8;
+    out[1] = w9;
+    w10 = q[7];
+    w11 = ref[3];
+    w12 = q[2];
+    w13 = ref[0];
+    w14 = w6 - w13;
+    w15 = w12 * w14;
+    w16 = w11 + w15;
+    w17 = q[3];
+    w18 = ref[1];
+    w19 = w0 - w18;
+    w20 = w17 * w19;
+    w21 = w16 + w20;
+    w22 = q[6];
+    w23 = q[4];
+    w24 = w23 * w3;
+    w25 = ref[2];
+    w26 = w24 - w25;
+    w27 = q[5];
+    w28 = w27 * w7;
+    w29 = w26 + w28;
+    w30 = w22 * w29;
+    w31 = w21 + w30;
+    w32 = w10 * w31;
+    w33 = q[8];
+    w34 = w33 * w0;
+    w36 = w34 * w35;
+    w37 = w32 + w36;
+    w38 = w37 / w2;
+    w39 = q[9];
+    w40 = w39 * w2;
+    w41 = w38 + w40;
+    w42 = q[13];
+    w43 = umax[0];
+    w44 = -w43;
+    w45 = w31 * w35;
+    w46 = w27 * w0;
+    w47 = w35 * w35;
+    w48 = w46 * w47;
+    w49 = w45 + w48;
+    w50 = q[10];
+    w51 = w50 * w0;
+    w52 = w51 * w3;
+    w53 = w52 * w7;
+    w54 = w49 + w53;
+    w55 = q[11];
+    w56 = w55 * w3;
+    w57 = w56 * w35;
+    w58 = w54 + w57;
+    w59 = q[12];
+    w60 = w59 / w2;
+    w61 = w58 * w60;
+    w62 = (w44 > w61) ? w44 : w61;
+    w63 = (w43 < w62) ? w43 : w62;
+    w64 = w63 - w61;
+    w65 = w42 * w64;
+    w66 = w65 * w35;
+    w70 = w69 * w69;
+    w71 = w66 / w70;
+    w72 = w41 + w71;
+    out[2] = w72;
+    out[3] = w63;
+    out[6] = w64;
     status = MAGLEV_OK;
   }
   return status;
@@ -2956,6 +3810,298 @@ MAGLEV_SIM_INLINE int maglev_sim_stage_sliding_bl_nom(const double *x, const dou
   return status;
 }
 
+/* stage_sliding_bl (exact_l: plant_ctrl's inductance = plant's) */
+static void maglev_sim_pre_sliding_bl_exl(const double *plant, const double *plant_ctrl, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  w0 = plant[0];
+  w1 = plant[1];
+  w2 = plant[2];
+  w2 = w2 * w2;
+  w2 = w1 * w2;
+  w0 = w0 / w2;
+  out[0] = w0;
+  w0 = plant[4];
+  w2 = plant[3];
+  w0 = w0 * w2;
+  w2 = plant[5];
+  w0 = w0 * w2;
+  w0 = w0 / w1;
+  w0 = -w0;
+  out[1] = w0;
+  w0 = gains[2];
+  out[2] = w0;
+  w1 = gains[3];
+  out[3] = w1;
+  w2 = plant_ctrl[0];
+  w3 = plant_ctrl[1];
+  w4 = plant_ctrl[2];
+  w4 = w4 * w4;
+  w5 = w3 * w4;
+  w6 = w2 / w5;
+  out[4] = w6;
+  w6 = plant_ctrl[4];
+  w7 = plant_ctrl[3];
+  w8 = w6 * w7;
+  w9 = plant_ctrl[5];
+  w8 = w8 * w9;
+  w8 = w8 / w3;
+  w8 = -w8;
+  out[5] = w8;
+  w8 = gains[1];
+  w8 = 1.0 / w8;
+  out[6] = w8;
+  w8 = gains[0];
+  w8 = -w8;
+  out[7] = w8;
+  w0 = -w0;
+  out[8] = w0;
+  w1 = -w1;
+  out[9] = w1;
+  w1 = 0.5;
+  w1 = w1 * w3;
+  w0 = w1 * w4;
+  w0 = w0 / w2;
+  out[10] = w0;
+  w0 = (-0.5);
+  w0 = w0 * w6;
+  w0 = w0 * w7;
+  w0 = w0 * w9;
+  w0 = w0 * w4;
+  w0 = w0 / w2;
+  out[11] = w0;
+  w0 = plant[7];
+  w9 = plant_ctrl[7];
+  w0 = w0 - w9;
+  w7 = plant[6];
+  w0 = w0 / w7;
+  w0 = -w0;
+  out[12] = w0;
+  w0 = w2 + w2;
+  w5 = w0 / w5;
+  out[13] = w5;
+  w9 = w0 * w9;
+  w3 = w3 * w7;
+  w3 = w3 * w4;
+  w9 = w9 / w3;
+  out[14] = w9;
+  w1 = w1 * w7;
+  w1 = w1 * w4;
+  w1 = w1 / w2;
+  out[15] = w1;
+  w7 = 1.0 / w7;
+  out[16] = w7;
+  w0 = w0 / w3;
+  out[17] = w0;
+}
+
+MAGLEV_SIM_INLINE int maglev_sim_stage_sliding_bl_exl(const double *x, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w6;
+  double w49;
+  int status;
+  w6 = x[0];
+  w49 = sin(w6);
+  out[4] = w49;
+  double w2;
+  double w81;
+  double w82;
+  double w83;
+  double w87;
+  double w88;
+  double w89;
+  w2 = x[2];
+  w81 = 1e-06;
+  w82 = fabs(w49);
+  w83 = (w81 > w82) ? w81 : w82;
+  w87 = q[17];
+  w88 = w87 * w2;
+  w89 = w88 / w83;
+  out[5] = w89;
+  if (!(fabs(w89) >= MAGLEV_P_MIN)) {
+    status = MAGLEV_ERR_LOW_GAIN;
+  } else {
+    double w0;
+    double w1;
+    double w3;
+    double w4;
+    double w5;
+    double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
+    double w69;
+    double w70;
+    double w71;
+    double w72;
+    double w73;
+    double w74;
+    double w75;
+    double w76;
+    double w77;
+    double w78;
+    double w79;
+    double w80;
+    double w84;
+    double w85;
+    double w86;
+    w0 = x[1];
+    out[0] = w0;
+    w1 = q[0];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = q[1];
+    w7 = cos(w6);
+    w8 = w5 * w7;
+    w9 = w4 + w8;
+    out[1] = w9;
+    w10 = q[10];
+    w11 = ref[3];
+    w12 = q[7];
+    w13 = 1.0;
+    w14 = (-1.0);
+    w15 = q[6];
+    w16 = q[2];
+    w17 = ref[0];
+    w18 = w6 - w17;
+    w19 = w16 * w18;
+    w20 = ref[2];
+    w21 = w19 - w20;
+    w22 = q[3];
+    w23 = ref[1];
+    w24 = w0 - w23;
+    w25 = w22 * w24;
+    w26 = w21 + w25;
+    w27 = q[4];
+    w28 = w27 * w3;
+    w29 = w26 + w28;
+    w30 = q[5];
+    w31 = w30 * w7;
+    w32 = w29 + w31;
+    w33 = w15 * w32;
+    w34 = (w14 > w33) ? w14 : w33;
+    w35 = (w13 < w34) ? w13 : w34;
+    w36 = w12 * w35;
+    w37 = w11 + w36;
+    w38 = q[8];
+    w39 = w38 * w24;
+    w40 = w37 + w39;
+    w41 = q[9];
+    w42 = w28 - w20;
+    w43 = w42 + w31;
+    w44 = w41 * w43;
+    w45 = w40 + w44;
+    w46 = w10 * w45;
+    w47 = q[11];
+    w48 = w47 * w0;
+    w50 = w48 * w49;
+    w51 = w46 + w50;
+    w52 = w51 / w2;
+    w53 = q[12];
+    w54 = w53 * w2;
+    w55 = w52 + w54;
+    w56 = q[16];
+    w57 = umax[0];
+    w58 = -w57;
+    w59 = w45 * w49;
+    w60 = w30 * w0;
+    w61 = w49 * w49;
+    w62 = w60 * w61;
+    w63 = w59 + w62;
+    w64 = q[13];
+    w65 = w64 * w0;
+    w66 = w65 * w3;
+    w67 = w66 * w7;
+    w68 = w63 + w67;
+    w69 = q[14];
+    w70 = w69 * w3;
+    w71 = w70 * w49;
+    w72 = w68 + w71;
+    w73 = q[15];
+    w74 = w73 / w2;
+    w75 = w72 * w74;
+    w76 = (w58 > w75) ? w58 : w75;
+    w77 = (w57 < w76) ? w57 : w76;
+    w78 = w77 - w75;
+    w79 = w56 * w78;
+    w80 = w79 * w49;
+    w84 = w83 * w83;
+    w85 = w80 / w84;
+    w86 = w55 + w85;
+    out[2] = w86;
+    out[3] = w77;
+    out[6] = w78;
+    status = MAGLEV_OK;
+  }
+  return status;
+}
+
 /* stage_nested_integral */
 static void maglev_sim_pre_nested_integral(const double *plant, const double *plant_ctrl, const double *gains, double *out)
 {
@@ -3683,6 +4829,374 @@ MAGLEV_SIM_INLINE int maglev_sim_stage_nested_integral_nom(const double *xa, con
   return status;
 }
 
+/* stage_nested_integral (exact_l: plant_ctrl's inductance = plant's) */
+static void maglev_sim_pre_nested_integral_exl(const double *plant, const double *plant_ctrl, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
+  w0 = plant[0];
+  w1 = plant[1];
+  w2 = plant[2];
+  w2 = w2 * w2;
+  w2 = w1 * w2;
+  w0 = w0 / w2;
+  out[0] = w0;
+  w0 = plant[4];
+  w2 = plant[3];
+  w0 = w0 * w2;
+  w2 = plant[5];
+  w0 = w0 * w2;
+  w0 = w0 / w1;
+  w0 = -w0;
+  out[1] = w0;
+  w0 = gains[4];
+  w1 = 1.0 / w0;
+  out[2] = w1;
+  w1 = plant_ctrl[0];
+  w2 = plant_ctrl[1];
+  w3 = plant_ctrl[2];
+  w3 = w3 * w3;
+  w4 = w2 * w3;
+  w5 = w1 / w4;
+  out[3] = w5;
+  w5 = plant_ctrl[4];
+  w6 = plant_ctrl[3];
+  w7 = w5 * w6;
+  w8 = plant_ctrl[5];
+  w7 = w7 * w8;
+  w7 = w7 / w2;
+  w7 = -w7;
+  out[4] = w7;
+  w7 = w0 * w0;
+  w9 = 1.0 / w7;
+  out[5] = w9;
+  w9 = 2.0;
+  w9 = w9 / w0;
+  out[6] = w9;
+  out[7] = w0;
+  w9 = 3.0;
+  w9 = w9 / w0;
+  out[8] = w9;
+  w9 = gains[3];
+  w10 = -w9;
+  out[9] = w10;
+  out[10] = w9;
+  w9 = gains[2];
+  w10 = -w9;
+  out[11] = w10;
+  out[12] = w9;
+  w9 = gains[0];
+  w10 = 1.0 / w9;
+  out[13] = w10;
+  w10 = gains[1];
+  w11 = -w10;
+  out[14] = w11;
+  out[15] = w10;
+  w9 = -w9;
+  out[16] = w9;
+  w9 = (-1.0);
+  w9 = w9 / w7;
+  out[17] = w9;
+  w7 = w7 * w0;
+  out[18] = w7;
+  w7 = 0.5;
+  w7 = w7 * w2;
+  w0 = w7 * w3;
+  w0 = w0 / w1;
+  out[19] = w0;
+  w0 = (-0.5);
+  w0 = w0 * w5;
+  w0 = w0 * w6;
+  w0 = w0 * w8;
+  w0 = w0 * w3;
+  w0 = w0 / w1;
+  out[20] = w0;
+  w0 = plant[7];
+  w8 = plant_ctrl[7];
+  w0 = w0 - w8;
+  w6 = plant[6];
+  w0 = w0 / w6;
+  w0 = -w0;
+  out[21] = w0;
+  w0 = w1 + w1;
+  w4 = w0 / w4;
+  out[22] = w4;
+  w8 = w0 * w8;
+  w2 = w2 * w6;
+  w2 = w2 * w3;
+  w8 = w8 / w2;
+  out[23] = w8;
+  w7 = w7 * w6;
+  w7 = w7 * w3;
+  w7 = w7 / w1;
+  out[24] = w7;
+  w6 = 1.0 / w6;
+  out[25] = w6;
+  w0 = w0 / w2;
+  out[26] = w0;
+}
+
+MAGLEV_SIM_INLINE int maglev_sim_stage_nested_integral_exl(const double *xa, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w6;
+  double w72;
+  int status;
+  w6 = xa[0];
+  w72 = sin(w6);
+  out[5] = w72;
+  double w2;
+  double w104;
+  double w105;
+  double w106;
+  double w113;
+  double w114;
+  double w115;
+  w2 = xa[2];
+  w104 = 1e-06;
+  w105 = fabs(w72);
+  w106 = (w104 > w105) ? w104 : w105;
+  w113 = q[26];
+  w114 = w113 * w2;
+  w115 = w114 / w106;
+  out[6] = w115;
+  if (!(fabs(w115) >= MAGLEV_P_MIN)) {
+    status = MAGLEV_ERR_LOW_GAIN;
+  } else {
+    double w0;
+    double w1;
+    double w3;
+    double w4;
+    double w5;
+    double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w61;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
+    double w69;
+    double w70;
+    double w71;
+    double w73;
+    double w74;
+    double w75;
+    double w76;
+    double w77;
+    double w78;
+    double w79;
+    double w80;
+    double w81;
+    double w82;
+    double w83;
+    double w84;
+    double w85;
+    double w86;
+    double w87;
+    double w88;
+    double w89;
+    double w90;
+    double w91;
+    double w92;
+    double w93;
+    double w94;
+    double w95;
+    double w96;
+    double w97;
+    double w98;
+    double w99;
+    double w100;
+    double w101;
+    double w102;
+    double w103;
+    double w107;
+    double w108;
+    double w109;
+    double w110;
+    double w111;
+    double w112;
+    w0 = xa[1];
+    out[0] = w0;
+    w1 = q[0];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = q[1];
+    w7 = cos(w6);
+    w8 = w5 * w7;
+    w9 = w4 + w8;
+    out[1] = w9;
+    w10 = q[19];
+    w11 = ref[3];
+    w12 = q[18];
+    w13 = q[16];
+    w14 = q[15];
+    w15 = q[14];
+    w16 = q[13];
+    w17 = q[2];
+    w18 = ref[1];
+    w19 = w0 - w18;
+    w20 = w17 * w19;
+    w21 = q[5];
+    w22 = q[3];
+    w23 = w22 * w3;
+    w24 = ref[2];
+    w25 = w23 - w24;
+    w26 = q[4];
+    w27 = w26 * w7;
+    w28 = w25 + w27;
+    w29 = w21 * w28;
+    w30 = w20 + w29;
+    w31 = q[12];
+    w32 = q[11];
+    w33 = ref[0];
+    w34 = w6 - w33;
+    w35 = w34 + w29;
+    w36 = q[6];
+    w37 = w36 * w19;
+    w38 = w35 + w37;
+    w39 = q[10];
+    w40 = q[9];
+    w41 = (-3.0);
+    w42 = w41 * w33;
+    w43 = 3.0;
+    w44 = w43 * w6;
+    w45 = w42 + w44;
+    w46 = q[7];
+    w47 = xa[3];
+    w48 = w46 * w47;
+    w49 = w45 + w48;
+    w50 = w49 + w29;
+    w51 = q[8];
+    w52 = w51 * w19;
+    w53 = w50 + w52;
+    w54 = (w40 > w53) ? w40 : w53;
+    w55 = (w39 < w54) ? w39 : w54;
+    w56 = w38 + w55;
+    w57 = (w32 > w56) ? w32 : w56;
+    w58 = (w31 < w57) ? w31 : w57;
+    w59 = w30 + w58;
+    w60 = w16 * w59;
+    w61 = (w15 > w60) ? w15 : w60;
+    w62 = (w14 < w61) ? w14 : w61;
+    w63 = w13 * w62;
+    w64 = q[17];
+    w65 = w64 * w28;
+    w66 = w63 + w65;
+    w67 = w12 * w66;
+    w68 = w11 + w67;
+    w69 = w10 * w68;
+    w70 = q[20];
+    w71 = w70 * w0;
+    w73 = w71 * w72;
+    w74 = w69 + w73;
+    w75 = w74 / w2;
+    w76 = q[21];
+    w77 = w76 * w2;
+    w78 = w75 + w77;
+    w79 = q[25];
+    w80 = umax[0];
+    w81 = -w80;
+    w82 = w68 * w72;
+    w83 = w26 * w0;
+    w84 = w72 * w72;
+    w85 = w83 * w84;
+    w86 = w82 + w85;
+    w87 = q[22];
+    w88 = w87 * w0;
+    w89 = w88 * w3;
+    w90 = w89 * w7;
+    w91 = w86 + w90;
+    w92 = q[23];
+    w93 = w92 * w3;
+    w94 = w93 * w72;
+    w95 = w91 + w94;
+    w96 = q[24];
+    w97 = w96 / w2;
+    w98 = w95 * w97;
+    w99 = (w81 > w98) ? w81 : w98;
+    w100 = (w80 < w99) ? w80 : w99;
+    w101 = w100 - w98;
+    w102 = w79 * w101;
+    w103 = w102 * w72;
+    w107 = w106 * w106;
+    w108 = w103 / w107;
+    w109 = w78 + w108;
+    out[2] = w109;
+    w110 = fabs(w98);
+    w111 = (w110 <= w80) ? 1.0 : 0.0;
+    w112 = (w111 > 0.5) ? w34 : 0.0;
+    out[3] = w112;
+    out[4] = w100;
+    out[7] = w101;
+    status = MAGLEV_OK;
+  }
+  return status;
+}
+
 /* stage_super_twisting */
 static void maglev_sim_pre_super_twisting(const double *plant, const double *plant_ctrl, const double *gains, double *out)
 {
@@ -4335,6 +5849,339 @@ MAGLEV_SIM_INLINE int maglev_sim_stage_super_twisting_nom(const double *xa, cons
     out[3] = w97;
     out[4] = w82;
     out[7] = w83;
+    status = MAGLEV_OK;
+  }
+  return status;
+}
+
+/* stage_super_twisting (exact_l: plant_ctrl's inductance = plant's) */
+static void maglev_sim_pre_super_twisting_exl(const double *plant, const double *plant_ctrl, const double *gains, double *out)
+{
+  double w0;
+  double w1;
+  double w2;
+  double w3;
+  double w4;
+  double w5;
+  double w6;
+  double w7;
+  double w8;
+  double w9;
+  double w10;
+  double w11;
+  w0 = plant[0];
+  w1 = plant[1];
+  w2 = plant[2];
+  w2 = w2 * w2;
+  w2 = w1 * w2;
+  w0 = w0 / w2;
+  out[0] = w0;
+  w0 = plant[4];
+  w2 = plant[3];
+  w0 = w0 * w2;
+  w2 = plant[5];
+  w0 = w0 * w2;
+  w0 = w0 / w1;
+  w0 = -w0;
+  out[1] = w0;
+  w0 = gains[2];
+  w1 = -w0;
+  out[2] = w1;
+  w1 = plant_ctrl[0];
+  w2 = plant_ctrl[1];
+  w3 = plant_ctrl[2];
+  w3 = w3 * w3;
+  w4 = w2 * w3;
+  w5 = w1 / w4;
+  out[3] = w5;
+  w6 = plant_ctrl[4];
+  w7 = plant_ctrl[3];
+  w8 = w6 * w7;
+  w9 = plant_ctrl[5];
+  w8 = w8 * w9;
+  w8 = w8 / w2;
+  w10 = -w8;
+  out[4] = w10;
+  w10 = gains[3];
+  w11 = -w10;
+  out[5] = w11;
+  out[6] = w0;
+  out[7] = w10;
+  w5 = -w5;
+  out[8] = w5;
+  out[9] = w8;
+  w8 = gains[0];
+  w8 = -w8;
+  out[10] = w8;
+  w8 = 0.5;
+  w8 = w8 * w2;
+  w5 = w8 * w3;
+  w5 = w5 / w1;
+  out[11] = w5;
+  w5 = (-0.5);
+  w5 = w5 * w6;
+  w5 = w5 * w7;
+  w5 = w5 * w9;
+  w5 = w5 * w3;
+  w5 = w5 / w1;
+  out[12] = w5;
+  w5 = plant[7];
+  w9 = plant_ctrl[7];
+  w5 = w5 - w9;
+  w7 = plant[6];
+  w5 = w5 / w7;
+  w5 = -w5;
+  out[13] = w5;
+  w5 = w1 + w1;
+  w4 = w5 / w4;
+  out[14] = w4;
+  w9 = w5 * w9;
+  w2 = w2 * w7;
+  w2 = w2 * w3;
+  w9 = w9 / w2;
+  out[15] = w9;
+  w8 = w8 * w7;
+  w8 = w8 * w3;
+  w8 = w8 / w1;
+  out[16] = w8;
+  w7 = 1.0 / w7;
+  out[17] = w7;
+  w7 = gains[1];
+  out[18] = w7;
+  w5 = w5 / w2;
+  out[19] = w5;
+}
+
+MAGLEV_SIM_INLINE int maglev_sim_stage_super_twisting_exl(const double *xa, const double *ref, const double *umax, const double *q, double *out)
+{
+  double w6;
+  double w61;
+  int status;
+  w6 = xa[0];
+  w61 = sin(w6);
+  out[5] = w61;
+  double w2;
+  double w93;
+  double w94;
+  double w95;
+  double w105;
+  double w106;
+  double w107;
+  w2 = xa[2];
+  w93 = 1e-06;
+  w94 = fabs(w61);
+  w95 = (w93 > w94) ? w93 : w94;
+  w105 = q[19];
+  w106 = w105 * w2;
+  w107 = w106 / w95;
+  out[6] = w107;
+  if (!(fabs(w107) >= MAGLEV_P_MIN)) {
+    status = MAGLEV_ERR_LOW_GAIN;
+  } else {
+    double w0;
+    double w1;
+    double w3;
+    double w4;
+    double w5;
+    double w7;
+    double w8;
+    double w9;
+    double w10;
+    double w11;
+    double w12;
+    double w13;
+    double w14;
+    double w15;
+    double w16;
+    double w17;
+    double w18;
+    double w19;
+    double w20;
+    double w21;
+    double w22;
+    double w23;
+    double w24;
+    double w25;
+    double w26;
+    double w27;
+    double w28;
+    double w29;
+    double w30;
+    double w31;
+    double w32;
+    double w33;
+    double w34;
+    double w35;
+    double w36;
+    double w37;
+    double w38;
+    double w39;
+    double w40;
+    double w41;
+    double w42;
+    double w43;
+    double w44;
+    double w45;
+    double w46;
+    double w47;
+    double w48;
+    double w49;
+    double w50;
+    double w51;
+    double w52;
+    double w53;
+    double w54;
+    double w55;
+    double w56;
+    double w57;
+    double w58;
+    double w59;
+    double w60;
+    double w62;
+    double w63;
+    double w64;
+    double w65;
+    double w66;
+    double w67;
+    double w68;
+    double w69;
+    double w70;
+    double w71;
+    double w72;
+    double w73;
+    double w74;
+    double w75;
+    double w76;
+    double w77;
+    double w78;
+    double w79;
+    double w80;
+    double w81;
+    double w82;
+    double w83;
+    double w84;
+    double w85;
+    double w86;
+    double w87;
+    double w88;
+    double w89;
+    double w90;
+    double w91;
+    double w92;
+    double w96;
+    double w97;
+    double w98;
+    double w99;
+    double w100;
+    double w101;
+    double w102;
+    double w103;
+    double w104;
+    w0 = xa[1];
+    out[0] = w0;
+    w1 = q[0];
+    w3 = w2 * w2;
+    w4 = w1 * w3;
+    w5 = q[1];
+    w7 = cos(w6);
+    w8 = w5 * w7;
+    w9 = w4 + w8;
+    out[1] = w9;
+    w10 = q[11];
+    w11 = ref[3];
+    w12 = xa[3];
+    w13 = w11 + w12;
+    w14 = q[2];
+    w15 = ref[1];
+    w16 = w0 - w15;
+    w17 = w14 * w16;
+    w18 = w13 + w17;
+    w19 = q[5];
+    w20 = q[3];
+    w21 = w20 * w3;
+    w22 = ref[2];
+    w23 = w21 - w22;
+    w24 = q[4];
+    w25 = w24 * w7;
+    w26 = w23 + w25;
+    w27 = w19 * w26;
+    w28 = w18 + w27;
+    w29 = q[10];
+    w30 = q[6];
+    w31 = ref[0];
+    w32 = w31 - w6;
+    w33 = w30 * w32;
+    w34 = w22 + w33;
+    w35 = q[7];
+    w36 = w15 - w0;
+    w37 = w35 * w36;
+    w38 = w34 + w37;
+    w39 = q[8];
+    w40 = w39 * w3;
+    w41 = w38 + w40;
+    w42 = q[9];
+    w43 = w42 * w7;
+    w44 = w41 + w43;
+    w45 = fabs(w44);
+    w46 = sqrt(w45);
+    w47 = w29 * w46;
+    w48 = w6 - w31;
+    w49 = w30 * w48;
+    w50 = w49 - w22;
+    w51 = w35 * w16;
+    w52 = w50 + w51;
+    w53 = w52 + w21;
+    w54 = w53 + w25;
+    w55 = (w54 < 0.0) ? -1.0 : ((w54 > 0.0) ? 1.0 : 0.0);
+    w56 = w47 * w55;
+    w57 = w28 + w56;
+    w58 = w10 * w57;
+    w59 = q[12];
+    w60 = w59 * w0;
+    w62 = w60 * w61;
+    w63 = w58 + w62;
+    w64 = w63 / w2;
+    w65 = q[13];
+    w66 = w65 * w2;
+    w67 = w64 + w66;
+    w68 = q[17];
+    w69 = umax[0];
+    w70 = -w69;
+    w71 = w57 * w61;
+    w72 = w24 * w0;
+    w73 = w61 * w61;
+    w74 = w72 * w73;
+    w75 = w71 + w74;
+    w76 = q[14];
+    w77 = w76 * w0;
+    w78 = w77 * w3;
+    w79 = w78 * w7;
+    w80 = w75 + w79;
+    w81 = q[15];
+    w82 = w81 * w3;
+    w83 = w82 * w61;
+    w84 = w80 + w83;
+    w85 = q[16];
+    w86 = w85 / w2;
+    w87 = w84 * w86;
+    w88 = (w70 > w87) ? w70 : w87;
+    w89 = (w69 < w88) ? w69 : w88;
+    w90 = w89 - w87;
+    w91 = w68 * w90;
+    w92 = w91 * w61;
+    w96 = w95 * w95;
+    w97 = w92 / w96;
+    w98 = w67 + w97;
+    out[2] = w98;
+    w99 = fabs(w87);
+    w100 = (w99 <= w69) ? 1.0 : 0.0;
+    w101 = q[18];
+    w102 = w101 * w55;
+    w103 = -w102;
+    w104 = (w100 > 0.5) ? w103 : 0.0;
+    out[3] = w104;
+    out[4] = w89;
+    out[7] = w90;
     status = MAGLEV_OK;
   }
   return status;
@@ -5041,6 +6888,9 @@ static int maglev_sim_run_nested_bezier(const double *x0, const double *q, const
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -5254,6 +7104,225 @@ static int maglev_sim_run_nested_nom_bezier(const double *x0, const double *q, c
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
+  /* no logged row (stopped at the first evaluation): the error metrics are undefined */
+  metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
+  metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
+  metrics[2] = rows > 0 ? max_u : (double)NAN;
+  metrics[3] = energy;
+  metrics[4] = t_stop;
+  return status;
+}
+
+static int maglev_sim_run_nested_exl_bezier(const double *x0, const double *q, const double *qr, int st_par,
+                 int st_ref, double umax, double dt, long n_steps, double *t_log,
+                 double *x_log, double *u_log, double *xref_log, double *energy_log,
+                 long *n_rows, double *metrics)
+{
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
+  double xs[MAGLEV_NX];
+  double k1[MAGLEV_NX];
+  double k2[MAGLEV_NX];
+  double k3[MAGLEV_NX];
+  double k4[MAGLEV_NX];
+  double o[MAGLEV_SIM_NO];
+  double r0[MAGLEV_NREF];
+  double rh[MAGLEV_NREF];
+  double r1[MAGLEV_NREF];
+  double energy = 0.0;
+  double e_step = 0.0;
+  double e_sum;
+  double sum_e2 = 0.0;
+  double max_u = 0.0;
+  double e_last = 0.0;
+  double t_stop = 0.0;
+  double t_prev = 0.0;
+  double t4 = 0.0;
+  long step;
+  long rows = 0;
+  int status = MAGLEV_OK;
+  int st_r1 = MAGLEV_OK;
+  int carry = 0;
+  int i_pos = 0;
+  int g_pos = 0;
+  int ks;
+  int i;
+
+  for (i = 0; i < MAGLEV_NX; ++i) {
+    x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
+  for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
+                                      * after a failed evaluation */
+    r0[i] = 0.0;
+    rh[i] = 0.0;
+    r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
+  }
+  for (step = 0; step <= n_steps; ++step) {
+    const double t = (double)step * dt;
+    double u0;
+    double us;
+    double ts;
+    int st_r0;
+    int st_rh;
+    if (carry != 0) {
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
+      st_r0 = st_r1;
+    } else {
+      st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
+    }
+    ks = maglev_sim_stage_nested_exl(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
+    if (step > 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
+        status = MAGLEV_ERR_LOW_GAIN;
+        t_stop = t_prev + dt;
+        break;
+      }
+      energy += e_step;
+    }
+    t_stop = t;
+    status = st_r0;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    }
+    if (status == MAGLEV_OK) {
+      status = st_par;
+    }
+    if (status == MAGLEV_OK) {
+      status = maglev_sim_check(o, ks);
+    }
+    if (status != MAGLEV_OK) {
+      break;
+    }
+    u0 = o[3];
+    i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
+    /* log row `step`: the state at t and the input applied from t on */
+    if (t_log) {
+      t_log[rows] = t;
+    }
+    if (x_log) {
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
+    }
+    if (u_log) {
+      u_log[rows] = u0;
+    }
+    if (xref_log) {
+      xref_log[rows] = r0[0];
+    }
+    if (energy_log) {
+      energy_log[rows] = energy;
+    }
+    ++rows;
+    e_last = x[0] - r0[0];
+    sum_e2 += e_last * e_last;
+    if (fabs(u0) > max_u) {
+      max_u = fabs(u0);
+    }
+    if (step == n_steps) {
+      break;
+    }
+    /* one RK4 step; its energy counts only if the whole step succeeds */
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
+    /* stage 2 at t + dt/2 */
+    ts = t + 0.5 * dt;
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
+    ks = maglev_sim_stage_nested_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[3];
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
+    e_sum += 2.0 * us * us;
+    /* stage 3 at t + dt/2: the same reference */
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
+    ks = maglev_sim_stage_nested_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[3];
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
+    e_sum += 2.0 * us * us;
+    /* stage 4 at t + dt */
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
+    ks = maglev_sim_stage_nested_exl(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    if (status != MAGLEV_OK) {
+      t_stop = t4;
+      break;
+    }
+    us = o[3];
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
+    t_prev = t;
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4);
+    }
+  }
+  *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -5470,6 +7539,9 @@ static int maglev_sim_run_nested_sine(const double *x0, const double *q, const d
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -5686,6 +7758,228 @@ static int maglev_sim_run_nested_nom_sine(const double *x0, const double *q, con
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
+  /* no logged row (stopped at the first evaluation): the error metrics are undefined */
+  metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
+  metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
+  metrics[2] = rows > 0 ? max_u : (double)NAN;
+  metrics[3] = energy;
+  metrics[4] = t_stop;
+  return status;
+}
+
+static int maglev_sim_run_nested_exl_sine(const double *x0, const double *q, const double *qr, int st_par,
+                 int st_ref, double umax, double dt, long n_steps, double *t_log,
+                 double *x_log, double *u_log, double *xref_log, double *energy_log,
+                 long *n_rows, double *metrics)
+{
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
+  double xs[MAGLEV_NX];
+  double k1[MAGLEV_NX];
+  double k2[MAGLEV_NX];
+  double k3[MAGLEV_NX];
+  double k4[MAGLEV_NX];
+  double o[MAGLEV_SIM_NO];
+  double r0[MAGLEV_NREF];
+  double rh[MAGLEV_NREF];
+  double r1[MAGLEV_NREF];
+  double sc0[2] = {0.0, 0.0};
+  double sch[2];
+  double energy = 0.0;
+  double e_step = 0.0;
+  double e_sum;
+  double sum_e2 = 0.0;
+  double max_u = 0.0;
+  double e_last = 0.0;
+  double t_stop = 0.0;
+  double t_prev = 0.0;
+  double t4 = 0.0;
+  long step;
+  long rows = 0;
+  int status = MAGLEV_OK;
+  int st_r1 = MAGLEV_OK;
+  int carry = 0;
+  int i_pos = 0;
+  int g_pos = 0;
+  int ks;
+  int i;
+
+  for (i = 0; i < MAGLEV_NX; ++i) {
+    x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
+  for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
+                                      * after a failed evaluation */
+    r0[i] = 0.0;
+    rh[i] = 0.0;
+    r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
+  }
+  for (step = 0; step <= n_steps; ++step) {
+    const double t = (double)step * dt;
+    double u0;
+    double us;
+    double ts;
+    int st_r0;
+    int st_rh;
+    if (carry != 0) {
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
+      st_r0 = st_r1;
+    } else {
+      st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
+    }
+    ks = maglev_sim_stage_nested_exl(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
+    if (step > 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
+        status = MAGLEV_ERR_LOW_GAIN;
+        t_stop = t_prev + dt;
+        break;
+      }
+      energy += e_step;
+    }
+    t_stop = t;
+    status = st_r0;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    }
+    if (status == MAGLEV_OK) {
+      status = st_par;
+    }
+    if (status == MAGLEV_OK) {
+      status = maglev_sim_check(o, ks);
+    }
+    if (status != MAGLEV_OK) {
+      break;
+    }
+    u0 = o[3];
+    i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
+    /* log row `step`: the state at t and the input applied from t on */
+    if (t_log) {
+      t_log[rows] = t;
+    }
+    if (x_log) {
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
+    }
+    if (u_log) {
+      u_log[rows] = u0;
+    }
+    if (xref_log) {
+      xref_log[rows] = r0[0];
+    }
+    if (energy_log) {
+      energy_log[rows] = energy;
+    }
+    ++rows;
+    e_last = x[0] - r0[0];
+    sum_e2 += e_last * e_last;
+    if (fabs(u0) > max_u) {
+      max_u = fabs(u0);
+    }
+    if (step == n_steps) {
+      break;
+    }
+    /* one RK4 step; its energy counts only if the whole step succeeds */
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
+    /* stage 2 at t + dt/2 */
+    ts = t + 0.5 * dt;
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
+    ks = maglev_sim_stage_nested_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[3];
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
+    e_sum += 2.0 * us * us;
+    /* stage 3 at t + dt/2: the same reference */
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
+    ks = maglev_sim_stage_nested_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[3];
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
+    e_sum += 2.0 * us * us;
+    /* stage 4 at t + dt */
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
+    ks = maglev_sim_stage_nested_exl(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    if (status != MAGLEV_OK) {
+      t_stop = t4;
+      break;
+    }
+    us = o[3];
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
+    t_prev = t;
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
+  }
+  *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -5899,6 +8193,9 @@ static int maglev_sim_run_sliding_bezier(const double *x0, const double *q, cons
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -6112,6 +8409,225 @@ static int maglev_sim_run_sliding_nom_bezier(const double *x0, const double *q, 
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
+  /* no logged row (stopped at the first evaluation): the error metrics are undefined */
+  metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
+  metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
+  metrics[2] = rows > 0 ? max_u : (double)NAN;
+  metrics[3] = energy;
+  metrics[4] = t_stop;
+  return status;
+}
+
+static int maglev_sim_run_sliding_exl_bezier(const double *x0, const double *q, const double *qr, int st_par,
+                 int st_ref, double umax, double dt, long n_steps, double *t_log,
+                 double *x_log, double *u_log, double *xref_log, double *energy_log,
+                 long *n_rows, double *metrics)
+{
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
+  double xs[MAGLEV_NX];
+  double k1[MAGLEV_NX];
+  double k2[MAGLEV_NX];
+  double k3[MAGLEV_NX];
+  double k4[MAGLEV_NX];
+  double o[MAGLEV_SIM_NO];
+  double r0[MAGLEV_NREF];
+  double rh[MAGLEV_NREF];
+  double r1[MAGLEV_NREF];
+  double energy = 0.0;
+  double e_step = 0.0;
+  double e_sum;
+  double sum_e2 = 0.0;
+  double max_u = 0.0;
+  double e_last = 0.0;
+  double t_stop = 0.0;
+  double t_prev = 0.0;
+  double t4 = 0.0;
+  long step;
+  long rows = 0;
+  int status = MAGLEV_OK;
+  int st_r1 = MAGLEV_OK;
+  int carry = 0;
+  int i_pos = 0;
+  int g_pos = 0;
+  int ks;
+  int i;
+
+  for (i = 0; i < MAGLEV_NX; ++i) {
+    x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
+  for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
+                                      * after a failed evaluation */
+    r0[i] = 0.0;
+    rh[i] = 0.0;
+    r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
+  }
+  for (step = 0; step <= n_steps; ++step) {
+    const double t = (double)step * dt;
+    double u0;
+    double us;
+    double ts;
+    int st_r0;
+    int st_rh;
+    if (carry != 0) {
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
+      st_r0 = st_r1;
+    } else {
+      st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
+    }
+    ks = maglev_sim_stage_sliding_exl(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
+    if (step > 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
+        status = MAGLEV_ERR_LOW_GAIN;
+        t_stop = t_prev + dt;
+        break;
+      }
+      energy += e_step;
+    }
+    t_stop = t;
+    status = st_r0;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    }
+    if (status == MAGLEV_OK) {
+      status = st_par;
+    }
+    if (status == MAGLEV_OK) {
+      status = maglev_sim_check(o, ks);
+    }
+    if (status != MAGLEV_OK) {
+      break;
+    }
+    u0 = o[3];
+    i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
+    /* log row `step`: the state at t and the input applied from t on */
+    if (t_log) {
+      t_log[rows] = t;
+    }
+    if (x_log) {
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
+    }
+    if (u_log) {
+      u_log[rows] = u0;
+    }
+    if (xref_log) {
+      xref_log[rows] = r0[0];
+    }
+    if (energy_log) {
+      energy_log[rows] = energy;
+    }
+    ++rows;
+    e_last = x[0] - r0[0];
+    sum_e2 += e_last * e_last;
+    if (fabs(u0) > max_u) {
+      max_u = fabs(u0);
+    }
+    if (step == n_steps) {
+      break;
+    }
+    /* one RK4 step; its energy counts only if the whole step succeeds */
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
+    /* stage 2 at t + dt/2 */
+    ts = t + 0.5 * dt;
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
+    ks = maglev_sim_stage_sliding_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[3];
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
+    e_sum += 2.0 * us * us;
+    /* stage 3 at t + dt/2: the same reference */
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
+    ks = maglev_sim_stage_sliding_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[3];
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
+    e_sum += 2.0 * us * us;
+    /* stage 4 at t + dt */
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
+    ks = maglev_sim_stage_sliding_exl(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    if (status != MAGLEV_OK) {
+      t_stop = t4;
+      break;
+    }
+    us = o[3];
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
+    t_prev = t;
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4);
+    }
+  }
+  *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -6328,6 +8844,9 @@ static int maglev_sim_run_sliding_sine(const double *x0, const double *q, const 
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -6544,6 +9063,228 @@ static int maglev_sim_run_sliding_nom_sine(const double *x0, const double *q, co
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
+  /* no logged row (stopped at the first evaluation): the error metrics are undefined */
+  metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
+  metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
+  metrics[2] = rows > 0 ? max_u : (double)NAN;
+  metrics[3] = energy;
+  metrics[4] = t_stop;
+  return status;
+}
+
+static int maglev_sim_run_sliding_exl_sine(const double *x0, const double *q, const double *qr, int st_par,
+                 int st_ref, double umax, double dt, long n_steps, double *t_log,
+                 double *x_log, double *u_log, double *xref_log, double *energy_log,
+                 long *n_rows, double *metrics)
+{
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
+  double xs[MAGLEV_NX];
+  double k1[MAGLEV_NX];
+  double k2[MAGLEV_NX];
+  double k3[MAGLEV_NX];
+  double k4[MAGLEV_NX];
+  double o[MAGLEV_SIM_NO];
+  double r0[MAGLEV_NREF];
+  double rh[MAGLEV_NREF];
+  double r1[MAGLEV_NREF];
+  double sc0[2] = {0.0, 0.0};
+  double sch[2];
+  double energy = 0.0;
+  double e_step = 0.0;
+  double e_sum;
+  double sum_e2 = 0.0;
+  double max_u = 0.0;
+  double e_last = 0.0;
+  double t_stop = 0.0;
+  double t_prev = 0.0;
+  double t4 = 0.0;
+  long step;
+  long rows = 0;
+  int status = MAGLEV_OK;
+  int st_r1 = MAGLEV_OK;
+  int carry = 0;
+  int i_pos = 0;
+  int g_pos = 0;
+  int ks;
+  int i;
+
+  for (i = 0; i < MAGLEV_NX; ++i) {
+    x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
+  for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
+                                      * after a failed evaluation */
+    r0[i] = 0.0;
+    rh[i] = 0.0;
+    r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
+  }
+  for (step = 0; step <= n_steps; ++step) {
+    const double t = (double)step * dt;
+    double u0;
+    double us;
+    double ts;
+    int st_r0;
+    int st_rh;
+    if (carry != 0) {
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
+      st_r0 = st_r1;
+    } else {
+      st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
+    }
+    ks = maglev_sim_stage_sliding_exl(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
+    if (step > 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
+        status = MAGLEV_ERR_LOW_GAIN;
+        t_stop = t_prev + dt;
+        break;
+      }
+      energy += e_step;
+    }
+    t_stop = t;
+    status = st_r0;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    }
+    if (status == MAGLEV_OK) {
+      status = st_par;
+    }
+    if (status == MAGLEV_OK) {
+      status = maglev_sim_check(o, ks);
+    }
+    if (status != MAGLEV_OK) {
+      break;
+    }
+    u0 = o[3];
+    i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
+    /* log row `step`: the state at t and the input applied from t on */
+    if (t_log) {
+      t_log[rows] = t;
+    }
+    if (x_log) {
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
+    }
+    if (u_log) {
+      u_log[rows] = u0;
+    }
+    if (xref_log) {
+      xref_log[rows] = r0[0];
+    }
+    if (energy_log) {
+      energy_log[rows] = energy;
+    }
+    ++rows;
+    e_last = x[0] - r0[0];
+    sum_e2 += e_last * e_last;
+    if (fabs(u0) > max_u) {
+      max_u = fabs(u0);
+    }
+    if (step == n_steps) {
+      break;
+    }
+    /* one RK4 step; its energy counts only if the whole step succeeds */
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
+    /* stage 2 at t + dt/2 */
+    ts = t + 0.5 * dt;
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
+    ks = maglev_sim_stage_sliding_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[3];
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
+    e_sum += 2.0 * us * us;
+    /* stage 3 at t + dt/2: the same reference */
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
+    ks = maglev_sim_stage_sliding_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[3];
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
+    e_sum += 2.0 * us * us;
+    /* stage 4 at t + dt */
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
+    ks = maglev_sim_stage_sliding_exl(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    if (status != MAGLEV_OK) {
+      t_stop = t4;
+      break;
+    }
+    us = o[3];
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
+    t_prev = t;
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
+  }
+  *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -6757,6 +9498,9 @@ static int maglev_sim_run_linearizing_bezier(const double *x0, const double *q, 
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -6970,6 +9714,225 @@ static int maglev_sim_run_linearizing_nom_bezier(const double *x0, const double 
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
+  /* no logged row (stopped at the first evaluation): the error metrics are undefined */
+  metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
+  metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
+  metrics[2] = rows > 0 ? max_u : (double)NAN;
+  metrics[3] = energy;
+  metrics[4] = t_stop;
+  return status;
+}
+
+static int maglev_sim_run_linearizing_exl_bezier(const double *x0, const double *q, const double *qr, int st_par,
+                 int st_ref, double umax, double dt, long n_steps, double *t_log,
+                 double *x_log, double *u_log, double *xref_log, double *energy_log,
+                 long *n_rows, double *metrics)
+{
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
+  double xs[MAGLEV_NX];
+  double k1[MAGLEV_NX];
+  double k2[MAGLEV_NX];
+  double k3[MAGLEV_NX];
+  double k4[MAGLEV_NX];
+  double o[MAGLEV_SIM_NO];
+  double r0[MAGLEV_NREF];
+  double rh[MAGLEV_NREF];
+  double r1[MAGLEV_NREF];
+  double energy = 0.0;
+  double e_step = 0.0;
+  double e_sum;
+  double sum_e2 = 0.0;
+  double max_u = 0.0;
+  double e_last = 0.0;
+  double t_stop = 0.0;
+  double t_prev = 0.0;
+  double t4 = 0.0;
+  long step;
+  long rows = 0;
+  int status = MAGLEV_OK;
+  int st_r1 = MAGLEV_OK;
+  int carry = 0;
+  int i_pos = 0;
+  int g_pos = 0;
+  int ks;
+  int i;
+
+  for (i = 0; i < MAGLEV_NX; ++i) {
+    x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
+  for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
+                                      * after a failed evaluation */
+    r0[i] = 0.0;
+    rh[i] = 0.0;
+    r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
+  }
+  for (step = 0; step <= n_steps; ++step) {
+    const double t = (double)step * dt;
+    double u0;
+    double us;
+    double ts;
+    int st_r0;
+    int st_rh;
+    if (carry != 0) {
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
+      st_r0 = st_r1;
+    } else {
+      st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
+    }
+    ks = maglev_sim_stage_linearizing_exl(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
+    if (step > 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
+        status = MAGLEV_ERR_LOW_GAIN;
+        t_stop = t_prev + dt;
+        break;
+      }
+      energy += e_step;
+    }
+    t_stop = t;
+    status = st_r0;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    }
+    if (status == MAGLEV_OK) {
+      status = st_par;
+    }
+    if (status == MAGLEV_OK) {
+      status = maglev_sim_check(o, ks);
+    }
+    if (status != MAGLEV_OK) {
+      break;
+    }
+    u0 = o[3];
+    i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
+    /* log row `step`: the state at t and the input applied from t on */
+    if (t_log) {
+      t_log[rows] = t;
+    }
+    if (x_log) {
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
+    }
+    if (u_log) {
+      u_log[rows] = u0;
+    }
+    if (xref_log) {
+      xref_log[rows] = r0[0];
+    }
+    if (energy_log) {
+      energy_log[rows] = energy;
+    }
+    ++rows;
+    e_last = x[0] - r0[0];
+    sum_e2 += e_last * e_last;
+    if (fabs(u0) > max_u) {
+      max_u = fabs(u0);
+    }
+    if (step == n_steps) {
+      break;
+    }
+    /* one RK4 step; its energy counts only if the whole step succeeds */
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
+    /* stage 2 at t + dt/2 */
+    ts = t + 0.5 * dt;
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
+    ks = maglev_sim_stage_linearizing_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[3];
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
+    e_sum += 2.0 * us * us;
+    /* stage 3 at t + dt/2: the same reference */
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
+    ks = maglev_sim_stage_linearizing_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[3];
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
+    e_sum += 2.0 * us * us;
+    /* stage 4 at t + dt */
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
+    ks = maglev_sim_stage_linearizing_exl(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    if (status != MAGLEV_OK) {
+      t_stop = t4;
+      break;
+    }
+    us = o[3];
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
+    t_prev = t;
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4);
+    }
+  }
+  *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -7186,6 +10149,9 @@ static int maglev_sim_run_linearizing_sine(const double *x0, const double *q, co
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -7402,6 +10368,228 @@ static int maglev_sim_run_linearizing_nom_sine(const double *x0, const double *q
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
+  /* no logged row (stopped at the first evaluation): the error metrics are undefined */
+  metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
+  metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
+  metrics[2] = rows > 0 ? max_u : (double)NAN;
+  metrics[3] = energy;
+  metrics[4] = t_stop;
+  return status;
+}
+
+static int maglev_sim_run_linearizing_exl_sine(const double *x0, const double *q, const double *qr, int st_par,
+                 int st_ref, double umax, double dt, long n_steps, double *t_log,
+                 double *x_log, double *u_log, double *xref_log, double *energy_log,
+                 long *n_rows, double *metrics)
+{
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
+  double xs[MAGLEV_NX];
+  double k1[MAGLEV_NX];
+  double k2[MAGLEV_NX];
+  double k3[MAGLEV_NX];
+  double k4[MAGLEV_NX];
+  double o[MAGLEV_SIM_NO];
+  double r0[MAGLEV_NREF];
+  double rh[MAGLEV_NREF];
+  double r1[MAGLEV_NREF];
+  double sc0[2] = {0.0, 0.0};
+  double sch[2];
+  double energy = 0.0;
+  double e_step = 0.0;
+  double e_sum;
+  double sum_e2 = 0.0;
+  double max_u = 0.0;
+  double e_last = 0.0;
+  double t_stop = 0.0;
+  double t_prev = 0.0;
+  double t4 = 0.0;
+  long step;
+  long rows = 0;
+  int status = MAGLEV_OK;
+  int st_r1 = MAGLEV_OK;
+  int carry = 0;
+  int i_pos = 0;
+  int g_pos = 0;
+  int ks;
+  int i;
+
+  for (i = 0; i < MAGLEV_NX; ++i) {
+    x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
+  for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
+                                      * after a failed evaluation */
+    r0[i] = 0.0;
+    rh[i] = 0.0;
+    r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
+  }
+  for (step = 0; step <= n_steps; ++step) {
+    const double t = (double)step * dt;
+    double u0;
+    double us;
+    double ts;
+    int st_r0;
+    int st_rh;
+    if (carry != 0) {
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
+      st_r0 = st_r1;
+    } else {
+      st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
+    }
+    ks = maglev_sim_stage_linearizing_exl(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
+    if (step > 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
+        status = MAGLEV_ERR_LOW_GAIN;
+        t_stop = t_prev + dt;
+        break;
+      }
+      energy += e_step;
+    }
+    t_stop = t;
+    status = st_r0;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    }
+    if (status == MAGLEV_OK) {
+      status = st_par;
+    }
+    if (status == MAGLEV_OK) {
+      status = maglev_sim_check(o, ks);
+    }
+    if (status != MAGLEV_OK) {
+      break;
+    }
+    u0 = o[3];
+    i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
+    /* log row `step`: the state at t and the input applied from t on */
+    if (t_log) {
+      t_log[rows] = t;
+    }
+    if (x_log) {
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
+    }
+    if (u_log) {
+      u_log[rows] = u0;
+    }
+    if (xref_log) {
+      xref_log[rows] = r0[0];
+    }
+    if (energy_log) {
+      energy_log[rows] = energy;
+    }
+    ++rows;
+    e_last = x[0] - r0[0];
+    sum_e2 += e_last * e_last;
+    if (fabs(u0) > max_u) {
+      max_u = fabs(u0);
+    }
+    if (step == n_steps) {
+      break;
+    }
+    /* one RK4 step; its energy counts only if the whole step succeeds */
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
+    /* stage 2 at t + dt/2 */
+    ts = t + 0.5 * dt;
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
+    ks = maglev_sim_stage_linearizing_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[3];
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
+    e_sum += 2.0 * us * us;
+    /* stage 3 at t + dt/2: the same reference */
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
+    ks = maglev_sim_stage_linearizing_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[3];
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
+    e_sum += 2.0 * us * us;
+    /* stage 4 at t + dt */
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
+    ks = maglev_sim_stage_linearizing_exl(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    if (status != MAGLEV_OK) {
+      t_stop = t4;
+      break;
+    }
+    us = o[3];
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
+    t_prev = t;
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
+  }
+  *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -7615,6 +10803,9 @@ static int maglev_sim_run_lqr_bezier(const double *x0, const double *q, const do
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -7828,6 +11019,9 @@ static int maglev_sim_run_lqr_nom_bezier(const double *x0, const double *q, cons
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -8044,6 +11238,9 @@ static int maglev_sim_run_lqr_sine(const double *x0, const double *q, const doub
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -8260,6 +11457,9 @@ static int maglev_sim_run_lqr_nom_sine(const double *x0, const double *q, const 
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -8473,6 +11673,9 @@ static int maglev_sim_run_sliding_bl_bezier(const double *x0, const double *q, c
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -8686,6 +11889,225 @@ static int maglev_sim_run_sliding_bl_nom_bezier(const double *x0, const double *
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
+  /* no logged row (stopped at the first evaluation): the error metrics are undefined */
+  metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
+  metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
+  metrics[2] = rows > 0 ? max_u : (double)NAN;
+  metrics[3] = energy;
+  metrics[4] = t_stop;
+  return status;
+}
+
+static int maglev_sim_run_sliding_bl_exl_bezier(const double *x0, const double *q, const double *qr, int st_par,
+                 int st_ref, double umax, double dt, long n_steps, double *t_log,
+                 double *x_log, double *u_log, double *xref_log, double *energy_log,
+                 long *n_rows, double *metrics)
+{
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
+  double xs[MAGLEV_NX];
+  double k1[MAGLEV_NX];
+  double k2[MAGLEV_NX];
+  double k3[MAGLEV_NX];
+  double k4[MAGLEV_NX];
+  double o[MAGLEV_SIM_NO];
+  double r0[MAGLEV_NREF];
+  double rh[MAGLEV_NREF];
+  double r1[MAGLEV_NREF];
+  double energy = 0.0;
+  double e_step = 0.0;
+  double e_sum;
+  double sum_e2 = 0.0;
+  double max_u = 0.0;
+  double e_last = 0.0;
+  double t_stop = 0.0;
+  double t_prev = 0.0;
+  double t4 = 0.0;
+  long step;
+  long rows = 0;
+  int status = MAGLEV_OK;
+  int st_r1 = MAGLEV_OK;
+  int carry = 0;
+  int i_pos = 0;
+  int g_pos = 0;
+  int ks;
+  int i;
+
+  for (i = 0; i < MAGLEV_NX; ++i) {
+    x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
+  for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
+                                      * after a failed evaluation */
+    r0[i] = 0.0;
+    rh[i] = 0.0;
+    r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
+  }
+  for (step = 0; step <= n_steps; ++step) {
+    const double t = (double)step * dt;
+    double u0;
+    double us;
+    double ts;
+    int st_r0;
+    int st_rh;
+    if (carry != 0) {
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
+      st_r0 = st_r1;
+    } else {
+      st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
+    }
+    ks = maglev_sim_stage_sliding_bl_exl(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
+    if (step > 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
+        status = MAGLEV_ERR_LOW_GAIN;
+        t_stop = t_prev + dt;
+        break;
+      }
+      energy += e_step;
+    }
+    t_stop = t;
+    status = st_r0;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    }
+    if (status == MAGLEV_OK) {
+      status = st_par;
+    }
+    if (status == MAGLEV_OK) {
+      status = maglev_sim_check(o, ks);
+    }
+    if (status != MAGLEV_OK) {
+      break;
+    }
+    u0 = o[3];
+    i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
+    /* log row `step`: the state at t and the input applied from t on */
+    if (t_log) {
+      t_log[rows] = t;
+    }
+    if (x_log) {
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
+    }
+    if (u_log) {
+      u_log[rows] = u0;
+    }
+    if (xref_log) {
+      xref_log[rows] = r0[0];
+    }
+    if (energy_log) {
+      energy_log[rows] = energy;
+    }
+    ++rows;
+    e_last = x[0] - r0[0];
+    sum_e2 += e_last * e_last;
+    if (fabs(u0) > max_u) {
+      max_u = fabs(u0);
+    }
+    if (step == n_steps) {
+      break;
+    }
+    /* one RK4 step; its energy counts only if the whole step succeeds */
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
+    /* stage 2 at t + dt/2 */
+    ts = t + 0.5 * dt;
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
+    ks = maglev_sim_stage_sliding_bl_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[3];
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
+    e_sum += 2.0 * us * us;
+    /* stage 3 at t + dt/2: the same reference */
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
+    ks = maglev_sim_stage_sliding_bl_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[3];
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
+    e_sum += 2.0 * us * us;
+    /* stage 4 at t + dt */
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
+    ks = maglev_sim_stage_sliding_bl_exl(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    if (status != MAGLEV_OK) {
+      t_stop = t4;
+      break;
+    }
+    us = o[3];
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
+    t_prev = t;
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4);
+    }
+  }
+  *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -8902,6 +12324,9 @@ static int maglev_sim_run_sliding_bl_sine(const double *x0, const double *q, con
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -9118,6 +12543,228 @@ static int maglev_sim_run_sliding_bl_nom_sine(const double *x0, const double *q,
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
+  /* no logged row (stopped at the first evaluation): the error metrics are undefined */
+  metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
+  metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
+  metrics[2] = rows > 0 ? max_u : (double)NAN;
+  metrics[3] = energy;
+  metrics[4] = t_stop;
+  return status;
+}
+
+static int maglev_sim_run_sliding_bl_exl_sine(const double *x0, const double *q, const double *qr, int st_par,
+                 int st_ref, double umax, double dt, long n_steps, double *t_log,
+                 double *x_log, double *u_log, double *xref_log, double *energy_log,
+                 long *n_rows, double *metrics)
+{
+  double x[MAGLEV_NX]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NX]; /* the state as logged and checked: x_n = k G */
+  double xs[MAGLEV_NX];
+  double k1[MAGLEV_NX];
+  double k2[MAGLEV_NX];
+  double k3[MAGLEV_NX];
+  double k4[MAGLEV_NX];
+  double o[MAGLEV_SIM_NO];
+  double r0[MAGLEV_NREF];
+  double rh[MAGLEV_NREF];
+  double r1[MAGLEV_NREF];
+  double sc0[2] = {0.0, 0.0};
+  double sch[2];
+  double energy = 0.0;
+  double e_step = 0.0;
+  double e_sum;
+  double sum_e2 = 0.0;
+  double max_u = 0.0;
+  double e_last = 0.0;
+  double t_stop = 0.0;
+  double t_prev = 0.0;
+  double t4 = 0.0;
+  long step;
+  long rows = 0;
+  int status = MAGLEV_OK;
+  int st_r1 = MAGLEV_OK;
+  int carry = 0;
+  int i_pos = 0;
+  int g_pos = 0;
+  int ks;
+  int i;
+
+  for (i = 0; i < MAGLEV_NX; ++i) {
+    x[i] = x0[i];
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
+  for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
+                                      * after a failed evaluation */
+    r0[i] = 0.0;
+    rh[i] = 0.0;
+    r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
+  }
+  for (step = 0; step <= n_steps; ++step) {
+    const double t = (double)step * dt;
+    double u0;
+    double us;
+    double ts;
+    int st_r0;
+    int st_rh;
+    if (carry != 0) {
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
+      st_r0 = st_r1;
+    } else {
+      st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
+    }
+    ks = maglev_sim_stage_sliding_bl_exl(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[2] = x[2] * o[4]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
+    if (step > 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
+        status = MAGLEV_ERR_LOW_GAIN;
+        t_stop = t_prev + dt;
+        break;
+      }
+      energy += e_step;
+    }
+    t_stop = t;
+    status = st_r0;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    }
+    if (status == MAGLEV_OK) {
+      status = st_par;
+    }
+    if (status == MAGLEV_OK) {
+      status = maglev_sim_check(o, ks);
+    }
+    if (status != MAGLEV_OK) {
+      break;
+    }
+    u0 = o[3];
+    i_pos = x[2] > 0.0;
+    g_pos = o[4] > 0.0;
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
+    /* log row `step`: the state at t and the input applied from t on */
+    if (t_log) {
+      t_log[rows] = t;
+    }
+    if (x_log) {
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
+    }
+    if (u_log) {
+      u_log[rows] = u0;
+    }
+    if (xref_log) {
+      xref_log[rows] = r0[0];
+    }
+    if (energy_log) {
+      energy_log[rows] = energy;
+    }
+    ++rows;
+    e_last = x[0] - r0[0];
+    sum_e2 += e_last * e_last;
+    if (fabs(u0) > max_u) {
+      max_u = fabs(u0);
+    }
+    if (step == n_steps) {
+      break;
+    }
+    /* one RK4 step; its energy counts only if the whole step succeeds */
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
+    /* stage 2 at t + dt/2 */
+    ts = t + 0.5 * dt;
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
+    ks = maglev_sim_stage_sliding_bl_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[3];
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
+    e_sum += 2.0 * us * us;
+    /* stage 3 at t + dt/2: the same reference */
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
+    ks = maglev_sim_stage_sliding_bl_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[3];
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
+    e_sum += 2.0 * us * us;
+    /* stage 4 at t + dt */
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
+    ks = maglev_sim_stage_sliding_bl_exl(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status(i_pos, g_pos, xs, o, ks, st_r1);
+    if (status != MAGLEV_OK) {
+      t_stop = t4;
+      break;
+    }
+    us = o[3];
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
+    t_prev = t;
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
+  }
+  *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -9340,6 +12987,9 @@ static int maglev_sim_run_nested_integral_bezier(const double *x0, const double 
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -9562,6 +13212,234 @@ static int maglev_sim_run_nested_integral_nom_bezier(const double *x0, const dou
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
+  /* no logged row (stopped at the first evaluation): the error metrics are undefined */
+  metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
+  metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
+  metrics[2] = rows > 0 ? max_u : (double)NAN;
+  metrics[3] = energy;
+  metrics[4] = t_stop;
+  return status;
+}
+
+static int maglev_sim_run_nested_integral_exl_bezier(const double *x0, const double *q, const double *qr, int st_par,
+                 int st_ref, double umax, double dt, long n_steps, double *t_log,
+                 double *x_log, double *u_log, double *xref_log, double *energy_log,
+                 long *n_rows, double *metrics)
+{
+  double x[MAGLEV_NXA_NESTED_INTEGRAL]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NXA_NESTED_INTEGRAL]; /* the state as logged and checked: x_n = k G */
+  double xs[MAGLEV_NXA_NESTED_INTEGRAL];
+  double k1[MAGLEV_NXA_NESTED_INTEGRAL];
+  double k2[MAGLEV_NXA_NESTED_INTEGRAL];
+  double k3[MAGLEV_NXA_NESTED_INTEGRAL];
+  double k4[MAGLEV_NXA_NESTED_INTEGRAL];
+  double o[MAGLEV_SIM_NO + 1];
+  double r0[MAGLEV_NREF];
+  double rh[MAGLEV_NREF];
+  double r1[MAGLEV_NREF];
+  double energy = 0.0;
+  double e_step = 0.0;
+  double e_sum;
+  double sum_e2 = 0.0;
+  double max_u = 0.0;
+  double e_last = 0.0;
+  double t_stop = 0.0;
+  double t_prev = 0.0;
+  double t4 = 0.0;
+  long step;
+  long rows = 0;
+  int status = MAGLEV_OK;
+  int st_r1 = MAGLEV_OK;
+  int carry = 0;
+  int i_pos = 0;
+  int g_pos = 0;
+  int ks;
+  int i;
+
+  for (i = 0; i < MAGLEV_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
+    x[i] = i < MAGLEV_NX ? x0[i] : 0.0;
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
+  for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
+                                      * after a failed evaluation */
+    r0[i] = 0.0;
+    rh[i] = 0.0;
+    r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
+  }
+  for (step = 0; step <= n_steps; ++step) {
+    const double t = (double)step * dt;
+    double u0;
+    double us;
+    double ts;
+    int st_r0;
+    int st_rh;
+    if (carry != 0) {
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
+      st_r0 = st_r1;
+    } else {
+      st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
+    }
+    ks = maglev_sim_stage_nested_integral_exl(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed_nested_integral(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
+    if (step > 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
+        status = MAGLEV_ERR_LOW_GAIN;
+        t_stop = t_prev + dt;
+        break;
+      }
+      energy += e_step;
+    }
+    t_stop = t;
+    status = st_r0;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    }
+    if (status == MAGLEV_OK) {
+      status = st_par;
+    }
+    if (status == MAGLEV_OK) {
+      status = maglev_sim_check_nested_integral(o, ks);
+    }
+    if (status != MAGLEV_OK) {
+      break;
+    }
+    u0 = o[4];
+    i_pos = x[2] > 0.0;
+    g_pos = o[5] > 0.0;
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
+    k1[3] = o[3];
+    /* log row `step`: the state at t and the input applied from t on */
+    if (t_log) {
+      t_log[rows] = t;
+    }
+    if (x_log) {
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
+    }
+    if (u_log) {
+      u_log[rows] = u0;
+    }
+    if (xref_log) {
+      xref_log[rows] = r0[0];
+    }
+    if (energy_log) {
+      energy_log[rows] = energy;
+    }
+    ++rows;
+    e_last = x[0] - r0[0];
+    sum_e2 += e_last * e_last;
+    if (fabs(u0) > max_u) {
+      max_u = fabs(u0);
+    }
+    if (step == n_steps) {
+      break;
+    }
+    /* one RK4 step; its energy counts only if the whole step succeeds */
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
+    /* stage 2 at t + dt/2 */
+    ts = t + 0.5 * dt;
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    xs[3] = x[3] + 0.5 * dt * k1[3];
+    st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
+    ks = maglev_sim_stage_nested_integral_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[4];
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
+    k2[3] = o[3];
+    e_sum += 2.0 * us * us;
+    /* stage 3 at t + dt/2: the same reference */
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
+    xs[3] = x[3] + 0.5 * dt * k2[3];
+    ks = maglev_sim_stage_nested_integral_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[4];
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
+    k3[3] = o[3];
+    e_sum += 2.0 * us * us;
+    /* stage 4 at t + dt */
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    xs[3] = x[3] + 1.0 * dt * k3[3];
+    st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
+    ks = maglev_sim_stage_nested_integral_exl(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
+    if (status != MAGLEV_OK) {
+      t_stop = t4;
+      break;
+    }
+    us = o[4];
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
+    k4[3] = o[3];
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
+    x[3] = x[3] + dt / 6.0 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]);
+    t_prev = t;
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4);
+    }
+  }
+  *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -9787,6 +13665,9 @@ static int maglev_sim_run_nested_integral_sine(const double *x0, const double *q
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -10012,6 +13893,237 @@ static int maglev_sim_run_nested_integral_nom_sine(const double *x0, const doubl
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
+  /* no logged row (stopped at the first evaluation): the error metrics are undefined */
+  metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
+  metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
+  metrics[2] = rows > 0 ? max_u : (double)NAN;
+  metrics[3] = energy;
+  metrics[4] = t_stop;
+  return status;
+}
+
+static int maglev_sim_run_nested_integral_exl_sine(const double *x0, const double *q, const double *qr, int st_par,
+                 int st_ref, double umax, double dt, long n_steps, double *t_log,
+                 double *x_log, double *u_log, double *xref_log, double *energy_log,
+                 long *n_rows, double *metrics)
+{
+  double x[MAGLEV_NXA_NESTED_INTEGRAL]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NXA_NESTED_INTEGRAL]; /* the state as logged and checked: x_n = k G */
+  double xs[MAGLEV_NXA_NESTED_INTEGRAL];
+  double k1[MAGLEV_NXA_NESTED_INTEGRAL];
+  double k2[MAGLEV_NXA_NESTED_INTEGRAL];
+  double k3[MAGLEV_NXA_NESTED_INTEGRAL];
+  double k4[MAGLEV_NXA_NESTED_INTEGRAL];
+  double o[MAGLEV_SIM_NO + 1];
+  double r0[MAGLEV_NREF];
+  double rh[MAGLEV_NREF];
+  double r1[MAGLEV_NREF];
+  double sc0[2] = {0.0, 0.0};
+  double sch[2];
+  double energy = 0.0;
+  double e_step = 0.0;
+  double e_sum;
+  double sum_e2 = 0.0;
+  double max_u = 0.0;
+  double e_last = 0.0;
+  double t_stop = 0.0;
+  double t_prev = 0.0;
+  double t4 = 0.0;
+  long step;
+  long rows = 0;
+  int status = MAGLEV_OK;
+  int st_r1 = MAGLEV_OK;
+  int carry = 0;
+  int i_pos = 0;
+  int g_pos = 0;
+  int ks;
+  int i;
+
+  for (i = 0; i < MAGLEV_NXA_NESTED_INTEGRAL; ++i) { /* z(0) = 0 */
+    x[i] = i < MAGLEV_NX ? x0[i] : 0.0;
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
+  for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
+                                      * after a failed evaluation */
+    r0[i] = 0.0;
+    rh[i] = 0.0;
+    r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
+  }
+  for (step = 0; step <= n_steps; ++step) {
+    const double t = (double)step * dt;
+    double u0;
+    double us;
+    double ts;
+    int st_r0;
+    int st_rh;
+    if (carry != 0) {
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
+      st_r0 = st_r1;
+    } else {
+      st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
+    }
+    ks = maglev_sim_stage_nested_integral_exl(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed_nested_integral(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
+    if (step > 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
+        status = MAGLEV_ERR_LOW_GAIN;
+        t_stop = t_prev + dt;
+        break;
+      }
+      energy += e_step;
+    }
+    t_stop = t;
+    status = st_r0;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    }
+    if (status == MAGLEV_OK) {
+      status = st_par;
+    }
+    if (status == MAGLEV_OK) {
+      status = maglev_sim_check_nested_integral(o, ks);
+    }
+    if (status != MAGLEV_OK) {
+      break;
+    }
+    u0 = o[4];
+    i_pos = x[2] > 0.0;
+    g_pos = o[5] > 0.0;
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
+    k1[3] = o[3];
+    /* log row `step`: the state at t and the input applied from t on */
+    if (t_log) {
+      t_log[rows] = t;
+    }
+    if (x_log) {
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
+    }
+    if (u_log) {
+      u_log[rows] = u0;
+    }
+    if (xref_log) {
+      xref_log[rows] = r0[0];
+    }
+    if (energy_log) {
+      energy_log[rows] = energy;
+    }
+    ++rows;
+    e_last = x[0] - r0[0];
+    sum_e2 += e_last * e_last;
+    if (fabs(u0) > max_u) {
+      max_u = fabs(u0);
+    }
+    if (step == n_steps) {
+      break;
+    }
+    /* one RK4 step; its energy counts only if the whole step succeeds */
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
+    /* stage 2 at t + dt/2 */
+    ts = t + 0.5 * dt;
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    xs[3] = x[3] + 0.5 * dt * k1[3];
+    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
+    ks = maglev_sim_stage_nested_integral_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[4];
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
+    k2[3] = o[3];
+    e_sum += 2.0 * us * us;
+    /* stage 3 at t + dt/2: the same reference */
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
+    xs[3] = x[3] + 0.5 * dt * k2[3];
+    ks = maglev_sim_stage_nested_integral_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[4];
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
+    k3[3] = o[3];
+    e_sum += 2.0 * us * us;
+    /* stage 4 at t + dt */
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    xs[3] = x[3] + 1.0 * dt * k3[3];
+    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
+    ks = maglev_sim_stage_nested_integral_exl(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status_nested_integral(i_pos, g_pos, xs, o, ks, st_r1);
+    if (status != MAGLEV_OK) {
+      t_stop = t4;
+      break;
+    }
+    us = o[4];
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
+    k4[3] = o[3];
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
+    x[3] = x[3] + dt / 6.0 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]);
+    t_prev = t;
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
+  }
+  *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -10234,6 +14346,9 @@ static int maglev_sim_run_super_twisting_bezier(const double *x0, const double *
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -10456,6 +14571,234 @@ static int maglev_sim_run_super_twisting_nom_bezier(const double *x0, const doub
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
+  /* no logged row (stopped at the first evaluation): the error metrics are undefined */
+  metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
+  metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
+  metrics[2] = rows > 0 ? max_u : (double)NAN;
+  metrics[3] = energy;
+  metrics[4] = t_stop;
+  return status;
+}
+
+static int maglev_sim_run_super_twisting_exl_bezier(const double *x0, const double *q, const double *qr, int st_par,
+                 int st_ref, double umax, double dt, long n_steps, double *t_log,
+                 double *x_log, double *u_log, double *xref_log, double *energy_log,
+                 long *n_rows, double *metrics)
+{
+  double x[MAGLEV_NXA_SUPER_TWISTING]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NXA_SUPER_TWISTING]; /* the state as logged and checked: x_n = k G */
+  double xs[MAGLEV_NXA_SUPER_TWISTING];
+  double k1[MAGLEV_NXA_SUPER_TWISTING];
+  double k2[MAGLEV_NXA_SUPER_TWISTING];
+  double k3[MAGLEV_NXA_SUPER_TWISTING];
+  double k4[MAGLEV_NXA_SUPER_TWISTING];
+  double o[MAGLEV_SIM_NO + 1];
+  double r0[MAGLEV_NREF];
+  double rh[MAGLEV_NREF];
+  double r1[MAGLEV_NREF];
+  double energy = 0.0;
+  double e_step = 0.0;
+  double e_sum;
+  double sum_e2 = 0.0;
+  double max_u = 0.0;
+  double e_last = 0.0;
+  double t_stop = 0.0;
+  double t_prev = 0.0;
+  double t4 = 0.0;
+  long step;
+  long rows = 0;
+  int status = MAGLEV_OK;
+  int st_r1 = MAGLEV_OK;
+  int carry = 0;
+  int i_pos = 0;
+  int g_pos = 0;
+  int ks;
+  int i;
+
+  for (i = 0; i < MAGLEV_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
+    x[i] = i < MAGLEV_NX ? x0[i] : 0.0;
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
+  for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
+                                      * after a failed evaluation */
+    r0[i] = 0.0;
+    rh[i] = 0.0;
+    r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
+  }
+  for (step = 0; step <= n_steps; ++step) {
+    const double t = (double)step * dt;
+    double u0;
+    double us;
+    double ts;
+    int st_r0;
+    int st_rh;
+    if (carry != 0) {
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
+      st_r0 = st_r1;
+    } else {
+      st_r0 = maglev_sim_ref_bezier(t, st_ref, qr, r0);
+    }
+    ks = maglev_sim_stage_super_twisting_exl(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed_super_twisting(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
+    if (step > 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
+        status = MAGLEV_ERR_LOW_GAIN;
+        t_stop = t_prev + dt;
+        break;
+      }
+      energy += e_step;
+    }
+    t_stop = t;
+    status = st_r0;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    }
+    if (status == MAGLEV_OK) {
+      status = st_par;
+    }
+    if (status == MAGLEV_OK) {
+      status = maglev_sim_check_super_twisting(o, ks);
+    }
+    if (status != MAGLEV_OK) {
+      break;
+    }
+    u0 = o[4];
+    i_pos = x[2] > 0.0;
+    g_pos = o[5] > 0.0;
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
+    k1[3] = o[3];
+    /* log row `step`: the state at t and the input applied from t on */
+    if (t_log) {
+      t_log[rows] = t;
+    }
+    if (x_log) {
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
+    }
+    if (u_log) {
+      u_log[rows] = u0;
+    }
+    if (xref_log) {
+      xref_log[rows] = r0[0];
+    }
+    if (energy_log) {
+      energy_log[rows] = energy;
+    }
+    ++rows;
+    e_last = x[0] - r0[0];
+    sum_e2 += e_last * e_last;
+    if (fabs(u0) > max_u) {
+      max_u = fabs(u0);
+    }
+    if (step == n_steps) {
+      break;
+    }
+    /* one RK4 step; its energy counts only if the whole step succeeds */
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
+    /* stage 2 at t + dt/2 */
+    ts = t + 0.5 * dt;
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    xs[3] = x[3] + 0.5 * dt * k1[3];
+    st_rh = maglev_sim_ref_bezier(ts, st_ref, qr, rh);
+    ks = maglev_sim_stage_super_twisting_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[4];
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
+    k2[3] = o[3];
+    e_sum += 2.0 * us * us;
+    /* stage 3 at t + dt/2: the same reference */
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
+    xs[3] = x[3] + 0.5 * dt * k2[3];
+    ks = maglev_sim_stage_super_twisting_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[4];
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
+    k3[3] = o[3];
+    e_sum += 2.0 * us * us;
+    /* stage 4 at t + dt */
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    xs[3] = x[3] + 1.0 * dt * k3[3];
+    st_r1 = maglev_sim_ref_bezier(t4, st_ref, qr, r1);
+    ks = maglev_sim_stage_super_twisting_exl(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
+    if (status != MAGLEV_OK) {
+      t_stop = t4;
+      break;
+    }
+    us = o[4];
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
+    k4[3] = o[3];
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
+    x[3] = x[3] + dt / 6.0 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]);
+    t_prev = t;
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4);
+    }
+  }
+  *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -10681,6 +15024,9 @@ static int maglev_sim_run_super_twisting_sine(const double *x0, const double *q,
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -10906,6 +15252,237 @@ static int maglev_sim_run_super_twisting_nom_sine(const double *x0, const double
     }
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
+  /* no logged row (stopped at the first evaluation): the error metrics are undefined */
+  metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
+  metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
+  metrics[2] = rows > 0 ? max_u : (double)NAN;
+  metrics[3] = energy;
+  metrics[4] = t_stop;
+  return status;
+}
+
+static int maglev_sim_run_super_twisting_exl_sine(const double *x0, const double *q, const double *qr, int st_par,
+                 int st_ref, double umax, double dt, long n_steps, double *t_log,
+                 double *x_log, double *u_log, double *xref_log, double *energy_log,
+                 long *n_rows, double *metrics)
+{
+  double x[MAGLEV_NXA_SUPER_TWISTING]; /* the state with k = x_n / G for the current (finite at G = 0) */
+  double xl[MAGLEV_NXA_SUPER_TWISTING]; /* the state as logged and checked: x_n = k G */
+  double xs[MAGLEV_NXA_SUPER_TWISTING];
+  double k1[MAGLEV_NXA_SUPER_TWISTING];
+  double k2[MAGLEV_NXA_SUPER_TWISTING];
+  double k3[MAGLEV_NXA_SUPER_TWISTING];
+  double k4[MAGLEV_NXA_SUPER_TWISTING];
+  double o[MAGLEV_SIM_NO + 1];
+  double r0[MAGLEV_NREF];
+  double rh[MAGLEV_NREF];
+  double r1[MAGLEV_NREF];
+  double sc0[2] = {0.0, 0.0};
+  double sch[2];
+  double energy = 0.0;
+  double e_step = 0.0;
+  double e_sum;
+  double sum_e2 = 0.0;
+  double max_u = 0.0;
+  double e_last = 0.0;
+  double t_stop = 0.0;
+  double t_prev = 0.0;
+  double t4 = 0.0;
+  long step;
+  long rows = 0;
+  int status = MAGLEV_OK;
+  int st_r1 = MAGLEV_OK;
+  int carry = 0;
+  int i_pos = 0;
+  int g_pos = 0;
+  int ks;
+  int i;
+
+  for (i = 0; i < MAGLEV_NXA_SUPER_TWISTING; ++i) { /* z(0) = 0 */
+    x[i] = i < MAGLEV_NX ? x0[i] : 0.0;
+  }
+  {
+    double g0 = 0.0;
+    if (isfinite(x0[0]) != 0) {
+      maglev_sim_gap(x0, &g0);
+    }
+    g_pos = g0 > 0.0;
+    if (fabs(g0) >= MAGLEV_SIN_MIN) {
+      x[2] = x0[2] / g0;
+    } else if (st_par == MAGLEV_OK) {
+      st_par = MAGLEV_ERR_SINGULAR; /* x0 on the gap: k = x_n / G cannot be formed */
+    }
+  }
+  for (i = 0; i < MAGLEV_NREF; ++i) { /* read (by a kernel whose result is discarded) only
+                                      * after a failed evaluation */
+    r0[i] = 0.0;
+    rh[i] = 0.0;
+    r1[i] = 0.0;
+  }
+  for (i = 0; i < (int)(sizeof(o) / sizeof(o[0])); ++i) { /* a kernel whose guard fails
+                                                            * writes only the guards' outputs */
+    o[i] = 0.0;
+  }
+  for (step = 0; step <= n_steps; ++step) {
+    const double t = (double)step * dt;
+    double u0;
+    double us;
+    double ts;
+    int st_r0;
+    int st_rh;
+    if (carry != 0) {
+      r0[0] = r1[0];
+      r0[1] = r1[1];
+      r0[2] = r1[2];
+      r0[3] = r1[3];
+      st_r0 = st_r1;
+    } else {
+      st_r0 = maglev_sim_ref_sine_at(t, st_ref, qr, sc0, r0);
+    }
+    ks = maglev_sim_stage_super_twisting_exl(x, r0, &umax, q, o);
+    xl[0] = x[0];
+    xl[1] = x[1];
+    xl[2] = x[2];
+    xl[3] = x[3];
+    xl[2] = x[2] * o[5]; /* the kernel's gap: written whatever its status */
+    if (maglev_sim_gap_crossed_super_twisting(g_pos, o) != 0) { /* at, or over since the last step, a singular gap */
+      status = MAGLEV_ERR_SINGULAR;
+      t_stop = step > 0 ? t_prev + dt : t;
+      break;
+    }
+    if (step > 0) {
+      /* end of the previous step: did it step over the zero current (k changed sign)? */
+      if (maglev_sim_crossed(i_pos, x[2]) != 0) {
+        status = MAGLEV_ERR_LOW_GAIN;
+        t_stop = t_prev + dt;
+        break;
+      }
+      energy += e_step;
+    }
+    t_stop = t;
+    status = st_r0;
+    if (status == MAGLEV_OK && maglev_sim_state_ok(xl) == 0) {
+      status = maglev_sim_state_finite(xl) != 0 ? MAGLEV_SIM_BLOWUP : MAGLEV_ERR_NONFINITE;
+    }
+    if (status == MAGLEV_OK) {
+      status = st_par;
+    }
+    if (status == MAGLEV_OK) {
+      status = maglev_sim_check_super_twisting(o, ks);
+    }
+    if (status != MAGLEV_OK) {
+      break;
+    }
+    u0 = o[4];
+    i_pos = x[2] > 0.0;
+    g_pos = o[5] > 0.0;
+    k1[0] = o[0];
+    k1[1] = o[1];
+    k1[2] = o[2];
+    k1[3] = o[3];
+    /* log row `step`: the state at t and the input applied from t on */
+    if (t_log) {
+      t_log[rows] = t;
+    }
+    if (x_log) {
+      x_log[MAGLEV_NX * rows + 0] = xl[0];
+      x_log[MAGLEV_NX * rows + 1] = xl[1];
+      x_log[MAGLEV_NX * rows + 2] = xl[2];
+    }
+    if (u_log) {
+      u_log[rows] = u0;
+    }
+    if (xref_log) {
+      xref_log[rows] = r0[0];
+    }
+    if (energy_log) {
+      energy_log[rows] = energy;
+    }
+    ++rows;
+    e_last = x[0] - r0[0];
+    sum_e2 += e_last * e_last;
+    if (fabs(u0) > max_u) {
+      max_u = fabs(u0);
+    }
+    if (step == n_steps) {
+      break;
+    }
+    /* one RK4 step; its energy counts only if the whole step succeeds */
+    e_sum = u0 * u0; /* the RK4-weighted sum of the stages' u^2; times dt / 6 at the end */
+    /* stage 2 at t + dt/2 */
+    ts = t + 0.5 * dt;
+    xs[0] = x[0] + 0.5 * dt * k1[0];
+    xs[1] = x[1] + 0.5 * dt * k1[1];
+    xs[2] = x[2] + 0.5 * dt * k1[2];
+    xs[3] = x[3] + 0.5 * dt * k1[3];
+    st_rh = maglev_sim_ref_sine_adv(ts, st_ref, qr, sc0, 0, sch, rh);
+    ks = maglev_sim_stage_super_twisting_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[4];
+    k2[0] = o[0];
+    k2[1] = o[1];
+    k2[2] = o[2];
+    k2[3] = o[3];
+    e_sum += 2.0 * us * us;
+    /* stage 3 at t + dt/2: the same reference */
+    xs[0] = x[0] + 0.5 * dt * k2[0];
+    xs[1] = x[1] + 0.5 * dt * k2[1];
+    xs[2] = x[2] + 0.5 * dt * k2[2];
+    xs[3] = x[3] + 0.5 * dt * k2[3];
+    ks = maglev_sim_stage_super_twisting_exl(xs, rh, &umax, q, o);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_rh);
+    if (status != MAGLEV_OK) {
+      t_stop = ts;
+      break;
+    }
+    us = o[4];
+    k3[0] = o[0];
+    k3[1] = o[1];
+    k3[2] = o[2];
+    k3[3] = o[3];
+    e_sum += 2.0 * us * us;
+    /* stage 4 at t + dt */
+    t4 = (double)(step + 1) * dt; /* the next step's time: its reference is carried over */
+    xs[0] = x[0] + 1.0 * dt * k3[0];
+    xs[1] = x[1] + 1.0 * dt * k3[1];
+    xs[2] = x[2] + 1.0 * dt * k3[2];
+    xs[3] = x[3] + 1.0 * dt * k3[3];
+    st_r1 = maglev_sim_ref_sine_adv(t4, st_ref, qr, sc0, 2, sc0, r1);
+    ks = maglev_sim_stage_super_twisting_exl(xs, r1, &umax, q, o);
+    status = maglev_sim_stage_status_super_twisting(i_pos, g_pos, xs, o, ks, st_r1);
+    if (status != MAGLEV_OK) {
+      t_stop = t4;
+      break;
+    }
+    us = o[4];
+    k4[0] = o[0];
+    k4[1] = o[1];
+    k4[2] = o[2];
+    k4[3] = o[3];
+    e_sum += us * us;
+    e_step = dt / 6.0 * e_sum;
+    x[0] = x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
+    x[1] = x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
+    x[2] = x[2] + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]);
+    x[3] = x[3] + dt / 6.0 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]);
+    t_prev = t;
+    {
+      const double t_next = (double)(step + 1) * dt;
+      carry = !(t_next < t4) && !(t_next > t4) && ((step + 1) % 32 != 0);
+      /* sin, cos evaluated afresh every 32 steps */
+    }
+  }
+  *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[2] = x0[2]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;
@@ -11206,6 +15783,7 @@ int maglev_simulate(int controller, int reference, const double *x0,
   int st_ref = MAGLEV_OK;
   int s = MAGLEV_OK;
   int nominal;
+  int model = 0;
   int status;
   if (!x0 || !plant_sim || !plant_ctrl || !gains || !refp || !n_rows || !metrics) {
     return MAGLEV_ERR_NULL;
@@ -11276,8 +15854,13 @@ int maglev_simulate(int controller, int reference, const double *x0,
       s = MAGLEV_OK;
     }
     if (nominal != 0) {
+      model = 1;
       maglev_sim_pre_nested_nom(plant_sim, gains, q);
+    } else if ((maglev_sim_same(plant_sim + 6, plant_ctrl + 6, 1) != 0)) { /* L = L_c */
+      model = 2;
+      maglev_sim_pre_nested_exl(plant_sim, plant_ctrl, gains, q);
     } else {
+      model = 0;
       maglev_sim_pre_nested(plant_sim, plant_ctrl, gains, q);
     }
     break;
@@ -11292,8 +15875,13 @@ int maglev_simulate(int controller, int reference, const double *x0,
       s = MAGLEV_OK;
     }
     if (nominal != 0) {
+      model = 1;
       maglev_sim_pre_sliding_nom(plant_sim, gains, q);
+    } else if ((maglev_sim_same(plant_sim + 6, plant_ctrl + 6, 1) != 0)) { /* L = L_c */
+      model = 2;
+      maglev_sim_pre_sliding_exl(plant_sim, plant_ctrl, gains, q);
     } else {
+      model = 0;
       maglev_sim_pre_sliding(plant_sim, plant_ctrl, gains, q);
     }
     break;
@@ -11308,8 +15896,13 @@ int maglev_simulate(int controller, int reference, const double *x0,
       s = MAGLEV_OK;
     }
     if (nominal != 0) {
+      model = 1;
       maglev_sim_pre_linearizing_nom(plant_sim, gains, q);
+    } else if ((maglev_sim_same(plant_sim + 6, plant_ctrl + 6, 1) != 0)) { /* L = L_c */
+      model = 2;
+      maglev_sim_pre_linearizing_exl(plant_sim, plant_ctrl, gains, q);
     } else {
+      model = 0;
       maglev_sim_pre_linearizing(plant_sim, plant_ctrl, gains, q);
     }
     break;
@@ -11324,8 +15917,10 @@ int maglev_simulate(int controller, int reference, const double *x0,
       s = MAGLEV_OK;
     }
     if (nominal != 0) {
+      model = 1;
       maglev_sim_pre_lqr_nom(plant_sim, gains, q);
     } else {
+      model = 0;
       maglev_sim_pre_lqr(plant_sim, plant_ctrl, gains, q);
     }
     break;
@@ -11340,8 +15935,13 @@ int maglev_simulate(int controller, int reference, const double *x0,
       s = MAGLEV_OK;
     }
     if (nominal != 0) {
+      model = 1;
       maglev_sim_pre_sliding_bl_nom(plant_sim, gains, q);
+    } else if ((maglev_sim_same(plant_sim + 6, plant_ctrl + 6, 1) != 0)) { /* L = L_c */
+      model = 2;
+      maglev_sim_pre_sliding_bl_exl(plant_sim, plant_ctrl, gains, q);
     } else {
+      model = 0;
       maglev_sim_pre_sliding_bl(plant_sim, plant_ctrl, gains, q);
     }
     break;
@@ -11356,8 +15956,13 @@ int maglev_simulate(int controller, int reference, const double *x0,
       s = MAGLEV_OK;
     }
     if (nominal != 0) {
+      model = 1;
       maglev_sim_pre_nested_integral_nom(plant_sim, gains, q);
+    } else if ((maglev_sim_same(plant_sim + 6, plant_ctrl + 6, 1) != 0)) { /* L = L_c */
+      model = 2;
+      maglev_sim_pre_nested_integral_exl(plant_sim, plant_ctrl, gains, q);
     } else {
+      model = 0;
       maglev_sim_pre_nested_integral(plant_sim, plant_ctrl, gains, q);
     }
     break;
@@ -11372,8 +15977,13 @@ int maglev_simulate(int controller, int reference, const double *x0,
       s = MAGLEV_OK;
     }
     if (nominal != 0) {
+      model = 1;
       maglev_sim_pre_super_twisting_nom(plant_sim, gains, q);
+    } else if ((maglev_sim_same(plant_sim + 6, plant_ctrl + 6, 1) != 0)) { /* L = L_c */
+      model = 2;
+      maglev_sim_pre_super_twisting_exl(plant_sim, plant_ctrl, gains, q);
     } else {
+      model = 0;
       maglev_sim_pre_super_twisting(plant_sim, plant_ctrl, gains, q);
     }
     break;
@@ -11383,89 +15993,125 @@ int maglev_simulate(int controller, int reference, const double *x0,
   }
   st_par = s;
   status = MAGLEV_SIM_BADARG;
-  if (controller == 0 && reference == 0 && nominal == 0) {
+  if (controller == 0 && reference == 0 && model == 0) {
     status = maglev_sim_run_nested_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 0 && reference == 0 && nominal != 0) {
+  } else if (controller == 0 && reference == 0 && model == 1) {
     status = maglev_sim_run_nested_nom_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 0 && reference == 1 && nominal == 0) {
+  } else if (controller == 0 && reference == 0 && model == 2) {
+    status = maglev_sim_run_nested_exl_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
+                    u_log, xref_log, energy_log, n_rows, metrics);
+  } else if (controller == 0 && reference == 1 && model == 0) {
     status = maglev_sim_run_nested_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 0 && reference == 1 && nominal != 0) {
+  } else if (controller == 0 && reference == 1 && model == 1) {
     status = maglev_sim_run_nested_nom_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 1 && reference == 0 && nominal == 0) {
+  } else if (controller == 0 && reference == 1 && model == 2) {
+    status = maglev_sim_run_nested_exl_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
+                    u_log, xref_log, energy_log, n_rows, metrics);
+  } else if (controller == 1 && reference == 0 && model == 0) {
     status = maglev_sim_run_sliding_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 1 && reference == 0 && nominal != 0) {
+  } else if (controller == 1 && reference == 0 && model == 1) {
     status = maglev_sim_run_sliding_nom_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 1 && reference == 1 && nominal == 0) {
+  } else if (controller == 1 && reference == 0 && model == 2) {
+    status = maglev_sim_run_sliding_exl_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
+                    u_log, xref_log, energy_log, n_rows, metrics);
+  } else if (controller == 1 && reference == 1 && model == 0) {
     status = maglev_sim_run_sliding_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 1 && reference == 1 && nominal != 0) {
+  } else if (controller == 1 && reference == 1 && model == 1) {
     status = maglev_sim_run_sliding_nom_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 2 && reference == 0 && nominal == 0) {
+  } else if (controller == 1 && reference == 1 && model == 2) {
+    status = maglev_sim_run_sliding_exl_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
+                    u_log, xref_log, energy_log, n_rows, metrics);
+  } else if (controller == 2 && reference == 0 && model == 0) {
     status = maglev_sim_run_linearizing_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 2 && reference == 0 && nominal != 0) {
+  } else if (controller == 2 && reference == 0 && model == 1) {
     status = maglev_sim_run_linearizing_nom_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 2 && reference == 1 && nominal == 0) {
+  } else if (controller == 2 && reference == 0 && model == 2) {
+    status = maglev_sim_run_linearizing_exl_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
+                    u_log, xref_log, energy_log, n_rows, metrics);
+  } else if (controller == 2 && reference == 1 && model == 0) {
     status = maglev_sim_run_linearizing_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 2 && reference == 1 && nominal != 0) {
+  } else if (controller == 2 && reference == 1 && model == 1) {
     status = maglev_sim_run_linearizing_nom_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 3 && reference == 0 && nominal == 0) {
+  } else if (controller == 2 && reference == 1 && model == 2) {
+    status = maglev_sim_run_linearizing_exl_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
+                    u_log, xref_log, energy_log, n_rows, metrics);
+  } else if (controller == 3 && reference == 0 && model == 0) {
     status = maglev_sim_run_lqr_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 3 && reference == 0 && nominal != 0) {
+  } else if (controller == 3 && reference == 0 && model == 1) {
     status = maglev_sim_run_lqr_nom_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 3 && reference == 1 && nominal == 0) {
+  } else if (controller == 3 && reference == 1 && model == 0) {
     status = maglev_sim_run_lqr_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 3 && reference == 1 && nominal != 0) {
+  } else if (controller == 3 && reference == 1 && model == 1) {
     status = maglev_sim_run_lqr_nom_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 4 && reference == 0 && nominal == 0) {
+  } else if (controller == 4 && reference == 0 && model == 0) {
     status = maglev_sim_run_sliding_bl_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 4 && reference == 0 && nominal != 0) {
+  } else if (controller == 4 && reference == 0 && model == 1) {
     status = maglev_sim_run_sliding_bl_nom_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 4 && reference == 1 && nominal == 0) {
+  } else if (controller == 4 && reference == 0 && model == 2) {
+    status = maglev_sim_run_sliding_bl_exl_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
+                    u_log, xref_log, energy_log, n_rows, metrics);
+  } else if (controller == 4 && reference == 1 && model == 0) {
     status = maglev_sim_run_sliding_bl_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 4 && reference == 1 && nominal != 0) {
+  } else if (controller == 4 && reference == 1 && model == 1) {
     status = maglev_sim_run_sliding_bl_nom_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 5 && reference == 0 && nominal == 0) {
+  } else if (controller == 4 && reference == 1 && model == 2) {
+    status = maglev_sim_run_sliding_bl_exl_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
+                    u_log, xref_log, energy_log, n_rows, metrics);
+  } else if (controller == 5 && reference == 0 && model == 0) {
     status = maglev_sim_run_nested_integral_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 5 && reference == 0 && nominal != 0) {
+  } else if (controller == 5 && reference == 0 && model == 1) {
     status = maglev_sim_run_nested_integral_nom_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 5 && reference == 1 && nominal == 0) {
+  } else if (controller == 5 && reference == 0 && model == 2) {
+    status = maglev_sim_run_nested_integral_exl_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
+                    u_log, xref_log, energy_log, n_rows, metrics);
+  } else if (controller == 5 && reference == 1 && model == 0) {
     status = maglev_sim_run_nested_integral_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 5 && reference == 1 && nominal != 0) {
+  } else if (controller == 5 && reference == 1 && model == 1) {
     status = maglev_sim_run_nested_integral_nom_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 6 && reference == 0 && nominal == 0) {
+  } else if (controller == 5 && reference == 1 && model == 2) {
+    status = maglev_sim_run_nested_integral_exl_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
+                    u_log, xref_log, energy_log, n_rows, metrics);
+  } else if (controller == 6 && reference == 0 && model == 0) {
     status = maglev_sim_run_super_twisting_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 6 && reference == 0 && nominal != 0) {
+  } else if (controller == 6 && reference == 0 && model == 1) {
     status = maglev_sim_run_super_twisting_nom_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 6 && reference == 1 && nominal == 0) {
+  } else if (controller == 6 && reference == 0 && model == 2) {
+    status = maglev_sim_run_super_twisting_exl_bezier(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
+                    u_log, xref_log, energy_log, n_rows, metrics);
+  } else if (controller == 6 && reference == 1 && model == 0) {
     status = maglev_sim_run_super_twisting_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
-  } else if (controller == 6 && reference == 1 && nominal != 0) {
+  } else if (controller == 6 && reference == 1 && model == 1) {
     status = maglev_sim_run_super_twisting_nom_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
+                    u_log, xref_log, energy_log, n_rows, metrics);
+  } else if (controller == 6 && reference == 1 && model == 2) {
+    status = maglev_sim_run_super_twisting_exl_sine(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,
                     u_log, xref_log, energy_log, n_rows, metrics);
   } else {
     status = MAGLEV_SIM_BADARG;

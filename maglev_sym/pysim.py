@@ -78,7 +78,7 @@ def lambdified(form: str = "derived", plant=None) -> dict:
 
 
 @cache
-def regular_stages(controller: str, nominal: bool, plant=None) -> tuple:
+def regular_stages(controller: str, model: str, plant=None) -> tuple:
     """The regular-form stage of ``controller`` lambdified: ``(guards, outputs)``,
     callables of the stage's arguments giving ``[G, gap_l, p]`` (gap_l: 1 if the
     crossing is singular, 0 if absent) and the outputs (x' with k', z', clipped u) then
@@ -86,7 +86,7 @@ def regular_stages(controller: str, nominal: bool, plant=None) -> tuple:
     kernel's guard order)."""
     from .codegen.sim_kform import regular_stage
 
-    spec = regular_stage(get_plant(plant), controller, nominal)
+    spec = regular_stage(get_plant(plant), controller, model)
     args = [list(k.symbols) for k in spec.arg_kinds()]
     aux = dict(spec.aux)
 
@@ -169,8 +169,10 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
 
     ic, kform = plant.current_index, hold == 0 and form == "derived"
     if kform:
-        same = all(not (a < b or a > b) for a, b in zip(plant_sim, plant_ctrl))
-        g_fn, out_fn = regular_stages(controller, same, plant.name)
+        from .codegen.sim_kform import select_model
+
+        model = select_model(plant, controller, plant_sim, plant_ctrl)
+        g_fn, out_fn = regular_stages(controller, model, plant.name)
     singular = [False]  # gap_l: a parameter-only flag, known after the first evaluation
 
     def gap_value(s):
@@ -306,5 +308,7 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
                  for i in range(nz)]
         x = xn
         energy += e_step
+    if kform and Xs:
+        Xs[0][ic] = float(x0[ic])  # row 0 is x0 itself, as the C logs it
     return (status, np.array(T), np.array(Xs).reshape(-1, nx), np.array(U), np.array(XR),
             np.array(E), t_stop)

@@ -16,6 +16,7 @@ import pytest
 import sympy as sp
 
 from maglev_sym import PlantParams
+from maglev_sym.codegen.sim_kernels import stage_models
 from maglev_sym.codegen.sim_kform import divides_by, regular_stage
 from maglev_sym.codegen.spec import function_specs
 from maglev_sym.plants import get_plant
@@ -115,12 +116,17 @@ def test_the_python_twin_crosses_like_the_c():
     np.testing.assert_allclose(py.x, c.x, rtol=0, atol=1e-9)
 
 
-@pytest.mark.parametrize("x3", [0.5, -0.5])
+@pytest.mark.parametrize("x3", [0.5, -0.5, 6.4])
 def test_the_logged_current_is_x3(x3):
-    """The logs hold x3 = k sin x1, not k: the first row is x0 itself (k = x3 / sin 0.4
-    would be 2.57 x3).  Mutant killed: logging the integrated k."""
+    """The logs hold x3 = k sin x1, not k: the first row is x0 itself, to the bit (k sin x1
+    gives 6.4 as 6.3999999999999995), the next ones k G (k = x3 / sin 0.4 would be 2.57
+    x3).  Mutant killed: logging the integrated k, row 0 logged as k G."""
     r = simulate("nested", "sine", x0=(0.4, 0.0, x3), t_final=0.01, dt=1e-3)
-    assert r.x[0, 2] == pytest.approx(x3, rel=1e-15)
+    assert r.x[0, 2] == x3  # exactly: row 0 is x0 (k sin x1 would give 6.3999999999999995)
+    assert abs(r.x[1, 2] / x3 - 1.0) < 0.5
+    p = simulate("nested", "sine", x0=(0.4, 0.0, x3), t_final=0.01, dt=1e-3, backend="python")
+    assert p.x[0, 2] == x3
+    np.testing.assert_allclose(p.x, r.x, rtol=0, atol=1e-12)
 
 
 def test_x0_on_the_gap_stops_on_the_gap():
@@ -133,30 +139,32 @@ def test_x0_on_the_gap_stops_on_the_gap():
 def test_regular_stage_equals_the_x_form_off_the_gap():
     """The regular stage's outputs at random states off the gap equal the x-form fused
     stage's (k' = (x3' - k cos x1 x2) / sin x1 at x3 = k sin x1), for every controller
-    and both models; and no output of the nominal linearizing stages divides by sin x1.
-    Mutant killed: a wrong cancellation or split of the drift, a lost term."""
+    and every model (general; nominal: every ``_c`` the plant's; exact_l: L_c = L, the
+    others drawn apart); and no output of the nominal and exact_l linearizing stages
+    divides by sin x1.  Mutant killed: a wrong cancellation or split of the drift, a lost
+    term, an exact_l stage that equates more parameters than L (its m_c would be m)."""
     rng = np.random.default_rng(7)
     specs = {s.name: s for s in function_specs(BEAM)}
     x1, x2, x3 = BEAM.state_symbols
     for name in ("nested", "sliding", "linearizing", "lqr", "sliding_bl"):
         xf = specs[f"stage_{name}"]
-        for nominal in (False, True):
-            rg = regular_stage(BEAM, name, nominal)
+        for model in stage_models(BEAM, name):
+            rg = regular_stage(BEAM, name, model)
             syms = [s for k in xf.arg_kinds() for s in k.symbols]
             f_x = sp.lambdify(syms, [e for _, e in xf.outputs], modules="math")
             f_k = sp.lambdify(syms, [e for _, e in rg.outputs], modules="math")
             for _ in range(5):
                 vals = {s: float(v) for s, v in zip(syms, rng.uniform(0.3, 1.2, len(syms)))}
                 vals[sp.Symbol("u_max", real=True)] = float("inf")
-                if nominal:  # the controller's model is the plant
-                    for s in syms:
-                        if s.name.endswith("_c"):
-                            vals[s] = vals[sp.Symbol(s.name[:-2], positive=True)]
+                for s in syms:  # the controller's model: the plant's where the model says
+                    if s.name.endswith("_c") and (model == "nominal" or (
+                            model == "exact_l" and s.name == "L_c")):
+                        vals[s] = vals[sp.Symbol(s.name[:-2], positive=True)]
                 k = vals[x3]
                 ox = f_x(*[vals[s] if s != x3 else k * np.sin(vals[x1]) for s in syms])
                 ok = f_k(*[vals[s] for s in syms])
                 kdot = (ox[2] - k * np.cos(vals[x1]) * vals[x2]) / np.sin(vals[x1])
                 np.testing.assert_allclose([ok[0], ok[1], ok[2], ok[-1]],
                                            [ox[0], ox[1], kdot, ox[-1]], rtol=1e-9)
-            if nominal and name != "lqr":
+            if model != "general" and name != "lqr":
                 assert not any(divides_by(e, sp.sin(x1)) for _, e in rg.outputs)

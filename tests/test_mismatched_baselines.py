@@ -9,8 +9,8 @@ mismatched-model kernel (``maglev_sim_pre_linearizing(plant_sim, plant_ctrl, ...
 (``backend="python"``) takes the two parameter sets by name, so it is an independent
 check of which vector the C feeds to the controller and which to the plant.
 
-Mutants killed: the two vectors swapped in each baseline's kernel call, the nominal
-kernel forced although the parameters differ.
+Mutants killed: the two vectors swapped in each baseline's kernel call (general and
+exact_l), the nominal kernel forced although the parameters differ.
 """
 
 from __future__ import annotations
@@ -23,6 +23,9 @@ from maglev_sym.simulation import simulate
 
 P = PAPER_PLANT
 MODEL = P.replace(Ce=1.05 * P.Ce, J=P.J / 1.05, R=1.05 * P.R, L=P.L / 1.05, m=1.05 * P.m)
+#: the same errors with the inductance exact: the exact_l kernels (every controller but
+#: the LQR, which has none: its general kernel again)
+MODEL_EXACT_L = MODEL.replace(L=P.L)
 SIL_TOL = 1e-9  # C vs Python twin, as in test_simulation.py
 #: (controller, reference, x0, t_final): runs that complete with the model error (the
 #: bezier runs from x1 = -0.1 reach x1 = 0 at ~0.43 s, a singular crossing with L_c != L,
@@ -37,9 +40,12 @@ CASES = [("linearizing", "bezier", (-0.1, 0.0, 1.4563), 0.4),
          ("super_twisting", "sine", (0.4, 0.0, 5.4655), 1.0)]
 
 
+@pytest.mark.parametrize("model", [MODEL, MODEL_EXACT_L], ids=["general", "exact_l"])
 @pytest.mark.parametrize("controller,reference,x0,t_final", CASES)
-def test_baseline_with_model_error_matches_python_twin(controller, reference, x0, t_final):
+def test_baseline_with_model_error_matches_python_twin(controller, reference, x0, t_final,
+                                                       model):
     kw = dict(t_final=t_final, dt=1e-3)
+    MODEL = model
     c = simulate(controller, reference, x0, controller_params=MODEL, **kw)
     p = simulate(controller, reference, x0, controller_params=MODEL, backend="python", **kw)
     assert c.completed, c.status

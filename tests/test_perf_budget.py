@@ -73,3 +73,15 @@ def test_the_budget_check_fails_on_a_slower_loop(driver):
     the reference at every stage) is over the budget."""
     hw = per_step(driver, "hw", "nested", "sine", 1000)
     assert hw > BUDGET["per_step"]["nested/sine"] * (1 + BUDGET["tolerance"])
+
+
+@pytest.mark.parametrize("controller", ["nested", "sliding"])
+def test_a_model_with_the_exact_inductance_runs_the_exact_l_kernel(driver, controller):
+    """m 10 % off with L exact runs the exact_l loop (no mismatch term, no gap_l), L off
+    by 1e-9 the general one: the trajectories agree to ~1e-9, so the difference of the
+    counts is the general kernel's extra work (about 40 instructions per step; libm's
+    share cancels).  Mutant killed: the dispatch never choosing exact_l (the counts equal),
+    or choosing it with L mismatched (also equal)."""
+    exact = per_step(driver, "gen", controller, "sine", 2000, "mismatch")
+    general = per_step(driver, "gen", controller, "sine", 2000, "mismatch_l")
+    assert general - exact > 20, (exact, general)

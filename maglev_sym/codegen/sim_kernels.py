@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 from ..spec.vectors import c_range_helpers
 from .c_printer import DOUBLE, Guard, finite_expr, print_guarded_kernel, print_kernel
+from .sim_kform import exact_l_pairs, regular_stage
 from .sim_refs import (
     HARMONIC_ANCHOR,
     Harmonic,
@@ -29,7 +30,7 @@ from .sim_split import SplitKernel, group_parameters, is_varying, split_kernel
 __all__ = ["HARMONIC_ANCHOR", "group_parameters", "SplitKernel", "split_kernel", "Harmonic",
            "harmonic_form", "Polynomial", "polynomial_form", "finite_expr",
            "finite_by_construction", "Kernels", "render_validators", "param_status",
-           "gap_kernel", "regular_guards", "render_kernels"]
+           "gap_kernel", "regular_guards", "render_kernels", "MODEL_TAG", "stage_models"]
 
 
 def finite_by_construction(spec) -> set[int]:
@@ -173,8 +174,21 @@ def regular_guards(plant, spec) -> list:
                   key=lambda gd: order[[n for n, _ in spec.aux][gd.index - spec.n_out]])
 
 
+#: the C name suffix of each stage variant (:data:`.sim_kform.MODELS`) and its comment
+MODEL_TAG = {"general": "", "nominal": "_nom", "exact_l": "_exl"}
+MODEL_NOTE = {"general": "", "nominal": " (nominal: plant_ctrl = plant)",
+              "exact_l": " (exact_l: plant_ctrl's inductance = plant's)"}
+
+
+def stage_models(plant, controller_name: str) -> tuple:
+    """The stage variants a controller's loops exist for: general and nominal, and
+    exact_l where :func:`.sim_kform.exact_l_pairs` gives one."""
+    extra = ("exact_l",) if exact_l_pairs(plant, controller_name) else ()
+    return ("general", "nominal") + extra
+
+
 def render_kernels(plant, ctrls, refs, by_name, h: str) -> Kernels:
-    """Print the split kernels of every fused stage (general and nominal) and reference.
+    """Print the split kernels of every fused stage (general, nominal, exact_l) and reference.
 
     Parameters
     ----------
@@ -192,8 +206,6 @@ def render_kernels(plant, ctrls, refs, by_name, h: str) -> Kernels:
     Kernels
         The C text and the sizes and harmonic forms the loops use.
     """
-    from .sim_kform import regular_stage
-
     mp = plant.macro_prefix
     kinds = by_name[f"stage_{ctrls[0].name}"].kinds
     C = ["/* ---- kernels printed from the fused stage and reference FunctionSpecs, split into",
@@ -201,12 +213,12 @@ def render_kernels(plant, ctrls, refs, by_name, h: str) -> Kernels:
     C += gap_kernel(plant, kinds["x"].name, h)
     nq = {}
     for c in ctrls:
-        for nominal in (False, True):
-            s = regular_stage(plant, c.name, nominal)
-            sk = split_kernel(s, nominal)
-            tag = f"{c.name}_nom" if nominal else c.name
+        for model in stage_models(plant, c.name):
+            s = regular_stage(plant, c.name, model)
+            sk = split_kernel(s, model == "nominal")
+            tag = c.name + MODEL_TAG[model]
             nq[tag] = sk.nq
-            C.append(f"/* {s.name}{' (nominal: plant_ctrl = plant)' if nominal else ''} */")
+            C.append(f"/* {s.name}{MODEL_NOTE[model]} */")
             C.append(print_kernel(sk.pre, f"{h}pre_{tag}", [kinds[a].name for a in sk.params]))
             C.append(print_guarded_kernel(
                 sk.run, f"{h}stage_{tag}", [kinds[a].name for a in sk.varying + sk.kept] + ["q"],
@@ -221,6 +233,6 @@ def render_kernels(plant, ctrls, refs, by_name, h: str) -> Kernels:
             harm[r.name], qoff[r.name] = rk.harm, rk.qoff
         if rk.pre is not None:
             pre[r.name] = rk.pre
-    nq_ctrl = max(nq[f"{c.name}{v}"] for c in ctrls for v in ("", "_nom"))
+    nq_ctrl = max(nq[c.name + MODEL_TAG[m]] for c in ctrls for m in stage_models(plant, c.name))
     nq_ref = max(nq[f"ref_{r.name}"] for r in refs)
     return Kernels(C, harm, qoff, nq_ctrl, nq_ref, pre)

@@ -36,9 +36,9 @@ import sympy as sp
 from ..controllers import controllers
 from ..controllers.base import ControlLaw
 from .spec import U_MAX, FunctionSpec, clip, ctrl_plant_symbols, state_key
-from .sympy_fast import rename
+from .sympy_fast import rename, substitute
 
-__all__ = ["regular_stage", "divides_by", "l_condition"]
+__all__ = ["MODELS", "regular_stage", "exact_l_pairs", "select_model", "divides_by", "l_condition"]
 
 
 def divides_by(expr: sp.Expr, G: sp.Expr) -> bool:
@@ -87,8 +87,13 @@ def l_condition(plant, S: sp.Expr):
     return None
 
 
-@cache
-def regular_stage(plant, controller_name: str, nominal: bool) -> FunctionSpec:
+#: the stage variants: the controller's own model, its model equal to the plant (one set
+#: of symbols), and its own model with the parameters of :func:`exact_l_pairs` (the
+#: inductance) equal to the plant's: the crossing regular, the mismatch term gone
+MODELS = ("general", "nominal", "exact_l")
+
+
+def regular_stage(plant, controller_name: str, model: str) -> FunctionSpec:
     """The fused continuous-time stage of a controller in ``(x1, ..., k)``.
 
     Parameters
@@ -97,29 +102,97 @@ def regular_stage(plant, controller_name: str, nominal: bool) -> FunctionSpec:
         The plant (its gap must depend on x1 only, x_n' must be affine in u).
     controller_name : str
         A registered controller.
-    nominal : bool
-        True: the controller's model is the simulated plant (one set of symbols; every
-        1/G cancels).  False: the controller's own parameters; the term that still
-        divides by G is kept behind ``gap_l``.
+    model : {"general", "nominal", "exact_l"}
+        ``"nominal"``: the controller's model is the simulated plant (one set of symbols;
+        every 1/G cancels).  ``"general"``: the controller's own parameters; the term that
+        still divides by G is kept behind ``gap_l``.  ``"exact_l"``: the controller's own
+        parameters except those of :func:`exact_l_pairs`, which are the plant's (the loop
+        runs it when they are equal: the term vanishes, no ``gap_l``); ValueError where
+        that variant does not exist.
 
     Returns
     -------
     FunctionSpec
         ``stage_<name>`` with the arguments of the x-form stage, the outputs (x', with k'
-        for the current, then z', then the clipped u) and the aux ``gap``, ``gap_l``
-        (general only), ``p`` (the regularised gain) and ``gap_sat``.
+        for the current, then z', then the clipped u) and the aux ``gap``, ``p`` (the
+        regularised gain), ``excess`` and ``gap_l`` (general only).
     """
+    if model not in MODELS:
+        raise ValueError(f"model must be one of {MODELS}, not {model!r}")
+    return _stage(plant, controller_name, model)[0]
+
+
+def exact_l_pairs(plant, controller_name: str):
+    """The (controller's, plant's) parameter symbols whose equality makes the crossing of
+    ``controller_name``'s general stage regular (its mismatch term, divided by G, zero):
+    the inductance on both plants.
+
+    Returns
+    -------
+    list of tuple or None
+        The pairs, or None where the ``"exact_l"`` stage does not exist: a law that is not
+        linearizing (the LQR), a plant that cannot cross G = 0, no such term.
+    """
+    return _stage(plant, controller_name, "general")[1]
+
+
+def select_model(plant, controller_name: str, plant_sim, plant_ctrl) -> str:
+    """The stage variant a run uses (the generated ``simulate`` makes the same choice, once
+    per run): ``"nominal"`` if every controller's model parameter equals the plant's,
+    else ``"exact_l"`` if the :func:`exact_l_pairs` ones do, else ``"general"``.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant.
+    controller_name : str
+        A registered controller.
+    plant_sim, plant_ctrl : sequence of float
+        The simulated plant's parameters and the controller's model of them.
+
+    Returns
+    -------
+    str
+        One of :data:`MODELS`.
+    """
+    def same(a, b):  # as the C's same(): NaN compares equal (its run stops on the status)
+        return not (a < b or a > b)
+
+    if all(same(a, b) for a, b in zip(plant_sim, plant_ctrl)):
+        return "nominal"
+    syms = list(plant.params.symbols)
+    pairs = exact_l_pairs(plant, controller_name)
+    if pairs and all(same(plant_sim[syms.index(s)], plant_ctrl[syms.index(s)])
+                     for _, s in pairs):
+        return "exact_l"
+    return "general"
+
+
+@cache
+def _stage(plant, controller_name: str, model: str):
+    """(the stage of :func:`regular_stage`, the :func:`exact_l_pairs` of a general one)."""
+    nominal = model == "nominal"
+    exact = set()
+    if model == "exact_l":
+        pairs = exact_l_pairs(plant, controller_name)
+        if not pairs:
+            raise ValueError(f"{plant.name}/{controller_name}: no exact_l stage (its "
+                             "crossing is regular only with the nominal model, or never)")
+        exact = {s for _, s in pairs}
     c = controllers()[controller_name]
     d = plant.derivation()
     xs, ic = plant.state_symbols, plant.current_index
     xn, x1, G = xs[ic], xs[0], plant.gap
     if not G.free_symbols <= {x1} | set(plant.params.symbols):
         raise ValueError(f"{plant.name}: the gap must depend on x1 only")
-    cp = {} if nominal else dict(zip(plant.params.symbols, ctrl_plant_symbols(plant)))
+    # the controller's model parameters: its own (but the exact_l ones), or the plant's
+    cp = {} if nominal else {s: cs for s, cs in zip(plant.params.symbols,
+                                                    ctrl_plant_symbols(plant)) if s not in exact}
+    pairs = None
     kmap = {xn: xn * G}
 
     def K(e):  # on the controller's model parameters, the current as k G
-        return (rename(e, cp) if cp else e).xreplace(kmap)
+        return substitute(rename(e, cp) if cp else e, kmap)
 
     H, P, Us = sp.Dummy("h", real=True), sp.Dummy("p", real=True), sp.Dummy("u", real=True)
     law = c.derive(d, H, P)
@@ -154,8 +227,8 @@ def regular_stage(plant, controller_name: str, nominal: bool) -> FunctionSpec:
         for e in (w_k, Gh, pG, reg, S):
             if divides_by(e, G):
                 raise ValueError(f"{c.name}: G did not cancel in {e}")
-        if nominal and S != 0:
-            raise ValueError(f"{c.name}: the nominal drift still divides by G: {S} / G")
+        if model != "general" and S != 0:
+            raise ValueError(f"{c.name}: the {model} drift still divides by G: {S} / G")
         # the terms over k (B w / (p G) and the drift's) share one division by k
         over_k = sp.Add(*[t for t in sp.Add.make_args(reg) if divides_by(t, xn)])
         num_k = B * sp.cancel(xn / pG) * w_k + sp.expand(over_k * xn)
@@ -185,12 +258,14 @@ def regular_stage(plant, controller_name: str, nominal: bool) -> FunctionSpec:
             zdot = [(f"{z.name}dot", e.xreplace({Us: u_k})) for z, e in zip(c.states, zd)]
     if not plant.gap_crossable:
         gap_l = sp.S.One  # the plant cannot cross G = 0 (the ball): stop on the gap
+        pairs = None
     # gap_l last (absent from a nominal linearizing stage: the loop's o[] keeps its 0)
     aux = [("gap", G), ("p", pG / Gm), ("excess", excess)]
     if gap_l is not None:
         aux.append(("gap_l", gap_l))
     outs = [(f"xdot{i + 1}", e) for i, e in enumerate(xdot)] + zdot + [("u", u_c)]
-    return FunctionSpec(f"stage_{c.name}", f"One closed-loop RK4 stage of {c.title} in "
+    spec = FunctionSpec(f"stage_{c.name}", f"One closed-loop RK4 stage of {c.title} in "
                         "(x1, ..., k = x_n / G) (the regular form).",
                         [state_key(c), "ref", "plant", "plant_ctrl", c.name, "umax"],
                         outs, aux=aux, checks=[], plant=plant)
+    return spec, (pairs if model == "general" else None)

@@ -2,7 +2,7 @@
 
 One job: print the C that runs the simulation from the kernels of :mod:`.sim_kernels` --
 the checks the loop makes at every stage, one continuous-time RK4 loop per controller,
-reference and model (general or nominal), the sampled-data loop on the checked API, and
+reference and model (general, nominal, exact_l), the sampled-data loop on the checked API, and
 the ``simulate`` / ``simulate_batch`` entry points that validate the parameters once and
 dispatch to a loop.  The fixed C text comes from :mod:`.sim_templates`.
 """
@@ -14,11 +14,14 @@ from typing import NamedTuple
 
 from .sim_kernels import (
     HARMONIC_ANCHOR,
+    MODEL_TAG,
     Kernels,
     finite_by_construction,
     finite_expr,
     param_status,
+    stage_models,
 )
+from .sim_kform import MODELS, exact_l_pairs
 from .sim_templates import BATCH, CARRY, HELD, LOOP
 
 __all__ = ["StageLayout", "stage_layout", "render_checks", "render_loops", "render_sampled",
@@ -211,7 +214,8 @@ def _check_lines(plant, stage_specs, lay: StageLayout, h: str) -> list[str]:
 
 
 def render_loops(plant, ctrls, refs, harm: dict, lay: StageLayout, h: str):
-    """One continuous-time loop per controller, reference and model (general, nominal).
+    """One continuous-time loop per controller, reference and model (general, nominal and
+    exact_l where it exists: :func:`.sim_kernels.stage_models`).
 
     Parameters
     ----------
@@ -231,7 +235,8 @@ def render_loops(plant, ctrls, refs, harm: dict, lay: StageLayout, h: str):
     lines : list of str
         The C text of the loops.
     runs : list of tuple
-        ``(controller id, reference id, nominal, C name)`` of each loop, in order.
+        ``(controller id, reference id, model id, C name)`` of each loop, in order (the
+        model id: the index in :data:`.sim_kform.MODELS`).
     """
     mp, ic = plant.macro_prefix, plant.current_index
     iu, igap = lay.iu, lay.igap
@@ -240,10 +245,10 @@ def render_loops(plant, ctrls, refs, harm: dict, lay: StageLayout, h: str):
     runs = []
     for ci, c in enumerate(ctrls):
         for ri, r in enumerate(refs):
-            for nominal in (False, True):
-                tag = f"{c.name}_nom" if nominal else c.name
+            for model in stage_models(plant, c.name):
+                tag = c.name + MODEL_TAG[model]
                 name = f"{h}run_{tag}_{r.name}"
-                runs.append((ci, ri, nominal, name))
+                runs.append((ci, ri, MODELS.index(model), name))
                 loop = LOOP
                 if r.name in harm:
                     rn = f"{h}ref_{r.name}"
@@ -440,7 +445,7 @@ def render_entry(plant, ctrls, refs, by_name, kern: Kernels, runs, h: str) -> li
           f"  double q[{nq_ctrl}];", f"  double qr[{nq_ref}];",
           f"  const double umax = u_max; /* {mp}NO_LIMIT (+inf): none; NaN, <= 0: ERR_PARAM */",
           "  int st_par = " + mp + "OK;", f"  int st_ref = {mp}OK;", "  int s = " + mp + "OK;",
-          "  int nominal;", "  int status;",
+          "  int nominal;", f"  int model = {MODELS.index('general')};", "  int status;",
           "  if (!x0 || !plant_sim || !plant_ctrl || !gains || !refp || !n_rows || !metrics) {",
           f"    return {mp}ERR_NULL;", "  }", "  *n_rows = 0;",
           "  if (!(dt > 0.0) || !isfinite(dt) || n_steps < 0 || hold < 0 ||",
@@ -467,18 +472,28 @@ def render_entry(plant, ctrls, refs, by_name, kern: Kernels, runs, h: str) -> li
                 var="reference")
     C += ["  st_ref = s;", f"  nominal = {h}same(plant_sim, plant_ctrl, {mp}NPLANT);"]
     names_c = {"plant": "plant_sim", "plant_ctrl": "plant_ctrl", "umax": "(&umax)"}
+    syms = list(plant.params.symbols)
+    general, nom, exl = (MODELS.index(m) for m in ("general", "nominal", "exact_l"))
 
     def ctrl_case(c):
+        # the model (MODELS' index) the loop runs: checked once per run, here
         nm = dict(names_c, **{c.name: "gains"})
-        return param_status(by_name[f"stage_{c.name}"], nm, h, mp) + [
-            "if (nominal != 0) {", f"  {h}pre_{c.name}_nom(plant_sim, gains, q);", "} else {",
-            f"  {h}pre_{c.name}(plant_sim, plant_ctrl, gains, q);", "}"]
+        L = param_status(by_name[f"stage_{c.name}"], nm, h, mp) + [
+            "if (nominal != 0) {", f"  model = {nom};",
+            f"  {h}pre_{c.name}_nom(plant_sim, gains, q);"]
+        pairs = exact_l_pairs(plant, c.name)
+        if pairs:
+            same = " && ".join(f"({h}same(plant_sim + {i}, plant_ctrl + {i}, 1) != 0)"
+                               for i in sorted(syms.index(s) for _, s in pairs))
+            L += [f"}} else if ({same}) {{ /* {', '.join(f'{s} = {cs}' for cs, s in pairs)} */",
+                  f"  model = {exl};", f"  {h}pre_{c.name}_exl(plant_sim, plant_ctrl, gains, q);"]
+        return L + ["} else {", f"  model = {general};",
+                    f"  {h}pre_{c.name}(plant_sim, plant_ctrl, gains, q);", "}"]
     C += _cases(ctrls, ctrl_case, "s = " + mp + "SIM_BADARG;", var="controller")
     C += ["  st_par = s;", f"  status = {mp}SIM_BADARG;"]
-    for ci, ri, nominal, name in runs:
-        kw = "if" if (ci, ri, nominal) == runs[0][:3] else "} else if"
-        C += [f"  {kw} (controller == {ci} && reference == {ri} && nominal {'!=' if nominal else '=='}"
-              " 0) {",
+    for ci, ri, model, name in runs:
+        kw = "if" if (ci, ri, model) == runs[0][:3] else "} else if"
+        C += [f"  {kw} (controller == {ci} && reference == {ri} && model == {model}) {{",
               f"    status = {name}(x0, q, qr, st_par, st_ref, umax, dt, n_steps, t_log, x_log,",
               "                    u_log, xref_log, energy_log, n_rows, metrics);"]
     C += ["  } else {", f"    status = {mp}SIM_BADARG;", "  }", "  return status;", "}", ""]

@@ -223,6 +223,9 @@ LOOP = r"""static int RUN_(const double *x0, const double *q, const double *qr, 
 CARRY_
   }
   *n_rows = rows;
+  if (x_log && rows > 0) {
+    x_log[IC_] = x0[IC_]; /* row 0 is x0 itself (k G gives its current to 1 ulp) */
+  }
   /* no logged row (stopped at the first evaluation): the error metrics are undefined */
   metrics[0] = rows > 0 ? fabs(e_last) : (double)NAN;
   metrics[1] = rows > 0 ? sqrt(sum_e2 / (double)rows) : (double)NAN;

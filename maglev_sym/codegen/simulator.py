@@ -12,10 +12,13 @@ CasADi's ``extract_parametric`` into a part that depends on the parameters only
 (evaluated once per run) and the per-stage part.  The controller's model parameters
 and the simulated plant's are separate symbols; when they are equal (checked once per
 run) a *nominal* kernel, built with one set of symbols, lets CSE merge the terms the
-controller and the plant share.  The parameter-only factors of each product (and terms
-of each sum) are grouped first, so that they are hoisted too (a division by a parameter
-becomes a multiplication by its reciprocal); the Bezier reference is printed in Horner
-form and the sine reference advanced by angle addition.  The kernels compute the same
+controller and the plant share, and when only the inductances are (the usual model
+error: a mass or a force constant off) an *exact_l* kernel has the controller's L the
+plant's, without the crossing's mismatch term and its flag (:mod:`.sim_kform`).  The
+parameter-only factors of each product (and terms of each sum) are grouped first, so
+that they are hoisted too (a division by a parameter becomes a multiplication by its
+reciprocal); the Bezier reference is printed in Horner form and the sine reference
+advanced by angle addition.  The kernels compute the same
 expressions as the checked API's in another order: results agree to rounding, not to
 the bit (docs/BENCHMARKS.md measures by how much).
 The checks of the checked API are made where they can fail: parameters once per run
@@ -144,7 +147,7 @@ def render_simulator(plant, specs, dhash) -> dict[str, str]:
     from .sim_kform import regular_stage
 
     # the continuous-time loops integrate k = x_n / G: their stages are the regular form
-    stage_specs = [regular_stage(plant, c.name, False) for c in ctrls]
+    stage_specs = [regular_stage(plant, c.name, "general") for c in ctrls]
     lay = stage_layout(stage_specs)
 
     C = [banner, "#include <float.h>", "#include <math.h>", "#include <stddef.h>",

@@ -10,7 +10,7 @@ from __future__ import annotations
 import sympy as sp
 from sympy.printing.repr import ReprPrinter
 
-__all__ = ["rename", "MemoReprPrinter"]
+__all__ = ["rename", "substitute", "MemoReprPrinter"]
 
 
 def rename(expr: sp.Expr, mapping: dict) -> sp.Expr:
@@ -30,6 +30,27 @@ def rename(expr: sp.Expr, mapping: dict) -> sp.Expr:
         with evaluation (as ``subs`` rebuilds it), except ``Min``/``Max``: their
         arguments are only put in canonical order, since re-comparing renamed arguments
         (same assumptions) cannot find what the first evaluation did not.
+    """
+    return substitute(expr, mapping)
+
+
+def substitute(expr: sp.Expr, mapping: dict) -> sp.Expr:
+    """``expr.xreplace(mapping)``, faster: every node that contains a replaced subtree is
+    rebuilt from its new arguments with evaluation, except ``Min``/``Max``, rebuilt
+    unevaluated (the same function; SymPy's evaluation of them, which compares every pair
+    of arguments, is what makes ``xreplace`` slow, and could only drop an argument).
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        The expression.
+    mapping : dict
+        Subtree -> its replacement (the current as ``k G`` in the regular form).
+
+    Returns
+    -------
+    sympy.Expr
+        The expression with every occurrence of a key replaced.
     """
     memo: dict = {}
 
