@@ -289,13 +289,28 @@ def readme_summary(ctx: dict) -> str:
     for model in MODELS["lean"]:
         L.append(f"| lean hand-written loop (`hw_simulate_lean`), {MODEL_LABELS[model]} | "
                  f"{row('lean', model)} |")
-    worst = max(cg["gen", c, r, m] for c, r in CASES for m in ("nominal", "mismatch"))
+    libm = ctx["cg_libm"]
+
+    def worst(model):
+        return max(CASES, key=lambda cr: cg[("gen", *cr, model)])
+
+    def vs_lean(model):
+        return ", ".join(f"{c} {cg['gen', c, r, model] / cg['lean', c, r, model]:.2f}"
+                         for c, r in CASES if ("lean", c, r, model) in cg)
+    wn, wm = worst("nominal"), worst("mismatch")
+    n_max, m_max = cg[("gen", *wn, "nominal")], cg[("gen", *wm, "mismatch")]
     (g_n, _, n_n), (g_s, _, n_s) = ctx["wall"]["nested"], ctx["wall"]["sliding"]
-    L += ["", f"Nominal and with the controller's m 10 % off (L exact), every loop is at most "
-          f"{worst:,.0f} instructions per step (the issue's 1,400: "
-          f"{'met' if worst <= 1400 else 'not met'}); with the inductance off as well, the "
-          "general kernel carries the crossing's mismatch term (docs/BENCHMARKS.md says "
-          "where each step's instructions go, libm's sincos included).  From the same run "
+    L += ["", f"Nominal (the issue's scenario), every loop is at most {n_max:,.0f} "
+          f"instructions per step (the issue's 1,400: {'met' if n_max <= 1400 else 'not met'}"
+          f"; generated / lean, sine: {vs_lean('nominal')}).  With the controller's m 10 % "
+          f"off (L exact), at most {m_max:,.0f} ({wm[0]}, {wm[1]}: "
+          f"{'within' if m_max <= 1400 else 'over'} 1,400; its excess over the nominal loop, "
+          f"{m_max - cg[('gen', *wm, 'nominal')]:+,.0f}, is "
+          f"{libm[('gen', *wm, 'mismatch')] - libm[('gen', *wm, 'nominal')]:+,.0f} in libm's "
+          "sincos on the biased trajectory of that model error; generated / lean, sine: "
+          f"{vs_lean('mismatch')}); with the inductance off as well, the general kernel "
+          "carries the crossing's mismatch term and its check (docs/BENCHMARKS.md says where "
+          "each step's instructions go).  From the same run "
           f"(load {ctx['load']} at the start): wall time generated / lean "
           f"{g_n / n_n:.2f} nested, {g_s / n_s:.2f} sliding; batch {bt[me, 1]:,.0f} sims/s on "
           f"one thread (median of {ctx['batch_reps']} reps)"

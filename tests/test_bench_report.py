@@ -28,7 +28,8 @@ def _ctx():
                     cg[impl, c, r, model] = 1000 + 100 * k + 10 * j + i
     bt = {("this commit", 1): 3000.0, ("this commit", 2): 5700.0,
           ("this commit", 1, "best"): 3100.0, ("this commit", 2, "best"): 6000.0}
-    return {"cg": cg, "batch": bt, "batch_reps": 9, "fixed": (28e-6, 24e-6, 15e-6, 12e-6),
+    return {"cg": cg, "cg_libm": {k: 400 + v % 10 for k, v in cg.items()}, "batch": bt,
+            "batch_reps": 9, "fixed": (28e-6, 24e-6, 15e-6, 12e-6),
             "wall": {"nested": (1.0, 2.0, 1.1), "sliding": (1.0, 2.0, 1.2)},
             "load": "0.1 0.2 0.3", "codegen": (9.1, 13.9)}
 
