@@ -118,6 +118,26 @@ def sincos_long_share() -> dict:
     return out
 
 
+def scaling(tmp: Path, n: int, reps: int) -> dict:
+    """2-thread efficiency of ``maglev_simulate_batch`` and of a pure-arithmetic loop
+    (benchmarks/scaling.c: C threads, each rep's 1- and 2-thread runs back to back):
+    name -> (median, min, max efficiency, median sims/s on 1 and on 2 threads)."""
+    exe = tmp / "scaling"
+    flags = [f for f in STRICT_FLAGS if f not in ("-fPIC", "-shared")]
+    subprocess.run([find_compiler(), *flags, "-D_POSIX_C_SOURCE=199309L", f"-I{GEN}",
+                    str(HERE / "scaling.c"), str(GEN / "maglev.c"), str(GEN / "maglev_sim.c"),
+                    "-o", str(exe), "-lm", "-lpthread"], check=True)
+    out = subprocess.run([str(exe), str(n), str(reps)], check=True, capture_output=True,
+                         text=True).stdout
+    res = {}
+    for line in out.splitlines():
+        name, *vals = line.split()
+        res[name] = tuple(float(v) for v in vals)
+        log(f"scaling {name}: efficiency median {res[name][0]:.0%} "
+            f"(min {res[name][1]:.0%}, max {res[name][2]:.0%})")
+    return res
+
+
 def load_both(tmp: Path):
     """One shared library with the generated and the hand-written loops."""
     lib = ctypes.CDLL(str(compile_shared([GEN / "maglev.c", GEN / "maglev_sim.c",
@@ -317,9 +337,10 @@ def readme_summary(ctx: dict) -> str:
           + (f", {bt[me, 1] / bt[names[1], 1]:.2f}x {names[1]} in the same run (the issue's "
              f"7,000 was {ISSUE_TARGET_RATE / ISSUE_BASELINE_RATE:.2f}x its {names[1]} "
              "measurement)" if len(names) > 1 else "")
-          + f"; 2-thread efficiency {bt[me, 2] / (2 * bt[me, 1]):.0%} by the medians, "
-          f"{bt[me, 2, 'best'] / (2 * bt[me, 1, 'best']):.0%} by the best reps (the issue's 90 "
-          f"% on an idle machine); `simulate()`'s fixed cost {fc * 1e6:.1f} us median, "
+          + f"; 2-thread efficiency {ctx['scaling']['batch'][0]:.0%} (the median of "
+          f"{ctx['scaling_reps']} back-to-back pairs; a pure-arithmetic loop: "
+          f"{ctx['scaling']['spin'][0]:.0%}, the machine's own; the issue's 90 %); "
+          f"`simulate()`'s fixed cost {fc * 1e6:.1f} us median, "
           f"{fcmin * 1e6:.1f} us minimum at t_final = 0.01 s (the issue's 30 us); "
           f"`make codegen` {ctx['codegen'][0]:.1f} s wall (the issue's 10 s)."]
     return "\n".join(L)
@@ -430,11 +451,21 @@ def write_report(path: Path, ctx: dict) -> str:
           f"libraries' runs interleaved, {ctx['batch_reps']} reps; medians: " + "; ".join(
               f"{nm}: {bt[nm, 1]:,.0f} sims/s on one thread, {bt[nm, 2]:,.0f} on two "
               f"({bt[nm, 2] / (2 * bt[nm, 1]):.0%} efficiency)" for nm in names) + ".",
-          "- The best rep of each (this VM's neighbours only ever slow a rep down, so the "
-          "best is the closest to an idle machine): " + "; ".join(
+          "- The best rep of each: " + "; ".join(
               f"{nm}: {bt[nm, 1, 'best']:,.0f} sims/s on one thread, {bt[nm, 2, 'best']:,.0f} "
               f"on two ({bt[nm, 2, 'best'] / (2 * bt[nm, 1, 'best']):.0%} efficiency)"
-              for nm in names) + "."]
+              for nm in names) + ".  The speed of this VM drifts by up to 2x within minutes "
+          "(the same binary's rate moves between reps), so a ratio of medians (or of bests) "
+          "taken over reps minutes apart is not a measurement of scaling.",
+          f"- 2-thread efficiency as a ratio of neighbours (`benchmarks/scaling.c`, C threads, "
+          f"{ctx['scaling_reps']} reps, each rep the same work on one thread and then split on "
+          "two, back to back, so that the VM's drift cancels; the median of the reps' "
+          "efficiencies, their range in parentheses): " + "; ".join(
+              f"{label} {sc[0]:.0%} ({sc[1]:.0%} to {sc[2]:.0%})" for label, sc in (
+                  (f"`maglev_simulate_batch` ({ctx['scaling_n']:,} runs of 1 s, nested, sine)",
+                   ctx["scaling"]["batch"]),
+                  ("a pure-arithmetic loop (8 independent multiply-add chains, no memory "
+                   "traffic: the machine's own scaling)", ctx["scaling"]["spin"]))) + "."]
     if len(names) > 1:
         L.append(f"- this commit / {names[1]}: {bt[names[0], 1] / bt[names[1], 1]:.2f}x on one "
                  f"thread, {bt[names[0], 2] / bt[names[1], 2]:.2f}x on two.")
@@ -497,6 +528,8 @@ def main(argv=None) -> int:
                "fixed": fixed_cost(200 if q else 2000), "batch_n": 400 if q else 4000,
                "batch_reps": 2 if q else 9,
                "batch": batch(libs, 400 if q else 4000, 1.0, 2 if q else 9),
+               "scaling_n": 200 if q else 1000, "scaling_reps": 3 if q else 21,
+               "scaling": scaling(tmp, 200 if q else 1000, 3 if q else 21),
                "codegen": codegen_seconds(), "compare": compare_text(a.compare)}
         ctx["load_end"] = load_average()
     print(write_report(a.out, ctx))

@@ -29,7 +29,9 @@ def _ctx():
     bt = {("this commit", 1): 3000.0, ("this commit", 2): 5700.0,
           ("this commit", 1, "best"): 3100.0, ("this commit", 2, "best"): 6000.0}
     return {"cg": cg, "cg_libm": {k: 400 + v % 10 for k, v in cg.items()}, "batch": bt,
-            "batch_reps": 9, "fixed": (28e-6, 24e-6, 15e-6, 12e-6),
+            "batch_reps": 9, "fixed": (28e-6, 24e-6, 15e-6, 12e-6), "scaling_reps": 21,
+            "scaling": {"batch": (0.93, 0.7, 1.1, 2500.0, 4650.0),
+                        "spin": (0.95, 0.6, 1.2, 500.0, 950.0)},
             "wall": {"nested": (1.0, 2.0, 1.1), "sliding": (1.0, 2.0, 1.2)},
             "load": "0.1 0.2 0.3", "codegen": (9.1, 13.9)}
 
@@ -53,7 +55,8 @@ def test_update_readme_replaces_only_the_text_between_the_markers(tmp_path):
     assert "| generated simulator, now (nominal) | 1,000 | 1,001 | 1,002 | 1,003 |" in text
     assert "| generated simulator, now (m 10 % off) | 1,010 | 1,011 | 1,012 | 1,013 |" in text
     assert "| lean hand-written loop (`hw_simulate_lean`), nominal | 1,100 | 1,101 |  |  |" in text
-    assert "95% by the medians, 97% by the best reps" in text
+    assert "2-thread efficiency 93% (the median of 21 back-to-back pairs; a pure-arithmetic " \
+        "loop: 95%" in text
 
 
 def test_update_readme_refuses_a_readme_without_the_markers(tmp_path):
