@@ -8,7 +8,8 @@
  * way.  A rep's efficiency is t(1 thread) / (2 t(2 threads)) of the same work; its two
  * runs are seconds apart, so a change of the VM's speed between reps cancels in the
  * ratio.  Printed: one line per workload, "name median min max" of the reps' efficiencies,
- * and the median sims/s on one and two threads.  No output but stdout; exit status 0.
+ * and the median sims/s on one and two threads.  Exit status 1 (and a line on stderr) if
+ * a run of the batch did not complete, 2 on bad arguments, else 0.
  */
 #include <pthread.h>
 #include <stdio.h>
@@ -139,7 +140,13 @@ int main(int argc, char **argv)
   base.refp = refp;
   base.metrics = metrics;
   base.status = status;
-  (void)timed(run_batch, base, n, 0); /* warm-up */
+  (void)timed(run_batch, base, n, 0); /* warm-up; every run must complete */
+  for (i = 0; i < n; ++i) {
+    if (status[i] != MAGLEV_OK) {
+      fprintf(stderr, "run %ld: status %d\n", i, status[i]);
+      return 1;
+    }
+  }
   for (r = 0; r < reps; ++r) {
     for (k = 0; k < 2; ++k) {
       void *(*fn)(void *) = k == 0 ? run_batch : run_spin;

@@ -65,3 +65,14 @@ def test_update_readme_refuses_a_readme_without_the_markers(tmp_path):
     with pytest.raises(ValueError, match="markers"):
         run.update_readme(p, "x")
     assert p.read_text() == "no markers\n"
+
+
+def test_the_scaling_driver_builds_and_reports_both_workloads(tmp_path):
+    """benchmarks/scaling.c (make bench's 2-thread measurement) compiles with the
+    library's flags, its batch's runs complete (it exits 1 otherwise: run.scaling raises)
+    and it prints its two lines with ordered statistics."""
+    res = run.scaling(tmp_path, 4, 1)
+    assert set(res) == {"batch", "spin"}
+    for name, (med, lo, hi, r1, r2) in res.items():
+        assert 0 < lo <= med <= hi, name
+        assert r1 > 0 and r2 > 0, name
