@@ -439,7 +439,15 @@ def write_report(path: Path, ctx: dict) -> str:
           "zero gap is a regular point (linearizing laws with the exact inductance) or a "
           "stop (zero_air_gap: the LQR, a mismatched inductance, the ball).  "
           "`benchmarks/compare_builds.py --baseline <the commit before>` now runs 420 closed "
-          "loops (seven controllers): " + ctx["compare"], ""]
+          "loops (seven controllers): " + ctx["compare"], "",
+          "The exact_l kernels (a controller model with the plant's inductance, other "
+          "parameters off: the mismatched runs of `compare_builds.py`, m 10 % off) compute the "
+          "general kernel's value at L_c = L with the mismatch term absent instead of "
+          "multiplied by zero, and fold the controller's L with the plant's in the grouped "
+          "parameters: rounding changes, not formulas; row 0 of the state log is x0 itself "
+          "(it was k sin x1(0), x0's current to 1 ulp).  `benchmarks/compare_builds.py "
+          "--baseline <the commit before> --out benchmarks/compare_builds_exact_l.txt`: "
+          + compare_text(HERE / "compare_builds_exact_l.txt"), ""]
     fc, fc0, fcmin, fc0min = ctx["fixed"]
     bt = ctx["batch"]
     names = list(dict.fromkeys(k[0] for k in bt))
