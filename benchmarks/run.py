@@ -400,11 +400,11 @@ def write_report(path: Path, ctx: dict) -> str:
           f"{extra('mismatch')}; with L off as well {extra('mismatch_l')}.  The kernel's "
           "share is the controller's model terms that the nominal kernel merges with the "
           "plant's (the same values there); the general kernel adds the crossing's mismatch "
-          "term k x2 cot x1 (L_c / L - 1) and its flag.  libm's share is not the code's: the "
-          "runs with the model error follow another trajectory (the nested law settles at a "
-          "biased angle), on which glibc's sincos takes its longer path (|x1| >= "
-          f"{GLIBC_SINCOS_SHORT}) more often; share of the logged steps there, nominal / m "
-          "10 % off: " + ", ".join(
+          "term k x2 cot x1 (L_c / L - 1) and its flag.  libm's share is not the code's: "
+          "glibc's sincos costs depend on the argument, and the runs with the model error "
+          "follow another trajectory (the nested law settles at a biased angle, mostly beyond "
+          f"the short path |x1| < {GLIBC_SINCOS_SHORT}); share of the logged steps beyond it, "
+          "nominal / m 10 % off: " + ", ".join(
               f"{c}/{r} {sh[c, r, 'nominal']:.0%} / {sh[c, r, 'mismatch']:.0%}"
               for c, r in CASES) + "."]
     L += ["", "## Wall time, interleaved in one process", "",
