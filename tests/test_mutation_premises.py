@@ -94,3 +94,28 @@ def test_the_simulator_sees_only_positive_normal_parameters(where, bad):
     with pytest.raises(ValueError, match="PlantParams.m"):
         simulate("sliding_bl", "bezier", (-0.1, 0.0, 1.4563), t_final=0.01, dt=1e-3,
                  **{where: PAPER_PLANT.replace(m=bad)})
+
+
+def test_the_argued_survivors_name_the_lines_of_the_generated_file():
+    """tests/mutation/survivors.py finds its lines in generated/maglev_sim.c (it raises if a
+    pattern vanished), and every sign-test mutant of the loops that make mutation samples
+    (tests/mutation/mutants.py) has its argument: a change of the generator that moves the
+    lines cannot leave an argued equivalent behind as an unexplained survivor."""
+    import sys
+    from pathlib import Path
+
+    mdir = Path(__file__).resolve().parent / "mutation"
+    sys.path.insert(0, str(mdir))
+    try:
+        import mutants
+        import survivors
+    finally:
+        sys.path.remove(str(mdir))
+    text = (mdir.parents[1] / "generated" / "maglev_sim.c").read_text()
+    lines = text.splitlines()
+    signs = [m for m in mutants.c_mutants(mdir.parents[1])
+             if m.what == "comparison > -> >="
+             and re.search(r"\b(i_pos|g_pos) = (x|o)\[", lines[text.count("\n", 0, m.start)])]
+    assert len(signs) >= 6  # i_pos and g_pos in each sampled loop
+    missing = [m.ident for m in signs if m.ident not in survivors.WHY]
+    assert not missing, missing

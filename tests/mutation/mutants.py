@@ -247,6 +247,9 @@ def c_mutants(root: Path, targets=None) -> list[Mutant]:
                     add(m.start(), m.end(), other, f"{m.group(1)} -> {other} in a call")
                 for m in re.finditer(r"nominal = maglev_sim_same\([^;]*\);", body):
                     add(m.start(), m.end(), "nominal = 1;", "nominal kernel forced")
+                for m in re.finditer(r"\(maglev_sim_same\(plant_sim \+ \d+, plant_ctrl \+ \d+, 1\) "
+                                     r"!= 0\)", body):
+                    add(m.start(), m.end(), "(1)", "exact_l kernel forced")
                 for m in _KERNEL_OP.finditer(body):
                     i = m.start(3)
                     add(i, i + 1, _FLIP[m.group(3)],

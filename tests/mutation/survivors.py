@@ -20,9 +20,35 @@ Entries of mutants that did not survive are not shown.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
+
+from mutants import _c_bodies
 
 #: check: the regenerated C is byte-identical (verified by the runner, per mutant)
 SAME_C = "same C"
+
+_SIM_REL = "generated/maglev_sim.c"
+_SIM_TEXT = (Path(__file__).resolve().parents[2] / _SIM_REL).read_text()
+_BODIES = _c_bodies(_SIM_TEXT)
+
+
+def _sites(functions, needle: str) -> list[tuple[str, int]]:
+    """(C function, line) of every line of generated/maglev_sim.c, in one of ``functions``
+    (names; a name ending in ``*`` is a prefix), that contains ``needle``: the mutants'
+    idents name the line, so the arguments below follow the generated file instead of
+    numbers that move with every change of the generator."""
+    out = []
+    for name, (a, b) in _BODIES.items():
+        if not any(name == f or (f.endswith("*") and name.startswith(f[:-1]))
+                   for f in functions):
+            continue
+        pos = _SIM_TEXT.find(needle, a, b)
+        while pos >= 0:
+            out.append((name, _SIM_TEXT.count("\n", 0, pos) + 1))
+            pos = _SIM_TEXT.find(needle, _SIM_TEXT.find("\n", pos) + 1, b)
+    if not out:
+        raise LookupError(f"{_SIM_REL}: no line with {needle!r} in {functions}")
+    return out
 
 
 @dataclass(frozen=True)
@@ -54,37 +80,47 @@ _I_POS = Argued(
 
 #: g_pos = gap > 0 -> gap >= 0: at gap = 0 the run has stopped with status 3 (checked)
 _G_POS = Argued(
-    "equivalent: g_pos = gap >= 0 instead of gap > 0 differs only at a zero gap, where the "
-    "stage has already stopped the run with status 3 (|sin x1| < SIN_MIN).",
+    "equivalent: g_pos = gap >= 0 instead of gap > 0 differs only at a zero gap: at a "
+    "singular one the stage has already stopped the run with status 3 (|sin x1| < SIN_MIN), "
+    "and at a removable one (gap_l = 0) g_pos is not read (gap_crossed tests gap_l first).",
     "tests/test_mutation_premises.py::test_zero_gap_stops_before_the_sign_test")
 
-#: the loops' sign tests (prepared arguments: these mutants were not in the last sample)
+#: the loops' sign tests (every loop of the regular form: i_pos, then g_pos)
 _SIGN_TESTS = {
-    f"generated/maglev_sim.c:{fn} line {line}: comparison > -> >=": arg
-    for fn, lines in (("maglev_sim_run_nested_sine", (2713, 2714)),
-                      ("maglev_sim_run_sliding_sine", (3445, 3446)),
-                      ("maglev_sim_run_nested_bezier", (2344, 2345)))
-    for line, arg in zip(lines, (_I_POS, _G_POS))}
+    f"{_SIM_REL}:{fn} line {line}: comparison > -> >=": arg
+    for needle, arg in (("i_pos = x[", _I_POS), ("g_pos = o[", _G_POS))
+    for fn, line in _sites(["maglev_sim_run_*"], needle)}
+
+_SAME = Argued(
+    "equivalent: the call is nominal = maglev_sim_same(plant_sim, plant_ctrl, n), which tests "
+    "a[i] < b[i] || a[i] > b[i] for every i: symmetric in a and b, so the same kernel is "
+    "chosen.",
+    "tests/test_mutation_premises.py::test_nominal_test_is_symmetric_in_its_two_vectors")
+
+_NOM_CALL = Argued(
+    "equivalent: the call is a nominal kernel maglev_sim_pre_<controller>_nom, reached only "
+    "when nominal = maglev_sim_same(plant_sim, plant_ctrl) holds, i.e. every value compares "
+    "equal; the API passes only positive normal numbers (checked), for which that means the "
+    "same double, so the kernel reads the same numbers.  A direct C call with NaN, zero or a "
+    "negative value gets status 1 or 2 from the parameter check, and the loop stops at row 0 "
+    "before it uses the kernel's output.",
+    "tests/test_mutation_premises.py::test_the_simulator_sees_only_positive_normal_parameters")
+
+_METRICS_HOLE = Argued(
+    "a test hole, not equivalent: metrics[1] = rows >= 0 ? sqrt(sum_e2 / rows) : NAN gives "
+    "the same NaN for a run that logged no row (sum_e2 = 0, 0.0 / 0.0 is NaN; "
+    "tests/test_simulation.py::test_a_run_stopped_at_t0_has_nan_error_metrics checks the "
+    "value for every loop), but the division raises FE_INVALID, and no test checks the FP "
+    "flags of a run stopped at its first evaluation.")
 
 WHY: dict[str, Argued] = {
     **_SIGN_TESTS,
-    "generated/maglev_sim.c:maglev_simulate line 11266: plant_sim and plant_ctrl swapped in "
-    "a call":
-        Argued("equivalent: the call is nominal = maglev_sim_same(plant_sim, plant_ctrl, n), "
-               "which tests a[i] < b[i] || a[i] > b[i] for every i: symmetric in a and b, so "
-               "the same kernel is chosen.",
-               "tests/test_mutation_premises.py::"
-               "test_nominal_test_is_symmetric_in_its_two_vectors"),
-    "generated/maglev_sim.c:maglev_simulate line 6283: plant_sim -> plant_ctrl in a call":
-        Argued("equivalent: the call is the nominal kernel maglev_sim_pre_sliding_bl_nom, "
-               "reached only when nominal = maglev_sim_same(plant_sim, plant_ctrl) holds, i.e. "
-               "every value compares equal; the API passes only positive normal numbers "
-               "(checked), for which that means the same double, so the kernel reads the "
-               "same numbers.  A direct C call with NaN, zero or a negative value gets status "
-               "1 or 2 from the parameter check, and the loop stops at row 0 before it uses "
-               "the kernel's output.",
-               "tests/test_mutation_premises.py::"
-               "test_the_simulator_sees_only_positive_normal_parameters"),
+    **{f"{_SIM_REL}:{fn} line {line}: plant_sim and plant_ctrl swapped in a call": _SAME
+       for fn, line in _sites(["maglev_simulate"], "nominal = maglev_sim_same(plant_sim, ")},
+    **{f"{_SIM_REL}:{fn} line {line}: plant_sim -> plant_ctrl in a call": _NOM_CALL
+       for fn, line in _sites(["maglev_simulate"], "_nom(plant_sim, gains, q);")},
+    **{f"{_SIM_REL}:{fn} line {line}: comparison > -> >=": _METRICS_HOLE
+       for fn, line in _sites(["maglev_sim_run_*"], "metrics[1] = rows > 0")},
     "maglev_sym/symbolic/flatness.py:derive line 166: sp.Eq(...): first two arguments "
     "swapped":
         Argued("equivalent: sp.solve(Eq(F_n, F), x_n) and sp.solve(Eq(F, F_n), x_n) solve the "
@@ -96,12 +132,6 @@ WHY: dict[str, Argued] = {
                "current, which depend on x1 and the current only (the force does not depend "
                "on the velocity), so the derivation's outputs are unchanged.  It would matter "
                "for a plant whose F_n depends on x2 .. x_{n-1}.", SAME_C),
-    "generated/maglev_sim.c:maglev_sim_run_sliding_sine line 6333: comparison > -> >=":
-        Argued("a test hole, not equivalent: metrics[1] = rows >= 0 ? sqrt(sum_e2 / rows) : "
-               "NAN gives the same NaN for a run that logged no row (sum_e2 = 0, 0.0 / 0.0 is "
-               "NaN; tests/test_simulation.py::test_a_run_stopped_at_t0_has_nan_error_metrics "
-               "checks the value for every loop), but the division raises FE_INVALID, and no "
-               "test checks the FP flags of a run stopped at its first evaluation."),
     "maglev_sym/controllers/base.py:error_derivatives line 51: in n + 1: constant 1 -> 2":
         Argued("equivalent: REF is the column (y*, y*', ..., y*^(n)) of n + 1 rows, so "
                "REF[1:n + 2, 0] is clamped to REF[1:n + 1, 0] (a slice's end past the last "
