@@ -355,6 +355,25 @@ def update_readme(path: Path, summary: str) -> None:
     atomic_write_text(path, text[:a + len(README_START)] + "\n" + summary + "\n" + text[b:])
 
 
+#: the generated loop's per-stage helpers whose comments say what they check and why
+CHECK_HELPERS = ("check", "crossed", "gap_crossed", "stage_status")
+
+
+def check_comments(sim_c: Path) -> list[str]:
+    """The comment of each per-stage check helper of the generated loop (its first
+    definition in ``sim_c``), as one line each: the report quotes the generated C."""
+    text = sim_c.read_text()
+    out = []
+    for name in CHECK_HELPERS:
+        m = re.search(r"/\*((?:(?!\*/).)*)\*/\s*static inline int maglev_sim_" + name + r"\(",
+                      text, re.S)
+        if m is None:
+            raise ValueError(f"{sim_c}: no comment before maglev_sim_{name}")
+        words = " ".join(line.strip().lstrip("*").strip() for line in m.group(1).splitlines())
+        out.append(f"- `maglev_sim_{name}`: {words.strip()}")
+    return out
+
+
 def write_report(path: Path, ctx: dict) -> str:
     cg, wall = ctx["cg"], ctx["wall"]
     L = ["# Benchmarks", "", "Written by `make bench` (`benchmarks/run.py`); every number below "
@@ -407,6 +426,18 @@ def write_report(path: Path, ctx: dict) -> str:
           "nominal / m 10 % off: " + ", ".join(
               f"{c}/{r} {sh[c, r, 'nominal']:.0%} / {sh[c, r, 'mismatch']:.0%}"
               for c, r in CASES) + "."]
+    L += ["", "## What the generated loop checks, and where", "",
+          "Once per run (`maglev_simulate`): the ids, dt, n_steps and hold; every parameter "
+          "vector against its declared constraints (finite, positive, the gains' and the "
+          "reference's relations: the status the checked API would give, reported at the "
+          "first evaluation); the model the loop runs (nominal, exact_l or general); x0 off "
+          "the gap (k = x_n / G must be formed).  At every stage, because each stage "
+          "evaluates a new state, time and input, so any of them can fail there: the "
+          "reference's status at its time (a carried-over value is not re-evaluated), the "
+          "state (finite, |x| <= BLOWUP), the kernel's guard and outputs and the crossings "
+          "since the step's start, in the order of the C helpers, whose comments (quoted "
+          "from generated/maglev_sim.c) say what each tests and why:", ""]
+    L += check_comments(GEN / "maglev_sim.c")
     L += ["", "## Wall time, interleaved in one process", "",
           f"One run of {ctx['wall_steps']:,} steps (sine, nominal), the three loops in one "
           "shared library, called round-robin; medians.", "",

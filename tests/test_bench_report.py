@@ -76,3 +76,20 @@ def test_the_scaling_driver_builds_and_reports_both_workloads(tmp_path):
     for name, (med, lo, hi, r1, r2) in res.items():
         assert 0 < lo <= med <= hi, name
         assert r1 > 0 and r2 > 0, name
+
+
+def test_the_report_quotes_the_comment_of_every_check_helper_of_the_generated_loop():
+    """make bench's "what the loop checks" section is read from generated/maglev_sim.c:
+    one line per helper, its words the comment's (a renamed helper or a lost comment
+    fails here, not in the next make bench)."""
+    lines = run.check_comments(REPO / "generated" / "maglev_sim.c")
+    assert [ln.split("`")[1] for ln in lines] == [f"maglev_sim_{n}" for n in run.CHECK_HELPERS]
+    assert "tested before the divisions by k" in lines[0]
+    assert "passes" in lines[2]
+
+
+def test_check_comments_refuses_a_file_without_them(tmp_path):
+    p = tmp_path / "sim.c"
+    p.write_text("static inline int maglev_sim_check(const double *o, int ks)\n{\n}\n")
+    with pytest.raises(ValueError, match="no comment"):
+        run.check_comments(p)
