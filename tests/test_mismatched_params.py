@@ -35,6 +35,9 @@ P = PAPER_PLANT
 MODEL_J = P.replace(J=1.05 * P.J)
 MODEL_CE = P.replace(Ce=1.01 * P.Ce)
 MODEL_ALL = P.replace(Ce=1.05 * P.Ce, J=P.J / 1.05, R=1.05 * P.R, L=P.L / 1.05, m=1.05 * P.m)
+#: the same errors with the inductance exact: the exact_l kernels (MODEL_J and MODEL_CE
+#: are exact_l too: their L is the plant's)
+MODEL_ALL_EXACT_L = MODEL_ALL.replace(L=P.L)
 X0_SINE = (0.4, 0.0, 5.4655)
 X0_BEZIER = (-0.1, 0.0, 1.4563)
 SIL_TOL = 1e-9  # C vs Python twin, as in test_simulation.py
@@ -91,7 +94,11 @@ CASES = [("nested", "sine", X0_SINE, MODEL_J, {}),
          # to 2.5 s: x1 crosses 0 at ~2.56 s, a singular crossing with L_c = L / 1.05
          # (zero_air_gap since the regular form of the crossing, docs/C_CONTRACT.md)
          ("sliding", "bezier", X0_BEZIER, MODEL_ALL, dict(t_final=2.5)),
-         ("sliding", "sine", X0_SINE, MODEL_ALL, dict(sample_period=2e-3, u_max=40.0))]
+         ("sliding", "sine", X0_SINE, MODEL_ALL, dict(sample_period=2e-3, u_max=40.0)),
+         # the exact_l kernels of the sliding law (pre_sliding_exl(plant_sim, plant_ctrl)
+         # swapped survived make mutation before these cases were here)
+         ("sliding", "sine", X0_SINE, MODEL_ALL_EXACT_L, {}),
+         ("sliding", "bezier", X0_BEZIER, MODEL_ALL_EXACT_L, dict(t_final=2.5))]
 
 
 @pytest.mark.parametrize("controller,reference,x0,model,mode", CASES)
