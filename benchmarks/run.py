@@ -274,14 +274,20 @@ def process_cpu_seconds(fn) -> float:
     return (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
-def codegen_seconds() -> tuple[float, float]:
-    """Wall and CPU seconds of ``maglev_sym codegen`` into an empty folder."""
-    with tempfile.TemporaryDirectory() as d:
-        t0 = time.perf_counter()
-        cpu = process_cpu_seconds(lambda: subprocess.run(
-            [sys.executable, "-m", "maglev_sym", "codegen", "--out", d], check=True,
-            capture_output=True))
-        return time.perf_counter() - t0, cpu
+def codegen_seconds(reps: int = 3) -> tuple[float, float, float]:
+    """``maglev_sym codegen`` into an empty folder, ``reps`` times: (the best wall seconds,
+    the CPU seconds of that run, the median wall seconds).  The best, because this VM's
+    drift only ever slows a run down."""
+    runs = []
+    for _ in range(reps):
+        with tempfile.TemporaryDirectory() as d:
+            t0 = time.perf_counter()
+            cpu = process_cpu_seconds(lambda d=d: subprocess.run(
+                [sys.executable, "-m", "maglev_sym", "codegen", "--out", d], check=True,
+                capture_output=True))
+            runs.append((time.perf_counter() - t0, cpu))
+    best = min(runs)
+    return best[0], best[1], sorted(w for w, _ in runs)[len(runs) // 2]
 
 
 def compare_text(path: Path) -> str:
@@ -342,7 +348,8 @@ def readme_summary(ctx: dict) -> str:
           f"{ctx['scaling']['spin'][0]:.0%}, the machine's own; the issue's 90 %); "
           f"`simulate()`'s fixed cost {fc * 1e6:.1f} us median, "
           f"{fcmin * 1e6:.1f} us minimum at t_final = 0.01 s (the issue's 30 us); "
-          f"`make codegen` {ctx['codegen'][0]:.1f} s wall (the issue's 10 s)."]
+          f"`make codegen` {ctx['codegen'][0]:.1f} s wall, the best of "
+          f"{ctx['codegen_reps']} (median {ctx['codegen'][2]:.1f} s; the issue's 10 s)."]
     return "\n".join(L)
 
 
@@ -529,8 +536,9 @@ def write_report(path: Path, ctx: dict) -> str:
             f"{'met' if bt[names[0], 1] >= scaled else 'not met'} as a ratio; the absolute "
             f"7,000 would need {7000 / bt[names[0], 1]:.1f}x the instruction rate this core "
             "retired in the same run).")
-    L += [f"- `maglev_sym codegen` into an empty folder: {ctx['codegen'][0]:.1f} s wall, "
-          f"{ctx['codegen'][1]:.1f} s CPU.", ""]
+    L += [f"- `maglev_sym codegen` into an empty folder, {ctx['codegen_reps']} runs: the best "
+          f"{ctx['codegen'][0]:.1f} s wall ({ctx['codegen'][1]:.1f} s CPU: the two plants are "
+          f"rendered in two processes), the median {ctx['codegen'][2]:.1f} s wall.", ""]
     text = "\n".join(L)
     atomic_write_text(path, text)
     return text
@@ -569,7 +577,8 @@ def main(argv=None) -> int:
                "batch": batch(libs, 400 if q else 4000, 1.0, 2 if q else 9),
                "scaling_n": 200 if q else 1000, "scaling_reps": 3 if q else 21,
                "scaling": scaling(tmp, 200 if q else 1000, 3 if q else 21),
-               "codegen": codegen_seconds(), "compare": compare_text(a.compare)}
+               "codegen_reps": 1 if q else 3, "codegen": codegen_seconds(1 if q else 3),
+               "compare": compare_text(a.compare)}
         ctx["load_end"] = load_average()
     print(write_report(a.out, ctx))
     if a.readme is not None:

@@ -33,7 +33,7 @@ def _ctx():
             "scaling": {"batch": (0.93, 0.7, 1.1, 2500.0, 4650.0),
                         "spin": (0.95, 0.6, 1.2, 500.0, 950.0)},
             "wall": {"nested": (1.0, 2.0, 1.1), "sliding": (1.0, 2.0, 1.2)},
-            "load": "0.1 0.2 0.3", "codegen": (9.1, 13.9)}
+            "load": "0.1 0.2 0.3", "codegen": (9.1, 13.9, 9.6), "codegen_reps": 3}
 
 
 def test_the_readme_has_the_markers_of_the_speed_summary():
