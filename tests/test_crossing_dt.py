@@ -168,3 +168,25 @@ def test_regular_stage_equals_the_x_form_off_the_gap():
                                            [ox[0], ox[1], kdot, ox[-1]], rtol=1e-9)
             if model != "general" and name != "lqr":
                 assert not any(divides_by(e, sp.sin(x1)) for _, e in rg.outputs)
+
+
+def test_select_model_picks_the_variant_and_refuses_short_vectors():
+    """The twin's model choice (the C's, once per run): nominal when every value is equal,
+    exact_l when only L is, general otherwise and for the LQR (no exact_l stage); a vector
+    of the wrong length is a ValueError, not a silent zip.  Mutant killed: exact_l chosen
+    with L mismatched, or for a controller without that stage."""
+    from maglev_sym.codegen.sim_kform import select_model
+    from maglev_sym.parameters import PAPER_PLANT as P
+
+    plant = [float(v) for v in P.as_array()]
+    names = [s.name for s in BEAM.params.symbols]
+    m_off = list(plant)
+    m_off[names.index("m")] *= 1.1
+    l_off = list(m_off)
+    l_off[names.index("L")] *= 1.0 + 1e-12
+    assert select_model(BEAM, "nested", plant, plant) == "nominal"
+    assert select_model(BEAM, "nested", plant, m_off) == "exact_l"
+    assert select_model(BEAM, "nested", plant, l_off) == "general"
+    assert select_model(BEAM, "lqr", plant, m_off) == "general"
+    with pytest.raises(ValueError, match="values each"):
+        select_model(BEAM, "nested", plant, m_off[:-1])

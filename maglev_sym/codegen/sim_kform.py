@@ -158,6 +158,10 @@ def select_model(plant, controller_name: str, plant_sim, plant_ctrl) -> str:
     def same(a, b):  # as the C's same(): NaN compares equal (its run stops on the status)
         return not (a < b or a > b)
 
+    n = len(plant.params.symbols)
+    if len(plant_sim) != n or len(plant_ctrl) != n:
+        raise ValueError(f"{plant.name}: plant_sim and plant_ctrl need {n} values each, got "
+                         f"{len(plant_sim)} and {len(plant_ctrl)}")
     if all(same(a, b) for a, b in zip(plant_sim, plant_ctrl)):
         return "nominal"
     syms = list(plant.params.symbols)
