@@ -15,7 +15,7 @@ import sympy as sp
 
 from .plants import get_plant
 
-__all__ = ["equilibrium", "equilibrium_current"]
+__all__ = ["equilibrium", "equilibrium_current", "equilibrium_state"]
 
 
 @cache
@@ -63,3 +63,43 @@ def equilibrium_current(angle, params=None, plant=None):
     """The current that holds the flat output at rest at ``angle`` (float or array)."""
     current = equilibrium(angle, params, plant)[0]
     return float(current) if np.ndim(current) == 0 else current
+
+
+def equilibrium_state(output, params=None, plant=None) -> tuple[float, ...]:
+    """The state at rest with the flat output at ``output``: a ready initial state.
+
+    The chain-form states (the flat output's derivatives) are zero and the current is
+    the equilibrium current, so a run that starts here starts on the reference's rest
+    point without a magic number.
+
+    Parameters
+    ----------
+    output : float
+        Flat output value (beam balance: the angle x1, rad; levitated ball: the gap, m).
+    params : parameter dataclass, optional
+        The plant's parameters (default: the plant's declared defaults).
+    plant : str or Plant, optional
+        Default: the beam balance.
+
+    Returns
+    -------
+    tuple of float
+        ``(output, 0, ..., 0, current)``, of the plant's state length.
+
+    Raises
+    ------
+    ValueError
+        If ``output`` is not a finite real number, or no real current holds it at rest.
+
+    Examples
+    --------
+    >>> import maglev_sym as ms
+    >>> x0 = ms.equilibrium_state(0.4)   # (0.4, 0.0, 5.4655...) on the beam balance
+    """
+    if isinstance(output, bool) or not isinstance(output, (int, float, np.floating, np.integer)):
+        raise ValueError(f"output must be a real number, got {output!r}")
+    if not np.isfinite(output):
+        raise ValueError(f"output must be finite, got {output!r}")
+    plant = get_plant(plant)
+    current = equilibrium_current(float(output), params, plant)
+    return (float(output),) + (0.0,) * (plant.n - 2) + (float(current),)

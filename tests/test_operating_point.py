@@ -8,6 +8,7 @@ import pytest
 
 from maglev_sym.operating_point import equilibrium, equilibrium_current
 from maglev_sym.parameters import PlantParams
+from maglev_sym.plants import get_plant, plants
 
 
 @pytest.mark.parametrize("angle", [-1.2, -0.1, 0.05, 0.4, 1.5])
@@ -33,3 +34,28 @@ def test_vectorised_and_scalar_agree():
 def test_no_equilibrium_where_cos_is_negative(angle):
     with pytest.raises(ValueError, match="no equilibrium"):
         equilibrium_current(angle)
+
+
+@pytest.mark.parametrize("plant", list(plants()))
+def test_equilibrium_state_is_a_rest_point_of_the_vector_field(plant):
+    """Kills: a wrong slot for the current, a nonzero rate, another plant's parameters."""
+    import sympy as sp
+
+    from maglev_sym import equilibrium_state
+
+    P = get_plant(plant)
+    y = float(P.state[0].default)
+    x = equilibrium_state(y, plant=plant)
+    assert len(x) == P.n and x[0] == y and all(v == 0.0 for v in x[1:-1])
+    _, u_eq = equilibrium(y, plant=plant)
+    f = P.vector_field().subs(dict(zip(P.params.symbols, P.params.defaults)))
+    f = f.subs(dict(zip(P.state_symbols, x))).subs(P.u, float(u_eq))
+    assert max(abs(float(sp.N(v))) for v in f) < 1e-9
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), "0.4", True, None])
+def test_equilibrium_state_refuses_what_is_not_a_finite_real(bad):
+    from maglev_sym import equilibrium_state
+
+    with pytest.raises(ValueError, match="output must be"):
+        equilibrium_state(bad)
