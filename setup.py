@@ -2,7 +2,7 @@
 
 Everything else is declared in pyproject.toml.  ``build_py`` copies ``generated/`` into
 ``maglev_sym/_data/generated/`` and compiles every plant's double and float library from
-that copy into ``maglev_sym/_data/lib/`` (with ``maglev_sym.build.prebuild_libraries``, the
+that copy into ``maglev_sym/_data/lib/`` (with ``maglev_sym.runtime.build.prebuild_libraries``, the
 function the runtime cache uses; it records the sources' SHA-256, which the loader
 checks).  The wheel is tagged ``py3-none-<platform>``: the libraries are loaded with
 ctypes, so they depend on the platform but not on the Python version.
@@ -47,7 +47,7 @@ class BuildPyWithLibraries(build_py):
         super().run()
         if getattr(self, "editable_mode", False):
             return
-        build, atomic_io = _module("build"), _module("atomic_io")
+        build, atomic_io = _module("runtime.build"), _module("files.atomic_io")
         src = ROOT / "generated"
         if not (src / "manifest.json").is_file():
             raise SystemExit(f"{src}/manifest.json is missing: run `make codegen` first")

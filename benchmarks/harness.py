@@ -11,7 +11,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from maglev_sym.build import STRICT_FLAGS, find_compiler
+from maglev_sym.runtime.build import STRICT_FLAGS, find_compiler
 
 __all__ = ["Stats", "repeat", "interleaved", "machine_info", "compile_shared", "fmt_time",
            "load_average"]

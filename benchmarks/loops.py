@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from maglev_sym.pysim import BLOWUP, P_MIN, SIN_MIN
+from maglev_sym.runtime.twin import BLOWUP, P_MIN, SIN_MIN
 
 __all__ = ["Stop", "CappedError", "rk4_loop", "ctypes_stage", "casadi_stage",
            "casadi_buffer_stage", "lambdified_rhs", "solve_ivp_run", "control_run"]
@@ -195,7 +195,7 @@ def lambdified_rhs(controller: str, plant, gains, refp, cap: int):
 
     Raises CappedError after ``cap`` evaluations; ``counter[0]`` counts them.
     """
-    from maglev_sym.pysim import lambdified
+    from maglev_sym.runtime.twin import lambdified
 
     fns = lambdified()
     ctrl, ref, rhs = fns[controller], fns["sine"], fns["plant"]
@@ -239,7 +239,7 @@ def control_system(controller, plant, gains, refp, cap):
     """
     import control as ct
 
-    from maglev_sym.pysim import lambdified
+    from maglev_sym.runtime.twin import lambdified
 
     fns = lambdified()
     ctrl, ref, rhs = fns[controller], fns["sine"], fns["plant"]

@@ -35,8 +35,8 @@ from harness import (  # noqa: E402
     machine_info,
 )
 
-from maglev_sym.atomic_io import atomic_write_text  # noqa: E402
-from maglev_sym.build import STRICT_FLAGS, find_compiler  # noqa: E402
+from maglev_sym.files.atomic_io import atomic_write_text  # noqa: E402
+from maglev_sym.runtime.build import STRICT_FLAGS, find_compiler  # noqa: E402
 
 GEN = ROOT / "generated"
 #: the sine reference's anchor interval (maglev_sym/codegen/sim_kernels.py)
@@ -106,8 +106,8 @@ def sincos_long_share() -> dict:
     """(controller, reference, model) -> the share of logged steps of the callgrind runs
     (benchmarks/cg_driver.c's, through ``simulate``) whose |x1| is beyond glibc's sincos
     short path: where the libm part of an instruction count comes from."""
-    from maglev_sym.parameters import PAPER_PLANT as P
-    from maglev_sym.simulation import simulate
+    from maglev_sym.runtime.parameters import PAPER_PLANT as P
+    from maglev_sym.runtime.simulation import simulate
 
     models = {"nominal": P, "mismatch": P.replace(m=1.1 * P.m)}
     out = {}
@@ -158,7 +158,7 @@ def load_both(tmp: Path):
 
 def inputs(controller: str, reference: str) -> list[np.ndarray]:
     """x0 and the default parameter vectors (PlantParams(), the gains' and reference's)."""
-    from maglev_sym.simulation import resolve_inputs
+    from maglev_sym.runtime.simulation import resolve_inputs
 
     x0, p, pc, g, r = resolve_inputs(controller, reference, X0, None, None, None, None, None)
     return [np.ascontiguousarray(a, dtype=float) for a in
@@ -193,7 +193,7 @@ def wall_ratio(lib, steps: int, reps: int) -> dict:
 
 def fixed_cost(reps: int) -> tuple:
     """Median and minimum of ``simulate()`` at t_final = 0.01 s and 0, interleaved."""
-    from maglev_sym.simulation import simulate
+    from maglev_sym.runtime.simulation import simulate
 
     stats, _ = interleaved({0.01: lambda: simulate("nested", "sine", X0, t_final=0.01),
                             0.0: lambda: simulate("nested", "sine", X0, t_final=0.0)}, reps, 50)

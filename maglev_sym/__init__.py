@@ -4,9 +4,15 @@ Pipeline: parameters -> model -> flatness -> references/controllers -> codegen -
 build -> bindings -> simulation -> plots.
 """
 
-from .operating_point import equilibrium_state
-from .parameters import BezierReference, NestedGains, PlantParams, SineReference, SlidingGains
-from .simulation import SimulationResult, simulate
+from .runtime.parameters import (
+    BezierReference,
+    NestedGains,
+    PlantParams,
+    SineReference,
+    SlidingGains,
+)
+from .runtime.simulation import SimulationResult, simulate
+from .symbolic.equilibrium import equilibrium_state
 
 __version__ = "0.1.0"
 __all__ = ["simulate", "SimulationResult", "PlantParams", "NestedGains", "SlidingGains",

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from maglev_sym.bindings import load_library
-from maglev_sym.codegen.spec import function_specs
+from maglev_sym.codegen.functions import function_specs
+from maglev_sym.runtime.bindings import load_library
 
 SEED = 20261213
 

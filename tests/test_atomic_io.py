@@ -1,4 +1,4 @@
-"""Atomic writes and output-path checks (maglev_sym.atomic_io)."""
+"""Atomic writes and output-path checks (maglev_sym.files.atomic_io)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.figure  # noqa: E402
 import pytest  # noqa: E402
 
-from maglev_sym.atomic_io import (  # noqa: E402
+from maglev_sym.files.atomic_io import (  # noqa: E402
     OutputPathError,
     atomic_savefig,
     atomic_write_text,

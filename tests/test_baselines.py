@@ -16,7 +16,7 @@ tracking, and the matched-bandwidth rule.
   its bandwidth (LQR from a hand-written Jacobian), and no LQR there is as slow as the
   matched rate (the design function refuses); the ball's parity, status and tracking
   tests of every controller are in test_levitated_ball.py.
-* The comparison (maglev_sym/compare.py): the random model errors are seeded, within
+* The comparison (maglev_sym/analysis/compare.py): the random model errors are seeded, within
   +-5 % and applied to the right parameters of the controller's model.
 """
 
@@ -307,7 +307,7 @@ def _lqr_cost(lib, res, refp):
 def test_lqr_cost_to_go_decreases_in_regulation_at_the_design_point(lib, x0):
     """Regulation at 0.4 rad (the Jacobian's point): V = dx^T P dx, with P the Riccati
     solution of the default weights and dx, dx' from the C, decreases strictly."""
-    from maglev_sym.parameters import SineReference
+    from maglev_sym.runtime.parameters import SineReference
 
     refp = np.array([0.4, 0.0, math.pi / 4])
     res = _run("lqr", x0=x0, reference_params=SineReference(*refp))
@@ -530,7 +530,7 @@ def test_lqr_reference_without_a_real_current_is_an_overflow(lib):
 
 # =========================================================================== comparison
 def test_random_errors_are_seeded_uniform_within_five_percent():
-    from maglev_sym import compare
+    from maglev_sym.analysis import compare
 
     e = compare.random_errors()
     assert e.shape == (200, 4) and np.all(np.abs(e) <= 0.05)
@@ -546,8 +546,8 @@ def test_random_robustness_puts_each_error_on_its_parameter(monkeypatch):
     """A 'random' combination with only m +5 % gives the one-at-a-time m +5 % run, and
     one with only L -5 % the L -5 % run (same tail RMS): kills errors applied to the wrong
     parameters, to the plant instead of the controller, or not at all."""
-    from maglev_sym import compare
-    from maglev_sym.parameters import PlantParams
+    from maglev_sym.analysis import compare
+    from maglev_sym.runtime.parameters import PlantParams
 
     monkeypatch.setattr(compare, "SAMPLE_PERIODS", (2e-3,))
     row = compare.ROWS[0]
@@ -566,7 +566,7 @@ def test_a_swing_over_the_top_is_a_crossing_of_the_gap():
     """sin x1 = 0 at x1 = 0 *and* at x1 = pi: a beam that swings over the top went through
     the zero air gap too (kills the check x1 <= 0 alone, which let runs with a tail RMS of
     1e4 rad count as completed)."""
-    from maglev_sym import compare
+    from maglev_sym.analysis import compare
 
     assert compare.first_gap_crossing([0.4, 3.0, 3.2, 0.5]) == 2
     assert compare.first_gap_crossing([0.4, 0.1, -0.1]) == 2

@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from maglev_sym import resources
-from maglev_sym.bindings import load_library
-from maglev_sym.build import (
+from maglev_sym.runtime import resources
+from maglev_sym.runtime.bindings import load_library
+from maglev_sym.runtime.build import (
     CompilerNotFoundError,
     build_library,
     cache_dir,
@@ -87,7 +87,7 @@ def test_four_threads_into_an_empty_cache_compile_once(counting_cc, tmp_path):
 _PROCESS = """
 import sys, time
 from pathlib import Path
-from maglev_sym.build import build_library
+from maglev_sym.runtime.build import build_library
 go = Path(sys.argv[1])
 (go.parent / ("ready" + sys.argv[2])).touch()
 while not go.exists():

@@ -21,8 +21,8 @@ import numpy as np
 import pytest
 
 from maglev_sym import PlantParams
-from maglev_sym.build import STRICT_FLAGS, find_compiler
 from maglev_sym.controllers import controllers
+from maglev_sym.runtime.build import STRICT_FLAGS, find_compiler
 
 REPO = Path(__file__).resolve().parents[1]
 GEN = REPO / "generated"

@@ -25,8 +25,8 @@ from independent import bezier_reference, plant_rhs, sine_reference
 from scipy.integrate import solve_ivp
 
 from maglev_sym.controllers import get_controller
-from maglev_sym.parameters import PAPER_PLANT, BezierReference, NestedGains, SineReference
-from maglev_sym.simulation import simulate
+from maglev_sym.runtime.parameters import PAPER_PLANT, BezierReference, NestedGains, SineReference
+from maglev_sym.runtime.simulation import simulate
 
 X0 = (0.4, 0.5, 5.4655)
 CSV_RTOL = 1e-11  # the CSV is written with %.12g

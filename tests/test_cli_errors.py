@@ -21,9 +21,10 @@ import time
 import numpy as np
 import pytest
 
-from maglev_sym import cli, plots
-from maglev_sym.parameters import PAPER_PLANT, NestedGains, SineReference
-from maglev_sym.simulation import simulate
+from maglev_sym import cli
+from maglev_sym.reports import plots
+from maglev_sym.runtime.parameters import PAPER_PLANT, NestedGains, SineReference
+from maglev_sym.runtime.simulation import simulate
 
 X0 = ["0.4", "0", "5.4655"]
 BASE = ["simulate", "--reference", "sine", "--x0", *X0, "--t-final", "0.5"]
@@ -71,7 +72,7 @@ def test_bad_arguments_exit_2_with_one_line(capsys, args, message):
 def test_unwritable_output_is_refused_before_the_run(capsys, tmp_path, monkeypatch, where):
     """A bad --csv/--plot was a traceback after the whole run; kills moving the path checks
     after simulate() (simulate is replaced by a function that fails the test)."""
-    import maglev_sym.simulation as simulation
+    import maglev_sym.runtime.simulation as simulation
 
     monkeypatch.setattr(simulation, "simulate",
                         lambda **kw: pytest.fail("simulated before checking the outputs"))
@@ -217,7 +218,7 @@ def test_ctrl_c_stops_a_long_run_within_half_a_second(tmp_path):
     csv = tmp_path / "never.csv"
     # everything main() imports is imported before 'ready' (on a loaded machine the imports
     # alone can take a second), so that the signal lands in the run
-    code = ("import sys; from maglev_sym import cli, simulation, plots; from maglev_sym.bindings "
+    code = ("import sys; from maglev_sym import cli, simulation, plots; from maglev_sym.runtime.bindings "
             "import load_library; load_library(); cli.build_parser(); print('ready', flush=True); "
             f"sys.argv = ['maglev-sym', 'simulate', '--reference', 'sine', '--x0', '0.4', "
             f"'0', '5.4655', '--t-final', '10000', '--csv', {str(csv)!r}]; sys.exit(cli.main())")

@@ -7,7 +7,7 @@ import subprocess
 
 import pytest
 
-from maglev_sym.build import default_generated_dir
+from maglev_sym.runtime.build import default_generated_dir
 
 
 @pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake not installed")

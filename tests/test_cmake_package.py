@@ -7,8 +7,8 @@ include path of its own), calls the controllers with the ``MAGLEV_DEFAULT_*`` /
 ``BALL_DEFAULT_*`` initializers and prints the results, the initializers and the
 version macros; the same program built with ``pkg-config --cflags --libs`` prints the
 same.  The results are compared with the Python API (the ctypes build of
-:mod:`maglev_sym.bindings`, inputs from :mod:`maglev_sym.parameters`, and the SymPy
-twin), the initializers with the paper's printed values (:data:`maglev_sym.paper.SECTION4`),
+:mod:`maglev_sym.runtime.bindings`, inputs from :mod:`maglev_sym.runtime.parameters`, and the SymPy
+twin), the initializers with the paper's printed values (:data:`maglev_sym.paper.printed.SECTION4`),
 the versions with ``maglev_sym.__version__``.
 
 Cortex-M4F: generated/ is cross-built with ``generated/toolchain-cortex-m4f.cmake`` and
@@ -42,9 +42,9 @@ import pytest
 from tolerances import PARITY_RTOL, rounding_scale
 
 import maglev_sym
-from maglev_sym.build import default_generated_dir, find_compiler
 from maglev_sym.codegen.cmake import version_parts
 from maglev_sym.embedded.toolchain import EMBEDDED_DIR, have, newlib_installed
+from maglev_sym.runtime.build import default_generated_dir, find_compiler
 
 GEN = default_generated_dir()
 TOOLCHAIN = GEN / "toolchain-cortex-m4f.cmake"
@@ -218,9 +218,9 @@ def host_prefix(tmp_path_factory):
 @pytest.fixture(scope="module")
 def python_api(specs):
     """What the Python API says at the points: the ctypes build and the SymPy twin."""
-    from maglev_sym.bindings import load_library
-    from maglev_sym.parameters import PAPER_NESTED, PAPER_PLANT
     from maglev_sym.plants import get_plant
+    from maglev_sym.runtime.bindings import load_library
+    from maglev_sym.runtime.parameters import PAPER_NESTED, PAPER_PLANT
 
     lib = load_library()
     beam = []
@@ -246,7 +246,7 @@ def python_api(specs):
 
 def _check_host_output(out: dict, api: dict):
     """Everything the consumer printed against the Python side (see the module docstring)."""
-    from maglev_sym.paper import SECTION4
+    from maglev_sym.paper.printed.printed import SECTION4
 
     major, minor, patch = (int(v) for v in VERSION.split(".")[:3])
     man = {p: _manifest_hash(n) for p, n in (("maglev", "manifest.json"),
@@ -266,7 +266,7 @@ def _check_host_output(out: dict, api: dict):
     assert [r[0] for r in rows] == ["maglev"] * len(BEAM_POINTS) + ["ball"] * len(BALL_POINTS)
     for r, (st, u, s, m), uf in zip(rows, api["beam"], api["beam_f32"]):
         assert int(r[1]) == st == 0
-        assert float(r[2]) == u  # the same C, built by CMake and by maglev_sym.build
+        assert float(r[2]) == u  # the same C, built by CMake and by maglev_sym.runtime.build
         assert abs(float(r[2]) - s) <= PARITY_RTOL * max(abs(s), m)  # the derivation
         assert int(r[3]) == 0 and float(np.float32(r[4])) == uf  # the float library
     for r, (st, u) in zip(rows[len(BEAM_POINTS):], api["ball"]):
@@ -472,9 +472,9 @@ def _build_firmware(tmp_path: Path, prefix: Path, check=True, toolchain: Path = 
 def _float_expected():
     """u of the float API on the host (ctypes) and the double model with its running error
     scale m, at the float-rounded points (maglev_sym.embedded.precision)."""
-    from maglev_sym.bindings import load_library
     from maglev_sym.embedded.precision import kernels, running_error
-    from maglev_sym.parameters import PAPER_NESTED, PAPER_PLANT
+    from maglev_sym.runtime.bindings import load_library
+    from maglev_sym.runtime.parameters import PAPER_NESTED, PAPER_PLANT
 
     inputs = [np.array([x for x, _ in BEAM_POINTS]), np.array([r for _, r in BEAM_POINTS]),
               np.tile(PAPER_PLANT.as_array(), (len(BEAM_POINTS), 1)),
@@ -523,8 +523,9 @@ def test_soft_float_cortex_m3_firmware_through_find_package(m3_prefix, tmp_path)
 
 def _check_firmware(elf: Path, machine: str) -> float:
     """Run the firmware on QEMU; check what it prints (module docstring); return seconds."""
+    from maglev_sym.paper.printed.printed import SECTION4
+
     from maglev_sym.embedded.pil import run_qemu
-    from maglev_sym.paper import SECTION4
 
     syms = _run(["arm-none-eabi-nm", elf]).stdout
     assert re.search(r"\bT sinf\b", syms) and re.search(r"\bT maglevf_nested\b", syms)

@@ -42,14 +42,14 @@ from sampling import (
 from tolerances import P_MIN, PARITY_RTOL, SIN_MIN, assert_close, relative_error, rounding_scale
 
 from maglev_sym import controllers
-from maglev_sym.bindings import MaglevStatusError
-from maglev_sym.build import STRICT_FLAGS, compile_check
 from maglev_sym.codegen import render_all, write_files
+from maglev_sym.codegen.api import build_casadi_function
+from maglev_sym.codegen.functions import FunctionSpec, function_specs
 from maglev_sym.codegen.limits import limits_vector
-from maglev_sym.codegen.render import build_casadi_function
-from maglev_sym.codegen.spec import FunctionSpec, function_specs
 from maglev_sym.codegen.sympy_to_casadi import UndeclaredSymbolError, to_casadi
 from maglev_sym.plants import get_plant
+from maglev_sym.runtime.bindings import MaglevStatusError
+from maglev_sym.runtime.build import STRICT_FLAGS, compile_check
 
 REPO = Path(__file__).resolve().parents[1]
 GENERATED = REPO / "generated"
@@ -640,7 +640,7 @@ def test_invalid_parameter_returns_2_and_writes_nothing(lib, name):
 @pytest.mark.parametrize("kind", ["plant", "nested", "sliding", "bezier"])
 def test_c_parameter_rule_agrees_with_python_dataclasses(lib, rng, kind):
     """C status 2 exactly where the Python dataclass raises, near every boundary."""
-    from maglev_sym import parameters as P
+    from maglev_sym.runtime import parameters as P
 
     n = 3000
     if kind == "plant":
@@ -967,7 +967,7 @@ def test_generator_refuses_an_undeclared_symbol():
 
 def test_generator_refuses_a_spec_using_an_undeclared_input():
     """A function whose output uses u without declaring the input 'u' is refused."""
-    from maglev_sym.model import vector_field
+    from maglev_sym.paper.printed.model import vector_field
 
     bad = FunctionSpec("bad", "x3' without u declared", ["x", "plant"],
                        [("x3dot", vector_field()[2])])

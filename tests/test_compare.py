@@ -1,4 +1,4 @@
-"""The controller comparison (maglev_sym/compare.py, reports/compare.py).
+"""The controller comparison (maglev_sym/analysis/compare.py, reports/compare.py).
 
 * The rows come from the registry (a controller added to the registry appears; kills a
   hand-typed list) plus the scaled nested and super-twisting rows at the given omega.
@@ -20,7 +20,7 @@ import math
 import numpy as np
 import pytest
 
-from maglev_sym import compare as C
+from maglev_sym.analysis import compare as C
 
 
 def test_rows_follow_the_registry(monkeypatch):
@@ -119,7 +119,7 @@ def test_roa_map_has_the_grid_orientation():
 @pytest.mark.parametrize("omega", [1.0, 5.5])
 def test_rest_error_first_order_is_the_F3_bias(omega):
     from maglev_sym.analysis.steady_state import first_order
-    from maglev_sym.parameters import PlantParams
+    from maglev_sym.runtime.parameters import PlantParams
 
     p = PlantParams()
     alpha2 = p.m * p.g * p.r / p.J  # the angular term of (1): m g r / J
@@ -147,7 +147,8 @@ def test_bad_arguments_are_refused():
 
 
 def test_demo_runs_the_comparison_unless_told_not_to(monkeypatch):
-    from maglev_sym import cli, experiments
+    from maglev_sym import cli
+    from maglev_sym.paper.printed import experiments
 
     seen = []
     monkeypatch.setattr(experiments, "run_demo",

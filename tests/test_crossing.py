@@ -1,4 +1,4 @@
-"""The regular form of the closed loop at the zero gap (maglev_sym/crossing.py).
+"""The regular form of the closed loop at the zero gap (maglev_sym/symbolic/regular_form.py).
 
 Proved with SymPy on both plants: the closed loop in (x1, x2, k), k = x3 / G, equals
 the original (x1, x2, x3) loop off the singular set (k' computed here independently,
@@ -16,8 +16,8 @@ from __future__ import annotations
 import pytest
 import sympy as sp
 
-from maglev_sym.crossing import regularised_closed_loop
 from maglev_sym.plants import get_plant
+from maglev_sym.symbolic.regular_form import regularised_closed_loop
 
 PLANTS = ["beam_balance", "levitated_ball"]
 

@@ -16,11 +16,11 @@ import pytest
 import sympy as sp
 
 from maglev_sym import PlantParams
+from maglev_sym.codegen.functions import function_specs
 from maglev_sym.codegen.sim_kernels import stage_models
 from maglev_sym.codegen.sim_kform import divides_by, regular_stage
-from maglev_sym.codegen.spec import function_specs
 from maglev_sym.plants import get_plant
-from maglev_sym.simulation import simulate
+from maglev_sym.runtime.simulation import simulate
 
 DTS = (1e-3, 5e-4, 2.5e-4, 1.25e-4)
 X_EQ = (-0.1, 0.0, 1.456312484226353)  # the equilibrium at x1 = -0.1 (docs/ERRATA.md)
@@ -176,7 +176,7 @@ def test_select_model_picks_the_variant_and_refuses_short_vectors():
     of the wrong length is a ValueError, not a silent zip.  Mutant killed: exact_l chosen
     with L mismatched, or for a controller without that stage."""
     from maglev_sym.codegen.sim_kform import select_model
-    from maglev_sym.parameters import PAPER_PLANT as P
+    from maglev_sym.runtime.parameters import PAPER_PLANT as P
 
     plant = [float(v) for v in P.as_array()]
     names = [s.name for s in BEAM.params.symbols]

@@ -94,7 +94,7 @@ def test_no_plant_number_or_gain_rule_typed_in_embedded():
     """The plant numbers are declared once (plants/beam_balance.py); the gain rule once
     (controllers/nested.py): neither is typed in maglev_sym/embedded."""
     from maglev_sym.embedded.toolchain import EMBEDDED_DIR
-    from maglev_sym.parameters import PlantParams
+    from maglev_sym.runtime.parameters import PlantParams
 
     typed = ["9.9081", "0.2703", "1.999999999998", "1 - 1e-12", "1e-12)", "2.0 * beta",
              "2 * beta"]
@@ -112,8 +112,8 @@ def test_no_plant_number_or_gain_rule_typed_in_embedded():
 def test_invalid_vectors_are_rejected_by_both_variants():
     """harness_cases' invalid vectors violate a declared constraint each, and both
     libraries reject them (MAGLEV_ERR_PARAM); the wrapper-check cases give their status."""
-    from maglev_sym.bindings import load_library
     from maglev_sym.embedded import cases, points
+    from maglev_sym.runtime.bindings import load_library
     from maglev_sym.spec.status import Status
 
     inv = cases.invalid_vectors()
@@ -122,7 +122,7 @@ def test_invalid_vectors_are_rejected_by_both_variants():
     from maglev_sym.references import TICK
 
     assert kinds == {k for k, v in api.vector_kinds().items() if v["validated"]} | {"tick"}
-    from maglev_sym.codegen.spec import arg_kinds
+    from maglev_sym.codegen.functions import arg_kinds
 
     ak = arg_kinds(api.plant())
     for i in inv:

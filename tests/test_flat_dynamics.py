@@ -1,4 +1,4 @@
-"""The flat dynamics (4) of ``maglev_sym.flatness`` against the plant (1) by hand (issue 15).
+"""The flat dynamics (4) of ``maglev_sym.paper.flatness`` against the plant (1) by hand (issue 15).
 
 ``flat_dynamics`` is public API (F' = (F2, F3, h(F) + p(F) u)) but nothing used or
 tested it: ``make mutation`` found that ``p u -> p / u`` in it survived.  Here it is
@@ -16,9 +16,9 @@ import pytest
 import sympy as sp
 from independent import angular_acceleration, jerk
 
-from maglev_sym import flatness
-from maglev_sym.parameters import PAPER_PLANT
+from maglev_sym.paper.printed import flatness
 from maglev_sym.plants import default_plant
+from maglev_sym.runtime.parameters import PAPER_PLANT
 
 
 @pytest.mark.parametrize("branch", [1, -1])

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 import maglev_sym as ms
-from maglev_sym import arguments, simulation
-from maglev_sym.parameters import PAPER_PLANT, NestedGains, SineReference
+from maglev_sym.runtime import arguments, simulation
+from maglev_sym.runtime.parameters import PAPER_PLANT, NestedGains, SineReference
 
 X0 = (0.4, 0.0, 5.4655)
 BASE = dict(controller="nested", reference="sine", x0=X0, t_final=0.5, dt=1e-3)

@@ -19,9 +19,6 @@ import pytest
 import sympy as sp
 from sampling import flat_F, nested_gains, plants, signed, sliding_gains
 
-from maglev_sym import interop
-from maglev_sym.bindings import MaglevStatusError
-from maglev_sym.build import STRICT_FLAGS, default_generated_dir, find_compiler
 from maglev_sym.codegen.casadi_abi import (
     CASADI_INT,
     CASADI_REAL,
@@ -29,15 +26,18 @@ from maglev_sym.codegen.casadi_abi import (
     casadi_name,
     render_casadi_abi,
 )
-from maglev_sym.parameters import PlantParams
-from maglev_sym.simulation import simulate
+from maglev_sym.runtime import interop
+from maglev_sym.runtime.bindings import MaglevStatusError
+from maglev_sym.runtime.build import STRICT_FLAGS, default_generated_dir, find_compiler
+from maglev_sym.runtime.parameters import PlantParams
+from maglev_sym.runtime.simulation import simulate
 
 ca = pytest.importorskip("casadi")
 
 
 def _equilibrium_current(angle: float, params: PlantParams) -> float:
     """The derivation's equilibrium current at ``angle``, evaluated numerically."""
-    from maglev_sym.flatness import equilibrium
+    from maglev_sym.paper.printed.flatness import equilibrium
 
     i_eq = equilibrium(angle)[0]
     values = {s: getattr(params, s.name) for s in i_eq.free_symbols}

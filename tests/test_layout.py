@@ -20,7 +20,7 @@ import pytest
 PKG = Path(__file__).resolve().parent.parent / "maglev_sym"
 MAX_LINES = 520
 
-#: modules that still import ctypes besides maglev_sym/bindings.py (the embedded harnesses,
+#: modules that still import ctypes besides maglev_sym/runtime/bindings.py (the embedded harnesses,
 #: being rewritten; reported to the lead)
 CTYPES_EXCEPTIONS: set[str] = set()
 #: modules still longer than MAX_LINES (not owned by this change; reported to the lead)
@@ -183,9 +183,9 @@ def _imports_ctypes(name: str) -> bool:
 
 def test_ctypes_only_in_the_bindings():
     users = {n for n in MODULES if _imports_ctypes(n)}
-    assert "maglev_sym.bindings" in users  # the checker sees it where it is
+    assert "maglev_sym.runtime.bindings" in users  # the checker sees it where it is
     # bindings_limits: the *_limited and *_ticks entry points (uint32_t ticks), same rules
-    assert users - {"maglev_sym.bindings", "maglev_sym.bindings_limits"} - CTYPES_EXCEPTIONS \
+    assert users - {"maglev_sym.runtime.bindings", "maglev_sym.runtime.bindings_limits"} - CTYPES_EXCEPTIONS \
         == set()
     assert CTYPES_EXCEPTIONS - users == set(), "fixed: remove from CTYPES_EXCEPTIONS"
 
@@ -207,7 +207,7 @@ def test_every_registered_controller_is_in_simulate_help():
 
 
 def test_importing_plots_forces_no_backend():
-    code = ("import sys, matplotlib, maglev_sym.plots, maglev_sym.reports.sweep_figures; "
+    code = ("import sys, matplotlib, maglev_sym.reports.plots, maglev_sym.reports.sweep_figures; "
             "print(matplotlib.get_backend(), 'matplotlib.pyplot' in sys.modules)")
     env = dict(os.environ, MPLBACKEND="svg")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
@@ -218,7 +218,7 @@ def test_importing_plots_forces_no_backend():
 
 @pytest.fixture(scope="module")
 def short_run():
-    from maglev_sym.simulation import simulate
+    from maglev_sym.runtime.simulation import simulate
 
     return simulate("nested", "sine", (0.4, 0.0, 5.4655), t_final=0.2)
 
@@ -226,7 +226,7 @@ def short_run():
 def test_plot_functions_return_the_figure_and_draw_into_given_axes(short_run, tmp_path):
     from matplotlib.figure import Figure
 
-    from maglev_sym import plots
+    from maglev_sym.reports import plots
 
     runs = [("nested", short_run, {"color": "C0"})]
     fig = Figure()

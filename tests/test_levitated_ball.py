@@ -17,11 +17,11 @@ import pytest
 import sympy as sp
 from tolerances import PARITY_RTOL, assert_close, relative_error, rounding_scale
 
-from maglev_sym.bindings import load_library
-from maglev_sym.codegen.spec import function_specs
+from maglev_sym.codegen.functions import function_specs
 from maglev_sym.plants import get_plant
 from maglev_sym.references import REFERENCES
-from maglev_sym.simulation import simulate
+from maglev_sym.runtime.bindings import load_library
+from maglev_sym.runtime.simulation import simulate
 
 BALL = get_plant("levitated_ball")
 REPO = Path(__file__).resolve().parents[1]

@@ -16,13 +16,13 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from maglev_sym.bindings import MaglevStatusError, load_library
-from maglev_sym.bindings_limits import call_limited, call_ticks, limits_class, limits_values
+from maglev_sym.codegen.functions import state_key
 from maglev_sym.codegen.limits import limits_vector
-from maglev_sym.codegen.spec import state_key
 from maglev_sym.controllers import controllers
-from maglev_sym.parameters import PAPER_PLANT
 from maglev_sym.plants import get_plant
+from maglev_sym.runtime.bindings import MaglevStatusError, load_library
+from maglev_sym.runtime.bindings_limits import call_limited, call_ticks, limits_class, limits_values
+from maglev_sym.runtime.parameters import PAPER_PLANT
 
 CONTROLLERS = list(controllers())
 STATEFUL = {n for n, c in controllers().items() if c.states}

@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 from independent import bezier_reference
 
-from maglev_sym.parameters import BezierReference
-from maglev_sym.simulation import simulate
+from maglev_sym.runtime.parameters import BezierReference
+from maglev_sym.runtime.simulation import simulate
 
 X0 = (0.4, 0.5, 5.4655)  # off the sliding surface: the unlimited input reaches ~ 37 V
 

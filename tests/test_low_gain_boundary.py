@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from maglev_sym.parameters import PAPER_PLANT, NestedGains, SlidingGains
+from maglev_sym.runtime.parameters import PAPER_PLANT, NestedGains, SlidingGains
 
 P_MIN = 1e-6  # MAGLEV_P_MIN, the declared threshold (maglev_sym/plants/beam_balance.py)
 FUNCTIONS = {"nested": NestedGains(), "nested_lyapunov": NestedGains(),

@@ -18,8 +18,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from maglev_sym.parameters import PAPER_PLANT
-from maglev_sym.simulation import simulate
+from maglev_sym.runtime.parameters import PAPER_PLANT
+from maglev_sym.runtime.simulation import simulate
 
 P = PAPER_PLANT
 MODEL = P.replace(Ce=1.05 * P.Ce, J=P.J / 1.05, R=1.05 * P.R, L=P.L / 1.05, m=1.05 * P.m)

@@ -26,8 +26,8 @@ import pytest
 from independent import angular_acceleration, plant_rhs, sine_reference
 from scipy.integrate import solve_ivp
 
-from maglev_sym.parameters import PAPER_PLANT, NestedGains, SineReference, SlidingGains
-from maglev_sym.simulation import simulate
+from maglev_sym.runtime.parameters import PAPER_PLANT, NestedGains, SineReference, SlidingGains
+from maglev_sym.runtime.simulation import simulate
 
 P = PAPER_PLANT
 #: controller models that differ from the plant; chosen so that the runs complete

@@ -12,8 +12,8 @@ import subprocess
 
 import pytest
 
-from maglev_sym.build import default_generated_dir, find_compiler
-from maglev_sym.simulation import simulate
+from maglev_sym.runtime.build import default_generated_dir, find_compiler
+from maglev_sym.runtime.simulation import simulate
 
 
 @pytest.mark.parametrize("controller", ["nested", "sliding"])
@@ -89,7 +89,7 @@ def test_the_simulator_sees_only_positive_normal_parameters(where, bad):
     reads the same numbers from either vector.  Zero, signed zero, NaN, inf, negative and
     subnormal values (the only ones where 'compares equal' and 'is the same' differ, or
     where NaN compares equal to anything) are refused before the C runs."""
-    from maglev_sym.parameters import PAPER_PLANT
+    from maglev_sym.runtime.parameters import PAPER_PLANT
 
     with pytest.raises(ValueError, match="PlantParams.m"):
         simulate("sliding_bl", "bezier", (-0.1, 0.0, 1.4563), t_final=0.01, dt=1e-3,

@@ -21,9 +21,9 @@ import pytest
 from sampling import PAPER_PLANT, flat_F, plants, states
 
 import maglev_sym as ms
-from maglev_sym.bindings import load_library
 from maglev_sym.controllers import get_controller
-from maglev_sym.parameters import PlantParams
+from maglev_sym.runtime.bindings import load_library
+from maglev_sym.runtime.parameters import PlantParams
 
 T4 = np.array([[1.0, 3, 3, 1], [0, 1, 2, 1], [0, 0, 1, 1], [0, 0, 0, 1]])
 X0 = (0.4, 0.0, 5.4655)  # the sine's start at the equilibrium current (compare.py)

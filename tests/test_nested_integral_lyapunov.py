@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 from sampling import PAPER_PLANT, flat_F, plants, states
 
-from maglev_sym.bindings import load_library
+from maglev_sym.runtime.bindings import load_library
 
 NAME = "nested_integral_lyapunov"
 T4 = np.array([[1.0, 3, 3, 1], [0, 1, 2, 1], [0, 0, 1, 1], [0, 0, 0, 1]])

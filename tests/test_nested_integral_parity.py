@@ -53,7 +53,7 @@ def _inputs_controller(rng):
 
 def _umax(rng, xa, ref, plant, g):
     """Half no limit, half a limit within a factor 2 of the unlimited |u| (clipped or not)."""
-    from maglev_sym.bindings import load_library
+    from maglev_sym.runtime.bindings import load_library
 
     u, _ = load_library().batch("nested_integral", xa, ref, plant, g,
                                 np.full((len(xa), 1), np.inf))

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from maglev_sym.operating_point import equilibrium, equilibrium_current
-from maglev_sym.parameters import PlantParams
 from maglev_sym.plants import get_plant, plants
+from maglev_sym.runtime.parameters import PlantParams
+from maglev_sym.symbolic.equilibrium import equilibrium, equilibrium_current
 
 
 @pytest.mark.parametrize("angle", [-1.2, -0.1, 0.05, 0.4, 1.5])

@@ -1,4 +1,4 @@
-"""The checker of the printed equations (maglev_sym.paper_check).
+"""The checker of the printed equations (maglev_sym.paper.check).
 
 * it is able to fail: a deliberately wrong printed equation (p with a factor 3, a
   claim on a too large region) is flagged, the correct one passes;
@@ -16,9 +16,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sympy as sp
+from maglev_sym.paper.printed.model import L
 
-from maglev_sym import flatness, paper, paper_check
-from maglev_sym.model import L
+from maglev_sym.paper.printed import check as paper_check
+from maglev_sym.paper.printed import flatness
+from maglev_sym.paper.printed import printed as paper
 
 REPO = Path(__file__).resolve().parents[1]
 REPORT = REPO / "docs" / "paper-check.md"

@@ -1,4 +1,4 @@
-"""Validation of the parameter and gain dataclasses (maglev_sym.parameters).
+"""Validation of the parameter and gain dataclasses (maglev_sym.runtime.parameters).
 
 Every invalid field must raise ValueError whose message names the field; the
 paper's values (Section 4) must construct and keep their documented order.
@@ -11,10 +11,10 @@ import re
 
 import numpy as np
 import pytest
+from maglev_sym.paper.printed.printed import SECTION4
 from sampling import PAPER_PLANT as PAPER_PLANT_ARRAY
 
-from maglev_sym.paper import SECTION4
-from maglev_sym.parameters import (
+from maglev_sym.runtime.parameters import (
     PAPER_NESTED,
     PAPER_PLANT,
     PAPER_SLIDING,

@@ -14,8 +14,8 @@ import pytest
 import sympy as sp
 
 import maglev_sym.codegen as cg
-from maglev_sym.codegen import render as render_mod
-from maglev_sym.codegen.spec import U_MAX, clip
+from maglev_sym.codegen import api as render_mod
+from maglev_sym.codegen.functions import U_MAX, clip
 from maglev_sym.codegen.sympy_fast import MemoReprPrinter, rename
 from maglev_sym.controllers.base import sat
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from maglev_sym.simulation import simulate
+from maglev_sym.runtime.simulation import simulate
 
 FIELDS = ("t", "x", "u", "x1_ref", "energy")
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from maglev_sym.build import STRICT_FLAGS, find_compiler
+from maglev_sym.runtime.build import STRICT_FLAGS, find_compiler
 
 REPO = Path(__file__).resolve().parents[1]
 BENCH = REPO / "benchmarks"

@@ -5,9 +5,8 @@ from __future__ import annotations
 import math
 
 import pytest
-
-from maglev_sym.paper import SECTION4
-from maglev_sym.readings import READINGS, Reading, assess, markdown
+from maglev_sym.paper.printed.printed import SECTION4
+from maglev_sym.paper.printed.readings import READINGS, Reading, assess, markdown
 
 BY_KEY = {r.key: r for r in READINGS}
 

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from maglev_sym.bindings import load_library
-from maglev_sym.build import STRICT_FLAGS, default_generated_dir, find_compiler
-from maglev_sym.parameters import PAPER_NESTED, PAPER_PLANT, SineReference
+from maglev_sym.runtime.bindings import load_library
+from maglev_sym.runtime.build import STRICT_FLAGS, default_generated_dir, find_compiler
+from maglev_sym.runtime.parameters import PAPER_NESTED, PAPER_PLANT, SineReference
 
 ROOT = Path(__file__).resolve().parents[1]
 

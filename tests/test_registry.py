@@ -23,10 +23,10 @@ import pytest
 import sympy as sp
 
 from maglev_sym.controllers import controller_id, controllers
-from maglev_sym.parameters import PlantParams
 from maglev_sym.plants import default_plant
 from maglev_sym.references import REFERENCES, reference_id
-from maglev_sym.simulation import STOP_REASONS
+from maglev_sym.runtime.parameters import PlantParams
+from maglev_sym.runtime.simulation import STOP_REASONS
 from maglev_sym.spec.status import STATUS_TABLE, Status
 
 REPO = Path(__file__).resolve().parents[1]

@@ -6,15 +6,15 @@ import math
 
 import numpy as np
 import pytest
+from maglev_sym.paper.printed.experiments import equilibrium_current
 from scipy.integrate import solve_ivp
 
-from maglev_sym import paper
-from maglev_sym.bindings import load_library
 from maglev_sym.controllers import controllers
-from maglev_sym.experiments import equilibrium_current
-from maglev_sym.parameters import PAPER_PLANT, NestedGains, SineReference
-from maglev_sym.pysim import lambdified
-from maglev_sym.simulation import simulate
+from maglev_sym.paper.printed import printed as paper
+from maglev_sym.runtime.bindings import load_library
+from maglev_sym.runtime.parameters import PAPER_PLANT, NestedGains, SineReference
+from maglev_sym.runtime.simulation import simulate
+from maglev_sym.runtime.twin import lambdified
 
 SIL_TOL = 1e-9  # max abs difference C vs Python trajectory over 10 s (issue contract)
 X0_SINE_EQ = (0.4, 0.0, equilibrium_current(0.4))

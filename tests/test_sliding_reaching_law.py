@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 from independent import angular_acceleration, jerk, sine_reference
 
-from maglev_sym.parameters import PAPER_PLANT, SineReference, SlidingGains
-from maglev_sym.simulation import simulate
+from maglev_sym.runtime.parameters import PAPER_PLANT, SineReference, SlidingGains
+from maglev_sym.runtime.simulation import simulate
 
 DT = 1e-4
 #: starts off the surface (x2(0) = 0.5 rad/s: sigma(0) ~ 10), so the reaching phase lasts

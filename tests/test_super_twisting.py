@@ -22,10 +22,10 @@ import pytest
 from sampling import PAPER_PLANT, alpha2, flat_F, plants, states
 
 import maglev_sym as ms
-from maglev_sym.bindings import load_library
 from maglev_sym.controllers import get_controller
 from maglev_sym.controllers.super_twisting import admissible_lipschitz, gains_for_bandwidth, lipschitz_bound
-from maglev_sym.parameters import PlantParams
+from maglev_sym.runtime.bindings import load_library
+from maglev_sym.runtime.parameters import PlantParams
 
 X0 = (0.4, 0.0, 5.4655)  # the sine's start at the equilibrium current (compare.py)
 OK, SINGULAR, LOW_GAIN = 0, 3, 4

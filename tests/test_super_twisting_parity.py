@@ -37,7 +37,7 @@ def point(rng, n=N_POINTS):
 
 def _umax(xa, ref, plant, g, rng):
     """Half no limit, half a limit within a factor 2 of the unlimited |u| (clipped or not)."""
-    from maglev_sym.bindings import load_library
+    from maglev_sym.runtime.bindings import load_library
 
     u, _ = load_library().batch("super_twisting", xa, ref, plant, g,
                                 np.full((len(xa), 1), np.inf))

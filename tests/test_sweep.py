@@ -9,14 +9,14 @@ import sys
 
 import numpy as np
 import pytest
+from maglev_sym.paper.printed.experiments import equilibrium_current
 
-import maglev_sym.sweep as sweep_mod
+import maglev_sym.sweeps as sweep_mod
 import maglev_sym.sweeps.blocks as sweep_blocks
-from maglev_sym.bindings import load_library
-from maglev_sym.experiments import equilibrium_current
-from maglev_sym.parameters import PAPER_PLANT, PlantParams
-from maglev_sym.simulation import simulate
-from maglev_sym.sweep import (
+from maglev_sym.runtime.bindings import load_library
+from maglev_sym.runtime.parameters import PAPER_PLANT, PlantParams
+from maglev_sym.runtime.simulation import simulate
+from maglev_sym.sweeps import (
     NOT_RUN,
     Sweep,
     expand,

@@ -22,11 +22,11 @@ import tracemalloc
 import numpy as np
 import pytest
 
-import maglev_sym.sweep as sweep_mod
+import maglev_sym.sweeps as sweep_mod
 import maglev_sym.sweeps.blocks as sweep_blocks
 import maglev_sym.sweeps.sizing as sizing
 from maglev_sym.cli import main as cli_main
-from maglev_sym.sweep import (
+from maglev_sym.sweeps import (
     MAX_RUNS,
     NOT_RUN,
     Sweep,

@@ -35,8 +35,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from maglev_sym.build import STRICT_FLAGS, find_compiler
 from maglev_sym.references import REFERENCES, check_time_reduction, t
+from maglev_sym.runtime.build import STRICT_FLAGS, find_compiler
 
 REPO = Path(__file__).resolve().parents[1]
 GEN = REPO / "generated"

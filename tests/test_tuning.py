@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from maglev_sym.simulation import SimulationResult, simulate
-from maglev_sym.tuning import clear_of_singular_set, completes, recommend_omega, tracks
+from maglev_sym.analysis.tuning import clear_of_singular_set, completes, recommend_omega, tracks
+from maglev_sym.runtime.simulation import SimulationResult, simulate
 
 PAPER_X0 = (-0.1, 0.0, 0.5)
 

@@ -93,7 +93,7 @@ def test_runs_inside_never_clip_and_far_outside_do():
 
 
 def test_region_map_at_the_equilibrium():
-    from maglev_sym.operating_point import equilibrium_current
+    from maglev_sym.symbolic.equilibrium import equilibrium_current
 
     r = V.reference_at(np.array([0.0]))[0]
     sl, sh = V.region_map(np.array([0.4]), np.array([equilibrium_current(0.4)]), 1.0)

@@ -33,7 +33,7 @@ CLI_ARGS = ["simulate", "--controller", "nested", "--reference", "sine", "--t-fi
 SNIPPET = """
 import hashlib, json
 import maglev_sym as ms
-from maglev_sym.bindings import load_library
+from maglev_sym.runtime.bindings import load_library
 res = ms.simulate(controller="nested", reference="sine", x0=(0.4, 0.0, 5.4655),
                   t_final=16.0, dt=1e-3, backend="c")
 print(json.dumps({"status": res.status, "t_stop": res.t_stop, "rows": len(res.t),

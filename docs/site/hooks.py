@@ -75,25 +75,25 @@ DOCS = {
 }
 
 #: the public modules of the API reference: (module, title); a missing one is skipped.
-#: "a|b": the first of the alternatives that exists (maglev_sym.sweep became a shim of
+#: "a|b": the first of the alternatives that exists (maglev_sym.sweeps became a shim of
 #: the package maglev_sym.sweeps)
 API_MODULES = [
     ("maglev_sym", "maglev_sym: simulate and the parameter types"),
-    ("maglev_sym.simulation", "simulation"),
+    ("maglev_sym.runtime.simulation", "simulation"),
     ("maglev_sym.spec.vectors", "spec.vectors: parameter vectors"),
     ("maglev_sym.spec.status", "spec.status: status codes"),
     ("maglev_sym.plants", "plants"),
     ("maglev_sym.controllers", "controllers"),
     ("maglev_sym.references", "references"),
     ("maglev_sym.symbolic.flatness", "symbolic.flatness: the derivation"),
-    ("maglev_sym.flatness", "flatness: the beam balance under the paper's names"),
-    ("maglev_sym.operating_point", "operating_point"),
-    ("maglev_sym.readings", "readings: the readings of Section 4"),
+    ("maglev_sym.paper.flatness", "flatness: the beam balance under the paper's names"),
+    ("maglev_sym.symbolic.equilibrium", "operating_point"),
+    ("maglev_sym.paper.readings", "readings: the readings of Section 4"),
     ("maglev_sym.codegen", "codegen"),
-    ("maglev_sym.build", "build"),
-    ("maglev_sym.bindings", "bindings"),
-    ("maglev_sym.sweeps|maglev_sym.sweep", "sweeps (maglev_sym.sweep is the same API)"),
-    ("maglev_sym.interop", "interop"),
+    ("maglev_sym.runtime.build", "build"),
+    ("maglev_sym.runtime.bindings", "bindings"),
+    ("maglev_sym.sweeps|maglev_sym.sweeps", "sweeps (maglev_sym.sweeps is the same API)"),
+    ("maglev_sym.runtime.interop", "interop"),
 ]
 
 #: the navigation; a Doc entry whose source is missing is left out

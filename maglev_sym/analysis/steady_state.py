@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from ..parameters import PlantParams
+from ..runtime.parameters import PlantParams
 
 __all__ = ["rest_error", "bias_term", "first_order", "stateless"]
 
@@ -54,9 +54,9 @@ def rest_error(controller: str, errors: dict, y: float = 0.4, omega: float | Non
     """
     import scipy.optimize
 
-    from ..bindings import load_library
     from ..controllers import get_controller
-    from ..operating_point import equilibrium_current
+    from ..runtime.bindings import load_library
+    from ..symbolic.equilibrium import equilibrium_current
 
     name = get_controller(controller).name
     lib = load_library()
@@ -89,9 +89,9 @@ def rest_error(controller: str, errors: dict, y: float = 0.4, omega: float | Non
 def stateless(controller: str) -> bool:
     """Whether the generated law is u(x, ref, plant, gains) on the plant's state alone (no
     controller state), the form :func:`rest_error` solves."""
-    from ..bindings import load_library
     from ..controllers import get_controller
     from ..plants import default_plant
+    from ..runtime.bindings import load_library
 
     ins = load_library().functions[get_controller(controller).name]["inputs"]
     return ([i["name"] for i in ins] == ["x", "ref", "plant", "gains"]

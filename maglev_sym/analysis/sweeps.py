@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..experiments import PAPER_X0, equilibrium_current
-from ..simulation import simulate
+from ..paper.experiments import PAPER_X0, equilibrium_current
+from ..runtime.simulation import simulate
 from ..sweeps import Sweep, grid, run_sweep, uniform, values
 from .tracking import HORIZON, TAIL, TOL, tracks_result
 
@@ -153,9 +153,9 @@ def smallest_omegas() -> tuple[float, float]:
 
     "Working" is this report's own definition (:mod:`.tracking`: completes its horizon
     with tail RMS error below TOL_STRICT), not the final-sample criterion of
-    :func:`maglev_sym.tuning.tracks` (docs/REPRODUCTION.md's thresholds), so that the
+    :func:`maglev_sym.analysis.tuning.tracks` (docs/REPRODUCTION.md's thresholds), so that the
     omega rows of the robustness and sampled-data tables track at zero model error."""
-    from ..tuning import smallest_omega
+    from .tuning import smallest_omega
 
     return tuple(smallest_omega(ref, PAPER_X0, t_final=HORIZON[ref], tol=TOL_STRICT,
                                 works=tracks_result(ref, TOL_STRICT)).omega
@@ -402,8 +402,8 @@ class VoltageRegion:
 
 def voltage_region(n_check: int = 16, workers: int | None = None) -> VoltageRegion:
     """Radii of the guaranteed region for every case of ``REGION_CASES`` and the check."""
-    from ..compare import scaled_omega
     from . import voltage_region as VR
+    from .compare import scaled_omega
 
     w_s = scaled_omega()
     cases = {}

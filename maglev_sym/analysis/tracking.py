@@ -2,7 +2,7 @@
 
 A run *tracks* if it completes its horizon and the RMS of x1 - x1* over the
 steady-state window, the last :data:`TAIL` seconds, is below :data:`TOL`.  The
-region-of-attraction column of ``docs/CONTROLLERS.md`` (:func:`maglev_sym.compare.roa_area`),
+region-of-attraction column of ``docs/CONTROLLERS.md`` (:func:`maglev_sym.analysis.compare.roa_area`),
 the comparison's tail RMS error, and every map, robustness and sampled-data table of
 ``docs/SWEEPS.md`` (:mod:`maglev_sym.analysis.sweeps`) use these constants; nothing else
 states a window.
@@ -37,7 +37,7 @@ def window_text(reference: str) -> str:
 
 
 def tail_rms(res, reference: str) -> float:
-    """RMS of x1 - x1* of a :class:`~maglev_sym.simulation.SimulationResult` over the
+    """RMS of x1 - x1* of a :class:`~maglev_sym.runtime.simulation.SimulationResult` over the
     window of ``reference``; nan unless the run completed its horizon."""
     import math
 
@@ -52,6 +52,6 @@ def tail_rms(res, reference: str) -> float:
 
 def tracks_result(reference: str, tol: float = TOL):
     """``works(res)``: the run of ``reference`` completed its horizon and its tail RMS
-    error is below ``tol`` (the definition above, for :func:`maglev_sym.tuning.smallest_omega`)."""
+    error is below ``tol`` (the definition above, for :func:`maglev_sym.analysis.tuning.smallest_omega`)."""
     tail_start(reference)  # ValueError on an unknown reference, at once
     return lambda res: bool(tail_rms(res, reference) < tol)

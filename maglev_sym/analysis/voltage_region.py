@@ -300,7 +300,7 @@ def check_region(rho: float, u_max: float, omega: float = 1.0, scale: float = 0.
     from concurrent.futures import ThreadPoolExecutor
 
     from ..plants import default_plant
-    from ..simulation import simulate
+    from ..runtime.simulation import simulate
 
     x0s = initial_states(scale * rho, omega, n)
     x0s = x0s[np.all(np.isfinite(x0s), axis=1)]  # outside, some directions have no current

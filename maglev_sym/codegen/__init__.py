@@ -9,7 +9,7 @@ Each stage is callable on its own::
 
 ``generate(outdir)`` runs them all, the plants in parallel processes (each plant's files
 depend on that plant's derivation only, so the output is the same as ``render_all()``'s);
-compiling and loading are in :mod:`maglev_sym.build` and :mod:`maglev_sym.bindings`.
+compiling and loading are in :mod:`maglev_sym.runtime.build` and :mod:`maglev_sym.runtime.bindings`.
 """
 
 from __future__ import annotations
@@ -20,11 +20,11 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from ..atomic_io import atomic_write_text
+from ..files.atomic_io import atomic_write_text
 from ..plants import get_plant, plants
+from .api import render_all, render_plant
 from .cmake import render_package
-from .render import render_all, render_plant
-from .spec import function_specs
+from .functions import function_specs
 
 __all__ = ["function_specs", "render_all", "render_plant", "render_all_parallel", "write_files",
            "generate", "atomic_write_text"]

@@ -27,7 +27,7 @@ The eval symbol ``NAME`` cannot be the checked function's own name
 Inputs are dense column vectors named as in the C API (``x``, ``ref``, ``plant``,
 ``gains``...); there is one scalar output per declared output (``u``; ``xdot1``,
 ``xdot2``, ``xdot3``...), the same signature as
-:func:`maglev_sym.interop.casadi_function`.
+:func:`maglev_sym.runtime.interop.casadi_function`.
 
 Each ``NAME`` calls the checked function and returns its status: a nonzero status
 (singular state, invalid parameters...) makes CasADi report that the evaluation
@@ -40,7 +40,7 @@ patterns and a ``const`` zero vector.
 from __future__ import annotations
 
 from ..plants import default_plant
-from .spec import FunctionSpec, function_specs
+from .functions import FunctionSpec, function_specs
 
 __all__ = ["casadi_name", "casadi_abi_file", "render_casadi_abi", "CASADI_INT", "CASADI_REAL"]
 
@@ -162,7 +162,7 @@ def render_casadi_abi(plant=None, specs: list[FunctionSpec] | None = None,
     dict of str to str
         One C99 file, to be compiled into the same library as ``<stem>.c``.
     """
-    from .render import BANNER, GENERATOR, derivation_hash
+    from .api import BANNER, GENERATOR, derivation_hash
 
     plant = plant or default_plant()
     specs = list(specs if specs is not None else function_specs(plant))

@@ -48,7 +48,7 @@ from functools import cache
 import sympy as sp
 
 from ..spec.vectors import Field, Vector
-from .spec import U_MAX, FunctionSpec, arg_kinds, clip, state_key
+from .functions import U_MAX, FunctionSpec, arg_kinds, clip, state_key
 
 __all__ = ["LIMITS_KEY", "LEGACY_LENGTH", "MIN_CURRENT", "CURRENT_AUX", "limits_vector", "limited_specs",
            "guard_thresholds", "limited_name", "gap_unit", "current_field", "c_literal"]

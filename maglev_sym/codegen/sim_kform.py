@@ -2,7 +2,7 @@
 
 One job: derive, for every registered controller, the fused RK4 stage of the
 continuous-time simulator in the coordinates ``(x1, ..., k)``, ``k = x_n / G`` (G the
-plant's gap function; maglev_sym/crossing.py), with G cancelled symbolically, so that a
+plant's gap function; maglev_sym/symbolic/regular_form.py), with G cancelled symbolically, so that a
 crossing of the zero gap (current and gap vanishing together) is a regular point of the
 integrated vector field and its result converges as dt shrinks.
 
@@ -35,7 +35,7 @@ import sympy as sp
 
 from ..controllers import controllers
 from ..controllers.base import ControlLaw
-from .spec import U_MAX, FunctionSpec, clip, ctrl_plant_symbols, state_key
+from .functions import U_MAX, FunctionSpec, clip, ctrl_plant_symbols, state_key
 from .sympy_fast import rename, substitute
 
 __all__ = ["MODELS", "regular_stage", "exact_l_pairs", "select_model", "divides_by", "l_condition"]

@@ -69,7 +69,7 @@ def h_p(form: str = "derived", derivation=None) -> tuple[sp.Expr, sp.Expr]:
     if form == "derived":
         return d.h_state, d.p_state
     if form == "printed":
-        from ..paper import printed_h_p_state
+        from ..paper.printed import printed_h_p_state
 
         return printed_h_p_state(d.flat_map)
     raise ValueError(f"form must be 'derived' or 'printed', got {form!r}")

@@ -54,7 +54,7 @@ def _g(g: Path | None) -> Path:
 
 def manifest(g: Path | None = None) -> dict:
     """The default plant's manifest in ``g`` (default ``generated/``)."""
-    from ..bindings import manifest_path
+    from ..runtime.bindings import manifest_path
 
     return json.loads(manifest_path(_g(g), plant()).read_text())
 
@@ -128,7 +128,7 @@ def parameter_kinds(g: Path | None = None) -> list[str]:
     """Kinds that are parameters of a call, constant along a run: the plant's parameter
     vector (``plant``, ``plant_ctrl``), every controller's gains, every reference's
     parameters and the limits (``umax``, ``limits``: the vectors admitting +inf)."""
-    from ..codegen.spec import arg_kinds
+    from ..codegen.functions import arg_kinds
 
     kinds = arg_kinds(plant())
     ctrl_ref = set(controller_kinds(g)) | set(reference_kinds(g))

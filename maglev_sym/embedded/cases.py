@@ -69,7 +69,7 @@ class StageRoles:
 
 
 def _kinds():
-    from ..codegen.spec import arg_kinds
+    from ..codegen.functions import arg_kinds
 
     return arg_kinds(api.plant())
 
@@ -153,8 +153,8 @@ def special_cases() -> list[Special]:
     """Singular states, zero current, a current below ``limits.i_min`` and no real
     current, for every function whose wrapper makes that check
     (:attr:`FunctionSpec.checks`)."""
+    from ..codegen.functions import function_specs
     from ..codegen.limits import LIMITS_KEY, MIN_CURRENT, limits_vector
-    from ..codegen.spec import function_specs
 
     plant = api.plant()
     specs = {s.name: s for s in function_specs(plant)}
@@ -270,7 +270,7 @@ def stage_roles() -> list[StageRoles]:
     """Every function with a ``umax`` and a ``plant_ctrl`` argument, with its controller
     (outputs ``["u"]``, the stage's other arguments with ``plant_ctrl`` as the plant)
     and its plant vector field (outputs = the stage's other outputs, an input ``u``)."""
-    from ..codegen.spec import function_specs
+    from ..codegen.functions import function_specs
 
     plant = api.plant()
     fns = api.functions()
@@ -294,7 +294,7 @@ def stage_roles() -> list[StageRoles]:
 
 def _low_gain_field(ctrl, p_expr) -> int:
     """A plant field that, set to 1e-30, makes the controller's input gain |p| < P_MIN."""
-    from ..codegen.spec import function_specs
+    from ..codegen.functions import function_specs
 
     plant = api.plant()
     spec = next(s for s in function_specs(plant) if s.name == ctrl.name)

@@ -104,9 +104,9 @@ class PilData:
 
 def record(t_final: float = 16.0) -> PilData:
     """The host closed loop whose states and references the firmware replays."""
-    from ..bindings import load_library
-    from ..experiments import equilibrium_current
-    from ..simulation import simulate
+    from ..paper.experiments import equilibrium_current
+    from ..runtime.bindings import load_library
+    from ..runtime.simulation import simulate
     from .cases import model_mismatch
 
     x0 = np.array([0.4, 0.0, equilibrium_current(0.4)])
@@ -202,7 +202,7 @@ def build_firmware(target: str, out: Path, data_c: Path) -> Path:
 
 def build_host_twin(out: Path, data_c: Path) -> Path:
     """``pil_loop.c`` + ``pil_host.c`` compiled natively (the float loop's host twin)."""
-    from ..build import find_compiler
+    from ..runtime.build import find_compiler
 
     cc = find_compiler()
     src = api.sources()
@@ -331,7 +331,7 @@ def _inputs(name: str, data: PilData, sub: bool):
 
 
 def _compare_fn(name, inputs, tgt_f, tgt_d, n_out) -> FnComparison:
-    from ..bindings import load_library
+    from ..runtime.bindings import load_library
 
     ld, lf = load_library(), load_library(precision="float")
     n = len(tgt_f)
@@ -386,7 +386,7 @@ def _libm_explains(data: PilData, parsed: dict) -> dict:
     identical on both machines.  So u must be bit-identical at every point where the
     two libms return identical sin and cos.
     """
-    from ..bindings import host_libm_sincos, load_library
+    from ..runtime.bindings import host_libm_sincos, load_library
 
     ld, lf = load_library(), load_library(precision="float")
     p = data.params
@@ -436,7 +436,7 @@ def _loop_deviation(a: np.ndarray, b: np.ndarray) -> dict:
 def run_pil(target: str = "cortex-m4f", base: Path | None = None, data: PilData | None = None,
             timeout: float = QEMU_TIMEOUT) -> PilResult:
     """Build, run and compare one target. Never raises on a mismatch: see ``.failures``."""
-    from ..simulation import simulate
+    from ..runtime.simulation import simulate
 
     data = data or record()
     out = build_dir(f"pil_{target}", base)

@@ -21,10 +21,10 @@ def parameter_values(**overrides) -> dict[str, np.ndarray]:
     declared default gains, each reference's default parameters for this plant, and the
     header's nominal ``umax``; ``overrides`` replace any of them.
     """
-    from ..codegen.spec import arg_kinds
+    from ..codegen.functions import arg_kinds
     from ..controllers import get_controller
-    from ..parameters import plant_params_class
     from ..references import REFERENCES
+    from ..runtime.parameters import plant_params_class
 
     plant = api.plant()
     kinds = arg_kinds(plant)

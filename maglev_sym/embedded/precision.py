@@ -83,8 +83,8 @@ class Kernel:
 @cache
 def kernels() -> dict[str, Kernel]:
     """``{name: Kernel}`` of every generated function (runs the derivation, ~4 s)."""
-    from ..codegen.render import build_casadi_function
-    from ..codegen.spec import function_specs
+    from ..codegen.api import build_casadi_function
+    from ..codegen.functions import function_specs
 
     out = {}
     for s in function_specs():
@@ -209,7 +209,7 @@ def running_error(kernel: Kernel, inputs: list[np.ndarray], with_aux: bool = Fal
 
 @cache
 def _libraries():
-    from ..bindings import load_library
+    from ..runtime.bindings import load_library
 
     return load_library(precision="double"), load_library(precision="float")
 
@@ -374,10 +374,10 @@ def _times(rng, n, vec, refp):
 def inputs_for(name, rng, n, general, near_singular):
     """Random admissible inputs of ``name``, kind by kind (``general``: sampled plants and
     gains; ``near_singular``: states near the singular set)."""
-    from ..bindings import load_library
-    from ..codegen.spec import arg_kinds
+    from ..codegen.functions import arg_kinds
     from ..controllers import get_controller
     from ..references import REFERENCES
+    from ..runtime.bindings import load_library
     from . import points
 
     plant = api.plant()
@@ -462,8 +462,8 @@ def admissible_sets(n: int = 20000, seed: int = 20261213):
 
 def closed_loop_runs():
     """The paper's closed-loop scenarios (Section 4, as in ``experiments.run_demo``)."""
-    from ..experiments import PAPER_X0, T_BEZIER, T_SINE, equilibrium_current
-    from ..simulation import simulate
+    from ..paper.experiments import PAPER_X0, T_BEZIER, T_SINE, equilibrium_current
+    from ..runtime.simulation import simulate
 
     x0_wp = (-0.1, 0.0, equilibrium_current(-0.1))
     x0_04 = (0.4, 0.0, equilibrium_current(0.4))

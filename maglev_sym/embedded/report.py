@@ -11,7 +11,7 @@ import platform
 import time
 from pathlib import Path
 
-from ..atomic_io import atomic_write_text
+from ..files.atomic_io import atomic_write_text
 from .markdown import table
 from .report_checks import (
     GENERATOR_CHANGE_TEXT,

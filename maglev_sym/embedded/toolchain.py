@@ -23,11 +23,11 @@ REPO = PACKAGE_DIR.parent
 
 def generated_dir() -> Path:
     """``generated/`` of the checkout, or ``$MAGLEV_SYM_GENERATED`` (read at each call)."""
-    from ..build import default_generated_dir
+    from ..runtime.build import default_generated_dir
 
     return default_generated_dir()
 
-#: the project's strict C flags (maglev_sym.build.STRICT_FLAGS without -O2)
+#: the project's strict C flags (maglev_sym.runtime.build.STRICT_FLAGS without -O2)
 STRICT = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror"]
 #: the single-precision proof: any implicit float -> double promotion or narrowing fails
 FLOAT_STRICT = STRICT + ["-Wdouble-promotion", "-Wfloat-conversion"]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..paper import SECTION4
+from ..paper.printed import SECTION4
 from ..spec.vectors import Field, Vector
 from .base import Plant, Threshold
 

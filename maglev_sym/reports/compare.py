@@ -1,7 +1,7 @@
 """Markdown (``docs/CONTROLLERS.md``) of the controller comparison of
-:mod:`maglev_sym.compare` (figures: :mod:`.compare_figures`).  Every table iterates over the
+:mod:`maglev_sym.analysis.compare` (figures: :mod:`.compare_figures`).  Every table iterates over the
 comparison's rows (the registry plus the scaled rows); every number is
-taken from the runs of :func:`maglev_sym.compare.run_all`.
+taken from the runs of :func:`maglev_sym.analysis.compare.run_all`.
 """
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ import math
 
 import numpy as np
 
-from .. import compare as C
-from ..parameters import PlantParams
+from ..analysis import compare as C
+from ..runtime.parameters import PlantParams
 from .compare_figures import FIGURES, figures, ts_label
 
 __all__ = ["FIGURES", "document", "figures", "summary", "robust_set"]
@@ -387,7 +387,7 @@ def document(c) -> str:
     el = c.elapsed
     L = ["# Controllers compared: the registry's controllers and the scaled rows\n",
          f"Every number below is produced by `{C.COMMAND}` (run by `make demo`; module "
-         "`maglev_sym/compare.py`, text `maglev_sym/reports/compare.py`), which wrote this "
+         "`maglev_sym/analysis/compare.py`, text `maglev_sym/reports/compare.py`), which wrote this "
          f"file and `figures/compare_*.png` in {el['total']:.0f} s on {c.workers} threads "
          f"of the project's shared 2-core machine (1-min load average "
          f"{el.get('load', (math.nan,) * 2)[0]:.1f} before, "

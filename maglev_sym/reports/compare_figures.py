@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import compare as C
-from ..atomic_io import atomic_savefig
-from ..plots import new_figure
+from ..analysis import compare as C
+from ..files.atomic_io import atomic_savefig
+from .plots import new_figure
 
 __all__ = ["FIGURES", "figures", "ts_label"]
 

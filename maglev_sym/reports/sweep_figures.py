@@ -22,8 +22,8 @@ from ..analysis.sweeps import (
     tracks,
 )
 from ..analysis.tracking import window_text
-from ..atomic_io import atomic_savefig
-from ..experiments import PAPER_X0, equilibrium_current
+from ..files.atomic_io import atomic_savefig
+from ..paper.experiments import PAPER_X0, equilibrium_current
 
 __all__ = ["LABELS", "COLORS", "SD_CLASSES", "pct", "roa_figure", "robustness_figures",
            "sampled_data_figure", "save", "voltage_overlays"]

@@ -10,8 +10,8 @@ import threading
 import numpy as np
 
 from ..controllers import controller_id, controllers
-from ..parameters import PAPER_PLANT
 from ..references import REFERENCES, reference_id
+from ..runtime.parameters import PAPER_PLANT
 from .definition import GAIN_NAMES, NOT_RUN, PLANT_NAMES, REF_NAMES, STATE_NAMES, Sweep
 
 __all__ = ["c_block", "library", "simulate_block", "run_block", "worker_name"]
@@ -50,7 +50,7 @@ _LIB = None
 def library():
     global _LIB
     if _LIB is None:
-        from ..bindings import load_library
+        from ..runtime.bindings import load_library
 
         _LIB = load_library()
     return _LIB

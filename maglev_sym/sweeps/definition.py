@@ -8,10 +8,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..controllers import controllers
-from ..paper import SECTION4
-from ..parameters import PlantParams
+from ..paper.printed import SECTION4
 from ..references import REFERENCES
-from ..simulation import n_steps_of
+from ..runtime.parameters import PlantParams
+from ..runtime.simulation import n_steps_of
 
 __all__ = ["Sweep", "grid", "geom", "values", "uniform", "normal", "AXIS_NAMES", "INPUT_COLUMNS",
            "OUTPUT_COLUMNS", "COLUMN_DOC", "NOT_RUN", "PAPER_X0", "PLANT_NAMES", "GAIN_NAMES",
@@ -61,7 +61,7 @@ COLUMN_DOC = {
        for r in REF_NAMES.values() for n in r},
     "Ts": "zero-order-hold sample period, s (0 = controller at every RK4 stage)",
     "u_max": "voltage limit |u| <= u_max, V (inf = none)",
-    "status": "stop reason code (0 completed; maglev_sym.simulation.STOP_REASONS; -1 not run)",
+    "status": "stop reason code (0 completed; maglev_sym.runtime.simulation.STOP_REASONS; -1 not run)",
     "stop_reason": "name of the stop reason (completed, zero_current, ..., not_run)",
     "outcome": "tracked (completed, final |e| -- or tail RMS e with a tail -- < tol), "
                "large_error (completed, above tol), the stop reason, or not_run",

@@ -8,8 +8,8 @@ import zlib
 import numpy as np
 
 from ..controllers import controllers
-from ..parameters import PAPER_PLANT
 from ..references import REFERENCES
+from ..runtime.parameters import PAPER_PLANT
 from ..spec.vectors import REL_TOL
 from .definition import (
     AXIS_NAMES,

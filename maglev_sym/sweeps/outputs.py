@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from ..atomic_io import check_output_path
+from ..files.atomic_io import check_output_path
 from .tables import check_table_suffix
 
 __all__ = ["output_paths", "write_or_fallback", "fallback_path"]

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic_io import atomic_write_text
-from ..simulation import STOP_REASONS
+from ..files.atomic_io import atomic_write_text
+from ..runtime.simulation import STOP_REASONS
 from .definition import COLUMN_DOC, NOT_RUN, Sweep
 from .tables import write_table
 
@@ -138,7 +138,7 @@ class SweepResult:
 def versions(with_dask: bool = False) -> dict:
     """Versions of everything that determines the results."""
     from .. import __version__
-    from ..build import default_generated_dir
+    from ..runtime.build import default_generated_dir
 
     v = {"maglev_sym": __version__, "python": sys.version.split()[0], "numpy": np.__version__,
          "platform": platform.platform()}
@@ -149,7 +149,7 @@ def versions(with_dask: bool = False) -> dict:
     except (OSError, ValueError):
         pass
     try:
-        from ..bindings import load_library
+        from ..runtime.bindings import load_library
 
         v["library"] = load_library().path.name
     except Exception:  # noqa: BLE001 - versions are informative only

@@ -1,6 +1,6 @@
 """Run-table files: CSV (exact float round trip) and Parquet (with pyarrow), written atomically.
 
-Every write goes through :func:`maglev_sym.atomic_io.atomic_writer` (temporary file in
+Every write goes through :func:`maglev_sym.files.atomic_io.atomic_writer` (temporary file in
 the target folder, then rename): a reader, or a second sweep writing the same path,
 sees either the old table or a complete new one, never a mixture.
 """
@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic_io import atomic_writer
+from ..files.atomic_io import atomic_writer
 from .definition import INT_COLUMNS, STRING_COLUMNS
 
 __all__ = ["write_csv", "read_csv", "write_table", "read_table", "table_suffixes",

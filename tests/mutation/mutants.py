@@ -80,7 +80,7 @@ PY_TARGETS = {
                     ("maglev_sym/controllers/sliding.py", ("surface", "law", "sliding_surface")),
                     ("maglev_sym/controllers/base.py",
                      ("sat", "tracking_errors", "error_derivatives"))],
-    "codegen": [("maglev_sym/codegen/spec.py", ("stage_outputs", "function_specs")),
+    "codegen": [("maglev_sym/codegen/functions.py", ("stage_outputs", "function_specs")),
                 ("maglev_sym/codegen/sim_split.py", ("split_kernel", "split_function")),
                 ("maglev_sym/references.py", ("bezier_psi", "bezier", "sine"))],
 }

@@ -58,7 +58,7 @@ sys.path.insert(0, str(ROOT))
 from mutants import Mutant, c_mutants, python_mutants, select  # noqa: E402
 from survivors import SAME_C, WHY  # noqa: E402
 
-from maglev_sym.atomic_io import atomic_write_text  # noqa: E402
+from maglev_sym.files.atomic_io import atomic_write_text  # noqa: E402
 
 #: Tests of each group, cheapest likely killer first (``pytest -x`` stops at the first
 #: failure, so the order sets the cost of a killed mutant; a survivor runs them all).  The
@@ -312,7 +312,7 @@ def report(outcomes: list[Outcome], args, catalogue: dict[str, int], wall: float
         "build': the code generator or the C compiler rejected the mutant; timeout: the "
         "tests ran longer than the limit (counted as killed). Groups: derivation "
         "(`maglev_sym/symbolic/flatness.py`), controllers (`maglev_sym/controllers/`), "
-        "codegen (`maglev_sym/codegen/spec.py`, `sim_kernels.py`, `references.py`), "
+        "codegen (`maglev_sym/codegen/functions.py`, `sim_kernels.py`, `references.py`), "
         "simulator C (`generated/maglev_sim.c`: the closed-loop simulator), controller C "
         "(`generated/maglev.c`: the checked API's kernels). The tests of each group, in "
         "run order, are listed in `tests/mutation/run.py` (`TESTS`).", "",

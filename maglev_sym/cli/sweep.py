@@ -84,20 +84,20 @@ def parse_axis(text: str) -> tuple[str, object]:
 
 
 def _controllers() -> list[str]:
-    from .controllers import controllers
+    from ..controllers import controllers
 
     return list(controllers())
 
 
 def _references() -> list[str]:
-    from .references import REFERENCES
+    from ..references import REFERENCES
 
     return list(REFERENCES)
 
 
 def _epilog() -> str:
     """The axis syntax of the module docstring, then the names from the registries."""
-    from .sweep import GAIN_NAMES, PLANT_NAMES, REF_NAMES
+    from ..sweeps import GAIN_NAMES, PLANT_NAMES, REF_NAMES
 
     lines = [__doc__.split("\n\n", 2)[2].rstrip(), "",
              f"  plant.{{{','.join(PLANT_NAMES)}}}"]
@@ -188,11 +188,11 @@ def _first_line(exc) -> str:
 
 def run(args) -> int:
     """Run the ``sweep`` subcommand; return the exit status."""
-    from .cli import prog_name
-    from .sweep import NOT_RUN, Sweep, expand, run_sweep
-    from .sweeps.outputs import output_paths, write_or_fallback
-    from .sweeps.resume import check_previous, load_previous
-    from .sweeps.sizing import table_bytes
+    from ..sweeps import NOT_RUN, Sweep, expand, run_sweep
+    from ..sweeps.outputs import output_paths, write_or_fallback
+    from ..sweeps.resume import check_previous, load_previous
+    from ..sweeps.sizing import table_bytes
+    from . import prog_name
 
     PROG = f"{prog_name()} sweep"  # noqa: N806
 

@@ -10,8 +10,8 @@
   library's precision; ``ticks`` an integer in [0, 2^32 - 1], ``tick`` and ``refp``
   checked against their declared vectors first.
 
-Both take a loaded :class:`~maglev_sym.bindings.MaglevLibrary` (either precision, any
-plant) and raise :class:`~maglev_sym.bindings.MaglevStatusError` on a nonzero C status.
+Both take a loaded :class:`~maglev_sym.runtime.bindings.MaglevLibrary` (either precision, any
+plant) and raise :class:`~maglev_sym.runtime.bindings.MaglevStatusError` on a nonzero C status.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ NO_LIMIT = math.inf
 
 
 def _plant(lib):
-    from .plants import get_plant
+    from ..plants import get_plant
 
     return get_plant(lib.manifest["plant"])
 
@@ -55,15 +55,15 @@ def limits_class(plant=None) -> type:
         (``ValueError``); its defaults are the plant's thresholds, ``u_max = inf`` (no
         voltage limit) and ``i_min = 0`` (no current bound).
     """
-    from .plants import get_plant
+    from ..plants import get_plant
 
     return _limits_class(get_plant(plant))  # one class per plant, however it is named
 
 
 @cache
 def _limits_class(p) -> type:
-    from .codegen.limits import limits_vector
-    from .plants import default_plant
+    from ..codegen.limits import limits_vector
+    from ..plants import default_plant
 
     doc = (f"Physical limits of the ``*_limited`` C entry points ({p.title}): ERR_SINGULAR "
            "below gap_min, ERR_LOW_GAIN below p_min or below i_min (|current|, 0: none), "
@@ -96,7 +96,7 @@ def limits_values(limits, plant=None) -> np.ndarray:
         gap_min or p_min; an i_min that is NaN, negative, subnormal or infinite (the C
         would return ERR_PARAM).  The message names the field and the violated rule.
     """
-    from .codegen.limits import LEGACY_LENGTH
+    from ..codegen.limits import LEGACY_LENGTH
 
     cls = limits_class(plant)
     vec = cls.VECTOR
@@ -127,7 +127,7 @@ def call_limited(lib, controller: str, x, ref, params, gains, limits=None) -> np
     Parameters
     ----------
     lib : MaglevLibrary
-        The loaded library (:func:`maglev_sym.bindings.load_library`).
+        The loaded library (:func:`maglev_sym.runtime.bindings.load_library`).
     controller : str
         A registered controller.
     x : array_like
@@ -150,10 +150,10 @@ def call_limited(lib, controller: str, x, ref, params, gains, limits=None) -> np
     ------
     ValueError
         Unknown controller or invalid limits (before the call);
-        :class:`~maglev_sym.bindings.MaglevStatusError` on a nonzero status (3: gap below
+        :class:`~maglev_sym.runtime.bindings.MaglevStatusError` on a nonzero status (3: gap below
         gap_min, 4: |current| below i_min or |p| below p_min...).
     """
-    from .codegen.limits import limited_name
+    from ..codegen.limits import limited_name
 
     name = limited_name(str(controller))
     if name not in lib.functions:
@@ -199,7 +199,7 @@ def call_ticks(lib, reference: str, ticks, tick, refp) -> np.ndarray:
         declaration (before the call); MaglevStatusError on a nonzero status (6: the time
         is not representable).
     """
-    from .references import REFERENCES, TICK
+    from ..references import REFERENCES, TICK
 
     m = lib.manifest
     bases = {f["kind"]: f["name"] for f in m.get("tick_functions", [])}

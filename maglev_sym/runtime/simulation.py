@@ -11,12 +11,12 @@ from functools import cache, lru_cache
 
 import numpy as np
 
+from ..controllers import controller_id, get_controller
+from ..plants import Plant, default_plant, get_plant
+from ..references import get_reference, reference_id
+from ..spec.status import stop_reasons
 from .arguments import check_run_size, hold_of, instance_of, n_steps_of, real, real_values
-from .controllers import controller_id, get_controller
 from .parameters import PlantParams, plant_params_class
-from .plants import Plant, default_plant, get_plant
-from .references import get_reference, reference_id
-from .spec.status import stop_reasons
 
 __all__ = ["simulate", "SimulationResult", "STOP_REASONS", "resolve_inputs", "n_steps_of",
            "hold_of", "stop_reasons_of"]
@@ -46,7 +46,7 @@ def _array(value) -> tuple:
 
 def _library(plant):
     """The loaded library of ``plant`` (memoised per process by
-    :func:`maglev_sym.bindings.load_library`)."""
+    :func:`maglev_sym.runtime.bindings.load_library`)."""
     from .bindings import load_library
 
     return load_library(plant=plant)
@@ -96,13 +96,13 @@ class SimulationResult:
         return stop_reasons_of(self.plant)[self.status_code][1]
 
     def to_pandas(self):
-        """This result as a pandas.DataFrame (see :func:`maglev_sym.interop.to_pandas`)."""
+        """This result as a pandas.DataFrame (see :func:`maglev_sym.runtime.interop.to_pandas`)."""
         from .interop import to_pandas
 
         return to_pandas(self)
 
     def to_xarray(self):
-        """This result as an xarray.Dataset (see :func:`maglev_sym.interop.to_xarray`)."""
+        """This result as an xarray.Dataset (see :func:`maglev_sym.runtime.interop.to_xarray`)."""
         from .interop import to_xarray
 
         return to_xarray(self)
@@ -315,7 +315,7 @@ def simulate(controller: str = "nested", reference: str = "bezier", x0=None,
         metrics = {"final_error": m[0], "rms_error": m[1], "max_abs_u": m[2],
                    "energy": float(E[-1]) if len(T) else 0.0}
     else:
-        from .pysim import simulate_python
+        from .twin import simulate_python
 
         status, T, X, U, XR, E, t_stop = simulate_python(
             s.name, s.ref_name, np.array(x0), *(a for a, _ in s.arrays(values)), dt, n, hold,

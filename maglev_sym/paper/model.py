@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .plants.beam_balance import PARAMS, PLANT, alpha1, alpha2, vector_field, x1, x2, x3
-from .references import t
+from ..plants.beam_balance import PARAMS, PLANT, alpha1, alpha2, vector_field, x1, x2, x3
+from ..references import t
 
 __all__ = [
     "x1", "x2", "x3", "u", "t",
@@ -20,7 +20,7 @@ __all__ = [
 
 u = PLANT.u
 STATE = PLANT.STATE
-#: plant parameters in the order of :class:`maglev_sym.parameters.PlantParams`
+#: plant parameters in the order of :class:`maglev_sym.runtime.parameters.PlantParams`
 PLANT_SYMBOLS = PARAMS.symbols
 Ce, J, l, m, g, r, L, R = PLANT_SYMBOLS
 

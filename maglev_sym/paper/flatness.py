@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .plants.beam_balance import PLANT
-from .symbolic.flatness import flat_symbols, lie_derivative
+from ..plants.beam_balance import PLANT
+from ..symbolic.flatness import flat_symbols, lie_derivative
 
 __all__ = [
     "F1s", "F2s", "F3s", "FLAT",

@@ -1,6 +1,6 @@
 """Checks of the bindings' array and count arguments (no ctypes: see tests/test_layout.py).
 
-Used by :mod:`maglev_sym.bindings`; kept apart so that the bindings module stays small.
+Used by :mod:`maglev_sym.runtime.bindings`; kept apart so that the bindings module stays small.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Compare every printed equation of the paper with the derivation.
 
-Each :class:`Check` pairs a printed object from :mod:`maglev_sym.paper` with the
+Each :class:`Check` pairs a printed object from :mod:`maglev_sym.paper.printed` with the
 corresponding derived object and a sampler of admissible points.  The checker
 
 1. tries symbolic simplification of ``printed - derived`` to zero, and
@@ -21,7 +21,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import sympy as sp
 
-from . import controllers, flatness, paper
+from .. import controllers
+from . import flatness
+from . import printed as paper
 from .model import PLANT_SYMBOLS, alpha1, alpha2, u, vector_field, x1, x2, x3
 
 __all__ = ["Check", "CheckResult", "default_checks", "run_checks", "report_markdown",
@@ -74,8 +76,8 @@ class CheckResult:
 # ----------------------------------------------------------------------------- samplers
 def _corrected_26():
     """The corrected gain rule alpha K >= 2 beta, as declared on the nested gains (no tolerance)."""
-    from .controllers.nested import GAINS
-    from .spec.vectors import REL_TOL
+    from ..controllers.nested import GAINS
+    from ..spec.vectors import REL_TOL
 
     (rule,) = [c.relation.subs(REL_TOL, 0) for c in GAINS.constraints
                if len(c.relation.free_symbols - {REL_TOL}) > 1]  # the one non-positivity rule

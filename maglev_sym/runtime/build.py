@@ -4,7 +4,7 @@
 
 1. the library a wheel carries (``maglev_sym/_data/lib``), if it was compiled from sources
    byte-identical to the ones in use (checked by their SHA-256, see
-   :func:`maglev_sym.resources.find_prebuilt`) and no extra flags are asked for;
+   :func:`maglev_sym.runtime.resources.find_prebuilt`) and no extra flags are asked for;
 2. a library in the build cache (``$MAGLEV_SYM_BUILD_DIR``, else the user cache folder,
    ``~/.cache/maglev_sym`` on Linux), compiled on first use.  Its name holds a hash of
    the sources, compiler and flags, so a rebuilt library is never confused with a stale
@@ -30,8 +30,8 @@ import warnings
 from contextlib import contextmanager
 from pathlib import Path
 
+from ..files.atomic_io import atomic_write_text, atomic_writer
 from . import resources
-from .atomic_io import atomic_write_text, atomic_writer
 
 try:
     import fcntl
@@ -54,7 +54,7 @@ class CompilerNotFoundError(RuntimeError):
 
 
 def default_generated_dir() -> Path:
-    """The ``generated/`` folder in use (see :func:`maglev_sym.resources.generated_dir`)."""
+    """The ``generated/`` folder in use (see :func:`maglev_sym.runtime.resources.generated_dir`)."""
     return resources.generated_dir()
 
 
@@ -68,7 +68,7 @@ def find_compiler() -> str:
 
 
 def _stem(plant) -> str:
-    from .plants import get_plant
+    from ..plants import get_plant
 
     return get_plant(plant).file_stem
 
@@ -109,7 +109,7 @@ def _tag(stem: str, precision: str) -> str:
 def cache_dir() -> Path:
     """The build cache folder in use: the preferred one, or this process's temporary fallback.
 
-    The preferred folder is :func:`maglev_sym.resources.default_cache_dir`; when it cannot
+    The preferred folder is :func:`maglev_sym.runtime.resources.default_cache_dir`; when it cannot
     be created or written, a temporary folder replaces it (with one warning per process).
     """
     return _writable(resources.default_cache_dir())
@@ -272,7 +272,7 @@ def prebuild_libraries(generated_dir: Path, out_dir: Path, cc: str | None = None
     """Compile every plant's double and float library from ``generated_dir`` into ``out_dir``.
 
     Used at wheel build time.  Writes ``out_dir/index.json`` (read by
-    :func:`maglev_sym.resources.find_prebuilt`): per library its file, the SHA-256 of the
+    :func:`maglev_sym.runtime.resources.find_prebuilt`): per library its file, the SHA-256 of the
     sources and headers, the compiler and its flags.
 
     Parameters

@@ -35,7 +35,7 @@ from functools import cache
 
 import sympy as sp
 
-from .plants import get_plant
+from ..plants import get_plant
 
 __all__ = ["Regularised", "regularised_closed_loop"]
 

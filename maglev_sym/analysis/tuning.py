@@ -8,9 +8,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .paper import SECTION4
-from .parameters import NestedGains
-from .simulation import SimulationResult, simulate
+from ..paper.printed import SECTION4
+from ..runtime.parameters import NestedGains
+from ..runtime.simulation import SimulationResult, simulate
 
 __all__ = ["OmegaChoice", "smallest_omega", "completes", "tracks", "clear_of_singular_set",
            "OmegaCheck", "OmegaRecommendation", "recommend_omega",

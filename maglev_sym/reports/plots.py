@@ -60,10 +60,10 @@ def save(fig, path):
 
     Raises
     ------
-    maglev_sym.atomic_io.OutputPathError
+    maglev_sym.files.atomic_io.OutputPathError
         An unsupported extension (checked before anything is written).
     """
-    from .atomic_io import atomic_savefig
+    from ..files.atomic_io import atomic_savefig
 
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()

@@ -13,7 +13,7 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from .plants import get_plant
+from ..plants import get_plant
 
 __all__ = ["equilibrium", "equilibrium_current", "equilibrium_state"]
 

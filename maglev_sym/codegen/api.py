@@ -18,8 +18,8 @@ from ..spec.status import STATUS_TABLE, c_meanings, status_name
 from ..spec.vectors import c_range_helpers
 from .c_printer import DOUBLE, FLOAT, Guard, Precision, print_guarded_kernel, print_kernel
 from .cmake import render_package, version_macros
+from .functions import FunctionSpec, arg_kinds, function_specs
 from .limits import CURRENT_AUX, MIN_CURRENT, c_literal, guard_thresholds
-from .spec import FunctionSpec, arg_kinds, function_specs
 from .sympy_fast import MemoReprPrinter
 from .sympy_to_casadi import to_casadi
 from .ticks import TICK, render_tick_wrapper, tick_functions, tick_helpers, tick_prototype

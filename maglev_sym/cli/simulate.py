@@ -54,7 +54,7 @@ def finite_float(text):
 
 
 def _names_epilog() -> str:
-    from .sweep import GAIN_NAMES, PLANT_NAMES, REF_NAMES
+    from ..sweeps import GAIN_NAMES, PLANT_NAMES, REF_NAMES
 
     lines = [SET_HELP, "", "Names:", "  x1_0 x2_0 x3_0 Ts u_max",
              f"  plant.{{{','.join(PLANT_NAMES)}}}"]
@@ -65,9 +65,9 @@ def _names_epilog() -> str:
 
 def add_parser(sub) -> argparse.ArgumentParser:
     """Add the ``simulate`` subcommand to ``sub`` (of :func:`maglev_sym.cli.build_parser`)."""
-    from .controllers import controllers
-    from .plants import default_plant
-    from .references import REFERENCES
+    from ..controllers import controllers
+    from ..plants import default_plant
+    from ..references import REFERENCES
 
     plant = default_plant()
     x0 = " ".join(f"{v:g}" for v in plant.default_initial_state())
@@ -127,7 +127,7 @@ def set_arguments(args) -> dict:
         given twice or also by its own option (``--x0``, ``--sample-period``, ``--u-max``,
         ``--omega``).
     """
-    from .simulation import resolve_inputs
+    from ..runtime.simulation import resolve_inputs
 
     x0, params, _, gains, refp = resolve_inputs(args.controller, args.reference, args.x0,
                                                 None, None, None, None, None)
@@ -140,9 +140,9 @@ def set_arguments(args) -> dict:
                          f"{args.controller!r}")
     if not args.set:
         return kw
-    from .sweep import AXIS_NAMES, STATE_NAMES, Sweep
-    from .sweep_cli import parse_axis
-    from .sweeps.expand import expand
+    from ..sweeps import AXIS_NAMES, STATE_NAMES, Sweep
+    from ..sweeps.expand import expand
+    from .sweep import parse_axis
 
     given = {}
     for text in args.set:
@@ -187,12 +187,12 @@ def set_arguments(args) -> dict:
 
 # ------------------------------------------------------------------------ the command
 def _check_outputs(args) -> None:
-    from .atomic_io import OutputPathError, check_output_path
+    from ..files.atomic_io import OutputPathError, check_output_path
 
     if args.csv is not None and args.csv != "-":
         check_output_path(args.csv, what="--csv", create_parent=True)
     if args.plot is not None:
-        from .plots import figure_suffixes
+        from ..reports.plots import figure_suffixes
 
         check_output_path(args.plot, what="--plot", suffixes=figure_suffixes(),
                           create_parent=True)
@@ -203,13 +203,13 @@ def _check_outputs(args) -> None:
 def _write_outputs(args, res) -> None:
     import numpy as np
 
-    from .atomic_io import atomic_writer
+    from ..files.atomic_io import atomic_writer
 
     table = np.column_stack([res.t, res.x, res.u, res.x1_ref])
 
     def plot():
         if args.plot:
-            from .plots import plot_run
+            from ..reports.plots import plot_run
 
             plot_run(res, args.plot, title=f"{args.controller} / {args.reference}, "
                      f"x0 = {[float(v) for v in res.x[0]] if len(res.t) else '-'}")
@@ -227,7 +227,7 @@ def _write_outputs(args, res) -> None:
 
 def run(args, prog: str = "maglev-sym") -> int:
     """Run the ``simulate`` subcommand; return the exit status."""
-    from .simulation import simulate
+    from ..runtime.simulation import simulate
 
     def fail(msg) -> int:
         print(f"{prog} simulate: error: {msg}", file=sys.stderr)

@@ -257,7 +257,7 @@ class MaglevLibrary:
         """Call ``<prefix>simulate``; return ``(status, run)`` (logs in ``run``, rows ``run.n_rows``).
 
         Arrays must be contiguous float64 of the right lengths (see
-        :meth:`maglev_sym.simulation.simulate`, which checks every argument first); they
+        :meth:`maglev_sym.runtime.simulation.simulate`, which checks every argument first); they
         are converted with ``np.ascontiguousarray`` (no copy if they already are).
         """
         if self._sim is None:
@@ -452,7 +452,7 @@ def _load(path: str, manifest_file: str, precision: str) -> MaglevLibrary:
 
 def manifest_path(generated_dir: Path | None = None, plant=None) -> Path:
     """The manifest of ``plant`` in ``generated_dir``."""
-    from .plants import default_plant, get_plant
+    from ..plants import default_plant, get_plant
 
     p = get_plant(plant)
     g = Path(generated_dir or default_generated_dir())

@@ -1,10 +1,10 @@
 """Interoperability with pandas/xarray, python-control and CasADi.
 
-* :func:`to_pandas`, :func:`to_xarray`: a :class:`~maglev_sym.simulation.SimulationResult`
+* :func:`to_pandas`, :func:`to_xarray`: a :class:`~maglev_sym.runtime.simulation.SimulationResult`
   as a table (one row per logged step, columns named after the plant's declaration).
 * :func:`plant_nlsys`, :func:`controller_nlsys`: ``control.NonlinearIOSystem`` objects
   whose right-hand side and output are the generated C (through
-  :mod:`maglev_sym.bindings`), to be connected with ``control.interconnect`` and
+  :mod:`maglev_sym.runtime.bindings`), to be connected with ``control.interconnect`` and
   simulated with ``control.input_output_response``.
 * :func:`casadi_function`: the derivation of one generated function as a
   ``casadi.Function`` (SX, differentiable, with named inputs and outputs).
@@ -19,9 +19,9 @@ import importlib
 
 import numpy as np
 
-from .controllers import get_controller
-from .plants import default_plant, get_plant
-from .references import get_reference
+from ..controllers import get_controller
+from ..plants import default_plant, get_plant
+from ..references import get_reference
 
 __all__ = ["to_pandas", "to_xarray", "plant_nlsys", "controller_nlsys", "casadi_function",
            "casadi_external_name"]
@@ -67,7 +67,7 @@ def to_pandas(result):
     Parameters
     ----------
     result : SimulationResult
-        From :func:`maglev_sym.simulation.simulate`.
+        From :func:`maglev_sym.runtime.simulation.simulate`.
 
     Returns
     -------
@@ -85,7 +85,7 @@ def to_pandas(result):
 
     Examples
     --------
-    >>> from maglev_sym.simulation import simulate
+    >>> from maglev_sym.runtime.simulation import simulate
     >>> df = to_pandas(simulate(t_final=1.0))
     >>> list(df.columns)
     ['t', 'x1', 'x2', 'x3', 'u', 'x1_ref', 'energy']
@@ -155,7 +155,7 @@ def plant_nlsys(params=None, plant=None, *, name: str | None = None):
 
     The state derivative is ``maglev_plant_rhs(x, u, params)`` (``lib.call``), so a
     nonzero C status -- e.g. a state on the singular set ``sin x1 = 0`` -- raises
-    :class:`~maglev_sym.bindings.MaglevStatusError` (a ``ValueError`` naming the C
+    :class:`~maglev_sym.runtime.bindings.MaglevStatusError` (a ``ValueError`` naming the C
     function and its status) instead of returning NaN.
 
     Parameters
@@ -205,7 +205,7 @@ def controller_nlsys(controller: str = "nested", reference: str = "sine", gains=
     ``u = maglev_<controller>(x, maglev_ref_<reference>(t, reference_params), params,
     gains)``, both through ``lib.call``; a nonzero C status (singular state, current
     too small for the linearizing input...) raises
-    :class:`~maglev_sym.bindings.MaglevStatusError` (a ``ValueError``).
+    :class:`~maglev_sym.runtime.bindings.MaglevStatusError` (a ``ValueError``).
 
     Parameters
     ----------
@@ -288,7 +288,7 @@ def casadi_function(name: str, plant=None):
     """The derivation of generated function ``name`` as a ``casadi.Function`` (SX).
 
     The expressions are the ones the C kernels are printed from
-    (:func:`maglev_sym.codegen.render.build_casadi_function`); the C wrapper's checks
+    (:func:`maglev_sym.codegen.api.build_casadi_function`); the C wrapper's checks
     are *not* applied, so at a singular point the function returns inf or NaN where
     the C API returns a status.
 
@@ -316,8 +316,8 @@ def casadi_function(name: str, plant=None):
     """
     import casadi as ca
 
-    from .codegen.render import build_casadi_function
-    from .codegen.spec import function_specs
+    from ..codegen.api import build_casadi_function
+    from ..codegen.functions import function_specs
 
     p = get_plant(plant)
     specs = {s.name: s for s in function_specs(p)}
@@ -351,6 +351,6 @@ def casadi_external_name(name: str, plant=None) -> str:
     -------
     str
     """
-    from .codegen.casadi_abi import casadi_name
+    from ..codegen.casadi_abi import casadi_name
 
     return casadi_name(name, plant)

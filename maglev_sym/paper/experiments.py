@@ -13,13 +13,14 @@ from pathlib import Path
 
 import numpy as np
 
-from . import plots, readings
-from .atomic_io import atomic_write_text
-from .operating_point import equilibrium_current
-from .paper import SECTION4
-from .parameters import PAPER_PLANT
-from .simulation import SimulationResult, simulate
-from .tuning import OMEGA_CRITERIA, smallest_omega
+from ..analysis.tuning import OMEGA_CRITERIA, smallest_omega
+from ..files.atomic_io import atomic_write_text
+from ..reports import plots
+from ..runtime.parameters import PAPER_PLANT
+from ..runtime.simulation import SimulationResult, simulate
+from ..symbolic.equilibrium import equilibrium_current
+from . import readings
+from .printed import SECTION4
 
 __all__ = ["PAPER_X0", "equilibrium_current", "run_demo", "settling_time", "overshoot",
            "chattering"]
@@ -94,13 +95,13 @@ def _magnetic_term_at_stop(res, params=PAPER_PLANT):
 def run_demo(figures: Path, docs: Path, compare: bool | str = True) -> dict:
     """Run every scenario, write all figures and ``docs/REPRODUCTION.md``; with
     ``compare`` also the controller comparison (``docs/CONTROLLERS.md``,
-    :mod:`maglev_sym.compare`; ``"full"``: its finer region-of-attraction grid)."""
-    from .paper_check import report_markdown, report_table, run_checks
+    :mod:`maglev_sym.analysis.compare`; ``"full"``: its finer region-of-attraction grid)."""
+    from .check import report_markdown, report_table, run_checks
 
     figures.mkdir(parents=True, exist_ok=True)
     docs.mkdir(parents=True, exist_ok=True)
     if compare:  # its outputs checked before the first run
-        from .compare import check_outputs
+        from ..analysis.compare import check_outputs
 
         check_outputs(docs / "CONTROLLERS.md", figures)
     print("== paper check ==")
@@ -208,7 +209,7 @@ def run_demo(figures: Path, docs: Path, compare: bool | str = True) -> dict:
     print("== every reading of the ambiguous data ==")
     text += "\n" + readings.markdown(readings.assess_all())
     print("== second plant: the levitated ball ==")
-    from .ball_demo import run_ball_demo
+    from ..reports.ball import run_ball_demo
 
     ball = run_ball_demo(figures, docs)
     R["ball"] = ball.runs
@@ -216,7 +217,7 @@ def run_demo(figures: Path, docs: Path, compare: bool | str = True) -> dict:
     print(f"wrote {docs / 'REPRODUCTION.md'} and figures in {figures}/")
     if compare:
         print("== the controllers compared (docs/CONTROLLERS.md) ==")
-        from . import compare as cmp
+        from ..analysis import compare as cmp
 
         R["compare"] = cmp.write(docs / "CONTROLLERS.md", figures, full=compare == "full")
     return R
@@ -419,7 +420,7 @@ def _omega_section() -> str:
             if ch.result is not None:
                 low = f"{float(np.min(ch.result.x[:, 0])):.2f} rad"
         L.append(f"| {ref} | " + " | ".join(cells) + f" | {low} |")
-    from .compare import recommendation
+    from ..analysis.compare import recommendation
 
     rec = recommendation()  # shared with the comparison's scaled row
     over = next((c.omega for c in rec.checks if rec.omega is not None and c.omega > rec.omega

@@ -2,7 +2,7 @@
 
 This is the only module where printed formulas live.  Nothing in the toolkit
 uses them for control or code generation except the explicit
-``form="printed"`` comparison option; :mod:`maglev_sym.paper_check` compares
+``form="printed"`` comparison option; :mod:`maglev_sym.paper.check` compares
 each one with the derivation and ``docs/ERRATA.md`` explains the differences.
 
 Each function is named after its equation number.  Symbols follow the paper:

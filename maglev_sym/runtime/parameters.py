@@ -10,9 +10,9 @@ the field and the reason.
 
 from __future__ import annotations
 
-from .controllers import get_controller
-from .plants import default_plant
-from .references import REFERENCES
+from ..controllers import get_controller
+from ..plants import default_plant
+from ..references import REFERENCES
 
 __all__ = ["PlantParams", "NestedGains", "SlidingGains", "BezierReference", "SineReference",
            "PAPER_PLANT", "PAPER_NESTED", "PAPER_SLIDING", "plant_params_class"]

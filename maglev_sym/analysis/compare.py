@@ -2,7 +2,7 @@
 
 Runs every controller of the registry (:func:`maglev_sym.controllers.controllers`, so a
 new plugin appears here without a change) plus the bandwidth-scaled nested controller at
-the omega of the rig rule (:func:`maglev_sym.tuning.recommend_omega`) and the super-twisting
+the omega of the rig rule (:func:`maglev_sym.analysis.tuning.recommend_omega`) and the super-twisting
 gains of that bandwidth, on the paper's sine
 reference from the equilibrium current (x0 = (0.4, 0, 5.4655)), 2 periods (16 s),
 dt = 1 ms, and writes ``docs/CONTROLLERS.md`` and ``figures/compare_*.png``
@@ -29,7 +29,7 @@ with |u| <= 30 V; the target is a tail RMS error under 1e-3 rad.
 The runs are independent, so they go through a thread pool (the C call releases the
 GIL); results do not depend on the number of workers.
 
-Run with ``python -m maglev_sym.compare`` (``--help``: the options; ``--full`` a finer
+Run with ``python -m maglev_sym.analysis.compare`` (``--help``: the options; ``--full`` a finer
 region-of-attraction grid).
 """
 
@@ -46,10 +46,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis.tracking import HORIZON, TOL, tail_start
-from .atomic_io import OutputPathError, check_output_path
-from .parameters import PlantParams
-from .simulation import simulate
+from ..files.atomic_io import OutputPathError, check_output_path
+from ..runtime.parameters import PlantParams
+from ..runtime.simulation import simulate
+from .tracking import HORIZON, TOL, tail_start
 
 __all__ = ["Row", "rows", "recommendation", "scaled_omega", "run_row", "robustness", "random_errors",
            "random_robustness", "largest_ts", "roa_area", "run_all", "main", "TARGET", "X0",
@@ -72,7 +72,7 @@ TS_GRID = tuple(v * 1e-3 for v in (1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 15, 20, 25
 ROA_BOX = ((-1.0, 1.5), (0.0, 14.0))
 #: grid of the region of attraction: default (make demo) and --full
 ROA_GRID, ROA_GRID_FULL = (41, 29), (81, 57)
-COMMAND = "python -m maglev_sym.compare"
+COMMAND = "python -m maglev_sym.analysis.compare"
 #: the status of a run whose beam went through the zero air gap (sin x1 <= 0)
 CROSSED = "crossed sin x1 = 0"
 
@@ -108,9 +108,9 @@ class Row:
 
 @cache
 def recommendation():
-    """:func:`maglev_sym.tuning.recommend_omega` from the paper's x0, computed once per
+    """:func:`maglev_sym.analysis.tuning.recommend_omega` from the paper's x0, computed once per
     process (the demo's omega section and the scaled row share it)."""
-    from .experiments import PAPER_X0
+    from ..paper.experiments import PAPER_X0
     from .tuning import recommend_omega
 
     return recommend_omega(PAPER_X0)
@@ -118,7 +118,7 @@ def recommendation():
 
 def scaled_omega() -> float:
     """The omega of the scaled nested controller: the rig rule of
-    :func:`maglev_sym.tuning.recommend_omega` from the paper's x0 (docs/REPRODUCTION.md)."""
+    :func:`maglev_sym.analysis.tuning.recommend_omega` from the paper's x0 (docs/REPRODUCTION.md)."""
     w = recommendation().omega
     if w is None:
         raise RuntimeError("recommend_omega found no omega: no scaled nested row")
@@ -130,8 +130,8 @@ def rows(omega: float | None = None) -> tuple[Row, ...]:
     nested controller at ``omega`` (default :func:`scaled_omega`), after
     ``super_twisting`` the super-twisting gains of the same bandwidth
     (:func:`maglev_sym.controllers.super_twisting.gains_for_bandwidth`)."""
-    from .controllers import controllers
-    from .controllers.super_twisting import gains_for_bandwidth
+    from ..controllers import controllers
+    from ..controllers.super_twisting import gains_for_bandwidth
 
     out = []
     for name, c in controllers().items():
@@ -267,8 +267,8 @@ def roa_area(rows_: tuple[Row, ...], grid: tuple[int, int] = ROA_GRID,
     "area": rad A, "x1", "x3"}}``; a grid point tracks if the run completes and its RMS
     e over the last period (8 s) is below the target.  One sweep per row, on the C batch
     simulator (``maglev_simulate_batch``)."""
-    from .sweeps import Sweep, run_sweep
-    from .sweeps import grid as sgrid
+    from ..sweeps import Sweep, run_sweep
+    from ..sweeps import grid as sgrid
 
     n1, n3 = grid
     (a1, b1), (a3, b3) = ROA_BOX
@@ -332,7 +332,7 @@ def run_all(n_random: int = N_RANDOM, roa_grid: tuple[int, int] = ROA_GRID,
 
 
 def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """The options of the comparison (``python -m maglev_sym.compare``)."""
+    """The options of the comparison (``python -m maglev_sym.analysis.compare``)."""
     ap.add_argument("--docs", default="docs/CONTROLLERS.md", help="output document")
     ap.add_argument("--figures", default="figures", help="output directory of the figures")
     ap.add_argument("--random", type=int, default=N_RANDOM,
@@ -347,7 +347,7 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 def check_outputs(docs, figures) -> tuple[Path, Path]:
     """The output paths, checked before any run (OutputPathError)."""
-    from .reports.compare import FIGURES
+    from ..reports.compare import FIGURES
 
     docs = check_output_path(docs, what="--docs", suffixes=(".md",), create_parent=True)
     fig_dir = Path(figures)
@@ -360,9 +360,9 @@ def check_outputs(docs, figures) -> tuple[Path, Path]:
 def write(docs, figures, n_random: int = N_RANDOM, full: bool = False,
           workers: int | None = None, progress=print) -> list[Path]:
     """Run the comparison; write the document and the figures; return their paths."""
-    from .atomic_io import atomic_write_text
-    from .reports.compare import document
-    from .reports.compare import figures as draw
+    from ..files.atomic_io import atomic_write_text
+    from ..reports.compare import document
+    from ..reports.compare import figures as draw
 
     docs, fig_dir = check_outputs(docs, figures)
     c = run_all(n_random, ROA_GRID_FULL if full else ROA_GRID, workers, progress)

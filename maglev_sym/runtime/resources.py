@@ -28,7 +28,7 @@ __all__ = ["PACKAGE_DIR", "checkout_generated_dir", "packaged_generated_dir", "p
            "generated_dir", "sources_digest", "looks_like_library", "find_prebuilt",
            "manifest_stems", "default_cache_dir", "PREBUILT_INDEX"]
 
-PACKAGE_DIR = Path(__file__).resolve().parent
+PACKAGE_DIR = Path(__file__).resolve().parent.parent  # maglev_sym/ (this file: runtime/)
 #: name of the prebuilt libraries' index in :func:`prebuilt_dir`
 PREBUILT_INDEX = "index.json"
 
@@ -100,7 +100,7 @@ def looks_like_library(path: Path) -> bool:
     """True if ``path`` is a non-empty file starting with a shared-library header.
 
     Catches a zero-byte or overwritten cached library; a truncated one with an intact
-    header is caught when loading fails (see :func:`maglev_sym.bindings.load_library`).
+    header is caught when loading fails (see :func:`maglev_sym.runtime.bindings.load_library`).
     """
     try:
         with open(path, "rb") as fh:

@@ -1,4 +1,4 @@
-"""Checking the arguments of :func:`maglev_sym.simulation.simulate` before any C call.
+"""Checking the arguments of :func:`maglev_sym.runtime.simulation.simulate` before any C call.
 
 Every check raises :class:`ValueError` naming the argument and saying why; none
 substitutes a default (only ``None`` means "the default").  Real numbers are Python

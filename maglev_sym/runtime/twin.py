@@ -1,7 +1,7 @@
 """The Python twin of the generated simulator: the same spec, lambdified.
 
 It evaluates the very expressions the C is generated from (the ``FunctionSpec``
-outputs of :func:`maglev_sym.codegen.spec.function_specs`: ``plant_rhs``, the
+outputs of :func:`maglev_sym.codegen.functions.function_specs`: ``plant_rhs``, the
 references and each controller with its ``p``) and applies the same checks, in the
 same order, with the same thresholds and stop reasons as the generated loop
 (:mod:`maglev_sym.codegen.simulator`), so tests can compare the two step by step
@@ -22,8 +22,8 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from .plants import default_plant, get_plant
-from .spec.status import BLOWUP, Status
+from ..plants import default_plant, get_plant
+from ..spec.status import BLOWUP, Status
 
 __all__ = ["lambdified", "regular_stages", "simulate_python", "crossed_zero_current", "BLOWUP"]
 
@@ -45,14 +45,14 @@ def lambdified(form: str = "derived", plant=None) -> dict:
 
     ``form="printed"`` replaces h and p by the paper's printed (7) (beam balance only).
     """
-    from .codegen.spec import function_specs
+    from ..codegen.functions import function_specs
 
     plant = get_plant(plant)
     specs = {s.name: s for s in function_specs(plant)}
     fns = {"plant": _spec_function(specs["plant_rhs"]), "gap": sp.lambdify(
         [list(plant.state_symbols)], plant.gap, modules="math")}
-    from .controllers import controllers, h_p
-    from .references import REFERENCES
+    from ..controllers import controllers, h_p
+    from ..references import REFERENCES
 
     for r in REFERENCES.values():
         fns[r.name] = _spec_function(specs[f"ref_{r.name}"])
@@ -70,7 +70,7 @@ def lambdified(form: str = "derived", plant=None) -> dict:
             # the aux (gap, p)
             outs = [law.u]
             if c.states:
-                from .codegen.spec import clip, state_outputs
+                from ..codegen.functions import clip, state_outputs
 
                 outs = [e for _, e in state_outputs(c, plant.derivation(), law)] + [clip(law.u)]
             fns[c.name] = sp.lambdify(args, outs + [plant.gap, law.p], modules="math", cse=True)
@@ -84,7 +84,7 @@ def regular_stages(controller: str, model: str, plant=None) -> tuple:
     crossing is singular, 0 if absent) and the outputs (x' with k', z', clipped u) then
     clip(u) - u; the second is evaluated only after the first's checks passed (the C
     kernel's guard order)."""
-    from .codegen.sim_kform import regular_stage
+    from ..codegen.sim_kform import regular_stage
 
     spec = regular_stage(get_plant(plant), controller, model)
     args = [list(k.symbols) for k in spec.arg_kinds()]
@@ -115,7 +115,7 @@ def _finite(v):
 def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, refp, dt, n_steps,
                     hold=0, u_max=None, form="derived", plant=None):
     """Python twin of ``<prefix>simulate``; returns (status, t, x, u, xref, energy, t_stop)."""
-    from .controllers import get_controller
+    from ..controllers import get_controller
 
     plant = get_plant(plant)
     fns = lambdified(form, plant)
@@ -169,7 +169,7 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
 
     ic, kform = plant.current_index, hold == 0 and form == "derived"
     if kform:
-        from .codegen.sim_kform import select_model
+        from ..codegen.sim_kform import select_model
 
         model = select_model(plant, controller, plant_sim, plant_ctrl)
         g_fn, out_fn = regular_stages(controller, model, plant.name)

@@ -15,8 +15,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from . import simulate_cli
-from .simulate_cli import finite_float, positive_float
+from . import simulate as simulate_cli
+from .simulate import finite_float, positive_float
 
 __all__ = ["main"]
 
@@ -55,13 +55,13 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _controller_names() -> list[str]:
-    from .controllers import controllers
+    from ..controllers import controllers
 
     return list(controllers())
 
 
 def _reference_names() -> list[str]:
-    from .references import REFERENCES
+    from ..references import REFERENCES
 
     return list(REFERENCES)
 
@@ -73,7 +73,7 @@ def _add(sub, name: str, text: str, **kwargs) -> argparse.ArgumentParser:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``maglev-sym`` argument parser (every subcommand)."""
-    from . import __version__
+    from .. import __version__
 
     p = _Parser(prog=prog_name(), description=__doc__.split("\n\n")[0],
                 epilog=__doc__.split("\n\n", 1)[1])
@@ -103,11 +103,11 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--omega-max", type=positive_float, default=20.0,
                    help="largest bandwidth tried (dimensionless)")
 
-    from . import sweep_cli
+    from . import sweep as sweep_cli
 
     sweep_cli.add_parser(sub)
 
-    from .reports.sweeps import add_arguments as sweeps_arguments
+    from ..reports.sweeps import add_arguments as sweeps_arguments
 
     sweeps_arguments(_add(sub, "sweeps", "the sweeps report: region of attraction, "
                           "robustness, sampled-data limits, throughput -> figures/sweep_*.png "
@@ -149,7 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_codegen(args):
-    from .codegen import generate
+    from ..codegen import generate
 
     for path in generate(args.out):
         print(f"wrote {path}")
@@ -157,8 +157,8 @@ def _cmd_codegen(args):
 
 
 def _cmd_check_paper(args):
-    from .atomic_io import OutputPathError, atomic_write_text, check_output_path
-    from .paper_check import report_markdown, report_table, run_checks
+    from ..files.atomic_io import OutputPathError, atomic_write_text, check_output_path
+    from ..paper.check import report_markdown, report_table, run_checks
 
     if args.write:
         try:
@@ -179,7 +179,7 @@ def _cmd_simulate(args):
 
 
 def _cmd_tune_omega(args):
-    from .tuning import smallest_omega
+    from ..analysis.tuning import smallest_omega
 
     try:
         ch = smallest_omega(args.reference, tuple(args.x0), t_final=args.t_final,
@@ -199,20 +199,20 @@ def _cmd_tune_omega(args):
 
 
 def _cmd_sweep(args):
-    from . import sweep_cli
+    from . import sweep as sweep_cli
 
     return sweep_cli.run(args)
 
 
 def _cmd_sweeps(args):
-    from .reports.sweeps import run
+    from ..reports.sweeps import run
 
     return run(args)
 
 
 def _cmd_embedded(args):
-    from .embedded import __main__ as embedded
-    from .embedded.toolchain import ToolMissingError
+    from ..embedded import __main__ as embedded
+    from ..embedded.toolchain import ToolMissingError
 
     handler = {"report": embedded.cmd_report, "pil": embedded.cmd_pil,
                "static-analysis": embedded.cmd_static, "sanitize": embedded.cmd_sanitize,
@@ -243,8 +243,8 @@ def _cmd_bench(args, extra):
 
 
 def _cmd_demo(args):
-    from .atomic_io import OutputPathError
-    from .experiments import run_demo
+    from ..files.atomic_io import OutputPathError
+    from ..paper.experiments import run_demo
 
     try:
         run_demo(Path(args.figures), Path(args.docs),
