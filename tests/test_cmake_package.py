@@ -246,7 +246,7 @@ def python_api(specs):
 
 def _check_host_output(out: dict, api: dict):
     """Everything the consumer printed against the Python side (see the module docstring)."""
-    from maglev_sym.paper.printed.printed import SECTION4
+    from maglev_sym.paper.printed import SECTION4
 
     major, minor, patch = (int(v) for v in VERSION.split(".")[:3])
     man = {p: _manifest_hash(n) for p, n in (("maglev", "manifest.json"),
@@ -523,7 +523,7 @@ def test_soft_float_cortex_m3_firmware_through_find_package(m3_prefix, tmp_path)
 
 def _check_firmware(elf: Path, machine: str) -> float:
     """Run the firmware on QEMU; check what it prints (module docstring); return seconds."""
-    from maglev_sym.paper.printed.printed import SECTION4
+    from maglev_sym.paper.printed import SECTION4
 
     from maglev_sym.embedded.pil import run_qemu
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from maglev_sym.paper.printed.printed import SECTION4
+from maglev_sym.paper.printed import SECTION4
 from maglev_sym.paper.printed.readings import READINGS, Reading, assess, markdown
 
 BY_KEY = {r.key: r for r in READINGS}
