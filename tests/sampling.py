@@ -8,6 +8,7 @@ so that the points the tests construct do not depend on the code under test.
 from __future__ import annotations
 
 import numpy as np
+
 from maglev_sym.paper.printed import SECTION4  # the paper's values, transcribed as printed
 
 #: the paper's plant names in the order of its Section 4 (and of the C vector)

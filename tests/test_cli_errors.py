@@ -209,16 +209,19 @@ def test_simulate_help_states_units():
     assert "limit, V" in helps["u_max"] and "dimensionless" in helps["omega"]
 
 
-def test_ctrl_c_stops_a_long_run_within_half_a_second(tmp_path):
+def test_ctrl_c_stops_a_long_run_at_once(tmp_path):
     """Ctrl-C during a long run was a KeyboardInterrupt traceback once the C call returned
     (6 s later).  The program is started on a 10,000-s run (10 million steps, several
     seconds of C); SIGINT 1 s after it is ready must end it with 130, no traceback, no
-    CSV and no temporary, within 0.5 s.  Kills the worker thread (the signal would wait
-    for the C call), the 130 handler, or the immediate exit."""
+    CSV and no temporary, at once: within 2 s (0.06 s measured idle; 2 s is 30 times that,
+    so a loaded machine passes, while waiting for the C call costs the run's remaining
+    seconds).  Kills the worker thread (the signal would wait for the C call), the 130
+    handler, or the immediate exit."""
     csv = tmp_path / "never.csv"
     # everything main() imports is imported before 'ready' (on a loaded machine the imports
     # alone can take a second), so that the signal lands in the run
-    code = ("import sys; from maglev_sym import cli, simulation, plots; from maglev_sym.runtime.bindings "
+    code = ("import sys; from maglev_sym import cli; from maglev_sym.runtime import simulation; "
+            "from maglev_sym.reports import plots; from maglev_sym.runtime.bindings "
             "import load_library; load_library(); cli.build_parser(); print('ready', flush=True); "
             f"sys.argv = ['maglev-sym', 'simulate', '--reference', 'sine', '--x0', '0.4', "
             f"'0', '5.4655', '--t-final', '10000', '--csv', {str(csv)!r}]; sys.exit(cli.main())")
@@ -238,5 +241,5 @@ def test_ctrl_c_stops_a_long_run_within_half_a_second(tmp_path):
     err = p.stderr.read()
     assert rc == 130, err
     assert "Traceback" not in err and "interrupted" in err
-    assert elapsed < 0.5, f"exited {elapsed:.3f} s after SIGINT"
+    assert elapsed < 2.0, f"exited {elapsed:.3f} s after SIGINT"
     assert os.listdir(tmp_path) == []

@@ -523,9 +523,8 @@ def test_soft_float_cortex_m3_firmware_through_find_package(m3_prefix, tmp_path)
 
 def _check_firmware(elf: Path, machine: str) -> float:
     """Run the firmware on QEMU; check what it prints (module docstring); return seconds."""
-    from maglev_sym.paper.printed import SECTION4
-
     from maglev_sym.embedded.pil import run_qemu
+    from maglev_sym.paper.printed import SECTION4
 
     syms = _run(["arm-none-eabi-nm", elf]).stdout
     assert re.search(r"\bT sinf\b", syms) and re.search(r"\bT maglevf_nested\b", syms)

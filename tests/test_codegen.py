@@ -967,7 +967,7 @@ def test_generator_refuses_an_undeclared_symbol():
 
 def test_generator_refuses_a_spec_using_an_undeclared_input():
     """A function whose output uses u without declaring the input 'u' is refused."""
-    from maglev_sym.paper.printed.model import vector_field
+    from maglev_sym.paper.model import vector_field
 
     bad = FunctionSpec("bad", "x3' without u declared", ["x", "plant"],
                        [("x3dot", vector_field()[2])])

@@ -12,13 +12,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sp
-from maglev_sym.paper.printed.model import PLANT_SYMBOLS, STATE, L, R, u, x1, x2, x3
 from sampling import PAPER_PLANT, flat_F, plants, signed, states
 from sampling import alpha1 as alpha1_num
 from sampling import alpha2 as alpha2_num
 from tolerances import NUMERIC_RTOL, relative_error
 
-from maglev_sym.paper.printed import flatness, model
+from maglev_sym.paper import flatness, model
+from maglev_sym.paper.model import PLANT_SYMBOLS, STATE, L, R, u, x1, x2, x3
 
 F1, F2, F3 = flatness.F1s, flatness.F2s, flatness.F3s
 # alpha1, alpha2 as defined after (2), written here independently of model.py

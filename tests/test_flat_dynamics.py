@@ -16,7 +16,7 @@ import pytest
 import sympy as sp
 from independent import angular_acceleration, jerk
 
-from maglev_sym.paper.printed import flatness
+from maglev_sym.paper import flatness
 from maglev_sym.plants import default_plant
 from maglev_sym.runtime.parameters import PAPER_PLANT
 

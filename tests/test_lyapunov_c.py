@@ -42,7 +42,7 @@ from hypothesis import strategies as st
 from sampling import PAPER_PLANT, e_from_q, reference_for_errors
 from tolerances import PARITY_RTOL, relative_error, rounding_scale
 
-from maglev_sym.paper.printed import printed as paper
+from maglev_sym.paper import printed as paper
 
 OUT = ["q1", "q2", "q3", "V1", "V2", "V3", "V", "V1dot", "V2dot", "V3dot", "Vdot"]
 #: M of (32), written out

@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sympy as sp
-from maglev_sym.paper.printed.model import L
 
-from maglev_sym.paper.printed import check as paper_check
-from maglev_sym.paper.printed import flatness
-from maglev_sym.paper.printed import printed as paper
+from maglev_sym.paper import check as paper_check
+from maglev_sym.paper import flatness
+from maglev_sym.paper import printed as paper
+from maglev_sym.paper.model import L
 
 REPO = Path(__file__).resolve().parents[1]
 REPORT = REPO / "docs" / "paper-check.md"

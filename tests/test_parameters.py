@@ -11,9 +11,9 @@ import re
 
 import numpy as np
 import pytest
-from maglev_sym.paper.printed import SECTION4
 from sampling import PAPER_PLANT as PAPER_PLANT_ARRAY
 
+from maglev_sym.paper.printed import SECTION4
 from maglev_sym.runtime.parameters import (
     PAPER_NESTED,
     PAPER_PLANT,

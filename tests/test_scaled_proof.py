@@ -7,7 +7,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 
 from maglev_sym import controllers
-from maglev_sym.paper.printed import printed as paper
+from maglev_sym.paper import printed as paper
 
 K, alpha, beta, omega = controllers.NESTED_GAIN_SYMBOLS
 e1, e2, e3, v = sp.symbols("e1 e2 e3 v", real=True)

@@ -6,11 +6,11 @@ import math
 
 import numpy as np
 import pytest
-from maglev_sym.paper.printed.experiments import equilibrium_current
 from scipy.integrate import solve_ivp
 
 from maglev_sym.controllers import controllers
-from maglev_sym.paper.printed import printed as paper
+from maglev_sym.paper import printed as paper
+from maglev_sym.paper.experiments import equilibrium_current
 from maglev_sym.runtime.bindings import load_library
 from maglev_sym.runtime.parameters import PAPER_PLANT, NestedGains, SineReference
 from maglev_sym.runtime.simulation import simulate

@@ -9,10 +9,10 @@ import sys
 
 import numpy as np
 import pytest
-from maglev_sym.paper.printed.experiments import equilibrium_current
 
 import maglev_sym.sweeps as sweep_mod
 import maglev_sym.sweeps.blocks as sweep_blocks
+from maglev_sym.paper.experiments import equilibrium_current
 from maglev_sym.runtime.bindings import load_library
 from maglev_sym.runtime.parameters import PAPER_PLANT, PlantParams
 from maglev_sym.runtime.simulation import simulate
