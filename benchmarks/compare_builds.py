@@ -34,9 +34,9 @@ from harness import compile_shared  # noqa: E402
 
 from maglev_sym.controllers import controller_id, controllers  # noqa: E402
 from maglev_sym.files.atomic_io import atomic_write_text  # noqa: E402
-from maglev_sym.paper.experiments import equilibrium_current  # noqa: E402
 from maglev_sym.references import reference_id  # noqa: E402
 from maglev_sym.runtime.simulation import resolve_inputs  # noqa: E402
+from maglev_sym.studies.experiments import equilibrium_current  # noqa: E402
 
 N = 8000
 DT = 1e-3

@@ -12,8 +12,8 @@ from .runtime.parameters import (
     SlidingGains,
 )
 from .runtime.simulation import SimulationResult, simulate
+from .spec.version import __version__
 from .symbolic.equilibrium import equilibrium_state
 
-__version__ = "0.1.0"
 __all__ = ["simulate", "SimulationResult", "PlantParams", "NestedGains", "SlidingGains",
            "BezierReference", "SineReference", "equilibrium_state", "__version__"]

@@ -1,3 +1,4 @@
+
 """The baseline controllers (linearizing, lqr, sliding_bl): generated C, certificates,
 tracking, and the matched-bandwidth rule.
 
@@ -39,6 +40,8 @@ from sampling import (
     states,
 )
 from tolerances import assert_close, assert_parity_with_sympy, rounding_scale
+
+from maglev_sym.controllers import default_gains
 
 #: the functions of the baseline controllers, named here independently of the registry
 BASELINE_FUNCTIONS = ("linearizing", "lqr", "sliding_bl", "linearizing_lyapunov", "lqr_deviation",
@@ -483,16 +486,16 @@ def test_ball_defaults_are_the_matched_designs():
 
     ball = get_plant("levitated_ball")
     w, beta = 20.0, 1e-3
-    assert ball.default_gains("nested").omega == w and ball.default_gains("nested").beta == beta
-    np.testing.assert_allclose(ball.default_gains("linearizing").as_array(),
+    assert default_gains("nested", ball).omega == w and default_gains("nested", ball).beta == beta
+    np.testing.assert_allclose(default_gains("linearizing", ball).as_array(),
                                [w**3, 3 * w**2, 3 * w], rtol=1e-15)
-    np.testing.assert_allclose(ball.default_gains("sliding_bl").as_array(),
+    np.testing.assert_allclose(default_gains("sliding_bl", ball).as_array(),
                                [beta * w**3, beta * w**2, w**2, 2 * w], rtol=1e-15)
     A, B = _ball_jacobian_by_hand()
     np.testing.assert_allclose(lqr.jacobian(plant=ball)[0], A, rtol=1e-12)
     P = scipy.linalg.solve_continuous_are(A, B, np.diag([lqr.Q1_BALL, 0, 0]), np.eye(1))
     K = (B.T @ P).ravel()
-    np.testing.assert_allclose(ball.default_gains("lqr").as_array(), K, rtol=1e-9)
+    np.testing.assert_allclose(default_gains("lqr", ball).as_array(), K, rtol=1e-9)
     poles = np.sort(np.linalg.eigvals(A - B @ K[None]).real)
     np.testing.assert_allclose(poles, [-57.19, -57.17, -26.67], atol=0.01)
 

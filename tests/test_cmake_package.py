@@ -43,6 +43,7 @@ from tolerances import PARITY_RTOL, rounding_scale
 
 import maglev_sym
 from maglev_sym.codegen.cmake import version_parts
+from maglev_sym.controllers import default_gains
 from maglev_sym.embedded.toolchain import EMBEDDED_DIR, have, newlib_installed
 from maglev_sym.runtime.build import default_generated_dir, find_compiler
 
@@ -236,7 +237,7 @@ def python_api(specs):
     ball = get_plant("levitated_ball")
     blib = load_library(plant=ball)
     bplant = np.array([f.default for f in ball.params.fields])
-    bgains = ball.default_gains("nested").as_array()
+    bgains = default_gains("nested", ball).as_array()
     balls = [blib.call_status("nested", np.array(x), np.array(r), bplant, bgains)
              for x, r in BALL_POINTS]
     return {"beam": beam, "beam_f32": list(_float_expected()[0]),

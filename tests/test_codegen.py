@@ -47,6 +47,7 @@ from maglev_sym.codegen.api import build_casadi_function
 from maglev_sym.codegen.functions import FunctionSpec, function_specs
 from maglev_sym.codegen.limits import limits_vector
 from maglev_sym.codegen.sympy_to_casadi import UndeclaredSymbolError, to_casadi
+from maglev_sym.paper import names
 from maglev_sym.plants import get_plant
 from maglev_sym.runtime.bindings import MaglevStatusError
 from maglev_sym.runtime.build import STRICT_FLAGS, compile_check
@@ -468,12 +469,12 @@ def test_parity_criterion_detects_small_error(lib, specs, rng):
     """The tolerance is not vacuous: a controller off by a relative 1e-9 is flagged at
     the Lyapunov derivative V3' (whose scale is set by the cancellation h + p u), and
     the unperturbed closed loop, assembled here from the controller and the plant, is not."""
-    ctrl = controllers.nested_saturation()
+    ctrl = names.nested_saturation()
     q = ctrl["q"]
-    D = controllers.scaled_coordinates
+    D = names.scaled_coordinates
 
     def v3dot(delta):
-        Fdot = controllers.closed_loop_flat_derivative(ctrl["u"] * (1 + delta))
+        Fdot = names.closed_loop_flat_derivative(ctrl["u"] * (1 + delta))
         qdot = D(Fdot - controllers.REF[1:4, 0])
         return q[2] * qdot[2]
 
@@ -967,7 +968,7 @@ def test_generator_refuses_an_undeclared_symbol():
 
 def test_generator_refuses_a_spec_using_an_undeclared_input():
     """A function whose output uses u without declaring the input 'u' is refused."""
-    from maglev_sym.paper.model import vector_field
+    from maglev_sym.paper.names import vector_field
 
     bad = FunctionSpec("bad", "x3' without u declared", ["x", "plant"],
                        [("x3dot", vector_field()[2])])

@@ -148,7 +148,7 @@ def test_bad_arguments_are_refused():
 
 def test_demo_runs_the_comparison_unless_told_not_to(monkeypatch):
     from maglev_sym import cli
-    from maglev_sym.paper import experiments
+    from maglev_sym.studies import experiments
 
     seen = []
     monkeypatch.setattr(experiments, "run_demo",

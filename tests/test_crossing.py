@@ -17,6 +17,7 @@ import pytest
 import sympy as sp
 
 from maglev_sym.plants import get_plant
+from maglev_sym.symbolic.flatness import derive
 from maglev_sym.symbolic.regular_form import regularised_closed_loop
 
 PLANTS = ["beam_balance", "levitated_ball"]
@@ -98,6 +99,6 @@ def test_the_zero_current_is_k_zero():
     zero-current monitor is a change of sign of k, not of x3 alone)."""
     pl = get_plant("beam_balance")
     reg = regularised_closed_loop(pl)
-    p = pl.derivation().p_state
+    p = derive(pl).p_state
     pk = sp.simplify(reg.to_k(p))
     assert sp.simplify(pk * pl.gap).has(reg.k) and sp.simplify(pk.subs(reg.k, 0)) == 0

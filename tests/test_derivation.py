@@ -17,8 +17,9 @@ from sampling import alpha1 as alpha1_num
 from sampling import alpha2 as alpha2_num
 from tolerances import NUMERIC_RTOL, relative_error
 
-from maglev_sym.paper import flatness, model
-from maglev_sym.paper.model import PLANT_SYMBOLS, STATE, L, R, u, x1, x2, x3
+from maglev_sym.paper import names as flatness
+from maglev_sym.paper import names as model
+from maglev_sym.paper.names import PLANT_SYMBOLS, STATE, L, R, u, x1, x2, x3
 
 F1, F2, F3 = flatness.F1s, flatness.F2s, flatness.F3s
 # alpha1, alpha2 as defined after (2), written here independently of model.py

@@ -1,4 +1,4 @@
-"""The flat dynamics (4) of ``maglev_sym.paper.flatness`` against the plant (1) by hand (issue 15).
+"""The flat dynamics (4) of ``maglev_sym.paper.names`` against the plant (1) by hand (issue 15).
 
 ``flat_dynamics`` is public API (F' = (F2, F3, h(F) + p(F) u)) but nothing used or
 tested it: ``make mutation`` found that ``p u -> p / u`` in it survived.  Here it is
@@ -16,7 +16,7 @@ import pytest
 import sympy as sp
 from independent import angular_acceleration, jerk
 
-from maglev_sym.paper import flatness
+from maglev_sym.paper import names as flatness
 from maglev_sym.plants import default_plant
 from maglev_sym.runtime.parameters import PAPER_PLANT
 

@@ -37,7 +37,7 @@ ca = pytest.importorskip("casadi")
 
 def _equilibrium_current(angle: float, params: PlantParams) -> float:
     """The derivation's equilibrium current at ``angle``, evaluated numerically."""
-    from maglev_sym.paper.flatness import equilibrium
+    from maglev_sym.paper.names import equilibrium
 
     i_eq = equilibrium(angle)[0]
     values = {s: getattr(params, s.name) for s in i_eq.free_symbols}

@@ -18,10 +18,12 @@ import sympy as sp
 from tolerances import PARITY_RTOL, assert_close, relative_error, rounding_scale
 
 from maglev_sym.codegen.functions import function_specs
+from maglev_sym.controllers import default_gains
 from maglev_sym.plants import get_plant
 from maglev_sym.references import REFERENCES
 from maglev_sym.runtime.bindings import load_library
 from maglev_sym.runtime.simulation import simulate
+from maglev_sym.symbolic.flatness import derive
 
 BALL = get_plant("levitated_ball")
 REPO = Path(__file__).resolve().parents[1]
@@ -72,7 +74,7 @@ def specs():
 
 @pytest.fixture(scope="module")
 def d():
-    return BALL.derivation()
+    return derive(BALL)
 
 
 # =========================================================================== derivation
@@ -408,7 +410,7 @@ def _x0(gap, current_factor=1.0):
 @pytest.mark.parametrize("backend", ["c", "python"])
 @pytest.mark.parametrize("controller", ["nested", "sliding"])
 def test_simulator_stops(controller, backend):
-    gains = BALL.default_gains(controller)
+    gains = default_gains(controller, BALL)
     kw = dict(plant=BALL, gains=gains, backend=backend, dt=1e-4)
     # start on the singular set
     r = simulate(controller, "sine", (0.0, 0.0, 0.8), t_final=0.01, **kw)
@@ -437,7 +439,7 @@ def test_nested_lyapunov_decreases_through_the_c(lib, specs):
     """Start with 5 % too much current: the scaled q3 = e3/omega^2 starts above alpha K,
     where (a) V3' < 0; then the loop enters the unsaturated region, where
     V' = -omega q^T M q <= -omega V (M of (32), smallest eigenvalue 1/2)."""
-    gains = BALL.default_gains("nested")
+    gains = default_gains("nested", BALL)
     K, alpha, beta, omega = gains.as_array()
     ref = BALL.default_reference(REFERENCES["sine"])
     res = simulate("nested", "sine", _x0(0.006, 1.05), t_final=2.0, dt=1e-4, plant=BALL,
@@ -476,7 +478,7 @@ def test_nested_lyapunov_decreases_through_the_c(lib, specs):
 def test_sliding_reaching_law_through_the_c(lib, specs):
     """sigma' = -W sign(sigma) through the C along the simulated states, wherever the sign
     of sigma is decided (|sigma| above its rounding scale); sigma reaches 0 in finite time."""
-    gains = BALL.default_gains("sliding")
+    gains = default_gains("sliding", BALL)
     W = gains.W
     ref = REFERENCES["sine"].dataclass(*BALL.default_reference(REFERENCES["sine"]))
     res = simulate("sliding", "sine", _x0(0.0075), t_final=1.0, dt=1e-4, plant=BALL,
@@ -528,7 +530,7 @@ TRACK_TOL = 1e-6
 @pytest.mark.parametrize("controller", ["nested", "sliding", "linearizing", "sliding_bl", "lqr"])
 @pytest.mark.parametrize("reference,gap0", [("bezier", 0.009), ("sine", 0.0075)])
 def test_tracking_c_and_twin_agree(controller, reference, gap0):
-    kw = dict(t_final=2.0, dt=2e-4, plant=BALL, gains=BALL.default_gains(controller))
+    kw = dict(t_final=2.0, dt=2e-4, plant=BALL, gains=default_gains(controller, BALL))
     c = simulate(controller, reference, _x0(gap0), backend="c", **kw)
     p = simulate(controller, reference, _x0(gap0), backend="python", **kw)
     assert c.completed and p.completed
@@ -550,5 +552,5 @@ def test_a_step_through_the_magnet_face_is_a_stop():
     and the run stops (zero_air_gap).  Mutant killed: the ball's crossing treated as
     removable (the run goes on behind the magnet face; an xfail before the regular form)."""
     r = simulate("nested", "sine", _x0(0.0065, 1.3), t_final=0.1, dt=1e-4, plant=BALL,
-                 gains=BALL.default_gains("nested"))
+                 gains=default_gains("nested", BALL))
     assert r.status == "zero_air_gap" or np.all(r.x[:, 0] > 0)

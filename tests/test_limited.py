@@ -18,11 +18,12 @@ import sympy as sp
 
 from maglev_sym.codegen.functions import state_key
 from maglev_sym.codegen.limits import limits_vector
-from maglev_sym.controllers import controllers
+from maglev_sym.controllers import controllers, default_gains
 from maglev_sym.plants import get_plant
 from maglev_sym.runtime.bindings import MaglevStatusError, load_library
 from maglev_sym.runtime.bindings_limits import call_limited, call_ticks, limits_class, limits_values
 from maglev_sym.runtime.parameters import PAPER_PLANT
+from maglev_sym.symbolic.flatness import derive
 
 CONTROLLERS = list(controllers())
 STATEFUL = {n for n, c in controllers().items() if c.states}
@@ -43,7 +44,7 @@ def _state(name, x):
 
 
 def _gains(plant, name):
-    return plant.default_gains(name).as_array()
+    return default_gains(name, plant).as_array()
 
 
 def _plain(lib, name, x, ref, params, gains, u_max=math.inf):
@@ -158,7 +159,7 @@ def _sympy_u(name, xa, params, gains):
     """The controller's u from its SymPy law, evaluated by Python (no voltage limit)."""
     c = controllers()[name]
     plant = get_plant("beam_balance")
-    law = c.derive(plant.derivation())
+    law = c.derive(derive(plant))
     from maglev_sym.controllers import REF as REF_SYMS
 
     syms = (list(plant.state_symbols) + [z.symbol for z in c.states] + list(REF_SYMS[:4])
@@ -218,7 +219,7 @@ def test_binding_refuses_bad_limits_before_the_c(bad):
 
 
 def test_binding_matches_the_raw_call(lib):
-    g = get_plant("beam_balance").default_gains("nested")
+    g = default_gains("nested", get_plant("beam_balance"))
     x = [0.3, 0.1, 0.6]
     u = lib.call("nested", x, REF, PAPER_PLANT.as_array(), g.as_array())
     assert call_limited(lib, "nested", x, REF, PAPER_PLANT, g).tobytes() == u.tobytes()

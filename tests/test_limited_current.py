@@ -17,7 +17,7 @@ import math
 import numpy as np
 import pytest
 
-from maglev_sym.controllers import controllers
+from maglev_sym.controllers import controllers, default_gains
 from maglev_sym.plants import get_plant
 from maglev_sym.runtime.bindings import load_library
 from maglev_sym.runtime.bindings_limits import call_limited, limits_class, limits_values
@@ -88,7 +88,7 @@ def test_i_min_boundaries_match_the_python_reference(env, name):
     alters the outputs."""
     plant, lib, t, x0, ref = env
     params = plant.params.defaults
-    g = plant.default_gains(name).as_array()
+    g = default_gains(name, plant).as_array()
     for x in _states(x0, t):
         xa = _xa(name, x)
         s0, o0 = lib.call_status(f"{name}_limited", xa, ref, params, g, BASE + [0.0],
@@ -130,7 +130,7 @@ def test_bad_i_min_is_status_2_and_writes_nothing(env, name):
     an infinite i_min accepted."""
     plant, lib, t, x0, ref = env
     params = plant.params.defaults
-    g = plant.default_gains(name).as_array()
+    g = default_gains(name, plant).as_array()
     xa = _xa(name, _states(x0, t)[0])
     s0, o0 = lib.call_status(f"{name}_limited", xa, ref, params, g, BASE + [0.0], fill=SENTINEL)
     assert s0 == 0
@@ -162,7 +162,7 @@ def test_three_sequence_means_i_min_zero(lib):
     4 at a small current), at another position, or refuses the 3-sequence; a 2- or
     5-sequence is still refused."""
     plant = get_plant("beam_balance")
-    g = plant.default_gains("nested")
+    g = default_gains("nested", plant)
     x, ref, umax = [0.4, 0.1, 5e-7], [0.4, 0.1, -0.0097, 0.0], 50.0
     three = [1e-6, 1e-12, umax]
     assert limits_values(three).tolist() == three + [0.0]

@@ -18,9 +18,9 @@ import pytest
 import sympy as sp
 
 from maglev_sym.paper import check as paper_check
-from maglev_sym.paper import flatness
+from maglev_sym.paper import names as flatness
 from maglev_sym.paper import printed as paper
-from maglev_sym.paper.model import L
+from maglev_sym.paper.names import L
 
 REPO = Path(__file__).resolve().parents[1]
 REPORT = REPO / "docs" / "paper-check.md"

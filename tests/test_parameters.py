@@ -136,6 +136,10 @@ def test_paper_values_construct_in_documented_order():
         PlantParams().as_array(), [SECTION4[n] for n in PlantParams.field_names()])
     np.testing.assert_array_equal(PlantParams().as_array(), PAPER_PLANT_ARRAY)
     assert PAPER_PLANT == PlantParams()
+    # the plant's declared start is the paper's x0 (the declaration may not import it)
+    from maglev_sym.plants import default_plant
+
+    assert default_plant().default_initial_state() == tuple(SECTION4["x0_rest_to_rest"])
     assert NestedGains.field_names() == ("K", "alpha", "beta", "omega")
     np.testing.assert_array_equal(PAPER_NESTED.as_array(), [1.0, 3.0, 1.5, 1.0])
     assert SlidingGains.field_names() == ("W", "lambda1", "lambda2")

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from maglev_sym.paper.printed import SECTION4
-from maglev_sym.paper.readings import READINGS, Reading, assess, markdown
+from maglev_sym.studies.readings import READINGS, Reading, assess, markdown
 
 BY_KEY = {r.key: r for r in READINGS}
 

@@ -6,13 +6,13 @@ import numpy as np
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from maglev_sym import controllers
+from maglev_sym.paper import names
 from maglev_sym.paper import printed as paper
 
-K, alpha, beta, omega = controllers.NESTED_GAIN_SYMBOLS
+K, alpha, beta, omega = names.NESTED_GAIN_SYMBOLS
 e1, e2, e3, v = sp.symbols("e1 e2 e3 v", real=True)
 E = sp.Matrix([e1, e2, e3])
-T = controllers.T_MATRIX
+T = names.T_MATRIX
 
 
 def test_scaled_errors_obey_the_papers_chain_in_time_s():
@@ -25,11 +25,11 @@ def test_scaled_errors_obey_the_papers_chain_in_time_s():
 
 def test_omega_one_is_exactly_equation_16():
     q = sp.Matrix([paper.q1, paper.q2, paper.q3])
-    assert sp.simplify(controllers.nested_virtual_input(q).subs(omega, 1) - paper.eq16_v()) == 0
+    assert sp.simplify(names.nested_virtual_input(q).subs(omega, 1) - paper.eq16_v()) == 0
 
 
 def _unsaturated_v():
-    q = controllers.scaled_coordinates(E)
+    q = names.scaled_coordinates(E)
     return sp.expand(omega**3 * (-q[2] - (q[1] + q[0])))
 
 
@@ -43,8 +43,8 @@ def test_unsaturated_closed_loop_has_triple_pole_at_minus_omega():
 
 def test_lyapunov_derivative_is_minus_omega_qMq_and_M_is_positive_definite():
     v_lin = _unsaturated_v()
-    q = controllers.scaled_coordinates(E)
-    qdot = controllers.scaled_coordinates(sp.Matrix([e2, e3, v_lin]))
+    q = names.scaled_coordinates(E)
+    qdot = names.scaled_coordinates(sp.Matrix([e2, e3, v_lin]))
     Vdot = sp.expand((q.T * qdot)[0, 0])
     M = paper.eq32_M()
     assert sp.simplify(Vdot + omega * (q.T * M * q)[0, 0]) == 0
@@ -55,8 +55,8 @@ def test_lyapunov_derivative_is_minus_omega_qMq_and_M_is_positive_definite():
 def test_bound_on_the_correction():
     """|v + omega e3| <= omega^3 alpha K for any state (outer saturation bound)."""
     rng = np.random.default_rng(3)
-    q = controllers.scaled_coordinates(E)
-    vexpr = controllers.nested_virtual_input(q)
+    q = names.scaled_coordinates(E)
+    vexpr = names.nested_virtual_input(q)
     f = sp.lambdify([e1, e2, e3, K, alpha, beta, omega], vexpr + omega * e3, "numpy")
     n = 20000
     Kv, bv, wv = rng.uniform(0.2, 3, n), rng.uniform(0.1, 2, n), rng.uniform(0.3, 6, n)

@@ -10,11 +10,11 @@ from scipy.integrate import solve_ivp
 
 from maglev_sym.controllers import controllers
 from maglev_sym.paper import printed as paper
-from maglev_sym.paper.experiments import equilibrium_current
 from maglev_sym.runtime.bindings import load_library
 from maglev_sym.runtime.parameters import PAPER_PLANT, NestedGains, SineReference
 from maglev_sym.runtime.simulation import simulate
 from maglev_sym.runtime.twin import lambdified
+from maglev_sym.studies.experiments import equilibrium_current
 
 SIL_TOL = 1e-9  # max abs difference C vs Python trajectory over 10 s (issue contract)
 X0_SINE_EQ = (0.4, 0.0, equilibrium_current(0.4))

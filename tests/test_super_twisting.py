@@ -22,7 +22,7 @@ import pytest
 from sampling import PAPER_PLANT, alpha2, flat_F, plants, states
 
 import maglev_sym as ms
-from maglev_sym.controllers import get_controller
+from maglev_sym.controllers import default_gains, get_controller
 from maglev_sym.controllers.super_twisting import admissible_lipschitz, gains_for_bandwidth, lipschitz_bound
 from maglev_sym.runtime.bindings import load_library
 from maglev_sym.runtime.parameters import PlantParams
@@ -210,7 +210,7 @@ def test_gain_rule_and_its_refusals():
     G = get_controller("super_twisting").gains_dataclass
     assert G().as_array() == pytest.approx(gains_for_bandwidth(1.0))
     assert lipschitz_bound(1.0) == 1.5 and G().k2 == 3.0
-    ball = get_plant("levitated_ball").default_gains("super_twisting")
+    ball = default_gains("super_twisting", get_plant("levitated_ball"))
     assert ball.as_array() == pytest.approx(gains_for_bandwidth(20.0, 0.001))
     for w in (1.0, 5.5, 20.0):
         k1, k2, _, _ = gains_for_bandwidth(w)

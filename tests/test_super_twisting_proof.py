@@ -19,6 +19,7 @@ from __future__ import annotations
 import sympy as sp
 
 from maglev_sym.controllers import super_twisting as st
+from maglev_sym.symbolic.flatness import derive
 
 k1, k2 = st.k1, st.k2
 L, rho = sp.Symbol("L", positive=True), sp.Symbol("rho", real=True)
@@ -91,7 +92,7 @@ def test_on_the_derived_law_sigma_dot_is_w():
     -lambda2 e3 - lambda1 e2 out of v, or uses the wrong surface coefficients)."""
     from maglev_sym.plants import default_plant
 
-    d = default_plant().derivation()
+    d = derive(default_plant())
     law = st.CONTROLLER.derive(d)
     out = st.sliding_surface(d, law)
     assert sp.simplify(sp.expand(out["sigma_dot"] - law.parts["w"])) == 0

@@ -12,10 +12,10 @@ import pytest
 
 import maglev_sym.sweeps as sweep_mod
 import maglev_sym.sweeps.blocks as sweep_blocks
-from maglev_sym.paper.experiments import equilibrium_current
 from maglev_sym.runtime.bindings import load_library
 from maglev_sym.runtime.parameters import PAPER_PLANT, PlantParams
 from maglev_sym.runtime.simulation import simulate
+from maglev_sym.studies.experiments import equilibrium_current
 from maglev_sym.sweeps import (
     NOT_RUN,
     Sweep,

@@ -110,10 +110,10 @@ class Row:
 def recommendation():
     """:func:`maglev_sym.analysis.tuning.recommend_omega` from the paper's x0, computed once per
     process (the demo's omega section and the scaled row share it)."""
-    from ..paper.experiments import PAPER_X0
+    from ..paper.printed import SECTION4
     from .tuning import recommend_omega
 
-    return recommend_omega(PAPER_X0)
+    return recommend_omega(SECTION4["x0_rest_to_rest"])
 
 
 def scaled_omega() -> float:

@@ -27,6 +27,7 @@ import math
 
 import numpy as np
 
+from ..controllers import default_gains
 from ..runtime.parameters import PlantParams
 
 __all__ = ["rest_error", "bias_term", "first_order", "stateless"]
@@ -35,7 +36,7 @@ __all__ = ["rest_error", "bias_term", "first_order", "stateless"]
 def _gains(controller: str, omega: float | None):
     from ..plants import default_plant
 
-    g = default_plant().default_gains(controller)
+    g = default_gains(controller, default_plant())
     if omega is not None:
         g = g.replace(omega=float(omega))
     return np.asarray(g.as_array() if hasattr(g, "as_array") else tuple(g), dtype=float)

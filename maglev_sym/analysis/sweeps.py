@@ -14,10 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..paper.experiments import PAPER_X0, equilibrium_current
+from ..paper.printed import SECTION4
 from ..runtime.simulation import simulate
 from ..sweeps import Sweep, grid, run_sweep, uniform, values
+from ..symbolic.equilibrium import equilibrium_current
 from .tracking import HORIZON, TAIL, TOL, tracks_result
+
+PAPER_X0 = SECTION4["x0_rest_to_rest"]  # the paper's start, read literally
 
 __all__ = ["SIZES", "TOL_STRICT", "TOL_LOOSE", "T_SINE", "T_BEZIER", "TAIL", "PLANT_ERR",
            "CLASSES", "MERGE", "PAPER_CONTROLLERS", "swept_controllers", "SweepRunner", "classify", "tracks",

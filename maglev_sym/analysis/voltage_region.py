@@ -1,3 +1,4 @@
+
 """The region where the nested controller provably never needs more than u_max.
 
 Derivation (docs/CONTROLLERS.md, "Voltage limit in the design").  The nested law is
@@ -33,6 +34,9 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
+from ..controllers import default_gains
+from ..symbolic.flatness import derive
+
 __all__ = ["unsaturate", "linear_closed_loop", "symbols_of_region", "guaranteed_radius",
            "RegionResult", "initial_states", "region_map", "reference_at", "RegionCheck",
            "check_region", "REGION_CASES"]
@@ -57,7 +61,7 @@ def _nested():
     from ..controllers import nested as N
     from ..plants import default_plant
 
-    d = default_plant().derivation()
+    d = derive(default_plant())
     return d, get_controller("nested").derive(d), N
 
 
@@ -190,7 +194,7 @@ def guaranteed_radius(u_max: float = 30.0, omega: float = 1.0, which: str = "bou
     lam = symbols_of_region()
     plant = default_plant()
     P = np.asarray(plant.params.defaults, float)
-    g = plant.default_gains("nested").replace(omega=float(omega))
+    g = default_gains("nested", plant).replace(omega=float(omega))
     G = np.array([g.K, g.alpha, g.beta, g.omega], float)
     beta, aK = g.beta, g.alpha * g.K
     rho_lin = min(beta, aK / math.sqrt(2.0))  # largest ball in Lambda
@@ -240,7 +244,7 @@ def initial_states(rho: float, omega: float = 1.0, n: int = 32, t0: float = 0.0,
     lam = symbols_of_region()
     plant = default_plant()
     P = np.asarray(plant.params.defaults, float)
-    g = plant.default_gains("nested").replace(omega=float(omega))
+    g = default_gains("nested", plant).replace(omega=float(omega))
     G = np.array([g.K, g.alpha, g.beta, g.omega], float)
     d = np.random.default_rng(seed).normal(size=(n, 3))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
@@ -259,7 +263,7 @@ def region_map(x1: np.ndarray, x3: np.ndarray, omega: float = 1.0, t0: float = 0
     lam = symbols_of_region()
     plant = default_plant()
     P = np.asarray(plant.params.defaults, float)
-    g = plant.default_gains("nested").replace(omega=float(omega))
+    g = default_gains("nested", plant).replace(omega=float(omega))
     G = np.array([g.K, g.alpha, g.beta, g.omega], float)
     A1, A3 = np.meshgrid(x1, x3, indexing="ij")
     r = reference_at(np.array([t0]))[0]
@@ -306,7 +310,7 @@ def check_region(rho: float, u_max: float, omega: float = 1.0, scale: float = 0.
     x0s = x0s[np.all(np.isfinite(x0s), axis=1)]  # outside, some directions have no current
     lam = symbols_of_region()
     P = np.asarray(default_plant().params.defaults, float)
-    g = default_plant().default_gains("nested").replace(omega=float(omega))
+    g = default_gains("nested", default_plant()).replace(omega=float(omega))
     G = np.array([g.K, g.alpha, g.beta, g.omega], float)
 
     def one(x0):

@@ -73,7 +73,7 @@ def _add(sub, name: str, text: str, **kwargs) -> argparse.ArgumentParser:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``maglev-sym`` argument parser (every subcommand)."""
-    from .. import __version__
+    from ..spec.version import __version__
 
     p = _Parser(prog=prog_name(), description=__doc__.split("\n\n")[0],
                 epilog=__doc__.split("\n\n", 1)[1])
@@ -244,7 +244,7 @@ def _cmd_bench(args, extra):
 
 def _cmd_demo(args):
     from ..files.atomic_io import OutputPathError
-    from ..paper.experiments import run_demo
+    from ..studies.experiments import run_demo
 
     try:
         run_demo(Path(args.figures), Path(args.docs),

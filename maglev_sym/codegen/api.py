@@ -11,11 +11,12 @@ import json
 
 import casadi as ca
 
-from ..controllers import controllers
+from ..controllers import controllers, default_gains
 from ..plants import default_plant, plants
 from ..references import REFERENCES
 from ..spec.status import STATUS_TABLE, c_meanings, status_name
 from ..spec.vectors import c_range_helpers
+from ..symbolic.flatness import derive
 from .c_printer import DOUBLE, FLOAT, Guard, Precision, print_guarded_kernel, print_kernel
 from .cmake import render_package, version_macros
 from .functions import FunctionSpec, arg_kinds, function_specs
@@ -184,12 +185,12 @@ def _nominal(plant, key, kind) -> list[float]:
     if key in REFERENCES:  # this plant's default reference and gains, not another plant's
         return list(plant.default_reference(REFERENCES[key]))
     if key in controllers():
-        return list(plant.default_gains(key).as_array())
+        return list(default_gains(key, plant).as_array())
     if kind.vector is not None:
         return list(kind.vector.defaults)
     x = {f.symbol: f.default for f in plant.state}
     p = {f.symbol: f.default for f in plant.params.fields}
-    d = plant.derivation()
+    d = derive(plant)
     F = [float(sp.N(e.subs(x).subs(p))) for e in d.flat_map]
     if key == "F":
         return F
@@ -446,7 +447,7 @@ def render_manifest(specs, dhash, plant=None) -> str:
     import casadi
     import sympy
 
-    from .. import __version__
+    from ..spec.version import __version__
 
     plant = plant or default_plant()
     kinds = arg_kinds(plant)

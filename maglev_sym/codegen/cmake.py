@@ -11,7 +11,7 @@ The files written into ``generated/``:
   library names);
 * ``maglev.pc.in`` -- the pkg-config template of one library (relocatable: ``${pcfiledir}``);
 * ``toolchain-<target>.cmake`` -- a CMake toolchain file for every Cortex-M target of
-  :data:`maglev_sym.embedded.toolchain.TARGETS` (arm-none-eabi-gcc and newlib).
+  :data:`maglev_sym.codegen.targets.TARGETS` (arm-none-eabi-gcc and newlib).
 
 libm is linked by name (``target_link_libraries(<lib> PUBLIC m)``), never through
 ``find_library``: a path found by ``find_library`` is newlib's default multilib (soft-float)
@@ -25,8 +25,9 @@ from __future__ import annotations
 
 import re
 
-from ..embedded.toolchain import TARGETS
 from ..plants import plants
+from ..spec.version import __version__
+from .targets import TARGETS
 
 __all__ = ["version_parts", "version_macros", "render_cmake", "render_package_config",
            "render_pkg_config", "render_toolchain", "render_package"]
@@ -56,7 +57,7 @@ def version_parts(version: str | None = None) -> tuple[int, int, int]:
         If ``version`` does not start with three dot-separated numbers.
     """
     if version is None:
-        from .. import __version__ as version
+        version = __version__
     m = re.fullmatch(r"(\d+)\.(\d+)\.(\d+)(?:[^\d.].*)?", version)
     if m is None:
         raise ValueError(f"version {version!r} is not MAJOR.MINOR.PATCH[suffix]")
@@ -82,7 +83,7 @@ def version_macros(macro_prefix: str, dhash: str, version: str | None = None) ->
         Header lines (no trailing blank line).
     """
     if version is None:
-        from .. import __version__ as version
+        version = __version__
     major, minor, patch = version_parts(version)
     p = macro_prefix
     return ["/* Version of maglev_sym that generated this file, and the sha256 of the",
@@ -259,7 +260,7 @@ def render_toolchain(target: str) -> str:
     Parameters
     ----------
     target : str
-        A key of :data:`maglev_sym.embedded.toolchain.TARGETS` (``"cortex-m4f"``, ...).
+        A key of :data:`maglev_sym.codegen.targets.TARGETS` (``"cortex-m4f"``, ...).
 
     Returns
     -------

@@ -18,6 +18,7 @@ from ..controllers import REF, controllers
 from ..plants import default_plant
 from ..references import REFERENCES, t
 from ..spec.vectors import Field, Vector
+from ..symbolic.flatness import derive
 from .sympy_fast import rename
 
 __all__ = ["ArgKind", "arg_kinds", "FunctionSpec", "function_specs", "ctrl_plant_symbols",
@@ -71,7 +72,7 @@ class ArgKind:
 def arg_kinds(plant=None) -> dict[str, ArgKind]:
     """Every argument kind of ``plant``'s API, by key (``x``, ``plant``, ``nested``...)."""
     plant = plant or default_plant()
-    d = plant.derivation()
+    d = derive(plant)
     mp = plant.macro_prefix
     xv = plant.state_vector()
 
@@ -203,7 +204,7 @@ def function_specs(plant=None) -> list[FunctionSpec]:
     Cached per plant: callers must not mutate the returned specs.
     """
     plant = plant or default_plant()
-    d = plant.derivation()
+    d = derive(plant)
     n = plant.n
     f = plant.vector_field()
     inv = d.flat_inverse(1)

@@ -35,6 +35,7 @@ import sympy as sp
 
 from ..controllers import controllers
 from ..controllers.base import ControlLaw
+from ..symbolic.flatness import derive
 from .functions import U_MAX, FunctionSpec, clip, ctrl_plant_symbols, state_key
 from .sympy_fast import rename, substitute
 
@@ -184,7 +185,7 @@ def _stage(plant, controller_name: str, model: str):
                              "crossing is regular only with the nominal model, or never)")
         exact = {s for _, s in pairs}
     c = controllers()[controller_name]
-    d = plant.derivation()
+    d = derive(plant)
     xs, ic = plant.state_symbols, plant.current_index
     xn, x1, G = xs[ic], xs[0], plant.gap
     if not G.free_symbols <= {x1} | set(plant.params.symbols):

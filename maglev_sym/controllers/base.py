@@ -151,6 +151,18 @@ class Controller:
             object.__setattr__(self, "_gains_dataclass", cls)
         return cls
 
+    def gains_for(self, plant):
+        """Default gains of this controller for ``plant``.
+
+        Returns
+        -------
+        VectorValue
+            An instance of :attr:`gains_dataclass`: the plant's ``gain_defaults`` entry
+            for this controller if it has one, else the declared defaults.
+        """
+        values = plant.gain_defaults.get(self.name)
+        return self.gains_dataclass() if values is None else self.gains_dataclass(*values)
+
     @property
     def state_symbols(self) -> tuple[sp.Symbol, ...]:
         """The symbols of the internal states z (empty for a static law)."""

@@ -40,7 +40,9 @@ import numpy as np
 import sympy as sp
 
 from ..spec.vectors import Field, Vector
+from ..symbolic.flatness import derive
 from .base import REF, ControlLaw, Controller
+from .nested import CONTROLLER as NESTED
 
 #: the weights of the beam-balance defaults: Q = diag(Q1_MATCHED, 0, 0) [1/rad^2],
 #: R = R_MATCHED [1/V^2]; Q1_MATCHED = matched_weight() (checked by the tests)
@@ -75,7 +77,7 @@ def operating_point(plant=None) -> float:
 def matched_omega(plant=None) -> float:
     """The bandwidth the defaults are matched to: the nested controller's omega on ``plant``
     (beam balance 1, the paper's; levitated ball 20)."""
-    return float(_plant(plant).default_gains("nested").omega)
+    return float(NESTED.gains_for(_plant(plant)).omega)
 
 
 def jacobian(point: float | None = None, params=None, plant=None):
@@ -116,7 +118,7 @@ _POINT = sp.Symbol("y_eq", positive=True)
 @cache
 def _symbolic_jacobian(plant):
     f = plant.vector_field()
-    ieq, _ = plant.derivation().equilibrium(_POINT)
+    ieq, _ = derive(plant).equilibrium(_POINT)
     return f.jacobian(plant.state_symbols), f.diff(plant.u), ieq
 
 

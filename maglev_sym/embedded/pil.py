@@ -104,9 +104,9 @@ class PilData:
 
 def record(t_final: float = 16.0) -> PilData:
     """The host closed loop whose states and references the firmware replays."""
-    from ..paper.experiments import equilibrium_current
     from ..runtime.bindings import load_library
     from ..runtime.simulation import simulate
+    from ..studies.experiments import equilibrium_current
     from .cases import model_mismatch
 
     x0 = np.array([0.4, 0.0, equilibrium_current(0.4)])

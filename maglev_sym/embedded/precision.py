@@ -462,8 +462,8 @@ def admissible_sets(n: int = 20000, seed: int = 20261213):
 
 def closed_loop_runs():
     """The paper's closed-loop scenarios (Section 4, as in ``experiments.run_demo``)."""
-    from ..paper.experiments import PAPER_X0, T_BEZIER, T_SINE, equilibrium_current
     from ..runtime.simulation import simulate
+    from ..studies.experiments import PAPER_X0, T_BEZIER, T_SINE, equilibrium_current
 
     x0_wp = (-0.1, 0.0, equilibrium_current(-0.1))
     x0_04 = (0.4, 0.0, equilibrium_current(0.4))

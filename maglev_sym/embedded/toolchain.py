@@ -13,6 +13,8 @@ import subprocess
 import tempfile
 from pathlib import Path
 
+from ..codegen.targets import TARGETS
+
 __all__ = ["EMBEDDED_DIR", "generated_dir", "REPO", "STRICT", "FLOAT_STRICT", "TARGETS",
            "ToolMissingError", "tool", "have", "run", "build_dir", "PACKAGES", "newlib_installed"]
 
@@ -31,14 +33,6 @@ def generated_dir() -> Path:
 STRICT = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror"]
 #: the single-precision proof: any implicit float -> double promotion or narrowing fails
 FLOAT_STRICT = STRICT + ["-Wdouble-promotion", "-Wfloat-conversion"]
-
-#: cross targets: name -> (gcc flags, description)
-TARGETS = {
-    "cortex-m4f": (["-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16"],
-                   "Cortex-M4F, single-precision FPU (fpv4-sp-d16), hard-float ABI"),
-    "cortex-m3": (["-mcpu=cortex-m3", "-mthumb", "-mfloat-abi=soft"],
-                  "Cortex-M3, no FPU, soft-float ABI"),
-}
 
 #: program -> Debian package
 PACKAGES = {

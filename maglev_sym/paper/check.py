@@ -22,9 +22,10 @@ import numpy as np
 import sympy as sp
 
 from .. import controllers
-from . import flatness
+from . import names
+from . import names as flatness
 from . import printed as paper
-from .model import PLANT_SYMBOLS, alpha1, alpha2, u, vector_field, x1, x2, x3
+from .names import PLANT_SYMBOLS, alpha1, alpha2, u, vector_field, x1, x2, x3
 
 __all__ = ["Check", "CheckResult", "default_checks", "run_checks", "report_markdown",
            "check_expression"]
@@ -35,8 +36,8 @@ SEED = 20261213
 
 q1, q2, q3 = paper.q1, paper.q2, paper.q3
 e1, e2, e3 = paper.e1, paper.e2, paper.e3
-K, alpha, beta, omega = controllers.NESTED_GAIN_SYMBOLS
-W, lam1, lam2 = controllers.SLIDING_GAIN_SYMBOLS
+K, alpha, beta, omega = names.NESTED_GAIN_SYMBOLS
+W, lam1, lam2 = names.SLIDING_GAIN_SYMBOLS
 F1, F2, F3 = flatness.F1s, flatness.F2s, flatness.F3s
 Q = sp.Matrix([q1, q2, q3])
 
@@ -164,8 +165,8 @@ def derived_v(q=Q, outer=True, inner=True):
 
 def derived_chain(v):
     """q' for the error chain e''' = v written in q = T e: q' = T (e2, e3, v), e = T^-1 q."""
-    e = controllers.T_MATRIX.inv() * Q
-    return controllers.T_MATRIX * sp.Matrix([e[1], e[2], v])
+    e = names.T_MATRIX.inv() * Q
+    return names.T_MATRIX * sp.Matrix([e[1], e[2], v])
 
 
 def _flat_subs(expr):
@@ -223,7 +224,7 @@ def default_checks() -> list[Check]:
               lambda: _flat_subs(_linearizing_u()), adm,
               "Derived: solve h + p u = v_bar for u (state form h(x), p(x))."),
         Check("(13)", "coordinates q = T e", "definition", paper.eq13_T,
-              lambda: controllers.T_MATRIX, lambda rng, n: {},
+              lambda: names.T_MATRIX, lambda rng, n: {},
               "Adopted as printed; det T = 1 so it is invertible."),
         Check("(14)", "chain in q", "expr", paper.eq14_qdot,
               lambda: derived_chain(paper.v), sample_chain),

@@ -8,7 +8,8 @@ plant's *gap* (``sin x1`` for the beam balance, ``x1`` for the levitated ball) i
 quantity whose zero makes the magnetic force unbounded.
 
 Everything else -- flat coordinates, h, p, the inverse map, the singular set and the
-equilibrium -- is derived generically in :mod:`maglev_sym.symbolic.flatness`.
+equilibrium -- is derived generically by :func:`maglev_sym.symbolic.flatness.derive`
+(a plant is a declaration: it imports no derivation).
 """
 
 from __future__ import annotations
@@ -159,12 +160,6 @@ class Plant:
                   "gap_min": self.gap_threshold.value}
         return dict({k: v.format(**consts) for k, v in self.texts.items()}, **consts)
 
-    def derivation(self):
-        """The derived flatness objects of this plant (cached)."""
-        from ..symbolic.flatness import derive
-
-        return derive(self)
-
     def state_vector(self) -> Vector:
         return Vector("x", "x", "state (" + ", ".join(f"{f.name} [{f.unit}]" for f in self.state)
                       + ")", self.state, validated=False)
@@ -177,19 +172,3 @@ class Plant:
     def default_initial_state(self) -> tuple[float, ...]:
         """``initial_state``, or the nominal state when none is declared."""
         return tuple(self.initial_state) or tuple(f.default for f in self.state)
-
-    def default_gains(self, controller):
-        """Default gains of ``controller`` (a Controller or its name) for this plant.
-
-        Returns
-        -------
-        VectorValue
-            An instance of the controller's gain dataclass: the plant's
-            ``gain_defaults`` entry if it has one, else the controller's declared defaults.
-        """
-        from ..controllers import get_controller
-
-        ctrl = get_controller(controller)
-        values = self.gain_defaults.get(ctrl.name)
-        cls = ctrl.gains_dataclass
-        return cls() if values is None else cls(*values)

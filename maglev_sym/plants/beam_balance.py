@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..paper.printed import SECTION4
 from ..spec.vectors import Field, Vector
 from .base import Plant, Threshold
 
@@ -78,7 +77,9 @@ PLANT = Plant(
            "domain": "F3 + alpha2 cos F1 < 0"},
     derived_constants={"alpha1": alpha1, "alpha2": alpha2},
     gap_crossable=True,  # x1 = 0 is the horizontal: sin x1 = 0, the beam turns through it
-    initial_state=SECTION4["x0_rest_to_rest"],  # the paper's start, x3(0) = 0.5 A
+    # the paper's start (Section 4), x3(0) = 0.5 A; tests/test_parameters.py holds it to
+    # the printed value (maglev_sym/paper/printed.py), which a plant may not import
+    initial_state=(-0.1, 0.0, 0.5),
     flat_units=("rad", "rad/s", "rad/s^2"),
     source="the paper, eq. (1) and Section 4",
     module=__name__,

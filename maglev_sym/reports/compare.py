@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from ..analysis import compare as C
+from ..controllers import default_gains
 from ..runtime.parameters import PlantParams
 from .compare_figures import FIGURES, figures, ts_label
 
@@ -80,7 +81,7 @@ def _ts_cell(v) -> str:
 def _gains_text(name: str, overrides: dict | None = None) -> str:
     from ..plants import default_plant
 
-    g = default_plant().default_gains(name)
+    g = default_gains(name, default_plant())
     if overrides:
         g = g.replace(**overrides)
     return ", ".join(f"{f} = {getattr(g, f):.6g}" for f in g.__dataclass_fields__)
@@ -342,7 +343,7 @@ def _why_section(c) -> list[str]:
     from ..plants import default_plant
 
     for row in c.rows:
-        g = default_plant().default_gains(row.controller)
+        g = default_gains(row.controller, default_plant())
         omega = row.omega if row.omega is not None else getattr(g, "omega", None)
         for name, rel in C.PERTURBATIONS:
             if name not in ("m", "Ce") and rel < 0:

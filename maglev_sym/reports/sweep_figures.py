@@ -22,8 +22,9 @@ from ..analysis.sweeps import (
     tracks,
 )
 from ..analysis.tracking import window_text
+from ..controllers import default_gains
 from ..files.atomic_io import atomic_savefig
-from ..paper.experiments import PAPER_X0, equilibrium_current
+from ..studies.experiments import PAPER_X0, equilibrium_current
 
 __all__ = ["LABELS", "COLORS", "SD_CLASSES", "pct", "roa_figure", "robustness_figures",
            "sampled_data_figure", "save", "voltage_overlays"]
@@ -80,7 +81,7 @@ def _class_map(classes):
 def _gains_label(name: str) -> str:
     from ..plants import default_plant
 
-    g = default_plant().default_gains(name)
+    g = default_gains(name, default_plant())
     return ", ".join(f"{f}={getattr(g, f):.3g}" for f in g.__dataclass_fields__)
 
 

@@ -34,9 +34,9 @@ from ..analysis.sweeps import (
     tracks,
 )
 from ..files.atomic_io import OutputPathError, atomic_write_text, check_output_path
-from ..paper.experiments import PAPER_X0
 from ..runtime.parameters import PAPER_PLANT, SlidingGains
 from ..spec.status import Status
+from ..studies.experiments import PAPER_X0
 from ..sweeps import versions
 from . import sweep_figures as F
 from .sweep_figures import LABELS, pct

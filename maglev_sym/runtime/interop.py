@@ -19,7 +19,7 @@ import importlib
 
 import numpy as np
 
-from ..controllers import get_controller
+from ..controllers import default_gains, get_controller
 from ..plants import default_plant, get_plant
 from ..references import get_reference
 
@@ -255,7 +255,7 @@ def controller_nlsys(controller: str = "nested", reference: str = "sine", gains=
     ctrl, ref = get_controller(controller), get_reference(reference)
     pcls = _plant_params_class(p)
     pv = _as_vector(params, pcls, pcls(), "params")
-    gv = _as_vector(gains, ctrl.gains_dataclass, p.default_gains(ctrl), "gains")
+    gv = _as_vector(gains, ctrl.gains_dataclass, default_gains(ctrl, p), "gains")
     rcls = ref.dataclass
     rv = _as_vector(reference_params, rcls, rcls(*p.default_reference(ref)), "reference_params")
     lib = load_library(plant=p)

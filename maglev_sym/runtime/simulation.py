@@ -11,7 +11,7 @@ from functools import cache, lru_cache
 
 import numpy as np
 
-from ..controllers import controller_id, get_controller
+from ..controllers import controller_id, default_gains, get_controller
 from ..plants import Plant, default_plant, get_plant
 from ..references import get_reference, reference_id
 from ..spec.status import stop_reasons
@@ -128,7 +128,7 @@ class _Setup:
         self.has_omega = "omega" in self.ctrl.gains.names
         self.x0 = real_values(plant.default_initial_state(), "x0", self.nx)
         self.params = self.pcls()
-        self.gains = plant.default_gains(self.ctrl)
+        self.gains = default_gains(self.ctrl, plant)
         self.refp = self.rcls(*plant.default_reference(self.ref))
         self.reasons = stop_reasons_of(plant)
         self.lib = None

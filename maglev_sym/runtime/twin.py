@@ -24,6 +24,7 @@ import sympy as sp
 
 from ..plants import default_plant, get_plant
 from ..spec.status import BLOWUP, Status
+from ..symbolic.flatness import derive
 
 __all__ = ["lambdified", "regular_stages", "simulate_python", "crossed_zero_current", "BLOWUP"]
 
@@ -51,7 +52,8 @@ def lambdified(form: str = "derived", plant=None) -> dict:
     specs = {s.name: s for s in function_specs(plant)}
     fns = {"plant": _spec_function(specs["plant_rhs"]), "gap": sp.lambdify(
         [list(plant.state_symbols)], plant.gap, modules="math")}
-    from ..controllers import controllers, h_p
+    from ..controllers import controllers
+    from ..paper.names import h_p
     from ..references import REFERENCES
 
     for r in REFERENCES.values():
@@ -64,7 +66,7 @@ def lambdified(form: str = "derived", plant=None) -> dict:
             raise ValueError("form='printed' exists for the paper's plant only")
         h, p = h_p(form)
         for c in controllers().values():
-            law = c.derive(plant.derivation(), h, p)
+            law = c.derive(derive(plant), h, p)
             args = [list(k.symbols) for k in specs[c.name].arg_kinds()]
             # same outputs as the spec function: u (clipped and z' if it has states), then
             # the aux (gap, p)
@@ -72,7 +74,7 @@ def lambdified(form: str = "derived", plant=None) -> dict:
             if c.states:
                 from ..codegen.functions import clip, state_outputs
 
-                outs = [e for _, e in state_outputs(c, plant.derivation(), law)] + [clip(law.u)]
+                outs = [e for _, e in state_outputs(c, derive(plant), law)] + [clip(law.u)]
             fns[c.name] = sp.lambdify(args, outs + [plant.gap, law.p], modules="math", cse=True)
     return fns
 

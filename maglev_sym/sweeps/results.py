@@ -137,8 +137,8 @@ class SweepResult:
 
 def versions(with_dask: bool = False) -> dict:
     """Versions of everything that determines the results."""
-    from .. import __version__
     from ..runtime.build import default_generated_dir
+    from ..spec.version import __version__
 
     v = {"maglev_sym": __version__, "python": sys.version.split()[0], "numpy": np.__version__,
          "platform": platform.platform()}

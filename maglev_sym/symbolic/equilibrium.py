@@ -14,13 +14,14 @@ import numpy as np
 import sympy as sp
 
 from ..plants import get_plant
+from .flatness import derive
 
 __all__ = ["equilibrium", "equilibrium_current", "equilibrium_state"]
 
 
 @cache
 def _equilibrium_fn(plant):
-    d = plant.derivation()
+    d = derive(plant)
     y = sp.Symbol("y_eq", real=True)
     current, inp = d.equilibrium(y)
     return sp.lambdify([y, plant.params.symbols], [current, inp], modules="numpy")

@@ -36,6 +36,7 @@ from functools import cache
 import sympy as sp
 
 from ..plants import get_plant
+from .flatness import derive
 
 __all__ = ["Regularised", "regularised_closed_loop"]
 
@@ -89,7 +90,7 @@ def regularised_closed_loop(plant=None) -> Regularised:
         that stays singular under a mismatch of the inductance.
     """
     pl = get_plant(plant)
-    d = pl.derivation()
+    d = derive(pl)
     xs, ic = pl.state_symbols, pl.current_index
     xc, G = xs[ic], pl.gap
     k, w = sp.Symbol("k", real=True), sp.Symbol("w", real=True)

@@ -15,12 +15,12 @@ import numpy as np
 
 from ..analysis.tuning import OMEGA_CRITERIA, smallest_omega
 from ..files.atomic_io import atomic_write_text
+from ..paper.printed import SECTION4
 from ..reports import plots
 from ..runtime.parameters import PAPER_PLANT
 from ..runtime.simulation import SimulationResult, simulate
 from ..symbolic.equilibrium import equilibrium_current
 from . import readings
-from .printed import SECTION4
 
 __all__ = ["PAPER_X0", "equilibrium_current", "run_demo", "settling_time", "overshoot",
            "chattering"]
@@ -96,7 +96,7 @@ def run_demo(figures: Path, docs: Path, compare: bool | str = True) -> dict:
     """Run every scenario, write all figures and ``docs/REPRODUCTION.md``; with
     ``compare`` also the controller comparison (``docs/CONTROLLERS.md``,
     :mod:`maglev_sym.analysis.compare`; ``"full"``: its finer region-of-attraction grid)."""
-    from .check import report_markdown, report_table, run_checks
+    from ..paper.check import report_markdown, report_table, run_checks
 
     figures.mkdir(parents=True, exist_ok=True)
     docs.mkdir(parents=True, exist_ok=True)

@@ -16,10 +16,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..paper.printed import SECTION4
 from ..runtime.bindings import load_library
 from ..runtime.parameters import PlantParams
 from ..runtime.simulation import SimulationResult, simulate
-from .printed import SECTION4
 
 __all__ = ["Reading", "READINGS", "ReadingResult", "assess", "assess_all", "markdown"]
 
