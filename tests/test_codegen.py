@@ -43,10 +43,10 @@ from tolerances import P_MIN, PARITY_RTOL, SIN_MIN, assert_close, relative_error
 
 from maglev_sym import controllers
 from maglev_sym.codegen import render_all, write_files
-from maglev_sym.codegen.api import build_casadi_function
-from maglev_sym.codegen.functions import FunctionSpec, function_specs
-from maglev_sym.codegen.limits import limits_vector
-from maglev_sym.codegen.sympy_to_casadi import UndeclaredSymbolError, to_casadi
+from maglev_sym.codegen.function_spec import FunctionSpec
+from maglev_sym.codegen.functions import function_specs
+from maglev_sym.codegen.kinds import limits_vector
+from maglev_sym.codegen.sympy_to_casadi import UndeclaredSymbolError, build_casadi_function, to_casadi
 from maglev_sym.paper import names
 from maglev_sym.plants import get_plant
 from maglev_sym.runtime.bindings import MaglevStatusError

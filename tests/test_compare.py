@@ -71,7 +71,7 @@ def test_largest_ts_is_none_when_continuous_time_misses(monkeypatch):
 
 
 def test_summary_counts_the_whole_set():
-    from maglev_sym.reports.compare import summary
+    from maglev_sym.analysis.compare import summary
 
     ok = {"status": "completed", "t_stop": 16.0, "tail_rms": 5e-4, "peak_u": 29.0,
           "energy": 9e3}
@@ -148,10 +148,10 @@ def test_bad_arguments_are_refused():
 
 def test_demo_runs_the_comparison_unless_told_not_to(monkeypatch):
     from maglev_sym import cli
-    from maglev_sym.studies import experiments
+    from maglev_sym.cli import demo
 
     seen = []
-    monkeypatch.setattr(experiments, "run_demo",
+    monkeypatch.setattr(demo, "run_demo",
                         lambda figures, docs, compare=True: seen.append(compare))
     for argv in (["demo"], ["demo", "--compare", "full"], ["demo", "--compare", "none"]):
         assert cli.main(argv) == 0

@@ -122,7 +122,7 @@ def test_invalid_vectors_are_rejected_by_both_variants():
     from maglev_sym.references import TICK
 
     assert kinds == {k for k, v in api.vector_kinds().items() if v["validated"]} | {"tick"}
-    from maglev_sym.codegen.functions import arg_kinds
+    from maglev_sym.codegen.kinds import arg_kinds
 
     ak = arg_kinds(api.plant())
     for i in inv:

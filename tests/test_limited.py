@@ -16,8 +16,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from maglev_sym.codegen.functions import state_key
-from maglev_sym.codegen.limits import limits_vector
+from maglev_sym.codegen.kinds import limits_vector, state_key
 from maglev_sym.controllers import controllers, default_gains
 from maglev_sym.plants import get_plant
 from maglev_sym.runtime.bindings import MaglevStatusError, load_library

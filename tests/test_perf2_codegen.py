@@ -15,7 +15,8 @@ import sympy as sp
 
 import maglev_sym.codegen as cg
 from maglev_sym.codegen import api as render_mod
-from maglev_sym.codegen.functions import U_MAX, clip
+from maglev_sym.codegen.function_spec import clip
+from maglev_sym.codegen.kinds import U_MAX
 from maglev_sym.codegen.sympy_fast import MemoReprPrinter, rename
 from maglev_sym.controllers.base import sat
 

@@ -5,8 +5,8 @@ new plugin appears here without a change) plus the bandwidth-scaled nested contr
 the omega of the rig rule (:func:`maglev_sym.analysis.tuning.recommend_omega`) and the super-twisting
 gains of that bandwidth, on the paper's sine
 reference from the equilibrium current (x0 = (0.4, 0, 5.4655)), 2 periods (16 s),
-dt = 1 ms, and writes ``docs/CONTROLLERS.md`` and ``figures/compare_*.png``
-(:mod:`maglev_sym.reports.compare`).
+dt = 1 ms.  ``maglev-sym compare`` (:mod:`maglev_sym.cli.compare`) writes the results as
+``docs/CONTROLLERS.md`` and ``figures/compare_*.png`` (:mod:`maglev_sym.reports.compare`).
 
 Metrics (a run that stops early, or whose beam crossed sin x1 = 0, gets no metrics):
 
@@ -29,32 +29,29 @@ with |u| <= 30 V; the target is a tail RMS error under 1e-3 rad.
 The runs are independent, so they go through a thread pool (the C call releases the
 GIL); results do not depend on the number of workers.
 
-Run with ``python -m maglev_sym.analysis.compare`` (``--help``: the options; ``--full`` a finer
+Run with ``maglev-sym compare`` (``--help``: the options; ``--full`` a finer
 region-of-attraction grid).
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cache
-from pathlib import Path
 
 import numpy as np
 
-from ..files.atomic_io import OutputPathError, check_output_path
 from ..runtime.parameters import PlantParams
 from ..runtime.simulation import simulate
 from .tracking import HORIZON, TOL, tail_start
 
 __all__ = ["Row", "rows", "recommendation", "scaled_omega", "run_row", "robustness", "random_errors",
-           "random_robustness", "largest_ts", "roa_area", "run_all", "main", "TARGET", "X0",
+           "random_robustness", "largest_ts", "roa_area", "run_all", "TARGET", "X0",
            "PERTURBATIONS", "SAMPLE_PERIODS", "N_RANDOM", "TS_GRID", "ROA_BOX", "ROA_GRID",
-           "Comparison"]
+           "Comparison", "robust_set", "summary"]
 
 X0 = (0.4, 0.0, 5.4655)
 # horizon, steady-state window and target: the one definition of a tracking run
@@ -72,7 +69,6 @@ TS_GRID = tuple(v * 1e-3 for v in (1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 15, 20, 25
 ROA_BOX = ((-1.0, 1.5), (0.0, 14.0))
 #: grid of the region of attraction: default (make demo) and --full
 ROA_GRID, ROA_GRID_FULL = (41, 29), (81, 57)
-COMMAND = "python -m maglev_sym.analysis.compare"
 #: the status of a run whose beam went through the zero air gap (sin x1 <= 0)
 CROSSED = "crossed sin x1 = 0"
 
@@ -331,62 +327,26 @@ def run_all(n_random: int = N_RANDOM, roa_grid: tuple[int, int] = ROA_GRID,
                        "total": t3 - t0, "load": (load0, os.getloadavg()[0])}, n_work)
 
 
-def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """The options of the comparison (``python -m maglev_sym.analysis.compare``)."""
-    ap.add_argument("--docs", default="docs/CONTROLLERS.md", help="output document")
-    ap.add_argument("--figures", default="figures", help="output directory of the figures")
-    ap.add_argument("--random", type=int, default=N_RANDOM,
-                    help="number of random model-error combinations (0: none)")
-    ap.add_argument("--full", action="store_true",
-                    help=f"region of attraction on the {ROA_GRID_FULL[0]} x {ROA_GRID_FULL[1]} "
-                         f"grid of make sweeps (default: {ROA_GRID[0]} x {ROA_GRID[1]})")
-    ap.add_argument("--workers", type=int, default=None,
-                    help="threads (default: all cores); results do not depend on it")
-    return ap
+def robust_set(c, label: str) -> list[dict]:
+    """The +-5 % set of one row: the 8 one-at-a-time errors and the random combinations,
+    at every sample period (continuous and each ZOH), |u| <= 30 V."""
+    rb = c.robust[label]
+    one = [v for (n, _, _), v in rb.items() if n != "none"]
+    return one + [r for ts in SAMPLE_PERIODS for r in c.rand[label][ts]]
 
 
-def check_outputs(docs, figures) -> tuple[Path, Path]:
-    """The output paths, checked before any run (OutputPathError)."""
-    from ..reports.compare import FIGURES
-
-    docs = check_output_path(docs, what="--docs", suffixes=(".md",), create_parent=True)
-    fig_dir = Path(figures)
-    fig_dir.mkdir(parents=True, exist_ok=True)
-    for name in FIGURES:
-        check_output_path(fig_dir / name, what="--figures")
-    return docs, fig_dir
-
-
-def write(docs, figures, n_random: int = N_RANDOM, full: bool = False,
-          workers: int | None = None, progress=print) -> list[Path]:
-    """Run the comparison; write the document and the figures; return their paths."""
-    from ..files.atomic_io import atomic_write_text
-    from ..reports.compare import document
-    from ..reports.compare import figures as draw
-
-    docs, fig_dir = check_outputs(docs, figures)
-    c = run_all(n_random, ROA_GRID_FULL if full else ROA_GRID, workers, progress)
-    paths = draw(c, fig_dir)
-    paths.append(atomic_write_text(docs, document(c)))
-    progress(f"wrote {', '.join(map(str, paths))} ({c.elapsed['total']:.1f} s)")
-    return paths
-
-
-def main(argv=None) -> int:
-    """Run the comparison; write the document and the figures."""
-    ap = argparse.ArgumentParser(prog=COMMAND, description=__doc__.split("\n")[0],
-                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    args = add_arguments(ap).parse_args(argv)
-    if args.random < 0:
-        ap.error(f"--random must be >= 0, got {args.random}")
-    if args.workers is not None and args.workers < 1:
-        ap.error(f"--workers must be >= 1, got {args.workers}")
-    try:
-        write(args.docs, args.figures, args.random, args.full, args.workers)
-    except OutputPathError as exc:
-        ap.error(str(exc))
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+def summary(c) -> dict:
+    """Per row: the numbers of the comparison table."""
+    out = {}
+    for row in c.rows:
+        nom = c.nominal[row.label]
+        s = robust_set(c, row.label)
+        tails = [r["tail_rms"] for r in s if r["tail_rms"] is not None]
+        out[row.label] = {
+            "tail_rms": nom["tail_rms"], "peak_u": nom["peak_u"], "energy": nom["energy"],
+            "status": nom["status"], "roa": c.roa[row.label]["area"],
+            "n_set": len(s), "n_failed": len(s) - len(tails),
+            "worst": max(tails) if tails else None,
+            "meets": sum(t < TARGET for t in tails),
+            "ts": c.ts[row.label]["largest"]}
+    return out

@@ -244,10 +244,10 @@ def _cmd_bench(args, extra):
 
 def _cmd_demo(args):
     from ..files.atomic_io import OutputPathError
-    from ..studies.experiments import run_demo
+    from . import demo
 
     try:
-        run_demo(Path(args.figures), Path(args.docs),
+        demo.run_demo(Path(args.figures), Path(args.docs),
                  compare={"quick": True, "full": "full", "none": False}[args.compare])
     except OutputPathError as exc:
         print(f"{prog_name()} demo: error: {exc}", file=sys.stderr)

@@ -40,7 +40,8 @@ patterns and a ``const`` zero vector.
 from __future__ import annotations
 
 from ..plants import default_plant
-from .functions import FunctionSpec, function_specs
+from .function_spec import FunctionSpec
+from .functions import function_specs
 
 __all__ = ["casadi_name", "casadi_abi_file", "render_casadi_abi", "CASADI_INT", "CASADI_REAL"]
 
@@ -162,7 +163,7 @@ def render_casadi_abi(plant=None, specs: list[FunctionSpec] | None = None,
     dict of str to str
         One C99 file, to be compiled into the same library as ``<stem>.c``.
     """
-    from .api import BANNER, GENERATOR, derivation_hash
+    from .banner import BANNER, GENERATOR, derivation_hash
 
     plant = plant or default_plant()
     specs = list(specs if specs is not None else function_specs(plant))

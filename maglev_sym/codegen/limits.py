@@ -43,23 +43,15 @@ list, so the X-macro, the manifest, the batch variants and the harnesses get the
 from __future__ import annotations
 
 import math
-from functools import cache
 
-import sympy as sp
+from .function_spec import FunctionSpec, clip
+from .kinds import LIMITS_KEY, arg_kinds, limits_vector, state_key
 
-from ..spec.vectors import Field, Vector
-from .functions import U_MAX, FunctionSpec, arg_kinds, clip, state_key
+__all__ = ["MIN_CURRENT", "CURRENT_AUX", "limited_specs", "guard_thresholds", "limited_name",
+           "c_literal"]
 
-__all__ = ["LIMITS_KEY", "LEGACY_LENGTH", "MIN_CURRENT", "CURRENT_AUX", "limits_vector", "limited_specs",
-           "guard_thresholds", "limited_name", "gap_unit", "current_field", "c_literal"]
-
-#: the argument kind (and C argument name) of the limits
-LIMITS_KEY = "limits"
 #: the suffix of the entry points: ``<prefix><ctrl>_limited``
 SUFFIX = "_limited"
-#: the length of the vector before i_min was appended: a sequence of this length (the
-#: pre-existing Python form) is completed with the defaults of the later fields (i_min = 0)
-LEGACY_LENGTH = 3
 #: the check |x_n| >= limits.i_min (FunctionSpec.checks), on the aux output CURRENT_AUX
 MIN_CURRENT = "min_current"
 CURRENT_AUX = "current"
@@ -68,50 +60,6 @@ CURRENT_AUX = "current"
 def limited_name(controller: str) -> str:
     """The function name (without prefix) of ``controller``'s limited entry point."""
     return f"{controller}{SUFFIX}"
-
-
-def gap_unit(plant) -> str:
-    """The unit of the plant's gap: the state's unit when the gap is a state, else ``1``
-    (the beam balance's gap sin x1 is a number)."""
-    for f in plant.state:
-        if sp.sympify(plant.gap) == f.symbol:
-            return f.unit
-    return "1"
-
-
-def current_field(plant):
-    """The plant's state field of the coil current (``plant.current_index``)."""
-    return plant.state[plant.current_index]
-
-
-@cache
-def limits_vector(plant) -> Vector:
-    """The declared limits of ``plant``'s API: (gap_min, p_min, u_max, i_min), defaults
-    the plant's thresholds, no voltage limit and no current bound (i_min = 0)."""
-    gth, pth = plant.gap_threshold, plant.p_threshold
-    p_unit = f"{plant.flat_units[0]}/({plant.input.unit} s^{plant.n})" if plant.flat_units \
-        else "1"
-    cur = current_field(plant)
-    return Vector(LIMITS_KEY, LIMITS_KEY,
-                  f"physical limits (gap_min [{gap_unit(plant)}], p_min [{p_unit}], u_max "
-                  f"[V], i_min [{cur.unit}]; u_max = +inf (NO_LIMIT): no voltage limit; "
-                  "i_min = 0: no current bound)", [
-                      Field("gap_min", gth.value, gap_unit(plant),
-                            f"{gth.doc} (default {plant.macro_prefix}{gth.name}); |gap| below "
-                            "it: ERR_SINGULAR", positive=True,
-                            symbol=sp.Symbol("gap_min", positive=True)),
-                      Field("p_min", pth.value, p_unit,
-                            f"{pth.doc} (default {plant.macro_prefix}{pth.name}); below it: "
-                            "ERR_LOW_GAIN", positive=True,
-                            symbol=sp.Symbol("p_min", positive=True)),
-                      Field("u_max", math.inf, "V",
-                            "voltage limit |u| <= u_max; +inf (NO_LIMIT): no limit",
-                            positive=True, symbol=U_MAX, infinite=True),
-                      # appended last: indices 0-2 keep their meaning
-                      Field("i_min", 0.0, cur.unit,
-                            f"smallest accepted |{cur.name}| ({cur.doc}); below it: "
-                            "ERR_LOW_GAIN; 0: no bound", nonnegative=True,
-                            symbol=sp.Symbol("i_min", nonnegative=True))])
 
 
 def limited_specs(plant, controllers, laws, zdots) -> list[FunctionSpec]:

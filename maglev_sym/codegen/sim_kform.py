@@ -36,7 +36,8 @@ import sympy as sp
 from ..controllers import controllers
 from ..controllers.base import ControlLaw
 from ..symbolic.flatness import derive
-from .functions import U_MAX, FunctionSpec, clip, ctrl_plant_symbols, state_key
+from .function_spec import FunctionSpec, clip
+from .kinds import U_MAX, ctrl_plant_symbols, state_key
 from .sympy_fast import rename, substitute
 
 __all__ = ["MODELS", "regular_stage", "exact_l_pairs", "select_model", "divides_by", "l_condition"]

@@ -136,7 +136,7 @@ def render_simulator(plant, specs, dhash) -> dict[str, str]:
     dict
         ``{<stem>_sim.h: ..., <stem>_sim.c: ...}``.
     """
-    from .api import BANNER, GENERATOR, ieee_guard
+    from .banner import BANNER, GENERATOR, ieee_guard
 
     mp, stem = plant.macro_prefix, plant.file_stem
     h = f"{plant.prefix}sim_"  # helpers of this translation unit (names unique per plant)

@@ -11,7 +11,7 @@ from collections.abc import Mapping
 import casadi as ca
 import sympy as sp
 
-__all__ = ["to_casadi", "UndeclaredSymbolError"]
+__all__ = ["to_casadi", "UndeclaredSymbolError", "build_casadi_function"]
 
 
 class UndeclaredSymbolError(ValueError):
@@ -130,3 +130,17 @@ def _translate(e, syms, memo):
         if isinstance(e, f):
             return g(tr(e.args[0]), tr(e.args[1]))
     raise NotImplementedError(f"no CasADi translation for {type(e).__name__}: {e}")
+
+
+def build_casadi_function(spec) -> ca.Function:
+    """The *derive -> CasADi* step: one SX function ``(args...) -> [outputs; aux]``."""
+    inputs, symbols = [], {}
+    for kind in spec.arg_kinds():
+        v = ca.SX.sym(kind.name, len(kind.symbols))
+        inputs.append(v)
+        for i, s in enumerate(kind.symbols):
+            symbols[s] = v[i]
+    memo: dict = {}
+    outs = [to_casadi(e, symbols, memo) for e in spec.all_exprs()]
+    out = ca.cse(ca.vertcat(*outs))
+    return ca.Function(spec.name, inputs, [out], [k.name for k in spec.arg_kinds()], ["out"])

@@ -128,7 +128,7 @@ def parameter_kinds(g: Path | None = None) -> list[str]:
     """Kinds that are parameters of a call, constant along a run: the plant's parameter
     vector (``plant``, ``plant_ctrl``), every controller's gains, every reference's
     parameters and the limits (``umax``, ``limits``: the vectors admitting +inf)."""
-    from ..codegen.functions import arg_kinds
+    from ..codegen.kinds import arg_kinds
 
     kinds = arg_kinds(plant())
     ctrl_ref = set(controller_kinds(g)) | set(reference_kinds(g))

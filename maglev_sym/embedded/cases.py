@@ -69,7 +69,7 @@ class StageRoles:
 
 
 def _kinds():
-    from ..codegen.functions import arg_kinds
+    from ..codegen.kinds import arg_kinds
 
     return arg_kinds(api.plant())
 
@@ -154,7 +154,8 @@ def special_cases() -> list[Special]:
     current, for every function whose wrapper makes that check
     (:attr:`FunctionSpec.checks`)."""
     from ..codegen.functions import function_specs
-    from ..codegen.limits import LIMITS_KEY, MIN_CURRENT, limits_vector
+    from ..codegen.kinds import LIMITS_KEY, limits_vector
+    from ..codegen.limits import MIN_CURRENT
 
     plant = api.plant()
     specs = {s.name: s for s in function_specs(plant)}

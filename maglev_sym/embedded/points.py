@@ -21,7 +21,7 @@ def parameter_values(**overrides) -> dict[str, np.ndarray]:
     declared default gains, each reference's default parameters for this plant, and the
     header's nominal ``umax``; ``overrides`` replace any of them.
     """
-    from ..codegen.functions import arg_kinds
+    from ..codegen.kinds import arg_kinds
     from ..controllers import get_controller
     from ..references import REFERENCES
     from ..runtime.parameters import plant_params_class

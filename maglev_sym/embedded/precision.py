@@ -83,8 +83,8 @@ class Kernel:
 @cache
 def kernels() -> dict[str, Kernel]:
     """``{name: Kernel}`` of every generated function (runs the derivation, ~4 s)."""
-    from ..codegen.api import build_casadi_function
     from ..codegen.functions import function_specs
+    from ..codegen.sympy_to_casadi import build_casadi_function
 
     out = {}
     for s in function_specs():
@@ -374,7 +374,7 @@ def _times(rng, n, vec, refp):
 def inputs_for(name, rng, n, general, near_singular):
     """Random admissible inputs of ``name``, kind by kind (``general``: sampled plants and
     gains; ``near_singular``: states near the singular set)."""
-    from ..codegen.functions import arg_kinds
+    from ..codegen.kinds import arg_kinds
     from ..controllers import get_controller
     from ..references import REFERENCES
     from ..runtime.bindings import load_library

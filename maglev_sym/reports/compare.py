@@ -13,35 +13,12 @@ import numpy as np
 from ..analysis import compare as C
 from ..controllers import default_gains
 from ..runtime.parameters import PlantParams
-from .compare_figures import FIGURES, figures, ts_label
+from .compare_figures import ts_label
 
-__all__ = ["FIGURES", "document", "figures", "summary", "robust_set"]
+#: the command that writes the comparison (named in the report)
+COMMAND = "maglev-sym compare"
 
-
-# ---------------------------------------------------------------- numbers
-def robust_set(c, label: str) -> list[dict]:
-    """The +-5 % set of one row: the 8 one-at-a-time errors and the random combinations,
-    at every sample period (continuous and each ZOH), |u| <= 30 V."""
-    rb = c.robust[label]
-    one = [v for (n, _, _), v in rb.items() if n != "none"]
-    return one + [r for ts in C.SAMPLE_PERIODS for r in c.rand[label][ts]]
-
-
-def summary(c) -> dict:
-    """Per row: the numbers of the comparison table."""
-    out = {}
-    for row in c.rows:
-        nom = c.nominal[row.label]
-        s = robust_set(c, row.label)
-        tails = [r["tail_rms"] for r in s if r["tail_rms"] is not None]
-        out[row.label] = {
-            "tail_rms": nom["tail_rms"], "peak_u": nom["peak_u"], "energy": nom["energy"],
-            "status": nom["status"], "roa": c.roa[row.label]["area"],
-            "n_set": len(s), "n_failed": len(s) - len(tails),
-            "worst": max(tails) if tails else None,
-            "meets": sum(t < C.TARGET for t in tails),
-            "ts": c.ts[row.label]["largest"]}
-    return out
+__all__ = ["COMMAND", "document"]
 
 
 # ---------------------------------------------------------------- formatting
@@ -100,7 +77,7 @@ def _bandwidth_facts() -> dict:
 
 
 def _comparison_table(c) -> list[str]:
-    s = summary(c)
+    s = C.summary(c)
     n_set = next(iter(s.values()))["n_set"]
     L = ["## The comparison\n",
          "One row per controller of the registry (`maglev_sym.controllers.controllers()`) "
@@ -387,7 +364,7 @@ def document(c) -> str:
     """The Markdown of docs/CONTROLLERS.md."""
     el = c.elapsed
     L = ["# Controllers compared: the registry's controllers and the scaled rows\n",
-         f"Every number below is produced by `{C.COMMAND}` (run by `make demo`; module "
+         f"Every number below is produced by `{COMMAND}` (run by `make demo`; module "
          "`maglev_sym/analysis/compare.py`, text `maglev_sym/reports/compare.py`), which wrote this "
          f"file and `figures/compare_*.png` in {el['total']:.0f} s on {c.workers} threads "
          f"of the project's shared 2-core machine (1-min load average "

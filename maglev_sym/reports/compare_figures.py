@@ -67,9 +67,7 @@ def _worst_bars(ax, rows, worst_of, colors, title, medians=False):
 
 
 def _summary_figure(c, path: Path) -> Path:
-    from .compare import summary
-
-    s = summary(c)
+    s = C.summary(c)
     labels = [r.label for r in c.rows]
     fig, axes = new_figure(2, 3, figsize=(14, 7.5))
     panels = [

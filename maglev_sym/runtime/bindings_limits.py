@@ -62,7 +62,7 @@ def limits_class(plant=None) -> type:
 
 @cache
 def _limits_class(p) -> type:
-    from ..codegen.limits import limits_vector
+    from ..codegen.kinds import limits_vector
     from ..plants import default_plant
 
     doc = (f"Physical limits of the ``*_limited`` C entry points ({p.title}): ERR_SINGULAR "
@@ -96,7 +96,7 @@ def limits_values(limits, plant=None) -> np.ndarray:
         gap_min or p_min; an i_min that is NaN, negative, subnormal or infinite (the C
         would return ERR_PARAM).  The message names the field and the violated rule.
     """
-    from ..codegen.limits import LEGACY_LENGTH
+    from ..codegen.kinds import LEGACY_LENGTH
 
     cls = limits_class(plant)
     vec = cls.VECTOR

@@ -316,8 +316,8 @@ def casadi_function(name: str, plant=None):
     """
     import casadi as ca
 
-    from ..codegen.api import build_casadi_function
     from ..codegen.functions import function_specs
+    from ..codegen.sympy_to_casadi import build_casadi_function
 
     p = get_plant(plant)
     specs = {s.name: s for s in function_specs(p)}

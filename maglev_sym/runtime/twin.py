@@ -72,7 +72,7 @@ def lambdified(form: str = "derived", plant=None) -> dict:
             # the aux (gap, p)
             outs = [law.u]
             if c.states:
-                from ..codegen.functions import clip, state_outputs
+                from ..codegen.function_spec import clip, state_outputs
 
                 outs = [e for _, e in state_outputs(c, derive(plant), law)] + [clip(law.u)]
             fns[c.name] = sp.lambdify(args, outs + [plant.gap, law.p], modules="math", cse=True)

@@ -1,34 +1,33 @@
-"""The paper's experiments (Section 4), their figures and the reproduction report.
+"""The paper's experiments (Section 4): every scenario run on the generated C.
 
-Scenarios use the paper's parameters, gains and initial conditions.  Variants
-that are *not in the paper* (an initial current consistent with the initial
-angle, the time-scaled controller) are labelled as such.
+Scenarios use the paper's parameters, gains and initial conditions.  Variants that are
+*not in the paper* (an initial current consistent with the initial angle, the
+time-scaled controller) are labelled as such by the report that draws them
+(:mod:`maglev_sym.reports.reproduction`); ``maglev-sym demo`` runs both.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from ..analysis.tuning import OMEGA_CRITERIA, smallest_omega
-from ..files.atomic_io import atomic_write_text
+from ..analysis.tuning import OmegaChoice, smallest_omega
 from ..paper.printed import SECTION4
-from ..reports import plots
-from ..runtime.parameters import PAPER_PLANT
 from ..runtime.simulation import SimulationResult, simulate
 from ..symbolic.equilibrium import equilibrium_current
-from . import readings
 
-__all__ = ["PAPER_X0", "equilibrium_current", "run_demo", "settling_time", "overshoot",
-           "chattering"]
+__all__ = ["PAPER_X0", "T_BEZIER", "T_SINE", "TOL", "ZOH_PERIODS", "DT_SWEEP", "Experiments",
+           "run_experiments", "settling_time", "overshoot", "chattering"]
 
 PAPER_X0 = SECTION4["x0_rest_to_rest"]
 T_BEZIER, T_SINE = 10.0, 16.0
 TOL = 1e-3  # rad, "tracks": final |e| below this
-BLUE, ORANGE, GREEN, RED = ({"color": c} for c in ("C0", "C1", "C2", "C3"))
+#: the zero-order-hold periods of the sample-period sensitivity, s
+ZOH_PERIODS = (1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2)
+#: the RK4 steps of the step-size check of the paper's rest-to-rest run, s
+DT_SWEEP = (1e-3, 5e-4, 2.5e-4, 1e-4)
 
 
 def settling_time(res: SimulationResult, band: float = 0.01) -> float:
@@ -54,62 +53,67 @@ def chattering(res: SimulationResult, t_from: float = 2.0) -> float:
     return float(np.sum(np.abs(np.diff(res.u[m]))) / (res.t[m][-1] - res.t[m][0]))
 
 
-@dataclass
-class Run:
-    key: str
-    label: str
-    res: SimulationResult
-
-
-#: the sliding mode's sign(sigma) switches at the integration step: what its voltage shows
-CHATTER_NOTE = "\n(sliding mode: sign(sigma) chatters at the 1 ms step, an artefact of dt)"
-
-
-def _fig8_label(angle, res):
-    label = f"x1(0)={angle:+.1f}"
-    if len(res.t) == 0:  # stopped before its first logged step: nothing to draw
-        label += f" (no curve: {res.status} at t = 0)"
-    return label
-
-
 def _sim(controller, reference, x0, t_final, **kw):
     return simulate(controller, reference, x0, t_final=t_final, **kw)
 
 
-def _fmt(res):
-    """A run's outcome; a stopped run is reported by its stop only (its metrics depend on
-    where it stopped: near the failure u ~ 1/sqrt(t* - t), so max abs(u) and int u^2 are
-    not results)."""
-    if not res.completed:
-        return f"**stopped at {res.t_stop:.3f} s ({res.status})**"
-    m = res.metrics
-    return (f"completed; final abs(e) = {m['final_error']:.2e} rad, RMS e = {m['rms_error']:.3g} rad, "
-            f"max abs(u) = {m['max_abs_u']:.3g} V, int u^2 = {m['energy']:.4g} V^2 s")
+@dataclass
+class Experiments:
+    """Every run of Section 4 and of its labelled variants.
+
+    ``runs``: the named runs (``rr_*`` rest-to-rest, ``sn_*`` nested sine, ``sm_*``
+    sliding mode, ``*_paper`` from the paper's x0, ``*_wp`` from the equilibrium current,
+    ``rr_omega`` / ``sn_omega`` the smallest working omega, ``dt_sweep``); ``fig8_*``:
+    ``(x1(0), result)`` from the paper's x3(0) and from the equilibrium current; ``zoh``:
+    name -> one result per :data:`ZOH_PERIODS` entry.
+    """
+
+    runs: dict
+    i_eq: float
+    i_eq_sine: float
+    x0_wp: tuple
+    angles: list
+    fig8_paper: list
+    fig8_wp: list
+    omega_rr: OmegaChoice
+    omega_sn: OmegaChoice
+    zoh: dict
 
 
-def _magnetic_term_at_stop(res, params=PAPER_PLANT):
-    x1, _, x3 = res.x[-1]
-    return params.alpha1 * x3**2 / math.sin(x1) ** 2, x1, x3
+def _fig8(angles) -> tuple[list, list]:
+    """Fig. 8: the sine from each x1(0), from x3(0) = 0.5 A and from the equilibrium current."""
+    paper, wp = [], []
+    for a in angles:
+        paper.append((a, _sim("nested", "sine", (a, 0.0, 0.5), T_SINE)))
+        x3 = equilibrium_current(a) if a != 0 else 0.0
+        wp.append((a, _sim("nested", "sine", (a, 0.0, x3), T_SINE)))
+    return paper, wp
 
 
-def run_demo(figures: Path, docs: Path, compare: bool | str = True) -> dict:
-    """Run every scenario, write all figures and ``docs/REPRODUCTION.md``; with
-    ``compare`` also the controller comparison (``docs/CONTROLLERS.md``,
-    :mod:`maglev_sym.analysis.compare`; ``"full"``: its finer region-of-attraction grid)."""
-    from ..paper.check import report_markdown, report_table, run_checks
+def _zoh(x0_wp, omega_sn) -> dict:
+    """The sample-period sensitivity (zero-order hold), well-posed and paper starts."""
+    zoh = {}
+    for name, ctrl, x0, om in [("nested w=1, x3(0) equilibrium", "nested", x0_wp, 1.0),
+                               (f"nested w={omega_sn.omega:.2f}, paper x0", "nested", PAPER_X0,
+                                omega_sn.omega),
+                               ("sliding, paper x0", "sliding", PAPER_X0, None)]:
+        zoh[name] = [_sim(ctrl, "sine", x0, T_SINE, sample_period=Ts, omega=om)
+                     for Ts in ZOH_PERIODS]
+    return zoh
 
-    figures.mkdir(parents=True, exist_ok=True)
-    docs.mkdir(parents=True, exist_ok=True)
-    if compare:  # its outputs checked before the first run
-        from ..analysis.compare import check_outputs
 
-        check_outputs(docs / "CONTROLLERS.md", figures)
-    print("== paper check ==")
-    checks = run_checks()
-    print(report_table(checks))
-    atomic_write_text(docs / "paper-check.md", report_markdown(checks))
+def run_experiments(progress=print) -> Experiments:
+    """Run every scenario of Section 4 and its labelled variants (no file is written).
 
-    print("== experiments ==")
+    Parameters
+    ----------
+    progress : callable
+        Called with a line at the start of each stage.
+
+    Returns
+    -------
+    Experiments
+    """
     i_eq = equilibrium_current(-0.1)
     i_eq_sine = equilibrium_current(0.4)
     x0_wp = (-0.1, 0.0, i_eq)
@@ -122,328 +126,13 @@ def run_demo(figures: Path, docs: Path, compare: bool | str = True) -> dict:
     R["sm_paper"] = _sim("sliding", "sine", PAPER_X0, T_SINE)
     R["sm_wp"] = _sim("sliding", "sine", x0_wp, T_SINE)
     R["sm_rr_paper"] = _sim("sliding", "bezier", PAPER_X0, T_BEZIER)
-
-    paper_lbl = "paper: $x_0$ = (-0.1, 0, 0.5 A)"
-    wp_lbl = f"not in paper: $x_3(0)$ = {i_eq:.4f} A (equilibrium)"
-    rr = [(paper_lbl, R["rr_paper"], BLUE), (wp_lbl, R["rr_wp"], ORANGE)]
-    plots.plot_tracking(rr, figures / "fig02_rest_to_rest_tracking.png",
-                        "Fig. 2: rest-to-rest (Bezier), nested saturation, paper gains")
-    plots.plot_states(rr, figures / "fig03_rest_to_rest_states.png",
-                      "Fig. 3: states, rest-to-rest")
-    plots.plot_input(rr, figures / "fig04_rest_to_rest_input.png",
-                     "Fig. 4: control input, rest-to-rest")
-    sn = [(paper_lbl, R["sn_paper"], BLUE), (wp_lbl, R["sn_wp"], ORANGE),
-          (f"not in paper: $x_0$ = (0.4, 0, {i_eq_sine:.3f} A)", R["sn_wp04"], GREEN)]
-    plots.plot_tracking(sn, figures / "fig05_sine_tracking.png",
-                        "Fig. 5: sinusoidal reference, nested saturation, paper gains")
-    plots.plot_states(sn, figures / "fig06_sine_states.png", "Fig. 6: states, sinusoid")
-    plots.plot_input(sn, figures / "fig07_sine_input.png", "Fig. 7: control input, sinusoid")
-
-    # Fig. 8: initial angles in [-0.5, 0.5]
-    angles = [round(a, 2) for a in np.linspace(-0.5, 0.5, 11)]
-    fig8_paper, fig8_wp = [], []
-    for a in angles:
-        fig8_paper.append((a, _sim("nested", "sine", (a, 0.0, 0.5), T_SINE)))
-        x3 = equilibrium_current(a) if a != 0 else 0.0
-        fig8_wp.append((a, _sim("nested", "sine", (a, 0.0, x3), T_SINE)))
-    plots.plot_many_tracking([(_fig8_label(a, r), r, {}) for a, r in fig8_paper],
-                             figures / "fig08_initial_angles.png",
-                             "Fig. 8: sinusoid from x1(0) in [-0.5, 0.5], x2(0)=0, x3(0)=0.5 A "
-                             "(x = stopped)")
-    plots.plot_many_tracking([(_fig8_label(a, r), r, {}) for a, r in fig8_wp],
-                             figures / "fig08b_initial_angles_equilibrium_current.png",
-                             "Not in paper: same, x3(0) = equilibrium current of x1(0) (x = stopped)")
-
-    # Figs. 9-12: nested vs sliding mode (sinusoid)
-    cmp_paper = [("nested, paper $x_0$", R["sn_paper"], BLUE),
-                 ("sliding mode, paper $x_0$", R["sm_paper"], RED)]
-    cmp_wp = [("nested, $x_3(0)$ equilibrium", R["sn_wp"], ORANGE),
-              ("sliding mode, $x_3(0)$ equilibrium", R["sm_wp"], GREEN)]
-    plots.plot_tracking(cmp_paper + cmp_wp, figures / "fig09_comparison_tracking.png",
-                        "Fig. 9: nested saturation vs sliding mode (sinusoid)")
-    plots.plot_states(cmp_paper + cmp_wp, figures / "fig10_comparison_states.png",
-                      "Fig. 10: states, comparison test")
-    plots.plot_input(cmp_paper + cmp_wp, figures / "fig11_comparison_input.png",
-                     "Fig. 11: control input, comparison test" + CHATTER_NOTE)
-    plots.plot_energy(cmp_paper + cmp_wp, figures / "fig12_energy_index.png",
-                      r"Fig. 12: input energy index $\int u^2$")
-
-    # Beyond the paper: smallest omega of the time-scaled controller
-    print("== smallest working omega (time-scaled nested saturation) ==")
+    angles = [round(a, 2) for a in np.linspace(-0.5, 0.5, 11)]  # Fig. 8: x1(0) in [-0.5, 0.5]
+    fig8_paper, fig8_wp = _fig8(angles)
+    progress("== smallest working omega (time-scaled nested saturation) ==")
     omega_rr = smallest_omega("bezier", PAPER_X0, t_final=T_BEZIER, tol=TOL)
     omega_sn = smallest_omega("sine", PAPER_X0, t_final=T_SINE, tol=TOL)
     R["rr_omega"], R["sn_omega"] = omega_rr.result, omega_sn.result
-    scaled = [("nested, $\\omega$ = 1 (paper)", R["sn_paper"], BLUE),
-              (f"nested, $\\omega$ = {omega_sn.omega:.2f} (smallest working)", R["sn_omega"],
-               ORANGE),
-              ("sliding mode", R["sm_paper"], RED)]
-    plots.plot_tracking(scaled, figures / "fig13_scaled_sine_tracking.png",
-                        "Not in paper: time-scaled nested saturation, paper $x_0$, sinusoid")
-    plots.plot_input(scaled, figures / "fig14_scaled_sine_input.png",
-                     "Not in paper: voltage of the time-scaled controller, paper $x_0$"
-                     + CHATTER_NOTE)
-    plots.plot_energy(scaled, figures / "fig15_scaled_sine_energy.png",
-                      r"Not in paper: $\int u^2$, paper $x_0$, sinusoid")
-    scaled_rr = [("nested, $\\omega$ = 1 (paper)", R["rr_paper"], BLUE),
-                 (f"nested, $\\omega$ = {omega_rr.omega:.2f} (smallest working)", R["rr_omega"],
-                  ORANGE),
-                 ("sliding mode", R["sm_rr_paper"], RED)]
-    plots.plot_tracking(scaled_rr, figures / "fig16_scaled_rest_to_rest_tracking.png",
-                        "Not in paper: time-scaled nested saturation, paper $x_0$, rest-to-rest")
-
-    # sample-period sensitivity (ZOH), well-posed and paper starts
-    periods = [1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2]
-    zoh = {}
-    for name, ctrl, x0, om in [("nested w=1, x3(0) equilibrium", "nested", x0_wp, 1.0),
-                               (f"nested w={omega_sn.omega:.2f}, paper x0", "nested", PAPER_X0,
-                                omega_sn.omega),
-                               ("sliding, paper x0", "sliding", PAPER_X0, None)]:
-        zoh[name] = [_sim(ctrl, "sine", x0, T_SINE, sample_period=Ts, omega=om) for Ts in periods]
-
-    dts = (1e-3, 5e-4, 2.5e-4, 1e-4)
-    R["dt_sweep"] = [(h, _sim("nested", "bezier", PAPER_X0, T_BEZIER, dt=h)) for h in dts]
-    text = _report(R, i_eq, i_eq_sine, angles, fig8_paper, fig8_wp, omega_rr, omega_sn,
-                   periods, zoh, checks)
-    print("== omega thresholds and a recommendation ==")
-    text += "\n" + _omega_section()
-    print("== every reading of the ambiguous data ==")
-    text += "\n" + readings.markdown(readings.assess_all())
-    print("== second plant: the levitated ball ==")
-    from ..reports.ball import run_ball_demo
-
-    ball = run_ball_demo(figures, docs)
-    R["ball"] = ball.runs
-    atomic_write_text(docs / "REPRODUCTION.md", text)
-    print(f"wrote {docs / 'REPRODUCTION.md'} and figures in {figures}/")
-    if compare:
-        print("== the controllers compared (docs/CONTROLLERS.md) ==")
-        from ..analysis import compare as cmp
-
-        R["compare"] = cmp.write(docs / "CONTROLLERS.md", figures, full=compare == "full")
-    return R
-
-
-def _verdict_table(rows):
-    out = ["| # | claim of Section 4 | what the simulation shows | verdict |", "|---|---|---|---|"]
-    for i, (claim, shows, verdict) in enumerate(rows, 1):
-        out.append(f"| {i} | {claim} | {shows} | **{verdict}** |")
-    return "\n".join(out)
-
-
-def _report(R, i_eq, i_eq_sine, angles, fig8_paper, fig8_wp, omega_rr, omega_sn, periods, zoh,
-            checks):
-    Wstop, x1stop, x3stop = _magnetic_term_at_stop(R["rr_paper"])
-    F3_0 = PAPER_PLANT.alpha1 * (0.5 / math.sin(-0.1)) ** 2 - PAPER_PLANT.alpha2 * math.cos(-0.1)
-    n8p = sum(r.completed and r.metrics["final_error"] < TOL for _, r in fig8_paper)
-    n8w = sum(r.completed and r.metrics["final_error"] < TOL for _, r in fig8_wp)
-    stopped8 = ", ".join(f"{a:+.1f}: {r.status} at {r.t_stop:.2f} s" for a, r in fig8_paper
-                         if not r.completed)
-    ts_n, ts_s = settling_time(R["sn_wp"]), settling_time(R["sm_wp"])
-    ch_n, ch_s = chattering(R["sn_wp"]), chattering(R["sm_wp"])
-    e_n, e_s = R["sn_wp"].metrics["energy"], R["sm_wp"].metrics["energy"]
-    e_sp = R["sm_paper"].metrics["energy"]
-    rows = [
-        ("Fig. 2: from x0 = (-0.1, 0, 0.5) the nested controller brings x1 from -0.1 to 0.4 "
-         "after 7 s", f"{_fmt(R['rr_paper'])}. With the equilibrium current x3(0) = {i_eq:.4f} A "
-         f"(not in paper): {_fmt(R['rr_wp'])}", "not reproduced (paper x0); reproduced (well-posed)"),
-        ("Figs. 3-4: states and input of that run", "the paper run ends at the stop; see figs. 3-4 "
-         "for the well-posed variant", "not reproduced (paper x0)"),
-        ("Fig. 5: same setup, the controller tracks 0.4 + 0.1 sin(pi t/4)",
-         f"{_fmt(R['sn_paper'])}. Well-posed x3(0) = {i_eq:.4f} A: {_fmt(R['sn_wp'])}",
-         "not reproduced (paper x0); reproduced (well-posed)"),
-        ("Fig. 8: from x1(0) in [-0.5, 0.5] the sinusoid is tracked adequately, response not "
-         "affected by the initial conditions",
-         f"with x3(0) = 0.5 A: {n8p} of {len(angles)} runs track (final abs(e) < {TOL:g} rad); "
-         f"stopped: {stopped8}. With the equilibrium current of each x1(0) (not in paper): "
-         f"{n8w} of {len(angles)} track (x1(0) = 0 starts on the singular set)",
-         "not reproduced"),
-        ("Fig. 9: sliding mode converges faster, without overshoot",
-         f"paper x0: sliding mode {_fmt(R['sm_paper'])}; nested stops. Well-posed: 1 % band "
-         f"(0.01 rad) settling time nested {ts_n:.2f} s vs sliding {ts_s:.2f} s",
-         "reproduced (sliding faster)"),
-        ("Fig. 10: both schemes have similar x2, x3", "only comparable in the well-posed variant, "
-         "see fig. 10", "partly"),
-        ("Fig. 11: sliding-mode voltage shows high-frequency behaviour, the proposal is smoother",
-         f"total variation of u after 2 s (well-posed): nested {ch_n:.3g} V/s, sliding {ch_s:.3g} "
-         "V/s. The sliding mode's high frequency is its discontinuous sign(sigma) switching at "
-         "the 1 ms integration step: the amplitude and frequency of the chattering in figs. 11 "
-         "and 14 are artefacts of dt, not properties of the continuous-time loop",
-         "reproduced" if ch_s > 3 * ch_n else "partly"),
-        ("Fig. 12: the proposal has better energy management (smaller int u^2)",
-         f"well-posed, 16 s: nested {e_n:.5g} V^2 s vs sliding {e_s:.5g} V^2 s; paper x0: nested "
-         f"stops, sliding {e_sp:.5g} V^2 s",
-         "reproduced" if e_n < e_s else "not reproduced"),
-    ]
-    zoh_summary = []
-    zoh_lines = ["| controller / start | " + " | ".join(f"Ts = {1e3 * p:g} ms" for p in periods)
-                 + " |", "|---|" + "---|" * len(periods)]
-    for name, runs in zoh.items():
-        cells = []
-        for r in runs:
-            if r.completed:
-                cells.append(f"ok, e_f = {r.metrics['final_error']:.1e}, max abs(u) = "
-                             f"{r.metrics['max_abs_u']:.0f} V")
-            else:
-                flips = int(np.sum(np.diff(np.sign(r.x[:, 2])) != 0))
-                cells.append(f"stopped {r.t_stop:.2f} s ({r.status}; x3 crossed 0 {flips} times)")
-        zoh_lines.append(f"| {name} | " + " | ".join(cells) + " |")
-        ok_ts = [p for p, r in zip(periods, runs) if r.completed]
-        largest = max([p for i, p in enumerate(periods) if all(r.completed for r in runs[:i + 1])],
-                      default=None)
-        zoh_summary.append(
-            f"* {name}: completes for Ts in {{{', '.join(f'{1e3 * p:g}' for p in ok_ts)}}} ms"
-            + (f"; every Ts up to {1e3 * largest:g} ms works" if largest else
-               "; fails already at the smallest Ts tried"))
-    n_bad = sum(not c.ok for c in checks)
-    dt_line = "; ".join(f"dt = {h:g} s: {r.status} at t = {r.t_stop:.4f} s" for h, r in R["dt_sweep"])
-
-    def om_row(name, ch, base, sm):
-        r = ch.result
-        return (f"| {name} | {ch.omega:.2f} | {_fmt(r)} | {_fmt(base)} | {_fmt(sm)} |")
-
-    return f"""# Reproduction report: Section 4 of the paper
-
-Generated by `make demo` (`python -m maglev_sym demo`); every number below is
-computed by that run on the generated C (RK4, dt = 1 ms, controller evaluated at
-every RK4 stage, paper's parameters and gains K = 1, alpha = 3, beta = 1.5;
-sliding mode W = 20, lambda1 = 36, lambda2 = 24). Figures are in `figures/`.
-The paper's printed equations were checked against the derivation first
-(`docs/paper-check.md`, {n_bad} discrepancies, explained in `docs/ERRATA.md`); the
-simulations use the *derived* h(x), p(x). Horizons: {T_BEZIER:g} s (rest-to-rest,
-Bezier with t_i = 0, t_f = 7 s) and {T_SINE:g} s (sinusoid, two periods).
-
-## Verdicts
-
-{_verdict_table(rows)}
-
-## Why the paper's initial state fails: the magnetic torque has one sign
-
-At x0 = (-0.1, 0, 0.5 A) the current is far below the equilibrium current
-{i_eq:.4f} A that holds the beam at -0.1 rad, so the beam starts with
-F3(0) = x2'(0) = {F3_0:.3f} rad/s^2 while the reference asks for 0: the beam falls.
-The paper's controller (16) places the error poles at -1 and bounds the correction
-of q3 by alpha K = 3, so it reacts on a 1 s time scale; by then the beam has
-fallen far (x1 = {x1stop:.3f} rad at the stop). To bring it back, the linear error
-chain then demands an angular acceleration F3 below -alpha2 cos x1, i.e. a
-magnetic term W = F3 + alpha2 cos x1 = alpha1 x3^2 / sin^2 x1 < 0, which no real
-current produces: in model (1) the magnetic torque has a fixed sign (it can only
-accelerate the beam towards larger x1), whatever the sign of the current. The current is driven to
-zero (x3 = {x3stop:.3g} A, W = {Wstop:.3g} at the last logged step), where the input
-gain p = 2 alpha1 x3 / (L sin^2 x1) vanishes and the linearizing input (8) is
-unbounded: the trajectory leaves the set where the controller is defined and
-the simulator stops (`zero_current`: x3 changed sign while sin x1 did not, i.e. p
-passed through 0 between RK4 evaluations). This is a property of the closed loop,
-not of the integrator: the Python reference simulator and the C simulator stop at
-the same time (tests/test_simulation.py), and refining the step does not remove it:
-{dt_line}. The sliding-mode controller
-(33) has the same feedback linearization but poles at about -1.6 and -22.4 and a
-switching term W = 20, so it catches the beam before it falls far and completes.
-
-The paper's Figs. 2-7 therefore cannot come from this model with this initial
-state and these gains (or the paper's simulation used a different p: its printed
-p (7), with alpha1 in place of alpha2, is not even real at this state, since
-F3 + alpha1 cos x1 = {F3_0 + PAPER_PLANT.alpha1 * math.cos(-0.1):.3f} < 0).
-
-## Crossing x1 = 0
-
-The rest-to-rest reference goes from -0.1 to 0.4 rad and crosses x1 = 0, where
-sin x1 = 0 (zero air gap) and plant (1) is singular. Along the closed loop the
-flat coordinates stay smooth (the error chain is linear), so W = F3 + alpha2 cos x1
-stays bounded and x3^2 = W sin^2 x1 / alpha1 must vanish at the crossing: current
-and gap reach zero together, the state-form controller u(x) has a bounded limit
-(0/0 removable), and the trajectory passes through. The continuous-time simulator
-integrates k = x3 / sin x1 (finite through the crossing) with the closed loop in a
-regular form (G cancelled in SymPy, `maglev_sym/codegen/sim_kform.py`), so a removable
-crossing is a regular point and its outcome no longer depends on dt; in the well-posed
-run above the crossing happens without stop and tracking continues (fig. 2, orange).
-What changed with it (`tests/test_crossing_dt.py` runs each case at dt = 1, 0.5, 0.25,
-0.125 ms): sliding/sine from the paper's x0 completes at every dt (integrating x3, it
-stopped with zero_air_gap at 0.78 s for dt <= 0.5 ms: an RK4 stage landed in
-|sin x1| < 1e-6); sliding/bezier with Ce x 10 completes at every dt (integrating x3, it
-was flagged zero_current at 2.561 s at 1 ms: x3 and sin x1 changed sign in different
-steps); nested/bezier from the equilibrium at -0.1 rad ends on the reference to
-rounding at every dt. The paper's nested runs still stop with zero_current, a true
-p = 0 whose stop time converges with dt. A crossing stays singular, and stops with
-zero_air_gap, when the controller's inductance differs from the plant's (the term
-k x2 cot x1 (L_c / L - 1)), the voltage is clipped at the gap, or the law is not
-linearizing (LQR); see docs/C_CONTRACT.md. Physically
-a negative angle means the magnet is on the other side of the coil; model (1) is
-even in sin x1 and does not distinguish.
-
-## Beyond the paper: the time-scaled controller (issue "bandwidth-scaled")
-
-Same structure and proof, with the errors scaled by omega (docs/SCALED_CONTROLLER.md).
-Smallest omega (bisection to 0.01) for which the run from the paper's own x0
-completes with final abs(e) < {TOL:g} rad:
-
-| scenario | smallest omega | time-scaled nested | paper's nested (omega = 1) | sliding mode |
-|---|---|---|---|---|
-{om_row("rest-to-rest", omega_rr, R["rr_paper"], R["sm_rr_paper"])}
-{om_row("sinusoid", omega_sn, R["sn_paper"], R["sm_paper"])}
-
-Figures 13-16. What it costs: the peak voltage and int u^2 above; sensitivity
-to the sample period (zero-order hold, sinusoid, no voltage limit):
-
-{chr(10).join(zoh_lines)}
-
-{chr(10).join(zoh_summary)}
-
-Reading: the time-scaled controller buys tracking from the paper's start in
-continuous time at the price of a higher peak voltage than the sliding mode, and
-its trajectory passes close to zero current (the beam first falls, see fig. 13).
-Under a zero-order hold the linearization is no longer exact; in the failing runs
-the current passes through zero (count in the table) — allowed physically with a
-held, finite voltage, but near x3 = 0 the next sampled input (v_bar - h)/p is
-huge and the run blows up (|u| or a state beyond 1e6). The sliding-mode controller
-keeps the beam away from that region and tolerates all the sample periods tried.
-The smallest working omega is a knife edge in sampled data: it is found for
-continuous-time control; a margin above it is needed for a real sample period.
-"""
-
-
-def _omega_section() -> str:
-    """The three omega thresholds, separately, and the recommended omega."""
-    L = ["## Omega: three thresholds, and a recommendation", "",
-         "From the paper's x0 = (-0.1, 0, 0.5 A), the smallest omega (bisection to 0.01) "
-         "under each criterion: *admissible* = the run completes (never leaves the "
-         "controller's domain); *within tolerance* = it completes with final abs(e) < "
-         f"{TOL:g} rad; *clear of the singular set* = within tolerance, crossing the zero air "
-         "gap no more often than start and reference require, with cos x1 > 0 throughout "
-         "(the beam never swings past the region where an equilibrium current exists).", "",
-         "| reference | " + " | ".join(OMEGA_CRITERIA) + " | lowest x1 at the last one |",
-         "|---|" + "---|" * (len(OMEGA_CRITERIA) + 1)]
-    for ref, tf in (("bezier", T_BEZIER), ("sine", T_SINE)):
-        cells, low = [], ""
-        for crit in OMEGA_CRITERIA.values():
-            ch = smallest_omega(ref, PAPER_X0, t_final=tf, works=crit(TOL))
-            cells.append("none up to 20" if ch.omega is None else f"{ch.omega:.2f}")
-            if ch.result is not None:
-                low = f"{float(np.min(ch.result.x[:, 0])):.2f} rad"
-        L.append(f"| {ref} | " + " | ".join(cells) + f" | {low} |")
-    from ..analysis.compare import recommendation
-
-    rec = recommendation()  # shared with the comparison's scaled row
-    over = next((c.omega for c in rec.checks if rec.omega is not None and c.omega > rec.omega
-                 and any(v > 30.0 for v in c.peak_u.values())), None)
-    L += ["", "Even the last threshold leaves the beam falling far below its start before the "
-          "controller catches it. A rig needs more: the recommendation is the smallest omega "
-          f"(grid 1 to 10, step 0.5) with {rec.requirements}, for both references:", "",
-          "| omega | fall below start, bezier / sine [rad] | peak abs(u), bezier / sine [V] | "
-          "ZOH final abs(e), bezier 1/2/5 ms | ZOH final abs(e), sine 1/2/5 ms | all met |",
-          "|---|---|---|---|---|---|"]
-
-    def e(v):
-        return "stopped" if math.isnan(v) else f"{v:.0e}"
-
-    for c in rec.checks:
-        zb = " / ".join(e(v) for (r, _), v in c.sampled.items() if r == "bezier")
-        zs = " / ".join(e(v) for (r, _), v in c.sampled.items() if r == "sine")
-        fall = " / ".join("stopped" if math.isnan(v) else f"{v:.3f}" for v in c.fall.values())
-        pu = " / ".join("stopped" if math.isnan(v) else f"{v:.1f}" for v in c.peak_u.values())
-        L.append(f"| {c.omega:g} | {fall} | {pu} | {zb} | {zs} | {'**yes**' if c.ok else 'no'} |")
-    L += ["", ("Recommended: **omega = " + f"{rec.omega:g}**" if rec.omega is not None else
-               "No omega of the grid meets every requirement") + ". Sampled-data success is not "
-          "monotonic in omega (see the stopped entries), so the grid is scanned in full."
-          + (f" Above the window the peak voltage exceeds 30 V from omega = {over:g} (the "
-             "correction scales with omega^3)." if over is not None else ""), ""]
-    return "\n".join(L)
+    zoh = _zoh(x0_wp, omega_sn)
+    R["dt_sweep"] = [(h, _sim("nested", "bezier", PAPER_X0, T_BEZIER, dt=h)) for h in DT_SWEEP]
+    return Experiments(R, i_eq, i_eq_sine, x0_wp, angles, fig8_paper, fig8_wp, omega_rr,
+                       omega_sn, zoh)

@@ -1,0 +1,67 @@
+"""``maglev-sym compare``: every registered controller compared (docs/CONTROLLERS.md and
+figures/compare_*.png); the runs are :mod:`maglev_sym.analysis.compare`, the text and
+figures :mod:`maglev_sym.reports.compare`."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..analysis import compare as C
+from ..files.atomic_io import OutputPathError, atomic_write_text, check_output_path
+from ..reports.compare import COMMAND, document
+from ..reports.compare_figures import FIGURES
+from ..reports.compare_figures import figures as draw
+
+__all__ = ["add_arguments", "check_outputs", "write", "main"]
+
+
+def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """The options of the comparison (``maglev-sym compare``)."""
+    ap.add_argument("--docs", default="docs/CONTROLLERS.md", help="output document")
+    ap.add_argument("--figures", default="figures", help="output directory of the figures")
+    ap.add_argument("--random", type=int, default=C.N_RANDOM,
+                    help="number of random model-error combinations (0: none)")
+    ap.add_argument("--full", action="store_true",
+                    help=f"region of attraction on the {C.ROA_GRID_FULL[0]} x {C.ROA_GRID_FULL[1]} "
+                         f"grid of make sweeps (default: {C.ROA_GRID[0]} x {C.ROA_GRID[1]})")
+    ap.add_argument("--workers", type=int, default=None,
+                    help="threads (default: all cores); results do not depend on it")
+    return ap
+
+
+def check_outputs(docs, figures) -> tuple[Path, Path]:
+    """The output paths, checked before any run (OutputPathError)."""
+    docs = check_output_path(docs, what="--docs", suffixes=(".md",), create_parent=True)
+    fig_dir = Path(figures)
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    for name in FIGURES:
+        check_output_path(fig_dir / name, what="--figures")
+    return docs, fig_dir
+
+
+def write(docs, figures, n_random: int = C.N_RANDOM, full: bool = False,
+          workers: int | None = None, progress=print) -> list[Path]:
+    """Run the comparison; write the document and the figures; return their paths."""
+    docs, fig_dir = check_outputs(docs, figures)
+    c = C.run_all(n_random, C.ROA_GRID_FULL if full else C.ROA_GRID, workers, progress)
+    paths = draw(c, fig_dir)
+    paths.append(atomic_write_text(docs, document(c)))
+    progress(f"wrote {', '.join(map(str, paths))} ({c.elapsed['total']:.1f} s)")
+    return paths
+
+
+def main(argv=None) -> int:
+    """Run the comparison; write the document and the figures."""
+    ap = argparse.ArgumentParser(prog=COMMAND, description=__doc__.split("\n")[0],
+                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    args = add_arguments(ap).parse_args(argv)
+    if args.random < 0:
+        ap.error(f"--random must be >= 0, got {args.random}")
+    if args.workers is not None and args.workers < 1:
+        ap.error(f"--workers must be >= 1, got {args.workers}")
+    try:
+        write(args.docs, args.figures, args.random, args.full, args.workers)
+    except OutputPathError as exc:
+        ap.error(str(exc))
+    return 0

@@ -1,0 +1,56 @@
+"""``maglev-sym demo`` (``make demo``): the paper check, every experiment of Section 4 with
+its figures and docs/REPRODUCTION.md, the second plant, and the controller comparison."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..files.atomic_io import atomic_write_text
+from ..paper.check import report_markdown, report_table, run_checks
+from ..reports import reproduction
+from ..reports.ball import run_ball_demo
+from ..studies import readings
+from ..studies.experiments import run_experiments
+from . import compare as compare_cli
+
+__all__ = ["run_demo"]
+
+
+def run_demo(figures: Path, docs: Path, compare: bool | str = True) -> dict:
+    """Run every scenario, write all figures and ``docs/REPRODUCTION.md``; with
+    ``compare`` also the controller comparison (``docs/CONTROLLERS.md``,
+    :mod:`maglev_sym.cli.compare`; ``"full"``: its finer region-of-attraction grid).
+
+    Returns
+    -------
+    dict
+        The named runs (:attr:`maglev_sym.studies.experiments.Experiments.runs`), with
+        ``"ball"`` and, with ``compare``, ``"compare"`` (the written paths).
+    """
+    figures.mkdir(parents=True, exist_ok=True)
+    docs.mkdir(parents=True, exist_ok=True)
+    if compare:  # its outputs checked before the first run
+        compare_cli.check_outputs(docs / "CONTROLLERS.md", figures)
+    print("== paper check ==")
+    checks = run_checks()
+    print(report_table(checks))
+    atomic_write_text(docs / "paper-check.md", report_markdown(checks))
+
+    print("== experiments ==")
+    exp = run_experiments()
+    reproduction.draw_figures(exp, figures)
+    text = reproduction.report_text(exp, checks)
+    print("== omega thresholds and a recommendation ==")
+    text += "\n" + reproduction.omega_section()
+    print("== every reading of the ambiguous data ==")
+    text += "\n" + readings.markdown(readings.assess_all())
+    print("== second plant: the levitated ball ==")
+    runs = exp.runs
+    runs["ball"] = run_ball_demo(figures, docs).runs
+    atomic_write_text(docs / "REPRODUCTION.md", text)
+    print(f"wrote {docs / 'REPRODUCTION.md'} and figures in {figures}/")
+    if compare:
+        print("== the controllers compared (docs/CONTROLLERS.md) ==")
+        runs["compare"] = compare_cli.write(docs / "CONTROLLERS.md", figures,
+                                            full=compare == "full")
+    return runs
