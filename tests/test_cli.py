@@ -132,28 +132,30 @@ def test_embedded_subcommand_calls_the_embedded_functions(monkeypatch):
 
 def test_sweeps_subcommand_calls_the_report(monkeypatch):
     from maglev_sym import cli
-    from maglev_sym.reports import sweeps as sweeps_report
+    from maglev_sym.cli import sweeps as sweeps_command
 
     seen = []
-    monkeypatch.setattr(sweeps_report, "run", lambda a: seen.append(a) or 0)
+    monkeypatch.setattr(sweeps_command, "run", lambda a: seen.append(a) or 0)
     assert cli.main(["sweeps", "--full", "--figures", "f"]) == 0
     assert seen[0].full and seen[0].figures == "f" and seen[0].docs == "docs"
 
 
 def test_bench_outside_a_checkout_is_a_clear_error(monkeypatch, tmp_path, capsys):
     from maglev_sym import cli
+    from maglev_sym.cli import bench
 
-    monkeypatch.setattr(cli, "bench_script", lambda: tmp_path / "benchmarks" / "run.py")
+    monkeypatch.setattr(bench, "bench_script", lambda: tmp_path / "benchmarks" / "run.py")
     assert cli.main(["bench", "--quick"]) == 2
     assert "source checkout" in capsys.readouterr().err
 
 
 def test_bench_forwards_its_options(monkeypatch, tmp_path):
     from maglev_sym import cli
+    from maglev_sym.cli import bench
 
     script = tmp_path / "run.py"
     out = tmp_path / "argv.txt"
     script.write_text(f"import sys; open({str(out)!r}, 'w').write(' '.join(sys.argv[1:]))\n")
-    monkeypatch.setattr(cli, "bench_script", lambda: script)
+    monkeypatch.setattr(bench, "bench_script", lambda: script)
     assert cli.main(["bench", "--quick", "--reps", "7"]) == 0
     assert out.read_text() == "--quick --reps 7"

@@ -286,7 +286,7 @@ TINY = dict(roa=(5, 4), crit=11, mirror=(3, 2), eq_line=5, mc=4, levels=(0.02, 0
 def test_sweeps_report_end_to_end_on_a_tiny_size(monkeypatch, tmp_path):
     """The report pipeline (analyses -> dataclasses -> figures + Markdown) on a tiny grid."""
     from maglev_sym.analysis import sweeps as analysis
-    from maglev_sym.reports import sweeps as report
+    from maglev_sym.cli import sweeps as report
 
     monkeypatch.setitem(analysis.SIZES, "quick", TINY)
     monkeypatch.setattr(analysis, "smallest_omegas", lambda: (2.0, 3.0))

@@ -9,11 +9,12 @@ from pathlib import Path
 
 from ..analysis import compare as C
 from ..files.atomic_io import OutputPathError, atomic_write_text, check_output_path
-from ..reports.compare import COMMAND, document
+from ..reports.compare import document
 from ..reports.compare_figures import FIGURES
 from ..reports.compare_figures import figures as draw
+from .common import EXIT_OK, add_command, fail
 
-__all__ = ["add_arguments", "check_outputs", "write", "main"]
+__all__ = ["add_parser", "add_arguments", "check_outputs", "write", "run"]
 
 
 def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -51,17 +52,23 @@ def write(docs, figures, n_random: int = C.N_RANDOM, full: bool = False,
     return paths
 
 
-def main(argv=None) -> int:
+def add_parser(sub):
+    """Add ``compare`` to the subcommands ``sub``."""
+    p = add_arguments(add_command(sub, "compare", "every registered controller compared -> "
+                                  "docs/CONTROLLERS.md and figures/compare_*.png (run by make "
+                                  "demo)"))
+    p.set_defaults(run=run)
+    return p
+
+
+def run(args) -> int:
     """Run the comparison; write the document and the figures."""
-    ap = argparse.ArgumentParser(prog=COMMAND, description=__doc__.split("\n")[0],
-                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    args = add_arguments(ap).parse_args(argv)
     if args.random < 0:
-        ap.error(f"--random must be >= 0, got {args.random}")
+        return fail("compare", f"--random must be >= 0, got {args.random}")
     if args.workers is not None and args.workers < 1:
-        ap.error(f"--workers must be >= 1, got {args.workers}")
+        return fail("compare", f"--workers must be >= 1, got {args.workers}")
     try:
         write(args.docs, args.figures, args.random, args.full, args.workers)
     except OutputPathError as exc:
-        ap.error(str(exc))
-    return 0
+        return fail("compare", exc)
+    return EXIT_OK

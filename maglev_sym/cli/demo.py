@@ -5,15 +5,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..files.atomic_io import atomic_write_text
+from ..files.atomic_io import OutputPathError, atomic_write_text
 from ..paper.check import report_markdown, report_table, run_checks
 from ..reports import reproduction
 from ..reports.ball import run_ball_demo
 from ..studies import readings
 from ..studies.experiments import run_experiments
 from . import compare as compare_cli
+from .common import EXIT_OK, add_command, fail
 
-__all__ = ["run_demo"]
+__all__ = ["add_parser", "run", "run_demo"]
 
 
 def run_demo(figures: Path, docs: Path, compare: bool | str = True) -> dict:
@@ -54,3 +55,25 @@ def run_demo(figures: Path, docs: Path, compare: bool | str = True) -> dict:
         runs["compare"] = compare_cli.write(docs / "CONTROLLERS.md", figures,
                                             full=compare == "full")
     return runs
+
+
+def add_parser(sub):
+    """Add ``demo`` to the subcommands ``sub``."""
+    d = add_command(sub, "demo", "paper check, all experiments, figures and reports")
+    d.add_argument("--figures", default="figures", help="folder of the figures")
+    d.add_argument("--docs", default="docs", help="folder of the Markdown reports")
+    d.add_argument("--compare", choices=["quick", "full", "none"], default="quick",
+                   help="the controller comparison (docs/CONTROLLERS.md): full = its "
+                        "region of attraction on the make-sweeps grid, none = skip it")
+    d.set_defaults(run=run)
+    return d
+
+
+def run(args) -> int:
+    """Run the demo into ``args.figures`` and ``args.docs``."""
+    try:
+        run_demo(Path(args.figures), Path(args.docs),
+                 compare={"quick": True, "full": "full", "none": False}[args.compare])
+    except OutputPathError as exc:
+        return fail("demo", exc)
+    return EXIT_OK

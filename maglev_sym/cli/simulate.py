@@ -1,10 +1,10 @@
 """``maglev-sym simulate``: one closed-loop run -> CSV (a file or stdout), plot, summary.
 
-Hooked into :mod:`maglev_sym.cli` by ``simulate_cli.add_parser(sub)`` and the handler
-``simulate_cli.run``.  Exit status: 0 the run completed; 3 it stopped early because the
-trajectory left the admissible set (reason and time on stderr); 2 bad arguments or an
-output that cannot be written (one line on stderr, no traceback; the output paths are
-checked before the run, and written atomically: a failure leaves the old files).
+Hooked into :mod:`maglev_sym.cli` by :func:`add_parser` (its handler: :func:`run`). Exit
+status: 0 the run completed; 3 it stopped early because the trajectory left the
+admissible set (reason and time on stderr); 2 bad arguments or an output that cannot be
+written (one line on stderr, no traceback; the output paths are checked before the run,
+and written atomically: a failure leaves the old files).
 
 See :data:`SET_HELP` for ``--set NAME=VALUE``.
 """
@@ -16,9 +16,10 @@ import contextlib
 import math
 import sys
 
+from .common import EXIT_BAD_ARGS, EXIT_OK, EXIT_STOPPED, finite_float, positive_float, prog_name
+
 __all__ = ["add_parser", "run", "positive_float", "finite_float", "set_arguments"]
 
-EXIT_OK, EXIT_BAD_ARGS, EXIT_STOPPED = 0, 2, 3
 #: ``--set``: the help text (also the epilog of ``simulate --help``)
 SET_HELP = """\
 --set NAME=VALUE (repeatable) takes the names and the value grammar of
@@ -29,28 +30,6 @@ gain.NAME (of the controller), ref.NAME (of the reference), Ts (zero-order-hold
 period, s; 0 = continuous), u_max (V; none = no limit)."""
 #: the columns of the CSV (the contract of ``simulate --csv``)
 CSV_HEADER = "t,x1,x2,x3,u,x1_ref"
-
-
-def positive_float(text):
-    """argparse type: a finite number > 0."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (v > 0 and math.isfinite(v)):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
-    return v
-
-
-def finite_float(text):
-    """argparse type: a finite number."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-    return v
 
 
 def _names_epilog() -> str:
@@ -101,6 +80,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     s.add_argument("--plot", default=None, metavar="FILE",
                    help="plot; the format from the extension: .png, .pdf, .svg... "
                         "(default: none)")
+    s.set_defaults(run=run)
     return s
 
 
@@ -225,8 +205,9 @@ def _write_outputs(args, res) -> None:
             sys.stdout.flush()
 
 
-def run(args, prog: str = "maglev-sym") -> int:
+def run(args) -> int:
     """Run the ``simulate`` subcommand; return the exit status."""
+    prog = prog_name()
     from ..runtime.simulation import simulate
 
     def fail(msg) -> int:

@@ -34,6 +34,8 @@ import json
 import sys
 from pathlib import Path
 
+from .common import controller_names, reference_names
+
 __all__ = ["add_parser", "run", "parse_axis"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD, EXIT_FALLBACK, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
@@ -83,16 +85,6 @@ def parse_axis(text: str) -> tuple[str, object]:
                      "uniform or normal")
 
 
-def _controllers() -> list[str]:
-    from ..controllers import controllers
-
-    return list(controllers())
-
-
-def _references() -> list[str]:
-    from ..references import REFERENCES
-
-    return list(REFERENCES)
 
 
 def _epilog() -> str:
@@ -115,10 +107,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="JSON sweep definition (or a sweep's JSON sidecar, to re-run it); "
                         "the options below override it (default: none, the options define the sweep)")
     s.add_argument("--controller", nargs="+", default=None, metavar="NAME",
-                   help="registered controller(s): " + ", ".join(_controllers())
+                   help="registered controller(s): " + ", ".join(controller_names())
                         + " (default: nested)")
     s.add_argument("--reference", nargs="+", default=None, metavar="NAME",
-                   help="registered reference(s): " + ", ".join(_references())
+                   help="registered reference(s): " + ", ".join(reference_names())
                         + " (default: sine)")
     s.add_argument("--t-final", type=float, default=None, help="horizon, s (default 16)")
     s.add_argument("--dt", type=float, default=None, help="RK4 step, s (default 0.001)")
@@ -152,6 +144,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
     s.add_argument("--dry-run", action="store_true",
                    help="check and expand the definition, print the number of runs, simulate nothing")
+    s.set_defaults(run=run)
     return s
 
 
@@ -192,7 +185,7 @@ def run(args) -> int:
     from ..sweeps.outputs import output_paths, write_or_fallback
     from ..sweeps.resume import check_previous, load_previous
     from ..sweeps.sizing import table_bytes
-    from . import prog_name
+    from .common import prog_name
 
     PROG = f"{prog_name()} sweep"  # noqa: N806
 
