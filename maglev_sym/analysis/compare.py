@@ -44,9 +44,15 @@ from functools import cache
 
 import numpy as np
 
+from ..controllers import controllers
+from ..controllers.super_twisting import gains_for_bandwidth
+from ..paper.printed import SECTION4
 from ..runtime.parameters import PlantParams
 from ..runtime.simulation import simulate
+from ..sweeps import Sweep, run_sweep
+from ..sweeps import grid as sgrid
 from .tracking import HORIZON, TOL, tail_start
+from .tuning import recommend_omega
 
 __all__ = ["Row", "rows", "recommendation", "scaled_omega", "run_row", "robustness", "random_errors",
            "random_robustness", "largest_ts", "roa_area", "run_all", "TARGET", "X0",
@@ -106,9 +112,6 @@ class Row:
 def recommendation():
     """:func:`maglev_sym.analysis.tuning.recommend_omega` from the paper's x0, computed once per
     process (the demo's omega section and the scaled row share it)."""
-    from ..paper.printed import SECTION4
-    from .tuning import recommend_omega
-
     return recommend_omega(SECTION4["x0_rest_to_rest"])
 
 
@@ -126,9 +129,6 @@ def rows(omega: float | None = None) -> tuple[Row, ...]:
     nested controller at ``omega`` (default :func:`scaled_omega`), after
     ``super_twisting`` the super-twisting gains of the same bandwidth
     (:func:`maglev_sym.controllers.super_twisting.gains_for_bandwidth`)."""
-    from ..controllers import controllers
-    from ..controllers.super_twisting import gains_for_bandwidth
-
     out = []
     for name, c in controllers().items():
         out.append(Row(name, name, (), c.title))
@@ -263,9 +263,6 @@ def roa_area(rows_: tuple[Row, ...], grid: tuple[int, int] = ROA_GRID,
     "area": rad A, "x1", "x3"}}``; a grid point tracks if the run completes and its RMS
     e over the last period (8 s) is below the target.  One sweep per row, on the C batch
     simulator (``maglev_simulate_batch``)."""
-    from ..sweeps import Sweep, run_sweep
-    from ..sweeps import grid as sgrid
-
     n1, n3 = grid
     (a1, b1), (a3, b3) = ROA_BOX
     x1, x3 = np.linspace(a1, b1, n1), np.linspace(a3, b3, n3)

@@ -27,15 +27,16 @@ import math
 
 import numpy as np
 
-from ..controllers import default_gains
+from ..controllers import default_gains, get_controller
+from ..plants import default_plant
+from ..runtime.bindings import load_library
 from ..runtime.parameters import PlantParams
+from ..symbolic.equilibrium import equilibrium_current
 
 __all__ = ["rest_error", "bias_term", "first_order", "stateless"]
 
 
 def _gains(controller: str, omega: float | None):
-    from ..plants import default_plant
-
     g = default_gains(controller, default_plant())
     if omega is not None:
         g = g.replace(omega=float(omega))
@@ -55,9 +56,6 @@ def rest_error(controller: str, errors: dict, y: float = 0.4, omega: float | Non
     """
     import scipy.optimize
 
-    from ..controllers import get_controller
-    from ..runtime.bindings import load_library
-    from ..symbolic.equilibrium import equilibrium_current
 
     name = get_controller(controller).name
     lib = load_library()
@@ -90,10 +88,6 @@ def rest_error(controller: str, errors: dict, y: float = 0.4, omega: float | Non
 def stateless(controller: str) -> bool:
     """Whether the generated law is u(x, ref, plant, gains) on the plant's state alone (no
     controller state), the form :func:`rest_error` solves."""
-    from ..controllers import get_controller
-    from ..plants import default_plant
-    from ..runtime.bindings import load_library
-
     ins = load_library().functions[get_controller(controller).name]["inputs"]
     return ([i["name"] for i in ins] == ["x", "ref", "plant", "gains"]
             and ins[0]["length"] == default_plant().n)

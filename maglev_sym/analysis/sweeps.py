@@ -14,11 +14,15 @@ from pathlib import Path
 
 import numpy as np
 
+from ..controllers import controllers
 from ..paper.printed import SECTION4
 from ..runtime.simulation import simulate
 from ..sweeps import Sweep, grid, run_sweep, uniform, values
 from ..symbolic.equilibrium import equilibrium_current
+from . import voltage_region as VR
+from .compare import scaled_omega
 from .tracking import HORIZON, TAIL, TOL, tracks_result
+from .tuning import smallest_omega
 
 PAPER_X0 = SECTION4["x0_rest_to_rest"]  # the paper's start, read literally
 
@@ -42,8 +46,6 @@ def swept_controllers() -> tuple[str, ...]:
     """Every registered controller, in registry order: the maps, the robustness and the
     sampled-data tables have one entry per controller (a new plugin appears without a
     change here)."""
-    from ..controllers import controllers
-
     return tuple(controllers())
 
 #: problem sizes: quick (make sweeps) and full (make sweeps-full)
@@ -158,8 +160,6 @@ def smallest_omegas() -> tuple[float, float]:
     with tail RMS error below TOL_STRICT), not the final-sample criterion of
     :func:`maglev_sym.analysis.tuning.tracks` (docs/REPRODUCTION.md's thresholds), so that the
     omega rows of the robustness and sampled-data tables track at zero model error."""
-    from .tuning import smallest_omega
-
     return tuple(smallest_omega(ref, PAPER_X0, t_final=HORIZON[ref], tol=TOL_STRICT,
                                 works=tracks_result(ref, TOL_STRICT)).omega
                  for ref in ("sine", "bezier"))
@@ -405,9 +405,6 @@ class VoltageRegion:
 
 def voltage_region(n_check: int = 16, workers: int | None = None) -> VoltageRegion:
     """Radii of the guaranteed region for every case of ``REGION_CASES`` and the check."""
-    from . import voltage_region as VR
-    from .compare import scaled_omega
-
     w_s = scaled_omega()
     cases = {}
     for om, um in VR.REGION_CASES:

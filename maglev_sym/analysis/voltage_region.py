@@ -34,7 +34,13 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from ..controllers import default_gains
+from ..controllers import default_gains, get_controller
+from ..controllers import nested as N
+from ..controllers.base import REF
+from ..plants import default_plant
+from ..references import REFERENCES
+from ..references import t as T
+from ..runtime.simulation import simulate
 from ..symbolic.flatness import derive
 
 __all__ = ["unsaturate", "linear_closed_loop", "symbols_of_region", "guaranteed_radius",
@@ -57,10 +63,6 @@ def unsaturate(expr: sp.Expr) -> sp.Expr:
 
 
 def _nested():
-    from ..controllers import get_controller
-    from ..controllers import nested as N
-    from ..plants import default_plant
-
     d = derive(default_plant())
     return d, get_controller("nested").derive(d), N
 
@@ -84,7 +86,6 @@ def symbols_of_region():
     ``q(F, r, gains)``, ``bound(F, r, params, gains)`` (B), ``u(F, r, params, gains)``
     (the law), ``W(F, params)`` (the magnetic term: > 0 for a real current)."""
     d, law, N = _nested()
-    from ..controllers.base import REF
 
     X = d.plant.state_symbols
     P = d.plant.params.symbols
@@ -108,9 +109,6 @@ def symbols_of_region():
 
 @cache
 def _sine():
-    from ..references import REFERENCES
-    from ..references import t as T
-
     ref = REFERENCES["sine"]
     return ref, sp.lambdify((T, *ref.vector.symbols), ref.derivatives(), "numpy")
 
@@ -135,8 +133,6 @@ def _directions(n: int, seed: int = 0) -> np.ndarray:
 
 def _flat_of(q: np.ndarray, r: np.ndarray, omega: float) -> np.ndarray:
     """F = r[:3] + (T D)^-1 q (rows)."""
-    from ..controllers import nested as N
-
     TD = np.array(N.T_MATRIX.tolist(), float) @ np.diag([1.0, 1 / omega, 1 / omega**2])
     return r[:, :3] + q @ np.linalg.inv(TD).T
 
@@ -185,8 +181,6 @@ def guaranteed_radius(u_max: float = 30.0, omega: float = 1.0, which: str = "bou
     ValueError
         For u_max <= 0, omega <= 0 or an unknown ``which``.
     """
-    from ..plants import default_plant
-
     if not (u_max > 0 and omega > 0):
         raise ValueError(f"need u_max > 0 and omega > 0, got u_max={u_max!r}, omega={omega!r}")
     if which not in ("bound", "exact"):
@@ -198,7 +192,6 @@ def guaranteed_radius(u_max: float = 30.0, omega: float = 1.0, which: str = "bou
     G = np.array([g.K, g.alpha, g.beta, g.omega], float)
     beta, aK = g.beta, g.alpha * g.K
     rho_lin = min(beta, aK / math.sqrt(2.0))  # largest ball in Lambda
-    from ..references import REFERENCES
 
     w_ref = REFERENCES["sine"].vector.defaults[2]
     t = np.linspace(0.0, 2 * math.pi / w_ref, n_times, endpoint=False)
@@ -239,8 +232,6 @@ def initial_states(rho: float, omega: float = 1.0, n: int = 32, t0: float = 0.0,
                    seed: int = 2026) -> np.ndarray:
     """``n`` states x0 with |q(x0, t0)| = rho (random directions, seeded): starts on the
     boundary of the sublevel set, at time t0 of the sine reference."""
-    from ..plants import default_plant
-
     lam = symbols_of_region()
     plant = default_plant()
     P = np.asarray(plant.params.defaults, float)
@@ -258,8 +249,6 @@ def initial_states(rho: float, omega: float = 1.0, n: int = 32, t0: float = 0.0,
 def region_map(x1: np.ndarray, x3: np.ndarray, omega: float = 1.0, t0: float = 0.0):
     """On the (x1, x3) grid at t0: ``(slice, shadow)``, |q| at x2 = 0 and min over x2 of
     |q| (the projection of a ball |q| <= rho onto the (x1, x3) plane is shadow <= rho)."""
-    from ..plants import default_plant
-
     lam = symbols_of_region()
     plant = default_plant()
     P = np.asarray(plant.params.defaults, float)
@@ -303,8 +292,6 @@ def check_region(rho: float, u_max: float, omega: float = 1.0, scale: float = 0.
     continuous time, no limit) and measure the unclipped peak |u| and V(t) / V(0)."""
     from concurrent.futures import ThreadPoolExecutor
 
-    from ..plants import default_plant
-    from ..runtime.simulation import simulate
 
     x0s = initial_states(scale * rho, omega, n)
     x0s = x0s[np.all(np.isfinite(x0s), axis=1)]  # outside, some directions have no current

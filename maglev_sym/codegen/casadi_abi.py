@@ -39,7 +39,8 @@ patterns and a ``const`` zero vector.
 
 from __future__ import annotations
 
-from ..plants import default_plant
+from ..plants import default_plant, get_plant
+from .banner import BANNER, GENERATOR, derivation_hash
 from .function_spec import FunctionSpec
 from .functions import function_specs
 
@@ -65,15 +66,11 @@ def casadi_name(name: str, plant=None) -> str:
     -------
     str
     """
-    from ..plants import get_plant
-
     return f"{get_plant(plant).prefix}casadi_{name}"
 
 
 def casadi_abi_file(plant=None) -> str:
     """File name of the rendered ABI source of ``plant`` (``maglev_casadi.c``)."""
-    from ..plants import get_plant
-
     return f"{get_plant(plant).file_stem}_casadi.c"
 
 
@@ -163,8 +160,6 @@ def render_casadi_abi(plant=None, specs: list[FunctionSpec] | None = None,
     dict of str to str
         One C99 file, to be compiled into the same library as ``<stem>.c``.
     """
-    from .banner import BANNER, GENERATOR, derivation_hash
-
     plant = plant or default_plant()
     specs = list(specs if specs is not None else function_specs(plant))
     dhash = dhash or derivation_hash(specs)

@@ -8,6 +8,7 @@ import json
 from ..controllers import controllers
 from ..plants import default_plant
 from ..references import REFERENCES
+from ..spec.version import __version__
 from .banner import GENERATOR
 from .kinds import arg_kinds
 from .target import status_codes, thresholds
@@ -24,7 +25,6 @@ def render_manifest(specs, dhash, plant=None) -> str:
     import casadi
     import sympy
 
-    from ..spec.version import __version__
 
     plant = plant or default_plant()
     kinds = arg_kinds(plant)

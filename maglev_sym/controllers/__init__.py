@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from functools import cache
 
+from ..plants import get_plant
 from ..spec.registry import discover
 from .base import REF, ControlLaw, Controller, sat, tracking_errors
 
@@ -50,8 +51,6 @@ def default_gains(controller: str | Controller, plant=None):
         The plant's ``gain_defaults`` entry for the controller if it has one, else the
         controller's declared defaults (the paper's, for the beam balance).
     """
-    from ..plants import get_plant
-
     return get_controller(controller).gains_for(get_plant(plant))
 
 

@@ -39,6 +39,7 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
+from ..plants import default_plant, get_plant
 from ..spec.vectors import Field, Vector
 from ..symbolic.flatness import derive
 from .base import REF, ControlLaw, Controller
@@ -61,8 +62,6 @@ kx = GAINS.symbols
 
 # ---------------------------------------------------------------- numeric design
 def _plant(plant):
-    from ..plants import default_plant, get_plant
-
     return default_plant() if plant is None else get_plant(plant)
 
 

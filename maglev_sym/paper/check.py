@@ -22,6 +22,8 @@ import numpy as np
 import sympy as sp
 
 from .. import controllers
+from ..controllers.nested import GAINS
+from ..spec.vectors import REL_TOL as RULE_TOL  # the tolerance symbol of declared rules
 from . import names
 from . import names as flatness
 from . import printed as paper
@@ -77,11 +79,8 @@ class CheckResult:
 # ----------------------------------------------------------------------------- samplers
 def _corrected_26():
     """The corrected gain rule alpha K >= 2 beta, as declared on the nested gains (no tolerance)."""
-    from ..controllers.nested import GAINS
-    from ..spec.vectors import REL_TOL
-
-    (rule,) = [c.relation.subs(REL_TOL, 0) for c in GAINS.constraints
-               if len(c.relation.free_symbols - {REL_TOL}) > 1]  # the one non-positivity rule
+    (rule,) = [c.relation.subs(RULE_TOL, 0) for c in GAINS.constraints
+               if len(c.relation.free_symbols - {RULE_TOL}) > 1]  # the one non-positivity rule
     # the declaration keeps real twins of the symbols; express it in the derivation's
     return rule.xreplace({sp.Symbol(s.name, real=True): s for s in GAINS.symbols})
 

@@ -22,6 +22,7 @@ from ..files.atomic_io import atomic_write_text
 from ..plants import get_plant
 from ..runtime.simulation import SimulationResult, simulate
 from ..symbolic.flatness import derive
+from .plots import plt, save
 
 __all__ = ["BallRun", "BallDemo", "SCENARIOS", "CONTROLLERS", "run_ball_scenarios",
            "plot_ball_tracking", "ball_report", "report_section", "run_ball_demo"]
@@ -91,8 +92,6 @@ def run_ball_scenarios(t_final: float = T_FINAL, dt: float = DT) -> tuple[BallRu
 
 def plot_ball_tracking(runs, path) -> Path:
     """Gap and reference, |tracking error| (log) and voltage; one column per scenario."""
-    from .plots import plt, save
-
     fig, axes = plt.subplots(3, len(SCENARIOS), figsize=(11, 8), sharex="col", squeeze=False)
     style = {"nested": dict(color="C0", lw=1.6), "sliding": dict(color="C3", lw=1.0, ls="--")}
     for col, (ref, _, title) in enumerate(SCENARIOS):

@@ -11,7 +11,9 @@ import math
 import numpy as np
 
 from ..analysis import compare as C
-from ..controllers import default_gains
+from ..analysis.steady_state import bias_term, rest_error, stateless
+from ..controllers import controllers, default_gains, lqr
+from ..plants import default_plant
 from ..runtime.parameters import PlantParams
 from .compare_figures import ts_label
 
@@ -56,8 +58,6 @@ def _ts_cell(v) -> str:
 
 # ---------------------------------------------------------------- the document
 def _gains_text(name: str, overrides: dict | None = None) -> str:
-    from ..plants import default_plant
-
     g = default_gains(name, default_plant())
     if overrides:
         g = g.replace(**overrides)
@@ -65,8 +65,6 @@ def _gains_text(name: str, overrides: dict | None = None) -> str:
 
 
 def _bandwidth_facts() -> dict:
-    from ..controllers import lqr
-
     def fmt(ps):
         return ", ".join(f"{p.real:.4g}{p.imag:+.4g}j" if abs(p.imag) > 1e-9 else f"{p.real:.4g}"
                          for p in np.sort_complex(ps))
@@ -128,8 +126,6 @@ def _comparison_table(c) -> list[str]:
 
 
 def _controllers_table(c) -> list[str]:
-    from ..controllers import controllers
-
     reg = controllers()
     L = ["## The controllers\n", "| row | registered controller | law | gains |",
          "|---|---|---|---|"]
@@ -293,8 +289,6 @@ def _ts_section(c) -> list[str]:
 def _why_section(c) -> list[str]:
     """Why the controllers miss: the rest point a model error leaves (exact, from the C),
     its first-order F3-bias term, and the measured tail RMS."""
-    from ..analysis.steady_state import bias_term, rest_error, stateless
-
     eps = 0.05
     a2c = PlantParams().alpha2 * math.cos(0.4)
     L = ["## Why they miss: the offset a model error leaves\n",
@@ -317,7 +311,6 @@ def _why_section(c) -> list[str]:
          "(continuous time, abs(u) <= 30 V):\n",
          "| controller | error | rest error, exact | F3-bias formula | measured "
          "tail RMS (sine) |", "|---|---|---|---|---|"]
-    from ..plants import default_plant
 
     for row in c.rows:
         g = default_gains(row.controller, default_plant())

@@ -13,6 +13,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ..files.atomic_io import atomic_savefig
+
 __all__ = ["plot_run", "plot_tracking", "plot_states", "plot_input", "plot_energy",
            "plot_many_tracking", "save", "new_figure", "figure_suffixes"]
 
@@ -63,8 +65,6 @@ def save(fig, path):
     maglev_sym.files.atomic_io.OutputPathError
         An unsupported extension (checked before anything is written).
     """
-    from ..files.atomic_io import atomic_savefig
-
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
     atomic_savefig(fig, path, dpi=110)

@@ -22,8 +22,10 @@ from ..analysis.sweeps import (
     tracks,
 )
 from ..analysis.tracking import window_text
+from ..analysis.voltage_region import region_map
 from ..controllers import default_gains
 from ..files.atomic_io import atomic_savefig
+from ..plants import default_plant
 from ..studies.experiments import PAPER_X0, equilibrium_current
 
 __all__ = ["LABELS", "COLORS", "SD_CLASSES", "pct", "roa_figure", "robustness_figures",
@@ -79,8 +81,6 @@ def _class_map(classes):
 
 
 def _gains_label(name: str) -> str:
-    from ..plants import default_plant
-
     g = default_gains(name, default_plant())
     return ", ".join(f"{f}={getattr(g, f):.3g}" for f in g.__dataclass_fields__)
 
@@ -136,7 +136,6 @@ def voltage_overlays(v) -> dict:
     one contour per voltage limit (exact linear-region abs(u)), and a cross at the centre."""
     from matplotlib.lines import Line2D
 
-    from ..analysis.voltage_region import region_map
 
     x1 = np.linspace(-0.2, 1.2, 561)
     x3 = np.linspace(0.05, 14.0, 559)

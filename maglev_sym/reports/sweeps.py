@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..analysis.steady_state import first_order
 from ..analysis.sweeps import (
     CLASSES,
     MERGE,
@@ -229,7 +230,6 @@ def robustness_markdown(r: Robustness) -> list[str]:
               if start.get("x1_0") == 0.4 and "gain.omega" not in start}
     a2c = PAPER_PLANT.alpha2 * np.cos(0.4)
     lam1 = SlidingGains().lambda1
-    from ..analysis.steady_state import first_order
 
     c_r = {c: first_order(c, "R") or 0.0 for c in ("nested", "sliding")}
     say("Why the nested controller is so sensitive: an error eps in Ce or m makes the "

@@ -6,14 +6,13 @@ from __future__ import annotations
 import numpy as np
 
 from ..analysis.sweeps import VoltageRegion
+from ..analysis.voltage_region import linear_closed_loop
 
 __all__ = ["voltage_markdown"]
 
 
 def voltage_markdown(v: VoltageRegion) -> list[str]:
     """The voltage-limit section: derivation, guaranteed radii, and the closed-loop check."""
-    from ..analysis.voltage_region import linear_closed_loop
-
     A = linear_closed_loop()
     As = np.array(((A + A.T) / 2).tolist(), dtype=float)
     eig = np.linalg.eigvalsh(As)

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..plants import default_plant, get_plant
 from .arguments import real
 from .build import build_library, default_generated_dir
 from .c_arrays import SIM_ARRAYS, as_c_array, step_count
@@ -452,8 +453,6 @@ def _load(path: str, manifest_file: str, precision: str) -> MaglevLibrary:
 
 def manifest_path(generated_dir: Path | None = None, plant=None) -> Path:
     """The manifest of ``plant`` in ``generated_dir``."""
-    from ..plants import default_plant, get_plant
-
     p = get_plant(plant)
     g = Path(generated_dir or default_generated_dir())
     return g / ("manifest.json" if p is default_plant() else f"manifest_{p.name}.json")

@@ -23,6 +23,10 @@ from functools import cache
 
 import numpy as np
 
+from ..codegen.kinds import LEGACY_LENGTH, limits_vector
+from ..codegen.limits import limited_name
+from ..plants import default_plant, get_plant
+from ..references import REFERENCES, TICK
 from .bindings import MaglevStatusError
 
 __all__ = ["limits_class", "limits_values", "call_limited", "call_ticks", "UINT32_MAX",
@@ -35,8 +39,6 @@ NO_LIMIT = math.inf
 
 
 def _plant(lib):
-    from ..plants import get_plant
-
     return get_plant(lib.manifest["plant"])
 
 
@@ -55,16 +57,11 @@ def limits_class(plant=None) -> type:
         (``ValueError``); its defaults are the plant's thresholds, ``u_max = inf`` (no
         voltage limit) and ``i_min = 0`` (no current bound).
     """
-    from ..plants import get_plant
-
     return _limits_class(get_plant(plant))  # one class per plant, however it is named
 
 
 @cache
 def _limits_class(p) -> type:
-    from ..codegen.kinds import limits_vector
-    from ..plants import default_plant
-
     doc = (f"Physical limits of the ``*_limited`` C entry points ({p.title}): ERR_SINGULAR "
            "below gap_min, ERR_LOW_GAIN below p_min or below i_min (|current|, 0: none), "
            "|u| clipped to u_max (inf: none).")
@@ -96,8 +93,6 @@ def limits_values(limits, plant=None) -> np.ndarray:
         gap_min or p_min; an i_min that is NaN, negative, subnormal or infinite (the C
         would return ERR_PARAM).  The message names the field and the violated rule.
     """
-    from ..codegen.kinds import LEGACY_LENGTH
-
     cls = limits_class(plant)
     vec = cls.VECTOR
     if limits is None:
@@ -153,8 +148,6 @@ def call_limited(lib, controller: str, x, ref, params, gains, limits=None) -> np
         :class:`~maglev_sym.runtime.bindings.MaglevStatusError` on a nonzero status (3: gap below
         gap_min, 4: |current| below i_min or |p| below p_min...).
     """
-    from ..codegen.limits import limited_name
-
     name = limited_name(str(controller))
     if name not in lib.functions:
         raise ValueError(f"no limited entry point for controller {controller!r} (controllers: "
@@ -199,8 +192,6 @@ def call_ticks(lib, reference: str, ticks, tick, refp) -> np.ndarray:
         declaration (before the call); MaglevStatusError on a nonzero status (6: the time
         is not representable).
     """
-    from ..references import REFERENCES, TICK
-
     m = lib.manifest
     bases = {f["kind"]: f["name"] for f in m.get("tick_functions", [])}
     if reference not in bases:

@@ -31,6 +31,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from ..files.atomic_io import atomic_write_text, atomic_writer
+from ..plants import get_plant
 from . import resources
 
 try:
@@ -68,8 +69,6 @@ def find_compiler() -> str:
 
 
 def _stem(plant) -> str:
-    from ..plants import get_plant
-
     return get_plant(plant).file_stem
 
 

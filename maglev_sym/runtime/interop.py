@@ -19,9 +19,14 @@ import importlib
 
 import numpy as np
 
+from ..codegen.casadi_abi import casadi_name
+from ..codegen.functions import function_specs
+from ..codegen.sympy_to_casadi import build_casadi_function
 from ..controllers import default_gains, get_controller
 from ..plants import default_plant, get_plant
 from ..references import get_reference
+from .bindings import load_library
+from .parameters import PlantParams, plant_params_class
 
 __all__ = ["to_pandas", "to_xarray", "plant_nlsys", "controller_nlsys", "casadi_function",
            "casadi_external_name"]
@@ -145,8 +150,6 @@ def _as_vector(value, cls, default, what: str) -> np.ndarray:
 
 
 def _plant_params_class(plant):
-    from .parameters import PlantParams, plant_params_class
-
     return PlantParams if plant is default_plant() else plant_params_class(plant)
 
 
@@ -181,7 +184,6 @@ def plant_nlsys(params=None, plant=None, *, name: str | None = None):
         If ``params`` is invalid.
     """
     control = _require("control", "plant_nlsys", "control")
-    from .bindings import load_library
 
     p = get_plant(plant)
     pcls = _plant_params_class(p)
@@ -249,7 +251,6 @@ def controller_nlsys(controller: str = "nested", reference: str = "sine", gains=
         If a name or a parameter vector is invalid.
     """
     control = _require("control", "controller_nlsys", "control")
-    from .bindings import load_library
 
     p = get_plant(plant)
     ctrl, ref = get_controller(controller), get_reference(reference)
@@ -316,8 +317,6 @@ def casadi_function(name: str, plant=None):
     """
     import casadi as ca
 
-    from ..codegen.functions import function_specs
-    from ..codegen.sympy_to_casadi import build_casadi_function
 
     p = get_plant(plant)
     specs = {s.name: s for s in function_specs(p)}
@@ -351,6 +350,4 @@ def casadi_external_name(name: str, plant=None) -> str:
     -------
     str
     """
-    from ..codegen.casadi_abi import casadi_name
-
     return casadi_name(name, plant)

@@ -16,7 +16,10 @@ from ..plants import Plant, default_plant, get_plant
 from ..references import get_reference, reference_id
 from ..spec.status import stop_reasons
 from .arguments import check_run_size, hold_of, instance_of, n_steps_of, real, real_values
+from .bindings import c_addresses, load_library
+from .interop import to_pandas, to_xarray
 from .parameters import PlantParams, plant_params_class
+from .twin import simulate_python
 
 __all__ = ["simulate", "SimulationResult", "STOP_REASONS", "resolve_inputs", "n_steps_of",
            "hold_of", "stop_reasons_of"]
@@ -37,8 +40,6 @@ def _array(value) -> tuple:
     """``value.as_array()`` of a frozen parameter dataclass (read-only) and its address (a
     ``c_void_p``: passed to the C as it is), cached (a ``PlantParams`` is immutable, so its
     array is too)."""
-    from .bindings import c_addresses
-
     a = value.as_array()
     a.flags.writeable = False
     return a, c_addresses((a.ctypes.data,))[0]
@@ -47,8 +48,6 @@ def _array(value) -> tuple:
 def _library(plant):
     """The loaded library of ``plant`` (memoised per process by
     :func:`maglev_sym.runtime.bindings.load_library`)."""
-    from .bindings import load_library
-
     return load_library(plant=plant)
 
 
@@ -97,14 +96,10 @@ class SimulationResult:
 
     def to_pandas(self):
         """This result as a pandas.DataFrame (see :func:`maglev_sym.runtime.interop.to_pandas`)."""
-        from .interop import to_pandas
-
         return to_pandas(self)
 
     def to_xarray(self):
         """This result as an xarray.Dataset (see :func:`maglev_sym.runtime.interop.to_xarray`)."""
-        from .interop import to_xarray
-
         return to_xarray(self)
 
 
@@ -315,8 +310,6 @@ def simulate(controller: str = "nested", reference: str = "bezier", x0=None,
         metrics = {"final_error": m[0], "rms_error": m[1], "max_abs_u": m[2],
                    "energy": float(E[-1]) if len(T) else 0.0}
     else:
-        from .twin import simulate_python
-
         status, T, X, U, XR, E, t_stop = simulate_python(
             s.name, s.ref_name, np.array(x0), *(a for a, _ in s.arrays(values)), dt, n, hold,
             u_max, form,

@@ -22,7 +22,13 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
+from ..codegen.function_spec import clip, state_outputs
+from ..codegen.functions import function_specs
+from ..codegen.sim_kform import regular_stage, select_model
+from ..controllers import controllers, get_controller
+from ..paper.names import h_p
 from ..plants import default_plant, get_plant
+from ..references import REFERENCES
 from ..spec.status import BLOWUP, Status
 from ..symbolic.flatness import derive
 
@@ -46,15 +52,10 @@ def lambdified(form: str = "derived", plant=None) -> dict:
 
     ``form="printed"`` replaces h and p by the paper's printed (7) (beam balance only).
     """
-    from ..codegen.functions import function_specs
-
     plant = get_plant(plant)
     specs = {s.name: s for s in function_specs(plant)}
     fns = {"plant": _spec_function(specs["plant_rhs"]), "gap": sp.lambdify(
         [list(plant.state_symbols)], plant.gap, modules="math")}
-    from ..controllers import controllers
-    from ..paper.names import h_p
-    from ..references import REFERENCES
 
     for r in REFERENCES.values():
         fns[r.name] = _spec_function(specs[f"ref_{r.name}"])
@@ -72,8 +73,6 @@ def lambdified(form: str = "derived", plant=None) -> dict:
             # the aux (gap, p)
             outs = [law.u]
             if c.states:
-                from ..codegen.function_spec import clip, state_outputs
-
                 outs = [e for _, e in state_outputs(c, derive(plant), law)] + [clip(law.u)]
             fns[c.name] = sp.lambdify(args, outs + [plant.gap, law.p], modules="math", cse=True)
     return fns
@@ -86,8 +85,6 @@ def regular_stages(controller: str, model: str, plant=None) -> tuple:
     crossing is singular, 0 if absent) and the outputs (x' with k', z', clipped u) then
     clip(u) - u; the second is evaluated only after the first's checks passed (the C
     kernel's guard order)."""
-    from ..codegen.sim_kform import regular_stage
-
     spec = regular_stage(get_plant(plant), controller, model)
     args = [list(k.symbols) for k in spec.arg_kinds()]
     aux = dict(spec.aux)
@@ -117,8 +114,6 @@ def _finite(v):
 def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, refp, dt, n_steps,
                     hold=0, u_max=None, form="derived", plant=None):
     """Python twin of ``<prefix>simulate``; returns (status, t, x, u, xref, energy, t_stop)."""
-    from ..controllers import get_controller
-
     plant = get_plant(plant)
     fns = lambdified(form, plant)
     ctrl, ref, gap = fns[controller], fns[reference], fns["gap"]
@@ -171,8 +166,6 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
 
     ic, kform = plant.current_index, hold == 0 and form == "derived"
     if kform:
-        from ..codegen.sim_kform import select_model
-
         model = select_model(plant, controller, plant_sim, plant_ctrl)
         g_fn, out_fn = regular_stages(controller, model, plant.name)
     singular = [False]  # gap_l: a parameter-only flag, known after the first evaluation

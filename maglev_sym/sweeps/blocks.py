@@ -11,6 +11,7 @@ import numpy as np
 
 from ..controllers import controller_id, controllers
 from ..references import REFERENCES, reference_id
+from ..runtime.bindings import load_library
 from ..runtime.parameters import PAPER_PLANT
 from .definition import GAIN_NAMES, NOT_RUN, PLANT_NAMES, REF_NAMES, STATE_NAMES, Sweep
 
@@ -50,8 +51,6 @@ _LIB = None
 def library():
     global _LIB
     if _LIB is None:
-        from ..runtime.bindings import load_library
-
         _LIB = load_library()
     return _LIB
 

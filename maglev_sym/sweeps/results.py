@@ -14,7 +14,10 @@ from pathlib import Path
 import numpy as np
 
 from ..files.atomic_io import atomic_write_text
+from ..runtime.bindings import load_library
+from ..runtime.build import default_generated_dir
 from ..runtime.simulation import STOP_REASONS
+from ..spec.version import __version__
 from .definition import COLUMN_DOC, NOT_RUN, Sweep
 from .tables import write_table
 
@@ -137,9 +140,6 @@ class SweepResult:
 
 def versions(with_dask: bool = False) -> dict:
     """Versions of everything that determines the results."""
-    from ..runtime.build import default_generated_dir
-    from ..spec.version import __version__
-
     v = {"maglev_sym": __version__, "python": sys.version.split()[0], "numpy": np.__version__,
          "platform": platform.platform()}
     try:
@@ -149,8 +149,6 @@ def versions(with_dask: bool = False) -> dict:
     except (OSError, ValueError):
         pass
     try:
-        from ..runtime.bindings import load_library
-
         v["library"] = load_library().path.name
     except Exception:  # noqa: BLE001 - versions are informative only
         pass
