@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
 .PHONY: setup test lint codegen check-generated demo clean bench sweeps sweeps-full \
-        embedded-tools embedded pil static-analysis sanitize fuzz ci docs
+        embedded-tools embedded pil static-analysis sanitize fuzz ci docs architecture
 
 setup: $(STAMP)
 
@@ -47,6 +47,11 @@ sweeps: $(STAMP)
 
 sweeps-full: $(STAMP)
 	$(PY) -m maglev_sym sweeps --full
+
+# ---- docs/ARCHITECTURE.md + docs/architecture.svg from the import graph (tests/test_layout.py
+# fails when they are stale)
+architecture: $(STAMP)
+	$(PY) docs/site/architecture.py
 
 # ---- documentation site (MkDocs + mkdocstrings), warnings are errors -> build/site
 docs: $(STAMP)

@@ -1,10 +1,12 @@
-"""The package layout: no import cycle, no private names across modules, ctypes only in the
-bindings, small modules, the CLI lists the registry, plots force no backend.
+"""The package layout: layers that import only downward, no import cycle (imports inside
+functions count), no shim, small modules and functions, ctypes only in the bindings, a
+generated map that is up to date, the CLI lists the registry, plots force no backend.
 
-Static checks read the source with :mod:`ast` (nothing is imported).  The exception sets
-below are temporary and documented: modules owned by work in progress elsewhere (listed to
-the lead); each entry must still be true, so a fixed module fails the test until it is
-removed from the set.
+Static checks read the source with :mod:`ast` (nothing is imported).  The layers and their
+order are declared once, in docs/site/architecture.py (which draws docs/ARCHITECTURE.md
+from the same graph); the rules are here.  The exception sets below are temporary: modules
+being rewritten on another branch; each entry must still be true, so a fixed module fails
+the test until it is removed from its set.
 """
 
 from __future__ import annotations
@@ -17,95 +19,50 @@ from pathlib import Path
 
 import pytest
 
-PKG = Path(__file__).resolve().parent.parent / "maglev_sym"
-MAX_LINES = 520
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "docs" / "site"))
+import architecture as arch  # noqa: E402
 
-#: modules that still import ctypes besides maglev_sym/runtime/bindings.py (the embedded harnesses,
-#: being rewritten; reported to the lead)
-CTYPES_EXCEPTIONS: set[str] = set()
-#: modules still longer than MAX_LINES (not owned by this change; reported to the lead)
+MODULES = arch.modules()
+MAX_LINES = 400
+MAX_FUNCTION_LINES = 80
+
+#: modules still longer than MAX_LINES (being rewritten on another branch)
 LONG_EXCEPTIONS: set[str] = {
-    "maglev_sym.embedded.pil",  # 523 lines after the tick-count PIL checks: split due
+    "maglev_sym.analysis.sweeps", "maglev_sym.codegen.sim_loop", "maglev_sym.embedded.pil",
+    "maglev_sym.embedded.precision", "maglev_sym.embedded.static_analysis",
+    "maglev_sym.embedded.static_pins", "maglev_sym.paper.check", "maglev_sym.reports.sweeps",
+    "maglev_sym.runtime.bindings", "maglev_sym.spec.vectors",
 }
-#: (importer, imported private name) pairs still present (reported to the lead)
+#: functions still longer than MAX_FUNCTION_LINES (module, function)
+LONG_FUNCTION_EXCEPTIONS: set[tuple[str, str]] = {
+    ("maglev_sym.cli.sweep", "run"), ("maglev_sym.codegen.c_printer", "print_guarded_kernel"),
+    ("maglev_sym.codegen.sim_kform", "_stage"), ("maglev_sym.codegen.ticks", "tick_helpers"),
+    ("maglev_sym.embedded.precision", "running_error"),
+    ("maglev_sym.embedded.report_numerics", "section_pil"),
+    ("maglev_sym.embedded.report_numerics", "section_precision"),
+    ("maglev_sym.reports.reproduction", "report_text"),
+    ("maglev_sym.reports.sweeps", "robustness_markdown"),
+    ("maglev_sym.runtime.twin", "simulate_python"), ("maglev_sym.sweeps.expand", "expand"),
+    ("maglev_sym.sweeps.run", "run_sweep"),
+}
+#: modules whose imports of package modules inside functions are being hoisted elsewhere
+LAZY_EXCEPTIONS: set[str] = {
+    "maglev_sym.codegen.sim_kernels", "maglev_sym.codegen.sim_refs",
+    "maglev_sym.codegen.sim_split", "maglev_sym.codegen.simulator",
+    "maglev_sym.embedded.__main__", "maglev_sym.embedded.api", "maglev_sym.embedded.cases",
+    "maglev_sym.embedded.pil", "maglev_sym.embedded.pil_errors", "maglev_sym.embedded.pil_ticks",
+    "maglev_sym.embedded.points", "maglev_sym.embedded.precision",
+    "maglev_sym.embedded.report_checks", "maglev_sym.embedded.report_collect",
+    "maglev_sym.embedded.report_numerics", "maglev_sym.embedded.static_analysis",
+    "maglev_sym.embedded.toolchain",
+}
+#: (importer, imported private name) pairs still present
 PRIVATE_EXCEPTIONS: set[tuple[str, str]] = set()
 
 
-def _modules() -> dict[str, Path]:
-    out = {}
-    for path in sorted(PKG.rglob("*.py")):
-        rel = path.relative_to(PKG.parent).with_suffix("")
-        parts = list(rel.parts)
-        if parts[-1] == "__init__":
-            parts = parts[:-1]
-        out[".".join(parts)] = path
-    return out
-
-
-MODULES = _modules()
-
-
-def _is_package(name: str) -> bool:
-    return MODULES[name].name == "__init__.py"
-
-
-def _resolve(importer: str, node: ast.ImportFrom) -> str | None:
-    """Absolute module name of ``from X import ...`` (None outside maglev_sym)."""
-    if node.level == 0:
-        base = node.module or ""
-    else:
-        pkg = importer if _is_package(importer) else importer.rpartition(".")[0]
-        for _ in range(node.level - 1):
-            pkg = pkg.rpartition(".")[0]
-        base = f"{pkg}.{node.module}" if node.module else pkg
-    return base if base.split(".")[0] == "maglev_sym" else None
-
-
-def _targets(importer: str, node) -> list[str]:
-    """maglev_sym modules whose body an import statement needs.
-
-    ``from P import sub`` needs the submodule only (its package P is a parent, already being
-    imported); ``from M import name`` needs M, which must define ``name``.
-    """
-    if isinstance(node, ast.Import):
-        return [a.name for a in node.names if a.name in MODULES]
-    base = _resolve(importer, node)
-    if base is None:
-        return []
-    out = []
-    for a in node.names:
-        sub = f"{base}.{a.name}"
-        out.append(sub if sub in MODULES else base)
-    return [m for m in out if m in MODULES]
-
-
-def _top_level_imports(tree: ast.Module):
-    """Import statements executed at import time (module body, incl. if/try blocks)."""
-    stack = list(tree.body)
-    while stack:
-        node = stack.pop()
-        if isinstance(node, (ast.Import, ast.ImportFrom)):
-            yield node
-        elif isinstance(node, (ast.If, ast.Try)):
-            for block in ("body", "orelse", "finalbody"):
-                stack.extend(getattr(node, block, []))
-            for h in getattr(node, "handlers", []):
-                stack.extend(h.body)
-
-
-def _tree(name: str) -> ast.Module:
-    return ast.parse(MODULES[name].read_text(), filename=str(MODULES[name]))
-
-
-def import_graph() -> dict[str, set[str]]:
-    """Module-level import edges among maglev_sym modules."""
-    graph = {}
-    for name in MODULES:
-        edges = set()
-        for node in _top_level_imports(_tree(name)):
-            edges.update(t for t in _targets(name, node) if t != name)
-        graph[name] = edges
-    return graph
+def _graph(mods=MODULES) -> dict[str, set[str]]:
+    return {name: {t for t, _, _ in arch.imports(m, mods)} for name, m in mods.items()}
 
 
 def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
@@ -134,31 +91,123 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
     return None
 
 
+def _is_parent(importer: str, target: str) -> bool:
+    return importer.startswith(target + ".")
+
+
 def test_cycle_finder_finds_a_cycle_and_accepts_a_dag():
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b", "c"}, "b": {"c"}, "c": set()}) is None
 
 
-def test_import_targets_resolve_relative_imports():
-    node = ast.parse("from ..controllers import controllers, base").body[0]
-    assert _targets("maglev_sym.sweeps.blocks", node) == ["maglev_sym.controllers",
-                                                          "maglev_sym.controllers.base"]
-    node = ast.parse("from . import blocks").body[0]
-    assert _targets("maglev_sym.sweeps.backends", node) == ["maglev_sym.sweeps.blocks"]
-    assert _targets("maglev_sym.sweeps", ast.parse("from .run import run_sweep").body[0]) == [
-        "maglev_sym.sweeps.run"]
+def _fake_package(tmp_path, files: dict[str, str]):
+    for rel, text in files.items():
+        f = tmp_path / "maglev_sym" / rel
+        f.parent.mkdir(parents=True, exist_ok=True)
+        f.write_text(text)
+    return arch.modules(tmp_path / "maglev_sym")
+
+
+def test_the_graph_sees_imports_inside_functions_and_relative_imports(tmp_path):
+    """Kills a reader of module-level imports only (an import moved into a function to
+    dodge a cycle is still a cycle) and a wrong resolution of relative imports."""
+    mods = _fake_package(tmp_path, {
+        "__init__.py": "", "spec/__init__.py": "", "spec/a.py": "def f():\n    from . import b\n",
+        "spec/b.py": "from .a import f\n", "cli/__init__.py": "from ..spec import a\n"})
+    g = _graph(mods)
+    assert g["maglev_sym.spec.a"] == {"maglev_sym.spec.b"}
+    assert find_cycle(g) == ["maglev_sym.spec.a", "maglev_sym.spec.b", "maglev_sym.spec.a"]
+    assert g["maglev_sym.cli"] == {"maglev_sym.spec.a"}
+    lazy = [(t, lz) for t, _, lz in arch.imports(mods["maglev_sym.spec.a"], mods)]
+    assert lazy == [("maglev_sym.spec.b", True)]
+
+
+def test_the_top_level_holds_only_the_public_api_and_main():
+    top = sorted(p.name for p in (ROOT / "maglev_sym").glob("*.py"))
+    assert top == ["__init__.py", "__main__.py"]
+
+
+def test_every_package_is_a_declared_layer_and_every_layer_exists():
+    found = {m.layer for m in MODULES.values() if m.layer}
+    assert found == set(arch.LAYERS), (found ^ set(arch.LAYERS))
+
+
+def _upward(mods=MODULES):
+    order = {lay: i for i, lay in enumerate(arch.LAYERS)}
+    for name, m in mods.items():
+        if not m.layer:
+            continue  # the top level (the public API, __main__) may import any layer
+        for t, line, _ in arch.imports(m, mods):
+            lt = mods[t].layer
+            if _is_parent(name, t):
+                continue  # a package's own __init__ is imported with any of its modules
+            if not lt or order[lt] > order[m.layer]:
+                yield f"{name}:{line}: {m.layer} imports {t} ({lt or 'top'})"
+
+
+def test_layers_import_only_downward():
+    """Kills an import of a higher layer, or of the top-level API, from any module
+    (anywhere in it: functions included)."""
+    assert list(_upward()) == []
+
+
+def test_the_layer_check_fails_on_an_upward_import(tmp_path):
+    mods = _fake_package(tmp_path, {
+        "__init__.py": "", "spec/__init__.py": "def f():\n    from ..cli import main\n",
+        "cli/__init__.py": "def main():\n    pass\n"})
+    assert len(list(_upward(mods))) == 1
 
 
 def test_no_import_cycle_among_package_modules():
-    graph = import_graph()
-    assert len(graph) > 30 and graph["maglev_sym.cli"] is not None
+    graph = {n: {t for t in e if not _is_parent(n, t)} for n, e in _graph().items()}
+    assert len(graph) > 30
     assert find_cycle(graph) is None, " -> ".join(find_cycle(graph))
 
 
+def _lazy_internal_imports():
+    for name, m in MODULES.items():
+        if m.layer == "cli":
+            continue  # a subcommand loads its implementation when it runs (fast --help)
+        if any(lazy for _, _, lazy in arch.imports(m, MODULES)):
+            yield name
+
+
+def test_package_modules_are_imported_at_module_level():
+    """Only the CLI (and third-party libraries) may import inside a function."""
+    found = set(_lazy_internal_imports())
+    assert found - LAZY_EXCEPTIONS == set()
+    assert LAZY_EXCEPTIONS - found == set(), "fixed: remove from LAZY_EXCEPTIONS"
+
+
+def _is_shim(path: Path) -> bool:
+    """A module that only re-exports: no definition of its own, or a star import."""
+    tree = ast.parse(path.read_text())
+    if any(isinstance(n, ast.ImportFrom) and any(a.name == "*" for a in n.names)
+           for n in ast.walk(tree)):
+        return True
+    if path.name in ("__init__.py", "__main__.py"):
+        return False
+    own = [n for n in tree.body if not isinstance(n, (ast.Import, ast.ImportFrom, ast.Expr))
+           and not (isinstance(n, ast.Assign) and any(
+               isinstance(t, ast.Name) and t.id == "__all__" for t in n.targets))]
+    return not own
+
+
+def test_no_compatibility_shim(tmp_path):
+    shims = [n for n, m in MODULES.items() if _is_shim(m.path)]
+    assert shims == []
+    fake = tmp_path / "old.py"
+    fake.write_text('"""Compatibility."""\nfrom .new import *  # noqa\n')
+    assert _is_shim(fake)
+    fake.write_text('"""Moved."""\nfrom .new import a, b\n__all__ = ["a", "b"]\n')
+    assert _is_shim(fake)
+
+
 def _private_imports():
-    for name in MODULES:
-        for node in ast.walk(_tree(name)):
-            if isinstance(node, ast.ImportFrom) and _resolve(name, node) is not None:
+    for name, m in MODULES.items():
+        for node in ast.walk(ast.parse(m.path.read_text())):
+            if isinstance(node, ast.ImportFrom) and (
+                    node.level or (node.module or "").startswith("maglev_sym")):
                 for a in node.names:
                     if a.name.startswith("_") and not a.name.startswith("__"):
                         yield name, a.name
@@ -170,8 +219,8 @@ def test_no_module_imports_a_private_name_of_another():
     assert PRIVATE_EXCEPTIONS - found == set(), "fixed: remove from PRIVATE_EXCEPTIONS"
 
 
-def _imports_ctypes(name: str) -> bool:
-    for node in ast.walk(_tree(name)):
+def _imports_ctypes(path: Path) -> bool:
+    for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import) and any(a.name.split(".")[0] == "ctypes"
                                                 for a in node.names):
             return True
@@ -182,18 +231,53 @@ def _imports_ctypes(name: str) -> bool:
 
 
 def test_ctypes_only_in_the_bindings():
-    users = {n for n in MODULES if _imports_ctypes(n)}
+    users = {n for n, m in MODULES.items() if _imports_ctypes(m.path)}
     assert "maglev_sym.runtime.bindings" in users  # the checker sees it where it is
     # bindings_limits: the *_limited and *_ticks entry points (uint32_t ticks), same rules
-    assert users - {"maglev_sym.runtime.bindings", "maglev_sym.runtime.bindings_limits"} - CTYPES_EXCEPTIONS \
-        == set()
-    assert CTYPES_EXCEPTIONS - users == set(), "fixed: remove from CTYPES_EXCEPTIONS"
+    assert users - {"maglev_sym.runtime.bindings", "maglev_sym.runtime.bindings_limits"} == set()
 
 
 def test_no_module_over_the_line_limit():
-    long = {n for n, p in MODULES.items() if len(p.read_text().splitlines()) > MAX_LINES}
+    long = {n for n, m in MODULES.items() if len(m.path.read_text().splitlines()) > MAX_LINES}
     assert long - LONG_EXCEPTIONS == set()
     assert LONG_EXCEPTIONS - long == set(), "fixed: remove from LONG_EXCEPTIONS"
+
+
+def function_lengths(path: Path):
+    """``(name, lines)`` of every function of ``path``: its lines from the decorator or
+    ``def`` to its end, without its docstring (a numpydoc docstring is not code)."""
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            start = min([d.lineno for d in node.decorator_list] + [node.lineno])
+            n = node.end_lineno - start + 1
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(
+                    getattr(body[0], "value", None), ast.Constant) and isinstance(
+                    body[0].value.value, str):
+                n -= body[0].end_lineno - body[0].lineno + 1
+            yield node.name, n
+
+
+def test_function_lengths_count_code_not_docstrings(tmp_path):
+    f = tmp_path / "m.py"
+    f.write_text('def f():\n    """Doc.\n\n    More.\n    """\n    return 1\n')
+    assert list(function_lengths(f)) == [("f", 2)]
+
+
+def test_no_function_over_the_line_limit():
+    long = {(n, f) for n, m in MODULES.items() for f, k in function_lengths(m.path)
+            if k > MAX_FUNCTION_LINES}
+    assert long - LONG_FUNCTION_EXCEPTIONS == set()
+    assert LONG_FUNCTION_EXCEPTIONS - long == set(), "fixed: remove from the exceptions"
+
+
+def test_the_architecture_map_is_generated_and_up_to_date():
+    """docs/ARCHITECTURE.md and docs/architecture.svg equal what `make architecture` writes
+    from today's import graph (kills a hand edit, and a map left behind by a move)."""
+    for path, text in arch.outputs(ROOT).items():
+        assert path.read_text() == text, f"{path.name} is stale: run `make architecture`"
+    for _, where, _ in arch.CHANGES:
+        assert (ROOT / where).exists(), where
 
 
 def test_every_registered_controller_is_in_simulate_help():

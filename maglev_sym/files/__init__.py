@@ -1,1 +1,2 @@
-"""files: see docs/ARCHITECTURE.md."""
+"""Files: every output written to a temporary name and renamed, output paths checked before
+a long run (the lowest layer: anything that writes a file uses it)."""

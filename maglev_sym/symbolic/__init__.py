@@ -1,1 +1,3 @@
-"""Generic symbolic derivations (flatness of a declared plant)."""
+"""Symbolic derivations on a declared plant (SymPy): flat coordinates by Lie derivatives, h,
+p, the inverse map and the singular set (:mod:`.flatness`), the regular form through the
+zero gap (:mod:`.regular_form`), the equilibria (:mod:`.equilibrium`)."""

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from .spec.vectors import Constraint, Field, Vector
+from ..spec.vectors import Constraint, Field, Vector
 
 __all__ = ["Reference", "REFERENCES", "get_reference", "reference_id", "BEZIER_SYMBOLS",
            "SINE_SYMBOLS", "bezier_psi", "bezier", "sine", "N_DERIVATIVES", "t", "TICK",
