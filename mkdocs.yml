@@ -4,6 +4,9 @@
 # plus the site's own pages in docs/site/pages and an API reference from the
 # numpydoc docstrings (mkdocstrings).  The navigation is built by the hook, so a
 # missing optional page only drops out of the menu.
+# The site is self-contained (tests/test_docs_site.py): the mathematics is typeset at
+# build time (TeX -> MathML, docs/site/site_math.py), no web fonts, no script,
+# stylesheet or image from the network.
 site_name: maglev_sym
 site_description: >-
   The nested-saturation maglev controller: derived in SymPy, generated into C99,
@@ -46,12 +49,11 @@ markdown_extensions:
   - pymdownx.superfences
   - pymdownx.highlight:
       anchor_linenums: false
-  - pymdownx.arithmatex:
+  - pymdownx.arithmatex:     # keeps the TeX away from Markdown; the hook makes it MathML
       generic: true
 
-extra_javascript:
-  - javascripts/mathjax.js
-  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
+extra_css:
+  - stylesheets/math.css
 
 plugins:
   - search
