@@ -1,5 +1,7 @@
 """The documentation site (mkdocs.yml, docs/site/): builds with warnings as errors, every
-page is there, the figures are shown, the API reference comes from the docstrings.
+page is there, the figures are shown (the home page too), the API reference comes from
+the docstrings, no page needs the network (every script, stylesheet, font and image is a
+file of the site; the mathematics is MathML typeset at build time, not TeX for a script).
 
 Skipped when MkDocs is not installed (``pip install -e '.[docs]'``)."""
 
@@ -12,19 +14,21 @@ import re
 import shutil
 import subprocess
 import sys
+from html.parser import HTMLParser
 from pathlib import Path
 from urllib.parse import unquote, urlparse
 
 import pytest
 
-for _mod in ("mkdocs", "mkdocstrings", "mkdocstrings_handlers.python", "material"):
+for _mod in ("mkdocs", "mkdocstrings", "mkdocstrings_handlers.python", "material", "latex2mathml"):
     pytest.importorskip(_mod, reason=f"the docs site needs {_mod} (pip install -e '.[docs]')")
 
 ROOT = Path(__file__).resolve().parents[1]
 
 #: pages that must always be on the site (site path of the page's index.html)
 PAGES = ["", "getting-started", "derivation", "c-api", "errata", "paper-check", "reproduction",
-         "extending", "embedded", "sweeps", "benchmarks", "api", "api/maglev_sym"]
+         "extending", "embedded", "sweeps", "benchmarks", "api", "api/maglev_sym", "findings",
+         "install", "python-api", "cli", "make-targets", "pipeline"]
 
 
 def _build(root: Path, site: Path, **env) -> subprocess.CompletedProcess:
@@ -170,3 +174,136 @@ def test_missing_and_new_documents_do_not_break_the_build(tmp_path):
     new = _page(tmp_path / "site", "more/new-thing")
     assert "A new thing" in new and 'href="../../errata/"' in new
     assert not (tmp_path / "site" / "benchmarks").exists()
+
+
+# ------------------------------------------------------------------ works offline
+#: the attributes by which an element makes the browser fetch something
+_FETCHING = {"script": ("src",), "link": ("href",), "img": ("src", "srcset"),
+             "source": ("src", "srcset"), "iframe": ("src",), "embed": ("src",),
+             "object": ("data",), "video": ("src", "poster"), "audio": ("src",),
+             "track": ("src",), "image": ("href", "xlink:href"), "use": ("href", "xlink:href"),
+             "input": ("src",)}
+_CSS_URL = re.compile(r"""url\(\s*(['"]?)([^'")]+)\1\s*\)|@import\s+(['"])([^'"]+)\3""")
+
+
+class _Fetches(HTMLParser):
+    """The URLs an HTML page makes the browser fetch: resource attributes, and the url()s
+    and @imports of its style attributes and <style> elements."""
+
+    def __init__(self):
+        super().__init__(convert_charrefs=True)
+        self.urls: list[str] = []
+        self._in_style = False
+
+    def handle_starttag(self, tag, attrs):
+        for name, value in attrs:
+            if value is None:
+                continue
+            if name in _FETCHING.get(tag, ()):
+                self.urls += ([u.strip().split()[0] for u in value.split(",") if u.strip()]
+                              if name == "srcset" else [value.strip()])
+            if name == "style":
+                self.urls += css_urls(value)
+        self._in_style = tag == "style"
+
+    def handle_endtag(self, tag):
+        self._in_style = False
+
+    def handle_data(self, data):
+        if self._in_style:
+            self.urls += css_urls(data)
+
+
+def css_urls(css: str) -> list[str]:
+    return [m.group(2) or m.group(4) for m in _CSS_URL.finditer(css)]
+
+
+def _remote(url: str) -> bool:
+    """A URL that is not a file of the site (``data:`` is inline, so local)."""
+    return bool(re.match(r"^(?:[a-z][a-z0-9+.-]*:|//)", url, re.I)) and not url.startswith("data:")
+
+
+def _local_file(site: Path, base: Path, url: str) -> Path:
+    """The file of the site a local URL names (``/x``: from the site's root, as a server
+    serves 404.html; a folder: its index.html)."""
+    path = unquote(urlparse(url).path)
+    target = (site / path.lstrip("/") if path.startswith("/") else base / path).resolve()
+    return target / "index.html" if target.is_dir() else target
+
+
+def page_fetches(page: str) -> list[str]:
+    parser = _Fetches()
+    parser.feed(page)
+    return parser.urls
+
+
+def test_the_fetch_scanner_sees_what_a_browser_fetches():
+    """The scanner of the offline test, on the things it must catch (and what it must not)."""
+    page = ('<script src="https://cdn.example/mathjax.js"></script>'
+            '<link rel="stylesheet" href="//fonts.example/css">'
+            '<img srcset="a.png 1x, http://x.example/b.png 2x">'
+            '<div style="background: url(\'https://x.example/c.png\')"></div>'
+            '<style>@import "https://x.example/d.css";</style>'
+            '<a href="https://example.org/">a link is not fetched</a>'
+            '<img src="data:image/png;base64,AAAA"><img src="../figures/e.png">')
+    remote = [u for u in page_fetches(page) if _remote(u)]
+    assert remote == ["https://cdn.example/mathjax.js", "//fonts.example/css",
+                      "http://x.example/b.png", "https://x.example/c.png",
+                      "https://x.example/d.css"]
+
+
+def test_no_page_needs_the_network(site):
+    """Every script, stylesheet, font, image and frame of every built page, and every url()
+    of the site's stylesheets, is a file of the site: the site works offline (today's
+    failure: MathJax from a CDN, the derivation showing raw TeX)."""
+    remote, missing = [], []
+    for page in sorted(site.rglob("*.html")):
+        for url in page_fetches(page.read_text(encoding="utf-8")):
+            if _remote(url):
+                remote.append(f"{page.relative_to(site)}: {url}")
+            elif not url.startswith("data:"):
+                if not _local_file(site, page.parent, url).is_file():
+                    missing.append(f"{page.relative_to(site)}: {url}")
+    for css in sorted(site.rglob("*.css")):
+        for url in css_urls(css.read_text(encoding="utf-8")):
+            if _remote(url):
+                remote.append(f"{css.relative_to(site)}: {url}")
+            elif not url.startswith(("data:", "#")):
+                if not _local_file(site, css.parent, url).is_file():
+                    missing.append(f"{css.relative_to(site)}: {url}")
+    assert not remote, "fetched from the network:\n" + "\n".join(remote[:20])
+    assert not missing, "fetched, but not in the site:\n" + "\n".join(missing[:20])
+    assert any(site.rglob("*.css")), "no stylesheet built: nothing was checked"
+
+
+def test_the_derivation_shows_typeset_math_not_tex(site):
+    """Every formula of the derivation page is MathML in the built page; no TeX is left for
+    a script to typeset."""
+    source = (ROOT / "docs" / "site" / "pages" / "derivation.md").read_text(encoding="utf-8")
+    formulas = len(re.findall(r"\\\(", source)) + len(re.findall(r"\\\[", source))
+    assert formulas >= 10, "the derivation page has no formulas to check"
+    art = _article(_page(site, "derivation"))
+    assert len(re.findall(r"<math\b", art)) == formulas
+    assert "<mfrac>" in art and "<msub>" in art and "<msqrt>" in art
+    prose = re.sub(r"<(pre|code)\b.*?</\1>", "", art, flags=re.S)
+    for tex in ("\\(", "\\)", "\\[", "\\]", "$$", "\\frac", "\\alpha", "\\sin"):
+        assert tex not in html.unescape(prose), f"raw TeX {tex!r} left in the derivation page"
+    assert "mathjax" not in _page(site, "derivation").lower()
+
+
+def test_the_home_page_shows_figures(site):
+    """The home page shows the README's figure and more, as files of the site equal to
+    figures/."""
+    art = _article(_page(site, ""))
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    first = re.search(r"!\[[^\]]*\]\((figures/[\w.-]+\.png)\)", readme)
+    assert first, "the README shows no figure"
+    shown = {}
+    for src in _imgs(art):
+        path = (site / unquote(urlparse(src).path)).resolve()
+        assert path.is_file(), f"<img src={src!r}> points to no file"
+        shown[path.name] = path
+    assert Path(first.group(1)).name in shown
+    assert len(shown) >= 3, sorted(shown)
+    for name, path in shown.items():
+        assert path.read_bytes() == (ROOT / "figures" / name).read_bytes()

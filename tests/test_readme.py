@@ -1,18 +1,133 @@
-"""The C example in README.md compiles with the strict flags and runs against generated/."""
+"""The README shows before it tells, and its examples run: the Python example (no magic
+number, its printed result as its comment says), the command line, the links; the C
+example of docs/C_API.md compiles with the strict flags and runs against generated/."""
 
 from __future__ import annotations
 
+import ast
+import os
 import re
+import shlex
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from maglev_sym.bindings import load_library
 from maglev_sym.build import STRICT_FLAGS, default_generated_dir, find_compiler
 from maglev_sym.parameters import PAPER_NESTED, PAPER_PLANT, SineReference
 
 ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text(encoding="utf-8")
+#: the most words the README may have (issue 23, item 6), counted as ``wc -w`` counts
+MAX_WORDS = 1200
+#: link targets written by a command of another change, not yet in every checkout: the
+#: architecture map is generated from the import graph (issue 23, item 1); remove it from
+#: here once the file is committed
+WRITTEN_ELSEWHERE = {"docs/ARCHITECTURE.md"}
+
+
+def _blocks(text: str, lang: str) -> list[str]:
+    return re.findall(rf"^```{lang}\n(.*?)^```", text, re.S | re.M)
+
+
+def _section(text: str, heading: str) -> str:
+    m = re.search(rf"^## {re.escape(heading)}\n(.*?)(?=^## |\Z)", text, re.S | re.M)
+    assert m, f"README.md has no section '## {heading}'"
+    return m.group(1)
+
+
+def _env() -> dict[str, str]:
+    path = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
+    return {**os.environ, "PYTHONPATH": path, "MPLBACKEND": "Agg"}
+
+
+def test_readme_shows_first_and_is_short():
+    """A figure before any text, the two commands, Python, the command line, then the
+    links; at most MAX_WORDS words, code included."""
+    assert len(README.split()) <= MAX_WORDS, f"README.md: {len(README.split())} words"
+    body = [ln for ln in README.splitlines() if ln.strip() and not ln.startswith("# ")]
+    fig = re.fullmatch(r"!\[[^\]]+\]\((figures/[\w.-]+\.png)\)", body[0])
+    assert fig, f"README.md does not start with a figure: {body[0]!r}"
+    assert (ROOT / fig.group(1)).is_file()
+    headings = re.findall(r"^## (.+)$", README, re.M)
+    assert headings == ["Two commands", "Python", "Command line", "Documentation"], headings
+    commands = _blocks(_section(README, "Two commands"), "sh")
+    assert len(commands) == 1
+    assert [ln.split()[:2] for ln in commands[0].splitlines()] == [["make", "demo"],
+                                                                   ["make", "test"]]
+    assert len(_blocks(_section(README, "Command line"), "sh")[0].splitlines()) <= 3
+    assert "<!-- make bench" not in README     # the speed summary lives in docs/BENCHMARKS.md
+
+
+def test_readme_python_example_runs_and_prints_what_it_says():
+    """At most 6 lines, the initial state from the API (no number to copy), and its output
+    equal to its comment to the digits the comment shows."""
+    blocks = _blocks(README, "python")
+    assert len(blocks) == 1
+    code = blocks[0]
+    assert len(code.rstrip("\n").splitlines()) <= 6
+    assert "ms.equilibrium_state(" in code
+    statements = "\n".join(ln.split("#")[0] for ln in code.splitlines())
+    assert not re.search(r"\d\.\d{3,}", statements), "a magic number in the example"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=_env(), timeout=600, check=False)
+    assert proc.returncode == 0, proc.stderr
+    status, _, printed = proc.stdout.strip().partition(" ")
+    comment = code.rstrip().splitlines()[-1].split("#", 1)[1].strip()
+    want_status, _, want = comment.partition(" ")
+    assert status == want_status == "completed"
+    got, want = ast.literal_eval(printed), ast.literal_eval(want)
+    assert got.keys() == want.keys()
+    for key, shown in re.findall(r"'(\w+)': ([-+\d.e]+)", comment):
+        digits = len(re.sub(r"e.*|[-+.]", "", shown).lstrip("0"))
+        assert f"{got[key]:.{digits}g}" == f"{float(shown):.{digits}g}", (key, got[key], shown)
+
+
+def _commands(block: str) -> list[list[str]]:
+    """The commands of a shell block: continuation lines joined, comments dropped."""
+    joined = block.replace("\\\n", " ")
+    return [shlex.split(ln, comments=True) for ln in joined.splitlines()
+            if shlex.split(ln, comments=True)]
+
+
+def test_readme_command_line_runs(tmp_path):
+    """Every command of the README's command-line block exits 0 (``.venv/bin/maglev-sym``
+    run as ``python -m maglev_sym``); the run writes its CSV and plot and completes."""
+    commands = _commands(_blocks(_section(README, "Command line"), "sh")[0])
+    assert commands
+    for argv in commands:
+        assert Path(argv[0]).name == "maglev-sym", argv
+        proc = subprocess.run([sys.executable, "-m", "maglev_sym", *argv[1:]], cwd=tmp_path,
+                              capture_output=True, text=True, env=_env(), timeout=600,
+                              check=False)
+        assert proc.returncode == 0, (argv, proc.stderr)
+        if "simulate" in argv:
+            assert proc.stdout.startswith("completed"), proc.stdout
+            for flag in ("--csv", "--plot"):
+                assert (tmp_path / argv[argv.index(flag) + 1]).stat().st_size > 0
+
+
+def test_readme_links_resolve():
+    targets = re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", README)
+    assert targets
+    missing = [t for t in targets if not re.match(r"^[a-z]+:", t)
+               and not (ROOT / t).exists() and t not in WRITTEN_ELSEWHERE]
+    assert not missing, missing
+
+
+def test_python_api_page_example_runs():
+    """The longer example of docs/PYTHON_API.md runs (pandas for its last line)."""
+    pytest.importorskip("pandas")
+    code = _blocks((ROOT / "docs" / "PYTHON_API.md").read_text(encoding="utf-8"), "python")[0]
+    check = ("\nassert res.status == 'completed' and res.t_stop == 16.0, res.status"
+             "\nassert len(res.to_pandas()) == len(res.t) == 16001\nprint('ok')\n")
+    proc = subprocess.run([sys.executable, "-c", code + check], capture_output=True,
+                          text=True, env=_env(), timeout=600, check=False)
+    assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr
+
 
 MAIN = r"""
 #include <stdio.h>
@@ -32,9 +147,9 @@ int main(void)
 """
 
 
-def test_readme_c_example_compiles_and_matches_python(tmp_path):
-    text = (ROOT / "README.md").read_text()
-    blocks = re.findall(r"```c\n(.*?)```", text, re.S)
+def test_c_api_page_example_compiles_and_matches_python(tmp_path):
+    text = (ROOT / "docs" / "C_API.md").read_text(encoding="utf-8")
+    blocks = _blocks(text, "c")
     assert len(blocks) == 1
     (tmp_path / "example.c").write_text(blocks[0])
     (tmp_path / "main.c").write_text(MAIN)

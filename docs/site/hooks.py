@@ -32,8 +32,16 @@ from mkdocs.structure.files import File, Files
 from site_api import api_index_markdown, api_module_markdown, api_modules, api_nav, api_page
 from site_c_api import c_api_markdown
 from site_math import render_math
-from site_pages import (ROOT, Doc, figure_gallery, include_sections, outside_fences, relative,
-                        render_doc, shown_figures)
+from site_pages import (
+    ROOT,
+    Doc,
+    figure_gallery,
+    include_sections,
+    outside_fences,
+    relative,
+    render_doc,
+    shown_figures,
+)
 
 log = logging.getLogger("mkdocs.hooks.maglev_sym")
 

@@ -92,7 +92,8 @@ def api_module_markdown(module: str, title: str) -> str:
     if module == "maglev_sym":
         opts = "\n    options:\n      members: [" + ", ".join(
             ["simulate", "equilibrium_state", "SimulationResult", "PlantParams",
-             "NestedGains", "SlidingGains", "BezierReference", "SineReference"]) + "]\n      group_by_category: false\n"
+             "NestedGains", "SlidingGains", "BezierReference", "SineReference"]
+        ) + "]\n      group_by_category: false\n"
     return f"::: {module}{opts}\n"
 
 
