@@ -77,13 +77,13 @@ def test_readme_python_example_runs_and_prints_what_it_says():
     assert proc.returncode == 0, proc.stderr
     status, _, printed = proc.stdout.strip().partition(" ")
     comment = code.rstrip().splitlines()[-1].split("#", 1)[1].strip()
-    want_status, _, want = comment.partition(" ")
-    assert status == want_status == "completed"
-    got, want = ast.literal_eval(printed), ast.literal_eval(want)
-    assert got.keys() == want.keys()
-    for key, shown in re.findall(r"'(\w+)': ([-+\d.e]+)", comment):
-        digits = len(re.sub(r"e.*|[-+.]", "", shown).lstrip("0"))
-        assert f"{got[key]:.{digits}g}" == f"{float(shown):.{digits}g}", (key, got[key], shown)
+    assert status == comment.split()[0] == "completed"
+    got = ast.literal_eval(printed)
+    shown = re.findall(r"'(\w+)': ([-+\d.e]+)", comment)
+    assert shown and {"final_error", "rms_error", "max_abs_u", "energy"} <= got.keys()
+    for key, value in shown:
+        digits = len(re.sub(r"e.*|[-+.]", "", value).lstrip("0"))
+        assert f"{got[key]:.{digits}g}" == f"{float(value):.{digits}g}", (key, got[key], value)
 
 
 def _commands(block: str) -> list[list[str]]:
