@@ -37,7 +37,7 @@ def test_rows_follow_the_registry(monkeypatch):
     st = scaled[1].gain_overrides
     assert tuple(st.values()) == gains_for_bandwidth(3.0) and st["lambda1"] == 9.0
     extra = dict(reg, extra_ctrl=reg["sliding"])
-    monkeypatch.setattr(ctrl, "controllers", lambda: extra)
+    monkeypatch.setattr(C, "controllers", lambda: extra)  # the registry as compare sees it
     assert "extra_ctrl" in [r.label for r in C.rows(omega=3.0)]
 
 
@@ -162,7 +162,6 @@ def test_one_tracking_definition_for_the_comparison_and_the_sweeps(monkeypatch):
     """The comparison's tail RMS and RoA column and the sweeps' maps use the one window
     of analysis/tracking.py, the last sine period (kills the old split: 8 s in the
     comparison, 4 s in the sweeps, and a RoA sweep with a window of its own)."""
-    from maglev_sym import sweeps as S
     from maglev_sym.analysis import sweeps as A
     from maglev_sym.analysis import tracking
 
@@ -176,7 +175,7 @@ def test_one_tracking_definition_for_the_comparison_and_the_sweeps(monkeypatch):
         seen.append(sweep)
         raise RuntimeError("stop")
 
-    monkeypatch.setattr(S, "run_sweep", fake)
+    monkeypatch.setattr(C, "run_sweep", fake)  # the sweep runner as compare sees it
     with pytest.raises(RuntimeError, match="stop"):
         C.roa_area((C.Row("nested", "nested"),), grid=(2, 2), workers=1)
     assert (seen[0].t_final, seen[0].tail, seen[0].tol) == (sw.t_final, sw.tail, sw.tol)

@@ -468,14 +468,15 @@ def load_library(generated_dir: Path | None = None, precision: str = "double",
     (``OSError``) is compiled again once (``build_library(..., force=True)``).
     """
     g = Path(generated_dir or default_generated_dir())
-    path = build_library(g, precision=precision, plant=plant)
+    stem = get_plant(plant).file_stem
+    path = build_library(g, precision=precision, stem=stem)
     manifest = str(manifest_path(g, plant))
     try:
         return _load(str(path), manifest, precision)
     except OSError as err:  # a damaged library (e.g. truncated) that dlopen refuses: rebuild once
         if isinstance(err, FileNotFoundError):
             raise
-        path = build_library(g, precision=precision, plant=plant, force=True)
+        path = build_library(g, precision=precision, stem=stem, force=True)
         return _load(str(path), manifest, precision)
 
 

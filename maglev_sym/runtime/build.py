@@ -31,7 +31,6 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from ..files.atomic_io import atomic_write_text, atomic_writer
-from ..plants import get_plant
 from . import resources
 
 try:
@@ -68,8 +67,11 @@ def find_compiler() -> str:
         "no C compiler found: install gcc or clang (Debian: apt-get install gcc) or set $CC")
 
 
-def _stem(plant) -> str:
-    return get_plant(plant).file_stem
+def _stem(g: Path, stem: str | None) -> str:
+    """``stem``, or the default plant's (the prefix of ``g/manifest.json``): this module
+    names libraries by their generated files only, so the wheel's build hook can import it
+    without the plant declarations (NumPy, SymPy)."""
+    return stem if stem is not None else resources.default_stem(g)
 
 
 def _check_precision(precision: str) -> None:
@@ -91,10 +93,12 @@ def _sources(g: Path, stem: str, precision: str) -> list[Path]:
 
 
 def library_sources(generated_dir: Path | None = None, precision: str = "double",
-                    plant=None) -> list[Path]:
-    """C sources of a plant's library: double = API + simulator; float = float API."""
+                    stem: str | None = None) -> list[Path]:
+    """C sources of a plant's library (``stem``: its files' stem, ``Plant.file_stem``;
+    default the default plant's): double = API + simulator; float = float API."""
     _check_precision(precision)
-    return _sources(Path(generated_dir or default_generated_dir()), _stem(plant), precision)
+    g = Path(generated_dir or default_generated_dir())
+    return _sources(g, _stem(g, stem), precision)
 
 
 def _headers(g: Path, stem: str) -> list[Path]:
@@ -198,7 +202,8 @@ def _signature(paths: list[Path]) -> tuple:
 
 
 def build_library(generated_dir: Path | None = None, extra_flags: list[str] | None = None,
-                  precision: str = "double", plant=None, force: bool = False) -> Path:
+                  precision: str = "double", stem: str | None = None, force: bool = False
+                  ) -> Path:
     """Return the path of a plant's shared library: prebuilt, cached, or compiled now.
 
     Parameters
@@ -209,8 +214,9 @@ def build_library(generated_dir: Path | None = None, extra_flags: list[str] | No
         Compiler flags after :data:`LIBRARY_FLAGS` (a prebuilt library is then not used).
     precision : {"double", "float"}
         ``"double"``: API + simulator + CasADi ABI; ``"float"``: the float API.
-    plant : str or Plant, optional
-        Default: the paper's beam balance.
+    stem : str, optional
+        The plant's file stem (``Plant.file_stem``: ``maglev``, ``ball``); default the
+        default plant's (``generated_dir/manifest.json``).
     force : bool
         Skip the prebuilt and the cached library and compile again (used when loading the
         library failed).
@@ -232,7 +238,7 @@ def build_library(generated_dir: Path | None = None, extra_flags: list[str] | No
     """
     _check_precision(precision)
     g = Path(generated_dir or default_generated_dir())
-    stem = _stem(plant)
+    stem = _stem(g, stem)
     srcs = _sources(g, stem, precision)
     deps = srcs + _headers(g, stem)
     extra = list(extra_flags or [])

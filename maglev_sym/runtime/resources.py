@@ -26,7 +26,7 @@ from pathlib import Path
 
 __all__ = ["PACKAGE_DIR", "checkout_generated_dir", "packaged_generated_dir", "prebuilt_dir",
            "generated_dir", "sources_digest", "looks_like_library", "find_prebuilt",
-           "manifest_stems", "default_cache_dir", "PREBUILT_INDEX"]
+           "manifest_stems", "default_stem", "default_cache_dir", "PREBUILT_INDEX"]
 
 PACKAGE_DIR = Path(__file__).resolve().parent.parent  # maglev_sym/ (this file: runtime/)
 #: name of the prebuilt libraries' index in :func:`prebuilt_dir`
@@ -150,6 +150,18 @@ def manifest_stems(g: Path) -> list[str]:
         prefix = json.loads(m.read_text())["prefix"]
         stems.append(prefix[:-1])
     return stems
+
+
+def default_stem(g: Path) -> str:
+    """The file stem of the default plant: the prefix of ``g/manifest.json`` (the default
+    plant's manifest has no suffix; the others are ``manifest_<plant>.json``)."""
+    m = Path(g) / "manifest.json"
+    if not m.is_file():
+        raise FileNotFoundError(f"{m} is missing: in a source checkout run `make codegen`; "
+                                "otherwise install the maglev_sym wheel (it carries "
+                                "generated/) or point $MAGLEV_SYM_GENERATED at a generated/ "
+                                "folder")
+    return json.loads(m.read_text())["prefix"][:-1]
 
 
 def default_cache_dir() -> Path:
