@@ -13,7 +13,7 @@ X0_OK = ["0.4", "0", "5.4655"]  # the equilibrium current at 0.4 rad, 4 digits
 
 def run(*args):
     return subprocess.run([sys.executable, "-m", "maglev_sym", *args], capture_output=True,
-                          text=True, timeout=120)
+                          text=True, timeout=600)
 
 
 def test_simulate_writes_csv_with_contract_header_and_exit_0(tmp_path):

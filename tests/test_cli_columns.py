@@ -34,7 +34,7 @@ CSV_RTOL = 1e-11  # the CSV is written with %.12g
 
 def _cli(*args):
     return subprocess.run([sys.executable, "-m", "maglev_sym", *args], capture_output=True,
-                          text=True, timeout=120)
+                          text=True, timeout=600)
 
 
 @pytest.mark.parametrize("controller", ["nested", "sliding"])

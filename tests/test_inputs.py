@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import re
-import time
+import tracemalloc
 
 import numpy as np
 import pytest
@@ -115,15 +115,18 @@ def test_x0_is_copied_so_changing_the_callers_array_changes_nothing():
 def test_huge_run_is_refused_before_allocating():
     """``t_final=1e9`` raised MemoryError (7 TiB of logs) and ``1e300 / 1e-300`` 'Maximum
     allowed dimension exceeded'; kills the removal of the size checks (which would
-    allocate or fail with another exception)."""
-    t0 = time.perf_counter()
+    allocate or fail with another exception).  Bounded by memory, not by time: the three
+    refusals together allocate less than 10 MB (tracemalloc)."""
+    tracemalloc.start()
     with pytest.raises(ValueError, match=r"1000000000000 steps.*\(56000000000056 bytes\)"):
         ms.simulate(**dict(BASE, t_final=1e9))
     with pytest.raises(ValueError, match=r"t_final / dt = inf steps.*C long"):
         ms.simulate(**dict(BASE, t_final=1e300, dt=1e-300))
     with pytest.raises(ValueError, match=r"steps is more than the simulator's limit"):
         ms.simulate(**dict(BASE, t_final=1e19, dt=1.0))
-    assert time.perf_counter() - t0 < 1.0
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 10e6
 
 
 def test_memory_limit_is_a_fraction_of_available_memory(monkeypatch):

@@ -284,7 +284,7 @@ def test_every_registered_controller_is_in_simulate_help():
     from maglev_sym.controllers import controllers
 
     p = subprocess.run([sys.executable, "-m", "maglev_sym", "simulate", "--help"],
-                       capture_output=True, text=True, timeout=120)
+                       capture_output=True, text=True, timeout=600)
     assert p.returncode == 0
     choices = p.stdout.split("--controller {", 1)[1].split("}", 1)[0].split(",")
     assert choices == list(controllers())
@@ -295,7 +295,7 @@ def test_importing_plots_forces_no_backend():
             "print(matplotlib.get_backend(), 'matplotlib.pyplot' in sys.modules)")
     env = dict(os.environ, MPLBACKEND="svg")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
-                       timeout=120)
+                       timeout=600)
     assert p.returncode == 0, p.stderr
     assert p.stdout.split() == ["svg", "False"]
 

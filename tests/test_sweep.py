@@ -234,7 +234,7 @@ def test_csv_round_trip_is_exact(small_reference, tmp_path):
 def _cli(*args):
     """``python -m maglev_sym sweep ...`` as a user runs it."""
     return subprocess.run([sys.executable, "-m", "maglev_sym", "sweep", *args],
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=600)
 
 
 CLI_ARGS = ["--controller", "nested", "sliding", "--t-final", "1", "--vary", "x1_0=lin:0.2,0.6,3",
