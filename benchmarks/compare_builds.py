@@ -7,10 +7,11 @@ Both builds' ``maglev_simulate`` run the same closed loops: every registered con
 the sine and Bezier references, five initial states, the nominal and a mismatched
 controller model (m 10 % off), continuous-time control, a voltage limit of 30 V and a
 5-step zero-order hold; 8 s at dt = 1 ms.  Compared: status, row count, t_stop and the
-largest |dx| over each run.  A run's own rounding sensitivity is measured on the
-baseline: the same run with one controller parameter (Ce) changed by one ulp; a run whose
-difference is of the order of that sensitivity differs by rounding only (runs through
-x1 = 0, sliding modes and the voltage limit amplify rounding).
+largest |dx| over each run, and whether the two runs are identical bit for bit.  A run's
+own rounding sensitivity is measured on the baseline: the same run with one controller
+parameter (Ce) changed by one ulp; a run whose difference is of the order of that
+sensitivity differs by rounding only (runs through x1 = 0, sliding modes and the voltage
+limit amplify rounding).
 """
 
 from __future__ import annotations
@@ -87,7 +88,7 @@ def main(argv=None) -> int:
         new = load(ROOT / "generated", tmp / "new.so")
         x0s = [(0.4, 0.0, 6.5), (0.4, 0.0, equilibrium_current(0.4)),
                (-0.1, 0.0, equilibrium_current(-0.1)), (0.3, 0.1, 5.0), (-0.1, 0.0, 0.5)]
-        total = same = 0
+        total = same = identical = 0
         worst, worst_ratio, worst_well, rows = 0.0, 0.0, 0.0, []
         # runs that stay clear of the zero gap (|sin x1| >= CLEAR in both builds): the
         # regular form of the crossing must move them at rounding level only
@@ -106,6 +107,10 @@ def main(argv=None) -> int:
                                             f"{A[1]} -> {B[1]}, t_stop {float(A[2])!r} -> {float(B[2])!r}")
                                 continue
                             same += 1
+                            # bit for bit: status, rows, t_stop and every logged state
+                            identical += (A[0] == B[0] and A[1] == B[1]
+                                          and float(A[2]).hex() == float(B[2]).hex()
+                                          and A[3].tobytes() == B[3].tobytes())
                             if not A[1]:
                                 continue
                             dx = float(np.max(np.abs(A[3] - B[3])))
@@ -120,7 +125,8 @@ def main(argv=None) -> int:
                             if sens <= 1e-13:
                                 worst_well = max(worst_well, dx)
                             worst_ratio = max(worst_ratio, dx / max(sens, 1e-15))
-        text = (f"{total} runs: {same} with the same status, row count and t_stop (to 1e-12 s)"
+        text = (f"{total} runs: {same} with the same status, row count and t_stop (to 1e-12 s), "
+                f"{identical} identical bit for bit (status, rows, t_stop and every logged state)"
                 + (f"; different: {'; '.join(rows)}" if rows else "")
                 + f"; max |dx| = {worst:.1e} over all runs; over the runs whose own change under "
                 f"a 1-ulp change of the controller's Ce is at most 1e-13 (well conditioned), "

@@ -2,16 +2,19 @@
 docs/BENCHMARKS.md.
 
 Measured: callgrind instructions per RK4 step (generated, every controller and
-reference; hand-written, sine), wall time of the same runs interleaved in one process
-(ctypes, one shared library holding both loops), the fixed cost of ``simulate()``,
-batch throughput on 1 and 2 threads, and the time of ``maglev_sym codegen``.
-``--quick`` for a short development run.
+reference; hand-written, sine) and against ``benchmarks/budget.json``, wall time of the
+same runs interleaved in one process (ctypes, one shared library holding both loops), the
+fixed cost of ``simulate()``, batch throughput on 1 and 2 threads, the time of
+``maglev_sym codegen``, the generated simulator's size and compile time and its
+trajectories against a baseline commit's (``benchmarks/compare_builds.py``).  The report
+is written by ``benchmarks/report.py``.  ``--quick`` for a short development run.
 """
 
 from __future__ import annotations
 
 import argparse
 import ctypes
+import json
 import os
 import re
 import subprocess
@@ -24,36 +27,30 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(HERE.parent))
 
+import compare_builds  # noqa: E402
+import simsize  # noqa: E402
+from bench_cases import (  # noqa: E402
+    CASES,
+    DT,
+    GEN,
+    GLIBC_SINCOS_SHORT,
+    MODELS,
+    ROOT,
+    SIM_BASELINE,
+    X0,
+)
 from harness import (  # noqa: E402
     compile_shared,
     interleaved,
     load_average,
     machine_info,
 )
+from report import write_report  # noqa: E402
 
-from maglev_sym.files.atomic_io import atomic_write_text  # noqa: E402
-from maglev_sym.runtime.build import STRICT_FLAGS, find_compiler  # noqa: E402
-
-GEN = ROOT / "generated"
-#: the sine reference's anchor interval (maglev_sym/codegen/sim_kernels.py)
-from maglev_sym.codegen.sim_kernels import HARMONIC_ANCHOR as ANCHOR  # noqa: E402
-
-X0 = (0.4, 0.0, 6.5)
-DT = 1e-3
-#: issue 12's batch target and the baseline's rate on the machine where it was set
-#: ("Batch, 4,000 runs of 1 s: 2,846 sims/s on one thread"; target 7,000 per thread)
-ISSUE_TARGET_RATE, ISSUE_BASELINE_RATE = 7000, 2846
-CASES = [("nested", "sine"), ("sliding", "sine"), ("nested", "bezier"), ("sliding", "bezier")]
-#: the controller models of benchmarks/cg_driver.c measured per loop (mismatch_l: the
-#: generated loop's general kernels; the hand-written loops have one kernel)
-MODELS = {"gen": ("nominal", "mismatch", "mismatch_l"), "hw": ("nominal", "mismatch"),
-          "lean": ("nominal", "mismatch")}
-MODEL_LABELS = {"nominal": "nominal", "mismatch": "m 10 % off",
-                "mismatch_l": "m 10 % off, L 1e-9 off"}
+from maglev_sym.runtime.build import LIBRARY_FLAGS, STRICT_FLAGS, find_compiler  # noqa: E402
 
 
 def log(msg: str) -> None:
@@ -96,10 +93,6 @@ def callgrind_per_step(tmp: Path, steps: int) -> dict:
     with ThreadPoolExecutor(os.cpu_count() or 1) as ex:  # counts do not depend on load
         res = dict(zip(keys, ex.map(one, keys)))
     return {k: v for k, (v, _) in res.items()}, {k: lm for k, (_, lm) in res.items()}
-
-
-#: glibc's sincos takes its short path for |x| < 0.855469 (0x3feb6000, s_sin.c)
-GLIBC_SINCOS_SHORT = 0.855469
 
 
 def sincos_long_share() -> dict:
@@ -290,258 +283,30 @@ def codegen_seconds(reps: int = 3) -> tuple[float, float, float]:
     return best[0], best[1], sorted(w for w, _ in runs)[len(runs) // 2]
 
 
-def compare_text(path: Path) -> str:
-    """The last summary of ``benchmarks/compare_builds.py`` (committed with the report)."""
-    return path.read_text().strip() if path.exists() else "(not run)"
-
-
-README_START, README_END = "<!-- make bench: start -->", "<!-- make bench: end -->"
-
-
-def readme_summary(ctx: dict) -> str:
-    """The README's speed summary: the numbers of this run (between the README markers)."""
-    cg, bt, (fc, _, fcmin, _) = ctx["cg"], ctx["batch"], ctx["fixed"]
-    names = list(dict.fromkeys(k[0] for k in bt))
-    me = names[0]
-
-    def row(impl, model):
-        return " | ".join(f"{cg[impl, c, r, model]:,.0f}" if (impl, c, r, model) in cg else ""
-                          for c, r in CASES)
-    L = [f"| RK4 step, 10 s run, x0 = {X0}, dt = 1 ms | nested, sine | sliding, sine | "
-         "nested, Bezier | sliding, Bezier |", "|---|---|---|---|---|",
-         "| generated simulator on main ffb329f (issue #12's measurement) | 4,365 | 4,165 | | |"]
-    for model in MODELS["gen"]:
-        L.append(f"| generated simulator, now ({MODEL_LABELS[model]}) | {row('gen', model)} |")
-    for model in MODELS["lean"]:
-        L.append(f"| lean hand-written loop (`hw_simulate_lean`), {MODEL_LABELS[model]} | "
-                 f"{row('lean', model)} |")
-    libm = ctx["cg_libm"]
-
-    def worst(model):
-        return max(CASES, key=lambda cr: cg[("gen", *cr, model)])
-
-    def vs_lean(model):
-        return ", ".join(f"{c} {cg['gen', c, r, model] / cg['lean', c, r, model]:.2f}"
-                         for c, r in CASES if ("lean", c, r, model) in cg)
-    wn, wm = worst("nominal"), worst("mismatch")
-    n_max, m_max = cg[("gen", *wn, "nominal")], cg[("gen", *wm, "mismatch")]
-    (g_n, _, n_n), (g_s, _, n_s) = ctx["wall"]["nested"], ctx["wall"]["sliding"]
-    L += ["", f"Nominal (the issue's scenario), every loop is at most {n_max:,.0f} "
-          f"instructions per step (the issue's 1,400: {'met' if n_max <= 1400 else 'not met'}"
-          f"; generated / lean, sine: {vs_lean('nominal')}).  With the controller's m 10 % "
-          f"off (L exact), at most {m_max:,.0f} ({wm[0]}, {wm[1]}: "
-          f"{'within' if m_max <= 1400 else 'over'} 1,400; its excess over the nominal loop, "
-          f"{m_max - cg[('gen', *wm, 'nominal')]:+,.0f}, is "
-          f"{libm[('gen', *wm, 'mismatch')] - libm[('gen', *wm, 'nominal')]:+,.0f} in libm's "
-          "sincos on the biased trajectory of that model error; generated / lean, sine: "
-          f"{vs_lean('mismatch')}); with the inductance off as well, the general kernel "
-          "carries the crossing's mismatch term and its check (docs/BENCHMARKS.md says where "
-          "each step's instructions go).  From the same run "
-          f"(load {ctx['load']} at the start): wall time generated / lean "
-          f"{g_n / n_n:.2f} nested, {g_s / n_s:.2f} sliding; batch {bt[me, 1]:,.0f} sims/s on "
-          f"one thread (median of {ctx['batch_reps']} reps)"
-          + (f", {bt[me, 1] / bt[names[1], 1]:.2f}x {names[1]} in the same run (the issue's "
-             f"7,000 was {ISSUE_TARGET_RATE / ISSUE_BASELINE_RATE:.2f}x its {names[1]} "
-             "measurement)" if len(names) > 1 else "")
-          + f"; 2-thread efficiency {ctx['scaling']['batch'][0]:.0%} (the median of "
-          f"{ctx['scaling_reps']} back-to-back pairs; a pure-arithmetic loop: "
-          f"{ctx['scaling']['spin'][0]:.0%}, the machine's own; the issue's 90 %); "
-          f"`simulate()`'s fixed cost {fc * 1e6:.1f} us median, "
-          f"{fcmin * 1e6:.1f} us minimum at t_final = 0.01 s (the issue's 30 us); "
-          f"`make codegen` {ctx['codegen'][0]:.1f} s wall, the best of "
-          f"{ctx['codegen_reps']} (median {ctx['codegen'][2]:.1f} s; the issue's 10 s)."]
-    return "\n".join(L)
-
-
-def update_readme(path: Path, summary: str) -> None:
-    """Replace the text between the README's ``make bench`` markers by ``summary``."""
-    text = path.read_text()
-    a, b = text.find(README_START), text.find(README_END)
-    if a < 0 or b < a:
-        raise ValueError(f"{path}: the markers {README_START!r} ... {README_END!r} are missing")
-    atomic_write_text(path, text[:a + len(README_START)] + "\n" + summary + "\n" + text[b:])
-
-
-#: the generated loop's per-stage helpers whose comments say what they check and why
-CHECK_HELPERS = ("check", "crossed", "gap_crossed", "stage_status")
-
-
-def check_comments(sim_c: Path) -> list[str]:
-    """The comment of each per-stage check helper of the generated loop (its first
-    definition in ``sim_c``), as one line each: the report quotes the generated C."""
-    text = sim_c.read_text()
-    out = []
-    for name in CHECK_HELPERS:
-        m = re.search(r"/\*((?:(?!\*/).)*)\*/\s*static inline int maglev_sim_" + name + r"\(",
-                      text, re.S)
-        if m is None:
-            raise ValueError(f"{sim_c}: no comment before maglev_sim_{name}")
-        words = " ".join(line.strip().lstrip("*").strip() for line in m.group(1).splitlines())
-        out.append(f"- `maglev_sim_{name}`: {words.strip()}")
-    return out
-
-
-def write_report(path: Path, ctx: dict) -> str:
-    cg, wall = ctx["cg"], ctx["wall"]
-    L = ["# Benchmarks", "", "Written by `make bench` (`benchmarks/run.py`); every number below "
-         "is measured by that run.", "", "Machine: " + ", ".join(
-             f"{k} {v}" for k, v in ctx["machine"].items() if isinstance(v, str)),
-         "", f"Load average (1, 5, 15 min) at the start: {ctx['load']}, at the end: "
-         f"{ctx['load_end']} (2 cores; wall times and sims/s are only meaningful on an idle "
-         "machine; instruction counts do not depend on load).", "",
-         "## Instructions per RK4 step (callgrind)", "",
-         f"`benchmarks/cg_driver.c`, x0 = {X0}, dt = 1 ms, controller at every RK4 stage, logs "
-         f"on, build.py's flags (-O2); (Ir({ctx['cg_steps']:,} steps) - Ir(0 steps)) / "
-         f"{ctx['cg_steps']:,}; in parentheses, the part spent in libm (sin, cos).  Models: "
-         "*nominal*: the controller's model is the plant (the generated loop's nominal "
-         "kernels); *m 10 % off*: its m is 10 % heavier, its L exact (the exact_l kernels); "
-         "*m 10 % off, L 1e-9 off*: the same with L 1e-9 relative off as well (the general "
-         "kernels, with the mismatch term of the crossing; the same trajectory to ~1e-9).  "
-         "Hand-written: `hw_simulate` of `benchmarks/handwritten.c` (sine "
-         "only; the reference at every stage); lean: its `hw_simulate_lean`, the best loop we "
-         "could write (parameters checked and combined once per run, reciprocals included: "
-         "two divisions per stage; the reference's sin/cos advanced by angle addition and "
-         f"evaluated afresh every {ANCHOR} steps, as the generated loop; one sincos per stage "
-         "shared by controller and plant; component loops written out; it computes the "
-         "plant's and the controller's model terms separately also when they are equal, "
-         "where the generated loop has a nominal kernel).  About 4 of the 4.03 sincos per "
-         "step are libm's (~117 instructions each, ~470 per step).  Budget: "
-         "`benchmarks/budget.json`, checked by `tests/test_perf_budget.py`.", "",
-         "| loop | model | nested, sine | sliding, sine | nested, Bezier | sliding, Bezier |",
-         "|---|---|---|---|---|---|"]
-    libm, sh = ctx["cg_libm"], ctx["sincos_share"]
-    for impl, label in (("gen", "generated `maglev_simulate`"), ("hw", "hand-written"),
-                        ("lean", "hand-written, lean")):
-        for model in MODELS[impl]:
-            cells = [f"{cg[k]:,.0f} ({libm[k]:,.0f})" if (k := (impl, c, r, model)) in cg
-                     else "--" for c, r in CASES]
-            L.append(f"| {label} | {MODEL_LABELS[model]} | " + " | ".join(cells) + " |")
-
-    def extra(model):
-        return ", ".join(
-            f"{c}/{r} {cg['gen', c, r, model] - cg['gen', c, r, 'nominal']:+,.0f} "
-            f"({libm['gen', c, r, model] - libm['gen', c, r, 'nominal']:+,.0f} in libm)"
-            for c, r in CASES)
-    L += ["", "Over the nominal loop, the model error costs (per step): with L exact "
-          f"{extra('mismatch')}; with L off as well {extra('mismatch_l')}.  The kernel's "
-          "share is the controller's model terms that the nominal kernel merges with the "
-          "plant's (the same values there); the general kernel adds the crossing's mismatch "
-          "term k x2 cot x1 (L_c / L - 1) and its flag.  libm's share is not the code's: "
-          "glibc's sincos costs depend on the argument, and the runs with the model error "
-          "follow another trajectory (the nested law settles at a biased angle, mostly beyond "
-          f"the short path |x1| < {GLIBC_SINCOS_SHORT}); share of the logged steps beyond it, "
-          "nominal / m 10 % off: " + ", ".join(
-              f"{c}/{r} {sh[c, r, 'nominal']:.0%} / {sh[c, r, 'mismatch']:.0%}"
-              for c, r in CASES) + "."]
-    L += ["", "## What the generated loop checks, and where", "",
-          "Once per run (`maglev_simulate`): the ids, dt, n_steps and hold; every parameter "
-          "vector against its declared constraints (finite, positive, the gains' and the "
-          "reference's relations: the status the checked API would give, reported at the "
-          "first evaluation); the model the loop runs (nominal, exact_l or general); x0 off "
-          "the gap (k = x_n / G must be formed).  At every stage, because each stage "
-          "evaluates a new state, time and input, so any of them can fail there: the "
-          "reference's status at its time (a carried-over value is not re-evaluated), the "
-          "state (finite, |x| <= BLOWUP), the kernel's guard and outputs and the crossings "
-          "since the step's start, in the order of the C helpers, whose comments (quoted "
-          "from generated/maglev_sim.c) say what each tests and why:", ""]
-    L += check_comments(GEN / "maglev_sim.c")
-    L += ["", "## Wall time, interleaved in one process", "",
-          f"One run of {ctx['wall_steps']:,} steps (sine, nominal), the three loops in one "
-          "shared library, called round-robin; medians.", "",
-          "| controller | generated | hand-written | lean | generated / lean |",
-          "|---|---|---|---|---|"]
-    for c, (g, h, n) in wall.items():
-        L.append(f"| {c} | {g * 1e3:.3f} ms | {h * 1e3:.3f} ms | {n * 1e3:.3f} ms "
-                 f"| {g / n:.2f} |")
-    L += ["", "## Deliberate changes of results", "",
-          "The generated continuous-time loop is not bitwise today's (the commit before "
-          "issue 12's second pass): (1) the stage kernels group the parameter-only factors of "
-          "each product and terms of each sum into one value computed once per run (a division "
-          "by a parameter becomes a multiplication by its reciprocal: 4 divisions per stage "
-          "instead of 13); (2) the Bezier reference is evaluated as polynomials in the clamped "
-          "normalised time in Horner form with coefficients computed once per run (outside "
-          "[t_i, t_f) its values at the bound, computed once per run: the same bits as an "
-          "evaluation there); (3) stage 4's time is the next step's, (step + 1) dt, instead "
-          "of t + dt (1 ulp at most), so its reference is always carried over; (4) the sine "
-          "reference's (sin, cos) is advanced from step to step by angle addition and "
-          f"evaluated afresh every {ANCHOR} steps.  Each changes the rounding of an evaluation, "
-          "not the formulas.  `benchmarks/compare_builds.py` runs 300 closed loops (every "
-          "controller, both references, five initial states, nominal and mismatched model, "
-          "continuous, voltage-limited and ZOH, 8 s) on both builds: "
-          + compare_text(HERE / "compare_builds_issue12.txt"), "",
-          "The regular form of the crossing (issue 13, item 6; docs/C_CONTRACT.md) changes "
-          "results deliberately: the continuous-time loops integrate k = x3 / sin x1 instead "
-          "of x3, so RK4 discretises the same vector field in other coordinates (its "
-          "truncation error changes: O(h^4) where the law is smooth, O(h) at the sliding "
-          "mode's sign switching and where the voltage clip engages), and a crossing of the "
-          "zero gap is a regular point (linearizing laws with the exact inductance) or a "
-          "stop (zero_air_gap: the LQR, a mismatched inductance, the ball).  "
-          "`benchmarks/compare_builds.py --baseline <the commit before>` now runs 420 closed "
-          "loops (seven controllers): " + ctx["compare"], "",
-          "The exact_l kernels (a controller model with the plant's inductance, other "
-          "parameters off: the mismatched runs of `compare_builds.py`, m 10 % off) compute the "
-          "general kernel's value at L_c = L with the mismatch term absent instead of "
-          "multiplied by zero, and fold the controller's L with the plant's in the grouped "
-          "parameters: rounding changes, not formulas; row 0 of the state log is x0 itself "
-          "(it was k sin x1(0), x0's current to 1 ulp).  `benchmarks/compare_builds.py "
-          "--baseline <the commit before> --out benchmarks/compare_builds_exact_l.txt`: "
-          + compare_text(HERE / "compare_builds_exact_l.txt"), ""]
-    fc, fc0, fcmin, fc0min = ctx["fixed"]
-    bt = ctx["batch"]
-    names = list(dict.fromkeys(k[0] for k in bt))
-    L += ["## simulate(), batch, codegen", "",
-          f"- `simulate(\"nested\", \"sine\", t_final=0.01)` (10 steps): {fc * 1e6:.1f} us "
-          f"median ({fcmin * 1e6:.1f} us min); t_final = 0: {fc0 * 1e6:.1f} us "
-          f"({fc0min * 1e6:.1f} us min).",
-          f"- `maglev_simulate_batch`, {ctx['batch_n']:,} runs of 1 s (nested, sine), the "
-          f"libraries' runs interleaved, {ctx['batch_reps']} reps; medians: " + "; ".join(
-              f"{nm}: {bt[nm, 1]:,.0f} sims/s on one thread, {bt[nm, 2]:,.0f} on two "
-              f"({bt[nm, 2] / (2 * bt[nm, 1]):.0%} efficiency)" for nm in names) + ".",
-          "- The best rep of each: " + "; ".join(
-              f"{nm}: {bt[nm, 1, 'best']:,.0f} sims/s on one thread, {bt[nm, 2, 'best']:,.0f} "
-              f"on two ({bt[nm, 2, 'best'] / (2 * bt[nm, 1, 'best']):.0%} efficiency)"
-              for nm in names) + ".  The speed of this VM drifts by up to 2x within minutes "
-          "(the same binary's rate moves between reps), so a ratio of medians (or of bests) "
-          "taken over reps minutes apart is not a measurement of scaling.",
-          f"- 2-thread efficiency as a ratio of neighbours (`benchmarks/scaling.c`, C threads, "
-          f"{ctx['scaling_reps']} reps, each rep the same work on one thread and then split on "
-          "two, back to back, so that the VM's drift cancels; the median of the reps' "
-          "efficiencies, their range in parentheses): " + "; ".join(
-              f"{label} {sc[0]:.0%} ({sc[1]:.0%} to {sc[2]:.0%})" for label, sc in (
-                  (f"`maglev_simulate_batch` ({ctx['scaling_n']:,} runs of 1 s, nested, sine)",
-                   ctx["scaling"]["batch"]),
-                  ("a pure-arithmetic loop (8 independent multiply-add chains, no memory "
-                   "traffic: the machine's own scaling)", ctx["scaling"]["spin"]))) + "."]
-    if len(names) > 1:
-        L.append(f"- this commit / {names[1]}: {bt[names[0], 1] / bt[names[1], 1]:.2f}x on one "
-                 f"thread, {bt[names[0], 2] / bt[names[1], 2]:.2f}x on two.")
-    ir = cg["gen", "nested", "sine", "nominal"]
-    per_sim = ir * 1000
-    L += [f"- Throughput: a 1 s run is 1,000 RK4 steps of {ir:,.0f} instructions "
-          f"(nested, sine): {per_sim / 1e6:.2f} M instructions; at the measured "
-          f"{bt[names[0], 1]:,.0f} sims/s on one thread this core retires "
-          f"{per_sim * bt[names[0], 1] / 1e9:.2f} G instructions/s.  7,000 sims/s per thread "
-          f"would need {7000 * per_sim / 1e9:.1f} G instructions/s here."]
-    if len(names) > 1:
-        # the issue's target was set on a machine where the baseline ran ISSUE_BASELINE_RATE
-        # sims/s: the same speed-up on this machine is the comparable target
-        scaled = ISSUE_TARGET_RATE * bt[names[1], 1] / ISSUE_BASELINE_RATE
-        L.append(
-            f"- The issue's 7,000 sims/s per thread was set where {names[1]} ran "
-            f"{ISSUE_BASELINE_RATE:,} sims/s (issue 12's measurement), i.e. "
-            f"{ISSUE_TARGET_RATE / ISSUE_BASELINE_RATE:.2f}x the baseline; here {names[1]} "
-            f"runs {bt[names[1], 1]:,.0f} sims/s in the same run, so the same speed-up is "
-            f"{scaled:,.0f} sims/s on this machine; measured: {bt[names[0], 1]:,.0f} "
-            f"({bt[names[0], 1] / bt[names[1], 1]:.2f}x the baseline: "
-            f"{'met' if bt[names[0], 1] >= scaled else 'not met'} as a ratio; the absolute "
-            f"7,000 would need {7000 / bt[names[0], 1]:.1f}x the instruction rate this core "
-            "retired in the same run).")
-    L += [f"- `maglev_sym codegen` into an empty folder, {ctx['codegen_reps']} runs: the best "
-          f"{ctx['codegen'][0]:.1f} s wall ({ctx['codegen'][1]:.1f} s CPU: the two plants are "
-          f"rendered in two processes), the median {ctx['codegen'][2]:.1f} s wall.", ""]
-    text = "\n".join(L)
-    atomic_write_text(path, text)
-    return text
+def simulator_build(tmp: Path, baseline: str, reps: int, compare: bool) -> dict:
+    """The generated simulator of this tree and of ``baseline``: sizes, -O2 compile time
+    (user CPU, the two alternating) and, if ``compare``, the trajectories of
+    ``benchmarks/compare_builds.py`` (written to ``compare_builds_issue23.txt``)."""
+    gens = {"this tree": GEN}
+    base = simsize.generated_at(ROOT, baseline, tmp / "sim-baseline")
+    if base is not None:
+        gens[baseline] = base
+    sizes = {label: {name: simsize.source_stats(g / name) for name in simsize.SIM_SOURCES}
+             for label, g in gens.items()}
+    load0 = load_average()
+    comp = simsize.compile_times(gens, reps=reps)
+    load1 = load_average()
+    for label, (best, med, _) in comp.items():
+        log(f"compile maglev_sim.c ({label}): best {best:.2f} s, median {med:.2f} s user CPU")
+    out = HERE / "compare_builds_issue23.txt"
+    if compare and base is not None:
+        compare_builds.main(["--baseline", baseline, "--out", str(out)])
+    flags = " ".join("-c" if f == "-shared" else f for f in LIBRARY_FLAGS)
+    cc = subprocess.run([find_compiler(), "--version"], capture_output=True,
+                        text=True).stdout.splitlines()[0]
+    return {"baseline": baseline, "sizes": sizes, "compile": comp, "reps": reps,
+            "load": (load0, load1), "flags": flags, "cc": cc,
+            "compare": out.read_text().strip() if out.exists() else "(not run)"}
 
 
 def main(argv=None) -> int:
@@ -550,12 +315,10 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "BENCHMARKS.md")
     ap.add_argument("--baseline", default="ffb329f", help="commit whose batch throughput is "
                     "measured in the same run (the issue's; '' for none)")
+    ap.add_argument("--sim-baseline", default=SIM_BASELINE, help="commit whose generated "
+                    "simulator's size, compile time and trajectories are compared")
     ap.add_argument("--compare", type=Path, default=HERE / "compare_builds.txt",
                     help="summary written by benchmarks/compare_builds.py")
-    ap.add_argument("--readme", type=Path, default=ROOT / "README.md",
-                    help="README whose speed summary (between its make-bench markers) is "
-                         "rewritten from this run")
-    ap.add_argument("--no-readme", dest="readme", action="store_const", const=None)
     a = ap.parse_args(argv)
     q = a.quick
     with tempfile.TemporaryDirectory() as d:
@@ -571,6 +334,8 @@ def main(argv=None) -> int:
         cg, cg_libm = callgrind_per_step(tmp, steps)
         ctx = {"machine": machine_info(), "load": load0, "cg_steps": steps,
                "cg": cg, "cg_libm": cg_libm, "sincos_share": sincos_long_share(),
+               "budget": json.loads((HERE / "budget.json").read_text()),
+               "sim": simulator_build(tmp, a.sim_baseline, 1 if q else 3, not q),
                "wall_steps": 10000, "wall": wall_ratio(lib, 10000, 20 if q else 200),
                "fixed": fixed_cost(200 if q else 2000), "batch_n": 400 if q else 4000,
                "batch_reps": 2 if q else 9,
@@ -578,11 +343,9 @@ def main(argv=None) -> int:
                "scaling_n": 200 if q else 1000, "scaling_reps": 3 if q else 21,
                "scaling": scaling(tmp, 200 if q else 1000, 3 if q else 21),
                "codegen_reps": 1 if q else 3, "codegen": codegen_seconds(1 if q else 3),
-               "compare": compare_text(a.compare)}
+               "compare": a.compare.read_text().strip() if a.compare.exists() else "(not run)"}
         ctx["load_end"] = load_average()
     print(write_report(a.out, ctx))
-    if a.readme is not None:
-        update_readme(a.readme, readme_summary(ctx))
     return 0
 
 

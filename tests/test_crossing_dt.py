@@ -1,7 +1,7 @@
 """The crossing of x1 = 0 does not depend on dt (issue 13, item 6).
 
 The continuous-time loop integrates k = x3 / sin x1 for the current with the stage in
-its regular form (maglev_sym/codegen/sim_kform.py: G cancelled in SymPy), so a removable
+its regular form (maglev_sym/codegen/simulator/stages.py: G cancelled in SymPy), so a removable
 crossing (L_c = L) is a regular point: the same run at dt = 1, 0.5, 0.25 and 0.125 ms
 has the same stop reason and its trajectories converge.  A singular crossing (L_c != L)
 still stops with zero_air_gap, a true p = 0 crossing with zero_current.  No time is
@@ -17,8 +17,8 @@ import sympy as sp
 
 from maglev_sym import PlantParams
 from maglev_sym.codegen.functions import function_specs
-from maglev_sym.codegen.sim_kernels import stage_models
-from maglev_sym.codegen.sim_kform import divides_by, regular_stage
+from maglev_sym.codegen.simulator.kernels import stage_models
+from maglev_sym.codegen.simulator.stages import divides_by, regular_stage
 from maglev_sym.plants import get_plant
 from maglev_sym.runtime.simulation import simulate
 
@@ -175,7 +175,7 @@ def test_select_model_picks_the_variant_and_refuses_short_vectors():
     exact_l when only L is, general otherwise and for the LQR (no exact_l stage); a vector
     of the wrong length is a ValueError, not a silent zip.  Mutant killed: exact_l chosen
     with L mismatched, or for a controller without that stage."""
-    from maglev_sym.codegen.sim_kform import select_model
+    from maglev_sym.codegen.simulator.stages import select_model
     from maglev_sym.runtime.parameters import PAPER_PLANT as P
 
     plant = [float(v) for v in P.as_array()]

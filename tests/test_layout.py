@@ -29,7 +29,7 @@ MAX_FUNCTION_LINES = 80
 
 #: modules still longer than MAX_LINES (being rewritten on another branch)
 LONG_EXCEPTIONS: set[str] = {
-    "maglev_sym.analysis.sweeps", "maglev_sym.codegen.sim_loop", "maglev_sym.embedded.pil",
+    "maglev_sym.analysis.sweeps", "maglev_sym.embedded.pil",
     "maglev_sym.embedded.precision", "maglev_sym.embedded.static_analysis",
     "maglev_sym.embedded.static_pins", "maglev_sym.paper.check", "maglev_sym.reports.sweeps",
     "maglev_sym.runtime.bindings", "maglev_sym.spec.vectors",
@@ -37,7 +37,7 @@ LONG_EXCEPTIONS: set[str] = {
 #: functions still longer than MAX_FUNCTION_LINES (module, function)
 LONG_FUNCTION_EXCEPTIONS: set[tuple[str, str]] = {
     ("maglev_sym.cli.sweep", "run"), ("maglev_sym.codegen.c_printer", "print_guarded_kernel"),
-    ("maglev_sym.codegen.sim_kform", "_stage"), ("maglev_sym.codegen.ticks", "tick_helpers"),
+    ("maglev_sym.codegen.ticks", "tick_helpers"),
     ("maglev_sym.embedded.precision", "running_error"),
     ("maglev_sym.embedded.report_numerics", "section_pil"),
     ("maglev_sym.embedded.report_numerics", "section_precision"),
@@ -48,8 +48,6 @@ LONG_FUNCTION_EXCEPTIONS: set[tuple[str, str]] = {
 }
 #: modules whose imports of package modules inside functions are being hoisted elsewhere
 LAZY_EXCEPTIONS: set[str] = {
-    "maglev_sym.codegen.sim_kernels", "maglev_sym.codegen.sim_refs",
-    "maglev_sym.codegen.sim_split", "maglev_sym.codegen.simulator",
     "maglev_sym.embedded.__main__", "maglev_sym.embedded.api", "maglev_sym.embedded.cases",
     "maglev_sym.embedded.pil", "maglev_sym.embedded.pil_errors", "maglev_sym.embedded.pil_ticks",
     "maglev_sym.embedded.points", "maglev_sym.embedded.precision",

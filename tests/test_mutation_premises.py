@@ -116,6 +116,6 @@ def test_the_argued_survivors_name_the_lines_of_the_generated_file():
     signs = [m for m in mutants.c_mutants(mdir.parents[1])
              if m.what == "comparison > -> >="
              and re.search(r"\b(i_pos|g_pos) = (x|o)\[", lines[text.count("\n", 0, m.start)])]
-    assert len(signs) >= 6  # i_pos and g_pos in each sampled loop
+    assert len(signs) >= 2  # i_pos and g_pos in the continuous-time loop
     missing = [m.ident for m in signs if m.ident not in survivors.WHY]
     assert not missing, missing

@@ -9,7 +9,7 @@ stage kernels must test the gap, then the input gain p, before the divisions by
 sin^2 x1 and by p they protect (docs/C_CONTRACT.md).  No time is measured.
 
 Mutant killed: the stage kernel printed unguarded (``print_kernel`` instead of
-``print_guarded_kernel`` in ``sim_kernels.render_kernels``: every stage evaluated, then
+``print_guarded_kernel`` in ``simulator.kernels.render_kernels``: every stage evaluated, then
 checked), which raises FE_DIVBYZERO on the runs that start at x1 = 0 or x3 = 0 (checked
 on the pre-fix tree: 40 of the 48 start-on-the-singular-set rows flagged, among them
 every x1 = 0 row).

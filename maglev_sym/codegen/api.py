@@ -8,7 +8,7 @@ ordering, fixed float formatting, so that regenerating is byte-identical.
 from __future__ import annotations
 
 from ..plants import default_plant, plants
-from .banner import derivation_hash
+from .banner import BANNER, GENERATOR, derivation_hash, ieee_guard
 from .c_printer import FLOAT
 from .casadi_abi import render_casadi_abi  # CasADi's external-function ABI (casadi.external)
 from .cmake import render_package
@@ -37,7 +37,8 @@ def render_plant(plant, specs: list[FunctionSpec] | None = None) -> dict[str, st
         f"{stem}_f32.c": render_source(specs, dhash, FLOAT, plant=plant, functions=functions),
         f"manifest{suffix}.json": render_manifest(specs, dhash, plant=plant),
     }
-    files.update(render_simulator(plant, specs, dhash))
+    files.update(render_simulator(plant, specs, BANNER.format(gen=GENERATOR, h=dhash),
+                                  ieee_guard(f"{stem}_sim.c")))
 
     files.update(render_casadi_abi(plant, specs, dhash))
     return files

@@ -78,7 +78,7 @@ class Plant:
         Default initial state of ``simulate`` (empty: the nominal state of ``state``).
     gap_crossable : bool
         True if the state may cross G = 0 (a removable crossing the continuous-time
-        simulator integrates through, maglev_sym/codegen/sim_kform.py); False: it stops on
+        simulator integrates through, maglev_sym/codegen/simulator/stages.py); False: it stops on
         the gap (zero_air_gap).
     flat_units : tuple of str
         Units of F1..Fn.

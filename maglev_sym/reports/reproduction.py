@@ -254,7 +254,7 @@ stays bounded and x3^2 = W sin^2 x1 / alpha1 must vanish at the crossing: curren
 and gap reach zero together, the state-form controller u(x) has a bounded limit
 (0/0 removable), and the trajectory passes through. The continuous-time simulator
 integrates k = x3 / sin x1 (finite through the crossing) with the closed loop in a
-regular form (G cancelled in SymPy, `maglev_sym/codegen/sim_kform.py`), so a removable
+regular form (G cancelled in SymPy, `maglev_sym/codegen/simulator/stages.py`), so a removable
 crossing is a regular point and its outcome no longer depends on dt; in the well-posed
 run above the crossing happens without stop and tracking continues (fig. 2, orange).
 What changed with it (`tests/test_crossing_dt.py` runs each case at dt = 1, 0.5, 0.25,

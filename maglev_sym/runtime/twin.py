@@ -9,7 +9,7 @@ same order, with the same thresholds and stop reasons as the generated loop
 
 Continuous-time control (``hold=0``, the derived form) integrates k = x_n / G for the
 current, as the C loop does, with the regular-form stages of
-:mod:`maglev_sym.codegen.sim_kform` (lambdified; their guards checked in the kernel's
+:mod:`maglev_sym.codegen.simulator.stages` (lambdified; their guards checked in the kernel's
 order), so that a crossing of the zero gap is a regular point; the logs hold x_n = k G.
 Sampled data and the printed form keep x_n.
 """
@@ -24,7 +24,7 @@ import sympy as sp
 
 from ..codegen.function_spec import clip, state_outputs
 from ..codegen.functions import function_specs
-from ..codegen.sim_kform import regular_stage, select_model
+from ..codegen.simulator.stages import regular_stage, select_model
 from ..controllers import controllers, get_controller
 from ..paper.names import h_p
 from ..plants import default_plant, get_plant

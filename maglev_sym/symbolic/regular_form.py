@@ -24,7 +24,7 @@ The zero current is k = 0 (p_c = 0): its sign changes iff p's does, whatever G d
 This module derives the form with SymPy; ``tests/test_crossing.py`` proves it equal to
 the original closed loop off the singular set and free of 1/G at L_c = L.  The
 continuous-time simulator integrates this form (its stages derived per controller by
-:mod:`maglev_sym.codegen.sim_kform`; docs/C_CONTRACT.md, "What is not covered":
+:mod:`maglev_sym.codegen.simulator.stages`; docs/C_CONTRACT.md, "What is not covered":
 a removable crossing passes, a singular one stops with zero_air_gap).
 """
 

@@ -80,17 +80,18 @@ PY_TARGETS = {
                     ("maglev_sym/controllers/sliding.py", ("surface", "law", "sliding_surface")),
                     ("maglev_sym/controllers/base.py",
                      ("sat", "tracking_errors", "error_derivatives"))],
-    "codegen": [("maglev_sym/codegen/functions.py", ("stage_outputs", "function_specs")),
-                ("maglev_sym/codegen/sim_split.py", ("split_kernel", "split_function")),
-                ("maglev_sym/references.py", ("bezier_psi", "bezier", "sine"))],
+    "codegen": [("maglev_sym/codegen/function_spec.py", ("stage_outputs",)),
+                ("maglev_sym/codegen/functions.py", ("function_specs",)),
+                ("maglev_sym/codegen/simulator/split.py", ("split_kernel", "split_function")),
+                ("maglev_sym/references/__init__.py", ("bezier_psi", "bezier", "sine"))],
 }
 
 #: group -> (generated file, C functions whose bodies are mutated)
 C_TARGETS = {
     "simulator C": [("generated/maglev_sim.c",
-                     ("maglev_sim_pre_nested", "maglev_sim_pre_sliding",
-                      "maglev_sim_run_nested_sine", "maglev_sim_run_sliding_sine",
-                      "maglev_sim_run_nested_bezier", "maglev_sim_held", "maglev_simulate"))],
+                     ("maglev_sim_pre_nested", "maglev_sim_stage_nested", "maglev_sim_pre_sliding",
+                      "maglev_sim_stage_sliding", "maglev_sim_ct_loop", "maglev_sim_held",
+                      "maglev_simulate"))],
     "controller C": [("generated/maglev.c", ("maglev_k_sliding", "maglev_k_sliding_surface",
                                              "maglev_k_nested"))],
 }
@@ -203,7 +204,9 @@ def _numbered(mutants: list[Mutant]) -> list[Mutant]:
     return out
 
 
-_C_FUNC = re.compile(r"^(?:static |inline )*(?:int|void|long|double) (\w+)\(", re.M)
+#: a C function definition's head (``<P>SIM_INLINE``: the simulator's always-inline macro)
+_C_FUNC = re.compile(r"^(?:static |inline |[A-Z]+_SIM_INLINE )*(?:int|void|long|double) (\w+)\(",
+                     re.M)
 _KERNEL_OP = re.compile(r"^(\s+w\d+ = )(\w+(?:\[\d+\])?) ([-+*/]) (\w+(?:\[\d+\])?);$", re.M)
 _FLIP = {"+": "-", "-": "+", "*": "/", "/": "*"}
 _LITERALS = {"0.5": "0.25", "2.0": "1.0", "6.0": "5.0", "1.0": "2.0"}
@@ -254,7 +257,7 @@ def c_mutants(root: Path, targets=None) -> list[Mutant]:
                     i = m.start(3)
                     add(i, i + 1, _FLIP[m.group(3)],
                         f"{m.group(0).strip()} -> operator {_FLIP[m.group(3)]}")
-                if name.startswith("maglev_sim_run") or name == "maglev_sim_held":
+                if name in ("maglev_sim_ct_loop", "maglev_sim_held"):
                     for m in re.finditer(r"(?<![\w.])(0\.5|2\.0|6\.0)(?![\w.])", body):
                         add(m.start(), m.end(), _LITERALS[m.group(1)],
                             f"literal {m.group(1)} -> {_LITERALS[m.group(1)]}")

@@ -312,7 +312,8 @@ def report(outcomes: list[Outcome], args, catalogue: dict[str, int], wall: float
         "build': the code generator or the C compiler rejected the mutant; timeout: the "
         "tests ran longer than the limit (counted as killed). Groups: derivation "
         "(`maglev_sym/symbolic/flatness.py`), controllers (`maglev_sym/controllers/`), "
-        "codegen (`maglev_sym/codegen/functions.py`, `sim_kernels.py`, `references.py`), "
+        "codegen (`maglev_sym/codegen/function_spec.py`, `functions.py`, "
+        "`simulator/kernels.py`, `references/__init__.py`), "
         "simulator C (`generated/maglev_sim.c`: the closed-loop simulator), controller C "
         "(`generated/maglev.c`: the checked API's kernels). The tests of each group, in "
         "run order, are listed in `tests/mutation/run.py` (`TESTS`).", "",

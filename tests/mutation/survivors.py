@@ -85,11 +85,11 @@ _G_POS = Argued(
     "and at a removable one (gap_l = 0) g_pos is not read (gap_crossed tests gap_l first).",
     "tests/test_mutation_premises.py::test_zero_gap_stops_before_the_sign_test")
 
-#: the loops' sign tests (every loop of the regular form: i_pos, then g_pos)
+#: the loop's sign tests (the continuous-time loop of the regular form: i_pos, then g_pos)
 _SIGN_TESTS = {
     f"{_SIM_REL}:{fn} line {line}: comparison > -> >=": arg
     for needle, arg in (("i_pos = x[", _I_POS), ("g_pos = o[", _G_POS))
-    for fn, line in _sites(["maglev_sim_run_*"], needle)}
+    for fn, line in _sites(["maglev_sim_ct_loop"], needle)}
 
 _SAME = Argued(
     "equivalent: the call is nominal = maglev_sim_same(plant_sim, plant_ctrl, n), which tests "
@@ -120,7 +120,7 @@ WHY: dict[str, Argued] = {
     **{f"{_SIM_REL}:{fn} line {line}: plant_sim -> plant_ctrl in a call": _NOM_CALL
        for fn, line in _sites(["maglev_simulate"], "_nom(plant_sim, gains, q);")},
     **{f"{_SIM_REL}:{fn} line {line}: comparison > -> >=": _METRICS_HOLE
-       for fn, line in _sites(["maglev_sim_run_*"], "metrics[1] = rows > 0")},
+       for fn, line in _sites(["maglev_sim_ct_loop"], "metrics[1] = rows > 0")},
     "maglev_sym/symbolic/flatness.py:derive line 166: sp.Eq(...): first two arguments "
     "swapped":
         Argued("equivalent: sp.solve(Eq(F_n, F), x_n) and sp.solve(Eq(F, F_n), x_n) solve the "

@@ -14,9 +14,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
+import sympy as sp
 
-from .c_printer import DOUBLE, finite_expr, print_kernel
-from .sim_split import SplitKernel, split_function, split_kernel
+from ..c_printer import DOUBLE, finite_expr, print_kernel
+from ..sympy_to_casadi import int_power, to_casadi
+from .split import SplitKernel, split_function, split_kernel
 
 __all__ = ["HARMONIC_ANCHOR", "Harmonic", "harmonic_form", "Polynomial", "polynomial_form",
            "RefKernel", "render_reference"]
@@ -55,10 +57,6 @@ def harmonic_form(spec) -> Harmonic | None:
     Harmonic or None
         None unless the outputs depend on t only through sin and cos of one angle k t.
     """
-    import sympy as sp
-
-    from .sympy_to_casadi import to_casadi
-
     kinds = {k.key: k for k in spec.arg_kinds()}
     if "t" not in kinds:
         return None
@@ -107,8 +105,6 @@ class Polynomial:
 def _clamp(e, tsym):
     """``(g, lo, hi)`` if ``e`` is ``Min(hi, Max(lo, g))`` or ``Max(lo, Min(hi, g))`` with
     numbers lo < hi and g depending on ``tsym``, else None."""
-    import sympy as sp
-
     for outer, inner in ((sp.Min, sp.Max), (sp.Max, sp.Min)):
         if isinstance(e, outer) and len(e.args) == 2:
             num = [a for a in e.args if a.is_Number]
@@ -141,10 +137,6 @@ def polynomial_form(spec) -> Polynomial | None:
     Polynomial or None
         None unless the outputs are polynomials in one clamped function of t.
     """
-    import sympy as sp
-
-    from .sympy_to_casadi import int_power, to_casadi
-
     kinds = {k.key: k for k in spec.arg_kinds()}
     if "t" not in kinds:
         return None

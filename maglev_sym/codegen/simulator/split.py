@@ -5,7 +5,7 @@ depends on the parameters only (evaluated once per run) and the per-stage part, 
 grouping the parameter-only factors and terms (:func:`group_parameters`) so that they
 are hoisted too; a *nominal* variant of a fused stage, built with one set of plant
 symbols, lets CSE merge the terms the controller's model and the simulated plant share.
-Used by :mod:`.sim_kernels` (the stages) and :mod:`.sim_refs` (the references).
+Used by :mod:`.kernels` (the stages) and :mod:`.refs` (the references).
 """
 
 from __future__ import annotations
@@ -13,6 +13,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
+import sympy as sp
+
+from ..sympy_to_casadi import to_casadi
 
 __all__ = ["SplitKernel", "split_kernel", "group_parameters", "split_function", "is_varying"]
 
@@ -111,57 +114,66 @@ def group_parameters(exprs, params, sub=None) -> tuple[list, dict]:
         Each group's symbol -> its definition (parameter-only; may use earlier groups), in
         the order of creation.
     """
-    import sympy as sp
+    g = _Grouper(params, sub or {})
+    return [g.rewrite(e)[0] for e in exprs], g.groups
 
-    sub = sub or {}
-    known = set(params) | set(sub.values())
-    groups: dict = {}
-    by_def: dict = {}
-    memo: dict = {}
 
-    def group(defn):
+class _Grouper:
+    """The state of :func:`group_parameters`: the groups made so far and a memo."""
+
+    def __init__(self, params, sub: dict):
+        self.sub = sub
+        self.known = set(params) | set(sub.values())
+        self.groups: dict = {}
+        self.by_def: dict = {}
+        self.memo: dict = {}
+
+    def group(self, defn):
+        """The symbol of the group ``defn`` (made on first use)."""
         if defn.is_Number or defn.is_Symbol:
             return defn
-        g = by_def.get(defn)
+        g = self.by_def.get(defn)
         if g is None:
-            g = by_def[defn] = sp.Dummy(f"g{len(groups)}")
-            groups[g] = defn
-            known.add(g)
+            g = self.by_def[defn] = sp.Dummy(f"g{len(self.groups)}")
+            self.groups[g] = defn
+            self.known.add(g)
         return g
 
-    def rw(e):
+    def rewrite(self, e):
         """(rewritten e, whether it is constant along a run)"""
-        hit = memo.get(e)
+        hit = self.memo.get(e)
         if hit is not None:
             return hit
         if not e.args:
-            e = sub.get(e, e)
-            out = (e, e.is_Number or e in known or not e.free_symbols)
+            e = self.sub.get(e, e)
+            out = (e, e.is_Number or e in self.known or not e.free_symbols)
         else:
-            parts = [rw(a) for a in e.args]
+            parts = [self.rewrite(a) for a in e.args]
             if all(c for _, c in parts):
-                out = (e.xreplace(sub) if sub else e, True)  # parameter-only: kept whole
+                out = (e.xreplace(self.sub) if self.sub else e, True)  # parameter-only: whole
             elif isinstance(e, (sp.Mul, sp.Add)):
-                par = [a for a, c in parts if c]
-                var = [a for a, c in parts if not c]
-                single_reciprocal = (len(par) == 1 and isinstance(e, sp.Mul) and
-                                     par[0].is_Pow and par[0].exp.is_negative)
-                # a parameter-only flag (a Piecewise, e.g. L_c = L of the regular stage) is
-                # a group of its own: the stage multiplies by it, it compares nothing
-                flag = len(par) == 1 and isinstance(par[0], sp.Piecewise)
-                if len(par) >= 2 or single_reciprocal or flag:
-                    var = [group(e.func(*par))] + var
-                elif par:
-                    var = par + var
-                out = (e.func(*var, evaluate=False) if len(var) > 1 else var[0], False)
+                out = (self._sum_or_product(e, parts), False)
             else:
                 args = [a for a, _ in parts]
                 out = (e if all(a is b for a, b in zip(args, e.args)) else
                        _rebuild(e, args), False)
-        memo[e] = out
+        self.memo[e] = out
         return out
 
-    return [rw(e)[0] for e in exprs], groups
+    def _sum_or_product(self, e, parts):
+        """A Mul or Add with its parameter-only arguments grouped into one."""
+        par = [a for a, c in parts if c]
+        var = [a for a, c in parts if not c]
+        single_reciprocal = (len(par) == 1 and isinstance(e, sp.Mul) and
+                             par[0].is_Pow and par[0].exp.is_negative)
+        # a parameter-only flag (a Piecewise, e.g. L_c = L of the regular stage) is a group
+        # of its own: the stage multiplies by it, it compares nothing
+        flag = len(par) == 1 and isinstance(par[0], sp.Piecewise)
+        if len(par) >= 2 or single_reciprocal or flag:
+            var = [self.group(e.func(*par))] + var
+        elif par:
+            var = par + var
+        return e.func(*var, evaluate=False) if len(var) > 1 else var[0]
 
 
 def _rebuild(e, args):
@@ -177,8 +189,6 @@ def _grouped_kernel(spec, nominal: bool):
     """The SX outputs of ``spec`` with its parameters grouped (:func:`group_parameters`)
     and the SX input of each argument kind (``nominal``: the controller's model
     parameters replaced by the simulated plant's, before grouping)."""
-    from .sympy_to_casadi import to_casadi
-
     ins, symbols = {}, {}
     for key, kind in zip(spec.args, spec.arg_kinds()):
         v = ins[key] = ca.SX.sym(kind.name, len(kind.symbols))
@@ -200,7 +210,6 @@ def _grouped_kernel(spec, nominal: bool):
         gdefs.append(defs[g])
     out = ca.vertcat(*[to_casadi(e, opaque, {}) for e in exprs])
     return out, ins, gsyms, gdefs
-
 
 
 def split_function(out, varying, pins, pkeys, vkeys) -> SplitKernel:

@@ -2,7 +2,7 @@
 
 One job: derive, for every registered controller, the fused RK4 stage of the
 continuous-time simulator in the coordinates ``(x1, ..., k)``, ``k = x_n / G`` (G the
-plant's gap function; maglev_sym/symbolic/regular_form.py), with G cancelled symbolically, so that a
+plant's gap function; maglev_sym/crossing.py), with G cancelled symbolically, so that a
 crossing of the zero gap (current and gap vanishing together) is a regular point of the
 integrated vector field and its result converges as dt shrinks.
 
@@ -24,21 +24,23 @@ The aux outputs: ``gap`` (G, written first: the loop logs the current k G), ``p`
 crossing is singular: L_c != L, a law that is not linearizing (LQR), a plant that cannot
 cross G = 0; absent from a nominal linearizing stage).  The loop stops with zero_air_gap
 on a singular crossing at or over the gap, and on a clipped voltage at |G| < G_MIN
-(:mod:`.sim_loop`).
+(:mod:`.checks`, :mod:`.loop`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import cache
+from typing import NamedTuple
 
 import sympy as sp
 
-from ..controllers import controllers
-from ..controllers.base import ControlLaw
-from ..symbolic.flatness import derive
-from .function_spec import FunctionSpec, clip
-from .kinds import U_MAX, ctrl_plant_symbols, state_key
-from .sympy_fast import rename, substitute
+from ...controllers import controllers
+from ...controllers.base import ControlLaw
+from ...symbolic.flatness import derive
+from ..function_spec import FunctionSpec, clip
+from ..kinds import U_MAX, ctrl_plant_symbols, state_key
+from ..sympy_fast import rename, substitute
 
 __all__ = ["MODELS", "regular_stage", "exact_l_pairs", "select_model", "divides_by", "l_condition"]
 
@@ -174,10 +176,76 @@ def select_model(plant, controller_name: str, plant_sim, plant_ctrl) -> str:
     return "general"
 
 
-@cache
-def _stage(plant, controller_name: str, model: str):
-    """(the stage of :func:`regular_stage`, the :func:`exact_l_pairs` of a general one)."""
-    nominal = model == "nominal"
+class _Frame(NamedTuple):
+    """What both branches of :func:`_stage` use: the current ``xn`` (read as k), x1, the
+    gap G, x_n' = A + B u, the vector field f, ``inv_G``, ``K`` (an expression on the
+    controller's model parameters with the current as k G) and the derivation ``d``."""
+
+    xn: sp.Expr
+    x1: sp.Expr
+    G: sp.Expr
+    A: sp.Expr
+    B: sp.Expr
+    f: list
+    inv_G: sp.Expr
+    K: Callable
+    d: object
+
+
+def _not_linearizing(fr: _Frame, c):
+    """The LQR branch: u(x) does not vanish with G, the crossing is a true singularity:
+    k' = (B clip(u) + A - k G' x1') / G behind the gap check.
+
+    Returns (law, p G, u, gap_l, excess, k')."""
+    kmap = {fr.xn: fr.xn * fr.G}
+    law = c.derive(fr.d)
+    pG = sp.cancel(fr.K(law.p) * fr.G)
+    u_k = fr.K(law.u)
+    kdot = (fr.B * clip(u_k) + sp.expand(fr.A.xreplace(kmap))
+            - fr.xn * sp.diff(fr.G, fr.x1) * fr.f[0]) * fr.inv_G
+    return law, pG, u_k, sp.S.One, sp.S.Zero, kdot
+
+
+def _linearizing(plant, fr: _Frame, c, w, model: str):
+    """The branch of a law u = (w - h_c) / p_c: G cancelled in u and k' (module docstring).
+
+    Returns (p G, u, gap_l, excess, k', the :func:`l_condition` pairs or None)."""
+    xn, G, B, K, d = fr.xn, fr.G, fr.B, fr.K, fr.d
+    drift = fr.A.xreplace({xn: xn * G}) / G - xn * sp.diff(G, fr.x1) * fr.f[0] / G
+    w_k = K(w)
+    pG = sp.cancel(K(d.p_state) * G)
+    Gh = sp.expand(sp.cancel(K(d.h_state) * G))
+    # one node, shared (unevaluated) by u, its clip, the test of the clip and k'
+    u_k = sp.Mul(G * w_k - Gh, sp.Pow(pG, -1), evaluate=False)
+    reg, sing = _split(-B * sp.expand(K(d.h_state)) / pG + drift, G)
+    params = set(plant.params.symbols) | set(ctrl_plant_symbols(plant))
+    reg, S = _collect(reg, params), _collect(sing * G, params)
+    for e in (w_k, Gh, pG, reg, S):
+        if divides_by(e, G):
+            raise ValueError(f"{c.name}: G did not cancel in {e}")
+    if model != "general" and S != 0:
+        raise ValueError(f"{c.name}: the {model} drift still divides by G: {S} / G")
+    # the terms over k (B w / (p G) and the drift's) share one division by k
+    over_k = sp.Add(*[t for t in sp.Add.make_args(reg) if divides_by(t, xn)])
+    num_k = B * sp.cancel(xn / pG) * w_k + sp.expand(over_k * xn)
+    kdot = _over(num_k, xn) + (reg - over_k)
+    singular, gap_l, pairs = sp.S.Zero, None, None
+    if S != 0:
+        pairs = l_condition(plant, S)
+        # 1 iff L_c != L (else S = 0): a parameter-only flag, computed once per run
+        gap_l = (sp.Piecewise((1, sp.Abs(pairs[0][0] - pairs[0][1]) > 0), (0, True))
+                 if pairs else sp.S.One)
+        singular = S
+    # clip(u) - u: 0 exactly while the voltage is not clipped; nonzero at |G| < G_MIN,
+    # the loop stops (zero_air_gap), so inv_G is 1 / G wherever it is used
+    excess = sp.Add(clip(u_k), sp.Mul(-1, u_k, evaluate=False), evaluate=False)
+    # one product by 1 / G for the clip's excess and the mismatch term
+    kdot += (B * excess + singular) * fr.inv_G
+    return pG, u_k, gap_l, excess, kdot, pairs
+
+
+def _frame(plant, controller_name: str, model: str) -> _Frame:
+    """The :class:`_Frame` of a stage (ValueError where the regular form does not apply)."""
     exact = set()
     if model == "exact_l":
         pairs = exact_l_pairs(plant, controller_name)
@@ -185,87 +253,60 @@ def _stage(plant, controller_name: str, model: str):
             raise ValueError(f"{plant.name}/{controller_name}: no exact_l stage (its "
                              "crossing is regular only with the nominal model, or never)")
         exact = {s for _, s in pairs}
-    c = controllers()[controller_name]
-    d = derive(plant)
     xs, ic = plant.state_symbols, plant.current_index
     xn, x1, G = xs[ic], xs[0], plant.gap
     if not G.free_symbols <= {x1} | set(plant.params.symbols):
         raise ValueError(f"{plant.name}: the gap must depend on x1 only")
     # the controller's model parameters: its own (but the exact_l ones), or the plant's
-    cp = {} if nominal else {s: cs for s, cs in zip(plant.params.symbols,
-                                                    ctrl_plant_symbols(plant)) if s not in exact}
-    pairs = None
+    cp = {} if model == "nominal" else {
+        s: cs for s, cs in zip(plant.params.symbols, ctrl_plant_symbols(plant))
+        if s not in exact}
     kmap = {xn: xn * G}
 
     def K(e):  # on the controller's model parameters, the current as k G
         return substitute(rename(e, cp) if cp else e, kmap)
 
-    H, P, Us = sp.Dummy("h", real=True), sp.Dummy("p", real=True), sp.Dummy("u", real=True)
-    law = c.derive(d, H, P)
-    w = law.u * P + H
     f = plant.vector_field()
     B = sp.diff(f[ic], plant.u)
     A = f[ic].subs(plant.u, 0)
     if B.has(plant.u) or B.has(xn):
         raise ValueError(f"{plant.name}: x_n' must be affine in u with a gain free of x_n")
-    g_min = plant.gap_threshold.value
-    Gm = sp.Max(sp.Abs(G), sp.Float(g_min))
+    Gm = sp.Max(sp.Abs(G), sp.Float(plant.gap_threshold.value))
     inv_G = G / Gm**2  # 1 / G where |G| >= G_MIN (the guards make sure it is used there only)
-    drift = A.xreplace(kmap) / G - xn * sp.diff(G, x1) * f[0] / G
+    return _Frame(xn, x1, G, A, B, f, inv_G, K, derive(plant))
+
+
+@cache
+def _stage(plant, controller_name: str, model: str):
+    """(the stage of :func:`regular_stage`, the :func:`exact_l_pairs` of a general one)."""
+    fr = _frame(plant, controller_name, model)
+    c = controllers()[controller_name]
+    ic, G = plant.current_index, fr.G
+    H, P, Us = sp.Dummy("h", real=True), sp.Dummy("p", real=True), sp.Dummy("u", real=True)
+    law = c.derive(fr.d, H, P)
+    w = law.u * P + H
+    pairs = None
     if w.has(H) or w.has(P):
-        # not u = (w - h) / p (the LQR): u(x) does not vanish with G, the crossing is a
-        # true singularity: k' = (B clip(u) + A - k G' x1') / G behind the gap check
-        law = c.derive(d)
-        pG = sp.cancel(K(law.p) * G)
-        u_k = K(law.u)
-        gap_l, excess = sp.S.One, sp.S.Zero
-        kdot = (B * clip(u_k) + sp.expand(A.xreplace(kmap))
-                - xn * sp.diff(G, x1) * f[0]) * inv_G
+        law, pG, u_k, gap_l, excess, kdot = _not_linearizing(fr, c)
     else:
-        w_k = K(w)
-        pG = sp.cancel(K(d.p_state) * G)
-        Gh = sp.expand(sp.cancel(K(d.h_state) * G))
-        # one node, shared (unevaluated) by u, its clip, the test of the clip and k'
-        u_k = sp.Mul(G * w_k - Gh, sp.Pow(pG, -1), evaluate=False)
-        reg, sing = _split(-B * sp.expand(K(d.h_state)) / pG + drift, G)
-        params = set(plant.params.symbols) | set(ctrl_plant_symbols(plant))
-        reg, S = _collect(reg, params), _collect(sing * G, params)
-        for e in (w_k, Gh, pG, reg, S):
-            if divides_by(e, G):
-                raise ValueError(f"{c.name}: G did not cancel in {e}")
-        if model != "general" and S != 0:
-            raise ValueError(f"{c.name}: the {model} drift still divides by G: {S} / G")
-        # the terms over k (B w / (p G) and the drift's) share one division by k
-        over_k = sp.Add(*[t for t in sp.Add.make_args(reg) if divides_by(t, xn)])
-        num_k = B * sp.cancel(xn / pG) * w_k + sp.expand(over_k * xn)
-        kdot = _over(num_k, xn) + (reg - over_k)
-        singular, gap_l = sp.S.Zero, None
-        if S != 0:
-            pairs = l_condition(plant, S)
-            # 1 iff L_c != L (else S = 0): a parameter-only flag, computed once per run
-            gap_l = (sp.Piecewise((1, sp.Abs(pairs[0][0] - pairs[0][1]) > 0), (0, True))
-                     if pairs else sp.S.One)
-            singular = S
-        # clip(u) - u: 0 exactly while the voltage is not clipped; nonzero at |G| < G_MIN,
-        # the loop stops (zero_air_gap), so inv_G is 1 / G wherever it is used
-        excess = sp.Add(clip(u_k), sp.Mul(-1, u_k, evaluate=False), evaluate=False)
-        # one product by 1 / G for the clip's excess and the mismatch term
-        kdot += (B * excess + singular) * inv_G
+        pG, u_k, gap_l, excess, kdot, pairs = _linearizing(plant, fr, c, w, model)
     u_c = clip(u_k)
-    xdot = [sp.expand(f[i].xreplace(kmap)) if i != ic else kdot for i in range(plant.n)]
+    kmap = {fr.xn: fr.xn * G}
+    xdot = [sp.expand(fr.f[i].xreplace(kmap)) if i != ic else kdot for i in range(plant.n)]
     for i, e in enumerate(xdot):
         if i != ic and divides_by(e, G):
             raise ValueError(f"{plant.name}: x{i + 1}' divides by G in k")
     zdot = []
     if c.states:
-        parts = {n: K(v) for n, v in law.parts.items()}
-        zd = c.dynamics(d, ControlLaw(u=Us, p=P, parts=parts), clip(Us), U_MAX)
+        parts = {n: fr.K(v) for n, v in law.parts.items()}
+        zd = c.dynamics(fr.d, ControlLaw(u=Us, p=P, parts=parts), clip(Us), U_MAX)
         with sp.evaluate(False):
             zdot = [(f"{z.name}dot", e.xreplace({Us: u_k})) for z, e in zip(c.states, zd)]
     if not plant.gap_crossable:
         gap_l = sp.S.One  # the plant cannot cross G = 0 (the ball): stop on the gap
         pairs = None
     # gap_l last (absent from a nominal linearizing stage: the loop's o[] keeps its 0)
+    Gm = sp.Max(sp.Abs(G), sp.Float(plant.gap_threshold.value))
     aux = [("gap", G), ("p", pG / Gm), ("excess", excess)]
     if gap_l is not None:
         aux.append(("gap_l", gap_l))

@@ -1,35 +1,28 @@
 """The simulator's kernels: the fused stages printed, with the checks of their parameters.
 
 One job: turn the fused ``stage_<controller>`` FunctionSpecs into the ``static inline``
-C kernels of the continuous-time loop in the regular form (:mod:`.sim_kform`), split into
-a parameter-only part (once per run) and the per-stage part (:mod:`.sim_split`), each
+C kernels of the continuous-time loop in the regular form (:mod:`.stages`), split into
+a parameter-only part (once per run) and the per-stage part (:mod:`.split`), each
 stage writing its gap first and testing its regularised input gain before the divisions
-by k (:func:`regular_guards`); collect the reference
-kernels (:mod:`.sim_refs`); print the parameter validators and the per-run parameter
-status from the declared constraints.
+by k (:func:`regular_guards`); collect the reference kernels (:mod:`.refs`); print the
+parameter validators and the per-run parameter status from the declared constraints.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..spec.vectors import c_range_helpers
-from .c_printer import DOUBLE, Guard, finite_expr, print_guarded_kernel, print_kernel
-from .sim_kform import exact_l_pairs, regular_stage
-from .sim_refs import (
-    HARMONIC_ANCHOR,
-    Harmonic,
-    Polynomial,
-    harmonic_form,
-    polynomial_form,
-    render_reference,
-)
-from .sim_split import SplitKernel, group_parameters, is_varying, split_kernel
+import casadi as ca
+import sympy as sp
 
-# the names of the former single module (sim_loop, simulator, benchmarks import them here)
-__all__ = ["HARMONIC_ANCHOR", "group_parameters", "SplitKernel", "split_kernel", "Harmonic",
-           "harmonic_form", "Polynomial", "polynomial_form", "finite_expr",
-           "finite_by_construction", "Kernels", "render_validators", "param_status",
+from ...spec.vectors import c_range_helpers
+from ..c_printer import DOUBLE, Guard, print_guarded_kernel, print_kernel
+from ..sympy_to_casadi import to_casadi
+from .refs import render_reference
+from .split import is_varying, split_kernel
+from .stages import exact_l_pairs, regular_stage
+
+__all__ = ["finite_by_construction", "Kernels", "render_validators", "param_status",
            "gap_kernel", "regular_guards", "render_kernels", "MODEL_TAG", "stage_models"]
 
 
@@ -47,8 +40,6 @@ def finite_by_construction(spec) -> set[int]:
         Outputs that are a state component itself, or sin / cos of one (the loop checks
         the state first).
     """
-    import sympy as sp
-
     xs = set(next(k for k in spec.arg_kinds() if k.key == "x" or k.key.startswith("xa_")).symbols)
     out = set()
     for i, e in enumerate(spec.all_exprs()):
@@ -133,10 +124,6 @@ def param_status(spec, names: dict, h: str, mp: str) -> list[str]:
 def gap_kernel(plant, xname: str, h: str) -> list[str]:
     """C of ``<h>gap(x, &g)``: the plant's gap function G(x), with which the loop forms
     k = x_n / G from the initial state (the stage kernels read the current as k)."""
-    import casadi as ca
-
-    from .sympy_to_casadi import to_casadi
-
     x = ca.SX.sym(xname, plant.n)
     g = to_casadi(plant.gap, dict(zip(plant.state_symbols, [x[i] for i in range(plant.n)])), {})
     return ["/* the gap function G(x) (k = x_n / G at the start of a run) */",
@@ -144,11 +131,11 @@ def gap_kernel(plant, xname: str, h: str) -> list[str]:
 
 
 def regular_guards(plant, spec) -> list:
-    """The guards of a regular-form stage (:mod:`.sim_kform`), in the order it makes them:
+    """The guards of a regular-form stage (:mod:`.stages`), in the order it makes them:
     the gap G and the flag ``gap_l`` (1: the crossing is singular, a mismatched
     inductance or a law that is not linearizing) are not checked, only written first (the
     loop reads them whatever the kernel's status: it logs the current k G and stops on
-    the gap, :func:`.sim_loop.render_checks`); then the regularised gain p (|p| >=
+    the gap, :func:`.checks.render_checks`); then the regularised gain p (|p| >=
     P_MIN) before the divisions by k.  ``excess`` (clip(u) - u) is tested by the loop.
 
     Parameters
@@ -174,7 +161,7 @@ def regular_guards(plant, spec) -> list:
                   key=lambda gd: order[[n for n, _ in spec.aux][gd.index - spec.n_out]])
 
 
-#: the C name suffix of each stage variant (:data:`.sim_kform.MODELS`) and its comment
+#: the C name suffix of each stage variant (:data:`.stages.MODELS`) and its comment
 MODEL_TAG = {"general": "", "nominal": "_nom", "exact_l": "_exl"}
 MODEL_NOTE = {"general": "", "nominal": " (nominal: plant_ctrl = plant)",
               "exact_l": " (exact_l: plant_ctrl's inductance = plant's)"}
@@ -182,7 +169,7 @@ MODEL_NOTE = {"general": "", "nominal": " (nominal: plant_ctrl = plant)",
 
 def stage_models(plant, controller_name: str) -> tuple:
     """The stage variants a controller's loops exist for: general and nominal, and
-    exact_l where :func:`.sim_kform.exact_l_pairs` gives one."""
+    exact_l where :func:`.stages.exact_l_pairs` gives one."""
     extra = ("exact_l",) if exact_l_pairs(plant, controller_name) else ()
     return ("general", "nominal") + extra
 
