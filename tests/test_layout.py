@@ -32,7 +32,7 @@ LONG_EXCEPTIONS: set[str] = {
     "maglev_sym.analysis.sweeps", "maglev_sym.codegen.sim_loop", "maglev_sym.embedded.pil",
     "maglev_sym.embedded.precision", "maglev_sym.embedded.static_analysis",
     "maglev_sym.embedded.static_pins", "maglev_sym.paper.check", "maglev_sym.reports.sweeps",
-    "maglev_sym.runtime.bindings", "maglev_sym.spec.vectors",
+    "maglev_sym.spec.vectors",
 }
 #: functions still longer than MAX_FUNCTION_LINES (module, function)
 LONG_FUNCTION_EXCEPTIONS: set[tuple[str, str]] = {
@@ -233,8 +233,8 @@ def _imports_ctypes(path: Path) -> bool:
 def test_ctypes_only_in_the_bindings():
     users = {n for n, m in MODULES.items() if _imports_ctypes(m.path)}
     assert "maglev_sym.runtime.bindings" in users  # the checker sees it where it is
-    # bindings_limits: the *_limited and *_ticks entry points (uint32_t ticks), same rules
-    assert users - {"maglev_sym.runtime.bindings", "maglev_sym.runtime.bindings_limits"} == set()
+    # c_memory: the arrays and log blocks the bindings' calls read and write
+    assert users - {"maglev_sym.runtime.bindings", "maglev_sym.runtime.c_memory"} == set()
 
 
 def test_no_module_over_the_line_limit():

@@ -20,8 +20,9 @@ from maglev_sym.codegen.kinds import limits_vector, state_key
 from maglev_sym.controllers import controllers, default_gains
 from maglev_sym.plants import get_plant
 from maglev_sym.runtime.bindings import MaglevStatusError, load_library
-from maglev_sym.runtime.bindings_limits import call_limited, call_ticks, limits_class, limits_values
+from maglev_sym.runtime.limits import call_limited, limits_class, limits_values
 from maglev_sym.runtime.parameters import PAPER_PLANT
+from maglev_sym.runtime.ticks import call_ticks
 from maglev_sym.symbolic.flatness import derive
 
 CONTROLLERS = list(controllers())

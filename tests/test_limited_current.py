@@ -20,7 +20,7 @@ import pytest
 from maglev_sym.controllers import controllers, default_gains
 from maglev_sym.plants import get_plant
 from maglev_sym.runtime.bindings import load_library
-from maglev_sym.runtime.bindings_limits import call_limited, limits_class, limits_values
+from maglev_sym.runtime.limits import call_limited, limits_class, limits_values
 
 CONTROLLERS = list(controllers())
 PLANTS = ["beam_balance", "levitated_ball"]

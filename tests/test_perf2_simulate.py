@@ -1,7 +1,7 @@
 """``simulate()``'s memoised fast path returns what a fresh call returns, never stale data.
 
 ``simulate`` reuses per-thread log blocks once no view of their previous logs is alive
-(:class:`maglev_sym.runtime.bindings.RunPool`), passes ctypes objects made once (defaults' addresses,
+(:class:`maglev_sym.runtime.c_memory.RunPool`), passes ctypes objects made once (defaults' addresses,
 scalars) and caches the defaults' arrays.  Each test here would fail if a memo returned a
 stale value: a kept result overwritten by a later run, a block reused while a view of it
 lives, the metrics or the row count of the previous run showing through, a mutated input
@@ -15,7 +15,8 @@ import threading
 
 import numpy as np
 
-from maglev_sym.runtime.bindings import SimulatorRun, load_library
+from maglev_sym.runtime.bindings import load_library
+from maglev_sym.runtime.c_memory import SimulatorRun
 from maglev_sym.runtime.parameters import PAPER_PLANT, NestedGains, SineReference
 from maglev_sym.runtime.simulation import simulate
 

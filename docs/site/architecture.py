@@ -57,7 +57,8 @@ CHANGES = (
     ("the generated simulator", "maglev_sym/codegen/", "the simulator's generator and its "
      "C templates"),
     ("finding, building or loading the library", "maglev_sym/runtime/build.py",
-     "resources.py finds the sources, bindings.py is the only ctypes user"),
+     "resources.py finds the sources; bindings.py declares and calls the C functions (with "
+     "c_memory.py, the only ctypes users); limits.py, ticks.py: the checked extra entry points"),
     ("`simulate()` and its argument checks", "maglev_sym/runtime/simulation.py",
      "the Python twin: runtime/twin.py"),
     ("a batch of runs (grids, random samples, Dask)", "maglev_sym/sweeps/", ""),

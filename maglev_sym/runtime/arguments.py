@@ -20,8 +20,8 @@ import os
 import numpy as np
 
 __all__ = ["real", "real_vector", "real_values", "name_of", "instance_of", "n_steps_of", "hold_of",
-           "check_run_size", "C_LONG_MAX", "LOG_MEMORY_FRACTION", "SMALL_RUN_BYTES",
-           "log_bytes", "memory_limit"]
+           "step_count", "check_run_size", "C_LONG_MAX", "LOG_MEMORY_FRACTION",
+           "SMALL_RUN_BYTES", "log_bytes", "memory_limit"]
 
 #: largest C ``long`` (the simulator's step count and hold period are C longs)
 C_LONG_MAX = int(np.iinfo(np.dtype("l")).max)
@@ -186,6 +186,17 @@ def hold_of(sample_period, dt, t_final=None) -> int:
     if k < 1 or abs(k * dt - ts) > 1e-9 * ts:
         raise ValueError(f"sample_period = {ts} must be a multiple of dt = {dt}")
     return k
+
+
+def step_count(value, name: str) -> int:
+    """A step count of the simulator: an integer (or integral float) in [0, C_LONG_MAX]."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
+                                                                    np.floating)):
+        raise ValueError(f"simulate: {name} must be an integer, got {value!r}")
+    if not (value == value and 0 <= value <= C_LONG_MAX and float(value) == int(value)):
+        raise ValueError(f"simulate: {name} must be an integer in [0, {C_LONG_MAX}] (a C "
+                         f"long), got {value!r}")
+    return int(value)
 
 
 def log_bytes(n_steps: int, nx: int) -> int:

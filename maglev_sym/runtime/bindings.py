@@ -1,8 +1,14 @@
 """ctypes bindings to the compiled library, driven by ``generated/manifest.json``.
 
-Signatures are declared once, at load.  Every call checks the C status and
-turns a nonzero one into :class:`MaglevStatusError` (a ``ValueError``) that names
-the function, the status and, for batch calls, the first failing point.
+:func:`load_library` finds or builds a plant's library and loads it once per process as a
+:class:`MaglevLibrary`, which declares every signature from the manifest at load and
+calls the generated functions (``call``, ``call_status``, ``batch``, ``ticks_status``)
+and the simulator (``simulate*``).  Every checked call turns a nonzero C status into
+:class:`MaglevStatusError` (a ``ValueError``) that names the function, the status and,
+for batch calls, the first failing point.  The memory those calls read and write is
+:mod:`maglev_sym.runtime.c_memory`'s; the entry points with declared argument vectors have
+their checks in :mod:`maglev_sym.runtime.limits` and :mod:`maglev_sym.runtime.ticks`.
+:func:`host_libm_sincos` calls the host's C math library.
 """
 
 from __future__ import annotations
@@ -11,173 +17,26 @@ import ctypes
 import ctypes.util
 import json
 import math
-import struct
-import sys
-import threading
 from functools import cache
 from pathlib import Path
 
 import numpy as np
 
 from ..plants import default_plant, get_plant
-from .arguments import real
+from .arguments import real, step_count
 from .build import build_library, default_generated_dir
-from .c_arrays import SIM_ARRAYS, as_c_array, step_count
+from .c_memory import POOL_ROWS, RunPool, SimulatorRun, as_c_array, c_addresses
 
-__all__ = ["MaglevStatusError", "MaglevLibrary", "load_library", "manifest_path",
-           "SimulatorRun", "RunPool", "c_addresses", "host_libm_sincos"]
+__all__ = ["MaglevStatusError", "MaglevLibrary", "load_library", "manifest_path", "SIM_ARRAYS",
+           "host_libm_sincos"]
 
 _dptr = ctypes.POINTER(ctypes.c_double)
 _iptr = ctypes.POINTER(ctypes.c_int)
 _vp = ctypes.c_void_p
-_METRICS_ROWS = struct.Struct("5dl")  # the five metrics and the row count after the logs
 _SCALARS = (ctypes.c_double, ctypes.c_long, ctypes.c_long, ctypes.c_double)  # dt n hold u_max
-
-
-#: runs of at most this many rows get their logs from a ctypes buffer (size a power of two: few
-#: cached buffer types; no NumPy address look-ups, which cost microseconds); longer from NumPy
-_SMALL_ROWS = 1 << 16
-
-
-class SimulatorRun:
-    """The logs of one simulator call, allocated once, in one block (reused while their
-    size fits).  Rows past ``n_rows`` are not written (their values are undefined).
-
-    The block also holds the metrics, the row count and a copy of the initial state
-    (``x0``: :meth:`MaglevLibrary.simulate_run` fills it), so that one buffer address
-    gives every pointer of the call.  The views (``t``, ``x``...) are made on access.
-    """
-
-    def __init__(self, rows: int, nx: int):
-        self.rows, self.nx = rows, nx
-        self._logs = logs = rows * (4 + nx)
-        extra = 5 + 1 + nx  # metrics, n_rows (a C long, 8 bytes or fewer), x0
-        if rows <= _SMALL_ROWS:
-            self._buf = buf = (ctypes.c_double * (1 << (logs + extra - 1).bit_length()))()
-            self._block, base = np.frombuffer(buf), ctypes.addressof(buf)
-        else:
-            self._buf = self._block = np.empty(logs + extra)
-            base = self._block.ctypes.data
-        step = rows * 8
-        self.pointers = (base, base + 4 * step, base + step, base + 2 * step, base + 3 * step)
-        self.tail = (base + 8 * (logs + 5), base + 8 * logs)  # n_rows, metrics
-        self.x0_address = base + 8 * (logs + 6)
-        self._x_rows = self._block[4 * rows:logs].reshape(rows, nx)  # the x log, row by row
-        self._views = self.last_call = None  # see pooled_logs, MaglevLibrary.simulate_logs
-        ptrs = c_addresses((self.x0_address, *self.pointers, *self.tail))
-        #: x0 pointer, output pointers (c_void_p), the ``struct.Struct`` and offset of the
-        #: block's metrics, n_rows and x0
-        self.c_args = (ptrs[0], ptrs[1:], struct.Struct(f"6d{nx}d"), 8 * logs)
-
-    def _column(self, i: int, k: int | None = None) -> np.ndarray:
-        r = self.rows
-        return self._block[i * r:i * r + (r if k is None else k)]
-
-    t = property(lambda self: self._column(0), doc="time of each row, s")
-    u = property(lambda self: self._column(1), doc="input at each row, V")
-    xref = property(lambda self: self._column(2), doc="reference x1* at each row")
-    energy = property(lambda self: self._column(3), doc="cumulative int u^2 dt")
-
-    @property
-    def x(self) -> np.ndarray:
-        """The state at each row, ``(rows, nx)``."""
-        return self._block[4 * self.rows:self._logs].reshape(self.rows, self.nx)
-
-    @property
-    def metrics(self) -> np.ndarray:
-        """final_error, rms_error, max_abs_u, energy, t_stop (a view)."""
-        return self._block[self._logs:self._logs + 5]
-
-    @property
-    def x0(self) -> np.ndarray:
-        """The initial state passed to the C (a view)."""
-        return self._block[self._logs + 6:self._logs + 6 + self.nx]
-
-    @property
-    def n_rows(self):
-        """The number of rows written (an object with ``.value``, as a ``c_long``)."""
-        return ctypes.c_long(self.rows_written())
-
-    def rows_written(self) -> int:
-        """The number of rows the simulator wrote."""
-        return ctypes.c_long.from_address(self.tail[0]).value
-
-    def logs(self, k: int) -> tuple:
-        """Views of the first ``k`` rows: ``(t, x, u, xref, energy)``."""
-        r, b = self.rows, self._block
-        return (b[:k], self._x_rows[:k], b[r:r + k], b[2 * r:2 * r + k], b[3 * r:3 * r + k])
-
-    def pooled_logs(self, k: int) -> tuple:
-        """:meth:`logs`, the last call's view objects again for the same ``k``."""
-        v = self._views
-        if v is not None and v[0] == k:
-            return v[1]
-        views = self.logs(k)
-        self._views = (k, views)
-        return views
-
-    def reference_count(self) -> int:
-        """The block's ``sys.getrefcount`` with no view of the logs (:meth:`RunPool.take`)."""
-        return sys.getrefcount(self._block)
-
-    def is_free(self) -> bool:
-        """No view of the logs lives outside: of the block (a view of a view refers to it)
-        nor of :meth:`pooled_logs`' views (``free_refs``: set by :meth:`RunPool.take`)."""
-        v = self._views
-        if v is None:
-            return sys.getrefcount(self._block) == self.free_refs
-        rc, vs = sys.getrefcount, v[1]
-        return (rc(self._block) == self.free_refs + 5 and rc(vs[0]) == 2 and rc(vs[1]) == 2
-                and rc(vs[2]) == 2 and rc(vs[3]) == 2 and rc(vs[4]) == 2)
-
-
-def c_addresses(addresses) -> tuple:
-    """Integer addresses as ``c_void_p`` (ctypes passes them without converting)."""
-    return tuple(map(ctypes.c_void_p, addresses))
-
-
-#: runs of at most this many rows are pooled by :meth:`MaglevLibrary.simulate_logs`
-POOL_ROWS = 1 << 12
-#: runs kept per size and thread (two are in use when a caller keeps each last result)
-POOL_DEPTH = 4
-
-
-class RunPool:
-    """Simulator runs (log blocks) for reuse once every view of their logs is gone.
-
-    A run is free when only it refers to its block: every NumPy view of the logs (and a
-    view of a view) refers to the block, so its reference count tells whether a result of
-    an earlier call lives.  Runs are per thread; ``busy`` from :meth:`take` until the
-    views of the new logs exist (the caller resets it).
-    """
-
-    def __init__(self, depth: int = POOL_DEPTH):
-        self.depth = depth
-        self._local = threading.local()
-
-    def take(self, rows: int, nx: int) -> SimulatorRun:
-        """A free run of this thread with at least ``rows`` rows (the next power of two),
-        else a new one (kept if fewer than ``depth`` runs of its size are)."""
-        size = 1 << (rows - 1).bit_length()
-        try:
-            runs = self._local.runs
-        except AttributeError:
-            runs = self._local.runs = {}
-        key = (size, nx)
-        kept = runs.get(key)
-        if kept is None:
-            kept = runs[key] = []
-        for run in kept:
-            if not run.busy and run.is_free():
-                run.busy = True
-                return run
-        run = SimulatorRun(size, nx)
-        run.busy, run.free_refs = True, run.reference_count()
-        if len(kept) < self.depth:
-            kept.append(run)
-        return run
-
-
+#: the simulator's input arrays, in argument order (for messages)
+SIM_ARRAYS = ("x0", "plant_sim", "plant_ctrl", "gains", "refp")
+#: the log blocks of :meth:`MaglevLibrary.simulate_logs` (per thread)
 _POOL = RunPool()
 
 
@@ -229,6 +88,14 @@ class MaglevLibrary:
             bfn = getattr(self._lib, f["name"] + "_batch")
             bfn.argtypes = [ctypes.c_long] + [self._ptr] * (nin + 1) + [_iptr]
             bfn.restype = ctypes.c_long
+        #: reference -> the name of its tick-count entry point (``<prefix>ref_<name>_ticks``)
+        self.tick_functions = {}
+        for f in manifest.get("tick_functions", []):
+            name = prefix + f["name"].removeprefix(manifest["prefix"])
+            fn = getattr(self._lib, name)
+            fn.argtypes = [ctypes.POINTER(ctypes.c_uint32), self._ptr, self._ptr, self._ptr]
+            fn.restype = ctypes.c_int
+            self.tick_functions[f["kind"]] = name
         self.raw = self._lib
         self.nx = manifest["vectors"]["x"]["length"]
         self.controller_ids = {c["name"]: c["id"] for c in manifest["controllers"]}
@@ -315,8 +182,7 @@ class MaglevLibrary:
         block) and ``addresses`` those of the other four arrays (plant_sim, plant_ctrl,
         gains, refp).  The caller has checked every argument."""
         run = SimulatorRun(n_steps + 1, self.nx)
-        o = run._logs + 6
-        run._buf[o:o + self.nx] = x0
+        run.write_x0(x0)
         status = self._sim(controller, reference, run.x0_address, *addresses, dt, n_steps,
                            hold, u_max, *run.pointers, *run.tail)
         return status, run
@@ -350,19 +216,9 @@ class MaglevLibrary:
                 break
         run = _POOL.take(rows, self.nx)
         try:
-            x0_ptr, outputs, head, offset = run.c_args
-            # metrics, n_rows (0.0 has the bits of a C long 0) and x0, in one write
-            head.pack_into(run._buf, offset, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, *x0)
-            call = run.last_call  # the argument tuple, again for the same entry and addresses
-            if call is None or call[0] is not entry or call[1] is not addresses:
-                call = run.last_call = (entry, addresses, (*entry[0], x0_ptr, *addresses,
-                                                           *entry[1], *outputs))
-            status = self._sim_raw(*call[2])
-            *metrics, k = _METRICS_ROWS.unpack_from(run._buf, offset)
-            logs = run.pooled_logs(k)
+            return run.pooled_call(self._sim_raw, entry, addresses, x0)
         finally:
             run.busy = False  # free again once the views of these logs are gone
-        return status, metrics, logs
 
     def simulate_batch(self, controller: int, reference: int, x0, plant_sim, plant_ctrl, gains,
                        refp, dt: float, n_steps: int, hold: int, u_max: float
@@ -413,6 +269,22 @@ class MaglevLibrary:
         args = [as_c_array(a, spec["length"], dtype=self.dtype) for a, spec in zip(inputs, f["inputs"])]
         out = np.full(self.n_out(name), fill, dtype=self.dtype)
         s = getattr(self._lib, f["name"])(*map(self._p, args), self._p(out))
+        return s, out
+
+    def ticks_status(self, reference: str, ticks: int, tick: float, refp
+                     ) -> tuple[int, np.ndarray]:
+        """``<prefix>ref_<reference>_ticks`` at one point, unchecked: ``(status, out)``.
+
+        ``ticks`` is passed as a ``uint32_t``, ``tick`` and ``refp`` in the library's
+        precision; :func:`maglev_sym.runtime.ticks.call_ticks` checks them first.
+        """
+        fn = getattr(self._lib, self.tick_functions[reference])
+        n_out = len(self.functions[f"ref_{reference}"]["outputs"])
+        tick_a = np.array([tick], dtype=self.dtype)
+        ref_a = np.ascontiguousarray(np.asarray(refp, dtype=self.dtype))
+        out = np.zeros(n_out, dtype=self.dtype)
+        s = fn(ctypes.byref(ctypes.c_uint32(ticks)), self._p(tick_a), self._p(ref_a),
+               self._p(out))
         return s, out
 
     def batch(self, name: str, *inputs, check: bool = True, fill: float = np.nan):

@@ -16,7 +16,8 @@ from ..plants import Plant, default_plant, get_plant
 from ..references import get_reference, reference_id
 from ..spec.status import stop_reasons
 from .arguments import check_run_size, hold_of, instance_of, n_steps_of, real, real_values
-from .bindings import c_addresses, load_library
+from .bindings import load_library
+from .c_memory import c_addresses
 from .interop import to_pandas, to_xarray
 from .parameters import PlantParams, plant_params_class
 from .twin import simulate_python
