@@ -43,7 +43,7 @@ LONG_FUNCTION_EXCEPTIONS: set[tuple[str, str]] = {
     ("maglev_sym.embedded.report_numerics", "section_precision"),
     ("maglev_sym.reports.reproduction", "report_text"),
     ("maglev_sym.reports.sweeps", "robustness_markdown"),
-    ("maglev_sym.runtime.twin", "simulate_python"), ("maglev_sym.sweeps.expand", "expand"),
+    ("maglev_sym.sweeps.expand", "expand"),
     ("maglev_sym.sweeps.run", "run_sweep"),
 }
 #: modules whose imports of package modules inside functions are being hoisted elsewhere

@@ -114,95 +114,110 @@ def _finite(v):
 def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, refp, dt, n_steps,
                     hold=0, u_max=None, form="derived", plant=None):
     """Python twin of ``<prefix>simulate``; returns (status, t, x, u, xref, energy, t_stop)."""
-    plant = get_plant(plant)
-    fns = lambdified(form, plant)
-    ctrl, ref, gap = fns[controller], fns[reference], fns["gap"]
-    # a controller with internal states z: its function takes (x, z) and the limit and
-    # returns z', then the clipped u (the C's order of outputs)
-    nz = len(get_controller(controller).states)
-    umax_arg = [u_max if u_max is not None else math.inf]
-    gap_min, p_min = plant.gap_threshold.value, plant.p_threshold.value
-    nx = plant.n
-    plant_sim, plant_ctrl = list(map(float, plant_sim)), list(map(float, plant_ctrl))
-    gains, refp = list(map(float, gains)), list(map(float, refp))
-    limit = u_max if (u_max is not None and u_max > 0 and math.isfinite(u_max)) else None
+    twin = _Twin(controller, reference, plant_sim, plant_ctrl, gains, refp, dt, hold, u_max,
+                 form, get_plant(plant))
+    return twin.run(x0, n_steps)
 
-    def reference_at(tt):
-        return ref([tt], refp)
 
-    def control(x, tt, z=()):
+class _Twin:
+    """One closed loop of :func:`simulate_python`: its evaluations (``control``, ``rhs``,
+    ``stage``: the checks of the generated kernels, in their order) and its RK4 step."""
+
+    def __init__(self, controller, reference, plant_sim, plant_ctrl, gains, refp, dt, hold,
+                 u_max, form, plant):
+        fns = lambdified(form, plant)
+        self.plant_rhs = fns["plant"]
+        self.ctrl, self.ref, self.gap = fns[controller], fns[reference], fns["gap"]
+        # a controller with internal states z: its function takes (x, z) and the limit and
+        # returns z', then the clipped u (the C's order of outputs)
+        self.nz = len(get_controller(controller).states)
+        self.umax_arg = [u_max if u_max is not None else math.inf]
+        self.gap_min, self.p_min = plant.gap_threshold.value, plant.p_threshold.value
+        self.nx, self.dt, self.hold = plant.n, dt, hold
+        self.plant_sim, self.plant_ctrl = list(map(float, plant_sim)), list(map(float, plant_ctrl))
+        self.gains, self.refp = list(map(float, gains)), list(map(float, refp))
+        self.limit = u_max if (u_max is not None and u_max > 0 and math.isfinite(u_max)) else None
+        self.ic, self.kform = plant.current_index, hold == 0 and form == "derived"
+        if self.kform:
+            model = select_model(plant, controller, self.plant_sim, self.plant_ctrl)
+            self.g_fn, self.out_fn = regular_stages(controller, model, plant.name)
+        self.singular = False  # gap_l: a parameter-only flag, known after the first evaluation
+        self.u_held = 0.0  # sampled data: the input held over the period
+        self.t_stop = 0.0  # the time of the last evaluation
+
+    def reference_at(self, tt):
+        return self.ref([tt], self.refp)
+
+    def control(self, x, tt, z=()):
         """(u, y*, z') at (x, z) and time tt."""
-        r = reference_at(tt)[:nx + 1]
+        r = self.reference_at(tt)[:self.nx + 1]
         if not _finite(x) or not _finite(r):
             raise _Stop(Status.ERR_NONFINITE)
-        if abs(gap(x)) < gap_min:
+        if abs(self.gap(x)) < self.gap_min:
             raise _Stop(Status.ERR_SINGULAR)
         try:
-            if nz:
-                *zd, uu, _gap, p = ctrl(list(x) + list(z), r, plant_ctrl, gains, umax_arg)
+            if self.nz:
+                *zd, uu, _gap, p = self.ctrl(list(x) + list(z), r, self.plant_ctrl, self.gains,
+                                             self.umax_arg)
             else:
-                (uu, _gap, p), zd = ctrl(x, r, plant_ctrl, gains), []
+                (uu, _gap, p), zd = self.ctrl(x, r, self.plant_ctrl, self.gains), []
         except (ValueError, ZeroDivisionError):  # math domain error: only the printed p of (7)
             raise _Stop(Status.ERR_NONFINITE) from None
-        if not abs(p) >= p_min:
+        if not abs(p) >= self.p_min:
             raise _Stop(Status.ERR_LOW_GAIN)
         if not (math.isfinite(uu) and math.isfinite(p) and _finite(zd)):
             raise _Stop(Status.ERR_OVERFLOW)
-        if limit is not None:
-            uu = min(max(uu, -limit), limit)
+        if self.limit is not None:
+            uu = min(max(uu, -self.limit), self.limit)
         if not abs(uu) <= BLOWUP:
             raise _Stop(Status.SIM_BLOWUP)
         return uu, r[0], [float(v) for v in zd]
 
-    def rhs(x, uu):
+    def rhs(self, x, uu):
         if not _finite(x):
             raise _Stop(Status.ERR_NONFINITE)
-        if abs(gap(x)) < gap_min:
+        if abs(self.gap(x)) < self.gap_min:
             raise _Stop(Status.ERR_SINGULAR)
-        out = fns["plant"](x, [uu], plant_sim)[:nx]
+        out = self.plant_rhs(x, [uu], self.plant_sim)[:self.nx]
         if not _finite(out):
             raise _Stop(Status.ERR_OVERFLOW)
         return out
 
-    ic, kform = plant.current_index, hold == 0 and form == "derived"
-    if kform:
-        model = select_model(plant, controller, plant_sim, plant_ctrl)
-        g_fn, out_fn = regular_stages(controller, model, plant.name)
-    singular = [False]  # gap_l: a parameter-only flag, known after the first evaluation
-
-    def gap_value(s):
+    def gap_value(self, s):
         """G(s), NaN where math raises (sin of an infinity), as the C's sin gives it."""
         try:
-            return gap(s)
+            return self.gap(s)
         except ValueError:
             return math.nan
 
-    def gap_crossed(s, start):
+    def gap_crossed(self, s, start):
         """A singular crossing at the gap, or over it since ``start`` (the C's gap_crossed)."""
-        g = gap_value(s)
-        return singular[0] and ((g > 0.0) != (gap_value(start) > 0.0)
-                                or not abs(g) >= gap_min)
+        g = self.gap_value(s)
+        return self.singular and ((g > 0.0) != (self.gap_value(start) > 0.0)
+                                  or not abs(g) >= self.gap_min)
 
-    def stage(s, tt, z=(), start=None):
+    def stage(self, s, tt, z=(), start=None):
         """(s', u, y*, z') of the regular stage at (s, z) (s: the state with k), time tt;
         ``start``: the step's start (the crossing checks), None at the start itself."""
-        r = reference_at(tt)[:nx + 1]
-        a = (list(s) + list(z) if nz else list(s), r, plant_sim, plant_ctrl, gains, umax_arg)
+        nx, nz, ic = self.nx, self.nz, self.ic
+        r = self.reference_at(tt)[:nx + 1]
+        a = (list(s) + list(z) if nz else list(s), r, self.plant_sim, self.plant_ctrl,
+             self.gains, self.umax_arg)
         if start is not None:
-            if gap_crossed(s, start):
+            if self.gap_crossed(s, start):
                 raise _Stop(Status.ERR_SINGULAR)
             if (s[ic] > 0.0) != (start[ic] > 0.0):  # k changed sign: p passed 0
                 raise _Stop(Status.ERR_LOW_GAIN)
         if not _finite(s) or not _finite(r):
             raise _Stop(Status.ERR_NONFINITE)
-        g, g_l, p = g_fn(*a)
-        singular[0] = g_l > 0.5
-        at_gap = not abs(g) >= gap_min
+        g, g_l, p = self.g_fn(*a)
+        self.singular = g_l > 0.5
+        at_gap = not abs(g) >= self.gap_min
         if at_gap and g_l > 0.5:  # a singular crossing: mismatched L, or not linearizing
             raise _Stop(Status.ERR_SINGULAR)
-        if not abs(p) >= p_min:
+        if not abs(p) >= self.p_min:
             raise _Stop(Status.ERR_LOW_GAIN)
-        *out, excess = out_fn(*a)
+        *out, excess = self.out_fn(*a)
         if at_gap and (excess < 0.0 or excess > 0.0):  # the voltage clipped at the gap
             raise _Stop(Status.ERR_SINGULAR)
         if not (_finite(out) and math.isfinite(p)):
@@ -211,99 +226,133 @@ def simulate_python(controller, reference, x0, plant_sim, plant_ctrl, gains, ref
             raise _Stop(Status.SIM_BLOWUP)
         return out[:nx], out[-1], r[0], [float(v) for v in out[nx:nx + nz]]
 
-    def physical(s):
+    def physical(self, s):
         """The state with the current x_n = k G (continuous time; else s itself)."""
         xp = list(s)
-        if kform:
-            xp[ic] = s[ic] * gap(s)
+        if self.kform:
+            xp[self.ic] = s[self.ic] * self.gap(s)
         return xp
 
-    T, Xs, U, XR, E = [], [], [], [], []
-    x = [float(v) for v in x0]
-    formed = True
-    if kform:
-        g0 = gap(x) if math.isfinite(x[0]) else 0.0
-        formed = abs(g0) >= gap_min
-        if formed:
-            x[ic] = x[ic] / g0
-    z = [0.0] * nz  # the controller's states, z(0) = 0
-    energy, status, t_stop, u_held = 0.0, 0, 0.0, 0.0
-    for step in range(n_steps + 1):
-        tk = step * dt
-        t_stop = tk
-        try:
-            xp = physical(x) if formed else list(x)
-            if not math.isfinite(xp[0]) or not all(abs(v) <= BLOWUP for v in xp[1:]):
-                raise _Stop(Status.SIM_BLOWUP if _finite(xp) else Status.ERR_NONFINITE)
-            if not formed:  # x0 on the gap: k = x_n / G cannot be formed
-                raise _Stop(Status.ERR_SINGULAR)
-            if kform:
-                k1, u0, xr, zd0 = stage(x, tk, z)
-            else:
-                if hold == 0 or step % hold == 0:
-                    u0, xr, zd0 = control(x, tk, z)
-                    u_held = u0
-                    if hold != 0:  # sampled data: forward Euler over the hold, z += Ts z'
-                        z = [z[i] + (hold * dt) * zd0[i] for i in range(nz)]
-                else:
-                    u0, xr = u_held, reference_at(tk)[0]
-                k1 = rhs(x, u0)
-        except _Stop as s:
-            status = s.code
-            break
-        T.append(tk)
-        Xs.append(xp)
-        U.append(u0)
-        XR.append(xr)
-        E.append(energy)
-        if step == n_steps:
-            break
+    def initial(self, x0) -> tuple[list, bool]:
+        """The integrated state at t = 0 (with k = x_n / G in continuous time) and whether
+        it could be formed (False: x0 on the gap)."""
+        x = [float(v) for v in x0]
+        formed = True
+        if self.kform:
+            g0 = self.gap(x) if math.isfinite(x[0]) else 0.0
+            formed = abs(g0) >= self.gap_min
+            if formed:
+                x[self.ic] = x[self.ic] / g0
+        return x, formed
+
+    def logged(self, x, formed: bool) -> list:
+        """The state logged at the step's start, checked (blow-up, non-finite, x0 on the
+        gap)."""
+        xp = self.physical(x) if formed else list(x)
+        if not math.isfinite(xp[0]) or not all(abs(v) <= BLOWUP for v in xp[1:]):
+            raise _Stop(Status.SIM_BLOWUP if _finite(xp) else Status.ERR_NONFINITE)
+        if not formed:  # x0 on the gap: k = x_n / G cannot be formed
+            raise _Stop(Status.ERR_SINGULAR)
+        return xp
+
+    def first_stage(self, x, z, tk, step) -> tuple:
+        """``(k1, u, y*, z', z)`` at the step's start: the regular stage (continuous time),
+        else the control (held between samples; sampled data: z += Ts z') and the plant."""
+        hold = self.hold
+        if self.kform:
+            k1, u0, xr, zd0 = self.stage(x, tk, z)
+            return k1, u0, xr, zd0, z
+        zd0 = None
+        if hold == 0 or step % hold == 0:
+            u0, xr, zd0 = self.control(x, tk, z)
+            self.u_held = u0
+            if hold != 0:  # sampled data: forward Euler over the hold, z += Ts z'
+                z = [z[i] + (hold * self.dt) * zd0[i] for i in range(self.nz)]
+        else:
+            u0, xr = self.u_held, self.reference_at(tk)[0]
+        return self.rhs(x, u0), u0, xr, zd0, z
+
+    def later_stages(self, x, z, tk, k1, u0, zd0) -> tuple[list, list, list]:
+        """The slopes, inputs and z' of the four RK4 stages (``self.t_stop``: the time of
+        the last one evaluated)."""
+        nx, nz, dt, hold = self.nx, self.nz, self.dt, self.hold
         ks, us_all, kz = [k1], [u0], [zd0 if hold == 0 else []]
-        try:
-            for c in (0.5, 0.5, 1.0):
-                xs = [x[i] + c * dt * ks[-1][i] for i in range(nx)]
-                t_stop = tk + c * dt
-                if kform:
-                    zs = [z[i] + c * dt * kz[-1][i] for i in range(nz)]
-                    kx, us, _xr, zds = stage(xs, tk + c * dt, zs, start=x)
-                    ks.append(kx)
-                    kz.append(zds)
-                    us_all.append(us)
-                    continue
-                if hold == 0 and crossed_zero_current(x, xs, gap):
-                    raise _Stop(Status.ERR_LOW_GAIN)
-                if hold == 0:
-                    zs = [z[i] + c * dt * kz[-1][i] for i in range(nz)]
-                    us, _xr, zds = control(xs, tk + c * dt, zs)
-                    kz.append(zds)
-                else:
-                    us = u_held
-                ks.append(rhs(xs, us))
+        for c in (0.5, 0.5, 1.0):
+            xs = [x[i] + c * dt * ks[-1][i] for i in range(nx)]
+            self.t_stop = tk + c * dt
+            if self.kform:
+                zs = [z[i] + c * dt * kz[-1][i] for i in range(nz)]
+                kx, us, _xr, zds = self.stage(xs, tk + c * dt, zs, start=x)
+                ks.append(kx)
+                kz.append(zds)
                 us_all.append(us)
-        except _Stop as s:
-            status = s.code
-            break
-        e_sum = 0.0  # the step's energy counts only if the whole step succeeds
-        for wi, ui in zip((1.0, 2.0, 2.0, 1.0), us_all):
-            e_sum += wi * ui * ui  # the RK4-weighted sum of u^2 (the C's order)
-        e_step = dt / 6.0 * e_sum
-        xn = [x[i] + dt / 6.0 * (ks[0][i] + 2.0 * ks[1][i] + 2.0 * ks[2][i] + ks[3][i])
-              for i in range(nx)]
-        if kform and gap_crossed(xn, x):
-            status, t_stop = int(Status.ERR_SINGULAR), tk + dt
-            break
-        if kform and (xn[ic] > 0.0) != (x[ic] > 0.0):
-            status, t_stop = int(Status.ERR_LOW_GAIN), tk + dt
-            break
-        if hold == 0 and not kform and crossed_zero_current(x, xn, gap):
-            status, t_stop = int(Status.ERR_LOW_GAIN), tk + dt
-            break
-        if hold == 0:
-            z = [z[i] + dt / 6.0 * (kz[0][i] + 2.0 * kz[1][i] + 2.0 * kz[2][i] + kz[3][i])
-                 for i in range(nz)]
-        x = xn
-        energy += e_step
-    if kform and Xs:
-        Xs[0][ic] = float(x0[ic])  # row 0 is x0 itself, as the C logs it
-    return (status, np.array(T), np.array(Xs).reshape(-1, nx), np.array(U), np.array(XR),
-            np.array(E), t_stop)
+                continue
+            if hold == 0 and crossed_zero_current(x, xs, self.gap):
+                raise _Stop(Status.ERR_LOW_GAIN)
+            if hold == 0:
+                zs = [z[i] + c * dt * kz[-1][i] for i in range(nz)]
+                us, _xr, zds = self.control(xs, tk + c * dt, zs)
+                kz.append(zds)
+            else:
+                us = self.u_held
+            ks.append(self.rhs(xs, us))
+            us_all.append(us)
+        return ks, us_all, kz
+
+    def crossing(self, x, xn) -> int:
+        """The status of a crossing over the whole step from ``x`` to ``xn`` (0: none)."""
+        if self.kform and self.gap_crossed(xn, x):
+            return int(Status.ERR_SINGULAR)
+        if self.kform and (xn[self.ic] > 0.0) != (x[self.ic] > 0.0):
+            return int(Status.ERR_LOW_GAIN)
+        if self.hold == 0 and not self.kform and crossed_zero_current(x, xn, self.gap):
+            return int(Status.ERR_LOW_GAIN)
+        return 0
+
+    def run(self, x0, n_steps) -> tuple:
+        """The closed loop from ``x0`` over ``n_steps`` RK4 steps (the C loop's order)."""
+        nx, nz, dt, hold = self.nx, self.nz, self.dt, self.hold
+        T, Xs, U, XR, E = [], [], [], [], []
+        x, formed = self.initial(x0)
+        z = [0.0] * nz  # the controller's states, z(0) = 0
+        energy, status = 0.0, 0
+        for step in range(n_steps + 1):
+            tk = step * dt
+            self.t_stop = tk
+            try:
+                xp = self.logged(x, formed)
+                k1, u0, xr, zd0, z = self.first_stage(x, z, tk, step)
+            except _Stop as s:
+                status = s.code
+                break
+            T.append(tk)
+            Xs.append(xp)
+            U.append(u0)
+            XR.append(xr)
+            E.append(energy)
+            if step == n_steps:
+                break
+            try:
+                ks, us_all, kz = self.later_stages(x, z, tk, k1, u0, zd0)
+            except _Stop as s:
+                status = s.code
+                break
+            e_sum = 0.0  # the step's energy counts only if the whole step succeeds
+            for wi, ui in zip((1.0, 2.0, 2.0, 1.0), us_all):
+                e_sum += wi * ui * ui  # the RK4-weighted sum of u^2 (the C's order)
+            e_step = dt / 6.0 * e_sum
+            xn = [x[i] + dt / 6.0 * (ks[0][i] + 2.0 * ks[1][i] + 2.0 * ks[2][i] + ks[3][i])
+                  for i in range(nx)]
+            status = self.crossing(x, xn)
+            if status:
+                self.t_stop = tk + dt
+                break
+            if hold == 0:
+                z = [z[i] + dt / 6.0 * (kz[0][i] + 2.0 * kz[1][i] + 2.0 * kz[2][i] + kz[3][i])
+                     for i in range(nz)]
+            x = xn
+            energy += e_step
+        if self.kform and Xs:
+            Xs[0][self.ic] = float(x0[self.ic])  # row 0 is x0 itself, as the C logs it
+        return (status, np.array(T), np.array(Xs).reshape(-1, nx), np.array(U), np.array(XR),
+                np.array(E), self.t_stop)
