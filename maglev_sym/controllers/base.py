@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from ..spec.values import make_dataclass
 from ..spec.vectors import Vector
 
 __all__ = ["Controller", "ControlLaw", "ControllerState", "REF", "sat", "tracking_errors",
@@ -146,8 +147,8 @@ class Controller:
         """The frozen dataclass of this controller's gains (built once)."""
         cls = self.__dict__.get("_gains_dataclass")
         if cls is None:
-            cls = self.gains.make_dataclass(self.gains_class, f"Gains of the {self.title}.",
-                                            module=self.module or None)
+            cls = make_dataclass(self.gains, self.gains_class, f"Gains of the {self.title}.",
+                                 module=self.module or None)
             object.__setattr__(self, "_gains_dataclass", cls)
         return cls
 

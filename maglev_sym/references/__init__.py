@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from ..spec.values import make_dataclass
 from ..spec.vectors import Constraint, Field, Vector
 
 __all__ = ["Reference", "REFERENCES", "get_reference", "reference_id", "BEZIER_SYMBOLS",
@@ -98,7 +99,7 @@ class Reference:
     def dataclass(self) -> type:
         cls = self.__dict__.get("_dataclass")
         if cls is None:
-            cls = self.vector.make_dataclass(self.class_name, self.doc, module=__name__)
+            cls = make_dataclass(self.vector, self.class_name, self.doc, module=__name__)
             object.__setattr__(self, "_dataclass", cls)
         return cls
 

@@ -20,6 +20,7 @@ import numpy as np
 from ..codegen.kinds import LEGACY_LENGTH, limits_vector
 from ..codegen.limits import limited_name
 from ..plants import default_plant, get_plant
+from ..spec.values import make_dataclass
 
 __all__ = ["limits_class", "limits_values", "call_limited", "NO_LIMIT"]
 
@@ -54,8 +55,8 @@ def _limits_class(p) -> type:
     doc = (f"Physical limits of the ``*_limited`` C entry points ({p.title}): ERR_SINGULAR "
            "below gap_min, ERR_LOW_GAIN below p_min or below i_min (|current|, 0: none), "
            "|u| clipped to u_max (inf: none).")
-    return limits_vector(p).make_dataclass(
-        "Limits", doc, module=__name__ if p is default_plant() else None)
+    return make_dataclass(limits_vector(p), "Limits", doc,
+                          module=__name__ if p is default_plant() else None)
 
 
 def limits_values(limits, plant=None) -> np.ndarray:

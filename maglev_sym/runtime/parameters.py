@@ -13,6 +13,7 @@ from __future__ import annotations
 from ..controllers import get_controller
 from ..plants import default_plant
 from ..references import REFERENCES
+from ..spec.values import make_dataclass
 
 __all__ = ["PlantParams", "NestedGains", "SlidingGains", "BezierReference", "SineReference",
            "PAPER_PLANT", "PAPER_NESTED", "PAPER_SLIDING", "plant_params_class"]
@@ -51,8 +52,8 @@ def plant_params_class(plant, cls_name: str | None = None) -> type:
     cls = plant.__dict__.get("_params_class")
     if cls is None:
         name = cls_name or "".join(w.title() for w in plant.name.split("_")) + "Params"
-        cls = plant.params.make_dataclass(
-            name, f"Physical parameters of the {plant.title}, SI units.",
+        cls = make_dataclass(
+            plant.params, name, f"Physical parameters of the {plant.title}, SI units.",
             namespace=_plant_namespace(plant), module=__name__)
         object.__setattr__(plant, "_params_class", cls)
     return cls

@@ -6,7 +6,9 @@ the bindings, the simulator and the analyses iterate over them.
 """
 
 from .status import BLOWUP, STATUS_TABLE, Status, StatusRow, c_meanings, status_name, stop_reasons
-from .vectors import REL_TOL, Constraint, Field, Vector, VectorValue
+from .values import VectorValue, make_dataclass
+from .vectors import REL_TOL, Constraint, Field, Vector
 
-__all__ = ["Field", "Constraint", "Vector", "VectorValue", "REL_TOL", "STATUS_TABLE", "Status",
-           "StatusRow", "BLOWUP", "status_name", "stop_reasons", "c_meanings"]
+__all__ = ["Field", "Constraint", "Vector", "VectorValue", "make_dataclass", "REL_TOL",
+           "STATUS_TABLE", "Status", "StatusRow", "BLOWUP", "status_name", "stop_reasons",
+           "c_meanings"]

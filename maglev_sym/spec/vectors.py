@@ -6,7 +6,7 @@ Each :class:`Field` carries its SymPy symbol, unit, doc and default; the C index
 of a field is its position.  Constraints are SymPy relations between the symbols.
 
 From that one declaration the toolkit derives everything that used to be typed by
-hand: the frozen dataclass with its checks (:meth:`Vector.make_dataclass`), the
+hand: the frozen dataclass with its checks (:func:`maglev_sym.spec.values.make_dataclass`), the
 Python check (:meth:`Vector.check`), the vectorised check used by sweeps
 (:meth:`Vector.violations`), the C validator (:meth:`Vector.c_validator`) and the
 samplers of admissible points for tests, precision and fuzzing (:meth:`Vector.sample`).
@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 from collections.abc import Sequence
 
 import numpy as np
@@ -39,7 +38,7 @@ from .relations import (
     sign_relation,
 )
 
-__all__ = ["Field", "Constraint", "Vector", "VectorValue", "REL_TOL", "REL_TOL_FLOAT",
+__all__ = ["Field", "Constraint", "Vector", "REL_TOL", "REL_TOL_FLOAT",
            "REL_TOL_VALUE", "REAL_MIN", "REAL_MAX", "c_range_helpers"]
 
 
@@ -353,52 +352,3 @@ class Vector:
     def c_initializer(self, prec) -> str:
         """``{d0, d1, ...}``: the defaults as a C initializer."""
         return "{" + ", ".join(prec.lit(f.default) for f in self.fields) + "}"
-
-    # ---------------------------------------------------------------- dataclass
-    def make_dataclass(self, cls_name: str, doc: str, namespace: dict | None = None,
-                       module: str | None = None) -> type:
-        """A frozen dataclass with one float field per entry, checked in ``__post_init__``.
-
-        The class docstring's Parameters section is generated from the fields.
-        """
-        vec = self
-
-        def __post_init__(obj):
-            vec.check([getattr(obj, n) for n in vec.names], owner=cls_name)
-
-        ns = {"__post_init__": __post_init__, "VECTOR": self}
-        ns.update(namespace or {})
-        cls = dataclasses.make_dataclass(
-            cls_name, [(f.name, float, dataclasses.field(default=f.default)) for f in self.fields],
-            bases=(VectorValue,), frozen=True, namespace=ns)
-        params = "\n".join(f"{f.name} : float\n    {f.doc}, {f.unit} (default {f.default!r})."
-                           for f in self.fields)
-        cons = "\n".join(f"* ``{c.relation.subs(REL_TOL, 0)}``: {c.reason}"
-                         for c in self.constraints)
-        cls.__doc__ = (f"{doc}\n\nParameters\n----------\n{params}\n"
-                       + (f"\nNotes\n-----\nConstraints (checked on construction):\n\n{cons}\n"
-                          if cons else ""))
-        if module:  # importable as module.cls_name, so that instances pickle (Dask workers)
-            cls.__module__ = module
-            if module in sys.modules and not hasattr(sys.modules[module], cls_name):
-                setattr(sys.modules[module], cls_name, cls)
-        return cls
-
-
-class VectorValue:
-    """Base of the generated dataclasses: conversion to the C runtime vector."""
-
-    VECTOR: Vector
-
-    def as_array(self) -> np.ndarray:
-        """Return the fields, in C index order, as a float64 array."""
-        return np.array([getattr(self, n) for n in self.VECTOR.names], dtype=float)
-
-    @classmethod
-    def field_names(cls) -> tuple[str, ...]:
-        """Names of the fields, in the order of :meth:`as_array`."""
-        return cls.VECTOR.names
-
-    def replace(self, **changes):
-        """A copy with some fields changed (checked again)."""
-        return dataclasses.replace(self, **changes)
