@@ -31,7 +31,7 @@ MAX_FUNCTION_LINES = 80
 LONG_EXCEPTIONS: set[str] = {
     "maglev_sym.analysis.sweeps", "maglev_sym.codegen.sim_loop", "maglev_sym.embedded.pil",
     "maglev_sym.embedded.precision", "maglev_sym.embedded.static_analysis",
-    "maglev_sym.embedded.static_pins", "maglev_sym.paper.check", "maglev_sym.reports.sweeps",
+    "maglev_sym.embedded.static_pins", "maglev_sym.reports.sweeps",
 }
 #: functions still longer than MAX_FUNCTION_LINES (module, function)
 LONG_FUNCTION_EXCEPTIONS: set[tuple[str, str]] = {

@@ -1,4 +1,4 @@
-"""The checker of the printed equations (maglev_sym.paper.check).
+"""The checker of the printed equations (maglev_sym.paper.checker, .check, .check_report).
 
 * it is able to fail: a deliberately wrong printed equation (p with a factor 3, a
   claim on a too large region) is flagged, the correct one passes;
@@ -18,6 +18,7 @@ import pytest
 import sympy as sp
 
 from maglev_sym.paper import check as paper_check
+from maglev_sym.paper import check_report, checker
 from maglev_sym.paper import names as flatness
 from maglev_sym.paper import printed as paper
 from maglev_sym.paper.names import L
@@ -60,7 +61,7 @@ def _points(n=400, seed=1):
 
 # ------------------------------------------------------------------- the checker can fail
 def test_check_expression_flags_p_with_a_factor_3():
-    res = paper_check.check_expression(3 * _p_corrected(), flatness.p_flat(1), _points(),
+    res = checker.check_expression(3 * _p_corrected(), flatness.p_flat(1), _points(),
                                        eq="(7) p", title="p times 3")
     assert res.verdict == "differs"
     assert not res.ok
@@ -70,33 +71,33 @@ def test_check_expression_flags_p_with_a_factor_3():
 
 
 def test_check_expression_passes_the_correct_p():
-    res = paper_check.check_expression(_p_corrected(), flatness.p_flat(1), _points())
+    res = checker.check_expression(_p_corrected(), flatness.p_flat(1), _points())
     assert res.verdict == "equal", res
     assert res.ok
-    assert res.max_residual <= paper_check.REL_TOL
+    assert res.max_residual <= checker.REL_TOL
 
 
 def test_check_expression_flags_a_relative_error_of_1e_6():
     """The numeric comparison alone (symbolic is inconclusive) catches a 1e-6 error."""
     wrong = _p_corrected() * (1 + sp.Float(1e-6) * sp.cos(F2) ** 2)
-    res = paper_check.check_expression(wrong, flatness.p_flat(1), _points())
+    res = checker.check_expression(wrong, flatness.p_flat(1), _points())
     assert res.verdict == "differs"
 
 
 def test_check_expression_rejects_mismatched_shapes():
     with pytest.raises(ValueError, match="components"):
-        paper_check.check_expression(sp.Matrix([F1, F2]), sp.Matrix([F1]), _points())
+        checker.check_expression(sp.Matrix([F1, F2]), sp.Matrix([F1]), _points())
 
 
 def test_check_objects_wrong_and_correct():
     """Check objects through run_check: printed p with a factor 3 vs correct; a claim on a
     too large region ("V3' < 0 for |q3| >= alpha K / 2") vs the correct region."""
     adm = paper_check.sample_admissible
-    wrong = paper_check.Check("(w)", "p x3", "expr", lambda: 3 * _p_corrected(),
+    wrong = checker.Check("(w)", "p x3", "expr", lambda: 3 * _p_corrected(),
                               lambda: flatness.p_flat(1), adm)
-    right = paper_check.Check("(r)", "p", "expr", _p_corrected, lambda: flatness.p_flat(1), adm)
-    assert paper_check.run_check(wrong).verdict == "differs"
-    assert paper_check.run_check(right).verdict == "equal"
+    right = checker.Check("(r)", "p", "expr", _p_corrected, lambda: flatness.p_flat(1), adm)
+    assert checker.run_check(wrong).verdict == "differs"
+    assert checker.run_check(right).verdict == "equal"
 
     V3dot = -q3**2 - q3 * K * paper.sigma((q2 + paper.sigma(q1, beta)) / K, alpha)
 
@@ -106,18 +107,18 @@ def test_check_objects_wrong_and_correct():
         return pts
 
     correct_claim = (sp.Abs(q3) > alpha * K, V3dot)
-    too_large = paper_check.Check("(c1)", "claim", "claim",
+    too_large = checker.Check("(c1)", "claim", "claim",
                                   lambda: (sp.Abs(q3) >= alpha * K / 2, V3dot),
                                   lambda: correct_claim, sampler)
-    right_claim = paper_check.Check("(c2)", "claim", "claim", lambda: correct_claim,
+    right_claim = checker.Check("(c2)", "claim", "claim", lambda: correct_claim,
                                     lambda: correct_claim, sampler)
-    assert paper_check.run_check(too_large).verdict == "claim fails"
-    assert paper_check.run_check(right_claim).verdict == "claim holds"
+    assert checker.run_check(too_large).verdict == "claim fails"
+    assert checker.run_check(right_claim).verdict == "claim holds"
 
 
 def test_run_check_is_reproducible():
     c = {c.eq: c for c in paper_check.default_checks()}["(19)"]
-    a, b = paper_check.run_check(c), paper_check.run_check(c)
+    a, b = checker.run_check(c), checker.run_check(c)
     assert (a.verdict, a.max_residual, a.counterexample) == (b.verdict, b.max_residual,
                                                              b.counterexample)
 
@@ -138,7 +139,7 @@ def test_equal_equations(by_eq, eq):
     expected = "claim holds" if r.kind == "claim" else "equal"
     assert r.verdict == expected, r
     if r.kind == "expr":
-        assert r.max_residual <= paper_check.REL_TOL
+        assert r.max_residual <= checker.REL_TOL
         assert r.symbolic in ("zero", "inconclusive")
         assert not r.counterexample
 
@@ -196,7 +197,7 @@ def test_closed_loop_29_second_row_is_wrong(by_eq):
 
 # ------------------------------------------------------------------- the committed report
 def test_committed_report_is_not_stale(results):
-    fresh = paper_check.report_markdown(results)
+    fresh = check_report.report_markdown(results)
     assert REPORT.exists(), "docs/paper-check.md missing: run `python -m maglev_sym check-paper`"
     committed = REPORT.read_text(encoding="utf-8")
     if committed != fresh:
@@ -208,7 +209,7 @@ def test_committed_report_is_not_stale(results):
 
 
 def test_report_lists_every_check_once_and_has_no_timestamp(results):
-    text = paper_check.report_markdown(results)
+    text = check_report.report_markdown(results)
     rows = [ln for ln in text.splitlines() if ln.startswith("| (")]
     assert len(rows) == len(results)
     assert f"{len(results)} checks, {len(EXPECTED_DISCREPANCIES)} discrepancies." in text

@@ -19,7 +19,8 @@ def add_parser(sub):
 
 def run(args) -> int:
     """Print the table of checks; write the Markdown report unless ``--write ''``."""
-    from ..paper.check import report_markdown, report_table, run_checks  # the derivation
+    from ..paper.check import run_checks  # the derivation
+    from ..paper.check_report import report_markdown, report_table
 
     if args.write:
         try:

@@ -6,7 +6,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..files.atomic_io import OutputPathError, atomic_write_text
-from ..paper.check import report_markdown, report_table, run_checks
+from ..paper.check import run_checks
+from ..paper.check_report import report_markdown, report_table
 from ..reports import reproduction
 from ..reports.ball import run_ball_demo
 from ..studies import readings

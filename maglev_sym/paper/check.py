@@ -1,22 +1,12 @@
-"""Compare every printed equation of the paper with the derivation.
+"""The checks of every printed equation of the paper against the derivation.
 
-Each :class:`Check` pairs a printed object from :mod:`maglev_sym.paper.printed` with the
-corresponding derived object and a sampler of admissible points.  The checker
-
-1. tries symbolic simplification of ``printed - derived`` to zero, and
-2. evaluates both at random admissible points (seeded, so the report is
-   reproducible), reporting the largest residual and a counterexample.
-
-Kinds of checks: ``expr`` (expressions or matrices), ``claim`` (the paper says
-"quantity < 0 on region"), ``predicate`` (two logical conditions),
-``zero_set`` (two descriptions of a set as the zeros of expressions) and
-``definition`` (adopted as printed; a sanity property is checked).
+Each :class:`~maglev_sym.paper.checker.Check` of :func:`default_checks` pairs a printed
+object from :mod:`maglev_sym.paper.printed` with the corresponding derived object and a
+sampler of admissible points; :func:`run_checks` runs them with
+:mod:`maglev_sym.paper.checker` (the report: :mod:`maglev_sym.paper.check_report`).
 """
 
 from __future__ import annotations
-
-from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import numpy as np
 import sympy as sp
@@ -27,14 +17,11 @@ from ..spec.vectors import REL_TOL as RULE_TOL  # the tolerance symbol of declar
 from . import names
 from . import names as flatness
 from . import printed as paper
+from .checker import Check, CheckResult, numeric, run_check
 from .names import PLANT_SYMBOLS, alpha1, alpha2, u, vector_field, x1, x2, x3
 
-__all__ = ["Check", "CheckResult", "default_checks", "run_checks", "report_markdown",
-           "check_expression"]
-
-N_SAMPLES = 400
-REL_TOL = 1e-9
-SEED = 20261213
+__all__ = ["default_checks", "run_checks", "sample_admissible", "sample_chain", "derived_v",
+           "derived_chain", "derived_r", "derived_M"]
 
 q1, q2, q3 = paper.q1, paper.q2, paper.q3
 e1, e2, e3 = paper.e1, paper.e2, paper.e3
@@ -42,38 +29,6 @@ K, alpha, beta, omega = names.NESTED_GAIN_SYMBOLS
 W, lam1, lam2 = names.SLIDING_GAIN_SYMBOLS
 F1, F2, F3 = flatness.F1s, flatness.F2s, flatness.F3s
 Q = sp.Matrix([q1, q2, q3])
-
-
-@dataclass
-class Check:
-    """One printed equation and what the derivation says it should be."""
-
-    eq: str
-    title: str
-    kind: str
-    printed: Callable[[], object]
-    derived: Callable[[], object]
-    sampler: Callable[[np.random.Generator, int], dict]
-    note: str = ""
-
-
-@dataclass
-class CheckResult:
-    """Outcome of one :class:`Check`."""
-
-    eq: str
-    title: str
-    kind: str
-    verdict: str  # "equal", "differs", "claim holds", "claim fails", "definition"
-    symbolic: str  # "zero", "nonzero", "inconclusive", "n/a"
-    max_residual: float
-    counterexample: dict = field(default_factory=dict)
-    residual: str = ""
-    note: str = ""
-
-    @property
-    def ok(self) -> bool:
-        return self.verdict in ("equal", "claim holds", "definition")
 
 
 # ----------------------------------------------------------------------------- samplers
@@ -90,14 +45,6 @@ def _plant(rng, n):
     return {s: v * rng.uniform(0.5, 2.0, n) for s, v in nominal.items()}
 
 
-def _num(expr, pts):
-    syms = sorted(expr.free_symbols, key=str) if hasattr(expr, "free_symbols") else []
-    f = sp.lambdify(syms, expr, modules="numpy")
-    n = len(next(iter(pts.values())))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.broadcast_to(np.asarray(f(*[pts[s] for s in syms]), dtype=float), (n,))
-
-
 def sample_admissible(rng: np.random.Generator, n: int) -> dict:
     """Admissible points of plant and flat coordinates (x3 >= 0 branch, both signs of sin x1)."""
     pts = _plant(rng, n)
@@ -105,9 +52,9 @@ def sample_admissible(rng: np.random.Generator, n: int) -> dict:
     pts[F1] = sgn * rng.uniform(0.05, 1.4, n)
     pts[F2] = rng.uniform(-2.0, 2.0, n)
     Wm = rng.uniform(0.05, 50.0, n)
-    pts[F3] = Wm - _num(alpha2, pts) * np.cos(pts[F1])
+    pts[F3] = Wm - numeric(alpha2, pts) * np.cos(pts[F1])
     pts[x1], pts[x2] = pts[F1], pts[F2]
-    pts[x3] = np.abs(np.sin(pts[F1])) * np.sqrt(Wm / _num(alpha1, pts))
+    pts[x3] = np.abs(np.sin(pts[F1])) * np.sqrt(Wm / numeric(alpha1, pts))
     pts[u] = rng.uniform(-20, 20, n)
     pts[paper.v_bar] = rng.uniform(-20, 20, n)
     return pts
@@ -290,205 +237,13 @@ def _sample_singular(rng, n):
     comp = rng.integers(0, 4, n)
     f1 = rng.uniform(0.05, 1.4, n) * rng.choice([-1.0, 1.0], n)
     f1 = np.where(comp == 0, 0.0, np.where(comp == 1, np.pi, f1))
-    a1, a2 = _num(alpha1, pts), _num(alpha2, pts)
+    a1, a2 = numeric(alpha1, pts), numeric(alpha2, pts)
     f3 = np.where(comp == 2, -a2 * np.cos(f1), np.where(comp == 3, -a1 * np.cos(f1),
                                                         rng.uniform(-5, 5, n)))
     pts[F1], pts[F3] = f1, f3
     return pts
 
 
-# ----------------------------------------------------------------------------- evaluation
-def _as_list(obj):
-    if isinstance(obj, sp.MatrixBase):
-        return list(obj)
-    if isinstance(obj, (list, tuple)):
-        return list(obj)
-    return [obj]
-
-
-def _symbolic_zero(diff) -> str:
-    try:
-        s = sp.simplify(diff)
-    except Exception:  # pragma: no cover - simplification failure is only "inconclusive"
-        return "inconclusive"
-    if s == 0:
-        return "zero"
-    if s.is_number:
-        return "nonzero"
-    return "inconclusive"
-
-
-def _counterexample(pts, i):
-    return {str(s): float(np.asarray(v)[i]) for s, v in sorted(pts.items(), key=lambda kv: str(kv[0]))
-            if np.ndim(v) and len(v) > i}
-
-
-def check_expression(printed, derived, pts: dict, eq: str = "", title: str = "",
-                     note: str = "") -> CheckResult:
-    """Compare two expressions (or equal-shaped matrices) symbolically and at ``pts``."""
-    P, D = _as_list(printed), _as_list(derived)
-    if len(P) != len(D):
-        raise ValueError(f"{eq}: printed has {len(P)} components, derived {len(D)}")
-    diffs = [sp.sympify(p) - sp.sympify(d) for p, d in zip(P, D)]
-    sym = [_symbolic_zero(d) for d in diffs]
-    symbolic = "zero" if all(s == "zero" for s in sym) else (
-        "nonzero" if "nonzero" in sym else "inconclusive")
-    worst, where, comp, undefined = 0.0, None, None, 0
-    if pts:
-        for k, (p, d) in enumerate(zip(P, D)):
-            pv, dv = _num(sp.sympify(p), pts), _num(sp.sympify(d), pts)
-            with np.errstate(invalid="ignore"):
-                res = np.abs(pv - dv) / np.maximum(1.0, np.abs(dv))
-            undefined += int(np.sum(~np.isfinite(pv) & np.isfinite(dv)))
-            res = np.where(np.isfinite(res), res, 0.0)
-            i = int(np.argmax(res))
-            if res[i] > worst:
-                worst, where, comp = float(res[i]), i, k
-    else:  # constant objects: exact comparison
-        worst = max(abs(float(sp.N(d))) for d in diffs)
-    numeric_equal = worst <= REL_TOL and undefined == 0
-    verdict = "equal" if (numeric_equal and symbolic != "nonzero") else "differs"
-    cx = _counterexample(pts, where) if (not numeric_equal and where is not None) else {}
-    residual = ""
-    if verdict == "differs":
-        bad = diffs[comp if comp is not None else 0]
-        residual = str(sp.simplify(bad))
-        if len(residual) > 160:
-            residual = residual[:157] + "..."
-        if comp is not None and len(P) > 1:
-            residual = f"component {comp + 1}: {residual}"
-        if undefined:
-            residual += f"; printed form undefined (NaN) at {undefined} points where derived is finite"
-    return CheckResult(eq, title, "expr", verdict, symbolic, worst, cx, residual, note)
-
-
-def _run_claim(c: Check, pts) -> CheckResult:
-    (p_region, p_qty), (d_region, d_qty) = c.printed(), c.derived()
-    in_p = _num(p_region, pts).astype(bool)
-    qty = _num(p_qty, pts)
-    bad = in_p & ~(qty < 0)
-    in_d = _num(d_region, pts).astype(bool)
-    d_bad = in_d & ~(_num(d_qty, pts) < 0)
-    holds_derived = not d_bad.any()
-    if bad.any():
-        i = int(np.argmax(bad))
-        return CheckResult(c.eq, c.title, "claim", "claim fails", "n/a", float(qty[i]),
-                           _counterexample(pts, i),
-                           f"quantity = {qty[i]:.6g} >= 0 in the printed region; corrected claim "
-                           f"{'holds' if holds_derived else 'FAILS'} at all samples", c.note)
-    return CheckResult(c.eq, c.title, "claim",
-                       "claim holds" if holds_derived else "claim fails", "n/a",
-                       float(np.max(np.where(in_p, qty, -np.inf), initial=-np.inf)), {}, "", c.note)
-
-
-def _run_predicate(c: Check, pts) -> CheckResult:
-    p, d = sp.sympify(c.printed()), sp.sympify(c.derived())
-    n = len(next(iter(pts.values())))
-    pv = np.broadcast_to(_num(p, pts).astype(bool), (n,)) if p not in (sp.true, sp.false) else \
-        np.full(n, bool(p))
-    dv = np.broadcast_to(_num(d, pts).astype(bool), (n,)) if d not in (sp.true, sp.false) else \
-        np.full(n, bool(d))
-    differ = pv != dv
-    if differ.any():
-        i = int(np.argmax(differ))
-        return CheckResult(c.eq, c.title, "predicate", "differs", "n/a", float(differ.mean()),
-                           _counterexample(pts, i),
-                           f"printed is {bool(pv[i])}, derived is {bool(dv[i])} "
-                           f"({100 * differ.mean():.0f}% of samples disagree)", c.note)
-    return CheckResult(c.eq, c.title, "predicate", "equal", "n/a", 0.0, {}, "", c.note)
-
-
-def _run_zero_set(c: Check, pts) -> CheckResult:
-    P, D = c.printed(), c.derived()
-
-    def on_set(exprs):
-        vals = [np.abs(_num(e, pts)) for e in exprs]
-        return np.logical_or.reduce([v < 1e-9 * (1 + np.abs(pts[F3])) for v in vals])
-
-    pv, dv = on_set(P), on_set(D)
-    differ = pv != dv
-    if differ.any():
-        i = int(np.argmax(differ))
-        return CheckResult(c.eq, c.title, "zero_set", "differs", "n/a", float(differ.mean()),
-                           _counterexample(pts, i),
-                           f"point is {'in' if pv[i] else 'not in'} the printed set and "
-                           f"{'in' if dv[i] else 'not in'} the derived set", c.note)
-    return CheckResult(c.eq, c.title, "zero_set", "equal", "n/a", 0.0, {}, "", c.note)
-
-
-def run_check(c: Check, n: int = N_SAMPLES, seed: int = SEED) -> CheckResult:
-    """Run one check with its own seeded sampler."""
-    rng = np.random.default_rng(seed)
-    pts = c.sampler(rng, n)
-    if c.kind == "expr":
-        res = check_expression(c.printed(), c.derived(), pts, c.eq, c.title, c.note)
-        res.kind = "expr"
-        return res
-    if c.kind == "claim":
-        return _run_claim(c, pts)
-    if c.kind == "predicate":
-        return _run_predicate(c, pts)
-    if c.kind == "zero_set":
-        return _run_zero_set(c, pts)
-    if c.kind == "definition":
-        T = sp.Matrix(c.printed())
-        same = T == sp.Matrix(c.derived())
-        return CheckResult(c.eq, c.title, "definition", "definition" if same else "differs",
-                           "zero" if same else "nonzero", 0.0, {},
-                           f"det = {T.det()}", c.note)
-    raise ValueError(f"unknown check kind {c.kind!r}")
-
-
 def run_checks(checks: list[Check] | None = None) -> list[CheckResult]:
     """Run all checks (``default_checks()`` if none given)."""
     return [run_check(c) for c in (default_checks() if checks is None else checks)]
-
-
-def _fmt_cx(cx: dict, limit: int = 6) -> str:
-    keys = [k for k in cx if k in _INTERESTING] or list(cx)
-    return ", ".join(f"{k}={cx[k]:.4g}" for k in keys[:limit])
-
-
-_INTERESTING = {"F1", "F2", "F3", "x1", "x3", "q1", "q2", "q3", "K", "alpha", "beta", "lambda",
-                "Ce", "u"}
-
-
-def report_markdown(results: list[CheckResult]) -> str:
-    """The report as a Markdown table (deterministic: no timestamps)."""
-    lines = [
-        "# Printed equations vs derivation",
-        "",
-        "Generated by `python -m maglev_sym check-paper` (do not edit; a test fails if stale).",
-        f"Numeric evaluation at {N_SAMPLES} seeded random admissible points per equation, "
-        f"relative tolerance {REL_TOL:g}. See `docs/ERRATA.md` for the explanation of each "
-        "discrepancy.",
-        "",
-        "| eq. | what | verdict | symbolic | max residual | residual / counterexample |",
-        "|---|---|---|---|---|---|",
-    ]
-    for r in results:
-        detail = r.residual
-        if r.counterexample:
-            detail += f" at {_fmt_cx(r.counterexample)}"
-        detail = detail.replace("|", "\\|").replace("\n", " ")
-        mr = "-" if r.kind in ("predicate", "zero_set", "definition") else (
-            "0" if r.max_residual == 0 else f"{r.max_residual:.2e}")
-        lines.append(f"| {r.eq} | {r.title} | **{r.verdict}** | {r.symbolic} | {mr} | {detail} |")
-    n_bad = sum(not r.ok for r in results)
-    lines += ["", f"{len(results)} checks, {n_bad} discrepancies.", ""]
-    return "\n".join(lines)
-
-
-def report_table(results: list[CheckResult]) -> str:
-    """Plain-text table for the terminal."""
-    w = max(len(r.eq) for r in results)
-    out = [f"{'eq.':<{w}}  {'verdict':<12} {'symbolic':<12} what"]
-    for r in results:
-        out.append(f"{r.eq:<{w}}  {r.verdict:<12} {r.symbolic:<12} {r.title}")
-    out.append(f"{sum(not r.ok for r in results)} of {len(results)} printed equations differ "
-               "from the derivation (details: docs/paper-check.md)")
-    return "\n".join(out)
-
-
-
-
