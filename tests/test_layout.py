@@ -29,9 +29,9 @@ MAX_FUNCTION_LINES = 80
 
 #: modules still longer than MAX_LINES (being rewritten on another branch)
 LONG_EXCEPTIONS: set[str] = {
-    "maglev_sym.analysis.sweeps", "maglev_sym.codegen.sim_loop", "maglev_sym.embedded.pil",
+    "maglev_sym.codegen.sim_loop", "maglev_sym.embedded.pil",
     "maglev_sym.embedded.precision", "maglev_sym.embedded.static_analysis",
-    "maglev_sym.embedded.static_pins", "maglev_sym.reports.sweeps",
+    "maglev_sym.embedded.static_pins",
 }
 #: functions still longer than MAX_FUNCTION_LINES (module, function)
 LONG_FUNCTION_EXCEPTIONS: set[tuple[str, str]] = {
@@ -41,7 +41,6 @@ LONG_FUNCTION_EXCEPTIONS: set[tuple[str, str]] = {
     ("maglev_sym.embedded.report_numerics", "section_pil"),
     ("maglev_sym.embedded.report_numerics", "section_precision"),
     ("maglev_sym.reports.reproduction", "report_text"),
-    ("maglev_sym.reports.sweeps", "robustness_markdown"),
     ("maglev_sym.sweeps.expand", "expand"),
     ("maglev_sym.sweeps.run", "run_sweep"),
 }

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import pytest
 
+from maglev_sym.analysis import robustness
 from maglev_sym.analysis import sweeps as A
 from maglev_sym.controllers import controllers
 from maglev_sym.sweeps import Sweep, expand, values
@@ -20,7 +21,7 @@ from maglev_sym.sweeps import Sweep, expand, values
 def test_the_analyses_cover_the_registry():
     reg = tuple(controllers())
     assert A.swept_controllers() == reg
-    cfgs = A.configs(1.16)
+    cfgs = robustness.configs(1.16)
     for c in reg:
         assert sum(1 for _, ctrl, start, *_ in cfgs if ctrl == c and "gain.omega" not in start) == 2
     assert sum(1 for _, _, start, *_ in cfgs if "gain.omega" in start) == 1

@@ -42,10 +42,11 @@ from ..references import REFERENCES
 from ..references import t as T
 from ..runtime.simulation import simulate
 from ..symbolic.flatness import derive
+from .compare import scaled_omega
 
 __all__ = ["unsaturate", "linear_closed_loop", "symbols_of_region", "guaranteed_radius",
            "RegionResult", "initial_states", "region_map", "reference_at", "RegionCheck",
-           "check_region", "REGION_CASES"]
+           "check_region", "REGION_CASES", "VoltageRegion", "voltage_region"]
 
 
 def unsaturate(expr: sp.Expr) -> sp.Expr:
@@ -323,3 +324,34 @@ def check_region(rho: float, u_max: float, omega: float = 1.0, scale: float = 0.
 #: the rows of the voltage-region table: (omega: None = the rig rule's, u_max)
 REGION_CASES = ((1.0, 30.0), (1.0, 40.0), (1.0, 60.0), (None, 30.0), (None, 40.0),
                 (None, 60.0))
+
+
+@dataclass
+class VoltageRegion:
+    """The guaranteed no-clip region of the nested controller (analysis.voltage_region):
+    per (omega, u_max) the radius by the bound (B) and by the exact linear-region |u|,
+    and closed-loop runs started inside (0.98 rho) and outside (3 rho) that region."""
+
+    omega_scaled: float
+    #: (omega, u_max) -> {"bound": RegionResult, "exact": RegionResult,
+    #: "checks": {(which, scale): RegionCheck}}
+    cases: dict
+    n_check: int
+
+
+def voltage_region(n_check: int = 16, workers: int | None = None) -> VoltageRegion:
+    """Radii of the guaranteed region for every case of ``REGION_CASES`` and the check."""
+    w_s = scaled_omega()
+    cases = {}
+    for om, um in REGION_CASES:
+        w = w_s if om is None else om
+        res = {which: guaranteed_radius(um, w, which, n_dirs=200, n_times=32)
+               for which in ("bound", "exact")}
+        checks = {}
+        for which, rr in res.items():
+            if rr.rho > 0:
+                for scale in (0.98, 3.0):
+                    checks[which, scale] = check_region(rr.rho, um, w, scale, n_check,
+                                                           workers=workers)
+        cases[w, um] = dict(res, checks=checks)
+    return VoltageRegion(w_s, cases, n_check)

@@ -10,17 +10,18 @@ import time
 from pathlib import Path
 
 from ..analysis import sweeps as A
+from ..analysis.attraction import critical_current, region_of_attraction
+from ..analysis.robustness import robustness
+from ..analysis.sampled_data import sampled_data
+from ..analysis.throughput import throughput
+from ..analysis.voltage_region import voltage_region
 from ..files.atomic_io import OutputPathError, atomic_write_text, check_output_path
 from ..reports import sweep_figures as F
-from ..reports.sweeps import (
-    HOWTO,
-    critical_current_markdown,
-    header,
-    roa_markdown,
-    robustness_markdown,
-    sampled_data_markdown,
-    throughput_markdown,
-)
+from ..reports.attraction import critical_current_markdown, roa_markdown
+from ..reports.robustness import robustness_markdown
+from ..reports.sampled_data import sampled_data_markdown
+from ..reports.sweeps import HOWTO, header
+from ..reports.throughput import throughput_markdown
 from ..reports.voltage import voltage_markdown
 from ..sweeps import versions
 from .common import add_command
@@ -78,24 +79,24 @@ def run(args: argparse.Namespace) -> int:
         print("smallest working omega of the time-scaled nested controller ...", flush=True)
         om_s, om_b = A.smallest_omegas()
         print("voltage limit in the design ...", flush=True)
-        vr = A.voltage_region(workers=args.workers)
+        vr = voltage_region(workers=args.workers)
         print("region of attraction ...", flush=True)
-        roa = A.region_of_attraction(runner)
+        roa = region_of_attraction(runner)
         F.roa_figure(roa, figures / "sweep_roa.png", overlays=F.voltage_overlays(vr))
         md += roa_markdown(roa)
-        md += critical_current_markdown(A.critical_current(runner))
+        md += critical_current_markdown(critical_current(runner))
         print("robustness ...", flush=True)
-        rob = A.robustness(runner, om_s)
+        rob = robustness(runner, om_s)
         F.robustness_figures(rob, figures)
         md += robustness_markdown(rob)
         print("sampled-data limits ...", flush=True)
-        sd = A.sampled_data(runner, om_s, om_b)
+        sd = sampled_data(runner, om_s, om_b)
         F.sampled_data_figure(sd, figures / "sweep_sampled_data.png")
         md += sampled_data_markdown(sd)
         md += voltage_markdown(vr)
         if not args.skip_throughput:
             print("throughput ...", flush=True)
-            md += throughput_markdown(A.throughput(runner))
+            md += throughput_markdown(throughput(runner))
     except KeyboardInterrupt:
         print("interrupted: docs/SWEEPS.md not written", file=sys.stderr)
         return 130

@@ -9,18 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.sweeps import (
-    CLASSES,
-    PLANT_ERR,
-    T_SINE,
-    TOL_LOOSE,
-    TOL_STRICT,
-    RegionOfAttraction,
-    Robustness,
-    SampledData,
-    classify,
-    tracks,
-)
+from ..analysis.attraction import RegionOfAttraction
+from ..analysis.robustness import Robustness
+from ..analysis.sampled_data import SampledData
+from ..analysis.sweeps import CLASSES, PLANT_ERR, T_SINE, TOL_LOOSE, TOL_STRICT, classify, tracks
 from ..analysis.tracking import window_text
 from ..analysis.voltage_region import region_map
 from ..controllers import default_gains

@@ -1,12 +1,11 @@
 """Markdown of the nested controller's guaranteed no-clip region (``docs/SWEEPS.md``,
-"Voltage limit in the design"), from :class:`maglev_sym.analysis.sweeps.VoltageRegion`."""
+"Voltage limit in the design"), from :class:`maglev_sym.analysis.voltage_region.VoltageRegion`."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..analysis.sweeps import VoltageRegion
-from ..analysis.voltage_region import linear_closed_loop
+from ..analysis.voltage_region import VoltageRegion, linear_closed_loop
 
 __all__ = ["voltage_markdown"]
 
