@@ -40,7 +40,6 @@ LONG_FUNCTION_EXCEPTIONS: set[tuple[str, str]] = {
     ("maglev_sym.embedded.precision", "running_error"),
     ("maglev_sym.embedded.report_numerics", "section_pil"),
     ("maglev_sym.embedded.report_numerics", "section_precision"),
-    ("maglev_sym.reports.reproduction", "report_text"),
     ("maglev_sym.sweeps.expand", "expand"),
     ("maglev_sym.sweeps.run", "run_sweep"),
 }
