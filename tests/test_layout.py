@@ -35,8 +35,7 @@ LONG_EXCEPTIONS: set[str] = {
 }
 #: functions still longer than MAX_FUNCTION_LINES (module, function)
 LONG_FUNCTION_EXCEPTIONS: set[tuple[str, str]] = {
-    ("maglev_sym.cli.sweep", "run"), ("maglev_sym.codegen.c_printer", "print_guarded_kernel"),
-    ("maglev_sym.codegen.sim_kform", "_stage"), ("maglev_sym.codegen.ticks", "tick_helpers"),
+    ("maglev_sym.cli.sweep", "run"), ("maglev_sym.codegen.sim_kform", "_stage"),
     ("maglev_sym.embedded.precision", "running_error"),
     ("maglev_sym.embedded.report_numerics", "section_pil"),
     ("maglev_sym.embedded.report_numerics", "section_precision"),

@@ -213,7 +213,64 @@ def print_guarded_kernel(f: ca.Function, name: str, arg_names: list[str], guards
     ins = f.sx_in()
     g = ca.Function(f.name(), ins, f.call(ins), {"live_variables": False})
     ops = _op_names()
+    segments, chained, source = _guard_segments(g, ops, guards, write_guards)
     T = prec.ctype
+    params = ", ".join(f"const {T} *{a}" for a in arg_names) + f", {T} *out"
+
+    def decls(seg, ind):  # each variable in the block that assigns it (cppcheck variableScope)
+        return [f"{ind}{T} w{g.instruction_output(k)[0]};" for k in seg
+                if ops[g.instruction_id(k)] != "OUTPUT"]
+
+    def instructions(seg, ind):
+        return [ind + _instruction(g, k, ops, arg_names, prec, flags) for k in seg]
+
+    early = {gd.index for gd in guards} if write_guards else set()
+    if early:  # the guards' OUTPUT instructions: replaced by the early writes
+        segments[-1] = [k for k in segments[-1] if ops[g.instruction_id(k)] != "OUTPUT"
+                        or g.instruction_output(k)[1] not in early]
+    lines = [f"{storage} int {name}({params})", "{", *decls(segments[0], "  "), "  int status;"]
+    used = {g.instruction_input(k)[0] for k in range(g.n_instructions())
+            if ops[g.instruction_id(k)] == "INPUT"}
+    lines += [f"  (void){arg};" for i, arg in enumerate(arg_names) if i not in used]
+    flags: set[int] = set()
+    ind = "  "
+    opened = 0
+    for i, (seg, gd) in enumerate(zip(segments, guards)):
+        lines += instructions(seg, ind)
+        if write_guards:
+            lines.append(f"{ind}out[{gd.index}] = w{source[gd.index]};")
+        if gd.fails is None:  # written early only (for a caller that reads it on failure)
+            lines += decls(segments[i + 1], ind)
+            continue
+        cond = gd.fails.format(w=f"w{source[gd.index]}")
+        lines.append(f"{ind}}} else if ({cond}) {{" if chained[i] else f"{ind}if ({cond}) {{")
+        lines.append(f"{ind}  status = {gd.status};")
+        if i + 1 < len(guards) and chained[i + 1]:
+            continue
+        lines.append(f"{ind}}} else {{")
+        ind += "  "
+        opened += 1
+        lines += decls(segments[i + 1], ind)
+    lines += instructions(segments[-1], ind)
+    lines.append(f"{ind}status = {ok};")
+    for _ in range(opened):
+        ind = ind[:-2]
+        lines.append(f"{ind}}}")
+    lines += ["  return status;", "}"]
+    return "\n".join(lines) + "\n"
+
+
+def _guard_segments(g: ca.Function, ops, guards: list[Guard], write_guards: bool
+                    ) -> tuple[list[list[int]], list[bool], dict]:
+    """The instructions of ``g`` grouped by the guard that first needs them.
+
+    Returns ``(segments, chained, source)``: one list of instruction indices per guard
+    (those its value depends on that no earlier guard needed) and a last one (the rest,
+    and the outputs); for each guard whether it is chained to the previous check as
+    ``else if`` (its value needs only input loads, which then join the previous
+    segment; never with ``write_guards``); and output index -> the work variable
+    written to it.
+    """
     n = g.n_instructions()
     producer, source = {}, {}
     for k in range(n):
@@ -249,44 +306,7 @@ def print_guarded_kernel(f: ca.Function, name: str, arg_names: list[str], guards
         if chained[i]:
             segments[i - 1] += segments[i]
             segments[i] = []
-    params = ", ".join(f"const {T} *{a}" for a in arg_names) + f", {T} *out"
-    def decls(seg, ind):  # each variable in the block that assigns it (cppcheck variableScope)
-        return [f"{ind}{T} w{g.instruction_output(k)[0]};" for k in seg
-                if ops[g.instruction_id(k)] != "OUTPUT"]
-
-    early = {gd.index for gd in guards} if write_guards else set()
-    if early:  # the guards' OUTPUT instructions: replaced by the early writes
-        segments[-1] = [k for k in segments[-1] if ops[g.instruction_id(k)] != "OUTPUT"
-                        or g.instruction_output(k)[1] not in early]
-    lines = [f"{storage} int {name}({params})", "{", *decls(segments[0], "  "), "  int status;"]
-    used = {g.instruction_input(k)[0] for k in range(n) if ops[g.instruction_id(k)] == "INPUT"}
-    lines += [f"  (void){arg};" for i, arg in enumerate(arg_names) if i not in used]
-    flags: set[int] = set()
-    ind = "  "
-    opened = 0
-    for i, (seg, gd) in enumerate(zip(segments, guards)):
-        lines += [ind + _instruction(g, k, ops, arg_names, prec, flags) for k in seg]
-        if write_guards:
-            lines.append(f"{ind}out[{gd.index}] = w{source[gd.index]};")
-        if gd.fails is None:  # written early only (for a caller that reads it on failure)
-            lines += decls(segments[i + 1], ind)
-            continue
-        cond = gd.fails.format(w=f"w{source[gd.index]}")
-        lines.append(f"{ind}}} else if ({cond}) {{" if chained[i] else f"{ind}if ({cond}) {{")
-        lines.append(f"{ind}  status = {gd.status};")
-        if i + 1 < len(guards) and chained[i + 1]:
-            continue
-        lines.append(f"{ind}}} else {{")
-        ind += "  "
-        opened += 1
-        lines += decls(segments[i + 1], ind)
-    lines += [ind + _instruction(g, k, ops, arg_names, prec, flags) for k in segments[-1]]
-    lines.append(f"{ind}status = {ok};")
-    for _ in range(opened):
-        ind = ind[:-2]
-        lines.append(f"{ind}}}")
-    lines += ["  return status;", "}"]
-    return "\n".join(lines) + "\n"
+    return segments, chained, source
 
 
 def finite_expr(v: str, n, always: str = "1") -> str:

@@ -78,22 +78,32 @@ def tick_prototype(ref, tg) -> str:
 def tick_helpers(tg) -> str:
     """Static helpers in ``T``: exact two-sum and two-product (Dekker, Veltkamp split), the
     double-``T`` sum, the tick time and the reduction modulo a double-``T`` period."""
-    T, h, prec = tg.T, tg.prefix, tg.prec
-    splitter, smax = _SPLIT["double" if T == "double" else "float"]
-    fabs = prec.fn("fabs")
-    z = prec.lit(0.0)
-    return f"""
-/* ---- double-{T} arithmetic of the *_ticks entry points (no wider type) ---- */
-/* s + e == a + b exactly (Knuth's two-sum) */
+    banner = f"/* ---- double-{tg.T} arithmetic of the *_ticks entry points (no wider type) ---- */"
+    parts = (_c_two_sum(tg), _c_two_prod(tg), _c_dd_add(tg), _c_tick_time(tg),
+             _c_reduce_period(tg))
+    return "\n" + banner + "\n" + "\n\n".join(parts) + "\n"
+
+
+def _c_two_sum(tg) -> str:
+    """Knuth's two-sum: ``s + e == a + b`` exactly."""
+    T, h = tg.T, tg.prefix
+    return f"""/* s + e == a + b exactly (Knuth's two-sum) */
 static void {h}two_sum({T} a, {T} b, {T} *s, {T} *e)
 {{
   const {T} x = a + b;
   const {T} bv = x - a;
   *s = x;
   *e = (a - (x - bv)) + (b - bv);
-}}
+}}"""
 
-/* p + e == a * b exactly (Dekker with Veltkamp's split); returns 0 (p = e = 0) if |a| or
+
+def _c_two_prod(tg) -> str:
+    """Dekker's two-product with Veltkamp's split: ``p + e == a * b`` exactly, or 0."""
+    T, h, prec = tg.T, tg.prefix, tg.prec
+    splitter, smax = _SPLIT["double" if T == "double" else "float"]
+    fabs = prec.fn("fabs")
+    z = prec.lit(0.0)
+    return f"""/* p + e == a * b exactly (Dekker with Veltkamp's split); returns 0 (p = e = 0) if |a| or
  * |b| is too large to split without overflow */
 static int {h}two_prod({T} a, {T} b, {T} *p, {T} *e)
 {{
@@ -113,9 +123,13 @@ static int {h}two_prod({T} a, {T} b, {T} *p, {T} *e)
     ok = 1;
   }}
   return ok;
-}}
+}}"""
 
-/* (hi, lo) += (bh, bl), renormalised */
+
+def _c_dd_add(tg) -> str:
+    """The double-``T`` sum ``(hi, lo) += (bh, bl)``, renormalised."""
+    T, h = tg.T, tg.prefix
+    return f"""/* (hi, lo) += (bh, bl), renormalised */
 static void {h}dd_add({T} *hi, {T} *lo, {T} bh, {T} bl)
 {{
   {T} s;
@@ -124,9 +138,13 @@ static void {h}dd_add({T} *hi, {T} *lo, {T} bh, {T} bl)
   e = e + (*lo + bl);
   *hi = s + e;
   *lo = e - (*hi - s);
-}}
+}}"""
 
-/* (th, tl) = ticks * tick: (ticks & 0xFFFF0000) * tick + (ticks & 0xFFFF) * tick, each a
+
+def _c_tick_time(tg) -> str:
+    """The tick time ``(th, tl) = ticks * tick`` in double-``T``, exactly."""
+    T, h = tg.T, tg.prefix
+    return f"""/* (th, tl) = ticks * tick: (ticks & 0xFFFF0000) * tick + (ticks & 0xFFFF) * tick, each a
  * 16-bit integer (exact in {T}) times tick, each product exact; 0 if tick is too large */
 static int {h}tick_time(const uint32_t *ticks, {T} tick, {T} *th, {T} *tl)
 {{
@@ -140,9 +158,15 @@ static int {h}tick_time(const uint32_t *ticks, {T} tick, {T} *th, {T} *tl)
   }}
   {h}dd_add(th, tl, a, b);
   return ok;
-}}
+}}"""
 
-/* (th, tl) -= n (ph + pl), n an integer below 2^24 per pass (n ph exact), at most three
+
+def _c_reduce_period(tg) -> str:
+    """The reduction of a double-``T`` time modulo a double-``T`` period."""
+    T, h, prec = tg.T, tg.prefix, tg.prec
+    fabs = prec.fn("fabs")
+    z = prec.lit(0.0)
+    return f"""/* (th, tl) -= n (ph + pl), n an integer below 2^24 per pass (n ph exact), at most three
  * passes: the time stays congruent to itself modulo the period, and ends within one period
  * of 0; 0 if it does not (more than 2^48 periods) */
 static int {h}reduce_period({T} *th, {T} *tl, {T} ph, {T} pl)
@@ -169,8 +193,7 @@ static int {h}reduce_period({T} *th, {T} *tl, {T} ph, {T} pl)
     ok = 0;
   }}
   return ok;
-}}
-"""
+}}"""
 
 
 @cache
