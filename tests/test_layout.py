@@ -35,12 +35,10 @@ LONG_EXCEPTIONS: set[str] = {
 }
 #: functions still longer than MAX_FUNCTION_LINES (module, function)
 LONG_FUNCTION_EXCEPTIONS: set[tuple[str, str]] = {
-    ("maglev_sym.cli.sweep", "run"), ("maglev_sym.codegen.sim_kform", "_stage"),
+    ("maglev_sym.codegen.sim_kform", "_stage"),
     ("maglev_sym.embedded.precision", "running_error"),
     ("maglev_sym.embedded.report_numerics", "section_pil"),
     ("maglev_sym.embedded.report_numerics", "section_precision"),
-    ("maglev_sym.sweeps.expand", "expand"),
-    ("maglev_sym.sweeps.run", "run_sweep"),
 }
 #: modules whose imports of package modules inside functions are being hoisted elsewhere
 LAZY_EXCEPTIONS: set[str] = {

@@ -85,8 +85,6 @@ def parse_axis(text: str) -> tuple[str, object]:
                      "uniform or normal")
 
 
-
-
 def _epilog() -> str:
     """The axis syntax of the module docstring, then the names from the registries."""
     from ..sweeps import GAIN_NAMES, PLANT_NAMES, REF_NAMES
@@ -181,38 +179,18 @@ def _first_line(exc) -> str:
 
 def run(args) -> int:
     """Run the ``sweep`` subcommand; return the exit status."""
-    from ..sweeps import NOT_RUN, Sweep, expand, run_sweep
-    from ..sweeps.outputs import output_paths, write_or_fallback
-    from ..sweeps.resume import check_previous, load_previous
+    from ..sweeps import NOT_RUN, run_sweep
     from ..sweeps.sizing import table_bytes
     from .common import prog_name
 
-    PROG = f"{prog_name()} sweep"  # noqa: N806
-
-    def error(msg) -> int:
-        print(f"{PROG}: error: {msg}", file=sys.stderr)
-        return EXIT_BAD
-
+    prog = f"{prog_name()} sweep"
     backend = args.backend or ("dask" if args.scheduler else "local")
-    previous = None
     try:
-        if args.scheduler and backend != "dask":
-            raise ValueError("--scheduler needs --backend dask")
-        if args.workers is not None and args.workers < 1:
-            raise ValueError(f"--workers must be >= 1, got {args.workers}")
-        if args.chunk_size is not None and args.chunk_size < 1:
-            raise ValueError(f"--chunk-size must be >= 1, got {args.chunk_size}")
-        out, json_path = output_paths(args.out, args.json, create=not args.dry_run)
-        sweep = Sweep.from_dict(_definition(args))
-        table = expand(sweep)  # every check, before any work (and before a cluster starts)
-        if args.resume:
-            previous = load_previous(out, json_path, sweep)
-            check_previous(previous, table, sweep)
+        out, json_path, sweep, previous = _prepare(args, backend)
     except ValueError as exc:
-        return error(exc)
+        return _error(prog, exc)
     n_todo = sweep.n_runs if previous is None else int(
         (previous["status"] == NOT_RUN).sum())
-    del table
     desc = (f"{sweep.n_runs} runs ({', '.join(sweep.controller)} / {', '.join(sweep.reference)}, "
             f"t_final = {sweep.t_final:g} s, dt = {sweep.dt:g} s)")
     if args.dry_run:
@@ -226,16 +204,53 @@ def run(args) -> int:
                         scheduler=args.scheduler, chunk_size=args.chunk_size,
                         progress=not args.no_progress, previous=previous)
     except ValueError as exc:
-        return error(exc)
+        return _error(prog, exc)
     except KeyboardInterrupt:  # before the first chunk (e.g. while a cluster starts)
-        print(f"{PROG}: interrupted before any run finished; nothing written", file=sys.stderr)
+        print(f"{prog}: interrupted before any run finished; nothing written", file=sys.stderr)
         return EXIT_INTERRUPTED
     except (OSError, RuntimeError) as exc:  # cannot reach --scheduler, cannot build the C
-        return error(_first_line(exc))
+        return _error(prog, _first_line(exc))
+    return _write_and_report(prog, res, desc, out, json_path)
+
+
+def _error(prog: str, msg) -> int:
+    print(f"{prog}: error: {msg}", file=sys.stderr)
+    return EXIT_BAD
+
+
+def _prepare(args, backend: str) -> tuple:
+    """``(out, json_path, sweep, previous)``: the checked options, output paths and
+    definition, the definition expanded (every check, before any work and before a
+    cluster starts) and, with ``--resume``, the earlier run's table (ValueError if any
+    is wrong)."""
+    from ..sweeps import Sweep, expand
+    from ..sweeps.outputs import output_paths
+    from ..sweeps.resume import check_previous, load_previous
+
+    if args.scheduler and backend != "dask":
+        raise ValueError("--scheduler needs --backend dask")
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    if args.chunk_size is not None and args.chunk_size < 1:
+        raise ValueError(f"--chunk-size must be >= 1, got {args.chunk_size}")
+    out, json_path = output_paths(args.out, args.json, create=not args.dry_run)
+    sweep = Sweep.from_dict(_definition(args))
+    table = expand(sweep)  # every check, before any work (and before a cluster starts)
+    previous = None
+    if args.resume:
+        previous = load_previous(out, json_path, sweep)
+        check_previous(previous, table, sweep)
+    return out, json_path, sweep, previous
+
+
+def _write_and_report(prog: str, res, desc: str, out, json_path) -> int:
+    """Write the results (or to the fallback folder), print the summary; the exit status."""
+    from ..sweeps.outputs import write_or_fallback
+
     try:
         table_path, json_written, write_error = write_or_fallback(res, out, json_path)
     except OSError as exc:
-        print(f"{PROG}: error: results lost: {exc}", file=sys.stderr)
+        print(f"{prog}: error: results lost: {exc}", file=sys.stderr)
         return EXIT_FALLBACK
     b = res.backend
     where = f"{b['name']} ({b.get('mode') or b.get('scheduler')}, {b['workers']} workers)"
@@ -244,19 +259,19 @@ def run(args) -> int:
           f"({res.runs_per_second:.0f} runs/s){kept}")
     print("outcomes: " + ", ".join(f"{k} {v}" for k, v in res.outcomes().items()))
     if write_error is not None:
-        print(f"{PROG}: error: {_first_line(write_error)}; the results are saved in "
+        print(f"{prog}: error: {_first_line(write_error)}; the results are saved in "
               f"{table_path} and {json_written}", file=sys.stderr)
         return EXIT_FALLBACK
     print(f"wrote {table_path} and {json_written}")
     if res.interrupted:
-        print(f"{PROG}: interrupted: {len(res) - res.n_done} of {len(res)} runs not run "
+        print(f"{prog}: interrupted: {len(res) - res.n_done} of {len(res)} runs not run "
               "(status -1, outcome not_run); continue with --resume", file=sys.stderr)
         return EXIT_INTERRUPTED
     if res.failures:
         f = res.failures[0]
         runs = (f"runs {f['first_run']}-{f['last_run']}" if f["first_run"] is not None
                 else f"{f['n_runs']} runs")
-        print(f"{PROG}: {len(res.failures)} chunk(s) failed, {len(res) - res.n_done} runs not "
+        print(f"{prog}: {len(res.failures)} chunk(s) failed, {len(res) - res.n_done} runs not "
               f"run (listed in {json_written}); first: {runs} on {f['worker']}: "
               f"{_first_line(f['error'])}; run them with --resume", file=sys.stderr)
         return EXIT_FAILED

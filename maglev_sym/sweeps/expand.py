@@ -48,6 +48,21 @@ def expand(sweep: Sweep) -> dict:
     """
     check_memory(sweep)  # before anything is allocated (MAX_RUNS is checked by Sweep)
     n = sweep.n_runs
+    cols, given = _grid_and_draws(sweep)
+    _initial_state(sweep, given, cols)
+    _plant_errors(sweep, given, cols)
+    _gains(sweep, given, cols)
+    _reference_parameters(sweep, given, cols)
+    _sampling_and_limit(sweep, given, cols, n)
+    order = ("run", "sample", "controller", "reference") + tuple(
+        c for c in AXIS_NAMES if c in cols)
+    return {c: cols[c] for c in order}
+
+
+def _grid_and_draws(sweep: Sweep) -> tuple[dict, dict]:
+    """``(cols, given)``: the run, sample, controller and reference columns, and the value
+    of every other axis at each run (grid axes in C order, random axes drawn)."""
+    n = sweep.n_runs
     grid_names = ["controller", "reference"] + [k for k, (kind, _) in sweep._axes.items()
                                                 if kind == "values"]
     grid_vals = [np.array(sweep.controller), np.array(sweep.reference)] + [
@@ -61,9 +76,13 @@ def expand(sweep: Sweep) -> dict:
         kind, (a, b) = sweep._axes[name]
         g = _rng(sweep.seed, name)
         given[name] = g.uniform(a, b, n) if kind == "uniform" else g.normal(a, b, n)
-    ctrl, ref = given.pop("controller"), given.pop("reference")
-    cols["controller"], cols["reference"] = ctrl, ref
-    # initial state
+    cols["controller"], cols["reference"] = given.pop("controller"), given.pop("reference")
+    return cols, given
+
+
+def _initial_state(sweep: Sweep, given: dict, cols: dict) -> None:
+    """The columns x1_0, x2_0, x3_0 (``"equilibrium"``: the equilibrium current of x1_0)."""
+    n = sweep.n_runs
     cols["x1_0"] = given.get("x1_0", np.full(n, PAPER_X0[0]))
     cols["x2_0"] = given.get("x2_0", np.full(n, PAPER_X0[1]))
     if sweep._axes.get("x3_0", ("",))[0] == "equilibrium":
@@ -78,7 +97,11 @@ def expand(sweep: Sweep) -> dict:
         cols["x3_0"] = given.get("x3_0", np.full(n, PAPER_X0[2]))
     for s in STATE_NAMES:
         cols[s] = np.asarray(cols[s], dtype=float)
-    # plant perturbations
+
+
+def _plant_errors(sweep: Sweep, given: dict, cols: dict) -> None:
+    """The relative plant errors ``plant.<p>``, each keeping the parameter > 0."""
+    n = sweep.n_runs
     nominal = PAPER_PLANT.as_array()
     for j, p in enumerate(PLANT_NAMES):
         d = np.asarray(given.get(f"plant.{p}", np.zeros(n)), dtype=float)
@@ -93,7 +116,12 @@ def expand(sweep: Sweep) -> dict:
                 + (" (reduce the standard deviation of the normal draw)"
                    if sweep._axes[f"plant.{p}"][0] == "normal" else ""))
         cols[f"plant.{p}"] = d
-    # gains (nan where not a gain of the row's controller)
+
+
+def _gains(sweep: Sweep, given: dict, cols: dict) -> None:
+    """The gain columns ``gain.<g>`` (NaN where not a gain of the row's controller),
+    checked against each controller's declared gain vector."""
+    n, ctrl = sweep.n_runs, cols["controller"]
     for c in sweep.controller:
         rows = ctrl == c
         gvals = {}
@@ -120,7 +148,12 @@ def expand(sweep: Sweep) -> dict:
                 shown = ", ".join(f"{g} = {float(gvals[g][i]):g}" for g in GAIN_NAMES[c])
                 raise ValueError(f"{c} gains {shown} violate {con.relation.subs(REL_TOL, 0)} "
                                  f"({con.reason}; {bad.size} runs)")
-    # reference parameters
+
+
+def _reference_parameters(sweep: Sweep, given: dict, cols: dict) -> None:
+    """The columns ``ref.<q>`` (NaN where not a parameter of the row's reference), checked
+    against each reference's declared vector."""
+    n, ref = sweep.n_runs, cols["reference"]
     for r in sweep.reference:
         rows = ref == r
         for r_name, default in zip(REF_NAMES[r], REF_DEFAULTS[r].as_array()):
@@ -136,7 +169,10 @@ def expand(sweep: Sweep) -> dict:
                 raise ValueError(f"{r} reference: {shown} violate "
                                  f"{con.relation.subs(REL_TOL, 0)} ({con.reason}; "
                                  f"{bad.size} runs)")
-    # sampled data and voltage limit
+
+
+def _sampling_and_limit(sweep: Sweep, given: dict, cols: dict, n: int) -> None:
+    """The columns Ts (0 or a multiple of dt) and u_max (> 0, inf: none)."""
     Ts = np.asarray(given.get("Ts", np.zeros(n)), dtype=float)
     for v in np.unique(Ts):
         if v < 0:
@@ -153,7 +189,3 @@ def expand(sweep: Sweep) -> dict:
         raise ValueError(f"axis 'u_max': the voltage limit must be > 0 (or none), got "
                          f"{float(u_max[bad[0]]):g} ({bad.size} runs)")
     cols["u_max"] = u_max
-    order = ("run", "sample", "controller", "reference") + tuple(
-        c for c in AXIS_NAMES if c in cols)
-    return {c: cols[c] for c in order}
-

@@ -70,12 +70,7 @@ def run_sweep(sweep: Sweep, backend: str = "local", workers: int | None = None,
     """
     if isinstance(sweep, dict):
         sweep = Sweep.from_dict(sweep)
-    if backend not in ("local", "dask"):
-        raise ValueError(f"backend must be 'local' or 'dask', got {backend!r}")
-    if workers is not None and not (isinstance(workers, int) and workers >= 1):
-        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
-    if chunk_size is not None and not (isinstance(chunk_size, int) and chunk_size >= 1):
-        raise ValueError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
+    _check_options(backend, workers, chunk_size)
     table = expand(sweep)  # all validation happens here, before any work
     n = len(table["run"])
     metrics = np.full((n, 6), np.nan)
@@ -87,6 +82,32 @@ def run_sweep(sweep: Sweep, backend: str = "local", workers: int | None = None,
     todo = np.flatnonzero(status == NOT_RUN)
     n_kept = n - len(todo)
     library()  # build the library once, before workers look for it
+    ex, bounds, info = _backend(sweep, todo, backend, workers, mode, scheduler, client,
+                                cluster_kwargs, chunk_size)
+    workers = ex.workers
+    from tqdm import tqdm
+
+    bar = tqdm(total=n, initial=n_kept, unit="run", disable=not progress, file=sys.stderr,
+               smoothing=0.05, desc=f"sweep ({backend}, {workers} worker{'s' * (workers > 1)})")
+    chunks = _Chunks(ex, bounds, metrics, status, bar)
+    elapsed, interrupted = chunks.run(table, sweep, n_kept, on_chunk, grace)
+    table = _with_results(table, sweep, status, metrics)
+    return SweepResult(sweep, table, interrupted, elapsed, info, chunks.failures, n_kept)
+
+
+def _check_options(backend: str, workers, chunk_size) -> None:
+    if backend not in ("local", "dask"):
+        raise ValueError(f"backend must be 'local' or 'dask', got {backend!r}")
+    if workers is not None and not (isinstance(workers, int) and workers >= 1):
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    if chunk_size is not None and not (isinstance(chunk_size, int) and chunk_size >= 1):
+        raise ValueError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
+
+
+def _backend(sweep: Sweep, todo: np.ndarray, backend: str, workers, mode, scheduler, client,
+             cluster_kwargs, chunk_size) -> tuple:
+    """``(executor, chunk bounds, info)``: the backend started, the rows to run cut into
+    chunks, and the description of both in the result."""
     workers = workers or os.cpu_count() or 1
     token = f"{zlib.crc32(json.dumps(sweep.to_dict(), sort_keys=True).encode()):08x}-{os.getpid()}" \
             f"-{time.monotonic_ns()}"
@@ -102,61 +123,80 @@ def run_sweep(sweep: Sweep, backend: str = "local", workers: int | None = None,
         info["mode"] = mode
     else:
         info["scheduler"] = scheduler or ("client" if client is not None else "LocalCluster")
-    from tqdm import tqdm
+    return ex, bounds, info
 
-    bar = tqdm(total=n, initial=n_kept, unit="run", disable=not progress, file=sys.stderr,
-               smoothing=0.05, desc=f"sweep ({backend}, {workers} worker{'s' * (workers > 1)})")
-    pending, failures = {}, []
-    interrupted = False
 
-    def collect(f):
+class _Chunks:
+    """The chunks of one sweep on a backend: submitted (at most 4 per worker in flight),
+    collected into ``metrics`` and ``status`` (or recorded in ``failures``), drained on
+    Ctrl-C or when the backend itself fails."""
+
+    def __init__(self, ex, bounds, metrics: np.ndarray, status: np.ndarray, bar):
+        self.ex, self.bounds, self.bar = ex, bounds, bar
+        self.metrics, self.status = metrics, status
+        self.pending: dict = {}
+        self.failures: list = []
+
+    def collect(self, f) -> int:
         """Store a finished chunk's results, or record its failure; return its size."""
-        i = pending.pop(f)
-        lo, hi = bounds[i]
+        i = self.pending.pop(f)
+        lo, hi = self.bounds[i]
         try:
-            out = ex.result(f)
+            out = self.ex.result(f)
         except Exception as exc:  # noqa: BLE001 - lost worker, cancelled task, ...
-            out = {"error": f"{type(exc).__name__}: {exc}", "worker": ex.worker_of(f)}
+            out = {"error": f"{type(exc).__name__}: {exc}", "worker": self.ex.worker_of(f)}
         if "error" in out:
-            failures.append({"chunk": i, "first_run": int(lo), "last_run": int(hi - 1),
-                             "n_runs": int(hi - lo), "worker": out["worker"],
-                             "error": out["error"]})
+            self.failures.append({"chunk": i, "first_run": int(lo), "last_run": int(hi - 1),
+                                  "n_runs": int(hi - lo), "worker": out["worker"],
+                                  "error": out["error"]})
         else:
-            metrics[lo:hi], status[lo:hi] = out["metrics"], out["status"]
-        bar.update(hi - lo)
+            self.metrics[lo:hi], self.status[lo:hi] = out["metrics"], out["status"]
+        self.bar.update(hi - lo)
         return hi - lo
 
-    t0 = time.perf_counter()
-    nxt, n_done = 0, n_kept
-    try:
-        max_in_flight = 4 * workers
-        while nxt < len(bounds) or pending:
-            while nxt < len(bounds) and len(pending) < max_in_flight:
-                lo, hi = bounds[nxt]
-                pending[ex.submit(nxt, c_block(table, lo, hi, sweep))] = nxt
-                nxt += 1
-            for f in ex.wait(set(pending)):
-                n_done += collect(f)
-                if on_chunk is not None:
-                    on_chunk(n_done, n)
-    except KeyboardInterrupt:
-        interrupted = True
-        for f in ex.drain(list(pending), grace):  # keep whatever finishes meanwhile
-            collect(f)
-        bar.write(f"interrupted: {int(np.count_nonzero(status != NOT_RUN))} of {n} runs "
-                  "finished; the rest are marked not_run")
-    except Exception as exc:  # noqa: BLE001 - the backend itself failed: keep what finished
-        lost = {"chunk": None, "first_run": None, "last_run": None, "n_runs": None,
-                "worker": "backend", "error": f"{type(exc).__name__}: {exc}"}
-        for f in ex.drain(list(pending), grace):
-            collect(f)
-        lost["n_runs"] = int(np.count_nonzero(status == NOT_RUN)) - sum(
-            x["n_runs"] for x in failures)
-        failures.append(lost)
-    finally:
-        elapsed = time.perf_counter() - t0
-        bar.close()
-        ex.close(interrupted or bool(failures))
+    def run(self, table: dict, sweep: Sweep, n_kept: int, on_chunk, grace: float
+            ) -> tuple[float, bool]:
+        """Run every chunk; return ``(elapsed seconds, interrupted)``."""
+        ex, bounds, pending, status = self.ex, self.bounds, self.pending, self.status
+        n = len(status)
+        interrupted = False
+        t0 = time.perf_counter()
+        nxt, n_done = 0, n_kept
+        try:
+            max_in_flight = 4 * ex.workers
+            while nxt < len(bounds) or pending:
+                while nxt < len(bounds) and len(pending) < max_in_flight:
+                    lo, hi = bounds[nxt]
+                    pending[ex.submit(nxt, c_block(table, lo, hi, sweep))] = nxt
+                    nxt += 1
+                for f in ex.wait(set(pending)):
+                    n_done += self.collect(f)
+                    if on_chunk is not None:
+                        on_chunk(n_done, n)
+        except KeyboardInterrupt:
+            interrupted = True
+            for f in ex.drain(list(pending), grace):  # keep whatever finishes meanwhile
+                self.collect(f)
+            self.bar.write(f"interrupted: {int(np.count_nonzero(status != NOT_RUN))} of {n} "
+                           "runs finished; the rest are marked not_run")
+        except Exception as exc:  # noqa: BLE001 - the backend itself failed: keep what finished
+            lost = {"chunk": None, "first_run": None, "last_run": None, "n_runs": None,
+                    "worker": "backend", "error": f"{type(exc).__name__}: {exc}"}
+            for f in ex.drain(list(pending), grace):
+                self.collect(f)
+            lost["n_runs"] = int(np.count_nonzero(status == NOT_RUN)) - sum(
+                x["n_runs"] for x in self.failures)
+            self.failures.append(lost)
+        finally:
+            elapsed = time.perf_counter() - t0
+            self.bar.close()
+            ex.close(interrupted or bool(self.failures))
+        return elapsed, interrupted
+
+
+def _with_results(table: dict, sweep: Sweep, status: np.ndarray, metrics: np.ndarray) -> dict:
+    """The run table with the status, stop reason, outcome and metrics of every run."""
+    n = len(status)
     table = dict(table)
     table["status"] = status
     table["stop_reason"] = np.array([reason_name(s) for s in status.tolist()], dtype=str).reshape(n)
@@ -170,7 +210,7 @@ def run_sweep(sweep: Sweep, backend: str = "local", workers: int | None = None,
         table[name] = metrics[:, j]
     if sweep.tail is not None:
         table["tail_rms_error"] = metrics[:, 5]
-    return SweepResult(sweep, table, interrupted, elapsed, info, failures, n_kept)
+    return table
 
 
 def chunk_bounds(rows: np.ndarray, chunk_size: int) -> list[tuple[int, int]]:
