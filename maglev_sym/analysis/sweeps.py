@@ -71,7 +71,18 @@ MERGE = 3  # gaps of at most this many grid points are bridged when listing inte
 
 
 def slug(name: str) -> str:
-    """A file-name stem of a configuration name (``nested, on reference`` -> ``nested_on_reference``)."""
+    """A file-name stem of a configuration name.
+
+    Parameters
+    ----------
+    name : str
+        E.g. ``"nested, on reference"``.
+
+    Returns
+    -------
+    str
+        Its alphanumeric words joined by ``_``: ``"nested_on_reference"``.
+    """
     return "_".join("".join(ch if ch.isalnum() else " " for ch in name).split())
 
 

@@ -65,8 +65,20 @@ class CheckResult:
 
 
 def numeric(expr, pts: dict) -> np.ndarray:
-    """``expr`` evaluated (NumPy) at the points ``pts`` (symbol -> array), as a float array
-    of the points' length (a constant is broadcast; NaN where it is undefined)."""
+    """``expr`` evaluated with NumPy at every sampled point.
+
+    Parameters
+    ----------
+    expr : sympy.Expr or number
+    pts : dict
+        Symbol -> array of its values at the points (every array of the same length n);
+        it must give every free symbol of ``expr``.
+
+    Returns
+    -------
+    numpy.ndarray
+        The n values as floats (a constant is broadcast; NaN where ``expr`` is undefined).
+    """
     syms = sorted(expr.free_symbols, key=str) if hasattr(expr, "free_symbols") else []
     f = sp.lambdify(syms, expr, modules="numpy")
     n = len(next(iter(pts.values())))

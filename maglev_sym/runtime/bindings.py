@@ -273,10 +273,27 @@ class MaglevLibrary:
 
     def ticks_status(self, reference: str, ticks: int, tick: float, refp
                      ) -> tuple[int, np.ndarray]:
-        """``<prefix>ref_<reference>_ticks`` at one point, unchecked: ``(status, out)``.
+        """``<prefix>ref_<reference>_ticks`` at one point, unchecked.
 
-        ``ticks`` is passed as a ``uint32_t``, ``tick`` and ``refp`` in the library's
-        precision; :func:`maglev_sym.runtime.ticks.call_ticks` checks them first.
+        Parameters
+        ----------
+        reference : str
+            A key of :attr:`tick_functions`.
+        ticks : int
+            The tick count, passed as a ``uint32_t`` (in [0, 2^32 - 1]).
+        tick : float
+            The tick period, s.
+        refp : sequence of float
+            The reference's parameters.
+
+        Returns
+        -------
+        status : int
+            The C status (0: success).
+        out : numpy.ndarray
+            ``(d0, d1, d2, d3)`` in the library's precision (zeros on a nonzero status).
+
+        :func:`maglev_sym.runtime.ticks.call_ticks` checks the arguments first.
         """
         fn = getattr(self._lib, self.tick_functions[reference])
         n_out = len(self.functions[f"ref_{reference}"]["outputs"])
