@@ -1,14 +1,11 @@
 """ctypes bindings to the compiled library, driven by ``generated/manifest.json``.
 
-:func:`load_library` finds or builds a plant's library and loads it once per process as a
-:class:`MaglevLibrary`, which declares every signature from the manifest at load and
-calls the generated functions (``call``, ``call_status``, ``batch``, ``ticks_status``)
-and the simulator (``simulate*``).  Every checked call turns a nonzero C status into
-:class:`MaglevStatusError` (a ``ValueError``) that names the function, the status and,
-for batch calls, the first failing point.  The memory those calls read and write is
-:mod:`maglev_sym.runtime.c_memory`'s; the entry points with declared argument vectors have
-their checks in :mod:`maglev_sym.runtime.limits` and :mod:`maglev_sym.runtime.ticks`.
-:func:`host_libm_sincos` calls the host's C math library.
+:func:`load_library` loads a plant's library once per process as a :class:`MaglevLibrary`:
+every signature declared from the manifest at load, the generated functions and the
+simulator as methods; a checked call raises :class:`MaglevStatusError` (a ``ValueError``
+naming the function, the status and, for batch calls, the first failing point).  The memory
+of the calls: :mod:`.c_memory`; the checks of the limited and tick-count entry points:
+:mod:`.limits`, :mod:`.ticks`.  :func:`host_libm_sincos` calls the host's C libm.
 """
 
 from __future__ import annotations
@@ -65,12 +62,9 @@ class MaglevLibrary:
     """
 
     def __init__(self, path: Path, manifest: dict, precision: str = "double"):
-        self.path = Path(path)
-        self.manifest = manifest
-        self.precision = precision
+        self.path, self.manifest, self.precision = Path(path), manifest, precision
         self.dtype = np.float64 if precision == "double" else np.float32
-        ctype = ctypes.c_double if precision == "double" else ctypes.c_float
-        self._ptr = ctypes.POINTER(ctype)
+        self._ptr = ctypes.POINTER(ctypes.c_double if precision == "double" else ctypes.c_float)
         prefix = manifest["prefix"] if precision == "double" else manifest["float_prefix"]
         self._lib = ctypes.CDLL(str(path))
         self.functions = {}
@@ -273,27 +267,23 @@ class MaglevLibrary:
 
     def ticks_status(self, reference: str, ticks: int, tick: float, refp
                      ) -> tuple[int, np.ndarray]:
-        """``<prefix>ref_<reference>_ticks`` at one point, unchecked.
+        """``<prefix>ref_<reference>_ticks`` at one point, unchecked (see
+        :func:`maglev_sym.runtime.ticks.call_ticks`, which checks the arguments first).
 
         Parameters
         ----------
         reference : str
             A key of :attr:`tick_functions`.
         ticks : int
-            The tick count, passed as a ``uint32_t`` (in [0, 2^32 - 1]).
-        tick : float
-            The tick period, s.
-        refp : sequence of float
-            The reference's parameters.
+            The tick count (passed as a ``uint32_t``).
+        tick, refp : float, sequence of float
+            The tick period (s) and the reference's parameters.
 
         Returns
         -------
         status : int
-            The C status (0: success).
         out : numpy.ndarray
-            ``(d0, d1, d2, d3)`` in the library's precision (zeros on a nonzero status).
-
-        :func:`maglev_sym.runtime.ticks.call_ticks` checks the arguments first.
+            ``(d0, d1, d2, d3)`` in the library's precision.
         """
         fn = getattr(self._lib, self.tick_functions[reference])
         n_out = len(self.functions[f"ref_{reference}"]["outputs"])
