@@ -29,22 +29,15 @@ MAX_FUNCTION_LINES = 80
 
 #: modules still longer than MAX_LINES (being rewritten on another branch)
 LONG_EXCEPTIONS: set[str] = {
-    "maglev_sym.analysis.sweeps", "maglev_sym.embedded.pil",
+    "maglev_sym.embedded.pil",
     "maglev_sym.embedded.precision", "maglev_sym.embedded.static_analysis",
-    "maglev_sym.embedded.static_pins", "maglev_sym.paper.check", "maglev_sym.reports.sweeps",
-    "maglev_sym.runtime.bindings", "maglev_sym.spec.vectors",
+    "maglev_sym.embedded.static_pins",
 }
 #: functions still longer than MAX_FUNCTION_LINES (module, function)
 LONG_FUNCTION_EXCEPTIONS: set[tuple[str, str]] = {
-    ("maglev_sym.cli.sweep", "run"), ("maglev_sym.codegen.c_printer", "print_guarded_kernel"),
-    ("maglev_sym.codegen.ticks", "tick_helpers"),
     ("maglev_sym.embedded.precision", "running_error"),
     ("maglev_sym.embedded.report_numerics", "section_pil"),
     ("maglev_sym.embedded.report_numerics", "section_precision"),
-    ("maglev_sym.reports.reproduction", "report_text"),
-    ("maglev_sym.reports.sweeps", "robustness_markdown"),
-    ("maglev_sym.runtime.twin", "simulate_python"), ("maglev_sym.sweeps.expand", "expand"),
-    ("maglev_sym.sweeps.run", "run_sweep"),
 }
 #: modules whose imports of package modules inside functions are being hoisted elsewhere
 LAZY_EXCEPTIONS: set[str] = {
@@ -231,8 +224,8 @@ def _imports_ctypes(path: Path) -> bool:
 def test_ctypes_only_in_the_bindings():
     users = {n for n, m in MODULES.items() if _imports_ctypes(m.path)}
     assert "maglev_sym.runtime.bindings" in users  # the checker sees it where it is
-    # bindings_limits: the *_limited and *_ticks entry points (uint32_t ticks), same rules
-    assert users - {"maglev_sym.runtime.bindings", "maglev_sym.runtime.bindings_limits"} == set()
+    # c_memory: the arrays and log blocks the bindings' calls read and write
+    assert users - {"maglev_sym.runtime.bindings", "maglev_sym.runtime.c_memory"} == set()
 
 
 def test_no_module_over_the_line_limit():
