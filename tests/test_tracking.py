@@ -53,3 +53,24 @@ def test_a_run_that_stopped_does_not_track(kw):
 def test_unknown_reference_is_refused_at_once():
     with pytest.raises(ValueError, match="reference"):
         tracks_result("step")
+
+
+def test_a_sweep_table_tracks_where_it_completed_below_the_tolerance():
+    """Kills a table criterion that ignores the status, or compares with <=."""
+    from maglev_sym.analysis.tracking import tracks_table
+
+    table = {"status": np.array([0, 0, 3, 0]),
+             "tail_rms_error": np.array([5e-4, 1e-3, 1e-5, np.nan])}
+    assert tracks_table(table, 1e-3).tolist() == [True, False, False, False]
+
+
+def test_the_papers_reading_is_the_final_error_of_a_completed_run():
+    """Kills a criterion that accepts a stopped run, a missing one (None), or uses <=."""
+    from maglev_sym.analysis.tracking import tracks_at_end
+
+    def res(final, completed=True):
+        return SimpleNamespace(completed=completed, metrics={"final_error": final})
+
+    assert tracks_at_end(res(5e-4), 1e-3) and not tracks_at_end(res(1e-3), 1e-3)
+    assert not tracks_at_end(res(1e-6, completed=False), 1e-3)
+    assert not tracks_at_end(None, 1e-3)

@@ -21,8 +21,8 @@ from .sweeps import (
     intervals,
     sweep_of,
     swept_controllers,
-    tracks,
 )
+from .tracking import tracks_table
 
 __all__ = ["RegionOfAttraction", "region_of_attraction", "CriticalCurrent", "critical_current"]
 
@@ -58,7 +58,7 @@ def region_of_attraction(runner: SweepRunner) -> RegionOfAttraction:
                   axes={"x1_0": grid(-1.0, 1.5, n1), "x3_0": grid(0.0, 14.0, n3)})
     t = runner.run(sw, "roa")
     cls = classify(t["outcome"]).reshape(nc, n1, n3)
-    ok = tracks(t, TOL_STRICT).reshape(nc, n1, n3)
+    ok = tracks_table(t, TOL_STRICT).reshape(nc, n1, n3)
     # mirror check: outcome at -x3 equals the outcome at +x3
     m1, m3 = p["mirror"]
     xm3 = np.linspace(0.5, 14.0, m3)
@@ -72,7 +72,7 @@ def region_of_attraction(runner: SweepRunner) -> RegionOfAttraction:
     ne = p["eq_line"]
     eq = runner.run(sweep_of("sine", controller=ctrl,
                              axes={"x1_0": grid(-1.0, 1.5, ne), "x3_0": "equilibrium"}), "roa_eq")
-    eq_ok = tracks(eq, TOL_STRICT).reshape(nc, ne)
+    eq_ok = tracks_table(eq, TOL_STRICT).reshape(nc, ne)
     xe = np.linspace(-1.0, 1.5, ne)
     return RegionOfAttraction(x1, x3, t, cls, ok, (m1, m3), n_mirror, mism, xe, eq_ok,
                               eq["outcome"], tuple(ctrl))
@@ -99,7 +99,7 @@ def critical_current(runner: SweepRunner) -> CriticalCurrent:
         t = runner.run(sweep_of("sine", controller=list(ctrl),
                                 axes={"x1_0": a, "x3_0": grid(0.0, hi, nc)}), f"crit_{a:+.1f}")
         x3 = np.linspace(0.0, hi, nc)
-        ok = tracks(t, TOL_STRICT).reshape(len(ctrl), nc)
+        ok = tracks_table(t, TOL_STRICT).reshape(len(ctrl), nc)
         out = t["outcome"].reshape(len(ctrl), nc)
         gaps = [bridged(ok[k], out[k]) for k in k_all]
         out_rows.append((a, hi, equilibrium_current(a),

@@ -26,7 +26,7 @@ PAPER_X0 = SECTION4["x0_rest_to_rest"]  # the paper's start, read literally
 
 __all__ = ["SIZES", "TOL_STRICT", "TOL_LOOSE", "T_SINE", "T_BEZIER", "TAIL", "PLANT_ERR",
            "CLASSES", "MERGE", "PAPER_CONTROLLERS", "PAPER_X0", "swept_controllers",
-           "SweepRunner", "classify", "tracks", "sweep_of", "runs_of", "intervals", "bridged",
+           "SweepRunner", "classify", "sweep_of", "runs_of", "intervals", "bridged",
            "slug", "smallest_omegas"]
 
 # the definition of a run that tracks (tolerance, horizons, steady-state window): one
@@ -91,11 +91,6 @@ def classify(outcome: np.ndarray) -> np.ndarray:
     o = np.asarray(outcome).astype(object)
     o[~np.isin(o, CLASSES)] = "other"
     return o.astype(str)
-
-
-def tracks(t: dict, tol: float) -> np.ndarray:
-    """Completed, and RMS e over the steady-state window below tol."""
-    return (t["status"] == 0) & (t["tail_rms_error"] < tol)
 
 
 def sweep_of(reference, **kw) -> Sweep:

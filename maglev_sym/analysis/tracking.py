@@ -1,7 +1,11 @@
-"""The one definition of "the run tracks", shared by the comparison and the sweeps.
+"""What "the run tracks" means, defined once for every study.
 
 A run *tracks* if it completes its horizon and the RMS of x1 - x1* over the
-steady-state window, the last :data:`TAIL` seconds, is below :data:`TOL`.  The
+steady-state window, the last :data:`TAIL` seconds, is below :data:`TOL`
+(:func:`tracks_result`, :func:`tracks_table` for a sweep's table).  The paper's own
+claims (Section 4: "tracked adequately") are read by the end state instead:
+:func:`tracks_at_end` -- completed, with the final |x1 - x1*| below a tolerance; the
+reproduction of Section 4, its readings and the omega thresholds use it.  The
 region-of-attraction column of ``docs/CONTROLLERS.md`` (:func:`maglev_sym.analysis.compare.roa_area`),
 the comparison's tail RMS error, and every map, robustness and sampled-data table of
 ``docs/SWEEPS.md`` (:mod:`maglev_sym.analysis.sweeps`) use these constants; nothing else
@@ -14,7 +18,12 @@ states a window.
 
 from __future__ import annotations
 
-__all__ = ["TOL", "HORIZON", "TAIL", "tail_start", "window_text", "tail_rms", "tracks_result"]
+import math
+
+import numpy as np
+
+__all__ = ["TOL", "HORIZON", "TAIL", "tail_start", "window_text", "tail_rms", "tracks_result",
+           "tracks_table", "tracks_at_end"]
 
 #: tolerance on the steady-state RMS error of a run that tracks, rad
 TOL = 1e-3
@@ -39,10 +48,6 @@ def window_text(reference: str) -> str:
 def tail_rms(res, reference: str) -> float:
     """RMS of x1 - x1* of a :class:`~maglev_sym.runtime.simulation.SimulationResult` over the
     window of ``reference``; nan unless the run completed its horizon."""
-    import math
-
-    import numpy as np
-
     start = tail_start(reference)
     if not res.completed or res.t[-1] < HORIZON[reference] - 1e-9:
         return math.nan
@@ -55,3 +60,15 @@ def tracks_result(reference: str, tol: float = TOL):
     error is below ``tol`` (the definition above, for :func:`maglev_sym.analysis.tuning.smallest_omega`)."""
     tail_start(reference)  # ValueError on an unknown reference, at once
     return lambda res: bool(tail_rms(res, reference) < tol)
+
+
+def tracks_table(table: dict, tol: float) -> np.ndarray:
+    """The rows of a sweep's run table that track: completed (status 0) with the tail RMS
+    error (its ``tail_rms_error`` column, over the window above) below ``tol``."""
+    return (table["status"] == 0) & (table["tail_rms_error"] < tol)
+
+
+def tracks_at_end(res, tol: float = TOL) -> bool:
+    """The paper's reading of "tracks": ``res`` (a SimulationResult, or None for a run that
+    could not start) completed its horizon with final |x1 - x1*| below ``tol``."""
+    return res is not None and bool(res.completed) and res.metrics["final_error"] < tol

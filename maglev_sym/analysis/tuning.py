@@ -11,6 +11,7 @@ import numpy as np
 from ..paper.printed import SECTION4
 from ..runtime.parameters import NestedGains
 from ..runtime.simulation import SimulationResult, simulate
+from .tracking import tracks_at_end
 
 __all__ = ["OmegaChoice", "smallest_omega", "completes", "tracks", "clear_of_singular_set",
            "OmegaCheck", "OmegaRecommendation", "recommend_omega",
@@ -32,8 +33,9 @@ def completes(res: SimulationResult) -> bool:
 
 
 def tracks(tol: float) -> Callable[[SimulationResult], bool]:
-    """Tolerance: the run completes with final |e| < ``tol``."""
-    return lambda res: res.completed and res.metrics["final_error"] < tol
+    """Tolerance: the run completes with final |e| < ``tol``
+    (:func:`maglev_sym.analysis.tracking.tracks_at_end`)."""
+    return lambda res: tracks_at_end(res, tol)
 
 
 def clear_of_singular_set(res: SimulationResult) -> bool:

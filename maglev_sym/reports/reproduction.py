@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.compare import recommendation
+from ..analysis.tracking import tracks_at_end
 from ..analysis.tuning import OMEGA_CRITERIA, smallest_omega
 from ..runtime.parameters import PAPER_PLANT
 from ..studies.experiments import (
@@ -155,8 +156,8 @@ Bezier with t_i = 0, t_f = 7 s) and {T_SINE:g} s (sinusoid, two periods).
 def _verdict_rows(exp: Experiments) -> list[tuple[str, str, str]]:
     """``(the paper's claim, what the runs show, verdict)`` of each figure."""
     R, i_eq, angles, fig8_paper, fig8_wp = exp.runs, exp.i_eq, exp.angles, exp.fig8_paper, exp.fig8_wp
-    n8p = sum(r.completed and r.metrics["final_error"] < TOL for _, r in fig8_paper)
-    n8w = sum(r.completed and r.metrics["final_error"] < TOL for _, r in fig8_wp)
+    n8p = sum(tracks_at_end(r, TOL) for _, r in fig8_paper)
+    n8w = sum(tracks_at_end(r, TOL) for _, r in fig8_wp)
     stopped8 = ", ".join(f"{a:+.1f}: {r.status} at {r.t_stop:.2f} s" for a, r in fig8_paper
                          if not r.completed)
     ts_n, ts_s = settling_time(R["sn_wp"]), settling_time(R["sm_wp"])

@@ -9,7 +9,8 @@ import numpy as np
 
 from ..analysis.robustness import Robustness
 from ..analysis.steady_state import first_order
-from ..analysis.sweeps import PLANT_ERR, T_SINE, TAIL, TOL_LOOSE, TOL_STRICT, tracks
+from ..analysis.sweeps import PLANT_ERR, T_SINE, TAIL, TOL_LOOSE, TOL_STRICT
+from ..analysis.tracking import tracks_table as tracks
 from ..runtime.parameters import PAPER_PLANT, SlidingGains
 from ..spec.status import Status
 from .sweep_figures import pct

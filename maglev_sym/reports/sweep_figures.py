@@ -12,7 +12,8 @@ import numpy as np
 from ..analysis.attraction import RegionOfAttraction
 from ..analysis.robustness import Robustness
 from ..analysis.sampled_data import SampledData
-from ..analysis.sweeps import CLASSES, PLANT_ERR, T_SINE, TOL_LOOSE, TOL_STRICT, classify, tracks
+from ..analysis.sweeps import CLASSES, PLANT_ERR, T_SINE, TOL_LOOSE, TOL_STRICT, classify
+from ..analysis.tracking import tracks_table as tracks
 from ..analysis.tracking import window_text
 from ..analysis.voltage_region import region_map
 from ..controllers import default_gains

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..analysis.tracking import tracks_at_end
 from ..paper.printed import SECTION4
 from ..runtime.bindings import load_library
 from ..runtime.parameters import PlantParams
@@ -93,7 +94,7 @@ class ReadingResult:
 
 
 def _tracks(res: SimulationResult | None) -> bool:
-    return res is not None and res.completed and res.metrics["final_error"] < QUALITATIVE_TOL
+    return tracks_at_end(res, QUALITATIVE_TOL)
 
 
 def _describe(res: SimulationResult | None) -> str:
