@@ -1,7 +1,10 @@
 """Translate SymPy expressions into CasADi SX, refusing undeclared symbols.
 
 Identical SymPy subtrees map to the same SX node (memoized), so CasADi sees
-the sharing and common subexpressions are computed once in the generated C.
+the sharing and common subexpressions are computed once in the generated C.  The
+constructs translated are exactly the declared vocabulary
+(:data:`maglev_sym.spec.vocabulary.VOCABULARY`, checked at import); anything else is
+refused before any translation, naming the function and its controller.
 """
 
 from __future__ import annotations
@@ -10,6 +13,10 @@ from collections.abc import Mapping
 
 import casadi as ca
 import sympy as sp
+
+from ..controllers import controllers
+from ..spec.vocabulary import VOCABULARY, UnsupportedExpressionError, check_vocabulary
+from .limits import limited_name
 
 __all__ = ["to_casadi", "UndeclaredSymbolError", "build_casadi_function"]
 
@@ -37,8 +44,8 @@ def to_casadi(expr: sp.Expr, symbols: Mapping[sp.Symbol, ca.SX], _memo=None) -> 
     ------
     UndeclaredSymbolError
         If ``expr`` has a free symbol that is not a key of ``symbols``.
-    NotImplementedError
-        For a SymPy construct without a CasADi counterpart here.
+    UnsupportedExpressionError
+        For a construct outside the declared vocabulary.
     """
     expr = sp.sympify(expr)
     missing = expr.free_symbols - set(symbols)
@@ -99,15 +106,9 @@ def _translate(e, syms, memo):
             return 1.0 / ca.sqrt(tr(b))
         if x.is_Rational and x.q == 2:
             return int_power(ca.sqrt(tr(b)), int(x.p))
-        return ca.power(tr(b), tr(x))
-    unary = {sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.exp: ca.exp, sp.log: ca.log,
-             sp.Abs: ca.fabs, sp.sign: ca.sign}
-    for f, g in unary.items():
-        if isinstance(e, f):
-            return g(tr(e.args[0]))
-    if isinstance(e, sp.cot):
-        a = tr(e.args[0])
-        return ca.cos(a) / ca.sin(a)
+    g = _FUNCTIONS.get(type(e))
+    if g is not None:
+        return g(*[tr(a) for a in e.args])
     if isinstance(e, (sp.Min, sp.Max)):
         g = ca.fmin if isinstance(e, sp.Min) else ca.fmax
         args = list(e.args)
@@ -119,21 +120,39 @@ def _translate(e, syms, memo):
         pieces = list(e.args)
         expr_last, cond_last = pieces[-1]
         if cond_last is not sp.true:
-            raise NotImplementedError("Piecewise without an otherwise branch")
+            raise UnsupportedExpressionError("Piecewise without an otherwise branch")
         acc = tr(expr_last)
         for ex, cond in reversed(pieces[:-1]):
             acc = ca.if_else(tr(cond), tr(ex), acc)
         return acc
-    rel = {sp.StrictLessThan: lambda a, b: a < b, sp.LessThan: lambda a, b: a <= b,
-           sp.StrictGreaterThan: lambda a, b: a > b, sp.GreaterThan: lambda a, b: a >= b}
-    for f, g in rel.items():
-        if isinstance(e, f):
-            return g(tr(e.args[0]), tr(e.args[1]))
-    raise NotImplementedError(f"no CasADi translation for {type(e).__name__}: {e}")
+    check_vocabulary([e], "expression")  # raises, naming the construct
+    raise AssertionError(f"{type(e).__name__} is in the vocabulary but not translated")
+
+
+#: the functions and relations of the vocabulary, by SymPy class (Add, Mul, Pow, Min,
+#: Max and Piecewise are translated above)
+_FUNCTIONS = {sp.sin: ca.sin, sp.cos: ca.cos, sp.Abs: ca.fabs, sp.sign: ca.sign,
+              sp.StrictLessThan: lambda a, b: a < b, sp.LessThan: lambda a, b: a <= b,
+              sp.StrictGreaterThan: lambda a, b: a > b, sp.GreaterThan: lambda a, b: a >= b}
+_TRANSLATED = {sp.Add, sp.Mul, sp.Pow, sp.Min, sp.Max, sp.Piecewise, *_FUNCTIONS}
+if _TRANSLATED != {w.cls for w in VOCABULARY}:  # the dispatch is the declaration
+    raise ImportError("sympy_to_casadi translates "
+                      f"{sorted(c.__name__ for c in _TRANSLATED)}, the vocabulary declares "
+                      f"{sorted(w.cls.__name__ for w in VOCABULARY)}")
+
+
+def _owner(spec) -> str:
+    """``controller 'c' (function 'stage_c')`` for a controller's function, else
+    ``function 'name'``: who an unsupported expression of ``spec`` belongs to."""
+    for c in controllers().values():
+        if spec.name in (c.name, c.certificate_name, f"stage_{c.name}", limited_name(c.name)):
+            return f"controller {c.name!r} (function {spec.name!r})"
+    return f"function {spec.name!r}"
 
 
 def build_casadi_function(spec) -> ca.Function:
     """The *derive -> CasADi* step: one SX function ``(args...) -> [outputs; aux]``."""
+    check_vocabulary(spec.all_exprs(), _owner(spec))
     inputs, symbols = [], {}
     for kind in spec.arg_kinds():
         v = ca.SX.sym(kind.name, len(kind.symbols))

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from ..spec.vectors import Vector
+from ..spec.vocabulary import check_vocabulary
 
 __all__ = ["Controller", "ControlLaw", "ControllerState", "REF", "sat", "tracking_errors",
            "error_derivatives"]
@@ -173,7 +174,16 @@ class Controller:
         return f"{self.name}_{self.certificate_suffix}"
 
     def derive(self, derivation, h: sp.Expr | None = None, p: sp.Expr | None = None) -> ControlLaw:
-        """The law on ``derivation`` with h, p (default: the derived state forms)."""
+        """The law on ``derivation`` with h, p (default: the derived state forms).
+
+        Raises
+        ------
+        maglev_sym.spec.vocabulary.UnsupportedExpressionError
+            If ``u`` or ``p`` use a SymPy construct the generated code cannot have
+            (Heaviside from differentiating a Max, ...), naming this controller.
+        """
         h = derivation.h_state if h is None else h
         p = derivation.p_state if p is None else p
-        return self.law(derivation, h, p)
+        law = self.law(derivation, h, p)
+        check_vocabulary([law.u, law.p], f"controller {self.name!r}")
+        return law

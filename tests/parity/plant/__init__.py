@@ -1,0 +1,1 @@
+"""Hand-typed formulas of the declared plants (one module per plant, named after it)."""
