@@ -16,7 +16,6 @@ PAPER_PLANT_NAMES = ("Ce", "J", "l", "m", "g", "r", "L", "R")
 PAPER_PLANT = np.array([SECTION4[n] for n in PAPER_PLANT_NAMES])
 #: the inverse of T of (13): e = T^-1 q
 T_INV = np.array([[1.0, -2.0, 1.0], [0.0, 1.0, -1.0], [0.0, 0.0, 1.0]])
-T_MAT = np.array([[1.0, 2.0, 1.0], [0.0, 1.0, 1.0], [0.0, 0.0, 1.0]])
 
 
 def plants(rng: np.random.Generator, n: int, lo: float = 0.5, hi: float = 2.0) -> np.ndarray:
@@ -66,26 +65,10 @@ def states(rng, n, x1=(0.05, 1.4), x2=(-3.0, 3.0), x3=(0.05, 10.0)) -> np.ndarra
     return np.stack([signed(rng, n, *x1), rng.uniform(*x2, n), signed(rng, n, *x3)], axis=1)
 
 
-def near_singular_states(rng, n) -> np.ndarray:
-    """States close to, but off, the singular set: |sin x1| in [1e-5, 1e-3] (near 0 and
-    near +-pi) and small currents |x3| in [1e-6, 1e-2]."""
-    s = 10.0 ** rng.uniform(-5, -3, n)
-    base = rng.choice([0.0, np.pi, -np.pi], n)
-    x1 = np.where(base == 0.0, rng.choice([-1.0, 1.0], n) * np.arcsin(s),
-                  base - np.sign(base) * np.arcsin(s))
-    x3 = rng.choice([-1.0, 1.0], n) * 10.0 ** rng.uniform(-6, -2, n)
-    return np.stack([x1, rng.uniform(-3, 3, n), x3], axis=1)
-
-
 def e_from_q(q, omega):
     """e with q = T diag(1, 1/omega, 1/omega^2) e (the scaled coordinates (13))."""
     et = q @ T_INV.T
     return et * np.stack([np.ones_like(omega), omega, omega**2], axis=-1)
-
-
-def q_from_e(e, omega):
-    et = e / np.stack([np.ones_like(omega), omega, omega**2], axis=-1)
-    return et @ T_MAT.T
 
 
 def reference_for_errors(x, plant, e, r3):
@@ -103,15 +86,3 @@ def corner_q(rng, n, gains):
     q2 = rng.choice([-1.0, 1.0], n) * alpha * K * (1 + d2) - sat_q1
     q3 = rng.uniform(-5, 5, n)
     return np.stack([q1, q2, q3], axis=1)
-
-
-def stage_inputs(controller_inputs):
-    """Fused stage: the controller's model (plant_ctrl) and the simulated plant differ;
-    half of the points have a voltage limit (umax > 0), half none (umax = +inf, the
-    C API's MAGLEV_NO_LIMIT)."""
-    def inputs(rng):
-        x, ref, plant_ctrl, gains = controller_inputs(rng)
-        n = len(x)
-        umax = np.where(rng.uniform(size=n) < 0.5, np.inf, rng.uniform(1.0, 100.0, n))
-        return [x, ref, plants(rng, n), plant_ctrl, gains, umax.reshape(-1, 1)]
-    return inputs

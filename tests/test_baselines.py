@@ -2,11 +2,9 @@
 """The baseline controllers (linearizing, lqr, sliding_bl): generated C, certificates,
 tracking, and the matched-bandwidth rule.
 
-* Parity: every new C function (through its ``*_batch`` entry point) against its SymPy
-  expression at >= 1,000 random admissible points, with the relative error of
-  ``tolerances.py``; the points are built here from hand-written plant formulas
-  (``sampling.py``), including both sides of the boundary layer.
-* Identities through the C, from formulas written out here: V' = -|e|^2 for the
+* Parity and status codes of every function: test_parity.py and test_status_codes.py.
+* Identities through the C on the parity samples (tests/parity/), from formulas written out
+  here (``sampling.py``): V' = -|e|^2 for the
   linearizing controller on the exact model, sigma' = -W sat(sigma/phi) for the boundary
   layer, the LQR input u*(t) - K dx from the flat parametrisation u* = L x3*' + R x3*.
 * Certificates along a simulated closed loop (C simulator, paper's sine from the
@@ -15,8 +13,8 @@ tracking, and the matched-bandwidth rule.
 * Matched bandwidth: the characteristic polynomials of the linearised closed loops.
 * Second plant: the levitated ball's declared baseline gains follow the same rules at
   its bandwidth (LQR from a hand-written Jacobian), and no LQR there is as slow as the
-  matched rate (the design function refuses); the ball's parity, status and tracking
-  tests of every controller are in test_levitated_ball.py.
+  matched rate (the design function refuses); the ball's tracking tests are in
+  test_levitated_ball.py.
 * The comparison (maglev_sym/analysis/compare.py): the random model errors are seeded, within
   +-5 % and applied to the right parameters of the controller's model.
 """
@@ -28,108 +26,24 @@ import math
 import numpy as np
 import pytest
 import sympy as sp
-from sampling import (
-    PAPER_PLANT,
-    alpha1,
-    alpha2,
-    flat_F,
-    plants,
-    reference_for_errors,
-    signed,
-    stage_inputs,
-    states,
-)
-from tolerances import assert_close, assert_parity_with_sympy, rounding_scale
+from parity import sample
+from sampling import PAPER_PLANT, alpha1, alpha2, flat_F
+from tolerances import assert_close, rounding_scale
 
 from maglev_sym.controllers import default_gains
+from maglev_sym.plants import get_plant
 
-#: the functions of the baseline controllers, named here independently of the registry
-BASELINE_FUNCTIONS = ("linearizing", "lqr", "sliding_bl", "linearizing_lyapunov", "lqr_deviation",
-                      "sliding_bl_surface", "stage_linearizing", "stage_lqr", "stage_sliding_bl")
 X0_EQ = (0.4, 0.0, 5.4655)  # the paper's sine start at the equilibrium current
 SINE = np.array([0.4, 0.1, math.pi / 4])
-N_POINTS = 4000
-OK, NONFINITE, PARAM = 0, 1, 2
 
 
-# =========================================================================== inputs
-def _linearizing_gains(rng, n):
-    """(k1, k2, k3) in [0.05, 50] with k2 k3 > k1 (Routh), by rejection."""
-    out = np.empty((0, 3))
-    while len(out) < n:
-        k = 10.0 ** rng.uniform(-1.3, 1.7, (2 * n, 3))
-        out = np.vstack([out, k[k[:, 1] * k[:, 2] > k[:, 0]]])
-    return out[:n]
-
-
-def _sliding_bl_gains(rng, n):
-    """(W, phi, lambda1, lambda2): W in [0.1, 30], phi in [0.05, 10], lambdas in [0.5, 60]."""
-    return np.column_stack([rng.uniform(0.1, 30, n), rng.uniform(0.05, 10, n),
-                            rng.uniform(0.5, 60, (n, 2))])
-
-
-def _errors(rng, n):
-    return rng.uniform(-1, 1, (n, 3)) * 10.0 ** rng.uniform(-3, 0.5, (n, 1))
-
-
-def _inputs_linearizing(rng):
-    x = states(rng, N_POINTS)
-    plant = plants(rng, N_POINTS)
-    ref = reference_for_errors(x, plant, _errors(rng, N_POINTS), rng.uniform(-20, 20, N_POINTS))
-    return [x, ref, plant, _linearizing_gains(rng, N_POINTS)]
-
-
-def _inputs_sliding_bl(rng):
-    x = states(rng, N_POINTS)
-    plant = plants(rng, N_POINTS)
-    g = _sliding_bl_gains(rng, N_POINTS)
-    W, phi, lam1, lam2 = g.T
-    e = _errors(rng, N_POINTS)
-    # sigma / phi uniform in [-3, 3] (both sides of the layer), a quarter within 1e-6..1e-3
-    # (relative) of the layer edges |sigma| = phi
-    s = rng.uniform(-3, 3, N_POINTS)
-    k = N_POINTS // 4
-    s[:k] = rng.choice([-1.0, 1.0], k) * (1 + signed(rng, k, 1e-6, 1e-3))
-    e[:, 2] = s * phi - lam2 * e[:, 1] - lam1 * e[:, 0]
-    ref = reference_for_errors(x, plant, e, rng.uniform(-20, 20, N_POINTS))
-    return [x, ref, plant, g]
-
-
-def _x3_ref(ref, plant):
-    """x3* = l |sin r0| sqrt(J W / Ce), W = r2 + alpha2 cos r0 (inverse of (2), x3 >= 0)."""
-    Ce, J, l = plant[:, 0], plant[:, 1], plant[:, 2]
-    W = ref[:, 2] + alpha2(plant) * np.cos(ref[:, 0])
-    return l * np.abs(np.sin(ref[:, 0])) * np.sqrt(J * W / Ce)
-
-
-def _lqr_refs(rng, n, plant):
-    """References with a real current: W = r2 + alpha2 cos r0 in alpha2 [1e-2, 10]."""
-    a2 = alpha2(plant)
-    r0 = signed(rng, n, 0.05, 1.4)
-    W = a2 * 10.0 ** rng.uniform(-2, 1, n)
-    return np.column_stack([r0, rng.uniform(-3, 3, n), W - a2 * np.cos(r0),
-                            rng.uniform(-20, 20, n)])
-
-
-def _inputs_lqr(rng):
-    plant = plants(rng, N_POINTS)
-    ref = _lqr_refs(rng, N_POINTS, plant)
-    x = states(rng, N_POINTS)
-    half = N_POINTS // 2  # half of the states close to x*(t)
-    xs = np.column_stack([ref[:, 0], ref[:, 1], _x3_ref(ref, plant)])
-    d = rng.uniform(-1, 1, (half, 3)) * 10.0 ** rng.uniform(-6, -1, (half, 1))
-    x[:half] = xs[:half] * (1 + d)
-    gains = rng.uniform(-50, 50, (N_POINTS, 3))
-    return [x, ref, plant, gains]
-
-
-INPUTS = {
-    "linearizing": _inputs_linearizing, "linearizing_lyapunov": _inputs_linearizing,
-    "lqr": _inputs_lqr, "lqr_deviation": _inputs_lqr,
-    "sliding_bl": _inputs_sliding_bl, "sliding_bl_surface": _inputs_sliding_bl,
-    "stage_linearizing": stage_inputs(_inputs_linearizing), "stage_lqr": stage_inputs(_inputs_lqr),
-    "stage_sliding_bl": stage_inputs(_inputs_sliding_bl),
-}
+def _accepted(lib, specs, name, rng):
+    """The accepted rows of ``name``'s parity sample (tests/parity/: from the declarations,
+    with the boundary layer's edges for sliding_bl)."""
+    args = sample(get_plant(), specs[name], lib, rng)
+    _, st = lib.batch(name, *args, check=False)
+    assert (st == 0).sum() > 5000
+    return [a[st == 0] for a in args]
 
 
 def _env(spec, args, mask=slice(None)):
@@ -137,52 +51,11 @@ def _env(spec, args, mask=slice(None)):
             for i, s in enumerate(kind.symbols)}
 
 
-def test_every_baseline_function_is_generated_and_has_inputs(specs):
-    assert set(BASELINE_FUNCTIONS) <= set(specs)
-    assert set(INPUTS) == set(BASELINE_FUNCTIONS)
-
-
-# =========================================================================== parity
-@pytest.mark.parametrize("name", BASELINE_FUNCTIONS)
-def test_parity_c_vs_sympy(lib, specs, rng_factory, name):
-    """|C - SymPy| <= PARITY_RTOL * max(|SymPy|, rounding scale) at every point; all the
-    (regular, admissible) points are accepted."""
-    spec = specs[name]
-    args = INPUTS[name](rng_factory(100 + BASELINE_FUNCTIONS.index(name)))
-    _, status = assert_parity_with_sympy(lib, spec, name, args)
-    assert len(status) >= 1000
-
-
-def test_parity_samples_straddle_the_boundary_layer(lib, rng_factory):
-    args = _inputs_sliding_bl(rng_factory(7))
-    out, _ = lib.batch("sliding_bl_surface", *args)
-    ratio = out[:, 0] / args[3][:, 1]
-    assert (np.abs(ratio) < 1).sum() > 1000 and (np.abs(ratio) > 1).sum() > 1000
-    edge = np.abs(np.abs(ratio) - 1) < 1e-3
-    assert ((np.abs(ratio) > 1) & edge).sum() > 300 and ((np.abs(ratio) < 1) & edge).sum() > 300
-
-
-def test_status_codes(lib):
-    x, ref, plant = [0.4, 0.05, 5.4], [0.4, 0.0, 0.0, 0.0], PAPER_PLANT
-    assert lib.call_status("linearizing", x, ref, plant, [1.0, 3.0, 3.0])[0] == OK
-    # Routh: k2 k3 > k1 is required; k2 k3 = k1 (marginal) is rejected
-    assert lib.call_status("linearizing", x, ref, plant, [9.0, 3.0, 3.0])[0] == PARAM
-    assert lib.call_status("linearizing", x, ref, plant, [10.0, 3.0, 3.0])[0] == PARAM
-    assert lib.call_status("linearizing", x, ref, plant, [1.0, -3.0, 3.0])[0] == PARAM
-    for bad in ([1.5, 0.0, 1.0, 2.0], [-1.5, 1.5, 1.0, 2.0], [1.5, 1.5, 1.0, -2.0]):
-        assert lib.call_status("sliding_bl", x, ref, plant, bad)[0] == PARAM
-    # LQR gains of any sign are valid; non-finite ones are not
-    for g in ([0.0, 0.0, 0.0], [-1.0, -5.0, -0.5], [1e3, 1e2, 10.0]):
-        assert lib.call_status("lqr", x, ref, plant, g)[0] == OK
-    assert lib.call_status("lqr", x, ref, plant, [math.nan, 0.0, 0.0])[0] == NONFINITE
-    assert lib.call_status("lqr", x, [0.4, math.inf, 0, 0], plant, [0.0, 0.0, 0.0])[0] == NONFINITE
-
-
 # =========================================================================== identities
 def test_linearizing_lyapunov_derivative_is_minus_e_squared_through_c(lib, specs, rng):
     """On the exact model the error chain is e' = A(k) e, and A^T P + P A = -I gives
     V' = -|e|^2: the C's V' (plant + controller, unsimplified) equals it."""
-    x, ref, plant, gains = _inputs_linearizing(rng)
+    x, ref, plant, gains = _accepted(lib, specs, "linearizing_lyapunov", rng)
     out, _ = lib.batch("linearizing_lyapunov", x, ref, plant, gains)
     e = flat_F(x, plant) - ref[:, :3]
     spec = specs["linearizing_lyapunov"]
@@ -197,7 +70,7 @@ def test_linearizing_lyapunov_derivative_is_minus_e_squared_through_c(lib, specs
 
 def test_sliding_bl_reaching_law_through_c(lib, specs, rng):
     """sigma' = -W sign(sigma) outside the layer and -W sigma / phi inside it."""
-    x, ref, plant, g = _inputs_sliding_bl(rng)
+    x, ref, plant, g = _accepted(lib, specs, "sliding_bl_surface", rng)
     out, _ = lib.batch("sliding_bl_surface", x, ref, plant, g)
     W, phi, lam1, lam2 = g.T
     e = flat_F(x, plant) - ref[:, :3]
@@ -213,10 +86,15 @@ def test_sliding_bl_reaching_law_through_c(lib, specs, rng):
     assert_close(out[:, 1], expected, m, what="sigma' = -W sat(sigma/phi)")
 
 
-def test_lqr_input_is_the_flat_feedforward_minus_state_feedback(lib, rng):
+def test_lqr_input_is_the_flat_feedforward_minus_state_feedback(lib, specs, rng):
     """u = u* - K (x - x*), with x* = (r0, r1, x3*) and u* = L x3*' + R x3* written out
-    from (1): x3* = l |sin r0| sqrt(J W / Ce), W = r2 + alpha2 cos r0."""
-    x, ref, plant, K = _inputs_lqr(rng)
+    from (1): x3* = l |sin r0| sqrt(J W / Ce), W = r2 + alpha2 cos r0; on the rows where
+    W >= alpha2 / 100 (a smaller W is the difference of two rounded values of size alpha2:
+    its conditioning, not the formula, would set the error)."""
+    x, ref, plant, K = _accepted(lib, specs, "lqr", rng)
+    well = ref[:, 2] + alpha2(plant) * np.cos(ref[:, 0]) >= alpha2(plant) / 100
+    assert well.sum() > 3000
+    x, ref, plant, K = x[well], ref[well], plant[well], K[well]
     u, _ = lib.batch("lqr", x, ref, plant, K)
     dev, _ = lib.batch("lqr_deviation", x, ref, plant, K)
     Ce, J, l, L, R = plant[:, 0], plant[:, 1], plant[:, 2], plant[:, 6], plant[:, 7]
@@ -522,13 +400,13 @@ def test_no_lqr_on_the_ball_is_as_slow_as_the_matched_rate():
 
 def test_lqr_reference_without_a_real_current_is_an_overflow(lib):
     """A reference with y*'' + alpha2 cos y* < 0 has no reference state (x3*^2 < 0): the
-    LQR returns the overflow status (no domain check, RULES in test_codegen) and writes
+    LQR returns the overflow status (no domain check: tests/contract.py) and writes
     nothing; the linearizing law is defined there."""
     x, plant = [0.4, 0.05, 5.4], PAPER_PLANT
     ref = [0.4, 0.0, -2.0 * alpha2(plant), 0.0]
     st, out = lib.call_status("lqr", x, ref, plant, [-0.9, 5.4, 0.5], fill=-1.0)
     assert st == 6 and out[0] == -1.0
-    assert lib.call_status("linearizing", x, ref, plant, [1.0, 3.0, 3.0])[0] == OK
+    assert lib.call_status("linearizing", x, ref, plant, [1.0, 3.0, 3.0])[0] == 0
 
 
 # =========================================================================== comparison

@@ -201,7 +201,8 @@ def test_bindings_simulator_calls_check_shapes_and_counts(lib):
     with pytest.raises(ValueError, match="hold must be an integer in"):
         lib.simulate(0, 1, x0, P, P, G, S, 1e-3, 10, 2**70, math.inf)
     with pytest.raises(ValueError, match="controller must be a C id"):
-        lib.simulate(7, 1, x0, P, P, G, S, 1e-3, 10, 0, math.inf)
+        # the first id past the registry (a C id is a position in it)
+        lib.simulate(len(ms.controllers.controllers()), 1, x0, P, P, G, S, 1e-3, 10, 0, math.inf)
     k2 = lambda a: np.tile(a, (2, 1))  # noqa: E731
     with pytest.raises(ValueError, match=r"gains must have shape \(k, 4\)"):
         lib.simulate_batch(0, 1, k2(x0), k2(P), k2(P), k2(G)[:, :3], k2(S), 1e-3, 10, 0, math.inf)

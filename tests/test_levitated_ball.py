@@ -1,5 +1,7 @@
-"""The levitated ball, the second plant: derivation, generated C, status codes, Lyapunov
-and sliding certificates through the C, closed-loop tracking in C and in the Python twin.
+"""The levitated ball, the second plant: derivation, its flat inverse and domain in the C,
+Lyapunov and sliding certificates through the C, closed-loop tracking in C and in the
+Python twin.  Parity and status codes of every ball function: test_parity.py and
+test_status_codes.py (with this plant's hand formulas, tests/parity/plant/levitated_ball.py).
 
 The plant's physics is written out here by hand (Newton for the ball, Kirchhoff for the
 coil), with this file's own symbols, and the package's generic derivation is compared
@@ -28,9 +30,7 @@ from maglev_sym.symbolic.flatness import derive
 BALL = get_plant("levitated_ball")
 REPO = Path(__file__).resolve().parents[1]
 MANIFEST = json.loads((REPO / "generated" / "manifest_levitated_ball.json").read_text())
-FUNCTIONS = [f["name"][len("ball_"):] for f in MANIFEST["functions"]]
 OK, NONFINITE, PARAM, SINGULAR, LOW_GAIN, DOMAIN = range(6)
-SENTINEL = -123456.789
 #: thresholds of the ball's singular set, stated here so that a silent change fails
 GAP_MIN, P_MIN = 1e-6, 1e-6
 
@@ -159,16 +159,7 @@ def test_singular_set_and_domain(d):
     assert not ratio.has(F3) and ratio.is_positive
 
 
-# =========================================================================== parity
-N_PARITY = 2000
-
-
-def _hand_F(x, P):
-    """(n, 3) flat coordinates from the hand formula (not from the package)."""
-    mm, gg, CC = P[:, 0], P[:, 1], P[:, 2]
-    return np.column_stack([x[:, 0], x[:, 1], gg - CC * x[:, 2] ** 2 / (mm * x[:, 0] ** 2)])
-
-
+# =========================================================================== C
 def _gap(rng, n):
     """Gaps from 1 mm to 20 mm, a tenth of them negative (the model is even in x1)."""
     return np.where(rng.uniform(size=n) < 0.1, -1.0, 1.0) * rng.uniform(1e-3, 2e-2, n)
@@ -177,155 +168,6 @@ def _gap(rng, n):
 def _states(rng, n):
     return np.column_stack([_gap(rng, n), rng.uniform(-0.5, 0.5, n),
                             rng.choice([-1.0, 1.0], n) * rng.uniform(0.05, 3.0, n)])
-
-
-def _nested_gains(rng, n):
-    K = 10.0 ** rng.uniform(-1, 1, n)
-    beta = 10.0 ** rng.uniform(-4, -2, n)
-    f = rng.uniform(1.0, 3.0, n)
-    f[: n // 10] = 1.0  # on the boundary alpha K = 2 beta
-    return np.column_stack([K, 2 * beta * f / K, beta, rng.uniform(5.0, 60.0, n)])
-
-
-def _sliding_gains(rng, n):
-    return np.column_stack([10.0 ** rng.uniform(-1, 1, n), rng.uniform(50, 2000, n),
-                            rng.uniform(10, 100, n)])
-
-
-def _linearizing_gains(rng, n):
-    """(k1, k2, k3) within a decade of (s + 20)^3's (8000, 1200, 60), Hurwitz (k2 k3 > k1)."""
-    out = np.empty((0, 3))
-    while len(out) < n:
-        k = np.array([8000.0, 1200.0, 60.0]) * 10.0 ** rng.uniform(-1, 1, (2 * n, 3))
-        out = np.vstack([out, k[k[:, 1] * k[:, 2] > k[:, 0]]])
-    return out[:n]
-
-
-def _sliding_bl_gains(rng, n):
-    """(W [m/s^3], phi [m/s^2], lambda1, lambda2) around the ball's (8, 0.4, 400, 40)."""
-    return np.column_stack([10.0 ** rng.uniform(-0.5, 1.5, n), 10.0 ** rng.uniform(-2, 0.5, n),
-                            rng.uniform(50, 2000, n), rng.uniform(10, 100, n)])
-
-
-def _lqr_gains(rng, n):
-    """Any finite gains are valid: signed, |k| from 1 to 1e5 (the ball's are ~1e4, 1e2, 50)."""
-    return rng.choice([-1.0, 1.0], (n, 3)) * 10.0 ** rng.uniform(0, 5, (n, 3))
-
-
-def _controller(name):
-    """The controller a function belongs to (``stage_lqr``, ``lqr_limited`` -> ``lqr``), or None."""
-    base = name.removeprefix("stage_")
-    for suffix in ("_lyapunov", "_surface", "_deviation", "_limited"):
-        base = base.removesuffix(suffix)
-    return base if base in GAIN_SAMPLERS else None
-
-
-def _nested_integral_gains(rng, n):
-    """(K, alpha, beta, gamma, omega) with the strict levels alpha K > 2 beta > 4 gamma
-    (metres for the ball: gamma 0.1 to 1 mm), omega 5 to 50 rad/s."""
-    K = rng.uniform(0.5, 2.0, n)
-    gamma = 10.0 ** rng.uniform(-4, -3, n)
-    beta = gamma * rng.uniform(2.1, 4.0, n)
-    alpha = beta * rng.uniform(2.1, 4.0, n) / K
-    return np.column_stack([K, alpha, beta, gamma, rng.uniform(5, 50, n)])
-
-
-def _super_twisting_gains(rng, n):
-    """(k1, k2 [m/s^4], lambda1, lambda2) around the ball's (25.3, 320, 400, 40)."""
-    return np.column_stack([10.0 ** rng.uniform(0.5, 2, n), 10.0 ** rng.uniform(1.5, 3.5, n),
-                            rng.uniform(50, 2000, n), rng.uniform(10, 100, n)])
-
-
-GAIN_SAMPLERS = {"nested": _nested_gains, "sliding": _sliding_gains,
-                 "linearizing": _linearizing_gains, "sliding_bl": _sliding_bl_gains,
-                 "lqr": _lqr_gains, "nested_integral": _nested_integral_gains,
-                 "super_twisting": _super_twisting_gains}
-
-
-def _inputs(name, kinds, rng, n):
-    """Admissible random inputs of every argument of a ball function."""
-    x = _states(rng, n)
-    P, Pc = BALL.params.sample(rng, n), BALL.params.sample(rng, n)
-    gains = {c: sampler(rng, n) for c, sampler in GAIN_SAMPLERS.items()}
-    out = []
-    for k in kinds:
-        if k == "x":
-            out.append(x)
-        elif k.startswith("xa_"):  # a controller's (x, z): the state, then its integral
-            out.append(np.column_stack([x, rng.uniform(-1e-2, 1e-2, n)]))
-        elif k in ("plant", "plant_ctrl"):
-            out.append(P if k == "plant" else Pc)
-        elif k == "u":
-            out.append(rng.uniform(-30, 30, (n, 1)))
-        elif k == "F":
-            W = P[:, 1] * 10.0 ** rng.uniform(-6, 1, n)
-            out.append(np.column_stack([_gap(rng, n), rng.uniform(-1, 1, n), P[:, 1] - W]))
-        elif k == "t":
-            out.append(rng.uniform(-5, 5, (n, 1)))
-        elif k == "bezier":
-            ti = rng.uniform(-1, 1, n)
-            out.append(np.column_stack([rng.uniform(1e-3, 1.4e-2, n), rng.uniform(1e-3, 1.4e-2, n),
-                                        ti, ti + 10.0 ** rng.uniform(-1, 1, n)]))
-        elif k == "sine":
-            out.append(np.column_stack([rng.uniform(3e-3, 1e-2, n), rng.uniform(0, 3e-3, n),
-                                        rng.uniform(0.1, 30, n)]))
-        elif k == "ref":
-            e = rng.uniform(-1, 1, (n, 3)) * np.array([2e-3, 5e-2, 5.0]) * 10.0 ** rng.uniform(
-                -3, 0, (n, 1))
-            if _controller(name) == "sliding":  # keep sigma away from 0: |sigma| >= 1e-4
-                W, lam1, lam2 = gains["sliding"].T
-                sigma = rng.choice([-1.0, 1.0], n) * 10.0 ** rng.uniform(-4, 1, n)
-                e[:, 2] = sigma - lam2 * e[:, 1] - lam1 * e[:, 0]
-            F = _hand_F(x, P)
-            if _controller(name) == "lqr":
-                # the reference state x* needs a real current: g - y*'' > 0 in the model the
-                # controller uses (by hand: m y*'' = m g - C i*^2 / y*^2); where y*'' = F3 - e3
-                # is not below g, e3 is redrawn so that g - y*'' is in [1e-3, 1] g
-                g_model = (Pc if name.startswith("stage_") else P)[:, 1]
-                bad = g_model - (F[:, 2] - e[:, 2]) <= 1e-3 * g_model
-                w = g_model * 10.0 ** rng.uniform(-3, 0, n)
-                e[bad, 2] = F[bad, 2] - (g_model[bad] - w[bad])
-            out.append(np.column_stack([F - e, rng.uniform(-50, 50, n)]))
-        elif k in gains:
-            out.append(gains[k])
-        elif k == "umax":
-            out.append(np.where(rng.uniform(size=n) < 0.5, np.inf,  # inf: no limit
-                                rng.uniform(1, 50, n)).reshape(-1, 1))
-        elif k == "limits":  # the default thresholds (the tests below), u_max as umax,
-            # the other fields (i_min) their defaults, in the manifest's layout
-            u = np.where(rng.uniform(size=n) < 0.5, np.inf, rng.uniform(1, 50, n))
-            cols = {"gap_min": np.full(n, GAP_MIN), "p_min": np.full(n, P_MIN), "u_max": u}
-            out.append(np.column_stack([cols.get(f["name"], np.full(n, float(f["default"])))
-                                        for f in MANIFEST["vectors"]["limits"]["fields"]]))
-        else:
-            raise AssertionError(f"no sampler for argument kind {k!r} of {name}")
-    return out
-
-
-@pytest.mark.parametrize("name", FUNCTIONS)
-def test_parity_c_vs_sympy(lib, specs, rng_factory, name):
-    """Every generated ball function agrees with its SymPy expression at 2000 admissible
-    random points: |C - SymPy| <= PARITY_RTOL max(|SymPy|, rounding scale)."""
-    spec = specs[name]
-    args = _inputs(name, spec.args, rng_factory(100 + FUNCTIONS.index(name)), N_PARITY)
-    out, status = lib.batch(name, *args, check=False, fill=SENTINEL)
-    assert np.all(status == OK), np.unique(status, return_counts=True)
-    env = {s: np.ascontiguousarray(a[:, j]) for kind, a in zip(spec.arg_kinds(), args)
-           for j, s in enumerate(kind.symbols)}
-    syms = list(env)
-    memo = {}
-    for j, (oname, expr) in enumerate(spec.outputs):
-        with np.errstate(all="ignore"):
-            s = np.broadcast_to(np.asarray(sp.lambdify(syms, expr, "numpy")(
-                *[env[k] for k in syms]), dtype=float), (N_PARITY,))
-        value, scale = rounding_scale(expr, env, memo)
-        assert_close(value, s, scale, what=f"{name}.{oname} evaluator vs lambdify")
-        assert_close(out[:, j], s, scale, what=f"{name}.{oname} C vs SymPy")
-
-
-def test_parity_covers_every_function():
-    assert len(FUNCTIONS) >= 12 and {"flat_inverse", "nested_lyapunov", "sliding_surface",
-                                     "stage_nested", "stage_sliding"} <= set(FUNCTIONS)
 
 
 def test_c_flat_inverse_inverts_c_flat_map(lib, rng):
@@ -337,52 +179,8 @@ def test_c_flat_inverse_inverts_c_flat_map(lib, rng):
     np.testing.assert_allclose(back, x, rtol=1e-9, atol=0)
 
 
-# =========================================================================== status codes
 def _call(lib, name, *args):
     return lib.call_status(name, *args)[0]
-
-
-def _point(name, specs, rng):
-    return [a[0] for a in _inputs(name, specs[name].args, rng, 1)]
-
-
-GAP_FUNCTIONS = [n for n in FUNCTIONS if not n.startswith("ref_")]
-CURRENT_FUNCTIONS = [n for n in GAP_FUNCTIONS if n not in ("plant_rhs", "flat_map", "h_p",
-                                                           "flat_inverse")]
-
-
-@pytest.mark.parametrize("name", GAP_FUNCTIONS)
-def test_zero_gap_is_singular(lib, specs, rng, name):
-    args = _point(name, specs, rng)
-    for gap in (0.0, -0.0, 0.5 * GAP_MIN, -0.99 * GAP_MIN):
-        a = [arr.copy() for arr in args]
-        a[0][0] = gap
-        assert _call(lib, name, *a) == SINGULAR, gap
-    a = [arr.copy() for arr in args]
-    a[0][0] = 1.01 * GAP_MIN * np.sign(a[0][0])
-    assert _call(lib, name, *a) != SINGULAR
-
-
-@pytest.mark.parametrize("name", CURRENT_FUNCTIONS)
-def test_zero_current_has_no_linearizing_input(lib, specs, rng, name):
-    args = _point(name, specs, rng)
-    P = args[2] if not name.startswith("stage_") else args[3]  # the controller's model
-    x = args[0].copy()
-    x[2] = 0.0
-    assert _call(lib, name, x, *args[1:]) == LOW_GAIN
-    # |p| = 2 C |x3| / (m L x1^2) (by hand) just below and just above P_MIN
-    per_amp = 2 * P[2] / (P[0] * P[3] * x[0] ** 2)
-    for factor, expected in ((0.99, LOW_GAIN), (1.01, None)):
-        x[2] = factor * P_MIN / per_amp
-        st = _call(lib, name, x, *args[1:])
-        assert (st == LOW_GAIN) if expected == LOW_GAIN else (st != LOW_GAIN), (factor, st)
-
-
-def test_zero_current_is_a_state_of_the_plant(lib, specs, rng):
-    for name in ("plant_rhs", "flat_map", "h_p"):
-        args = _point(name, specs, rng)
-        args[0][2] = 0.0
-        assert _call(lib, name, *args) == OK
 
 
 def test_flat_inverse_domain_and_invalid_inputs(lib):

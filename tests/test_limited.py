@@ -1,7 +1,9 @@
 """The runtime physical limits: ``<prefix><ctrl>_limited(x, ref, plant, gains, limits, out)``.
 
 ``limits = (gap_min, p_min, u_max, i_min)`` (maglev_sym/codegen/limits.py; the current
-bound i_min is tested in test_limited_current.py).  References are
+bound i_min is tested in test_limited_current.py; the statuses and values of every
+``<ctrl>_limited`` of every plant at random points, with limits around each point's own
+gap, p and current, are in test_parity.py).  References are
 independent of the C: the gap sin x1 and the input gain p = 2 alpha1 x3 / (L sin^2 x1)
 are typed in from the paper's plant (1) (as in test_low_gain_boundary.py), the control
 law u is the SymPy expression evaluated by Python, and the plain C function (whose own
@@ -18,7 +20,7 @@ import sympy as sp
 
 from maglev_sym.codegen.kinds import limits_vector, state_key
 from maglev_sym.controllers import controllers, default_gains
-from maglev_sym.plants import get_plant
+from maglev_sym.plants import get_plant, plants
 from maglev_sym.runtime.bindings import MaglevStatusError, load_library
 from maglev_sym.runtime.bindings_limits import call_limited, call_ticks, limits_class, limits_values
 from maglev_sym.runtime.parameters import PAPER_PLANT
@@ -78,7 +80,7 @@ def test_every_controller_has_its_limited_entry_point(lib):
                                                                        "u_max", "i_min"]
 
 
-@pytest.mark.parametrize("plant_name", ["beam_balance", "levitated_ball"])
+@pytest.mark.parametrize("plant_name", list(plants()))
 @pytest.mark.parametrize("precision", ["double", "float"])
 def test_default_limits_equal_the_plain_function_bitwise(plant_name, precision, rng):
     """Kills: a changed default of gap_min, p_min or u_max in limits_vector (e.g. p_min =
@@ -262,105 +264,3 @@ def test_tick_binding_largest_count_and_unknown_reference(lib):
     assert np.all(np.isfinite(out))
     with pytest.raises(ValueError):
         call_ticks(lib, "nope", 1, 1e-3, [0.5, 0.1, 0.7])
-
-
-# ------------------------------------------------------------------ parity on random points
-def _plain_sampler(name):
-    """The plain controller's parity sampler (test_codegen, test_baselines or the
-    integral action's), so the limited function sees the same regions (corners of the
-    saturations, near-singular states, zero currents)."""
-    import test_baselines
-    import test_codegen
-    import test_nested_integral_parity
-    import test_super_twisting_parity
-
-    for mod in (test_codegen, test_baselines, test_nested_integral_parity,
-                test_super_twisting_parity):
-        if name in mod.INPUTS:
-            return mod.INPUTS[name]
-    raise KeyError(name)
-
-
-def _random_limits(rng, x, plant):
-    """Per point: gap_min, p_min or i_min around the point's own |sin x1|, |p| or |x3| (a
-    quarter each: either side of the boundary), else the defaults; u_max +inf at half
-    the points."""
-    n = len(x)
-    gap, p = np.abs(np.sin(x[:, 0])), np.empty(n)
-    a1 = plant[:, 0] / (plant[:, 1] * plant[:, 2] ** 2)
-    with np.errstate(all="ignore"):
-        p = np.abs(2 * a1 * x[:, 2] / (plant[:, 6] * np.sin(x[:, 0]) ** 2))
-    which = rng.integers(0, 4, n)
-    lim = np.tile([1e-6, 1e-6, np.inf, 0.0], (n, 1))
-    f = 10.0 ** rng.uniform(-1, 1, n)
-    lim[which == 1, 0] = np.maximum(gap[which == 1] * f[which == 1], 1e-300)
-    ok_p = (which == 2) & np.isfinite(p) & (p > 0)
-    lim[ok_p, 1] = np.maximum(p[ok_p] * f[ok_p], 1e-300)
-    cur = np.abs(x[:, 2])
-    ok_i = (which == 3) & (cur > 0)
-    lim[ok_i, 3] = np.maximum(cur[ok_i] * f[ok_i], 1e-300)
-    half = rng.random(n) < 0.5
-    lim[half, 2] = 10.0 ** rng.uniform(-1, 2.5, half.sum())
-    return lim, gap, p
-
-
-def _limited_inputs(name, rng):
-    args = [np.array(a, dtype=float) for a in _plain_sampler(name)(rng)]
-    if name in STATEFUL:  # (xa, ref, plant, gains, umax): the limit becomes limits.u_max
-        args = args[:4]
-    lim, gap, p = _random_limits(rng, args[0], args[2])
-    return args + [lim], gap, p
-
-
-#: the sub-stream of each function's sample
-PARITY = {f"{n}_limited": k for k, n in enumerate(CONTROLLERS)}
-#: every limited function's parity sampler (test_codegen checks that none is missing)
-INPUTS = {f"{n}_limited": (lambda rng, n=n: _limited_inputs(n, rng)[0]) for n in CONTROLLERS}
-
-
-@pytest.mark.parametrize("name", CONTROLLERS)
-def test_limited_parity_statuses_and_values_vs_sympy(lib, specs, rng_factory, name):
-    """On the plain function's parity sample with random limits around each point's own
-    gap, p and current: status 3 exactly where |sin x1| < gap_min, 4 where |x3| < i_min
-    or |p| < p_min (p typed in from the plant, not derived), and the outputs equal the
-    SymPy expressions (u clipped to u_max) within the rounding scale of tests/tolerances.py.
-
-    Kills: a current guard on the wrong state element or limits field, a strict / reversed
-    comparison (random points either side of i_min), the current checked before the gap."""
-    from test_codegen import _env, _lambdified
-    from tolerances import assert_close, rounding_scale
-
-    fname = f"{name}_limited"
-    spec = specs[fname]
-    args, gap, p = _limited_inputs(name, rng_factory(300 + PARITY[fname]))
-    out, st = lib.batch(fname, *args, check=False, fill=SENTINEL)
-    iu = limits_vector(get_plant("beam_balance")).index("u_max")  # the plain umax
-    plain = lib.batch(name, *(args[:4] + ([args[4][:, iu:iu + 1]] if name in STATEFUL else [])),
-                      check=False)[1]
-    keep = np.isin(plain, (0, 3, 4))  # points the plain function accepts or rejects by a guard
-    lim = args[-1]
-    cur = np.abs(args[0][:, 2])
-    want = np.where(~(gap >= lim[:, 0]), 3,
-                    np.where(~(cur >= lim[:, 3]) | ~(p >= lim[:, 1]), 4, 0))
-    with np.errstate(all="ignore"):
-        close = ((np.abs(gap / lim[:, 0] - 1) < 1e-12) | (np.abs(p / lim[:, 1] - 1) < 1e-9)
-                 | (np.abs(cur / lim[:, 3] - 1) < 1e-12))
-    sel = keep & ~close & (st != 6)
-    assert np.array_equal(st[sel], want[sel]), np.flatnonzero(st[sel] != want[sel])[:5]
-    assert {3, 4, 0} <= set(st[sel])
-    by_current = sel & (cur < lim[:, 3]) & (gap >= lim[:, 0]) & (p >= lim[:, 1])
-    assert by_current.sum() > 100, by_current.sum()  # the i_min guard alone decides these
-    assert np.all(out[st != 0] == SENTINEL)
-    ok = st == 0
-    assert ok.sum() > 1000
-    env = _env(spec, args, ok)
-    py = _lambdified(spec, env)
-    clipped = 0
-    memo = {}
-    for j, (oname, expr) in enumerate(spec.outputs):
-        value, m = rounding_scale(expr, env, memo)
-        assert_close(value, py[j], m, what=f"{fname}.{oname} evaluator vs lambdify")
-        assert_close(out[ok, j], py[j], m, what=f"{fname}.{oname} C vs SymPy")
-        if oname == "u":
-            clipped = int(np.sum(np.abs(out[ok, j]) == lim[ok, 2]))
-    assert clipped > 100, clipped  # the clip is exercised

@@ -26,6 +26,8 @@ import numpy as np
 import pytest
 from packaging.requirements import Requirement
 
+from maglev_sym.plants import plants
+
 REPO = Path(__file__).resolve().parent.parent
 CLI_ARGS = ["simulate", "--controller", "nested", "--reference", "sine", "--t-final", "0.5",
             "--csv", "r.csv"]
@@ -149,7 +151,9 @@ def test_the_wheel_carries_license_types_script_generated_c_and_libraries(wheel)
             assert z.read(f"maglev_sym/_data/generated/{name}") == \
                 (REPO / "generated" / name).read_bytes(), name
         libs = json.loads(z.read("maglev_sym/_data/lib/index.json"))["libraries"]
-        assert sorted(libs) == ["ball", "ball_f32", "maglev", "maglev_f32"]
+        # a double and a float library of every registered plant
+        assert sorted(libs) == sorted(f"{p.file_stem}{v}" for p in plants().values()
+                                      for v in ("", "_f32"))
         for entry in libs.values():
             assert z.read(f"maglev_sym/_data/lib/{entry['file']}")[:4] == b"\x7fELF"
         meta = z.read(f"{info}/METADATA").decode()

@@ -34,9 +34,10 @@ the tracking errors e = F(x) - r -- both the C and NumPy results carry an absolu
 rounding error of order eps * m, however small the result is; dividing by |s|
 alone would be dividing rounding noise by a value that can be 0.
 
-Measured (gcc 12 -O2, x86-64; the seeded parity samples of ``test_codegen.py``, 10^4
-accepted points per function): the largest ``|c - s| / max(|s|, m)`` over all
-functions and outputs is 6.6e-17 (0.3 u, u = 2^-53); for the Lyapunov identities of
+Measured (gcc 12 -O2, x86-64; parity samples of ``tests/parity/`` as ``test_parity.py``
+draws them, >= 6,000 accepted points per function, every function of both plants): the
+largest ``|c - s| / max(|s|, m)`` over all functions and outputs is 1.3e-16 (1.2 u,
+u = 2^-53; the ball's nested_integral_lyapunov, y1); for the Lyapunov identities of
 ``test_lyapunov_c.py`` it is 1.1e-17.  Divided by ``|s|`` alone the same errors
 reach 8e-5 (V2' near V2' = 0) and are unbounded where ``s`` = 0 (Bezier
 derivatives at the knots), so a scale is needed, and ``m`` is the one that follows

@@ -1,4 +1,5 @@
-"""Declarations: runtime vectors and the status table (one declaration per fact).
+"""Declarations: runtime vectors, the status table, the SymPy vocabulary of generated code
+(one declaration per fact).
 
 Plants (:mod:`maglev_sym.plants`), controllers (:mod:`maglev_sym.controllers`) and
 references (:mod:`maglev_sym.references`) are built from these pieces; code generation,

@@ -256,7 +256,11 @@ class Vector:
                                  for c in self.constraints]
         floats = [float(v) for v in values]
         for c, fn in zip(self.constraints, self._math_checks):
-            if not fn(floats):
+            try:
+                ok = fn(floats)
+            except OverflowError:  # math's ** of a huge field: out of range, as in the C
+                ok = False
+            if not ok:
                 used = sorted(c.relation.free_symbols - PRECISION_SYMBOLS, key=self._real.index)
                 shown = ", ".join(f"{owner}.{s} = {floats[self._real.index(s)]!r}" for s in used)
                 rel = c.relation.subs(REL_TOL, 0)

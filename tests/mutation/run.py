@@ -72,8 +72,8 @@ _CLOSED_LOOP = ["tests/test_mismatched_params.py", "tests/test_mismatched_baseli
                 "tests/test_simulation.py", "tests/test_crossing_dt.py"]
 _PYTHON = ["tests/test_derive_refusals.py", "tests/test_flat_dynamics.py",
            "tests/test_derivation.py"]
-_PARITY = ["tests/test_codegen.py::test_parity_c_vs_sympy",
-           "tests/test_codegen.py::test_c_rejects_exactly_the_points_python_rules_reject"]
+_PARITY = ["tests/test_parity.py::test_parity_c_vs_sympy",
+           "tests/test_parity.py::test_c_rejects_exactly_the_points_python_rules_reject"]
 TESTS = {
     "derivation": _PYTHON + _CLOSED_LOOP + ["tests/test_lyapunov_c.py"],
     # the Lyapunov certificates do not enter the closed loop: only test_lyapunov_c sees them

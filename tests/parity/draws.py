@@ -15,7 +15,7 @@ import sympy as sp
 from maglev_sym.spec.relations import REL_TOL
 from maglev_sym.spec.vectors import REL_TOL_VALUE
 
-__all__ = ["signed", "around", "on_boundaries", "invalid_rows", "regular_states",
+__all__ = ["signed", "candidates", "around", "on_boundaries", "invalid_rows", "regular_states",
            "states_at_gap", "gap_roots"]
 
 
@@ -24,7 +24,7 @@ def signed(rng, n, lo, hi):
     return rng.choice([-1.0, 1.0], n) * rng.uniform(lo, hi, n)
 
 
-def _candidates(vector, center, rng, n, spread):
+def candidates(vector, center, rng, n, spread):
     d = np.asarray(center, dtype=float)
     pos = np.array([f.positive for f in vector.fields])
     nonneg = np.array([f.nonnegative for f in vector.fields])
@@ -43,7 +43,7 @@ def around(vector, center, rng, n, spread=0.7, boundary=0.1):
     out = np.empty((0, len(vector)))
     inf = ~np.isfinite(np.asarray(center, dtype=float))
     for _ in range(50):
-        cand = _candidates(vector, center, rng, 2 * n + 16, spread)
+        cand = candidates(vector, center, rng, 2 * n + 16, spread)
         cand[:, inf] = np.inf
         k = int(boundary * len(cand))
         cand[:k] = on_boundaries(vector, cand[:k], rng)
@@ -98,7 +98,7 @@ def invalid_rows(vector, center, rng, n):
     inf = np.array([f.infinite for f in vector.fields])
     out = np.empty((0, len(vector)))
     for _ in range(50):
-        cand = _candidates(vector, center, rng, 4 * n + 16, 1.5)
+        cand = candidates(vector, center, rng, 4 * n + 16, 1.5)
         cand = np.where(rng.random(cand.shape) < 0.3, -cand, cand)
         half = len(cand) // 2
         cand[:half] = on_boundaries(vector, cand[:half], rng, "outside", 1e-6)

@@ -25,7 +25,7 @@ __all__ = ["Formulas", "formulas"]
 @dataclass(frozen=True)
 class Formulas:
     """``gap(x)``, ``p(x, P)``, ``flat(x, P)`` and ``radicand(F, P)`` on (n, k) arrays
-    (radicand >= 0 where a real current exists), the thresholds, and where they come from."""
+    (radicand >= 0 where a real current exists), the thresholds, where they come from."""
 
     gap: Callable
     p: Callable
@@ -34,6 +34,8 @@ class Formulas:
     gap_min: float
     p_min: float
     source: str
+    #: hand-typed (field, value) making a derived constant of the plant vector invalid
+    invalid_plants: tuple = ()
 
 
 def _columns(fn, n_args):
@@ -69,4 +71,5 @@ def formulas(plant) -> Formulas:
     if importlib.util.find_spec(mod) is None:
         return _declared(plant)
     m = importlib.import_module(mod)
-    return Formulas(m.gap, m.p, m.flat, m.radicand, m.GAP_MIN, m.P_MIN, "hand")
+    return Formulas(m.gap, m.p, m.flat, m.radicand, m.GAP_MIN, m.P_MIN, "hand",
+                    getattr(m, "INVALID_PLANTS", ()))

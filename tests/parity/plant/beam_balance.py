@@ -5,7 +5,11 @@ from sampling import alpha1, alpha2, flat_F
 from tolerances import P_MIN, SIN_MIN
 
 GAP_MIN = SIN_MIN
-__all__ = ["GAP_MIN", "P_MIN", "gap", "p", "flat", "radicand"]
+#: (field, value) of a plant vector whose derived constant leaves the normal range:
+#: alpha2 = m g r / J overflows (m = 1e308), alpha1 = Ce / (J l^2) underflows (l = 1e-200,
+#: J = 1e305: subnormal)
+INVALID_PLANTS = ((3, 1e308), (2, 1e-200), (1, 1e305))
+__all__ = ["GAP_MIN", "P_MIN", "INVALID_PLANTS", "gap", "p", "flat", "radicand"]
 
 
 def gap(x):
