@@ -133,10 +133,11 @@ def _field_cases(vec):
 
 
 def _relation_cases(vec, point, rng):
-    """Rows: the base point moved onto each declared relation's boundary and a relative
-    1e-6 to either side of it."""
+    """Rows: the base point moved onto each declared relation's boundary (a strict one is
+    invalid there, kills > -> >=), and a relative 1e-6 to either side of it."""
     rows = np.tile(point, (8, 1))
-    return np.vstack([on_boundaries(vec, rows, rng, side, 1e-6) for side in ("inside", "outside")])
+    return np.vstack([on_boundaries(vec, rows, rng, side, nudge) for side, nudge in
+                      (("inside", 0.0), ("inside", 1e-6), ("outside", 1e-6))])
 
 
 @pytest.mark.parametrize("plant,name", CASES, ids=IDS)

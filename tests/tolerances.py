@@ -20,7 +20,9 @@ node by node:
   matter only where factors vanish (e.g. q = 0, where V1' = q1 q1' is the product
   of two rounding errors);
 * ``b**k``: ``|k| |v| + |k| (|b| + u m(b))**(k-1) m(b)`` (for k < 1 -- 1/2, -1,
-  ... -- with ``|b|``);
+  ... -- with ``|b|``); for ``sqrt b`` the second term at most ``sqrt(m(b) / u)``,
+  since ``|sqrt x - sqrt y| <= sqrt |x - y|``: a finite scale where b vanishes (a
+  clamped radicand, ``sqrt(Max(0, W))`` at W = 0), where the first-order term is not;
 * ``sin a``, ``cos a``: ``|v| + |derivative| m(a)``; ``|a|``: ``m(a)``;
 * ``min``/``max``: ``m`` of the selected argument; ``sign``: 0 (tests keep the
   argument of ``sign`` far from zero, so both sides take the same branch).
@@ -146,7 +148,10 @@ def _rs_node(e, env, memo):  # noqa: C901 - one branch per SymPy node type
         with np.errstate(divide="ignore", invalid="ignore"):
             v = np.power(vb, kf)
             base = np.abs(vb) + (UNIT_ROUNDOFF * mb if kf >= 1 else 0.0)
-            m = abs(kf) * np.abs(v) + abs(kf) * np.power(base, kf - 1) * mb
+            first = abs(kf) * np.power(base, kf - 1) * mb
+            if kf == 0.5:  # |sqrt x - sqrt y| <= sqrt |x - y|: bounded where b = 0
+                first = np.minimum(first, np.sqrt(mb / UNIT_ROUNDOFF))
+            m = abs(kf) * np.abs(v) + first
         m = np.where(mb == 0, abs(kf) * np.abs(v), m)
         return v, m
     if isinstance(e, (sp.sin, sp.cos)):

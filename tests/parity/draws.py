@@ -13,7 +13,6 @@ import numpy as np
 import sympy as sp
 
 from maglev_sym.spec.relations import REL_TOL
-from maglev_sym.spec.vectors import REL_TOL_VALUE
 
 __all__ = ["signed", "candidates", "around", "on_boundaries", "invalid_rows", "regular_states",
            "states_at_gap", "gap_roots"]
@@ -62,17 +61,18 @@ def _relations(vector):
 
 def on_boundaries(vector, rows, rng, side="inside", nudge=1e-9):
     """``rows`` moved onto the boundary of a declared relation (one per row, at random): the
-    relation's equality solved for its first field.  ``side="inside"``: a strict
-    relation's boundary nudged by a relative ``nudge`` to the admissible side (a
-    non-strict one is admissible on it); ``"outside"``: every boundary nudged to the
-    inadmissible side."""
+    relation's equality solved for its first field (with a tolerance REL_TOL of the
+    declaration at 0: the nominal boundary).  ``side="inside"``: a strict relation's
+    boundary nudged by a relative ``nudge`` to the admissible side (a non-strict one is
+    admissible on it; ``nudge=0``: rows exactly on every boundary); ``"outside"``: every
+    boundary nudged to the inadmissible side."""
     rels = _relations(vector)
     rows = rows.copy()
     real = [sp.Symbol(f.name, real=True) for f in vector.fields]  # the constraints' symbols
     which = rng.integers(0, max(len(rels), 1), len(rows))
     for j, c in enumerate(rels):
         sel = np.flatnonzero(which == j)
-        rel = c.relation.subs(REL_TOL, REL_TOL_VALUE["double"])
+        rel = c.relation.subs(REL_TOL, 0)  # the nominal boundary (inside a tolerance)
         sym = min(rel.free_symbols, key=real.index)
         sol = sp.solve(sp.Eq(rel.lhs, rel.rhs), sym)
         if not sol or not len(sel):

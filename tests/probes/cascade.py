@@ -11,7 +11,7 @@ to i* at the rate wc, x_n' = wc (i* - x_n), solved from the plant's last equatio
 import sympy as sp
 
 from ..spec.vectors import Constraint, Field, Vector
-from .base import ControlLaw, Controller, REF, error_derivatives, tracking_errors
+from .base import REF, ControlLaw, Controller, error_derivatives, tracking_errors
 
 GAINS = Vector("cascade", "gains", "cascade gains (kp, kd, wc)", [
     Field("kp", 1.0, "1/s^2", "outer loop: gain on e1", positive=True),
