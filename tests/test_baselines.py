@@ -1,24 +1,19 @@
-
 """The baseline controllers (linearizing, lqr, sliding_bl): generated C, certificates,
-tracking, and the matched-bandwidth rule.
+tracking, and the matched-bandwidth rule (parity and statuses: test_parity.py and
+test_status_codes.py).
 
-* Parity and status codes of every function: test_parity.py and test_status_codes.py.
 * Identities through the C on the parity samples (tests/parity/), from formulas written out
-  here (``sampling.py``): V' = -|e|^2 for the
-  linearizing controller on the exact model, sigma' = -W sat(sigma/phi) for the boundary
-  layer, the LQR input u*(t) - K dx from the flat parametrisation u* = L x3*' + R x3*.
+  here (``sampling.py``): V' = -|e|^2 for the linearizing controller on the exact model,
+  sigma' = -W sat(sigma/phi) for the boundary layer, the LQR input u*(t) - K dx from the
+  flat parametrisation u* = L x3*' + R x3*.
 * Certificates along a simulated closed loop (C simulator, paper's sine from the
   equilibrium current): V decreases (linearizing, LQR cost-to-go), |sigma| decreases.
 * Tracking of the sine reference in the C simulator, and the Python twin agrees.
 * Matched bandwidth: the characteristic polynomials of the linearised closed loops.
 * Second plant: the levitated ball's declared baseline gains follow the same rules at
   its bandwidth (LQR from a hand-written Jacobian), and no LQR there is as slow as the
-  matched rate (the design function refuses); the ball's tracking tests are in
-  test_levitated_ball.py.
-* The comparison (maglev_sym/analysis/compare.py): the random model errors are seeded, within
-  +-5 % and applied to the right parameters of the controller's model.
+  matched rate (the design function refuses); its tracking: test_levitated_ball.py.
 """
-
 from __future__ import annotations
 
 import math
@@ -28,7 +23,7 @@ import pytest
 import sympy as sp
 from parity import sample
 from sampling import PAPER_PLANT, alpha1, alpha2, flat_F
-from tolerances import assert_close, rounding_scale
+from tolerances import assert_close, rounding_scale, sympy_env
 
 from maglev_sym.controllers import default_gains
 from maglev_sym.plants import get_plant
@@ -46,11 +41,6 @@ def _accepted(lib, specs, name, rng):
     return [a[st == 0] for a in args]
 
 
-def _env(spec, args, mask=slice(None)):
-    return {s: np.ascontiguousarray(a[mask, i]) for kind, a in zip(spec.arg_kinds(), args)
-            for i, s in enumerate(kind.symbols)}
-
-
 # =========================================================================== identities
 def test_linearizing_lyapunov_derivative_is_minus_e_squared_through_c(lib, specs, rng):
     """On the exact model the error chain is e' = A(k) e, and A^T P + P A = -I gives
@@ -59,7 +49,7 @@ def test_linearizing_lyapunov_derivative_is_minus_e_squared_through_c(lib, specs
     out, _ = lib.batch("linearizing_lyapunov", x, ref, plant, gains)
     e = flat_F(x, plant) - ref[:, :3]
     spec = specs["linearizing_lyapunov"]
-    env = _env(spec, [x, ref, plant, gains])
+    env = sympy_env(spec, [x, ref, plant, gains])
     _, m_e = rounding_scale(spec.outputs[2][1], env)  # e3 is a difference: its own scale
     assert_close(out[:, 2], e[:, 2], m_e, rtol=1e-11, what="e3 vs flat_F")
     np.testing.assert_allclose(out[:, :2], e[:, :2], rtol=0, atol=0)
@@ -76,7 +66,7 @@ def test_sliding_bl_reaching_law_through_c(lib, specs, rng):
     e = flat_F(x, plant) - ref[:, :3]
     sigma_hand = e[:, 2] + lam2 * e[:, 1] + lam1 * e[:, 0]
     spec = specs["sliding_bl_surface"]
-    env = _env(spec, [x, ref, plant, g])
+    env = sympy_env(spec, [x, ref, plant, g])
     _, m = rounding_scale(spec.outputs[0][1], env)
     assert_close(out[:, 0], sigma_hand, m, rtol=1e-11, what="sigma")
     outside = np.abs(out[:, 0]) > phi
@@ -407,50 +397,3 @@ def test_lqr_reference_without_a_real_current_is_an_overflow(lib):
     st, out = lib.call_status("lqr", x, ref, plant, [-0.9, 5.4, 0.5], fill=-1.0)
     assert st == 6 and out[0] == -1.0
     assert lib.call_status("linearizing", x, ref, plant, [1.0, 3.0, 3.0])[0] == 0
-
-
-# =========================================================================== comparison
-def test_random_errors_are_seeded_uniform_within_five_percent():
-    from maglev_sym.analysis import compare
-
-    e = compare.random_errors()
-    assert e.shape == (200, 4) and np.all(np.abs(e) <= 0.05)
-    assert np.array_equal(e, compare.random_errors())  # seeded
-    assert 0.04 < np.abs(e).max() and np.all(np.abs(e.mean(axis=0)) < 0.01)
-    assert compare.random_errors(0).shape == (0, 4)
-    for bad in (-1, 2.5, "3"):
-        with pytest.raises(ValueError):
-            compare.random_errors(bad)
-
-
-def test_random_robustness_puts_each_error_on_its_parameter(monkeypatch):
-    """A 'random' combination with only m +5 % gives the one-at-a-time m +5 % run, and
-    one with only L -5 % the L -5 % run (same tail RMS): kills errors applied to the wrong
-    parameters, to the plant instead of the controller, or not at all."""
-    from maglev_sym.analysis import compare
-    from maglev_sym.runtime.parameters import PlantParams
-
-    monkeypatch.setattr(compare, "SAMPLE_PERIODS", (2e-3,))
-    row = compare.ROWS[0]
-    got = compare.random_robustness(row, np.array([[0.0, 0.05, 0.0, 0.0],
-                                                   [0.0, 0.0, 0.0, -0.05]]))[2e-3]
-    for r, kw in zip(got, ({"m": 0.05}, {"L": -0.05})):
-        ref = compare.run_row(row, controller_params=PlantParams().perturbed(**kw),
-                              sample_period=2e-3, u_max=compare.U_MAX)
-        assert r["tail_rms"] is not None
-        assert r["tail_rms"] == ref["tail_rms"] and r["status"] == ref["status"]
-    exact = compare.run_row(row, sample_period=2e-3, u_max=compare.U_MAX)
-    assert got[0]["tail_rms"] != exact["tail_rms"]
-
-
-def test_a_swing_over_the_top_is_a_crossing_of_the_gap():
-    """sin x1 = 0 at x1 = 0 *and* at x1 = pi: a beam that swings over the top went through
-    the zero air gap too (kills the check x1 <= 0 alone, which let runs with a tail RMS of
-    1e4 rad count as completed)."""
-    from maglev_sym.analysis import compare
-
-    assert compare.first_gap_crossing([0.4, 3.0, 3.2, 0.5]) == 2
-    assert compare.first_gap_crossing([0.4, 0.1, -0.1]) == 2
-    assert compare.first_gap_crossing([0.4, 0.0]) == 1
-    assert compare.first_gap_crossing([0.4, 1.0, 3.1]) is None
-    assert compare.first_gap_crossing([]) is None

@@ -11,6 +11,8 @@
 * The rest error of a model error: its first-order coefficient is the F3 bias
   3 alpha2 cos y / omega^2, computed here from the plant's numbers (kills a wrong sign,
   a wrong power of omega, the error applied to the plant instead of the model).
+* The random model errors are seeded, within +-5 % and applied to the right parameters of
+  the controller's model; a swing over the top is a crossing of the gap.
 """
 
 from __future__ import annotations
@@ -182,3 +184,50 @@ def test_one_tracking_definition_for_the_comparison_and_the_sweeps(monkeypatch):
     assert (seen[0].t_final, seen[0].tail, seen[0].tol) == (sw.t_final, sw.tail, sw.tol)
     with pytest.raises(ValueError, match="reference"):
         tracking.tail_start("step")
+
+
+# ------------------------------------------- random model errors, the gap crossing (from test_baselines)
+def test_random_errors_are_seeded_uniform_within_five_percent():
+    from maglev_sym.analysis import compare
+
+    e = compare.random_errors()
+    assert e.shape == (200, 4) and np.all(np.abs(e) <= 0.05)
+    assert np.array_equal(e, compare.random_errors())  # seeded
+    assert 0.04 < np.abs(e).max() and np.all(np.abs(e.mean(axis=0)) < 0.01)
+    assert compare.random_errors(0).shape == (0, 4)
+    for bad in (-1, 2.5, "3"):
+        with pytest.raises(ValueError):
+            compare.random_errors(bad)
+
+
+def test_random_robustness_puts_each_error_on_its_parameter(monkeypatch):
+    """A 'random' combination with only m +5 % gives the one-at-a-time m +5 % run, and
+    one with only L -5 % the L -5 % run (same tail RMS): kills errors applied to the wrong
+    parameters, to the plant instead of the controller, or not at all."""
+    from maglev_sym.analysis import compare
+    from maglev_sym.runtime.parameters import PlantParams
+
+    monkeypatch.setattr(compare, "SAMPLE_PERIODS", (2e-3,))
+    row = compare.ROWS[0]
+    got = compare.random_robustness(row, np.array([[0.0, 0.05, 0.0, 0.0],
+                                                   [0.0, 0.0, 0.0, -0.05]]))[2e-3]
+    for r, kw in zip(got, ({"m": 0.05}, {"L": -0.05})):
+        ref = compare.run_row(row, controller_params=PlantParams().perturbed(**kw),
+                              sample_period=2e-3, u_max=compare.U_MAX)
+        assert r["tail_rms"] is not None
+        assert r["tail_rms"] == ref["tail_rms"] and r["status"] == ref["status"]
+    exact = compare.run_row(row, sample_period=2e-3, u_max=compare.U_MAX)
+    assert got[0]["tail_rms"] != exact["tail_rms"]
+
+
+def test_a_swing_over_the_top_is_a_crossing_of_the_gap():
+    """sin x1 = 0 at x1 = 0 *and* at x1 = pi: a beam that swings over the top went through
+    the zero air gap too (kills the check x1 <= 0 alone, which let runs with a tail RMS of
+    1e4 rad count as completed)."""
+    from maglev_sym.analysis import compare
+
+    assert compare.first_gap_crossing([0.4, 3.0, 3.2, 0.5]) == 2
+    assert compare.first_gap_crossing([0.4, 0.1, -0.1]) == 2
+    assert compare.first_gap_crossing([0.4, 0.0]) == 1
+    assert compare.first_gap_crossing([0.4, 1.0, 3.1]) is None
+    assert compare.first_gap_crossing([]) is None
