@@ -20,7 +20,9 @@ node by node:
   matter only where factors vanish (e.g. q = 0, where V1' = q1 q1' is the product
   of two rounding errors);
 * ``b**k``: ``|k| |v| + |k| (|b| + u m(b))**(k-1) m(b)`` (for k < 1 -- 1/2, -1,
-  ... -- with ``|b|``);
+  ... -- with ``|b|``); for ``sqrt b`` the second term at most ``sqrt(m(b) / u)``,
+  since ``|sqrt x - sqrt y| <= sqrt |x - y|``: a finite scale where b vanishes (a
+  clamped radicand, ``sqrt(Max(0, W))`` at W = 0), where the first-order term is not;
 * ``sin a``, ``cos a``: ``|v| + |derivative| m(a)``; ``|a|``: ``m(a)``;
 * ``min``/``max``: ``m`` of the selected argument; ``sign``: 0 (tests keep the
   argument of ``sign`` far from zero, so both sides take the same branch).
@@ -34,9 +36,10 @@ the tracking errors e = F(x) - r -- both the C and NumPy results carry an absolu
 rounding error of order eps * m, however small the result is; dividing by |s|
 alone would be dividing rounding noise by a value that can be 0.
 
-Measured (gcc 12 -O2, x86-64; the seeded parity samples of ``test_codegen.py``, 10^4
-accepted points per function): the largest ``|c - s| / max(|s|, m)`` over all
-functions and outputs is 6.6e-17 (0.3 u, u = 2^-53); for the Lyapunov identities of
+Measured (gcc 12 -O2, x86-64; parity samples of ``tests/parity/`` as ``test_parity.py``
+draws them, >= 6,000 accepted points per function, every function of both plants): the
+largest ``|c - s| / max(|s|, m)`` over all functions and outputs is 1.3e-16 (1.2 u,
+u = 2^-53; the ball's nested_integral_lyapunov, y1); for the Lyapunov identities of
 ``test_lyapunov_c.py`` it is 1.1e-17.  Divided by ``|s|`` alone the same errors
 reach 8e-5 (V2' near V2' = 0) and are unbounded where ``s`` = 0 (Bezier
 derivatives at the knots), so a scale is needed, and ``m`` is the one that follows
@@ -145,7 +148,10 @@ def _rs_node(e, env, memo):  # noqa: C901 - one branch per SymPy node type
         with np.errstate(divide="ignore", invalid="ignore"):
             v = np.power(vb, kf)
             base = np.abs(vb) + (UNIT_ROUNDOFF * mb if kf >= 1 else 0.0)
-            m = abs(kf) * np.abs(v) + abs(kf) * np.power(base, kf - 1) * mb
+            first = abs(kf) * np.power(base, kf - 1) * mb
+            if kf == 0.5:  # |sqrt x - sqrt y| <= sqrt |x - y|: bounded where b = 0
+                first = np.minimum(first, np.sqrt(mb / UNIT_ROUNDOFF))
+            m = abs(kf) * np.abs(v) + first
         m = np.where(mb == 0, abs(kf) * np.abs(v), m)
         return v, m
     if isinstance(e, (sp.sin, sp.cos)):
