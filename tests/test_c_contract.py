@@ -22,6 +22,7 @@ import pytest
 
 from maglev_sym import PlantParams
 from maglev_sym.controllers import controllers
+from maglev_sym.embedded.compile_cache import compile_object, link
 from maglev_sym.runtime.build import STRICT_FLAGS, find_compiler
 
 REPO = Path(__file__).resolve().parents[1]
@@ -204,17 +205,16 @@ def results(request, tmp_path_factory):
     d = tmp_path_factory.mktemp(f"contract_{cc}{opt}")
     cases = _cases()
     (d / "h.c").write_text(_harness(cases))
-    exe = d / "h"
-    flags = [f for f in STRICT_FLAGS if f not in ("-pedantic", "-O2")]
-    # the library under test is built at `opt`; the harness (one main() of thousands of
-    # calls, which clang -O2 took 11 min to optimise) at -O0: it only calls and records
-    objs = []
-    for src, o in ((d / "h.c", "-O0"), (GEN / "maglev.c", opt), (GEN / "maglev_f32.c", opt)):
-        objs.append(d / (src.stem + ".o"))
-        subprocess.run([cc, *flags, o, "-Wno-overflow", f"-I{GEN}", "-c", str(src),
-                        "-o", str(objs[-1])], check=True, capture_output=True, text=True)
-    subprocess.run([cc, *map(str, objs), "-o", str(exe), "-lm"], check=True,
-                   capture_output=True, text=True)
+    # the library under test is built at `opt` with the library's strict flags (the -O2
+    # objects are the compile cache's, shared with the warnings and simulator tests); the
+    # harness (one main() of thousands of calls, which clang -O2 took 11 min to optimise)
+    # at -O0, once per compiler: it only calls and records
+    lib = [opt if f == "-O2" else f for f in STRICT_FLAGS] + [f"-I{GEN}"]
+    harness = [f for f in STRICT_FLAGS if f not in ("-pedantic", "-O2")] + [
+        "-O0", "-Wno-overflow", f"-I{GEN}"]
+    objs = [compile_object(cc, d / "h.c", harness)]
+    objs += [compile_object(cc, GEN / src, lib) for src in ("maglev.c", "maglev_f32.c")]
+    exe = link(cc, objs, [], "h").path
     lines = subprocess.run([str(exe)], check=True, capture_output=True,
                            text=True).stdout.splitlines()
     control = lines[0].split("|")
@@ -258,14 +258,14 @@ def test_every_rejection_kind_is_exercised():
 
 @pytest.mark.parametrize("flag", ["-ffast-math", "-ffinite-math-only"])
 @pytest.mark.parametrize("src", ["maglev.c", "maglev_f32.c", "maglev_sim.c"])
-def test_fast_math_build_is_refused(tmp_path, flag, src):
+def test_fast_math_build_is_refused(flag, src):
     """Kills: building under fast-math, where isfinite() folds to 1 and x3 = NaN gave
-    status 0 and u = NaN. The control build without the flag compiles."""
-    cc = find_compiler()
-    base = [cc, "-std=c99", "-O2", f"-I{GEN}", "-c", str(GEN / src)]
-    subprocess.run([*base, "-o", str(tmp_path / "ok.o")], check=True, capture_output=True)
-    bad = subprocess.run([*base, flag, "-o", str(tmp_path / "bad.o")], capture_output=True,
-                         text=True)
+    status 0 and u = NaN (a source without its `#error` guard). The refusal is the
+    preprocessor's (`#error` on __FAST_MATH__ / __FINITE_MATH_ONLY__), so the preprocessor
+    alone shows it; the control without the flag preprocesses."""
+    base = [find_compiler(), "-std=c99", "-O2", f"-I{GEN}", "-E", str(GEN / src), "-o", os.devnull]
+    subprocess.run(base, check=True, capture_output=True)
+    bad = subprocess.run([*base, flag], capture_output=True, text=True)
     assert bad.returncode != 0
     assert "#error" in bad.stderr and "fast-math" in bad.stderr, bad.stderr[-500:]
 

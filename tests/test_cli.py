@@ -115,7 +115,7 @@ def test_unknown_option_exit_2(tmp_path):
 
 def test_embedded_subcommand_calls_the_embedded_functions(monkeypatch):
     from maglev_sym import cli
-    from maglev_sym.embedded import __main__ as embedded
+    from maglev_sym.cli import embedded
     from maglev_sym.embedded.toolchain import ToolMissingError
 
     seen = []

@@ -34,6 +34,7 @@ import os
 import re
 import shutil
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -44,6 +45,7 @@ from tolerances import PARITY_RTOL, rounding_scale
 import maglev_sym
 from maglev_sym.codegen.cmake import version_parts
 from maglev_sym.controllers import default_gains
+from maglev_sym.embedded import compile_cache
 from maglev_sym.embedded.toolchain import EMBEDDED_DIR, have, newlib_installed
 from maglev_sym.runtime.build import default_generated_dir, find_compiler
 
@@ -71,9 +73,17 @@ BALL_POINTS = [((0.006, 0.0, 0.8576), (0.006, 0.0, 0.0, 0.0)),
                ((0.007, 0.001, 0.9), (0.0065, 0.0, 0.1, 0.0))]
 
 
-def _run(cmd, cwd=None, timeout=600, check=True, env=None):
+#: every CMake build compiles through the compile cache (maglev_sym.embedded.compile_cache
+#: as CMake's compiler launcher): the package's four libraries are compiled once per
+#: toolchain and build type per test run, however many projects build them
+LAUNCHER = f"-DCMAKE_C_COMPILER_LAUNCHER={sys.executable};{compile_cache.__file__}"
+
+
+def _run(cmd, cwd=None, check=True, env=None):
+    """Run a command (no wall-clock timeout: builds on a loaded machine are slow, not
+    wrong)."""
     p = subprocess.run([str(c) for c in cmd], cwd=cwd, capture_output=True, text=True,
-                       timeout=timeout, env=env)
+                       env=env)
     if check and p.returncode != 0:
         raise AssertionError(f"{' '.join(map(str, cmd))} failed ({p.returncode}):\n"
                              f"{p.stdout[-3000:]}\n{p.stderr[-3000:]}")
@@ -83,7 +93,8 @@ def _run(cmd, cwd=None, timeout=600, check=True, env=None):
 def install_package(work: Path, source: Path = GEN, toolchain: Path | None = None) -> Path:
     """Configure, build and ``cmake --install`` ``source`` into ``work/prefix``."""
     tc = [f"-DCMAKE_TOOLCHAIN_FILE={toolchain}"] if toolchain else []
-    _run(["cmake", "-S", source, "-B", work / "build", "-DCMAKE_BUILD_TYPE=Release", *tc])
+    _run(["cmake", "-S", source, "-B", work / "build", "-DCMAKE_BUILD_TYPE=Release", LAUNCHER,
+          *tc])
     _run(["cmake", "--build", work / "build", "-j", "2"])
     _run(["cmake", "--install", work / "build", "--prefix", work / "prefix"])
     return work / "prefix"
@@ -93,7 +104,7 @@ def _configure_consumer(src: Path, build: Path, prefix: Path, toolchain: Path | 
                         check=True):
     tc = [f"-DCMAKE_TOOLCHAIN_FILE={toolchain}"] if toolchain else []
     return _run(["cmake", "-S", src, "-B", build, f"-DCMAKE_PREFIX_PATH={prefix}",
-                 "-DCMAKE_BUILD_TYPE=Release", *tc], check=check)
+                 "-DCMAKE_BUILD_TYPE=Release", LAUNCHER, *tc], check=check)
 
 
 # ---------------------------------------------------------------- host consumer
@@ -359,7 +370,7 @@ def test_add_subdirectory_use_is_kept(python_api, tmp_path):
     src.mkdir()
     (src / "main.c").write_text(HOST_MAIN)
     (src / "CMakeLists.txt").write_text(SUBDIR_CMAKE.format(gen=GEN.as_posix()))
-    _run(["cmake", "-S", src, "-B", tmp_path / "b", "-DCMAKE_BUILD_TYPE=Release"])
+    _run(["cmake", "-S", src, "-B", tmp_path / "b", "-DCMAKE_BUILD_TYPE=Release", LAUNCHER])
     _run(["cmake", "--build", tmp_path / "b", "-j", "2"])
     _run(["cmake", "--install", tmp_path / "b", "--prefix", tmp_path / "p"])
     installed = sorted(p.relative_to(tmp_path / "p").as_posix()
@@ -529,7 +540,7 @@ def _check_firmware(elf: Path, machine: str) -> float:
 
     syms = _run(["arm-none-eabi-nm", elf]).stdout
     assert re.search(r"\bT sinf\b", syms) and re.search(r"\bT maglevf_nested\b", syms)
-    code, text, secs, _ = run_qemu(elf, machine, timeout=120)
+    code, text, secs, _ = run_qemu(elf, machine)
     assert code == 0, text
     out = _parse(text)
     major, minor, patch = version_parts()

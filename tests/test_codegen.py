@@ -29,7 +29,7 @@ from maglev_sym.codegen.functions import function_specs
 from maglev_sym.codegen.sympy_to_casadi import UndeclaredSymbolError, build_casadi_function, to_casadi
 from maglev_sym.plants import get_plant
 from maglev_sym.runtime.bindings import MaglevStatusError
-from maglev_sym.runtime.build import STRICT_FLAGS, compile_check
+from maglev_sym.runtime.build import compile_check
 
 REPO = Path(__file__).resolve().parents[1]
 GENERATED = REPO / "generated"
@@ -115,22 +115,7 @@ def test_batch_raises_with_the_index_of_the_first_failing_point(lib):
 
 
 # =========================================================================== build hygiene
-EXTRA_WARNINGS = ["-Wconversion", "-Wshadow", "-Wstrict-prototypes", "-Wmissing-prototypes",
-                  "-Wdouble-promotion", "-Wfloat-equal", "-Wcast-qual", "-Wundef"]
-
-
-def test_generated_c_compiles_warning_free_with_strict_and_extra_warnings():
-    """Every generated source compiles with STRICT_FLAGS (-Werror) plus EXTRA_WARNINGS,
-    with no diagnostic at all (measured clean with gcc 12); one compile per source covers
-    both flag sets (a strict-only warning is an error here too), and a regression lists
-    the warnings."""
-    assert STRICT_FLAGS == ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2"]
-    assert GENERATED / "maglev.c" in C_SOURCES
-    for src in C_SOURCES:
-        res = compile_check([src], [GENERATED], STRICT_FLAGS + EXTRA_WARNINGS)
-        warnings = sorted(set(re.findall(r"\[(-W[\w=-]+)\]", res.stderr)))
-        assert res.returncode == 0 and res.stderr == "", \
-            f"{src.name}: warnings {warnings}:\n{res.stderr}"
+# (the generated sources' strict and extra warnings: tests/test_c_warnings.py)
 
 
 def test_compile_check_detects_a_warning(tmp_path):

@@ -6,9 +6,12 @@
   ``|f_float - f_double| <= 2^-24 m`` (``m``: running error scale of the generated
   algorithm, ``maglev_sym.embedded.precision``) on admissible sets and along the
   paper's closed-loop trajectories, and the criterion is sharp;
-* the sanitizer driver passes under ASan + UBSan and catches injected bugs;
-* cross-compilation, processor-in-the-loop on QEMU, static analysis and fuzzing
-  (skipped, with the reason, when their tools are not installed; CI installs them).
+* cross-compilation (skipped, with the reason, when the tools are not installed; CI
+  installs them).
+
+The sanitizer driver and the fuzzer are in tests/test_embedded_sanitize.py, the
+processor-in-the-loop run in tests/test_embedded_pil.py, the static analysis in
+tests/test_embedded_static.py (one file each, so that pytest-xdist runs them side by side).
 """
 
 from __future__ import annotations
@@ -21,29 +24,24 @@ import pytest
 
 from maglev_sym.embedded import api, single, toolchain
 from maglev_sym.embedded import precision as P
-from maglev_sym.embedded.toolchain import generated_dir, have, newlib_installed
+from maglev_sym.embedded import precision_sets as S
+from maglev_sym.embedded.toolchain import generated_dir, newlib_installed
 
 ARM_REASON = ("arm-none-eabi-gcc with newlib not installed "
               "(apt-get install -y gcc-arm-none-eabi libnewlib-arm-none-eabi)")
 need_arm = pytest.mark.skipif(not newlib_installed(), reason=ARM_REASON)
-need_qemu = pytest.mark.skipif(not (newlib_installed() and have("qemu-system-arm")),
-                               reason=ARM_REASON + " or qemu-system-arm not installed "
-                               "(apt-get install -y qemu-system-arm)")
-need_static = pytest.mark.skipif(
-    not (have("cppcheck") and (have("clang-tidy") or have("clang-tidy-14")) and have("gcc")),
-    reason="cppcheck / clang-tidy / gcc not installed (apt-get install -y cppcheck clang-tidy)")
 
 N_POINTS = 5000
 
 
 @pytest.fixture(scope="module")
 def admissible():
-    return P.admissible_sets(N_POINTS)
+    return S.admissible_sets(N_POINTS)
 
 
 @pytest.fixture(scope="module")
 def trajectories():
-    return P.trajectory_sets()
+    return S.trajectory_sets()
 
 
 # ------------------------------------------------------------------ float vs double
@@ -63,7 +61,7 @@ def test_every_generated_function_is_enumerated():
     ticks = [f["name"].removeprefix(man["prefix"]) for f in man["tick_functions"]]
     assert api.tick_function_names() == ticks and len(ticks) > 0
     assert len(fuzz.counted_names()) == 4 * len(names) + 2 * len(ticks)
-    assert set(n for n, _ in P.admissible_sets(4)) == set(names)
+    assert set(n for n, _ in S.admissible_sets(4)) == set(names)
 
 
 #: C harnesses written once against the X-macro: no function of the manifest is named
@@ -102,9 +100,6 @@ def test_no_plant_number_or_gain_rule_typed_in_embedded():
     assert len(files) > 10
     for p in files:
         code = p.read_text()
-        if p.name == "static_analysis.py":  # quotes the generated validator in a reason
-            code = re.sub(r'"readability-magic-numbers"\): Allowance\(.*?\),\n', "", code,
-                          flags=re.S)
         for num in typed + [repr(v) for v in PlantParams().as_array() if v not in (0.2, 0.01)]:
             assert num not in code, f"{p.name} types {num}"
 
@@ -173,8 +168,8 @@ def test_stage_roles_come_from_the_manifest():
 
 
 #: (function, set) pairs of P.admissible_sets (the references have no near-singular set)
-PAIRS = [(n, s) for s in P.SETS for n in api.function_names()
-         if not (s == "near_singular" and not P.depends_on_state(n))]
+PAIRS = [(n, s) for s in S.SETS for n in api.function_names()
+         if not (s == "near_singular" and not S.depends_on_state(n))]
 
 
 @pytest.mark.parametrize("name, set_name", PAIRS)
@@ -197,14 +192,14 @@ def test_float_sets_draw_only_realisable_references(admissible, name):
     the overflow status (kills dropping the redraw: the set then loses ~6 % of its points)."""
     from sampling import alpha2
 
-    ld, _ = P._libraries()
-    for set_name in P.SETS:
+    ld, _ = P.libraries()
+    for set_name in S.SETS:
         args = admissible[(name, set_name)]
         ref = args[1]
         model = args[3] if name.startswith("stage_") else args[2]
         assert np.all(ref[:, 2] + alpha2(model) * np.cos(ref[:, 0]) >= 0), set_name
         assert np.all(ld.batch(name, *args, check=False)[1] == 0), set_name
-        raw = P._refs(np.random.default_rng(1), len(ref))
+        raw = S.random_references(np.random.default_rng(1), len(ref))
         assert np.mean(raw[:, 2] + alpha2(model) * np.cos(raw[:, 0]) < 0) > 0.01
 
 
@@ -227,7 +222,7 @@ def test_float_controller_on_the_issues_run(trajectories):
     (_, _, _, _), res = runs[label]
     assert res.completed
     inputs = sets[("nested", label)]
-    ld, lf = P._libraries()
+    ld, lf = P.libraries()
     uf, sf = lf.batch("nested", *P.to_float_inputs(inputs))
     ud, sd = ld.batch("nested", *inputs)
     rel = np.abs(uf[:, 0].astype(float) - ud[:, 0]) / np.abs(ud[:, 0])
@@ -241,8 +236,8 @@ def test_bound_criterion_is_sharp():
     float call) violates the bound at most points: the criterion is not vacuous.  (Not at
     all: where a saturation is active the mass does not enter u.)"""
     rng = np.random.default_rng(7)
-    inputs = P.inputs_for("nested", rng, 2000, False, False)
-    ld, lf = P._libraries()
+    inputs = S.inputs_for("nested", rng, 2000, False, False)
+    ld, lf = P.libraries()
     xf = P.to_float_inputs(inputs)
     bad = [a.copy() for a in xf]
     bad[2][:, 3] *= np.float32(1 + 1e-4)  # beam mass m
@@ -260,8 +255,8 @@ def test_bound_criterion_is_sharp_for_the_fused_stage(arg, hit):
     it moves u and xdot3 (not at points where a saturation or the limit is active), in the
     simulated plant it moves xdot2 (at every point); the other outputs stay in the bound."""
     rng = np.random.default_rng(7)
-    inputs = P.inputs_for("stage_nested", rng, 2000, False, False)
-    ld, lf = P._libraries()
+    inputs = S.inputs_for("stage_nested", rng, 2000, False, False)
+    ld, lf = P.libraries()
     xf = P.to_float_inputs(inputs)
     bad = [a.copy() for a in xf]
     bad[arg][:, 3] *= np.float32(1 + 1e-4)
@@ -313,175 +308,6 @@ def test_cross_compile_float_has_no_double_precision_calls(target, tmp_path):
 def test_iso_c99_build_has_no_fused_multiply_add(tmp_path):
     assert single.fma_count("c99", out=tmp_path) == 0
     assert single.fma_count("gnu99", out=tmp_path) > 0  # why G6 matters
-
-
-# ------------------------------------------------------------------ sanitizers
-
-def _sanitizer_cc(tmp_path):
-    from maglev_sym.embedded.sanitize import sanitizer_compiler
-
-    cc = sanitizer_compiler(tmp_path)
-    if cc is None:
-        pytest.skip("the host compiler cannot build -fsanitize=address,undefined programs "
-                    "(apt-get install -y clang libclang-rt-14-dev)")
-    return cc
-
-
-def test_sanitizer_driver_passes(tmp_path):
-    from maglev_sym.embedded.sanitize import run_sanitize
-
-    _sanitizer_cc(tmp_path)
-    res = run_sanitize(tmp_path, divzero=False)
-    assert res.passed, res.stdout + res.stderr[-3000:]
-    assert res.calls > 50000
-    # the driver (compiled from the X-macro) covers every manifest function, in order
-    every = api.function_names() + api.tick_function_names()
-    assert res.covered == {"double": every, "float": every}
-
-
-def _kernel_call(name):
-    # the kernels with domain checks return their status (print_guarded_kernel)
-    return re.compile(rf"^(\s*)(?:status = )?maglev_k_{name}\((x, ref, plant, [a-z_, ]*buf)\);$",
-                      re.M)
-
-
-@pytest.mark.parametrize("name, bug, expect", [
-    ("nested", "out[1] = buf[0];", "AddressSanitizer"),  # write past the 1-element output
-    ("nested", "out[0] = buf[0];", "output written on error"),  # write before the low-gain check
-    ("stage_nested", "out[4] = buf[0];", "AddressSanitizer"),  # past the 4-element output
-    ("stage_sliding", "out[3] = buf[3];", "output written on error"),
-    ("stage_nested", "SWAP", "plant_ctrl"),  # controller on the simulated plant, not its model
-])
-def test_sanitizer_driver_catches_injected_bugs(tmp_path, name, bug, expect):
-    from maglev_sym.embedded.sanitize import run_sanitize
-
-    _sanitizer_cc(tmp_path)
-    g = tmp_path / "generated"
-    shutil.copytree(generated_dir(), g)
-    src = (g / "maglev.c").read_text()
-    call = _kernel_call(name)
-    assert call.search(src), f"kernel call of maglev_{name} not found"
-    if bug == "SWAP":
-        def edit(m):
-            return m.group(0).replace("plant, plant_ctrl,", "plant_ctrl, plant,")
-    else:
-        def edit(m):
-            return m.group(0) + "\n" + m.group(1) + bug
-    (g / "maglev.c").write_text(call.sub(edit, src, count=1))
-    res = run_sanitize(tmp_path / "build", source_dir=g, divzero=False)
-    assert not res.passed
-    assert expect in res.stderr + res.stdout
-
-
-# ------------------------------------------------------------------ PIL, static analysis, fuzz
-
-def test_pil_data_is_exact(tmp_path):
-    from maglev_sym.embedded.pil import record, write_data
-
-    data = record(t_final=0.05)
-    path = tmp_path / "pil_data.c"
-    write_data(data, path)
-    text = path.read_text()
-    m = re.search(r"const double pil_xd\[\d+\] = \{(.*?)\};", text, re.S)
-    vals = np.array([float.fromhex(v.strip()) for v in m.group(1).split(",")])
-    assert np.array_equal(vals, data.x.reshape(-1))
-    m = re.search(r"const float pil_xf\[\d+\] = \{(.*?)\};", text, re.S)
-    vals = np.array([float.fromhex(v.strip().rstrip("f")) for v in m.group(1).split(",")])
-    assert np.array_equal(vals, data.x.astype(np.float32).astype(float).reshape(-1))
-
-
-def test_ulp_distance():
-    from maglev_sym.embedded.pil import ulp_distance
-
-    a = np.float32(1.0)
-    assert ulp_distance(a, np.nextafter(a, np.float32(2))) == 1
-    assert ulp_distance(np.float32(-0.0), np.float32(0.0)) == 0
-    assert ulp_distance(np.float32(-1e-45), np.float32(1e-45)) == 2
-
-
-@need_qemu
-def test_pil_on_qemu_cortex_m4f(tmp_path):
-    from maglev_sym.embedded.pil import run_pil
-
-    res = run_pil("cortex-m4f", tmp_path)
-    assert res.passed, res.failures
-    assert list(res.functions) == api.function_names()  # the firmware's X-macro list
-    assert all(c.n == res.functions["nested"].n > 0 for c in res.functions.values())
-    assert res.seconds < 60
-    assert res.libm["f"]["u_differs_where_libm_agrees"] == 0
-    assert res.nested_trajectory.max_ratio_vs_double <= P.RATIO_BOUND
-    assert res.stack[("nested", "f")][1] > 0
-
-
-@need_static
-def test_static_analysis_findings_are_all_known(tmp_path):
-    """Every finding is allow-listed with a reason for its site: as strict as
-    `make static-analysis` (a finding that maps to a requested generator change fails
-    too), so CI runs the analysis once, here."""
-    from maglev_sym.embedded.report import GENERATOR_CHANGE_TEXT
-    from maglev_sym.embedded.static_analysis import (
-        ALLOWED,
-        GENERATOR_CHANGES,
-        run_static_analysis,
-    )
-
-    assert all(len(a.reason) > 40 for v in ALLOWED.values() for a in v)
-    assert set(GENERATOR_CHANGES.values()) <= set(GENERATOR_CHANGE_TEXT)
-    res = run_static_analysis(base=tmp_path)
-    unknown = [f for f in res.findings if not f.allowed]
-    assert not unknown, unknown[:10]
-    assert not res.skipped, res.skipped  # every analyser ran
-    assert not res.pin_errors, res.pin_errors[:10]  # each site's count is the pinned one
-    assert res.passed
-    assert not any(f.tool == "gcc -fanalyzer" for f in res.findings)
-    assert not any(f.rule.startswith("clang-analyzer") for f in res.findings)
-
-
-def test_fuzz_smoke(tmp_path):
-    from maglev_sym.embedded.fuzz import counted_names, fuzz_compiler, run_fuzz
-
-    if fuzz_compiler(tmp_path) is None:
-        pytest.skip("clang with libFuzzer not installed (apt-get install -y clang "
-                    "libclang-rt-14-dev)")
-    res = run_fuzz(3, tmp_path / "fz")
-    assert res.passed, res.log_tail
-    assert res.runs > 0
-    # the replay (compiled from the X-macro) counts one entry per manifest function, variant
-    # and form, in the manifest's order
-    names = api.function_names()
-    assert len(res.replay_names) == 4 * len(names) + 2 * len(api.tick_function_names())
-    assert res.replay_names == counted_names()
-    assert set(res.status_counts) == set(counted_names())
-    for name, c in res.status_counts.items():
-        assert len(c) == 8
-        assert c[0] > 0, f"{name}: the success path is not reached"  # seeds are valid points
-        assert c[1] > 0, f"{name}: no non-finite input rejected"  # the NaN seeds
-        assert c[7] > 0, f"{name}: the NULL check is not reached"  # the NULL seeds
-
-
-def test_fuzz_counts_follow_the_manifest(tmp_path):
-    """Every manifest function, both variants and the batch forms, in the manifest's order;
-    a manifest with a function removed changes the list (it is not typed anywhere)."""
-    import json
-
-    from maglev_sym.embedded.fuzz import counted_names
-
-    man = json.loads((generated_dir() / "manifest.json").read_text())
-    base = [f["name"].removeprefix(man["prefix"]) for f in man["functions"]]
-    ticks = [f["name"].removeprefix(man["prefix"]) for f in man["tick_functions"]]
-    names = counted_names()
-    assert len(names) == 4 * len(base) + 2 * len(ticks)
-    for i, n in enumerate(base):
-        assert names[4 * i:4 * i + 4] == [f"maglev_{n}", f"maglev_{n}_batch", f"maglevf_{n}",
-                                          f"maglevf_{n}_batch"]
-    # then the tick-count time entry points, double and float (no batch form)
-    assert names[4 * len(base):] == [p + n for n in ticks for p in ("maglev_", "maglevf_")]
-    g = tmp_path / "g"
-    shutil.copytree(generated_dir(), g)
-    man["functions"] = man["functions"][1:]
-    man["tick_functions"] = man["tick_functions"][1:]
-    (g / "manifest.json").write_text(json.dumps(man))
-    assert counted_names(g) == names[4:4 * len(base)] + names[4 * len(base) + 2:]
 
 
 def test_harnesses_select_the_default_plants_files(tmp_path):

@@ -1,58 +1,146 @@
-"""The embedded checks check what they claim (issue 15, item 5): the static-analysis
-allow-list is per site with pinned counts and true reasons, and the PIL run judges the
-error paths it runs on the target.  No analyser or QEMU is needed: the logic is fed
-synthetic findings / firmware output, and the reasons are checked on generated/.
+"""The embedded checks check what they claim (issue 15, item 5; issue 23, item 2): the
+static-analysis deviations are accepted by rule and generator construct with true reasons,
+stale or unargued entries fail, and the PIL run judges the error paths it runs on the
+target.  No analyser or QEMU is needed: the logic is fed synthetic findings / firmware
+output, and the reasons are checked on generated/.
 """
 
 from __future__ import annotations
 
 import re
+from dataclasses import replace
 from pathlib import Path
 
 from maglev_sym.embedded import cases, pil_errors
-from maglev_sym.embedded.static_analysis import ALLOWED, AnalysisResult, Finding, site_of
+from maglev_sym.embedded.static_analysis import AnalysisResult, Finding, explain, site_of
+from maglev_sym.embedded.static_deviations import (
+    PLACEHOLDER,
+    TABLE,
+    Deviation,
+    load_table,
+    propose,
+    updated_table,
+    vocabulary,
+    write_table,
+)
 from maglev_sym.spec.status import Status
+from maglev_sym.spec.vectors import REL_TOL_VALUE
 
 GEN = Path(__file__).resolve().parents[1] / "generated"
 KEY = ("clang-tidy", "readability-identifier-length")
 
 
-def _finding(function: str, file: str = "maglev.c") -> Finding:
-    return Finding(KEY[0], KEY[1], file, 10, "variable name 'w1' is too short", "  w1 = 2.0;",
-                   function)
+def _finding(function: str, file: str = "maglev.c", message: str = "variable name 'w1' is too "
+             "short, expected at least 3 characters", key=KEY, text: str = "  w1 = 2.0;"
+             ) -> Finding:
+    return Finding(key[0], key[1], file, 10, message, text, function)
 
 
-def _explained(findings, pinned):
-    res = AnalysisResult(findings=findings)
-    res.explain(pinned)
-    return res
+def _explained(findings, table=None):
+    return explain(AnalysisResult(findings=findings), table)
 
 
-def test_pinned_count_at_an_allowed_site_passes():
-    """Control: the pinned number of findings at an allowed site is explained."""
-    res = _explained([_finding("maglev_k_nested")] * 2, {KEY: {"maglev.c:maglev_k_nested": 2}})
+def _used_only(findings):
+    """The package's table cut to the entries these findings use (no stale entry)."""
+    table = load_table()
+    res = _explained(findings, table)
+    used = {id(f.deviation) for f in res.findings}
+    return replace(table, deviations=tuple(d for d in table.deviations if id(d) in used))
+
+
+def test_an_instance_of_an_argued_construct_is_accepted():
+    """Control: a kernel's work variable is accepted by its construct's entry."""
+    fs = [_finding("maglev_k_nested"), _finding("maglevf_k_sliding", "maglev_f32.c")]
+    res = _explained(fs, _used_only(fs))
     assert res.passed and not res.unexplained
+    assert {f.deviation.construct for f in res.findings} == {
+        "the work variables w0..wN of the kernels with domain checks"}
 
 
-def test_one_more_violation_at_an_allowed_site_fails():
-    """Kills the allow-list keyed by rule only: a new violation of an allowed rule at an
-    allowed site passed."""
-    res = _explained([_finding("maglev_k_nested")] * 3, {KEY: {"maglev.c:maglev_k_nested": 2}})
-    assert not res.passed and len(res.unexplained) == 3 and res.pin_errors
+def test_a_new_function_of_a_known_construct_needs_no_entry():
+    """The patterns name families, expanded from the manifest: the kernel of a function
+    the manifest gains (a new controller) is accepted by the same entry.  Kills patterns
+    that list today's functions (the per-site pins they replace)."""
+    table = load_table()
+    f = _finding("maglev_k_cascade")
+    vocab = vocabulary()
+    assert not any(d.covers(f, vocab) for d in table.deviations)  # not in this manifest
+    vocab["fn"] = vocab["fn"][:-1] + "|cascade)"
+    assert any(d.covers(f, vocab) and d.argued for d in table.deviations)
 
 
-def test_a_violation_at_a_new_site_fails():
-    """Kills: any new site of an allowed rule passed."""
-    res = _explained([_finding("maglev_k_nested"), _finding("maglev_k_sliding")],
-                     {KEY: {"maglev.c:maglev_k_nested": 1}})
-    assert [f.function for f in res.unexplained] == ["maglev_k_sliding"]
-    assert not res.passed
+def test_patterns_name_no_function_or_gain_vector_of_the_manifest():
+    """No entry's pattern types a manifest function, controller or reference: every family
+    is a placeholder, so a new controller needs zero new entries."""
+    from maglev_sym.embedded import api
+
+    names = set(api.function_names()) | set(api.controller_kinds()) | set(api.reference_kinds())
+    for d in load_table().deviations:
+        for pat in filter(None, (d.site, d.line, d.message)):
+            words = set(re.findall(r"[A-Za-z_]\w*", re.sub(r"\{\w+\}", " ", pat)))
+            assert not words & names, (d.construct, words & names)
 
 
-def test_a_pin_without_findings_fails():
-    """A pin that no longer matches anything must be lowered (the list stays tight)."""
-    res = _explained([], {KEY: {"maglev.c:maglev_k_nested": 1}})
-    assert not res.passed and res.pin_errors
+def test_a_finding_outside_every_construct_fails():
+    """Kills an allow-list keyed by rule only: a short name that is not a work variable or
+    a documented argument, a magic number on a line of no accepted shape, an unused static
+    helper."""
+    fs = [_finding("maglev_k_nested", message="variable name 'q' is too short"),
+          _finding("maglev_k_nested", key=("clang-tidy", "readability-magic-numbers"),
+                   message="7 is a magic number", text="  if (w3 > 7) {"),
+          _finding("maglev_all_positive", key=("cppcheck", "unusedFunction"),
+                   message="The function 'maglev_all_positive' is never used.")]
+    res = _explained(fs)
+    assert len(res.unexplained) == 3 and not res.passed
+
+
+def test_a_stale_entry_fails():
+    """An entry that accepts nothing fails the run (the table stays tight)."""
+    fs = [_finding("maglev_k_nested")]
+    table = _used_only(fs)
+    extra = Deviation(KEY[0], KEY[1], "a construct that is gone", r"{stem}\.c:{p}gone",
+                      "x" * 50)
+    res = _explained(fs, replace(table, deviations=table.deviations + (extra,)))
+    assert res.stale == [extra] and not res.unexplained and not res.passed
+
+
+def test_generator_changes_are_never_accepted_nor_proposed():
+    """A rule that names a generator change (G1: `double w0, w1;`) is a defect to fix."""
+    table = load_table()
+    key = next(k for k, v in table.generator_changes.items() if v == "G1")
+    f = _finding("maglev_k_nested", key=key, message="comma operator")
+    res = _explained([f], table)
+    assert res.unexplained == [f] and f.deviation is None
+    assert propose([f], table) == []
+
+
+def test_update_adds_placeholders_drops_stale_keeps_arguments(tmp_path):
+    """The update command's table: argued entries kept verbatim and in order, stale ones
+    dropped, one TODO entry per new construct (never an argument), which the check then
+    rejects until a human writes the reason."""
+    fs = [_finding("maglev_k_nested"),
+          _finding("maglev_cascade_batch", key=("cppcheck", "misra-c2012-17.8"),
+                   message="MISRA 17.8"),
+          _finding("maglevf_cascade_batch", "maglev_f32.c", key=("cppcheck", "misra-c2012-17.8"),
+                   message="MISRA 17.8")]
+    table = load_table()
+    new, dropped, added = updated_table(fs, table)
+    kept = [d for d in new.deviations if d.argued]
+    assert len(kept) == 1 and kept[0] in table.deviations
+    assert len(dropped) == len(table.deviations) - 1
+    (a,) = added  # one construct: both files, both prefixes
+    assert a.reason.startswith(PLACEHOLDER) and a.construct.startswith(PLACEHOLDER)
+    assert a.site == r"{stem}(?:_f32)?\.c:{p}cascade_batch"
+    res = _explained(fs, new)
+    assert not res.passed and res.placeholders == [a] and len(res.unexplained) == 2
+    write_table(new, tmp_path / "t.json")
+    assert load_table(tmp_path / "t.json").deviations == new.deviations
+
+
+def test_the_table_file_is_written_in_its_stable_layout(tmp_path):
+    """The committed table is byte-identical to what the update command writes for it."""
+    write_table(load_table(), tmp_path / "t.json")
+    assert (tmp_path / "t.json").read_bytes() == TABLE.read_bytes()
 
 
 def test_site_is_the_enclosing_function_not_the_line():
@@ -89,21 +177,25 @@ def test_identifier_length_reasons_are_true_of_the_generated_kernels():
     for name, body in plain.items():
         writes = re.findall(r"^\s*(w\d+) = ", body, re.M)
         assert len(writes) > len(set(writes)), f"{name}: no w reused"
-    allow = ALLOWED[KEY]
-    assert any("assigned once" in a.reason for a in allow)
-    assert any("reused" in a.reason for a in allow)
+    reasons = [d.reason for d in load_table().deviations if (d.tool, d.rule) == KEY]
+    assert any("assigned once" in r for r in reasons)
+    assert any("reused" in r for r in reasons)
 
 
 def test_magic_number_reason_of_the_validators_is_the_tolerance():
-    """The validators' constant is 2 (1 - 1e-12) in double, 2 (1 - 1e-6) in float (the
-    declared tolerance), not a 'coefficient'."""
+    """The validators' constant of alpha*K >= 2*beta is 2 (1 - rel_tol) with the declared
+    tolerance of the precision, not a 'coefficient'; the relation entry's line shape
+    matches exactly those lines of the validators."""
     d = _functions((GEN / "maglev.c").read_text())["maglev_valid_nested"]
     f = _functions((GEN / "maglev_f32.c").read_text())["maglevf_valid_nested"]
-    assert "1.999999999998" in d and "1.999998f" in f
-    (a,) = [a for a in ALLOWED[("clang-tidy", "readability-magic-numbers")]
-            if a.sites.endswith("valid_nested")]
-    assert "1.999999999998 " in a.reason and "1.999998f" in a.reason
-    assert a.reason.startswith("not a coefficient")
+    assert repr(2 * (1 - REL_TOL_VALUE["double"])) in d
+    assert f"{2 * (1 - REL_TOL_VALUE['float']):.7g}f" in f
+    (rel,) = [e for e in load_table().deviations if e.rule == "readability-magic-numbers"
+              and e.construct.startswith("the constant of a relation")]
+    assert rel.reason.startswith("not a coefficient") and "REL_TOL_VALUE" in rel.reason
+    for body in (d, f):
+        hits = [ln for ln in body.splitlines() if re.search(rel.line, ln)]
+        assert len(hits) == 1 and re.search(r"\d\.\d+f? \* v\[2\]", hits[0])
 
 
 def _fake_output(calls, mutate=None):

@@ -27,29 +27,6 @@ MODULES = arch.modules()
 MAX_LINES = 400
 MAX_FUNCTION_LINES = 80
 
-#: modules still longer than MAX_LINES (being rewritten on another branch)
-LONG_EXCEPTIONS: set[str] = {
-    "maglev_sym.embedded.pil",
-    "maglev_sym.embedded.precision", "maglev_sym.embedded.static_analysis",
-    "maglev_sym.embedded.static_pins",
-}
-#: functions still longer than MAX_FUNCTION_LINES (module, function)
-LONG_FUNCTION_EXCEPTIONS: set[tuple[str, str]] = {
-    ("maglev_sym.embedded.precision", "running_error"),
-    ("maglev_sym.embedded.report_numerics", "section_pil"),
-    ("maglev_sym.embedded.report_numerics", "section_precision"),
-}
-#: modules whose imports of package modules inside functions are being hoisted elsewhere
-LAZY_EXCEPTIONS: set[str] = {
-    "maglev_sym.embedded.__main__", "maglev_sym.embedded.api", "maglev_sym.embedded.cases",
-    "maglev_sym.embedded.pil", "maglev_sym.embedded.pil_errors", "maglev_sym.embedded.pil_ticks",
-    "maglev_sym.embedded.points", "maglev_sym.embedded.precision",
-    "maglev_sym.embedded.report_checks", "maglev_sym.embedded.report_collect",
-    "maglev_sym.embedded.report_numerics", "maglev_sym.embedded.static_analysis",
-    "maglev_sym.embedded.toolchain",
-}
-#: (importer, imported private name) pairs still present
-PRIVATE_EXCEPTIONS: set[tuple[str, str]] = set()
 
 
 def _graph(mods=MODULES) -> dict[str, set[str]]:
@@ -126,8 +103,8 @@ def test_every_package_is_a_declared_layer_and_every_layer_exists():
 def _upward(mods=MODULES):
     order = {lay: i for i, lay in enumerate(arch.LAYERS)}
     for name, m in mods.items():
-        if not m.layer:
-            continue  # the top level (the public API, __main__) may import any layer
+        if not m.layer or name.endswith(".__main__"):
+            continue  # the top level (the public API) and entry points may import any layer
         for t, line, _ in arch.imports(m, mods):
             lt = mods[t].layer
             if _is_parent(name, t):
@@ -166,8 +143,7 @@ def _lazy_internal_imports():
 def test_package_modules_are_imported_at_module_level():
     """Only the CLI (and third-party libraries) may import inside a function."""
     found = set(_lazy_internal_imports())
-    assert found - LAZY_EXCEPTIONS == set()
-    assert LAZY_EXCEPTIONS - found == set(), "fixed: remove from LAZY_EXCEPTIONS"
+    assert found == set()
 
 
 def _is_shim(path: Path) -> bool:
@@ -206,8 +182,7 @@ def _private_imports():
 
 def test_no_module_imports_a_private_name_of_another():
     found = set(_private_imports())
-    assert found - PRIVATE_EXCEPTIONS == set()
-    assert PRIVATE_EXCEPTIONS - found == set(), "fixed: remove from PRIVATE_EXCEPTIONS"
+    assert found == set()
 
 
 def _imports_ctypes(path: Path) -> bool:
@@ -230,8 +205,7 @@ def test_ctypes_only_in_the_bindings():
 
 def test_no_module_over_the_line_limit():
     long = {n for n, m in MODULES.items() if len(m.path.read_text().splitlines()) > MAX_LINES}
-    assert long - LONG_EXCEPTIONS == set()
-    assert LONG_EXCEPTIONS - long == set(), "fixed: remove from LONG_EXCEPTIONS"
+    assert long == set()
 
 
 def function_lengths(path: Path):
@@ -258,8 +232,7 @@ def test_function_lengths_count_code_not_docstrings(tmp_path):
 def test_no_function_over_the_line_limit():
     long = {(n, f) for n, m in MODULES.items() for f, k in function_lengths(m.path)
             if k > MAX_FUNCTION_LINES}
-    assert long - LONG_FUNCTION_EXCEPTIONS == set()
-    assert LONG_FUNCTION_EXCEPTIONS - long == set(), "fixed: remove from the exceptions"
+    assert long == set()
 
 
 def test_the_architecture_map_is_generated_and_up_to_date():

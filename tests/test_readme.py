@@ -167,3 +167,35 @@ def test_c_api_page_example_compiles_and_matches_python(tmp_path):
                     PAPER_NESTED.as_array())[0]
     assert out[0] == "0" and np.isclose(float(out[1]), u_py, rtol=1e-14)
     assert out[2] == "3" and float(out[3]) == 123.0  # singular: status 3, u untouched
+
+
+def _module_entry_points() -> set[str]:
+    """Every ``python -m maglev_sym...`` module that runs as a program: a package with a
+    ``__main__.py`` or a module with an ``if __name__ == "__main__"`` block."""
+    found = set()
+    for path in (ROOT / "maglev_sym").rglob("*.py"):
+        parts = path.relative_to(ROOT).with_suffix("").parts
+        if path.name == "__main__.py":
+            found.add(".".join(parts[:-1]))
+        elif re.search(r'^if __name__ == "__main__":', path.read_text(), re.M):
+            found.add(".".join(parts))
+    return found
+
+
+def _mentioned_modules(text: str) -> set[str]:
+    return set(re.findall(r"python3? -m (maglev_sym(?:\.[a-z_]+)*)", text))
+
+
+def test_every_python_dash_m_the_docs_mention_runs():
+    """Kills a doc naming a module moved or without a program (``python -m
+    maglev_sym.reports.sweeps`` after the report moved to ``maglev-sym sweeps``)."""
+    runnable = _module_entry_points()
+    assert {"maglev_sym", "maglev_sym.embedded"} <= runnable
+    texts = [README, (ROOT / "Makefile").read_text()]
+    texts += [p.read_text(encoding="utf-8") for p in (ROOT / "docs").rglob("*.md")]
+    texts += [p.read_text() for p in (ROOT / "maglev_sym").rglob("*.py")]
+    mentioned = set().union(*map(_mentioned_modules, texts))
+    assert "maglev_sym" in mentioned
+    assert mentioned - runnable == set()
+    assert _mentioned_modules("see `python -m maglev_sym.reports.sweeps`") - runnable \
+        == {"maglev_sym.reports.sweeps"}

@@ -24,6 +24,7 @@ from pathlib import Path
 import pytest
 
 from maglev_sym.controllers import controllers
+from maglev_sym.embedded.compile_cache import compile_object, link
 from maglev_sym.runtime.build import STRICT_FLAGS, find_compiler
 
 REPO = Path(__file__).resolve().parents[1]
@@ -90,11 +91,13 @@ def runs(request, tmp_path_factory):
     d = tmp_path_factory.mktemp(f"simfenv_{cc}")
     cases = _cases()
     (d / "h.c").write_text(_harness(cases))
-    flags = [f for f in STRICT_FLAGS if f != "-pedantic"]
-    subprocess.run([cc, *flags, f"-I{GEN}", str(d / "h.c"), str(GEN / "maglev_sim.c"),
-                    str(GEN / "maglev.c"), "-o", str(d / "h"), "-lm"], check=True,
-                   capture_output=True, text=True)
-    lines = subprocess.run([str(d / "h")], check=True, capture_output=True,
+    # the simulator and the API with the library's strict flags: the compile cache's
+    # objects, shared with the warnings and C-contract tests
+    lib = [*STRICT_FLAGS, f"-I{GEN}"]
+    objs = [compile_object(cc, d / "h.c", [f for f in lib if f != "-pedantic"])]
+    objs += [compile_object(cc, GEN / src, lib) for src in ("maglev_sim.c", "maglev.c")]
+    exe = link(cc, objs, [], "h").path
+    lines = subprocess.run([str(exe)], check=True, capture_output=True,
                            text=True).stdout.splitlines()
     return cc, cases, lines[0].split("|"), [ln.split("|") for ln in lines[1:]]
 

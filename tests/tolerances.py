@@ -139,7 +139,10 @@ def _rs_node(e, env, memo):  # noqa: C901 - one branch per SymPy node type
             # u m(a) m(b), which is all that is left when both factors vanish
             others = np.prod([np.abs(p[0]) + UNIT_ROUNDOFF * p[1]
                               for j, p in enumerate(parts) if j != i], axis=0)
-            m = m + others * mi
+            # a factor without rounding (mi = 0) adds nothing, also where others is inf
+            # (an unbounded limit such as u_max = inf): inf * 0 is not a bound
+            with np.errstate(invalid="ignore"):
+                m = m + np.where(mi == 0, 0.0, others * mi)
         return v, m
     if isinstance(e, sp.Pow):
         b, k = e.args
@@ -173,7 +176,9 @@ def _rs_node(e, env, memo):  # noqa: C901 - one branch per SymPy node type
         ms = np.array([p[1] for p in parts])
         v = vals.min(axis=0) if isinstance(e, sp.Min) else vals.max(axis=0)
         # m of the selected argument; at (near) ties, the largest m of the tied ones
-        tied = np.abs(vals - v) <= 1e-9 * np.maximum(ms, np.abs(vals))
+        # (equal infinities tie: inf - inf is no distance)
+        with np.errstate(invalid="ignore"):
+            tied = (vals == v) | (np.abs(vals - v) <= 1e-9 * np.maximum(ms, np.abs(vals)))
         m = np.where(tied, ms, 0.0).max(axis=0)
         return v, m
     if isinstance(e, sp.Piecewise):  # the branch that is selected, point by point

@@ -16,6 +16,9 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..codegen.kinds import arg_kinds
+from ..plants import default_plant
+from ..runtime.bindings import manifest_path
 from .toolchain import generated_dir
 
 __all__ = ["ApiFunction", "plant", "manifest", "functions", "function_names", "function",
@@ -43,8 +46,6 @@ class ApiFunction:
 
 def plant():
     """The plant whose API the harnesses test (the default plant, prefix ``maglev_``)."""
-    from ..plants import default_plant
-
     return default_plant()
 
 
@@ -54,8 +55,6 @@ def _g(g: Path | None) -> Path:
 
 def manifest(g: Path | None = None) -> dict:
     """The default plant's manifest in ``g`` (default ``generated/``)."""
-    from ..runtime.bindings import manifest_path
-
     return json.loads(manifest_path(_g(g), plant()).read_text())
 
 
@@ -128,8 +127,6 @@ def parameter_kinds(g: Path | None = None) -> list[str]:
     """Kinds that are parameters of a call, constant along a run: the plant's parameter
     vector (``plant``, ``plant_ctrl``), every controller's gains, every reference's
     parameters and the limits (``umax``, ``limits``: the vectors admitting +inf)."""
-    from ..codegen.kinds import arg_kinds
-
     kinds = arg_kinds(plant())
     ctrl_ref = set(controller_kinds(g)) | set(reference_kinds(g))
     return [k for k in vector_kinds(g) if k in ctrl_ref or kinds[k].vector is plant().params

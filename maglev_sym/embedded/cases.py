@@ -18,6 +18,11 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 
+from ..codegen.functions import function_specs
+from ..codegen.kinds import arg_kinds
+from ..codegen.limits import LIMITS_KEY, MIN_CURRENT, limits_vector
+from ..references import TICK
+from ..spec.vectors import REAL_MAX, REAL_MIN
 from . import api
 
 __all__ = ["Invalid", "Special", "StageRoles", "Adversarial", "invalid_vectors",
@@ -69,8 +74,6 @@ class StageRoles:
 
 
 def _kinds():
-    from ..codegen.kinds import arg_kinds
-
     return arg_kinds(api.plant())
 
 
@@ -90,9 +93,6 @@ def invalid_vectors(seed: int = MODEL_SEED, per_constraint: int = 2) -> list[Inv
     by precision and no float-representable point violates them in double: they are
     tested per variant by ``tests/test_c_contract.py``.
     """
-    from ..references import TICK
-    from ..spec.vectors import REAL_MAX, REAL_MIN
-
     out = []
     rng = np.random.default_rng(seed)
     # the manifest's validated kinds, and the tick period of the *_ticks entry points
@@ -153,10 +153,6 @@ def special_cases() -> list[Special]:
     """Singular states, zero current, a current below ``limits.i_min`` and no real
     current, for every function whose wrapper makes that check
     (:attr:`FunctionSpec.checks`)."""
-    from ..codegen.functions import function_specs
-    from ..codegen.kinds import LIMITS_KEY, limits_vector
-    from ..codegen.limits import MIN_CURRENT
-
     plant = api.plant()
     specs = {s.name: s for s in function_specs(plant)}
     dflt = api.header_defaults()
@@ -271,8 +267,6 @@ def stage_roles() -> list[StageRoles]:
     """Every function with a ``umax`` and a ``plant_ctrl`` argument, with its controller
     (outputs ``["u"]``, the stage's other arguments with ``plant_ctrl`` as the plant)
     and its plant vector field (outputs = the stage's other outputs, an input ``u``)."""
-    from ..codegen.functions import function_specs
-
     plant = api.plant()
     fns = api.functions()
     aux = {s.name: dict(s.aux) for s in function_specs(plant)}
@@ -295,8 +289,6 @@ def stage_roles() -> list[StageRoles]:
 
 def _low_gain_field(ctrl, p_expr) -> int:
     """A plant field that, set to 1e-30, makes the controller's input gain |p| < P_MIN."""
-    from ..codegen.functions import function_specs
-
     plant = api.plant()
     spec = next(s for s in function_specs(plant) if s.name == ctrl.name)
     syms = [x for k in spec.arg_kinds() for x in k.symbols]

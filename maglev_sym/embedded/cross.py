@@ -3,7 +3,9 @@
 For each target (Cortex-M4F hard-float with the single-precision FPU, Cortex-M3
 soft-float) and each variant (``maglev.c`` double, ``maglev_f32.c`` float):
 
-* compile with the strict flags plus ``-Wdouble-promotion -Wfloat-conversion``;
+* compile with the strict flags plus ``-Wdouble-promotion -Wfloat-conversion`` (one
+  cached object per target, variant and level, :mod:`.compile_cache`; the PIL firmware
+  links the same objects);
 * list the undefined symbols (``arm-none-eabi-nm -u``): the float variant must
   call no double-precision helper (``__aeabi_d*``) and no double libm function;
 * sizes: ``arm-none-eabi-size`` of the object and per-function sizes from
@@ -22,10 +24,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import api
+from .compile_cache import Built, compile_object
 from .toolchain import EMBEDDED_DIR, FLOAT_STRICT, TARGETS, run, tool
 
 __all__ = ["VARIANTS", "ObjectReport", "build_object", "cross_report", "DOUBLE_HELPERS",
-           "DOUBLE_LIBM", "footprint", "footprint_function"]
+           "DOUBLE_LIBM", "footprint", "footprint_function", "object_flags", "compile_variant"]
 
 #: the two variants of the default plant's API (sources: :func:`.api.sources`)
 VARIANTS = ("double", "float")
@@ -104,18 +107,32 @@ def _deepest(node, nodes, edges, memo, stack=()):
     return memo[node]
 
 
-def build_object(target: str, variant: str, out_dir: Path, opt: str = "-O2",
+def object_flags(target: str, opt: str = "-O2") -> list[str]:
+    """The flags of the generated API's Cortex-M objects (the PIL firmware links them too)."""
+    return [*FLOAT_STRICT, opt, *TARGETS[target][0], "-ffunction-sections", "-fdata-sections",
+            "-fstack-usage", "-fcallgraph-info=su"]
+
+
+def compile_variant(target: str, variant: str, opt: str = "-O2",
+                    source_dir: Path | None = None, std: str | None = None) -> Built:
+    """The cached Cortex-M object of one variant (with its ``.su`` and ``.ci`` files);
+    ``std`` replaces ``-std=c99`` (the contraction check builds ``-std=gnu99`` too)."""
+    src = api.sources(source_dir)[variant]
+    flags = object_flags(target, opt)
+    if std is not None:
+        flags = [f"-std={std}" if f.startswith("-std=") else f for f in flags]
+    stem = f"{variant}_{target}_{opt.strip('-')}" + (f"_{std}" if std else "")
+    return compile_object(tool("arm-none-eabi-gcc"), src, [*flags, f"-I{src.parent}"], stem)
+
+
+def build_object(target: str, variant: str, out_dir: Path | None = None, opt: str = "-O2",
                  source_dir: Path | None = None) -> ObjectReport:
-    """Compile one variant for one target; raise RuntimeError on any warning."""
-    gcc, nm, size = tool("arm-none-eabi-gcc"), tool("arm-none-eabi-nm"), tool("arm-none-eabi-size")
-    srcs = api.sources(source_dir)
-    g, src, prefix = srcs[variant].parent, srcs[variant].name, _prefix(variant)
+    """Compile one variant for one target (cached); raise on any warning.  ``out_dir`` is
+    not used any more (the object lives in the compile cache)."""
+    nm, size = tool("arm-none-eabi-nm"), tool("arm-none-eabi-size")
+    prefix = _prefix(variant)
     names = set(api.function_names(source_dir))
-    tflags = TARGETS[target][0]
-    stem = f"{variant}_{target}_{opt.strip('-')}"
-    obj = out_dir / f"{stem}.o"
-    run([gcc, *FLOAT_STRICT, opt, *tflags, "-ffunction-sections", "-fdata-sections",
-         "-fstack-usage", "-fcallgraph-info=su", f"-I{g}", "-c", g / src, "-o", obj])
+    obj = compile_variant(target, variant, opt, source_dir).path
     undefined = sorted(ln.split()[-1] for ln in run([nm, "-u", obj]).stdout.splitlines()
                        if ln.strip())
     sz = run([size, obj]).stdout.splitlines()[1].split()

@@ -12,7 +12,9 @@ import math
 
 import numpy as np
 
+from ..spec.status import Status
 from . import api
+from .cases import adversarial_calls
 
 __all__ = ["write_tables", "judge"]
 
@@ -29,8 +31,6 @@ def _lit_any(v: float, ctype: str) -> str:
 def write_tables(L: list, H: list) -> None:
     """The error-path calls (:func:`.cases.adversarial_calls`) as C tables: function index
     (manifest order), expected status, and every argument flattened (width pil_adv_w)."""
-    from .cases import adversarial_calls
-
     calls = adversarial_calls()
     names = api.function_names()
     mp = api.plant().macro_prefix
@@ -55,9 +55,6 @@ def write_tables(L: list, H: list) -> None:
 def judge(parsed: dict) -> dict:
     """Per variant: calls made, wrong statuses, calls that wrote an output on error, and
     the first few offending calls (function, what, status, expected)."""
-    from ..spec.status import Status
-    from .cases import adversarial_calls
-
     calls = adversarial_calls()
     out = {}
     for v in ("f", "d"):

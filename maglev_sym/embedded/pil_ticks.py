@@ -19,7 +19,10 @@ import math
 
 import numpy as np
 
+from ..references import REFERENCES, TICK, t
+from ..spec.status import Status
 from . import api
+from .cases import invalid_vectors
 
 __all__ = ["tick_calls", "write_tables", "judge", "ACCURACY_TICKS"]
 
@@ -37,9 +40,6 @@ def _lit(v: float, ctype: str) -> str:
 
 def tick_calls() -> list[tuple[int, int, tuple, str, str, str]]:
     """``(function index, ticks, (tick, *refp), status float, status double, what)``."""
-    from ..references import TICK
-    from .cases import invalid_vectors
-
     dflt = api.header_defaults()
     m = api.manifest()
     inv = invalid_vectors()
@@ -102,8 +102,6 @@ def write_tables(L: list, H: list) -> None:
 def _exact_fns(kind: str):
     import sympy as sp
 
-    from ..references import REFERENCES, t
-
     r = REFERENCES[kind]
     return [sp.lambdify([t, r.vector.symbols], d, modules="mpmath") for d in r.derivatives()]
 
@@ -126,8 +124,6 @@ def _scale(kind, refp):
 def judge(parsed: dict) -> dict:
     """Per variant: calls made, wrong statuses, outputs written on error, and (float) the
     largest accuracy error in units of 64 u times the scale (must be <= 1)."""
-    from ..spec.status import Status
-
     calls = tick_calls()
     kinds = [f["kind"] for f in api.manifest().get("tick_functions", [])]
     out = {}

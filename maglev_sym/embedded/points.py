@@ -9,6 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..codegen.kinds import arg_kinds
+from ..controllers import get_controller
+from ..references import REFERENCES
+from ..runtime.parameters import plant_params_class
 from . import api
 
 __all__ = ["parameter_values", "trajectory_points", "inputs_of", "producer"]
@@ -21,11 +25,6 @@ def parameter_values(**overrides) -> dict[str, np.ndarray]:
     declared default gains, each reference's default parameters for this plant, and the
     header's nominal ``umax``; ``overrides`` replace any of them.
     """
-    from ..codegen.kinds import arg_kinds
-    from ..controllers import get_controller
-    from ..references import REFERENCES
-    from ..runtime.parameters import plant_params_class
-
     plant = api.plant()
     kinds = arg_kinds(plant)
     dflt = api.header_defaults()

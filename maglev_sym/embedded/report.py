@@ -42,7 +42,7 @@ def write_report(path: Path | None = None, base: Path | None = None,
          "Commands: `make embedded` (this report), `make pil`, `make static-analysis`, "
          "`make sanitize` (each `python -m maglev_sym.embedded <command>`; the tools come from "
          "`make embedded-tools`), plus `python -m maglev_sym.embedded fuzz --seconds N`. "
-         "`make test` runs `tests/test_embedded.py` (error bound, host compilers, sanitizers; "
+         "`make test` runs `tests/test_embedded*.py` (error bound, host compilers, sanitizers; "
          "the ARM/QEMU tests skip with a reason when a tool is missing).\n"]
     body: list[str] = []
     section_single(r, body, verdict)

@@ -6,8 +6,12 @@ Each ``section_*`` appends Markdown lines to ``L`` (and its checks to ``verdict`
 
 from __future__ import annotations
 
-from . import api
+from . import api, cases
+from .fuzz import counted_names
 from .markdown import table
+from .sanitize import SANITIZE_FLAGS
+from .static_analysis import CLANG_TIDY_CHECKS, analysed_sources
+from .static_deviations import load_table
 from .toolchain import generated_dir
 
 __all__ = ["GENERATOR_CHANGE_TEXT", "section_static", "section_sanitize", "section_fuzz",
@@ -62,69 +66,63 @@ GENERATOR_CHANGE_TEXT = {
 }
 
 
-def section_static(r, L, verdict):
-    from .static_analysis import (
-        ALLOWED,
-        CLANG_TIDY_CHECKS,
-        GENERATOR_CHANGES,
-        MISRA_RULES,
-        analysed_sources,
-    )
+def _static_status(fs, changes) -> str:
+    """The table's status cell of one (tool, rule): the constructs that accept its findings."""
+    n_out = sum(not f.accepted for f in fs)
+    key = fs[0].key
+    if n_out and key in changes:
+        return f"**to fix: generator change {changes[key]}**"
+    if n_out:
+        return f"**{n_out} not accepted by an argued deviation**"
+    parts = []
+    for d in dict.fromkeys(f.deviation for f in fs):
+        n = sum(f.deviation is d for f in fs)
+        parts.append(f"{n} in {d.construct} (`{d.site}`" + (f", lines `{d.line}`" if d.line else "")
+                     + (f", messages `{d.message}`" if d.message else "") + f"): {d.reason}")
+    return "accepted: " + "; ".join(parts)
 
+
+def section_static(r, L, verdict):
     L.append("## 5. Static analysis\n")
     res = r["static"]
     if res is None:
         verdict["static analysis"] = False
         return
     verdict["static analysis: no unexplained finding"] = res.passed
+    changes, misra = res.table.generator_changes, res.table.misra_rules
     L.append("`python -m maglev_sym.embedded static-analysis` (`make static-analysis`) runs, on "
              + " and ".join(f"`generated/{p.name}`" for p in analysed_sources()) + ": "
              + "; ".join(f"{k} ({v})" for k, v in res.versions.items())
              + f". cppcheck: `--enable=all --inconclusive --std=c99 --addon=misra` (rule numbers "
              f"only: the MISRA rule texts are not distributed with cppcheck). clang-tidy checks: "
-             f"`{CLANG_TIDY_CHECKS}` (includes the clang static analyzer). It exits 1 on any "
-             "finding that is not in the allow-list below.\n")
+             f"`{CLANG_TIDY_CHECKS}` (includes the clang static analyzer). Findings are accepted "
+             "by rule and generator construct, each argued once, in the deviation table "
+             "`maglev_sym/embedded/static_deviations.json` (`--update-deviations` drops stale "
+             "entries and adds a TODO entry per new construct; a new controller needs none). "
+             "It exits 1 on a finding no argued entry accepts and on an entry that accepts "
+             "nothing.\n")
     rows = []
     for key, fs in sorted(res.by_rule().items()):
         tool_, rule = key
-        n_out = sum(not f.allowed for f in fs)
-        if key in ALLOWED and n_out == 0:
-            used = [a for a in ALLOWED[key] if any(f.allowance is a for f in fs)]
-            parts = []
-            for a in used:
-                sites = sorted({f.site for f in fs if f.allowance is a})
-                n = sum(f.allowance is a for f in fs)
-                parts.append(f"{n} at {len(sites)} sites (`{a.sites}`"
-                             + (f", lines `{a.line}`" if a.line else "") + f"): {a.reason}")
-            st = "allowed, counts pinned per site: " + "; ".join(parts)
-            st = st.replace("{stem}", api.plant().file_stem).replace("|", "\\|")
-        elif key in ALLOWED:
-            st = f"**{n_out} outside the allowance or its pinned counts**"
-        elif key in GENERATOR_CHANGES:
-            st = f"**to fix: generator change {GENERATOR_CHANGES[key]}**"
-        else:
-            st = "**unexplained**"
+        st = _static_status(fs, changes)
+        st = st.replace("{stem}", api.plant().file_stem).replace("|", "\\|")
         r_ = rule.replace("misra-c2012-", "MISRA ")
         if rule.startswith("misra-c2012-"):
-            r_ += f" ({MISRA_RULES.get(rule[12:], '')})"
-        files = sorted({f.file for f in fs})
-        rows.append([tool_, r_, len(fs), ", ".join(files), st])
+            r_ += f" ({misra.get(rule[12:], '')})"
+        rows.append([tool_, r_, len(fs), ", ".join(sorted({f.file for f in fs})), st])
     if rows:
         L.append(table(["tool", "rule", "findings", "files", "status"], rows))
     tools_clean = sorted(set(res.versions) - {f.tool for f in res.findings})
     L.append(f"No finding at all from: {', '.join(tools_clean) or 'none'}. "
-             f"Findings not in the allow-list: {len(res.unexplained)}; sites whose count "
-             f"differs from its pin: {len(res.pin_errors)}"
+             f"Findings not accepted: {len(res.unexplained)}; deviations that accept nothing: "
+             f"{len(res.stale)}; deviations not argued: {len(res.placeholders)}"
              + (" (each maps to a requested generator change, section 8; until they are made "
                 "`make static-analysis` fails)."
-                if res.unexplained and all(f.key in GENERATOR_CHANGES for f in res.unexplained)
+                if res.unexplained and all(f.key in changes for f in res.unexplained)
                 else ".") + "\n")
 
 
 def section_sanitize(r, L, verdict):
-    from . import cases
-    from .sanitize import SANITIZE_FLAGS
-
     L.append("## 6. Sanitizers\n")
     n_inv = len(cases.invalid_vectors())
     pname = "PlantParams.VECTOR"
@@ -187,8 +185,6 @@ def section_sanitize(r, L, verdict):
 
 
 def section_fuzz(r, L, verdict):
-    from .fuzz import counted_names
-
     FUNCTION_NAMES = counted_names()
     L.append("## 7. Fuzzing\n")
     res = r["fuzz"]
@@ -225,15 +221,14 @@ def section_fuzz(r, L, verdict):
 
 
 def section_changes(r, L):
-    from .static_analysis import GENERATOR_CHANGES
-
+    changes = load_table().generator_changes
     L.append("## 8. Generator changes requested\n")
     L.append("Nothing in `generated/` is edited by hand; these changes belong in "
              "`maglev_sym/codegen` (then `make codegen`). Pending = still visible in this run.\n")
     pending = set()
     res = r["static"]
     if res is not None:
-        pending = {GENERATOR_CHANGES[f.key] for f in res.findings if f.key in GENERATOR_CHANGES}
+        pending = {changes[f.key] for f in res.findings if f.key in changes}
     cm = (generated_dir() / "CMakeLists.txt").read_text()
     if "C_EXTENSIONS OFF" not in cm and "ffp-contract=off" not in cm:
         pending.add("G6")

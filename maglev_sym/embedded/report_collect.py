@@ -12,7 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
+from . import cross, fuzz, pil, pil_data, sanitize, single, static_analysis
 from . import precision as P
+from . import precision_sets as S
 from .toolchain import TARGETS, ToolMissingError, build_dir
 
 __all__ = ["collect"]
@@ -35,8 +37,6 @@ def _safe(name, fn, errors):
 
 def collect(base: Path | None = None, fuzz_seconds: float = 20.0, n_points: int = 20000) -> dict:
     """Run every check; return the results (None where a check could not run)."""
-    from . import cross, fuzz, pil, sanitize, single, static_analysis
-
     base = base or build_dir("embedded_report")
     errors: dict = {}
     r: dict = {"errors": errors, "base": base}
@@ -51,17 +51,17 @@ def collect(base: Path | None = None, fuzz_seconds: float = 20.0, n_points: int 
         errors)
 
     def _precision():
-        adm = [P.compare(n, inp, s) for (n, s), inp in P.admissible_sets(n_points).items()]
-        tsets, runs = P.trajectory_sets()
+        adm = [P.compare(n, inp, s) for (n, s), inp in S.admissible_sets(n_points).items()]
+        tsets, runs = S.trajectory_sets()
         traj = [P.compare(n, inp, s) for (n, s), inp in tsets.items()]
         ctrl = {}
         for label, ((c, ref, _, _), res) in runs.items():
-            inputs = P.trajectory_inputs(c, ref, res)[c]
+            inputs = S.trajectory_inputs(c, ref, res)[c]
             ctrl[label] = _controller_with_input_rounding(c, inputs)
         return adm, traj, runs, ctrl
 
     r["precision"] = _safe("float vs double", _precision, errors)
-    data = _safe("pil record", pil.record, errors)
+    data = _safe("pil record", pil_data.record, errors)
     r["pil"] = {}
     for t in pil.PIL_BOARDS:
         if data is not None:
@@ -78,7 +78,7 @@ def _controller_with_input_rounding(controller, inputs):
 
     For the sliding controller, points where rounding the inputs flips sign(sigma) are
     counted and left out (u jumps by 2 W / p there by design)."""
-    ld, lf = P._libraries()
+    ld, lf = P.libraries()
     xf = P.to_float_inputs(inputs)
     uf, sf = lf.batch(controller, *xf, check=False)
     ud, sd = ld.batch(controller, *inputs, check=False)

@@ -8,7 +8,10 @@ from __future__ import annotations
 
 from . import api
 from . import precision as P
+from . import precision_sets as S
 from .markdown import fmt, table
+from .pil import PIL_CRITERIA
+from .pil_data import LOOP_DT, LOOP_T, SUBSET_STRIDE
 from .toolchain import TARGETS
 
 __all__ = ["section_single", "section_precision", "section_cross", "section_pil"]
@@ -64,8 +67,7 @@ def section_single(r, L, verdict):
                  "results verified here (generator change G6 for the CMake file).\n")
 
 
-def section_precision(r, L, verdict):
-    L.append("## 2. Float-versus-double error\n")
+def _precision_method(L):
     L.append(
         "**Scale.** Both variants evaluate the same CasADi instruction list. For each input we "
         "compute in double, instruction by instruction, the running error scale `m` of that "
@@ -91,10 +93,20 @@ def section_precision(r, L, verdict):
         "compared. Status codes that differ are counted and "
         "must be decisions on a quantity within `4 u m` of its threshold (`|sin x1|` vs "
         "`MAGLEV_SIN_MIN`, `|p|` vs `MAGLEV_P_MIN`, the radicand vs 0).\n")
+
+
+def section_precision(r, L, verdict):
+    L.append("## 2. Float-versus-double error\n")
+    _precision_method(L)
     pr = r["precision"]
     if pr is None:
         return
     adm, traj, runs, ctrl = pr
+    _precision_admissible(adm, traj, L, verdict)
+    _precision_trajectories(traj, runs, ctrl, L)
+
+
+def _precision_admissible(adm, traj, L, verdict):
     rows = []
     worst = max(adm + traj, key=lambda c: c.max_ratio)
     ok = all(c.max_ratio <= P.RATIO_BOUND and c.n_status_unexplained == 0 and
@@ -109,7 +121,7 @@ def section_precision(r, L, verdict):
              "instruction interpretation).\n")
     L.append("Admissible sets (seeded, "
              f"{adm[0].n} points per function and set):\n")
-    for name, (_, _, doc) in P.SETS.items():
+    for name, (_, _, doc) in S.SETS.items():
         L.append(f"* `{name}`: {doc}.")
     L.append("")
     for c in adm:
@@ -127,11 +139,14 @@ def section_precision(r, L, verdict):
     L.append("Large `max rel. error` only where `kappa` is large: outputs that are nearly 0 "
              "relative to the terms they are computed from (Bezier derivatives outside the "
              "transition, `V'` at the tracking equilibrium, `xdot2` at rest).\n")
+
+
+def _precision_trajectories(traj, runs, ctrl, L):
     L.append("Along the paper's closed-loop runs (Section 4; every function of the manifest "
              "except those of the other reference, evaluated kind by kind on the logged "
              "states, inputs, times, reference derivatives and flat coordinates with the "
              "declared default parameters; the fused stages with `plant_ctrl = plant`, once "
-             f"without a limit and once with `umax = {P.TRAJECTORY_UMAX:g}` V; all runs "
+             f"without a limit and once with `umax = {S.TRAJECTORY_UMAX:g}` V; all runs "
              "simulated in double by `maglev_sym.simulate`):\n")
     rows = []
     for label, ((c, _, _, _), res) in runs.items():
@@ -227,8 +242,6 @@ def section_cross(r, L, verdict):
 
 
 def section_pil(r, L, verdict):
-    from .pil import LOOP_DT, LOOP_T, PIL_CRITERIA, SUBSET_STRIDE
-
     L.append("## 4. Processor-in-the-loop on QEMU\n")
     L.append(
         "`make pil` records the host closed loop `simulate(\"nested\", \"sine\", (0.4, 0, "
@@ -237,7 +250,8 @@ def section_pil(r, L, verdict):
         "builds a bare-metal firmware (own startup, semihosting and linker script in "
         "`maglev_sym/embedded/`, newlib-nano libm) and runs it with `qemu-system-arm -M "
         "<board> -nographic -semihosting-config enable=on,target=native -kernel fw.elf` "
-        "(timeout 120 s). The firmware prints every result as hex bit patterns; the host "
+        "(a finite program; no wall-clock limit below 30 min). The firmware prints every "
+        "result as hex bit patterns; the host "
         f"compares. It also runs two closed loops on the target for {LOOP_T:g} s "
         f"(dt = {LOOP_DT:g} s): the double simulator `maglev_simulate` (the generated "
         f"`generated/{api.sources()['sim'].name}`), "
@@ -252,62 +266,67 @@ def section_pil(r, L, verdict):
             verdict[f"PIL {t}"] = False
             continue
         verdict[f"PIL {t}"] = res.passed
-        nt = res.nested_trajectory
-        L.append(f"### {t} (`{res.machine}`): {'PASS' if res.passed else 'FAIL'}\n")
-        L.append(f"QEMU run {res.seconds:.1f} s, exit code {res.exit_code}; firmware `.text` "
-                 f"{res.text_size.get('.text', 0)} bytes (mostly the embedded data).\n")
-        if nt is not None:
-            lf, ld = res.libm.get("f", {}), res.libm.get("d", {})
-            L.append(
-                f"* Controller on the {nt.n} recorded points, float variant: {nt.f_bit_exact} "
-                f"bit-identical to the host's float build, largest difference {nt.f_max_ulp} ulp "
-                f"(ratio {nt.f_max_same_ratio:.3f} of `u m`). The target's libm (newlib) and the "
-                f"host's (glibc) return identical `sinf`/`cosf` of x1 at {lf.get('libm_agrees')} "
-                f"points; u differs at **{lf.get('u_differs_where_libm_agrees')}** of them, so "
-                "every difference comes from libm's last bit (IEEE `+ - * /`, `fminf`, `fmaxf` "
-                "are identical).")
-            L.append(
-                f"* Double variant (soft-float on the target): {nt.d_bit_exact} bit-identical, "
-                f"largest difference {nt.d_max_ulp} ulp; libm agrees at "
-                f"{ld.get('libm_agrees')} points, u differs at "
-                f"**{ld.get('u_differs_where_libm_agrees')}** of them.")
-            L.append(f"* Target float vs double model: ratio {nt.max_ratio_vs_double:.3f} "
-                     f"(bound 1), relative error {nt.max_rel_vs_double:.2e}.\n")
-        rows = [[f"`{c.name}`", c.n, c.status_mismatch, c.f_bit_exact, c.f_max_ulp,
-                 fmt(c.f_max_same_ratio), c.d_bit_exact, c.d_max_ulp,
-                 fmt(c.max_ratio_vs_double)] for c in res.functions.values()]
-        L.append("Every function on the subset (ulp distances are large only for outputs that "
-                 "are nearly 0 relative to `m`, e.g. `xdot2` near rest; the ratio is the "
-                 "meaningful measure):\n")
-        L.append(table(["function", "points", "status mismatches", "float bit-identical",
-                        "float max ulp", "float: target vs host ratio", "double bit-identical",
-                        "double max ulp", "target float vs double ratio"], rows))
-        ldp, lfp = res.loop_double, res.loop_float
+        _pil_target(t, res, L)
+
+
+def _pil_target(t, res, L):
+    """The subsection of one PIL target."""
+    nt = res.nested_trajectory
+    L.append(f"### {t} (`{res.machine}`): {'PASS' if res.passed else 'FAIL'}\n")
+    L.append(f"QEMU run {res.seconds:.1f} s, exit code {res.exit_code}; firmware `.text` "
+             f"{res.text_size.get('.text', 0)} bytes (mostly the embedded data).\n")
+    if nt is not None:
+        lf, ld = res.libm.get("f", {}), res.libm.get("d", {})
         L.append(
-            f"* Closed loop, double (`maglev_simulate` on the target vs `simulate` on the host): "
-            f"{ldp['rows']} steps, {ldp['bit_exact_rows']} bit-identical, largest state "
-            f"deviation {ldp['max_rel_state']:.2e} of the state's range (x1: "
-            f"{ldp['max_abs'][0]:.1e} rad, x3: {ldp['max_abs'][2]:.1e} A), u: "
-            f"{ldp['max_rel_u']:.2e}.")
+            f"* Controller on the {nt.n} recorded points, float variant: {nt.f_bit_exact} "
+            f"bit-identical to the host's float build, largest difference {nt.f_max_ulp} ulp "
+            f"(ratio {nt.f_max_same_ratio:.3f} of `u m`). The target's libm (newlib) and the "
+            f"host's (glibc) return identical `sinf`/`cosf` of x1 at {lf.get('libm_agrees')} "
+            f"points; u differs at **{lf.get('u_differs_where_libm_agrees')}** of them, so "
+            "every difference comes from libm's last bit (IEEE `+ - * /`, `fminf`, `fmaxf` "
+            "are identical).")
         L.append(
-            f"* Closed loop, float controller (`pil_loop_float`, target vs host twin): "
-            f"{lfp['rows']} steps, largest state deviation {lfp['max_rel_state']:.2e} of the "
-            f"range (x1: {lfp['max_abs'][0]:.1e} rad), u: {lfp['max_rel_u']:.2e}. Against the "
-            f"double closed loop: x1 within {lfp['vs_double_max_abs'][0]:.1e} rad, x3 within "
-            f"{lfp['vs_double_max_abs'][2]:.1e} A, u within {lfp['vs_double_max_abs'][3]:.1e} V.\n")
-        tp = res.tick_paths
-        if tp:
-            tf, td = tp.get("f", {}), tp.get("d", {})
-            L.append(
-                f"* Tick-count time entry points (`*_ref_<name>_ticks`, `pil_ticks.py`): "
-                f"{tf.get('calls')} float and {td.get('calls')} double calls (NaN/inf/invalid "
-                f"tick periods and parameters, a time beyond the double-float range, the "
-                f"defaults at tick counts up to 2^32 - 1 = 49.7 days at 1 ms); wrong statuses "
-                f"{tf.get('wrong_status')} / {td.get('wrong_status')}, outputs written on error "
-                f"{tf.get('written')} / {td.get('written')}; float accuracy against the exact "
-                f"reference at t = ticks * tick: {tf.get('accuracy_ratio', float('nan')):.3f} "
-                "of the bound 64 u times the derivative's scale (must be <= 1).\n")
-        if res.failures:
-            L.append("Failures:\n")
-            L += [f"* {f}" for f in res.failures]
-            L.append("")
+            f"* Double variant (soft-float on the target): {nt.d_bit_exact} bit-identical, "
+            f"largest difference {nt.d_max_ulp} ulp; libm agrees at "
+            f"{ld.get('libm_agrees')} points, u differs at "
+            f"**{ld.get('u_differs_where_libm_agrees')}** of them.")
+        L.append(f"* Target float vs double model: ratio {nt.max_ratio_vs_double:.3f} "
+                 f"(bound 1), relative error {nt.max_rel_vs_double:.2e}.\n")
+    rows = [[f"`{c.name}`", c.n, c.status_mismatch, c.f_bit_exact, c.f_max_ulp,
+             fmt(c.f_max_same_ratio), c.d_bit_exact, c.d_max_ulp,
+             fmt(c.max_ratio_vs_double)] for c in res.functions.values()]
+    L.append("Every function on the subset (ulp distances are large only for outputs that "
+             "are nearly 0 relative to `m`, e.g. `xdot2` near rest; the ratio is the "
+             "meaningful measure):\n")
+    L.append(table(["function", "points", "status mismatches", "float bit-identical",
+                    "float max ulp", "float: target vs host ratio", "double bit-identical",
+                    "double max ulp", "target float vs double ratio"], rows))
+    ldp, lfp = res.loop_double, res.loop_float
+    L.append(
+        f"* Closed loop, double (`maglev_simulate` on the target vs `simulate` on the host): "
+        f"{ldp['rows']} steps, {ldp['bit_exact_rows']} bit-identical, largest state "
+        f"deviation {ldp['max_rel_state']:.2e} of the state's range (x1: "
+        f"{ldp['max_abs'][0]:.1e} rad, x3: {ldp['max_abs'][2]:.1e} A), u: "
+        f"{ldp['max_rel_u']:.2e}.")
+    L.append(
+        f"* Closed loop, float controller (`pil_loop_float`, target vs host twin): "
+        f"{lfp['rows']} steps, largest state deviation {lfp['max_rel_state']:.2e} of the "
+        f"range (x1: {lfp['max_abs'][0]:.1e} rad), u: {lfp['max_rel_u']:.2e}. Against the "
+        f"double closed loop: x1 within {lfp['vs_double_max_abs'][0]:.1e} rad, x3 within "
+        f"{lfp['vs_double_max_abs'][2]:.1e} A, u within {lfp['vs_double_max_abs'][3]:.1e} V.\n")
+    tp = res.tick_paths
+    if tp:
+        tf, td = tp.get("f", {}), tp.get("d", {})
+        L.append(
+            f"* Tick-count time entry points (`*_ref_<name>_ticks`, `pil_ticks.py`): "
+            f"{tf.get('calls')} float and {td.get('calls')} double calls (NaN/inf/invalid "
+            f"tick periods and parameters, a time beyond the double-float range, the "
+            f"defaults at tick counts up to 2^32 - 1 = 49.7 days at 1 ms); wrong statuses "
+            f"{tf.get('wrong_status')} / {td.get('wrong_status')}, outputs written on error "
+            f"{tf.get('written')} / {td.get('written')}; float accuracy against the exact "
+            f"reference at t = ticks * tick: {tf.get('accuracy_ratio', float('nan')):.3f} "
+            "of the bound 64 u times the derivative's scale (must be <= 1).\n")
+    if res.failures:
+        L.append("Failures:\n")
+        L += [f"* {f}" for f in res.failures]
+        L.append("")

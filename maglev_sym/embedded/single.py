@@ -21,7 +21,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import api
-from .toolchain import FLOAT_STRICT, TARGETS, run, tool
+from .compile_cache import CompileError, compile_object
+from .cross import compile_variant
+from .toolchain import FLOAT_STRICT, run, tool
 
 __all__ = ["lexical_float_check", "host_compile_checks", "fma_count", "LexicalResult"]
 
@@ -64,7 +66,10 @@ def lexical_float_check(path: Path | None = None) -> LexicalResult:
 
 
 def host_compile_checks(source_dir: Path | None = None) -> dict:
-    """``{compiler: (ok, stderr)}`` for the float variant with the strict float flags."""
+    """``{compiler: (ok, stderr)}`` for the float variant with the strict float flags: an
+    -O2 object (cached; the PIL host twin links it) and, with ``-Wconversion`` added, a
+    syntax-only pass (``-Wconversion`` is a front-end warning, the -O2 build above has
+    every warning that needs the optimiser)."""
     src = api.sources(source_dir)["float"]
     g = src.parent
     res = {}
@@ -72,24 +77,21 @@ def host_compile_checks(source_dir: Path | None = None) -> dict:
         exe = shutil.which(cc)
         if exe is None:
             continue
-        for extra in ([], ["-Wconversion"]):
-            p = run([exe, *FLOAT_STRICT, *extra, "-O2", f"-I{g}", "-c", src, "-o",
-                     "/dev/null"], check=False, timeout=120)
-            res[" ".join([cc, *extra])] = (p.returncode == 0, p.stderr)
+        try:
+            built = compile_object(exe, src, [*FLOAT_STRICT, "-O2", f"-I{g}"])
+            res[cc] = (built.stderr == "", built.stderr)
+        except CompileError as exc:
+            res[cc] = (False, str(exc))
+        p = run([exe, *FLOAT_STRICT, "-Wconversion", "-fsyntax-only", f"-I{g}", src],
+                check=False)
+        res[f"{cc} -Wconversion"] = (p.returncode == 0 and p.stderr == "", p.stderr)
     return res
 
 
 def fma_count(std: str, source_dir: Path | None = None, out: Path | None = None) -> int:
-    """Fused multiply-add instructions in the Cortex-M4F float object built with ``-std=std``."""
-    src = api.sources(source_dir)["float"]
-    g = src.parent
-    gcc, objdump = tool("arm-none-eabi-gcc"), tool("arm-none-eabi-objdump")
-    if out is None:
-        import tempfile
-
-        out = Path(tempfile.mkdtemp(prefix="maglev_fma_"))
-    obj = Path(out) / f"fma_{std}.o"
-    run([gcc, f"-std={std}", "-O2", *TARGETS["cortex-m4f"][0], f"-I{g}", "-c", src,
-         "-o", obj])
-    dis = run([objdump, "-d", obj]).stdout
+    """Fused multiply-add instructions in the Cortex-M4F float object built with ``-std=std``
+    (the cross object of :mod:`.cross`, ``-std`` replaced; ``out`` is not used any more)."""
+    obj = compile_variant("cortex-m4f", "float", "-O2", source_dir,
+                          None if std == "c99" else std).path
+    dis = run([tool("arm-none-eabi-objdump"), "-d", obj]).stdout
     return len(re.findall(r"\bv(fma|fms|fnma|fnms)\.f32\b", dis))
