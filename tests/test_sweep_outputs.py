@@ -117,27 +117,32 @@ def test_csv_reader_refuses_a_truncated_file(reference, tmp_path):
 
 
 _WRITER = textwrap.dedent("""
+    import os
     import sys
     import numpy as np
     from maglev_sym.sweeps.tables import write_csv
-    path, k, times = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+    path, k, stop = sys.argv[1], int(sys.argv[2]), sys.argv[3]
     n = 20000
     t = {"run": np.arange(n), "controller": np.array(["nested", "sliding"][k:k + 1] * n),
          "x1_0": np.full(n, 0.1 * (k + 1)), "final_error": np.linspace(0, 1, n) + k}
-    for _ in range(times):
+    for _ in range(100000):  # until the reader is done (a work bound, not a time bound)
         write_csv(t, path)
+        if os.path.exists(stop):
+            break
 """)
 
 
 def test_two_processes_writing_one_csv_never_leave_a_corrupt_file(tmp_path):
     """Kills: a non-atomic write_csv (open(path, 'w') then rows): a reader, or the loser
     of two concurrent sweeps, sees a truncated or interleaved table (issue 14: 1 in 8)."""
-    path = tmp_path / "same.csv"
+    path, stop = tmp_path / "same.csv", tmp_path / "stop"
     write_csv({"run": np.arange(1)}, path)
-    procs = [subprocess.Popen([sys.executable, "-c", _WRITER, str(path), str(k), "10"])
+    procs = [subprocess.Popen([sys.executable, "-c", _WRITER, str(path), str(k), str(stop)])
              for k in (0, 1)]
     reads = 0
-    while any(p.poll() is None for p in procs):
+    # the writers keep writing until the reader has read 5 of their tables, so the reads
+    # overlap the writes however fast or slow the machine is
+    while reads < 5 and all(p.poll() is None for p in procs):
         t = read_csv(path)  # raises on a truncated row
         if len(t) > 1:
             n = len(t["run"])
@@ -147,8 +152,10 @@ def test_two_processes_writing_one_csv_never_leave_a_corrupt_file(tmp_path):
             assert (t["controller"] == ["nested", "sliding"][k]).all()
             np.testing.assert_array_equal(t["final_error"], np.linspace(0, 1, n) + k)
             reads += 1
+    stop.touch()
     assert all(p.wait() == 0 for p in procs)
-    assert reads >= 3, "the reader never overlapped the writers"
+    assert reads == 5, "a writer ended before the reader overlapped it"
+    stop.unlink()
     assert sorted(q.name for q in tmp_path.iterdir()) == ["same.csv"]  # no temporary left
 
 
