@@ -225,8 +225,11 @@ def test_ctrl_c_stops_a_long_run_at_once(tmp_path):
             "import load_library; load_library(); cli.build_parser(); print('ready', flush=True); "
             f"sys.argv = ['maglev-sym', 'simulate', '--reference', 'sine', '--x0', '0.4', "
             f"'0', '5.4655', '--t-final', '10000', '--csv', {str(csv)!r}]; sys.exit(cli.main())")
+    # the default SIGINT disposition in the child, even under a runner that ignores SIGINT
+    # (an ignored SIGINT is inherited, and Python then installs no KeyboardInterrupt handler)
     p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
+                         stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         assert p.stdout.readline().strip() == "ready"
         time.sleep(1.0)
