@@ -33,8 +33,14 @@ foreach(lib maglev maglev_f32 ball ball_f32)
   # ISO C99, not gnu99: GNU mode lets GCC fuse a*b+c (FMA) on FPU targets
   set_target_properties(${lib} PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON
                         C_EXTENSIONS OFF)
+  # one section per function and per object (PRIVATE: how the library's objects
+  # are built): a firmware linked with -Wl,--gc-sections keeps the functions it
+  # calls and what they call, not the whole file.  --gc-sections itself is the
+  # firmware's link option (its linker script must KEEP the vector table), so the
+  # package does not impose it on a consumer
   if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
-    target_compile_options(${lib} PRIVATE -ffp-contract=off)
+    target_compile_options(${lib} PRIVATE -ffp-contract=off -ffunction-sections
+                           -fdata-sections)
   endif()
   # libm by name: the compiler driver links the libm of the target's flags (the
   # hard-float multilib on a Cortex-M4F); find_library would return newlib's default

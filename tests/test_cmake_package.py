@@ -20,6 +20,13 @@ of ``maglev_sym/embedded/``; the ELF must use the hard-float ABI and, run on
 documented float bound.  The same for the Cortex-M3 (``toolchain-cortex-m3.cmake``,
 soft-float, ``mps2-an385``), and ``add_subdirectory(generated)`` keeps working.
 
+Flash of one control step: the package cross-built at -O2 (``RelWithDebInfo``) and
+installed; through ``find_package`` a firmware per plant, controller and tick-count
+reference (tick reference, checked controller entry point, Euler update of the
+controller's states) is linked with ``-Wl,--gc-sections``; what it adds to an empty
+firmware (``arm-none-eabi-size`` .text + .data) must stay within
+:data:`STEP_FLASH_BOUND`, and a package built without ``-ffunction-sections`` must not.
+
 Mutants killed (each checked by hand on this branch, see the report): ``find_library(m)``
 instead of ``m`` (the Cortex-M4F link fails: soft-float libm, "uses VFP register
 arguments"; also :func:`test_find_library_libm_breaks_the_hard_float_firmware`); no
@@ -30,12 +37,14 @@ no libm in the export (host link fails: ``sin``); wrong or permuted initializers
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -90,21 +99,22 @@ def _run(cmd, cwd=None, check=True, env=None):
     return p
 
 
-def install_package(work: Path, source: Path = GEN, toolchain: Path | None = None) -> Path:
+def install_package(work: Path, source: Path = GEN, toolchain: Path | None = None,
+                    build_type: str = "Release") -> Path:
     """Configure, build and ``cmake --install`` ``source`` into ``work/prefix``."""
     tc = [f"-DCMAKE_TOOLCHAIN_FILE={toolchain}"] if toolchain else []
-    _run(["cmake", "-S", source, "-B", work / "build", "-DCMAKE_BUILD_TYPE=Release", LAUNCHER,
-          *tc])
+    _run(["cmake", "-S", source, "-B", work / "build", f"-DCMAKE_BUILD_TYPE={build_type}",
+          LAUNCHER, *tc])
     _run(["cmake", "--build", work / "build", "-j", "2"])
     _run(["cmake", "--install", work / "build", "--prefix", work / "prefix"])
     return work / "prefix"
 
 
 def _configure_consumer(src: Path, build: Path, prefix: Path, toolchain: Path | None = None,
-                        check=True):
+                        check=True, build_type: str = "Release"):
     tc = [f"-DCMAKE_TOOLCHAIN_FILE={toolchain}"] if toolchain else []
     return _run(["cmake", "-S", src, "-B", build, f"-DCMAKE_PREFIX_PATH={prefix}",
-                 "-DCMAKE_BUILD_TYPE=Release", LAUNCHER, *tc], check=check)
+                 f"-DCMAKE_BUILD_TYPE={build_type}", LAUNCHER, *tc], check=check)
 
 
 # ---------------------------------------------------------------- host consumer
@@ -594,6 +604,237 @@ def test_find_library_libm_breaks_the_hard_float_firmware(tmp_path):
     p, elf = _build_firmware(tmp_path, prefix, check=False)
     assert p.returncode != 0 and not elf.exists()
     assert "uses VFP register arguments" in p.stdout + p.stderr
+
+
+# ---------------------------------------------------------------- flash of one control step
+
+#: the build type of the size measurement: -O2 (-g adds no byte to .text or .data)
+SIZE_BUILD = "RelWithDebInfo"
+#: flash (.text + .data) one full control step may add to a firmware, bytes.  Measured on
+#: this package (arm-none-eabi-gcc 12.2.1, newlib-nano, Cortex-M4F, -O2, --gc-sections), the
+#: step's firmware minus the same firmware without the step: the largest of the 28 steps
+#: (plant x controller x tick reference) is 7,072 B (the beam's nested_integral with the
+#: Bezier reference); nested_integral with the sine, the issue's step, is 6,868 B, of which
+#: libm 4,260 B and libmaglev_f32 2,360 B (a link map).  The bound is the issue's target,
+#: 8 KiB: 1,120 B (15.8 %) above the largest.  Built without -ffunction-sections the steps
+#: are 37,444 to 40,824 B (the whole object of the plant's float library).
+STEP_FLASH_BOUND = 8192
+
+SIZE_CMAKE = """cmake_minimum_required(VERSION 3.13)
+project(step_size C)
+find_package(maglev {version} EXACT CONFIG REQUIRED)
+set(EMB "{emb}")
+function(strict obj)
+  set_target_properties(${{obj}} PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON)
+  target_compile_options(${{obj}} PRIVATE -Wall -Wextra -Werror)
+endfunction()
+add_library(board OBJECT ${{EMB}}/startup.c ${{EMB}}/semihost.c)
+strict(board)
+# firmware(<name> <library> <source>): main.c with the board's startup code, linked with
+# and without --gc-sections (the firmware's own link option; the package provides the
+# sections)
+function(firmware name lib src)
+  add_library(${{name}}_obj OBJECT ${{src}})
+  strict(${{name}}_obj)
+  target_link_libraries(${{name}}_obj PRIVATE maglev::${{lib}})
+  foreach(gc gc nogc)
+    add_executable(${{name}}_${{gc}}.elf $<TARGET_OBJECTS:${{name}}_obj> $<TARGET_OBJECTS:board>)
+    target_link_libraries(${{name}}_${{gc}}.elf PRIVATE maglev::${{lib}})
+    target_link_options(${{name}}_${{gc}}.elf PRIVATE -nostartfiles -T${{EMB}}/mps2.ld)
+  endforeach()
+  target_link_options(${{name}}_gc.elf PRIVATE -Wl,--gc-sections)
+endfunction()
+{firmwares}
+"""
+
+
+@dataclass(frozen=True)
+class Step:
+    """One full control step of a firmware: a plant's tick reference, controller, state
+    update (the float API of ``<stem>_f32``, names from the plant's manifest)."""
+
+    stem: str
+    man: dict
+    controller: str
+    tick: dict  # the manifest's entry of the tick-count reference
+
+    @property
+    def name(self) -> str:
+        return f"{self.stem}_{self.controller}_{self.tick['kind']}"
+
+    def fn(self, name: str) -> str:
+        """The float entry point of ``name`` (the manifest's double name, or a bare name)."""
+        pre = self.man["prefix"]
+        return self.man["float_prefix"] + name.removeprefix(pre)
+
+    def source(self) -> str:
+        """main.c: read the sensors, the reference at the tick count, the controller, the
+        controller's own states integrated over one tick (forward Euler), write u."""
+        m, fp = self.man, self.man["float_prefix"].upper()
+        P = m["prefix"].upper()
+        f = next(g for g in m["functions"] if g["name"] == m["prefix"] + self.controller)
+        kinds = f["args"]
+        xi = next(i for i, k in enumerate(kinds) if k == "x" or k.startswith("xa_"))
+        syms = f["inputs"][xi]["symbols"]
+        nx = m["vectors"]["x"]["length"]
+        args, decl = [], []
+        for i, k in enumerate(kinds):
+            if i == xi:
+                args.append("state")
+            elif k == "ref":
+                args.append("ref")
+            else:
+                decl.append(f"  static const float a{i}[] = {fp}DEFAULT_{k};")
+                args.append(f"a{i}")
+        upd = [f"      state[{syms.index(o.removesuffix('dot'))}] += tick[0] * out[{j}];"
+               for j, o in enumerate(f["outputs"]) if o != "u"]
+        ok = f"{P}OK"
+        return "\n".join([
+            "#include <stdint.h>",
+            f'#include "{self.stem}_f32.h"',
+            "",
+            "/* the firmware's sensors (the plant state) and its actuator */",
+            f"static volatile float meas[{nx}] = {fp}DEFAULT_x;",
+            "static volatile float u_out;",
+            "static volatile uint32_t n_steps = 3u;",
+            "",
+            "int main(void)",
+            "{",
+            f"  static const float tick[] = {fp}DEFAULT_tick;",
+            f"  static const float refp[] = {fp}DEFAULT_{self.tick['kind']};",
+            *decl,
+            f"  static float state[{len(syms)}];",
+            "  uint32_t k;",
+            f"  int st = {ok};",
+            f"  for (k = 0u; k < n_steps && st == {ok}; ++k) {{",
+            f"    float ref[{P}NREF], out[{len(f['outputs'])}];",
+            "    unsigned int i;",
+            f"    for (i = 0u; i < {nx}u; ++i) {{",
+            "      state[i] = meas[i];",
+            "    }",
+            f"    st = {self.fn(self.tick['name'])}(&k, tick, refp, ref);",
+            f"    if (st == {ok}) {{",
+            f"      st = {self.fn(self.controller)}({', '.join(args)}, out);",
+            "    }",
+            f"    if (st == {ok}) {{",
+            *upd,
+            f"      u_out = out[{f['outputs'].index('u')}];",
+            "    }",
+            "  }",
+            "  return st;",
+            "}",
+            ""])
+
+
+def _steps() -> list[Step]:
+    """Every plant's every controller with every tick-count reference (the registries, as
+    the manifests record them)."""
+    from maglev_sym.plants import plants
+    from maglev_sym.runtime.bindings import manifest_path
+
+    out = []
+    for p in plants().values():
+        man = json.loads(manifest_path(GEN, p).read_text())
+        out += [Step(p.file_stem, man, c["name"], t)
+                for c in man["controllers"] for t in man["tick_functions"]]
+    return out
+
+
+def _sizes(elf: Path) -> int:
+    """.text + .data (flash) of an ELF, from arm-none-eabi-size (Berkeley format)."""
+    text, data = _run(["arm-none-eabi-size", elf]).stdout.splitlines()[1].split()[:2]
+    return int(text) + int(data)
+
+
+def _build_steps(tmp_path: Path, prefix: Path) -> tuple[dict, Path]:
+    """Build every step's firmware (and an empty firmware per plant, ``base_<stem>``), with
+    and without --gc-sections, through find_package; ``({name: {gc: flash}}, build dir)``."""
+    src = tmp_path / "steps"
+    src.mkdir()
+    lines = []
+    for stem in sorted({s.stem for s in _steps()}):
+        (src / f"base_{stem}.c").write_text("int main(void)\n{\n  return 0;\n}\n")
+        lines.append(f"firmware(base_{stem} {stem}_f32 base_{stem}.c)")
+    for s in _steps():
+        (src / f"{s.name}.c").write_text(s.source())
+        lines.append(f"firmware({s.name} {s.stem}_f32 {s.name}.c)")
+    (src / "CMakeLists.txt").write_text(SIZE_CMAKE.format(
+        version=VERSION, emb=EMBEDDED_DIR, firmwares="\n".join(lines)))
+    build = tmp_path / "stepsb"
+    _configure_consumer(src, build, prefix, toolchain=TOOLCHAIN, build_type=SIZE_BUILD)
+    _run(["cmake", "--build", build, "-j", "2"])
+    names = [f"base_{stem}" for stem in sorted({s.stem for s in _steps()})]
+    names += [s.name for s in _steps()]
+    return {n: {gc: _sizes(build / f"{n}_{gc}.elf") for gc in ("gc", "nogc")}
+            for n in names}, build
+
+
+def _step_costs(sizes: dict, gc: str = "gc") -> dict[str, int]:
+    """Flash a step adds: its firmware minus the plant's empty firmware (startup code)."""
+    return {s.name: sizes[s.name][gc] - sizes[f"base_{s.stem}"][gc] for s in _steps()}
+
+
+@pytest.fixture(scope="module")
+def m4f_o2_prefix(tmp_path_factory):
+    if not (have("cmake") and newlib_installed() and have("arm-none-eabi-size")):
+        pytest.skip("cmake, arm-none-eabi-gcc with newlib or arm-none-eabi-size not installed")
+    return install_package(tmp_path_factory.mktemp("m4f_o2"), toolchain=TOOLCHAIN,
+                           build_type=SIZE_BUILD)
+
+
+@need_m4f
+@pytest.mark.slow
+def test_one_control_step_links_lean_through_find_package(m4f_o2_prefix, tmp_path):
+    """The flash (.text + .data, arm-none-eabi-size) one full control step adds to a
+    Cortex-M4F firmware (-O2, newlib-nano, -Wl,--gc-sections) that links the installed
+    package with find_package: the tick-count reference, the checked controller entry point,
+    the Euler update of the controller's own states and u, for every registered plant,
+    controller and tick reference.  Bound: :data:`STEP_FLASH_BOUND` (8,192 B; measured: at
+    most 7,072 B, 15.8 % below it; nested_integral + sine on the beam 6,868 B).  Also: no other controller
+    is in the image, and the export imposes neither the section flags nor --gc-sections on
+    the consumer.  Kills: a package without -ffunction-sections (every step then pulls the
+    whole object: 37,444 to 40,824 B, see the next test), the sections made INTERFACE
+    or PUBLIC (the consumer's compile flags change: checked in the export), --gc-sections
+    exported to consumers, a step the compiler removed (its symbols are checked)."""
+    sizes, build = _build_steps(tmp_path, m4f_o2_prefix)
+    cost, cost_nogc = _step_costs(sizes), _step_costs(sizes, "nogc")
+    for s in _steps():
+        print(f"{s.name}: {cost[s.name]} B with --gc-sections, {cost_nogc[s.name]} B without"
+              f" (firmware {sizes[s.name]['gc']} / {sizes[s.name]['nogc']} B)")
+    print("empty firmwares:", {n: v for n, v in sizes.items() if n.startswith("base_")})
+    steps = _steps()
+    for s in steps:
+        syms = set(re.findall(r" T (\w+)$", _run(["arm-none-eabi-nm", build /
+                                                   f"{s.name}_gc.elf"]).stdout, flags=re.M))
+        assert {s.fn(s.controller), s.fn(s.tick["name"])} <= syms, s.name
+        others = {s.fn(o.controller) for o in steps if o.stem == s.stem} - {s.fn(s.controller)}
+        assert not others & syms, (s.name, others & syms)
+    assert max(cost.values()) <= STEP_FLASH_BOUND, cost
+    exported = (m4f_o2_prefix / "lib" / "cmake" / "maglev").glob("maglevTargets*.cmake")
+    text = "".join(p.read_text() for p in exported)
+    assert "sections" not in text and "INTERFACE_LINK_OPTIONS" not in text, text
+
+
+@need_m4f
+@pytest.mark.slow
+def test_a_package_without_function_sections_breaks_the_step_bound(tmp_path):
+    """The mutant the issue measured on main: generated/CMakeLists.txt without
+    -ffunction-sections -fdata-sections.  The same firmwares then carry the whole object of
+    the plant's float library (measured: 40,820 B for the beam's nested_integral + sine, at
+    least 37,444 B) and every step exceeds :data:`STEP_FLASH_BOUND` -- so the test above
+    can fail."""
+    gen = tmp_path / "generated"
+    shutil.copytree(GEN, gen)
+    cm = gen / "CMakeLists.txt"
+    text = cm.read_text()
+    flags = " -ffunction-sections\n                           -fdata-sections"
+    assert text.count(flags) == 1
+    cm.write_text(text.replace(flags, ""))
+    prefix = install_package(tmp_path / "pkg", source=gen, toolchain=gen / TOOLCHAIN.name,
+                             build_type=SIZE_BUILD)
+    cost = _step_costs(_build_steps(tmp_path, prefix)[0])
+    print("without -ffunction-sections:", cost)
+    assert min(cost.values()) > STEP_FLASH_BOUND, cost
 
 
 # ---------------------------------------------------------------- fast checks

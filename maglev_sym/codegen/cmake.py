@@ -13,6 +13,9 @@ The files written into ``generated/``:
 * ``toolchain-<target>.cmake`` -- a CMake toolchain file for every Cortex-M target of
   :data:`maglev_sym.codegen.targets.TARGETS` (arm-none-eabi-gcc and newlib).
 
+The libraries compile with ``-ffunction-sections -fdata-sections`` (PRIVATE, GCC and
+Clang): a firmware linked with ``-Wl,--gc-sections`` (its own link option, not exported)
+keeps only what it calls (docs/C_API.md measures one control step).
 libm is linked by name (``target_link_libraries(<lib> PUBLIC m)``), never through
 ``find_library``: a path found by ``find_library`` is newlib's default multilib (soft-float)
 or the host's, while ``-lm`` lets the compiler driver pick the libm of the target's
@@ -156,8 +159,14 @@ def render_cmake(all_plants=None) -> str:
           "  # ISO C99, not gnu99: GNU mode lets GCC fuse a*b+c (FMA) on FPU targets",
           "  set_target_properties(${lib} PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON",
           "                        C_EXTENSIONS OFF)",
+          "  # one section per function and per object (PRIVATE: how the library's objects",
+          "  # are built): a firmware linked with -Wl,--gc-sections keeps the functions it",
+          "  # calls and what they call, not the whole file.  --gc-sections itself is the",
+          "  # firmware's link option (its linker script must KEEP the vector table), so the",
+          "  # package does not impose it on a consumer",
           "  if(CMAKE_C_COMPILER_ID MATCHES \"GNU|Clang\")",
-          "    target_compile_options(${lib} PRIVATE -ffp-contract=off)",
+          "    target_compile_options(${lib} PRIVATE -ffp-contract=off -ffunction-sections",
+          "                           -fdata-sections)",
           "  endif()",
           "  # libm by name: the compiler driver links the libm of the target's flags (the",
           "  # hard-float multilib on a Cortex-M4F); find_library would return newlib's default",
@@ -218,7 +227,8 @@ def render_package_config(all_plants=None) -> str:
         "#",
         "# find_package(maglev CONFIG REQUIRED [COMPONENTS <lib>...]) imports the static",
         "# libraries " + ", ".join(f"maglev::{n}" for n in libs) + ";",
-        "# each links libm by name (m) and compiles as ISO C99 without FMA contraction.",
+        "# each links libm by name (m) and compiles as ISO C99 without FMA contraction, one",
+        "# section per function and object: link the firmware with -Wl,--gc-sections.",
         "@PACKAGE_INIT@",
         "",
         'include("${CMAKE_CURRENT_LIST_DIR}/maglevTargets.cmake")',
