@@ -109,6 +109,35 @@ def _libraries(all_plants) -> list[tuple[str, str, str, str]]:
     return out
 
 
+def _library_properties(names: str) -> list[str]:
+    """The ``foreach`` over the libraries: alias, include interface, C99, compile options,
+    libm."""
+    return [f"foreach(lib {names})",
+            "  add_library(maglev::${lib} ALIAS ${lib})",
+            "  target_include_directories(${lib} PUBLIC",
+            "    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>",
+            "    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/maglev>)",
+            "  # ISO C99, not gnu99: GNU mode lets GCC fuse a*b+c (FMA) on FPU targets",
+            "  set_target_properties(${lib} PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON",
+            "                        C_EXTENSIONS OFF)",
+            "  # one section per function and per object (PRIVATE: how the library's objects",
+            "  # are built): a firmware linked with -Wl,--gc-sections keeps the functions it",
+            "  # calls and what they call, not the whole file.  --gc-sections itself is the",
+            "  # firmware's link option (its linker script must KEEP the vector table), so the",
+            "  # package does not impose it on a consumer",
+            "  if(CMAKE_C_COMPILER_ID MATCHES \"GNU|Clang\")",
+            "    target_compile_options(${lib} PRIVATE -ffp-contract=off -ffunction-sections",
+            "                           -fdata-sections)",
+            "  endif()",
+            "  # libm by name: the compiler driver links the libm of the target's flags (the",
+            "  # hard-float multilib on a Cortex-M4F); find_library would return newlib's default",
+            "  # (soft-float) libm, the host's, or nothing",
+            "  if(NOT MSVC)",
+            "    target_link_libraries(${lib} PUBLIC m)",
+            "  endif()",
+            "endforeach()"]
+
+
 def render_cmake(all_plants=None) -> str:
     """``generated/CMakeLists.txt``: the libraries, their install rules and the package.
 
@@ -151,31 +180,8 @@ def render_cmake(all_plants=None) -> str:
          "",
          "# <plant>: double precision; <plant>_f32: single precision (float, sinf, f literals)"]
     L += [f"add_library({name} STATIC {src})" for name, src, *_ in libs]
-    L += [f"foreach(lib {names})",
-          "  add_library(maglev::${lib} ALIAS ${lib})",
-          "  target_include_directories(${lib} PUBLIC",
-          "    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>",
-          "    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/maglev>)",
-          "  # ISO C99, not gnu99: GNU mode lets GCC fuse a*b+c (FMA) on FPU targets",
-          "  set_target_properties(${lib} PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON",
-          "                        C_EXTENSIONS OFF)",
-          "  # one section per function and per object (PRIVATE: how the library's objects",
-          "  # are built): a firmware linked with -Wl,--gc-sections keeps the functions it",
-          "  # calls and what they call, not the whole file.  --gc-sections itself is the",
-          "  # firmware's link option (its linker script must KEEP the vector table), so the",
-          "  # package does not impose it on a consumer",
-          "  if(CMAKE_C_COMPILER_ID MATCHES \"GNU|Clang\")",
-          "    target_compile_options(${lib} PRIVATE -ffp-contract=off -ffunction-sections",
-          "                           -fdata-sections)",
-          "  endif()",
-          "  # libm by name: the compiler driver links the libm of the target's flags (the",
-          "  # hard-float multilib on a Cortex-M4F); find_library would return newlib's default",
-          "  # (soft-float) libm, the host's, or nothing",
-          "  if(NOT MSVC)",
-          "    target_link_libraries(${lib} PUBLIC m)",
-          "  endif()",
-          "endforeach()",
-          "",
+    L += _library_properties(names)
+    L += ["",
           "if(MAGLEV_INSTALL)",
           "  include(CMakePackageConfigHelpers)",
           "  set(MAGLEV_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/maglev)",
