@@ -44,7 +44,8 @@ GENERATOR_CHANGE_TEXT = {
            "early returns are gone)"),
     "G6": ("`cmake.render_cmake`: `set_target_properties(${lib} PROPERTIES C_STANDARD 99 "
            "C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)` and, for GNU/Clang, "
-           "`target_compile_options(${lib} PRIVATE -ffp-contract=off)`",
+           "`target_compile_options(${lib} PRIVATE -ffp-contract=off -ffunction-sections "
+           "-fdata-sections)`",
            "CMake compiles `C_STANDARD 99` as `-std=gnu99`, under which GCC fuses a*b+c into "
            "fused multiply-adds on FPU targets (see the contraction row of section 1): the "
            "results then differ from the host build, from the PIL-verified firmware and from "
