@@ -106,6 +106,7 @@ def test_csv_and_plot_are_written(capsys, tmp_path):
     """Kills a writer that drops the rename (atomic_writer) or the plot: both files exist,
     the CSV has the contract header and one row per step, the summary names both."""
     csv, pdf = tmp_path / "sub" / "run.csv", tmp_path / "run.pdf"
+    csv.parent.mkdir()  # an output's folder must exist (tests/test_cli_light.py)
     code, out, err = _main(capsys, "--csv", str(csv), "--plot", str(pdf))
     assert code == 0, err
     assert csv.read_text().splitlines()[0] == "t,x1,x2,x3,u,x1_ref"

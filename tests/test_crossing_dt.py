@@ -25,6 +25,7 @@ from maglev_sym.runtime.simulation import simulate
 DTS = (1e-3, 5e-4, 2.5e-4, 1.25e-4)
 X_EQ = (-0.1, 0.0, 1.456312484226353)  # the equilibrium at x1 = -0.1 (docs/ERRATA.md)
 BEAM = get_plant("beam_balance")
+PAPER_X0 = BEAM.initial_state  # the paper's printed start (no longer simulate's default)
 
 
 def _runs(controller, reference, t_final, **kw):
@@ -46,7 +47,7 @@ def test_sliding_sine_through_the_crossing_completes_at_every_dt():
     x3-form loop (before this change: zero_air_gap at 0.78 s at dt <= 0.5 ms, completed
     at 1 ms), and a regular stage that still divides by sin x1 (a stage landing in
     |sin x1| < 1e-6 would stop)."""
-    runs = _runs("sliding", "sine", 4.0)
+    runs = _runs("sliding", "sine", 4.0, x0=PAPER_X0)
     assert [r.status for r in runs.values()] == ["completed"] * 4
     x1 = runs[DTS[-1]].x[:, 0]
     assert x1.min() < 0.0 < x1.max()  # it crossed
@@ -57,7 +58,7 @@ def test_sliding_with_ten_times_ce_completes_at_every_dt():
     x3-form zero-current monitor (x3 and sin x1 change sign at different steps: flagged
     zero_current at 2.561 s at dt = 1 ms).  The differences shrink with dt (first order:
     the sliding law's switching term, not the crossing)."""
-    runs = _runs("sliding", "bezier", 10.0, params=PlantParams(Ce=9.9081e-05))
+    runs = _runs("sliding", "bezier", 10.0, x0=PAPER_X0, params=PlantParams(Ce=9.9081e-05))
     assert [r.status for r in runs.values()] == ["completed"] * 4
     d = _diffs(runs)[:, 0]
     assert d[1] < 0.75 * d[0] and d[2] < 0.75 * d[1]
@@ -80,7 +81,7 @@ def test_nested_through_the_crossing_converges():
 def test_nested_sine_true_zero_current_is_kept():
     """The paper's x0, nested, sine: p = 0 (k = 0 with sin x1 != 0) near 1.13 s at every
     dt.  Mutant killed: a zero-current monitor that no longer looks at k's sign."""
-    for dt, r in _runs("nested", "sine", 4.0).items():
+    for dt, r in _runs("nested", "sine", 4.0, x0=PAPER_X0).items():
         assert r.status == "zero_current", dt
         assert 1.12 < r.t_stop < 1.14
         assert abs(np.sin(r.x[-1, 0])) > 0.5  # far from the gap: not the crossing

@@ -68,7 +68,8 @@ CHANGES = (
     ("a check of the generated C (float, ARM, PIL, analyzers, sanitizers, fuzzing)",
      "maglev_sym/embedded/", ""),
     ("a subcommand or an option of `maglev-sym`", "maglev_sym/cli/", "one module per "
-     "subcommand (`add_parser`, `run`), listed in `cli.COMMANDS`"),
+     "subcommand (`NAME`, `HELP`, `add_parser`, `run`), listed in `cli.COMMANDS`; it imports "
+     "its implementation inside its functions (`--help` loads no SymPy)"),
 )
 
 

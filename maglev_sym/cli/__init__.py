@@ -6,7 +6,8 @@ sanitize | fuzz | cross), bench (the benchmarks of a source checkout), demo.
 
 Exit status of ``simulate``: 0 the run completed; 3 it stopped early because the
 trajectory left the admissible set (reason and time on stderr); 2 bad arguments or an
-output that cannot be written; 130 interrupted (Ctrl-C).
+output that cannot be written; 130 interrupted (Ctrl-C); 141 (any subcommand) the reader
+of the standard output closed it (``| head``), nothing printed.
 """
 
 from __future__ import annotations
@@ -25,28 +26,45 @@ from . import (
     sweeps,
     tune_omega,
 )
-from .common import EXIT_INTERRUPTED, Parser, prog_name
+from .common import EXIT_INTERRUPTED, EXIT_PIPE, Parser, package_version, prog_name
 
 __all__ = ["main", "build_parser", "COMMANDS"]
 
-#: the subcommand modules, in the order of ``--help``: each has ``add_parser(sub)``, which
-#: sets the parser's ``run`` (its handler, ``run(args) -> exit status``)
+#: the subcommand modules, in the order of ``--help``: each has ``NAME``, ``HELP`` (its
+#: one-line help) and ``add_parser(sub)``, which sets the parser's ``run`` (its handler,
+#: ``run(args) -> exit status``); a module imports its implementation inside its functions
 COMMANDS = (codegen, check_paper, simulate, tune_omega, sweep, sweeps, compare, embedded,
             bench, demo)
 
 
-def build_parser() -> Parser:
-    """The ``maglev-sym`` argument parser (every subcommand of :data:`COMMANDS`)."""
-    from ..spec.version import __version__
+def build_parser(command: str | None = None) -> Parser:
+    """The ``maglev-sym`` argument parser.
 
+    Parameters
+    ----------
+    command : str, optional
+        None: every subcommand of :data:`COMMANDS` with all its options.  A subcommand's
+        name: that one with its options, the others by name and help only; any other
+        string: every subcommand by name and help only (``--help``, ``--version``: their
+        options list the registries, which load SymPy).
+    """
     p = Parser(prog=prog_name(), description=__doc__.split("\n\n")[0],
                epilog=__doc__.split("\n\n", 1)[1])
-    p.add_argument("--version", action="version", version=f"maglev-sym {__version__}")
+    p.add_argument("--version", action="version", version=f"maglev-sym {package_version()}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser,
                            metavar="COMMAND")
-    for command in COMMANDS:
-        command.add_parser(sub)
+    for c in COMMANDS:
+        if command is None or command == c.NAME:
+            c.add_parser(sub)
+        else:
+            sub.add_parser(c.NAME, help=c.HELP, add_help=False)
     return p
+
+
+def _command_in(argv) -> str:
+    """The subcommand named on the command line ('' if none: the top level has no option
+    that takes a value, so it is the first word that is not an option)."""
+    return next((a for a in argv if not a.startswith("-")), "")
 
 
 def main(argv=None) -> int:
@@ -54,23 +72,72 @@ def main(argv=None) -> int:
 
     With ``argv=None`` (the program's own command line) a Ctrl-C ends the process at
     once with status 130; with an explicit ``argv`` (a caller in Python) 130 is returned.
+    A reader that closed the standard output (``maglev-sym ... | head -1``) ends it
+    quietly with :data:`~maglev_sym.cli.common.EXIT_PIPE` (141).
     """
     command = "main"
     try:
-        parser = build_parser()
+        parser = build_parser(_command_in(sys.argv[1:] if argv is None else argv))
         args, extra = parser.parse_known_args(argv)
         command = args.command
         if getattr(args, "passes_extra", False):  # bench: the rest goes to its script
-            return args.run(args, extra)
+            return _flushed(args.run(args, extra))
         if extra:
             parser.error(f"unrecognized arguments: {' '.join(extra)}")
-        return args.run(args)
+        return _flushed(args.run(args))
+    except SystemExit:  # argparse: --help, --version, a usage error
+        if _flushed(0) == EXIT_PIPE:
+            return EXIT_PIPE
+        raise
     except KeyboardInterrupt:  # Ctrl-C: one line, no traceback (files are written atomically)
         print(f"{prog_name()}{'' if command == 'main' else ' ' + command}: interrupted",
               file=sys.stderr)
         if argv is None:  # the program itself: exit now (see below)
             _exit_now(EXIT_INTERRUPTED)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        if not _stdout_closed():  # another pipe (a child process, a socket): not ours
+            raise
+        return _quiet_stdout()
+
+
+def _flushed(status: int) -> int:
+    """``status``, after flushing the standard output: a reader that left shows here
+    (:data:`EXIT_PIPE`), not as the interpreter's 'Exception ignored' at exit."""
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        return _quiet_stdout()
+    except (AttributeError, ValueError):  # no stdout, or a closed file object
+        pass
+    return status
+
+
+def _stdout_closed() -> bool:
+    """Whether the standard output is a pipe whose reader has gone (POSIX ``poll``
+    reports an error on its write end); True where that cannot be asked."""
+    try:
+        import select
+
+        poll = select.poll()
+        poll.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(ev & (select.POLLERR | select.POLLHUP) for _, ev in poll.poll(0))
+    except (AttributeError, OSError, ValueError):
+        return True
+
+
+def _quiet_stdout() -> int:
+    """Point the standard output at the null device (what is still buffered goes
+    nowhere, silently); return :data:`EXIT_PIPE`."""
+    import os
+
+    try:
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, sys.stdout.fileno())
+        os.close(null)
+    except (AttributeError, OSError, ValueError):
+        pass
+    return EXIT_PIPE
 
 
 def _exit_now(status: int) -> None:

@@ -8,7 +8,11 @@ from pathlib import Path
 
 from .common import EXIT_BAD_ARGS, add_command, prog_name
 
-__all__ = ["add_parser", "run", "bench_script"]
+__all__ = ["NAME", "HELP", "add_parser", "run", "bench_script"]
+
+NAME = "bench"
+HELP = ("benchmarks of the generated C (benchmarks/run.py of a source checkout; writes "
+        "docs/BENCHMARKS.md)")
 
 
 def bench_script() -> Path:
@@ -18,9 +22,7 @@ def bench_script() -> Path:
 
 def add_parser(sub):
     """Add ``bench`` to the subcommands ``sub`` (its unknown options go to the script)."""
-    b = add_command(sub, "bench", "benchmarks of the generated C (benchmarks/run.py of a source "
-                    "checkout; writes docs/BENCHMARKS.md)",
-                    epilog="Other options are passed to benchmarks/run.py (see its --help: "
+    b = add_command(sub, NAME, HELP, epilog="Other options are passed to benchmarks/run.py (see its --help: "
                            "--reps, --no-callgrind, ...).")
     b.add_argument("--out", default=None,
                    help="report to write (default: docs/BENCHMARKS.md of the checkout)")

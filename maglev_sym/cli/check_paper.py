@@ -1,35 +1,43 @@
-"""``maglev-sym check-paper``: the printed equations compared with the derivation."""
+"""``maglev-sym check-paper``: the printed equations compared with the derivation.
+
+It prints the table of checks; the Markdown report (``docs/paper-check.md`` of the
+checkout is one) is written only where ``--out`` says.
+"""
 
 from __future__ import annotations
 
-from ..files.atomic_io import OutputPathError, atomic_write_text, check_output_path
 from .common import EXIT_OK, add_command, fail
 
-__all__ = ["add_parser", "run"]
+__all__ = ["NAME", "HELP", "add_parser", "run"]
+
+NAME, HELP = "check-paper", "compare the printed equations with the derivation"
 
 
 def add_parser(sub):
     """Add ``check-paper`` to the subcommands ``sub``."""
-    c = add_command(sub, "check-paper", "compare the printed equations with the derivation")
-    c.add_argument("--write", default="docs/paper-check.md",
-                   help="Markdown report to write ('' to skip)")
+    c = add_command(sub, NAME, HELP, description=f"{HELP}: print the table of checks; "
+                    "with --out also write the Markdown report (the checkout's is "
+                    "docs/paper-check.md)")
+    c.add_argument("--out", "--write", dest="out", default=None, metavar="FILE",
+                   help="also write the Markdown report to FILE; its folder must exist "
+                        "(--write: the old name; default: none, only printed)")
     c.set_defaults(run=run)
     return c
 
 
 def run(args) -> int:
-    """Print the table of checks; write the Markdown report unless ``--write ''``."""
-    from ..paper.check import run_checks  # the derivation
-    from ..paper.check_report import report_markdown, report_table
+    """Print the table of checks; write the Markdown report to ``args.out`` if given."""
+    from ..files.atomic_io import OutputPathError, atomic_write_text, check_output_path
+    from ..paper import check, check_report  # the derivation
 
-    if args.write:
+    if args.out:
         try:
-            check_output_path(args.write, what="--write", create_parent=True)
+            check_output_path(args.out, what="--out")
         except OutputPathError as exc:
-            return fail("check-paper", exc)
-    results = run_checks()
-    print(report_table(results))
-    if args.write:
-        atomic_write_text(args.write, report_markdown(results))
-        print(f"wrote {args.write}")
+            return fail(NAME, exc)
+    results = check.run_checks()
+    print(check_report.report_table(results))
+    if args.out:
+        atomic_write_text(args.out, check_report.report_markdown(results))
+        print(f"wrote {args.out}")
     return EXIT_OK

@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
-from .common import EXIT_OK, add_command
+from .common import EXIT_OK, add_command, fail, output_folder
 
-__all__ = ["add_parser", "run"]
+__all__ = ["NAME", "HELP", "add_parser", "run"]
+
+NAME, HELP = "codegen", "generate the C library from the derivation"
 
 
 def add_parser(sub):
     """Add ``codegen`` to the subcommands ``sub``."""
-    g = add_command(sub, "codegen", "generate the C library from the derivation")
-    g.add_argument("--out", default="generated", help="output folder")
+    g = add_command(sub, NAME, HELP)
+    g.add_argument("--out", default="generated",
+                   help="output folder (created if the folder it is in exists)")
     g.set_defaults(run=run)
     return g
 
@@ -18,7 +21,12 @@ def add_parser(sub):
 def run(args) -> int:
     """Generate into ``args.out``; print every file written."""
     from ..codegen import generate  # SymPy and CasADi: loaded when the command runs
+    from ..files.atomic_io import OutputPathError
 
-    for path in generate(args.out):
+    try:
+        out = output_folder(args.out, "--out")
+    except OutputPathError as exc:
+        return fail(NAME, exc)
+    for path in generate(out):
         print(f"wrote {path}")
     return EXIT_OK

@@ -1,21 +1,29 @@
 """What every subcommand of ``maglev-sym`` shares: exit statuses, the parser class that
-shows defaults and exits 2 on bad usage, argument types, the registry's names."""
+shows defaults and exits 2 on bad usage, argument types, the registry's names, the
+package version.
+
+Nothing here imports SymPy or CasADi at module level (the registries are loaded when a
+subcommand's parser asks for their names), so ``--help`` and ``--version`` start at once.
+"""
 
 from __future__ import annotations
 
 import argparse
+import ast
 import math
 import sys
 from pathlib import Path
 
-from ..controllers import controllers
-from ..references import REFERENCES
+from ..files.atomic_io import OutputPathError
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_ARGS", "EXIT_STOPPED", "EXIT_INTERRUPTED",
-           "HelpFormatter", "Parser", "prog_name", "add_command", "positive_float",
-           "finite_float", "controller_names", "reference_names", "fail"]
+           "EXIT_PIPE", "HelpFormatter", "Parser", "prog_name", "add_command", "positive_float",
+           "finite_float", "controller_names", "reference_names", "fail", "package_version", "output_folder"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_ARGS, EXIT_STOPPED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+#: the standard output was closed by its reader (``| head``): 128 + SIGPIPE, the status a
+#: shell reports for a C tool killed by SIGPIPE at the same point
+EXIT_PIPE = 141
 
 
 class HelpFormatter(argparse.RawDescriptionHelpFormatter):
@@ -50,13 +58,31 @@ class Parser(argparse.ArgumentParser):
 
 
 def controller_names() -> list[str]:
-    """The registered controllers, in C id order."""
+    """The registered controllers, in C id order (loads the registry: SymPy)."""
+    from ..controllers import controllers
+
     return list(controllers())
 
 
 def reference_names() -> list[str]:
-    """The registered references."""
+    """The registered references (loads the registry: SymPy)."""
+    from ..references import REFERENCES
+
     return list(REFERENCES)
+
+
+def package_version() -> str:
+    """The version declared in ``maglev_sym/spec/version.py``, read from that file.
+
+    Importing it would run ``maglev_sym/spec/__init__.py``, which loads SymPy; the file
+    is one literal assignment, read here as the build backend reads it.
+    """
+    path = Path(__file__).resolve().parents[1] / "spec" / "version.py"
+    for node in ast.parse(path.read_text(encoding="utf-8")).body:
+        if isinstance(node, ast.Assign) and any(
+                isinstance(t, ast.Name) and t.id == "__version__" for t in node.targets):
+            return str(ast.literal_eval(node.value))
+    raise RuntimeError(f"no __version__ assignment in {path}")
 
 
 def add_command(sub, name: str, text: str, **kwargs) -> argparse.ArgumentParser:
@@ -90,3 +116,33 @@ def finite_float(text):
     if not math.isfinite(v):
         raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
     return v
+
+
+def output_folder(path, what: str) -> Path:
+    """The output folder ``path`` of option ``what``, created if missing, as ``mkdir`` does
+    (without ``-p``): the folder it is in must exist.
+
+    Raises
+    ------
+    OutputPathError
+        A missing parent folder, or a path that is not a folder or cannot be created.
+    """
+    if path is None or str(path) == "":
+        raise OutputPathError(f"{what}: empty folder name")
+    p = Path(path)
+    if p.is_dir():
+        return p
+    if p.exists():
+        raise OutputPathError(f"{what}: {str(p)!r} is not a folder")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise OutputPathError(f"{what}: folder {str(parent)!r} does not exist")
+    try:
+        p.mkdir()
+    except FileExistsError:  # made meanwhile by another process
+        if not p.is_dir():
+            raise OutputPathError(f"{what}: {str(p)!r} is not a folder") from None
+    except OSError as exc:
+        raise OutputPathError(f"{what}: cannot create folder {str(p)!r}: "
+                              f"{exc.strerror or exc}") from None
+    return p

@@ -6,16 +6,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..files.atomic_io import OutputPathError, atomic_write_text
-from ..paper.check import run_checks
-from ..paper.check_report import report_markdown, report_table
-from ..reports import reproduction
-from ..reports.ball import run_ball_demo
-from ..studies import readings
-from ..studies.experiments import run_experiments
 from . import compare as compare_cli
-from .common import EXIT_OK, add_command, fail
+from .common import EXIT_OK, add_command, fail, output_folder
 
-__all__ = ["add_parser", "run", "run_demo"]
+__all__ = ["NAME", "HELP", "add_parser", "run", "run_demo"]
+
+NAME, HELP = "demo", "paper check, all experiments, figures and reports"
 
 
 def run_demo(figures: Path, docs: Path, compare: bool | str = True) -> dict:
@@ -29,8 +25,14 @@ def run_demo(figures: Path, docs: Path, compare: bool | str = True) -> dict:
         The named runs (:attr:`maglev_sym.studies.experiments.Experiments.runs`), with
         ``"ball"`` and, with ``compare``, ``"compare"`` (the written paths).
     """
-    figures.mkdir(parents=True, exist_ok=True)
-    docs.mkdir(parents=True, exist_ok=True)
+    from ..paper.check import run_checks
+    from ..paper.check_report import report_markdown, report_table
+    from ..reports import reproduction
+    from ..reports.ball import run_ball_demo
+    from ..studies import readings
+    from ..studies.experiments import run_experiments
+
+    figures, docs = output_folder(figures, "--figures"), output_folder(docs, "--docs")
     if compare:  # its outputs checked before the first run
         compare_cli.check_outputs(docs / "CONTROLLERS.md", figures)
     print("== paper check ==")
@@ -60,9 +62,11 @@ def run_demo(figures: Path, docs: Path, compare: bool | str = True) -> dict:
 
 def add_parser(sub):
     """Add ``demo`` to the subcommands ``sub``."""
-    d = add_command(sub, "demo", "paper check, all experiments, figures and reports")
-    d.add_argument("--figures", default="figures", help="folder of the figures")
-    d.add_argument("--docs", default="docs", help="folder of the Markdown reports")
+    d = add_command(sub, NAME, HELP)
+    d.add_argument("--figures", default="figures",
+                   help="folder of the figures (created if the folder it is in exists)")
+    d.add_argument("--docs", default="docs",
+                   help="folder of the Markdown reports (created if the folder it is in exists)")
     d.add_argument("--compare", choices=["quick", "full", "none"], default="quick",
                    help="the controller comparison (docs/CONTROLLERS.md): full = its "
                         "region of attraction on the make-sweeps grid, none = skip it")
@@ -76,5 +80,5 @@ def run(args) -> int:
         run_demo(Path(args.figures), Path(args.docs),
                  compare={"quick": True, "full": "full", "none": False}[args.compare])
     except OutputPathError as exc:
-        return fail("demo", exc)
+        return fail(NAME, exc)
     return EXIT_OK

@@ -12,9 +12,12 @@ from pathlib import Path
 
 from .common import EXIT_BAD_ARGS, Parser, add_command, fail
 
-__all__ = ["add_parser", "run", "cmd_report", "cmd_pil", "cmd_static", "cmd_sanitize",
+__all__ = ["NAME", "HELP", "add_parser", "run", "cmd_report", "cmd_pil", "cmd_static", "cmd_sanitize",
            "cmd_fuzz", "cmd_cross"]
 
+
+NAME = "embedded"
+HELP = "embedded-grade checks of the generated C (exit 0 pass, 1 fail, 2 bad usage or a missing tool)"
 
 #: check -> the name of its handler here (looked up when it runs, so a test can replace one)
 _HANDLERS = {"report": "cmd_report", "pil": "cmd_pil", "static-analysis": "cmd_static",
@@ -23,8 +26,7 @@ _HANDLERS = {"report": "cmd_report", "pil": "cmd_pil", "static-analysis": "cmd_s
 
 def add_parser(sub):
     """Add ``embedded`` and its checks to the subcommands ``sub``."""
-    e = add_command(sub, "embedded", "embedded-grade checks of the generated C (exit 0 pass, 1 fail, "
-             "2 bad usage or a missing tool)")
+    e = add_command(sub, NAME, HELP)
     e.add_argument("--build-dir", default=None,
                    help="folder for build artifacts and the compile cache (default: "
                         "build/embedded of the checkout)")
@@ -72,7 +74,13 @@ def _build(args) -> Path:
 
 def cmd_report(args) -> int:
     from ..embedded.report import write_report
+    from ..files.atomic_io import OutputPathError, check_output_path
 
+    if args.out:  # before the checks run (minutes); its folder must exist
+        try:
+            check_output_path(args.out, what="--out")
+        except OutputPathError as exc:
+            return fail(NAME, exc)
     path, verdict = write_report(Path(args.out) if args.out else None, _build(args),
                                  args.fuzz_seconds)
     print(f"wrote {path}")

@@ -18,7 +18,10 @@ import sys
 
 from .common import EXIT_BAD_ARGS, EXIT_OK, EXIT_STOPPED, finite_float, positive_float, prog_name
 
-__all__ = ["add_parser", "run", "positive_float", "finite_float", "set_arguments"]
+__all__ = ["NAME", "HELP", "add_parser", "run", "positive_float", "finite_float",
+           "set_arguments"]
+
+NAME, HELP = "simulate", "simulate one closed-loop run on the generated C"
 
 #: ``--set``: the help text (also the epilog of ``simulate --help``)
 SET_HELP = """\
@@ -49,18 +52,20 @@ def add_parser(sub) -> argparse.ArgumentParser:
     from ..references import REFERENCES
 
     plant = default_plant()
-    x0 = " ".join(f"{v:g}" for v in plant.default_initial_state())
+    start = " ".join(f"{v:g}" for v in plant.initial_state)  # the declared one: the paper's
+    paper = (f"; the paper's printed start is --x0 {start}, which stops early: "
+             "docs/FINDINGS.md") if start else ""
     units = ", ".join(f.unit for f in plant.state)
-    text = "simulate one closed-loop run on the generated C"
-    s = sub.add_parser("simulate", help=text, epilog=_names_epilog(),
-                       description=f"{text}: CSV (a file or stdout), plot, one-line summary")
+    s = sub.add_parser(NAME, help=HELP, epilog=_names_epilog(),
+                       description=f"{HELP}: CSV (a file or stdout), plot, one-line summary")
     s.add_argument("--controller", choices=list(controllers()), default="nested",
                    help="registered controller")
-    s.add_argument("--reference", choices=list(REFERENCES), default="bezier",
+    s.add_argument("--reference", choices=list(REFERENCES), default="sine",
                    help="reference trajectory of x1")
     s.add_argument("--x0", nargs=plant.n, type=finite_float,
                    metavar=tuple(f.name.upper() for f in plant.state), default=None,
-                   help=f"initial state: {units} (default: {x0}, the paper's)")
+                   help=f"initial state: {units} (default: at rest at the reference's start "
+                        f"x1_ref(0), with the current that holds it there{paper})")
     s.add_argument("--t-final", type=positive_float, default=10.0, help="horizon, s")
     s.add_argument("--dt", type=positive_float, default=1e-3, help="RK4 step, s")
     s.add_argument("--omega", type=positive_float, default=None,
@@ -162,6 +167,8 @@ def set_arguments(args) -> dict:
         kw["sample_period"] = float(row["Ts"]) or None
     if "u_max" in given:
         kw["u_max"] = None if math.isinf(row["u_max"]) else float(row["u_max"])
+    if args.x0 is None and not any(n in given for n in STATE_NAMES):
+        kw["x0"] = None  # simulate's default: at rest for the simulated plant (plant.NAME)
     return kw
 
 
@@ -170,12 +177,11 @@ def _check_outputs(args) -> None:
     from ..files.atomic_io import OutputPathError, check_output_path
 
     if args.csv is not None and args.csv != "-":
-        check_output_path(args.csv, what="--csv", create_parent=True)
+        check_output_path(args.csv, what="--csv")
     if args.plot is not None:
         from ..reports.plots import figure_suffixes
 
-        check_output_path(args.plot, what="--plot", suffixes=figure_suffixes(),
-                          create_parent=True)
+        check_output_path(args.plot, what="--plot", suffixes=figure_suffixes())
         if args.csv not in (None, "-") and str(args.csv) == str(args.plot):
             raise OutputPathError(f"--csv and --plot name the same file {args.csv!r}")
 
@@ -226,6 +232,8 @@ def run(args) -> int:
         _write_outputs(args, res)
     except ValueError as exc:
         return fail(exc)
+    except BrokenPipeError:  # --csv -: the reader left (maglev_sym.cli.main: quietly, 141)
+        raise
     except OSError as exc:
         return fail(f"cannot write the output: {exc.strerror or exc}")
     m = res.metrics

@@ -36,7 +36,9 @@ from pathlib import Path
 
 from .common import controller_names, reference_names
 
-__all__ = ["add_parser", "run", "parse_axis"]
+__all__ = ["NAME", "HELP", "add_parser", "run", "parse_axis"]
+
+NAME, HELP = "sweep", "many closed-loop runs (grids, random samples) -> CSV + JSON"
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD, EXIT_FALLBACK, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
@@ -98,9 +100,8 @@ def _epilog() -> str:
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add the ``sweep`` subcommand to ``subparsers`` (of :func:`maglev_sym.cli.build_parser`)."""
-    s = subparsers.add_parser(
-        "sweep", help="many closed-loop runs (grids, random samples) -> CSV + JSON",
-        description=__doc__.split("\n\n")[0], epilog=_epilog())
+    s = subparsers.add_parser(NAME, help=HELP, description=__doc__.split("\n\n")[0],
+                              epilog=_epilog())
     s.add_argument("--spec", default=None,
                    help="JSON sweep definition (or a sweep's JSON sidecar, to re-run it); "
                         "the options below override it (default: none, the options define the sweep)")

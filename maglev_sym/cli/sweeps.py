@@ -7,34 +7,20 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
-from ..analysis import sweeps as A
-from ..analysis.attraction import critical_current, region_of_attraction
-from ..analysis.robustness import robustness
-from ..analysis.sampled_data import sampled_data
-from ..analysis.throughput import throughput
-from ..analysis.voltage_region import voltage_region
 from ..files.atomic_io import OutputPathError, atomic_write_text, check_output_path
-from ..reports import sweep_figures as F
-from ..reports.attraction import critical_current_markdown, roa_markdown
-from ..reports.robustness import robustness_markdown
-from ..reports.sampled_data import sampled_data_markdown
-from ..reports.sweeps import HOWTO, header
-from ..reports.throughput import throughput_markdown
-from ..reports.voltage import voltage_markdown
-from ..sweeps import versions
-from .common import add_command
+from .common import add_command, output_folder
 
-__all__ = ["add_parser", "add_arguments", "run"]
+__all__ = ["NAME", "HELP", "add_parser", "add_arguments", "run"]
+
+NAME = "sweeps"
+HELP = ("the sweeps report: region of attraction, robustness, sampled-data limits, throughput "
+        "-> figures/sweep_*.png and docs/SWEEPS.md (make sweeps; --full: make sweeps-full)")
 
 
 def add_parser(sub):
     """Add ``sweeps`` to the subcommands ``sub``."""
-    p = add_arguments(add_command(sub, "sweeps", "the sweeps report: region of attraction, "
-                                  "robustness, sampled-data limits, throughput -> "
-                                  "figures/sweep_*.png and docs/SWEEPS.md (make sweeps; --full: "
-                                  "make sweeps-full)"))
+    p = add_arguments(add_command(sub, NAME, HELP))
     p.set_defaults(run=run)
     return p
 
@@ -58,14 +44,31 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Run every analysis, write the figures and SWEEPS.md; return the exit status."""
+    from ..analysis import sweeps as A
+    from ..analysis.attraction import critical_current, region_of_attraction
+    from ..analysis.robustness import robustness
+    from ..analysis.sampled_data import sampled_data
+    from ..analysis.throughput import throughput
+    from ..analysis.voltage_region import voltage_region
+    from ..reports import sweep_figures as F
+    from ..reports.attraction import critical_current_markdown, roa_markdown
+    from ..reports.robustness import robustness_markdown
+    from ..reports.sampled_data import sampled_data_markdown
+    from ..reports.sweeps import HOWTO, header
+    from ..reports.throughput import throughput_markdown
+    from ..reports.voltage import voltage_markdown
+    from ..sweeps import versions
+
     size = "full" if args.full else getattr(args, "size", None) or "quick"
-    figures, docs = Path(args.figures), Path(args.docs)
-    tables = Path(args.tables) if args.tables else None
-    try:  # every output folder writable before the first run
-        check_output_path(docs / "SWEEPS.md", what="--docs", create_parent=True)
-        check_output_path(figures / "sweep_roa.png", what="--figures", create_parent=True)
-        if tables is not None:
-            check_output_path(tables / "roa.csv", what="--tables", create_parent=True)
+    tables = None
+    try:  # every output folder writable before the first run (created if its parent exists)
+        docs = output_folder(args.docs, "--docs")
+        figures = output_folder(args.figures, "--figures")
+        check_output_path(docs / "SWEEPS.md", what="--docs")
+        check_output_path(figures / "sweep_roa.png", what="--figures")
+        if args.tables:
+            tables = output_folder(args.tables, "--tables")
+            check_output_path(tables / "roa.csv", what="--tables")
     except OutputPathError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

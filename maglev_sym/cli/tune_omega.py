@@ -15,13 +15,15 @@ from .common import (
     reference_names,
 )
 
-__all__ = ["add_parser", "run"]
+__all__ = ["NAME", "HELP", "add_parser", "run"]
+
+NAME = "tune-omega"
+HELP = "smallest bandwidth omega of the scaled nested controller that tracks a scenario"
 
 
 def add_parser(sub):
     """Add ``tune-omega`` to the subcommands ``sub``."""
-    w = add_command(sub, "tune-omega", "smallest bandwidth omega of the scaled nested "
-                    "controller that tracks a scenario")
+    w = add_command(sub, NAME, HELP)
     w.add_argument("--reference", choices=reference_names(), default="bezier",
                    help="reference trajectory of x1")
     w.add_argument("--x0", nargs=3, type=finite_float, metavar=("X1", "X2", "X3"),

@@ -10,11 +10,14 @@ from dataclasses import dataclass, field
 from functools import cache, lru_cache
 
 import numpy as np
+import sympy as sp
 
 from ..controllers import controller_id, default_gains, get_controller
 from ..plants import Plant, default_plant, get_plant
 from ..references import get_reference, reference_id
+from ..references import t as REF_TIME
 from ..spec.status import stop_reasons
+from ..symbolic.equilibrium import equilibrium_state
 from .arguments import check_run_size, hold_of, instance_of, n_steps_of, real, real_values
 from .bindings import load_library
 from .c_memory import c_addresses
@@ -122,7 +125,7 @@ class _Setup:
         self.pcls = PlantParams if plant is default_plant() else plant_params_class(plant)
         self.gcls, self.rcls = self.ctrl.gains_dataclass, self.ref.dataclass
         self.has_omega = "omega" in self.ctrl.gains.names
-        self.x0 = real_values(plant.default_initial_state(), "x0", self.nx)
+        self.x0 = None  # the default x0 of the default parameters: see rest_state
         self.params = self.pcls()
         self.gains = default_gains(self.ctrl, plant)
         self.refp = self.rcls(*plant.default_reference(self.ref))
@@ -131,6 +134,22 @@ class _Setup:
         self.default_arrays = {id(v): _array(v) for v in (self.params, self.gains, self.refp)}
         self.defaults = (self.params, self.params, self.gains, self.refp)
         self.default_addresses = tuple(a for _, a in self.arrays(self.defaults))
+
+    def rest_state(self, params, refp) -> tuple[float, ...]:
+        """The default x0: at rest at the reference's start y*(0), with the current that
+        holds the simulated plant (``params``) there (:func:`equilibrium_state`)."""
+        default = params is self.params and refp is self.refp
+        if default and self.x0 is not None:
+            return self.x0
+        y0 = _reference_start(self.ref)(*refp.as_array())
+        try:
+            x0 = equilibrium_state(float(y0), params, self.plant)
+        except ValueError as exc:
+            raise ValueError(f"x0: the default, at rest at the reference's start "
+                             f"{float(y0):g}, does not exist ({exc}); give x0") from None
+        if default:
+            self.x0 = x0
+        return x0
 
     def arrays(self, values) -> list:
         """``_array`` of each value (the defaults' without hashing them)."""
@@ -162,9 +181,16 @@ def _setup(controller, reference, plant) -> _Setup:
     return s
 
 
+@cache
+def _reference_start(ref):
+    """y*(0) of ``ref`` as a function of its parameter values."""
+    start = ref.derivatives()[0].subs(REF_TIME, 0)
+    return sp.lambdify(list(ref.vector.symbols), start, modules="numpy")
+
+
 def _resolve(s: _Setup, x0, params, gains, omega, reference_params, controller_params):
     """The checked inputs of a run (see :func:`resolve_inputs`; x0 as a tuple of floats)."""
-    x0 = s.x0 if x0 is None else real_values(x0, "x0", s.nx, s.x0_labels)
+    x0 = None if x0 is None else real_values(x0, "x0", s.nx, s.x0_labels)
     params = s.params if params is None else instance_of(params, s.pcls, "params",
                                                          "the plant's defaults")
     cparams = params if controller_params is None else instance_of(
@@ -181,7 +207,7 @@ def _resolve(s: _Setup, x0, params, gains, omega, reference_params, controller_p
             gains = gains.replace(omega=w)
     refp = s.refp if reference_params is None else instance_of(
         reference_params, s.rcls, f"reference_params of {s.ref_name!r}", "its defaults")
-    return x0, params, cparams, gains, refp
+    return (s.rest_state(params, refp) if x0 is None else x0), params, cparams, gains, refp
 
 
 def resolve_inputs(controller, reference, x0, params, gains, omega, reference_params,
@@ -232,7 +258,7 @@ def _call_c(s: _Setup, x0, values, dt, n, hold, u_max):
     return status, run.metrics.tolist(), run.logs(run.rows_written())
 
 
-def simulate(controller: str = "nested", reference: str = "bezier", x0=None,
+def simulate(controller: str = "nested", reference: str = "sine", x0=None,
              t_final: float = 10.0, dt: float = 1e-3, backend: str = "c",
              params: PlantParams | None = None, gains=None, sample_period: float | None = None,
              u_max: float | None = None, *, omega: float | None = None,
@@ -245,11 +271,16 @@ def simulate(controller: str = "nested", reference: str = "bezier", x0=None,
     controller : str
         A registered controller (``maglev_sym.controllers.controllers()``: ``"nested"``,
         ``"sliding"``, ...).
-    reference : {"bezier", "sine"}
+    reference : str
+        A registered reference (``maglev_sym.references.REFERENCES``: ``"sine"``,
+        ``"bezier"``); default ``"sine"``, the paper's sine (its Fig. 5).
     x0 : sequence of float, optional
         Initial state (beam balance: x1 rad, x2 rad/s, x3 A): a list, tuple or 1-D array
-        of the plant's state size; default: the plant's declared initial state (the
-        paper's (-0.1, 0, 0.5) for the beam balance).
+        of the plant's state size.  Default: at rest at the reference's start y*(0),
+        with the current that holds the simulated plant (``params``) there,
+        ``equilibrium_state(y*(0), params, plant)``: a run that completes.  The paper's
+        printed start (-0.1, 0, 0.5), which stops early (docs/FINDINGS.md), is
+        ``x0=maglev_sym.plants.default_plant().initial_state``.
     t_final, dt : float
         Horizon (>= 0) and RK4 step (> 0), s; t_final a multiple of dt.  The logs
         (``(t_final/dt + 1) * 7 * 8`` bytes) must fit in half the available memory.
