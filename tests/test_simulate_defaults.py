@@ -116,3 +116,14 @@ def test_the_help_labels_the_default_and_the_papers_start():
     assert f"--x0 {paper}" in text and "the paper's printed start" in text
     assert "at rest at the reference's start" in text
     assert "(default: sine)" in text
+
+
+def test_a_default_state_that_does_not_exist_is_a_value_error():
+    """A sine centred where no current holds the beam (cos x1 < 0): kills a default x0
+    of NaN current handed to the C, or a message that does not say to give x0."""
+    with pytest.raises(ValueError, match=r"x0: the default, at rest at the reference's "
+                                         r"start 2, does not exist .*give x0"):
+        ms.simulate(reference_params=ms.SineReference(c=2.0), t_final=0.01)
+    res = ms.simulate(reference_params=ms.SineReference(c=2.0), t_final=0.01,
+                      x0=(0.4, 0.0, 5.0))  # an explicit x0 still runs
+    assert len(res.t) == 11
