@@ -198,13 +198,14 @@ def test_closed_loop_29_second_row_is_wrong(by_eq):
 # ------------------------------------------------------------------- the committed report
 def test_committed_report_is_not_stale(results):
     fresh = check_report.report_markdown(results)
-    assert REPORT.exists(), "docs/paper-check.md missing: run `python -m maglev_sym check-paper`"
+    assert REPORT.exists(), \
+        "docs/paper-check.md missing: run `maglev-sym check-paper --out docs/paper-check.md`"
     committed = REPORT.read_text(encoding="utf-8")
     if committed != fresh:
         diff = "".join(difflib.unified_diff(
             committed.splitlines(keepends=True), fresh.splitlines(keepends=True),
             "docs/paper-check.md (committed)", "report_markdown(run_checks())"))
-        pytest.fail("docs/paper-check.md is stale; run `python -m maglev_sym check-paper`:\n"
+        pytest.fail("docs/paper-check.md is stale; run `maglev-sym check-paper --out docs/paper-check.md`:\n"
                     + diff)
 
 
