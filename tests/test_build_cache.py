@@ -10,6 +10,8 @@ library (the cheapest to compile).  A library path is never loaded before it is 
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 import shutil
 import subprocess
@@ -56,7 +58,9 @@ def counting_cc(tmp_path, monkeypatch):
 
 
 def _leftovers(d: Path) -> list[str]:
-    return sorted(p.name for p in d.iterdir() if p.name != ".lock" and not p.name.endswith(".so"))
+    """Files of ``d`` that are neither the lock, a library nor a library's record."""
+    return sorted(p.name for p in d.iterdir()
+                  if p.name != ".lock" and not p.name.endswith((".so", ".so.json")))
 
 
 def test_four_threads_into_an_empty_cache_compile_once(counting_cc, tmp_path):
@@ -132,12 +136,17 @@ def test_a_damaged_cached_library_is_rebuilt(counting_cc, damage):
 
 
 def test_a_library_the_loader_refuses_is_rebuilt_once(counting_cc):
-    """Kills: ``load_library`` without the rebuild on ``OSError``: a file with an ELF header
-    but no content passes the header check, and dlopen refuses it."""
+    """Kills: ``load_library`` without the rebuild on ``OSError``.  The file has an ELF header
+    but no content and a record that matches it (as if the compiler had written it), so it
+    passes the cache's checks and dlopen refuses it."""
     path = build_library(precision="float")
     tmp = path.with_name("truncated")
     tmp.write_bytes(ELF + bytes(4096))
     os.replace(tmp, path)
+    record = path.with_name(path.name + ".json")
+    rec = json.loads(record.read_text())
+    rec.update(sha256=hashlib.sha256(path.read_bytes()).hexdigest(), size=path.stat().st_size)
+    record.write_text(json.dumps(rec))
     lib = load_library(precision="float")
     assert lib.path == path and counting_cc() == 2
     d = lib.call("ref_sine", [0.25], [0.1, 0.2, 2.0])  # x1* = c + a sin(w t) and derivatives

@@ -327,24 +327,25 @@ class MaglevLibrary:
 
 @cache
 def _load(path: str, manifest_file: str, precision: str) -> MaglevLibrary:
-    return MaglevLibrary(Path(path), json.loads(Path(manifest_file).read_text()), precision)
+    try:  # AttributeError: the library lacks a function its manifest declares
+        return MaglevLibrary(Path(path), json.loads(Path(manifest_file).read_text()), precision)
+    except AttributeError as err:
+        raise ValueError(f"the library {path} does not match {manifest_file}: {err}") from None
 
 
 def manifest_path(generated_dir: Path | None = None, plant=None) -> Path:
     """The manifest of ``plant`` in ``generated_dir``."""
-    p = get_plant(plant)
-    g = Path(generated_dir or default_generated_dir())
+    p, g = get_plant(plant), Path(generated_dir or default_generated_dir())
     return g / ("manifest.json" if p is default_plant() else f"manifest_{p.name}.json")
 
 
 def load_library(generated_dir: Path | None = None, precision: str = "double",
                  plant=None) -> MaglevLibrary:
-    """Find (prebuilt or cached by content hash) or build, and load, a plant's library.
+    """Find (prebuilt or cached, its SHA-256 checked) or build, and load, a plant's library.
 
-    ``precision="float"`` loads the single-precision API (``<prefix>f_*``, float32 arrays);
-    only the double library contains the simulator.  Memoised per process: the second
-    call costs a dictionary look-up and a few ``stat`` calls.  A library the loader refuses
-    (``OSError``) is compiled again once (``build_library(..., force=True)``).
+    ``precision="float"``: the float32 API (``<prefix>f_*``); only the double library has the simulator.
+    Memoised per process (a dict look-up, a few ``stat`` calls).  A library dlopen refuses is rebuilt once;
+    ValueError (one line): an untrusted cache (``UntrustedCacheError``), a function missing from the library.
     """
     g = Path(generated_dir or default_generated_dir())
     stem = get_plant(plant).file_stem
@@ -352,9 +353,9 @@ def load_library(generated_dir: Path | None = None, precision: str = "double",
     manifest = str(manifest_path(g, plant))
     try:
         return _load(str(path), manifest, precision)
-    except OSError as err:  # a damaged library (e.g. truncated) that dlopen refuses: rebuild once
-        if isinstance(err, FileNotFoundError):
-            raise
+    except FileNotFoundError:
+        raise
+    except OSError:  # dlopen refuses a library that passed its checks: rebuild once (force=True)
         path = build_library(g, precision=precision, stem=stem, force=True)
         return _load(str(path), manifest, precision)
 

@@ -12,9 +12,12 @@
 
 The cache is safe across threads and processes (one lock file per cache folder, taken
 with ``fcntl.flock`` where available, plus a lock per process; each compilation goes to
-its own temporary folder and is renamed into place), it repairs itself (an empty or
-overwritten library is rebuilt; ``force=True`` rebuilds one that failed to load), and a
-cache folder that cannot be written is replaced, with one warning, by a temporary folder.
+its own temporary folder and is renamed into place, and what a killed build left is
+removed by the next build), it repairs itself (a library whose SHA-256 differs from its
+record is rebuilt; ``force=True`` rebuilds one that failed to load), and a cache folder
+that cannot be written is replaced, with one warning, by a temporary folder.  Nobody else
+can plant code in it: a folder or file another user could have written is refused with
+:class:`UntrustedCacheError` (see :mod:`maglev_sym.runtime.cache_trust`).
 """
 
 from __future__ import annotations
@@ -31,14 +34,16 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from ..files.atomic_io import atomic_write_text, atomic_writer
-from . import resources
+from . import cache_trust, resources
+from .cache_trust import UntrustedCacheError
 
 try:
     import fcntl
 except ImportError:  # not POSIX: the per-process lock and unique temporaries remain
     fcntl = None
 
-__all__ = ["STRICT_FLAGS", "LIBRARY_FLAGS", "CompilerNotFoundError", "find_compiler",
+__all__ = ["STRICT_FLAGS", "LIBRARY_FLAGS", "CompilerNotFoundError", "UntrustedCacheError",
+           "find_compiler",
            "library_sources", "build_library", "default_generated_dir", "compile_check",
            "cache_dir", "prebuild_libraries"]
 
@@ -133,16 +138,19 @@ if hasattr(os, "register_at_fork"):
 
 
 def _writable(d: Path) -> Path:
+    """``d`` if it can be written (created ``0700`` if missing), else this process's temporary
+    replacement; :class:`UntrustedCacheError` if another user could write it."""
     d = Path(d)
     with _PROCESS_LOCK:
         if str(d) in _FALLBACK:
             return _FALLBACK[str(d)]
         try:
-            d.mkdir(parents=True, exist_ok=True)
+            d.mkdir(mode=0o700, parents=True, exist_ok=True)
+            cache_trust.check_folder(d)
             fd, probe = tempfile.mkstemp(dir=d, prefix=".probe.")
             os.close(fd)
             os.unlink(probe)
-            os.close(os.open(d / ".lock", os.O_RDWR | os.O_CREAT, 0o644))  # e.g. another user's
+            os.close(cache_trust.open_lock(d))  # e.g. another user's: PermissionError
             return d
         except OSError as err:
             tmp = Path(tempfile.mkdtemp(prefix="maglev_sym-cache-"))
@@ -158,7 +166,7 @@ def _writable(d: Path) -> Path:
 def _locked(d: Path):
     """Exclusive lock on folder ``d``: among this process's threads and among processes."""
     with _PROCESS_LOCK:
-        fd = os.open(d / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+        fd = cache_trust.open_lock(d)  # not following a link
         try:
             if fcntl is not None:
                 fcntl.flock(fd, fcntl.LOCK_EX)  # released when fd is closed
@@ -167,33 +175,61 @@ def _locked(d: Path):
             os.close(fd)
 
 
-def _compile(cc: str, flags: list[str], include: Path, srcs: list[Path], out: Path) -> None:
-    """Compile into a private temporary folder of ``out``'s folder, then write ``out`` atomically."""
+def _compile(cc: str, flags: list[str], include: Path, srcs: list[Path], out: Path) -> str:
+    """Compile into a private temporary folder of ``out``'s folder, then write ``out``
+    atomically; return the SHA-256 of the bytes written."""
     with tempfile.TemporaryDirectory(dir=out.parent, prefix=".build.") as work:
         tmp = Path(work) / out.name
         cmd = [cc, *flags, f"-I{include}", *map(str, srcs), "-o", str(tmp), "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0 or not resources.looks_like_library(tmp):
             raise RuntimeError(f"compilation failed:\n{' '.join(cmd)}\n{proc.stderr}")
+        data = tmp.read_bytes()
         with atomic_writer(out, "wb", file_mode=0o755) as fh:
-            fh.write(tmp.read_bytes())
+            fh.write(data)
+    return hashlib.sha256(data).hexdigest()
 
 
-def _cached(name: str, force: bool, build) -> Path:
-    """The cached library ``name``: found valid, or built by ``build(path)`` under the lock."""
-    preferred = resources.default_cache_dir() / name
-    if not force and resources.looks_like_library(preferred):
-        return preferred  # also from a read-only cache
-    d = _writable(preferred.parent)
+def _build_recorded(out: Path, expect: dict, build) -> tuple:
+    """``build(out)`` (returns the library's SHA-256), then its record, written atomically
+    after the library (a build killed in between leaves a library without a record: rebuilt
+    next time); return the library's stat signature."""
+    digest = build(out)
+    size = out.stat().st_size
+    atomic_write_text(cache_trust.record_path(out),
+                      json.dumps(dict(expect, sha256=digest, size=size), indent=1) + "\n")
+    sig = cache_trust.verify(out, expect)
+    if sig is None:
+        raise RuntimeError(f"the library {out} changed while it was being recorded")
+    return sig
+
+
+def _cached(name: str, expect: dict, force: bool, build) -> tuple[Path, tuple]:
+    """The cached library ``name`` and its stat signature: found and matching its record
+    (``expect``: the fields the record must hold), or built by ``build(path)`` under the lock.
+
+    Raises :class:`UntrustedCacheError` if the folder or a file of it could have been
+    written by another user.
+    """
+    folder = resources.default_cache_dir()
+    preferred = folder / name
+    if folder.is_dir():
+        cache_trust.check_folder(folder)
+        sig = None if force else cache_trust.verify(preferred, expect)
+        if sig is not None:
+            return preferred, sig  # also from a read-only cache
+    d = _writable(folder)
     out = d / name
     with _locked(d):
-        if force or not resources.looks_like_library(out):  # another builder may have been first
-            build(out)
-    return out
+        cache_trust.clean_stale(d, lock_held=fcntl is not None)
+        sig = None if force else cache_trust.verify(out, expect)  # another builder was first?
+        if sig is None:
+            sig = _build_recorded(out, expect, build)
+    return out, sig
 
 
 #: build_library results of this process: (sources' stat signature, flags, precision, $CC,
-#: cache folder) -> path
+#: cache folder) -> (path, the library's stat signature when its hash was checked)
 _BUILT: dict = {}
 
 
@@ -224,8 +260,10 @@ def build_library(generated_dir: Path | None = None, extra_flags: list[str] | No
     Returns
     -------
     Path
-        Within a process the sources are hashed once per set (keyed by their size and
-        mtime); a later call checks that the library still looks like one.
+        A library whose SHA-256 was checked (against its record in the cache, or the
+        wheel's index).  Within a process the sources and the library are hashed once
+        (keyed by their size and mtime); a later call checks, with one ``stat``, that the
+        library is still the file it hashed, and hashes it again if not.
 
     Raises
     ------
@@ -235,6 +273,10 @@ def build_library(generated_dir: Path | None = None, extra_flags: list[str] | No
         Compilation is needed and no C compiler is found.
     RuntimeError
         The compiler failed.
+    UntrustedCacheError
+        A ``ValueError``: the cache folder or a file of it could have been written by
+        another user, or the wheel's library index is malformed or names a file that is
+        not the library it records (see :mod:`maglev_sym.runtime.cache_trust`).
     """
     _check_precision(precision)
     g = Path(generated_dir or default_generated_dir())
@@ -245,14 +287,14 @@ def build_library(generated_dir: Path | None = None, extra_flags: list[str] | No
     key = (_signature(deps), tuple(extra), precision, os.environ.get("CC"),
            str(resources.default_cache_dir()))
     hit = _BUILT.get(key)
-    if not force and hit is not None and resources.looks_like_library(hit):
-        return hit
+    if not force and hit is not None and cache_trust.unchanged(*hit):
+        return hit[0]
     digest = resources.sources_digest(deps)
     tag = _tag(stem, precision)
-    prebuilt = None if force or extra else resources.find_prebuilt(tag, digest)
+    prebuilt = None if force or extra else resources.verified_prebuilt(tag, digest)
     if prebuilt is not None:
         _BUILT[key] = prebuilt
-        return prebuilt
+        return prebuilt[0]
     try:
         cc = find_compiler()
     except CompilerNotFoundError as err:
@@ -266,9 +308,10 @@ def build_library(generated_dir: Path | None = None, extra_flags: list[str] | No
     flags = LIBRARY_FLAGS + extra
     h = hashlib.sha256(digest.encode())
     h.update(" ".join([cc] + flags).encode())
-    out = _cached(f"lib{tag}-{h.hexdigest()[:16]}.so", force,
-                  lambda path: _compile(cc, flags, g, srcs, path))
-    _BUILT[key] = out
+    name = f"lib{tag}-{h.hexdigest()[:16]}.so"
+    expect = {"library": name, "sources_sha256": digest, "compiler": cc, "flags": flags}
+    out, sig = _cached(name, expect, force, lambda path: _compile(cc, flags, g, srcs, path))
+    _BUILT[key] = (out, sig)
     return out
 
 
@@ -277,8 +320,8 @@ def prebuild_libraries(generated_dir: Path, out_dir: Path, cc: str | None = None
     """Compile every plant's double and float library from ``generated_dir`` into ``out_dir``.
 
     Used at wheel build time.  Writes ``out_dir/index.json`` (read by
-    :func:`maglev_sym.runtime.resources.find_prebuilt`): per library its file, the SHA-256 of the
-    sources and headers, the compiler and its flags.
+    :func:`maglev_sym.runtime.resources.find_prebuilt`): per library its file and that file's
+    SHA-256, the SHA-256 of the sources and headers, the compiler and its flags.
 
     Parameters
     ----------
@@ -312,8 +355,9 @@ def prebuild_libraries(generated_dir: Path, out_dir: Path, cc: str | None = None
             digest = resources.sources_digest(srcs + _headers(g, stem))
             tag = _tag(stem, precision)
             name = f"lib{tag}-{digest[:16]}.so"
-            _compile(cc, LIBRARY_FLAGS, g, srcs, out_dir / name)
-            libs[tag] = {"file": name, "sources_sha256": digest, "precision": precision,
+            sha = _compile(cc, LIBRARY_FLAGS, g, srcs, out_dir / name)
+            libs[tag] = {"file": name, "sha256": sha, "sources_sha256": digest,
+                         "precision": precision,
                          "sources": [s.name for s in srcs], "compiler": cc,
                          "compiler_version": version.splitlines()[0] if version else "",
                          "flags": LIBRARY_FLAGS}

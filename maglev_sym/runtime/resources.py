@@ -9,10 +9,12 @@ this order by :func:`generated_dir`:
 3. the copy packaged in an installed wheel, ``maglev_sym/_data/generated/``.
 
 A wheel also carries the shared libraries compiled from that copy at wheel build time,
-in ``maglev_sym/_data/lib/`` with an ``index.json`` that records, for each library, the
-SHA-256 of the sources and headers it was compiled from.  :func:`find_prebuilt` returns
-a prebuilt library only if that hash equals the hash of the sources in use, so a
-library never runs with manifests or sources it was not built from.
+in ``maglev_sym/_data/lib/`` with an ``index.json`` that records, for each library, its
+file's SHA-256 and the SHA-256 of the sources and headers it was compiled from.
+:func:`find_prebuilt` returns a prebuilt library only if the sources' hash equals the hash
+of the sources in use, so a library never runs with manifests or sources it was not built
+from, and only if the file's hash equals the recorded one (a damaged or replaced file is
+refused with one line, :class:`~maglev_sym.runtime.cache_trust.UntrustedCacheError`).
 
 This module uses the standard library only (the wheel build hook imports it).
 """
@@ -24,8 +26,11 @@ import json
 import os
 from pathlib import Path
 
+from .cache_trust import UntrustedCacheError, file_sha256
+
 __all__ = ["PACKAGE_DIR", "checkout_generated_dir", "packaged_generated_dir", "prebuilt_dir",
            "generated_dir", "sources_digest", "looks_like_library", "find_prebuilt",
+           "verified_prebuilt",
            "manifest_stems", "default_stem", "default_cache_dir", "PREBUILT_INDEX"]
 
 PACKAGE_DIR = Path(__file__).resolve().parent.parent  # maglev_sym/ (this file: runtime/)
@@ -99,8 +104,8 @@ def sources_digest(paths: list[Path]) -> str:
 def looks_like_library(path: Path) -> bool:
     """True if ``path`` is a non-empty file starting with a shared-library header.
 
-    Catches a zero-byte or overwritten cached library; a truncated one with an intact
-    header is caught when loading fails (see :func:`maglev_sym.runtime.bindings.load_library`).
+    A first check of a compiler's output only: what is loaded is checked by its SHA-256
+    (:mod:`maglev_sym.runtime.cache_trust`, :func:`find_prebuilt`).
     """
     try:
         with open(path, "rb") as fh:
@@ -125,19 +130,70 @@ def find_prebuilt(tag: str, digest: str, lib_dir: Path | None = None) -> Path | 
     Returns
     -------
     Path or None
-        None when there is no index, no entry for ``tag``, the digest differs or the file
-        is not a library.
+        None when there is no index, no entry for ``tag`` or the digest differs.
+
+    Raises
+    ------
+    UntrustedCacheError
+        A ``ValueError``: the index is not a JSON object of entries, the entry for ``tag``
+        has the digest but no valid file name or SHA-256, or its file's SHA-256 differs
+        from the recorded one (damaged or replaced).
     """
-    d = Path(lib_dir) if lib_dir is not None else prebuilt_dir()
+    found = verified_prebuilt(tag, digest, lib_dir)
+    return None if found is None else found[0]
+
+
+def _bad_index(index: Path, why: str) -> UntrustedCacheError:
+    return UntrustedCacheError(f"maglev_sym: refusing the prebuilt library index {index}: "
+                               f"{why}; reinstall the maglev_sym wheel")
+
+
+def _index_entry(index_path: Path, tag: str) -> dict | None:
     try:
-        index = json.loads((d / PREBUILT_INDEX).read_text())
-    except (OSError, ValueError):
+        text = index_path.read_text()
+    except FileNotFoundError:
         return None
-    entry = index.get("libraries", {}).get(tag)
-    if not isinstance(entry, dict) or entry.get("sources_sha256") != digest:
+    except OSError as err:
+        raise _bad_index(index_path, f"cannot be read ({err.strerror or err})") from None
+    try:
+        index = json.loads(text)
+    except ValueError as err:
+        raise _bad_index(index_path, f"not JSON ({err})") from None
+    libs = index.get("libraries") if isinstance(index, dict) else None
+    if not isinstance(libs, dict):
+        raise _bad_index(index_path, 'expected {"libraries": {tag: entry}}, got '
+                         f"{type(index).__name__ if libs is None else type(libs).__name__}")
+    entry = libs.get(tag)
+    if entry is not None and not isinstance(entry, dict):
+        raise _bad_index(index_path, f"the entry {tag!r} is a {type(entry).__name__}, "
+                         "not an object")
+    return entry
+
+
+def verified_prebuilt(tag: str, digest: str, lib_dir: Path | None = None
+                      ) -> tuple[Path, tuple] | None:
+    """:func:`find_prebuilt` with the library's stat signature when it was hashed (see
+    :func:`maglev_sym.runtime.cache_trust.unchanged`): ``(path, signature)`` or None."""
+    d = Path(lib_dir) if lib_dir is not None else prebuilt_dir()
+    index_path = d / PREBUILT_INDEX
+    entry = _index_entry(index_path, tag)
+    if entry is None or entry.get("sources_sha256") != digest:
         return None
-    path = d / str(entry.get("file", ""))
-    return path if path.parent == d and looks_like_library(path) else None
+    name, want = entry.get("file"), entry.get("sha256")
+    if not isinstance(name, str) or not name or Path(name).name != name:
+        raise _bad_index(index_path, f"the entry {tag!r} names no file of {d} ({name!r})")
+    if not isinstance(want, str) or len(want) != 64:
+        raise _bad_index(index_path, f"the entry {tag!r} records no SHA-256 of its file")
+    path = d / name
+    try:
+        got, sig = file_sha256(path)
+    except OSError as err:
+        raise _bad_index(index_path, f"its library {path} cannot be read "
+                         f"({err.strerror or err})") from None
+    if got != want:
+        raise _bad_index(index_path, f"its library {path} does not match its recorded "
+                         "SHA-256 (damaged or replaced)")
+    return path, sig
 
 
 def manifest_stems(g: Path) -> list[str]:
