@@ -3,8 +3,8 @@
 Everything else is declared in pyproject.toml.  ``build_py`` copies ``generated/`` into
 ``maglev_sym/_data/generated/`` and compiles every plant's double and float library from
 that copy into ``maglev_sym/_data/lib/`` (with ``maglev_sym.runtime.build.prebuild_libraries``, the
-function the runtime cache uses; it records the SHA-256 of the sources and of each library, which the loader
-checks).  The wheel is tagged ``py3-none-<platform>``: the libraries are loaded with
+function the runtime cache uses; it records the SHA-256 of the sources and of each library,
+which the loader checks).  The wheel is tagged ``py3-none-<platform>``: the libraries are loaded with
 ctypes, so they depend on the platform but not on the Python version.
 
 An editable install (``pip install -e .``) packages nothing: it runs on the checkout's
