@@ -247,3 +247,17 @@ def test_ctrl_c_stops_a_long_run_at_once(tmp_path):
     assert "Traceback" not in err and "interrupted" in err
     assert elapsed < 2.0, f"exited {elapsed:.3f} s after SIGINT"
     assert os.listdir(tmp_path) == []
+
+
+def test_no_compiler_and_no_library_is_one_line_exit_2(tmp_path):
+    """Kills a CompilerNotFoundError (a RuntimeError) that reaches the user as a traceback:
+    with no C compiler on PATH and an empty library cache, ``simulate`` says so in one
+    line and exits 2 (issue 26)."""
+    env = {k: v for k, v in os.environ.items() if k != "CC"}
+    env["PATH"] = str(tmp_path / "bin")  # no cc, gcc or clang there
+    env["MAGLEV_SYM_BUILD_DIR"] = str(tmp_path / "cache")
+    p = subprocess.run([sys.executable, "-m", "maglev_sym", *BASE], env=env,
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 2, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "simulate: error: no C compiler found" in lines[0], p.stderr

@@ -26,7 +26,7 @@ from . import (
     sweeps,
     tune_omega,
 )
-from .common import EXIT_INTERRUPTED, EXIT_PIPE, Parser, package_version, prog_name
+from .common import EXIT_BAD_ARGS, EXIT_INTERRUPTED, EXIT_PIPE, Parser, package_version, prog_name
 
 __all__ = ["main", "build_parser", "COMMANDS"]
 
@@ -99,6 +99,13 @@ def main(argv=None) -> int:
         if not _stdout_closed():  # another pipe (a child process, a socket): not ours
             raise
         return _quiet_stdout()
+    except RuntimeError as exc:  # no C compiler to build the library: one line, not a trace
+        from ..runtime.build import CompilerNotFoundError
+
+        if not isinstance(exc, CompilerNotFoundError):
+            raise
+        print(f"{prog_name()} {command}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_ARGS
 
 
 def _flushed(status: int) -> int:
