@@ -57,15 +57,26 @@ def test_an_instance_of_an_argued_construct_is_accepted():
         "the work variables w0..wN of the kernels with domain checks"}
 
 
+#: the name of a function no plant's manifest has (a controller not yet written): a
+#: registered name would be covered already (the one-file probes add controllers)
+NEW = "unwritten_controller"
+
+
+def test_the_new_name_is_in_no_manifest():
+    from maglev_sym.embedded import api
+
+    assert NEW not in set(api.function_names()) | set(api.controller_kinds())
+
+
 def test_a_new_function_of_a_known_construct_needs_no_entry():
     """The patterns name families, expanded from the manifest: the kernel of a function
     the manifest gains (a new controller) is accepted by the same entry.  Kills patterns
     that list today's functions (the per-site pins they replace)."""
     table = load_table()
-    f = _finding("maglev_k_cascade")
+    f = _finding(f"maglev_k_{NEW}")
     vocab = vocabulary()
     assert not any(d.covers(f, vocab) for d in table.deviations)  # not in this manifest
-    vocab["fn"] = vocab["fn"][:-1] + "|cascade)"
+    vocab["fn"] = vocab["fn"][:-1] + f"|{NEW})"
     assert any(d.covers(f, vocab) and d.argued for d in table.deviations)
 
 
@@ -119,9 +130,9 @@ def test_update_adds_placeholders_drops_stale_keeps_arguments(tmp_path):
     dropped, one TODO entry per new construct (never an argument), which the check then
     rejects until a human writes the reason."""
     fs = [_finding("maglev_k_nested"),
-          _finding("maglev_cascade_batch", key=("cppcheck", "misra-c2012-17.8"),
+          _finding(f"maglev_{NEW}_batch", key=("cppcheck", "misra-c2012-17.8"),
                    message="MISRA 17.8"),
-          _finding("maglevf_cascade_batch", "maglev_f32.c", key=("cppcheck", "misra-c2012-17.8"),
+          _finding(f"maglevf_{NEW}_batch", "maglev_f32.c", key=("cppcheck", "misra-c2012-17.8"),
                    message="MISRA 17.8")]
     table = load_table()
     new, dropped, added = updated_table(fs, table)
@@ -130,7 +141,7 @@ def test_update_adds_placeholders_drops_stale_keeps_arguments(tmp_path):
     assert len(dropped) == len(table.deviations) - 1
     (a,) = added  # one construct: both files, both prefixes
     assert a.reason.startswith(PLACEHOLDER) and a.construct.startswith(PLACEHOLDER)
-    assert a.site == r"{stem}(?:_f32)?\.c:{p}cascade_batch"
+    assert a.site == r"{stem}(?:_f32)?\.c:{p}" + NEW + "_batch"
     res = _explained(fs, new)
     assert not res.passed and res.placeholders == [a] and len(res.unexplained) == 2
     write_table(new, tmp_path / "t.json")

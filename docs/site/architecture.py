@@ -140,6 +140,38 @@ def role(layer: str) -> str:
     return first.split(". ")[0].rstrip(".") + "."
 
 
+#: registry members: a module defining one of these at its top level is an entry of its
+#: layer's registry (one per plant, one per controller); the map names the registry, not
+#: each entry, so that a controller dropped in as one file leaves the map unchanged
+REGISTRY_NAMES = {"PLANT": "plant", "CONTROLLER": "controller"}
+
+
+def registry_entry(mod: Module) -> str | None:
+    """``"plant"`` / ``"controller"`` if ``mod`` is an entry of a registry, else None."""
+    tree = ast.parse(mod.path.read_text(), filename=str(mod.path))
+    for node in tree.body:
+        if isinstance(node, ast.Assign):
+            for t in node.targets:
+                if isinstance(t, ast.Name) and t.id in REGISTRY_NAMES:
+                    return REGISTRY_NAMES[t.id]
+    return None
+
+
+def _module_list(mods: dict[str, Module], lay: str) -> str:
+    """The modules of a layer; the entries of a registry as one item."""
+    names, entries = [], set()
+    for m in mods.values():
+        if m.layer != lay:
+            continue
+        kind = registry_entry(m)
+        if kind:
+            entries.add(kind)
+            continue
+        names.append(f"`{m.name.split('.', 2)[2]}`" if m.name.count(".") > 1 else "`__init__`")
+    names = sorted(names) + [f"one module per {k}" for k in sorted(entries)]
+    return ", ".join(names)
+
+
 def render_markdown(mods: dict[str, Module]) -> str:
     edges = layer_edges(mods)
     L = ["# Architecture: the layers of maglev_sym", "",
@@ -156,11 +188,8 @@ def render_markdown(mods: dict[str, Module]) -> str:
     L += ["", "## The layers, lowest first", "",
           "| layer | what it is | modules | imports |", "|---|---|---|---|"]
     for lay in LAYERS:
-        names = sorted(m.name.split(".", 2)[2] if m.name.count(".") > 1 else "`__init__`"
-                       for m in mods.values() if m.layer == lay)
-        names = [n if n.startswith("`") else f"`{n}`" for n in names]
         below = ", ".join(f"`{e}`" for e in LAYERS if e in edges[lay]) or "-"
-        L.append(f"| `{lay}/` | {role(lay)} | {', '.join(names)} | {below} |")
+        L.append(f"| `{lay}/` | {role(lay)} | {_module_list(mods, lay)} | {below} |")
     L += ["", "## Where a change goes", "", "| to ... | edit | notes |", "|---|---|---|"]
     for what, where, note in CHANGES:
         L.append(f"| {what} | `{where}` | {note} |")

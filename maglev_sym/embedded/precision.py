@@ -14,7 +14,8 @@ of Numerical Algorithms*, 2nd ed., sec. 3.3): a computed value ``v^`` satisfies
 * ``a +- b``: ``m_a + m_b + |v|``;  ``a * b``: ``|b| m_a + |a| m_b + |v|``;
 * ``a / b``: ``(m_a + |v| m_b) / |b| + |v|``;  ``a * a``: ``2 |a| m_a + |v|``;
 * ``-a``, ``|a|``: ``m_a``;  ``a + a``: ``2 m_a`` (exact);
-* ``sqrt a``: ``m_a / (2 |v|) + |v|`` (correctly rounded);
+* ``sqrt a``: ``min(m_a / (2 |v|), sqrt(m_a / u)) + |v|`` (correctly rounded; the second
+  term from ``|sqrt x - sqrt y| <= sqrt |x - y|`` bounds it where the radicand vanishes);
 * ``sin a``, ``cos a``: ``|a'| m_a + 2 |v|`` (libm within 1 ulp <= 2 u |v|);
 * ``fmin``, ``fmax``: ``max(m_a, m_b)`` (continuous, 1-Lipschitz);
 * ``sign a``: 0, *unless* ``|a| <= 4 u m_a``: then the two variants may take
@@ -120,7 +121,10 @@ def _unary(op, a, ma, u):
     if op == "SQRT":
         v = np.sqrt(a)
         lo = np.sqrt(np.maximum(a - u * ma, 0.0))
-        return v, np.where(ma == 0, 0.0, ma / (np.abs(v) + lo)) + np.abs(v)
+        # |sqrt x - sqrt y| <= sqrt |x - y|: finite where the radicand vanishes (a clamped
+        # sqrt(max(0, W)), where the first-order term is unbounded)
+        first = np.minimum(ma / (np.abs(v) + lo), np.sqrt(ma / u))
+        return v, np.where(ma == 0, 0.0, first) + np.abs(v)
     if op == "SIN":
         v = np.sin(a)
         return v, np.abs(np.cos(a)) * ma + 0.5 * u * ma * ma + LIBM["SIN"] * np.abs(v)
