@@ -122,6 +122,11 @@ PLANT = Plant(
         # super-twisting on the surface (s + 20)^2: super_twisting.gains_for_bandwidth(20,
         # beta = 1 mm), L = beta omega^4 = 160 m/s^4, k1 = 2 sqrt(L), k2 = 2 L
         "super_twisting": (25.298221281347036, 320.0, 400.0, 40.0),
+        # integral-action baselines: linearizing_integral (s + 20)^4 (the nested_integral's
+        # omega); lqi = lqi.lqi_gains(lqi.BRYSON_BALL), Bryson's weights at the 6 mm gap
+        "linearizing_integral": (160000.0, 32000.0, 2400.0, 80.0),
+        "lqi": (-61042.97979759027, -1018.5325329752485, 140.47783619352973,
+                -300000.0000000004),
     },
     flat_units=("m", "m/s", "m/s^2"),
     source="representative parameters of the Quanser MAGLEV teaching rig (see the "
