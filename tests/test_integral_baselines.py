@@ -99,6 +99,8 @@ def test_linearizing_integral_declared_constraint_is_exactly_hurwitz():
 
 
 def test_linearizing_integral_lyapunov_matrix_solves_its_equation():
+    """A^T P + P A = -I symbolically, P > 0 at three bandwidths.  Kills a P of another
+    companion matrix (a transposed or sign-flipped row) and a dropped solution entry."""
     A, P = li.companion(), li.lyapunov_matrix()
     assert (A.T * P + P * A + sp.eye(4)).applyfunc(sp.simplify) == sp.zeros(4, 4)
     for w in (1.0, 5.5, 20.0):
@@ -108,7 +110,8 @@ def test_linearizing_integral_lyapunov_matrix_solves_its_equation():
 
 def test_linearizing_integral_lyapunov_derivative_is_minus_xi_squared_through_c(lib, specs, rng):
     """On the exact model xi' = A(k) xi, so V' = -|xi|^2 (xi = (z, e)): the C's V'
-    (plant + controller, unsimplified) equals it on the accepted parity rows."""
+    (plant + controller, unsimplified) equals it on the accepted parity rows.  Kills a
+    certificate without z, a V' along the model instead of the true loop, a stale P."""
     name = "linearizing_integral_lyapunov"
     args = sample(BEAM, specs[name], lib, rng)
     _, st = lib.batch(name, *args, check=False)
@@ -264,7 +267,8 @@ def test_anti_windup_holds_the_integral_while_the_voltage_is_clipped(plant, name
 @pytest.mark.parametrize("name", INTEGRAL)
 def test_python_twin_follows_the_c_with_the_limit_binding(name):
     """ZOH 5 ms, a model error and u_max = 20 V, which the laws exceed at the start
-    (the anti-windup runs in both simulators)."""
+    (the anti-windup runs in both simulators).  Kills a twin that integrates z while
+    clipped, or holds it while not, differently from the generated simulator."""
     kw = dict(x0=X0, t_final=1.0, dt=1e-3, controller_params=PlantParams().perturbed(m=0.05),
               u_max=20.0, sample_period=5e-3)
     c = ms.simulate(name, "sine", backend="c", **kw)
@@ -285,8 +289,8 @@ def _tail_rms(res, start):
 def test_integral_action_removes_the_offset_of_a_model_error(error):
     """Sine from the equilibrium current, ZOH 5 ms, |u| <= 30 V, one parameter of the
     controller's model 5 % off: lqi and linearizing_integral meet 1e-3 rad (lqi 1e-4),
-    the static lqr of the registry does not (docs/CONTROLLERS.md, "Integral-action
-    baselines")."""
+    the static lqr of the registry does not (docs/INTEGRAL_BASELINES.md).  Kills a
+    baseline without integral action or with the integral's sign reversed."""
     kw = dict(x0=X0, t_final=16.0, dt=1e-3, u_max=30.0, sample_period=5e-3,
               controller_params=PlantParams().perturbed(**error))
     runs = {n: ms.simulate(n, "sine", **kw) for n in ("lqi", "linearizing_integral", "lqr")}
@@ -300,7 +304,8 @@ def test_integral_action_removes_the_offset_of_a_model_error(error):
 def test_ball_tracks_its_sine_with_a_ten_percent_mass_error(name):
     """The ball's defaults: its sine (6 mm +- 1 mm, 0.5 Hz) from the equilibrium current,
     the controller's mass 10 % high, ZOH 1 ms, |u| <= 30 V: completes, tail RMS < 50 um
-    (measured 7.5 and 9.1 um)."""
+    (the worst of docs/INTEGRAL_BASELINES.md's 9 ball cases at 1 ms: 7.5 and 9.1 um).
+    Kills beam-valued ball defaults and an integrator that cannot hold the mass error."""
     ball = plant_params_class(BALL)
     x0 = tuple(f.default for f in BALL.state)
     res = ms.simulate(name, "sine", x0, t_final=4.0, dt=1e-4, plant=BALL,
@@ -311,6 +316,8 @@ def test_ball_tracks_its_sine_with_a_ten_percent_mass_error(name):
 
 
 def test_bryson_weights_refuse_a_bad_maximum():
+    """ValueError names the maximum; the weights are 1 / max^2.  Kills a missing square
+    and a zero maximum turned into an infinite weight."""
     with pytest.raises(ValueError, match="'z' must be a finite number > 0"):
         lqi.bryson_weights(dict(lqi.BRYSON_BEAM, z=0.0))
     with pytest.raises(ValueError, match="'u'"):

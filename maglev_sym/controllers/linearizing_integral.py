@@ -21,7 +21,8 @@ The certificate is xi = (z, e1, e2, e3), the quadratic Lyapunov function
 V = xi^T P(k) xi with P(k) the symbolic solution of A(k)^T P + P A(k) = -I (A(k) the
 companion matrix of the gains), and V' = 2 xi^T P(k) xi' along the *true*, unlimited
 closed loop (plant with this input, z' = e1); on the exact model V' = -|xi|^2
-(tests/test_integral_baselines.py).
+(tests/test_integral_baselines.py).  Design and measured results:
+docs/INTEGRAL_BASELINES.md.
 """
 
 from __future__ import annotations

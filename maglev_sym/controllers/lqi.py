@@ -21,8 +21,9 @@ Anti-windup with the voltage limit: conditional integration, z' = e1 while the l
 voltage is within |u| <= u_max and z' = 0 while it is clipped (as ``nested_integral``).
 
 The certificate is the augmented deviation (dx, z) = (x - x*(t), z) and its derivative
-along the *true*, unlimited closed loop (z' = e1); the cost-to-go (dx, z)^T P (dx, z) is
-formed from them with the P of the same Riccati solution (tests/test_integral_baselines.py).
+along the *true*, unlimited closed loop (z' = e1), from which the cost-to-go
+(dx, z)^T P (dx, z) is formed with the P of the same Riccati solution (:func:`lqi_solution`).
+Design and measured results: docs/INTEGRAL_BASELINES.md.
 """
 
 from __future__ import annotations
