@@ -157,19 +157,22 @@ def registry_entry(mod: Module) -> str | None:
     return None
 
 
-def _module_list(mods: dict[str, Module], lay: str) -> str:
-    """The modules of a layer; the entries of a registry as one item."""
+def _module_list(mods: dict[str, Module], lay: str, svg: bool = False) -> str:
+    """The modules of a layer (below the layer package; the SVG: last component, no
+    ``__init__``); the entries of a registry as one item."""
     names, entries = [], set()
     for m in mods.values():
-        if m.layer != lay:
+        if m.layer != lay or (svg and m.name.count(".") < 2):
             continue
         kind = registry_entry(m)
         if kind:
             entries.add(kind)
-            continue
-        names.append(f"`{m.name.split('.', 2)[2]}`" if m.name.count(".") > 1 else "`__init__`")
-    names = sorted(names) + [f"one module per {k}" for k in sorted(entries)]
-    return ", ".join(names)
+        elif svg:
+            names.append(m.name.split(".")[-1])
+        else:
+            names.append(m.name.split(".", 2)[2] if m.name.count(".") > 1 else "__init__")
+    items = [n if svg else f"`{n}`" for n in sorted(names)]
+    return ", ".join(items + [f"one module per {k}" for k in sorted(entries)])
 
 
 def render_markdown(mods: dict[str, Module]) -> str:
@@ -215,9 +218,7 @@ def render_svg(mods: dict[str, Module]) -> str:
     palette = ("#e8f1fb", "#fdf3e3")
     for i, lay in enumerate(LAYERS):
         y = height - pad - row * (i + 1)
-        names = sorted(m.name.split(".")[-1] for m in mods.values()
-                       if m.layer == lay and m.name.count(".") > 1)
-        text = ", ".join(names) or "(one module: the package itself)"
+        text = _module_list(mods, lay, svg=True) or "(one module: the package itself)"
         if len(text) > 118:
             text = text[:115] + "..."
         below = " ".join(e for e in LAYERS if e in edges[lay])
