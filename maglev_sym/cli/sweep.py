@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -74,7 +75,7 @@ def parse_axis(text: str) -> tuple[str, object]:
         return name, vals[0] if len(vals) == 1 and "," not in spec else {"values": vals}
     if kind in ("lin", "linspace", "geom", "geomspace"):
         lo, hi, n = _floats(name, args, 3)
-        if n is None or n != int(n):
+        if n is None or not math.isfinite(n) or n != int(n):
             raise ValueError(f"axis {name!r}: the number of points must be an integer, got {n!r}")
         return name, {("linspace" if kind.startswith("lin") else "geomspace"): [lo, hi, int(n)]}
     if kind in ("list", "values"):
@@ -153,19 +154,30 @@ def _definition(args) -> dict:
             d = json.loads(Path(args.spec).read_text())
         except OSError as exc:
             raise ValueError(f"cannot read --spec {args.spec}: {exc.strerror}") from None
+        except UnicodeDecodeError as exc:
+            raise ValueError(f"--spec {args.spec} is not UTF-8 text: {exc.reason} at byte "
+                             f"{exc.start}") from None
         except json.JSONDecodeError as exc:
             raise ValueError(f"--spec {args.spec} is not valid JSON: {exc}") from None
-        if isinstance(d, dict) and "sweep" in d and isinstance(d["sweep"], dict):
-            d = d["sweep"]  # a sidecar written by a previous sweep
+        if isinstance(d, dict) and "sweep" in d:  # a sidecar written by a previous sweep
+            if not isinstance(d["sweep"], dict):
+                raise ValueError(f"--spec {args.spec}: its 'sweep' must be a sweep definition "
+                                 f"(a JSON object), got {type(d['sweep']).__name__}")
+            d = d["sweep"]
         if not isinstance(d, dict):
-            raise ValueError(f"--spec {args.spec} must hold a JSON object")
+            raise ValueError(f"--spec {args.spec} must hold a JSON object, got "
+                             f"{type(d).__name__}")
         d = dict(d)
     for key, val in (("controller", args.controller), ("reference", args.reference),
                      ("t_final", args.t_final), ("dt", args.dt), ("samples", args.samples),
                      ("seed", args.seed), ("tol", args.tol), ("tail", args.tail)):
         if val is not None:
             d[key] = val
-    axes = dict(d.get("axes") or {})
+    axes = d.get("axes", {})
+    if not isinstance(axes, dict):
+        raise ValueError(f"axes must be a JSON object {{name: specification}}, got "
+                         f"{type(axes).__name__}")
+    axes = dict(axes)
     for text in args.vary:
         name, spec = parse_axis(text)
         axes[name] = spec
@@ -214,7 +226,9 @@ def run(args) -> int:
 
 
 def _error(prog: str, msg) -> int:
-    print(f"{prog}: error: {msg}", file=sys.stderr)
+    """One line on stderr (a message's own line breaks are joined); exit status 2."""
+    text = " ".join(str(msg).split("\n")).strip() or type(msg).__name__
+    print(f"{prog}: error: {text}", file=sys.stderr)
     return EXIT_BAD
 
 
@@ -233,13 +247,19 @@ def _prepare(args, backend: str) -> tuple:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     if args.chunk_size is not None and args.chunk_size < 1:
         raise ValueError(f"--chunk-size must be >= 1, got {args.chunk_size}")
-    out, json_path = output_paths(args.out, args.json, create=not args.dry_run)
+    # the paths are checked first, their folder created last: a bad input leaves no file
+    out, json_path = output_paths(args.out, args.json, create=False)
     sweep = Sweep.from_dict(_definition(args))
     table = expand(sweep)  # every check, before any work (and before a cluster starts)
     previous = None
     if args.resume:
         previous = load_previous(out, json_path, sweep)
-        check_previous(previous, table, sweep)
+        try:
+            check_previous(previous, table, sweep)
+        except ValueError as exc:
+            raise ValueError(f"--resume {str(out)!r}: {exc}") from None
+    if not args.dry_run:
+        output_paths(out, json_path, create=True)
     return out, json_path, sweep, previous
 
 

@@ -32,7 +32,8 @@ Axis specifications: a number (fixed), a list of values, or one of
 ``{"values": [...]}``, ``{"linspace": [lo, hi, n]}``, ``{"geomspace": [lo, hi, n]}``
 (grid axes: the run table is their Cartesian product) and ``{"uniform": [lo, hi]}``,
 ``{"normal": [mean, std]}`` (random axes: ``samples`` independent draws per grid
-point, from a NumPy generator seeded by ``(seed, axis name)``).  Helpers:
+point, from a NumPy generator of its own, ``numpy.random.default_rng([seed,
+zlib.crc32(axis name)])``: an axis's draws depend on the seed and its name only).  Helpers:
 :func:`grid`, :func:`geom`, :func:`values`, :func:`uniform`, :func:`normal`.
 
 Each run's metrics: final |e|, RMS e, max |u|, int u^2, t_stop (the C batch metrics),

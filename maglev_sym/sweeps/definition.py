@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -124,10 +125,40 @@ def _is_number(v) -> bool:
     return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
 
 
+def _as_float(v) -> float:
+    """``float(v)`` of a number; an integer beyond the float range is +-inf (not an
+    OverflowError), so that every range check below sees it as non-finite."""
+    try:
+        return float(v)
+    except OverflowError:
+        return math.inf if v > 0 else -math.inf
+
+
+def _short(v) -> str:
+    """``repr(v)`` for a message, cut to 60 characters (a 400-digit integer...)."""
+    r = repr(v)
+    return r if len(r) <= 60 else r[:57] + "..."
+
+
+def _finite(v) -> bool:
+    return _is_number(v) and math.isfinite(_as_float(v))
+
+
+def _count(v, lo: int, hi: int) -> int | None:
+    """``int(v)`` if ``v`` is an integral number in [lo, hi], else None."""
+    if isinstance(v, (int, np.integer)) and not isinstance(v, bool):
+        k = int(v)
+    elif _finite(v) and float(v) == int(float(v)):
+        k = int(float(v))
+    else:
+        return None
+    return k if lo <= k <= hi else None
+
+
 def _num(name, v, what="value", allow_inf=False):
     if not _is_number(v):
-        raise ValueError(f"axis {name!r}: {what} must be a number, got {v!r}")
-    v = float(v)
+        raise ValueError(f"axis {name!r}: {what} must be a number, got {_short(v)}")
+    v = _as_float(v)
     if math.isnan(v) or (math.isinf(v) and not allow_inf):
         raise ValueError(f"axis {name!r}: {what} must be finite, got {v!r}")
     return v
@@ -135,7 +166,7 @@ def _num(name, v, what="value", allow_inf=False):
 
 def _no_limit(v) -> bool:
     return v is None or (isinstance(v, str) and v.lower() in ("none", "inf")) or (
-        _is_number(v) and math.isinf(v) and v > 0)
+        _is_number(v) and math.isinf(_as_float(v)) and v > 0)
 
 
 def _normalize_axis(name: str, spec):
@@ -172,11 +203,13 @@ def _normalize_axis(name: str, spec):
         if len(args) != 3:
             raise ValueError(f"axis {name!r}: {kind} takes [lo, hi, n], got {args!r}")
         lo, hi = _num(name, args[0], "lo"), _num(name, args[1], "hi")
-        n = args[2]
-        if not (_is_number(n) and float(n) == int(n) and int(n) >= 1):
-            raise ValueError(f"axis {name!r}: {kind} needs an integer number of points n >= 1, "
-                             f"got {n!r} (empty range)")
-        n = int(n)
+        # n is counted with len(): at most sys.maxsize here, MAX_RUNS for the whole sweep
+        n = _count(args[2], 1, sys.maxsize)
+        if n is None:
+            raise ValueError(f"axis {name!r}: {kind} needs an integer number of points n >= 1 "
+                             f"(a sweep has at most MAX_RUNS = {MAX_RUNS} runs), got "
+                             f"{_short(args[2])}"
+                             + (" (empty range)" if _finite(args[2]) and args[2] < 1 else ""))
         if not (lo < hi or (n == 1 and lo == hi)):
             raise ValueError(f"axis {name!r}: empty range: {kind} needs lo < hi, got lo = {lo!r}, "
                              f"hi = {hi!r}")
@@ -195,7 +228,13 @@ def _normalize_axis(name: str, spec):
 
 
 def _as_names(value, allowed, what) -> tuple[str, ...]:
-    names = (value,) if isinstance(value, str) else tuple(value)
+    if isinstance(value, str):
+        names = (value,)
+    elif isinstance(value, (list, tuple)) and all(isinstance(n, str) for n in value):
+        names = tuple(value)
+    else:
+        raise ValueError(f"{what}: give a name or a list of names of {sorted(allowed)}, got "
+                         f"{_short(value)}")
     if not names:
         raise ValueError(f"{what}: give at least one of {sorted(allowed)}")
     for n in names:
@@ -278,24 +317,27 @@ class Sweep:
                     raise ValueError(f"axis {n!r} is not a parameter of the {' and '.join(missing)} "
                                      "reference in this sweep")
         for name, v in (("t_final", self.t_final), ("dt", self.dt), ("tol", self.tol)):
-            if not (_is_number(v) and math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+            if not (_finite(v) and v > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {_short(v)}")
         self.t_final, self.dt, self.tol = float(self.t_final), float(self.dt), float(self.tol)
         self.n_steps = n_steps_of(self.t_final, self.dt)
         self.n_head = None
         if self.tail is not None:
-            if not (_is_number(self.tail) and 0 < self.tail < self.t_final):
+            if not (_finite(self.tail) and 0 < self.tail < self.t_final):
                 raise ValueError(f"tail must be a number in (0, t_final = {self.t_final}), got "
-                                 f"{self.tail!r}")
+                                 f"{_short(self.tail)}")
             self.tail = float(self.tail)
             k = round(self.tail / self.dt)
             if abs(k * self.dt - self.tail) > 1e-9 * self.tail:
                 raise ValueError(f"tail = {self.tail} s is not a multiple of dt = {self.dt} s")
             self.n_head = self.n_steps - k
-        for name, v, lo in (("samples", self.samples, 1), ("seed", self.seed, 0)):
-            if not (_is_number(v) and float(v) == int(v) and int(v) >= lo):
-                raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
-        self.samples, self.seed = int(self.samples), int(self.seed)
+        # samples > MAX_RUNS would exceed the run limit; a seed is a 64-bit word
+        for name, v, lo, hi in (("samples", self.samples, 1, MAX_RUNS),
+                                ("seed", self.seed, 0, 2**64 - 1)):
+            k = _count(v, lo, hi)
+            if k is None:
+                raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {_short(v)}")
+            setattr(self, name, k)
         self._axes, json_axes = {}, {}
         for n in AXIS_NAMES:  # canonical order
             if n in self.axes:

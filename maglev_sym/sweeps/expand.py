@@ -178,6 +178,10 @@ def _sampling_and_limit(sweep: Sweep, given: dict, cols: dict, n: int) -> None:
         if v < 0:
             raise ValueError(f"axis 'Ts': the sample period must be >= 0 (0 = continuous), "
                              f"got {float(v):g}")
+        if v > sweep.t_final * (1 + 1e-12):  # as simulate(): also keeps the hold in a C long
+            raise ValueError(f"axis 'Ts': sample period {float(v):g} s is longer than the run "
+                             f"(t_final = {sweep.t_final:g} s): the first input would be held "
+                             "throughout")
         k = round(v / sweep.dt)
         if v > 0 and (k < 1 or abs(k * sweep.dt - v) > 1e-9 * v):
             raise ValueError(f"axis 'Ts': sample period {float(v):g} s is not a multiple of dt = "

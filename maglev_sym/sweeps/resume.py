@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..runtime.simulation import STOP_REASONS
 from .definition import METRICS, NOT_RUN, Sweep
 from .tables import read_table
 
@@ -45,6 +46,13 @@ def check_previous(previous: dict, table: dict, sweep: Sweep) -> None:
     if missing:
         raise ValueError(f"previous: column(s) {missing} missing; not an output table of "
                          "this sweep")
+    status = np.asarray(previous["status"])
+    valid = np.isin(status, [NOT_RUN, *STOP_REASONS]) if status.dtype.kind in "iu" else \
+        np.zeros(len(status), dtype=bool)
+    if not valid.all():
+        i = int(np.flatnonzero(~valid)[0])
+        raise ValueError(f"previous: column 'status' holds {status[i]!r} at run {i}, not a stop "
+                         f"reason code ({NOT_RUN} not run, {', '.join(map(str, STOP_REASONS))})")
     for c, col in table.items():
         same = _equal(np.asarray(previous[c]), np.asarray(col))
         if not same.all():
@@ -83,8 +91,9 @@ def load_previous(table_path, json_path, sweep: Sweep) -> dict:
         meta = json.loads(json_path.read_text())
         stored = Sweep.from_dict(meta["sweep"]).to_dict()
     except (OSError, ValueError, KeyError, TypeError) as exc:
+        why = f"no {exc}" if isinstance(exc, KeyError) else str(exc)
         raise ValueError(f"--resume: {str(json_path)!r} is not a sweep's JSON sidecar: "
-                         f"{exc}") from None
+                         f"{why}") from None
     mine = sweep.to_dict()
     if stored != mine:
         diff = [k for k in mine if stored.get(k) != mine[k]]

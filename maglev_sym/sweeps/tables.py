@@ -64,11 +64,37 @@ def write_csv(table: dict, path) -> None:
 
 
 def _typed(name, vals):
+    """The column ``name`` of text cells ``vals`` as an array of its dtype; ValueError
+    naming the column and the first bad cell (not a number, or an integer beyond int64)."""
     if name in STRING_COLUMNS:
         return np.array(vals, dtype=str)
-    if name in INT_COLUMNS:
-        return np.array([int(v) for v in vals], dtype=np.int64)
-    return np.array([float(v) for v in vals], dtype=float)
+    kind, dtype = (int, np.int64) if name in INT_COLUMNS else (float, float)
+    try:
+        return np.array([kind(v) for v in vals], dtype=dtype)
+    except (ValueError, OverflowError):
+        for i, v in enumerate(vals):
+            try:
+                np.array([kind(v)], dtype=dtype)
+            except (ValueError, OverflowError):
+                what = "an int64 integer" if kind is int else "a number"
+                raise ValueError(f"column {name!r}, row {i}: {v!r} is not {what}") from None
+        raise
+
+
+def _csv_rows(path) -> tuple[list, list]:
+    """The header and the rows (lists of cell texts) of a CSV table."""
+    with open(path, encoding="utf-8") as f:
+        header = f.readline().rstrip("\n").split(",")
+        rows = []
+        for k, line in enumerate(f, start=2):
+            if not line.strip():
+                continue
+            row = line.rstrip("\n").split(",")
+            if len(row) != len(header):
+                raise ValueError(f"{path}: line {k} has {len(row)} fields, the header "
+                                 f"{len(header)} (truncated or edited file)")
+            rows.append(row)
+    return header, rows
 
 
 def read_csv(path) -> dict:
@@ -80,17 +106,11 @@ def read_csv(path) -> dict:
         A row with a different number of fields than the header (a truncated or
         hand-edited file), or a cell that is not a number in a numeric column.
     """
-    with open(path) as f:
-        header = f.readline().rstrip("\n").split(",")
-        rows = []
-        for k, line in enumerate(f, start=2):
-            if not line.strip():
-                continue
-            row = line.rstrip("\n").split(",")
-            if len(row) != len(header):
-                raise ValueError(f"{path}: line {k} has {len(row)} fields, the header "
-                                 f"{len(header)} (truncated or edited file)")
-            rows.append(row)
+    try:
+        header, rows = _csv_rows(path)
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not a sweep table: not UTF-8 text ({exc.reason} at byte "
+                         f"{exc.start})") from None
     cols = list(zip(*rows)) if rows else [()] * len(header)
     try:
         return {name: _typed(name, vals) for name, vals in zip(header, cols)}
@@ -109,9 +129,16 @@ def _write_parquet(table: dict, path) -> None:
 
 
 def _read_parquet(path) -> dict:
+    """A Parquet run table; ValueError if a column holds a null (never written here: a
+    null read as a number would be NaN, or as an int64 status -2**63, a silent error)."""
     import pyarrow.parquet as pq
 
     arrow = pq.read_table(path)
+    for name, col in zip(arrow.column_names, arrow.columns):
+        if col.null_count:
+            i = next(i for i, v in enumerate(col.to_pylist()) if v is None)
+            raise ValueError(f"{path}: not a sweep table: column {name!r} holds "
+                             f"{col.null_count} null(s) (first at row {i})")
     return {name: _typed(name, col.to_pylist()) if name in STRING_COLUMNS
             else np.asarray(col.to_numpy(zero_copy_only=False),
                             dtype=np.int64 if name in INT_COLUMNS else float)
