@@ -49,7 +49,9 @@ STATES = tuple(f"{s.name}_0" for s in default_plant().state)
 #: sweep energy includes the RK4 stages of its failed step)
 METRICS = ("final_error", "rms_error", "max_abs_u", "t_stop")
 #: fields that are not a number with a declared default: their candidate values
-NON_NUMERIC = {"Ts": (0.0, (0.002, 0.005)), "u_max": (math.inf, (3.0, 10.0))}
+#: (Ts = dt, one step held, is the shortest period: kills a multiple-of-dt check that
+#: refuses k = 1)
+NON_NUMERIC = {"Ts": (0.0, (DT, 0.002, 0.005)), "u_max": (math.inf, (3.0, 10.0))}
 
 
 def _holders(axis: str) -> tuple[list[str], list[str]]:
@@ -111,6 +113,8 @@ def _accepted(axis, ctrls, refs, default) -> list[float]:
             continue
         ok.append(v)
     assert len(ok) >= 2, f"{axis}: fewer than two accepted values among {_candidates(axis, default)}"
+    if axis in NON_NUMERIC:  # valid by the contract (Ts = k dt, k >= 1; u_max > 0)
+        assert ok == list(NON_NUMERIC[axis][1]), f"{axis}: valid values refused"
     return ok
 
 

@@ -280,8 +280,13 @@ def test_a_bad_field_of_a_resumed_sidecar_exits_2(capsys, tmp_path, finished, fi
     _refused(capsys, tmp_path, ["--spec", str(spec), "--resume"], [str(js)], out=out)
 
 
-@pytest.mark.parametrize("axis,spec", AXIS_CASES[::7], ids=[f"{a}={_id(s)}" for a, s in AXIS_CASES[::7]])
+#: a seventh of the axis attacks, and the issue's linspace of 1e300 points
+RESUME_AXES = AXIS_CASES[::7] + [("x1_0", {"linspace": [0, 1, 1e300]})]
+
+
+@pytest.mark.parametrize("axis,spec", RESUME_AXES, ids=[f"{a}={_id(s)}" for a, s in RESUME_AXES])
 def test_a_bad_axis_of_a_resumed_sidecar_exits_2(capsys, tmp_path, finished, axis, spec):
+    """A linspace of 1e300 points in the stored definition was an OverflowError traceback."""
     meta = json.loads(finished[1])
     meta["sweep"]["axes"] = {axis: spec}
     out, js, clean = _output(tmp_path, finished, sidecar=_dumps(meta).encode())

@@ -297,9 +297,14 @@ def select(mutants: list[Mutant], per_group: dict[str, int], seed: int,
     return out
 
 
-#: (path, description) substrings of mutants always selected: the holes named in issue 15
+#: (path, description) substrings of mutants always selected: the holes named in issues 15
+#: and 26
 ALWAYS = (
     ("sliding.py", "- lam1 * e[1] -> REF[3] - lam2 * e[2] + lam1 * e[1]"),  # v_sm's lambda1
     ("sliding.py", "+ lam1 * e[0] -> e[2] + lam2 * e[1] - lam1 * e[0]"),  # the surface's
     ("maglev_sim.c", "plant_sim and plant_ctrl swapped in a call"),
+    # issue 26: R's perturbation applied to L in the sweep's block builder, R's draw to L
+    ("blocks.py", "plant.L reads plant.R's column (block builder)"),
+    ("expand.py", "plant.L draws from plant.R's stream (sampler)"),
+    ("expand.py", "plant.R's draw stored as plant.L's (sampler)"),
 )

@@ -57,6 +57,7 @@ sys.path.insert(0, str(ROOT))
 
 from mutants import Mutant, c_mutants, python_mutants, select  # noqa: E402
 from survivors import SAME_C, WHY  # noqa: E402
+from sweep_mutants import sweep_mutants  # noqa: E402
 
 from maglev_sym.files.atomic_io import atomic_write_text  # noqa: E402
 
@@ -84,6 +85,8 @@ TESTS = {
     # the *_limited entry points are controller C too: their own bitwise/boundary tests last
     "controller C": _PARITY + _CLOSED_LOOP + ["tests/test_lyapunov_c.py", "tests/test_limited.py",
                                               "tests/test_limited_current.py"],
+    # the block builder and the sampler: every axis against simulate() first (~15 s)
+    "sweeps": ["tests/test_sweep_axes.py", "tests/test_sweep.py", "tests/test_sweep_inputs.py"],
 }
 #: A Python mutant whose regenerated C (hence also the Python twin, lambdified from the
 #: same spec expressions) is byte-identical to the committed one cannot fail a test that
@@ -95,8 +98,8 @@ TESTS["baseline"] = list(dict.fromkeys(t for ts in TESTS.values() for t in ts))
 #: default sample size per group (the full catalogue is printed by --list); the run order
 #: is round robin, so ``--budget`` cuts every group's sample alike (docs/MUTATION.md gives
 #: the measured wall time)
-SAMPLE = {"derivation": 20, "controllers": 20, "codegen": 20, "simulator C": 20,
-          "controller C": 20}
+SAMPLE = {"derivation": 25, "controllers": 25, "codegen": 25, "simulator C": 25,
+          "controller C": 25, "sweeps": 25}
 SEED = 15
 #: per-mutant time limit: TIMEOUT_FACTOR x the baseline's test time (the baseline runs the
 #: union of all groups' tests, alone), at least TIMEOUT_MIN s; --timeout overrides it
@@ -315,7 +318,10 @@ def report(outcomes: list[Outcome], args, catalogue: dict[str, int], wall: float
         "codegen (`maglev_sym/codegen/function_spec.py`, `functions.py`, "
         "`simulator/kernels.py`, `references/__init__.py`), "
         "simulator C (`generated/maglev_sim.c`: the closed-loop simulator), controller C "
-        "(`generated/maglev.c`: the checked API's kernels). The tests of each group, in "
+        "(`generated/maglev.c`: the checked API's kernels), sweeps (`maglev_sym/sweeps/"
+        "blocks.py` and `expand.py`: the block builder, the expansion and the Monte Carlo "
+        "sampler; every axis made to take another's value or stream, and AST edits; no "
+        "code generation). The tests of each group, in "
         "run order, are listed in `tests/mutation/run.py` (`TESTS`).", "",
         *_table(outcomes), "",
         "## Survivors", "",
@@ -373,7 +379,7 @@ def _journal_read(path: Path, seed: int) -> dict[str, Outcome]:
     data = json.loads(path.read_text())
     if data.get("seed") != seed:
         return {}
-    by_ident = {m.ident: m for m in python_mutants(ROOT) + c_mutants(ROOT)}
+    by_ident = {m.ident: m for m in catalogue_of(ROOT)}
     return {r["ident"]: Outcome(by_ident[r["ident"]], r["status"], r["detail"], r["seconds"])
             for r in data["outcomes"] if r["ident"] in by_ident}
 
@@ -384,6 +390,11 @@ def _journal_write(path: Path, seed: int, outcomes: list[Outcome]) -> None:
     atomic_write_text(path, json.dumps({"seed": seed, "outcomes": [
         {"ident": o.mutant.ident, "status": o.status, "detail": o.detail,
          "seconds": round(o.seconds, 1)} for o in outcomes]}, indent=1) + "\n")
+
+
+def catalogue_of(root: Path) -> list[Mutant]:
+    """Every mutant of every group, in source order."""
+    return python_mutants(root) + c_mutants(root) + sweep_mutants(root)
 
 
 def _parse_sample(items) -> dict[str, int]:
@@ -402,6 +413,9 @@ def main(argv=None) -> int:
     ap.add_argument("--sample", action="append", metavar="GROUP=K",
                     help=f"mutants per group (default {SAMPLE})")
     ap.add_argument("--only", help="run only mutants whose ident contains this")
+    ap.add_argument("--groups", nargs="+", metavar="GROUP", default=None,
+                    help=f"run only these groups (of {sorted(SAMPLE)}); the baseline runs "
+                         "their tests only")
     ap.add_argument("--held-out", action="store_true",
                     help="a purely random sample (without the issue's named mutants)")
     ap.add_argument("--list", action="store_true", help="print the catalogue and exit")
@@ -423,7 +437,13 @@ def main(argv=None) -> int:
     signal.signal(signal.SIGTERM, signal.default_int_handler)  # clean up as on Ctrl-C
     args.sample = _parse_sample(args.sample)
     args.why = WHY
-    everything = python_mutants(ROOT) + c_mutants(ROOT)
+    everything = catalogue_of(ROOT)
+    if args.groups:
+        unknown = set(args.groups) - set(SAMPLE)
+        if unknown:
+            raise SystemExit(f"unknown group(s) {sorted(unknown)}; known: {sorted(SAMPLE)}")
+        everything = [m for m in everything if m.group in args.groups]
+        TESTS["baseline"] = list(dict.fromkeys(t for g in args.groups for t in TESTS[g]))
     catalogue: dict[str, int] = {}
     for m in everything:
         catalogue[m.group] = catalogue.get(m.group, 0) + 1
