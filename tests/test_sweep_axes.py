@@ -50,8 +50,8 @@ STATES = tuple(f"{s.name}_0" for s in default_plant().state)
 METRICS = ("final_error", "rms_error", "max_abs_u", "t_stop")
 #: fields that are not a number with a declared default: their candidate values
 #: (Ts = dt, one step held, is the shortest period: kills a multiple-of-dt check that
-#: refuses k = 1)
-NON_NUMERIC = {"Ts": (0.0, (DT, 0.002, 0.005)), "u_max": (math.inf, (3.0, 10.0))}
+#: refuses k = 1; Ts = t_final, the longest, kills a length check that refuses it)
+NON_NUMERIC = {"Ts": (0.0, (DT, 0.002, 0.005, T_FINAL)), "u_max": (math.inf, (3.0, 10.0))}
 
 
 def _holders(axis: str) -> tuple[list[str], list[str]]:
@@ -89,6 +89,19 @@ def _candidates(axis: str, default: float) -> list[float]:
     return [default + k * step for k in (1.0, -1.0, 0.5, -0.5, 2.0)]
 
 
+def _others(axis: str, controller: str, reference: str) -> list[float]:
+    """The defaults of the other fields of the axis's vector (gains, reference): values
+    that meet or break its order constraints (t_i = t_f, beta = alpha...)."""
+    group, _, name = axis.partition(".")
+    if group == "gain":
+        obj = controllers()[controller].gains_dataclass()
+    elif group == "ref":
+        obj = REFERENCES[reference].dataclass()
+    else:
+        return []
+    return [getattr(obj, f.name) for f in dataclasses.fields(obj) if f.name != name]
+
+
 #: the starts of every case but a state axis's, at the plant's default angle: its default
 #: x0, at rest (the equilibrium current: most runs complete) and a current far above it
 #: (a large error: the outer saturations act, so their levels are seen)
@@ -102,18 +115,31 @@ def _sweep(axis, spec, ctrls, refs, **kw) -> Sweep:
                  axes={**start, axis: spec}, **kw)
 
 
+def _simulate_accepts(axis, v, c, r) -> bool:
+    try:
+        simulate(c, r, **_simulate_kwargs(axis, v, c, r))
+    except ValueError:
+        return False
+    return True
+
+
 def _accepted(axis, ctrls, refs, default) -> list[float]:
     """The candidate values other than the default that the declarations accept for every
-    holder (at least two)."""
+    holder (at least two).  The sweep must accept a value exactly when simulate() does
+    (for every holder: the checks of the declared vectors, Ts and u_max)."""
     ok = []
-    for v in _candidates(axis, default):
+    for v in _candidates(axis, default) + _others(axis, ctrls[0], refs[0]):
         try:
             expand(_sweep(axis, v, ctrls, refs))
+            took = True
         except ValueError:
-            continue
-        ok.append(v)
+            took = False
+        assert took == all(_simulate_accepts(axis, v, c, r) for c in ctrls for r in refs), \
+            f"{axis} = {v!r}: the sweep {'accepts' if took else 'refuses'} it, simulate() not"
+        if took and v != default and v not in ok:
+            ok.append(v)
     assert len(ok) >= 2, f"{axis}: fewer than two accepted values among {_candidates(axis, default)}"
-    if axis in NON_NUMERIC:  # valid by the contract (Ts = k dt, k >= 1; u_max > 0)
+    if axis in NON_NUMERIC:  # valid by the contract (Ts = k dt <= t_final, k >= 1; u_max > 0)
         assert ok == list(NON_NUMERIC[axis][1]), f"{axis}: valid values refused"
     return ok
 
@@ -311,3 +337,21 @@ def test_equilibrium_current_axis_equals_simulate_from_that_state():
         c = str(t["controller"][i])
         _check_row(t, i, simulate(c, "sine", (a, 0.0, float(t["x3_0"][i])), t_final=T_FINAL,
                                   dt=DT))
+
+
+def test_no_double_angle_has_a_zero_cosine():
+    """Premise of the equivalence of the mutant ``np.cos(x1) < 0 -> <= 0`` in the
+    equilibrium-current check (tests/mutation/survivors.py): cos x = 0 only at odd
+    multiples of pi/2, which are irrational, and the doubles nearest them have a cosine of
+    about 1e-16 or more (a normal number, which an accurate cos does not round to 0), so
+    both comparisons agree for every double x1.  Checked on the 2001 doubles around each
+    odd multiple of pi/2 up to 100 pi."""
+    for k in range(-100, 100):
+        x = np.float64((k + 0.5) * np.pi)
+        near = [x]
+        for direction in (np.inf, -np.inf):
+            y = x
+            for _ in range(1000):
+                y = np.nextafter(y, direction)
+                near.append(y)
+        assert np.all(np.cos(np.array(near)) != 0.0), k

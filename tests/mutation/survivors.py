@@ -113,7 +113,18 @@ _METRICS_HOLE = Argued(
     "value for every loop), but the division raises FE_INVALID, and no test checks the FP "
     "flags of a run stopped at its first evaluation.")
 
+_EXPAND_REL = "maglev_sym/sweeps/expand.py"
+_EXPAND_TEXT = (Path(__file__).resolve().parents[2] / _EXPAND_REL).read_text()
+#: the line of the equilibrium-current check (the ident names it)
+_COS_LINE = _EXPAND_TEXT[:_EXPAND_TEXT.index("np.flatnonzero(np.cos(x1) < 0)")].count("\n") + 1
+
 WHY: dict[str, Argued] = {
+    f"{_EXPAND_REL}:_initial_state line {_COS_LINE}: np.cos(x1) < 0 -> np.cos(x1) <= 0":
+        Argued("equivalent: the comparisons differ only where cos x1 = 0 exactly, i.e. at an "
+               "odd multiple of pi/2, which no double is; the doubles nearest one have a "
+               "cosine of about 1e-16 or more, a normal number that numpy's cos does not "
+               "round to 0, so the same angles are refused.",
+               "tests/test_sweep_axes.py::test_no_double_angle_has_a_zero_cosine"),
     **_SIGN_TESTS,
     **{f"{_SIM_REL}:{fn} line {line}: plant_sim and plant_ctrl swapped in a call": _SAME
        for fn, line in _sites(["maglev_simulate"], "nominal = maglev_sim_same(plant_sim, ")},
