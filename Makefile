@@ -83,8 +83,9 @@ fuzz: $(STAMP) embedded-tools
 
 # ---- mutation testing (not part of make test): seeded mutants of the derivation, the
 # controllers, the code generator and the generated C, each alone on a copy; writes
-# docs/MUTATION.md (up to 100 mutants; measured: 73 in 40.5 min with 1 job beside a CI run on the shared
-# 2-core machine, so a time budget is usually wanted).
+# docs/MUTATION.md (25 mutants per group, about 30 s each with 1 job on the shared 2-core
+# machine, so a time budget or --groups is usually wanted; the sweeps group alone:
+# docs/MUTATION_SWEEPS.md).
 # Options: make mutation MUTATION_ARGS="--budget 45 --jobs 1" (see run.py --help)
 MUTATION_ARGS ?=
 .PHONY: mutation

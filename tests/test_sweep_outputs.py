@@ -168,6 +168,8 @@ def test_two_processes_writing_one_csv_never_leave_a_corrupt_file(tmp_path):
     ("/proc/maglev_r.csv", [], "cannot write in folder '/proc'"),
     ("", [], "empty file name"),
     ("dir.csv", [], "is a directory"),
+    ("missing/r.csv", [], "--out: folder '{tmp}/missing' does not exist"),  # not created
+    ("r.csv", ["--json", "{tmp}/gone/r.json"], "--json: folder '{tmp}/gone' does not exist"),
 ])
 def test_conflicting_or_unwritable_outputs_are_refused_before_the_run(tmp_path, out, extra,
                                                                       message):
@@ -180,7 +182,7 @@ def test_conflicting_or_unwritable_outputs_are_refused_before_the_run(tmp_path, 
     before = sorted(p.name for p in tmp_path.iterdir())
     out_path = out if out in ("", "/proc/maglev_r.csv") else str(tmp_path / out)
     p = _cli(*LONG, "--out", out_path, *[a.format(tmp=tmp_path) for a in extra])
-    assert message in _one_line_error(p)
+    assert message.format(tmp=tmp_path) in _one_line_error(p)
     assert sorted(p.name for p in tmp_path.iterdir()) == before
     assert (tmp_path / "R.csv").read_text() == "old table\n"
 

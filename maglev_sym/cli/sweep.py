@@ -248,7 +248,8 @@ def _prepare(args, backend: str) -> tuple:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     if args.chunk_size is not None and args.chunk_size < 1:
         raise ValueError(f"--chunk-size must be >= 1, got {args.chunk_size}")
-    # the paths are checked first, their folder created last: a bad input leaves no file
+    # the paths are checked first, their folder's existence after the sweep's own checks
+    # (a bad input is named first); nothing is created: a bad input leaves no file
     out, json_path = output_paths(args.out, args.json, create=False)
     sweep = Sweep.from_dict(_definition(args))
     table = expand(sweep)  # every check, before any work (and before a cluster starts)
@@ -260,7 +261,10 @@ def _prepare(args, backend: str) -> tuple:
         except ValueError as exc:
             raise ValueError(f"--resume {str(out)!r}: {exc}") from None
     if not args.dry_run:
-        output_paths(out, json_path, create=True)
+        for path, name in ((out, "--out"), (json_path, "--json")):
+            if not path.parent.is_dir():  # never created silently (a typo in a path)
+                raise ValueError(f"{name}: folder {str(path.parent)!r} does not exist")
+        output_paths(out, json_path, create=False)
     return out, json_path, sweep, previous
 
 
