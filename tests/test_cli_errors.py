@@ -55,6 +55,8 @@ def _one_error_line(err):
     (["--set", "x1_0=0.3"], r"--x0 and --set x1_0 both give the same input"),
     (["--omega", "2", "--set", "gain.omega=2"], r"--omega and --set gain.omega"),
     (["--controller", "sliding", "--omega", "2"], r"--omega applies to controllers with an"),
+    (["--u-max", "1e-310"], r"u_max = 1e-310 V is subnormal"),  # was a stopped run, exit 3
+    (["--t-final", "5e-10"], r"t_final = 5e-10 is not a multiple of dt"),  # was 0 steps
 ])
 def test_bad_arguments_exit_2_with_one_line(capsys, args, message):
     """--t-final 1e9 was a MemoryError traceback, 1e300/1e-300 'Maximum allowed dimension
@@ -261,3 +263,25 @@ def test_no_compiler_and_no_library_is_one_line_exit_2(tmp_path):
     assert p.returncode == 2, p.stderr
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and "simulate: error: no C compiler found" in lines[0], p.stderr
+
+
+@pytest.mark.parametrize("plot", ["./x.png", "sub/../x.png", "link.png"])
+def test_csv_and_plot_naming_one_file_are_refused(capsys, tmp_path, monkeypatch, plot):
+    """``--csv x.png --plot ./x.png`` was not seen as one file (a string compare): the plot
+    replaced the table (issue 26).  Kills the string compare."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "x.png").write_bytes(b"")
+    (tmp_path / "link.png").symlink_to(tmp_path / "x.png")
+    code, out, err = _main(capsys, "--csv", "x.png", "--plot", plot)
+    assert code == 2 and "name the same file" in _one_error_line(err)
+
+
+@pytest.mark.parametrize("seconds", ["-1", "0", "inf", "nan"])
+def test_fuzz_seconds_must_be_positive_and_finite(capsys, seconds):
+    """``embedded fuzz --seconds -1`` started an unlimited fuzz (libFuzzer's -max_total_time
+    <= 0 is no limit); refused by the parser now (exit 2, before any build)."""
+    with pytest.raises(SystemExit) as e:
+        cli.main(["embedded", "fuzz", "--seconds", seconds])
+    assert e.value.code == 2
+    assert "--seconds: must be a finite number > 0" in capsys.readouterr().err

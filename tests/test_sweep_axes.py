@@ -40,6 +40,7 @@ from maglev_sym.plants import default_plant
 from maglev_sym.references import REFERENCES
 from maglev_sym.runtime.parameters import PAPER_PLANT
 from maglev_sym.sweeps import AXIS_NAMES, Sweep, expand, run_sweep, uniform, values
+from maglev_sym.sweeps.definition import PAPER_X0
 from maglev_sym.symbolic.equilibrium import equilibrium_current
 
 T_FINAL, DT = 3.0, 1e-3
@@ -301,14 +302,16 @@ def test_two_random_axes_get_independent_draws():
 
 
 def test_defaults_equal_simulate_defaults():
-    """Kills a sweep default (x0, plant, gains, reference, Ts, u_max) that differs from
-    simulate()'s own: a sweep with no axis equals simulate() with no optional argument."""
+    """Kills a sweep default (plant, gains, reference, Ts, u_max) that differs from
+    simulate()'s own, and a sweep x0 that is not its documented default, the paper's
+    (simulate()'s own default x0 is at rest at the reference's start: issue 24): a sweep
+    with no axis equals simulate() with only x0 = the paper's."""
     ctrls, refs = list(controllers()), list(REFERENCES)
     t = run_sweep(Sweep(controller=ctrls, reference=refs, t_final=T_FINAL, dt=DT), workers=1,
                   progress=False).table
     for i in range(len(t["run"])):
         c, r = str(t["controller"][i]), str(t["reference"][i])
-        _check_row(t, i, simulate(c, r, t_final=T_FINAL, dt=DT))
+        _check_row(t, i, simulate(c, r, x0=PAPER_X0, t_final=T_FINAL, dt=DT))
 
 
 @pytest.mark.parametrize("t_final,dt", [(2.0, 2e-3), (1.5, 5e-4)])

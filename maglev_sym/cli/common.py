@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import ast
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -131,6 +132,8 @@ def output_folder(path, what: str) -> Path:
         raise OutputPathError(f"{what}: empty folder name")
     p = Path(path)
     if p.is_dir():
+        if not os.access(p, os.W_OK | os.X_OK):  # refused now, not after minutes of work
+            raise OutputPathError(f"{what}: folder {str(p)!r} is not writable")
         return p
     if p.exists():
         raise OutputPathError(f"{what}: {str(p)!r} is not a folder")

@@ -10,7 +10,7 @@ import os
 import sys
 from pathlib import Path
 
-from .common import EXIT_BAD_ARGS, Parser, add_command, fail
+from .common import EXIT_BAD_ARGS, Parser, add_command, fail, positive_float
 
 __all__ = ["NAME", "HELP", "add_parser", "run", "cmd_report", "cmd_pil", "cmd_static", "cmd_sanitize",
            "cmd_fuzz", "cmd_cross"]
@@ -34,7 +34,7 @@ def add_parser(sub):
                             metavar="CHECK")
     r = add_command(esub, "report", "run every check and write docs/EMBEDDED.md")
     r.add_argument("--out", default=None, help="output file (default: docs/EMBEDDED.md)")
-    r.add_argument("--fuzz-seconds", type=float, default=20.0, help="fuzzing time, s")
+    r.add_argument("--fuzz-seconds", type=positive_float, default=20.0, help="fuzzing time, s")
     r = add_command(esub, "pil", "processor-in-the-loop on QEMU (mps2-an386 / an385)")
     r.add_argument("--target", default="all", choices=["all", "cortex-m4f", "cortex-m3"],
                    help="board")
@@ -44,7 +44,8 @@ def add_parser(sub):
                         "new construct (the reasons stay for a human to write)")
     add_command(esub, "sanitize", "ASan + UBSan test driver")
     r = add_command(esub, "fuzz", "libFuzzer over the generated functions")
-    r.add_argument("--seconds", type=float, default=30.0, help="fuzzing time, s")
+    r.add_argument("--seconds", type=positive_float, default=30.0,
+                   help="fuzzing time, s (> 0: libFuzzer reads <= 0 as no limit)")
     add_command(esub, "cross", "cross-compile and print sizes")
     e.set_defaults(run=run)
     return e

@@ -182,8 +182,18 @@ def _check_outputs(args) -> None:
         from ..reports.plots import figure_suffixes
 
         check_output_path(args.plot, what="--plot", suffixes=figure_suffixes())
-        if args.csv not in (None, "-") and str(args.csv) == str(args.plot):
-            raise OutputPathError(f"--csv and --plot name the same file {args.csv!r}")
+        if args.csv not in (None, "-") and _same_path(args.csv, args.plot):
+            raise OutputPathError(f"--csv {args.csv!r} and --plot {args.plot!r} name the same "
+                                  "file")
+
+
+def _same_path(a, b) -> bool:
+    """Whether two paths name one file (``x.png`` and ``./x.png``, or through a link)."""
+    import os
+
+    if os.path.exists(a) and os.path.exists(b):
+        return os.path.samefile(a, b)
+    return os.path.realpath(a) == os.path.realpath(b)
 
 
 def _write_outputs(args, res) -> None:

@@ -149,7 +149,7 @@ def n_steps_of(t_final, dt) -> int:
     if type(dt) is float and type(t_final) is float and 0.0 < dt < math.inf and \
             0.0 <= t_final < math.inf and t_final <= dt * 1e15:  # the common case, fast
         n = round(t_final / dt)
-        if abs(n * dt - t_final) <= 1e-9 * max(1.0, t_final):
+        if abs(n * dt - t_final) <= 1e-9 * t_final:
             return n
     dt = real(dt, "dt", minimum=0.0, unit="s")
     t_final = real(t_final, "t_final", minimum=0.0, strict=False, unit="s")
@@ -159,7 +159,9 @@ def n_steps_of(t_final, dt) -> int:
                          f"limit {C_LONG_MAX} (a C long); t_final = {t_final!r} s, "
                          f"dt = {dt!r} s")
     n = round(ratio)
-    if abs(n * dt - t_final) > 1e-9 * max(1.0, t_final):
+    # relative to t_final (not absolute: t_final = 5e-10 with dt = 1 ms is no multiple, not
+    # a run of 0 steps; only t_final = 0 is 0 steps)
+    if abs(n * dt - t_final) > 1e-9 * t_final:
         raise ValueError(f"t_final = {t_final} is not a multiple of dt = {dt}")
     return n
 

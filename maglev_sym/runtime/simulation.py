@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import math
+import sys
 import threading
 from dataclasses import dataclass, field
 from functools import cache, lru_cache
@@ -327,6 +328,9 @@ def simulate(controller: str = "nested", reference: str = "sine", x0=None,
     hold = 0 if sample_period is None else hold_of(sample_period, dt, float(t_final))
     if u_max is not None:
         u_max = real(u_max, "u_max", minimum=0.0, unit="V (None: no limit)")
+        if u_max < sys.float_info.min:  # the C simulator takes only a normal number
+            raise ValueError(f"u_max = {u_max!r} V is subnormal: a voltage limit must be at "
+                             f"least {sys.float_info.min!r} V (None: no limit)")
     if backend != "c" and backend != "python":
         raise ValueError(f"backend must be 'c' or 'python', got {backend!r}")
     if form != "derived" and form != "printed":

@@ -259,8 +259,9 @@ class Sweep:
         Registered reference name(s) (``maglev_sym.references.REFERENCES``).
     axes : dict
         ``{axis name: specification}``; unnamed axes keep their defaults: x0 = the
-        paper's (-0.1, 0, 0.5), nominal plant, the paper's gains and references,
-        continuous-time control, no voltage limit.
+        paper's (-0.1, 0, 0.5) (not ``simulate()``'s default, at rest at the reference's
+        start: a sweep's table states its x0 in its columns), nominal plant, the paper's
+        gains and references, continuous-time control, no voltage limit.
     t_final, dt : float
         Horizon and RK4 step, s (t_final a multiple of dt).
     samples : int
