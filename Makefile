@@ -29,9 +29,11 @@ lint: $(STAMP)
 
 # the suite runs on every core (pytest-xdist); each test file stays on one worker, so a
 # file's module-scoped fixtures (derivations, compiled harnesses) are built once.
-# PYTEST_WORKERS=0 runs it in this process.
+# PYTEST_WORKERS=0 runs it in this process.  generated/ against a fresh codegen is a test
+# (tests/test_codegen.py, compare-or-update, in two processes), so `make check-generated`
+# is not run again here.
 PYTEST_WORKERS ?= auto
-test: $(STAMP) lint check-generated
+test: $(STAMP) lint
 	$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile --durations=15
 
 demo: $(STAMP) codegen

@@ -54,3 +54,11 @@ def c_build_cache(tmp_path_factory):
     mp.setenv(C_CACHE_ENV, str(root))
     yield root
     mp.undo()
+
+
+def pytest_collection_modifyitems(config, items):
+    """Files with a slow test run first (a stable sort): under xdist's ``--dist loadfile``
+    the long files then start at once, instead of at the tail, where one worker would wait
+    for the other (the order of the tests within a file is unchanged)."""
+    slow_files = {item.path for item in items if item.get_closest_marker("slow")}
+    items.sort(key=lambda item: item.path not in slow_files)

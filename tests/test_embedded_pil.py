@@ -17,6 +17,8 @@ from maglev_sym.embedded import api
 from maglev_sym.embedded.precision import RATIO_BOUND
 from maglev_sym.embedded.toolchain import have, newlib_installed
 
+pytestmark = pytest.mark.slow  # compiles and runs harnesses: scheduled first
+
 need_qemu = pytest.mark.skipif(
     not (newlib_installed() and have("qemu-system-arm")),
     reason="arm-none-eabi-gcc with newlib or qemu-system-arm not installed (apt-get install -y "

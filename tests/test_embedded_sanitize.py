@@ -22,6 +22,8 @@ import pytest
 from maglev_sym.embedded import api
 from maglev_sym.embedded.toolchain import generated_dir
 
+pytestmark = pytest.mark.slow  # compiles and runs harnesses: scheduled first
+
 
 def _sanitizer_cc():
     from maglev_sym.embedded.sanitize import sanitizer_compiler

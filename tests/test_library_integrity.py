@@ -31,6 +31,8 @@ from maglev_sym.runtime import resources
 from maglev_sym.runtime.bindings import load_library
 from maglev_sym.runtime.build import CompilerNotFoundError, build_library, prebuild_libraries
 
+pytestmark = pytest.mark.slow  # compiles and runs harnesses: scheduled first
+
 
 @pytest.fixture
 def cc(tmp_path, monkeypatch):

@@ -45,7 +45,7 @@ def add_parser(sub):
     add_command(esub, "sanitize", "ASan + UBSan test driver")
     r = add_command(esub, "fuzz", "libFuzzer over the generated functions")
     r.add_argument("--seconds", type=positive_float, default=30.0,
-                   help="fuzzing time, s (> 0: libFuzzer reads <= 0 as no limit)")
+                   help="fuzzing time, s")
     add_command(esub, "cross", "cross-compile and print sizes")
     e.set_defaults(run=run)
     return e
