@@ -746,16 +746,18 @@ def _sizes(elf: Path) -> int:
     return int(text) + int(data)
 
 
-def _build_steps(tmp_path: Path, prefix: Path) -> tuple[dict, Path]:
-    """Build every step's firmware (and an empty firmware per plant, ``base_<stem>``), with
-    and without --gc-sections, through find_package; ``({name: {gc: flash}}, build dir)``."""
+def _build_steps(tmp_path: Path, prefix: Path, steps=None) -> tuple[dict, Path]:
+    """Build every step's firmware (or those of ``steps``; and an empty firmware per plant,
+    ``base_<stem>``), with and without --gc-sections, through find_package; ``({name:
+    {gc: flash}}, build dir)``."""
+    steps = _steps() if steps is None else steps
     src = tmp_path / "steps"
     src.mkdir()
     lines = []
-    for stem in sorted({s.stem for s in _steps()}):
+    for stem in sorted({s.stem for s in steps}):
         (src / f"base_{stem}.c").write_text("int main(void)\n{\n  return 0;\n}\n")
         lines.append(f"firmware(base_{stem} {stem}_f32 base_{stem}.c)")
-    for s in _steps():
+    for s in steps:
         (src / f"{s.name}.c").write_text(s.source())
         lines.append(f"firmware({s.name} {s.stem}_f32 {s.name}.c)")
     (src / "CMakeLists.txt").write_text(SIZE_CMAKE.format(
@@ -763,15 +765,16 @@ def _build_steps(tmp_path: Path, prefix: Path) -> tuple[dict, Path]:
     build = tmp_path / "stepsb"
     _configure_consumer(src, build, prefix, toolchain=TOOLCHAIN, build_type=SIZE_BUILD)
     _run(["cmake", "--build", build, "-j", "2"])
-    names = [f"base_{stem}" for stem in sorted({s.stem for s in _steps()})]
-    names += [s.name for s in _steps()]
+    names = [f"base_{stem}" for stem in sorted({s.stem for s in steps})]
+    names += [s.name for s in steps]
     return {n: {gc: _sizes(build / f"{n}_{gc}.elf") for gc in ("gc", "nogc")}
             for n in names}, build
 
 
 def _step_costs(sizes: dict, gc: str = "gc") -> dict[str, int]:
     """Flash a step adds: its firmware minus the plant's empty firmware (startup code)."""
-    return {s.name: sizes[s.name][gc] - sizes[f"base_{s.stem}"][gc] for s in _steps()}
+    return {s.name: sizes[s.name][gc] - sizes[f"base_{s.stem}"][gc] for s in _steps()
+            if s.name in sizes}
 
 
 @pytest.fixture(scope="module")
@@ -822,7 +825,7 @@ def test_a_package_without_function_sections_breaks_the_step_bound(tmp_path):
     -ffunction-sections -fdata-sections.  The same firmwares then carry the whole object of
     the plant's float library (measured: 40,820 B for the beam's nested_integral + sine, at
     least 37,444 B) and every step exceeds :data:`STEP_FLASH_BOUND` -- so the test above
-    can fail."""
+    can fail (checked here on each plant's first step)."""
     gen = tmp_path / "generated"
     shutil.copytree(GEN, gen)
     cm = gen / "CMakeLists.txt"
@@ -832,8 +835,12 @@ def test_a_package_without_function_sections_breaks_the_step_bound(tmp_path):
     cm.write_text(text.replace(flags, ""))
     prefix = install_package(tmp_path / "pkg", source=gen, toolchain=gen / TOOLCHAIN.name,
                              build_type=SIZE_BUILD)
-    cost = _step_costs(_build_steps(tmp_path, prefix)[0])
+    # each plant's first step (a mutant is killed by one step over the bound; building all
+    # 28 again would only repeat it)
+    firsts = list({s.stem: s for s in reversed(_steps())}.values())
+    cost = _step_costs(_build_steps(tmp_path, prefix, firsts)[0])
     print("without -ffunction-sections:", cost)
+    assert len(cost) == len(firsts) >= 2
     assert min(cost.values()) > STEP_FLASH_BOUND, cost
 
 
