@@ -21,6 +21,7 @@ import time
 import warnings
 from pathlib import Path
 
+import cache_helpers
 import numpy as np
 import pytest
 
@@ -40,21 +41,9 @@ ELF = b"\x7fELF"
 
 @pytest.fixture
 def counting_cc(tmp_path, monkeypatch):
-    """``$CC`` logging one line per compiler call; the cache in a fresh folder.
-
-    Returns a function giving the number of compilations so far (``--version`` queries
-    are not compilations).
-    """
-    real = shutil.which(os.environ.get("CC") or "cc") or shutil.which("gcc")
-    assert real, "the cache tests need a C compiler"
-    log = tmp_path / "cc.log"
-    script = tmp_path / "countcc"
-    script.write_text(f'#!/bin/sh\necho "$*" >> "{log}"\nexec "{real}" "$@"\n')
-    script.chmod(0o755)
-    monkeypatch.setenv("CC", str(script))
-    monkeypatch.setenv("MAGLEV_SYM_BUILD_DIR", str(tmp_path / "cache"))
-    return lambda: sum("--version" not in line
-                       for line in (log.read_text().splitlines() if log.exists() else []))
+    """``$CC`` logging one line per compiler call; the cache in a fresh folder
+    (:func:`cache_helpers.counting_cc`): the number of compilations so far."""
+    return cache_helpers.counting_cc(tmp_path, monkeypatch)
 
 
 def _leftovers(d: Path) -> list[str]:
