@@ -15,6 +15,18 @@ STACK_SIZE = 0x10000; /* 64 KiB, painted by the stack probe */
 
 SECTIONS
 {
+  /* The PIL run's recorded tables (pil_data.c: the host's trajectory and the per-function
+   * points; test data, not the firmware under test) go to the second 4 MiB, where QEMU
+   * loads them as their own ELF segment (no copy at reset): they grow with the registry
+   * (about 0.2 MiB per controller) and would otherwise crowd the code out of FLASH.  This
+   * statement comes first, so that .rodata.pil_* is matched here and not by .text. */
+  .pil_tables :
+  {
+    . = ALIGN(8);
+    *(.rodata.pil_*)
+    . = ALIGN(8);
+  } > RAM
+
   .text :
   {
     KEEP(*(.isr_vector))
