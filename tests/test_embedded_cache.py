@@ -141,3 +141,16 @@ def test_the_launcher_serves_a_cmake_compile_and_writes_its_depfile(tmp_path, tr
     subprocess.run([sys.executable, script, cc, "x.o", "-o", "prog"], cwd=tmp_path / "b1",
                    env=env, check=True)  # a link: run as is
     assert _calls(log) == 2
+
+
+def test_a_lock_that_is_a_link_is_not_followed(tmp_path):
+    """Kills opening an entry's lock with O_CREAT following links (issue 26, the library
+    cache's lock; the same here): a planted link would make the builder create its target."""
+    target = tmp_path / "elsewhere" / "created-by-the-builder"
+    target.parent.mkdir()
+    lock = tmp_path / "key.lock"
+    lock.symlink_to(target)
+    with pytest.raises(OSError):
+        with cc_._locked(lock):
+            pass
+    assert not target.exists()

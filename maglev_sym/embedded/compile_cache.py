@@ -138,7 +138,9 @@ def _key(*parts) -> str:
 
 @contextmanager
 def _locked(lock: Path):
-    fd = os.open(lock, os.O_CREAT | os.O_RDWR, 0o644)
+    # not following a link, as the library cache's lock (runtime.cache_trust.open_lock;
+    # not imported: this file also runs alone, as a compiler launcher, on the stdlib)
+    fd = os.open(lock, os.O_CREAT | os.O_RDWR | getattr(os, "O_NOFOLLOW", 0), 0o644)
     try:
         if fcntl is not None:
             fcntl.flock(fd, fcntl.LOCK_EX)  # released when fd is closed
