@@ -3,7 +3,6 @@ the nominal tracking error and input, and the worst tail RMS over the +-5 % set.
 
 from __future__ import annotations
 
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -33,7 +32,11 @@ def _styles(rows):
     import matplotlib
 
     colors = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
-    return {row.label: (colors[i % len(colors)], "-" if i % 2 == 0 else "--")
+    n = len(colors)
+    # a row that reuses a colour (more rows than colours) gets the next line style, so no
+    # two rows look alike
+    dashes = ("-", "--", "-.", ":")
+    return {row.label: (colors[i % n], dashes[(i % 2 + i // n) % len(dashes)])
             for i, row in enumerate(rows)}, colors
 
 
@@ -59,8 +62,10 @@ def _worst_bars(ax, rows, worst_of, colors, title, medians=False):
                     label="median (completed runs)" if j == 0 else None)
     ax.axhline(C.TARGET, color="k", ls=":", lw=1, label="target 1e-3 rad")
     ax.set_xticks(x)
-    # wrapped, not rotated: the long "..., scaled (omega = 5.5)" labels overlapped
-    ax.set_xticklabels([textwrap.fill(r.label, 16) for r in rows], fontsize=8)
+    # rotated and anchored at the tick (as the summary figure): with eleven rows, wrapped
+    # horizontal labels ran into each other
+    ax.set_xticklabels([r.label for r in rows], fontsize=8, rotation=25, ha="right",
+                       rotation_mode="anchor")
     ax.set_ylabel("worst tail RMS error [rad]")
     ax.set_title(title, fontsize=10)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
