@@ -212,14 +212,16 @@ def test_simulate_help_states_units():
     assert "limit, V" in helps["u_max"] and "dimensionless" in helps["omega"]
 
 
-def test_ctrl_c_stops_a_long_run_at_once(tmp_path):
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_stops_a_long_run_at_once(tmp_path, signum):
     """Ctrl-C during a long run was a KeyboardInterrupt traceback once the C call returned
     (6 s later).  The program is started on a 10,000-s run (10 million steps, several
     seconds of C); SIGINT 1 s after it is ready must end it with 130, no traceback, no
     CSV and no temporary, at once: within 2 s (0.06 s measured idle; 2 s is 30 times that,
     so a loaded machine passes, while waiting for the C call costs the run's remaining
     seconds).  Kills the worker thread (the signal would wait for the C call), the 130
-    handler, or the immediate exit."""
+    handler, or the immediate exit.  SIGTERM (a process manager's stop) is handled alike
+    and ends with 143 (issue 26): without its handler the process dies by the signal."""
     csv = tmp_path / "never.csv"
     # everything main() imports is imported before 'ready' (on a loaded machine the imports
     # alone can take a second), so that the signal lands in the run
@@ -237,7 +239,7 @@ def test_ctrl_c_stops_a_long_run_at_once(tmp_path):
         assert p.stdout.readline().strip() == "ready"
         time.sleep(1.0)
         t0 = time.monotonic()
-        p.send_signal(signal.SIGINT)
+        p.send_signal(signum)
         rc = p.wait(timeout=30)
         elapsed = time.monotonic() - t0
     finally:
@@ -245,9 +247,9 @@ def test_ctrl_c_stops_a_long_run_at_once(tmp_path):
             p.kill()
             p.wait()
     err = p.stderr.read()
-    assert rc == 130, err
+    assert rc == 128 + signum, err
     assert "Traceback" not in err and "interrupted" in err
-    assert elapsed < 2.0, f"exited {elapsed:.3f} s after SIGINT"
+    assert elapsed < 2.0, f"exited {elapsed:.3f} s after signal {signum}"
     assert os.listdir(tmp_path) == []
 
 

@@ -46,6 +46,7 @@ import numpy as np
 
 from ..controllers import controllers
 from ..controllers.super_twisting import gains_for_bandwidth
+from ..files.signals import interruption
 from ..paper.printed import SECTION4
 from ..runtime.parameters import PlantParams
 from ..runtime.simulation import simulate
@@ -274,8 +275,8 @@ def roa_area(rows_: tuple[Row, ...], grid: tuple[int, int] = ROA_GRID,
         sw = Sweep(controller=row.controller, reference="sine", t_final=T_FINAL, dt=DT,
                    tail=T_FINAL - TAIL_START, tol=TARGET, axes=axes)
         res = run_sweep(sw, backend="local", workers=workers, progress=False)
-        if res.interrupted:
-            raise KeyboardInterrupt
+        if res.interrupted:  # Ctrl-C or SIGTERM: the caller's clean stop
+            raise interruption(res.stop_signal)
         t = res.table
         ok = ((t["status"] == 0) & (t["tail_rms_error"] < TARGET)).reshape(n1, n3)
         out[row.label] = {"ok": ok, "area": float(ok.sum() * cell), "x1": x1, "x3": x3}

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..controllers import controllers
+from ..files.signals import interruption
 from ..paper.printed import SECTION4
 from ..sweeps import Sweep, run_sweep
 from .tracking import HORIZON, TAIL, TOL, tracks_result
@@ -147,8 +148,8 @@ class SweepRunner:
     def run(self, sweep: Sweep, name: str) -> dict:
         """Run ``sweep``; return its table (KeyboardInterrupt if it was interrupted)."""
         res = run_sweep(sweep, **self.run_kw)
-        if res.interrupted:
-            raise KeyboardInterrupt
+        if res.interrupted:  # Ctrl-C or SIGTERM: the caller's clean stop
+            raise interruption(res.stop_signal)
         self.n_runs += len(res)
         self.t_sim += res.elapsed
         if self.tables is not None:

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..files.signals import interruption
 from ..sweeps import Sweep, grid, run_sweep
 from .sweeps import PAPER_CONTROLLERS, T_SINE, SweepRunner
 
@@ -54,8 +55,8 @@ def throughput(runner: SweepRunner) -> Throughput:
             t0, c0 = time.perf_counter(), time.process_time()
             r = run_sweep(sw, progress=False, **kw)
             wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-            if r.interrupted:
-                raise KeyboardInterrupt
+            if r.interrupted:  # Ctrl-C or SIGTERM: the caller's clean stop
+                raise interruption(r.stop_signal)
             rates[name].append(r.runs_per_second)
             over[name].append(wall - r.elapsed)
             if kw.get("mode", "threads") == "threads" and kw["backend"] == "local":

@@ -6,14 +6,17 @@ sanitize | fuzz | cross), bench (the benchmarks of a source checkout), demo.
 
 Exit status of ``simulate``: 0 the run completed; 3 it stopped early because the
 trajectory left the admissible set (reason and time on stderr); 2 bad arguments or an
-output that cannot be written; 130 interrupted (Ctrl-C); 141 (any subcommand) the reader
-of the standard output closed it (``| head``), nothing printed.
+output that cannot be written; 130 interrupted by Ctrl-C (SIGINT), 143 by SIGTERM (any
+subcommand: the same clean stop, 128 + the signal); 141 (any subcommand) the reader of
+the standard output closed it (``| head``), nothing printed.
 """
 
 from __future__ import annotations
 
+import signal
 import sys
 
+from ..files.signals import exit_status, signal_name, signal_of, terminate_as_interrupt
 from . import (
     bench,
     check_paper,
@@ -26,7 +29,7 @@ from . import (
     sweeps,
     tune_omega,
 )
-from .common import EXIT_BAD_ARGS, EXIT_INTERRUPTED, EXIT_PIPE, Parser, package_version, prog_name
+from .common import EXIT_BAD_ARGS, EXIT_PIPE, Parser, package_version, prog_name
 
 __all__ = ["main", "build_parser", "COMMANDS"]
 
@@ -71,10 +74,18 @@ def main(argv=None) -> int:
     """Entry point of ``maglev-sym`` and ``python -m maglev_sym``; returns the exit status.
 
     With ``argv=None`` (the program's own command line) a Ctrl-C ends the process at
-    once with status 130; with an explicit ``argv`` (a caller in Python) 130 is returned.
+    once with status 130, and SIGTERM, handled alike, with 143; with an explicit ``argv``
+    (a caller in Python, whose signal handlers are left alone) 130 is returned.
     A reader that closed the standard output (``maglev-sym ... | head -1``) ends it
     quietly with :data:`~maglev_sym.cli.common.EXIT_PIPE` (141).
     """
+    if argv is not None:  # a caller in Python keeps its own signal handlers
+        return _main(argv)
+    with terminate_as_interrupt():  # SIGTERM stops a run as Ctrl-C does (exit 143)
+        return _main(argv)
+
+
+def _main(argv) -> int:
     command = "main"
     try:
         parser = build_parser(_command_in(sys.argv[1:] if argv is None else argv))
@@ -89,12 +100,14 @@ def main(argv=None) -> int:
         if _flushed(0) == EXIT_PIPE:
             return EXIT_PIPE
         raise
-    except KeyboardInterrupt:  # Ctrl-C: one line, no traceback (files are written atomically)
-        print(f"{prog_name()}{'' if command == 'main' else ' ' + command}: interrupted",
+    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: one line, no traceback (files are
+        # written atomically: an interrupted write has removed its temporary)
+        how = "" if signal_of(exc) == signal.SIGINT else f" ({signal_name(signal_of(exc))})"
+        print(f"{prog_name()}{'' if command == 'main' else ' ' + command}: interrupted{how}",
               file=sys.stderr)
         if argv is None:  # the program itself: exit now (see below)
-            _exit_now(EXIT_INTERRUPTED)
-        return EXIT_INTERRUPTED
+            _exit_now(exit_status(exc))
+        return exit_status(exc)
     except BrokenPipeError:
         if not _stdout_closed():  # another pipe (a child process, a socket): not ours
             raise

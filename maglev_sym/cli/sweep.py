@@ -7,8 +7,9 @@ errors); 1 some chunks failed (the finished runs are written, the failed ones ar
 runs them); 2 a bad sweep definition, bad arguments or an output that cannot be
 written (one line on stderr, checked before anything is simulated); 3 the results
 could not be written to --out/--json after the run: they are in the temporary folder,
-at the path printed; 130 interrupted by Ctrl-C (the finished runs are written, the
-rest are marked ``not_run``; ``--resume`` continues).
+at the path printed; 130 interrupted by Ctrl-C, 143 by SIGTERM (handled alike: the
+workers are ended, the finished runs are written, the rest are marked ``not_run``;
+``--resume`` continues).
 
 Axis specifications on the command line (``--vary NAME=SPEC``, repeatable):
 
@@ -35,13 +36,14 @@ import math
 import sys
 from pathlib import Path
 
+from ..files.signals import exit_status, signal_name, signal_of
 from .common import controller_names, reference_names
 
 __all__ = ["NAME", "HELP", "add_parser", "run", "parse_axis"]
 
 NAME, HELP = "sweep", "many closed-loop runs (grids, random samples) -> CSV + JSON"
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD, EXIT_FALLBACK, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+EXIT_OK, EXIT_FAILED, EXIT_BAD, EXIT_FALLBACK = 0, 1, 2, 3
 
 
 def _floats(name, text, n=None):
@@ -218,9 +220,10 @@ def run(args) -> int:
                         progress=not args.no_progress, previous=previous)
     except ValueError as exc:
         return _error(prog, exc)
-    except KeyboardInterrupt:  # before the first chunk (e.g. while a cluster starts)
-        print(f"{prog}: interrupted before any run finished; nothing written", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt as exc:  # before the first chunk (e.g. while a cluster starts)
+        print(f"{prog}: interrupted ({signal_name(signal_of(exc))}) before any run finished; "
+              "nothing written", file=sys.stderr)
+        return exit_status(exc)
     except (OSError, RuntimeError) as exc:  # cannot reach --scheduler, cannot build the C
         return _error(prog, _first_line(exc))
     return _write_and_report(prog, res, desc, out, json_path)
@@ -289,9 +292,10 @@ def _write_and_report(prog: str, res, desc: str, out, json_path) -> int:
         return EXIT_FALLBACK
     print(f"wrote {table_path} and {json_written}")
     if res.interrupted:
-        print(f"{prog}: interrupted: {len(res) - res.n_done} of {len(res)} runs not run "
+        print(f"{prog}: interrupted ({signal_name(res.stop_signal)}): "
+              f"{len(res) - res.n_done} of {len(res)} runs not run "
               "(status -1, outcome not_run); continue with --resume", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return exit_status(res.stop_signal)
     if res.failures:
         f = res.failures[0]
         runs = (f"runs {f['first_run']}-{f['last_run']}" if f["first_run"] is not None

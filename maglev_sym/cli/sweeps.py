@@ -9,6 +9,7 @@ import sys
 import time
 
 from ..files.atomic_io import OutputPathError, atomic_write_text, check_output_path
+from ..files.signals import exit_status
 from .common import add_command, output_folder
 
 __all__ = ["NAME", "HELP", "add_parser", "add_arguments", "run"]
@@ -100,9 +101,9 @@ def run(args: argparse.Namespace) -> int:
         if not args.skip_throughput:
             print("throughput ...", flush=True)
             md += throughput_markdown(throughput(runner))
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM (130 or 143)
         print("interrupted: docs/SWEEPS.md not written", file=sys.stderr)
-        return 130
+        return exit_status(exc)
     wall = time.perf_counter() - t0
     v = versions()
     md.append(HOWTO)

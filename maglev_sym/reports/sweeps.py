@@ -44,8 +44,9 @@ HOWTO = """## Running your own sweep
 `roa.csv` has one row per run (inputs, then status, stop_reason, outcome, final_error,
 rms_error, max_abs_u, energy, t_stop, tail_rms_error), `roa.json` the definition, the
 backend and the versions. In Python: `maglev_sym.sweeps.Sweep`, `run_sweep`, `read_csv`
-(see the module docstring). Ctrl-C stops a sweep cleanly: finished runs are written,
-the rest are marked `not_run`, exit status 130.
+(see the module docstring). Ctrl-C or SIGTERM stops a sweep cleanly (every mode:
+threads, processes, dask): the workers are ended, finished runs are written, the rest
+are marked `not_run` (`--resume` runs them), exit status 130 (SIGINT) or 143 (SIGTERM).
 """
 
 

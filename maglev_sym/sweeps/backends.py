@@ -81,7 +81,16 @@ class LocalBackend:
         return [f for f in running if f.done() and not f.cancelled()]
 
     def close(self, interrupted=False):
+        """Shut the pool down; interrupted: without waiting, and end the worker processes
+        (a worker still in a chunk would otherwise outlive the parent, holding the
+        caller's pipes: a reader of the output would hang)."""
+        workers = list((getattr(self.pool, "_processes", None) or {}).values())
         self.pool.shutdown(wait=not interrupted, cancel_futures=True)
+        if interrupted:
+            for p in workers:
+                p.kill()
+            for p in workers:
+                p.join(timeout=60)
 
 
 class DaskBackend:

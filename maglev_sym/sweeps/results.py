@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..files.atomic_io import atomic_write_text
+from ..files.signals import signal_name
 from ..runtime.bindings import load_library
 from ..runtime.build import default_generated_dir
 from ..runtime.simulation import STOP_REASONS
@@ -51,7 +52,7 @@ class SweepResult:
         sweep's controllers and references), then :data:`OUTPUT_COLUMNS` (the tail column
         only with a tail); described in :data:`COLUMN_DOC`.
     interrupted : bool
-        Ctrl-C stopped the sweep; unfinished runs have ``status = -1`` (``not_run``).
+        Ctrl-C or SIGTERM stopped the sweep; unfinished runs have ``status = -1`` (``not_run``).
     elapsed : float
         Wall time of the simulations, s.
     backend : dict
@@ -62,6 +63,8 @@ class SweepResult:
         are ``not_run``.  Empty if every chunk ran.
     resumed : int
         Runs kept from an earlier table (``run_sweep(previous=...)``), not re-run.
+    stop_signal : int or None
+        The signal that interrupted the sweep (2 SIGINT, 15 SIGTERM); None if it was not.
     """
 
     sweep: Sweep
@@ -71,6 +74,7 @@ class SweepResult:
     backend: dict = field(default_factory=dict)
     failures: list = field(default_factory=list)
     resumed: int = 0
+    stop_signal: int | None = None
 
     def __len__(self) -> int:
         return len(self.table["run"])
@@ -125,6 +129,7 @@ class SweepResult:
             "n_runs": len(self),
             "n_done": self.n_done,
             "interrupted": self.interrupted,
+            "stop_signal": None if self.stop_signal is None else signal_name(self.stop_signal),
             "n_not_run": len(self) - self.n_done,
             "failures": list(self.failures),
             "resumed_runs": self.resumed,

@@ -11,6 +11,7 @@ import zlib
 
 import numpy as np
 
+from ..files.signals import signal_name, signal_of
 from .backends import DaskBackend, LocalBackend
 from .blocks import c_block, library
 from .definition import CHUNK_STEPS, METRICS, NOT_RUN, Sweep
@@ -58,10 +59,12 @@ def run_sweep(sweep: Sweep, backend: str = "local", workers: int | None = None,
     sweep: its rows stay ``not_run`` and ``result.failures`` records the chunk, its
     runs, the worker and the error; the other chunks run to the end.
 
-    Ctrl-C (KeyboardInterrupt) stops the sweep cleanly: queued chunks are cancelled,
-    running ones get ``grace`` seconds to finish (a second Ctrl-C skips the wait),
-    finished results are kept, the rest get ``status = -1`` (``not_run``) and
-    ``result.interrupted`` is True.
+    Ctrl-C (KeyboardInterrupt), or SIGTERM where it raises
+    :class:`~maglev_sym.files.signals.Terminated` (the CLI), stops the sweep cleanly:
+    queued chunks are cancelled, running ones get ``grace`` seconds to finish (a second
+    signal skips the wait), worker processes are ended, finished results are kept, the
+    rest get ``status = -1`` (``not_run``), ``result.interrupted`` is True and
+    ``result.stop_signal`` names the signal.
 
     Raises
     ------
@@ -92,7 +95,8 @@ def run_sweep(sweep: Sweep, backend: str = "local", workers: int | None = None,
     chunks = _Chunks(ex, bounds, metrics, status, bar)
     elapsed, interrupted = chunks.run(table, sweep, n_kept, on_chunk, grace)
     table = _with_results(table, sweep, status, metrics)
-    return SweepResult(sweep, table, interrupted, elapsed, info, chunks.failures, n_kept)
+    return SweepResult(sweep, table, interrupted, elapsed, info, chunks.failures, n_kept,
+                       chunks.stop_signal)
 
 
 def _check_options(backend: str, workers, chunk_size) -> None:
@@ -136,6 +140,7 @@ class _Chunks:
         self.metrics, self.status = metrics, status
         self.pending: dict = {}
         self.failures: list = []
+        self.stop_signal: int | None = None
 
     def collect(self, f) -> int:
         """Store a finished chunk's results, or record its failure; return its size."""
@@ -173,11 +178,12 @@ class _Chunks:
                     n_done += self.collect(f)
                     if on_chunk is not None:
                         on_chunk(n_done, n)
-        except KeyboardInterrupt:
-            interrupted = True
+        except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (files.signals.Terminated)
+            interrupted, self.stop_signal = True, signal_of(exc)
             for f in ex.drain(list(pending), grace):  # keep whatever finishes meanwhile
                 self.collect(f)
-            self.bar.write(f"interrupted: {int(np.count_nonzero(status != NOT_RUN))} of {n} "
+            n_run = int(np.count_nonzero(status != NOT_RUN))
+            self.bar.write(f"interrupted ({signal_name(self.stop_signal)}): {n_run} of {n} "
                            "runs finished; the rest are marked not_run")
         except Exception as exc:  # noqa: BLE001 - the backend itself failed: keep what finished
             lost = {"chunk": None, "first_run": None, "last_run": None, "n_runs": None,
