@@ -17,6 +17,7 @@ import signal
 import sys
 
 from ..files.signals import exit_status, signal_name, signal_of, terminate_as_interrupt
+from ..runtime.library_errors import LibraryUnavailableError
 from . import (
     bench,
     check_paper,
@@ -112,13 +113,15 @@ def _main(argv) -> int:
         if not _stdout_closed():  # another pipe (a child process, a socket): not ours
             raise
         return _quiet_stdout()
-    except RuntimeError as exc:  # no C compiler to build the library: one line, not a trace
-        from ..runtime.build import CompilerNotFoundError
-
-        if not isinstance(exc, CompilerNotFoundError):
-            raise
-        print(f"{prog_name()} {command}: error: {exc}", file=sys.stderr)
+    except LibraryUnavailableError as exc:  # no compiler, no sources, a full disk: one line
+        print(f"{prog_name()} {command}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_ARGS
+
+
+def _one_line(exc: BaseException) -> str:
+    """An exception's message on one line (an OSError's: without its errno prefix)."""
+    text = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+    return " ".join(text.split())
 
 
 def _flushed(status: int) -> int:

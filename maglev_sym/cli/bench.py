@@ -38,6 +38,14 @@ def run(args, extra=()) -> int:
         print(f"{prog_name()} bench: error: the benchmarks are not installed with the package; "
               f"run it from a source checkout (no {script})", file=sys.stderr)
         return EXIT_BAD_ARGS
+    if args.out:  # before the benchmarks run (minutes)
+        from ..files.atomic_io import OutputPathError, check_output_path
+
+        try:
+            check_output_path(args.out, what="--out", suffixes=(".md",))
+        except OutputPathError as exc:
+            print(f"{prog_name()} bench: error: {exc}", file=sys.stderr)
+            return EXIT_BAD_ARGS
     argv = [sys.executable, str(script)] + (["--out", args.out] if args.out else []) + (
         ["--quick"] if args.quick else []) + list(extra)
     return subprocess.call(argv)

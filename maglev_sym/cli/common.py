@@ -19,7 +19,8 @@ from ..files.atomic_io import OutputPathError
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_ARGS", "EXIT_STOPPED", "EXIT_INTERRUPTED",
            "EXIT_PIPE", "HelpFormatter", "Parser", "prog_name", "add_command", "positive_float",
-           "finite_float", "controller_names", "reference_names", "fail", "package_version", "output_folder"]
+           "finite_float", "positive_int", "nonnegative_int", "controller_names",
+           "reference_names", "fail", "package_version", "output_folder", "output_folders"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_ARGS, EXIT_STOPPED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: the standard output was closed by its reader (``| head``): 128 + SIGPIPE, the status a
@@ -53,9 +54,11 @@ class Parser(argparse.ArgumentParser):
         kwargs.setdefault("formatter_class", HelpFormatter)
         super().__init__(*args, **kwargs)
 
-    def error(self, message):  # argparse's own: usage + message, exit 2, no traceback
-        self.print_usage(sys.stderr)
-        self.exit(EXIT_BAD_ARGS, f"{self.prog}: error: {message}\n")
+    def error(self, message):
+        """A usage error: one line naming the input, exit 2 (argparse's own prints the
+        whole usage block first, which buries the line that matters; --help has it)."""
+        text = " ".join(str(message).split())
+        self.exit(EXIT_BAD_ARGS, f"{self.prog}: error: {text} (see {self.prog} --help)\n")
 
 
 def controller_names() -> list[str]:
@@ -108,6 +111,26 @@ def positive_float(text):
     return v
 
 
+def positive_int(text):
+    """argparse type: an integer >= 1 (workers, chunk sizes)."""
+    return _int_at_least(text, 1)
+
+
+def nonnegative_int(text):
+    """argparse type: an integer >= 0 (counts)."""
+    return _int_at_least(text, 0)
+
+
+def _int_at_least(text, low: int) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if v < low:
+        raise argparse.ArgumentTypeError(f"must be an integer >= {low}, got {text!r}")
+    return v
+
+
 def finite_float(text):
     """argparse type: a finite number."""
     try:
@@ -128,13 +151,45 @@ def output_folder(path, what: str) -> Path:
     OutputPathError
         A missing parent folder, or a path that is not a folder or cannot be created.
     """
+    return output_folders((path, what))[0]
+
+
+def output_folders(*folders) -> list[Path]:
+    """Every ``(path, option)`` of ``folders`` checked as :func:`output_folder` checks one,
+    then the missing ones created: a bad second folder leaves no first folder behind."""
+    checked = [_checked_folder(path, what) for path, what in folders]
+    for (p, what), _ in zip(checked, folders):
+        if p.is_dir():
+            continue
+        try:
+            p.mkdir()
+        except FileExistsError:  # made meanwhile by another process
+            if not p.is_dir():
+                raise OutputPathError(f"{what}: {str(p)!r} is not a folder") from None
+        except OSError as exc:
+            raise OutputPathError(f"{what}: cannot create folder {str(p)!r}: "
+                                  f"{exc.strerror or exc}") from None
+    return [p for p, _ in checked]
+
+
+def _checked_folder(path, what: str) -> tuple[Path, str]:
+    """``(Path(path), what)`` if ``path`` is a writable folder or can be made by ``mkdir``."""
     if path is None or str(path) == "":
         raise OutputPathError(f"{what}: empty folder name")
     p = Path(path)
     if p.is_dir():
         if not os.access(p, os.W_OK | os.X_OK):  # refused now, not after minutes of work
             raise OutputPathError(f"{what}: folder {str(p)!r} is not writable")
-        return p
+        return p, what
+    if p.exists():
+        raise OutputPathError(f"{what}: {str(p)!r} is not a folder")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise OutputPathError(f"{what}: folder {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputPathError(f"{what}: cannot create folder {str(p)!r}: folder "
+                              f"{str(parent)!r} is not writable")
+    return p, what
     if p.exists():
         raise OutputPathError(f"{what}: {str(p)!r} is not a folder")
     parent = p.parent if str(p.parent) else Path(".")

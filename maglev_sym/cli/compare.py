@@ -8,7 +8,7 @@ import argparse
 from pathlib import Path
 
 from ..files.atomic_io import OutputPathError, atomic_write_text, check_output_path
-from .common import EXIT_OK, add_command, fail, output_folder
+from .common import EXIT_OK, add_command, fail, nonnegative_int, output_folder, positive_int
 
 __all__ = ["NAME", "HELP", "add_parser", "add_arguments", "check_outputs", "write", "run"]
 
@@ -25,12 +25,12 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
                     help="output document (its folder must exist)")
     ap.add_argument("--figures", default="figures",
                     help="output folder of the figures (created if the folder it is in exists)")
-    ap.add_argument("--random", type=int, default=C.N_RANDOM,
+    ap.add_argument("--random", type=nonnegative_int, default=C.N_RANDOM,
                     help="number of random model-error combinations (0: none)")
     ap.add_argument("--full", action="store_true",
                     help=f"region of attraction on the {C.ROA_GRID_FULL[0]} x {C.ROA_GRID_FULL[1]} "
                          f"grid of make sweeps (default: {C.ROA_GRID[0]} x {C.ROA_GRID[1]})")
-    ap.add_argument("--workers", type=int, default=None,
+    ap.add_argument("--workers", type=positive_int, default=None,
                     help="threads (default: all cores); results do not depend on it")
     return ap
 

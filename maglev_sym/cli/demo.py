@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..files.atomic_io import OutputPathError, atomic_write_text
 from . import compare as compare_cli
-from .common import EXIT_OK, add_command, fail, output_folder
+from .common import EXIT_OK, add_command, fail, output_folders
 
 __all__ = ["NAME", "HELP", "add_parser", "run", "run_demo"]
 
@@ -32,7 +32,7 @@ def run_demo(figures: Path, docs: Path, compare: bool | str = True) -> dict:
     from ..studies import readings
     from ..studies.experiments import run_experiments
 
-    figures, docs = output_folder(figures, "--figures"), output_folder(docs, "--docs")
+    figures, docs = output_folders((figures, "--figures"), (docs, "--docs"))
     if compare:  # its outputs checked before the first run
         compare_cli.check_outputs(docs / "CONTROLLERS.md", figures)
     print("== paper check ==")

@@ -10,7 +10,8 @@ import os
 import sys
 from pathlib import Path
 
-from .common import EXIT_BAD_ARGS, Parser, add_command, fail, positive_float
+from ..files.atomic_io import OutputPathError
+from .common import EXIT_BAD_ARGS, Parser, add_command, fail, output_folder, positive_float
 
 __all__ = ["NAME", "HELP", "add_parser", "run", "cmd_report", "cmd_pil", "cmd_static", "cmd_sanitize",
            "cmd_fuzz", "cmd_cross"]
@@ -55,6 +56,11 @@ def run(args) -> int:
     """Run the chosen check; a missing tool is exit 2 with the Debian package named."""
     from ..embedded.toolchain import ToolMissingError
 
+    if args.build_dir:  # before any check runs (minutes): a file or a typo is refused now
+        try:
+            output_folder(args.build_dir, "--build-dir")
+        except OutputPathError as exc:
+            return fail(NAME, exc)
     try:
         return globals()[_HANDLERS[args.embedded_command]](args)
     except ToolMissingError as exc:

@@ -37,7 +37,7 @@ import sys
 from pathlib import Path
 
 from ..files.signals import exit_status, signal_name, signal_of
-from .common import controller_names, reference_names
+from .common import controller_names, positive_int, reference_names
 
 __all__ = ["NAME", "HELP", "add_parser", "run", "parse_axis"]
 
@@ -128,13 +128,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         "'tracked' then uses it; default: none, no tail column)")
     s.add_argument("--backend", choices=["local", "dask"], default=None,
                    help="local (default) or dask (default with --scheduler)")
-    s.add_argument("--workers", type=int, default=None,
+    s.add_argument("--workers", type=positive_int, default=None,
                    help="local workers or LocalCluster processes (default: all cores)")
     s.add_argument("--mode", choices=["threads", "processes"], default="threads",
                    help="local backend: thread pool (default) or process pool")
     s.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="dask: address of an existing scheduler (default: start a LocalCluster)")
-    s.add_argument("--chunk-size", type=int, default=None,
+    s.add_argument("--chunk-size", type=positive_int, default=None,
                    help="runs per task (default: about 16 tasks per worker; no effect on results)")
     s.add_argument("--out", required=True,
                    help="run table, one row per run: .csv, or .parquet (needs pyarrow)")
@@ -189,7 +189,8 @@ def _definition(args) -> dict:
 
 
 def _first_line(exc) -> str:
-    return (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+    text = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+    return (text.strip().splitlines() or [type(exc).__name__])[0]
 
 
 def run(args) -> int:

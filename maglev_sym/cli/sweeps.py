@@ -10,7 +10,7 @@ import time
 
 from ..files.atomic_io import OutputPathError, atomic_write_text, check_output_path
 from ..files.signals import exit_status
-from .common import add_command, output_folder
+from .common import add_command, output_folders, positive_int, prog_name
 
 __all__ = ["NAME", "HELP", "add_parser", "add_arguments", "run"]
 
@@ -35,7 +35,7 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
                     help="also write every run table (CSV + JSON) here (default: none, not written)")
     ap.add_argument("--backend", choices=["local", "dask"], default="local",
                     help="where the runs execute")
-    ap.add_argument("--workers", type=int, default=None,
+    ap.add_argument("--workers", type=positive_int, default=None,
                     help="workers (default: all cores)")
     ap.add_argument("--scheduler", default=None, help="dask scheduler address (default: a LocalCluster)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -63,15 +63,16 @@ def run(args: argparse.Namespace) -> int:
     size = "full" if args.full else getattr(args, "size", None) or "quick"
     tables = None
     try:  # every output folder writable before the first run (created if its parent exists)
-        docs = output_folder(args.docs, "--docs")
-        figures = output_folder(args.figures, "--figures")
+        wanted = [(args.docs, "--docs"), (args.figures, "--figures")]
+        docs, figures, *rest = output_folders(*wanted, *[(args.tables, "--tables")] * bool(
+            args.tables))
         check_output_path(docs / "SWEEPS.md", what="--docs")
         check_output_path(figures / "sweep_roa.png", what="--figures")
-        if args.tables:
-            tables = output_folder(args.tables, "--tables")
+        if rest:
+            tables = rest[0]
             check_output_path(tables / "roa.csv", what="--tables")
     except OutputPathError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"{prog_name()} {NAME}: error: {exc}", file=sys.stderr)
         return 2
     run_kw = dict(backend=args.backend, workers=args.workers, scheduler=args.scheduler,
                   progress=not args.no_progress)

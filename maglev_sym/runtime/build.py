@@ -22,6 +22,7 @@ can plant code in it: a folder or file another user could have written is refuse
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import os
@@ -36,6 +37,14 @@ from pathlib import Path
 from ..files.atomic_io import atomic_write_text, atomic_writer
 from . import cache_trust, resources
 from .cache_trust import UntrustedCacheError
+from .library_errors import (
+    NO_SPACE,
+    CompilerNotFoundError,
+    LibraryUnavailableError,
+    MissingSourcesError,
+    NoSpaceError,
+    no_space_error,
+)
 
 try:
     import fcntl
@@ -43,6 +52,7 @@ except ImportError:  # not POSIX: the per-process lock and unique temporaries re
     fcntl = None
 
 __all__ = ["STRICT_FLAGS", "LIBRARY_FLAGS", "CompilerNotFoundError", "UntrustedCacheError",
+           "LibraryUnavailableError", "MissingSourcesError", "NoSpaceError",
            "find_compiler",
            "library_sources", "build_library", "default_generated_dir", "compile_check",
            "cache_dir", "prebuild_libraries"]
@@ -52,10 +62,6 @@ STRICT_FLAGS = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2"]
 LIBRARY_FLAGS = STRICT_FLAGS + ["-fPIC", "-shared"]
 PACKAGE_DIR = resources.PACKAGE_DIR
 PRECISIONS = ("double", "float")
-
-
-class CompilerNotFoundError(RuntimeError):
-    """No C compiler was found."""
 
 
 def default_generated_dir() -> Path:
@@ -90,8 +96,8 @@ def _sources(g: Path, stem: str, precision: str) -> list[Path]:
             if precision == "double" else [g / f"{stem}_f32.c"])
     missing = [s for s in srcs if not s.exists()]
     if missing:
-        raise FileNotFoundError(
-            f"missing C sources {[str(m) for m in missing]}: in a source checkout run "
+        raise MissingSourcesError(
+            errno.ENOENT, f"missing C sources {[str(m) for m in missing]}: in a source checkout run "
             "`make codegen`; otherwise install the maglev_sym wheel (it carries generated/) "
             "or point $MAGLEV_SYM_GENERATED at a generated/ folder")
     return srcs
@@ -182,6 +188,8 @@ def _compile(cc: str, flags: list[str], include: Path, srcs: list[Path], out: Pa
         tmp = Path(work) / out.name
         cmd = [cc, *flags, f"-I{include}", *map(str, srcs), "-o", str(tmp), "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0 and "No space left on device" in proc.stderr:
+            raise no_space_error(out.parent, out.name)
         if proc.returncode != 0 or not resources.looks_like_library(tmp):
             raise RuntimeError(f"compilation failed:\n{' '.join(cmd)}\n{proc.stderr}")
         data = tmp.read_bytes()
@@ -220,11 +228,16 @@ def _cached(name: str, expect: dict, force: bool, build) -> tuple[Path, tuple]:
             return preferred, sig  # also from a read-only cache
     d = _writable(folder)
     out = d / name
-    with _locked(d):
-        cache_trust.clean_stale(d, lock_held=fcntl is not None)
-        sig = None if force else cache_trust.verify(out, expect)  # another builder was first?
-        if sig is None:
-            sig = _build_recorded(out, expect, build)
+    try:
+        with _locked(d):
+            cache_trust.clean_stale(d, lock_held=fcntl is not None)
+            sig = None if force else cache_trust.verify(out, expect)  # another builder first?
+            if sig is None:
+                sig = _build_recorded(out, expect, build)
+    except OSError as err:  # a full disk while writing the library or its record
+        if err.errno in NO_SPACE and not isinstance(err, NoSpaceError):
+            raise no_space_error(d, name) from None
+        raise
     return out, sig
 
 
@@ -267,10 +280,13 @@ def build_library(generated_dir: Path | None = None, extra_flags: list[str] | No
 
     Raises
     ------
-    FileNotFoundError
-        The C sources are missing.
+    MissingSourcesError
+        A ``FileNotFoundError``: the C sources are missing.
     CompilerNotFoundError
         Compilation is needed and no C compiler is found.
+    NoSpaceError
+        An ``OSError``: the build cache's disk is full.
+    (All three are :class:`LibraryUnavailableError`: one line a user can act on.)
     RuntimeError
         The compiler failed.
     UntrustedCacheError

@@ -21,12 +21,14 @@ This module uses the standard library only (the wheel build hook imports it).
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import os
 from pathlib import Path
 
 from .cache_trust import UntrustedCacheError, file_sha256
+from .library_errors import MissingSourcesError
 
 __all__ = ["PACKAGE_DIR", "checkout_generated_dir", "packaged_generated_dir", "prebuilt_dir",
            "generated_dir", "sources_digest", "looks_like_library", "find_prebuilt",
@@ -213,7 +215,7 @@ def default_stem(g: Path) -> str:
     plant's manifest has no suffix; the others are ``manifest_<plant>.json``)."""
     m = Path(g) / "manifest.json"
     if not m.is_file():
-        raise FileNotFoundError(f"{m} is missing: in a source checkout run `make codegen`; "
+        raise MissingSourcesError(errno.ENOENT, f"{m} is missing: in a source checkout run `make codegen`; "
                                 "otherwise install the maglev_sym wheel (it carries "
                                 "generated/) or point $MAGLEV_SYM_GENERATED at a generated/ "
                                 "folder")
