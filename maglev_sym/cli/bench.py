@@ -24,7 +24,7 @@ def add_parser(sub):
     """Add ``bench`` to the subcommands ``sub`` (its unknown options go to the script)."""
     b = add_command(sub, NAME, HELP, epilog="Other options are passed to benchmarks/run.py (see its --help: "
                            "--reps, --no-callgrind, ...).")
-    b.add_argument("--out", default=None,
+    b.add_argument("--out", holds="output file", default=None,
                    help="report to write (default: docs/BENCHMARKS.md of the checkout)")
     b.add_argument("--quick", action="store_true", help="development: fewer repetitions")
     b.set_defaults(run=run, passes_extra=True)
@@ -38,7 +38,7 @@ def run(args, extra=()) -> int:
         print(f"{prog_name()} bench: error: the benchmarks are not installed with the package; "
               f"run it from a source checkout (no {script})", file=sys.stderr)
         return EXIT_BAD_ARGS
-    if args.out:  # before the benchmarks run (minutes)
+    if args.out is not None:  # before the benchmarks run (minutes)
         from ..files.atomic_io import OutputPathError, check_output_path
 
         try:
@@ -46,6 +46,6 @@ def run(args, extra=()) -> int:
         except OutputPathError as exc:
             print(f"{prog_name()} bench: error: {exc}", file=sys.stderr)
             return EXIT_BAD_ARGS
-    argv = [sys.executable, str(script)] + (["--out", args.out] if args.out else []) + (
+    argv = [sys.executable, str(script)] + (["--out", args.out] if args.out is not None else []) + (
         ["--quick"] if args.quick else []) + list(extra)
     return subprocess.call(argv)

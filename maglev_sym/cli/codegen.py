@@ -12,7 +12,7 @@ NAME, HELP = "codegen", "generate the C library from the derivation"
 def add_parser(sub):
     """Add ``codegen`` to the subcommands ``sub``."""
     g = add_command(sub, NAME, HELP)
-    g.add_argument("--out", default="generated",
+    g.add_argument("--out", holds="output folder", default="generated",
                    help="output folder (created if the folder it is in exists)")
     g.set_defaults(run=run)
     return g

@@ -18,7 +18,7 @@ from pathlib import Path
 from ..files.atomic_io import OutputPathError
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_ARGS", "EXIT_STOPPED", "EXIT_INTERRUPTED",
-           "EXIT_PIPE", "HelpFormatter", "Parser", "prog_name", "add_command", "positive_float",
+           "EXIT_PIPE", "HOLDS", "HelpFormatter", "Parser", "prog_name", "add_command", "positive_float",
            "finite_float", "positive_int", "nonnegative_int", "controller_names",
            "reference_names", "fail", "package_version", "output_folder", "output_folders"]
 
@@ -49,10 +49,23 @@ def prog_name() -> str:
         "python -m maglev_sym"
 
 
+#: what an option without a type or choices holds: every such option declares one
+#: (``add_argument(..., holds=...)``), and tests/test_cli_attacks.py attacks it by kind
+HOLDS = ("output file", "output folder", "input file", "names", "assignment", "address")
+
+
 class Parser(argparse.ArgumentParser):
     def __init__(self, *args, **kwargs):
         kwargs.setdefault("formatter_class", HelpFormatter)
         super().__init__(*args, **kwargs)
+
+    def add_argument(self, *args, holds: str | None = None, **kwargs):
+        """argparse's, and ``holds``: what the option's text is (one of :data:`HOLDS`)."""
+        if holds is not None and holds not in HOLDS:
+            raise ValueError(f"holds must be one of {HOLDS}, got {holds!r}")
+        action = super().add_argument(*args, **kwargs)
+        action.holds = holds
+        return action
 
     def error(self, message):
         """A usage error: one line naming the input, exit 2 (argparse's own prints the

@@ -21,9 +21,9 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The options of the comparison (``maglev-sym compare``)."""
     from ..analysis import compare as C
 
-    ap.add_argument("--docs", default="docs/CONTROLLERS.md",
+    ap.add_argument("--docs", holds="output file", default="docs/CONTROLLERS.md",
                     help="output document (its folder must exist)")
-    ap.add_argument("--figures", default="figures",
+    ap.add_argument("--figures", holds="output folder", default="figures",
                     help="output folder of the figures (created if the folder it is in exists)")
     ap.add_argument("--random", type=nonnegative_int, default=C.N_RANDOM,
                     help="number of random model-error combinations (0: none)")

@@ -63,9 +63,9 @@ def run_demo(figures: Path, docs: Path, compare: bool | str = True) -> dict:
 def add_parser(sub):
     """Add ``demo`` to the subcommands ``sub``."""
     d = add_command(sub, NAME, HELP)
-    d.add_argument("--figures", default="figures",
+    d.add_argument("--figures", holds="output folder", default="figures",
                    help="folder of the figures (created if the folder it is in exists)")
-    d.add_argument("--docs", default="docs",
+    d.add_argument("--docs", holds="output folder", default="docs",
                    help="folder of the Markdown reports (created if the folder it is in exists)")
     d.add_argument("--compare", choices=["quick", "full", "none"], default="quick",
                    help="the controller comparison (docs/CONTROLLERS.md): full = its "
@@ -77,7 +77,7 @@ def add_parser(sub):
 def run(args) -> int:
     """Run the demo into ``args.figures`` and ``args.docs``."""
     try:
-        run_demo(Path(args.figures), Path(args.docs),
+        run_demo(args.figures, args.docs,  # str: an empty name is refused, not "."
                  compare={"quick": True, "full": "full", "none": False}[args.compare])
     except OutputPathError as exc:
         return fail(NAME, exc)

@@ -28,13 +28,13 @@ _HANDLERS = {"report": "cmd_report", "pil": "cmd_pil", "static-analysis": "cmd_s
 def add_parser(sub):
     """Add ``embedded`` and its checks to the subcommands ``sub``."""
     e = add_command(sub, NAME, HELP)
-    e.add_argument("--build-dir", default=None,
+    e.add_argument("--build-dir", holds="output folder", default=None,
                    help="folder for build artifacts and the compile cache (default: "
                         "build/embedded of the checkout)")
     esub = e.add_subparsers(dest="embedded_command", required=True, parser_class=Parser,
                             metavar="CHECK")
     r = add_command(esub, "report", "run every check and write docs/EMBEDDED.md")
-    r.add_argument("--out", default=None, help="output file (default: docs/EMBEDDED.md)")
+    r.add_argument("--out", holds="output file", default=None, help="output file (default: docs/EMBEDDED.md)")
     r.add_argument("--fuzz-seconds", type=positive_float, default=20.0, help="fuzzing time, s")
     r = add_command(esub, "pil", "processor-in-the-loop on QEMU (mps2-an386 / an385)")
     r.add_argument("--target", default="all", choices=["all", "cortex-m4f", "cortex-m3"],
@@ -56,7 +56,7 @@ def run(args) -> int:
     """Run the chosen check; a missing tool is exit 2 with the Debian package named."""
     from ..embedded.toolchain import ToolMissingError
 
-    if args.build_dir:  # before any check runs (minutes): a file or a typo is refused now
+    if args.build_dir is not None:  # before any check runs (minutes): a file or a typo is refused now
         try:
             output_folder(args.build_dir, "--build-dir")
         except OutputPathError as exc:
@@ -74,7 +74,7 @@ def _build(args) -> Path:
     from ..embedded.compile_cache import ENV
     from ..embedded.toolchain import REPO
 
-    base = Path(args.build_dir) if args.build_dir else REPO / "build" / "embedded"
+    base = Path(args.build_dir) if args.build_dir is not None else REPO / "build" / "embedded"
     os.environ.setdefault(ENV, str(base / "cache"))
     return base
 
@@ -83,12 +83,12 @@ def cmd_report(args) -> int:
     from ..embedded.report import write_report
     from ..files.atomic_io import OutputPathError, check_output_path
 
-    if args.out:  # before the checks run (minutes); its folder must exist
+    if args.out is not None:  # before the checks run (minutes); its folder must exist
         try:
             check_output_path(args.out, what="--out")
         except OutputPathError as exc:
             return fail(NAME, exc)
-    path, verdict = write_report(Path(args.out) if args.out else None, _build(args),
+    path, verdict = write_report(Path(args.out) if args.out is not None else None, _build(args),
                                  args.fuzz_seconds)
     print(f"wrote {path}")
     for k, v in verdict.items():

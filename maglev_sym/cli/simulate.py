@@ -76,13 +76,13 @@ def add_parser(sub) -> argparse.ArgumentParser:
                         "default: continuous)")
     s.add_argument("--u-max", type=positive_float, default=None,
                    help="voltage limit, V (default: none)")
-    s.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+    s.add_argument("--set", holds="assignment", action="append", default=[], metavar="NAME=VALUE",
                    help="set one input by its sweep name (repeatable; see below; "
                         "default: none)")
-    s.add_argument("--csv", default=None, metavar="FILE",
+    s.add_argument("--csv", holds="output file", default=None, metavar="FILE",
                    help=f"CSV output {CSV_HEADER}, one row per step; '-' = stdout "
                         "(default: none)")
-    s.add_argument("--plot", default=None, metavar="FILE",
+    s.add_argument("--plot", holds="output file", default=None, metavar="FILE",
                    help="plot; the format from the extension: .png, .pdf, .svg... "
                         "(default: none)")
     s.set_defaults(run=run)

@@ -63,7 +63,16 @@ def _floats(name, text, n=None):
 
 
 def parse_axis(text: str) -> tuple[str, object]:
-    """``"NAME=SPEC"`` -> ``(name, specification)`` (see the module docstring)."""
+    """``"NAME=SPEC"`` -> ``(name, specification)`` (see the module docstring); a
+    ValueError names the option and the text it was given."""
+    try:
+        return _parse_axis(text)
+    except ValueError as exc:
+        msg = str(exc)
+        raise ValueError(msg if msg.startswith("--vary") else f"--vary {text}: {msg}") from None
+
+
+def _parse_axis(text: str) -> tuple[str, object]:
     name, eq, spec = text.partition("=")
     name, spec = name.strip(), spec.strip()
     if not eq or not name or not spec:
@@ -105,18 +114,18 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add the ``sweep`` subcommand to ``subparsers`` (of :func:`maglev_sym.cli.build_parser`)."""
     s = subparsers.add_parser(NAME, help=HELP, description=__doc__.split("\n\n")[0],
                               epilog=_epilog())
-    s.add_argument("--spec", default=None,
+    s.add_argument("--spec", holds="input file", default=None,
                    help="JSON sweep definition (or a sweep's JSON sidecar, to re-run it); "
                         "the options below override it (default: none, the options define the sweep)")
-    s.add_argument("--controller", nargs="+", default=None, metavar="NAME",
+    s.add_argument("--controller", holds="names", nargs="+", default=None, metavar="NAME",
                    help="registered controller(s): " + ", ".join(controller_names())
                         + " (default: nested)")
-    s.add_argument("--reference", nargs="+", default=None, metavar="NAME",
+    s.add_argument("--reference", holds="names", nargs="+", default=None, metavar="NAME",
                    help="registered reference(s): " + ", ".join(reference_names())
                         + " (default: sine)")
     s.add_argument("--t-final", type=float, default=None, help="horizon, s (default 16)")
     s.add_argument("--dt", type=float, default=None, help="RK4 step, s (default 0.001)")
-    s.add_argument("--vary", action="append", default=[], metavar="NAME=SPEC",
+    s.add_argument("--vary", holds="assignment", action="append", default=[], metavar="NAME=SPEC",
                    help="an axis (repeatable), see below")
     s.add_argument("--samples", type=int, default=None,
                    help="random draws per grid point (default 1)")
@@ -132,13 +141,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="local workers or LocalCluster processes (default: all cores)")
     s.add_argument("--mode", choices=["threads", "processes"], default="threads",
                    help="local backend: thread pool (default) or process pool")
-    s.add_argument("--scheduler", default=None, metavar="ADDRESS",
+    s.add_argument("--scheduler", holds="address", default=None, metavar="ADDRESS",
                    help="dask: address of an existing scheduler (default: start a LocalCluster)")
     s.add_argument("--chunk-size", type=positive_int, default=None,
                    help="runs per task (default: about 16 tasks per worker; no effect on results)")
-    s.add_argument("--out", required=True,
+    s.add_argument("--out", holds="output file", required=True,
                    help="run table, one row per run: .csv, or .parquet (needs pyarrow)")
-    s.add_argument("--json", default=None, help="JSON sidecar (default: --out with .json)")
+    s.add_argument("--json", holds="output file", default=None,
+                   help="JSON sidecar (default: --out with .json)")
     s.add_argument("--resume", action="store_true",
                    help="continue an earlier run of the same sweep: read --out and its sidecar "
                         "(the definition must be the same), run only the rows not run "
@@ -152,7 +162,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def _definition(args) -> dict:
     d = {}
-    if args.spec:
+    if args.spec is not None:
         try:
             d = json.loads(Path(args.spec).read_text())
         except OSError as exc:
@@ -181,8 +191,13 @@ def _definition(args) -> dict:
         raise ValueError(f"axes must be a JSON object {{name: specification}}, got "
                          f"{type(axes).__name__}")
     axes = dict(axes)
+    from ..sweeps import AXIS_NAMES
+
     for text in args.vary:
         name, spec = parse_axis(text)
+        if name not in AXIS_NAMES:  # named here, with the option (the definition would not)
+            raise ValueError(f"--vary {text}: unknown axis name {name!r}; known: "
+                             f"{', '.join(AXIS_NAMES)}")
         axes[name] = spec
     d["axes"] = axes
     return d

@@ -29,15 +29,17 @@ def add_parser(sub):
 def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The options of the sweeps report (``maglev-sym sweeps``, ``make sweeps``)."""
     ap.add_argument("--full", action="store_true", help="full size (make sweeps-full)")
-    ap.add_argument("--figures", default="figures", help="folder of the sweep_*.png figures")
-    ap.add_argument("--docs", default="docs", help="folder of SWEEPS.md")
-    ap.add_argument("--tables", default=None,
+    ap.add_argument("--figures", holds="output folder", default="figures",
+                    help="folder of the sweep_*.png figures")
+    ap.add_argument("--docs", holds="output folder", default="docs", help="folder of SWEEPS.md")
+    ap.add_argument("--tables", holds="output folder", default=None,
                     help="also write every run table (CSV + JSON) here (default: none, not written)")
     ap.add_argument("--backend", choices=["local", "dask"], default="local",
                     help="where the runs execute")
     ap.add_argument("--workers", type=positive_int, default=None,
                     help="workers (default: all cores)")
-    ap.add_argument("--scheduler", default=None, help="dask scheduler address (default: a LocalCluster)")
+    ap.add_argument("--scheduler", holds="address", default=None,
+                    help="dask scheduler address (default: a LocalCluster)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bars")
     ap.add_argument("--skip-throughput", action="store_true", help="(for quick checks)")
     return ap
@@ -64,8 +66,8 @@ def run(args: argparse.Namespace) -> int:
     tables = None
     try:  # every output folder writable before the first run (created if its parent exists)
         wanted = [(args.docs, "--docs"), (args.figures, "--figures")]
-        docs, figures, *rest = output_folders(*wanted, *[(args.tables, "--tables")] * bool(
-            args.tables))
+        docs, figures, *rest = output_folders(*wanted, *[(args.tables, "--tables")] * (
+            args.tables is not None))
         check_output_path(docs / "SWEEPS.md", what="--docs")
         check_output_path(figures / "sweep_roa.png", what="--figures")
         if rest:

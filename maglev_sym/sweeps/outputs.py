@@ -55,6 +55,8 @@ def output_paths(out, json_path=None, *, create: bool = True,
         raise ValueError(f"{names[0]}: empty file name")
     out = Path(out)
     check_table_suffix(out, names[0])
+    if json_path is not None and str(json_path) == "":
+        raise ValueError(f"{names[1]}: empty file name")
     js = Path(json_path) if json_path else out.with_suffix(".json")
     if js.suffix.lower() != ".json":
         raise ValueError(f"{names[1]} {str(js)!r}: the sidecar must have the extension .json")
