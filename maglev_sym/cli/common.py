@@ -18,7 +18,8 @@ from pathlib import Path
 from ..files.atomic_io import OutputPathError
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_ARGS", "EXIT_STOPPED", "EXIT_INTERRUPTED",
-           "EXIT_PIPE", "HOLDS", "HelpFormatter", "Parser", "prog_name", "add_command", "positive_float",
+           "EXIT_PIPE", "HOLDS", "HelpFormatter", "Parser", "prog_name", "add_command",
+           "add_argument", "positive_float",
            "finite_float", "positive_int", "nonnegative_int", "controller_names",
            "reference_names", "fail", "package_version", "output_folder", "output_folders"]
 
@@ -61,17 +62,26 @@ class Parser(argparse.ArgumentParser):
 
     def add_argument(self, *args, holds: str | None = None, **kwargs):
         """argparse's, and ``holds``: what the option's text is (one of :data:`HOLDS`)."""
-        if holds is not None and holds not in HOLDS:
-            raise ValueError(f"holds must be one of {HOLDS}, got {holds!r}")
-        action = super().add_argument(*args, **kwargs)
-        action.holds = holds
-        return action
+        return _declared(super().add_argument(*args, **kwargs), holds)
 
     def error(self, message):
         """A usage error: one line naming the input, exit 2 (argparse's own prints the
         whole usage block first, which buries the line that matters; --help has it)."""
         text = " ".join(str(message).split())
         self.exit(EXIT_BAD_ARGS, f"{self.prog}: error: {text} (see {self.prog} --help)\n")
+
+
+def add_argument(parser: argparse.ArgumentParser, *args, holds: str | None = None, **kwargs):
+    """``parser.add_argument`` with ``holds`` (see :data:`HOLDS`) on any ArgumentParser
+    (the public ``add_arguments`` of a report may be given a plain one)."""
+    return _declared(argparse.ArgumentParser.add_argument(parser, *args, **kwargs), holds)
+
+
+def _declared(action, holds):
+    if holds is not None and holds not in HOLDS:
+        raise ValueError(f"holds must be one of {HOLDS}, got {holds!r}")
+    action.holds = holds
+    return action
 
 
 def controller_names() -> list[str]:

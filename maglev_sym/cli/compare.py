@@ -8,7 +8,7 @@ import argparse
 from pathlib import Path
 
 from ..files.atomic_io import OutputPathError, atomic_write_text, check_output_path
-from .common import EXIT_OK, add_command, fail, nonnegative_int, output_folder, positive_int
+from .common import EXIT_OK, add_argument, add_command, fail, nonnegative_int, output_folder, positive_int
 
 __all__ = ["NAME", "HELP", "add_parser", "add_arguments", "check_outputs", "write", "run"]
 
@@ -21,9 +21,9 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The options of the comparison (``maglev-sym compare``)."""
     from ..analysis import compare as C
 
-    ap.add_argument("--docs", holds="output file", default="docs/CONTROLLERS.md",
+    add_argument(ap, "--docs", holds="output file", default="docs/CONTROLLERS.md",
                     help="output document (its folder must exist)")
-    ap.add_argument("--figures", holds="output folder", default="figures",
+    add_argument(ap, "--figures", holds="output folder", default="figures",
                     help="output folder of the figures (created if the folder it is in exists)")
     ap.add_argument("--random", type=nonnegative_int, default=C.N_RANDOM,
                     help="number of random model-error combinations (0: none)")

@@ -10,7 +10,7 @@ import time
 
 from ..files.atomic_io import OutputPathError, atomic_write_text, check_output_path
 from ..files.signals import exit_status
-from .common import add_command, output_folders, positive_int, prog_name
+from .common import add_argument, add_command, output_folders, positive_int, prog_name
 
 __all__ = ["NAME", "HELP", "add_parser", "add_arguments", "run"]
 
@@ -29,16 +29,16 @@ def add_parser(sub):
 def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The options of the sweeps report (``maglev-sym sweeps``, ``make sweeps``)."""
     ap.add_argument("--full", action="store_true", help="full size (make sweeps-full)")
-    ap.add_argument("--figures", holds="output folder", default="figures",
+    add_argument(ap, "--figures", holds="output folder", default="figures",
                     help="folder of the sweep_*.png figures")
-    ap.add_argument("--docs", holds="output folder", default="docs", help="folder of SWEEPS.md")
-    ap.add_argument("--tables", holds="output folder", default=None,
+    add_argument(ap, "--docs", holds="output folder", default="docs", help="folder of SWEEPS.md")
+    add_argument(ap, "--tables", holds="output folder", default=None,
                     help="also write every run table (CSV + JSON) here (default: none, not written)")
     ap.add_argument("--backend", choices=["local", "dask"], default="local",
                     help="where the runs execute")
     ap.add_argument("--workers", type=positive_int, default=None,
                     help="workers (default: all cores)")
-    ap.add_argument("--scheduler", holds="address", default=None,
+    add_argument(ap, "--scheduler", holds="address", default=None,
                     help="dask scheduler address (default: a LocalCluster)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bars")
     ap.add_argument("--skip-throughput", action="store_true", help="(for quick checks)")
