@@ -267,6 +267,52 @@ def test_no_compiler_and_no_library_is_one_line_exit_2(tmp_path):
     assert len(lines) == 1 and "simulate: error: no C compiler found" in lines[0], p.stderr
 
 
+def test_a_generated_folder_without_sources_is_one_line_exit_2(tmp_path):
+    """``$MAGLEV_SYM_GENERATED`` pointing at a folder without the C sources was a
+    FileNotFoundError traceback, exit 1 (issue 26): one line naming the missing files and
+    what to do, exit 2.  Kills MissingSourcesError not being a LibraryUnavailableError."""
+    (tmp_path / "gen").mkdir()
+    env = dict(os.environ, MAGLEV_SYM_GENERATED=str(tmp_path / "gen"),
+               MAGLEV_SYM_BUILD_DIR=str(tmp_path / "cache"))
+    p = subprocess.run([sys.executable, "-m", "maglev_sym", *BASE], env=env,
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 2, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "simulate: error: missing C sources" in lines[0], p.stderr
+    assert str(tmp_path / "gen") in lines[0] and "make codegen" in lines[0]
+
+
+@pytest.fixture
+def full_disk(tmp_path):
+    """A folder on a 256 kB tmpfs: a disk too small for the library (about 1 MB)."""
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    p = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(disk)],
+                       capture_output=True, text=True)
+    if p.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here (needs root): {p.stderr.strip()}")
+    try:
+        yield disk
+    finally:
+        subprocess.run(["umount", str(disk)], capture_output=True)
+
+
+def test_a_build_cache_on_a_full_disk_is_one_line_exit_2(full_disk):
+    """The cache on a full disk: the linker's "No space left on device" came out as a
+    RuntimeError traceback with the whole compiler command (issue 26).  Now one line
+    naming the folder and the way out, exit 2, and nothing left in the cache but its lock
+    (no partial library, no .build.* folder).  Kills the ENOSPC translation."""
+    cache = full_disk / "cache"
+    env = dict(os.environ, MAGLEV_SYM_BUILD_DIR=str(cache))
+    p = subprocess.run([sys.executable, "-m", "maglev_sym", *BASE], env=env,
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 2, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "simulate: error: no space left" in lines[0], p.stderr
+    assert str(cache) in lines[0] and "MAGLEV_SYM_BUILD_DIR" in lines[0]
+    assert sorted(f.name for f in cache.iterdir()) == [".lock"]
+
+
 @pytest.mark.parametrize("plot", ["./x.png", "sub/../x.png", "link.png"])
 def test_csv_and_plot_naming_one_file_are_refused(capsys, tmp_path, monkeypatch, plot):
     """``--csv x.png --plot ./x.png`` was not seen as one file (a string compare): the plot
