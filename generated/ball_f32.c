@@ -51,86 +51,86 @@ static int ballf_all_positive(const float *v, int n)
 /* plant: m >= FLT_MIN; g >= FLT_MIN; C >= FLT_MIN; L >= FLT_MIN; R >= FLT_MIN */
 static int ballf_valid_plant(const float *v)
 {
-  return (ballf_all_positive(v, BALL_NPLANT) != 0);
+  return ((ballf_all_positive(v, BALL_NPLANT) != 0)) ? 1 : 0;
 }
 
 /* bezier: t_f > t_i */
 static int ballf_valid_bezier(const float *v)
 {
-  return (v[3] > v[2]);
+  return ((v[3] > v[2])) ? 1 : 0;
 }
 
 /* nested: K >= FLT_MIN; alpha >= FLT_MIN; beta >= FLT_MIN; omega >= FLT_MIN; K*alpha >= 2*beta */
 static int ballf_valid_nested(const float *v)
 {
-  return (ballf_all_positive(v, BALL_NNESTED) != 0) &&
-         ((v[0] * v[1]) >= (1.999998f * v[2]));
+  return ((ballf_all_positive(v, BALL_NNESTED) != 0) &&
+          ((v[0] * v[1]) >= (1.999998f * v[2]))) ? 1 : 0;
 }
 
 /* sliding: W >= FLT_MIN; lambda1 >= FLT_MIN; lambda2 >= FLT_MIN */
 static int ballf_valid_sliding(const float *v)
 {
-  return (ballf_all_positive(v, BALL_NSLIDING) != 0);
+  return ((ballf_all_positive(v, BALL_NSLIDING) != 0)) ? 1 : 0;
 }
 
 /* linearizing: k1 >= FLT_MIN; k2 >= FLT_MIN; k3 >= FLT_MIN; k2*k3 > k1 */
 static int ballf_valid_linearizing(const float *v)
 {
-  return (ballf_all_positive(v, BALL_NLINEARIZING) != 0) &&
-         ((v[1] * v[2]) > v[0]);
+  return ((ballf_all_positive(v, BALL_NLINEARIZING) != 0) &&
+          ((v[1] * v[2]) > v[0])) ? 1 : 0;
 }
 
 /* sliding_bl: W >= FLT_MIN; phi >= FLT_MIN; lambda1 >= FLT_MIN; lambda2 >= FLT_MIN */
 static int ballf_valid_sliding_bl(const float *v)
 {
-  return (ballf_all_positive(v, BALL_NSLIDING_BL) != 0);
+  return ((ballf_all_positive(v, BALL_NSLIDING_BL) != 0)) ? 1 : 0;
 }
 
 /* nested_integral: K >= FLT_MIN; alpha >= FLT_MIN; beta >= FLT_MIN; gamma >= FLT_MIN; omega >= FLT_MIN; K*alpha > 2*beta; beta > 2*gamma */
 static int ballf_valid_nested_integral(const float *v)
 {
-  return (ballf_all_positive(v, BALL_NNESTED_INTEGRAL) != 0) &&
-         ((v[0] * v[1]) > (2.0f * v[2])) &&
-         (v[2] > (2.0f * v[3]));
+  return ((ballf_all_positive(v, BALL_NNESTED_INTEGRAL) != 0) &&
+          ((v[0] * v[1]) > (2.0f * v[2])) &&
+          (v[2] > (2.0f * v[3]))) ? 1 : 0;
 }
 
 /* umax: u_max >= FLT_MIN; u_max may be +inf, not NaN */
 static int ballf_valid_umax(const float *v)
 {
-  return (isnan(v[0]) == 0) &&
-         (v[0] >= FLT_MIN);
+  return ((isnan(v[0]) == 0) &&
+          (v[0] >= FLT_MIN)) ? 1 : 0;
 }
 
 /* super_twisting: k1 >= FLT_MIN; k2 >= FLT_MIN; lambda1 >= FLT_MIN; lambda2 >= FLT_MIN */
 static int ballf_valid_super_twisting(const float *v)
 {
-  return (ballf_all_positive(v, BALL_NSUPER_TWISTING) != 0);
+  return ((ballf_all_positive(v, BALL_NSUPER_TWISTING) != 0)) ? 1 : 0;
 }
 
 /* linearizing_integral: kz >= FLT_MIN; k1 >= FLT_MIN; k2 >= FLT_MIN; k3 >= FLT_MIN; k1*k2*k3 > k1**2 + k3**2*kz */
 static int ballf_valid_linearizing_integral(const float *v)
 {
-  return (ballf_all_positive(v, BALL_NLINEARIZING_INTEGRAL) != 0) &&
-         (((v[1] * v[2]) * v[3]) > ((v[1] * v[1]) + (v[0] * (v[3] * v[3]))));
+  return ((ballf_all_positive(v, BALL_NLINEARIZING_INTEGRAL) != 0) &&
+          (((v[1] * v[2]) * v[3]) > ((v[1] * v[1]) + (v[0] * (v[3] * v[3]))))) ? 1 : 0;
 }
 
 /* limits: gap_min >= FLT_MIN; p_min >= FLT_MIN; u_max >= FLT_MIN; i_min = 0 or i_min >= FLT_MIN; u_max may be +inf, not NaN */
 static int ballf_valid_limits(const float *v)
 {
-  return (isfinite(v[0]) != 0) &&
-         (isfinite(v[1]) != 0) &&
-         (isnan(v[2]) == 0) &&
-         (isfinite(v[3]) != 0) &&
-         (v[0] >= FLT_MIN) &&
-         (v[1] >= FLT_MIN) &&
-         (v[2] >= FLT_MIN) &&
-         (((v[3] >= 0.0f) && (v[3] <= 0.0f)) || (v[3] >= FLT_MIN));
+  return ((isfinite(v[0]) != 0) &&
+          (isfinite(v[1]) != 0) &&
+          (isnan(v[2]) == 0) &&
+          (isfinite(v[3]) != 0) &&
+          (v[0] >= FLT_MIN) &&
+          (v[1] >= FLT_MIN) &&
+          (v[2] >= FLT_MIN) &&
+          (((v[3] >= 0.0f) && (v[3] <= 0.0f)) || (v[3] >= FLT_MIN))) ? 1 : 0;
 }
 
 /* tick: tick >= FLT_MIN */
 static int ballf_valid_tick(const float *v)
 {
-  return (ballf_all_positive(v, BALL_NTICK) != 0);
+  return ((ballf_all_positive(v, BALL_NTICK) != 0)) ? 1 : 0;
 }
 
 

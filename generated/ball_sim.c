@@ -61,67 +61,67 @@ static int ball_sim_all_positive(const double *v, int n)
 /* plant: m >= DBL_MIN; g >= DBL_MIN; C >= DBL_MIN; L >= DBL_MIN; R >= DBL_MIN */
 static int ball_sim_valid_plant(const double *v)
 {
-  return (ball_sim_all_positive(v, BALL_NPLANT) != 0);
+  return ((ball_sim_all_positive(v, BALL_NPLANT) != 0)) ? 1 : 0;
 }
 
 /* nested: K >= DBL_MIN; alpha >= DBL_MIN; beta >= DBL_MIN; omega >= DBL_MIN; K*alpha >= 2*beta */
 static int ball_sim_valid_nested(const double *v)
 {
-  return (ball_sim_all_positive(v, BALL_NNESTED) != 0) &&
-         ((v[0] * v[1]) >= (1.999999999998 * v[2]));
+  return ((ball_sim_all_positive(v, BALL_NNESTED) != 0) &&
+          ((v[0] * v[1]) >= (1.999999999998 * v[2]))) ? 1 : 0;
 }
 
 /* umax: u_max >= DBL_MIN; u_max may be +inf, not NaN */
 static int ball_sim_valid_umax(const double *v)
 {
-  return (isnan(v[0]) == 0) &&
-         (v[0] >= DBL_MIN);
+  return ((isnan(v[0]) == 0) &&
+          (v[0] >= DBL_MIN)) ? 1 : 0;
 }
 
 /* sliding: W >= DBL_MIN; lambda1 >= DBL_MIN; lambda2 >= DBL_MIN */
 static int ball_sim_valid_sliding(const double *v)
 {
-  return (ball_sim_all_positive(v, BALL_NSLIDING) != 0);
+  return ((ball_sim_all_positive(v, BALL_NSLIDING) != 0)) ? 1 : 0;
 }
 
 /* linearizing: k1 >= DBL_MIN; k2 >= DBL_MIN; k3 >= DBL_MIN; k2*k3 > k1 */
 static int ball_sim_valid_linearizing(const double *v)
 {
-  return (ball_sim_all_positive(v, BALL_NLINEARIZING) != 0) &&
-         ((v[1] * v[2]) > v[0]);
+  return ((ball_sim_all_positive(v, BALL_NLINEARIZING) != 0) &&
+          ((v[1] * v[2]) > v[0])) ? 1 : 0;
 }
 
 /* sliding_bl: W >= DBL_MIN; phi >= DBL_MIN; lambda1 >= DBL_MIN; lambda2 >= DBL_MIN */
 static int ball_sim_valid_sliding_bl(const double *v)
 {
-  return (ball_sim_all_positive(v, BALL_NSLIDING_BL) != 0);
+  return ((ball_sim_all_positive(v, BALL_NSLIDING_BL) != 0)) ? 1 : 0;
 }
 
 /* nested_integral: K >= DBL_MIN; alpha >= DBL_MIN; beta >= DBL_MIN; gamma >= DBL_MIN; omega >= DBL_MIN; K*alpha > 2*beta; beta > 2*gamma */
 static int ball_sim_valid_nested_integral(const double *v)
 {
-  return (ball_sim_all_positive(v, BALL_NNESTED_INTEGRAL) != 0) &&
-         ((v[0] * v[1]) > (2.0 * v[2])) &&
-         (v[2] > (2.0 * v[3]));
+  return ((ball_sim_all_positive(v, BALL_NNESTED_INTEGRAL) != 0) &&
+          ((v[0] * v[1]) > (2.0 * v[2])) &&
+          (v[2] > (2.0 * v[3]))) ? 1 : 0;
 }
 
 /* super_twisting: k1 >= DBL_MIN; k2 >= DBL_MIN; lambda1 >= DBL_MIN; lambda2 >= DBL_MIN */
 static int ball_sim_valid_super_twisting(const double *v)
 {
-  return (ball_sim_all_positive(v, BALL_NSUPER_TWISTING) != 0);
+  return ((ball_sim_all_positive(v, BALL_NSUPER_TWISTING) != 0)) ? 1 : 0;
 }
 
 /* linearizing_integral: kz >= DBL_MIN; k1 >= DBL_MIN; k2 >= DBL_MIN; k3 >= DBL_MIN; k1*k2*k3 > k1**2 + k3**2*kz */
 static int ball_sim_valid_linearizing_integral(const double *v)
 {
-  return (ball_sim_all_positive(v, BALL_NLINEARIZING_INTEGRAL) != 0) &&
-         (((v[1] * v[2]) * v[3]) > ((v[1] * v[1]) + (v[0] * (v[3] * v[3]))));
+  return ((ball_sim_all_positive(v, BALL_NLINEARIZING_INTEGRAL) != 0) &&
+          (((v[1] * v[2]) * v[3]) > ((v[1] * v[1]) + (v[0] * (v[3] * v[3]))))) ? 1 : 0;
 }
 
 /* bezier: t_f > t_i */
 static int ball_sim_valid_bezier(const double *v)
 {
-  return (v[3] > v[2]);
+  return ((v[3] > v[2])) ? 1 : 0;
 }
 
 /* ---- kernels printed from the fused stage and reference FunctionSpecs, split into

@@ -20,6 +20,8 @@ from tolerances import NUMERIC_RTOL, relative_error
 from maglev_sym.paper import names as flatness
 from maglev_sym.paper import names as model
 from maglev_sym.paper.names import PLANT_SYMBOLS, STATE, L, R, u, x1, x2, x3
+from maglev_sym.plants import plants as registered_plants
+from maglev_sym.symbolic.flatness import derive
 
 F1, F2, F3 = flatness.F1s, flatness.F2s, flatness.F3s
 # alpha1, alpha2 as defined after (2), written here independently of model.py
@@ -256,3 +258,21 @@ def test_equilibrium_numerically(rng):
     hand = np.sin(0.4) * np.sqrt(5.2974 / 0.02477025 * np.cos(0.4))
     assert paper == pytest.approx(hand, rel=1e-12)
     assert paper == pytest.approx(5.4655, abs=1e-4)
+
+
+@pytest.mark.parametrize("name", sorted(registered_plants()))
+@pytest.mark.parametrize("branch", [1, -1])
+def test_each_plants_branch_has_the_current_sign_it_is_named_for(name, branch):
+    """At every registered plant's nominal point, the inverse named +1 gives back the
+    state with its positive current and the one named -1 the mirrored current.  Kills a
+    branch choice by the wrong threshold in derive (``> 0`` -> ``> 1``: the beam's 5.46 A
+    hides it, the ball's 0.86 A does not), which the beam-only tests above let survive."""
+    plant = registered_plants()[name]
+    d = derive(plant)
+    nominal = {f.symbol: f.default for f in plant.params.fields}
+    x = [f.default for f in plant.state]
+    state = {f.symbol: v for f, v in zip(plant.state, x)}
+    F = [float(c.subs(state).subs(nominal)) for c in d.flat_map]
+    back = d.flat_inverse(branch).subs(dict(zip(d.FLAT, F))).subs(nominal)
+    expect = x[:-1] + [branch * abs(x[-1])]
+    assert [float(v) for v in back] == pytest.approx(expect, rel=1e-9, abs=1e-12)

@@ -17,12 +17,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..codegen.kinds import arg_kinds
-from ..plants import default_plant
+from ..plants import default_plant, plants
 from ..runtime.bindings import manifest_path
 from .toolchain import generated_dir
 
 __all__ = ["ApiFunction", "plant", "manifest", "functions", "function_names", "function",
-           "sources", "header_defaults", "controller_kinds", "reference_kinds",
+           "sources", "generated", "plant_api_sources", "header_defaults", "controller_kinds",
+           "reference_kinds",
            "per_point_kinds", "parameter_kinds", "vector_kinds"]
 
 
@@ -51,6 +52,20 @@ def plant():
 
 def _g(g: Path | None) -> Path:
     return Path(g) if g is not None else generated_dir()
+
+
+def generated(g: Path | None = None) -> Path:
+    """The generated folder in use: ``g``, else ``generated/``."""
+    return _g(g)
+
+
+def plant_api_sources(g: Path | None = None) -> list[Path]:
+    """Every plant's double and float API sources present in ``g`` (the C that goes into
+    firmware; the simulators and CasADi files are host-only), default plant first."""
+    g = _g(g)
+    stems = [plant().file_stem] + sorted({p.file_stem for p in plants().values()}
+                                         - {plant().file_stem})
+    return [f for s in stems for f in (g / f"{s}.c", g / f"{s}_f32.c") if f.is_file()]
 
 
 def manifest(g: Path | None = None) -> dict:

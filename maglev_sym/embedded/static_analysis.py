@@ -1,11 +1,14 @@
 """Static analysis of the generated C: cppcheck (+ MISRA C:2012 addon), gcc -fanalyzer,
-clang-tidy (including the clang static analyzer) and clang -Weverything.
+clang-tidy (including the clang static analyzer), clang -Weverything, and our scan of the
+two MISRA rules the addon does not check here (:mod:`.misra_scan`: 10.3 on ``return``,
+5.1).
 
-The analysed files are the default plant's API, ``<stem>.c`` and ``<stem>_f32.c``
-(``maglev.c``, ``maglev_f32.c``, with their headers); the simulator and other plants'
-files are not part of the analysis.  Every finding is accepted by an entry of the
-deviation table (``static_deviations.json``, :mod:`.static_deviations`: by rule and
-generator construct, argued once per construct) or fails the run (``python -m
+The analysed files are every plant's API, ``<stem>.c`` and ``<stem>_f32.c`` (``maglev.c``,
+``maglev_f32.c``, ``ball.c``, ``ball_f32.c``, with their headers): the C that goes into
+firmware.  The simulators and the CasADi ABI files are host-only and not analysed.  Every
+finding is accepted by an entry of the deviation table (``static_deviations.json``,
+:mod:`.static_deviations`: by rule and generator construct, argued once per construct)
+or fails the run (``python -m
 maglev_sym.embedded static-analysis`` exits 1); so does an entry that accepts nothing
 (stale) or whose reason is still a placeholder.  Findings that *should* be fixed are never
 accepted: the table's ``generator_changes`` names the change to ``maglev_sym.codegen`` that
@@ -25,7 +28,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import api
+from . import api, misra_scan
 from .compile_cache import cached_command
 from .static_deviations import Deviation, Table, assign, load_table, vocabulary
 from .toolchain import FLOAT_STRICT, build_dir, run, tool
@@ -35,9 +38,9 @@ __all__ = ["site_of", "CLANG_TIDY_CHECKS", "Finding", "AnalysisResult", "run_sta
 
 
 def analysed_sources(source_dir: Path | None = None) -> list[Path]:
-    """The default plant's double and float API sources (selected by its file stem)."""
-    src = api.sources(source_dir)
-    return [src["double"], src["float"]]
+    """Every plant's double and float API sources (``maglev.c``, ``maglev_f32.c``,
+    ``ball.c``, ``ball_f32.c``...), the default plant's first."""
+    return api.plant_api_sources(source_dir)
 
 
 CLANG_TIDY_CHECKS = ",".join([
@@ -222,8 +225,16 @@ def _locate(findings: list[Finding], g: Path) -> None:
             f.function = site_of(lines[f.file], f.line)
 
 
+def _misra_scan(srcs: list[Path]):
+    """Rules 10.3 (return expressions) and 5.1 (the headers' external identifiers)."""
+    headers = [s.with_suffix(".h") for s in srcs if s.with_suffix(".h").is_file()]
+    return {misra_scan.TOOL: "maglev_sym.embedded.misra_scan"}, misra_scan.scan(
+        srcs, headers, Finding)
+
+
 #: the analysers, in the order of their findings and versions
-ANALYSERS = ("cppcheck", "gcc -fanalyzer", "clang-tidy", "clang -Weverything")
+ANALYSERS = ("cppcheck", "gcc -fanalyzer", "clang-tidy", "clang -Weverything",
+             misra_scan.TOOL)
 
 
 def run_static_analysis(source_dir: Path | None = None, base: Path | None = None,
@@ -238,7 +249,8 @@ def run_static_analysis(source_dir: Path | None = None, base: Path | None = None
     res = AnalysisResult()
     runners = {"gcc -fanalyzer": lambda: (*_gcc_analyzer(srcs, g), {}),
                "clang-tidy": lambda: (*_clang_tidy(srcs, g), {}),
-               "clang -Weverything": lambda: _clang_weverything(srcs, g)}
+               "clang -Weverything": lambda: _clang_weverything(srcs, g),
+               misra_scan.TOOL: lambda: (*_misra_scan(srcs), {})}
 
     def others():
         parts = [runners[a]() for a in ANALYSERS if a in analysers and a in runners]

@@ -32,7 +32,9 @@ from functools import cache
 from pathlib import Path
 
 from ..files.atomic_io import atomic_write_text
+from ..plants import plants
 from ..references import TICK
+from ..runtime.bindings import manifest_path
 from . import api
 from .toolchain import EMBEDDED_DIR
 
@@ -90,14 +92,24 @@ def _alt(names) -> str:
 
 
 def vocabulary(source_dir: Path | None = None) -> dict:
-    """The placeholders' regular expressions for the tree in ``source_dir``."""
-    pl, m = api.plant(), api.manifest(source_dir)
-    return {"stem": re.escape(pl.file_stem), "p": _alt([m["prefix"], m["float_prefix"]]),
-            "P": _alt([pl.macro_prefix, m["float_prefix"].upper()]),
-            "fn": _alt(api.function_names(source_dir)),
-            "tick": _alt(api.tick_function_names(source_dir) or ["(none)"]),
-            "ref": _alt(api.reference_kinds(source_dir)),
-            "kind": _alt([*api.vector_kinds(source_dir), TICK.name])}
+    """The placeholders' regular expressions for the tree in ``source_dir``: the names of
+    every plant whose files are there (the analysed sources are every plant's API)."""
+    words: dict[str, set] = {k: set() for k in ("stem", "p", "P", "fn", "tick", "ref", "kind")}
+    for pl in plants().values():
+        path = manifest_path(api.generated(source_dir), pl)
+        if not path.is_file():
+            continue
+        m = json.loads(path.read_text())
+        pre, fpre = m["prefix"], m["float_prefix"]
+        words["stem"].add(pl.file_stem)
+        words["p"] |= {pre, fpre}
+        words["P"] |= {pl.macro_prefix, fpre.upper()}
+        words["fn"] |= {f["name"][len(pre):] for f in m["functions"]}
+        words["tick"] |= {f["name"].removeprefix(pre) for f in m.get("tick_functions", [])}
+        words["ref"] |= {r["name"] for r in m["references"]}
+        words["kind"] |= {*m["vectors"], TICK.name}
+    words["tick"] = words["tick"] or {"(none)"}
+    return {k: _alt(v) for k, v in words.items()}
 
 
 def _expand(pattern: str, vocab: dict) -> str:

@@ -349,7 +349,9 @@ class Vector:
                         if not c.reason.startswith("derived constant"))
         doc += "".join(f"; {n} in [{lo}, {hi}]" for n in self.derived)
         doc += "".join(f"; {f.name} may be +inf, not NaN" for f in self.fields if f.infinite)
-        body = " &&\n         ".join(parts) if parts else "1"
+        # an int from the essentially Boolean conjunction through ?: (MISRA C:2012 10.3:
+        # no Boolean expression returned as int)
+        body = ("(" + " &&\n          ".join(parts) + ") ? 1 : 0") if parts else "1"
         return (f"/* {self.name}: {doc} */\n"
                 f"static int {prefix}valid_{self.name}(const {T} *v)\n{{\n  return {body};\n}}\n")
 

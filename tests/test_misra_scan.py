@@ -1,0 +1,104 @@
+"""MISRA C:2012 rules 10.3 (on ``return``) and 5.1, which cppcheck's addon does not check
+here (issue 25 item 5): the scan itself, the generated API's compliance, and the
+toolchain evidence behind the 5.1 deviation.
+
+Mutants killed: the validators' ``? 1 : 0`` dropped from the generator
+(``spec/vectors.py``: every plant's API again returns Booleans as int); a scan that
+misses a Boolean return or flags an arithmetic one (``>>``, ``->``, a conditional);
+a single-point entry point whose name is not distinct in 31 characters (the deviation
+covers only the batch forms); a toolchain that truncates external identifiers.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from maglev_sym.embedded import misra_scan
+from maglev_sym.embedded.api import plant_api_sources
+
+C_CASES = {
+    "int f(int a, int b)\n{\n  return a && b;\n}\n": 1,
+    "int f(int a)\n{\n  return (a > 0);\n}\n": 1,
+    "static int f(const double *v)\n{\n  return (v[0] >= 1.0) &&\n         (v[1] <= 2.0);\n}\n": 1,
+    "int f(int a)\n{\n  return !a;\n}\n": 1,
+    "int f(int a, int b)\n{\n  return (a == b) ? 1 : 0;\n}\n": 0,
+    "int f(int a)\n{\n  return ((a > 0) && (a < 9)) ? 1 : 0;\n}\n": 0,
+    "int f(int a)\n{\n  return a >> 2;\n}\n": 0,
+    "int f(const struct s *p)\n{\n  return p->n;\n}\n": 0,
+    "int f(int a)\n{\n  return (a < 0) ? -1 : a;\n}\n": 0,
+    "int f(int n)\n{\n  return n;\n}\n": 0,
+    "double f(double a)\n{\n  return a;\n}\n": 0,
+}
+
+
+@pytest.mark.parametrize("code,expected", list(C_CASES.items()))
+def test_the_scan_flags_exactly_the_boolean_returns(tmp_path, code, expected):
+    src = tmp_path / "x.c"
+    src.write_text(code)
+    assert len(misra_scan.boolean_returns(src)) == expected
+
+
+@pytest.mark.parametrize("src", plant_api_sources(), ids=lambda p: p.name)
+def test_no_generated_function_returns_a_boolean_as_int(src):
+    """Every plant's API, double and float (ball_f32.c too): rule 10.3 on return."""
+    assert misra_scan.boolean_returns(src) == []
+
+
+def test_the_5_1_deviation_covers_only_batch_forms_beside_their_entry_point():
+    """The premise of the deviation in static_deviations.json: every identifier not
+    distinct in 31 characters is ``<name>_batch`` next to ``<name>``; the single-point
+    entry points are distinct among themselves."""
+    headers = [s.with_suffix(".h") for s in plant_api_sources()]
+    found = misra_scan.indistinct_externals(headers)
+    assert found, "no pair left: drop the deviation (the scan would report it stale)"
+    for _, _, name, other in found:
+        assert name == other + "_batch" or other == name + "_batch", (name, other)
+
+
+TOOLCHAINS = {
+    "gcc": ["gcc"],
+    "clang": ["clang"],
+    "arm-none-eabi-gcc": ["arm-none-eabi-gcc", "-mcpu=cortex-m4", "-mthumb", "-nostdlib",
+                          "-Wl,--entry=main"],
+}
+LONG = "maglev_identifier_of_thirty_one_"  # 32 characters: the names differ after it
+
+
+@pytest.mark.parametrize("toolchain", sorted(TOOLCHAINS))
+def test_each_toolchain_keeps_identifiers_distinct_beyond_31_characters(tmp_path, toolchain):
+    """The evidence of the 5.1 deviation: two external functions equal in their first 31
+    (here 32) characters, defined in two translation units and linked, are two symbols,
+    and (on the host) each call reaches its own function."""
+    cmd = TOOLCHAINS[toolchain]
+    if shutil.which(cmd[0]) is None:
+        pytest.fail(f"{cmd[0]} is not installed (make embedded-tools)")
+    (tmp_path / "a.c").write_text(f"int {LONG}a(void);\nint {LONG}a(void) {{ return 1; }}\n")
+    (tmp_path / "b.c").write_text(f"int {LONG}b(void);\nint {LONG}b(void) {{ return 2; }}\n")
+    (tmp_path / "main.c").write_text(
+        f"int {LONG}a(void);\nint {LONG}b(void);\n"
+        f"int main(void) {{ return {LONG}a() * 10 + {LONG}b(); }}\n")
+    exe = tmp_path / "x"
+    p = subprocess.run([*cmd, "-std=c99", "-O0", *(str(tmp_path / f) for f in
+                                                   ("a.c", "b.c", "main.c")), "-o", str(exe)],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    nm = shutil.which("arm-none-eabi-nm" if toolchain.startswith("arm") else "nm")
+    syms = subprocess.run([nm, str(exe)], capture_output=True, text=True).stdout
+    addr = {ln.split()[-1]: ln.split()[0] for ln in syms.splitlines() if LONG in ln}
+    assert set(addr) == {LONG + "a", LONG + "b"} and len(set(addr.values())) == 2, syms
+    if not toolchain.startswith("arm"):
+        assert subprocess.run([str(exe)]).returncode == 12
+
+
+def test_the_static_analysis_runs_the_scan_on_every_plant():
+    from maglev_sym.embedded.static_analysis import ANALYSERS, analysed_sources
+
+    assert misra_scan.TOOL in ANALYSERS
+    names = {p.name for p in analysed_sources()}
+    assert {"maglev.c", "maglev_f32.c", "ball.c", "ball_f32.c"} <= names
+    assert not any("_sim" in n or "casadi" in n for n in names)
+    assert Path(analysed_sources()[0]).name == "maglev.c"
