@@ -23,6 +23,7 @@ from ..studies.experiments import (
     settling_time,
 )
 from . import plots
+from .model_error import omega_under_model_error
 
 __all__ = ["draw_figures", "report_text", "omega_section"]
 
@@ -337,7 +338,7 @@ continuous-time control; a margin above it is needed for a real sample period.
 
 def omega_section() -> str:
     """The three omega thresholds, separately, and the recommended omega."""
-    L = ["## Omega: three thresholds, and a recommendation", "",
+    L = ["## Omega: three thresholds, and the rig rule (exact model)", "",
          "From the paper's x0 = (-0.1, 0, 0.5 A), the smallest omega (bisection to 0.01) "
          "under each criterion: *admissible* = the run completes (never leaves the "
          "controller's domain); *within tolerance* = it completes with final abs(e) < "
@@ -358,8 +359,10 @@ def omega_section() -> str:
     over = next((c.omega for c in rec.checks if rec.omega is not None and c.omega > rec.omega
                  and any(v > 30.0 for v in c.peak_u.values())), None)
     L += ["", "Even the last threshold leaves the beam falling far below its start before the "
-          "controller catches it. A rig needs more: the recommendation is the smallest omega "
-          f"(grid 1 to 10, step 0.5) with {rec.requirements}, for both references:", "",
+          "controller catches it. A rig needs more. The rig rule takes the smallest omega "
+          f"(grid 1 to 10, step 0.5) with {rec.requirements}, for both references, every run "
+          "with the exact model (no model error; `maglev_sym.analysis.tuning.recommend_omega`):",
+          "",
           "| omega | fall below start, bezier / sine [rad] | peak abs(u), bezier / sine [V] | "
           "ZOH final abs(e), bezier 1/2/5 ms | ZOH final abs(e), sine 1/2/5 ms | all met |",
           "|---|---|---|---|---|---|"]
@@ -373,9 +376,12 @@ def omega_section() -> str:
         fall = " / ".join("stopped" if math.isnan(v) else f"{v:.3f}" for v in c.fall.values())
         pu = " / ".join("stopped" if math.isnan(v) else f"{v:.1f}" for v in c.peak_u.values())
         L.append(f"| {c.omega:g} | {fall} | {pu} | {zb} | {zs} | {'**yes**' if c.ok else 'no'} |")
-    L += ["", ("Recommended: **omega = " + f"{rec.omega:g}**" if rec.omega is not None else
+    L += ["", ("The rig rule's omega (exact model): **omega = " + f"{rec.omega:g}**"
+               if rec.omega is not None else
                "No omega of the grid meets every requirement") + ". Sampled-data success is not "
           "monotonic in omega (see the stopped entries), so the grid is scanned in full."
           + (f" Above the window the peak voltage exceeds 30 V from omega = {over:g} (the "
              "correction scales with omega^3)." if over is not None else ""), ""]
+    if rec.omega is not None:
+        L.append(omega_under_model_error(rec.omega))
     return "\n".join(L)

@@ -21,8 +21,10 @@ from ..paper.printed import SECTION4
 from ..runtime.bindings import load_library
 from ..runtime.parameters import PlantParams
 from ..runtime.simulation import SimulationResult, simulate
+from ..symbolic.equilibrium import equilibrium_current
 
-__all__ = ["Reading", "READINGS", "ReadingResult", "assess", "assess_all", "markdown"]
+__all__ = ["Reading", "READINGS", "ReadingResult", "assess", "assess_all", "markdown",
+           "unit_note"]
 
 T_BEZIER, T_SINE = 10.0, 16.0
 _CE = SECTION4["Ce"]  # the printed value, as the toolkit reads it
@@ -154,5 +156,45 @@ def markdown(results: list[ReadingResult]) -> str:
                  + f" | {'**reproduced**' if r.reproduces else 'not reproduced'} |")
     good = [r.reading.label for r in results if r.reproduces]
     L += ["", "Readings that reproduce every qualitative claim: "
-          + (", ".join(good) if good else "none") + ".", ""]
+          + (", ".join(good) if good else "none") + ".", "", unit_note(results), ""]
+    return "\n".join(L)
+
+
+def _tracking_starts(r: ReadingResult) -> str:
+    ok = [f"{a:+.1f}" for a, res in r.fig8.items() if res is not None and _tracks(res)]
+    return ", ".join(ok) if ok else "none"
+
+
+def unit_note(results: list[ReadingResult]) -> str:
+    """What each reading assumes about the printed unit of x3(0) = 0.5 (A), with the
+    equilibrium current at x1 = -0.1 rad of its Ce (:func:`equilibrium_current`)."""
+    L = ["**The printed unit.** The paper prints x3(0) = 0.5 (A). The readings with "
+         "0.5 = F3(0) reproduce the figures only by reading that number as an angular "
+         "acceleration in rad/s^2, which contradicts the printed unit (A). A reading that "
+         "keeps 0.5 A is more parsimonious when 0.5 A is near the equilibrium current of "
+         "its Ce (the current that holds the beam at rest at x1(0) = -0.1 rad, "
+         "`maglev_sym.symbolic.equilibrium.equilibrium_current`):", ""]
+    for r in results:
+        i_eq = equilibrium_current(-0.1, r.reading.params())
+        if r.reading.x3_mode == "flat":
+            start = (f"x3(0) = {r.x0[2]:.4f} A from the flat inverse" if r.x0 else "singular")
+            tail = f"contradicts the printed unit (A); {start}"
+        else:
+            tail = f"keeps 0.5 A, {100 * (0.5 / i_eq - 1):+.1f} % from the equilibrium current"
+        L.append(f"* {r.reading.label}: equilibrium current {i_eq:.4f} A; {tail}; Fig. 8 "
+                 f"tracks from x1(0) = {_tracking_starts(r)}.")
+    keep = [r for r in results if r.reading.x3_mode == "current"]
+    near = min(keep, key=lambda r: abs(0.5 / equilibrium_current(-0.1, r.reading.params()) - 1),
+               default=None)
+    if near is not None:
+        figs = ", ".join(f for f, (ok, _) in near.verdicts.items() if ok) or "none of the figures"
+        far = max(FIG8_ANGLES)
+        L += ["", f"Of the readings that keep the unit, {near.reading.label} puts 0.5 A closest "
+              "to its equilibrium current: one change, to the one printed number whose power "
+              f"of ten is visibly garbled. It reproduces {figs}"
+              + (": every claim, the more parsimonious reading." if near.reproduces else
+                 f", the more parsimonious reading of those; not Fig. 8 as stated, because one "
+                 f"fixed 0.5 A is far from the equilibrium current at the larger starts "
+                 f"({equilibrium_current(far, near.reading.params()):.4f} A at x1(0) = "
+                 f"{far:g} rad).")]
     return "\n".join(L)
