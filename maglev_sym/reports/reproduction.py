@@ -337,7 +337,8 @@ continuous-time control; a margin above it is needed for a real sample period.
 
 
 def omega_section() -> str:
-    """The three omega thresholds, separately, and the recommended omega."""
+    """The three omega thresholds, separately, the rig rule's omega (exact model) and what
+    that omega does under the +-5 % model errors."""
     L = ["## Omega: three thresholds, and the rig rule (exact model)", "",
          "From the paper's x0 = (-0.1, 0, 0.5 A), the smallest omega (bisection to 0.01) "
          "under each criterion: *admissible* = the run completes (never leaves the "
