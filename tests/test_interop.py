@@ -29,6 +29,7 @@ from maglev_sym.codegen.casadi_abi import (
 from maglev_sym.runtime import interop
 from maglev_sym.runtime.bindings import MaglevStatusError
 from maglev_sym.runtime.build import STRICT_FLAGS, default_generated_dir, find_compiler
+from maglev_sym.runtime.casadi_functions import vector_output_name
 from maglev_sym.runtime.parameters import PlantParams
 from maglev_sym.runtime.simulation import simulate
 
@@ -246,13 +247,64 @@ def test_casadi_function_signature(specs):
     assert isinstance(f, ca.Function) and f.name() == "maglev_nested"
     assert f.name_in() == ["x", "ref", "plant", "gains"] and f.name_out() == ["u"]
     assert [f.size1_in(i) for i in range(4)] == [3, 4, 8, 4]
+    assert interop.casadi_function("plant_rhs").name_out() == ["xdot"]
+    assert interop.casadi_function("ref_sine").name_out() == ["d"]
     g = interop.casadi_function("stage_nested")
-    assert g.name_out() == ["xdot1", "xdot2", "xdot3", "u"]  # aux (gap, p) dropped
-    assert all(g.size_out(i) == (1, 1) for i in range(4))
+    assert g.name_out() == ["out"] and g.size_out(0) == (4, 1)  # aux (gap, p) dropped
+    s = interop.casadi_function("stage_nested", split=True)
+    assert s.name_out() == ["xdot1", "xdot2", "xdot3", "u"]
+    assert all(s.size_out(i) == (1, 1) for i in range(4))
     with pytest.raises(ValueError, match="no generated function 'nope'"):
         interop.casadi_function("nope")
     ball = interop.casadi_function("plant_rhs", plant="levitated_ball")
     assert ball.name() == "ball_plant_rhs"
+
+
+def test_every_function_has_one_column_output(specs):
+    """Default layout: one output, a column of all declared outputs in order, named so that
+    it is not an input's name (CasADi refuses duplicate IO names).
+
+    Kills: a layout that drops an output, reorders them, or names the column after an input.
+    """
+    for name, spec in specs.items():
+        f = interop.casadi_function(name)
+        assert f.n_out() == 1 and f.size_out(0) == (spec.n_out, 1), name
+        assert f.name_out()[0] not in f.name_in(), name
+        s = interop.casadi_function(name, split=True)
+        assert s.name_out() == [n for n, _ in spec.outputs], name
+
+
+def test_vector_output_name():
+    """Kills: a stem taken from names that are not consecutive indices of one stem."""
+    name = vector_output_name
+    assert name(["u"], ["x"]) == "u"
+    assert name(["xdot1", "xdot2", "xdot3"], ["x", "u"]) == "xdot"
+    assert name(["d0", "d1", "d2", "d3"], ["t"]) == "d"
+    assert name(["x1", "x2", "x3"], ["x"]) == "out"  # the stem is an input's name
+    assert name(["x1", "x3"], []) == "out" and name(["q1", "V1"], []) == "out"
+    assert name(["x2", "x3"], []) == "out" and name(["h", "p"], []) == "out"
+
+
+@pytest.mark.parametrize("sym", ["DM", "SX", "MX"])
+def test_casadi_functions_compose(lib, sym):
+    """``x + dt * f(x, u, p)`` (an explicit Euler step) works on DM, SX and MX and equals
+    the same step from the C's right-hand side.
+
+    Kills: a tuple of scalars (TypeError), a row instead of a column (shape error), an
+    output in the wrong order.
+    """
+    f = interop.casadi_function("plant_rhs")
+    p = PlantParams().as_array()
+    x0, u0, dt = np.array([0.4, 0.1, 5.4]), 20.0, 1e-3
+    want = x0 + dt * lib.call("plant_rhs", x0, [u0], p)
+    if sym == "DM":
+        got = ca.DM(x0) + dt * f(ca.DM(x0), u0, p)
+    else:
+        x, u = getattr(ca, sym).sym("x", 3), getattr(ca, sym).sym("u")
+        step = ca.Function("euler", [x, u], [x + dt * f(x, u, p)])
+        got = step(x0, u0)
+    assert got.shape == (3, 1)
+    np.testing.assert_allclose(np.asarray(got).ravel(), want, rtol=1e-15, atol=0)
 
 
 def test_casadi_function_matches_the_c(lib, specs, rng):
@@ -266,7 +318,7 @@ def test_casadi_function_matches_the_c(lib, specs, rng):
             if status != 0:
                 continue
             accepted += 1
-            s = np.array([float(v) for v in f.call(args)])
+            s = np.asarray(f.call(args)[0]).ravel()
             err = np.abs(s - c) / np.maximum(np.abs(c), 1.0)
             worst = max(worst, float(err.max()))
             assert err.max() <= 1e-13, (name, args, s, c)  # measured: 0 (bitwise equal)
@@ -342,7 +394,7 @@ def test_external_equals_lib_call(lib, specs, abi_library, rng):
                        "_sparsity_out", "_work"):
             assert hasattr(dll, cname + suffix), cname + suffix
         ext = ca.external(cname, str(abi_library))
-        ref = interop.casadi_function(name)
+        ref = interop.casadi_function(name, split=True)
         assert ext.name_in() == ref.name_in() and ext.name_out() == ref.name_out()
         assert [ext.size_in(i) for i in range(ext.n_in())] == \
                [ref.size_in(i) for i in range(ref.n_in())]

@@ -55,7 +55,7 @@ __all__ = ["STRICT_FLAGS", "LIBRARY_FLAGS", "CompilerNotFoundError", "UntrustedC
            "LibraryUnavailableError", "MissingSourcesError", "NoSpaceError",
            "find_compiler",
            "library_sources", "build_library", "default_generated_dir", "compile_check",
-           "cache_dir", "prebuild_libraries"]
+           "cache_dir", "cached_file", "prebuild_libraries"]
 
 STRICT_FLAGS = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2"]
 #: flags of every shared library (cached or prebuilt), before any extra flags
@@ -212,9 +212,10 @@ def _build_recorded(out: Path, expect: dict, build) -> tuple:
     return sig
 
 
-def _cached(name: str, expect: dict, force: bool, build) -> tuple[Path, tuple]:
-    """The cached library ``name`` and its stat signature: found and matching its record
-    (``expect``: the fields the record must hold), or built by ``build(path)`` under the lock.
+def cached_file(name: str, expect: dict, force: bool, build) -> tuple[Path, tuple]:
+    """The cached file ``name`` (a library, a CasADi function) and its stat signature: found
+    and matching its record (``expect``: the fields the record must hold), or written by
+    ``build(path)`` (which returns the SHA-256 of the bytes it wrote) under the lock.
 
     Raises :class:`UntrustedCacheError` if the folder or a file of it could have been
     written by another user.
@@ -326,7 +327,7 @@ def build_library(generated_dir: Path | None = None, extra_flags: list[str] | No
     h.update(" ".join([cc] + flags).encode())
     name = f"lib{tag}-{h.hexdigest()[:16]}.so"
     expect = {"library": name, "sources_sha256": digest, "compiler": cc, "flags": flags}
-    out, sig = _cached(name, expect, force, lambda path: _compile(cc, flags, g, srcs, path))
+    out, sig = cached_file(name, expect, force, lambda path: _compile(cc, flags, g, srcs, path))
     _BUILT[key] = (out, sig)
     return out
 

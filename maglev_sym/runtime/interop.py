@@ -7,7 +7,8 @@
   :mod:`maglev_sym.runtime.bindings`), to be connected with ``control.interconnect`` and
   simulated with ``control.input_output_response``.
 * :func:`casadi_function`: the derivation of one generated function as a
-  ``casadi.Function`` (SX, differentiable, with named inputs and outputs).
+  ``casadi.Function`` (SX, differentiable, with named inputs and a column output), cached
+  on disk (:mod:`maglev_sym.runtime.casadi_functions`).
 
 pandas, xarray and python-control are optional: each function imports its library
 when called and raises an ImportError that says what to install.
@@ -20,12 +21,11 @@ import importlib
 import numpy as np
 
 from ..codegen.casadi_abi import casadi_name
-from ..codegen.functions import function_specs
-from ..codegen.sympy_to_casadi import build_casadi_function
 from ..controllers import default_gains, get_controller
 from ..plants import default_plant, get_plant
 from ..references import get_reference
 from .bindings import load_library
+from .casadi_functions import casadi_function
 from .parameters import PlantParams, plant_params_class
 
 __all__ = ["to_pandas", "to_xarray", "plant_nlsys", "controller_nlsys", "casadi_function",
@@ -285,54 +285,6 @@ def _gap_vanishes_at_zero(plant) -> bool:
 
 
 # ---------------------------------------------------------------- CasADi
-def casadi_function(name: str, plant=None):
-    """The derivation of generated function ``name`` as a ``casadi.Function`` (SX).
-
-    The expressions are the ones the C kernels are printed from
-    (:func:`maglev_sym.codegen.api.build_casadi_function`); the C wrapper's checks
-    are *not* applied, so at a singular point the function returns inf or NaN where
-    the C API returns a status.
-
-    Parameters
-    ----------
-    name : str
-        A generated function without the plant prefix: ``"plant_rhs"``, ``"nested"``,
-        ``"ref_sine"``, ``"flat_inverse"``... (``load_library().functions`` lists them).
-    plant : str or Plant, optional
-        A registered plant (default: the beam balance).
-
-    Returns
-    -------
-    casadi.Function
-        Named ``<prefix><name>`` (``maglev_nested``); one dense column input per C
-        argument, named as in the C API (``x``, ``ref``, ``plant``, ``gains``...); one
-        scalar output per declared output, named as in the manifest (``u``;
-        ``xdot1``, ``xdot2``, ``xdot3``...).  The wrapper's auxiliary values (``gap``,
-        ``p``, ``Wm``) are dropped.
-
-    Raises
-    ------
-    ValueError
-        If ``name`` is not a generated function of the plant.
-    """
-    import casadi as ca
-
-
-    p = get_plant(plant)
-    specs = {s.name: s for s in function_specs(p)}
-    if name not in specs:
-        raise ValueError(f"no generated function {name!r} for plant {p.name!r}; "
-                         f"choose one of {list(specs)}")
-    spec = specs[name]
-    kinds = spec.arg_kinds()
-    full = build_casadi_function(spec)
-    inputs = [ca.SX.sym(k.name, len(k)) for k in kinds]
-    out = full(*inputs)
-    outputs = [out[i] for i in range(spec.n_out)]
-    return ca.Function(f"{p.prefix}{name}", inputs, outputs, [k.name for k in kinds],
-                       [n for n, _ in spec.outputs])
-
-
 def casadi_external_name(name: str, plant=None) -> str:
     """The name to pass to ``casadi.external`` for generated function ``name``.
 
