@@ -203,6 +203,106 @@ def test_nlsys_rejects_bad_parameters():
         interop.controller_nlsys(reference="nope")
 
 
+def _numpy_rhs(plant, values: dict):
+    """The plant's vector field from its SymPy declaration (not the C), with ``values``
+    for its parameters: an independent check of what the C computes."""
+    from maglev_sym.plants import get_plant
+
+    p = get_plant(plant)
+    f = p.vector_field().subs({s: values[s.name] for s in p.params.symbols})
+    fn = sp.lambdify([sp.Matrix(p.state_symbols), p.u], f, "numpy")
+    return lambda t, x, u: np.asarray(fn(x, float(np.ravel(u)[0])), dtype=float).ravel()
+
+
+@pytest.mark.parametrize("plant", ["beam_balance", "levitated_ball"])
+def test_run_time_params_change_the_plant_as_its_equations_say(plant):
+    """python-control's ``params`` (per call, and for a whole response) and a mapping
+    given to ``plant_nlsys`` replace the named plant parameter; the result is the plant's
+    declared vector field with that value.
+
+    Kills: params ignored (the response would be the default one, 1e-2 away or more),
+    applied to the wrong parameter, or only at construction.
+    """
+    from maglev_sym.plants import get_plant
+    from maglev_sym.runtime.parameters import plant_params_class
+
+    p = get_plant(plant)
+    pcls = plant_params_class(p) if plant != "beam_balance" else PlantParams
+    default = {n: getattr(pcls(), n) for n in pcls.field_names()}
+    name = "m"  # both plants have a mass
+    changed = dict(default, **{name: default[name] * 1.25})
+    x0, u0 = np.array([f.default for f in p.state]), np.array([1.0])
+    sys_ = interop.plant_nlsys(plant=p)
+    for got in (sys_.dynamics(0.0, x0, u0, params={name: changed[name]}),
+                interop.plant_nlsys({name: changed[name]}, plant=p).dynamics(0.0, x0, u0)):
+        np.testing.assert_allclose(got, _numpy_rhs(p, changed)(0, x0, u0), rtol=1e-12)
+    assert np.abs(sys_.dynamics(0.0, x0, u0) - _numpy_rhs(p, changed)(0, x0, u0)).max() > 1e-3
+    # a whole open-loop response, against scipy on the declared equations
+    from scipy.integrate import solve_ivp
+
+    t = np.linspace(0.0, 0.05, 11)
+    kw = {"rtol": 1e-11, "atol": 1e-13}
+    resp = control.input_output_response(sys_, t, u0[0], x0, params={name: changed[name]},
+                                         solve_ivp_method="DOP853", solve_ivp_kwargs=kw)
+    ref = solve_ivp(lambda tt, x: _numpy_rhs(p, changed)(tt, x, u0), (0, t[-1]), x0,
+                    t_eval=t, method="DOP853", **kw)
+    scale = np.abs(ref.y).max(axis=1, keepdims=True) + 1e-12
+    assert np.abs((np.asarray(resp.states) - ref.y) / scale).max() < 1e-8
+    plain = control.input_output_response(sys_, t, u0[0], x0, solve_ivp_method="DOP853",
+                                          solve_ivp_kwargs=kw)
+    assert np.abs((np.asarray(plain.states) - ref.y) / scale).max() > 1e-6
+
+
+def test_run_time_params_of_the_controllers(lib, specs):
+    """Every static controller: a gain named in python-control's ``params`` (and a plant
+    parameter of its model) reaches the C call; an unknown name is refused.
+
+    Kills: controller params ignored, or given to the wrong vector.
+    """
+    from maglev_sym.controllers import controllers, default_gains
+
+    x = [0.4, 0.1, 5.4]
+    pv = PlantParams().as_array()
+    r = lib.call("ref_sine", [0.0], [0.4, 0.1, 0.8])
+    for c in controllers().values():
+        if specs[c.name].args != ["x", "ref", "plant", "gains"]:
+            continue
+        g = default_gains(c)
+        gname = type(g).field_names()[-1]
+        gv = g.as_array().copy()
+        gv[-1] *= 1.1
+        sys_ = interop.controller_nlsys(c.name, reference_params=[0.4, 0.1, 0.8])
+        np.testing.assert_array_equal(sys_.output(0.0, [], x, params={gname: gv[-1]}),
+                                      lib.call(c.name, x, r, pv, gv))
+        pm = pv.copy()
+        pm[3] *= 1.25  # m
+        np.testing.assert_array_equal(sys_.output(0.0, [], x, params={"m": pm[3]}),
+                                      lib.call(c.name, x, r, pm, g.as_array()))
+        with pytest.raises(ValueError, match=r"unknown parameter name\(s\) \['gain'\]"):
+            sys_.output(0.0, [], x, params={"gain": 1.0})
+
+
+def test_unknown_param_names_are_refused(closed_loop):
+    """An unknown name is a ValueError naming it: at construction, per call, and through
+    an interconnection; a name another system of the loop uses is not refused.
+
+    Kills: unknown names silently ignored (the state of main before this change).
+    """
+    with pytest.raises(ValueError, match=r"unknown parameter name\(s\) \['mass'\]"):
+        interop.plant_nlsys(params={"mass": 0.7})
+    with pytest.raises(ValueError, match=r"gains: unknown parameter name\(s\) \['m'\]"):
+        interop.controller_nlsys(gains={"m": 0.7})
+    plant = interop.plant_nlsys()
+    x, u = [0.4, 0.1, 5.4], [20.0]
+    with pytest.raises(ValueError, match=r"plant_nlsys: unknown parameter name\(s\) \['mass'\]"):
+        plant.dynamics(0.0, x, u, params={"mass": 0.7})
+    np.testing.assert_array_equal(plant.dynamics(0.0, x, u, params={"omega": 3.0}),
+                                  plant.dynamics(0.0, x, u))  # the controller's gain
+    x0 = [0.4, 0.0, _equilibrium_current(0.4, PlantParams())]
+    with pytest.raises(ValueError, match=r"\['mass'\]"):
+        control.input_output_response(closed_loop, [0.0, 0.01], 0.0, x0, params={"mass": 1})
+
+
 # ---------------------------------------------------------------- CasADi
 def _point(kind, rng, x, plant):
     """One admissible value of an argument kind (shared state and plant per point)."""

@@ -16,14 +16,16 @@ when called and raises an ImportError that says what to install.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
+from collections.abc import Mapping
 
 import numpy as np
 
 from ..codegen.casadi_abi import casadi_name
-from ..controllers import default_gains, get_controller
+from ..controllers import controllers, default_gains, get_controller
 from ..plants import default_plant, get_plant
-from ..references import get_reference
+from ..references import REFERENCES, get_reference
 from .bindings import load_library
 from .casadi_functions import casadi_function
 from .parameters import PlantParams, plant_params_class
@@ -136,9 +138,12 @@ def to_xarray(result):
 
 # ---------------------------------------------------------------- python-control
 def _as_vector(value, cls, default, what: str) -> np.ndarray:
-    """``value`` (None, an instance of ``cls`` or a sequence) as a checked float64 vector."""
+    """``value`` (None, an instance of ``cls``, a mapping of its field names to values over
+    ``default``, or a sequence) as a checked float64 vector."""
     if value is None:
         value = default
+    if isinstance(value, Mapping):
+        value = _replace(default, value, what)
     if not isinstance(value, cls):
         arr = np.asarray(value, dtype=float).reshape(-1)
         n = len(cls.field_names())
@@ -147,6 +152,55 @@ def _as_vector(value, cls, default, what: str) -> np.ndarray:
                              f"({', '.join(cls.field_names())}), got {arr.size}")
         value = cls(*arr.tolist())  # the dataclass checks finiteness and the constraints
     return np.ascontiguousarray(value.as_array(), dtype=np.float64)
+
+
+def _replace(default, values: Mapping, what: str):
+    """``default`` (a parameter dataclass) with the fields named in ``values`` replaced."""
+    names = type(default).field_names()
+    unknown = sorted(set(values) - set(names))
+    if unknown:
+        raise ValueError(f"{what}: unknown parameter name(s) {unknown}; "
+                         f"the names are {list(names)}")
+    try:
+        return dataclasses.replace(default, **{k: float(v) for k, v in values.items()})
+    except TypeError as err:
+        raise ValueError(f"{what}: parameter values must be numbers ({err})") from None
+
+
+def _known_names(plant) -> set[str]:
+    """Every parameter name a system of this module may be given by python-control: the
+    plant's, every controller's gains and every reference's parameters (an interconnected
+    system passes its whole ``params`` dict to each of its subsystems)."""
+    names = set(_plant_params_class(plant).field_names())
+    for c in controllers().values():
+        names.update(c.gains_dataclass.field_names())
+    for r in REFERENCES.values():
+        names.update(r.dataclass.field_names())
+    return names
+
+
+def _run_params(groups, known: set[str], what: str):
+    """``apply(params)``: the vectors of ``groups`` ((dataclass instance, ...)) with the
+    values python-control passes at run time (``params``) for their field names; a name
+    that no system of this module knows is refused with a ValueError naming it."""
+    memo = {}
+    base = tuple(np.ascontiguousarray(g.as_array(), dtype=np.float64) for g in groups)
+
+    def apply(params):
+        if not params:
+            return base
+        key = tuple(sorted(params.items()))
+        if key not in memo:
+            unknown = sorted(set(params) - known)
+            if unknown:
+                raise ValueError(f"{what}: unknown parameter name(s) {unknown} (known: "
+                                 f"{sorted(known)})")
+            memo[key] = tuple(_as_vector({k: v for k, v in params.items()
+                                          if k in type(g).field_names()}, type(g), g, what)
+                              for g in groups)
+        return memo[key]
+
+    return apply
 
 
 def _plant_params_class(plant):
@@ -163,8 +217,11 @@ def plant_nlsys(params=None, plant=None, *, name: str | None = None):
 
     Parameters
     ----------
-    params : PlantParams or sequence of float, optional
-        Plant parameters (default: the plant's, the paper's for the beam balance).
+    params : PlantParams, mapping or sequence of float, optional
+        Plant parameters (default: the plant's, the paper's for the beam balance); a
+        mapping replaces the named ones (``{"m": 0.7}``).  python-control's run-time
+        ``params`` (``input_output_response(..., params={"m": 0.7})``, also through an
+        interconnection) replace them too, by name, for that run.
     plant : str or Plant, optional
         A registered plant (default: the beam balance).
     name : str, optional
@@ -181,18 +238,22 @@ def plant_nlsys(params=None, plant=None, *, name: str | None = None):
     ImportError
         If python-control is not installed.
     ValueError
-        If ``params`` is invalid.
+        If ``params`` is invalid or names an unknown parameter; at run time, if
+        python-control's ``params`` holds a name that is neither a parameter of the plant
+        nor a gain or a reference parameter of a controller system (which an
+        interconnection passes the same dict to).
     """
     control = _require("control", "plant_nlsys", "control")
 
     p = get_plant(plant)
     pcls = _plant_params_class(p)
     pv = _as_vector(params, pcls, pcls(), "params")
+    at_run = _run_params([pcls(*pv)], _known_names(p), "plant_nlsys")
     lib = load_library(plant=p)
     states = [f.name for f in p.state]
 
-    def updfcn(t, x, u, _params):
-        return lib.call("plant_rhs", x, u, pv)
+    def updfcn(t, x, u, run_params):
+        return lib.call("plant_rhs", x, u, at_run(run_params)[0])
 
     return control.nlsys(updfcn, None, inputs=[p.input.name], outputs=list(states),
                          states=list(states), name=name or p.name)
@@ -219,8 +280,12 @@ def controller_nlsys(controller: str = "nested", reference: str = "sine", gains=
         Default: the plant's default gains for this controller (the paper's).
     reference_params : the reference's dataclass or sequence of float, optional
         Default: the plant's default reference parameters.
-    params : PlantParams or sequence of float, optional
-        Plant parameters the controller uses (its model; default: the plant's).
+    params : PlantParams, mapping or sequence of float, optional
+        Plant parameters the controller uses (its model; default: the plant's).  ``gains``,
+        ``reference_params`` and ``params`` may each be a mapping that replaces the named
+        fields.  python-control's run-time ``params`` replace, by name, the model's plant
+        parameters, the gains and the reference's parameters (the names are disjoint);
+        a name unknown to every system of this module raises ValueError.
     plant : str or Plant, optional
         A registered plant (default: the beam balance).
     name : str, optional
@@ -259,6 +324,8 @@ def controller_nlsys(controller: str = "nested", reference: str = "sine", gains=
     gv = _as_vector(gains, ctrl.gains_dataclass, default_gains(ctrl, p), "gains")
     rcls = ref.dataclass
     rv = _as_vector(reference_params, rcls, rcls(*p.default_reference(ref)), "reference_params")
+    groups = [pcls(*pv), ctrl.gains_dataclass(*gv), rcls(*rv)]
+    at_run = _run_params(groups, _known_names(p), "controller_nlsys")
     lib = load_library(plant=p)
     ref_fn, ctrl_fn = f"ref_{ref.name}", ctrl.name
 
@@ -266,7 +333,8 @@ def controller_nlsys(controller: str = "nested", reference: str = "sine", gains=
     # it with 0 is safe only where the plant itself refuses x = 0 (gap(0) = 0)
     seed_ok = interconnect_seed and _gap_vanishes_at_zero(p)
 
-    def outfcn(t, _x, y, _params):
+    def outfcn(t, _x, y, run_params):
+        pv, gv, rv = at_run(run_params)
         r = lib.call(ref_fn, [t], rv)
         if seed_ok and not np.any(y):
             status, u = lib.call_status(ctrl_fn, y, r, pv, gv)
