@@ -10,9 +10,11 @@ types), and the derivation's closed-form equilibrium (the rootfinder).
 from __future__ import annotations
 
 import ctypes
+import os
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -578,3 +580,37 @@ def test_rootfinder_and_nlp_through_the_external_find_the_equilibrium(abi_librar
     opt = solver(x0=[4.0, 20.0], lbg=0.0, ubg=0.0)
     assert solver.stats()["success"]
     np.testing.assert_allclose(np.array(opt["x"]).ravel(), [i_eq, u_eq], rtol=1e-8)
+
+
+# ---------------------------------------------------------------- docs/INTEROP.md examples
+def _casadi_examples():
+    """(python, expected output) of every example in the CasADi sections of
+    docs/INTEROP.md (the headings that start with ``## CasADi``)."""
+    text = (Path(__file__).resolve().parent.parent / "docs" / "INTEROP.md").read_text()
+    sections = re.split(r"^## ", text, flags=re.M)
+    found = []
+    for sec in sections:
+        if sec.startswith("CasADi"):
+            found += re.findall(r"```python\n(.*?)```\n\n```text\n(.*?)```", sec, re.S)
+    return found
+
+
+def test_the_casadi_examples_of_the_docs_run_as_shown(tmp_path):
+    """Each CasADi example of docs/INTEROP.md, the ``casadi.external`` one included, run
+    in a fresh process from an empty folder (no hand compile, no file of the checkout in
+    the current folder), prints exactly the output the page shows.
+
+    Kills: an example that needs a file the package does not provide (the
+    FileNotFoundError of a hand-compiled library), or a page that is not the code's
+    behaviour (a changed layout, name or value).
+    """
+    examples = _casadi_examples()
+    assert len(examples) == 2 and any("ca.external" in code for code, _ in examples)
+    package_root = str(Path(interop.__file__).resolve().parents[2])
+    env = dict(os.environ, PYTHONPATH=package_root)
+    for code, want in examples:
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              cwd=tmp_path, env=env, timeout=900)
+        assert proc.returncode == 0, proc.stderr
+        assert proc.stdout == want, (code, proc.stdout)
+    assert list(tmp_path.iterdir()) == []  # nothing written to the current folder
