@@ -26,8 +26,9 @@ The eval symbol ``NAME`` cannot be the checked function's own name
 (:func:`casadi_name`): ``casadi.external("maglev_casadi_nested", path)``.
 Inputs are dense column vectors named as in the C API (``x``, ``ref``, ``plant``,
 ``gains``...); there is one scalar output per declared output (``u``; ``xdot1``,
-``xdot2``, ``xdot3``...), the same signature as
-:func:`maglev_sym.runtime.interop.casadi_function`.
+``xdot2``, ``xdot3``...), the signature of
+:func:`maglev_sym.runtime.interop.casadi_function` with ``split=True`` (its default
+layout is one column output).
 
 Each ``NAME`` calls the checked function and returns its status: a nonzero status
 (singular state, invalid parameters...) makes CasADi report that the evaluation
