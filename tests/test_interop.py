@@ -300,6 +300,11 @@ def test_unknown_param_names_are_refused(closed_loop):
         plant.dynamics(0.0, x, u, params={"mass": 0.7})
     np.testing.assert_array_equal(plant.dynamics(0.0, x, u, params={"omega": 3.0}),
                                   plant.dynamics(0.0, x, u))  # the controller's gain
+    for bad in ("heavy", [0.7]):
+        with pytest.raises(ValueError, match=r"plant_nlsys: parameter values must be numbers"):
+            plant.dynamics(0.0, x, u, params={"m": bad})
+    with pytest.raises(ValueError, match=r"m must be > 0"):
+        plant.dynamics(0.0, x, u, params={"m": -0.7})
     x0 = [0.4, 0.0, _equilibrium_current(0.4, PlantParams())]
     with pytest.raises(ValueError, match=r"\['mass'\]"):
         control.input_output_response(closed_loop, [0.0, 0.01], 0.0, x0, params={"mass": 1})

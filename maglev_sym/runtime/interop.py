@@ -162,9 +162,10 @@ def _replace(default, values: Mapping, what: str):
         raise ValueError(f"{what}: unknown parameter name(s) {unknown}; "
                          f"the names are {list(names)}")
     try:
-        return dataclasses.replace(default, **{k: float(v) for k, v in values.items()})
-    except TypeError as err:
+        numbers = {k: float(v) for k, v in values.items()}
+    except (TypeError, ValueError) as err:
         raise ValueError(f"{what}: parameter values must be numbers ({err})") from None
+    return dataclasses.replace(default, **numbers)  # the dataclass checks the values
 
 
 def _known_names(plant) -> set[str]:
@@ -189,7 +190,7 @@ def _run_params(groups, known: set[str], what: str):
     def apply(params):
         if not params:
             return base
-        key = tuple(sorted(params.items()))
+        key = tuple(sorted((k, repr(v)) for k, v in params.items()))  # values may be lists
         if key not in memo:
             unknown = sorted(set(params) - known)
             if unknown:
