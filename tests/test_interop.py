@@ -10,9 +10,11 @@ types), and the derivation's closed-form equilibrium (the rootfinder).
 from __future__ import annotations
 
 import ctypes
+import os
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -29,6 +31,7 @@ from maglev_sym.codegen.casadi_abi import (
 from maglev_sym.runtime import interop
 from maglev_sym.runtime.bindings import MaglevStatusError
 from maglev_sym.runtime.build import STRICT_FLAGS, default_generated_dir, find_compiler
+from maglev_sym.runtime.casadi_functions import vector_output_name
 from maglev_sym.runtime.parameters import PlantParams
 from maglev_sym.runtime.simulation import simulate
 
@@ -202,6 +205,111 @@ def test_nlsys_rejects_bad_parameters():
         interop.controller_nlsys(reference="nope")
 
 
+def _numpy_rhs(plant, values: dict):
+    """The plant's vector field from its SymPy declaration (not the C), with ``values``
+    for its parameters: an independent check of what the C computes."""
+    from maglev_sym.plants import get_plant
+
+    p = get_plant(plant)
+    f = p.vector_field().subs({s: values[s.name] for s in p.params.symbols})
+    fn = sp.lambdify([sp.Matrix(p.state_symbols), p.u], f, "numpy")
+    return lambda t, x, u: np.asarray(fn(x, float(np.ravel(u)[0])), dtype=float).ravel()
+
+
+@pytest.mark.parametrize("plant", ["beam_balance", "levitated_ball"])
+def test_run_time_params_change_the_plant_as_its_equations_say(plant):
+    """python-control's ``params`` (per call, and for a whole response) and a mapping
+    given to ``plant_nlsys`` replace the named plant parameter; the result is the plant's
+    declared vector field with that value.
+
+    Kills: params ignored (the response would be the default one, 1e-2 away or more),
+    applied to the wrong parameter, or only at construction.
+    """
+    from maglev_sym.plants import get_plant
+    from maglev_sym.runtime.parameters import plant_params_class
+
+    p = get_plant(plant)
+    pcls = plant_params_class(p) if plant != "beam_balance" else PlantParams
+    default = {n: getattr(pcls(), n) for n in pcls.field_names()}
+    name = "m"  # both plants have a mass
+    changed = dict(default, **{name: default[name] * 1.25})
+    x0, u0 = np.array([f.default for f in p.state]), np.array([1.0])
+    sys_ = interop.plant_nlsys(plant=p)
+    for got in (sys_.dynamics(0.0, x0, u0, params={name: changed[name]}),
+                interop.plant_nlsys({name: changed[name]}, plant=p).dynamics(0.0, x0, u0)):
+        np.testing.assert_allclose(got, _numpy_rhs(p, changed)(0, x0, u0), rtol=1e-12)
+    assert np.abs(sys_.dynamics(0.0, x0, u0) - _numpy_rhs(p, changed)(0, x0, u0)).max() > 1e-3
+    # a whole open-loop response, against scipy on the declared equations
+    from scipy.integrate import solve_ivp
+
+    t = np.linspace(0.0, 0.05, 11)
+    kw = {"rtol": 1e-11, "atol": 1e-13}
+    resp = control.input_output_response(sys_, t, u0[0], x0, params={name: changed[name]},
+                                         solve_ivp_method="DOP853", solve_ivp_kwargs=kw)
+    ref = solve_ivp(lambda tt, x: _numpy_rhs(p, changed)(tt, x, u0), (0, t[-1]), x0,
+                    t_eval=t, method="DOP853", **kw)
+    scale = np.abs(ref.y).max(axis=1, keepdims=True) + 1e-12
+    assert np.abs((np.asarray(resp.states) - ref.y) / scale).max() < 1e-8
+    plain = control.input_output_response(sys_, t, u0[0], x0, solve_ivp_method="DOP853",
+                                          solve_ivp_kwargs=kw)
+    assert np.abs((np.asarray(plain.states) - ref.y) / scale).max() > 1e-6
+
+
+def test_run_time_params_of_the_controllers(lib, specs):
+    """Every static controller: a gain named in python-control's ``params`` (and a plant
+    parameter of its model) reaches the C call; an unknown name is refused.
+
+    Kills: controller params ignored, or given to the wrong vector.
+    """
+    from maglev_sym.controllers import controllers, default_gains
+
+    x = [0.4, 0.1, 5.4]
+    pv = PlantParams().as_array()
+    r = lib.call("ref_sine", [0.0], [0.4, 0.1, 0.8])
+    for c in controllers().values():
+        if specs[c.name].args != ["x", "ref", "plant", "gains"]:
+            continue
+        g = default_gains(c)
+        gname = type(g).field_names()[-1]
+        gv = g.as_array().copy()
+        gv[-1] *= 1.1
+        sys_ = interop.controller_nlsys(c.name, reference_params=[0.4, 0.1, 0.8])
+        np.testing.assert_array_equal(sys_.output(0.0, [], x, params={gname: gv[-1]}),
+                                      lib.call(c.name, x, r, pv, gv))
+        pm = pv.copy()
+        pm[3] *= 1.25  # m
+        np.testing.assert_array_equal(sys_.output(0.0, [], x, params={"m": pm[3]}),
+                                      lib.call(c.name, x, r, pm, g.as_array()))
+        with pytest.raises(ValueError, match=r"unknown parameter name\(s\) \['gain'\]"):
+            sys_.output(0.0, [], x, params={"gain": 1.0})
+
+
+def test_unknown_param_names_are_refused(closed_loop):
+    """An unknown name is a ValueError naming it: at construction, per call, and through
+    an interconnection; a name another system of the loop uses is not refused.
+
+    Kills: unknown names silently ignored (the state of main before this change).
+    """
+    with pytest.raises(ValueError, match=r"unknown parameter name\(s\) \['mass'\]"):
+        interop.plant_nlsys(params={"mass": 0.7})
+    with pytest.raises(ValueError, match=r"gains: unknown parameter name\(s\) \['m'\]"):
+        interop.controller_nlsys(gains={"m": 0.7})
+    plant = interop.plant_nlsys()
+    x, u = [0.4, 0.1, 5.4], [20.0]
+    with pytest.raises(ValueError, match=r"plant_nlsys: unknown parameter name\(s\) \['mass'\]"):
+        plant.dynamics(0.0, x, u, params={"mass": 0.7})
+    np.testing.assert_array_equal(plant.dynamics(0.0, x, u, params={"omega": 3.0}),
+                                  plant.dynamics(0.0, x, u))  # the controller's gain
+    for bad in ("heavy", [0.7]):
+        with pytest.raises(ValueError, match=r"plant_nlsys: parameter values must be numbers"):
+            plant.dynamics(0.0, x, u, params={"m": bad})
+    with pytest.raises(ValueError, match=r"m must be > 0"):
+        plant.dynamics(0.0, x, u, params={"m": -0.7})
+    x0 = [0.4, 0.0, _equilibrium_current(0.4, PlantParams())]
+    with pytest.raises(ValueError, match=r"\['mass'\]"):
+        control.input_output_response(closed_loop, [0.0, 0.01], 0.0, x0, params={"mass": 1})
+
+
 # ---------------------------------------------------------------- CasADi
 def _point(kind, rng, x, plant):
     """One admissible value of an argument kind (shared state and plant per point)."""
@@ -246,13 +354,64 @@ def test_casadi_function_signature(specs):
     assert isinstance(f, ca.Function) and f.name() == "maglev_nested"
     assert f.name_in() == ["x", "ref", "plant", "gains"] and f.name_out() == ["u"]
     assert [f.size1_in(i) for i in range(4)] == [3, 4, 8, 4]
+    assert interop.casadi_function("plant_rhs").name_out() == ["xdot"]
+    assert interop.casadi_function("ref_sine").name_out() == ["d"]
     g = interop.casadi_function("stage_nested")
-    assert g.name_out() == ["xdot1", "xdot2", "xdot3", "u"]  # aux (gap, p) dropped
-    assert all(g.size_out(i) == (1, 1) for i in range(4))
+    assert g.name_out() == ["out"] and g.size_out(0) == (4, 1)  # aux (gap, p) dropped
+    s = interop.casadi_function("stage_nested", split=True)
+    assert s.name_out() == ["xdot1", "xdot2", "xdot3", "u"]
+    assert all(s.size_out(i) == (1, 1) for i in range(4))
     with pytest.raises(ValueError, match="no generated function 'nope'"):
         interop.casadi_function("nope")
     ball = interop.casadi_function("plant_rhs", plant="levitated_ball")
     assert ball.name() == "ball_plant_rhs"
+
+
+def test_every_function_has_one_column_output(specs):
+    """Default layout: one output, a column of all declared outputs in order, named so that
+    it is not an input's name (CasADi refuses duplicate IO names).
+
+    Kills: a layout that drops an output, reorders them, or names the column after an input.
+    """
+    for name, spec in specs.items():
+        f = interop.casadi_function(name)
+        assert f.n_out() == 1 and f.size_out(0) == (spec.n_out, 1), name
+        assert f.name_out()[0] not in f.name_in(), name
+        s = interop.casadi_function(name, split=True)
+        assert s.name_out() == [n for n, _ in spec.outputs], name
+
+
+def test_vector_output_name():
+    """Kills: a stem taken from names that are not consecutive indices of one stem."""
+    name = vector_output_name
+    assert name(["u"], ["x"]) == "u"
+    assert name(["xdot1", "xdot2", "xdot3"], ["x", "u"]) == "xdot"
+    assert name(["d0", "d1", "d2", "d3"], ["t"]) == "d"
+    assert name(["x1", "x2", "x3"], ["x"]) == "out"  # the stem is an input's name
+    assert name(["x1", "x3"], []) == "out" and name(["q1", "V1"], []) == "out"
+    assert name(["x2", "x3"], []) == "out" and name(["h", "p"], []) == "out"
+
+
+@pytest.mark.parametrize("sym", ["DM", "SX", "MX"])
+def test_casadi_functions_compose(lib, sym):
+    """``x + dt * f(x, u, p)`` (an explicit Euler step) works on DM, SX and MX and equals
+    the same step from the C's right-hand side.
+
+    Kills: a tuple of scalars (TypeError), a row instead of a column (shape error), an
+    output in the wrong order.
+    """
+    f = interop.casadi_function("plant_rhs")
+    p = PlantParams().as_array()
+    x0, u0, dt = np.array([0.4, 0.1, 5.4]), 20.0, 1e-3
+    want = x0 + dt * lib.call("plant_rhs", x0, [u0], p)
+    if sym == "DM":
+        got = ca.DM(x0) + dt * f(ca.DM(x0), u0, p)
+    else:
+        x, u = getattr(ca, sym).sym("x", 3), getattr(ca, sym).sym("u")
+        step = ca.Function("euler", [x, u], [x + dt * f(x, u, p)])
+        got = step(x0, u0)
+    assert got.shape == (3, 1)
+    np.testing.assert_allclose(np.asarray(got).ravel(), want, rtol=1e-15, atol=0)
 
 
 def test_casadi_function_matches_the_c(lib, specs, rng):
@@ -266,7 +425,7 @@ def test_casadi_function_matches_the_c(lib, specs, rng):
             if status != 0:
                 continue
             accepted += 1
-            s = np.array([float(v) for v in f.call(args)])
+            s = np.asarray(f.call(args)[0]).ravel()
             err = np.abs(s - c) / np.maximum(np.abs(c), 1.0)
             worst = max(worst, float(err.max()))
             assert err.max() <= 1e-13, (name, args, s, c)  # measured: 0 (bitwise equal)
@@ -342,7 +501,7 @@ def test_external_equals_lib_call(lib, specs, abi_library, rng):
                        "_sparsity_out", "_work"):
             assert hasattr(dll, cname + suffix), cname + suffix
         ext = ca.external(cname, str(abi_library))
-        ref = interop.casadi_function(name)
+        ref = interop.casadi_function(name, split=True)
         assert ext.name_in() == ref.name_in() and ext.name_out() == ref.name_out()
         assert [ext.size_in(i) for i in range(ext.n_in())] == \
                [ref.size_in(i) for i in range(ref.n_in())]
@@ -426,3 +585,37 @@ def test_rootfinder_and_nlp_through_the_external_find_the_equilibrium(abi_librar
     opt = solver(x0=[4.0, 20.0], lbg=0.0, ubg=0.0)
     assert solver.stats()["success"]
     np.testing.assert_allclose(np.array(opt["x"]).ravel(), [i_eq, u_eq], rtol=1e-8)
+
+
+# ---------------------------------------------------------------- docs/INTEROP.md examples
+def _casadi_examples():
+    """(python, expected output) of every example in the CasADi sections of
+    docs/INTEROP.md (the headings that start with ``## CasADi``)."""
+    text = (Path(__file__).resolve().parent.parent / "docs" / "INTEROP.md").read_text()
+    sections = re.split(r"^## ", text, flags=re.M)
+    found = []
+    for sec in sections:
+        if sec.startswith("CasADi"):
+            found += re.findall(r"```python\n(.*?)```\n\n```text\n(.*?)```", sec, re.S)
+    return found
+
+
+def test_the_casadi_examples_of_the_docs_run_as_shown(tmp_path):
+    """Each CasADi example of docs/INTEROP.md, the ``casadi.external`` one included, run
+    in a fresh process from an empty folder (no hand compile, no file of the checkout in
+    the current folder), prints exactly the output the page shows.
+
+    Kills: an example that needs a file the package does not provide (the
+    FileNotFoundError of a hand-compiled library), or a page that is not the code's
+    behaviour (a changed layout, name or value).
+    """
+    examples = _casadi_examples()
+    assert len(examples) == 2 and any("ca.external" in code for code, _ in examples)
+    package_root = str(Path(interop.__file__).resolve().parents[2])
+    env = dict(os.environ, PYTHONPATH=package_root)
+    for code, want in examples:
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              cwd=tmp_path, env=env, timeout=900)
+        assert proc.returncode == 0, proc.stderr
+        assert proc.stdout == want, (code, proc.stdout)
+    assert list(tmp_path.iterdir()) == []  # nothing written to the current folder
