@@ -75,7 +75,7 @@ pil: $(STAMP) embedded-tools
 	$(PY) -m maglev_sym embedded pil
 
 static-analysis: $(STAMP) embedded-tools
-	$(PY) -m maglev_sym embedded static-analysis
+	$(PY) -m maglev_sym embedded static-analysis --matrix docs/MISRA.md
 
 sanitize: $(STAMP) embedded-tools
 	$(PY) -m maglev_sym embedded sanitize

@@ -48,6 +48,11 @@ def test_static_analysis_findings_are_all_accepted(tmp_path):
     res = run_static_analysis(base=tmp_path)
     assert set(res.table.generator_changes.values()) <= set(GENERATOR_CHANGE_TEXT)
     _check(res)
+    # the compliance matrix in docs is this run's (issue 25 item 5: checked for staleness)
+    from maglev_sym.embedded.misra_matrix import render
+
+    assert (REPO / "docs" / "MISRA.md").read_text() == render(res), (
+        "docs/MISRA.md is stale: run make static-analysis")
 
 
 @need_static

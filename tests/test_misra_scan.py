@@ -102,3 +102,25 @@ def test_the_static_analysis_runs_the_scan_on_every_plant():
     assert {"maglev.c", "maglev_f32.c", "ball.c", "ball_f32.c"} <= names
     assert not any("_sim" in n or "casadi" in n for n in names)
     assert Path(analysed_sources()[0]).name == "maglev.c"
+
+
+def test_the_matrix_states_each_rule_from_the_findings():
+    """Every guideline once (17 directives, 158 rules); a rule with only accepted findings
+    is a deviation quoting its reason, one with an unaccepted finding 'not accepted', a
+    checked rule without findings compliant, an unchecked one 'not checked by a tool'.
+    Kills a status read from the wrong finding or a rule dropped from the list."""
+    from maglev_sym.embedded.misra_matrix import DIRECTIVES, RULES, matrix
+    from maglev_sym.embedded.static_analysis import AnalysisResult, Finding
+    from maglev_sym.embedded.static_deviations import Deviation
+
+    dev = Deviation("cppcheck", "misra-c2012-8.7", "the entry points", "x",
+                    "because a library's entry points are called from other files")
+    ok = Finding("cppcheck", "misra-c2012-8.7", "maglev.c", 1, "m", deviation=dev)
+    bad = Finding("cppcheck", "misra-c2012-2.5", "maglev.c", 2, "m")
+    rows = {r["id"]: r for r in matrix(AnalysisResult(findings=[ok, bad]))}
+    assert len(rows) == len(RULES) + len(DIRECTIVES) == 175
+    assert rows["Rule 8.7"]["status"] == "deviation" and "because" in rows["Rule 8.7"]["notes"]
+    assert rows["Rule 2.5"]["status"] == "not accepted"
+    assert rows["Rule 10.3"]["status"] == "compliant" and "scan" in rows["Rule 10.3"]["checked_by"]
+    assert rows["Rule 12.5"]["status"] == "not checked by a tool"
+    assert rows["Dir 4.1"]["status"] == "not checked by a tool"

@@ -84,6 +84,7 @@ DOCS = {
     "c-contract": Doc("The C contract", "docs/C_CONTRACT.md", "c-contract.md"),
     "firmware": Doc("Firmware packaging", "docs/FIRMWARE.md", "firmware.md"),
     "embedded": Doc("Embedded checks", "docs/EMBEDDED.md", "embedded.md"),
+    "misra": Doc("MISRA C:2012 compliance matrix", "docs/MISRA.md", "misra.md"),
     "interop": Doc("Interoperability", "docs/INTEROP.md", "interop.md"),
     "sweeps": Doc("Sweeps", "docs/SWEEPS.md", "sweeps.md", ("sweep_*.png",)),
     "benchmarks": Doc("Benchmarks", "docs/BENCHMARKS.md", "benchmarks.md"),
@@ -99,7 +100,7 @@ NAV = [
     ("Getting started", "getting-started.md"),
     Section("Using it", [DOCS[k] for k in ("install", "python-api", "cli", "make-targets",
                                            "c-api", "c-contract", "firmware", "embedded",
-                                           "interop")]),
+                                           "misra", "interop")]),
     Section("The controller", [("The derivation", "derivation.md")]
             + [DOCS[k] for k in ("findings", "paper-check", "errata", "scaled",
                                  "nested-integral", "super-twisting")]),

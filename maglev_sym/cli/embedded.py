@@ -40,6 +40,9 @@ def add_parser(sub):
     r.add_argument("--target", default="all", choices=["all", "cortex-m4f", "cortex-m3"],
                    help="board")
     r = add_command(esub, "static-analysis", "cppcheck + MISRA, gcc -fanalyzer, clang-tidy")
+    r.add_argument("--matrix", holds="output file", default=None, metavar="FILE",
+                   help="also write the MISRA C:2012 compliance matrix (Markdown; the "
+                        "checkout's is docs/MISRA.md; default: none)")
     r.add_argument("--update-deviations", action="store_true",
                    help="rewrite the deviation table: drop stale entries, add a TODO entry per "
                         "new construct (the reasons stay for a human to write)")
@@ -153,9 +156,17 @@ def _print_static(res) -> None:
 
 
 def cmd_static(args) -> int:
+    from ..embedded.misra_matrix import render
     from ..embedded.static_analysis import explain, run_static_analysis
     from ..embedded.static_deviations import TABLE, updated_table, write_table
+    from ..files.atomic_io import atomic_write_text, check_output_path
 
+    matrix = getattr(args, "matrix", None)
+    if matrix is not None:  # before the analysis (minutes on a cold cache)
+        try:
+            check_output_path(matrix, what="--matrix", suffixes=(".md",))
+        except OutputPathError as exc:
+            return fail(NAME, exc)
     res = run_static_analysis(base=_build(args))
     if getattr(args, "update_deviations", False):
         table, dropped, added = updated_table(res.findings, res.table)
@@ -164,6 +175,9 @@ def cmd_static(args) -> int:
               "added with a TODO reason (write the argument, or fix the generator)")
         res = explain(res, table)
     _print_static(res)
+    if matrix is not None:
+        atomic_write_text(matrix, render(res))
+        print(f"wrote {matrix}")
     print(f"static analysis: {len(res.findings)} findings, {len(res.unexplained)} not accepted "
           f"by an argued deviation, {len(res.stale)} stale deviations -> "
           f"{'PASS' if res.passed else 'FAIL'}")
