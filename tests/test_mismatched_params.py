@@ -38,6 +38,10 @@ MODEL_ALL = P.replace(Ce=1.05 * P.Ce, J=P.J / 1.05, R=1.05 * P.R, L=P.L / 1.05, 
 #: the same errors with the inductance exact: the exact_l kernels (MODEL_J and MODEL_CE
 #: are exact_l too: their L is the plant's)
 MODEL_ALL_EXACT_L = MODEL_ALL.replace(L=P.L)
+#: an inductance error alone, small enough for the nested law to keep the current: the
+#: only way into the nested law's general kernel (stage_nested, model 0: L != L_c), where
+#: a mutant w = q[3] * x3^2 -> q[3] / x3^2 survived make mutation before this case
+MODEL_L = P.replace(L=1.002 * P.L)
 X0_SINE = (0.4, 0.0, 5.4655)
 X0_BEZIER = (-0.1, 0.0, 1.4563)
 SIL_TOL = 1e-9  # C vs Python twin, as in test_simulation.py
@@ -90,6 +94,7 @@ def test_C_nested_with_model_error_matches_independent_scipy_integration(lib, mo
 
 CASES = [("nested", "sine", X0_SINE, MODEL_J, {}),
          ("nested", "bezier", X0_BEZIER, MODEL_CE, {}),
+         ("nested", "sine", X0_SINE, MODEL_L, {}),
          ("sliding", "sine", X0_SINE, MODEL_ALL, {}),
          # to 2.5 s: x1 crosses 0 at ~2.56 s, a singular crossing with L_c = L / 1.05
          # (zero_air_gap since the regular form of the crossing, docs/C_CONTRACT.md)
