@@ -211,15 +211,16 @@ def test_stale_build_folders_are_cleaned_by_age_or_under_the_lock(tmp_path, lock
     for name in (".build.old", ".build.young"):
         (d / name).mkdir()
         (d / name / "libmaglev.so").write_bytes(ELF)
+    casadi_tmp = ".casadi-maglev_nested-0123.casadi.xyz.tmp"  # a killed CasADi cache write
     for name in (".probe.old", ".probe.young", ".libmaglev-1.so.abc.tmp", "libmaglev-1.so",
-                 "notes.txt"):
+                 "notes.txt", casadi_tmp):
         (d / name).write_text("")
     for name in (".build.old", ".probe.old"):
         os.utime(d / name, (old, old))
     removed = cache_trust.clean_stale(d, lock_held=lock_held)
-    want = {".build.old", ".probe.old"} | ({".build.young", ".libmaglev-1.so.abc.tmp"}
-                                           if lock_held else set())
+    want = {".build.old", ".probe.old"} | ({".build.young", ".libmaglev-1.so.abc.tmp",
+                                            casadi_tmp} if lock_held else set())
     assert set(removed) == want
     assert {p.name for p in d.iterdir()} == {".build.young", ".probe.young",
                                              ".libmaglev-1.so.abc.tmp", "libmaglev-1.so",
-                                             "notes.txt"} - want
+                                             "notes.txt", casadi_tmp} - want

@@ -240,14 +240,16 @@ def verify(library: Path, expect: dict) -> tuple | None:
 
 
 def _stale(name: str) -> bool:
-    return name.startswith((".build.", ".probe.")) or (name.startswith(".lib")
+    # temporaries of the libraries, their records and the serialized CasADi functions
+    return name.startswith((".build.", ".probe.")) or (name.startswith((".lib", ".casadi-"))
                                                        and name.endswith(".tmp"))
 
 
 def clean_stale(d: Path, lock_held: bool, now: float | None = None) -> list[str]:
     """Remove what killed builds left in cache folder ``d``; return the names removed.
 
-    ``.build.*`` folders and the cache's temporary files (``.lib*.tmp``) are removed when
+    ``.build.*`` folders and the cache's temporary files (``.lib*.tmp``, ``.casadi-*.tmp``)
+    are removed when
     ``lock_held`` (the caller holds the folder's lock: no build is running) or when older
     than :data:`STALE_SECONDS`; ``.probe.*`` files only when that old (they are made
     without the lock).  Entries of another user are left alone.
