@@ -51,6 +51,23 @@ def _sites(functions, needle: str) -> list[tuple[str, int]]:
     return out
 
 
+def _py_line(rel: str, needle: str) -> int:
+    """The line (1-based) of ``rel`` (a package file) holding ``needle``: the Python
+    mutants' idents name the line, so the keys below follow the source."""
+    lines = (Path(__file__).resolve().parents[2] / rel).read_text().splitlines()
+    hits = [i + 1 for i, ln in enumerate(lines) if needle in ln]
+    if not hits:
+        raise LookupError(f"{rel}: no line with {needle!r}")
+    return hits[0]
+
+
+_FLAT_REL = "maglev_sym/symbolic/flatness.py"
+_LOWER = _py_line(_FLAT_REL, "lower = dict(zip(X[:-1], FLAT[:-1]))")
+_SOLVE = _py_line(_FLAT_REL, "sols = sp.solve(sp.Eq(F[-1], FLAT[-1])")
+_ERR_REF = _py_line("maglev_sym/controllers/base.py", "- REF[1:n + 1, 0]")
+_SAT_MAX = _py_line("maglev_sym/controllers/base.py", "return sp.Min(sp.Max(s, -level), level)")
+
+
 @dataclass(frozen=True)
 class Argued:
     """Why one survivor survives.
@@ -118,6 +135,15 @@ _EXPAND_TEXT = (Path(__file__).resolve().parents[2] / _EXPAND_REL).read_text()
 #: the line of the equilibrium-current check (the ident names it)
 _COS_LINE = _EXPAND_TEXT[:_EXPAND_TEXT.index("np.flatnonzero(np.cos(x1) < 0)")].count("\n") + 1
 
+#: X[:-1] or FLAT[:-1] -> [:1] in lower (either -1): {x1: F1} instead of {x1: F1, x2: F2}
+_LOWER_ARG = Argued(
+    "equivalent for both registered plants: lower = {x1: F1} instead of {x1: F1, "
+    "x2: F2}; it is substituted into the current branches, the gap and F_n at zero "
+    "current, which depend on x1 and the current only (the force does not depend "
+    "on the velocity), so the derivation's outputs are unchanged.  It would matter "
+    "for a plant whose F_n depends on x2 .. x_{n-1}.", SAME_C)
+
+
 WHY: dict[str, Argued] = {
     f"{_EXPAND_REL}:_initial_state line {_COS_LINE}: np.cos(x1) < 0 -> np.cos(x1) <= 0":
         Argued("equivalent: the comparisons differ only where cos x1 = 0 exactly, i.e. at an "
@@ -132,22 +158,19 @@ WHY: dict[str, Argued] = {
        for fn, line in _sites(["maglev_simulate"], "_nom(plant_sim, gains, q);")},
     **{f"{_SIM_REL}:{fn} line {line}: comparison > -> >=": _METRICS_HOLE
        for fn, line in _sites(["maglev_sim_ct_loop"], "metrics[1] = rows > 0")},
-    "maglev_sym/symbolic/flatness.py:derive line 166: sp.Eq(...): first two arguments "
-    "swapped":
+    f"{_FLAT_REL}:derive line {_SOLVE}: sp.Eq(...): first two arguments swapped":
         Argued("equivalent: sp.solve(Eq(F_n, F), x_n) and sp.solve(Eq(F, F_n), x_n) solve the "
                "same equation F_n - F = 0 (up to sign) for the current: the same two branches, "
                "so the derivation's outputs are unchanged.", SAME_C),
-    "maglev_sym/symbolic/flatness.py:derive line 163: -1 -> drop the minus":
-        Argued("equivalent for both registered plants: lower = {x1: F1} instead of {x1: F1, "
-               "x2: F2}; it is substituted into the current branches, the gap and F_n at zero "
-               "current, which depend on x1 and the current only (the force does not depend "
-               "on the velocity), so the derivation's outputs are unchanged.  It would matter "
-               "for a plant whose F_n depends on x2 .. x_{n-1}.", SAME_C),
-    "maglev_sym/controllers/base.py:error_derivatives line 51: in n + 1: constant 1 -> 2":
+    **{f"{_FLAT_REL}:derive line {_LOWER}: -1 -> drop the minus{n}": _LOWER_ARG
+       for n in ("", " (#2)")},
+    f"maglev_sym/controllers/base.py:error_derivatives line {_ERR_REF}: in n + 1: constant 1 "
+    "-> 2":
         Argued("equivalent: REF is the column (y*, y*', ..., y*^(n)) of n + 1 rows, so "
                "REF[1:n + 2, 0] is clamped to REF[1:n + 1, 0] (a slice's end past the last "
                "row is the last row): the same error derivatives.", SAME_C),
-    "maglev_sym/controllers/base.py:sat line 38: sp.Max(...): first two arguments swapped":
+    f"maglev_sym/controllers/base.py:sat line {_SAT_MAX}: sp.Max(...): first two arguments "
+    "swapped":
         Argued("equivalent: max(s, -level) = max(-level, s), and SymPy orders the arguments "
                "of Max canonically, so the derivation and the regenerated C are unchanged.",
                SAME_C),
