@@ -16,7 +16,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from maglev_sym.controllers import controllers
 from maglev_sym.runtime.parameters import PAPER_PLANT, NestedGains, SlidingGains
+from maglev_sym.runtime.simulation import simulate
 
 P_MIN = 1e-6  # MAGLEV_P_MIN, the declared threshold (maglev_sym/plants/beam_balance.py)
 FUNCTIONS = {"nested": NestedGains(), "nested_lyapunov": NestedGains(),
@@ -36,3 +38,32 @@ def test_status_4_exactly_below_the_hand_derived_input_gain(lib, name, x1):
         below, _ = lib.call_status(name, [x1, 0.3, sign * 0.9 * x3_edge], ref, p.as_array(), g)
         above, _ = lib.call_status(name, [x1, 0.3, sign * 1.1 * x3_edge], ref, p.as_array(), g)
         assert (below, above) == (4, 0), (name, x1, sign)
+
+
+#: a controller model that differs from the plant in every parameter (the general kernel)
+#: and the same with the plant's inductance (the exact_l kernel)
+_MODEL = PAPER_PLANT.replace(Ce=1.05 * PAPER_PLANT.Ce, J=PAPER_PLANT.J / 1.05,
+                             R=1.05 * PAPER_PLANT.R, L=PAPER_PLANT.L / 1.05,
+                             m=1.05 * PAPER_PLANT.m)
+KERNELS = {"nominal": None, "exact_l": _MODEL.replace(L=PAPER_PLANT.L), "general": _MODEL}
+
+
+@pytest.mark.parametrize("kernel", sorted(KERNELS))
+@pytest.mark.parametrize("name", sorted(controllers()))
+def test_the_simulator_stops_exactly_below_the_hand_derived_input_gain(name, kernel):
+    """The same boundary in the generated simulator, for every registered controller and
+    each of its three kernels (nominal, exact_l, general model): a start at 0.9 times the
+    edge current stops at once with zero_current, one at 1.1 times does not.  p is the
+    controller model's (the simulator checks the law it applies).  Kills a wrong p in a
+    stage kernel: stage_sliding's p = q17 x3 / |sin x1| -> q17 / x3 / |sin x1| survived
+    make mutation (the general kernel ran no start near the boundary)."""
+    model = KERNELS[kernel]
+    ctrl = model if model is not None else PAPER_PLANT
+    x1 = 0.4
+    a1 = ctrl.Ce / (ctrl.J * ctrl.l**2)
+    edge = P_MIN * ctrl.L * np.sin(x1) ** 2 / (2 * a1)
+    kw = dict(t_final=0.01, dt=1e-3) | ({} if model is None else {"controller_params": model})
+    below = simulate(name, "sine", (x1, 0.0, 0.9 * edge), **kw)
+    above = simulate(name, "sine", (x1, 0.0, 1.1 * edge), **kw)
+    assert below.status == "zero_current" and len(below.t) == 0, below.status
+    assert above.status != "zero_current", above.status

@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from maglev_sym.controllers import controllers
 from maglev_sym.runtime.parameters import PAPER_PLANT
 from maglev_sym.runtime.simulation import simulate
 
@@ -27,17 +28,22 @@ MODEL = P.replace(Ce=1.05 * P.Ce, J=P.J / 1.05, R=1.05 * P.R, L=P.L / 1.05, m=1.
 #: the LQR, which has none: its general kernel again)
 MODEL_EXACT_L = MODEL.replace(L=P.L)
 SIL_TOL = 1e-9  # C vs Python twin, as in test_simulation.py
-#: (controller, reference, x0, t_final): runs that complete with the model error (the
-#: bezier runs from x1 = -0.1 reach x1 = 0 at ~0.43 s, a singular crossing with L_c != L,
-#: zero_air_gap since the regular form (docs/REPRODUCTION.md): they stop before it;
-#: super_twisting with this model error leaves the reference after ~1.2 s)
-CASES = [("linearizing", "bezier", (-0.1, 0.0, 1.4563), 0.4),
-         ("lqr", "sine", (0.4, 0.0, 5.4655), 2.0),
-         ("sliding_bl", "bezier", (-0.1, 0.0, 1.4563), 0.4),
-         # the stateful controllers' mismatched kernels (pre_nested_integral(plant_sim,
-         # plant_ctrl, ...) swapped survived make mutation before they were here)
-         ("nested_integral", "sine", (0.4, 0.0, 5.4655), 2.0),
-         ("super_twisting", "sine", (0.4, 0.0, 5.4655), 1.0)]
+#: (reference, x0, t_final) of a controller whose default run below does not suit: runs
+#: that complete with the model error (the bezier runs from x1 = -0.1 reach x1 = 0 at
+#: ~0.43 s, a singular crossing with L_c != L, zero_air_gap since the regular form
+#: (docs/REPRODUCTION.md): they stop before it; super_twisting with this model error
+#: leaves the reference after ~1.2 s)
+SCENARIO = {"linearizing": ("bezier", (-0.1, 0.0, 1.4563), 0.4),
+            "lqr": ("sine", (0.4, 0.0, 5.4655), 2.0),
+            "sliding_bl": ("bezier", (-0.1, 0.0, 1.4563), 0.4),
+            "nested_integral": ("sine", (0.4, 0.0, 5.4655), 2.0)}
+#: every other registered controller: the sine from rest at its start for 1 s (every one
+#: completes it with MODEL; lqi and linearizing_integral's kernel calls swapped survived
+#: make mutation when this file listed the controllers by hand)
+DEFAULT = ("sine", (0.4, 0.0, 5.4655), 1.0)
+#: the paper's two controllers: tests/test_mismatched_params.py
+PAPER = ("nested", "sliding")
+CASES = [(name, *SCENARIO.get(name, DEFAULT)) for name in controllers() if name not in PAPER]
 
 
 @pytest.mark.parametrize("model", [MODEL, MODEL_EXACT_L], ids=["general", "exact_l"])

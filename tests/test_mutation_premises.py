@@ -11,9 +11,12 @@ import re
 import subprocess
 
 import pytest
+import sympy as sp
 
+from maglev_sym.plants import plants
 from maglev_sym.runtime.build import default_generated_dir, find_compiler
 from maglev_sym.runtime.simulation import simulate
+from maglev_sym.symbolic.flatness import derive
 
 
 @pytest.mark.parametrize("controller", ["nested", "sliding"])
@@ -119,3 +122,19 @@ def test_the_argued_survivors_name_the_lines_of_the_generated_file():
     assert len(signs) >= 2  # i_pos and g_pos in the continuous-time loop
     missing = [m.ident for m in signs if m.ident not in survivors.WHY]
     assert not missing, missing
+
+
+@pytest.mark.parametrize("name", sorted(plants()))
+def test_the_current_gain_of_every_plant_is_nonzero_at_its_nominal_point(name):
+    """Premise of the survivor ``derive: float(dsq) > 0 -> float(dsq) >= 0``: dsq, the
+    coefficient of x_n^2 in F_n at the nominal point (F_n = dsq x_n^2 + ...), is nonzero
+    for every registered plant (F_n depends on the current at all), so '>' and '>=' choose
+    the same sign of W.  Computed here from the plant's own equations, not from derive."""
+    plant = plants()[name]
+    d = derive(plant)
+    current = plant.state[-1].symbol
+    nominal = {f.symbol: f.default for f in plant.params.fields}
+    nominal.update({f.symbol: f.default for f in plant.state})
+    fn = d.flat_map[-1]
+    coeff = sp.diff(fn, current, 2).subs(nominal) / 2
+    assert abs(float(coeff)) > 1e-12

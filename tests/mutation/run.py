@@ -84,7 +84,8 @@ TESTS = {
     "simulator C": _CLOSED_LOOP + ["tests/test_lyapunov_c.py"],
     # the *_limited entry points are controller C too: their own bitwise/boundary tests last
     "controller C": _PARITY + _CLOSED_LOOP + ["tests/test_lyapunov_c.py", "tests/test_limited.py",
-                                              "tests/test_limited_current.py"],
+                                              "tests/test_limited_current.py",
+                                              "tests/test_sign_at_zero.py"],
     # the block builder and the sampler: every axis against simulate() first (~15 s)
     "sweeps": ["tests/test_sweep_axes.py", "tests/test_sweep.py", "tests/test_sweep_inputs.py"],
 }

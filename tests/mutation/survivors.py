@@ -65,6 +65,7 @@ _FLAT_REL = "maglev_sym/symbolic/flatness.py"
 _LOWER = _py_line(_FLAT_REL, "lower = dict(zip(X[:-1], FLAT[:-1]))")
 _SOLVE = _py_line(_FLAT_REL, "sols = sp.solve(sp.Eq(F[-1], FLAT[-1])")
 _ERR_REF = _py_line("maglev_sym/controllers/base.py", "- REF[1:n + 1, 0]")
+_DSQ = _py_line(_FLAT_REL, "if float(dsq) > 0 else")
 _SAT_MAX = _py_line("maglev_sym/controllers/base.py", "return sp.Min(sp.Max(s, -level), level)")
 
 
@@ -158,6 +159,12 @@ WHY: dict[str, Argued] = {
        for fn, line in _sites(["maglev_simulate"], "_nom(plant_sim, gains, q);")},
     **{f"{_SIM_REL}:{fn} line {line}: comparison > -> >=": _METRICS_HOLE
        for fn, line in _sites(["maglev_sim_ct_loop"], "metrics[1] = rows > 0")},
+    f"{_FLAT_REL}:derive line {_DSQ}: float(dsq) > 0 -> float(dsq) >= 0":
+        Argued("equivalent: the two comparisons differ only at dsq = 0, and dsq (half the "
+               "second derivative of F_n in the current at the nominal point, over x_n) is "
+               "nonzero for every registered plant: F_n depends on the current.",
+               "tests/test_mutation_premises.py::test_the_current_gain_of_every_plant_is_"
+               "nonzero_at_its_nominal_point"),
     f"{_FLAT_REL}:derive line {_SOLVE}: sp.Eq(...): first two arguments swapped":
         Argued("equivalent: sp.solve(Eq(F_n, F), x_n) and sp.solve(Eq(F, F_n), x_n) solve the "
                "same equation F_n - F = 0 (up to sign) for the current: the same two branches, "
