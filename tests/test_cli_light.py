@@ -62,6 +62,27 @@ def test_import_maglev_sym_loads_neither_sympy_nor_casadi():
     assert p.stdout.strip() == "[]"
 
 
+@pytest.mark.parametrize("call", [
+    "maglev_sym.simulate('nested', 'sine', (0.4, 0.0, 5.4655), t_final=0.05)",
+    "maglev_sym.simulate('nested_integral', 'sine', (0.4, 0.0, 5.4655), t_final=0.05, "
+    "backend='python')",
+    "__import__('maglev_sym.sweeps', fromlist=['run_sweep']).run_sweep("
+    "{'t_final': 0.05}, workers=1, progress=False)",
+    "maglev_sym.simulate('nested', 'sine', (0.4, 0.0, 5.4655), t_final=0.05).to_pandas()",
+], ids=["simulate", "python-twin", "sweep", "to_pandas"])
+def test_simulating_never_loads_casadi(call):
+    """The runtime needs CasADi only to generate code or to build a casadi.Function
+    (issue 24 item 5): simulate (C and the Python twin), sweeps and the tables run without
+    it.  Kills an eager codegen package (its __init__ loaded the C printers and CasADi
+    for any codegen stage the twin imports) and simulation importing the CasADi interop
+    for to_pandas."""
+    code = f"import sys, maglev_sym; {call}; print('casadi' in sys.modules)"
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=600)
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert p.stdout.strip().splitlines()[-1] == "False"
+
+
 PROGRAMS = {"python -m maglev_sym": ["-m", "maglev_sym"]}
 if SCRIPT.is_file():
     PROGRAMS["maglev-sym"] = [str(SCRIPT)]
@@ -250,3 +271,18 @@ def test_a_closed_stdout_ends_quietly_with_status_141(tmp_path):
     assert p.stdout.splitlines() == ["t,x1,x2,x3,u,x1_ref", "status 141"], (p.stdout,
                                                                              err.read_text())
     assert err.read_text() == ""
+
+
+def test_codegen_without_casadi_is_one_line_exit_2(tmp_path):
+    """CasADi is the ``codegen`` extra (issue 24 item 5): without it, ``maglev-sym
+    codegen`` says what to install in one line, exit 2, before writing anything (an
+    ImportError traceback otherwise)."""
+    code = ("import sys; sys.modules['casadi'] = None; from maglev_sym.cli import main; "
+            f"sys.argv = ['maglev-sym', 'codegen', '--out', {str(tmp_path / 'gen')!r}]; "
+            "sys.exit(main())")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=600)
+    assert p.returncode == 2, p.stderr[-2000:]
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "pip install 'maglev_sym[codegen]'" in lines[0], p.stderr
+    assert list(tmp_path.iterdir()) == []

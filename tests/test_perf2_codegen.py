@@ -13,7 +13,7 @@ from __future__ import annotations
 import pytest
 import sympy as sp
 
-import maglev_sym.codegen as cg
+import maglev_sym.codegen.pipeline as cg
 from maglev_sym.codegen import api as render_mod
 from maglev_sym.codegen.function_spec import clip
 from maglev_sym.codegen.kinds import U_MAX

@@ -20,6 +20,11 @@ def add_parser(sub):
 
 def run(args) -> int:
     """Generate into ``args.out``; print every file written."""
+    try:  # an extra of the package: the runtime (simulate, sweeps) never needs it
+        import casadi  # noqa: F401
+    except ImportError:
+        return fail(NAME, "code generation needs CasADi, which is not installed: "
+                          "pip install 'maglev_sym[codegen]'")
     from ..codegen import generate  # SymPy and CasADi: loaded when the command runs
     from ..files.atomic_io import OutputPathError
 

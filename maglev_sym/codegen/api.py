@@ -16,7 +16,7 @@ from .function_spec import FunctionSpec
 from .functions import function_specs
 from .header import render_header
 from .manifest import render_manifest
-from .simulator import render_simulator
+from .simulator.render import render_simulator
 from .source import render_source
 
 __all__ = ["render_all", "render_plant"]

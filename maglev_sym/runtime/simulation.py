@@ -22,7 +22,7 @@ from ..symbolic.equilibrium import equilibrium_state
 from .arguments import check_run_size, hold_of, instance_of, n_steps_of, real, real_values
 from .bindings import load_library
 from .c_memory import c_addresses
-from .interop import to_pandas, to_xarray
+from .frames import to_pandas, to_xarray
 from .parameters import PlantParams, plant_params_class
 from .twin import simulate_python
 
