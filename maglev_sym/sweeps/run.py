@@ -46,15 +46,28 @@ def run_sweep(sweep: Sweep, backend: str = "local", workers: int | None = None,
         tqdm progress bar on stderr.
     on_chunk : callable, optional
         ``on_chunk(n_done, n_runs)`` after each finished chunk (main thread).
-
+    cluster_kwargs : dict, optional
+        Arguments of the LocalCluster (dask backend without ``client``/``scheduler``).
     grace : float
-        After Ctrl-C, seconds to wait for the chunks already running (local backend).
+        After Ctrl-C or SIGTERM, seconds to wait for the chunks already running (local
+        backend).
     previous : dict, optional
         Resume: the run table of an earlier, incomplete run of this same sweep (e.g.
         ``read_table`` of its output).  Its inputs must equal this sweep's expansion
         row by row; its finished rows are kept as they are and only its ``not_run``
         rows are simulated (the result equals an uninterrupted run's, bit for bit).
 
+    Returns
+    -------
+    SweepResult
+
+    Raises
+    ------
+    ValueError
+        A bad definition, or a ``previous`` table of another sweep (before any work).
+
+    Notes
+    -----
     A chunk that fails (an exception on its worker, a lost worker) does not stop the
     sweep: its rows stay ``not_run`` and ``result.failures`` records the chunk, its
     runs, the worker and the error; the other chunks run to the end.
@@ -65,11 +78,6 @@ def run_sweep(sweep: Sweep, backend: str = "local", workers: int | None = None,
     signal skips the wait), worker processes are ended, finished results are kept, the
     rest get ``status = -1`` (``not_run``), ``result.interrupted`` is True and
     ``result.stop_signal`` names the signal.
-
-    Raises
-    ------
-    ValueError
-        A bad definition, or a ``previous`` table of another sweep (before any work).
     """
     if isinstance(sweep, dict):
         sweep = Sweep.from_dict(sweep)
