@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from model_errors import MODEL_ALL, MODEL_ALL_EXACT_L
 
 from maglev_sym.controllers import controllers
 from maglev_sym.runtime.parameters import PAPER_PLANT, NestedGains, SlidingGains
@@ -40,12 +41,8 @@ def test_status_4_exactly_below_the_hand_derived_input_gain(lib, name, x1):
         assert (below, above) == (4, 0), (name, x1, sign)
 
 
-#: a controller model that differs from the plant in every parameter (the general kernel)
-#: and the same with the plant's inductance (the exact_l kernel)
-_MODEL = PAPER_PLANT.replace(Ce=1.05 * PAPER_PLANT.Ce, J=PAPER_PLANT.J / 1.05,
-                             R=1.05 * PAPER_PLANT.R, L=PAPER_PLANT.L / 1.05,
-                             m=1.05 * PAPER_PLANT.m)
-KERNELS = {"nominal": None, "exact_l": _MODEL.replace(L=PAPER_PLANT.L), "general": _MODEL}
+#: the nominal kernel, and the exact_l and general kernels of the model-error tests
+KERNELS = {"nominal": None, "exact_l": MODEL_ALL_EXACT_L, "general": MODEL_ALL}
 
 
 @pytest.mark.parametrize("kernel", sorted(KERNELS))

@@ -17,16 +17,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from model_errors import MODEL_ALL, MODEL_ALL_EXACT_L
 
 from maglev_sym.controllers import controllers
 from maglev_sym.runtime.parameters import PAPER_PLANT
 from maglev_sym.runtime.simulation import simulate
 
 P = PAPER_PLANT
-MODEL = P.replace(Ce=1.05 * P.Ce, J=P.J / 1.05, R=1.05 * P.R, L=P.L / 1.05, m=1.05 * P.m)
+MODEL = MODEL_ALL
 #: the same errors with the inductance exact: the exact_l kernels (every controller but
 #: the LQR, which has none: its general kernel again)
-MODEL_EXACT_L = MODEL.replace(L=P.L)
+MODEL_EXACT_L = MODEL_ALL_EXACT_L
 SIL_TOL = 1e-9  # C vs Python twin, as in test_simulation.py
 #: (reference, x0, t_final) of a controller whose default run below does not suit: runs
 #: that complete with the model error (the bezier runs from x1 = -0.1 reach x1 = 0 at

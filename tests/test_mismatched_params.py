@@ -24,6 +24,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from independent import angular_acceleration, plant_rhs, sine_reference
+from model_errors import MODEL_ALL, MODEL_ALL_EXACT_L
 from scipy.integrate import solve_ivp
 
 from maglev_sym.runtime.parameters import PAPER_PLANT, NestedGains, SineReference, SlidingGains
@@ -34,10 +35,8 @@ P = PAPER_PLANT
 #: (the nested controller loses the current at a few per cent of error in R, L or Ce)
 MODEL_J = P.replace(J=1.05 * P.J)
 MODEL_CE = P.replace(Ce=1.01 * P.Ce)
-MODEL_ALL = P.replace(Ce=1.05 * P.Ce, J=P.J / 1.05, R=1.05 * P.R, L=P.L / 1.05, m=1.05 * P.m)
 #: the same errors with the inductance exact: the exact_l kernels (MODEL_J and MODEL_CE
 #: are exact_l too: their L is the plant's)
-MODEL_ALL_EXACT_L = MODEL_ALL.replace(L=P.L)
 #: an inductance error alone, small enough for the nested law to keep the current: the
 #: only way into the nested law's general kernel (stage_nested, model 0: L != L_c), where
 #: a mutant w = q[3] * x3^2 -> q[3] / x3^2 survived make mutation before this case

@@ -133,6 +133,18 @@ def test_a_signal_stops_a_sweep_keeps_its_finished_runs_and_leaves_no_process(
     check_previous(previous, expand(sweep), sweep)  # the table resumes this same sweep
 
 
+def _signal_at_fsync(csv: Path, signum: int) -> str:
+    """A program that runs ``simulate --csv CSV`` and sends itself ``signum`` while the
+    CSV's temporary is flushed to disk (a real signal at a deterministic moment)."""
+    return ("import os, sys; from maglev_sym import cli; from maglev_sym.files import "
+            "atomic_io; real = atomic_io.os.fsync\n"
+            "def fsync(fd):\n"
+            f"    os.kill(os.getpid(), {int(signum)}); real(fd)\n"
+            "atomic_io.os.fsync = fsync\n"
+            "sys.argv = ['maglev-sym', 'simulate', '--reference', 'sine', '--t-final', '0.2', "
+            f"'--csv', {str(csv)!r}]; sys.exit(cli.main())")
+
+
 @pytest.mark.parametrize("name", sorted(SIGNALS))
 def test_a_signal_during_a_csv_write_removes_the_temporary(tmp_path, name):
     """The signal is sent by the program to itself at the moment the CSV's temporary is
@@ -140,13 +152,7 @@ def test_a_signal_during_a_csv_write_removes_the_temporary(tmp_path, name):
     128 + signal and the folder holds neither the CSV nor a temporary."""
     signum = SIGNALS[name]
     csv = tmp_path / "run.csv"
-    code = ("import os, signal, sys; from maglev_sym import cli; from maglev_sym.files import "
-            "atomic_io; real = atomic_io.os.fsync\n"
-            "def fsync(fd):\n"
-            f"    os.kill(os.getpid(), {int(signum)}); real(fd)\n"
-            "atomic_io.os.fsync = fsync\n"
-            "sys.argv = ['maglev-sym', 'simulate', '--reference', 'sine', '--t-final', '0.2', "
-            f"'--csv', {str(csv)!r}]; sys.exit(cli.main())")
+    code = _signal_at_fsync(csv, signum)
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                        timeout=HANG, preexec_fn=lambda: signal.signal(signal.SIGINT,
                                                                       signal.SIG_DFL))
@@ -159,13 +165,7 @@ def test_an_ignored_sigterm_stays_ignored(tmp_path):
     """A SIGTERM its starter chose to ignore (as ``nohup`` does with SIGHUP) is not
     re-armed: the program finishes its run and exits 0."""
     csv = tmp_path / "run.csv"
-    code = ("import os, signal, sys; from maglev_sym import cli; from maglev_sym.files import "
-            "atomic_io; real = atomic_io.os.fsync\n"
-            "def fsync(fd):\n"
-            "    os.kill(os.getpid(), signal.SIGTERM); real(fd)\n"
-            "atomic_io.os.fsync = fsync\n"
-            "sys.argv = ['maglev-sym', 'simulate', '--reference', 'sine', '--t-final', '0.2', "
-            f"'--csv', {str(csv)!r}]; sys.exit(cli.main())")
+    code = _signal_at_fsync(csv, signal.SIGTERM)
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                        timeout=HANG, preexec_fn=lambda: signal.signal(signal.SIGTERM,
                                                                       signal.SIG_IGN))

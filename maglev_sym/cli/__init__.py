@@ -30,7 +30,7 @@ from . import (
     sweeps,
     tune_omega,
 )
-from .common import EXIT_BAD_ARGS, EXIT_PIPE, Parser, package_version, prog_name
+from .common import EXIT_BAD_ARGS, EXIT_PIPE, Parser, message_of, package_version, prog_name
 
 __all__ = ["main", "build_parser", "COMMANDS"]
 
@@ -120,8 +120,7 @@ def _main(argv) -> int:
 
 def _one_line(exc: BaseException) -> str:
     """An exception's message on one line (an OSError's: without its errno prefix)."""
-    text = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-    return " ".join(text.split())
+    return " ".join(message_of(exc).split())
 
 
 def _flushed(status: int) -> int:

@@ -21,7 +21,7 @@ __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_ARGS", "EXIT_STOPPED", "EXIT_INTE
            "EXIT_PIPE", "HOLDS", "HelpFormatter", "Parser", "prog_name", "add_command",
            "add_argument", "positive_float",
            "finite_float", "positive_int", "nonnegative_int", "controller_names",
-           "reference_names", "fail", "package_version", "output_folder", "output_folders"]
+           "reference_names", "message_of", "fail", "package_version", "output_folder", "output_folders"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_ARGS, EXIT_STOPPED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: the standard output was closed by its reader (``| head``): 128 + SIGPIPE, the status a
@@ -115,6 +115,14 @@ def package_version() -> str:
 def add_command(sub, name: str, text: str, **kwargs) -> argparse.ArgumentParser:
     """A subcommand whose one-line help is also its description."""
     return sub.add_parser(name, help=text, description=kwargs.pop("description", text), **kwargs)
+
+
+def message_of(exc) -> str:
+    """An exception's message (an OSError's without its ``[Errno N]`` prefix); any other
+    object as ``str``."""
+    if isinstance(exc, OSError) and exc.strerror:
+        return exc.strerror
+    return str(exc)
 
 
 def fail(command: str, message) -> int:

@@ -37,7 +37,7 @@ import sys
 from pathlib import Path
 
 from ..files.signals import exit_status, signal_name, signal_of
-from .common import controller_names, positive_int, reference_names
+from .common import controller_names, message_of, positive_int, reference_names
 
 __all__ = ["NAME", "HELP", "add_parser", "run", "parse_axis"]
 
@@ -204,8 +204,7 @@ def _definition(args) -> dict:
 
 
 def _first_line(exc) -> str:
-    text = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-    return (text.strip().splitlines() or [type(exc).__name__])[0]
+    return (message_of(exc).strip().splitlines() or [type(exc).__name__])[0]
 
 
 def run(args) -> int:
