@@ -21,10 +21,10 @@ option(MAGLEV_INSTALL "install the libraries, headers, CMake package and pkg-con
        ${MAGLEV_TOP_LEVEL})
 
 # <plant>: double precision; <plant>_f32: single precision (float, sinf, f literals)
-add_library(maglev STATIC maglev.c)
-add_library(maglev_f32 STATIC maglev_f32.c)
-add_library(ball STATIC ball.c)
-add_library(ball_f32 STATIC ball_f32.c)
+add_library(maglev STATIC maglev.c maglev_fw.c)
+add_library(maglev_f32 STATIC maglev_f32.c maglev_fw_f32.c)
+add_library(ball STATIC ball.c ball_fw.c)
+add_library(ball_f32 STATIC ball_f32.c ball_fw_f32.c)
 foreach(lib maglev maglev_f32 ball ball_f32)
   add_library(maglev::${lib} ALIAS ${lib})
   target_include_directories(${lib} PUBLIC
@@ -55,7 +55,7 @@ if(MAGLEV_INSTALL)
   set(MAGLEV_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/maglev)
   install(TARGETS maglev maglev_f32 ball ball_f32 EXPORT maglevTargets
           ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-  install(FILES maglev.h maglev_f32.h ball.h ball_f32.h
+  install(FILES maglev.h maglev_fw.h maglev_f32.h maglev_fw_f32.h ball.h ball_fw.h ball_f32.h ball_fw_f32.h
           DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/maglev)
   install(EXPORT maglevTargets NAMESPACE maglev:: DESTINATION ${MAGLEV_CMAKE_DIR})
   configure_package_config_file(maglevConfig.cmake.in

@@ -84,6 +84,7 @@
 #define BALL_ERR_NULL 7 /* a pointer argument is NULL */
 #define BALL_SIM_BLOWUP 8 /* |x2|, |x3| or |u| exceeded the blow-up bound 1e+06 */
 #define BALL_SIM_BADARG 9 /* invalid simulator argument (dt <= 0, n_steps < 0, hold < 0, unknown id) */
+#define BALL_ERR_RANGE 10 /* a measured or estimated state is outside the plant's declared physical range (the firmware step) */
 
 /* Thresholds of the singular set */
 #define BALLF_GAP_MIN 1e-06f /* smallest |x1| accepted, m (the ball 1 um from the magnet face) */

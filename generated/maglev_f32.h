@@ -84,6 +84,7 @@
 #define MAGLEV_ERR_NULL 7 /* a pointer argument is NULL */
 #define MAGLEV_SIM_BLOWUP 8 /* |x2|, |x3| or |u| exceeded the blow-up bound 1e+06 */
 #define MAGLEV_SIM_BADARG 9 /* invalid simulator argument (dt <= 0, n_steps < 0, hold < 0, unknown id) */
+#define MAGLEV_ERR_RANGE 10 /* a measured or estimated state is outside the plant's declared physical range (the firmware step) */
 
 /* Thresholds of the singular set */
 #define MAGLEVF_SIN_MIN 1e-06f /* smallest |sin x1| accepted (air gap l*|sin x1| >= 0.2 um at l=0.2 m) */

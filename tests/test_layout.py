@@ -199,8 +199,10 @@ def _imports_ctypes(path: Path) -> bool:
 def test_ctypes_only_in_the_bindings():
     users = {n for n, m in MODULES.items() if _imports_ctypes(m.path)}
     assert "maglev_sym.runtime.bindings" in users  # the checker sees it where it is
-    # c_memory: the arrays and log blocks the bindings' calls read and write
-    assert users - {"maglev_sym.runtime.bindings", "maglev_sym.runtime.c_memory"} == set()
+    # c_memory: the arrays and log blocks the bindings' calls read and write;
+    # firmware_bindings: the firmware API's structs and contexts (generated/<stem>_fw.c)
+    assert users - {"maglev_sym.runtime.bindings", "maglev_sym.runtime.c_memory",
+                    "maglev_sym.runtime.firmware_bindings"} == set()
 
 
 def test_no_module_over_the_line_limit():

@@ -12,6 +12,7 @@ from .banner import BANNER, GENERATOR, derivation_hash, ieee_guard
 from .c_printer import FLOAT
 from .casadi_abi import render_casadi_abi  # CasADi's external-function ABI (casadi.external)
 from .cmake import render_package
+from .firmware import render_firmware
 from .function_spec import FunctionSpec
 from .functions import function_specs
 from .header import render_header
@@ -41,6 +42,7 @@ def render_plant(plant, specs: list[FunctionSpec] | None = None) -> dict[str, st
                                   ieee_guard(f"{stem}_sim.c")))
 
     files.update(render_casadi_abi(plant, specs, dhash))
+    files.update(render_firmware(plant, dhash))  # init / step / reset per controller
     return files
 
 

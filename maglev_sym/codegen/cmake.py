@@ -103,8 +103,10 @@ def _libraries(all_plants) -> list[tuple[str, str, str, str]]:
     out = []
     for p in all_plants:
         s = p.file_stem
-        out += [(s, f"{s}.c", f"{s}.h", f"C API of the {p.title}, double precision"),
-                (f"{s}_f32", f"{s}_f32.c", f"{s}_f32.h",
+        # the firmware API (<stem>_fw.c: init / step / reset) is part of the same library
+        out += [(s, f"{s}.c {s}_fw.c", f"{s}.h {s}_fw.h",
+                 f"C API of the {p.title}, double precision"),
+                (f"{s}_f32", f"{s}_f32.c {s}_fw_f32.c", f"{s}_f32.h {s}_fw_f32.h",
                  f"C API of the {p.title}, single precision (float, sinf)")]
     return out
 

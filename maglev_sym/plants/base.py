@@ -84,6 +84,15 @@ class Plant:
         Units of F1..Fn.
     source : str
         Where the model and its numbers come from.
+    measured : tuple of str
+        Names of the states a rig measures (the firmware step's measurements; the
+        observer of :mod:`maglev_sym.symbolic.observer` estimates the others).
+    state_range : tuple of (float, float)
+        The physical range of each state, in C index order: outside it the firmware step
+        refuses the sample (``ERR_RANGE``), which bounds its inputs and its worst case.
+    observer_bandwidth : float
+        Default bandwidth of the observer, rad/s (its discrete poles are
+        exp(-bandwidth Ts), repeated).
     """
 
     name: str
@@ -109,6 +118,9 @@ class Plant:
     flat_units: tuple[str, ...] = ()
     source: str = ""
     module: str = ""
+    measured: tuple[str, ...] = ()
+    state_range: tuple[tuple[float, float], ...] = ()
+    observer_bandwidth: float = 0.0
 
     def __post_init__(self):
         # the derived constants must be finite normal numbers: a constraint of the

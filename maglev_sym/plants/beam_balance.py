@@ -83,4 +83,14 @@ PLANT = Plant(
     flat_units=("rad", "rad/s", "rad/s^2"),
     source="the paper, eq. (1) and Section 4",
     module=__name__,
+    # a rig measures the beam's angle (encoder) and the coil current (sense resistor);
+    # the angular rate is estimated (maglev_sym/symbolic/observer.py)
+    measured=("x1", "x3"),
+    # declared, not measured on a rig (docs/FIRMWARE_STEP.md): the beam between
+    # mechanical stops at +-1 rad (the paper's references stay within [-0.1, 0.5] rad), a
+    # rate far above the references' (below 0.2 rad/s) and the current the 30 V
+    # amplifier can drive through R = 4.5 ohm (6.7 A), with margin
+    state_range=((-1.0, 1.0), (-20.0, 20.0), (-10.0, 10.0)),
+    # about ten times the nested law's omega = 5.5 rad/s (its fastest unsaturated pole)
+    observer_bandwidth=50.0,
 )

@@ -132,4 +132,13 @@ PLANT = Plant(
     source="representative parameters of the Quanser MAGLEV teaching rig (see the "
            "module docstring and docs/LEVITATED_BALL.md)",
     module=__name__,
+    # the rig measures the gap (optical sensor) and the current (the sense resistor)
+    measured=("x1", "x3"),
+    # declared (docs/FIRMWARE_STEP.md): the gap within the rig's 14 mm travel (the zero
+    # gap itself is the C API's ERR_SINGULAR), a speed of 2 m/s (a free fall over the
+    # whole travel reaches 0.52 m/s) and the 30 V amplifier's current through 11 ohm
+    # (2.7 A) with margin
+    state_range=((0.0, 0.014), (-2.0, 2.0), (-5.0, 5.0)),
+    # five times the declared bandwidth omega = 20 rad/s
+    observer_bandwidth=100.0,
 )

@@ -5,7 +5,7 @@ every signature declared from the manifest at load, the generated functions and 
 simulator as methods; a checked call raises :class:`MaglevStatusError` (a ``ValueError``
 naming the function, the status and, for batch calls, the first failing point).  The memory
 of the calls: :mod:`.c_memory`; the checks of the limited and tick-count entry points:
-:mod:`.limits`, :mod:`.ticks`.  :func:`host_libm_sincos` calls the host's C libm.
+:mod:`.limits`, :mod:`.ticks`; the firmware API: :mod:`.firmware_bindings`.
 """
 
 from __future__ import annotations
@@ -27,8 +27,7 @@ from .c_memory import POOL_ROWS, RunPool, SimulatorRun, as_c_array, c_addresses
 __all__ = ["MaglevStatusError", "MaglevLibrary", "load_library", "manifest_path", "SIM_ARRAYS",
            "host_libm_sincos"]
 
-_dptr = ctypes.POINTER(ctypes.c_double)
-_iptr = ctypes.POINTER(ctypes.c_int)
+_dptr, _iptr = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
 _vp = ctypes.c_void_p
 _SCALARS = (ctypes.c_double, ctypes.c_long, ctypes.c_long, ctypes.c_double)  # dt n hold u_max
 #: the simulator's input arrays, in argument order (for messages)
@@ -234,6 +233,8 @@ class MaglevLibrary:
         self._simb(k, int(controller), int(reference), *map(_p, arrays), dt, n_steps,
                    hold, u_max, _p(out), st.ctypes.data_as(_iptr))
         return out, st
+
+    handle = property(lambda self: self._lib, doc="The loaded ctypes.CDLL (firmware_bindings).")
 
     def _p(self, arr: np.ndarray):
         return arr.ctypes.data_as(self._ptr)

@@ -92,8 +92,8 @@ def _check_precision(precision: str) -> None:
 
 def _sources(g: Path, stem: str, precision: str) -> list[Path]:
     _check_precision(precision)
-    srcs = ([g / f"{stem}.c", g / f"{stem}_sim.c", g / f"{stem}_casadi.c"]
-            if precision == "double" else [g / f"{stem}_f32.c"])
+    srcs = ([g / f"{stem}.c", g / f"{stem}_sim.c", g / f"{stem}_casadi.c", g / f"{stem}_fw.c"]
+            if precision == "double" else [g / f"{stem}_f32.c", g / f"{stem}_fw_f32.c"])
     missing = [s for s in srcs if not s.exists()]
     if missing:
         raise MissingSourcesError(
@@ -113,7 +113,8 @@ def library_sources(generated_dir: Path | None = None, precision: str = "double"
 
 
 def _headers(g: Path, stem: str) -> list[Path]:
-    return [h for h in (g / f"{stem}.h", g / f"{stem}_f32.h", g / f"{stem}_sim.h") if h.exists()]
+    return [h for h in (g / f"{stem}.h", g / f"{stem}_f32.h", g / f"{stem}_sim.h",
+                        g / f"{stem}_fw.h", g / f"{stem}_fw_f32.h") if h.exists()]
 
 
 def _tag(stem: str, precision: str) -> str:

@@ -59,6 +59,9 @@ STATUS_TABLE: tuple[StatusRow, ...] = (
     StatusRow(9, "SIM_BADARG", "bad_argument",
               "invalid simulator argument (dt <= 0, n_steps < 0, hold < 0, unknown id)",
               "invalid simulator argument", simulator_only=True),
+    StatusRow(10, "ERR_RANGE", "out_of_range",
+              "a measured or estimated state is outside the plant's declared physical range "
+              "(the firmware step)", "the state left the plant's declared physical range"),
 )
 
 # the codes are the table's positions: a row cannot be inserted without renumbering
