@@ -65,7 +65,7 @@ class MaglevLibrary:
         self.dtype = np.float64 if precision == "double" else np.float32
         self._ptr = ctypes.POINTER(ctypes.c_double if precision == "double" else ctypes.c_float)
         prefix = manifest["prefix"] if precision == "double" else manifest["float_prefix"]
-        self._lib = ctypes.CDLL(str(path))
+        self._lib = self.handle = ctypes.CDLL(str(path))  # handle: for firmware_bindings
         self.functions = {}
         for f in manifest["functions"]:
             short = f["name"][len(manifest["prefix"]):]
@@ -233,8 +233,6 @@ class MaglevLibrary:
         self._simb(k, int(controller), int(reference), *map(_p, arrays), dt, n_steps,
                    hold, u_max, _p(out), st.ctypes.data_as(_iptr))
         return out, st
-
-    handle = property(lambda self: self._lib, doc="The loaded ctypes.CDLL (firmware_bindings).")
 
     def _p(self, arr: np.ndarray):
         return arr.ctypes.data_as(self._ptr)
