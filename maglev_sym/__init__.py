@@ -14,6 +14,7 @@ import importlib
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # what type checkers and IDEs see; at run time see __getattr__
+    from .runtime.firmware_bindings import FirmwareController
     from .runtime.parameters import (
         BezierReference,
         NestedGains,
@@ -21,19 +22,22 @@ if TYPE_CHECKING:  # what type checkers and IDEs see; at run time see __getattr_
         SineReference,
         SlidingGains,
     )
+    from .runtime.sensor import SensorModel
     from .runtime.simulation import SimulationResult, simulate
     from .spec.version import __version__
     from .symbolic.equilibrium import equilibrium_state
 
 __all__ = ["simulate", "SimulationResult", "PlantParams", "NestedGains", "SlidingGains",
-           "BezierReference", "SineReference", "equilibrium_state", "__version__"]
+           "BezierReference", "SineReference", "equilibrium_state", "SensorModel",
+           "FirmwareController", "__version__"]
 
 #: public name -> the module that defines it
 _HOME = {"simulate": ".runtime.simulation", "SimulationResult": ".runtime.simulation",
          "PlantParams": ".runtime.parameters", "NestedGains": ".runtime.parameters",
          "SlidingGains": ".runtime.parameters", "BezierReference": ".runtime.parameters",
          "SineReference": ".runtime.parameters",
-         "equilibrium_state": ".symbolic.equilibrium", "__version__": ".spec.version"}
+         "equilibrium_state": ".symbolic.equilibrium", "__version__": ".spec.version",
+         "SensorModel": ".runtime.sensor", "FirmwareController": ".runtime.firmware_bindings"}
 
 
 def __getattr__(name: str):

@@ -67,6 +67,15 @@ PARITY_RTOL = 1e-12
 #: use the same definition of relative error with this tolerance.
 NUMERIC_RTOL = 1e-10
 
+#: the firmware step (generated/<stem>_fw.c) against the checked API at the same state:
+#: the same law, its parameter-only terms grouped and hoisted into init (so the rounding
+#: differs), relative to max(|u|, 1 V) and for z to max(|z|, 1e-3).  Measured over the
+#: first 2 s of the sine on both plants, every controller (tests/test_firmware_step.py's
+#: points): double 1.2e-13 (super_twisting's z; the others <= 1.1e-15), float against the
+#: float checked API 5.1e-6.  The bounds leave ~100x and ~20x; a wrong state component,
+#: gain or update (a missing Ts, a swapped x2 / x3) changes u by far more.
+FW_PARITY_RTOL = {"double": 1e-11, "float": 1e-4}
+
 #: unit roundoff of IEEE double, u = 2^-53
 UNIT_ROUNDOFF = 2.0**-53
 

@@ -16,7 +16,16 @@ import contextlib
 import math
 import sys
 
-from .common import EXIT_BAD_ARGS, EXIT_OK, EXIT_STOPPED, finite_float, positive_float, prog_name
+from .common import (
+    EXIT_BAD_ARGS,
+    EXIT_OK,
+    EXIT_STOPPED,
+    finite_float,
+    nonnegative_int,
+    positive_float,
+    positive_int,
+    prog_name,
+)
 
 __all__ = ["NAME", "HELP", "add_parser", "run", "positive_float", "finite_float",
            "set_arguments"]
@@ -76,6 +85,25 @@ def add_parser(sub) -> argparse.ArgumentParser:
                         "default: continuous)")
     s.add_argument("--u-max", type=positive_float, default=None,
                    help="voltage limit, V (default: none)")
+    s.add_argument("--backend", choices=["c", "python", "firmware", "firmware_f32"], default="c",
+                   help="c: the generated simulator; python: the twin; firmware(_f32): the "
+                        "generated firmware step (double / float) on the measurements "
+                        f"({', '.join(plant.measured)}) with its observer (default: c)")
+    meas = [plant.state[[f.name for f in plant.state].index(m)] for m in plant.measured]
+    s.add_argument("--noise", nargs=len(meas), type=finite_float, default=None,
+                   metavar=tuple(f.name.upper() for f in meas),
+                   help="firmware: standard deviation of the measurement noise, "
+                        f"{', '.join(f.unit for f in meas)} (default: none)")
+    s.add_argument("--adc-bits", type=positive_int, default=None,
+                   help="firmware: ADC resolution over each measured state's declared range "
+                        "(default: none)")
+    s.add_argument("--delay", type=nonnegative_int, default=None,
+                   help="firmware: measurement delay, samples (default: 0)")
+    s.add_argument("--seed", type=nonnegative_int, default=None,
+                   help="firmware: seed of the noise (default: 0)")
+    s.add_argument("--observer-bandwidth", type=positive_float, default=None,
+                   help=f"firmware: observer bandwidth, rad/s (default: "
+                        f"{plant.observer_bandwidth:g})")
     s.add_argument("--set", holds="assignment", action="append", default=[], metavar="NAME=VALUE",
                    help="set one input by its sweep name (repeatable; see below; "
                         "default: none)")
@@ -123,6 +151,7 @@ def set_arguments(args) -> dict:
     if args.omega is not None and kw["omega"] is None:
         raise ValueError(f"--omega applies to controllers with an omega gain, not "
                          f"{args.controller!r}")
+    kw.update(_firmware_arguments(args))
     if not args.set:
         return kw
     from ..sweeps import AXIS_NAMES, STATE_NAMES, Sweep
@@ -169,6 +198,21 @@ def set_arguments(args) -> dict:
         kw["u_max"] = None if math.isinf(row["u_max"]) else float(row["u_max"])
     if args.x0 is None and not any(n in given for n in STATE_NAMES):
         kw["x0"] = None  # simulate's default: at rest for the simulated plant (plant.NAME)
+    return kw
+
+
+def _firmware_arguments(args) -> dict:
+    """``backend``, and the sensor model and observer options (firmware backends only:
+    :func:`maglev_sym.simulate` refuses them with another backend)."""
+    kw = {"backend": getattr(args, "backend", "c")}
+    given = {n: getattr(args, n, None) for n in ("noise", "adc_bits", "delay", "seed")}
+    if any(v is not None for v in given.values()):
+        from ..runtime.sensor import SensorModel
+
+        kw["sensor"] = SensorModel(noise=tuple(given["noise"] or ()), adc_bits=given["adc_bits"],
+                                   delay=given["delay"] or 0, seed=given["seed"] or 0)
+    if getattr(args, "observer_bandwidth", None) is not None:
+        kw["observer_bandwidth"] = args.observer_bandwidth
     return kw
 
 

@@ -22,8 +22,10 @@ from ..symbolic.equilibrium import equilibrium_state
 from .arguments import check_run_size, hold_of, instance_of, n_steps_of, real, real_values
 from .bindings import load_library
 from .c_memory import c_addresses
+from .firmware_sim import FIRMWARE_BACKENDS, run_firmware
 from .frames import to_pandas, to_xarray
 from .parameters import PlantParams, plant_params_class
+from .sensor import SensorModel
 from .twin import simulate_python
 
 __all__ = ["simulate", "SimulationResult", "STOP_REASONS", "resolve_inputs", "n_steps_of",
@@ -259,12 +261,23 @@ def _call_c(s: _Setup, x0, values, dt, n, hold, u_max):
     return status, run.metrics.tolist(), run.logs(run.rows_written())
 
 
+def _metrics(X, U, XR, E) -> dict:
+    """The run's metrics from its logs (the C simulator computes the same in C)."""
+    e = X[:, 0] - XR if len(XR) else np.zeros(0)
+    return {"final_error": float(abs(e[-1])) if len(e) else math.nan,
+            "rms_error": float(np.sqrt(np.mean(e**2))) if len(e) else math.nan,
+            "max_abs_u": float(np.max(np.abs(U))) if len(U) else math.nan,
+            "energy": float(E[-1]) if len(E) else 0.0}
+
+
 def simulate(controller: str = "nested", reference: str = "sine", x0=None,
              t_final: float = 10.0, dt: float = 1e-3, backend: str = "c",
              params: PlantParams | None = None, gains=None, sample_period: float | None = None,
              u_max: float | None = None, *, omega: float | None = None,
              reference_params=None, controller_params: PlantParams | None = None,
-             form: str = "derived", plant: str | Plant | None = None) -> SimulationResult:
+             form: str = "derived", plant: str | Plant | None = None,
+             sensor: SensorModel | None = None, observer_bandwidth: float | None = None
+             ) -> SimulationResult:
     """Simulate the closed loop with fixed-step RK4.
 
     Parameters
@@ -285,8 +298,10 @@ def simulate(controller: str = "nested", reference: str = "sine", x0=None,
     t_final, dt : float
         Horizon (>= 0) and RK4 step (> 0), s; t_final a multiple of dt.  The logs
         (``(t_final/dt + 1) * 7 * 8`` bytes) must fit in half the available memory.
-    backend : {"c", "python"}
-        The generated C simulator, or the Python twin (lambdified from the same spec).
+    backend : {"c", "python", "firmware", "firmware_f32"}
+        The generated C simulator, the Python twin (lambdified from the same spec), or the
+        firmware loop (:mod:`.firmware_sim`): the generated step function a firmware
+        calls (double or float), on the measurements only, with its observer.
     params : PlantParams, optional
         Plant parameters (the plant's defaults, the paper's for the beam balance).
     gains : the controller's gain dataclass, optional
@@ -305,6 +320,11 @@ def simulate(controller: str = "nested", reference: str = "sine", x0=None,
         Python backend only: the paper's printed h, p instead of the derived ones.
     plant : str or Plant, optional
         A registered plant (default: the beam balance).
+    sensor : SensorModel, optional
+        Firmware backends only: noise, ADC quantisation and delay of the measurements
+        (default: exact).
+    observer_bandwidth : float, optional
+        Firmware backends only: rad/s (default: the plant's ``observer_bandwidth``).
 
     Returns
     -------
@@ -331,13 +351,28 @@ def simulate(controller: str = "nested", reference: str = "sine", x0=None,
         if u_max < sys.float_info.min:  # the C simulator takes only a normal number
             raise ValueError(f"u_max = {u_max!r} V is subnormal: a voltage limit must be at "
                              f"least {sys.float_info.min!r} V (None: no limit)")
-    if backend != "c" and backend != "python":
-        raise ValueError(f"backend must be 'c' or 'python', got {backend!r}")
+    if backend not in ("c", "python", *FIRMWARE_BACKENDS):
+        raise ValueError(f"backend must be one of 'c', 'python', "
+                         f"{', '.join(map(repr, FIRMWARE_BACKENDS))}, got {backend!r}")
+    if backend not in FIRMWARE_BACKENDS and (sensor is not None or observer_bandwidth is not None):
+        raise ValueError("sensor and observer_bandwidth apply to the firmware backends only "
+                         f"({', '.join(map(repr, FIRMWARE_BACKENDS))}), not {backend!r}")
+    if sensor is not None and not isinstance(sensor, SensorModel):
+        raise ValueError(f"sensor must be a SensorModel, got {type(sensor).__name__}")
+    if observer_bandwidth is not None:
+        observer_bandwidth = real(observer_bandwidth, "observer_bandwidth", minimum=0.0)
     if form != "derived" and form != "printed":
         raise ValueError(f"form must be 'derived' or 'printed', got {form!r}")
     check_run_size(n, s.nx)
     values = (params, cparams, gains, refobj)
-    if backend == "c":
+    if backend in FIRMWARE_BACKENDS:
+        if form != "derived":
+            raise ValueError("form='printed' is available with backend='python' only")
+        status, T, X, U, XR, E, t_stop = run_firmware(
+            s.plant, s.name, s.ref_name, x0, *(a for a, _ in s.arrays(values)), dt, n, hold,
+            u_max, backend=backend, sensor=sensor, observer_bandwidth=observer_bandwidth)
+        metrics = _metrics(X, U, XR, E)
+    elif backend == "c":
         if form != "derived":
             raise ValueError("form='printed' is available with backend='python' only")
         status, m, (T, X, U, XR, E) = _call_c(s, x0, values, dt, n, hold,
@@ -350,13 +385,7 @@ def simulate(controller: str = "nested", reference: str = "sine", x0=None,
             s.name, s.ref_name, np.array(x0), *(a for a, _ in s.arrays(values)), dt, n, hold,
             u_max, form,
             plant=s.plant)
-        e = X[:, 0] - XR if len(T) else np.zeros(0)
-        metrics = {
-            "final_error": float(abs(e[-1])) if len(e) else math.nan,
-            "rms_error": float(np.sqrt(np.mean(e**2))) if len(e) else math.nan,
-            "max_abs_u": float(np.max(np.abs(U))) if len(U) else math.nan,
-            "energy": float(E[-1]) if len(E) else 0.0,
-        }
+        metrics = _metrics(X, U, XR, E)
     if status == 0:
         t_stop = n * dt
     return SimulationResult(T, X, U, XR, E, s.reasons[status][0], status, float(t_stop),
