@@ -47,7 +47,8 @@ def test_discrete_matrices_and_poles_recomputed_independently(plant, ts, wo):
         for i in range(obs.n):
             for j in range(obs.n):
                 q = scipy.integrate.quad(
-                    lambda s: scipy.linalg.expm(A * (ts - s))[i, j] * w(s), 0, ts)[0]
+                    lambda s, i=i, j=j, w=w: scipy.linalg.expm(A * (ts - s))[i, j] * w(s),
+                    0, ts)[0]
                 assert math.isclose(m[key][i, j], q, rel_tol=1e-10, abs_tol=1e-15), (key, i, j)
     C = np.zeros((1, obs.n))
     C[0, obs.measured_chain] = 1
