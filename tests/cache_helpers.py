@@ -94,7 +94,8 @@ def copy_sources(dest: Path) -> Path:
     """A copy of the float library's generated files (sources, headers, manifest)."""
     g = default_generated_dir()
     dest.mkdir()
-    for name in ("manifest.json", "maglev_f32.c", "maglev.h", "maglev_f32.h", "maglev_sim.h"):
+    for name in ("manifest.json", "maglev_f32.c", "maglev.h", "maglev_f32.h", "maglev_sim.h",
+                 "maglev_fw_f32.c", "maglev_fw_f32.h"):
         shutil.copy2(g / name, dest / name)
     return dest
 

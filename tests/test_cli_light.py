@@ -118,8 +118,12 @@ def test_every_public_name_is_its_defining_modules_object():
     import maglev_sym.runtime.simulation as simulation
     import maglev_sym.symbolic.equilibrium as equilibrium
 
+    import maglev_sym.runtime.firmware_bindings as firmware_bindings
+    import maglev_sym.runtime.sensor as sensor
+
     home = {"simulate": simulation, "SimulationResult": simulation,
-            "equilibrium_state": equilibrium}
+            "equilibrium_state": equilibrium, "SensorModel": sensor,
+            "FirmwareController": firmware_bindings}
     for name in maglev_sym.__all__:
         if name == "__version__":
             continue

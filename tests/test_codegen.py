@@ -185,7 +185,8 @@ def test_generated_c_has_no_heap_stdio_or_global_mutable_state():
         # only the C standard's math.h, stddef.h (NULL), float.h (DBL_MIN...) and string.h
         # (memcpy: all_finite reads the bit pattern of a double / float), and the
         # generated headers
-        std = {"math.h", "stddef.h", "float.h", "string.h"}
+        # (and stdint.h: the firmware API's uint32_t sample count)
+        std = {"math.h", "stddef.h", "float.h", "string.h", "stdint.h"}
         assert set(includes) <= std | own_headers, includes
         # every file that calls libm includes math.h (the CasADi ABI shim calls none)
         if re.search(r"\b(sin|cos|sqrt|fabs|isfinite)f?\(", code):
@@ -197,9 +198,10 @@ def test_generated_c_has_no_heap_stdio_or_global_mutable_state():
         assert FORBIDDEN.search(header) is None, h.name
         # a header includes only generated headers (the simulator's includes the API's)
         # and math.h, for INFINITY (<PREFIX>NO_LIMIT, the stages' "no voltage limit"), and
-        # stdint.h for the uint32_t tick count of the *_ticks entry points
+        # stdint.h for the uint32_t tick count of the *_ticks entry points (stddef.h: the
+        # firmware API's size_t context size)
         assert set(re.findall(r"#include\s*[<\"]([^>\"]+)", header)) <= own_headers | {
-            "math.h", "stdint.h"}, h.name
+            "math.h", "stdint.h", "stddef.h"}, h.name
 
 
 def test_header_declares_every_manifest_function_and_status_code():
@@ -212,8 +214,9 @@ def test_header_declares_every_manifest_function_and_status_code():
     for name, v in MANIFEST["status_codes"].items():
         assert re.search(rf"#define {name} {v['value']} ", header)
     assert MANIFEST["thresholds"] == {"MAGLEV_SIN_MIN": SIN_MIN, "MAGLEV_P_MIN": P_MIN}
-    # 0..7 from the API, 8 and 9 from the simulator: one table, no gap in the codes
-    assert [v["value"] for v in MANIFEST["status_codes"].values()] == list(range(10))
+    # 0..7 from the API, 8 and 9 from the simulator, 10 from the firmware step: one table,
+    # no gap in the codes
+    assert [v["value"] for v in MANIFEST["status_codes"].values()] == list(range(11))
 
 
 # =========================================================================== generator
@@ -318,8 +321,9 @@ def test_banner_hash_is_the_derivation_hash():
         h, stem = data["derivation_sha256"], data["prefix"][:-1]
         assert re.fullmatch(r"[0-9a-f]{64}", h)
         files = [p for p in C_SOURCES + C_HEADERS
-                 if re.fullmatch(rf"{stem}(_f32|_sim|_casadi)?\.[ch]", p.name)]
-        assert len(files) == 7, (man.name, files)  # API, float API, simulator (.c/.h), CasADi ABI
+                 if re.fullmatch(rf"{stem}(_f32|_sim|_casadi|_fw|_fw_f32)?\.[ch]", p.name)]
+        # API, float API, simulator (.c/.h), CasADi ABI, firmware API (double, float)
+        assert len(files) == 11, (man.name, files)
         for path in files:
             assert f"Derivation hash: {h}" in path.read_text(), path.name
         seen.update(files)
