@@ -114,12 +114,11 @@ def test_the_version_is_the_declared_one():
 def test_every_public_name_is_its_defining_modules_object():
     """The lazy ``__getattr__`` of the package: kills a name mapped to the wrong module or
     object, a name missing from ``dir()``, or an unknown name that does not raise."""
+    import maglev_sym.runtime.firmware_bindings as firmware_bindings
     import maglev_sym.runtime.parameters as parameters
+    import maglev_sym.runtime.sensor as sensor
     import maglev_sym.runtime.simulation as simulation
     import maglev_sym.symbolic.equilibrium as equilibrium
-
-    import maglev_sym.runtime.firmware_bindings as firmware_bindings
-    import maglev_sym.runtime.sensor as sensor
 
     home = {"simulate": simulation, "SimulationResult": simulation,
             "equilibrium_state": equilibrium, "SensorModel": sensor,

@@ -159,3 +159,19 @@ def test_the_declared_range_holds_the_nominal_state_and_the_references(plant):
         for k in (0, 1):
             lo, hi = plant.state_range[k]
             assert np.all((r[:, k] >= lo) & (r[:, k] <= hi)), (ref.name, k)
+
+
+@pytest.mark.parametrize("plant", PLANTS, ids=lambda p: p.name)
+def test_the_run_stops_where_the_true_state_leaves_the_physical_range(plant):
+    """A 3-bit ADC saturates inside the range (its top code reads 7/8 of it), so the step
+    never sees the position leave; the run must still stop, out_of_range, when the true
+    state does (the rig's stop), with every logged state inside the range.  Kills: a loop
+    that trusts the measurements alone (the ball then falls for metres)."""
+    lo, hi = plant.state_range[0]
+    x0 = [f.default for f in plant.state]
+    x0[1] = 0.5 * plant.state_range[1][1]  # moving fast towards the top of the range
+    r = ms.simulate(CONTROLLERS[0].name, "sine", plant=plant.name, x0=x0, sample_period=5e-3,
+                    u_max=1e-3, t_final=5.0, backend="firmware",
+                    sensor=SensorModel(adc_bits=3))
+    assert r.status == "out_of_range" and r.t_stop < 5.0, (r.status, r.t_stop)
+    assert np.all((r.x[:, 0] >= lo) & (r.x[:, 0] <= hi))

@@ -5,13 +5,16 @@ sample the :class:`~maglev_sym.runtime.sensor.Sensor` turns the true state into 
 measurements, the generated ``<prefix><controller>_step`` (the very function a firmware
 calls: observer, law, voltage limit, controller states) returns u, and the plant advances
 over the sample period with u held, by the generated RK4 ``<prefix>fw_plant_advance`` at
-the step ``dt``.  The logs are those of the zero-order-hold simulator: one row per dt.
+the step ``dt``.  The run stops (``out_of_range``) when the true state leaves the plant's
+declared physical range: the rig's mechanical limits, which a saturated ADC cannot see.
+The logs are those of the zero-order-hold simulator: one row per dt.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..spec.status import Status
 from .bindings import load_library
 from .firmware_bindings import FirmwareController, measured_indices, plant_advance
 from .sensor import Sensor, SensorModel
@@ -56,6 +59,7 @@ def run_firmware(plant, controller: str, reference: str, x0, params, controller_
     lib = load_library(None, "double", plant)
     ref_name = f"ref_{reference}"
     refp = np.asarray(refp, dtype=float)
+    lo, hi = (np.array(b, dtype=float) for b in zip(*plant.state_range))
     T, X, U, XR, E = [], [], [], [], []
     x = np.array(x0, dtype=float)
     energy, u, status, t_stop = 0.0, 0.0, 0, n * dt
@@ -75,8 +79,12 @@ def run_firmware(plant, controller: str, reference: str, x0, params, controller_
         if k == n:
             break
         status, x_next = plant_advance(x, u, params, dt, 1, plant=plant)
+        if status == 0 and not np.all((x_next >= lo) & (x_next <= hi)):
+            # the rig's own limit (the beam at its stop, the ball at the end of its travel),
+            # whatever the sensor reads: a saturated ADC keeps the measurement in range
+            status = int(Status.ERR_RANGE)
         if status != 0:
-            t_stop = t
+            t_stop = t + dt if status == Status.ERR_RANGE else t
             break
         energy += u * u * dt  # u is held over the step: int u^2 dt exactly
         x = x_next
