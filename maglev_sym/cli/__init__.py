@@ -1,8 +1,9 @@
 """Command line: ``maglev-sym`` (or ``python -m maglev_sym``), one subcommand per job.
 
 Subcommands: codegen, check-paper, simulate, tune-omega, sweep, sweeps (the sweeps
-report), compare (the controller comparison), embedded (report | pil | static-analysis |
-sanitize | fuzz | cross), bench (the benchmarks of a source checkout), demo.
+report), compare (the controller comparison), identify (parameters from a rig record),
+embedded (report | pil | static-analysis | sanitize | fuzz | cross), bench (the
+benchmarks of a source checkout), demo.
 
 Exit status of ``simulate``: 0 the run completed; 3 it stopped early because the
 trajectory left the admissible set (reason and time on stderr); 2 bad arguments or an
@@ -25,6 +26,7 @@ from . import (
     compare,
     demo,
     embedded,
+    identify,
     simulate,
     sweep,
     sweeps,
@@ -37,8 +39,8 @@ __all__ = ["main", "build_parser", "COMMANDS"]
 #: the subcommand modules, in the order of ``--help``: each has ``NAME``, ``HELP`` (its
 #: one-line help) and ``add_parser(sub)``, which sets the parser's ``run`` (its handler,
 #: ``run(args) -> exit status``); a module imports its implementation inside its functions
-COMMANDS = (codegen, check_paper, simulate, tune_omega, sweep, sweeps, compare, embedded,
-            bench, demo)
+COMMANDS = (codegen, check_paper, simulate, tune_omega, sweep, sweeps, compare, identify,
+            embedded, bench, demo)
 
 
 def build_parser(command: str | None = None) -> Parser:
