@@ -47,6 +47,9 @@ GROWTH = 3.0
 MIN_SEGMENTS = 40
 #: largest |eigenvalue| * RK4 step
 STEP = 0.1
+#: a fit that moves ln p by more than this has run away
+RUNAWAY = math.log(1e3)
+DIVERGES = "the model diverges from the record: the record does not fit this plant"
 #: the first fit runs on segments COARSE times shorter (cheaper, less nonlinear)
 COARSE = 5
 
@@ -183,6 +186,10 @@ def _initial_states(model, t, Ys, K):
     return x0
 
 
+class _Diverged(Exception):
+    """A segment's simulation is not finite, or a parameter ran away."""
+
+
 class _Problem:
     """The segmented output-error problem at fixed weights, the initial states profiled."""
 
@@ -199,11 +206,14 @@ class _Problem:
         return r, J
 
     def profile(self, q):
-        """Initial states that minimise each segment's cost at p = p0 exp(q)."""
+        """Initial states that minimise each segment's cost at p = p0 exp(q) (_Diverged if
+        a simulation is not finite or a parameter ran away)."""
         q = np.asarray(q, dtype=float)
         key = tuple(q)
         if key == self._key:
             return self._state
+        if np.abs(q).max() > RUNAWAY:
+            raise _Diverged
         x0 = self.x0
         if self._coef is not None:  # first-order prediction: dx0/dq = -coef
             x0 = x0 - np.einsum("snk,k->ns", self._coef, q - self._q_coef)
@@ -218,8 +228,7 @@ class _Problem:
         r, J = self.residuals(x0, p)
         cost = np.einsum("sr,sr->s", r, r)
         if not np.isfinite(cost).all():
-            raise ValueError("the model diverges from the data (a segment's simulation is not "
-                             "finite): the record does not fit this plant")
+            raise _Diverged
         lam, stalled = np.full(cost.shape, 1e-6), 0
         for _ in range(100):
             Jn = J[:, :, :n]
@@ -242,7 +251,14 @@ class _Problem:
         return x0, r, J
 
     def fun(self, q):
-        return self.profile(q)[0].ravel()
+        """The weighted residuals; a huge constant where the model diverges (the step
+        is refused), except at the start."""
+        try:
+            return self.profile(q)[0].ravel()
+        except _Diverged:
+            if self._key is None:
+                raise ValueError(DIVERGES) from None
+            return np.full(self._state[0].size, 1e50)
 
     def jac(self, q):
         """The reduced Jacobian: parameter columns projected off the initial-state ones."""
@@ -255,10 +271,17 @@ class _Problem:
         return (Jp - np.einsum("srn,snk->srk", Jn, coef)).reshape(-1, Jp.shape[2])
 
     def solve(self, q0):
-        res = optimize.least_squares(self.fun, q0, jac=self.jac, method="lm",
-                                     xtol=1e-10, ftol=1e-12, gtol=1e-12)
-        if not np.isfinite(res.x).all():
-            raise ValueError("the fit did not converge")
+        try:
+            res = optimize.least_squares(self.fun, q0, jac=self.jac, method="lm",
+                                         xtol=1e-10, ftol=1e-12, gtol=1e-12)
+        except np.linalg.LinAlgError:
+            raise ValueError("the fit is singular: the record does not determine the initial "
+                             "states or the parameters (a model that does not fit it, or too "
+                             "little excitation)") from None
+        if not np.isfinite(res.x).all() or np.abs(res.x).max() > 0.99 * RUNAWAY:
+            raise ValueError(f"the fit ran away (a parameter beyond {math.exp(RUNAWAY):g} "
+                             "times its start): the record does not fit this plant")
+        self.profile(res.x)
         return res.x
 
 
