@@ -25,7 +25,7 @@ the RK4 map).
 from __future__ import annotations
 
 import re
-from functools import lru_cache
+from functools import cache, lru_cache
 
 import numpy as np
 import sympy as sp
@@ -45,7 +45,7 @@ def measured(plant: Plant) -> tuple[int, ...]:
     return (0, plant.current_index)
 
 
-@lru_cache(maxsize=None)
+@cache
 def combinations(plant: Plant) -> tuple[tuple[int, sp.Expr, sp.Expr], ...]:
     """``(row, basis b(x, u), coefficient c(p))`` of every term of f with a parameter in
     its coefficient (terms of one row with the same basis are summed)."""
@@ -61,7 +61,7 @@ def combinations(plant: Plant) -> tuple[tuple[int, sp.Expr, sp.Expr], ...]:
     return tuple(out)
 
 
-@lru_cache(maxsize=None)
+@cache
 def exponent_matrix(plant: Plant) -> np.ndarray:
     """E[k, j] = d ln|c_k| / d ln p_j at the declared values (combinations x parameters)."""
     syms, vals = plant.params.symbols, dict(zip(plant.params.symbols, plant.params.defaults))
