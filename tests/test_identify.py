@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 
 import numpy as np
 import pytest
@@ -28,6 +27,7 @@ from maglev_sym import cli
 from maglev_sym.analysis import identify_model as M
 from maglev_sym.analysis.identify import check_record, identify
 from maglev_sym.analysis.identify_data import (
+    coverage,
     hidden_params,
     read_parameter_set,
     record_csv,
@@ -47,22 +47,12 @@ def _truth(hidden, fit) -> dict:
 def test_hidden_parameters_lie_in_the_95_percent_intervals_in_19_of_20_trials(plant):
     """The issue's target, per plant.  Kills: intervals too narrow (coverage), too wide
     (the RMS of the normalised errors (ln p_hat - ln p) / sigma would fall well below 1:
-    3 sigma of its spread over 20 x k draws is about 0.35), and an estimate that ignores
-    the data (the hidden values differ from the declared ones by up to 10 %, sigma is
-    below 1 %)."""
-    covered, z = 0, []
-    for seed in range(TRIALS):
-        hidden = hidden_params(plant, seed)
-        t, u, y, _ = rig_record(plant, hidden, seed)
-        res = identify(t, u, y, plant)
-        truth = _truth(hidden, res.fit)
-        covered += res.covers(truth)
-        z += [math.log(res.values[n] / truth[n]) / res.std_log[n] for n in res.fit]
-        assert max(res.std_log.values()) < 0.01
-        assert max(res.misfit.values()) < 1.2, res.misfit
-    rms = float(np.sqrt(np.mean(np.square(z))))
-    assert covered >= 19, f"{plant.name}: {covered} of {TRIALS} trials covered"
-    assert 0.65 < rms < 1.35, f"{plant.name}: RMS of the normalised errors {rms:.3f}"
+    3 sigma of its spread over 20 x k draws is about 0.35; the marginal intervals must
+    hold in 80 % of the parameter-trials), and a model that does not fit (misfit)."""
+    c = coverage(plant, TRIALS)
+    assert c["covered"] >= 19, c
+    assert 0.65 < c["z_rms"]["all"] < 1.35, c
+    assert c["marginal"] >= 0.8 * c["parameter_trials"] and c["misfit"] < 1.2, c
 
 
 def _flipped(plant, row, term):

@@ -13,12 +13,13 @@ initial states: ``scipy.optimize.least_squares`` on ln p, the initial states eli
 by a Levenberg-Marquardt solve of each segment for given p (variable projection: the
 reduced Jacobian is the parameter columns projected off the initial-state columns,
 segment by segment).  The segment length keeps the model's fastest growth below
-e^3 over a segment and gives at least 40 segments.
+e^3 over a segment and gives at least 40 segments; a first fit on segments
+:data:`COARSE` times shorter gives the start of the full one.
 
-Noise levels: first from the data (third differences: var(d^3 e) = 20 sigma^2 for white
-noise), then from the residuals of that fit, and the fit repeated.  The covariance of
-ln p is s^2 (Jr^T Jr)^-1 (Jr the reduced Jacobian, s^2 the weighted residual variance,
-with the initial states counted as parameters): the marginal 95 % interval of each
+Noise levels: the weights are the data's own (third differences: var(d^3 e) = 20
+sigma^2 for white noise).  The covariance of ln p is the sandwich (Jr^T Jr)^-1 Jr^T V Jr
+(Jr^T Jr)^-1, Jr the reduced Jacobian and V each channel's weighted residual variance
+(the initial states counted as parameters): the marginal 95 % interval of each
 parameter is exp(+-1.96 sigma) about the estimate, and the simultaneous one, which
 holds all of them at once with 95 % confidence (the box around the joint confidence
 ellipsoid), exp(+-sqrt(chi2_k(0.95)) sigma) for k fitted parameters.

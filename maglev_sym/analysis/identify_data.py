@@ -7,9 +7,11 @@ Simulated rig (:func:`rig_record`): the closed loop of ``simulate`` with the con
 reference :data:`SPEED` times faster than its default (beam balance 0.4 +- 0.1 rad at
 0.5 Hz, ball 6 +- 1 mm at 2 Hz), the controller held over 1 ms, RK4 at 0.25 ms, 10 s;
 x1 and x3 logged every 1 ms, each with white Gaussian noise of one LSB and quantised by
-a 12-bit ADC over [0, 2 max] of the clean signal (beam balance: x1 over [0, 1.0] rad,
-0.24 mrad a step; x3 over [0, 13] A, 3.2 mA; ball: x1 over [0, 14] mm, 3.4 um; x3 over
-[0, 2.0] A, 0.5 mA); u is recorded exactly (the controller computed it).
+a 12-bit ADC over [0, 2 max] of the clean signal (seeds 0-19: beam balance x1 over
+[0, 1.00] rad, 0.24 mrad a step, x3 over [0, 18.7-19.3] A, 4.6 mA, its peak the first
+step's current; ball x1 over [0, 14] mm, 3.4 um, x3 over [0, 1.9-2.1] A, 0.49 mA); u is
+recorded exactly (the controller computed it; no voltage limit: the beam balance's first
+step asks up to 217 V).
 """
 
 from __future__ import annotations
@@ -27,10 +29,10 @@ from ..plants import Plant, get_plant
 from ..references import REFERENCES
 from ..runtime.parameters import plant_params_class
 from ..runtime.simulation import simulate
-from .identify import Identification
+from .identify import Identification, identify
 from .identify_model import checked_fit, measured
 
-__all__ = ["SPEED", "BITS", "hidden_params", "rig_record", "adc", "columns", "read_record",
+__all__ = ["SPEED", "BITS", "hidden_params", "rig_record", "adc", "coverage", "columns", "read_record",
            "record_csv", "parameter_set", "uncertainty_set", "sweep_spec", "write_sets",
            "read_parameter_set"]
 
@@ -84,6 +86,35 @@ def rig_record(plant: str | Plant | None, hidden, seed: int, t_final: float = 10
         y[:, j] = adc(x[:, j] + lsb * rng.standard_normal(t.size), lo, hi)
         ranges.append((lo, hi))
     return t, u, y, ranges
+
+
+def coverage(plant: str | Plant | None = None, trials: int = 20, first_seed: int = 0) -> dict:
+    """Identify ``trials`` simulated rig records (seeds ``first_seed``...) and count how
+    often the hidden values lie in the intervals.
+
+    Returns
+    -------
+    dict
+        ``trials``; ``covered``: trials with every fitted parameter in its simultaneous
+        interval; ``marginal``: parameter-trials in their marginal interval, of
+        ``parameter_trials``; ``z_rms``: per parameter and overall, the RMS of
+        (ln p_hat - ln p) / sigma (1 for calibrated intervals); ``misfit``: the largest.
+    """
+    plant = get_plant(plant)
+    covered, marginal, z, misfit = 0, 0, [], 0.0
+    for seed in range(first_seed, first_seed + trials):
+        hidden = hidden_params(plant, seed)
+        res = identify(*rig_record(plant, hidden, seed)[:3], plant)
+        truth = {n: float(getattr(hidden, n)) for n in res.fit}
+        covered += res.covers(truth)
+        marginal += sum(lo <= truth[n] <= hi for n, (lo, hi) in res.marginal.items())
+        z.append([math.log(res.values[n] / truth[n]) / res.std_log[n] for n in res.fit])
+        misfit = max(misfit, *res.misfit.values())
+    z = np.array(z)
+    return {"plant": plant.name, "trials": trials, "covered": covered, "marginal": marginal,
+            "parameter_trials": z.size, "misfit": misfit,
+            "z_rms": {**{n: float(v) for n, v in zip(res.fit, np.sqrt((z ** 2).mean(0)))},
+                      "all": float(np.sqrt((z ** 2).mean()))}}
 
 
 def columns(plant: Plant) -> tuple[str, ...]:
@@ -146,7 +177,8 @@ def parameter_set(result: Identification) -> dict:
 
 def uncertainty_set(result: Identification) -> dict:
     """The uncertainty set: estimates, standard errors, the marginal and simultaneous
-    intervals, the covariance of ln p, the held values, the noise and the layout."""
+    intervals (also as relative errors from the declared values and from the estimate),
+    the covariance of ln p, the held values, the noise and the layout."""
     nominal = dict(zip(result.plant.params.names, result.plant.params.defaults))
     return {
         "format": UNCERTAINTY_FORMAT, "plant": result.plant.name,
@@ -156,6 +188,8 @@ def uncertainty_set(result: Identification) -> dict:
         "marginal": {n: list(v) for n, v in result.marginal.items()},
         "simultaneous": {n: list(v) for n, v in result.simultaneous.items()},
         "relative_to_declared": {n: [lo / nominal[n] - 1, hi / nominal[n] - 1]
+                                 for n, (lo, hi) in result.simultaneous.items()},
+        "relative_to_estimate": {n: [lo / result.values[n] - 1, hi / result.values[n] - 1]
                                  for n, (lo, hi) in result.simultaneous.items()},
         "covariance_log": result.cov_log.tolist(), "held": result.held,
         "noise": result.noise, "misfit": result.misfit,

@@ -53,8 +53,9 @@ def add_parser(sub):
 def _outputs(args) -> list:
     """The output paths, checked (OutputPathError naming the option)."""
     stem = Path(args.data).stem if args.data else "identified"
-    paths = [("--params", args.params or f"{stem}_params.json"),
-             ("--uncertainty", args.uncertainty or f"{stem}_uncertainty.json")]
+    paths = [("--params", f"{stem}_params.json" if args.params is None else args.params),
+             ("--uncertainty", f"{stem}_uncertainty.json" if args.uncertainty is None
+              else args.uncertainty)]
     if args.sweep_spec is not None:
         paths.append(("--sweep-spec", args.sweep_spec))
     for what, path in paths:
@@ -84,9 +85,11 @@ def _checked(args):
 
 
 def _print(res, paths) -> None:
+    units = {f.name: f.unit for f in res.plant.state}
     print(f"{res.plant.name}: {res.samples} samples, {res.segments} segments of "
           f"{res.segment_s:g} s; noise " + ", ".join(
-              f"{k} {v:.3g} (misfit {res.misfit[k]:.3f})" for k, v in res.noise.items()))
+              f"{k} {v:.3g} {units[k]} (misfit {res.misfit[k]:.3f})"
+              for k, v in res.noise.items()))
     for n in res.fit:
         lo, hi = res.marginal[n]
         slo, shi = res.simultaneous[n]
