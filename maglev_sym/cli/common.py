@@ -221,17 +221,3 @@ def _checked_folder(path, what: str) -> tuple[Path, str]:
         raise OutputPathError(f"{what}: cannot create folder {str(p)!r}: folder "
                               f"{str(parent)!r} is not writable")
     return p, what
-    if p.exists():
-        raise OutputPathError(f"{what}: {str(p)!r} is not a folder")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise OutputPathError(f"{what}: folder {str(parent)!r} does not exist")
-    try:
-        p.mkdir()
-    except FileExistsError:  # made meanwhile by another process
-        if not p.is_dir():
-            raise OutputPathError(f"{what}: {str(p)!r} is not a folder") from None
-    except OSError as exc:
-        raise OutputPathError(f"{what}: cannot create folder {str(p)!r}: "
-                              f"{exc.strerror or exc}") from None
-    return p
