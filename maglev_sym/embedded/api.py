@@ -65,7 +65,8 @@ def plant_api_sources(g: Path | None = None) -> list[Path]:
     g = _g(g)
     stems = [plant().file_stem] + sorted({p.file_stem for p in plants().values()}
                                          - {plant().file_stem})
-    return [f for s in stems for f in (g / f"{s}.c", g / f"{s}_f32.c") if f.is_file()]
+    return [f for s in stems for f in (g / f"{s}.c", g / f"{s}_f32.c", g / f"{s}_fw.c",
+                                        g / f"{s}_fw_f32.c") if f.is_file()]
 
 
 def manifest(g: Path | None = None) -> dict:
