@@ -329,5 +329,5 @@ def test_harnesses_select_the_default_plants_files(tmp_path):
     # plant first, and never a file of another stem
     others = sorted({p.file_stem for p in plants().values()} - {stem})
     assert [p.name for p in analysed_sources(g)] == [
-        f"{s}{x}.c" for s in [stem, *others] for x in ("", "_f32")]
+        f"{s}{x}.c" for s in [stem, *others] for x in ("", "_f32", "_fw", "_fw_f32")]
     assert single.lexical_float_check(src["float"]).passed

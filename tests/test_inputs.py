@@ -62,7 +62,7 @@ BAD = [
     (dict(t_final=10**400), r"t_final must be a finite real number"),
     (dict(omega=True), r"omega must be a real number, got the bool"),
     (dict(omega=-1.0), r"omega must be > 0"),
-    (dict(backend=1), r"backend must be 'c' or 'python', got 1"),
+    (dict(backend=1), r"backend must be one of 'c', 'python', .*got 1"),
     (dict(form=1), r"form must be 'derived' or 'printed', got 1"),
 ]
 

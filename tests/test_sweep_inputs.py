@@ -33,6 +33,7 @@ import pytest
 from maglev_sym import cli
 from maglev_sym.controllers import controllers
 from maglev_sym.references import REFERENCES
+from maglev_sym.spec.status import STATUS_TABLE
 from maglev_sym.sweeps import AXIS_NAMES, Sweep, run_sweep, values
 from maglev_sym.sweeps.tables import parquet_available
 
@@ -328,7 +329,8 @@ def _table_cases():
             cells = FLOAT_CELLS
         for text in cells:
             yield c, text
-    for text in ("-2", "10", "-9223372036854775808"):  # not a status code
+    # not a status code (the table's next free code, and negatives)
+    for text in ("-2", str(len(STATUS_TABLE)), "-9223372036854775808"):
         yield "status", text
 
 
