@@ -73,6 +73,7 @@ embedded: $(STAMP) embedded-tools
 
 pil: $(STAMP) embedded-tools
 	$(PY) -m maglev_sym embedded pil
+	$(PY) -m maglev_sym embedded pil-step
 
 static-analysis: $(STAMP) embedded-tools
 	$(PY) -m maglev_sym embedded static-analysis --matrix docs/MISRA.md

@@ -13,15 +13,16 @@ from pathlib import Path
 from ..files.atomic_io import OutputPathError
 from .common import EXIT_BAD_ARGS, Parser, add_command, fail, output_folder, positive_float
 
-__all__ = ["NAME", "HELP", "add_parser", "run", "cmd_report", "cmd_pil", "cmd_static", "cmd_sanitize",
-           "cmd_fuzz", "cmd_cross"]
+__all__ = ["NAME", "HELP", "add_parser", "run", "cmd_report", "cmd_pil", "cmd_pil_step",
+           "cmd_static", "cmd_sanitize", "cmd_fuzz", "cmd_cross"]
 
 
 NAME = "embedded"
 HELP = "embedded-grade checks of the generated C (exit 0 pass, 1 fail, 2 bad usage or a missing tool)"
 
 #: check -> the name of its handler here (looked up when it runs, so a test can replace one)
-_HANDLERS = {"report": "cmd_report", "pil": "cmd_pil", "static-analysis": "cmd_static",
+_HANDLERS = {"report": "cmd_report", "pil": "cmd_pil", "pil-step": "cmd_pil_step",
+             "static-analysis": "cmd_static",
              "sanitize": "cmd_sanitize", "fuzz": "cmd_fuzz", "cross": "cmd_cross"}
 
 
@@ -39,6 +40,11 @@ def add_parser(sub):
     r = add_command(esub, "pil", "processor-in-the-loop on QEMU (mps2-an386 / an385)")
     r.add_argument("--target", default="all", choices=["all", "cortex-m4f", "cortex-m3"],
                    help="board")
+    r = add_command(esub, "pil-step", "closed-loop PIL of the firmware step API on QEMU's "
+                    "Cortex-M4F (bit-exact replay, instructions per step); writes its section "
+                    "of docs/EMBEDDED.md")
+    r.add_argument("--out", holds="output file", default=None,
+                   help="the document whose section it writes (default: docs/EMBEDDED.md)")
     r = add_command(esub, "static-analysis", "cppcheck + MISRA, gcc -fanalyzer, clang-tidy")
     r.add_argument("--matrix", holds="output file", default=None, metavar="FILE",
                    help="also write the MISRA C:2012 compliance matrix (Markdown; the "
@@ -130,6 +136,27 @@ def cmd_pil(args) -> int:
             print(f"  FAIL: {f}")
         ok &= res.passed
     return 0 if ok else 1
+
+
+def cmd_pil_step(args) -> int:
+    from ..embedded.pil_step import run_step_pil
+    from ..embedded.pil_step_report import section_lines, write_section
+    from ..files.atomic_io import check_output_path
+
+    if args.out is not None:  # before the run (a minute); its folder must exist
+        try:
+            check_output_path(args.out, what="--out")
+        except OutputPathError as exc:
+            return fail(NAME, exc)
+    res = run_step_pil("cortex-m4f", _build(args))
+    path = write_section(res, Path(args.out) if args.out is not None else None)
+    for ln in section_lines(res):
+        if ln.startswith(("* **", "### Result")):
+            print(ln.replace("**", "").lstrip("#* "))
+    for f in res.failures:
+        print(f"  FAIL: {f}")
+    print(f"wrote {path}")
+    return 0 if res.passed else 1
 
 
 def _print_static(res) -> None:

@@ -112,17 +112,18 @@ def build_host_twin(out: Path, data_c: Path) -> Path:
     return link(cc, objs, [], "pil_host").path
 
 
-def run_qemu(elf: Path, machine: str, timeout: float = RUN_LIMIT):
+def run_qemu(elf: Path, machine: str, timeout: float = RUN_LIMIT, extra=()):
     """Boot ``elf`` on QEMU with semihosting; return (exit code, output, seconds, stderr).
 
-    QEMU writes the semihosting console (SYS_WRITE0) to stderr with ``-nographic``;
-    the output returned is stdout followed by stderr.  The firmware's program is finite;
+    ``extra``: more QEMU options (the step PIL's ``-icount shift=N``).  QEMU writes the
+    semihosting console (SYS_WRITE0) to stderr with ``-nographic``; the output returned is
+    stdout followed by stderr.  The firmware's program is finite;
     ``timeout`` only stops a hung QEMU.
     """
     qemu = tool("qemu-system-arm")
     t0 = time.monotonic()
     p = run([qemu, "-M", machine, "-nographic", "-monitor", "none", "-serial", "null",
-             "-semihosting-config", "enable=on,target=native", "-kernel", elf],
+             "-semihosting-config", "enable=on,target=native", *extra, "-kernel", elf],
             timeout=timeout, check=False)
     return p.returncode, p.stdout + p.stderr, time.monotonic() - t0, p.stderr
 

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from ..files.atomic_io import atomic_write_text
 from .markdown import table
+from .pil_step_report import section_pil_step
 from .report_checks import (
     GENERATOR_CHANGE_TEXT,
     section_changes,
@@ -49,6 +50,7 @@ def write_report(path: Path | None = None, base: Path | None = None,
     section_precision(r, body, verdict)
     section_cross(r, body, verdict)
     section_pil(r, body, verdict)
+    section_pil_step(r, body, verdict)
     section_static(r, body, verdict)
     section_sanitize(r, body, verdict)
     section_fuzz(r, body, verdict)

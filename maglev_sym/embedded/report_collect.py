@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import cross, fuzz, pil, pil_data, sanitize, single, static_analysis
+from . import cross, fuzz, pil, pil_data, pil_step, sanitize, single, static_analysis
 from . import precision as P
 from . import precision_sets as S
 from .toolchain import TARGETS, ToolMissingError, build_dir
@@ -66,6 +66,7 @@ def collect(base: Path | None = None, fuzz_seconds: float = 20.0, n_points: int 
     for t in pil.PIL_BOARDS:
         if data is not None:
             r["pil"][t] = _safe(f"pil {t}", lambda t=t: pil.run_pil(t, base, data), errors)
+    r["pil_step"] = _safe("pil step", lambda: pil_step.run_step_pil("cortex-m4f", base), errors)
     r["static"] = _safe("static analysis", lambda: static_analysis.run_static_analysis(
         base=base), errors)
     r["sanitize"] = _safe("sanitizers", lambda: sanitize.run_sanitize(base), errors)

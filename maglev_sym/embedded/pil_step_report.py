@@ -1,0 +1,238 @@
+"""Section 4b of docs/EMBEDDED.md: the closed-loop PIL of the firmware step API
+(:mod:`.pil_step`), written by ``python -m maglev_sym embedded pil-step`` into the existing
+document (:func:`write_section`: between its markers, with its row of the summary) and by
+``make embedded`` with the rest.
+
+No wall-clock time is printed: every number is an instruction count (QEMU ``-icount``,
+deterministic), a bit comparison or a count, so a rerun on the same tools writes the same
+section (tests/test_embedded_pil_step.py checks that the checkout's is this run's).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..files.atomic_io import atomic_write_text
+from ..spec.status import STATUS_TABLE
+from .markdown import fmt, table
+from .pil_step import PIL_STEP_CRITERIA, REFUSED_BOUND, STEP_BOUND, StepPilResult
+from .pil_step_cases import DT, GRID_LEVELS, GRID_Z, N_SUB, SCENARIOS, TS, U_MAX
+from .pil_step_compare import ICOUNT_SHIFT, SYSTICK_NS
+from .toolchain import REPO
+
+__all__ = ["BEGIN", "END", "VERDICT", "section_lines", "section_pil_step", "splice",
+           "write_section"]
+
+BEGIN, END = "<!-- pil-step: begin -->", "<!-- pil-step: end -->"
+#: the summary row's name
+VERDICT = "PIL step API cortex-m4f (closed loop, instructions)"
+#: cycles per instruction assumed for the estimate (Cortex-M4F, zero-wait-state memory)
+CPI = (1.3, 1.6)
+
+
+def _name(s) -> str:
+    return STATUS_TABLE[s].macro if s is not None and 0 <= s < len(STATUS_TABLE) else str(s)
+
+
+def _stop(lp) -> str:
+    """How a loop ended: completed, refused by the step at t, or the plant's RK4 refused
+    the interval after the last sample (the beam through the horizontal, u held)."""
+    s = lp["end_status"]
+    if s == 0:
+        return "completed"
+    if s is not None and s >= 100:
+        return f"plant {_name(s - 100)} after {(lp['samples'] - 1) * TS:.3f} s"
+    return f"step {_name(s)} at {lp['stop_k'] * TS:.3f} s"
+
+
+def _totals(res: StepPilResult) -> dict:
+    t = {"samples": 0, "rep": 0, "raw": 0, "raw_r": 0, "ulp": 0, "du": 0.0, "cases_raw": 0}
+    for cr in res.cases:
+        for lp in cr.loops.values():
+            t["samples"] += lp["samples"]
+            t["rep"] += lp["replay"]["u_identical"]
+            t["raw"] += lp["raw"]["u_identical"]
+            t["raw_r"] += lp["raw"]["r_identical"]
+            t["ulp"] = max(t["ulp"], lp["raw"]["max_ulp"])
+            t["du"] = max(t["du"], lp["raw"]["max_abs_du"])
+    return t
+
+
+def _case_rows(res: StepPilResult) -> list:
+    rows = []
+    for cr in res.cases:
+        ok = cr.grid.get(0, {})
+        refused = [g["max"] for s, g in cr.grid.items() if s != 0]
+        row = [cr.plant, f"`{cr.controller}`"]
+        for scen in SCENARIOS:
+            lp = cr.loops.get(scen)
+            row += ["n/a", "n/a"] if lp is None else [
+                f"{lp['samples']} ({_stop(lp)})",
+                f"{lp['step_mean_max'][0]:.0f} / {lp['step_mean_max'][1]}"]
+        x, r, z = ok.get("at", ((), (), 0.0))
+        row += [ok.get("max", "n/a"), "(" + ", ".join(fmt(v, ".3g") for v in x) + ")"
+                + (f", z {z:g}" if cr.has_z else ""), max(refused) if refused else "n/a",
+                max(b[2] for b in cr.bad) if cr.bad else "n/a"]
+        raw = [cr.loops[s]["raw"] for s in SCENARIOS if s in cr.loops]
+        row += [f"{sum(v['u_identical'] for v in raw)} / {max(v['max_ulp'] for v in raw)}"]
+        rows.append(row)
+    return rows
+
+
+def _intro(res: StepPilResult) -> list[str]:
+    cal = ", ".join(f"n = {n}: {v}" for n, v in sorted(res.calibration.items()))
+    return [
+        "## 4b. Closed-loop PIL of the firmware step API\n",
+        "Written by `python -m maglev_sym embedded pil-step` (`make pil`; also by `make "
+        "embedded`); `maglev_sym/embedded/pil_step.py`. For every plant and controller of the "
+        "registries, the float step (`<pf><controller>_init` / `_step` of "
+        "`generated/<stem>_fw_f32.c`) runs on QEMU's Cortex-M4F (`mps2-an386`) in closed loop "
+        f"with the plant simulated on the target in double (`<p>fw_plant_advance`, {N_SUB} RK4 "
+        f"steps of {DT * 1e3:g} ms per sample), Ts = {TS * 1e3:g} ms, |u| <= {U_MAX:g} V, the "
+        "declared gains, parameters and observer bandwidth, the measurements x1, x3 rounded to "
+        "float. Scenarios (the paper's horizons), from rest at the reference's start: `sine` "
+        "(the firmware oscillator `<pf>fw_sine_osc_next`, re-anchored every 1024 samples) and "
+        "`bezier` (the checked API's `<pf>ref_bezier_ticks` at k Ts). The firmware prints every "
+        "u, measurement and reference as hex bits.\n",
+        "**Host replay.** The same C compiled natively (`pil_step_host.c`) runs the same init "
+        "and steps on the target's measurements. A second firmware build (`pil_step_libm.c`, "
+        "`-Wl,--wrap`) logs every float libm call (`sinf`, `cosf`, `expf`) with its argument "
+        "and result; the host answers each of its own calls with the target's result for the "
+        "same function and argument, or, in the raw replay, with glibc's. The instruction "
+        "counts come from the build without the log.\n",
+        f"**Instructions.** QEMU `-icount shift={ICOUNT_SHIFT}` advances the virtual clock "
+        f"{2 ** ICOUNT_SHIFT} ns per instruction; SysTick counts the {1e3 / SYSTICK_NS:g} MHz "
+        f"processor clock ({2 ** ICOUNT_SHIFT / SYSTICK_NS:g} counts per instruction, so the "
+        "count is exact) and is read just before and after the `bl` of each call; the count "
+        "is the call instruction plus everything it executes (libm included), the empty "
+        f"bracket ({res.empty} instruction) subtracted. Counter check on a loop of n "
+        f"`subs`/`bne` iterations (expected 2 n + 2: the `bl` and the `bx lr`): {cal}.\n",
+        "Pass criteria:\n", *[f"* {k}: {v}" for k, v in PIL_STEP_CRITERIA.items()], ""]
+
+
+def section_lines(res: StepPilResult) -> list[str]:
+    """The section's Markdown lines, markers included."""
+    t = _totals(res)
+    L = [BEGIN, *_intro(res)]
+    L.append(f"### Result: {'PASS' if res.passed else 'FAIL'}\n")
+    L.append(
+        f"* **Bit-exact:** {t['samples']} samples over {len(res.cases)} cases and "
+        f"{len(SCENARIOS)} scenarios; with the target's libm results the host reproduces "
+        f"**{t['rep']}** u (and every status and reference) bit for bit; "
+        f"{res.mismatches} host libm calls lacked a target record ({res.unused} target calls "
+        "the host's compiler merged, e.g. a repeated `sinf(x1)`). With glibc's libm: "
+        f"{t['raw']} u bit-identical, largest difference {t['ulp']} ulp ({fmt(t['du'])} V), "
+        f"{t['raw_r']} references bit-identical: every difference is newlib's last bit of "
+        "`sinf`/`cosf` (the levitated ball's step calls no trigonometric function: all its u "
+        "are identical either way), carried on by the observer and the integral states.")
+    L.append(f"* Trace build vs timing build: u and statuses identical: {res.trace_is_timing}.")
+    L.append(_worst(res))
+    L.append(_refs(res) + "\n")
+    L.append(
+        f"Per case: samples per scenario and how the loop ended; instructions per step "
+        f"(mean / max over the loop's accepted samples); the worst case of an accepted step "
+        f"over the grid (every state on {GRID_LEVELS} levels per state over "
+        f"`Plant.state_range`, corners included, x {len(GRID_Z)} integral states "
+        f"{GRID_Z} where the controller has one, x the 4 sine and 3 Bezier references of "
+        "the grid: the observer's estimate set to the state, the step then predicts and "
+        "corrects from it) and the state where it occurs; the largest refused step of the "
+        "grid (singular gap, zero current, estimate out of range) and of the refused "
+        "samples (measurements beyond the range, NaN, +-inf; references NaN, +inf); the raw "
+        "replay (glibc's libm): u bit-identical / largest ulp.\n")
+    L.append(table(["plant", "controller", "sine: samples", "sine: insn mean / max",
+                    "bezier: samples", "bezier: insn mean / max", "grid worst (insn)",
+                    "at (x1, x2, x3)", "grid refused max", "refused samples max",
+                    "raw replay: identical / max ulp"], _case_rows(res)))
+    L.append(_cycles(res))
+    if res.failures:
+        L += ["Failures:\n", *[f"* {f}" for f in res.failures], ""]
+    L.append(END)
+    return L
+
+
+def _worst(res: StepPilResult) -> str:
+    ok = [(g["max"], cr) for cr in res.cases for s, g in cr.grid.items() if s == 0]
+    loops = [(lp["step_mean_max"][1], cr) for cr in res.cases for lp in cr.loops.values()]
+    bad = [b[2] for cr in res.cases for b in cr.bad]
+    if not ok or not loops:
+        return "* No instruction count."
+    (w, wc), (lw, lc) = max(ok, key=lambda v: v[0]), max(loops, key=lambda v: v[0])
+    return (f"* **Worst case, inside the declared range:** {w} instructions "
+            f"({wc.plant} `{wc.controller}`, grid); in the closed loops at most {lw} "
+            f"({lc.plant} `{lc.controller}`). **Outside** (refused samples): at most "
+            f"{max(bad)} instructions (bound {REFUSED_BOUND}; every accepted step within "
+            f"{STEP_BOUND}), the documented status, u untouched, the context unchanged.")
+
+
+def _refs(res: StepPilResult) -> str:
+    parts = []
+    for plant in dict.fromkeys(cr.plant for cr in res.cases):
+        cr = next(c for c in res.cases if c.plant == plant)
+        o, b = cr.loops["sine"]["ref_mean_max"], cr.loops["bezier"]["ref_mean_max"]
+        parts.append(f"{plant}: oscillator {o[0]:.1f} / {o[1]} (the anchor), "
+                     f"`ref_bezier_ticks` {b[0]:.0f} / {b[1]}")
+    return "* References, instructions per sample (mean / max): " + "; ".join(parts) + "."
+
+
+def _cycles(res: StepPilResult) -> str:
+    ok = [g["max"] for cr in res.cases for s, g in cr.grid.items() if s == 0]
+    if not ok:
+        return ""
+    w = max(ok)
+    lo, hi = CPI[0] * w, CPI[1] * w
+    return (f"**Cycles (estimate, not measured).** QEMU counts instructions, not cycles. "
+            f"Assuming {CPI[0]}-{CPI[1]} cycles per instruction on a Cortex-M4F with "
+            "zero-wait-state memory (single-cycle ALU and FPU add/multiply, 2-cycle loads, "
+            "1-3 cycles of pipeline refill per taken branch, 14-cycle VDIV/VSQRT), the worst "
+            f"accepted step of {w} instructions is {lo:.0f}-{hi:.0f} cycles: "
+            f"{lo / 168:.1f}-{hi / 168:.1f} us at 168 MHz, {100 * hi / 168 / (TS * 1e6):.2f} % "
+            f"of the {TS * 1e3:g} ms period at most. The issue's old call sequence (checked "
+            "API) was 1,335 instructions.\n")
+
+
+def section_pil_step(r, L, verdict) -> None:
+    """The section into the report ``L`` (``r["pil_step"]``: a result or None)."""
+    res = r.get("pil_step")
+    if res is None:
+        verdict[VERDICT] = False
+        return
+    verdict[VERDICT] = res.passed
+    L += section_lines(res)
+    L.append("")
+
+
+def splice(doc: str, section: str, passed: bool) -> str:
+    """``doc`` with its step-PIL section (between the markers) replaced by ``section``
+    (inserted before section 5 when absent) and its summary row set."""
+    if BEGIN in doc and END in doc:
+        head, rest = doc.split(BEGIN, 1)
+        doc = head + section + rest.split(END, 1)[1]
+    elif "\n## 5." in doc:
+        head, rest = doc.split("\n## 5.", 1)
+        doc = head + "\n" + section + "\n\n## 5." + rest
+    else:
+        doc = doc.rstrip("\n") + "\n\n" + section + "\n"
+    row = f"| {VERDICT} | {'PASS' if passed else '**FAIL**'} |"
+    lines = doc.split("\n")
+    rows = [i for i, ln in enumerate(lines) if ln.startswith(f"| {VERDICT} |")]
+    pil = [i for i, ln in enumerate(lines) if ln.startswith("| PIL ")]
+    if rows:
+        lines[rows[0]] = row
+    elif pil:  # after the other PIL rows, as the report orders them
+        lines.insert(pil[-1] + 1, row)
+    elif "## Summary" in lines:
+        i = lines.index("## Summary") + 1
+        while i < len(lines) and not lines[i].startswith("|"):
+            i += 1
+        while i < len(lines) and lines[i].startswith("|"):
+            i += 1
+        lines.insert(i, row)
+    return "\n".join(lines)
+
+
+def write_section(res: StepPilResult, path: Path | None = None) -> Path:
+    """Splice this run's section into ``path`` (default docs/EMBEDDED.md)."""
+    path = Path(path or REPO / "docs" / "EMBEDDED.md")
+    doc = path.read_text() if path.is_file() else "# Embedded-grade generated C\n"
+    atomic_write_text(path, splice(doc, "\n".join(section_lines(res)), res.passed))
+    return path
