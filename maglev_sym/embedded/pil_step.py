@@ -152,12 +152,14 @@ def _stats(v: np.ndarray) -> tuple[float, int]:
     return (float(v.mean()), int(v.max())) if v.size else (float("nan"), 0)
 
 
-def _loop(res, run, rep, raw) -> dict:
+def _loop(res, run, tr, rep, raw) -> dict:
+    """One loop's numbers: counts from the timing build ``run``, libm calls from the trace
+    build ``tr``, the two replays."""
     ok = run.status == 0
     step = instructions(run.step_ticks[ok], res.empty)
     ref = instructions(run.ref_ticks, res.empty)
     d = {"samples": len(run.k), "init_status": run.init_status, "end_status": run.end_status,
-         "libm_calls": run.libm_calls, "overflow": run.overflow,
+         "libm_calls": tr.libm_calls, "overflow": tr.overflow,
          "step_mean_max": _stats(step), "ref_mean_max": _stats(ref),
          "replay": rep, "raw": raw}
     d["stop_k"] = int(run.k[-1]) if len(run.k) and run.status[-1] != 0 else None
@@ -187,7 +189,7 @@ def _assemble(res: StepPilResult, sps, cases, trace, timing, rep, raw) -> None:
             if run is None or tr is None:
                 res.failures.append(f"{cr.plant}/{cr.controller}/{name}: no closed loop")
                 continue
-            cr.loops[name] = _loop(res, run, compare_replay(tr, rep["samples"].get((j, si))),
+            cr.loops[name] = _loop(res, run, tr, compare_replay(tr, rep["samples"].get((j, si))),
                                    compare_replay(tr, raw["samples"].get((j, si))))
         cr.grid = _grid(res, sp_, timing["grid"].get(j, {}))
         for b in range(len(sp_.bad_y)):

@@ -121,10 +121,10 @@ def section_lines(res: StepPilResult) -> list[str]:
         f"**{t['rep']}** u (and every status and reference) bit for bit; "
         f"{res.mismatches} host libm calls lacked a target record ({res.unused} target calls "
         "the host's compiler merged, e.g. a repeated `sinf(x1)`). With glibc's libm: "
-        f"{t['raw']} u bit-identical, largest difference {t['ulp']} ulp ({fmt(t['du'])} V), "
-        f"{t['raw_r']} references bit-identical: every difference is newlib's last bit of "
-        "`sinf`/`cosf` (the levitated ball's step calls no trigonometric function: all its u "
-        "are identical either way), carried on by the observer and the integral states.")
+        f"{t['raw']} u bit-identical ({_per_plant(res)}), largest difference {t['ulp']} ulp "
+        f"({fmt(t['du'])} V), {t['raw_r']} references bit-identical. So every difference "
+        "is newlib's last bit of `sinf`/`cosf`, carried on by the observer and the integral "
+        "states.")
     L.append(f"* Trace build vs timing build: u and statuses identical: {res.trace_is_timing}.")
     L.append(_worst(res))
     L.append(_refs(res) + "\n")
@@ -148,6 +148,19 @@ def section_lines(res: StepPilResult) -> list[str]:
         L += ["Failures:\n", *[f"* {f}" for f in res.failures], ""]
     L.append(END)
     return L
+
+
+def _per_plant(res: StepPilResult) -> str:
+    """Per plant: raw-replay u identical of all, and float libm calls per sample."""
+    out = []
+    for plant in dict.fromkeys(cr.plant for cr in res.cases):
+        lps = [lp for cr in res.cases if cr.plant == plant for lp in cr.loops.values()]
+        n = sum(lp["samples"] for lp in lps)
+        same = sum(lp["raw"]["u_identical"] for lp in lps)
+        calls = sum(lp["libm_calls"] for lp in lps)
+        out.append(f"{plant} {same} of {n}, {calls / max(n, 1):.3g} float libm calls per "
+                   "sample")
+    return "; ".join(out)
 
 
 def _worst(res: StepPilResult) -> str:
