@@ -173,3 +173,42 @@ def test_docs_section_is_this_run(step_pil):
     assert "\n".join(section_lines(res)) in doc, (
         "docs/EMBEDDED.md section 4b is stale: run `python -m maglev_sym embedded pil-step`")
     assert f"| {VERDICT} | PASS |" in doc
+
+
+def test_cycle_classes_of_the_cortex_m4_timings():
+    """The classifier and the weights of pil_step_mix (the Cortex-M4 TRM's table).  Kills:
+    a bic or bfi taken for a branch, a vpush of d registers counted by registers, a taken
+    branch without its refill, a division at one cycle."""
+    from maglev_sym.embedded.pil_step_mix import P_REFILL, classify, cycles
+
+    assert [classify(m, o) for m, o in [
+        ("bne.n", "1a4"), ("bic.w", "r4, r4, #1"), ("bfi", "r0, r1, #0, #8"),
+        ("vdiv.f32", "s0, s1, s2"), ("vfma.f32", "s0, s1, s2"), ("vldr", "s0, [r0]"),
+        ("vpush", "{d8-d12}"), ("ldrd", "r0, r1, [sp]"), ("ldr.w", "r5, [r0, #208]"),
+        ("pop", "{r4, pc}"), ("itt", "eq"), ("sdiv", "r0, r1, r2"), ("vmov", "r0, r1, d0"),
+        ("vmov", "s0, r0"), ("cbz", "r0, 1b0")]] == [
+        "branch", "alu", "alu", "fp_div", "fp_mac", "fp_mem", "fp_multi", "mem_double", "mem",
+        "multi", "it", "div", "fp_mov2", "fp", "branch"]
+    assert cycles("fp_multi", "{d8-d12}", False, False) == (11, 11)
+    assert cycles("branch", "1a4", True, False) == (1 + P_REFILL[0], 1 + P_REFILL[1])
+    assert cycles("branch", "1a4", False, False) == (1, 1)
+    assert cycles("multi", "{r4, r5, pc}", True, False) == (4 + P_REFILL[0], 4 + P_REFILL[1])
+    assert cycles("mem", "r0, [r1]", False, True) == (1, 2)
+    assert cycles("div", "r0, r1, r2", False, False) == (2, 12)
+
+
+@need_qemu
+def test_trace_weighs_the_counted_steps(step_pil):
+    """The instruction trace finds each case's typical and worst step: the worst counts
+    the counter's grid maximum less the call, and the cycle bounds lie between one and
+    three cycles per instruction.  Kills a trace that mis-segments the calls."""
+    res, _ = step_pil
+    for cr in res.cases:
+        w, t = cr.mix["worst"], cr.mix["typical"]
+        assert w["instructions"] + 1 == cr.grid[0]["max"]
+        assert sum(w["mix"].values()) == w["instructions"]
+        for m in (w, t):
+            lo, hi = m["cycles"]
+            assert m["instructions"] <= lo <= hi <= 3 * m["instructions"], (cr.controller, m)
+        lp = cr.loops["sine"]
+        assert abs(t["instructions"] + 1 - lp["step_mean_max"][0]) < 0.05 * t["instructions"]

@@ -30,6 +30,7 @@ typedef struct {
   int (*osc_init)(void);                /* the sine oscillator at tick 0 */
   int (*osc_next)(float *ref, uint32_t *ticks);
   int (*bezier)(uint32_t k, float *ref, uint32_t *ticks); /* ref_bezier_ticks at k Ts */
+  int (*ref_sine)(uint32_t k, float *ref, uint32_t *ticks); /* checked ref_sine at t = k Ts */
   const double *x0[PIL_SCEN];           /* initial state of each scenario */
   long steps[PIL_SCEN];                 /* samples of each scenario */
   const float *grid_x;                  /* grid states (nx each), range and corners */
@@ -48,6 +49,9 @@ typedef struct {
   int (*init)(void);                    /* init with the case's plant, gains, limits, Ts */
   int (*step)(const float *y, const float *ref, float *u, uint32_t *ticks);
   void (*set)(const float *x, float z); /* observer estimate and integral state (grid) */
+  int (*state)(float *xa);              /* the state the last step used, then z */
+  /* the checked API's law on (x, z): the old call sequence's controller */
+  int (*checked)(const float *xa, const float *ref, float *u, uint32_t *ticks);
   const void *(*ctx)(unsigned long *size); /* the context's bytes */
 } pil_case_t;
 
@@ -65,7 +69,12 @@ typedef struct {
   int status;
   float u, y[PIL_NY], r[PIL_NR];
   uint32_t step_ticks, ref_ticks;
+  uint32_t checked_ticks, old_ref_ticks; /* the old sequence at this sample (0: not run) */
 } pil_sample_t;
+
+/* nonzero while the old call sequence runs: the trace build does not log its libm calls
+ * (the host's replay does not make them) */
+extern volatile int pil_libm_quiet;
 
 typedef void (*pil_emit_init_fn)(int c, int scen, int status);
 typedef void (*pil_emit_sample_fn)(const pil_sample_t *s);
@@ -75,15 +84,16 @@ typedef void (*pil_emit_sample_fn)(const pil_sample_t *s);
  * Returns that status (0: every sample). */
 int pil_step_loop(int c, int scen, pil_emit_init_fn on_init, pil_emit_sample_fn on_sample);
 
-/* worst case over the grid: per status of the step, the count, the sum and the largest of
- * the ticks and the grid index of the largest (caller's arrays of n_status) */
+/* worst case over the grid: per status, the count, the sum and the largest of the ticks
+ * and the grid index of the largest; g of the step, gc of the checked law at the same
+ * state (x, z) and reference */
 typedef struct {
   long count[16];
   uint64_t sum[16];
   uint32_t max[16];
   long argmax[16];
 } pil_grid_stats_t;
-int pil_step_grid(int c, pil_grid_stats_t *g);
+int pil_step_grid(int c, pil_grid_stats_t *g, pil_grid_stats_t *gc);
 
 /* refused sample j of case c's plant from a started context: status, ticks, u untouched,
  * context unchanged */

@@ -32,14 +32,13 @@ from pathlib import Path
 import numpy as np
 
 from ..controllers import controllers
-from ..plants import plants
 from ..runtime.build import find_compiler
 from ..spec.status import Status
 from . import api
 from .compile_cache import compile_object, link
 from .cross import object_flags
 from .pil import FW_FLAGS, PIL_BOARDS, run_qemu
-from .pil_step_cases import GRID_Z, SCENARIOS, write_cases
+from .pil_step_cases import GRID_Z, SCENARIOS, generated_sources, write_cases
 from .pil_step_compare import (
     ICOUNT_SHIFT,
     SYSTICK_NS,
@@ -48,6 +47,7 @@ from .pil_step_compare import (
     parse_host,
     parse_target,
 )
+from .pil_step_mix import run_mix
 from .toolchain import EMBEDDED_DIR, FLOAT_STRICT, RUN_LIMIT, TARGETS, build_dir, run, tool
 
 __all__ = ["PIL_STEP_CRITERIA", "STEP_BOUND", "REFUSED_BOUND", "StepPilResult", "CaseResult",
@@ -68,17 +68,12 @@ PIL_STEP_CRITERIA = {
                        "the trace build",
     "counter": "the instruction counter on a loop of n two-instruction iterations gives "
                "2 n + 2 (the call and the return) for n = 1 ... 10^4",
+    "trace_is_counter": "the instruction trace of the worst grid state (pil_step_mix) "
+                        "counts the counter's instructions, less the call",
     "bounded": f"every step of the closed loops and of the grid within {STEP_BOUND} "
                f"instructions; every refused sample within {REFUSED_BOUND}, with the "
                "documented status, u untouched and the context unchanged",
 }
-
-
-def generated_sources(g: Path | None = None) -> list[Path]:
-    """Every plant's checked and firmware API sources (double and float)."""
-    g = api.generated(g)
-    return [g / f"{p.file_stem}{v}.c" for p in plants().values()
-            for v in ("", "_f32", "_fw", "_fw_f32")]
 
 
 def build_firmware(target: str, cases_c: Path, trace: bool) -> Path:
@@ -125,6 +120,8 @@ class CaseResult:
     has_z: bool = False  # the controller has states (the grid's z applies)
     loops: dict = field(default_factory=dict)
     grid: dict = field(default_factory=dict)  # status -> {count, mean, max, at}
+    grid_checked: dict = field(default_factory=dict)  # the checked law on the grid
+    mix: dict = field(default_factory=dict)  # typical / worst: instructions, cycles, mix
     bad: list = field(default_factory=list)  # (status, expected, insns, untouched, same)
 
 
@@ -158,9 +155,13 @@ def _loop(res, run, tr, rep, raw) -> dict:
     ok = run.status == 0
     step = instructions(run.step_ticks[ok], res.empty)
     ref = instructions(run.ref_ticks, res.empty)
+    old = ok & (run.checked_ticks > 0)
+    law = instructions(run.checked_ticks[old], res.empty)
+    oref = instructions(run.old_ref_ticks[old & (run.old_ref_ticks > 0)], res.empty)
     d = {"samples": len(run.k), "init_status": run.init_status, "end_status": run.end_status,
          "libm_calls": tr.libm_calls, "overflow": tr.overflow,
          "step_mean_max": _stats(step), "ref_mean_max": _stats(ref),
+         "checked_mean_max": _stats(law), "old_ref_mean_max": _stats(oref),
          "replay": rep, "raw": raw}
     d["stop_k"] = int(run.k[-1]) if len(run.k) and run.status[-1] != 0 else None
     return d
@@ -192,6 +193,7 @@ def _assemble(res: StepPilResult, sps, cases, trace, timing, rep, raw) -> None:
             cr.loops[name] = _loop(res, run, tr, compare_replay(tr, rep["samples"].get((j, si))),
                                    compare_replay(tr, raw["samples"].get((j, si))))
         cr.grid = _grid(res, sp_, timing["grid"].get(j, {}))
+        cr.grid_checked = _grid(res, sp_, timing["grid_checked"].get(j, {}))
         for b in range(len(sp_.bad_y)):
             s, ticks, untouched, same = timing["bad"].get((j, b), (-9, 0, 0, 0))
             cr.bad.append((s, sp_.bad_status[b], int(instructions(ticks, res.empty)),
@@ -243,6 +245,14 @@ def run_step_pil(target: str = "cortex-m4f", base: Path | None = None,
                        for n, v in timing["calibration"].items() if n > 0}
     res.trace_is_timing = _same_u(trace, timing)
     _assemble(res, sps, cases, trace, timing, rep, raw)
+    worst = [timing["grid"].get(j, {}).get(0, (0, 0, 0, 0))[3] for j in range(len(cases))]
+    names = [f"{sps[c.plant].plant.float_prefix}{c.controller}_step" for c in cases]
+    try:
+        for cr, m in zip(res.cases, run_mix(target, machine, cases_c, names, worst, out,
+                                            timeout), strict=True):
+            cr.mix = m
+    except ValueError as exc:
+        res.failures.append(str(exc))
     _judge(res, len(cases))
     return res
 
@@ -277,6 +287,10 @@ def _judge(res: StepPilResult, n_cases: int) -> None:
     for cr in res.cases:
         _judge_loops(res, cr)
         name = f"{cr.plant}/{cr.controller}"
+        w = cr.mix.get("worst", {}).get("instructions")
+        if w is None or cr.grid.get(0, {}).get("max") != w + 1:  # + the call
+            res.failures.append(f"{name}: the trace counts {w} instructions for the worst "
+                                f"grid state, the counter {cr.grid.get(0, {}).get('max')}")
         ok = cr.grid.get(int(Status.OK))
         if ok is None or ok["max"] > STEP_BOUND:
             res.failures.append(f"{name}: grid {cr.grid}")

@@ -17,6 +17,7 @@ per case the wrappers of ``pil_step.h`` that read SysTick around the one call th
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,13 +30,15 @@ from ..controllers import controllers
 from ..files.atomic_io import atomic_write_text
 from ..plants import plants
 from ..references import REFERENCES, t
+from ..runtime.bindings import manifest_path
 from ..runtime.firmware_bindings import measured_indices
 from ..spec.status import Status
 from ..symbolic.equilibrium import equilibrium_state
 from ..symbolic.observer import derive_observer
+from .toolchain import generated_dir
 
 __all__ = ["TS", "DT", "N_SUB", "U_MAX", "SCENARIOS", "GRID_LEVELS", "GRID_Z", "StepCase",
-           "StepPlant", "step_plants", "step_cases", "write_cases"]
+           "StepPlant", "step_plants", "step_cases", "write_cases", "generated_sources"]
 
 TS, DT, N_SUB, U_MAX = 5e-3, 1e-3, 5, 30.0
 #: scenario index -> reference name (the order of pil_step.h: 0 oscillator, 1 Bezier)
@@ -44,6 +47,14 @@ SCENARIOS = ("sine", "bezier")
 GRID_LEVELS = 7
 #: integral states of the grid (controllers with states; 0 for the others)
 GRID_Z = (-0.05, 0.0, 0.05)
+
+
+def generated_sources(g: Path | None = None) -> list[Path]:
+    """Every plant's checked and firmware API sources (double and float) in ``g``
+    (default ``generated/``)."""
+    g = Path(g) if g is not None else generated_dir()
+    return [g / f"{p.file_stem}{v}.c" for p in plants().values()
+            for v in ("", "_f32", "_fw", "_fw_f32")]
 
 
 def _f(v: float) -> str:
@@ -168,7 +179,9 @@ def _plant_c(i: int, sp_: StepPlant) -> list[str]:
                (U_MAX, p.observer_bandwidth), _f),
          _init(f"{pf}fw_sine_t", f"p{i}_sine", sine.vector.names,
                p.default_reference(sine), _f),
-         _arr("float", f"p{i}_bezier", p.default_reference(REFERENCES["bezier"]), _f)]
+         _arr("float", f"p{i}_bezier", p.default_reference(REFERENCES["bezier"]), _f),
+         _arr("float", f"p{i}_pv", p.params.defaults, _f),
+         _arr("float", f"p{i}_sv", p.default_reference(sine), _f)]
     L += [_arr("double", f"p{i}_x0_{k}", sp_.x0[n], _d) for k, n in enumerate(SCENARIOS)]
     L += [_arr("float", f"p{i}_{n}", getattr(sp_, n), _f)
           for n in ("grid_x", "grid_r", "bad_y", "bad_r")]
@@ -185,8 +198,26 @@ def _plant_c(i: int, sp_: StepPlant) -> list[str]:
           f"static int p{i}_bezier_at(uint32_t k, float *r, uint32_t *ticks)",
           f"{{\n  uint32_t t0;\n  uint32_t t1;\n  int s;\n  t0 = PIL_CLOCK();\n"
           f"  s = {pf}ref_bezier_ticks(&k, &pil_ts, p{i}_bezier, r);\n  t1 = PIL_CLOCK();\n"
+          f"  *ticks = PIL_TICKS(t0, t1);\n  return s;\n}}",
+          f"static int p{i}_ref_sine(uint32_t k, float *r, uint32_t *ticks)",
+          f"{{\n  float t = (float)k * pil_ts;\n  uint32_t t0;\n  uint32_t t1;\n  int s;\n"
+          f"  t0 = PIL_CLOCK();\n  s = {pf}ref_sine(&t, p{i}_sv, r);\n  t1 = PIL_CLOCK();\n"
           f"  *ticks = PIL_TICKS(t0, t1);\n  return s;\n}}", ""]
     return L
+
+
+def _checked_args(p, c, i: int, j: int) -> tuple[str, int]:
+    """The arguments of the checked law ``<pf><controller>`` of case j, plant i (from the
+    manifest's argument kinds) and the index of u among its outputs."""
+    m = json.loads(manifest_path(generated_dir(), p).read_text())
+    f = next(f for f in m["functions"] if f["name"] == f"{p.prefix}{c.name}")
+    arg = {"ref": "r", "plant": f"p{i}_pv", "umax": "&pil_umax", c.name: f"c{j}_gv"}
+    out = [arg.get(k, "xa") if k == "x" or k.startswith("xa") or k in arg else None
+           for k in f["args"]]
+    if None in out:
+        raise ValueError(f"{f['name']}: an argument kind pil_step_cases does not know: "
+                         f"{f['args']}")
+    return ", ".join(out), f["outputs"].index("u")
 
 
 def _case_c(j: int, case: StepCase, sp_: StepPlant) -> list[str]:
@@ -201,8 +232,10 @@ def _case_c(j: int, case: StepCase, sp_: StepPlant) -> list[str]:
     est = " ".join(f"{ctx}.obs.xhat[{k}] = x[{s}]; {ctx}.obs.phi_prev[{k}] = 0.0f;"
                    for k, s in enumerate(chain))
     zset = " ".join(f"{ctx}.z[{k}] = z;" for k in range(len(c.states))) or "(void)z;"
+    args, iu = _checked_args(p, c, i, j)
     return [f"/* case {j}: {p.name}, {cn} */",
             _init(f"{pf}{cn}_gains_t", f"c{j}_gains", c.gains.names, gains, _f),
+            _arr("float", f"c{j}_gv", gains, _f),
             f"static int c{j}_init(void)",
             f"{{\n  return {pf}{cn}_init(&{ctx}, &p{i}_f, &c{j}_gains, &p{i}_lim, pil_ts);\n}}",
             f"static int c{j}_step(const float *y, const float *r, float *u, uint32_t *ticks)",
@@ -212,6 +245,13 @@ def _case_c(j: int, case: StepCase, sp_: StepPlant) -> list[str]:
             f"  *ticks = PIL_TICKS(t0, t1);\n  return s;\n}}",
             f"static void c{j}_set(const float *x, float z)",
             f"{{\n  {est}\n  {ctx}.obs.started = 1;\n  {zset}\n}}",
+            f"static int c{j}_state(float *xa)",
+            f"{{\n  return {pf}{cn}_state(&{ctx}, xa);\n}}",
+            f"static int c{j}_checked(const float *xa, const float *r, float *u, uint32_t *ticks)",
+            f"{{\n  float out[8];\n  uint32_t t0;\n  uint32_t t1;\n  int s;\n"
+            f"  t0 = PIL_CLOCK();\n  s = {pf}{cn}({args}, out);\n  t1 = PIL_CLOCK();\n"
+            f"  *ticks = PIL_TICKS(t0, t1);\n  if (s == 0) {{\n    *u = out[{iu}];\n  }}\n"
+            f"  return s;\n}}",
             f"static const void *c{j}_ctx(unsigned long *n)",
             f"{{\n  *n = (unsigned long)sizeof {ctx};\n  return &{ctx};\n}}", ""]
 
@@ -224,6 +264,7 @@ def write_cases(path: Path) -> tuple[list[StepPlant], list[StepCase]]:
          " * step API's processor-in-the-loop (pil_step.h), every value a hex literal. */",
          "#include <math.h>", "#include <stdint.h>", "", '#include "pil_step.h"', *heads, "",
          f"static const float pil_ts = {_f(TS)};", f"static const double pil_dt = {_d(DT)};",
+         f"static const float pil_umax = {_f(U_MAX)};",
          "static union {", *[f"  {s.plant.float_prefix}fw_sine_osc_t p{i};"
                              for i, s in enumerate(sps)], "} pil_osc;",
          "static union {", *[f"  {sps[c.plant].plant.float_prefix}{c.controller}_ctx_t c{j};"
@@ -237,14 +278,15 @@ def write_cases(path: Path) -> tuple[list[StepPlant], list[StepCase]]:
         meas = ", ".join(str(k) for k in measured_indices(s.plant))
         rows.append(
             f'  {{"{s.plant.name}", {s.plant.n}, {{{meas}}}, p{i}_advance, p{i}_osc_init, '
-            f"p{i}_osc_next, p{i}_bezier_at, {{p{i}_x0_0, p{i}_x0_1}}, "
+            f"p{i}_osc_next, p{i}_bezier_at, p{i}_ref_sine, {{p{i}_x0_0, p{i}_x0_1}}, "
             f"{{{', '.join(str(s.steps[n]) for n in SCENARIOS)}}}, p{i}_grid_x, "
             f"{len(s.grid_x)}, p{i}_grid_r, {len(s.grid_r)}, p{i}_bad_y, p{i}_bad_r, "
             f"{len(s.bad_y)}}},")
     L += ["const pil_plant_t pil_plants[] = {", *rows, "};",
           f"const int pil_n_plants = {len(sps)};", "const pil_case_t pil_cases[] = {",
-          *[f'  {{{c.plant}, "{c.controller}", c{j}_init, c{j}_step, c{j}_set, c{j}_ctx}},'
-            for j, c in enumerate(cases)], "};", f"const int pil_n_cases = {len(cases)};",
+          *[f'  {{{c.plant}, "{c.controller}", c{j}_init, c{j}_step, c{j}_set, c{j}_state, '
+            f"c{j}_checked, c{j}_ctx}}," for j, c in enumerate(cases)], "};",
+          f"const int pil_n_cases = {len(cases)};",
           f"const float pil_grid_z[] = {{{', '.join(_f(z) for z in GRID_Z)}}};",
           f"const int pil_n_grid_z = {len(GRID_Z)};", ""]
     atomic_write_text(Path(path), "\n".join(L))

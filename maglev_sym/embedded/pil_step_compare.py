@@ -41,11 +41,13 @@ class LoopRun:
     r: list = field(default_factory=list)
     step_ticks: list = field(default_factory=list)
     ref_ticks: list = field(default_factory=list)
+    checked_ticks: list = field(default_factory=list)  # the old sequence's law (0: not run)
+    old_ref_ticks: list = field(default_factory=list)  # ... and its ref_sine
     libm_calls: int = 0
     overflow: bool = False
 
     def arrays(self) -> None:
-        for n in ("k", "status", "step_ticks", "ref_ticks"):
+        for n in ("k", "status", "step_ticks", "ref_ticks", "checked_ticks", "old_ref_ticks"):
             setattr(self, n, np.asarray(getattr(self, n), dtype=np.int64))
         for n in ("u", "y", "r"):
             setattr(self, n, np.asarray(getattr(self, n), dtype=np.uint32))
@@ -57,9 +59,11 @@ def _hex(p) -> list[int]:
 
 def parse_target(text: str) -> dict:
     """The firmware's lines: ``loops`` {(case, scen): LoopRun}, ``calibration`` {n: ticks},
-    ``grid`` {case: {status: (count, sum, max, argmax)}}, ``bad`` {(case, j): (status,
+    ``grid`` / ``grid_checked`` {case: {status: (count, sum, max, argmax)}} (the step /
+    the checked law), ``bad`` {(case, j): (status,
     ticks, untouched, same)}, ``begin``/``end``."""
-    out = {"loops": {}, "calibration": {}, "grid": {}, "bad": {}, "begin": False, "end": False}
+    out = {"loops": {}, "calibration": {}, "grid": {}, "grid_checked": {}, "bad": {},
+           "begin": False, "end": False}
     loops = out["loops"]
     for ln in text.splitlines():
         p = ln.split()
@@ -84,10 +88,12 @@ def parse_target(text: str) -> dict:
                 run.r.append(_hex(p[8:12]))
                 run.step_ticks.append(int(p[12]))
                 run.ref_ticks.append(int(p[13]))
-                run.libm_calls += (len(p) - 14) // 3
+                run.checked_ticks.append(int(p[14]))
+                run.old_ref_ticks.append(int(p[15]))
+                run.libm_calls += (len(p) - 16) // 3
                 run.overflow |= "overflow" in p
-        elif tag == "G":
-            out["grid"].setdefault(int(p[1]), {})[int(p[2])] = (
+        elif tag in ("G", "K"):
+            out["grid" if tag == "G" else "grid_checked"].setdefault(int(p[1]), {})[int(p[2])] = (
                 int(p[3]), int(p[4], 16), int(p[5]), int(p[6]))
         elif tag == "O":
             out["bad"][(int(p[1]), int(p[2]))] = tuple(int(v) for v in p[3:7])

@@ -105,7 +105,7 @@ static void print_init(int c, int scen, int status)
 
 static void print_sample(const pil_sample_t *s)
 {
-  printf("U %d %d %ld %d %08lx %08lx %08lx %08lx %08lx %08lx %08lx 0 0\n", s->c, s->scen,
+  printf("U %d %d %ld %d %08lx %08lx %08lx %08lx %08lx %08lx %08lx 0 0 0 0\n", s->c, s->scen,
          s->k, s->status, (unsigned long)bits32(s->u), (unsigned long)bits32(s->y[0]),
          (unsigned long)bits32(s->y[1]), (unsigned long)bits32(s->r[0]),
          (unsigned long)bits32(s->r[1]), (unsigned long)bits32(s->r[2]),
@@ -182,7 +182,7 @@ static int replay(void)
     char *f[16];
     int n = 0;
     char *tok = strtok(line, " \n");
-    int fields = (line[0] == 'I') ? 4 : ((line[0] == 'U') ? 14 : 0);
+    int fields = (line[0] == 'I') ? 4 : ((line[0] == 'U') ? 16 : 0);
     if (fields == 0) {
       continue;
     }

@@ -4,6 +4,27 @@
 
 #include <string.h>
 
+volatile int pil_libm_quiet;
+
+/* the old call sequence at an accepted sample: the checked law on the state the step
+ * used, and (sine) the checked reference at t = k Ts */
+static void old_sequence(const pil_case_t *cs, const pil_plant_t *pl, pil_sample_t *smp)
+{
+  float xa[PIL_NXP + 2];
+  float r[PIL_NR];
+  float u = 0.0f;
+  smp->checked_ticks = 0u;
+  smp->old_ref_ticks = 0u;
+  pil_libm_quiet = 1;
+  if ((smp->status == 0) && (cs->state(xa) == 0)) {
+    (void)cs->checked(xa, smp->r, &u, &smp->checked_ticks);
+    if (smp->scen == 0) {
+      (void)pl->ref_sine((uint32_t)smp->k, r, &smp->old_ref_ticks);
+    }
+  }
+  pil_libm_quiet = 0;
+}
+
 int pil_step_loop(int c, int scen, pil_emit_init_fn on_init, pil_emit_sample_fn on_sample)
 {
   const pil_case_t *cs = &pil_cases[c];
@@ -37,6 +58,7 @@ int pil_step_loop(int c, int scen, pil_emit_init_fn on_init, pil_emit_sample_fn 
       s = cs->step(smp.y, smp.r, &smp.u, &smp.step_ticks);
     }
     smp.status = s;
+    old_sequence(cs, pl, &smp);
     on_sample(&smp);
     if (s == 0) {
       s = pl->advance(x, (double)smp.u, xn);
@@ -51,20 +73,8 @@ int pil_step_loop(int c, int scen, pil_emit_init_fn on_init, pil_emit_sample_fn 
   return s;
 }
 
-static void grid_point(const pil_case_t *cs, const float *x, const float *r, float z,
-                       pil_grid_stats_t *g, long idx)
+static void tally(pil_grid_stats_t *g, int s, uint32_t t, long idx)
 {
-  const pil_plant_t *pl = &pil_plants[cs->plant];
-  float y[PIL_NY];
-  float u = 0.0f;
-  uint32_t t = 0u;
-  int i;
-  int s;
-  for (i = 0; i < PIL_NY; ++i) {
-    y[i] = x[pl->meas[i]];
-  }
-  cs->set(x, z);
-  s = cs->step(y, r, &u, &t);
   if ((s < 0) || (s > 15)) {
     s = 15;
   }
@@ -76,7 +86,30 @@ static void grid_point(const pil_case_t *cs, const float *x, const float *r, flo
   }
 }
 
-int pil_step_grid(int c, pil_grid_stats_t *g)
+static void grid_point(const pil_case_t *cs, const float *x, const float *r, float z,
+                       pil_grid_stats_t *g, pil_grid_stats_t *gc, long idx)
+{
+  const pil_plant_t *pl = &pil_plants[cs->plant];
+  float y[PIL_NY];
+  float xa[PIL_NXP + 2];
+  float u = 0.0f;
+  uint32_t t = 0u;
+  int i;
+  for (i = 0; i < PIL_NY; ++i) {
+    y[i] = x[pl->meas[i]];
+  }
+  for (i = 0; i < pl->nx; ++i) {
+    xa[i] = x[i];
+  }
+  xa[pl->nx] = z;
+  xa[pl->nx + 1] = z;
+  cs->set(x, z);
+  tally(g, cs->step(y, r, &u, &t), t, idx);
+  t = 0u;
+  tally(gc, cs->checked(xa, r, &u, &t), t, idx);
+}
+
+int pil_step_grid(int c, pil_grid_stats_t *g, pil_grid_stats_t *gc)
 {
   const pil_case_t *cs = &pil_cases[c];
   const pil_plant_t *pl = &pil_plants[cs->plant];
@@ -85,11 +118,12 @@ int pil_step_grid(int c, pil_grid_stats_t *g)
   int iz;
   int s = cs->init();
   memset(g, 0, sizeof *g);
+  memset(gc, 0, sizeof *gc);
   for (ix = 0; (ix < pl->n_grid_x) && (s == 0); ++ix) {
     for (ir = 0; ir < pl->n_grid_r; ++ir) {
       for (iz = 0; iz < pil_n_grid_z; ++iz) {
         grid_point(cs, &pl->grid_x[pl->nx * ix], &pl->grid_r[PIL_NR * ir], pil_grid_z[iz], g,
-                   (ix * pl->n_grid_r + ir) * pil_n_grid_z + iz);
+                   gc, (ix * pl->n_grid_r + ir) * pil_n_grid_z + iz);
       }
     }
   }

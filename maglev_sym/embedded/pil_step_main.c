@@ -7,10 +7,12 @@
  *   C <n> <ticks>                       calibration: a loop of n two-instruction
  *                                       iterations (n = 0: the empty bracket)
  *   I <case> <scen> <status> [recs]     init of a closed loop
- *   U <case> <scen> <k> <status> <u> <y0> <y1> <r0> <r1> <r2> <r3> <step ticks>
- *     <ref ticks> [recs]                one sample
+ *   U <case> <scen> <k> <status> <u> <y0> <y1> <r0> <r1> <r2> <r3> <step ticks> <ref ticks>
  *   R <case> <scen> <status>            end of a closed loop
+ *     <checked ticks> <old ref ticks> [recs]  one sample (the last two: the old call
+ *                                       sequence, pil_step_loop.c; 0 where not run)
  *   G <case> <status> <count> <sum> <max> <argmax>   grid, per status of the step
+ *   K <case> <status> <count> <sum> <max> <argmax>   grid, the checked law
  *   O <case> <j> <status> <ticks> <u untouched> <ctx unchanged>   refused sample j
  *
  * recs: the float libm calls since the previous line, "<kind> <arg> <result>" (kind s
@@ -36,6 +38,9 @@ static int n_lm;
 void pil_libm_log(char kind, uint32_t arg, uint32_t res);
 void pil_libm_log(char kind, uint32_t arg, uint32_t res)
 {
+  if (pil_libm_quiet != 0) {
+    return;
+  }
   if (n_lm < LM_MAX) {
     lm[n_lm].kind = kind;
     lm[n_lm].arg = arg;
@@ -94,6 +99,8 @@ static void on_sample(const pil_sample_t *s)
   }
   sh_dec((long)s->step_ticks);
   sh_dec((long)s->ref_ticks);
+  sh_dec((long)s->checked_ticks);
+  sh_dec((long)s->old_ref_ticks);
   flush_with_libm();
 }
 
@@ -125,25 +132,33 @@ static void calibrate(void)
   }
 }
 
-static void grid_and_bad(int c)
+static void print_grid(const char *tag, int c, const pil_grid_stats_t *g)
 {
-  const pil_plant_t *pl = &pil_plants[pil_cases[c].plant];
-  pil_grid_stats_t g;
-  long j;
   int s;
-  (void)pil_step_grid(c, &g);
   for (s = 0; s < 16; ++s) {
-    if (g.count[s] > 0) {
-      sh_text("G");
+    if (g->count[s] > 0) {
+      sh_text(tag);
       sh_dec(c);
       sh_dec(s);
-      sh_dec(g.count[s]);
-      sh_hex64(g.sum[s]);
-      sh_dec((long)g.max[s]);
-      sh_dec(g.argmax[s]);
+      sh_dec(g->count[s]);
+      sh_hex64(g->sum[s]);
+      sh_dec((long)g->max[s]);
+      sh_dec(g->argmax[s]);
       sh_flush();
     }
   }
+}
+
+static void grid_and_bad(int c)
+{
+  const pil_plant_t *pl = &pil_plants[pil_cases[c].plant];
+  static pil_grid_stats_t g;
+  static pil_grid_stats_t gc;
+  long j;
+  int s;
+  (void)pil_step_grid(c, &g, &gc);
+  print_grid("G", c, &g);
+  print_grid("K", c, &gc);
   for (j = 0; j < pl->n_bad; ++j) {
     uint32_t t = 0u;
     int untouched = 0;

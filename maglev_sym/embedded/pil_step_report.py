@@ -26,8 +26,8 @@ __all__ = ["BEGIN", "END", "VERDICT", "section_lines", "section_pil_step", "spli
 BEGIN, END = "<!-- pil-step: begin -->", "<!-- pil-step: end -->"
 #: the summary row's name
 VERDICT = "PIL step API cortex-m4f (closed loop, instructions)"
-#: cycles per instruction assumed for the estimate (Cortex-M4F, zero-wait-state memory)
-CPI = (1.3, 1.6)
+#: the clock of the time column, MHz (an STM32F4-class Cortex-M4F)
+F_MHZ = 168.0
 
 
 def _name(s) -> str:
@@ -58,25 +58,43 @@ def _totals(res: StepPilResult) -> dict:
     return t
 
 
-def _case_rows(res: StepPilResult) -> list:
+def _loop_rows(res: StepPilResult) -> list:
     rows = []
     for cr in res.cases:
-        ok = cr.grid.get(0, {})
-        refused = [g["max"] for s, g in cr.grid.items() if s != 0]
         row = [cr.plant, f"`{cr.controller}`"]
         for scen in SCENARIOS:
             lp = cr.loops.get(scen)
             row += ["n/a", "n/a"] if lp is None else [
                 f"{lp['samples']} ({_stop(lp)})",
                 f"{lp['step_mean_max'][0]:.0f} / {lp['step_mean_max'][1]}"]
-        x, r, z = ok.get("at", ((), (), 0.0))
-        row += [ok.get("max", "n/a"), "(" + ", ".join(fmt(v, ".3g") for v in x) + ")"
-                + (f", z {z:g}" if cr.has_z else ""), max(refused) if refused else "n/a",
-                max(b[2] for b in cr.bad) if cr.bad else "n/a"]
         raw = [cr.loops[s]["raw"] for s in SCENARIOS if s in cr.loops]
         row += [f"{sum(v['u_identical'] for v in raw)} / {max(v['max_ulp'] for v in raw)}"]
         rows.append(row)
     return rows
+
+
+def _cost_rows(res: StepPilResult) -> list:
+    rows = []
+    for cr in res.cases:
+        ok = cr.grid.get(0, {})
+        refused = [g["max"] for s, g in cr.grid.items() if s != 0]
+        x, _, z = ok.get("at", ((), (), 0.0))
+        lp = cr.loops.get("sine", {})
+        law, oref = lp.get("checked_mean_max", (0, 0)), lp.get("old_ref_mean_max", (0, 0))
+        ty, wo = cr.mix.get("typical", {}), cr.mix.get("worst", {})
+        cyc = wo.get("cycles", (0, 0))
+        rows.append([
+            cr.plant, f"`{cr.controller}`", ok.get("max", "n/a"),
+            "(" + ", ".join(fmt(v, ".3g") for v in x) + ")" + (f", z {z:g}" if cr.has_z else ""),
+            max(refused) if refused else "n/a", max(b[2] for b in cr.bad) if cr.bad else "n/a",
+            f"{law[0]:.0f} + {oref[0]:.0f}",
+            f"{ty.get('instructions', 'n/a')}: {_range(ty.get('cycles'))}",
+            f"{wo.get('instructions', 'n/a')}: {_range(cyc)}", f"{cyc[1] / F_MHZ:.1f}"])
+    return rows
+
+
+def _range(c) -> str:
+    return "n/a" if not c else f"{c[0]}-{c[1]}"
 
 
 def _intro(res: StepPilResult) -> list[str]:
@@ -99,7 +117,8 @@ def _intro(res: StepPilResult) -> list[str]:
         "`-Wl,--wrap`) logs every float libm call (`sinf`, `cosf`, `expf`) with its argument "
         "and result; the host answers each of its own calls with the target's result for the "
         "same function and argument, or, in the raw replay, with glibc's. The instruction "
-        "counts come from the build without the log.\n",
+        "counts come from the build without the log. After each accepted sample the "
+        "firmware also times the old call sequence (the checked API) on the same state.\n",
         f"**Instructions.** QEMU `-icount shift={ICOUNT_SHIFT}` advances the virtual clock "
         f"{2 ** ICOUNT_SHIFT} ns per instruction; SysTick counts the {1e3 / SYSTICK_NS:g} MHz "
         f"processor clock ({2 ** ICOUNT_SHIFT / SYSTICK_NS:g} counts per instruction, so the "
@@ -120,7 +139,7 @@ def section_lines(res: StepPilResult) -> list[str]:
         f"{len(SCENARIOS)} scenarios; with the target's libm results the host reproduces "
         f"**{t['rep']}** u (and every status and reference) bit for bit; "
         f"{res.mismatches} host libm calls lacked a target record ({res.unused} target calls "
-        "the host's compiler merged, e.g. a repeated `sinf(x1)`). With glibc's libm: "
+        "the host's compiler merged, a repeated `sinf(x1)`). With glibc's libm: "
         f"{t['raw']} u bit-identical ({_per_plant(res)}), largest difference {t['ulp']} ulp "
         f"({fmt(t['du'])} V), {t['raw_r']} references bit-identical. So every difference "
         "is newlib's last bit of `sinf`/`cosf`, carried on by the observer and the integral "
@@ -128,21 +147,30 @@ def section_lines(res: StepPilResult) -> list[str]:
     L.append(f"* Trace build vs timing build: u and statuses identical: {res.trace_is_timing}.")
     L.append(_worst(res))
     L.append(_refs(res) + "\n")
-    L.append(
-        f"Per case: samples per scenario and how the loop ended; instructions per step "
-        f"(mean / max over the loop's accepted samples); the worst case of an accepted step "
-        f"over the grid (every state on {GRID_LEVELS} levels per state over "
-        f"`Plant.state_range`, corners included, x {len(GRID_Z)} integral states "
-        f"{GRID_Z} where the controller has one, x the 4 sine and 3 Bezier references of "
-        "the grid: the observer's estimate set to the state, the step then predicts and "
-        "corrects from it) and the state where it occurs; the largest refused step of the "
-        "grid (singular gap, zero current, estimate out of range) and of the refused "
-        "samples (measurements beyond the range, NaN, +-inf; references NaN, +inf); the raw "
-        "replay (glibc's libm): u bit-identical / largest ulp.\n")
+    L.append("Closed loops per case: samples per scenario and how the loop ended (the "
+             "beam's Bezier reference crosses the horizontal, x1 = 0, where sampled data with "
+             "u held cannot follow at this Ts: docs/C_CONTRACT.md); instructions per step, "
+             "mean / max over the accepted samples; the raw replay (glibc's libm): u "
+             "bit-identical / largest ulp.\n")
     L.append(table(["plant", "controller", "sine: samples", "sine: insn mean / max",
-                    "bezier: samples", "bezier: insn mean / max", "grid worst (insn)",
-                    "at (x1, x2, x3)", "grid refused max", "refused samples max",
-                    "raw replay: identical / max ulp"], _case_rows(res)))
+                    "bezier: samples", "bezier: insn mean / max",
+                    "raw replay: identical / max ulp"], _loop_rows(res)))
+    L.append(
+        f"Worst case and cost per case. *Grid*: every state on {GRID_LEVELS} levels per "
+        f"state over `Plant.state_range`, corners included, x {len(GRID_Z)} integral states "
+        f"{GRID_Z} where the controller has one, x the 4 sine and 3 Bezier references of the "
+        "grid (the observer's estimate set to the state; the step predicts and corrects from "
+        "it): the largest accepted step and its state, the largest refused one (singular "
+        "gap, zero current, estimate out of range); *refused samples*: measurements beyond "
+        "the range, NaN, +-inf, references NaN, +inf. *Old sequence*: on the sine loop's "
+        "samples, the checked API's law `<pf><controller>(x, ref, plant, gains[, umax])` on "
+        "the state the step used, plus `<pf>ref_sine` at t = k Ts (both validate their "
+        "parameters at every call; the step and the oscillator do it once, at init). "
+        "*Cycles*: " + _cycle_text() + "\n")
+    L.append(table(["plant", "controller", "grid worst (insn)", "at (x1, x2, x3)",
+                    "grid refused max", "refused samples max", "old sequence: law + ref_sine",
+                    "typical step: insn: cycles", "worst step: insn: cycles",
+                    f"worst, us at {F_MHZ:g} MHz"], _cost_rows(res)))
     L.append(_cycles(res))
     if res.failures:
         L += ["Failures:\n", *[f"* {f}" for f in res.failures], ""]
@@ -187,20 +215,34 @@ def _refs(res: StepPilResult) -> str:
     return "* References, instructions per sample (mean / max): " + "; ".join(parts) + "."
 
 
+def _cycle_text() -> str:
+    return ("QEMU counts instructions, not cycles; `pil_step_mix.c` runs the typical step "
+            "(the second sample at the sine start) and the worst grid state under QEMU's "
+            "instruction trace (`-d exec,nochain`, one instruction per block), and "
+            "`pil_step_mix.py` weighs each executed instruction with the Cortex-M4 TRM's "
+            "timings (lower bound: pipeline refill P = 1, consecutive loads pipelined, IT "
+            "folded; upper: P = 3; zero-wait-state memory; `vdiv`/`vsqrt` 14). The trace "
+            "counts the worst state's instructions exactly as the counter does, less the "
+            "call.")
+
+
 def _cycles(res: StepPilResult) -> str:
-    ok = [g["max"] for cr in res.cases for s, g in cr.grid.items() if s == 0]
-    if not ok:
+    w = [(cr.mix["worst"], cr) for cr in res.cases if "worst" in cr.mix]
+    old = [(lp["checked_mean_max"][0] + lp["old_ref_mean_max"][0],
+            lp["step_mean_max"][0] + lp["ref_mean_max"][0], cr)
+           for cr in res.cases for s, lp in cr.loops.items() if s == "sine"]
+    if not w or not old:
         return ""
-    w = max(ok)
-    lo, hi = CPI[0] * w, CPI[1] * w
-    return (f"**Cycles (estimate, not measured).** QEMU counts instructions, not cycles. "
-            f"Assuming {CPI[0]}-{CPI[1]} cycles per instruction on a Cortex-M4F with "
-            "zero-wait-state memory (single-cycle ALU and FPU add/multiply, 2-cycle loads, "
-            "1-3 cycles of pipeline refill per taken branch, 14-cycle VDIV/VSQRT), the worst "
-            f"accepted step of {w} instructions is {lo:.0f}-{hi:.0f} cycles: "
-            f"{lo / 168:.1f}-{hi / 168:.1f} us at 168 MHz, {100 * hi / 168 / (TS * 1e6):.2f} % "
-            f"of the {TS * 1e3:g} ms period at most. The issue's old call sequence (checked "
-            "API) was 1,335 instructions.\n")
+    m, cr = max(w, key=lambda v: v[0]["cycles"][1])
+    lo, hi = m["cycles"]
+    o = max(old, key=lambda v: v[0])
+    return (f"* **Cycles:** the worst accepted step ({cr.plant} `{cr.controller}`, "
+            f"{m['instructions']} instructions) is {lo}-{hi} cycles (CPI "
+            f"{lo / m['instructions']:.2f}-{hi / m['instructions']:.2f}), {hi / F_MHZ:.1f} us "
+            f"at {F_MHZ:g} MHz: {100 * hi / F_MHZ / (TS * 1e6):.2f} % of the {TS * 1e3:g} ms "
+            f"period. The old call sequence costs up to {o[0]:.0f} instructions per sample "
+            f"({o[2].plant} `{o[2].controller}`, mean; the step with its oscillator: "
+            f"{o[1]:.0f}); the issue quotes 1,335 instructions for it.\n")
 
 
 def section_pil_step(r, L, verdict) -> None:
