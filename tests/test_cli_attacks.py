@@ -65,7 +65,7 @@ VALID_REQUIRED = {"output file": "ok.csv"}
 #: the functions that do a command's work: an attack must be refused before any runs
 WORK = ("generate", "run_checks", "simulate", "run_sweep", "load_library", "build_library",
         "smallest_omega", "smallest_omegas", "run_all", "run_experiments", "write_report",
-        "run_pil", "region_of_attraction", "voltage_region")
+        "run_pil", "run_step_pil", "region_of_attraction", "voltage_region")
 
 SKIP_ACTIONS = (argparse._HelpAction, argparse._VersionAction, argparse._SubParsersAction,
                 argparse._StoreTrueAction, argparse._StoreFalseAction)

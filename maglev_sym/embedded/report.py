@@ -40,7 +40,8 @@ def write_report(path: Path | None = None, base: Path | None = None,
          "below is from that run. Host: "
          f"{platform.system()} {platform.machine()}, {' '.join(platform.libc_ver())}, Python "
          f"{platform.python_version()}.\n",
-         "Commands: `make embedded` (this report), `make pil`, `make static-analysis`, "
+         "Commands: `make embedded` (this report), `make pil` (`pil`, then `pil-step`, which "
+         "rewrites section 4b and its summary row), `make static-analysis`, "
          "`make sanitize` (each `python -m maglev_sym.embedded <command>`; the tools come from "
          "`make embedded-tools`), plus `python -m maglev_sym.embedded fuzz --seconds N`. "
          "`make test` runs `tests/test_embedded*.py` (error bound, host compilers, sanitizers; "
