@@ -147,11 +147,14 @@ def section_lines(res: StepPilResult) -> list[str]:
     L.append(f"* Trace build vs timing build: u and statuses identical: {res.trace_is_timing}.")
     L.append(_worst(res))
     L.append(_refs(res) + "\n")
-    L.append("Closed loops per case: samples per scenario and how the loop ended (the "
-             "beam's Bezier reference crosses the horizontal, x1 = 0, where sampled data with "
-             "u held cannot follow at this Ts: docs/C_CONTRACT.md); instructions per step, "
-             "mean / max over the accepted samples; the raw replay (glibc's libm): u "
-             "bit-identical / largest ulp.\n")
+    stopped = [cr for cr in res.cases if cr.loops.get("bezier", {}).get("end_status")]
+    L.append("Closed loops per case: samples per scenario and how the loop ended; "
+             f"{len(stopped)} of {len(res.cases)} Bezier loops stop ("
+             + ", ".join(sorted({cr.plant for cr in stopped})) + ": the beam's reference "
+             "crosses the horizontal, x1 = 0, where with u held for Ts the crossing is not "
+             "removable, docs/C_CONTRACT.md; the target and the host stop at the same sample); "
+             "instructions per step, mean / max over the accepted samples; the raw replay "
+             "(glibc's libm): u bit-identical / largest ulp.\n")
     L.append(table(["plant", "controller", "sine: samples", "sine: insn mean / max",
                     "bezier: samples", "bezier: insn mean / max",
                     "raw replay: identical / max ulp"], _loop_rows(res)))
