@@ -26,6 +26,12 @@ in :data:`N_RANDOM` seeded random combinations (each relative error uniform in
 [-5 %, 5 %]), in continuous time and under a zero-order hold Ts = 1, 2, 5 ms, always
 with |u| <= 30 V; the target is a tail RMS error under 1e-3 rad.
 
+Robustness as numbers (:mod:`.margins`): the gain, phase and delay margins, the
+sensitivity peak and the noise-to-input gain of each row's loop linearised at the
+equilibria 0.3, 0.4 and 0.5 rad and cut at the plant input, and the tail RMS of the
+firmware loop (x1, x3 measured, ZOH 5 ms, |u| <= 30 V) with and without one sample of
+measurement delay.
+
 The runs are independent, so they go through a thread pool (the C call releases the
 GIL); results do not depend on the number of workers.
 
@@ -39,7 +45,7 @@ import math
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
 
 import numpy as np
@@ -48,17 +54,20 @@ from ..controllers import controllers
 from ..controllers.super_twisting import gains_for_bandwidth
 from ..files.signals import interruption
 from ..paper.printed import SECTION4
+from ..plants import default_plant
 from ..runtime.parameters import PlantParams
 from ..runtime.simulation import simulate
 from ..sweeps import Sweep, run_sweep
 from ..sweeps import grid as sgrid
+from . import margins as M
+from .loop import operating_points
 from .tracking import HORIZON, TOL, tail_start
 from .tuning import recommend_omega
 
 __all__ = ["Row", "rows", "recommendation", "scaled_omega", "run_row", "robustness", "random_errors",
            "random_robustness", "largest_ts", "roa_area", "run_all", "TARGET", "X0",
            "PERTURBATIONS", "SAMPLE_PERIODS", "N_RANDOM", "TS_GRID", "ROA_BOX", "ROA_GRID",
-           "Comparison", "robust_set", "summary"]
+           "Comparison", "robust_set", "summary", "margins", "delay_runs"]
 
 X0 = (0.4, 0.0, 5.4655)
 # horizon, steady-state window and target: the one definition of a tracking run
@@ -97,6 +106,15 @@ class Row:
     def omega(self) -> float | None:
         """The omega this row overrides (None: the controller's default gains)."""
         return dict(self.kwargs).get("omega")
+
+    @property
+    def gains(self):
+        """The gain dataclass this row runs (the controller's defaults with its overrides)."""
+        kw = dict(self.kwargs)
+        if "gains" in kw:
+            return kw["gains"]
+        g = controllers()[self.controller].gains_for(default_plant())
+        return g.replace(omega=float(kw["omega"])) if "omega" in kw else g
 
     @property
     def gain_overrides(self) -> dict:
@@ -257,6 +275,18 @@ def largest_ts(row: Row, workers: int | None = 1, tol: float = TARGET) -> dict:
     return {"runs": dict(zip(grid, got)), "largest": largest}
 
 
+def margins(row: Row) -> list:
+    """:func:`maglev_sym.analysis.margins.entry` of ``row``'s loop at each operating point
+    of the beam balance (the sine's centre 0.4 rad and its extremes 0.3, 0.5 rad)."""
+    return [M.entry(row.controller, None, pt, row.gains) for pt in operating_points()]
+
+
+def delay_runs(row: Row) -> dict:
+    """``{delay: run_row}``: the firmware loop, ZOH 5 ms, abs(u) <= 30 V, with and without
+    one sample of measurement delay (:data:`maglev_sym.analysis.margins.DELAY_SETTING`)."""
+    return {d: run_row(row, False, **M.delay_kwargs(d)) for d in M.DELAYS}
+
+
 def roa_area(rows_: tuple[Row, ...], grid: tuple[int, int] = ROA_GRID,
              workers: int | None = None) -> dict:
     """Region of attraction of each row over :data:`ROA_BOX` (x2(0) = 0, sine, 16 s,
@@ -297,6 +327,8 @@ class Comparison:
     roa_grid: tuple
     elapsed: dict
     workers: int
+    margins: dict = field(default_factory=dict)  # label -> margins()
+    delay: dict = field(default_factory=dict)  # label -> delay_runs()
 
 
 def run_all(n_random: int = N_RANDOM, roa_grid: tuple[int, int] = ROA_GRID,
@@ -320,9 +352,14 @@ def run_all(n_random: int = N_RANDOM, roa_grid: tuple[int, int] = ROA_GRID,
     roa = roa_area(rs, roa_grid, n_work)
     t3 = time.perf_counter()
     progress(f"compare: region of attraction ({roa_grid[0]} x {roa_grid[1]}) {t3 - t2:.1f} s")
+    marg = {r.label: margins(r) for r in rs}
+    delay = {r.label: delay_runs(r) for r in rs}  # the firmware loop: one run at a time
+    t4 = time.perf_counter()
+    progress(f"compare: margins and one sample of delay {t4 - t3:.1f} s")
     return Comparison(rs, nominal, robust, rand, errors, ts, roa, tuple(roa_grid),
                       {"one_at_a_time": t1 - t0, "random": t2 - t1, "roa": t3 - t2,
-                       "total": t3 - t0, "load": (load0, os.getloadavg()[0])}, n_work)
+                       "margins": t4 - t3, "total": t4 - t0,
+                       "load": (load0, os.getloadavg()[0])}, n_work, marg, delay)
 
 
 def robust_set(c, label: str) -> list[dict]:

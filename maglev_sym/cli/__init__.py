@@ -1,7 +1,8 @@
 """Command line: ``maglev-sym`` (or ``python -m maglev_sym``), one subcommand per job.
 
 Subcommands: codegen, check-paper, simulate, tune-omega, sweep, sweeps (the sweeps
-report), compare (the controller comparison), identify (parameters from a rig record),
+report), compare (the controller comparison), margins (the margins of the linearised
+loops), identify (parameters from a rig record),
 embedded (report | pil | static-analysis | sanitize | fuzz | cross), bench (the
 benchmarks of a source checkout), demo.
 
@@ -27,6 +28,7 @@ from . import (
     demo,
     embedded,
     identify,
+    margins,
     simulate,
     sweep,
     sweeps,
@@ -39,8 +41,8 @@ __all__ = ["main", "build_parser", "COMMANDS"]
 #: the subcommand modules, in the order of ``--help``: each has ``NAME``, ``HELP`` (its
 #: one-line help) and ``add_parser(sub)``, which sets the parser's ``run`` (its handler,
 #: ``run(args) -> exit status``); a module imports its implementation inside its functions
-COMMANDS = (codegen, check_paper, simulate, tune_omega, sweep, sweeps, compare, identify,
-            embedded, bench, demo)
+COMMANDS = (codegen, check_paper, simulate, tune_omega, sweep, sweeps, compare, margins,
+            identify, embedded, bench, demo)
 
 
 def build_parser(command: str | None = None) -> Parser:

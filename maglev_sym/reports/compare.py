@@ -16,6 +16,7 @@ from ..controllers import controllers, default_gains, lqr
 from ..plants import default_plant
 from ..runtime.parameters import PlantParams
 from .compare_figures import ts_label
+from .margins import compare_section, summary_cells
 
 #: the command that writes the comparison (named in the report)
 COMMAND = "maglev-sym compare"
@@ -96,10 +97,13 @@ def _comparison_table(c) -> list[str]:
          "many failed (stopped or crossed sin x1 = 0), and the share that meets 1e-3 rad; "
          "*largest Ts*: the end of the contiguous range of ZOH periods "
          f"{{{', '.join(f'{t * 1e3:g}' for t in C.TS_GRID)}}} ms that meet 1e-3 rad with the "
-         "exact model and |u| <= 30 V.\n",
+         "exact model and |u| <= 30 V; *PM / Ms*: phase margin and sensitivity peak of the "
+         "loop linearised at 0.4 rad and cut at the plant input; *1-sample delay*: tail RMS "
+         "of the firmware loop (x1, x3 measured), ZOH 5 ms, without -> with one sample of "
+         "delay (both: \"Robustness as numbers\" below).\n",
          "| controller | tracking [rad] | peak abs(u) [V] | integral u^2 [V^2 s] | RoA area "
-         "[rad A] | +-5 % set: worst [rad] (failed) | +-5 % set: meets 1e-3 | largest Ts |",
-         "|---|---|---|---|---|---|---|---|"]
+         "[rad A] | +-5 % set: worst [rad] (failed) | +-5 % set: meets 1e-3 | largest Ts | "
+         "PM / Ms | 1-sample delay [rad] |", "|---|---|---|---|---|---|---|---|---|---|"]
     for row in c.rows:
         v = s[row.label]
         tr = _fmt(v["tail_rms"], ".2e") if v["tail_rms"] is not None else v["status"]
@@ -107,7 +111,8 @@ def _comparison_table(c) -> list[str]:
         L.append(f"| {row.label} | {tr} | {_fmt(v['peak_u'], '.4g')} | "
                  f"{_fmt(v['energy'], '.5g')} | {v['roa']:.3g} | {worst} ({v['n_failed']}) | "
                  f"{v['meets']}/{v['n_set']} ({100.0 * v['meets'] / v['n_set']:.1f} %) | "
-                 f"{_ts_cell(v['ts'])} |")
+                 f"{_ts_cell(v['ts'])} | "
+                 + " | ".join(summary_cells(c.margins[row.label], c.delay[row.label])) + " |")
     best = [k for k, v in s.items() if v["n_failed"] == 0 and v["worst"] is not None
             and v["worst"] < C.TARGET]
     L.append("")
@@ -365,7 +370,8 @@ def document(c) -> str:
          f"{el.get('load', (math.nan,) * 2)[1]:.1f} after: a loaded machine is slower; "
          "nominal, one at a time and the Ts scan "
          f"{el['one_at_a_time']:.0f} s, random combinations {el['random']:.0f} s, region of "
-         f"attraction {el['roa']:.0f} s). Setting: the paper's sine reference 0.4 + 0.1 "
+         f"attraction {el['roa']:.0f} s, margins and one sample of delay "
+         f"{el.get('margins', math.nan):.0f} s). Setting: the paper's sine reference 0.4 + 0.1 "
          "sin(pi t / 4), start at the equilibrium current x0 = (0.4, 0, 5.4655), 2 periods "
          "(16 s), RK4 with dt = 1 ms, generated C simulator. `--full` maps the region of "
          f"attraction on the {C.ROA_GRID_FULL[0]} x {C.ROA_GRID_FULL[1]} grid of `make sweeps`."
@@ -375,6 +381,7 @@ def document(c) -> str:
     L += _bandwidth_section()
     L += _nominal_section(c)
     L += _robust_section(c)
+    L += compare_section(c)
     L += _why_section(c)
     L.append("## Voltage limit in the design\n")
     L.append("The region of states around the reference from which the nested controller "
