@@ -73,6 +73,7 @@ DOCS = {
                           "super-twisting.md"),
     "controllers": Doc("Controllers compared", "docs/CONTROLLERS.md", "controllers.md",
                        ("compare_*.png",)),
+    "margins": Doc("Margins of the linearised loops", "docs/MARGINS.md", "margins.md"),
     "ball": Doc("Levitated ball", "docs/LEVITATED_BALL.md", "levitated-ball.md",
                 ("ball_*.png",)),
     "install": Doc("Installing", "docs/INSTALL.md", "install.md"),
@@ -104,7 +105,7 @@ NAV = [
     Section("The controller", [("The derivation", "derivation.md")]
             + [DOCS[k] for k in ("findings", "paper-check", "errata", "scaled",
                                  "nested-integral", "super-twisting")]),
-    Section("Results", [DOCS[k] for k in ("reproduction", "controllers", "sweeps",
+    Section("Results", [DOCS[k] for k in ("reproduction", "controllers", "margins", "sweeps",
                                           "benchmarks", "ball", "mutation")]),
     Section("Inside", [DOCS[k] for k in ("pipeline", "architecture", "extending")]),
     ("API reference", "api/index.md"),     # its module pages are added by api_nav
