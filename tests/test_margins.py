@@ -136,7 +136,7 @@ def test_feedback_linearising_loop_has_its_closed_form(plant):
         lp = linearise("linearizing", pl, pt)
         assert np.allclose(1.0 + lp.L(w), expected, rtol=1e-9), pt
         assert np.allclose(lp.S(w), 1.0 / expected, rtol=1e-9), pt
-        # at the centre S(0) = det(-A) / omega^3, the report's statement
+        # S(0) = det(-A) / omega^3, the report's statement
         assert abs(lp.S([0.0])[0]) == pytest.approx(abs(np.linalg.det(-A)) / k1, rel=1e-9)
 
 

@@ -28,9 +28,11 @@ super-twisting law at sigma = 0) the law has no linearisation and
 
 Sign convention: the loop is cut at the plant input; an input w injected there returns as
 the controller's output u_c, and L(s) is the return ratio, L(s) = -(u_c / w)(s), so the
-closed loop (w = u_c) has the characteristic polynomial of 1 + L(s): L = K(s) P(s) with
-P(s) = (sI - A)^-1 B and K(s) = -(K_x + K_z (sI - G_z)^-1 (G_x + G_u ...)) (negative
-feedback, the textbook form; an LQR u = -K dx gives L = K (sI - A)^-1 B).
+closed loop (w = u_c) has the characteristic polynomial of 1 + L(s).  With G_u = 0 (every
+registered controller) L = K(s) P(s), P(s) = (sI - A)^-1 B and K(s) = -(K_x + K_z (sI -
+G_z)^-1 G_x): negative feedback, the textbook form; an LQR u = -K dx gives L = K (sI -
+A)^-1 B.  In general (:attr:`Loop.open_loop`) the cut loop has the state (dx, dz) and
+L = C_L (sI - A_L)^-1 B_L.
 """
 
 from __future__ import annotations

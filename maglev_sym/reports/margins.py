@@ -131,7 +131,7 @@ def _det_text(centre: dict) -> str:
     e = next((e for e in centre.values() if e.loop is not None), None)
     if e is None:
         return "--"
-    return f"det(-A) = {np.linalg.det(-e.loop.A):.4g} here"
+    return f"det(-A) = {np.linalg.det(-e.loop.A):.4g} at this point"
 
 
 def _findings(entries: dict, at: str) -> list[str]:
@@ -146,10 +146,10 @@ def _findings(entries: dict, at: str) -> list[str]:
                        f"{k} (GM {_gain(m.gain_down, True)} .. {_gain(m.gain_up, False)}, "
                        f"Ms {m.ms:.3g})"
                        for k, m in fragile.items())
-                   + ". For a law that cancels the plant's dynamics with the closed loop "
-                   "(s + omega)^n, 1 + L(s) = (s + omega)^n / det(sI - A) (the closed form "
-                   "tests/test_margins.py checks), so S(0) = det(-A) / omega^n: "
-                   + _det_text(centre) + "; a design slower than the plant's own poles "
+                   + ". A law that cancels the plant's dynamics with a static closed loop "
+                   "(s + omega)^3 has 1 + L(s) = (s + omega)^3 / det(sI - A) (the closed form "
+                   "tests/test_margins.py checks), so S(0) = det(-A) / omega^3 ("
+                   + _det_text(centre) + "): a design slower than the plant's own poles "
                    "leaves 1 + L small at low frequency, a large Ms and a loop that a small "
                    "error in the input gain destabilises.")
     flat = {k: m.margins for k, m in centre.items() if m.margins.ms <= 1.0 + 1e-6}
