@@ -14,6 +14,27 @@
 #error "ball_fw.c: do not compile with -ffast-math or -ffinite-math-only (NaN/inf input checks would be optimised away)"
 #endif
 
+/* ---- the firmware's constants (printed by the generator) ---- */
+#define BALL_FW_READY 0x4d4c /* ctx->ready after a successful init */
+#define BALL_FW_NMATS ((3 * (BALL_FW_NCHAIN * BALL_FW_NCHAIN)) + BALL_FW_NCHAIN) /* obs_pre's output: Ad, B0, B1, L */
+#define BALL_FW_ANCHOR_MASK 1023U /* the oscillator is re-anchored every 2^10 samples */
+#define BALL_FW_NOUT_NESTED 3 /* nested: the law's outputs and the values its guards test */
+#define BALL_FW_NOUT_SLIDING 3 /* sliding: the law's outputs and the values its guards test */
+#define BALL_FW_NOUT_LINEARIZING 3 /* linearizing: the law's outputs and the values its guards test */
+#define BALL_FW_NOUT_LQR 3 /* lqr: the law's outputs and the values its guards test */
+#define BALL_FW_NOUT_SLIDING_BL 3 /* sliding_bl: the law's outputs and the values its guards test */
+#define BALL_FW_NOUT_NESTED_INTEGRAL 4 /* nested_integral: the law's outputs and the values its guards test */
+#define BALL_FW_NOUT_SUPER_TWISTING 4 /* super_twisting: the law's outputs and the values its guards test */
+#define BALL_FW_NOUT_LQI 4 /* lqi: the law's outputs and the values its guards test */
+#define BALL_FW_NOUT_LINEARIZING_INTEGRAL 4 /* linearizing_integral: the law's outputs and the values its guards test */
+/* the plant's declared physical range (Plant.state_range) */
+#define BALL_FW_X1_LOW 0.0 /* [m] */
+#define BALL_FW_X1_HIGH 0.014 /* [m] */
+#define BALL_FW_X2_LOW (-2.0) /* [m/s] */
+#define BALL_FW_X2_HIGH 2.0 /* [m/s] */
+#define BALL_FW_X3_LOW (-5.0) /* [A] */
+#define BALL_FW_X3_HIGH 5.0 /* [A] */
+
 /* ---- input validation (printed from the declared constraints) ---- */
 
 /* infinity or NaN <=> exponent field all ones (IEEE 754 binary64, a build requirement):
@@ -101,30 +122,69 @@ static int ball_fw_valid_linearizing_integral(const double *v)
           (((v[1] * v[2]) * v[3]) > ((v[1] * v[1]) + (v[0] * (v[3] * v[3]))))) ? 1 : 0;
 }
 
-/* the state within the plant's declared physical range */
-static int ball_fw_in_range(const double *x)
+/* dst = src (len elements) */
+static void ball_fw_copy(double *dst, const double *src, int len)
 {
-  return ((x[0] >= 0.0) && (x[0] <= 0.014) &&
-          (x[1] >= (-2.0)) && (x[1] <= 2.0) &&
-          (x[2] >= (-5.0)) && (x[2] <= 5.0)) ? 1 : 0;
+  int i;
+  for (i = 0; i < len; ++i) {
+    dst[i] = src[i];
+  }
 }
 
-static int ball_fw_meas_in_range(const double *y)
+/* dst = 0 (len elements) */
+static void ball_fw_zero(double *dst, int len)
 {
-  return ((y[0] >= 0.0) && (y[0] <= 0.014) &&
-          (y[1] >= (-5.0)) && (y[1] <= 5.0)) ? 1 : 0;
+  int i;
+  for (i = 0; i < len; ++i) {
+    dst[i] = 0.0;
+  }
+}
+
+/* znext += period zdot (forward Euler, len elements): 1 if every result is finite */
+static int ball_fw_euler(double *znext, double period, const double *zdot, int len)
+{
+  int i;
+  for (i = 0; i < len; ++i) {
+    znext[i] = znext[i] + (period * zdot[i]);
+  }
+  return ball_fw_all_finite(znext, len);
+}
+
+/* the named plant struct as the kernels' parameter vector (declared order) */
+static void ball_fw_plant_vector(const ball_fw_plant_t *plant, double *pvec)
+{
+  pvec[0] = plant->m;
+  pvec[1] = plant->g;
+  pvec[2] = plant->C;
+  pvec[3] = plant->L;
+  pvec[4] = plant->R;
+}
+
+/* the state within the plant's declared physical range */
+static int ball_fw_in_range(const double *state)
+{
+  return ((state[0] >= BALL_FW_X1_LOW) && (state[0] <= BALL_FW_X1_HIGH) &&
+          (state[1] >= BALL_FW_X2_LOW) && (state[1] <= BALL_FW_X2_HIGH) &&
+          (state[2] >= BALL_FW_X3_LOW) && (state[2] <= BALL_FW_X3_HIGH)) ? 1 : 0;
+}
+
+/* the measurements within the plant's declared physical range */
+static int ball_fw_meas_in_range(const double *meas)
+{
+  return ((meas[0] >= BALL_FW_X1_LOW) && (meas[0] <= BALL_FW_X1_HIGH) &&
+          (meas[1] >= BALL_FW_X3_LOW) && (meas[1] <= BALL_FW_X3_HIGH)) ? 1 : 0;
 }
 
 /* the gap function of the measurements */
-static void ball_fw_gap(const double *y, double *out)
+static void ball_fw_gap(const double *meas, double *out)
 {
   double w0;
-  w0 = y[0];
+  w0 = meas[0];
   out[0] = w0;
 }
 
-/* Ad, B0, B1 (row-major) and L of the observer: tw = (Ts, lambda = exp(-bandwidth Ts)) */
-static void ball_fw_obs_pre(const double *plant, const double *tw, double *out)
+/* Ad, B0, B1 (row-major) and L of the observer: tlam = (Ts, lambda = exp(-bandwidth Ts)) */
+static void ball_fw_obs_pre(const double *plant, const double *tlam, double *out)
 {
   double w0;
   double w1;
@@ -135,7 +195,7 @@ static void ball_fw_obs_pre(const double *plant, const double *tw, double *out)
   (void)plant;
   w0 = 1.0;
   out[0] = w0;
-  w1 = tw[0];
+  w1 = tlam[0];
   out[1] = w1;
   w2 = 0.0;
   out[2] = w2;
@@ -155,7 +215,7 @@ static void ball_fw_obs_pre(const double *plant, const double *tw, double *out)
   out[9] = w4;
   out[10] = w2;
   out[11] = w3;
-  w3 = tw[1];
+  w3 = tlam[1];
   w2 = w3 * w3;
   w4 = w0 - w2;
   out[12] = w4;
@@ -167,8 +227,22 @@ static void ball_fw_obs_pre(const double *plant, const double *tw, double *out)
   out[13] = w0;
 }
 
+/* the observer's matrices from the output of obs_pre */
+static void ball_fw_obs_set(ball_fw_observer_t *obs, const double *mats)
+{
+  int i;
+  for (i = 0; i < (BALL_FW_NCHAIN * BALL_FW_NCHAIN); ++i) {
+    obs->ad[i] = mats[i];
+    obs->b0[i] = mats[(BALL_FW_NCHAIN * BALL_FW_NCHAIN) + i];
+    obs->b1[i] = mats[(2 * (BALL_FW_NCHAIN * BALL_FW_NCHAIN)) + i];
+  }
+  for (i = 0; i < BALL_FW_NCHAIN; ++i) {
+    obs->l[i] = mats[(3 * (BALL_FW_NCHAIN * BALL_FW_NCHAIN)) + i];
+  }
+}
+
 /* phi(y): the known input of the observed chain, from the measurements */
-static void ball_fw_phi(const double *y, const double *plant, double *out)
+static void ball_fw_phi(const double *meas, const double *plant, double *out)
 {
   double w0;
   double w1;
@@ -178,10 +252,10 @@ static void ball_fw_phi(const double *y, const double *plant, double *out)
   out[0] = w0;
   w0 = plant[1];
   w1 = plant[2];
-  w2 = y[1];
+  w2 = meas[1];
   w2 = w2 * w2;
   w1 = w1 * w2;
-  w2 = y[0];
+  w2 = meas[0];
   w2 = w2 * w2;
   w3 = plant[0];
   w2 = w2 * w3;
@@ -190,33 +264,81 @@ static void ball_fw_phi(const double *y, const double *plant, double *out)
   out[1] = w0;
 }
 
-/* the new estimate from the measured chain state yc and phi at this sample: the
- * first-order-hold prediction, then the correction (the first sample sets the
- * measured state and zero for the others) */
-static void ball_fw_obs_update(const ball_fw_observer_t *o, const double *phi, double yc, double *xhat)
+/* the new estimate from the measured chain state ychain and phi at this sample:
+ * the first-order-hold prediction, then the correction (the first sample, started
+ * == 0, sets the measured state and zero for the others) */
+static void ball_fw_obs_update(const ball_fw_observer_t *obs, int started, const double *phi, double ychain,
+    double *xhat)
 {
-  double xm[2];
-  double innovation;
   int i;
-  int j;
-  if (o->started == 0) {
-    for (i = 0; i < 2; ++i) {
+  if (started == 0) {
+    for (i = 0; i < BALL_FW_NCHAIN; ++i) {
       xhat[i] = 0.0;
     }
-    xhat[0] = yc;
+    xhat[0] = ychain;
   } else {
-    for (i = 0; i < 2; ++i) {
-      xm[i] = 0.0;
-      for (j = 0; j < 2; ++j) {
-        xm[i] += (o->ad[2 * i + j] * o->xhat[j]) + (o->b0[2 * i + j] * o->phi_prev[j]) +
-                 (o->b1[2 * i + j] * phi[j]);
+    double xpred[BALL_FW_NCHAIN];
+    double innovation;
+    for (i = 0; i < BALL_FW_NCHAIN; ++i) {
+      int j;
+      xpred[i] = 0.0;
+      for (j = 0; j < BALL_FW_NCHAIN; ++j) {
+        xpred[i] += (obs->ad[(BALL_FW_NCHAIN * i) + j] * obs->xhat[j]) +
+                    (obs->b0[(BALL_FW_NCHAIN * i) + j] * obs->phi_prev[j]) +
+                    (obs->b1[(BALL_FW_NCHAIN * i) + j] * phi[j]);
       }
     }
-    innovation = yc - xm[0];
-    for (i = 0; i < 2; ++i) {
-      xhat[i] = xm[i] + (o->l[i] * innovation);
+    innovation = ychain - xpred[0];
+    for (i = 0; i < BALL_FW_NCHAIN; ++i) {
+      xhat[i] = xpred[i] + (obs->l[i] * innovation);
     }
   }
+}
+
+/* one sample: the measurements and the reference (from the structs), phi and the
+ * observer's new estimate -- the part of every step before the law */
+typedef struct {
+  double meas[2]; /* the measurements (x1, x3) */
+  double yref[BALL_NREF]; /* y* and its derivatives */
+  double phi[BALL_FW_NCHAIN]; /* phi at this sample */
+  double xhat[BALL_FW_NCHAIN]; /* the new estimate of the chain */
+} ball_fw_sample_t;
+
+/* the step's checks of the measurements and the reference (finite, in range, a
+ * nonzero gap), then the observer and its finiteness: the status; smp is complete
+ * on success */
+static int ball_fw_sample(const ball_fw_meas_t *meas, const ball_fw_ref_t *ref,
+    const ball_fw_observer_t *obs, int started, const double *plant, ball_fw_sample_t *smp)
+{
+  int status;
+  smp->meas[0] = meas->x1;
+  smp->meas[1] = meas->x3;
+  smp->yref[0] = ref->d0;
+  smp->yref[1] = ref->d1;
+  smp->yref[2] = ref->d2;
+  smp->yref[3] = ref->d3;
+  if ((ball_fw_all_finite(smp->meas, 2) == 0) || (ball_fw_all_finite(smp->yref, BALL_NREF) == 0)) {
+    status = BALL_ERR_NONFINITE;
+  } else if (ball_fw_meas_in_range(smp->meas) == 0) {
+    status = BALL_ERR_RANGE;
+  } else {
+    double gap;
+    /* finite and in range: the gap of the measurements before phi divides by it */
+    ball_fw_gap(smp->meas, &gap);
+    if (fabs(gap) >= BALL_GAP_MIN) {
+      status = BALL_OK;
+    } else {
+      status = BALL_ERR_SINGULAR;
+    }
+  }
+  if (status == BALL_OK) {
+    ball_fw_phi(smp->meas, plant, smp->phi);
+    ball_fw_obs_update(obs, started, smp->phi, smp->meas[0], smp->xhat);
+    if ((ball_fw_all_finite(smp->phi, BALL_FW_NCHAIN) == 0) || (ball_fw_all_finite(smp->xhat, BALL_FW_NCHAIN) == 0)) {
+      status = BALL_ERR_OVERFLOW;
+    }
+  }
+  return status;
 }
 
 /* nested: nested-saturation tracking controller (16) */
@@ -280,7 +402,7 @@ static void ball_fw_pre_nested(const double *plant, const double *gains, double 
   out[16] = w1;
 }
 
-static int ball_fw_law_nested(const double *xa, const double *r, const double *q, double *out)
+static int ball_fw_law_nested(const double *xa, const double *yref, const double *pre, double *out)
 {
   double w1;
   int status;
@@ -295,7 +417,7 @@ static int ball_fw_law_nested(const double *xa, const double *r, const double *q
     double w61;
     w2 = w1 * w1;
     w20 = xa[2];
-    w47 = q[14];
+    w47 = pre[14];
     w60 = w47 * w20;
     w61 = w60 / w2;
     if (!(fabs(w61) >= BALL_P_MIN)) {
@@ -357,36 +479,36 @@ static int ball_fw_law_nested(const double *xa, const double *r, const double *q
       double w57;
       double w58;
       double w59;
-      w0 = q[0];
+      w0 = pre[0];
       w3 = w0 * w2;
-      w4 = r[3];
-      w5 = q[13];
-      w6 = q[11];
-      w7 = q[10];
-      w8 = q[9];
-      w9 = q[8];
-      w10 = q[1];
+      w4 = yref[3];
+      w5 = pre[13];
+      w6 = pre[11];
+      w7 = pre[10];
+      w8 = pre[9];
+      w9 = pre[8];
+      w10 = pre[1];
       w11 = xa[1];
-      w12 = r[1];
+      w12 = yref[1];
       w13 = w11 - w12;
       w14 = w10 * w13;
-      w15 = q[4];
-      w16 = q[2];
-      w17 = r[2];
+      w15 = pre[4];
+      w16 = pre[2];
+      w17 = yref[2];
       w18 = w16 - w17;
-      w19 = q[3];
+      w19 = pre[3];
       w21 = w20 * w20;
       w22 = w19 * w21;
       w23 = w22 / w2;
       w24 = w18 + w23;
       w25 = w15 * w24;
       w26 = w14 + w25;
-      w27 = q[7];
-      w28 = q[6];
-      w29 = r[0];
+      w27 = pre[7];
+      w28 = pre[6];
+      w29 = yref[0];
       w30 = w1 - w29;
       w31 = w30 + w25;
-      w32 = q[5];
+      w32 = pre[5];
       w33 = w32 * w13;
       w34 = w31 + w33;
       w35 = (w28 > w34) ? w28 : w34;
@@ -396,15 +518,15 @@ static int ball_fw_law_nested(const double *xa, const double *r, const double *q
       w39 = (w8 > w38) ? w8 : w38;
       w40 = (w7 < w39) ? w7 : w39;
       w41 = w6 * w40;
-      w42 = q[12];
+      w42 = pre[12];
       w43 = w42 * w24;
       w44 = w41 + w43;
       w45 = w5 * w44;
       w46 = w4 + w45;
       w48 = w47 * w21;
-      w49 = q[15];
+      w49 = pre[15];
       w50 = w49 * w1;
-      w51 = q[16];
+      w51 = pre[16];
       w52 = w51 * w11;
       w53 = w50 + w52;
       w54 = w48 * w53;
@@ -425,20 +547,15 @@ static int ball_fw_law_nested(const double *xa, const double *r, const double *q
 int ball_nested_reset(ball_nested_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0;
-      ctx->obs.phi_prev[i] = 0.0;
-    }
-    for (i = 0; i < BALL_NX; ++i) {
-      ctx->x[i] = 0.0;
-    }
-    ctx->obs.started = 0;
+    ball_fw_zero(ctx->obs.xhat, BALL_FW_NCHAIN);
+    ball_fw_zero(ctx->obs.phi_prev, BALL_FW_NCHAIN);
+    ball_fw_zero(ctx->x, BALL_NX);
+    ctx->started = 0;
     status = BALL_OK;
   }
   return status;
@@ -447,15 +564,12 @@ int ball_nested_reset(ball_nested_ctx_t *ctx)
 int ball_nested_state(const ball_nested_ctx_t *ctx, double *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
+    ball_fw_copy(x, ctx->x, BALL_NX);
     status = BALL_OK;
   }
   return status;
@@ -469,54 +583,40 @@ size_t ball_nested_ctx_size(void)
 int ball_nested_init(ball_nested_ctx_t *ctx, const ball_fw_plant_t *plant,
     const ball_nested_gains_t *gains, const ball_fw_limits_t *limits, double ts)
 {
-  double pv[BALL_NPLANT];
-  double gv[4];
-  double tw[2];
-  double mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = BALL_ERR_NULL;
   } else {
+    double pvec[BALL_NPLANT];
+    double gvec[BALL_NNESTED];
+    double tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->m;
-    pv[1] = plant->g;
-    pv[2] = plant->C;
-    pv[3] = plant->L;
-    pv[4] = plant->R;
-    gv[0] = gains->K;
-    gv[1] = gains->alpha;
-    gv[2] = gains->beta;
-    gv[3] = gains->omega;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((ball_fw_all_finite(pv, BALL_NPLANT) == 0) || (ball_fw_all_finite(gv, 4) == 0) ||
-        (ball_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    ball_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->K;
+    gvec[1] = gains->alpha;
+    gvec[2] = gains->beta;
+    gvec[3] = gains->omega;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((ball_fw_all_finite(pvec, BALL_NPLANT) == 0) || (ball_fw_all_finite(gvec, BALL_NNESTED) == 0) ||
+        (ball_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if ((ball_fw_valid_plant(pv) == 0) || (ball_fw_valid_nested(gv) == 0) ||
-               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tw[1] >= DBL_MIN)) {
+    } else if ((ball_fw_valid_plant(pvec) == 0) || (ball_fw_valid_nested(gvec) == 0) ||
+               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tlam[1] >= DBL_MIN)) {
       status = BALL_ERR_PARAM;
     } else {
-      ball_fw_pre_nested(pv, gv, ctx->q);
-      tw[1] = exp(-(limits->observer_bandwidth * ts));
-      ball_fw_obs_pre(pv, tw, mats);
-      if ((ball_fw_all_finite(ctx->q, 17) == 0) || (ball_fw_all_finite(mats, 14) == 0)) {
+      double mats[BALL_FW_NMATS];
+      ball_fw_pre_nested(pvec, gvec, ctx->q);
+      tlam[1] = exp(-(limits->observer_bandwidth * ts));
+      ball_fw_obs_pre(pvec, tlam, mats);
+      if ((ball_fw_all_finite(ctx->q, BALL_FW_NQ_NESTED) == 0) || (ball_fw_all_finite(mats, BALL_FW_NMATS) == 0)) {
         status = BALL_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < BALL_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        ball_fw_obs_set(&ctx->obs, mats);
+        ball_fw_copy(ctx->plant, pvec, BALL_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = BALL_FW_READY;
         status = ball_nested_reset(ctx);
       }
     }
@@ -527,74 +627,43 @@ int ball_nested_init(ball_nested_ctx_t *ctx, const ball_fw_plant_t *plant,
 int ball_nested_step(ball_nested_ctx_t *ctx, const ball_fw_meas_t *y, const ball_fw_ref_t *ref,
     double *u)
 {
-  double ym[2];
-  double r[4];
-  double g;
-  double phi[2];
-  double xhat[2];
-  double xa[3];
-  double out[3];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((ball_fw_all_finite(ym, 2) == 0) || (ball_fw_all_finite(r, 4) == 0)) {
-      status = BALL_ERR_NONFINITE;
-    } else if (ball_fw_meas_in_range(ym) == 0) {
-      status = BALL_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      ball_fw_gap(ym, &g);
-      status = (fabs(g) >= BALL_GAP_MIN) ? BALL_OK : BALL_ERR_SINGULAR;
-    }
+    ball_fw_sample_t smp;
+    double state[BALL_NX];
+    double out[BALL_FW_NOUT_NESTED];
+    status = ball_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
     if (status == BALL_OK) {
-      ball_fw_phi(ym, ctx->plant, phi);
-      ball_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((ball_fw_all_finite(phi, 2) == 0) || (ball_fw_all_finite(xhat, 2) == 0)) {
-        status = BALL_ERR_OVERFLOW;
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      if (ball_fw_in_range(state) == 0) {
+        status = BALL_ERR_RANGE;
       } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        if (ball_fw_in_range(xa) == 0) {
-          status = BALL_ERR_RANGE;
-        } else {
-          status = ball_fw_law_nested(xa, r, ctx->q, out);
-          if ((status == BALL_OK) && (ball_fw_all_finite(out, 3) == 0)) {
-            status = BALL_ERR_OVERFLOW;
-          }
-        }
+        status = ball_fw_law_nested(state, smp.yref, ctx->q, out);
       }
     }
+    if ((status == BALL_OK) && (ball_fw_all_finite(out, BALL_FW_NOUT_NESTED) == 0)) {
+      status = BALL_ERR_OVERFLOW;
+    }
     if (status == BALL_OK) {
-      double un = out[0];
-      if (un > ctx->umax) {
-        un = ctx->umax;
-      } else if (un < -ctx->umax) {
-        un = -ctx->umax;
+      double volt = out[0];
+      if (volt > ctx->umax) {
+        volt = ctx->umax;
+      } else if (volt < -ctx->umax) {
+        volt = -ctx->umax;
       } else {
         /* within the limit */
       }
-      if (status == BALL_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < BALL_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      *u = volt;
+      ball_fw_copy(ctx->obs.xhat, smp.xhat, BALL_FW_NCHAIN);
+      ball_fw_copy(ctx->obs.phi_prev, smp.phi, BALL_FW_NCHAIN);
+      ctx->started = 1;
+      ball_fw_copy(ctx->x, state, BALL_NX);
     }
   }
   return status;
@@ -643,7 +712,7 @@ static void ball_fw_pre_sliding(const double *plant, const double *gains, double
   out[10] = w1;
 }
 
-static int ball_fw_law_sliding(const double *xa, const double *r, const double *q, double *out)
+static int ball_fw_law_sliding(const double *xa, const double *yref, const double *pre, double *out)
 {
   double w1;
   int status;
@@ -658,7 +727,7 @@ static int ball_fw_law_sliding(const double *xa, const double *r, const double *
     double w50;
     w2 = w1 * w1;
     w21 = xa[2];
-    w36 = q[8];
+    w36 = pre[8];
     w49 = w36 * w21;
     w50 = w49 / w2;
     if (!(fabs(w50) >= BALL_P_MIN)) {
@@ -709,25 +778,25 @@ static int ball_fw_law_sliding(const double *xa, const double *r, const double *
       double w46;
       double w47;
       double w48;
-      w0 = q[0];
+      w0 = pre[0];
       w3 = w0 * w2;
-      w4 = r[3];
-      w5 = q[5];
-      w6 = q[1];
-      w7 = r[2];
+      w4 = yref[3];
+      w5 = pre[5];
+      w6 = pre[1];
+      w7 = yref[2];
       w8 = w6 - w7;
-      w9 = q[2];
-      w10 = r[0];
+      w9 = pre[2];
+      w10 = yref[0];
       w11 = w1 - w10;
       w12 = w9 * w11;
       w13 = w8 + w12;
-      w14 = q[3];
+      w14 = pre[3];
       w15 = xa[1];
-      w16 = r[1];
+      w16 = yref[1];
       w17 = w15 - w16;
       w18 = w14 * w17;
       w19 = w13 + w18;
-      w20 = q[4];
+      w20 = pre[4];
       w22 = w21 * w21;
       w23 = w20 * w22;
       w24 = w23 / w2;
@@ -735,17 +804,17 @@ static int ball_fw_law_sliding(const double *xa, const double *r, const double *
       w26 = (w25 < 0.0) ? -1.0 : ((w25 > 0.0) ? 1.0 : 0.0);
       w27 = w5 * w26;
       w28 = w4 + w27;
-      w29 = q[6];
+      w29 = pre[6];
       w30 = w29 * w17;
       w31 = w28 + w30;
-      w32 = q[7];
+      w32 = pre[7];
       w33 = w8 + w24;
       w34 = w32 * w33;
       w35 = w31 + w34;
       w37 = w36 * w22;
-      w38 = q[9];
+      w38 = pre[9];
       w39 = w38 * w1;
-      w40 = q[10];
+      w40 = pre[10];
       w41 = w40 * w15;
       w42 = w39 + w41;
       w43 = w37 * w42;
@@ -766,20 +835,15 @@ static int ball_fw_law_sliding(const double *xa, const double *r, const double *
 int ball_sliding_reset(ball_sliding_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0;
-      ctx->obs.phi_prev[i] = 0.0;
-    }
-    for (i = 0; i < BALL_NX; ++i) {
-      ctx->x[i] = 0.0;
-    }
-    ctx->obs.started = 0;
+    ball_fw_zero(ctx->obs.xhat, BALL_FW_NCHAIN);
+    ball_fw_zero(ctx->obs.phi_prev, BALL_FW_NCHAIN);
+    ball_fw_zero(ctx->x, BALL_NX);
+    ctx->started = 0;
     status = BALL_OK;
   }
   return status;
@@ -788,15 +852,12 @@ int ball_sliding_reset(ball_sliding_ctx_t *ctx)
 int ball_sliding_state(const ball_sliding_ctx_t *ctx, double *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
+    ball_fw_copy(x, ctx->x, BALL_NX);
     status = BALL_OK;
   }
   return status;
@@ -810,53 +871,39 @@ size_t ball_sliding_ctx_size(void)
 int ball_sliding_init(ball_sliding_ctx_t *ctx, const ball_fw_plant_t *plant,
     const ball_sliding_gains_t *gains, const ball_fw_limits_t *limits, double ts)
 {
-  double pv[BALL_NPLANT];
-  double gv[3];
-  double tw[2];
-  double mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = BALL_ERR_NULL;
   } else {
+    double pvec[BALL_NPLANT];
+    double gvec[BALL_NSLIDING];
+    double tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->m;
-    pv[1] = plant->g;
-    pv[2] = plant->C;
-    pv[3] = plant->L;
-    pv[4] = plant->R;
-    gv[0] = gains->W;
-    gv[1] = gains->lambda1;
-    gv[2] = gains->lambda2;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((ball_fw_all_finite(pv, BALL_NPLANT) == 0) || (ball_fw_all_finite(gv, 3) == 0) ||
-        (ball_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    ball_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->W;
+    gvec[1] = gains->lambda1;
+    gvec[2] = gains->lambda2;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((ball_fw_all_finite(pvec, BALL_NPLANT) == 0) || (ball_fw_all_finite(gvec, BALL_NSLIDING) == 0) ||
+        (ball_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if ((ball_fw_valid_plant(pv) == 0) || (ball_fw_valid_sliding(gv) == 0) ||
-               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tw[1] >= DBL_MIN)) {
+    } else if ((ball_fw_valid_plant(pvec) == 0) || (ball_fw_valid_sliding(gvec) == 0) ||
+               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tlam[1] >= DBL_MIN)) {
       status = BALL_ERR_PARAM;
     } else {
-      ball_fw_pre_sliding(pv, gv, ctx->q);
-      tw[1] = exp(-(limits->observer_bandwidth * ts));
-      ball_fw_obs_pre(pv, tw, mats);
-      if ((ball_fw_all_finite(ctx->q, 11) == 0) || (ball_fw_all_finite(mats, 14) == 0)) {
+      double mats[BALL_FW_NMATS];
+      ball_fw_pre_sliding(pvec, gvec, ctx->q);
+      tlam[1] = exp(-(limits->observer_bandwidth * ts));
+      ball_fw_obs_pre(pvec, tlam, mats);
+      if ((ball_fw_all_finite(ctx->q, BALL_FW_NQ_SLIDING) == 0) || (ball_fw_all_finite(mats, BALL_FW_NMATS) == 0)) {
         status = BALL_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < BALL_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        ball_fw_obs_set(&ctx->obs, mats);
+        ball_fw_copy(ctx->plant, pvec, BALL_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = BALL_FW_READY;
         status = ball_sliding_reset(ctx);
       }
     }
@@ -867,74 +914,43 @@ int ball_sliding_init(ball_sliding_ctx_t *ctx, const ball_fw_plant_t *plant,
 int ball_sliding_step(ball_sliding_ctx_t *ctx, const ball_fw_meas_t *y, const ball_fw_ref_t *ref,
     double *u)
 {
-  double ym[2];
-  double r[4];
-  double g;
-  double phi[2];
-  double xhat[2];
-  double xa[3];
-  double out[3];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((ball_fw_all_finite(ym, 2) == 0) || (ball_fw_all_finite(r, 4) == 0)) {
-      status = BALL_ERR_NONFINITE;
-    } else if (ball_fw_meas_in_range(ym) == 0) {
-      status = BALL_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      ball_fw_gap(ym, &g);
-      status = (fabs(g) >= BALL_GAP_MIN) ? BALL_OK : BALL_ERR_SINGULAR;
-    }
+    ball_fw_sample_t smp;
+    double state[BALL_NX];
+    double out[BALL_FW_NOUT_SLIDING];
+    status = ball_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
     if (status == BALL_OK) {
-      ball_fw_phi(ym, ctx->plant, phi);
-      ball_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((ball_fw_all_finite(phi, 2) == 0) || (ball_fw_all_finite(xhat, 2) == 0)) {
-        status = BALL_ERR_OVERFLOW;
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      if (ball_fw_in_range(state) == 0) {
+        status = BALL_ERR_RANGE;
       } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        if (ball_fw_in_range(xa) == 0) {
-          status = BALL_ERR_RANGE;
-        } else {
-          status = ball_fw_law_sliding(xa, r, ctx->q, out);
-          if ((status == BALL_OK) && (ball_fw_all_finite(out, 3) == 0)) {
-            status = BALL_ERR_OVERFLOW;
-          }
-        }
+        status = ball_fw_law_sliding(state, smp.yref, ctx->q, out);
       }
     }
+    if ((status == BALL_OK) && (ball_fw_all_finite(out, BALL_FW_NOUT_SLIDING) == 0)) {
+      status = BALL_ERR_OVERFLOW;
+    }
     if (status == BALL_OK) {
-      double un = out[0];
-      if (un > ctx->umax) {
-        un = ctx->umax;
-      } else if (un < -ctx->umax) {
-        un = -ctx->umax;
+      double volt = out[0];
+      if (volt > ctx->umax) {
+        volt = ctx->umax;
+      } else if (volt < -ctx->umax) {
+        volt = -ctx->umax;
       } else {
         /* within the limit */
       }
-      if (status == BALL_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < BALL_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      *u = volt;
+      ball_fw_copy(ctx->obs.xhat, smp.xhat, BALL_FW_NCHAIN);
+      ball_fw_copy(ctx->obs.phi_prev, smp.phi, BALL_FW_NCHAIN);
+      ctx->started = 1;
+      ball_fw_copy(ctx->x, state, BALL_NX);
     }
   }
   return status;
@@ -979,7 +995,7 @@ static void ball_fw_pre_linearizing(const double *plant, const double *gains, do
   out[8] = w1;
 }
 
-static int ball_fw_law_linearizing(const double *xa, const double *r, const double *q, double *out)
+static int ball_fw_law_linearizing(const double *xa, const double *yref, const double *pre, double *out)
 {
   double w1;
   int status;
@@ -994,7 +1010,7 @@ static int ball_fw_law_linearizing(const double *xa, const double *r, const doub
     double w42;
     w2 = w1 * w1;
     w21 = xa[2];
-    w28 = q[6];
+    w28 = pre[6];
     w41 = w28 * w21;
     w42 = w41 / w2;
     if (!(fabs(w42) >= BALL_P_MIN)) {
@@ -1037,25 +1053,25 @@ static int ball_fw_law_linearizing(const double *xa, const double *r, const doub
       double w38;
       double w39;
       double w40;
-      w0 = q[0];
+      w0 = pre[0];
       w3 = w0 * w2;
-      w4 = r[3];
-      w5 = q[1];
-      w6 = r[0];
+      w4 = yref[3];
+      w5 = pre[1];
+      w6 = yref[0];
       w7 = w1 - w6;
       w8 = w5 * w7;
       w9 = w4 + w8;
-      w10 = q[2];
+      w10 = pre[2];
       w11 = xa[1];
-      w12 = r[1];
+      w12 = yref[1];
       w13 = w11 - w12;
       w14 = w10 * w13;
       w15 = w9 + w14;
-      w16 = q[5];
-      w17 = q[3];
-      w18 = r[2];
+      w16 = pre[5];
+      w17 = pre[3];
+      w18 = yref[2];
       w19 = w17 - w18;
-      w20 = q[4];
+      w20 = pre[4];
       w22 = w21 * w21;
       w23 = w20 * w22;
       w24 = w23 / w2;
@@ -1063,9 +1079,9 @@ static int ball_fw_law_linearizing(const double *xa, const double *r, const doub
       w26 = w16 * w25;
       w27 = w15 + w26;
       w29 = w28 * w22;
-      w30 = q[7];
+      w30 = pre[7];
       w31 = w30 * w1;
-      w32 = q[8];
+      w32 = pre[8];
       w33 = w32 * w11;
       w34 = w31 + w33;
       w35 = w29 * w34;
@@ -1086,20 +1102,15 @@ static int ball_fw_law_linearizing(const double *xa, const double *r, const doub
 int ball_linearizing_reset(ball_linearizing_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0;
-      ctx->obs.phi_prev[i] = 0.0;
-    }
-    for (i = 0; i < BALL_NX; ++i) {
-      ctx->x[i] = 0.0;
-    }
-    ctx->obs.started = 0;
+    ball_fw_zero(ctx->obs.xhat, BALL_FW_NCHAIN);
+    ball_fw_zero(ctx->obs.phi_prev, BALL_FW_NCHAIN);
+    ball_fw_zero(ctx->x, BALL_NX);
+    ctx->started = 0;
     status = BALL_OK;
   }
   return status;
@@ -1108,15 +1119,12 @@ int ball_linearizing_reset(ball_linearizing_ctx_t *ctx)
 int ball_linearizing_state(const ball_linearizing_ctx_t *ctx, double *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
+    ball_fw_copy(x, ctx->x, BALL_NX);
     status = BALL_OK;
   }
   return status;
@@ -1130,53 +1138,39 @@ size_t ball_linearizing_ctx_size(void)
 int ball_linearizing_init(ball_linearizing_ctx_t *ctx, const ball_fw_plant_t *plant,
     const ball_linearizing_gains_t *gains, const ball_fw_limits_t *limits, double ts)
 {
-  double pv[BALL_NPLANT];
-  double gv[3];
-  double tw[2];
-  double mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = BALL_ERR_NULL;
   } else {
+    double pvec[BALL_NPLANT];
+    double gvec[BALL_NLINEARIZING];
+    double tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->m;
-    pv[1] = plant->g;
-    pv[2] = plant->C;
-    pv[3] = plant->L;
-    pv[4] = plant->R;
-    gv[0] = gains->k1;
-    gv[1] = gains->k2;
-    gv[2] = gains->k3;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((ball_fw_all_finite(pv, BALL_NPLANT) == 0) || (ball_fw_all_finite(gv, 3) == 0) ||
-        (ball_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    ball_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->k1;
+    gvec[1] = gains->k2;
+    gvec[2] = gains->k3;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((ball_fw_all_finite(pvec, BALL_NPLANT) == 0) || (ball_fw_all_finite(gvec, BALL_NLINEARIZING) == 0) ||
+        (ball_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if ((ball_fw_valid_plant(pv) == 0) || (ball_fw_valid_linearizing(gv) == 0) ||
-               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tw[1] >= DBL_MIN)) {
+    } else if ((ball_fw_valid_plant(pvec) == 0) || (ball_fw_valid_linearizing(gvec) == 0) ||
+               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tlam[1] >= DBL_MIN)) {
       status = BALL_ERR_PARAM;
     } else {
-      ball_fw_pre_linearizing(pv, gv, ctx->q);
-      tw[1] = exp(-(limits->observer_bandwidth * ts));
-      ball_fw_obs_pre(pv, tw, mats);
-      if ((ball_fw_all_finite(ctx->q, 9) == 0) || (ball_fw_all_finite(mats, 14) == 0)) {
+      double mats[BALL_FW_NMATS];
+      ball_fw_pre_linearizing(pvec, gvec, ctx->q);
+      tlam[1] = exp(-(limits->observer_bandwidth * ts));
+      ball_fw_obs_pre(pvec, tlam, mats);
+      if ((ball_fw_all_finite(ctx->q, BALL_FW_NQ_LINEARIZING) == 0) || (ball_fw_all_finite(mats, BALL_FW_NMATS) == 0)) {
         status = BALL_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < BALL_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        ball_fw_obs_set(&ctx->obs, mats);
+        ball_fw_copy(ctx->plant, pvec, BALL_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = BALL_FW_READY;
         status = ball_linearizing_reset(ctx);
       }
     }
@@ -1187,74 +1181,43 @@ int ball_linearizing_init(ball_linearizing_ctx_t *ctx, const ball_fw_plant_t *pl
 int ball_linearizing_step(ball_linearizing_ctx_t *ctx, const ball_fw_meas_t *y, const ball_fw_ref_t *ref,
     double *u)
 {
-  double ym[2];
-  double r[4];
-  double g;
-  double phi[2];
-  double xhat[2];
-  double xa[3];
-  double out[3];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((ball_fw_all_finite(ym, 2) == 0) || (ball_fw_all_finite(r, 4) == 0)) {
-      status = BALL_ERR_NONFINITE;
-    } else if (ball_fw_meas_in_range(ym) == 0) {
-      status = BALL_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      ball_fw_gap(ym, &g);
-      status = (fabs(g) >= BALL_GAP_MIN) ? BALL_OK : BALL_ERR_SINGULAR;
-    }
+    ball_fw_sample_t smp;
+    double state[BALL_NX];
+    double out[BALL_FW_NOUT_LINEARIZING];
+    status = ball_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
     if (status == BALL_OK) {
-      ball_fw_phi(ym, ctx->plant, phi);
-      ball_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((ball_fw_all_finite(phi, 2) == 0) || (ball_fw_all_finite(xhat, 2) == 0)) {
-        status = BALL_ERR_OVERFLOW;
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      if (ball_fw_in_range(state) == 0) {
+        status = BALL_ERR_RANGE;
       } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        if (ball_fw_in_range(xa) == 0) {
-          status = BALL_ERR_RANGE;
-        } else {
-          status = ball_fw_law_linearizing(xa, r, ctx->q, out);
-          if ((status == BALL_OK) && (ball_fw_all_finite(out, 3) == 0)) {
-            status = BALL_ERR_OVERFLOW;
-          }
-        }
+        status = ball_fw_law_linearizing(state, smp.yref, ctx->q, out);
       }
     }
+    if ((status == BALL_OK) && (ball_fw_all_finite(out, BALL_FW_NOUT_LINEARIZING) == 0)) {
+      status = BALL_ERR_OVERFLOW;
+    }
     if (status == BALL_OK) {
-      double un = out[0];
-      if (un > ctx->umax) {
-        un = ctx->umax;
-      } else if (un < -ctx->umax) {
-        un = -ctx->umax;
+      double volt = out[0];
+      if (volt > ctx->umax) {
+        volt = ctx->umax;
+      } else if (volt < -ctx->umax) {
+        volt = -ctx->umax;
       } else {
         /* within the limit */
       }
-      if (status == BALL_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < BALL_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      *u = volt;
+      ball_fw_copy(ctx->obs.xhat, smp.xhat, BALL_FW_NCHAIN);
+      ball_fw_copy(ctx->obs.phi_prev, smp.phi, BALL_FW_NCHAIN);
+      ctx->started = 1;
+      ball_fw_copy(ctx->x, state, BALL_NX);
     }
   }
   return status;
@@ -1305,7 +1268,7 @@ static void ball_fw_pre_lqr(const double *plant, const double *gains, double *ou
   out[9] = w4;
 }
 
-static int ball_fw_law_lqr(const double *xa, const double *r, const double *q, double *out)
+static int ball_fw_law_lqr(const double *xa, const double *yref, const double *pre, double *out)
 {
   double w1;
   int status;
@@ -1319,7 +1282,7 @@ static int ball_fw_law_lqr(const double *xa, const double *r, const double *q, d
     double w44;
     double w45;
     w12 = xa[2];
-    w42 = q[9];
+    w42 = pre[9];
     w43 = w42 * w12;
     w44 = w1 * w1;
     w45 = w43 / w44;
@@ -1366,20 +1329,20 @@ static int ball_fw_law_lqr(const double *xa, const double *r, const double *q, d
       double w39;
       double w40;
       double w41;
-      w0 = q[0];
-      w2 = r[0];
+      w0 = pre[0];
+      w2 = yref[0];
       w3 = w1 - w2;
       w4 = w0 * w3;
-      w5 = q[1];
+      w5 = pre[1];
       w6 = xa[1];
-      w7 = r[1];
+      w7 = yref[1];
       w8 = w6 - w7;
       w9 = w5 * w8;
       w10 = w4 + w9;
-      w11 = q[4];
-      w13 = q[3];
-      w14 = q[2];
-      w15 = r[2];
+      w11 = pre[4];
+      w13 = pre[3];
+      w14 = pre[2];
+      w15 = yref[2];
       w16 = w14 - w15;
       w17 = sqrt(w16);
       w18 = w13 * w17;
@@ -1388,16 +1351,16 @@ static int ball_fw_law_lqr(const double *xa, const double *r, const double *q, d
       w21 = w12 + w20;
       w22 = w11 * w21;
       w23 = w10 + w22;
-      w24 = q[5];
+      w24 = pre[5];
       w25 = w2 * w2;
       w26 = w24 * w25;
       w27 = w26 / w17;
-      w28 = r[3];
-      w29 = q[6];
+      w28 = yref[3];
+      w29 = pre[6];
       w30 = w29 * w16;
-      w31 = q[7];
+      w31 = pre[7];
       w32 = w31 * w2;
-      w33 = q[8];
+      w33 = pre[8];
       w34 = w33 * w7;
       w35 = w32 + w34;
       w36 = w30 * w35;
@@ -1418,20 +1381,15 @@ static int ball_fw_law_lqr(const double *xa, const double *r, const double *q, d
 int ball_lqr_reset(ball_lqr_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0;
-      ctx->obs.phi_prev[i] = 0.0;
-    }
-    for (i = 0; i < BALL_NX; ++i) {
-      ctx->x[i] = 0.0;
-    }
-    ctx->obs.started = 0;
+    ball_fw_zero(ctx->obs.xhat, BALL_FW_NCHAIN);
+    ball_fw_zero(ctx->obs.phi_prev, BALL_FW_NCHAIN);
+    ball_fw_zero(ctx->x, BALL_NX);
+    ctx->started = 0;
     status = BALL_OK;
   }
   return status;
@@ -1440,15 +1398,12 @@ int ball_lqr_reset(ball_lqr_ctx_t *ctx)
 int ball_lqr_state(const ball_lqr_ctx_t *ctx, double *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
+    ball_fw_copy(x, ctx->x, BALL_NX);
     status = BALL_OK;
   }
   return status;
@@ -1462,53 +1417,39 @@ size_t ball_lqr_ctx_size(void)
 int ball_lqr_init(ball_lqr_ctx_t *ctx, const ball_fw_plant_t *plant,
     const ball_lqr_gains_t *gains, const ball_fw_limits_t *limits, double ts)
 {
-  double pv[BALL_NPLANT];
-  double gv[3];
-  double tw[2];
-  double mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = BALL_ERR_NULL;
   } else {
+    double pvec[BALL_NPLANT];
+    double gvec[BALL_NLQR];
+    double tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->m;
-    pv[1] = plant->g;
-    pv[2] = plant->C;
-    pv[3] = plant->L;
-    pv[4] = plant->R;
-    gv[0] = gains->k_x1;
-    gv[1] = gains->k_x2;
-    gv[2] = gains->k_x3;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((ball_fw_all_finite(pv, BALL_NPLANT) == 0) || (ball_fw_all_finite(gv, 3) == 0) ||
-        (ball_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    ball_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->k_x1;
+    gvec[1] = gains->k_x2;
+    gvec[2] = gains->k_x3;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((ball_fw_all_finite(pvec, BALL_NPLANT) == 0) || (ball_fw_all_finite(gvec, BALL_NLQR) == 0) ||
+        (ball_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if ((ball_fw_valid_plant(pv) == 0) ||
-               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tw[1] >= DBL_MIN)) {
+    } else if ((ball_fw_valid_plant(pvec) == 0) ||
+               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tlam[1] >= DBL_MIN)) {
       status = BALL_ERR_PARAM;
     } else {
-      ball_fw_pre_lqr(pv, gv, ctx->q);
-      tw[1] = exp(-(limits->observer_bandwidth * ts));
-      ball_fw_obs_pre(pv, tw, mats);
-      if ((ball_fw_all_finite(ctx->q, 10) == 0) || (ball_fw_all_finite(mats, 14) == 0)) {
+      double mats[BALL_FW_NMATS];
+      ball_fw_pre_lqr(pvec, gvec, ctx->q);
+      tlam[1] = exp(-(limits->observer_bandwidth * ts));
+      ball_fw_obs_pre(pvec, tlam, mats);
+      if ((ball_fw_all_finite(ctx->q, BALL_FW_NQ_LQR) == 0) || (ball_fw_all_finite(mats, BALL_FW_NMATS) == 0)) {
         status = BALL_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < BALL_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        ball_fw_obs_set(&ctx->obs, mats);
+        ball_fw_copy(ctx->plant, pvec, BALL_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = BALL_FW_READY;
         status = ball_lqr_reset(ctx);
       }
     }
@@ -1519,74 +1460,43 @@ int ball_lqr_init(ball_lqr_ctx_t *ctx, const ball_fw_plant_t *plant,
 int ball_lqr_step(ball_lqr_ctx_t *ctx, const ball_fw_meas_t *y, const ball_fw_ref_t *ref,
     double *u)
 {
-  double ym[2];
-  double r[4];
-  double g;
-  double phi[2];
-  double xhat[2];
-  double xa[3];
-  double out[3];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((ball_fw_all_finite(ym, 2) == 0) || (ball_fw_all_finite(r, 4) == 0)) {
-      status = BALL_ERR_NONFINITE;
-    } else if (ball_fw_meas_in_range(ym) == 0) {
-      status = BALL_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      ball_fw_gap(ym, &g);
-      status = (fabs(g) >= BALL_GAP_MIN) ? BALL_OK : BALL_ERR_SINGULAR;
-    }
+    ball_fw_sample_t smp;
+    double state[BALL_NX];
+    double out[BALL_FW_NOUT_LQR];
+    status = ball_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
     if (status == BALL_OK) {
-      ball_fw_phi(ym, ctx->plant, phi);
-      ball_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((ball_fw_all_finite(phi, 2) == 0) || (ball_fw_all_finite(xhat, 2) == 0)) {
-        status = BALL_ERR_OVERFLOW;
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      if (ball_fw_in_range(state) == 0) {
+        status = BALL_ERR_RANGE;
       } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        if (ball_fw_in_range(xa) == 0) {
-          status = BALL_ERR_RANGE;
-        } else {
-          status = ball_fw_law_lqr(xa, r, ctx->q, out);
-          if ((status == BALL_OK) && (ball_fw_all_finite(out, 3) == 0)) {
-            status = BALL_ERR_OVERFLOW;
-          }
-        }
+        status = ball_fw_law_lqr(state, smp.yref, ctx->q, out);
       }
     }
+    if ((status == BALL_OK) && (ball_fw_all_finite(out, BALL_FW_NOUT_LQR) == 0)) {
+      status = BALL_ERR_OVERFLOW;
+    }
     if (status == BALL_OK) {
-      double un = out[0];
-      if (un > ctx->umax) {
-        un = ctx->umax;
-      } else if (un < -ctx->umax) {
-        un = -ctx->umax;
+      double volt = out[0];
+      if (volt > ctx->umax) {
+        volt = ctx->umax;
+      } else if (volt < -ctx->umax) {
+        volt = -ctx->umax;
       } else {
         /* within the limit */
       }
-      if (status == BALL_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < BALL_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      *u = volt;
+      ball_fw_copy(ctx->obs.xhat, smp.xhat, BALL_FW_NCHAIN);
+      ball_fw_copy(ctx->obs.phi_prev, smp.phi, BALL_FW_NCHAIN);
+      ctx->started = 1;
+      ball_fw_copy(ctx->x, state, BALL_NX);
     }
   }
   return status;
@@ -1638,7 +1548,7 @@ static void ball_fw_pre_sliding_bl(const double *plant, const double *gains, dou
   out[11] = w1;
 }
 
-static int ball_fw_law_sliding_bl(const double *xa, const double *r, const double *q, double *out)
+static int ball_fw_law_sliding_bl(const double *xa, const double *yref, const double *pre, double *out)
 {
   double w1;
   int status;
@@ -1653,7 +1563,7 @@ static int ball_fw_law_sliding_bl(const double *xa, const double *r, const doubl
     double w55;
     w2 = w1 * w1;
     w24 = xa[2];
-    w41 = q[9];
+    w41 = pre[9];
     w54 = w41 * w24;
     w55 = w54 / w2;
     if (!(fabs(w55) >= BALL_P_MIN)) {
@@ -1709,28 +1619,28 @@ static int ball_fw_law_sliding_bl(const double *xa, const double *r, const doubl
       double w51;
       double w52;
       double w53;
-      w0 = q[0];
+      w0 = pre[0];
       w3 = w0 * w2;
-      w4 = r[3];
-      w5 = q[6];
+      w4 = yref[3];
+      w5 = pre[6];
       w6 = 1.0;
       w7 = (-1.0);
-      w8 = q[5];
-      w9 = q[1];
-      w10 = r[2];
+      w8 = pre[5];
+      w9 = pre[1];
+      w10 = yref[2];
       w11 = w9 - w10;
-      w12 = q[2];
-      w13 = r[0];
+      w12 = pre[2];
+      w13 = yref[0];
       w14 = w1 - w13;
       w15 = w12 * w14;
       w16 = w11 + w15;
-      w17 = q[3];
+      w17 = pre[3];
       w18 = xa[1];
-      w19 = r[1];
+      w19 = yref[1];
       w20 = w18 - w19;
       w21 = w17 * w20;
       w22 = w16 + w21;
-      w23 = q[4];
+      w23 = pre[4];
       w25 = w24 * w24;
       w26 = w23 * w25;
       w27 = w26 / w2;
@@ -1740,17 +1650,17 @@ static int ball_fw_law_sliding_bl(const double *xa, const double *r, const doubl
       w31 = (w6 < w30) ? w6 : w30;
       w32 = w5 * w31;
       w33 = w4 + w32;
-      w34 = q[7];
+      w34 = pre[7];
       w35 = w34 * w20;
       w36 = w33 + w35;
-      w37 = q[8];
+      w37 = pre[8];
       w38 = w11 + w27;
       w39 = w37 * w38;
       w40 = w36 + w39;
       w42 = w41 * w25;
-      w43 = q[10];
+      w43 = pre[10];
       w44 = w43 * w1;
-      w45 = q[11];
+      w45 = pre[11];
       w46 = w45 * w18;
       w47 = w44 + w46;
       w48 = w42 * w47;
@@ -1771,20 +1681,15 @@ static int ball_fw_law_sliding_bl(const double *xa, const double *r, const doubl
 int ball_sliding_bl_reset(ball_sliding_bl_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0;
-      ctx->obs.phi_prev[i] = 0.0;
-    }
-    for (i = 0; i < BALL_NX; ++i) {
-      ctx->x[i] = 0.0;
-    }
-    ctx->obs.started = 0;
+    ball_fw_zero(ctx->obs.xhat, BALL_FW_NCHAIN);
+    ball_fw_zero(ctx->obs.phi_prev, BALL_FW_NCHAIN);
+    ball_fw_zero(ctx->x, BALL_NX);
+    ctx->started = 0;
     status = BALL_OK;
   }
   return status;
@@ -1793,15 +1698,12 @@ int ball_sliding_bl_reset(ball_sliding_bl_ctx_t *ctx)
 int ball_sliding_bl_state(const ball_sliding_bl_ctx_t *ctx, double *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
+    ball_fw_copy(x, ctx->x, BALL_NX);
     status = BALL_OK;
   }
   return status;
@@ -1815,54 +1717,40 @@ size_t ball_sliding_bl_ctx_size(void)
 int ball_sliding_bl_init(ball_sliding_bl_ctx_t *ctx, const ball_fw_plant_t *plant,
     const ball_sliding_bl_gains_t *gains, const ball_fw_limits_t *limits, double ts)
 {
-  double pv[BALL_NPLANT];
-  double gv[4];
-  double tw[2];
-  double mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = BALL_ERR_NULL;
   } else {
+    double pvec[BALL_NPLANT];
+    double gvec[BALL_NSLIDING_BL];
+    double tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->m;
-    pv[1] = plant->g;
-    pv[2] = plant->C;
-    pv[3] = plant->L;
-    pv[4] = plant->R;
-    gv[0] = gains->W;
-    gv[1] = gains->phi;
-    gv[2] = gains->lambda1;
-    gv[3] = gains->lambda2;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((ball_fw_all_finite(pv, BALL_NPLANT) == 0) || (ball_fw_all_finite(gv, 4) == 0) ||
-        (ball_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    ball_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->W;
+    gvec[1] = gains->phi;
+    gvec[2] = gains->lambda1;
+    gvec[3] = gains->lambda2;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((ball_fw_all_finite(pvec, BALL_NPLANT) == 0) || (ball_fw_all_finite(gvec, BALL_NSLIDING_BL) == 0) ||
+        (ball_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if ((ball_fw_valid_plant(pv) == 0) || (ball_fw_valid_sliding_bl(gv) == 0) ||
-               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tw[1] >= DBL_MIN)) {
+    } else if ((ball_fw_valid_plant(pvec) == 0) || (ball_fw_valid_sliding_bl(gvec) == 0) ||
+               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tlam[1] >= DBL_MIN)) {
       status = BALL_ERR_PARAM;
     } else {
-      ball_fw_pre_sliding_bl(pv, gv, ctx->q);
-      tw[1] = exp(-(limits->observer_bandwidth * ts));
-      ball_fw_obs_pre(pv, tw, mats);
-      if ((ball_fw_all_finite(ctx->q, 12) == 0) || (ball_fw_all_finite(mats, 14) == 0)) {
+      double mats[BALL_FW_NMATS];
+      ball_fw_pre_sliding_bl(pvec, gvec, ctx->q);
+      tlam[1] = exp(-(limits->observer_bandwidth * ts));
+      ball_fw_obs_pre(pvec, tlam, mats);
+      if ((ball_fw_all_finite(ctx->q, BALL_FW_NQ_SLIDING_BL) == 0) || (ball_fw_all_finite(mats, BALL_FW_NMATS) == 0)) {
         status = BALL_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < BALL_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        ball_fw_obs_set(&ctx->obs, mats);
+        ball_fw_copy(ctx->plant, pvec, BALL_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = BALL_FW_READY;
         status = ball_sliding_bl_reset(ctx);
       }
     }
@@ -1873,74 +1761,43 @@ int ball_sliding_bl_init(ball_sliding_bl_ctx_t *ctx, const ball_fw_plant_t *plan
 int ball_sliding_bl_step(ball_sliding_bl_ctx_t *ctx, const ball_fw_meas_t *y, const ball_fw_ref_t *ref,
     double *u)
 {
-  double ym[2];
-  double r[4];
-  double g;
-  double phi[2];
-  double xhat[2];
-  double xa[3];
-  double out[3];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((ball_fw_all_finite(ym, 2) == 0) || (ball_fw_all_finite(r, 4) == 0)) {
-      status = BALL_ERR_NONFINITE;
-    } else if (ball_fw_meas_in_range(ym) == 0) {
-      status = BALL_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      ball_fw_gap(ym, &g);
-      status = (fabs(g) >= BALL_GAP_MIN) ? BALL_OK : BALL_ERR_SINGULAR;
-    }
+    ball_fw_sample_t smp;
+    double state[BALL_NX];
+    double out[BALL_FW_NOUT_SLIDING_BL];
+    status = ball_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
     if (status == BALL_OK) {
-      ball_fw_phi(ym, ctx->plant, phi);
-      ball_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((ball_fw_all_finite(phi, 2) == 0) || (ball_fw_all_finite(xhat, 2) == 0)) {
-        status = BALL_ERR_OVERFLOW;
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      if (ball_fw_in_range(state) == 0) {
+        status = BALL_ERR_RANGE;
       } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        if (ball_fw_in_range(xa) == 0) {
-          status = BALL_ERR_RANGE;
-        } else {
-          status = ball_fw_law_sliding_bl(xa, r, ctx->q, out);
-          if ((status == BALL_OK) && (ball_fw_all_finite(out, 3) == 0)) {
-            status = BALL_ERR_OVERFLOW;
-          }
-        }
+        status = ball_fw_law_sliding_bl(state, smp.yref, ctx->q, out);
       }
     }
+    if ((status == BALL_OK) && (ball_fw_all_finite(out, BALL_FW_NOUT_SLIDING_BL) == 0)) {
+      status = BALL_ERR_OVERFLOW;
+    }
     if (status == BALL_OK) {
-      double un = out[0];
-      if (un > ctx->umax) {
-        un = ctx->umax;
-      } else if (un < -ctx->umax) {
-        un = -ctx->umax;
+      double volt = out[0];
+      if (volt > ctx->umax) {
+        volt = ctx->umax;
+      } else if (volt < -ctx->umax) {
+        volt = -ctx->umax;
       } else {
         /* within the limit */
       }
-      if (status == BALL_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < BALL_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      *u = volt;
+      ball_fw_copy(ctx->obs.xhat, smp.xhat, BALL_FW_NCHAIN);
+      ball_fw_copy(ctx->obs.phi_prev, smp.phi, BALL_FW_NCHAIN);
+      ctx->started = 1;
+      ball_fw_copy(ctx->x, state, BALL_NX);
     }
   }
   return status;
@@ -2015,7 +1872,7 @@ static void ball_fw_pre_nested_integral(const double *plant, const double *gains
   out[20] = w1;
 }
 
-static int ball_fw_law_nested_integral(const double *xa, const double *r, const double *umax, const double *q, double *out)
+static int ball_fw_law_nested_integral(const double *xa, const double *yref, const double *umax, const double *pre, double *out)
 {
   double w1;
   int status;
@@ -2030,7 +1887,7 @@ static int ball_fw_law_nested_integral(const double *xa, const double *r, const 
     double w86;
     w2 = w1 * w1;
     w20 = xa[2];
-    w65 = q[18];
+    w65 = pre[18];
     w85 = w65 * w20;
     w86 = w85 / w2;
     if (!(fabs(w86) >= BALL_P_MIN)) {
@@ -2117,51 +1974,51 @@ static int ball_fw_law_nested_integral(const double *xa, const double *r, const 
       double w82;
       double w83;
       double w84;
-      w0 = q[0];
+      w0 = pre[0];
       w3 = w0 * w2;
-      w4 = r[3];
-      w5 = q[17];
-      w6 = q[15];
-      w7 = q[14];
-      w8 = q[13];
-      w9 = q[12];
-      w10 = q[1];
+      w4 = yref[3];
+      w5 = pre[17];
+      w6 = pre[15];
+      w7 = pre[14];
+      w8 = pre[13];
+      w9 = pre[12];
+      w10 = pre[1];
       w11 = xa[1];
-      w12 = r[1];
+      w12 = yref[1];
       w13 = w11 - w12;
       w14 = w10 * w13;
-      w15 = q[4];
-      w16 = q[2];
-      w17 = r[2];
+      w15 = pre[4];
+      w16 = pre[2];
+      w17 = yref[2];
       w18 = w16 - w17;
-      w19 = q[3];
+      w19 = pre[3];
       w21 = w20 * w20;
       w22 = w19 * w21;
       w23 = w22 / w2;
       w24 = w18 + w23;
       w25 = w15 * w24;
       w26 = w14 + w25;
-      w27 = q[11];
-      w28 = q[10];
-      w29 = r[0];
+      w27 = pre[11];
+      w28 = pre[10];
+      w29 = yref[0];
       w30 = w1 - w29;
       w31 = w30 + w25;
-      w32 = q[5];
+      w32 = pre[5];
       w33 = w32 * w13;
       w34 = w31 + w33;
-      w35 = q[9];
-      w36 = q[8];
+      w35 = pre[9];
+      w36 = pre[8];
       w37 = (-3.0);
       w38 = w37 * w29;
       w39 = 3.0;
       w40 = w39 * w1;
       w41 = w38 + w40;
-      w42 = q[6];
+      w42 = pre[6];
       w43 = xa[3];
       w44 = w42 * w43;
       w45 = w41 + w44;
       w46 = w45 + w25;
-      w47 = q[7];
+      w47 = pre[7];
       w48 = w47 * w13;
       w49 = w46 + w48;
       w50 = (w36 > w49) ? w36 : w49;
@@ -2174,15 +2031,15 @@ static int ball_fw_law_nested_integral(const double *xa, const double *r, const 
       w57 = (w8 > w56) ? w8 : w56;
       w58 = (w7 < w57) ? w7 : w57;
       w59 = w6 * w58;
-      w60 = q[16];
+      w60 = pre[16];
       w61 = w60 * w24;
       w62 = w59 + w61;
       w63 = w5 * w62;
       w64 = w4 + w63;
       w66 = w65 * w21;
-      w67 = q[19];
+      w67 = pre[19];
       w68 = w67 * w1;
-      w69 = q[20];
+      w69 = pre[20];
       w70 = w69 * w11;
       w71 = w68 + w70;
       w72 = w66 * w71;
@@ -2211,23 +2068,16 @@ static int ball_fw_law_nested_integral(const double *xa, const double *r, const 
 int ball_nested_integral_reset(ball_nested_integral_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0;
-      ctx->obs.phi_prev[i] = 0.0;
-    }
-    for (i = 0; i < BALL_NX; ++i) {
-      ctx->x[i] = 0.0;
-    }
-    for (i = 0; i < 1; ++i) {
-      ctx->z[i] = 0.0;
-    }
-    ctx->obs.started = 0;
+    ball_fw_zero(ctx->obs.xhat, BALL_FW_NCHAIN);
+    ball_fw_zero(ctx->obs.phi_prev, BALL_FW_NCHAIN);
+    ball_fw_zero(ctx->x, BALL_NX);
+    ball_fw_zero(ctx->z, 1);
+    ctx->started = 0;
     status = BALL_OK;
   }
   return status;
@@ -2236,18 +2086,13 @@ int ball_nested_integral_reset(ball_nested_integral_ctx_t *ctx)
 int ball_nested_integral_state(const ball_nested_integral_ctx_t *ctx, double *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
-    for (i = 0; i < 1; ++i) {
-      x[BALL_NX + i] = ctx->z[i];
-    }
+    ball_fw_copy(x, ctx->x, BALL_NX);
+    ball_fw_copy(&x[BALL_NX], ctx->z, 1);
     status = BALL_OK;
   }
   return status;
@@ -2261,55 +2106,41 @@ size_t ball_nested_integral_ctx_size(void)
 int ball_nested_integral_init(ball_nested_integral_ctx_t *ctx, const ball_fw_plant_t *plant,
     const ball_nested_integral_gains_t *gains, const ball_fw_limits_t *limits, double ts)
 {
-  double pv[BALL_NPLANT];
-  double gv[5];
-  double tw[2];
-  double mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = BALL_ERR_NULL;
   } else {
+    double pvec[BALL_NPLANT];
+    double gvec[BALL_NNESTED_INTEGRAL];
+    double tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->m;
-    pv[1] = plant->g;
-    pv[2] = plant->C;
-    pv[3] = plant->L;
-    pv[4] = plant->R;
-    gv[0] = gains->K;
-    gv[1] = gains->alpha;
-    gv[2] = gains->beta;
-    gv[3] = gains->gamma;
-    gv[4] = gains->omega;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((ball_fw_all_finite(pv, BALL_NPLANT) == 0) || (ball_fw_all_finite(gv, 5) == 0) ||
-        (ball_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    ball_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->K;
+    gvec[1] = gains->alpha;
+    gvec[2] = gains->beta;
+    gvec[3] = gains->gamma;
+    gvec[4] = gains->omega;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((ball_fw_all_finite(pvec, BALL_NPLANT) == 0) || (ball_fw_all_finite(gvec, BALL_NNESTED_INTEGRAL) == 0) ||
+        (ball_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if ((ball_fw_valid_plant(pv) == 0) || (ball_fw_valid_nested_integral(gv) == 0) ||
-               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tw[1] >= DBL_MIN)) {
+    } else if ((ball_fw_valid_plant(pvec) == 0) || (ball_fw_valid_nested_integral(gvec) == 0) ||
+               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tlam[1] >= DBL_MIN)) {
       status = BALL_ERR_PARAM;
     } else {
-      ball_fw_pre_nested_integral(pv, gv, ctx->q);
-      tw[1] = exp(-(limits->observer_bandwidth * ts));
-      ball_fw_obs_pre(pv, tw, mats);
-      if ((ball_fw_all_finite(ctx->q, 21) == 0) || (ball_fw_all_finite(mats, 14) == 0)) {
+      double mats[BALL_FW_NMATS];
+      ball_fw_pre_nested_integral(pvec, gvec, ctx->q);
+      tlam[1] = exp(-(limits->observer_bandwidth * ts));
+      ball_fw_obs_pre(pvec, tlam, mats);
+      if ((ball_fw_all_finite(ctx->q, BALL_FW_NQ_NESTED_INTEGRAL) == 0) || (ball_fw_all_finite(mats, BALL_FW_NMATS) == 0)) {
         status = BALL_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < BALL_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        ball_fw_obs_set(&ctx->obs, mats);
+        ball_fw_copy(ctx->plant, pvec, BALL_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = BALL_FW_READY;
         status = ball_nested_integral_reset(ctx);
       }
     }
@@ -2320,79 +2151,44 @@ int ball_nested_integral_init(ball_nested_integral_ctx_t *ctx, const ball_fw_pla
 int ball_nested_integral_step(ball_nested_integral_ctx_t *ctx, const ball_fw_meas_t *y, const ball_fw_ref_t *ref,
     double *u)
 {
-  double ym[2];
-  double r[4];
-  double g;
-  double phi[2];
-  double xhat[2];
-  double xa[4];
-  double out[4];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((ball_fw_all_finite(ym, 2) == 0) || (ball_fw_all_finite(r, 4) == 0)) {
-      status = BALL_ERR_NONFINITE;
-    } else if (ball_fw_meas_in_range(ym) == 0) {
-      status = BALL_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      ball_fw_gap(ym, &g);
-      status = (fabs(g) >= BALL_GAP_MIN) ? BALL_OK : BALL_ERR_SINGULAR;
+    ball_fw_sample_t smp;
+    double state[BALL_NXA_NESTED_INTEGRAL];
+    double out[BALL_FW_NOUT_NESTED_INTEGRAL];
+    double znext[1];
+    status = ball_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
+    if (status == BALL_OK) {
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      state[3] = ctx->z[0];
+      if (ball_fw_in_range(state) == 0) {
+        status = BALL_ERR_RANGE;
+      } else {
+        status = ball_fw_law_nested_integral(state, smp.yref, &ctx->umax, ctx->q, out);
+      }
+    }
+    if ((status == BALL_OK) && (ball_fw_all_finite(out, BALL_FW_NOUT_NESTED_INTEGRAL) == 0)) {
+      status = BALL_ERR_OVERFLOW;
     }
     if (status == BALL_OK) {
-      ball_fw_phi(ym, ctx->plant, phi);
-      ball_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((ball_fw_all_finite(phi, 2) == 0) || (ball_fw_all_finite(xhat, 2) == 0)) {
+      ball_fw_copy(znext, ctx->z, 1);
+      if (ball_fw_euler(znext, ctx->ts, out, 1) == 0) {
         status = BALL_ERR_OVERFLOW;
-      } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        xa[3] = ctx->z[0];
-        if (ball_fw_in_range(xa) == 0) {
-          status = BALL_ERR_RANGE;
-        } else {
-          status = ball_fw_law_nested_integral(xa, r, &ctx->umax, ctx->q, out);
-          if ((status == BALL_OK) && (ball_fw_all_finite(out, 4) == 0)) {
-            status = BALL_ERR_OVERFLOW;
-          }
-        }
       }
     }
     if (status == BALL_OK) {
-      double un = out[1];
-      double zn[1];
-      for (i = 0; i < 1; ++i) {
-        zn[i] = ctx->z[i] + (ctx->ts * out[i]);
-      }
-      if (ball_fw_all_finite(zn, 1) == 0) {
-        status = BALL_ERR_OVERFLOW;
-      } else {
-        for (i = 0; i < 1; ++i) {
-          ctx->z[i] = zn[i];
-        }
-      }
-      if (status == BALL_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < BALL_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      ball_fw_copy(ctx->z, znext, 1);
+      *u = out[1];
+      ball_fw_copy(ctx->obs.xhat, smp.xhat, BALL_FW_NCHAIN);
+      ball_fw_copy(ctx->obs.phi_prev, smp.phi, BALL_FW_NCHAIN);
+      ctx->started = 1;
+      ball_fw_copy(ctx->x, state, BALL_NX);
     }
   }
   return status;
@@ -2443,7 +2239,7 @@ static void ball_fw_pre_super_twisting(const double *plant, const double *gains,
   out[11] = w1;
 }
 
-static int ball_fw_law_super_twisting(const double *xa, const double *r, const double *umax, const double *q, double *out)
+static int ball_fw_law_super_twisting(const double *xa, const double *yref, const double *umax, const double *pre, double *out)
 {
   double w1;
   int status;
@@ -2458,7 +2254,7 @@ static int ball_fw_law_super_twisting(const double *xa, const double *r, const d
     double w65;
     w2 = w1 * w1;
     w18 = xa[2];
-    w41 = q[8];
+    w41 = pre[8];
     w64 = w41 * w18;
     w65 = w64 / w2;
     if (!(fabs(w65) >= BALL_P_MIN)) {
@@ -2524,35 +2320,35 @@ static int ball_fw_law_super_twisting(const double *xa, const double *r, const d
       double w61;
       double w62;
       double w63;
-      w0 = q[0];
+      w0 = pre[0];
       w3 = w0 * w2;
-      w4 = r[3];
+      w4 = yref[3];
       w5 = xa[3];
       w6 = w4 + w5;
-      w7 = q[1];
+      w7 = pre[1];
       w8 = xa[1];
-      w9 = r[1];
+      w9 = yref[1];
       w10 = w8 - w9;
       w11 = w7 * w10;
       w12 = w6 + w11;
-      w13 = q[4];
-      w14 = q[2];
-      w15 = r[2];
+      w13 = pre[4];
+      w14 = pre[2];
+      w15 = yref[2];
       w16 = w14 - w15;
-      w17 = q[3];
+      w17 = pre[3];
       w19 = w18 * w18;
       w20 = w17 * w19;
       w21 = w20 / w2;
       w22 = w16 + w21;
       w23 = w13 * w22;
       w24 = w12 + w23;
-      w25 = q[7];
-      w26 = q[5];
-      w27 = r[0];
+      w25 = pre[7];
+      w26 = pre[5];
+      w27 = yref[0];
       w28 = w1 - w27;
       w29 = w26 * w28;
       w30 = w16 + w29;
-      w31 = q[6];
+      w31 = pre[6];
       w32 = w31 * w10;
       w33 = w30 + w32;
       w34 = w33 + w21;
@@ -2563,9 +2359,9 @@ static int ball_fw_law_super_twisting(const double *xa, const double *r, const d
       w39 = w37 * w38;
       w40 = w24 + w39;
       w42 = w41 * w19;
-      w43 = q[9];
+      w43 = pre[9];
       w44 = w43 * w1;
-      w45 = q[10];
+      w45 = pre[10];
       w46 = w45 * w8;
       w47 = w44 + w46;
       w48 = w42 * w47;
@@ -2577,7 +2373,7 @@ static int ball_fw_law_super_twisting(const double *xa, const double *r, const d
       w54 = fabs(w53);
       w55 = umax[0];
       w56 = (w54 <= w55) ? 1.0 : 0.0;
-      w57 = q[11];
+      w57 = pre[11];
       w58 = w57 * w38;
       w59 = -w58;
       w60 = (w56 > 0.5) ? w59 : 0.0;
@@ -2597,23 +2393,16 @@ static int ball_fw_law_super_twisting(const double *xa, const double *r, const d
 int ball_super_twisting_reset(ball_super_twisting_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0;
-      ctx->obs.phi_prev[i] = 0.0;
-    }
-    for (i = 0; i < BALL_NX; ++i) {
-      ctx->x[i] = 0.0;
-    }
-    for (i = 0; i < 1; ++i) {
-      ctx->z[i] = 0.0;
-    }
-    ctx->obs.started = 0;
+    ball_fw_zero(ctx->obs.xhat, BALL_FW_NCHAIN);
+    ball_fw_zero(ctx->obs.phi_prev, BALL_FW_NCHAIN);
+    ball_fw_zero(ctx->x, BALL_NX);
+    ball_fw_zero(ctx->z, 1);
+    ctx->started = 0;
     status = BALL_OK;
   }
   return status;
@@ -2622,18 +2411,13 @@ int ball_super_twisting_reset(ball_super_twisting_ctx_t *ctx)
 int ball_super_twisting_state(const ball_super_twisting_ctx_t *ctx, double *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
-    for (i = 0; i < 1; ++i) {
-      x[BALL_NX + i] = ctx->z[i];
-    }
+    ball_fw_copy(x, ctx->x, BALL_NX);
+    ball_fw_copy(&x[BALL_NX], ctx->z, 1);
     status = BALL_OK;
   }
   return status;
@@ -2647,54 +2431,40 @@ size_t ball_super_twisting_ctx_size(void)
 int ball_super_twisting_init(ball_super_twisting_ctx_t *ctx, const ball_fw_plant_t *plant,
     const ball_super_twisting_gains_t *gains, const ball_fw_limits_t *limits, double ts)
 {
-  double pv[BALL_NPLANT];
-  double gv[4];
-  double tw[2];
-  double mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = BALL_ERR_NULL;
   } else {
+    double pvec[BALL_NPLANT];
+    double gvec[BALL_NSUPER_TWISTING];
+    double tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->m;
-    pv[1] = plant->g;
-    pv[2] = plant->C;
-    pv[3] = plant->L;
-    pv[4] = plant->R;
-    gv[0] = gains->k1;
-    gv[1] = gains->k2;
-    gv[2] = gains->lambda1;
-    gv[3] = gains->lambda2;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((ball_fw_all_finite(pv, BALL_NPLANT) == 0) || (ball_fw_all_finite(gv, 4) == 0) ||
-        (ball_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    ball_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->k1;
+    gvec[1] = gains->k2;
+    gvec[2] = gains->lambda1;
+    gvec[3] = gains->lambda2;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((ball_fw_all_finite(pvec, BALL_NPLANT) == 0) || (ball_fw_all_finite(gvec, BALL_NSUPER_TWISTING) == 0) ||
+        (ball_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if ((ball_fw_valid_plant(pv) == 0) || (ball_fw_valid_super_twisting(gv) == 0) ||
-               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tw[1] >= DBL_MIN)) {
+    } else if ((ball_fw_valid_plant(pvec) == 0) || (ball_fw_valid_super_twisting(gvec) == 0) ||
+               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tlam[1] >= DBL_MIN)) {
       status = BALL_ERR_PARAM;
     } else {
-      ball_fw_pre_super_twisting(pv, gv, ctx->q);
-      tw[1] = exp(-(limits->observer_bandwidth * ts));
-      ball_fw_obs_pre(pv, tw, mats);
-      if ((ball_fw_all_finite(ctx->q, 12) == 0) || (ball_fw_all_finite(mats, 14) == 0)) {
+      double mats[BALL_FW_NMATS];
+      ball_fw_pre_super_twisting(pvec, gvec, ctx->q);
+      tlam[1] = exp(-(limits->observer_bandwidth * ts));
+      ball_fw_obs_pre(pvec, tlam, mats);
+      if ((ball_fw_all_finite(ctx->q, BALL_FW_NQ_SUPER_TWISTING) == 0) || (ball_fw_all_finite(mats, BALL_FW_NMATS) == 0)) {
         status = BALL_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < BALL_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        ball_fw_obs_set(&ctx->obs, mats);
+        ball_fw_copy(ctx->plant, pvec, BALL_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = BALL_FW_READY;
         status = ball_super_twisting_reset(ctx);
       }
     }
@@ -2705,79 +2475,44 @@ int ball_super_twisting_init(ball_super_twisting_ctx_t *ctx, const ball_fw_plant
 int ball_super_twisting_step(ball_super_twisting_ctx_t *ctx, const ball_fw_meas_t *y, const ball_fw_ref_t *ref,
     double *u)
 {
-  double ym[2];
-  double r[4];
-  double g;
-  double phi[2];
-  double xhat[2];
-  double xa[4];
-  double out[4];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((ball_fw_all_finite(ym, 2) == 0) || (ball_fw_all_finite(r, 4) == 0)) {
-      status = BALL_ERR_NONFINITE;
-    } else if (ball_fw_meas_in_range(ym) == 0) {
-      status = BALL_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      ball_fw_gap(ym, &g);
-      status = (fabs(g) >= BALL_GAP_MIN) ? BALL_OK : BALL_ERR_SINGULAR;
+    ball_fw_sample_t smp;
+    double state[BALL_NXA_SUPER_TWISTING];
+    double out[BALL_FW_NOUT_SUPER_TWISTING];
+    double znext[1];
+    status = ball_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
+    if (status == BALL_OK) {
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      state[3] = ctx->z[0];
+      if (ball_fw_in_range(state) == 0) {
+        status = BALL_ERR_RANGE;
+      } else {
+        status = ball_fw_law_super_twisting(state, smp.yref, &ctx->umax, ctx->q, out);
+      }
+    }
+    if ((status == BALL_OK) && (ball_fw_all_finite(out, BALL_FW_NOUT_SUPER_TWISTING) == 0)) {
+      status = BALL_ERR_OVERFLOW;
     }
     if (status == BALL_OK) {
-      ball_fw_phi(ym, ctx->plant, phi);
-      ball_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((ball_fw_all_finite(phi, 2) == 0) || (ball_fw_all_finite(xhat, 2) == 0)) {
+      ball_fw_copy(znext, ctx->z, 1);
+      if (ball_fw_euler(znext, ctx->ts, out, 1) == 0) {
         status = BALL_ERR_OVERFLOW;
-      } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        xa[3] = ctx->z[0];
-        if (ball_fw_in_range(xa) == 0) {
-          status = BALL_ERR_RANGE;
-        } else {
-          status = ball_fw_law_super_twisting(xa, r, &ctx->umax, ctx->q, out);
-          if ((status == BALL_OK) && (ball_fw_all_finite(out, 4) == 0)) {
-            status = BALL_ERR_OVERFLOW;
-          }
-        }
       }
     }
     if (status == BALL_OK) {
-      double un = out[1];
-      double zn[1];
-      for (i = 0; i < 1; ++i) {
-        zn[i] = ctx->z[i] + (ctx->ts * out[i]);
-      }
-      if (ball_fw_all_finite(zn, 1) == 0) {
-        status = BALL_ERR_OVERFLOW;
-      } else {
-        for (i = 0; i < 1; ++i) {
-          ctx->z[i] = zn[i];
-        }
-      }
-      if (status == BALL_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < BALL_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      ball_fw_copy(ctx->z, znext, 1);
+      *u = out[1];
+      ball_fw_copy(ctx->obs.xhat, smp.xhat, BALL_FW_NCHAIN);
+      ball_fw_copy(ctx->obs.phi_prev, smp.phi, BALL_FW_NCHAIN);
+      ctx->started = 1;
+      ball_fw_copy(ctx->x, state, BALL_NX);
     }
   }
   return status;
@@ -2831,7 +2566,7 @@ static void ball_fw_pre_lqi(const double *plant, const double *gains, double *ou
   out[10] = w4;
 }
 
-static int ball_fw_law_lqi(const double *xa, const double *r, const double *umax, const double *q, double *out)
+static int ball_fw_law_lqi(const double *xa, const double *yref, const double *umax, const double *pre, double *out)
 {
   double w1;
   int status;
@@ -2845,7 +2580,7 @@ static int ball_fw_law_lqi(const double *xa, const double *r, const double *umax
     double w55;
     double w56;
     w12 = xa[2];
-    w53 = q[10];
+    w53 = pre[10];
     w54 = w53 * w12;
     w55 = w1 * w1;
     w56 = w54 / w55;
@@ -2903,20 +2638,20 @@ static int ball_fw_law_lqi(const double *xa, const double *r, const double *umax
       double w50;
       double w51;
       double w52;
-      w0 = q[0];
-      w2 = r[0];
+      w0 = pre[0];
+      w2 = yref[0];
       w3 = w1 - w2;
       w4 = w0 * w3;
-      w5 = q[1];
+      w5 = pre[1];
       w6 = xa[1];
-      w7 = r[1];
+      w7 = yref[1];
       w8 = w6 - w7;
       w9 = w5 * w8;
       w10 = w4 + w9;
-      w11 = q[4];
-      w13 = q[3];
-      w14 = q[2];
-      w15 = r[2];
+      w11 = pre[4];
+      w13 = pre[3];
+      w14 = pre[2];
+      w15 = yref[2];
       w16 = w14 - w15;
       w17 = sqrt(w16);
       w18 = w13 * w17;
@@ -2925,20 +2660,20 @@ static int ball_fw_law_lqi(const double *xa, const double *r, const double *umax
       w21 = w12 + w20;
       w22 = w11 * w21;
       w23 = w10 + w22;
-      w24 = q[5];
+      w24 = pre[5];
       w25 = xa[3];
       w26 = w24 * w25;
       w27 = w23 + w26;
-      w28 = q[6];
+      w28 = pre[6];
       w29 = w2 * w2;
       w30 = w28 * w29;
       w31 = w30 / w17;
-      w32 = r[3];
-      w33 = q[7];
+      w32 = yref[3];
+      w33 = pre[7];
       w34 = w33 * w16;
-      w35 = q[8];
+      w35 = pre[8];
       w36 = w35 * w2;
-      w37 = q[9];
+      w37 = pre[9];
       w38 = w37 * w7;
       w39 = w36 + w38;
       w40 = w34 * w39;
@@ -2967,23 +2702,16 @@ static int ball_fw_law_lqi(const double *xa, const double *r, const double *umax
 int ball_lqi_reset(ball_lqi_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0;
-      ctx->obs.phi_prev[i] = 0.0;
-    }
-    for (i = 0; i < BALL_NX; ++i) {
-      ctx->x[i] = 0.0;
-    }
-    for (i = 0; i < 1; ++i) {
-      ctx->z[i] = 0.0;
-    }
-    ctx->obs.started = 0;
+    ball_fw_zero(ctx->obs.xhat, BALL_FW_NCHAIN);
+    ball_fw_zero(ctx->obs.phi_prev, BALL_FW_NCHAIN);
+    ball_fw_zero(ctx->x, BALL_NX);
+    ball_fw_zero(ctx->z, 1);
+    ctx->started = 0;
     status = BALL_OK;
   }
   return status;
@@ -2992,18 +2720,13 @@ int ball_lqi_reset(ball_lqi_ctx_t *ctx)
 int ball_lqi_state(const ball_lqi_ctx_t *ctx, double *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
-    for (i = 0; i < 1; ++i) {
-      x[BALL_NX + i] = ctx->z[i];
-    }
+    ball_fw_copy(x, ctx->x, BALL_NX);
+    ball_fw_copy(&x[BALL_NX], ctx->z, 1);
     status = BALL_OK;
   }
   return status;
@@ -3017,54 +2740,40 @@ size_t ball_lqi_ctx_size(void)
 int ball_lqi_init(ball_lqi_ctx_t *ctx, const ball_fw_plant_t *plant,
     const ball_lqi_gains_t *gains, const ball_fw_limits_t *limits, double ts)
 {
-  double pv[BALL_NPLANT];
-  double gv[4];
-  double tw[2];
-  double mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = BALL_ERR_NULL;
   } else {
+    double pvec[BALL_NPLANT];
+    double gvec[BALL_NLQI];
+    double tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->m;
-    pv[1] = plant->g;
-    pv[2] = plant->C;
-    pv[3] = plant->L;
-    pv[4] = plant->R;
-    gv[0] = gains->k_x1;
-    gv[1] = gains->k_x2;
-    gv[2] = gains->k_x3;
-    gv[3] = gains->k_z;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((ball_fw_all_finite(pv, BALL_NPLANT) == 0) || (ball_fw_all_finite(gv, 4) == 0) ||
-        (ball_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    ball_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->k_x1;
+    gvec[1] = gains->k_x2;
+    gvec[2] = gains->k_x3;
+    gvec[3] = gains->k_z;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((ball_fw_all_finite(pvec, BALL_NPLANT) == 0) || (ball_fw_all_finite(gvec, BALL_NLQI) == 0) ||
+        (ball_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if ((ball_fw_valid_plant(pv) == 0) ||
-               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tw[1] >= DBL_MIN)) {
+    } else if ((ball_fw_valid_plant(pvec) == 0) ||
+               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tlam[1] >= DBL_MIN)) {
       status = BALL_ERR_PARAM;
     } else {
-      ball_fw_pre_lqi(pv, gv, ctx->q);
-      tw[1] = exp(-(limits->observer_bandwidth * ts));
-      ball_fw_obs_pre(pv, tw, mats);
-      if ((ball_fw_all_finite(ctx->q, 11) == 0) || (ball_fw_all_finite(mats, 14) == 0)) {
+      double mats[BALL_FW_NMATS];
+      ball_fw_pre_lqi(pvec, gvec, ctx->q);
+      tlam[1] = exp(-(limits->observer_bandwidth * ts));
+      ball_fw_obs_pre(pvec, tlam, mats);
+      if ((ball_fw_all_finite(ctx->q, BALL_FW_NQ_LQI) == 0) || (ball_fw_all_finite(mats, BALL_FW_NMATS) == 0)) {
         status = BALL_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < BALL_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        ball_fw_obs_set(&ctx->obs, mats);
+        ball_fw_copy(ctx->plant, pvec, BALL_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = BALL_FW_READY;
         status = ball_lqi_reset(ctx);
       }
     }
@@ -3075,79 +2784,44 @@ int ball_lqi_init(ball_lqi_ctx_t *ctx, const ball_fw_plant_t *plant,
 int ball_lqi_step(ball_lqi_ctx_t *ctx, const ball_fw_meas_t *y, const ball_fw_ref_t *ref,
     double *u)
 {
-  double ym[2];
-  double r[4];
-  double g;
-  double phi[2];
-  double xhat[2];
-  double xa[4];
-  double out[4];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((ball_fw_all_finite(ym, 2) == 0) || (ball_fw_all_finite(r, 4) == 0)) {
-      status = BALL_ERR_NONFINITE;
-    } else if (ball_fw_meas_in_range(ym) == 0) {
-      status = BALL_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      ball_fw_gap(ym, &g);
-      status = (fabs(g) >= BALL_GAP_MIN) ? BALL_OK : BALL_ERR_SINGULAR;
+    ball_fw_sample_t smp;
+    double state[BALL_NXA_LQI];
+    double out[BALL_FW_NOUT_LQI];
+    double znext[1];
+    status = ball_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
+    if (status == BALL_OK) {
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      state[3] = ctx->z[0];
+      if (ball_fw_in_range(state) == 0) {
+        status = BALL_ERR_RANGE;
+      } else {
+        status = ball_fw_law_lqi(state, smp.yref, &ctx->umax, ctx->q, out);
+      }
+    }
+    if ((status == BALL_OK) && (ball_fw_all_finite(out, BALL_FW_NOUT_LQI) == 0)) {
+      status = BALL_ERR_OVERFLOW;
     }
     if (status == BALL_OK) {
-      ball_fw_phi(ym, ctx->plant, phi);
-      ball_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((ball_fw_all_finite(phi, 2) == 0) || (ball_fw_all_finite(xhat, 2) == 0)) {
+      ball_fw_copy(znext, ctx->z, 1);
+      if (ball_fw_euler(znext, ctx->ts, out, 1) == 0) {
         status = BALL_ERR_OVERFLOW;
-      } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        xa[3] = ctx->z[0];
-        if (ball_fw_in_range(xa) == 0) {
-          status = BALL_ERR_RANGE;
-        } else {
-          status = ball_fw_law_lqi(xa, r, &ctx->umax, ctx->q, out);
-          if ((status == BALL_OK) && (ball_fw_all_finite(out, 4) == 0)) {
-            status = BALL_ERR_OVERFLOW;
-          }
-        }
       }
     }
     if (status == BALL_OK) {
-      double un = out[1];
-      double zn[1];
-      for (i = 0; i < 1; ++i) {
-        zn[i] = ctx->z[i] + (ctx->ts * out[i]);
-      }
-      if (ball_fw_all_finite(zn, 1) == 0) {
-        status = BALL_ERR_OVERFLOW;
-      } else {
-        for (i = 0; i < 1; ++i) {
-          ctx->z[i] = zn[i];
-        }
-      }
-      if (status == BALL_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < BALL_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      ball_fw_copy(ctx->z, znext, 1);
+      *u = out[1];
+      ball_fw_copy(ctx->obs.xhat, smp.xhat, BALL_FW_NCHAIN);
+      ball_fw_copy(ctx->obs.phi_prev, smp.phi, BALL_FW_NCHAIN);
+      ctx->started = 1;
+      ball_fw_copy(ctx->x, state, BALL_NX);
     }
   }
   return status;
@@ -3195,7 +2869,7 @@ static void ball_fw_pre_linearizing_integral(const double *plant, const double *
   out[9] = w1;
 }
 
-static int ball_fw_law_linearizing_integral(const double *xa, const double *r, const double *umax, const double *q, double *out)
+static int ball_fw_law_linearizing_integral(const double *xa, const double *yref, const double *umax, const double *pre, double *out)
 {
   double w1;
   int status;
@@ -3210,7 +2884,7 @@ static int ball_fw_law_linearizing_integral(const double *xa, const double *r, c
     double w53;
     w2 = w1 * w1;
     w25 = xa[2];
-    w32 = q[7];
+    w32 = pre[7];
     w52 = w32 * w25;
     w53 = w52 / w2;
     if (!(fabs(w53) >= BALL_P_MIN)) {
@@ -3264,29 +2938,29 @@ static int ball_fw_law_linearizing_integral(const double *xa, const double *r, c
       double w49;
       double w50;
       double w51;
-      w0 = q[0];
+      w0 = pre[0];
       w3 = w0 * w2;
-      w4 = r[3];
-      w5 = q[1];
+      w4 = yref[3];
+      w5 = pre[1];
       w6 = xa[3];
       w7 = w5 * w6;
       w8 = w4 + w7;
-      w9 = q[2];
-      w10 = r[0];
+      w9 = pre[2];
+      w10 = yref[0];
       w11 = w1 - w10;
       w12 = w9 * w11;
       w13 = w8 + w12;
-      w14 = q[3];
+      w14 = pre[3];
       w15 = xa[1];
-      w16 = r[1];
+      w16 = yref[1];
       w17 = w15 - w16;
       w18 = w14 * w17;
       w19 = w13 + w18;
-      w20 = q[6];
-      w21 = q[4];
-      w22 = r[2];
+      w20 = pre[6];
+      w21 = pre[4];
+      w22 = yref[2];
       w23 = w21 - w22;
-      w24 = q[5];
+      w24 = pre[5];
       w26 = w25 * w25;
       w27 = w24 * w26;
       w28 = w27 / w2;
@@ -3294,9 +2968,9 @@ static int ball_fw_law_linearizing_integral(const double *xa, const double *r, c
       w30 = w20 * w29;
       w31 = w19 + w30;
       w33 = w32 * w26;
-      w34 = q[8];
+      w34 = pre[8];
       w35 = w34 * w1;
-      w36 = q[9];
+      w36 = pre[9];
       w37 = w36 * w15;
       w38 = w35 + w37;
       w39 = w33 * w38;
@@ -3325,23 +2999,16 @@ static int ball_fw_law_linearizing_integral(const double *xa, const double *r, c
 int ball_linearizing_integral_reset(ball_linearizing_integral_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0;
-      ctx->obs.phi_prev[i] = 0.0;
-    }
-    for (i = 0; i < BALL_NX; ++i) {
-      ctx->x[i] = 0.0;
-    }
-    for (i = 0; i < 1; ++i) {
-      ctx->z[i] = 0.0;
-    }
-    ctx->obs.started = 0;
+    ball_fw_zero(ctx->obs.xhat, BALL_FW_NCHAIN);
+    ball_fw_zero(ctx->obs.phi_prev, BALL_FW_NCHAIN);
+    ball_fw_zero(ctx->x, BALL_NX);
+    ball_fw_zero(ctx->z, 1);
+    ctx->started = 0;
     status = BALL_OK;
   }
   return status;
@@ -3350,18 +3017,13 @@ int ball_linearizing_integral_reset(ball_linearizing_integral_ctx_t *ctx)
 int ball_linearizing_integral_state(const ball_linearizing_integral_ctx_t *ctx, double *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
-    for (i = 0; i < 1; ++i) {
-      x[BALL_NX + i] = ctx->z[i];
-    }
+    ball_fw_copy(x, ctx->x, BALL_NX);
+    ball_fw_copy(&x[BALL_NX], ctx->z, 1);
     status = BALL_OK;
   }
   return status;
@@ -3375,54 +3037,40 @@ size_t ball_linearizing_integral_ctx_size(void)
 int ball_linearizing_integral_init(ball_linearizing_integral_ctx_t *ctx, const ball_fw_plant_t *plant,
     const ball_linearizing_integral_gains_t *gains, const ball_fw_limits_t *limits, double ts)
 {
-  double pv[BALL_NPLANT];
-  double gv[4];
-  double tw[2];
-  double mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = BALL_ERR_NULL;
   } else {
+    double pvec[BALL_NPLANT];
+    double gvec[BALL_NLINEARIZING_INTEGRAL];
+    double tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->m;
-    pv[1] = plant->g;
-    pv[2] = plant->C;
-    pv[3] = plant->L;
-    pv[4] = plant->R;
-    gv[0] = gains->kz;
-    gv[1] = gains->k1;
-    gv[2] = gains->k2;
-    gv[3] = gains->k3;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((ball_fw_all_finite(pv, BALL_NPLANT) == 0) || (ball_fw_all_finite(gv, 4) == 0) ||
-        (ball_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    ball_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->kz;
+    gvec[1] = gains->k1;
+    gvec[2] = gains->k2;
+    gvec[3] = gains->k3;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((ball_fw_all_finite(pvec, BALL_NPLANT) == 0) || (ball_fw_all_finite(gvec, BALL_NLINEARIZING_INTEGRAL) == 0) ||
+        (ball_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if ((ball_fw_valid_plant(pv) == 0) || (ball_fw_valid_linearizing_integral(gv) == 0) ||
-               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tw[1] >= DBL_MIN)) {
+    } else if ((ball_fw_valid_plant(pvec) == 0) || (ball_fw_valid_linearizing_integral(gvec) == 0) ||
+               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tlam[1] >= DBL_MIN)) {
       status = BALL_ERR_PARAM;
     } else {
-      ball_fw_pre_linearizing_integral(pv, gv, ctx->q);
-      tw[1] = exp(-(limits->observer_bandwidth * ts));
-      ball_fw_obs_pre(pv, tw, mats);
-      if ((ball_fw_all_finite(ctx->q, 10) == 0) || (ball_fw_all_finite(mats, 14) == 0)) {
+      double mats[BALL_FW_NMATS];
+      ball_fw_pre_linearizing_integral(pvec, gvec, ctx->q);
+      tlam[1] = exp(-(limits->observer_bandwidth * ts));
+      ball_fw_obs_pre(pvec, tlam, mats);
+      if ((ball_fw_all_finite(ctx->q, BALL_FW_NQ_LINEARIZING_INTEGRAL) == 0) || (ball_fw_all_finite(mats, BALL_FW_NMATS) == 0)) {
         status = BALL_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < BALL_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        ball_fw_obs_set(&ctx->obs, mats);
+        ball_fw_copy(ctx->plant, pvec, BALL_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = BALL_FW_READY;
         status = ball_linearizing_integral_reset(ctx);
       }
     }
@@ -3433,79 +3081,44 @@ int ball_linearizing_integral_init(ball_linearizing_integral_ctx_t *ctx, const b
 int ball_linearizing_integral_step(ball_linearizing_integral_ctx_t *ctx, const ball_fw_meas_t *y, const ball_fw_ref_t *ref,
     double *u)
 {
-  double ym[2];
-  double r[4];
-  double g;
-  double phi[2];
-  double xhat[2];
-  double xa[4];
-  double out[4];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((ball_fw_all_finite(ym, 2) == 0) || (ball_fw_all_finite(r, 4) == 0)) {
-      status = BALL_ERR_NONFINITE;
-    } else if (ball_fw_meas_in_range(ym) == 0) {
-      status = BALL_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      ball_fw_gap(ym, &g);
-      status = (fabs(g) >= BALL_GAP_MIN) ? BALL_OK : BALL_ERR_SINGULAR;
+    ball_fw_sample_t smp;
+    double state[BALL_NXA_LINEARIZING_INTEGRAL];
+    double out[BALL_FW_NOUT_LINEARIZING_INTEGRAL];
+    double znext[1];
+    status = ball_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
+    if (status == BALL_OK) {
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      state[3] = ctx->z[0];
+      if (ball_fw_in_range(state) == 0) {
+        status = BALL_ERR_RANGE;
+      } else {
+        status = ball_fw_law_linearizing_integral(state, smp.yref, &ctx->umax, ctx->q, out);
+      }
+    }
+    if ((status == BALL_OK) && (ball_fw_all_finite(out, BALL_FW_NOUT_LINEARIZING_INTEGRAL) == 0)) {
+      status = BALL_ERR_OVERFLOW;
     }
     if (status == BALL_OK) {
-      ball_fw_phi(ym, ctx->plant, phi);
-      ball_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((ball_fw_all_finite(phi, 2) == 0) || (ball_fw_all_finite(xhat, 2) == 0)) {
+      ball_fw_copy(znext, ctx->z, 1);
+      if (ball_fw_euler(znext, ctx->ts, out, 1) == 0) {
         status = BALL_ERR_OVERFLOW;
-      } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        xa[3] = ctx->z[0];
-        if (ball_fw_in_range(xa) == 0) {
-          status = BALL_ERR_RANGE;
-        } else {
-          status = ball_fw_law_linearizing_integral(xa, r, &ctx->umax, ctx->q, out);
-          if ((status == BALL_OK) && (ball_fw_all_finite(out, 4) == 0)) {
-            status = BALL_ERR_OVERFLOW;
-          }
-        }
       }
     }
     if (status == BALL_OK) {
-      double un = out[1];
-      double zn[1];
-      for (i = 0; i < 1; ++i) {
-        zn[i] = ctx->z[i] + (ctx->ts * out[i]);
-      }
-      if (ball_fw_all_finite(zn, 1) == 0) {
-        status = BALL_ERR_OVERFLOW;
-      } else {
-        for (i = 0; i < 1; ++i) {
-          ctx->z[i] = zn[i];
-        }
-      }
-      if (status == BALL_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < BALL_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      ball_fw_copy(ctx->z, znext, 1);
+      *u = out[1];
+      ball_fw_copy(ctx->obs.xhat, smp.xhat, BALL_FW_NCHAIN);
+      ball_fw_copy(ctx->obs.phi_prev, smp.phi, BALL_FW_NCHAIN);
+      ctx->started = 1;
+      ball_fw_copy(ctx->x, state, BALL_NX);
     }
   }
   return status;
@@ -3513,39 +3126,39 @@ int ball_linearizing_integral_step(ball_linearizing_integral_ctx_t *ctx, const b
 
 int ball_fw_sine_osc_init(ball_fw_sine_osc_t *osc, const ball_fw_sine_t *sine, double ts)
 {
-  double v[3];
   int status;
-  int k;
   if ((osc == NULL) || (sine == NULL)) {
     status = BALL_ERR_NULL;
   } else {
+    double sinev[3];
     osc->ready = 0;
-    v[0] = sine->c;
-    v[1] = sine->a;
-    v[2] = sine->w;
-    if ((ball_fw_all_finite(v, 3) == 0) || (ball_fw_all_finite(&ts, 1) == 0)) {
+    sinev[0] = sine->c;
+    sinev[1] = sine->a;
+    sinev[2] = sine->w;
+    if ((ball_fw_all_finite(sinev, 3) == 0) || (ball_fw_all_finite(&ts, 1) == 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if (!(v[2] >= DBL_MIN) || !(ts >= DBL_MIN)) {
+    } else if (!(sinev[2] >= DBL_MIN) || !(ts >= DBL_MIN)) {
       status = BALL_ERR_PARAM;
     } else {
-      osc->off = v[0];
-      osc->deriv[0] = v[1];
-      for (k = 1; k < 4; ++k) {
-        osc->deriv[k] = osc->deriv[k - 1] * v[2];
+      int i;
+      osc->off = sinev[0];
+      osc->deriv[0] = sinev[1];
+      for (i = 1; i < BALL_NREF; ++i) {
+        osc->deriv[i] = osc->deriv[i - 1] * sinev[2];
       }
-      osc->rs = sin(v[2] * ts);
-      osc->rc = cos(v[2] * ts);
+      osc->rs = sin(sinev[2] * ts);
+      osc->rc = cos(sinev[2] * ts);
       osc->unit[0] = 0.0;
       osc->unit[1] = 1.0;
-      osc->unit[2] = v[2];
+      osc->unit[2] = sinev[2];
       osc->ts = ts;
       osc->tick = 0U;
       osc->s = 0.0;
       osc->c = 1.0;
-      if ((ball_fw_all_finite(osc->deriv, 4) == 0) || (ball_fw_all_finite(&osc->rs, 1) == 0)) {
+      if ((ball_fw_all_finite(osc->deriv, BALL_NREF) == 0) || (ball_fw_all_finite(&osc->rs, 1) == 0)) {
         status = BALL_ERR_OVERFLOW;
       } else {
-        osc->ready = 0x4d4c;
+        osc->ready = BALL_FW_READY;
         status = BALL_OK;
       }
     }
@@ -3555,35 +3168,35 @@ int ball_fw_sine_osc_init(ball_fw_sine_osc_t *osc, const ball_fw_sine_t *sine, d
 
 int ball_fw_sine_osc_next(ball_fw_sine_osc_t *osc, ball_fw_ref_t *ref)
 {
-  double d[BALL_NREF];
-  double s;
-  double c;
-  double g;
   int status;
   if ((osc == NULL) || (ref == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (osc->ready != 0x4d4c) {
+  } else if (osc->ready != BALL_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
     status = BALL_OK;
-    if ((osc->tick & 1023U) == 0U) {
+    if ((osc->tick & BALL_FW_ANCHOR_MASK) == 0U) {
+      double anchor[BALL_NREF];
       /* the anchor: the exact phase of the tick-based reference */
-      status = ball_ref_sine_ticks(&osc->tick, &osc->ts, osc->unit, d);
+      status = ball_ref_sine_ticks(&osc->tick, &osc->ts, osc->unit, anchor);
       if (status == BALL_OK) {
-        osc->s = d[0];
-        osc->c = d[1] / osc->unit[2];
+        osc->s = anchor[0];
+        osc->c = anchor[1] / osc->unit[2];
       }
     }
     if (status == BALL_OK) {
+      double snext;
+      double cnext;
+      double newton;
       ref->d0 = osc->off + (osc->deriv[0] * osc->s);
       ref->d1 = (osc->deriv[1] * osc->c);
       ref->d2 = -(osc->deriv[2] * osc->s);
       ref->d3 = -(osc->deriv[3] * osc->c);
-      s = (osc->s * osc->rc) + (osc->c * osc->rs);
-      c = (osc->c * osc->rc) - (osc->s * osc->rs);
-      g = 1.5 - (0.5 * ((s * s) + (c * c)));
-      osc->s = s * g;
-      osc->c = c * g;
+      snext = (osc->s * osc->rc) + (osc->c * osc->rs);
+      cnext = (osc->c * osc->rc) - (osc->s * osc->rs);
+      newton = 1.5 - (0.5 * ((snext * snext) + (cnext * cnext)));
+      osc->s = snext * newton;
+      osc->c = cnext * newton;
       osc->tick = osc->tick + 1U;
     }
   }
@@ -3644,61 +3257,62 @@ static int ball_fw_rhs(const double *x, const double *u, const double *plant, do
   return status;
 }
 
+/* one RK4 step of dt with u held: xcur advanced in place on success (the status
+ * of the first failing stage otherwise, xcur then unchanged) */
+static int ball_fw_rk4(double *xcur, double u, const double *pvec, double dt)
+{
+  static const double c_stage[4] = {0.0, 0.5, 0.5, 1.0};
+  double xstage[BALL_NX];
+  double slope[4][4];
+  int status = BALL_OK;
+  int i;
+  int j;
+  for (j = 0; (j < 4) && (status == BALL_OK); ++j) {
+    for (i = 0; i < BALL_NX; ++i) {
+      xstage[i] = (j == 0) ? xcur[i] : (xcur[i] + (c_stage[j] * dt * slope[j - 1][i + 1]));
+    }
+    if (ball_fw_all_finite(xstage, BALL_NX) == 0) {
+      status = BALL_ERR_OVERFLOW;
+    } else {
+      status = ball_fw_rhs(xstage, &u, pvec, slope[j]);
+    }
+  }
+  if (status == BALL_OK) {
+    for (i = 0; i < BALL_NX; ++i) {
+      xcur[i] = xcur[i] + ((dt / 6.0) * (slope[0][i + 1] + (2.0 * slope[1][i + 1]) +
+                                          (2.0 * slope[2][i + 1]) + slope[3][i + 1]));
+    }
+  }
+  return status;
+}
+
 int ball_fw_plant_advance(const double *x, double u, const ball_fw_plant_t *plant,
     double dt, long n_sub, double *x_next)
 {
-  static const double c_stage[4] = {0.0, 0.5, 0.5, 1.0};
-  double pv[BALL_NPLANT];
-  double xs[BALL_NX];
-  double xc[BALL_NX];
-  double k[4][4];
   int status;
-  int i;
-  int j;
-  long step;
   if ((x == NULL) || (plant == NULL) || (x_next == NULL)) {
     status = BALL_ERR_NULL;
   } else {
-    pv[0] = plant->m;
-    pv[1] = plant->g;
-    pv[2] = plant->C;
-    pv[3] = plant->L;
-    pv[4] = plant->R;
-    if ((ball_fw_all_finite(x, BALL_NX) == 0) || (ball_fw_all_finite(pv, BALL_NPLANT) == 0) ||
+    double pvec[BALL_NPLANT];
+    ball_fw_plant_vector(plant, pvec);
+    if ((ball_fw_all_finite(x, BALL_NX) == 0) || (ball_fw_all_finite(pvec, BALL_NPLANT) == 0) ||
         (ball_fw_all_finite(&u, 1) == 0) || (ball_fw_all_finite(&dt, 1) == 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if ((ball_fw_valid_plant(pv) == 0) || !(dt > 0.0) || (n_sub < 1L)) {
+    } else if ((ball_fw_valid_plant(pvec) == 0) || !(dt > 0.0) || (n_sub < 1L)) {
       status = BALL_ERR_PARAM;
     } else {
+      double xcur[BALL_NX];
+      long step;
+      ball_fw_copy(xcur, x, BALL_NX);
       status = BALL_OK;
-      for (i = 0; i < BALL_NX; ++i) {
-        xc[i] = x[i];
-      }
       for (step = 0L; (step < n_sub) && (status == BALL_OK); ++step) {
-        for (j = 0; (j < 4) && (status == BALL_OK); ++j) {
-          for (i = 0; i < BALL_NX; ++i) {
-            xs[i] = (j == 0) ? xc[i] : (xc[i] + (c_stage[j] * dt * k[j - 1][i + 1]));
-          }
-          if (ball_fw_all_finite(xs, BALL_NX) == 0) {
-            status = BALL_ERR_OVERFLOW;
-          } else {
-            status = ball_fw_rhs(xs, &u, pv, k[j]);
-          }
-        }
-        if (status == BALL_OK) {
-          for (i = 0; i < BALL_NX; ++i) {
-            xc[i] = xc[i] + ((dt / 6.0) * (k[0][i + 1] + (2.0 * k[1][i + 1]) +
-                                        (2.0 * k[2][i + 1]) + k[3][i + 1]));
-          }
-        }
+        status = ball_fw_rk4(xcur, u, pvec, dt);
       }
-      if ((status == BALL_OK) && (ball_fw_all_finite(xc, BALL_NX) == 0)) {
+      if ((status == BALL_OK) && (ball_fw_all_finite(xcur, BALL_NX) == 0)) {
         status = BALL_ERR_OVERFLOW;
       }
       if (status == BALL_OK) {
-        for (i = 0; i < BALL_NX; ++i) {
-          x_next[i] = xc[i];
-        }
+        ball_fw_copy(x_next, xcur, BALL_NX);
       }
     }
   }

@@ -14,6 +14,27 @@
 #error "ball_fw_f32.c: do not compile with -ffast-math or -ffinite-math-only (NaN/inf input checks would be optimised away)"
 #endif
 
+/* ---- the firmware's constants (printed by the generator) ---- */
+#define BALLF_FW_READY 0x4d4c /* ctx->ready after a successful init */
+#define BALLF_FW_NMATS ((3 * (BALLF_FW_NCHAIN * BALLF_FW_NCHAIN)) + BALLF_FW_NCHAIN) /* obs_pre's output: Ad, B0, B1, L */
+#define BALLF_FW_ANCHOR_MASK 1023U /* the oscillator is re-anchored every 2^10 samples */
+#define BALLF_FW_NOUT_NESTED 3 /* nested: the law's outputs and the values its guards test */
+#define BALLF_FW_NOUT_SLIDING 3 /* sliding: the law's outputs and the values its guards test */
+#define BALLF_FW_NOUT_LINEARIZING 3 /* linearizing: the law's outputs and the values its guards test */
+#define BALLF_FW_NOUT_LQR 3 /* lqr: the law's outputs and the values its guards test */
+#define BALLF_FW_NOUT_SLIDING_BL 3 /* sliding_bl: the law's outputs and the values its guards test */
+#define BALLF_FW_NOUT_NESTED_INTEGRAL 4 /* nested_integral: the law's outputs and the values its guards test */
+#define BALLF_FW_NOUT_SUPER_TWISTING 4 /* super_twisting: the law's outputs and the values its guards test */
+#define BALLF_FW_NOUT_LQI 4 /* lqi: the law's outputs and the values its guards test */
+#define BALLF_FW_NOUT_LINEARIZING_INTEGRAL 4 /* linearizing_integral: the law's outputs and the values its guards test */
+/* the plant's declared physical range (Plant.state_range) */
+#define BALLF_FW_X1_LOW 0.0f /* [m] */
+#define BALLF_FW_X1_HIGH 0.014f /* [m] */
+#define BALLF_FW_X2_LOW (-2.0f) /* [m/s] */
+#define BALLF_FW_X2_HIGH 2.0f /* [m/s] */
+#define BALLF_FW_X3_LOW (-5.0f) /* [A] */
+#define BALLF_FW_X3_HIGH 5.0f /* [A] */
+
 /* ---- input validation (printed from the declared constraints) ---- */
 
 /* infinity or NaN <=> exponent field all ones (IEEE 754 binary32, a build requirement):
@@ -101,30 +122,69 @@ static int ballf_fw_valid_linearizing_integral(const float *v)
           (((v[1] * v[2]) * v[3]) > ((v[1] * v[1]) + (v[0] * (v[3] * v[3]))))) ? 1 : 0;
 }
 
-/* the state within the plant's declared physical range */
-static int ballf_fw_in_range(const float *x)
+/* dst = src (len elements) */
+static void ballf_fw_copy(float *dst, const float *src, int len)
 {
-  return ((x[0] >= 0.0f) && (x[0] <= 0.014f) &&
-          (x[1] >= (-2.0f)) && (x[1] <= 2.0f) &&
-          (x[2] >= (-5.0f)) && (x[2] <= 5.0f)) ? 1 : 0;
+  int i;
+  for (i = 0; i < len; ++i) {
+    dst[i] = src[i];
+  }
 }
 
-static int ballf_fw_meas_in_range(const float *y)
+/* dst = 0 (len elements) */
+static void ballf_fw_zero(float *dst, int len)
 {
-  return ((y[0] >= 0.0f) && (y[0] <= 0.014f) &&
-          (y[1] >= (-5.0f)) && (y[1] <= 5.0f)) ? 1 : 0;
+  int i;
+  for (i = 0; i < len; ++i) {
+    dst[i] = 0.0f;
+  }
+}
+
+/* znext += period zdot (forward Euler, len elements): 1 if every result is finite */
+static int ballf_fw_euler(float *znext, float period, const float *zdot, int len)
+{
+  int i;
+  for (i = 0; i < len; ++i) {
+    znext[i] = znext[i] + (period * zdot[i]);
+  }
+  return ballf_fw_all_finite(znext, len);
+}
+
+/* the named plant struct as the kernels' parameter vector (declared order) */
+static void ballf_fw_plant_vector(const ballf_fw_plant_t *plant, float *pvec)
+{
+  pvec[0] = plant->m;
+  pvec[1] = plant->g;
+  pvec[2] = plant->C;
+  pvec[3] = plant->L;
+  pvec[4] = plant->R;
+}
+
+/* the state within the plant's declared physical range */
+static int ballf_fw_in_range(const float *state)
+{
+  return ((state[0] >= BALLF_FW_X1_LOW) && (state[0] <= BALLF_FW_X1_HIGH) &&
+          (state[1] >= BALLF_FW_X2_LOW) && (state[1] <= BALLF_FW_X2_HIGH) &&
+          (state[2] >= BALLF_FW_X3_LOW) && (state[2] <= BALLF_FW_X3_HIGH)) ? 1 : 0;
+}
+
+/* the measurements within the plant's declared physical range */
+static int ballf_fw_meas_in_range(const float *meas)
+{
+  return ((meas[0] >= BALLF_FW_X1_LOW) && (meas[0] <= BALLF_FW_X1_HIGH) &&
+          (meas[1] >= BALLF_FW_X3_LOW) && (meas[1] <= BALLF_FW_X3_HIGH)) ? 1 : 0;
 }
 
 /* the gap function of the measurements */
-static void ballf_fw_gap(const float *y, float *out)
+static void ballf_fw_gap(const float *meas, float *out)
 {
   float w0;
-  w0 = y[0];
+  w0 = meas[0];
   out[0] = w0;
 }
 
-/* Ad, B0, B1 (row-major) and L of the observer: tw = (Ts, lambda = exp(-bandwidth Ts)) */
-static void ballf_fw_obs_pre(const float *plant, const float *tw, float *out)
+/* Ad, B0, B1 (row-major) and L of the observer: tlam = (Ts, lambda = exp(-bandwidth Ts)) */
+static void ballf_fw_obs_pre(const float *plant, const float *tlam, float *out)
 {
   float w0;
   float w1;
@@ -135,7 +195,7 @@ static void ballf_fw_obs_pre(const float *plant, const float *tw, float *out)
   (void)plant;
   w0 = 1.0f;
   out[0] = w0;
-  w1 = tw[0];
+  w1 = tlam[0];
   out[1] = w1;
   w2 = 0.0f;
   out[2] = w2;
@@ -155,7 +215,7 @@ static void ballf_fw_obs_pre(const float *plant, const float *tw, float *out)
   out[9] = w4;
   out[10] = w2;
   out[11] = w3;
-  w3 = tw[1];
+  w3 = tlam[1];
   w2 = w3 * w3;
   w4 = w0 - w2;
   out[12] = w4;
@@ -167,8 +227,22 @@ static void ballf_fw_obs_pre(const float *plant, const float *tw, float *out)
   out[13] = w0;
 }
 
+/* the observer's matrices from the output of obs_pre */
+static void ballf_fw_obs_set(ballf_fw_observer_t *obs, const float *mats)
+{
+  int i;
+  for (i = 0; i < (BALLF_FW_NCHAIN * BALLF_FW_NCHAIN); ++i) {
+    obs->ad[i] = mats[i];
+    obs->b0[i] = mats[(BALLF_FW_NCHAIN * BALLF_FW_NCHAIN) + i];
+    obs->b1[i] = mats[(2 * (BALLF_FW_NCHAIN * BALLF_FW_NCHAIN)) + i];
+  }
+  for (i = 0; i < BALLF_FW_NCHAIN; ++i) {
+    obs->l[i] = mats[(3 * (BALLF_FW_NCHAIN * BALLF_FW_NCHAIN)) + i];
+  }
+}
+
 /* phi(y): the known input of the observed chain, from the measurements */
-static void ballf_fw_phi(const float *y, const float *plant, float *out)
+static void ballf_fw_phi(const float *meas, const float *plant, float *out)
 {
   float w0;
   float w1;
@@ -178,10 +252,10 @@ static void ballf_fw_phi(const float *y, const float *plant, float *out)
   out[0] = w0;
   w0 = plant[1];
   w1 = plant[2];
-  w2 = y[1];
+  w2 = meas[1];
   w2 = w2 * w2;
   w1 = w1 * w2;
-  w2 = y[0];
+  w2 = meas[0];
   w2 = w2 * w2;
   w3 = plant[0];
   w2 = w2 * w3;
@@ -190,33 +264,81 @@ static void ballf_fw_phi(const float *y, const float *plant, float *out)
   out[1] = w0;
 }
 
-/* the new estimate from the measured chain state yc and phi at this sample: the
- * first-order-hold prediction, then the correction (the first sample sets the
- * measured state and zero for the others) */
-static void ballf_fw_obs_update(const ballf_fw_observer_t *o, const float *phi, float yc, float *xhat)
+/* the new estimate from the measured chain state ychain and phi at this sample:
+ * the first-order-hold prediction, then the correction (the first sample, started
+ * == 0, sets the measured state and zero for the others) */
+static void ballf_fw_obs_update(const ballf_fw_observer_t *obs, int started, const float *phi, float ychain,
+    float *xhat)
 {
-  float xm[2];
-  float innovation;
   int i;
-  int j;
-  if (o->started == 0) {
-    for (i = 0; i < 2; ++i) {
+  if (started == 0) {
+    for (i = 0; i < BALLF_FW_NCHAIN; ++i) {
       xhat[i] = 0.0f;
     }
-    xhat[0] = yc;
+    xhat[0] = ychain;
   } else {
-    for (i = 0; i < 2; ++i) {
-      xm[i] = 0.0f;
-      for (j = 0; j < 2; ++j) {
-        xm[i] += (o->ad[2 * i + j] * o->xhat[j]) + (o->b0[2 * i + j] * o->phi_prev[j]) +
-                 (o->b1[2 * i + j] * phi[j]);
+    float xpred[BALLF_FW_NCHAIN];
+    float innovation;
+    for (i = 0; i < BALLF_FW_NCHAIN; ++i) {
+      int j;
+      xpred[i] = 0.0f;
+      for (j = 0; j < BALLF_FW_NCHAIN; ++j) {
+        xpred[i] += (obs->ad[(BALLF_FW_NCHAIN * i) + j] * obs->xhat[j]) +
+                    (obs->b0[(BALLF_FW_NCHAIN * i) + j] * obs->phi_prev[j]) +
+                    (obs->b1[(BALLF_FW_NCHAIN * i) + j] * phi[j]);
       }
     }
-    innovation = yc - xm[0];
-    for (i = 0; i < 2; ++i) {
-      xhat[i] = xm[i] + (o->l[i] * innovation);
+    innovation = ychain - xpred[0];
+    for (i = 0; i < BALLF_FW_NCHAIN; ++i) {
+      xhat[i] = xpred[i] + (obs->l[i] * innovation);
     }
   }
+}
+
+/* one sample: the measurements and the reference (from the structs), phi and the
+ * observer's new estimate -- the part of every step before the law */
+typedef struct {
+  float meas[2]; /* the measurements (x1, x3) */
+  float yref[BALL_NREF]; /* y* and its derivatives */
+  float phi[BALLF_FW_NCHAIN]; /* phi at this sample */
+  float xhat[BALLF_FW_NCHAIN]; /* the new estimate of the chain */
+} ballf_fw_sample_t;
+
+/* the step's checks of the measurements and the reference (finite, in range, a
+ * nonzero gap), then the observer and its finiteness: the status; smp is complete
+ * on success */
+static int ballf_fw_sample(const ballf_fw_meas_t *meas, const ballf_fw_ref_t *ref,
+    const ballf_fw_observer_t *obs, int started, const float *plant, ballf_fw_sample_t *smp)
+{
+  int status;
+  smp->meas[0] = meas->x1;
+  smp->meas[1] = meas->x3;
+  smp->yref[0] = ref->d0;
+  smp->yref[1] = ref->d1;
+  smp->yref[2] = ref->d2;
+  smp->yref[3] = ref->d3;
+  if ((ballf_fw_all_finite(smp->meas, 2) == 0) || (ballf_fw_all_finite(smp->yref, BALL_NREF) == 0)) {
+    status = BALL_ERR_NONFINITE;
+  } else if (ballf_fw_meas_in_range(smp->meas) == 0) {
+    status = BALL_ERR_RANGE;
+  } else {
+    float gap;
+    /* finite and in range: the gap of the measurements before phi divides by it */
+    ballf_fw_gap(smp->meas, &gap);
+    if (fabsf(gap) >= BALLF_GAP_MIN) {
+      status = BALL_OK;
+    } else {
+      status = BALL_ERR_SINGULAR;
+    }
+  }
+  if (status == BALL_OK) {
+    ballf_fw_phi(smp->meas, plant, smp->phi);
+    ballf_fw_obs_update(obs, started, smp->phi, smp->meas[0], smp->xhat);
+    if ((ballf_fw_all_finite(smp->phi, BALLF_FW_NCHAIN) == 0) || (ballf_fw_all_finite(smp->xhat, BALLF_FW_NCHAIN) == 0)) {
+      status = BALL_ERR_OVERFLOW;
+    }
+  }
+  return status;
 }
 
 /* nested: nested-saturation tracking controller (16) */
@@ -280,7 +402,7 @@ static void ballf_fw_pre_nested(const float *plant, const float *gains, float *o
   out[16] = w1;
 }
 
-static int ballf_fw_law_nested(const float *xa, const float *r, const float *q, float *out)
+static int ballf_fw_law_nested(const float *xa, const float *yref, const float *pre, float *out)
 {
   float w1;
   int status;
@@ -295,7 +417,7 @@ static int ballf_fw_law_nested(const float *xa, const float *r, const float *q, 
     float w61;
     w2 = w1 * w1;
     w20 = xa[2];
-    w47 = q[14];
+    w47 = pre[14];
     w60 = w47 * w20;
     w61 = w60 / w2;
     if (!(fabsf(w61) >= BALLF_P_MIN)) {
@@ -357,36 +479,36 @@ static int ballf_fw_law_nested(const float *xa, const float *r, const float *q, 
       float w57;
       float w58;
       float w59;
-      w0 = q[0];
+      w0 = pre[0];
       w3 = w0 * w2;
-      w4 = r[3];
-      w5 = q[13];
-      w6 = q[11];
-      w7 = q[10];
-      w8 = q[9];
-      w9 = q[8];
-      w10 = q[1];
+      w4 = yref[3];
+      w5 = pre[13];
+      w6 = pre[11];
+      w7 = pre[10];
+      w8 = pre[9];
+      w9 = pre[8];
+      w10 = pre[1];
       w11 = xa[1];
-      w12 = r[1];
+      w12 = yref[1];
       w13 = w11 - w12;
       w14 = w10 * w13;
-      w15 = q[4];
-      w16 = q[2];
-      w17 = r[2];
+      w15 = pre[4];
+      w16 = pre[2];
+      w17 = yref[2];
       w18 = w16 - w17;
-      w19 = q[3];
+      w19 = pre[3];
       w21 = w20 * w20;
       w22 = w19 * w21;
       w23 = w22 / w2;
       w24 = w18 + w23;
       w25 = w15 * w24;
       w26 = w14 + w25;
-      w27 = q[7];
-      w28 = q[6];
-      w29 = r[0];
+      w27 = pre[7];
+      w28 = pre[6];
+      w29 = yref[0];
       w30 = w1 - w29;
       w31 = w30 + w25;
-      w32 = q[5];
+      w32 = pre[5];
       w33 = w32 * w13;
       w34 = w31 + w33;
       w35 = (w28 > w34) ? w28 : w34;
@@ -396,15 +518,15 @@ static int ballf_fw_law_nested(const float *xa, const float *r, const float *q, 
       w39 = (w8 > w38) ? w8 : w38;
       w40 = (w7 < w39) ? w7 : w39;
       w41 = w6 * w40;
-      w42 = q[12];
+      w42 = pre[12];
       w43 = w42 * w24;
       w44 = w41 + w43;
       w45 = w5 * w44;
       w46 = w4 + w45;
       w48 = w47 * w21;
-      w49 = q[15];
+      w49 = pre[15];
       w50 = w49 * w1;
-      w51 = q[16];
+      w51 = pre[16];
       w52 = w51 * w11;
       w53 = w50 + w52;
       w54 = w48 * w53;
@@ -425,20 +547,15 @@ static int ballf_fw_law_nested(const float *xa, const float *r, const float *q, 
 int ballf_nested_reset(ballf_nested_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0f;
-      ctx->obs.phi_prev[i] = 0.0f;
-    }
-    for (i = 0; i < BALL_NX; ++i) {
-      ctx->x[i] = 0.0f;
-    }
-    ctx->obs.started = 0;
+    ballf_fw_zero(ctx->obs.xhat, BALLF_FW_NCHAIN);
+    ballf_fw_zero(ctx->obs.phi_prev, BALLF_FW_NCHAIN);
+    ballf_fw_zero(ctx->x, BALL_NX);
+    ctx->started = 0;
     status = BALL_OK;
   }
   return status;
@@ -447,15 +564,12 @@ int ballf_nested_reset(ballf_nested_ctx_t *ctx)
 int ballf_nested_state(const ballf_nested_ctx_t *ctx, float *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
+    ballf_fw_copy(x, ctx->x, BALL_NX);
     status = BALL_OK;
   }
   return status;
@@ -469,54 +583,40 @@ size_t ballf_nested_ctx_size(void)
 int ballf_nested_init(ballf_nested_ctx_t *ctx, const ballf_fw_plant_t *plant,
     const ballf_nested_gains_t *gains, const ballf_fw_limits_t *limits, float ts)
 {
-  float pv[BALL_NPLANT];
-  float gv[4];
-  float tw[2];
-  float mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = BALL_ERR_NULL;
   } else {
+    float pvec[BALL_NPLANT];
+    float gvec[BALL_NNESTED];
+    float tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->m;
-    pv[1] = plant->g;
-    pv[2] = plant->C;
-    pv[3] = plant->L;
-    pv[4] = plant->R;
-    gv[0] = gains->K;
-    gv[1] = gains->alpha;
-    gv[2] = gains->beta;
-    gv[3] = gains->omega;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((ballf_fw_all_finite(pv, BALL_NPLANT) == 0) || (ballf_fw_all_finite(gv, 4) == 0) ||
-        (ballf_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    ballf_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->K;
+    gvec[1] = gains->alpha;
+    gvec[2] = gains->beta;
+    gvec[3] = gains->omega;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((ballf_fw_all_finite(pvec, BALL_NPLANT) == 0) || (ballf_fw_all_finite(gvec, BALL_NNESTED) == 0) ||
+        (ballf_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if ((ballf_fw_valid_plant(pv) == 0) || (ballf_fw_valid_nested(gv) == 0) ||
-               !(limits->u_max >= FLT_MIN) || !(ts >= FLT_MIN) || !(tw[1] >= FLT_MIN)) {
+    } else if ((ballf_fw_valid_plant(pvec) == 0) || (ballf_fw_valid_nested(gvec) == 0) ||
+               !(limits->u_max >= FLT_MIN) || !(ts >= FLT_MIN) || !(tlam[1] >= FLT_MIN)) {
       status = BALL_ERR_PARAM;
     } else {
-      ballf_fw_pre_nested(pv, gv, ctx->q);
-      tw[1] = expf(-(limits->observer_bandwidth * ts));
-      ballf_fw_obs_pre(pv, tw, mats);
-      if ((ballf_fw_all_finite(ctx->q, 17) == 0) || (ballf_fw_all_finite(mats, 14) == 0)) {
+      float mats[BALLF_FW_NMATS];
+      ballf_fw_pre_nested(pvec, gvec, ctx->q);
+      tlam[1] = expf(-(limits->observer_bandwidth * ts));
+      ballf_fw_obs_pre(pvec, tlam, mats);
+      if ((ballf_fw_all_finite(ctx->q, BALLF_FW_NQ_NESTED) == 0) || (ballf_fw_all_finite(mats, BALLF_FW_NMATS) == 0)) {
         status = BALL_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < BALL_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        ballf_fw_obs_set(&ctx->obs, mats);
+        ballf_fw_copy(ctx->plant, pvec, BALL_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = BALLF_FW_READY;
         status = ballf_nested_reset(ctx);
       }
     }
@@ -527,74 +627,43 @@ int ballf_nested_init(ballf_nested_ctx_t *ctx, const ballf_fw_plant_t *plant,
 int ballf_nested_step(ballf_nested_ctx_t *ctx, const ballf_fw_meas_t *y, const ballf_fw_ref_t *ref,
     float *u)
 {
-  float ym[2];
-  float r[4];
-  float g;
-  float phi[2];
-  float xhat[2];
-  float xa[3];
-  float out[3];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((ballf_fw_all_finite(ym, 2) == 0) || (ballf_fw_all_finite(r, 4) == 0)) {
-      status = BALL_ERR_NONFINITE;
-    } else if (ballf_fw_meas_in_range(ym) == 0) {
-      status = BALL_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      ballf_fw_gap(ym, &g);
-      status = (fabsf(g) >= BALLF_GAP_MIN) ? BALL_OK : BALL_ERR_SINGULAR;
-    }
+    ballf_fw_sample_t smp;
+    float state[BALL_NX];
+    float out[BALLF_FW_NOUT_NESTED];
+    status = ballf_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
     if (status == BALL_OK) {
-      ballf_fw_phi(ym, ctx->plant, phi);
-      ballf_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((ballf_fw_all_finite(phi, 2) == 0) || (ballf_fw_all_finite(xhat, 2) == 0)) {
-        status = BALL_ERR_OVERFLOW;
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      if (ballf_fw_in_range(state) == 0) {
+        status = BALL_ERR_RANGE;
       } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        if (ballf_fw_in_range(xa) == 0) {
-          status = BALL_ERR_RANGE;
-        } else {
-          status = ballf_fw_law_nested(xa, r, ctx->q, out);
-          if ((status == BALL_OK) && (ballf_fw_all_finite(out, 3) == 0)) {
-            status = BALL_ERR_OVERFLOW;
-          }
-        }
+        status = ballf_fw_law_nested(state, smp.yref, ctx->q, out);
       }
     }
+    if ((status == BALL_OK) && (ballf_fw_all_finite(out, BALLF_FW_NOUT_NESTED) == 0)) {
+      status = BALL_ERR_OVERFLOW;
+    }
     if (status == BALL_OK) {
-      float un = out[0];
-      if (un > ctx->umax) {
-        un = ctx->umax;
-      } else if (un < -ctx->umax) {
-        un = -ctx->umax;
+      float volt = out[0];
+      if (volt > ctx->umax) {
+        volt = ctx->umax;
+      } else if (volt < -ctx->umax) {
+        volt = -ctx->umax;
       } else {
         /* within the limit */
       }
-      if (status == BALL_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < BALL_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      *u = volt;
+      ballf_fw_copy(ctx->obs.xhat, smp.xhat, BALLF_FW_NCHAIN);
+      ballf_fw_copy(ctx->obs.phi_prev, smp.phi, BALLF_FW_NCHAIN);
+      ctx->started = 1;
+      ballf_fw_copy(ctx->x, state, BALL_NX);
     }
   }
   return status;
@@ -643,7 +712,7 @@ static void ballf_fw_pre_sliding(const float *plant, const float *gains, float *
   out[10] = w1;
 }
 
-static int ballf_fw_law_sliding(const float *xa, const float *r, const float *q, float *out)
+static int ballf_fw_law_sliding(const float *xa, const float *yref, const float *pre, float *out)
 {
   float w1;
   int status;
@@ -658,7 +727,7 @@ static int ballf_fw_law_sliding(const float *xa, const float *r, const float *q,
     float w50;
     w2 = w1 * w1;
     w21 = xa[2];
-    w36 = q[8];
+    w36 = pre[8];
     w49 = w36 * w21;
     w50 = w49 / w2;
     if (!(fabsf(w50) >= BALLF_P_MIN)) {
@@ -709,25 +778,25 @@ static int ballf_fw_law_sliding(const float *xa, const float *r, const float *q,
       float w46;
       float w47;
       float w48;
-      w0 = q[0];
+      w0 = pre[0];
       w3 = w0 * w2;
-      w4 = r[3];
-      w5 = q[5];
-      w6 = q[1];
-      w7 = r[2];
+      w4 = yref[3];
+      w5 = pre[5];
+      w6 = pre[1];
+      w7 = yref[2];
       w8 = w6 - w7;
-      w9 = q[2];
-      w10 = r[0];
+      w9 = pre[2];
+      w10 = yref[0];
       w11 = w1 - w10;
       w12 = w9 * w11;
       w13 = w8 + w12;
-      w14 = q[3];
+      w14 = pre[3];
       w15 = xa[1];
-      w16 = r[1];
+      w16 = yref[1];
       w17 = w15 - w16;
       w18 = w14 * w17;
       w19 = w13 + w18;
-      w20 = q[4];
+      w20 = pre[4];
       w22 = w21 * w21;
       w23 = w20 * w22;
       w24 = w23 / w2;
@@ -735,17 +804,17 @@ static int ballf_fw_law_sliding(const float *xa, const float *r, const float *q,
       w26 = (w25 < 0.0f) ? -1.0f : ((w25 > 0.0f) ? 1.0f : 0.0f);
       w27 = w5 * w26;
       w28 = w4 + w27;
-      w29 = q[6];
+      w29 = pre[6];
       w30 = w29 * w17;
       w31 = w28 + w30;
-      w32 = q[7];
+      w32 = pre[7];
       w33 = w8 + w24;
       w34 = w32 * w33;
       w35 = w31 + w34;
       w37 = w36 * w22;
-      w38 = q[9];
+      w38 = pre[9];
       w39 = w38 * w1;
-      w40 = q[10];
+      w40 = pre[10];
       w41 = w40 * w15;
       w42 = w39 + w41;
       w43 = w37 * w42;
@@ -766,20 +835,15 @@ static int ballf_fw_law_sliding(const float *xa, const float *r, const float *q,
 int ballf_sliding_reset(ballf_sliding_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0f;
-      ctx->obs.phi_prev[i] = 0.0f;
-    }
-    for (i = 0; i < BALL_NX; ++i) {
-      ctx->x[i] = 0.0f;
-    }
-    ctx->obs.started = 0;
+    ballf_fw_zero(ctx->obs.xhat, BALLF_FW_NCHAIN);
+    ballf_fw_zero(ctx->obs.phi_prev, BALLF_FW_NCHAIN);
+    ballf_fw_zero(ctx->x, BALL_NX);
+    ctx->started = 0;
     status = BALL_OK;
   }
   return status;
@@ -788,15 +852,12 @@ int ballf_sliding_reset(ballf_sliding_ctx_t *ctx)
 int ballf_sliding_state(const ballf_sliding_ctx_t *ctx, float *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
+    ballf_fw_copy(x, ctx->x, BALL_NX);
     status = BALL_OK;
   }
   return status;
@@ -810,53 +871,39 @@ size_t ballf_sliding_ctx_size(void)
 int ballf_sliding_init(ballf_sliding_ctx_t *ctx, const ballf_fw_plant_t *plant,
     const ballf_sliding_gains_t *gains, const ballf_fw_limits_t *limits, float ts)
 {
-  float pv[BALL_NPLANT];
-  float gv[3];
-  float tw[2];
-  float mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = BALL_ERR_NULL;
   } else {
+    float pvec[BALL_NPLANT];
+    float gvec[BALL_NSLIDING];
+    float tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->m;
-    pv[1] = plant->g;
-    pv[2] = plant->C;
-    pv[3] = plant->L;
-    pv[4] = plant->R;
-    gv[0] = gains->W;
-    gv[1] = gains->lambda1;
-    gv[2] = gains->lambda2;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((ballf_fw_all_finite(pv, BALL_NPLANT) == 0) || (ballf_fw_all_finite(gv, 3) == 0) ||
-        (ballf_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    ballf_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->W;
+    gvec[1] = gains->lambda1;
+    gvec[2] = gains->lambda2;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((ballf_fw_all_finite(pvec, BALL_NPLANT) == 0) || (ballf_fw_all_finite(gvec, BALL_NSLIDING) == 0) ||
+        (ballf_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if ((ballf_fw_valid_plant(pv) == 0) || (ballf_fw_valid_sliding(gv) == 0) ||
-               !(limits->u_max >= FLT_MIN) || !(ts >= FLT_MIN) || !(tw[1] >= FLT_MIN)) {
+    } else if ((ballf_fw_valid_plant(pvec) == 0) || (ballf_fw_valid_sliding(gvec) == 0) ||
+               !(limits->u_max >= FLT_MIN) || !(ts >= FLT_MIN) || !(tlam[1] >= FLT_MIN)) {
       status = BALL_ERR_PARAM;
     } else {
-      ballf_fw_pre_sliding(pv, gv, ctx->q);
-      tw[1] = expf(-(limits->observer_bandwidth * ts));
-      ballf_fw_obs_pre(pv, tw, mats);
-      if ((ballf_fw_all_finite(ctx->q, 11) == 0) || (ballf_fw_all_finite(mats, 14) == 0)) {
+      float mats[BALLF_FW_NMATS];
+      ballf_fw_pre_sliding(pvec, gvec, ctx->q);
+      tlam[1] = expf(-(limits->observer_bandwidth * ts));
+      ballf_fw_obs_pre(pvec, tlam, mats);
+      if ((ballf_fw_all_finite(ctx->q, BALLF_FW_NQ_SLIDING) == 0) || (ballf_fw_all_finite(mats, BALLF_FW_NMATS) == 0)) {
         status = BALL_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < BALL_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        ballf_fw_obs_set(&ctx->obs, mats);
+        ballf_fw_copy(ctx->plant, pvec, BALL_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = BALLF_FW_READY;
         status = ballf_sliding_reset(ctx);
       }
     }
@@ -867,74 +914,43 @@ int ballf_sliding_init(ballf_sliding_ctx_t *ctx, const ballf_fw_plant_t *plant,
 int ballf_sliding_step(ballf_sliding_ctx_t *ctx, const ballf_fw_meas_t *y, const ballf_fw_ref_t *ref,
     float *u)
 {
-  float ym[2];
-  float r[4];
-  float g;
-  float phi[2];
-  float xhat[2];
-  float xa[3];
-  float out[3];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((ballf_fw_all_finite(ym, 2) == 0) || (ballf_fw_all_finite(r, 4) == 0)) {
-      status = BALL_ERR_NONFINITE;
-    } else if (ballf_fw_meas_in_range(ym) == 0) {
-      status = BALL_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      ballf_fw_gap(ym, &g);
-      status = (fabsf(g) >= BALLF_GAP_MIN) ? BALL_OK : BALL_ERR_SINGULAR;
-    }
+    ballf_fw_sample_t smp;
+    float state[BALL_NX];
+    float out[BALLF_FW_NOUT_SLIDING];
+    status = ballf_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
     if (status == BALL_OK) {
-      ballf_fw_phi(ym, ctx->plant, phi);
-      ballf_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((ballf_fw_all_finite(phi, 2) == 0) || (ballf_fw_all_finite(xhat, 2) == 0)) {
-        status = BALL_ERR_OVERFLOW;
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      if (ballf_fw_in_range(state) == 0) {
+        status = BALL_ERR_RANGE;
       } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        if (ballf_fw_in_range(xa) == 0) {
-          status = BALL_ERR_RANGE;
-        } else {
-          status = ballf_fw_law_sliding(xa, r, ctx->q, out);
-          if ((status == BALL_OK) && (ballf_fw_all_finite(out, 3) == 0)) {
-            status = BALL_ERR_OVERFLOW;
-          }
-        }
+        status = ballf_fw_law_sliding(state, smp.yref, ctx->q, out);
       }
     }
+    if ((status == BALL_OK) && (ballf_fw_all_finite(out, BALLF_FW_NOUT_SLIDING) == 0)) {
+      status = BALL_ERR_OVERFLOW;
+    }
     if (status == BALL_OK) {
-      float un = out[0];
-      if (un > ctx->umax) {
-        un = ctx->umax;
-      } else if (un < -ctx->umax) {
-        un = -ctx->umax;
+      float volt = out[0];
+      if (volt > ctx->umax) {
+        volt = ctx->umax;
+      } else if (volt < -ctx->umax) {
+        volt = -ctx->umax;
       } else {
         /* within the limit */
       }
-      if (status == BALL_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < BALL_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      *u = volt;
+      ballf_fw_copy(ctx->obs.xhat, smp.xhat, BALLF_FW_NCHAIN);
+      ballf_fw_copy(ctx->obs.phi_prev, smp.phi, BALLF_FW_NCHAIN);
+      ctx->started = 1;
+      ballf_fw_copy(ctx->x, state, BALL_NX);
     }
   }
   return status;
@@ -979,7 +995,7 @@ static void ballf_fw_pre_linearizing(const float *plant, const float *gains, flo
   out[8] = w1;
 }
 
-static int ballf_fw_law_linearizing(const float *xa, const float *r, const float *q, float *out)
+static int ballf_fw_law_linearizing(const float *xa, const float *yref, const float *pre, float *out)
 {
   float w1;
   int status;
@@ -994,7 +1010,7 @@ static int ballf_fw_law_linearizing(const float *xa, const float *r, const float
     float w42;
     w2 = w1 * w1;
     w21 = xa[2];
-    w28 = q[6];
+    w28 = pre[6];
     w41 = w28 * w21;
     w42 = w41 / w2;
     if (!(fabsf(w42) >= BALLF_P_MIN)) {
@@ -1037,25 +1053,25 @@ static int ballf_fw_law_linearizing(const float *xa, const float *r, const float
       float w38;
       float w39;
       float w40;
-      w0 = q[0];
+      w0 = pre[0];
       w3 = w0 * w2;
-      w4 = r[3];
-      w5 = q[1];
-      w6 = r[0];
+      w4 = yref[3];
+      w5 = pre[1];
+      w6 = yref[0];
       w7 = w1 - w6;
       w8 = w5 * w7;
       w9 = w4 + w8;
-      w10 = q[2];
+      w10 = pre[2];
       w11 = xa[1];
-      w12 = r[1];
+      w12 = yref[1];
       w13 = w11 - w12;
       w14 = w10 * w13;
       w15 = w9 + w14;
-      w16 = q[5];
-      w17 = q[3];
-      w18 = r[2];
+      w16 = pre[5];
+      w17 = pre[3];
+      w18 = yref[2];
       w19 = w17 - w18;
-      w20 = q[4];
+      w20 = pre[4];
       w22 = w21 * w21;
       w23 = w20 * w22;
       w24 = w23 / w2;
@@ -1063,9 +1079,9 @@ static int ballf_fw_law_linearizing(const float *xa, const float *r, const float
       w26 = w16 * w25;
       w27 = w15 + w26;
       w29 = w28 * w22;
-      w30 = q[7];
+      w30 = pre[7];
       w31 = w30 * w1;
-      w32 = q[8];
+      w32 = pre[8];
       w33 = w32 * w11;
       w34 = w31 + w33;
       w35 = w29 * w34;
@@ -1086,20 +1102,15 @@ static int ballf_fw_law_linearizing(const float *xa, const float *r, const float
 int ballf_linearizing_reset(ballf_linearizing_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0f;
-      ctx->obs.phi_prev[i] = 0.0f;
-    }
-    for (i = 0; i < BALL_NX; ++i) {
-      ctx->x[i] = 0.0f;
-    }
-    ctx->obs.started = 0;
+    ballf_fw_zero(ctx->obs.xhat, BALLF_FW_NCHAIN);
+    ballf_fw_zero(ctx->obs.phi_prev, BALLF_FW_NCHAIN);
+    ballf_fw_zero(ctx->x, BALL_NX);
+    ctx->started = 0;
     status = BALL_OK;
   }
   return status;
@@ -1108,15 +1119,12 @@ int ballf_linearizing_reset(ballf_linearizing_ctx_t *ctx)
 int ballf_linearizing_state(const ballf_linearizing_ctx_t *ctx, float *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
+    ballf_fw_copy(x, ctx->x, BALL_NX);
     status = BALL_OK;
   }
   return status;
@@ -1130,53 +1138,39 @@ size_t ballf_linearizing_ctx_size(void)
 int ballf_linearizing_init(ballf_linearizing_ctx_t *ctx, const ballf_fw_plant_t *plant,
     const ballf_linearizing_gains_t *gains, const ballf_fw_limits_t *limits, float ts)
 {
-  float pv[BALL_NPLANT];
-  float gv[3];
-  float tw[2];
-  float mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = BALL_ERR_NULL;
   } else {
+    float pvec[BALL_NPLANT];
+    float gvec[BALL_NLINEARIZING];
+    float tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->m;
-    pv[1] = plant->g;
-    pv[2] = plant->C;
-    pv[3] = plant->L;
-    pv[4] = plant->R;
-    gv[0] = gains->k1;
-    gv[1] = gains->k2;
-    gv[2] = gains->k3;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((ballf_fw_all_finite(pv, BALL_NPLANT) == 0) || (ballf_fw_all_finite(gv, 3) == 0) ||
-        (ballf_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    ballf_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->k1;
+    gvec[1] = gains->k2;
+    gvec[2] = gains->k3;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((ballf_fw_all_finite(pvec, BALL_NPLANT) == 0) || (ballf_fw_all_finite(gvec, BALL_NLINEARIZING) == 0) ||
+        (ballf_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if ((ballf_fw_valid_plant(pv) == 0) || (ballf_fw_valid_linearizing(gv) == 0) ||
-               !(limits->u_max >= FLT_MIN) || !(ts >= FLT_MIN) || !(tw[1] >= FLT_MIN)) {
+    } else if ((ballf_fw_valid_plant(pvec) == 0) || (ballf_fw_valid_linearizing(gvec) == 0) ||
+               !(limits->u_max >= FLT_MIN) || !(ts >= FLT_MIN) || !(tlam[1] >= FLT_MIN)) {
       status = BALL_ERR_PARAM;
     } else {
-      ballf_fw_pre_linearizing(pv, gv, ctx->q);
-      tw[1] = expf(-(limits->observer_bandwidth * ts));
-      ballf_fw_obs_pre(pv, tw, mats);
-      if ((ballf_fw_all_finite(ctx->q, 9) == 0) || (ballf_fw_all_finite(mats, 14) == 0)) {
+      float mats[BALLF_FW_NMATS];
+      ballf_fw_pre_linearizing(pvec, gvec, ctx->q);
+      tlam[1] = expf(-(limits->observer_bandwidth * ts));
+      ballf_fw_obs_pre(pvec, tlam, mats);
+      if ((ballf_fw_all_finite(ctx->q, BALLF_FW_NQ_LINEARIZING) == 0) || (ballf_fw_all_finite(mats, BALLF_FW_NMATS) == 0)) {
         status = BALL_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < BALL_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        ballf_fw_obs_set(&ctx->obs, mats);
+        ballf_fw_copy(ctx->plant, pvec, BALL_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = BALLF_FW_READY;
         status = ballf_linearizing_reset(ctx);
       }
     }
@@ -1187,74 +1181,43 @@ int ballf_linearizing_init(ballf_linearizing_ctx_t *ctx, const ballf_fw_plant_t 
 int ballf_linearizing_step(ballf_linearizing_ctx_t *ctx, const ballf_fw_meas_t *y, const ballf_fw_ref_t *ref,
     float *u)
 {
-  float ym[2];
-  float r[4];
-  float g;
-  float phi[2];
-  float xhat[2];
-  float xa[3];
-  float out[3];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((ballf_fw_all_finite(ym, 2) == 0) || (ballf_fw_all_finite(r, 4) == 0)) {
-      status = BALL_ERR_NONFINITE;
-    } else if (ballf_fw_meas_in_range(ym) == 0) {
-      status = BALL_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      ballf_fw_gap(ym, &g);
-      status = (fabsf(g) >= BALLF_GAP_MIN) ? BALL_OK : BALL_ERR_SINGULAR;
-    }
+    ballf_fw_sample_t smp;
+    float state[BALL_NX];
+    float out[BALLF_FW_NOUT_LINEARIZING];
+    status = ballf_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
     if (status == BALL_OK) {
-      ballf_fw_phi(ym, ctx->plant, phi);
-      ballf_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((ballf_fw_all_finite(phi, 2) == 0) || (ballf_fw_all_finite(xhat, 2) == 0)) {
-        status = BALL_ERR_OVERFLOW;
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      if (ballf_fw_in_range(state) == 0) {
+        status = BALL_ERR_RANGE;
       } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        if (ballf_fw_in_range(xa) == 0) {
-          status = BALL_ERR_RANGE;
-        } else {
-          status = ballf_fw_law_linearizing(xa, r, ctx->q, out);
-          if ((status == BALL_OK) && (ballf_fw_all_finite(out, 3) == 0)) {
-            status = BALL_ERR_OVERFLOW;
-          }
-        }
+        status = ballf_fw_law_linearizing(state, smp.yref, ctx->q, out);
       }
     }
+    if ((status == BALL_OK) && (ballf_fw_all_finite(out, BALLF_FW_NOUT_LINEARIZING) == 0)) {
+      status = BALL_ERR_OVERFLOW;
+    }
     if (status == BALL_OK) {
-      float un = out[0];
-      if (un > ctx->umax) {
-        un = ctx->umax;
-      } else if (un < -ctx->umax) {
-        un = -ctx->umax;
+      float volt = out[0];
+      if (volt > ctx->umax) {
+        volt = ctx->umax;
+      } else if (volt < -ctx->umax) {
+        volt = -ctx->umax;
       } else {
         /* within the limit */
       }
-      if (status == BALL_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < BALL_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      *u = volt;
+      ballf_fw_copy(ctx->obs.xhat, smp.xhat, BALLF_FW_NCHAIN);
+      ballf_fw_copy(ctx->obs.phi_prev, smp.phi, BALLF_FW_NCHAIN);
+      ctx->started = 1;
+      ballf_fw_copy(ctx->x, state, BALL_NX);
     }
   }
   return status;
@@ -1305,7 +1268,7 @@ static void ballf_fw_pre_lqr(const float *plant, const float *gains, float *out)
   out[9] = w4;
 }
 
-static int ballf_fw_law_lqr(const float *xa, const float *r, const float *q, float *out)
+static int ballf_fw_law_lqr(const float *xa, const float *yref, const float *pre, float *out)
 {
   float w1;
   int status;
@@ -1319,7 +1282,7 @@ static int ballf_fw_law_lqr(const float *xa, const float *r, const float *q, flo
     float w44;
     float w45;
     w12 = xa[2];
-    w42 = q[9];
+    w42 = pre[9];
     w43 = w42 * w12;
     w44 = w1 * w1;
     w45 = w43 / w44;
@@ -1366,20 +1329,20 @@ static int ballf_fw_law_lqr(const float *xa, const float *r, const float *q, flo
       float w39;
       float w40;
       float w41;
-      w0 = q[0];
-      w2 = r[0];
+      w0 = pre[0];
+      w2 = yref[0];
       w3 = w1 - w2;
       w4 = w0 * w3;
-      w5 = q[1];
+      w5 = pre[1];
       w6 = xa[1];
-      w7 = r[1];
+      w7 = yref[1];
       w8 = w6 - w7;
       w9 = w5 * w8;
       w10 = w4 + w9;
-      w11 = q[4];
-      w13 = q[3];
-      w14 = q[2];
-      w15 = r[2];
+      w11 = pre[4];
+      w13 = pre[3];
+      w14 = pre[2];
+      w15 = yref[2];
       w16 = w14 - w15;
       w17 = sqrtf(w16);
       w18 = w13 * w17;
@@ -1388,16 +1351,16 @@ static int ballf_fw_law_lqr(const float *xa, const float *r, const float *q, flo
       w21 = w12 + w20;
       w22 = w11 * w21;
       w23 = w10 + w22;
-      w24 = q[5];
+      w24 = pre[5];
       w25 = w2 * w2;
       w26 = w24 * w25;
       w27 = w26 / w17;
-      w28 = r[3];
-      w29 = q[6];
+      w28 = yref[3];
+      w29 = pre[6];
       w30 = w29 * w16;
-      w31 = q[7];
+      w31 = pre[7];
       w32 = w31 * w2;
-      w33 = q[8];
+      w33 = pre[8];
       w34 = w33 * w7;
       w35 = w32 + w34;
       w36 = w30 * w35;
@@ -1418,20 +1381,15 @@ static int ballf_fw_law_lqr(const float *xa, const float *r, const float *q, flo
 int ballf_lqr_reset(ballf_lqr_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0f;
-      ctx->obs.phi_prev[i] = 0.0f;
-    }
-    for (i = 0; i < BALL_NX; ++i) {
-      ctx->x[i] = 0.0f;
-    }
-    ctx->obs.started = 0;
+    ballf_fw_zero(ctx->obs.xhat, BALLF_FW_NCHAIN);
+    ballf_fw_zero(ctx->obs.phi_prev, BALLF_FW_NCHAIN);
+    ballf_fw_zero(ctx->x, BALL_NX);
+    ctx->started = 0;
     status = BALL_OK;
   }
   return status;
@@ -1440,15 +1398,12 @@ int ballf_lqr_reset(ballf_lqr_ctx_t *ctx)
 int ballf_lqr_state(const ballf_lqr_ctx_t *ctx, float *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
+    ballf_fw_copy(x, ctx->x, BALL_NX);
     status = BALL_OK;
   }
   return status;
@@ -1462,53 +1417,39 @@ size_t ballf_lqr_ctx_size(void)
 int ballf_lqr_init(ballf_lqr_ctx_t *ctx, const ballf_fw_plant_t *plant,
     const ballf_lqr_gains_t *gains, const ballf_fw_limits_t *limits, float ts)
 {
-  float pv[BALL_NPLANT];
-  float gv[3];
-  float tw[2];
-  float mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = BALL_ERR_NULL;
   } else {
+    float pvec[BALL_NPLANT];
+    float gvec[BALL_NLQR];
+    float tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->m;
-    pv[1] = plant->g;
-    pv[2] = plant->C;
-    pv[3] = plant->L;
-    pv[4] = plant->R;
-    gv[0] = gains->k_x1;
-    gv[1] = gains->k_x2;
-    gv[2] = gains->k_x3;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((ballf_fw_all_finite(pv, BALL_NPLANT) == 0) || (ballf_fw_all_finite(gv, 3) == 0) ||
-        (ballf_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    ballf_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->k_x1;
+    gvec[1] = gains->k_x2;
+    gvec[2] = gains->k_x3;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((ballf_fw_all_finite(pvec, BALL_NPLANT) == 0) || (ballf_fw_all_finite(gvec, BALL_NLQR) == 0) ||
+        (ballf_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if ((ballf_fw_valid_plant(pv) == 0) ||
-               !(limits->u_max >= FLT_MIN) || !(ts >= FLT_MIN) || !(tw[1] >= FLT_MIN)) {
+    } else if ((ballf_fw_valid_plant(pvec) == 0) ||
+               !(limits->u_max >= FLT_MIN) || !(ts >= FLT_MIN) || !(tlam[1] >= FLT_MIN)) {
       status = BALL_ERR_PARAM;
     } else {
-      ballf_fw_pre_lqr(pv, gv, ctx->q);
-      tw[1] = expf(-(limits->observer_bandwidth * ts));
-      ballf_fw_obs_pre(pv, tw, mats);
-      if ((ballf_fw_all_finite(ctx->q, 10) == 0) || (ballf_fw_all_finite(mats, 14) == 0)) {
+      float mats[BALLF_FW_NMATS];
+      ballf_fw_pre_lqr(pvec, gvec, ctx->q);
+      tlam[1] = expf(-(limits->observer_bandwidth * ts));
+      ballf_fw_obs_pre(pvec, tlam, mats);
+      if ((ballf_fw_all_finite(ctx->q, BALLF_FW_NQ_LQR) == 0) || (ballf_fw_all_finite(mats, BALLF_FW_NMATS) == 0)) {
         status = BALL_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < BALL_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        ballf_fw_obs_set(&ctx->obs, mats);
+        ballf_fw_copy(ctx->plant, pvec, BALL_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = BALLF_FW_READY;
         status = ballf_lqr_reset(ctx);
       }
     }
@@ -1519,74 +1460,43 @@ int ballf_lqr_init(ballf_lqr_ctx_t *ctx, const ballf_fw_plant_t *plant,
 int ballf_lqr_step(ballf_lqr_ctx_t *ctx, const ballf_fw_meas_t *y, const ballf_fw_ref_t *ref,
     float *u)
 {
-  float ym[2];
-  float r[4];
-  float g;
-  float phi[2];
-  float xhat[2];
-  float xa[3];
-  float out[3];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((ballf_fw_all_finite(ym, 2) == 0) || (ballf_fw_all_finite(r, 4) == 0)) {
-      status = BALL_ERR_NONFINITE;
-    } else if (ballf_fw_meas_in_range(ym) == 0) {
-      status = BALL_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      ballf_fw_gap(ym, &g);
-      status = (fabsf(g) >= BALLF_GAP_MIN) ? BALL_OK : BALL_ERR_SINGULAR;
-    }
+    ballf_fw_sample_t smp;
+    float state[BALL_NX];
+    float out[BALLF_FW_NOUT_LQR];
+    status = ballf_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
     if (status == BALL_OK) {
-      ballf_fw_phi(ym, ctx->plant, phi);
-      ballf_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((ballf_fw_all_finite(phi, 2) == 0) || (ballf_fw_all_finite(xhat, 2) == 0)) {
-        status = BALL_ERR_OVERFLOW;
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      if (ballf_fw_in_range(state) == 0) {
+        status = BALL_ERR_RANGE;
       } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        if (ballf_fw_in_range(xa) == 0) {
-          status = BALL_ERR_RANGE;
-        } else {
-          status = ballf_fw_law_lqr(xa, r, ctx->q, out);
-          if ((status == BALL_OK) && (ballf_fw_all_finite(out, 3) == 0)) {
-            status = BALL_ERR_OVERFLOW;
-          }
-        }
+        status = ballf_fw_law_lqr(state, smp.yref, ctx->q, out);
       }
     }
+    if ((status == BALL_OK) && (ballf_fw_all_finite(out, BALLF_FW_NOUT_LQR) == 0)) {
+      status = BALL_ERR_OVERFLOW;
+    }
     if (status == BALL_OK) {
-      float un = out[0];
-      if (un > ctx->umax) {
-        un = ctx->umax;
-      } else if (un < -ctx->umax) {
-        un = -ctx->umax;
+      float volt = out[0];
+      if (volt > ctx->umax) {
+        volt = ctx->umax;
+      } else if (volt < -ctx->umax) {
+        volt = -ctx->umax;
       } else {
         /* within the limit */
       }
-      if (status == BALL_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < BALL_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      *u = volt;
+      ballf_fw_copy(ctx->obs.xhat, smp.xhat, BALLF_FW_NCHAIN);
+      ballf_fw_copy(ctx->obs.phi_prev, smp.phi, BALLF_FW_NCHAIN);
+      ctx->started = 1;
+      ballf_fw_copy(ctx->x, state, BALL_NX);
     }
   }
   return status;
@@ -1638,7 +1548,7 @@ static void ballf_fw_pre_sliding_bl(const float *plant, const float *gains, floa
   out[11] = w1;
 }
 
-static int ballf_fw_law_sliding_bl(const float *xa, const float *r, const float *q, float *out)
+static int ballf_fw_law_sliding_bl(const float *xa, const float *yref, const float *pre, float *out)
 {
   float w1;
   int status;
@@ -1653,7 +1563,7 @@ static int ballf_fw_law_sliding_bl(const float *xa, const float *r, const float 
     float w55;
     w2 = w1 * w1;
     w24 = xa[2];
-    w41 = q[9];
+    w41 = pre[9];
     w54 = w41 * w24;
     w55 = w54 / w2;
     if (!(fabsf(w55) >= BALLF_P_MIN)) {
@@ -1709,28 +1619,28 @@ static int ballf_fw_law_sliding_bl(const float *xa, const float *r, const float 
       float w51;
       float w52;
       float w53;
-      w0 = q[0];
+      w0 = pre[0];
       w3 = w0 * w2;
-      w4 = r[3];
-      w5 = q[6];
+      w4 = yref[3];
+      w5 = pre[6];
       w6 = 1.0f;
       w7 = (-1.0f);
-      w8 = q[5];
-      w9 = q[1];
-      w10 = r[2];
+      w8 = pre[5];
+      w9 = pre[1];
+      w10 = yref[2];
       w11 = w9 - w10;
-      w12 = q[2];
-      w13 = r[0];
+      w12 = pre[2];
+      w13 = yref[0];
       w14 = w1 - w13;
       w15 = w12 * w14;
       w16 = w11 + w15;
-      w17 = q[3];
+      w17 = pre[3];
       w18 = xa[1];
-      w19 = r[1];
+      w19 = yref[1];
       w20 = w18 - w19;
       w21 = w17 * w20;
       w22 = w16 + w21;
-      w23 = q[4];
+      w23 = pre[4];
       w25 = w24 * w24;
       w26 = w23 * w25;
       w27 = w26 / w2;
@@ -1740,17 +1650,17 @@ static int ballf_fw_law_sliding_bl(const float *xa, const float *r, const float 
       w31 = (w6 < w30) ? w6 : w30;
       w32 = w5 * w31;
       w33 = w4 + w32;
-      w34 = q[7];
+      w34 = pre[7];
       w35 = w34 * w20;
       w36 = w33 + w35;
-      w37 = q[8];
+      w37 = pre[8];
       w38 = w11 + w27;
       w39 = w37 * w38;
       w40 = w36 + w39;
       w42 = w41 * w25;
-      w43 = q[10];
+      w43 = pre[10];
       w44 = w43 * w1;
-      w45 = q[11];
+      w45 = pre[11];
       w46 = w45 * w18;
       w47 = w44 + w46;
       w48 = w42 * w47;
@@ -1771,20 +1681,15 @@ static int ballf_fw_law_sliding_bl(const float *xa, const float *r, const float 
 int ballf_sliding_bl_reset(ballf_sliding_bl_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0f;
-      ctx->obs.phi_prev[i] = 0.0f;
-    }
-    for (i = 0; i < BALL_NX; ++i) {
-      ctx->x[i] = 0.0f;
-    }
-    ctx->obs.started = 0;
+    ballf_fw_zero(ctx->obs.xhat, BALLF_FW_NCHAIN);
+    ballf_fw_zero(ctx->obs.phi_prev, BALLF_FW_NCHAIN);
+    ballf_fw_zero(ctx->x, BALL_NX);
+    ctx->started = 0;
     status = BALL_OK;
   }
   return status;
@@ -1793,15 +1698,12 @@ int ballf_sliding_bl_reset(ballf_sliding_bl_ctx_t *ctx)
 int ballf_sliding_bl_state(const ballf_sliding_bl_ctx_t *ctx, float *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
+    ballf_fw_copy(x, ctx->x, BALL_NX);
     status = BALL_OK;
   }
   return status;
@@ -1815,54 +1717,40 @@ size_t ballf_sliding_bl_ctx_size(void)
 int ballf_sliding_bl_init(ballf_sliding_bl_ctx_t *ctx, const ballf_fw_plant_t *plant,
     const ballf_sliding_bl_gains_t *gains, const ballf_fw_limits_t *limits, float ts)
 {
-  float pv[BALL_NPLANT];
-  float gv[4];
-  float tw[2];
-  float mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = BALL_ERR_NULL;
   } else {
+    float pvec[BALL_NPLANT];
+    float gvec[BALL_NSLIDING_BL];
+    float tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->m;
-    pv[1] = plant->g;
-    pv[2] = plant->C;
-    pv[3] = plant->L;
-    pv[4] = plant->R;
-    gv[0] = gains->W;
-    gv[1] = gains->phi;
-    gv[2] = gains->lambda1;
-    gv[3] = gains->lambda2;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((ballf_fw_all_finite(pv, BALL_NPLANT) == 0) || (ballf_fw_all_finite(gv, 4) == 0) ||
-        (ballf_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    ballf_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->W;
+    gvec[1] = gains->phi;
+    gvec[2] = gains->lambda1;
+    gvec[3] = gains->lambda2;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((ballf_fw_all_finite(pvec, BALL_NPLANT) == 0) || (ballf_fw_all_finite(gvec, BALL_NSLIDING_BL) == 0) ||
+        (ballf_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if ((ballf_fw_valid_plant(pv) == 0) || (ballf_fw_valid_sliding_bl(gv) == 0) ||
-               !(limits->u_max >= FLT_MIN) || !(ts >= FLT_MIN) || !(tw[1] >= FLT_MIN)) {
+    } else if ((ballf_fw_valid_plant(pvec) == 0) || (ballf_fw_valid_sliding_bl(gvec) == 0) ||
+               !(limits->u_max >= FLT_MIN) || !(ts >= FLT_MIN) || !(tlam[1] >= FLT_MIN)) {
       status = BALL_ERR_PARAM;
     } else {
-      ballf_fw_pre_sliding_bl(pv, gv, ctx->q);
-      tw[1] = expf(-(limits->observer_bandwidth * ts));
-      ballf_fw_obs_pre(pv, tw, mats);
-      if ((ballf_fw_all_finite(ctx->q, 12) == 0) || (ballf_fw_all_finite(mats, 14) == 0)) {
+      float mats[BALLF_FW_NMATS];
+      ballf_fw_pre_sliding_bl(pvec, gvec, ctx->q);
+      tlam[1] = expf(-(limits->observer_bandwidth * ts));
+      ballf_fw_obs_pre(pvec, tlam, mats);
+      if ((ballf_fw_all_finite(ctx->q, BALLF_FW_NQ_SLIDING_BL) == 0) || (ballf_fw_all_finite(mats, BALLF_FW_NMATS) == 0)) {
         status = BALL_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < BALL_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        ballf_fw_obs_set(&ctx->obs, mats);
+        ballf_fw_copy(ctx->plant, pvec, BALL_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = BALLF_FW_READY;
         status = ballf_sliding_bl_reset(ctx);
       }
     }
@@ -1873,74 +1761,43 @@ int ballf_sliding_bl_init(ballf_sliding_bl_ctx_t *ctx, const ballf_fw_plant_t *p
 int ballf_sliding_bl_step(ballf_sliding_bl_ctx_t *ctx, const ballf_fw_meas_t *y, const ballf_fw_ref_t *ref,
     float *u)
 {
-  float ym[2];
-  float r[4];
-  float g;
-  float phi[2];
-  float xhat[2];
-  float xa[3];
-  float out[3];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((ballf_fw_all_finite(ym, 2) == 0) || (ballf_fw_all_finite(r, 4) == 0)) {
-      status = BALL_ERR_NONFINITE;
-    } else if (ballf_fw_meas_in_range(ym) == 0) {
-      status = BALL_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      ballf_fw_gap(ym, &g);
-      status = (fabsf(g) >= BALLF_GAP_MIN) ? BALL_OK : BALL_ERR_SINGULAR;
-    }
+    ballf_fw_sample_t smp;
+    float state[BALL_NX];
+    float out[BALLF_FW_NOUT_SLIDING_BL];
+    status = ballf_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
     if (status == BALL_OK) {
-      ballf_fw_phi(ym, ctx->plant, phi);
-      ballf_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((ballf_fw_all_finite(phi, 2) == 0) || (ballf_fw_all_finite(xhat, 2) == 0)) {
-        status = BALL_ERR_OVERFLOW;
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      if (ballf_fw_in_range(state) == 0) {
+        status = BALL_ERR_RANGE;
       } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        if (ballf_fw_in_range(xa) == 0) {
-          status = BALL_ERR_RANGE;
-        } else {
-          status = ballf_fw_law_sliding_bl(xa, r, ctx->q, out);
-          if ((status == BALL_OK) && (ballf_fw_all_finite(out, 3) == 0)) {
-            status = BALL_ERR_OVERFLOW;
-          }
-        }
+        status = ballf_fw_law_sliding_bl(state, smp.yref, ctx->q, out);
       }
     }
+    if ((status == BALL_OK) && (ballf_fw_all_finite(out, BALLF_FW_NOUT_SLIDING_BL) == 0)) {
+      status = BALL_ERR_OVERFLOW;
+    }
     if (status == BALL_OK) {
-      float un = out[0];
-      if (un > ctx->umax) {
-        un = ctx->umax;
-      } else if (un < -ctx->umax) {
-        un = -ctx->umax;
+      float volt = out[0];
+      if (volt > ctx->umax) {
+        volt = ctx->umax;
+      } else if (volt < -ctx->umax) {
+        volt = -ctx->umax;
       } else {
         /* within the limit */
       }
-      if (status == BALL_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < BALL_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      *u = volt;
+      ballf_fw_copy(ctx->obs.xhat, smp.xhat, BALLF_FW_NCHAIN);
+      ballf_fw_copy(ctx->obs.phi_prev, smp.phi, BALLF_FW_NCHAIN);
+      ctx->started = 1;
+      ballf_fw_copy(ctx->x, state, BALL_NX);
     }
   }
   return status;
@@ -2015,7 +1872,7 @@ static void ballf_fw_pre_nested_integral(const float *plant, const float *gains,
   out[20] = w1;
 }
 
-static int ballf_fw_law_nested_integral(const float *xa, const float *r, const float *umax, const float *q, float *out)
+static int ballf_fw_law_nested_integral(const float *xa, const float *yref, const float *umax, const float *pre, float *out)
 {
   float w1;
   int status;
@@ -2030,7 +1887,7 @@ static int ballf_fw_law_nested_integral(const float *xa, const float *r, const f
     float w86;
     w2 = w1 * w1;
     w20 = xa[2];
-    w65 = q[18];
+    w65 = pre[18];
     w85 = w65 * w20;
     w86 = w85 / w2;
     if (!(fabsf(w86) >= BALLF_P_MIN)) {
@@ -2117,51 +1974,51 @@ static int ballf_fw_law_nested_integral(const float *xa, const float *r, const f
       float w82;
       float w83;
       float w84;
-      w0 = q[0];
+      w0 = pre[0];
       w3 = w0 * w2;
-      w4 = r[3];
-      w5 = q[17];
-      w6 = q[15];
-      w7 = q[14];
-      w8 = q[13];
-      w9 = q[12];
-      w10 = q[1];
+      w4 = yref[3];
+      w5 = pre[17];
+      w6 = pre[15];
+      w7 = pre[14];
+      w8 = pre[13];
+      w9 = pre[12];
+      w10 = pre[1];
       w11 = xa[1];
-      w12 = r[1];
+      w12 = yref[1];
       w13 = w11 - w12;
       w14 = w10 * w13;
-      w15 = q[4];
-      w16 = q[2];
-      w17 = r[2];
+      w15 = pre[4];
+      w16 = pre[2];
+      w17 = yref[2];
       w18 = w16 - w17;
-      w19 = q[3];
+      w19 = pre[3];
       w21 = w20 * w20;
       w22 = w19 * w21;
       w23 = w22 / w2;
       w24 = w18 + w23;
       w25 = w15 * w24;
       w26 = w14 + w25;
-      w27 = q[11];
-      w28 = q[10];
-      w29 = r[0];
+      w27 = pre[11];
+      w28 = pre[10];
+      w29 = yref[0];
       w30 = w1 - w29;
       w31 = w30 + w25;
-      w32 = q[5];
+      w32 = pre[5];
       w33 = w32 * w13;
       w34 = w31 + w33;
-      w35 = q[9];
-      w36 = q[8];
+      w35 = pre[9];
+      w36 = pre[8];
       w37 = (-3.0f);
       w38 = w37 * w29;
       w39 = 3.0f;
       w40 = w39 * w1;
       w41 = w38 + w40;
-      w42 = q[6];
+      w42 = pre[6];
       w43 = xa[3];
       w44 = w42 * w43;
       w45 = w41 + w44;
       w46 = w45 + w25;
-      w47 = q[7];
+      w47 = pre[7];
       w48 = w47 * w13;
       w49 = w46 + w48;
       w50 = (w36 > w49) ? w36 : w49;
@@ -2174,15 +2031,15 @@ static int ballf_fw_law_nested_integral(const float *xa, const float *r, const f
       w57 = (w8 > w56) ? w8 : w56;
       w58 = (w7 < w57) ? w7 : w57;
       w59 = w6 * w58;
-      w60 = q[16];
+      w60 = pre[16];
       w61 = w60 * w24;
       w62 = w59 + w61;
       w63 = w5 * w62;
       w64 = w4 + w63;
       w66 = w65 * w21;
-      w67 = q[19];
+      w67 = pre[19];
       w68 = w67 * w1;
-      w69 = q[20];
+      w69 = pre[20];
       w70 = w69 * w11;
       w71 = w68 + w70;
       w72 = w66 * w71;
@@ -2211,23 +2068,16 @@ static int ballf_fw_law_nested_integral(const float *xa, const float *r, const f
 int ballf_nested_integral_reset(ballf_nested_integral_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0f;
-      ctx->obs.phi_prev[i] = 0.0f;
-    }
-    for (i = 0; i < BALL_NX; ++i) {
-      ctx->x[i] = 0.0f;
-    }
-    for (i = 0; i < 1; ++i) {
-      ctx->z[i] = 0.0f;
-    }
-    ctx->obs.started = 0;
+    ballf_fw_zero(ctx->obs.xhat, BALLF_FW_NCHAIN);
+    ballf_fw_zero(ctx->obs.phi_prev, BALLF_FW_NCHAIN);
+    ballf_fw_zero(ctx->x, BALL_NX);
+    ballf_fw_zero(ctx->z, 1);
+    ctx->started = 0;
     status = BALL_OK;
   }
   return status;
@@ -2236,18 +2086,13 @@ int ballf_nested_integral_reset(ballf_nested_integral_ctx_t *ctx)
 int ballf_nested_integral_state(const ballf_nested_integral_ctx_t *ctx, float *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
-    for (i = 0; i < 1; ++i) {
-      x[BALL_NX + i] = ctx->z[i];
-    }
+    ballf_fw_copy(x, ctx->x, BALL_NX);
+    ballf_fw_copy(&x[BALL_NX], ctx->z, 1);
     status = BALL_OK;
   }
   return status;
@@ -2261,55 +2106,41 @@ size_t ballf_nested_integral_ctx_size(void)
 int ballf_nested_integral_init(ballf_nested_integral_ctx_t *ctx, const ballf_fw_plant_t *plant,
     const ballf_nested_integral_gains_t *gains, const ballf_fw_limits_t *limits, float ts)
 {
-  float pv[BALL_NPLANT];
-  float gv[5];
-  float tw[2];
-  float mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = BALL_ERR_NULL;
   } else {
+    float pvec[BALL_NPLANT];
+    float gvec[BALL_NNESTED_INTEGRAL];
+    float tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->m;
-    pv[1] = plant->g;
-    pv[2] = plant->C;
-    pv[3] = plant->L;
-    pv[4] = plant->R;
-    gv[0] = gains->K;
-    gv[1] = gains->alpha;
-    gv[2] = gains->beta;
-    gv[3] = gains->gamma;
-    gv[4] = gains->omega;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((ballf_fw_all_finite(pv, BALL_NPLANT) == 0) || (ballf_fw_all_finite(gv, 5) == 0) ||
-        (ballf_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    ballf_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->K;
+    gvec[1] = gains->alpha;
+    gvec[2] = gains->beta;
+    gvec[3] = gains->gamma;
+    gvec[4] = gains->omega;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((ballf_fw_all_finite(pvec, BALL_NPLANT) == 0) || (ballf_fw_all_finite(gvec, BALL_NNESTED_INTEGRAL) == 0) ||
+        (ballf_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if ((ballf_fw_valid_plant(pv) == 0) || (ballf_fw_valid_nested_integral(gv) == 0) ||
-               !(limits->u_max >= FLT_MIN) || !(ts >= FLT_MIN) || !(tw[1] >= FLT_MIN)) {
+    } else if ((ballf_fw_valid_plant(pvec) == 0) || (ballf_fw_valid_nested_integral(gvec) == 0) ||
+               !(limits->u_max >= FLT_MIN) || !(ts >= FLT_MIN) || !(tlam[1] >= FLT_MIN)) {
       status = BALL_ERR_PARAM;
     } else {
-      ballf_fw_pre_nested_integral(pv, gv, ctx->q);
-      tw[1] = expf(-(limits->observer_bandwidth * ts));
-      ballf_fw_obs_pre(pv, tw, mats);
-      if ((ballf_fw_all_finite(ctx->q, 21) == 0) || (ballf_fw_all_finite(mats, 14) == 0)) {
+      float mats[BALLF_FW_NMATS];
+      ballf_fw_pre_nested_integral(pvec, gvec, ctx->q);
+      tlam[1] = expf(-(limits->observer_bandwidth * ts));
+      ballf_fw_obs_pre(pvec, tlam, mats);
+      if ((ballf_fw_all_finite(ctx->q, BALLF_FW_NQ_NESTED_INTEGRAL) == 0) || (ballf_fw_all_finite(mats, BALLF_FW_NMATS) == 0)) {
         status = BALL_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < BALL_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        ballf_fw_obs_set(&ctx->obs, mats);
+        ballf_fw_copy(ctx->plant, pvec, BALL_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = BALLF_FW_READY;
         status = ballf_nested_integral_reset(ctx);
       }
     }
@@ -2320,79 +2151,44 @@ int ballf_nested_integral_init(ballf_nested_integral_ctx_t *ctx, const ballf_fw_
 int ballf_nested_integral_step(ballf_nested_integral_ctx_t *ctx, const ballf_fw_meas_t *y, const ballf_fw_ref_t *ref,
     float *u)
 {
-  float ym[2];
-  float r[4];
-  float g;
-  float phi[2];
-  float xhat[2];
-  float xa[4];
-  float out[4];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((ballf_fw_all_finite(ym, 2) == 0) || (ballf_fw_all_finite(r, 4) == 0)) {
-      status = BALL_ERR_NONFINITE;
-    } else if (ballf_fw_meas_in_range(ym) == 0) {
-      status = BALL_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      ballf_fw_gap(ym, &g);
-      status = (fabsf(g) >= BALLF_GAP_MIN) ? BALL_OK : BALL_ERR_SINGULAR;
+    ballf_fw_sample_t smp;
+    float state[BALL_NXA_NESTED_INTEGRAL];
+    float out[BALLF_FW_NOUT_NESTED_INTEGRAL];
+    float znext[1];
+    status = ballf_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
+    if (status == BALL_OK) {
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      state[3] = ctx->z[0];
+      if (ballf_fw_in_range(state) == 0) {
+        status = BALL_ERR_RANGE;
+      } else {
+        status = ballf_fw_law_nested_integral(state, smp.yref, &ctx->umax, ctx->q, out);
+      }
+    }
+    if ((status == BALL_OK) && (ballf_fw_all_finite(out, BALLF_FW_NOUT_NESTED_INTEGRAL) == 0)) {
+      status = BALL_ERR_OVERFLOW;
     }
     if (status == BALL_OK) {
-      ballf_fw_phi(ym, ctx->plant, phi);
-      ballf_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((ballf_fw_all_finite(phi, 2) == 0) || (ballf_fw_all_finite(xhat, 2) == 0)) {
+      ballf_fw_copy(znext, ctx->z, 1);
+      if (ballf_fw_euler(znext, ctx->ts, out, 1) == 0) {
         status = BALL_ERR_OVERFLOW;
-      } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        xa[3] = ctx->z[0];
-        if (ballf_fw_in_range(xa) == 0) {
-          status = BALL_ERR_RANGE;
-        } else {
-          status = ballf_fw_law_nested_integral(xa, r, &ctx->umax, ctx->q, out);
-          if ((status == BALL_OK) && (ballf_fw_all_finite(out, 4) == 0)) {
-            status = BALL_ERR_OVERFLOW;
-          }
-        }
       }
     }
     if (status == BALL_OK) {
-      float un = out[1];
-      float zn[1];
-      for (i = 0; i < 1; ++i) {
-        zn[i] = ctx->z[i] + (ctx->ts * out[i]);
-      }
-      if (ballf_fw_all_finite(zn, 1) == 0) {
-        status = BALL_ERR_OVERFLOW;
-      } else {
-        for (i = 0; i < 1; ++i) {
-          ctx->z[i] = zn[i];
-        }
-      }
-      if (status == BALL_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < BALL_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      ballf_fw_copy(ctx->z, znext, 1);
+      *u = out[1];
+      ballf_fw_copy(ctx->obs.xhat, smp.xhat, BALLF_FW_NCHAIN);
+      ballf_fw_copy(ctx->obs.phi_prev, smp.phi, BALLF_FW_NCHAIN);
+      ctx->started = 1;
+      ballf_fw_copy(ctx->x, state, BALL_NX);
     }
   }
   return status;
@@ -2443,7 +2239,7 @@ static void ballf_fw_pre_super_twisting(const float *plant, const float *gains, 
   out[11] = w1;
 }
 
-static int ballf_fw_law_super_twisting(const float *xa, const float *r, const float *umax, const float *q, float *out)
+static int ballf_fw_law_super_twisting(const float *xa, const float *yref, const float *umax, const float *pre, float *out)
 {
   float w1;
   int status;
@@ -2458,7 +2254,7 @@ static int ballf_fw_law_super_twisting(const float *xa, const float *r, const fl
     float w65;
     w2 = w1 * w1;
     w18 = xa[2];
-    w41 = q[8];
+    w41 = pre[8];
     w64 = w41 * w18;
     w65 = w64 / w2;
     if (!(fabsf(w65) >= BALLF_P_MIN)) {
@@ -2524,35 +2320,35 @@ static int ballf_fw_law_super_twisting(const float *xa, const float *r, const fl
       float w61;
       float w62;
       float w63;
-      w0 = q[0];
+      w0 = pre[0];
       w3 = w0 * w2;
-      w4 = r[3];
+      w4 = yref[3];
       w5 = xa[3];
       w6 = w4 + w5;
-      w7 = q[1];
+      w7 = pre[1];
       w8 = xa[1];
-      w9 = r[1];
+      w9 = yref[1];
       w10 = w8 - w9;
       w11 = w7 * w10;
       w12 = w6 + w11;
-      w13 = q[4];
-      w14 = q[2];
-      w15 = r[2];
+      w13 = pre[4];
+      w14 = pre[2];
+      w15 = yref[2];
       w16 = w14 - w15;
-      w17 = q[3];
+      w17 = pre[3];
       w19 = w18 * w18;
       w20 = w17 * w19;
       w21 = w20 / w2;
       w22 = w16 + w21;
       w23 = w13 * w22;
       w24 = w12 + w23;
-      w25 = q[7];
-      w26 = q[5];
-      w27 = r[0];
+      w25 = pre[7];
+      w26 = pre[5];
+      w27 = yref[0];
       w28 = w1 - w27;
       w29 = w26 * w28;
       w30 = w16 + w29;
-      w31 = q[6];
+      w31 = pre[6];
       w32 = w31 * w10;
       w33 = w30 + w32;
       w34 = w33 + w21;
@@ -2563,9 +2359,9 @@ static int ballf_fw_law_super_twisting(const float *xa, const float *r, const fl
       w39 = w37 * w38;
       w40 = w24 + w39;
       w42 = w41 * w19;
-      w43 = q[9];
+      w43 = pre[9];
       w44 = w43 * w1;
-      w45 = q[10];
+      w45 = pre[10];
       w46 = w45 * w8;
       w47 = w44 + w46;
       w48 = w42 * w47;
@@ -2577,7 +2373,7 @@ static int ballf_fw_law_super_twisting(const float *xa, const float *r, const fl
       w54 = fabsf(w53);
       w55 = umax[0];
       w56 = (w54 <= w55) ? 1.0f : 0.0f;
-      w57 = q[11];
+      w57 = pre[11];
       w58 = w57 * w38;
       w59 = -w58;
       w60 = (w56 > 0.5f) ? w59 : 0.0f;
@@ -2597,23 +2393,16 @@ static int ballf_fw_law_super_twisting(const float *xa, const float *r, const fl
 int ballf_super_twisting_reset(ballf_super_twisting_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0f;
-      ctx->obs.phi_prev[i] = 0.0f;
-    }
-    for (i = 0; i < BALL_NX; ++i) {
-      ctx->x[i] = 0.0f;
-    }
-    for (i = 0; i < 1; ++i) {
-      ctx->z[i] = 0.0f;
-    }
-    ctx->obs.started = 0;
+    ballf_fw_zero(ctx->obs.xhat, BALLF_FW_NCHAIN);
+    ballf_fw_zero(ctx->obs.phi_prev, BALLF_FW_NCHAIN);
+    ballf_fw_zero(ctx->x, BALL_NX);
+    ballf_fw_zero(ctx->z, 1);
+    ctx->started = 0;
     status = BALL_OK;
   }
   return status;
@@ -2622,18 +2411,13 @@ int ballf_super_twisting_reset(ballf_super_twisting_ctx_t *ctx)
 int ballf_super_twisting_state(const ballf_super_twisting_ctx_t *ctx, float *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
-    for (i = 0; i < 1; ++i) {
-      x[BALL_NX + i] = ctx->z[i];
-    }
+    ballf_fw_copy(x, ctx->x, BALL_NX);
+    ballf_fw_copy(&x[BALL_NX], ctx->z, 1);
     status = BALL_OK;
   }
   return status;
@@ -2647,54 +2431,40 @@ size_t ballf_super_twisting_ctx_size(void)
 int ballf_super_twisting_init(ballf_super_twisting_ctx_t *ctx, const ballf_fw_plant_t *plant,
     const ballf_super_twisting_gains_t *gains, const ballf_fw_limits_t *limits, float ts)
 {
-  float pv[BALL_NPLANT];
-  float gv[4];
-  float tw[2];
-  float mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = BALL_ERR_NULL;
   } else {
+    float pvec[BALL_NPLANT];
+    float gvec[BALL_NSUPER_TWISTING];
+    float tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->m;
-    pv[1] = plant->g;
-    pv[2] = plant->C;
-    pv[3] = plant->L;
-    pv[4] = plant->R;
-    gv[0] = gains->k1;
-    gv[1] = gains->k2;
-    gv[2] = gains->lambda1;
-    gv[3] = gains->lambda2;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((ballf_fw_all_finite(pv, BALL_NPLANT) == 0) || (ballf_fw_all_finite(gv, 4) == 0) ||
-        (ballf_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    ballf_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->k1;
+    gvec[1] = gains->k2;
+    gvec[2] = gains->lambda1;
+    gvec[3] = gains->lambda2;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((ballf_fw_all_finite(pvec, BALL_NPLANT) == 0) || (ballf_fw_all_finite(gvec, BALL_NSUPER_TWISTING) == 0) ||
+        (ballf_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if ((ballf_fw_valid_plant(pv) == 0) || (ballf_fw_valid_super_twisting(gv) == 0) ||
-               !(limits->u_max >= FLT_MIN) || !(ts >= FLT_MIN) || !(tw[1] >= FLT_MIN)) {
+    } else if ((ballf_fw_valid_plant(pvec) == 0) || (ballf_fw_valid_super_twisting(gvec) == 0) ||
+               !(limits->u_max >= FLT_MIN) || !(ts >= FLT_MIN) || !(tlam[1] >= FLT_MIN)) {
       status = BALL_ERR_PARAM;
     } else {
-      ballf_fw_pre_super_twisting(pv, gv, ctx->q);
-      tw[1] = expf(-(limits->observer_bandwidth * ts));
-      ballf_fw_obs_pre(pv, tw, mats);
-      if ((ballf_fw_all_finite(ctx->q, 12) == 0) || (ballf_fw_all_finite(mats, 14) == 0)) {
+      float mats[BALLF_FW_NMATS];
+      ballf_fw_pre_super_twisting(pvec, gvec, ctx->q);
+      tlam[1] = expf(-(limits->observer_bandwidth * ts));
+      ballf_fw_obs_pre(pvec, tlam, mats);
+      if ((ballf_fw_all_finite(ctx->q, BALLF_FW_NQ_SUPER_TWISTING) == 0) || (ballf_fw_all_finite(mats, BALLF_FW_NMATS) == 0)) {
         status = BALL_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < BALL_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        ballf_fw_obs_set(&ctx->obs, mats);
+        ballf_fw_copy(ctx->plant, pvec, BALL_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = BALLF_FW_READY;
         status = ballf_super_twisting_reset(ctx);
       }
     }
@@ -2705,79 +2475,44 @@ int ballf_super_twisting_init(ballf_super_twisting_ctx_t *ctx, const ballf_fw_pl
 int ballf_super_twisting_step(ballf_super_twisting_ctx_t *ctx, const ballf_fw_meas_t *y, const ballf_fw_ref_t *ref,
     float *u)
 {
-  float ym[2];
-  float r[4];
-  float g;
-  float phi[2];
-  float xhat[2];
-  float xa[4];
-  float out[4];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((ballf_fw_all_finite(ym, 2) == 0) || (ballf_fw_all_finite(r, 4) == 0)) {
-      status = BALL_ERR_NONFINITE;
-    } else if (ballf_fw_meas_in_range(ym) == 0) {
-      status = BALL_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      ballf_fw_gap(ym, &g);
-      status = (fabsf(g) >= BALLF_GAP_MIN) ? BALL_OK : BALL_ERR_SINGULAR;
+    ballf_fw_sample_t smp;
+    float state[BALL_NXA_SUPER_TWISTING];
+    float out[BALLF_FW_NOUT_SUPER_TWISTING];
+    float znext[1];
+    status = ballf_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
+    if (status == BALL_OK) {
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      state[3] = ctx->z[0];
+      if (ballf_fw_in_range(state) == 0) {
+        status = BALL_ERR_RANGE;
+      } else {
+        status = ballf_fw_law_super_twisting(state, smp.yref, &ctx->umax, ctx->q, out);
+      }
+    }
+    if ((status == BALL_OK) && (ballf_fw_all_finite(out, BALLF_FW_NOUT_SUPER_TWISTING) == 0)) {
+      status = BALL_ERR_OVERFLOW;
     }
     if (status == BALL_OK) {
-      ballf_fw_phi(ym, ctx->plant, phi);
-      ballf_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((ballf_fw_all_finite(phi, 2) == 0) || (ballf_fw_all_finite(xhat, 2) == 0)) {
+      ballf_fw_copy(znext, ctx->z, 1);
+      if (ballf_fw_euler(znext, ctx->ts, out, 1) == 0) {
         status = BALL_ERR_OVERFLOW;
-      } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        xa[3] = ctx->z[0];
-        if (ballf_fw_in_range(xa) == 0) {
-          status = BALL_ERR_RANGE;
-        } else {
-          status = ballf_fw_law_super_twisting(xa, r, &ctx->umax, ctx->q, out);
-          if ((status == BALL_OK) && (ballf_fw_all_finite(out, 4) == 0)) {
-            status = BALL_ERR_OVERFLOW;
-          }
-        }
       }
     }
     if (status == BALL_OK) {
-      float un = out[1];
-      float zn[1];
-      for (i = 0; i < 1; ++i) {
-        zn[i] = ctx->z[i] + (ctx->ts * out[i]);
-      }
-      if (ballf_fw_all_finite(zn, 1) == 0) {
-        status = BALL_ERR_OVERFLOW;
-      } else {
-        for (i = 0; i < 1; ++i) {
-          ctx->z[i] = zn[i];
-        }
-      }
-      if (status == BALL_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < BALL_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      ballf_fw_copy(ctx->z, znext, 1);
+      *u = out[1];
+      ballf_fw_copy(ctx->obs.xhat, smp.xhat, BALLF_FW_NCHAIN);
+      ballf_fw_copy(ctx->obs.phi_prev, smp.phi, BALLF_FW_NCHAIN);
+      ctx->started = 1;
+      ballf_fw_copy(ctx->x, state, BALL_NX);
     }
   }
   return status;
@@ -2831,7 +2566,7 @@ static void ballf_fw_pre_lqi(const float *plant, const float *gains, float *out)
   out[10] = w4;
 }
 
-static int ballf_fw_law_lqi(const float *xa, const float *r, const float *umax, const float *q, float *out)
+static int ballf_fw_law_lqi(const float *xa, const float *yref, const float *umax, const float *pre, float *out)
 {
   float w1;
   int status;
@@ -2845,7 +2580,7 @@ static int ballf_fw_law_lqi(const float *xa, const float *r, const float *umax, 
     float w55;
     float w56;
     w12 = xa[2];
-    w53 = q[10];
+    w53 = pre[10];
     w54 = w53 * w12;
     w55 = w1 * w1;
     w56 = w54 / w55;
@@ -2903,20 +2638,20 @@ static int ballf_fw_law_lqi(const float *xa, const float *r, const float *umax, 
       float w50;
       float w51;
       float w52;
-      w0 = q[0];
-      w2 = r[0];
+      w0 = pre[0];
+      w2 = yref[0];
       w3 = w1 - w2;
       w4 = w0 * w3;
-      w5 = q[1];
+      w5 = pre[1];
       w6 = xa[1];
-      w7 = r[1];
+      w7 = yref[1];
       w8 = w6 - w7;
       w9 = w5 * w8;
       w10 = w4 + w9;
-      w11 = q[4];
-      w13 = q[3];
-      w14 = q[2];
-      w15 = r[2];
+      w11 = pre[4];
+      w13 = pre[3];
+      w14 = pre[2];
+      w15 = yref[2];
       w16 = w14 - w15;
       w17 = sqrtf(w16);
       w18 = w13 * w17;
@@ -2925,20 +2660,20 @@ static int ballf_fw_law_lqi(const float *xa, const float *r, const float *umax, 
       w21 = w12 + w20;
       w22 = w11 * w21;
       w23 = w10 + w22;
-      w24 = q[5];
+      w24 = pre[5];
       w25 = xa[3];
       w26 = w24 * w25;
       w27 = w23 + w26;
-      w28 = q[6];
+      w28 = pre[6];
       w29 = w2 * w2;
       w30 = w28 * w29;
       w31 = w30 / w17;
-      w32 = r[3];
-      w33 = q[7];
+      w32 = yref[3];
+      w33 = pre[7];
       w34 = w33 * w16;
-      w35 = q[8];
+      w35 = pre[8];
       w36 = w35 * w2;
-      w37 = q[9];
+      w37 = pre[9];
       w38 = w37 * w7;
       w39 = w36 + w38;
       w40 = w34 * w39;
@@ -2967,23 +2702,16 @@ static int ballf_fw_law_lqi(const float *xa, const float *r, const float *umax, 
 int ballf_lqi_reset(ballf_lqi_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0f;
-      ctx->obs.phi_prev[i] = 0.0f;
-    }
-    for (i = 0; i < BALL_NX; ++i) {
-      ctx->x[i] = 0.0f;
-    }
-    for (i = 0; i < 1; ++i) {
-      ctx->z[i] = 0.0f;
-    }
-    ctx->obs.started = 0;
+    ballf_fw_zero(ctx->obs.xhat, BALLF_FW_NCHAIN);
+    ballf_fw_zero(ctx->obs.phi_prev, BALLF_FW_NCHAIN);
+    ballf_fw_zero(ctx->x, BALL_NX);
+    ballf_fw_zero(ctx->z, 1);
+    ctx->started = 0;
     status = BALL_OK;
   }
   return status;
@@ -2992,18 +2720,13 @@ int ballf_lqi_reset(ballf_lqi_ctx_t *ctx)
 int ballf_lqi_state(const ballf_lqi_ctx_t *ctx, float *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
-    for (i = 0; i < 1; ++i) {
-      x[BALL_NX + i] = ctx->z[i];
-    }
+    ballf_fw_copy(x, ctx->x, BALL_NX);
+    ballf_fw_copy(&x[BALL_NX], ctx->z, 1);
     status = BALL_OK;
   }
   return status;
@@ -3017,54 +2740,40 @@ size_t ballf_lqi_ctx_size(void)
 int ballf_lqi_init(ballf_lqi_ctx_t *ctx, const ballf_fw_plant_t *plant,
     const ballf_lqi_gains_t *gains, const ballf_fw_limits_t *limits, float ts)
 {
-  float pv[BALL_NPLANT];
-  float gv[4];
-  float tw[2];
-  float mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = BALL_ERR_NULL;
   } else {
+    float pvec[BALL_NPLANT];
+    float gvec[BALL_NLQI];
+    float tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->m;
-    pv[1] = plant->g;
-    pv[2] = plant->C;
-    pv[3] = plant->L;
-    pv[4] = plant->R;
-    gv[0] = gains->k_x1;
-    gv[1] = gains->k_x2;
-    gv[2] = gains->k_x3;
-    gv[3] = gains->k_z;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((ballf_fw_all_finite(pv, BALL_NPLANT) == 0) || (ballf_fw_all_finite(gv, 4) == 0) ||
-        (ballf_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    ballf_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->k_x1;
+    gvec[1] = gains->k_x2;
+    gvec[2] = gains->k_x3;
+    gvec[3] = gains->k_z;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((ballf_fw_all_finite(pvec, BALL_NPLANT) == 0) || (ballf_fw_all_finite(gvec, BALL_NLQI) == 0) ||
+        (ballf_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if ((ballf_fw_valid_plant(pv) == 0) ||
-               !(limits->u_max >= FLT_MIN) || !(ts >= FLT_MIN) || !(tw[1] >= FLT_MIN)) {
+    } else if ((ballf_fw_valid_plant(pvec) == 0) ||
+               !(limits->u_max >= FLT_MIN) || !(ts >= FLT_MIN) || !(tlam[1] >= FLT_MIN)) {
       status = BALL_ERR_PARAM;
     } else {
-      ballf_fw_pre_lqi(pv, gv, ctx->q);
-      tw[1] = expf(-(limits->observer_bandwidth * ts));
-      ballf_fw_obs_pre(pv, tw, mats);
-      if ((ballf_fw_all_finite(ctx->q, 11) == 0) || (ballf_fw_all_finite(mats, 14) == 0)) {
+      float mats[BALLF_FW_NMATS];
+      ballf_fw_pre_lqi(pvec, gvec, ctx->q);
+      tlam[1] = expf(-(limits->observer_bandwidth * ts));
+      ballf_fw_obs_pre(pvec, tlam, mats);
+      if ((ballf_fw_all_finite(ctx->q, BALLF_FW_NQ_LQI) == 0) || (ballf_fw_all_finite(mats, BALLF_FW_NMATS) == 0)) {
         status = BALL_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < BALL_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        ballf_fw_obs_set(&ctx->obs, mats);
+        ballf_fw_copy(ctx->plant, pvec, BALL_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = BALLF_FW_READY;
         status = ballf_lqi_reset(ctx);
       }
     }
@@ -3075,79 +2784,44 @@ int ballf_lqi_init(ballf_lqi_ctx_t *ctx, const ballf_fw_plant_t *plant,
 int ballf_lqi_step(ballf_lqi_ctx_t *ctx, const ballf_fw_meas_t *y, const ballf_fw_ref_t *ref,
     float *u)
 {
-  float ym[2];
-  float r[4];
-  float g;
-  float phi[2];
-  float xhat[2];
-  float xa[4];
-  float out[4];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((ballf_fw_all_finite(ym, 2) == 0) || (ballf_fw_all_finite(r, 4) == 0)) {
-      status = BALL_ERR_NONFINITE;
-    } else if (ballf_fw_meas_in_range(ym) == 0) {
-      status = BALL_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      ballf_fw_gap(ym, &g);
-      status = (fabsf(g) >= BALLF_GAP_MIN) ? BALL_OK : BALL_ERR_SINGULAR;
+    ballf_fw_sample_t smp;
+    float state[BALL_NXA_LQI];
+    float out[BALLF_FW_NOUT_LQI];
+    float znext[1];
+    status = ballf_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
+    if (status == BALL_OK) {
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      state[3] = ctx->z[0];
+      if (ballf_fw_in_range(state) == 0) {
+        status = BALL_ERR_RANGE;
+      } else {
+        status = ballf_fw_law_lqi(state, smp.yref, &ctx->umax, ctx->q, out);
+      }
+    }
+    if ((status == BALL_OK) && (ballf_fw_all_finite(out, BALLF_FW_NOUT_LQI) == 0)) {
+      status = BALL_ERR_OVERFLOW;
     }
     if (status == BALL_OK) {
-      ballf_fw_phi(ym, ctx->plant, phi);
-      ballf_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((ballf_fw_all_finite(phi, 2) == 0) || (ballf_fw_all_finite(xhat, 2) == 0)) {
+      ballf_fw_copy(znext, ctx->z, 1);
+      if (ballf_fw_euler(znext, ctx->ts, out, 1) == 0) {
         status = BALL_ERR_OVERFLOW;
-      } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        xa[3] = ctx->z[0];
-        if (ballf_fw_in_range(xa) == 0) {
-          status = BALL_ERR_RANGE;
-        } else {
-          status = ballf_fw_law_lqi(xa, r, &ctx->umax, ctx->q, out);
-          if ((status == BALL_OK) && (ballf_fw_all_finite(out, 4) == 0)) {
-            status = BALL_ERR_OVERFLOW;
-          }
-        }
       }
     }
     if (status == BALL_OK) {
-      float un = out[1];
-      float zn[1];
-      for (i = 0; i < 1; ++i) {
-        zn[i] = ctx->z[i] + (ctx->ts * out[i]);
-      }
-      if (ballf_fw_all_finite(zn, 1) == 0) {
-        status = BALL_ERR_OVERFLOW;
-      } else {
-        for (i = 0; i < 1; ++i) {
-          ctx->z[i] = zn[i];
-        }
-      }
-      if (status == BALL_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < BALL_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      ballf_fw_copy(ctx->z, znext, 1);
+      *u = out[1];
+      ballf_fw_copy(ctx->obs.xhat, smp.xhat, BALLF_FW_NCHAIN);
+      ballf_fw_copy(ctx->obs.phi_prev, smp.phi, BALLF_FW_NCHAIN);
+      ctx->started = 1;
+      ballf_fw_copy(ctx->x, state, BALL_NX);
     }
   }
   return status;
@@ -3195,7 +2869,7 @@ static void ballf_fw_pre_linearizing_integral(const float *plant, const float *g
   out[9] = w1;
 }
 
-static int ballf_fw_law_linearizing_integral(const float *xa, const float *r, const float *umax, const float *q, float *out)
+static int ballf_fw_law_linearizing_integral(const float *xa, const float *yref, const float *umax, const float *pre, float *out)
 {
   float w1;
   int status;
@@ -3210,7 +2884,7 @@ static int ballf_fw_law_linearizing_integral(const float *xa, const float *r, co
     float w53;
     w2 = w1 * w1;
     w25 = xa[2];
-    w32 = q[7];
+    w32 = pre[7];
     w52 = w32 * w25;
     w53 = w52 / w2;
     if (!(fabsf(w53) >= BALLF_P_MIN)) {
@@ -3264,29 +2938,29 @@ static int ballf_fw_law_linearizing_integral(const float *xa, const float *r, co
       float w49;
       float w50;
       float w51;
-      w0 = q[0];
+      w0 = pre[0];
       w3 = w0 * w2;
-      w4 = r[3];
-      w5 = q[1];
+      w4 = yref[3];
+      w5 = pre[1];
       w6 = xa[3];
       w7 = w5 * w6;
       w8 = w4 + w7;
-      w9 = q[2];
-      w10 = r[0];
+      w9 = pre[2];
+      w10 = yref[0];
       w11 = w1 - w10;
       w12 = w9 * w11;
       w13 = w8 + w12;
-      w14 = q[3];
+      w14 = pre[3];
       w15 = xa[1];
-      w16 = r[1];
+      w16 = yref[1];
       w17 = w15 - w16;
       w18 = w14 * w17;
       w19 = w13 + w18;
-      w20 = q[6];
-      w21 = q[4];
-      w22 = r[2];
+      w20 = pre[6];
+      w21 = pre[4];
+      w22 = yref[2];
       w23 = w21 - w22;
-      w24 = q[5];
+      w24 = pre[5];
       w26 = w25 * w25;
       w27 = w24 * w26;
       w28 = w27 / w2;
@@ -3294,9 +2968,9 @@ static int ballf_fw_law_linearizing_integral(const float *xa, const float *r, co
       w30 = w20 * w29;
       w31 = w19 + w30;
       w33 = w32 * w26;
-      w34 = q[8];
+      w34 = pre[8];
       w35 = w34 * w1;
-      w36 = q[9];
+      w36 = pre[9];
       w37 = w36 * w15;
       w38 = w35 + w37;
       w39 = w33 * w38;
@@ -3325,23 +2999,16 @@ static int ballf_fw_law_linearizing_integral(const float *xa, const float *r, co
 int ballf_linearizing_integral_reset(ballf_linearizing_integral_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0f;
-      ctx->obs.phi_prev[i] = 0.0f;
-    }
-    for (i = 0; i < BALL_NX; ++i) {
-      ctx->x[i] = 0.0f;
-    }
-    for (i = 0; i < 1; ++i) {
-      ctx->z[i] = 0.0f;
-    }
-    ctx->obs.started = 0;
+    ballf_fw_zero(ctx->obs.xhat, BALLF_FW_NCHAIN);
+    ballf_fw_zero(ctx->obs.phi_prev, BALLF_FW_NCHAIN);
+    ballf_fw_zero(ctx->x, BALL_NX);
+    ballf_fw_zero(ctx->z, 1);
+    ctx->started = 0;
     status = BALL_OK;
   }
   return status;
@@ -3350,18 +3017,13 @@ int ballf_linearizing_integral_reset(ballf_linearizing_integral_ctx_t *ctx)
 int ballf_linearizing_integral_state(const ballf_linearizing_integral_ctx_t *ctx, float *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    for (i = 0; i < BALL_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
-    for (i = 0; i < 1; ++i) {
-      x[BALL_NX + i] = ctx->z[i];
-    }
+    ballf_fw_copy(x, ctx->x, BALL_NX);
+    ballf_fw_copy(&x[BALL_NX], ctx->z, 1);
     status = BALL_OK;
   }
   return status;
@@ -3375,54 +3037,40 @@ size_t ballf_linearizing_integral_ctx_size(void)
 int ballf_linearizing_integral_init(ballf_linearizing_integral_ctx_t *ctx, const ballf_fw_plant_t *plant,
     const ballf_linearizing_integral_gains_t *gains, const ballf_fw_limits_t *limits, float ts)
 {
-  float pv[BALL_NPLANT];
-  float gv[4];
-  float tw[2];
-  float mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = BALL_ERR_NULL;
   } else {
+    float pvec[BALL_NPLANT];
+    float gvec[BALL_NLINEARIZING_INTEGRAL];
+    float tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->m;
-    pv[1] = plant->g;
-    pv[2] = plant->C;
-    pv[3] = plant->L;
-    pv[4] = plant->R;
-    gv[0] = gains->kz;
-    gv[1] = gains->k1;
-    gv[2] = gains->k2;
-    gv[3] = gains->k3;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((ballf_fw_all_finite(pv, BALL_NPLANT) == 0) || (ballf_fw_all_finite(gv, 4) == 0) ||
-        (ballf_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    ballf_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->kz;
+    gvec[1] = gains->k1;
+    gvec[2] = gains->k2;
+    gvec[3] = gains->k3;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((ballf_fw_all_finite(pvec, BALL_NPLANT) == 0) || (ballf_fw_all_finite(gvec, BALL_NLINEARIZING_INTEGRAL) == 0) ||
+        (ballf_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if ((ballf_fw_valid_plant(pv) == 0) || (ballf_fw_valid_linearizing_integral(gv) == 0) ||
-               !(limits->u_max >= FLT_MIN) || !(ts >= FLT_MIN) || !(tw[1] >= FLT_MIN)) {
+    } else if ((ballf_fw_valid_plant(pvec) == 0) || (ballf_fw_valid_linearizing_integral(gvec) == 0) ||
+               !(limits->u_max >= FLT_MIN) || !(ts >= FLT_MIN) || !(tlam[1] >= FLT_MIN)) {
       status = BALL_ERR_PARAM;
     } else {
-      ballf_fw_pre_linearizing_integral(pv, gv, ctx->q);
-      tw[1] = expf(-(limits->observer_bandwidth * ts));
-      ballf_fw_obs_pre(pv, tw, mats);
-      if ((ballf_fw_all_finite(ctx->q, 10) == 0) || (ballf_fw_all_finite(mats, 14) == 0)) {
+      float mats[BALLF_FW_NMATS];
+      ballf_fw_pre_linearizing_integral(pvec, gvec, ctx->q);
+      tlam[1] = expf(-(limits->observer_bandwidth * ts));
+      ballf_fw_obs_pre(pvec, tlam, mats);
+      if ((ballf_fw_all_finite(ctx->q, BALLF_FW_NQ_LINEARIZING_INTEGRAL) == 0) || (ballf_fw_all_finite(mats, BALLF_FW_NMATS) == 0)) {
         status = BALL_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < BALL_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        ballf_fw_obs_set(&ctx->obs, mats);
+        ballf_fw_copy(ctx->plant, pvec, BALL_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = BALLF_FW_READY;
         status = ballf_linearizing_integral_reset(ctx);
       }
     }
@@ -3433,79 +3081,44 @@ int ballf_linearizing_integral_init(ballf_linearizing_integral_ctx_t *ctx, const
 int ballf_linearizing_integral_step(ballf_linearizing_integral_ctx_t *ctx, const ballf_fw_meas_t *y, const ballf_fw_ref_t *ref,
     float *u)
 {
-  float ym[2];
-  float r[4];
-  float g;
-  float phi[2];
-  float xhat[2];
-  float xa[4];
-  float out[4];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((ballf_fw_all_finite(ym, 2) == 0) || (ballf_fw_all_finite(r, 4) == 0)) {
-      status = BALL_ERR_NONFINITE;
-    } else if (ballf_fw_meas_in_range(ym) == 0) {
-      status = BALL_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      ballf_fw_gap(ym, &g);
-      status = (fabsf(g) >= BALLF_GAP_MIN) ? BALL_OK : BALL_ERR_SINGULAR;
+    ballf_fw_sample_t smp;
+    float state[BALL_NXA_LINEARIZING_INTEGRAL];
+    float out[BALLF_FW_NOUT_LINEARIZING_INTEGRAL];
+    float znext[1];
+    status = ballf_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
+    if (status == BALL_OK) {
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      state[3] = ctx->z[0];
+      if (ballf_fw_in_range(state) == 0) {
+        status = BALL_ERR_RANGE;
+      } else {
+        status = ballf_fw_law_linearizing_integral(state, smp.yref, &ctx->umax, ctx->q, out);
+      }
+    }
+    if ((status == BALL_OK) && (ballf_fw_all_finite(out, BALLF_FW_NOUT_LINEARIZING_INTEGRAL) == 0)) {
+      status = BALL_ERR_OVERFLOW;
     }
     if (status == BALL_OK) {
-      ballf_fw_phi(ym, ctx->plant, phi);
-      ballf_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((ballf_fw_all_finite(phi, 2) == 0) || (ballf_fw_all_finite(xhat, 2) == 0)) {
+      ballf_fw_copy(znext, ctx->z, 1);
+      if (ballf_fw_euler(znext, ctx->ts, out, 1) == 0) {
         status = BALL_ERR_OVERFLOW;
-      } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        xa[3] = ctx->z[0];
-        if (ballf_fw_in_range(xa) == 0) {
-          status = BALL_ERR_RANGE;
-        } else {
-          status = ballf_fw_law_linearizing_integral(xa, r, &ctx->umax, ctx->q, out);
-          if ((status == BALL_OK) && (ballf_fw_all_finite(out, 4) == 0)) {
-            status = BALL_ERR_OVERFLOW;
-          }
-        }
       }
     }
     if (status == BALL_OK) {
-      float un = out[1];
-      float zn[1];
-      for (i = 0; i < 1; ++i) {
-        zn[i] = ctx->z[i] + (ctx->ts * out[i]);
-      }
-      if (ballf_fw_all_finite(zn, 1) == 0) {
-        status = BALL_ERR_OVERFLOW;
-      } else {
-        for (i = 0; i < 1; ++i) {
-          ctx->z[i] = zn[i];
-        }
-      }
-      if (status == BALL_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < BALL_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      ballf_fw_copy(ctx->z, znext, 1);
+      *u = out[1];
+      ballf_fw_copy(ctx->obs.xhat, smp.xhat, BALLF_FW_NCHAIN);
+      ballf_fw_copy(ctx->obs.phi_prev, smp.phi, BALLF_FW_NCHAIN);
+      ctx->started = 1;
+      ballf_fw_copy(ctx->x, state, BALL_NX);
     }
   }
   return status;
@@ -3513,39 +3126,39 @@ int ballf_linearizing_integral_step(ballf_linearizing_integral_ctx_t *ctx, const
 
 int ballf_fw_sine_osc_init(ballf_fw_sine_osc_t *osc, const ballf_fw_sine_t *sine, float ts)
 {
-  float v[3];
   int status;
-  int k;
   if ((osc == NULL) || (sine == NULL)) {
     status = BALL_ERR_NULL;
   } else {
+    float sinev[3];
     osc->ready = 0;
-    v[0] = sine->c;
-    v[1] = sine->a;
-    v[2] = sine->w;
-    if ((ballf_fw_all_finite(v, 3) == 0) || (ballf_fw_all_finite(&ts, 1) == 0)) {
+    sinev[0] = sine->c;
+    sinev[1] = sine->a;
+    sinev[2] = sine->w;
+    if ((ballf_fw_all_finite(sinev, 3) == 0) || (ballf_fw_all_finite(&ts, 1) == 0)) {
       status = BALL_ERR_NONFINITE;
-    } else if (!(v[2] >= FLT_MIN) || !(ts >= FLT_MIN)) {
+    } else if (!(sinev[2] >= FLT_MIN) || !(ts >= FLT_MIN)) {
       status = BALL_ERR_PARAM;
     } else {
-      osc->off = v[0];
-      osc->deriv[0] = v[1];
-      for (k = 1; k < 4; ++k) {
-        osc->deriv[k] = osc->deriv[k - 1] * v[2];
+      int i;
+      osc->off = sinev[0];
+      osc->deriv[0] = sinev[1];
+      for (i = 1; i < BALL_NREF; ++i) {
+        osc->deriv[i] = osc->deriv[i - 1] * sinev[2];
       }
-      osc->rs = sinf(v[2] * ts);
-      osc->rc = cosf(v[2] * ts);
+      osc->rs = sinf(sinev[2] * ts);
+      osc->rc = cosf(sinev[2] * ts);
       osc->unit[0] = 0.0f;
       osc->unit[1] = 1.0f;
-      osc->unit[2] = v[2];
+      osc->unit[2] = sinev[2];
       osc->ts = ts;
       osc->tick = 0U;
       osc->s = 0.0f;
       osc->c = 1.0f;
-      if ((ballf_fw_all_finite(osc->deriv, 4) == 0) || (ballf_fw_all_finite(&osc->rs, 1) == 0)) {
+      if ((ballf_fw_all_finite(osc->deriv, BALL_NREF) == 0) || (ballf_fw_all_finite(&osc->rs, 1) == 0)) {
         status = BALL_ERR_OVERFLOW;
       } else {
-        osc->ready = 0x4d4c;
+        osc->ready = BALLF_FW_READY;
         status = BALL_OK;
       }
     }
@@ -3555,35 +3168,35 @@ int ballf_fw_sine_osc_init(ballf_fw_sine_osc_t *osc, const ballf_fw_sine_t *sine
 
 int ballf_fw_sine_osc_next(ballf_fw_sine_osc_t *osc, ballf_fw_ref_t *ref)
 {
-  float d[BALL_NREF];
-  float s;
-  float c;
-  float g;
   int status;
   if ((osc == NULL) || (ref == NULL)) {
     status = BALL_ERR_NULL;
-  } else if (osc->ready != 0x4d4c) {
+  } else if (osc->ready != BALLF_FW_READY) {
     status = BALL_ERR_PARAM;
   } else {
     status = BALL_OK;
-    if ((osc->tick & 1023U) == 0U) {
+    if ((osc->tick & BALLF_FW_ANCHOR_MASK) == 0U) {
+      float anchor[BALL_NREF];
       /* the anchor: the exact phase of the tick-based reference */
-      status = ballf_ref_sine_ticks(&osc->tick, &osc->ts, osc->unit, d);
+      status = ballf_ref_sine_ticks(&osc->tick, &osc->ts, osc->unit, anchor);
       if (status == BALL_OK) {
-        osc->s = d[0];
-        osc->c = d[1] / osc->unit[2];
+        osc->s = anchor[0];
+        osc->c = anchor[1] / osc->unit[2];
       }
     }
     if (status == BALL_OK) {
+      float snext;
+      float cnext;
+      float newton;
       ref->d0 = osc->off + (osc->deriv[0] * osc->s);
       ref->d1 = (osc->deriv[1] * osc->c);
       ref->d2 = -(osc->deriv[2] * osc->s);
       ref->d3 = -(osc->deriv[3] * osc->c);
-      s = (osc->s * osc->rc) + (osc->c * osc->rs);
-      c = (osc->c * osc->rc) - (osc->s * osc->rs);
-      g = 1.5f - (0.5f * ((s * s) + (c * c)));
-      osc->s = s * g;
-      osc->c = c * g;
+      snext = (osc->s * osc->rc) + (osc->c * osc->rs);
+      cnext = (osc->c * osc->rc) - (osc->s * osc->rs);
+      newton = 1.5f - (0.5f * ((snext * snext) + (cnext * cnext)));
+      osc->s = snext * newton;
+      osc->c = cnext * newton;
       osc->tick = osc->tick + 1U;
     }
   }

@@ -124,16 +124,17 @@ typedef struct {
   float k3; /* Gain on e3 (default 4 omega) [1/s] */
 } ballf_linearizing_integral_gains_t;
 
+#define BALLF_FW_NCHAIN 2 /* the size of the observed chain */
+
 /* the observer of the unmeasured states (docs/FIRMWARE_STEP.md): the discrete
  * matrices, set by init, and the estimate of the observed chain */
 typedef struct {
-  float ad[4]; /* exp(A Ts), row-major */
-  float b0[4]; /* first-order hold: weight of phi at the previous sample */
-  float b1[4]; /* ... and at this sample */
-  float l[2]; /* the current estimator's gain */
-  float xhat[2]; /* the estimate of the chain (x1, x2) */
-  float phi_prev[2]; /* phi at the previous sample */
-  int started; /* 0 until the first sample has set the estimate */
+  float ad[BALLF_FW_NCHAIN * BALLF_FW_NCHAIN]; /* exp(A Ts), row-major */
+  float b0[BALLF_FW_NCHAIN * BALLF_FW_NCHAIN]; /* first-order hold: weight of phi at the previous sample */
+  float b1[BALLF_FW_NCHAIN * BALLF_FW_NCHAIN]; /* ... and at this sample */
+  float l[BALLF_FW_NCHAIN]; /* the current estimator's gain */
+  float xhat[BALLF_FW_NCHAIN]; /* the estimate of the chain (x1, x2) */
+  float phi_prev[BALLF_FW_NCHAIN]; /* phi at the previous sample */
 } ballf_fw_observer_t;
 
 /* the incremental sine oscillator (caller-allocated; set by ballf_fw_sine_osc_init) */
@@ -150,115 +151,133 @@ typedef struct {
   int ready; /* 0x4d4c after a successful init */
 } ballf_fw_sine_osc_t;
 
+#define BALLF_FW_NQ_NESTED 17 /* nested: the law's parameter-only terms */
 /* nested-saturation tracking controller (16): the controller's context (caller-allocated, no global state; set
  * by ballf_nested_init, read-only to the firmware) */
 typedef struct {
-  float q[17]; /* the law's parameter-only terms (init) */
+  float q[BALLF_FW_NQ_NESTED]; /* the law's parameter-only terms (init) */
   float plant[BALL_NPLANT]; /* the plant parameters, validated */
   float umax; /* the voltage limit [V] */
   float ts; /* the sample period [s] */
   ballf_fw_observer_t obs; /* the observer */
   float x[BALL_NX]; /* the state the last successful step used (measured, estimated) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } ballf_nested_ctx_t;
 
+#define BALLF_FW_NQ_SLIDING 11 /* sliding: the law's parameter-only terms */
 /* sliding-mode comparison controller (33): the controller's context (caller-allocated, no global state; set
  * by ballf_sliding_init, read-only to the firmware) */
 typedef struct {
-  float q[11]; /* the law's parameter-only terms (init) */
+  float q[BALLF_FW_NQ_SLIDING]; /* the law's parameter-only terms (init) */
   float plant[BALL_NPLANT]; /* the plant parameters, validated */
   float umax; /* the voltage limit [V] */
   float ts; /* the sample period [s] */
   ballf_fw_observer_t obs; /* the observer */
   float x[BALL_NX]; /* the state the last successful step used (measured, estimated) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } ballf_sliding_ctx_t;
 
+#define BALLF_FW_NQ_LINEARIZING 9 /* linearizing: the law's parameter-only terms */
 /* exact feedback linearisation with pole placement (baseline): the controller's context (caller-allocated, no global state; set
  * by ballf_linearizing_init, read-only to the firmware) */
 typedef struct {
-  float q[9]; /* the law's parameter-only terms (init) */
+  float q[BALLF_FW_NQ_LINEARIZING]; /* the law's parameter-only terms (init) */
   float plant[BALL_NPLANT]; /* the plant parameters, validated */
   float umax; /* the voltage limit [V] */
   float ts; /* the sample period [s] */
   ballf_fw_observer_t obs; /* the observer */
   float x[BALL_NX]; /* the state the last successful step used (measured, estimated) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } ballf_linearizing_ctx_t;
 
+#define BALLF_FW_NQ_LQR 10 /* lqr: the law's parameter-only terms */
 /* LQR on the Jacobian linearisation about the reference (baseline): the controller's context (caller-allocated, no global state; set
  * by ballf_lqr_init, read-only to the firmware) */
 typedef struct {
-  float q[10]; /* the law's parameter-only terms (init) */
+  float q[BALLF_FW_NQ_LQR]; /* the law's parameter-only terms (init) */
   float plant[BALL_NPLANT]; /* the plant parameters, validated */
   float umax; /* the voltage limit [V] */
   float ts; /* the sample period [s] */
   ballf_fw_observer_t obs; /* the observer */
   float x[BALL_NX]; /* the state the last successful step used (measured, estimated) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } ballf_lqr_ctx_t;
 
+#define BALLF_FW_NQ_SLIDING_BL 12 /* sliding_bl: the law's parameter-only terms */
 /* boundary-layer sliding mode (baseline): the controller's context (caller-allocated, no global state; set
  * by ballf_sliding_bl_init, read-only to the firmware) */
 typedef struct {
-  float q[12]; /* the law's parameter-only terms (init) */
+  float q[BALLF_FW_NQ_SLIDING_BL]; /* the law's parameter-only terms (init) */
   float plant[BALL_NPLANT]; /* the plant parameters, validated */
   float umax; /* the voltage limit [V] */
   float ts; /* the sample period [s] */
   ballf_fw_observer_t obs; /* the observer */
   float x[BALL_NX]; /* the state the last successful step used (measured, estimated) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } ballf_sliding_bl_ctx_t;
 
+#define BALLF_FW_NQ_NESTED_INTEGRAL 21 /* nested_integral: the law's parameter-only terms */
 /* nested saturation with integral action (four-integrator chain): the controller's context (caller-allocated, no global state; set
  * by ballf_nested_integral_init, read-only to the firmware) */
 typedef struct {
-  float q[21]; /* the law's parameter-only terms (init) */
+  float q[BALLF_FW_NQ_NESTED_INTEGRAL]; /* the law's parameter-only terms (init) */
   float plant[BALL_NPLANT]; /* the plant parameters, validated */
   float umax; /* the voltage limit [V] */
   float ts; /* the sample period [s] */
   ballf_fw_observer_t obs; /* the observer */
   float x[BALL_NX]; /* the state the last successful step used (measured, estimated) */
   float z[1]; /* the controller's states (z1) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } ballf_nested_integral_ctx_t;
 
+#define BALLF_FW_NQ_SUPER_TWISTING 12 /* super_twisting: the law's parameter-only terms */
 /* super-twisting sliding mode (baseline): the controller's context (caller-allocated, no global state; set
  * by ballf_super_twisting_init, read-only to the firmware) */
 typedef struct {
-  float q[12]; /* the law's parameter-only terms (init) */
+  float q[BALLF_FW_NQ_SUPER_TWISTING]; /* the law's parameter-only terms (init) */
   float plant[BALL_NPLANT]; /* the plant parameters, validated */
   float umax; /* the voltage limit [V] */
   float ts; /* the sample period [s] */
   ballf_fw_observer_t obs; /* the observer */
   float x[BALL_NX]; /* the state the last successful step used (measured, estimated) */
   float z[1]; /* the controller's states (z_st) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } ballf_super_twisting_ctx_t;
 
+#define BALLF_FW_NQ_LQI 11 /* lqi: the law's parameter-only terms */
 /* LQI: LQR with the integral of e1 on the Jacobian, flat feedforward (baseline): the controller's context (caller-allocated, no global state; set
  * by ballf_lqi_init, read-only to the firmware) */
 typedef struct {
-  float q[11]; /* the law's parameter-only terms (init) */
+  float q[BALLF_FW_NQ_LQI]; /* the law's parameter-only terms (init) */
   float plant[BALL_NPLANT]; /* the plant parameters, validated */
   float umax; /* the voltage limit [V] */
   float ts; /* the sample period [s] */
   ballf_fw_observer_t obs; /* the observer */
   float x[BALL_NX]; /* the state the last successful step used (measured, estimated) */
   float z[1]; /* the controller's states (z_lqi) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } ballf_lqi_ctx_t;
 
+#define BALLF_FW_NQ_LINEARIZING_INTEGRAL 10 /* linearizing_integral: the law's parameter-only terms */
 /* exact feedback linearisation with integral action, (s + omega)^4 (baseline): the controller's context (caller-allocated, no global state; set
  * by ballf_linearizing_integral_init, read-only to the firmware) */
 typedef struct {
-  float q[10]; /* the law's parameter-only terms (init) */
+  float q[BALLF_FW_NQ_LINEARIZING_INTEGRAL]; /* the law's parameter-only terms (init) */
   float plant[BALL_NPLANT]; /* the plant parameters, validated */
   float umax; /* the voltage limit [V] */
   float ts; /* the sample period [s] */
   ballf_fw_observer_t obs; /* the observer */
   float x[BALL_NX]; /* the state the last successful step used (measured, estimated) */
   float z[1]; /* the controller's states (z_li) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } ballf_linearizing_integral_ctx_t;
 

@@ -14,6 +14,27 @@
 #error "maglev_fw.c: do not compile with -ffast-math or -ffinite-math-only (NaN/inf input checks would be optimised away)"
 #endif
 
+/* ---- the firmware's constants (printed by the generator) ---- */
+#define MAGLEV_FW_READY 0x4d4c /* ctx->ready after a successful init */
+#define MAGLEV_FW_NMATS ((3 * (MAGLEV_FW_NCHAIN * MAGLEV_FW_NCHAIN)) + MAGLEV_FW_NCHAIN) /* obs_pre's output: Ad, B0, B1, L */
+#define MAGLEV_FW_ANCHOR_MASK 1023U /* the oscillator is re-anchored every 2^10 samples */
+#define MAGLEV_FW_NOUT_NESTED 3 /* nested: the law's outputs and the values its guards test */
+#define MAGLEV_FW_NOUT_SLIDING 3 /* sliding: the law's outputs and the values its guards test */
+#define MAGLEV_FW_NOUT_LINEARIZING 3 /* linearizing: the law's outputs and the values its guards test */
+#define MAGLEV_FW_NOUT_LQR 3 /* lqr: the law's outputs and the values its guards test */
+#define MAGLEV_FW_NOUT_SLIDING_BL 3 /* sliding_bl: the law's outputs and the values its guards test */
+#define MAGLEV_FW_NOUT_NESTED_INTEGRAL 4 /* nested_integral: the law's outputs and the values its guards test */
+#define MAGLEV_FW_NOUT_SUPER_TWISTING 4 /* super_twisting: the law's outputs and the values its guards test */
+#define MAGLEV_FW_NOUT_LQI 4 /* lqi: the law's outputs and the values its guards test */
+#define MAGLEV_FW_NOUT_LINEARIZING_INTEGRAL 4 /* linearizing_integral: the law's outputs and the values its guards test */
+/* the plant's declared physical range (Plant.state_range) */
+#define MAGLEV_FW_X1_LOW (-1.0) /* [rad] */
+#define MAGLEV_FW_X1_HIGH 1.0 /* [rad] */
+#define MAGLEV_FW_X2_LOW (-20.0) /* [rad/s] */
+#define MAGLEV_FW_X2_HIGH 20.0 /* [rad/s] */
+#define MAGLEV_FW_X3_LOW (-10.0) /* [A] */
+#define MAGLEV_FW_X3_HIGH 10.0 /* [A] */
+
 /* ---- input validation (printed from the declared constraints) ---- */
 
 /* infinity or NaN <=> exponent field all ones (IEEE 754 binary64, a build requirement):
@@ -109,31 +130,73 @@ static int maglev_fw_valid_linearizing_integral(const double *v)
           (((v[1] * v[2]) * v[3]) > ((v[1] * v[1]) + (v[0] * (v[3] * v[3]))))) ? 1 : 0;
 }
 
-/* the state within the plant's declared physical range */
-static int maglev_fw_in_range(const double *x)
+/* dst = src (len elements) */
+static void maglev_fw_copy(double *dst, const double *src, int len)
 {
-  return ((x[0] >= (-1.0)) && (x[0] <= 1.0) &&
-          (x[1] >= (-20.0)) && (x[1] <= 20.0) &&
-          (x[2] >= (-10.0)) && (x[2] <= 10.0)) ? 1 : 0;
+  int i;
+  for (i = 0; i < len; ++i) {
+    dst[i] = src[i];
+  }
 }
 
-static int maglev_fw_meas_in_range(const double *y)
+/* dst = 0 (len elements) */
+static void maglev_fw_zero(double *dst, int len)
 {
-  return ((y[0] >= (-1.0)) && (y[0] <= 1.0) &&
-          (y[1] >= (-10.0)) && (y[1] <= 10.0)) ? 1 : 0;
+  int i;
+  for (i = 0; i < len; ++i) {
+    dst[i] = 0.0;
+  }
+}
+
+/* znext += period zdot (forward Euler, len elements): 1 if every result is finite */
+static int maglev_fw_euler(double *znext, double period, const double *zdot, int len)
+{
+  int i;
+  for (i = 0; i < len; ++i) {
+    znext[i] = znext[i] + (period * zdot[i]);
+  }
+  return maglev_fw_all_finite(znext, len);
+}
+
+/* the named plant struct as the kernels' parameter vector (declared order) */
+static void maglev_fw_plant_vector(const maglev_fw_plant_t *plant, double *pvec)
+{
+  pvec[0] = plant->Ce;
+  pvec[1] = plant->J;
+  pvec[2] = plant->l;
+  pvec[3] = plant->m;
+  pvec[4] = plant->g;
+  pvec[5] = plant->r;
+  pvec[6] = plant->L;
+  pvec[7] = plant->R;
+}
+
+/* the state within the plant's declared physical range */
+static int maglev_fw_in_range(const double *state)
+{
+  return ((state[0] >= MAGLEV_FW_X1_LOW) && (state[0] <= MAGLEV_FW_X1_HIGH) &&
+          (state[1] >= MAGLEV_FW_X2_LOW) && (state[1] <= MAGLEV_FW_X2_HIGH) &&
+          (state[2] >= MAGLEV_FW_X3_LOW) && (state[2] <= MAGLEV_FW_X3_HIGH)) ? 1 : 0;
+}
+
+/* the measurements within the plant's declared physical range */
+static int maglev_fw_meas_in_range(const double *meas)
+{
+  return ((meas[0] >= MAGLEV_FW_X1_LOW) && (meas[0] <= MAGLEV_FW_X1_HIGH) &&
+          (meas[1] >= MAGLEV_FW_X3_LOW) && (meas[1] <= MAGLEV_FW_X3_HIGH)) ? 1 : 0;
 }
 
 /* the gap function of the measurements */
-static void maglev_fw_gap(const double *y, double *out)
+static void maglev_fw_gap(const double *meas, double *out)
 {
   double w0;
-  w0 = y[0];
+  w0 = meas[0];
   w0 = sin(w0);
   out[0] = w0;
 }
 
-/* Ad, B0, B1 (row-major) and L of the observer: tw = (Ts, lambda = exp(-bandwidth Ts)) */
-static void maglev_fw_obs_pre(const double *plant, const double *tw, double *out)
+/* Ad, B0, B1 (row-major) and L of the observer: tlam = (Ts, lambda = exp(-bandwidth Ts)) */
+static void maglev_fw_obs_pre(const double *plant, const double *tlam, double *out)
 {
   double w0;
   double w1;
@@ -144,7 +207,7 @@ static void maglev_fw_obs_pre(const double *plant, const double *tw, double *out
   (void)plant;
   w0 = 1.0;
   out[0] = w0;
-  w1 = tw[0];
+  w1 = tlam[0];
   out[1] = w1;
   w2 = 0.0;
   out[2] = w2;
@@ -164,7 +227,7 @@ static void maglev_fw_obs_pre(const double *plant, const double *tw, double *out
   out[9] = w4;
   out[10] = w2;
   out[11] = w3;
-  w3 = tw[1];
+  w3 = tlam[1];
   w2 = w3 * w3;
   w4 = w0 - w2;
   out[12] = w4;
@@ -176,8 +239,22 @@ static void maglev_fw_obs_pre(const double *plant, const double *tw, double *out
   out[13] = w0;
 }
 
+/* the observer's matrices from the output of obs_pre */
+static void maglev_fw_obs_set(maglev_fw_observer_t *obs, const double *mats)
+{
+  int i;
+  for (i = 0; i < (MAGLEV_FW_NCHAIN * MAGLEV_FW_NCHAIN); ++i) {
+    obs->ad[i] = mats[i];
+    obs->b0[i] = mats[(MAGLEV_FW_NCHAIN * MAGLEV_FW_NCHAIN) + i];
+    obs->b1[i] = mats[(2 * (MAGLEV_FW_NCHAIN * MAGLEV_FW_NCHAIN)) + i];
+  }
+  for (i = 0; i < MAGLEV_FW_NCHAIN; ++i) {
+    obs->l[i] = mats[(3 * (MAGLEV_FW_NCHAIN * MAGLEV_FW_NCHAIN)) + i];
+  }
+}
+
 /* phi(y): the known input of the observed chain, from the measurements */
-static void maglev_fw_phi(const double *y, const double *plant, double *out)
+static void maglev_fw_phi(const double *meas, const double *plant, double *out)
 {
   double w0;
   double w1;
@@ -187,14 +264,14 @@ static void maglev_fw_phi(const double *y, const double *plant, double *out)
   w0 = 0.0;
   out[0] = w0;
   w0 = plant[0];
-  w1 = y[1];
+  w1 = meas[1];
   w1 = w1 * w1;
   w0 = w0 * w1;
   w1 = plant[1];
   w2 = plant[2];
   w2 = w2 * w2;
   w2 = w1 * w2;
-  w3 = y[0];
+  w3 = meas[0];
   w4 = sin(w3);
   w4 = w4 * w4;
   w2 = w2 * w4;
@@ -211,33 +288,81 @@ static void maglev_fw_phi(const double *y, const double *plant, double *out)
   out[1] = w0;
 }
 
-/* the new estimate from the measured chain state yc and phi at this sample: the
- * first-order-hold prediction, then the correction (the first sample sets the
- * measured state and zero for the others) */
-static void maglev_fw_obs_update(const maglev_fw_observer_t *o, const double *phi, double yc, double *xhat)
+/* the new estimate from the measured chain state ychain and phi at this sample:
+ * the first-order-hold prediction, then the correction (the first sample, started
+ * == 0, sets the measured state and zero for the others) */
+static void maglev_fw_obs_update(const maglev_fw_observer_t *obs, int started, const double *phi, double ychain,
+    double *xhat)
 {
-  double xm[2];
-  double innovation;
   int i;
-  int j;
-  if (o->started == 0) {
-    for (i = 0; i < 2; ++i) {
+  if (started == 0) {
+    for (i = 0; i < MAGLEV_FW_NCHAIN; ++i) {
       xhat[i] = 0.0;
     }
-    xhat[0] = yc;
+    xhat[0] = ychain;
   } else {
-    for (i = 0; i < 2; ++i) {
-      xm[i] = 0.0;
-      for (j = 0; j < 2; ++j) {
-        xm[i] += (o->ad[2 * i + j] * o->xhat[j]) + (o->b0[2 * i + j] * o->phi_prev[j]) +
-                 (o->b1[2 * i + j] * phi[j]);
+    double xpred[MAGLEV_FW_NCHAIN];
+    double innovation;
+    for (i = 0; i < MAGLEV_FW_NCHAIN; ++i) {
+      int j;
+      xpred[i] = 0.0;
+      for (j = 0; j < MAGLEV_FW_NCHAIN; ++j) {
+        xpred[i] += (obs->ad[(MAGLEV_FW_NCHAIN * i) + j] * obs->xhat[j]) +
+                    (obs->b0[(MAGLEV_FW_NCHAIN * i) + j] * obs->phi_prev[j]) +
+                    (obs->b1[(MAGLEV_FW_NCHAIN * i) + j] * phi[j]);
       }
     }
-    innovation = yc - xm[0];
-    for (i = 0; i < 2; ++i) {
-      xhat[i] = xm[i] + (o->l[i] * innovation);
+    innovation = ychain - xpred[0];
+    for (i = 0; i < MAGLEV_FW_NCHAIN; ++i) {
+      xhat[i] = xpred[i] + (obs->l[i] * innovation);
     }
   }
+}
+
+/* one sample: the measurements and the reference (from the structs), phi and the
+ * observer's new estimate -- the part of every step before the law */
+typedef struct {
+  double meas[2]; /* the measurements (x1, x3) */
+  double yref[MAGLEV_NREF]; /* y* and its derivatives */
+  double phi[MAGLEV_FW_NCHAIN]; /* phi at this sample */
+  double xhat[MAGLEV_FW_NCHAIN]; /* the new estimate of the chain */
+} maglev_fw_sample_t;
+
+/* the step's checks of the measurements and the reference (finite, in range, a
+ * nonzero gap), then the observer and its finiteness: the status; smp is complete
+ * on success */
+static int maglev_fw_sample(const maglev_fw_meas_t *meas, const maglev_fw_ref_t *ref,
+    const maglev_fw_observer_t *obs, int started, const double *plant, maglev_fw_sample_t *smp)
+{
+  int status;
+  smp->meas[0] = meas->x1;
+  smp->meas[1] = meas->x3;
+  smp->yref[0] = ref->d0;
+  smp->yref[1] = ref->d1;
+  smp->yref[2] = ref->d2;
+  smp->yref[3] = ref->d3;
+  if ((maglev_fw_all_finite(smp->meas, 2) == 0) || (maglev_fw_all_finite(smp->yref, MAGLEV_NREF) == 0)) {
+    status = MAGLEV_ERR_NONFINITE;
+  } else if (maglev_fw_meas_in_range(smp->meas) == 0) {
+    status = MAGLEV_ERR_RANGE;
+  } else {
+    double gap;
+    /* finite and in range: the gap of the measurements before phi divides by it */
+    maglev_fw_gap(smp->meas, &gap);
+    if (fabs(gap) >= MAGLEV_SIN_MIN) {
+      status = MAGLEV_OK;
+    } else {
+      status = MAGLEV_ERR_SINGULAR;
+    }
+  }
+  if (status == MAGLEV_OK) {
+    maglev_fw_phi(smp->meas, plant, smp->phi);
+    maglev_fw_obs_update(obs, started, smp->phi, smp->meas[0], smp->xhat);
+    if ((maglev_fw_all_finite(smp->phi, MAGLEV_FW_NCHAIN) == 0) || (maglev_fw_all_finite(smp->xhat, MAGLEV_FW_NCHAIN) == 0)) {
+      status = MAGLEV_ERR_OVERFLOW;
+    }
+  }
+  return status;
 }
 
 /* nested: nested-saturation tracking controller (16) */
@@ -322,7 +447,7 @@ static void maglev_fw_pre_nested(const double *plant, const double *gains, doubl
   out[19] = w6;
 }
 
-static int maglev_fw_law_nested(const double *xa, const double *r, const double *q, double *out)
+static int maglev_fw_law_nested(const double *xa, const double *yref, const double *pre, double *out)
 {
   double w1;
   double w2;
@@ -339,7 +464,7 @@ static int maglev_fw_law_nested(const double *xa, const double *r, const double 
     double w73;
     w3 = w2 * w2;
     w18 = xa[2];
-    w71 = q[19];
+    w71 = pre[19];
     w72 = w71 * w18;
     w73 = w72 / w3;
     if (!(fabs(w73) >= MAGLEV_P_MIN)) {
@@ -412,38 +537,38 @@ static int maglev_fw_law_nested(const double *xa, const double *r, const double 
       double w68;
       double w69;
       double w70;
-      w0 = q[0];
+      w0 = pre[0];
       w4 = w0 * w3;
-      w5 = r[3];
-      w6 = q[13];
-      w7 = q[11];
-      w8 = q[10];
-      w9 = q[9];
-      w10 = q[8];
-      w11 = q[1];
+      w5 = yref[3];
+      w6 = pre[13];
+      w7 = pre[11];
+      w8 = pre[10];
+      w9 = pre[9];
+      w10 = pre[8];
+      w11 = pre[1];
       w12 = xa[1];
-      w13 = r[1];
+      w13 = yref[1];
       w14 = w12 - w13;
       w15 = w11 * w14;
-      w16 = q[4];
-      w17 = q[2];
+      w16 = pre[4];
+      w17 = pre[2];
       w19 = w18 * w18;
       w20 = w17 * w19;
       w21 = w20 / w3;
-      w22 = r[2];
+      w22 = yref[2];
       w23 = w21 - w22;
-      w24 = q[3];
+      w24 = pre[3];
       w25 = cos(w1);
       w26 = w24 * w25;
       w27 = w23 + w26;
       w28 = w16 * w27;
       w29 = w15 + w28;
-      w30 = q[7];
-      w31 = q[6];
-      w32 = r[0];
+      w30 = pre[7];
+      w31 = pre[6];
+      w32 = yref[0];
       w33 = w1 - w32;
       w34 = w33 + w28;
-      w35 = q[5];
+      w35 = pre[5];
       w36 = w35 * w14;
       w37 = w34 + w36;
       w38 = (w31 > w37) ? w31 : w37;
@@ -453,23 +578,23 @@ static int maglev_fw_law_nested(const double *xa, const double *r, const double 
       w42 = (w9 > w41) ? w9 : w41;
       w43 = (w8 < w42) ? w8 : w42;
       w44 = w7 * w43;
-      w45 = q[12];
+      w45 = pre[12];
       w46 = w45 * w27;
       w47 = w44 + w46;
       w48 = w6 * w47;
       w49 = w5 + w48;
-      w50 = q[18];
-      w51 = q[14];
+      w50 = pre[18];
+      w51 = pre[14];
       w52 = w51 * w12;
-      w53 = q[15];
+      w53 = pre[15];
       w54 = w53 * w19;
       w55 = w54 * w25;
-      w56 = q[16];
+      w56 = pre[16];
       w57 = w3 * w3;
       w58 = w56 * w57;
       w59 = w55 + w58;
       w60 = w52 * w59;
-      w61 = q[17];
+      w61 = pre[17];
       w62 = w61 * w19;
       w63 = w62 * w2;
       w64 = w60 + w63;
@@ -491,20 +616,15 @@ static int maglev_fw_law_nested(const double *xa, const double *r, const double 
 int maglev_nested_reset(maglev_nested_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0;
-      ctx->obs.phi_prev[i] = 0.0;
-    }
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      ctx->x[i] = 0.0;
-    }
-    ctx->obs.started = 0;
+    maglev_fw_zero(ctx->obs.xhat, MAGLEV_FW_NCHAIN);
+    maglev_fw_zero(ctx->obs.phi_prev, MAGLEV_FW_NCHAIN);
+    maglev_fw_zero(ctx->x, MAGLEV_NX);
+    ctx->started = 0;
     status = MAGLEV_OK;
   }
   return status;
@@ -513,15 +633,12 @@ int maglev_nested_reset(maglev_nested_ctx_t *ctx)
 int maglev_nested_state(const maglev_nested_ctx_t *ctx, double *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
+    maglev_fw_copy(x, ctx->x, MAGLEV_NX);
     status = MAGLEV_OK;
   }
   return status;
@@ -535,57 +652,40 @@ size_t maglev_nested_ctx_size(void)
 int maglev_nested_init(maglev_nested_ctx_t *ctx, const maglev_fw_plant_t *plant,
     const maglev_nested_gains_t *gains, const maglev_fw_limits_t *limits, double ts)
 {
-  double pv[MAGLEV_NPLANT];
-  double gv[4];
-  double tw[2];
-  double mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = MAGLEV_ERR_NULL;
   } else {
+    double pvec[MAGLEV_NPLANT];
+    double gvec[MAGLEV_NNESTED];
+    double tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->Ce;
-    pv[1] = plant->J;
-    pv[2] = plant->l;
-    pv[3] = plant->m;
-    pv[4] = plant->g;
-    pv[5] = plant->r;
-    pv[6] = plant->L;
-    pv[7] = plant->R;
-    gv[0] = gains->K;
-    gv[1] = gains->alpha;
-    gv[2] = gains->beta;
-    gv[3] = gains->omega;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((maglev_fw_all_finite(pv, MAGLEV_NPLANT) == 0) || (maglev_fw_all_finite(gv, 4) == 0) ||
-        (maglev_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    maglev_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->K;
+    gvec[1] = gains->alpha;
+    gvec[2] = gains->beta;
+    gvec[3] = gains->omega;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((maglev_fw_all_finite(pvec, MAGLEV_NPLANT) == 0) || (maglev_fw_all_finite(gvec, MAGLEV_NNESTED) == 0) ||
+        (maglev_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = MAGLEV_ERR_NONFINITE;
-    } else if ((maglev_fw_valid_plant(pv) == 0) || (maglev_fw_valid_nested(gv) == 0) ||
-               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tw[1] >= DBL_MIN)) {
+    } else if ((maglev_fw_valid_plant(pvec) == 0) || (maglev_fw_valid_nested(gvec) == 0) ||
+               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tlam[1] >= DBL_MIN)) {
       status = MAGLEV_ERR_PARAM;
     } else {
-      maglev_fw_pre_nested(pv, gv, ctx->q);
-      tw[1] = exp(-(limits->observer_bandwidth * ts));
-      maglev_fw_obs_pre(pv, tw, mats);
-      if ((maglev_fw_all_finite(ctx->q, 20) == 0) || (maglev_fw_all_finite(mats, 14) == 0)) {
+      double mats[MAGLEV_FW_NMATS];
+      maglev_fw_pre_nested(pvec, gvec, ctx->q);
+      tlam[1] = exp(-(limits->observer_bandwidth * ts));
+      maglev_fw_obs_pre(pvec, tlam, mats);
+      if ((maglev_fw_all_finite(ctx->q, MAGLEV_FW_NQ_NESTED) == 0) || (maglev_fw_all_finite(mats, MAGLEV_FW_NMATS) == 0)) {
         status = MAGLEV_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < MAGLEV_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        maglev_fw_obs_set(&ctx->obs, mats);
+        maglev_fw_copy(ctx->plant, pvec, MAGLEV_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = MAGLEV_FW_READY;
         status = maglev_nested_reset(ctx);
       }
     }
@@ -596,74 +696,43 @@ int maglev_nested_init(maglev_nested_ctx_t *ctx, const maglev_fw_plant_t *plant,
 int maglev_nested_step(maglev_nested_ctx_t *ctx, const maglev_fw_meas_t *y, const maglev_fw_ref_t *ref,
     double *u)
 {
-  double ym[2];
-  double r[4];
-  double g;
-  double phi[2];
-  double xhat[2];
-  double xa[3];
-  double out[3];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((maglev_fw_all_finite(ym, 2) == 0) || (maglev_fw_all_finite(r, 4) == 0)) {
-      status = MAGLEV_ERR_NONFINITE;
-    } else if (maglev_fw_meas_in_range(ym) == 0) {
-      status = MAGLEV_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      maglev_fw_gap(ym, &g);
-      status = (fabs(g) >= MAGLEV_SIN_MIN) ? MAGLEV_OK : MAGLEV_ERR_SINGULAR;
-    }
+    maglev_fw_sample_t smp;
+    double state[MAGLEV_NX];
+    double out[MAGLEV_FW_NOUT_NESTED];
+    status = maglev_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
     if (status == MAGLEV_OK) {
-      maglev_fw_phi(ym, ctx->plant, phi);
-      maglev_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((maglev_fw_all_finite(phi, 2) == 0) || (maglev_fw_all_finite(xhat, 2) == 0)) {
-        status = MAGLEV_ERR_OVERFLOW;
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      if (maglev_fw_in_range(state) == 0) {
+        status = MAGLEV_ERR_RANGE;
       } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        if (maglev_fw_in_range(xa) == 0) {
-          status = MAGLEV_ERR_RANGE;
-        } else {
-          status = maglev_fw_law_nested(xa, r, ctx->q, out);
-          if ((status == MAGLEV_OK) && (maglev_fw_all_finite(out, 3) == 0)) {
-            status = MAGLEV_ERR_OVERFLOW;
-          }
-        }
+        status = maglev_fw_law_nested(state, smp.yref, ctx->q, out);
       }
     }
+    if ((status == MAGLEV_OK) && (maglev_fw_all_finite(out, MAGLEV_FW_NOUT_NESTED) == 0)) {
+      status = MAGLEV_ERR_OVERFLOW;
+    }
     if (status == MAGLEV_OK) {
-      double un = out[0];
-      if (un > ctx->umax) {
-        un = ctx->umax;
-      } else if (un < -ctx->umax) {
-        un = -ctx->umax;
+      double volt = out[0];
+      if (volt > ctx->umax) {
+        volt = ctx->umax;
+      } else if (volt < -ctx->umax) {
+        volt = -ctx->umax;
       } else {
         /* within the limit */
       }
-      if (status == MAGLEV_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < MAGLEV_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      *u = volt;
+      maglev_fw_copy(ctx->obs.xhat, smp.xhat, MAGLEV_FW_NCHAIN);
+      maglev_fw_copy(ctx->obs.phi_prev, smp.phi, MAGLEV_FW_NCHAIN);
+      ctx->started = 1;
+      maglev_fw_copy(ctx->x, state, MAGLEV_NX);
     }
   }
   return status;
@@ -734,7 +803,7 @@ static void maglev_fw_pre_sliding(const double *plant, const double *gains, doub
   out[13] = w5;
 }
 
-static int maglev_fw_law_sliding(const double *xa, const double *r, const double *q, double *out)
+static int maglev_fw_law_sliding(const double *xa, const double *yref, const double *pre, double *out)
 {
   double w1;
   double w2;
@@ -751,7 +820,7 @@ static int maglev_fw_law_sliding(const double *xa, const double *r, const double
     double w63;
     w3 = w2 * w2;
     w20 = xa[2];
-    w61 = q[13];
+    w61 = pre[13];
     w62 = w61 * w20;
     w63 = w62 / w3;
     if (!(fabs(w63) >= MAGLEV_P_MIN)) {
@@ -814,54 +883,54 @@ static int maglev_fw_law_sliding(const double *xa, const double *r, const double
       double w58;
       double w59;
       double w60;
-      w0 = q[0];
+      w0 = pre[0];
       w4 = w0 * w3;
-      w5 = r[3];
-      w6 = q[5];
-      w7 = q[1];
-      w8 = r[0];
+      w5 = yref[3];
+      w6 = pre[5];
+      w7 = pre[1];
+      w8 = yref[0];
       w9 = w1 - w8;
       w10 = w7 * w9;
-      w11 = r[2];
+      w11 = yref[2];
       w12 = w10 - w11;
-      w13 = q[2];
+      w13 = pre[2];
       w14 = xa[1];
-      w15 = r[1];
+      w15 = yref[1];
       w16 = w14 - w15;
       w17 = w13 * w16;
       w18 = w12 + w17;
-      w19 = q[3];
+      w19 = pre[3];
       w21 = w20 * w20;
       w22 = w19 * w21;
       w23 = w22 / w3;
       w24 = w18 + w23;
-      w25 = q[4];
+      w25 = pre[4];
       w26 = cos(w1);
       w27 = w25 * w26;
       w28 = w24 + w27;
       w29 = (w28 < 0.0) ? -1.0 : ((w28 > 0.0) ? 1.0 : 0.0);
       w30 = w6 * w29;
       w31 = w5 + w30;
-      w32 = q[6];
+      w32 = pre[6];
       w33 = w32 * w16;
       w34 = w31 + w33;
-      w35 = q[7];
+      w35 = pre[7];
       w36 = w23 - w11;
       w37 = w36 + w27;
       w38 = w35 * w37;
       w39 = w34 + w38;
-      w40 = q[12];
-      w41 = q[8];
+      w40 = pre[12];
+      w41 = pre[8];
       w42 = w41 * w14;
-      w43 = q[9];
+      w43 = pre[9];
       w44 = w43 * w21;
       w45 = w44 * w26;
-      w46 = q[10];
+      w46 = pre[10];
       w47 = w3 * w3;
       w48 = w46 * w47;
       w49 = w45 + w48;
       w50 = w42 * w49;
-      w51 = q[11];
+      w51 = pre[11];
       w52 = w51 * w21;
       w53 = w52 * w2;
       w54 = w50 + w53;
@@ -883,20 +952,15 @@ static int maglev_fw_law_sliding(const double *xa, const double *r, const double
 int maglev_sliding_reset(maglev_sliding_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0;
-      ctx->obs.phi_prev[i] = 0.0;
-    }
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      ctx->x[i] = 0.0;
-    }
-    ctx->obs.started = 0;
+    maglev_fw_zero(ctx->obs.xhat, MAGLEV_FW_NCHAIN);
+    maglev_fw_zero(ctx->obs.phi_prev, MAGLEV_FW_NCHAIN);
+    maglev_fw_zero(ctx->x, MAGLEV_NX);
+    ctx->started = 0;
     status = MAGLEV_OK;
   }
   return status;
@@ -905,15 +969,12 @@ int maglev_sliding_reset(maglev_sliding_ctx_t *ctx)
 int maglev_sliding_state(const maglev_sliding_ctx_t *ctx, double *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
+    maglev_fw_copy(x, ctx->x, MAGLEV_NX);
     status = MAGLEV_OK;
   }
   return status;
@@ -927,56 +988,39 @@ size_t maglev_sliding_ctx_size(void)
 int maglev_sliding_init(maglev_sliding_ctx_t *ctx, const maglev_fw_plant_t *plant,
     const maglev_sliding_gains_t *gains, const maglev_fw_limits_t *limits, double ts)
 {
-  double pv[MAGLEV_NPLANT];
-  double gv[3];
-  double tw[2];
-  double mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = MAGLEV_ERR_NULL;
   } else {
+    double pvec[MAGLEV_NPLANT];
+    double gvec[MAGLEV_NSLIDING];
+    double tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->Ce;
-    pv[1] = plant->J;
-    pv[2] = plant->l;
-    pv[3] = plant->m;
-    pv[4] = plant->g;
-    pv[5] = plant->r;
-    pv[6] = plant->L;
-    pv[7] = plant->R;
-    gv[0] = gains->W;
-    gv[1] = gains->lambda1;
-    gv[2] = gains->lambda2;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((maglev_fw_all_finite(pv, MAGLEV_NPLANT) == 0) || (maglev_fw_all_finite(gv, 3) == 0) ||
-        (maglev_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    maglev_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->W;
+    gvec[1] = gains->lambda1;
+    gvec[2] = gains->lambda2;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((maglev_fw_all_finite(pvec, MAGLEV_NPLANT) == 0) || (maglev_fw_all_finite(gvec, MAGLEV_NSLIDING) == 0) ||
+        (maglev_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = MAGLEV_ERR_NONFINITE;
-    } else if ((maglev_fw_valid_plant(pv) == 0) || (maglev_fw_valid_sliding(gv) == 0) ||
-               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tw[1] >= DBL_MIN)) {
+    } else if ((maglev_fw_valid_plant(pvec) == 0) || (maglev_fw_valid_sliding(gvec) == 0) ||
+               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tlam[1] >= DBL_MIN)) {
       status = MAGLEV_ERR_PARAM;
     } else {
-      maglev_fw_pre_sliding(pv, gv, ctx->q);
-      tw[1] = exp(-(limits->observer_bandwidth * ts));
-      maglev_fw_obs_pre(pv, tw, mats);
-      if ((maglev_fw_all_finite(ctx->q, 14) == 0) || (maglev_fw_all_finite(mats, 14) == 0)) {
+      double mats[MAGLEV_FW_NMATS];
+      maglev_fw_pre_sliding(pvec, gvec, ctx->q);
+      tlam[1] = exp(-(limits->observer_bandwidth * ts));
+      maglev_fw_obs_pre(pvec, tlam, mats);
+      if ((maglev_fw_all_finite(ctx->q, MAGLEV_FW_NQ_SLIDING) == 0) || (maglev_fw_all_finite(mats, MAGLEV_FW_NMATS) == 0)) {
         status = MAGLEV_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < MAGLEV_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        maglev_fw_obs_set(&ctx->obs, mats);
+        maglev_fw_copy(ctx->plant, pvec, MAGLEV_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = MAGLEV_FW_READY;
         status = maglev_sliding_reset(ctx);
       }
     }
@@ -987,74 +1031,43 @@ int maglev_sliding_init(maglev_sliding_ctx_t *ctx, const maglev_fw_plant_t *plan
 int maglev_sliding_step(maglev_sliding_ctx_t *ctx, const maglev_fw_meas_t *y, const maglev_fw_ref_t *ref,
     double *u)
 {
-  double ym[2];
-  double r[4];
-  double g;
-  double phi[2];
-  double xhat[2];
-  double xa[3];
-  double out[3];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((maglev_fw_all_finite(ym, 2) == 0) || (maglev_fw_all_finite(r, 4) == 0)) {
-      status = MAGLEV_ERR_NONFINITE;
-    } else if (maglev_fw_meas_in_range(ym) == 0) {
-      status = MAGLEV_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      maglev_fw_gap(ym, &g);
-      status = (fabs(g) >= MAGLEV_SIN_MIN) ? MAGLEV_OK : MAGLEV_ERR_SINGULAR;
-    }
+    maglev_fw_sample_t smp;
+    double state[MAGLEV_NX];
+    double out[MAGLEV_FW_NOUT_SLIDING];
+    status = maglev_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
     if (status == MAGLEV_OK) {
-      maglev_fw_phi(ym, ctx->plant, phi);
-      maglev_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((maglev_fw_all_finite(phi, 2) == 0) || (maglev_fw_all_finite(xhat, 2) == 0)) {
-        status = MAGLEV_ERR_OVERFLOW;
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      if (maglev_fw_in_range(state) == 0) {
+        status = MAGLEV_ERR_RANGE;
       } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        if (maglev_fw_in_range(xa) == 0) {
-          status = MAGLEV_ERR_RANGE;
-        } else {
-          status = maglev_fw_law_sliding(xa, r, ctx->q, out);
-          if ((status == MAGLEV_OK) && (maglev_fw_all_finite(out, 3) == 0)) {
-            status = MAGLEV_ERR_OVERFLOW;
-          }
-        }
+        status = maglev_fw_law_sliding(state, smp.yref, ctx->q, out);
       }
     }
+    if ((status == MAGLEV_OK) && (maglev_fw_all_finite(out, MAGLEV_FW_NOUT_SLIDING) == 0)) {
+      status = MAGLEV_ERR_OVERFLOW;
+    }
     if (status == MAGLEV_OK) {
-      double un = out[0];
-      if (un > ctx->umax) {
-        un = ctx->umax;
-      } else if (un < -ctx->umax) {
-        un = -ctx->umax;
+      double volt = out[0];
+      if (volt > ctx->umax) {
+        volt = ctx->umax;
+      } else if (volt < -ctx->umax) {
+        volt = -ctx->umax;
       } else {
         /* within the limit */
       }
-      if (status == MAGLEV_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < MAGLEV_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      *u = volt;
+      maglev_fw_copy(ctx->obs.xhat, smp.xhat, MAGLEV_FW_NCHAIN);
+      maglev_fw_copy(ctx->obs.phi_prev, smp.phi, MAGLEV_FW_NCHAIN);
+      ctx->started = 1;
+      maglev_fw_copy(ctx->x, state, MAGLEV_NX);
     }
   }
   return status;
@@ -1121,7 +1134,7 @@ static void maglev_fw_pre_linearizing(const double *plant, const double *gains, 
   out[11] = w5;
 }
 
-static int maglev_fw_law_linearizing(const double *xa, const double *r, const double *q, double *out)
+static int maglev_fw_law_linearizing(const double *xa, const double *yref, const double *pre, double *out)
 {
   double w1;
   double w2;
@@ -1138,7 +1151,7 @@ static int maglev_fw_law_linearizing(const double *xa, const double *r, const do
     double w54;
     w3 = w2 * w2;
     w19 = xa[2];
-    w52 = q[11];
+    w52 = pre[11];
     w53 = w52 * w19;
     w54 = w53 / w3;
     if (!(fabs(w54) >= MAGLEV_P_MIN)) {
@@ -1192,45 +1205,45 @@ static int maglev_fw_law_linearizing(const double *xa, const double *r, const do
       double w49;
       double w50;
       double w51;
-      w0 = q[0];
+      w0 = pre[0];
       w4 = w0 * w3;
-      w5 = r[3];
-      w6 = q[1];
-      w7 = r[0];
+      w5 = yref[3];
+      w6 = pre[1];
+      w7 = yref[0];
       w8 = w1 - w7;
       w9 = w6 * w8;
       w10 = w5 + w9;
-      w11 = q[2];
+      w11 = pre[2];
       w12 = xa[1];
-      w13 = r[1];
+      w13 = yref[1];
       w14 = w12 - w13;
       w15 = w11 * w14;
       w16 = w10 + w15;
-      w17 = q[5];
-      w18 = q[3];
+      w17 = pre[5];
+      w18 = pre[3];
       w20 = w19 * w19;
       w21 = w18 * w20;
       w22 = w21 / w3;
-      w23 = r[2];
+      w23 = yref[2];
       w24 = w22 - w23;
-      w25 = q[4];
+      w25 = pre[4];
       w26 = cos(w1);
       w27 = w25 * w26;
       w28 = w24 + w27;
       w29 = w17 * w28;
       w30 = w16 + w29;
-      w31 = q[10];
-      w32 = q[6];
+      w31 = pre[10];
+      w32 = pre[6];
       w33 = w32 * w12;
-      w34 = q[7];
+      w34 = pre[7];
       w35 = w34 * w20;
       w36 = w35 * w26;
-      w37 = q[8];
+      w37 = pre[8];
       w38 = w3 * w3;
       w39 = w37 * w38;
       w40 = w36 + w39;
       w41 = w33 * w40;
-      w42 = q[9];
+      w42 = pre[9];
       w43 = w42 * w20;
       w44 = w43 * w2;
       w45 = w41 + w44;
@@ -1252,20 +1265,15 @@ static int maglev_fw_law_linearizing(const double *xa, const double *r, const do
 int maglev_linearizing_reset(maglev_linearizing_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0;
-      ctx->obs.phi_prev[i] = 0.0;
-    }
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      ctx->x[i] = 0.0;
-    }
-    ctx->obs.started = 0;
+    maglev_fw_zero(ctx->obs.xhat, MAGLEV_FW_NCHAIN);
+    maglev_fw_zero(ctx->obs.phi_prev, MAGLEV_FW_NCHAIN);
+    maglev_fw_zero(ctx->x, MAGLEV_NX);
+    ctx->started = 0;
     status = MAGLEV_OK;
   }
   return status;
@@ -1274,15 +1282,12 @@ int maglev_linearizing_reset(maglev_linearizing_ctx_t *ctx)
 int maglev_linearizing_state(const maglev_linearizing_ctx_t *ctx, double *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
+    maglev_fw_copy(x, ctx->x, MAGLEV_NX);
     status = MAGLEV_OK;
   }
   return status;
@@ -1296,56 +1301,39 @@ size_t maglev_linearizing_ctx_size(void)
 int maglev_linearizing_init(maglev_linearizing_ctx_t *ctx, const maglev_fw_plant_t *plant,
     const maglev_linearizing_gains_t *gains, const maglev_fw_limits_t *limits, double ts)
 {
-  double pv[MAGLEV_NPLANT];
-  double gv[3];
-  double tw[2];
-  double mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = MAGLEV_ERR_NULL;
   } else {
+    double pvec[MAGLEV_NPLANT];
+    double gvec[MAGLEV_NLINEARIZING];
+    double tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->Ce;
-    pv[1] = plant->J;
-    pv[2] = plant->l;
-    pv[3] = plant->m;
-    pv[4] = plant->g;
-    pv[5] = plant->r;
-    pv[6] = plant->L;
-    pv[7] = plant->R;
-    gv[0] = gains->k1;
-    gv[1] = gains->k2;
-    gv[2] = gains->k3;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((maglev_fw_all_finite(pv, MAGLEV_NPLANT) == 0) || (maglev_fw_all_finite(gv, 3) == 0) ||
-        (maglev_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    maglev_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->k1;
+    gvec[1] = gains->k2;
+    gvec[2] = gains->k3;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((maglev_fw_all_finite(pvec, MAGLEV_NPLANT) == 0) || (maglev_fw_all_finite(gvec, MAGLEV_NLINEARIZING) == 0) ||
+        (maglev_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = MAGLEV_ERR_NONFINITE;
-    } else if ((maglev_fw_valid_plant(pv) == 0) || (maglev_fw_valid_linearizing(gv) == 0) ||
-               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tw[1] >= DBL_MIN)) {
+    } else if ((maglev_fw_valid_plant(pvec) == 0) || (maglev_fw_valid_linearizing(gvec) == 0) ||
+               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tlam[1] >= DBL_MIN)) {
       status = MAGLEV_ERR_PARAM;
     } else {
-      maglev_fw_pre_linearizing(pv, gv, ctx->q);
-      tw[1] = exp(-(limits->observer_bandwidth * ts));
-      maglev_fw_obs_pre(pv, tw, mats);
-      if ((maglev_fw_all_finite(ctx->q, 12) == 0) || (maglev_fw_all_finite(mats, 14) == 0)) {
+      double mats[MAGLEV_FW_NMATS];
+      maglev_fw_pre_linearizing(pvec, gvec, ctx->q);
+      tlam[1] = exp(-(limits->observer_bandwidth * ts));
+      maglev_fw_obs_pre(pvec, tlam, mats);
+      if ((maglev_fw_all_finite(ctx->q, MAGLEV_FW_NQ_LINEARIZING) == 0) || (maglev_fw_all_finite(mats, MAGLEV_FW_NMATS) == 0)) {
         status = MAGLEV_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < MAGLEV_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        maglev_fw_obs_set(&ctx->obs, mats);
+        maglev_fw_copy(ctx->plant, pvec, MAGLEV_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = MAGLEV_FW_READY;
         status = maglev_linearizing_reset(ctx);
       }
     }
@@ -1356,74 +1344,43 @@ int maglev_linearizing_init(maglev_linearizing_ctx_t *ctx, const maglev_fw_plant
 int maglev_linearizing_step(maglev_linearizing_ctx_t *ctx, const maglev_fw_meas_t *y, const maglev_fw_ref_t *ref,
     double *u)
 {
-  double ym[2];
-  double r[4];
-  double g;
-  double phi[2];
-  double xhat[2];
-  double xa[3];
-  double out[3];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((maglev_fw_all_finite(ym, 2) == 0) || (maglev_fw_all_finite(r, 4) == 0)) {
-      status = MAGLEV_ERR_NONFINITE;
-    } else if (maglev_fw_meas_in_range(ym) == 0) {
-      status = MAGLEV_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      maglev_fw_gap(ym, &g);
-      status = (fabs(g) >= MAGLEV_SIN_MIN) ? MAGLEV_OK : MAGLEV_ERR_SINGULAR;
-    }
+    maglev_fw_sample_t smp;
+    double state[MAGLEV_NX];
+    double out[MAGLEV_FW_NOUT_LINEARIZING];
+    status = maglev_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
     if (status == MAGLEV_OK) {
-      maglev_fw_phi(ym, ctx->plant, phi);
-      maglev_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((maglev_fw_all_finite(phi, 2) == 0) || (maglev_fw_all_finite(xhat, 2) == 0)) {
-        status = MAGLEV_ERR_OVERFLOW;
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      if (maglev_fw_in_range(state) == 0) {
+        status = MAGLEV_ERR_RANGE;
       } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        if (maglev_fw_in_range(xa) == 0) {
-          status = MAGLEV_ERR_RANGE;
-        } else {
-          status = maglev_fw_law_linearizing(xa, r, ctx->q, out);
-          if ((status == MAGLEV_OK) && (maglev_fw_all_finite(out, 3) == 0)) {
-            status = MAGLEV_ERR_OVERFLOW;
-          }
-        }
+        status = maglev_fw_law_linearizing(state, smp.yref, ctx->q, out);
       }
     }
+    if ((status == MAGLEV_OK) && (maglev_fw_all_finite(out, MAGLEV_FW_NOUT_LINEARIZING) == 0)) {
+      status = MAGLEV_ERR_OVERFLOW;
+    }
     if (status == MAGLEV_OK) {
-      double un = out[0];
-      if (un > ctx->umax) {
-        un = ctx->umax;
-      } else if (un < -ctx->umax) {
-        un = -ctx->umax;
+      double volt = out[0];
+      if (volt > ctx->umax) {
+        volt = ctx->umax;
+      } else if (volt < -ctx->umax) {
+        volt = -ctx->umax;
       } else {
         /* within the limit */
       }
-      if (status == MAGLEV_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < MAGLEV_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      *u = volt;
+      maglev_fw_copy(ctx->obs.xhat, smp.xhat, MAGLEV_FW_NCHAIN);
+      maglev_fw_copy(ctx->obs.phi_prev, smp.phi, MAGLEV_FW_NCHAIN);
+      ctx->started = 1;
+      maglev_fw_copy(ctx->x, state, MAGLEV_NX);
     }
   }
   return status;
@@ -1492,7 +1449,7 @@ static void maglev_fw_pre_lqr(const double *plant, const double *gains, double *
   out[12] = w3;
 }
 
-static int maglev_fw_law_lqr(const double *xa, const double *r, const double *q, double *out)
+static int maglev_fw_law_lqr(const double *xa, const double *yref, const double *pre, double *out)
 {
   double w1;
   double w57;
@@ -1508,7 +1465,7 @@ static int maglev_fw_law_lqr(const double *xa, const double *r, const double *q,
     double w60;
     double w61;
     w12 = xa[2];
-    w58 = q[12];
+    w58 = pre[12];
     w59 = w58 * w12;
     w60 = w57 * w57;
     w61 = w59 / w60;
@@ -1570,22 +1527,22 @@ static int maglev_fw_law_lqr(const double *xa, const double *r, const double *q,
       double w54;
       double w55;
       double w56;
-      w0 = q[0];
-      w2 = r[0];
+      w0 = pre[0];
+      w2 = yref[0];
       w3 = w1 - w2;
       w4 = w0 * w3;
-      w5 = q[1];
+      w5 = pre[1];
       w6 = xa[1];
-      w7 = r[1];
+      w7 = yref[1];
       w8 = w6 - w7;
       w9 = w5 * w8;
       w10 = w4 + w9;
-      w11 = q[5];
-      w13 = q[4];
-      w14 = q[2];
-      w15 = r[2];
+      w11 = pre[5];
+      w13 = pre[4];
+      w14 = pre[2];
+      w15 = yref[2];
       w16 = w14 * w15;
-      w17 = q[3];
+      w17 = pre[3];
       w18 = cos(w2);
       w19 = w17 * w18;
       w20 = w16 + w19;
@@ -1597,24 +1554,24 @@ static int maglev_fw_law_lqr(const double *xa, const double *r, const double *q,
       w26 = w12 + w25;
       w27 = w11 * w26;
       w28 = w10 + w27;
-      w29 = q[6];
+      w29 = pre[6];
       w30 = w29 / w21;
       w31 = w23 * w23;
       w32 = w30 * w31;
-      w33 = r[3];
-      w34 = q[11];
-      w35 = q[7];
+      w33 = yref[3];
+      w34 = pre[11];
+      w35 = pre[7];
       w36 = w35 * w7;
-      w37 = q[8];
+      w37 = pre[8];
       w38 = w37 * w31;
       w39 = w38 * w20;
       w40 = w39 * w18;
-      w41 = q[9];
+      w41 = pre[9];
       w42 = w31 * w31;
       w43 = w41 * w42;
       w44 = w40 + w43;
       w45 = w36 * w44;
-      w46 = q[10];
+      w46 = pre[10];
       w47 = w31 * w23;
       w48 = w46 * w47;
       w49 = w48 * w20;
@@ -1637,20 +1594,15 @@ static int maglev_fw_law_lqr(const double *xa, const double *r, const double *q,
 int maglev_lqr_reset(maglev_lqr_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0;
-      ctx->obs.phi_prev[i] = 0.0;
-    }
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      ctx->x[i] = 0.0;
-    }
-    ctx->obs.started = 0;
+    maglev_fw_zero(ctx->obs.xhat, MAGLEV_FW_NCHAIN);
+    maglev_fw_zero(ctx->obs.phi_prev, MAGLEV_FW_NCHAIN);
+    maglev_fw_zero(ctx->x, MAGLEV_NX);
+    ctx->started = 0;
     status = MAGLEV_OK;
   }
   return status;
@@ -1659,15 +1611,12 @@ int maglev_lqr_reset(maglev_lqr_ctx_t *ctx)
 int maglev_lqr_state(const maglev_lqr_ctx_t *ctx, double *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
+    maglev_fw_copy(x, ctx->x, MAGLEV_NX);
     status = MAGLEV_OK;
   }
   return status;
@@ -1681,56 +1630,39 @@ size_t maglev_lqr_ctx_size(void)
 int maglev_lqr_init(maglev_lqr_ctx_t *ctx, const maglev_fw_plant_t *plant,
     const maglev_lqr_gains_t *gains, const maglev_fw_limits_t *limits, double ts)
 {
-  double pv[MAGLEV_NPLANT];
-  double gv[3];
-  double tw[2];
-  double mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = MAGLEV_ERR_NULL;
   } else {
+    double pvec[MAGLEV_NPLANT];
+    double gvec[MAGLEV_NLQR];
+    double tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->Ce;
-    pv[1] = plant->J;
-    pv[2] = plant->l;
-    pv[3] = plant->m;
-    pv[4] = plant->g;
-    pv[5] = plant->r;
-    pv[6] = plant->L;
-    pv[7] = plant->R;
-    gv[0] = gains->k_x1;
-    gv[1] = gains->k_x2;
-    gv[2] = gains->k_x3;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((maglev_fw_all_finite(pv, MAGLEV_NPLANT) == 0) || (maglev_fw_all_finite(gv, 3) == 0) ||
-        (maglev_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    maglev_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->k_x1;
+    gvec[1] = gains->k_x2;
+    gvec[2] = gains->k_x3;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((maglev_fw_all_finite(pvec, MAGLEV_NPLANT) == 0) || (maglev_fw_all_finite(gvec, MAGLEV_NLQR) == 0) ||
+        (maglev_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = MAGLEV_ERR_NONFINITE;
-    } else if ((maglev_fw_valid_plant(pv) == 0) ||
-               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tw[1] >= DBL_MIN)) {
+    } else if ((maglev_fw_valid_plant(pvec) == 0) ||
+               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tlam[1] >= DBL_MIN)) {
       status = MAGLEV_ERR_PARAM;
     } else {
-      maglev_fw_pre_lqr(pv, gv, ctx->q);
-      tw[1] = exp(-(limits->observer_bandwidth * ts));
-      maglev_fw_obs_pre(pv, tw, mats);
-      if ((maglev_fw_all_finite(ctx->q, 13) == 0) || (maglev_fw_all_finite(mats, 14) == 0)) {
+      double mats[MAGLEV_FW_NMATS];
+      maglev_fw_pre_lqr(pvec, gvec, ctx->q);
+      tlam[1] = exp(-(limits->observer_bandwidth * ts));
+      maglev_fw_obs_pre(pvec, tlam, mats);
+      if ((maglev_fw_all_finite(ctx->q, MAGLEV_FW_NQ_LQR) == 0) || (maglev_fw_all_finite(mats, MAGLEV_FW_NMATS) == 0)) {
         status = MAGLEV_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < MAGLEV_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        maglev_fw_obs_set(&ctx->obs, mats);
+        maglev_fw_copy(ctx->plant, pvec, MAGLEV_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = MAGLEV_FW_READY;
         status = maglev_lqr_reset(ctx);
       }
     }
@@ -1741,74 +1673,43 @@ int maglev_lqr_init(maglev_lqr_ctx_t *ctx, const maglev_fw_plant_t *plant,
 int maglev_lqr_step(maglev_lqr_ctx_t *ctx, const maglev_fw_meas_t *y, const maglev_fw_ref_t *ref,
     double *u)
 {
-  double ym[2];
-  double r[4];
-  double g;
-  double phi[2];
-  double xhat[2];
-  double xa[3];
-  double out[3];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((maglev_fw_all_finite(ym, 2) == 0) || (maglev_fw_all_finite(r, 4) == 0)) {
-      status = MAGLEV_ERR_NONFINITE;
-    } else if (maglev_fw_meas_in_range(ym) == 0) {
-      status = MAGLEV_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      maglev_fw_gap(ym, &g);
-      status = (fabs(g) >= MAGLEV_SIN_MIN) ? MAGLEV_OK : MAGLEV_ERR_SINGULAR;
-    }
+    maglev_fw_sample_t smp;
+    double state[MAGLEV_NX];
+    double out[MAGLEV_FW_NOUT_LQR];
+    status = maglev_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
     if (status == MAGLEV_OK) {
-      maglev_fw_phi(ym, ctx->plant, phi);
-      maglev_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((maglev_fw_all_finite(phi, 2) == 0) || (maglev_fw_all_finite(xhat, 2) == 0)) {
-        status = MAGLEV_ERR_OVERFLOW;
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      if (maglev_fw_in_range(state) == 0) {
+        status = MAGLEV_ERR_RANGE;
       } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        if (maglev_fw_in_range(xa) == 0) {
-          status = MAGLEV_ERR_RANGE;
-        } else {
-          status = maglev_fw_law_lqr(xa, r, ctx->q, out);
-          if ((status == MAGLEV_OK) && (maglev_fw_all_finite(out, 3) == 0)) {
-            status = MAGLEV_ERR_OVERFLOW;
-          }
-        }
+        status = maglev_fw_law_lqr(state, smp.yref, ctx->q, out);
       }
     }
+    if ((status == MAGLEV_OK) && (maglev_fw_all_finite(out, MAGLEV_FW_NOUT_LQR) == 0)) {
+      status = MAGLEV_ERR_OVERFLOW;
+    }
     if (status == MAGLEV_OK) {
-      double un = out[0];
-      if (un > ctx->umax) {
-        un = ctx->umax;
-      } else if (un < -ctx->umax) {
-        un = -ctx->umax;
+      double volt = out[0];
+      if (volt > ctx->umax) {
+        volt = ctx->umax;
+      } else if (volt < -ctx->umax) {
+        volt = -ctx->umax;
       } else {
         /* within the limit */
       }
-      if (status == MAGLEV_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < MAGLEV_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      *u = volt;
+      maglev_fw_copy(ctx->obs.xhat, smp.xhat, MAGLEV_FW_NCHAIN);
+      maglev_fw_copy(ctx->obs.phi_prev, smp.phi, MAGLEV_FW_NCHAIN);
+      ctx->started = 1;
+      maglev_fw_copy(ctx->x, state, MAGLEV_NX);
     }
   }
   return status;
@@ -1882,7 +1783,7 @@ static void maglev_fw_pre_sliding_bl(const double *plant, const double *gains, d
   out[14] = w5;
 }
 
-static int maglev_fw_law_sliding_bl(const double *xa, const double *r, const double *q, double *out)
+static int maglev_fw_law_sliding_bl(const double *xa, const double *yref, const double *pre, double *out)
 {
   double w1;
   double w2;
@@ -1899,7 +1800,7 @@ static int maglev_fw_law_sliding_bl(const double *xa, const double *r, const dou
     double w68;
     w3 = w2 * w2;
     w23 = xa[2];
-    w66 = q[14];
+    w66 = pre[14];
     w67 = w66 * w23;
     w68 = w67 / w3;
     if (!(fabs(w68) >= MAGLEV_P_MIN)) {
@@ -1967,31 +1868,31 @@ static int maglev_fw_law_sliding_bl(const double *xa, const double *r, const dou
       double w63;
       double w64;
       double w65;
-      w0 = q[0];
+      w0 = pre[0];
       w4 = w0 * w3;
-      w5 = r[3];
-      w6 = q[6];
+      w5 = yref[3];
+      w6 = pre[6];
       w7 = 1.0;
       w8 = (-1.0);
-      w9 = q[5];
-      w10 = q[1];
-      w11 = r[0];
+      w9 = pre[5];
+      w10 = pre[1];
+      w11 = yref[0];
       w12 = w1 - w11;
       w13 = w10 * w12;
-      w14 = r[2];
+      w14 = yref[2];
       w15 = w13 - w14;
-      w16 = q[2];
+      w16 = pre[2];
       w17 = xa[1];
-      w18 = r[1];
+      w18 = yref[1];
       w19 = w17 - w18;
       w20 = w16 * w19;
       w21 = w15 + w20;
-      w22 = q[3];
+      w22 = pre[3];
       w24 = w23 * w23;
       w25 = w22 * w24;
       w26 = w25 / w3;
       w27 = w21 + w26;
-      w28 = q[4];
+      w28 = pre[4];
       w29 = cos(w1);
       w30 = w28 * w29;
       w31 = w27 + w30;
@@ -2000,26 +1901,26 @@ static int maglev_fw_law_sliding_bl(const double *xa, const double *r, const dou
       w34 = (w7 < w33) ? w7 : w33;
       w35 = w6 * w34;
       w36 = w5 + w35;
-      w37 = q[7];
+      w37 = pre[7];
       w38 = w37 * w19;
       w39 = w36 + w38;
-      w40 = q[8];
+      w40 = pre[8];
       w41 = w26 - w14;
       w42 = w41 + w30;
       w43 = w40 * w42;
       w44 = w39 + w43;
-      w45 = q[13];
-      w46 = q[9];
+      w45 = pre[13];
+      w46 = pre[9];
       w47 = w46 * w17;
-      w48 = q[10];
+      w48 = pre[10];
       w49 = w48 * w24;
       w50 = w49 * w29;
-      w51 = q[11];
+      w51 = pre[11];
       w52 = w3 * w3;
       w53 = w51 * w52;
       w54 = w50 + w53;
       w55 = w47 * w54;
-      w56 = q[12];
+      w56 = pre[12];
       w57 = w56 * w24;
       w58 = w57 * w2;
       w59 = w55 + w58;
@@ -2041,20 +1942,15 @@ static int maglev_fw_law_sliding_bl(const double *xa, const double *r, const dou
 int maglev_sliding_bl_reset(maglev_sliding_bl_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0;
-      ctx->obs.phi_prev[i] = 0.0;
-    }
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      ctx->x[i] = 0.0;
-    }
-    ctx->obs.started = 0;
+    maglev_fw_zero(ctx->obs.xhat, MAGLEV_FW_NCHAIN);
+    maglev_fw_zero(ctx->obs.phi_prev, MAGLEV_FW_NCHAIN);
+    maglev_fw_zero(ctx->x, MAGLEV_NX);
+    ctx->started = 0;
     status = MAGLEV_OK;
   }
   return status;
@@ -2063,15 +1959,12 @@ int maglev_sliding_bl_reset(maglev_sliding_bl_ctx_t *ctx)
 int maglev_sliding_bl_state(const maglev_sliding_bl_ctx_t *ctx, double *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
+    maglev_fw_copy(x, ctx->x, MAGLEV_NX);
     status = MAGLEV_OK;
   }
   return status;
@@ -2085,57 +1978,40 @@ size_t maglev_sliding_bl_ctx_size(void)
 int maglev_sliding_bl_init(maglev_sliding_bl_ctx_t *ctx, const maglev_fw_plant_t *plant,
     const maglev_sliding_bl_gains_t *gains, const maglev_fw_limits_t *limits, double ts)
 {
-  double pv[MAGLEV_NPLANT];
-  double gv[4];
-  double tw[2];
-  double mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = MAGLEV_ERR_NULL;
   } else {
+    double pvec[MAGLEV_NPLANT];
+    double gvec[MAGLEV_NSLIDING_BL];
+    double tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->Ce;
-    pv[1] = plant->J;
-    pv[2] = plant->l;
-    pv[3] = plant->m;
-    pv[4] = plant->g;
-    pv[5] = plant->r;
-    pv[6] = plant->L;
-    pv[7] = plant->R;
-    gv[0] = gains->W;
-    gv[1] = gains->phi;
-    gv[2] = gains->lambda1;
-    gv[3] = gains->lambda2;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((maglev_fw_all_finite(pv, MAGLEV_NPLANT) == 0) || (maglev_fw_all_finite(gv, 4) == 0) ||
-        (maglev_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    maglev_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->W;
+    gvec[1] = gains->phi;
+    gvec[2] = gains->lambda1;
+    gvec[3] = gains->lambda2;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((maglev_fw_all_finite(pvec, MAGLEV_NPLANT) == 0) || (maglev_fw_all_finite(gvec, MAGLEV_NSLIDING_BL) == 0) ||
+        (maglev_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = MAGLEV_ERR_NONFINITE;
-    } else if ((maglev_fw_valid_plant(pv) == 0) || (maglev_fw_valid_sliding_bl(gv) == 0) ||
-               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tw[1] >= DBL_MIN)) {
+    } else if ((maglev_fw_valid_plant(pvec) == 0) || (maglev_fw_valid_sliding_bl(gvec) == 0) ||
+               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tlam[1] >= DBL_MIN)) {
       status = MAGLEV_ERR_PARAM;
     } else {
-      maglev_fw_pre_sliding_bl(pv, gv, ctx->q);
-      tw[1] = exp(-(limits->observer_bandwidth * ts));
-      maglev_fw_obs_pre(pv, tw, mats);
-      if ((maglev_fw_all_finite(ctx->q, 15) == 0) || (maglev_fw_all_finite(mats, 14) == 0)) {
+      double mats[MAGLEV_FW_NMATS];
+      maglev_fw_pre_sliding_bl(pvec, gvec, ctx->q);
+      tlam[1] = exp(-(limits->observer_bandwidth * ts));
+      maglev_fw_obs_pre(pvec, tlam, mats);
+      if ((maglev_fw_all_finite(ctx->q, MAGLEV_FW_NQ_SLIDING_BL) == 0) || (maglev_fw_all_finite(mats, MAGLEV_FW_NMATS) == 0)) {
         status = MAGLEV_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < MAGLEV_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        maglev_fw_obs_set(&ctx->obs, mats);
+        maglev_fw_copy(ctx->plant, pvec, MAGLEV_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = MAGLEV_FW_READY;
         status = maglev_sliding_bl_reset(ctx);
       }
     }
@@ -2146,74 +2022,43 @@ int maglev_sliding_bl_init(maglev_sliding_bl_ctx_t *ctx, const maglev_fw_plant_t
 int maglev_sliding_bl_step(maglev_sliding_bl_ctx_t *ctx, const maglev_fw_meas_t *y, const maglev_fw_ref_t *ref,
     double *u)
 {
-  double ym[2];
-  double r[4];
-  double g;
-  double phi[2];
-  double xhat[2];
-  double xa[3];
-  double out[3];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((maglev_fw_all_finite(ym, 2) == 0) || (maglev_fw_all_finite(r, 4) == 0)) {
-      status = MAGLEV_ERR_NONFINITE;
-    } else if (maglev_fw_meas_in_range(ym) == 0) {
-      status = MAGLEV_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      maglev_fw_gap(ym, &g);
-      status = (fabs(g) >= MAGLEV_SIN_MIN) ? MAGLEV_OK : MAGLEV_ERR_SINGULAR;
-    }
+    maglev_fw_sample_t smp;
+    double state[MAGLEV_NX];
+    double out[MAGLEV_FW_NOUT_SLIDING_BL];
+    status = maglev_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
     if (status == MAGLEV_OK) {
-      maglev_fw_phi(ym, ctx->plant, phi);
-      maglev_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((maglev_fw_all_finite(phi, 2) == 0) || (maglev_fw_all_finite(xhat, 2) == 0)) {
-        status = MAGLEV_ERR_OVERFLOW;
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      if (maglev_fw_in_range(state) == 0) {
+        status = MAGLEV_ERR_RANGE;
       } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        if (maglev_fw_in_range(xa) == 0) {
-          status = MAGLEV_ERR_RANGE;
-        } else {
-          status = maglev_fw_law_sliding_bl(xa, r, ctx->q, out);
-          if ((status == MAGLEV_OK) && (maglev_fw_all_finite(out, 3) == 0)) {
-            status = MAGLEV_ERR_OVERFLOW;
-          }
-        }
+        status = maglev_fw_law_sliding_bl(state, smp.yref, ctx->q, out);
       }
     }
+    if ((status == MAGLEV_OK) && (maglev_fw_all_finite(out, MAGLEV_FW_NOUT_SLIDING_BL) == 0)) {
+      status = MAGLEV_ERR_OVERFLOW;
+    }
     if (status == MAGLEV_OK) {
-      double un = out[0];
-      if (un > ctx->umax) {
-        un = ctx->umax;
-      } else if (un < -ctx->umax) {
-        un = -ctx->umax;
+      double volt = out[0];
+      if (volt > ctx->umax) {
+        volt = ctx->umax;
+      } else if (volt < -ctx->umax) {
+        volt = -ctx->umax;
       } else {
         /* within the limit */
       }
-      if (status == MAGLEV_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < MAGLEV_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      *u = volt;
+      maglev_fw_copy(ctx->obs.xhat, smp.xhat, MAGLEV_FW_NCHAIN);
+      maglev_fw_copy(ctx->obs.phi_prev, smp.phi, MAGLEV_FW_NCHAIN);
+      ctx->started = 1;
+      maglev_fw_copy(ctx->x, state, MAGLEV_NX);
     }
   }
   return status;
@@ -2309,7 +2154,7 @@ static void maglev_fw_pre_nested_integral(const double *plant, const double *gai
   out[23] = w6;
 }
 
-static int maglev_fw_law_nested_integral(const double *xa, const double *r, const double *umax, const double *q, double *out)
+static int maglev_fw_law_nested_integral(const double *xa, const double *yref, const double *umax, const double *pre, double *out)
 {
   double w1;
   double w2;
@@ -2326,7 +2171,7 @@ static int maglev_fw_law_nested_integral(const double *xa, const double *r, cons
     double w98;
     w3 = w2 * w2;
     w18 = xa[2];
-    w96 = q[23];
+    w96 = pre[23];
     w97 = w96 * w18;
     w98 = w97 / w3;
     if (!(fabs(w98) >= MAGLEV_P_MIN)) {
@@ -2424,53 +2269,53 @@ static int maglev_fw_law_nested_integral(const double *xa, const double *r, cons
       double w93;
       double w94;
       double w95;
-      w0 = q[0];
+      w0 = pre[0];
       w4 = w0 * w3;
-      w5 = r[3];
-      w6 = q[17];
-      w7 = q[15];
-      w8 = q[14];
-      w9 = q[13];
-      w10 = q[12];
-      w11 = q[1];
+      w5 = yref[3];
+      w6 = pre[17];
+      w7 = pre[15];
+      w8 = pre[14];
+      w9 = pre[13];
+      w10 = pre[12];
+      w11 = pre[1];
       w12 = xa[1];
-      w13 = r[1];
+      w13 = yref[1];
       w14 = w12 - w13;
       w15 = w11 * w14;
-      w16 = q[4];
-      w17 = q[2];
+      w16 = pre[4];
+      w17 = pre[2];
       w19 = w18 * w18;
       w20 = w17 * w19;
       w21 = w20 / w3;
-      w22 = r[2];
+      w22 = yref[2];
       w23 = w21 - w22;
-      w24 = q[3];
+      w24 = pre[3];
       w25 = cos(w1);
       w26 = w24 * w25;
       w27 = w23 + w26;
       w28 = w16 * w27;
       w29 = w15 + w28;
-      w30 = q[11];
-      w31 = q[10];
-      w32 = r[0];
+      w30 = pre[11];
+      w31 = pre[10];
+      w32 = yref[0];
       w33 = w1 - w32;
       w34 = w33 + w28;
-      w35 = q[5];
+      w35 = pre[5];
       w36 = w35 * w14;
       w37 = w34 + w36;
-      w38 = q[9];
-      w39 = q[8];
+      w38 = pre[9];
+      w39 = pre[8];
       w40 = (-3.0);
       w41 = w40 * w32;
       w42 = 3.0;
       w43 = w42 * w1;
       w44 = w41 + w43;
-      w45 = q[6];
+      w45 = pre[6];
       w46 = xa[3];
       w47 = w45 * w46;
       w48 = w44 + w47;
       w49 = w48 + w28;
-      w50 = q[7];
+      w50 = pre[7];
       w51 = w50 * w14;
       w52 = w49 + w51;
       w53 = (w39 > w52) ? w39 : w52;
@@ -2483,23 +2328,23 @@ static int maglev_fw_law_nested_integral(const double *xa, const double *r, cons
       w60 = (w9 > w59) ? w9 : w59;
       w61 = (w8 < w60) ? w8 : w60;
       w62 = w7 * w61;
-      w63 = q[16];
+      w63 = pre[16];
       w64 = w63 * w27;
       w65 = w62 + w64;
       w66 = w6 * w65;
       w67 = w5 + w66;
-      w68 = q[22];
-      w69 = q[18];
+      w68 = pre[22];
+      w69 = pre[18];
       w70 = w69 * w12;
-      w71 = q[19];
+      w71 = pre[19];
       w72 = w71 * w19;
       w73 = w72 * w25;
-      w74 = q[20];
+      w74 = pre[20];
       w75 = w3 * w3;
       w76 = w74 * w75;
       w77 = w73 + w76;
       w78 = w70 * w77;
-      w79 = q[21];
+      w79 = pre[21];
       w80 = w79 * w19;
       w81 = w80 * w2;
       w82 = w78 + w81;
@@ -2529,23 +2374,16 @@ static int maglev_fw_law_nested_integral(const double *xa, const double *r, cons
 int maglev_nested_integral_reset(maglev_nested_integral_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0;
-      ctx->obs.phi_prev[i] = 0.0;
-    }
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      ctx->x[i] = 0.0;
-    }
-    for (i = 0; i < 1; ++i) {
-      ctx->z[i] = 0.0;
-    }
-    ctx->obs.started = 0;
+    maglev_fw_zero(ctx->obs.xhat, MAGLEV_FW_NCHAIN);
+    maglev_fw_zero(ctx->obs.phi_prev, MAGLEV_FW_NCHAIN);
+    maglev_fw_zero(ctx->x, MAGLEV_NX);
+    maglev_fw_zero(ctx->z, 1);
+    ctx->started = 0;
     status = MAGLEV_OK;
   }
   return status;
@@ -2554,18 +2392,13 @@ int maglev_nested_integral_reset(maglev_nested_integral_ctx_t *ctx)
 int maglev_nested_integral_state(const maglev_nested_integral_ctx_t *ctx, double *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
-    for (i = 0; i < 1; ++i) {
-      x[MAGLEV_NX + i] = ctx->z[i];
-    }
+    maglev_fw_copy(x, ctx->x, MAGLEV_NX);
+    maglev_fw_copy(&x[MAGLEV_NX], ctx->z, 1);
     status = MAGLEV_OK;
   }
   return status;
@@ -2579,58 +2412,41 @@ size_t maglev_nested_integral_ctx_size(void)
 int maglev_nested_integral_init(maglev_nested_integral_ctx_t *ctx, const maglev_fw_plant_t *plant,
     const maglev_nested_integral_gains_t *gains, const maglev_fw_limits_t *limits, double ts)
 {
-  double pv[MAGLEV_NPLANT];
-  double gv[5];
-  double tw[2];
-  double mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = MAGLEV_ERR_NULL;
   } else {
+    double pvec[MAGLEV_NPLANT];
+    double gvec[MAGLEV_NNESTED_INTEGRAL];
+    double tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->Ce;
-    pv[1] = plant->J;
-    pv[2] = plant->l;
-    pv[3] = plant->m;
-    pv[4] = plant->g;
-    pv[5] = plant->r;
-    pv[6] = plant->L;
-    pv[7] = plant->R;
-    gv[0] = gains->K;
-    gv[1] = gains->alpha;
-    gv[2] = gains->beta;
-    gv[3] = gains->gamma;
-    gv[4] = gains->omega;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((maglev_fw_all_finite(pv, MAGLEV_NPLANT) == 0) || (maglev_fw_all_finite(gv, 5) == 0) ||
-        (maglev_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    maglev_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->K;
+    gvec[1] = gains->alpha;
+    gvec[2] = gains->beta;
+    gvec[3] = gains->gamma;
+    gvec[4] = gains->omega;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((maglev_fw_all_finite(pvec, MAGLEV_NPLANT) == 0) || (maglev_fw_all_finite(gvec, MAGLEV_NNESTED_INTEGRAL) == 0) ||
+        (maglev_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = MAGLEV_ERR_NONFINITE;
-    } else if ((maglev_fw_valid_plant(pv) == 0) || (maglev_fw_valid_nested_integral(gv) == 0) ||
-               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tw[1] >= DBL_MIN)) {
+    } else if ((maglev_fw_valid_plant(pvec) == 0) || (maglev_fw_valid_nested_integral(gvec) == 0) ||
+               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tlam[1] >= DBL_MIN)) {
       status = MAGLEV_ERR_PARAM;
     } else {
-      maglev_fw_pre_nested_integral(pv, gv, ctx->q);
-      tw[1] = exp(-(limits->observer_bandwidth * ts));
-      maglev_fw_obs_pre(pv, tw, mats);
-      if ((maglev_fw_all_finite(ctx->q, 24) == 0) || (maglev_fw_all_finite(mats, 14) == 0)) {
+      double mats[MAGLEV_FW_NMATS];
+      maglev_fw_pre_nested_integral(pvec, gvec, ctx->q);
+      tlam[1] = exp(-(limits->observer_bandwidth * ts));
+      maglev_fw_obs_pre(pvec, tlam, mats);
+      if ((maglev_fw_all_finite(ctx->q, MAGLEV_FW_NQ_NESTED_INTEGRAL) == 0) || (maglev_fw_all_finite(mats, MAGLEV_FW_NMATS) == 0)) {
         status = MAGLEV_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < MAGLEV_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        maglev_fw_obs_set(&ctx->obs, mats);
+        maglev_fw_copy(ctx->plant, pvec, MAGLEV_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = MAGLEV_FW_READY;
         status = maglev_nested_integral_reset(ctx);
       }
     }
@@ -2641,79 +2457,44 @@ int maglev_nested_integral_init(maglev_nested_integral_ctx_t *ctx, const maglev_
 int maglev_nested_integral_step(maglev_nested_integral_ctx_t *ctx, const maglev_fw_meas_t *y, const maglev_fw_ref_t *ref,
     double *u)
 {
-  double ym[2];
-  double r[4];
-  double g;
-  double phi[2];
-  double xhat[2];
-  double xa[4];
-  double out[4];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((maglev_fw_all_finite(ym, 2) == 0) || (maglev_fw_all_finite(r, 4) == 0)) {
-      status = MAGLEV_ERR_NONFINITE;
-    } else if (maglev_fw_meas_in_range(ym) == 0) {
-      status = MAGLEV_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      maglev_fw_gap(ym, &g);
-      status = (fabs(g) >= MAGLEV_SIN_MIN) ? MAGLEV_OK : MAGLEV_ERR_SINGULAR;
+    maglev_fw_sample_t smp;
+    double state[MAGLEV_NXA_NESTED_INTEGRAL];
+    double out[MAGLEV_FW_NOUT_NESTED_INTEGRAL];
+    double znext[1];
+    status = maglev_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
+    if (status == MAGLEV_OK) {
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      state[3] = ctx->z[0];
+      if (maglev_fw_in_range(state) == 0) {
+        status = MAGLEV_ERR_RANGE;
+      } else {
+        status = maglev_fw_law_nested_integral(state, smp.yref, &ctx->umax, ctx->q, out);
+      }
+    }
+    if ((status == MAGLEV_OK) && (maglev_fw_all_finite(out, MAGLEV_FW_NOUT_NESTED_INTEGRAL) == 0)) {
+      status = MAGLEV_ERR_OVERFLOW;
     }
     if (status == MAGLEV_OK) {
-      maglev_fw_phi(ym, ctx->plant, phi);
-      maglev_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((maglev_fw_all_finite(phi, 2) == 0) || (maglev_fw_all_finite(xhat, 2) == 0)) {
+      maglev_fw_copy(znext, ctx->z, 1);
+      if (maglev_fw_euler(znext, ctx->ts, out, 1) == 0) {
         status = MAGLEV_ERR_OVERFLOW;
-      } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        xa[3] = ctx->z[0];
-        if (maglev_fw_in_range(xa) == 0) {
-          status = MAGLEV_ERR_RANGE;
-        } else {
-          status = maglev_fw_law_nested_integral(xa, r, &ctx->umax, ctx->q, out);
-          if ((status == MAGLEV_OK) && (maglev_fw_all_finite(out, 4) == 0)) {
-            status = MAGLEV_ERR_OVERFLOW;
-          }
-        }
       }
     }
     if (status == MAGLEV_OK) {
-      double un = out[1];
-      double zn[1];
-      for (i = 0; i < 1; ++i) {
-        zn[i] = ctx->z[i] + (ctx->ts * out[i]);
-      }
-      if (maglev_fw_all_finite(zn, 1) == 0) {
-        status = MAGLEV_ERR_OVERFLOW;
-      } else {
-        for (i = 0; i < 1; ++i) {
-          ctx->z[i] = zn[i];
-        }
-      }
-      if (status == MAGLEV_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < MAGLEV_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      maglev_fw_copy(ctx->z, znext, 1);
+      *u = out[1];
+      maglev_fw_copy(ctx->obs.xhat, smp.xhat, MAGLEV_FW_NCHAIN);
+      maglev_fw_copy(ctx->obs.phi_prev, smp.phi, MAGLEV_FW_NCHAIN);
+      ctx->started = 1;
+      maglev_fw_copy(ctx->x, state, MAGLEV_NX);
     }
   }
   return status;
@@ -2786,7 +2567,7 @@ static void maglev_fw_pre_super_twisting(const double *plant, const double *gain
   out[14] = w6;
 }
 
-static int maglev_fw_law_super_twisting(const double *xa, const double *r, const double *umax, const double *q, double *out)
+static int maglev_fw_law_super_twisting(const double *xa, const double *yref, const double *umax, const double *pre, double *out)
 {
   double w1;
   double w2;
@@ -2803,7 +2584,7 @@ static int maglev_fw_law_super_twisting(const double *xa, const double *r, const
     double w78;
     w3 = w2 * w2;
     w16 = xa[2];
-    w76 = q[14];
+    w76 = pre[14];
     w77 = w76 * w16;
     w78 = w77 / w3;
     if (!(fabs(w78) >= MAGLEV_P_MIN)) {
@@ -2881,37 +2662,37 @@ static int maglev_fw_law_super_twisting(const double *xa, const double *r, const
       double w73;
       double w74;
       double w75;
-      w0 = q[0];
+      w0 = pre[0];
       w4 = w0 * w3;
-      w5 = r[3];
+      w5 = yref[3];
       w6 = xa[3];
       w7 = w5 + w6;
-      w8 = q[1];
+      w8 = pre[1];
       w9 = xa[1];
-      w10 = r[1];
+      w10 = yref[1];
       w11 = w9 - w10;
       w12 = w8 * w11;
       w13 = w7 + w12;
-      w14 = q[4];
-      w15 = q[2];
+      w14 = pre[4];
+      w15 = pre[2];
       w17 = w16 * w16;
       w18 = w15 * w17;
       w19 = w18 / w3;
-      w20 = r[2];
+      w20 = yref[2];
       w21 = w19 - w20;
-      w22 = q[3];
+      w22 = pre[3];
       w23 = cos(w1);
       w24 = w22 * w23;
       w25 = w21 + w24;
       w26 = w14 * w25;
       w27 = w13 + w26;
-      w28 = q[7];
-      w29 = q[5];
-      w30 = r[0];
+      w28 = pre[7];
+      w29 = pre[5];
+      w30 = yref[0];
       w31 = w1 - w30;
       w32 = w29 * w31;
       w33 = w32 - w20;
-      w34 = q[6];
+      w34 = pre[6];
       w35 = w34 * w11;
       w36 = w33 + w35;
       w37 = w36 + w19;
@@ -2922,18 +2703,18 @@ static int maglev_fw_law_super_twisting(const double *xa, const double *r, const
       w42 = (w38 < 0.0) ? -1.0 : ((w38 > 0.0) ? 1.0 : 0.0);
       w43 = w41 * w42;
       w44 = w27 + w43;
-      w45 = q[12];
-      w46 = q[8];
+      w45 = pre[12];
+      w46 = pre[8];
       w47 = w46 * w9;
-      w48 = q[9];
+      w48 = pre[9];
       w49 = w48 * w17;
       w50 = w49 * w23;
-      w51 = q[10];
+      w51 = pre[10];
       w52 = w3 * w3;
       w53 = w51 * w52;
       w54 = w50 + w53;
       w55 = w47 * w54;
-      w56 = q[11];
+      w56 = pre[11];
       w57 = w56 * w17;
       w58 = w57 * w2;
       w59 = w55 + w58;
@@ -2946,7 +2727,7 @@ static int maglev_fw_law_super_twisting(const double *xa, const double *r, const
       w66 = fabs(w65);
       w67 = umax[0];
       w68 = (w66 <= w67) ? 1.0 : 0.0;
-      w69 = q[13];
+      w69 = pre[13];
       w70 = w69 * w42;
       w71 = -w70;
       w72 = (w68 > 0.5) ? w71 : 0.0;
@@ -2966,23 +2747,16 @@ static int maglev_fw_law_super_twisting(const double *xa, const double *r, const
 int maglev_super_twisting_reset(maglev_super_twisting_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0;
-      ctx->obs.phi_prev[i] = 0.0;
-    }
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      ctx->x[i] = 0.0;
-    }
-    for (i = 0; i < 1; ++i) {
-      ctx->z[i] = 0.0;
-    }
-    ctx->obs.started = 0;
+    maglev_fw_zero(ctx->obs.xhat, MAGLEV_FW_NCHAIN);
+    maglev_fw_zero(ctx->obs.phi_prev, MAGLEV_FW_NCHAIN);
+    maglev_fw_zero(ctx->x, MAGLEV_NX);
+    maglev_fw_zero(ctx->z, 1);
+    ctx->started = 0;
     status = MAGLEV_OK;
   }
   return status;
@@ -2991,18 +2765,13 @@ int maglev_super_twisting_reset(maglev_super_twisting_ctx_t *ctx)
 int maglev_super_twisting_state(const maglev_super_twisting_ctx_t *ctx, double *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
-    for (i = 0; i < 1; ++i) {
-      x[MAGLEV_NX + i] = ctx->z[i];
-    }
+    maglev_fw_copy(x, ctx->x, MAGLEV_NX);
+    maglev_fw_copy(&x[MAGLEV_NX], ctx->z, 1);
     status = MAGLEV_OK;
   }
   return status;
@@ -3016,57 +2785,40 @@ size_t maglev_super_twisting_ctx_size(void)
 int maglev_super_twisting_init(maglev_super_twisting_ctx_t *ctx, const maglev_fw_plant_t *plant,
     const maglev_super_twisting_gains_t *gains, const maglev_fw_limits_t *limits, double ts)
 {
-  double pv[MAGLEV_NPLANT];
-  double gv[4];
-  double tw[2];
-  double mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = MAGLEV_ERR_NULL;
   } else {
+    double pvec[MAGLEV_NPLANT];
+    double gvec[MAGLEV_NSUPER_TWISTING];
+    double tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->Ce;
-    pv[1] = plant->J;
-    pv[2] = plant->l;
-    pv[3] = plant->m;
-    pv[4] = plant->g;
-    pv[5] = plant->r;
-    pv[6] = plant->L;
-    pv[7] = plant->R;
-    gv[0] = gains->k1;
-    gv[1] = gains->k2;
-    gv[2] = gains->lambda1;
-    gv[3] = gains->lambda2;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((maglev_fw_all_finite(pv, MAGLEV_NPLANT) == 0) || (maglev_fw_all_finite(gv, 4) == 0) ||
-        (maglev_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    maglev_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->k1;
+    gvec[1] = gains->k2;
+    gvec[2] = gains->lambda1;
+    gvec[3] = gains->lambda2;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((maglev_fw_all_finite(pvec, MAGLEV_NPLANT) == 0) || (maglev_fw_all_finite(gvec, MAGLEV_NSUPER_TWISTING) == 0) ||
+        (maglev_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = MAGLEV_ERR_NONFINITE;
-    } else if ((maglev_fw_valid_plant(pv) == 0) || (maglev_fw_valid_super_twisting(gv) == 0) ||
-               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tw[1] >= DBL_MIN)) {
+    } else if ((maglev_fw_valid_plant(pvec) == 0) || (maglev_fw_valid_super_twisting(gvec) == 0) ||
+               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tlam[1] >= DBL_MIN)) {
       status = MAGLEV_ERR_PARAM;
     } else {
-      maglev_fw_pre_super_twisting(pv, gv, ctx->q);
-      tw[1] = exp(-(limits->observer_bandwidth * ts));
-      maglev_fw_obs_pre(pv, tw, mats);
-      if ((maglev_fw_all_finite(ctx->q, 15) == 0) || (maglev_fw_all_finite(mats, 14) == 0)) {
+      double mats[MAGLEV_FW_NMATS];
+      maglev_fw_pre_super_twisting(pvec, gvec, ctx->q);
+      tlam[1] = exp(-(limits->observer_bandwidth * ts));
+      maglev_fw_obs_pre(pvec, tlam, mats);
+      if ((maglev_fw_all_finite(ctx->q, MAGLEV_FW_NQ_SUPER_TWISTING) == 0) || (maglev_fw_all_finite(mats, MAGLEV_FW_NMATS) == 0)) {
         status = MAGLEV_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < MAGLEV_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        maglev_fw_obs_set(&ctx->obs, mats);
+        maglev_fw_copy(ctx->plant, pvec, MAGLEV_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = MAGLEV_FW_READY;
         status = maglev_super_twisting_reset(ctx);
       }
     }
@@ -3077,79 +2829,44 @@ int maglev_super_twisting_init(maglev_super_twisting_ctx_t *ctx, const maglev_fw
 int maglev_super_twisting_step(maglev_super_twisting_ctx_t *ctx, const maglev_fw_meas_t *y, const maglev_fw_ref_t *ref,
     double *u)
 {
-  double ym[2];
-  double r[4];
-  double g;
-  double phi[2];
-  double xhat[2];
-  double xa[4];
-  double out[4];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((maglev_fw_all_finite(ym, 2) == 0) || (maglev_fw_all_finite(r, 4) == 0)) {
-      status = MAGLEV_ERR_NONFINITE;
-    } else if (maglev_fw_meas_in_range(ym) == 0) {
-      status = MAGLEV_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      maglev_fw_gap(ym, &g);
-      status = (fabs(g) >= MAGLEV_SIN_MIN) ? MAGLEV_OK : MAGLEV_ERR_SINGULAR;
+    maglev_fw_sample_t smp;
+    double state[MAGLEV_NXA_SUPER_TWISTING];
+    double out[MAGLEV_FW_NOUT_SUPER_TWISTING];
+    double znext[1];
+    status = maglev_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
+    if (status == MAGLEV_OK) {
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      state[3] = ctx->z[0];
+      if (maglev_fw_in_range(state) == 0) {
+        status = MAGLEV_ERR_RANGE;
+      } else {
+        status = maglev_fw_law_super_twisting(state, smp.yref, &ctx->umax, ctx->q, out);
+      }
+    }
+    if ((status == MAGLEV_OK) && (maglev_fw_all_finite(out, MAGLEV_FW_NOUT_SUPER_TWISTING) == 0)) {
+      status = MAGLEV_ERR_OVERFLOW;
     }
     if (status == MAGLEV_OK) {
-      maglev_fw_phi(ym, ctx->plant, phi);
-      maglev_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((maglev_fw_all_finite(phi, 2) == 0) || (maglev_fw_all_finite(xhat, 2) == 0)) {
+      maglev_fw_copy(znext, ctx->z, 1);
+      if (maglev_fw_euler(znext, ctx->ts, out, 1) == 0) {
         status = MAGLEV_ERR_OVERFLOW;
-      } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        xa[3] = ctx->z[0];
-        if (maglev_fw_in_range(xa) == 0) {
-          status = MAGLEV_ERR_RANGE;
-        } else {
-          status = maglev_fw_law_super_twisting(xa, r, &ctx->umax, ctx->q, out);
-          if ((status == MAGLEV_OK) && (maglev_fw_all_finite(out, 4) == 0)) {
-            status = MAGLEV_ERR_OVERFLOW;
-          }
-        }
       }
     }
     if (status == MAGLEV_OK) {
-      double un = out[1];
-      double zn[1];
-      for (i = 0; i < 1; ++i) {
-        zn[i] = ctx->z[i] + (ctx->ts * out[i]);
-      }
-      if (maglev_fw_all_finite(zn, 1) == 0) {
-        status = MAGLEV_ERR_OVERFLOW;
-      } else {
-        for (i = 0; i < 1; ++i) {
-          ctx->z[i] = zn[i];
-        }
-      }
-      if (status == MAGLEV_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < MAGLEV_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      maglev_fw_copy(ctx->z, znext, 1);
+      *u = out[1];
+      maglev_fw_copy(ctx->obs.xhat, smp.xhat, MAGLEV_FW_NCHAIN);
+      maglev_fw_copy(ctx->obs.phi_prev, smp.phi, MAGLEV_FW_NCHAIN);
+      ctx->started = 1;
+      maglev_fw_copy(ctx->x, state, MAGLEV_NX);
     }
   }
   return status;
@@ -3221,7 +2938,7 @@ static void maglev_fw_pre_lqi(const double *plant, const double *gains, double *
   out[13] = w3;
 }
 
-static int maglev_fw_law_lqi(const double *xa, const double *r, const double *umax, const double *q, double *out)
+static int maglev_fw_law_lqi(const double *xa, const double *yref, const double *umax, const double *pre, double *out)
 {
   double w1;
   double w68;
@@ -3237,7 +2954,7 @@ static int maglev_fw_law_lqi(const double *xa, const double *r, const double *um
     double w71;
     double w72;
     w12 = xa[2];
-    w69 = q[13];
+    w69 = pre[13];
     w70 = w69 * w12;
     w71 = w68 * w68;
     w72 = w70 / w71;
@@ -3310,22 +3027,22 @@ static int maglev_fw_law_lqi(const double *xa, const double *r, const double *um
       double w65;
       double w66;
       double w67;
-      w0 = q[0];
-      w2 = r[0];
+      w0 = pre[0];
+      w2 = yref[0];
       w3 = w1 - w2;
       w4 = w0 * w3;
-      w5 = q[1];
+      w5 = pre[1];
       w6 = xa[1];
-      w7 = r[1];
+      w7 = yref[1];
       w8 = w6 - w7;
       w9 = w5 * w8;
       w10 = w4 + w9;
-      w11 = q[5];
-      w13 = q[4];
-      w14 = q[2];
-      w15 = r[2];
+      w11 = pre[5];
+      w13 = pre[4];
+      w14 = pre[2];
+      w15 = yref[2];
       w16 = w14 * w15;
-      w17 = q[3];
+      w17 = pre[3];
       w18 = cos(w2);
       w19 = w17 * w18;
       w20 = w16 + w19;
@@ -3337,28 +3054,28 @@ static int maglev_fw_law_lqi(const double *xa, const double *r, const double *um
       w26 = w12 + w25;
       w27 = w11 * w26;
       w28 = w10 + w27;
-      w29 = q[6];
+      w29 = pre[6];
       w30 = xa[3];
       w31 = w29 * w30;
       w32 = w28 + w31;
-      w33 = q[7];
+      w33 = pre[7];
       w34 = w33 / w21;
       w35 = w23 * w23;
       w36 = w34 * w35;
-      w37 = r[3];
-      w38 = q[12];
-      w39 = q[8];
+      w37 = yref[3];
+      w38 = pre[12];
+      w39 = pre[8];
       w40 = w39 * w7;
-      w41 = q[9];
+      w41 = pre[9];
       w42 = w41 * w35;
       w43 = w42 * w20;
       w44 = w43 * w18;
-      w45 = q[10];
+      w45 = pre[10];
       w46 = w35 * w35;
       w47 = w45 * w46;
       w48 = w44 + w47;
       w49 = w40 * w48;
-      w50 = q[11];
+      w50 = pre[11];
       w51 = w35 * w23;
       w52 = w50 * w51;
       w53 = w52 * w20;
@@ -3389,23 +3106,16 @@ static int maglev_fw_law_lqi(const double *xa, const double *r, const double *um
 int maglev_lqi_reset(maglev_lqi_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0;
-      ctx->obs.phi_prev[i] = 0.0;
-    }
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      ctx->x[i] = 0.0;
-    }
-    for (i = 0; i < 1; ++i) {
-      ctx->z[i] = 0.0;
-    }
-    ctx->obs.started = 0;
+    maglev_fw_zero(ctx->obs.xhat, MAGLEV_FW_NCHAIN);
+    maglev_fw_zero(ctx->obs.phi_prev, MAGLEV_FW_NCHAIN);
+    maglev_fw_zero(ctx->x, MAGLEV_NX);
+    maglev_fw_zero(ctx->z, 1);
+    ctx->started = 0;
     status = MAGLEV_OK;
   }
   return status;
@@ -3414,18 +3124,13 @@ int maglev_lqi_reset(maglev_lqi_ctx_t *ctx)
 int maglev_lqi_state(const maglev_lqi_ctx_t *ctx, double *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
-    for (i = 0; i < 1; ++i) {
-      x[MAGLEV_NX + i] = ctx->z[i];
-    }
+    maglev_fw_copy(x, ctx->x, MAGLEV_NX);
+    maglev_fw_copy(&x[MAGLEV_NX], ctx->z, 1);
     status = MAGLEV_OK;
   }
   return status;
@@ -3439,57 +3144,40 @@ size_t maglev_lqi_ctx_size(void)
 int maglev_lqi_init(maglev_lqi_ctx_t *ctx, const maglev_fw_plant_t *plant,
     const maglev_lqi_gains_t *gains, const maglev_fw_limits_t *limits, double ts)
 {
-  double pv[MAGLEV_NPLANT];
-  double gv[4];
-  double tw[2];
-  double mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = MAGLEV_ERR_NULL;
   } else {
+    double pvec[MAGLEV_NPLANT];
+    double gvec[MAGLEV_NLQI];
+    double tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->Ce;
-    pv[1] = plant->J;
-    pv[2] = plant->l;
-    pv[3] = plant->m;
-    pv[4] = plant->g;
-    pv[5] = plant->r;
-    pv[6] = plant->L;
-    pv[7] = plant->R;
-    gv[0] = gains->k_x1;
-    gv[1] = gains->k_x2;
-    gv[2] = gains->k_x3;
-    gv[3] = gains->k_z;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((maglev_fw_all_finite(pv, MAGLEV_NPLANT) == 0) || (maglev_fw_all_finite(gv, 4) == 0) ||
-        (maglev_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    maglev_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->k_x1;
+    gvec[1] = gains->k_x2;
+    gvec[2] = gains->k_x3;
+    gvec[3] = gains->k_z;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((maglev_fw_all_finite(pvec, MAGLEV_NPLANT) == 0) || (maglev_fw_all_finite(gvec, MAGLEV_NLQI) == 0) ||
+        (maglev_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = MAGLEV_ERR_NONFINITE;
-    } else if ((maglev_fw_valid_plant(pv) == 0) ||
-               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tw[1] >= DBL_MIN)) {
+    } else if ((maglev_fw_valid_plant(pvec) == 0) ||
+               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tlam[1] >= DBL_MIN)) {
       status = MAGLEV_ERR_PARAM;
     } else {
-      maglev_fw_pre_lqi(pv, gv, ctx->q);
-      tw[1] = exp(-(limits->observer_bandwidth * ts));
-      maglev_fw_obs_pre(pv, tw, mats);
-      if ((maglev_fw_all_finite(ctx->q, 14) == 0) || (maglev_fw_all_finite(mats, 14) == 0)) {
+      double mats[MAGLEV_FW_NMATS];
+      maglev_fw_pre_lqi(pvec, gvec, ctx->q);
+      tlam[1] = exp(-(limits->observer_bandwidth * ts));
+      maglev_fw_obs_pre(pvec, tlam, mats);
+      if ((maglev_fw_all_finite(ctx->q, MAGLEV_FW_NQ_LQI) == 0) || (maglev_fw_all_finite(mats, MAGLEV_FW_NMATS) == 0)) {
         status = MAGLEV_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < MAGLEV_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        maglev_fw_obs_set(&ctx->obs, mats);
+        maglev_fw_copy(ctx->plant, pvec, MAGLEV_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = MAGLEV_FW_READY;
         status = maglev_lqi_reset(ctx);
       }
     }
@@ -3500,79 +3188,44 @@ int maglev_lqi_init(maglev_lqi_ctx_t *ctx, const maglev_fw_plant_t *plant,
 int maglev_lqi_step(maglev_lqi_ctx_t *ctx, const maglev_fw_meas_t *y, const maglev_fw_ref_t *ref,
     double *u)
 {
-  double ym[2];
-  double r[4];
-  double g;
-  double phi[2];
-  double xhat[2];
-  double xa[4];
-  double out[4];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((maglev_fw_all_finite(ym, 2) == 0) || (maglev_fw_all_finite(r, 4) == 0)) {
-      status = MAGLEV_ERR_NONFINITE;
-    } else if (maglev_fw_meas_in_range(ym) == 0) {
-      status = MAGLEV_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      maglev_fw_gap(ym, &g);
-      status = (fabs(g) >= MAGLEV_SIN_MIN) ? MAGLEV_OK : MAGLEV_ERR_SINGULAR;
+    maglev_fw_sample_t smp;
+    double state[MAGLEV_NXA_LQI];
+    double out[MAGLEV_FW_NOUT_LQI];
+    double znext[1];
+    status = maglev_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
+    if (status == MAGLEV_OK) {
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      state[3] = ctx->z[0];
+      if (maglev_fw_in_range(state) == 0) {
+        status = MAGLEV_ERR_RANGE;
+      } else {
+        status = maglev_fw_law_lqi(state, smp.yref, &ctx->umax, ctx->q, out);
+      }
+    }
+    if ((status == MAGLEV_OK) && (maglev_fw_all_finite(out, MAGLEV_FW_NOUT_LQI) == 0)) {
+      status = MAGLEV_ERR_OVERFLOW;
     }
     if (status == MAGLEV_OK) {
-      maglev_fw_phi(ym, ctx->plant, phi);
-      maglev_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((maglev_fw_all_finite(phi, 2) == 0) || (maglev_fw_all_finite(xhat, 2) == 0)) {
+      maglev_fw_copy(znext, ctx->z, 1);
+      if (maglev_fw_euler(znext, ctx->ts, out, 1) == 0) {
         status = MAGLEV_ERR_OVERFLOW;
-      } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        xa[3] = ctx->z[0];
-        if (maglev_fw_in_range(xa) == 0) {
-          status = MAGLEV_ERR_RANGE;
-        } else {
-          status = maglev_fw_law_lqi(xa, r, &ctx->umax, ctx->q, out);
-          if ((status == MAGLEV_OK) && (maglev_fw_all_finite(out, 4) == 0)) {
-            status = MAGLEV_ERR_OVERFLOW;
-          }
-        }
       }
     }
     if (status == MAGLEV_OK) {
-      double un = out[1];
-      double zn[1];
-      for (i = 0; i < 1; ++i) {
-        zn[i] = ctx->z[i] + (ctx->ts * out[i]);
-      }
-      if (maglev_fw_all_finite(zn, 1) == 0) {
-        status = MAGLEV_ERR_OVERFLOW;
-      } else {
-        for (i = 0; i < 1; ++i) {
-          ctx->z[i] = zn[i];
-        }
-      }
-      if (status == MAGLEV_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < MAGLEV_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      maglev_fw_copy(ctx->z, znext, 1);
+      *u = out[1];
+      maglev_fw_copy(ctx->obs.xhat, smp.xhat, MAGLEV_FW_NCHAIN);
+      maglev_fw_copy(ctx->obs.phi_prev, smp.phi, MAGLEV_FW_NCHAIN);
+      ctx->started = 1;
+      maglev_fw_copy(ctx->x, state, MAGLEV_NX);
     }
   }
   return status;
@@ -3642,7 +3295,7 @@ static void maglev_fw_pre_linearizing_integral(const double *plant, const double
   out[12] = w5;
 }
 
-static int maglev_fw_law_linearizing_integral(const double *xa, const double *r, const double *umax, const double *q, double *out)
+static int maglev_fw_law_linearizing_integral(const double *xa, const double *yref, const double *umax, const double *pre, double *out)
 {
   double w1;
   double w2;
@@ -3659,7 +3312,7 @@ static int maglev_fw_law_linearizing_integral(const double *xa, const double *r,
     double w65;
     w3 = w2 * w2;
     w23 = xa[2];
-    w63 = q[12];
+    w63 = pre[12];
     w64 = w63 * w23;
     w65 = w64 / w3;
     if (!(fabs(w65) >= MAGLEV_P_MIN)) {
@@ -3724,49 +3377,49 @@ static int maglev_fw_law_linearizing_integral(const double *xa, const double *r,
       double w60;
       double w61;
       double w62;
-      w0 = q[0];
+      w0 = pre[0];
       w4 = w0 * w3;
-      w5 = r[3];
-      w6 = q[1];
+      w5 = yref[3];
+      w6 = pre[1];
       w7 = xa[3];
       w8 = w6 * w7;
       w9 = w5 + w8;
-      w10 = q[2];
-      w11 = r[0];
+      w10 = pre[2];
+      w11 = yref[0];
       w12 = w1 - w11;
       w13 = w10 * w12;
       w14 = w9 + w13;
-      w15 = q[3];
+      w15 = pre[3];
       w16 = xa[1];
-      w17 = r[1];
+      w17 = yref[1];
       w18 = w16 - w17;
       w19 = w15 * w18;
       w20 = w14 + w19;
-      w21 = q[6];
-      w22 = q[4];
+      w21 = pre[6];
+      w22 = pre[4];
       w24 = w23 * w23;
       w25 = w22 * w24;
       w26 = w25 / w3;
-      w27 = r[2];
+      w27 = yref[2];
       w28 = w26 - w27;
-      w29 = q[5];
+      w29 = pre[5];
       w30 = cos(w1);
       w31 = w29 * w30;
       w32 = w28 + w31;
       w33 = w21 * w32;
       w34 = w20 + w33;
-      w35 = q[11];
-      w36 = q[7];
+      w35 = pre[11];
+      w36 = pre[7];
       w37 = w36 * w16;
-      w38 = q[8];
+      w38 = pre[8];
       w39 = w38 * w24;
       w40 = w39 * w30;
-      w41 = q[9];
+      w41 = pre[9];
       w42 = w3 * w3;
       w43 = w41 * w42;
       w44 = w40 + w43;
       w45 = w37 * w44;
-      w46 = q[10];
+      w46 = pre[10];
       w47 = w46 * w24;
       w48 = w47 * w2;
       w49 = w45 + w48;
@@ -3796,23 +3449,16 @@ static int maglev_fw_law_linearizing_integral(const double *xa, const double *r,
 int maglev_linearizing_integral_reset(maglev_linearizing_integral_ctx_t *ctx)
 {
   int status;
-  int i;
   if (ctx == NULL) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    for (i = 0; i < 2; ++i) {
-      ctx->obs.xhat[i] = 0.0;
-      ctx->obs.phi_prev[i] = 0.0;
-    }
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      ctx->x[i] = 0.0;
-    }
-    for (i = 0; i < 1; ++i) {
-      ctx->z[i] = 0.0;
-    }
-    ctx->obs.started = 0;
+    maglev_fw_zero(ctx->obs.xhat, MAGLEV_FW_NCHAIN);
+    maglev_fw_zero(ctx->obs.phi_prev, MAGLEV_FW_NCHAIN);
+    maglev_fw_zero(ctx->x, MAGLEV_NX);
+    maglev_fw_zero(ctx->z, 1);
+    ctx->started = 0;
     status = MAGLEV_OK;
   }
   return status;
@@ -3821,18 +3467,13 @@ int maglev_linearizing_integral_reset(maglev_linearizing_integral_ctx_t *ctx)
 int maglev_linearizing_integral_state(const maglev_linearizing_integral_ctx_t *ctx, double *x)
 {
   int status;
-  int i;
   if ((ctx == NULL) || (x == NULL)) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    for (i = 0; i < MAGLEV_NX; ++i) {
-      x[i] = ctx->x[i];
-    }
-    for (i = 0; i < 1; ++i) {
-      x[MAGLEV_NX + i] = ctx->z[i];
-    }
+    maglev_fw_copy(x, ctx->x, MAGLEV_NX);
+    maglev_fw_copy(&x[MAGLEV_NX], ctx->z, 1);
     status = MAGLEV_OK;
   }
   return status;
@@ -3846,57 +3487,40 @@ size_t maglev_linearizing_integral_ctx_size(void)
 int maglev_linearizing_integral_init(maglev_linearizing_integral_ctx_t *ctx, const maglev_fw_plant_t *plant,
     const maglev_linearizing_integral_gains_t *gains, const maglev_fw_limits_t *limits, double ts)
 {
-  double pv[MAGLEV_NPLANT];
-  double gv[4];
-  double tw[2];
-  double mats[14];
   int status;
-  int i;
   if ((ctx == NULL) || (plant == NULL) || (gains == NULL) || (limits == NULL)) {
     status = MAGLEV_ERR_NULL;
   } else {
+    double pvec[MAGLEV_NPLANT];
+    double gvec[MAGLEV_NLINEARIZING_INTEGRAL];
+    double tlam[2];
     ctx->ready = 0;
-    pv[0] = plant->Ce;
-    pv[1] = plant->J;
-    pv[2] = plant->l;
-    pv[3] = plant->m;
-    pv[4] = plant->g;
-    pv[5] = plant->r;
-    pv[6] = plant->L;
-    pv[7] = plant->R;
-    gv[0] = gains->kz;
-    gv[1] = gains->k1;
-    gv[2] = gains->k2;
-    gv[3] = gains->k3;
-    tw[0] = ts;
-    tw[1] = limits->observer_bandwidth;
-    if ((maglev_fw_all_finite(pv, MAGLEV_NPLANT) == 0) || (maglev_fw_all_finite(gv, 4) == 0) ||
-        (maglev_fw_all_finite(tw, 2) == 0) || (isnan(limits->u_max) != 0)) {
+    maglev_fw_plant_vector(plant, pvec);
+    gvec[0] = gains->kz;
+    gvec[1] = gains->k1;
+    gvec[2] = gains->k2;
+    gvec[3] = gains->k3;
+    tlam[0] = ts;
+    tlam[1] = limits->observer_bandwidth;
+    if ((maglev_fw_all_finite(pvec, MAGLEV_NPLANT) == 0) || (maglev_fw_all_finite(gvec, MAGLEV_NLINEARIZING_INTEGRAL) == 0) ||
+        (maglev_fw_all_finite(tlam, 2) == 0) || (isnan(limits->u_max) != 0)) {
       status = MAGLEV_ERR_NONFINITE;
-    } else if ((maglev_fw_valid_plant(pv) == 0) || (maglev_fw_valid_linearizing_integral(gv) == 0) ||
-               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tw[1] >= DBL_MIN)) {
+    } else if ((maglev_fw_valid_plant(pvec) == 0) || (maglev_fw_valid_linearizing_integral(gvec) == 0) ||
+               !(limits->u_max >= DBL_MIN) || !(ts >= DBL_MIN) || !(tlam[1] >= DBL_MIN)) {
       status = MAGLEV_ERR_PARAM;
     } else {
-      maglev_fw_pre_linearizing_integral(pv, gv, ctx->q);
-      tw[1] = exp(-(limits->observer_bandwidth * ts));
-      maglev_fw_obs_pre(pv, tw, mats);
-      if ((maglev_fw_all_finite(ctx->q, 13) == 0) || (maglev_fw_all_finite(mats, 14) == 0)) {
+      double mats[MAGLEV_FW_NMATS];
+      maglev_fw_pre_linearizing_integral(pvec, gvec, ctx->q);
+      tlam[1] = exp(-(limits->observer_bandwidth * ts));
+      maglev_fw_obs_pre(pvec, tlam, mats);
+      if ((maglev_fw_all_finite(ctx->q, MAGLEV_FW_NQ_LINEARIZING_INTEGRAL) == 0) || (maglev_fw_all_finite(mats, MAGLEV_FW_NMATS) == 0)) {
         status = MAGLEV_ERR_OVERFLOW;
       } else {
-        for (i = 0; i < 4; ++i) {
-          ctx->obs.ad[i] = mats[i];
-          ctx->obs.b0[i] = mats[4 + i];
-          ctx->obs.b1[i] = mats[8 + i];
-        }
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.l[i] = mats[12 + i];
-        }
-        for (i = 0; i < MAGLEV_NPLANT; ++i) {
-          ctx->plant[i] = pv[i];
-        }
+        maglev_fw_obs_set(&ctx->obs, mats);
+        maglev_fw_copy(ctx->plant, pvec, MAGLEV_NPLANT);
         ctx->umax = limits->u_max;
         ctx->ts = ts;
-        ctx->ready = 0x4d4c;
+        ctx->ready = MAGLEV_FW_READY;
         status = maglev_linearizing_integral_reset(ctx);
       }
     }
@@ -3907,79 +3531,44 @@ int maglev_linearizing_integral_init(maglev_linearizing_integral_ctx_t *ctx, con
 int maglev_linearizing_integral_step(maglev_linearizing_integral_ctx_t *ctx, const maglev_fw_meas_t *y, const maglev_fw_ref_t *ref,
     double *u)
 {
-  double ym[2];
-  double r[4];
-  double g;
-  double phi[2];
-  double xhat[2];
-  double xa[4];
-  double out[4];
   int status;
-  int i;
   if ((ctx == NULL) || (y == NULL) || (ref == NULL) || (u == NULL)) {
     status = MAGLEV_ERR_NULL;
-  } else if (ctx->ready != 0x4d4c) {
+  } else if (ctx->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
-    ym[0] = y->x1;
-    ym[1] = y->x3;
-    r[0] = ref->d0;
-    r[1] = ref->d1;
-    r[2] = ref->d2;
-    r[3] = ref->d3;
-    if ((maglev_fw_all_finite(ym, 2) == 0) || (maglev_fw_all_finite(r, 4) == 0)) {
-      status = MAGLEV_ERR_NONFINITE;
-    } else if (maglev_fw_meas_in_range(ym) == 0) {
-      status = MAGLEV_ERR_RANGE;
-    } else {
-      /* finite and in range: the gap of the measurements before phi divides by it */
-      maglev_fw_gap(ym, &g);
-      status = (fabs(g) >= MAGLEV_SIN_MIN) ? MAGLEV_OK : MAGLEV_ERR_SINGULAR;
+    maglev_fw_sample_t smp;
+    double state[MAGLEV_NXA_LINEARIZING_INTEGRAL];
+    double out[MAGLEV_FW_NOUT_LINEARIZING_INTEGRAL];
+    double znext[1];
+    status = maglev_fw_sample(y, ref, &ctx->obs, ctx->started, ctx->plant, &smp);
+    if (status == MAGLEV_OK) {
+      state[0] = smp.meas[0];
+      state[1] = smp.xhat[1];
+      state[2] = smp.meas[1];
+      state[3] = ctx->z[0];
+      if (maglev_fw_in_range(state) == 0) {
+        status = MAGLEV_ERR_RANGE;
+      } else {
+        status = maglev_fw_law_linearizing_integral(state, smp.yref, &ctx->umax, ctx->q, out);
+      }
+    }
+    if ((status == MAGLEV_OK) && (maglev_fw_all_finite(out, MAGLEV_FW_NOUT_LINEARIZING_INTEGRAL) == 0)) {
+      status = MAGLEV_ERR_OVERFLOW;
     }
     if (status == MAGLEV_OK) {
-      maglev_fw_phi(ym, ctx->plant, phi);
-      maglev_fw_obs_update(&ctx->obs, phi, ym[0], xhat);
-      if ((maglev_fw_all_finite(phi, 2) == 0) || (maglev_fw_all_finite(xhat, 2) == 0)) {
+      maglev_fw_copy(znext, ctx->z, 1);
+      if (maglev_fw_euler(znext, ctx->ts, out, 1) == 0) {
         status = MAGLEV_ERR_OVERFLOW;
-      } else {
-        xa[0] = ym[0];
-        xa[1] = xhat[1];
-        xa[2] = ym[1];
-        xa[3] = ctx->z[0];
-        if (maglev_fw_in_range(xa) == 0) {
-          status = MAGLEV_ERR_RANGE;
-        } else {
-          status = maglev_fw_law_linearizing_integral(xa, r, &ctx->umax, ctx->q, out);
-          if ((status == MAGLEV_OK) && (maglev_fw_all_finite(out, 4) == 0)) {
-            status = MAGLEV_ERR_OVERFLOW;
-          }
-        }
       }
     }
     if (status == MAGLEV_OK) {
-      double un = out[1];
-      double zn[1];
-      for (i = 0; i < 1; ++i) {
-        zn[i] = ctx->z[i] + (ctx->ts * out[i]);
-      }
-      if (maglev_fw_all_finite(zn, 1) == 0) {
-        status = MAGLEV_ERR_OVERFLOW;
-      } else {
-        for (i = 0; i < 1; ++i) {
-          ctx->z[i] = zn[i];
-        }
-      }
-      if (status == MAGLEV_OK) {
-        for (i = 0; i < 2; ++i) {
-          ctx->obs.xhat[i] = xhat[i];
-          ctx->obs.phi_prev[i] = phi[i];
-        }
-        ctx->obs.started = 1;
-        for (i = 0; i < MAGLEV_NX; ++i) {
-          ctx->x[i] = xa[i];
-        }
-        *u = un;
-      }
+      maglev_fw_copy(ctx->z, znext, 1);
+      *u = out[1];
+      maglev_fw_copy(ctx->obs.xhat, smp.xhat, MAGLEV_FW_NCHAIN);
+      maglev_fw_copy(ctx->obs.phi_prev, smp.phi, MAGLEV_FW_NCHAIN);
+      ctx->started = 1;
+      maglev_fw_copy(ctx->x, state, MAGLEV_NX);
     }
   }
   return status;
@@ -3987,39 +3576,39 @@ int maglev_linearizing_integral_step(maglev_linearizing_integral_ctx_t *ctx, con
 
 int maglev_fw_sine_osc_init(maglev_fw_sine_osc_t *osc, const maglev_fw_sine_t *sine, double ts)
 {
-  double v[3];
   int status;
-  int k;
   if ((osc == NULL) || (sine == NULL)) {
     status = MAGLEV_ERR_NULL;
   } else {
+    double sinev[3];
     osc->ready = 0;
-    v[0] = sine->c;
-    v[1] = sine->a;
-    v[2] = sine->w;
-    if ((maglev_fw_all_finite(v, 3) == 0) || (maglev_fw_all_finite(&ts, 1) == 0)) {
+    sinev[0] = sine->c;
+    sinev[1] = sine->a;
+    sinev[2] = sine->w;
+    if ((maglev_fw_all_finite(sinev, 3) == 0) || (maglev_fw_all_finite(&ts, 1) == 0)) {
       status = MAGLEV_ERR_NONFINITE;
-    } else if (!(v[2] >= DBL_MIN) || !(ts >= DBL_MIN)) {
+    } else if (!(sinev[2] >= DBL_MIN) || !(ts >= DBL_MIN)) {
       status = MAGLEV_ERR_PARAM;
     } else {
-      osc->off = v[0];
-      osc->deriv[0] = v[1];
-      for (k = 1; k < 4; ++k) {
-        osc->deriv[k] = osc->deriv[k - 1] * v[2];
+      int i;
+      osc->off = sinev[0];
+      osc->deriv[0] = sinev[1];
+      for (i = 1; i < MAGLEV_NREF; ++i) {
+        osc->deriv[i] = osc->deriv[i - 1] * sinev[2];
       }
-      osc->rs = sin(v[2] * ts);
-      osc->rc = cos(v[2] * ts);
+      osc->rs = sin(sinev[2] * ts);
+      osc->rc = cos(sinev[2] * ts);
       osc->unit[0] = 0.0;
       osc->unit[1] = 1.0;
-      osc->unit[2] = v[2];
+      osc->unit[2] = sinev[2];
       osc->ts = ts;
       osc->tick = 0U;
       osc->s = 0.0;
       osc->c = 1.0;
-      if ((maglev_fw_all_finite(osc->deriv, 4) == 0) || (maglev_fw_all_finite(&osc->rs, 1) == 0)) {
+      if ((maglev_fw_all_finite(osc->deriv, MAGLEV_NREF) == 0) || (maglev_fw_all_finite(&osc->rs, 1) == 0)) {
         status = MAGLEV_ERR_OVERFLOW;
       } else {
-        osc->ready = 0x4d4c;
+        osc->ready = MAGLEV_FW_READY;
         status = MAGLEV_OK;
       }
     }
@@ -4029,35 +3618,35 @@ int maglev_fw_sine_osc_init(maglev_fw_sine_osc_t *osc, const maglev_fw_sine_t *s
 
 int maglev_fw_sine_osc_next(maglev_fw_sine_osc_t *osc, maglev_fw_ref_t *ref)
 {
-  double d[MAGLEV_NREF];
-  double s;
-  double c;
-  double g;
   int status;
   if ((osc == NULL) || (ref == NULL)) {
     status = MAGLEV_ERR_NULL;
-  } else if (osc->ready != 0x4d4c) {
+  } else if (osc->ready != MAGLEV_FW_READY) {
     status = MAGLEV_ERR_PARAM;
   } else {
     status = MAGLEV_OK;
-    if ((osc->tick & 1023U) == 0U) {
+    if ((osc->tick & MAGLEV_FW_ANCHOR_MASK) == 0U) {
+      double anchor[MAGLEV_NREF];
       /* the anchor: the exact phase of the tick-based reference */
-      status = maglev_ref_sine_ticks(&osc->tick, &osc->ts, osc->unit, d);
+      status = maglev_ref_sine_ticks(&osc->tick, &osc->ts, osc->unit, anchor);
       if (status == MAGLEV_OK) {
-        osc->s = d[0];
-        osc->c = d[1] / osc->unit[2];
+        osc->s = anchor[0];
+        osc->c = anchor[1] / osc->unit[2];
       }
     }
     if (status == MAGLEV_OK) {
+      double snext;
+      double cnext;
+      double newton;
       ref->d0 = osc->off + (osc->deriv[0] * osc->s);
       ref->d1 = (osc->deriv[1] * osc->c);
       ref->d2 = -(osc->deriv[2] * osc->s);
       ref->d3 = -(osc->deriv[3] * osc->c);
-      s = (osc->s * osc->rc) + (osc->c * osc->rs);
-      c = (osc->c * osc->rc) - (osc->s * osc->rs);
-      g = 1.5 - (0.5 * ((s * s) + (c * c)));
-      osc->s = s * g;
-      osc->c = c * g;
+      snext = (osc->s * osc->rc) + (osc->c * osc->rs);
+      cnext = (osc->c * osc->rc) - (osc->s * osc->rs);
+      newton = 1.5 - (0.5 * ((snext * snext) + (cnext * cnext)));
+      osc->s = snext * newton;
+      osc->c = cnext * newton;
       osc->tick = osc->tick + 1U;
     }
   }
@@ -4140,64 +3729,62 @@ static int maglev_fw_rhs(const double *x, const double *u, const double *plant, 
   return status;
 }
 
+/* one RK4 step of dt with u held: xcur advanced in place on success (the status
+ * of the first failing stage otherwise, xcur then unchanged) */
+static int maglev_fw_rk4(double *xcur, double u, const double *pvec, double dt)
+{
+  static const double c_stage[4] = {0.0, 0.5, 0.5, 1.0};
+  double xstage[MAGLEV_NX];
+  double slope[4][4];
+  int status = MAGLEV_OK;
+  int i;
+  int j;
+  for (j = 0; (j < 4) && (status == MAGLEV_OK); ++j) {
+    for (i = 0; i < MAGLEV_NX; ++i) {
+      xstage[i] = (j == 0) ? xcur[i] : (xcur[i] + (c_stage[j] * dt * slope[j - 1][i + 1]));
+    }
+    if (maglev_fw_all_finite(xstage, MAGLEV_NX) == 0) {
+      status = MAGLEV_ERR_OVERFLOW;
+    } else {
+      status = maglev_fw_rhs(xstage, &u, pvec, slope[j]);
+    }
+  }
+  if (status == MAGLEV_OK) {
+    for (i = 0; i < MAGLEV_NX; ++i) {
+      xcur[i] = xcur[i] + ((dt / 6.0) * (slope[0][i + 1] + (2.0 * slope[1][i + 1]) +
+                                          (2.0 * slope[2][i + 1]) + slope[3][i + 1]));
+    }
+  }
+  return status;
+}
+
 int maglev_fw_plant_advance(const double *x, double u, const maglev_fw_plant_t *plant,
     double dt, long n_sub, double *x_next)
 {
-  static const double c_stage[4] = {0.0, 0.5, 0.5, 1.0};
-  double pv[MAGLEV_NPLANT];
-  double xs[MAGLEV_NX];
-  double xc[MAGLEV_NX];
-  double k[4][4];
   int status;
-  int i;
-  int j;
-  long step;
   if ((x == NULL) || (plant == NULL) || (x_next == NULL)) {
     status = MAGLEV_ERR_NULL;
   } else {
-    pv[0] = plant->Ce;
-    pv[1] = plant->J;
-    pv[2] = plant->l;
-    pv[3] = plant->m;
-    pv[4] = plant->g;
-    pv[5] = plant->r;
-    pv[6] = plant->L;
-    pv[7] = plant->R;
-    if ((maglev_fw_all_finite(x, MAGLEV_NX) == 0) || (maglev_fw_all_finite(pv, MAGLEV_NPLANT) == 0) ||
+    double pvec[MAGLEV_NPLANT];
+    maglev_fw_plant_vector(plant, pvec);
+    if ((maglev_fw_all_finite(x, MAGLEV_NX) == 0) || (maglev_fw_all_finite(pvec, MAGLEV_NPLANT) == 0) ||
         (maglev_fw_all_finite(&u, 1) == 0) || (maglev_fw_all_finite(&dt, 1) == 0)) {
       status = MAGLEV_ERR_NONFINITE;
-    } else if ((maglev_fw_valid_plant(pv) == 0) || !(dt > 0.0) || (n_sub < 1L)) {
+    } else if ((maglev_fw_valid_plant(pvec) == 0) || !(dt > 0.0) || (n_sub < 1L)) {
       status = MAGLEV_ERR_PARAM;
     } else {
+      double xcur[MAGLEV_NX];
+      long step;
+      maglev_fw_copy(xcur, x, MAGLEV_NX);
       status = MAGLEV_OK;
-      for (i = 0; i < MAGLEV_NX; ++i) {
-        xc[i] = x[i];
-      }
       for (step = 0L; (step < n_sub) && (status == MAGLEV_OK); ++step) {
-        for (j = 0; (j < 4) && (status == MAGLEV_OK); ++j) {
-          for (i = 0; i < MAGLEV_NX; ++i) {
-            xs[i] = (j == 0) ? xc[i] : (xc[i] + (c_stage[j] * dt * k[j - 1][i + 1]));
-          }
-          if (maglev_fw_all_finite(xs, MAGLEV_NX) == 0) {
-            status = MAGLEV_ERR_OVERFLOW;
-          } else {
-            status = maglev_fw_rhs(xs, &u, pv, k[j]);
-          }
-        }
-        if (status == MAGLEV_OK) {
-          for (i = 0; i < MAGLEV_NX; ++i) {
-            xc[i] = xc[i] + ((dt / 6.0) * (k[0][i + 1] + (2.0 * k[1][i + 1]) +
-                                        (2.0 * k[2][i + 1]) + k[3][i + 1]));
-          }
-        }
+        status = maglev_fw_rk4(xcur, u, pvec, dt);
       }
-      if ((status == MAGLEV_OK) && (maglev_fw_all_finite(xc, MAGLEV_NX) == 0)) {
+      if ((status == MAGLEV_OK) && (maglev_fw_all_finite(xcur, MAGLEV_NX) == 0)) {
         status = MAGLEV_ERR_OVERFLOW;
       }
       if (status == MAGLEV_OK) {
-        for (i = 0; i < MAGLEV_NX; ++i) {
-          x_next[i] = xc[i];
-        }
+        maglev_fw_copy(x_next, xcur, MAGLEV_NX);
       }
     }
   }

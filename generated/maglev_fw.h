@@ -127,16 +127,17 @@ typedef struct {
   double k3; /* Gain on e3 (default 4 omega) [1/s] */
 } maglev_linearizing_integral_gains_t;
 
+#define MAGLEV_FW_NCHAIN 2 /* the size of the observed chain */
+
 /* the observer of the unmeasured states (docs/FIRMWARE_STEP.md): the discrete
  * matrices, set by init, and the estimate of the observed chain */
 typedef struct {
-  double ad[4]; /* exp(A Ts), row-major */
-  double b0[4]; /* first-order hold: weight of phi at the previous sample */
-  double b1[4]; /* ... and at this sample */
-  double l[2]; /* the current estimator's gain */
-  double xhat[2]; /* the estimate of the chain (x1, x2) */
-  double phi_prev[2]; /* phi at the previous sample */
-  int started; /* 0 until the first sample has set the estimate */
+  double ad[MAGLEV_FW_NCHAIN * MAGLEV_FW_NCHAIN]; /* exp(A Ts), row-major */
+  double b0[MAGLEV_FW_NCHAIN * MAGLEV_FW_NCHAIN]; /* first-order hold: weight of phi at the previous sample */
+  double b1[MAGLEV_FW_NCHAIN * MAGLEV_FW_NCHAIN]; /* ... and at this sample */
+  double l[MAGLEV_FW_NCHAIN]; /* the current estimator's gain */
+  double xhat[MAGLEV_FW_NCHAIN]; /* the estimate of the chain (x1, x2) */
+  double phi_prev[MAGLEV_FW_NCHAIN]; /* phi at the previous sample */
 } maglev_fw_observer_t;
 
 /* the incremental sine oscillator (caller-allocated; set by maglev_fw_sine_osc_init) */
@@ -153,115 +154,133 @@ typedef struct {
   int ready; /* 0x4d4c after a successful init */
 } maglev_fw_sine_osc_t;
 
+#define MAGLEV_FW_NQ_NESTED 20 /* nested: the law's parameter-only terms */
 /* nested-saturation tracking controller (16): the controller's context (caller-allocated, no global state; set
  * by maglev_nested_init, read-only to the firmware) */
 typedef struct {
-  double q[20]; /* the law's parameter-only terms (init) */
+  double q[MAGLEV_FW_NQ_NESTED]; /* the law's parameter-only terms (init) */
   double plant[MAGLEV_NPLANT]; /* the plant parameters, validated */
   double umax; /* the voltage limit [V] */
   double ts; /* the sample period [s] */
   maglev_fw_observer_t obs; /* the observer */
   double x[MAGLEV_NX]; /* the state the last successful step used (measured, estimated) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } maglev_nested_ctx_t;
 
+#define MAGLEV_FW_NQ_SLIDING 14 /* sliding: the law's parameter-only terms */
 /* sliding-mode comparison controller (33): the controller's context (caller-allocated, no global state; set
  * by maglev_sliding_init, read-only to the firmware) */
 typedef struct {
-  double q[14]; /* the law's parameter-only terms (init) */
+  double q[MAGLEV_FW_NQ_SLIDING]; /* the law's parameter-only terms (init) */
   double plant[MAGLEV_NPLANT]; /* the plant parameters, validated */
   double umax; /* the voltage limit [V] */
   double ts; /* the sample period [s] */
   maglev_fw_observer_t obs; /* the observer */
   double x[MAGLEV_NX]; /* the state the last successful step used (measured, estimated) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } maglev_sliding_ctx_t;
 
+#define MAGLEV_FW_NQ_LINEARIZING 12 /* linearizing: the law's parameter-only terms */
 /* exact feedback linearisation with pole placement (baseline): the controller's context (caller-allocated, no global state; set
  * by maglev_linearizing_init, read-only to the firmware) */
 typedef struct {
-  double q[12]; /* the law's parameter-only terms (init) */
+  double q[MAGLEV_FW_NQ_LINEARIZING]; /* the law's parameter-only terms (init) */
   double plant[MAGLEV_NPLANT]; /* the plant parameters, validated */
   double umax; /* the voltage limit [V] */
   double ts; /* the sample period [s] */
   maglev_fw_observer_t obs; /* the observer */
   double x[MAGLEV_NX]; /* the state the last successful step used (measured, estimated) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } maglev_linearizing_ctx_t;
 
+#define MAGLEV_FW_NQ_LQR 13 /* lqr: the law's parameter-only terms */
 /* LQR on the Jacobian linearisation about the reference (baseline): the controller's context (caller-allocated, no global state; set
  * by maglev_lqr_init, read-only to the firmware) */
 typedef struct {
-  double q[13]; /* the law's parameter-only terms (init) */
+  double q[MAGLEV_FW_NQ_LQR]; /* the law's parameter-only terms (init) */
   double plant[MAGLEV_NPLANT]; /* the plant parameters, validated */
   double umax; /* the voltage limit [V] */
   double ts; /* the sample period [s] */
   maglev_fw_observer_t obs; /* the observer */
   double x[MAGLEV_NX]; /* the state the last successful step used (measured, estimated) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } maglev_lqr_ctx_t;
 
+#define MAGLEV_FW_NQ_SLIDING_BL 15 /* sliding_bl: the law's parameter-only terms */
 /* boundary-layer sliding mode (baseline): the controller's context (caller-allocated, no global state; set
  * by maglev_sliding_bl_init, read-only to the firmware) */
 typedef struct {
-  double q[15]; /* the law's parameter-only terms (init) */
+  double q[MAGLEV_FW_NQ_SLIDING_BL]; /* the law's parameter-only terms (init) */
   double plant[MAGLEV_NPLANT]; /* the plant parameters, validated */
   double umax; /* the voltage limit [V] */
   double ts; /* the sample period [s] */
   maglev_fw_observer_t obs; /* the observer */
   double x[MAGLEV_NX]; /* the state the last successful step used (measured, estimated) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } maglev_sliding_bl_ctx_t;
 
+#define MAGLEV_FW_NQ_NESTED_INTEGRAL 24 /* nested_integral: the law's parameter-only terms */
 /* nested saturation with integral action (four-integrator chain): the controller's context (caller-allocated, no global state; set
  * by maglev_nested_integral_init, read-only to the firmware) */
 typedef struct {
-  double q[24]; /* the law's parameter-only terms (init) */
+  double q[MAGLEV_FW_NQ_NESTED_INTEGRAL]; /* the law's parameter-only terms (init) */
   double plant[MAGLEV_NPLANT]; /* the plant parameters, validated */
   double umax; /* the voltage limit [V] */
   double ts; /* the sample period [s] */
   maglev_fw_observer_t obs; /* the observer */
   double x[MAGLEV_NX]; /* the state the last successful step used (measured, estimated) */
   double z[1]; /* the controller's states (z1) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } maglev_nested_integral_ctx_t;
 
+#define MAGLEV_FW_NQ_SUPER_TWISTING 15 /* super_twisting: the law's parameter-only terms */
 /* super-twisting sliding mode (baseline): the controller's context (caller-allocated, no global state; set
  * by maglev_super_twisting_init, read-only to the firmware) */
 typedef struct {
-  double q[15]; /* the law's parameter-only terms (init) */
+  double q[MAGLEV_FW_NQ_SUPER_TWISTING]; /* the law's parameter-only terms (init) */
   double plant[MAGLEV_NPLANT]; /* the plant parameters, validated */
   double umax; /* the voltage limit [V] */
   double ts; /* the sample period [s] */
   maglev_fw_observer_t obs; /* the observer */
   double x[MAGLEV_NX]; /* the state the last successful step used (measured, estimated) */
   double z[1]; /* the controller's states (z_st) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } maglev_super_twisting_ctx_t;
 
+#define MAGLEV_FW_NQ_LQI 14 /* lqi: the law's parameter-only terms */
 /* LQI: LQR with the integral of e1 on the Jacobian, flat feedforward (baseline): the controller's context (caller-allocated, no global state; set
  * by maglev_lqi_init, read-only to the firmware) */
 typedef struct {
-  double q[14]; /* the law's parameter-only terms (init) */
+  double q[MAGLEV_FW_NQ_LQI]; /* the law's parameter-only terms (init) */
   double plant[MAGLEV_NPLANT]; /* the plant parameters, validated */
   double umax; /* the voltage limit [V] */
   double ts; /* the sample period [s] */
   maglev_fw_observer_t obs; /* the observer */
   double x[MAGLEV_NX]; /* the state the last successful step used (measured, estimated) */
   double z[1]; /* the controller's states (z_lqi) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } maglev_lqi_ctx_t;
 
+#define MAGLEV_FW_NQ_LINEARIZING_INTEGRAL 13 /* linearizing_integral: the law's parameter-only terms */
 /* exact feedback linearisation with integral action, (s + omega)^4 (baseline): the controller's context (caller-allocated, no global state; set
  * by maglev_linearizing_integral_init, read-only to the firmware) */
 typedef struct {
-  double q[13]; /* the law's parameter-only terms (init) */
+  double q[MAGLEV_FW_NQ_LINEARIZING_INTEGRAL]; /* the law's parameter-only terms (init) */
   double plant[MAGLEV_NPLANT]; /* the plant parameters, validated */
   double umax; /* the voltage limit [V] */
   double ts; /* the sample period [s] */
   maglev_fw_observer_t obs; /* the observer */
   double x[MAGLEV_NX]; /* the state the last successful step used (measured, estimated) */
   double z[1]; /* the controller's states (z_li) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } maglev_linearizing_integral_ctx_t;
 

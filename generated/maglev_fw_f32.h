@@ -127,16 +127,17 @@ typedef struct {
   float k3; /* Gain on e3 (default 4 omega) [1/s] */
 } maglevf_linearizing_integral_gains_t;
 
+#define MAGLEVF_FW_NCHAIN 2 /* the size of the observed chain */
+
 /* the observer of the unmeasured states (docs/FIRMWARE_STEP.md): the discrete
  * matrices, set by init, and the estimate of the observed chain */
 typedef struct {
-  float ad[4]; /* exp(A Ts), row-major */
-  float b0[4]; /* first-order hold: weight of phi at the previous sample */
-  float b1[4]; /* ... and at this sample */
-  float l[2]; /* the current estimator's gain */
-  float xhat[2]; /* the estimate of the chain (x1, x2) */
-  float phi_prev[2]; /* phi at the previous sample */
-  int started; /* 0 until the first sample has set the estimate */
+  float ad[MAGLEVF_FW_NCHAIN * MAGLEVF_FW_NCHAIN]; /* exp(A Ts), row-major */
+  float b0[MAGLEVF_FW_NCHAIN * MAGLEVF_FW_NCHAIN]; /* first-order hold: weight of phi at the previous sample */
+  float b1[MAGLEVF_FW_NCHAIN * MAGLEVF_FW_NCHAIN]; /* ... and at this sample */
+  float l[MAGLEVF_FW_NCHAIN]; /* the current estimator's gain */
+  float xhat[MAGLEVF_FW_NCHAIN]; /* the estimate of the chain (x1, x2) */
+  float phi_prev[MAGLEVF_FW_NCHAIN]; /* phi at the previous sample */
 } maglevf_fw_observer_t;
 
 /* the incremental sine oscillator (caller-allocated; set by maglevf_fw_sine_osc_init) */
@@ -153,115 +154,133 @@ typedef struct {
   int ready; /* 0x4d4c after a successful init */
 } maglevf_fw_sine_osc_t;
 
+#define MAGLEVF_FW_NQ_NESTED 20 /* nested: the law's parameter-only terms */
 /* nested-saturation tracking controller (16): the controller's context (caller-allocated, no global state; set
  * by maglevf_nested_init, read-only to the firmware) */
 typedef struct {
-  float q[20]; /* the law's parameter-only terms (init) */
+  float q[MAGLEVF_FW_NQ_NESTED]; /* the law's parameter-only terms (init) */
   float plant[MAGLEV_NPLANT]; /* the plant parameters, validated */
   float umax; /* the voltage limit [V] */
   float ts; /* the sample period [s] */
   maglevf_fw_observer_t obs; /* the observer */
   float x[MAGLEV_NX]; /* the state the last successful step used (measured, estimated) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } maglevf_nested_ctx_t;
 
+#define MAGLEVF_FW_NQ_SLIDING 14 /* sliding: the law's parameter-only terms */
 /* sliding-mode comparison controller (33): the controller's context (caller-allocated, no global state; set
  * by maglevf_sliding_init, read-only to the firmware) */
 typedef struct {
-  float q[14]; /* the law's parameter-only terms (init) */
+  float q[MAGLEVF_FW_NQ_SLIDING]; /* the law's parameter-only terms (init) */
   float plant[MAGLEV_NPLANT]; /* the plant parameters, validated */
   float umax; /* the voltage limit [V] */
   float ts; /* the sample period [s] */
   maglevf_fw_observer_t obs; /* the observer */
   float x[MAGLEV_NX]; /* the state the last successful step used (measured, estimated) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } maglevf_sliding_ctx_t;
 
+#define MAGLEVF_FW_NQ_LINEARIZING 12 /* linearizing: the law's parameter-only terms */
 /* exact feedback linearisation with pole placement (baseline): the controller's context (caller-allocated, no global state; set
  * by maglevf_linearizing_init, read-only to the firmware) */
 typedef struct {
-  float q[12]; /* the law's parameter-only terms (init) */
+  float q[MAGLEVF_FW_NQ_LINEARIZING]; /* the law's parameter-only terms (init) */
   float plant[MAGLEV_NPLANT]; /* the plant parameters, validated */
   float umax; /* the voltage limit [V] */
   float ts; /* the sample period [s] */
   maglevf_fw_observer_t obs; /* the observer */
   float x[MAGLEV_NX]; /* the state the last successful step used (measured, estimated) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } maglevf_linearizing_ctx_t;
 
+#define MAGLEVF_FW_NQ_LQR 13 /* lqr: the law's parameter-only terms */
 /* LQR on the Jacobian linearisation about the reference (baseline): the controller's context (caller-allocated, no global state; set
  * by maglevf_lqr_init, read-only to the firmware) */
 typedef struct {
-  float q[13]; /* the law's parameter-only terms (init) */
+  float q[MAGLEVF_FW_NQ_LQR]; /* the law's parameter-only terms (init) */
   float plant[MAGLEV_NPLANT]; /* the plant parameters, validated */
   float umax; /* the voltage limit [V] */
   float ts; /* the sample period [s] */
   maglevf_fw_observer_t obs; /* the observer */
   float x[MAGLEV_NX]; /* the state the last successful step used (measured, estimated) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } maglevf_lqr_ctx_t;
 
+#define MAGLEVF_FW_NQ_SLIDING_BL 15 /* sliding_bl: the law's parameter-only terms */
 /* boundary-layer sliding mode (baseline): the controller's context (caller-allocated, no global state; set
  * by maglevf_sliding_bl_init, read-only to the firmware) */
 typedef struct {
-  float q[15]; /* the law's parameter-only terms (init) */
+  float q[MAGLEVF_FW_NQ_SLIDING_BL]; /* the law's parameter-only terms (init) */
   float plant[MAGLEV_NPLANT]; /* the plant parameters, validated */
   float umax; /* the voltage limit [V] */
   float ts; /* the sample period [s] */
   maglevf_fw_observer_t obs; /* the observer */
   float x[MAGLEV_NX]; /* the state the last successful step used (measured, estimated) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } maglevf_sliding_bl_ctx_t;
 
+#define MAGLEVF_FW_NQ_NESTED_INTEGRAL 24 /* nested_integral: the law's parameter-only terms */
 /* nested saturation with integral action (four-integrator chain): the controller's context (caller-allocated, no global state; set
  * by maglevf_nested_integral_init, read-only to the firmware) */
 typedef struct {
-  float q[24]; /* the law's parameter-only terms (init) */
+  float q[MAGLEVF_FW_NQ_NESTED_INTEGRAL]; /* the law's parameter-only terms (init) */
   float plant[MAGLEV_NPLANT]; /* the plant parameters, validated */
   float umax; /* the voltage limit [V] */
   float ts; /* the sample period [s] */
   maglevf_fw_observer_t obs; /* the observer */
   float x[MAGLEV_NX]; /* the state the last successful step used (measured, estimated) */
   float z[1]; /* the controller's states (z1) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } maglevf_nested_integral_ctx_t;
 
+#define MAGLEVF_FW_NQ_SUPER_TWISTING 15 /* super_twisting: the law's parameter-only terms */
 /* super-twisting sliding mode (baseline): the controller's context (caller-allocated, no global state; set
  * by maglevf_super_twisting_init, read-only to the firmware) */
 typedef struct {
-  float q[15]; /* the law's parameter-only terms (init) */
+  float q[MAGLEVF_FW_NQ_SUPER_TWISTING]; /* the law's parameter-only terms (init) */
   float plant[MAGLEV_NPLANT]; /* the plant parameters, validated */
   float umax; /* the voltage limit [V] */
   float ts; /* the sample period [s] */
   maglevf_fw_observer_t obs; /* the observer */
   float x[MAGLEV_NX]; /* the state the last successful step used (measured, estimated) */
   float z[1]; /* the controller's states (z_st) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } maglevf_super_twisting_ctx_t;
 
+#define MAGLEVF_FW_NQ_LQI 14 /* lqi: the law's parameter-only terms */
 /* LQI: LQR with the integral of e1 on the Jacobian, flat feedforward (baseline): the controller's context (caller-allocated, no global state; set
  * by maglevf_lqi_init, read-only to the firmware) */
 typedef struct {
-  float q[14]; /* the law's parameter-only terms (init) */
+  float q[MAGLEVF_FW_NQ_LQI]; /* the law's parameter-only terms (init) */
   float plant[MAGLEV_NPLANT]; /* the plant parameters, validated */
   float umax; /* the voltage limit [V] */
   float ts; /* the sample period [s] */
   maglevf_fw_observer_t obs; /* the observer */
   float x[MAGLEV_NX]; /* the state the last successful step used (measured, estimated) */
   float z[1]; /* the controller's states (z_lqi) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } maglevf_lqi_ctx_t;
 
+#define MAGLEVF_FW_NQ_LINEARIZING_INTEGRAL 13 /* linearizing_integral: the law's parameter-only terms */
 /* exact feedback linearisation with integral action, (s + omega)^4 (baseline): the controller's context (caller-allocated, no global state; set
  * by maglevf_linearizing_integral_init, read-only to the firmware) */
 typedef struct {
-  float q[13]; /* the law's parameter-only terms (init) */
+  float q[MAGLEVF_FW_NQ_LINEARIZING_INTEGRAL]; /* the law's parameter-only terms (init) */
   float plant[MAGLEV_NPLANT]; /* the plant parameters, validated */
   float umax; /* the voltage limit [V] */
   float ts; /* the sample period [s] */
   maglevf_fw_observer_t obs; /* the observer */
   float x[MAGLEV_NX]; /* the state the last successful step used (measured, estimated) */
   float z[1]; /* the controller's states (z_li) */
+  int started; /* 0 until the first sample has set the observer's estimate */
   int ready; /* 0x4d4c after a successful init */
 } maglevf_linearizing_integral_ctx_t;
 

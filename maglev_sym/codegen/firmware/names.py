@@ -55,6 +55,30 @@ class FwNames:
         """Prefix of the translation unit's static helpers (unique: MISRA C:2012 5.9)."""
         return f"{self.p}fw_"
 
+    @property
+    def H(self) -> str:  # noqa: N802 (a macro prefix)
+        """Prefix of the firmware API's own macros (sizes, ranges): ``MAGLEV_FW_`` or
+        ``MAGLEVF_FW_`` (per precision: the float file's literals differ)."""
+        return self.h.upper()
+
+    @property
+    def nchain(self) -> str:
+        """The macro of the observed chain's size (the header's observer arrays)."""
+        return f"{self.H}NCHAIN"
+
+    @property
+    def ready(self) -> str:
+        """The macro of ``ctx->ready`` after a successful init (the source's)."""
+        return f"{self.H}READY"
+
+    def nq(self, controller) -> str:
+        """The macro of the length of a controller's parameter-only terms ``ctx->q``."""
+        return f"{self.H}NQ_{controller.name.upper()}"
+
+    def nout(self, controller) -> str:
+        """The macro of the length of a controller's law kernel buffer (outputs, aux)."""
+        return f"{self.H}NOUT_{controller.name.upper()}"
+
     def t(self, what: str) -> str:
         """A type name: ``<prefix>fw_<what>_t``."""
         return f"{self.p}fw_{what}_t"

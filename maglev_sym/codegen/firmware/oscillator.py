@@ -48,47 +48,49 @@ def _phase(k: int) -> tuple[str, str]:
 
 
 def oscillator_lines(n: FwNames) -> list[str]:
-    """The C of the oscillator's init and next."""
+    """The C of the oscillator's init and next (the source's macros: ready, anchor mask)."""
     T, p, mp, h, o = n.T, n.p, n.mp, n.h, n.t("sine_osc")
     tiny = "DBL_MIN" if T == "double" else "FLT_MIN"
     sin, cos = n.prec.fn("sin"), n.prec.fn("cos")
     L = [f"int {p}fw_sine_osc_init({o} *osc, const {n.t('sine')} *sine, {T} ts)", "{",
-         f"  {T} v[3];", "  int status;", "  int k;",
+         "  int status;",
          "  if ((osc == NULL) || (sine == NULL)) {", f"    status = {mp}ERR_NULL;", "  } else {",
-         "    osc->ready = 0;", "    v[0] = sine->c;", "    v[1] = sine->a;", "    v[2] = sine->w;",
-         f"    if (({h}all_finite(v, 3) == 0) || ({h}all_finite(&ts, 1) == 0)) {{",
+         f"    {T} sinev[3];", "    osc->ready = 0;", "    sinev[0] = sine->c;",
+         "    sinev[1] = sine->a;", "    sinev[2] = sine->w;",
+         f"    if (({h}all_finite(sinev, 3) == 0) || ({h}all_finite(&ts, 1) == 0)) {{",
          f"      status = {mp}ERR_NONFINITE;",
-         f"    }} else if (!(v[2] >= {tiny}) || !(ts >= {tiny})) {{",
-         f"      status = {mp}ERR_PARAM;", "    } else {",
-         "      osc->off = v[0];", "      osc->deriv[0] = v[1];",
-         f"      for (k = 1; k < {n.n_ref}; ++k) {{",
-         "        osc->deriv[k] = osc->deriv[k - 1] * v[2];", "      }",
-         f"      osc->rs = {sin}(v[2] * ts);", f"      osc->rc = {cos}(v[2] * ts);",
+         f"    }} else if (!(sinev[2] >= {tiny}) || !(ts >= {tiny})) {{",
+         f"      status = {mp}ERR_PARAM;", "    } else {", "      int i;",
+         "      osc->off = sinev[0];", "      osc->deriv[0] = sinev[1];",
+         f"      for (i = 1; i < {mp}NREF; ++i) {{",
+         "        osc->deriv[i] = osc->deriv[i - 1] * sinev[2];", "      }",
+         f"      osc->rs = {sin}(sinev[2] * ts);", f"      osc->rc = {cos}(sinev[2] * ts);",
          f"      osc->unit[0] = {n.prec.lit(0.0)};", f"      osc->unit[1] = {n.prec.lit(1.0)};",
-         "      osc->unit[2] = v[2];", "      osc->ts = ts;", "      osc->tick = 0U;",
+         "      osc->unit[2] = sinev[2];", "      osc->ts = ts;", "      osc->tick = 0U;",
          f"      osc->s = {n.prec.lit(0.0)};", f"      osc->c = {n.prec.lit(1.0)};",
-         f"      if (({h}all_finite(osc->deriv, {n.n_ref}) == 0) || ({h}all_finite(&osc->rs, 1) == 0)) {{",
+         f"      if (({h}all_finite(osc->deriv, {mp}NREF) == 0) || ({h}all_finite(&osc->rs, 1) == 0)) {{",
          f"        status = {mp}ERR_OVERFLOW;", "      } else {",
-         f"        osc->ready = {READY:#x};", f"        status = {mp}OK;", "      }", "    }", "  }",
+         f"        osc->ready = {n.ready};", f"        status = {mp}OK;", "      }", "    }", "  }",
          "  return status;", "}", ""]
-    L += [f"int {p}fw_sine_osc_next({o} *osc, {n.t('ref')} *ref)", "{",
-          f"  {T} d[{mp}NREF];", f"  {T} s;", f"  {T} c;", f"  {T} g;", "  int status;",
+    L += [f"int {p}fw_sine_osc_next({o} *osc, {n.t('ref')} *ref)", "{", "  int status;",
           "  if ((osc == NULL) || (ref == NULL)) {", f"    status = {mp}ERR_NULL;",
-          f"  }} else if (osc->ready != {READY:#x}) {{", f"    status = {mp}ERR_PARAM;", "  } else {",
+          f"  }} else if (osc->ready != {n.ready}) {{", f"    status = {mp}ERR_PARAM;", "  } else {",
           f"    status = {mp}OK;",
-          f"    if ((osc->tick & {(1 << ANCHOR_BITS) - 1}U) == 0U) {{",
+          f"    if ((osc->tick & {n.H}ANCHOR_MASK) == 0U) {{",
+          f"      {T} anchor[{mp}NREF];",
           "      /* the anchor: the exact phase of the tick-based reference */",
-          f"      status = {p}ref_sine_ticks(&osc->tick, &osc->ts, osc->unit, d);",
-          f"      if (status == {mp}OK) {{", "        osc->s = d[0];",
-          "        osc->c = d[1] / osc->unit[2];", "      }", "    }",
-          f"    if (status == {mp}OK) {{",
+          f"      status = {p}ref_sine_ticks(&osc->tick, &osc->ts, osc->unit, anchor);",
+          f"      if (status == {mp}OK) {{", "        osc->s = anchor[0];",
+          "        osc->c = anchor[1] / osc->unit[2];", "      }", "    }",
+          f"    if (status == {mp}OK) {{", f"      {T} snext;", f"      {T} cnext;",
+          f"      {T} newton;",
           f"      ref->{STEP_FIELDS[0]} = osc->off + (osc->deriv[0] * osc->s);"]
     for k in range(1, n.n_ref):
         sign, f = _phase(k)
         L.append(f"      ref->{STEP_FIELDS[k]} = {sign}(osc->deriv[{k}] * osc->{f});")
-    L += ["      s = (osc->s * osc->rc) + (osc->c * osc->rs);",
-          "      c = (osc->c * osc->rc) - (osc->s * osc->rs);",
-          f"      g = {n.prec.lit(1.5)} - ({n.prec.lit(0.5)} * ((s * s) + (c * c)));",
-          "      osc->s = s * g;", "      osc->c = c * g;", "      osc->tick = osc->tick + 1U;",
-          "    }", "  }", "  return status;", "}", ""]
+    L += ["      snext = (osc->s * osc->rc) + (osc->c * osc->rs);",
+          "      cnext = (osc->c * osc->rc) - (osc->s * osc->rs);",
+          f"      newton = {n.prec.lit(1.5)} - ({n.prec.lit(0.5)} * ((snext * snext) + (cnext * cnext)));",
+          "      osc->s = snext * newton;", "      osc->c = cnext * newton;",
+          "      osc->tick = osc->tick + 1U;", "    }", "  }", "  return status;", "}", ""]
     return L

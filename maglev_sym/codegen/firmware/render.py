@@ -6,11 +6,12 @@ from ...spec.vectors import c_range_helpers
 from ..banner import BANNER, GENERATOR, ieee_guard
 from ..c_printer import DOUBLE, FLOAT
 from ..target import Target
+from .helpers_c import gap_min, range_helpers, sample_lines, source_macros, vector_helpers
 from .names import FwNames, fw_names, struct_lines
 from .observer_c import observer_functions, observer_struct
 from .oscillator import oscillator_lines, oscillator_prototypes, oscillator_struct
 from .plant_c import plant_lines, plant_prototype
-from .step import all_controllers, controller_lines, ctx_struct, prototypes, range_helpers
+from .step import all_controllers, controller_lines, ctx_struct, nout, prototypes
 
 __all__ = ["render_firmware", "render_fw_header", "render_fw_source"]
 
@@ -43,6 +44,7 @@ def render_fw_source(n: FwNames, dhash: str) -> str:
     L = [BANNER.format(gen=GENERATOR, h=dhash).rstrip("\n"), "#include <float.h>",
          "#include <math.h>", "#include <stddef.h>", "#include <stdint.h>", "#include <string.h>",
          f'#include "{n.stem}.h"', "", *ieee_guard(f"{n.stem}.c"),
+         *source_macros(n, all_controllers(), lambda c: nout(n.plant, c)),
          "/* ---- input validation (printed from the declared constraints) ---- */",
          c_range_helpers(n.prec, h)]
     kinds = Target(n.plant, n.prec).kinds
@@ -52,13 +54,13 @@ def render_fw_source(n: FwNames, dhash: str) -> str:
         if k.check and k.check not in done:
             done.add(k.check)
             L.append(k.vector.c_validator(n.prec, h, k.size_macro))
-    L += range_helpers(n) + observer_functions(n)
+    L += vector_helpers(n, any(c.states for c in all_controllers()))
+    L += range_helpers(n) + observer_functions(n) + sample_lines(n)
     for c in all_controllers():
         L += controller_lines(n, c)
     L += oscillator_lines(n)
     if n.prec is DOUBLE:
-        gap_min = f"{n.tp}{n.plant.gap_threshold.name}"
-        L += plant_lines(n, gap_min)
+        L += plant_lines(n, gap_min(n))
     return "\n".join(L)
 
 
