@@ -54,7 +54,8 @@ def test_an_instance_of_an_argued_construct_is_accepted():
     res = _explained(fs, _used_only(fs))
     assert res.passed and not res.unexplained
     assert {f.deviation.construct for f in res.findings} == {
-        "the work variables w0..wN of the kernels with domain checks"}
+        "the work variables w0..wN of the kernels with domain checks (<p>k_<function>; the "
+        "firmware's <p>fw_law_<controller> and <p>fw_rhs)"}
 
 
 #: the name of a function no plant's manifest has (a controller not yet written): a
@@ -155,14 +156,18 @@ def test_the_table_file_is_written_in_its_stable_layout(tmp_path):
 
 
 def test_site_is_the_enclosing_function_not_the_line():
-    """Line numbers churn; the site is the C function that encloses the line."""
+    """Line numbers churn; the site is the C function that encloses the line (a size_t
+    function too: the firmware API's ctx_size; kills a site_of that names it 'file scope',
+    which no deviation's site can then tell from any other file-scope finding)."""
     src = ["static int maglev_k_nested(const double *x, double *out)", "{", "  double w0;",
            "  w0 = x[0];", "}", "", "#define MAGLEV_NX 3", "int maglev_nested(const double *x)",
-           "{", "  return 0;", "}"]
+           "{", "  return 0;", "}", "size_t maglev_nested_ctx_size(void)", "{",
+           "  return sizeof(maglev_nested_ctx_t);", "}"]
     assert site_of(src, 4) == "maglev_k_nested"
     assert site_of(src, 7) == "#define MAGLEV_NX"
     assert site_of(src, 10) == "maglev_nested"
     assert site_of(src, 6) == "file scope"
+    assert site_of(src, 12) == site_of(src, 14) == "maglev_nested_ctx_size"
 
 
 def _functions(text: str) -> dict[str, str]:

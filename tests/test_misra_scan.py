@@ -5,8 +5,9 @@ toolchain evidence behind the 5.1 deviation.
 Mutants killed: the validators' ``? 1 : 0`` dropped from the generator
 (``spec/vectors.py``: every plant's API again returns Booleans as int); a scan that
 misses a Boolean return or flags an arithmetic one (``>>``, ``->``, a conditional);
-a single-point entry point whose name is not distinct in 31 characters (the deviation
-covers only the batch forms); a toolchain that truncates external identifiers.
+a single-point entry point whose name is not distinct in 31 characters (the deviations
+cover only the batch forms and two verbs of one controller's firmware API); a toolchain
+that truncates external identifiers.
 """
 
 from __future__ import annotations
@@ -48,15 +49,41 @@ def test_no_generated_function_returns_a_boolean_as_int(src):
     assert misra_scan.boolean_returns(src) == []
 
 
-def test_the_5_1_deviation_covers_only_batch_forms_beside_their_entry_point():
-    """The premise of the deviation in static_deviations.json: every identifier not
-    distinct in 31 characters is ``<name>_batch`` next to ``<name>``; the single-point
-    entry points are distinct among themselves."""
+#: the verbs of a controller's firmware API (generated/<stem>_fw.h, docs/FIRMWARE_STEP.md)
+FW_VERBS = ("init", "step", "reset", "state", "ctx_size")
+
+
+def _fw_entry(name: str):
+    """``(<prefix><controller>, verb)`` of a firmware entry point of a registered
+    controller and plant, else None."""
+    from maglev_sym.controllers import controllers
+    from maglev_sym.plants import plants
+
+    apis = {pre + c.name for pl in plants().values() for pre in (pl.prefix, pl.float_prefix)
+            for c in controllers().values()}
+    for verb in FW_VERBS:
+        if name.endswith("_" + verb) and name[:-len(verb) - 1] in apis:
+            return name[:-len(verb) - 1], verb
+    return None
+
+
+def test_the_5_1_deviations_cover_only_their_constructs():
+    """The premises of the two 5.1 deviations in static_deviations.json: every identifier
+    not distinct in 31 characters is ``<name>_batch`` next to ``<name>`` (the checked API's
+    headers), or two verbs of one controller's firmware API (``<p><C>_state`` beside
+    ``<p><C>_step``, in a ``_fw`` header); the single-point entry points are distinct among
+    themselves.  Kills: a renamed entry point that collides with another function, a
+    deviation widened to any pair."""
     headers = [s.with_suffix(".h") for s in plant_api_sources()]
     found = misra_scan.indistinct_externals(headers)
     assert found, "no pair left: drop the deviation (the scan would report it stale)"
-    for _, _, name, other in found:
-        assert name == other + "_batch" or other == name + "_batch", (name, other)
+    for header, _, name, other in found:
+        if "_fw" in header:
+            a, b = _fw_entry(name), _fw_entry(other)
+            assert a and b and a[0] == b[0] and a[1] != b[1], (header, name, other)
+        else:
+            assert name == other + "_batch" or other == name + "_batch", (name, other)
+    assert any("_fw" not in h for h, *_ in found)
 
 
 TOOLCHAINS = {

@@ -60,8 +60,9 @@ def generated(g: Path | None = None) -> Path:
 
 
 def plant_api_sources(g: Path | None = None) -> list[Path]:
-    """Every plant's double and float API sources present in ``g`` (the C that goes into
-    firmware; the simulators and CasADi files are host-only), default plant first."""
+    """Every plant's double and float API and firmware API sources present in ``g`` (the C
+    that goes into firmware; the simulators and CasADi files are host-only), default plant
+    first."""
     g = _g(g)
     stems = [plant().file_stem] + sorted({p.file_stem for p in plants().values()}
                                          - {plant().file_stem})

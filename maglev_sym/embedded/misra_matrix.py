@@ -113,9 +113,10 @@ def render(res) -> str:
         "(make static-analysis) -- do not edit. tests/test_embedded_static.py fails when "
         "it is stale. -->",
         "",
-        f"Analysed: every plant's double and float API ({', '.join(files)}, with their "
-        "headers), the C that goes into firmware; the simulators and the CasADi ABI files "
-        f"are host-only and not analysed. Tools: {tools}. Guidelines: MISRA C:2012 with "
+        f"Analysed: every plant's double and float API and firmware API ({', '.join(files)}, "
+        "with their headers), the C that goes into firmware (the firmware API's double file "
+        "also holds the host-only plant advance of the simulated rig); the simulators and the "
+        f"CasADi ABI files are host-only and not analysed. Tools: {tools}. Guidelines: MISRA C:2012 with "
         f"Amendment 2, {len(DIRECTIVES)} directives and {len(RULES)} rules, by number "
         "(the texts are the standard's; `maglev_sym/embedded/static_deviations.json` has "
         "our one-line summaries of the rules that have findings).",

@@ -4,8 +4,10 @@ two MISRA rules the addon does not check here (:mod:`.misra_scan`: 10.3 on ``ret
 5.1).
 
 The analysed files are every plant's API, ``<stem>.c`` and ``<stem>_f32.c`` (``maglev.c``,
-``maglev_f32.c``, ``ball.c``, ``ball_f32.c``, with their headers): the C that goes into
-firmware.  The simulators and the CasADi ABI files are host-only and not analysed.  Every
+``maglev_f32.c``, ``ball.c``, ``ball_f32.c``), and its firmware API, ``<stem>_fw.c`` and
+``<stem>_fw_f32.c`` (docs/FIRMWARE_STEP.md), with their headers: the C that goes into
+firmware (the firmware API's double file also holds the host-only plant advance of the
+simulated rig).  The simulators and the CasADi ABI files are host-only and not analysed.  Every
 finding is accepted by an entry of the deviation table (``static_deviations.json``,
 :mod:`.static_deviations`: by rule and generator construct, argued once per construct)
 or fails the run (``python -m
@@ -38,8 +40,9 @@ __all__ = ["site_of", "CLANG_TIDY_CHECKS", "Finding", "AnalysisResult", "run_sta
 
 
 def analysed_sources(source_dir: Path | None = None) -> list[Path]:
-    """Every plant's double and float API sources (``maglev.c``, ``maglev_f32.c``,
-    ``ball.c``, ``ball_f32.c``...), the default plant's first."""
+    """Every plant's double and float API and firmware API sources (``maglev.c``,
+    ``maglev_f32.c``, ``maglev_fw.c``, ``maglev_fw_f32.c``, ``ball.c``...), the default
+    plant's first."""
     return api.plant_api_sources(source_dir)
 
 
@@ -47,7 +50,7 @@ CLANG_TIDY_CHECKS = ",".join([
     "-*", "clang-analyzer-*", "bugprone-*", "cert-*", "misc-*", "performance-*",
     "portability-*", "readability-*", "concurrency-*"])
 
-_FUNC = re.compile(r"^(?:static\s+)?(?:inline\s+)?(?:int|long|void|double|float)\s+(\w+)\(")
+_FUNC = re.compile(r"^(?:static\s+)?(?:inline\s+)?(?:int|long|void|double|float|size_t)\s+(\w+)\(")
 _MACRO = re.compile(r"^#\s*define\s+(\w+)")
 
 
