@@ -313,7 +313,8 @@ def test_iso_c99_build_has_no_fused_multiply_add(tmp_path):
 def test_harnesses_select_the_default_plants_files(tmp_path):
     """Other plants' files in generated/ (ball*.c ...) are never picked up by a harness:
     each takes its sources from the default plant's file stem; the static analysis takes
-    every registered plant's API and nothing else."""
+    every registered plant's API and firmware API and nothing else (kills a list that
+    drops the firmware files, or picks up a file of another stem)."""
     from maglev_sym.embedded.static_analysis import analysed_sources
     from maglev_sym.plants import default_plant, plants
 
@@ -325,9 +326,9 @@ def test_harnesses_select_the_default_plants_files(tmp_path):
     src = api.sources(g)
     assert {k: p.name for k, p in src.items() if k in ("double", "float", "sim")} == {
         "double": f"{stem}.c", "float": f"{stem}_f32.c", "sim": f"{stem}_sim.c"}
-    # the static analysis takes every registered plant's API (the firmware C), default
-    # plant first, and never a file of another stem
+    # the static analysis takes every registered plant's API and firmware API (the
+    # firmware C), default plant first, and never a file of another stem
     others = sorted({p.file_stem for p in plants().values()} - {stem})
     assert [p.name for p in analysed_sources(g)] == [
-        f"{s}{x}.c" for s in [stem, *others] for x in ("", "_f32")]
+        f"{s}{x}.c" for s in [stem, *others] for x in ("", "_f32", "_fw", "_fw_f32")]
     assert single.lexical_float_check(src["float"]).passed
