@@ -244,7 +244,7 @@ def _case_c(j: int, case: StepCase, sp_: StepPlant) -> list[str]:
             f"  s = {pf}{cn}_step(&{ctx}, &ym, &rr, u);\n  t1 = PIL_CLOCK();\n"
             f"  *ticks = PIL_TICKS(t0, t1);\n  return s;\n}}",
             f"static void c{j}_set(const float *x, float z)",
-            f"{{\n  {est}\n  {ctx}.obs.started = 1;\n  {zset}\n}}",
+            f"{{\n  {est}\n  {ctx}.started = 1;\n  {zset}\n}}",
             f"static int c{j}_state(float *xa)",
             f"{{\n  return {pf}{cn}_state(&{ctx}, xa);\n}}",
             f"static int c{j}_checked(const float *xa, const float *r, float *u, uint32_t *ticks)",
