@@ -164,13 +164,7 @@ def test_an_unwritable_cache_warns_once_and_builds_in_a_temporary_folder(countin
     shutil.rmtree(folder)
 
 
-def _copy_sources(dest: Path) -> Path:
-    g = default_generated_dir()
-    dest.mkdir()
-    for name in ("manifest.json", "maglev_f32.c", "maglev.h", "maglev_f32.h", "maglev_sim.h",
-                 "maglev_fw_f32.c", "maglev_fw_f32.h"):
-        shutil.copy2(g / name, dest / name)
-    return dest
+_copy_sources = cache_helpers.copy_sources  # the float library's generated files
 
 
 def test_a_prebuilt_library_is_used_only_for_its_own_sources(counting_cc, tmp_path,

@@ -89,7 +89,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="c: the generated simulator; python: the twin; firmware(_f32): the "
                         "generated firmware step (double / float) on the measurements "
                         f"({', '.join(plant.measured)}) with its observer (default: c)")
-    meas = [plant.state[[f.name for f in plant.state].index(m)] for m in plant.measured]
+    meas = [plant.state[i] for i in plant.measured_indices]
     s.add_argument("--noise", nargs=len(meas), type=finite_float, default=None,
                    metavar=tuple(f.name.upper() for f in meas),
                    help="firmware: standard deviation of the measurement noise, "

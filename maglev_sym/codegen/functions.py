@@ -12,7 +12,7 @@ from functools import cache
 
 from ..controllers import controllers
 from ..plants import default_plant
-from ..references import REFERENCES
+from ..references import DERIVATIVE_NAMES, REFERENCES
 from ..symbolic.flatness import derive
 from .function_spec import FunctionSpec, clip, stage_outputs, state_outputs
 from .kinds import ctrl_plant_symbols, state_key
@@ -53,7 +53,7 @@ def function_specs(plant=None) -> list[FunctionSpec]:
         ders = ref.derivatives()
         out.append(spec(f"ref_{ref.name}", f"{ref.class_name.replace('Reference', '')} "
                         "reference and derivatives up to the third.", ["t", ref.name],
-                        [(f"d{k}", ders[k]) for k in range(len(ders))]))
+                        [(DERIVATIVE_NAMES[k], ders[k]) for k in range(len(ders))]))
     laws = {c.name: c.derive(d) for c in controllers().values()}
     zdots = {c.name: state_outputs(c, d, laws[c.name]) for c in controllers().values()
              if c.states}

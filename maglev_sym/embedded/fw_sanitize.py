@@ -76,8 +76,8 @@ def _lit(v: float) -> str:
 def _controller_block(plant, c, T: str, p: str, steps: int) -> str:
     """The C function running one controller's random steps."""
     pl = plant
-    meas = [pl.state[[f.name for f in pl.state].index(m)] for m in pl.measured]
-    idx = [[f.name for f in pl.state].index(m) for m in pl.measured]
+    idx = pl.measured_indices
+    meas = [pl.state[i] for i in idx]
     lo = [pl.state_range[i][0] for i in idx]
     hi = [pl.state_range[i][1] for i in idx]
     nominal = [pl.state[i].default for i in idx]

@@ -145,6 +145,18 @@ class Plant:
         return len(self.state)
 
     @property
+    def measured_indices(self) -> tuple[int, ...]:
+        """The indices of the ``measured`` states, in state order (ValueError: none
+        declared, or a name that is not a state)."""
+        names = [f.name for f in self.state]
+        if not self.measured:
+            raise ValueError(f"{self.name}: declares no measured states (Plant.measured)")
+        unknown = [m for m in self.measured if m not in names]
+        if unknown:
+            raise ValueError(f"{self.name}: measured states {unknown} are not states {names}")
+        return tuple(sorted(names.index(m) for m in self.measured))
+
+    @property
     def current_index(self) -> int:
         """Index of the state entering F_n squared (the current); always the last."""
         return self.n - 1

@@ -16,9 +16,13 @@ import sympy as sp
 from ..spec.values import make_dataclass
 from ..spec.vectors import Constraint, Field, Vector
 
-__all__ = ["Reference", "REFERENCES", "get_reference", "reference_id", "BEZIER_SYMBOLS",
-           "SINE_SYMBOLS", "bezier_psi", "bezier", "sine", "N_DERIVATIVES", "t", "TICK",
+__all__ = ["DERIVATIVE_NAMES", "Reference", "REFERENCES", "get_reference", "reference_id",
+           "BEZIER_SYMBOLS", "SINE_SYMBOLS", "bezier_psi", "bezier", "sine", "N_DERIVATIVES", "t", "TICK",
            "check_time_reduction"]
+
+#: the names of y* and its time derivatives: the outputs of ``<prefix>ref_<name>`` and the
+#: fields of the firmware API's ``<prefix>fw_ref_t`` (enough for a chain of order 5)
+DERIVATIVE_NAMES = tuple(f"d{k}" for k in range(6))
 
 #: the controllers need y*, y*', y*'', y*'''
 N_DERIVATIVES = 4

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..controllers import get_controller
 from ..plants import get_plant
-from ..references import REFERENCES
+from ..references import DERIVATIVE_NAMES, REFERENCES
 from ..spec.status import STATUS_TABLE
 from .bindings import MaglevStatusError, load_library
 
@@ -26,14 +26,11 @@ __all__ = ["FirmwareController", "SineOscillator", "plant_advance", "measured_in
            "fw_struct"]
 
 _CT = {"double": ctypes.c_double, "float": ctypes.c_float}
-#: the ``ref`` struct's field names (codegen/firmware/names.py STEP_FIELDS)
-_REF = ("d0", "d1", "d2", "d3", "d4", "d5")
 
 
 def measured_indices(plant) -> tuple[int, ...]:
-    """The indices of the states ``plant`` measures, in state order."""
-    names = [f.name for f in plant.state]
-    return tuple(sorted(names.index(m) for m in plant.measured))
+    """The indices of the states ``plant`` measures, in state order (``Plant.measured_indices``)."""
+    return plant.measured_indices
 
 
 @cache
@@ -47,7 +44,7 @@ def fw_struct(kind: str, plant_name: str, controller: str | None, precision: str
     names = {
         "plant": lambda: plant.params.names,
         "meas": lambda: [plant.state[i].name for i in measured_indices(plant)],
-        "ref": lambda: _REF[:plant.n + 1],
+        "ref": lambda: DERIVATIVE_NAMES[:plant.n + 1],
         "limits": lambda: ("u_max", "observer_bandwidth"),
         "sine": lambda: REFERENCES["sine"].vector.names,
         "gains": lambda: get_controller(controller).gains.names,

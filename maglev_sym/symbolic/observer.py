@@ -84,16 +84,6 @@ class Observer:
         return self.L.subs(LAMBDA, self.lam)
 
 
-def _measured_indices(plant) -> tuple[int, ...]:
-    names = [f.name for f in plant.state]
-    if not plant.measured:
-        raise ValueError(f"{plant.name}: declares no measured states (Plant.measured)")
-    unknown = [m for m in plant.measured if m not in names]
-    if unknown:
-        raise ValueError(f"{plant.name}: measured states {unknown} are not states {names}")
-    return tuple(sorted(names.index(m) for m in plant.measured))
-
-
 def _chain(plant, measured, f) -> tuple[tuple[int, ...], sp.Matrix, sp.Matrix]:
     """(the chain's indices, A, phi), or ValueError where the structure does not hold."""
     xs = plant.state_symbols
@@ -169,7 +159,7 @@ def derive_observer(plant) -> Observer:
         unmeasured states with constant coefficients, more than one measured state in the
         chain, or a chain that is not observable.
     """
-    measured = _measured_indices(plant)
+    measured = plant.measured_indices
     f = plant.vector_field()
     chain, A, phi = _chain(plant, measured, f)
     in_chain = [r for r, i in enumerate(chain) if i in measured]

@@ -11,8 +11,7 @@ from dataclasses import dataclass
 
 from ...controllers import controllers
 from ...plants.base import Plant
-from ...references import REFERENCES
-from ...symbolic.observer import derive_observer
+from ...references import DERIVATIVE_NAMES, REFERENCES
 from ..c_printer import DOUBLE, Precision
 
 __all__ = ["FwNames", "fw_names", "struct_lines", "STEP_FIELDS", "READY"]
@@ -21,7 +20,7 @@ __all__ = ["FwNames", "fw_names", "struct_lines", "STEP_FIELDS", "READY"]
 READY = 0x4D4C  # "ML"
 
 #: the ``ref`` struct's fields: y* and its derivatives (the controller's ``ref`` vector)
-STEP_FIELDS = ("d0", "d1", "d2", "d3", "d4", "d5")
+STEP_FIELDS = DERIVATIVE_NAMES
 
 
 @dataclass(frozen=True)
@@ -106,7 +105,7 @@ class FwNames:
 
     @property
     def measured(self) -> tuple[int, ...]:
-        return derive_observer(self.plant).measured
+        return self.plant.measured_indices
 
 
 def fw_names(plant: Plant, prec: Precision) -> FwNames:
